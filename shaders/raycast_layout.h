@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: MIT
+// Data layouts shared by the ray-cast kernel and its C++ driver, defined once so they cannot drift.
+// Valid GLSL 4.50 and C++17. Only vec4-sized members, so std140 and std430 agree with C++.
+#ifdef __cplusplus
+#pragma once
+#include <cstdint>
+#include <glm/glm.hpp>
+namespace brickcast::gpu {
+using vec2 = glm::vec2;
+using vec4 = glm::vec4;
+using ivec4 = glm::ivec4;
+using uint = std::uint32_t;
+#endif
+
+// Per-frame parameters (uniform block, binding 0).
+struct RaycastParams {
+    vec4 camPosition;   // xyz: eye (perspective) or image-plane centre (orthographic)
+    vec4 camForward;    // xyz: unit view direction
+    vec4 camRight;      // xyz: unit right
+    vec4 camUp;         // xyz: unit up
+    vec4 camExtent;     // x: half width, y: half height (tan of half-angles or world units), z: W, w: H
+    vec4 boxMin;        // xyz: world-space volume box
+    vec4 boxMax;
+    vec4 voxelWorld;    // xyz: one voxel in world units (for gradients), w: value scale (texel -> data units)
+    vec4 background;    // rgb
+    vec4 integrator;    // x: fixed step or initial step, y: tolerance, z: h_min, w: h_max
+    vec4 termination;   // x: transmittance below which a ray stops, y: iso value, z: shading gradient reference
+    vec4 shading;       // ambient, diffuse, specular, shininess
+    vec4 isoColor;      // rgb
+    ivec4 counts;       // x: projection (0 perspective, 1 orthographic), y: TF points, z: max steps, w: iso refinement steps
+};
+
+// One transfer-function control point (storage buffer, binding 3).
+struct TfPoint {
+    vec4 emissionAbsorption;  // rgb: emission per world unit, a: absorption per world unit
+    vec4 position;            // x: scalar value in data units
+};
+
+// One ray's result (storage buffer, binding 2).
+struct RayResult {
+    vec4 color;    // rgb: radiance composited over the background, a: opacity 1 - T
+    uint samples;  // integration samples (volume lookups that define segments)
+    uint lookups;  // all volume lookups: samples + gradient + iso refinement
+    uint steps;    // integrator iterations (accepted and rejected steps)
+    uint flags;    // bit 0: hit the volume box, bit 1: terminated early, bit 2: hit the iso-surface, bit 3: step cap reached
+};
+
+#ifdef __cplusplus
+static_assert(sizeof(RaycastParams) == 14 * 16, "RaycastParams must match std140");
+static_assert(sizeof(TfPoint) == 32, "TfPoint must match std430");
+static_assert(sizeof(RayResult) == 32, "RayResult must match std430");
+}  // namespace brickcast::gpu
+#endif
+
+#define BC_FLAG_HIT_BOX 1u
+#define BC_FLAG_TERMINATED 2u
+#define BC_FLAG_HIT_ISO 4u
+#define BC_FLAG_STEP_CAP 8u

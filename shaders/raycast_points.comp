@@ -1,0 +1,220 @@
+#version 450
+// SPDX-License-Identifier: MIT
+// Casts one ray per image-plane point: points[] in, results[] out. Full images pass every pixel
+// centre; the adaptive sampler passes its new quadtree nodes. Emission-absorption always; the
+// variant defines add code only where a scene asks for it:
+//   BC_INTEGRATOR_FIXED / BC_INTEGRATOR_STEP_DOUBLING   the integrator (exactly one)
+//   BC_EFFECT_SHADING       gradient Blinn-Phong with a headlight on every sample with A > 0
+//   BC_EFFECT_ISO_SURFACE   first crossing of the iso value, bisected, shaded, opaque
+// The CPU reference (src/render/cpu_raycaster.cpp) follows the same steps in double precision.
+
+layout(local_size_x = 64) in;
+
+#include "raycast_layout.h"
+
+layout(std140, binding = 0) uniform ParamsBlock { RaycastParams P; };
+layout(std430, binding = 1) readonly buffer PointsBlock { vec2 points[]; };
+layout(std430, binding = 2) writeonly buffer ResultsBlock { RayResult results[]; };
+layout(std430, binding = 3) readonly buffer TfBlock { TfPoint tfPoints[]; };
+layout(binding = 0) uniform sampler3D uVolume;
+layout(location = 0) uniform uint uFirstPoint;
+layout(location = 1) uniform uint uPointCount;
+
+#include "common_ray.glsl"
+#include "common_tf.glsl"
+#include "common_integrate.glsl"
+
+// Per-ray state.
+vec3 gOrigin = vec3(0.0), gDir = vec3(0.0, 0.0, 1.0), gBoxSize = vec3(1.0);
+vec3 gColor = vec3(0.0);
+float gT = 1.0;
+uint gSamples = 0u, gLookups = 0u, gSteps = 0u, gFlags = 0u;
+
+vec3 at(float t) { return gOrigin + t * gDir; }
+
+float lookup(vec3 p)
+{
+    ++gLookups;
+    return texture(uVolume, (p - P.boxMin.xyz) / gBoxSize).r * P.voxelWorld.w;
+}
+
+#if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
+vec3 gradient(vec3 p)
+{
+    vec3 h = P.voxelWorld.xyz;
+    return vec3(lookup(p + vec3(h.x, 0, 0)) - lookup(p - vec3(h.x, 0, 0)),
+                lookup(p + vec3(0, h.y, 0)) - lookup(p - vec3(0, h.y, 0)),
+                lookup(p + vec3(0, 0, h.z)) - lookup(p - vec3(0, 0, h.z))) / (2.0 * h);
+}
+
+#endif
+
+struct Sample {
+    float t, value;
+    vec4 ea;
+};
+
+Sample take(float t)
+{
+    ++gSamples;
+    Sample s;
+    s.t = t;
+    s.value = lookup(at(t));
+    s.ea = evaluateTf(s.value);
+#ifdef BC_EFFECT_SHADING
+    if (s.ea.a > 0.0) {
+        vec3 g = gradient(at(t));
+        float gl = length(g);
+        if (gl > 0.0) {
+            // Shading strength grows with |g| (see docs/rendering.md): where the field is flat the
+            // normal is noise, so the sample stays unshaded.
+            float c = abs(dot(g / gl, gDir));
+            float k = gl / (gl + P.termination.z);
+            vec3 lit = s.ea.rgb * (P.shading.x + P.shading.y * c) + P.shading.z * pow(c, P.shading.w) * s.ea.a;
+            s.ea.rgb = mix(s.ea.rgb, lit, k);
+        }
+    }
+#endif
+    return s;
+}
+
+void composite(vec4 seg)
+{
+    gColor += gT * seg.rgb;
+    gT *= seg.a;
+}
+
+bool terminated()
+{
+    if (gT < P.termination.x) {
+        gFlags |= BC_FLAG_TERMINATED;
+        return true;
+    }
+    return false;
+}
+
+#ifdef BC_EFFECT_ISO_SURFACE
+bool crossesIso(float a, float b) { return (a < P.termination.y) != (b < P.termination.y); }
+
+void hitIso(Sample lo, Sample hi)
+{
+    float iso = P.termination.y;
+    for (int k = 0; k < P.counts.w; ++k) {
+        float tm = 0.5 * (lo.t + hi.t);
+        float vm = lookup(at(tm));
+        if ((vm < iso) == (lo.value < iso)) { lo.t = tm; lo.value = vm; }
+        else { hi.t = tm; hi.value = vm; }
+    }
+    float dv = hi.value - lo.value;
+    float w = dv != 0.0 ? clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
+    vec3 g = gradient(at(lo.t + w * (hi.t - lo.t)));
+    float gl = length(g);
+    float c = gl > 0.0 ? abs(dot(g / gl, gDir)) : 1.0;
+    vec3 surf = P.isoColor.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
+    gColor += gT * surf;
+    gT = 0.0;
+    gFlags |= BC_FLAG_HIT_ISO;
+}
+#endif
+
+#ifdef BC_INTEGRATOR_FIXED
+void integrate(float tNear, float tFar)
+{
+    float h = P.integrator.x;
+    float count = ceil((tFar - tNear) / h);
+    uint n = uint(min(count, float(P.counts.z)));
+    if (count > float(n)) gFlags |= BC_FLAG_STEP_CAP;
+    Sample prev = Sample(0.0, 0.0, vec4(0.0));
+    bool havePrev = false;
+    for (uint i = 0u; i < n; ++i) {
+        ++gSteps;
+        float t0 = tNear + float(i) * h;
+        float t1 = i + 1u == n ? tFar : min(t0 + h, tFar);
+        Sample s = take(0.5 * (t0 + t1));
+#ifdef BC_EFFECT_ISO_SURFACE
+        if (havePrev && crossesIso(prev.value, s.value)) {
+            hitIso(prev, s);
+            return;
+        }
+#endif
+        composite(segment(s.ea, t1 - t0));
+        prev = s;
+        havePrev = true;
+        if (terminated()) return;
+    }
+}
+#endif
+
+#ifdef BC_INTEGRATOR_STEP_DOUBLING
+void integrate(float tNear, float tFar)
+{
+    float tol = P.integrator.y, hMin = P.integrator.z, hMax = P.integrator.w;
+    float t = tNear;
+    float h = clamp(P.integrator.x, hMin, hMax);
+    Sample cached = Sample(0.0, 0.0, vec4(0.0)), prev = cached;
+    bool cacheValid = false, havePrev = false;
+    while (t < tFar) {
+        if (gSteps >= uint(P.counts.z)) {
+            gFlags |= BC_FLAG_STEP_CAP;
+            return;
+        }
+        ++gSteps;
+        bool last = h >= tFar - t;
+        if (last) h = tFar - t;
+        Sample m = cacheValid ? cached : take(t + 0.5 * h);
+        Sample a = take(t + 0.25 * h);
+        Sample b = take(t + 0.75 * h);
+        vec4 one = segment(m.ea, h);
+        vec4 sa = segment(a.ea, 0.5 * h), sb = segment(b.ea, 0.5 * h);
+        vec4 two = vec4(sa.rgb + sa.a * sb.rgb, sa.a * sb.a);
+        vec4 d = one - two;
+        float err = gT * sqrt(dot(d, d));
+        if (err <= tol || h <= hMin) {
+#ifdef BC_EFFECT_ISO_SURFACE
+            if (havePrev && crossesIso(prev.value, a.value)) {
+                hitIso(prev, a);
+                return;
+            }
+            if (crossesIso(a.value, b.value)) {
+                composite(sa);
+                hitIso(a, b);
+                return;
+            }
+#endif
+            composite(sa);
+            composite(sb);
+            prev = b;
+            havePrev = true;
+            t = last ? tFar : t + h;
+            h = min(2.0 * h, hMax);
+            cacheValid = false;
+            if (terminated()) return;
+        } else {
+            float halved = max(0.5 * h, hMin);
+            cacheValid = halved == 0.5 * h;
+            cached = a;
+            h = halved;
+        }
+    }
+}
+#endif
+
+void main()
+{
+    uint index = uFirstPoint + gl_GlobalInvocationID.x;
+    if (gl_GlobalInvocationID.x >= uPointCount) return;
+    gBoxSize = P.boxMax.xyz - P.boxMin.xyz;
+    cameraRay(points[index], gOrigin, gDir);
+    float tNear, tFar;
+    if (clipRayToBox(gOrigin, gDir, tNear, tFar)) {
+        gFlags |= BC_FLAG_HIT_BOX;
+        integrate(tNear, tFar);
+    }
+    RayResult r;
+    r.color = vec4(gColor + gT * P.background.rgb, 1.0 - gT);
+    r.samples = gSamples;
+    r.lookups = gLookups;
+    r.steps = gSteps;
+    r.flags = gFlags;
+    results[index] = r;
+}

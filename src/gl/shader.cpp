@@ -1,0 +1,158 @@
+// SPDX-License-Identifier: MIT
+#include "gl/shader.h"
+
+#include "core/error.h"
+
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+namespace brickcast::gl {
+
+namespace {
+
+std::string readFile(const std::string& path, const std::string& includedFrom)
+{
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IoError(path + ": cannot open shader file" + (includedFrom.empty() ? "" : " (included from " + includedFrom + ")"));
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+struct Assembler {
+    std::string dir;
+    std::vector<std::string> files;
+    std::vector<std::string> stack;
+
+    int fileId(const std::string& name)
+    {
+        for (std::size_t i = 0; i < files.size(); ++i)
+            if (files[i] == name) return int(i);
+        files.push_back(name);
+        return int(files.size() - 1);
+    }
+
+    // Appends @p name's text to @p out with includes expanded; @p top receives defines after #version.
+    void append(const std::string& name, const std::string& includedFrom, const std::vector<Define>* defines,
+                std::string& out)
+    {
+        for (const auto& s : stack)
+            if (s == name) throw FormatError(dir + "/" + name + ": recursive #include (from " + includedFrom + ")");
+        stack.push_back(name);
+        int id = fileId(name);
+        std::istringstream in(readFile(dir + "/" + name, includedFrom));
+        static const std::regex includeRe(R"(^\s*#\s*include\s+\"([^\"]+)\"\s*$)");
+        std::string line;
+        int lineNo = 0;
+        bool sawVersion = defines == nullptr;
+        if (defines == nullptr) out += "#line 1 " + std::to_string(id) + "\n";
+        while (std::getline(in, line)) {
+            ++lineNo;
+            std::smatch m;
+            if (!sawVersion && line.rfind("#version", 0) == 0) {
+                out += line + "\n";
+                for (const auto& d : *defines) out += "#define " + d.first + " " + d.second + "\n";
+                out += "#line " + std::to_string(lineNo + 1) + " " + std::to_string(id) + "\n";
+                sawVersion = true;
+            } else if (std::regex_match(line, m, includeRe)) {
+                append(m[1].str(), name + ":" + std::to_string(lineNo), nullptr, out);
+                out += "#line " + std::to_string(lineNo + 1) + " " + std::to_string(id) + "\n";
+            } else {
+                out += line + "\n";
+            }
+        }
+        if (!sawVersion) throw FormatError(dir + "/" + name + ": no #version line");
+        stack.pop_back();
+    }
+};
+
+}  // namespace
+
+std::string shaderDirectory()
+{
+    const char* env = std::getenv("BRICKCAST_SHADER_DIR");
+    if (env && *env) return env;
+    return BRICKCAST_SHADER_DIR;
+}
+
+ShaderSource ShaderSource::load(const std::string& file, const std::vector<Define>& defines)
+{
+    Assembler a;
+    a.dir = shaderDirectory();
+    ShaderSource src;
+    a.append(file, "", &defines, src.text);
+    src.files = a.files;
+    return src;
+}
+
+std::string ShaderSource::mapLog(const std::string& log) const
+{
+    // Mesa: "0:12(3): error: ..."; others: "ERROR: 0:12: ...". Map the source-string number.
+    static const std::regex re(R"((\d+):(\d+)(\(\d+\))?:)");
+    std::string out;
+    std::istringstream in(log);
+    std::string line;
+    while (std::getline(in, line)) {
+        std::smatch m;
+        if (std::regex_search(line, m, re)) {
+            std::size_t id = std::stoul(m[1].str());
+            if (id < files.size())
+                line = m.prefix().str() + "shaders/" + files[id] + ":" + m[2].str() + m[3].str() + ":" + m.suffix().str();
+        }
+        out += line + "\n";
+    }
+    return out;
+}
+
+Program::~Program()
+{
+    if (mName) glDeleteProgram(mName);
+}
+
+Program& Program::operator=(Program&& o) noexcept
+{
+    if (this != &o) {
+        if (mName) glDeleteProgram(mName);
+        mName = std::exchange(o.mName, 0);
+    }
+    return *this;
+}
+
+Program Program::compute(const std::string& file, const std::vector<Define>& defines)
+{
+    ShaderSource src = ShaderSource::load(file, defines);
+    GLuint shader = glCreateShader(GL_COMPUTE_SHADER);
+    const char* text = src.text.c_str();
+    glShaderSource(shader, 1, &text, nullptr);
+    glCompileShader(shader);
+    GLint ok = 0;
+    glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        GLint len = 0;
+        glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &len);
+        std::string log(std::size_t(len > 0 ? len : 1), '\0');
+        glGetShaderInfoLog(shader, len, nullptr, log.data());
+        glDeleteShader(shader);
+        std::string mapped = src.mapLog(log.c_str());
+        std::string first = mapped.substr(0, mapped.find('\n'));
+        throw GlError("shader compile failed: " + first + "\ndriver log:\n" + mapped);
+    }
+    GLuint program = glCreateProgram();
+    glAttachShader(program, shader);
+    glLinkProgram(program);
+    glDeleteShader(shader);
+    glGetProgramiv(program, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        GLint len = 0;
+        glGetProgramiv(program, GL_INFO_LOG_LENGTH, &len);
+        std::string log(std::size_t(len > 0 ? len : 1), '\0');
+        glGetProgramInfoLog(program, len, nullptr, log.data());
+        glDeleteProgram(program);
+        throw GlError("shader link failed: shaders/" + file + "\ndriver log:\n" + src.mapLog(log.c_str()));
+    }
+    return Program(program);
+}
+
+}  // namespace brickcast::gl

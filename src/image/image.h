@@ -1,0 +1,43 @@
+// SPDX-License-Identifier: MIT
+// A float image with named channels (R, G, B, A first, then extras such as "samples"), stored
+// row by row from the top, and string attributes that travel as EXR header metadata.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace brickcast {
+
+class Image {
+public:
+    Image() = default;
+    /// @throw ValueError for a size below 1x1.
+    Image(int width, int height);
+
+    int width() const { return mWidth; }
+    int height() const { return mHeight; }
+    std::size_t pixelCount() const { return std::size_t(mWidth) * std::size_t(mHeight); }
+
+    /// The channel called @p name, created (zero-filled) if absent.
+    std::vector<float>& channel(const std::string& name);
+    /// @throw ValueError if absent.
+    const std::vector<float>& channel(const std::string& name) const;
+    bool hasChannel(const std::string& name) const;
+    /// Channel names in the order they were created.
+    const std::vector<std::string>& channelNames() const { return mOrder; }
+
+    std::map<std::string, std::string>& attributes() { return mAttributes; }
+    const std::map<std::string, std::string>& attributes() const { return mAttributes; }
+
+private:
+    int mWidth = 0, mHeight = 0;
+    std::map<std::string, std::vector<float>> mChannels;
+    std::vector<std::string> mOrder;
+    std::map<std::string, std::string> mAttributes;
+};
+
+/// Largest |a - b| over the channels both images have in common, or +inf if sizes differ.
+double maxAbsDifference(const Image& a, const Image& b, const std::vector<std::string>& channels);
+
+}  // namespace brickcast

@@ -1,0 +1,43 @@
+// SPDX-License-Identifier: MIT
+// The CPU reference ray caster: the same emission-absorption model, integrators and effects as
+// the GLSL kernel (shaders/raycast_points.comp), evaluated in double precision. It is the ground
+// truth of the tests; keep the two in step (docs/rendering.md describes the model both follow).
+#pragma once
+
+#include "render/camera.h"
+#include "render/render_settings.h"
+#include "render/render_volume.h"
+#include "render/transfer_function.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace brickcast {
+
+/// What a ray returns, on either implementation.
+struct RayOutput {
+    glm::dvec4 color{0, 0, 0, 0};  ///< rgb over the background, a = 1 - transmittance
+    std::uint32_t samples = 0;     ///< integration samples
+    std::uint32_t lookups = 0;     ///< all volume lookups (samples + gradients + iso refinement)
+    std::uint32_t steps = 0;       ///< integrator iterations
+    std::uint32_t flags = 0;       ///< BC_FLAG_* of shaders/raycast_layout.h
+};
+
+class CpuRaycaster {
+public:
+    /// @throw ValueError if @p settings are invalid.
+    CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf, const RenderSettings& settings);
+
+    RayOutput cast(const Ray& ray) const;
+
+    /// Casts the rays of @p points (pixel coordinates) through @p frame on @p threads threads (0: all cores).
+    std::vector<RayOutput> castPoints(const CameraFrame& frame, const std::vector<glm::dvec2>& points,
+                                      unsigned threads = 0) const;
+
+private:
+    const RenderVolume& mVolume;
+    const TransferFunction& mTf;
+    RenderSettings mSettings;
+};
+
+}  // namespace brickcast

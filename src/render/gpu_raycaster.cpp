@@ -1,0 +1,125 @@
+// SPDX-License-Identifier: MIT
+#include "render/gpu_raycaster.h"
+
+#include "core/error.h"
+
+#include "shaders/raycast_layout.h"
+
+#include <chrono>
+
+namespace brickcast {
+
+namespace {
+double since(std::chrono::steady_clock::time_point t0)
+{
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+glm::vec4 v4(const glm::dvec3& v, double w = 0)
+{
+    return glm::vec4(float(v.x), float(v.y), float(v.z), float(w));
+}
+}  // namespace
+
+std::vector<glm::vec2> pixelCentres(int width, int height)
+{
+    std::vector<glm::vec2> pts;
+    pts.reserve(std::size_t(width) * std::size_t(height));
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) pts.emplace_back(float(x) + 0.5f, float(y) + 0.5f);
+    return pts;
+}
+
+GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf, const RenderSettings& settings)
+    : mVolume(volume), mSettings(settings)
+{
+    mSettings.validate();
+    auto t0 = std::chrono::steady_clock::now();
+    mDefines = mSettings.shaderDefines();
+    mProgram = gl::Program::compute("raycast_points.comp", mDefines);
+    mTimings.compileSeconds = since(t0);
+
+    t0 = std::chrono::steady_clock::now();
+    const Volume& v = volume.volume();
+    const Dims& d = v.dims();
+    GLenum internal = GL_R32F, type = GL_FLOAT;
+    switch (v.type()) {
+    case ValueType::U8: internal = GL_R8; type = GL_UNSIGNED_BYTE; mValueScale = 255.0; break;
+    case ValueType::U16: internal = GL_R16; type = GL_UNSIGNED_SHORT; mValueScale = 65535.0; break;
+    case ValueType::F32: internal = GL_R32F; type = GL_FLOAT; mValueScale = 1.0; break;
+    }
+    mTexture = gl::Texture3D::create(internal, int(d.x), int(d.y), int(d.z), GL_RED, type, v.bytes());
+    mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
+    mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
+    setTransferFunction(tf);
+    glFinish();
+    gl::checkErrors("volume upload");
+    mTimings.uploadSeconds = since(t0);
+}
+
+void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
+{
+    std::vector<gpu::TfPoint> pts;
+    for (const TfPoint& p : tf.points())
+        pts.push_back({glm::vec4(float(p.emission[0]), float(p.emission[1]), float(p.emission[2]), float(p.absorption)),
+                       glm::vec4(float(p.value), 0, 0, 0)});
+    mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
+    mTfCount = int(pts.size());
+    mGradientReference = mSettings.shading.resolvedGradientReference(tf);
+}
+
+std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+                                                const ProgressFn& progress, std::size_t chunk)
+{
+    std::vector<RayOutput> out(points.size());
+    if (points.empty()) return out;
+    const IntegratorSettings& in = mSettings.integrator;
+    gpu::RaycastParams p{};
+    p.camPosition = v4(frame.position);
+    p.camForward = v4(frame.forward);
+    p.camRight = v4(frame.right);
+    p.camUp = v4(frame.up);
+    p.camExtent = glm::vec4(float(frame.halfWidth), float(frame.halfHeight), float(frame.width), float(frame.height));
+    p.boxMin = v4(mVolume.boxMin());
+    p.boxMax = v4(mVolume.boxMax());
+    p.voxelWorld = v4(mVolume.voxelSize(), mValueScale);
+    p.background = glm::vec4(float(mSettings.background[0]), float(mSettings.background[1]), float(mSettings.background[2]), 0);
+    p.integrator = glm::vec4(float(in.step), float(in.tolerance), float(in.hMin), float(in.hMax));
+    p.termination = glm::vec4(float(in.termination), float(mSettings.iso.value), float(mGradientReference), 0);
+    const ShadingSettings& sh = mSettings.shading;
+    p.shading = glm::vec4(float(sh.ambient), float(sh.diffuse), float(sh.specular), float(sh.shininess));
+    p.isoColor = glm::vec4(float(mSettings.iso.color[0]), float(mSettings.iso.color[1]), float(mSettings.iso.color[2]), 0);
+    p.counts = glm::ivec4(frame.projection == Projection::Perspective ? 0 : 1, mTfCount, in.maxSteps, mSettings.iso.refineSteps);
+    mParams.upload(0, sizeof p, &p);
+
+    gl::Buffer pointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2), points.data());
+    gl::Buffer resultBuf = gl::Buffer::create(points.size() * sizeof(gpu::RayResult));
+
+    mProgram.use();
+    mParams.bindBase(GL_UNIFORM_BUFFER, 0);
+    pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
+    resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
+    mTf.bindBase(GL_SHADER_STORAGE_BUFFER, 3);
+    glBindTextureUnit(0, mTexture.name());
+    for (std::size_t first = 0; first < points.size(); first += chunk) {
+        std::size_t count = std::min(chunk, points.size() - first);
+        glUniform1ui(0, GLuint(first));
+        glUniform1ui(1, GLuint(count));
+        glDispatchCompute(GLuint((count + 63) / 64), 1, 1);
+        if (progress) {
+            glFinish();
+            progress(first + count);
+        }
+    }
+    glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+    std::vector<gpu::RayResult> raw(points.size());
+    resultBuf.download(0, raw.size() * sizeof(gpu::RayResult), raw.data());
+    gl::checkErrors("ray casting");
+    for (std::size_t i = 0; i < raw.size(); ++i) {
+        const gpu::RayResult& r = raw[i];
+        out[i] = {glm::dvec4(r.color), r.samples, r.lookups, r.steps, r.flags};
+    }
+    return out;
+}
+
+}  // namespace brickcast

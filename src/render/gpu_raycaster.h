@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: MIT
+// Driver of the GLSL ray-cast kernel (shaders/raycast_points.comp) for in-core volumes: compiles
+// the shader variant the settings call for, uploads the volume as a 3D texture in its own value
+// type (R8, R16 or R32F) and the transfer function, then casts rays for any list of image-plane
+// points. Full images, reference images and the adaptive sampler all go through castPoints.
+#pragma once
+
+#include "gl/objects.h"
+#include "gl/shader.h"
+#include "render/camera.h"
+#include "render/cpu_raycaster.h"
+#include "render/render_settings.h"
+#include "render/render_volume.h"
+#include "render/transfer_function.h"
+
+#include <functional>
+#include <vector>
+
+namespace brickcast {
+
+struct GpuTimings {
+    double compileSeconds = 0;  ///< shader variant compile + link
+    double uploadSeconds = 0;   ///< volume texture and transfer function
+};
+
+class GpuRaycaster {
+public:
+    /// Needs a current OpenGL 4.5 context. @throw GlError (compile errors name file and line),
+    /// ValueError for invalid settings.
+    GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf, const RenderSettings& settings);
+
+    /// Called after each dispatched chunk with the number of rays done so far.
+    using ProgressFn = std::function<void(std::size_t done)>;
+
+    /// Casts one ray per point, in chunks of at most @p chunk rays, and waits for the results.
+    std::vector<RayOutput> castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+                                      const ProgressFn& progress = {}, std::size_t chunk = 1 << 16);
+
+    /// Replaces the transfer function (no recompilation).
+    void setTransferFunction(const TransferFunction& tf);
+
+    const GpuTimings& timings() const { return mTimings; }
+    const std::vector<gl::Define>& defines() const { return mDefines; }
+
+private:
+    const RenderVolume& mVolume;
+    RenderSettings mSettings;
+    std::vector<gl::Define> mDefines;
+    gl::Program mProgram;
+    gl::Texture3D mTexture;
+    gl::Buffer mTf;
+    gl::Buffer mParams;
+    int mTfCount = 0;
+    double mValueScale = 1;
+    double mGradientReference = 0;
+    GpuTimings mTimings;
+};
+
+/// Pixel centres of a width x height image, row by row from the top.
+std::vector<glm::vec2> pixelCentres(int width, int height);
+
+}  // namespace brickcast

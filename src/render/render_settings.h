@@ -1,0 +1,79 @@
+// SPDX-License-Identifier: MIT
+// Everything that controls how rays are integrated, shared by the GLSL kernel and the CPU
+// reference: integrator, optical effects, shading and iso-surface parameters, background.
+#pragma once
+
+#include "gl/shader.h"
+#include "render/transfer_function.h"
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace brickcast {
+
+enum class IntegratorKind { Fixed, StepDoubling };
+
+struct IntegratorSettings {
+    IntegratorKind kind = IntegratorKind::Fixed;
+    double step = 1.0 / 256;      ///< fixed: segment length; step doubling: initial step (world units)
+    double tolerance = 1e-3;      ///< step doubling: accepted colour difference per step
+    double hMin = 1.0 / 4096;     ///< step doubling: smallest step (always accepted)
+    double hMax = 1.0 / 32;       ///< step doubling: largest step
+    double termination = 1e-4;    ///< a ray stops once its transmittance falls below this (0: never)
+    int maxSteps = 1 << 20;       ///< hard cap on integrator iterations per ray
+
+    /// @throw ValueError naming the field and the allowed range.
+    void validate() const;
+};
+
+/// Optical effects a scene may name. Emission-absorption is always on; each flag adds code to the
+/// shader variant only when set.
+struct Effects {
+    bool shading = false;     ///< gradient Blinn-Phong with a headlight
+    bool isoSurface = false;  ///< first hit of an iso-value, refined and shaded
+    bool operator==(const Effects& o) const { return shading == o.shading && isoSurface == o.isoSurface; }
+};
+
+/// The table from effect names to the shader defines they inject.
+struct EffectInfo {
+    const char* name;
+    const char* define;
+    bool Effects::*flag;
+};
+const std::vector<EffectInfo>& effectTable();
+
+/// Effects from names. @throw ValueError for an unknown name, listing the known ones.
+Effects parseEffects(const std::vector<std::string>& names);
+std::vector<std::string> effectNames(const Effects& e);
+
+struct ShadingSettings {
+    double ambient = 0.3, diffuse = 0.7, specular = 0.3, shininess = 32;
+    /// Gradient magnitude (data units per world unit) at which a sample is half shaded; the
+    /// shading weight is |g| / (|g| + reference), so flat regions, whose normals are noise, stay
+    /// unshaded. 0 picks 1 % of the transfer function's value span per world unit.
+    double gradientReference = 0;
+    void validate() const;
+    double resolvedGradientReference(const TransferFunction& tf) const;
+};
+
+struct IsoSettings {
+    double value = 0;
+    std::array<double, 3> color{0.85, 0.8, 0.7};
+    int refineSteps = 10;  ///< bisection steps after a sign change is found
+    void validate() const;
+};
+
+struct RenderSettings {
+    IntegratorSettings integrator;
+    Effects effects;
+    ShadingSettings shading;
+    IsoSettings iso;
+    std::array<double, 3> background{0, 0, 0};
+
+    void validate() const;
+    /// The #defines of the shader variant this configuration needs, and nothing else.
+    std::vector<gl::Define> shaderDefines() const;
+};
+
+}  // namespace brickcast

@@ -1,0 +1,55 @@
+// SPDX-License-Identifier: MIT
+// Scene files (docs/scenes.md): a JSON document naming the volume source, transfer function,
+// camera, image size, integrator, background and optical effects. Parsing is strict: unknown keys
+// and wrong types are errors naming the JSON path and what was expected.
+#pragma once
+
+#include "bricking/raw_reader.h"
+#include "bricking/volume.h"
+#include "render/camera.h"
+#include "render/render_settings.h"
+#include "render/transfer_function.h"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace brickcast {
+
+struct VolumeSource {
+    enum class Kind { Generator, Raw } kind = Kind::Generator;
+    std::string generator = "marschner-lobb";
+    Dims dims{64, 64, 64};
+    ValueType type = ValueType::F32;
+    std::array<double, 3> spacing{1, 1, 1};
+    RawSpec raw;  ///< for Kind::Raw (path resolved against the scene file's folder)
+
+    /// @throw IoError / FormatError / ValueError from the reader or generator.
+    Volume load() const;
+};
+
+struct Scene {
+    VolumeSource volume;
+    TransferFunction transferFunction;
+    Camera camera;
+    int width = 256, height = 256;
+    RenderSettings settings;
+
+    static constexpr int kMaxImageSize = 16384;
+
+    /// @throw IoError if unreadable, FormatError naming the file and JSON path of any problem.
+    static Scene load(const std::string& path);
+    /// @param file the name used in errors; @param baseDir the folder relative paths resolve against.
+    static Scene parse(const nlohmann::json& doc, const std::string& file, const std::string& baseDir);
+
+    /// The document that parses back to this scene (paths as stored).
+    nlohmann::json toJson() const;
+};
+
+/// The built-in default scene: Marschner-Lobb 64^3 f32, shaded, step doubling, 512x512.
+Scene defaultScene();
+
+/// A camera looking at the unit volume box from a three-quarter view, framing all of it.
+Camera defaultCamera();
+
+}  // namespace brickcast

@@ -1,0 +1,30 @@
+# SPDX-License-Identifier: MIT
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+add_library(brickcast_testing STATIC testing/gl_fixture.cpp testing/scenes.cpp)
+target_include_directories(brickcast_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(brickcast_testing PUBLIC brickcast::render brickcast::scene brickcast::image GTest::gtest brickcast_warnings)
+
+# One executable per module; tests register individually with ctest.
+function(brickcast_test name)
+    add_executable(${name} ${ARGN})
+    target_link_libraries(${name} PRIVATE brickcast_testing GTest::gtest_main brickcast_warnings)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "BRICKCAST_BIN=$<TARGET_FILE:brickcast>")
+endfunction()
+
+brickcast_test(core_tests core/json_reader_test.cpp core/atomic_file_test.cpp)
+brickcast_test(bricking_tests bricking/volume_test.cpp bricking/generators_test.cpp bricking/raw_reader_test.cpp)
+brickcast_test(gl_tests gl/context_test.cpp gl/shader_test.cpp)
+brickcast_test(render_tests
+    render/camera_test.cpp
+    render/transfer_function_test.cpp
+    render/cpu_raycaster_test.cpp
+    render/gpu_raycaster_test.cpp
+    render/effects_test.cpp)
+brickcast_test(scene_tests scene/scene_test.cpp)
+brickcast_test(image_tests image/image_io_test.cpp)
+
+# End-to-end checks of the command line: exit codes, error lines, outputs left behind.
+add_test(NAME cli.bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_test.sh $<TARGET_FILE:brickcast>
+         ${CMAKE_CURRENT_SOURCE_DIR}/tools)

@@ -1,0 +1,89 @@
+// SPDX-License-Identifier: MIT
+// The GLSL kernel against the double-precision CPU reference, on every generator, both
+// integrators and every effect. Tolerance 2e-3 per channel: float arithmetic in the kernel over a
+// few hundred segments (relative ~1e-6 each) plus the kernel's trilinear filtering, which on
+// llvmpipe computes weights in float; the images' values are O(1).
+#include "render/gpu_raycaster.h"
+
+#include "bricking/generators.h"
+#include "scene/scene.h"
+#include "testing/gl_fixture.h"
+#include "testing/scenes.h"
+
+#include <gtest/gtest.h>
+
+namespace brickcast {
+namespace {
+
+using testing::compareGpuCpu;
+using testing::pixelCentresD;
+
+struct GeneratorCase {
+    const char* generator;
+    Dims dims;
+    TransferFunction tf;
+    bool iso;
+};
+
+std::vector<GeneratorCase> generatorCases()
+{
+    TransferFunction unitTf({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    TransferFunction sdfTf({{-0.05, {0.2, 0.6, 1.0}, 4}, {0.0, {0.0, 0.0, 0.0}, 0}});
+    return {
+        {"marschner-lobb", {41, 41, 41}, unitTf, false},
+        {"ct-solid", {48, 48, 48}, unitTf, false},
+        {"sdf", {40, 40, 40}, sdfTf, true},
+        {"mixing-layer", {170, 15, 33}, unitTf, false},
+        {"ramp", {32, 32, 32}, unitTf, false},
+    };
+}
+
+class GpuVsCpu : public ::testing::TestWithParam<std::tuple<int, IntegratorKind, int>> {};
+
+TEST_P(GpuVsCpu, MatchesReferenceWithin2e3)
+{
+    BC_REQUIRE_GL();
+    auto [caseIndex, integrator, effects] = GetParam();
+    GeneratorCase gc = generatorCases()[std::size_t(caseIndex)];
+    RenderVolume vol(generateVolume(gc.generator, gc.dims, ValueType::F32));
+    RenderSettings s;
+    s.integrator.kind = integrator;
+    s.integrator.step = 1.0 / 200;
+    s.integrator.tolerance = 1e-3;
+    s.integrator.hMin = 1.0 / 1024;
+    s.integrator.hMax = 1.0 / 32;
+    s.effects.shading = (effects & 1) != 0;
+    s.effects.isoSurface = (effects & 2) != 0;
+    s.background = {0.1, 0.2, 0.3};
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 64, 64);
+    auto pts = pixelCentresD(64, 64);
+    std::vector<RayOutput> g, c;
+    auto cmp = compareGpuCpu(vol, gc.tf, s, frame, pts, &g, &c);
+    EXPECT_FALSE(cmp.anyNonFinite);
+    const RayOutput& gw = g[cmp.worst];
+    const RayOutput& cw = c[cmp.worst];
+    EXPECT_LE(cmp.maxDiff, 2e-3) << gc.generator << " worst ray " << cmp.worst << " gpu (" << gw.color.r << ", "
+                                 << gw.color.g << ", " << gw.color.b << ", " << gw.color.a << ") samples " << gw.samples
+                                 << " cpu (" << cw.color.r << ", " << cw.color.g << ", " << cw.color.b << ", "
+                                 << cw.color.a << ") samples " << cw.samples;
+}
+
+std::string caseName(const ::testing::TestParamInfo<GpuVsCpu::ParamType>& info)
+{
+    auto [caseIndex, integrator, effects] = info.param;
+    std::string n = generatorCases()[std::size_t(caseIndex)].generator;
+    for (auto& ch : n)
+        if (ch == '-') ch = '_';
+    n += integrator == IntegratorKind::Fixed ? "_fixed" : "_stepdoubling";
+    n += effects == 0 ? "_plain" : effects == 1 ? "_shading" : effects == 2 ? "_iso" : "_shading_iso";
+    return n;
+}
+
+INSTANTIATE_TEST_SUITE_P(Generators, GpuVsCpu,
+                         ::testing::Combine(::testing::Range(0, 5),
+                                            ::testing::Values(IntegratorKind::Fixed, IntegratorKind::StepDoubling),
+                                            ::testing::Values(0, 1, 2, 3)),
+                         caseName);
+
+}  // namespace
+}  // namespace brickcast

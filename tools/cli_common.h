@@ -1,0 +1,33 @@
+// SPDX-License-Identifier: MIT
+// Flags shared by the rendering subcommands, and CLI11 glue.
+#pragma once
+
+#include "tools/render_job.h"
+
+#include <CLI/CLI.hpp>
+
+#include <string>
+#include <vector>
+
+namespace brickcast::tools {
+
+struct CommonFlags {
+    std::vector<std::string> outputs;
+    std::string gl = "auto";
+    bool verbose = false, json = false, noProgress = false, debugGl = false, cpu = false;
+    int width = 0, height = 0;
+};
+
+/// Adds -o, --gl, --verbose, --json, --no-progress, --debug-gl, --cpu, --width, --height.
+void addCommonFlags(CLI::App& app, CommonFlags& f);
+
+/// Applies the flags to @p scene and returns the render options. @throw ValueError.
+RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene);
+
+/// Parses @p args into @p app. Returns an exit code to return now (help or a usage error), or -1 to go on.
+int parseArgs(CLI::App& app, const std::vector<std::string>& args);
+
+/// Runs the job and prints either the JSON summary or the human one.
+int renderAndReport(const Scene& scene, const RenderOptions& options, bool json);
+
+}  // namespace brickcast::tools

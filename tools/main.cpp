@@ -1,0 +1,64 @@
+// SPDX-License-Identifier: MIT
+// brickcast: one executable, one subcommand per job. main catches every brickcast::Error, prints
+// one line and exits non-zero.
+#include "tools/commands.h"
+
+#include "core/error.h"
+
+#include <cstdio>
+#include <exception>
+#include <functional>
+#include <map>
+
+namespace {
+
+struct Command {
+    std::function<int(const std::vector<std::string>&)> run;
+    const char* summary;
+};
+
+const std::map<std::string, Command>& commands()
+{
+    static const std::map<std::string, Command> c = {
+        {"render", {brickcast::tools::runRender, "render a scene file to EXR/PNG (headless)"}},
+        {"demo", {brickcast::tools::runDemo, "render the built-in default scene and report what it cost"}},
+    };
+    return c;
+}
+
+void usage(std::FILE* out)
+{
+    std::fprintf(out, "usage: brickcast <command> [options]   (brickcast <command> --help for its flags)\n\ncommands:\n");
+    for (const auto& [name, cmd] : commands()) std::fprintf(out, "  %-8s %s\n", name.c_str(), cmd.summary);
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    std::string name = argv[1];
+    if (name == "--help" || name == "-h" || name == "help") {
+        usage(stdout);
+        return 0;
+    }
+    auto it = commands().find(name);
+    if (it == commands().end()) {
+        std::fprintf(stderr, "brickcast: unknown command '%s'\n", name.c_str());
+        usage(stderr);
+        return 2;
+    }
+    std::vector<std::string> args(argv + 2, argv + argc);
+    try {
+        return it->second.run(args);
+    } catch (const brickcast::Error& e) {
+        std::fprintf(stderr, "brickcast %s: error: %s\n", name.c_str(), e.what());
+        return 1;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "brickcast %s: internal error: %s\n", name.c_str(), e.what());
+        return 3;
+    }
+}

@@ -1,0 +1,159 @@
+// SPDX-License-Identifier: MIT
+#include "tools/render_job.h"
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "image/image_io.h"
+#include "render/cpu_raycaster.h"
+#include "render/gpu_raycaster.h"
+#include "render/render_volume.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+namespace brickcast::tools {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0)
+{
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string extensionOf(const std::string& path)
+{
+    std::string e = std::filesystem::path(path).extension().string();
+    for (auto& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return e;
+}
+}  // namespace
+
+void checkOutputNames(const std::vector<std::string>& outputs)
+{
+    for (const auto& o : outputs) {
+        std::string e = extensionOf(o);
+        if (e != ".exr" && e != ".png") throw ValueError("output '" + o + "': expected a name ending in .exr or .png");
+    }
+}
+
+RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
+{
+    checkOutputNames(opt.outputs);
+    auto tStart = Clock::now();
+    nlohmann::json seconds;
+
+    auto t0 = Clock::now();
+    RenderVolume volume(scene.volume.load());
+    seconds["load_volume"] = since(t0);
+
+    CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
+    std::vector<RayOutput> rays;
+    nlohmann::json glInfo = nullptr;
+    std::size_t rayCount = std::size_t(scene.width) * std::size_t(scene.height);
+    {
+        Progress progress("render", "rays", rayCount, opt.progress);
+        if (opt.cpu) {
+            std::vector<glm::dvec2> pts;
+            pts.reserve(rayCount);
+            for (int y = 0; y < scene.height; ++y)
+                for (int x = 0; x < scene.width; ++x) pts.emplace_back(x + 0.5, y + 0.5);
+            t0 = Clock::now();
+            CpuRaycaster cpu(volume, scene.transferFunction, scene.settings);
+            rays = cpu.castPoints(frame, pts);
+            seconds["raycast"] = since(t0);
+        } else {
+            t0 = Clock::now();
+            auto ctx = gl::createHeadlessContext(opt.gl, opt.debugGl);
+            seconds["context"] = since(t0);
+            glInfo = {{"api", ctx->api()}, {"version", ctx->version()}, {"renderer", ctx->renderer()}};
+            if (opt.verbose)
+                std::fprintf(stderr, "GL_VERSION: %s\nGL_RENDERER: %s\n", ctx->version().c_str(), ctx->renderer().c_str());
+            GpuRaycaster gpu(volume, scene.transferFunction, scene.settings);
+            seconds["compile"] = gpu.timings().compileSeconds;
+            seconds["upload"] = gpu.timings().uploadSeconds;
+            std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
+            t0 = Clock::now();
+            rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+            seconds["raycast"] = since(t0);
+        }
+        progress.update(rayCount);
+    }
+
+    t0 = Clock::now();
+    Image img(scene.width, scene.height);
+    auto& r = img.channel("R");
+    auto& g = img.channel("G");
+    auto& b = img.channel("B");
+    auto& a = img.channel("A");
+    auto& samples = img.channel("samples");
+    auto& lookups = img.channel("lookups");
+    unsigned long long totalSamples = 0, totalLookups = 0, terminated = 0, capped = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        const RayOutput& o = rays[i];
+        r[i] = float(o.color.r);
+        g[i] = float(o.color.g);
+        b[i] = float(o.color.b);
+        a[i] = float(o.color.a);
+        samples[i] = float(o.samples);
+        lookups[i] = float(o.lookups);
+        totalSamples += o.samples;
+        totalLookups += o.lookups;
+        terminated += (o.flags & 2u) ? 1 : 0;
+        capped += (o.flags & 8u) ? 1 : 0;
+    }
+    img.attributes()["brickcast:rays"] = std::to_string(rays.size());
+    img.attributes()["brickcast:samples"] = std::to_string(totalSamples);
+    img.attributes()["brickcast:lookups"] = std::to_string(totalLookups);
+    img.attributes()["brickcast:volume"] = volume.volume().description();
+    img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : "glsl";
+    for (const auto& out : opt.outputs) {
+        if (extensionOf(out) == ".exr") writeExr(img, out);
+        else writePng(img, out);
+    }
+    seconds["write"] = since(t0);
+    seconds["total"] = since(tStart);
+
+    double raycast = seconds["raycast"].get<double>();
+    const ValueStats& st = volume.sourceStats();
+    nlohmann::json summary = {
+        {"image", {{"width", scene.width}, {"height", scene.height}}},
+        {"volume", {{"source", volume.volume().description()},
+                    {"dims", {volume.volume().dims().x, volume.volume().dims().y, volume.volume().dims().z}},
+                    {"type", valueTypeName(volume.volume().type())},
+                    {"range", {st.min, st.max}},
+                    {"non_finite_voxels", st.nan + st.posInf + st.negInf}}},
+        {"renderer", opt.cpu ? "cpu-reference" : "glsl"},
+        {"integrator", scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
+        {"effects", effectNames(scene.settings.effects)},
+        {"rays", rays.size()},
+        {"samples", totalSamples},
+        {"lookups", totalLookups},
+        {"rays_terminated_early", terminated},
+        {"rays_at_step_cap", capped},
+        {"samples_per_second", raycast > 0 ? double(totalSamples) / raycast : 0.0},
+        {"lookups_per_second", raycast > 0 ? double(totalLookups) / raycast : 0.0},
+        {"seconds", seconds},
+        {"gl", glInfo},
+        {"outputs", opt.outputs},
+    };
+    return {std::move(img), summary};
+}
+
+void printSummary(const nlohmann::json& s)
+{
+    const auto& sec = s["seconds"];
+    std::printf("%dx%d %s, %s, %s\n", s["image"]["width"].get<int>(), s["image"]["height"].get<int>(),
+                s["renderer"].get<std::string>().c_str(), s["volume"]["source"].get<std::string>().c_str(),
+                s["integrator"].get<std::string>().c_str());
+    if (!s["gl"].is_null()) std::printf("GL: %s\n", s["gl"]["renderer"].get<std::string>().c_str());
+    std::printf("rays %llu, samples %llu (%.1f per ray), lookups %llu\n", s["rays"].get<unsigned long long>(),
+                s["samples"].get<unsigned long long>(),
+                s["rays"].get<double>() > 0 ? s["samples"].get<double>() / s["rays"].get<double>() : 0.0,
+                s["lookups"].get<unsigned long long>());
+    std::printf("ray casting %.3f s (%.1f M samples/s), total %.3f s\n", sec["raycast"].get<double>(),
+                s["samples_per_second"].get<double>() / 1e6, sec["total"].get<double>());
+    for (const auto& o : s["outputs"]) std::printf("wrote %s\n", o.get<std::string>().c_str());
+}
+
+}  // namespace brickcast::tools

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Installs every Debian 12 package brickcast needs to build, test and run headless.
+# Idempotent: when everything is already installed it returns after one dpkg query.
+set -euo pipefail
+
+PACKAGES=(
+    build-essential cmake pkg-config
+    libglm-dev libepoxy-dev libegl-dev libegl1-mesa-dev libgl1-mesa-dri libgl-dev
+    libosmesa6-dev libglfw3-dev
+    nlohmann-json3-dev libcli11-dev
+    libopenexr-dev libimath-dev libpng-dev
+    libgtest-dev python3-glad
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+        missing+=("$p")
+    fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+    echo "setup: all ${#PACKAGES[@]} packages already installed"
+    exit 0
+fi
+
+echo "setup: installing ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
