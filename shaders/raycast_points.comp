@@ -39,14 +39,19 @@ float lookup(vec3 p)
 }
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
-vec3 gradient(vec3 p)
+/// Central-difference gradient at @p p: xyz the unit direction, w the magnitude (0 where flat,
+/// possibly +inf). Half differences and a max-component scale keep huge values from overflowing.
+vec4 gradient(vec3 p)
 {
     vec3 h = P.voxelWorld.xyz;
-    return vec3(lookup(p + vec3(h.x, 0, 0)) - lookup(p - vec3(h.x, 0, 0)),
-                lookup(p + vec3(0, h.y, 0)) - lookup(p - vec3(0, h.y, 0)),
-                lookup(p + vec3(0, 0, h.z)) - lookup(p - vec3(0, 0, h.z))) / (2.0 * h);
+    vec3 d = 0.5 * vec3(lookup(p + vec3(h.x, 0, 0)), lookup(p + vec3(0, h.y, 0)), lookup(p + vec3(0, 0, h.z)))
+           - 0.5 * vec3(lookup(p - vec3(h.x, 0, 0)), lookup(p - vec3(0, h.y, 0)), lookup(p - vec3(0, 0, h.z)));
+    float m = max(abs(d.x), max(abs(d.y), abs(d.z)));
+    if (!(m > 0.0)) return vec4(0.0);
+    vec3 g = (d / m) / h;
+    float len = length(g);
+    return vec4(g / len, m * len);
 }
-
 #endif
 
 struct Sample {
@@ -63,13 +68,12 @@ Sample take(float t)
     s.ea = evaluateTf(s.value);
 #ifdef BC_EFFECT_SHADING
     if (s.ea.a > 0.0) {
-        vec3 g = gradient(at(t));
-        float gl = length(g);
-        if (gl > 0.0) {
+        vec4 g = gradient(at(t));
+        if (g.w > 0.0) {
             // Shading strength grows with |g| (see docs/rendering.md): where the field is flat the
             // normal is noise, so the sample stays unshaded.
-            float c = abs(dot(g / gl, gDir));
-            float k = gl / (gl + P.termination.z);
+            float c = abs(dot(g.xyz, gDir));
+            float k = 1.0 / (1.0 + P.termination.z / g.w);
             vec3 lit = s.ea.rgb * (P.shading.x + P.shading.y * c) + P.shading.z * pow(c, P.shading.w) * s.ea.a;
             s.ea.rgb = mix(s.ea.rgb, lit, k);
         }
@@ -107,9 +111,8 @@ void hitIso(Sample lo, Sample hi)
     }
     float dv = hi.value - lo.value;
     float w = dv != 0.0 ? clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
-    vec3 g = gradient(at(lo.t + w * (hi.t - lo.t)));
-    float gl = length(g);
-    float c = gl > 0.0 ? abs(dot(g / gl, gDir)) : 1.0;
+    vec4 g = gradient(at(lo.t + w * (hi.t - lo.t)));
+    float c = g.w > 0.0 ? abs(dot(g.xyz, gDir)) : 1.0;
     vec3 surf = P.isoColor.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
     gColor += gT * surf;
     gT = 0.0;

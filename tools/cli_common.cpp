@@ -28,8 +28,8 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
         if (v < 1 || v > Scene::kMaxImageSize)
             throw ValueError(std::string(name) + ": expected an image size in [1, 16384], got " + std::to_string(v));
     };
-    if (f.width != 0) checkSize(f.width, "--width"), scene.width = f.width;
-    if (f.height != 0) checkSize(f.height, "--height"), scene.height = f.height;
+    if (f.width) checkSize(*f.width, "--width"), scene.width = *f.width;
+    if (f.height) checkSize(*f.height, "--height"), scene.height = *f.height;
     RenderOptions o;
     o.outputs = f.outputs;
     o.gl = gl::parseContextKind(f.gl);

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,7 +16,7 @@ struct CommonFlags {
     std::vector<std::string> outputs;
     std::string gl = "auto";
     bool verbose = false, json = false, noProgress = false, debugGl = false, cpu = false;
-    int width = 0, height = 0;
+    std::optional<int> width, height;
 };
 
 /// Adds -o, --gl, --verbose, --json, --no-progress, --debug-gl, --cpu, --width, --height.

@@ -67,17 +67,26 @@ private:
         return mVol.sample(p);
     }
 
-    glm::dvec3 gradient(const glm::dvec3& p)
+    /// Central-difference gradient: unit direction and magnitude (0 where flat, possibly +inf),
+    /// computed as the kernel does so that huge values cannot overflow.
+    struct Gradient {
+        glm::dvec3 dir{0};
+        double magnitude = 0;
+    };
+    Gradient gradient(const glm::dvec3& p)
     {
-        glm::dvec3 h = mVol.voxelSize(), g;
+        glm::dvec3 h = mVol.voxelSize(), d;
         for (int a = 0; a < 3; ++a) {
             glm::dvec3 e(0);
             e[a] = h[a];
-            g[a] = (lookup(p + e) - lookup(p - e)) / (2 * h[a]);
+            d[a] = 0.5 * lookup(p + e) - 0.5 * lookup(p - e);
         }
-        return g;
+        double m = std::max({std::fabs(d.x), std::fabs(d.y), std::fabs(d.z)});
+        if (!(m > 0)) return {};
+        glm::dvec3 g = (d / m) / h;
+        double len = glm::length(g);
+        return {g / len, m * len};
     }
-
 
     Sample take(double t)
     {
@@ -88,12 +97,11 @@ private:
         TfSample tf = mTf.evaluate(s.value);
         s.ea = glm::dvec4(tf.emission[0], tf.emission[1], tf.emission[2], tf.absorption);
         if (mS.effects.shading && s.ea.w > 0) {
-            glm::dvec3 g = gradient(at(t));
-            double gl = glm::length(g);
-            if (gl > 0) {
+            Gradient g = gradient(at(t));
+            if (g.magnitude > 0) {
                 const ShadingSettings& sh = mS.shading;
-                double c = std::fabs(glm::dot(g / gl, mRay.dir));
-                double k = gl / (gl + mGradientReference);
+                double c = std::fabs(glm::dot(g.dir, mRay.dir));
+                double k = 1 / (1 + mGradientReference / g.magnitude);
                 glm::dvec3 e(s.ea);
                 glm::dvec3 lit = e * (sh.ambient + sh.diffuse * c) + sh.specular * std::pow(c, sh.shininess) * s.ea.w;
                 s.ea = glm::dvec4(e + k * (lit - e), s.ea.w);
@@ -122,9 +130,8 @@ private:
         }
         double dv = hi.value - lo.value;
         double w = dv != 0 ? std::clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
-        glm::dvec3 g = gradient(at(lo.t + w * (hi.t - lo.t)));
-        double gl = glm::length(g);
-        double c = gl > 0 ? std::fabs(glm::dot(g / gl, mRay.dir)) : 1.0;
+        Gradient g = gradient(at(lo.t + w * (hi.t - lo.t)));
+        double c = g.magnitude > 0 ? std::fabs(glm::dot(g.dir, mRay.dir)) : 1.0;
         const ShadingSettings& sh = mS.shading;
         glm::dvec3 base(mS.iso.color[0], mS.iso.color[1], mS.iso.color[2]);
         glm::dvec3 surf = base * (sh.ambient + sh.diffuse * c) + glm::dvec3(sh.specular * std::pow(c, sh.shininess));

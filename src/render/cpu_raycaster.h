@@ -35,8 +35,8 @@ public:
                                       unsigned threads = 0) const;
 
 private:
-    const RenderVolume& mVolume;
-    const TransferFunction& mTf;
+    const RenderVolume& mVolume;  ///< must outlive the ray caster
+    TransferFunction mTf;
     RenderSettings mSettings;
 };
 

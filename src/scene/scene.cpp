@@ -108,11 +108,10 @@ Camera parseCamera(const JsonObject& o)
     c.up = toVec(o.vector<3>("up", {c.up.x, c.up.y, c.up.z}));
     if (c.projection == Projection::Perspective) {
         c.fovY = o.number("fov_y", c.fovY);
-        o.finish({"projection", "position", "look_at", "up", "fov_y"});
     } else {
         c.orthoHeight = o.number("height", c.orthoHeight);
-        o.finish({"projection", "position", "look_at", "up", "height"});
     }
+    o.finish({"projection", "position", "look_at", "up", "fov_y", "height"});
     atPath(o, "", [&] { c.validate(); });
     return c;
 }
@@ -129,10 +128,8 @@ IntegratorSettings parseIntegrator(const JsonObject& o)
         in.tolerance = o.number("tolerance", in.tolerance);
         in.hMin = o.number("h_min", in.hMin);
         in.hMax = o.number("h_max", in.hMax);
-        o.finish({"method", "step", "termination", "max_steps", "tolerance", "h_min", "h_max"});
-    } else {
-        o.finish({"method", "step", "termination", "max_steps"});
     }
+    o.finish({"method", "step", "termination", "max_steps", "tolerance", "h_min", "h_max"});
     atPath(o, "", [&] { in.validate(); });
     return in;
 }

@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Bad input to the brickcast command: each case must exit non-zero with one error line that names
+# the culprit, and leave no output file behind. Also checks --help and a good render end to end.
+set -u
+BIN="$1"
+HERE="$2"
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+fails=0; passes=0
+
+scene() {  # scene NAME JSON
+    printf '%s\n' "$2" > "$T/$1.json"
+}
+expect_error() {  # expect_error NAME PATTERN ARGS...
+    local name="$1" pattern="$2"; shift 2
+    rm -f "$T/out.exr" "$T/out.png"
+    local err rc
+    err=$("$BIN" "$@" 2>&1 >/dev/null); rc=$?
+    local lines; lines=$(printf '%s\n' "$err" | grep -c .)
+    if [ $rc -eq 0 ]; then echo "FAIL $name: exit 0"; fails=$((fails+1)); return; fi
+    if ! printf '%s' "$err" | grep -qF -- "$pattern"; then echo "FAIL $name: '$err' lacks '$pattern'"; fails=$((fails+1)); return; fi
+    if [ "$lines" -ne 1 ]; then echo "FAIL $name: expected one error line, got: $err"; fails=$((fails+1)); return; fi
+    if ls "$T" | grep -qE '^(out\.(exr|png))$|tmp-'; then echo "FAIL $name: left output behind: $(ls "$T")"; fails=$((fails+1)); return; fi
+    echo "ok   $name"; passes=$((passes+1))
+}
+
+TF='"transfer_function": {"points": [{"value": 0, "emission": [1,1,1], "absorption": 1}]}'
+IMG='"image": {"width": 8, "height": 8}'
+
+expect_error missing-scene "$T/none.json: cannot open" render "$T/none.json" -o "$T/out.exr"
+printf '{ "volume": ' > "$T/broken.json"
+expect_error malformed-json "broken.json:1:" render "$T/broken.json" -o "$T/out.exr"
+scene unknown-key "{\"volume\": {\"generator\": \"ramp\"}, $TF, \"colour\": 1}"
+expect_error unknown-key "/colour: unknown key" render "$T/unknown-key.json" -o "$T/out.exr"
+head -c 100 /dev/zero > "$T/vol.raw"
+scene raw-size "{\"volume\": {\"raw\": \"vol.raw\", \"dims\": [4,4,4], \"type\": \"u16\"}, $TF, $IMG}"
+expect_error raw-size "expected 128 bytes" render "$T/raw-size.json" -o "$T/out.exr"
+scene raw-missing "{\"volume\": {\"raw\": \"nope.raw\", \"dims\": [4,4,4]}, $TF, $IMG}"
+expect_error raw-missing "nope.raw: cannot open raw volume" render "$T/raw-missing.json" -o "$T/out.exr"
+scene dims-zero "{\"volume\": {\"generator\": \"ramp\", \"dims\": [0,4,4]}, $TF, $IMG}"
+expect_error dims-zero "/volume/dims: expected an array of 3 positive integers" render "$T/dims-zero.json" -o "$T/out.exr"
+scene dims-overflow "{\"volume\": {\"generator\": \"ramp\", \"dims\": [4294967296,4294967296,4096]}, $TF, $IMG}"
+expect_error dims-overflow "overflow" render "$T/dims-overflow.json" -o "$T/out.exr"
+scene image-zero "{\"volume\": {\"generator\": \"ramp\"}, $TF, \"image\": {\"width\": 0, \"height\": 8}}"
+expect_error image-zero "/image/width: expected an integer in [1, 16384]" render "$T/image-zero.json" -o "$T/out.exr"
+scene image-big "{\"volume\": {\"generator\": \"ramp\"}, $TF, \"image\": {\"width\": 20000, \"height\": 8}}"
+expect_error image-big "/image/width: expected an integer in [1, 16384], got 20000" render "$T/image-big.json" -o "$T/out.exr"
+scene tf-empty "{\"volume\": {\"generator\": \"ramp\"}, \"transfer_function\": {\"points\": []}, $IMG}"
+expect_error tf-empty "needs at least one control point" render "$T/tf-empty.json" -o "$T/out.exr"
+scene tf-unsorted "{\"volume\": {\"generator\": \"ramp\"}, \"transfer_function\": {\"points\": [{\"value\": 1}, {\"value\": 0.5}]}, $IMG}"
+expect_error tf-unsorted "strictly increasing" render "$T/tf-unsorted.json" -o "$T/out.exr"
+scene effect "{\"volume\": {\"generator\": \"ramp\"}, $TF, $IMG, \"effects\": [\"shadows\"]}"
+expect_error unknown-effect "unknown effect 'shadows'" render "$T/effect.json" -o "$T/out.exr"
+scene cam-nowhere "{\"volume\": {\"generator\": \"ramp\"}, $TF, $IMG, \"camera\": {\"position\": [1,1,1], \"look_at\": [1,1,1]}}"
+expect_error camera-nowhere "looks nowhere" render "$T/cam-nowhere.json" -o "$T/out.exr"
+scene cam-up "{\"volume\": {\"generator\": \"ramp\"}, $TF, $IMG, \"camera\": {\"position\": [0,3,0], \"look_at\": [0,0,0], \"up\": [0,1,0]}}"
+expect_error camera-up-parallel "up is parallel" render "$T/cam-up.json" -o "$T/out.exr"
+scene good "{\"volume\": {\"generator\": \"ramp\", \"dims\": [8,8,8]}, $TF, $IMG}"
+expect_error bad-extension "expected a name ending in .exr or .png" render "$T/good.json" -o "$T/out.tiff"
+expect_error bad-width "--width: expected an image size in [1, 16384]" render "$T/good.json" --width 0 -o "$T/out.exr"
+expect_error bad-gl "unknown context kind 'metal'" render "$T/good.json" --gl metal -o "$T/out.exr"
+expect_error unwritable "/nonexistent-dir/out.exr: cannot write EXR" render "$T/good.json" -o /nonexistent-dir/out.exr
+
+# Help lists every flag with defaults; a good render writes both files.
+if "$BIN" render --help | grep -q -- "--gl" && "$BIN" demo --help | grep -q -- "--write-scene"; then
+    echo "ok   help"; passes=$((passes+1)); else echo "FAIL help"; fails=$((fails+1)); fi
+if "$BIN" render "$T/good.json" -o "$T/good.exr" -o "$T/good.png" --json > "$T/summary.json" &&
+   [ -s "$T/good.exr" ] && [ -s "$T/good.png" ] && grep -q '"samples"' "$T/summary.json" && grep -q '"renderer"' "$T/summary.json"; then
+    echo "ok   good-render"; passes=$((passes+1)); else echo "FAIL good-render"; fails=$((fails+1)); fi
+
+echo "$passes passed, $fails failed"
+[ $fails -eq 0 ]
