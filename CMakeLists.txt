@@ -11,7 +11,6 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(BRICKCAST_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(BRICKCAST_EMBED_SHADERS "Look up shaders only in the source tree (OFF) or also next to the binary" OFF)
 
 # ---- dependencies, found once ------------------------------------------------------------------
 find_package(Threads REQUIRED)
@@ -109,6 +108,8 @@ add_executable(brickcast
     tools/cmd_demo.cpp)
 target_link_libraries(brickcast PRIVATE
     brickcast::scene brickcast::render brickcast::image CLI11::CLI11 brickcast_warnings)
+# Debug builds report GL errors through KHR_debug by default.
+target_compile_definitions(brickcast PRIVATE $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)
 
 if(BRICKCAST_BUILD_TESTS)
     enable_testing()

@@ -2,16 +2,13 @@
 // Exact emission-absorption over one segment of constant E, A and length h:
 // colour E (1 - e^{-Ah}) / A and transmittance e^{-Ah}, stable as A -> 0.
 
-/// (1 - exp(-a h)) / a; below x = a h = 1e-2 a 4-term series (relative error < x^4/120).
-float segmentFactor(float a, float h)
-{
-    float x = a * h;
-    if (x < 1e-2) return h * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0))));
-    return (1.0 - exp(-x)) / a;
-}
-
 /// rgb: segment colour (not yet weighted by the ray's transmittance), a: segment transmittance.
+/// (1 - e^{-x}) / A uses a 4-term series below x = A h = 1e-2 (relative error < x^4/120), so
+/// there is no 0/0 as A -> 0; one exp per segment.
 vec4 segment(vec4 ea, float h)
 {
-    return vec4(ea.rgb * segmentFactor(ea.a, h), exp(-ea.a * h));
+    float x = ea.a * h;
+    float tr = exp(-x);
+    float f = x < 1e-2 ? h * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0)))) : (1.0 - tr) / ea.a;
+    return vec4(ea.rgb * f, tr);
 }

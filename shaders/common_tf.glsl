@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The piecewise-linear transfer function (src/render/transfer_function.cpp): emission rgb and
 // absorption per world unit; the end values hold outside the control points.
-// Needs the storage buffer tfPoints[] and P.counts.y points.
+// Needs the uniform array tfPoints[] and P.counts.y points.
 //
 // The segment is found by counting the points below v over all n points: a loop whose trip count
 // is the same for every invocation. (An early-exit search diverges across the SIMD lanes of

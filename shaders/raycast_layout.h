@@ -30,7 +30,8 @@ struct RaycastParams {
     ivec4 counts;       // x: projection (0 perspective, 1 orthographic), y: TF points, z: max steps, w: iso refinement steps
 };
 
-// One transfer-function control point (storage buffer, binding 3).
+// One transfer-function control point (uniform block TfBlock, binding 1: uniform reads are much
+// faster than storage-buffer reads on llvmpipe, 58 -> 93 M samples/s in bench/kernel_unshaded.json).
 struct TfPoint {
     vec4 emissionAbsorption;  // rgb: emission per world unit, a: absorption per world unit
     vec4 position;            // x: scalar value in data units
@@ -52,6 +53,7 @@ static_assert(sizeof(RayResult) == 32, "RayResult must match std430");
 }  // namespace brickcast::gpu
 #endif
 
+#define BC_MAX_TF_POINTS 256
 #define BC_FLAG_HIT_BOX 1u
 #define BC_FLAG_TERMINATED 2u
 #define BC_FLAG_HIT_ISO 4u

@@ -12,10 +12,16 @@
 
 namespace brickcast::tools {
 
+#ifdef BRICKCAST_DEBUG_GL_DEFAULT
+inline constexpr bool kDebugGlDefault = true;
+#else
+inline constexpr bool kDebugGlDefault = false;
+#endif
+
 struct CommonFlags {
     std::vector<std::string> outputs;
     std::string gl = "auto";
-    bool verbose = false, json = false, noProgress = false, debugGl = false, cpu = false;
+    bool verbose = false, json = false, noProgress = false, debugGl = kDebugGlDefault, cpu = false;
     std::optional<int> width, height;
 };
 

@@ -5,6 +5,8 @@
 
 #include "shaders/raycast_layout.h"
 
+static_assert(BC_MAX_TF_POINTS == brickcast::TransferFunction::kMaxPoints, "one limit for both sides");
+
 #include <chrono>
 
 namespace brickcast {
@@ -99,7 +101,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame, const 
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
     resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
-    mTf.bindBase(GL_SHADER_STORAGE_BUFFER, 3);
+    mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     glBindTextureUnit(0, mTexture.name());
     for (std::size_t first = 0; first < points.size(); first += chunk) {
         std::size_t count = std::min(chunk, points.size() - first);

@@ -2,6 +2,7 @@
 #include "gl/shader.h"
 
 #include "core/error.h"
+#include "render/render_settings.h"
 #include "testing/gl_fixture.h"
 
 #include <gtest/gtest.h>
@@ -71,12 +72,13 @@ TEST_F(ShaderDir, CompileErrorNamesFileAndLine)
 TEST(Shaders, TheRayCastKernelCompilesInEveryVariant)
 {
     BC_REQUIRE_GL();
-    for (const char* integrator : {"BC_INTEGRATOR_FIXED", "BC_INTEGRATOR_STEP_DOUBLING"})
+    for (IntegratorKind integrator : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
         for (int effects = 0; effects < 4; ++effects) {
-            std::vector<gl::Define> d{{integrator, "1"}};
-            if (effects & 1) d.emplace_back("BC_EFFECT_SHADING", "1");
-            if (effects & 2) d.emplace_back("BC_EFFECT_ISO_SURFACE", "1");
-            EXPECT_NO_THROW(gl::Program::compute("raycast_points.comp", d)) << integrator << " effects " << effects;
+            RenderSettings s;
+            s.integrator.kind = integrator;
+            s.effects.shading = effects & 1;
+            s.effects.isoSurface = effects & 2;
+            EXPECT_NO_THROW(gl::Program::compute("raycast_points.comp", s.shaderDefines())) << "effects " << effects;
         }
 }
 

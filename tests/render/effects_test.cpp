@@ -70,7 +70,7 @@ TEST_P(EffectCounters, UnshadedTakesPredictedSamplesAndShadingAddsOnlyGradientLo
 }
 
 INSTANTIATE_TEST_SUITE_P(CpuAndGpu, EffectCounters, ::testing::Values(false, true),
-                         [](const auto& info) { return info.param ? "glsl" : "cpu"; });
+                         [](const auto& param) { return param.param ? "glsl" : "cpu"; });
 
 TEST(Effects, IsoSurfaceStopsAtTheShellOfASphere)
 {
