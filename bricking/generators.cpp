@@ -57,7 +57,8 @@ private:
     static double material(double x, double y, double z)
     {
         // Block with rounded vertical edges.
-        double bx = std::fabs(x - 0.5) - 0.36, by = std::fabs(y - 0.5) - 0.22, bz = std::fabs(z - 0.5) - 0.3;
+        double bx = std::fabs(x - 0.5) - 0.36, by = std::fabs(y - 0.5) - 0.22,
+               bz = std::fabs(z - 0.5) - 0.3;
         double qx = std::max(bx + 0.05, 0.0), qy = std::max(by + 0.05, 0.0);
         bool inBlock = std::sqrt(qx * qx + qy * qy) - 0.05 < 0 && bz < 0;
         if (!inBlock) return 0.0;
@@ -93,14 +94,16 @@ public:
     {
         double x = unit(i, d.x) - 0.5, y = unit(j, d.y) - 0.5, z = unit(k, d.z) - 0.5;
         double q = std::hypot(x, y) - 0.28;
-        double dist = std::hypot(q, z) - 0.06;                            // torus
-        dist = std::min(dist, std::sqrt(x * x + y * y + z * z) - 0.16);   // core sphere
-        for (int s = 0; s < 36; ++s) {                                    // helix of beads
+        double dist = std::hypot(q, z) - 0.06;                           // torus
+        dist = std::min(dist, std::sqrt(x * x + y * y + z * z) - 0.16);  // core sphere
+        for (int s = 0; s < 36; ++s) {                                   // helix of beads
             double phi = 2 * kPi * s / 36.0, psi = 5 * phi;
             double cx = (0.28 + 0.09 * std::cos(psi)) * std::cos(phi);
             double cy = (0.28 + 0.09 * std::cos(psi)) * std::sin(phi);
             double cz = 0.09 * std::sin(psi);
-            dist = std::min(dist, std::sqrt((x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz)) - 0.035);
+            dist = std::min(
+                dist,
+                std::sqrt((x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz)) - 0.035);
         }
         return dist;
     }
@@ -120,10 +123,12 @@ public:
         double x = unit(i, d.x) * lx, y = unit(j, d.y) * ly, z = unit(k, d.z) * lz;
         double growth = 0.15 + 0.85 * x;
         double delta = 0.004 + 0.012 * x;
-        double disp = 0.03 * growth * std::sin(2 * kPi * 7 * x)
-                    + 0.012 * growth * std::sin(2 * kPi * 15 * x + 1.3) * std::cos(2 * kPi * 2 * y / ly)
-                    + 0.006 * growth * std::sin(2 * kPi * 31 * x + 0.7) * std::sin(2 * kPi * 5 * y / ly + 0.4)
-                    + 0.003 * x * std::sin(2 * kPi * 57 * x + 2.1 + 3 * std::sin(2 * kPi * 9 * y / ly));
+        double disp =
+            0.03 * growth * std::sin(2 * kPi * 7 * x) +
+            0.012 * growth * std::sin(2 * kPi * 15 * x + 1.3) * std::cos(2 * kPi * 2 * y / ly) +
+            0.006 * growth * std::sin(2 * kPi * 31 * x + 0.7) *
+                std::sin(2 * kPi * 5 * y / ly + 0.4) +
+            0.003 * x * std::sin(2 * kPi * 57 * x + 2.1 + 3 * std::sin(2 * kPi * 9 * y / ly));
         double zeta = z - 0.5 * lz + disp;
         double s = 0.5 * (1 + std::tanh(zeta / delta));
         // Small-scale fluctuations concentrated in the layer.
@@ -138,7 +143,10 @@ class Ramp final : public Generator {
 public:
     const char* name() const override { return "ramp"; }
     Dims defaultDims() const override { return {64, 64, 64}; }
-    double value(const Dims& d, std::size_t i, std::size_t, std::size_t) const override { return unit(i, d.x); }
+    double value(const Dims& d, std::size_t i, std::size_t, std::size_t) const override
+    {
+        return unit(i, d.x);
+    }
 };
 
 }  // namespace
@@ -171,12 +179,14 @@ Volume generateVolume(const std::string& name, Dims dims, ValueType type)
         pool.emplace_back([&, t] {
             for (std::size_t k = t; k < dims.z; k += threads)
                 for (std::size_t j = 0; j < dims.y; ++j)
-                    for (std::size_t i = 0; i < dims.x; ++i) vol.set(i, j, k, scale * gen->value(dims, i, j, k));
+                    for (std::size_t i = 0; i < dims.x; ++i)
+                        vol.set(i, j, k, scale * gen->value(dims, i, j, k));
         });
     }
     for (auto& th : pool) th.join();
-    vol.setDescription("generator " + name + " " + std::to_string(dims.x) + "x" + std::to_string(dims.y) + "x" +
-                       std::to_string(dims.z) + " " + valueTypeName(type));
+    vol.setDescription("generator " + name + " " + std::to_string(dims.x) + "x" +
+                       std::to_string(dims.y) + "x" + std::to_string(dims.z) + " " +
+                       valueTypeName(type));
     return vol;
 }
 

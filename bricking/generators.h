@@ -20,7 +20,8 @@ public:
     virtual Dims defaultDims() const = 0;
     /// The value at the centre of voxel (i,j,k) of a volume of @p dims.
     virtual double value(const Dims& dims, std::size_t i, std::size_t j, std::size_t k) const = 0;
-    /// Value type and range the generator's values fit: [0,1] for most, world-unit distances for sdf.
+    /// Value type and range the generator's values fit: [0,1] for most, world-unit distances for
+    /// sdf.
     virtual ValueType naturalType() const { return ValueType::F32; }
 };
 

@@ -30,8 +30,9 @@ Volume readRaw(const RawSpec& spec)
     if (actual != expected)
         throw FormatError(spec.path + ": expected " + std::to_string(expected) + " bytes (header " +
                           std::to_string(spec.offset) + " + " + std::to_string(spec.dims.x) + "x" +
-                          std::to_string(spec.dims.y) + "x" + std::to_string(spec.dims.z) + " voxels x " +
-                          std::to_string(size) + " bytes), file has " + std::to_string(actual));
+                          std::to_string(spec.dims.y) + "x" + std::to_string(spec.dims.z) +
+                          " voxels x " + std::to_string(size) + " bytes), file has " +
+                          std::to_string(actual));
     in.seekg(std::streamoff(spec.offset));
     std::vector<std::uint8_t> raw(n * size);
     in.read(reinterpret_cast<char*>(raw.data()), std::streamsize(raw.size()));
@@ -41,7 +42,9 @@ Volume readRaw(const RawSpec& spec)
     auto bswap = [&](std::uint8_t* p, std::size_t bytes) {
         if (swap) std::reverse(p, p + bytes);
     };
-    ValueType vt = spec.type == RawType::U8 ? ValueType::U8 : spec.type == RawType::U16 ? ValueType::U16 : ValueType::F32;
+    ValueType vt = spec.type == RawType::U8    ? ValueType::U8
+                   : spec.type == RawType::U16 ? ValueType::U16
+                                               : ValueType::F32;
     Volume vol(spec.dims, vt, spec.spacing);
     if (spec.type == RawType::I16) {
         for (std::size_t i = 0; i < n; ++i) {

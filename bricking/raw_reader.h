@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Raw volume files: a header of `offset` bytes to skip, then dims.x*dims.y*dims.z values, x fastest.
+// Raw volume files: a header of `offset` bytes to skip, then dims.x*dims.y*dims.z values, x
+// fastest.
 #pragma once
 
 #include "bricking/volume.h"
@@ -17,7 +18,7 @@ struct RawSpec {
     Dims dims;
     RawType type = RawType::U8;
     Endian endian = Endian::Little;
-    std::size_t offset = 0;                  ///< header bytes to skip
+    std::size_t offset = 0;  ///< header bytes to skip
     std::array<double, 3> spacing{1, 1, 1};
 };
 

@@ -20,9 +20,12 @@ ValueType parseValueType(const std::string& name)
 const char* valueTypeName(ValueType t)
 {
     switch (t) {
-    case ValueType::U8: return "u8";
-    case ValueType::U16: return "u16";
-    case ValueType::F32: return "f32";
+        case ValueType::U8:
+            return "u8";
+        case ValueType::U16:
+            return "u16";
+        case ValueType::F32:
+            return "f32";
     }
     return "?";
 }
@@ -30,24 +33,31 @@ const char* valueTypeName(ValueType t)
 std::size_t valueTypeSize(ValueType t)
 {
     switch (t) {
-    case ValueType::U8: return 1;
-    case ValueType::U16: return 2;
-    case ValueType::F32: return 4;
+        case ValueType::U8:
+            return 1;
+        case ValueType::U16:
+            return 2;
+        case ValueType::F32:
+            return 4;
     }
     return 0;
 }
 
 std::size_t checkedVoxelCount(const Dims& d, std::size_t bytesPerVoxel, const std::string& what)
 {
-    auto text = [&] { return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z); };
-    if (d.x == 0 || d.y == 0 || d.z == 0) throw ValueError(what + ": dims " + text() + " must all be at least 1");
+    auto text = [&] {
+        return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
+    };
+    if (d.x == 0 || d.y == 0 || d.z == 0)
+        throw ValueError(what + ": dims " + text() + " must all be at least 1");
     const std::size_t maxv = std::numeric_limits<std::size_t>::max();
     std::size_t n = d.x;
     if (d.y > maxv / n) throw ValueError(what + ": dims " + text() + " overflow the voxel count");
     n *= d.y;
     if (d.z > maxv / n) throw ValueError(what + ": dims " + text() + " overflow the voxel count");
     n *= d.z;
-    if (bytesPerVoxel && n > maxv / bytesPerVoxel) throw ValueError(what + ": dims " + text() + " overflow the byte count");
+    if (bytesPerVoxel && n > maxv / bytesPerVoxel)
+        throw ValueError(what + ": dims " + text() + " overflow the byte count");
     return n;
 }
 
@@ -56,24 +66,27 @@ Volume::Volume(Dims dims, ValueType type, std::array<double, 3> spacing)
 {
     std::size_t n = checkedVoxelCount(dims, valueTypeSize(type), "volume");
     for (double s : spacing)
-        if (!(s > 0) || !std::isfinite(s)) throw ValueError("volume: voxel spacing must be positive and finite, got " + std::to_string(s));
+        if (!(s > 0) || !std::isfinite(s))
+            throw ValueError("volume: voxel spacing must be positive and finite, got " +
+                             std::to_string(s));
     mData.assign(n * valueTypeSize(type), 0);
 }
 
 double Volume::value(std::size_t index) const
 {
     switch (mType) {
-    case ValueType::U8: return mData[index];
-    case ValueType::U16: {
-        std::uint16_t v;
-        std::memcpy(&v, mData.data() + 2 * index, 2);
-        return v;
-    }
-    case ValueType::F32: {
-        float v;
-        std::memcpy(&v, mData.data() + 4 * index, 4);
-        return v;
-    }
+        case ValueType::U8:
+            return mData[index];
+        case ValueType::U16: {
+            std::uint16_t v;
+            std::memcpy(&v, mData.data() + 2 * index, 2);
+            return v;
+        }
+        case ValueType::F32: {
+            float v;
+            std::memcpy(&v, mData.data() + 4 * index, 4);
+            return v;
+        }
     }
     return 0;
 }
@@ -81,22 +94,22 @@ double Volume::value(std::size_t index) const
 void Volume::set(std::size_t index, double v)
 {
     switch (mType) {
-    case ValueType::U8: {
-        double c = std::isnan(v) ? 0.0 : std::fmin(255.0, std::fmax(0.0, std::nearbyint(v)));
-        mData[index] = static_cast<std::uint8_t>(c);
-        break;
-    }
-    case ValueType::U16: {
-        double c = std::isnan(v) ? 0.0 : std::fmin(65535.0, std::fmax(0.0, std::nearbyint(v)));
-        auto u = static_cast<std::uint16_t>(c);
-        std::memcpy(mData.data() + 2 * index, &u, 2);
-        break;
-    }
-    case ValueType::F32: {
-        auto f = static_cast<float>(v);
-        std::memcpy(mData.data() + 4 * index, &f, 4);
-        break;
-    }
+        case ValueType::U8: {
+            double c = std::isnan(v) ? 0.0 : std::fmin(255.0, std::fmax(0.0, std::nearbyint(v)));
+            mData[index] = static_cast<std::uint8_t>(c);
+            break;
+        }
+        case ValueType::U16: {
+            double c = std::isnan(v) ? 0.0 : std::fmin(65535.0, std::fmax(0.0, std::nearbyint(v)));
+            auto u = static_cast<std::uint16_t>(c);
+            std::memcpy(mData.data() + 2 * index, &u, 2);
+            break;
+        }
+        case ValueType::F32: {
+            auto f = static_cast<float>(v);
+            std::memcpy(mData.data() + 4 * index, &f, 4);
+            break;
+        }
     }
 }
 
@@ -107,9 +120,18 @@ ValueStats Volume::stats() const
     const std::size_t n = voxelCount();
     for (std::size_t i = 0; i < n; ++i) {
         double v = value(i);
-        if (std::isnan(v)) { ++s.nan; continue; }
-        if (std::isinf(v)) { ++(v > 0 ? s.posInf : s.negInf); continue; }
-        if (!any) { s.min = s.max = v; any = true; }
+        if (std::isnan(v)) {
+            ++s.nan;
+            continue;
+        }
+        if (std::isinf(v)) {
+            ++(v > 0 ? s.posInf : s.negInf);
+            continue;
+        }
+        if (!any) {
+            s.min = s.max = v;
+            any = true;
+        }
         s.min = std::fmin(s.min, v);
         s.max = std::fmax(s.max, v);
     }

@@ -30,7 +30,7 @@ std::size_t checkedVoxelCount(const Dims& d, std::size_t bytesPerVoxel, const st
 
 /// Finite range and non-finite counts of a volume's values.
 struct ValueStats {
-    double min = 0, max = 0;       ///< over finite voxels; 0,0 when none is finite
+    double min = 0, max = 0;  ///< over finite voxels; 0,0 when none is finite
     std::size_t nan = 0, posInf = 0, negInf = 0;
     bool allFinite() const { return nan + posInf + negInf == 0; }
 };
@@ -45,14 +45,20 @@ public:
     ValueType type() const { return mType; }
     const std::array<double, 3>& spacing() const { return mSpacing; }
     std::size_t voxelCount() const { return mDims.x * mDims.y * mDims.z; }
-    std::size_t index(std::size_t i, std::size_t j, std::size_t k) const { return i + mDims.x * (j + mDims.y * k); }
+    std::size_t index(std::size_t i, std::size_t j, std::size_t k) const
+    {
+        return i + mDims.x * (j + mDims.y * k);
+    }
 
     const std::uint8_t* bytes() const { return mData.data(); }
     std::uint8_t* bytes() { return mData.data(); }
     std::size_t byteCount() const { return mData.size(); }
 
     double value(std::size_t index) const;
-    double value(std::size_t i, std::size_t j, std::size_t k) const { return value(index(i, j, k)); }
+    double value(std::size_t i, std::size_t j, std::size_t k) const
+    {
+        return value(index(i, j, k));
+    }
     /// Stores @p v; integer types round to nearest and clamp to their range (NaN stores 0).
     void set(std::size_t index, double v);
     void set(std::size_t i, std::size_t j, std::size_t k, double v) { set(index(i, j, k), v); }

@@ -10,7 +10,7 @@ target_link_libraries(brickcast_testing PUBLIC brickcast::render brickcast::scen
 function(brickcast_test name)
     add_executable(${name} ${ARGN})
     target_link_libraries(${name} PRIVATE brickcast_testing GTest::gtest_main brickcast_warnings)
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "BRICKCAST_BIN=$<TARGET_FILE:brickcast>")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 brickcast_test(core_tests core/json_reader_test.cpp core/atomic_file_test.cpp)

@@ -10,23 +10,31 @@ namespace brickcast::tools {
 
 void addCommonFlags(CLI::App& app, CommonFlags& f)
 {
-    app.add_option("-o,--output", f.outputs, "output image(s), .exr (float RGBA + samples, lookups) or .png (sRGB); repeatable");
-    app.add_option("--gl", f.gl, "OpenGL context: auto (EGL surfaceless, then OSMesa), egl or osmesa")
+    app.add_option(
+        "-o,--output", f.outputs,
+        "output image(s), .exr (float RGBA + samples, lookups) or .png (sRGB); repeatable");
+    app.add_option("--gl", f.gl,
+                   "OpenGL context: auto (EGL surfaceless, then OSMesa), egl or osmesa")
         ->capture_default_str();
     app.add_option("--width", f.width, "override the scene's image width (1..16384)");
     app.add_option("--height", f.height, "override the scene's image height (1..16384)");
-    app.add_flag("--cpu", f.cpu, "render with the double-precision CPU reference instead of the GLSL kernel");
-    app.add_flag("--json", f.json, "print a JSON summary (image size, rays, samples, seconds per stage, GL renderer)");
+    app.add_flag("--cpu", f.cpu,
+                 "render with the double-precision CPU reference instead of the GLSL kernel");
+    app.add_flag(
+        "--json", f.json,
+        "print a JSON summary (image size, rays, samples, seconds per stage, GL renderer)");
     app.add_flag("--verbose", f.verbose, "print GL_VERSION and GL_RENDERER");
     app.add_flag("--no-progress", f.noProgress, "never show a progress display");
-    app.add_flag("--debug-gl", f.debugGl, "create a KHR_debug context and report GL errors as they happen");
+    app.add_flag("--debug-gl", f.debugGl,
+                 "create a KHR_debug context and report GL errors as they happen");
 }
 
 RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
 {
     auto checkSize = [](int v, const char* name) {
         if (v < 1 || v > Scene::kMaxImageSize)
-            throw ValueError(std::string(name) + ": expected an image size in [1, 16384], got " + std::to_string(v));
+            throw ValueError(std::string(name) + ": expected an image size in [1, 16384], got " +
+                             std::to_string(v));
     };
     if (f.width) checkSize(*f.width, "--width"), scene.width = *f.width;
     if (f.height) checkSize(*f.height, "--height"), scene.height = *f.height;
@@ -55,8 +63,10 @@ int parseArgs(CLI::App& app, const std::vector<std::string>& args)
 int renderAndReport(const Scene& scene, const RenderOptions& options, bool json)
 {
     RenderReport report = renderScene(scene, options);
-    if (json) std::printf("%s\n", report.summary.dump(2).c_str());
-    else printSummary(report.summary);
+    if (json)
+        std::printf("%s\n", report.summary.dump(2).c_str());
+    else
+        printSummary(report.summary);
     return 0;
 }
 

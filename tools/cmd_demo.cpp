@@ -12,13 +12,15 @@ namespace brickcast::tools {
 
 int runDemo(const std::vector<std::string>& args)
 {
-    CLI::App app{"Render the built-in default scene (Marschner-Lobb 64^3, shaded, step doubling, 512x512) "
-                 "and report what it cost.",
-                 "brickcast demo"};
+    CLI::App app{
+        "Render the built-in default scene (Marschner-Lobb 64^3, shaded, step doubling, 512x512) "
+        "and report what it cost.",
+        "brickcast demo"};
     CommonFlags flags;
     std::string sceneOut;
     addCommonFlags(app, flags);
-    app.add_option("--write-scene", sceneOut, "also write the default scene as a scene file to edit and render");
+    app.add_option("--write-scene", sceneOut,
+                   "also write the default scene as a scene file to edit and render");
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
     Scene scene = defaultScene();
     RenderOptions options = applyCommonFlags(flags, scene);

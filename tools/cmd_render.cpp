@@ -6,7 +6,8 @@ namespace brickcast::tools {
 
 int runRender(const std::vector<std::string>& args)
 {
-    CLI::App app{"Render a scene file headless (EGL surfaceless or OSMesa) to EXR and/or PNG.", "brickcast render"};
+    CLI::App app{"Render a scene file headless (EGL surfaceless or OSMesa) to EXR and/or PNG.",
+                 "brickcast render"};
     std::string scenePath;
     CommonFlags flags;
     app.add_option("scene", scenePath, "scene file (JSON, see docs/scenes.md)")->required();

@@ -21,15 +21,19 @@ const std::map<std::string, Command>& commands()
 {
     static const std::map<std::string, Command> c = {
         {"render", {brickcast::tools::runRender, "render a scene file to EXR/PNG (headless)"}},
-        {"demo", {brickcast::tools::runDemo, "render the built-in default scene and report what it cost"}},
+        {"demo",
+         {brickcast::tools::runDemo, "render the built-in default scene and report what it cost"}},
     };
     return c;
 }
 
 void usage(std::FILE* out)
 {
-    std::fprintf(out, "usage: brickcast <command> [options]   (brickcast <command> --help for its flags)\n\ncommands:\n");
-    for (const auto& [name, cmd] : commands()) std::fprintf(out, "  %-8s %s\n", name.c_str(), cmd.summary);
+    std::fprintf(out,
+                 "usage: brickcast <command> [options]   (brickcast <command> --help for its "
+                 "flags)\n\ncommands:\n");
+    for (const auto& [name, cmd] : commands())
+        std::fprintf(out, "  %-8s %s\n", name.c_str(), cmd.summary);
 }
 
 }  // namespace

@@ -33,7 +33,8 @@ void checkOutputNames(const std::vector<std::string>& outputs)
 {
     for (const auto& o : outputs) {
         std::string e = extensionOf(o);
-        if (e != ".exr" && e != ".png") throw ValueError("output '" + o + "': expected a name ending in .exr or .png");
+        if (e != ".exr" && e != ".png")
+            throw ValueError("output '" + o + "': expected a name ending in .exr or .png");
     }
 }
 
@@ -66,9 +67,11 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
             t0 = Clock::now();
             auto ctx = gl::createHeadlessContext(opt.gl, opt.debugGl);
             seconds["context"] = since(t0);
-            glInfo = {{"api", ctx->api()}, {"version", ctx->version()}, {"renderer", ctx->renderer()}};
+            glInfo = {
+                {"api", ctx->api()}, {"version", ctx->version()}, {"renderer", ctx->renderer()}};
             if (opt.verbose)
-                std::fprintf(stderr, "GL_VERSION: %s\nGL_RENDERER: %s\n", ctx->version().c_str(), ctx->renderer().c_str());
+                std::fprintf(stderr, "GL_VERSION: %s\nGL_RENDERER: %s\n", ctx->version().c_str(),
+                             ctx->renderer().c_str());
             GpuRaycaster gpu(volume, scene.transferFunction, scene.settings);
             seconds["compile"] = gpu.timings().compileSeconds;
             seconds["upload"] = gpu.timings().uploadSeconds;
@@ -108,8 +111,10 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:volume"] = volume.volume().description();
     img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : "glsl";
     for (const auto& out : opt.outputs) {
-        if (extensionOf(out) == ".exr") writeExr(img, out);
-        else writePng(img, out);
+        if (extensionOf(out) == ".exr")
+            writeExr(img, out);
+        else
+            writePng(img, out);
     }
     seconds["write"] = since(t0);
     seconds["total"] = since(tStart);
@@ -118,13 +123,15 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     const ValueStats& st = volume.sourceStats();
     nlohmann::json summary = {
         {"image", {{"width", scene.width}, {"height", scene.height}}},
-        {"volume", {{"source", volume.volume().description()},
-                    {"dims", {volume.volume().dims().x, volume.volume().dims().y, volume.volume().dims().z}},
-                    {"type", valueTypeName(volume.volume().type())},
-                    {"range", {st.min, st.max}},
-                    {"non_finite_voxels", st.nan + st.posInf + st.negInf}}},
+        {"volume",
+         {{"source", volume.volume().description()},
+          {"dims", {volume.volume().dims().x, volume.volume().dims().y, volume.volume().dims().z}},
+          {"type", valueTypeName(volume.volume().type())},
+          {"range", {st.min, st.max}},
+          {"non_finite_voxels", st.nan + st.posInf + st.negInf}}},
         {"renderer", opt.cpu ? "cpu-reference" : "glsl"},
-        {"integrator", scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
+        {"integrator",
+         scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
         {"effects", effectNames(scene.settings.effects)},
         {"rays", rays.size()},
         {"samples", totalSamples},
@@ -143,16 +150,19 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
 void printSummary(const nlohmann::json& s)
 {
     const auto& sec = s["seconds"];
-    std::printf("%dx%d %s, %s, %s\n", s["image"]["width"].get<int>(), s["image"]["height"].get<int>(),
-                s["renderer"].get<std::string>().c_str(), s["volume"]["source"].get<std::string>().c_str(),
+    std::printf("%dx%d %s, %s, %s\n", s["image"]["width"].get<int>(),
+                s["image"]["height"].get<int>(), s["renderer"].get<std::string>().c_str(),
+                s["volume"]["source"].get<std::string>().c_str(),
                 s["integrator"].get<std::string>().c_str());
     if (!s["gl"].is_null()) std::printf("GL: %s\n", s["gl"]["renderer"].get<std::string>().c_str());
-    std::printf("rays %llu, samples %llu (%.1f per ray), lookups %llu\n", s["rays"].get<unsigned long long>(),
-                s["samples"].get<unsigned long long>(),
-                s["rays"].get<double>() > 0 ? s["samples"].get<double>() / s["rays"].get<double>() : 0.0,
-                s["lookups"].get<unsigned long long>());
-    std::printf("ray casting %.3f s (%.1f M samples/s), total %.3f s\n", sec["raycast"].get<double>(),
-                s["samples_per_second"].get<double>() / 1e6, sec["total"].get<double>());
+    std::printf(
+        "rays %llu, samples %llu (%.1f per ray), lookups %llu\n",
+        s["rays"].get<unsigned long long>(), s["samples"].get<unsigned long long>(),
+        s["rays"].get<double>() > 0 ? s["samples"].get<double>() / s["rays"].get<double>() : 0.0,
+        s["lookups"].get<unsigned long long>());
+    std::printf("ray casting %.3f s (%.1f M samples/s), total %.3f s\n",
+                sec["raycast"].get<double>(), s["samples_per_second"].get<double>() / 1e6,
+                sec["total"].get<double>());
     for (const auto& o : s["outputs"]) std::printf("wrote %s\n", o.get<std::string>().c_str());
 }
 

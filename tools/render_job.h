@@ -17,7 +17,7 @@ namespace brickcast::tools {
 struct RenderOptions {
     std::vector<std::string> outputs;  ///< .exr or .png paths
     gl::ContextKind gl = gl::ContextKind::Auto;
-    bool cpu = false;                  ///< use the CPU reference instead of the GLSL kernel
+    bool cpu = false;  ///< use the CPU reference instead of the GLSL kernel
     bool verbose = false;
     bool progress = true;
     bool debugGl = false;

@@ -12,10 +12,13 @@
 
 namespace brickcast {
 
-void writeAtomically(const std::string& path, const std::function<void(const std::string& tmpPath)>& write)
+void writeAtomically(const std::string& path,
+                     const std::function<void(const std::string& tmpPath)>& write)
 {
     std::filesystem::path target(path);
-    std::string tmp = (target.parent_path() / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
+    std::string tmp = (target.parent_path() /
+                       ("." + target.filename().string() + ".tmp-" + std::to_string(getpid())))
+                          .string();
     try {
         write(tmp);
     } catch (...) {
@@ -25,7 +28,8 @@ void writeAtomically(const std::string& path, const std::function<void(const std
     if (std::rename(tmp.c_str(), path.c_str()) != 0) {
         int err = errno;
         std::remove(tmp.c_str());
-        throw IoError(path + ": cannot rename the finished output into place (" + std::strerror(err) + ")");
+        throw IoError(path + ": cannot rename the finished output into place (" +
+                      std::strerror(err) + ")");
     }
 }
 

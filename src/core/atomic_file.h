@@ -11,6 +11,7 @@ namespace brickcast {
 /// Calls @p write with a temporary path in the target's folder, then renames it to @p path.
 /// On any exception the temporary file is removed and the exception propagates.
 /// @throw IoError if the rename fails.
-void writeAtomically(const std::string& path, const std::function<void(const std::string& tmpPath)>& write);
+void writeAtomically(const std::string& path,
+                     const std::function<void(const std::string& tmpPath)>& write);
 
 }  // namespace brickcast

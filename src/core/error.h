@@ -49,7 +49,8 @@ namespace detail {
 [[noreturn]] void checkFailed(const char* file, int line, const std::string& what);
 
 template <typename A, typename B>
-[[noreturn]] void checkOpFailed(const char* file, int line, const char* expr, const A& a, const B& b)
+[[noreturn]] void checkOpFailed(const char* file, int line, const char* expr, const A& a,
+                                const B& b)
 {
     std::ostringstream s;
     s << expr << " with " << a << " and " << b;
@@ -60,16 +61,16 @@ template <typename A, typename B>
 }  // namespace brickcast
 
 /// Invariant checks that print the expression (and both values for the comparison forms).
-#define BC_CHECK(cond)                                                           \
-    do {                                                                         \
+#define BC_CHECK(cond)                                                            \
+    do {                                                                          \
         if (!(cond)) ::brickcast::detail::checkFailed(__FILE__, __LINE__, #cond); \
     } while (0)
 
-#define BC_CHECK_OP(a, op, b)                                                                 \
-    do {                                                                                      \
-        const auto& bcA_ = (a);                                                               \
-        const auto& bcB_ = (b);                                                               \
-        if (!(bcA_ op bcB_))                                                                  \
+#define BC_CHECK_OP(a, op, b)                                                                      \
+    do {                                                                                           \
+        const auto& bcA_ = (a);                                                                    \
+        const auto& bcB_ = (b);                                                                    \
+        if (!(bcA_ op bcB_))                                                                       \
             ::brickcast::detail::checkOpFailed(__FILE__, __LINE__, #a " " #op " " #b, bcA_, bcB_); \
     } while (0)
 

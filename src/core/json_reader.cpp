@@ -22,7 +22,8 @@ JsonObject::JsonObject(const nlohmann::json& value, std::string file, std::strin
     : mValue(&value), mFile(std::move(file)), mPath(std::move(path))
 {
     if (!value.is_object())
-        throw FormatError(mFile + ": " + (mPath.empty() ? "/" : mPath) + ": expected an object, got " + value.dump());
+        throw FormatError(mFile + ": " + (mPath.empty() ? "/" : mPath) +
+                          ": expected an object, got " + value.dump());
 }
 
 bool JsonObject::has(const std::string& key) const
@@ -72,15 +73,19 @@ long long JsonObject::integer(const std::string& key, long long lo, long long hi
 {
     const nlohmann::json& v = at(key);
     if (!v.is_number_integer())
-        fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + v.dump());
+        fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                      "], got " + v.dump());
     long long i = v.get<long long>();
-    if (v.is_number_unsigned() && v.get<unsigned long long>() > static_cast<unsigned long long>(hi)) i = hi + 1;
+    if (v.is_number_unsigned() && v.get<unsigned long long>() > static_cast<unsigned long long>(hi))
+        i = hi + 1;
     if (i < lo || i > hi)
-        fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + v.dump());
+        fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                      "], got " + v.dump());
     return i;
 }
 
-long long JsonObject::integer(const std::string& key, long long lo, long long hi, long long fallback) const
+long long JsonObject::integer(const std::string& key, long long lo, long long hi,
+                              long long fallback) const
 {
     return has(key) ? integer(key, lo, hi) : fallback;
 }
@@ -105,7 +110,8 @@ std::string JsonObject::string(const std::string& key, const std::string& fallba
     return has(key) ? string(key) : fallback;
 }
 
-std::string JsonObject::choice(const std::string& key, const std::vector<std::string>& choices) const
+std::string JsonObject::choice(const std::string& key,
+                               const std::vector<std::string>& choices) const
 {
     const nlohmann::json& v = at(key);
     if (v.is_string()) {
@@ -135,7 +141,8 @@ std::vector<JsonObject> JsonObject::objectArray(const std::string& key) const
     if (!v.is_array()) fail(key, "expected an array of objects, got " + v.dump());
     std::vector<JsonObject> out;
     for (std::size_t i = 0; i < v.size(); ++i) {
-        if (!v[i].is_object()) fail(key + "/" + std::to_string(i), "expected an object, got " + v[i].dump());
+        if (!v[i].is_object())
+            fail(key + "/" + std::to_string(i), "expected an object, got " + v[i].dump());
         out.emplace_back(v[i], mFile, keyPath(key) + "/" + std::to_string(i));
     }
     return out;
@@ -147,7 +154,8 @@ std::vector<std::string> JsonObject::stringArray(const std::string& key) const
     if (!v.is_array()) fail(key, "expected an array of strings, got " + v.dump());
     std::vector<std::string> out;
     for (std::size_t i = 0; i < v.size(); ++i) {
-        if (!v[i].is_string()) fail(key + "/" + std::to_string(i), "expected a string, got " + v[i].dump());
+        if (!v[i].is_string())
+            fail(key + "/" + std::to_string(i), "expected a string, got " + v[i].dump());
         out.push_back(v[i].get<std::string>());
     }
     return out;
@@ -171,11 +179,17 @@ nlohmann::json parseJson(const std::string& text, const std::string& file)
         // e.byte is the offset of the error; report it as line:column.
         std::size_t line = 1, col = 1;
         for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-            if (text[i] == '\n') { ++line; col = 1; } else { ++col; }
+            if (text[i] == '\n') {
+                ++line;
+                col = 1;
+            } else {
+                ++col;
+            }
         }
         std::string what = e.what();
         auto pos = what.find("syntax error");
-        throw FormatError(file + ":" + std::to_string(line) + ":" + std::to_string(col) + ": invalid JSON (" +
+        throw FormatError(file + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                          ": invalid JSON (" +
                           (pos == std::string::npos ? what : what.substr(pos)) + ")");
     }
 }

@@ -39,7 +39,8 @@ public:
     template <std::size_t N>
     std::array<double, N> vector(const std::string& key) const;
     template <std::size_t N>
-    std::array<double, N> vector(const std::string& key, const std::array<double, N>& fallback) const;
+    std::array<double, N> vector(const std::string& key,
+                                 const std::array<double, N>& fallback) const;
     JsonObject object(const std::string& key) const;
     std::vector<JsonObject> objectArray(const std::string& key) const;
     std::vector<std::string> stringArray(const std::string& key) const;
@@ -60,7 +61,8 @@ private:
     mutable std::set<std::string> mUsed;
 };
 
-/// Parses @p text as JSON. @throw FormatError with the file name, line and column of a syntax error.
+/// Parses @p text as JSON. @throw FormatError with the file name, line and column of a syntax
+/// error.
 nlohmann::json parseJson(const std::string& text, const std::string& file);
 
 /// Reads and parses a JSON file. @throw IoError if unreadable, FormatError if malformed.
@@ -70,17 +72,20 @@ template <std::size_t N>
 std::array<double, N> JsonObject::vector(const std::string& key) const
 {
     const nlohmann::json& v = at(key);
-    if (!v.is_array() || v.size() != N) fail(key, "expected an array of " + std::to_string(N) + " numbers, got " + v.dump());
+    if (!v.is_array() || v.size() != N)
+        fail(key, "expected an array of " + std::to_string(N) + " numbers, got " + v.dump());
     std::array<double, N> out{};
     for (std::size_t i = 0; i < N; ++i) {
-        if (!v[i].is_number()) fail(key, "expected an array of " + std::to_string(N) + " numbers, got " + v.dump());
+        if (!v[i].is_number())
+            fail(key, "expected an array of " + std::to_string(N) + " numbers, got " + v.dump());
         out[i] = v[i].get<double>();
     }
     return out;
 }
 
 template <std::size_t N>
-std::array<double, N> JsonObject::vector(const std::string& key, const std::array<double, N>& fallback) const
+std::array<double, N> JsonObject::vector(const std::string& key,
+                                         const std::array<double, N>& fallback) const
 {
     return has(key) ? vector<N>(key) : fallback;
 }

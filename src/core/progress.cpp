@@ -14,10 +14,16 @@ double secondsSince(std::chrono::steady_clock::time_point t)
 }
 }  // namespace
 
-Progress::Progress(std::string label, std::string unit, std::uint64_t total, bool enabled, double delaySeconds)
-    : mLabel(std::move(label)), mUnit(std::move(unit)), mTotal(total), mEnabled(enabled),
-      mTerminal(isatty(fileno(stderr)) != 0), mDelay(delaySeconds),
-      mStart(std::chrono::steady_clock::now()), mLastDraw(mStart)
+Progress::Progress(std::string label, std::string unit, std::uint64_t total, bool enabled,
+                   double delaySeconds)
+    : mLabel(std::move(label)),
+      mUnit(std::move(unit)),
+      mTotal(total),
+      mEnabled(enabled),
+      mTerminal(isatty(fileno(stderr)) != 0),
+      mDelay(delaySeconds),
+      mStart(std::chrono::steady_clock::now()),
+      mLastDraw(mStart)
 {
 }
 
@@ -55,13 +61,14 @@ void Progress::draw(bool final)
         int filled = int(frac * width + 0.5);
         std::string bar(filled, '#');
         bar.resize(width, '.');
-        std::fprintf(stderr, "\r%s [%s] %5.1f%%  %.3g %s/s  ETA %.0fs ", mLabel.c_str(), bar.c_str(),
-                     100.0 * frac, rate, mUnit.c_str(), eta);
+        std::fprintf(stderr, "\r%s [%s] %5.1f%%  %.3g %s/s  ETA %.0fs ", mLabel.c_str(),
+                     bar.c_str(), 100.0 * frac, rate, mUnit.c_str(), eta);
         if (final) std::fputc('\n', stderr);
     } else {
-        std::fprintf(stderr, "%s: %.1f%% (%llu/%llu %s, %.3g %s/s, ETA %.0fs)\n", mLabel.c_str(), 100.0 * frac,
-                     static_cast<unsigned long long>(mDone), static_cast<unsigned long long>(mTotal),
-                     mUnit.c_str(), rate, mUnit.c_str(), eta);
+        std::fprintf(stderr, "%s: %.1f%% (%llu/%llu %s, %.3g %s/s, ETA %.0fs)\n", mLabel.c_str(),
+                     100.0 * frac, static_cast<unsigned long long>(mDone),
+                     static_cast<unsigned long long>(mTotal), mUnit.c_str(), rate, mUnit.c_str(),
+                     eta);
     }
     std::fflush(stderr);
 }

@@ -18,12 +18,13 @@ std::string glString(GLenum name)
     return s ? reinterpret_cast<const char*>(s) : "";
 }
 
-void GLAPIENTRY debugCallback(GLenum source, GLenum type, GLuint id, GLenum severity, GLsizei length,
-                              const GLchar* message, const void* user)
+void GLAPIENTRY debugCallback(GLenum source, GLenum type, GLuint id, GLenum severity,
+                              GLsizei length, const GLchar* message, const void* user)
 {
     (void)source, (void)id, (void)length, (void)user;
     if (severity == GL_DEBUG_SEVERITY_NOTIFICATION) return;
-    std::fprintf(stderr, "brickcast: GL %s: %s\n", type == GL_DEBUG_TYPE_ERROR ? "error" : "debug", message);
+    std::fprintf(stderr, "brickcast: GL %s: %s\n", type == GL_DEBUG_TYPE_ERROR ? "error" : "debug",
+                 message);
 }
 }  // namespace
 
@@ -38,9 +39,12 @@ ContextKind parseContextKind(const std::string& name)
 const char* contextKindName(ContextKind kind)
 {
     switch (kind) {
-    case ContextKind::Auto: return "auto";
-    case ContextKind::Egl: return "egl";
-    case ContextKind::OsMesa: return "osmesa";
+        case ContextKind::Auto:
+            return "auto";
+        case ContextKind::Egl:
+            return "egl";
+        case ContextKind::OsMesa:
+            return "osmesa";
     }
     return "?";
 }
@@ -66,7 +70,8 @@ void Context::loadFunctions(void* (*loader)(const char*))
     int version = gladLoadGL(reinterpret_cast<GLADloadfunc>(loader));
     if (version == 0) throw GlError(std::string(api()) + ": could not load the OpenGL functions");
     if (GLAD_VERSION_MAJOR(version) * 10 + GLAD_VERSION_MINOR(version) < 45)
-        throw GlError(std::string(api()) + ": OpenGL 4.5 core is required, found " + glString(GL_VERSION));
+        throw GlError(std::string(api()) + ": OpenGL 4.5 core is required, found " +
+                      glString(GL_VERSION));
     gLoadedFor = this;
 }
 
@@ -103,7 +108,8 @@ std::unique_ptr<Context> createHeadlessContext(ContextKind kind, bool debug)
         }
     };
     std::unique_ptr<Context> ctx;
-    if (kind == ContextKind::Auto || kind == ContextKind::Egl) ctx = attempt("EGL surfaceless", createEglContext);
+    if (kind == ContextKind::Auto || kind == ContextKind::Egl)
+        ctx = attempt("EGL surfaceless", createEglContext);
     if (!ctx && (kind == ContextKind::Auto || kind == ContextKind::OsMesa))
         ctx = attempt("OSMesa", createOsMesaContext);
     if (!ctx) throw GlError("no OpenGL 4.5 core context could be created (tried " + tried + ")");

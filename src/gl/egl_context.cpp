@@ -35,21 +35,26 @@ public:
         const char* clientExt = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
         if (!clientExt || !std::strstr(clientExt, "EGL_MESA_platform_surfaceless"))
             throw GlError("EGL_MESA_platform_surfaceless is not available");
-        auto getPlatformDisplay =
-            reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+        auto getPlatformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
+            eglGetProcAddress("eglGetPlatformDisplayEXT"));
         if (!getPlatformDisplay) throw GlError("eglGetPlatformDisplayEXT is not available");
         mDisplay = getPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
         if (mDisplay == EGL_NO_DISPLAY) throw GlError(eglErrorText("no surfaceless display"));
         EGLint major = 0, minor = 0;
-        if (!eglInitialize(mDisplay, &major, &minor)) throw GlError(eglErrorText("eglInitialize failed"));
+        if (!eglInitialize(mDisplay, &major, &minor))
+            throw GlError(eglErrorText("eglInitialize failed"));
         if (!eglBindAPI(EGL_OPENGL_API)) {
             eglTerminate(mDisplay);
             throw GlError(eglErrorText("desktop OpenGL is not supported"));
         }
-        const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 4,
-                                  EGL_CONTEXT_MINOR_VERSION, 5,
-                                  EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
-                                  EGL_CONTEXT_OPENGL_DEBUG, debug ? EGL_TRUE : EGL_FALSE,
+        const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                                  4,
+                                  EGL_CONTEXT_MINOR_VERSION,
+                                  5,
+                                  EGL_CONTEXT_OPENGL_PROFILE_MASK,
+                                  EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                                  EGL_CONTEXT_OPENGL_DEBUG,
+                                  debug ? EGL_TRUE : EGL_FALSE,
                                   EGL_NONE};
         mContext = eglCreateContext(mDisplay, EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, attribs);
         if (mContext == EGL_NO_CONTEXT) {

@@ -31,7 +31,8 @@ WindowContext::WindowContext(int width, int height, const std::string& title, bo
     const char* display = std::getenv("DISPLAY");
     if (!display || !*display)
         throw GlError("no display (DISPLAY is not set): use 'brickcast render' for headless work");
-    if (!glfwInit()) throw GlError("cannot open the display '" + std::string(display) + "': " + glfwLastError());
+    if (!glfwInit())
+        throw GlError("cannot open the display '" + std::string(display) + "': " + glfwLastError());
     glfwWindowHint(GLFW_CLIENT_API, GLFW_OPENGL_API);
     glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 4);
     glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 5);

@@ -11,8 +11,8 @@ namespace brickcast::gl {
 
 class WindowContext final : public Context {
 public:
-    /// @throw GlError "no display (DISPLAY is not set): use brickcast render for headless work" when
-    /// there is none, or naming what GLFW reported.
+    /// @throw GlError "no display (DISPLAY is not set): use brickcast render for headless work"
+    /// when there is none, or naming what GLFW reported.
     WindowContext(int width, int height, const std::string& title, bool debug);
     ~WindowContext() override;
 

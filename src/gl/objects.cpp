@@ -23,7 +23,8 @@ Buffer Buffer::create(std::size_t bytes, const void* data)
     glCreateBuffers(1, &n);
     Buffer b(n, bytes);
     glNamedBufferStorage(n, GLsizeiptr(bytes ? bytes : 4), data, GL_DYNAMIC_STORAGE_BIT);
-    if (glGetError() != GL_NO_ERROR) throw GlError("cannot allocate a GPU buffer of " + std::to_string(bytes) + " bytes");
+    if (glGetError() != GL_NO_ERROR)
+        throw GlError("cannot allocate a GPU buffer of " + std::to_string(bytes) + " bytes");
     return b;
 }
 
@@ -37,14 +38,15 @@ void Buffer::download(std::size_t offset, std::size_t bytes, void* data) const
     if (bytes) glGetNamedBufferSubData(name(), GLintptr(offset), GLsizeiptr(bytes), data);
 }
 
-Texture3D Texture3D::create(GLenum internalFormat, int w, int h, int d, GLenum format, GLenum type, const void* data)
+Texture3D Texture3D::create(GLenum internalFormat, int w, int h, int d, GLenum format, GLenum type,
+                            const void* data)
 {
     GLint maxSize = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
     if (w > maxSize || h > maxSize || d > maxSize)
-        throw GlError("volume " + std::to_string(w) + "x" + std::to_string(h) + "x" + std::to_string(d) +
-                      " exceeds GL_MAX_3D_TEXTURE_SIZE " + std::to_string(maxSize) +
-                      " (use a brick store for larger volumes)");
+        throw GlError("volume " + std::to_string(w) + "x" + std::to_string(h) + "x" +
+                      std::to_string(d) + " exceeds GL_MAX_3D_TEXTURE_SIZE " +
+                      std::to_string(maxSize) + " (use a brick store for larger volumes)");
     GLuint n = 0;
     glCreateTextures(GL_TEXTURE_3D, 1, &n);
     Texture3D t(n);
@@ -57,8 +59,8 @@ Texture3D Texture3D::create(GLenum internalFormat, int w, int h, int d, GLenum f
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTextureSubImage3D(n, 0, 0, 0, 0, w, h, d, format, type, data);
     if (glGetError() != GL_NO_ERROR)
-        throw GlError("cannot allocate a " + std::to_string(w) + "x" + std::to_string(h) + "x" + std::to_string(d) +
-                      " 3D texture");
+        throw GlError("cannot allocate a " + std::to_string(w) + "x" + std::to_string(h) + "x" +
+                      std::to_string(d) + " 3D texture");
     return t;
 }
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// RAII owners of GL names. Factories create complete objects or throw; moved-from objects own nothing.
+// RAII owners of GL names. Factories create complete objects or throw; moved-from objects own
+// nothing.
 #pragma once
 
 #include "gl/gl.h"
@@ -65,7 +66,8 @@ public:
     Texture3D() = default;
     /// @param internalFormat GL_R8, GL_R16 or GL_R32F; @param format/type of @p data.
     /// @throw GlError if the size exceeds GL_MAX_3D_TEXTURE_SIZE or allocation fails.
-    static Texture3D create(GLenum internalFormat, int w, int h, int d, GLenum format, GLenum type, const void* data);
+    static Texture3D create(GLenum internalFormat, int w, int h, int d, GLenum format, GLenum type,
+                            const void* data);
 
 private:
     explicit Texture3D(GLuint n) : Name(n) {}

@@ -24,13 +24,20 @@ public:
     explicit OsMesaContext(bool debug)
     {
         (void)debug;  // OSMesa has no debug-context attribute; KHR_debug output is still installed.
-        const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA,
-                               OSMESA_DEPTH_BITS, 0,
-                               OSMESA_STENCIL_BITS, 0,
-                               OSMESA_ACCUM_BITS, 0,
-                               OSMESA_PROFILE, OSMESA_CORE_PROFILE,
-                               OSMESA_CONTEXT_MAJOR_VERSION, 4,
-                               OSMESA_CONTEXT_MINOR_VERSION, 5,
+        const int attribs[] = {OSMESA_FORMAT,
+                               OSMESA_RGBA,
+                               OSMESA_DEPTH_BITS,
+                               0,
+                               OSMESA_STENCIL_BITS,
+                               0,
+                               OSMESA_ACCUM_BITS,
+                               0,
+                               OSMESA_PROFILE,
+                               OSMESA_CORE_PROFILE,
+                               OSMESA_CONTEXT_MAJOR_VERSION,
+                               4,
+                               OSMESA_CONTEXT_MINOR_VERSION,
+                               5,
                                0};
         mContext = OSMesaCreateContextAttribs(attribs, nullptr);
         if (!mContext) throw GlError("OSMesaCreateContextAttribs gave no OpenGL 4.5 core context");

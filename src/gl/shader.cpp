@@ -15,7 +15,9 @@ namespace {
 std::string readFile(const std::string& path, const std::string& includedFrom)
 {
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path + ": cannot open shader file" + (includedFrom.empty() ? "" : " (included from " + includedFrom + ")"));
+    if (!in)
+        throw IoError(path + ": cannot open shader file" +
+                      (includedFrom.empty() ? "" : " (included from " + includedFrom + ")"));
     std::ostringstream s;
     s << in.rdbuf();
     return s.str();
@@ -34,12 +36,15 @@ struct Assembler {
         return int(files.size() - 1);
     }
 
-    // Appends @p name's text to @p out with includes expanded; @p top receives defines after #version.
-    void append(const std::string& name, const std::string& includedFrom, const std::vector<Define>* defines,
-                std::string& out)
+    // Appends @p name's text to @p out with includes expanded; @p top receives defines after
+    // #version.
+    void append(const std::string& name, const std::string& includedFrom,
+                const std::vector<Define>* defines, std::string& out)
     {
         for (const auto& s : stack)
-            if (s == name) throw FormatError(dir + "/" + name + ": recursive #include (from " + includedFrom + ")");
+            if (s == name)
+                throw FormatError(dir + "/" + name + ": recursive #include (from " + includedFrom +
+                                  ")");
         stack.push_back(name);
         int id = fileId(name);
         std::istringstream in(readFile(dir + "/" + name, includedFrom));
@@ -99,7 +104,8 @@ std::string ShaderSource::mapLog(const std::string& log) const
         if (std::regex_search(line, m, re)) {
             std::size_t id = std::stoul(m[1].str());
             if (id < files.size())
-                line = m.prefix().str() + "shaders/" + files[id] + ":" + m[2].str() + m[3].str() + ":" + m.suffix().str();
+                line = m.prefix().str() + "shaders/" + files[id] + ":" + m[2].str() + m[3].str() +
+                       ":" + m.suffix().str();
         }
         out += line + "\n";
     }
@@ -150,7 +156,8 @@ Program Program::compute(const std::string& file, const std::vector<Define>& def
         std::string log(std::size_t(len > 0 ? len : 1), '\0');
         glGetProgramInfoLog(program, len, nullptr, log.data());
         glDeleteProgram(program);
-        throw GlError("shader link failed: shaders/" + file + "\ndriver log:\n" + src.mapLog(log.c_str()));
+        throw GlError("shader link failed: shaders/" + file + "\ndriver log:\n" +
+                      src.mapLog(log.c_str()));
     }
     return Program(program);
 }

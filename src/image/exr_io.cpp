@@ -25,7 +25,8 @@ void writeExr(const Image& image, const std::string& path)
             for (const auto& name : image.channelNames()) {
                 header.channels().insert(name, Imf::Channel(Imf::FLOAT));
                 const auto& data = image.channel(name);
-                fb.insert(name, Imf::Slice(Imf::FLOAT, (char*)data.data(), sizeof(float), sizeof(float) * std::size_t(image.width())));
+                fb.insert(name, Imf::Slice(Imf::FLOAT, (char*)data.data(), sizeof(float),
+                                           sizeof(float) * std::size_t(image.width())));
             }
             Imf::OutputFile file(tmp.c_str(), header);
             file.setFrameBuffer(fb);
@@ -44,13 +45,16 @@ Image readExr(const std::string& path)
         int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
         Image img(w, h);
         Imf::FrameBuffer fb;
-        for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it) {
+        for (auto it = file.header().channels().begin(); it != file.header().channels().end();
+             ++it) {
             auto& data = img.channel(it.name());
             char* base = (char*)(data.data() - dw.min.x - std::ptrdiff_t(dw.min.y) * w);
-            fb.insert(it.name(), Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * std::size_t(w)));
+            fb.insert(it.name(),
+                      Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * std::size_t(w)));
         }
         for (auto it = file.header().begin(); it != file.header().end(); ++it)
-            if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute())) img.attributes()[it.name()] = s->value();
+            if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
+                img.attributes()[it.name()] = s->value();
         file.setFrameBuffer(fb);
         file.readPixels(dw.min.y, dw.max.y);
         return img;

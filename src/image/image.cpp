@@ -11,7 +11,8 @@ namespace brickcast {
 Image::Image(int width, int height) : mWidth(width), mHeight(height)
 {
     if (width < 1 || height < 1)
-        throw ValueError("image size must be at least 1x1, got " + std::to_string(width) + "x" + std::to_string(height));
+        throw ValueError("image size must be at least 1x1, got " + std::to_string(width) + "x" +
+                         std::to_string(height));
 }
 
 std::vector<float>& Image::channel(const std::string& name)
@@ -36,12 +37,14 @@ bool Image::hasChannel(const std::string& name) const
 
 double maxAbsDifference(const Image& a, const Image& b, const std::vector<std::string>& channels)
 {
-    if (a.width() != b.width() || a.height() != b.height()) return std::numeric_limits<double>::infinity();
+    if (a.width() != b.width() || a.height() != b.height())
+        return std::numeric_limits<double>::infinity();
     double m = 0;
     for (const auto& c : channels) {
         const auto& x = a.channel(c);
         const auto& y = b.channel(c);
-        for (std::size_t i = 0; i < x.size(); ++i) m = std::fmax(m, std::fabs(double(x[i]) - double(y[i])));
+        for (std::size_t i = 0; i < x.size(); ++i)
+            m = std::fmax(m, std::fabs(double(x[i]) - double(y[i])));
     }
     return m;
 }

@@ -14,7 +14,8 @@ namespace brickcast {
 
 /// @throw IoError naming the file if it cannot be written.
 void writeExr(const Image& image, const std::string& path);
-/// Reads every channel of a float or half EXR as float. @throw IoError / FormatError naming the file.
+/// Reads every channel of a float or half EXR as float. @throw IoError / FormatError naming the
+/// file.
 Image readExr(const std::string& path);
 
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value clamped to [0, 1], as 0..255.

@@ -15,7 +15,8 @@ void Camera::validate() const
     if (!(len > 1e-12) || !std::isfinite(len))
         throw ValueError("camera: position and look_at coincide, so the camera looks nowhere");
     double upLen = glm::length(up);
-    if (!(upLen > 1e-12) || !std::isfinite(upLen)) throw ValueError("camera: up must be a non-zero vector");
+    if (!(upLen > 1e-12) || !std::isfinite(upLen))
+        throw ValueError("camera: up must be a non-zero vector");
     double s = glm::length(glm::cross(d / len, up / upLen));
     if (s < 1e-6) throw ValueError("camera: up is parallel to the view direction");
     if (projection == Projection::Perspective && !(fovY > 0 && fovY < 180))
@@ -35,7 +36,8 @@ CameraFrame CameraFrame::make(const Camera& cam, int width, int height)
     f.right = glm::normalize(glm::cross(f.forward, cam.up));
     f.up = glm::cross(f.right, f.forward);
     double aspect = double(width) / double(height);
-    f.halfHeight = cam.projection == Projection::Perspective ? std::tan(glm::radians(cam.fovY) / 2) : cam.orthoHeight / 2;
+    f.halfHeight = cam.projection == Projection::Perspective ? std::tan(glm::radians(cam.fovY) / 2)
+                                                             : cam.orthoHeight / 2;
     f.halfWidth = f.halfHeight * aspect;
     f.width = width;
     f.height = height;

@@ -18,7 +18,8 @@ struct Camera {
     double fovY = 40;          ///< perspective: vertical field of view, degrees
     double orthoHeight = 1.5;  ///< orthographic: height of the view in world units
 
-    /// @throw ValueError for a zero view direction, an up vector parallel to it, or a bad fov/height.
+    /// @throw ValueError for a zero view direction, an up vector parallel to it, or a bad
+    /// fov/height.
     void validate() const;
 };
 

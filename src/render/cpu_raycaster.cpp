@@ -21,7 +21,8 @@ double segmentFactor(double a, double h)
     return -std::expm1(-x) / a;
 }
 
-/// One segment of constant emission E and absorption A: colour E(1 - e^{-Ah})/A, transmittance e^{-Ah}.
+/// One segment of constant emission E and absorption A: colour E(1 - e^{-Ah})/A, transmittance
+/// e^{-Ah}.
 struct Segment {
     glm::dvec3 color{0};
     double transmittance = 1;
@@ -40,8 +41,13 @@ struct Sample {
 
 class Tracer {
 public:
-    Tracer(const RenderVolume& vol, const TransferFunction& tf, const RenderSettings& s, const Ray& ray)
-        : mVol(vol), mTf(tf), mS(s), mRay(ray), mGradientReference(s.shading.resolvedGradientReference(tf))
+    Tracer(const RenderVolume& vol, const TransferFunction& tf, const RenderSettings& s,
+           const Ray& ray)
+        : mVol(vol),
+          mTf(tf),
+          mS(s),
+          mRay(ray),
+          mGradientReference(s.shading.resolvedGradientReference(tf))
     {
     }
 
@@ -50,8 +56,10 @@ public:
         RayInterval iv = clipRayToBox(mRay.origin, mRay.dir, mVol.boxMin(), mVol.boxMax());
         if (iv.hit()) {
             mOut.flags |= BC_FLAG_HIT_BOX;
-            if (mS.integrator.kind == IntegratorKind::Fixed) fixedStep(iv);
-            else stepDoubling(iv);
+            if (mS.integrator.kind == IntegratorKind::Fixed)
+                fixedStep(iv);
+            else
+                stepDoubling(iv);
         }
         glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         mOut.color = glm::dvec4(mC + mT * bg, 1 - mT);
@@ -103,7 +111,8 @@ private:
                 double c = std::fabs(glm::dot(g.dir, mRay.dir));
                 double k = 1 / (1 + mGradientReference / g.magnitude);
                 glm::dvec3 e(s.ea);
-                glm::dvec3 lit = e * (sh.ambient + sh.diffuse * c) + sh.specular * std::pow(c, sh.shininess) * s.ea.w;
+                glm::dvec3 lit = e * (sh.ambient + sh.diffuse * c) +
+                                 sh.specular * std::pow(c, sh.shininess) * s.ea.w;
                 s.ea = glm::dvec4(e + k * (lit - e), s.ea.w);
             }
         }
@@ -118,15 +127,18 @@ private:
 
     bool crossesIso(double a, double b) const { return (a < mS.iso.value) != (b < mS.iso.value); }
 
-    /// Refines the iso crossing between @p lo and @p hi by bisection, shades it and makes the ray opaque.
+    /// Refines the iso crossing between @p lo and @p hi by bisection, shades it and makes the ray
+    /// opaque.
     void hitIso(Sample lo, Sample hi)
     {
         double iso = mS.iso.value;
         for (int k = 0; k < mS.iso.refineSteps; ++k) {
             double tm = 0.5 * (lo.t + hi.t);
             double vm = lookup(at(tm));
-            if ((vm < iso) == (lo.value < iso)) lo = {tm, vm, {}};
-            else hi = {tm, vm, {}};
+            if ((vm < iso) == (lo.value < iso))
+                lo = {tm, vm, {}};
+            else
+                hi = {tm, vm, {}};
         }
         double dv = hi.value - lo.value;
         double w = dv != 0 ? std::clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
@@ -134,7 +146,8 @@ private:
         double c = g.magnitude > 0 ? std::fabs(glm::dot(g.dir, mRay.dir)) : 1.0;
         const ShadingSettings& sh = mS.shading;
         glm::dvec3 base(mS.iso.color[0], mS.iso.color[1], mS.iso.color[2]);
-        glm::dvec3 surf = base * (sh.ambient + sh.diffuse * c) + glm::dvec3(sh.specular * std::pow(c, sh.shininess));
+        glm::dvec3 surf = base * (sh.ambient + sh.diffuse * c) +
+                          glm::dvec3(sh.specular * std::pow(c, sh.shininess));
         mC += mT * surf;
         mT = 0;
         mOut.flags |= BC_FLAG_HIT_ISO;
@@ -236,7 +249,8 @@ private:
 
 }  // namespace
 
-CpuRaycaster::CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf, const RenderSettings& settings)
+CpuRaycaster::CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
+                           const RenderSettings& settings)
     : mVolume(volume), mTf(tf), mSettings(settings)
 {
     mSettings.validate();
@@ -247,7 +261,8 @@ RayOutput CpuRaycaster::cast(const Ray& ray) const
     return Tracer(mVolume, mTf, mSettings, ray).run();
 }
 
-std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame, const std::vector<glm::dvec2>& points,
+std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame,
+                                                const std::vector<glm::dvec2>& points,
                                                 unsigned threads) const
 {
     std::vector<RayOutput> out(points.size());
@@ -256,7 +271,8 @@ std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame, const 
     std::vector<std::thread> pool;
     for (unsigned w = 0; w < threads; ++w)
         pool.emplace_back([&, w] {
-            for (std::size_t i = w; i < points.size(); i += threads) out[i] = cast(frame.ray(points[i].x, points[i].y));
+            for (std::size_t i = w; i < points.size(); i += threads)
+                out[i] = cast(frame.ray(points[i].x, points[i].y));
         });
     for (auto& t : pool) t.join();
     return out;

@@ -26,12 +26,15 @@ struct RayOutput {
 class CpuRaycaster {
 public:
     /// @throw ValueError if @p settings are invalid.
-    CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf, const RenderSettings& settings);
+    CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
+                 const RenderSettings& settings);
 
     RayOutput cast(const Ray& ray) const;
 
-    /// Casts the rays of @p points (pixel coordinates) through @p frame on @p threads threads (0: all cores).
-    std::vector<RayOutput> castPoints(const CameraFrame& frame, const std::vector<glm::dvec2>& points,
+    /// Casts the rays of @p points (pixel coordinates) through @p frame on @p threads threads (0:
+    /// all cores).
+    std::vector<RayOutput> castPoints(const CameraFrame& frame,
+                                      const std::vector<glm::dvec2>& points,
                                       unsigned threads = 0) const;
 
 private:

@@ -5,7 +5,8 @@
 
 #include "shaders/raycast_layout.h"
 
-static_assert(BC_MAX_TF_POINTS == brickcast::TransferFunction::kMaxPoints, "one limit for both sides");
+static_assert(BC_MAX_TF_POINTS == brickcast::TransferFunction::kMaxPoints,
+              "one limit for both sides");
 
 #include <chrono>
 
@@ -32,7 +33,8 @@ std::vector<glm::vec2> pixelCentres(int width, int height)
     return pts;
 }
 
-GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf, const RenderSettings& settings)
+GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
+                           const RenderSettings& settings)
     : mVolume(volume), mSettings(settings)
 {
     mSettings.validate();
@@ -46,11 +48,24 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     const Dims& d = v.dims();
     GLenum internal = GL_R32F, type = GL_FLOAT;
     switch (v.type()) {
-    case ValueType::U8: internal = GL_R8; type = GL_UNSIGNED_BYTE; mValueScale = 255.0; break;
-    case ValueType::U16: internal = GL_R16; type = GL_UNSIGNED_SHORT; mValueScale = 65535.0; break;
-    case ValueType::F32: internal = GL_R32F; type = GL_FLOAT; mValueScale = 1.0; break;
+        case ValueType::U8:
+            internal = GL_R8;
+            type = GL_UNSIGNED_BYTE;
+            mValueScale = 255.0;
+            break;
+        case ValueType::U16:
+            internal = GL_R16;
+            type = GL_UNSIGNED_SHORT;
+            mValueScale = 65535.0;
+            break;
+        case ValueType::F32:
+            internal = GL_R32F;
+            type = GL_FLOAT;
+            mValueScale = 1.0;
+            break;
     }
-    mTexture = gl::Texture3D::create(internal, int(d.x), int(d.y), int(d.z), GL_RED, type, v.bytes());
+    mTexture =
+        gl::Texture3D::create(internal, int(d.x), int(d.y), int(d.z), GL_RED, type, v.bytes());
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
     setTransferFunction(tf);
@@ -63,35 +78,45 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
 {
     std::vector<gpu::TfPoint> pts;
     for (const TfPoint& p : tf.points())
-        pts.push_back({glm::vec4(float(p.emission[0]), float(p.emission[1]), float(p.emission[2]), float(p.absorption)),
+        pts.push_back({glm::vec4(float(p.emission[0]), float(p.emission[1]), float(p.emission[2]),
+                                 float(p.absorption)),
                        glm::vec4(float(p.value), 0, 0, 0)});
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
 }
 
-std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
+                                                const std::vector<glm::vec2>& points,
                                                 const ProgressFn& progress, std::size_t chunk)
 {
     std::vector<RayOutput> out(points.size());
     if (points.empty()) return out;
+    // Point indices travel as GLuint uniforms.
+    BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
     const IntegratorSettings& in = mSettings.integrator;
     gpu::RaycastParams p{};
     p.camPosition = v4(frame.position);
     p.camForward = v4(frame.forward);
     p.camRight = v4(frame.right);
     p.camUp = v4(frame.up);
-    p.camExtent = glm::vec4(float(frame.halfWidth), float(frame.halfHeight), float(frame.width), float(frame.height));
+    p.camExtent = glm::vec4(float(frame.halfWidth), float(frame.halfHeight), float(frame.width),
+                            float(frame.height));
     p.boxMin = v4(mVolume.boxMin());
     p.boxMax = v4(mVolume.boxMax());
     p.voxelWorld = v4(mVolume.voxelSize(), mValueScale);
-    p.background = glm::vec4(float(mSettings.background[0]), float(mSettings.background[1]), float(mSettings.background[2]), 0);
+    p.background = glm::vec4(float(mSettings.background[0]), float(mSettings.background[1]),
+                             float(mSettings.background[2]), 0);
     p.integrator = glm::vec4(float(in.step), float(in.tolerance), float(in.hMin), float(in.hMax));
-    p.termination = glm::vec4(float(in.termination), float(mSettings.iso.value), float(mGradientReference), 0);
+    p.termination =
+        glm::vec4(float(in.termination), float(mSettings.iso.value), float(mGradientReference), 0);
     const ShadingSettings& sh = mSettings.shading;
-    p.shading = glm::vec4(float(sh.ambient), float(sh.diffuse), float(sh.specular), float(sh.shininess));
-    p.isoColor = glm::vec4(float(mSettings.iso.color[0]), float(mSettings.iso.color[1]), float(mSettings.iso.color[2]), 0);
-    p.counts = glm::ivec4(frame.projection == Projection::Perspective ? 0 : 1, mTfCount, in.maxSteps, mSettings.iso.refineSteps);
+    p.shading =
+        glm::vec4(float(sh.ambient), float(sh.diffuse), float(sh.specular), float(sh.shininess));
+    p.isoColor = glm::vec4(float(mSettings.iso.color[0]), float(mSettings.iso.color[1]),
+                           float(mSettings.iso.color[2]), 0);
+    p.counts = glm::ivec4(frame.projection == Projection::Perspective ? 0 : 1, mTfCount,
+                          in.maxSteps, mSettings.iso.refineSteps);
     mParams.upload(0, sizeof p, &p);
 
     gl::Buffer pointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2), points.data());

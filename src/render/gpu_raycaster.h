@@ -27,13 +27,15 @@ class GpuRaycaster {
 public:
     /// Needs a current OpenGL 4.5 context. @throw GlError (compile errors name file and line),
     /// ValueError for invalid settings.
-    GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf, const RenderSettings& settings);
+    GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
+                 const RenderSettings& settings);
 
     /// Called after each dispatched chunk with the number of rays done so far.
     using ProgressFn = std::function<void(std::size_t done)>;
 
     /// Casts one ray per point, in chunks of at most @p chunk rays, and waits for the results.
-    std::vector<RayOutput> castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+    std::vector<RayOutput> castPoints(const CameraFrame& frame,
+                                      const std::vector<glm::vec2>& points,
                                       const ProgressFn& progress = {}, std::size_t chunk = 1 << 16);
 
     /// Replaces the transfer function (no recompilation).

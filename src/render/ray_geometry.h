@@ -18,7 +18,8 @@ struct RayInterval {
     bool hit() const { return tNear < tFar; }
 };
 
-inline RayInterval clipRayToBox(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& bmin, const glm::dvec3& bmax)
+inline RayInterval clipRayToBox(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& bmin,
+                                const glm::dvec3& bmax)
 {
     RayInterval r{0.0, std::numeric_limits<double>::infinity()};
     for (int a = 0; a < 3; ++a) {

@@ -11,8 +11,8 @@ namespace {
 void requireRange(double v, double lo, double hi, const std::string& what)
 {
     if (!(v >= lo && v <= hi) || !std::isfinite(v))
-        throw ValueError(what + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                         std::to_string(v));
+        throw ValueError(what + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                         "], got " + std::to_string(v));
 }
 }  // namespace
 
@@ -25,7 +25,8 @@ void IntegratorSettings::validate() const
         requireRange(tolerance, 0, 1e3, "integrator tolerance");
         requireRange(hMin, 1e-6, 10, "integrator h_min");
         requireRange(hMax, hMin, 10, "integrator h_max (at least h_min)");
-        if (hMax / hMin > double(1 << 24)) throw ValueError("integrator h_max / h_min must be at most 2^24");
+        if (hMax / hMin > double(1 << 24))
+            throw ValueError("integrator h_max / h_min must be at most 2^24");
     }
 }
 
@@ -86,7 +87,8 @@ void IsoSettings::validate() const
 {
     if (!std::isfinite(value)) throw ValueError("iso-surface value must be finite");
     for (double c : color) requireRange(c, 0, 1e6, "iso-surface color");
-    if (refineSteps < 0 || refineSteps > 40) throw ValueError("iso-surface refine_steps must be in [0, 40]");
+    if (refineSteps < 0 || refineSteps > 40)
+        throw ValueError("iso-surface refine_steps must be in [0, 40]");
 }
 
 void RenderSettings::validate() const
@@ -100,7 +102,9 @@ void RenderSettings::validate() const
 std::vector<gl::Define> RenderSettings::shaderDefines() const
 {
     std::vector<gl::Define> d;
-    d.emplace_back(integrator.kind == IntegratorKind::Fixed ? "BC_INTEGRATOR_FIXED" : "BC_INTEGRATOR_STEP_DOUBLING", "1");
+    d.emplace_back(integrator.kind == IntegratorKind::Fixed ? "BC_INTEGRATOR_FIXED"
+                                                            : "BC_INTEGRATOR_STEP_DOUBLING",
+                   "1");
     for (const auto& info : effectTable())
         if (effects.*info.flag) d.emplace_back(info.define, "1");
     return d;

@@ -16,12 +16,12 @@ enum class IntegratorKind { Fixed, StepDoubling };
 
 struct IntegratorSettings {
     IntegratorKind kind = IntegratorKind::Fixed;
-    double step = 1.0 / 256;      ///< fixed: segment length; step doubling: initial step (world units)
-    double tolerance = 1e-3;      ///< step doubling: accepted colour difference per step
-    double hMin = 1.0 / 4096;     ///< step doubling: smallest step (always accepted)
-    double hMax = 1.0 / 32;       ///< step doubling: largest step
-    double termination = 1e-4;    ///< a ray stops once its transmittance falls below this (0: never)
-    int maxSteps = 1 << 20;       ///< hard cap on integrator iterations per ray
+    double step = 1.0 / 256;   ///< fixed: segment length; step doubling: initial step (world units)
+    double tolerance = 1e-3;   ///< step doubling: accepted colour difference per step
+    double hMin = 1.0 / 4096;  ///< step doubling: smallest step (always accepted)
+    double hMax = 1.0 / 32;    ///< step doubling: largest step
+    double termination = 1e-4;  ///< a ray stops once its transmittance falls below this (0: never)
+    int maxSteps = 1 << 20;     ///< hard cap on integrator iterations per ray
 
     /// @throw ValueError naming the field and the allowed range.
     void validate() const;
@@ -32,7 +32,10 @@ struct IntegratorSettings {
 struct Effects {
     bool shading = false;     ///< gradient Blinn-Phong with a headlight
     bool isoSurface = false;  ///< first hit of an iso-value, refined and shaded
-    bool operator==(const Effects& o) const { return shading == o.shading && isoSurface == o.isoSurface; }
+    bool operator==(const Effects& o) const
+    {
+        return shading == o.shading && isoSurface == o.isoSurface;
+    }
 };
 
 /// The table from effect names to the shader defines they inject.

@@ -6,13 +6,16 @@
 
 namespace brickcast {
 
-RenderVolume::RenderVolume(Volume volume) : mVolume(std::move(volume)), mSourceStats(mVolume.stats())
+RenderVolume::RenderVolume(Volume volume)
+    : mVolume(std::move(volume)), mSourceStats(mVolume.stats())
 {
     if (!mSourceStats.allFinite()) {
         for (std::size_t i = 0, n = mVolume.voxelCount(); i < n; ++i) {
             double v = mVolume.value(i);
-            if (std::isnan(v)) mVolume.set(i, mSourceStats.min);
-            else if (std::isinf(v)) mVolume.set(i, v > 0 ? mSourceStats.max : mSourceStats.min);
+            if (std::isnan(v))
+                mVolume.set(i, mSourceStats.min);
+            else if (std::isinf(v))
+                mVolume.set(i, v > 0 ? mSourceStats.max : mSourceStats.min);
         }
     }
     const Dims& d = mVolume.dims();

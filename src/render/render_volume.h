@@ -17,7 +17,8 @@ namespace brickcast {
 
 class RenderVolume {
 public:
-    /// Takes @p volume (move it in to avoid a copy), replacing non-finite voxels as described above.
+    /// Takes @p volume (move it in to avoid a copy), replacing non-finite voxels as described
+    /// above.
     explicit RenderVolume(Volume volume);
 
     const Volume& volume() const { return mVolume; }

@@ -12,18 +12,20 @@ TransferFunction::TransferFunction(std::vector<TfPoint> points) : mPoints(std::m
 {
     if (mPoints.empty()) throw ValueError("transfer function: needs at least one control point");
     if (mPoints.size() > kMaxPoints)
-        throw ValueError("transfer function: at most " + std::to_string(kMaxPoints) + " control points, got " +
-                         std::to_string(mPoints.size()));
+        throw ValueError("transfer function: at most " + std::to_string(kMaxPoints) +
+                         " control points, got " + std::to_string(mPoints.size()));
     for (std::size_t i = 0; i < mPoints.size(); ++i) {
         const TfPoint& p = mPoints[i];
         std::string where = "transfer function: point " + std::to_string(i);
         if (!std::isfinite(p.value)) throw ValueError(where + ": value must be finite");
         if (i > 0 && !(p.value > mPoints[i - 1].value))
-            throw ValueError(where + ": values must be strictly increasing (" + std::to_string(mPoints[i - 1].value) +
-                             " then " + std::to_string(p.value) + ")");
+            throw ValueError(where + ": values must be strictly increasing (" +
+                             std::to_string(mPoints[i - 1].value) + " then " +
+                             std::to_string(p.value) + ")");
         auto checkCoef = [&](double c, const char* name) {
             if (!(c >= 0 && c <= kMaxCoefficient))
-                throw ValueError(where + ": " + name + " must be in [0, 1e12], got " + std::to_string(c));
+                throw ValueError(where + ": " + name + " must be in [0, 1e12], got " +
+                                 std::to_string(c));
         };
         for (double e : p.emission) checkCoef(e, "emission");
         checkCoef(p.absorption, "absorption");
@@ -51,7 +53,8 @@ TfSample TransferFunction::evaluate(double v) const
         b = &mPoints[hi];
         w = (v - a->value) / (b->value - a->value);
     }
-    for (int c = 0; c < 3; ++c) s.emission[c] = a->emission[c] + w * (b->emission[c] - a->emission[c]);
+    for (int c = 0; c < 3; ++c)
+        s.emission[c] = a->emission[c] + w * (b->emission[c] - a->emission[c]);
     s.absorption = a->absorption + w * (b->absorption - a->absorption);
     return s;
 }

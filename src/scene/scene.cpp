@@ -35,7 +35,8 @@ void atPath(const JsonObject& obj, const std::string& key, F&& f)
 Dims parseDims(const JsonObject& o, const std::string& key)
 {
     const nlohmann::json& v = o.raw(key);
-    if (!v.is_array() || v.size() != 3) o.fail(key, "expected an array of 3 positive integers, got " + v.dump());
+    if (!v.is_array() || v.size() != 3)
+        o.fail(key, "expected an array of 3 positive integers, got " + v.dump());
     std::size_t d[3];
     for (int i = 0; i < 3; ++i) {
         if (!v[i].is_number_integer() || v[i].get<long long>() < 1)
@@ -50,7 +51,8 @@ Dims parseDims(const JsonObject& o, const std::string& key)
 VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
 {
     VolumeSource src;
-    if (o.has("generator") == o.has("raw")) o.fail("", "expected exactly one of 'generator' or 'raw'");
+    if (o.has("generator") == o.has("raw"))
+        o.fail("", "expected exactly one of 'generator' or 'raw'");
     if (o.has("spacing")) {
         src.spacing = o.vector<3>("spacing");
         for (double s : src.spacing)
@@ -60,20 +62,23 @@ VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
         src.type = parseValueType(o.choice("type", {"u8", "u16", "f32"}, "f32"));
         src.kind = VolumeSource::Kind::Generator;
         src.generator = o.choice("generator", generatorNames());
-        src.dims = o.has("dims") ? parseDims(o, "dims") : makeGenerator(src.generator)->defaultDims();
+        src.dims =
+            o.has("dims") ? parseDims(o, "dims") : makeGenerator(src.generator)->defaultDims();
         o.finish({"generator", "dims", "type", "spacing"});
         return src;
     }
     src.kind = VolumeSource::Kind::Raw;
     std::string path = o.string("raw");
     std::filesystem::path p(path);
-    src.raw.path = p.is_absolute() || baseDir.empty() ? path : (std::filesystem::path(baseDir) / p).string();
+    src.raw.path =
+        p.is_absolute() || baseDir.empty() ? path : (std::filesystem::path(baseDir) / p).string();
     src.raw.dims = src.dims = parseDims(o, "dims");
     // Raw files may also hold signed 16-bit values (stored as f32).
     std::string rt = o.choice("type", {"u8", "u16", "i16", "f32"}, "u8");
     src.raw.type = parseRawType(rt);
     src.type = rt == "u8" ? ValueType::U8 : rt == "u16" ? ValueType::U16 : ValueType::F32;
-    src.raw.endian = o.choice("endian", {"little", "big"}, "little") == "big" ? Endian::Big : Endian::Little;
+    src.raw.endian =
+        o.choice("endian", {"little", "big"}, "little") == "big" ? Endian::Big : Endian::Little;
     src.raw.offset = std::size_t(o.integer("offset", 0, (1LL << 40), 0));
     src.raw.spacing = src.spacing;
     o.finish({"raw", "dims", "type", "endian", "offset", "spacing"});
@@ -100,9 +105,10 @@ TransferFunction parseTf(const JsonObject& o)
 Camera parseCamera(const JsonObject& o)
 {
     Camera c = defaultCamera();
-    c.projection = o.choice("projection", {"perspective", "orthographic"}, "perspective") == "perspective"
-                       ? Projection::Perspective
-                       : Projection::Orthographic;
+    c.projection =
+        o.choice("projection", {"perspective", "orthographic"}, "perspective") == "perspective"
+            ? Projection::Perspective
+            : Projection::Orthographic;
     c.position = toVec(o.vector<3>("position", {c.position.x, c.position.y, c.position.z}));
     c.lookAt = toVec(o.vector<3>("look_at", {c.lookAt.x, c.lookAt.y, c.lookAt.z}));
     c.up = toVec(o.vector<3>("up", {c.up.x, c.up.y, c.up.z}));
@@ -119,8 +125,9 @@ Camera parseCamera(const JsonObject& o)
 IntegratorSettings parseIntegrator(const JsonObject& o)
 {
     IntegratorSettings in;
-    in.kind = o.choice("method", {"fixed", "step-doubling"}, "fixed") == "fixed" ? IntegratorKind::Fixed
-                                                                                   : IntegratorKind::StepDoubling;
+    in.kind = o.choice("method", {"fixed", "step-doubling"}, "fixed") == "fixed"
+                  ? IntegratorKind::Fixed
+                  : IntegratorKind::StepDoubling;
     in.step = o.number("step", in.step);
     in.termination = o.number("termination", in.termination);
     in.maxSteps = int(o.integer("max_steps", 1, 1 << 24, in.maxSteps));
@@ -211,8 +218,8 @@ Scene Scene::parse(const nlohmann::json& doc, const std::string& file, const std
         o.finish({"value", "color", "refine_steps"});
         atPath(root, "iso_surface", [&] { iso.validate(); });
     }
-    root.finish({"volume", "transfer_function", "camera", "image", "integrator", "background", "effects", "shading",
-                 "iso_surface"});
+    root.finish({"volume", "transfer_function", "camera", "image", "integrator", "background",
+                 "effects", "shading", "iso_surface"});
     return s;
 }
 
@@ -237,19 +244,24 @@ nlohmann::json Scene::toJson() const
     for (const TfPoint& p : transferFunction.points())
         pts.push_back({{"value", p.value}, {"emission", p.emission}, {"absorption", p.absorption}});
     j["transfer_function"] = {{"points", pts}};
-    nlohmann::json cam = {{"projection", camera.projection == Projection::Perspective ? "perspective" : "orthographic"},
-                          {"position", fromVec(camera.position)},
-                          {"look_at", fromVec(camera.lookAt)},
-                          {"up", fromVec(camera.up)}};
-    if (camera.projection == Projection::Perspective) cam["fov_y"] = camera.fovY;
-    else cam["height"] = camera.orthoHeight;
+    nlohmann::json cam = {
+        {"projection",
+         camera.projection == Projection::Perspective ? "perspective" : "orthographic"},
+        {"position", fromVec(camera.position)},
+        {"look_at", fromVec(camera.lookAt)},
+        {"up", fromVec(camera.up)}};
+    if (camera.projection == Projection::Perspective)
+        cam["fov_y"] = camera.fovY;
+    else
+        cam["height"] = camera.orthoHeight;
     j["camera"] = cam;
     j["image"] = {{"width", width}, {"height", height}};
     const IntegratorSettings& in = settings.integrator;
-    nlohmann::json integ = {{"method", in.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
-                            {"step", in.step},
-                            {"termination", in.termination},
-                            {"max_steps", in.maxSteps}};
+    nlohmann::json integ = {
+        {"method", in.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
+        {"step", in.step},
+        {"termination", in.termination},
+        {"max_steps", in.maxSteps}};
     if (in.kind == IntegratorKind::StepDoubling) {
         integ["tolerance"] = in.tolerance;
         integ["h_min"] = in.hMin;
@@ -259,8 +271,14 @@ nlohmann::json Scene::toJson() const
     j["background"] = settings.background;
     j["effects"] = effectNames(settings.effects);
     const ShadingSettings& sh = settings.shading;
-    j["shading"] = {{"ambient", sh.ambient}, {"diffuse", sh.diffuse}, {"specular", sh.specular}, {"shininess", sh.shininess}, {"gradient_reference", sh.gradientReference}};
-    j["iso_surface"] = {{"value", settings.iso.value}, {"color", settings.iso.color}, {"refine_steps", settings.iso.refineSteps}};
+    j["shading"] = {{"ambient", sh.ambient},
+                    {"diffuse", sh.diffuse},
+                    {"specular", sh.specular},
+                    {"shininess", sh.shininess},
+                    {"gradient_reference", sh.gradientReference}};
+    j["iso_surface"] = {{"value", settings.iso.value},
+                        {"color", settings.iso.color},
+                        {"refine_steps", settings.iso.refineSteps}};
     return j;
 }
 
@@ -271,7 +289,8 @@ Scene defaultScene()
     s.volume.generator = "marschner-lobb";
     s.volume.dims = {64, 64, 64};
     s.volume.type = ValueType::F32;
-    // A thin shell around 0.5 (the classic Marschner-Lobb iso-surface) and a faint blue haze at the top.
+    // A thin shell around 0.5 (the classic Marschner-Lobb iso-surface) and a faint blue haze at the
+    // top.
     s.transferFunction = TransferFunction({{0.0, {0, 0, 0}, 0},
                                            {0.42, {0, 0, 0}, 0},
                                            {0.5, {72, 48, 24}, 80},

@@ -39,8 +39,10 @@ struct Scene {
 
     /// @throw IoError if unreadable, FormatError naming the file and JSON path of any problem.
     static Scene load(const std::string& path);
-    /// @param file the name used in errors; @param baseDir the folder relative paths resolve against.
-    static Scene parse(const nlohmann::json& doc, const std::string& file, const std::string& baseDir);
+    /// @param file the name used in errors; @param baseDir the folder relative paths resolve
+    /// against.
+    static Scene parse(const nlohmann::json& doc, const std::string& file,
+                       const std::string& baseDir);
 
     /// The document that parses back to this scene (paths as stored).
     nlohmann::json toJson() const;

@@ -12,8 +12,8 @@ namespace {
 
 TEST(Generators, MarschnerLobbFollowsTheFormula)
 {
-    // At the voxel nearest the centre of an odd grid, x = y = z = 0: r = 0, rho_r = cos(2 pi 6) = 1,
-    // so rho = (1 - 0 + 0.25 * 2) / 2.5 = 0.6.
+    // At the voxel nearest the centre of an odd grid, x = y = z = 0: r = 0, rho_r = cos(2 pi 6) =
+    // 1, so rho = (1 - 0 + 0.25 * 2) / 2.5 = 0.6.
     auto g = makeGenerator("marschner-lobb");
     EXPECT_NEAR(g->value({33, 33, 33}, 16, 16, 16), 0.6, 1e-12);
     Volume v = generateVolume("marschner-lobb", {16, 16, 16}, ValueType::F32);
@@ -25,7 +25,8 @@ TEST(Generators, MarschnerLobbFollowsTheFormula)
 TEST(Generators, RampIsLinearInX)
 {
     Volume v = generateVolume("ramp", {8, 3, 2}, ValueType::F32);
-    for (std::size_t i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(float(v.value(i, 2, 1)), float((i + 0.5) / 8));
+    for (std::size_t i = 0; i < 8; ++i)
+        EXPECT_FLOAT_EQ(float(v.value(i, 2, 1)), float((i + 0.5) / 8));
 }
 
 TEST(Generators, DefaultsAndDeterminism)
@@ -38,7 +39,8 @@ TEST(Generators, DefaultsAndDeterminism)
     EXPECT_EQ(s.min, 0.0) << "air around the part";
     EXPECT_GT(s.max, 0.6 * 255) << "steel liners denser than the aluminium block";
     std::size_t aluminium = 0;
-    for (std::size_t i = 0; i < a.voxelCount(); ++i) aluminium += a.value(i) == 140.0 ? 1 : 0;  // 0.55 * 255
+    for (std::size_t i = 0; i < a.voxelCount(); ++i)
+        aluminium += a.value(i) == 140.0 ? 1 : 0;  // 0.55 * 255
     EXPECT_GT(aluminium, 0u) << "solid aluminium voxels away from every edge";
     Volume sdf = generateVolume("sdf", {32, 32, 32}, ValueType::F32);
     EXPECT_LT(sdf.value(16, 16, 16), 0.0) << "the centre lies inside the shape";

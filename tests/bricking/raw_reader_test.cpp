@@ -14,8 +14,10 @@ namespace {
 
 std::string writeBytes(const std::string& name, const std::vector<unsigned char>& bytes)
 {
-    std::string path = (std::filesystem::temp_directory_path() / (name + std::to_string(::getpid()))).string();
-    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    std::string path =
+        (std::filesystem::temp_directory_path() / (name + std::to_string(::getpid()))).string();
+    std::ofstream(path, std::ios::binary)
+        .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
     return path;
 }
 
@@ -61,8 +63,12 @@ TEST(RawReader, SizeMismatchNamesExpectedAndActualBytes)
         EXPECT_EQ(msg.rfind(path, 0), 0u) << "the message starts with the file name: " << msg;
     }
     std::filesystem::remove(path);
-    EXPECT_THROW(readRaw({"/nonexistent.raw", {1, 1, 1}, RawType::U8, Endian::Little, 0, {1, 1, 1}}), IoError);
-    EXPECT_THROW(readRaw({"/nonexistent.raw", {0, 1, 1}, RawType::U8, Endian::Little, 0, {1, 1, 1}}), ValueError);
+    EXPECT_THROW(
+        readRaw({"/nonexistent.raw", {1, 1, 1}, RawType::U8, Endian::Little, 0, {1, 1, 1}}),
+        IoError);
+    EXPECT_THROW(
+        readRaw({"/nonexistent.raw", {0, 1, 1}, RawType::U8, Endian::Little, 0, {1, 1, 1}}),
+        ValueError);
 }
 
 }  // namespace

@@ -15,7 +15,8 @@ namespace fs = std::filesystem;
 
 fs::path freshDir(const std::string& name)
 {
-    fs::path d = fs::temp_directory_path() / ("brickcast_test_" + name + "_" + std::to_string(::getpid()));
+    fs::path d =
+        fs::temp_directory_path() / ("brickcast_test_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
     return d;
@@ -25,7 +26,9 @@ TEST(WriteAtomically, RenamesOnlyWhenComplete)
 {
     fs::path d = freshDir("atomic");
     std::string target = (d / "out.txt").string();
-    { std::ofstream(target) << "old"; }
+    {
+        std::ofstream(target) << "old";
+    }
     EXPECT_THROW(writeAtomically(target,
                                  [](const std::string& tmp) {
                                      std::ofstream(tmp) << "partial";
@@ -36,7 +39,8 @@ TEST(WriteAtomically, RenamesOnlyWhenComplete)
     std::string content;
     in >> content;
     EXPECT_EQ(content, "old") << "a failed write must leave the previous file untouched";
-    EXPECT_EQ(std::distance(fs::directory_iterator(d), fs::directory_iterator()), 1) << "no temporary left behind";
+    EXPECT_EQ(std::distance(fs::directory_iterator(d), fs::directory_iterator()), 1)
+        << "no temporary left behind";
     writeAtomically(target, [](const std::string& tmp) { std::ofstream(tmp) << "new"; });
     std::ifstream in2(target);
     in2 >> content;

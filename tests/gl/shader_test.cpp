@@ -30,7 +30,10 @@ protected:
         unsetenv("BRICKCAST_SHADER_DIR");
         fs::remove_all(mDir);
     }
-    void write(const std::string& name, const std::string& text) { std::ofstream(mDir / name) << text; }
+    void write(const std::string& name, const std::string& text)
+    {
+        std::ofstream(mDir / name) << text;
+    }
     fs::path mDir;
 };
 
@@ -39,7 +42,8 @@ TEST_F(ShaderDir, IncludesAndDefinesAreAssembled)
     write("main.comp", "#version 450\n#include \"lib.glsl\"\nvoid main() {}\n");
     write("lib.glsl", "float twice(float x) { return 2.0 * x; }\n");
     gl::ShaderSource s = gl::ShaderSource::load("main.comp", {{"BC_FEATURE", "1"}});
-    EXPECT_NE(s.text.find("#version 450\n#define BC_FEATURE 1\n#line 2 0\n"), std::string::npos) << s.text;
+    EXPECT_NE(s.text.find("#version 450\n#define BC_FEATURE 1\n#line 2 0\n"), std::string::npos)
+        << s.text;
     EXPECT_NE(s.text.find("#line 1 1\nfloat twice"), std::string::npos) << s.text;
     EXPECT_NE(s.text.find("#line 3 0\nvoid main"), std::string::npos) << s.text;
     EXPECT_EQ(s.files, (std::vector<std::string>{"main.comp", "lib.glsl"}));
@@ -57,7 +61,8 @@ TEST_F(ShaderDir, MissingIncludesAndRecursionAreErrors)
 TEST_F(ShaderDir, CompileErrorNamesFileAndLine)
 {
     BC_REQUIRE_GL();
-    write("broken.comp", "#version 450\nlayout(local_size_x = 1) in;\n#include \"bad.glsl\"\nvoid main() {}\n");
+    write("broken.comp",
+          "#version 450\nlayout(local_size_x = 1) in;\n#include \"bad.glsl\"\nvoid main() {}\n");
     write("bad.glsl", "// first line\nfloat f() { return undefined_name; }\n");
     try {
         gl::Program::compute("broken.comp", {});
@@ -78,7 +83,8 @@ TEST(Shaders, TheRayCastKernelCompilesInEveryVariant)
             s.integrator.kind = integrator;
             s.effects.shading = effects & 1;
             s.effects.isoSurface = effects & 2;
-            EXPECT_NO_THROW(gl::Program::compute("raycast_points.comp", s.shaderDefines())) << "effects " << effects;
+            EXPECT_NO_THROW(gl::Program::compute("raycast_points.comp", s.shaderDefines()))
+                << "effects " << effects;
         }
 }
 

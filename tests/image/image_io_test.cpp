@@ -61,7 +61,8 @@ TEST(Png, SrgbEncodesClampedLinearColour)
     Rgb8Image b = readPng(path);
     ASSERT_EQ(b.width, 3);
     ASSERT_EQ(b.height, 2);
-    for (std::size_t i = 0; i < a.pixelCount(); ++i) EXPECT_EQ(b.rgb[3 * i], srgbEncode(a.channel("R")[i]));
+    for (std::size_t i = 0; i < a.pixelCount(); ++i)
+        EXPECT_EQ(b.rgb[3 * i], srgbEncode(a.channel("R")[i]));
     fs::remove(path);
 }
 

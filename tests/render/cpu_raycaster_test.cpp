@@ -105,12 +105,14 @@ TEST(Analytic, EmptyVolumeAndMissesGiveTheBackgroundExactly)
     RenderSettings s = fixedSettings(1.0 / 64);
     s.background = {0.1, 0.2, 0.3};
     CpuRaycaster empty(vol, constantTf(0.0, 0.0), s);
-    for (const RayOutput& r : empty.castPoints(CameraFrame::make(defaultCamera(), 8, 8), pixelCentresD(8, 8)))
+    for (const RayOutput& r :
+         empty.castPoints(CameraFrame::make(defaultCamera(), 8, 8), pixelCentresD(8, 8)))
         EXPECT_EQ(r.color, glm::dvec4(0.1, 0.2, 0.3, 0.0));
     Camera away = defaultCamera();
     away.lookAt = 2.0 * away.position;  // looking away from the volume
     CpuRaycaster opaque(vol, constantTf(1.0, 10.0), s);
-    for (const RayOutput& r : opaque.castPoints(CameraFrame::make(away, 8, 8), pixelCentresD(8, 8))) {
+    for (const RayOutput& r :
+         opaque.castPoints(CameraFrame::make(away, 8, 8), pixelCentresD(8, 8))) {
         EXPECT_EQ(r.color, glm::dvec4(0.1, 0.2, 0.3, 0.0));
         EXPECT_EQ(r.flags & BC_FLAG_HIT_BOX, 0u);
     }
@@ -135,16 +137,42 @@ TEST(Analytic, GlslConstantBoxWithin1e3AndNeverNaN)
             auto c = CpuRaycaster(vol, constantTf(e, a), s).castPoints(frame, pts);
             for (std::size_t i = 0; i < g.size(); ++i) {
                 for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(g[i].color[k]));
-                EXPECT_EQ(g[i].flags & BC_FLAG_HIT_BOX, c[i].flags & BC_FLAG_HIT_BOX) << "ray " << i;
+                EXPECT_EQ(g[i].flags & BC_FLAG_HIT_BOX, c[i].flags & BC_FLAG_HIT_BOX)
+                    << "ray " << i;
                 if (c[i].flags & BC_FLAG_HIT_BOX) {
                     double expected = analytic(e, a, 1.0);
-                    EXPECT_LE(std::fabs(g[i].color.r - expected), 1e-3 * expected) << "A = " << a << " ray " << i;
+                    EXPECT_LE(std::fabs(g[i].color.r - expected), 1e-3 * expected)
+                        << "A = " << a << " ray " << i;
                     EXPECT_LE(std::fabs(g[i].color.a - c[i].color.a), 1e-5) << "A = " << a;
                 } else {
-                    EXPECT_EQ(g[i].color, glm::dvec4(0.0, 0.5, 0.0, 0.0)) << "miss must be the background exactly";
+                    EXPECT_EQ(g[i].color, glm::dvec4(0.0, 0.5, 0.0, 0.0))
+                        << "miss must be the background exactly";
                 }
             }
         }
+    }
+}
+
+TEST(Analytic, GlslCameraInsideTheVolumeMatchesTheReference)
+{
+    BC_REQUIRE_GL();
+    // Eye at the centre of a Marschner-Lobb volume, looking along -z: every ray starts inside.
+    RenderVolume vol(generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32));
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.6, {1, 0.6, 0.3}, 5}, {1.0, {0.3, 0.6, 1}, 12}});
+    Camera inside;
+    inside.position = {0.05, -0.02, 0.1};
+    inside.lookAt = {0.05, -0.02, -1};
+    inside.fovY = 100;
+    for (IntegratorKind k : {IntegratorKind::Fixed, IntegratorKind::StepDoubling}) {
+        RenderSettings s = fixedSettings(1.0 / 128, 1e-4);
+        s.integrator.kind = k;
+        std::vector<RayOutput> g, c;
+        auto cmp = testing::compareGpuCpu(vol, tf, s, CameraFrame::make(inside, 32, 32),
+                                          pixelCentresD(32, 32), &g, &c);
+        EXPECT_LE(cmp.maxDiff, 2e-3);
+        EXPECT_FALSE(cmp.anyNonFinite);
+        for (const RayOutput& r : c)
+            EXPECT_NE(r.flags & BC_FLAG_HIT_BOX, 0u) << "an eye inside sees the volume everywhere";
     }
 }
 
@@ -189,7 +217,8 @@ TEST(NonFinite, GlslImageHasNoNaNOnStiffOrHugeVolumes)
     for (bool shading : {false, true}) {
         RenderSettings s = fixedSettings(1.0 / 64, 0);
         s.effects.shading = shading;
-        auto cmp = testing::compareGpuCpu(vol, tf, s, CameraFrame::make(defaultCamera(), 24, 24), pixelCentresD(24, 24));
+        auto cmp = testing::compareGpuCpu(vol, tf, s, CameraFrame::make(defaultCamera(), 24, 24),
+                                          pixelCentresD(24, 24));
         EXPECT_FALSE(cmp.anyNonFinite);
     }
 }
@@ -209,28 +238,32 @@ TEST(StepDoubling, ConvergesToFineFixedStepAsToleranceShrinks)
         auto r = CpuRaycaster(vol, tf, s).castPoints(frame, pts);
         double err = 0;
         for (std::size_t i = 0; i < r.size(); ++i)
-            for (int k = 0; k < 4; ++k) err = std::max(err, std::fabs(r[i].color[k] - fine[i].color[k]));
+            for (int k = 0; k < 4; ++k)
+                err = std::max(err, std::fabs(r[i].color[k] - fine[i].color[k]));
         EXPECT_LE(err, previous + 1e-9) << "tolerance " << tol;
         previous = err;
     }
-    // At tolerance 0 every step is refined down to h_min and split into halves: the fine fixed step,
-    // up to the last partial segment of each ray (at most one h_min/2 segment).
+    // At tolerance 0 every step is refined down to h_min and split into halves: the fine fixed
+    // step, up to the last partial segment of each ray (at most one h_min/2 segment).
     EXPECT_LE(previous, 30 * hMin);
 }
 
 TEST(StepDoubling, StiffAbsorptionStopsInBoundedStepsWithTheAnalyticValue)
 {
     // A dense cube (absorption 1e4 per unit) in empty space; emission = k * absorption everywhere,
-    // so each segment adds k (T - T') and the colour telescopes to k (1 - T_end) whatever the steps.
+    // so each segment adds k (T - T') and the colour telescopes to k (1 - T_end) whatever the
+    // steps.
     Volume v(Dims{16, 16, 16}, ValueType::F32);
     for (std::size_t k = 4; k < 12; ++k)
         for (std::size_t j = 4; j < 12; ++j)
             for (std::size_t i = 4; i < 12; ++i) v.set(i, j, k, 1.0);
     RenderVolume vol(std::move(v));
     const double kRatio = 0.8;
-    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {1.0, {kRatio * 1e4, kRatio * 1e4, kRatio * 1e4}, 1e4}});
+    TransferFunction tf(
+        {{0.0, {0, 0, 0}, 0}, {1.0, {kRatio * 1e4, kRatio * 1e4, kRatio * 1e4}, 1e4}});
     RenderSettings s;
-    s.integrator = {IntegratorKind::StepDoubling, 1.0 / 16, 1e-3, 1.0 / 4096, 1.0 / 16, 1e-4, 1 << 20};
+    s.integrator = {
+        IntegratorKind::StepDoubling, 1.0 / 16, 1e-3, 1.0 / 4096, 1.0 / 16, 1e-4, 1 << 20};
     CpuRaycaster cpu(vol, tf, s);
     RayOutput r = cpu.cast({{0, 0, 2}, {0, 0, -1}});
     EXPECT_NEAR(r.color.r, kRatio * (1 - (1 - r.color.a)), 1e-12);
@@ -246,7 +279,8 @@ TEST(StepDoubling, StiffAbsorptionStopsInBoundedStepsWithTheAnalyticValue)
 
     if (std::string reason; testing::sharedContext(reason)) {
         GpuRaycaster gpu(vol, tf, s);
-        auto g = gpu.castPoints(CameraFrame::make(orthoDownZ(0.2), 3, 3), std::vector<glm::vec2>(1, glm::vec2(1.5f, 1.5f)));
+        auto g = gpu.castPoints(CameraFrame::make(orthoDownZ(0.2), 3, 3),
+                                std::vector<glm::vec2>(1, glm::vec2(1.5f, 1.5f)));
         EXPECT_LE(std::fabs(g[0].color.r - kRatio), 1e-3 * kRatio);
         EXPECT_EQ(g[0].flags & BC_FLAG_STEP_CAP, 0u);
         EXPECT_LE(g[0].steps, 4097u * 9u);

@@ -62,10 +62,13 @@ TEST_P(EffectCounters, UnshadedTakesPredictedSamplesAndShadingAddsOnlyGradientLo
     auto shaded = run(s);
     for (std::size_t i = 0; i < pts.size(); ++i) {
         EXPECT_EQ(plain[i].samples, predicted);
-        EXPECT_EQ(plain[i].lookups, plain[i].samples) << "an unshaded variant takes no gradient lookups";
+        EXPECT_EQ(plain[i].lookups, plain[i].samples)
+            << "an unshaded variant takes no gradient lookups";
         EXPECT_EQ(shaded[i].samples, plain[i].samples) << "shading must not change the integration";
-        EXPECT_EQ(shaded[i].lookups, plain[i].samples + 6 * plain[i].samples) << "6 gradient lookups per sample";
-        EXPECT_DOUBLE_EQ(shaded[i].color.a, plain[i].color.a) << "shading changes colour, not opacity";
+        EXPECT_EQ(shaded[i].lookups, plain[i].samples + 6 * plain[i].samples)
+            << "6 gradient lookups per sample";
+        EXPECT_DOUBLE_EQ(shaded[i].color.a, plain[i].color.a)
+            << "shading changes colour, not opacity";
     }
 }
 

@@ -27,7 +27,10 @@ struct GeneratorCase {
 
 std::vector<GeneratorCase> generatorCases()
 {
-    TransferFunction unitTf({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    TransferFunction unitTf({{0.0, {0, 0, 0}, 0},
+                             {0.3, {0.1, 0.1, 0.2}, 0.5},
+                             {0.6, {1.5, 0.8, 0.2}, 6},
+                             {1.0, {3, 3, 3}, 20}});
     TransferFunction sdfTf({{-0.05, {0.2, 0.6, 1.0}, 4}, {0.0, {0.0, 0.0, 0.0}, 0}});
     return {
         {"marschner-lobb", {41, 41, 41}, unitTf, false},
@@ -62,9 +65,10 @@ TEST_P(GpuVsCpu, MatchesReferenceWithin2e3)
     EXPECT_FALSE(cmp.anyNonFinite);
     const RayOutput& gw = g[cmp.worst];
     const RayOutput& cw = c[cmp.worst];
-    EXPECT_LE(cmp.maxDiff, 2e-3) << gc.generator << " worst ray " << cmp.worst << " gpu (" << gw.color.r << ", "
-                                 << gw.color.g << ", " << gw.color.b << ", " << gw.color.a << ") samples " << gw.samples
-                                 << " cpu (" << cw.color.r << ", " << cw.color.g << ", " << cw.color.b << ", "
+    EXPECT_LE(cmp.maxDiff, 2e-3) << gc.generator << " worst ray " << cmp.worst << " gpu ("
+                                 << gw.color.r << ", " << gw.color.g << ", " << gw.color.b << ", "
+                                 << gw.color.a << ") samples " << gw.samples << " cpu ("
+                                 << cw.color.r << ", " << cw.color.g << ", " << cw.color.b << ", "
                                  << cw.color.a << ") samples " << cw.samples;
 }
 
@@ -75,13 +79,17 @@ std::string caseName(const ::testing::TestParamInfo<GpuVsCpu::ParamType>& info)
     for (auto& ch : n)
         if (ch == '-') ch = '_';
     n += integrator == IntegratorKind::Fixed ? "_fixed" : "_stepdoubling";
-    n += effects == 0 ? "_plain" : effects == 1 ? "_shading" : effects == 2 ? "_iso" : "_shading_iso";
+    n += effects == 0   ? "_plain"
+         : effects == 1 ? "_shading"
+         : effects == 2 ? "_iso"
+                        : "_shading_iso";
     return n;
 }
 
 INSTANTIATE_TEST_SUITE_P(Generators, GpuVsCpu,
                          ::testing::Combine(::testing::Range(0, 5),
-                                            ::testing::Values(IntegratorKind::Fixed, IntegratorKind::StepDoubling),
+                                            ::testing::Values(IntegratorKind::Fixed,
+                                                              IntegratorKind::StepDoubling),
                                             ::testing::Values(0, 1, 2, 3)),
                          caseName);
 

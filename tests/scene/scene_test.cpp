@@ -62,43 +62,56 @@ TEST(Scene, ErrorsNameTheJsonPath)
 
     d = minimal();
     d["transfer_function"]["points"] = nlohmann::json::array();
-    EXPECT_NE(errorOf(d).find("/transfer_function/points: transfer function: needs at least one control point"), std::string::npos)
+    EXPECT_NE(errorOf(d).find(
+                  "/transfer_function/points: transfer function: needs at least one control point"),
+              std::string::npos)
         << errorOf(d);
     d["transfer_function"]["points"] = nlohmann::json::parse(R"([{"value": 1}, {"value": 0}])");
     EXPECT_NE(errorOf(d).find("strictly increasing"), std::string::npos) << errorOf(d);
 
     d = minimal();
     d["effects"] = {"shading", "caustics"};
-    EXPECT_NE(errorOf(d).find("/effects: unknown effect 'caustics' (expected one of: emission-absorption, shading, iso-surface)"),
+    EXPECT_NE(errorOf(d).find("/effects: unknown effect 'caustics' (expected one of: "
+                              "emission-absorption, shading, iso-surface)"),
               std::string::npos)
         << errorOf(d);
 
     d = minimal();
     d["camera"] = {{"position", {0, 0, 2}}, {"look_at", {0, 0, 2}}};
-    EXPECT_NE(errorOf(d).find("/camera: camera: position and look_at coincide"), std::string::npos) << errorOf(d);
+    EXPECT_NE(errorOf(d).find("/camera: camera: position and look_at coincide"), std::string::npos)
+        << errorOf(d);
     d["camera"] = {{"position", {0, 2, 0}}, {"look_at", {0, 0, 0}}, {"up", {0, 1, 0}}};
     EXPECT_NE(errorOf(d).find("up is parallel"), std::string::npos) << errorOf(d);
     d["camera"] = {{"projection", "perspective"}, {"height", 2}};
-    EXPECT_NE(errorOf(d).find("/camera/height: key is not used in this context"), std::string::npos) << errorOf(d);
+    EXPECT_NE(errorOf(d).find("/camera/height: key is not used in this context"), std::string::npos)
+        << errorOf(d);
 
     d = minimal();
     d["volume"]["dims"] = {0, 8, 8};
-    EXPECT_NE(errorOf(d).find("/volume/dims: expected an array of 3 positive integers"), std::string::npos) << errorOf(d);
+    EXPECT_NE(errorOf(d).find("/volume/dims: expected an array of 3 positive integers"),
+              std::string::npos)
+        << errorOf(d);
     d["volume"]["dims"] = {4294967296LL, 4294967296LL, 8};
-    EXPECT_NE(errorOf(d).find("/volume/dims: dims: dims 4294967296x4294967296x8 overflow"), std::string::npos) << errorOf(d);
+    EXPECT_NE(errorOf(d).find("/volume/dims: dims: dims 4294967296x4294967296x8 overflow"),
+              std::string::npos)
+        << errorOf(d);
     d["volume"] = {{"generator", "dragon"}};
-    EXPECT_NE(errorOf(d).find("/volume/generator: expected one of marschner-lobb"), std::string::npos) << errorOf(d);
+    EXPECT_NE(errorOf(d).find("/volume/generator: expected one of marschner-lobb"),
+              std::string::npos)
+        << errorOf(d);
 
     d = minimal();
     d["integrator"] = {{"method", "step-doubling"}, {"h_min", 0.1}, {"h_max", 0.01}};
     EXPECT_NE(errorOf(d).find("/integrator: integrator h_max"), std::string::npos) << errorOf(d);
     d["integrator"] = {{"method", "fixed"}, {"tolerance", 0.1}};
-    EXPECT_NE(errorOf(d).find("/integrator/tolerance: key is not used"), std::string::npos) << errorOf(d);
+    EXPECT_NE(errorOf(d).find("/integrator/tolerance: key is not used"), std::string::npos)
+        << errorOf(d);
 }
 
 TEST(Scene, RawPathsResolveAgainstTheSceneFolder)
 {
-    auto d = nlohmann::json::parse(R"({"volume": {"raw": "ct.raw", "dims": [4, 4, 4], "type": "i16", "endian": "big"},
+    auto d = nlohmann::json::parse(
+        R"({"volume": {"raw": "ct.raw", "dims": [4, 4, 4], "type": "i16", "endian": "big"},
         "transfer_function": {"points": [{"value": 0}]}})");
     Scene s = Scene::parse(d, "/data/scene.json", "/data");
     EXPECT_EQ(s.volume.raw.path, "/data/ct.raw");

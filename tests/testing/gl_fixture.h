@@ -15,12 +15,12 @@ gl::Context* sharedContext(std::string& reason);
 }  // namespace brickcast::testing
 
 /// Use at the top of a test that needs GL.
-#define BC_REQUIRE_GL()                                                                   \
-    do {                                                                                  \
-        std::string bcReason_;                                                            \
-        if (!::brickcast::testing::sharedContext(bcReason_)) {                            \
-            const char* bcCi_ = std::getenv("CI");                                        \
+#define BC_REQUIRE_GL()                                                                          \
+    do {                                                                                         \
+        std::string bcReason_;                                                                   \
+        if (!::brickcast::testing::sharedContext(bcReason_)) {                                   \
+            const char* bcCi_ = std::getenv("CI");                                               \
             if (bcCi_ && std::string(bcCi_) == "true") FAIL() << "no GL context: " << bcReason_; \
-            GTEST_SKIP() << "no GL context: " << bcReason_;                               \
-        }                                                                                 \
+            GTEST_SKIP() << "no GL context: " << bcReason_;                                      \
+        }                                                                                        \
     } while (0)

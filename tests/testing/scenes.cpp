@@ -38,9 +38,10 @@ std::vector<glm::dvec2> pixelCentresD(int width, int height)
     return p;
 }
 
-Comparison compareGpuCpu(const RenderVolume& vol, const TransferFunction& tf, const RenderSettings& s,
-                         const CameraFrame& frame, const std::vector<glm::dvec2>& points,
-                         std::vector<RayOutput>* gpuOut, std::vector<RayOutput>* cpuOut)
+Comparison compareGpuCpu(const RenderVolume& vol, const TransferFunction& tf,
+                         const RenderSettings& s, const CameraFrame& frame,
+                         const std::vector<glm::dvec2>& points, std::vector<RayOutput>* gpuOut,
+                         std::vector<RayOutput>* cpuOut)
 {
     GpuRaycaster gpu(vol, tf, s);
     std::vector<glm::vec2> fp(points.begin(), points.end());
@@ -49,7 +50,8 @@ Comparison compareGpuCpu(const RenderVolume& vol, const TransferFunction& tf, co
     Comparison cmp;
     for (std::size_t i = 0; i < g.size(); ++i)
         for (int k = 0; k < 4; ++k) {
-            if (!std::isfinite(g[i].color[k]) || !std::isfinite(c[i].color[k])) cmp.anyNonFinite = true;
+            if (!std::isfinite(g[i].color[k]) || !std::isfinite(c[i].color[k]))
+                cmp.anyNonFinite = true;
             double d = std::fabs(g[i].color[k] - c[i].color[k]);
             if (d > cmp.maxDiff) {
                 cmp.maxDiff = d;

@@ -25,14 +25,16 @@ Camera orthoDownZ(double height = 1.0);
 std::vector<glm::dvec2> pixelCentresD(int width, int height);
 
 struct Comparison {
-    double maxDiff = 0;      ///< largest |gpu - cpu| over rgba
-    std::size_t worst = 0;   ///< index of the worst ray
+    double maxDiff = 0;     ///< largest |gpu - cpu| over rgba
+    std::size_t worst = 0;  ///< index of the worst ray
     bool anyNonFinite = false;
 };
 
 /// Renders @p points with both the GLSL kernel and the CPU reference. Needs a current GL context.
-Comparison compareGpuCpu(const RenderVolume& vol, const TransferFunction& tf, const RenderSettings& s,
-                         const CameraFrame& frame, const std::vector<glm::dvec2>& points,
-                         std::vector<RayOutput>* gpuOut = nullptr, std::vector<RayOutput>* cpuOut = nullptr);
+Comparison compareGpuCpu(const RenderVolume& vol, const TransferFunction& tf,
+                         const RenderSettings& s, const CameraFrame& frame,
+                         const std::vector<glm::dvec2>& points,
+                         std::vector<RayOutput>* gpuOut = nullptr,
+                         std::vector<RayOutput>* cpuOut = nullptr);
 
 }  // namespace brickcast::testing
