@@ -168,10 +168,11 @@ std::unique_ptr<Generator> makeGenerator(const std::string& name)
     throw ValueError("unknown generator '" + name + "' (expected one of: " + list + ")");
 }
 
-Volume generateVolume(const std::string& name, Dims dims, ValueType type)
+Volume generateVolume(const std::string& name, Dims dims, ValueType type,
+                      std::array<double, 3> spacing)
 {
     auto gen = makeGenerator(name);
-    Volume vol(dims, type);
+    Volume vol(dims, type, spacing);
     const double scale = type == ValueType::U8 ? 255.0 : type == ValueType::U16 ? 65535.0 : 1.0;
     unsigned threads = std::max(1u, std::min(std::thread::hardware_concurrency(), 8u));
     std::vector<std::thread> pool;

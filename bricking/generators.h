@@ -33,6 +33,7 @@ std::unique_ptr<Generator> makeGenerator(const std::string& name);
 
 /// Generates a whole volume of @p dims (both cores). For u8/u16, values in [0,1] are scaled to the
 /// type's full range (×255, ×65535) and rounded; f32 stores them as they are.
-Volume generateVolume(const std::string& name, Dims dims, ValueType type);
+Volume generateVolume(const std::string& name, Dims dims, ValueType type,
+                      std::array<double, 3> spacing = {1, 1, 1});
 
 }  // namespace brickcast

@@ -8,6 +8,8 @@
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
 
+#include "shaders/raycast_layout.h"
+
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -102,8 +104,8 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
         lookups[i] = float(o.lookups);
         totalSamples += o.samples;
         totalLookups += o.lookups;
-        terminated += (o.flags & 2u) ? 1 : 0;
-        capped += (o.flags & 8u) ? 1 : 0;
+        terminated += (o.flags & BC_FLAG_TERMINATED) ? 1 : 0;
+        capped += (o.flags & BC_FLAG_STEP_CAP) ? 1 : 0;
     }
     img.attributes()["brickcast:rays"] = std::to_string(rays.size());
     img.attributes()["brickcast:samples"] = std::to_string(totalSamples);

@@ -146,14 +146,7 @@ IntegratorSettings parseIntegrator(const JsonObject& o)
 Volume VolumeSource::load() const
 {
     if (kind == Kind::Raw) return readRaw(raw);
-    Volume v = generateVolume(generator, dims, type);
-    if (spacing != std::array<double, 3>{1, 1, 1}) {
-        Volume s(dims, type, spacing);
-        std::copy(v.bytes(), v.bytes() + v.byteCount(), s.bytes());
-        s.setDescription(v.description());
-        return s;
-    }
-    return v;
+    return generateVolume(generator, dims, type, spacing);
 }
 
 Camera defaultCamera()

@@ -76,6 +76,20 @@ TEST(Analytic, ObliqueAndInsideRaysUseTheirPathLength)
     EXPECT_LE(std::fabs(alongZ.color.r - analytic(e, a, 0.5)), 1e-6 * analytic(e, a, 0.5));
 }
 
+TEST(Analytic, VoxelSpacingSetsTheBoxAspect)
+{
+    // 8x8x8 voxels with spacing (1, 1, 2): the box is 0.5 x 0.5 x 1 world units.
+    Volume v = constantVolume({8, 8, 8}, 0.5);
+    Volume spaced(v.dims(), v.type(), {1, 1, 2});
+    std::copy(v.bytes(), v.bytes() + v.byteCount(), spaced.bytes());
+    RenderVolume vol(std::move(spaced));
+    EXPECT_EQ(vol.extent(), glm::dvec3(0.5, 0.5, 1.0));
+    const double e = 1.0, a = 1.5;
+    CpuRaycaster cpu(vol, constantTf(e, a), fixedSettings(1.0 / 64));
+    EXPECT_NEAR(cpu.cast({{0, 0, 3}, {0, 0, -1}}).color.r, analytic(e, a, 1.0), 1e-6);
+    EXPECT_NEAR(cpu.cast({{-3, 0, 0}, {1, 0, 0}}).color.r, analytic(e, a, 0.5), 1e-6);
+}
+
 TEST(Analytic, GrazingRaysAndCornersAreFiniteAndConsistent)
 {
     RenderVolume vol(constantVolume({8, 8, 8}, 0.5));
