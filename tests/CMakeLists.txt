@@ -23,6 +23,7 @@ brickcast_test(render_tests
     render/gpu_raycaster_test.cpp
     render/effects_test.cpp)
 brickcast_test(scene_tests scene/scene_test.cpp)
+target_compile_definitions(scene_tests PRIVATE BRICKCAST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 brickcast_test(image_tests image/image_io_test.cpp)
 
 # End-to-end checks of the command line: exit codes, error lines, outputs left behind.

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 namespace brickcast {
 namespace {
 
@@ -117,6 +119,19 @@ TEST(Scene, RawPathsResolveAgainstTheSceneFolder)
     EXPECT_EQ(s.volume.raw.path, "/data/ct.raw");
     EXPECT_EQ(s.volume.raw.type, RawType::I16);
     EXPECT_EQ(s.volume.raw.endian, Endian::Big);
+}
+
+TEST(Scene, ShippedScenesParse)
+{
+    // The examples in docs/ and the benchmark scenes must stay valid as the format evolves.
+    int count = 0;
+    for (const char* dir : {"/docs/examples", "/bench"})
+        for (const auto& entry : std::filesystem::directory_iterator(std::string(BRICKCAST_SOURCE_DIR) + dir))
+            if (entry.path().extension() == ".json") {
+                EXPECT_NO_THROW(Scene::load(entry.path().string())) << entry.path();
+                ++count;
+            }
+    EXPECT_GE(count, 4);
 }
 
 }  // namespace
