@@ -62,6 +62,12 @@ expect_error bad-width "--width: expected an image size in [1, 16384]" render "$
 expect_error bad-gl "unknown context kind 'metal'" render "$T/good.json" --gl metal -o "$T/out.exr"
 expect_error unwritable "/nonexistent-dir/out.exr: cannot write EXR" render "$T/good.json" -o /nonexistent-dir/out.exr
 
+# No OpenGL 4.5 (Mesa reports 3.3 when told to): one line naming every context kind tried.
+export MESA_GL_VERSION_OVERRIDE=3.3
+expect_error no-gl45 "no OpenGL 4.5 core context could be created (tried EGL surfaceless:" render "$T/good.json" -o "$T/out.exr"
+expect_error no-gl45-osmesa "(tried OSMesa:" render "$T/good.json" --gl osmesa -o "$T/out.exr"
+unset MESA_GL_VERSION_OVERRIDE
+
 # Help lists every flag with defaults; a good render writes both files.
 if "$BIN" render --help | grep -q -- "--gl" && "$BIN" demo --help | grep -q -- "--write-scene"; then
     echo "ok   help"; passes=$((passes+1)); else echo "FAIL help"; fails=$((fails+1)); fi
