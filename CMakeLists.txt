@@ -24,6 +24,18 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(Imath CONFIG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(PNG REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(ZLIB REQUIRED)
+pkg_check_modules(TIFF REQUIRED IMPORTED_TARGET libtiff-4)
+# Debian ships only FindOpenVDB.cmake, next to old FindOpenEXR/FindTBB modules: add its folder
+# after the CONFIG packages above are found.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+find_library(BRICKCAST_NIFTI2 NAMES nifti2 REQUIRED)
+find_library(BRICKCAST_ZNZ NAMES znz)
+find_library(BRICKCAST_TEEM NAMES teem REQUIRED)
+find_path(BRICKCAST_TEEM_INCLUDE teem/nrrd.h REQUIRED)
+find_path(BRICKCAST_NIFTI_INCLUDE nifti/nifti2_io.h REQUIRED)
 find_program(BRICKCAST_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
 
 # ---- warnings as an interface target -----------------------------------------------------------
@@ -57,8 +69,21 @@ add_library(brickcast::core ALIAS brickcast_core)
 add_library(brickcast_bricking STATIC
     bricking/volume.cpp
     bricking/generators.cpp
-    bricking/raw_reader.cpp)
-target_link_libraries(brickcast_bricking PUBLIC brickcast::core Threads::Threads PRIVATE brickcast_warnings)
+    bricking/raw_reader.cpp
+    bricking/slice_source.cpp
+    bricking/source_common.cpp
+    bricking/nrrd_source.cpp
+    bricking/nifti_source.cpp
+    bricking/tiff_source.cpp
+    bricking/vdb_source.cpp
+    bricking/store_layout.cpp
+    bricking/store_writer.cpp
+    bricking/store_reader.cpp)
+target_include_directories(brickcast_bricking SYSTEM PRIVATE ${BRICKCAST_TEEM_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE}/nifti)
+target_link_libraries(brickcast_bricking
+    PUBLIC brickcast::core Threads::Threads
+    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::TIFF ${BRICKCAST_NIFTI2}
+            $<$<BOOL:${BRICKCAST_ZNZ}>:${BRICKCAST_ZNZ}> ${BRICKCAST_TEEM} brickcast_warnings)
 add_library(brickcast::bricking ALIAS brickcast_bricking)
 
 add_library(brickcast_gl STATIC
@@ -105,9 +130,11 @@ add_executable(brickcast
     tools/render_job.cpp
     tools/cli_common.cpp
     tools/cmd_render.cpp
-    tools/cmd_demo.cpp)
+    tools/cmd_demo.cpp
+    tools/cmd_convert.cpp
+    tools/cmd_info.cpp)
 target_link_libraries(brickcast PRIVATE
-    brickcast::scene brickcast::render brickcast::image CLI11::CLI11 brickcast_warnings)
+    brickcast::scene brickcast::render brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb brickcast_warnings)
 # Debug builds report GL errors through KHR_debug by default.
 target_compile_definitions(brickcast PRIVATE $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)
 

@@ -43,6 +43,16 @@ std::size_t valueTypeSize(ValueType t)
     return 0;
 }
 
+double roundToType(ValueType t, double v)
+{
+    switch (t) {
+    case ValueType::U8: return std::isnan(v) ? 0.0 : std::fmin(255.0, std::fmax(0.0, std::nearbyint(v)));
+    case ValueType::U16: return std::isnan(v) ? 0.0 : std::fmin(65535.0, std::fmax(0.0, std::nearbyint(v)));
+    case ValueType::F32: return double(float(v));
+    }
+    return v;
+}
+
 std::size_t checkedVoxelCount(const Dims& d, std::size_t bytesPerVoxel, const std::string& what)
 {
     auto text = [&] {

@@ -18,6 +18,8 @@ enum class ValueType { U8, U16, F32 };
 ValueType parseValueType(const std::string& name);
 const char* valueTypeName(ValueType t);
 std::size_t valueTypeSize(ValueType t);
+/// @p v as the type stores it: integer types round to nearest and clamp to their range (NaN -> 0).
+double roundToType(ValueType t, double v);
 
 struct Dims {
     std::size_t x = 0, y = 0, z = 0;

@@ -14,7 +14,9 @@ function(brickcast_test name)
 endfunction()
 
 brickcast_test(core_tests core/json_reader_test.cpp core/atomic_file_test.cpp)
-brickcast_test(bricking_tests bricking/volume_test.cpp bricking/generators_test.cpp bricking/raw_reader_test.cpp)
+brickcast_test(bricking_tests bricking/volume_test.cpp bricking/generators_test.cpp bricking/raw_reader_test.cpp
+    bricking/brick_store_test.cpp bricking/sources_test.cpp)
+target_link_libraries(bricking_tests PRIVATE OpenVDB::openvdb TBB::tbb)
 brickcast_test(gl_tests gl/context_test.cpp gl/shader_test.cpp)
 brickcast_test(render_tests
     render/camera_test.cpp

@@ -10,5 +10,7 @@ namespace brickcast::tools {
 
 int runRender(const std::vector<std::string>& args);
 int runDemo(const std::vector<std::string>& args);
+int runConvert(const std::vector<std::string>& args);
+int runInfo(const std::vector<std::string>& args);
 
 }  // namespace brickcast::tools

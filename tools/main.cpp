@@ -23,6 +23,9 @@ const std::map<std::string, Command>& commands()
         {"render", {brickcast::tools::runRender, "render a scene file to EXR/PNG (headless)"}},
         {"demo",
          {brickcast::tools::runDemo, "render the built-in default scene and report what it cost"}},
+        {"convert",
+         {brickcast::tools::runConvert, "convert a volume into a bricked multiresolution OpenVDB store"}},
+        {"info", {brickcast::tools::runInfo, "describe (and with --verify, check) a brick store"}},
     };
     return c;
 }

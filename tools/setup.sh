@@ -11,6 +11,8 @@ PACKAGES=(
     nlohmann-json3-dev libcli11-dev
     libopenexr-dev libimath-dev libpng-dev
     libgtest-dev python3-glad
+    libopenvdb-dev libopenvdb-tools libboost-dev libboost-iostreams-dev libtbb-dev libblosc-dev
+    libteem-dev libnifti2-dev libtiff-dev zlib1g-dev
 )
 
 missing=()

@@ -1,0 +1,141 @@
+// SPDX-License-Identifier: MIT
+// Brick stores (docs/brick-store.md): a folder holding manifest.json, a binary brick index and one
+// or more OpenVDB files whose grids are the bricks. Every brick covers B^3 voxels of one pyramid
+// level plus an apron of A voxels on each side, stored as (B + 2A)^3 values with edge-replicated
+// voxels beyond the volume, so trilinear interpolation inside a brick equals interpolation in the
+// dense volume (clamp-to-edge) everywhere, seams and borders included.
+#pragma once
+
+#include "bricking/slice_source.h"
+#include "bricking/volume.h"
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace brickcast {
+
+enum class Codec { Blosc, Zip, None };
+/// "blosc", "zip", "none". @throw ValueError listing the choices.
+Codec parseCodec(const std::string& name);
+const char* codecName(Codec c);
+
+constexpr int kStoreFormatVersion = 1;
+
+struct ConvertOptions {
+    int brickSize = 32;          ///< B: a power of two in [4, 256]
+    int apron = 1;               ///< A: 1 (trilinear) or 2 (gradients)
+    Codec codec = Codec::Blosc;
+    bool half = false;           ///< f32 stores only: keep values as 16-bit floats
+    double quantize = 0;         ///< > 0: lossy, |error| <= quantize (absolute, data units)
+    int bricksPerFile = 1024;    ///< bricks per OpenVDB file (bounds the memory of one write)
+    bool force = false;          ///< replace an existing store
+    bool progress = true;
+
+    /// @throw ValueError naming the option and what is allowed.
+    void validate(ValueType type) const;
+};
+
+struct LevelInfo {
+    Dims dims;                           ///< voxels at this level
+    std::array<std::uint32_t, 3> bricks{};  ///< bricks per axis
+    std::size_t firstRecord = 0;         ///< index of brick (0,0,0) in the index
+    std::size_t brickCount() const { return std::size_t(bricks[0]) * bricks[1] * bricks[2]; }
+};
+
+/// One index record (48 bytes on disk, docs/brick-store.md).
+struct BrickRecord {
+    std::uint32_t level = 0, flags = 0;
+    std::array<std::uint32_t, 3> coord{};
+    std::uint32_t file = 0;
+    double min = 0, max = 0;  ///< over the brick's finite values, apron included
+    std::uint32_t crc = 0;    ///< CRC-32 of the (B+2A)^3 float values as read back
+    static constexpr std::uint32_t kConstant = 1;  ///< no voxel data: every value is min
+    static constexpr std::uint32_t kNonFinite = 2; ///< holds NaN or Inf values
+    bool constant() const { return flags & kConstant; }
+};
+
+struct StoreInfo {
+    int formatVersion = kStoreFormatVersion;
+    std::string source;
+    Dims dims;
+    std::array<double, 3> spacing{1, 1, 1};
+    Orientation orientation;
+    ValueType type = ValueType::F32;
+    double valueMin = 0, valueMax = 0;
+    std::uint64_t nonFinite = 0;
+    int brickSize = 32, apron = 1;
+    Codec codec = Codec::Blosc;
+    bool half = false;
+    double quantize = 0;
+    std::vector<LevelInfo> levels;
+    std::vector<std::string> files;
+    std::uint64_t bricks = 0, constantBricks = 0;
+    int edge() const { return brickSize + 2 * apron; }
+};
+
+/// A brick's values, (B+2A)^3 floats, x fastest; voxel (0,0,0) is level voxel coord*B - A.
+struct BrickData {
+    int edge = 0;
+    std::vector<float> values;
+    bool constant = false;
+};
+
+/// Level k+1 dims from level k: each halved, rounded up.
+Dims nextLevelDims(const Dims& d);
+/// Levels of a volume of @p dims: down to the first level that fits in one brick.
+std::vector<Dims> pyramidDims(const Dims& d, int brickSize);
+
+struct ConvertReport {
+    StoreInfo info;
+    std::uint64_t storeBytes = 0, sourceBytes = 0;
+    double seconds = 0;
+};
+
+/// Streams @p source into a brick store at @p path: the store is built under a temporary name
+/// and renamed into place when complete. Memory: about (B + 2A + 2) slices of level 0 plus one
+/// file's worth of bricks, never the whole volume.
+/// @throw ValueError for bad options or an existing store without force; IoError / FormatError.
+ConvertReport convertToStore(SliceSource& source, const std::string& path, const ConvertOptions& options);
+
+/// An open brick store. Reads are thread-safe: each OpenVDB file has a pool of handles, one per
+/// concurrent reader, and a read touches only its brick's bytes.
+class BrickStore {
+public:
+    /// Reads manifest.json and the brick index (not the brick files).
+    /// @throw IoError / FormatError naming the file and what is wrong.
+    static std::unique_ptr<BrickStore> open(const std::string& path);
+    ~BrickStore();
+
+    const StoreInfo& info() const { return mInfo; }
+    const std::string& path() const { return mPath; }
+    const std::vector<BrickRecord>& records() const { return mRecords; }
+
+    /// The record of brick @p coord at @p level, or nullopt outside the level's brick grid.
+    std::optional<BrickRecord> record(int level, const std::array<std::uint32_t, 3>& coord) const;
+
+    /// Reads and decompresses one brick and checks its CRC.
+    /// @throw FormatError naming the brick and its file when it is missing, corrupt or truncated.
+    BrickData read(const BrickRecord& record) const;
+
+    /// Bytes of all the store's files.
+    std::uint64_t bytesOnDisk() const;
+
+private:
+    BrickStore() = default;
+    struct FilePool;
+    std::string mPath;
+    StoreInfo mInfo;
+    std::vector<BrickRecord> mRecords;
+    std::vector<std::unique_ptr<FilePool>> mPools;
+};
+
+/// "L0 (3, 5, 2)".
+std::string brickName(const BrickRecord& r);
+
+}  // namespace brickcast

@@ -1,0 +1,130 @@
+// SPDX-License-Identifier: MIT
+// NRRD via Teem: the header is parsed by nrrdLoad with skipData, which leaves the data file open
+// at the first voxel; raw and gzip encodings are then streamed slab by slab.
+#include "bricking/source_common.h"
+#include "bricking/slice_source.h"
+
+#include "core/error.h"
+
+#include <teem/nrrd.h>
+
+#include <cmath>
+
+namespace brickcast {
+
+namespace {
+
+using detail::SampleType;
+
+class NrrdSource final : public SliceSource {
+public:
+    explicit NrrdSource(const std::string& path) : mPath(path)
+    {
+        Nrrd* nrrd = nrrdNew();
+        NrrdIoState* nio = nrrdIoStateNew();
+        nio->skipData = 1;
+        nio->keepNrrdDataFileOpen = 1;
+        if (nrrdLoad(nrrd, path.c_str(), nio)) {
+            char* err = biffGetDone(NRRD);
+            std::string msg = err ? err : "unknown error";
+            free(err);
+            while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+            for (auto& c : msg)
+                if (c == '\n') c = ' ';
+            nrrdIoStateNix(nio);
+            nrrdNix(nrrd);
+            throw FormatError(path + ": not a readable NRRD (" + msg + ")");
+        }
+        try {
+            parse(nrrd, nio);
+        } catch (...) {
+            if (nio->dataFile) std::fclose(nio->dataFile);
+            nrrdIoStateNix(nio);
+            nrrdNix(nrrd);
+            throw;
+        }
+        std::FILE* data = nio->dataFile;
+        nio->dataFile = nullptr;
+        bool gzip = nio->encoding == nrrdEncodingGzip;
+        mSwap = mSize > 1 && nio->endian != airEndianUnknown && nio->endian != airMyEndian();
+        nrrdIoStateNix(nio);
+        nrrdNix(nrrd);
+        if (!data) throw IoError(path + ": the NRRD data file could not be opened");
+        mStream = std::make_unique<detail::VoxelStream>(data, gzip, path);
+    }
+
+    Dims dims() const override { return mDims; }
+    ValueType type() const override { return detail::storeType(mType); }
+    std::array<double, 3> spacing() const override { return mSpacing; }
+    Orientation orientation() const override { return mOrientation; }
+    std::string description() const override { return "nrrd " + mPath; }
+
+    void readSlab(std::size_t, std::size_t count, float* out) override
+    {
+        const std::size_t n = mDims.x * mDims.y * count;
+        mBuf.resize(n * mSize);
+        mStream->read(mBuf.data(), mBuf.size());
+        detail::toFloat(mType, mSwap, mBuf.data(), n, out);
+    }
+
+private:
+    void parse(Nrrd* nrrd, NrrdIoState* nio)
+    {
+        if (nio->encoding != nrrdEncodingRaw && nio->encoding != nrrdEncodingGzip)
+            throw FormatError(mPath + ": unsupported NRRD encoding '" + std::string(nio->encoding->name) +
+                              "' (expected raw or gzip)");
+        switch (nrrd->type) {
+        case nrrdTypeUChar: mType = SampleType::U8; break;
+        case nrrdTypeChar: mType = SampleType::I8; break;
+        case nrrdTypeUShort: mType = SampleType::U16; break;
+        case nrrdTypeShort: mType = SampleType::I16; break;
+        case nrrdTypeUInt: mType = SampleType::U32; break;
+        case nrrdTypeInt: mType = SampleType::I32; break;
+        case nrrdTypeFloat: mType = SampleType::F32; break;
+        case nrrdTypeDouble: mType = SampleType::F64; break;
+        default:
+            throw FormatError(mPath + ": unsupported NRRD type '" + std::string(airEnumStr(nrrdType, nrrd->type)) +
+                              "' (expected an 8/16/32-bit integer, float or double)");
+        }
+        mSize = detail::sampleSize(mType);
+        if (nrrd->dim != 3)
+            throw FormatError(mPath + ": expected a 3D NRRD, got dimension " + std::to_string(nrrd->dim));
+        mDims = {nrrd->axis[0].size, nrrd->axis[1].size, nrrd->axis[2].size};
+        checkedVoxelCount(mDims, mSize, mPath);
+        for (int a = 0; a < 3; ++a) {
+            const NrrdAxisInfo& ax = nrrd->axis[a];
+            if (nrrd->spaceDim == 3) {
+                double len = std::sqrt(ax.spaceDirection[0] * ax.spaceDirection[0] + ax.spaceDirection[1] * ax.spaceDirection[1] +
+                                       ax.spaceDirection[2] * ax.spaceDirection[2]);
+                if (len > 0 && std::isfinite(len)) {
+                    mSpacing[a] = len;
+                    for (int r = 0; r < 3; ++r) mOrientation.axes[std::size_t(r * 3 + a)] = ax.spaceDirection[r] / len;
+                }
+                if (a == 0)
+                    for (int r = 0; r < 3; ++r)
+                        if (std::isfinite(nrrd->spaceOrigin[r])) mOrientation.origin[std::size_t(r)] = nrrd->spaceOrigin[r];
+            } else if (std::isfinite(ax.spacing) && ax.spacing > 0) {
+                mSpacing[a] = ax.spacing;
+            }
+        }
+    }
+
+    std::string mPath;
+    Dims mDims;
+    SampleType mType = SampleType::U8;
+    std::size_t mSize = 1;
+    bool mSwap = false;
+    std::array<double, 3> mSpacing{1, 1, 1};
+    Orientation mOrientation;
+    std::unique_ptr<detail::VoxelStream> mStream;
+    std::vector<std::uint8_t> mBuf;
+};
+
+}  // namespace
+
+std::unique_ptr<SliceSource> openNrrdSource(const std::string& path)
+{
+    return std::make_unique<NrrdSource>(path);
+}
+
+}  // namespace brickcast

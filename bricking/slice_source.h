@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: MIT
+// Sources a conversion streams from: each delivers the volume as z-slabs, in order, so no source
+// ever needs the whole volume in memory. Readers for raw, NRRD (Teem), NIfTI-1 (nifti2), TIFF
+// (libtiff: a multi-page file or a folder of slices), OpenVDB grids, generators and in-core volumes.
+#pragma once
+
+#include "bricking/raw_reader.h"
+#include "bricking/volume.h"
+
+#include <array>
+#include <memory>
+#include <string>
+
+namespace brickcast {
+
+/// Where a volume sits in its source's physical space: world = origin + axes * (index * spacing).
+struct Orientation {
+    std::array<double, 9> axes{1, 0, 0, 0, 1, 0, 0, 0, 1};  ///< unit column vectors, row-major
+    std::array<double, 3> origin{0, 0, 0};
+};
+
+class SliceSource {
+public:
+    virtual ~SliceSource() = default;
+    virtual Dims dims() const = 0;
+    /// The value type the store keeps (u8, u16 or f32; other source types become f32).
+    virtual ValueType type() const = 0;
+    virtual std::array<double, 3> spacing() const { return {1, 1, 1}; }
+    virtual Orientation orientation() const { return {}; }
+    virtual std::string description() const = 0;
+    /// Writes slices [z0, z0 + count) to @p out (nx*ny*count values, x fastest). Slabs are asked
+    /// for in increasing z. @throw IoError / FormatError naming the file.
+    virtual void readSlab(std::size_t z0, std::size_t count, float* out) = 0;
+};
+
+/// "marschner-lobb:1024", "ct-solid:256x256x128", "sdf" (default size); optional ":u8"/":u16"/":f32" last.
+/// @throw ValueError naming the spec and what was expected.
+std::unique_ptr<SliceSource> openGeneratorSource(const std::string& spec);
+std::unique_ptr<SliceSource> openRawSource(const RawSpec& spec);
+/// .nrrd / .nhdr with raw or gzip encoding. @throw FormatError for other encodings or types.
+std::unique_ptr<SliceSource> openNrrdSource(const std::string& path);
+/// .nii / .nii.gz (NIfTI-1 or -2). @throw FormatError for unsupported datatypes.
+std::unique_ptr<SliceSource> openNiftiSource(const std::string& path);
+/// A multi-page TIFF, or a folder whose .tif/.tiff files (sorted by name) are the slices.
+/// @throw FormatError when pages differ in size or sample format.
+std::unique_ptr<SliceSource> openTiffSource(const std::string& path);
+/// A float or double grid of an OpenVDB file (fog volume or level set), over its active bounding box.
+/// @throw FormatError listing the grids the file has when @p grid is absent.
+std::unique_ptr<SliceSource> openVdbSource(const std::string& path, const std::string& grid);
+/// An in-core volume (tests, and the render path's dense volumes).
+std::unique_ptr<SliceSource> volumeSource(const Volume& volume);
+
+/// Reads a whole source into a Volume (small sources only: tests and in-core rendering).
+Volume readWholeSource(SliceSource& source);
+
+}  // namespace brickcast

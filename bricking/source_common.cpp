@@ -1,0 +1,86 @@
+// SPDX-License-Identifier: MIT
+#include "bricking/source_common.h"
+
+#include "core/error.h"
+
+#include <unistd.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <cstring>
+
+namespace brickcast::detail {
+
+std::size_t sampleSize(SampleType t)
+{
+    switch (t) {
+    case SampleType::U8:
+    case SampleType::I8: return 1;
+    case SampleType::U16:
+    case SampleType::I16: return 2;
+    case SampleType::U32:
+    case SampleType::I32:
+    case SampleType::F32: return 4;
+    case SampleType::F64: return 8;
+    }
+    return 1;
+}
+
+ValueType storeType(SampleType t)
+{
+    return t == SampleType::U8 ? ValueType::U8 : t == SampleType::U16 ? ValueType::U16 : ValueType::F32;
+}
+
+void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out)
+{
+    const std::size_t size = sampleSize(t);
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint8_t* p = in + i * size;
+        if (swap && size > 1) std::reverse(p, p + size);
+        switch (t) {
+        case SampleType::U8: out[i] = p[0]; break;
+        case SampleType::I8: out[i] = float(std::int8_t(p[0])); break;
+        case SampleType::U16: { std::uint16_t v; std::memcpy(&v, p, 2); out[i] = v; break; }
+        case SampleType::I16: { std::int16_t v; std::memcpy(&v, p, 2); out[i] = v; break; }
+        case SampleType::U32: { std::uint32_t v; std::memcpy(&v, p, 4); out[i] = float(v); break; }
+        case SampleType::I32: { std::int32_t v; std::memcpy(&v, p, 4); out[i] = float(v); break; }
+        case SampleType::F32: std::memcpy(&out[i], p, 4); break;
+        case SampleType::F64: { double v; std::memcpy(&v, p, 8); out[i] = float(v); break; }
+        }
+    }
+}
+
+VoxelStream::VoxelStream(std::FILE* file, bool gzip, std::string name) : mFile(file), mName(std::move(name))
+{
+    if (gzip) {
+        long pos = std::ftell(file);
+        int fd = dup(fileno(file));
+        if (fd < 0 || lseek(fd, pos, SEEK_SET) < 0) throw IoError(mName + ": cannot reopen the data for gzip decoding");
+        mGz = gzdopen(fd, "rb");
+        if (!mGz) throw IoError(mName + ": cannot start gzip decoding");
+    }
+}
+
+VoxelStream::~VoxelStream()
+{
+    if (mGz) gzclose(static_cast<gzFile>(mGz));
+    if (mFile) std::fclose(mFile);
+}
+
+void VoxelStream::read(void* out, std::size_t bytes)
+{
+    std::size_t got = 0;
+    auto* dst = static_cast<std::uint8_t*>(out);
+    while (got < bytes) {
+        std::size_t want = std::min<std::size_t>(bytes - got, 1u << 30);
+        long n;
+        if (mGz) n = gzread(static_cast<gzFile>(mGz), dst + got, unsigned(want));
+        else n = long(std::fread(dst + got, 1, want, mFile));
+        if (n <= 0)
+            throw FormatError(mName + ": data ends early (" + std::to_string(got) + " of " + std::to_string(bytes) +
+                              " bytes of this slab read)");
+        got += std::size_t(n);
+    }
+}
+
+}  // namespace brickcast::detail

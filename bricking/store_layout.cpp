@@ -1,0 +1,189 @@
+// SPDX-License-Identifier: MIT
+#include "bricking/store_layout.h"
+
+#include "core/error.h"
+#include "core/json_reader.h"
+
+#include <zlib.h>
+
+#include <cstring>
+
+namespace brickcast::store {
+
+namespace {
+template <typename T>
+void put(std::vector<std::uint8_t>& out, T v)
+{
+    std::uint8_t b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));  // little-endian hosts only (x86-64, arm64)
+    out.insert(out.end(), b, b + sizeof(T));
+}
+template <typename T>
+T get(const std::uint8_t* p)
+{
+    T v;
+    std::memcpy(&v, p, sizeof(T));
+    return v;
+}
+}  // namespace
+
+std::string fileName(std::size_t index)
+{
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "bricks-%04zu.vdb", index);
+    return buf;
+}
+
+std::string gridName(const BrickRecord& r)
+{
+    return "L" + std::to_string(r.level) + "_" + std::to_string(r.coord[0]) + "_" + std::to_string(r.coord[1]) +
+           "_" + std::to_string(r.coord[2]);
+}
+
+std::uint32_t crcOf(const float* values, std::size_t n)
+{
+    uLong crc = crc32(0L, Z_NULL, 0);
+    const auto* bytes = reinterpret_cast<const Bytef*>(values);
+    std::size_t len = n * sizeof(float);
+    while (len > 0) {
+        uInt chunk = uInt(std::min<std::size_t>(len, 1u << 30));
+        crc = crc32(crc, bytes, chunk);
+        bytes += chunk;
+        len -= chunk;
+    }
+    return std::uint32_t(crc);
+}
+
+std::vector<std::uint8_t> encodeIndex(const std::vector<BrickRecord>& records)
+{
+    std::vector<std::uint8_t> out(kIndexMagic, kIndexMagic + 8);
+    put<std::uint32_t>(out, kStoreFormatVersion);
+    put<std::uint32_t>(out, 0);
+    put<std::uint64_t>(out, records.size());
+    for (const BrickRecord& r : records) {
+        put(out, r.level);
+        put(out, r.flags);
+        for (std::uint32_t c : r.coord) put(out, c);
+        put(out, r.file);
+        put(out, r.min);
+        put(out, r.max);
+        put(out, r.crc);
+        put<std::uint32_t>(out, 0);
+    }
+    std::uint32_t crc = std::uint32_t(crc32(crc32(0L, Z_NULL, 0), out.data(), uInt(out.size())));
+    put(out, crc);
+    return out;
+}
+
+std::vector<BrickRecord> decodeIndex(const std::vector<std::uint8_t>& b, const std::string& file)
+{
+    if (b.size() < kIndexHeaderBytes + 4 || std::memcmp(b.data(), kIndexMagic, 8) != 0)
+        throw FormatError(file + ": not a brick index (bad magic or shorter than its header)");
+    std::uint32_t version = get<std::uint32_t>(&b[8]);
+    if (version != std::uint32_t(kStoreFormatVersion))
+        throw FormatError(file + ": index format version " + std::to_string(version) + ", expected " +
+                          std::to_string(kStoreFormatVersion));
+    std::uint64_t count = get<std::uint64_t>(&b[16]);
+    if (count > (b.size() - kIndexHeaderBytes) / kRecordBytes || b.size() != kIndexHeaderBytes + count * kRecordBytes + 4)
+        throw FormatError(file + ": truncated or oversized index (" + std::to_string(b.size()) + " bytes for " +
+                          std::to_string(count) + " records)");
+    std::uint32_t stored = get<std::uint32_t>(&b[b.size() - 4]);
+    std::uint32_t actual = std::uint32_t(crc32(crc32(0L, Z_NULL, 0), b.data(), uInt(b.size() - 4)));
+    if (stored != actual) throw FormatError(file + ": index checksum mismatch (the file is corrupt)");
+    std::vector<BrickRecord> out(count);
+    for (std::size_t i = 0; i < count; ++i) {
+        const std::uint8_t* p = &b[kIndexHeaderBytes + i * kRecordBytes];
+        BrickRecord& r = out[i];
+        r.level = get<std::uint32_t>(p);
+        r.flags = get<std::uint32_t>(p + 4);
+        for (int a = 0; a < 3; ++a) r.coord[std::size_t(a)] = get<std::uint32_t>(p + 8 + 4 * a);
+        r.file = get<std::uint32_t>(p + 20);
+        r.min = get<double>(p + 24);
+        r.max = get<double>(p + 32);
+        r.crc = get<std::uint32_t>(p + 40);
+    }
+    return out;
+}
+
+nlohmann::json manifestJson(const StoreInfo& s)
+{
+    nlohmann::json levels = nlohmann::json::array();
+    for (const LevelInfo& l : s.levels)
+        levels.push_back({{"dims", {l.dims.x, l.dims.y, l.dims.z}}, {"bricks", l.bricks}, {"first_record", l.firstRecord}});
+    return {{"format", "brickcast-store"},
+            {"format_version", s.formatVersion},
+            {"source", s.source},
+            {"dims", {s.dims.x, s.dims.y, s.dims.z}},
+            {"spacing", s.spacing},
+            {"orientation", {{"axes", s.orientation.axes}, {"origin", s.orientation.origin}}},
+            {"value_type", valueTypeName(s.type)},
+            {"value_range", {s.valueMin, s.valueMax}},
+            {"non_finite_voxels", s.nonFinite},
+            {"brick_size", s.brickSize},
+            {"apron", s.apron},
+            {"codec", codecName(s.codec)},
+            {"half", s.half},
+            {"quantize", s.quantize},
+            {"levels", levels},
+            {"files", s.files},
+            {"bricks", s.bricks},
+            {"constant_bricks", s.constantBricks},
+            {"index", kIndex}};
+}
+
+StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
+{
+    JsonObject o(doc, file, "");
+    StoreInfo s;
+    if (o.string("format") != "brickcast-store") o.fail("format", "expected \"brickcast-store\"");
+    s.formatVersion = int(o.integer("format_version", 1, 1000));
+    if (s.formatVersion != kStoreFormatVersion)
+        o.fail("format_version", "this build reads version " + std::to_string(kStoreFormatVersion));
+    s.source = o.string("source");
+    auto dims = [&](const JsonObject& obj, const std::string& key) {
+        auto v = obj.vector<3>(key);
+        for (double d : v)
+            if (!(d >= 1 && d == std::floor(d))) obj.fail(key, "expected 3 positive integers");
+        return Dims{std::size_t(v[0]), std::size_t(v[1]), std::size_t(v[2])};
+    };
+    s.dims = dims(o, "dims");
+    s.spacing = o.vector<3>("spacing");
+    JsonObject orient = o.object("orientation");
+    s.orientation.axes = orient.vector<9>("axes");
+    s.orientation.origin = orient.vector<3>("origin");
+    orient.finish({"axes", "origin"});
+    s.type = parseValueType(o.choice("value_type", {"u8", "u16", "f32"}));
+    auto range = o.vector<2>("value_range");
+    s.valueMin = range[0];
+    s.valueMax = range[1];
+    s.nonFinite = std::uint64_t(o.integer("non_finite_voxels", 0, std::numeric_limits<long long>::max()));
+    s.brickSize = int(o.integer("brick_size", 4, 256));
+    s.apron = int(o.integer("apron", 1, 2));
+    s.codec = parseCodec(o.choice("codec", {"blosc", "zip", "none"}));
+    s.half = o.boolean("half", false);
+    s.quantize = o.number("quantize");
+    std::size_t expectedRecord = 0;
+    for (const JsonObject& l : o.objectArray("levels")) {
+        LevelInfo li;
+        li.dims = dims(l, "dims");
+        auto b = l.vector<3>("bricks");
+        for (int a = 0; a < 3; ++a) li.bricks[std::size_t(a)] = std::uint32_t(b[std::size_t(a)]);
+        li.firstRecord = std::size_t(l.integer("first_record", 0, std::numeric_limits<long long>::max()));
+        if (li.firstRecord != expectedRecord) l.fail("first_record", "expected " + std::to_string(expectedRecord));
+        expectedRecord += li.brickCount();
+        l.finish({"dims", "bricks", "first_record"});
+        s.levels.push_back(li);
+    }
+    if (s.levels.empty()) o.fail("levels", "expected at least one level");
+    s.files = o.stringArray("files");
+    s.bricks = std::uint64_t(o.integer("bricks", 0, std::numeric_limits<long long>::max()));
+    s.constantBricks = std::uint64_t(o.integer("constant_bricks", 0, std::numeric_limits<long long>::max()));
+    if (s.bricks != expectedRecord) o.fail("bricks", "expected " + std::to_string(expectedRecord) + " from the levels");
+    if (o.string("index") != kIndex) o.fail("index", std::string("expected \"") + kIndex + "\"");
+    o.finish({"format", "format_version", "source", "dims", "spacing", "orientation", "value_type", "value_range",
+              "non_finite_voxels", "brick_size", "apron", "codec", "half", "quantize", "levels", "files", "bricks",
+              "constant_bricks", "index"});
+    return s;
+}
+
+}  // namespace brickcast::store

@@ -1,0 +1,156 @@
+// SPDX-License-Identifier: MIT
+#include "bricking/brick_store.h"
+#include "bricking/store_layout.h"
+
+#include "core/error.h"
+#include "core/json_reader.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Dense.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace brickcast {
+
+namespace fs = std::filesystem;
+
+/// Handles on one OpenVDB file: a reader takes a free one or opens another, so concurrent
+/// readers never share a stream.
+struct BrickStore::FilePool {
+    std::string path;
+    std::mutex mutex;
+    std::vector<std::unique_ptr<openvdb::io::File>> free;
+
+    std::unique_ptr<openvdb::io::File> take()
+    {
+        {
+            std::lock_guard<std::mutex> lock(mutex);
+            if (!free.empty()) {
+                auto f = std::move(free.back());
+                free.pop_back();
+                return f;
+            }
+        }
+        auto f = std::make_unique<openvdb::io::File>(path);
+        f->setCopyMaxBytes(0);  // read in place; never copy the file to a temporary
+        f->open(false);
+        return f;
+    }
+
+    void give(std::unique_ptr<openvdb::io::File> f)
+    {
+        std::lock_guard<std::mutex> lock(mutex);
+        free.push_back(std::move(f));
+    }
+};
+
+BrickStore::~BrickStore() = default;
+
+std::unique_ptr<BrickStore> BrickStore::open(const std::string& path)
+{
+    openvdb::initialize();
+    if (!fs::is_directory(path)) {
+        if (fs::exists(path)) throw FormatError(path + ": not a brick store (expected a folder with " + store::kManifest + ")");
+        throw IoError(path + ": no such brick store");
+    }
+    std::unique_ptr<BrickStore> s(new BrickStore);
+    s->mPath = path;
+    std::string manifest = (fs::path(path) / store::kManifest).string();
+    if (!fs::exists(manifest)) throw FormatError(path + ": incomplete brick store (no " + store::kManifest + ")");
+    s->mInfo = store::parseManifest(readJsonFile(manifest), manifest);
+
+    std::string indexPath = (fs::path(path) / store::kIndex).string();
+    std::ifstream in(indexPath, std::ios::binary);
+    if (!in) throw IoError(indexPath + ": cannot open the brick index");
+    std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    s->mRecords = store::decodeIndex(bytes, indexPath);
+    if (s->mRecords.size() != s->mInfo.bricks)
+        throw FormatError(indexPath + ": holds " + std::to_string(s->mRecords.size()) + " bricks, the manifest says " +
+                          std::to_string(s->mInfo.bricks));
+    for (std::size_t l = 0; l < s->mInfo.levels.size(); ++l) {
+        const LevelInfo& li = s->mInfo.levels[l];
+        for (std::size_t i = 0; i < li.brickCount(); ++i) {
+            const BrickRecord& r = s->mRecords[li.firstRecord + i];
+            std::size_t expect[3] = {i % li.bricks[0], (i / li.bricks[0]) % li.bricks[1], i / (std::size_t(li.bricks[0]) * li.bricks[1])};
+            if (r.level != l || r.coord[0] != expect[0] || r.coord[1] != expect[1] || r.coord[2] != expect[2] ||
+                r.file >= s->mInfo.files.size())
+                throw FormatError(indexPath + ": record " + std::to_string(li.firstRecord + i) + " (" + brickName(r) +
+                                  ") is out of place or names a missing file");
+        }
+    }
+    for (const std::string& f : s->mInfo.files) {
+        auto pool = std::make_unique<FilePool>();
+        pool->path = (fs::path(path) / f).string();
+        s->mPools.push_back(std::move(pool));
+    }
+    return s;
+}
+
+std::optional<BrickRecord> BrickStore::record(int level, const std::array<std::uint32_t, 3>& c) const
+{
+    if (level < 0 || std::size_t(level) >= mInfo.levels.size()) return std::nullopt;
+    const LevelInfo& l = mInfo.levels[std::size_t(level)];
+    if (c[0] >= l.bricks[0] || c[1] >= l.bricks[1] || c[2] >= l.bricks[2]) return std::nullopt;
+    return mRecords[l.firstRecord + c[0] + std::size_t(l.bricks[0]) * (c[1] + std::size_t(l.bricks[1]) * c[2])];
+}
+
+BrickData BrickStore::read(const BrickRecord& r) const
+{
+    const int e = mInfo.edge();
+    BrickData out;
+    out.edge = e;
+    out.constant = r.constant();
+    const std::size_t n = std::size_t(e) * e * e;
+    if (r.constant()) {
+        out.values.assign(n, float(r.min));
+        return out;
+    }
+    FilePool& pool = *mPools.at(r.file);
+    std::string where = "brick " + brickName(r) + " in " + pool.path;
+    out.values.resize(n);
+    openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(e - 1));
+    try {
+        auto file = pool.take();
+        // A handle whose read throws is dropped with the exception, not returned to the pool.
+        openvdb::GridBase::Ptr grid = file->readGrid(store::gridName(r));
+        pool.give(std::move(file));
+        if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grid)) {
+            openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.values.data());
+            openvdb::tools::copyToDense(*g, dense, true);
+        } else if (auto gi = openvdb::gridPtrCast<openvdb::Int32Grid>(grid)) {
+            std::vector<std::int32_t> q(n);
+            openvdb::tools::Dense<std::int32_t, openvdb::tools::LayoutXYZ> dense(box, q.data());
+            openvdb::tools::copyToDense(*gi, dense, true);
+            auto off = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_offset");
+            auto step = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_step");
+            if (!off || !step) throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
+            for (std::size_t i = 0; i < n; ++i) {
+                std::int32_t v = q[i];
+                if (v == std::numeric_limits<std::int32_t>::min()) out.values[i] = std::numeric_limits<float>::quiet_NaN();
+                else if (v == std::numeric_limits<std::int32_t>::min() + 1) out.values[i] = -std::numeric_limits<float>::infinity();
+                else if (v == std::numeric_limits<std::int32_t>::max()) out.values[i] = std::numeric_limits<float>::infinity();
+                else out.values[i] = float(off->value() + double(v) * step->value());
+            }
+        } else {
+            throw FormatError(where + ": unexpected grid type " + grid->valueType());
+        }
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& ex) {
+        throw FormatError(where + ": cannot be read (" + ex.what() + ")");
+    }
+    if (store::crcOf(out.values.data(), n) != r.crc) throw FormatError(where + ": checksum mismatch (the brick is corrupt)");
+    return out;
+}
+
+std::uint64_t BrickStore::bytesOnDisk() const
+{
+    std::uint64_t total = 0;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(mPath, ec))
+        if (e.is_regular_file()) total += e.file_size();
+    return total;
+}
+
+}  // namespace brickcast

@@ -1,0 +1,88 @@
+// SPDX-License-Identifier: MIT
+// A float or double grid of an OpenVDB file (fog volume, level set or any scalar grid), sampled
+// over its active voxels' bounding box; outside the active set a voxel has the grid's background.
+#include "bricking/slice_source.h"
+
+#include "core/error.h"
+
+#include <openvdb/openvdb.h>
+
+#include <tbb/parallel_for.h>
+
+namespace brickcast {
+
+namespace {
+
+class VdbSource final : public SliceSource {
+public:
+    VdbSource(const std::string& path, const std::string& gridName) : mPath(path)
+    {
+        openvdb::initialize();
+        openvdb::io::File file(path);
+        file.setCopyMaxBytes(0);
+        try {
+            file.open(false);
+        } catch (const openvdb::Exception& e) {
+            throw FormatError(path + ": not a readable OpenVDB file (" + std::string(e.what()) + ")");
+        }
+        if (!file.hasGrid(gridName)) {
+            std::string names;
+            for (auto it = file.beginName(); it != file.endName(); ++it) names += (names.empty() ? "" : ", ") + *it;
+            throw FormatError(path + ": no grid named '" + gridName + "' (the file has: " + (names.empty() ? "none" : names) + ")");
+        }
+        openvdb::GridBase::Ptr base = file.readGrid(gridName);
+        if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
+            auto f = openvdb::FloatGrid::create(float(d->background()));
+            f->setTransform(d->transform().copy());
+            auto acc = f->getAccessor();
+            for (auto it = d->cbeginValueOn(); it; ++it) acc.setValue(it.getCoord(), float(*it));
+            mGrid = f;
+        } else {
+            mGrid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
+        }
+        if (!mGrid) throw FormatError(path + ": grid '" + gridName + "' is a " + base->valueType() + " grid (expected float or double)");
+        mBox = mGrid->evalActiveVoxelBoundingBox();
+        if (mBox.empty()) throw FormatError(path + ": grid '" + gridName + "' has no active voxels");
+        openvdb::Coord dim = mBox.dim();
+        mDims = {std::size_t(dim.x()), std::size_t(dim.y()), std::size_t(dim.z())};
+        openvdb::Vec3d vs = mGrid->voxelSize();
+        mSpacing = {vs.x(), vs.y(), vs.z()};
+        openvdb::Vec3d o = mGrid->indexToWorld(mBox.min());
+        mOrientation.origin = {o.x(), o.y(), o.z()};
+        mDescription = "vdb " + path + " grid " + gridName + " (" + mGrid->gridClassToString(mGrid->getGridClass()) + ")";
+    }
+
+    Dims dims() const override { return mDims; }
+    ValueType type() const override { return ValueType::F32; }
+    std::array<double, 3> spacing() const override { return mSpacing; }
+    Orientation orientation() const override { return mOrientation; }
+    std::string description() const override { return mDescription; }
+
+    void readSlab(std::size_t z0, std::size_t count, float* out) override
+    {
+        const std::size_t nx = mDims.x, ny = mDims.y;
+        tbb::parallel_for(std::size_t(0), count * ny, [&](std::size_t row) {
+            auto acc = mGrid->getConstAccessor();
+            int k = int(z0 + row / ny) + mBox.min().z(), j = int(row % ny) + mBox.min().y();
+            for (std::size_t i = 0; i < nx; ++i)
+                out[row * nx + i] = acc.getValue(openvdb::Coord(int(i) + mBox.min().x(), j, k));
+        });
+    }
+
+private:
+    std::string mPath, mDescription;
+    openvdb::FloatGrid::Ptr mGrid;
+    openvdb::CoordBBox mBox;
+    Dims mDims;
+    std::array<double, 3> mSpacing{1, 1, 1};
+    Orientation mOrientation;
+};
+
+}  // namespace
+
+std::unique_ptr<SliceSource> openVdbSource(const std::string& path, const std::string& grid)
+{
+    return std::make_unique<VdbSource>(path, grid);
+}
+
+}  // namespace brickcast

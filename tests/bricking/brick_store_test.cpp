@@ -1,0 +1,366 @@
+// SPDX-License-Identifier: MIT
+// Brick stores: round trips, aprons, the pyramid filter, constant bricks, odd sizes, codecs,
+// atomic output and corrupt stores.
+#include "bricking/brick_store.h"
+
+#include "bricking/generators.h"
+#include "bricking/store_layout.h"
+#include "core/error.h"
+
+#include <gtest/gtest.h>
+
+#include <openvdb/openvdb.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+namespace brickcast {
+namespace {
+
+namespace fs = std::filesystem;
+
+class StoreTest : public ::testing::Test {
+protected:
+    void SetUp() override
+    {
+        mDir = fs::temp_directory_path() / ("brickcast_store_" + std::to_string(::getpid()) + "_" +
+                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(mDir);
+        fs::create_directories(mDir);
+    }
+    void TearDown() override { fs::remove_all(mDir); }
+
+    std::string path(const std::string& name) const { return (mDir / name).string(); }
+
+    std::unique_ptr<BrickStore> convert(const Volume& v, const std::string& name, ConvertOptions opt = {})
+    {
+        opt.progress = false;
+        auto src = volumeSource(v);
+        convertToStore(*src, path(name), opt);
+        return BrickStore::open(path(name));
+    }
+
+    fs::path mDir;
+};
+
+/// The dense level rebuilt from a store's bricks (each voxel from the brick that owns it).
+Volume denseLevel(const BrickStore& s, int level)
+{
+    const StoreInfo& info = s.info();
+    const LevelInfo& l = info.levels[std::size_t(level)];
+    Volume out(l.dims, ValueType::F32);
+    const int b = info.brickSize, a = info.apron, e = info.edge();
+    for (std::uint32_t bz = 0; bz < l.bricks[2]; ++bz)
+        for (std::uint32_t by = 0; by < l.bricks[1]; ++by)
+            for (std::uint32_t bx = 0; bx < l.bricks[0]; ++bx) {
+                BrickData d = s.read(*s.record(level, {bx, by, bz}));
+                for (int k = 0; k < b; ++k)
+                    for (int j = 0; j < b; ++j)
+                        for (int i = 0; i < b; ++i) {
+                            std::size_t x = bx * b + i, y = by * b + j, z = bz * b + k;
+                            if (x >= l.dims.x || y >= l.dims.y || z >= l.dims.z) continue;
+                            out.set(x, y, z, d.values[(std::size_t(k + a) * e + (j + a)) * e + (i + a)]);
+                        }
+            }
+    return out;
+}
+
+void expectBitExact(const Volume& a, const Volume& b)
+{
+    ASSERT_EQ(a.dims(), b.dims());
+    for (std::size_t i = 0; i < a.voxelCount(); ++i) {
+        float x = float(a.value(i)), y = float(b.value(i));
+        ASSERT_EQ(std::memcmp(&x, &y, 4), 0) << "voxel " << i << ": " << x << " vs " << y;
+    }
+}
+
+TEST_F(StoreTest, LosslessRoundTripIsBitExactForEveryCodecAndType)
+{
+    for (ValueType t : {ValueType::U8, ValueType::U16, ValueType::F32})
+        for (Codec c : {Codec::Blosc, Codec::Zip, Codec::None}) {
+            Volume v = generateVolume("ct-solid", {37, 21, 19}, t);
+            ConvertOptions opt;
+            opt.brickSize = 8;
+            opt.codec = c;
+            std::string name = std::string(valueTypeName(t)) + codecName(c);
+            auto s = convert(v, name, opt);
+            expectBitExact(v, denseLevel(*s, 0));
+            EXPECT_EQ(s->info().type, t);
+            EXPECT_EQ(s->info().codec, c);
+        }
+}
+
+TEST_F(StoreTest, ZipIsReallyUsedForTheBrickGrids)
+{
+    // OpenVDB drops zip for fog volumes and level sets; bricks are GRID_UNKNOWN so it is kept.
+    Volume v = generateVolume("marschner-lobb", {16, 16, 16}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.codec = Codec::Zip;
+    auto s = convert(v, "zip", opt);
+    openvdb::io::File f((fs::path(s->path()) / s->info().files[0]).string());
+    f.open();
+    auto meta = f.readGridMetadata(store::gridName(s->records()[0]));
+    EXPECT_EQ(meta->metaValue<std::string>("file_compression"), "zip + active values");
+}
+
+TEST_F(StoreTest, LossyCodecsStayWithinTheirStatedBounds)
+{
+    Volume v = generateVolume("mixing-layer", {40, 13, 27}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.quantize = 1e-3;
+    Volume q = denseLevel(*convert(v, "quant", opt), 0);
+    opt.quantize = 0;
+    opt.half = true;
+    Volume h = denseLevel(*convert(v, "half", opt), 0);
+    for (std::size_t i = 0; i < v.voxelCount(); ++i) {
+        double x = v.value(i);
+        // Quantised: |error| <= eps, plus the float rounding of the reconstruction (half an ulp).
+        EXPECT_LE(std::fabs(q.value(i) - x), 1e-3 + 0.5 * std::ldexp(1.0, std::ilogb(std::fabs(x) + 1e-30) - 23));
+        // Half: round to nearest with an 11-bit significand, relative error <= 2^-11 (values here
+        // are in [0, 1], all above the half subnormal range or exactly 0).
+        EXPECT_LE(std::fabs(h.value(i) - x), std::ldexp(1.0, -11) * std::fabs(x) + std::ldexp(1.0, -25));
+    }
+}
+
+TEST_F(StoreTest, ApronMakesTrilinearInsideABrickEqualTheDenseVolume)
+{
+    Volume v = generateVolume("marschner-lobb", {23, 17, 12}, ValueType::F32);
+    for (int apron : {1, 2}) {
+        ConvertOptions opt;
+        opt.brickSize = 8;
+        opt.apron = apron;
+        auto s = convert(v, "apron" + std::to_string(apron), opt);
+        const int b = 8, e = s->info().edge();
+        // Dense clamp-to-edge trilinear at continuous voxel coordinate u (voxel centres at integers).
+        auto dense = [&](double ux, double uy, double uz) {
+            double u[3] = {ux, uy, uz};
+            std::size_t n[3] = {v.dims().x, v.dims().y, v.dims().z};
+            long long i0[3], i1[3];
+            double w[3];
+            for (int a = 0; a < 3; ++a) {
+                double f = std::floor(u[a]);
+                w[a] = u[a] - f;
+                i0[a] = std::clamp((long long)f, 0LL, (long long)n[a] - 1);
+                i1[a] = std::clamp((long long)f + 1, 0LL, (long long)n[a] - 1);
+            }
+            double r = 0;
+            for (int c = 0; c < 8; ++c) {
+                double wt = ((c & 1) ? w[0] : 1 - w[0]) * ((c & 2) ? w[1] : 1 - w[1]) * ((c & 4) ? w[2] : 1 - w[2]);
+                r += wt * v.value(std::size_t((c & 1) ? i1[0] : i0[0]), std::size_t((c & 2) ? i1[1] : i0[1]),
+                                  std::size_t((c & 4) ? i1[2] : i0[2]));
+            }
+            return r;
+        };
+        // Trilinear within a brick's own values (no clamping needed: the apron covers it).
+        auto inBrick = [&](const BrickData& d, double lx, double ly, double lz) {
+            double u[3] = {lx, ly, lz};
+            int i0[3];
+            double w[3];
+            for (int a = 0; a < 3; ++a) {
+                i0[a] = int(std::floor(u[a]));
+                w[a] = u[a] - i0[a];
+                EXPECT_GE(i0[a], 0);
+                EXPECT_LT(i0[a] + 1, e);
+            }
+            double r = 0;
+            for (int c = 0; c < 8; ++c) {
+                double wt = ((c & 1) ? w[0] : 1 - w[0]) * ((c & 2) ? w[1] : 1 - w[1]) * ((c & 4) ? w[2] : 1 - w[2]);
+                int x = i0[0] + (c & 1), y = i0[1] + ((c >> 1) & 1), z = i0[2] + ((c >> 2) & 1);
+                r += wt * d.values[(std::size_t(z) * e + y) * e + x];
+            }
+            return r;
+        };
+        // Sample every brick over its own region, widened by half a voxel beyond its edges (where a
+        // renderer switches bricks) and including positions outside the volume at its borders.
+        for (const BrickRecord& r : s->records()) {
+            if (r.level != 0) continue;
+            BrickData d = s->read(r);
+            for (double lz = -0.5; lz <= b - 0.5 + 1e-9; lz += 0.75)
+                for (double ly = -0.5; ly <= b - 0.5 + 1e-9; ly += 0.75)
+                    for (double lx = -0.5; lx <= b - 0.5 + 1e-9; lx += 0.75) {
+                        double ux = r.coord[0] * b + lx, uy = r.coord[1] * b + ly, uz = r.coord[2] * b + lz;
+                        double got = inBrick(d, lx + apron, ly + apron, lz + apron);
+                        ASSERT_NEAR(got, dense(ux, uy, uz), 1e-6) << brickName(r) << " at " << ux << "," << uy << "," << uz;
+                    }
+        }
+    }
+}
+
+TEST_F(StoreTest, PyramidFollowsTheBoxFilterWithOddSizes)
+{
+    Volume v = generateVolume("ramp", {7, 5, 3}, ValueType::F32);
+    for (std::size_t i = 0; i < v.voxelCount(); ++i) v.set(i, double((i * 7919) % 101));
+    ConvertOptions opt;
+    opt.brickSize = 4;
+    auto s = convert(v, "pyr", opt);
+    ASSERT_EQ(s->info().levels.size(), 2u);  // 7x5x3 -> 4x3x2 fits one 4^3 brick
+    EXPECT_EQ(s->info().levels[1].dims, (Dims{4, 3, 2}));
+    Volume l1 = denseLevel(*s, 1);
+    for (std::size_t k = 0; k < 2; ++k)
+        for (std::size_t j = 0; j < 3; ++j)
+            for (std::size_t i = 0; i < 4; ++i) {
+                double sum = 0;
+                for (int c = 0; c < 8; ++c)
+                    sum += v.value(std::min(2 * i + (c & 1), std::size_t(6)), std::min(2 * j + ((c >> 1) & 1), std::size_t(4)),
+                                   std::min(2 * k + ((c >> 2) & 1), std::size_t(2)));
+                EXPECT_FLOAT_EQ(float(l1.value(i, j, k)), float(sum / 8)) << i << "," << j << "," << k;
+            }
+    // Integer stores round the mean to nearest, ties to even: 0 1 2 3 4 -> 0.5 2.5 4 -> 0 2 4.
+    Volume bigger(Dims{5, 1, 1}, ValueType::U8);
+    for (std::size_t i = 0; i < 5; ++i) bigger.set(i, double(i));
+    auto su = convert(bigger, "pyr_u8", opt);
+    Volume ul1 = denseLevel(*su, 1);
+    EXPECT_EQ(ul1.value(0), 0.0);
+    EXPECT_EQ(ul1.value(1), 2.0);
+    EXPECT_EQ(ul1.value(2), 4.0);
+}
+
+TEST_F(StoreTest, ConstantBricksCarryNoVoxelData)
+{
+    Volume v(Dims{16, 8, 8}, ValueType::U8);
+    for (std::size_t k = 0; k < 8; ++k)
+        for (std::size_t j = 0; j < 8; ++j)
+            for (std::size_t i = 0; i < 8; ++i) v.set(i, j, k, double((i + j + k) % 7));  // left half varies
+    ConvertOptions opt;
+    opt.brickSize = 4;
+    auto s = convert(v, "const", opt);
+    std::size_t constants = 0;
+    openvdb::io::File f((fs::path(s->path()) / s->info().files[0]).string());
+    f.open();
+    for (const BrickRecord& r : s->records()) {
+        auto grid = f.readGrid(store::gridName(r));
+        if (r.constant()) {
+            ++constants;
+            EXPECT_EQ(grid->activeVoxelCount(), 0u) << brickName(r);
+            EXPECT_EQ(s->read(r).values, std::vector<float>(std::size_t(s->info().edge() * s->info().edge() * s->info().edge()), float(r.min)));
+        }
+    }
+    EXPECT_GT(constants, 0u) << "the right half (x >= 9 with apron) is all zero";
+    EXPECT_EQ(s->info().constantBricks, constants);
+    expectBitExact(v, denseLevel(*s, 0));
+}
+
+TEST_F(StoreTest, OddAndPrimeDimensions)
+{
+    for (Dims d : {Dims{1, 1, 1}, Dims{7, 300, 5}, Dims{682, 61, 13}}) {
+        Volume v = generateVolume("mixing-layer", d, ValueType::U16);
+        ConvertOptions opt;
+        opt.brickSize = 32;
+        auto s = convert(v, "odd" + std::to_string(d.y), opt);
+        expectBitExact(v, denseLevel(*s, 0));
+        const LevelInfo& top = s->info().levels.back();
+        EXPECT_LE(top.brickCount(), 1u) << "the pyramid ends at one brick";
+    }
+}
+
+TEST_F(StoreTest, ConcurrentReadersGetTheSameBricks)
+{
+    Volume v = generateVolume("ct-solid", {48, 48, 48}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.bricksPerFile = 40;  // several files
+    auto s = convert(v, "mt", opt);
+    EXPECT_GT(s->info().files.size(), 3u);
+    std::vector<std::thread> threads;
+    std::atomic<int> failures{0};
+    for (int t = 0; t < 4; ++t)
+        threads.emplace_back([&, t] {
+            for (std::size_t i = std::size_t(t); i < s->records().size(); i += 2) {
+                try {
+                    s->read(s->records()[i]);
+                } catch (...) {
+                    ++failures;
+                }
+            }
+        });
+    for (auto& th : threads) th.join();
+    EXPECT_EQ(failures.load(), 0);
+}
+
+TEST_F(StoreTest, ExistingStoresAreKeptUnlessForcedAndFailuresLeaveNothing)
+{
+    Volume v = generateVolume("ramp", {8, 8, 8}, ValueType::F32);
+    convert(v, "s");
+    auto src = volumeSource(v);
+    ConvertOptions opt;
+    opt.progress = false;
+    EXPECT_THROW(convertToStore(*src, path("s"), opt), ValueError);
+    opt.force = true;
+    EXPECT_NO_THROW(convertToStore(*src, path("s"), opt));
+    // A source that fails halfway: no store, no temporary left.
+    struct Failing final : SliceSource {
+        Dims dims() const override { return {8, 8, 64}; }
+        ValueType type() const override { return ValueType::F32; }
+        std::string description() const override { return "failing"; }
+        void readSlab(std::size_t z0, std::size_t n, float* out) override
+        {
+            if (z0 + n > 20) throw IoError("failing: read error at slice 20");
+            std::fill(out, out + 64 * n, 1.0f);
+        }
+    } failing;
+    opt.force = false;
+    EXPECT_THROW(convertToStore(failing, path("f"), opt), IoError);
+    EXPECT_FALSE(fs::exists(path("f")));
+    for (const auto& e : fs::directory_iterator(mDir)) EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos);
+    opt.brickSize = 12;
+    EXPECT_THROW(convertToStore(*src, path("b"), opt), ValueError);
+    EXPECT_THROW(convertToStore(*src, "/nonexistent-dir/store", ConvertOptions{}), IoError);
+}
+
+TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)
+{
+    Volume v = generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    auto s = convert(v, "c", opt);
+    std::string vdb = (fs::path(s->path()) / s->info().files[0]).string();
+    s.reset();
+    // Flip bytes in the middle of the brick file: some brick fails its read or checksum.
+    {
+        std::fstream f(vdb, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(std::streamoff(fs::file_size(vdb) / 2));
+        std::string junk(64, '\x5a');
+        f.write(junk.data(), 64);
+    }
+    auto c = BrickStore::open(path("c"));
+    std::string message;
+    for (const BrickRecord& r : c->records()) {
+        try {
+            c->read(r);
+        } catch (const FormatError& e) {
+            message = e.what();
+            break;
+        }
+    }
+    EXPECT_NE(message.find("brick L"), std::string::npos) << message;
+    EXPECT_NE(message.find("bricks-0000.vdb"), std::string::npos) << message;
+    // Truncated index, missing manifest.
+    std::string index = path("c") + "/bricks.index";
+    fs::resize_file(index, fs::file_size(index) - 10);
+    try {
+        BrickStore::open(path("c"));
+        FAIL();
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("bricks.index: truncated"), std::string::npos) << e.what();
+    }
+    fs::remove(path("c") + "/manifest.json");
+    EXPECT_THROW(BrickStore::open(path("c")), FormatError);
+    EXPECT_THROW(BrickStore::open(path("none")), IoError);
+}
+
+TEST(Pyramid, LevelsHalveRoundingUpDownToOneBrick)
+{
+    auto d = pyramidDims({682, 61, 132}, 32);
+    ASSERT_EQ(d.size(), 6u);
+    EXPECT_EQ(d[1], (Dims{341, 31, 66}));
+    EXPECT_EQ(d[5], (Dims{22, 2, 5}));
+    EXPECT_EQ(pyramidDims({1, 1, 1}, 32).size(), 1u);
+}
+
+}  // namespace
+}  // namespace brickcast

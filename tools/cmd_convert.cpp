@@ -1,0 +1,139 @@
+// SPDX-License-Identifier: MIT
+#include "tools/cli_common.h"
+#include "tools/commands.h"
+
+#include "bricking/brick_store.h"
+#include "core/error.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+
+namespace brickcast::tools {
+
+namespace {
+
+std::string lower(std::string s)
+{
+    std::transform(s.begin(), s.end(), s.begin(), ::tolower);
+    return s;
+}
+
+bool endsWith(const std::string& s, const std::string& suffix)
+{
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+int runConvert(const std::vector<std::string>& args)
+{
+    CLI::App app{"Convert a volume into a bricked, compressed, multiresolution OpenVDB brick store "
+                 "(docs/brick-store.md), streaming it in bounded memory.",
+                 "brickcast convert"};
+    std::string input, output, generate, grid, type = "u8", endian = "little", codec = "blosc";
+    std::vector<std::size_t> dims;
+    std::vector<double> spacing;
+    std::size_t offset = 0;
+    bool json = false, noProgress = false;
+    ConvertOptions opt;
+    app.add_option("source", input,
+                   "volume file: .raw (with --dims), .nrrd/.nhdr, .nii/.nii.gz, .tif/.tiff or a folder of TIFF slices, .vdb (with --grid)");
+    app.add_option("--generate", generate, "a generator instead of a file: NAME[:N or :NxMxK][:u8|u16|f32], e.g. marschner-lobb:1024");
+    app.add_option("-o,--output", output, "the store to write (a folder)")->required();
+    app.add_option("--dims", dims, "raw: voxels along x y z")->expected(3);
+    app.add_option("--type", type, "raw: u8, u16, i16 or f32")->capture_default_str();
+    app.add_option("--endian", endian, "raw: little or big")->capture_default_str();
+    app.add_option("--offset", offset, "raw: header bytes to skip")->capture_default_str();
+    app.add_option("--spacing", spacing, "voxel spacing x y z (default: the source's, else 1 1 1)")->expected(3);
+    app.add_option("--grid", grid, "vdb: name of the float or double grid to convert");
+    app.add_option("--brick-size", opt.brickSize, "voxels per brick edge, a power of two in [4, 256]")->capture_default_str();
+    app.add_option("--apron", opt.apron, "apron voxels per side: 1 (trilinear) or 2 (gradients)")->capture_default_str();
+    app.add_option("--codec", codec, "blosc, zip or none")->capture_default_str();
+    app.add_flag("--half", opt.half, "f32 only: store 16-bit floats (relative error <= 2^-11)");
+    app.add_option("--quantize", opt.quantize, "lossy: quantise with this absolute error bound (data units)");
+    app.add_option("--bricks-per-file", opt.bricksPerFile, "bricks per OpenVDB file")->capture_default_str();
+    app.add_flag("--force", opt.force, "replace an existing store");
+    app.add_flag("--json", json, "print a JSON summary");
+    app.add_flag("--no-progress", noProgress, "never show a progress display");
+    if (int rc = parseArgs(app, args); rc >= 0) return rc;
+    opt.codec = parseCodec(codec);
+    opt.progress = !noProgress && !json;
+
+    std::unique_ptr<SliceSource> source;
+    if (!generate.empty() == !input.empty()) throw ValueError("give exactly one of a source file or --generate");
+    if (!generate.empty()) {
+        source = openGeneratorSource(generate);
+    } else {
+        std::string l = lower(input);
+        if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
+        if (endsWith(l, ".nrrd") || endsWith(l, ".nhdr")) source = openNrrdSource(input);
+        else if (endsWith(l, ".nii") || endsWith(l, ".nii.gz") || endsWith(l, ".hdr")) source = openNiftiSource(input);
+        else if (endsWith(l, ".tif") || endsWith(l, ".tiff") || std::filesystem::is_directory(input)) source = openTiffSource(input);
+        else if (endsWith(l, ".vdb")) {
+            if (grid.empty()) throw ValueError(input + ": an OpenVDB source needs --grid NAME");
+            source = openVdbSource(input, grid);
+        } else {
+            if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
+            RawSpec spec;
+            spec.path = input;
+            spec.dims = {dims[0], dims[1], dims[2]};
+            spec.type = parseRawType(type);
+            if (endian != "little" && endian != "big") throw ValueError("--endian: expected little or big, got '" + endian + "'");
+            spec.endian = endian == "big" ? Endian::Big : Endian::Little;
+            spec.offset = offset;
+            if (spacing.size() == 3) spec.spacing = {spacing[0], spacing[1], spacing[2]};
+            source = openRawSource(spec);
+        }
+    }
+    struct Respaced final : SliceSource {
+        std::unique_ptr<SliceSource> inner;
+        std::array<double, 3> s;
+        Dims dims() const override { return inner->dims(); }
+        ValueType type() const override { return inner->type(); }
+        std::array<double, 3> spacing() const override { return s; }
+        Orientation orientation() const override { return inner->orientation(); }
+        std::string description() const override { return inner->description(); }
+        void readSlab(std::size_t z0, std::size_t n, float* out) override { inner->readSlab(z0, n, out); }
+    };
+    if (spacing.size() == 3) {
+        for (double s : spacing)
+            if (!(s > 0)) throw ValueError("--spacing: expected 3 positive numbers");
+        auto r = std::make_unique<Respaced>();
+        r->inner = std::move(source);
+        r->s = {spacing[0], spacing[1], spacing[2]};
+        source = std::move(r);
+    }
+
+    ConvertReport rep = convertToStore(*source, output, opt);
+    const StoreInfo& s = rep.info;
+    double ratio = rep.storeBytes ? double(rep.sourceBytes) / double(rep.storeBytes) : 0;
+    if (json) {
+        nlohmann::json levels = nlohmann::json::array();
+        for (const LevelInfo& l : s.levels)
+            levels.push_back({{"dims", {l.dims.x, l.dims.y, l.dims.z}}, {"bricks", l.brickCount()}});
+        nlohmann::json j = {{"store", output},
+                            {"source", s.source},
+                            {"dims", {s.dims.x, s.dims.y, s.dims.z}},
+                            {"value_type", valueTypeName(s.type)},
+                            {"value_range", {s.valueMin, s.valueMax}},
+                            {"levels", levels},
+                            {"bricks", s.bricks},
+                            {"constant_bricks", s.constantBricks},
+                            {"files", s.files.size()},
+                            {"source_bytes", rep.sourceBytes},
+                            {"store_bytes", rep.storeBytes},
+                            {"ratio", ratio},
+                            {"seconds", rep.seconds},
+                            {"voxels_per_second", double(s.dims.x) * double(s.dims.y) * double(s.dims.z) / rep.seconds}};
+        std::printf("%s\n", j.dump(2).c_str());
+    } else {
+        std::printf("%s -> %s\n%zu levels, %llu bricks (%llu constant) in %zu files\n%.1f MB -> %.1f MB (ratio %.2f) in %.2f s\n",
+                    s.source.c_str(), output.c_str(), s.levels.size(), (unsigned long long)s.bricks,
+                    (unsigned long long)s.constantBricks, s.files.size(), rep.sourceBytes / 1e6, rep.storeBytes / 1e6, ratio,
+                    rep.seconds);
+    }
+    return 0;
+}
+
+}  // namespace brickcast::tools

@@ -1,0 +1,117 @@
+// SPDX-License-Identifier: MIT
+#include "tools/cli_common.h"
+#include "tools/commands.h"
+
+#include "bricking/brick_store.h"
+#include "core/error.h"
+#include "core/progress.h"
+
+#include <tbb/parallel_for.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+
+namespace brickcast::tools {
+
+int runInfo(const std::vector<std::string>& args)
+{
+    CLI::App app{"Describe a brick store: levels, bricks, constant bricks, bytes and compression ratio.", "brickcast info"};
+    std::string path;
+    bool verify = false, json = false, noProgress = false;
+    app.add_option("store", path, "the brick store (folder)")->required();
+    app.add_flag("--verify", verify, "read every brick back and check its checksum");
+    app.add_flag("--json", json, "print a JSON summary");
+    app.add_flag("--no-progress", noProgress, "never show a progress display");
+    if (int rc = parseArgs(app, args); rc >= 0) return rc;
+
+    auto t0 = std::chrono::steady_clock::now();
+    auto store = BrickStore::open(path);
+    double openSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const StoreInfo& s = store->info();
+    std::uint64_t bytes = store->bytesOnDisk();
+    std::uint64_t sourceBytes = s.dims.x * s.dims.y * s.dims.z * valueTypeSize(s.type);
+    double ratio = bytes ? double(sourceBytes) / double(bytes) : 0;
+
+    std::vector<std::uint64_t> constantPerLevel(s.levels.size(), 0);
+    for (const BrickRecord& r : store->records()) constantPerLevel[r.level] += r.constant() ? 1 : 0;
+
+    nlohmann::json verified = nullptr;
+    if (verify) {
+        auto tv = std::chrono::steady_clock::now();
+        const auto& recs = store->records();
+        std::atomic<std::size_t> done{0};
+        std::atomic<std::uint64_t> decompressed{0};
+        std::mutex m;
+        std::string firstError;
+        Progress progress("verify", "bricks", recs.size(), !noProgress && !json);
+        tbb::parallel_for(std::size_t(0), recs.size(), [&](std::size_t i) {
+            try {
+                BrickData b = store->read(recs[i]);
+                if (!b.constant) decompressed += b.values.size() * sizeof(float);
+            } catch (const Error& e) {
+                std::lock_guard<std::mutex> lock(m);
+                if (firstError.empty()) firstError = e.what();
+            }
+            std::size_t d = ++done;
+            if (d % 256 == 0) {
+                std::lock_guard<std::mutex> lock(m);
+                progress.update(d);
+            }
+        });
+        progress.finish();
+        if (!firstError.empty()) throw FormatError("verify failed: " + firstError);
+        double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - tv).count();
+        verified = {{"bricks", recs.size()}, {"ok", true}, {"seconds", secs},
+                    {"decompressed_mb_per_second", secs > 0 ? decompressed / 1e6 / secs : 0.0}};
+    }
+
+    if (json) {
+        nlohmann::json levels = nlohmann::json::array();
+        for (std::size_t l = 0; l < s.levels.size(); ++l)
+            levels.push_back({{"dims", {s.levels[l].dims.x, s.levels[l].dims.y, s.levels[l].dims.z}},
+                              {"bricks", s.levels[l].bricks},
+                              {"brick_count", s.levels[l].brickCount()},
+                              {"constant_bricks", constantPerLevel[l]}});
+        nlohmann::json j = {{"store", path},
+                            {"source", s.source},
+                            {"dims", {s.dims.x, s.dims.y, s.dims.z}},
+                            {"spacing", s.spacing},
+                            {"value_type", valueTypeName(s.type)},
+                            {"value_range", {s.valueMin, s.valueMax}},
+                            {"non_finite_voxels", s.nonFinite},
+                            {"brick_size", s.brickSize},
+                            {"apron", s.apron},
+                            {"codec", codecName(s.codec)},
+                            {"half", s.half},
+                            {"quantize", s.quantize},
+                            {"levels", levels},
+                            {"bricks", s.bricks},
+                            {"constant_bricks", s.constantBricks},
+                            {"files", s.files.size()},
+                            {"bytes", bytes},
+                            {"source_bytes", sourceBytes},
+                            {"ratio", ratio},
+                            {"open_seconds", openSeconds},
+                            {"verify", verified}};
+        std::printf("%s\n", j.dump(2).c_str());
+        return 0;
+    }
+    std::printf("%s: %s\n", path.c_str(), s.source.c_str());
+    std::printf("%zux%zux%zu %s, spacing %g %g %g, values [%g, %g]%s\n", s.dims.x, s.dims.y, s.dims.z,
+                valueTypeName(s.type), s.spacing[0], s.spacing[1], s.spacing[2], s.valueMin, s.valueMax,
+                s.nonFinite ? (", " + std::to_string(s.nonFinite) + " non-finite voxels").c_str() : "");
+    std::printf("bricks %d^3 + apron %d, codec %s%s%s\n", s.brickSize, s.apron, codecName(s.codec), s.half ? ", half" : "",
+                s.quantize > 0 ? (", quantised to +-" + std::to_string(s.quantize)).c_str() : "");
+    for (std::size_t l = 0; l < s.levels.size(); ++l)
+        std::printf("  level %zu: %zux%zux%zu voxels, %zu bricks (%llu constant)\n", l, s.levels[l].dims.x,
+                    s.levels[l].dims.y, s.levels[l].dims.z, s.levels[l].brickCount(),
+                    (unsigned long long)constantPerLevel[l]);
+    std::printf("%llu bricks (%llu constant) in %zu files, %.2f MB on disk, ratio %.2f vs the dense source\n",
+                (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
+    if (verify) std::printf("verified: all %llu bricks read back with matching checksums\n", (unsigned long long)s.bricks);
+    return 0;
+}
+
+}  // namespace brickcast::tools
