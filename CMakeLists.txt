@@ -27,6 +27,7 @@ find_package(PNG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 pkg_check_modules(TIFF REQUIRED IMPORTED_TARGET libtiff-4)
+pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
 # Debian ships only FindOpenVDB.cmake, next to old FindOpenEXR/FindTBB modules: add its folder
 # after the CONFIG packages above are found.
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
@@ -134,7 +135,7 @@ add_executable(brickcast
     tools/cmd_convert.cpp
     tools/cmd_info.cpp)
 target_link_libraries(brickcast PRIVATE
-    brickcast::scene brickcast::render brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb brickcast_warnings)
+    brickcast::scene brickcast::render brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC brickcast_warnings)
 # Debug builds report GL errors through KHR_debug by default.
 target_compile_definitions(brickcast PRIVATE $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)
 

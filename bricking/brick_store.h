@@ -33,7 +33,7 @@ struct ConvertOptions {
     Codec codec = Codec::Blosc;
     bool half = false;           ///< f32 stores only: keep values as 16-bit floats
     double quantize = 0;         ///< > 0: lossy, |error| <= quantize (absolute, data units)
-    int bricksPerFile = 1024;    ///< bricks per OpenVDB file (bounds the memory of one write)
+    int bricksPerFile = 256;     ///< bricks per OpenVDB file (bounds the memory of one write)
     bool force = false;          ///< replace an existing store
     bool progress = true;
 

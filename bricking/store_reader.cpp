@@ -124,13 +124,19 @@ BrickData BrickStore::read(const BrickRecord& r) const
             openvdb::tools::copyToDense(*gi, dense, true);
             auto off = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_offset");
             auto step = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_step");
-            if (!off || !step) throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
+            if (mInfo.quantize <= 0) {
+                // A u8/u16 store: the integers themselves.
+                for (std::size_t i = 0; i < n; ++i) out.values[i] = float(q[i]);
+            } else if (!off || !step) {
+                throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
+            } else {
             for (std::size_t i = 0; i < n; ++i) {
                 std::int32_t v = q[i];
                 if (v == std::numeric_limits<std::int32_t>::min()) out.values[i] = std::numeric_limits<float>::quiet_NaN();
                 else if (v == std::numeric_limits<std::int32_t>::min() + 1) out.values[i] = -std::numeric_limits<float>::infinity();
                 else if (v == std::numeric_limits<std::int32_t>::max()) out.values[i] = std::numeric_limits<float>::infinity();
                 else out.values[i] = float(off->value() + double(v) * step->value());
+            }
             }
         } else {
             throw FormatError(where + ": unexpected grid type " + grid->valueType());

@@ -152,7 +152,10 @@ private:
 /// quantisation), the record and the grid.
 class BrickMaker {
 public:
-    BrickMaker(const ConvertOptions& opt, const std::array<double, 3>& spacing) : mOpt(opt), mSpacing(spacing) {}
+    BrickMaker(const ConvertOptions& opt, ValueType type, const std::array<double, 3>& spacing)
+        : mOpt(opt), mType(type), mSpacing(spacing)
+    {
+    }
 
     openvdb::GridBase::Ptr make(BrickRecord& rec, std::vector<float>& v) const
     {
@@ -194,12 +197,17 @@ public:
             rec.flags |= BrickRecord::kConstant;
             rec.min = rec.max = v[0];
             grid = openvdb::FloatGrid::create(v[0]);
-        } else if (!q.empty()) {
+        } else if (!q.empty() || mType != ValueType::F32) {
+            // Quantised values, and u8/u16 stores (whose integers compress far better as Int32
+            // than as floats), are Int32 grids.
+            if (q.empty()) q.assign(v.begin(), v.end());
             auto g = openvdb::Int32Grid::create(0);
             openvdb::tools::Dense<std::int32_t, openvdb::tools::LayoutXYZ> dense(box, q.data());
             openvdb::tools::copyFromDense(dense, *g, 0, true);
-            g->insertMeta("bc:quant_offset", openvdb::DoubleMetadata(lo));
-            g->insertMeta("bc:quant_step", openvdb::DoubleMetadata(step));
+            if (mOpt.quantize > 0) {
+                g->insertMeta("bc:quant_offset", openvdb::DoubleMetadata(lo));
+                g->insertMeta("bc:quant_step", openvdb::DoubleMetadata(step));
+            }
             grid = g;
         } else {
             auto g = openvdb::FloatGrid::create(0.0f);
@@ -240,6 +248,7 @@ public:
 
 private:
     const ConvertOptions& mOpt;
+    ValueType mType;
     std::array<double, 3> mSpacing;
 };
 
@@ -454,7 +463,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& path, const
     try {
         FileWriter writer(tmp, opt, meta);
         Progress progress("convert", "bricks", total, opt.progress);
-        Shared s{opt, info.type, BrickMaker(opt, info.spacing), writer, records, progress};
+        Shared s{opt, info.type, BrickMaker(opt, info.type, info.spacing), writer, records, progress};
         switch (info.type) {
         case ValueType::U8: streamLevels<std::uint8_t>(source, s, dims, info); break;
         case ValueType::U16: streamLevels<std::uint16_t>(source, s, dims, info); break;

@@ -16,7 +16,8 @@ endfunction()
 brickcast_test(core_tests core/json_reader_test.cpp core/atomic_file_test.cpp)
 brickcast_test(bricking_tests bricking/volume_test.cpp bricking/generators_test.cpp bricking/raw_reader_test.cpp
     bricking/brick_store_test.cpp bricking/sources_test.cpp)
-target_link_libraries(bricking_tests PRIVATE OpenVDB::openvdb TBB::tbb)
+target_include_directories(bricking_tests SYSTEM PRIVATE ${BRICKCAST_NIFTI_INCLUDE}/nifti)
+target_link_libraries(bricking_tests PRIVATE OpenVDB::openvdb TBB::tbb PkgConfig::TIFF ZLIB::ZLIB ${BRICKCAST_NIFTI2})
 brickcast_test(gl_tests gl/context_test.cpp gl/shader_test.cpp)
 brickcast_test(render_tests
     render/camera_test.cpp
@@ -31,3 +32,4 @@ brickcast_test(image_tests image/image_io_test.cpp)
 # End-to-end checks of the command line: exit codes, error lines, outputs left behind.
 add_test(NAME cli.bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_test.sh $<TARGET_FILE:brickcast>
          ${CMAKE_CURRENT_SOURCE_DIR}/tools)
+add_test(NAME cli.convert_and_info COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/convert_test.sh $<TARGET_FILE:brickcast>)

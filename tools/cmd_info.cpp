@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 
+#include <blosc.h>
 #include <tbb/parallel_for.h>
 
 #include <atomic>
@@ -15,15 +16,70 @@
 
 namespace brickcast::tools {
 
+namespace {
+
+/// Reads up to @p limit non-constant bricks on one thread, then compresses the same values with
+/// Blosc as OpenVDB does (LZ4, level 9, byte shuffle, one call per 8^3 leaf buffer of 4-byte
+/// values) and times decompressing them. Both rates count decompressed bytes.
+nlohmann::json benchmarkReads(const BrickStore& store, std::size_t limit)
+{
+    using Clock = std::chrono::steady_clock;
+    std::vector<BrickRecord> picked;
+    for (const BrickRecord& r : store.records())
+        if (!r.constant()) picked.push_back(r);
+    if (picked.empty()) return {{"bricks", 0}};
+    if (picked.size() > limit) {
+        std::vector<BrickRecord> sub;
+        for (std::size_t i = 0; i < limit; ++i) sub.push_back(picked[i * picked.size() / limit]);
+        picked.swap(sub);
+    }
+    std::vector<std::vector<float>> values;
+    auto t0 = Clock::now();
+    for (const BrickRecord& r : picked) values.push_back(store.read(r).values);
+    double readSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    const std::size_t leaf = 512 * sizeof(float);
+    std::vector<std::vector<std::vector<char>>> packed(values.size());
+    std::uint64_t bytes = 0;
+    for (std::size_t b = 0; b < values.size(); ++b) {
+        const char* src = reinterpret_cast<const char*>(values[b].data());
+        std::size_t n = values[b].size() * sizeof(float);
+        bytes += n;
+        for (std::size_t off = 0; off < n; off += leaf) {
+            std::size_t len = std::min(leaf, n - off);
+            std::vector<char> out(len + BLOSC_MAX_OVERHEAD);
+            int c = blosc_compress_ctx(9, BLOSC_SHUFFLE, sizeof(float), len, src + off, out.data(), out.size(), "lz4", 0, 1);
+            out.resize(std::size_t(std::max(c, 0)));
+            packed[b].push_back(std::move(out));
+        }
+    }
+    std::vector<char> scratch(leaf);
+    t0 = Clock::now();
+    for (const auto& brick : packed)
+        for (const auto& chunk : brick) blosc_decompress_ctx(chunk.data(), scratch.data(), scratch.size(), 1);
+    double bloscSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    double storeRate = bytes / 1e6 / readSeconds, bloscRate = bytes / 1e6 / bloscSeconds;
+    return {{"bricks", picked.size()},
+            {"ms_per_brick", 1e3 * readSeconds / double(picked.size())},
+            {"store_mb_per_second", storeRate},
+            {"blosc_mb_per_second", bloscRate},
+            {"fraction_of_blosc", storeRate / bloscRate}};
+}
+
+}  // namespace
+
 int runInfo(const std::vector<std::string>& args)
 {
     CLI::App app{"Describe a brick store: levels, bricks, constant bricks, bytes and compression ratio.", "brickcast info"};
     std::string path;
-    bool verify = false, json = false, noProgress = false;
+    bool verify = false, json = false, noProgress = false, bench = false;
+    std::size_t benchBricks = 2000;
     app.add_option("store", path, "the brick store (folder)")->required();
     app.add_flag("--verify", verify, "read every brick back and check its checksum");
     app.add_flag("--json", json, "print a JSON summary");
     app.add_flag("--no-progress", noProgress, "never show a progress display");
+    app.add_flag("--bench", bench,
+                 "time single-threaded brick reads (read + decompress) against raw Blosc decompression of the same values");
+    app.add_option("--bench-bricks", benchBricks, "bricks the benchmark samples (evenly over the store)")->capture_default_str();
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
 
     auto t0 = std::chrono::steady_clock::now();
@@ -67,6 +123,9 @@ int runInfo(const std::vector<std::string>& args)
                     {"decompressed_mb_per_second", secs > 0 ? decompressed / 1e6 / secs : 0.0}};
     }
 
+    nlohmann::json benchResult = nullptr;
+    if (bench) benchResult = benchmarkReads(*store, benchBricks);
+
     if (json) {
         nlohmann::json levels = nlohmann::json::array();
         for (std::size_t l = 0; l < s.levels.size(); ++l)
@@ -94,7 +153,8 @@ int runInfo(const std::vector<std::string>& args)
                             {"source_bytes", sourceBytes},
                             {"ratio", ratio},
                             {"open_seconds", openSeconds},
-                            {"verify", verified}};
+                            {"verify", verified},
+                            {"bench", benchResult}};
         std::printf("%s\n", j.dump(2).c_str());
         return 0;
     }
@@ -110,6 +170,12 @@ int runInfo(const std::vector<std::string>& args)
                     (unsigned long long)constantPerLevel[l]);
     std::printf("%llu bricks (%llu constant) in %zu files, %.2f MB on disk, ratio %.2f vs the dense source\n",
                 (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
+    if (!benchResult.is_null())
+        std::printf("bench: %llu bricks, %.3f ms per brick read, %.0f MB/s decompressed; raw Blosc on the same values "
+                    "%.0f MB/s; store reads at %.0f %% of raw Blosc\n",
+                    benchResult["bricks"].get<unsigned long long>(), benchResult["ms_per_brick"].get<double>(),
+                    benchResult["store_mb_per_second"].get<double>(), benchResult["blosc_mb_per_second"].get<double>(),
+                    100 * benchResult["fraction_of_blosc"].get<double>());
     if (verify) std::printf("verified: all %llu bricks read back with matching checksums\n", (unsigned long long)s.bricks);
     return 0;
 }

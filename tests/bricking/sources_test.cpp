@@ -1,1 +1,258 @@
+// SPDX-License-Identifier: MIT
+// Each source reader on small files of its format written here, plus their bad inputs.
+#include "bricking/slice_source.h"
+
+#include "core/error.h"
+
 #include <gtest/gtest.h>
+
+#include <nifti2_io.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/LevelSetSphere.h>
+#include <tiffio.h>
+#include <zlib.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+namespace brickcast {
+namespace {
+
+namespace fs = std::filesystem;
+
+class SourceTest : public ::testing::Test {
+protected:
+    void SetUp() override
+    {
+        mDir = fs::temp_directory_path() / ("brickcast_src_" + std::to_string(::getpid()) + "_" +
+                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(mDir);
+        fs::create_directories(mDir);
+    }
+    void TearDown() override { fs::remove_all(mDir); }
+    std::string path(const std::string& n) const { return (mDir / n).string(); }
+    fs::path mDir;
+};
+
+/// A known 3D pattern: value of voxel (i, j, k).
+float pattern(std::size_t i, std::size_t j, std::size_t k)
+{
+    return float((i * 3 + j * 5 + k * 7) % 200);
+}
+
+void expectPattern(SliceSource& s, Dims d)
+{
+    ASSERT_EQ(s.dims(), d);
+    Volume v = readWholeSource(s);
+    for (std::size_t k = 0; k < d.z; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i) ASSERT_EQ(v.value(i, j, k), pattern(i, j, k)) << i << "," << j << "," << k;
+}
+
+std::string errorOf(const std::function<void()>& f)
+{
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "(no error)";
+}
+
+TEST_F(SourceTest, GeneratorSpecs)
+{
+    auto g = openGeneratorSource("ramp:8x4x2:u8");
+    EXPECT_EQ(g->dims(), (Dims{8, 4, 2}));
+    EXPECT_EQ(g->type(), ValueType::U8);
+    EXPECT_EQ(openGeneratorSource("marschner-lobb:16")->dims(), (Dims{16, 16, 16}));
+    EXPECT_EQ(openGeneratorSource("mixing-layer")->dims(), (Dims{682, 61, 132}));
+    EXPECT_NE(errorOf([] { openGeneratorSource("ramp:12q"); }).find("expected NAME[:N or :NxMxK]"), std::string::npos);
+    EXPECT_NE(errorOf([] { openGeneratorSource("dragon:8"); }).find("unknown generator 'dragon'"), std::string::npos);
+    EXPECT_NE(errorOf([] { openGeneratorSource("ramp:4294967296x4294967296x8"); }).find("overflow"), std::string::npos);
+}
+
+TEST_F(SourceTest, RawStreamsWithOffsetAndEndianness)
+{
+    Dims d{5, 4, 3};
+    std::ofstream out(path("v.raw"), std::ios::binary);
+    out.write("HEAD", 4);
+    for (std::size_t k = 0; k < d.z; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i) {
+                std::uint16_t v = std::uint16_t(pattern(i, j, k));
+                unsigned char be[2] = {std::uint8_t(v >> 8), std::uint8_t(v & 0xff)};
+                out.write(reinterpret_cast<char*>(be), 2);
+            }
+    out.close();
+    auto s = openRawSource({path("v.raw"), d, RawType::U16, Endian::Big, 4, {1, 1, 2}});
+    EXPECT_EQ(s->type(), ValueType::U16);
+    EXPECT_EQ(s->spacing()[2], 2.0);
+    expectPattern(*s, d);
+    std::string e = errorOf([&] { openRawSource({path("v.raw"), {5, 4, 4}, RawType::U16, Endian::Big, 4, {1, 1, 1}}); });
+    EXPECT_NE(e.find("expected 164 bytes"), std::string::npos) << e;
+    EXPECT_NE(e.find("file has 124"), std::string::npos) << e;
+}
+
+void writeNrrd(const std::string& file, Dims d, const std::string& encoding, bool detached)
+{
+    std::vector<std::uint8_t> data;
+    for (std::size_t k = 0; k < d.z; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i) data.push_back(std::uint8_t(pattern(i, j, k)));
+    std::ofstream h(file, std::ios::binary);
+    h << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: " << d.x << " " << d.y << " " << d.z << "\n"
+      << "space: right-anterior-superior\nspace directions: (0.5,0,0) (0,0.5,0) (0,0,2)\nspace origin: (10,20,30)\n"
+      << "encoding: " << encoding << "\n";
+    if (detached) h << "data file: " << fs::path(file).stem().string() << ".raw\n";
+    h << "\n";
+    std::string dataFile = detached ? (fs::path(file).parent_path() / (fs::path(file).stem().string() + ".raw")).string() : "";
+    if (encoding == "raw") {
+        if (detached) std::ofstream(dataFile, std::ios::binary).write(reinterpret_cast<char*>(data.data()), std::streamsize(data.size()));
+        else h.write(reinterpret_cast<char*>(data.data()), std::streamsize(data.size()));
+    } else if (encoding == "gzip") {
+        h.close();
+        gzFile gz = gzopen(file.c_str(), "ab");
+        gzwrite(gz, data.data(), unsigned(data.size()));
+        gzclose(gz);
+    } else {
+        for (auto v : data) h << int(v) << "\n";
+    }
+}
+
+TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
+{
+    Dims d{6, 5, 4};
+    writeNrrd(path("a.nrrd"), d, "raw", false);
+    writeNrrd(path("g.nrrd"), d, "gzip", false);
+    writeNrrd(path("h.nhdr"), d, "raw", true);
+    for (const char* f : {"a.nrrd", "g.nrrd", "h.nhdr"}) {
+        auto s = openNrrdSource(path(f));
+        EXPECT_EQ(s->type(), ValueType::U8) << f;
+        EXPECT_EQ(s->spacing(), (std::array<double, 3>{0.5, 0.5, 2})) << f;
+        EXPECT_EQ(s->orientation().origin, (std::array<double, 3>{10, 20, 30})) << f;
+        expectPattern(*s, d);
+    }
+    writeNrrd(path("t.nrrd"), d, "ascii", false);
+    std::string e = errorOf([&] { openNrrdSource(path("t.nrrd")); });
+    EXPECT_NE(e.find("unsupported NRRD encoding 'ASCII' (expected raw or gzip)"), std::string::npos) << e;
+    std::ofstream(path("bad.nrrd")) << "not a nrrd\n";
+    EXPECT_NE(errorOf([&] { openNrrdSource(path("bad.nrrd")); }).find("bad.nrrd: not a readable NRRD"), std::string::npos);
+}
+
+void writeNifti(const std::string& file, Dims d, int datatype)
+{
+    int64_t dims[8] = {3, int64_t(d.x), int64_t(d.y), int64_t(d.z), 1, 1, 1, 1};
+    nifti_image* nim = nifti_make_new_nim(dims, datatype, 1);
+    ASSERT_NE(nim, nullptr);
+    nim->dx = nim->pixdim[1] = 0.8;
+    nim->dy = nim->pixdim[2] = 0.9;
+    nim->dz = nim->pixdim[3] = 1.5;
+    if (datatype == DT_INT16) {
+        auto* p = static_cast<std::int16_t*>(nim->data);
+        for (std::size_t k = 0; k < d.z; ++k)
+            for (std::size_t j = 0; j < d.y; ++j)
+                for (std::size_t i = 0; i < d.x; ++i) *p++ = std::int16_t(pattern(i, j, k));
+    }
+    ASSERT_EQ(nifti_set_filenames(nim, file.c_str(), 0, 1), 0);
+    nifti_image_write(nim);
+    nifti_image_free(nim);
+}
+
+TEST_F(SourceTest, NiftiPlainAndGzipped)
+{
+    Dims d{7, 6, 5};
+    nifti_set_debug_level(0);
+    for (const char* f : {"v.nii", "v2.nii.gz"}) {
+        writeNifti(path(f), d, DT_INT16);
+        auto s = openNiftiSource(path(f));
+        EXPECT_EQ(s->type(), ValueType::F32) << "int16 is stored as f32";
+        EXPECT_NEAR(s->spacing()[0], 0.8, 1e-6);
+        EXPECT_NEAR(s->spacing()[2], 1.5, 1e-6);
+        expectPattern(*s, d);
+    }
+    writeNifti(path("c.nii"), d, DT_COMPLEX64);
+    std::string e = errorOf([&] { openNiftiSource(path("c.nii")); });
+    EXPECT_NE(e.find("unsupported NIfTI datatype COMPLEX64"), std::string::npos) << e;
+    std::ofstream(path("junk.nii")) << "junk";
+    EXPECT_NE(errorOf([&] { openNiftiSource(path("junk.nii")); }).find("junk.nii: not a readable NIfTI file"), std::string::npos);
+}
+
+void writeTiffPages(const std::string& file, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& sizes, std::size_t firstZ = 0)
+{
+    TIFF* t = TIFFOpen(file.c_str(), "w");
+    ASSERT_NE(t, nullptr);
+    for (std::size_t p = 0; p < sizes.size(); ++p) {
+        auto [w, h] = sizes[p];
+        TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+        TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+        TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
+        TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
+        TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
+        TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+        TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 1);
+        std::vector<std::uint16_t> row(w);
+        for (std::uint32_t y = 0; y < h; ++y) {
+            for (std::uint32_t x = 0; x < w; ++x) row[x] = std::uint16_t(pattern(x, y, firstZ + p));
+            TIFFWriteScanline(t, row.data(), y, 0);
+        }
+        TIFFWriteDirectory(t);
+    }
+    TIFFClose(t);
+}
+
+TEST_F(SourceTest, TiffMultiPageAndFolderOfSlices)
+{
+    Dims d{9, 4, 3};
+    writeTiffPages(path("stack.tif"), {{9, 4}, {9, 4}, {9, 4}});
+    auto s = openTiffSource(path("stack.tif"));
+    EXPECT_EQ(s->type(), ValueType::U16);
+    expectPattern(*s, d);
+    fs::create_directories(path("slices"));
+    for (std::size_t z = 0; z < 3; ++z) writeTiffPages(path("slices/s" + std::to_string(z) + ".tiff"), {{9, 4}}, z);
+    expectPattern(*openTiffSource(path("slices")), d);
+    writeTiffPages(path("mixed.tif"), {{9, 4}, {8, 4}});
+    std::string e = errorOf([&] { openTiffSource(path("mixed.tif")); });
+    EXPECT_NE(e.find("mixed.tif page 1: page is 8x4 but the first is 9x4"), std::string::npos) << e;
+}
+
+TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
+{
+    openvdb::initialize();
+    auto fog = openvdb::FloatGrid::create(0.0f);
+    fog->setName("density");
+    fog->setGridClass(openvdb::GRID_FOG_VOLUME);
+    auto acc = fog->getAccessor();
+    for (int k = 0; k < 3; ++k)
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 5; ++i) acc.setValue(openvdb::Coord(i - 2, j + 10, k), pattern(std::size_t(i), std::size_t(j), std::size_t(k)) + 1);
+    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0), 0.25f);
+    ls->setName("sphere");
+    openvdb::io::File(path("g.vdb")).write({fog, ls});
+
+    auto s = openVdbSource(path("g.vdb"), "density");
+    ASSERT_EQ(s->dims(), (Dims{5, 4, 3}));
+    Volume v = readWholeSource(*s);
+    EXPECT_EQ(v.value(4, 3, 2), pattern(4, 3, 2) + 1);
+    auto sphere = openVdbSource(path("g.vdb"), "sphere");
+    Volume sv = readWholeSource(*sphere);
+    Dims sd = sphere->dims();
+    EXPECT_LT(sv.value(sd.x / 2, sd.y / 2, sd.z / 2), 0.0f) << "inside the level set is negative";
+    EXPECT_NEAR(sphere->spacing()[0], 0.25, 1e-9);
+    std::string e = errorOf([&] { openVdbSource(path("g.vdb"), "temperature"); });
+    EXPECT_NE(e.find("no grid named 'temperature' (the file has: density, sphere)"), std::string::npos) << e;
+}
+
+TEST_F(SourceTest, DebianPackagedVolumesWhereInstalled)
+{
+    const std::string colin = "/usr/share/mricron/templates/ch2.nii.gz";
+    if (!fs::exists(colin)) GTEST_SKIP() << colin << " is not installed (Debian package mricron-data)";
+    auto s = openNiftiSource(colin);
+    EXPECT_EQ(s->dims(), (Dims{181, 217, 181}));
+    std::vector<float> slab(181 * 217);
+    s->readSlab(0, 1, slab.data());
+}
+
+}  // namespace
+}  // namespace brickcast

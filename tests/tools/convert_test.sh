@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# brickcast convert / info from the command line: a good conversion and its info, and bad input:
+# each must exit non-zero with one error line naming the culprit, leave no store behind, and never
+# modify the input.
+set -u
+BIN="$1"
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+fails=0; passes=0
+ok() { echo "ok   $1"; passes=$((passes+1)); }
+bad() { echo "FAIL $1"; fails=$((fails+1)); }
+
+expect_error() {  # NAME PATTERN ARGS...
+    local name="$1" pattern="$2"; shift 2
+    local err rc lines
+    err=$("$BIN" "$@" 2>&1 >/dev/null); rc=$?
+    lines=$(printf '%s\n' "$err" | grep -c .)
+    if [ $rc -eq 0 ]; then bad "$name: exit 0"; return; fi
+    if ! printf '%s' "$err" | grep -qF -- "$pattern"; then bad "$name: '$err' lacks '$pattern'"; return; fi
+    if [ "$lines" -ne 1 ]; then bad "$name: expected one error line, got: $err"; return; fi
+    if ls -a "$T" | grep -qE '^out\.bcs$|\.tmp-'; then bad "$name: left a store behind: $(ls -a "$T")"; return; fi
+    ok "$name"
+}
+
+# A good conversion from a raw file, then info and verify; the input is untouched.
+head -c $((16*12*10*2)) /dev/urandom > "$T/v.raw"
+sum_before=$(md5sum < "$T/v.raw")
+if "$BIN" convert "$T/v.raw" --dims 16 12 10 --type u16 --brick-size 8 -o "$T/good.bcs" --no-progress > /dev/null &&
+   "$BIN" info "$T/good.bcs" --verify --json > "$T/info.json" && grep -q '"bricks"' "$T/info.json" &&
+   grep -q '"ok": true' "$T/info.json" && [ "$(md5sum < "$T/v.raw")" = "$sum_before" ]; then
+    ok good-convert-verify; else bad good-convert-verify; fi
+if vdb_print "$T/good.bcs/bricks-0000.vdb" > /dev/null 2>&1 || ! command -v vdb_print > /dev/null; then
+    ok vdb-print-lists-bricks; else bad vdb-print-lists-bricks; fi
+
+expect_error exists "already exists (pass --force" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/good.bcs"
+expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
+expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
+expect_error overflow "overflow" convert --generate ramp:4294967296x4294967296x4096 -o "$T/out.bcs"
+expect_error brick-size "--brick-size: expected a power of two in [4, 256], got 24" convert --generate ramp:8 --brick-size 24 -o "$T/out.bcs"
+expect_error apron "--apron: expected 1 or 2, got 3" convert --generate ramp:8 --apron 3 -o "$T/out.bcs"
+expect_error half-u8 "--half: only f32" convert --generate ramp:8:u8 --half -o "$T/out.bcs"
+expect_error codec "unknown codec 'lzma'" convert --generate ramp:8 --codec lzma -o "$T/out.bcs"
+expect_error unwritable "/nonexistent-dir/out.bcs: the folder /nonexistent-dir does not exist" convert --generate ramp:8 -o /nonexistent-dir/out.bcs
+expect_error missing "$T/none.nii: no such file" convert "$T/none.nii" -o "$T/out.bcs"
+printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: hex\n\n0001020304050607\n' > "$T/h.nrrd"
+expect_error nrrd-encoding "unsupported NRRD encoding 'hex'" convert "$T/h.nrrd" -o "$T/out.bcs"
+head -c 400 /dev/zero > "$T/z.nii"
+expect_error nifti-junk "z.nii: not a readable NIfTI file" convert "$T/z.nii" -o "$T/out.bcs"
+expect_error vdb-needs-grid "needs --grid NAME" convert "$T/good.bcs/bricks-0000.vdb" -o "$T/out.bcs"
+expect_error vdb-missing-grid "no grid named 'density' (the file has: L0_0_0_0" convert "$T/good.bcs/bricks-0000.vdb" --grid density -o "$T/out.bcs"
+
+# Corrupt stores given to info.
+cp -r "$T/good.bcs" "$T/corrupt.bcs"
+f="$T/corrupt.bcs/bricks-0000.vdb"
+size=$(stat -c %s "$f")
+printf '\x5a%.0s' $(seq 1 200) | dd of="$f" bs=1 seek=$((size / 2)) conv=notrunc status=none
+expect_error corrupt-brick "verify failed: brick L" info "$T/corrupt.bcs" --verify
+truncate -s -7 "$T/corrupt.bcs/bricks.index"
+expect_error truncated-index "bricks.index: truncated or oversized index" info "$T/corrupt.bcs"
+rm "$T/corrupt.bcs/manifest.json"
+expect_error no-manifest "incomplete brick store (no manifest.json)" info "$T/corrupt.bcs"
+expect_error no-store "no such brick store" info "$T/nothing.bcs"
+
+echo "$passes passed, $fails failed"
+[ $fails -eq 0 ]
