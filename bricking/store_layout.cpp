@@ -187,3 +187,31 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
 }
 
 }  // namespace brickcast::store
+
+namespace brickcast {
+
+Codec parseCodec(const std::string& name)
+{
+    if (name == "blosc") return Codec::Blosc;
+    if (name == "zip") return Codec::Zip;
+    if (name == "none") return Codec::None;
+    throw ValueError("unknown codec '" + name + "' (expected blosc, zip or none)");
+}
+
+const char* codecName(Codec c)
+{
+    switch (c) {
+    case Codec::Blosc: return "blosc";
+    case Codec::Zip: return "zip";
+    case Codec::None: return "none";
+    }
+    return "?";
+}
+
+std::string brickName(const BrickRecord& r)
+{
+    return "L" + std::to_string(r.level) + " (" + std::to_string(r.coord[0]) + ", " + std::to_string(r.coord[1]) +
+           ", " + std::to_string(r.coord[2]) + ")";
+}
+
+}  // namespace brickcast

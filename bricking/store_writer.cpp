@@ -29,24 +29,6 @@ namespace brickcast {
 
 namespace fs = std::filesystem;
 
-Codec parseCodec(const std::string& name)
-{
-    if (name == "blosc") return Codec::Blosc;
-    if (name == "zip") return Codec::Zip;
-    if (name == "none") return Codec::None;
-    throw ValueError("unknown codec '" + name + "' (expected blosc, zip or none)");
-}
-
-const char* codecName(Codec c)
-{
-    switch (c) {
-    case Codec::Blosc: return "blosc";
-    case Codec::Zip: return "zip";
-    case Codec::None: return "none";
-    }
-    return "?";
-}
-
 void ConvertOptions::validate(ValueType type) const
 {
     if (brickSize < 4 || brickSize > 256 || (brickSize & (brickSize - 1)) != 0)
@@ -70,12 +52,6 @@ std::vector<Dims> pyramidDims(const Dims& d, int brickSize)
     const std::size_t b = std::size_t(brickSize);
     while (out.back().x > b || out.back().y > b || out.back().z > b) out.push_back(nextLevelDims(out.back()));
     return out;
-}
-
-std::string brickName(const BrickRecord& r)
-{
-    return "L" + std::to_string(r.level) + " (" + std::to_string(r.coord[0]) + ", " + std::to_string(r.coord[1]) +
-           ", " + std::to_string(r.coord[2]) + ")";
 }
 
 namespace {

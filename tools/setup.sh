@@ -13,6 +13,7 @@ PACKAGES=(
     libgtest-dev python3-glad
     libopenvdb-dev libopenvdb-tools libboost-dev libboost-iostreams-dev libtbb-dev libblosc-dev
     libteem-dev libnifti2-dev libtiff-dev zlib1g-dev
+    clang libclang-rt-14-dev
 )
 
 missing=()

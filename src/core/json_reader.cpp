@@ -191,6 +191,9 @@ nlohmann::json parseJson(const std::string& text, const std::string& file)
         throw FormatError(file + ":" + std::to_string(line) + ":" + std::to_string(col) +
                           ": invalid JSON (" +
                           (pos == std::string::npos ? what : what.substr(pos)) + ")");
+    } catch (const nlohmann::json::exception& e) {
+        // e.g. a number beyond double range (found by fuzzing the manifest parser)
+        throw FormatError(file + ": invalid JSON (" + std::string(e.what()) + ")");
     }
 }
 

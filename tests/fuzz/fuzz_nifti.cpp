@@ -1,0 +1,8 @@
+// SPDX-License-Identifier: MIT
+// libFuzzer: the nifti reader on arbitrary file contents: a clear error or a volume, never a crash.
+#include "fuzz_file_source.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
+{
+    return fuzzFileSource(data, size, ".nii", [](const std::string& p) { return brickcast::openNiftiSource(p); });
+}
