@@ -33,9 +33,15 @@ nlohmann::json benchmarkReads(const BrickStore& store, std::size_t limit)
         for (std::size_t i = 0; i < limit; ++i) sub.push_back(picked[i * picked.size() / limit]);
         picked.swap(sub);
     }
+    // Cold pass: the first read from each file opens an OpenVDB handle on it (which parses all its
+    // grid descriptors). Warm pass: the same bricks again with the handles open, as a renderer's
+    // loader threads read them.
     std::vector<std::vector<float>> values;
     auto t0 = Clock::now();
     for (const BrickRecord& r : picked) values.push_back(store.read(r).values);
+    double coldSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    t0 = Clock::now();
+    for (const BrickRecord& r : picked) store.read(r);
     double readSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
     const std::size_t leaf = 512 * sizeof(float);
     std::vector<std::vector<std::vector<char>>> packed(values.size());
@@ -60,6 +66,7 @@ nlohmann::json benchmarkReads(const BrickStore& store, std::size_t limit)
     double storeRate = bytes / 1e6 / readSeconds, bloscRate = bytes / 1e6 / bloscSeconds;
     return {{"bricks", picked.size()},
             {"ms_per_brick", 1e3 * readSeconds / double(picked.size())},
+            {"ms_per_brick_cold", 1e3 * coldSeconds / double(picked.size())},
             {"store_mb_per_second", storeRate},
             {"blosc_mb_per_second", bloscRate},
             {"fraction_of_blosc", storeRate / bloscRate}};
@@ -171,9 +178,10 @@ int runInfo(const std::vector<std::string>& args)
     std::printf("%llu bricks (%llu constant) in %zu files, %.2f MB on disk, ratio %.2f vs the dense source\n",
                 (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
     if (!benchResult.is_null())
-        std::printf("bench: %llu bricks, %.3f ms per brick read, %.0f MB/s decompressed; raw Blosc on the same values "
-                    "%.0f MB/s; store reads at %.0f %% of raw Blosc\n",
+        std::printf("bench: %llu bricks, %.3f ms per brick read (%.3f ms on first touch of their files), %.0f MB/s "
+                    "decompressed; raw Blosc on the same values %.0f MB/s; store reads at %.0f %% of raw Blosc\n",
                     benchResult["bricks"].get<unsigned long long>(), benchResult["ms_per_brick"].get<double>(),
+                    benchResult["ms_per_brick_cold"].get<double>(),
                     benchResult["store_mb_per_second"].get<double>(), benchResult["blosc_mb_per_second"].get<double>(),
                     100 * benchResult["fraction_of_blosc"].get<double>());
     if (verify) std::printf("verified: all %llu bricks read back with matching checksums\n", (unsigned long long)s.bricks);
