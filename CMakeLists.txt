@@ -111,6 +111,12 @@ target_link_libraries(brickcast_render
     PUBLIC brickcast::gl brickcast::bricking glm::glm Threads::Threads PRIVATE brickcast_warnings)
 add_library(brickcast::render ALIAS brickcast_render)
 
+add_library(brickcast_sampler STATIC
+    src/sampler/adaptive_sampler.cpp
+    src/sampler/point_evaluator.cpp)
+target_link_libraries(brickcast_sampler PUBLIC brickcast::render PRIVATE brickcast_warnings)
+add_library(brickcast::sampler ALIAS brickcast_sampler)
+
 add_library(brickcast_image STATIC
     src/image/image.cpp
     src/image/exr_io.cpp
@@ -135,7 +141,7 @@ add_executable(brickcast
     tools/cmd_convert.cpp
     tools/cmd_info.cpp)
 target_link_libraries(brickcast PRIVATE
-    brickcast::scene brickcast::render brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC brickcast_warnings)
+    brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC brickcast_warnings)
 # Debug builds report GL errors through KHR_debug by default.
 target_compile_definitions(brickcast PRIVATE $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)
 

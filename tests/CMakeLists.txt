@@ -25,6 +25,8 @@ brickcast_test(render_tests
     render/cpu_raycaster_test.cpp
     render/gpu_raycaster_test.cpp
     render/effects_test.cpp)
+brickcast_test(sampler_tests sampler/adaptive_sampler_test.cpp)
+target_link_libraries(sampler_tests PRIVATE brickcast::sampler)
 brickcast_test(scene_tests scene/scene_test.cpp)
 target_compile_definitions(scene_tests PRIVATE BRICKCAST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 brickcast_test(image_tests image/image_io_test.cpp)

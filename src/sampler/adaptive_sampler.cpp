@@ -1,0 +1,324 @@
+// SPDX-License-Identifier: MIT
+#include "sampler/adaptive_sampler.h"
+
+#include "core/error.h"
+
+#include <algorithm>
+#include <chrono>
+#include <climits>
+#include <cmath>
+
+namespace brickcast {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0)
+{
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// The part of a cell's local square [0,1]^2 that lies over the image, whose pixel centres are
+/// nodes 0..W-1 (each pixel standing for the unit square around its centre).
+struct Clip {
+    double x0, x1, y0, y1;
+    bool empty() const { return !(x1 > x0 && y1 > y0); }
+    double area() const { return (x1 - x0) * (y1 - y0); }
+};
+
+Clip clipToImage(const AdaptiveSampler::Leaf& c, int w, int h)
+{
+    double s = c.s;
+    return {std::max(0.0, (-0.5 - c.i0) / s), std::min(1.0, (w - 0.5 - c.i0) / s), std::max(0.0, (-0.5 - c.j0) / s),
+            std::min(1.0, (h - 0.5 - c.j0) / s)};
+}
+}  // namespace
+
+Estimator parseEstimator(const std::string& name)
+{
+    if (name == "fem") return Estimator::Fem;
+    if (name == "levoy") return Estimator::Levoy;
+    if (name == "uniform") return Estimator::Uniform;
+    throw ValueError("--sampler: unknown method '" + name + "' (expected fem, levoy or uniform)");
+}
+
+const char* estimatorName(Estimator e)
+{
+    switch (e) {
+    case Estimator::Fem: return "fem";
+    case Estimator::Levoy: return "levoy";
+    case Estimator::Uniform: return "uniform";
+    }
+    return "?";
+}
+
+void SamplerOptions::validate() const
+{
+    if (initialCell != 0 && (initialCell < 2 || initialCell > 4096 || (initialCell & (initialCell - 1)) != 0))
+        throw ValueError("--initial-cell: expected a power of two in [2, 4096], got " + std::to_string(initialCell));
+    if (m < 1) throw ValueError("--m: expected at least 1 leaf per iteration");
+    if (!(tolerance >= 0) || !std::isfinite(tolerance)) throw ValueError("--tol: expected a relative error bound >= 0");
+    if (!(noiseFloor >= 0) || !std::isfinite(noiseFloor)) throw ValueError("noise floor must be >= 0");
+}
+
+int defaultInitialCell(int width, int height)
+{
+    int target = std::max(width, height) / 16;
+    int s = 2;
+    while (s * 2 <= target && s < 64) s *= 2;
+    return s;
+}
+
+AdaptiveSampler::AdaptiveSampler(int width, int height, const SamplerOptions& options, PointEvaluator& evaluator)
+    : mW(width), mH(height), mOpt(options), mEval(&evaluator)
+{
+    if (width < 1 || height < 1)
+        throw ValueError("sampler: image size must be at least 1x1, got " + std::to_string(width) + "x" + std::to_string(height));
+    mOpt.validate();
+    mS0 = mOpt.initialCell ? mOpt.initialCell : defaultInitialCell(width, height);
+    restart();
+}
+
+void AdaptiveSampler::restart(PointEvaluator* evaluator)
+{
+    if (evaluator) mEval = evaluator;
+    mCost = {};
+    mNodeIndex.clear();
+    mNodeValues.clear();
+    mPendingKeys.clear();
+    mCells.clear();
+    mHeap = {};
+    mEta2 = 0;
+    mImage.assign(std::size_t(mW) * std::size_t(mH), glm::dvec4(0));
+    mOwner.assign(mImage.size(), INT_MAX);
+    mNorm2 = 0;
+    mIteration = 0;
+    mStarted = mDone = false;
+    mLeafCount = 0;
+    mLast = {};
+}
+
+q2::Nodes AdaptiveSampler::nodesOf(const Leaf& c) const
+{
+    q2::Nodes n;
+    const int h = c.s / 2;
+    for (int b = 0; b < 3; ++b)
+        for (int a = 0; a < 3; ++a)
+            n[std::size_t(b)][std::size_t(a)] = mNodeValues[mNodeIndex.at(key(c.i0 + a * h, c.j0 + b * h))];
+    return n;
+}
+
+void AdaptiveSampler::requireNodes(const Leaf& c, std::vector<glm::dvec2>& points)
+{
+    const int h = c.s / 2;
+    for (int b = 0; b < 3; ++b)
+        for (int a = 0; a < 3; ++a) {
+            std::int64_t i = c.i0 + a * h, j = c.j0 + b * h;
+            auto [it, inserted] = mNodeIndex.emplace(key(i, j), std::uint32_t(mNodeValues.size() + points.size()));
+            if (inserted) points.emplace_back(double(i) + 0.5, double(j) + 0.5);
+        }
+}
+
+void AdaptiveSampler::castPending(std::vector<glm::dvec2>& points, IterationStats& st)
+{
+    auto t0 = Clock::now();
+    std::vector<glm::dvec4> values;
+    if (!points.empty()) mEval->evaluate(points, values, mCost);
+    BC_CHECK_EQ(values.size(), points.size());
+    mNodeValues.insert(mNodeValues.end(), values.begin(), values.end());
+    st.newNodes = points.size();
+    st.raycastSeconds = since(t0);
+}
+
+double AdaptiveSampler::estimate(const Leaf& c, const Leaf* parent, const q2::Nodes& n, const q2::Nodes* pn) const
+{
+    Clip clip = clipToImage(c, mW, mH);
+    if (clip.empty()) return 0;
+    const double s = c.s;
+    if (mOpt.estimator == Estimator::Levoy) {
+        // Levoy: variance of the four corner values, weighted by the cell's area over the image.
+        glm::dvec3 mean = 0.25 * glm::dvec3(n[0][0] + n[0][2] + n[2][0] + n[2][2]);
+        double var = 0;
+        for (const glm::dvec4* v : {&n[0][0], &n[0][2], &n[2][0], &n[2][2]}) {
+            glm::dvec3 d = glm::dvec3(*v) - mean;
+            var += 0.25 * glm::dot(d, d);
+        }
+        return s * s * clip.area() * var;
+    }
+    // eta_T^2 = int_T |u_P - u_T|^2 over the clipped cell, 3x3 Gauss-Legendre (exact here).
+    const auto& gp = q2::gaussPoints();
+    const auto& gw = q2::gaussWeights();
+    double sum = 0;
+    for (int q = 0; q < 3; ++q)
+        for (int p = 0; p < 3; ++p) {
+            double x = clip.x0 + (clip.x1 - clip.x0) * gp[std::size_t(p)];
+            double y = clip.y0 + (clip.y1 - clip.y0) * gp[std::size_t(q)];
+            double w = gw[std::size_t(p)] * gw[std::size_t(q)] * (clip.x1 - clip.x0) * (clip.y1 - clip.y0);
+            glm::dvec4 uT = q2::interpolate(n, x, y);
+            glm::dvec4 uP;
+            if (parent) {
+                double px = (c.i0 + s * x - parent->i0) / parent->s;
+                double py = (c.j0 + s * y - parent->j0) / parent->s;
+                uP = q2::interpolate(*pn, px, py);
+            } else {
+                uP = q2::bilinear(n, x, y);  // initial leaves: Q2 against the corners' bilinear interpolant
+            }
+            sum += w * q2::colourDistance2(uP, uT);
+        }
+    return s * s * sum;
+}
+
+void AdaptiveSampler::addLeaf(const Leaf& c)
+{
+    mCells.push_back(c);
+    ++mLeafCount;
+    if (c.s > 2 && c.eta2 > 0 && !clipToImage(c, mW, mH).empty()) {
+        mHeap.push({c.eta2, mCells.size() - 1});
+        mEta2 += c.eta2;
+    } else if (c.s > 2 && !clipToImage(c, mW, mH).empty()) {
+        // eta_T = 0: still refinable (pixel accuracy needs it under tolerance 0), but adds nothing.
+        mHeap.push({0.0, mCells.size() - 1});
+    }
+}
+
+void AdaptiveSampler::reconstruct(const Leaf& c)
+{
+    const q2::Nodes n = nodesOf(c);
+    const int x0 = std::max(0, c.i0), x1 = std::min(mW - 1, c.i0 + c.s);
+    const int y0 = std::max(0, c.j0), y1 = std::min(mH - 1, c.j0 + c.s);
+    const double inv = 1.0 / c.s;
+    for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+            std::size_t p = std::size_t(y) * std::size_t(mW) + std::size_t(x);
+            if (c.s > mOwner[p]) continue;  // a finer leaf already owns this pixel (hanging nodes)
+            glm::dvec4 v = q2::interpolate(n, (x - c.i0) * inv, (y - c.j0) * inv);
+            glm::dvec3 old(mImage[p]), now(v);
+            mNorm2 += glm::dot(now, now) - glm::dot(old, old);
+            mImage[p] = v;
+            mOwner[p] = c.s;
+        }
+}
+
+void AdaptiveSampler::finishStats(IterationStats& st)
+{
+    st.iteration = mIteration;
+    st.rays = mCost.rays;
+    st.samples = mCost.samples;
+    st.leaves = mLeafCount;
+    mEta2 = std::max(0.0, mEta2);
+    mNorm2 = std::max(0.0, mNorm2);
+    st.eta = std::sqrt(mEta2);
+    st.norm = std::sqrt(mNorm2);
+    st.etaRel = st.norm > 0 ? st.eta / st.norm : (st.eta > 0 ? 1.0 : 0.0);
+    const double floor2 = mOpt.noiseFloor * mOpt.noiseFloor * mNorm2;
+    if (mOpt.tolerance > 0 && st.etaRel <= mOpt.tolerance) st.stopReason = "tolerance";
+    else if (mHeap.empty()) st.stopReason = "pixel-accuracy";
+    else if (mOpt.maxRays && mCost.rays + 16 > mOpt.maxRays) st.stopReason = "max-rays";
+    else if (mOpt.tolerance > 0 && mOpt.estimator != Estimator::Uniform && mHeap.top().eta2 <= floor2) st.stopReason = "noise-floor";
+    st.done = mDone = !st.stopReason.empty();
+    mLast = st;
+    ++mIteration;
+}
+
+IterationStats AdaptiveSampler::step()
+{
+    if (mDone) return mLast;
+    IterationStats st;
+    std::vector<glm::dvec2> points;
+    if (!mStarted) {
+        mStarted = true;
+        // Initial grid: cells of mS0 pixels whose node lattice covers every pixel centre.
+        const int nx = std::max(1, (mW - 1 + mS0 - 1) / mS0), ny = std::max(1, (mH - 1 + mS0 - 1) / mS0);
+        std::vector<Leaf> initial;
+        for (int cy = 0; cy < ny; ++cy)
+            for (int cx = 0; cx < nx; ++cx) initial.push_back({cx * mS0, cy * mS0, mS0, 0, true});
+        for (const Leaf& c : initial) requireNodes(c, points);
+        castPending(points, st);
+        auto t0 = Clock::now();
+        for (Leaf& c : initial) c.eta2 = estimate(c, nullptr, nodesOf(c), nullptr);
+        for (const Leaf& c : initial) addLeaf(c);
+        st.estimateSeconds = since(t0);
+        t0 = Clock::now();
+        for (const Leaf& c : initial) reconstruct(c);
+        st.reconstructSeconds = since(t0);
+        finishStats(st);
+        return st;
+    }
+
+    // Mark: the m leaves with the largest eta_T (all refinable leaves for uniform refinement).
+    auto t0 = Clock::now();
+    std::size_t limit = mOpt.estimator == Estimator::Uniform ? mHeap.size() : mOpt.m;
+    if (mOpt.maxRays) limit = std::min<std::size_t>(limit, std::max<std::uint64_t>(1, (mOpt.maxRays - mCost.rays) / 16));
+    const double floor2 = mOpt.noiseFloor * mOpt.noiseFloor * mNorm2;
+    std::vector<std::size_t> marked;
+    while (!mHeap.empty() && marked.size() < limit) {
+        HeapEntry top = mHeap.top();
+        if (mOpt.tolerance > 0 && mOpt.estimator != Estimator::Uniform && top.eta2 <= floor2) break;
+        mHeap.pop();
+        marked.push_back(top.cell);
+    }
+    st.refined = marked.size();
+    st.markSeconds = since(t0);
+
+    // Refine: four children each; collect their new nodes and cast them in one batch.
+    std::vector<std::pair<std::size_t, Leaf>> children;
+    for (std::size_t ci : marked) {
+        Leaf& p = mCells[ci];
+        p.alive = false;
+        mEta2 -= p.eta2;
+        --mLeafCount;
+        const int h = p.s / 2;
+        for (int q = 0; q < 4; ++q) {
+            Leaf c{p.i0 + (q & 1) * h, p.j0 + (q >> 1) * h, h, 0, true};
+            if (clipToImage(c, mW, mH).empty()) continue;  // wholly outside the image: never needed
+            requireNodes(c, points);
+            children.emplace_back(ci, c);
+        }
+    }
+    castPending(points, st);
+    t0 = Clock::now();
+    for (auto& [pi, c] : children) {
+        q2::Nodes pn = nodesOf(mCells[pi]);
+        c.eta2 = estimate(c, &mCells[pi], nodesOf(c), &pn);
+    }
+    for (const auto& pc : children) addLeaf(pc.second);
+    st.estimateSeconds = since(t0);
+    t0 = Clock::now();
+    for (const auto& pc : children) reconstruct(pc.second);
+    st.reconstructSeconds = since(t0);
+    finishStats(st);
+    return st;
+}
+
+std::vector<float> AdaptiveSampler::errorDensity() const
+{
+    // Each pixel's owning leaf: the finest alive leaf containing it.
+    std::vector<float> out(mImage.size(), 0.0f);
+    std::vector<int> size(mImage.size(), INT_MAX);
+    for (const Leaf& c : mCells) {
+        if (!c.alive) continue;
+        double density = c.s > 2 ? c.eta2 / (double(c.s) * c.s) : 0.0;
+        for (int y = std::max(0, c.j0); y <= std::min(mH - 1, c.j0 + c.s); ++y)
+            for (int x = std::max(0, c.i0); x <= std::min(mW - 1, c.i0 + c.s); ++x) {
+                std::size_t p = std::size_t(y) * std::size_t(mW) + std::size_t(x);
+                if (c.s <= size[p]) {
+                    size[p] = c.s;
+                    out[p] = float(density);
+                }
+            }
+    }
+    return out;
+}
+
+std::vector<std::size_t> AdaptiveSampler::largest(const std::vector<double>& eta2, std::size_t m)
+{
+    std::priority_queue<HeapEntry> heap;
+    for (std::size_t i = 0; i < eta2.size(); ++i) heap.push({eta2[i], i});
+    std::vector<std::size_t> out;
+    while (!heap.empty() && out.size() < m) {
+        out.push_back(heap.top().cell);
+        heap.pop();
+    }
+    return out;
+}
+
+}  // namespace brickcast

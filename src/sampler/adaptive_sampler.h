@@ -1,0 +1,122 @@
+// SPDX-License-Identifier: MIT
+// Error-controlled adaptive screen-space sampling (the paper in shared/paper, §3-6; our reading in
+// docs/sampler.md). A quadtree of square cells whose 9 Q2 nodes sit at pixel centres; each
+// iteration refines the m leaves with the largest estimated error into four children, casts all
+// their new nodes in one batch (never a node twice), estimates the new leaves and updates the
+// reconstruction, until the relative error estimate is below the tolerance, every leaf is at pixel
+// accuracy, or the ray budget is spent. Levoy's estimator and uniform refinement share the loop.
+#pragma once
+
+#include "sampler/point_evaluator.h"
+#include "sampler/q2.h"
+
+#include <glm/glm.hpp>
+
+#include <cstdint>
+#include <queue>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace brickcast {
+
+enum class Estimator { Fem, Levoy, Uniform };
+/// "fem", "levoy", "uniform". @throw ValueError listing the choices.
+Estimator parseEstimator(const std::string& name);
+const char* estimatorName(Estimator e);
+
+struct SamplerOptions {
+    Estimator estimator = Estimator::Fem;
+    int initialCell = 0;          ///< initial cell size in pixels, a power of two >= 2; 0: from the image size
+    std::size_t m = 1000;         ///< leaves refined per iteration (fem, levoy)
+    double tolerance = 1e-2;      ///< stop when eta_rel <= tolerance; 0 runs to pixel accuracy
+    std::uint64_t maxRays = 0;    ///< stop once this many rays were cast; 0: no limit
+    double noiseFloor = 1e-6;     ///< leaves with eta_T <= noiseFloor * ||u_n|| are not refined (tolerance > 0)
+
+    /// @throw ValueError naming the option.
+    void validate() const;
+};
+
+/// The default initial cell size for an image: the largest power of two <= max(W, H) / 16, in [2, 64].
+int defaultInitialCell(int width, int height);
+
+struct IterationStats {
+    int iteration = 0;
+    std::uint64_t rays = 0, samples = 0;  ///< totals so far
+    std::uint64_t newNodes = 0;           ///< cast in this iteration
+    std::uint64_t leaves = 0, refined = 0;
+    double eta = 0, etaRel = 0, norm = 0; ///< estimate, estimate / ||u_n||, ||u_n||
+    double raycastSeconds = 0, estimateSeconds = 0, markSeconds = 0, reconstructSeconds = 0;
+    bool done = false;
+    std::string stopReason;  ///< "tolerance", "pixel-accuracy", "max-rays", "noise-floor"
+};
+
+class AdaptiveSampler {
+public:
+    /// @throw ValueError for a bad size or options.
+    AdaptiveSampler(int width, int height, const SamplerOptions& options, PointEvaluator& evaluator);
+
+    /// Drops every node and leaf: the next step() starts again from the initial grid (a camera or
+    /// transfer-function change). @p evaluator replaces the current one when given.
+    void restart(PointEvaluator* evaluator = nullptr);
+    /// One iteration (the first casts the initial grid). Does nothing once done().
+    IterationStats step();
+    bool done() const { return mDone; }
+    const IterationStats& last() const { return mLast; }
+
+    int width() const { return mW; }
+    int height() const { return mH; }
+    int initialCell() const { return mS0; }
+    /// Reconstruction u_n, RGBA per pixel, rows from the top.
+    const std::vector<glm::dvec4>& image() const { return mImage; }
+    /// eta_T^2 / area of the leaf each pixel takes its value from (0 for leaves at pixel accuracy).
+    std::vector<float> errorDensity() const;
+    /// Size in pixels of the leaf each pixel takes its value from.
+    const std::vector<int>& leafSize() const { return mOwner; }
+
+    struct Leaf {
+        std::int32_t i0, j0, s;  ///< node-lattice origin and size (nodes i0..i0+s)
+        double eta2 = 0;
+        bool alive = true;
+    };
+    const std::vector<Leaf>& cells() const { return mCells; }
+    std::uint64_t nodeCount() const { return mNodeValues.size(); }
+    /// The leaves with the largest eta_T, at most @p m, ties by lower index: what marking picks.
+    /// Exposed for tests; marking uses the same heap order.
+    static std::vector<std::size_t> largest(const std::vector<double>& eta2, std::size_t m);
+
+private:
+    static std::uint64_t key(std::int64_t i, std::int64_t j) { return (std::uint64_t(std::uint32_t(i)) << 32) | std::uint32_t(j); }
+    q2::Nodes nodesOf(const Leaf& c) const;
+    double estimate(const Leaf& child, const Leaf* parent, const q2::Nodes& childNodes, const q2::Nodes* parentNodes) const;
+    void requireNodes(const Leaf& c, std::vector<glm::dvec2>& points);
+    void castPending(std::vector<glm::dvec2>& points, IterationStats& st);
+    void addLeaf(const Leaf& c);
+    void reconstruct(const Leaf& c);
+    void finishStats(IterationStats& st);
+
+    int mW, mH, mS0;
+    SamplerOptions mOpt;
+    PointEvaluator* mEval;
+    EvaluationCost mCost;
+    std::unordered_map<std::uint64_t, std::uint32_t> mNodeIndex;
+    std::vector<glm::dvec4> mNodeValues;
+    std::vector<std::uint64_t> mPendingKeys;
+    std::vector<Leaf> mCells;
+    struct HeapEntry {
+        double eta2;
+        std::size_t cell;
+        bool operator<(const HeapEntry& o) const { return eta2 < o.eta2 || (eta2 == o.eta2 && cell > o.cell); }
+    };
+    std::priority_queue<HeapEntry> mHeap;  ///< refinable leaves (s > 2), largest eta first
+    double mEta2 = 0;                      ///< sum of eta_T^2 over refinable leaves
+    std::vector<glm::dvec4> mImage;
+    std::vector<int> mOwner;
+    double mNorm2 = 0;                     ///< sum over pixels of |u_n|^2 (rgb)
+    int mIteration = 0;
+    bool mStarted = false, mDone = false;
+    std::uint64_t mLeafCount = 0;
+    IterationStats mLast;
+};
+
+}  // namespace brickcast

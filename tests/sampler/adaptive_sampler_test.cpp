@@ -1,0 +1,246 @@
+// SPDX-License-Identifier: MIT
+#include "sampler/adaptive_sampler.h"
+
+#include "bricking/generators.h"
+#include "core/error.h"
+#include "scene/scene.h"
+#include "testing/gl_fixture.h"
+#include "testing/scenes.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <set>
+
+namespace brickcast {
+namespace {
+
+SamplerOptions options(Estimator e, double tol = 1e-2, std::size_t m = 1000, int cell = 0)
+{
+    SamplerOptions o;
+    o.estimator = e;
+    o.tolerance = tol;
+    o.m = m;
+    o.initialCell = cell;
+    return o;
+}
+
+IterationStats runToEnd(AdaptiveSampler& s, int maxIterations = 10000)
+{
+    IterationStats st;
+    for (int i = 0; i < maxIterations && !s.done(); ++i) st = s.step();
+    return st;
+}
+
+/// Wraps an evaluator, recording every point asked for.
+class Recorder final : public PointEvaluator {
+public:
+    explicit Recorder(PointEvaluator& inner) : mInner(inner) {}
+    void evaluate(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, EvaluationCost& c) override
+    {
+        batches.push_back(p.size());
+        points.insert(points.end(), p.begin(), p.end());
+        mInner.evaluate(p, out, c);
+    }
+    std::vector<glm::dvec2> points;
+    std::vector<std::size_t> batches;
+
+private:
+    PointEvaluator& mInner;
+};
+
+glm::dvec4 linear(glm::dvec2 p)
+{
+    return {0.01 * p.x + 0.002 * p.y + 0.1, 0.5 - 0.003 * p.x, 0.2 + 0.004 * p.y, 1};
+}
+
+TEST(Sampler, LinearImageHasZeroFemErrorAndNoRefinement)
+{
+    FunctionEvaluator f(linear);
+    AdaptiveSampler fem(96, 64, options(Estimator::Fem), f);
+    IterationStats st = fem.step();
+    for (const auto& c : fem.cells()) EXPECT_LE(std::sqrt(c.eta2), 1e-6) << c.i0 << "," << c.j0;
+    EXPECT_TRUE(st.done);
+    EXPECT_EQ(st.stopReason, "tolerance");
+    fem.step();
+    EXPECT_EQ(fem.last().iteration, 0) << "no refinement of a linear image";
+    AdaptiveSampler levoy(96, 64, options(Estimator::Levoy), f);
+    levoy.step();
+    double maxEta = 0;
+    for (const auto& c : levoy.cells()) maxEta = std::max(maxEta, c.eta2);
+    EXPECT_GT(maxEta, 1e-4) << "Levoy's variance sees the gradient of a linear image";
+}
+
+TEST(Sampler, BiquadraticImageHasZeroFemErrorAfterOneRefinement)
+{
+    // Q2 reproduces a biquadratic exactly. The initial leaves compare Q2 with the corners'
+    // bilinear interpolant, so they are refined once; every leaf after that has eta_T = 0.
+    FunctionEvaluator f([](glm::dvec2 p) {
+        double x = p.x / 64, y = p.y / 64;
+        return glm::dvec4(0.3 + x * x - 0.5 * x * y * y + 0.2 * y, 0.4 * x * y, 0.1 + 0.3 * x * x * y * y, 1);
+    });
+    AdaptiveSampler s(64, 64, options(Estimator::Fem, 1e-9), f);
+    s.step();
+    IterationStats st = s.step();
+    EXPECT_GT(st.refined, 0u);
+    for (const auto& c : s.cells())
+        if (c.alive) {
+            EXPECT_LE(std::sqrt(c.eta2), 1e-9) << c.i0 << "," << c.j0 << " s=" << c.s;
+        }
+    EXPECT_LE(st.etaRel, 1e-9);
+}
+
+TEST(Sampler, HeapMarkingPicksTheLargestWithDeterministicTies)
+{
+    std::mt19937 rng(7);
+    std::vector<double> eta(5000);
+    for (auto& e : eta) e = double(rng() % 300);  // many ties
+    for (std::size_t m : {std::size_t(1), std::size_t(17), std::size_t(1000), std::size_t(6000)}) {
+        auto picked = AdaptiveSampler::largest(eta, m);
+        std::vector<std::size_t> order(eta.size());
+        std::iota(order.begin(), order.end(), 0);
+        std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return eta[a] > eta[b]; });
+        order.resize(std::min(m, eta.size()));
+        EXPECT_EQ(picked, order) << "m = " << m << ": ties go to the lower index";
+    }
+}
+
+TEST(Sampler, NoNodeIsCastTwiceAndEveryBatchIsOneIteration)
+{
+    FunctionEvaluator f([](glm::dvec2 p) {
+        double r = std::hypot(p.x - 40.3, p.y - 27.9);
+        return glm::dvec4(r < 17 ? 1.0 : 0.1, std::sin(p.x * 0.2), 0.3, 1);
+    });
+    Recorder rec(f);
+    AdaptiveSampler s(77, 53, options(Estimator::Fem, 1e-4, 50, 8), rec);
+    std::uint64_t newNodes = 0;
+    int iterations = 0;
+    while (!s.done()) {
+        newNodes += s.step().newNodes;
+        ++iterations;
+    }
+    std::set<std::pair<double, double>> distinct;
+    for (auto p : rec.points) distinct.insert({p.x, p.y});
+    EXPECT_EQ(distinct.size(), rec.points.size()) << "a node was cast twice";
+    EXPECT_EQ(s.last().rays, rec.points.size());
+    EXPECT_EQ(newNodes, s.last().rays);
+    EXPECT_EQ(std::size_t(iterations), rec.batches.size()) << "each iteration casts its new nodes in one batch";
+    for (auto p : rec.points) {
+        EXPECT_EQ(p.x - std::floor(p.x), 0.5) << "nodes sit at pixel centres";
+        EXPECT_EQ(p.y - std::floor(p.y), 0.5);
+    }
+}
+
+TEST(Sampler, PixelAccuracyReproducesThePerPixelImageExactly)
+{
+    for (auto [w, h] : {std::pair{1, 1}, std::pair{1, 9}, std::pair{13, 1}, std::pair{37, 22}, std::pair{64, 64}}) {
+        FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(std::sin(p.x) * std::cos(0.7 * p.y), p.x * 0.01, 0.5, 1); });
+        AdaptiveSampler s(w, h, options(Estimator::Fem, 0.0, 7, 4), f);
+        IterationStats st = runToEnd(s);
+        EXPECT_EQ(st.stopReason, "pixel-accuracy") << w << "x" << h;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                glm::dvec4 want(std::sin(x + 0.5) * std::cos(0.7 * (y + 0.5)), (x + 0.5) * 0.01, 0.5, 1);
+                ASSERT_EQ(s.image()[std::size_t(y) * std::size_t(w) + std::size_t(x)], want) << w << "x" << h << " at " << x << "," << y;
+            }
+    }
+}
+
+TEST(Sampler, HardCasesStayFinite)
+{
+    // All black: ||u|| = 0, eta_rel defined, immediate stop.
+    FunctionEvaluator black([](glm::dvec2) { return glm::dvec4(0); });
+    AdaptiveSampler b(50, 30, options(Estimator::Fem), black);
+    IterationStats st = b.step();
+    EXPECT_EQ(st.etaRel, 0.0);
+    EXPECT_TRUE(st.done);
+    // m larger than the refinable leaves; non-power-of-two sizes with overhanging cells.
+    FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(p.x > 20 ? 1 : 0, 0, 0, 1); });
+    AdaptiveSampler big(45, 31, options(Estimator::Fem, 1e-6, 1000000, 16), f);
+    st = runToEnd(big);
+    EXPECT_TRUE(std::isfinite(st.etaRel));
+    EXPECT_TRUE(st.done);
+    for (Estimator e : {Estimator::Levoy, Estimator::Uniform}) {
+        AdaptiveSampler o(45, 31, options(e, 1e-3, 5, 8), f);
+        st = runToEnd(o);
+        EXPECT_TRUE(std::isfinite(st.eta));
+        EXPECT_TRUE(st.done);
+    }
+    EXPECT_THROW(AdaptiveSampler(0, 5, options(Estimator::Fem), f), ValueError);
+    EXPECT_THROW(AdaptiveSampler(5, 5, options(Estimator::Fem, 1e-2, 10, 6), f), ValueError);
+}
+
+TEST(Sampler, RayBudgetIsRespected)
+{
+    FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(std::sin(p.x * 0.3) * std::sin(p.y * 0.3), 0, 0, 1); });
+    SamplerOptions o = options(Estimator::Fem, 0.0, 100, 16);
+    o.maxRays = 2000;
+    AdaptiveSampler s(128, 128, o, f);
+    IterationStats st = runToEnd(s);
+    EXPECT_EQ(st.stopReason, "max-rays");
+    EXPECT_LE(st.rays, 2000u);
+}
+
+TEST(Sampler, UniformRefinesEveryLeafEachIteration)
+{
+    FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(std::sin(p.x * 0.3), 0, 0, 1); });
+    AdaptiveSampler s(64, 64, options(Estimator::Uniform, 0.0, 1, 16), f);
+    s.step();
+    IterationStats st = s.step();
+    EXPECT_EQ(st.refined, 16u);  // 4x4 cells of 16 px -> all refined
+    for (const auto& c : s.cells())
+        if (c.alive) {
+            EXPECT_EQ(c.s, 8);
+        }
+}
+
+TEST(Sampler, GlslRampSceneIsLinearAndStiffVolumesAreFinite)
+{
+    BC_REQUIRE_GL();
+    // The ramp volume seen orthographically with constant absorption and emission linear in the
+    // value: the image is linear in x (docs/sampler.md), so fem stops after the initial grid.
+    RenderVolume vol(generateVolume("ramp", {32, 32, 32}, ValueType::F32));
+    TransferFunction tf({{0.0, {0.1, 0.2, 0.3}, 1.0}, {1.0, {1.1, 0.7, 0.4}, 1.0}});
+    RenderSettings rs;
+    rs.integrator.step = 1.0 / 64;
+    rs.integrator.termination = 0;
+    Camera cam = testing::orthoDownZ(0.8);
+    CameraFrame frame = CameraFrame::make(cam, 64, 64);
+    GpuRaycaster gpu(vol, tf, rs);
+    GpuPointEvaluator eval(gpu, frame);
+    AdaptiveSampler s(64, 64, options(Estimator::Fem), eval);
+    IterationStats st = s.step();
+    EXPECT_LE(st.etaRel, 1e-5) << "float noise only";
+    EXPECT_TRUE(st.done);
+    // Stiff: absorption 1e4 with a sharp CT-like part; estimates and image stay finite.
+    RenderVolume ct(generateVolume("ct-solid", {32, 32, 32}, ValueType::F32));
+    TransferFunction stiff({{0.0, {0, 0, 0}, 0}, {0.5, {1e4, 5e3, 1e3}, 1e4}});
+    GpuRaycaster g2(ct, stiff, rs);
+    GpuPointEvaluator e2(g2, CameraFrame::make(defaultCamera(), 48, 40));
+    AdaptiveSampler s2(48, 40, options(Estimator::Fem, 1e-3, 200, 8), e2);
+    st = runToEnd(s2);
+    EXPECT_TRUE(std::isfinite(st.eta));
+    for (const auto& v : s2.image())
+        for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(v[k]));
+}
+
+TEST(Sampler, GlslPixelAccuracyEqualsTheFullImageFromTheSameKernel)
+{
+    BC_REQUIRE_GL();
+    RenderVolume vol(generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32));
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.5, {2, 1, 0.5}, 8}, {1.0, {1, 2, 3}, 30}});
+    RenderSettings rs;
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 28);
+    GpuRaycaster gpu(vol, tf, rs);
+    auto full = gpu.castPoints(frame, pixelCentres(40, 28));
+    GpuPointEvaluator eval(gpu, frame);
+    AdaptiveSampler s(40, 28, options(Estimator::Fem, 0.0, 30, 8), eval);
+    runToEnd(s);
+    for (std::size_t i = 0; i < full.size(); ++i) ASSERT_EQ(s.image()[i], full[i].color) << "pixel " << i;
+}
+
+}  // namespace
+}  // namespace brickcast
