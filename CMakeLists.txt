@@ -135,6 +135,7 @@ add_library(brickcast::scene ALIAS brickcast_scene)
 add_executable(brickcast
     tools/main.cpp
     tools/render_job.cpp
+    tools/adaptive_job.cpp
     tools/cli_common.cpp
     tools/cmd_render.cpp
     tools/cmd_demo.cpp

@@ -24,6 +24,19 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
         "--json", f.json,
         "print a JSON summary (image size, rays, samples, seconds per stage, GL renderer)");
     app.add_flag("--verbose", f.verbose, "print GL_VERSION and GL_RENDERER");
+    app.add_option("--sampler", f.sampler,
+                   "adaptive screen-space sampling: fem (the paper's estimator), levoy or uniform; default: every pixel");
+    app.add_option("--tol", f.tol, "sampler: stop when the estimated relative error is below this; 0: pixel accuracy")
+        ->capture_default_str();
+    app.add_option("--m", f.m, "sampler: leaves refined per iteration")->capture_default_str();
+    app.add_option("--initial-cell", f.initialCell, "sampler: initial cell size in pixels (power of two); 0: from the image size")
+        ->capture_default_str();
+    app.add_option("--max-rays", f.maxRays, "sampler: ray budget; 0: none")->capture_default_str();
+    app.add_option("--every-iteration", f.everyIteration, "sampler: write each iteration's EXR and PNG into this folder");
+    app.add_option("--quadtree", f.quadtree, "sampler: write a PNG of the final quadtree over the image");
+    app.add_option("--integrator", f.integrator, "override the scene's integrator: fixed or step-doubling");
+    app.add_option("--integrator-tol", f.integratorTolerance,
+                   "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");
     app.add_flag("--no-progress", f.noProgress, "never show a progress display");
     app.add_flag("--debug-gl", f.debugGl,
                  "create a KHR_debug context and report GL errors as they happen");
@@ -38,7 +51,33 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     };
     if (f.width) checkSize(*f.width, "--width"), scene.width = *f.width;
     if (f.height) checkSize(*f.height, "--height"), scene.height = *f.height;
+    IntegratorSettings& in = scene.settings.integrator;
+    if (!f.integrator.empty()) {
+        if (f.integrator != "fixed" && f.integrator != "step-doubling")
+            throw ValueError("--integrator: expected fixed or step-doubling, got '" + f.integrator + "'");
+        in.kind = f.integrator == "fixed" ? IntegratorKind::Fixed : IntegratorKind::StepDoubling;
+    }
+    if (f.integratorTolerance) {
+        in.kind = IntegratorKind::StepDoubling;
+        in.tolerance = *f.integratorTolerance;
+    }
+    in.validate();
     RenderOptions o;
+    if (!f.sampler.empty()) {
+        SamplerOptions so;
+        so.estimator = parseEstimator(f.sampler);
+        so.tolerance = f.tol;
+        so.m = f.m;
+        so.initialCell = f.initialCell;
+        so.maxRays = f.maxRays;
+        so.validate();
+        o.sampler = so;
+        o.everyIteration = f.everyIteration;
+        o.quadtree = f.quadtree;
+        if (!o.quadtree.empty()) checkOutputNames({o.quadtree});
+    } else if (!f.everyIteration.empty() || !f.quadtree.empty()) {
+        throw ValueError("--every-iteration and --quadtree need --sampler fem, levoy or uniform");
+    }
     o.outputs = f.outputs;
     o.gl = gl::parseContextKind(f.gl);
     o.cpu = f.cpu;

@@ -23,6 +23,12 @@ struct CommonFlags {
     std::string gl = "auto";
     bool verbose = false, json = false, noProgress = false, debugGl = kDebugGlDefault, cpu = false;
     std::optional<int> width, height;
+    std::string sampler, everyIteration, quadtree, integrator;
+    double tol = 1e-2;
+    std::size_t m = 1000;
+    int initialCell = 0;
+    std::uint64_t maxRays = 0;
+    std::optional<double> integratorTolerance;
 };
 
 /// Adds -o, --gl, --verbose, --json, --no-progress, --debug-gl, --cpu, --width, --height.

@@ -40,9 +40,29 @@ void checkOutputNames(const std::vector<std::string>& outputs)
     }
 }
 
+std::unique_ptr<gl::Context> makeContext(const RenderOptions& opt, nlohmann::json& seconds, nlohmann::json& glInfo)
+{
+    auto t0 = Clock::now();
+    auto ctx = gl::createHeadlessContext(opt.gl, opt.debugGl);
+    seconds["context"] = since(t0);
+    glInfo = {{"api", ctx->api()}, {"version", ctx->version()}, {"renderer", ctx->renderer()}};
+    if (opt.verbose)
+        std::fprintf(stderr, "GL_VERSION: %s\nGL_RENDERER: %s\n", ctx->version().c_str(), ctx->renderer().c_str());
+    return ctx;
+}
+
+void writeOutputs(const Image& img, const std::vector<std::string>& outputs)
+{
+    for (const auto& out : outputs) {
+        if (extensionOf(out) == ".exr") writeExr(img, out);
+        else writePng(img, out);
+    }
+}
+
 RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
 {
     checkOutputNames(opt.outputs);
+    if (opt.sampler) return renderAdaptive(scene, opt);
     auto tStart = Clock::now();
     nlohmann::json seconds;
 
@@ -66,14 +86,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
             rays = cpu.castPoints(frame, pts);
             seconds["raycast"] = since(t0);
         } else {
-            t0 = Clock::now();
-            auto ctx = gl::createHeadlessContext(opt.gl, opt.debugGl);
-            seconds["context"] = since(t0);
-            glInfo = {
-                {"api", ctx->api()}, {"version", ctx->version()}, {"renderer", ctx->renderer()}};
-            if (opt.verbose)
-                std::fprintf(stderr, "GL_VERSION: %s\nGL_RENDERER: %s\n", ctx->version().c_str(),
-                             ctx->renderer().c_str());
+            auto ctx = makeContext(opt, seconds, glInfo);
             GpuRaycaster gpu(volume, scene.transferFunction, scene.settings);
             seconds["compile"] = gpu.timings().compileSeconds;
             seconds["upload"] = gpu.timings().uploadSeconds;
@@ -112,12 +125,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:lookups"] = std::to_string(totalLookups);
     img.attributes()["brickcast:volume"] = volume.volume().description();
     img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : "glsl";
-    for (const auto& out : opt.outputs) {
-        if (extensionOf(out) == ".exr")
-            writeExr(img, out);
-        else
-            writePng(img, out);
-    }
+    writeOutputs(img, opt.outputs);
     seconds["write"] = since(t0);
     seconds["total"] = since(tStart);
 
@@ -151,6 +159,19 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
 
 void printSummary(const nlohmann::json& s)
 {
+    if (s.contains("sampler")) {
+        const auto& sm = s["sampler"];
+        std::printf("%dx%d %s, sampler %s (initial cell %d, m %llu, tol %g): %llu rays for %llu pixels, eta_rel %.3g (%s)\n",
+                    s["image"]["width"].get<int>(), s["image"]["height"].get<int>(), s["renderer"].get<std::string>().c_str(),
+                    sm["method"].get<std::string>().c_str(), sm["initial_cell"].get<int>(),
+                    sm["m"].get<unsigned long long>(), sm["tolerance"].get<double>(), s["rays"].get<unsigned long long>(),
+                    s["pixels"].get<unsigned long long>(), s["eta_rel"].get<double>(), sm["stop_reason"].get<std::string>().c_str());
+        std::printf("%zu iterations, samples %llu, ray casting %.3f s, sampler overhead %.3f s (%.1f %%)\n",
+                    sm["iterations"].size(), s["samples"].get<unsigned long long>(), s["seconds"]["raycast"].get<double>(),
+                    s["seconds"]["sampler_overhead"].get<double>(), 100 * s["overhead_fraction"].get<double>());
+        for (const auto& o : s["outputs"]) std::printf("wrote %s\n", o.get<std::string>().c_str());
+        return;
+    }
     const auto& sec = s["seconds"];
     std::printf("%dx%d %s, %s, %s\n", s["image"]["width"].get<int>(),
                 s["image"]["height"].get<int>(), s["renderer"].get<std::string>().c_str(),

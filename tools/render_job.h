@@ -5,10 +5,13 @@
 
 #include "gl/context.h"
 #include "image/image.h"
+#include "sampler/adaptive_sampler.h"
 #include "scene/scene.h"
 
 #include <nlohmann/json.hpp>
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +24,9 @@ struct RenderOptions {
     bool verbose = false;
     bool progress = true;
     bool debugGl = false;
+    std::optional<SamplerOptions> sampler;  ///< adaptive screen-space sampling instead of every pixel
+    std::string everyIteration;             ///< adaptive: folder for each iteration's EXR and PNG
+    std::string quadtree;                   ///< adaptive: PNG of the final quadtree over the image
 };
 
 struct RenderReport {
@@ -30,6 +36,16 @@ struct RenderReport {
 
 /// @throw brickcast::Error for bad input, GL failures or unwritable outputs.
 RenderReport renderScene(const Scene& scene, const RenderOptions& options);
+
+/// Creates the headless context, recording its time in @p seconds and its strings in @p glInfo.
+std::unique_ptr<gl::Context> makeContext(const RenderOptions& opt, nlohmann::json& seconds, nlohmann::json& glInfo);
+
+/// The adaptive path of renderScene (opt.sampler set): iterates the sampler to its stop, writes
+/// the outputs, the quadtree and, when asked, every iteration, and reports each iteration.
+RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt);
+
+/// Writes @p img to each of @p outputs by extension.
+void writeOutputs(const Image& img, const std::vector<std::string>& outputs);
 
 /// Checks output names before any work: each must end in .exr or .png. @throw ValueError.
 void checkOutputNames(const std::vector<std::string>& outputs);
