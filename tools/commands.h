@@ -12,5 +12,6 @@ int runRender(const std::vector<std::string>& args);
 int runDemo(const std::vector<std::string>& args);
 int runConvert(const std::vector<std::string>& args);
 int runInfo(const std::vector<std::string>& args);
+int runCompare(const std::vector<std::string>& args);
 
 }  // namespace brickcast::tools

@@ -26,6 +26,7 @@ const std::map<std::string, Command>& commands()
         {"convert",
          {brickcast::tools::runConvert, "convert a volume into a bricked multiresolution OpenVDB store"}},
         {"info", {brickcast::tools::runInfo, "describe (and with --verify, check) a brick store"}},
+        {"compare", {brickcast::tools::runCompare, "relative error of an image against a reference (EXR)"}},
     };
     return c;
 }

@@ -100,14 +100,12 @@ void AdaptiveSampler::restart(PointEvaluator* evaluator)
 q2::Nodes AdaptiveSampler::nodesOf(const Leaf& c) const
 {
     q2::Nodes n;
-    const int h = c.s / 2;
-    for (int b = 0; b < 3; ++b)
-        for (int a = 0; a < 3; ++a)
-            n[std::size_t(b)][std::size_t(a)] = mNodeValues[mNodeIndex.at(key(c.i0 + a * h, c.j0 + b * h))];
+    for (std::size_t b = 0; b < 3; ++b)
+        for (std::size_t a = 0; a < 3; ++a) n[b][a] = mNodeValues[c.node[3 * b + a]];
     return n;
 }
 
-void AdaptiveSampler::requireNodes(const Leaf& c, std::vector<glm::dvec2>& points)
+void AdaptiveSampler::requireNodes(Leaf& c, std::vector<glm::dvec2>& points)
 {
     const int h = c.s / 2;
     for (int b = 0; b < 3; ++b)
@@ -115,6 +113,7 @@ void AdaptiveSampler::requireNodes(const Leaf& c, std::vector<glm::dvec2>& point
             std::int64_t i = c.i0 + a * h, j = c.j0 + b * h;
             auto [it, inserted] = mNodeIndex.emplace(key(i, j), std::uint32_t(mNodeValues.size() + points.size()));
             if (inserted) points.emplace_back(double(i) + 0.5, double(j) + 0.5);
+            c.node[std::size_t(3 * b + a)] = it->second;
         }
 }
 
@@ -186,16 +185,25 @@ void AdaptiveSampler::reconstruct(const Leaf& c)
     const int x0 = std::max(0, c.i0), x1 = std::min(mW - 1, c.i0 + c.s);
     const int y0 = std::max(0, c.j0), y1 = std::min(mH - 1, c.j0 + c.s);
     const double inv = 1.0 / c.s;
-    for (int y = y0; y <= y1; ++y)
+    // Basis values per column and per row, then u = sum_b by_b (sum_a bx_a n_ba).
+    std::vector<std::array<double, 3>> bx(std::size_t(x1 - x0 + 1));
+    for (int x = x0; x <= x1; ++x) bx[std::size_t(x - x0)] = q2::basis((x - c.i0) * inv);
+    for (int y = y0; y <= y1; ++y) {
+        const auto by = q2::basis((y - c.j0) * inv);
+        glm::dvec4 rowNodes[3];
+        for (int a = 0; a < 3; ++a)
+            rowNodes[a] = by[0] * n[0][std::size_t(a)] + by[1] * n[1][std::size_t(a)] + by[2] * n[2][std::size_t(a)];
         for (int x = x0; x <= x1; ++x) {
             std::size_t p = std::size_t(y) * std::size_t(mW) + std::size_t(x);
             if (c.s > mOwner[p]) continue;  // a finer leaf already owns this pixel (hanging nodes)
-            glm::dvec4 v = q2::interpolate(n, (x - c.i0) * inv, (y - c.j0) * inv);
+            const auto& b = bx[std::size_t(x - x0)];
+            glm::dvec4 v = b[0] * rowNodes[0] + b[1] * rowNodes[1] + b[2] * rowNodes[2];
             glm::dvec3 old(mImage[p]), now(v);
             mNorm2 += glm::dot(now, now) - glm::dot(old, old);
             mImage[p] = v;
             mOwner[p] = c.s;
         }
+    }
 }
 
 void AdaptiveSampler::finishStats(IterationStats& st)
@@ -231,7 +239,7 @@ IterationStats AdaptiveSampler::step()
         std::vector<Leaf> initial;
         for (int cy = 0; cy < ny; ++cy)
             for (int cx = 0; cx < nx; ++cx) initial.push_back({cx * mS0, cy * mS0, mS0, 0, true});
-        for (const Leaf& c : initial) requireNodes(c, points);
+        for (Leaf& c : initial) requireNodes(c, points);
         castPending(points, st);
         auto t0 = Clock::now();
         for (Leaf& c : initial) c.eta2 = estimate(c, nullptr, nodesOf(c), nullptr);

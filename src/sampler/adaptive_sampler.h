@@ -78,6 +78,7 @@ public:
         std::int32_t i0, j0, s;  ///< node-lattice origin and size (nodes i0..i0+s)
         double eta2 = 0;
         bool alive = true;
+        std::array<std::uint32_t, 9> node{};  ///< indices of its 9 nodes, [3 * b + a]
     };
     const std::vector<Leaf>& cells() const { return mCells; }
     std::uint64_t nodeCount() const { return mNodeValues.size(); }
@@ -89,7 +90,7 @@ private:
     static std::uint64_t key(std::int64_t i, std::int64_t j) { return (std::uint64_t(std::uint32_t(i)) << 32) | std::uint32_t(j); }
     q2::Nodes nodesOf(const Leaf& c) const;
     double estimate(const Leaf& child, const Leaf* parent, const q2::Nodes& childNodes, const q2::Nodes* parentNodes) const;
-    void requireNodes(const Leaf& c, std::vector<glm::dvec2>& points);
+    void requireNodes(Leaf& c, std::vector<glm::dvec2>& points);
     void castPending(std::vector<glm::dvec2>& points, IterationStats& st);
     void addLeaf(const Leaf& c);
     void reconstruct(const Leaf& c);
