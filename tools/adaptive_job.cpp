@@ -77,8 +77,7 @@ nlohmann::json iterationJson(const IterationStats& st)
             {"eta_rel", st.etaRel},
             {"seconds", {{"raycast", st.raycastSeconds},
                          {"estimate", st.estimateSeconds},
-                         {"mark", st.markSeconds},
-                         {"reconstruct", st.reconstructSeconds}}},
+                         {"mark", st.markSeconds}}},
             {"done", st.done},
             {"stop_reason", st.stopReason}};
 }
@@ -117,16 +116,19 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
 
     AdaptiveSampler sampler(scene.width, scene.height, *opt.sampler, *eval);
     nlohmann::json iterations = nlohmann::json::array();
-    double raycast = 0, overhead = 0;
+    double raycast = 0, overhead = 0, reconstruct = 0;
     while (!sampler.done()) {
         IterationStats st = sampler.step();
         raycast += st.raycastSeconds;
-        overhead += st.estimateSeconds + st.markSeconds + st.reconstructSeconds;
+        overhead += st.estimateSeconds + st.markSeconds;
         iterations.push_back(iterationJson(st));
         if (opt.progress)
             std::fprintf(stderr, "iteration %d: %llu rays, eta_rel %.3g%s\n", st.iteration,
                          (unsigned long long)st.rays, st.etaRel, st.done ? (" (" + st.stopReason + ")").c_str() : "");
         if (!opt.everyIteration.empty()) {
+            auto tr = std::chrono::steady_clock::now();
+            sampler.image();
+            reconstruct += since(tr);
             char name[64];
             std::snprintf(name, sizeof name, "iteration_%04d", st.iteration);
             Image img = samplerImage(sampler);
@@ -137,6 +139,10 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     seconds["raycast"] = raycast;
     seconds["sampler_overhead"] = overhead;
 
+    t0 = std::chrono::steady_clock::now();
+    sampler.image();
+    reconstruct += since(t0);
+    seconds["reconstruct"] = reconstruct;
     t0 = std::chrono::steady_clock::now();
     Image img = samplerImage(sampler);
     const IterationStats& last = sampler.last();

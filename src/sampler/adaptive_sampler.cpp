@@ -91,6 +91,7 @@ void AdaptiveSampler::restart(PointEvaluator* evaluator)
     mImage.assign(std::size_t(mW) * std::size_t(mH), glm::dvec4(0));
     mOwner.assign(mImage.size(), INT_MAX);
     mNorm2 = 0;
+    mReconstructed = 0;
     mIteration = 0;
     mStarted = mDone = false;
     mLeafCount = 0;
@@ -166,10 +167,27 @@ double AdaptiveSampler::estimate(const Leaf& c, const Leaf* parent, const q2::No
     return s * s * sum;
 }
 
+double AdaptiveSampler::leafNorm2(const Leaf& c, const q2::Nodes& n) const
+{
+    // |u_T|^2 has degree 4 per axis: 3x3 Gauss-Legendre integrates it exactly.
+    Clip clip = clipToImage(c, mW, mH);
+    if (clip.empty()) return 0;
+    const auto& gp = q2::gaussPoints();
+    const auto& gw = q2::gaussWeights();
+    double sum = 0;
+    for (std::size_t q = 0; q < 3; ++q)
+        for (std::size_t p = 0; p < 3; ++p) {
+            glm::dvec3 u(q2::interpolate(n, clip.x0 + (clip.x1 - clip.x0) * gp[p], clip.y0 + (clip.y1 - clip.y0) * gp[q]));
+            sum += gw[p] * gw[q] * glm::dot(u, u);
+        }
+    return double(c.s) * c.s * clip.area() * sum;
+}
+
 void AdaptiveSampler::addLeaf(const Leaf& c)
 {
     mCells.push_back(c);
     ++mLeafCount;
+    mNorm2 += c.norm2;
     if (c.s > 2 && c.eta2 > 0 && !clipToImage(c, mW, mH).empty()) {
         mHeap.push({c.eta2, mCells.size() - 1});
         mEta2 += c.eta2;
@@ -179,7 +197,15 @@ void AdaptiveSampler::addLeaf(const Leaf& c)
     }
 }
 
-void AdaptiveSampler::reconstruct(const Leaf& c)
+const std::vector<glm::dvec4>& AdaptiveSampler::image() const
+{
+    // Leaves in creation order: a child is always finer than what it replaces.
+    for (; mReconstructed < mCells.size(); ++mReconstructed)
+        if (mCells[mReconstructed].alive) reconstruct(mCells[mReconstructed]);
+    return mImage;
+}
+
+void AdaptiveSampler::reconstruct(const Leaf& c) const
 {
     const q2::Nodes n = nodesOf(c);
     const int x0 = std::max(0, c.i0), x1 = std::min(mW - 1, c.i0 + c.s);
@@ -198,8 +224,6 @@ void AdaptiveSampler::reconstruct(const Leaf& c)
             if (c.s > mOwner[p]) continue;  // a finer leaf already owns this pixel (hanging nodes)
             const auto& b = bx[std::size_t(x - x0)];
             glm::dvec4 v = b[0] * rowNodes[0] + b[1] * rowNodes[1] + b[2] * rowNodes[2];
-            glm::dvec3 old(mImage[p]), now(v);
-            mNorm2 += glm::dot(now, now) - glm::dot(old, old);
             mImage[p] = v;
             mOwner[p] = c.s;
         }
@@ -242,12 +266,13 @@ IterationStats AdaptiveSampler::step()
         for (Leaf& c : initial) requireNodes(c, points);
         castPending(points, st);
         auto t0 = Clock::now();
-        for (Leaf& c : initial) c.eta2 = estimate(c, nullptr, nodesOf(c), nullptr);
+        for (Leaf& c : initial) {
+            q2::Nodes n = nodesOf(c);
+            c.eta2 = estimate(c, nullptr, n, nullptr);
+            c.norm2 = leafNorm2(c, n);
+        }
         for (const Leaf& c : initial) addLeaf(c);
         st.estimateSeconds = since(t0);
-        t0 = Clock::now();
-        for (const Leaf& c : initial) reconstruct(c);
-        st.reconstructSeconds = since(t0);
         finishStats(st);
         return st;
     }
@@ -273,6 +298,7 @@ IterationStats AdaptiveSampler::step()
         Leaf& p = mCells[ci];
         p.alive = false;
         mEta2 -= p.eta2;
+        mNorm2 -= p.norm2;
         --mLeafCount;
         const int h = p.s / 2;
         for (int q = 0; q < 4; ++q) {
@@ -285,14 +311,12 @@ IterationStats AdaptiveSampler::step()
     castPending(points, st);
     t0 = Clock::now();
     for (auto& [pi, c] : children) {
-        q2::Nodes pn = nodesOf(mCells[pi]);
-        c.eta2 = estimate(c, &mCells[pi], nodesOf(c), &pn);
+        q2::Nodes pn = nodesOf(mCells[pi]), n = nodesOf(c);
+        c.eta2 = estimate(c, &mCells[pi], n, &pn);
+        c.norm2 = leafNorm2(c, n);
     }
     for (const auto& pc : children) addLeaf(pc.second);
     st.estimateSeconds = since(t0);
-    t0 = Clock::now();
-    for (const auto& pc : children) reconstruct(pc.second);
-    st.reconstructSeconds = since(t0);
     finishStats(st);
     return st;
 }

@@ -46,7 +46,7 @@ struct IterationStats {
     std::uint64_t newNodes = 0;           ///< cast in this iteration
     std::uint64_t leaves = 0, refined = 0;
     double eta = 0, etaRel = 0, norm = 0; ///< estimate, estimate / ||u_n||, ||u_n||
-    double raycastSeconds = 0, estimateSeconds = 0, markSeconds = 0, reconstructSeconds = 0;
+    double raycastSeconds = 0, estimateSeconds = 0, markSeconds = 0;
     bool done = false;
     std::string stopReason;  ///< "tolerance", "pixel-accuracy", "max-rays", "noise-floor"
 };
@@ -67,18 +67,24 @@ public:
     int width() const { return mW; }
     int height() const { return mH; }
     int initialCell() const { return mS0; }
-    /// Reconstruction u_n, RGBA per pixel, rows from the top.
-    const std::vector<glm::dvec4>& image() const { return mImage; }
+    /// Reconstruction u_n, RGBA per pixel, rows from the top. Brought up to date on demand: only
+    /// the leaves made since the last call are evaluated, so iterating costs nothing per pixel.
+    const std::vector<glm::dvec4>& image() const;
     /// eta_T^2 / area of the leaf each pixel takes its value from (0 for leaves at pixel accuracy).
     std::vector<float> errorDensity() const;
     /// Size in pixels of the leaf each pixel takes its value from.
-    const std::vector<int>& leafSize() const { return mOwner; }
+    const std::vector<int>& leafSize() const
+    {
+        image();
+        return mOwner;
+    }
 
     struct Leaf {
         std::int32_t i0, j0, s;  ///< node-lattice origin and size (nodes i0..i0+s)
         double eta2 = 0;
         bool alive = true;
         std::array<std::uint32_t, 9> node{};  ///< indices of its 9 nodes, [3 * b + a]
+        double norm2 = 0;                     ///< int_T |u_T|^2 over the part of T on the image
     };
     const std::vector<Leaf>& cells() const { return mCells; }
     std::uint64_t nodeCount() const { return mNodeValues.size(); }
@@ -93,7 +99,8 @@ private:
     void requireNodes(Leaf& c, std::vector<glm::dvec2>& points);
     void castPending(std::vector<glm::dvec2>& points, IterationStats& st);
     void addLeaf(const Leaf& c);
-    void reconstruct(const Leaf& c);
+    void reconstruct(const Leaf& c) const;
+    double leafNorm2(const Leaf& c, const q2::Nodes& n) const;
     void finishStats(IterationStats& st);
 
     int mW, mH, mS0;
@@ -111,9 +118,10 @@ private:
     };
     std::priority_queue<HeapEntry> mHeap;  ///< refinable leaves (s > 2), largest eta first
     double mEta2 = 0;                      ///< sum of eta_T^2 over refinable leaves
-    std::vector<glm::dvec4> mImage;
-    std::vector<int> mOwner;
-    double mNorm2 = 0;                     ///< sum over pixels of |u_n|^2 (rgb)
+    mutable std::vector<glm::dvec4> mImage;
+    mutable std::vector<int> mOwner;
+    mutable std::size_t mReconstructed = 0;  ///< cells [0, mReconstructed) are in mImage
+    double mNorm2 = 0;                       ///< ||u_n||^2 = sum of the leaves' norm2 (rgb)
     int mIteration = 0;
     bool mStarted = false, mDone = false;
     std::uint64_t mLeafCount = 0;

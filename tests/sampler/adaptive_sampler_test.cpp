@@ -93,6 +93,16 @@ TEST(Sampler, BiquadraticImageHasZeroFemErrorAfterOneRefinement)
     EXPECT_LE(st.etaRel, 1e-9);
 }
 
+TEST(Sampler, NormIsTheL2NormOverTheImage)
+{
+    // ||u_n||^2 = integral over the image (each pixel a unit square) of |u|^2 (rgb), exact by
+    // Gauss quadrature per leaf, overhanging cells clipped: W * H * |c|^2 for a constant image.
+    FunctionEvaluator f([](glm::dvec2) { return glm::dvec4(0.5, 0.25, 1.0, 1.0); });
+    AdaptiveSampler s(37, 21, options(Estimator::Fem, 1e-2, 10, 8), f);
+    IterationStats st = s.step();
+    EXPECT_NEAR(st.norm * st.norm, 37.0 * 21.0 * (0.25 + 0.0625 + 1.0), 1e-9);
+}
+
 TEST(Sampler, HeapMarkingPicksTheLargestWithDeterministicTies)
 {
     std::mt19937 rng(7);
