@@ -17,8 +17,10 @@ double since(Clock::time_point t0)
     return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// The part of a cell's local square [0,1]^2 that lies over the image, whose pixel centres are
-/// nodes 0..W-1 (each pixel standing for the unit square around its centre).
+/// The part of the image a cell covers, in its local coordinates. The image is the union of the
+/// pixels' unit squares, [-1/2, W - 1/2] x [-1/2, H - 1/2] in node coordinates: cells overhanging
+/// the right and bottom borders are cut there, and cells on the left and top borders reach half a
+/// pixel beyond their first nodes (their interpolant extended), so every pixel counts in full.
 struct Clip {
     double x0, x1, y0, y1;
     bool empty() const { return !(x1 > x0 && y1 > y0); }
@@ -28,7 +30,7 @@ struct Clip {
 Clip clipToImage(const AdaptiveSampler::Leaf& c, int w, int h)
 {
     double s = c.s;
-    return {std::max(0.0, (-0.5 - c.i0) / s), std::min(1.0, (w - 0.5 - c.i0) / s), std::max(0.0, (-0.5 - c.j0) / s),
+    return {c.i0 == 0 ? -0.5 / s : 0.0, std::min(1.0, (w - 0.5 - c.i0) / s), c.j0 == 0 ? -0.5 / s : 0.0,
             std::min(1.0, (h - 0.5 - c.j0) / s)};
 }
 }  // namespace
