@@ -68,6 +68,34 @@ expect_error no-gl45 "no OpenGL 4.5 core context could be created (tried EGL sur
 expect_error no-gl45-osmesa "(tried OSMesa:" render "$T/good.json" --gl osmesa -o "$T/out.exr"
 unset MESA_GL_VERSION_OVERRIDE
 
+# Adaptive sampling: bad options, then a run that writes every output.
+expect_error bad-sampler "--sampler: unknown method 'random' (expected fem, levoy or uniform)" render "$T/good.json" --sampler random -o "$T/out.exr"
+expect_error bad-cell "--initial-cell: expected a power of two in [2, 4096], got 6" render "$T/good.json" --sampler fem --initial-cell 6 -o "$T/out.exr"
+expect_error quadtree-alone "--every-iteration and --quadtree need --sampler" render "$T/good.json" --quadtree "$T/q.png" -o "$T/out.exr"
+expect_error bad-integrator "--integrator: expected fixed or step-doubling" render "$T/good.json" --integrator rk4 -o "$T/out.exr"
+scene wave "{\"volume\": {\"generator\": \"marschner-lobb\", \"dims\": [24,24,24]}, \"transfer_function\": {\"points\": [{\"value\": 0}, {\"value\": 1, \"emission\": [2,1,0.5], \"absorption\": 10}]}, \"image\": {\"width\": 40, \"height\": 24}}"
+if "$BIN" render "$T/wave.json" --sampler fem --tol 0 --m 20 --initial-cell 8 -o "$T/ad.exr" --quadtree "$T/q.png" \
+     --every-iteration "$T/iters" --integrator-tol 1e-3 --json > "$T/ad.json" &&
+   [ -s "$T/ad.exr" ] && [ -s "$T/q.png" ] && [ -s "$T/iters/iteration_0000.exr" ] && [ -s "$T/iters/iteration_0001.png" ] &&
+   /usr/bin/python3 - "$T/ad.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+its = d["sampler"]["iterations"]
+assert d["sampler"]["stop_reason"] == "pixel-accuracy", d["sampler"]["stop_reason"]
+assert sum(i["new_nodes"] for i in its) == d["rays"], "new nodes per iteration sum to the rays"
+assert d["integrator"] == "step-doubling"
+for k in ("rays", "samples", "eta", "eta_rel", "seconds"):
+    assert k in its[0], k
+PY
+then
+    "$BIN" render "$T/wave.json" --integrator-tol 1e-3 -o "$T/full.exr" > /dev/null
+    if [ "$("$BIN" compare "$T/ad.exr" "$T/full.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')" = "0.0" ]; then
+        echo "ok   sampler-outputs-and-pixel-accuracy"; passes=$((passes+1))
+    else echo "FAIL sampler: pixel accuracy differs from the full render"; fails=$((fails+1)); fi
+else
+    echo "FAIL sampler-outputs"; fails=$((fails+1))
+fi
+
 # Help lists every flag with defaults; a good render writes both files.
 if "$BIN" render --help | grep -q -- "--gl" && "$BIN" demo --help | grep -q -- "--write-scene"; then
     echo "ok   help"; passes=$((passes+1)); else echo "FAIL help"; fails=$((fails+1)); fi
