@@ -113,8 +113,9 @@ add_library(brickcast::render ALIAS brickcast_render)
 
 add_library(brickcast_sampler STATIC
     src/sampler/adaptive_sampler.cpp
-    src/sampler/point_evaluator.cpp)
-target_link_libraries(brickcast_sampler PUBLIC brickcast::render PRIVATE brickcast_warnings)
+    src/sampler/point_evaluator.cpp
+    src/sampler/progressive_render.cpp)
+target_link_libraries(brickcast_sampler PUBLIC brickcast::render brickcast::scene PRIVATE brickcast_warnings)
 add_library(brickcast::sampler ALIAS brickcast_sampler)
 
 add_library(brickcast_image STATIC

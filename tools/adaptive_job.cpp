@@ -9,6 +9,7 @@
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
 #include "sampler/point_evaluator.h"
+#include "sampler/progressive_render.h"
 
 #include <chrono>
 #include <cstdio>
@@ -88,37 +89,28 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
 {
     auto tStart = std::chrono::steady_clock::now();
     nlohmann::json seconds, glInfo = nullptr;
-    auto t0 = std::chrono::steady_clock::now();
-    RenderVolume volume(scene.volume.load());
-    seconds["load_volume"] = since(t0);
-    CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
     if (!opt.everyIteration.empty()) {
         std::error_code ec;
         std::filesystem::create_directories(opt.everyIteration, ec);
         if (!std::filesystem::is_directory(opt.everyIteration))
             throw IoError(opt.everyIteration + ": cannot create the folder for --every-iteration");
     }
-
     std::unique_ptr<gl::Context> ctx;
-    std::unique_ptr<GpuRaycaster> gpu;
-    std::unique_ptr<CpuRaycaster> cpu;
-    std::unique_ptr<PointEvaluator> eval;
-    if (opt.cpu) {
-        cpu = std::make_unique<CpuRaycaster>(volume, scene.transferFunction, scene.settings);
-        eval = std::make_unique<CpuPointEvaluator>(*cpu, frame);
-    } else {
-        ctx = makeContext(opt, seconds, glInfo);
-        gpu = std::make_unique<GpuRaycaster>(volume, scene.transferFunction, scene.settings);
+    if (!opt.cpu) ctx = makeContext(opt, seconds, glInfo);
+    auto t0 = std::chrono::steady_clock::now();
+    ProgressiveRender render(*opt.sampler, opt.cpu);
+    render.begin(scene, scene.camera);
+    seconds["load_volume"] = since(t0);
+    if (const GpuRaycaster* gpu = render.gpu()) {
         seconds["compile"] = gpu->timings().compileSeconds;
         seconds["upload"] = gpu->timings().uploadSeconds;
-        eval = std::make_unique<GpuPointEvaluator>(*gpu, frame);
     }
-
-    AdaptiveSampler sampler(scene.width, scene.height, *opt.sampler, *eval);
+    const AdaptiveSampler& sampler = render.sampler();
+    const RenderVolume& volume = render.volume();
     nlohmann::json iterations = nlohmann::json::array();
     double raycast = 0, overhead = 0, reconstruct = 0;
-    while (!sampler.done()) {
-        IterationStats st = sampler.step();
+    while (!render.done()) {
+        IterationStats st = render.step();
         raycast += st.raycastSeconds;
         overhead += st.estimateSeconds + st.markSeconds;
         iterations.push_back(iterationJson(st));

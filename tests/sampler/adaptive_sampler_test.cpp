@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "sampler/adaptive_sampler.h"
 
+#include "sampler/progressive_render.h"
+
 #include "bricking/generators.h"
 #include "core/error.h"
 #include "scene/scene.h"
@@ -250,6 +252,41 @@ TEST(Sampler, GlslPixelAccuracyEqualsTheFullImageFromTheSameKernel)
     AdaptiveSampler s(40, 28, options(Estimator::Fem, 0.0, 30, 8), eval);
     runToEnd(s);
     for (std::size_t i = 0; i < full.size(); ++i) ASSERT_EQ(s.image()[i], full[i].color) << "pixel " << i;
+}
+
+TEST(ProgressiveRender, CameraChangeMidRefinementRestartsFromTheInitialGrid)
+{
+    for (bool cpu : {true, false}) {
+        if (!cpu) {
+            std::string reason;
+            if (!testing::sharedContext(reason)) continue;
+        }
+        Scene scene = defaultScene();
+        scene.volume.dims = {24, 24, 24};
+        scene.width = 48;
+        scene.height = 32;
+        ProgressiveRender pr(options(Estimator::Fem, 1e-4, 20, 8), cpu);
+        pr.begin(scene, scene.camera);
+        pr.step();
+        pr.step();
+        IterationStats before = pr.step();
+        ASSERT_EQ(before.iteration, 2);
+        ASSERT_FALSE(pr.done());
+        Camera moved = scene.camera;
+        moved.position = {-1.5, 0.4, 1.2};
+        pr.begin(scene, moved);
+        IterationStats after = pr.step();
+        EXPECT_EQ(after.iteration, 0) << "the iteration counter resets";
+        EXPECT_EQ(after.rays, after.newNodes) << "only the new camera's initial grid was cast";
+        std::size_t alive = 0;
+        for (const auto& c : pr.sampler().cells()) alive += c.alive ? 1 : 0;
+        EXPECT_EQ(alive, std::size_t(6 * 4)) << "no stale cells: 48x32 at 8 px is 6x4 initial cells";
+        // The image is the new view's: equal to a fresh sampler on the moved camera.
+        ProgressiveRender fresh(options(Estimator::Fem, 1e-4, 20, 8), cpu);
+        fresh.begin(scene, moved);
+        fresh.step();
+        EXPECT_EQ(pr.sampler().image(), fresh.sampler().image());
+    }
 }
 
 }  // namespace
