@@ -14,6 +14,7 @@ PACKAGES=(
     libopenvdb-dev libopenvdb-tools libboost-dev libboost-iostreams-dev libtbb-dev libblosc-dev
     libteem-dev libnifti2-dev libtiff-dev zlib1g-dev
     clang libclang-rt-14-dev
+    mricron-data libvolpack1-dev
 )
 
 missing=()

@@ -2,6 +2,8 @@
 // Each source reader on small files of its format written here, plus their bad inputs.
 #include "bricking/slice_source.h"
 
+#include "bricking/brick_store.h"
+
 #include "core/error.h"
 
 #include <gtest/gtest.h>
@@ -246,12 +248,50 @@ TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
 
 TEST_F(SourceTest, DebianPackagedVolumesWhereInstalled)
 {
+    // shared/DATA.md: MRI templates from mricron-data, the VolPack head from libvolpack1-dev
+    // (tools/setup.sh installs both). Each converts to a store that reads back bit-exactly.
     const std::string colin = "/usr/share/mricron/templates/ch2.nii.gz";
-    if (!fs::exists(colin)) GTEST_SKIP() << colin << " is not installed (Debian package mricron-data)";
-    auto s = openNiftiSource(colin);
-    EXPECT_EQ(s->dims(), (Dims{181, 217, 181}));
-    std::vector<float> slab(181 * 217);
-    s->readSlab(0, 1, slab.data());
+    const std::string macaque = "/usr/share/mricron/templates/inia19-t1-brain.nii.gz";
+    const std::string head = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den";
+    if (!fs::exists(colin) || !fs::exists(head)) GTEST_SKIP() << "mricron-data or libvolpack1-dev is not installed";
+    struct Case {
+        std::string file;
+        Dims dims;
+        ValueType type;
+    };
+    for (const Case& c : {Case{colin, {181, 217, 181}, ValueType::U8}, Case{macaque, {168, 206, 128}, ValueType::F32}}) {
+        if (!fs::exists(c.file)) continue;
+        auto src = openNiftiSource(c.file);
+        EXPECT_EQ(src->dims(), c.dims) << c.file;
+        EXPECT_EQ(src->type(), c.type) << c.file;
+        Volume whole = readWholeSource(*openNiftiSource(c.file));
+        ConvertOptions opt;
+        opt.progress = false;
+        std::string store = path(fs::path(c.file).stem().string() + ".bcs");
+        convertToStore(*src, store, opt);
+        auto s = BrickStore::open(store);
+        // Every level-0 voxel from its brick equals the source voxel, bit for bit.
+        const int b = s->info().brickSize, a = s->info().apron, e = s->info().edge();
+        std::size_t mismatches = 0;
+        for (const BrickRecord& r : s->records()) {
+            if (r.level != 0) continue;
+            BrickData d = s->read(r);
+            for (int k = 0; k < b; ++k)
+                for (int j = 0; j < b; ++j)
+                    for (int i = 0; i < b; ++i) {
+                        std::size_t x = r.coord[0] * b + i, y = r.coord[1] * b + j, z = r.coord[2] * b + k;
+                        if (x >= c.dims.x || y >= c.dims.y || z >= c.dims.z) continue;
+                        float want = float(whole.value(x, y, z)), got = d.values[(std::size_t(k + a) * e + (j + a)) * e + (i + a)];
+                        mismatches += std::memcmp(&want, &got, 4) != 0;
+                    }
+        }
+        EXPECT_EQ(mismatches, 0u) << c.file;
+        EXPECT_GT(s->info().valueMax, s->info().valueMin) << c.file;
+    }
+    // VolPack .den: a 62-byte header, then 128x128x84 u8 voxels.
+    Volume den = readRaw({head, {128, 128, 84}, RawType::U8, Endian::Little, 62, {1, 1, 1}});
+    ValueStats st = den.stats();
+    EXPECT_GT(st.max, st.min + 50) << "a head, not a constant";
 }
 
 }  // namespace
