@@ -3,6 +3,7 @@
 #include "tools/commands.h"
 
 #include "bricking/brick_store.h"
+#include "bricking/store_layout.h"
 #include "core/error.h"
 #include "core/progress.h"
 
@@ -140,28 +141,20 @@ int runInfo(const std::vector<std::string>& args)
                               {"bricks", s.levels[l].bricks},
                               {"brick_count", s.levels[l].brickCount()},
                               {"constant_bricks", constantPerLevel[l]}});
-        nlohmann::json j = {{"store", path},
-                            {"source", s.source},
-                            {"dims", {s.dims.x, s.dims.y, s.dims.z}},
-                            {"spacing", s.spacing},
-                            {"value_type", valueTypeName(s.type)},
-                            {"value_range", {s.valueMin, s.valueMax}},
-                            {"non_finite_voxels", s.nonFinite},
-                            {"brick_size", s.brickSize},
-                            {"apron", s.apron},
-                            {"codec", codecName(s.codec)},
-                            {"half", s.half},
-                            {"quantize", s.quantize},
-                            {"levels", levels},
-                            {"bricks", s.bricks},
-                            {"constant_bricks", s.constantBricks},
-                            {"files", s.files.size()},
-                            {"bytes", bytes},
-                            {"source_bytes", sourceBytes},
-                            {"ratio", ratio},
-                            {"open_seconds", openSeconds},
-                            {"verify", verified},
-                            {"bench", benchResult}};
+        // The manifest's fields, with per-level constant counts, the file count instead of the list,
+        // and what info measured.
+        nlohmann::json j = store::manifestJson(s);
+        j["store"] = path;
+        j["levels"] = levels;
+        j["files"] = s.files.size();
+        j.erase("index");
+        j.erase("format");
+        j["bytes"] = bytes;
+        j["source_bytes"] = sourceBytes;
+        j["ratio"] = ratio;
+        j["open_seconds"] = openSeconds;
+        j["verify"] = verified;
+        j["bench"] = benchResult;
         std::printf("%s\n", j.dump(2).c_str());
         return 0;
     }
