@@ -100,15 +100,22 @@ target_link_libraries(brickcast_gl
     PRIVATE OpenGL::EGL PkgConfig::OSMESA glfw ${CMAKE_DL_LIBS} brickcast_warnings)
 add_library(brickcast::gl ALIAS brickcast_gl)
 
+add_library(brickcast_cache STATIC
+    src/cache/host_brick_cache.cpp
+    src/cache/brick_pool.cpp)
+target_link_libraries(brickcast_cache PUBLIC brickcast::bricking brickcast::gl PRIVATE brickcast_warnings)
+add_library(brickcast::cache ALIAS brickcast_cache)
+
 add_library(brickcast_render STATIC
     src/render/camera.cpp
     src/render/transfer_function.cpp
     src/render/render_settings.cpp
     src/render/render_volume.cpp
     src/render/cpu_raycaster.cpp
-    src/render/gpu_raycaster.cpp)
+    src/render/gpu_raycaster.cpp
+    src/render/bricked_raycaster.cpp)
 target_link_libraries(brickcast_render
-    PUBLIC brickcast::gl brickcast::bricking glm::glm Threads::Threads PRIVATE brickcast_warnings)
+    PUBLIC brickcast::gl brickcast::bricking brickcast::cache glm::glm Threads::Threads PRIVATE TBB::tbb brickcast_warnings)
 add_library(brickcast::render ALIAS brickcast_render)
 
 add_library(brickcast_sampler STATIC

@@ -135,6 +135,11 @@ private:
     std::vector<std::unique_ptr<FilePool>> mPools;
 };
 
+/// Level @p level of @p store as a dense volume (the store's value type; f32 for half or quantised
+/// stores). For small stores: tests, the CPU reference and in-core comparisons.
+/// @throw ValueError when the level has more than @p maxVoxels voxels.
+Volume readStoreLevel(const BrickStore& store, int level, std::size_t maxVoxels = std::size_t(1) << 30);
+
 /// "L0 (3, 5, 2)".
 std::string brickName(const BrickRecord& r);
 

@@ -150,6 +150,37 @@ BrickData BrickStore::read(const BrickRecord& r) const
     return out;
 }
 
+Volume readStoreLevel(const BrickStore& store, int level, std::size_t maxVoxels)
+{
+    const StoreInfo& info = store.info();
+    if (level < 0 || std::size_t(level) >= info.levels.size())
+        throw ValueError(store.path() + ": no level " + std::to_string(level) + " (the store has " +
+                         std::to_string(info.levels.size()) + ")");
+    const LevelInfo& l = info.levels[std::size_t(level)];
+    std::size_t n = checkedVoxelCount(l.dims, 4, store.path());
+    if (n > maxVoxels)
+        throw ValueError(store.path() + ": level " + std::to_string(level) + " has " + std::to_string(n) +
+                         " voxels, too many to hold in core (at most " + std::to_string(maxVoxels) + ")");
+    ValueType t = info.half || info.quantize > 0 ? ValueType::F32 : info.type;
+    double scale = double(1u << level);
+    Volume v(l.dims, t, {info.spacing[0] * scale, info.spacing[1] * scale, info.spacing[2] * scale});
+    const int b = info.brickSize, a = info.apron, e = info.edge();
+    for (std::size_t i = 0; i < l.brickCount(); ++i) {
+        const BrickRecord& r = store.records()[l.firstRecord + i];
+        BrickData d = store.read(r);
+        for (int k = 0; k < b; ++k)
+            for (int j = 0; j < b; ++j)
+                for (int x = 0; x < b; ++x) {
+                    std::size_t vx = r.coord[0] * std::size_t(b) + std::size_t(x), vy = r.coord[1] * std::size_t(b) + std::size_t(j),
+                                vz = r.coord[2] * std::size_t(b) + std::size_t(k);
+                    if (vx >= l.dims.x || vy >= l.dims.y || vz >= l.dims.z) continue;
+                    v.set(vx, vy, vz, d.values[(std::size_t(k + a) * std::size_t(e) + std::size_t(j + a)) * std::size_t(e) + std::size_t(x + a)]);
+                }
+    }
+    v.setDescription("store " + store.path() + " level " + std::to_string(level));
+    return v;
+}
+
 std::uint64_t BrickStore::bytesOnDisk() const
 {
     std::uint64_t total = 0;

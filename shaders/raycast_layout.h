@@ -9,6 +9,7 @@ namespace brickcast::gpu {
 using vec2 = glm::vec2;
 using vec4 = glm::vec4;
 using ivec4 = glm::ivec4;
+using uvec4 = glm::uvec4;
 using uint = std::uint32_t;
 #endif
 
@@ -46,7 +47,34 @@ struct RayResult {
     uint flags;    // bit 0: hit the volume box, bit 1: terminated early, bit 2: hit the iso-surface, bit 3: step cap reached
 };
 
+// Brick-store volumes (uniform block BrickBlock, binding 2; common_bricks.glsl).
+#define BC_MAX_LEVELS 16
+#define BC_MAX_NEEDS 24
+#define BC_PAGE_EMPTY 0x80000000u
+struct BrickParams {
+    ivec4 geometry;                     // x: brick size B, y: apron A, z: edge E = B + 2A, w: levels
+    ivec4 atlas;                        // xyz: slots per axis of the atlas texture, w: lod (0 full, 1 footprint)
+    vec4 lod;                           // x: footprint per unit distance / voxel (perspective), y: constant footprint / voxel (orthographic)
+    vec4 levelScale[BC_MAX_LEVELS];     // xyz: level-0 voxels / 2^L (texture coordinate -> level voxels)
+    ivec4 levelDims[BC_MAX_LEVELS];     // xyz: voxels of level L, w: index of its brick (0,0,0)
+    ivec4 levelBricks[BC_MAX_LEVELS];   // xyz: bricks per axis of level L
+};
+
+// A suspended ray's state (storage buffer, binding 5): enough to resume exactly.
+struct RayState {
+    vec4 color;      // rgb: radiance so far, a: transmittance
+    vec4 interval;   // x: tNear, y: tFar, z: position (step doubling), w: step (step doubling)
+    uvec4 counters;  // samples, lookups, steps, flags
+    uvec4 progress;  // x: next segment (fixed), y: have previous sample, z: cached midpoint valid
+    vec4 prev;       // x: t, y: value of the previous accepted sample
+    vec4 prevEa;
+    vec4 cached;     // x: t, y: value of the cached midpoint sample
+    vec4 cachedEa;
+};
+
 #ifdef __cplusplus
+static_assert(sizeof(BrickParams) == 3 * 16 + 3 * BC_MAX_LEVELS * 16, "BrickParams must match std140");
+static_assert(sizeof(RayState) == 8 * 16, "RayState must match std430");
 static_assert(sizeof(RaycastParams) == 14 * 16, "RaycastParams must match std140");
 static_assert(sizeof(TfPoint) == 32, "TfPoint must match std430");
 static_assert(sizeof(RayResult) == 32, "RayResult must match std430");

@@ -6,6 +6,10 @@
 //   BC_INTEGRATOR_FIXED / BC_INTEGRATOR_STEP_DOUBLING   the integrator (exactly one)
 //   BC_EFFECT_SHADING       gradient Blinn-Phong with a headlight on every sample with A > 0
 //   BC_EFFECT_ISO_SURFACE   first crossing of the iso value, bisected, shaded, opaque
+//   BC_VOLUME_BRICKED       the volume is a brick store in a GPU pool (common_bricks.glsl): a ray
+//                           whose next step needs a brick that is not resident saves its state
+//                           and suspends before taking any sample of that step; a later pass
+//                           resumes it exactly where it stopped
 // The CPU reference (src/render/cpu_raycaster.cpp) follows the same steps in double precision.
 
 layout(local_size_x = 64) in;
@@ -16,7 +20,6 @@ layout(std140, binding = 0) uniform ParamsBlock { RaycastParams P; };
 layout(std430, binding = 1) readonly buffer PointsBlock { vec2 points[]; };
 layout(std430, binding = 2) writeonly buffer ResultsBlock { RayResult results[]; };
 layout(std140, binding = 1) uniform TfBlock { TfPoint tfPoints[BC_MAX_TF_POINTS]; };
-layout(binding = 0) uniform sampler3D uVolume;
 layout(location = 0) uniform uint uFirstPoint;
 layout(location = 1) uniform uint uPointCount;
 
@@ -24,26 +27,49 @@ layout(location = 1) uniform uint uPointCount;
 #include "common_tf.glsl"
 #include "common_integrate.glsl"
 
-// Per-ray state.
+struct Sample {
+    float t, value;
+    vec4 ea;
+};
+
+// Per-ray state. The integrator's position lives here too, so a bricked ray can suspend and resume.
 vec3 gOrigin = vec3(0.0), gDir = vec3(0.0, 0.0, 1.0), gBoxSize = vec3(1.0);
 vec3 gColor = vec3(0.0);
 float gT = 1.0;
 uint gSamples = 0u, gLookups = 0u, gSteps = 0u, gFlags = 0u;
+float gTNear = 0.0, gTFar = 0.0;
+uint gSegment = 0u;             // fixed step: the next segment
+float gPos = 0.0, gStep = 0.0;  // step doubling: position and step
+Sample gPrev = Sample(0.0, 0.0, vec4(0.0)), gCached = Sample(0.0, 0.0, vec4(0.0));
+bool gHavePrev = false, gCacheValid = false;
 
 vec3 at(float t) { return gOrigin + t * gDir; }
+
+#ifdef BC_VOLUME_BRICKED
+#include "common_bricks.glsl"
+#else
+layout(binding = 0) uniform sampler3D uVolume;
+float volumeValue(vec3 p)
+{
+    return texture(uVolume, (p - P.boxMin.xyz) / gBoxSize).r * P.voxelWorld.w;
+}
+#endif
 
 float lookup(vec3 p)
 {
     ++gLookups;
-    return texture(uVolume, (p - P.boxMin.xyz) / gBoxSize).r * P.voxelWorld.w;
+    return volumeValue(p);
 }
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
+#ifndef BC_VOLUME_BRICKED
+vec3 gradientStep() { return P.voxelWorld.xyz; }
+#endif
 /// Central-difference gradient at @p p: xyz the unit direction, w the magnitude (0 where flat,
 /// possibly +inf). Half differences and a max-component scale keep huge values from overflowing.
 vec4 gradient(vec3 p)
 {
-    vec3 h = P.voxelWorld.xyz;
+    vec3 h = gradientStep();
     vec3 d = 0.5 * vec3(lookup(p + vec3(h.x, 0, 0)), lookup(p + vec3(0, h.y, 0)), lookup(p + vec3(0, 0, h.z)))
            - 0.5 * vec3(lookup(p - vec3(h.x, 0, 0)), lookup(p - vec3(0, h.y, 0)), lookup(p - vec3(0, 0, h.z)));
     float m = max(abs(d.x), max(abs(d.y), abs(d.z)));
@@ -54,14 +80,12 @@ vec4 gradient(vec3 p)
 }
 #endif
 
-struct Sample {
-    float t, value;
-    vec4 ea;
-};
-
 Sample take(float t)
 {
     ++gSamples;
+#ifdef BC_VOLUME_BRICKED
+    selectLevel(t);
+#endif
     Sample s;
     s.t = t;
     s.value = lookup(at(t));
@@ -120,51 +144,66 @@ void hitIso(Sample lo, Sample hi)
 }
 #endif
 
+// Each integrator returns true when the ray is finished and false when it suspended (bricked
+// volumes only: stepReady() found a brick of the next step missing; nothing of that step was taken).
+#ifndef BC_VOLUME_BRICKED
+bool stepReady(float ta, float tb, float tc, bool withMid) { return true; }
+#endif
+
 #ifdef BC_INTEGRATOR_FIXED
-void integrate(float tNear, float tFar)
+void startIntegrator() { gSegment = 0u; }
+
+bool integrate()
 {
     float h = P.integrator.x;
-    float count = ceil((tFar - tNear) / h);
+    float count = ceil((gTFar - gTNear) / h);
     uint n = uint(min(count, float(P.counts.z)));
     if (count > float(n)) gFlags |= BC_FLAG_STEP_CAP;
-    Sample prev = Sample(0.0, 0.0, vec4(0.0));
-    bool havePrev = false;
-    for (uint i = 0u; i < n; ++i) {
+    while (gSegment < n) {
+        float t0 = gTNear + float(gSegment) * h;
+        float t1 = gSegment + 1u == n ? gTFar : min(t0 + h, gTFar);
+        float tm = 0.5 * (t0 + t1);
+        if (!stepReady(tm, tm, tm, false)) return false;
         ++gSteps;
-        float t0 = tNear + float(i) * h;
-        float t1 = i + 1u == n ? tFar : min(t0 + h, tFar);
-        Sample s = take(0.5 * (t0 + t1));
+        ++gSegment;
+        Sample s = take(tm);
 #ifdef BC_EFFECT_ISO_SURFACE
-        if (havePrev && crossesIso(prev.value, s.value)) {
-            hitIso(prev, s);
-            return;
+        if (gHavePrev && crossesIso(gPrev.value, s.value)) {
+            hitIso(gPrev, s);
+            return true;
         }
 #endif
         composite(segment(s.ea, t1 - t0));
-        prev = s;
-        havePrev = true;
-        if (terminated()) return;
+        gPrev = s;
+        gHavePrev = true;
+        if (terminated()) return true;
     }
+    return true;
 }
 #endif
 
 #ifdef BC_INTEGRATOR_STEP_DOUBLING
-void integrate(float tNear, float tFar)
+void startIntegrator()
+{
+    gPos = gTNear;
+    gStep = clamp(P.integrator.x, P.integrator.z, P.integrator.w);
+}
+
+bool integrate()
 {
     float tol = P.integrator.y, hMin = P.integrator.z, hMax = P.integrator.w;
-    float t = tNear;
-    float h = clamp(P.integrator.x, hMin, hMax);
-    Sample cached = Sample(0.0, 0.0, vec4(0.0)), prev = cached;
-    bool cacheValid = false, havePrev = false;
-    while (t < tFar) {
+    while (gPos < gTFar) {
         if (gSteps >= uint(P.counts.z)) {
             gFlags |= BC_FLAG_STEP_CAP;
-            return;
+            return true;
         }
+        float t = gPos;
+        float h = gStep;
+        bool last = h >= gTFar - t;
+        if (last) h = gTFar - t;
+        if (!stepReady(t + 0.25 * h, t + 0.75 * h, t + 0.5 * h, !gCacheValid)) return false;
         ++gSteps;
-        bool last = h >= tFar - t;
-        if (last) h = tFar - t;
-        Sample m = cacheValid ? cached : take(t + 0.5 * h);
+        Sample m = gCacheValid ? gCached : take(t + 0.5 * h);
         Sample a = take(t + 0.25 * h);
         Sample b = take(t + 0.75 * h);
         vec4 one = segment(m.ea, h);
@@ -174,45 +213,63 @@ void integrate(float tNear, float tFar)
         float err = gT * sqrt(dot(d, d));
         if (err <= tol || h <= hMin) {
 #ifdef BC_EFFECT_ISO_SURFACE
-            if (havePrev && crossesIso(prev.value, a.value)) {
-                hitIso(prev, a);
-                return;
+            if (gHavePrev && crossesIso(gPrev.value, a.value)) {
+                hitIso(gPrev, a);
+                return true;
             }
             if (crossesIso(a.value, b.value)) {
                 composite(sa);
                 hitIso(a, b);
-                return;
+                return true;
             }
 #endif
             composite(sa);
             composite(sb);
-            prev = b;
-            havePrev = true;
-            t = last ? tFar : t + h;
-            h = min(2.0 * h, hMax);
-            cacheValid = false;
-            if (terminated()) return;
+            gPrev = b;
+            gHavePrev = true;
+            gPos = last ? gTFar : t + h;
+            gStep = min(2.0 * h, hMax);
+            gCacheValid = false;
+            if (terminated()) return true;
         } else {
             float halved = max(0.5 * h, hMin);
-            cacheValid = halved == 0.5 * h;
-            cached = a;
-            h = halved;
+            gCacheValid = halved == 0.5 * h;
+            gCached = a;
+            gStep = halved;
         }
     }
+    return true;
 }
 #endif
 
 void main()
 {
-    uint index = uFirstPoint + gl_GlobalInvocationID.x;
     if (gl_GlobalInvocationID.x >= uPointCount) return;
+#ifdef BC_VOLUME_BRICKED
+    uint index = uResume != 0u ? rayList[uFirstPoint + gl_GlobalInvocationID.x] : uFirstPoint + gl_GlobalInvocationID.x;
+#else
+    uint index = uFirstPoint + gl_GlobalInvocationID.x;
+#endif
     gBoxSize = P.boxMax.xyz - P.boxMin.xyz;
     cameraRay(points[index], gOrigin, gDir);
-    float tNear, tFar;
-    if (clipRayToBox(gOrigin, gDir, tNear, tFar)) {
+    bool finished = true;
+#ifdef BC_VOLUME_BRICKED
+    if (uResume != 0u) {
+        loadState(index);
+        if ((gFlags & BC_FLAG_HIT_BOX) != 0u) finished = integrate();
+    } else
+#endif
+    if (clipRayToBox(gOrigin, gDir, gTNear, gTFar)) {
         gFlags |= BC_FLAG_HIT_BOX;
-        integrate(tNear, tFar);
+        startIntegrator();
+        finished = integrate();
     }
+#ifdef BC_VOLUME_BRICKED
+    if (!finished) {
+        suspend(index);
+        return;
+    }
+#endif
     RayResult r;
     r.color = vec4(gColor + gT * P.background.rgb, 1.0 - gT);
     r.samples = gSamples;

@@ -34,6 +34,8 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
     app.add_option("--max-rays", f.maxRays, "sampler: ray budget; 0: none")->capture_default_str();
     app.add_option("--every-iteration", f.everyIteration, "sampler: write each iteration's EXR and PNG into this folder");
     app.add_option("--quadtree", f.quadtree, "sampler: write a PNG of the final quadtree over the image");
+    app.add_option("--gpu-budget", f.gpuBudget, "brick stores: MiB of GPU memory for the brick pool")->capture_default_str();
+    app.add_option("--host-budget", f.hostBudget, "brick stores: MiB of RAM for decompressed bricks")->capture_default_str();
     app.add_option("--integrator", f.integrator, "override the scene's integrator: fixed or step-doubling");
     app.add_option("--integrator-tol", f.integratorTolerance,
                    "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");
@@ -79,6 +81,8 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
         throw ValueError("--every-iteration and --quadtree need --sampler fem, levoy or uniform");
     }
     o.outputs = f.outputs;
+    o.gpuBudgetMiB = f.gpuBudget;
+    o.hostBudgetMiB = f.hostBudget;
     o.gl = gl::parseContextKind(f.gl);
     o.cpu = f.cpu;
     o.verbose = f.verbose;

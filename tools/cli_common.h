@@ -29,6 +29,7 @@ struct CommonFlags {
     int initialCell = 0;
     std::uint64_t maxRays = 0;
     std::optional<double> integratorTolerance;
+    std::size_t gpuBudget = 512, hostBudget = 1024;
 };
 
 /// Adds -o, --gl, --verbose, --json, --no-progress, --debug-gl, --cpu, --width, --height.

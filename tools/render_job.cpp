@@ -6,6 +6,7 @@
 #include "image/image_io.h"
 #include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
+#include "render/bricked_raycaster.h"
 #include "render/render_volume.h"
 
 #include "shaders/raycast_layout.h"
@@ -59,6 +60,52 @@ void writeOutputs(const Image& img, const std::vector<std::string>& outputs)
     }
 }
 
+nlohmann::json denseVolumeJson(const RenderVolume& v)
+{
+    const ValueStats& st = v.sourceStats();
+    return {{"source", v.volume().description()},
+            {"dims", {v.volume().dims().x, v.volume().dims().y, v.volume().dims().z}},
+            {"type", valueTypeName(v.volume().type())},
+            {"range", {st.min, st.max}},
+            {"non_finite_voxels", st.nan + st.posInf + st.negInf}};
+}
+
+nlohmann::json storeVolumeJson(const BrickStore& s)
+{
+    const StoreInfo& i = s.info();
+    return {{"source", "store " + s.path() + " (" + i.source + ")"},
+            {"dims", {i.dims.x, i.dims.y, i.dims.z}},
+            {"type", valueTypeName(i.type)},
+            {"range", {i.valueMin, i.valueMax}},
+            {"non_finite_voxels", i.nonFinite},
+            {"bricks", i.bricks},
+            {"levels", i.levels.size()}};
+}
+
+nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
+{
+    const double gpuRequests = double(s.bricksLoaded + s.bricksRequested);
+    return {{"bricks_requested", s.bricksRequested},
+            {"bricks_loaded", s.bricksLoaded},
+            {"bricks_evicted", s.bricksEvicted},
+            {"bricks_empty", s.bricksEmpty},
+            {"bricks_skipped_empty", s.bricksSkipped},
+            {"passes", s.passes},
+            {"resume_passes", s.passes ? s.passes - 1 : 0},
+            {"gpu_slots", s.gpuSlots},
+            {"host_hits", s.hostHits},
+            {"host_misses", s.hostMisses},
+            {"host_hit_rate", s.hostHits + s.hostMisses ? double(s.hostHits) / double(s.hostHits + s.hostMisses) : 0.0},
+            {"gpu_loads_per_request", gpuRequests > 0 && s.bricksRequested ? double(s.bricksLoaded) / double(s.bricksRequested) : 0.0},
+            {"bytes_read", s.bytesRead},
+            {"bytes_decompressed", s.bytesDecompressed},
+            {"seconds_read_decompress", s.readSeconds},
+            {"seconds_loading", s.loadSeconds},
+            {"seconds_upload", s.uploadSeconds},
+            {"seconds_kernel", s.raycastSeconds},
+            {"loader_mb_per_second", s.loadSeconds > 0 ? s.bytesDecompressed / 1e6 / s.loadSeconds : 0.0}};
+}
+
 RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
 {
     checkOutputNames(opt.outputs);
@@ -67,8 +114,13 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     nlohmann::json seconds;
 
     auto t0 = Clock::now();
-    RenderVolume volume(scene.volume.load());
+    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !opt.cpu;
+    std::unique_ptr<BrickStore> store;
+    std::unique_ptr<RenderVolume> dense;
+    if (outOfCore) store = BrickStore::open(scene.volume.store);
+    else dense = std::make_unique<RenderVolume>(scene.volume.load());
     seconds["load_volume"] = since(t0);
+    nlohmann::json outOfCoreJson = nullptr;
 
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
     std::vector<RayOutput> rays;
@@ -82,12 +134,21 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
             for (int y = 0; y < scene.height; ++y)
                 for (int x = 0; x < scene.width; ++x) pts.emplace_back(x + 0.5, y + 0.5);
             t0 = Clock::now();
-            CpuRaycaster cpu(volume, scene.transferFunction, scene.settings);
+            CpuRaycaster cpu(*dense, scene.transferFunction, scene.settings);
             rays = cpu.castPoints(frame, pts);
             seconds["raycast"] = since(t0);
+        } else if (outOfCore) {
+            auto ctx = makeContext(opt, seconds, glInfo);
+            BrickedRaycaster br(*store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
+                                opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20);
+            std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
+            t0 = Clock::now();
+            rays = br.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+            seconds["raycast"] = since(t0);
+            outOfCoreJson = outOfCoreSummary(br.stats());
         } else {
             auto ctx = makeContext(opt, seconds, glInfo);
-            GpuRaycaster gpu(volume, scene.transferFunction, scene.settings);
+            GpuRaycaster gpu(*dense, scene.transferFunction, scene.settings);
             seconds["compile"] = gpu.timings().compileSeconds;
             seconds["upload"] = gpu.timings().uploadSeconds;
             std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
@@ -123,23 +184,22 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:rays"] = std::to_string(rays.size());
     img.attributes()["brickcast:samples"] = std::to_string(totalSamples);
     img.attributes()["brickcast:lookups"] = std::to_string(totalLookups);
-    img.attributes()["brickcast:volume"] = volume.volume().description();
-    img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : "glsl";
+    nlohmann::json volumeJson = store ? storeVolumeJson(*store) : denseVolumeJson(*dense);
+    img.attributes()["brickcast:volume"] = volumeJson["source"].get<std::string>();
+    img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl";
+    if (!outOfCoreJson.is_null())
+        for (auto it = outOfCoreJson.begin(); it != outOfCoreJson.end(); ++it)
+            img.attributes()["brickcast:" + it.key()] = it.value().dump();
     writeOutputs(img, opt.outputs);
     seconds["write"] = since(t0);
     seconds["total"] = since(tStart);
 
     double raycast = seconds["raycast"].get<double>();
-    const ValueStats& st = volume.sourceStats();
     nlohmann::json summary = {
         {"image", {{"width", scene.width}, {"height", scene.height}}},
-        {"volume",
-         {{"source", volume.volume().description()},
-          {"dims", {volume.volume().dims().x, volume.volume().dims().y, volume.volume().dims().z}},
-          {"type", valueTypeName(volume.volume().type())},
-          {"range", {st.min, st.max}},
-          {"non_finite_voxels", st.nan + st.posInf + st.negInf}}},
-        {"renderer", opt.cpu ? "cpu-reference" : "glsl"},
+        {"volume", volumeJson},
+        {"renderer", opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl"},
+        {"out_of_core", outOfCoreJson},
         {"integrator",
          scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
         {"effects", effectNames(scene.settings.effects)},

@@ -27,6 +27,8 @@ struct RenderOptions {
     std::optional<SamplerOptions> sampler;  ///< adaptive screen-space sampling instead of every pixel
     std::string everyIteration;             ///< adaptive: folder for each iteration's EXR and PNG
     std::string quadtree;                   ///< adaptive: PNG of the final quadtree over the image
+    std::size_t gpuBudgetMiB = 512;         ///< brick stores: GPU brick pool
+    std::size_t hostBudgetMiB = 1024;       ///< brick stores: host cache of decompressed bricks
 };
 
 struct RenderReport {

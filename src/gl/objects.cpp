@@ -57,7 +57,7 @@ Texture3D Texture3D::create(GLenum internalFormat, int w, int h, int d, GLenum f
     glTextureParameteri(n, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     glTextureParameteri(n, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTextureSubImage3D(n, 0, 0, 0, 0, w, h, d, format, type, data);
+    if (data) glTextureSubImage3D(n, 0, 0, 0, 0, w, h, d, format, type, data);
     if (glGetError() != GL_NO_ERROR)
         throw GlError("cannot allocate a " + std::to_string(w) + "x" + std::to_string(h) + "x" +
                       std::to_string(d) + " 3D texture");

@@ -74,13 +74,43 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     mTimings.uploadSeconds = since(t0);
 }
 
-void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
+std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf)
 {
     std::vector<gpu::TfPoint> pts;
     for (const TfPoint& p : tf.points())
         pts.push_back({glm::vec4(float(p.emission[0]), float(p.emission[1]), float(p.emission[2]),
                                  float(p.absorption)),
                        glm::vec4(float(p.value), 0, 0, 0)});
+    return pts;
+}
+
+gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3& boxMin, const glm::dvec3& boxMax,
+                                     const glm::dvec3& voxelWorld, double valueScale, const RenderSettings& s,
+                                     int tfCount, double gradientReference)
+{
+    const IntegratorSettings& in = s.integrator;
+    gpu::RaycastParams p{};
+    p.camPosition = v4(frame.position);
+    p.camForward = v4(frame.forward);
+    p.camRight = v4(frame.right);
+    p.camUp = v4(frame.up);
+    p.camExtent = glm::vec4(float(frame.halfWidth), float(frame.halfHeight), float(frame.width), float(frame.height));
+    p.boxMin = v4(boxMin);
+    p.boxMax = v4(boxMax);
+    p.voxelWorld = v4(voxelWorld, valueScale);
+    p.background = glm::vec4(float(s.background[0]), float(s.background[1]), float(s.background[2]), 0);
+    p.integrator = glm::vec4(float(in.step), float(in.tolerance), float(in.hMin), float(in.hMax));
+    p.termination = glm::vec4(float(in.termination), float(s.iso.value), float(gradientReference), 0);
+    const ShadingSettings& sh = s.shading;
+    p.shading = glm::vec4(float(sh.ambient), float(sh.diffuse), float(sh.specular), float(sh.shininess));
+    p.isoColor = glm::vec4(float(s.iso.color[0]), float(s.iso.color[1]), float(s.iso.color[2]), 0);
+    p.counts = glm::ivec4(frame.projection == Projection::Perspective ? 0 : 1, tfCount, in.maxSteps, s.iso.refineSteps);
+    return p;
+}
+
+void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
+{
+    std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
@@ -94,29 +124,8 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     if (points.empty()) return out;
     // Point indices travel as GLuint uniforms.
     BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
-    const IntegratorSettings& in = mSettings.integrator;
-    gpu::RaycastParams p{};
-    p.camPosition = v4(frame.position);
-    p.camForward = v4(frame.forward);
-    p.camRight = v4(frame.right);
-    p.camUp = v4(frame.up);
-    p.camExtent = glm::vec4(float(frame.halfWidth), float(frame.halfHeight), float(frame.width),
-                            float(frame.height));
-    p.boxMin = v4(mVolume.boxMin());
-    p.boxMax = v4(mVolume.boxMax());
-    p.voxelWorld = v4(mVolume.voxelSize(), mValueScale);
-    p.background = glm::vec4(float(mSettings.background[0]), float(mSettings.background[1]),
-                             float(mSettings.background[2]), 0);
-    p.integrator = glm::vec4(float(in.step), float(in.tolerance), float(in.hMin), float(in.hMax));
-    p.termination =
-        glm::vec4(float(in.termination), float(mSettings.iso.value), float(mGradientReference), 0);
-    const ShadingSettings& sh = mSettings.shading;
-    p.shading =
-        glm::vec4(float(sh.ambient), float(sh.diffuse), float(sh.specular), float(sh.shininess));
-    p.isoColor = glm::vec4(float(mSettings.iso.color[0]), float(mSettings.iso.color[1]),
-                           float(mSettings.iso.color[2]), 0);
-    p.counts = glm::ivec4(frame.projection == Projection::Perspective ? 0 : 1, mTfCount,
-                          in.maxSteps, mSettings.iso.refineSteps);
+    gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
+                                             mValueScale, mSettings, mTfCount, mGradientReference);
     mParams.upload(0, sizeof p, &p);
 
     gl::Buffer pointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2), points.data());

@@ -13,6 +13,8 @@
 #include "render/render_volume.h"
 #include "render/transfer_function.h"
 
+#include "shaders/raycast_layout.h"
+
 #include <functional>
 #include <vector>
 
@@ -57,6 +59,13 @@ private:
     double mGradientReference = 0;
     GpuTimings mTimings;
 };
+
+/// The kernel's uniform block for one frame (shared by the in-core and brick-store drivers).
+gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3& boxMin, const glm::dvec3& boxMax,
+                                     const glm::dvec3& voxelWorld, double valueScale, const RenderSettings& s,
+                                     int tfCount, double gradientReference);
+/// Transfer-function control points as the kernel reads them.
+std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf);
 
 /// Pixel centres of a width x height image, row by row from the top.
 std::vector<glm::vec2> pixelCentres(int width, int height);

@@ -18,10 +18,13 @@ RenderVolume::RenderVolume(Volume volume)
                 mVolume.set(i, v > 0 ? mSourceStats.max : mSourceStats.min);
         }
     }
-    const Dims& d = mVolume.dims();
-    const auto& s = mVolume.spacing();
+    mExtent = volumeExtent(mVolume.dims(), mVolume.spacing());
+}
+
+glm::dvec3 volumeExtent(const Dims& d, const std::array<double, 3>& s)
+{
     glm::dvec3 size(double(d.x) * s[0], double(d.y) * s[1], double(d.z) * s[2]);
-    mExtent = size / std::max({size.x, size.y, size.z});
+    return size / std::max({size.x, size.y, size.z});
 }
 
 glm::dvec3 RenderVolume::voxelSize() const

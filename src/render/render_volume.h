@@ -13,7 +13,21 @@
 
 #include <glm/glm.hpp>
 
+#include <array>
+#include <cmath>
+
 namespace brickcast {
+
+/// The world-space size of a volume of @p dims and @p spacing: longest side 1.
+glm::dvec3 volumeExtent(const Dims& dims, const std::array<double, 3>& spacing);
+
+/// Non-finite values replaced as described above, given the volume's finite range.
+inline float sanitizeValue(float v, double finiteMin, double finiteMax)
+{
+    if (std::isnan(v)) return float(finiteMin);
+    if (std::isinf(v)) return float(v > 0 ? finiteMax : finiteMin);
+    return v;
+}
 
 class RenderVolume {
 public:

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -57,6 +58,20 @@ TfSample TransferFunction::evaluate(double v) const
         s.emission[c] = a->emission[c] + w * (b->emission[c] - a->emission[c]);
     s.absorption = a->absorption + w * (b->absorption - a->absorption);
     return s;
+}
+
+TfSample TransferFunction::maxOver(double lo, double hi) const
+{
+    // Piecewise linear: the maximum is at an end of the interval or at a control point inside it.
+    TfSample m = evaluate(lo);
+    auto take = [&](const TfSample& s) {
+        for (int c = 0; c < 3; ++c) m.emission[std::size_t(c)] = std::max(m.emission[std::size_t(c)], s.emission[std::size_t(c)]);
+        m.absorption = std::max(m.absorption, s.absorption);
+    };
+    take(evaluate(hi));
+    for (const TfPoint& p : mPoints)
+        if (p.value > lo && p.value < hi) take(evaluate(p.value));
+    return m;
 }
 
 }  // namespace brickcast

@@ -29,6 +29,8 @@ public:
 
     const std::vector<TfPoint>& points() const { return mPoints; }
     TfSample evaluate(double v) const;
+    /// Component-wise maximum of emission and absorption over values in [lo, hi].
+    TfSample maxOver(double lo, double hi) const;
 
     /// Emission and absorption are at most this, so sums of them stay finite in float.
     static constexpr double kMaxCoefficient = 1e12;

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "scene/scene.h"
 
+#include "bricking/brick_store.h"
 #include "bricking/generators.h"
 #include "core/error.h"
 #include "core/json_reader.h"
@@ -51,8 +52,19 @@ Dims parseDims(const JsonObject& o, const std::string& key)
 VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
 {
     VolumeSource src;
-    if (o.has("generator") == o.has("raw"))
-        o.fail("", "expected exactly one of 'generator' or 'raw'");
+    if (int(o.has("generator")) + int(o.has("raw")) + int(o.has("store")) != 1)
+        o.fail("", "expected exactly one of 'generator', 'raw' or 'store'");
+    auto resolve = [&](const std::string& path) {
+        std::filesystem::path p(path);
+        return p.is_absolute() || baseDir.empty() ? path : (std::filesystem::path(baseDir) / p).string();
+    };
+    if (o.has("store")) {
+        src.kind = VolumeSource::Kind::Store;
+        src.store = resolve(o.string("store"));
+        src.lod = o.choice("lod", {"full", "footprint"}, "full");
+        o.finish({"store", "lod"});
+        return src;
+    }
     if (o.has("spacing")) {
         src.spacing = o.vector<3>("spacing");
         for (double s : src.spacing)
@@ -68,10 +80,7 @@ VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
         return src;
     }
     src.kind = VolumeSource::Kind::Raw;
-    std::string path = o.string("raw");
-    std::filesystem::path p(path);
-    src.raw.path =
-        p.is_absolute() || baseDir.empty() ? path : (std::filesystem::path(baseDir) / p).string();
+    src.raw.path = resolve(o.string("raw"));
     src.raw.dims = src.dims = parseDims(o, "dims");
     // Raw files may also hold signed 16-bit values (stored as f32).
     std::string rt = o.choice("type", {"u8", "u16", "i16", "f32"}, "u8");
@@ -146,6 +155,7 @@ IntegratorSettings parseIntegrator(const JsonObject& o)
 Volume VolumeSource::load() const
 {
     if (kind == Kind::Raw) return readRaw(raw);
+    if (kind == Kind::Store) return readStoreLevel(*BrickStore::open(store), 0);
     return generateVolume(generator, dims, type, spacing);
 }
 
@@ -220,7 +230,9 @@ nlohmann::json Scene::toJson() const
 {
     nlohmann::json j;
     nlohmann::json v;
-    if (volume.kind == VolumeSource::Kind::Generator) {
+    if (volume.kind == VolumeSource::Kind::Store) {
+        j["volume"] = {{"store", volume.store}, {"lod", volume.lod}};
+    } else if (volume.kind == VolumeSource::Kind::Generator) {
         v["generator"] = volume.generator;
         v["type"] = valueTypeName(volume.type);
     } else {
@@ -230,9 +242,11 @@ nlohmann::json Scene::toJson() const
         v["endian"] = volume.raw.endian == Endian::Big ? "big" : "little";
         v["offset"] = volume.raw.offset;
     }
-    v["dims"] = {volume.dims.x, volume.dims.y, volume.dims.z};
-    v["spacing"] = volume.spacing;
-    j["volume"] = v;
+    if (volume.kind != VolumeSource::Kind::Store) {
+        v["dims"] = {volume.dims.x, volume.dims.y, volume.dims.z};
+        v["spacing"] = volume.spacing;
+        j["volume"] = v;
+    }
     nlohmann::json pts = nlohmann::json::array();
     for (const TfPoint& p : transferFunction.points())
         pts.push_back({{"value", p.value}, {"emission", p.emission}, {"absorption", p.absorption}});

@@ -17,13 +17,16 @@
 namespace brickcast {
 
 struct VolumeSource {
-    enum class Kind { Generator, Raw } kind = Kind::Generator;
+    enum class Kind { Generator, Raw, Store } kind = Kind::Generator;
     std::string generator = "marschner-lobb";
     Dims dims{64, 64, 64};
     ValueType type = ValueType::F32;
     std::array<double, 3> spacing{1, 1, 1};
     RawSpec raw;  ///< for Kind::Raw (path resolved against the scene file's folder)
+    std::string store;         ///< for Kind::Store: the brick store (resolved like raw paths)
+    std::string lod = "full";  ///< for Kind::Store: "full" or "footprint"
 
+    /// The whole volume in core (a store: its level 0, for the CPU reference and small stores).
     /// @throw IoError / FormatError / ValueError from the reader or generator.
     Volume load() const;
 };

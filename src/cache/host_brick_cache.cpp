@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: MIT
+#include "cache/host_brick_cache.h"
+
+#include "core/error.h"
+
+#include <chrono>
+
+namespace brickcast {
+
+HostBrickCache::HostBrickCache(const BrickStore& store, std::size_t budgetBytes) : mStore(store), mBudget(budgetBytes)
+{
+    const std::size_t e = std::size_t(store.info().edge());
+    mBrickBytes = e * e * e * sizeof(float);
+    if (budgetBytes < mBrickBytes)
+        throw ValueError("--host-budget: " + std::to_string(budgetBytes >> 20) + " MiB holds no brick (one decompressed " +
+                         std::to_string(e) + "^3 brick takes " + std::to_string(mBrickBytes) + " bytes)");
+}
+
+std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
+{
+    std::unique_lock<std::mutex> lock(mMutex);
+    for (;;) {
+        auto it = mEntries.find(record);
+        if (it == mEntries.end()) break;
+        if (it->second.data) {
+            ++mStats.hits;
+            mLru.splice(mLru.begin(), mLru, it->second.pos);
+            return it->second.data;
+        }
+        mLoaded.wait(lock);  // another thread is reading it
+    }
+    ++mStats.misses;
+    mLru.push_front(record);
+    mEntries[record] = Entry{nullptr, mLru.begin()};
+    lock.unlock();
+
+    std::shared_ptr<const BrickData> data;
+    auto t0 = std::chrono::steady_clock::now();
+    try {
+        data = std::make_shared<const BrickData>(mStore.read(mStore.records()[record]));
+    } catch (...) {
+        lock.lock();
+        mLru.erase(mEntries[record].pos);
+        mEntries.erase(record);
+        mLoaded.notify_all();
+        throw;
+    }
+    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+    lock.lock();
+    mStats.readSeconds += secs;
+    mStats.bytesDecompressed += data->constant ? 0 : mBrickBytes;
+    mEntries[record].data = data;
+    mUsed += mBrickBytes;
+    // Evict least recently used bricks that are loaded (never the one just read).
+    for (auto it = mLru.end(); mUsed > mBudget && it != mLru.begin();) {
+        --it;
+        auto e = mEntries.find(*it);
+        if (*it == record || !e->second.data) continue;
+        mEntries.erase(e);
+        it = mLru.erase(it);
+        mUsed -= mBrickBytes;
+        ++mStats.evictions;
+    }
+    mLoaded.notify_all();
+    return data;
+}
+
+HostCacheStats HostBrickCache::stats() const
+{
+    std::lock_guard<std::mutex> lock(mMutex);
+    return mStats;
+}
+
+}  // namespace brickcast

@@ -1,0 +1,260 @@
+// SPDX-License-Identifier: MIT
+#include "render/bricked_raycaster.h"
+
+#include "core/error.h"
+#include "render/gpu_raycaster.h"
+#include "render/render_volume.h"
+
+#include "shaders/raycast_layout.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <unordered_set>
+
+namespace brickcast {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0)
+{
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Bytes this process has read through read() so far (/proc/self/io rchar), or 0 where unknown.
+std::uint64_t processReadBytes()
+{
+    std::ifstream in("/proc/self/io");
+    std::string key;
+    std::uint64_t v = 0;
+    while (in >> key >> v)
+        if (key == "rchar:") return v;
+    return 0;
+}
+
+}  // namespace
+
+Lod parseLod(const std::string& name)
+{
+    if (name == "full") return Lod::Full;
+    if (name == "footprint") return Lod::Footprint;
+    throw ValueError("lod: unknown level-of-detail rule '" + name + "' (expected full or footprint)");
+}
+
+std::atomic<bool>& BrickedRaycaster::interruptFlag()
+{
+    static std::atomic<bool> flag{false};
+    return flag;
+}
+
+BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings,
+                                   Lod lod, std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes)
+    : mStore(store), mSettings(settings), mLod(lod)
+{
+    mSettings.validate();
+    const StoreInfo& info = store.info();
+    if (mSettings.effects.isoSurface)
+        throw ValueError("the iso-surface effect is not available for brick stores yet (render the volume in core)");
+    if (info.levels.size() > BC_MAX_LEVELS)
+        throw ValueError(store.path() + ": " + std::to_string(info.levels.size()) + " levels, at most " +
+                         std::to_string(BC_MAX_LEVELS) + " are supported");
+    mCache = std::make_unique<HostBrickCache>(store, hostBudgetBytes);
+    mPool = std::make_unique<BrickPool>(info, gpuBudgetBytes);
+    mStats.gpuSlots = mPool->slots();
+    mDefines = mSettings.shaderDefines();
+    mDefines.emplace_back("BC_VOLUME_BRICKED", "1");
+    mProgram = gl::Program::compute("raycast_points.comp", mDefines);
+    mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
+    mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
+    mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
+    std::vector<float> mins(store.records().size());
+    for (std::size_t r = 0; r < mins.size(); ++r) mins[r] = float(store.records()[r].min);
+    mBrickMin = gl::Buffer::create(std::max<std::size_t>(4, mins.size() * 4), mins.data());
+    mRequested.assign(store.records().size(), false);
+    setTransferFunction(tf);
+}
+
+void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
+{
+    std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
+    mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
+    mTfCount = int(pts.size());
+    mGradientReference = mSettings.shading.resolvedGradientReference(tf);
+    // A brick is empty when the transfer function is zero over every value it can produce: its
+    // range, widened to the volume's for bricks with non-finite voxels (replaced on upload).
+    const StoreInfo& info = mStore.info();
+    mEmpty.assign(mStore.records().size(), false);
+    mStats.bricksEmpty = 0;
+    for (std::size_t r = 0; r < mEmpty.size(); ++r) {
+        const BrickRecord& rec = mStore.records()[r];
+        double lo = rec.min, hi = rec.max;
+        if (rec.flags & BrickRecord::kNonFinite) lo = std::min(lo, info.valueMin), hi = std::max(hi, info.valueMax);
+        TfSample m = tf.maxOver(lo, hi);
+        mEmpty[r] = m.absorption == 0 && m.emission[0] == 0 && m.emission[1] == 0 && m.emission[2] == 0;
+        mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
+    }
+    mPool->setEmpty(mEmpty);
+}
+
+std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+                                                    const std::function<void(std::size_t)>& progress)
+{
+    std::vector<RayOutput> out(points.size());
+    if (points.empty()) return out;
+    BC_CHECK_LE(points.size(), std::size_t(0x7FFFFFFFu));
+    const StoreInfo& info = mStore.info();
+    const glm::dvec3 extent = volumeExtent(info.dims, info.spacing);
+    const glm::dvec3 voxel = extent / glm::dvec3(double(info.dims.x), double(info.dims.y), double(info.dims.z));
+    gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
+                                             mTfCount, mGradientReference);
+    mParams.upload(0, sizeof p, &p);
+
+    gpu::BrickParams bp{};
+    bp.geometry = glm::ivec4(info.brickSize, info.apron, info.edge(), int(info.levels.size()));
+    bp.atlas = glm::ivec4(mPool->slotsPerAxis()[0], mPool->slotsPerAxis()[1], mPool->slotsPerAxis()[2],
+                          mLod == Lod::Full ? 0 : 1);
+    // Footprint of a pixel in level-0 voxels: per unit distance (perspective) or constant (orthographic).
+    const double minVoxel = std::min({voxel.x, voxel.y, voxel.z});
+    bp.lod = glm::vec4(float(2 * frame.halfHeight / frame.height / minVoxel), float(2 * frame.halfHeight / frame.height / minVoxel), 0, 0);
+    for (std::size_t l = 0; l < info.levels.size(); ++l) {
+        const LevelInfo& li = info.levels[l];
+        const double s = double(1u << l);
+        bp.levelScale[l] = glm::vec4(float(info.dims.x / s), float(info.dims.y / s), float(info.dims.z / s), 0);
+        bp.levelDims[l] = glm::ivec4(int(li.dims.x), int(li.dims.y), int(li.dims.z), int(li.firstRecord));
+        bp.levelBricks[l] = glm::ivec4(int(li.bricks[0]), int(li.bricks[1]), int(li.bricks[2]), 0);
+    }
+    mBrickParams.upload(0, sizeof bp, &bp);
+
+    const std::size_t n = points.size();
+    gl::Buffer pointBuf = gl::Buffer::create(n * sizeof(glm::vec2), points.data());
+    gl::Buffer resultBuf = gl::Buffer::create(n * sizeof(gpu::RayResult));
+    gl::Buffer stateBuf = gl::Buffer::create(n * sizeof(gpu::RayState));
+    gl::Buffer suspendBuf = gl::Buffer::create((n + 1) * 4);
+    gl::Buffer needBuf = gl::Buffer::create(n * BC_MAX_NEEDS * 4);
+    gl::Buffer listBuf = gl::Buffer::create(n * 4);
+    const std::size_t touchWords = (mStore.records().size() + 31) / 32;
+    std::vector<std::uint32_t> zeros(touchWords, 0);
+    gl::Buffer touchBuf = gl::Buffer::create(std::max<std::size_t>(4, touchWords * 4), zeros.data());
+
+    mProgram.use();
+    mParams.bindBase(GL_UNIFORM_BUFFER, 0);
+    mTf.bindBase(GL_UNIFORM_BUFFER, 1);
+    mBrickParams.bindBase(GL_UNIFORM_BUFFER, 2);
+    pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
+    resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
+    stateBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 5);
+    suspendBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 6);
+    needBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 7);
+    listBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 8);
+    touchBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 9);
+    mBrickMin.bindBase(GL_SHADER_STORAGE_BUFFER, 10);
+    glBindTextureUnit(2, mPool->atlas());
+
+    std::uint32_t active = std::uint32_t(n);
+    bool resume = false;
+    std::vector<std::uint32_t> suspended, needs;
+    for (;;) {
+        if (interruptFlag().load()) throw Error("interrupted");
+        ++mPass;
+        ++mStats.passes;
+        mPool->pageTable().bindBase(GL_SHADER_STORAGE_BUFFER, 4);
+        const std::uint32_t zero = 0;
+        suspendBuf.upload(0, 4, &zero);
+        auto t0 = Clock::now();
+        glUniform1ui(2, resume ? 1u : 0u);
+        const std::uint32_t chunk = 1u << 16;
+        for (std::uint32_t first = 0; first < active; first += chunk) {
+            std::uint32_t count = std::min(chunk, active - first);
+            glUniform1ui(0, first);
+            glUniform1ui(1, count);
+            glDispatchCompute((count + 63) / 64, 1, 1);
+        }
+        glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
+        std::uint32_t count = 0;
+        suspendBuf.download(0, 4, &count);
+        mStats.raycastSeconds += since(t0);
+        gl::checkErrors("out-of-core ray casting");
+        if (progress) progress(n - count);
+        if (count == 0) break;
+
+        suspended.resize(count);
+        needs.resize(std::size_t(count) * BC_MAX_NEEDS);
+        suspendBuf.download(4, count * 4, suspended.data());
+        needBuf.download(0, needs.size() * 4, needs.data());
+        // Rays in index order, so the plan (and the image's pass count) does not depend on the
+        // order the GPU suspended them in.
+        std::vector<std::uint32_t> order(count);
+        for (std::uint32_t i = 0; i < count; ++i) order[i] = i;
+        std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return suspended[a] < suspended[b]; });
+
+        // Plan: take rays while the union of their needs fits the pool.
+        std::unordered_set<std::size_t> keep;
+        std::vector<std::size_t> toLoad;
+        for (std::uint32_t k : order) {
+            std::vector<std::size_t> mine;
+            for (int j = 0; j < BC_MAX_NEEDS; ++j) {
+                std::uint32_t r = needs[std::size_t(k) * BC_MAX_NEEDS + std::size_t(j)];
+                if (r == 0xFFFFFFFFu) break;
+                if (!keep.count(r)) mine.push_back(r);
+            }
+            if (keep.size() + mine.size() > std::size_t(mPool->slots())) break;
+            for (std::size_t r : mine) {
+                keep.insert(r);
+                if (!mPool->resident(r)) toLoad.push_back(r);
+                if (!mRequested[r]) mRequested[r] = true, ++mStats.bricksRequested;
+            }
+        }
+        if (toLoad.empty() && keep.empty()) throw InvariantError("out-of-core: no suspended ray can be served");
+        for (std::size_t r : keep) mPool->touch(r, mPass);
+
+        // Load on loader threads through the host cache, then upload.
+        t0 = Clock::now();
+        std::uint64_t read0 = processReadBytes();
+        std::vector<std::shared_ptr<const BrickData>> data(toLoad.size());
+        tbb::parallel_for(std::size_t(0), toLoad.size(), [&](std::size_t i) { data[i] = mCache->get(toLoad[i]); });
+        mStats.bytesRead += processReadBytes() - read0;
+        mStats.loadSeconds += since(t0);
+        t0 = Clock::now();
+        std::vector<float> clean;
+        for (std::size_t i = 0; i < toLoad.size(); ++i) {
+            bool evicted = false;
+            int slot = mPool->assign(toLoad[i], keep, mPass, evicted);
+            mStats.bricksEvicted += evicted ? 1 : 0;
+            const BrickRecord& rec = mStore.records()[toLoad[i]];
+            if (rec.flags & BrickRecord::kNonFinite) {
+                clean = data[i]->values;
+                for (float& v : clean) v = sanitizeValue(v, info.valueMin, info.valueMax);
+                mPool->upload(slot, clean);
+            } else {
+                mPool->upload(slot, data[i]->values);
+            }
+            ++mStats.bricksLoaded;
+        }
+        mStats.uploadSeconds += since(t0);
+
+        // Resume every suspended ray: those not planned may find their bricks loaded by others.
+        listBuf.upload(0, count * 4, suspended.data());
+        active = count;
+        resume = true;
+    }
+
+    std::vector<gpu::RayResult> raw(n);
+    resultBuf.download(0, n * sizeof(gpu::RayResult), raw.data());
+    std::vector<std::uint32_t> touched(touchWords);
+    touchBuf.download(0, touchWords * 4, touched.data());
+    mStats.bricksSkipped = 0;
+    for (std::uint32_t w : touched) mStats.bricksSkipped += std::uint64_t(__builtin_popcount(w));
+    HostCacheStats hs = mCache->stats();
+    mStats.hostHits = hs.hits;
+    mStats.hostMisses = hs.misses;
+    mStats.bytesDecompressed = hs.bytesDecompressed;
+    mStats.readSeconds = hs.readSeconds;
+    for (std::size_t i = 0; i < n; ++i) out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps, raw[i].flags};
+    return out;
+}
+
+}  // namespace brickcast

@@ -1,0 +1,88 @@
+// SPDX-License-Identifier: MIT
+// Out-of-core ray casting of a brick store (docs/out-of-core.md). The kernel is raycast_points.comp
+// with BC_VOLUME_BRICKED: rays read bricks from a GPU pool through a page table; a ray whose next
+// step needs a brick that is not resident suspends with its state and lists the bricks it needs.
+// Between passes the host picks suspended rays in index order while the union of their needs fits
+// the pool, loads the missing bricks through the host cache on loader threads, evicts the least
+// recently used slots no picked ray needs, and resumes the suspended rays. Every pass lets at least
+// the first suspended ray take a step, so the render always completes.
+#pragma once
+
+#include "bricking/brick_store.h"
+#include "cache/brick_pool.h"
+#include "cache/host_brick_cache.h"
+#include "gl/objects.h"
+#include "gl/shader.h"
+#include "render/camera.h"
+#include "render/cpu_raycaster.h"
+#include "render/render_settings.h"
+#include "render/transfer_function.h"
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <vector>
+
+namespace brickcast {
+
+enum class Lod { Full, Footprint };
+/// "full" or "footprint". @throw ValueError listing the choices.
+Lod parseLod(const std::string& name);
+
+struct OutOfCoreStats {
+    std::uint64_t bricksRequested = 0;  ///< distinct bricks rays asked for
+    std::uint64_t bricksLoaded = 0;     ///< uploads into the GPU pool
+    std::uint64_t bricksEvicted = 0;    ///< GPU slots reused
+    std::uint64_t bricksEmpty = 0;      ///< bricks the transfer function makes transparent
+    std::uint64_t bricksSkipped = 0;    ///< of those, bricks rays crossed without loading them
+    std::uint64_t passes = 0;           ///< kernel passes (1 + resume passes)
+    std::uint64_t bytesRead = 0;        ///< bytes the process read from files while loading
+    std::uint64_t bytesDecompressed = 0;
+    std::uint64_t hostHits = 0, hostMisses = 0;
+    double readSeconds = 0;             ///< read + decompress + checksum, summed over loader threads
+    double loadSeconds = 0;             ///< wall time of loading (threads in parallel)
+    double uploadSeconds = 0;
+    double raycastSeconds = 0;          ///< kernel passes
+    int gpuSlots = 0;
+};
+
+class BrickedRaycaster {
+public:
+    /// Needs a current GL context. @throw ValueError for budgets below the minimum (naming it) or
+    /// an effect the out-of-core path does not support; GlError.
+    BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings, Lod lod,
+                     std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes);
+
+    /// Casts one ray per point, exactly as the in-core kernel would on the store's level 0 (lod
+    /// full). @throw FormatError naming a brick that cannot be read.
+    std::vector<RayOutput> castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+                                      const std::function<void(std::size_t done)>& progress = {});
+
+    /// Replaces the transfer function and re-evaluates which bricks are empty.
+    void setTransferFunction(const TransferFunction& tf);
+
+    /// Counters since construction.
+    const OutOfCoreStats& stats() const { return mStats; }
+    const BrickPool& pool() const { return *mPool; }
+
+    /// Set from a signal handler to stop a render between passes (it then throws Error "interrupted").
+    static std::atomic<bool>& interruptFlag();
+
+private:
+    const BrickStore& mStore;
+    RenderSettings mSettings;
+    Lod mLod;
+    std::vector<gl::Define> mDefines;
+    gl::Program mProgram;
+    std::unique_ptr<BrickPool> mPool;
+    std::unique_ptr<HostBrickCache> mCache;
+    gl::Buffer mParams, mBrickParams, mTf, mBrickMin;
+    int mTfCount = 0;
+    double mGradientReference = 0;
+    std::vector<bool> mEmpty;
+    std::uint64_t mPass = 0;
+    OutOfCoreStats mStats;
+    std::vector<bool> mRequested;
+};
+
+}  // namespace brickcast
