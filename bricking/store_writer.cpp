@@ -189,6 +189,16 @@ public:
             auto g = openvdb::FloatGrid::create(0.0f);
             openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, v.data());
             openvdb::tools::copyFromDense(dense, *g, 0.0f, true);
+            if (rec.flags & BrickRecord::kNonFinite) {
+                // copyFromDense takes NaN for the background (NaN compares equal within any
+                // tolerance there): set those voxels explicitly so they survive.
+                auto acc = g->getAccessor();
+                for (std::size_t i = 0; i < v.size(); ++i)
+                    if (std::isnan(v[i]))
+                        acc.setValueOn(openvdb::Coord(int(i % std::size_t(e)), int((i / std::size_t(e)) % std::size_t(e)),
+                                                      int(i / (std::size_t(e) * std::size_t(e)))),
+                                       v[i]);
+            }
             g->setSaveFloatAsHalf(mOpt.half);
             grid = g;
         }

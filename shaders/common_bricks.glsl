@@ -19,7 +19,9 @@ layout(location = 2) uniform uint uResume;
 
 int gLevel = 0;
 uint gNeeds[BC_MAX_NEEDS];
-uint gNeedCount = 0u;
+uint gNeedCount = 0u;  // bricks noted; the first gRequired are the ones the next step reads
+uint gRequired = 0u;
+uint gMissing = 0u;    // of the noted bricks, how many are not resident
 
 /// The level a sample at ray parameter t uses: 0 for lod "full"; for "footprint" the level whose
 /// voxel is closest to (not larger than) the pixel footprint at that distance.
@@ -41,8 +43,10 @@ vec3 gradientStep() { return P.voxelWorld.xyz * float(1 << gLevel); }
 uint brickOf(vec3 p, int L, out vec3 u, out ivec3 b)
 {
     vec3 tc = (p - P.boxMin.xyz) / gBoxSize;
-    u = tc * BP.levelScale[L].xyz - 0.5;
     ivec3 n = BP.levelDims[L].xyz;
+    // Clamped to the outermost voxel centres: trilinear there equals clamp-to-edge texturing
+    // (gradient lookups reach a voxel beyond the box).
+    u = clamp(tc * BP.levelScale[L].xyz - 0.5, vec3(0.0), vec3(n - 1));
     ivec3 vox = clamp(ivec3(floor(u + 0.5)), ivec3(0), n - 1);
     b = vox / BP.geometry.x;
     ivec3 nb = BP.levelBricks[L].xyz;
@@ -62,32 +66,29 @@ float volumeValue(vec3 p)
     ivec3 origin = ivec3(int(slot) % sa.x, (int(slot) / sa.x) % sa.y, int(slot) / (sa.x * sa.y)) * BP.geometry.z;
     vec3 local = u - vec3(b * BP.geometry.x - BP.geometry.y);
     vec3 f = floor(local);
-    vec3 w = local - f;
     ivec3 i = origin + ivec3(f);
-    float c000 = texelFetch(uAtlas, i, 0).r, c100 = texelFetch(uAtlas, i + ivec3(1, 0, 0), 0).r;
-    float c010 = texelFetch(uAtlas, i + ivec3(0, 1, 0), 0).r, c110 = texelFetch(uAtlas, i + ivec3(1, 1, 0), 0).r;
-    float c001 = texelFetch(uAtlas, i + ivec3(0, 0, 1), 0).r, c101 = texelFetch(uAtlas, i + ivec3(1, 0, 1), 0).r;
-    float c011 = texelFetch(uAtlas, i + ivec3(0, 1, 1), 0).r, c111 = texelFetch(uAtlas, i + ivec3(1, 1, 1), 0).r;
-    float c00 = mix(c000, c100, w.x), c10 = mix(c010, c110, w.x), c01 = mix(c001, c101, w.x), c11 = mix(c011, c111, w.x);
-    return mix(mix(c00, c10, w.y), mix(c01, c11, w.y), w.z) * P.voxelWorld.w;
+    // The apron holds every upper neighbour, so the upper corner never needs clamping.
+    return trilinearFetch(uAtlas, i, local - f, i + 1) * P.voxelWorld.w;
 }
 
-/// Notes the brick holding p at level L as needed unless it is resident (or, for integration
-/// samples, empty under the transfer function).
+/// Notes the brick holding p at level L as read by the step (resident or not, so the host keeps
+/// the resident ones while it loads the others), unless an integration sample may skip it as
+/// empty under the transfer function. Counts the ones that are missing.
 void need(vec3 p, int L, bool allowEmpty)
 {
     vec3 u;
     ivec3 b;
     uint rec = brickOf(p, L, u, b);
     uint page = pages[rec];
-    if ((page & ~BC_PAGE_EMPTY) != 0u) return;
-    if (allowEmpty && (page & BC_PAGE_EMPTY) != 0u) {
+    bool resident = (page & ~BC_PAGE_EMPTY) != 0u;
+    if (!resident && allowEmpty && (page & BC_PAGE_EMPTY) != 0u) {
         atomicOr(touched[rec >> 5], 1u << (rec & 31u));
         return;
     }
     for (uint k = 0u; k < gNeedCount; ++k)
         if (gNeeds[k] == rec) return;
-    if (gNeedCount < uint(BC_MAX_NEEDS)) gNeeds[gNeedCount++] = rec;
+    if (!resident) ++gMissing;
+    if (gNeedCount < uint(BC_MAX_NEEDS) - 1u) gNeeds[gNeedCount++] = rec;
 }
 
 void needSample(float t)
@@ -108,13 +109,25 @@ void needSample(float t)
 }
 
 /// True when every brick the next step's samples (at ta, tb and, with withMid, tc) read is there.
-bool stepReady(float ta, float tb, float tc, bool withMid)
+/// Otherwise the needs are noted and, so one pass can serve many steps, the bricks the ray's next
+/// samples cross over about two bricks' length (spacing h) are added as optional needs.
+bool stepReady(float ta, float tb, float tc, bool withMid, float h)
 {
     gNeedCount = 0u;
+    gMissing = 0u;
     needSample(ta);
     if (tb != ta) needSample(tb);
     if (withMid) needSample(tc);
-    return gNeedCount == 0u;
+    if (gMissing == 0u) return true;
+    gRequired = gNeedCount;
+    float reach = 2.0 * float(BP.geometry.x) * min(P.voxelWorld.x, min(P.voxelWorld.y, P.voxelWorld.z));
+    int count = min(256, int(ceil(reach / max(h, 1e-6))));
+    for (int k = 1; k <= count && gNeedCount < uint(BC_MAX_NEEDS) - 1u; ++k) {
+        float t = tb + float(k) * h;
+        if (t >= gTFar) break;
+        need(at(t), levelAt(t), true);
+    }
+    return false;
 }
 
 void loadState(uint i)
@@ -152,6 +165,8 @@ void suspend(uint i)
     // The suspended list and its needs are compact: entry k is the k-th ray to suspend this pass.
     uint slot = atomicAdd(suspendedCount, 1u);
     suspendedRays[slot] = i;
-    for (uint k = 0u; k < uint(BC_MAX_NEEDS); ++k)
-        needs[slot * uint(BC_MAX_NEEDS) + k] = k < gNeedCount ? gNeeds[k] : 0xFFFFFFFFu;
+    // Entry 0: how many of the following are required; then the bricks, 0xFFFFFFFF-terminated.
+    needs[slot * uint(BC_MAX_NEEDS)] = gRequired;
+    for (uint k = 0u; k + 1u < uint(BC_MAX_NEEDS); ++k)
+        needs[slot * uint(BC_MAX_NEEDS) + 1u + k] = k < gNeedCount ? gNeeds[k] : 0xFFFFFFFFu;
 }

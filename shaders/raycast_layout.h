@@ -49,7 +49,7 @@ struct RayResult {
 
 // Brick-store volumes (uniform block BrickBlock, binding 2; common_bricks.glsl).
 #define BC_MAX_LEVELS 16
-#define BC_MAX_NEEDS 24
+#define BC_MAX_NEEDS 24  // per suspended ray: 1 count of required needs + 23 bricks
 #define BC_PAGE_EMPTY 0x80000000u
 struct BrickParams {
     ivec4 geometry;                     // x: brick size B, y: apron A, z: edge E = B + 2A, w: levels

@@ -6,6 +6,7 @@
 //   BC_INTEGRATOR_FIXED / BC_INTEGRATOR_STEP_DOUBLING   the integrator (exactly one)
 //   BC_EFFECT_SHADING       gradient Blinn-Phong with a headlight on every sample with A > 0
 //   BC_EFFECT_ISO_SURFACE   first crossing of the iso value, bisected, shaded, opaque
+//   BC_TRILINEAR_FETCH      in-core integer textures: trilinear from texel fetches (float weights)
 //   BC_VOLUME_BRICKED       the volume is a brick store in a GPU pool (common_bricks.glsl): a ray
 //                           whose next step needs a brick that is not resident saves its state
 //                           and suspends before taking any sample of that step; a later pass
@@ -45,13 +46,23 @@ bool gHavePrev = false, gCacheValid = false;
 
 vec3 at(float t) { return gOrigin + t * gDir; }
 
+#include "common_trilinear.glsl"
 #ifdef BC_VOLUME_BRICKED
 #include "common_bricks.glsl"
 #else
 layout(binding = 0) uniform sampler3D uVolume;
 float volumeValue(vec3 p)
 {
-    return texture(uVolume, (p - P.boxMin.xyz) / gBoxSize).r * P.voxelWorld.w;
+    vec3 tc = (p - P.boxMin.xyz) / gBoxSize;
+#ifdef BC_TRILINEAR_FETCH
+    // Integer textures: float weights (the same arithmetic as the brick pool), clamp to edge.
+    ivec3 n = textureSize(uVolume, 0);
+    vec3 u = clamp(tc * vec3(n) - 0.5, vec3(0.0), vec3(n - 1));
+    vec3 f = floor(u);
+    return trilinearFetch(uVolume, ivec3(f), u - f, n - 1) * P.voxelWorld.w;
+#else
+    return texture(uVolume, tc).r * P.voxelWorld.w;
+#endif
 }
 #endif
 
@@ -147,7 +158,7 @@ void hitIso(Sample lo, Sample hi)
 // Each integrator returns true when the ray is finished and false when it suspended (bricked
 // volumes only: stepReady() found a brick of the next step missing; nothing of that step was taken).
 #ifndef BC_VOLUME_BRICKED
-bool stepReady(float ta, float tb, float tc, bool withMid) { return true; }
+bool stepReady(float ta, float tb, float tc, bool withMid, float h) { return true; }
 #endif
 
 #ifdef BC_INTEGRATOR_FIXED
@@ -163,7 +174,7 @@ bool integrate()
         float t0 = gTNear + float(gSegment) * h;
         float t1 = gSegment + 1u == n ? gTFar : min(t0 + h, gTFar);
         float tm = 0.5 * (t0 + t1);
-        if (!stepReady(tm, tm, tm, false)) return false;
+        if (!stepReady(tm, tm, tm, false, h)) return false;
         ++gSteps;
         ++gSegment;
         Sample s = take(tm);
@@ -201,7 +212,7 @@ bool integrate()
         float h = gStep;
         bool last = h >= gTFar - t;
         if (last) h = gTFar - t;
-        if (!stepReady(t + 0.25 * h, t + 0.75 * h, t + 0.5 * h, !gCacheValid)) return false;
+        if (!stepReady(t + 0.25 * h, t + 0.75 * h, t + 0.5 * h, !gCacheValid, 0.5 * h)) return false;
         ++gSteps;
         Sample m = gCacheValid ? gCached : take(t + 0.5 * h);
         Sample a = take(t + 0.25 * h);

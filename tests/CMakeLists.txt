@@ -24,7 +24,8 @@ brickcast_test(render_tests
     render/transfer_function_test.cpp
     render/cpu_raycaster_test.cpp
     render/gpu_raycaster_test.cpp
-    render/effects_test.cpp)
+    render/effects_test.cpp
+    render/bricked_raycaster_test.cpp)
 brickcast_test(sampler_tests sampler/adaptive_sampler_test.cpp)
 target_link_libraries(sampler_tests PRIVATE brickcast::sampler)
 brickcast_test(scene_tests scene/scene_test.cpp)

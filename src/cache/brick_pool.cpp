@@ -35,6 +35,7 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
     int sx = std::min(perAxisMax, int(std::ceil(std::cbrt(double(want)))));
     int sy = std::min(perAxisMax, int(std::ceil(std::sqrt(double(want) / sx))));
     int sz = std::max(1, int(want / (std::size_t(sx) * sy)));
+    while (std::size_t(sx) * sy * sz < std::size_t(kMinSlots)) ++sz;  // a budget just above the minimum
     mAxis = {sx, sy, sz};
     mSlots = sx * sy * sz;
     mAtlas = gl::Texture3D::create(internal, sx * mEdge, sy * mEdge, sz * mEdge, GL_RED, GL_FLOAT, nullptr);

@@ -78,8 +78,15 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     setTransferFunction(tf);
 }
 
+void BrickedRaycaster::setEmptySkipping(bool on)
+{
+    mSkipEmpty = on;
+    setTransferFunction(mTfCopy);
+}
+
 void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
 {
+    mTfCopy = tf;
     std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
@@ -94,7 +101,7 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
         double lo = rec.min, hi = rec.max;
         if (rec.flags & BrickRecord::kNonFinite) lo = std::min(lo, info.valueMin), hi = std::max(hi, info.valueMax);
         TfSample m = tf.maxOver(lo, hi);
-        mEmpty[r] = m.absorption == 0 && m.emission[0] == 0 && m.emission[1] == 0 && m.emission[2] == 0;
+        mEmpty[r] = mSkipEmpty && m.absorption == 0 && m.emission[0] == 0 && m.emission[1] == 0 && m.emission[2] == 0;
         mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
     }
     mPool->setEmpty(mEmpty);
@@ -154,9 +161,19 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
     mBrickMin.bindBase(GL_SHADER_STORAGE_BUFFER, 10);
     glBindTextureUnit(2, mPool->atlas());
 
-    std::uint32_t active = std::uint32_t(n);
-    bool resume = false;
+    // Suspended rays wait here with the bricks they need until all of those are resident.
+    struct Waiting {
+        std::uint32_t ray;
+        std::array<std::uint32_t, BC_MAX_NEEDS> needs;
+        int count;     ///< bricks listed
+        int required;  ///< the first ones: what the ray's next step reads; the rest lie ahead
+        int missing = 0;
+    };
+    std::vector<Waiting> waiting;
+    std::vector<std::uint32_t> dispatch;  // rays to run this pass (empty: all rays, fresh)
     std::vector<std::uint32_t> suspended, needs;
+    std::size_t finished = 0;
+    bool resume = false;
     for (;;) {
         if (interruptFlag().load()) throw Error("interrupted");
         ++mPass;
@@ -164,6 +181,8 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         mPool->pageTable().bindBase(GL_SHADER_STORAGE_BUFFER, 4);
         const std::uint32_t zero = 0;
         suspendBuf.upload(0, 4, &zero);
+        const std::uint32_t active = resume ? std::uint32_t(dispatch.size()) : std::uint32_t(n);
+        if (resume) listBuf.upload(0, dispatch.size() * 4, dispatch.data());
         auto t0 = Clock::now();
         glUniform1ui(2, resume ? 1u : 0u);
         const std::uint32_t chunk = 1u << 16;
@@ -178,37 +197,62 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         suspendBuf.download(0, 4, &count);
         mStats.raycastSeconds += since(t0);
         gl::checkErrors("out-of-core ray casting");
-        if (progress) progress(n - count);
-        if (count == 0) break;
-
+        finished += active - count;
+        if (progress) progress(finished);
         suspended.resize(count);
         needs.resize(std::size_t(count) * BC_MAX_NEEDS);
-        suspendBuf.download(4, count * 4, suspended.data());
-        needBuf.download(0, needs.size() * 4, needs.data());
-        // Rays in index order, so the plan (and the image's pass count) does not depend on the
-        // order the GPU suspended them in.
-        std::vector<std::uint32_t> order(count);
-        for (std::uint32_t i = 0; i < count; ++i) order[i] = i;
-        std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return suspended[a] < suspended[b]; });
+        if (count) {
+            suspendBuf.download(4, count * 4, suspended.data());
+            needBuf.download(0, needs.size() * 4, needs.data());
+        }
+        for (std::uint32_t k = 0; k < count; ++k) {
+            const std::uint32_t* e = &needs[std::size_t(k) * BC_MAX_NEEDS];
+            Waiting w{suspended[k], {}, 0, int(e[0]), 0};
+            for (int j = 1; j < BC_MAX_NEEDS; ++j) {
+                std::uint32_t r = e[j];
+                if (r == 0xFFFFFFFFu) break;
+                w.needs[std::size_t(w.count++)] = r;
+            }
+            for (int j = 0; j < w.required; ++j)
+                if (!mRequested[w.needs[std::size_t(j)]]) mRequested[w.needs[std::size_t(j)]] = true, ++mStats.bricksRequested;
+            waiting.push_back(w);
+        }
+        if (waiting.empty()) break;
 
-        // Plan: take rays while the union of their needs fits the pool.
+        // Serve rays that need the same bricks together: order by their first need (then by ray,
+        // so the plan does not depend on the order the GPU suspended them in), and take rays
+        // while the union of their needs fits the pool. The first ray always fits
+        // (BC_MAX_NEEDS <= kMinSlots), so every pass lets at least one ray take a step.
+        // Rays that miss the fewest bricks go first (those missing none run for free).
+        for (Waiting& w : waiting) {
+            w.missing = 0;
+            for (int j = 0; j < w.required; ++j) w.missing += mPool->resident(w.needs[std::size_t(j)]) ? 0 : 1;
+        }
+        std::sort(waiting.begin(), waiting.end(), [](const Waiting& a, const Waiting& b) {
+            if (a.missing != b.missing) return a.missing < b.missing;
+            return a.needs[0] != b.needs[0] ? a.needs[0] < b.needs[0] : a.ray < b.ray;
+        });
         std::unordered_set<std::size_t> keep;
         std::vector<std::size_t> toLoad;
-        for (std::uint32_t k : order) {
-            std::vector<std::size_t> mine;
-            for (int j = 0; j < BC_MAX_NEEDS; ++j) {
-                std::uint32_t r = needs[std::size_t(k) * BC_MAX_NEEDS + std::size_t(j)];
-                if (r == 0xFFFFFFFFu) break;
-                if (!keep.count(r)) mine.push_back(r);
+        std::size_t served = 0;
+        for (const Waiting& w : waiting) {
+            std::size_t extra = 0;
+            for (int j = 0; j < w.required; ++j) extra += keep.count(w.needs[std::size_t(j)]) ? 0 : 1;
+            if (keep.size() + extra > std::size_t(mPool->slots())) break;
+            for (int j = 0; j < w.required; ++j) {
+                std::size_t r = w.needs[std::size_t(j)];
+                if (keep.insert(r).second && !mPool->resident(r)) toLoad.push_back(r);
             }
-            if (keep.size() + mine.size() > std::size_t(mPool->slots())) break;
-            for (std::size_t r : mine) {
-                keep.insert(r);
-                if (!mPool->resident(r)) toLoad.push_back(r);
-                if (!mRequested[r]) mRequested[r] = true, ++mStats.bricksRequested;
+            ++served;
+        }
+        // Then the bricks the served rays will cross next, while the pool has room.
+        for (std::size_t i = 0; i < served; ++i) {
+            const Waiting& w = waiting[i];
+            for (int j = w.required; j < w.count && keep.size() < std::size_t(mPool->slots()); ++j) {
+                std::size_t r = w.needs[std::size_t(j)];
+                if (keep.insert(r).second && !mPool->resident(r)) toLoad.push_back(r);
             }
         }
-        if (toLoad.empty() && keep.empty()) throw InvariantError("out-of-core: no suspended ray can be served");
         for (std::size_t r : keep) mPool->touch(r, mPass);
 
         // Load on loader threads through the host cache, then upload.
@@ -236,9 +280,17 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         }
         mStats.uploadSeconds += since(t0);
 
-        // Resume every suspended ray: those not planned may find their bricks loaded by others.
-        listBuf.upload(0, count * 4, suspended.data());
-        active = count;
+        // Resume the rays whose bricks are all resident now; the others keep waiting.
+        dispatch.clear();
+        std::vector<Waiting> still;
+        for (const Waiting& w : waiting) {
+            bool ready = true;
+            for (int j = 0; j < w.required && ready; ++j) ready = mPool->resident(w.needs[std::size_t(j)]);
+            if (ready) dispatch.push_back(w.ray);
+            else still.push_back(w);
+        }
+        BC_CHECK(!dispatch.empty());
+        waiting.swap(still);
         resume = true;
     }
 

@@ -60,6 +60,8 @@ public:
 
     /// Replaces the transfer function and re-evaluates which bricks are empty.
     void setTransferFunction(const TransferFunction& tf);
+    /// Turns empty-space skipping off (every brick a ray crosses is loaded) or back on.
+    void setEmptySkipping(bool on);
 
     /// Counters since construction.
     const OutOfCoreStats& stats() const { return mStats; }
@@ -80,6 +82,8 @@ private:
     int mTfCount = 0;
     double mGradientReference = 0;
     std::vector<bool> mEmpty;
+    bool mSkipEmpty = true;
+    TransferFunction mTfCopy;
     std::uint64_t mPass = 0;
     OutOfCoreStats mStats;
     std::vector<bool> mRequested;

@@ -40,6 +40,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     mSettings.validate();
     auto t0 = std::chrono::steady_clock::now();
     mDefines = mSettings.shaderDefines();
+    if (volume.volume().type() != ValueType::F32) mDefines.emplace_back("BC_TRILINEAR_FETCH", "1");
     mProgram = gl::Program::compute("raycast_points.comp", mDefines);
     mTimings.compileSeconds = since(t0);
 

@@ -93,6 +93,22 @@ TEST_F(StoreTest, LosslessRoundTripIsBitExactForEveryCodecAndType)
         }
 }
 
+TEST_F(StoreTest, NonFiniteVoxelsRoundTripBitExactly)
+{
+    Volume v = generateVolume("marschner-lobb", {20, 20, 20}, ValueType::F32);
+    v.set(3, 4, 5, std::nan(""));
+    v.set(9, 9, 9, INFINITY);
+    v.set(19, 0, 7, -INFINITY);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    auto s = convert(v, "nan", opt);
+    expectBitExact(v, denseLevel(*s, 0));
+    EXPECT_EQ(s->info().nonFinite, 3u);
+    std::size_t flagged = 0;
+    for (const BrickRecord& r : s->records()) flagged += (r.flags & BrickRecord::kNonFinite) ? 1 : 0;
+    EXPECT_GT(flagged, 0u);
+}
+
 TEST_F(StoreTest, ZipIsReallyUsedForTheBrickGrids)
 {
     // OpenVDB drops zip for fog volumes and level sets; bricks are GRID_UNKNOWN so it is kept.
