@@ -50,6 +50,19 @@ expect_error nifti-junk "z.nii: not a readable NIfTI file" convert "$T/z.nii" -o
 expect_error vdb-needs-grid "needs --grid NAME" convert "$T/good.bcs/bricks-0000.vdb" -o "$T/out.bcs"
 expect_error vdb-missing-grid "no grid named 'density' (the file has: L0_0_0_0" convert "$T/good.bcs/bricks-0000.vdb" --grid density -o "$T/out.bcs"
 
+# Out-of-core render of a store equals the in-core render of the same volume; a too small budget
+# is one clear error naming the minimum.
+"$BIN" convert --generate marschner-lobb:24 --brick-size 8 -o "$T/ml.bcs" --no-progress > /dev/null
+TFJ='"transfer_function": {"points": [{"value": 0}, {"value": 1, "emission": [2,1,0.5], "absorption": 8}]}, "image": {"width": 24, "height": 20}'
+printf '{"volume": {"store": "ml.bcs"}, %s}\n' "$TFJ" > "$T/store.json"
+printf '{"volume": {"generator": "marschner-lobb", "dims": [24,24,24]}, %s}\n' "$TFJ" > "$T/dense.json"
+if "$BIN" render "$T/store.json" -o "$T/ooc.exr" --gpu-budget 1 --json > "$T/ooc.json" &&
+   "$BIN" render "$T/dense.json" -o "$T/inc.exr" > /dev/null &&
+   grep -q '"bricks_loaded"' "$T/ooc.json" &&
+   [ "$(/usr/bin/python3 -c "import json,subprocess,sys; print(json.loads(subprocess.run([sys.argv[1],'compare',sys.argv[2],sys.argv[3],'--json'],capture_output=True,text=True).stdout)['max_abs'] <= 1e-5)" "$BIN" "$T/ooc.exr" "$T/inc.exr")" = "True" ]; then
+    ok out-of-core-render-equals-in-core; else bad out-of-core-render-equals-in-core; fi
+expect_error tiny-budget "needs at least 24 slots" render "$T/store.json" --gpu-budget 0 -o "$T/out.exr"
+
 # Corrupt stores given to info.
 cp -r "$T/good.bcs" "$T/corrupt.bcs"
 f="$T/corrupt.bcs/bricks-0000.vdb"
