@@ -138,8 +138,6 @@ TEST_F(OutOfCore, HostCacheStaysWithinItsBudget)
     auto store = makeStore(v, 8, "h.bcs");
     TransferFunction tf({{0.0, {0, 0, 0}, 0}, {1.0, {1, 1, 1}, 5}});
     RenderSettings s;
-    const std::size_t brickBytes = 16 * 16 * 16 * 4;  // (8 + 2)^3 floats... see below
-    (void)brickBytes;
     const std::size_t e = std::size_t(store->info().edge());
     const std::size_t hostBudget = 30 * e * e * e * 4;  // 30 decompressed bricks
     BrickedRaycaster br(*store, tf, s, Lod::Full, 40 * slotBytes(*store), hostBudget);
