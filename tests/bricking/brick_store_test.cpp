@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/scratch_dir.h"
+
 #include <openvdb/openvdb.h>
 
 #include <cmath>
@@ -22,19 +24,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class StoreTest : public ::testing::Test {
+class StoreTest : public testing::ScratchDirTest {
 protected:
-    void SetUp() override
-    {
-        mDir = fs::temp_directory_path() / ("brickcast_store_" + std::to_string(::getpid()) + "_" +
-                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(mDir);
-        fs::create_directories(mDir);
-    }
-    void TearDown() override { fs::remove_all(mDir); }
-
-    std::string path(const std::string& name) const { return (mDir / name).string(); }
-
     std::unique_ptr<BrickStore> convert(const Volume& v, const std::string& name, ConvertOptions opt = {})
     {
         opt.progress = false;
@@ -43,7 +34,6 @@ protected:
         return BrickStore::open(path(name));
     }
 
-    fs::path mDir;
 };
 
 /// The dense level rebuilt from a store's bricks (each voxel from the brick that owns it).

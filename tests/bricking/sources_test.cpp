@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/scratch_dir.h"
+
 #include <nifti2_io.h>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/LevelSetSphere.h>
@@ -23,19 +25,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class SourceTest : public ::testing::Test {
-protected:
-    void SetUp() override
-    {
-        mDir = fs::temp_directory_path() / ("brickcast_src_" + std::to_string(::getpid()) + "_" +
-                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(mDir);
-        fs::create_directories(mDir);
-    }
-    void TearDown() override { fs::remove_all(mDir); }
-    std::string path(const std::string& n) const { return (mDir / n).string(); }
-    fs::path mDir;
-};
+class SourceTest : public testing::ScratchDirTest {};
 
 /// A known 3D pattern: value of voxel (i, j, k).
 float pattern(std::size_t i, std::size_t j, std::size_t k)

@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/scratch_dir.h"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -21,17 +23,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class OutOfCore : public ::testing::Test {
+class OutOfCore : public testing::ScratchDirTest {
 protected:
-    void SetUp() override
-    {
-        mDir = fs::temp_directory_path() / ("brickcast_ooc_" + std::to_string(::getpid()) + "_" +
-                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(mDir);
-        fs::create_directories(mDir);
-    }
-    void TearDown() override { fs::remove_all(mDir); }
-
     std::unique_ptr<BrickStore> makeStore(const Volume& v, int brick, const std::string& name)
     {
         ConvertOptions opt;
@@ -43,7 +36,6 @@ protected:
         return BrickStore::open(path);
     }
 
-    fs::path mDir;
 };
 
 double maxDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b)
