@@ -61,6 +61,7 @@ set(BRICKCAST_SHADER_DIR ${CMAKE_SOURCE_DIR}/shaders)
 add_library(brickcast_core STATIC
     src/core/atomic_file.cpp
     src/core/error.cpp
+    src/core/interrupt.cpp
     src/core/json_reader.cpp
     src/core/progress.cpp)
 target_include_directories(brickcast_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})

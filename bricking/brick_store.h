@@ -126,9 +126,22 @@ public:
     /// Bytes of all the store's files.
     std::uint64_t bytesOnDisk() const;
 
+    /// Checks that the manifest, the index and every brick file still have the size and
+    /// modification time they had when the store was opened (renderers call it before they load).
+    /// @throw FormatError naming the file that changed and how.
+    void checkUnchanged() const;
+
 private:
     BrickStore() = default;
     struct FilePool;
+    struct Stamp {
+        std::string path;
+        std::uint64_t size = 0;
+        std::int64_t mtimeNs = 0;
+    };
+    static Stamp stampOf(const std::string& path);
+    void checkStamp(const Stamp& opened) const;
+    std::vector<Stamp> mStamps;  ///< manifest, index, then the brick files
     std::string mPath;
     StoreInfo mInfo;
     std::vector<BrickRecord> mRecords;

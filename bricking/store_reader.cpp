@@ -8,6 +8,8 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
 
+#include <sys/stat.h>
+
 #include <filesystem>
 #include <fstream>
 
@@ -21,6 +23,7 @@ struct BrickStore::FilePool {
     std::string path;
     std::mutex mutex;
     std::vector<std::unique_ptr<openvdb::io::File>> free;
+    std::function<void()> check;  ///< throws when the file changed since the store was opened
 
     std::unique_ptr<openvdb::io::File> take()
     {
@@ -32,6 +35,7 @@ struct BrickStore::FilePool {
                 return f;
             }
         }
+        if (check) check();
         auto f = std::make_unique<openvdb::io::File>(path);
         f->setCopyMaxBytes(0);  // read in place; never copy the file to a temporary
         f->open(false);
@@ -79,12 +83,50 @@ std::unique_ptr<BrickStore> BrickStore::open(const std::string& path)
                                   ") is out of place or names a missing file");
         }
     }
+    s->mStamps.push_back(stampOf(manifest));
+    s->mStamps.push_back(stampOf(indexPath));
     for (const std::string& f : s->mInfo.files) {
         auto pool = std::make_unique<FilePool>();
         pool->path = (fs::path(path) / f).string();
+        s->mStamps.push_back(stampOf(pool->path));
+        const BrickStore* self = s.get();
+        const std::size_t stamp = s->mStamps.size() - 1;
+        pool->check = [self, stamp] { self->checkStamp(self->mStamps[stamp]); };
         s->mPools.push_back(std::move(pool));
     }
     return s;
+}
+
+BrickStore::Stamp BrickStore::stampOf(const std::string& path)
+{
+    struct stat st {};
+    Stamp s;
+    s.path = path;
+    if (::stat(path.c_str(), &st) != 0) {
+        s.size = std::uint64_t(-1);  // missing: any later stat differs unless it is still missing
+        return s;
+    }
+    s.size = std::uint64_t(st.st_size);
+    s.mtimeNs = std::int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+    return s;
+}
+
+void BrickStore::checkStamp(const Stamp& opened) const
+{
+    Stamp now = stampOf(opened.path);
+    if (now.size == opened.size && now.mtimeNs == opened.mtimeNs) return;
+    std::string how = now.size == std::uint64_t(-1) ? "was removed"
+                      : opened.size == std::uint64_t(-1) ? "appeared"
+                      : now.size != opened.size ? "changed size from " + std::to_string(opened.size) + " to " +
+                                                      std::to_string(now.size) + " bytes"
+                                                : "was modified";
+    throw FormatError(mPath + ": the store changed on disk since it was opened (" + opened.path + " " + how +
+                      "); open it again");
+}
+
+void BrickStore::checkUnchanged() const
+{
+    for (const Stamp& s : mStamps) checkStamp(s);
 }
 
 std::optional<BrickRecord> BrickStore::record(int level, const std::array<std::uint32_t, 3>& c) const
@@ -142,11 +184,16 @@ BrickData BrickStore::read(const BrickRecord& r) const
             throw FormatError(where + ": unexpected grid type " + grid->valueType());
         }
     } catch (const Error&) {
+        pool.check();  // a file rewritten under the reader is named as such
         throw;
     } catch (const std::exception& ex) {
+        pool.check();
         throw FormatError(where + ": cannot be read (" + ex.what() + ")");
     }
-    if (store::crcOf(out.values.data(), n) != r.crc) throw FormatError(where + ": checksum mismatch (the brick is corrupt)");
+    if (store::crcOf(out.values.data(), n) != r.crc) {
+        pool.check();
+        throw FormatError(where + ": checksum mismatch (the brick is corrupt)");
+    }
     return out;
 }
 

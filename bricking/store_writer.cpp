@@ -7,6 +7,7 @@
 #include "bricking/store_layout.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "core/progress.h"
 
 #include <Imath/half.h>
@@ -369,6 +370,7 @@ void streamLevels(SliceSource& src, Shared& s, const std::vector<Dims>& dims, St
     std::vector<float> buf;
     bool any = false;
     for (std::size_t z0 = 0; z0 < d.z; z0 += slab) {
+        checkInterrupt();  // Ctrl-C: the temporary store is removed below, nothing is left behind
         std::size_t n = std::min(slab, d.z - z0);
         buf.resize(plane * n);
         src.readSlab(z0, n, buf.data());

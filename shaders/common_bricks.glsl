@@ -3,7 +3,9 @@
 // apron of A voxels live in slots of an atlas texture; the page table has one entry per brick per
 // level (record order of the store's index): 0 not resident, slot + 1 resident, with
 // BC_PAGE_EMPTY set when the transfer function makes the brick fully transparent, so integration
-// samples there need no data. Trilinear reconstruction inside a slot uses the same weights as the
+// samples there need no data, and BC_PAGE_FAILED when it could not be read (--tolerate-missing).
+// In a preview pass (BP.lod.z = 1) rays never suspend: a missing brick is replaced by the finest
+// coarser level that is resident, and the brick is noted in requested[] for the host. Trilinear reconstruction inside a slot uses the same weights as the
 // in-core path (the fraction of tc * N - 1/2), so the image equals the in-core one.
 
 layout(std140, binding = 2) uniform BrickBlock { BrickParams BP; };
@@ -14,6 +16,8 @@ layout(std430, binding = 7) writeonly buffer NeedBlock { uint needs[]; };
 layout(std430, binding = 8) readonly buffer RayListBlock { uint rayList[]; };
 layout(std430, binding = 9) buffer TouchBlock { uint touched[]; };
 layout(std430, binding = 10) readonly buffer BrickMinBlock { float brickMin[]; };
+layout(std430, binding = 11) buffer RequestBlock { uint requested[]; };
+layout(std430, binding = 12) buffer UsedBlock { uint used[]; };
 layout(binding = 2) uniform sampler3D uAtlas;
 layout(location = 2) uniform uint uResume;
 
@@ -22,6 +26,7 @@ uint gNeeds[BC_MAX_NEEDS];
 uint gNeedCount = 0u;  // bricks noted; the first gRequired are the ones the next step reads
 uint gRequired = 0u;
 uint gMissing = 0u;    // of the noted bricks, how many are not resident
+uint gLastNoted = 0xFFFFFFFFu;  // the brick need() last marked in touched[] or used[] (one atomic per brick change)
 
 /// The level a sample at ray parameter t uses: 0 for lod "full"; for "footprint" the level whose
 /// voxel is closest to (not larger than) the pixel footprint at that distance.
@@ -34,6 +39,14 @@ int levelAt(float t)
 }
 
 void selectLevel(float t) { gLevel = levelAt(t); }
+
+/// Records in the ray's flags that it read level L (finest and coarsest, see RayResult).
+void noteLevel(int L)
+{
+    uint finest = max((gFlags >> BC_FLAG_LEVEL_SHIFT) & 15u, uint(15 - L));
+    uint coarsest = max((gFlags >> (BC_FLAG_LEVEL_SHIFT + 4)) & 15u, uint(L));
+    gFlags = (gFlags & 0xFFFFu) | (finest << BC_FLAG_LEVEL_SHIFT) | (coarsest << (BC_FLAG_LEVEL_SHIFT + 4));
+}
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
 vec3 gradientStep() { return P.voxelWorld.xyz * float(1 << gLevel); }
@@ -57,10 +70,24 @@ float volumeValue(vec3 p)
 {
     vec3 u;
     ivec3 b;
-    uint rec = brickOf(p, gLevel, u, b);
+    int L = gLevel;
+    uint rec = brickOf(p, L, u, b);
     uint page = pages[rec];
-    uint slot = page & ~BC_PAGE_EMPTY;
-    if (slot == 0u) return brickMin[rec];  // empty under the transfer function: any value in range is transparent
+    if (BP.lod.z != 0.0 && page == 0u) {
+        // Preview: the finest coarser level that holds data (the host keeps the coarsest resident).
+        gFlags |= BC_FLAG_STAND_IN;
+        while (page == 0u && L + 1 < BP.geometry.w) {
+            ++L;
+            rec = brickOf(p, L, u, b);
+            page = pages[rec];
+        }
+    }
+    noteLevel(L);
+    uint slot = page & BC_PAGE_SLOT_MASK;
+    if (slot == 0u) {
+        if ((page & BC_PAGE_FAILED) != 0u) gFlags |= BC_FLAG_MISSING;
+        return brickMin[rec];  // empty under the transfer function: any value in range is transparent
+    }
     slot -= 1u;
     ivec3 sa = BP.atlas.xyz;
     ivec3 origin = ivec3(int(slot) % sa.x, (int(slot) / sa.x) % sa.y, int(slot) / (sa.x * sa.y)) * BP.geometry.z;
@@ -80,9 +107,18 @@ void need(vec3 p, int L, bool allowEmpty)
     ivec3 b;
     uint rec = brickOf(p, L, u, b);
     uint page = pages[rec];
-    bool resident = (page & ~BC_PAGE_EMPTY) != 0u;
-    if (!resident && allowEmpty && (page & BC_PAGE_EMPTY) != 0u) {
-        atomicOr(touched[rec >> 5], 1u << (rec & 31u));
+    bool resident = (page & BC_PAGE_SLOT_MASK) != 0u;
+    bool skip = !resident && allowEmpty && (page & BC_PAGE_EMPTY) != 0u;
+    if (rec != gLastNoted && (skip || resident)) {
+        gLastNoted = rec;
+        if (skip) atomicOr(touched[rec >> 5], 1u << (rec & 31u));
+        else atomicOr(used[rec >> 5], 1u << (rec & 31u));
+    }
+    if (skip) return;
+    if ((page & BC_PAGE_FAILED) != 0u) return;  // never loads; rays read its minimum
+    if (!resident && BP.lod.z != 0.0) {
+        gFlags |= BC_FLAG_STAND_IN;
+        atomicOr(requested[rec >> 5], 1u << (rec & 31u));
         return;
     }
     for (uint k = 0u; k < gNeedCount; ++k)
@@ -118,7 +154,7 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)
     needSample(ta);
     if (tb != ta) needSample(tb);
     if (withMid) needSample(tc);
-    if (gMissing == 0u) return true;
+    if (gMissing == 0u) return true;  // always in a preview pass: need() noted the missing bricks
     gRequired = gNeedCount;
     float reach = 2.0 * float(BP.geometry.x) * min(P.voxelWorld.x, min(P.voxelWorld.y, P.voxelWorld.z));
     int count = min(256, int(ceil(reach / max(h, 1e-6))));

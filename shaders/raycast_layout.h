@@ -44,17 +44,21 @@ struct RayResult {
     uint samples;  // integration samples (volume lookups that define segments)
     uint lookups;  // all volume lookups: samples + gradient + iso refinement
     uint steps;    // integrator iterations (accepted and rejected steps)
-    uint flags;    // bit 0: hit the volume box, bit 1: terminated early, bit 2: hit the iso-surface, bit 3: step cap reached
+    uint flags;    // BC_FLAG_* bits below; brick stores: bits 16..19 hold 15 - the finest level the ray read,
+                   // bits 20..23 the coarsest level (both 0 when it took no sample)
 };
 
 // Brick-store volumes (uniform block BrickBlock, binding 2; common_bricks.glsl).
 #define BC_MAX_LEVELS 16
 #define BC_MAX_NEEDS 24  // per suspended ray: 1 count of required needs + 23 bricks
-#define BC_PAGE_EMPTY 0x80000000u
+#define BC_PAGE_EMPTY 0x80000000u      // the transfer function makes the brick fully transparent
+#define BC_PAGE_FAILED 0x40000000u     // the brick could not be read (--tolerate-missing): rays read its minimum
+#define BC_PAGE_SLOT_MASK 0x3FFFFFFFu  // slot + 1, or 0 when not resident
 struct BrickParams {
     ivec4 geometry;                     // x: brick size B, y: apron A, z: edge E = B + 2A, w: levels
     ivec4 atlas;                        // xyz: slots per axis of the atlas texture, w: lod (0 full, 1 footprint)
-    vec4 lod;                           // x: footprint per unit distance / voxel (perspective), y: constant footprint / voxel (orthographic)
+    vec4 lod;                           // x: footprint per unit distance / voxel (perspective), y: constant footprint / voxel (orthographic),
+                                        // z: 1 for a preview pass (missing bricks: a coarser resident level stands in, rays never suspend)
     vec4 levelScale[BC_MAX_LEVELS];     // xyz: level-0 voxels / 2^L (texture coordinate -> level voxels)
     ivec4 levelDims[BC_MAX_LEVELS];     // xyz: voxels of level L, w: index of its brick (0,0,0)
     ivec4 levelBricks[BC_MAX_LEVELS];   // xyz: bricks per axis of level L
@@ -86,3 +90,6 @@ static_assert(sizeof(RayResult) == 32, "RayResult must match std430");
 #define BC_FLAG_TERMINATED 2u
 #define BC_FLAG_HIT_ISO 4u
 #define BC_FLAG_STEP_CAP 8u
+#define BC_FLAG_STAND_IN 16u  // brick stores, preview pass: a coarser level stood in for a missing brick
+#define BC_FLAG_MISSING 32u   // brick stores: the ray read a brick that could not be loaded
+#define BC_FLAG_LEVEL_SHIFT 16

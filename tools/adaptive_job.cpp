@@ -4,6 +4,7 @@
 #include "tools/render_job.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "image/image_io.h"
 #include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
@@ -110,6 +111,7 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     nlohmann::json iterations = nlohmann::json::array();
     double raycast = 0, overhead = 0, reconstruct = 0;
     while (!render.done()) {
+        checkInterrupt();
         IterationStats st = render.step();
         raycast += st.raycastSeconds;
         overhead += st.estimateSeconds + st.markSeconds;

@@ -36,6 +36,15 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
     app.add_option("--quadtree", f.quadtree, "sampler: write a PNG of the final quadtree over the image");
     app.add_option("--gpu-budget", f.gpuBudget, "brick stores: MiB of GPU memory for the brick pool")->capture_default_str();
     app.add_option("--host-budget", f.hostBudget, "brick stores: MiB of RAM for decompressed bricks")->capture_default_str();
+    app.add_flag("--tolerate-missing", f.tolerateMissing,
+                 "brick stores: a brick that fails to read is reported and rendered as its minimum value, "
+                 "marked in the EXR channel 'missing', instead of stopping the render");
+    app.add_option("--preview", f.preview,
+                   "brick stores: first write a preview (.exr/.png) from one pass where coarser resident levels "
+                   "stand in for missing bricks; repeatable");
+    app.add_option("--repeat", f.repeat,
+                   "brick stores: render N times with the same caches and report each (1st cold, later warm)")
+        ->capture_default_str();
     app.add_option("--integrator", f.integrator, "override the scene's integrator: fixed or step-doubling");
     app.add_option("--integrator-tol", f.integratorTolerance,
                    "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");
@@ -83,6 +92,13 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     o.outputs = f.outputs;
     o.gpuBudgetMiB = f.gpuBudget;
     o.hostBudgetMiB = f.hostBudget;
+    o.tolerateMissing = f.tolerateMissing;
+    o.preview = f.preview;
+    checkOutputNames(o.preview);
+    if (f.repeat < 1 || f.repeat > 1000) throw ValueError("--repeat: expected 1..1000, got " + std::to_string(f.repeat));
+    o.repeat = f.repeat;
+    if (scene.volume.kind != VolumeSource::Kind::Store && (f.tolerateMissing || !f.preview.empty() || f.repeat != 1))
+        throw ValueError("--tolerate-missing, --preview and --repeat apply to brick stores; the scene's volume is not one");
     o.gl = gl::parseContextKind(f.gl);
     o.cpu = f.cpu;
     o.verbose = f.verbose;

@@ -30,6 +30,9 @@ struct CommonFlags {
     std::uint64_t maxRays = 0;
     std::optional<double> integratorTolerance;
     std::size_t gpuBudget = 512, hostBudget = 1024;
+    bool tolerateMissing = false;
+    std::vector<std::string> preview;
+    int repeat = 1;
 };
 
 /// Adds -o, --gl, --verbose, --json, --no-progress, --debug-gl, --cpu, --width, --height.

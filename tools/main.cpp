@@ -4,6 +4,7 @@
 #include "tools/commands.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 
 #include <cstdio>
 #include <exception>
@@ -60,8 +61,12 @@ int main(int argc, char** argv)
         return 2;
     }
     std::vector<std::string> args(argv + 2, argv + argc);
+    brickcast::installInterruptHandler();
     try {
         return it->second.run(args);
+    } catch (const brickcast::Interrupted&) {
+        std::fprintf(stderr, "brickcast %s: interrupted; unfinished outputs were not written\n", name.c_str());
+        return 130;
     } catch (const brickcast::Error& e) {
         std::fprintf(stderr, "brickcast %s: error: %s\n", name.c_str(), e.what());
         return 1;

@@ -84,19 +84,23 @@ nlohmann::json storeVolumeJson(const BrickStore& s)
 
 nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
 {
-    const double gpuRequests = double(s.bricksLoaded + s.bricksRequested);
     return {{"bricks_requested", s.bricksRequested},
             {"bricks_loaded", s.bricksLoaded},
             {"bricks_evicted", s.bricksEvicted},
             {"bricks_empty", s.bricksEmpty},
             {"bricks_skipped_empty", s.bricksSkipped},
+            {"bricks_used", s.bricksUsed},
+            // Per brick: the share of the bricks the rays read that did not have to be loaded.
+            {"gpu_hit_rate", s.bricksUsed ? std::max(0.0, 1.0 - double(s.bricksLoaded) / double(s.bricksUsed)) : 1.0},
             {"passes", s.passes},
             {"resume_passes", s.passes ? s.passes - 1 : 0},
             {"gpu_slots", s.gpuSlots},
             {"host_hits", s.hostHits},
             {"host_misses", s.hostMisses},
+            {"constant_bricks_loaded", s.constantBricks},
+            {"host_peak_bytes", s.hostPeakBytes},
             {"host_hit_rate", s.hostHits + s.hostMisses ? double(s.hostHits) / double(s.hostHits + s.hostMisses) : 0.0},
-            {"gpu_loads_per_request", gpuRequests > 0 && s.bricksRequested ? double(s.bricksLoaded) / double(s.bricksRequested) : 0.0},
+            {"gpu_loads_per_brick_used", s.bricksUsed ? double(s.bricksLoaded) / double(s.bricksUsed) : 0.0},
             {"bytes_read", s.bytesRead},
             {"bytes_decompressed", s.bytesDecompressed},
             {"seconds_read_decompress", s.readSeconds},
@@ -104,6 +108,44 @@ nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
             {"seconds_upload", s.uploadSeconds},
             {"seconds_kernel", s.raycastSeconds},
             {"loader_mb_per_second", s.loadSeconds > 0 ? s.bytesDecompressed / 1e6 / s.loadSeconds : 0.0}};
+}
+
+Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, bool store)
+{
+    Image img(width, height);
+    auto& r = img.channel("R");
+    auto& g = img.channel("G");
+    auto& b = img.channel("B");
+    auto& a = img.channel("A");
+    auto& samples = img.channel("samples");
+    auto& lookups = img.channel("lookups");
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        const RayOutput& o = rays[i];
+        r[i] = float(o.color.r);
+        g[i] = float(o.color.g);
+        b[i] = float(o.color.b);
+        a[i] = float(o.color.a);
+        samples[i] = float(o.samples);
+        lookups[i] = float(o.lookups);
+    }
+    if (!store) return img;
+    // Which pyramid level each pixel's ray read (-1: no sample), and where data was missing.
+    auto& level = img.channel("level");
+    auto& levelMax = img.channel("level_max");
+    auto& missing = img.channel("missing");
+    std::uint64_t standIn = 0, missed = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        auto [finest, coarsest] = rayLevels(rays[i].flags);
+        level[i] = float(finest);
+        levelMax[i] = float(coarsest);
+        missing[i] = (rays[i].flags & BC_FLAG_MISSING) ? 1.0f : 0.0f;
+        standIn += (rays[i].flags & BC_FLAG_STAND_IN) ? 1 : 0;
+        missed += (rays[i].flags & BC_FLAG_MISSING) ? 1 : 0;
+    }
+    img.attributes()["brickcast:complete"] = standIn == 0 && missed == 0 ? "true" : "false";
+    img.attributes()["brickcast:rays_stand_in"] = std::to_string(standIn);
+    img.attributes()["brickcast:rays_missing"] = std::to_string(missed);
+    return img;
 }
 
 RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
@@ -120,7 +162,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     if (outOfCore) store = BrickStore::open(scene.volume.store);
     else dense = std::make_unique<RenderVolume>(scene.volume.load());
     seconds["load_volume"] = since(t0);
-    nlohmann::json outOfCoreJson = nullptr;
+    nlohmann::json outOfCoreJson = nullptr, previewJson = nullptr;
 
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
     std::vector<RayOutput> rays;
@@ -141,11 +183,39 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
             auto ctx = makeContext(opt, seconds, glInfo);
             BrickedRaycaster br(*store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
                                 opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20);
+            br.setTolerateMissing(opt.tolerateMissing);
             std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
-            t0 = Clock::now();
-            rays = br.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
-            seconds["raycast"] = since(t0);
+            if (!opt.preview.empty()) {
+                t0 = Clock::now();
+                std::vector<std::size_t> requested;
+                std::vector<RayOutput> pr = br.castPointsPreview(frame, pts, requested);
+                Image pimg = raysToImage(pr, scene.width, scene.height, true);
+                const double s = since(t0);
+                writeOutputs(pimg, opt.preview);
+                previewJson = {{"seconds", s},
+                               {"complete", pimg.attributes()["brickcast:complete"] == "true"},
+                               {"rays_with_stand_in", std::stoull(pimg.attributes()["brickcast:rays_stand_in"])},
+                               {"bricks_missing", requested.size()},
+                               {"outputs", opt.preview}};
+            }
+            nlohmann::json repeats = nlohmann::json::array();
+            for (int k = 0; k < opt.repeat; ++k) {
+                const OutOfCoreStats before = br.stats();
+                t0 = Clock::now();
+                rays = br.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+                seconds["raycast"] = since(t0);
+                if (opt.repeat > 1) {
+                    nlohmann::json r = outOfCoreSummary(br.stats().since(before));
+                    r["seconds_total"] = seconds["raycast"];
+                    repeats.push_back(r);
+                }
+            }
             outOfCoreJson = outOfCoreSummary(br.stats());
+            if (opt.repeat > 1) outOfCoreJson["repeats"] = repeats;
+            nlohmann::json failed = nlohmann::json::array();
+            for (const FailedBrick& f : br.failedBricks())
+                failed.push_back({{"brick", brickName(store->records()[f.record])}, {"error", f.message}});
+            outOfCoreJson["missing_bricks"] = failed;
         } else {
             auto ctx = makeContext(opt, seconds, glInfo);
             GpuRaycaster gpu(*dense, scene.transferFunction, scene.settings);
@@ -160,22 +230,9 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     }
 
     t0 = Clock::now();
-    Image img(scene.width, scene.height);
-    auto& r = img.channel("R");
-    auto& g = img.channel("G");
-    auto& b = img.channel("B");
-    auto& a = img.channel("A");
-    auto& samples = img.channel("samples");
-    auto& lookups = img.channel("lookups");
+    Image img = raysToImage(rays, scene.width, scene.height, outOfCore);
     unsigned long long totalSamples = 0, totalLookups = 0, terminated = 0, capped = 0;
-    for (std::size_t i = 0; i < rays.size(); ++i) {
-        const RayOutput& o = rays[i];
-        r[i] = float(o.color.r);
-        g[i] = float(o.color.g);
-        b[i] = float(o.color.b);
-        a[i] = float(o.color.a);
-        samples[i] = float(o.samples);
-        lookups[i] = float(o.lookups);
+    for (const RayOutput& o : rays) {
         totalSamples += o.samples;
         totalLookups += o.lookups;
         terminated += (o.flags & BC_FLAG_TERMINATED) ? 1 : 0;
@@ -200,6 +257,8 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
         {"volume", volumeJson},
         {"renderer", opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl"},
         {"out_of_core", outOfCoreJson},
+        {"preview", previewJson},
+        {"complete", img.attributes().count("brickcast:complete") ? img.attributes()["brickcast:complete"] == "true" : true},
         {"integrator",
          scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
         {"effects", effectNames(scene.settings.effects)},
@@ -243,6 +302,13 @@ void printSummary(const nlohmann::json& s)
         s["rays"].get<unsigned long long>(), s["samples"].get<unsigned long long>(),
         s["rays"].get<double>() > 0 ? s["samples"].get<double>() / s["rays"].get<double>() : 0.0,
         s["lookups"].get<unsigned long long>());
+    if (s.contains("out_of_core") && !s["out_of_core"].is_null()) {
+        const auto& o = s["out_of_core"];
+        std::printf("out of core: %llu bricks loaded (%.1f MB decompressed), %llu evicted, %llu passes, %s\n",
+                    o["bricks_loaded"].get<unsigned long long>(), o["bytes_decompressed"].get<double>() / 1e6,
+                    o["bricks_evicted"].get<unsigned long long>(), o["passes"].get<unsigned long long>(),
+                    s["complete"].get<bool>() ? "complete" : "INCOMPLETE (see the EXR channel 'missing')");
+    }
     std::printf("ray casting %.3f s (%.1f M samples/s), total %.3f s\n",
                 sec["raycast"].get<double>(), s["samples_per_second"].get<double>() / 1e6,
                 sec["total"].get<double>());

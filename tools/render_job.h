@@ -5,6 +5,7 @@
 
 #include "gl/context.h"
 #include "image/image.h"
+#include "render/cpu_raycaster.h"
 #include "sampler/adaptive_sampler.h"
 #include "scene/scene.h"
 
@@ -29,6 +30,9 @@ struct RenderOptions {
     std::string quadtree;                   ///< adaptive: PNG of the final quadtree over the image
     std::size_t gpuBudgetMiB = 512;         ///< brick stores: GPU brick pool
     std::size_t hostBudgetMiB = 1024;       ///< brick stores: host cache of decompressed bricks
+    bool tolerateMissing = false;           ///< brick stores: render on past bricks that fail to read
+    std::vector<std::string> preview;       ///< brick stores: write a preview first (coarser levels stand in)
+    int repeat = 1;                         ///< brick stores: render this many times with the same caches
 };
 
 struct RenderReport {
@@ -45,6 +49,11 @@ std::unique_ptr<gl::Context> makeContext(const RenderOptions& opt, nlohmann::jso
 /// The adaptive path of renderScene (opt.sampler set): iterates the sampler to its stop, writes
 /// the outputs, the quadtree and, when asked, every iteration, and reports each iteration.
 RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt);
+
+/// RGBA, samples and lookups of one ray per pixel; for brick stores (@p store) also the channels
+/// level (finest pyramid level read, -1 without samples), level_max and missing, and the
+/// attributes brickcast:complete, brickcast:rays_stand_in and brickcast:rays_missing.
+Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, bool store);
 
 /// Writes @p img to each of @p outputs by extension.
 void writeOutputs(const Image& img, const std::vector<std::string>& outputs);

@@ -3,11 +3,16 @@
 
 #include "core/error.h"
 
+#include "shaders/raycast_layout.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 namespace brickcast {
+
+static_assert(BrickPool::kEmpty == BC_PAGE_EMPTY && BrickPool::kFailed == BC_PAGE_FAILED &&
+                  BrickPool::kSlotMask == BC_PAGE_SLOT_MASK, "page bits must match the kernel's");
 
 BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
 {
@@ -69,14 +74,28 @@ int BrickPool::assign(std::size_t record, const std::unordered_set<std::size_t>&
     if (best < 0) throw InvariantError("brick pool: no slot left outside the bricks this pass needs");
     std::int64_t old = mSlotRecord[std::size_t(best)];
     if (old >= 0) {
-        mPages[std::size_t(old)] &= kEmpty;
+        mPages[std::size_t(old)] &= ~kSlotMask;
         evicted = true;
     }
     mSlotRecord[std::size_t(best)] = std::int64_t(record);
     mSlotUsed[std::size_t(best)] = pass;
-    mPages[record] = (mPages[record] & kEmpty) | std::uint32_t(best + 1);
+    mPages[record] = (mPages[record] & ~kSlotMask) | std::uint32_t(best + 1);
     mPagesDirty = true;
     return best;
+}
+
+void BrickPool::markFailed(std::size_t record)
+{
+    mPages[record] |= kFailed;
+    mPagesDirty = true;
+}
+
+std::vector<std::size_t> BrickPool::residentRecords() const
+{
+    std::vector<std::size_t> out;
+    for (std::int64_t r : mSlotRecord)
+        if (r >= 0) out.push_back(std::size_t(r));
+    return out;
 }
 
 void BrickPool::upload(int slot, const std::vector<float>& values)
@@ -94,7 +113,7 @@ void BrickPool::upload(int slot, const std::vector<float>& values)
 
 void BrickPool::touch(std::size_t record, std::uint64_t pass)
 {
-    std::uint32_t p = mPages[record] & ~kEmpty;
+    std::uint32_t p = mPages[record] & kSlotMask;
     if (p) mSlotUsed[p - 1] = pass;
 }
 

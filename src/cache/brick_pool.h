@@ -29,10 +29,16 @@ public:
     /// Texel value -> data units (255 for R8, 65535 for R16, 1 otherwise).
     double valueScale() const { return mValueScale; }
 
-    bool resident(std::size_t record) const { return (mPages[record] & ~kEmpty) != 0; }
+    bool resident(std::size_t record) const { return (mPages[record] & kSlotMask) != 0; }
+    bool failed(std::size_t record) const { return (mPages[record] & kFailed) != 0; }
     std::uint32_t page(std::size_t record) const { return mPages[record]; }
     /// Marks which bricks are empty under the transfer function (kept across loads).
     void setEmpty(const std::vector<bool>& empty);
+
+    /// Marks @p record as unreadable: rays read its minimum and flag themselves (--tolerate-missing).
+    void markFailed(std::size_t record);
+    /// Records that own a slot now.
+    std::vector<std::size_t> residentRecords() const;
 
     /// A slot for @p record, evicting the least recently used slot whose brick is not in
     /// @p keep. Returns the slot; @p evicted is set when a resident brick was dropped.
@@ -45,7 +51,9 @@ public:
     /// The page table as the kernel reads it; call after changes and before a pass.
     const gl::Buffer& pageTable();
 
-    static constexpr std::uint32_t kEmpty = 0x80000000u;
+    static constexpr std::uint32_t kEmpty = 0x80000000u;   ///< BC_PAGE_EMPTY
+    static constexpr std::uint32_t kFailed = 0x40000000u;  ///< BC_PAGE_FAILED
+    static constexpr std::uint32_t kSlotMask = 0x3FFFFFFFu;
 
 private:
     int mSlots = 0, mEdge = 0;

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 
+#include <algorithm>
 #include <chrono>
 
 namespace brickcast {
@@ -18,6 +19,13 @@ HostBrickCache::HostBrickCache(const BrickStore& store, std::size_t budgetBytes)
 
 std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
 {
+    const BrickRecord& rec = mStore.records()[record];
+    if (rec.constant()) {
+        auto data = std::make_shared<const BrickData>(mStore.read(rec));
+        std::lock_guard<std::mutex> lock(mMutex);
+        ++mStats.constant;
+        return data;
+    }
     std::unique_lock<std::mutex> lock(mMutex);
     for (;;) {
         auto it = mEntries.find(record);
@@ -37,7 +45,7 @@ std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
     std::shared_ptr<const BrickData> data;
     auto t0 = std::chrono::steady_clock::now();
     try {
-        data = std::make_shared<const BrickData>(mStore.read(mStore.records()[record]));
+        data = std::make_shared<const BrickData>(mStore.read(rec));
     } catch (...) {
         lock.lock();
         mLru.erase(mEntries[record].pos);
@@ -62,6 +70,7 @@ std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
         mUsed -= mBrickBytes;
         ++mStats.evictions;
     }
+    mStats.peakBytes = std::max<std::uint64_t>(mStats.peakBytes, mUsed);
     mLoaded.notify_all();
     return data;
 }

@@ -16,7 +16,9 @@ namespace brickcast {
 
 struct HostCacheStats {
     std::uint64_t hits = 0, misses = 0, evictions = 0;
+    std::uint64_t constant = 0;      ///< constant bricks: made from the index, never cached
     std::uint64_t bytesDecompressed = 0;
+    std::uint64_t peakBytes = 0;     ///< most bytes of bricks the cache held at once
     double readSeconds = 0;  ///< summed over loader threads: read + decompress + checksum
 };
 
@@ -25,7 +27,8 @@ public:
     /// @param budgetBytes at least one brick's worth. @throw ValueError otherwise.
     HostBrickCache(const BrickStore& store, std::size_t budgetBytes);
 
-    /// The brick of index record @p record, read on a miss. @throw FormatError naming the brick.
+    /// The brick of index record @p record, read on a miss (constant bricks are made from their
+    /// index record and take no room). @throw FormatError naming the brick.
     std::shared_ptr<const BrickData> get(std::size_t record);
     HostCacheStats stats() const;
     std::size_t brickBytes() const { return mBrickBytes; }

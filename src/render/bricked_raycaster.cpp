@@ -2,6 +2,7 @@
 #include "render/bricked_raycaster.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
 
@@ -45,10 +46,30 @@ Lod parseLod(const std::string& name)
     throw ValueError("lod: unknown level-of-detail rule '" + name + "' (expected full or footprint)");
 }
 
-std::atomic<bool>& BrickedRaycaster::interruptFlag()
+OutOfCoreStats OutOfCoreStats::since(const OutOfCoreStats& e) const
 {
-    static std::atomic<bool> flag{false};
-    return flag;
+    OutOfCoreStats d = *this;
+    d.bricksRequested -= e.bricksRequested;
+    d.bricksLoaded -= e.bricksLoaded;
+    d.bricksEvicted -= e.bricksEvicted;
+    d.passes -= e.passes;
+    d.bytesRead -= e.bytesRead;
+    d.bytesDecompressed -= e.bytesDecompressed;
+    d.hostHits -= e.hostHits;
+    d.hostMisses -= e.hostMisses;
+    d.constantBricks -= e.constantBricks;
+    d.readSeconds -= e.readSeconds;
+    d.loadSeconds -= e.loadSeconds;
+    d.uploadSeconds -= e.uploadSeconds;
+    d.raycastSeconds -= e.raycastSeconds;
+    return d;
+}
+
+std::pair<int, int> rayLevels(std::uint32_t flags)
+{
+    const std::uint32_t finest = (flags >> BC_FLAG_LEVEL_SHIFT) & 15u, coarsest = (flags >> (BC_FLAG_LEVEL_SHIFT + 4)) & 15u;
+    if (finest == 0 && coarsest == 0) return {-1, -1};  // no sample (a ray at level 0 has finest = 15)
+    return {int(15 - finest), int(coarsest)};
 }
 
 BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings,
@@ -107,12 +128,18 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
     mPool->setEmpty(mEmpty);
 }
 
-std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
-                                                    const std::function<void(std::size_t)>& progress)
+/// The buffers of one castPoints call.
+struct BrickedRaycaster::Pass {
+    std::size_t n = 0;
+    gl::Buffer points, results, states, suspended, needs, list, touched, requested, used;
+    std::size_t touchWords = 0;
+};
+
+void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview)
 {
-    std::vector<RayOutput> out(points.size());
-    if (points.empty()) return out;
     BC_CHECK_LE(points.size(), std::size_t(0x7FFFFFFFu));
+    mStore.checkUnchanged();
+    mRequested.assign(mStore.records().size(), false);  // requests are counted per call
     const StoreInfo& info = mStore.info();
     const glm::dvec3 extent = volumeExtent(info.dims, info.spacing);
     const glm::dvec3 voxel = extent / glm::dvec3(double(info.dims.x), double(info.dims.y), double(info.dims.z));
@@ -126,7 +153,8 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
                           mLod == Lod::Full ? 0 : 1);
     // Footprint of a pixel in level-0 voxels: per unit distance (perspective) or constant (orthographic).
     const double minVoxel = std::min({voxel.x, voxel.y, voxel.z});
-    bp.lod = glm::vec4(float(2 * frame.halfHeight / frame.height / minVoxel), float(2 * frame.halfHeight / frame.height / minVoxel), 0, 0);
+    const double pixel = 2 * frame.halfHeight / frame.height / minVoxel;
+    bp.lod = glm::vec4(float(pixel), float(pixel), preview ? 1.0f : 0.0f, 0);
     for (std::size_t l = 0; l < info.levels.size(); ++l) {
         const LevelInfo& li = info.levels[l];
         const double s = double(1u << l);
@@ -137,29 +165,144 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
     mBrickParams.upload(0, sizeof bp, &bp);
 
     const std::size_t n = points.size();
-    gl::Buffer pointBuf = gl::Buffer::create(n * sizeof(glm::vec2), points.data());
-    gl::Buffer resultBuf = gl::Buffer::create(n * sizeof(gpu::RayResult));
-    gl::Buffer stateBuf = gl::Buffer::create(n * sizeof(gpu::RayState));
-    gl::Buffer suspendBuf = gl::Buffer::create((n + 1) * 4);
-    gl::Buffer needBuf = gl::Buffer::create(n * BC_MAX_NEEDS * 4);
-    gl::Buffer listBuf = gl::Buffer::create(n * 4);
-    const std::size_t touchWords = (mStore.records().size() + 31) / 32;
-    std::vector<std::uint32_t> zeros(touchWords, 0);
-    gl::Buffer touchBuf = gl::Buffer::create(std::max<std::size_t>(4, touchWords * 4), zeros.data());
+    pass.n = n;
+    pass.points = gl::Buffer::create(n * sizeof(glm::vec2), points.data());
+    pass.results = gl::Buffer::create(n * sizeof(gpu::RayResult));
+    // A preview pass never suspends, so it needs no ray states.
+    pass.states = gl::Buffer::create(preview ? 16 : n * sizeof(gpu::RayState));
+    pass.suspended = gl::Buffer::create((preview ? 1 : n + 1) * 4);
+    pass.needs = gl::Buffer::create(preview ? 16 : n * BC_MAX_NEEDS * 4);
+    pass.list = gl::Buffer::create(preview ? 16 : n * 4);
+    pass.touchWords = (mStore.records().size() + 31) / 32;
+    std::vector<std::uint32_t> zeros(pass.touchWords, 0);
+    pass.touched = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
+    pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
+    pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
 
     mProgram.use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     mBrickParams.bindBase(GL_UNIFORM_BUFFER, 2);
-    pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
-    resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
-    stateBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 5);
-    suspendBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 6);
-    needBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 7);
-    listBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 8);
-    touchBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 9);
+    pass.points.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
+    pass.results.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
+    pass.states.bindBase(GL_SHADER_STORAGE_BUFFER, 5);
+    pass.suspended.bindBase(GL_SHADER_STORAGE_BUFFER, 6);
+    pass.needs.bindBase(GL_SHADER_STORAGE_BUFFER, 7);
+    pass.list.bindBase(GL_SHADER_STORAGE_BUFFER, 8);
+    pass.touched.bindBase(GL_SHADER_STORAGE_BUFFER, 9);
     mBrickMin.bindBase(GL_SHADER_STORAGE_BUFFER, 10);
+    pass.requested.bindBase(GL_SHADER_STORAGE_BUFFER, 11);
+    pass.used.bindBase(GL_SHADER_STORAGE_BUFFER, 12);
     glBindTextureUnit(2, mPool->atlas());
+}
+
+std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool resume)
+{
+    checkInterrupt();
+    ++mPass;
+    ++mStats.passes;
+    mPool->pageTable().bindBase(GL_SHADER_STORAGE_BUFFER, 4);
+    const std::uint32_t zero = 0;
+    pass.suspended.upload(0, 4, &zero);
+    auto t0 = Clock::now();
+    glUniform1ui(2, resume ? 1u : 0u);
+    // Chunks of rays, each finished before the next, so Ctrl-C is answered within one chunk.
+    const std::uint32_t chunk = 1u << 14;
+    for (std::uint32_t first = 0; first < active; first += chunk) {
+        checkInterrupt();
+        std::uint32_t count = std::min(chunk, active - first);
+        glUniform1ui(0, first);
+        glUniform1ui(1, count);
+        glDispatchCompute((count + 63) / 64, 1, 1);
+        if (first + chunk < active) glFinish();
+    }
+    glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
+    std::uint32_t count = 0;
+    pass.suspended.download(0, 4, &count);
+    mStats.raycastSeconds += since(t0);
+    gl::checkErrors("out-of-core ray casting");
+    return count;
+}
+
+std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
+{
+    const std::size_t n = pass.n;
+    std::vector<gpu::RayResult> raw(n);
+    pass.results.download(0, n * sizeof(gpu::RayResult), raw.data());
+    std::vector<std::uint32_t> touched(pass.touchWords);
+    pass.touched.download(0, pass.touchWords * 4, touched.data());
+    mStats.bricksSkipped = 0;
+    for (std::uint32_t w : touched) mStats.bricksSkipped += std::uint64_t(__builtin_popcount(w));
+    pass.used.download(0, pass.touchWords * 4, touched.data());
+    mStats.bricksUsed = 0;
+    for (std::uint32_t w : touched) mStats.bricksUsed += std::uint64_t(__builtin_popcount(w));
+    HostCacheStats hs = mCache->stats();
+    mStats.hostHits = hs.hits;
+    mStats.hostMisses = hs.misses;
+    mStats.constantBricks = hs.constant;
+    mStats.hostPeakBytes = hs.peakBytes;
+    mStats.bytesDecompressed = hs.bytesDecompressed;
+    mStats.readSeconds = hs.readSeconds;
+    std::vector<RayOutput> out(n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps, raw[i].flags};
+    return out;
+}
+
+void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
+{
+    if (toLoad.empty()) return;
+    const StoreInfo& info = mStore.info();
+    auto t0 = Clock::now();
+    std::uint64_t read0 = processReadBytes();
+    std::vector<std::shared_ptr<const BrickData>> data(toLoad.size());
+    std::vector<std::string> errors(toLoad.size());
+    // Loader threads never let an exception escape: each brick's error is kept, so every thread
+    // finishes its bricks and the decision (stop or mark) is taken here, in brick order.
+    tbb::parallel_for(std::size_t(0), toLoad.size(), [&](std::size_t i) {
+        if (interruptRequested().load()) return;
+        try {
+            data[i] = mCache->get(toLoad[i]);
+        } catch (const std::exception& ex) {
+            errors[i] = ex.what();
+        }
+    });
+    mStats.bytesRead += processReadBytes() - read0;
+    mStats.loadSeconds += since(t0);
+    checkInterrupt();
+    for (std::size_t i = 0; i < toLoad.size(); ++i) {
+        if (errors[i].empty()) continue;
+        mStore.checkUnchanged();  // a store rewritten under the renderer is named as such
+        if (!mTolerateMissing) throw FormatError(errors[i]);
+        mPool->markFailed(toLoad[i]);
+        mFailed.push_back({toLoad[i], errors[i]});
+    }
+    t0 = Clock::now();
+    std::vector<float> clean;
+    for (std::size_t i = 0; i < toLoad.size(); ++i) {
+        if (!data[i]) continue;
+        bool evicted = false;
+        int slot = mPool->assign(toLoad[i], keep, mPass, evicted);
+        mStats.bricksEvicted += evicted ? 1 : 0;
+        const BrickRecord& rec = mStore.records()[toLoad[i]];
+        if (rec.flags & BrickRecord::kNonFinite) {
+            clean = data[i]->values;
+            for (float& v : clean) v = sanitizeValue(v, info.valueMin, info.valueMax);
+            mPool->upload(slot, clean);
+        } else {
+            mPool->upload(slot, data[i]->values);
+        }
+        ++mStats.bricksLoaded;
+    }
+    mStats.uploadSeconds += since(t0);
+}
+
+std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+                                                    const std::function<void(std::size_t)>& progress)
+{
+    if (points.empty()) return {};
+    Pass pass;
+    beginPass(pass, frame, points, false);
+    const std::size_t n = points.size();
 
     // Suspended rays wait here with the bricks they need until all of those are resident.
     struct Waiting {
@@ -175,35 +318,16 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
     std::size_t finished = 0;
     bool resume = false;
     for (;;) {
-        if (interruptFlag().load()) throw Error("interrupted");
-        ++mPass;
-        ++mStats.passes;
-        mPool->pageTable().bindBase(GL_SHADER_STORAGE_BUFFER, 4);
-        const std::uint32_t zero = 0;
-        suspendBuf.upload(0, 4, &zero);
         const std::uint32_t active = resume ? std::uint32_t(dispatch.size()) : std::uint32_t(n);
-        if (resume) listBuf.upload(0, dispatch.size() * 4, dispatch.data());
-        auto t0 = Clock::now();
-        glUniform1ui(2, resume ? 1u : 0u);
-        const std::uint32_t chunk = 1u << 16;
-        for (std::uint32_t first = 0; first < active; first += chunk) {
-            std::uint32_t count = std::min(chunk, active - first);
-            glUniform1ui(0, first);
-            glUniform1ui(1, count);
-            glDispatchCompute((count + 63) / 64, 1, 1);
-        }
-        glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
-        std::uint32_t count = 0;
-        suspendBuf.download(0, 4, &count);
-        mStats.raycastSeconds += since(t0);
-        gl::checkErrors("out-of-core ray casting");
+        if (resume) pass.list.upload(0, dispatch.size() * 4, dispatch.data());
+        const std::uint32_t count = runPass(pass, active, resume);
         finished += active - count;
         if (progress) progress(finished);
         suspended.resize(count);
         needs.resize(std::size_t(count) * BC_MAX_NEEDS);
         if (count) {
-            suspendBuf.download(4, count * 4, suspended.data());
-            needBuf.download(0, needs.size() * 4, needs.data());
+            pass.suspended.download(4, count * 4, suspended.data());
+            pass.needs.download(0, needs.size() * 4, needs.data());
         }
         for (std::uint32_t k = 0; k < count; ++k) {
             const std::uint32_t* e = &needs[std::size_t(k) * BC_MAX_NEEDS];
@@ -223,10 +347,14 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         // so the plan does not depend on the order the GPU suspended them in), and take rays
         // while the union of their needs fits the pool. The first ray always fits
         // (BC_MAX_NEEDS <= kMinSlots), so every pass lets at least one ray take a step.
-        // Rays that miss the fewest bricks go first (those missing none run for free).
+        // Rays that miss the fewest bricks go first (those missing none run for free). A brick
+        // marked failed (tolerate-missing) is no longer needed: the kernel reads its minimum.
         for (Waiting& w : waiting) {
             w.missing = 0;
-            for (int j = 0; j < w.required; ++j) w.missing += mPool->resident(w.needs[std::size_t(j)]) ? 0 : 1;
+            for (int j = 0; j < w.required; ++j) {
+                std::size_t r = w.needs[std::size_t(j)];
+                w.missing += mPool->resident(r) || mPool->failed(r) ? 0 : 1;
+            }
         }
         std::sort(waiting.begin(), waiting.end(), [](const Waiting& a, const Waiting& b) {
             if (a.missing != b.missing) return a.missing < b.missing;
@@ -235,57 +363,35 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         std::unordered_set<std::size_t> keep;
         std::vector<std::size_t> toLoad;
         std::size_t served = 0;
+        auto want = [&](std::size_t r) {
+            if (mPool->failed(r)) return;
+            if (keep.insert(r).second && !mPool->resident(r)) toLoad.push_back(r);
+        };
         for (const Waiting& w : waiting) {
             std::size_t extra = 0;
             for (int j = 0; j < w.required; ++j) extra += keep.count(w.needs[std::size_t(j)]) ? 0 : 1;
             if (keep.size() + extra > std::size_t(mPool->slots())) break;
-            for (int j = 0; j < w.required; ++j) {
-                std::size_t r = w.needs[std::size_t(j)];
-                if (keep.insert(r).second && !mPool->resident(r)) toLoad.push_back(r);
-            }
+            for (int j = 0; j < w.required; ++j) want(w.needs[std::size_t(j)]);
             ++served;
         }
         // Then the bricks the served rays will cross next, while the pool has room.
         for (std::size_t i = 0; i < served; ++i) {
             const Waiting& w = waiting[i];
-            for (int j = w.required; j < w.count && keep.size() < std::size_t(mPool->slots()); ++j) {
-                std::size_t r = w.needs[std::size_t(j)];
-                if (keep.insert(r).second && !mPool->resident(r)) toLoad.push_back(r);
-            }
+            for (int j = w.required; j < w.count && keep.size() < std::size_t(mPool->slots()); ++j)
+                want(w.needs[std::size_t(j)]);
         }
         for (std::size_t r : keep) mPool->touch(r, mPass);
+        load(toLoad, keep);
 
-        // Load on loader threads through the host cache, then upload.
-        t0 = Clock::now();
-        std::uint64_t read0 = processReadBytes();
-        std::vector<std::shared_ptr<const BrickData>> data(toLoad.size());
-        tbb::parallel_for(std::size_t(0), toLoad.size(), [&](std::size_t i) { data[i] = mCache->get(toLoad[i]); });
-        mStats.bytesRead += processReadBytes() - read0;
-        mStats.loadSeconds += since(t0);
-        t0 = Clock::now();
-        std::vector<float> clean;
-        for (std::size_t i = 0; i < toLoad.size(); ++i) {
-            bool evicted = false;
-            int slot = mPool->assign(toLoad[i], keep, mPass, evicted);
-            mStats.bricksEvicted += evicted ? 1 : 0;
-            const BrickRecord& rec = mStore.records()[toLoad[i]];
-            if (rec.flags & BrickRecord::kNonFinite) {
-                clean = data[i]->values;
-                for (float& v : clean) v = sanitizeValue(v, info.valueMin, info.valueMax);
-                mPool->upload(slot, clean);
-            } else {
-                mPool->upload(slot, data[i]->values);
-            }
-            ++mStats.bricksLoaded;
-        }
-        mStats.uploadSeconds += since(t0);
-
-        // Resume the rays whose bricks are all resident now; the others keep waiting.
+        // Resume the rays whose bricks are all resident (or failed) now; the others keep waiting.
         dispatch.clear();
         std::vector<Waiting> still;
         for (const Waiting& w : waiting) {
             bool ready = true;
-            for (int j = 0; j < w.required && ready; ++j) ready = mPool->resident(w.needs[std::size_t(j)]);
+            for (int j = 0; j < w.required && ready; ++j) {
+                std::size_t r = w.needs[std::size_t(j)];
+                ready = mPool->resident(r) || mPool->failed(r);
+            }
             if (ready) dispatch.push_back(w.ray);
             else still.push_back(w);
         }
@@ -293,20 +399,59 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         waiting.swap(still);
         resume = true;
     }
+    return finishPass(pass);
+}
 
-    std::vector<gpu::RayResult> raw(n);
-    resultBuf.download(0, n * sizeof(gpu::RayResult), raw.data());
-    std::vector<std::uint32_t> touched(touchWords);
-    touchBuf.download(0, touchWords * 4, touched.data());
-    mStats.bricksSkipped = 0;
-    for (std::uint32_t w : touched) mStats.bricksSkipped += std::uint64_t(__builtin_popcount(w));
-    HostCacheStats hs = mCache->stats();
-    mStats.hostHits = hs.hits;
-    mStats.hostMisses = hs.misses;
-    mStats.bytesDecompressed = hs.bytesDecompressed;
-    mStats.readSeconds = hs.readSeconds;
-    for (std::size_t i = 0; i < n; ++i) out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps, raw[i].flags};
-    return out;
+void BrickedRaycaster::makeCoarsestResident()
+{
+    const LevelInfo& top = mStore.info().levels.back();
+    std::unordered_set<std::size_t> keep;
+    std::vector<std::size_t> toLoad;
+    for (std::size_t i = 0; i < top.brickCount(); ++i) {
+        std::size_t r = top.firstRecord + i;
+        keep.insert(r);
+        if (!mPool->resident(r) && !mPool->failed(r)) toLoad.push_back(r);
+    }
+    for (std::size_t r : keep) mPool->touch(r, mPass);
+    load(toLoad, keep);
+}
+
+std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+                                                           std::vector<std::size_t>& requested)
+{
+    requested.clear();
+    if (points.empty()) return {};
+    makeCoarsestResident();
+    Pass pass;
+    beginPass(pass, frame, points, true);
+    runPass(pass, std::uint32_t(points.size()), false);
+    std::vector<std::uint32_t> bits(pass.touchWords);
+    pass.requested.download(0, pass.touchWords * 4, bits.data());
+    for (std::size_t w = 0; w < bits.size(); ++w)
+        for (std::uint32_t b = bits[w]; b; b &= b - 1) {
+            std::size_t r = w * 32 + std::size_t(__builtin_ctz(b));
+            requested.push_back(r);
+            if (!mRequested[r]) mRequested[r] = true, ++mStats.bricksRequested;
+        }
+    return finishPass(pass);
+}
+
+std::size_t BrickedRaycaster::loadBricks(const std::vector<std::size_t>& records)
+{
+    ++mPass;
+    const LevelInfo& top = mStore.info().levels.back();
+    std::unordered_set<std::size_t> keep;
+    for (std::size_t i = 0; i < top.brickCount(); ++i) keep.insert(top.firstRecord + i);
+    std::vector<std::size_t> toLoad;
+    for (std::size_t r : records) {
+        if (keep.size() >= std::size_t(mPool->slots())) break;
+        if (mPool->failed(r) || !keep.insert(r).second || mPool->resident(r)) continue;
+        toLoad.push_back(r);
+    }
+    for (std::size_t r : keep) mPool->touch(r, mPass);
+    const std::uint64_t before = mStats.bricksLoaded;
+    load(toLoad, keep);
+    return std::size_t(mStats.bricksLoaded - before);
 }
 
 }  // namespace brickcast

@@ -21,6 +21,9 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <string>
+#include <unordered_set>
+#include <utility>
 #include <vector>
 
 namespace brickcast {
@@ -34,17 +37,34 @@ struct OutOfCoreStats {
     std::uint64_t bricksLoaded = 0;     ///< uploads into the GPU pool
     std::uint64_t bricksEvicted = 0;    ///< GPU slots reused
     std::uint64_t bricksEmpty = 0;      ///< bricks the transfer function makes transparent
-    std::uint64_t bricksSkipped = 0;    ///< of those, bricks rays crossed without loading them
+    std::uint64_t bricksSkipped = 0;    ///< of those, bricks rays crossed without loading them (last render)
+    std::uint64_t bricksUsed = 0;       ///< distinct bricks the last render's rays read (its working set)
     std::uint64_t passes = 0;           ///< kernel passes (1 + resume passes)
     std::uint64_t bytesRead = 0;        ///< bytes the process read from files while loading
     std::uint64_t bytesDecompressed = 0;
     std::uint64_t hostHits = 0, hostMisses = 0;
+    std::uint64_t constantBricks = 0;   ///< loads of constant bricks (made from the index, no read)
+    std::uint64_t hostPeakBytes = 0;    ///< most bytes the host cache held (never above its budget)
     double readSeconds = 0;             ///< read + decompress + checksum, summed over loader threads
     double loadSeconds = 0;             ///< wall time of loading (threads in parallel)
     double uploadSeconds = 0;
     double raycastSeconds = 0;          ///< kernel passes
     int gpuSlots = 0;
+
+    /// The counters gathered since @p earlier (the gauges bricksEmpty, bricksSkipped, bricksUsed and gpuSlots
+    /// are kept as they are now).
+    OutOfCoreStats since(const OutOfCoreStats& earlier) const;
 };
+
+/// A brick that could not be read, with the reader's message (--tolerate-missing).
+struct FailedBrick {
+    std::size_t record = 0;
+    std::string message;
+};
+
+/// The finest and coarsest pyramid level a ray read (brick stores), or -1 for both when it took no
+/// sample; from RayOutput::flags.
+std::pair<int, int> rayLevels(std::uint32_t flags);
 
 class BrickedRaycaster {
 public:
@@ -54,9 +74,24 @@ public:
                      std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes);
 
     /// Casts one ray per point, exactly as the in-core kernel would on the store's level 0 (lod
-    /// full). @throw FormatError naming a brick that cannot be read.
+    /// full). @throw FormatError naming a brick that cannot be read or a store changed on disk;
+    /// Interrupted (core/interrupt.h) between passes.
     std::vector<RayOutput> castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
                                       const std::function<void(std::size_t done)>& progress = {});
+
+    /// One pass that never waits for loads: where a brick is missing, the finest coarser level that
+    /// is resident stands in (the ray gets BC_FLAG_STAND_IN). The coarsest level is made resident
+    /// first. The bricks the rays missed are returned in @p requested (record indices, ascending).
+    std::vector<RayOutput> castPointsPreview(const CameraFrame& frame, const std::vector<glm::vec2>& points,
+                                             std::vector<std::size_t>& requested);
+    /// Loads up to as many of @p records as the pool holds next to the coarsest level, evicting
+    /// the least recently used others. Returns how many were loaded.
+    std::size_t loadBricks(const std::vector<std::size_t>& records);
+
+    /// With @p on, a brick that fails to read is marked failed instead of stopping the render: rays
+    /// read its minimum and get BC_FLAG_MISSING (see failedBricks()).
+    void setTolerateMissing(bool on) { mTolerateMissing = on; }
+    const std::vector<FailedBrick>& failedBricks() const { return mFailed; }
 
     /// Replaces the transfer function and re-evaluates which bricks are empty.
     void setTransferFunction(const TransferFunction& tf);
@@ -67,10 +102,17 @@ public:
     const OutOfCoreStats& stats() const { return mStats; }
     const BrickPool& pool() const { return *mPool; }
 
-    /// Set from a signal handler to stop a render between passes (it then throws Error "interrupted").
-    static std::atomic<bool>& interruptFlag();
-
 private:
+    struct Pass;
+    void beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview);
+    /// Runs the kernel on @p active rays (all rays when @p resume is false); returns how many suspended.
+    std::uint32_t runPass(Pass& pass, std::uint32_t active, bool resume);
+    std::vector<RayOutput> finishPass(Pass& pass);
+    /// Loads @p toLoad through the host cache on loader threads and uploads them, evicting LRU slots
+    /// outside @p keep. A brick that fails to read throws, or with tolerate-missing is marked failed.
+    void load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep);
+    void makeCoarsestResident();
+
     const BrickStore& mStore;
     RenderSettings mSettings;
     Lod mLod;
@@ -87,6 +129,8 @@ private:
     std::uint64_t mPass = 0;
     OutOfCoreStats mStats;
     std::vector<bool> mRequested;
+    bool mTolerateMissing = false;
+    std::vector<FailedBrick> mFailed;
 };
 
 }  // namespace brickcast

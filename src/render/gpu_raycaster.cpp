@@ -2,6 +2,7 @@
 #include "render/gpu_raycaster.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 
 #include "shaders/raycast_layout.h"
 
@@ -139,6 +140,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     glBindTextureUnit(0, mTexture.name());
     for (std::size_t first = 0; first < points.size(); first += chunk) {
+        checkInterrupt();
         std::size_t count = std::min(chunk, points.size() - first);
         glUniform1ui(0, GLuint(first));
         glUniform1ui(1, GLuint(count));

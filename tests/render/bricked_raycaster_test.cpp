@@ -4,6 +4,7 @@
 
 #include "bricking/generators.h"
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "render/gpu_raycaster.h"
 #include "scene/scene.h"
 #include "shaders/raycast_layout.h"
@@ -25,10 +26,11 @@ namespace fs = std::filesystem;
 
 class OutOfCore : public testing::ScratchDirTest {
 protected:
-    std::unique_ptr<BrickStore> makeStore(const Volume& v, int brick, const std::string& name)
+    std::unique_ptr<BrickStore> makeStore(const Volume& v, int brick, const std::string& name, int bricksPerFile = 256)
     {
         ConvertOptions opt;
         opt.brickSize = brick;
+        opt.bricksPerFile = bricksPerFile;
         opt.progress = false;
         auto src = volumeSource(v);
         std::string path = (mDir / name).string();
@@ -138,6 +140,10 @@ TEST_F(OutOfCore, HostCacheStaysWithinItsBudget)
     EXPECT_GT(st.hostMisses, 30u) << "more bricks than the host cache holds";
     EXPECT_EQ(st.bytesDecompressed, st.hostMisses * e * e * e * 4);
     EXPECT_LE(std::uint64_t(st.gpuSlots) * slotBytes(*store), 40 * slotBytes(*store));
+    // The budgets hold by the counters, with a working set larger than both.
+    EXPECT_GT(st.bricksUsed, 40u);
+    EXPECT_GT(st.hostPeakBytes, 0u);
+    EXPECT_LE(st.hostPeakBytes, hostBudget);
 }
 
 TEST_F(OutOfCore, BadBudgetsEffectsAndCorruptBricksAreClearErrors)
@@ -199,6 +205,179 @@ TEST_F(OutOfCore, U8StoresAndNonFiniteVoxelsMatchInCore)
         for (const auto& r : out)
             for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(r.color[k]));
     }
+}
+
+std::vector<RayOutput> renderInCore(const Volume& v, const TransferFunction& tf, const RenderSettings& s,
+                                    const CameraFrame& frame, const std::vector<glm::vec2>& pts)
+{
+    RenderVolume dense(v);
+    return GpuRaycaster(dense, tf, s).castPoints(frame, pts);
+}
+
+TEST_F(OutOfCore, PreviewStandsInWithCoarserLevelsThenConvergesToTheExactImage)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("marschner-lobb", {64, 64, 64}, ValueType::F32);
+    auto store = makeStore(v, 8, "p.bcs");
+    const int top = int(store->info().levels.size()) - 1;
+    ASSERT_EQ(top, 3);
+    // Nowhere transparent, so no brick is empty and every missing one needs a stand-in.
+    TransferFunction tf({{0.0, {0.05, 0.05, 0.1}, 0.1}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    RenderSettings s;
+    s.integrator.step = 1.0 / 128;
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 32, 28);
+    auto pts = pixelCentres(32, 28);
+    auto exact = renderInCore(v, tf, s, frame, pts);
+
+    BrickedRaycaster br(*store, tf, s, Lod::Full, std::size_t(1) << 28, std::size_t(1) << 28);
+    std::vector<std::size_t> requested;
+    auto cold = br.castPointsPreview(frame, pts, requested);
+    // Cold, only the coarsest level is resident: the preview is the in-core image of that level.
+    EXPECT_LE(maxDiff(cold, renderInCore(readStoreLevel(*store, top), tf, s, frame, pts)), 1e-5);
+    std::size_t standIn = 0;
+    for (const RayOutput& r : cold) {
+        if (r.samples == 0) continue;
+        ++standIn;
+        EXPECT_TRUE(r.flags & BC_FLAG_STAND_IN);
+        EXPECT_EQ(rayLevels(r.flags), std::make_pair(top, top));
+    }
+    ASSERT_GT(standIn, 100u);
+    for (std::size_t r : requested) EXPECT_EQ(store->records()[r].level, 0u) << "rays ask for the level they want";
+
+    // Load what the rays asked for and look again, as the viewer does, until nothing is missing.
+    int rounds = 0;
+    std::vector<RayOutput> now = cold;
+    while (!requested.empty() && rounds < 10) {
+        EXPECT_GT(br.loadBricks(requested), 0u);
+        now = br.castPointsPreview(frame, pts, requested);
+        ++rounds;
+    }
+    EXPECT_TRUE(requested.empty());
+    EXPECT_LE(maxDiff(now, exact), 1e-5) << "after " << rounds << " rounds";
+    for (const RayOutput& r : now) {
+        EXPECT_FALSE(r.flags & BC_FLAG_STAND_IN);
+        if (r.samples) EXPECT_EQ(rayLevels(r.flags), std::make_pair(0, 0));
+        else EXPECT_EQ(rayLevels(r.flags), std::make_pair(-1, -1));
+    }
+    // The exact path reports level 0 and never stands in.
+    for (const RayOutput& r : br.castPoints(frame, pts)) EXPECT_FALSE(r.flags & BC_FLAG_STAND_IN);
+}
+
+TEST_F(OutOfCore, FootprintLodReadsTheLevelWhoseVoxelSpansAPixel)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("marschner-lobb", {64, 64, 64}, ValueType::F32);
+    auto store = makeStore(v, 8, "f.bcs");
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    RenderSettings s;
+    s.integrator.step = 1.0 / 128;
+    // Orthographic over the unit box: a pixel spans 64 / N level-0 voxels. The rule picks the
+    // coarsest level whose voxel is not larger than that: floor(log2(64 / N)).
+    for (auto [pixels, level] : {std::pair{48, 0}, std::pair{24, 1}, std::pair{12, 2}}) {
+        CameraFrame frame = CameraFrame::make(testing::orthoDownZ(1.0), pixels, pixels);
+        auto pts = pixelCentres(pixels, pixels);
+        BrickedRaycaster br(*store, tf, s, Lod::Footprint, std::size_t(1) << 26, std::size_t(1) << 26);
+        auto out = br.castPoints(frame, pts);
+        EXPECT_LE(maxDiff(out, renderInCore(readStoreLevel(*store, level), tf, s, frame, pts)), 1e-5) << pixels;
+        for (const RayOutput& r : out)
+            if (r.samples) {
+                ASSERT_EQ(rayLevels(r.flags), std::make_pair(level, level)) << pixels;
+            }
+        for (std::size_t r = 0; r < store->records().size(); ++r)
+            if (br.pool().resident(r)) {
+                EXPECT_EQ(store->records()[r].level, std::uint32_t(level));
+            }
+    }
+}
+
+TEST_F(OutOfCore, TolerateMissingMarksTheRaysThatCrossedAnUnreadableBrick)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32);
+    auto store = makeStore(v, 8, "m.bcs", 4);  // 4 bricks per file: one bad file hides a few bricks
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {1.0, {1, 0.6, 0.3}, 6}});
+    RenderSettings s;
+    s.integrator.step = 1.0 / 64;
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 32, 32);
+    auto pts = pixelCentres(32, 32);
+    auto reference = renderInCore(v, tf, s, frame, pts);
+    const std::string path = store->path();
+    const std::string bad = (fs::path(path) / store->info().files[3]).string();
+    store.reset();
+    fs::resize_file(bad, fs::file_size(bad) / 2);  // truncated
+    auto damaged = BrickStore::open(path);
+
+    BrickedRaycaster strict(*damaged, tf, s, Lod::Full, 1 << 24, 1 << 24);
+    try {
+        strict.castPoints(frame, pts);
+        FAIL() << "an unreadable brick stops the render by default";
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("brick L0"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    }
+    BrickedRaycaster tolerant(*damaged, tf, s, Lod::Full, 1 << 24, 1 << 24);
+    tolerant.setTolerateMissing(true);
+    auto out = tolerant.castPoints(frame, pts);
+    ASSERT_FALSE(tolerant.failedBricks().empty());
+    for (const FailedBrick& f : tolerant.failedBricks()) {
+        EXPECT_EQ(damaged->records()[f.record].file, 3u);
+        EXPECT_NE(f.message.find("brick L0"), std::string::npos) << f.message;
+    }
+    std::size_t marked = 0, clean = 0;
+    for (std::size_t i = 0; i < out.size(); ++i) {
+        for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(out[i].color[k]));
+        if (out[i].flags & BC_FLAG_MISSING) {
+            ++marked;
+        } else {
+            ++clean;
+            // A ray that never read the lost bricks is exact.
+            for (int k = 0; k < 4; ++k) ASSERT_NEAR(out[i].color[k], reference[i].color[k], 1e-5) << "ray " << i;
+        }
+    }
+    EXPECT_GT(marked, 0u);
+    EXPECT_GT(clean, marked) << "only the rays through the lost bricks are marked";
+}
+
+TEST_F(OutOfCore, AStoreChangedOnDiskWhileOpenIsDetected)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("marschner-lobb", {16, 16, 16}, ValueType::F32);
+    auto store = makeStore(v, 8, "c.bcs");
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {1.0, {1, 1, 1}, 5}});
+    RenderSettings s;
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 8, 8);
+    BrickedRaycaster br(*store, tf, s, Lod::Full, 1 << 24, 1 << 24);
+    br.castPoints(frame, pixelCentres(8, 8));
+    const std::string brickFile = (fs::path(store->path()) / store->info().files[0]).string();
+    fs::last_write_time(brickFile, fs::last_write_time(brickFile) + std::chrono::seconds(5));
+    try {
+        br.castPoints(frame, pixelCentres(8, 8));
+        FAIL() << "a rewritten brick file must be noticed";
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("changed on disk"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(brickFile), std::string::npos) << e.what();
+    }
+    // Opening it again accepts the new state.
+    auto again = BrickStore::open(store->path());
+    EXPECT_NO_THROW(again->checkUnchanged());
+    fs::remove(fs::path(store->path()) / "manifest.json");
+    EXPECT_THROW(again->checkUnchanged(), FormatError);
+}
+
+TEST_F(OutOfCore, AnInterruptStopsTheRenderBetweenPassesAndLeavesItUsable)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32);
+    auto store = makeStore(v, 8, "i.bcs");
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {1.0, {1, 1, 1}, 5}});
+    RenderSettings s;
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 16, 16);
+    auto pts = pixelCentres(16, 16);
+    BrickedRaycaster br(*store, tf, s, Lod::Full, std::size_t(BrickPool::kMinSlots) * slotBytes(*store), 1 << 24);
+    interruptRequested().store(true);
+    EXPECT_THROW(br.castPoints(frame, pts), Interrupted);
+    clearInterrupt();
+    EXPECT_LE(maxDiff(br.castPoints(frame, pts), renderInCore(v, tf, s, frame, pts)), 1e-5);
 }
 
 }  // namespace

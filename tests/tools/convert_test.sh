@@ -62,6 +62,35 @@ if "$BIN" render "$T/store.json" -o "$T/ooc.exr" --gpu-budget 1 --json > "$T/ooc
    [ "$(/usr/bin/python3 -c "import json,subprocess,sys; print(json.loads(subprocess.run([sys.argv[1],'compare',sys.argv[2],sys.argv[3],'--json'],capture_output=True,text=True).stdout)['max_abs'] <= 1e-5)" "$BIN" "$T/ooc.exr" "$T/inc.exr")" = "True" ]; then
     ok out-of-core-render-equals-in-core; else bad out-of-core-render-equals-in-core; fi
 expect_error tiny-budget "needs at least 24 slots" render "$T/store.json" --gpu-budget 0 -o "$T/out.exr"
+expect_error store-only-flags "apply to brick stores" render "$T/dense.json" --preview "$T/p.exr" -o "$T/out.exr"
+
+# A preview first (coarser levels stand in, so it is incomplete), then the complete image; warm
+# repeats load nothing when the pool holds the working set.
+if "$BIN" render "$T/store.json" -o "$T/final.exr" --preview "$T/preview.exr" --repeat 2 --json > "$T/pv.json" &&
+   [ -s "$T/preview.exr" ] && [ -s "$T/final.exr" ] &&
+   /usr/bin/python3 -c "
+import json,sys; d=json.load(open(sys.argv[1])); p=d['preview']; r=d['out_of_core']['repeats']
+sys.exit(0 if not p['complete'] and p['rays_with_stand_in'] > 0 and d['complete'] and r[1]['bricks_loaded'] == 0 and r[1]['gpu_hit_rate'] == 1 else 1)" "$T/pv.json"; then
+    ok preview-then-complete; else bad preview-then-complete; fi
+
+# An unreadable brick file: a clear error naming the brick, or with --tolerate-missing a complete
+# run that says the image is incomplete and which bricks were lost.
+cp -r "$T/ml.bcs" "$T/broken.bcs"
+truncate -s $(( $(stat -c %s "$T/broken.bcs/bricks-0000.vdb") / 2 )) "$T/broken.bcs/bricks-0000.vdb"
+printf '{"volume": {"store": "broken.bcs"}, %s}\n' "$TFJ" > "$T/broken.json"
+expect_error unreadable-brick "brick L" render "$T/broken.json" -o "$T/out.exr"
+if "$BIN" render "$T/broken.json" -o "$T/tolerated.exr" --tolerate-missing --json > "$T/tol.json" &&
+   /usr/bin/python3 -c "
+import json,sys; d=json.load(open(sys.argv[1])); m=d['out_of_core']['missing_bricks']
+sys.exit(0 if not d['complete'] and m and m[0]['brick'].startswith('L') else 1)" "$T/tol.json"; then
+    ok tolerate-missing; else bad tolerate-missing; fi
+
+# Ctrl-C during a long render: exit status 130, loader threads stopped, no output written.
+"$BIN" convert --generate ct-solid:96 --brick-size 16 -o "$T/ct.bcs" --no-progress > /dev/null
+printf '{"volume": {"store": "ct.bcs"}, "transfer_function": {"points": [{"value": 0, "absorption": 0.5, "emission": [1,1,1]}, {"value": 1, "emission": [2,1,0.5], "absorption": 8}]}, "image": {"width": 1024, "height": 1024}, "integrator": {"method": "fixed", "step": 0.0002}, "effects": ["shading"]}\n' > "$T/long.json"
+timeout --preserve-status -s INT 3 "$BIN" render "$T/long.json" -o "$T/long.exr" --gpu-budget 8 --no-progress 2> "$T/int.err" > /dev/null; rc=$?
+if [ $rc -eq 130 ] && grep -q "interrupted" "$T/int.err" && [ ! -e "$T/long.exr" ]; then
+    ok ctrl-c; else bad "ctrl-c: rc $rc, $(cat "$T/int.err")"; fi
 
 # Corrupt stores given to info.
 cp -r "$T/good.bcs" "$T/corrupt.bcs"

@@ -1,0 +1,27 @@
+// SPDX-License-Identifier: MIT
+// Ctrl-C: long jobs poll interruptRequested() at safe points (between ray-casting passes and
+// sampler iterations, before loads) and throw Interrupted, so loader threads finish, outputs
+// stay unwritten (they are written atomically) and the command exits with status 130.
+#pragma once
+
+#include "core/error.h"
+
+#include <atomic>
+
+namespace brickcast {
+
+class Interrupted : public Error {
+public:
+    Interrupted() : Error("interrupted") {}
+};
+
+/// Set by the SIGINT/SIGTERM handler (or a test); cleared by clearInterrupt().
+std::atomic<bool>& interruptRequested();
+void clearInterrupt();
+/// Throws Interrupted when an interrupt was requested.
+void checkInterrupt();
+/// Installs the handler: the first signal requests the interrupt, a second one ends the process
+/// at once (the default action).
+void installInterruptHandler();
+
+}  // namespace brickcast
