@@ -99,7 +99,11 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     std::unique_ptr<gl::Context> ctx;
     if (!opt.cpu) ctx = makeContext(opt, seconds, glInfo);
     auto t0 = std::chrono::steady_clock::now();
-    ProgressiveRender render(*opt.sampler, opt.cpu);
+    OutOfCoreOptions ooc;
+    ooc.gpuBudgetBytes = opt.gpuBudgetMiB << 20;
+    ooc.hostBudgetBytes = opt.hostBudgetMiB << 20;
+    ooc.tolerateMissing = opt.tolerateMissing;
+    ProgressiveRender render(*opt.sampler, opt.cpu, ooc);
     render.begin(scene, scene.camera);
     seconds["load_volume"] = since(t0);
     if (const GpuRaycaster* gpu = render.gpu()) {
@@ -107,7 +111,7 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
         seconds["upload"] = gpu->timings().uploadSeconds;
     }
     const AdaptiveSampler& sampler = render.sampler();
-    const RenderVolume& volume = render.volume();
+    const std::string volume = render.volumeDescription();
     nlohmann::json iterations = nlohmann::json::array();
     double raycast = 0, overhead = 0, reconstruct = 0;
     while (!render.done()) {
@@ -144,7 +148,18 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:samples"] = std::to_string(last.samples);
     img.attributes()["brickcast:sampler"] = estimatorName(opt.sampler->estimator);
     img.attributes()["brickcast:eta_rel"] = std::to_string(last.etaRel);
-    img.attributes()["brickcast:volume"] = volume.volume().description();
+    img.attributes()["brickcast:volume"] = volume;
+    nlohmann::json outOfCoreJson = nullptr;
+    if (const BrickedRaycaster* br = render.outOfCore()) {
+        outOfCoreJson = outOfCoreSummary(br->stats());
+        nlohmann::json failed = nlohmann::json::array();
+        for (const FailedBrick& f : br->failedBricks())
+            failed.push_back({{"brick", brickName(render.store()->records()[f.record])}, {"error", f.message}});
+        outOfCoreJson["missing_bricks"] = failed;
+        img.attributes()["brickcast:complete"] = failed.empty() ? "true" : "false";
+        for (auto it = outOfCoreJson.begin(); it != outOfCoreJson.end(); ++it)
+            img.attributes()["brickcast:" + it.key()] = it.value().dump();
+    }
     writeOutputs(img, opt.outputs);
     if (!opt.quadtree.empty()) writePng(quadtreeOverlay(sampler), opt.quadtree);
     seconds["write"] = since(t0);
@@ -154,8 +169,10 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     if (!opt.quadtree.empty()) outputs.push_back(opt.quadtree);
     nlohmann::json summary = {
         {"image", {{"width", scene.width}, {"height", scene.height}}},
-        {"volume", {{"source", volume.volume().description()}}},
-        {"renderer", opt.cpu ? "cpu-reference" : "glsl"},
+        {"volume", {{"source", volume}}},
+        {"renderer", opt.cpu ? "cpu-reference" : render.outOfCore() ? "glsl-out-of-core" : "glsl"},
+        {"out_of_core", outOfCoreJson},
+        {"complete", outOfCoreJson.is_null() || outOfCoreJson["missing_bricks"].empty()},
         {"integrator", scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
         {"effects", effectNames(scene.settings.effects)},
         {"sampler",

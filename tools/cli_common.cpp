@@ -99,6 +99,8 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     o.repeat = f.repeat;
     if (scene.volume.kind != VolumeSource::Kind::Store && (f.tolerateMissing || !f.preview.empty() || f.repeat != 1))
         throw ValueError("--tolerate-missing, --preview and --repeat apply to brick stores; the scene's volume is not one");
+    if (o.sampler && (!f.preview.empty() || f.repeat != 1))
+        throw ValueError("--preview and --repeat render every pixel; they do not combine with --sampler");
     o.gl = gl::parseContextKind(f.gl);
     o.cpu = f.cpu;
     o.verbose = f.verbose;

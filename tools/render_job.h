@@ -5,6 +5,7 @@
 
 #include "gl/context.h"
 #include "image/image.h"
+#include "render/bricked_raycaster.h"
 #include "render/cpu_raycaster.h"
 #include "sampler/adaptive_sampler.h"
 #include "scene/scene.h"
@@ -54,6 +55,9 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt);
 /// level (finest pyramid level read, -1 without samples), level_max and missing, and the
 /// attributes brickcast:complete, brickcast:rays_stand_in and brickcast:rays_missing.
 Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, bool store);
+
+/// The out-of-core counters as reported in --json and EXR attributes.
+nlohmann::json outOfCoreSummary(const OutOfCoreStats& s);
 
 /// Writes @p img to each of @p outputs by extension.
 void writeOutputs(const Image& img, const std::vector<std::string>& outputs);

@@ -22,6 +22,12 @@ void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vec
     collect(mRaycaster.castPoints(mFrame, p), out, cost);
 }
 
+void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+{
+    std::vector<glm::vec2> p(points.begin(), points.end());
+    collect(mRaycaster.castPoints(mFrame, p), out, cost);
+}
+
 void CpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
 {
     collect(mRaycaster.castPoints(mFrame, points), out, cost);

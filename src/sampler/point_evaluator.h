@@ -4,6 +4,7 @@
 // answer through this interface.
 #pragma once
 
+#include "render/bricked_raycaster.h"
 #include "render/camera.h"
 #include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
@@ -37,6 +38,17 @@ public:
 
 private:
     GpuRaycaster& mRaycaster;
+    CameraFrame mFrame;
+};
+
+/// The GLSL kernel on a brick store, out of core (exact: rays wait for the bricks they need).
+class BrickedPointEvaluator final : public PointEvaluator {
+public:
+    BrickedPointEvaluator(BrickedRaycaster& raycaster, const CameraFrame& frame) : mRaycaster(raycaster), mFrame(frame) {}
+    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost) override;
+
+private:
+    BrickedRaycaster& mRaycaster;
     CameraFrame mFrame;
 };
 

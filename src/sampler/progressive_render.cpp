@@ -5,29 +5,61 @@
 
 namespace brickcast {
 
-ProgressiveRender::ProgressiveRender(const SamplerOptions& options, bool cpu) : mOptions(options), mCpu(cpu)
+ProgressiveRender::ProgressiveRender(const SamplerOptions& options, bool cpu, const OutOfCoreOptions& outOfCore)
+    : mOptions(options), mCpu(cpu), mOutOfCore(outOfCore)
 {
     mOptions.validate();
 }
 
 ProgressiveRender::~ProgressiveRender() = default;
 
+std::string ProgressiveRender::volumeDescription() const
+{
+    if (mStore) return "store " + mStore->path() + " (" + mStore->info().source + ")";
+    return mVolume ? mVolume->volume().description() : std::string();
+}
+
 void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
 {
-    std::string key = scene.toJson()["volume"].dump();
-    if (!mVolume || key != mVolumeKey) {
+    const nlohmann::json sceneJson = scene.toJson();
+    std::string key = sceneJson["volume"].dump();
+    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !mCpu;
+    if ((!mVolume && !mStore) || key != mVolumeKey) {
         mEval.reset();
         mGpu.reset();
+        mBricked.reset();
         mCpuCaster.reset();
-        mVolume = std::make_unique<RenderVolume>(scene.volume.load());
+        mVolume.reset();
+        mStore.reset();
+        if (outOfCore) mStore = BrickStore::open(scene.volume.store);
+        else mVolume = std::make_unique<RenderVolume>(scene.volume.load());
         mVolumeKey = key;
+        mSettingsKey.clear();
     }
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
     // The kernel variant and the transfer function follow the scene; both are cheap to rebuild
-    // next to a render, and rebuilding keeps every setting in step with the scene.
+    // next to a render, and rebuilding keeps every setting in step with the scene. The out-of-core
+    // driver is kept while only the transfer function changes, so its brick caches stay warm.
+    nlohmann::json settings = sceneJson;
+    settings.erase("camera");
+    settings.erase("transfer_function");
+    settings.erase("image");
+    std::string settingsKey = settings.dump();
     if (mCpu) {
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
+    } else if (outOfCore) {
+        if (!mBricked || settingsKey != mSettingsKey) {
+            mBricked.reset();
+            mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
+                                                          parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
+                                                          mOutOfCore.hostBudgetBytes);
+            mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
+            mSettingsKey = settingsKey;
+        } else {
+            mBricked->setTransferFunction(scene.transferFunction);
+        }
+        mEval = std::make_unique<BrickedPointEvaluator>(*mBricked, frame);
     } else {
         mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);

@@ -2,25 +2,37 @@
 // The progressive API the viewer and the harness drive: begin(scene, camera) sets up the kernel for
 // a scene (or, for the same volume, only what changed), step() runs one sampler iteration, image()
 // is the current reconstruction at any time. A new camera or transfer function restarts the
-// sampler from the initial grid; stopping is not calling step() again.
+// sampler from the initial grid; stopping is not calling step() again. A scene whose volume is a
+// brick store renders out of core (BrickedRaycaster) with the given budgets; its brick caches
+// survive camera and transfer-function changes.
 #pragma once
 
+#include "bricking/brick_store.h"
+#include "render/bricked_raycaster.h"
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
 #include "sampler/adaptive_sampler.h"
 #include "sampler/point_evaluator.h"
 
 #include <memory>
+#include <string>
 
 namespace brickcast {
 
 struct Scene;
 
+struct OutOfCoreOptions {
+    std::size_t gpuBudgetBytes = std::size_t(512) << 20;
+    std::size_t hostBudgetBytes = std::size_t(1024) << 20;
+    bool tolerateMissing = false;
+};
+
 class ProgressiveRender {
 public:
     /// @param options sampler options; @param cpu use the CPU reference instead of the GLSL kernel
-    /// (which needs a current GL context for the object's lifetime).
-    ProgressiveRender(const SamplerOptions& options, bool cpu = false);
+    /// (which needs a current GL context for the object's lifetime); @param outOfCore budgets for
+    /// brick stores (the CPU reference reads a store's level 0 in core).
+    ProgressiveRender(const SamplerOptions& options, bool cpu = false, const OutOfCoreOptions& outOfCore = {});
     ~ProgressiveRender();
 
     /// Starts (or restarts) on @p scene seen through @p camera at the scene's image size. The volume
@@ -30,16 +42,23 @@ public:
     IterationStats step();
     bool done() const { return mSampler && mSampler->done(); }
     const AdaptiveSampler& sampler() const { return *mSampler; }
-    const RenderVolume& volume() const { return *mVolume; }
-    /// The GLSL driver (null with the CPU reference), for its compile and upload timings.
+    /// What is rendered, for reports ("generator ...", "store PATH (...)").
+    std::string volumeDescription() const;
+    /// The GLSL driver for in-core volumes (null otherwise), for its compile and upload timings.
     const GpuRaycaster* gpu() const { return mGpu.get(); }
+    /// The out-of-core driver for brick stores (null otherwise), for its counters.
+    const BrickedRaycaster* outOfCore() const { return mBricked.get(); }
+    const BrickStore* store() const { return mStore.get(); }
 
 private:
     SamplerOptions mOptions;
     bool mCpu;
-    std::string mVolumeKey;
+    OutOfCoreOptions mOutOfCore;
+    std::string mVolumeKey, mSettingsKey;
     std::unique_ptr<RenderVolume> mVolume;
+    std::unique_ptr<BrickStore> mStore;
     std::unique_ptr<GpuRaycaster> mGpu;
+    std::unique_ptr<BrickedRaycaster> mBricked;
     std::unique_ptr<CpuRaycaster> mCpuCaster;
     std::unique_ptr<PointEvaluator> mEval;
     std::unique_ptr<AdaptiveSampler> mSampler;

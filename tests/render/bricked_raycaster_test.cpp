@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "render/gpu_raycaster.h"
+#include "sampler/progressive_render.h"
 #include "scene/scene.h"
 #include "shaders/raycast_layout.h"
 #include "testing/gl_fixture.h"
@@ -378,6 +379,53 @@ TEST_F(OutOfCore, AnInterruptStopsTheRenderBetweenPassesAndLeavesItUsable)
     EXPECT_THROW(br.castPoints(frame, pts), Interrupted);
     clearInterrupt();
     EXPECT_LE(maxDiff(br.castPoints(frame, pts), renderInCore(v, tf, s, frame, pts)), 1e-5);
+}
+
+TEST_F(OutOfCore, TheAdaptiveSamplerRunsOnStoresAndKeepsItsCachesAcrossRestarts)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32);
+    auto store = makeStore(v, 8, "s.bcs");
+    Scene dense;
+    dense.volume.generator = "marschner-lobb";
+    dense.volume.dims = {32, 32, 32};
+    dense.transferFunction = TransferFunction({{0.0, {0, 0, 0}, 0}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    dense.camera = defaultCamera();
+    dense.width = 32;
+    dense.height = 32;
+    dense.settings.integrator.step = 1.0 / 64;
+    Scene bricked = dense;
+    bricked.volume.kind = VolumeSource::Kind::Store;
+    bricked.volume.store = store->path();
+    SamplerOptions so;
+    so.tolerance = 0;  // to pixel accuracy: the reconstruction is the full image
+    so.m = 64;
+    OutOfCoreOptions budgets;
+    budgets.gpuBudgetBytes = 40 * slotBytes(*store);  // less than the working set
+    ProgressiveRender a(so), b(so, false, budgets);
+    a.begin(dense, dense.camera);
+    b.begin(bricked, bricked.camera);
+    ASSERT_NE(b.outOfCore(), nullptr);
+    while (!a.done()) a.step();
+    while (!b.done()) b.step();
+    const auto& ia = a.sampler().image();
+    const auto& ib = b.sampler().image();
+    double m = 0;
+    for (std::size_t i = 0; i < ia.size(); ++i)
+        for (int k = 0; k < 4; ++k) m = std::max(m, std::fabs(ia[i][k] - ib[i][k]));
+    EXPECT_LE(m, 1e-5);
+    EXPECT_GT(b.outOfCore()->stats().bricksEvicted, 0u);
+    // A transfer-function change restarts the sampler on the same driver and caches.
+    const BrickedRaycaster* driver = b.outOfCore();
+    const std::uint64_t misses = driver->stats().hostMisses;
+    Scene recoloured = bricked;
+    recoloured.transferFunction = TransferFunction({{0.0, {0.1, 0, 0}, 0.5}, {1.0, {1, 1, 1}, 8}});
+    b.begin(recoloured, recoloured.camera);
+    EXPECT_EQ(b.outOfCore(), driver);
+    EXPECT_EQ(b.sampler().last().iteration, 0);
+    b.step();
+    EXPECT_GT(driver->stats().hostHits, 0u) << "bricks come from the host cache after the restart";
+    EXPECT_GE(driver->stats().hostMisses, misses);
 }
 
 }  // namespace
