@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Brick-store volumes for raycast_points.comp (BC_VOLUME_BRICKED). Bricks of B^3 voxels plus an
 // apron of A voxels live in slots of an atlas texture; the page table has one entry per brick per
-// level (record order of the store's index): 0 not resident, slot + 1 resident, with
+// level (record order of the store's index): 0 not resident, else 1 + the slot's atlas grid
+// position packed as x | y << 10 | z << 20, with
 // BC_PAGE_EMPTY set when the transfer function makes the brick fully transparent, so integration
 // samples there need no data, and BC_PAGE_FAILED when it could not be read (--tolerate-missing).
 // In a preview pass (BP.lod.z = 1) rays never suspend: a missing brick is replaced by the finest
@@ -61,7 +62,7 @@ uint brickOf(vec3 p, int L, out vec3 u, out ivec3 b)
     // (gradient lookups reach a voxel beyond the box).
     u = clamp(tc * BP.levelScale[L].xyz - 0.5, vec3(0.0), vec3(n - 1));
     ivec3 vox = clamp(ivec3(floor(u + 0.5)), ivec3(0), n - 1);
-    b = vox / BP.geometry.x;
+    b = vox >> BP.levelBricks[0].w;  // B is a power of two (integer division is slow on SIMD CPUs)
     ivec3 nb = BP.levelBricks[L].xyz;
     return uint(BP.levelDims[L].w) + uint(b.x + nb.x * (b.y + nb.y * b.z));
 }
@@ -89,8 +90,9 @@ float volumeValue(vec3 p)
         return brickMin[rec];  // empty under the transfer function: any value in range is transparent
     }
     slot -= 1u;
-    ivec3 sa = BP.atlas.xyz;
-    ivec3 origin = ivec3(int(slot) % sa.x, (int(slot) / sa.x) % sa.y, int(slot) / (sa.x * sa.y)) * BP.geometry.z;
+    // The slot's position in the atlas grid is packed into the page entry (no integer division).
+    ivec3 origin = ivec3(slot & 1023u, (slot >> 10) & 1023u, slot >> 20) * BP.geometry.z;
+    // Weights from the brick-local coordinate (small numbers, as exact as the in-core path's).
     vec3 local = u - vec3(b * BP.geometry.x - BP.geometry.y);
     vec3 f = floor(local);
     ivec3 i = origin + ivec3(f);
@@ -101,7 +103,7 @@ float volumeValue(vec3 p)
 /// Notes the brick holding p at level L as read by the step (resident or not, so the host keeps
 /// the resident ones while it loads the others), unless an integration sample may skip it as
 /// empty under the transfer function. Counts the ones that are missing.
-void need(vec3 p, int L, bool allowEmpty)
+bool need(vec3 p, int L, bool allowEmpty)
 {
     vec3 u;
     ivec3 b;
@@ -114,26 +116,31 @@ void need(vec3 p, int L, bool allowEmpty)
         if (skip) atomicOr(touched[rec >> 5], 1u << (rec & 31u));
         else atomicOr(used[rec >> 5], 1u << (rec & 31u));
     }
-    if (skip) return;
-    if ((page & BC_PAGE_FAILED) != 0u) return;  // never loads; rays read its minimum
+    const bool empty = (page & BC_PAGE_EMPTY) != 0u;
+    if (skip) return true;
+    if ((page & BC_PAGE_FAILED) != 0u) return empty;  // never loads; rays read its minimum
     if (!resident && BP.lod.z != 0.0) {
         gFlags |= BC_FLAG_STAND_IN;
         atomicOr(requested[rec >> 5], 1u << (rec & 31u));
-        return;
+        return empty;
     }
     for (uint k = 0u; k < gNeedCount; ++k)
-        if (gNeeds[k] == rec) return;
+        if (gNeeds[k] == rec) return empty;
     if (!resident) ++gMissing;
     if (gNeedCount < uint(BC_MAX_NEEDS) - 1u) gNeeds[gNeedCount++] = rec;
+    return empty;
 }
 
 void needSample(float t)
 {
     int L = levelAt(t);
     vec3 p = at(t);
-    need(p, L, true);
+    bool empty = need(p, L, true);
 #ifdef BC_EFFECT_SHADING
-    // The gradient's six neighbours need real values, so empty bricks count as missing there.
+    // The gradient's six neighbours need real values, so empty bricks count as missing there. A
+    // sample in an empty brick reads a value the transfer function makes transparent, and
+    // transparent samples take no gradient, so it needs no neighbours.
+    if (empty) return;
     vec3 h = P.voxelWorld.xyz * float(1 << L);
     need(p + vec3(h.x, 0, 0), L, false);
     need(p - vec3(h.x, 0, 0), L, false);

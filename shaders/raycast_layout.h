@@ -53,7 +53,7 @@ struct RayResult {
 #define BC_MAX_NEEDS 24  // per suspended ray: 1 count of required needs + 23 bricks
 #define BC_PAGE_EMPTY 0x80000000u      // the transfer function makes the brick fully transparent
 #define BC_PAGE_FAILED 0x40000000u     // the brick could not be read (--tolerate-missing): rays read its minimum
-#define BC_PAGE_SLOT_MASK 0x3FFFFFFFu  // slot + 1, or 0 when not resident
+#define BC_PAGE_SLOT_MASK 0x3FFFFFFFu  // 1 + (x | y << 10 | z << 20) of the slot in the atlas grid, or 0 when not resident
 struct BrickParams {
     ivec4 geometry;                     // x: brick size B, y: apron A, z: edge E = B + 2A, w: levels
     ivec4 atlas;                        // xyz: slots per axis of the atlas texture, w: lod (0 full, 1 footprint)
@@ -61,7 +61,7 @@ struct BrickParams {
                                         // z: 1 for a preview pass (missing bricks: a coarser resident level stands in, rays never suspend)
     vec4 levelScale[BC_MAX_LEVELS];     // xyz: level-0 voxels / 2^L (texture coordinate -> level voxels)
     ivec4 levelDims[BC_MAX_LEVELS];     // xyz: voxels of level L, w: index of its brick (0,0,0)
-    ivec4 levelBricks[BC_MAX_LEVELS];   // xyz: bricks per axis of level L
+    ivec4 levelBricks[BC_MAX_LEVELS];   // xyz: bricks per axis of level L; [0].w: log2 B
 };
 
 // A suspended ray's state (storage buffer, binding 5): enough to resume exactly.

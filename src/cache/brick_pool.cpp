@@ -26,7 +26,8 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
     mSlotBytes = e * e * e * texel;
     GLint maxSize = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
-    const int perAxisMax = std::max(1, int(maxSize) / mEdge);
+    // At most 511 slots per axis: page entries pack the slot's grid position into 10 + 10 + 9 bits.
+    const int perAxisMax = std::max(1, std::min(511, int(maxSize) / mEdge));
     std::size_t want = budgetBytes / mSlotBytes;
     want = std::min<std::size_t>(want, std::size_t(perAxisMax) * perAxisMax * perAxisMax);
     if (want < std::size_t(kMinSlots)) {
@@ -79,9 +80,22 @@ int BrickPool::assign(std::size_t record, const std::unordered_set<std::size_t>&
     }
     mSlotRecord[std::size_t(best)] = std::int64_t(record);
     mSlotUsed[std::size_t(best)] = pass;
-    mPages[record] = (mPages[record] & ~kSlotMask) | std::uint32_t(best + 1);
+    mPages[record] = (mPages[record] & ~kSlotMask) | pageOf(best);
     mPagesDirty = true;
     return best;
+}
+
+std::uint32_t BrickPool::pageOf(int slot) const
+{
+    const std::uint32_t x = std::uint32_t(slot % mAxis[0]), y = std::uint32_t((slot / mAxis[0]) % mAxis[1]),
+                        z = std::uint32_t(slot / (mAxis[0] * mAxis[1]));
+    return 1u + (x | y << 10 | z << 20);
+}
+
+int BrickPool::slotOf(std::uint32_t page) const
+{
+    const std::uint32_t p = (page & kSlotMask) - 1u;
+    return int(p & 1023u) + mAxis[0] * (int((p >> 10) & 1023u) + mAxis[1] * int(p >> 20));
 }
 
 void BrickPool::markFailed(std::size_t record)
@@ -111,10 +125,17 @@ void BrickPool::upload(int slot, const std::vector<float>& values)
     glTextureSubImage3D(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, data);
 }
 
+void BrickPool::fill(int slot, float value)
+{
+    const int x = slot % mAxis[0], y = (slot / mAxis[0]) % mAxis[1], z = slot / (mAxis[0] * mAxis[1]);
+    const float texel = float(value / mValueScale);
+    glClearTexSubImage(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, &texel);
+}
+
 void BrickPool::touch(std::size_t record, std::uint64_t pass)
 {
     std::uint32_t p = mPages[record] & kSlotMask;
-    if (p) mSlotUsed[p - 1] = pass;
+    if (p) mSlotUsed[std::size_t(slotOf(p))] = pass;
 }
 
 const gl::Buffer& BrickPool::pageTable()

@@ -45,6 +45,8 @@ public:
     int assign(std::size_t record, const std::unordered_set<std::size_t>& keep, std::uint64_t pass, bool& evicted);
     /// Uploads @p values ((B+2A)^3 floats, data units) into @p slot.
     void upload(int slot, const std::vector<float>& values);
+    /// Fills @p slot with one value (data units): constant bricks need no voxel array.
+    void fill(int slot, float value);
     /// Marks @p record as used in @p pass (LRU).
     void touch(std::size_t record, std::uint64_t pass);
 
@@ -56,6 +58,11 @@ public:
     static constexpr std::uint32_t kSlotMask = 0x3FFFFFFFu;
 
 private:
+    /// The page entry of a resident brick in @p slot: 1 + its atlas grid position packed as
+    /// x | y << 10 | z << 20 (the kernel unpacks it with shifts), and back.
+    std::uint32_t pageOf(int slot) const;
+    int slotOf(std::uint32_t page) const;
+
     int mSlots = 0, mEdge = 0;
     std::array<int, 3> mAxis{};
     std::size_t mSlotBytes = 0;

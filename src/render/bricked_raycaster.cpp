@@ -162,6 +162,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
         bp.levelDims[l] = glm::ivec4(int(li.dims.x), int(li.dims.y), int(li.dims.z), int(li.firstRecord));
         bp.levelBricks[l] = glm::ivec4(int(li.bricks[0]), int(li.bricks[1]), int(li.bricks[2]), 0);
     }
+    bp.levelBricks[0].w = int(std::lround(std::log2(double(info.brickSize))));
     mBrickParams.upload(0, sizeof bp, &bp);
 
     const std::size_t n = points.size();
@@ -239,7 +240,6 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     HostCacheStats hs = mCache->stats();
     mStats.hostHits = hs.hits;
     mStats.hostMisses = hs.misses;
-    mStats.constantBricks = hs.constant;
     mStats.hostPeakBytes = hs.peakBytes;
     mStats.bytesDecompressed = hs.bytesDecompressed;
     mStats.readSeconds = hs.readSeconds;
@@ -250,50 +250,76 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
 
 void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
 {
-    if (toLoad.empty()) return;
     const StoreInfo& info = mStore.info();
-    auto t0 = Clock::now();
-    std::uint64_t read0 = processReadBytes();
-    std::vector<std::shared_ptr<const BrickData>> data(toLoad.size());
-    std::vector<std::string> errors(toLoad.size());
-    // Loader threads never let an exception escape: each brick's error is kept, so every thread
-    // finishes its bricks and the decision (stop or mark) is taken here, in brick order.
-    tbb::parallel_for(std::size_t(0), toLoad.size(), [&](std::size_t i) {
-        if (interruptRequested().load()) return;
-        try {
-            data[i] = mCache->get(toLoad[i]);
-        } catch (const std::exception& ex) {
-            errors[i] = ex.what();
+    // Constant bricks are filled from their index record: no read, no voxel array.
+    std::vector<std::size_t> reads;
+    for (std::size_t r : toLoad) {
+        const BrickRecord& rec = mStore.records()[r];
+        if (!rec.constant() || (rec.flags & BrickRecord::kNonFinite)) {
+            reads.push_back(r);
+            continue;
         }
-    });
-    mStats.bytesRead += processReadBytes() - read0;
-    mStats.loadSeconds += since(t0);
-    checkInterrupt();
-    for (std::size_t i = 0; i < toLoad.size(); ++i) {
-        if (errors[i].empty()) continue;
-        mStore.checkUnchanged();  // a store rewritten under the renderer is named as such
-        if (!mTolerateMissing) throw FormatError(errors[i]);
-        mPool->markFailed(toLoad[i]);
-        mFailed.push_back({toLoad[i], errors[i]});
-    }
-    t0 = Clock::now();
-    std::vector<float> clean;
-    for (std::size_t i = 0; i < toLoad.size(); ++i) {
-        if (!data[i]) continue;
+        auto t0 = Clock::now();
         bool evicted = false;
-        int slot = mPool->assign(toLoad[i], keep, mPass, evicted);
+        int slot = mPool->assign(r, keep, mPass, evicted);
         mStats.bricksEvicted += evicted ? 1 : 0;
-        const BrickRecord& rec = mStore.records()[toLoad[i]];
-        if (rec.flags & BrickRecord::kNonFinite) {
-            clean = data[i]->values;
-            for (float& v : clean) v = sanitizeValue(v, info.valueMin, info.valueMax);
-            mPool->upload(slot, clean);
-        } else {
-            mPool->upload(slot, data[i]->values);
-        }
+        mPool->fill(slot, float(rec.min));
         ++mStats.bricksLoaded;
+        ++mStats.constantBricks;
+        mStats.uploadSeconds += since(t0);
     }
-    mStats.uploadSeconds += since(t0);
+    // The others in groups: loader threads read one group through the host cache while this
+    // thread waits, then it uploads the group and lets it go, so at most one group of bricks
+    // lives outside the host cache's budget.
+    constexpr std::size_t kGroup = 64;
+    std::vector<std::shared_ptr<const BrickData>> data;
+    std::vector<std::string> errors;
+    std::vector<float> clean;
+    for (std::size_t first = 0; first < reads.size(); first += kGroup) {
+        const std::size_t count = std::min(kGroup, reads.size() - first);
+        auto t0 = Clock::now();
+        std::uint64_t read0 = processReadBytes();
+        data.assign(count, nullptr);
+        errors.assign(count, std::string());
+        // Loader threads never let an exception escape: each brick's error is kept, so every
+        // thread finishes its bricks and the decision (stop or mark) is taken here, in order.
+        tbb::parallel_for(std::size_t(0), count, [&](std::size_t i) {
+            if (interruptRequested().load()) return;
+            try {
+                data[i] = mCache->get(reads[first + i]);
+            } catch (const std::exception& ex) {
+                errors[i] = ex.what();
+            }
+        });
+        mStats.bytesRead += processReadBytes() - read0;
+        mStats.loadSeconds += since(t0);
+        checkInterrupt();
+        for (std::size_t i = 0; i < count; ++i) {
+            if (errors[i].empty()) continue;
+            mStore.checkUnchanged();  // a store rewritten under the renderer is named as such
+            if (!mTolerateMissing) throw FormatError(errors[i]);
+            mPool->markFailed(reads[first + i]);
+            mFailed.push_back({reads[first + i], errors[i]});
+        }
+        t0 = Clock::now();
+        for (std::size_t i = 0; i < count; ++i) {
+            if (!data[i]) continue;
+            const std::size_t r = reads[first + i];
+            bool evicted = false;
+            int slot = mPool->assign(r, keep, mPass, evicted);
+            mStats.bricksEvicted += evicted ? 1 : 0;
+            if (mStore.records()[r].flags & BrickRecord::kNonFinite) {
+                clean = data[i]->values;
+                for (float& v : clean) v = sanitizeValue(v, info.valueMin, info.valueMax);
+                mPool->upload(slot, clean);
+            } else {
+                mPool->upload(slot, data[i]->values);
+            }
+            ++mStats.bricksLoaded;
+            data[i].reset();
+        }
+        mStats.uploadSeconds += since(t0);
+    }
 }
 
 std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,

@@ -43,7 +43,7 @@ struct OutOfCoreStats {
     std::uint64_t bytesRead = 0;        ///< bytes the process read from files while loading
     std::uint64_t bytesDecompressed = 0;
     std::uint64_t hostHits = 0, hostMisses = 0;
-    std::uint64_t constantBricks = 0;   ///< loads of constant bricks (made from the index, no read)
+    std::uint64_t constantBricks = 0;   ///< of the loads, constant bricks (filled from the index, no read)
     std::uint64_t hostPeakBytes = 0;    ///< most bytes the host cache held (never above its budget)
     double readSeconds = 0;             ///< read + decompress + checksum, summed over loader threads
     double loadSeconds = 0;             ///< wall time of loading (threads in parallel)
