@@ -103,11 +103,8 @@ float volumeValue(vec3 p)
 /// Notes the brick holding p at level L as read by the step (resident or not, so the host keeps
 /// the resident ones while it loads the others), unless an integration sample may skip it as
 /// empty under the transfer function. Counts the ones that are missing.
-bool need(vec3 p, int L, bool allowEmpty)
+bool noteRecord(uint rec, bool allowEmpty)
 {
-    vec3 u;
-    ivec3 b;
-    uint rec = brickOf(p, L, u, b);
     uint page = pages[rec];
     bool resident = (page & BC_PAGE_SLOT_MASK) != 0u;
     bool skip = !resident && allowEmpty && (page & BC_PAGE_EMPTY) != 0u;
@@ -130,6 +127,40 @@ bool need(vec3 p, int L, bool allowEmpty)
     if (gNeedCount < uint(BC_MAX_NEEDS) - 1u) gNeeds[gNeedCount++] = rec;
     return empty;
 }
+
+bool need(vec3 p, int L, bool allowEmpty)
+{
+    vec3 u;
+    ivec3 b;
+    return noteRecord(brickOf(p, L, u, b), allowEmpty);
+}
+
+#ifdef BC_EFFECT_ISO_SURFACE
+/// The iso-surface is bisected between the samples at ta and tb and shaded with a gradient where
+/// it is hit: those lookups may fall anywhere in the box around that segment widened by one
+/// gradient step, so every brick overlapping that box must be resident (at most 2 x 2 x 2: the
+/// constructor limits steps to B - 2 voxels). Bricks that are empty under the transfer function and
+/// do not contain the iso value may stay out: their values lie on one side of it, so bisection
+/// decides the same with their minimum.
+bool isoReady(float ta, float tb)
+{
+    gNeedCount = 0u;
+    gMissing = 0u;
+    vec3 h = gradientStep();
+    vec3 pa = at(ta), pb = at(tb);
+    vec3 u;
+    ivec3 b0, b1;
+    brickOf(min(pa, pb) - h, gLevel, u, b0);
+    brickOf(max(pa, pb) + h, gLevel, u, b1);
+    ivec3 nb = BP.levelBricks[gLevel].xyz;
+    uint first = uint(BP.levelDims[gLevel].w);
+    for (int z = b0.z; z <= b1.z; ++z)
+        for (int y = b0.y; y <= b1.y; ++y)
+            for (int x = b0.x; x <= b1.x; ++x) noteRecord(first + uint(x + nb.x * (y + nb.y * z)), true);
+    gRequired = gNeedCount;
+    return gMissing == 0u;
+}
+#endif
 
 void needSample(float t)
 {
@@ -191,6 +222,7 @@ void loadState(uint i)
     gCacheValid = s.progress.z != 0u;
     gPrev = Sample(s.prev.x, s.prev.y, s.prevEa);
     gCached = Sample(s.cached.x, s.cached.y, s.cachedEa);
+    gLevel = int(s.progress.w);
 }
 
 void suspend(uint i)
@@ -199,7 +231,7 @@ void suspend(uint i)
     s.color = vec4(gColor, gT);
     s.interval = vec4(gTNear, gTFar, gPos, gStep);
     s.counters = uvec4(gSamples, gLookups, gSteps, gFlags);
-    s.progress = uvec4(gSegment, gHavePrev ? 1u : 0u, gCacheValid ? 1u : 0u, gNeedCount);
+    s.progress = uvec4(gSegment, gHavePrev ? 1u : 0u, gCacheValid ? 1u : 0u, uint(gLevel));
     s.prev = vec4(gPrev.t, gPrev.value, 0.0, 0.0);
     s.prevEa = gPrev.ea;
     s.cached = vec4(gCached.t, gCached.value, 0.0, 0.0);

@@ -69,7 +69,8 @@ struct RayState {
     vec4 color;      // rgb: radiance so far, a: transmittance
     vec4 interval;   // x: tNear, y: tFar, z: position (step doubling), w: step (step doubling)
     uvec4 counters;  // samples, lookups, steps, flags
-    uvec4 progress;  // x: next segment (fixed), y: have previous sample, z: cached midpoint valid
+    uvec4 progress;  // x: next segment (fixed), y: have previous sample, z: cached midpoint valid, w: level of the last sample
+                     // (a pending iso-surface hit, BC_FLAG_ISO_PENDING, is bisected between prev and cached)
     vec4 prev;       // x: t, y: value of the previous accepted sample
     vec4 prevEa;
     vec4 cached;     // x: t, y: value of the cached midpoint sample
@@ -92,4 +93,5 @@ static_assert(sizeof(RayResult) == 32, "RayResult must match std430");
 #define BC_FLAG_STEP_CAP 8u
 #define BC_FLAG_STAND_IN 16u  // brick stores, preview pass: a coarser level stood in for a missing brick
 #define BC_FLAG_MISSING 32u   // brick stores: the ray read a brick that could not be loaded
+#define BC_FLAG_ISO_PENDING 64u  // brick stores: suspended at an iso-surface crossing, waiting for its bricks
 #define BC_FLAG_LEVEL_SHIFT 16

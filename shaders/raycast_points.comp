@@ -156,9 +156,28 @@ void hitIso(Sample lo, Sample hi)
 #endif
 
 // Each integrator returns true when the ray is finished and false when it suspended (bricked
-// volumes only: stepReady() found a brick of the next step missing; nothing of that step was taken).
+// volumes only: stepReady() found a brick of the next step missing; nothing of that step was taken;
+// or an iso-surface crossing was found and the bricks around it are missing: the ray keeps the
+// bracketing samples in gPrev and gCached and resumes with the bisection).
 #ifndef BC_VOLUME_BRICKED
 bool stepReady(float ta, float tb, float tc, bool withMid, float h) { return true; }
+#endif
+#ifdef BC_EFFECT_ISO_SURFACE
+/// Bisects and shades the crossing between lo and hi; false when a bricked ray must first wait.
+bool finishIso(Sample lo, Sample hi)
+{
+#ifdef BC_VOLUME_BRICKED
+    if (!isoReady(lo.t, hi.t)) {
+        gPrev = lo;
+        gCached = hi;
+        gFlags |= BC_FLAG_ISO_PENDING;
+        return false;
+    }
+    gFlags &= ~BC_FLAG_ISO_PENDING;
+#endif
+    hitIso(lo, hi);
+    return true;
+}
 #endif
 
 #ifdef BC_INTEGRATOR_FIXED
@@ -179,10 +198,7 @@ bool integrate()
         ++gSegment;
         Sample s = take(tm);
 #ifdef BC_EFFECT_ISO_SURFACE
-        if (gHavePrev && crossesIso(gPrev.value, s.value)) {
-            hitIso(gPrev, s);
-            return true;
-        }
+        if (gHavePrev && crossesIso(gPrev.value, s.value)) return finishIso(gPrev, s);
 #endif
         composite(segment(s.ea, t1 - t0));
         gPrev = s;
@@ -224,14 +240,10 @@ bool integrate()
         float err = gT * sqrt(dot(d, d));
         if (err <= tol || h <= hMin) {
 #ifdef BC_EFFECT_ISO_SURFACE
-            if (gHavePrev && crossesIso(gPrev.value, a.value)) {
-                hitIso(gPrev, a);
-                return true;
-            }
+            if (gHavePrev && crossesIso(gPrev.value, a.value)) return finishIso(gPrev, a);
             if (crossesIso(a.value, b.value)) {
                 composite(sa);
-                hitIso(a, b);
-                return true;
+                return finishIso(a, b);
             }
 #endif
             composite(sa);
@@ -267,6 +279,10 @@ void main()
 #ifdef BC_VOLUME_BRICKED
     if (uResume != 0u) {
         loadState(index);
+#ifdef BC_EFFECT_ISO_SURFACE
+        if ((gFlags & BC_FLAG_ISO_PENDING) != 0u) finished = finishIso(gPrev, gCached);
+        else
+#endif
         if ((gFlags & BC_FLAG_HIT_BOX) != 0u) finished = integrate();
     } else
 #endif

@@ -78,8 +78,19 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
 {
     mSettings.validate();
     const StoreInfo& info = store.info();
-    if (mSettings.effects.isoSurface)
-        throw ValueError("the iso-surface effect is not available for brick stores yet (render the volume in core)");
+    if (mSettings.effects.isoSurface) {
+        // A crossing is bisected within one step and shaded one voxel around it; the kernel waits
+        // for the bricks around that segment, at most 2 x 2 x 2 when a step spans <= B - 2 voxels.
+        const glm::dvec3 extent = volumeExtent(info.dims, info.spacing);
+        const double voxel = std::min({extent.x / double(info.dims.x), extent.y / double(info.dims.y), extent.z / double(info.dims.z)});
+        const double longest = mSettings.integrator.kind == IntegratorKind::Fixed ? mSettings.integrator.step : mSettings.integrator.hMax;
+        const double limit = double(info.brickSize - 2) * voxel;
+        if (longest > limit)
+            throw ValueError(std::string("iso-surface on a brick store: the integrator's ") +
+                             (mSettings.integrator.kind == IntegratorKind::Fixed ? "step" : "h_max") + " " +
+                             std::to_string(longest) + " spans more than B - 2 = " + std::to_string(info.brickSize - 2) +
+                             " voxels; use at most " + std::to_string(limit));
+    }
     if (info.levels.size() > BC_MAX_LEVELS)
         throw ValueError(store.path() + ": " + std::to_string(info.levels.size()) + " levels, at most " +
                          std::to_string(BC_MAX_LEVELS) + " are supported");
@@ -123,6 +134,9 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
         if (rec.flags & BrickRecord::kNonFinite) lo = std::min(lo, info.valueMin), hi = std::max(hi, info.valueMax);
         TfSample m = tf.maxOver(lo, hi);
         mEmpty[r] = mSkipEmpty && m.absorption == 0 && m.emission[0] == 0 && m.emission[1] == 0 && m.emission[2] == 0;
+        // With an iso-surface, a brick whose range holds the iso value is never empty.
+        const double iso = mSettings.iso.value;
+        if (mSettings.effects.isoSurface && lo <= iso && iso <= hi) mEmpty[r] = false;
         mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
     }
     mPool->setEmpty(mEmpty);

@@ -162,7 +162,13 @@ TEST_F(OutOfCore, BadBudgetsEffectsAndCorruptBricksAreClearErrors)
     }
     RenderSettings iso = s;
     iso.effects.isoSurface = true;
-    EXPECT_THROW(BrickedRaycaster(*store, tf, iso, Lod::Full, 1 << 24, 1 << 24), ValueError);
+    iso.integrator.step = 0.5;  // longer than a brick: the crossing's bricks would not fit the limit
+    try {
+        BrickedRaycaster br(*store, tf, iso, Lod::Full, 1 << 24, 1 << 24);
+        FAIL();
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("spans more than B - 2 = 6 voxels"), std::string::npos) << e.what();
+    }
     // Corrupt the brick file: the render stops with an error naming a brick.
     std::string vdb = (fs::path(store->path()) / store->info().files[0]).string();
     std::string storePath = store->path();
@@ -426,6 +432,45 @@ TEST_F(OutOfCore, TheAdaptiveSamplerRunsOnStoresAndKeepsItsCachesAcrossRestarts)
     b.step();
     EXPECT_GT(driver->stats().hostHits, 0u) << "bricks come from the host cache after the restart";
     EXPECT_GE(driver->stats().hostMisses, misses);
+}
+
+TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("sdf", {40, 40, 40}, ValueType::F32);
+    auto store = makeStore(v, 8, "iso.bcs");
+    RenderVolume dense(readStoreLevel(*store, 0));
+    // Transparent everywhere but a thin shell, so most bricks are empty and only the iso value keeps
+    // the surface's bricks in.
+    const double lo = store->info().valueMin, hi = store->info().valueMax;
+    TransferFunction tf({{lo, {0, 0, 0}, 0}, {lo + 0.8 * (hi - lo), {0, 0, 0}, 0}, {hi, {0.4, 0.6, 1.0}, 3}});
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 36, 30);
+    auto pts = pixelCentres(36, 30);
+    for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
+        for (bool shading : {false, true}) {
+            RenderSettings s;
+            s.integrator.kind = kind;
+            s.integrator.step = 1.0 / 90;
+            s.integrator.hMin = 1.0 / 1024;
+            s.integrator.hMax = 1.0 / 20;
+            s.effects.isoSurface = true;
+            s.effects.shading = shading;
+            s.iso.value = 0.0;
+            auto reference = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
+            std::size_t hits = 0;
+            for (const RayOutput& r : reference) hits += (r.flags & BC_FLAG_HIT_ISO) ? 1 : 0;
+            ASSERT_GT(hits, 100u);
+            for (std::size_t slots : {std::size_t(4096), std::size_t(BrickPool::kMinSlots)}) {
+                BrickedRaycaster br(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 26);
+                auto out = br.castPoints(frame, pts);
+                EXPECT_LE(maxDiff(out, reference), 1e-5) << slots << " slots, shading " << shading;
+                EXPECT_GT(br.stats().bricksSkipped, 0u) << "empty space is still skipped";
+                for (std::size_t i = 0; i < out.size(); ++i) {
+                    ASSERT_EQ(out[i].flags & 0xFFu, reference[i].flags & 0xFFu) << "ray " << i;
+                    ASSERT_EQ(out[i].lookups, reference[i].lookups) << "no lookup twice (ray " << i << ")";
+                }
+            }
+        }
 }
 
 }  // namespace
