@@ -7,7 +7,9 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 namespace brickcast {
@@ -118,6 +120,27 @@ private:
 };
 
 }  // namespace
+
+namespace {
+bool endsWithLower(std::string s, const std::string& suffix)
+{
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+}  // namespace
+
+std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid)
+{
+    if (endsWithLower(path, ".nrrd") || endsWithLower(path, ".nhdr")) return openNrrdSource(path);
+    if (endsWithLower(path, ".nii") || endsWithLower(path, ".nii.gz") || endsWithLower(path, ".hdr")) return openNiftiSource(path);
+    if (endsWithLower(path, ".tif") || endsWithLower(path, ".tiff") || std::filesystem::is_directory(path))
+        return openTiffSource(path);
+    if (endsWithLower(path, ".vdb")) {
+        if (grid.empty()) throw ValueError(path + ": an OpenVDB source needs --grid NAME");
+        return openVdbSource(path, grid);
+    }
+    return nullptr;
+}
 
 std::unique_ptr<SliceSource> openGeneratorSource(const std::string& spec)
 {

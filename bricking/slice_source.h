@@ -49,6 +49,10 @@ std::unique_ptr<SliceSource> openTiffSource(const std::string& path);
 std::unique_ptr<SliceSource> openVdbSource(const std::string& path, const std::string& grid);
 /// An in-core volume (tests, and the render path's dense volumes).
 std::unique_ptr<SliceSource> volumeSource(const Volume& volume);
+/// A source chosen by the file name: .nrrd/.nhdr, .nii/.nii.gz/.hdr, .tif/.tiff or a folder of
+/// TIFF slices, .vdb (with @p grid); nullptr for any other name (raw files need their layout).
+/// @throw ValueError for a .vdb without a grid name, and whatever the reader throws.
+std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid = {});
 
 /// Reads a whole source into a Volume (small sources only: tests and in-core rendering).
 Volume readWholeSource(SliceSource& source);

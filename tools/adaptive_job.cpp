@@ -25,21 +25,6 @@ double since(std::chrono::steady_clock::time_point t0)
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-/// The sampler's current state as an image: reconstruction, error density and leaf size.
-Image samplerImage(const AdaptiveSampler& s)
-{
-    Image img(s.width(), s.height());
-    const char* names[4] = {"R", "G", "B", "A"};
-    for (int c = 0; c < 4; ++c) {
-        auto& ch = img.channel(names[c]);
-        for (std::size_t i = 0; i < ch.size(); ++i) ch[i] = float(s.image()[i][c]);
-    }
-    img.channel("error_density") = s.errorDensity();
-    auto& size = img.channel("leaf_size");
-    for (std::size_t i = 0; i < size.size(); ++i) size[i] = float(s.leafSize()[i]);
-    return img;
-}
-
 /// The reconstruction with every leaf's border drawn in green (like the paper's Figure 4 f/g).
 Image quadtreeOverlay(const AdaptiveSampler& s)
 {
@@ -85,6 +70,20 @@ nlohmann::json iterationJson(const IterationStats& st)
 }
 
 }  // namespace
+
+Image samplerImage(const AdaptiveSampler& s)
+{
+    Image img(s.width(), s.height());
+    const char* names[4] = {"R", "G", "B", "A"};
+    for (int c = 0; c < 4; ++c) {
+        auto& ch = img.channel(names[c]);
+        for (std::size_t i = 0; i < ch.size(); ++i) ch[i] = float(s.image()[i][c]);
+    }
+    img.channel("error_density") = s.errorDensity();
+    auto& size = img.channel("leaf_size");
+    for (std::size_t i = 0; i < size.size(); ++i) size[i] = float(s.leafSize()[i]);
+    return img;
+}
 
 RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
 {

@@ -11,21 +11,6 @@
 
 namespace brickcast::tools {
 
-namespace {
-
-std::string lower(std::string s)
-{
-    std::transform(s.begin(), s.end(), s.begin(), ::tolower);
-    return s;
-}
-
-bool endsWith(const std::string& s, const std::string& suffix)
-{
-    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-}  // namespace
-
 int runConvert(const std::vector<std::string>& args)
 {
     CLI::App app{"Convert a volume into a bricked, compressed, multiresolution OpenVDB brick store "
@@ -65,15 +50,9 @@ int runConvert(const std::vector<std::string>& args)
     if (!generate.empty()) {
         source = openGeneratorSource(generate);
     } else {
-        std::string l = lower(input);
         if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
-        if (endsWith(l, ".nrrd") || endsWith(l, ".nhdr")) source = openNrrdSource(input);
-        else if (endsWith(l, ".nii") || endsWith(l, ".nii.gz") || endsWith(l, ".hdr")) source = openNiftiSource(input);
-        else if (endsWith(l, ".tif") || endsWith(l, ".tiff") || std::filesystem::is_directory(input)) source = openTiffSource(input);
-        else if (endsWith(l, ".vdb")) {
-            if (grid.empty()) throw ValueError(input + ": an OpenVDB source needs --grid NAME");
-            source = openVdbSource(input, grid);
-        } else {
+        source = openSourceFile(input, grid);
+        if (!source) {
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
             RawSpec spec;
             spec.path = input;

@@ -13,5 +13,6 @@ int runDemo(const std::vector<std::string>& args);
 int runConvert(const std::vector<std::string>& args);
 int runInfo(const std::vector<std::string>& args);
 int runCompare(const std::vector<std::string>& args);
+int runBench(const std::vector<std::string>& args);
 
 }  // namespace brickcast::tools

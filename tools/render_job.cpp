@@ -156,7 +156,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     nlohmann::json seconds;
 
     auto t0 = Clock::now();
-    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !opt.cpu;
+    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !opt.cpu && !opt.storesInCore;
     std::unique_ptr<BrickStore> store;
     std::unique_ptr<RenderVolume> dense;
     if (outOfCore) store = BrickStore::open(scene.volume.store);

@@ -34,6 +34,7 @@ struct RenderOptions {
     bool tolerateMissing = false;           ///< brick stores: render on past bricks that fail to read
     std::vector<std::string> preview;       ///< brick stores: write a preview first (coarser levels stand in)
     int repeat = 1;                         ///< brick stores: render this many times with the same caches
+    bool storesInCore = false;              ///< brick stores: render level 0 in core (small stores, references)
 };
 
 struct RenderReport {
@@ -55,6 +56,9 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt);
 /// level (finest pyramid level read, -1 without samples), level_max and missing, and the
 /// attributes brickcast:complete, brickcast:rays_stand_in and brickcast:rays_missing.
 Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, bool store);
+
+/// The sampler's current state as an image: reconstruction (R, G, B, A), error density and leaf size.
+Image samplerImage(const AdaptiveSampler& s);
 
 /// The out-of-core counters as reported in --json and EXR attributes.
 nlohmann::json outOfCoreSummary(const OutOfCoreStats& s);

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -33,6 +34,31 @@ const std::vector<float>& Image::channel(const std::string& name) const
 bool Image::hasChannel(const std::string& name) const
 {
     return mChannels.count(name) != 0;
+}
+
+ImageError imageError(const Image& a, const Image& b)
+{
+    if (a.width() != b.width() || a.height() != b.height())
+        throw FormatError("image is " + std::to_string(a.width()) + "x" + std::to_string(a.height()) + ", the reference is " +
+                          std::to_string(b.width()) + "x" + std::to_string(b.height()));
+    double err2 = 0, ref2 = 0, maxAbs = 0;
+    for (const char* c : {"R", "G", "B"}) {
+        if (!a.hasChannel(c) || !b.hasChannel(c)) throw FormatError(std::string("both images need channel ") + c);
+        const auto& x = a.channel(c);
+        const auto& y = b.channel(c);
+        for (std::size_t i = 0; i < x.size(); ++i) {
+            double d = double(x[i]) - double(y[i]);
+            err2 += d * d;
+            ref2 += double(y[i]) * double(y[i]);
+            maxAbs = std::max(maxAbs, std::fabs(d));
+        }
+    }
+    ImageError e;
+    e.etaRel = ref2 > 0 ? std::sqrt(err2 / ref2) : (err2 > 0 ? 1.0 : 0.0);
+    e.maxAbs = maxAbs;
+    const double mse = err2 / (3.0 * double(a.pixelCount()));
+    e.psnrDb = mse > 0 ? 10 * std::log10(1.0 / mse) : 999.0;
+    return e;
 }
 
 double maxAbsDifference(const Image& a, const Image& b, const std::vector<std::string>& channels)

@@ -37,6 +37,15 @@ private:
     std::map<std::string, std::string> mAttributes;
 };
 
+/// The paper's error of @p image against @p reference: eta_rel = ||u - u_ref|| / ||u_ref|| over the
+/// R, G, B of all pixels (1 when the reference is black and the image is not), with the largest
+/// absolute difference and the PSNR (peak 1).
+struct ImageError {
+    double etaRel = 0, maxAbs = 0, psnrDb = 0;
+};
+/// @throw FormatError when the sizes differ or either image lacks R, G or B.
+ImageError imageError(const Image& image, const Image& reference);
+
 /// Largest |a - b| over the channels both images have in common, or +inf if sizes differ.
 double maxAbsDifference(const Image& a, const Image& b, const std::vector<std::string>& channels);
 
