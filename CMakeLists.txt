@@ -152,7 +152,8 @@ add_executable(brickcast
     tools/cmd_info.cpp
     tools/cmd_compare.cpp
     tools/cmd_bench.cpp
-    tools/bench_job.cpp)
+    tools/bench_job.cpp
+    tools/store_bench.cpp)
 target_link_libraries(brickcast PRIVATE
     brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC brickcast_warnings)
 # Debug builds report GL errors through KHR_debug by default.

@@ -79,6 +79,7 @@ struct SceneEntry {
     bool optional = false;  ///< skipped when its source file is not installed
     int width = 0, height = 0;
     double gpuMiB = 512, hostMiB = 1024;
+    std::vector<long long> m;  ///< replaces the methods' m for this scene (large images need larger m)
 };
 
 struct MethodEntry {
@@ -89,7 +90,7 @@ struct MethodEntry {
 struct IntegratorEntry {
     std::string label = "scene";  ///< "scene": the scene's own
     std::optional<IntegratorKind> kind;
-    std::optional<double> step, tolerance;
+    std::optional<double> step, tolerance, hMin, hMax;
 };
 
 struct Suite {
@@ -103,6 +104,7 @@ struct Suite {
     std::vector<IntegratorEntry> integrators;
     std::vector<std::string> sweepScenes;
     std::vector<double> sweepTolerances;
+    std::optional<double> sweepHMax;
 };
 
 std::vector<long long> intList(const JsonObject& o, const std::string& key, long long lo, long long hi,
@@ -165,6 +167,7 @@ Suite loadSuite(const std::string& path)
         e.height = int(o.integer("height", 1, Scene::kMaxImageSize, o.has("width") ? e.width : s.height));
         e.gpuMiB = o.number("gpu_budget_mib", 512);
         e.hostMiB = o.number("host_budget_mib", 1024);
+        e.m = intList(o, "m", 1, 1ll << 40, {});
         if (!(e.gpuMiB > 0) || !(e.hostMiB > 0)) o.fail("gpu_budget_mib", "budgets must be positive MiB");
         if (o.has("store")) {
             JsonObject so = o.object("store");
@@ -178,7 +181,7 @@ Suite loadSuite(const std::string& path)
             so.finish({"generate", "source", "brick_size", "apron", "codec"});
             e.store = st;
         }
-        o.finish({"name", "scene", "store", "optional", "width", "height", "gpu_budget_mib", "host_budget_mib"});
+        o.finish({"name", "scene", "store", "optional", "width", "height", "gpu_budget_mib", "host_budget_mib", "m"});
         for (const SceneEntry& other : s.scenes)
             if (other.name == e.name) o.fail("name", "scene name '" + e.name + "' is used twice");
         s.scenes.push_back(e);
@@ -200,11 +203,14 @@ Suite loadSuite(const std::string& path)
             ie.kind = kind == "fixed" ? IntegratorKind::Fixed : IntegratorKind::StepDoubling;
             if (o.has("step")) ie.step = o.number("step");
             if (o.has("tolerance")) ie.tolerance = o.number("tolerance");
-            o.finish({"method", "step", "tolerance"});
+            if (o.has("h_min")) ie.hMin = o.number("h_min");
+            if (o.has("h_max")) ie.hMax = o.number("h_max");
+            o.finish({"method", "step", "tolerance", "h_min", "h_max"});
             std::ostringstream label;
             label << kind;
             if (ie.step) label << " step " << *ie.step;
             if (ie.tolerance) label << " tol " << *ie.tolerance;
+            if (ie.hMax) label << " h_max " << *ie.hMax;
             ie.label = label.str();
             s.integrators.push_back(ie);
         }
@@ -215,7 +221,8 @@ Suite loadSuite(const std::string& path)
         JsonObject o = root.object("step_doubling_sweep");
         s.sweepScenes = o.stringArray("scenes");
         s.sweepTolerances = numberList(o, "tolerances", 0, 1, {});
-        o.finish({"scenes", "tolerances"});
+        if (o.has("h_max")) s.sweepHMax = o.number("h_max");
+        o.finish({"scenes", "tolerances", "h_max"});
         for (const std::string& n : s.sweepScenes)
             if (std::none_of(s.scenes.begin(), s.scenes.end(), [&](const SceneEntry& e) { return e.name == n; }))
                 o.fail("scenes", "no scene named '" + n + "' in the suite");
@@ -389,12 +396,12 @@ struct RunConfig {
     const IntegratorEntry* integrator;
 };
 
-std::vector<RunConfig> configsOf(const Suite& s)
+std::vector<RunConfig> configsOf(const Suite& s, const SceneEntry& scene)
 {
     std::vector<RunConfig> out;
     for (const IntegratorEntry& ie : s.integrators)
         for (const MethodEntry& me : s.methods)
-            for (long long m : me.estimator == Estimator::Uniform ? std::vector<long long>{0} : me.m)
+            for (long long m : me.estimator == Estimator::Uniform ? std::vector<long long>{0} : scene.m.empty() ? me.m : scene.m)
                 for (long long ic : me.initialCell) {
                     RunConfig c{estimatorName(me.estimator), me.estimator, m > 0 ? std::size_t(m) : 1000, int(ic), &ie};
                     if (me.estimator != Estimator::Uniform && (me.m.size() > 1 || s.methods.size() > 3))
@@ -492,7 +499,6 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
     std::vector<nlohmann::json> rows, sweepRows;
     nlohmann::json scenesJson = nlohmann::json::array();
     std::string glRenderer = "unknown GL";
-    const std::vector<RunConfig> configs = configsOf(suite);
     const double equalTarget = 1e-2;
 
     for (const SceneEntry& entry : suite.scenes) {
@@ -523,12 +529,14 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
         glRenderer = ctx->renderer();
         std::size_t equalRays = 0;  // fem's rays at eta_true <= 1e-2: the reconstructions compared side by side
         nlohmann::json sideBySide = nlohmann::json::array();
-        for (const RunConfig& cfg : configs) {
+        for (const RunConfig& cfg : configsOf(suite, entry)) {
             Scene sc = scene;
             IntegratorSettings& in = sc.settings.integrator;
             if (cfg.integrator->kind) in.kind = *cfg.integrator->kind;
             if (cfg.integrator->step) in.step = *cfg.integrator->step;
             if (cfg.integrator->tolerance) in.tolerance = *cfg.integrator->tolerance;
+            if (cfg.integrator->hMin) in.hMin = *cfg.integrator->hMin;
+            if (cfg.integrator->hMax) in.hMax = *cfg.integrator->hMax;
             in.validate();
             const std::string integrator = in.kind == IntegratorKind::Fixed ? "fixed step " + fmt(in.step)
                                                                              : "step-doubling tol " + fmt(in.tolerance);
@@ -579,7 +587,12 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
                                  st.etaRel);
                 // The reconstruction at (about) fem's ray count for 1e-2, next to its error map.
                 const bool firstFem = cfg.estimator == Estimator::Fem && equalRays == 0;
-                const bool ending = trueEta <= suite.targets.back() || pr.done();
+                // A run ends at the smallest target, at pixel accuracy or the ray budget, or when the
+                // sampler's estimate is far below every target: the reconstruction then equals the
+                // kernel's own per-pixel image wherever it refines, and the true error left is the
+                // integrator's, which more rays cannot reduce.
+                const bool converged = st.etaRel <= 0.01 * suite.targets.back();
+                const bool ending = trueEta <= suite.targets.back() || pr.done() || converged;
                 if (!savedEqual && ((firstFem && (trueEta <= equalTarget || ending)) ||
                                     (!firstFem && equalRays > 0 && (st.rays >= equalRays || ending)))) {
                     if (firstFem) equalRays = std::size_t(st.rays);
@@ -603,6 +616,8 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
                 Scene sc = scene;
                 sc.settings.integrator.kind = IntegratorKind::StepDoubling;
                 sc.settings.integrator.tolerance = tol;
+                if (suite.sweepHMax) sc.settings.integrator.hMax = *suite.sweepHMax;
+                sc.settings.integrator.validate();
                 RenderOptions ro;
                 ro.progress = false;
                 ro.gpuBudgetMiB = std::size_t(std::ceil(entry.gpuMiB));

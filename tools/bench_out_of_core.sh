@@ -3,8 +3,8 @@
 # Out-of-core benchmark (issue: out-of-core ray casting): a generated 1024^3 f32 CT-like store
 # (4 GiB of voxels) rendered at 512x512 with --gpu-budget 256 --host-budget 512, cold (first
 # render of the process) and warm (second render, same caches), under /usr/bin/time -v for the
-# peak RSS; `info --bench` on that store (single-threaded brick reads against raw Blosc
-# decompression of the same bricks). The in-core kernel cannot hold 1024^3 f32 on llvmpipe (no
+# peak RSS; then `--bench-loader 500` in the same run reads 500 of the bricks it loaded again on one
+# thread and times raw Blosc decompression of the same values. The in-core kernel cannot hold 1024^3 f32 on llvmpipe (no
 # 4 GiB 3D texture), so the kernel comparison runs the same scene on the 256^3 version of the
 # volume: in core, and as a store whose warm pool holds the working set.
 # Usage: tools/bench_out_of_core.sh [build/bin/brickcast] [work folder, default /tmp/brickcast-ooc]
@@ -33,8 +33,7 @@ scene '{"generator": "ct-solid", "dims": [256, 256, 256], "type": "f32"}' | /usr
 import json, sys; s = json.load(sys.stdin); s["integrator"]["step"] = 1 / 512; print(json.dumps(s))' > "$WORK/small_dense.json"
 
 /usr/bin/time -v "$BIN" render "$WORK/store.json" -o "$WORK/ooc.exr" --gpu-budget 256 --host-budget 512 \
-    --repeat 2 --json --no-progress > "$WORK/ooc.json" 2> "$WORK/ooc.time"
-"$BIN" info "$STORE" --bench --json > "$WORK/info.json"
+    --repeat 2 --bench-loader 500 --json --no-progress > "$WORK/ooc.json" 2> "$WORK/ooc.time"
 "$BIN" render "$WORK/small_store.json" -o "$WORK/small_ooc.exr" --repeat 3 --json --no-progress > "$WORK/small_ooc.json"
 "$BIN" render "$WORK/small_dense.json" -o "$WORK/small_incore.exr" --json --no-progress > "$WORK/small_incore.json"
 "$BIN" compare "$WORK/small_ooc.exr" "$WORK/small_incore.exr" --json > "$WORK/compare.json"
@@ -45,7 +44,7 @@ w = sys.argv[1]
 def rss(name):
     t = open(f"{w}/{name}.time").read()
     return int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1))
-o = json.load(open(f"{w}/ooc.json")); info = json.load(open(f"{w}/info.json"))
+o = json.load(open(f"{w}/ooc.json"))
 so = json.load(open(f"{w}/small_ooc.json")); si = json.load(open(f"{w}/small_incore.json"))
 c = json.load(open(f"{w}/compare.json"))
 cold, warm = o["out_of_core"]["repeats"]
@@ -58,8 +57,8 @@ for name, r in (("cold", cold), ("warm", warm)):
           f"bricks used {r['bricks_used']}, loaded {r['bricks_loaded']} ({r['constant_bricks_loaded']} constant), "
           f"evicted {r['bricks_evicted']}, passes {r['passes']}; GPU hit rate {r['gpu_hit_rate']:.3f}, "
           f"host hit rate {r['host_hit_rate']:.3f}; loader {r['loader_mb_per_second']:.0f} MB/s decompressed")
-b = info["bench"]
-print(f"  store reads (info --bench, 1 thread): {b['ms_per_brick']:.3f} ms per brick, {b['store_mb_per_second']:.0f} MB/s "
+b = o["out_of_core"]["loader_bench"]
+print(f"  the render's own bricks read again (--bench-loader, 1 thread, {b['bricks']} bricks): {b['ms_per_brick']:.3f} ms per brick, {b['store_mb_per_second']:.0f} MB/s "
       f"against raw Blosc {b['blosc_mb_per_second']:.0f} MB/s of the same bricks ({100 * b['fraction_of_blosc']:.0f} %)")
 warm256 = min(r["seconds_kernel"] for r in so["out_of_core"]["repeats"][1:])
 print(f"256^3 f32, same scene at step 1/512: in core {si['seconds']['raycast']:.2f} s ({si['samples_per_second'] / 1e6:.1f} M samples/s); "

@@ -45,6 +45,9 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
     app.add_option("--repeat", f.repeat,
                    "brick stores: render N times with the same caches and report each (1st cold, later warm)")
         ->capture_default_str();
+    app.add_option("--bench-loader", f.benchLoader,
+                   "brick stores: after rendering, read up to N of the loaded bricks again on one thread and "
+                   "time raw Blosc decompression of the same values (out_of_core.loader_bench)");
     app.add_option("--integrator", f.integrator, "override the scene's integrator: fixed or step-doubling");
     app.add_option("--integrator-tol", f.integratorTolerance,
                    "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");
@@ -97,8 +100,9 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     checkOutputNames(o.preview);
     if (f.repeat < 1 || f.repeat > 1000) throw ValueError("--repeat: expected 1..1000, got " + std::to_string(f.repeat));
     o.repeat = f.repeat;
-    if (scene.volume.kind != VolumeSource::Kind::Store && (f.tolerateMissing || !f.preview.empty() || f.repeat != 1))
-        throw ValueError("--tolerate-missing, --preview and --repeat apply to brick stores; the scene's volume is not one");
+    o.benchLoader = f.benchLoader;
+    if (scene.volume.kind != VolumeSource::Kind::Store && (f.tolerateMissing || !f.preview.empty() || f.repeat != 1 || f.benchLoader))
+        throw ValueError("--tolerate-missing, --preview, --repeat and --bench-loader apply to brick stores; the scene's volume is not one");
     if (o.sampler && (!f.preview.empty() || f.repeat != 1))
         throw ValueError("--preview and --repeat render every pixel; they do not combine with --sampler");
     o.gl = gl::parseContextKind(f.gl);

@@ -33,6 +33,7 @@ struct CommonFlags {
     bool tolerateMissing = false;
     std::vector<std::string> preview;
     int repeat = 1;
+    std::size_t benchLoader = 0;
 };
 
 /// Adds -o, --gl, --verbose, --json, --no-progress, --debug-gl, --cpu, --width, --height.

@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: MIT
 #include "tools/cli_common.h"
 #include "tools/commands.h"
+#include "tools/store_bench.h"
 
 #include "bricking/brick_store.h"
 #include "bricking/store_layout.h"
 #include "core/error.h"
 #include "core/progress.h"
 
-#include <blosc.h>
 #include <tbb/parallel_for.h>
 
 #include <atomic>
@@ -16,64 +16,6 @@
 #include <mutex>
 
 namespace brickcast::tools {
-
-namespace {
-
-/// Reads up to @p limit non-constant bricks on one thread, then compresses the same values with
-/// Blosc as OpenVDB does (LZ4, level 9, byte shuffle, one call per 8^3 leaf buffer of 4-byte
-/// values) and times decompressing them. Both rates count decompressed bytes.
-nlohmann::json benchmarkReads(const BrickStore& store, std::size_t limit)
-{
-    using Clock = std::chrono::steady_clock;
-    std::vector<BrickRecord> picked;
-    for (const BrickRecord& r : store.records())
-        if (!r.constant()) picked.push_back(r);
-    if (picked.empty()) return {{"bricks", 0}};
-    if (picked.size() > limit) {
-        std::vector<BrickRecord> sub;
-        for (std::size_t i = 0; i < limit; ++i) sub.push_back(picked[i * picked.size() / limit]);
-        picked.swap(sub);
-    }
-    // Cold pass: the first read from each file opens an OpenVDB handle on it (which parses all its
-    // grid descriptors). Warm pass: the same bricks again with the handles open, as a renderer's
-    // loader threads read them.
-    std::vector<std::vector<float>> values;
-    auto t0 = Clock::now();
-    for (const BrickRecord& r : picked) values.push_back(store.read(r).values);
-    double coldSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    t0 = Clock::now();
-    for (const BrickRecord& r : picked) store.read(r);
-    double readSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    const std::size_t leaf = 512 * sizeof(float);
-    std::vector<std::vector<std::vector<char>>> packed(values.size());
-    std::uint64_t bytes = 0;
-    for (std::size_t b = 0; b < values.size(); ++b) {
-        const char* src = reinterpret_cast<const char*>(values[b].data());
-        std::size_t n = values[b].size() * sizeof(float);
-        bytes += n;
-        for (std::size_t off = 0; off < n; off += leaf) {
-            std::size_t len = std::min(leaf, n - off);
-            std::vector<char> out(len + BLOSC_MAX_OVERHEAD);
-            int c = blosc_compress_ctx(9, BLOSC_SHUFFLE, sizeof(float), len, src + off, out.data(), out.size(), "lz4", 0, 1);
-            out.resize(std::size_t(std::max(c, 0)));
-            packed[b].push_back(std::move(out));
-        }
-    }
-    std::vector<char> scratch(leaf);
-    t0 = Clock::now();
-    for (const auto& brick : packed)
-        for (const auto& chunk : brick) blosc_decompress_ctx(chunk.data(), scratch.data(), scratch.size(), 1);
-    double bloscSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    double storeRate = bytes / 1e6 / readSeconds, bloscRate = bytes / 1e6 / bloscSeconds;
-    return {{"bricks", picked.size()},
-            {"ms_per_brick", 1e3 * readSeconds / double(picked.size())},
-            {"ms_per_brick_cold", 1e3 * coldSeconds / double(picked.size())},
-            {"store_mb_per_second", storeRate},
-            {"blosc_mb_per_second", bloscRate},
-            {"fraction_of_blosc", storeRate / bloscRate}};
-}
-
-}  // namespace
 
 int runInfo(const std::vector<std::string>& args)
 {
@@ -132,7 +74,17 @@ int runInfo(const std::vector<std::string>& args)
     }
 
     nlohmann::json benchResult = nullptr;
-    if (bench) benchResult = benchmarkReads(*store, benchBricks);
+    if (bench) {
+        std::vector<BrickRecord> picked;
+        for (const BrickRecord& r : store->records())
+            if (!r.constant()) picked.push_back(r);
+        if (picked.size() > benchBricks) {
+            std::vector<BrickRecord> sub;  // evenly over the store
+            for (std::size_t i = 0; i < benchBricks; ++i) sub.push_back(picked[i * picked.size() / benchBricks]);
+            picked.swap(sub);
+        }
+        benchResult = benchmarkReads(*store, picked);
+    }
 
     if (json) {
         nlohmann::json levels = nlohmann::json::array();

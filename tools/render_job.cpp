@@ -10,6 +10,7 @@
 #include "render/render_volume.h"
 
 #include "shaders/raycast_layout.h"
+#include "tools/store_bench.h"
 
 #include <chrono>
 #include <cstdio>
@@ -216,6 +217,15 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
             for (const FailedBrick& f : br.failedBricks())
                 failed.push_back({{"brick", brickName(store->records()[f.record])}, {"error", f.message}});
             outOfCoreJson["missing_bricks"] = failed;
+            if (opt.benchLoader > 0) {
+                // The bricks this render loaded, read again on one thread next to raw Blosc
+                // decompression of the same values, in the same run.
+                std::vector<BrickRecord> picked;
+                const auto& loaded = br.loadedRecords();
+                const std::size_t count = std::min(opt.benchLoader, loaded.size());
+                for (std::size_t i = 0; i < count; ++i) picked.push_back(store->records()[loaded[i * loaded.size() / count]]);
+                outOfCoreJson["loader_bench"] = benchmarkReads(*store, picked);
+            }
         } else {
             auto ctx = makeContext(opt, seconds, glInfo);
             GpuRaycaster gpu(*dense, scene.transferFunction, scene.settings);

@@ -35,6 +35,7 @@ struct RenderOptions {
     std::vector<std::string> preview;       ///< brick stores: write a preview first (coarser levels stand in)
     int repeat = 1;                         ///< brick stores: render this many times with the same caches
     bool storesInCore = false;              ///< brick stores: render level 0 in core (small stores, references)
+    std::size_t benchLoader = 0;            ///< brick stores: afterwards, time reading this many loaded bricks against raw Blosc
 };
 
 struct RenderReport {

@@ -107,6 +107,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     for (std::size_t r = 0; r < mins.size(); ++r) mins[r] = float(store.records()[r].min);
     mBrickMin = gl::Buffer::create(std::max<std::size_t>(4, mins.size() * 4), mins.data());
     mRequested.assign(store.records().size(), false);
+    mEverLoaded.assign(store.records().size(), false);
     setTransferFunction(tf);
 }
 
@@ -330,6 +331,7 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
                 mPool->upload(slot, data[i]->values);
             }
             ++mStats.bricksLoaded;
+            if (!mEverLoaded[r]) mEverLoaded[r] = true, mLoadedRecords.push_back(r);
             data[i].reset();
         }
         mStats.uploadSeconds += since(t0);

@@ -92,6 +92,8 @@ public:
     /// read its minimum and get BC_FLAG_MISSING (see failedBricks()).
     void setTolerateMissing(bool on) { mTolerateMissing = on; }
     const std::vector<FailedBrick>& failedBricks() const { return mFailed; }
+    /// Every non-constant brick loaded since construction, once each, in load order.
+    const std::vector<std::size_t>& loadedRecords() const { return mLoadedRecords; }
 
     /// Replaces the transfer function and re-evaluates which bricks are empty.
     void setTransferFunction(const TransferFunction& tf);
@@ -131,6 +133,8 @@ private:
     std::vector<bool> mRequested;
     bool mTolerateMissing = false;
     std::vector<FailedBrick> mFailed;
+    std::vector<std::size_t> mLoadedRecords;
+    std::vector<bool> mEverLoaded;
 };
 
 }  // namespace brickcast

@@ -49,6 +49,18 @@ double maxDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b)
     return m;
 }
 
+/// Settings for the integrator and shading loops of the exactness tests.
+RenderSettings loopSettings(IntegratorKind kind, bool shading, double step, double hMax)
+{
+    RenderSettings s;
+    s.integrator.kind = kind;
+    s.integrator.step = step;
+    s.integrator.hMin = 1.0 / 1024;
+    s.integrator.hMax = hMax;
+    s.effects.shading = shading;
+    return s;
+}
+
 std::size_t slotBytes(const BrickStore& s)
 {
     std::size_t e = std::size_t(s.info().edge());
@@ -66,12 +78,7 @@ TEST_F(OutOfCore, EqualsInCoreForAnyPoolSizeBothIntegratorsWithAndWithoutShading
     auto pts = pixelCentres(40, 32);
     for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
         for (bool shading : {false, true}) {
-            RenderSettings s;
-            s.integrator.kind = kind;
-            s.integrator.step = 1.0 / 100;
-            s.integrator.hMin = 1.0 / 1024;
-            s.integrator.hMax = 1.0 / 32;
-            s.effects.shading = shading;
+            RenderSettings s = loopSettings(kind, shading, 1.0 / 100, 1.0 / 32);
             GpuRaycaster inCore(dense, tf, s);
             auto reference = inCore.castPoints(frame, pts);
 
@@ -448,13 +455,8 @@ TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)
     auto pts = pixelCentres(36, 30);
     for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
         for (bool shading : {false, true}) {
-            RenderSettings s;
-            s.integrator.kind = kind;
-            s.integrator.step = 1.0 / 90;
-            s.integrator.hMin = 1.0 / 1024;
-            s.integrator.hMax = 1.0 / 20;
+            RenderSettings s = loopSettings(kind, shading, 1.0 / 90, 1.0 / 20);
             s.effects.isoSurface = true;
-            s.effects.shading = shading;
             s.iso.value = 0.0;
             auto reference = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
             std::size_t hits = 0;
