@@ -3,7 +3,7 @@
 # Out-of-core benchmark (issue: out-of-core ray casting): a generated 1024^3 f32 CT-like store
 # (4 GiB of voxels) rendered at 512x512 with --gpu-budget 256 --host-budget 512, cold (first
 # render of the process) and warm (second render, same caches), under /usr/bin/time -v for the
-# peak RSS; then `--bench-loader 500` in the same run reads 500 of the bricks it loaded again on one
+# peak RSS; then `--bench-loader 200` in the same run reads 200 of the bricks it loaded again on one
 # thread and times raw Blosc decompression of the same values. The in-core kernel cannot hold 1024^3 f32 on llvmpipe (no
 # 4 GiB 3D texture), so the kernel comparison runs the same scene on the 256^3 version of the
 # volume: in core, and as a store whose warm pool holds the working set.
@@ -33,7 +33,7 @@ scene '{"generator": "ct-solid", "dims": [256, 256, 256], "type": "f32"}' | /usr
 import json, sys; s = json.load(sys.stdin); s["integrator"]["step"] = 1 / 512; print(json.dumps(s))' > "$WORK/small_dense.json"
 
 /usr/bin/time -v "$BIN" render "$WORK/store.json" -o "$WORK/ooc.exr" --gpu-budget 256 --host-budget 512 \
-    --repeat 2 --bench-loader 500 --json --no-progress > "$WORK/ooc.json" 2> "$WORK/ooc.time"
+    --repeat 2 --bench-loader 200 --json --no-progress > "$WORK/ooc.json" 2> "$WORK/ooc.time"
 "$BIN" render "$WORK/small_store.json" -o "$WORK/small_ooc.exr" --repeat 3 --json --no-progress > "$WORK/small_ooc.json"
 "$BIN" render "$WORK/small_dense.json" -o "$WORK/small_incore.exr" --json --no-progress > "$WORK/small_incore.json"
 "$BIN" compare "$WORK/small_ooc.exr" "$WORK/small_incore.exr" --json > "$WORK/compare.json"

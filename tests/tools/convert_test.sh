@@ -66,11 +66,13 @@ expect_error store-only-flags "apply to brick stores" render "$T/dense.json" --p
 
 # A preview first (coarser levels stand in, so it is incomplete), then the complete image; warm
 # repeats load nothing when the pool holds the working set.
-if "$BIN" render "$T/store.json" -o "$T/final.exr" --preview "$T/preview.exr" --repeat 2 --json > "$T/pv.json" &&
+if "$BIN" render "$T/store.json" -o "$T/final.exr" --preview "$T/preview.exr" --repeat 2 --bench-loader 5 --json > "$T/pv.json" &&
    [ -s "$T/preview.exr" ] && [ -s "$T/final.exr" ] &&
    /usr/bin/python3 -c "
 import json,sys; d=json.load(open(sys.argv[1])); p=d['preview']; r=d['out_of_core']['repeats']
-sys.exit(0 if not p['complete'] and p['rays_with_stand_in'] > 0 and d['complete'] and r[1]['bricks_loaded'] == 0 and r[1]['gpu_hit_rate'] == 1 else 1)" "$T/pv.json"; then
+b=d['out_of_core']['loader_bench']
+sys.exit(0 if not p['complete'] and p['rays_with_stand_in'] > 0 and d['complete'] and r[1]['bricks_loaded'] == 0 and r[1]['gpu_hit_rate'] == 1
+         and b['bricks'] == 5 and b['store_mb_per_second'] > 0 and b['blosc_mb_per_second'] > 0 else 1)" "$T/pv.json"; then
     ok preview-then-complete; else bad preview-then-complete; fi
 
 # An unreadable brick file: a clear error naming the brick, or with --tolerate-missing a complete
