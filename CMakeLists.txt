@@ -153,9 +153,10 @@ add_executable(brickcast
     tools/cmd_compare.cpp
     tools/cmd_bench.cpp
     tools/bench_job.cpp
-    tools/store_bench.cpp)
+    tools/store_bench.cpp
+    tools/cmd_view.cpp)
 target_link_libraries(brickcast PRIVATE
-    brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC brickcast_warnings)
+    brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC glfw brickcast_warnings)
 # Debug builds report GL errors through KHR_debug by default.
 target_compile_definitions(brickcast PRIVATE $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)
 

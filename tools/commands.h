@@ -14,5 +14,6 @@ int runConvert(const std::vector<std::string>& args);
 int runInfo(const std::vector<std::string>& args);
 int runCompare(const std::vector<std::string>& args);
 int runBench(const std::vector<std::string>& args);
+int runView(const std::vector<std::string>& args);
 
 }  // namespace brickcast::tools

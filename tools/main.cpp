@@ -28,6 +28,7 @@ const std::map<std::string, Command>& commands()
          {brickcast::tools::runConvert, "convert a volume into a bricked multiresolution OpenVDB store"}},
         {"info", {brickcast::tools::runInfo, "describe (and with --verify, check) a brick store"}},
         {"compare", {brickcast::tools::runCompare, "relative error of an image against a reference (EXR)"}},
+        {"view", {brickcast::tools::runView, "interactive viewer: refines while you look (needs a display)"}},
         {"bench", {brickcast::tools::runBench, "run a benchmark suite: error against rays, samples, bricks and time"}},
     };
     return c;

@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# brickcast view under Xvfb (started here with xvfb-run): scripted camera moves, refinement and
+# screenshots; a screenshot equals `brickcast render` of its scene file with the same sampler
+# settings; a camera move mid-refinement restarts the loop; a store opens directly; no display and
+# bad scripts are clear errors.
+set -u
+BIN="$1"
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+fails=0; passes=0
+ok() { echo "ok   $1"; passes=$((passes+1)); }
+bad() { echo "FAIL $1"; fails=$((fails+1)); }
+if ! command -v xvfb-run > /dev/null; then echo "FAIL xvfb-run is not installed (tools/setup.sh installs xvfb)"; exit 1; fi
+X() { timeout 300 xvfb-run -a -s "-screen 0 640x480x24" "$BIN" "$@"; }
+
+"$BIN" demo --write-scene "$T/s.json" --width 96 --height 80 --no-progress -o "$T/d.png" > /dev/null
+cat > "$T/script.txt" <<SCRIPT
+# one iteration, then a camera move mid-refinement
+steps 1
+orbit 30 10
+steps 1
+refine
+screenshot $T/a
+zoom 0.8
+pan 0.1 0
+refine
+screenshot $T/b
+quit
+SCRIPT
+if X view "$T/s.json" --script "$T/script.txt" --tol 0.001 --m 200 > "$T/out.txt" 2>&1; then ok scripted-run; else bad "scripted-run: $(tail -3 "$T/out.txt")"; fi
+# After the orbit the next iteration is 0 again (the loop restarted from the initial grid).
+if /usr/bin/python3 - "$T/out.txt" <<'PY'
+import re, sys
+lines = [l.strip() for l in open(sys.argv[1]) if l.startswith(("iteration", "restart"))]
+# restart (the first begin), iteration 0 not yet done, restart after the orbit, iteration 0 again
+assert lines[0].startswith("restart") and lines[1].startswith("iteration 0:") and "(" not in lines[1], lines[:4]
+assert lines[2].startswith("restart") and lines[3].startswith("iteration 0:"), lines[:4]
+PY
+then ok camera-move-restarts; else bad camera-move-restarts; fi
+for shot in a b; do
+    "$BIN" render "$T/$shot.json" --sampler fem --m 200 --tol 0.001 -o "$T/r$shot.exr" --no-progress > /dev/null
+    d=$("$BIN" compare "$T/$shot.exr" "$T/r$shot.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
+    # Same sampler, settings and kernel: only float rounding may differ.
+    if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok "screenshot-$shot-equals-render"; else bad "screenshot-$shot-equals-render: max abs $d"; fi
+done
+if [ -s "$T/a.png" ] && [ -s "$T/b.png" ]; then ok screenshot-png; else bad screenshot-png; fi
+
+# A store opened directly gets a transfer function from its range and histogram.
+"$BIN" convert --generate ct-solid:32 --brick-size 8 -o "$T/ct.bcs" --no-progress > /dev/null
+printf 'refine\nscreenshot %s/c\nquit\n' "$T" > "$T/store.txt"
+if X view "$T/ct.bcs" --width 64 --height 64 --script "$T/store.txt" > "$T/store.out" 2>&1 && [ -s "$T/c.exr" ] &&
+   grep -q '"store"' "$T/c.json"; then ok store-directly; else bad "store-directly: $(tail -3 "$T/store.out")"; fi
+
+printf 'orbit 10\n' > "$T/bad.txt"
+err=$(X view "$T/s.json" --script "$T/bad.txt" 2>&1); rc=$?
+if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "bad.txt:1: 'orbit' expects a number"; then ok bad-script; else bad "bad-script: rc $rc, $err"; fi
+err=$(env -u DISPLAY "$BIN" view "$T/s.json" 2>&1); rc=$?
+if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "use 'brickcast render' for headless work"; then ok no-display; else bad "no-display: rc $rc, $err"; fi
+
+echo "$passes passed, $fails failed"
+[ $fails -eq 0 ]

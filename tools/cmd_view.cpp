@@ -1,0 +1,361 @@
+// SPDX-License-Identifier: MIT
+// `brickcast view SCENE|STORE`: the large-data viewer, first slice (docs/viewer.md). A GLFW window
+// shows the adaptive sampler's latest reconstruction while it refines, one sampler iteration per
+// frame; any camera change restarts the loop from the initial grid. Mouse: left drag orbits,
+// right drag pans, the wheel zooms. `--script FILE` plays the same actions from a file (tests).
+#include "tools/cli_common.h"
+#include "tools/commands.h"
+#include "tools/render_job.h"
+
+#include "bricking/brick_store.h"
+#include "core/error.h"
+#include "core/interrupt.h"
+#include "gl/gl.h"
+#include "gl/glfw_context.h"
+#include "image/image_io.h"
+#include "render/render_volume.h"
+#include "sampler/progressive_render.h"
+#include "scene/scene.h"
+
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <optional>
+#include <sstream>
+
+namespace brickcast::tools {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* kHelp =
+    "keys: left drag orbit, right drag pan, wheel zoom, R reset camera, F fit the volume,\n"
+    "      S screenshot (view_NNNN.exr/.png/.json), H this help, Q or Esc quit\n";
+
+/// A scene for a store opened directly: the default camera and a transfer function from the
+/// store's range and the histogram of its coarsest level (transparent below the median, then a
+/// ramp to opaque white at the maximum).
+Scene sceneForStore(const std::string& path)
+{
+    auto store = BrickStore::open(path);
+    const StoreInfo& info = store->info();
+    Volume coarse = readStoreLevel(*store, int(info.levels.size()) - 1);
+    std::vector<double> v;
+    for (std::size_t z = 0; z < coarse.dims().z; ++z)
+        for (std::size_t y = 0; y < coarse.dims().y; ++y)
+            for (std::size_t x = 0; x < coarse.dims().x; ++x) {
+                double s = coarse.value(x, y, z);
+                if (std::isfinite(s)) v.push_back(s);
+            }
+    std::sort(v.begin(), v.end());
+    const double lo = info.valueMin, hi = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
+    double start = v.empty() ? lo + 0.5 * (hi - lo) : v[v.size() / 2];
+    start = std::clamp(start, lo, lo + 0.9 * (hi - lo));
+    Scene s;
+    s.volume.kind = VolumeSource::Kind::Store;
+    s.volume.store = path;
+    // Absorption per world unit: opaque within a tenth of the box at the top of the range.
+    s.transferFunction = TransferFunction({{start, {0, 0, 0}, 0},
+                                           {start + 0.5 * (hi - start), {6, 5, 4}, 8},
+                                           {hi, {30, 30, 30}, 30}});
+    s.camera = defaultCamera();
+    s.width = 512;
+    s.height = 512;
+    return s;
+}
+
+struct View {
+    Scene scene;
+    Camera home;
+    SamplerOptions sampler;
+    OutOfCoreOptions budgets;
+    std::unique_ptr<ProgressiveRender> render;
+    bool dirty = true;  ///< the camera changed: restart before the next iteration
+    int screenshots = 0;
+    bool quit = false;
+    bool verbose = false;
+
+    void restart()
+    {
+        render->begin(scene, scene.camera);
+        dirty = false;
+        if (verbose) std::printf("restart: iteration counter reset\n");
+    }
+
+    /// One sampler iteration (restarting first after a change); false when already done.
+    bool step()
+    {
+        if (dirty) restart();
+        if (render->done()) return false;
+        auto t0 = std::chrono::steady_clock::now();
+        IterationStats st = render->step();
+        const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (verbose)
+            std::printf("iteration %d: %llu rays, eta_rel %.4g, %.1f ms%s\n", st.iteration, (unsigned long long)st.rays,
+                        st.etaRel, ms, st.done ? (" (" + st.stopReason + ")").c_str() : "");
+        return true;
+    }
+
+    void orbit(double yawDeg, double pitchDeg)
+    {
+        Camera& c = scene.camera;
+        glm::dvec3 off = c.position - c.lookAt;
+        const glm::dvec3 up = glm::normalize(c.up);
+        const double r = glm::length(off);
+        glm::dvec3 d = off / r;
+        const double yaw = glm::radians(yawDeg);
+        // Rotate about the up axis (Rodrigues), then tilt towards it, never past it.
+        d = d * std::cos(yaw) + glm::cross(up, d) * std::sin(yaw) + up * glm::dot(up, d) * (1 - std::cos(yaw));
+        const double elevation = std::asin(std::clamp(glm::dot(d, up), -1.0, 1.0));
+        const double target = std::clamp(elevation + glm::radians(pitchDeg), glm::radians(-85.0), glm::radians(85.0));
+        glm::dvec3 flat = d - up * glm::dot(d, up);
+        if (glm::length(flat) < 1e-9) flat = glm::dvec3(1, 0, 0);
+        flat = glm::normalize(flat);
+        d = flat * std::cos(target) + up * std::sin(target);
+        c.position = c.lookAt + r * d;
+        dirty = true;
+    }
+
+    void pan(double fx, double fy)
+    {
+        Camera& c = scene.camera;
+        CameraFrame f = CameraFrame::make(c, scene.width, scene.height);
+        const double dist = glm::length(c.position - c.lookAt);
+        const double h = c.projection == Projection::Orthographic ? c.orthoHeight : 2 * dist * f.halfHeight;
+        const glm::dvec3 shift = (-fx * h * double(scene.width) / scene.height) * f.right + (fy * h) * f.up;
+        c.position += shift;
+        c.lookAt += shift;
+        dirty = true;
+    }
+
+    void zoom(double factor)
+    {
+        Camera& c = scene.camera;
+        if (c.projection == Projection::Orthographic) c.orthoHeight = std::clamp(c.orthoHeight * factor, 1e-3, 100.0);
+        else c.position = c.lookAt + (c.position - c.lookAt) * std::clamp(factor, 1e-3, 1e3);
+        dirty = true;
+    }
+
+    void reset()
+    {
+        scene.camera = home;
+        dirty = true;
+    }
+
+    /// The default camera's direction, at the distance that frames the whole volume box.
+    void fit()
+    {
+        Camera c = scene.camera;
+        c.lookAt = {0, 0, 0};
+        glm::dvec3 dir = glm::normalize(scene.camera.position - scene.camera.lookAt);
+        const double radius = 0.5 * std::sqrt(3.0);  // the box's longest side is 1
+        const double half = glm::radians(std::min(c.fovY, 170.0) / 2);
+        c.position = dir * (radius / std::sin(half));
+        if (c.projection == Projection::Orthographic) c.orthoHeight = 2 * radius;
+        scene.camera = c;
+        dirty = true;
+    }
+
+    /// The current image as EXR and PNG plus the scene file that reproduces it with
+    /// `brickcast render FILE --sampler ... --tol ...`.
+    void screenshot(const std::string& prefix)
+    {
+        Image img = samplerImage(render->sampler());
+        writeExr(img, prefix + ".exr");
+        writePng(img, prefix + ".png");
+        nlohmann::json j = scene.toJson();
+        std::ofstream out(prefix + ".json");
+        out << j.dump(2) << "\n";
+        if (!out) throw IoError(prefix + ".json: cannot write");
+        std::printf("screenshot %s.exr %s.png %s.json (brickcast render %s.json --sampler %s --m %zu --tol %g)\n",
+                    prefix.c_str(), prefix.c_str(), prefix.c_str(), prefix.c_str(), estimatorName(sampler.estimator),
+                    sampler.m, sampler.tolerance);
+    }
+};
+
+/// Plays a script: one command per line (# comments): orbit YAW PITCH (degrees), pan FX FY
+/// (fractions of the view), zoom FACTOR, reset, fit, steps N, refine (until done), screenshot
+/// PREFIX, quit. Errors name the file and line.
+void runScript(View& v, const std::string& path, gl::WindowContext& window, const std::function<void()>& draw)
+{
+    std::ifstream in(path);
+    if (!in) throw IoError(path + ": cannot open the script");
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line) && !v.quit) {
+        ++n;
+        checkInterrupt();
+        std::istringstream ls(line);
+        std::string cmd;
+        if (!(ls >> cmd) || cmd[0] == '#') continue;
+        auto fail = [&](const std::string& what) { throw FormatError(path + ":" + std::to_string(n) + ": " + what); };
+        auto num = [&]() {
+            double x;
+            if (!(ls >> x)) fail("'" + cmd + "' expects a number");
+            return x;
+        };
+        if (cmd == "orbit") {
+            double a = num(), b = num();
+            v.orbit(a, b);
+        } else if (cmd == "pan") {
+            double a = num(), b = num();
+            v.pan(a, b);
+        } else if (cmd == "zoom") {
+            v.zoom(num());
+        } else if (cmd == "reset") {
+            v.reset();
+        } else if (cmd == "fit") {
+            v.fit();
+        } else if (cmd == "steps") {
+            for (int k = int(num()); k > 0 && v.step(); --k) draw();
+        } else if (cmd == "refine") {
+            while (v.step()) draw();
+        } else if (cmd == "screenshot") {
+            std::string prefix;
+            if (!(ls >> prefix)) fail("'screenshot' expects a file prefix");
+            if (v.dirty) v.restart();
+            v.screenshot(prefix);
+        } else if (cmd == "quit") {
+            v.quit = true;
+        } else {
+            fail("unknown command '" + cmd + "' (orbit, pan, zoom, reset, fit, steps, refine, screenshot, quit)");
+        }
+        glfwPollEvents();
+        if (glfwWindowShouldClose(window.window())) v.quit = true;
+    }
+}
+
+}  // namespace
+
+int runView(const std::vector<std::string>& args)
+{
+    CLI::App app{"Interactive viewer: the adaptive sampler refines while you look; any camera change restarts it.\n" +
+                     std::string(kHelp),
+                 "brickcast view"};
+    std::string input, script, method = "fem";
+    std::optional<int> width, height;
+    double tol = 1e-3;
+    std::size_t m = 1000, gpuBudget = 512, hostBudget = 1024;
+    bool debugGl = kDebugGlDefault;
+    app.add_option("input", input, "scene file (JSON) or brick store folder")->required();
+    app.add_option("--width", width, "window and image width (default: the scene's)");
+    app.add_option("--height", height, "window and image height (default: the scene's)");
+    app.add_option("--sampler", method, "fem, levoy or uniform")->capture_default_str();
+    app.add_option("--m", m, "leaves refined per iteration")->capture_default_str();
+    app.add_option("--tol", tol, "refine until the estimated eta_rel is below this (0: pixel accuracy)")->capture_default_str();
+    app.add_option("--gpu-budget", gpuBudget, "brick stores: MiB for the GPU brick pool")->capture_default_str();
+    app.add_option("--host-budget", hostBudget, "brick stores: MiB for decompressed bricks in RAM")->capture_default_str();
+    app.add_option("--script", script, "play commands from FILE instead of waiting for input, then exit");
+    app.add_flag("--debug-gl", debugGl, "KHR_debug context");
+    if (int rc = parseArgs(app, args); rc >= 0) return rc;
+
+    View v;
+    v.scene = fs::is_directory(input) ? sceneForStore(input) : Scene::load(input);
+    if (width) v.scene.width = *width;
+    if (height) v.scene.height = *height;
+    v.home = v.scene.camera;
+    v.sampler.estimator = parseEstimator(method);
+    v.sampler.m = m;
+    v.sampler.tolerance = tol;
+    v.sampler.validate();
+    v.budgets.gpuBudgetBytes = gpuBudget << 20;
+    v.budgets.hostBudgetBytes = hostBudget << 20;
+    v.verbose = !script.empty();
+
+    gl::WindowContext window(v.scene.width, v.scene.height, "brickcast view — " + input, debugGl);
+    std::printf("brickcast view: %s, GL %s\n%s", window.renderer().c_str(), window.version().c_str(), kHelp);
+    v.render = std::make_unique<ProgressiveRender>(v.sampler, false, v.budgets);
+
+    // The reconstruction goes to the window through a texture blitted from a framebuffer.
+    GLuint tex = 0, fbo = 0;
+    glCreateTextures(GL_TEXTURE_2D, 1, &tex);
+    glTextureStorage2D(tex, 1, GL_RGBA8, v.scene.width, v.scene.height);
+    glCreateFramebuffers(1, &fbo);
+    glNamedFramebufferTexture(fbo, GL_COLOR_ATTACHMENT0, tex, 0);
+    struct Release {
+        GLuint t, f;
+        ~Release() { glDeleteFramebuffers(1, &f), glDeleteTextures(1, &t); }
+    } release{tex, fbo};
+    std::vector<std::uint8_t> rgba;
+    auto draw = [&]() {
+        auto t0 = std::chrono::steady_clock::now();
+        const auto& img = v.render->sampler().image();
+        const int w = v.scene.width, h = v.scene.height;
+        rgba.resize(std::size_t(w) * h * 4);
+        for (int y = 0; y < h; ++y)  // image rows run top down, GL rows bottom up
+            for (int x = 0; x < w; ++x) {
+                const glm::dvec4& c = img[std::size_t(h - 1 - y) * w + x];
+                std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
+                p[0] = srgbEncode(float(c.r)), p[1] = srgbEncode(float(c.g)), p[2] = srgbEncode(float(c.b)), p[3] = 255;
+            }
+        glTextureSubImage2D(tex, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+        int fw = 0, fh = 0;
+        glfwGetFramebufferSize(window.window(), &fw, &fh);
+        glBlitNamedFramebuffer(fbo, 0, 0, 0, w, h, 0, 0, fw, fh, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+        glfwSwapBuffers(window.window());
+        gl::checkErrors("viewer frame");
+        if (v.verbose)
+            std::printf("frame: reconstruction and display %.1f ms\n",
+                        1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    };
+
+    if (!script.empty()) {
+        runScript(v, script, window, draw);
+        return 0;
+    }
+
+    // Interactive: one sampler iteration per frame while refining, events in between.
+    struct Input {
+        View* v;
+        double x = 0, y = 0;
+        bool left = false, right = false;
+    } input_{&v};
+    glfwSetWindowUserPointer(window.window(), &input_);
+    glfwSetScrollCallback(window.window(), [](GLFWwindow* w, double, double dy) {
+        static_cast<Input*>(glfwGetWindowUserPointer(w))->v->zoom(std::pow(0.9, dy));
+    });
+    glfwSetKeyCallback(window.window(), [](GLFWwindow* w, int key, int, int action, int) {
+        if (action != GLFW_PRESS) return;
+        View& vv = *static_cast<Input*>(glfwGetWindowUserPointer(w))->v;
+        if (key == GLFW_KEY_Q || key == GLFW_KEY_ESCAPE) vv.quit = true;
+        else if (key == GLFW_KEY_R) vv.reset();
+        else if (key == GLFW_KEY_F) vv.fit();
+        else if (key == GLFW_KEY_H) std::printf("%s", kHelp);
+        else if (key == GLFW_KEY_S) {
+            char name[32];
+            std::snprintf(name, sizeof name, "view_%04d", vv.screenshots++);
+            vv.screenshot(name);
+        }
+    });
+    bool idleDrawn = false;
+    while (!v.quit && !glfwWindowShouldClose(window.window()) && !interruptRequested().load()) {
+        if (v.dirty || !v.render->done()) {
+            glfwPollEvents();
+        } else {
+            if (!idleDrawn) draw(), idleDrawn = true;
+            glfwWaitEventsTimeout(0.1);
+        }
+        double x, y;
+        glfwGetCursorPos(window.window(), &x, &y);
+        const bool left = glfwGetMouseButton(window.window(), GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+        const bool right = glfwGetMouseButton(window.window(), GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
+        if (left && input_.left) v.orbit(-(x - input_.x) * 0.4, (y - input_.y) * 0.4);
+        if (right && input_.right) v.pan((x - input_.x) / v.scene.height, (y - input_.y) / v.scene.height);
+        input_.x = x, input_.y = y, input_.left = left, input_.right = right;
+        if (v.step()) {
+            draw();
+            idleDrawn = false;
+        }
+    }
+    return 0;
+}
+
+}  // namespace brickcast::tools
