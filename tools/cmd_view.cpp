@@ -285,6 +285,11 @@ int runView(const std::vector<std::string>& args)
         ~Release() { glDeleteFramebuffers(1, &f), glDeleteTextures(1, &t); }
     } release{tex, fbo};
     std::vector<std::uint8_t> rgba;
+    // Display only: sRGB by table (16384 steps of linear: under a quarter of a level near black),
+    // a per-pixel pow() would cost more than the frame.
+    std::vector<std::uint8_t> srgb(16385);
+    for (std::size_t i = 0; i < srgb.size(); ++i) srgb[i] = srgbEncode(float(double(i) / 16384.0));
+    auto encode = [&](double c) { return srgb[std::size_t(std::clamp(c, 0.0, 1.0) * 16384.0 + 0.5)]; };
     auto draw = [&]() {
         auto t0 = std::chrono::steady_clock::now();
         const auto& img = v.render->sampler().image();
@@ -294,7 +299,7 @@ int runView(const std::vector<std::string>& args)
             for (int x = 0; x < w; ++x) {
                 const glm::dvec4& c = img[std::size_t(h - 1 - y) * w + x];
                 std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
-                p[0] = srgbEncode(float(c.r)), p[1] = srgbEncode(float(c.g)), p[2] = srgbEncode(float(c.b)), p[3] = 255;
+                p[0] = encode(c.r), p[1] = encode(c.g), p[2] = encode(c.b), p[3] = 255;
             }
         glTextureSubImage2D(tex, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
         int fw = 0, fh = 0;
