@@ -20,8 +20,8 @@ std::atomic<bool>& interruptRequested();
 void clearInterrupt();
 /// Throws Interrupted when an interrupt was requested.
 void checkInterrupt();
-/// Installs the handler: the first signal requests the interrupt, a second one ends the process
-/// at once (the default action).
+/// Installs the handler: the first signal requests the interrupt; another one more than a second
+/// later ends the process at once (exit 130).
 void installInterruptHandler();
 
 }  // namespace brickcast
