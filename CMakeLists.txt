@@ -28,6 +28,7 @@ find_package(TBB CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 pkg_check_modules(TIFF REQUIRED IMPORTED_TARGET libtiff-4)
 pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 # Debian ships only FindOpenVDB.cmake, next to old FindOpenEXR/FindTBB modules: add its folder
 # after the CONFIG packages above are found.
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
@@ -156,7 +157,7 @@ add_executable(brickcast
     tools/store_bench.cpp
     tools/cmd_view.cpp)
 target_link_libraries(brickcast PRIVATE
-    brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC glfw brickcast_warnings)
+    brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC PkgConfig::IMGUI glfw ${CMAKE_DL_LIBS} brickcast_warnings)
 # Debug builds report GL errors through KHR_debug by default.
 target_compile_definitions(brickcast PRIVATE $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)
 

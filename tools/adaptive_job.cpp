@@ -25,33 +25,6 @@ double since(std::chrono::steady_clock::time_point t0)
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-/// The reconstruction with every leaf's border drawn in green (like the paper's Figure 4 f/g).
-Image quadtreeOverlay(const AdaptiveSampler& s)
-{
-    Image img = samplerImage(s);
-    auto& r = img.channel("R");
-    auto& g = img.channel("G");
-    auto& b = img.channel("B");
-    const int w = s.width(), h = s.height();
-    auto mark = [&](int x, int y) {
-        if (x < 0 || y < 0 || x >= w || y >= h) return;
-        std::size_t p = std::size_t(y) * std::size_t(w) + std::size_t(x);
-        r[p] = 0.5f * r[p];
-        g[p] = 0.5f * g[p] + 0.5f;
-        b[p] = 0.5f * b[p];
-    };
-    for (const auto& c : s.cells()) {
-        if (!c.alive || c.s <= 2) continue;
-        for (int t = 0; t <= c.s; ++t) {
-            mark(c.i0 + t, c.j0);
-            mark(c.i0 + t, c.j0 + c.s);
-            mark(c.i0, c.j0 + t);
-            mark(c.i0 + c.s, c.j0 + t);
-        }
-    }
-    return img;
-}
-
 nlohmann::json iterationJson(const IterationStats& st)
 {
     return {{"iteration", st.iteration},
@@ -82,6 +55,32 @@ Image samplerImage(const AdaptiveSampler& s)
     img.channel("error_density") = s.errorDensity();
     auto& size = img.channel("leaf_size");
     for (std::size_t i = 0; i < size.size(); ++i) size[i] = float(s.leafSize()[i]);
+    return img;
+}
+
+Image quadtreeOverlay(const AdaptiveSampler& s)
+{
+    Image img = samplerImage(s);
+    auto& r = img.channel("R");
+    auto& g = img.channel("G");
+    auto& b = img.channel("B");
+    const int w = s.width(), h = s.height();
+    auto mark = [&](int x, int y) {
+        if (x < 0 || y < 0 || x >= w || y >= h) return;
+        std::size_t p = std::size_t(y) * std::size_t(w) + std::size_t(x);
+        r[p] = 0.5f * r[p];
+        g[p] = 0.5f * g[p] + 0.5f;
+        b[p] = 0.5f * b[p];
+    };
+    for (const auto& c : s.cells()) {
+        if (!c.alive || c.s <= 2) continue;
+        for (int t = 0; t <= c.s; ++t) {
+            mark(c.i0 + t, c.j0);
+            mark(c.i0 + t, c.j0 + c.s);
+            mark(c.i0, c.j0 + t);
+            mark(c.i0 + c.s, c.j0 + t);
+        }
+    }
     return img;
 }
 

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT
-// `brickcast view SCENE|STORE`: the large-data viewer, first slice (docs/viewer.md). A GLFW window
-// shows the adaptive sampler's latest reconstruction while it refines, one sampler iteration per
-// frame; any camera change restarts the loop from the initial grid. Mouse: left drag orbits,
-// right drag pans, the wheel zooms. `--script FILE` plays the same actions from a file (tests).
+// `brickcast view SCENE|STORE`: the large-data viewer (docs/viewer.md). A GLFW window shows the
+// adaptive sampler's latest reconstruction while it refines, one sampler iteration per frame; any
+// camera, transfer-function or sampler change restarts the loop from the initial grid. Mouse: left
+// drag orbits, right drag pans, the wheel zooms; a Dear ImGui HUD shows the counters and edits the
+// transfer function and the sampler. `--script FILE` plays the same actions from a file (tests).
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 #include "tools/render_job.h"
@@ -19,8 +20,12 @@
 
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -82,6 +87,23 @@ struct View {
     int screenshots = 0;
     bool quit = false;
     bool verbose = false;
+    int display = 0;  ///< 0 reconstruction, 1 error density, 2 quadtree
+    std::string scenePath = "view_scene.json";  ///< where the editor saves and loads the scene
+    std::vector<float> histogram;               ///< of the volume's values (coarsest level for stores)
+    double valueMin = 0, valueMax = 1;
+
+    void setTransferFunction(const TransferFunction& tf)
+    {
+        scene.transferFunction = tf;
+        dirty = true;
+    }
+
+    void setSampler(const SamplerOptions& o)
+    {
+        render->setOptions(o);
+        sampler = o;
+        dirty = true;
+    }
 
     void restart()
     {
@@ -223,10 +245,43 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
             if (!(ls >> prefix)) fail("'screenshot' expects a file prefix");
             if (v.dirty) v.restart();
             v.screenshot(prefix);
+        } else if (cmd == "tf") {
+            // tf INDEX VALUE R G B ABSORPTION: edit one control point
+            const double i = num(), value = num(), r = num(), g = num(), b = num(), a = num();
+            std::vector<TfPoint> pts = v.scene.transferFunction.points();
+            if (i < 0 || std::size_t(i) >= pts.size())
+                fail("tf: no point " + std::to_string(int(i)) + " (the transfer function has " + std::to_string(pts.size()) + ")");
+            pts[std::size_t(i)] = {value, {r, g, b}, a};
+            try {
+                v.setTransferFunction(TransferFunction(pts));
+            } catch (const ValueError& e) {
+                fail(e.what());
+            }
+        } else if (cmd == "method" || cmd == "m" || cmd == "tol") {
+            SamplerOptions o = v.sampler;
+            std::string arg;
+            if (!(ls >> arg)) fail("'" + cmd + "' expects a value");
+            try {
+                if (cmd == "method") o.estimator = parseEstimator(arg);
+                else if (cmd == "m") o.m = std::size_t(std::stoull(arg));
+                else o.tolerance = std::stod(arg);
+                v.setSampler(o);
+            } catch (const std::exception& e) {
+                fail(e.what());
+            }
+        } else if (cmd == "display") {
+            std::string mode;
+            ls >> mode;
+            if (mode == "image") v.display = 0;
+            else if (mode == "error") v.display = 1;
+            else if (mode == "quadtree") v.display = 2;
+            else fail("display: expected image, error or quadtree");
+            draw();
         } else if (cmd == "quit") {
             v.quit = true;
         } else {
-            fail("unknown command '" + cmd + "' (orbit, pan, zoom, reset, fit, steps, refine, screenshot, quit)");
+            fail("unknown command '" + cmd +
+                 "' (orbit, pan, zoom, reset, fit, steps, refine, screenshot, tf, method, m, tol, display, quit)");
         }
         glfwPollEvents();
         if (glfwWindowShouldClose(window.window())) v.quit = true;
@@ -270,6 +325,28 @@ int runView(const std::vector<std::string>& args)
     v.budgets.hostBudgetBytes = hostBudget << 20;
     v.verbose = !script.empty();
 
+    if (!fs::is_directory(input)) v.scenePath = input;
+    {
+        // The histogram under the editor: the coarsest level of a store, or the whole in-core volume.
+        Volume vol = v.scene.volume.kind == VolumeSource::Kind::Store
+                         ? [&] {
+                               auto st = BrickStore::open(v.scene.volume.store);
+                               return readStoreLevel(*st, int(st->info().levels.size()) - 1);
+                           }()
+                         : v.scene.volume.load();
+        ValueStats stats = RenderVolume(vol).sourceStats();
+        v.valueMin = stats.min;
+        v.valueMax = stats.max > stats.min ? stats.max : stats.min + 1;
+        v.histogram.assign(64, 0.0f);
+        for (std::size_t i = 0; i < vol.voxelCount(); ++i) {
+            const double x = vol.value(i);
+            if (!std::isfinite(x)) continue;
+            const int b = std::clamp(int((x - v.valueMin) / (v.valueMax - v.valueMin) * 64), 0, 63);
+            v.histogram[std::size_t(b)] += 1;
+        }
+        for (float& h : v.histogram) h = std::log1p(h);
+    }
+
     gl::WindowContext window(v.scene.width, v.scene.height, "brickcast view — " + input, debugGl);
     std::printf("brickcast view: %s, GL %s\n%s", window.renderer().c_str(), window.version().c_str(), kHelp);
     v.render = std::make_unique<ProgressiveRender>(v.sampler, false, v.budgets);
@@ -284,6 +361,128 @@ int runView(const std::vector<std::string>& args)
         GLuint t, f;
         ~Release() { glDeleteFramebuffers(1, &f), glDeleteTextures(1, &t); }
     } release{tex, fbo};
+    // Dear ImGui after our own callbacks, which its GLFW backend chains to.
+    struct Input {
+        View* v;
+        double x = 0, y = 0;
+        bool left = false, right = false;
+    } input_{&v};
+    glfwSetWindowUserPointer(window.window(), &input_);
+    glfwSetScrollCallback(window.window(), [](GLFWwindow* w, double, double dy) {
+        if (ImGui::GetCurrentContext() && ImGui::GetIO().WantCaptureMouse) return;
+        static_cast<Input*>(glfwGetWindowUserPointer(w))->v->zoom(std::pow(0.9, dy));
+    });
+    glfwSetKeyCallback(window.window(), [](GLFWwindow* w, int key, int, int action, int) {
+        if (action != GLFW_PRESS || (ImGui::GetCurrentContext() && ImGui::GetIO().WantCaptureKeyboard)) return;
+        View& vv = *static_cast<Input*>(glfwGetWindowUserPointer(w))->v;
+        if (key == GLFW_KEY_Q || key == GLFW_KEY_ESCAPE) vv.quit = true;
+        else if (key == GLFW_KEY_R) vv.reset();
+        else if (key == GLFW_KEY_F) vv.fit();
+        else if (key == GLFW_KEY_H) std::printf("%s", kHelp);
+        else if (key == GLFW_KEY_S) {
+            char name[32];
+            std::snprintf(name, sizeof name, "view_%04d", vv.screenshots++);
+            vv.screenshot(name);
+        }
+    });
+    IMGUI_CHECKVERSION();
+    ImGui::CreateContext();
+    ImGui::GetIO().IniFilename = nullptr;
+    ImGui_ImplGlfw_InitForOpenGL(window.window(), true);
+    ImGui_ImplOpenGL3_Init("#version 450");
+    struct ImGuiShutdown {
+        ~ImGuiShutdown()
+        {
+            ImGui_ImplOpenGL3_Shutdown();
+            ImGui_ImplGlfw_Shutdown();
+            ImGui::DestroyContext();
+        }
+    } imguiShutdown;
+    const std::string glRenderer = window.renderer();
+    auto hud = [&]() {
+        ImGui_ImplOpenGL3_NewFrame();
+        ImGui_ImplGlfw_NewFrame();
+        ImGui::NewFrame();
+        ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_FirstUseEver);
+        ImGui::SetNextWindowBgAlpha(0.75f);
+        if (ImGui::Begin("brickcast")) {
+            const IterationStats& st = v.render->sampler().last();
+            ImGui::Text("iteration %d%s", st.iteration, st.done ? (" (" + st.stopReason + ")").c_str() : " (refining)");
+            ImGui::Text("rays %llu  samples %llu", (unsigned long long)st.rays, (unsigned long long)st.samples);
+            ImGui::Text("estimated eta_rel %.4g", st.etaRel);
+            if (const BrickedRaycaster* br = v.render->outOfCore()) {
+                const OutOfCoreStats& o = br->stats();
+                ImGui::Text("bricks resident %zu / %d slots", br->pool().residentRecords().size(), o.gpuSlots);
+                ImGui::Text("requested %llu  loaded %llu  evicted %llu", (unsigned long long)o.bricksRequested,
+                            (unsigned long long)o.bricksLoaded, (unsigned long long)o.bricksEvicted);
+                ImGui::Text("budgets: GPU %zu MiB, host %zu MiB", v.budgets.gpuBudgetBytes >> 20, v.budgets.hostBudgetBytes >> 20);
+                if (!br->failedBricks().empty())
+                    ImGui::TextColored(ImVec4(1, 0.4f, 0.3f, 1), "%zu bricks failed to load", br->failedBricks().size());
+            }
+            ImGui::Text("GL: %s", glRenderer.c_str());
+            ImGui::Separator();
+            SamplerOptions o = v.sampler;
+            int uiMethod = int(o.estimator);
+            bool changed = ImGui::Combo("method", &uiMethod, "fem\0levoy\0uniform\0");
+            int uiM = int(o.m);
+            changed |= ImGui::InputInt("m", &uiM, 100, 1000);
+            float uiTol = float(o.tolerance);
+            changed |= ImGui::InputFloat("tolerance", &uiTol, 0, 0, "%.1e");
+            if (changed && uiM >= 1 && uiTol >= 0) {
+                o.estimator = Estimator(uiMethod);
+                o.m = std::size_t(uiM);
+                o.tolerance = uiTol;
+                v.setSampler(o);
+            }
+            ImGui::RadioButton("image", &v.display, 0);
+            ImGui::SameLine();
+            ImGui::RadioButton("error density", &v.display, 1);
+            ImGui::SameLine();
+            ImGui::RadioButton("quadtree", &v.display, 2);
+        }
+        ImGui::End();
+        ImGui::SetNextWindowPos(ImVec2(8, 260), ImGuiCond_FirstUseEver);
+        ImGui::SetNextWindowBgAlpha(0.75f);
+        if (ImGui::Begin("transfer function")) {
+            ImGui::PlotHistogram("##histogram", v.histogram.data(), int(v.histogram.size()), 0, "values (log count)", 0.0f,
+                                 FLT_MAX, ImVec2(260, 60));
+            std::vector<TfPoint> pts = v.scene.transferFunction.points();
+            bool edited = false;
+            for (std::size_t i = 0; i < pts.size(); ++i) {
+                ImGui::PushID(int(i));
+                float value = float(pts[i].value), a = float(pts[i].absorption);
+                float e[3] = {float(pts[i].emission[0]), float(pts[i].emission[1]), float(pts[i].emission[2])};
+                const float lo = float(i == 0 ? v.valueMin : pts[i - 1].value), hi = float(i + 1 == pts.size() ? v.valueMax : pts[i + 1].value);
+                edited |= ImGui::SliderFloat("value", &value, lo, hi);
+                edited |= ImGui::DragFloat3("emission", e, 0.05f, 0.0f, 1e4f);
+                edited |= ImGui::DragFloat("absorption", &a, 0.05f, 0.0f, 1e4f);
+                pts[i] = {value, {e[0], e[1], e[2]}, a};
+                ImGui::PopID();
+            }
+            if (edited) {
+                try {
+                    v.setTransferFunction(TransferFunction(pts));
+                } catch (const ValueError&) {
+                    // positions must stay strictly increasing: keep the last valid function
+                }
+            }
+            if (ImGui::Button("save scene")) {
+                std::ofstream out(v.scenePath);
+                out << v.scene.toJson().dump(2) << "\n";
+            }
+            ImGui::SameLine();
+            if (ImGui::Button("load scene") && fs::is_regular_file(v.scenePath)) {
+                Scene loaded = Scene::load(v.scenePath);
+                v.setTransferFunction(loaded.transferFunction);
+            }
+            ImGui::SameLine();
+            ImGui::TextUnformatted(v.scenePath.c_str());
+        }
+        ImGui::End();
+        ImGui::Render();
+        ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    };
+
     std::vector<std::uint8_t> rgba;
     // Display only: sRGB by table (16384 steps of linear: under a quarter of a level near black),
     // a per-pixel pow() would cost more than the frame.
@@ -292,19 +491,39 @@ int runView(const std::vector<std::string>& args)
     auto encode = [&](double c) { return srgb[std::size_t(std::clamp(c, 0.0, 1.0) * 16384.0 + 0.5)]; };
     auto draw = [&]() {
         auto t0 = std::chrono::steady_clock::now();
-        const auto& img = v.render->sampler().image();
         const int w = v.scene.width, h = v.scene.height;
         rgba.resize(std::size_t(w) * h * 4);
-        for (int y = 0; y < h; ++y)  // image rows run top down, GL rows bottom up
-            for (int x = 0; x < w; ++x) {
-                const glm::dvec4& c = img[std::size_t(h - 1 - y) * w + x];
-                std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
-                p[0] = encode(c.r), p[1] = encode(c.g), p[2] = encode(c.b), p[3] = 255;
-            }
+        if (v.display == 0) {
+            const auto& img = v.render->sampler().image();
+            for (int y = 0; y < h; ++y)  // image rows run top down, GL rows bottom up
+                for (int x = 0; x < w; ++x) {
+                    const glm::dvec4& c = img[std::size_t(h - 1 - y) * w + x];
+                    std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
+                    p[0] = encode(c.r), p[1] = encode(c.g), p[2] = encode(c.b), p[3] = 255;
+                }
+        } else {
+            // Error density (log scale over six decades below its maximum) or the quadtree.
+            Image img = v.display == 1 ? samplerImage(v.render->sampler()) : quadtreeOverlay(v.render->sampler());
+            const auto& ed = img.channel("error_density");
+            const float top = ed.empty() ? 1.0f : *std::max_element(ed.begin(), ed.end());
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::size_t q = std::size_t(h - 1 - y) * w + x;
+                    std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
+                    if (v.display == 1) {
+                        const double t = top > 0 && ed[q] > 0 ? std::clamp(1.0 + std::log10(double(ed[q]) / double(top)) / 6.0, 0.0, 1.0) : 0.0;
+                        p[0] = encode(t), p[1] = encode(t * t), p[2] = encode(0.2 * t), p[3] = 255;
+                    } else {
+                        p[0] = encode(img.channel("R")[q]), p[1] = encode(img.channel("G")[q]), p[2] = encode(img.channel("B")[q]);
+                        p[3] = 255;
+                    }
+                }
+        }
         glTextureSubImage2D(tex, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
         int fw = 0, fh = 0;
         glfwGetFramebufferSize(window.window(), &fw, &fh);
         glBlitNamedFramebuffer(fbo, 0, 0, 0, w, h, 0, 0, fw, fh, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+        hud();
         glfwSwapBuffers(window.window());
         gl::checkErrors("viewer frame");
         if (v.verbose)
@@ -318,28 +537,6 @@ int runView(const std::vector<std::string>& args)
     }
 
     // Interactive: one sampler iteration per frame while refining, events in between.
-    struct Input {
-        View* v;
-        double x = 0, y = 0;
-        bool left = false, right = false;
-    } input_{&v};
-    glfwSetWindowUserPointer(window.window(), &input_);
-    glfwSetScrollCallback(window.window(), [](GLFWwindow* w, double, double dy) {
-        static_cast<Input*>(glfwGetWindowUserPointer(w))->v->zoom(std::pow(0.9, dy));
-    });
-    glfwSetKeyCallback(window.window(), [](GLFWwindow* w, int key, int, int action, int) {
-        if (action != GLFW_PRESS) return;
-        View& vv = *static_cast<Input*>(glfwGetWindowUserPointer(w))->v;
-        if (key == GLFW_KEY_Q || key == GLFW_KEY_ESCAPE) vv.quit = true;
-        else if (key == GLFW_KEY_R) vv.reset();
-        else if (key == GLFW_KEY_F) vv.fit();
-        else if (key == GLFW_KEY_H) std::printf("%s", kHelp);
-        else if (key == GLFW_KEY_S) {
-            char name[32];
-            std::snprintf(name, sizeof name, "view_%04d", vv.screenshots++);
-            vv.screenshot(name);
-        }
-    });
     bool idleDrawn = false;
     while (!v.quit && !glfwWindowShouldClose(window.window()) && !interruptRequested().load()) {
         if (v.dirty || !v.render->done()) {
@@ -352,8 +549,9 @@ int runView(const std::vector<std::string>& args)
         glfwGetCursorPos(window.window(), &x, &y);
         const bool left = glfwGetMouseButton(window.window(), GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
         const bool right = glfwGetMouseButton(window.window(), GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
-        if (left && input_.left) v.orbit(-(x - input_.x) * 0.4, (y - input_.y) * 0.4);
-        if (right && input_.right) v.pan((x - input_.x) / v.scene.height, (y - input_.y) / v.scene.height);
+        const bool ui = ImGui::GetIO().WantCaptureMouse;
+        if (left && input_.left && !ui) v.orbit(-(x - input_.x) * 0.4, (y - input_.y) * 0.4);
+        if (right && input_.right && !ui) v.pan((x - input_.x) / v.scene.height, (y - input_.y) / v.scene.height);
         input_.x = x, input_.y = y, input_.left = left, input_.right = right;
         if (v.step()) {
             draw();

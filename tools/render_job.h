@@ -61,6 +61,9 @@ Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, boo
 /// The sampler's current state as an image: reconstruction (R, G, B, A), error density and leaf size.
 Image samplerImage(const AdaptiveSampler& s);
 
+/// The reconstruction with every leaf's border drawn in green (like the paper's Figure 4 f/g).
+Image quadtreeOverlay(const AdaptiveSampler& s);
+
 /// The out-of-core counters as reported in --json and EXR attributes.
 nlohmann::json outOfCoreSummary(const OutOfCoreStats& s);
 

@@ -15,7 +15,7 @@ PACKAGES=(
     libteem-dev libnifti2-dev libtiff-dev zlib1g-dev
     clang libclang-rt-14-dev
     mricron-data libvolpack1-dev
-    python3-matplotlib xvfb xauth
+    python3-matplotlib xvfb xauth libimgui-dev
 )
 
 missing=()

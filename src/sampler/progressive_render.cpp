@@ -73,6 +73,13 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
     }
 }
 
+void ProgressiveRender::setOptions(const SamplerOptions& options)
+{
+    options.validate();
+    mOptions = options;
+    mSampler.reset();
+}
+
 IterationStats ProgressiveRender::step()
 {
     return mSampler->step();

@@ -40,6 +40,10 @@ public:
     /// @throw brickcast::Error for bad scenes or GL failures.
     void begin(const Scene& scene, const Camera& camera);
     IterationStats step();
+    /// New sampler options (method, m, tolerance, ...); the next begin() starts a fresh sampler and
+    /// keeps the volume, the kernel and the brick caches. @throw ValueError for bad options.
+    void setOptions(const SamplerOptions& options);
+    const SamplerOptions& options() const { return mOptions; }
     bool done() const { return mSampler && mSampler->done(); }
     const AdaptiveSampler& sampler() const { return *mSampler; }
     /// What is rendered, for reports ("generator ...", "store PATH (...)").

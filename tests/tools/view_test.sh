@@ -26,6 +26,14 @@ zoom 0.8
 pan 0.1 0
 refine
 screenshot $T/b
+display error
+display quadtree
+display image
+tf 1 0.45 0.2 0.8 0.3 4
+method levoy
+m 150
+refine
+screenshot $T/e
 quit
 SCRIPT
 if X view "$T/s.json" --script "$T/script.txt" --tol 0.001 --m 200 > "$T/out.txt" 2>&1; then ok scripted-run; else bad "scripted-run: $(tail -3 "$T/out.txt")"; fi
@@ -38,13 +46,24 @@ assert lines[0].startswith("restart") and lines[1].startswith("iteration 0:") an
 assert lines[2].startswith("restart") and lines[3].startswith("iteration 0:"), lines[:4]
 PY
 then ok camera-move-restarts; else bad camera-move-restarts; fi
-for shot in a b; do
-    "$BIN" render "$T/$shot.json" --sampler fem --m 200 --tol 0.001 -o "$T/r$shot.exr" --no-progress > /dev/null
+for shot in a b e; do
+    args="--sampler fem --m 200 --tol 0.001"
+    [ $shot = e ] && args="--sampler levoy --m 150 --tol 0.001"  # after the live edits
+    "$BIN" render "$T/$shot.json" $args -o "$T/r$shot.exr" --no-progress > /dev/null
     d=$("$BIN" compare "$T/$shot.exr" "$T/r$shot.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
     # Same sampler, settings and kernel: only float rounding may differ.
     if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok "screenshot-$shot-equals-render"; else bad "screenshot-$shot-equals-render: max abs $d"; fi
 done
 if [ -s "$T/a.png" ] && [ -s "$T/b.png" ]; then ok screenshot-png; else bad screenshot-png; fi
+# The edited transfer function is in the screenshot's scene file, and it changed the image.
+if /usr/bin/python3 -c "
+import json, sys; p = json.load(open('$T/e.json'))['transfer_function']['points'][1]
+sys.exit(0 if abs(p['value'] - 0.45) < 1e-9 and abs(p['absorption'] - 4) < 1e-9 else 1)" &&
+   [ "$("$BIN" compare "$T/e.exr" "$T/b.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"] > 0.01)')" = True ]; then
+    ok tf-edit; else bad tf-edit; fi
+printf 'tf 9 0.5 1 1 1 1\n' > "$T/badtf.txt"
+err=$(X view "$T/s.json" --script "$T/badtf.txt" 2>&1); rc=$?
+if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "badtf.txt:1: tf: no point 9"; then ok bad-tf; else bad "bad-tf: rc $rc, $err"; fi
 
 # A store opened directly gets a transfer function from its range and histogram.
 "$BIN" convert --generate ct-solid:32 --brick-size 8 -o "$T/ct.bcs" --no-progress > /dev/null
