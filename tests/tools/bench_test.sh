@@ -5,11 +5,8 @@
 # plots when matplotlib is there, and bad suites as one clear error.
 set -u
 BIN="$1"; SRC="$2"
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fails=0; passes=0
-ok() { echo "ok   $1"; passes=$((passes+1)); }
-bad() { echo "FAIL $1"; fails=$((fails+1)); }
+# shellcheck source=test_lib.sh
+. "$(dirname "$0")/test_lib.sh"
 
 if "$BIN" bench "$SRC/bench/suites/quick.json" --out "$T/a" --cache "$T/cache" --json --no-progress > "$T/a.json"; then
     ok bench-runs; else bad bench-runs; fi
@@ -71,5 +68,4 @@ printf '{"scenes": [{"name": "a", "scene": "x.json"}], "methods": [{"method": "b
 expect_error bad-method "fem, levoy, uniform" bench "$T/bad3.json" --out "$T/x" --cache "$T/cache"
 expect_error no-suite "no such suite file" bench "$T/none.json"
 
-echo "$passes passed, $fails failed"
-[ $fails -eq 0 ]
+finish

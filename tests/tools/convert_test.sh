@@ -5,11 +5,8 @@
 # modify the input.
 set -u
 BIN="$1"
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fails=0; passes=0
-ok() { echo "ok   $1"; passes=$((passes+1)); }
-bad() { echo "FAIL $1"; fails=$((fails+1)); }
+# shellcheck source=test_lib.sh
+. "$(dirname "$0")/test_lib.sh"
 
 expect_error() {  # NAME PATTERN ARGS...
     local name="$1" pattern="$2"; shift 2
@@ -106,5 +103,4 @@ rm "$T/corrupt.bcs/manifest.json"
 expect_error no-manifest "incomplete brick store (no manifest.json)" info "$T/corrupt.bcs"
 expect_error no-store "no such brick store" info "$T/nothing.bcs"
 
-echo "$passes passed, $fails failed"
-[ $fails -eq 0 ]
+finish

@@ -6,11 +6,8 @@
 # bad scripts are clear errors.
 set -u
 BIN="$1"
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fails=0; passes=0
-ok() { echo "ok   $1"; passes=$((passes+1)); }
-bad() { echo "FAIL $1"; fails=$((fails+1)); }
+# shellcheck source=test_lib.sh
+. "$(dirname "$0")/test_lib.sh"
 if ! command -v xvfb-run > /dev/null; then echo "FAIL xvfb-run is not installed (tools/setup.sh installs xvfb)"; exit 1; fi
 X() { timeout 300 xvfb-run -a -s "-screen 0 640x480x24" "$BIN" "$@"; }
 
@@ -77,5 +74,4 @@ if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "bad.txt:1: 'orbit' expects a 
 err=$(env -u DISPLAY "$BIN" view "$T/s.json" 2>&1); rc=$?
 if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "use 'brickcast render' for headless work"; then ok no-display; else bad "no-display: rc $rc, $err"; fi
 
-echo "$passes passed, $fails failed"
-[ $fails -eq 0 ]
+finish
