@@ -52,14 +52,14 @@ Scene sceneForStore(const std::string& path)
 {
     auto store = BrickStore::open(path);
     const StoreInfo& info = store->info();
-    Volume coarse = readStoreLevel(*store, int(info.levels.size()) - 1);
     std::vector<double> v;
-    for (std::size_t z = 0; z < coarse.dims().z; ++z)
-        for (std::size_t y = 0; y < coarse.dims().y; ++y)
-            for (std::size_t x = 0; x < coarse.dims().x; ++x) {
-                double s = coarse.value(x, y, z);
-                if (std::isfinite(s)) v.push_back(s);
-            }
+    try {
+        Volume coarse = readStoreLevel(*store, int(info.levels.size()) - 1);
+        for (std::size_t i = 0; i < coarse.voxelCount(); ++i)
+            if (std::isfinite(coarse.value(i))) v.push_back(coarse.value(i));
+    } catch (const FormatError& e) {
+        std::printf("warning: %s; the default transfer function uses the store's value range only\n", e.what());
+    }
     std::sort(v.begin(), v.end());
     const double lo = info.valueMin, hi = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
     double start = v.empty() ? lo + 0.5 * (hi - lo) : v[v.size() / 2];
@@ -88,6 +88,7 @@ struct View {
     bool quit = false;
     bool verbose = false;
     int display = 0;  ///< 0 reconstruction, 1 error density, 2 quadtree
+    std::size_t failedReported = 0;
     std::string scenePath = "view_scene.json";  ///< where the editor saves and loads the scene
     std::vector<float> histogram;               ///< of the volume's values (coarsest level for stores)
     double valueMin = 0, valueMax = 1;
@@ -119,6 +120,11 @@ struct View {
         if (render->done()) return false;
         auto t0 = std::chrono::steady_clock::now();
         IterationStats st = render->step();
+        if (const BrickedRaycaster* br = render->outOfCore(); br && br->failedBricks().size() != failedReported) {
+            failedReported = br->failedBricks().size();
+            std::printf("bricks failed to load: %zu (shown in the HUD; they read their minimum): %s\n", failedReported,
+                        br->failedBricks().back().message.c_str());
+        }
         const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (verbose)
             std::printf("iteration %d: %llu rays, eta_rel %.4g, %.1f ms%s\n", st.iteration, (unsigned long long)st.rays,
@@ -323,23 +329,34 @@ int runView(const std::vector<std::string>& args)
     v.sampler.validate();
     v.budgets.gpuBudgetBytes = gpuBudget << 20;
     v.budgets.hostBudgetBytes = hostBudget << 20;
+    // A brick that fails mid-session is reported in the HUD and read as its minimum; the viewer
+    // keeps running.
+    v.budgets.tolerateMissing = true;
     v.verbose = !script.empty();
 
     if (!fs::is_directory(input)) v.scenePath = input;
     {
         // The histogram under the editor: the coarsest level of a store, or the whole in-core volume.
-        Volume vol = v.scene.volume.kind == VolumeSource::Kind::Store
-                         ? [&] {
-                               auto st = BrickStore::open(v.scene.volume.store);
-                               return readStoreLevel(*st, int(st->info().levels.size()) - 1);
-                           }()
-                         : v.scene.volume.load();
-        ValueStats stats = RenderVolume(vol).sourceStats();
-        v.valueMin = stats.min;
-        v.valueMax = stats.max > stats.min ? stats.max : stats.min + 1;
+        std::optional<Volume> vol;
+        if (v.scene.volume.kind == VolumeSource::Kind::Store) {
+            auto st = BrickStore::open(v.scene.volume.store);
+            v.valueMin = st->info().valueMin;
+            v.valueMax = st->info().valueMax;
+            try {
+                vol = readStoreLevel(*st, int(st->info().levels.size()) - 1);
+            } catch (const FormatError&) {
+                // unreadable coarsest level: no histogram; the render reports the bricks
+            }
+        } else {
+            vol = v.scene.volume.load();
+            ValueStats stats = RenderVolume(*vol).sourceStats();
+            v.valueMin = stats.min;
+            v.valueMax = stats.max;
+        }
+        if (!(v.valueMax > v.valueMin)) v.valueMax = v.valueMin + 1;
         v.histogram.assign(64, 0.0f);
-        for (std::size_t i = 0; i < vol.voxelCount(); ++i) {
-            const double x = vol.value(i);
+        for (std::size_t i = 0; vol && i < vol->voxelCount(); ++i) {
+            const double x = vol->value(i);
             if (!std::isfinite(x)) continue;
             const int b = std::clamp(int((x - v.valueMin) / (v.valueMax - v.valueMin) * 64), 0, 63);
             v.histogram[std::size_t(b)] += 1;

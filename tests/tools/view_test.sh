@@ -68,6 +68,13 @@ printf 'refine\nscreenshot %s/c\nquit\n' "$T" > "$T/store.txt"
 if X view "$T/ct.bcs" --width 64 --height 64 --script "$T/store.txt" > "$T/store.out" 2>&1 && [ -s "$T/c.exr" ] &&
    grep -q '"store"' "$T/c.json"; then ok store-directly; else bad "store-directly: $(tail -3 "$T/store.out")"; fi
 
+# A store that fails mid-session: the viewer reports it and keeps running.
+cp -r "$T/ct.bcs" "$T/broken.bcs"
+truncate -s $(( $(stat -c %s "$T/broken.bcs/bricks-0000.vdb") / 2 )) "$T/broken.bcs/bricks-0000.vdb"
+printf 'refine\nscreenshot %s/f\nquit\n' "$T" > "$T/broken.txt"
+if X view "$T/broken.bcs" --width 64 --height 64 --script "$T/broken.txt" > "$T/broken.out" 2>&1 && [ -s "$T/f.exr" ] &&
+   grep -q "bricks failed to load" "$T/broken.out"; then ok failing-store-keeps-running; else bad "failing-store-keeps-running: $(tail -3 "$T/broken.out")"; fi
+
 printf 'orbit 10\n' > "$T/bad.txt"
 err=$(X view "$T/s.json" --script "$T/bad.txt" 2>&1); rc=$?
 if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "bad.txt:1: 'orbit' expects a number"; then ok bad-script; else bad "bad-script: rc $rc, $err"; fi
