@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/interrupt.h"
+#include "core/stopwatch.h"
 #include "image/image_io.h"
 #include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
@@ -19,11 +20,6 @@
 namespace brickcast::tools {
 
 namespace {
-
-double since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 nlohmann::json iterationJson(const IterationStats& st)
 {
@@ -86,7 +82,7 @@ Image quadtreeOverlay(const AdaptiveSampler& s)
 
 RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
 {
-    auto tStart = std::chrono::steady_clock::now();
+    auto tStart = Clock::now();
     nlohmann::json seconds, glInfo = nullptr;
     if (!opt.everyIteration.empty()) {
         std::error_code ec;
@@ -96,14 +92,14 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     }
     std::unique_ptr<gl::Context> ctx;
     if (!opt.cpu) ctx = makeContext(opt, seconds, glInfo);
-    auto t0 = std::chrono::steady_clock::now();
+    auto t0 = Clock::now();
     OutOfCoreOptions ooc;
     ooc.gpuBudgetBytes = opt.gpuBudgetMiB << 20;
     ooc.hostBudgetBytes = opt.hostBudgetMiB << 20;
     ooc.tolerateMissing = opt.tolerateMissing;
     ProgressiveRender render(*opt.sampler, opt.cpu, ooc);
     render.begin(scene, scene.camera);
-    seconds["load_volume"] = since(t0);
+    seconds["load_volume"] = secondsSince(t0);
     if (const GpuRaycaster* gpu = render.gpu()) {
         seconds["compile"] = gpu->timings().compileSeconds;
         seconds["upload"] = gpu->timings().uploadSeconds;
@@ -122,9 +118,9 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
             std::fprintf(stderr, "iteration %d: %llu rays, eta_rel %.3g%s\n", st.iteration,
                          (unsigned long long)st.rays, st.etaRel, st.done ? (" (" + st.stopReason + ")").c_str() : "");
         if (!opt.everyIteration.empty()) {
-            auto tr = std::chrono::steady_clock::now();
+            auto tr = Clock::now();
             sampler.image();
-            reconstruct += since(tr);
+            reconstruct += secondsSince(tr);
             char name[64];
             std::snprintf(name, sizeof name, "iteration_%04d", st.iteration);
             Image img = samplerImage(sampler);
@@ -135,11 +131,11 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     seconds["raycast"] = raycast;
     seconds["sampler_overhead"] = overhead;
 
-    t0 = std::chrono::steady_clock::now();
+    t0 = Clock::now();
     sampler.image();
-    reconstruct += since(t0);
+    reconstruct += secondsSince(t0);
     seconds["reconstruct"] = reconstruct;
-    t0 = std::chrono::steady_clock::now();
+    t0 = Clock::now();
     Image img = samplerImage(sampler);
     const IterationStats& last = sampler.last();
     img.attributes()["brickcast:rays"] = std::to_string(last.rays);
@@ -160,8 +156,8 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     }
     writeOutputs(img, opt.outputs);
     if (!opt.quadtree.empty()) writePng(quadtreeOverlay(sampler), opt.quadtree);
-    seconds["write"] = since(t0);
-    seconds["total"] = since(tStart);
+    seconds["write"] = secondsSince(t0);
+    seconds["total"] = secondsSince(tStart);
 
     std::vector<std::string> outputs = opt.outputs;
     if (!opt.quadtree.empty()) outputs.push_back(opt.quadtree);

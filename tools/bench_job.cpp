@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "core/json_reader.h"
+#include "core/stopwatch.h"
 #include "gl/context.h"
 #include "gl/shader.h"
 #include "image/image_io.h"
@@ -30,12 +31,6 @@ namespace brickcast::tools {
 namespace fs = std::filesystem;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0)
-{
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 /// FNV-1a, 64 bits: cache keys of stores and references (not a security hash).
 std::string hashHex(const std::string& text)
@@ -309,7 +304,7 @@ Image ensureReference(const Scene& scene, const std::string& name, double step, 
     auto t0 = Clock::now();
     RenderReport r = renderScene(ref, opt);
     info["cached"] = false;
-    info["seconds"] = since(t0);
+    info["seconds"] = secondsSince(t0);
     info["samples"] = r.summary["samples"];
     return r.image;
 }
@@ -641,7 +636,7 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
     const nlohmann::json table = costTable(rows, suite.targets);
     nlohmann::json meta = {{"suite", suite.name}, {"suite_file", suite.file}, {"date", today()},
                            {"machine", machineLine(glRenderer)}, {"targets", suite.targets},
-                           {"reference_step", suite.referenceStep}, {"seconds", since(tSuite)}, {"scenes", scenesJson}};
+                           {"reference_step", suite.referenceStep}, {"seconds", secondsSince(tSuite)}, {"scenes", scenesJson}};
     writeText((fs::path(opt.out) / "rows.json").string(), nlohmann::json(rows).dump(1) + "\n");
     writeText((fs::path(opt.out) / "rows.csv").string(), toCsv(rows, kColumns));
     writeText((fs::path(opt.out) / "sweep.csv").string(),
@@ -655,7 +650,7 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
     std::ostringstream md;
     md << "# What accuracy costs: " << suite.name << "\n\n"
        << "Machine: " << meta["machine"].get<std::string>() << ". Date: " << meta["date"].get<std::string>()
-       << ". Suite: `" << suite.file << "`, " << fmt(since(tSuite), "%.0f") << " s.\n\n"
+       << ". Suite: `" << suite.file << "`, " << fmt(secondsSince(tSuite), "%.0f") << " s.\n\n"
        << "Each method runs until its true η_rel (against the reference: every pixel, fixed step "
        << fmt(suite.referenceStep) << ", full level of detail) reaches each target; — where it never did"
        << " (within " << fmt(suite.maxRaysPerPixel) << " ray(s) per pixel, or below the integrator's own error).\n\n"

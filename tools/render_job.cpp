@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 #include "core/progress.h"
+#include "core/stopwatch.h"
 #include "image/image_io.h"
 #include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
@@ -19,12 +20,6 @@
 namespace brickcast::tools {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0)
-{
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
 std::string extensionOf(const std::string& path)
 {
     std::string e = std::filesystem::path(path).extension().string();
@@ -46,7 +41,7 @@ std::unique_ptr<gl::Context> makeContext(const RenderOptions& opt, nlohmann::jso
 {
     auto t0 = Clock::now();
     auto ctx = gl::createHeadlessContext(opt.gl, opt.debugGl);
-    seconds["context"] = since(t0);
+    seconds["context"] = secondsSince(t0);
     glInfo = {{"api", ctx->api()}, {"version", ctx->version()}, {"renderer", ctx->renderer()}};
     if (opt.verbose)
         std::fprintf(stderr, "GL_VERSION: %s\nGL_RENDERER: %s\n", ctx->version().c_str(), ctx->renderer().c_str());
@@ -162,7 +157,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     std::unique_ptr<RenderVolume> dense;
     if (outOfCore) store = BrickStore::open(scene.volume.store);
     else dense = std::make_unique<RenderVolume>(scene.volume.load());
-    seconds["load_volume"] = since(t0);
+    seconds["load_volume"] = secondsSince(t0);
     nlohmann::json outOfCoreJson = nullptr, previewJson = nullptr;
 
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
@@ -179,7 +174,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
             t0 = Clock::now();
             CpuRaycaster cpu(*dense, scene.transferFunction, scene.settings);
             rays = cpu.castPoints(frame, pts);
-            seconds["raycast"] = since(t0);
+            seconds["raycast"] = secondsSince(t0);
         } else if (outOfCore) {
             auto ctx = makeContext(opt, seconds, glInfo);
             BrickedRaycaster br(*store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
@@ -191,7 +186,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
                 std::vector<std::size_t> requested;
                 std::vector<RayOutput> pr = br.castPointsPreview(frame, pts, requested);
                 Image pimg = raysToImage(pr, scene.width, scene.height, true);
-                const double s = since(t0);
+                const double s = secondsSince(t0);
                 writeOutputs(pimg, opt.preview);
                 previewJson = {{"seconds", s},
                                {"complete", pimg.attributes()["brickcast:complete"] == "true"},
@@ -204,7 +199,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
                 const OutOfCoreStats before = br.stats();
                 t0 = Clock::now();
                 rays = br.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
-                seconds["raycast"] = since(t0);
+                seconds["raycast"] = secondsSince(t0);
                 if (opt.repeat > 1) {
                     nlohmann::json r = outOfCoreSummary(br.stats().since(before));
                     r["seconds_total"] = seconds["raycast"];
@@ -234,7 +229,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
             std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
             t0 = Clock::now();
             rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
-            seconds["raycast"] = since(t0);
+            seconds["raycast"] = secondsSince(t0);
         }
         progress.update(rayCount);
     }
@@ -258,8 +253,8 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
         for (auto it = outOfCoreJson.begin(); it != outOfCoreJson.end(); ++it)
             img.attributes()["brickcast:" + it.key()] = it.value().dump();
     writeOutputs(img, opt.outputs);
-    seconds["write"] = since(t0);
-    seconds["total"] = since(tStart);
+    seconds["write"] = secondsSince(t0);
+    seconds["total"] = secondsSince(tStart);
 
     double raycast = seconds["raycast"].get<double>();
     nlohmann::json summary = {

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 #include "core/interrupt.h"
+#include "core/stopwatch.h"
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
 
@@ -19,12 +20,6 @@
 namespace brickcast {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0)
-{
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 /// Bytes this process has read through read() so far (/proc/self/io rchar), or 0 where unknown.
 std::uint64_t processReadBytes()
@@ -235,7 +230,7 @@ std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool r
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
     std::uint32_t count = 0;
     pass.suspended.download(0, 4, &count);
-    mStats.raycastSeconds += since(t0);
+    mStats.raycastSeconds += secondsSince(t0);
     gl::checkErrors("out-of-core ray casting");
     return count;
 }
@@ -281,7 +276,7 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
         mPool->fill(slot, float(rec.min));
         ++mStats.bricksLoaded;
         ++mStats.constantBricks;
-        mStats.uploadSeconds += since(t0);
+        mStats.uploadSeconds += secondsSince(t0);
     }
     // The others in groups: loader threads read one group through the host cache while this
     // thread waits, then it uploads the group and lets it go, so at most one group of bricks
@@ -307,7 +302,7 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
             }
         });
         mStats.bytesRead += processReadBytes() - read0;
-        mStats.loadSeconds += since(t0);
+        mStats.loadSeconds += secondsSince(t0);
         checkInterrupt();
         for (std::size_t i = 0; i < count; ++i) {
             if (errors[i].empty()) continue;
@@ -334,7 +329,7 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
             if (!mEverLoaded[r]) mEverLoaded[r] = true, mLoadedRecords.push_back(r);
             data[i].reset();
         }
-        mStats.uploadSeconds += since(t0);
+        mStats.uploadSeconds += secondsSince(t0);
     }
 }
 

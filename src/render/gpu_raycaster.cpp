@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 #include "core/interrupt.h"
+#include "core/stopwatch.h"
 
 #include "shaders/raycast_layout.h"
 
@@ -14,11 +15,6 @@ static_assert(BC_MAX_TF_POINTS == brickcast::TransferFunction::kMaxPoints,
 namespace brickcast {
 
 namespace {
-double since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 glm::vec4 v4(const glm::dvec3& v, double w = 0)
 {
     return glm::vec4(float(v.x), float(v.y), float(v.z), float(w));
@@ -39,13 +35,13 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     : mVolume(volume), mSettings(settings)
 {
     mSettings.validate();
-    auto t0 = std::chrono::steady_clock::now();
+    auto t0 = Clock::now();
     mDefines = mSettings.shaderDefines();
     if (volume.volume().type() != ValueType::F32) mDefines.emplace_back("BC_TRILINEAR_FETCH", "1");
     mProgram = gl::Program::compute("raycast_points.comp", mDefines);
-    mTimings.compileSeconds = since(t0);
+    mTimings.compileSeconds = secondsSince(t0);
 
-    t0 = std::chrono::steady_clock::now();
+    t0 = Clock::now();
     const Volume& v = volume.volume();
     const Dims& d = v.dims();
     GLenum internal = GL_R32F, type = GL_FLOAT;
@@ -73,7 +69,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     setTransferFunction(tf);
     glFinish();
     gl::checkErrors("volume upload");
-    mTimings.uploadSeconds = since(t0);
+    mTimings.uploadSeconds = secondsSince(t0);
 }
 
 std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf)

@@ -2,6 +2,7 @@
 #include "sampler/adaptive_sampler.h"
 
 #include "core/error.h"
+#include "core/stopwatch.h"
 
 #include <algorithm>
 #include <chrono>
@@ -11,12 +12,6 @@
 namespace brickcast {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0)
-{
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
 /// The part of the image a cell covers, in its local coordinates. The image is the union of the
 /// pixels' unit squares, [-1/2, W - 1/2] x [-1/2, H - 1/2] in node coordinates: cells overhanging
 /// the right and bottom borders are cut there, and cells on the left and top borders reach half a
@@ -128,7 +123,7 @@ void AdaptiveSampler::castPending(std::vector<glm::dvec2>& points, IterationStat
     BC_CHECK_EQ(values.size(), points.size());
     mNodeValues.insert(mNodeValues.end(), values.begin(), values.end());
     st.newNodes = points.size();
-    st.raycastSeconds = since(t0);
+    st.raycastSeconds = secondsSince(t0);
 }
 
 double AdaptiveSampler::estimate(const Leaf& c, const Leaf* parent, const q2::Nodes& n, const q2::Nodes* pn) const
@@ -274,7 +269,7 @@ IterationStats AdaptiveSampler::step()
             c.norm2 = leafNorm2(c, n);
         }
         for (const Leaf& c : initial) addLeaf(c);
-        st.estimateSeconds = since(t0);
+        st.estimateSeconds = secondsSince(t0);
         finishStats(st);
         return st;
     }
@@ -292,7 +287,7 @@ IterationStats AdaptiveSampler::step()
         marked.push_back(top.cell);
     }
     st.refined = marked.size();
-    st.markSeconds = since(t0);
+    st.markSeconds = secondsSince(t0);
 
     // Refine: four children each; collect their new nodes and cast them in one batch.
     std::vector<std::pair<std::size_t, Leaf>> children;
@@ -318,7 +313,7 @@ IterationStats AdaptiveSampler::step()
         c.norm2 = leafNorm2(c, n);
     }
     for (const auto& pc : children) addLeaf(pc.second);
-    st.estimateSeconds = since(t0);
+    st.estimateSeconds = secondsSince(t0);
     finishStats(st);
     return st;
 }
