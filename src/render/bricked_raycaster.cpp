@@ -32,6 +32,17 @@ std::uint64_t processReadBytes()
     return 0;
 }
 
+/// The records whose bits are set in a bitmask buffer of @p words 32-bit words, ascending.
+std::vector<std::size_t> setBits(const gl::Buffer& buffer, std::size_t words)
+{
+    std::vector<std::uint32_t> bits(words);
+    buffer.download(0, words * 4, bits.data());
+    std::vector<std::size_t> out;
+    for (std::size_t w = 0; w < words; ++w)
+        for (std::uint32_t b = bits[w]; b; b &= b - 1) out.push_back(w * 32 + std::size_t(__builtin_ctz(b)));
+    return out;
+}
+
 }  // namespace
 
 Lod parseLod(const std::string& name)
@@ -76,8 +87,8 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     if (mSettings.effects.isoSurface) {
         // A crossing is bisected within one step and shaded one voxel around it; the kernel waits
         // for the bricks around that segment, at most 2 x 2 x 2 when a step spans <= B - 2 voxels.
-        const glm::dvec3 extent = volumeExtent(info.dims, info.spacing);
-        const double voxel = std::min({extent.x / double(info.dims.x), extent.y / double(info.dims.y), extent.z / double(info.dims.z)});
+        const glm::dvec3 v = voxelExtent(info.dims, info.spacing);
+        const double voxel = std::min({v.x, v.y, v.z});
         const double longest = mSettings.integrator.kind == IntegratorKind::Fixed ? mSettings.integrator.step : mSettings.integrator.hMax;
         const double limit = double(info.brickSize - 2) * voxel;
         if (longest > limit)
@@ -152,7 +163,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     mRequested.assign(mStore.records().size(), false);  // requests are counted per call
     const StoreInfo& info = mStore.info();
     const glm::dvec3 extent = volumeExtent(info.dims, info.spacing);
-    const glm::dvec3 voxel = extent / glm::dvec3(double(info.dims.x), double(info.dims.y), double(info.dims.z));
+    const glm::dvec3 voxel = voxelExtent(info.dims, info.spacing);
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
                                              mTfCount, mGradientReference);
     mParams.upload(0, sizeof p, &p);
@@ -240,13 +251,8 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     const std::size_t n = pass.n;
     std::vector<gpu::RayResult> raw(n);
     pass.results.download(0, n * sizeof(gpu::RayResult), raw.data());
-    std::vector<std::uint32_t> touched(pass.touchWords);
-    pass.touched.download(0, pass.touchWords * 4, touched.data());
-    mStats.bricksSkipped = 0;
-    for (std::uint32_t w : touched) mStats.bricksSkipped += std::uint64_t(__builtin_popcount(w));
-    pass.used.download(0, pass.touchWords * 4, touched.data());
-    mStats.bricksUsed = 0;
-    for (std::uint32_t w : touched) mStats.bricksUsed += std::uint64_t(__builtin_popcount(w));
+    mStats.bricksSkipped = setBits(pass.touched, pass.touchWords).size();
+    mStats.bricksUsed = setBits(pass.used, pass.touchWords).size();
     HostCacheStats hs = mCache->stats();
     mStats.hostHits = hs.hits;
     mStats.hostMisses = hs.misses;
@@ -256,6 +262,14 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     std::vector<RayOutput> out(n);
     for (std::size_t i = 0; i < n; ++i) out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps, raw[i].flags};
     return out;
+}
+
+int BrickedRaycaster::slotFor(std::size_t record, const std::unordered_set<std::size_t>& keep)
+{
+    bool evicted = false;
+    const int slot = mPool->assign(record, keep, mPass, evicted);
+    mStats.bricksEvicted += evicted ? 1 : 0;
+    return slot;
 }
 
 void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
@@ -270,10 +284,7 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
             continue;
         }
         auto t0 = Clock::now();
-        bool evicted = false;
-        int slot = mPool->assign(r, keep, mPass, evicted);
-        mStats.bricksEvicted += evicted ? 1 : 0;
-        mPool->fill(slot, float(rec.min));
+        mPool->fill(slotFor(r, keep), float(rec.min));
         ++mStats.bricksLoaded;
         ++mStats.constantBricks;
         mStats.uploadSeconds += secondsSince(t0);
@@ -315,9 +326,7 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
         for (std::size_t i = 0; i < count; ++i) {
             if (!data[i]) continue;
             const std::size_t r = reads[first + i];
-            bool evicted = false;
-            int slot = mPool->assign(r, keep, mPass, evicted);
-            mStats.bricksEvicted += evicted ? 1 : 0;
+            const int slot = slotFor(r, keep);
             if (mStore.records()[r].flags & BrickRecord::kNonFinite) {
                 clean = data[i]->values;
                 for (float& v : clean) v = sanitizeValue(v, info.valueMin, info.valueMax);
@@ -462,14 +471,9 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     Pass pass;
     beginPass(pass, frame, points, true);
     runPass(pass, std::uint32_t(points.size()), false);
-    std::vector<std::uint32_t> bits(pass.touchWords);
-    pass.requested.download(0, pass.touchWords * 4, bits.data());
-    for (std::size_t w = 0; w < bits.size(); ++w)
-        for (std::uint32_t b = bits[w]; b; b &= b - 1) {
-            std::size_t r = w * 32 + std::size_t(__builtin_ctz(b));
-            requested.push_back(r);
-            if (!mRequested[r]) mRequested[r] = true, ++mStats.bricksRequested;
-        }
+    requested = setBits(pass.requested, pass.touchWords);
+    for (std::size_t r : requested)
+        if (!mRequested[r]) mRequested[r] = true, ++mStats.bricksRequested;
     return finishPass(pass);
 }
 

@@ -114,6 +114,8 @@ private:
     /// outside @p keep. A brick that fails to read throws, or with tolerate-missing is marked failed.
     void load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep);
     void makeCoarsestResident();
+    /// A pool slot for @p record (evicting the least recently used outside @p keep), counted.
+    int slotFor(std::size_t record, const std::unordered_set<std::size_t>& keep);
 
     const BrickStore& mStore;
     RenderSettings mSettings;

@@ -27,10 +27,14 @@ glm::dvec3 volumeExtent(const Dims& d, const std::array<double, 3>& s)
     return size / std::max({size.x, size.y, size.z});
 }
 
+glm::dvec3 voxelExtent(const Dims& d, const std::array<double, 3>& s)
+{
+    return volumeExtent(d, s) / glm::dvec3(double(d.x), double(d.y), double(d.z));
+}
+
 glm::dvec3 RenderVolume::voxelSize() const
 {
-    const Dims& d = mVolume.dims();
-    return mExtent / glm::dvec3(double(d.x), double(d.y), double(d.z));
+    return voxelExtent(mVolume.dims(), mVolume.spacing());
 }
 
 double RenderVolume::sample(const glm::dvec3& p) const

@@ -20,6 +20,8 @@ namespace brickcast {
 
 /// The world-space size of a volume of @p dims and @p spacing: longest side 1.
 glm::dvec3 volumeExtent(const Dims& dims, const std::array<double, 3>& spacing);
+/// One voxel of that volume in world units.
+glm::dvec3 voxelExtent(const Dims& dims, const std::array<double, 3>& spacing);
 
 /// Non-finite values replaced as described above, given the volume's finite range.
 inline float sanitizeValue(float v, double finiteMin, double finiteMax)
