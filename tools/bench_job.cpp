@@ -50,13 +50,12 @@ std::string readText(const std::string& path)
     return s.str();
 }
 
-void writeText(const std::string& path, const std::string& text)
+/// A name safe in file names: letters, digits, '-' and '.' kept, anything else '_'.
+std::string slug(std::string s)
 {
-    writeAtomically(path, [&](const std::string& tmp) {
-        std::ofstream out(tmp, std::ios::binary);
-        out << text;
-        if (!out.flush()) throw IoError(path + ": cannot write");
-    });
+    for (char& c : s)
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '.') c = '_';
+    return s;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -241,9 +240,7 @@ std::string ensureStore(const StoreSpec& st, const std::string& cache, bool refr
         key["source_size"] = fs::is_directory(st.source) ? 0 : fs::file_size(st.source);
         key["source_mtime"] = fs::last_write_time(st.source).time_since_epoch().count();
     }
-    std::string stem = !st.generate.empty() ? st.generate : fs::path(st.source).filename().string();
-    for (char& c : stem)
-        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '.') c = '_';
+    const std::string stem = slug(!st.generate.empty() ? st.generate : fs::path(st.source).filename().string());
     const std::string path = (fs::path(cache) / "stores" / (stem + "-" + hashHex(key.dump()) + ".bcs")).string();
     if (fs::exists(fs::path(path) / "manifest.json") && !refresh) return path;
     fs::create_directories(fs::path(path).parent_path());
@@ -376,13 +373,6 @@ Image errorMap(const Image& u, const Image& ref)
     return e;
 }
 
-std::string slug(std::string s)
-{
-    for (char& c : s)
-        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '.') c = '_';
-    return s;
-}
-
 struct RunConfig {
     std::string label;
     Estimator estimator;
@@ -463,15 +453,12 @@ std::string fmt(double v, const char* f = "%.3g")
 std::string machineLine(const std::string& glRenderer)
 {
     std::string cpu = "unknown CPU";
-    std::ifstream in("/proc/cpuinfo");
-    for (std::string line; std::getline(in, line);)
-        if (line.rfind("model name", 0) == 0) {
-            cpu = line.substr(line.find(':') + 2);
-            break;
-        }
     int cores = 0;
-    std::ifstream in2("/proc/cpuinfo");
-    for (std::string line; std::getline(in2, line);) cores += line.rfind("processor", 0) == 0 ? 1 : 0;
+    std::ifstream in("/proc/cpuinfo");
+    for (std::string line; std::getline(in, line);) {
+        if (line.rfind("processor", 0) == 0) ++cores;
+        if (cores == 1 && line.rfind("model name", 0) == 0) cpu = line.substr(line.find(':') + 2);
+    }
     return cpu + ", " + std::to_string(cores) + " cores, " + glRenderer;
 }
 
@@ -637,15 +624,15 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
     nlohmann::json meta = {{"suite", suite.name}, {"suite_file", suite.file}, {"date", today()},
                            {"machine", machineLine(glRenderer)}, {"targets", suite.targets},
                            {"reference_step", suite.referenceStep}, {"seconds", secondsSince(tSuite)}, {"scenes", scenesJson}};
-    writeText((fs::path(opt.out) / "rows.json").string(), nlohmann::json(rows).dump(1) + "\n");
-    writeText((fs::path(opt.out) / "rows.csv").string(), toCsv(rows, kColumns));
-    writeText((fs::path(opt.out) / "sweep.csv").string(),
+    writeTextAtomically((fs::path(opt.out) / "rows.json").string(), nlohmann::json(rows).dump(1) + "\n");
+    writeTextAtomically((fs::path(opt.out) / "rows.csv").string(), toCsv(rows, kColumns));
+    writeTextAtomically((fs::path(opt.out) / "sweep.csv").string(),
               toCsv(sweepRows, {"suite", "scene", "tolerance", "rays", "samples", "seconds", "eta_true"}));
-    writeText((fs::path(opt.out) / "summary.csv").string(),
+    writeTextAtomically((fs::path(opt.out) / "summary.csv").string(),
               toCsv(std::vector<nlohmann::json>(table.begin(), table.end()),
                     {"scene", "config", "method", "integrator", "target", "reached", "iteration", "rays", "samples",
                      "bricks_decompressed", "seconds", "eta_true", "rays_vs_uniform", "seconds_vs_uniform"}));
-    writeText((fs::path(opt.out) / "meta.json").string(), meta.dump(2) + "\n");
+    writeTextAtomically((fs::path(opt.out) / "meta.json").string(), meta.dump(2) + "\n");
 
     std::ostringstream md;
     md << "# What accuracy costs: " << suite.name << "\n\n"
@@ -692,7 +679,7 @@ nlohmann::json runBenchSuite(const BenchOptions& opt)
         std::sort(v.begin(), v.end());
         md << "| " << k << " | " << fmt(v.front()) << " | " << fmt(v[v.size() / 2]) << " | " << fmt(v.back()) << " |\n";
     }
-    writeText((fs::path(opt.out) / "summary.md").string(), md.str());
+    writeTextAtomically((fs::path(opt.out) / "summary.md").string(), md.str());
 
     nlohmann::json summary = {{"meta", meta}, {"rows", rows.size()}, {"cost", table}, {"sweep", sweepRows},
                               {"outputs", {"rows.csv", "rows.json", "summary.md", "summary.csv", "sweep.csv", "meta.json"}}};

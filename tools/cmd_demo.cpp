@@ -6,7 +6,6 @@
 #include "core/error.h"
 
 #include <cstdio>
-#include <fstream>
 
 namespace brickcast::tools {
 
@@ -25,11 +24,7 @@ int runDemo(const std::vector<std::string>& args)
     Scene scene = defaultScene();
     RenderOptions options = applyCommonFlags(flags, scene);
     if (!sceneOut.empty()) {
-        writeAtomically(sceneOut, [&](const std::string& tmp) {
-            std::ofstream out(tmp);
-            out << scene.toJson().dump(2) << "\n";
-            if (!out.flush()) throw IoError(sceneOut + ": cannot write the scene file");
-        });
+        writeTextAtomically(sceneOut, scene.toJson().dump(2) + "\n", "the scene file");
     }
     return renderAndReport(scene, options, flags.json);
 }

@@ -9,6 +9,7 @@
 #include "tools/render_job.h"
 
 #include "bricking/brick_store.h"
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "gl/gl.h"
@@ -199,10 +200,7 @@ struct View {
         Image img = samplerImage(render->sampler());
         writeExr(img, prefix + ".exr");
         writePng(img, prefix + ".png");
-        nlohmann::json j = scene.toJson();
-        std::ofstream out(prefix + ".json");
-        out << j.dump(2) << "\n";
-        if (!out) throw IoError(prefix + ".json: cannot write");
+        writeTextAtomically(prefix + ".json", scene.toJson().dump(2) + "\n");
         std::printf("screenshot %s.exr %s.png %s.json (brickcast render %s.json --sampler %s --m %zu --tol %g)\n",
                     prefix.c_str(), prefix.c_str(), prefix.c_str(), prefix.c_str(), estimatorName(sampler.estimator),
                     sampler.m, sampler.tolerance);
@@ -483,10 +481,7 @@ int runView(const std::vector<std::string>& args)
                     // positions must stay strictly increasing: keep the last valid function
                 }
             }
-            if (ImGui::Button("save scene")) {
-                std::ofstream out(v.scenePath);
-                out << v.scene.toJson().dump(2) << "\n";
-            }
+            if (ImGui::Button("save scene")) writeTextAtomically(v.scenePath, v.scene.toJson().dump(2) + "\n");
             ImGui::SameLine();
             if (ImGui::Button("load scene") && fs::is_regular_file(v.scenePath)) {
                 Scene loaded = Scene::load(v.scenePath);

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 
 namespace brickcast {
 
@@ -31,6 +32,15 @@ void writeAtomically(const std::string& path,
         throw IoError(path + ": cannot rename the finished output into place (" +
                       std::strerror(err) + ")");
     }
+}
+
+void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what)
+{
+    writeAtomically(path, [&](const std::string& tmp) {
+        std::ofstream out(tmp, std::ios::binary);
+        out << text;
+        if (!out.flush()) throw IoError(path + ": cannot write" + (what.empty() ? "" : " " + what));
+    });
 }
 
 }  // namespace brickcast

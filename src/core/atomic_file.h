@@ -14,4 +14,8 @@ namespace brickcast {
 void writeAtomically(const std::string& path,
                      const std::function<void(const std::string& tmpPath)>& write);
 
+/// Writes @p text to @p path atomically. @throw IoError "PATH: cannot write[ WHAT]" when it cannot
+/// be written (@p what names the kind of file, e.g. "the scene file").
+void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what = {});
+
 }  // namespace brickcast
