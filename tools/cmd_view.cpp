@@ -46,24 +46,29 @@ const char* kHelp =
     "keys: left drag orbit, right drag pan, wheel zoom, R reset camera, F fit the volume,\n"
     "      S screenshot (view_NNNN.exr/.png/.json), H this help, Q or Esc quit\n";
 
-/// A scene for a store opened directly: the default camera and a transfer function from the
-/// store's range and the histogram of its coarsest level (transparent below the median, then a
-/// ramp to opaque white at the maximum).
-Scene sceneForStore(const std::string& path)
+/// The finite values of a store's coarsest level, sorted (empty, with a warning, when that level
+/// cannot be read: the render then reports the bricks).
+std::vector<double> coarsestValues(const BrickStore& store)
 {
-    auto store = BrickStore::open(path);
-    const StoreInfo& info = store->info();
     std::vector<double> v;
     try {
-        Volume coarse = readStoreLevel(*store, int(info.levels.size()) - 1);
+        Volume coarse = readStoreLevel(store, int(store.info().levels.size()) - 1);
         for (std::size_t i = 0; i < coarse.voxelCount(); ++i)
             if (std::isfinite(coarse.value(i))) v.push_back(coarse.value(i));
     } catch (const FormatError& e) {
-        std::printf("warning: %s; the default transfer function uses the store's value range only\n", e.what());
+        std::printf("warning: %s; no histogram, and a default transfer function from the value range only\n", e.what());
     }
     std::sort(v.begin(), v.end());
+    return v;
+}
+
+/// A scene for a store opened directly: the default camera and a transfer function from the
+/// store's range and @p values (its coarsest level): transparent below the median, then a ramp
+/// to opaque white at the maximum.
+Scene sceneForStore(const std::string& path, const StoreInfo& info, const std::vector<double>& values)
+{
     const double lo = info.valueMin, hi = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
-    double start = v.empty() ? lo + 0.5 * (hi - lo) : v[v.size() / 2];
+    double start = values.empty() ? lo + 0.5 * (hi - lo) : values[values.size() / 2];
     start = std::clamp(start, lo, lo + 0.9 * (hi - lo));
     Scene s;
     s.volume.kind = VolumeSource::Kind::Store;
@@ -76,6 +81,12 @@ Scene sceneForStore(const std::string& path)
     s.width = 512;
     s.height = 512;
     return s;
+}
+
+/// Adds @p x to a 64-bin histogram over [lo, hi]; non-finite values are left out.
+void addToHistogram(std::vector<float>& h, double x, double lo, double hi)
+{
+    if (std::isfinite(x)) h[std::size_t(std::clamp(int((x - lo) / (hi - lo) * 64), 0, 63))] += 1;
 }
 
 struct View {
@@ -91,7 +102,7 @@ struct View {
     int display = 0;  ///< 0 reconstruction, 1 error density, 2 quadtree
     std::size_t failedReported = 0;
     std::string scenePath = "view_scene.json";  ///< where the editor saves and loads the scene
-    std::vector<float> histogram;               ///< of the volume's values (coarsest level for stores)
+    std::vector<float> histogram;               ///< log counts of the values (a store's coarsest level); empty until known
     double valueMin = 0, valueMax = 1;
 
     void setTransferFunction(const TransferFunction& tf)
@@ -317,7 +328,20 @@ int runView(const std::vector<std::string>& args)
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
 
     View v;
-    v.scene = fs::is_directory(input) ? sceneForStore(input) : Scene::load(input);
+    // A store's coarsest level is read once: for the default transfer function and the histogram.
+    std::unique_ptr<BrickStore> store;
+    std::vector<double> coarse;
+    if (fs::is_directory(input)) {
+        store = BrickStore::open(input);
+        coarse = coarsestValues(*store);
+        v.scene = sceneForStore(input, store->info(), coarse);
+    } else {
+        v.scene = Scene::load(input);
+        if (v.scene.volume.kind == VolumeSource::Kind::Store) {
+            store = BrickStore::open(v.scene.volume.store);
+            coarse = coarsestValues(*store);
+        }
+    }
     if (width) v.scene.width = *width;
     if (height) v.scene.height = *height;
     v.home = v.scene.camera;
@@ -333,33 +357,14 @@ int runView(const std::vector<std::string>& args)
     v.verbose = !script.empty();
 
     if (!fs::is_directory(input)) v.scenePath = input;
-    {
-        // The histogram under the editor: the coarsest level of a store, or the whole in-core volume.
-        std::optional<Volume> vol;
-        if (v.scene.volume.kind == VolumeSource::Kind::Store) {
-            auto st = BrickStore::open(v.scene.volume.store);
-            v.valueMin = st->info().valueMin;
-            v.valueMax = st->info().valueMax;
-            try {
-                vol = readStoreLevel(*st, int(st->info().levels.size()) - 1);
-            } catch (const FormatError&) {
-                // unreadable coarsest level: no histogram; the render reports the bricks
-            }
-        } else {
-            vol = v.scene.volume.load();
-            ValueStats stats = RenderVolume(*vol).sourceStats();
-            v.valueMin = stats.min;
-            v.valueMax = stats.max;
-        }
-        if (!(v.valueMax > v.valueMin)) v.valueMax = v.valueMin + 1;
+    if (store) {
+        const StoreInfo& info = store->info();
+        v.valueMin = info.valueMin;
+        v.valueMax = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
         v.histogram.assign(64, 0.0f);
-        for (std::size_t i = 0; vol && i < vol->voxelCount(); ++i) {
-            const double x = vol->value(i);
-            if (!std::isfinite(x)) continue;
-            const int b = std::clamp(int((x - v.valueMin) / (v.valueMax - v.valueMin) * 64), 0, 63);
-            v.histogram[std::size_t(b)] += 1;
-        }
+        for (double x : coarse) addToHistogram(v.histogram, x, v.valueMin, v.valueMax);
         for (float& h : v.histogram) h = std::log1p(h);
+        store.reset();  // the renderer opens its own
     }
 
     gl::WindowContext window(v.scene.width, v.scene.height, "brickcast view — " + input, debugGl);
@@ -459,6 +464,16 @@ int runView(const std::vector<std::string>& args)
         ImGui::SetNextWindowPos(ImVec2(8, 260), ImGuiCond_FirstUseEver);
         ImGui::SetNextWindowBgAlpha(0.75f);
         if (ImGui::Begin("transfer function")) {
+            if (v.histogram.empty() && v.render->inCoreVolume()) {
+                // In core: the volume the renderer loaded, once.
+                const RenderVolume& rv = *v.render->inCoreVolume();
+                v.valueMin = rv.sourceStats().min;
+                v.valueMax = rv.sourceStats().max > v.valueMin ? rv.sourceStats().max : v.valueMin + 1;
+                v.histogram.assign(64, 0.0f);
+                for (std::size_t i = 0; i < rv.volume().voxelCount(); ++i)
+                    addToHistogram(v.histogram, rv.volume().value(i), v.valueMin, v.valueMax);
+                for (float& h : v.histogram) h = std::log1p(h);
+            }
             ImGui::PlotHistogram("##histogram", v.histogram.data(), int(v.histogram.size()), 0, "values (log count)", 0.0f,
                                  FLT_MAX, ImVec2(260, 60));
             std::vector<TfPoint> pts = v.scene.transferFunction.points();

@@ -48,6 +48,8 @@ public:
     const AdaptiveSampler& sampler() const { return *mSampler; }
     /// What is rendered, for reports ("generator ...", "store PATH (...)").
     std::string volumeDescription() const;
+    /// The in-core volume (null for stores rendered out of core, and before begin()).
+    const RenderVolume* inCoreVolume() const { return mVolume.get(); }
     /// The GLSL driver for in-core volumes (null otherwise), for its compile and upload timings.
     const GpuRaycaster* gpu() const { return mGpu.get(); }
     /// The out-of-core driver for brick stores (null otherwise), for its counters.
