@@ -145,14 +145,9 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:volume"] = volume;
     nlohmann::json outOfCoreJson = nullptr;
     if (const BrickedRaycaster* br = render.outOfCore()) {
-        outOfCoreJson = outOfCoreSummary(br->stats());
-        nlohmann::json failed = nlohmann::json::array();
-        for (const FailedBrick& f : br->failedBricks())
-            failed.push_back({{"brick", brickName(render.store()->records()[f.record])}, {"error", f.message}});
-        outOfCoreJson["missing_bricks"] = failed;
-        img.attributes()["brickcast:complete"] = failed.empty() ? "true" : "false";
-        for (auto it = outOfCoreJson.begin(); it != outOfCoreJson.end(); ++it)
-            img.attributes()["brickcast:" + it.key()] = it.value().dump();
+        outOfCoreJson = outOfCoreReport(*br, *render.store());
+        img.attributes()["brickcast:complete"] = outOfCoreJson["missing_bricks"].empty() ? "true" : "false";
+        addReportAttributes(img, outOfCoreJson);
     }
     writeOutputs(img, opt.outputs);
     if (!opt.quadtree.empty()) writePng(quadtreeOverlay(sampler), opt.quadtree);

@@ -144,6 +144,21 @@ Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, boo
     return img;
 }
 
+nlohmann::json outOfCoreReport(const BrickedRaycaster& br, const BrickStore& store)
+{
+    nlohmann::json r = outOfCoreSummary(br.stats());
+    nlohmann::json failed = nlohmann::json::array();
+    for (const FailedBrick& f : br.failedBricks())
+        failed.push_back({{"brick", brickName(store.records()[f.record])}, {"error", f.message}});
+    r["missing_bricks"] = failed;
+    return r;
+}
+
+void addReportAttributes(Image& img, const nlohmann::json& report)
+{
+    for (auto it = report.begin(); it != report.end(); ++it) img.attributes()["brickcast:" + it.key()] = it.value().dump();
+}
+
 RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
 {
     checkOutputNames(opt.outputs);
@@ -206,12 +221,8 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
                     repeats.push_back(r);
                 }
             }
-            outOfCoreJson = outOfCoreSummary(br.stats());
+            outOfCoreJson = outOfCoreReport(br, *store);
             if (opt.repeat > 1) outOfCoreJson["repeats"] = repeats;
-            nlohmann::json failed = nlohmann::json::array();
-            for (const FailedBrick& f : br.failedBricks())
-                failed.push_back({{"brick", brickName(store->records()[f.record])}, {"error", f.message}});
-            outOfCoreJson["missing_bricks"] = failed;
             if (opt.benchLoader > 0) {
                 // The bricks this render loaded, read again on one thread next to raw Blosc
                 // decompression of the same values, in the same run.
@@ -249,9 +260,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     nlohmann::json volumeJson = store ? storeVolumeJson(*store) : denseVolumeJson(*dense);
     img.attributes()["brickcast:volume"] = volumeJson["source"].get<std::string>();
     img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl";
-    if (!outOfCoreJson.is_null())
-        for (auto it = outOfCoreJson.begin(); it != outOfCoreJson.end(); ++it)
-            img.attributes()["brickcast:" + it.key()] = it.value().dump();
+    if (!outOfCoreJson.is_null()) addReportAttributes(img, outOfCoreJson);
     writeOutputs(img, opt.outputs);
     seconds["write"] = secondsSince(t0);
     seconds["total"] = secondsSince(tStart);

@@ -66,6 +66,10 @@ Image quadtreeOverlay(const AdaptiveSampler& s);
 
 /// The out-of-core counters as reported in --json and EXR attributes.
 nlohmann::json outOfCoreSummary(const OutOfCoreStats& s);
+/// The counters of @p br plus missing_bricks: each brick that failed to load, with its error.
+nlohmann::json outOfCoreReport(const BrickedRaycaster& br, const BrickStore& store);
+/// Every entry of @p report as an EXR attribute brickcast:KEY (its JSON text).
+void addReportAttributes(Image& img, const nlohmann::json& report);
 
 /// Writes @p img to each of @p outputs by extension.
 void writeOutputs(const Image& img, const std::vector<std::string>& outputs);
