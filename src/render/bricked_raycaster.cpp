@@ -474,6 +474,9 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     requested = setBits(pass.requested, pass.touchWords);
     for (std::size_t r : requested)
         if (!mRequested[r]) mRequested[r] = true, ++mStats.bricksRequested;
+    // The bricks these rays read are the most recently used: loading what they missed evicts others first.
+    for (std::size_t r : setBits(pass.used, pass.touchWords))
+        if (mPool->resident(r)) mPool->touch(r, mPass);
     return finishPass(pass);
 }
 

@@ -87,6 +87,8 @@ public:
     /// Loads up to as many of @p records as the pool holds next to the coarsest level, evicting
     /// the least recently used others. Returns how many were loaded.
     std::size_t loadBricks(const std::vector<std::size_t>& records);
+    /// Bricks of the coarsest level (preview passes keep them resident).
+    std::size_t coarsestBricks() const { return mStore.info().levels.back().brickCount(); }
 
     /// With @p on, a brick that fails to read is marked failed instead of stopping the render: rays
     /// read its minimum and get BC_FLAG_MISSING (see failedBricks()).

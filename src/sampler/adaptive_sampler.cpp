@@ -93,6 +93,12 @@ void AdaptiveSampler::restart(PointEvaluator* evaluator)
     mStarted = mDone = false;
     mLeafCount = 0;
     mLast = {};
+    mPending = Pending{};
+    mProvisional.clear();
+    mProvisionalCount = 0;
+    mProvisionalImage.clear();
+    mProvisionalOwner.clear();
+    ++mVersion;
 }
 
 q2::Nodes AdaptiveSampler::nodesOf(const Leaf& c) const
@@ -113,17 +119,6 @@ void AdaptiveSampler::requireNodes(Leaf& c, std::vector<glm::dvec2>& points)
             if (inserted) points.emplace_back(double(i) + 0.5, double(j) + 0.5);
             c.node[std::size_t(3 * b + a)] = it->second;
         }
-}
-
-void AdaptiveSampler::castPending(std::vector<glm::dvec2>& points, IterationStats& st)
-{
-    auto t0 = Clock::now();
-    std::vector<glm::dvec4> values;
-    if (!points.empty()) mEval->evaluate(points, values, mCost);
-    BC_CHECK_EQ(values.size(), points.size());
-    mNodeValues.insert(mNodeValues.end(), values.begin(), values.end());
-    st.newNodes = points.size();
-    st.raycastSeconds = secondsSince(t0);
 }
 
 double AdaptiveSampler::estimate(const Leaf& c, const Leaf* parent, const q2::Nodes& n, const q2::Nodes* pn) const
@@ -196,15 +191,28 @@ void AdaptiveSampler::addLeaf(const Leaf& c)
 
 const std::vector<glm::dvec4>& AdaptiveSampler::image() const
 {
+    if (provisional()) {
+        // The initial leaves from stand-in values, rebuilt when they change.
+        if (mProvisionalBuilt != mProvisionalVersion || mProvisionalImage.empty()) {
+            mProvisionalImage.assign(std::size_t(mW) * std::size_t(mH), glm::dvec4(0));
+            mProvisionalOwner.assign(mProvisionalImage.size(), INT_MAX);
+            for (const auto& pc : mPending.children) {
+                q2::Nodes n;
+                for (std::size_t k = 0; k < 9; ++k) n[k / 3][k % 3] = mProvisional[pc.second.node[k]];
+                reconstruct(pc.second, n, mProvisionalImage, mProvisionalOwner);
+            }
+            mProvisionalBuilt = mProvisionalVersion;
+        }
+        return mProvisionalImage;
+    }
     // Leaves in creation order: a child is always finer than what it replaces.
     for (; mReconstructed < mCells.size(); ++mReconstructed)
-        if (mCells[mReconstructed].alive) reconstruct(mCells[mReconstructed]);
+        if (mCells[mReconstructed].alive) reconstruct(mCells[mReconstructed], nodesOf(mCells[mReconstructed]), mImage, mOwner);
     return mImage;
 }
 
-void AdaptiveSampler::reconstruct(const Leaf& c) const
+void AdaptiveSampler::reconstruct(const Leaf& c, const q2::Nodes& n, std::vector<glm::dvec4>& image, std::vector<int>& owner) const
 {
-    const q2::Nodes n = nodesOf(c);
     const int x0 = std::max(0, c.i0), x1 = std::min(mW - 1, c.i0 + c.s);
     const int y0 = std::max(0, c.j0), y1 = std::min(mH - 1, c.j0 + c.s);
     const double inv = 1.0 / c.s;
@@ -218,11 +226,10 @@ void AdaptiveSampler::reconstruct(const Leaf& c) const
             rowNodes[a] = by[0] * n[0][std::size_t(a)] + by[1] * n[1][std::size_t(a)] + by[2] * n[2][std::size_t(a)];
         for (int x = x0; x <= x1; ++x) {
             std::size_t p = std::size_t(y) * std::size_t(mW) + std::size_t(x);
-            if (c.s > mOwner[p]) continue;  // a finer leaf already owns this pixel (hanging nodes)
+            if (c.s > owner[p]) continue;  // a finer leaf already owns this pixel (hanging nodes)
             const auto& b = bx[std::size_t(x - x0)];
-            glm::dvec4 v = b[0] * rowNodes[0] + b[1] * rowNodes[1] + b[2] * rowNodes[2];
-            mImage[p] = v;
-            mOwner[p] = c.s;
+            image[p] = b[0] * rowNodes[0] + b[1] * rowNodes[1] + b[2] * rowNodes[2];
+            owner[p] = c.s;
         }
     }
 }
@@ -250,72 +257,144 @@ void AdaptiveSampler::finishStats(IterationStats& st)
 
 IterationStats AdaptiveSampler::step()
 {
-    if (mDone) return mLast;
-    IterationStats st;
-    std::vector<glm::dvec2> points;
+    while (!mDone && !advance(Clock::time_point::max())) {
+    }
+    return mLast;
+}
+
+void AdaptiveSampler::prepare()
+{
+    Pending& pd = mPending;
+    pd = Pending{};
+    pd.active = true;
     if (!mStarted) {
         mStarted = true;
+        pd.initial = true;
         // Initial grid: cells of mS0 pixels whose node lattice covers every pixel centre.
         const int nx = std::max(1, (mW - 1 + mS0 - 1) / mS0), ny = std::max(1, (mH - 1 + mS0 - 1) / mS0);
-        std::vector<Leaf> initial;
         for (int cy = 0; cy < ny; ++cy)
-            for (int cx = 0; cx < nx; ++cx) initial.push_back({cx * mS0, cy * mS0, mS0, 0, true});
-        for (Leaf& c : initial) requireNodes(c, points);
-        castPending(points, st);
-        auto t0 = Clock::now();
-        for (Leaf& c : initial) {
-            q2::Nodes n = nodesOf(c);
-            c.eta2 = estimate(c, nullptr, n, nullptr);
-            c.norm2 = leafNorm2(c, n);
-        }
-        for (const Leaf& c : initial) addLeaf(c);
-        st.estimateSeconds = secondsSince(t0);
-        finishStats(st);
-        return st;
+            for (int cx = 0; cx < nx; ++cx) pd.children.push_back({0, Leaf{cx * mS0, cy * mS0, mS0, 0, true}});
+        for (auto& pc : pd.children) requireNodes(pc.second, pd.points);
+        return;
     }
-
     // Mark: the m leaves with the largest eta_T (all refinable leaves for uniform refinement).
     auto t0 = Clock::now();
     std::size_t limit = mOpt.estimator == Estimator::Uniform ? mHeap.size() : mOpt.m;
     if (mOpt.maxRays) limit = std::min<std::size_t>(limit, std::max<std::uint64_t>(1, (mOpt.maxRays - mCost.rays) / 16));
     const double floor2 = mOpt.noiseFloor * mOpt.noiseFloor * mNorm2;
-    std::vector<std::size_t> marked;
-    while (!mHeap.empty() && marked.size() < limit) {
+    while (!mHeap.empty() && pd.marked.size() < limit) {
         HeapEntry top = mHeap.top();
         if (mOpt.tolerance > 0 && mOpt.estimator != Estimator::Uniform && top.eta2 <= floor2) break;
         mHeap.pop();
-        marked.push_back(top.cell);
+        pd.marked.push_back(top.cell);
     }
-    st.refined = marked.size();
-    st.markSeconds = secondsSince(t0);
+    pd.st.refined = pd.marked.size();
+    pd.st.markSeconds = secondsSince(t0);
+    // Refine: four children each; collect their new nodes to cast. The parents stay alive (and on
+    // screen) until the children's values are in.
+    for (std::size_t ci : pd.marked) {
+        const Leaf& p = mCells[ci];
+        const int h = p.s / 2;
+        for (int q = 0; q < 4; ++q) {
+            Leaf c{p.i0 + (q & 1) * h, p.j0 + (q >> 1) * h, h, 0, true};
+            if (clipToImage(c, mW, mH).empty()) continue;  // wholly outside the image: never needed
+            requireNodes(c, pd.points);
+            pd.children.emplace_back(ci, c);
+        }
+    }
+}
 
-    // Refine: four children each; collect their new nodes and cast them in one batch.
-    std::vector<std::pair<std::size_t, Leaf>> children;
-    for (std::size_t ci : marked) {
+void AdaptiveSampler::finishIteration()
+{
+    Pending& pd = mPending;
+    IterationStats& st = pd.st;
+    st.newNodes = pd.points.size();
+    for (std::size_t ci : pd.marked) {
         Leaf& p = mCells[ci];
         p.alive = false;
         mEta2 -= p.eta2;
         mNorm2 -= p.norm2;
         --mLeafCount;
-        const int h = p.s / 2;
-        for (int q = 0; q < 4; ++q) {
-            Leaf c{p.i0 + (q & 1) * h, p.j0 + (q >> 1) * h, h, 0, true};
-            if (clipToImage(c, mW, mH).empty()) continue;  // wholly outside the image: never needed
-            requireNodes(c, points);
-            children.emplace_back(ci, c);
-        }
     }
-    castPending(points, st);
-    t0 = Clock::now();
-    for (auto& [pi, c] : children) {
-        q2::Nodes pn = nodesOf(mCells[pi]), n = nodesOf(c);
-        c.eta2 = estimate(c, &mCells[pi], n, &pn);
+    auto t0 = Clock::now();
+    for (auto& [pi, c] : pd.children) {
+        q2::Nodes n = nodesOf(c);
+        if (pd.initial) {
+            c.eta2 = estimate(c, nullptr, n, nullptr);
+        } else {
+            q2::Nodes pn = nodesOf(mCells[pi]);
+            c.eta2 = estimate(c, &mCells[pi], n, &pn);
+        }
         c.norm2 = leafNorm2(c, n);
     }
-    for (const auto& pc : children) addLeaf(pc.second);
+    for (const auto& pc : pd.children) addLeaf(pc.second);
     st.estimateSeconds = secondsSince(t0);
-    finishStats(st);
-    return st;
+    IterationStats done = st;
+    pd = Pending{};
+    mProvisional.clear();
+    mProvisionalCount = 0;
+    ++mVersion;
+    finishStats(done);
+}
+
+bool AdaptiveSampler::advance(Clock::time_point deadline)
+{
+    if (mDone) return false;
+    if (!mPending.active) prepare();
+    Pending& pd = mPending;
+    const bool unlimited = deadline == Clock::time_point::max();
+    do {
+        const std::size_t remaining = pd.points.size() - pd.cast;
+        if (remaining == 0) break;
+        // A chunk that should end near the deadline, from the cost per ray measured so far.
+        std::size_t chunk = remaining;
+        if (!unlimited) {
+            const double left = std::chrono::duration<double>(deadline - Clock::now()).count();
+            const double perRay = mSecondsPerRay > 0 ? mSecondsPerRay : 1e-5;
+            // The initial grid (about a thousand nodes at the default cell size) goes in one
+            // chunk where it can: its stand-ins make the first image.
+            const std::size_t least = pd.initial ? kInitialChunk : kMinChunk;
+            chunk = std::clamp<std::size_t>(std::size_t(std::max(0.0, left) / perRay), std::min(least, remaining), remaining);
+        }
+        std::vector<glm::dvec2> points(pd.points.begin() + std::ptrdiff_t(pd.cast),
+                                       pd.points.begin() + std::ptrdiff_t(pd.cast + chunk));
+        std::vector<glm::dvec4> values;
+        auto t0 = Clock::now();
+        const std::size_t exact = mEval->evaluateSome(points, values, mCost, deadline);
+        const double seconds = secondsSince(t0);
+        BC_CHECK(exact <= points.size() && (values.size() == exact || values.size() == points.size()));
+        pd.st.raycastSeconds += seconds;
+        if (exact > 0) {
+            const double perRay = seconds / double(exact);
+            mSecondsPerRay = mSecondsPerRay > 0 ? 0.5 * (mSecondsPerRay + perRay) : perRay;
+        }
+        mNodeValues.insert(mNodeValues.end(), values.begin(), values.begin() + std::ptrdiff_t(exact));
+        if (pd.initial) {
+            // Stand-in values (a streaming evaluator's coarser levels) let the first image show
+            // before its exact values are in.
+            mProvisional.resize(pd.points.size());
+            const auto at = mProvisional.begin() + std::ptrdiff_t(pd.cast);
+            const bool changed = pd.cast + values.size() > mProvisionalCount || !std::equal(values.begin(), values.end(), at);
+            std::copy(values.begin(), values.end(), at);
+            mProvisionalCount = std::max(mProvisionalCount, pd.cast + values.size());
+            if (values.size() > exact && changed) ++mProvisionalVersion, ++mVersion;
+        }
+        pd.cast += exact;
+        if (exact < points.size()) return false;  // the evaluator is fetching data: try again later
+    } while (Clock::now() < deadline);
+    if (pd.cast < pd.points.size()) return false;
+    finishIteration();
+    return true;
+}
+
+std::pair<std::size_t, std::size_t> AdaptiveSampler::progress() const
+{
+    return {mPending.cast, mPending.points.size()};
+}
+
+bool AdaptiveSampler::provisional() const
+{
+    return mPending.active && mPending.initial && !mPending.points.empty() && mProvisionalCount == mPending.points.size();
 }
 
 std::vector<float> AdaptiveSampler::errorDensity() const

@@ -8,6 +8,7 @@
 #pragma once
 
 #include "sampler/point_evaluator.h"
+#include "core/stopwatch.h"
 #include "sampler/q2.h"
 
 #include <glm/glm.hpp>
@@ -16,6 +17,7 @@
 #include <queue>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 namespace brickcast {
@@ -61,6 +63,24 @@ public:
     void restart(PointEvaluator* evaluator = nullptr);
     /// One iteration (the first casts the initial grid). Does nothing once done().
     IterationStats step();
+    /// Time-sliced iterations for interactive use: casts the new nodes of the iteration in
+    /// progress (starting one when none is) in chunks until @p deadline, sized from the cost per
+    /// ray measured so far so the last one ends near it, and finishes the iteration once all are
+    /// in. At least one chunk is cast per call. Returns true when an iteration completed (its
+    /// stats in last()); the image shows the last completed iteration until then. The result is
+    /// the same as step()'s, however the iterations are sliced.
+    bool advance(Clock::time_point deadline);
+    /// The number of the iteration in progress, or of the next one.
+    int iteration() const { return mIteration; }
+    /// Nodes cast so far and in all, of the iteration in progress ({0, 0} when none is).
+    std::pair<std::size_t, std::size_t> progress() const;
+    /// True while the first iteration is in progress and every one of its nodes has a value, some
+    /// of them stand-ins (a streaming evaluator's coarser levels): image() then shows the initial
+    /// leaves with those values.
+    bool provisional() const;
+    /// Changes whenever image() would show something else (an iteration completed, new stand-in
+    /// values, a restart).
+    std::uint64_t version() const { return mVersion; }
     bool done() const { return mDone; }
     const IterationStats& last() const { return mLast; }
 
@@ -76,7 +96,7 @@ public:
     const std::vector<int>& leafSize() const
     {
         image();
-        return mOwner;
+        return provisional() ? mProvisionalOwner : mOwner;
     }
 
     struct Leaf {
@@ -97,9 +117,12 @@ private:
     q2::Nodes nodesOf(const Leaf& c) const;
     double estimate(const Leaf& child, const Leaf* parent, const q2::Nodes& childNodes, const q2::Nodes* parentNodes) const;
     void requireNodes(Leaf& c, std::vector<glm::dvec2>& points);
-    void castPending(std::vector<glm::dvec2>& points, IterationStats& st);
+    /// Starts an iteration: marks leaves and lists their children's new nodes (or the initial grid's).
+    void prepare();
+    /// Retires the marked leaves and adds their children, once every new node has its value.
+    void finishIteration();
     void addLeaf(const Leaf& c);
-    void reconstruct(const Leaf& c) const;
+    void reconstruct(const Leaf& c, const q2::Nodes& n, std::vector<glm::dvec4>& image, std::vector<int>& owner) const;
     double leafNorm2(const Leaf& c, const q2::Nodes& n) const;
     void finishStats(IterationStats& st);
 
@@ -126,6 +149,25 @@ private:
     bool mStarted = false, mDone = false;
     std::uint64_t mLeafCount = 0;
     IterationStats mLast;
+    /// The iteration in progress: marked leaves, their children (for the initial grid, parent
+    /// index 0 and unused), the new nodes and how many of them are cast.
+    struct Pending {
+        bool active = false, initial = false;
+        std::vector<std::size_t> marked;
+        std::vector<std::pair<std::size_t, Leaf>> children;
+        std::vector<glm::dvec2> points;
+        std::size_t cast = 0;
+        IterationStats st;
+    } mPending;
+    static constexpr std::size_t kMinChunk = 64, kInitialChunk = 4096;
+    double mSecondsPerRay = 0;                ///< measured over chunks, for their size
+    std::vector<glm::dvec4> mProvisional;     ///< the first iteration's node values, stand-ins included
+    std::size_t mProvisionalCount = 0;        ///< leading nodes of it that have a value
+    std::uint64_t mProvisionalVersion = 0;
+    std::uint64_t mVersion = 0;
+    mutable std::uint64_t mProvisionalBuilt = ~std::uint64_t(0);
+    mutable std::vector<glm::dvec4> mProvisionalImage;
+    mutable std::vector<int> mProvisionalOwner;
 };
 
 }  // namespace brickcast

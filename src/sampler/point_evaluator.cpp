@@ -1,6 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include "sampler/point_evaluator.h"
 
+#include "shaders/raycast_layout.h"
+
+#include <algorithm>
+
 namespace brickcast {
 
 namespace {
@@ -26,6 +30,70 @@ void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std:
 {
     std::vector<glm::vec2> p(points.begin(), points.end());
     collect(mRaycaster.castPoints(mFrame, p), out, cost);
+}
+
+void StreamingPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+{
+    std::vector<glm::vec2> p(points.begin(), points.end());
+    collect(mRaycaster.castPoints(mFrame, p), out, cost);
+}
+
+std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                                                  EvaluationCost& cost, Clock::time_point deadline)
+{
+    out.clear();
+    if (points.empty()) return 0;
+    // The last preview's values stand in for the same points (the sampler retries from the
+    // same first point, perhaps with fewer).
+    auto standIns = [&]() {
+        if (mStandIns.size() >= points.size() && mStandInFirst == points.front())
+            out.assign(mStandIns.begin(), mStandIns.begin() + std::ptrdiff_t(points.size()));
+        return std::size_t(0);
+    };
+    // First the bricks the last preview missed, a group at a time (at least one per call).
+    constexpr std::size_t kGroup = 16;
+    if (mQueued < mQueue.size()) {
+        do {
+            const std::size_t n = std::min(kGroup, mQueue.size() - mQueued);
+            mRaycaster.loadBricks({mQueue.begin() + std::ptrdiff_t(mQueued), mQueue.begin() + std::ptrdiff_t(mQueued + n)});
+            mQueued += n;
+        } while (mQueued < mQueue.size() && Clock::now() < deadline);
+        if (mQueued < mQueue.size() || Clock::now() >= deadline) return standIns();
+    }
+    const std::size_t n = std::min(points.size(), mChunk);
+    std::vector<glm::vec2> p(points.begin(), points.begin() + std::ptrdiff_t(n));
+    std::vector<std::size_t> requested;
+    std::vector<RayOutput> rays = mRaycaster.castPointsPreview(mFrame, p, requested);
+    ++mPreviews;
+    const bool standIn = std::any_of(rays.begin(), rays.end(), [](const RayOutput& r) { return (r.flags & BC_FLAG_STAND_IN) != 0; });
+    if (!standIn) {
+        // Every brick was resident: the preview is the exact pass.
+        collect(rays, out, cost);
+        mChunk = std::min<std::size_t>(mChunk * 2, 1 << 14);
+        mStandIns.clear();
+        return n;
+    }
+    mStandIns.clear();
+    if (n == points.size()) {
+        EvaluationCost ignored;
+        collect(rays, mStandIns, ignored);
+        mStandInFirst = points.front();
+    }
+    // The chunk's bricks must fit the pool together: those it read (kept recent by the preview),
+    // those it missed and the coarsest level, which stays. Otherwise fewer points; a single ray
+    // that does not fit is cast exactly.
+    const std::size_t used = mRaycaster.stats().bricksUsed;
+    if (requested.size() + used + mRaycaster.coarsestBricks() > std::size_t(mRaycaster.pool().slots())) {
+        if (n == 1) {
+            evaluate({points.front()}, out, cost);
+            return 1;
+        }
+        mChunk = std::max<std::size_t>(1, n / 2);
+        return standIns();
+    }
+    mQueue = std::move(requested);
+    mQueued = 0;
+    return standIns();
 }
 
 void CpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)

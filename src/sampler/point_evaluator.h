@@ -9,6 +9,8 @@
 #include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
 
+#include "core/stopwatch.h"
+
 #include <glm/glm.hpp>
 
 #include <cstdint>
@@ -28,6 +30,18 @@ public:
     /// Fills @p out with one RGBA per point (pixel coordinates) and adds what it cost to @p cost.
     virtual void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                           EvaluationCost& cost) = 0;
+    /// Time-sliced form for interactive use: evaluates a leading part of @p points and returns
+    /// how many (@p out holds their values; it may also hold stand-in values for all the others,
+    /// then its size is points.size()). An evaluator that streams data may spend the time until
+    /// @p deadline fetching what the points need instead, returning 0; called again with the same
+    /// points it makes progress. The default evaluates all of them at once.
+    virtual std::size_t evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                                     EvaluationCost& cost, Clock::time_point deadline)
+    {
+        (void)deadline;
+        evaluate(points, out, cost);
+        return points.size();
+    }
 };
 
 /// The GLSL kernel (needs a current GL context for its lifetime).
@@ -50,6 +64,35 @@ public:
 private:
     BrickedRaycaster& mRaycaster;
     CameraFrame mFrame;
+};
+
+/// The GLSL kernel on a brick store for interactive use: evaluate() is exact like
+/// BrickedPointEvaluator's; evaluateSome() never blocks on a whole batch's bricks. It casts a
+/// preview pass (coarser resident levels stand in for missing bricks), returns those values as
+/// stand-ins and loads the missing bricks in groups until the deadline; once a chunk's preview
+/// needs no stand-in it is exact (the same values castPoints gives) and is returned as evaluated.
+/// A chunk whose bricks do not fit the pool is halved; a single ray that does not fit is cast
+/// exactly (rays suspend and resume while their bricks load).
+class StreamingPointEvaluator final : public PointEvaluator {
+public:
+    StreamingPointEvaluator(BrickedRaycaster& raycaster, const CameraFrame& frame) : mRaycaster(raycaster), mFrame(frame) {}
+    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost) override;
+    std::size_t evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost,
+                             Clock::time_point deadline) override;
+    /// Bricks the last preview asked for that are not loaded yet.
+    std::size_t queuedBricks() const { return mQueue.size() - mQueued; }
+    /// Preview passes cast so far (each a chunk's rays, with stand-ins).
+    std::uint64_t previewPasses() const { return mPreviews; }
+
+private:
+    BrickedRaycaster& mRaycaster;
+    CameraFrame mFrame;
+    std::size_t mChunk = 1 << 14;        ///< the most points one preview pass casts
+    std::vector<std::size_t> mQueue;     ///< bricks to load before the next preview
+    std::size_t mQueued = 0;             ///< of mQueue, how many are loaded
+    std::vector<glm::dvec4> mStandIns;   ///< the last preview's values (when it covered all points)
+    glm::dvec2 mStandInFirst{-1};        ///< the first of those points
+    std::uint64_t mPreviews = 0;
 };
 
 /// The double-precision CPU reference.

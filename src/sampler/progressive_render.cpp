@@ -37,9 +37,8 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
         mSettingsKey.clear();
     }
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
-    // The kernel variant and the transfer function follow the scene; both are cheap to rebuild
-    // next to a render, and rebuilding keeps every setting in step with the scene. The out-of-core
-    // driver is kept while only the transfer function changes, so its brick caches stay warm.
+    // The kernel variant follows the scene's settings; the GPU drivers are kept while only the
+    // camera or the transfer function changes (the out-of-core one keeps its brick caches warm).
     nlohmann::json settings = sceneJson;
     settings.erase("camera");
     settings.erase("transfer_function");
@@ -59,9 +58,18 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
         } else {
             mBricked->setTransferFunction(scene.transferFunction);
         }
-        mEval = std::make_unique<BrickedPointEvaluator>(*mBricked, frame);
+        if (mOutOfCore.streaming) mEval = std::make_unique<StreamingPointEvaluator>(*mBricked, frame);
+        else mEval = std::make_unique<BrickedPointEvaluator>(*mBricked, frame);
     } else {
-        mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
+        // The volume texture and the kernel stay while only the camera or the transfer function
+        // change (every frame of a camera drag restarts the sampler).
+        if (!mGpu || settingsKey != mSettingsKey) {
+            mGpu.reset();
+            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
+            mSettingsKey = settingsKey;
+        } else {
+            mGpu->setTransferFunction(scene.transferFunction);
+        }
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
     }
     if (mSampler && mWidth == scene.width && mHeight == scene.height) {

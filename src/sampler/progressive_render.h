@@ -25,6 +25,9 @@ struct OutOfCoreOptions {
     std::size_t gpuBudgetBytes = std::size_t(512) << 20;
     std::size_t hostBudgetBytes = std::size_t(1024) << 20;
     bool tolerateMissing = false;
+    /// Interactive use: time-sliced iterations (advance()) never wait for a batch's bricks; coarser
+    /// resident levels stand in for the first image while they stream (StreamingPointEvaluator).
+    bool streaming = false;
 };
 
 class ProgressiveRender {
@@ -40,11 +43,17 @@ public:
     /// @throw brickcast::Error for bad scenes or GL failures.
     void begin(const Scene& scene, const Camera& camera);
     IterationStats step();
+    /// AdaptiveSampler::advance on the current view.
+    bool advance(Clock::time_point deadline) { return mSampler->advance(deadline); }
+    /// The streaming evaluator (stores with OutOfCoreOptions::streaming), null otherwise.
+    const StreamingPointEvaluator* streaming() const { return dynamic_cast<const StreamingPointEvaluator*>(mEval.get()); }
     /// New sampler options (method, m, tolerance, ...); the next begin() starts a fresh sampler and
     /// keeps the volume, the kernel and the brick caches. @throw ValueError for bad options.
     void setOptions(const SamplerOptions& options);
     const SamplerOptions& options() const { return mOptions; }
     bool done() const { return mSampler && mSampler->done(); }
+    /// True once begin() made a sampler (sampler() may be called).
+    bool started() const { return mSampler != nullptr; }
     const AdaptiveSampler& sampler() const { return *mSampler; }
     /// What is rendered, for reports ("generator ...", "store PATH (...)").
     std::string volumeDescription() const;
@@ -54,6 +63,7 @@ public:
     const GpuRaycaster* gpu() const { return mGpu.get(); }
     /// The out-of-core driver for brick stores (null otherwise), for its counters.
     const BrickedRaycaster* outOfCore() const { return mBricked.get(); }
+    BrickedRaycaster* outOfCore() { return mBricked.get(); }
     const BrickStore* store() const { return mStore.get(); }
 
 private:

@@ -16,6 +16,7 @@
 
 #include "testing/scratch_dir.h"
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -439,6 +440,66 @@ TEST_F(OutOfCore, TheAdaptiveSamplerRunsOnStoresAndKeepsItsCachesAcrossRestarts)
     b.step();
     EXPECT_GT(driver->stats().hostHits, 0u) << "bricks come from the host cache after the restart";
     EXPECT_GE(driver->stats().hostMisses, misses);
+}
+
+TEST_F(OutOfCore, TheStreamingSamplerShowsCoarserLevelsFirstAndEndsOnTheExactImage)
+{
+    BC_REQUIRE_GL();
+    Volume v = generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32);
+    auto store = makeStore(v, 8, "st.bcs");
+    const int top = int(store->info().levels.size()) - 1;
+    Scene dense;
+    dense.volume.generator = "marschner-lobb";
+    dense.volume.dims = {32, 32, 32};
+    // Nowhere transparent, so every missing brick needs a stand-in.
+    dense.transferFunction = TransferFunction({{0.0, {0.05, 0.05, 0.1}, 0.2}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    dense.camera = defaultCamera();
+    dense.width = 32;
+    dense.height = 32;
+    dense.settings.integrator.step = 1.0 / 64;
+    Scene bricked = dense;
+    bricked.volume.kind = VolumeSource::Kind::Store;
+    bricked.volume.store = store->path();
+    SamplerOptions so;
+    so.tolerance = 0;  // to pixel accuracy: the reconstruction is the full image
+    so.m = 64;
+    OutOfCoreOptions budgets;
+    budgets.gpuBudgetBytes = 40 * slotBytes(*store);  // less than the working set
+    budgets.streaming = true;
+    ProgressiveRender a(so), b(so, false, budgets);
+    a.begin(dense, dense.camera);
+    b.begin(bricked, bricked.camera);
+    ASSERT_NE(b.streaming(), nullptr);
+
+    // Cold: the first call returns the coarsest level's values as stand-ins.
+    EXPECT_FALSE(b.advance(Clock::now()));
+    ASSERT_TRUE(b.sampler().provisional());
+    RenderVolume coarsest(readStoreLevel(*store, top));
+    GpuRaycaster gpu(coarsest, dense.transferFunction, dense.settings);
+    GpuPointEvaluator coarseEval(gpu, CameraFrame::make(dense.camera, 32, 32));
+    AdaptiveSampler coarse(32, 32, so, coarseEval);
+    coarse.step();
+    double d = 0;
+    for (std::size_t i = 0; i < coarse.image().size(); ++i)
+        for (int k = 0; k < 4; ++k) d = std::max(d, std::fabs(coarse.image()[i][k] - b.sampler().image()[i][k]));
+    EXPECT_LE(d, 1e-5) << "the first image is the initial grid on the coarsest level";
+
+    // Slices of a few milliseconds until done: the same image as the in-core sampler.
+    while (!a.done()) a.step();
+    int calls = 0;
+    while (!b.done() && calls < 100000) {
+        b.advance(Clock::now() + std::chrono::milliseconds(2));
+        ++calls;
+    }
+    ASSERT_TRUE(b.done());
+    EXPECT_FALSE(b.sampler().provisional());
+    d = 0;
+    for (std::size_t i = 0; i < a.sampler().image().size(); ++i)
+        for (int k = 0; k < 4; ++k) d = std::max(d, std::fabs(a.sampler().image()[i][k] - b.sampler().image()[i][k]));
+    EXPECT_LE(d, 1e-5);
+    EXPECT_EQ(b.sampler().last().rays, a.sampler().last().rays);
+    EXPECT_GT(b.outOfCore()->stats().bricksEvicted, 0u) << "the pool was smaller than the working set";
+    EXPECT_GT(b.streaming()->previewPasses(), 1u);
 }
 
 TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)

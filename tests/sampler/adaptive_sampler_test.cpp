@@ -146,6 +146,120 @@ TEST(Sampler, NoNodeIsCastTwiceAndEveryBatchIsOneIteration)
     }
 }
 
+glm::dvec4 disc(glm::dvec2 p)
+{
+    const double r = std::hypot(p.x - 40.3, p.y - 27.9);
+    return {r < 17 ? 1.0 : 0.1, 0.5 + 0.5 * std::sin(p.x * 0.2), 0.3, 1};
+}
+
+TEST(Sampler, TimeSlicedIterationsGiveTheSameResultAndShowOnlyCompletedOnes)
+{
+    FunctionEvaluator f(disc);
+    AdaptiveSampler whole(77, 53, options(Estimator::Fem, 1e-4, 50, 8), f);
+    Recorder rec(f);
+    AdaptiveSampler sliced(77, 53, options(Estimator::Fem, 1e-4, 50, 8), rec);
+    std::vector<IterationStats> wholeStats;
+    std::vector<std::vector<glm::dvec4>> wholeImages;
+    while (!whole.done()) {
+        wholeStats.push_back(whole.step());
+        wholeImages.push_back(whole.image());
+    }
+    // A deadline already past: every call casts one minimal chunk.
+    std::vector<glm::dvec4> shown = sliced.image();
+    std::size_t completed = 0, calls = 0;
+    while (!sliced.done()) {
+        const std::uint64_t version = sliced.version();
+        const bool done = sliced.advance(Clock::now());
+        ++calls;
+        if (!done) {
+            // Mid-iteration the screen keeps the last completed reconstruction.
+            EXPECT_EQ(sliced.version(), version);
+            ASSERT_EQ(sliced.image(), shown) << "a partly cast iteration showed on screen";
+            EXPECT_LT(sliced.progress().first, sliced.progress().second);
+            continue;
+        }
+        ASSERT_LT(completed, wholeStats.size());
+        const IterationStats& a = sliced.last();
+        const IterationStats& b = wholeStats[completed++];
+        EXPECT_EQ(a.iteration, b.iteration);
+        EXPECT_EQ(a.rays, b.rays);
+        EXPECT_EQ(a.newNodes, b.newNodes);
+        EXPECT_EQ(a.etaRel, b.etaRel);
+        EXPECT_EQ(a.stopReason, b.stopReason);
+        shown = sliced.image();
+        EXPECT_EQ(shown, wholeImages[completed - 1]) << "iteration " << a.iteration;
+    }
+    EXPECT_EQ(completed, wholeStats.size());
+    EXPECT_EQ(sliced.image(), whole.image());
+    EXPECT_GT(calls, 2 * completed) << "iterations were split over several calls";
+    // After the initial grid (one chunk: its values make the first image), chunks follow the deadline.
+    for (std::size_t i = 1; i < rec.batches.size(); ++i) EXPECT_LE(rec.batches[i], 64u);
+}
+
+TEST(Sampler, ARestartMidIterationDropsItsPartlyCastNodes)
+{
+    FunctionEvaluator f(disc);
+    AdaptiveSampler whole(77, 53, options(Estimator::Fem, 1e-3, 50, 8), f);
+    runToEnd(whole);
+    AdaptiveSampler s(77, 53, options(Estimator::Fem, 1e-3, 50, 8), f);
+    s.step();
+    EXPECT_FALSE(s.advance(Clock::now()));
+    ASSERT_GT(s.progress().first, 0u);
+    ASSERT_EQ(s.iteration(), 1);
+    s.restart();
+    EXPECT_EQ(s.progress(), (std::pair<std::size_t, std::size_t>{0, 0}));
+    EXPECT_EQ(s.iteration(), 0);
+    for (const glm::dvec4& c : s.image()) ASSERT_EQ(c, glm::dvec4(0)) << "stale cells after the restart";
+    runToEnd(s);
+    EXPECT_EQ(s.image(), whole.image());
+    EXPECT_EQ(s.last().rays, whole.last().rays);
+}
+
+/// Gives stand-in values (a constant) for its first @p waits calls, as a streaming evaluator does
+/// while it fetches data, then the exact ones.
+class Streaming final : public PointEvaluator {
+public:
+    Streaming(PointEvaluator& exact, int waits) : mExact(exact), mWaits(waits) {}
+    void evaluate(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, EvaluationCost& c) override
+    {
+        mExact.evaluate(p, out, c);
+    }
+    std::size_t evaluateSome(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, EvaluationCost& c,
+                             Clock::time_point) override
+    {
+        if (mWaits-- > 0) {
+            out.assign(p.size(), glm::dvec4(0.25, 0.5, 0.75, 1));
+            return 0;
+        }
+        evaluate(p, out, c);
+        return p.size();
+    }
+
+private:
+    PointEvaluator& mExact;
+    int mWaits;
+};
+
+TEST(Sampler, StandInValuesShowTheFirstImageUntilTheExactOnesArrive)
+{
+    FunctionEvaluator f(disc);
+    AdaptiveSampler exact(77, 53, options(Estimator::Fem, 1e-3, 50, 8), f);
+    exact.step();
+    Streaming streaming(f, 2);
+    AdaptiveSampler s(77, 53, options(Estimator::Fem, 1e-3, 50, 8), streaming);
+    for (int k = 0; k < 2; ++k) {
+        EXPECT_FALSE(s.advance(Clock::time_point::max()));
+        ASSERT_TRUE(s.provisional());
+        // Constant node values reconstruct to that constant on every pixel (Q2 reproduces constants).
+        for (const glm::dvec4& c : s.image()) ASSERT_NEAR(glm::length(c - glm::dvec4(0.25, 0.5, 0.75, 1)), 0.0, 1e-12);
+        EXPECT_EQ(s.last().rays, 0u) << "stand-ins are not counted as cast";
+    }
+    EXPECT_TRUE(s.advance(Clock::time_point::max()));
+    EXPECT_FALSE(s.provisional());
+    EXPECT_EQ(s.image(), exact.image());
+    EXPECT_EQ(s.last().rays, exact.last().rays);
+}
+
 TEST(Sampler, PixelAccuracyReproducesThePerPixelImageExactly)
 {
     for (auto [w, h] : {std::pair{1, 1}, std::pair{1, 9}, std::pair{13, 1}, std::pair{37, 22}, std::pair{64, 64}}) {
