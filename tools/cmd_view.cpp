@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: MIT
 // `brickcast view SCENE|STORE`: the large-data viewer (docs/viewer.md). A GLFW window shows the
-// adaptive sampler's latest reconstruction while it refines, one sampler iteration per frame; any
-// camera, transfer-function or sampler change restarts the loop from the initial grid. Mouse: left
-// drag orbits, right drag pans, the wheel zooms; a Dear ImGui HUD shows the counters and edits the
-// transfer function and the sampler. `--script FILE` plays the same actions from a file (tests).
+// adaptive sampler's latest reconstruction while it refines. Each frame gives the sampler a slice
+// of time (AdaptiveSampler::advance) so the window keeps its frame rate however large an
+// iteration is; on brick stores rays never wait for bricks (StreamingPointEvaluator): coarser
+// levels stand in for the first image while the bricks stream. Any camera, transfer-function or
+// sampler change restarts the loop from the initial grid. Mouse: left drag orbits, right drag pans,
+// the wheel zooms; a Dear ImGui HUD shows the counters and edits the transfer function and the
+// sampler. `--script FILE` plays the same actions from a file (tests, measurements).
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 #include "tools/render_job.h"
@@ -12,12 +15,14 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/interrupt.h"
+#include "core/stopwatch.h"
 #include "gl/gl.h"
 #include "gl/glfw_context.h"
 #include "image/image_io.h"
 #include "render/render_volume.h"
 #include "sampler/progressive_render.h"
 #include "scene/scene.h"
+#include "shaders/raycast_layout.h"
 
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
@@ -28,6 +33,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -44,7 +50,10 @@ namespace fs = std::filesystem;
 
 const char* kHelp =
     "keys: left drag orbit, right drag pan, wheel zoom, R reset camera, F fit the volume,\n"
-    "      S screenshot (view_NNNN.exr/.png/.json), H this help, Q or Esc quit\n";
+    "      D next display (image, error density, quadtree, level of detail),\n"
+    "      S screenshot (view_NNNN.exr/.png/.json), H help overlay, Q or Esc quit\n";
+
+const char* kDisplayNames[] = {"image", "error", "quadtree", "lod"};
 
 /// The finite values of a store's coarsest level, sorted (empty, with a warning, when that level
 /// cannot be read: the render then reports the bricks).
@@ -99,16 +108,42 @@ struct View {
     int screenshots = 0;
     bool quit = false;
     bool verbose = false;
-    int display = 0;  ///< 0 reconstruction, 1 error density, 2 quadtree
+    bool showHelp = false;
+    int display = 0;  ///< index into kDisplayNames
+    double frameTarget = 0.033;  ///< seconds per frame the sampler's slices aim at
     std::size_t failedReported = 0;
     std::string scenePath = "view_scene.json";  ///< where the editor saves and loads the scene
     std::vector<float> histogram;               ///< log counts of the values (a store's coarsest level); empty until known
     double valueMin = 0, valueMax = 1;
+    int levels = 1;  ///< pyramid levels (1 in core)
 
     void setTransferFunction(const TransferFunction& tf)
     {
         scene.transferFunction = tf;
         dirty = true;
+    }
+
+    /// Inserts a control point halfway between point @p i and the next (or the range's end),
+    /// with their mean colour and absorption. @throw ValueError when there is no room.
+    void addTfPoint(std::size_t i)
+    {
+        std::vector<TfPoint> pts = scene.transferFunction.points();
+        if (i >= pts.size()) throw ValueError("no point " + std::to_string(i));
+        TfPoint next = i + 1 < pts.size() ? pts[i + 1] : TfPoint{std::max(valueMax, pts[i].value + 1), pts[i].emission, pts[i].absorption};
+        TfPoint mid{0.5 * (pts[i].value + next.value), {}, 0.5 * (pts[i].absorption + next.absorption)};
+        for (std::size_t k = 0; k < 3; ++k) mid.emission[k] = 0.5 * (pts[i].emission[k] + next.emission[k]);
+        pts.insert(pts.begin() + std::ptrdiff_t(i + 1), mid);
+        setTransferFunction(TransferFunction(pts));
+    }
+
+    /// Removes control point @p i. @throw ValueError when it would leave fewer than two.
+    void removeTfPoint(std::size_t i)
+    {
+        std::vector<TfPoint> pts = scene.transferFunction.points();
+        if (i >= pts.size()) throw ValueError("no point " + std::to_string(i));
+        if (pts.size() <= 2) throw ValueError("a transfer function keeps at least two points");
+        pts.erase(pts.begin() + std::ptrdiff_t(i));
+        setTransferFunction(TransferFunction(pts));
     }
 
     void setSampler(const SamplerOptions& o)
@@ -120,28 +155,68 @@ struct View {
 
     void restart()
     {
+        const bool had = render->started();
+        const std::pair<std::size_t, std::size_t> pending = had ? render->sampler().progress() : std::pair<std::size_t, std::size_t>{0, 0};
+        const int iteration = had ? render->sampler().iteration() : 0;
         render->begin(scene, scene.camera);
         dirty = false;
-        if (verbose) std::printf("restart: iteration counter reset\n");
+        if (verbose) {
+            if (pending.second > pending.first)
+                std::printf("restart: iteration counter reset (iteration %d abandoned at %zu of %zu nodes)\n", iteration,
+                            pending.first, pending.second);
+            else std::printf("restart: iteration counter reset\n");
+        }
     }
 
-    /// One sampler iteration (restarting first after a change); false when already done.
-    bool step()
+    /// The sampler's slice of a frame, until @p deadline (restarting first after a change).
+    /// Returns true when an iteration completed.
+    bool work(Clock::time_point deadline)
     {
         if (dirty) restart();
         if (render->done()) return false;
-        auto t0 = std::chrono::steady_clock::now();
-        IterationStats st = render->step();
+        const bool completed = render->advance(deadline);
         if (const BrickedRaycaster* br = render->outOfCore(); br && br->failedBricks().size() != failedReported) {
             failedReported = br->failedBricks().size();
             std::printf("bricks failed to load: %zu (shown in the HUD; they read their minimum): %s\n", failedReported,
                         br->failedBricks().back().message.c_str());
         }
-        const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        if (verbose)
-            std::printf("iteration %d: %llu rays, eta_rel %.4g, %.1f ms%s\n", st.iteration, (unsigned long long)st.rays,
-                        st.etaRel, ms, st.done ? (" (" + st.stopReason + ")").c_str() : "");
-        return true;
+        if (completed && verbose) {
+            const IterationStats& st = render->sampler().last();
+            std::printf("iteration %d: %llu rays, eta_rel %.4g, %.1f ms casting%s\n", st.iteration, (unsigned long long)st.rays,
+                        st.etaRel, 1e3 * st.raycastSeconds, st.done ? (" (" + st.stopReason + ")").c_str() : "");
+        }
+        return completed;
+    }
+
+    /// Level-of-detail map: one preview ray per 8 x 8 pixel block (the pyramid level each reads
+    /// now, whether a coarser level stood in, whether data was missing), as RGB. In core every
+    /// ray reads level 0.
+    std::vector<glm::vec3> lodMap()
+    {
+        const int w = scene.width, h = scene.height, step = 8;
+        std::vector<glm::vec3> out(std::size_t(w) * h, glm::vec3(0.1f, 0.2f, 0.9f));
+        BrickedRaycaster* br = render->outOfCore();
+        if (!br) return out;
+        std::vector<glm::vec2> points;
+        for (int y = step / 2; y < h + step / 2; y += step)
+            for (int x = step / 2; x < w + step / 2; x += step) points.emplace_back(std::min(x, w - 1) + 0.5f, std::min(y, h - 1) + 0.5f);
+        std::vector<std::size_t> requested;
+        std::vector<RayOutput> rays = br->castPointsPreview(CameraFrame::make(scene.camera, w, h), points, requested);
+        const int bw = (w + step - 1) / step;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const RayOutput& r = rays[std::size_t(y / step) * bw + std::size_t(x / step)];
+                glm::vec3& c = out[std::size_t(y) * w + x];
+                const int level = rayLevels(r.flags).first;
+                if (r.flags & BC_FLAG_MISSING) c = {1.0f, 0.0f, 1.0f};
+                else if (level < 0) c = {0.0f, 0.0f, 0.0f};
+                else {
+                    const float t = levels > 1 ? float(level) / float(levels - 1) : 0.0f;
+                    c = glm::mix(glm::vec3(0.1f, 0.2f, 0.9f), glm::vec3(1.0f, 0.9f, 0.1f), t);
+                    if (r.flags & BC_FLAG_STAND_IN) c *= (x + y) % 8 < 4 ? 1.0f : 0.5f;  // hatched: a coarser level stood in
+                }
+            }
+        return out;
     }
 
     void orbit(double yawDeg, double pitchDeg)
@@ -218,10 +293,9 @@ struct View {
     }
 };
 
-/// Plays a script: one command per line (# comments): orbit YAW PITCH (degrees), pan FX FY
-/// (fractions of the view), zoom FACTOR, reset, fit, steps N, refine (until done), screenshot
-/// PREFIX, quit. Errors name the file and line.
-void runScript(View& v, const std::string& path, gl::WindowContext& window, const std::function<void()>& draw)
+/// Plays a script: one command per line (# comments), see docs/viewer.md. Each frame is the same
+/// as in interactive use (the sampler's slice, then the display); errors name the file and line.
+void runScript(View& v, const std::string& path, gl::WindowContext& window, const std::function<bool()>& frame)
 {
     std::ifstream in(path);
     if (!in) throw IoError(path + ": cannot open the script");
@@ -239,6 +313,11 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
             if (!(ls >> x)) fail("'" + cmd + "' expects a number");
             return x;
         };
+        auto index = [&]() {
+            const double i = num();
+            if (i < 0 || i != std::floor(i)) fail("'" + cmd + "' expects a point index");
+            return std::size_t(i);
+        };
         if (cmd == "orbit") {
             double a = num(), b = num();
             v.orbit(a, b);
@@ -252,9 +331,18 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
         } else if (cmd == "fit") {
             v.fit();
         } else if (cmd == "steps") {
-            for (int k = int(num()); k > 0 && v.step(); --k) draw();
+            // N completed iterations, each over as many frames as it takes
+            for (int k = int(num()); k > 0 && (v.dirty || !v.render->done()); --k)
+                while (!frame() && (v.dirty || !v.render->done())) {
+                }
+        } else if (cmd == "frames") {
+            for (int k = int(num()); k > 0; --k) frame();
         } else if (cmd == "refine") {
-            while (v.step()) draw();
+            while (v.dirty || !v.render->done()) frame();
+        } else if (cmd == "budget") {
+            const double ms = num();
+            if (!(ms > 0)) fail("'budget' expects milliseconds per frame > 0");
+            v.frameTarget = ms / 1000;
         } else if (cmd == "screenshot") {
             std::string prefix;
             if (!(ls >> prefix)) fail("'screenshot' expects a file prefix");
@@ -272,6 +360,14 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
             } catch (const ValueError& e) {
                 fail(e.what());
             }
+        } else if (cmd == "tf-add" || cmd == "tf-remove") {
+            const std::size_t i = index();
+            try {
+                if (cmd == "tf-add") v.addTfPoint(i);
+                else v.removeTfPoint(i);
+            } catch (const ValueError& e) {
+                fail(cmd + ": " + e.what());
+            }
         } else if (cmd == "method" || cmd == "m" || cmd == "tol") {
             SamplerOptions o = v.sampler;
             std::string arg;
@@ -287,16 +383,16 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
         } else if (cmd == "display") {
             std::string mode;
             ls >> mode;
-            if (mode == "image") v.display = 0;
-            else if (mode == "error") v.display = 1;
-            else if (mode == "quadtree") v.display = 2;
-            else fail("display: expected image, error or quadtree");
-            draw();
+            const auto it = std::find(std::begin(kDisplayNames), std::end(kDisplayNames), mode);
+            if (it == std::end(kDisplayNames)) fail("display: expected image, error, quadtree or lod");
+            v.display = int(it - std::begin(kDisplayNames));
+            frame();
         } else if (cmd == "quit") {
             v.quit = true;
         } else {
             fail("unknown command '" + cmd +
-                 "' (orbit, pan, zoom, reset, fit, steps, refine, screenshot, tf, method, m, tol, display, quit)");
+                 "' (orbit, pan, zoom, reset, fit, steps, frames, refine, budget, screenshot, tf, tf-add, tf-remove, "
+                 "method, m, tol, display, quit)");
         }
         glfwPollEvents();
         if (glfwWindowShouldClose(window.window())) v.quit = true;
@@ -312,7 +408,7 @@ int runView(const std::vector<std::string>& args)
                  "brickcast view"};
     std::string input, script, method = "fem";
     std::optional<int> width, height;
-    double tol = 1e-3;
+    double tol = 1e-3, frameMs = 33;
     std::size_t m = 1000, gpuBudget = 512, hostBudget = 1024;
     bool debugGl = kDebugGlDefault;
     app.add_option("input", input, "scene file (JSON) or brick store folder")->required();
@@ -321,6 +417,9 @@ int runView(const std::vector<std::string>& args)
     app.add_option("--sampler", method, "fem, levoy or uniform")->capture_default_str();
     app.add_option("--m", m, "leaves refined per iteration")->capture_default_str();
     app.add_option("--tol", tol, "refine until the estimated eta_rel is below this (0: pixel accuracy)")->capture_default_str();
+    app.add_option("--frame-ms", frameMs, "milliseconds per frame the refinement's slices aim at")
+        ->check(CLI::Range(1.0, 1000.0))
+        ->capture_default_str();
     app.add_option("--gpu-budget", gpuBudget, "brick stores: MiB for the GPU brick pool")->capture_default_str();
     app.add_option("--host-budget", hostBudget, "brick stores: MiB for decompressed bricks in RAM")->capture_default_str();
     app.add_option("--script", script, "play commands from FILE instead of waiting for input, then exit");
@@ -349,11 +448,13 @@ int runView(const std::vector<std::string>& args)
     v.sampler.m = m;
     v.sampler.tolerance = tol;
     v.sampler.validate();
+    v.frameTarget = frameMs / 1000;
     v.budgets.gpuBudgetBytes = gpuBudget << 20;
     v.budgets.hostBudgetBytes = hostBudget << 20;
     // A brick that fails mid-session is reported in the HUD and read as its minimum; the viewer
-    // keeps running.
+    // keeps running. Rays never wait for bricks: coarser levels stand in while they stream.
     v.budgets.tolerateMissing = true;
+    v.budgets.streaming = true;
     v.verbose = !script.empty();
 
     if (!fs::is_directory(input)) v.scenePath = input;
@@ -361,6 +462,7 @@ int runView(const std::vector<std::string>& args)
         const StoreInfo& info = store->info();
         v.valueMin = info.valueMin;
         v.valueMax = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
+        v.levels = int(info.levels.size());
         v.histogram.assign(64, 0.0f);
         for (double x : coarse) addToHistogram(v.histogram, x, v.valueMin, v.valueMax);
         for (float& h : v.histogram) h = std::log1p(h);
@@ -398,7 +500,8 @@ int runView(const std::vector<std::string>& args)
         if (key == GLFW_KEY_Q || key == GLFW_KEY_ESCAPE) vv.quit = true;
         else if (key == GLFW_KEY_R) vv.reset();
         else if (key == GLFW_KEY_F) vv.fit();
-        else if (key == GLFW_KEY_H) std::printf("%s", kHelp);
+        else if (key == GLFW_KEY_D) vv.display = (vv.display + 1) % 4;
+        else if (key == GLFW_KEY_H) vv.showHelp = !vv.showHelp;
         else if (key == GLFW_KEY_S) {
             char name[32];
             std::snprintf(name, sizeof name, "view_%04d", vv.screenshots++);
@@ -419,6 +522,7 @@ int runView(const std::vector<std::string>& args)
         }
     } imguiShutdown;
     const std::string glRenderer = window.renderer();
+    double frameSeconds = 0, drawSeconds = 0;  // moving averages, for the HUD and the slices
     auto hud = [&]() {
         ImGui_ImplOpenGL3_NewFrame();
         ImGui_ImplGlfw_NewFrame();
@@ -426,15 +530,22 @@ int runView(const std::vector<std::string>& args)
         ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_FirstUseEver);
         ImGui::SetNextWindowBgAlpha(0.75f);
         if (ImGui::Begin("brickcast")) {
-            const IterationStats& st = v.render->sampler().last();
-            ImGui::Text("iteration %d%s", st.iteration, st.done ? (" (" + st.stopReason + ")").c_str() : " (refining)");
+            const AdaptiveSampler& smp = v.render->sampler();
+            const IterationStats& st = smp.last();
+            const auto [cast, total] = smp.progress();
+            if (smp.done()) ImGui::Text("iteration %d (%s)", st.iteration, st.stopReason.c_str());
+            else ImGui::Text("iteration %d: %zu of %zu rays cast", smp.iteration(), cast, total);
             ImGui::Text("rays %llu  samples %llu", (unsigned long long)st.rays, (unsigned long long)st.samples);
             ImGui::Text("estimated eta_rel %.4g", st.etaRel);
+            ImGui::Text("frame %.1f ms (%.0f/s), display %.1f ms", 1e3 * frameSeconds, frameSeconds > 0 ? 1 / frameSeconds : 0.0,
+                        1e3 * drawSeconds);
             if (const BrickedRaycaster* br = v.render->outOfCore()) {
                 const OutOfCoreStats& o = br->stats();
                 ImGui::Text("bricks resident %zu / %d slots", br->pool().residentRecords().size(), o.gpuSlots);
                 ImGui::Text("requested %llu  loaded %llu  evicted %llu", (unsigned long long)o.bricksRequested,
                             (unsigned long long)o.bricksLoaded, (unsigned long long)o.bricksEvicted);
+                if (const StreamingPointEvaluator* se = v.render->streaming(); se && se->queuedBricks())
+                    ImGui::Text("streaming: %zu bricks queued%s", se->queuedBricks(), smp.provisional() ? ", coarser levels shown" : "");
                 ImGui::Text("budgets: GPU %zu MiB, host %zu MiB", v.budgets.gpuBudgetBytes >> 20, v.budgets.hostBudgetBytes >> 20);
                 if (!br->failedBricks().empty())
                     ImGui::TextColored(ImVec4(1, 0.4f, 0.3f, 1), "%zu bricks failed to load", br->failedBricks().size());
@@ -457,11 +568,16 @@ int runView(const std::vector<std::string>& args)
             ImGui::RadioButton("image", &v.display, 0);
             ImGui::SameLine();
             ImGui::RadioButton("error density", &v.display, 1);
-            ImGui::SameLine();
             ImGui::RadioButton("quadtree", &v.display, 2);
+            ImGui::SameLine();
+            ImGui::RadioButton("level of detail", &v.display, 3);
+            if (v.display == 3)
+                ImGui::TextWrapped("level 0 blue ... level %d yellow; hatched: a coarser level stands in; magenta: missing; "
+                                   "black: no sample",
+                                   v.levels - 1);
         }
         ImGui::End();
-        ImGui::SetNextWindowPos(ImVec2(8, 260), ImGuiCond_FirstUseEver);
+        ImGui::SetNextWindowPos(ImVec2(8, 300), ImGuiCond_FirstUseEver);
         ImGui::SetNextWindowBgAlpha(0.75f);
         if (ImGui::Begin("transfer function")) {
             if (v.histogram.empty() && v.render->inCoreVolume()) {
@@ -478,6 +594,7 @@ int runView(const std::vector<std::string>& args)
                                  FLT_MAX, ImVec2(260, 60));
             std::vector<TfPoint> pts = v.scene.transferFunction.points();
             bool edited = false;
+            std::optional<std::size_t> add, remove;
             for (std::size_t i = 0; i < pts.size(); ++i) {
                 ImGui::PushID(int(i));
                 float value = float(pts[i].value), a = float(pts[i].absorption);
@@ -486,15 +603,19 @@ int runView(const std::vector<std::string>& args)
                 edited |= ImGui::SliderFloat("value", &value, lo, hi);
                 edited |= ImGui::DragFloat3("emission", e, 0.05f, 0.0f, 1e4f);
                 edited |= ImGui::DragFloat("absorption", &a, 0.05f, 0.0f, 1e4f);
+                if (ImGui::SmallButton("add after")) add = i;
+                ImGui::SameLine();
+                if (pts.size() > 2 && ImGui::SmallButton("remove")) remove = i;
+                ImGui::Separator();
                 pts[i] = {value, {e[0], e[1], e[2]}, a};
                 ImGui::PopID();
             }
-            if (edited) {
-                try {
-                    v.setTransferFunction(TransferFunction(pts));
-                } catch (const ValueError&) {
-                    // positions must stay strictly increasing: keep the last valid function
-                }
+            try {
+                if (add) v.addTfPoint(*add);
+                else if (remove) v.removeTfPoint(*remove);
+                else if (edited) v.setTransferFunction(TransferFunction(pts));
+            } catch (const ValueError&) {
+                // positions must stay strictly increasing: keep the last valid function
             }
             if (ImGui::Button("save scene")) writeTextAtomically(v.scenePath, v.scene.toJson().dump(2) + "\n");
             ImGui::SameLine();
@@ -506,6 +627,12 @@ int runView(const std::vector<std::string>& args)
             ImGui::TextUnformatted(v.scenePath.c_str());
         }
         ImGui::End();
+        if (v.showHelp) {
+            ImGui::SetNextWindowPos(ImVec2(300, 8), ImGuiCond_FirstUseEver);
+            ImGui::SetNextWindowBgAlpha(0.85f);
+            if (ImGui::Begin("help (H)", &v.showHelp)) ImGui::TextUnformatted(kHelp);
+            ImGui::End();
+        }
         ImGui::Render();
         ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
     };
@@ -516,18 +643,37 @@ int runView(const std::vector<std::string>& args)
     std::vector<std::uint8_t> srgb(16385);
     for (std::size_t i = 0; i < srgb.size(); ++i) srgb[i] = srgbEncode(float(double(i) / 16384.0));
     auto encode = [&](double c) { return srgb[std::size_t(std::clamp(c, 0.0, 1.0) * 16384.0 + 0.5)]; };
-    auto draw = [&]() {
-        auto t0 = std::chrono::steady_clock::now();
+    // The texture is rebuilt only when what it shows changed; other frames blit it and draw the HUD.
+    std::uint64_t shownVersion = ~std::uint64_t(0);
+    int shownDisplay = -1;
+    Clock::time_point lodTime{};
+    auto upload = [&]() {
         const int w = v.scene.width, h = v.scene.height;
+        const std::uint64_t version = v.render->sampler().version();
+        // The level-of-detail map casts its own rays: at most twice a second while refining.
+        const bool lodDue = v.display == 3 && (shownDisplay != 3 || (version != shownVersion && secondsSince(lodTime) > 0.5));
+        if (version == shownVersion && v.display == shownDisplay && !lodDue) return;
+        if (v.display == 3 && !lodDue) return;
         rgba.resize(std::size_t(w) * h * 4);
+        auto put = [&](int x, int y, double r, double g, double b) {
+            std::uint8_t* p = &rgba[(std::size_t(h - 1 - y) * w + x) * 4];  // image rows top down, GL rows bottom up
+            p[0] = encode(r), p[1] = encode(g), p[2] = encode(b), p[3] = 255;
+        };
         if (v.display == 0) {
             const auto& img = v.render->sampler().image();
-            for (int y = 0; y < h; ++y)  // image rows run top down, GL rows bottom up
+            for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
-                    const glm::dvec4& c = img[std::size_t(h - 1 - y) * w + x];
-                    std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
-                    p[0] = encode(c.r), p[1] = encode(c.g), p[2] = encode(c.b), p[3] = 255;
+                    const glm::dvec4& c = img[std::size_t(y) * w + x];
+                    put(x, y, c.r, c.g, c.b);
                 }
+        } else if (v.display == 3) {
+            const std::vector<glm::vec3> map = v.lodMap();
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const glm::vec3& c = map[std::size_t(y) * w + x];
+                    put(x, y, c.r, c.g, c.b);
+                }
+            lodTime = Clock::now();
         } else {
             // Error density (log scale over six decades below its maximum) or the quadtree.
             Image img = v.display == 1 ? samplerImage(v.render->sampler()) : quadtreeOverlay(v.render->sampler());
@@ -535,43 +681,58 @@ int runView(const std::vector<std::string>& args)
             const float top = ed.empty() ? 1.0f : *std::max_element(ed.begin(), ed.end());
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
-                    const std::size_t q = std::size_t(h - 1 - y) * w + x;
-                    std::uint8_t* p = &rgba[(std::size_t(y) * w + x) * 4];
+                    const std::size_t q = std::size_t(y) * w + x;
                     if (v.display == 1) {
                         const double t = top > 0 && ed[q] > 0 ? std::clamp(1.0 + std::log10(double(ed[q]) / double(top)) / 6.0, 0.0, 1.0) : 0.0;
-                        p[0] = encode(t), p[1] = encode(t * t), p[2] = encode(0.2 * t), p[3] = 255;
+                        put(x, y, t, t * t, 0.2 * t);
                     } else {
-                        p[0] = encode(img.channel("R")[q]), p[1] = encode(img.channel("G")[q]), p[2] = encode(img.channel("B")[q]);
-                        p[3] = 255;
+                        put(x, y, img.channel("R")[q], img.channel("G")[q], img.channel("B")[q]);
                     }
                 }
         }
         glTextureSubImage2D(tex, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+        shownVersion = version;
+        shownDisplay = v.display;
+    };
+    int frames = 0;
+    // One frame: the sampler's slice of time (what is left of the frame after the display's
+    // measured cost, at least 5 ms or the whole frame target if less), then the display and the HUD. Returns true when an
+    // iteration completed in it.
+    auto frame = [&]() {
+        const auto t0 = Clock::now();
+        const double slice = std::max(std::min(0.005, v.frameTarget), v.frameTarget - drawSeconds);
+        const bool completed = v.work(t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(slice)));
+        const double workSeconds = secondsSince(t0);
+        const auto t1 = Clock::now();
+        upload();
         int fw = 0, fh = 0;
         glfwGetFramebufferSize(window.window(), &fw, &fh);
-        glBlitNamedFramebuffer(fbo, 0, 0, 0, w, h, 0, 0, fw, fh, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+        glBlitNamedFramebuffer(fbo, 0, 0, 0, v.scene.width, v.scene.height, 0, 0, fw, fh, GL_COLOR_BUFFER_BIT, GL_LINEAR);
         hud();
         glfwSwapBuffers(window.window());
         gl::checkErrors("viewer frame");
-        if (v.verbose)
-            std::printf("frame: reconstruction and display %.1f ms\n",
-                        1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        const double d = secondsSince(t1), f = secondsSince(t0);
+        drawSeconds = frames ? 0.8 * drawSeconds + 0.2 * d : d;
+        frameSeconds = frames ? 0.8 * frameSeconds + 0.2 * f : f;
+        if (v.verbose) {
+            const auto [cast, total] = v.render->sampler().progress();
+            std::printf("frame %d: %.1f ms (refinement %.1f ms, display %.1f ms); iteration %d, %zu of %zu rays cast%s\n", frames,
+                        1e3 * f, 1e3 * workSeconds, 1e3 * d, v.render->sampler().iteration(), cast, total,
+                        v.render->sampler().provisional() ? "; coarser levels stand in" : "");
+        }
+        ++frames;
+        return completed;
     };
 
     if (!script.empty()) {
-        runScript(v, script, window, draw);
+        runScript(v, script, window, frame);
         return 0;
     }
 
-    // Interactive: one sampler iteration per frame while refining, events in between.
-    bool idleDrawn = false;
+    // Interactive: frames back to back while refining, on events (or ten a second) when idle.
     while (!v.quit && !glfwWindowShouldClose(window.window()) && !interruptRequested().load()) {
-        if (v.dirty || !v.render->done()) {
-            glfwPollEvents();
-        } else {
-            if (!idleDrawn) draw(), idleDrawn = true;
-            glfwWaitEventsTimeout(0.1);
-        }
+        if (v.dirty || !v.render->done()) glfwPollEvents();
+        else glfwWaitEventsTimeout(0.1);
         double x, y;
         glfwGetCursorPos(window.window(), &x, &y);
         const bool left = glfwGetMouseButton(window.window(), GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
@@ -580,10 +741,7 @@ int runView(const std::vector<std::string>& args)
         if (left && input_.left && !ui) v.orbit(-(x - input_.x) * 0.4, (y - input_.y) * 0.4);
         if (right && input_.right && !ui) v.pan((x - input_.x) / v.scene.height, (y - input_.y) / v.scene.height);
         input_.x = x, input_.y = y, input_.left = left, input_.right = right;
-        if (v.step()) {
-            draw();
-            idleDrawn = false;
-        }
+        frame();
     }
     return 0;
 }

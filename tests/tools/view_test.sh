@@ -3,7 +3,8 @@
 # brickcast view under Xvfb (started here with xvfb-run): scripted camera moves, refinement and
 # screenshots; a screenshot equals `brickcast render` of its scene file with the same sampler
 # settings; a camera move mid-refinement restarts the loop; a store opens directly; no display and
-# bad scripts are clear errors.
+# bad scripts are clear errors; time-sliced iterations abandoned by a camera move leave no stale
+# cells; a cold store streams with coarser levels standing in; the editor adds and removes points.
 set -u
 BIN="$1"
 # shellcheck source=test_lib.sh
@@ -12,6 +13,54 @@ if ! command -v xvfb-run > /dev/null; then echo "FAIL xvfb-run is not installed 
 X() { timeout 300 xvfb-run -a -s "-screen 0 640x480x24" "$BIN" "$@"; }
 
 "$BIN" demo --write-scene "$T/s.json" --width 96 --height 80 --no-progress -o "$T/d.png" > /dev/null
+# A camera move in the middle of a time-sliced iteration: frames of half a millisecond cast one
+# small chunk each, so the orbit lands on a partly cast iteration.
+cat > "$T/slice.txt" <<SCRIPT
+budget 0.5
+steps 1
+frames 2
+orbit 10 0
+budget 33
+refine
+screenshot $T/g
+tf-add 0
+tf-remove 2
+refine
+screenshot $T/h
+quit
+SCRIPT
+if X view "$T/s.json" --script "$T/slice.txt" --tol 0.001 --m 200 > "$T/slice.out" 2>&1; then ok sliced-run; else bad "sliced-run: $(tail -3 "$T/slice.out")"; fi
+if /usr/bin/python3 - "$T/slice.out" <<'PY'
+import re, sys
+text = open(sys.argv[1]).read()
+m = re.search(r"restart: iteration counter reset \(iteration 1 abandoned at (\d+) of (\d+) nodes\)", text)
+assert m and 0 < int(m.group(1)) < int(m.group(2)), "no restart of a partly cast iteration"
+after = text[m.end():]
+# the loop starts again from the initial grid
+assert re.search(r"^iteration 0:", after, re.M), "no fresh iteration 0"
+# frames of a partly cast iteration show how far it got
+assert re.search(r"^frame \d+: .*iteration 1, \d+ of \d+ rays cast", text, re.M)
+PY
+then ok mid-iteration-move-restarts; else bad mid-iteration-move-restarts; fi
+for shot in g h; do
+    "$BIN" render "$T/$shot.json" --sampler fem --m 200 --tol 0.001 -o "$T/r$shot.exr" --no-progress > /dev/null
+    d=$("$BIN" compare "$T/$shot.exr" "$T/r$shot.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
+    # No stale cells: the same image as a render of the screenshot's scene, up to float rounding.
+    if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok "screenshot-$shot-equals-render"; else bad "screenshot-$shot-equals-render: max abs $d"; fi
+done
+# tf-add 0 put a point halfway between points 0 and 1; tf-remove 2 took out the old point 1.
+if /usr/bin/python3 -c "
+import json, sys
+g = json.load(open('$T/g.json'))['transfer_function']['points']
+h = json.load(open('$T/h.json'))['transfer_function']['points']
+assert len(h) == len(g), (len(g), len(h))
+assert abs(h[1]['value'] - 0.5 * (g[0]['value'] + g[1]['value'])) < 1e-9
+assert [p['value'] for p in h[2:]] == [p['value'] for p in g[2:]]"; then ok tf-add-remove; else bad tf-add-remove; fi
+# Removing points one by one stops, with an error on the line that would leave one.
+n=$(/usr/bin/python3 -c "import json; print(len(json.load(open('$T/s.json'))['transfer_function']['points']))")
+for _ in $(seq "$n"); do echo "tf-remove 0"; done > "$T/tfmin.txt"
+err=$(X view "$T/s.json" --script "$T/tfmin.txt" 2>&1); rc=$?
+if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "tfmin.txt:$((n - 1)): tf-remove: a transfer function keeps at least two points"; then ok tf-keeps-two; else bad "tf-keeps-two: rc $rc, $err"; fi
 cat > "$T/script.txt" <<SCRIPT
 # one iteration, then a camera move mid-refinement
 steps 1
@@ -64,9 +113,14 @@ if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "badtf.txt:1: tf: no point 9";
 
 # A store opened directly gets a transfer function from its range and histogram.
 "$BIN" convert --generate ct-solid:32 --brick-size 8 -o "$T/ct.bcs" --no-progress > /dev/null
-printf 'refine\nscreenshot %s/c\nquit\n' "$T" > "$T/store.txt"
+# Cold, the first image comes from coarser levels while the bricks stream; the refined one is exact.
+printf 'display lod\nrefine\nscreenshot %s/c\ndisplay image\nquit\n' "$T" > "$T/store.txt"
 if X view "$T/ct.bcs" --width 64 --height 64 --script "$T/store.txt" > "$T/store.out" 2>&1 && [ -s "$T/c.exr" ] &&
    grep -q '"store"' "$T/c.json"; then ok store-directly; else bad "store-directly: $(tail -3 "$T/store.out")"; fi
+if grep -q "^frame 0: .*coarser levels stand in" "$T/store.out"; then ok store-streams-with-stand-ins; else bad store-streams-with-stand-ins; fi
+"$BIN" render "$T/c.json" --sampler fem --m 1000 --tol 0.001 -o "$T/rc.exr" --no-progress > /dev/null
+d=$("$BIN" compare "$T/c.exr" "$T/rc.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
+if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok store-screenshot-equals-render; else bad "store-screenshot-equals-render: max abs $d"; fi
 
 # A store that fails mid-session: the viewer reports it and keeps running.
 cp -r "$T/ct.bcs" "$T/broken.bcs"
