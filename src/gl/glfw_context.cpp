@@ -24,6 +24,29 @@ void* glfwLoader(const char* name)
 {
     return reinterpret_cast<void*>(glfwGetProcAddress(name));
 }
+
+/// What the display offers when a 4.5 core context is refused: the version and renderer of a
+/// default context in a hidden window, or why there is none.
+std::string foundContext()
+{
+    glfwDefaultWindowHints();
+    glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
+    GLFWwindow* w = glfwCreateWindow(16, 16, "probe", nullptr, nullptr);
+    if (!w) return "no OpenGL context at all (" + glfwLastError() + ")";
+    glfwMakeContextCurrent(w);
+    using GetString = const unsigned char* (*)(unsigned);
+    auto getString = reinterpret_cast<GetString>(glfwGetProcAddress("glGetString"));
+    std::string found = "found OpenGL";
+    if (getString) {
+        const unsigned char* version = getString(0x1F02);   // GL_VERSION
+        const unsigned char* renderer = getString(0x1F01);  // GL_RENDERER
+        found += std::string(" ") + (version ? reinterpret_cast<const char*>(version) : "?") + " (" +
+                 (renderer ? reinterpret_cast<const char*>(renderer) : "?") + ")";
+    }
+    glfwMakeContextCurrent(nullptr);
+    glfwDestroyWindow(w);
+    return found;
+}
 }  // namespace
 
 WindowContext::WindowContext(int width, int height, const std::string& title, bool debug)
@@ -42,8 +65,10 @@ WindowContext::WindowContext(int width, int height, const std::string& title, bo
     mWindow = glfwCreateWindow(width, height, title.c_str(), nullptr, nullptr);
     if (!mWindow) {
         std::string err = glfwLastError();
+        std::string found = foundContext();
         glfwTerminate();
-        throw GlError("no OpenGL 4.5 core window context: " + err);
+        throw GlError("no OpenGL 4.5 core window context (" + err + "); " + found +
+                      ": the viewer needs OpenGL 4.5 compute shaders");
     }
     makeCurrent();
     if (debug) installDebugOutput();

@@ -132,6 +132,10 @@ if X view "$T/broken.bcs" --width 64 --height 64 --script "$T/broken.txt" > "$T/
 printf 'orbit 10\n' > "$T/bad.txt"
 err=$(X view "$T/s.json" --script "$T/bad.txt" 2>&1); rc=$?
 if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "bad.txt:1: 'orbit' expects a number"; then ok bad-script; else bad "bad-script: rc $rc, $err"; fi
+# No OpenGL 4.5 (Mesa told to offer 3.3): the message says what was found.
+err=$(MESA_GL_VERSION_OVERRIDE=3.3 X view "$T/s.json" --script "$T/bad.txt" 2>&1); rc=$?
+if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "no OpenGL 4.5 core window context" && printf '%s' "$err" | grep -qF "found OpenGL 3.3"; then
+    ok no-gl45; else bad "no-gl45: rc $rc, $err"; fi
 err=$(env -u DISPLAY "$BIN" view "$T/s.json" 2>&1); rc=$?
 if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "use 'brickcast render' for headless work"; then ok no-display; else bad "no-display: rc $rc, $err"; fi
 
