@@ -283,6 +283,7 @@ struct View {
     /// `brickcast render FILE --sampler ... --tol ...`.
     void screenshot(const std::string& prefix)
     {
+        if (dirty) restart();  // a change since the last frame: the shot shows the new view
         Image img = samplerImage(render->sampler());
         writeExr(img, prefix + ".exr");
         writePng(img, prefix + ".png");
@@ -346,7 +347,6 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
         } else if (cmd == "screenshot") {
             std::string prefix;
             if (!(ls >> prefix)) fail("'screenshot' expects a file prefix");
-            if (v.dirty) v.restart();
             v.screenshot(prefix);
         } else if (cmd == "tf") {
             // tf INDEX VALUE R G B ABSORPTION: edit one control point
