@@ -395,28 +395,38 @@ TEST_F(OutOfCore, AnInterruptStopsTheRenderBetweenPassesAndLeavesItUsable)
     EXPECT_LE(maxDiff(br.castPoints(frame, pts), renderInCore(v, tf, s, frame, pts)), 1e-5);
 }
 
+/// The sampler on the 32^3 Marschner-Lobb volume in core and as @p store, to pixel accuracy (so
+/// the reconstruction is the full image), with a pool below the working set.
+struct SamplerCase {
+    Scene dense, bricked;
+    SamplerOptions so;
+    OutOfCoreOptions budgets;
+    SamplerCase(const BrickStore& store, const TransferFunction& tf)
+    {
+        dense.volume.generator = "marschner-lobb";
+        dense.volume.dims = {32, 32, 32};
+        dense.transferFunction = tf;
+        dense.camera = defaultCamera();
+        dense.width = 32;
+        dense.height = 32;
+        dense.settings.integrator.step = 1.0 / 64;
+        bricked = dense;
+        bricked.volume.kind = VolumeSource::Kind::Store;
+        bricked.volume.store = store.path();
+        so.tolerance = 0;
+        so.m = 64;
+        budgets.gpuBudgetBytes = 40 * slotBytes(store);
+    }
+};
+
 TEST_F(OutOfCore, TheAdaptiveSamplerRunsOnStoresAndKeepsItsCachesAcrossRestarts)
 {
     BC_REQUIRE_GL();
-    Volume v = generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32);
-    auto store = makeStore(v, 8, "s.bcs");
-    Scene dense;
-    dense.volume.generator = "marschner-lobb";
-    dense.volume.dims = {32, 32, 32};
-    dense.transferFunction = TransferFunction({{0.0, {0, 0, 0}, 0}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
-    dense.camera = defaultCamera();
-    dense.width = 32;
-    dense.height = 32;
-    dense.settings.integrator.step = 1.0 / 64;
-    Scene bricked = dense;
-    bricked.volume.kind = VolumeSource::Kind::Store;
-    bricked.volume.store = store->path();
-    SamplerOptions so;
-    so.tolerance = 0;  // to pixel accuracy: the reconstruction is the full image
-    so.m = 64;
-    OutOfCoreOptions budgets;
-    budgets.gpuBudgetBytes = 40 * slotBytes(*store);  // less than the working set
-    ProgressiveRender a(so), b(so, false, budgets);
+    auto store = makeStore(generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32), 8, "s.bcs");
+    SamplerCase c(*store, TransferFunction({{0.0, {0, 0, 0}, 0}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}}));
+    const Scene &dense = c.dense, &bricked = c.bricked;
+    const SamplerOptions so = c.so;
+    ProgressiveRender a(so), b(so, false, c.budgets);
     a.begin(dense, dense.camera);
     b.begin(bricked, bricked.camera);
     ASSERT_NE(b.outOfCore(), nullptr);
@@ -445,28 +455,14 @@ TEST_F(OutOfCore, TheAdaptiveSamplerRunsOnStoresAndKeepsItsCachesAcrossRestarts)
 TEST_F(OutOfCore, TheStreamingSamplerShowsCoarserLevelsFirstAndEndsOnTheExactImage)
 {
     BC_REQUIRE_GL();
-    Volume v = generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32);
-    auto store = makeStore(v, 8, "st.bcs");
+    auto store = makeStore(generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32), 8, "st.bcs");
     const int top = int(store->info().levels.size()) - 1;
-    Scene dense;
-    dense.volume.generator = "marschner-lobb";
-    dense.volume.dims = {32, 32, 32};
     // Nowhere transparent, so every missing brick needs a stand-in.
-    dense.transferFunction = TransferFunction({{0.0, {0.05, 0.05, 0.1}, 0.2}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
-    dense.camera = defaultCamera();
-    dense.width = 32;
-    dense.height = 32;
-    dense.settings.integrator.step = 1.0 / 64;
-    Scene bricked = dense;
-    bricked.volume.kind = VolumeSource::Kind::Store;
-    bricked.volume.store = store->path();
-    SamplerOptions so;
-    so.tolerance = 0;  // to pixel accuracy: the reconstruction is the full image
-    so.m = 64;
-    OutOfCoreOptions budgets;
-    budgets.gpuBudgetBytes = 40 * slotBytes(*store);  // less than the working set
-    budgets.streaming = true;
-    ProgressiveRender a(so), b(so, false, budgets);
+    SamplerCase c(*store, TransferFunction({{0.0, {0.05, 0.05, 0.1}, 0.2}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}}));
+    const Scene &dense = c.dense, &bricked = c.bricked;
+    const SamplerOptions so = c.so;
+    c.budgets.streaming = true;
+    ProgressiveRender a(so), b(so, false, c.budgets);
     a.begin(dense, dense.camera);
     b.begin(bricked, bricked.camera);
     ASSERT_NE(b.streaming(), nullptr);

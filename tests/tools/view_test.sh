@@ -11,6 +11,16 @@ BIN="$1"
 . "$(dirname "$0")/test_lib.sh"
 if ! command -v xvfb-run > /dev/null; then echo "FAIL xvfb-run is not installed (tools/setup.sh installs xvfb)"; exit 1; fi
 X() { timeout 300 xvfb-run -a -s "-screen 0 640x480x24" "$BIN" "$@"; }
+# like_render CHECK SHOT SAMPLER_ARGS...: SHOT.exr equals `brickcast render SHOT.json` with those
+# sampler settings. Same sampler, settings and kernel: only float rounding may differ (so no
+# stale cells either).
+like_render() {
+    local name="$1" shot="$2" d
+    shift 2
+    "$BIN" render "$shot.json" "$@" -o "$shot.render.exr" --no-progress > /dev/null
+    d=$("$BIN" compare "$shot.exr" "$shot.render.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
+    if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok "$name"; else bad "$name: max abs $d"; fi
+}
 
 "$BIN" demo --write-scene "$T/s.json" --width 96 --height 80 --no-progress -o "$T/d.png" > /dev/null
 # A camera move in the middle of a time-sliced iteration: frames of half a millisecond cast one
@@ -42,12 +52,7 @@ assert re.search(r"^iteration 0:", after, re.M), "no fresh iteration 0"
 assert re.search(r"^frame \d+: .*iteration 1, \d+ of \d+ rays cast", text, re.M)
 PY
 then ok mid-iteration-move-restarts; else bad mid-iteration-move-restarts; fi
-for shot in g h; do
-    "$BIN" render "$T/$shot.json" --sampler fem --m 200 --tol 0.001 -o "$T/r$shot.exr" --no-progress > /dev/null
-    d=$("$BIN" compare "$T/$shot.exr" "$T/r$shot.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
-    # No stale cells: the same image as a render of the screenshot's scene, up to float rounding.
-    if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok "screenshot-$shot-equals-render"; else bad "screenshot-$shot-equals-render: max abs $d"; fi
-done
+for shot in g h; do like_render "screenshot-$shot-equals-render" "$T/$shot" --sampler fem --m 200 --tol 0.001; done
 # tf-add 0 put a point halfway between points 0 and 1; tf-remove 2 took out the old point 1.
 if /usr/bin/python3 -c "
 import json, sys
@@ -92,14 +97,8 @@ assert lines[0].startswith("restart") and lines[1].startswith("iteration 0:") an
 assert lines[2].startswith("restart") and lines[3].startswith("iteration 0:"), lines[:4]
 PY
 then ok camera-move-restarts; else bad camera-move-restarts; fi
-for shot in a b e; do
-    args="--sampler fem --m 200 --tol 0.001"
-    [ $shot = e ] && args="--sampler levoy --m 150 --tol 0.001"  # after the live edits
-    "$BIN" render "$T/$shot.json" $args -o "$T/r$shot.exr" --no-progress > /dev/null
-    d=$("$BIN" compare "$T/$shot.exr" "$T/r$shot.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
-    # Same sampler, settings and kernel: only float rounding may differ.
-    if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok "screenshot-$shot-equals-render"; else bad "screenshot-$shot-equals-render: max abs $d"; fi
-done
+for shot in a b; do like_render "screenshot-$shot-equals-render" "$T/$shot" --sampler fem --m 200 --tol 0.001; done
+like_render screenshot-e-equals-render "$T/e" --sampler levoy --m 150 --tol 0.001  # after the live edits
 if [ -s "$T/a.png" ] && [ -s "$T/b.png" ]; then ok screenshot-png; else bad screenshot-png; fi
 # The edited transfer function is in the screenshot's scene file, and it changed the image.
 if /usr/bin/python3 -c "
@@ -118,9 +117,7 @@ printf 'display lod\nrefine\nscreenshot %s/c\ndisplay image\nquit\n' "$T" > "$T/
 if X view "$T/ct.bcs" --width 64 --height 64 --script "$T/store.txt" > "$T/store.out" 2>&1 && [ -s "$T/c.exr" ] &&
    grep -q '"store"' "$T/c.json"; then ok store-directly; else bad "store-directly: $(tail -3 "$T/store.out")"; fi
 if grep -q "^frame 0: .*coarser levels stand in" "$T/store.out"; then ok store-streams-with-stand-ins; else bad store-streams-with-stand-ins; fi
-"$BIN" render "$T/c.json" --sampler fem --m 1000 --tol 0.001 -o "$T/rc.exr" --no-progress > /dev/null
-d=$("$BIN" compare "$T/c.exr" "$T/rc.exr" --json | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["max_abs"])')
-if /usr/bin/python3 -c "import sys; sys.exit(0 if float('$d') <= 1e-5 else 1)"; then ok store-screenshot-equals-render; else bad "store-screenshot-equals-render: max abs $d"; fi
+like_render store-screenshot-equals-render "$T/c" --sampler fem --m 1000 --tol 0.001
 
 # A store that fails mid-session: the viewer reports it and keeps running.
 cp -r "$T/ct.bcs" "$T/broken.bcs"
