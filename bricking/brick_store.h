@@ -119,9 +119,16 @@ public:
     /// The record of brick @p coord at @p level, or nullopt outside the level's brick grid.
     std::optional<BrickRecord> record(int level, const std::array<std::uint32_t, 3>& coord) const;
 
-    /// Reads and decompresses one brick and checks its CRC.
+    /// Seconds a read spent in each stage, summed over reads (benchmarks).
+    struct ReadTiming {
+        double deserialise = 0;  ///< OpenVDB: grid descriptor, metadata, topology, leaf buffers (decompression included)
+        double copy = 0;         ///< the grid's leaves into the dense (B+2A)^3 array
+        double checksum = 0;
+    };
+    /// Reads and decompresses one brick and checks its CRC; adds the time of each stage to
+    /// @p timing when given.
     /// @throw FormatError naming the brick and its file when it is missing, corrupt or truncated.
-    BrickData read(const BrickRecord& record) const;
+    BrickData read(const BrickRecord& record, ReadTiming* timing = nullptr) const;
 
     /// Bytes of all the store's files.
     std::uint64_t bytesOnDisk() const;

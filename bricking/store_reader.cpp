@@ -10,6 +10,7 @@
 
 #include <sys/stat.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
@@ -137,8 +138,12 @@ std::optional<BrickRecord> BrickStore::record(int level, const std::array<std::u
     return mRecords[l.firstRecord + c[0] + std::size_t(l.bricks[0]) * (c[1] + std::size_t(l.bricks[1]) * c[2])];
 }
 
-BrickData BrickStore::read(const BrickRecord& r) const
+BrickData BrickStore::read(const BrickRecord& r, ReadTiming* timing) const
 {
+    using Clock = std::chrono::steady_clock;
+    auto stage = [timing](double ReadTiming::*field, Clock::time_point t0) {
+        if (timing) timing->*field += std::chrono::duration<double>(Clock::now() - t0).count();
+    };
     const int e = mInfo.edge();
     BrickData out;
     out.edge = e;
@@ -153,17 +158,22 @@ BrickData BrickStore::read(const BrickRecord& r) const
     out.values.resize(n);
     openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(e - 1));
     try {
+        auto t0 = Clock::now();
         auto file = pool.take();
         // A handle whose read throws is dropped with the exception, not returned to the pool.
         openvdb::GridBase::Ptr grid = file->readGrid(store::gridName(r));
         pool.give(std::move(file));
+        stage(&ReadTiming::deserialise, t0);
+        t0 = Clock::now();
         if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grid)) {
             openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.values.data());
             openvdb::tools::copyToDense(*g, dense, true);
+            stage(&ReadTiming::copy, t0);
         } else if (auto gi = openvdb::gridPtrCast<openvdb::Int32Grid>(grid)) {
             std::vector<std::int32_t> q(n);
             openvdb::tools::Dense<std::int32_t, openvdb::tools::LayoutXYZ> dense(box, q.data());
             openvdb::tools::copyToDense(*gi, dense, true);
+            stage(&ReadTiming::copy, t0);
             auto off = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_offset");
             auto step = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_step");
             if (mInfo.quantize <= 0) {
@@ -190,7 +200,10 @@ BrickData BrickStore::read(const BrickRecord& r) const
         pool.check();
         throw FormatError(where + ": cannot be read (" + ex.what() + ")");
     }
-    if (store::crcOf(out.values.data(), n) != r.crc) {
+    auto t0 = Clock::now();
+    const bool intact = store::crcOf(out.values.data(), n) == r.crc;
+    stage(&ReadTiming::checksum, t0);
+    if (!intact) {
         pool.check();
         throw FormatError(where + ": checksum mismatch (the brick is corrupt)");
     }

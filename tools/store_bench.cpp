@@ -22,6 +22,9 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     t0 = Clock::now();
     for (const BrickRecord& r : picked) store.read(r);
     double readSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    // Once more with the stages timed (the clock reads cost a little, so the totals above stay apart).
+    BrickStore::ReadTiming stages;
+    for (const BrickRecord& r : picked) store.read(r, &stages);
     const std::size_t leaf = 512 * sizeof(float);
     std::vector<std::vector<std::vector<char>>> packed(values.size());
     std::uint64_t bytes = 0;
@@ -48,7 +51,12 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
             {"ms_per_brick_cold", 1e3 * coldSeconds / double(picked.size())},
             {"store_mb_per_second", storeRate},
             {"blosc_mb_per_second", bloscRate},
-            {"fraction_of_blosc", storeRate / bloscRate}};
+            {"fraction_of_blosc", storeRate / bloscRate},
+            {"ms_per_brick_stages",
+             {{"deserialise", 1e3 * stages.deserialise / double(picked.size())},
+              {"copy", 1e3 * stages.copy / double(picked.size())},
+              {"checksum", 1e3 * stages.checksum / double(picked.size())}}},
+            {"ms_per_brick_blosc", 1e3 * bloscSeconds / double(picked.size())}};
 }
 
 }  // namespace brickcast::tools
