@@ -50,7 +50,8 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
             out.assign(mStandIns.begin(), mStandIns.begin() + std::ptrdiff_t(points.size()));
         return std::size_t(0);
     };
-    // First the bricks the last preview missed, a group at a time (at least one per call).
+    // First the bricks the last preview missed, a group at a time (at least one per call); the
+    // next call casts again, so a call never adds a whole chunk's pass after its loads.
     constexpr std::size_t kGroup = 16;
     if (mQueued < mQueue.size()) {
         do {
@@ -58,7 +59,7 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
             mRaycaster.loadBricks({mQueue.begin() + std::ptrdiff_t(mQueued), mQueue.begin() + std::ptrdiff_t(mQueued + n)});
             mQueued += n;
         } while (mQueued < mQueue.size() && Clock::now() < deadline);
-        if (mQueued < mQueue.size() || Clock::now() >= deadline) return standIns();
+        return standIns();
     }
     const std::size_t n = std::min(points.size(), mChunk);
     std::vector<glm::vec2> p(points.begin(), points.begin() + std::ptrdiff_t(n));

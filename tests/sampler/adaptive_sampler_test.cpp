@@ -248,13 +248,13 @@ TEST(Sampler, StandInValuesShowTheFirstImageUntilTheExactOnesArrive)
     Streaming streaming(f, 2);
     AdaptiveSampler s(77, 53, options(Estimator::Fem, 1e-3, 50, 8), streaming);
     for (int k = 0; k < 2; ++k) {
-        EXPECT_FALSE(s.advance(Clock::time_point::max()));
+        EXPECT_FALSE(s.advance(Clock::now()));  // a slice already over: one call of the evaluator
         ASSERT_TRUE(s.provisional());
         // Constant node values reconstruct to that constant on every pixel (Q2 reproduces constants).
         for (const glm::dvec4& c : s.image()) ASSERT_NEAR(glm::length(c - glm::dvec4(0.25, 0.5, 0.75, 1)), 0.0, 1e-12);
         EXPECT_EQ(s.last().rays, 0u) << "stand-ins are not counted as cast";
     }
-    EXPECT_TRUE(s.advance(Clock::time_point::max()));
+    EXPECT_TRUE(s.advance(Clock::now()));
     EXPECT_FALSE(s.provisional());
     EXPECT_EQ(s.image(), exact.image());
     EXPECT_EQ(s.last().rays, exact.last().rays);
