@@ -7,6 +7,7 @@
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
+#include <tbb/task_arena.h>
 
 #include <sys/stat.h>
 
@@ -158,41 +159,47 @@ BrickData BrickStore::read(const BrickRecord& r, ReadTiming* timing) const
     out.values.resize(n);
     openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(e - 1));
     try {
-        auto t0 = Clock::now();
-        auto file = pool.take();
-        // A handle whose read throws is dropped with the exception, not returned to the pool.
-        openvdb::GridBase::Ptr grid = file->readGrid(store::gridName(r));
-        pool.give(std::move(file));
-        stage(&ReadTiming::deserialise, t0);
-        t0 = Clock::now();
-        if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grid)) {
-            openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.values.data());
-            openvdb::tools::copyToDense(*g, dense, true);
-            stage(&ReadTiming::copy, t0);
-        } else if (auto gi = openvdb::gridPtrCast<openvdb::Int32Grid>(grid)) {
-            std::vector<std::int32_t> q(n);
-            openvdb::tools::Dense<std::int32_t, openvdb::tools::LayoutXYZ> dense(box, q.data());
-            openvdb::tools::copyToDense(*gi, dense, true);
-            stage(&ReadTiming::copy, t0);
-            auto off = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_offset");
-            auto step = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_step");
-            if (mInfo.quantize <= 0) {
-                // A u8/u16 store: the integers themselves.
-                for (std::size_t i = 0; i < n; ++i) out.values[i] = float(q[i]);
-            } else if (!off || !step) {
-                throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
+        // OpenVDB frees a grid's tree with parallel loops: for one brick's few nodes, waking TBB
+        // workers costs more than the work (about 7 % of a read), so the read runs in a
+        // one-thread arena of the calling thread (each loader thread has its own).
+        thread_local tbb::task_arena serial(1);
+        serial.execute([&] {
+            auto t0 = Clock::now();
+            auto file = pool.take();
+            // A handle whose read throws is dropped with the exception, not returned to the pool.
+            openvdb::GridBase::Ptr grid = file->readGrid(store::gridName(r));
+            pool.give(std::move(file));
+            stage(&ReadTiming::deserialise, t0);
+            t0 = Clock::now();
+            if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grid)) {
+                openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.values.data());
+                openvdb::tools::copyToDense(*g, dense, true);
+                stage(&ReadTiming::copy, t0);
+            } else if (auto gi = openvdb::gridPtrCast<openvdb::Int32Grid>(grid)) {
+                std::vector<std::int32_t> q(n);
+                openvdb::tools::Dense<std::int32_t, openvdb::tools::LayoutXYZ> dense(box, q.data());
+                openvdb::tools::copyToDense(*gi, dense, true);
+                stage(&ReadTiming::copy, t0);
+                auto off = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_offset");
+                auto step = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_step");
+                if (mInfo.quantize <= 0) {
+                    // A u8/u16 store: the integers themselves.
+                    for (std::size_t i = 0; i < n; ++i) out.values[i] = float(q[i]);
+                } else if (!off || !step) {
+                    throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
+                } else {
+                    for (std::size_t i = 0; i < n; ++i) {
+                        std::int32_t v = q[i];
+                        if (v == std::numeric_limits<std::int32_t>::min()) out.values[i] = std::numeric_limits<float>::quiet_NaN();
+                        else if (v == std::numeric_limits<std::int32_t>::min() + 1) out.values[i] = -std::numeric_limits<float>::infinity();
+                        else if (v == std::numeric_limits<std::int32_t>::max()) out.values[i] = std::numeric_limits<float>::infinity();
+                        else out.values[i] = float(off->value() + double(v) * step->value());
+                    }
+                }
             } else {
-            for (std::size_t i = 0; i < n; ++i) {
-                std::int32_t v = q[i];
-                if (v == std::numeric_limits<std::int32_t>::min()) out.values[i] = std::numeric_limits<float>::quiet_NaN();
-                else if (v == std::numeric_limits<std::int32_t>::min() + 1) out.values[i] = -std::numeric_limits<float>::infinity();
-                else if (v == std::numeric_limits<std::int32_t>::max()) out.values[i] = std::numeric_limits<float>::infinity();
-                else out.values[i] = float(off->value() + double(v) * step->value());
+                throw FormatError(where + ": unexpected grid type " + grid->valueType());
             }
-            }
-        } else {
-            throw FormatError(where + ": unexpected grid type " + grid->valueType());
-        }
+        });
     } catch (const Error&) {
         pool.check();  // a file rewritten under the reader is named as such
         throw;
