@@ -71,9 +71,9 @@ std::vector<double> coarsestValues(const BrickStore& store)
     return v;
 }
 
-/// A scene for a store opened directly: the default camera and a transfer function from the
-/// store's range and @p values (its coarsest level): transparent below the median, then a ramp
-/// to opaque white at the maximum.
+/// A scene for a store opened directly: the default camera, footprint level of detail and a
+/// transfer function from the store's range and @p values (its coarsest level): transparent below
+/// the median, then a ramp to opaque white at the maximum.
 Scene sceneForStore(const std::string& path, const StoreInfo& info, const std::vector<double>& values)
 {
     const double lo = info.valueMin, hi = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
@@ -82,6 +82,8 @@ Scene sceneForStore(const std::string& path, const StoreInfo& info, const std::v
     Scene s;
     s.volume.kind = VolumeSource::Kind::Store;
     s.volume.store = path;
+    // Interactive use: voxels about a pixel wide (fewer bricks, coarser levels far away).
+    s.volume.lod = "footprint";
     // Absorption per world unit: opaque within a tenth of the box at the top of the range.
     s.transferFunction = TransferFunction({{start, {0, 0, 0}, 0},
                                            {start + 0.5 * (hi - start), {6, 5, 4}, 8},
@@ -202,6 +204,23 @@ struct View {
             for (int x = step / 2; x < w + step / 2; x += step) points.emplace_back(std::min(x, w - 1) + 0.5f, std::min(y, h - 1) + 0.5f);
         std::vector<std::size_t> requested;
         std::vector<RayOutput> rays = br->castPointsPreview(CameraFrame::make(scene.camera, w, h), points, requested);
+        if (verbose) {
+            // What the map shows, as shares of its rays (scripts and tests read it).
+            std::vector<std::size_t> perLevel(std::size_t(levels), 0);
+            std::size_t standIn = 0, missing = 0, empty = 0;
+            for (const RayOutput& r : rays) {
+                const int level = rayLevels(r.flags).first;
+                if (level < 0) ++empty;
+                else ++perLevel[std::size_t(std::min(level, levels - 1))];
+                standIn += (r.flags & BC_FLAG_STAND_IN) ? 1 : 0;
+                missing += (r.flags & BC_FLAG_MISSING) ? 1 : 0;
+            }
+            const double n = double(rays.size());
+            std::printf("lod map:");
+            for (std::size_t l = 0; l < perLevel.size(); ++l) std::printf(" level %zu %.0f%%,", l, 100 * double(perLevel[l]) / n);
+            std::printf(" no sample %.0f%%; stand-in %.0f%%, missing %.0f%%\n", 100 * double(empty) / n, 100 * double(standIn) / n,
+                        100 * double(missing) / n);
+        }
         const int bw = (w + step - 1) / step;
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
@@ -406,7 +425,7 @@ int runView(const std::vector<std::string>& args)
     CLI::App app{"Interactive viewer: the adaptive sampler refines while you look; any camera change restarts it.\n" +
                      std::string(kHelp),
                  "brickcast view"};
-    std::string input, script, method = "fem";
+    std::string input, script, method = "fem", lod;
     std::optional<int> width, height;
     double tol = 1e-3, frameMs = 33;
     std::size_t m = 1000, gpuBudget = 512, hostBudget = 1024;
@@ -420,6 +439,8 @@ int runView(const std::vector<std::string>& args)
     app.add_option("--frame-ms", frameMs, "milliseconds per frame the refinement's slices aim at")
         ->check(CLI::Range(1.0, 1000.0))
         ->capture_default_str();
+    app.add_option("--lod", lod, "brick stores: level of detail, full or footprint (default: the scene's; footprint for a store opened directly)")
+        ->check(CLI::IsMember({"full", "footprint"}));
     app.add_option("--gpu-budget", gpuBudget, "brick stores: MiB for the GPU brick pool")->capture_default_str();
     app.add_option("--host-budget", hostBudget, "brick stores: MiB for decompressed bricks in RAM")->capture_default_str();
     app.add_option("--script", script, "play commands from FILE instead of waiting for input, then exit");
@@ -440,6 +461,11 @@ int runView(const std::vector<std::string>& args)
             store = BrickStore::open(v.scene.volume.store);
             coarse = coarsestValues(*store);
         }
+    }
+    if (!lod.empty()) {
+        if (v.scene.volume.kind != VolumeSource::Kind::Store)
+            throw ValueError("--lod applies to brick stores; " + input + " renders an in-core volume");
+        v.scene.volume.lod = lod;
     }
     if (width) v.scene.width = *width;
     if (height) v.scene.height = *height;

@@ -119,6 +119,24 @@ if X view "$T/ct.bcs" --width 64 --height 64 --script "$T/store.txt" > "$T/store
 if grep -q "^frame 0: .*coarser levels stand in" "$T/store.out"; then ok store-streams-with-stand-ins; else bad store-streams-with-stand-ins; fi
 like_render store-screenshot-equals-render "$T/c" --sampler fem --m 1000 --tol 0.001
 
+# The level-of-detail map: a store opened directly uses footprint LOD, so zoomed out 4x (about 3.4
+# voxels a pixel) its rays read level 1; with --lod full they read level 0 wherever they sample.
+printf 'display lod\nzoom 4\nrefine\ndisplay image\ndisplay lod\nquit\n' > "$T/lod.txt"
+X view "$T/ct.bcs" --width 64 --height 64 --script "$T/lod.txt" > "$T/lod.out" 2>&1
+X view "$T/ct.bcs" --width 64 --height 64 --lod full --script "$T/lod.txt" > "$T/lodfull.out" 2>&1
+if /usr/bin/python3 - "$T/lod.out" "$T/lodfull.out" <<'PY'
+import re, sys
+def last(path):
+    maps = [l for l in open(path) if l.startswith("lod map:")]
+    return {int(a): float(b) for a, b in re.findall(r"level (\d+) ([\d.]+)%", maps[-1])}
+fp, full = last(sys.argv[1]), last(sys.argv[2])
+assert fp[1] > 0 and fp[0] == 0, fp
+assert full[0] > 0 and all(v == 0 for k, v in full.items() if k > 0), full
+PY
+then ok lod-map; else bad "lod-map: $(grep 'lod map' "$T/lod.out" "$T/lodfull.out" | tail -2)"; fi
+err=$(X view "$T/s.json" --lod full --script "$T/lod.txt" 2>&1); rc=$?
+if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF -- "--lod applies to brick stores"; then ok lod-needs-store; else bad "lod-needs-store: rc $rc, $err"; fi
+
 # A store that fails mid-session: the viewer reports it and keeps running.
 cp -r "$T/ct.bcs" "$T/broken.bcs"
 truncate -s $(( $(stat -c %s "$T/broken.bcs/bricks-0000.vdb") / 2 )) "$T/broken.bcs/bricks-0000.vdb"
