@@ -359,6 +359,20 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
             for (int k = int(num()); k > 0; --k) frame();
         } else if (cmd == "refine") {
             while (v.dirty || !v.render->done()) frame();
+        } else if (cmd == "resize") {
+            const double w = num(), h = num();
+            if (!(w >= 1 && h >= 1 && w <= 16384 && h <= 16384)) fail("resize: expected a width and height of 1 to 16384 pixels");
+            glfwSetWindowSize(window.window(), int(w), int(h));
+            // The display answers asynchronously: wait (up to 2 s) for the framebuffer to follow.
+            const auto t0 = Clock::now();
+            int fw = 0, fh = 0;
+            do {
+                glfwPollEvents();
+                glfwGetFramebufferSize(window.window(), &fw, &fh);
+            } while ((fw != int(w) || fh != int(h)) && secondsSince(t0) < 2);
+            if (fw != int(w) || fh != int(h))
+                fail("resize: the window stayed at " + std::to_string(fw) + "x" + std::to_string(fh));
+            frame();
         } else if (cmd == "budget") {
             const double ms = num();
             if (!(ms > 0)) fail("'budget' expects milliseconds per frame > 0");
@@ -410,7 +424,7 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
             v.quit = true;
         } else {
             fail("unknown command '" + cmd +
-                 "' (orbit, pan, zoom, reset, fit, steps, frames, refine, budget, screenshot, tf, tf-add, tf-remove, "
+                 "' (orbit, pan, zoom, reset, fit, steps, frames, refine, resize, budget, screenshot, tf, tf-add, tf-remove, "
                  "method, m, tol, display, quit)");
         }
         glfwPollEvents();
@@ -499,23 +513,41 @@ int runView(const std::vector<std::string>& args)
     std::printf("brickcast view: %s, GL %s\n%s", window.renderer().c_str(), window.version().c_str(), kHelp);
     v.render = std::make_unique<ProgressiveRender>(v.sampler, false, v.budgets);
 
-    // The reconstruction goes to the window through a texture blitted from a framebuffer.
-    GLuint tex = 0, fbo = 0;
-    glCreateTextures(GL_TEXTURE_2D, 1, &tex);
-    glTextureStorage2D(tex, 1, GL_RGBA8, v.scene.width, v.scene.height);
-    glCreateFramebuffers(1, &fbo);
-    glNamedFramebufferTexture(fbo, GL_COLOR_ATTACHMENT0, tex, 0);
-    struct Release {
-        GLuint t, f;
-        ~Release() { glDeleteFramebuffers(1, &f), glDeleteTextures(1, &t); }
-    } release{tex, fbo};
+    // The reconstruction goes to the window through a texture blitted from a framebuffer, both
+    // remade when the window's size changes (the image follows the window).
+    struct Target {
+        GLuint tex = 0, fbo = 0;
+        void make(int w, int h)
+        {
+            release();
+            glCreateTextures(GL_TEXTURE_2D, 1, &tex);
+            glTextureStorage2D(tex, 1, GL_RGBA8, w, h);
+            glCreateFramebuffers(1, &fbo);
+            glNamedFramebufferTexture(fbo, GL_COLOR_ATTACHMENT0, tex, 0);
+        }
+        void release()
+        {
+            if (fbo) glDeleteFramebuffers(1, &fbo);
+            if (tex) glDeleteTextures(1, &tex);
+            tex = fbo = 0;
+        }
+        ~Target() { release(); }
+    } target;
+    target.make(v.scene.width, v.scene.height);
     // Dear ImGui after our own callbacks, which its GLFW backend chains to.
     struct Input {
         View* v;
         double x = 0, y = 0;
         bool left = false, right = false;
+        int width = 0, height = 0;  ///< the framebuffer's size, as the last resize reported it
     } input_{&v};
+    input_.width = v.scene.width;
+    input_.height = v.scene.height;
     glfwSetWindowUserPointer(window.window(), &input_);
+    glfwSetFramebufferSizeCallback(window.window(), [](GLFWwindow* w, int width, int height) {
+        Input& in = *static_cast<Input*>(glfwGetWindowUserPointer(w));
+        in.width = width, in.height = height;
+    });
     glfwSetScrollCallback(window.window(), [](GLFWwindow* w, double, double dy) {
         if (ImGui::GetCurrentContext() && ImGui::GetIO().WantCaptureMouse) return;
         static_cast<Input*>(glfwGetWindowUserPointer(w))->v->zoom(std::pow(0.9, dy));
@@ -716,7 +748,7 @@ int runView(const std::vector<std::string>& args)
                     }
                 }
         }
-        glTextureSubImage2D(tex, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+        glTextureSubImage2D(target.tex, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
         shownVersion = version;
         shownDisplay = v.display;
     };
@@ -726,6 +758,15 @@ int runView(const std::vector<std::string>& args)
     // iteration completed in it.
     auto frame = [&]() {
         const auto t0 = Clock::now();
+        if (input_.width > 0 && input_.height > 0 && (input_.width != v.scene.width || input_.height != v.scene.height)) {
+            // A new window size: the image follows it (a minimised window, 0 x 0, keeps the last).
+            v.scene.width = std::min(input_.width, 16384);
+            v.scene.height = std::min(input_.height, 16384);
+            target.make(v.scene.width, v.scene.height);
+            shownVersion = ~std::uint64_t(0);
+            v.dirty = true;
+            if (v.verbose) std::printf("resize: %dx%d\n", v.scene.width, v.scene.height);
+        }
         const double slice = std::max(std::min(0.005, v.frameTarget), v.frameTarget - drawSeconds);
         const bool completed = v.work(t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(slice)));
         const double workSeconds = secondsSince(t0);
@@ -733,7 +774,7 @@ int runView(const std::vector<std::string>& args)
         upload();
         int fw = 0, fh = 0;
         glfwGetFramebufferSize(window.window(), &fw, &fh);
-        glBlitNamedFramebuffer(fbo, 0, 0, 0, v.scene.width, v.scene.height, 0, 0, fw, fh, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+        glBlitNamedFramebuffer(target.fbo, 0, 0, 0, v.scene.width, v.scene.height, 0, 0, fw, fh, GL_COLOR_BUFFER_BIT, GL_LINEAR);
         hud();
         glfwSwapBuffers(window.window());
         gl::checkErrors("viewer frame");

@@ -35,6 +35,7 @@ refine
 screenshot $T/g
 tf-add 0
 tf-remove 2
+resize 80 60
 refine
 screenshot $T/h
 quit
@@ -53,6 +54,10 @@ assert re.search(r"^frame \d+: .*iteration 1, \d+ of \d+ rays cast", text, re.M)
 PY
 then ok mid-iteration-move-restarts; else bad mid-iteration-move-restarts; fi
 for shot in g h; do like_render "screenshot-$shot-equals-render" "$T/$shot" --sampler fem --m 200 --tol 0.001; done
+# The image followed the window to 80x60.
+if /usr/bin/python3 -c "
+import json; i = json.load(open('$T/h.json'))['image']; assert (i['width'], i['height']) == (80, 60), i" &&
+   grep -q "^resize: 80x60" "$T/slice.out"; then ok resize-follows-window; else bad resize-follows-window; fi
 # tf-add 0 put a point halfway between points 0 and 1; tf-remove 2 took out the old point 1.
 if /usr/bin/python3 -c "
 import json, sys
