@@ -363,12 +363,12 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
             const double w = num(), h = num();
             if (!(w >= 1 && h >= 1 && w <= 16384 && h <= 16384)) fail("resize: expected a width and height of 1 to 16384 pixels");
             glfwSetWindowSize(window.window(), int(w), int(h));
-            // The display answers asynchronously: wait (up to 2 s) for the framebuffer to follow.
+            // The display answers asynchronously: wait (up to 2 s) for the window to follow.
             const auto t0 = Clock::now();
             int fw = 0, fh = 0;
             do {
                 glfwPollEvents();
-                glfwGetFramebufferSize(window.window(), &fw, &fh);
+                glfwGetWindowSize(window.window(), &fw, &fh);
             } while ((fw != int(w) || fh != int(h)) && secondsSince(t0) < 2);
             if (fw != int(w) || fh != int(h))
                 fail("resize: the window stayed at " + std::to_string(fw) + "x" + std::to_string(fh));
@@ -514,7 +514,8 @@ int runView(const std::vector<std::string>& args)
     v.render = std::make_unique<ProgressiveRender>(v.sampler, false, v.budgets);
 
     // The reconstruction goes to the window through a texture blitted from a framebuffer, both
-    // remade when the window's size changes (the image follows the window).
+    // remade when the window's size changes: the image follows the window's size in screen
+    // coordinates (on a high-density display the blit scales it to the framebuffer).
     struct Target {
         GLuint tex = 0, fbo = 0;
         void make(int w, int h)
@@ -539,12 +540,12 @@ int runView(const std::vector<std::string>& args)
         View* v;
         double x = 0, y = 0;
         bool left = false, right = false;
-        int width = 0, height = 0;  ///< the framebuffer's size, as the last resize reported it
+        int width = 0, height = 0;  ///< the window's size (screen coordinates), as the last resize reported it
     } input_{&v};
     input_.width = v.scene.width;
     input_.height = v.scene.height;
     glfwSetWindowUserPointer(window.window(), &input_);
-    glfwSetFramebufferSizeCallback(window.window(), [](GLFWwindow* w, int width, int height) {
+    glfwSetWindowSizeCallback(window.window(), [](GLFWwindow* w, int width, int height) {
         Input& in = *static_cast<Input*>(glfwGetWindowUserPointer(w));
         in.width = width, in.height = height;
     });
