@@ -108,6 +108,7 @@ struct View {
     std::unique_ptr<ProgressiveRender> render;
     bool dirty = true;  ///< the camera changed: restart before the next iteration
     int screenshots = 0;
+    std::string screenshotPending;  ///< prefix of the shot the next frame takes after it drew
     bool quit = false;
     bool verbose = false;
     bool showHelp = false;
@@ -203,7 +204,7 @@ struct View {
         for (int y = step / 2; y < h + step / 2; y += step)
             for (int x = step / 2; x < w + step / 2; x += step) points.emplace_back(std::min(x, w - 1) + 0.5f, std::min(y, h - 1) + 0.5f);
         std::vector<std::size_t> requested;
-        std::vector<RayOutput> rays = br->castPointsPreview(CameraFrame::make(scene.camera, w, h), points, requested);
+        std::vector<RayOutput> rays = br->castPointsPreview(CameraFrame::make(scene.camera, w, h), points, requested, true);
         if (verbose) {
             // What the map shows, as shares of its rays (scripts and tests read it).
             std::vector<std::size_t> perLevel(std::size_t(levels), 0);
@@ -298,18 +299,21 @@ struct View {
         dirty = true;
     }
 
-    /// The current image as EXR and PNG plus the scene file that reproduces it with
-    /// `brickcast render FILE --sampler ... --tol ...`.
+    /// The image on screen as EXR and PNG plus the scene file that reproduces it with
+    /// `brickcast render FILE --sampler ... --tol ...` (the same image once the refinement has
+    /// stopped). Called by the frame loop after it drew (the S key and scripts ask for it through
+    /// screenshotPending), so the shot is what the window shows, after any change.
     void screenshot(const std::string& prefix)
     {
-        if (dirty) restart();  // a change since the last frame: the shot shows the new view
-        Image img = samplerImage(render->sampler());
+        const AdaptiveSampler& s = render->sampler();
+        Image img = samplerImage(s);
         writeExr(img, prefix + ".exr");
         writePng(img, prefix + ".png");
         writeTextAtomically(prefix + ".json", scene.toJson().dump(2) + "\n");
-        std::printf("screenshot %s.exr %s.png %s.json (brickcast render %s.json --sampler %s --m %zu --tol %g)\n",
+        std::printf("screenshot %s.exr %s.png %s.json (brickcast render %s.json --sampler %s --m %zu --tol %g%s)\n",
                     prefix.c_str(), prefix.c_str(), prefix.c_str(), prefix.c_str(), estimatorName(sampler.estimator),
-                    sampler.m, sampler.tolerance);
+                    sampler.m, sampler.tolerance,
+                    s.done() ? "" : (", which refines further: this shot is iteration " + std::to_string(s.last().iteration)).c_str());
     }
 };
 
@@ -380,7 +384,8 @@ void runScript(View& v, const std::string& path, gl::WindowContext& window, cons
         } else if (cmd == "screenshot") {
             std::string prefix;
             if (!(ls >> prefix)) fail("'screenshot' expects a file prefix");
-            v.screenshot(prefix);
+            v.screenshotPending = prefix;
+            frame();
         } else if (cmd == "tf") {
             // tf INDEX VALUE R G B ABSORPTION: edit one control point
             const double i = num(), value = num(), r = num(), g = num(), b = num(), a = num();
@@ -512,6 +517,11 @@ int runView(const std::vector<std::string>& args)
     gl::WindowContext window(v.scene.width, v.scene.height, "brickcast view — " + input, debugGl);
     std::printf("brickcast view: %s, GL %s\n%s", window.renderer().c_str(), window.version().c_str(), kHelp);
     v.render = std::make_unique<ProgressiveRender>(v.sampler, false, v.budgets);
+    // The renderer's GL objects go while the window's context is still there.
+    struct DropRender {
+        View& v;
+        ~DropRender() { v.render.reset(); }
+    } dropRender{v};
 
     // The reconstruction goes to the window through a texture blitted from a framebuffer, both
     // remade when the window's size changes: the image follows the window's size in screen
@@ -545,9 +555,9 @@ int runView(const std::vector<std::string>& args)
     input_.width = v.scene.width;
     input_.height = v.scene.height;
     glfwSetWindowUserPointer(window.window(), &input_);
-    glfwSetWindowSizeCallback(window.window(), [](GLFWwindow* w, int width, int height) {
+    glfwSetWindowSizeCallback(window.window(), [](GLFWwindow* w, int newWidth, int newHeight) {
         Input& in = *static_cast<Input*>(glfwGetWindowUserPointer(w));
-        in.width = width, in.height = height;
+        in.width = newWidth, in.height = newHeight;
     });
     glfwSetScrollCallback(window.window(), [](GLFWwindow* w, double, double dy) {
         if (ImGui::GetCurrentContext() && ImGui::GetIO().WantCaptureMouse) return;
@@ -564,7 +574,7 @@ int runView(const std::vector<std::string>& args)
         else if (key == GLFW_KEY_S) {
             char name[32];
             std::snprintf(name, sizeof name, "view_%04d", vv.screenshots++);
-            vv.screenshot(name);
+            vv.screenshotPending = name;
         }
     });
     IMGUI_CHECKVERSION();
@@ -765,6 +775,7 @@ int runView(const std::vector<std::string>& args)
             v.scene.height = std::min(input_.height, 16384);
             target.make(v.scene.width, v.scene.height);
             shownVersion = ~std::uint64_t(0);
+            shownDisplay = -1;
             v.dirty = true;
             if (v.verbose) std::printf("resize: %dx%d\n", v.scene.width, v.scene.height);
         }
@@ -779,10 +790,15 @@ int runView(const std::vector<std::string>& args)
         hud();
         glfwSwapBuffers(window.window());
         gl::checkErrors("viewer frame");
+        // The shot is what the window shows; after a change in this frame's HUD it waits a frame.
+        if (!v.screenshotPending.empty() && !v.dirty) {
+            v.screenshot(v.screenshotPending);
+            v.screenshotPending.clear();
+        }
         const double d = secondsSince(t1), f = secondsSince(t0);
         drawSeconds = frames ? 0.8 * drawSeconds + 0.2 * d : d;
         frameSeconds = frames ? 0.8 * frameSeconds + 0.2 * f : f;
-        if (v.verbose) {
+        if (v.verbose && v.render->started()) {
             const auto [cast, total] = v.render->sampler().progress();
             std::printf("frame %d: %.1f ms (refinement %.1f ms, display %.1f ms); iteration %d, %zu of %zu rays cast%s\n", frames,
                         1e3 * f, 1e3 * workSeconds, 1e3 * d, v.render->sampler().iteration(), cast, total,

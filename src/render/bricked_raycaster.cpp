@@ -463,7 +463,7 @@ void BrickedRaycaster::makeCoarsestResident()
 }
 
 std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& frame, const std::vector<glm::vec2>& points,
-                                                           std::vector<std::size_t>& requested)
+                                                           std::vector<std::size_t>& requested, bool observe)
 {
     requested.clear();
     if (points.empty()) return {};
@@ -472,6 +472,13 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     beginPass(pass, frame, points, true);
     runPass(pass, std::uint32_t(points.size()), false);
     requested = setBits(pass.requested, pass.touchWords);
+    if (observe) {
+        const OutOfCoreStats kept = mStats;
+        std::vector<RayOutput> out = finishPass(pass);
+        mStats.bricksUsed = kept.bricksUsed;  // the gauges describe the last loading pass
+        mStats.bricksSkipped = kept.bricksSkipped;
+        return out;
+    }
     for (std::size_t r : requested)
         if (!mRequested[r]) mRequested[r] = true, ++mStats.bricksRequested;
     // The bricks these rays read are the most recently used: loading what they missed evicts others first.

@@ -82,8 +82,10 @@ public:
     /// One pass that never waits for loads: where a brick is missing, the finest coarser level that
     /// is resident stands in (the ray gets BC_FLAG_STAND_IN). The coarsest level is made resident
     /// first. The bricks the rays missed are returned in @p requested (record indices, ascending).
+    /// With @p observe, a look that changes nothing the loading depends on: the bricks read keep
+    /// their LRU age and the missed ones are not counted as requested (level-of-detail maps).
     std::vector<RayOutput> castPointsPreview(const CameraFrame& frame, const std::vector<glm::vec2>& points,
-                                             std::vector<std::size_t>& requested);
+                                             std::vector<std::size_t>& requested, bool observe = false);
     /// Loads up to as many of @p records as the pool holds next to the coarsest level, evicting
     /// the least recently used others. Returns how many were loaded.
     std::size_t loadBricks(const std::vector<std::size_t>& records);

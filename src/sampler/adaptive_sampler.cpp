@@ -5,6 +5,7 @@
 #include "core/stopwatch.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <climits>
 #include <cmath>
@@ -12,6 +13,13 @@
 namespace brickcast {
 
 namespace {
+/// Image versions, unique across samplers (a viewer that replaces its sampler never sees an old number again).
+std::uint64_t nextVersion()
+{
+    static std::atomic<std::uint64_t> counter{0};
+    return ++counter;
+}
+
 /// The part of the image a cell covers, in its local coordinates. The image is the union of the
 /// pixels' unit squares, [-1/2, W - 1/2] x [-1/2, H - 1/2] in node coordinates: cells overhanging
 /// the right and bottom borders are cut there, and cells on the left and top borders reach half a
@@ -98,7 +106,7 @@ void AdaptiveSampler::restart(PointEvaluator* evaluator)
     mProvisionalCount = 0;
     mProvisionalImage.clear();
     mProvisionalOwner.clear();
-    ++mVersion;
+    mVersion = nextVersion();
 }
 
 q2::Nodes AdaptiveSampler::nodesOf(const Leaf& c) const
@@ -331,9 +339,11 @@ void AdaptiveSampler::finishIteration()
     st.estimateSeconds = secondsSince(t0);
     IterationStats done = st;
     pd = Pending{};
-    mProvisional.clear();
+    std::vector<glm::dvec4>().swap(mProvisional);  // the first iteration is in: stand-ins no longer needed
+    std::vector<glm::dvec4>().swap(mProvisionalImage);
+    std::vector<int>().swap(mProvisionalOwner);
     mProvisionalCount = 0;
-    ++mVersion;
+    mVersion = nextVersion();
     finishStats(done);
 }
 
@@ -377,10 +387,15 @@ bool AdaptiveSampler::advance(Clock::time_point deadline)
             const bool changed = pd.cast + values.size() > mProvisionalCount || !std::equal(values.begin(), values.end(), at);
             std::copy(values.begin(), values.end(), at);
             mProvisionalCount = std::max(mProvisionalCount, pd.cast + values.size());
-            if (values.size() > exact && changed) ++mProvisionalVersion, ++mVersion;
+            if (changed && mProvisionalCount == pd.points.size()) {
+                ++mProvisionalVersion;
+                mVersion = nextVersion();
+            }
         }
         pd.cast += exact;
-        if (exact < points.size()) return false;  // the evaluator is fetching data: try again later
+        // Nothing (the evaluator is fetching data): try again in the next call. A part (the
+        // evaluator's own chunk limit): go on while the slice lasts.
+        if (exact == 0) return false;
     } while (Clock::now() < deadline);
     if (pd.cast < pd.points.size()) return false;
     finishIteration();

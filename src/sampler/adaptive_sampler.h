@@ -66,8 +66,8 @@ public:
     /// Time-sliced iterations for interactive use: casts the new nodes of the iteration in
     /// progress (starting one when none is) in chunks until @p deadline, sized from the cost per
     /// ray measured so far so the last one ends near it, and finishes the iteration once all are
-    /// in. At least one chunk is cast per call; when the evaluator returns fewer values than asked
-    /// (it is fetching data) the call ends there. Returns true when an iteration completed (its
+    /// in. At least one chunk is cast per call; when the evaluator returns no value (it is
+    /// fetching data) the call ends there. Returns true when an iteration completed (its
     /// stats in last()); the image shows the last completed iteration until then. The result is
     /// the same as step()'s, however the iterations are sliced.
     bool advance(Clock::time_point deadline);

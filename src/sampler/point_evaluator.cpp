@@ -56,9 +56,10 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
     if (mQueued < mQueue.size()) {
         do {
             const std::size_t n = std::min(kGroup, mQueue.size() - mQueued);
-            mRaycaster.loadBricks({mQueue.begin() + std::ptrdiff_t(mQueued), mQueue.begin() + std::ptrdiff_t(mQueued + n)});
+            mLoaded += mRaycaster.loadBricks({mQueue.begin() + std::ptrdiff_t(mQueued), mQueue.begin() + std::ptrdiff_t(mQueued + n)});
             mQueued += n;
         } while (mQueued < mQueue.size() && Clock::now() < deadline);
+        if (mQueued == mQueue.size()) mStalled = mLoaded == 0;
         return standIns();
     }
     const std::size_t n = std::min(points.size(), mChunk);
@@ -70,8 +71,17 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
     if (!standIn) {
         // Every brick was resident: the preview is the exact pass.
         collect(rays, out, cost);
-        mChunk = std::min<std::size_t>(mChunk * 2, 1 << 14);
+        mChunk = std::min<std::size_t>(mChunk + mChunk / 4 + 1, 1 << 14);  // slowly: it was halved for a reason
         mStandIns.clear();
+        mStalled = false;
+        return n;
+    }
+    if (requested.empty() || mStalled) {
+        // Stand-ins that loading cannot remove (nothing asked for, or the last queue loaded
+        // nothing): the exact path, whose rays wait for their bricks, always finishes.
+        mStalled = false;
+        mStandIns.clear();
+        evaluate({points.begin(), points.begin() + std::ptrdiff_t(n)}, out, cost);
         return n;
     }
     mStandIns.clear();
@@ -94,6 +104,7 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
     }
     mQueue = std::move(requested);
     mQueued = 0;
+    mLoaded = 0;
     return standIns();
 }
 

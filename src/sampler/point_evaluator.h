@@ -72,7 +72,9 @@ private:
 /// stand-ins and loads the missing bricks in groups until the deadline; once a chunk's preview
 /// needs no stand-in it is exact (the same values castPoints gives) and is returned as evaluated.
 /// A chunk whose bricks do not fit the pool is halved; a single ray that does not fit is cast
-/// exactly (rays suspend and resume while their bricks load).
+/// exactly (rays suspend and resume while their bricks load), and so is a chunk whose stand-ins
+/// loading cannot remove (nothing requested, or a queue that loaded nothing), so every call
+/// sequence makes progress.
 class StreamingPointEvaluator final : public PointEvaluator {
 public:
     StreamingPointEvaluator(BrickedRaycaster& raycaster, const CameraFrame& frame) : mRaycaster(raycaster), mFrame(frame) {}
@@ -89,7 +91,9 @@ private:
     CameraFrame mFrame;
     std::size_t mChunk = 1 << 14;        ///< the most points one preview pass casts
     std::vector<std::size_t> mQueue;     ///< bricks to load before the next preview
-    std::size_t mQueued = 0;             ///< of mQueue, how many are loaded
+    std::size_t mQueued = 0;             ///< of mQueue, how many were handed to the loader
+    std::size_t mLoaded = 0;             ///< of those, how many it loaded
+    bool mStalled = false;               ///< the last queue loaded nothing: cast the next chunk exactly
     std::vector<glm::dvec4> mStandIns;   ///< the last preview's values (when it covered all points)
     glm::dvec2 mStandInFirst{-1};        ///< the first of those points
     std::uint64_t mPreviews = 0;

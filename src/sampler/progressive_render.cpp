@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "sampler/progressive_render.h"
 
+#include "core/error.h"
 #include "scene/scene.h"
 
 namespace brickcast {
@@ -24,8 +25,11 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
     const nlohmann::json sceneJson = scene.toJson();
     std::string key = sceneJson["volume"].dump();
     const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !mCpu;
+    // The sampler and its evaluator are made anew below; dropping them first means a driver that
+    // fails to build leaves nothing that points at the one it replaced (started() is false then).
+    mSampler.reset();
+    mEval.reset();
     if ((!mVolume && !mStore) || key != mVolumeKey) {
-        mEval.reset();
         mGpu.reset();
         mBricked.reset();
         mCpuCaster.reset();
@@ -72,13 +76,7 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
         }
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
     }
-    if (mSampler && mWidth == scene.width && mHeight == scene.height) {
-        mSampler->restart(mEval.get());
-    } else {
-        mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);
-        mWidth = scene.width;
-        mHeight = scene.height;
-    }
+    mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);
 }
 
 void ProgressiveRender::setOptions(const SamplerOptions& options)
@@ -90,7 +88,14 @@ void ProgressiveRender::setOptions(const SamplerOptions& options)
 
 IterationStats ProgressiveRender::step()
 {
+    BC_CHECK(mSampler);  // begin() first (or again, after setOptions() or a failed begin())
     return mSampler->step();
+}
+
+bool ProgressiveRender::advance(Clock::time_point deadline)
+{
+    BC_CHECK(mSampler);
+    return mSampler->advance(deadline);
 }
 
 }  // namespace brickcast

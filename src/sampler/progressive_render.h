@@ -44,7 +44,7 @@ public:
     void begin(const Scene& scene, const Camera& camera);
     IterationStats step();
     /// AdaptiveSampler::advance on the current view.
-    bool advance(Clock::time_point deadline) { return mSampler->advance(deadline); }
+    bool advance(Clock::time_point deadline);
     /// The streaming evaluator (stores with OutOfCoreOptions::streaming), null otherwise.
     const StreamingPointEvaluator* streaming() const { return dynamic_cast<const StreamingPointEvaluator*>(mEval.get()); }
     /// New sampler options (method, m, tolerance, ...); the next begin() starts a fresh sampler and
@@ -78,7 +78,6 @@ private:
     std::unique_ptr<CpuRaycaster> mCpuCaster;
     std::unique_ptr<PointEvaluator> mEval;
     std::unique_ptr<AdaptiveSampler> mSampler;
-    int mWidth = 0, mHeight = 0;
 };
 
 }  // namespace brickcast

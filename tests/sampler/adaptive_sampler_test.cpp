@@ -403,5 +403,27 @@ TEST(ProgressiveRender, CameraChangeMidRefinementRestartsFromTheInitialGrid)
     }
 }
 
+TEST(ProgressiveRender, ABeginThatFailsLeavesNothingThatPointsAtTheOldDriver)
+{
+    std::string reason;
+    if (!testing::sharedContext(reason)) GTEST_SKIP() << reason;
+    Scene scene = defaultScene();
+    scene.volume.dims = {16, 16, 16};
+    scene.width = 24;
+    scene.height = 16;
+    ProgressiveRender pr(options(Estimator::Fem, 1e-4, 20, 8));
+    pr.begin(scene, scene.camera);
+    pr.step();
+    Scene bad = scene;
+    bad.settings.background = {2e6, 0, 0};  // out of range: the kernel's settings are refused
+    EXPECT_THROW(pr.begin(bad, bad.camera), ValueError);
+    EXPECT_FALSE(pr.started());
+    EXPECT_THROW(pr.step(), InvariantError) << "a clear failure, not a driver that is gone";
+    // It recovers with a good scene.
+    pr.begin(scene, scene.camera);
+    EXPECT_TRUE(pr.started());
+    EXPECT_EQ(pr.step().iteration, 0);
+}
+
 }  // namespace
 }  // namespace brickcast
