@@ -790,11 +790,6 @@ int runView(const std::vector<std::string>& args)
         hud();
         glfwSwapBuffers(window.window());
         gl::checkErrors("viewer frame");
-        // The shot is what the window shows; after a change in this frame's HUD it waits a frame.
-        if (!v.screenshotPending.empty() && !v.dirty) {
-            v.screenshot(v.screenshotPending);
-            v.screenshotPending.clear();
-        }
         const double d = secondsSince(t1), f = secondsSince(t0);
         drawSeconds = frames ? 0.8 * drawSeconds + 0.2 * d : d;
         frameSeconds = frames ? 0.8 * frameSeconds + 0.2 * f : f;
@@ -805,6 +800,12 @@ int runView(const std::vector<std::string>& args)
                         v.render->sampler().provisional() ? "; coarser levels stand in" : "");
         }
         ++frames;
+        // The shot is what the window shows (written outside the frame's time); after a change
+        // in this frame's HUD it waits a frame.
+        if (!v.screenshotPending.empty() && !v.dirty) {
+            v.screenshot(v.screenshotPending);
+            v.screenshotPending.clear();
+        }
         return completed;
     };
 

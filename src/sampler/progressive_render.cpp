@@ -22,14 +22,24 @@ std::string ProgressiveRender::volumeDescription() const
 
 void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
 {
+    try {
+        beginOn(scene, camera);
+    } catch (...) {
+        // A driver that failed to build may have replaced the one the evaluator and the sampler
+        // pointed at: drop both (started() is false until a begin() succeeds).
+        mSampler.reset();
+        mEval.reset();
+        throw;
+    }
+}
+
+void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
+{
     const nlohmann::json sceneJson = scene.toJson();
     std::string key = sceneJson["volume"].dump();
     const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !mCpu;
-    // The sampler and its evaluator are made anew below; dropping them first means a driver that
-    // fails to build leaves nothing that points at the one it replaced (started() is false then).
-    mSampler.reset();
-    mEval.reset();
     if ((!mVolume && !mStore) || key != mVolumeKey) {
+        mEval.reset();
         mGpu.reset();
         mBricked.reset();
         mCpuCaster.reset();
@@ -76,7 +86,9 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
         }
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
     }
-    mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);
+    // The same size keeps the sampler's buffers (a camera drag restarts it every frame).
+    if (mSampler && mSampler->width() == scene.width && mSampler->height() == scene.height) mSampler->restart(mEval.get());
+    else mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);
 }
 
 void ProgressiveRender::setOptions(const SamplerOptions& options)

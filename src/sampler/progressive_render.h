@@ -67,6 +67,8 @@ public:
     const BrickStore* store() const { return mStore.get(); }
 
 private:
+    void beginOn(const Scene& scene, const Camera& camera);
+
     SamplerOptions mOptions;
     bool mCpu;
     OutOfCoreOptions mOutOfCore;
