@@ -94,10 +94,18 @@ Scene sceneForStore(const std::string& path, const StoreInfo& info, const std::v
     return s;
 }
 
-/// Adds @p x to a 64-bin histogram over [lo, hi]; non-finite values are left out.
-void addToHistogram(std::vector<float>& h, double x, double lo, double hi)
+/// Log counts (log1p) of @p count values, @p value(i) each, in 64 bins over [lo, hi];
+/// non-finite values are left out.
+template <class Value>
+std::vector<float> logHistogram(std::size_t count, Value value, double lo, double hi)
 {
-    if (std::isfinite(x)) h[std::size_t(std::clamp(int((x - lo) / (hi - lo) * 64), 0, 63))] += 1;
+    std::vector<float> h(64, 0.0f);
+    for (std::size_t i = 0; i < count; ++i) {
+        const double x = value(i);
+        if (std::isfinite(x)) h[std::size_t(std::clamp(int((x - lo) / (hi - lo) * 64), 0, 63))] += 1;
+    }
+    for (float& c : h) c = std::log1p(c);
+    return h;
 }
 
 struct View {
@@ -508,9 +516,7 @@ int runView(const std::vector<std::string>& args)
         v.valueMin = info.valueMin;
         v.valueMax = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
         v.levels = int(info.levels.size());
-        v.histogram.assign(64, 0.0f);
-        for (double x : coarse) addToHistogram(v.histogram, x, v.valueMin, v.valueMax);
-        for (float& h : v.histogram) h = std::log1p(h);
+        v.histogram = logHistogram(coarse.size(), [&](std::size_t i) { return coarse[i]; }, v.valueMin, v.valueMax);
         store.reset();  // the renderer opens its own
     }
 
@@ -654,10 +660,8 @@ int runView(const std::vector<std::string>& args)
                 const RenderVolume& rv = *v.render->inCoreVolume();
                 v.valueMin = rv.sourceStats().min;
                 v.valueMax = rv.sourceStats().max > v.valueMin ? rv.sourceStats().max : v.valueMin + 1;
-                v.histogram.assign(64, 0.0f);
-                for (std::size_t i = 0; i < rv.volume().voxelCount(); ++i)
-                    addToHistogram(v.histogram, rv.volume().value(i), v.valueMin, v.valueMax);
-                for (float& h : v.histogram) h = std::log1p(h);
+                v.histogram = logHistogram(rv.volume().voxelCount(), [&](std::size_t i) { return rv.volume().value(i); },
+                                           v.valueMin, v.valueMax);
             }
             ImGui::PlotHistogram("##histogram", v.histogram.data(), int(v.histogram.size()), 0, "values (log count)", 0.0f,
                                  FLT_MAX, ImVec2(260, 60));
@@ -721,8 +725,7 @@ int runView(const std::vector<std::string>& args)
         const std::uint64_t version = v.render->sampler().version();
         // The level-of-detail map casts its own rays: at most twice a second while refining.
         const bool lodDue = v.display == 3 && (shownDisplay != 3 || (version != shownVersion && secondsSince(lodTime) > 0.5));
-        if (version == shownVersion && v.display == shownDisplay && !lodDue) return;
-        if (v.display == 3 && !lodDue) return;
+        if (v.display == 3 ? !lodDue : version == shownVersion && v.display == shownDisplay) return;
         rgba.resize(std::size_t(w) * h * 4);
         auto put = [&](int x, int y, double r, double g, double b) {
             std::uint8_t* p = &rgba[(std::size_t(h - 1 - y) * w + x) * 4];  // image rows top down, GL rows bottom up

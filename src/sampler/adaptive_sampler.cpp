@@ -201,7 +201,7 @@ const std::vector<glm::dvec4>& AdaptiveSampler::image() const
 {
     if (provisional()) {
         // The initial leaves from stand-in values, rebuilt when they change.
-        if (mProvisionalBuilt != mProvisionalVersion || mProvisionalImage.empty()) {
+        if (mProvisionalBuilt != mVersion || mProvisionalImage.empty()) {
             mProvisionalImage.assign(std::size_t(mW) * std::size_t(mH), glm::dvec4(0));
             mProvisionalOwner.assign(mProvisionalImage.size(), INT_MAX);
             for (const auto& pc : mPending.children) {
@@ -209,7 +209,7 @@ const std::vector<glm::dvec4>& AdaptiveSampler::image() const
                 for (std::size_t k = 0; k < 9; ++k) n[k / 3][k % 3] = mProvisional[pc.second.node[k]];
                 reconstruct(pc.second, n, mProvisionalImage, mProvisionalOwner);
             }
-            mProvisionalBuilt = mProvisionalVersion;
+            mProvisionalBuilt = mVersion;
         }
         return mProvisionalImage;
     }
@@ -387,10 +387,7 @@ bool AdaptiveSampler::advance(Clock::time_point deadline)
             const bool changed = pd.cast + values.size() > mProvisionalCount || !std::equal(values.begin(), values.end(), at);
             std::copy(values.begin(), values.end(), at);
             mProvisionalCount = std::max(mProvisionalCount, pd.cast + values.size());
-            if (changed && mProvisionalCount == pd.points.size()) {
-                ++mProvisionalVersion;
-                mVersion = nextVersion();
-            }
+            if (changed && mProvisionalCount == pd.points.size()) mVersion = nextVersion();
         }
         pd.cast += exact;
         // Nothing (the evaluator is fetching data): try again in the next call. A part (the

@@ -164,9 +164,8 @@ private:
     double mSecondsPerRay = 0;                ///< measured over chunks, for their size
     std::vector<glm::dvec4> mProvisional;     ///< the first iteration's node values, stand-ins included
     std::size_t mProvisionalCount = 0;        ///< leading nodes of it that have a value
-    std::uint64_t mProvisionalVersion = 0;
     std::uint64_t mVersion = 0;
-    mutable std::uint64_t mProvisionalBuilt = ~std::uint64_t(0);
+    mutable std::uint64_t mProvisionalBuilt = ~std::uint64_t(0);  ///< mVersion the provisional image was built at
     mutable std::vector<glm::dvec4> mProvisionalImage;
     mutable std::vector<int> mProvisionalOwner;
 };

@@ -18,24 +18,30 @@ void collect(const std::vector<RayOutput>& rays, std::vector<glm::dvec4>& out, E
     }
     cost.rays += rays.size();
 }
+
+/// The GLSL drivers (in core and bricked) take single-precision points.
+template <class Raycaster>
+void castFloat(Raycaster& raycaster, const CameraFrame& frame, const std::vector<glm::dvec2>& points,
+               std::vector<glm::dvec4>& out, EvaluationCost& cost)
+{
+    std::vector<glm::vec2> p(points.begin(), points.end());
+    collect(raycaster.castPoints(frame, p), out, cost);
+}
 }  // namespace
 
 void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
 {
-    std::vector<glm::vec2> p(points.begin(), points.end());
-    collect(mRaycaster.castPoints(mFrame, p), out, cost);
+    castFloat(mRaycaster, mFrame, points, out, cost);
 }
 
 void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
 {
-    std::vector<glm::vec2> p(points.begin(), points.end());
-    collect(mRaycaster.castPoints(mFrame, p), out, cost);
+    castFloat(mRaycaster, mFrame, points, out, cost);
 }
 
 void StreamingPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
 {
-    std::vector<glm::vec2> p(points.begin(), points.end());
-    collect(mRaycaster.castPoints(mFrame, p), out, cost);
+    castFloat(mRaycaster, mFrame, points, out, cost);
 }
 
 std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
