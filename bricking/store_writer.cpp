@@ -181,6 +181,16 @@ public:
             auto g = openvdb::Int32Grid::create(0);
             openvdb::tools::Dense<std::int32_t, openvdb::tools::LayoutXYZ> dense(box, q.data());
             openvdb::tools::copyFromDense(dense, *g, 0, true);
+            // copyFromDense compares |q - background| with the tolerance, and |INT32_MIN| (the
+            // code of NaN) overflows to a negative number there: set those voxels explicitly.
+            if (rec.flags & BrickRecord::kNonFinite) {
+                auto acc = g->getAccessor();
+                for (std::size_t i = 0; i < q.size(); ++i)
+                    if (q[i] == std::numeric_limits<std::int32_t>::min())
+                        acc.setValueOn(openvdb::Coord(int(i % std::size_t(e)), int((i / std::size_t(e)) % std::size_t(e)),
+                                                      int(i / (std::size_t(e) * std::size_t(e)))),
+                                       q[i]);
+            }
             if (mOpt.quantize > 0) {
                 g->insertMeta("bc:quant_offset", openvdb::DoubleMetadata(lo));
                 g->insertMeta("bc:quant_step", openvdb::DoubleMetadata(step));
