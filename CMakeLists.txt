@@ -28,6 +28,7 @@ find_package(TBB CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 pkg_check_modules(TIFF REQUIRED IMPORTED_TARGET libtiff-4)
 pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 # Debian ships only FindOpenVDB.cmake, next to old FindOpenEXR/FindTBB modules: add its folder
 # after the CONFIG packages above are found.
@@ -81,11 +82,12 @@ add_library(brickcast_bricking STATIC
     bricking/vdb_source.cpp
     bricking/store_layout.cpp
     bricking/store_writer.cpp
-    bricking/store_reader.cpp)
+    bricking/store_reader.cpp
+    bricking/vdb_grid_decoder.cpp)
 target_include_directories(brickcast_bricking SYSTEM PRIVATE ${BRICKCAST_TEEM_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE}/nifti)
 target_link_libraries(brickcast_bricking
     PUBLIC brickcast::core Threads::Threads
-    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::TIFF ${BRICKCAST_NIFTI2}
+    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::TIFF PkgConfig::XXHASH ${BRICKCAST_NIFTI2}
             $<$<BOOL:${BRICKCAST_ZNZ}>:${BRICKCAST_ZNZ}> ${BRICKCAST_TEEM} brickcast_warnings)
 add_library(brickcast::bricking ALIAS brickcast_bricking)
 

@@ -25,7 +25,7 @@ enum class Codec { Blosc, Zip, None };
 Codec parseCodec(const std::string& name);
 const char* codecName(Codec c);
 
-constexpr int kStoreFormatVersion = 1;
+constexpr int kStoreFormatVersion = 2;
 
 struct ConvertOptions {
     int brickSize = 32;          ///< B: a power of two in [4, 256]
@@ -48,13 +48,15 @@ struct LevelInfo {
     std::size_t brickCount() const { return std::size_t(bricks[0]) * bricks[1] * bricks[2]; }
 };
 
-/// One index record (48 bytes on disk, docs/brick-store.md).
+/// One index record (72 bytes on disk, docs/brick-store.md).
 struct BrickRecord {
     std::uint32_t level = 0, flags = 0;
     std::array<std::uint32_t, 3> coord{};
     std::uint32_t file = 0;
     double min = 0, max = 0;  ///< over the brick's finite values, apron included
     std::uint32_t crc = 0;    ///< CRC-32 of the (B+2A)^3 float values as read back
+    std::uint64_t offset = 0, length = 0;  ///< the brick's grid in its file: descriptor to end of data
+    std::uint64_t hash = 0;   ///< XXH3-64 of those bytes
     static constexpr std::uint32_t kConstant = 1;  ///< no voxel data: every value is min
     static constexpr std::uint32_t kNonFinite = 2; ///< holds NaN or Inf values
     bool constant() const { return flags & kConstant; }
@@ -103,8 +105,7 @@ struct ConvertReport {
 /// @throw ValueError for bad options or an existing store without force; IoError / FormatError.
 ConvertReport convertToStore(SliceSource& source, const std::string& path, const ConvertOptions& options);
 
-/// An open brick store. Reads are thread-safe: each OpenVDB file has a pool of handles, one per
-/// concurrent reader, and a read touches only its brick's bytes.
+/// An open brick store. Reads are thread-safe, and a read touches only its brick's bytes.
 class BrickStore {
 public:
     /// Reads manifest.json and the brick index (not the brick files).
@@ -121,14 +122,24 @@ public:
 
     /// Seconds a read spent in each stage, summed over reads (benchmarks).
     struct ReadTiming {
-        double deserialise = 0;  ///< OpenVDB: grid descriptor, metadata, topology, leaf buffers (decompression included)
-        double copy = 0;         ///< the grid's leaves into the dense (B+2A)^3 array
-        double checksum = 0;
+        double read = 0;    ///< the grid's bytes from the file (one pread)
+        double hash = 0;    ///< their XXH3 against the index
+        double decode = 0;  ///< descriptor, metadata, tree walk, decompression into the dense (B+2A)^3 array
     };
-    /// Reads and decompresses one brick and checks its CRC; adds the time of each stage to
-    /// @p timing when given.
+    /// Reads one brick: its grid's bytes in one positioned read, checked against the index's
+    /// hash, decoded straight into the dense brick (vdbfile::decodeGrid). Adds the time of each
+    /// stage to @p timing when given.
     /// @throw FormatError naming the brick and its file when it is missing, corrupt or truncated.
     BrickData read(const BrickRecord& record, ReadTiming* timing = nullptr) const;
+    /// The same into @p values, which holds (B+2A)^3 floats (a loader reusing its buffers).
+    void readInto(const BrickRecord& record, float* values, ReadTiming* timing = nullptr) const;
+
+    /// The same brick through OpenVDB's own reader (io::File::readGrid, copyToDense): the reference.
+    BrickData readWithOpenVdb(const BrickRecord& record) const;
+
+    /// read(), then the values' CRC against the index, then readWithOpenVdb() compared bit for
+    /// bit (info --verify).
+    BrickData readVerified(const BrickRecord& record) const;
 
     /// Bytes of all the store's files.
     std::uint64_t bytesOnDisk() const;
@@ -147,6 +158,8 @@ private:
         std::int64_t mtimeNs = 0;
     };
     static Stamp stampOf(const std::string& path);
+    std::string where(const BrickRecord& r) const;  ///< "brick L0 (1, 2, 3) in PATH"
+    FilePool& pool(const BrickRecord& r) const { return *mPools.at(r.file); }
     void checkStamp(const Stamp& opened) const;
     std::vector<Stamp> mStamps;  ///< manifest, index, then the brick files
     std::string mPath;

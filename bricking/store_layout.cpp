@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "core/json_reader.h"
 
+#include <xxhash.h>
 #include <zlib.h>
 
 #include <cstring>
@@ -54,6 +55,11 @@ std::uint32_t crcOf(const float* values, std::size_t n)
     return std::uint32_t(crc);
 }
 
+std::uint64_t hashOf(const void* bytes, std::size_t n)
+{
+    return XXH3_64bits(bytes, n);
+}
+
 std::vector<std::uint8_t> encodeIndex(const std::vector<BrickRecord>& records)
 {
     std::vector<std::uint8_t> out(kIndexMagic, kIndexMagic + 8);
@@ -69,6 +75,9 @@ std::vector<std::uint8_t> encodeIndex(const std::vector<BrickRecord>& records)
         put(out, r.max);
         put(out, r.crc);
         put<std::uint32_t>(out, 0);
+        put(out, r.offset);
+        put(out, r.length);
+        put(out, r.hash);
     }
     std::uint32_t crc = std::uint32_t(crc32(crc32(0L, Z_NULL, 0), out.data(), uInt(out.size())));
     put(out, crc);
@@ -101,6 +110,9 @@ std::vector<BrickRecord> decodeIndex(const std::vector<std::uint8_t>& b, const s
         r.min = get<double>(p + 24);
         r.max = get<double>(p + 32);
         r.crc = get<std::uint32_t>(p + 40);
+        r.offset = get<std::uint64_t>(p + 48);
+        r.length = get<std::uint64_t>(p + 56);
+        r.hash = get<std::uint64_t>(p + 64);
     }
     return out;
 }

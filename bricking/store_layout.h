@@ -15,7 +15,7 @@ namespace brickcast::store {
 inline const char* kManifest = "manifest.json";
 inline const char* kIndex = "bricks.index";
 inline const char kIndexMagic[8] = {'B', 'C', 'B', 'R', 'I', 'D', 'X', '1'};
-constexpr std::size_t kRecordBytes = 48;
+constexpr std::size_t kRecordBytes = 72;
 constexpr std::size_t kIndexHeaderBytes = 24;
 
 std::string fileName(std::size_t index);
@@ -32,5 +32,7 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file);
 
 /// CRC-32 (zlib) of float values.
 std::uint32_t crcOf(const float* values, std::size_t n);
+/// XXH3-64 of stored bytes.
+std::uint64_t hashOf(const void* bytes, std::size_t n);
 
 }  // namespace brickcast::store

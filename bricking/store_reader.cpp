@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "bricking/brick_store.h"
 #include "bricking/store_layout.h"
+#include "bricking/vdb_grid_decoder.h"
 
 #include "core/error.h"
 #include "core/json_reader.h"
@@ -9,7 +10,13 @@
 #include <openvdb/tools/Dense.h>
 #include <tbb/task_arena.h>
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <limits>
 
 #include <chrono>
 #include <filesystem>
@@ -19,13 +26,59 @@ namespace brickcast {
 
 namespace fs = std::filesystem;
 
-/// Handles on one OpenVDB file: a reader takes a free one or opens another, so concurrent
-/// readers never share a stream.
+/// One OpenVDB file of the store: a descriptor for positioned reads (shared by all readers:
+/// pread is thread-safe), opened with its header on first use, and a pool of OpenVDB handles
+/// for the reference reader, one per concurrent reader.
 struct BrickStore::FilePool {
     std::string path;
+    std::function<void()> check;  ///< throws when the file changed since the store was opened
+
+    std::once_flag opened;
+    int fd = -1;
+    vdbfile::Header header;
+
     std::mutex mutex;
     std::vector<std::unique_ptr<openvdb::io::File>> free;
-    std::function<void()> check;  ///< throws when the file changed since the store was opened
+
+    ~FilePool()
+    {
+        if (fd >= 0) ::close(fd);
+    }
+
+    /// Opens the file and reads its header once; later calls return at once.
+    void open()
+    {
+        std::call_once(opened, [this] {
+            if (check) check();
+            int f = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+            if (f < 0) throw IoError(path + ": cannot open brick file (" + std::strerror(errno) + ")");
+            std::uint8_t head[vdbfile::kHeaderBytes];
+            try {
+                readAt(f, head, sizeof head, 0, nullptr);
+                header = vdbfile::parseHeader(head, sizeof head, path);
+            } catch (...) {
+                ::close(f);
+                throw;
+            }
+            fd = f;
+        });
+    }
+
+    /// Reads @p n bytes at @p offset: the header, or the bytes of brick @p r.
+    void readAt(int f, std::uint8_t* out, std::size_t n, std::uint64_t offset, const BrickRecord* r) const
+    {
+        auto what = [r] { return r ? "brick " + brickName(*r) + "'s bytes" : std::string("its header"); };
+        std::size_t done = 0;
+        while (done < n) {
+            ssize_t got = ::pread(f, out + done, n - done, off_t(offset + done));
+            if (got < 0 && errno == EINTR) continue;
+            if (got < 0) throw IoError(path + ": cannot read " + what() + " (" + std::strerror(errno) + ")");
+            if (got == 0)
+                throw FormatError(path + ": ends before the end of " + what() + " (expected bytes up to " + std::to_string(offset + n) +
+                                  ", the file has " + std::to_string(offset + done) + ")");
+            done += std::size_t(got);
+        }
+    }
 
     std::unique_ptr<openvdb::io::File> take()
     {
@@ -139,12 +192,92 @@ std::optional<BrickRecord> BrickStore::record(int level, const std::array<std::u
     return mRecords[l.firstRecord + c[0] + std::size_t(l.bricks[0]) * (c[1] + std::size_t(l.bricks[1]) * c[2])];
 }
 
+namespace {
+
+/// An Int32 brick's values: a u8/u16 store's integers, or a quantised store's codes mapped back
+/// (with the reserved codes for NaN and the infinities).
+void intsToValues(const std::int32_t* q, std::size_t n, double quantize, std::optional<double> offset,
+                  std::optional<double> step, const std::string& where, float* out)
+{
+    if (quantize <= 0) {
+        for (std::size_t i = 0; i < n; ++i) out[i] = float(q[i]);
+        return;
+    }
+    if (!offset || !step) throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::int32_t v = q[i];
+        if (v == std::numeric_limits<std::int32_t>::min()) out[i] = std::numeric_limits<float>::quiet_NaN();
+        else if (v == std::numeric_limits<std::int32_t>::min() + 1) out[i] = -std::numeric_limits<float>::infinity();
+        else if (v == std::numeric_limits<std::int32_t>::max()) out[i] = std::numeric_limits<float>::infinity();
+        else out[i] = float(*offset + double(v) * *step);
+    }
+}
+
+}  // namespace
+
+std::string BrickStore::where(const BrickRecord& r) const
+{
+    return "brick " + brickName(r) + " in " + mPools.at(r.file)->path;
+}
+
 BrickData BrickStore::read(const BrickRecord& r, ReadTiming* timing) const
 {
+    const int e = mInfo.edge();
+    BrickData out;
+    out.edge = e;
+    out.constant = r.constant();
+    out.values.resize(std::size_t(e) * e * e);
+    readInto(r, out.values.data(), timing);
+    return out;
+}
+
+void BrickStore::readInto(const BrickRecord& r, float* values, ReadTiming* timing) const
+{
     using Clock = std::chrono::steady_clock;
-    auto stage = [timing](double ReadTiming::*field, Clock::time_point t0) {
-        if (timing) timing->*field += std::chrono::duration<double>(Clock::now() - t0).count();
+    auto stage = [timing](double ReadTiming::*field, Clock::time_point& t0) {
+        if (!timing) return;
+        auto t1 = Clock::now();
+        timing->*field += std::chrono::duration<double>(t1 - t0).count();
+        t0 = t1;
     };
+    const int e = mInfo.edge();
+    const std::size_t n = std::size_t(e) * e * e;
+    if (r.constant()) {
+        std::fill(values, values + n, float(r.min));
+        return;
+    }
+    FilePool& pool = *mPools.at(r.file);
+    thread_local std::vector<std::uint8_t> bytes;
+    thread_local std::vector<std::int32_t> ints;
+    auto t0 = Clock::now();
+    try {
+        pool.open();
+        bytes.resize(r.length);
+        pool.readAt(pool.fd, bytes.data(), bytes.size(), r.offset, &r);
+        stage(&ReadTiming::read, t0);
+        const bool intact = store::hashOf(bytes.data(), bytes.size()) == r.hash;
+        stage(&ReadTiming::hash, t0);
+        if (!intact) throw FormatError(where(r) + ": checksum mismatch (its stored bytes are corrupt)");
+        // u8/u16 and quantised stores hold Int32 grids, f32 stores FloatGrids.
+        const bool integer = mInfo.type != ValueType::F32 || mInfo.quantize > 0;
+        if (integer) ints.resize(n);
+        vdbfile::Decoded d;
+        try {
+            d = vdbfile::decodeGrid(bytes.data(), bytes.size(), r.offset, pool.header, store::gridName(r), e,
+                                    integer ? nullptr : values, integer ? ints.data() : nullptr);
+        } catch (const FormatError& ex) {
+            throw FormatError(where(r) + ": " + ex.what());
+        }
+        if (integer) intsToValues(ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep, where(r), values);
+        stage(&ReadTiming::decode, t0);
+    } catch (const Error&) {
+        pool.check();  // a file rewritten under the reader is named as such
+        throw;
+    }
+}
+
+BrickData BrickStore::readWithOpenVdb(const BrickRecord& r) const
+{
     const int e = mInfo.edge();
     BrickData out;
     out.edge = e;
@@ -155,66 +288,58 @@ BrickData BrickStore::read(const BrickRecord& r, ReadTiming* timing) const
         return out;
     }
     FilePool& pool = *mPools.at(r.file);
-    std::string where = "brick " + brickName(r) + " in " + pool.path;
     out.values.resize(n);
     openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(e - 1));
     try {
         // OpenVDB frees a grid's tree with parallel loops: for one brick's few nodes, waking TBB
-        // workers costs more than the work (about 7 % of a read), so the read runs in a
-        // one-thread arena of the calling thread (each loader thread has its own).
+        // workers costs more than the work, so the read runs in a one-thread arena of the
+        // calling thread.
         thread_local tbb::task_arena serial(1);
         serial.execute([&] {
-            auto t0 = Clock::now();
             auto file = pool.take();
             // A handle whose read throws is dropped with the exception, not returned to the pool.
             openvdb::GridBase::Ptr grid = file->readGrid(store::gridName(r));
             pool.give(std::move(file));
-            stage(&ReadTiming::deserialise, t0);
-            t0 = Clock::now();
             if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grid)) {
                 openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.values.data());
                 openvdb::tools::copyToDense(*g, dense, true);
-                stage(&ReadTiming::copy, t0);
             } else if (auto gi = openvdb::gridPtrCast<openvdb::Int32Grid>(grid)) {
                 std::vector<std::int32_t> q(n);
                 openvdb::tools::Dense<std::int32_t, openvdb::tools::LayoutXYZ> dense(box, q.data());
                 openvdb::tools::copyToDense(*gi, dense, true);
-                stage(&ReadTiming::copy, t0);
-                auto off = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_offset");
-                auto step = gi->getMetadata<openvdb::DoubleMetadata>("bc:quant_step");
-                if (mInfo.quantize <= 0) {
-                    // A u8/u16 store: the integers themselves.
-                    for (std::size_t i = 0; i < n; ++i) out.values[i] = float(q[i]);
-                } else if (!off || !step) {
-                    throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
-                } else {
-                    for (std::size_t i = 0; i < n; ++i) {
-                        std::int32_t v = q[i];
-                        if (v == std::numeric_limits<std::int32_t>::min()) out.values[i] = std::numeric_limits<float>::quiet_NaN();
-                        else if (v == std::numeric_limits<std::int32_t>::min() + 1) out.values[i] = -std::numeric_limits<float>::infinity();
-                        else if (v == std::numeric_limits<std::int32_t>::max()) out.values[i] = std::numeric_limits<float>::infinity();
-                        else out.values[i] = float(off->value() + double(v) * step->value());
-                    }
-                }
+                auto value = [&](const char* key) -> std::optional<double> {
+                    if (auto m = gi->getMetadata<openvdb::DoubleMetadata>(key)) return m->value();
+                    return std::nullopt;
+                };
+                intsToValues(q.data(), n, mInfo.quantize, value("bc:quant_offset"), value("bc:quant_step"), where(r),
+                             out.values.data());
             } else {
-                throw FormatError(where + ": unexpected grid type " + grid->valueType());
+                throw FormatError(where(r) + ": unexpected grid type " + grid->valueType());
             }
         });
     } catch (const Error&) {
-        pool.check();  // a file rewritten under the reader is named as such
+        pool.check();
         throw;
     } catch (const std::exception& ex) {
         pool.check();
-        throw FormatError(where + ": cannot be read (" + ex.what() + ")");
-    }
-    auto t0 = Clock::now();
-    const bool intact = store::crcOf(out.values.data(), n) == r.crc;
-    stage(&ReadTiming::checksum, t0);
-    if (!intact) {
-        pool.check();
-        throw FormatError(where + ": checksum mismatch (the brick is corrupt)");
+        throw FormatError(where(r) + ": cannot be read (" + ex.what() + ")");
     }
     return out;
+}
+
+BrickData BrickStore::readVerified(const BrickRecord& r) const
+{
+    BrickData d = read(r);
+    if (d.constant) return d;
+    const std::size_t n = d.values.size();
+    if (store::crcOf(d.values.data(), n) != r.crc) {
+        pool(r).check();
+        throw FormatError(where(r) + ": checksum mismatch (its values differ from those written)");
+    }
+    BrickData reference = readWithOpenVdb(r);
+    if (std::memcmp(reference.values.data(), d.values.data(), n * sizeof(float)) != 0)
+        throw FormatError(where(r) + ": OpenVDB's own reader gives different values");
+    return d;
 }
 
 Volume readStoreLevel(const BrickStore& store, int level, std::size_t maxVoxels)

@@ -5,6 +5,7 @@
 // of bricksPerFile grids, each written on a second thread while the next fills.
 #include "bricking/brick_store.h"
 #include "bricking/store_layout.h"
+#include "bricking/vdb_grid_decoder.h"
 
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -24,6 +25,7 @@
 #include <fstream>
 #include <future>
 #include <limits>
+#include <unordered_map>
 #include <unistd.h>
 
 namespace brickcast {
@@ -96,7 +98,9 @@ public:
         std::uint32_t flags = mOpt.codec == Codec::Blosc ? openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK
                               : mOpt.codec == Codec::Zip ? openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK
                                                          : openvdb::io::COMPRESS_NONE;
-        mPending = std::async(std::launch::async, [grids, meta, path, flags] {
+        auto located = std::make_shared<std::vector<Located>>();
+        mLocated.push_back(located);
+        mPending = std::async(std::launch::async, [grids, meta, path, flags, located] {
             try {
                 openvdb::io::File file(path);
                 file.setCompression(flags);
@@ -105,6 +109,7 @@ public:
             } catch (const std::exception& e) {
                 throw IoError(path + ": cannot write brick file (" + e.what() + ")");
             }
+            locate(path, *located);
         });
     }
 
@@ -116,12 +121,51 @@ public:
 
     const std::vector<std::string>& files() const { return mFiles; }
 
+    /// Sets each record's offset, length and hash from the file it went to (after finish()).
+    void placeRecords(std::vector<BrickRecord>& records) const
+    {
+        std::vector<std::unordered_map<std::string, const Located*>> byName(mLocated.size());
+        for (std::size_t f = 0; f < mLocated.size(); ++f)
+            for (const Located& l : *mLocated[f]) byName[f][l.span.name] = &l;
+        for (BrickRecord& r : records) {
+            auto it = byName.at(r.file).find(store::gridName(r));
+            if (it == byName[r.file].end())
+                throw IoError(mDir + "/" + mFiles.at(r.file) + ": brick " + brickName(r) + " is missing from the written file");
+            r.offset = it->second->span.offset;
+            r.length = it->second->span.length;
+            r.hash = it->second->hash;
+        }
+    }
+
 private:
+    /// Where a written grid lies, and the hash of its bytes.
+    struct Located {
+        vdbfile::GridSpan span;
+        std::uint64_t hash = 0;
+    };
+
+    /// Reads back the written file's grid descriptors and hashes each grid's bytes (the file was
+    /// just written, so this reads from the page cache).
+    static void locate(const std::string& path, std::vector<Located>& out)
+    {
+        std::ifstream in(path, std::ios::binary);
+        std::vector<char> bytes;
+        for (vdbfile::GridSpan& span : vdbfile::gridSpans(path)) {
+            bytes.resize(span.length);
+            in.seekg(std::streamoff(span.offset));
+            in.read(bytes.data(), std::streamsize(span.length));
+            if (!in) throw IoError(path + ": cannot read back grid " + span.name);
+            out.push_back({std::move(span), store::hashOf(bytes.data(), bytes.size())});
+        }
+    }
+
+
     std::string mDir;
     const ConvertOptions& mOpt;
     openvdb::MetaMap mMeta;
     openvdb::GridPtrVec mGrids;
     std::vector<std::string> mFiles;
+    std::vector<std::shared_ptr<std::vector<Located>>> mLocated;  ///< per file, filled by its writing thread
     std::future<void> mPending;
 };
 
@@ -468,6 +512,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& path, const
         case ValueType::F32: streamLevels<float>(source, s, dims, info); break;
         }
         writer.finish();
+        writer.placeRecords(records);
         progress.finish();
         info.files = writer.files();
         BC_CHECK_EQ(records.size(), total);

@@ -24,7 +24,7 @@ int runInfo(const std::vector<std::string>& args)
     bool verify = false, json = false, noProgress = false, bench = false;
     std::size_t benchBricks = 2000;
     app.add_option("store", path, "the brick store (folder)")->required();
-    app.add_flag("--verify", verify, "read every brick back and check its checksum");
+    app.add_flag("--verify", verify, "read every brick back, check its checksums and compare it with OpenVDB's own reader");
     app.add_flag("--json", json, "print a JSON summary");
     app.add_flag("--no-progress", noProgress, "never show a progress display");
     app.add_flag("--bench", bench,
@@ -54,7 +54,7 @@ int runInfo(const std::vector<std::string>& args)
         Progress progress("verify", "bricks", recs.size(), !noProgress && !json);
         tbb::parallel_for(std::size_t(0), recs.size(), [&](std::size_t i) {
             try {
-                BrickData b = store->read(recs[i]);
+                BrickData b = store->readVerified(recs[i]);
                 if (!b.constant) decompressed += b.values.size() * sizeof(float);
             } catch (const Error& e) {
                 std::lock_guard<std::mutex> lock(m);
@@ -129,7 +129,7 @@ int runInfo(const std::vector<std::string>& args)
                     benchResult["ms_per_brick_cold"].get<double>(),
                     benchResult["store_mb_per_second"].get<double>(), benchResult["blosc_mb_per_second"].get<double>(),
                     100 * benchResult["fraction_of_blosc"].get<double>());
-    if (verify) std::printf("verified: all %llu bricks read back with matching checksums\n", (unsigned long long)s.bricks);
+    if (verify) std::printf("verified: all %llu bricks read back with matching checksums and the same values through OpenVDB\n", (unsigned long long)s.bricks);
     return 0;
 }
 

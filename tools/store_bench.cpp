@@ -12,19 +12,20 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
 {
     using Clock = std::chrono::steady_clock;
     if (picked.empty()) return {{"bricks", 0}};
-    // Cold pass: the first read from each file opens an OpenVDB handle on it (which parses all its
-    // grid descriptors). Warm pass: the same bricks again with the handles open, as a renderer's
-    // loader threads read them.
+    // Cold pass: the first read from each file opens it and reads its header. Warm pass: the same
+    // bricks again with the files open, as a renderer's loader threads read them.
     std::vector<std::vector<float>> values;
     auto t0 = Clock::now();
     for (const BrickRecord& r : picked) values.push_back(store.read(r).values);
     double coldSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    // Into one reused buffer, as raw Blosc below decompresses into one.
+    std::vector<float> into(values.front().size());
     t0 = Clock::now();
-    for (const BrickRecord& r : picked) store.read(r);
+    for (const BrickRecord& r : picked) store.readInto(r, into.data());
     double readSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
     // Once more with the stages timed (the clock reads cost a little, so the totals above stay apart).
     BrickStore::ReadTiming stages;
-    for (const BrickRecord& r : picked) store.read(r, &stages);
+    for (const BrickRecord& r : picked) store.readInto(r, into.data(), &stages);
     const std::size_t leaf = 512 * sizeof(float);
     std::vector<std::vector<std::vector<char>>> packed(values.size());
     std::uint64_t bytes = 0;
@@ -53,9 +54,9 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
             {"blosc_mb_per_second", bloscRate},
             {"fraction_of_blosc", storeRate / bloscRate},
             {"ms_per_brick_stages",
-             {{"deserialise", 1e3 * stages.deserialise / double(picked.size())},
-              {"copy", 1e3 * stages.copy / double(picked.size())},
-              {"checksum", 1e3 * stages.checksum / double(picked.size())}}},
+             {{"read", 1e3 * stages.read / double(picked.size())},
+              {"hash", 1e3 * stages.hash / double(picked.size())},
+              {"decode", 1e3 * stages.decode / double(picked.size())}}},
             {"ms_per_brick_blosc", 1e3 * bloscSeconds / double(picked.size())}};
 }
 

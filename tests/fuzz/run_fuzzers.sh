@@ -14,7 +14,7 @@ for f in "${common[@]}"; do srcs+=("$SRC/src/$f"); done
 for f in "${bricking[@]}"; do srcs+=("$SRC/bricking/$f"); done
 flags=(-std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
        -I"$SRC/src" -I"$SRC" -isystem /usr/include/nifti)
-libs=(-ltbb -lteem -lnifti2 -ltiff -lz -lpthread)
+libs=(-ltbb -lteem -lnifti2 -ltiff -lz -lxxhash -lpthread)
 # The library part once, as an object archive, then each target.
 if [ ! -f "$OUT/libfuzzcommon.a" ] || [ -n "$(find "$SRC/bricking" "$SRC/src/core" -newer "$OUT/libfuzzcommon.a" -name '*.cpp' -o -newer "$OUT/libfuzzcommon.a" -name '*.h' | head -1)" ]; then
     rm -f "$OUT"/*.o
@@ -26,8 +26,8 @@ if [ ! -f "$OUT/libfuzzcommon.a" ] || [ -n "$(find "$SRC/bricking" "$SRC/src/cor
     ar rcs "$OUT/libfuzzcommon.a" "$OUT"/*.o
 fi
 mkdir -p "$OUT/seeds/index" "$OUT/seeds/manifest" "$OUT/seeds/nrrd" "$OUT/seeds/nifti" "$OUT/seeds/tiff"
-printf 'BCBRIDX1\1\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0' > "$OUT/seeds/index/empty"
-printf '{"format": "brickcast-store", "format_version": 1, "dims": [4,4,4]}' > "$OUT/seeds/manifest/partial"
+printf 'BCBRIDX1\2\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0' > "$OUT/seeds/index/empty"
+printf '{"format": "brickcast-store", "format_version": 2, "dims": [4,4,4]}' > "$OUT/seeds/manifest/partial"
 printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n\0\1\2\3\4\5\6\7' > "$OUT/seeds/nrrd/raw"
 printf 'II*\0' > "$OUT/seeds/tiff/magic"
 head -c 352 /dev/zero > "$OUT/seeds/nifti/zero"

@@ -1,0 +1,450 @@
+// SPDX-License-Identifier: MIT
+#include "bricking/vdb_grid_decoder.h"
+
+#include "core/error.h"
+
+#include <openvdb/io/Compression.h>
+#include <openvdb/io/io.h>
+#include <openvdb/math/Transform.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/util/NodeMasks.h>
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <fstream>
+#include <istream>
+#include <streambuf>
+
+namespace brickcast::vdbfile {
+
+namespace {
+
+using openvdb::Index;
+
+/// A seekable input stream buffer over bytes in memory (OpenVDB's decoder seeks past the values
+/// it is told to skip).
+class MemoryBuf : public std::streambuf {
+public:
+    void reset(const std::uint8_t* bytes, std::size_t n)
+    {
+        char* p = const_cast<char*>(reinterpret_cast<const char*>(bytes));
+        setg(p, p, p + n);
+    }
+    std::size_t position() const { return std::size_t(gptr() - eback()); }
+
+protected:
+    pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override
+    {
+        if (!(which & std::ios_base::in)) return pos_type(off_type(-1));
+        const off_type size = egptr() - eback();
+        const off_type base = dir == std::ios_base::beg ? 0 : dir == std::ios_base::cur ? off_type(gptr() - eback()) : size;
+        const off_type target = base + off;
+        if (target < 0 || target > size) return pos_type(off_type(-1));
+        setg(eback(), eback() + target, egptr());
+        return pos_type(target);
+    }
+    pos_type seekpos(pos_type pos, std::ios_base::openmode which) override
+    {
+        return seekoff(off_type(pos), std::ios_base::beg, which);
+    }
+};
+
+template <typename T>
+T take(std::istream& is)
+{
+    T v{};
+    is.read(reinterpret_cast<char*>(&v), sizeof(T));
+    return v;
+}
+
+/// OpenVDB's strings: a 32-bit length, then the characters.
+std::string takeString(std::istream& is, std::size_t limit = 1 << 20)
+{
+    const auto n = take<std::uint32_t>(is);
+    if (!is || n > limit) {
+        is.setstate(std::ios::failbit);
+        return {};
+    }
+    std::string s(n, '\0');
+    is.read(s.data(), std::streamsize(n));
+    return s;
+}
+
+/// A node's tile (or the background where no node is) over a box of the brick.
+template <typename T>
+struct Fill {
+    std::array<int, 3> lo, hi;
+    T value;
+};
+
+/// Per-thread buffers, reused from read to read.
+template <typename T>
+struct Scratch {
+    MemoryBuf buf;
+    std::istream is{&buf};
+    openvdb::io::StreamMetadata::Ptr meta = std::make_shared<openvdb::io::StreamMetadata>();
+    std::vector<T> tiles5, tiles4;
+    std::vector<Fill<T>> fills;
+    std::vector<openvdb::Coord> leaves;
+};
+
+template <typename T>
+Scratch<T>& scratch()
+{
+    thread_local Scratch<T> s;
+    return s;
+}
+
+/// The serialised tree of a Tree<Root<Internal<Internal<Leaf<T, 3>, 4>, 5>>> (every standard
+/// grid type), read into a dense brick.
+template <typename T>
+class TreeDecoder {
+public:
+    TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, T* out)
+        : mS(s), mIs(s.is), mCompression(compression), mEdge(edge), mHalf(fromHalf), mOut(out)
+    {
+        mS.fills.clear();
+        mS.leaves.clear();
+    }
+
+    void decode()
+    {
+        if (take<std::int32_t>(mIs) != 1) fail("the tree does not hold exactly one buffer");
+        mBackground = take<T>(mIs);
+        openvdb::io::setGridBackgroundValuePtr(mIs, &mBackground);
+        const auto numTiles = take<std::uint32_t>(mIs), numChildren = take<std::uint32_t>(mIs);
+        check("root node");
+        for (std::uint32_t i = 0; i < numTiles; ++i) {
+            openvdb::Coord o = takeCoord();
+            T value = take<T>(mIs);
+            take<char>(mIs);  // active
+            check("root tile");
+            addFill(o, 1 << 12, value);
+        }
+        for (std::uint32_t i = 0; i < numChildren; ++i) {
+            openvdb::Coord o = takeCoord();
+            check("root child");
+            readInternal5(o);
+        }
+        // Where no internal node of the second level holds the whole brick, some voxels may lie
+        // in no node at all: they take the background, as in copyToDense.
+        if (!mCovered) fillBox({0, 0, 0}, {mEdge, mEdge, mEdge}, mBackground);
+        for (const Fill<T>& f : mS.fills) fillBox(f.lo, f.hi, f.value);
+        readLeafBuffers();
+    }
+
+private:
+    [[noreturn]] static void fail(const std::string& what) { throw FormatError(what); }
+    void check(const char* where)
+    {
+        if (!mIs) fail(std::string("truncated or malformed grid (in its ") + where + ")");
+    }
+
+    openvdb::Coord takeCoord()
+    {
+        std::int32_t v[3];
+        mIs.read(reinterpret_cast<char*>(v), sizeof v);
+        return openvdb::Coord(v[0], v[1], v[2]);
+    }
+
+    /// The part of the cube [o, o + size)^3 inside the brick; false when there is none.
+    bool clip(const openvdb::Coord& o, std::int64_t size, std::array<int, 3>& lo, std::array<int, 3>& hi) const
+    {
+        for (int a = 0; a < 3; ++a) {
+            const std::int64_t l = std::max<std::int64_t>(0, o[a]), h = std::min<std::int64_t>(mEdge, std::int64_t(o[a]) + size);
+            if (l >= h) return false;
+            lo[std::size_t(a)] = int(l);
+            hi[std::size_t(a)] = int(h);
+        }
+        return true;
+    }
+
+    void addFill(const openvdb::Coord& o, std::int64_t size, T value)
+    {
+        Fill<T> f{{}, {}, value};
+        if (clip(o, size, f.lo, f.hi)) mS.fills.push_back(f);
+    }
+
+    void fillBox(const std::array<int, 3>& lo, const std::array<int, 3>& hi, T value)
+    {
+        const std::size_t e = std::size_t(mEdge);
+        for (int z = lo[2]; z < hi[2]; ++z)
+            for (int y = lo[1]; y < hi[1]; ++y) {
+                T* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
+                std::fill(row + lo[0], row + hi[0], value);
+            }
+    }
+
+    /// A node's tile values. When no tile is active and every inactive value is the background
+    /// (what a brick's nodes hold, and the metadata byte says so), they are skipped, not decoded.
+    template <typename MaskT>
+    bool readTiles(const MaskT& valueMask, std::vector<T>& tiles)
+    {
+        if (valueMask.isOff() && mIs.peek() == openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
+            openvdb::io::readCompressedValues<T, MaskT>(mIs, nullptr, MaskT::SIZE, valueMask, mHalf);
+            return false;
+        }
+        tiles.resize(MaskT::SIZE);
+        openvdb::io::readCompressedValues(mIs, tiles.data(), MaskT::SIZE, valueMask, mHalf);
+        return true;
+    }
+
+    /// Calls @p f(n, origin) for every entry of a node (2^L per axis, entries of 2^C voxels) at
+    /// @p origin that overlaps the brick.
+    template <int L, int C, typename F>
+    void forEntriesInBrick(const openvdb::Coord& origin, F&& f) const
+    {
+        std::array<std::int64_t, 3> first{}, last{};
+        for (int a = 0; a < 3; ++a) {
+            const std::int64_t rel0 = -std::int64_t(origin[a]), rel1 = std::int64_t(mEdge) - 1 - origin[a];
+            first[std::size_t(a)] = std::max<std::int64_t>(0, rel0 >= 0 ? rel0 >> C : 0);
+            last[std::size_t(a)] = std::min<std::int64_t>((1 << L) - 1, rel1 >> C);  // arithmetic shift: floor
+            if (rel1 < 0 || first[std::size_t(a)] > last[std::size_t(a)]) return;
+        }
+        for (std::int64_t x = first[0]; x <= last[0]; ++x)
+            for (std::int64_t y = first[1]; y <= last[1]; ++y)
+                for (std::int64_t z = first[2]; z <= last[2]; ++z)
+                    f(Index((x << (2 * L)) | (y << L) | z),
+                      openvdb::Coord(origin[0] + int(x << C), origin[1] + int(y << C), origin[2] + int(z << C)));
+    }
+
+    static openvdb::Coord childOrigin(const openvdb::Coord& origin, Index n, int L, int C)
+    {
+        const int x = int(n >> (2 * L)), y = int((n >> L) & ((1u << L) - 1)), z = int(n & ((1u << L) - 1));
+        return openvdb::Coord(origin[0] + (x << C), origin[1] + (y << C), origin[2] + (z << C));
+    }
+
+    void readInternal5(const openvdb::Coord& origin)
+    {
+        openvdb::util::NodeMask<5> childMask, valueMask;
+        childMask.load(mIs);
+        valueMask.load(mIs);
+        check("top internal node");
+        const bool decoded = readTiles(valueMask, mS.tiles5);
+        check("top internal node's tiles");
+        forEntriesInBrick<5, 7>(origin, [&](Index n, const openvdb::Coord& o) {
+            if (!childMask.isOn(n)) addFill(o, 1 << 7, decoded ? mS.tiles5[n] : mBackground);
+        });
+        for (auto it = childMask.beginOn(); it; ++it) readInternal4(childOrigin(origin, it.pos(), 5, 7));
+    }
+
+    void readInternal4(const openvdb::Coord& origin)
+    {
+        openvdb::util::NodeMask<4> childMask, valueMask;
+        childMask.load(mIs);
+        valueMask.load(mIs);
+        check("internal node");
+        const bool decoded = readTiles(valueMask, mS.tiles4);
+        check("internal node's tiles");
+        if (origin == openvdb::Coord(0) && mEdge <= (1 << 7)) mCovered = true;
+        forEntriesInBrick<4, 3>(origin, [&](Index n, const openvdb::Coord& o) {
+            if (!childMask.isOn(n)) addFill(o, 1 << 3, decoded ? mS.tiles4[n] : mBackground);
+        });
+        for (auto it = childMask.beginOn(); it; ++it) {
+            mS.leaves.push_back(childOrigin(origin, it.pos(), 4, 3));
+            mIs.seekg(openvdb::util::NodeMask<3>::memUsage(), std::ios_base::cur);  // the leaf's mask, again with its buffer
+        }
+        check("leaf masks");
+    }
+
+    /// One leaf's 512 values. What a brick's partly inactive leaves hold (mask compression, every
+    /// inactive value the background) is read here: the active values through OpenVDB's readData,
+    /// then spread over the mask's set bits a word at a time (readCompressedValues tests the mask
+    /// bit by bit, which took 40 % of decoding a CT brick). Everything else goes to
+    /// readCompressedValues itself.
+    void readLeafValues(const openvdb::util::NodeMask<3>& mask, T* values)
+    {
+        const Index count = mask.countOn();
+        if (!(mCompression & openvdb::io::COMPRESS_ACTIVE_MASK) || count == 512 ||
+            mIs.peek() != openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
+            openvdb::io::readCompressedValues(mIs, values, 512, mask, mHalf);
+            return;
+        }
+        mIs.get();  // the metadata byte
+        T active[512];
+        if (mHalf)
+            openvdb::io::HalfReader<openvdb::io::RealToHalf<T>::isReal, T>::read(mIs, active, count, mCompression);
+        else
+            openvdb::io::readData<T>(mIs, active, count, mCompression);
+        std::fill(values, values + 512, mBackground);
+        Index k = 0;
+        for (Index w = 0; w < 8; ++w)
+            for (std::uint64_t word = mask.template getWord<std::uint64_t>(w); word; word &= word - 1)
+                values[(w << 6) + Index(__builtin_ctzll(word))] = active[k++];
+    }
+
+    void readLeafBuffers()
+    {
+        T values[512];
+        const std::size_t e = std::size_t(mEdge);
+        for (const openvdb::Coord& o : mS.leaves) {
+            openvdb::util::NodeMask<3> mask;
+            mask.load(mIs);
+            readLeafValues(mask, values);
+            check("leaf buffers");
+            std::array<int, 3> lo{}, hi{};
+            if (!clip(o, 8, lo, hi)) continue;
+            // Leaf values are z fastest; the brick is x fastest.
+            for (int z = lo[2]; z < hi[2]; ++z)
+                for (int y = lo[1]; y < hi[1]; ++y) {
+                    T* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
+                    const T* src = values + ((y - o[1]) << 3) + (z - o[2]);
+                    for (int x = lo[0]; x < hi[0]; ++x) row[x] = src[(x - o[0]) << 6];
+                }
+        }
+    }
+
+    Scratch<T>& mS;
+    std::istream& mIs;
+    const std::uint32_t mCompression;
+    const int mEdge;
+    const bool mHalf;
+    T* mOut;
+    T mBackground{};
+    bool mCovered = false;
+};
+
+const std::string kFloatType = "Tree_float_5_4_3", kIntType = "Tree_int32_5_4_3", kHalfSuffix = "_HalfFloat";
+
+template <typename T>
+Decoded decodeAs(Scratch<T>& s, std::size_t n, bool fromHalf, int edge, T* out)
+{
+    std::istream& is = s.is;
+    // The grid's compression flags, metadata and transform come before its tree.
+    const auto compression = take<std::uint32_t>(is);
+    openvdb::io::setDataCompression(is, compression);
+    Decoded d;
+    const auto count = take<std::uint32_t>(is);
+    if (!is || count > n) throw FormatError("malformed grid metadata");
+    for (std::uint32_t i = 0; i < count && is; ++i) {
+        std::string key = takeString(is), type = takeString(is);
+        const auto size = take<std::uint32_t>(is);
+        if (!is) break;
+        if (type == "double" && size == sizeof(double) && (key == "bc:quant_offset" || key == "bc:quant_step"))
+            (key == "bc:quant_offset" ? d.quantOffset : d.quantStep) = take<double>(is);
+        else
+            is.seekg(std::streamoff(size), std::ios_base::cur);
+    }
+    if (!is) throw FormatError("truncated grid metadata");
+    openvdb::math::Transform transform;
+    transform.read(is);
+    if (!is) throw FormatError("truncated grid transform");
+    TreeDecoder<T>(s, compression, edge, fromHalf, out).decode();
+    if (s.buf.position() != n)
+        throw FormatError("the grid's tree ends " + std::to_string(s.buf.position()) + " bytes into its " +
+                          std::to_string(n) + " (not a brick grid this reader understands)");
+    return d;
+}
+
+}  // namespace
+
+Header parseHeader(const std::uint8_t* b, std::size_t n, const std::string& file)
+{
+    if (n < kHeaderBytes) throw FormatError(file + ": shorter than an OpenVDB file header");
+    std::int64_t magic;
+    std::memcpy(&magic, b, 8);
+    if (magic != std::int64_t(openvdb::OPENVDB_MAGIC)) throw FormatError(file + ": not an OpenVDB file (bad magic)");
+    Header h;
+    std::memcpy(&h.fileVersion, b + 8, 4);
+    std::memcpy(&h.libraryMajor, b + 12, 4);
+    std::memcpy(&h.libraryMinor, b + 16, 4);
+    if (h.fileVersion < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION)
+        throw FormatError(file + ": OpenVDB file version " + std::to_string(h.fileVersion) + ", expected at least " +
+                          std::to_string(openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION));
+    if (b[20] == 0) throw FormatError(file + ": written without grid offsets");
+    return h;
+}
+
+std::vector<GridSpan> gridSpans(const std::string& path, Header* headerOut)
+{
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IoError(path + ": cannot open");
+    in.seekg(0, std::ios::end);
+    const auto fileSize = std::int64_t(in.tellg());
+    in.seekg(0);
+    std::uint8_t head[kHeaderBytes];
+    in.read(reinterpret_cast<char*>(head), sizeof head);
+    const Header header = parseHeader(head, in ? sizeof head : 0, path);
+    if (headerOut) *headerOut = header;
+    auto bad = [&](const std::string& what) { return FormatError(path + ": " + what); };
+    // File metadata: a count, then name, type name, size and value for each entry.
+    const auto metaCount = take<std::uint32_t>(in);
+    for (std::uint32_t i = 0; i < metaCount && in; ++i) {
+        takeString(in);
+        takeString(in);
+        in.seekg(std::streamoff(take<std::uint32_t>(in)), std::ios::cur);
+    }
+    const auto gridCount = take<std::int32_t>(in);
+    if (!in || gridCount < 0) throw bad("truncated file metadata");
+    std::vector<GridSpan> spans;
+    for (std::int32_t i = 0; i < gridCount; ++i) {
+        GridSpan s;
+        s.offset = std::uint64_t(in.tellg());
+        s.name = takeString(in);
+        takeString(in);  // grid type
+        takeString(in);  // instance parent
+        take<std::int64_t>(in);  // grid position
+        take<std::int64_t>(in);  // block position
+        const auto end = take<std::int64_t>(in);
+        if (!in || end <= std::int64_t(s.offset) || end > fileSize)
+            throw bad("grid descriptor " + std::to_string(i) + " is truncated or points outside the file");
+        s.length = std::uint64_t(end) - s.offset;
+        spans.push_back(std::move(s));
+        in.seekg(end);
+    }
+    return spans;
+}
+
+Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset, const Header& header,
+                   const std::string& name, int edge, float* floats, std::int32_t* ints)
+{
+    // The descriptor: name, type, instance parent, then where the grid's data start and end.
+    MemoryBuf descriptorBuf;
+    descriptorBuf.reset(bytes, n);
+    std::istream d(&descriptorBuf);
+    const std::string unique = takeString(d), type = takeString(d), parent = takeString(d);
+    const auto gridPos = take<std::int64_t>(d);
+    take<std::int64_t>(d);
+    const auto endPos = take<std::int64_t>(d);
+    if (!d) throw FormatError("truncated grid descriptor");
+    if (unique != name) throw FormatError("holds grid \"" + unique + "\" where the index expects \"" + name + "\"");
+    if (!parent.empty()) throw FormatError("is an instance of another grid");
+    if (gridPos != std::int64_t(fileOffset + descriptorBuf.position()) || endPos != std::int64_t(fileOffset + n))
+        throw FormatError("the grid's descriptor and the index disagree on where it lies");
+    const bool fromHalf = type.size() > kHalfSuffix.size() && type.compare(type.size() - kHalfSuffix.size(), kHalfSuffix.size(), kHalfSuffix) == 0;
+    const std::string base = fromHalf ? type.substr(0, type.size() - kHalfSuffix.size()) : type;
+    if (base != kFloatType && base != kIntType) throw FormatError("unexpected grid type " + type);
+    if ((base == kFloatType && !floats) || (base == kIntType && !ints))
+        throw FormatError("holds a grid of type " + type + " where the store keeps " + (floats ? "FloatGrids" : "Int32Grids"));
+
+    auto setUp = [&](auto& s) {
+        s.buf.reset(bytes + descriptorBuf.position(), n - descriptorBuf.position());
+        s.is.clear();
+        s.meta->setFileVersion(header.fileVersion);
+        s.meta->setLibraryVersion(openvdb::VersionId(header.libraryMajor, header.libraryMinor));
+        s.meta->setHalfFloat(fromHalf);
+        s.meta->setSeekable(true);
+        s.meta->setGridClass(openvdb::GRID_UNKNOWN);
+        s.meta->setBackgroundPtr(nullptr);
+        openvdb::io::setStreamMetadataPtr(s.is, s.meta, /*transfer=*/true);
+    };
+    try {
+        if (base == kFloatType) {
+            auto& s = scratch<float>();
+            setUp(s);
+            return decodeAs<float>(s, n - descriptorBuf.position(), fromHalf, edge, floats);
+        }
+        auto& s = scratch<std::int32_t>();
+        setUp(s);
+        Decoded out = decodeAs<std::int32_t>(s, n - descriptorBuf.position(), false, edge, ints);
+        out.integer = true;
+        return out;
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        throw FormatError(std::string("does not decode (") + e.what() + ")");
+    }
+}
+
+}  // namespace brickcast::vdbfile
