@@ -4,7 +4,6 @@
 #include "core/error.h"
 
 #include <algorithm>
-#include <chrono>
 
 namespace brickcast {
 
@@ -43,9 +42,9 @@ std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
     lock.unlock();
 
     std::shared_ptr<const BrickData> data;
-    auto t0 = std::chrono::steady_clock::now();
+    BrickStore::ReadTiming timing;
     try {
-        data = std::make_shared<const BrickData>(mStore.read(rec));
+        data = std::make_shared<const BrickData>(mStore.read(rec, &timing));
     } catch (...) {
         lock.lock();
         mLru.erase(mEntries[record].pos);
@@ -53,10 +52,9 @@ std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
         mLoaded.notify_all();
         throw;
     }
-    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
     lock.lock();
-    mStats.readSeconds += secs;
+    mStats.readSeconds += timing.read + timing.hash;
+    mStats.decompressSeconds += timing.decode;
     mStats.bytesDecompressed += data->constant ? 0 : mBrickBytes;
     mEntries[record].data = data;
     mUsed += mBrickBytes;

@@ -19,7 +19,8 @@ struct HostCacheStats {
     std::uint64_t constant = 0;      ///< constant bricks: made from the index, never cached
     std::uint64_t bytesDecompressed = 0;
     std::uint64_t peakBytes = 0;     ///< most bytes of bricks the cache held at once
-    double readSeconds = 0;  ///< summed over loader threads: read + decompress + checksum
+    double readSeconds = 0;        ///< summed over loader threads: reading the bricks' bytes and checking their hash
+    double decompressSeconds = 0;  ///< summed over loader threads: decoding them into dense bricks
 };
 
 class HostBrickCache {

@@ -65,6 +65,7 @@ OutOfCoreStats OutOfCoreStats::since(const OutOfCoreStats& e) const
     d.hostMisses -= e.hostMisses;
     d.constantBricks -= e.constantBricks;
     d.readSeconds -= e.readSeconds;
+    d.decompressSeconds -= e.decompressSeconds;
     d.loadSeconds -= e.loadSeconds;
     d.uploadSeconds -= e.uploadSeconds;
     d.raycastSeconds -= e.raycastSeconds;
@@ -259,6 +260,7 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     mStats.hostPeakBytes = hs.peakBytes;
     mStats.bytesDecompressed = hs.bytesDecompressed;
     mStats.readSeconds = hs.readSeconds;
+    mStats.decompressSeconds = hs.decompressSeconds;
     std::vector<RayOutput> out(n);
     for (std::size_t i = 0; i < n; ++i) out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps, raw[i].flags};
     return out;

@@ -45,7 +45,8 @@ struct OutOfCoreStats {
     std::uint64_t hostHits = 0, hostMisses = 0;
     std::uint64_t constantBricks = 0;   ///< of the loads, constant bricks (filled from the index, no read)
     std::uint64_t hostPeakBytes = 0;    ///< most bytes the host cache held (never above its budget)
-    double readSeconds = 0;             ///< read + decompress + checksum, summed over loader threads
+    double readSeconds = 0;             ///< reading bricks' bytes and checking their hash, summed over loader threads
+    double decompressSeconds = 0;       ///< decoding them into dense bricks, summed over loader threads
     double loadSeconds = 0;             ///< wall time of loading (threads in parallel)
     double uploadSeconds = 0;
     double raycastSeconds = 0;          ///< kernel passes
