@@ -87,7 +87,7 @@ add_library(brickcast_bricking STATIC
 target_include_directories(brickcast_bricking SYSTEM PRIVATE ${BRICKCAST_TEEM_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE}/nifti)
 target_link_libraries(brickcast_bricking
     PUBLIC brickcast::core Threads::Threads
-    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::TIFF PkgConfig::XXHASH ${BRICKCAST_NIFTI2}
+    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::TIFF PkgConfig::XXHASH PkgConfig::BLOSC ${BRICKCAST_NIFTI2}
             $<$<BOOL:${BRICKCAST_ZNZ}>:${BRICKCAST_ZNZ}> ${BRICKCAST_TEEM} brickcast_warnings)
 add_library(brickcast::bricking ALIAS brickcast_bricking)
 

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 
+#include <blosc.h>
 #include <openvdb/io/Compression.h>
 #include <openvdb/io/io.h>
 #include <openvdb/math/Transform.h>
@@ -15,6 +16,10 @@
 #include <fstream>
 #include <istream>
 #include <streambuf>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace brickcast::vdbfile {
 
@@ -32,6 +37,8 @@ public:
         setg(p, p, p + n);
     }
     std::size_t position() const { return std::size_t(gptr() - eback()); }
+    std::size_t size() const { return std::size_t(egptr() - eback()); }
+    const std::uint8_t* data() const { return reinterpret_cast<const std::uint8_t*>(eback()); }
 
 protected:
     pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override
@@ -71,6 +78,35 @@ std::string takeString(std::istream& is, std::size_t limit = 1 << 20)
     return s;
 }
 
+/// A whole 8^3 leaf (z fastest) into the brick (x fastest, @p e per axis) at @p o: for each y an
+/// 8x8 transpose, done as four 4x4 transposes of 32-bit lanes where SSE2 is there (a third of
+/// the scalar loop's time; the leaf copy was the largest cost of decoding an incompressible brick).
+template <typename T>
+void storeLeaf(const T* leaf, T* out, std::size_t e, const openvdb::Coord& o)
+{
+    static_assert(sizeof(T) == 4, "32-bit values");
+    auto row = [&](int z, int y) { return out + (std::size_t(o[2] + z) * e + std::size_t(o[1] + y)) * e + std::size_t(o[0]); };
+#if defined(__SSE2__)
+    for (int y = 0; y < 8; ++y)
+        for (int x0 = 0; x0 < 8; x0 += 4)
+            for (int z0 = 0; z0 < 8; z0 += 4) {
+                __m128i r[4];
+                for (int i = 0; i < 4; ++i)
+                    r[i] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(leaf + ((x0 + i) << 6) + (y << 3) + z0));
+                const __m128i t0 = _mm_unpacklo_epi32(r[0], r[1]), t1 = _mm_unpacklo_epi32(r[2], r[3]);
+                const __m128i t2 = _mm_unpackhi_epi32(r[0], r[1]), t3 = _mm_unpackhi_epi32(r[2], r[3]);
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 0, y) + x0), _mm_unpacklo_epi64(t0, t1));
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 1, y) + x0), _mm_unpackhi_epi64(t0, t1));
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 2, y) + x0), _mm_unpacklo_epi64(t2, t3));
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 3, y) + x0), _mm_unpackhi_epi64(t2, t3));
+            }
+#else
+    for (int z = 0; z < 8; ++z)
+        for (int y = 0; y < 8; ++y)
+            for (int x = 0; x < 8; ++x) row(z, y)[x] = leaf[(x << 6) + (y << 3) + z];
+#endif
+}
+
 /// A node's tile (or the background where no node is) over a box of the brick.
 template <typename T>
 struct Fill {
@@ -84,7 +120,7 @@ struct Scratch {
     MemoryBuf buf;
     std::istream is{&buf};
     openvdb::io::StreamMetadata::Ptr meta = std::make_shared<openvdb::io::StreamMetadata>();
-    std::vector<T> tiles5, tiles4;
+    std::vector<T> tiles5, tiles4, active;
     std::vector<Fill<T>> fills;
     std::vector<openvdb::Coord> leaves;
 };
@@ -101,8 +137,10 @@ Scratch<T>& scratch()
 template <typename T>
 class TreeDecoder {
 public:
-    TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, T* out)
-        : mS(s), mIs(s.is), mCompression(compression), mEdge(edge), mHalf(fromHalf), mOut(out)
+    TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, T* out, std::size_t base,
+                std::vector<std::size_t>* valueBlocks)
+        : mS(s), mIs(s.is), mCompression(compression), mEdge(edge), mHalf(fromHalf), mOut(out), mBase(base),
+          mValueBlocks(valueBlocks)
     {
         mS.fills.clear();
         mS.leaves.clear();
@@ -186,7 +224,7 @@ private:
             return false;
         }
         tiles.resize(MaskT::SIZE);
-        openvdb::io::readCompressedValues(mIs, tiles.data(), MaskT::SIZE, valueMask, mHalf);
+        readValues(valueMask, tiles.data(), false);
         return true;
     }
 
@@ -248,30 +286,58 @@ private:
         check("leaf masks");
     }
 
-    /// One leaf's 512 values. What a brick's partly inactive leaves hold (mask compression, every
-    /// inactive value the background) is read here: the active values through OpenVDB's readData,
-    /// then spread over the mask's set bits a word at a time (readCompressedValues tests the mask
-    /// bit by bit, which took 40 % of decoding a CT brick). Everything else goes to
-    /// readCompressedValues itself.
-    void readLeafValues(const openvdb::util::NodeMask<3>& mask, T* values)
+    /// A node's values (a leaf's 512, an internal node's tiles). What a brick's nodes hold (mask
+    /// compression with every inactive value the background, or all values stored) is read here:
+    /// the stored values through OpenVDB's readData, then spread over the mask's set bits a word at
+    /// a time; readCompressedValues tests the mask bit by bit, which took 40 % of decoding a CT
+    /// brick. Nodes with other inactive values or a selection mask go to readCompressedValues.
+    /// With @p log, records where the stored values start (the leaves' buffers, for benchmarks).
+    template <typename MaskT>
+    void readValues(const MaskT& mask, T* values, bool log)
     {
-        const Index count = mask.countOn();
-        if (!(mCompression & openvdb::io::COMPRESS_ACTIVE_MASK) || count == 512 ||
-            mIs.peek() != openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
-            openvdb::io::readCompressedValues(mIs, values, 512, mask, mHalf);
+        constexpr Index kSize = MaskT::SIZE;
+        const int metadata = mIs.peek();
+        if (metadata != openvdb::io::NO_MASK_OR_INACTIVE_VALS && metadata != openvdb::io::NO_MASK_AND_ALL_VALS) {
+            openvdb::io::readCompressedValues(mIs, values, kSize, mask, mHalf);
             return;
         }
-        mIs.get();  // the metadata byte
-        T active[512];
+        mIs.get();
+        const bool maskCompressed = mCompression & openvdb::io::COMPRESS_ACTIVE_MASK;
+        const Index count = maskCompressed && metadata != openvdb::io::NO_MASK_AND_ALL_VALS ? mask.countOn() : kSize;
+        if (log && mValueBlocks) mValueBlocks->push_back(mBase + mS.buf.position());
+        if (count < kSize) mS.active.resize(count);
+        T* dst = count == kSize ? values : mS.active.data();
         if (mHalf)
-            openvdb::io::HalfReader<openvdb::io::RealToHalf<T>::isReal, T>::read(mIs, active, count, mCompression);
+            openvdb::io::HalfReader<openvdb::io::RealToHalf<T>::isReal, T>::read(mIs, dst, count, mCompression);
+        else if (mCompression & openvdb::io::COMPRESS_BLOSC)
+            bloscInPlace(dst, count);
         else
-            openvdb::io::readData<T>(mIs, active, count, mCompression);
-        std::fill(values, values + 512, mBackground);
+            openvdb::io::readData<T>(mIs, dst, count, mCompression);
+        if (count == kSize) return;
+        std::fill(values, values + kSize, mBackground);
         Index k = 0;
-        for (Index w = 0; w < 8; ++w)
-            for (std::uint64_t word = mask.template getWord<std::uint64_t>(w); word; word &= word - 1)
-                values[(w << 6) + Index(__builtin_ctzll(word))] = active[k++];
+        for (Index w = 0; w < kSize / 64; ++w)
+            for (std::uint64_t word = mask.template getWord<std::uint64_t>(w); word && k < count; word &= word - 1)
+                values[(w << 6) + Index(__builtin_ctzll(word))] = dst[k++];
+    }
+
+    /// What io::bloscFromStream does (a 64-bit size, negative for bytes stored raw, then the
+    /// bytes), but decompressing from the grid's bytes in memory where they lie: OpenVDB's copies
+    /// each buffer into a new allocation first.
+    void bloscInPlace(T* dst, Index count)
+    {
+        const std::size_t want = std::size_t(count) * sizeof(T);
+        const std::int64_t size = take<std::int64_t>(mIs);
+        const std::size_t at = mS.buf.position(), left = mS.buf.size() - at;
+        if (!mIs || std::uint64_t(size < 0 ? -size : size) > left) fail("truncated or malformed grid (in a value buffer)");
+        const std::uint8_t* src = mS.buf.data() + at;
+        if (size <= 0) {
+            if (std::size_t(-size) != want) fail("a raw value buffer of the wrong size");
+            std::memcpy(dst, src, want);
+        } else if (blosc_decompress_ctx(src, dst, want, 1) != int(want)) {
+            fail("a value buffer does not decompress (Blosc)");
+        }
+        mIs.seekg(std::streamoff(size < 0 ? -size : size), std::ios_base::cur);
     }
 
     void readLeafBuffers()
@@ -281,11 +347,15 @@ private:
         for (const openvdb::Coord& o : mS.leaves) {
             openvdb::util::NodeMask<3> mask;
             mask.load(mIs);
-            readLeafValues(mask, values);
+            readValues(mask, values, true);
             check("leaf buffers");
             std::array<int, 3> lo{}, hi{};
             if (!clip(o, 8, lo, hi)) continue;
-            // Leaf values are z fastest; the brick is x fastest.
+            if (lo[0] == o[0] && lo[1] == o[1] && lo[2] == o[2] && hi[0] == o[0] + 8 && hi[1] == o[1] + 8 && hi[2] == o[2] + 8) {
+                storeLeaf(values, mOut, e, o);
+                continue;
+            }
+            // A leaf the brick's edge cuts. Leaf values are z fastest; the brick is x fastest.
             for (int z = lo[2]; z < hi[2]; ++z)
                 for (int y = lo[1]; y < hi[1]; ++y) {
                     T* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
@@ -301,6 +371,8 @@ private:
     const int mEdge;
     const bool mHalf;
     T* mOut;
+    const std::size_t mBase;  ///< where the stream starts in the grid's bytes
+    std::vector<std::size_t>* mValueBlocks;
     T mBackground{};
     bool mCovered = false;
 };
@@ -308,7 +380,8 @@ private:
 const std::string kFloatType = "Tree_float_5_4_3", kIntType = "Tree_int32_5_4_3", kHalfSuffix = "_HalfFloat";
 
 template <typename T>
-Decoded decodeAs(Scratch<T>& s, std::size_t n, bool fromHalf, int edge, T* out)
+Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, int edge, T* out,
+                 std::vector<std::size_t>* valueBlocks)
 {
     std::istream& is = s.is;
     // The grid's compression flags, metadata and transform come before its tree.
@@ -330,7 +403,7 @@ Decoded decodeAs(Scratch<T>& s, std::size_t n, bool fromHalf, int edge, T* out)
     openvdb::math::Transform transform;
     transform.read(is);
     if (!is) throw FormatError("truncated grid transform");
-    TreeDecoder<T>(s, compression, edge, fromHalf, out).decode();
+    TreeDecoder<T>(s, compression, edge, fromHalf, out, base, valueBlocks).decode();
     if (s.buf.position() != n)
         throw FormatError("the grid's tree ends " + std::to_string(s.buf.position()) + " bytes into its " +
                           std::to_string(n) + " (not a brick grid this reader understands)");
@@ -397,7 +470,7 @@ std::vector<GridSpan> gridSpans(const std::string& path, Header* headerOut)
 }
 
 Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset, const Header& header,
-                   const std::string& name, int edge, float* floats, std::int32_t* ints)
+                   const std::string& name, int edge, float* floats, std::int32_t* ints, std::vector<std::size_t>* valueBlocks)
 {
     // The descriptor: name, type, instance parent, then where the grid's data start and end.
     MemoryBuf descriptorBuf;
@@ -433,11 +506,11 @@ Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileO
         if (base == kFloatType) {
             auto& s = scratch<float>();
             setUp(s);
-            return decodeAs<float>(s, n - descriptorBuf.position(), fromHalf, edge, floats);
+            return decodeAs<float>(s, descriptorBuf.position(), n - descriptorBuf.position(), fromHalf, edge, floats, valueBlocks);
         }
         auto& s = scratch<std::int32_t>();
         setUp(s);
-        Decoded out = decodeAs<std::int32_t>(s, n - descriptorBuf.position(), false, edge, ints);
+        Decoded out = decodeAs<std::int32_t>(s, descriptorBuf.position(), n - descriptorBuf.position(), false, edge, ints, valueBlocks);
         out.integer = true;
         return out;
     } catch (const Error&) {

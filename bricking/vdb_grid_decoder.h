@@ -53,9 +53,13 @@ struct Decoded {
 /// into @p floats, an Int32Grid into @p ints (each of edge^3 values; pass null for the type the
 /// caller does not expect, and a grid of that type is an error). Voxels outside every node
 /// get the grid's background, as OpenVDB's copyToDense gives them.
+/// With @p valueBlocks, appends the offset in @p bytes of every leaf value buffer it decoded as the
+/// codec wrote it (a Blosc or zip stream: a 64-bit size, negative when stored raw, then the bytes),
+/// so that a benchmark can time raw decompression of exactly those bytes.
 /// @throw FormatError (what is wrong, without the file: the caller names it) when the bytes are
 /// not one grid named @p name of those types, are truncated, or do not decompress.
 Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset, const Header& header,
-                   const std::string& name, int edge, float* floats, std::int32_t* ints);
+                   const std::string& name, int edge, float* floats, std::int32_t* ints,
+                   std::vector<std::size_t>* valueBlocks = nullptr);
 
 }  // namespace brickcast::vdbfile
