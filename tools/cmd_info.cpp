@@ -28,7 +28,7 @@ int runInfo(const std::vector<std::string>& args)
     app.add_flag("--json", json, "print a JSON summary");
     app.add_flag("--no-progress", noProgress, "never show a progress display");
     app.add_flag("--bench", bench,
-                 "time single-threaded brick reads (read + decompress) against raw Blosc decompression of the same values");
+                 "time single-threaded brick reads (read + decompress) against raw decompression of the same stored bytes");
     app.add_option("--bench-bricks", benchBricks, "bricks the benchmark samples (evenly over the store)")->capture_default_str();
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
 
@@ -124,11 +124,12 @@ int runInfo(const std::vector<std::string>& args)
                 (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
     if (!benchResult.is_null())
         std::printf("bench: %llu bricks, %.3f ms per brick read (%.3f ms on first touch of their files), %.0f MB/s "
-                    "decompressed; raw Blosc on the same values %.0f MB/s; store reads at %.0f %% of raw Blosc\n",
+                    "decompressed; raw %s on the same stored bytes %.0f MB/s: store reads at %.0f %% of it "
+                    "(%.0f %% of plain Blosc on the dense values)\n",
                     benchResult["bricks"].get<unsigned long long>(), benchResult["ms_per_brick"].get<double>(),
-                    benchResult["ms_per_brick_cold"].get<double>(),
-                    benchResult["store_mb_per_second"].get<double>(), benchResult["blosc_mb_per_second"].get<double>(),
-                    100 * benchResult["fraction_of_blosc"].get<double>());
+                    benchResult["ms_per_brick_cold"].get<double>(), benchResult["store_mb_per_second"].get<double>(),
+                    benchResult["raw_codec"].get<std::string>().c_str(), benchResult["raw_mb_per_second"].get<double>(),
+                    100 * benchResult["fraction_of_raw"].get<double>(), 100 * benchResult["fraction_of_blosc_dense"].get<double>());
     if (verify) std::printf("verified: all %llu bricks read back with matching checksums and the same values through OpenVDB\n", (unsigned long long)s.bricks);
     return 0;
 }

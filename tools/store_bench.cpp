@@ -1,63 +1,149 @@
 // SPDX-License-Identifier: MIT
 #include "tools/store_bench.h"
 
+#include "bricking/store_layout.h"
+#include "bricking/vdb_grid_decoder.h"
+#include "core/error.h"
+
 #include <blosc.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 
 namespace brickcast::tools {
 
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0)
+{
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// One brick's grid bytes and where its leaf value buffers lie in them.
+struct StoredBrick {
+    std::vector<std::uint8_t> bytes;
+    std::vector<std::size_t> blocks;
+};
+
+StoredBrick storedBrick(const BrickStore& store, const BrickRecord& r)
+{
+    const std::string path = (std::filesystem::path(store.path()) / store.info().files.at(r.file)).string();
+    std::ifstream in(path, std::ios::binary);
+    std::uint8_t head[vdbfile::kHeaderBytes];
+    in.read(reinterpret_cast<char*>(head), sizeof head);
+    StoredBrick b;
+    b.bytes.resize(r.length);
+    in.seekg(std::streamoff(r.offset));
+    in.read(reinterpret_cast<char*>(b.bytes.data()), std::streamsize(b.bytes.size()));
+    if (!in) throw IoError(path + ": cannot read brick " + brickName(r) + " for the benchmark");
+    const int e = store.info().edge();
+    std::vector<float> floats(std::size_t(e) * e * e);
+    std::vector<std::int32_t> ints(floats.size());
+    vdbfile::decodeGrid(b.bytes.data(), b.bytes.size(), r.offset, vdbfile::parseHeader(head, sizeof head, path),
+                        store::gridName(r), e, floats.data(), ints.data(), &b.blocks);
+    return b;
+}
+
+/// Decompresses one leaf buffer as the store's codec wrote it: a 64-bit size (negative when the
+/// bytes are stored raw), then the bytes.
+void decompressBlock(const std::uint8_t* p, Codec codec, char* out, std::size_t capacity)
+{
+    std::int64_t size;
+    std::memcpy(&size, p, 8);
+    if (size <= 0) {
+        std::memcpy(out, p + 8, std::size_t(-size));
+    } else if (codec == Codec::Blosc) {
+        blosc_decompress_ctx(p + 8, out, capacity, 1);
+    } else {
+        uLongf len = uLongf(capacity);
+        uncompress(reinterpret_cast<Bytef*>(out), &len, p + 8, uLong(size));
+    }
+}
+
+}  // namespace
+
 nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRecord>& picked)
 {
-    using Clock = std::chrono::steady_clock;
     if (picked.empty()) return {{"bricks", 0}};
+    const std::size_t n = std::size_t(store.info().edge()) * store.info().edge() * store.info().edge();
+    const double bricks = double(picked.size());
     // Cold pass: the first read from each file opens it and reads its header. Warm pass: the same
-    // bricks again with the files open, as a renderer's loader threads read them.
+    // bricks again with the files open, as a renderer's loader threads read them, into one reused
+    // buffer (as the raw decompression below writes into one).
     std::vector<std::vector<float>> values;
     auto t0 = Clock::now();
     for (const BrickRecord& r : picked) values.push_back(store.read(r).values);
-    double coldSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    // Into one reused buffer, as raw Blosc below decompresses into one.
-    std::vector<float> into(values.front().size());
+    const double coldSeconds = since(t0);
+    std::vector<float> into(n);
     t0 = Clock::now();
     for (const BrickRecord& r : picked) store.readInto(r, into.data());
-    double readSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double readSeconds = since(t0);
     // Once more with the stages timed (the clock reads cost a little, so the totals above stay apart).
     BrickStore::ReadTiming stages;
     for (const BrickRecord& r : picked) store.readInto(r, into.data(), &stages);
-    const std::size_t leaf = 512 * sizeof(float);
+
+    // The same bytes: every leaf value buffer of these bricks, decompressed by the codec itself,
+    // each to its own 2 KiB of one brick-sized output (a read has to put the values somewhere).
+    const Codec codec = store.info().codec;
+    const std::size_t leafBytes = 512 * sizeof(float);
+    std::vector<StoredBrick> stored;
+    std::size_t mostBlocks = 0;
+    for (const BrickRecord& r : picked) {
+        stored.push_back(storedBrick(store, r));
+        mostBlocks = std::max(mostBlocks, stored.back().blocks.size());
+    }
+    std::vector<char> output(mostBlocks * leafBytes);
+    t0 = Clock::now();
+    for (const StoredBrick& b : stored)
+        for (std::size_t i = 0; i < b.blocks.size(); ++i)
+            decompressBlock(b.bytes.data() + b.blocks[i], codec, output.data() + i * leafBytes, leafBytes);
+    const double rawSeconds = since(t0);
+    std::vector<char> scratch(leafBytes);
+
+    // The brick's dense values as raw Blosc would keep them (consecutive 2 KiB chunks, OpenVDB's
+    // settings: LZ4, level 9, byte shuffle): what a brick format of plain Blosc would cost.
+    const std::size_t chunk = 512 * sizeof(float);
     std::vector<std::vector<std::vector<char>>> packed(values.size());
-    std::uint64_t bytes = 0;
     for (std::size_t b = 0; b < values.size(); ++b) {
         const char* src = reinterpret_cast<const char*>(values[b].data());
-        std::size_t n = values[b].size() * sizeof(float);
-        bytes += n;
-        for (std::size_t off = 0; off < n; off += leaf) {
-            std::size_t len = std::min(leaf, n - off);
+        for (std::size_t off = 0; off < n * sizeof(float); off += chunk) {
+            std::size_t len = std::min(chunk, n * sizeof(float) - off);
             std::vector<char> out(len + BLOSC_MAX_OVERHEAD);
             int c = blosc_compress_ctx(9, BLOSC_SHUFFLE, sizeof(float), len, src + off, out.data(), out.size(), "lz4", 0, 1);
             out.resize(std::size_t(std::max(c, 0)));
             packed[b].push_back(std::move(out));
         }
     }
-    std::vector<char> scratch(leaf);
     t0 = Clock::now();
     for (const auto& brick : packed)
-        for (const auto& chunk : brick) blosc_decompress_ctx(chunk.data(), scratch.data(), scratch.size(), 1);
-    double bloscSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    double storeRate = bytes / 1e6 / readSeconds, bloscRate = bytes / 1e6 / bloscSeconds;
+        for (const auto& c : brick) blosc_decompress_ctx(c.data(), scratch.data(), scratch.size(), 1);
+    const double denseSeconds = since(t0);
+
+    const double bytes = bricks * double(n * sizeof(float)) / 1e6;  // decompressed MB, for every rate
     return {{"bricks", picked.size()},
-            {"ms_per_brick", 1e3 * readSeconds / double(picked.size())},
-            {"ms_per_brick_cold", 1e3 * coldSeconds / double(picked.size())},
-            {"store_mb_per_second", storeRate},
-            {"blosc_mb_per_second", bloscRate},
-            {"fraction_of_blosc", storeRate / bloscRate},
+            {"ms_per_brick", 1e3 * readSeconds / bricks},
+            {"ms_per_brick_cold", 1e3 * coldSeconds / bricks},
             {"ms_per_brick_stages",
-             {{"read", 1e3 * stages.read / double(picked.size())},
-              {"hash", 1e3 * stages.hash / double(picked.size())},
-              {"decode", 1e3 * stages.decode / double(picked.size())}}},
-            {"ms_per_brick_blosc", 1e3 * bloscSeconds / double(picked.size())}};
+             {{"read", 1e3 * stages.read / bricks}, {"hash", 1e3 * stages.hash / bricks}, {"decode", 1e3 * stages.decode / bricks}}},
+            {"store_mb_per_second", bytes / readSeconds},
+            {"raw_codec", codecName(codec)},
+            {"leaf_buffers_per_brick", [&] {
+                 std::size_t k = 0;
+                 for (const StoredBrick& b : stored) k += b.blocks.size();
+                 return double(k) / bricks;
+             }()},
+            {"ms_per_brick_raw", 1e3 * rawSeconds / bricks},
+            {"raw_mb_per_second", bytes / rawSeconds},
+            {"fraction_of_raw", rawSeconds / readSeconds},
+            {"ms_per_brick_blosc_dense", 1e3 * denseSeconds / bricks},
+            {"blosc_dense_mb_per_second", bytes / denseSeconds},
+            {"fraction_of_blosc_dense", denseSeconds / readSeconds}};
 }
 
 }  // namespace brickcast::tools

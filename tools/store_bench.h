@@ -10,12 +10,15 @@
 
 namespace brickcast::tools {
 
-/// Reads @p picked (non-constant bricks) on one thread twice (cold: the first touch of each file
-/// opens an OpenVDB handle; warm: handles open, as loader threads read), then compresses the same
-/// values with Blosc as OpenVDB does (LZ4, level 9, byte shuffle, one call per 8^3 leaf buffer of
-/// 4-byte values) and times decompressing them. Both rates count decompressed bytes.
-/// Returns bricks, ms_per_brick, ms_per_brick_cold, store_mb_per_second, blosc_mb_per_second and
-/// fraction_of_blosc.
+/// Reads @p picked (non-constant bricks) on one thread: cold (the first touch of each file opens
+/// it), then warm into one reused buffer, then warm with the stages timed. Against it, in the same
+/// run: (raw) every leaf value buffer of the same bricks as stored, decompressed by the codec
+/// itself (Blosc, zlib, or a copy), each to its own place in a brick-sized output, and
+/// (blosc_dense) the bricks' dense values in consecutive 2 KiB chunks of plain Blosc with
+/// OpenVDB's settings, each decompressed into the same 2 KiB. Every rate counts decompressed brick
+/// bytes, (B+2A)^3 floats per brick. Returns bricks, ms_per_brick, ms_per_brick_cold,
+/// ms_per_brick_stages, store_mb_per_second, raw_codec, leaf_buffers_per_brick,
+/// ms_per_brick_raw, raw_mb_per_second, fraction_of_raw, and the same three for blosc_dense.
 nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRecord>& picked);
 
 }  // namespace brickcast::tools

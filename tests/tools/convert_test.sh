@@ -69,7 +69,7 @@ if "$BIN" render "$T/store.json" -o "$T/final.exr" --preview "$T/preview.exr" --
 import json,sys; d=json.load(open(sys.argv[1])); p=d['preview']; r=d['out_of_core']['repeats']
 b=d['out_of_core']['loader_bench']
 sys.exit(0 if not p['complete'] and p['rays_with_stand_in'] > 0 and d['complete'] and r[1]['bricks_loaded'] == 0 and r[1]['gpu_hit_rate'] == 1
-         and b['bricks'] == 5 and b['store_mb_per_second'] > 0 and b['blosc_mb_per_second'] > 0
+         and b['bricks'] == 5 and b['store_mb_per_second'] > 0 and b['raw_mb_per_second'] > 0 and b['blosc_dense_mb_per_second'] > 0 and b['leaf_buffers_per_brick'] > 0
          and b['ms_per_brick_stages']['decode'] > 0 and min(b['ms_per_brick_stages'].values()) >= 0 else 1)" "$T/pv.json"; then
     ok preview-then-complete; else bad preview-then-complete; fi
 
