@@ -79,8 +79,8 @@ std::string takeString(std::istream& is, std::size_t limit = 1 << 20)
 }
 
 /// A whole 8^3 leaf (z fastest) into the brick (x fastest, @p e per axis) at @p o: for each y an
-/// 8x8 transpose, done as four 4x4 transposes of 32-bit lanes where SSE2 is there (a third of
-/// the scalar loop's time; the leaf copy was the largest cost of decoding an incompressible brick).
+/// 8x8 transpose, done as four 4x4 transposes of 32-bit lanes where SSE2 is there (x86-64 always
+/// has it): 128 loads and stores a leaf instead of 512 of each.
 template <typename T>
 void storeLeaf(const T* leaf, T* out, std::size_t e, const openvdb::Coord& o)
 {
@@ -289,8 +289,9 @@ private:
     /// A node's values (a leaf's 512, an internal node's tiles). What a brick's nodes hold (mask
     /// compression with every inactive value the background, or all values stored) is read here:
     /// the stored values through OpenVDB's readData, then spread over the mask's set bits a word at
-    /// a time; readCompressedValues tests the mask bit by bit, which took 40 % of decoding a CT
-    /// brick. Nodes with other inactive values or a selection mask go to readCompressedValues.
+    /// a time; readCompressedValues tests the mask bit by bit, which was the largest part of
+    /// decoding a CT brick under perf. Nodes with other inactive values or a selection mask go to
+    /// readCompressedValues.
     /// With @p log, records where the stored values start (the leaves' buffers, for benchmarks).
     template <typename MaskT>
     void readValues(const MaskT& mask, T* values, bool log)
