@@ -150,7 +150,8 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
     if (o.string("format") != "brickcast-store") o.fail("format", "expected \"brickcast-store\"");
     s.formatVersion = int(o.integer("format_version", 1, 1000));
     if (s.formatVersion != kStoreFormatVersion)
-        o.fail("format_version", "this build reads version " + std::to_string(kStoreFormatVersion));
+        o.fail("format_version", "version " + std::to_string(s.formatVersion) + "; this build reads version " +
+                                     std::to_string(kStoreFormatVersion) + " (convert the source again)");
     s.source = o.string("source");
     auto dims = [&](const JsonObject& obj, const std::string& key) {
         auto v = obj.vector<3>(key);

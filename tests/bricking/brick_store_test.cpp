@@ -354,6 +354,21 @@ TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)
     } catch (const FormatError& e) {
         EXPECT_NE(std::string(e.what()).find("bricks.index: truncated"), std::string::npos) << e.what();
     }
+    // A store of another format version names both versions.
+    {
+        std::ifstream in(path("c") + "/manifest.json");
+        std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        const std::string key = "\"format_version\": " + std::to_string(kStoreFormatVersion);
+        ASSERT_NE(text.find(key), std::string::npos);
+        text.replace(text.find(key), key.size(), "\"format_version\": 1");
+        std::ofstream(path("c") + "/manifest.json") << text;
+        try {
+            BrickStore::open(path("c"));
+            ADD_FAILURE();
+        } catch (const FormatError& e) {
+            EXPECT_NE(std::string(e.what()).find("version 1; this build reads version 2"), std::string::npos) << e.what();
+        }
+    }
     fs::remove(path("c") + "/manifest.json");
     EXPECT_THROW(BrickStore::open(path("c")), FormatError);
     EXPECT_THROW(BrickStore::open(path("none")), IoError);
