@@ -197,13 +197,13 @@ namespace {
 /// An Int32 brick's values: a u8/u16 store's integers, or a quantised store's codes mapped back
 /// (with the reserved codes for NaN and the infinities).
 void intsToValues(const std::int32_t* q, std::size_t n, double quantize, std::optional<double> offset,
-                  std::optional<double> step, const std::string& where, float* out)
+                  std::optional<double> step, const std::function<std::string()>& where, float* out)
 {
     if (quantize <= 0) {
         for (std::size_t i = 0; i < n; ++i) out[i] = float(q[i]);
         return;
     }
-    if (!offset || !step) throw FormatError(where + ": quantised brick without bc:quant_offset/bc:quant_step");
+    if (!offset || !step) throw FormatError(where() + ": quantised brick without bc:quant_offset/bc:quant_step");
     for (std::size_t i = 0; i < n; ++i) {
         const std::int32_t v = q[i];
         if (v == std::numeric_limits<std::int32_t>::min()) out[i] = std::numeric_limits<float>::quiet_NaN();
@@ -268,7 +268,8 @@ void BrickStore::readInto(const BrickRecord& r, float* values, ReadTiming* timin
         } catch (const FormatError& ex) {
             throw FormatError(where(r) + ": " + ex.what());
         }
-        if (integer) intsToValues(ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep, where(r), values);
+        if (integer)
+            intsToValues(ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep, [&] { return where(r); }, values);
         stage(&ReadTiming::decode, t0);
     } catch (const Error&) {
         pool.check();  // a file rewritten under the reader is named as such
@@ -311,8 +312,8 @@ BrickData BrickStore::readWithOpenVdb(const BrickRecord& r) const
                     if (auto m = gi->getMetadata<openvdb::DoubleMetadata>(key)) return m->value();
                     return std::nullopt;
                 };
-                intsToValues(q.data(), n, mInfo.quantize, value("bc:quant_offset"), value("bc:quant_step"), where(r),
-                             out.values.data());
+                intsToValues(q.data(), n, mInfo.quantize, value("bc:quant_offset"), value("bc:quant_step"),
+                             [&] { return where(r); }, out.values.data());
             } else {
                 throw FormatError(where(r) + ": unexpected grid type " + grid->valueType());
             }

@@ -41,11 +41,14 @@ public:
     const std::uint8_t* data() const { return reinterpret_cast<const std::uint8_t*>(eback()); }
 
 protected:
-    pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override
+    pos_type seekoff(off_type off, std::ios_base::seekdir dir,
+                     std::ios_base::openmode which) override
     {
         if (!(which & std::ios_base::in)) return pos_type(off_type(-1));
         const off_type size = egptr() - eback();
-        const off_type base = dir == std::ios_base::beg ? 0 : dir == std::ios_base::cur ? off_type(gptr() - eback()) : size;
+        const off_type base = dir == std::ios_base::beg   ? 0
+                              : dir == std::ios_base::cur ? off_type(gptr() - eback())
+                                                          : size;
         const off_type target = base + off;
         if (target < 0 || target > size) return pos_type(off_type(-1));
         setg(eback(), eback() + target, egptr());
@@ -85,20 +88,29 @@ template <typename T>
 void storeLeaf(const T* leaf, T* out, std::size_t e, const openvdb::Coord& o)
 {
     static_assert(sizeof(T) == 4, "32-bit values");
-    auto row = [&](int z, int y) { return out + (std::size_t(o[2] + z) * e + std::size_t(o[1] + y)) * e + std::size_t(o[0]); };
+    auto row = [&](int z, int y) {
+        return out + (std::size_t(o[2] + z) * e + std::size_t(o[1] + y)) * e + std::size_t(o[0]);
+    };
 #if defined(__SSE2__)
     for (int y = 0; y < 8; ++y)
         for (int x0 = 0; x0 < 8; x0 += 4)
             for (int z0 = 0; z0 < 8; z0 += 4) {
                 __m128i r[4];
                 for (int i = 0; i < 4; ++i)
-                    r[i] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(leaf + ((x0 + i) << 6) + (y << 3) + z0));
-                const __m128i t0 = _mm_unpacklo_epi32(r[0], r[1]), t1 = _mm_unpacklo_epi32(r[2], r[3]);
-                const __m128i t2 = _mm_unpackhi_epi32(r[0], r[1]), t3 = _mm_unpackhi_epi32(r[2], r[3]);
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 0, y) + x0), _mm_unpacklo_epi64(t0, t1));
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 1, y) + x0), _mm_unpackhi_epi64(t0, t1));
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 2, y) + x0), _mm_unpacklo_epi64(t2, t3));
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 3, y) + x0), _mm_unpackhi_epi64(t2, t3));
+                    r[i] = _mm_loadu_si128(
+                        reinterpret_cast<const __m128i*>(leaf + ((x0 + i) << 6) + (y << 3) + z0));
+                const __m128i t0 = _mm_unpacklo_epi32(r[0], r[1]),
+                              t1 = _mm_unpacklo_epi32(r[2], r[3]);
+                const __m128i t2 = _mm_unpackhi_epi32(r[0], r[1]),
+                              t3 = _mm_unpackhi_epi32(r[2], r[3]);
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 0, y) + x0),
+                                 _mm_unpacklo_epi64(t0, t1));
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 1, y) + x0),
+                                 _mm_unpackhi_epi64(t0, t1));
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 2, y) + x0),
+                                 _mm_unpacklo_epi64(t2, t3));
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 3, y) + x0),
+                                 _mm_unpackhi_epi64(t2, t3));
             }
 #else
     for (int z = 0; z < 8; ++z)
@@ -137,9 +149,15 @@ Scratch<T>& scratch()
 template <typename T>
 class TreeDecoder {
 public:
-    TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, T* out, std::size_t base,
-                std::vector<std::size_t>* valueBlocks)
-        : mS(s), mIs(s.is), mCompression(compression), mEdge(edge), mHalf(fromHalf), mOut(out), mBase(base),
+    TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, T* out,
+                std::size_t base, std::vector<std::size_t>* valueBlocks)
+        : mS(s),
+          mIs(s.is),
+          mCompression(compression),
+          mEdge(edge),
+          mHalf(fromHalf),
+          mOut(out),
+          mBase(base),
           mValueBlocks(valueBlocks)
     {
         mS.fills.clear();
@@ -187,10 +205,12 @@ private:
     }
 
     /// The part of the cube [o, o + size)^3 inside the brick; false when there is none.
-    bool clip(const openvdb::Coord& o, std::int64_t size, std::array<int, 3>& lo, std::array<int, 3>& hi) const
+    bool clip(const openvdb::Coord& o, std::int64_t size, std::array<int, 3>& lo,
+              std::array<int, 3>& hi) const
     {
         for (int a = 0; a < 3; ++a) {
-            const std::int64_t l = std::max<std::int64_t>(0, o[a]), h = std::min<std::int64_t>(mEdge, std::int64_t(o[a]) + size);
+            const std::int64_t l = std::max<std::int64_t>(0, o[a]),
+                               h = std::min<std::int64_t>(mEdge, std::int64_t(o[a]) + size);
             if (l >= h) return false;
             lo[std::size_t(a)] = int(l);
             hi[std::size_t(a)] = int(h);
@@ -220,7 +240,8 @@ private:
     bool readTiles(const MaskT& valueMask, std::vector<T>& tiles)
     {
         if (valueMask.isOff() && mIs.peek() == openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
-            openvdb::io::readCompressedValues<T, MaskT>(mIs, nullptr, MaskT::SIZE, valueMask, mHalf);
+            openvdb::io::readCompressedValues<T, MaskT>(mIs, nullptr, MaskT::SIZE, valueMask,
+                                                        mHalf);
             return false;
         }
         tiles.resize(MaskT::SIZE);
@@ -235,21 +256,25 @@ private:
     {
         std::array<std::int64_t, 3> first{}, last{};
         for (int a = 0; a < 3; ++a) {
-            const std::int64_t rel0 = -std::int64_t(origin[a]), rel1 = std::int64_t(mEdge) - 1 - origin[a];
+            const std::int64_t rel0 = -std::int64_t(origin[a]),
+                               rel1 = std::int64_t(mEdge) - 1 - origin[a];
             first[std::size_t(a)] = std::max<std::int64_t>(0, rel0 >= 0 ? rel0 >> C : 0);
-            last[std::size_t(a)] = std::min<std::int64_t>((1 << L) - 1, rel1 >> C);  // arithmetic shift: floor
+            last[std::size_t(a)] =
+                std::min<std::int64_t>((1 << L) - 1, rel1 >> C);  // arithmetic shift: floor
             if (rel1 < 0 || first[std::size_t(a)] > last[std::size_t(a)]) return;
         }
         for (std::int64_t x = first[0]; x <= last[0]; ++x)
             for (std::int64_t y = first[1]; y <= last[1]; ++y)
                 for (std::int64_t z = first[2]; z <= last[2]; ++z)
                     f(Index((x << (2 * L)) | (y << L) | z),
-                      openvdb::Coord(origin[0] + int(x << C), origin[1] + int(y << C), origin[2] + int(z << C)));
+                      openvdb::Coord(origin[0] + int(x << C), origin[1] + int(y << C),
+                                     origin[2] + int(z << C)));
     }
 
     static openvdb::Coord childOrigin(const openvdb::Coord& origin, Index n, int L, int C)
     {
-        const int x = int(n >> (2 * L)), y = int((n >> L) & ((1u << L) - 1)), z = int(n & ((1u << L) - 1));
+        const int x = int(n >> (2 * L)), y = int((n >> L) & ((1u << L) - 1)),
+                  z = int(n & ((1u << L) - 1));
         return openvdb::Coord(origin[0] + (x << C), origin[1] + (y << C), origin[2] + (z << C));
     }
 
@@ -264,7 +289,8 @@ private:
         forEntriesInBrick<5, 7>(origin, [&](Index n, const openvdb::Coord& o) {
             if (!childMask.isOn(n)) addFill(o, 1 << 7, decoded ? mS.tiles5[n] : mBackground);
         });
-        for (auto it = childMask.beginOn(); it; ++it) readInternal4(childOrigin(origin, it.pos(), 5, 7));
+        for (auto it = childMask.beginOn(); it; ++it)
+            readInternal4(childOrigin(origin, it.pos(), 5, 7));
     }
 
     void readInternal4(const openvdb::Coord& origin)
@@ -281,7 +307,8 @@ private:
         });
         for (auto it = childMask.beginOn(); it; ++it) {
             mS.leaves.push_back(childOrigin(origin, it.pos(), 4, 3));
-            mIs.seekg(openvdb::util::NodeMask<3>::memUsage(), std::ios_base::cur);  // the leaf's mask, again with its buffer
+            mIs.seekg(openvdb::util::NodeMask<3>::memUsage(),
+                      std::ios_base::cur);  // the leaf's mask, again with its buffer
         }
         check("leaf masks");
     }
@@ -298,18 +325,22 @@ private:
     {
         constexpr Index kSize = MaskT::SIZE;
         const int metadata = mIs.peek();
-        if (metadata != openvdb::io::NO_MASK_OR_INACTIVE_VALS && metadata != openvdb::io::NO_MASK_AND_ALL_VALS) {
+        if (metadata != openvdb::io::NO_MASK_OR_INACTIVE_VALS &&
+            metadata != openvdb::io::NO_MASK_AND_ALL_VALS) {
             openvdb::io::readCompressedValues(mIs, values, kSize, mask, mHalf);
             return;
         }
         mIs.get();
         const bool maskCompressed = mCompression & openvdb::io::COMPRESS_ACTIVE_MASK;
-        const Index count = maskCompressed && metadata != openvdb::io::NO_MASK_AND_ALL_VALS ? mask.countOn() : kSize;
+        const Index count = maskCompressed && metadata != openvdb::io::NO_MASK_AND_ALL_VALS
+                                ? mask.countOn()
+                                : kSize;
         if (log && mValueBlocks) mValueBlocks->push_back(mBase + mS.buf.position());
         if (count < kSize) mS.active.resize(count);
         T* dst = count == kSize ? values : mS.active.data();
         if (mHalf)
-            openvdb::io::HalfReader<openvdb::io::RealToHalf<T>::isReal, T>::read(mIs, dst, count, mCompression);
+            openvdb::io::HalfReader<openvdb::io::RealToHalf<T>::isReal, T>::read(mIs, dst, count,
+                                                                                 mCompression);
         else if (mCompression & openvdb::io::COMPRESS_BLOSC)
             bloscInPlace(dst, count);
         else
@@ -318,7 +349,8 @@ private:
         std::fill(values, values + kSize, mBackground);
         Index k = 0;
         for (Index w = 0; w < kSize / 64; ++w)
-            for (std::uint64_t word = mask.template getWord<std::uint64_t>(w); word && k < count; word &= word - 1)
+            for (std::uint64_t word = mask.template getWord<std::uint64_t>(w); word && k < count;
+                 word &= word - 1)
                 values[(w << 6) + Index(__builtin_ctzll(word))] = dst[k++];
     }
 
@@ -330,7 +362,8 @@ private:
         const std::size_t want = std::size_t(count) * sizeof(T);
         const std::int64_t size = take<std::int64_t>(mIs);
         const std::size_t at = mS.buf.position(), left = mS.buf.size() - at;
-        if (!mIs || std::uint64_t(size < 0 ? -size : size) > left) fail("truncated or malformed grid (in a value buffer)");
+        if (!mIs || std::uint64_t(size < 0 ? -size : size) > left)
+            fail("truncated or malformed grid (in a value buffer)");
         const std::uint8_t* src = mS.buf.data() + at;
         if (size <= 0) {
             if (std::size_t(-size) != want) fail("a raw value buffer of the wrong size");
@@ -352,7 +385,8 @@ private:
             check("leaf buffers");
             std::array<int, 3> lo{}, hi{};
             if (!clip(o, 8, lo, hi)) continue;
-            if (lo[0] == o[0] && lo[1] == o[1] && lo[2] == o[2] && hi[0] == o[0] + 8 && hi[1] == o[1] + 8 && hi[2] == o[2] + 8) {
+            if (lo[0] == o[0] && lo[1] == o[1] && lo[2] == o[2] && hi[0] == o[0] + 8 &&
+                hi[1] == o[1] + 8 && hi[2] == o[2] + 8) {
                 storeLeaf(values, mOut, e, o);
                 continue;
             }
@@ -378,7 +412,8 @@ private:
     bool mCovered = false;
 };
 
-const std::string kFloatType = "Tree_float_5_4_3", kIntType = "Tree_int32_5_4_3", kHalfSuffix = "_HalfFloat";
+const std::string kFloatType = "Tree_float_5_4_3", kIntType = "Tree_int32_5_4_3",
+                  kHalfSuffix = "_HalfFloat";
 
 template <typename T>
 Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, int edge, T* out,
@@ -395,7 +430,8 @@ Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, 
         std::string key = takeString(is), type = takeString(is);
         const auto size = take<std::uint32_t>(is);
         if (!is) break;
-        if (type == "double" && size == sizeof(double) && (key == "bc:quant_offset" || key == "bc:quant_step"))
+        if (type == "double" && size == sizeof(double) &&
+            (key == "bc:quant_offset" || key == "bc:quant_step"))
             (key == "bc:quant_offset" ? d.quantOffset : d.quantStep) = take<double>(is);
         else
             is.seekg(std::streamoff(size), std::ios_base::cur);
@@ -406,8 +442,9 @@ Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, 
     if (!is) throw FormatError("truncated grid transform");
     TreeDecoder<T>(s, compression, edge, fromHalf, out, base, valueBlocks).decode();
     if (s.buf.position() != n)
-        throw FormatError("the grid's tree ends " + std::to_string(s.buf.position()) + " bytes into its " +
-                          std::to_string(n) + " (not a brick grid this reader understands)");
+        throw FormatError("the grid's tree ends " + std::to_string(s.buf.position()) +
+                          " bytes into its " + std::to_string(n) +
+                          " (not a brick grid this reader understands)");
     return d;
 }
 
@@ -418,13 +455,15 @@ Header parseHeader(const std::uint8_t* b, std::size_t n, const std::string& file
     if (n < kHeaderBytes) throw FormatError(file + ": shorter than an OpenVDB file header");
     std::int64_t magic;
     std::memcpy(&magic, b, 8);
-    if (magic != std::int64_t(openvdb::OPENVDB_MAGIC)) throw FormatError(file + ": not an OpenVDB file (bad magic)");
+    if (magic != std::int64_t(openvdb::OPENVDB_MAGIC))
+        throw FormatError(file + ": not an OpenVDB file (bad magic)");
     Header h;
     std::memcpy(&h.fileVersion, b + 8, 4);
     std::memcpy(&h.libraryMajor, b + 12, 4);
     std::memcpy(&h.libraryMinor, b + 16, 4);
     if (h.fileVersion < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION)
-        throw FormatError(file + ": OpenVDB file version " + std::to_string(h.fileVersion) + ", expected at least " +
+        throw FormatError(file + ": OpenVDB file version " + std::to_string(h.fileVersion) +
+                          ", expected at least " +
                           std::to_string(openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION));
     if (b[20] == 0) throw FormatError(file + ": written without grid offsets");
     return h;
@@ -456,13 +495,14 @@ std::vector<GridSpan> gridSpans(const std::string& path, Header* headerOut)
         GridSpan s;
         s.offset = std::uint64_t(in.tellg());
         s.name = takeString(in);
-        takeString(in);  // grid type
-        takeString(in);  // instance parent
+        takeString(in);          // grid type
+        takeString(in);          // instance parent
         take<std::int64_t>(in);  // grid position
         take<std::int64_t>(in);  // block position
         const auto end = take<std::int64_t>(in);
         if (!in || end <= std::int64_t(s.offset) || end > fileSize)
-            throw bad("grid descriptor " + std::to_string(i) + " is truncated or points outside the file");
+            throw bad("grid descriptor " + std::to_string(i) +
+                      " is truncated or points outside the file");
         s.length = std::uint64_t(end) - s.offset;
         spans.push_back(std::move(s));
         in.seekg(end);
@@ -470,8 +510,9 @@ std::vector<GridSpan> gridSpans(const std::string& path, Header* headerOut)
     return spans;
 }
 
-Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset, const Header& header,
-                   const std::string& name, int edge, float* floats, std::int32_t* ints, std::vector<std::size_t>* valueBlocks)
+Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset,
+                   const Header& header, const std::string& name, int edge, float* floats,
+                   std::int32_t* ints, std::vector<std::size_t>* valueBlocks)
 {
     // The descriptor: name, type, instance parent, then where the grid's data start and end.
     MemoryBuf descriptorBuf;
@@ -482,15 +523,20 @@ Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileO
     take<std::int64_t>(d);
     const auto endPos = take<std::int64_t>(d);
     if (!d) throw FormatError("truncated grid descriptor");
-    if (unique != name) throw FormatError("holds grid \"" + unique + "\" where the index expects \"" + name + "\"");
+    if (unique != name)
+        throw FormatError("holds grid \"" + unique + "\" where the index expects \"" + name + "\"");
     if (!parent.empty()) throw FormatError("is an instance of another grid");
-    if (gridPos != std::int64_t(fileOffset + descriptorBuf.position()) || endPos != std::int64_t(fileOffset + n))
+    if (gridPos != std::int64_t(fileOffset + descriptorBuf.position()) ||
+        endPos != std::int64_t(fileOffset + n))
         throw FormatError("the grid's descriptor and the index disagree on where it lies");
-    const bool fromHalf = type.size() > kHalfSuffix.size() && type.compare(type.size() - kHalfSuffix.size(), kHalfSuffix.size(), kHalfSuffix) == 0;
+    const bool fromHalf =
+        type.size() > kHalfSuffix.size() &&
+        type.compare(type.size() - kHalfSuffix.size(), kHalfSuffix.size(), kHalfSuffix) == 0;
     const std::string base = fromHalf ? type.substr(0, type.size() - kHalfSuffix.size()) : type;
     if (base != kFloatType && base != kIntType) throw FormatError("unexpected grid type " + type);
     if ((base == kFloatType && !floats) || (base == kIntType && !ints))
-        throw FormatError("holds a grid of type " + type + " where the store keeps " + (floats ? "FloatGrids" : "Int32Grids"));
+        throw FormatError("holds a grid of type " + type + " where the store keeps " +
+                          (floats ? "FloatGrids" : "Int32Grids"));
 
     auto setUp = [&](auto& s) {
         s.buf.reset(bytes + descriptorBuf.position(), n - descriptorBuf.position());
@@ -507,11 +553,14 @@ Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileO
         if (base == kFloatType) {
             auto& s = scratch<float>();
             setUp(s);
-            return decodeAs<float>(s, descriptorBuf.position(), n - descriptorBuf.position(), fromHalf, edge, floats, valueBlocks);
+            return decodeAs<float>(s, descriptorBuf.position(), n - descriptorBuf.position(),
+                                   fromHalf, edge, floats, valueBlocks);
         }
         auto& s = scratch<std::int32_t>();
         setUp(s);
-        Decoded out = decodeAs<std::int32_t>(s, descriptorBuf.position(), n - descriptorBuf.position(), false, edge, ints, valueBlocks);
+        Decoded out =
+            decodeAs<std::int32_t>(s, descriptorBuf.position(), n - descriptorBuf.position(), false,
+                                   edge, ints, valueBlocks);
         out.integer = true;
         return out;
     } catch (const Error&) {

@@ -40,7 +40,8 @@ struct GridSpan {
 };
 
 /// Walks the grid descriptors of the .vdb file at @p path (a seek per grid, no grid data read).
-/// @throw IoError when the file cannot be read, FormatError when its structure is not a .vdb file's.
+/// @throw IoError when the file cannot be read, FormatError when its structure is not a .vdb
+/// file's.
 std::vector<GridSpan> gridSpans(const std::string& path, Header* header = nullptr);
 
 struct Decoded {
@@ -58,8 +59,8 @@ struct Decoded {
 /// so that a benchmark can time raw decompression of exactly those bytes.
 /// @throw FormatError (what is wrong, without the file: the caller names it) when the bytes are
 /// not one grid named @p name of those types, are truncated, or do not decompress.
-Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset, const Header& header,
-                   const std::string& name, int edge, float* floats, std::int32_t* ints,
-                   std::vector<std::size_t>* valueBlocks = nullptr);
+Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset,
+                   const Header& header, const std::string& name, int edge, float* floats,
+                   std::int32_t* ints, std::vector<std::size_t>* valueBlocks = nullptr);
 
 }  // namespace brickcast::vdbfile

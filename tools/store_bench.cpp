@@ -33,7 +33,8 @@ struct StoredBrick {
 
 StoredBrick storedBrick(const BrickStore& store, const BrickRecord& r)
 {
-    const std::string path = (std::filesystem::path(store.path()) / store.info().files.at(r.file)).string();
+    const std::string path =
+        (std::filesystem::path(store.path()) / store.info().files.at(r.file)).string();
     std::ifstream in(path, std::ios::binary);
     std::uint8_t head[vdbfile::kHeaderBytes];
     in.read(reinterpret_cast<char*>(head), sizeof head);
@@ -45,8 +46,9 @@ StoredBrick storedBrick(const BrickStore& store, const BrickRecord& r)
     const int e = store.info().edge();
     std::vector<float> floats(std::size_t(e) * e * e);
     std::vector<std::int32_t> ints(floats.size());
-    vdbfile::decodeGrid(b.bytes.data(), b.bytes.size(), r.offset, vdbfile::parseHeader(head, sizeof head, path),
-                        store::gridName(r), e, floats.data(), ints.data(), &b.blocks);
+    vdbfile::decodeGrid(b.bytes.data(), b.bytes.size(), r.offset,
+                        vdbfile::parseHeader(head, sizeof head, path), store::gridName(r), e,
+                        floats.data(), ints.data(), &b.blocks);
     return b;
 }
 
@@ -71,7 +73,8 @@ void decompressBlock(const std::uint8_t* p, Codec codec, char* out, std::size_t 
 nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRecord>& picked)
 {
     if (picked.empty()) return {{"bricks", 0}};
-    const std::size_t n = std::size_t(store.info().edge()) * store.info().edge() * store.info().edge();
+    const std::size_t n =
+        std::size_t(store.info().edge()) * store.info().edge() * store.info().edge();
     const double bricks = double(picked.size());
     // Cold pass: the first read from each file opens it and reads its header. Warm pass: the same
     // bricks again with the files open, as a renderer's loader threads read them, into one reused
@@ -84,7 +87,8 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     t0 = Clock::now();
     for (const BrickRecord& r : picked) store.readInto(r, into.data());
     const double readSeconds = since(t0);
-    // Once more with the stages timed (the clock reads cost a little, so the totals above stay apart).
+    // Once more with the stages timed (the clock reads cost a little, so the totals above stay
+    // apart).
     BrickStore::ReadTiming stages;
     for (const BrickRecord& r : picked) store.readInto(r, into.data(), &stages);
 
@@ -102,7 +106,8 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     t0 = Clock::now();
     for (const StoredBrick& b : stored)
         for (std::size_t i = 0; i < b.blocks.size(); ++i)
-            decompressBlock(b.bytes.data() + b.blocks[i], codec, output.data() + i * leafBytes, leafBytes);
+            decompressBlock(b.bytes.data() + b.blocks[i], codec, output.data() + i * leafBytes,
+                            leafBytes);
     const double rawSeconds = since(t0);
     std::vector<char> scratch(leafBytes);
 
@@ -115,25 +120,31 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
         for (std::size_t off = 0; off < n * sizeof(float); off += chunk) {
             std::size_t len = std::min(chunk, n * sizeof(float) - off);
             std::vector<char> out(len + BLOSC_MAX_OVERHEAD);
-            int c = blosc_compress_ctx(9, BLOSC_SHUFFLE, sizeof(float), len, src + off, out.data(), out.size(), "lz4", 0, 1);
+            int c = blosc_compress_ctx(9, BLOSC_SHUFFLE, sizeof(float), len, src + off, out.data(),
+                                       out.size(), "lz4", 0, 1);
             out.resize(std::size_t(std::max(c, 0)));
             packed[b].push_back(std::move(out));
         }
     }
     t0 = Clock::now();
     for (const auto& brick : packed)
-        for (const auto& c : brick) blosc_decompress_ctx(c.data(), scratch.data(), scratch.size(), 1);
+        for (const auto& c : brick)
+            blosc_decompress_ctx(c.data(), scratch.data(), scratch.size(), 1);
     const double denseSeconds = since(t0);
 
-    const double bytes = bricks * double(n * sizeof(float)) / 1e6;  // decompressed MB, for every rate
+    const double bytes =
+        bricks * double(n * sizeof(float)) / 1e6;  // decompressed MB, for every rate
     return {{"bricks", picked.size()},
             {"ms_per_brick", 1e3 * readSeconds / bricks},
             {"ms_per_brick_cold", 1e3 * coldSeconds / bricks},
             {"ms_per_brick_stages",
-             {{"read", 1e3 * stages.read / bricks}, {"hash", 1e3 * stages.hash / bricks}, {"decode", 1e3 * stages.decode / bricks}}},
+             {{"read", 1e3 * stages.read / bricks},
+              {"hash", 1e3 * stages.hash / bricks},
+              {"decode", 1e3 * stages.decode / bricks}}},
             {"store_mb_per_second", bytes / readSeconds},
             {"raw_codec", codecName(codec)},
-            {"leaf_buffers_per_brick", [&] {
+            {"leaf_buffers_per_brick",
+             [&] {
                  std::size_t k = 0;
                  for (const StoredBrick& b : stored) k += b.blocks.size();
                  return double(k) / bricks;

@@ -40,8 +40,10 @@ Volume awkwardVolume(Dims dims, ValueType type)
             for (std::size_t i = 0; i < dims.x; ++i) {
                 double x = value(rng);
                 if (type != ValueType::F32) x = std::round(std::abs(x));
-                if (k < 3) x = 0;                                         // inactive voxels
-                else if (i >= 8 && i < 40 && j >= 4 && j < 36 && k >= 6) x = type == ValueType::F32 ? 3.25 : 17;  // tiles
+                if (k < 3)
+                    x = 0;  // inactive voxels
+                else if (i >= 8 && i < 40 && j >= 4 && j < 36 && k >= 6)
+                    x = type == ValueType::F32 ? 3.25 : 17;  // tiles
                 v.set(i, j, k, x);
             }
     if (type == ValueType::F32) {
@@ -54,7 +56,8 @@ Volume awkwardVolume(Dims dims, ValueType type)
 
 class DecoderTest : public testing::ScratchDirTest {
 protected:
-    std::unique_ptr<BrickStore> convert(const Volume& v, const std::string& name, ConvertOptions opt)
+    std::unique_ptr<BrickStore> convert(const Volume& v, const std::string& name,
+                                        ConvertOptions opt)
     {
         opt.progress = false;
         auto src = volumeSource(v);
@@ -71,9 +74,12 @@ protected:
             if (r.constant()) continue;
             BrickData fast = s.read(r), reference = s.readWithOpenVdb(r);
             EXPECT_EQ(fast.values.size(), reference.values.size());
-            EXPECT_EQ(std::memcmp(fast.values.data(), reference.values.data(), fast.values.size() * sizeof(float)), 0)
+            EXPECT_EQ(std::memcmp(fast.values.data(), reference.values.data(),
+                                  fast.values.size() * sizeof(float)),
+                      0)
                 << label << ": brick " << brickName(r);
-            EXPECT_EQ(store::crcOf(fast.values.data(), fast.values.size()), r.crc) << label << ": brick " << brickName(r);
+            EXPECT_EQ(store::crcOf(fast.values.data(), fast.values.size()), r.crc)
+                << label << ": brick " << brickName(r);
             EXPECT_NO_THROW(s.readVerified(r)) << label;
             openvdb::io::File f((fs::path(s.path()) / s.info().files[r.file]).string());
             f.open(false);
@@ -154,7 +160,8 @@ TEST_F(DecoderTest, GridSpansTileTheFileInDescriptorOrder)
     // The index records the same spans.
     for (const BrickRecord& r : s->records()) {
         if (r.file != 0) continue;
-        auto it = std::find_if(spans.begin(), spans.end(), [&](const auto& sp) { return sp.name == store::gridName(r); });
+        auto it = std::find_if(spans.begin(), spans.end(),
+                               [&](const auto& sp) { return sp.name == store::gridName(r); });
         ASSERT_NE(it, spans.end());
         EXPECT_EQ(it->offset, r.offset);
         EXPECT_EQ(it->length, r.length);
@@ -182,18 +189,28 @@ TEST_F(DecoderTest, TruncatedMisnamedOrMisplacedBytesAreFormatErrors)
     const std::string name = store::gridName(*rec);
     vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, out.data(), nullptr);
 
-    for (std::size_t cut : {std::size_t(0), std::size_t(3), std::size_t(40), bytes.size() / 4, bytes.size() / 2, bytes.size() - 1})
-        EXPECT_THROW(vdbfile::decodeGrid(bytes.data(), cut, rec->offset, h, name, e, out.data(), nullptr), FormatError) << cut;
+    for (std::size_t cut : {std::size_t(0), std::size_t(3), std::size_t(40), bytes.size() / 4,
+                            bytes.size() / 2, bytes.size() - 1})
+        EXPECT_THROW(
+            vdbfile::decodeGrid(bytes.data(), cut, rec->offset, h, name, e, out.data(), nullptr),
+            FormatError)
+            << cut;
     try {
-        vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, "L9_9_9_9", e, out.data(), nullptr);
+        vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, "L9_9_9_9", e, out.data(),
+                            nullptr);
         ADD_FAILURE();
     } catch (const FormatError& ex) {
-        EXPECT_NE(std::string(ex.what()).find("where the index expects \"L9_9_9_9\""), std::string::npos) << ex.what();
+        EXPECT_NE(std::string(ex.what()).find("where the index expects \"L9_9_9_9\""),
+                  std::string::npos)
+            << ex.what();
     }
     std::vector<std::int32_t> ints(out.size());
-    EXPECT_THROW(vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, nullptr, ints.data()), FormatError);
+    EXPECT_THROW(vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, nullptr,
+                                     ints.data()),
+                 FormatError);
     try {
-        vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset + 8, h, name, e, out.data(), nullptr);
+        vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset + 8, h, name, e, out.data(),
+                            nullptr);
         ADD_FAILURE();
     } catch (const FormatError& ex) {
         EXPECT_NE(std::string(ex.what()).find("disagree"), std::string::npos) << ex.what();
