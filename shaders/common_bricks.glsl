@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Brick-store volumes for raycast_points.comp (BC_VOLUME_BRICKED). Bricks of B^3 voxels plus an
 // apron of A voxels live in slots of an atlas texture; the page table has one entry per brick per
-// level (record order of the store's index): 0 not resident, else 1 + the slot's atlas grid
+// level (record order of the store's index): 0 not resident, BC_PAGE_CONSTANT for a constant
+// brick (resident without a slot: every value is its minimum), else 1 + the slot's atlas grid
 // position packed as x | y << 10 | z << 20, with
 // BC_PAGE_EMPTY set when the transfer function makes the brick fully transparent, so integration
 // samples there need no data, and BC_PAGE_FAILED when it could not be read (--tolerate-missing).
@@ -85,9 +86,11 @@ float volumeValue(vec3 p)
     }
     noteLevel(L);
     uint slot = page & BC_PAGE_SLOT_MASK;
-    if (slot == 0u) {
+    if (slot == 0u || slot == BC_PAGE_CONSTANT) {
         if ((page & BC_PAGE_FAILED) != 0u) gFlags |= BC_FLAG_MISSING;
-        return brickMin[rec];  // empty under the transfer function: any value in range is transparent
+        // Constant: every value is the minimum. Empty under the transfer function: any value in
+        // range is transparent.
+        return brickMin[rec];
     }
     slot -= 1u;
     // The slot's position in the atlas grid is packed into the page entry (no integer division).
@@ -107,7 +110,10 @@ bool noteRecord(uint rec, bool allowEmpty)
 {
     uint page = pages[rec];
     bool resident = (page & BC_PAGE_SLOT_MASK) != 0u;
-    bool skip = !resident && allowEmpty && (page & BC_PAGE_EMPTY) != 0u;
+    // A constant brick is resident without a slot; where the transfer function makes it empty it
+    // counts as skipped, as a brick without data there would.
+    bool slotless = !resident || (page & BC_PAGE_SLOT_MASK) == BC_PAGE_CONSTANT;
+    bool skip = slotless && allowEmpty && (page & BC_PAGE_EMPTY) != 0u;
     if (rec != gLastNoted && (skip || resident)) {
         gLastNoted = rec;
         if (skip) atomicOr(touched[rec >> 5], 1u << (rec & 31u));

@@ -54,7 +54,7 @@ print(f"1024^3 f32 store, 512^2, --gpu-budget 256 --host-budget 512: peak RSS {r
 for name, r in (("cold", cold), ("warm", warm)):
     print(f"  {name}: {r['seconds_total']:.2f} s to the complete image ({samples / r['seconds_total'] / 1e6:.1f} M samples/s): "
           f"kernel {r['seconds_kernel']:.2f} s, loading {r['seconds_loading']:.2f} s, upload {r['seconds_upload']:.2f} s; "
-          f"bricks used {r['bricks_used']}, loaded {r['bricks_loaded']} ({r['constant_bricks_loaded']} constant), "
+          f"bricks used {r['bricks_used']} ({r['constant_bricks_used']} constant, in no slot), loaded {r['bricks_loaded']}, "
           f"evicted {r['bricks_evicted']}, passes {r['passes']}; GPU hit rate {r['gpu_hit_rate']:.3f}, "
           f"host hit rate {r['host_hit_rate']:.3f}; loader {r['loader_mb_per_second']:.0f} MB/s decompressed")
 b = o["out_of_core"]["loader_bench"]

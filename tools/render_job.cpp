@@ -80,23 +80,26 @@ nlohmann::json storeVolumeJson(const BrickStore& s)
 
 nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
 {
+    // The bricks of the working set that need a slot (constant bricks take none).
+    const double slotted = double(s.bricksUsed - std::min(s.bricksUsed, s.constantBricks));
     return {{"bricks_requested", s.bricksRequested},
             {"bricks_loaded", s.bricksLoaded},
             {"bricks_evicted", s.bricksEvicted},
             {"bricks_empty", s.bricksEmpty},
             {"bricks_skipped_empty", s.bricksSkipped},
             {"bricks_used", s.bricksUsed},
-            // Per brick: the share of the bricks the rays read that did not have to be loaded.
-            {"gpu_hit_rate", s.bricksUsed ? std::max(0.0, 1.0 - double(s.bricksLoaded) / double(s.bricksUsed)) : 1.0},
+            // Per brick: the share of the bricks the rays read (those with a slot) that did not have
+            // to be loaded.
+            {"gpu_hit_rate", slotted > 0 ? std::max(0.0, 1.0 - double(s.bricksLoaded) / slotted) : 1.0},
             {"passes", s.passes},
             {"resume_passes", s.passes ? s.passes - 1 : 0},
             {"gpu_slots", s.gpuSlots},
             {"host_hits", s.hostHits},
             {"host_misses", s.hostMisses},
-            {"constant_bricks_loaded", s.constantBricks},
+            {"constant_bricks_used", s.constantBricks},
             {"host_peak_bytes", s.hostPeakBytes},
             {"host_hit_rate", s.hostHits + s.hostMisses ? double(s.hostHits) / double(s.hostHits + s.hostMisses) : 0.0},
-            {"gpu_loads_per_brick_used", s.bricksUsed ? double(s.bricksLoaded) / double(s.bricksUsed) : 0.0},
+            {"gpu_loads_per_brick_used", slotted > 0 ? double(s.bricksLoaded) / slotted : 0.0},
             {"bytes_read", s.bytesRead},
             {"bytes_decompressed", s.bytesDecompressed},
             {"seconds_read", s.readSeconds},

@@ -12,7 +12,8 @@
 namespace brickcast {
 
 static_assert(BrickPool::kEmpty == BC_PAGE_EMPTY && BrickPool::kFailed == BC_PAGE_FAILED &&
-                  BrickPool::kSlotMask == BC_PAGE_SLOT_MASK, "page bits must match the kernel's");
+                  BrickPool::kSlotMask == BC_PAGE_SLOT_MASK && BrickPool::kConstant == BC_PAGE_CONSTANT,
+              "page bits must match the kernel's");
 
 BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
 {
@@ -104,6 +105,13 @@ void BrickPool::markFailed(std::size_t record)
     mPagesDirty = true;
 }
 
+void BrickPool::markConstant(std::size_t record)
+{
+    BC_CHECK((mPages[record] & kSlotMask) == 0);
+    mPages[record] |= kConstant;
+    mPagesDirty = true;
+}
+
 std::vector<std::size_t> BrickPool::residentRecords() const
 {
     std::vector<std::size_t> out;
@@ -125,17 +133,10 @@ void BrickPool::upload(int slot, const std::vector<float>& values)
     glTextureSubImage3D(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, data);
 }
 
-void BrickPool::fill(int slot, float value)
-{
-    const int x = slot % mAxis[0], y = (slot / mAxis[0]) % mAxis[1], z = slot / (mAxis[0] * mAxis[1]);
-    const float texel = float(value / mValueScale);
-    glClearTexSubImage(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, &texel);
-}
-
 void BrickPool::touch(std::size_t record, std::uint64_t pass)
 {
     std::uint32_t p = mPages[record] & kSlotMask;
-    if (p) mSlotUsed[std::size_t(slotOf(p))] = pass;
+    if (p && p != kConstant) mSlotUsed[std::size_t(slotOf(p))] = pass;
 }
 
 const gl::Buffer& BrickPool::pageTable()

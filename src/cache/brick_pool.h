@@ -29,7 +29,12 @@ public:
     /// Texel value -> data units (255 for R8, 65535 for R16, 1 otherwise).
     double valueScale() const { return mValueScale; }
 
+    /// Holds data the kernel can read: a slot, or a constant brick's value from the index.
     bool resident(std::size_t record) const { return (mPages[record] & kSlotMask) != 0; }
+    /// A constant brick: resident without a slot (the kernel reads its value from brickMin).
+    bool constant(std::size_t record) const { return (mPages[record] & kSlotMask) == kConstant; }
+    /// Whether @p record takes a slot when a pass needs it (not failed, not constant).
+    bool needsSlot(std::size_t record) const { return !failed(record) && !constant(record); }
     bool failed(std::size_t record) const { return (mPages[record] & kFailed) != 0; }
     std::uint32_t page(std::size_t record) const { return mPages[record]; }
     /// Marks which bricks are empty under the transfer function (kept across loads).
@@ -37,7 +42,9 @@ public:
 
     /// Marks @p record as unreadable: rays read its minimum and flag themselves (--tolerate-missing).
     void markFailed(std::size_t record);
-    /// Records that own a slot now.
+    /// Marks @p record as constant: resident for good, in no slot.
+    void markConstant(std::size_t record);
+    /// Records that own a slot now (constant bricks own none).
     std::vector<std::size_t> residentRecords() const;
 
     /// A slot for @p record, evicting the least recently used slot whose brick is not in
@@ -45,8 +52,6 @@ public:
     int assign(std::size_t record, const std::unordered_set<std::size_t>& keep, std::uint64_t pass, bool& evicted);
     /// Uploads @p values ((B+2A)^3 floats, data units) into @p slot.
     void upload(int slot, const std::vector<float>& values);
-    /// Fills @p slot with one value (data units): constant bricks need no voxel array.
-    void fill(int slot, float value);
     /// Marks @p record as used in @p pass (LRU).
     void touch(std::size_t record, std::uint64_t pass);
 
@@ -56,6 +61,7 @@ public:
     static constexpr std::uint32_t kEmpty = 0x80000000u;   ///< BC_PAGE_EMPTY
     static constexpr std::uint32_t kFailed = 0x40000000u;  ///< BC_PAGE_FAILED
     static constexpr std::uint32_t kSlotMask = 0x3FFFFFFFu;
+    static constexpr std::uint32_t kConstant = 0x3FFFFFFFu;  ///< BC_PAGE_CONSTANT: no slot's entry (at most 511 per axis)
 
 private:
     /// The page entry of a resident brick in @p slot: 1 + its atlas grid position packed as

@@ -63,7 +63,6 @@ OutOfCoreStats OutOfCoreStats::since(const OutOfCoreStats& e) const
     d.bytesDecompressed -= e.bytesDecompressed;
     d.hostHits -= e.hostHits;
     d.hostMisses -= e.hostMisses;
-    d.constantBricks -= e.constantBricks;
     d.readSeconds -= e.readSeconds;
     d.decompressSeconds -= e.decompressSeconds;
     d.loadSeconds -= e.loadSeconds;
@@ -104,6 +103,12 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     mCache = std::make_unique<HostBrickCache>(store, hostBudgetBytes);
     mPool = std::make_unique<BrickPool>(info, gpuBudgetBytes);
     mStats.gpuSlots = mPool->slots();
+    // Constant bricks need no slot: every value is the index's minimum, which the kernel reads
+    // (all-NaN or infinite bricks, whose minimum cannot say so, are loaded like the others).
+    for (std::size_t r = 0; r < store.records().size(); ++r) {
+        const BrickRecord& rec = store.records()[r];
+        if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
+    }
     mDefines = mSettings.shaderDefines();
     mDefines.emplace_back("BC_VOLUME_BRICKED", "1");
     mProgram = gl::Program::compute("raycast_points.comp", mDefines);
@@ -253,7 +258,10 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     std::vector<gpu::RayResult> raw(n);
     pass.results.download(0, n * sizeof(gpu::RayResult), raw.data());
     mStats.bricksSkipped = setBits(pass.touched, pass.touchWords).size();
-    mStats.bricksUsed = setBits(pass.used, pass.touchWords).size();
+    const std::vector<std::size_t> used = setBits(pass.used, pass.touchWords);
+    mStats.bricksUsed = used.size();
+    mStats.constantBricks =
+        std::size_t(std::count_if(used.begin(), used.end(), [&](std::size_t r) { return mPool->constant(r); }));
     HostCacheStats hs = mCache->stats();
     mStats.hostHits = hs.hits;
     mStats.hostMisses = hs.misses;
@@ -277,20 +285,7 @@ int BrickedRaycaster::slotFor(std::size_t record, const std::unordered_set<std::
 void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
 {
     const StoreInfo& info = mStore.info();
-    // Constant bricks are filled from their index record: no read, no voxel array.
-    std::vector<std::size_t> reads;
-    for (std::size_t r : toLoad) {
-        const BrickRecord& rec = mStore.records()[r];
-        if (!rec.constant() || (rec.flags & BrickRecord::kNonFinite)) {
-            reads.push_back(r);
-            continue;
-        }
-        auto t0 = Clock::now();
-        mPool->fill(slotFor(r, keep), float(rec.min));
-        ++mStats.bricksLoaded;
-        ++mStats.constantBricks;
-        mStats.uploadSeconds += secondsSince(t0);
-    }
+    const std::vector<std::size_t>& reads = toLoad;  // constant bricks are resident without a slot
     // The others in groups: loader threads read one group through the host cache while this
     // thread waits, then it uploads the group and lets it go, so at most one group of bricks
     // lives outside the host cache's budget.
@@ -412,12 +407,15 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         std::vector<std::size_t> toLoad;
         std::size_t served = 0;
         auto want = [&](std::size_t r) {
-            if (mPool->failed(r)) return;
+            if (!mPool->needsSlot(r)) return;
             if (keep.insert(r).second && !mPool->resident(r)) toLoad.push_back(r);
         };
         for (const Waiting& w : waiting) {
             std::size_t extra = 0;
-            for (int j = 0; j < w.required; ++j) extra += keep.count(w.needs[std::size_t(j)]) ? 0 : 1;
+            for (int j = 0; j < w.required; ++j) {
+                const std::size_t r = w.needs[std::size_t(j)];
+                extra += mPool->needsSlot(r) && !keep.count(r) ? 1 : 0;
+            }
             if (keep.size() + extra > std::size_t(mPool->slots())) break;
             for (int j = 0; j < w.required; ++j) want(w.needs[std::size_t(j)]);
             ++served;
@@ -457,8 +455,9 @@ void BrickedRaycaster::makeCoarsestResident()
     std::vector<std::size_t> toLoad;
     for (std::size_t i = 0; i < top.brickCount(); ++i) {
         std::size_t r = top.firstRecord + i;
+        if (!mPool->needsSlot(r)) continue;
         keep.insert(r);
-        if (!mPool->resident(r) && !mPool->failed(r)) toLoad.push_back(r);
+        if (!mPool->resident(r)) toLoad.push_back(r);
     }
     for (std::size_t r : keep) mPool->touch(r, mPass);
     load(toLoad, keep);
@@ -478,6 +477,7 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
         const OutOfCoreStats kept = mStats;
         std::vector<RayOutput> out = finishPass(pass);
         mStats.bricksUsed = kept.bricksUsed;  // the gauges describe the last loading pass
+        mStats.constantBricks = kept.constantBricks;
         mStats.bricksSkipped = kept.bricksSkipped;
         return out;
     }
@@ -494,11 +494,12 @@ std::size_t BrickedRaycaster::loadBricks(const std::vector<std::size_t>& records
     ++mPass;
     const LevelInfo& top = mStore.info().levels.back();
     std::unordered_set<std::size_t> keep;
-    for (std::size_t i = 0; i < top.brickCount(); ++i) keep.insert(top.firstRecord + i);
+    for (std::size_t i = 0; i < top.brickCount(); ++i)
+        if (mPool->needsSlot(top.firstRecord + i)) keep.insert(top.firstRecord + i);
     std::vector<std::size_t> toLoad;
     for (std::size_t r : records) {
         if (keep.size() >= std::size_t(mPool->slots())) break;
-        if (mPool->failed(r) || !keep.insert(r).second || mPool->resident(r)) continue;
+        if (!mPool->needsSlot(r) || !keep.insert(r).second || mPool->resident(r)) continue;
         toLoad.push_back(r);
     }
     for (std::size_t r : keep) mPool->touch(r, mPass);

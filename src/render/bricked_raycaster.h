@@ -43,7 +43,7 @@ struct OutOfCoreStats {
     std::uint64_t bytesRead = 0;        ///< bytes the process read from files while loading
     std::uint64_t bytesDecompressed = 0;
     std::uint64_t hostHits = 0, hostMisses = 0;
-    std::uint64_t constantBricks = 0;   ///< of the loads, constant bricks (filled from the index, no read)
+    std::uint64_t constantBricks = 0;   ///< of the bricks used, constant ones (last render): resident without a slot, never loaded
     std::uint64_t hostPeakBytes = 0;    ///< most bytes the host cache held (never above its budget)
     double readSeconds = 0;             ///< reading bricks' bytes and checking their hash, summed over loader threads
     double decompressSeconds = 0;       ///< decoding them into dense bricks, summed over loader threads
@@ -52,8 +52,8 @@ struct OutOfCoreStats {
     double raycastSeconds = 0;          ///< kernel passes
     int gpuSlots = 0;
 
-    /// The counters gathered since @p earlier (the gauges bricksEmpty, bricksSkipped, bricksUsed and gpuSlots
-    /// are kept as they are now).
+    /// The counters gathered since @p earlier (the gauges bricksEmpty, bricksSkipped, bricksUsed,
+    /// constantBricks and gpuSlots are kept as they are now).
     OutOfCoreStats since(const OutOfCoreStats& earlier) const;
 };
 

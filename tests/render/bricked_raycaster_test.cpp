@@ -134,6 +134,33 @@ TEST_F(OutOfCore, EmptySpaceSkippingChangesCountersNotTheImage)
     EXPECT_EQ(skip.stats().bricksEmpty, 0u);
 }
 
+TEST_F(OutOfCore, ConstantBricksTakeNoSlotAndAreNeverLoaded)
+{
+    BC_REQUIRE_GL();
+    // CT-like: air and the block's inside make whole bricks of one value, here all visible.
+    Volume v = generateVolume("ct-solid", {48, 48, 48}, ValueType::U8);
+    auto store = makeStore(v, 8, "ct.bcs");
+    RenderVolume dense(readStoreLevel(*store, 0));
+    TransferFunction tf({{0.0, {0.2, 0.3, 0.4}, 0.5}, {140.0, {0.8, 0.5, 0.2}, 2}, {255.0, {2, 1.5, 1}, 12}});
+    RenderSettings s;
+    s.integrator.step = 1.0 / 120;
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 36, 36);
+    auto pts = pixelCentres(36, 36);
+    auto reference = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
+    BrickedRaycaster all(*store, tf, s, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
+    EXPECT_LE(maxDiff(all.castPoints(frame, pts), reference), 1e-5);
+    const OutOfCoreStats& st = all.stats();
+    EXPECT_GT(st.constantBricks, 0u);
+    EXPECT_EQ(st.bricksEmpty, 0u);
+    // Every brick with voxels is loaded once; the constant ones never.
+    EXPECT_EQ(st.bricksLoaded, st.bricksUsed - st.constantBricks);
+    EXPECT_EQ(all.pool().residentRecords().size(), st.bricksLoaded);
+    // The smallest pool still gives the same image.
+    BrickedRaycaster small(*store, tf, s, Lod::Full, BrickPool::kMinSlots * slotBytes(*store), std::size_t(1) << 26);
+    EXPECT_LE(maxDiff(small.castPoints(frame, pts), reference), 1e-5);
+    EXPECT_GT(small.stats().bricksEvicted, 0u);
+}
+
 TEST_F(OutOfCore, HostCacheStaysWithinItsBudget)
 {
     BC_REQUIRE_GL();
