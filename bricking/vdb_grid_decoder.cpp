@@ -15,6 +15,7 @@
 #include <cstring>
 #include <fstream>
 #include <istream>
+#include <limits>
 #include <streambuf>
 
 #if defined(__SSE2__)
@@ -240,6 +241,7 @@ private:
     bool readTiles(const MaskT& valueMask, std::vector<T>& tiles)
     {
         if (valueMask.isOff() && mIs.peek() == openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
+            checkBuffer(1, maskCompressed() ? 0 : MaskT::SIZE);
             openvdb::io::readCompressedValues<T, MaskT>(mIs, nullptr, MaskT::SIZE, valueMask,
                                                         mHalf);
             return false;
@@ -267,15 +269,23 @@ private:
             for (std::int64_t y = first[1]; y <= last[1]; ++y)
                 for (std::int64_t z = first[2]; z <= last[2]; ++z)
                     f(Index((x << (2 * L)) | (y << L) | z),
-                      openvdb::Coord(origin[0] + int(x << C), origin[1] + int(y << C),
-                                     origin[2] + int(z << C)));
+                      childOrigin(origin, Index((x << (2 * L)) | (y << L) | z), L, C));
     }
 
+    /// The origin of entry @p n of a node at @p origin (2^L entries per axis of 2^C voxels).
     static openvdb::Coord childOrigin(const openvdb::Coord& origin, Index n, int L, int C)
     {
-        const int x = int(n >> (2 * L)), y = int((n >> L) & ((1u << L) - 1)),
-                  z = int(n & ((1u << L) - 1));
-        return openvdb::Coord(origin[0] + (x << C), origin[1] + (y << C), origin[2] + (z << C));
+        const std::int64_t local[3] = {std::int64_t(n >> (2 * L)),
+                                       std::int64_t((n >> L) & ((1u << L) - 1)),
+                                       std::int64_t(n & ((1u << L) - 1))};
+        openvdb::Coord c;
+        for (int a = 0; a < 3; ++a) {
+            const std::int64_t v = std::int64_t(origin[a]) + (local[a] << C);
+            if (v > std::numeric_limits<std::int32_t>::max())
+                fail("a node lies outside OpenVDB's index space");
+            c[a] = std::int32_t(v);
+        }
+        return c;
     }
 
     void readInternal5(const openvdb::Coord& origin)
@@ -323,18 +333,29 @@ private:
     template <typename MaskT>
     void readValues(const MaskT& mask, T* values, bool log)
     {
+        namespace io = openvdb::io;
         constexpr Index kSize = MaskT::SIZE;
         const int metadata = mIs.peek();
-        if (metadata != openvdb::io::NO_MASK_OR_INACTIVE_VALS &&
-            metadata != openvdb::io::NO_MASK_AND_ALL_VALS) {
-            openvdb::io::readCompressedValues(mIs, values, kSize, mask, mHalf);
+        const Index count =
+            maskCompressed() && metadata != io::NO_MASK_AND_ALL_VALS ? mask.countOn() : kSize;
+        if (metadata < 0) fail("truncated or malformed grid (in a value buffer)");
+        if (metadata > io::NO_MASK_AND_ALL_VALS) fail("a value buffer with unknown metadata");
+        if (metadata != io::NO_MASK_OR_INACTIVE_VALS && metadata != io::NO_MASK_AND_ALL_VALS) {
+            // Before the values: the metadata byte, the inactive values (none, one or two) and
+            // the selection mask, as the metadata says.
+            const int inactive = metadata == io::MASK_AND_TWO_INACTIVE_VALS ? 2
+                                 : metadata == io::NO_MASK_AND_ONE_INACTIVE_VAL ||
+                                         metadata == io::MASK_AND_ONE_INACTIVE_VAL
+                                     ? 1
+                                     : 0;
+            const bool selection = metadata >= io::MASK_AND_NO_INACTIVE_VALS;
+            checkBuffer(1 + std::size_t(inactive) * sizeof(T) + (selection ? MaskT::memUsage() : 0),
+                        count);
+            io::readCompressedValues(mIs, values, kSize, mask, mHalf);
             return;
         }
         mIs.get();
-        const bool maskCompressed = mCompression & openvdb::io::COMPRESS_ACTIVE_MASK;
-        const Index count = maskCompressed && metadata != openvdb::io::NO_MASK_AND_ALL_VALS
-                                ? mask.countOn()
-                                : kSize;
+        checkBuffer(0, count);
         if (log && mValueBlocks) mValueBlocks->push_back(mBase + mS.buf.position());
         if (count < kSize) mS.active.resize(count);
         T* dst = count == kSize ? values : mS.active.data();
@@ -352,6 +373,27 @@ private:
             for (std::uint64_t word = mask.template getWord<std::uint64_t>(w); word && k < count;
                  word &= word - 1)
                 values[(w << 6) + Index(__builtin_ctzll(word))] = dst[k++];
+    }
+
+    bool maskCompressed() const { return mCompression & openvdb::io::COMPRESS_ACTIVE_MASK; }
+
+    /// Checks the stored size of a buffer of @p count values that starts @p skip bytes ahead.
+    /// OpenVDB's decoders trust it: a raw buffer longer than its destination would overrun it,
+    /// and a compressed one is copied into an allocation of the size it claims.
+    void checkBuffer(std::size_t skip, Index count)
+    {
+        // Half floats: HalfReader reads nothing at all for no values.
+        if (mHalf && count == 0) return;
+        const std::size_t at = mS.buf.position() + skip, size = mS.buf.size();
+        if (!(mCompression & (openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ZIP)))
+            return;  // read as is
+        if (at + 8 > size) fail("truncated or malformed grid (in a value buffer's size)");
+        std::int64_t n;
+        std::memcpy(&n, mS.buf.data() + at, 8);
+        const std::uint64_t magnitude = n < 0 ? 0 - std::uint64_t(n) : std::uint64_t(n);
+        const std::uint64_t want = std::uint64_t(count) * (mHalf ? 2 : sizeof(T));
+        if (magnitude > size - at - 8 || (n <= 0 && magnitude != want))
+            fail("a value buffer's stored size (" + std::to_string(n) + ") does not fit the grid");
     }
 
     /// What io::bloscFromStream does (a 64-bit size, negative for bytes stored raw, then the
@@ -437,6 +479,12 @@ Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, 
             is.seekg(std::streamoff(size), std::ios_base::cur);
     }
     if (!is) throw FormatError("truncated grid metadata");
+    // The transform: its map's type name (checked: OpenVDB allocates the length it reads), then the
+    // map.
+    std::uint32_t nameLength = 0;
+    if (s.buf.position() + 4 > s.buf.size()) throw FormatError("truncated grid transform");
+    std::memcpy(&nameLength, s.buf.data() + s.buf.position(), 4);
+    if (nameLength > 256) throw FormatError("malformed grid transform");
     openvdb::math::Transform transform;
     transform.read(is);
     if (!is) throw FormatError("truncated grid transform");
