@@ -151,7 +151,7 @@ template <typename T>
 class TreeDecoder {
 public:
     TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, T* out,
-                std::size_t base, std::vector<std::size_t>* valueBlocks)
+                std::size_t base, std::vector<ValueBlock>* valueBlocks)
         : mS(s),
           mIs(s.is),
           mCompression(compression),
@@ -240,8 +240,9 @@ private:
     template <typename MaskT>
     bool readTiles(const MaskT& valueMask, std::vector<T>& tiles)
     {
-        if (valueMask.isOff() && mIs.peek() == openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
-            checkBuffer(1, maskCompressed() ? 0 : MaskT::SIZE);
+        if (maskCompressed() && valueMask.isOff() &&
+            mIs.peek() == openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
+            checkBuffer(1, 0);
             openvdb::io::readCompressedValues<T, MaskT>(mIs, nullptr, MaskT::SIZE, valueMask,
                                                         mHalf);
             return false;
@@ -349,14 +350,15 @@ private:
                                      ? 1
                                      : 0;
             const bool selection = metadata >= io::MASK_AND_NO_INACTIVE_VALS;
-            checkBuffer(1 + std::size_t(inactive) * sizeof(T) + (selection ? MaskT::memUsage() : 0),
-                        count);
+            const ValueBlock block = checkBuffer(
+                1 + std::size_t(inactive) * sizeof(T) + (selection ? MaskT::memUsage() : 0), count);
+            if (log && mValueBlocks && block.decoded) mValueBlocks->push_back(block);
             io::readCompressedValues(mIs, values, kSize, mask, mHalf);
             return;
         }
         mIs.get();
-        checkBuffer(0, count);
-        if (log && mValueBlocks) mValueBlocks->push_back(mBase + mS.buf.position());
+        const ValueBlock block = checkBuffer(0, count);
+        if (log && mValueBlocks && block.decoded) mValueBlocks->push_back(block);
         if (count < kSize) mS.active.resize(count);
         T* dst = count == kSize ? values : mS.active.data();
         if (mHalf)
@@ -377,23 +379,43 @@ private:
 
     bool maskCompressed() const { return mCompression & openvdb::io::COMPRESS_ACTIVE_MASK; }
 
-    /// Checks the stored size of a buffer of @p count values that starts @p skip bytes ahead.
-    /// OpenVDB's decoders trust it: a raw buffer longer than its destination would overrun it,
-    /// and a compressed one is copied into an allocation of the size it claims.
-    void checkBuffer(std::size_t skip, Index count)
+    /// Checks the stored form of a buffer of @p count values that starts @p skip bytes ahead,
+    /// and returns where its bytes lie. OpenVDB's decoders and libblosc trust what they read: a
+    /// raw buffer longer than its destination would overrun it, a compressed one is copied into
+    /// an allocation of the size it claims, and Blosc reads as far as its own header says.
+    ValueBlock checkBuffer(std::size_t skip, Index count)
     {
-        // Half floats: HalfReader reads nothing at all for no values.
-        if (mHalf && count == 0) return;
+        ValueBlock b;
+        if (mHalf && count == 0) return b;  // HalfReader reads nothing at all for no values
         const std::size_t at = mS.buf.position() + skip, size = mS.buf.size();
-        if (!(mCompression & (openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ZIP)))
-            return;  // read as is
+        b.decoded = std::size_t(count) * (mHalf ? 2 : sizeof(T));
+        if (!(mCompression & (openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ZIP))) {
+            if (at > size || b.decoded > size - at)
+                fail("truncated or malformed grid (in a value buffer)");
+            b.offset = mBase + at;
+            b.stored = b.decoded;
+            return b;
+        }
         if (at + 8 > size) fail("truncated or malformed grid (in a value buffer's size)");
         std::int64_t n;
         std::memcpy(&n, mS.buf.data() + at, 8);
         const std::uint64_t magnitude = n < 0 ? 0 - std::uint64_t(n) : std::uint64_t(n);
-        const std::uint64_t want = std::uint64_t(count) * (mHalf ? 2 : sizeof(T));
-        if (magnitude > size - at - 8 || (n <= 0 && magnitude != want))
+        if (magnitude > size - at - 8 || (n <= 0 && magnitude != b.decoded))
             fail("a value buffer's stored size (" + std::to_string(n) + ") does not fit the grid");
+        b.offset = mBase + at + 8;
+        b.stored = std::size_t(magnitude);
+        if (n <= 0) return b;
+        if (mCompression & openvdb::io::COMPRESS_BLOSC) {
+            std::size_t nbytes = 0;
+            if (magnitude < BLOSC_MIN_HEADER_LENGTH ||
+                blosc_cbuffer_validate(mS.buf.data() + at + 8, b.stored, &nbytes) != 0 ||
+                nbytes != b.decoded)
+                fail("a value buffer's Blosc header does not match its size");
+            b.kind = ValueBlock::Kind::Blosc;
+        } else {
+            b.kind = ValueBlock::Kind::Zip;
+        }
+        return b;
     }
 
     /// What io::bloscFromStream does (a 64-bit size, negative for bytes stored raw, then the
@@ -449,7 +471,7 @@ private:
     const bool mHalf;
     T* mOut;
     const std::size_t mBase;  ///< where the stream starts in the grid's bytes
-    std::vector<std::size_t>* mValueBlocks;
+    std::vector<ValueBlock>* mValueBlocks;
     T mBackground{};
     bool mCovered = false;
 };
@@ -459,7 +481,7 @@ const std::string kFloatType = "Tree_float_5_4_3", kIntType = "Tree_int32_5_4_3"
 
 template <typename T>
 Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, int edge, T* out,
-                 std::vector<std::size_t>* valueBlocks)
+                 std::vector<ValueBlock>* valueBlocks)
 {
     std::istream& is = s.is;
     // The grid's compression flags, metadata and transform come before its tree.
@@ -560,7 +582,7 @@ std::vector<GridSpan> gridSpans(const std::string& path, Header* headerOut)
 
 Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset,
                    const Header& header, const std::string& name, int edge, float* floats,
-                   std::int32_t* ints, std::vector<std::size_t>* valueBlocks)
+                   std::int32_t* ints, std::vector<ValueBlock>* valueBlocks)
 {
     // The descriptor: name, type, instance parent, then where the grid's data start and end.
     MemoryBuf descriptorBuf;

@@ -44,6 +44,14 @@ struct GridSpan {
 /// file's.
 std::vector<GridSpan> gridSpans(const std::string& path, Header* header = nullptr);
 
+/// The stored bytes of one value buffer in a grid's bytes.
+struct ValueBlock {
+    enum class Kind { Raw, Blosc, Zip } kind = Kind::Raw;
+    std::size_t offset = 0;   ///< where they start (after the codec's size field, if any)
+    std::size_t stored = 0;   ///< how many there are
+    std::size_t decoded = 0;  ///< the bytes of values they hold
+};
+
 struct Decoded {
     bool integer = false;  ///< an Int32Grid: the values went to the int buffer
     std::optional<double> quantOffset, quantStep;  ///< the grid's bc:quant_offset / bc:quant_step
@@ -54,13 +62,12 @@ struct Decoded {
 /// into @p floats, an Int32Grid into @p ints (each of edge^3 values; pass null for the type the
 /// caller does not expect, and a grid of that type is an error). Voxels outside every node
 /// get the grid's background, as OpenVDB's copyToDense gives them.
-/// With @p valueBlocks, appends the offset in @p bytes of every leaf value buffer it decoded as the
-/// codec wrote it (a Blosc or zip stream: a 64-bit size, negative when stored raw, then the bytes),
-/// so that a benchmark can time raw decompression of exactly those bytes.
+/// With @p valueBlocks, appends where the stored bytes of every leaf value buffer it decoded lie
+/// in @p bytes, so that a benchmark can time raw decompression of exactly those bytes.
 /// @throw FormatError (what is wrong, without the file: the caller names it) when the bytes are
 /// not one grid named @p name of those types, are truncated, or do not decompress.
 Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset,
                    const Header& header, const std::string& name, int edge, float* floats,
-                   std::int32_t* ints, std::vector<std::size_t>* valueBlocks = nullptr);
+                   std::int32_t* ints, std::vector<ValueBlock>* valueBlocks = nullptr);
 
 }  // namespace brickcast::vdbfile

@@ -28,7 +28,7 @@ double since(Clock::time_point t0)
 /// One brick's grid bytes and where its leaf value buffers lie in them.
 struct StoredBrick {
     std::vector<std::uint8_t> bytes;
-    std::vector<std::size_t> blocks;
+    std::vector<vdbfile::ValueBlock> blocks;
 };
 
 StoredBrick storedBrick(const BrickStore& store, const BrickRecord& r)
@@ -52,20 +52,21 @@ StoredBrick storedBrick(const BrickStore& store, const BrickRecord& r)
     return b;
 }
 
-/// Decompresses one leaf buffer as the store's codec wrote it: a 64-bit size (negative when the
-/// bytes are stored raw), then the bytes.
-void decompressBlock(const std::uint8_t* p, Codec codec, char* out, std::size_t capacity)
+/// Decodes one leaf buffer's stored bytes as the codec wrote them: a copy when stored raw.
+void decompressBlock(const std::uint8_t* bytes, const vdbfile::ValueBlock& b, char* out)
 {
-    std::int64_t size;
-    std::memcpy(&size, p, 8);
-    if (size <= 0) {
-        std::memcpy(out, p + 8, std::size_t(-size));
-    } else if (codec == Codec::Blosc) {
-        blosc_decompress_ctx(p + 8, out, capacity, 1);
+    using Kind = vdbfile::ValueBlock::Kind;
+    bool ok = true;
+    if (b.kind == Kind::Raw) {
+        std::memcpy(out, bytes + b.offset, b.stored);
+    } else if (b.kind == Kind::Blosc) {
+        ok = blosc_decompress_ctx(bytes + b.offset, out, b.decoded, 1) == int(b.decoded);
     } else {
-        uLongf len = uLongf(capacity);
-        uncompress(reinterpret_cast<Bytef*>(out), &len, p + 8, uLong(size));
+        uLongf len = uLongf(b.decoded);
+        ok = uncompress(reinterpret_cast<Bytef*>(out), &len, bytes + b.offset, uLong(b.stored)) == Z_OK &&
+             len == b.decoded;
     }
+    if (!ok) throw FormatError("benchmark: a stored value buffer does not decompress");
 }
 
 }  // namespace
@@ -106,8 +107,7 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     t0 = Clock::now();
     for (const StoredBrick& b : stored)
         for (std::size_t i = 0; i < b.blocks.size(); ++i)
-            decompressBlock(b.bytes.data() + b.blocks[i], codec, output.data() + i * leafBytes,
-                            leafBytes);
+            decompressBlock(b.bytes.data(), b.blocks[i], output.data() + i * leafBytes);
     const double rawSeconds = since(t0);
     std::vector<char> scratch(leafBytes);
 

@@ -204,6 +204,23 @@ TEST_F(DecoderTest, TruncatedMisnamedOrMisplacedBytesAreFormatErrors)
                   std::string::npos)
             << ex.what();
     }
+    // A Blosc buffer whose stored size disagrees with its own header (libblosc would read as far
+    // as the header says): rejected before decompression.
+    std::vector<vdbfile::ValueBlock> blocks;
+    vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, out.data(), nullptr, &blocks);
+    ASSERT_FALSE(blocks.empty());
+    ASSERT_EQ(blocks.back().kind, vdbfile::ValueBlock::Kind::Blosc);
+    {
+        std::vector<std::uint8_t> shortened = bytes;
+        const std::int64_t sixteen = 16;
+        std::memcpy(shortened.data() + blocks.back().offset - 8, &sixteen, 8);
+        try {
+            vdbfile::decodeGrid(shortened.data(), shortened.size(), rec->offset, h, name, e, out.data(), nullptr);
+            ADD_FAILURE();
+        } catch (const FormatError& ex) {
+            EXPECT_NE(std::string(ex.what()).find("Blosc header"), std::string::npos) << ex.what();
+        }
+    }
     std::vector<std::int32_t> ints(out.size());
     EXPECT_THROW(vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, nullptr,
                                      ints.data()),
@@ -256,7 +273,10 @@ TEST_F(DecoderTest, CorruptAndTruncatedBrickFilesNameTheBrick)
         ADD_FAILURE();
     } catch (const FormatError& ex) {
         const std::string m = ex.what();
-        EXPECT_NE(m.find("ends before the end of brick " + brickName(rec)), std::string::npos) << m;
+        // The store was opened after the cut, so the index's place for the brick lies beyond the
+        // file it names.
+        EXPECT_NE(m.find("brick " + brickName(rec) + " in " + file), std::string::npos) << m;
+        EXPECT_NE(m.find("beyond the file's"), std::string::npos) << m;
     }
 }
 

@@ -30,6 +30,20 @@ if "$BIN" convert "$T/v.raw" --dims 16 12 10 --type u16 --brick-size 8 -o "$T/go
 if vdb_print "$T/good.bcs/bricks-0000.vdb" > /dev/null 2>&1 || ! command -v vdb_print > /dev/null; then
     ok vdb-print-lists-bricks; else bad vdb-print-lists-bricks; fi
 
+# The read benchmark for every codec (uncompressed buffers have no size field to read), with
+# values of both signs.
+bench_ok=1
+for codec in blosc zip none; do
+    if ! "$BIN" convert --generate marschner-lobb:20:f32 --brick-size 8 --codec "$codec" -o "$T/b-$codec.bcs" --no-progress > /dev/null ||
+       ! "$BIN" info "$T/b-$codec.bcs" --bench --bench-bricks 20 --json > "$T/b-$codec.json" ||
+       ! /usr/bin/python3 -c "
+import json,sys; b=json.load(open(sys.argv[1]))['bench']
+sys.exit(0 if b['raw_codec'] == sys.argv[2] and b['leaf_buffers_per_brick'] > 0 and b['raw_mb_per_second'] > 0 else 1)" "$T/b-$codec.json" "$codec"; then
+        bench_ok=0; echo "info --bench failed for --codec $codec"
+    fi
+done
+if [ $bench_ok -eq 1 ]; then ok bench-every-codec; else bad bench-every-codec; fi
+
 expect_error exists "already exists (pass --force" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/good.bcs"
 expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
 expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
