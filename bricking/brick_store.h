@@ -127,8 +127,9 @@ public:
         double decode = 0;  ///< descriptor, metadata, tree walk, decompression into the dense (B+2A)^3 array
     };
     /// Reads one brick: its grid's bytes in one positioned read, checked against the index's
-    /// hash, decoded straight into the dense brick (vdbfile::decodeGrid). Adds the time of each
-    /// stage to @p timing when given.
+    /// hash, decoded straight into the dense brick (vdbfile::decodeGrid). The decoded values'
+    /// CRC is checked for the first brick read from each file (readVerified checks it always).
+    /// Adds the time of each stage to @p timing when given.
     /// @throw FormatError naming the brick and its file when it is missing, corrupt or truncated.
     BrickData read(const BrickRecord& record, ReadTiming* timing = nullptr) const;
     /// The same into @p values, which holds (B+2A)^3 floats (a loader reusing its buffers).

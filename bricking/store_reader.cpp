@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <limits>
@@ -36,6 +37,8 @@ struct BrickStore::FilePool {
     std::once_flag opened;
     int fd = -1;
     vdbfile::Header header;
+    std::uint64_t size = 0;  ///< bytes when the store was opened
+    std::atomic<bool> valuesChecked{false};  ///< a brick of this file had its values' CRC checked
 
     std::mutex mutex;
     std::vector<std::unique_ptr<openvdb::io::File>> free;
@@ -144,6 +147,7 @@ std::unique_ptr<BrickStore> BrickStore::open(const std::string& path)
         auto pool = std::make_unique<FilePool>();
         pool->path = (fs::path(path) / f).string();
         s->mStamps.push_back(stampOf(pool->path));
+        pool->size = s->mStamps.back().size;
         const BrickStore* self = s.get();
         const std::size_t stamp = s->mStamps.size() - 1;
         pool->check = [self, stamp] { self->checkStamp(self->mStamps[stamp]); };
@@ -251,6 +255,14 @@ void BrickStore::readInto(const BrickRecord& r, float* values, ReadTiming* timin
     thread_local std::vector<std::int32_t> ints;
     auto t0 = Clock::now();
     try {
+        // The index is trusted only as far as the file reaches, and no further than a grid can
+        // be long (its values four times over, plus uncompressed tile tables of 32^3 and 16^3
+        // entries), so a bad length neither allocates nor reads beyond that.
+        const std::uint64_t longest = std::uint64_t(n) * sizeof(float) * 4 + (1u << 20);
+        if (r.length > longest || r.length > pool.size || r.offset > pool.size - r.length)
+            throw FormatError(where(r) + ": the index places it at bytes " + std::to_string(r.offset) + " to " +
+                              std::to_string(r.offset + r.length) + ", beyond the file's " +
+                              std::to_string(pool.size) + " bytes or longer than a brick can be");
         pool.open();
         bytes.resize(r.length);
         pool.readAt(pool.fd, bytes.data(), bytes.size(), r.offset, &r);
@@ -270,6 +282,12 @@ void BrickStore::readInto(const BrickRecord& r, float* values, ReadTiming* timin
         }
         if (integer)
             intsToValues(ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep, [&] { return where(r); }, values);
+        // Reads trust the decoder once the bytes' hash matches; the first brick of each file
+        // also has its values checked against the CRC written at conversion, so a file the
+        // decoder reads differently from OpenVDB is caught at once rather than rendered.
+        if (!pool.valuesChecked.load(std::memory_order_relaxed) && !pool.valuesChecked.exchange(true) &&
+            store::crcOf(values, n) != r.crc)
+            throw FormatError(where(r) + ": decodes to values other than those written (checksum mismatch)");
         stage(&ReadTiming::decode, t0);
     } catch (const Error&) {
         pool.check();  // a file rewritten under the reader is named as such
