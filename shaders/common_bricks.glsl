@@ -127,6 +127,7 @@ bool noteRecord(uint rec, bool allowEmpty)
         atomicOr(requested[rec >> 5], 1u << (rec & 31u));
         return empty;
     }
+    if (resident && slotless) return empty;  // constant: always there, so never a need
     for (uint k = 0u; k < gNeedCount; ++k)
         if (gNeeds[k] == rec) return empty;
     if (!resident) ++gMissing;

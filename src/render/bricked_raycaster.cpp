@@ -448,6 +448,14 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
     return finishPass(pass);
 }
 
+std::size_t BrickedRaycaster::coarsestBricks() const
+{
+    const LevelInfo& top = mStore.info().levels.back();
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < top.brickCount(); ++i) n += mPool->needsSlot(top.firstRecord + i) ? 1 : 0;
+    return n;
+}
+
 void BrickedRaycaster::makeCoarsestResident()
 {
     const LevelInfo& top = mStore.info().levels.back();

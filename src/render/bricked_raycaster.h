@@ -91,7 +91,8 @@ public:
     /// the least recently used others. Returns how many were loaded.
     std::size_t loadBricks(const std::vector<std::size_t>& records);
     /// Bricks of the coarsest level (preview passes keep them resident).
-    std::size_t coarsestBricks() const { return mStore.info().levels.back().brickCount(); }
+    /// Bricks of the coarsest level that take a slot (previews keep them resident).
+    std::size_t coarsestBricks() const;
 
     /// With @p on, a brick that fails to read is marked failed instead of stopping the render: rays
     /// read its minimum and get BC_FLAG_MISSING (see failedBricks()).
