@@ -207,7 +207,8 @@ TEST_F(DecoderTest, TruncatedMisnamedOrMisplacedBytesAreFormatErrors)
     // A Blosc buffer whose stored size disagrees with its own header (libblosc would read as far
     // as the header says): rejected before decompression.
     std::vector<vdbfile::ValueBlock> blocks;
-    vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, out.data(), nullptr, &blocks);
+    vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, out.data(), nullptr,
+                        &blocks);
     ASSERT_FALSE(blocks.empty());
     ASSERT_EQ(blocks.back().kind, vdbfile::ValueBlock::Kind::Blosc);
     {
@@ -215,7 +216,8 @@ TEST_F(DecoderTest, TruncatedMisnamedOrMisplacedBytesAreFormatErrors)
         const std::int64_t sixteen = 16;
         std::memcpy(shortened.data() + blocks.back().offset - 8, &sixteen, 8);
         try {
-            vdbfile::decodeGrid(shortened.data(), shortened.size(), rec->offset, h, name, e, out.data(), nullptr);
+            vdbfile::decodeGrid(shortened.data(), shortened.size(), rec->offset, h, name, e,
+                                out.data(), nullptr);
             ADD_FAILURE();
         } catch (const FormatError& ex) {
             EXPECT_NE(std::string(ex.what()).find("Blosc header"), std::string::npos) << ex.what();
@@ -276,6 +278,35 @@ TEST_F(DecoderTest, CorruptAndTruncatedBrickFilesNameTheBrick)
         // The store was opened after the cut, so the index's place for the brick lies beyond the
         // file it names.
         EXPECT_NE(m.find("brick " + brickName(rec) + " in " + file), std::string::npos) << m;
+        EXPECT_NE(m.find("beyond the file's"), std::string::npos) << m;
+    }
+}
+
+TEST_F(DecoderTest, AnIndexPlacingABrickBeyondItsFileIsAFormatError)
+{
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    convert(awkwardVolume({20, 20, 20}, ValueType::F32), "i", opt).reset();
+    // Rewrite the index (with a valid checksum) so one brick claims a terabyte.
+    const std::string indexPath = path("i") + "/bricks.index";
+    std::ifstream in(indexPath, std::ios::binary);
+    std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                    std::istreambuf_iterator<char>());
+    in.close();
+    std::vector<BrickRecord> records = store::decodeIndex(bytes, indexPath);
+    std::size_t victim = 0;
+    while (records[victim].constant()) ++victim;
+    records[victim].length = std::uint64_t(1) << 40;
+    const std::vector<std::uint8_t> rewritten = store::encodeIndex(records);
+    std::ofstream(indexPath, std::ios::binary)
+        .write(reinterpret_cast<const char*>(rewritten.data()), std::streamsize(rewritten.size()));
+    auto s = BrickStore::open(path("i"));
+    try {
+        s->read(s->records()[victim]);
+        ADD_FAILURE();
+    } catch (const FormatError& ex) {
+        const std::string m = ex.what();
+        EXPECT_NE(m.find("brick " + brickName(records[victim])), std::string::npos) << m;
         EXPECT_NE(m.find("beyond the file's"), std::string::npos) << m;
     }
 }
