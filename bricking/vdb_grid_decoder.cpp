@@ -193,9 +193,9 @@ public:
 
 private:
     [[noreturn]] static void fail(const std::string& what) { throw FormatError(what); }
-    void check(const char* where)
+    void check(const char* where, const char* part = "")
     {
-        if (!mIs) fail(std::string("truncated or malformed grid (in its ") + where + ")");
+        if (!mIs) fail(std::string("truncated or malformed grid (in its ") + where + part + ")");
     }
 
     openvdb::Coord takeCoord()
@@ -289,38 +289,38 @@ private:
         return c;
     }
 
-    void readInternal5(const openvdb::Coord& origin)
+    /// An internal node of 2^L entries per axis, each of 2^C voxels, at @p origin: its masks
+    /// and tiles (the tiles inside the brick become fills), then @p child(origin) for each child.
+    template <int L, int C, typename Child>
+    void readInternal(const openvdb::Coord& origin, std::vector<T>& tiles, const char* what,
+                      Child&& child)
     {
-        openvdb::util::NodeMask<5> childMask, valueMask;
+        openvdb::util::NodeMask<L> childMask, valueMask;
         childMask.load(mIs);
         valueMask.load(mIs);
-        check("top internal node");
-        const bool decoded = readTiles(valueMask, mS.tiles5);
-        check("top internal node's tiles");
-        forEntriesInBrick<5, 7>(origin, [&](Index n, const openvdb::Coord& o) {
-            if (!childMask.isOn(n)) addFill(o, 1 << 7, decoded ? mS.tiles5[n] : mBackground);
+        check(what);
+        const bool decoded = readTiles(valueMask, tiles);
+        check(what, "'s tiles");
+        forEntriesInBrick<L, C>(origin, [&](Index n, const openvdb::Coord& o) {
+            if (!childMask.isOn(n)) addFill(o, 1 << C, decoded ? tiles[n] : mBackground);
         });
-        for (auto it = childMask.beginOn(); it; ++it)
-            readInternal4(childOrigin(origin, it.pos(), 5, 7));
+        for (auto it = childMask.beginOn(); it; ++it) child(childOrigin(origin, it.pos(), L, C));
+    }
+
+    void readInternal5(const openvdb::Coord& origin)
+    {
+        readInternal<5, 7>(origin, mS.tiles5, "top internal node",
+                           [&](const openvdb::Coord& o) { readInternal4(o); });
     }
 
     void readInternal4(const openvdb::Coord& origin)
     {
-        openvdb::util::NodeMask<4> childMask, valueMask;
-        childMask.load(mIs);
-        valueMask.load(mIs);
-        check("internal node");
-        const bool decoded = readTiles(valueMask, mS.tiles4);
-        check("internal node's tiles");
         if (origin == openvdb::Coord(0) && mEdge <= (1 << 7)) mCovered = true;
-        forEntriesInBrick<4, 3>(origin, [&](Index n, const openvdb::Coord& o) {
-            if (!childMask.isOn(n)) addFill(o, 1 << 3, decoded ? mS.tiles4[n] : mBackground);
+        readInternal<4, 3>(origin, mS.tiles4, "internal node", [&](const openvdb::Coord& o) {
+            mS.leaves.push_back(o);
+            // The leaf's mask; it comes again with the leaf's buffer.
+            mIs.seekg(openvdb::util::NodeMask<3>::memUsage(), std::ios_base::cur);
         });
-        for (auto it = childMask.beginOn(); it; ++it) {
-            mS.leaves.push_back(childOrigin(origin, it.pos(), 4, 3));
-            mIs.seekg(openvdb::util::NodeMask<3>::memUsage(),
-                      std::ios_base::cur);  // the leaf's mask, again with its buffer
-        }
         check("leaf masks");
     }
 
@@ -365,7 +365,7 @@ private:
             openvdb::io::HalfReader<openvdb::io::RealToHalf<T>::isReal, T>::read(mIs, dst, count,
                                                                                  mCompression);
         else if (mCompression & openvdb::io::COMPRESS_BLOSC)
-            bloscInPlace(dst, count);
+            bloscInPlace(dst, block);
         else
             openvdb::io::readData<T>(mIs, dst, count, mCompression);
         if (count == kSize) return;
@@ -418,24 +418,18 @@ private:
         return b;
     }
 
-    /// What io::bloscFromStream does (a 64-bit size, negative for bytes stored raw, then the
-    /// bytes), but decompressing from the grid's bytes in memory where they lie: OpenVDB's copies
-    /// each buffer into a new allocation first.
-    void bloscInPlace(T* dst, Index count)
+    /// What io::bloscFromStream does, for a buffer checkBuffer validated, but decompressing from
+    /// the grid's bytes in memory where they lie: OpenVDB's copies each buffer into a new
+    /// allocation first.
+    void bloscInPlace(T* dst, const ValueBlock& block)
     {
-        const std::size_t want = std::size_t(count) * sizeof(T);
-        const std::int64_t size = take<std::int64_t>(mIs);
-        const std::size_t at = mS.buf.position(), left = mS.buf.size() - at;
-        if (!mIs || std::uint64_t(size < 0 ? -size : size) > left)
-            fail("truncated or malformed grid (in a value buffer)");
+        const std::size_t at = block.offset - mBase;  // in the stream, after the size field
         const std::uint8_t* src = mS.buf.data() + at;
-        if (size <= 0) {
-            if (std::size_t(-size) != want) fail("a raw value buffer of the wrong size");
-            std::memcpy(dst, src, want);
-        } else if (blosc_decompress_ctx(src, dst, want, 1) != int(want)) {
+        if (block.kind == ValueBlock::Kind::Raw)
+            std::memcpy(dst, src, block.decoded);
+        else if (blosc_decompress_ctx(src, dst, block.decoded, 1) != int(block.decoded))
             fail("a value buffer does not decompress (Blosc)");
-        }
-        mIs.seekg(std::streamoff(size < 0 ? -size : size), std::ios_base::cur);
+        mIs.seekg(std::streamoff(at + block.stored));
     }
 
     void readLeafBuffers()
