@@ -7,6 +7,7 @@
 #pragma once
 
 #include "bricking/slice_source.h"
+#include "bricking/vdb_grid_decoder.h"
 #include "bricking/volume.h"
 
 #include <array>
@@ -135,6 +136,14 @@ public:
     /// The same into @p values, which holds (B+2A)^3 floats (a loader reusing its buffers).
     void readInto(const BrickRecord& record, float* values, ReadTiming* timing = nullptr) const;
 
+    /// A brick's grid as stored and where its leaf value buffers lie in it: what timing raw
+    /// decompression of exactly those bytes needs (benchmarks). Read and checked as read() does.
+    struct StoredGrid {
+        std::vector<std::uint8_t> bytes;
+        std::vector<vdbfile::ValueBlock> blocks;
+    };
+    StoredGrid readStored(const BrickRecord& record) const;
+
     /// The same brick through OpenVDB's own reader (io::File::readGrid, copyToDense): the reference.
     BrickData readWithOpenVdb(const BrickRecord& record) const;
 
@@ -160,6 +169,8 @@ private:
     };
     static Stamp stampOf(const std::string& path);
     std::string where(const BrickRecord& r) const;  ///< "brick L0 (1, 2, 3) in PATH"
+    /// read()'s work; with @p stored, the grid's bytes and value buffers are kept there.
+    void readGrid(const BrickRecord& r, float* values, ReadTiming* timing, StoredGrid* stored) const;
     FilePool& pool(const BrickRecord& r) const { return *mPools.at(r.file); }
     void checkStamp(const Stamp& opened) const;
     std::vector<Stamp> mStamps;  ///< manifest, index, then the brick files

@@ -237,6 +237,19 @@ BrickData BrickStore::read(const BrickRecord& r, ReadTiming* timing) const
 
 void BrickStore::readInto(const BrickRecord& r, float* values, ReadTiming* timing) const
 {
+    readGrid(r, values, timing, nullptr);
+}
+
+BrickStore::StoredGrid BrickStore::readStored(const BrickRecord& r) const
+{
+    StoredGrid g;
+    std::vector<float> values(std::size_t(mInfo.edge()) * mInfo.edge() * mInfo.edge());
+    readGrid(r, values.data(), nullptr, &g);
+    return g;
+}
+
+void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timing, StoredGrid* stored) const
+{
     using Clock = std::chrono::steady_clock;
     auto stage = [timing](double ReadTiming::*field, Clock::time_point& t0) {
         if (!timing) return;
@@ -251,7 +264,8 @@ void BrickStore::readInto(const BrickRecord& r, float* values, ReadTiming* timin
         return;
     }
     FilePool& pool = *mPools.at(r.file);
-    thread_local std::vector<std::uint8_t> bytes;
+    thread_local std::vector<std::uint8_t> buffer;
+    std::vector<std::uint8_t>& bytes = stored ? stored->bytes : buffer;
     thread_local std::vector<std::int32_t> ints;
     auto t0 = Clock::now();
     try {
@@ -276,7 +290,8 @@ void BrickStore::readInto(const BrickRecord& r, float* values, ReadTiming* timin
         vdbfile::Decoded d;
         try {
             d = vdbfile::decodeGrid(bytes.data(), bytes.size(), r.offset, pool.header, store::gridName(r), e,
-                                    integer ? nullptr : values, integer ? ints.data() : nullptr);
+                                    integer ? nullptr : values, integer ? ints.data() : nullptr,
+                                    stored ? &stored->blocks : nullptr);
         } catch (const FormatError& ex) {
             throw FormatError(where(r) + ": " + ex.what());
         }

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "tools/store_bench.h"
 
-#include "bricking/store_layout.h"
 #include "bricking/vdb_grid_decoder.h"
 #include "core/error.h"
 
@@ -11,8 +10,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 
 namespace brickcast::tools {
 
@@ -23,33 +20,6 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0)
 {
     return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-/// One brick's grid bytes and where its leaf value buffers lie in them.
-struct StoredBrick {
-    std::vector<std::uint8_t> bytes;
-    std::vector<vdbfile::ValueBlock> blocks;
-};
-
-StoredBrick storedBrick(const BrickStore& store, const BrickRecord& r)
-{
-    const std::string path =
-        (std::filesystem::path(store.path()) / store.info().files.at(r.file)).string();
-    std::ifstream in(path, std::ios::binary);
-    std::uint8_t head[vdbfile::kHeaderBytes];
-    in.read(reinterpret_cast<char*>(head), sizeof head);
-    StoredBrick b;
-    b.bytes.resize(r.length);
-    in.seekg(std::streamoff(r.offset));
-    in.read(reinterpret_cast<char*>(b.bytes.data()), std::streamsize(b.bytes.size()));
-    if (!in) throw IoError(path + ": cannot read brick " + brickName(r) + " for the benchmark");
-    const int e = store.info().edge();
-    std::vector<float> floats(std::size_t(e) * e * e);
-    std::vector<std::int32_t> ints(floats.size());
-    vdbfile::decodeGrid(b.bytes.data(), b.bytes.size(), r.offset,
-                        vdbfile::parseHeader(head, sizeof head, path), store::gridName(r), e,
-                        floats.data(), ints.data(), &b.blocks);
-    return b;
 }
 
 /// Decodes one leaf buffer's stored bytes as the codec wrote them: a copy when stored raw.
@@ -63,7 +33,8 @@ void decompressBlock(const std::uint8_t* bytes, const vdbfile::ValueBlock& b, ch
         ok = blosc_decompress_ctx(bytes + b.offset, out, b.decoded, 1) == int(b.decoded);
     } else {
         uLongf len = uLongf(b.decoded);
-        ok = uncompress(reinterpret_cast<Bytef*>(out), &len, bytes + b.offset, uLong(b.stored)) == Z_OK &&
+        ok = uncompress(reinterpret_cast<Bytef*>(out), &len, bytes + b.offset, uLong(b.stored)) ==
+                 Z_OK &&
              len == b.decoded;
     }
     if (!ok) throw FormatError("benchmark: a stored value buffer does not decompress");
@@ -97,15 +68,15 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     // each to its own 2 KiB of one brick-sized output (a read has to put the values somewhere).
     const Codec codec = store.info().codec;
     const std::size_t leafBytes = 512 * sizeof(float);
-    std::vector<StoredBrick> stored;
+    std::vector<BrickStore::StoredGrid> stored;
     std::size_t mostBlocks = 0;
     for (const BrickRecord& r : picked) {
-        stored.push_back(storedBrick(store, r));
+        stored.push_back(store.readStored(r));
         mostBlocks = std::max(mostBlocks, stored.back().blocks.size());
     }
     std::vector<char> output(mostBlocks * leafBytes);
     t0 = Clock::now();
-    for (const StoredBrick& b : stored)
+    for (const BrickStore::StoredGrid& b : stored)
         for (std::size_t i = 0; i < b.blocks.size(); ++i)
             decompressBlock(b.bytes.data(), b.blocks[i], output.data() + i * leafBytes);
     const double rawSeconds = since(t0);
@@ -146,7 +117,7 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
             {"leaf_buffers_per_brick",
              [&] {
                  std::size_t k = 0;
-                 for (const StoredBrick& b : stored) k += b.blocks.size();
+                 for (const BrickStore::StoredGrid& b : stored) k += b.blocks.size();
                  return double(k) / bricks;
              }()},
             {"ms_per_brick_raw", 1e3 * rawSeconds / bricks},
