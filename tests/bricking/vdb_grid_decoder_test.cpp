@@ -54,6 +54,19 @@ Volume awkwardVolume(Dims dims, ValueType type)
     return v;
 }
 
+/// The message of the FormatError @p f throws; a test failure (and "") when it throws none.
+template <typename F>
+std::string formatErrorOf(F&& f)
+{
+    try {
+        f();
+    } catch (const FormatError& ex) {
+        return ex.what();
+    }
+    ADD_FAILURE() << "no FormatError";
+    return "";
+}
+
 class DecoderTest : public testing::ScratchDirTest {
 protected:
     std::unique_ptr<BrickStore> convert(const Volume& v, const std::string& name,
@@ -195,15 +208,11 @@ TEST_F(DecoderTest, TruncatedMisnamedOrMisplacedBytesAreFormatErrors)
             vdbfile::decodeGrid(bytes.data(), cut, rec->offset, h, name, e, out.data(), nullptr),
             FormatError)
             << cut;
-    try {
+    std::string m = formatErrorOf([&] {
         vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, "L9_9_9_9", e, out.data(),
                             nullptr);
-        ADD_FAILURE();
-    } catch (const FormatError& ex) {
-        EXPECT_NE(std::string(ex.what()).find("where the index expects \"L9_9_9_9\""),
-                  std::string::npos)
-            << ex.what();
-    }
+    });
+    EXPECT_NE(m.find("where the index expects \"L9_9_9_9\""), std::string::npos) << m;
     // A Blosc buffer whose stored size disagrees with its own header (libblosc would read as far
     // as the header says): rejected before decompression.
     std::vector<vdbfile::ValueBlock> blocks;
@@ -215,25 +224,21 @@ TEST_F(DecoderTest, TruncatedMisnamedOrMisplacedBytesAreFormatErrors)
         std::vector<std::uint8_t> shortened = bytes;
         const std::int64_t sixteen = 16;
         std::memcpy(shortened.data() + blocks.back().offset - 8, &sixteen, 8);
-        try {
+        m = formatErrorOf([&] {
             vdbfile::decodeGrid(shortened.data(), shortened.size(), rec->offset, h, name, e,
                                 out.data(), nullptr);
-            ADD_FAILURE();
-        } catch (const FormatError& ex) {
-            EXPECT_NE(std::string(ex.what()).find("Blosc header"), std::string::npos) << ex.what();
-        }
+        });
+        EXPECT_NE(m.find("Blosc header"), std::string::npos) << m;
     }
     std::vector<std::int32_t> ints(out.size());
     EXPECT_THROW(vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, nullptr,
                                      ints.data()),
                  FormatError);
-    try {
+    m = formatErrorOf([&] {
         vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset + 8, h, name, e, out.data(),
                             nullptr);
-        ADD_FAILURE();
-    } catch (const FormatError& ex) {
-        EXPECT_NE(std::string(ex.what()).find("disagree"), std::string::npos) << ex.what();
-    }
+    });
+    EXPECT_NE(m.find("disagree"), std::string::npos) << m;
 }
 
 TEST_F(DecoderTest, CorruptAndTruncatedBrickFilesNameTheBrick)
@@ -259,27 +264,17 @@ TEST_F(DecoderTest, CorruptAndTruncatedBrickFilesNameTheBrick)
         f.write(&c, 1);
     }
     s = BrickStore::open(path("c"));
-    try {
-        s->read(rec);
-        ADD_FAILURE();
-    } catch (const FormatError& ex) {
-        const std::string m = ex.what();
-        EXPECT_NE(m.find("brick " + brickName(rec) + " in " + file), std::string::npos) << m;
-        EXPECT_NE(m.find("checksum mismatch"), std::string::npos) << m;
-    }
+    std::string m = formatErrorOf([&] { s->read(rec); });
+    EXPECT_NE(m.find("brick " + brickName(rec) + " in " + file), std::string::npos) << m;
+    EXPECT_NE(m.find("checksum mismatch"), std::string::npos) << m;
     s.reset();
     fs::resize_file(file, rec.offset + rec.length / 2);
     s = BrickStore::open(path("c"));
-    try {
-        s->read(rec);
-        ADD_FAILURE();
-    } catch (const FormatError& ex) {
-        const std::string m = ex.what();
-        // The store was opened after the cut, so the index's place for the brick lies beyond the
-        // file it names.
-        EXPECT_NE(m.find("brick " + brickName(rec) + " in " + file), std::string::npos) << m;
-        EXPECT_NE(m.find("beyond the file's"), std::string::npos) << m;
-    }
+    // The store was opened after the cut, so the index's place for the brick lies beyond the
+    // file it names.
+    m = formatErrorOf([&] { s->read(rec); });
+    EXPECT_NE(m.find("brick " + brickName(rec) + " in " + file), std::string::npos) << m;
+    EXPECT_NE(m.find("beyond the file's"), std::string::npos) << m;
 }
 
 TEST_F(DecoderTest, AnIndexPlacingABrickBeyondItsFileIsAFormatError)
@@ -301,14 +296,9 @@ TEST_F(DecoderTest, AnIndexPlacingABrickBeyondItsFileIsAFormatError)
     std::ofstream(indexPath, std::ios::binary)
         .write(reinterpret_cast<const char*>(rewritten.data()), std::streamsize(rewritten.size()));
     auto s = BrickStore::open(path("i"));
-    try {
-        s->read(s->records()[victim]);
-        ADD_FAILURE();
-    } catch (const FormatError& ex) {
-        const std::string m = ex.what();
-        EXPECT_NE(m.find("brick " + brickName(records[victim])), std::string::npos) << m;
-        EXPECT_NE(m.find("beyond the file's"), std::string::npos) << m;
-    }
+    const std::string m = formatErrorOf([&] { s->read(s->records()[victim]); });
+    EXPECT_NE(m.find("brick " + brickName(records[victim])), std::string::npos) << m;
+    EXPECT_NE(m.find("beyond the file's"), std::string::npos) << m;
 }
 
 }  // namespace
