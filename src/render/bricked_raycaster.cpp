@@ -285,16 +285,15 @@ int BrickedRaycaster::slotFor(std::size_t record, const std::unordered_set<std::
 void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
 {
     const StoreInfo& info = mStore.info();
-    const std::vector<std::size_t>& reads = toLoad;  // constant bricks are resident without a slot
-    // The others in groups: loader threads read one group through the host cache while this
-    // thread waits, then it uploads the group and lets it go, so at most one group of bricks
-    // lives outside the host cache's budget.
+    // In groups (constant bricks never come here: they are resident without a slot): loader
+    // threads read one group through the host cache while this thread waits, then it uploads the
+    // group and lets it go, so at most one group of bricks lives outside the host cache's budget.
     constexpr std::size_t kGroup = 64;
     std::vector<std::shared_ptr<const BrickData>> data;
     std::vector<std::string> errors;
     std::vector<float> clean;
-    for (std::size_t first = 0; first < reads.size(); first += kGroup) {
-        const std::size_t count = std::min(kGroup, reads.size() - first);
+    for (std::size_t first = 0; first < toLoad.size(); first += kGroup) {
+        const std::size_t count = std::min(kGroup, toLoad.size() - first);
         auto t0 = Clock::now();
         std::uint64_t read0 = processReadBytes();
         data.assign(count, nullptr);
@@ -304,7 +303,7 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
         tbb::parallel_for(std::size_t(0), count, [&](std::size_t i) {
             if (interruptRequested().load()) return;
             try {
-                data[i] = mCache->get(reads[first + i]);
+                data[i] = mCache->get(toLoad[first + i]);
             } catch (const std::exception& ex) {
                 errors[i] = ex.what();
             }
@@ -316,13 +315,13 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
             if (errors[i].empty()) continue;
             mStore.checkUnchanged();  // a store rewritten under the renderer is named as such
             if (!mTolerateMissing) throw FormatError(errors[i]);
-            mPool->markFailed(reads[first + i]);
-            mFailed.push_back({reads[first + i], errors[i]});
+            mPool->markFailed(toLoad[first + i]);
+            mFailed.push_back({toLoad[first + i], errors[i]});
         }
         t0 = Clock::now();
         for (std::size_t i = 0; i < count; ++i) {
             if (!data[i]) continue;
-            const std::size_t r = reads[first + i];
+            const std::size_t r = toLoad[first + i];
             const int slot = slotFor(r, keep);
             if (mStore.records()[r].flags & BrickRecord::kNonFinite) {
                 clean = data[i]->values;
