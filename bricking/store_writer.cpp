@@ -169,6 +169,17 @@ private:
     std::future<void> mPending;
 };
 
+/// Sets, active, the voxels of @p grid whose dense value (an e^3 brick, x fastest) satisfies
+/// @p pick: the ones copyFromDense drops although they differ from the background.
+template <typename GridT, typename T, typename Pick>
+void setVoxelsWhere(GridT& grid, const std::vector<T>& values, int e, Pick pick)
+{
+    auto acc = grid.getAccessor();
+    const std::size_t n = std::size_t(e);
+    for (std::size_t i = 0; i < values.size(); ++i)
+        if (pick(values[i])) acc.setValueOn(openvdb::Coord(int(i % n), int((i / n) % n), int(i / (n * n))), values[i]);
+}
+
 /// Turns gathered brick values into what the store keeps: the stored values (after half or
 /// quantisation), the record and the grid.
 class BrickMaker {
@@ -227,14 +238,8 @@ public:
             openvdb::tools::copyFromDense(dense, *g, 0, true);
             // copyFromDense compares |q - background| with the tolerance, and |INT32_MIN| (the
             // code of NaN) overflows to a negative number there: set those voxels explicitly.
-            if (rec.flags & BrickRecord::kNonFinite) {
-                auto acc = g->getAccessor();
-                for (std::size_t i = 0; i < q.size(); ++i)
-                    if (q[i] == std::numeric_limits<std::int32_t>::min())
-                        acc.setValueOn(openvdb::Coord(int(i % std::size_t(e)), int((i / std::size_t(e)) % std::size_t(e)),
-                                                      int(i / (std::size_t(e) * std::size_t(e)))),
-                                       q[i]);
-            }
+            if (rec.flags & BrickRecord::kNonFinite)
+                setVoxelsWhere(*g, q, e, [](std::int32_t x) { return x == std::numeric_limits<std::int32_t>::min(); });
             if (mOpt.quantize > 0) {
                 g->insertMeta("bc:quant_offset", openvdb::DoubleMetadata(lo));
                 g->insertMeta("bc:quant_step", openvdb::DoubleMetadata(step));
@@ -247,12 +252,7 @@ public:
             if (rec.flags & BrickRecord::kNonFinite) {
                 // copyFromDense takes NaN for the background (NaN compares equal within any
                 // tolerance there): set those voxels explicitly so they survive.
-                auto acc = g->getAccessor();
-                for (std::size_t i = 0; i < v.size(); ++i)
-                    if (std::isnan(v[i]))
-                        acc.setValueOn(openvdb::Coord(int(i % std::size_t(e)), int((i / std::size_t(e)) % std::size_t(e)),
-                                                      int(i / (std::size_t(e) * std::size_t(e)))),
-                                       v[i]);
+                setVoxelsWhere(*g, v, e, [](float x) { return std::isnan(x); });
             }
             g->setSaveFloatAsHalf(mOpt.half);
             grid = g;
