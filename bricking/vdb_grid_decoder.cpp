@@ -21,12 +21,79 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define BRICKCAST_AVX512_SPREAD 1
+#endif
 
 namespace brickcast::vdbfile {
 
 namespace {
 
 using openvdb::Index;
+
+template <typename T>
+void spreadPortable(const std::uint64_t* words, std::size_t wordCount, const T* active,
+                    T background, T* out)
+{
+    std::fill(out, out + 64 * wordCount, background);
+    std::size_t k = 0;
+    for (std::size_t w = 0; w < wordCount; ++w)
+        for (std::uint64_t word = words[w]; word; word &= word - 1)
+            out[(w << 6) + std::size_t(__builtin_ctzll(word))] = active[k++];
+}
+
+#if defined(BRICKCAST_AVX512_SPREAD)
+/// 16 values an instruction: an expanding load takes the next popcount(bits) active values into
+/// the lanes whose bit is set and keeps the background in the others (it reads no value beyond
+/// the last one it places).
+__attribute__((target("avx512f"))) void spreadAvx512(const std::uint64_t* words,
+                                                     std::size_t wordCount,
+                                                     const std::uint32_t* active,
+                                                     std::uint32_t background, std::uint32_t* out)
+{
+    const __m512i fill = _mm512_set1_epi32(int(background));
+    for (std::size_t w = 0; w < wordCount; ++w)
+        for (int part = 0; part < 4; ++part, out += 16) {
+            const auto bits = __mmask16(words[w] >> (16 * part));
+            _mm512_storeu_si512(out, _mm512_mask_expandloadu_epi32(fill, bits, active));
+            active += __builtin_popcount(unsigned(bits));
+        }
+}
+
+bool haveAvx512()
+{
+    static const bool have = __builtin_cpu_supports("avx512f");
+    return have;
+}
+#endif
+
+}  // namespace
+
+template <typename T>
+void spreadOverMask(const std::uint64_t* words, std::size_t wordCount, const T* active,
+                    T background, T* out, SpreadPath path)
+{
+    static_assert(sizeof(T) == 4, "32-bit values");
+#if defined(BRICKCAST_AVX512_SPREAD)
+    if (path == SpreadPath::Best && haveAvx512()) {
+        std::uint32_t fill;
+        std::memcpy(&fill, &background, 4);
+        spreadAvx512(words, wordCount, reinterpret_cast<const std::uint32_t*>(active), fill,
+                     reinterpret_cast<std::uint32_t*>(out));
+        return;
+    }
+#endif
+    (void)path;
+    spreadPortable(words, wordCount, active, background, out);
+}
+
+template void spreadOverMask<float>(const std::uint64_t*, std::size_t, const float*, float, float*,
+                                    SpreadPath);
+template void spreadOverMask<std::int32_t>(const std::uint64_t*, std::size_t, const std::int32_t*,
+                                           std::int32_t, std::int32_t*, SpreadPath);
+
+namespace {
 
 /// A seekable input stream buffer over bytes in memory (OpenVDB's decoder seeks past the values
 /// it is told to skip).
@@ -326,11 +393,11 @@ private:
 
     /// A node's values (a leaf's 512, an internal node's tiles). What a brick's nodes hold (mask
     /// compression with every inactive value the background, or all values stored) is read here:
-    /// the stored values through OpenVDB's readData, then spread over the mask's set bits a word at
-    /// a time; readCompressedValues tests the mask bit by bit, which was the largest part of
-    /// decoding a CT brick under perf. Nodes with other inactive values or a selection mask go to
-    /// readCompressedValues.
-    /// With @p log, records where the stored values start (the leaves' buffers, for benchmarks).
+    /// the stored values through OpenVDB's readData, then spread over the mask's set bits by
+    /// spreadOverMask; readCompressedValues tests the mask bit by bit, which was the largest part
+    /// of decoding a CT brick under perf. Nodes with other inactive values or a selection mask go
+    /// to readCompressedValues. With @p log, records where the stored values start (the leaves'
+    /// buffers, for benchmarks).
     template <typename MaskT>
     void readValues(const MaskT& mask, T* values, bool log)
     {
@@ -369,12 +436,9 @@ private:
         else
             openvdb::io::readData<T>(mIs, dst, count, mCompression);
         if (count == kSize) return;
-        std::fill(values, values + kSize, mBackground);
-        Index k = 0;
-        for (Index w = 0; w < kSize / 64; ++w)
-            for (std::uint64_t word = mask.template getWord<std::uint64_t>(w); word && k < count;
-                 word &= word - 1)
-                values[(w << 6) + Index(__builtin_ctzll(word))] = dst[k++];
+        std::uint64_t words[kSize / 64];
+        for (Index w = 0; w < kSize / 64; ++w) words[w] = mask.template getWord<std::uint64_t>(w);
+        spreadOverMask(words, kSize / 64, dst, mBackground, values);
     }
 
     bool maskCompressed() const { return mCompression & openvdb::io::COMPRESS_ACTIVE_MASK; }

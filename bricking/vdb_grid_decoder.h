@@ -57,6 +57,17 @@ struct Decoded {
     std::optional<double> quantOffset, quantStep;  ///< the grid's bc:quant_offset / bc:quant_step
 };
 
+/// How spreadOverMask may run: Best picks the widest instructions the CPU has (AVX-512's expanding
+/// loads where present), Portable is the word-at-a-time loop every machine runs (tests compare
+/// the two).
+enum class SpreadPath { Best, Portable };
+
+/// Mask compression undone: @p out[i] (i < 64 @p wordCount) is the next of the @p active values
+/// where bit i of @p words is set, @p background elsewhere. @p active holds one value per set bit.
+template <typename T>
+void spreadOverMask(const std::uint64_t* words, std::size_t wordCount, const T* active,
+                    T background, T* out, SpreadPath path = SpreadPath::Best);
+
 /// Decodes the grid whose span (descriptor first) is @p bytes, found at @p fileOffset of its file,
 /// into a dense brick of edge^3 values, x fastest, covering index space [0, edge)^3: a FloatGrid
 /// into @p floats, an Int32Grid into @p ints (each of edge^3 values; pass null for the type the

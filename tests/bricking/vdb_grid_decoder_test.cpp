@@ -136,6 +136,55 @@ TEST_F(DecoderTest, EveryBrickEqualsOpenVdbsReaderForEveryCodecAndType)
     }
 }
 
+/// Every value at its bit: the reference the two spreads are held to, bit by bit.
+template <typename T>
+void expectSpreadsMatchReference(const std::vector<std::uint64_t>& words, T background)
+{
+    const std::size_t n = 64 * words.size();
+    std::vector<T> active, expected(n, background);
+    for (std::size_t i = 0; i < n; ++i)
+        if (words[i / 64] >> (i % 64) & 1) {
+            active.push_back(T(i % 3 == 0 ? -T(i) : T(i) + T(1)));
+            expected[i] = active.back();
+        }
+    for (vdbfile::SpreadPath path : {vdbfile::SpreadPath::Best, vdbfile::SpreadPath::Portable}) {
+        std::vector<T> out(n, T(99));
+        // Exactly as many active values as set bits, so a spread that reads past them reads
+        // outside the allocation (what sanitizer builds report).
+        std::vector<T> exact(active);
+        vdbfile::spreadOverMask(words.data(), words.size(), exact.data(), background, out.data(),
+                                path);
+        EXPECT_EQ(std::memcmp(out.data(), expected.data(), n * sizeof(T)), 0)
+            << "path " << int(path) << ", " << words.size() << " words";
+    }
+}
+
+TEST(SpreadOverMask, PutsEachStoredValueAtItsBitAndTheBackgroundElsewhere)
+{
+    std::mt19937_64 rng(3);
+    // The masks of a leaf, of a 16^3 and of a 32^3 internal node.
+    for (std::size_t count : {std::size_t(8), std::size_t(64), std::size_t(512)}) {
+        std::vector<std::vector<std::uint64_t>> masks = {
+            std::vector<std::uint64_t>(count, 0), std::vector<std::uint64_t>(count, ~0ull),
+            std::vector<std::uint64_t>(count, 0xAAAAAAAAAAAAAAAAull)};
+        std::vector<std::uint64_t> edges(count, 0), random(count), runs(count);
+        for (std::size_t w = 0; w < count; ++w) {
+            // The first and last bit of each 16-bit part (where wide instructions split a word).
+            edges[w] = 0x8001800180018001ull;
+            random[w] = rng() & rng();
+            runs[w] = w % 3 ? 0xFF00FF0000FFFF00ull : 0;  // whole rows on and off, as in a surface
+        }
+        masks.push_back(edges);
+        masks.push_back(random);
+        masks.push_back(runs);
+        for (const auto& m : masks) {
+            expectSpreadsMatchReference<float>(m, 0.5f);
+            expectSpreadsMatchReference<float>(m, std::numeric_limits<float>::quiet_NaN());
+            expectSpreadsMatchReference<std::int32_t>(m, -7);
+        }
+    }
+}
+
 TEST_F(DecoderTest, BricksLargerThanOneInternalNode)
 {
     // B = 128 with its apron spans 130 voxels: more than the 128^3 of an internal node, so the
