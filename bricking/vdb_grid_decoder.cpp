@@ -105,6 +105,11 @@ public:
         setg(p, p, p + n);
     }
     std::size_t position() const { return std::size_t(gptr() - eback()); }
+    std::size_t left() const { return std::size_t(egptr() - gptr()); }
+    const std::uint8_t* here() const { return reinterpret_cast<const std::uint8_t*>(gptr()); }
+    /// Moves past @p n bytes, which the caller has checked are there (the hot path of the leaves,
+    /// where istream's sentry and virtual calls cost more than the copying).
+    void skip(std::size_t n) { gbump(int(n)); }
     std::size_t size() const { return std::size_t(egptr() - eback()); }
     const std::uint8_t* data() const { return reinterpret_cast<const std::uint8_t*>(eback()); }
 
@@ -403,7 +408,7 @@ private:
     {
         namespace io = openvdb::io;
         constexpr Index kSize = MaskT::SIZE;
-        const int metadata = mIs.peek();
+        const int metadata = mS.buf.left() ? int(*mS.buf.here()) : -1;
         const Index count =
             maskCompressed() && metadata != io::NO_MASK_AND_ALL_VALS ? mask.countOn() : kSize;
         if (metadata < 0) fail("truncated or malformed grid (in a value buffer)");
@@ -423,7 +428,7 @@ private:
             io::readCompressedValues(mIs, values, kSize, mask, mHalf);
             return;
         }
-        mIs.get();
+        mS.buf.skip(1);
         const ValueBlock block = checkBuffer(0, count);
         if (log && mValueBlocks && block.decoded) mValueBlocks->push_back(block);
         if (count < kSize) mS.active.resize(count);
@@ -493,7 +498,7 @@ private:
             std::memcpy(dst, src, block.decoded);
         else if (blosc_decompress_ctx(src, dst, block.decoded, 1) != int(block.decoded))
             fail("a value buffer does not decompress (Blosc)");
-        mIs.seekg(std::streamoff(at + block.stored));
+        mS.buf.skip(at + block.stored - mS.buf.position());
     }
 
     void readLeafBuffers()
@@ -502,7 +507,12 @@ private:
         const std::size_t e = std::size_t(mEdge);
         for (const openvdb::Coord& o : mS.leaves) {
             openvdb::util::NodeMask<3> mask;
-            mask.load(mIs);
+            constexpr std::size_t kMaskBytes = openvdb::util::NodeMask<3>::WORD_COUNT * 8;
+            if (mS.buf.left() < kMaskBytes)
+                fail("truncated or malformed grid (in its leaf buffers)");
+            for (Index w = 0; w < kMaskBytes / 8; ++w)
+                std::memcpy(&mask.template getWord<std::uint64_t>(w), mS.buf.here() + 8 * w, 8);
+            mS.buf.skip(kMaskBytes);
             readValues(mask, values, true);
             check("leaf buffers");
             std::array<int, 3> lo{}, hi{};
