@@ -82,6 +82,19 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     const double rawSeconds = since(t0);
     std::vector<char> scratch(leafBytes);
 
+    // The least a reader of these bricks does, in this run's timings: take the bytes out of the
+    // page cache and check their hash (the read's own stages), decompress every stored buffer
+    // (raw, above), and write each voxel of the dense brick once (here, a fill of the reused
+    // buffer). A reader also has to put the leaves' values in the brick's order, fill tiles and
+    // inactive voxels, and walk the tree; this leaves all of that out, so no reader reaches it.
+    t0 = Clock::now();
+    for (std::size_t b = 0; b < picked.size(); ++b) {
+        std::fill(into.begin(), into.end(), float(b));
+        asm volatile("" : : "r"(into.data()) : "memory");  // keep every fill
+    }
+    const double writeSeconds = since(t0);
+    const double floorSeconds = stages.read + stages.hash + rawSeconds + writeSeconds;
+
     // The brick's dense values as raw Blosc would keep them (consecutive 2 KiB chunks, OpenVDB's
     // settings: LZ4, level 9, byte shuffle): what a brick format of plain Blosc would cost.
     const std::size_t chunk = 512 * sizeof(float);
@@ -123,6 +136,10 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
             {"ms_per_brick_raw", 1e3 * rawSeconds / bricks},
             {"raw_mb_per_second", bytes / rawSeconds},
             {"fraction_of_raw", rawSeconds / readSeconds},
+            {"ms_per_brick_floor", 1e3 * floorSeconds / bricks},
+            {"ms_per_brick_floor_write", 1e3 * writeSeconds / bricks},
+            {"floor_fraction_of_raw", rawSeconds / floorSeconds},
+            {"fraction_of_floor", floorSeconds / readSeconds},
             {"ms_per_brick_blosc_dense", 1e3 * denseSeconds / bricks},
             {"blosc_dense_mb_per_second", bytes / denseSeconds},
             {"fraction_of_blosc_dense", denseSeconds / readSeconds}};
