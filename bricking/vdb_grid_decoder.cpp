@@ -108,8 +108,8 @@ public:
     std::size_t left() const { return std::size_t(egptr() - gptr()); }
     const std::uint8_t* here() const { return reinterpret_cast<const std::uint8_t*>(gptr()); }
     /// Moves past @p n bytes, which the caller has checked are there (the hot path of the leaves,
-    /// where istream's sentry and virtual calls cost more than the copying).
-    void skip(std::size_t n) { gbump(int(n)); }
+    /// where istream's sentry and virtual calls cost more than the copying); never past the end.
+    void skip(std::size_t n) { setg(eback(), gptr() + std::min(n, left()), egptr()); }
     std::size_t size() const { return std::size_t(egptr() - eback()); }
     const std::uint8_t* data() const { return reinterpret_cast<const std::uint8_t*>(eback()); }
 

@@ -61,7 +61,7 @@ b = o["out_of_core"]["loader_bench"]
 print(f"  the render's own bricks read again (--bench-loader, 1 thread, {b['bricks']} bricks): {b['ms_per_brick']:.3f} ms per brick, {b['store_mb_per_second']:.0f} MB/s "
       f"against raw {b['raw_codec']} {b['raw_mb_per_second']:.0f} MB/s of the same stored bytes ({100 * b['fraction_of_raw']:.0f} %; "
       f"plain Blosc of the dense values {b['blosc_dense_mb_per_second']:.0f} MB/s, {100 * b['fraction_of_blosc_dense']:.0f} %; "
-      f"the floor of any reader, {b['ms_per_brick_floor']:.3f} ms, is {100 * b['floor_fraction_of_raw']:.0f} % of raw and the read {100 * b['fraction_of_floor']:.0f} % of it)")
+      f"the floor of any reader, {b['ms_per_brick_floor']:.3f} ms, runs at {100 * b['floor_fraction_of_raw']:.0f} % of raw's rate and the read at {100 * b['fraction_of_floor']:.0f} % of the floor's)")
 warm256 = min(r["seconds_kernel"] for r in so["out_of_core"]["repeats"][1:])
 print(f"256^3 f32, same scene at step 1/512: in core {si['seconds']['raycast']:.2f} s ({si['samples_per_second'] / 1e6:.1f} M samples/s); "
       f"store, warm pool holding the working set: {warm256:.2f} s ({so['samples'] / warm256 / 1e6:.1f} M samples/s), "

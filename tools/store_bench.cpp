@@ -83,17 +83,24 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     std::vector<char> scratch(leafBytes);
 
     // The least a reader of these bricks does, in this run's timings: take the bytes out of the
-    // page cache and check their hash (the read's own stages), decompress every stored buffer
-    // (raw, above), and write each voxel of the dense brick once (here, a fill of the reused
-    // buffer). A reader also has to put the leaves' values in the brick's order, fill tiles and
-    // inactive voxels, and walk the tree; this leaves all of that out, so no reader reaches it.
+    // page cache and check their hash (the read's own stages, which include two clock reads
+    // each), decompress every stored buffer into one 2 KiB scratch that stays in L1 (as a reader
+    // can; the raw baseline above writes each to its own place), and write each voxel of the
+    // dense brick once (here, a fill of the reused buffer). A reader also has to put the leaves'
+    // values in the brick's order, fill tiles and inactive voxels, and walk the tree; this leaves
+    // all of that out.
+    t0 = Clock::now();
+    for (const BrickStore::StoredGrid& b : stored)
+        for (const vdbfile::ValueBlock& block : b.blocks)
+            decompressBlock(b.bytes.data(), block, scratch.data());
+    const double scratchSeconds = since(t0);
     t0 = Clock::now();
     for (std::size_t b = 0; b < picked.size(); ++b) {
         std::fill(into.begin(), into.end(), float(b));
         asm volatile("" : : "r"(into.data()) : "memory");  // keep every fill
     }
     const double writeSeconds = since(t0);
-    const double floorSeconds = stages.read + stages.hash + rawSeconds + writeSeconds;
+    const double floorSeconds = stages.read + stages.hash + scratchSeconds + writeSeconds;
 
     // The brick's dense values as raw Blosc would keep them (consecutive 2 KiB chunks, OpenVDB's
     // settings: LZ4, level 9, byte shuffle): what a brick format of plain Blosc would cost.
@@ -137,6 +144,7 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
             {"raw_mb_per_second", bytes / rawSeconds},
             {"fraction_of_raw", rawSeconds / readSeconds},
             {"ms_per_brick_floor", 1e3 * floorSeconds / bricks},
+            {"ms_per_brick_floor_decompress", 1e3 * scratchSeconds / bricks},
             {"ms_per_brick_floor_write", 1e3 * writeSeconds / bricks},
             {"floor_fraction_of_raw", rawSeconds / floorSeconds},
             {"fraction_of_floor", floorSeconds / readSeconds},
