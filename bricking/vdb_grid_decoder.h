@@ -62,7 +62,7 @@ struct Decoded {
 /// the two).
 enum class SpreadPath { Best, Portable };
 
-/// Mask compression undone: @p out[i] (i < 64 @p wordCount) is the next of the @p active values
+/// Mask compression undone: @p out[i] (i < 64 × @p wordCount) is the next of the @p active values
 /// where bit i of @p words is set, @p background elsewhere. @p active holds one value per set bit.
 template <typename T>
 void spreadOverMask(const std::uint64_t* words, std::size_t wordCount, const T* active,
