@@ -284,18 +284,24 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
         const bool intact = store::hashOf(bytes.data(), bytes.size()) == r.hash;
         stage(&ReadTiming::hash, t0);
         if (!intact) throw FormatError(where(r) + ": checksum mismatch (its stored bytes are corrupt)");
-        // u8/u16 and quantised stores hold Int32 grids, f32 stores FloatGrids.
-        const bool integer = mInfo.type != ValueType::F32 || mInfo.quantize > 0;
-        if (integer) ints.resize(n);
+        // u8/u16 and quantised stores hold Int32 grids, f32 stores FloatGrids. A u8/u16 brick's
+        // values are its floats (the decoder converts them as it places the leaves); quantised
+        // ones are decoded from their codes here.
+        const bool quantised = mInfo.quantize > 0;
+        if (quantised) ints.resize(n);
         vdbfile::Decoded d;
         try {
             d = vdbfile::decodeGrid(bytes.data(), bytes.size(), r.offset, pool.header, store::gridName(r), e,
-                                    integer ? nullptr : values, integer ? ints.data() : nullptr,
-                                    stored ? &stored->blocks : nullptr);
+                                    values, quantised ? ints.data() : nullptr, stored ? &stored->blocks : nullptr,
+                                    /*intsAsFloats=*/mInfo.type != ValueType::F32 && !quantised);
         } catch (const FormatError& ex) {
             throw FormatError(where(r) + ": " + ex.what());
         }
-        if (integer)
+        const bool integer = mInfo.type != ValueType::F32 || quantised;
+        if (d.integer != integer)
+            throw FormatError(where(r) + ": holds " + (d.integer ? "an Int32Grid" : "a FloatGrid") + " where the store keeps " +
+                              (integer ? "Int32Grids" : "FloatGrids"));
+        if (quantised)
             intsToValues(ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep, [&] { return where(r); }, values);
         // Reads trust the decoder once the bytes' hash matches; the first brick of each file
         // also has its values checked against the CRC written at conversion, so a file the

@@ -17,6 +17,7 @@
 #include <istream>
 #include <limits>
 #include <streambuf>
+#include <type_traits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -156,15 +157,25 @@ std::string takeString(std::istream& is, std::size_t limit = 1 << 20)
 
 /// A whole 8^3 leaf (z fastest) into the brick (x fastest, @p e per axis) at @p o: for each y an
 /// 8x8 transpose, done as four 4x4 transposes of 32-bit lanes where SSE2 is there (x86-64 always
-/// has it): 128 loads and stores a leaf instead of 512 of each.
-template <typename T>
-void storeLeaf(const T* leaf, T* out, std::size_t e, const openvdb::Coord& o)
+/// has it): 128 loads and stores a leaf instead of 512 of each. Int32 values bound for a float
+/// brick are converted on the way (Out(v), as a separate pass would, without the pass).
+template <typename T, typename Out>
+void storeLeaf(const T* leaf, Out* out, std::size_t e, const openvdb::Coord& o)
 {
-    static_assert(sizeof(T) == 4, "32-bit values");
+    static_assert(sizeof(T) == 4 && sizeof(Out) == 4, "32-bit values");
+    static_assert(
+        std::is_same_v<T, Out> || (std::is_same_v<T, std::int32_t> && std::is_same_v<Out, float>),
+        "a float brick of Int32 values is the one conversion");
     auto row = [&](int z, int y) {
         return out + (std::size_t(o[2] + z) * e + std::size_t(o[1] + y)) * e + std::size_t(o[0]);
     };
 #if defined(__SSE2__)
+    auto put = [](Out* dst, __m128i v) {
+        if constexpr (std::is_same_v<T, Out>)
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), v);
+        else
+            _mm_storeu_ps(dst, _mm_cvtepi32_ps(v));
+    };
     for (int y = 0; y < 8; ++y)
         for (int x0 = 0; x0 < 8; x0 += 4)
             for (int z0 = 0; z0 < 8; z0 += 4) {
@@ -176,19 +187,15 @@ void storeLeaf(const T* leaf, T* out, std::size_t e, const openvdb::Coord& o)
                               t1 = _mm_unpacklo_epi32(r[2], r[3]);
                 const __m128i t2 = _mm_unpackhi_epi32(r[0], r[1]),
                               t3 = _mm_unpackhi_epi32(r[2], r[3]);
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 0, y) + x0),
-                                 _mm_unpacklo_epi64(t0, t1));
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 1, y) + x0),
-                                 _mm_unpackhi_epi64(t0, t1));
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 2, y) + x0),
-                                 _mm_unpacklo_epi64(t2, t3));
-                _mm_storeu_si128(reinterpret_cast<__m128i*>(row(z0 + 3, y) + x0),
-                                 _mm_unpackhi_epi64(t2, t3));
+                put(row(z0 + 0, y) + x0, _mm_unpacklo_epi64(t0, t1));
+                put(row(z0 + 1, y) + x0, _mm_unpackhi_epi64(t0, t1));
+                put(row(z0 + 2, y) + x0, _mm_unpacklo_epi64(t2, t3));
+                put(row(z0 + 3, y) + x0, _mm_unpackhi_epi64(t2, t3));
             }
 #else
     for (int z = 0; z < 8; ++z)
         for (int y = 0; y < 8; ++y)
-            for (int x = 0; x < 8; ++x) row(z, y)[x] = leaf[(x << 6) + (y << 3) + z];
+            for (int x = 0; x < 8; ++x) row(z, y)[x] = Out(leaf[(x << 6) + (y << 3) + z]);
 #endif
 }
 
@@ -218,11 +225,11 @@ Scratch<T>& scratch()
 }
 
 /// The serialised tree of a Tree<Root<Internal<Internal<Leaf<T, 3>, 4>, 5>>> (every standard
-/// grid type), read into a dense brick.
-template <typename T>
+/// grid type), read into a dense brick of Out (T, or float for Int32 values).
+template <typename T, typename Out = T>
 class TreeDecoder {
 public:
-    TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, T* out,
+    TreeDecoder(Scratch<T>& s, std::uint32_t compression, int edge, bool fromHalf, Out* out,
                 std::size_t base, std::vector<ValueBlock>* valueBlocks)
         : mS(s),
           mIs(s.is),
@@ -302,8 +309,8 @@ private:
         const std::size_t e = std::size_t(mEdge);
         for (int z = lo[2]; z < hi[2]; ++z)
             for (int y = lo[1]; y < hi[1]; ++y) {
-                T* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
-                std::fill(row + lo[0], row + hi[0], value);
+                Out* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
+                std::fill(row + lo[0], row + hi[0], Out(value));
             }
     }
 
@@ -525,9 +532,9 @@ private:
             // A leaf the brick's edge cuts. Leaf values are z fastest; the brick is x fastest.
             for (int z = lo[2]; z < hi[2]; ++z)
                 for (int y = lo[1]; y < hi[1]; ++y) {
-                    T* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
+                    Out* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
                     const T* src = values + ((y - o[1]) << 3) + (z - o[2]);
-                    for (int x = lo[0]; x < hi[0]; ++x) row[x] = src[(x - o[0]) << 6];
+                    for (int x = lo[0]; x < hi[0]; ++x) row[x] = Out(src[(x - o[0]) << 6]);
                 }
         }
     }
@@ -537,7 +544,7 @@ private:
     const std::uint32_t mCompression;
     const int mEdge;
     const bool mHalf;
-    T* mOut;
+    Out* mOut;
     const std::size_t mBase;  ///< where the stream starts in the grid's bytes
     std::vector<ValueBlock>* mValueBlocks;
     T mBackground{};
@@ -547,8 +554,8 @@ private:
 const std::string kFloatType = "Tree_float_5_4_3", kIntType = "Tree_int32_5_4_3",
                   kHalfSuffix = "_HalfFloat";
 
-template <typename T>
-Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, int edge, T* out,
+template <typename T, typename Out = T>
+Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, int edge, Out* out,
                  std::vector<ValueBlock>* valueBlocks)
 {
     std::istream& is = s.is;
@@ -578,7 +585,7 @@ Decoded decodeAs(Scratch<T>& s, std::size_t base, std::size_t n, bool fromHalf, 
     openvdb::math::Transform transform;
     transform.read(is);
     if (!is) throw FormatError("truncated grid transform");
-    TreeDecoder<T>(s, compression, edge, fromHalf, out, base, valueBlocks).decode();
+    TreeDecoder<T, Out>(s, compression, edge, fromHalf, out, base, valueBlocks).decode();
     if (s.buf.position() != n)
         throw FormatError("the grid's tree ends " + std::to_string(s.buf.position()) +
                           " bytes into its " + std::to_string(n) +
@@ -650,7 +657,7 @@ std::vector<GridSpan> gridSpans(const std::string& path, Header* headerOut)
 
 Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset,
                    const Header& header, const std::string& name, int edge, float* floats,
-                   std::int32_t* ints, std::vector<ValueBlock>* valueBlocks)
+                   std::int32_t* ints, std::vector<ValueBlock>* valueBlocks, bool intsAsFloats)
 {
     // The descriptor: name, type, instance parent, then where the grid's data start and end.
     MemoryBuf descriptorBuf;
@@ -672,7 +679,7 @@ Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileO
         type.compare(type.size() - kHalfSuffix.size(), kHalfSuffix.size(), kHalfSuffix) == 0;
     const std::string base = fromHalf ? type.substr(0, type.size() - kHalfSuffix.size()) : type;
     if (base != kFloatType && base != kIntType) throw FormatError("unexpected grid type " + type);
-    if ((base == kFloatType && !floats) || (base == kIntType && !ints))
+    if ((base == kFloatType && !floats) || (base == kIntType && !ints && !(intsAsFloats && floats)))
         throw FormatError("holds a grid of type " + type + " where the store keeps " +
                           (floats ? "FloatGrids" : "Int32Grids"));
 
@@ -697,9 +704,13 @@ Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileO
         auto& s = scratch<std::int32_t>();
         setUp(s);
         Decoded out =
-            decodeAs<std::int32_t>(s, descriptorBuf.position(), n - descriptorBuf.position(), false,
-                                   edge, ints, valueBlocks);
+            ints ? decodeAs<std::int32_t>(s, descriptorBuf.position(), n - descriptorBuf.position(),
+                                          false, edge, ints, valueBlocks)
+                 : decodeAs<std::int32_t, float>(s, descriptorBuf.position(),
+                                                 n - descriptorBuf.position(), false, edge, floats,
+                                                 valueBlocks);
         out.integer = true;
+        out.converted = !ints;
         return out;
     } catch (const Error&) {
         throw;

@@ -53,7 +53,8 @@ struct ValueBlock {
 };
 
 struct Decoded {
-    bool integer = false;  ///< an Int32Grid: the values went to the int buffer
+    bool integer = false;    ///< an Int32Grid: the values went to the int buffer, or see below
+    bool converted = false;  ///< an Int32Grid whose values went to the float buffer as float(v)
     std::optional<double> quantOffset, quantStep;  ///< the grid's bc:quant_offset / bc:quant_step
 };
 
@@ -75,10 +76,13 @@ void spreadOverMask(const std::uint64_t* words, std::size_t wordCount, const T* 
 /// get the grid's background, as OpenVDB's copyToDense gives them.
 /// With @p valueBlocks, appends where the stored bytes of every leaf value buffer it decoded lie
 /// in @p bytes, so that a benchmark can time raw decompression of exactly those bytes.
+/// With @p intsAsFloats and no @p ints, an Int32Grid goes to @p floats, each value v as float(v),
+/// converted as the leaves are placed (exact for the u8 and u16 values of integer stores).
 /// @throw FormatError (what is wrong, without the file: the caller names it) when the bytes are
 /// not one grid named @p name of those types, are truncated, or do not decompress.
 Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileOffset,
                    const Header& header, const std::string& name, int edge, float* floats,
-                   std::int32_t* ints, std::vector<ValueBlock>* valueBlocks = nullptr);
+                   std::int32_t* ints, std::vector<ValueBlock>* valueBlocks = nullptr,
+                   bool intsAsFloats = false);
 
 }  // namespace brickcast::vdbfile

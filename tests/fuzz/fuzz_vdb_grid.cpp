@@ -42,10 +42,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::vector<float> floats(kEdge * kEdge * kEdge);
     std::vector<std::int32_t> ints(floats.size());
     const brickcast::vdbfile::Header header{224, 10, 0};
-    try {
-        brickcast::vdbfile::decodeGrid(data, size, std::uint64_t(end) - size, header, name, kEdge,
-                                       floats.data(), ints.data());
-    } catch (const brickcast::Error&) {
+    // Both ways an Int32Grid is read: to ints, and converted to floats as u8/u16 stores read it.
+    for (bool intsAsFloats : {false, true}) {
+        try {
+            brickcast::vdbfile::decodeGrid(
+                data, size, std::uint64_t(end) - size, header, name, kEdge, floats.data(),
+                intsAsFloats ? nullptr : ints.data(), nullptr, intsAsFloats);
+        } catch (const brickcast::Error&) {
+        }
     }
     return 0;
 }
