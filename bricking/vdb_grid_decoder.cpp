@@ -710,7 +710,6 @@ Decoded decodeGrid(const std::uint8_t* bytes, std::size_t n, std::uint64_t fileO
                                                  n - descriptorBuf.position(), false, edge, floats,
                                                  valueBlocks);
         out.integer = true;
-        out.converted = !ints;
         return out;
     } catch (const Error&) {
         throw;

@@ -53,8 +53,7 @@ struct ValueBlock {
 };
 
 struct Decoded {
-    bool integer = false;    ///< an Int32Grid: the values went to the int buffer, or see below
-    bool converted = false;  ///< an Int32Grid whose values went to the float buffer as float(v)
+    bool integer = false;  ///< an Int32Grid (its values went to the int buffer, or as floats)
     std::optional<double> quantOffset, quantStep;  ///< the grid's bc:quant_offset / bc:quant_step
 };
 
