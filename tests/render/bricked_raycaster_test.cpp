@@ -40,6 +40,28 @@ protected:
         return BrickStore::open(path);
     }
 
+    /// A 48^3 u8 CT-like solid as an 8^3-brick store and as a dense volume, with the settings, view
+    /// and points the empty-space and constant-brick tests render it with.
+    struct CtScene {
+        std::unique_ptr<BrickStore> store;
+        std::unique_ptr<RenderVolume> dense;
+        RenderSettings settings;
+        CameraFrame frame;
+        std::vector<glm::vec2> points;
+        /// The in-core image under @p tf: what every out-of-core render must equal.
+        std::vector<RayOutput> reference(const TransferFunction& tf) const
+        {
+            return GpuRaycaster(*dense, tf, settings).castPoints(frame, points);
+        }
+    };
+    CtScene ctScene()
+    {
+        CtScene c{makeStore(generateVolume("ct-solid", {48, 48, 48}, ValueType::U8), 8, "ct.bcs"), nullptr,
+                  RenderSettings{}, CameraFrame::make(defaultCamera(), 36, 36), pixelCentres(36, 36)};
+        c.dense = std::make_unique<RenderVolume>(readStoreLevel(*c.store, 0));
+        c.settings.integrator.step = 1.0 / 120;
+        return c;
+    }
 };
 
 double maxDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b)
@@ -109,21 +131,15 @@ TEST_F(OutOfCore, EqualsInCoreForAnyPoolSizeBothIntegratorsWithAndWithoutShading
 TEST_F(OutOfCore, EmptySpaceSkippingChangesCountersNotTheImage)
 {
     BC_REQUIRE_GL();
-    Volume v = generateVolume("ct-solid", {48, 48, 48}, ValueType::U8);
-    auto store = makeStore(v, 8, "ct.bcs");
-    RenderVolume dense(readStoreLevel(*store, 0));
+    const CtScene c = ctScene();
     // Air (0) and the block (140) are transparent; only the steel liners (255) show.
     TransferFunction tf({{0.0, {0, 0, 0}, 0}, {150.0, {0, 0, 0}, 0}, {255.0, {2, 1.5, 1}, 12}});
-    RenderSettings s;
-    s.integrator.step = 1.0 / 120;
-    CameraFrame frame = CameraFrame::make(defaultCamera(), 36, 36);
-    auto pts = pixelCentres(36, 36);
-    auto reference = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
-    BrickedRaycaster skip(*store, tf, s, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
-    auto a = skip.castPoints(frame, pts);
-    BrickedRaycaster noSkip(*store, tf, s, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
+    auto reference = c.reference(tf);
+    BrickedRaycaster skip(*c.store, tf, c.settings, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
+    auto a = skip.castPoints(c.frame, c.points);
+    BrickedRaycaster noSkip(*c.store, tf, c.settings, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
     noSkip.setEmptySkipping(false);
-    auto b = noSkip.castPoints(frame, pts);
+    auto b = noSkip.castPoints(c.frame, c.points);
     EXPECT_LE(maxDiff(a, reference), 1e-5);
     EXPECT_LE(maxDiff(b, reference), 1e-5);
     EXPECT_GT(skip.stats().bricksSkipped, 0u);
@@ -138,17 +154,11 @@ TEST_F(OutOfCore, ConstantBricksTakeNoSlotAndAreNeverLoaded)
 {
     BC_REQUIRE_GL();
     // CT-like: air and the block's inside make whole bricks of one value, here all visible.
-    Volume v = generateVolume("ct-solid", {48, 48, 48}, ValueType::U8);
-    auto store = makeStore(v, 8, "ct.bcs");
-    RenderVolume dense(readStoreLevel(*store, 0));
+    const CtScene c = ctScene();
     TransferFunction tf({{0.0, {0.2, 0.3, 0.4}, 0.5}, {140.0, {0.8, 0.5, 0.2}, 2}, {255.0, {2, 1.5, 1}, 12}});
-    RenderSettings s;
-    s.integrator.step = 1.0 / 120;
-    CameraFrame frame = CameraFrame::make(defaultCamera(), 36, 36);
-    auto pts = pixelCentres(36, 36);
-    auto reference = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
-    BrickedRaycaster all(*store, tf, s, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
-    EXPECT_LE(maxDiff(all.castPoints(frame, pts), reference), 1e-5);
+    auto reference = c.reference(tf);
+    BrickedRaycaster all(*c.store, tf, c.settings, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
+    EXPECT_LE(maxDiff(all.castPoints(c.frame, c.points), reference), 1e-5);
     const OutOfCoreStats& st = all.stats();
     EXPECT_GT(st.constantBricks, 0u);
     EXPECT_EQ(st.bricksEmpty, 0u);
@@ -156,8 +166,8 @@ TEST_F(OutOfCore, ConstantBricksTakeNoSlotAndAreNeverLoaded)
     EXPECT_EQ(st.bricksLoaded, st.bricksUsed - st.constantBricks);
     EXPECT_EQ(all.pool().residentRecords().size(), st.bricksLoaded);
     // The smallest pool still gives the same image.
-    BrickedRaycaster small(*store, tf, s, Lod::Full, BrickPool::kMinSlots * slotBytes(*store), std::size_t(1) << 26);
-    EXPECT_LE(maxDiff(small.castPoints(frame, pts), reference), 1e-5);
+    BrickedRaycaster small(*c.store, tf, c.settings, Lod::Full, BrickPool::kMinSlots * slotBytes(*c.store), std::size_t(1) << 26);
+    EXPECT_LE(maxDiff(small.castPoints(c.frame, c.points), reference), 1e-5);
     EXPECT_GT(small.stats().bricksEvicted, 0u);
 }
 
