@@ -80,8 +80,7 @@ nlohmann::json storeVolumeJson(const BrickStore& s)
 
 nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
 {
-    // The bricks of the working set that need a slot (constant bricks take none).
-    const double slotted = double(s.bricksUsed - std::min(s.bricksUsed, s.constantBricks));
+    const double slotted = double(s.slotBricksUsed());
     return {{"bricks_requested", s.bricksRequested},
             {"bricks_loaded", s.bricksLoaded},
             {"bricks_evicted", s.bricksEvicted},

@@ -447,22 +447,20 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
     return finishPass(pass);
 }
 
-std::size_t BrickedRaycaster::coarsestBricks() const
+std::vector<std::size_t> BrickedRaycaster::coarsestSlotRecords() const
 {
     const LevelInfo& top = mStore.info().levels.back();
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < top.brickCount(); ++i) n += mPool->needsSlot(top.firstRecord + i) ? 1 : 0;
-    return n;
+    std::vector<std::size_t> out;
+    for (std::size_t i = 0; i < top.brickCount(); ++i)
+        if (mPool->needsSlot(top.firstRecord + i)) out.push_back(top.firstRecord + i);
+    return out;
 }
 
 void BrickedRaycaster::makeCoarsestResident()
 {
-    const LevelInfo& top = mStore.info().levels.back();
     std::unordered_set<std::size_t> keep;
     std::vector<std::size_t> toLoad;
-    for (std::size_t i = 0; i < top.brickCount(); ++i) {
-        std::size_t r = top.firstRecord + i;
-        if (!mPool->needsSlot(r)) continue;
+    for (std::size_t r : coarsestSlotRecords()) {
         keep.insert(r);
         if (!mPool->resident(r)) toLoad.push_back(r);
     }
@@ -499,10 +497,8 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
 std::size_t BrickedRaycaster::loadBricks(const std::vector<std::size_t>& records)
 {
     ++mPass;
-    const LevelInfo& top = mStore.info().levels.back();
-    std::unordered_set<std::size_t> keep;
-    for (std::size_t i = 0; i < top.brickCount(); ++i)
-        if (mPool->needsSlot(top.firstRecord + i)) keep.insert(top.firstRecord + i);
+    const std::vector<std::size_t> coarsest = coarsestSlotRecords();
+    std::unordered_set<std::size_t> keep(coarsest.begin(), coarsest.end());
     std::vector<std::size_t> toLoad;
     for (std::size_t r : records) {
         if (keep.size() >= std::size_t(mPool->slots())) break;

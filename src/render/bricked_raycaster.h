@@ -18,6 +18,7 @@
 #include "render/render_settings.h"
 #include "render/transfer_function.h"
 
+#include <algorithm>
 #include <atomic>
 #include <functional>
 #include <memory>
@@ -51,6 +52,9 @@ struct OutOfCoreStats {
     double uploadSeconds = 0;
     double raycastSeconds = 0;          ///< kernel passes
     int gpuSlots = 0;
+
+    /// Of the bricks used, those that need a slot (constant bricks take none).
+    std::uint64_t slotBricksUsed() const { return bricksUsed - std::min(bricksUsed, constantBricks); }
 
     /// The counters gathered since @p earlier (the gauges bricksEmpty, bricksSkipped, bricksUsed,
     /// constantBricks and gpuSlots are kept as they are now).
@@ -90,9 +94,8 @@ public:
     /// Loads up to as many of @p records as the pool holds next to the coarsest level, evicting
     /// the least recently used others. Returns how many were loaded.
     std::size_t loadBricks(const std::vector<std::size_t>& records);
-    /// Bricks of the coarsest level (preview passes keep them resident).
     /// Bricks of the coarsest level that take a slot (previews keep them resident).
-    std::size_t coarsestBricks() const;
+    std::size_t coarsestBricks() const { return coarsestSlotRecords().size(); }
 
     /// With @p on, a brick that fails to read is marked failed instead of stopping the render: rays
     /// read its minimum and get BC_FLAG_MISSING (see failedBricks()).
@@ -120,6 +123,8 @@ private:
     /// outside @p keep. A brick that fails to read throws, or with tolerate-missing is marked failed.
     void load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep);
     void makeCoarsestResident();
+    /// The records of the coarsest level that take a slot (not constant, not failed).
+    std::vector<std::size_t> coarsestSlotRecords() const;
     /// A pool slot for @p record (evicting the least recently used outside @p keep), counted.
     int slotFor(std::size_t record, const std::unordered_set<std::size_t>& keep);
 

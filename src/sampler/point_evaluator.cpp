@@ -99,8 +99,7 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
     // The chunk's bricks must fit the pool together: those it read (kept recent by the preview),
     // those it missed and the coarsest level, which stays; constant bricks take no slot.
     // Otherwise fewer points; a single ray that does not fit is cast exactly.
-    const OutOfCoreStats& seen = mRaycaster.stats();
-    const std::size_t used = seen.bricksUsed - std::min(seen.bricksUsed, seen.constantBricks);
+    const std::size_t used = mRaycaster.stats().slotBricksUsed();
     if (requested.size() + used + mRaycaster.coarsestBricks() > std::size_t(mRaycaster.pool().slots())) {
         if (n == 1) {
             evaluate({points.front()}, out, cost);
