@@ -175,19 +175,47 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
     s.codec = parseCodec(o.choice("codec", {"blosc", "zip", "none"}));
     s.half = o.boolean("half", false);
     s.quantize = o.number("quantize");
+    if ((s.brickSize & (s.brickSize - 1)) != 0)
+        o.fail("brick_size", "expected a power of two, got " + std::to_string(s.brickSize));
+    // The levels follow from the dimensions and the brick size (docs/brick-store.md, Pyramid).
+    const std::vector<Dims> pyramid = pyramidDims(s.dims, s.brickSize);
+    auto text = [](const Dims& d) {
+        return "[" + std::to_string(d.x) + ", " + std::to_string(d.y) + ", " + std::to_string(d.z) +
+               "]";
+    };
     std::size_t expectedRecord = 0;
     for (const JsonObject& l : o.objectArray("levels")) {
+        const std::size_t k = s.levels.size();
+        if (k >= pyramid.size())
+            o.fail("levels", "holds more than the " + std::to_string(pyramid.size()) +
+                                 " levels of a " + text(s.dims) + " volume at brick size " +
+                                 std::to_string(s.brickSize));
         LevelInfo li;
         li.dims = dims(l, "dims");
+        if (li.dims.x != pyramid[k].x || li.dims.y != pyramid[k].y || li.dims.z != pyramid[k].z)
+            l.fail("dims", "expected " + text(pyramid[k]) + " (level " + std::to_string(k) +
+                               " of " + text(s.dims) + ")");
         auto b = l.vector<3>("bricks");
-        for (int a = 0; a < 3; ++a) li.bricks[std::size_t(a)] = std::uint32_t(b[std::size_t(a)]);
+        const std::size_t along[3] = {pyramid[k].x, pyramid[k].y, pyramid[k].z};
+        for (int a = 0; a < 3; ++a) {
+            const std::size_t want =
+                (along[a] + std::size_t(s.brickSize) - 1) / std::size_t(s.brickSize);
+            if (b[std::size_t(a)] != double(want))
+                l.fail("bricks", "expected " + std::to_string(want) + " bricks along axis " +
+                                     std::to_string(a) + " for " + std::to_string(along[a]) +
+                                     " voxels");
+            li.bricks[std::size_t(a)] = std::uint32_t(want);
+        }
         li.firstRecord = std::size_t(l.integer("first_record", 0, std::numeric_limits<long long>::max()));
         if (li.firstRecord != expectedRecord) l.fail("first_record", "expected " + std::to_string(expectedRecord));
         expectedRecord += li.brickCount();
         l.finish({"dims", "bricks", "first_record"});
         s.levels.push_back(li);
     }
-    if (s.levels.empty()) o.fail("levels", "expected at least one level");
+    if (s.levels.size() != pyramid.size())
+        o.fail("levels", "expected " + std::to_string(pyramid.size()) + " levels for a " +
+                             text(s.dims) + " volume at brick size " + std::to_string(s.brickSize) +
+                             ", got " + std::to_string(s.levels.size()));
     s.files = o.stringArray("files");
     s.bricks = std::uint64_t(o.integer("bricks", 0, std::numeric_limits<long long>::max()));
     s.constantBricks = std::uint64_t(o.integer("constant_bricks", 0, std::numeric_limits<long long>::max()));

@@ -277,7 +277,13 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
             throw FormatError(where(r) + ": the index places it at bytes " + std::to_string(r.offset) + " to " +
                               std::to_string(r.offset + r.length) + ", beyond the file's " +
                               std::to_string(pool.size) + " bytes or longer than a brick can be");
-        pool.open();
+        try {
+            pool.open();
+        } catch (const IoError& ex) {
+            throw IoError("brick " + brickName(r) + ": " + ex.what());
+        } catch (const FormatError& ex) {
+            throw FormatError("brick " + brickName(r) + ": " + ex.what());
+        }
         bytes.resize(r.length);
         pool.readAt(pool.fd, bytes.data(), bytes.size(), r.offset, &r);
         stage(&ReadTiming::read, t0);
@@ -311,7 +317,11 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
             throw FormatError(where(r) + ": decodes to values other than those written (checksum mismatch)");
         stage(&ReadTiming::decode, t0);
     } catch (const Error&) {
-        pool.check();  // a file rewritten under the reader is named as such
+        try {
+            pool.check();  // a file rewritten under the reader is named as such
+        } catch (const FormatError& ex) {
+            throw FormatError("brick " + brickName(r) + ": " + ex.what());
+        }
         throw;
     }
 }

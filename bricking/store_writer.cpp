@@ -26,6 +26,8 @@
 #include <future>
 #include <limits>
 #include <unordered_map>
+#include <cstdio>
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace brickcast {
@@ -62,6 +64,113 @@ namespace {
 std::uint32_t bricksAlong(std::size_t n, int b)
 {
     return std::uint32_t((n + std::size_t(b) - 1) / std::size_t(b));
+}
+
+/// Flushes a written file, or a folder's entries, to the disk, so that a store renamed into place
+/// after a power loss holds the bytes its index describes.
+void syncToDisk(const std::string& path)
+{
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        throw IoError(path + ": cannot open to flush it to disk (" + std::strerror(errno) + ")");
+    const int rc = ::fsync(fd);
+    const int err = errno;
+    ::close(fd);
+    if (rc != 0) throw IoError(path + ": cannot flush to disk (" + std::strerror(err) + ")");
+}
+
+void writeWholeFile(const std::string& path, const std::string& bytes)
+{
+    {
+        std::ofstream out(path, std::ios::binary);
+        out.write(bytes.data(), std::streamsize(bytes.size()));
+        if (!out.flush()) throw IoError(path + ": cannot write");
+    }
+    syncToDisk(path);
+}
+
+/// Refuses, before anything is written, a conversion whose working set this machine cannot hold.
+/// The converter streams along z: each level keeps a ring of slices for its next row of bricks
+/// (B + 2A of them, plus the pair being averaged for the level below), level 0 reads one slab of
+/// at least a slice as floats, two files' worth of bricks are in flight, and every brick's index
+/// record stays in memory until the index is written.
+void checkWorkingSet(const std::vector<Dims>& dims, std::size_t bricks, ValueType type,
+                     const ConvertOptions& opt, const std::string& what)
+{
+    const double e = opt.brickSize + 2 * opt.apron;
+    double bytes = double(dims[0].x) * double(dims[0].y) * sizeof(float);
+    auto slices = [&](const Dims& d) { return std::min(e + 2, double(d.z)); };
+    for (const Dims& d : dims)
+        bytes += slices(d) * double(d.x) * double(d.y) * double(valueTypeSize(type));
+    bytes += 2.0 * opt.bricksPerFile * e * e * e * sizeof(float);
+    bytes += double(bricks) * sizeof(BrickRecord);
+    const double physical = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+    if (physical > 0 && bytes > physical) {
+        auto gib = [](double b) {
+            char text[32];
+            std::snprintf(text, sizeof text, "%.1f GiB", b / double(1u << 30));
+            return std::string(text);
+        };
+        const Dims& d = dims[0];
+        throw ValueError(what + ": converting " + std::to_string(d.x) + "x" + std::to_string(d.y) +
+                         "x" + std::to_string(d.z) + " at brick size " +
+                         std::to_string(opt.brickSize) + " needs about " + gib(bytes) +
+                         " of memory (the converter holds " + std::to_string(int(slices(dims[0]))) +
+                         (slices(dims[0]) == 1 ? " slice" : " slices") + " of " +
+                         std::to_string(d.x) + "x" + std::to_string(d.y) +
+                         " voxels and one record for each of " + std::to_string(bricks) +
+                         " bricks), more than this machine's " + gib(physical));
+    }
+}
+
+/// A folder that a finished conversion wrote: the only kind of path --force replaces.
+bool isBrickStore(const fs::path& p)
+{
+    std::error_code ec;
+    return fs::is_directory(p, ec) && fs::is_regular_file(p / store::kManifest, ec) &&
+           fs::is_regular_file(p / store::kIndex, ec);
+}
+
+/// Puts the finished store @p tmp at @p path. A store already there is exchanged with it in one
+/// step, so that @p path names a complete store at every moment, and is removed only then. Where
+/// the filesystem cannot exchange, the old store is moved aside and moved back if the new one
+/// cannot take its place. On failure @p tmp is left for the caller to remove.
+void moveIntoPlace(const std::string& tmp, const std::string& path, bool replace)
+{
+    std::error_code ec;
+    if (!replace) {
+        if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_NOREPLACE) == 0)
+            return;
+        if (errno == EEXIST)
+            throw ValueError(path + ": appeared while the store was written; it was left as it is");
+        if (errno != EINVAL && errno != ENOSYS)
+            throw IoError(path + ": cannot rename the finished store into place (" +
+                          std::strerror(errno) + ")");
+        fs::rename(tmp, path, ec);
+        if (ec)
+            throw IoError(path + ": cannot rename the finished store into place (" + ec.message() +
+                          ")");
+        return;
+    }
+    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_EXCHANGE) == 0) {
+        fs::remove_all(tmp, ec);  // now the old store; a failure here leaves only a hidden folder
+        return;
+    }
+    if (errno != EINVAL && errno != ENOSYS)
+        throw IoError(path + ": cannot exchange the finished store with the old one (" +
+                      std::strerror(errno) + ")");
+    const std::string old = tmp + ".old";
+    fs::rename(path, old, ec);
+    if (ec) throw IoError(path + ": cannot move the existing store aside (" + ec.message() + ")");
+    fs::rename(tmp, path, ec);
+    if (ec) {
+        std::error_code back;
+        fs::rename(old, path, back);
+        throw IoError(
+            path + ": cannot rename the finished store into place (" + ec.message() + "); " +
+            (back ? "the old store is at " + old : std::string("the old store was kept")));
+    }
+    fs::remove_all(old, ec);
 }
 
 /// Collects bricks into OpenVDB files; a full file is written on a second thread (one at a time).
@@ -109,6 +218,7 @@ public:
             } catch (const std::exception& e) {
                 throw IoError(path + ": cannot write brick file (" + e.what() + ")");
             }
+            syncToDisk(path);
             locate(path, *located);
         });
     }
@@ -315,6 +425,7 @@ public:
 
     void push(std::vector<T>&& slice)
     {
+        checkInterrupt();
         std::size_t z = mFirst + mRing.size();
         mRing.push_back(std::move(slice));
         if (mNext && z % 2 == 1) mNext->push(downsample(mRing[mRing.size() - 2], mRing.back()));
@@ -371,6 +482,7 @@ private:
         std::vector<BrickRecord> recs(chunk);
         std::vector<openvdb::GridBase::Ptr> grids(chunk);
         for (std::size_t first = 0; first < count; first += chunk) {
+            checkInterrupt();
             std::size_t n = std::min(chunk, count - first);
             tbb::parallel_for(std::size_t(0), n, [&](std::size_t c) {
                 std::size_t idx = first + c;
@@ -456,14 +568,17 @@ ConvertReport convertToStore(SliceSource& source, const std::string& path, const
     const Dims d = source.dims();
     opt.validate(source.type());
     checkedVoxelCount(d, valueTypeSize(source.type()), source.description());
-    if (fs::exists(path) && !opt.force) throw ValueError(path + ": already exists (pass --force to replace it)");
+    const bool replace = fs::exists(path);
+    if (replace && !opt.force)
+        throw ValueError(path + ": already exists (pass --force to replace it)");
+    if (replace && !isBrickStore(path))
+        throw ValueError(path + ": exists and is not a brick store (a folder with " +
+                         store::kManifest + " and " + store::kIndex +
+                         "); --force replaces only brick stores");
     fs::path target(path);
     fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    if (!fs::is_directory(parent)) throw IoError(path + ": the folder " + parent.string() + " does not exist");
-    std::string tmp = (parent / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
-    std::error_code ec;
-    fs::remove_all(tmp, ec);
-    if (!fs::create_directory(tmp, ec)) throw IoError(path + ": cannot create " + tmp + " (" + ec.message() + ")");
+    if (!fs::is_directory(parent))
+        throw IoError(path + ": the folder " + parent.string() + " does not exist");
 
     StoreInfo info;
     info.source = source.description();
@@ -486,6 +601,13 @@ ConvertReport convertToStore(SliceSource& source, const std::string& path, const
         total += li.brickCount();
         info.levels.push_back(li);
     }
+    checkWorkingSet(dims, total, info.type, opt, source.description());
+    std::string tmp =
+        (parent / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    if (!fs::create_directory(tmp, ec))
+        throw IoError(path + ": cannot create " + tmp + " (" + ec.message() + ")");
 
     openvdb::MetaMap meta;
     meta.insertMeta("bc:format_version", openvdb::Int32Metadata(kStoreFormatVersion));
@@ -501,8 +623,8 @@ ConvertReport convertToStore(SliceSource& source, const std::string& path, const
     meta.insertMeta("bc:quantize", openvdb::DoubleMetadata(opt.quantize));
 
     std::vector<BrickRecord> records;
-    records.reserve(total);
     try {
+        records.reserve(total);
         FileWriter writer(tmp, opt, meta);
         Progress progress("convert", "bricks", total, opt.progress);
         Shared s{opt, info.type, BrickMaker(opt, info.type, info.spacing), writer, records, progress};
@@ -525,34 +647,17 @@ ConvertReport convertToStore(SliceSource& source, const std::string& path, const
         });
         info.bricks = records.size();
         for (const BrickRecord& r : records) info.constantBricks += r.constant() ? 1 : 0;
-        auto writeFile = [&](const std::string& name, const std::string& bytes) {
-            std::ofstream out(tmp + "/" + name, std::ios::binary);
-            out.write(bytes.data(), std::streamsize(bytes.size()));
-            if (!out.flush()) throw IoError(path + ": cannot write " + name);
-        };
         std::vector<std::uint8_t> index = store::encodeIndex(records);
-        writeFile(store::kIndex, std::string(index.begin(), index.end()));
-        writeFile(store::kManifest, store::manifestJson(info).dump(2) + "\n");  // last: marks the store complete
+        writeWholeFile(tmp + "/" + store::kIndex, std::string(index.begin(), index.end()));
+        // Last: the manifest marks the store complete.
+        writeWholeFile(tmp + "/" + store::kManifest, store::manifestJson(info).dump(2) + "\n");
+        syncToDisk(tmp);
+        checkInterrupt();  // a stop asked for now still leaves the path as it was
+        moveIntoPlace(tmp, path, replace);
+        syncToDisk(parent.string());
     } catch (...) {
         fs::remove_all(tmp, ec);
         throw;
-    }
-
-    if (fs::exists(path)) {
-        std::string old = tmp + ".old";
-        fs::rename(path, old, ec);
-        if (ec) {
-            fs::remove_all(tmp, ec);
-            throw IoError(path + ": cannot move the existing store aside");
-        }
-        fs::rename(tmp, path, ec);
-        fs::remove_all(old);
-    } else {
-        fs::rename(tmp, path, ec);
-    }
-    if (ec) {
-        fs::remove_all(tmp);
-        throw IoError(path + ": cannot rename the finished store into place (" + ec.message() + ")");
     }
 
     ConvertReport rep;

@@ -10,6 +10,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -50,7 +51,7 @@ int runInfo(const std::vector<std::string>& args)
         std::atomic<std::size_t> done{0};
         std::atomic<std::uint64_t> decompressed{0};
         std::mutex m;
-        std::string firstError;
+        std::vector<std::pair<std::size_t, std::string>> bad;  // (record, error), every bad brick
         Progress progress("verify", "bricks", recs.size(), !noProgress && !json);
         tbb::parallel_for(std::size_t(0), recs.size(), [&](std::size_t i) {
             try {
@@ -58,7 +59,7 @@ int runInfo(const std::vector<std::string>& args)
                 if (!b.constant) decompressed += b.values.size() * sizeof(float);
             } catch (const Error& e) {
                 std::lock_guard<std::mutex> lock(m);
-                if (firstError.empty()) firstError = e.what();
+                bad.emplace_back(i, e.what());
             }
             std::size_t d = ++done;
             if (d % 256 == 0) {
@@ -67,7 +68,19 @@ int runInfo(const std::vector<std::string>& args)
             }
         });
         progress.finish();
-        if (!firstError.empty()) throw FormatError("verify failed: " + firstError);
+        if (!bad.empty()) {
+            // Every bad brick is counted; the first, in index order, is described, and the next
+            // few are named, on one line.
+            std::sort(bad.begin(), bad.end());
+            std::string text = "verify failed: " + std::to_string(bad.size()) + " of " +
+                               std::to_string(recs.size()) +
+                               " bricks are bad; the first: " + bad[0].second;
+            const std::size_t named = std::min<std::size_t>(bad.size(), 10);
+            for (std::size_t k = 1; k < named; ++k)
+                text += (k == 1 ? "; also " : ", ") + brickName(recs[bad[k].first]);
+            if (named < bad.size()) text += " and " + std::to_string(bad.size() - named) + " more";
+            throw FormatError(text);
+        }
         double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - tv).count();
         verified = {{"bricks", recs.size()}, {"ok", true}, {"seconds", secs},
                     {"decompressed_mb_per_second", secs > 0 ? decompressed / 1e6 / secs : 0.0}};

@@ -4,7 +4,9 @@
 #include "bricking/brick_store.h"
 
 #include "bricking/generators.h"
+#include "bricking/slice_source.h"
 #include "bricking/store_layout.h"
+#include "bricking/vdb_grid_decoder.h"
 #include "core/error.h"
 
 #include <gtest/gtest.h>
@@ -18,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <tuple>
 
 namespace brickcast {
 namespace {
@@ -253,7 +256,7 @@ TEST_F(StoreTest, ConstantBricksCarryNoVoxelData)
 
 TEST_F(StoreTest, OddAndPrimeDimensions)
 {
-    for (Dims d : {Dims{1, 1, 1}, Dims{7, 300, 5}, Dims{682, 61, 13}}) {
+    for (Dims d : {Dims{1, 1, 1}, Dims{7, 300, 5}, Dims{682, 61, 132}}) {
         Volume v = generateVolume("mixing-layer", d, ValueType::U16);
         ConvertOptions opt;
         opt.brickSize = 32;
@@ -272,20 +275,66 @@ TEST_F(StoreTest, ConcurrentReadersGetTheSameBricks)
     opt.bricksPerFile = 40;  // several files
     auto s = convert(v, "mt", opt);
     EXPECT_GT(s->info().files.size(), 3u);
+    const auto& records = s->records();
+    std::vector<std::vector<float>> alone;
+    for (const BrickRecord& r : records) alone.push_back(s->read(r).values);
+    // Four threads over overlapping halves of the records, each reading into its own buffers
+    // (the loader threads' way), on a store opened again so that they also race to open the files.
+    auto shared = BrickStore::open(path("mt"));
+    std::vector<std::vector<std::vector<float>>> got(4);
+    std::vector<std::string> errors(4);
     std::vector<std::thread> threads;
-    std::atomic<int> failures{0};
     for (int t = 0; t < 4; ++t)
         threads.emplace_back([&, t] {
-            for (std::size_t i = std::size_t(t); i < s->records().size(); i += 2) {
-                try {
-                    s->read(s->records()[i]);
-                } catch (...) {
-                    ++failures;
-                }
+            try {
+                for (std::size_t i = std::size_t(t % 2); i < records.size(); i += 2)
+                    got[std::size_t(t)].push_back(shared->read(records[i]).values);
+            } catch (const std::exception& e) {
+                errors[std::size_t(t)] = e.what();
             }
         });
     for (auto& th : threads) th.join();
-    EXPECT_EQ(failures.load(), 0);
+    for (int t = 0; t < 4; ++t) {
+        ASSERT_EQ(errors[std::size_t(t)], "") << "thread " << t;
+        std::size_t k = 0;
+        for (std::size_t i = std::size_t(t % 2); i < records.size(); i += 2, ++k)
+            ASSERT_EQ(got[std::size_t(t)][k], alone[i])
+                << "thread " << t << ", brick " << brickName(records[i]);
+    }
+}
+
+TEST_F(StoreTest, AReadTouchesOnlyItsOwnBrickAndTheFileHeader)
+{
+    Volume v = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    auto s = convert(v, "own", opt);
+    ASSERT_EQ(s->info().files.size(), 1u);
+    const std::string file = (fs::path(s->path()) / s->info().files[0]).string();
+    std::vector<BrickRecord> dense;
+    for (const BrickRecord& r : s->records())
+        if (!r.constant() && r.level == 0) dense.push_back(r);
+    ASSERT_GE(dense.size(), 3u);
+    const BrickRecord r = dense[dense.size() / 2];
+    const std::vector<float> expected = s->read(r).values;
+    s.reset();
+    // Every byte of the file but its header and this brick's grid becomes junk: the read must not
+    // notice.
+    {
+        std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+        const std::uint64_t size = fs::file_size(file);
+        auto junk = [&](std::uint64_t from, std::uint64_t to) {
+            std::string bytes(std::size_t(to - from), '\x5a');
+            f.seekp(std::streamoff(from));
+            f.write(bytes.data(), std::streamsize(bytes.size()));
+        };
+        junk(vdbfile::kHeaderBytes, r.offset);
+        junk(r.offset + r.length, size);
+        ASSERT_TRUE(f.good());
+    }
+    auto again = BrickStore::open(path("own"));
+    EXPECT_EQ(again->read(r).values, expected);
+    EXPECT_THROW(again->read(dense.front()), FormatError) << "the junk is really there";
 }
 
 TEST_F(StoreTest, ExistingStoresAreKeptUnlessForcedAndFailuresLeaveNothing)
@@ -298,6 +347,23 @@ TEST_F(StoreTest, ExistingStoresAreKeptUnlessForcedAndFailuresLeaveNothing)
     EXPECT_THROW(convertToStore(*src, path("s"), opt), ValueError);
     opt.force = true;
     EXPECT_NO_THROW(convertToStore(*src, path("s"), opt));
+    EXPECT_EQ(BrickStore::open(path("s"))->info().dims, v.dims()) << "the replaced store opens";
+    // --force replaces only a brick store: never a file or a folder of anything else (such as
+    // the source itself).
+    std::ofstream(path("plain.raw")) << "data";
+    fs::create_directories(path("folder"));
+    std::ofstream(path("folder") + "/thesis.txt") << "keep me";
+    for (const char* name : {"plain.raw", "folder"}) {
+        try {
+            convertToStore(*src, path(name), opt);
+            ADD_FAILURE() << name << " was replaced";
+        } catch (const ValueError& e) {
+            EXPECT_NE(std::string(e.what()).find("is not a brick store"), std::string::npos)
+                << e.what();
+        }
+    }
+    EXPECT_EQ(fs::file_size(path("plain.raw")), 4u);
+    EXPECT_TRUE(fs::exists(path("folder") + "/thesis.txt"));
     // A source that fails halfway: no store, no temporary left.
     struct Failing final : SliceSource {
         Dims dims() const override { return {8, 8, 64}; }
@@ -313,6 +379,21 @@ TEST_F(StoreTest, ExistingStoresAreKeptUnlessForcedAndFailuresLeaveNothing)
     EXPECT_THROW(convertToStore(failing, path("f"), opt), IoError);
     EXPECT_FALSE(fs::exists(path("f")));
     for (const auto& e : fs::directory_iterator(mDir)) EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos);
+    // A volume whose slices or index cannot fit in this machine's memory is refused before
+    // anything is written, naming its size (the converter streams along z, so it holds whole
+    // slices: 10^6 x 10^6 floats are 3.6 TiB).
+    auto huge = openGeneratorSource("ramp:1000000x1000000x1");
+    try {
+        convertToStore(*huge, path("h"), opt);
+        ADD_FAILURE() << "a 10^12-voxel slice was accepted";
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("1000000x1000000x1"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("more than this machine's"), std::string::npos)
+            << e.what();
+    }
+    EXPECT_FALSE(fs::exists(path("h")));
+    for (const auto& e : fs::directory_iterator(mDir))
+        EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos);
     opt.brickSize = 12;
     EXPECT_THROW(convertToStore(*src, path("b"), opt), ValueError);
     EXPECT_THROW(convertToStore(*src, "/nonexistent-dir/store", ConvertOptions{}), IoError);
@@ -326,6 +407,7 @@ TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)
     auto s = convert(v, "c", opt);
     std::string vdb = (fs::path(s->path()) / s->info().files[0]).string();
     s.reset();
+    fs::copy(path("c"), path("c0"), fs::copy_options::recursive);  // an intact copy
     // Flip bytes in the middle of the brick file: some brick fails its read or checksum.
     {
         std::fstream f(vdb, std::ios::in | std::ios::out | std::ios::binary);
@@ -353,6 +435,57 @@ TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)
         FAIL();
     } catch (const FormatError& e) {
         EXPECT_NE(std::string(e.what()).find("bricks.index: truncated"), std::string::npos) << e.what();
+    }
+    // A manifest whose levels do not follow from its dimensions and brick size is refused, naming
+    // the field (a store edited or mixed up by hand would otherwise read bricks as other bricks).
+    auto editManifest = [&](const std::string& from, const std::string& to) {
+        std::ifstream in(path("m") + "/manifest.json");
+        std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        ASSERT_NE(text.find(from), std::string::npos) << from;
+        text.replace(text.find(from), from.size(), to);
+        std::ofstream(path("m") + "/manifest.json") << text;
+    };
+    for (const auto& [from, to, field] :
+         std::vector<std::tuple<std::string, std::string, std::string>>{
+             {"\"brick_size\": 8", "\"brick_size\": 12", "brick_size: expected a power of two"},
+             {"\"dims\": [\n    24,", "\"dims\": [\n    25,", "dims: expected [25, 24, 24]"},
+             {"\"dims\": [\n    24,", "\"dims\": [\n    48,",
+              "/levels/0/dims: expected [48, 24, 24]"}}) {
+        fs::remove_all(path("m"));
+        fs::copy(path("c0"), path("m"), fs::copy_options::recursive);
+        editManifest(from, to);
+        try {
+            BrickStore::open(path("m"));
+            ADD_FAILURE() << to;
+        } catch (const FormatError& e) {
+            EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+        }
+    }
+    // A brick file gone before or after the store was opened: the read names the brick and the
+    // file.
+    for (bool before : {true, false}) {
+        fs::remove_all(path("m"));
+        fs::copy(path("c0"), path("m"), fs::copy_options::recursive);
+        const std::string file = path("m") + "/" + BrickStore::open(path("m"))->info().files[0];
+        if (before) fs::remove(file);
+        auto m = BrickStore::open(path("m"));
+        if (!before) fs::remove(file);
+        const BrickRecord* first = nullptr;
+        for (const BrickRecord& r : m->records())
+            if (!r.constant()) {
+                first = &r;
+                break;
+            }
+        ASSERT_NE(first, nullptr);
+        try {
+            m->read(*first);
+            ADD_FAILURE();
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("brick " + brickName(*first)), std::string::npos)
+                << e.what();
+            EXPECT_NE(std::string(e.what()).find(m->info().files[0]), std::string::npos)
+                << e.what();
+        }
     }
     // A store of another format version names both versions.
     {

@@ -48,6 +48,14 @@ done
 if [ $bench_ok -eq 1 ]; then ok bench-every-codec; else bad bench-every-codec; fi
 
 expect_error exists "already exists (pass --force" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/good.bcs"
+# --force replaces brick stores only: naming the source itself, or any other file or folder, as
+# the output is refused and leaves it as it was.
+expect_error force-not-a-store "v.raw: exists and is not a brick store" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/v.raw" --force
+mkdir -p "$T/notes" && echo "keep" > "$T/notes/thesis.txt"
+expect_error force-folder "notes: exists and is not a brick store" convert --generate ramp:8 -o "$T/notes" --force
+if [ "$(md5sum < "$T/v.raw")" = "$sum_before" ] && [ -f "$T/notes/thesis.txt" ]; then
+    ok force-kept-inputs; else bad force-kept-inputs; fi
+expect_error too-large "needs about" convert --generate ramp:1000000x1000000x1 -o "$T/out.bcs"
 expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
 expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
 expect_error overflow "overflow" convert --generate ramp:4294967296x4294967296x4096 -o "$T/out.bcs"
@@ -109,12 +117,17 @@ timeout --preserve-status -s INT 3 "$BIN" render "$T/long.json" -o "$T/long.exr"
 if [ $rc -eq 130 ] && grep -q "interrupted" "$T/int.err" && [ ! -e "$T/long.exr" ]; then
     ok ctrl-c; else bad "ctrl-c: rc $rc, $(cat "$T/int.err")"; fi
 
+# Ctrl-C during a conversion: exit status 130, and neither the store nor its temporary is left.
+timeout --preserve-status -s INT 1 "$BIN" convert --generate marschner-lobb:128 --brick-size 4 -o "$T/out.bcs" --no-progress 2> "$T/cint.err" > /dev/null; rc=$?
+if [ $rc -eq 130 ] && grep -q "interrupted" "$T/cint.err" && ! ls -a "$T" | grep -qE '^out\.bcs$|\.tmp-'; then
+    ok convert-ctrl-c; else bad "convert-ctrl-c: rc $rc, $(cat "$T/cint.err"), $(ls -a "$T")"; fi
+
 # Corrupt stores given to info.
 cp -r "$T/good.bcs" "$T/corrupt.bcs"
 f="$T/corrupt.bcs/bricks-0000.vdb"
 size=$(stat -c %s "$f")
 printf '\x5a%.0s' $(seq 1 200) | dd of="$f" bs=1 seek=$((size / 2)) conv=notrunc status=none
-expect_error corrupt-brick "verify failed: brick L" info "$T/corrupt.bcs" --verify
+expect_error corrupt-brick "bricks are bad; the first: brick L" info "$T/corrupt.bcs" --verify
 truncate -s -7 "$T/corrupt.bcs/bricks.index"
 expect_error truncated-index "bricks.index: truncated or oversized index" info "$T/corrupt.bcs"
 rm "$T/corrupt.bcs/manifest.json"
