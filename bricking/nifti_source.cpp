@@ -80,18 +80,25 @@ private:
         mDims = {std::size_t(std::max<int64_t>(1, mImage->nx)), std::size_t(std::max<int64_t>(1, mImage->ny)),
                  std::size_t(std::max<int64_t>(1, mImage->nz))};
         checkedVoxelCount(mDims, detail::sampleSize(mType), mPath);
+        // pixdim's sign carries no meaning (qfac is pixdim[0]); its magnitude is the spacing.
         double d[3] = {mImage->dx, mImage->dy, mImage->dz};
-        for (int a = 0; a < 3; ++a) mSpacing[std::size_t(a)] = std::isfinite(d[a]) && d[a] > 0 ? std::fabs(d[a]) : 1.0;
+        for (int a = 0; a < 3; ++a)
+            mSpacing[std::size_t(a)] = std::isfinite(d[a]) && d[a] != 0 ? std::fabs(d[a]) : 1.0;
         mSlope = mImage->scl_slope;
         mIntercept = mImage->scl_inter;
         mScaled = std::isfinite(mSlope) && mSlope != 0 && (mSlope != 1 || mIntercept != 0);
-        // sform when set, else qform: columns of the 3x3 part divided by the spacing.
+        // sform when set, else qform (both map indices to RAS millimetres): each column of the
+        // 3x3 part is an axis times its spacing, so the columns' lengths are the spacing the
+        // transform states (for the qform, |pixdim|; an sform may state its own).
         const nifti_dmat44& m = mImage->sform_code > 0 ? mImage->sto_xyz : mImage->qto_xyz;
         if (mImage->sform_code > 0 || mImage->qform_code > 0) {
             for (int c = 0; c < 3; ++c) {
                 double len = std::sqrt(m.m[0][c] * m.m[0][c] + m.m[1][c] * m.m[1][c] + m.m[2][c] * m.m[2][c]);
+                const bool usable = len > 0 && std::isfinite(len);
+                if (usable) mSpacing[std::size_t(c)] = len;
                 for (int r = 0; r < 3; ++r)
-                    mOrientation.axes[std::size_t(r * 3 + c)] = len > 0 ? m.m[r][c] / len : (r == c ? 1 : 0);
+                    mOrientation.axes[std::size_t(r * 3 + c)] =
+                        usable ? m.m[r][c] / len : (r == c ? 1 : 0);
             }
             for (int r = 0; r < 3; ++r) mOrientation.origin[std::size_t(r)] = m.m[r][3];
         }

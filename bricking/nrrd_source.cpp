@@ -107,6 +107,30 @@ private:
                 mSpacing[a] = ax.spacing;
             }
         }
+        // The store's frame is NIfTI's, RAS (+x toward the patient's right, +y anterior, +z
+        // superior): directions and an origin given in LPS (DICOM's) or LAS flip the world axes
+        // that differ. Other spaces (scanner-xyz, 3D-right-handed, ...) name no anatomical frame
+        // and are kept as they are.
+        bool flip[3] = {false, false, false};
+        switch (nrrd->space) {
+            case nrrdSpaceLeftPosteriorSuperior:
+            case nrrdSpaceLeftPosteriorSuperiorTime:
+                flip[0] = flip[1] = true;
+                break;
+            case nrrdSpaceLeftAnteriorSuperior:
+            case nrrdSpaceLeftAnteriorSuperiorTime:
+                flip[0] = true;
+                break;
+            default:
+                break;
+        }
+        for (int r = 0; r < 3; ++r) {
+            if (!flip[r]) continue;
+            mOrientation.origin[std::size_t(r)] = -mOrientation.origin[std::size_t(r)];
+            for (int c = 0; c < 3; ++c)
+                mOrientation.axes[std::size_t(r * 3 + c)] =
+                    -mOrientation.axes[std::size_t(r * 3 + c)];
+        }
     }
 
     std::string mPath;

@@ -9,6 +9,8 @@
 
 #include <tbb/parallel_for.h>
 
+#include <cmath>
+
 namespace brickcast {
 
 namespace {
@@ -45,9 +47,25 @@ public:
         if (mBox.empty()) throw FormatError(path + ": grid '" + gridName + "' has no active voxels");
         openvdb::Coord dim = mBox.dim();
         mDims = {std::size_t(dim.x()), std::size_t(dim.y()), std::size_t(dim.z())};
-        openvdb::Vec3d vs = mGrid->voxelSize();
-        mSpacing = {vs.x(), vs.y(), vs.z()};
-        openvdb::Vec3d o = mGrid->indexToWorld(mBox.min());
+        // A linear transform (scale, rotation, translation) is carried through: each index axis's
+        // world step is its spacing times its direction. Frustum maps have no such form.
+        const openvdb::math::Transform& xform = mGrid->transform();
+        if (!xform.isLinear())
+            throw FormatError(path + ": grid '" + gridName + "' has a " + xform.mapType() +
+                              " transform (expected a linear one: scale, rotation, translation)");
+        const openvdb::Vec3d o = xform.indexToWorld(openvdb::Vec3d(mBox.min().asVec3d()));
+        for (int c = 0; c < 3; ++c) {
+            openvdb::Vec3d step =
+                xform.indexToWorld(mBox.min().asVec3d() + openvdb::Vec3d(c == 0, c == 1, c == 2)) -
+                o;
+            const double len = step.length();
+            if (!(len > 0) || !std::isfinite(len))
+                throw FormatError(path + ": grid '" + gridName +
+                                  "' has a degenerate transform (index axis " + std::to_string(c) +
+                                  " has no length)");
+            mSpacing[std::size_t(c)] = len;
+            for (int r = 0; r < 3; ++r) mOrientation.axes[std::size_t(r * 3 + c)] = step[r] / len;
+        }
         mOrientation.origin = {o.x(), o.y(), o.z()};
         mDescription = "vdb " + path + " grid " + gridName + " (" + mGrid->gridClassToString(mGrid->getGridClass()) + ")";
     }

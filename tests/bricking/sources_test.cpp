@@ -86,7 +86,9 @@ TEST_F(SourceTest, RawStreamsWithOffsetAndEndianness)
     EXPECT_NE(e.find("file has 124"), std::string::npos) << e;
 }
 
-void writeNrrd(const std::string& file, Dims d, const std::string& encoding, bool detached)
+void writeNrrd(const std::string& file, Dims d, const std::string& encoding, bool detached,
+               const std::string& space = "right-anterior-superior",
+               const std::string& directions = "(0.5,0,0) (0,0.5,0) (0,0,2)")
 {
     std::vector<std::uint8_t> data;
     for (std::size_t k = 0; k < d.z; ++k)
@@ -94,7 +96,8 @@ void writeNrrd(const std::string& file, Dims d, const std::string& encoding, boo
             for (std::size_t i = 0; i < d.x; ++i) data.push_back(std::uint8_t(pattern(i, j, k)));
     std::ofstream h(file, std::ios::binary);
     h << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: " << d.x << " " << d.y << " " << d.z << "\n"
-      << "space: right-anterior-superior\nspace directions: (0.5,0,0) (0,0.5,0) (0,0,2)\nspace origin: (10,20,30)\n"
+      << "space: " << space << "\nspace directions: " << directions
+      << "\nspace origin: (10,20,30)\n"
       << "encoding: " << encoding << "\n";
     if (detached) h << "data file: " << fs::path(file).stem().string() << ".raw\n";
     h << "\n";
@@ -125,6 +128,17 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
         EXPECT_EQ(s->orientation().origin, (std::array<double, 3>{10, 20, 30})) << f;
         expectPattern(*s, d);
     }
+    // Orientation in the store's RAS frame: an LPS header's world x and y flip; a rotated one
+    // keeps its directions, and each axis's length is its spacing.
+    writeNrrd(path("lps.nrrd"), d, "raw", false, "left-posterior-superior",
+              "(0,0.5,0) (-0.5,0,0) (0,0,2)");
+    auto lps = openNrrdSource(path("lps.nrrd"));
+    EXPECT_EQ(lps->spacing(), (std::array<double, 3>{0.5, 0.5, 2}));
+    // Columns: index x goes to LPS +y, i.e. RAS -y; index y to LPS -x, i.e. RAS +x.
+    EXPECT_EQ(lps->orientation().axes, (std::array<double, 9>{0, 1, 0, -1, 0, 0, 0, 0, 1}));
+    EXPECT_EQ(lps->orientation().origin, (std::array<double, 3>{-10, -20, 30}));
+    auto ras = openNrrdSource(path("a.nrrd"));
+    EXPECT_EQ(ras->orientation().axes, (std::array<double, 9>{1, 0, 0, 0, 1, 0, 0, 0, 1}));
     writeNrrd(path("t.nrrd"), d, "ascii", false);
     std::string e = errorOf([&] { openNrrdSource(path("t.nrrd")); });
     EXPECT_NE(e.find("unsupported NRRD encoding 'ASCII' (expected raw or gzip)"), std::string::npos) << e;
@@ -163,6 +177,39 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
         EXPECT_NEAR(s->spacing()[2], 1.5, 1e-6);
         expectPattern(*s, d);
     }
+    // A negative pixdim is still a spacing (its sign means nothing); an sform's columns give the
+    // axes and their lengths the spacing.
+    {
+        int64_t dims[8] = {3, int64_t(d.x), int64_t(d.y), int64_t(d.z), 1, 1, 1, 1};
+        nifti_image* nim = nifti_make_new_nim(dims, DT_UINT8, 1);
+        ASSERT_NE(nim, nullptr);
+        nim->dx = nim->pixdim[1] = -0.8;
+        nim->dy = nim->pixdim[2] = 0.9;
+        nim->dz = nim->pixdim[3] = 1.5;
+        nim->qform_code = nim->sform_code = 0;
+        ASSERT_EQ(nifti_set_filenames(nim, path("neg.nii").c_str(), 0, 1), 0);
+        nifti_image_write(nim);
+        // Index x along RAS +y at 2 mm, index y along RAS -x at 3 mm, z as is at 4 mm.
+        const double m[3][4] = {{0, -3, 0, 5}, {2, 0, 0, 6}, {0, 0, 4, 7}};
+        nim->sform_code = NIFTI_XFORM_SCANNER_ANAT;
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 4; ++c) nim->sto_xyz.m[r][c] = m[r][c];
+        ASSERT_EQ(nifti_set_filenames(nim, path("sform.nii").c_str(), 0, 1), 0);
+        nifti_image_write(nim);
+        nifti_image_free(nim);
+    }
+    auto neg = openNiftiSource(path("neg.nii"));
+    EXPECT_NEAR(neg->spacing()[0], 0.8, 1e-6);
+    EXPECT_EQ(neg->orientation().axes, (std::array<double, 9>{1, 0, 0, 0, 1, 0, 0, 0, 1}));
+    auto sform = openNiftiSource(path("sform.nii"));
+    EXPECT_NEAR(sform->spacing()[0], 2, 1e-6);
+    EXPECT_NEAR(sform->spacing()[1], 3, 1e-6);
+    EXPECT_NEAR(sform->spacing()[2], 4, 1e-6);
+    const std::array<double, 9> rotated{0, -1, 0, 1, 0, 0, 0, 0, 1};
+    for (int i = 0; i < 9; ++i)
+        EXPECT_NEAR(sform->orientation().axes[std::size_t(i)], rotated[std::size_t(i)], 1e-6) << i;
+    EXPECT_NEAR(sform->orientation().origin[0], 5, 1e-6);
+    EXPECT_NEAR(sform->orientation().origin[2], 7, 1e-6);
     writeNifti(path("c.nii"), d, DT_COMPLEX64);
     std::string e = errorOf([&] { openNiftiSource(path("c.nii")); });
     EXPECT_NE(e.find("unsupported NIfTI datatype COMPLEX64"), std::string::npos) << e;
@@ -232,6 +279,23 @@ TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
     Dims sd = sphere->dims();
     EXPECT_LT(sv.value(sd.x / 2, sd.y / 2, sd.z / 2), 0.0f) << "inside the level set is negative";
     EXPECT_NEAR(sphere->spacing()[0], 0.25, 1e-9);
+    // A rotated, scaled, moved grid: its axes, spacing and the active box's world corner.
+    auto turned = fog->deepCopy();
+    turned->setName("turned");
+    auto xform = openvdb::math::Transform::createLinearTransform(0.5);
+    xform->postRotate(M_PI / 2, openvdb::math::Z_AXIS);  // index x to world +y, index y to world -x
+    xform->postTranslate(openvdb::Vec3d(1, 2, 3));
+    turned->setTransform(xform);
+    openvdb::io::File(path("t.vdb")).write({turned});
+    auto t = openVdbSource(path("t.vdb"), "turned");
+    const std::array<double, 9> axes{0, -1, 0, 1, 0, 0, 0, 0, 1};
+    for (int i = 0; i < 9; ++i)
+        EXPECT_NEAR(t->orientation().axes[std::size_t(i)], axes[std::size_t(i)], 1e-9) << i;
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(t->spacing()[std::size_t(a)], 0.5, 1e-9);
+    // The box starts at index (-2, 10, 0): world = R * 0.5 * index + (1, 2, 3) = (1 - 5, 2 - 1, 3).
+    EXPECT_NEAR(t->orientation().origin[0], -4, 1e-9);
+    EXPECT_NEAR(t->orientation().origin[1], 1, 1e-9);
+    EXPECT_NEAR(t->orientation().origin[2], 3, 1e-9);
     std::string e = errorOf([&] { openVdbSource(path("g.vdb"), "temperature"); });
     EXPECT_NE(e.find("no grid named 'temperature' (the file has: density, sphere)"), std::string::npos) << e;
 }
