@@ -70,6 +70,15 @@ public:
 private:
     void parse(Nrrd* nrrd, NrrdIoState* nio)
     {
+        const long files =
+            nio->dataFNFormat ? (nio->dataFNStep != 0
+                                     ? (long(nio->dataFNMax) - nio->dataFNMin) / nio->dataFNStep + 1
+                                     : 1)
+                              : long(nio->dataFNArr ? nio->dataFNArr->len : 0);
+        if (files > 1)
+            throw FormatError(
+                mPath + ": the data are split over " + std::to_string(files) +
+                " detached files; expected one data file (join them first, e.g. with unu join)");
         if (nio->encoding != nrrdEncodingRaw && nio->encoding != nrrdEncodingGzip)
             throw FormatError(mPath + ": unsupported NRRD encoding '" + std::string(nio->encoding->name) +
                               "' (expected raw or gzip)");

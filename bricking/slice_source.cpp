@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 namespace brickcast {
 
@@ -57,6 +58,11 @@ public:
         mIn.open(spec.path, std::ios::binary | std::ios::ate);
         if (!mIn) throw IoError(spec.path + ": cannot open raw volume for reading");
         auto actual = static_cast<unsigned long long>(mIn.tellg());
+        if (static_cast<unsigned long long>(spec.offset) >
+            std::numeric_limits<unsigned long long>::max() - n * mSize)
+            throw ValueError(spec.path + ": header offset " + std::to_string(spec.offset) +
+                             " plus " + std::to_string(n * mSize) +
+                             " bytes of voxels overflows a file size");
         unsigned long long expected = static_cast<unsigned long long>(spec.offset) + n * mSize;
         if (actual != expected)
             throw FormatError(spec.path + ": expected " + std::to_string(expected) + " bytes (header " +

@@ -41,7 +41,8 @@ std::unique_ptr<SliceSource> openRawSource(const RawSpec& spec);
 std::unique_ptr<SliceSource> openNrrdSource(const std::string& path);
 /// .nii / .nii.gz (NIfTI-1 or -2). @throw FormatError for unsupported datatypes.
 std::unique_ptr<SliceSource> openNiftiSource(const std::string& path);
-/// A multi-page TIFF, or a folder whose .tif/.tiff files (sorted by name) are the slices.
+/// A multi-page TIFF, or a folder whose .tif/.tiff files are the slices, in the order of the
+/// numbers in their names (slice2 before slice10).
 /// @throw FormatError when pages differ in size or sample format.
 std::unique_ptr<SliceSource> openTiffSource(const std::string& path);
 /// A float or double grid of an OpenVDB file (fog volume or level set), over its active bounding box.

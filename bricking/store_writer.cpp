@@ -313,7 +313,16 @@ public:
         std::vector<std::int32_t> q;
         const double step = 2 * mOpt.quantize;
         if (mOpt.half) {
-            for (float& x : v) x = float(Imath::half(x));
+            for (float& x : v) {
+                const float h = float(Imath::half(x));
+                // Half's largest finite value is 65504: anything that rounds beyond it would
+                // become an infinity the source does not hold.
+                if (std::isfinite(x) && !std::isfinite(h))
+                    throw ValueError(
+                        "--half: brick " + brickName(rec) + " holds " + std::to_string(x) +
+                        ", beyond the 65504 a half float can hold (store f32, or use --quantize)");
+                x = h;
+            }
         } else if (mOpt.quantize > 0) {
             if ((hi - lo) / step > 2147483000.0)
                 throw ValueError("--quantize " + std::to_string(mOpt.quantize) + ": too fine for brick " +

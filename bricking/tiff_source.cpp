@@ -10,6 +10,7 @@
 #include <tiffio.h>
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 
 namespace brickcast {
@@ -64,7 +65,11 @@ public:
                 std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
                 if (ext == ".tif" || ext == ".tiff") mFiles.push_back(e.path().string());
             }
-            std::sort(mFiles.begin(), mFiles.end());
+            // In the order of the numbers in their names (slice2 before slice10), as slices are
+            // numbered; strverscmp compares runs of digits by value.
+            std::sort(mFiles.begin(), mFiles.end(), [](const std::string& a, const std::string& b) {
+                return strverscmp(a.c_str(), b.c_str()) < 0;
+            });
             if (mFiles.empty()) throw FormatError(path + ": folder holds no .tif or .tiff slices");
             for (std::size_t i = 0; i < mFiles.size(); ++i) check(open(mFiles[i]), mFiles[i], i);
             mDims.z = mFiles.size();

@@ -35,14 +35,22 @@ int runConvert(const std::vector<std::string>& args)
     app.add_option("--brick-size", opt.brickSize, "voxels per brick edge, a power of two in [4, 256]")->capture_default_str();
     app.add_option("--apron", opt.apron, "apron voxels per side: 1 (trilinear) or 2 (gradients)")->capture_default_str();
     app.add_option("--codec", codec, "blosc, zip or none")->capture_default_str();
-    app.add_flag("--half", opt.half, "f32 only: store 16-bit floats (relative error <= 2^-11)");
-    app.add_option("--quantize", opt.quantize, "lossy: quantise with this absolute error bound (data units)");
+    app.add_flag(
+        "--half", opt.half,
+        "f32 only: store 16-bit floats (error <= 2^-11 |x|, or 2^-25 below 6.1e-5; values beyond "
+        "65504 are refused)");
+    auto* quantize =
+        app.add_option("--quantize", opt.quantize,
+                       "lossy: quantise with this absolute error bound (data units, > 0)");
     app.add_option("--bricks-per-file", opt.bricksPerFile, "bricks per OpenVDB file")->capture_default_str();
     app.add_flag("--force", opt.force, "replace an existing store");
     app.add_flag("--json", json, "print a JSON summary");
     app.add_flag("--no-progress", noProgress, "never show a progress display");
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
     opt.codec = parseCodec(codec);
+    if (quantize->count() > 0 && !(opt.quantize > 0))
+        throw ValueError("--quantize: expected an absolute error bound > 0, got " +
+                         std::to_string(opt.quantize) + " (leave it out to store losslessly)");
     opt.progress = !noProgress && !json;
 
     std::unique_ptr<SliceSource> source;

@@ -134,6 +134,24 @@ TEST_F(StoreTest, LossyCodecsStayWithinTheirStatedBounds)
         // are in [0, 1], all above the half subnormal range or exactly 0).
         EXPECT_LE(std::fabs(h.value(i) - x), std::ldexp(1.0, -11) * std::fabs(x) + std::ldexp(1.0, -25));
     }
+    // Below half's normal range (2^-14) the error is at most half the subnormal step, 2^-25; a
+    // value that would round beyond 65504 is refused rather than stored as an infinity.
+    Volume small({8, 8, 8}, ValueType::F32);
+    for (std::size_t i = 0; i < small.voxelCount(); ++i) small.set(i, 3e-8 * double(i + 1) / 7);
+    Volume hs = denseLevel(*convert(small, "half-small", opt), 0);
+    for (std::size_t i = 0; i < small.voxelCount(); ++i)
+        EXPECT_LE(std::fabs(hs.value(i) - small.value(i)), std::ldexp(1.0, -25)) << small.value(i);
+    Volume big = small;
+    big.set(3, 4, 5, 65520.0f);  // the first value that rounds to half infinity
+    try {
+        convert(big, "half-big", opt);
+        ADD_FAILURE() << "65520 was stored as half";
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("beyond the 65504"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(path("half-big")));
+    big.set(3, 4, 5, 65519.0f);  // rounds down to 65504
+    EXPECT_NO_THROW(convert(big, "half-edge", opt));
 }
 
 TEST_F(StoreTest, ApronMakesTrilinearInsideABrickEqualTheDenseVolume)

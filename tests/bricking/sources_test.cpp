@@ -139,6 +139,14 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
     EXPECT_EQ(lps->orientation().origin, (std::array<double, 3>{-10, -20, 30}));
     auto ras = openNrrdSource(path("a.nrrd"));
     EXPECT_EQ(ras->orientation().axes, (std::array<double, 9>{1, 0, 0, 0, 1, 0, 0, 0, 1}));
+    std::ofstream(path("parts.nhdr"))
+        << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
+           "data file: part%d.raw 0 3 1 2\n\n";
+    for (int i = 0; i < 4; ++i)
+        std::ofstream(path("part" + std::to_string(i) + ".raw")) << std::string(30, 'x');
+    std::string parts = errorOf([&] { openNrrdSource(path("parts.nhdr")); });
+    EXPECT_NE(parts.find("parts.nhdr: the data are split over 4 detached files"), std::string::npos)
+        << parts;
     writeNrrd(path("t.nrrd"), d, "ascii", false);
     std::string e = errorOf([&] { openNrrdSource(path("t.nrrd")); });
     EXPECT_NE(e.find("unsupported NRRD encoding 'ASCII' (expected raw or gzip)"), std::string::npos) << e;
@@ -249,7 +257,10 @@ TEST_F(SourceTest, TiffMultiPageAndFolderOfSlices)
     EXPECT_EQ(s->type(), ValueType::U16);
     expectPattern(*s, d);
     fs::create_directories(path("slices"));
-    for (std::size_t z = 0; z < 3; ++z) writeTiffPages(path("slices/s" + std::to_string(z) + ".tiff"), {{9, 4}}, z);
+    // Slices numbered 1, 2, 10: in number order, not in the names' character order.
+    const int number[3] = {1, 2, 10};
+    for (std::size_t z = 0; z < 3; ++z)
+        writeTiffPages(path("slices/s" + std::to_string(number[z]) + ".tiff"), {{9, 4}}, z);
     expectPattern(*openTiffSource(path("slices")), d);
     writeTiffPages(path("mixed.tif"), {{9, 4}, {8, 4}});
     std::string e = errorOf([&] { openTiffSource(path("mixed.tif")); });

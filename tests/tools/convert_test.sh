@@ -63,6 +63,8 @@ expect_error brick-size "--brick-size: expected a power of two in [4, 256], got 
 expect_error apron "--apron: expected 1 or 2, got 3" convert --generate ramp:8 --apron 3 -o "$T/out.bcs"
 expect_error half-u8 "--half: only f32" convert --generate ramp:8:u8 --half -o "$T/out.bcs"
 expect_error codec "unknown codec 'lzma'" convert --generate ramp:8 --codec lzma -o "$T/out.bcs"
+expect_error quantize-zero "--quantize: expected an absolute error bound > 0, got 0" convert --generate ramp:8 --quantize 0 -o "$T/out.bcs"
+expect_error offset-overflow "header offset 18446744073709551000 plus 3840 bytes of voxels overflows" convert "$T/v.raw" --dims 16 12 10 --type u16 --offset 18446744073709551000 -o "$T/out.bcs"
 expect_error unwritable "/nonexistent-dir/out.bcs: the folder /nonexistent-dir does not exist" convert --generate ramp:8 -o /nonexistent-dir/out.bcs
 expect_error missing "$T/none.nii: no such file" convert "$T/none.nii" -o "$T/out.bcs"
 printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: hex\n\n0001020304050607\n' > "$T/h.nrrd"
