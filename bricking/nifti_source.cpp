@@ -23,6 +23,7 @@ public:
     explicit NiftiSource(const std::string& path) : mPath(path)
     {
         nifti_set_debug_level(0);
+        checkHeader();
         mImage = nifti_image_read(path.c_str(), 0);
         if (!mImage) throw FormatError(path + ": not a readable NIfTI file");
         try {
@@ -49,8 +50,10 @@ public:
         const std::size_t n = mDims.x * mDims.y * count;
         if (got != int64_t(n * detail::sampleSize(mType))) {
             std::free(data);
-            throw FormatError(mPath + ": data ends early at slice " + std::to_string(z0) + " (read " +
-                              std::to_string(got) + " of " + std::to_string(n * detail::sampleSize(mType)) + " bytes)");
+            throw FormatError(mPath + ": the data end before slice " + std::to_string(z0 + count) +
+                              " (slices " + std::to_string(z0) + " to " +
+                              std::to_string(z0 + count - 1) + " need " +
+                              std::to_string(n * detail::sampleSize(mType)) + " bytes)");
         }
         // nifti_read_subregion_image already swaps to the machine's byte order.
         detail::toFloat(mType, false, static_cast<std::uint8_t*>(data), n, out);
@@ -60,6 +63,93 @@ public:
     }
 
 private:
+    /// Checks what nifti_image_read would reject with a message of its own on stderr (or accept
+    /// and fail on later): the header is read raw by the library (nifti_read_header, which
+    /// neither checks nor prints), and its datatype, bit depth and sizes, and a single .nii
+    /// file's length, are checked here with messages that name the field and the value.
+    void checkHeader() const
+    {
+        int version = 0;
+        void* raw = nifti_read_header(mPath.c_str(), &version, 0);
+        if (!raw)
+            throw FormatError(mPath + ": not a readable NIfTI file (no NIfTI-1 or NIfTI-2 header)");
+        int datatype = 0, bitpix = 0, sizeofHdr = 0;
+        int64_t dim[8] = {};
+        double voxOffset = 0;
+        bool single = false;
+        if (version == 2) {
+            const auto* h = static_cast<const nifti_2_header*>(raw);
+            datatype = h->datatype, bitpix = h->bitpix, voxOffset = double(h->vox_offset),
+            sizeofHdr = h->sizeof_hdr;
+            for (int i = 0; i < 8; ++i) dim[i] = h->dim[i];
+            single = std::string(h->magic, 3) == "n+2";
+        } else {
+            const auto* h = static_cast<const nifti_1_header*>(raw);
+            datatype = h->datatype, bitpix = h->bitpix, voxOffset = h->vox_offset,
+            sizeofHdr = h->sizeof_hdr;
+            for (int i = 0; i < 8; ++i) dim[i] = h->dim[i];
+            single = std::string(h->magic, 3) == "n+1";
+        }
+        std::free(raw);
+        if (sizeofHdr != (version == 2 ? 540 : 348))
+            throw FormatError(mPath + ": not a readable NIfTI file (sizeof_hdr is " +
+                              std::to_string(sizeofHdr) + ", expected 348 or 540)");
+        const int bits = sampleBits(datatype);
+        if (bits == 0)
+            throw FormatError(mPath + ": unsupported NIfTI datatype " + std::to_string(datatype) +
+                              " (" + nifti_datatype_string(datatype) +
+                              "; expected an 8/16/32-bit integer, FLOAT32 or FLOAT64 scalar)");
+        if (bitpix != bits)
+            throw FormatError(mPath + ": bitpix is " + std::to_string(bitpix) + " but datatype " +
+                              nifti_datatype_string(datatype) + " has " + std::to_string(bits) +
+                              " bits");
+        if (dim[0] < 1 || dim[0] > 7)
+            throw FormatError(mPath + ": dim[0] is " + std::to_string(dim[0]) +
+                              " (expected 1 to 7 dimensions)");
+        for (int i = 1; i <= dim[0]; ++i)
+            if (dim[i] < 1)
+                throw FormatError(mPath + ": dim[" + std::to_string(i) + "] is " +
+                                  std::to_string(dim[i]) + " (expected a size of at least 1)");
+        const Dims d{std::size_t(dim[1]), std::size_t(dim[0] >= 2 ? dim[2] : 1),
+                     std::size_t(dim[0] >= 3 ? dim[3] : 1)};
+        const std::size_t bytes =
+            checkedVoxelCount(d, std::size_t(bits / 8), mPath) * std::size_t(bits / 8);
+        // A single uncompressed file must hold its data; a compressed one is checked as it is read.
+        const bool gz = mPath.size() > 3 && mPath.compare(mPath.size() - 3, 3, ".gz") == 0;
+        if (single && !gz && dim[0] <= 3) {
+            const int64_t have = nifti_get_filesize(mPath.c_str());
+            const double need = voxOffset + double(bytes);
+            if (have >= 0 && double(have) < need)
+                throw FormatError(mPath + ": expected " + std::to_string((unsigned long long)need) +
+                                  " bytes (vox_offset " + std::to_string((long long)voxOffset) +
+                                  " + " + std::to_string(d.x) + "x" + std::to_string(d.y) + "x" +
+                                  std::to_string(d.z) + " voxels of " + std::to_string(bits / 8) +
+                                  (bits == 8 ? " byte" : " bytes") + "), file has " +
+                                  std::to_string(have));
+        }
+    }
+
+    /// Bits per sample of the datatypes read; 0 for the others.
+    static int sampleBits(int datatype)
+    {
+        switch (datatype) {
+            case DT_UINT8:
+            case DT_INT8:
+                return 8;
+            case DT_UINT16:
+            case DT_INT16:
+                return 16;
+            case DT_UINT32:
+            case DT_INT32:
+            case DT_FLOAT32:
+                return 32;
+            case DT_FLOAT64:
+                return 64;
+            default:
+                return 0;
+        }
+    }
+
     void parse()
     {
         switch (mImage->datatype) {

@@ -220,7 +220,17 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
     EXPECT_NEAR(sform->orientation().origin[2], 7, 1e-6);
     writeNifti(path("c.nii"), d, DT_COMPLEX64);
     std::string e = errorOf([&] { openNiftiSource(path("c.nii")); });
-    EXPECT_NE(e.find("unsupported NIfTI datatype COMPLEX64"), std::string::npos) << e;
+    EXPECT_NE(e.find("unsupported NIfTI datatype 32 (COMPLEX64"), std::string::npos) << e;
+    // A truncated single file names the bytes it needs: 352 of header and extension flag, and
+    // 7x6x5 int16 voxels.
+    writeNifti(path("t.nii"), d, DT_INT16);
+    fs::resize_file(path("t.nii"), fs::file_size(path("t.nii")) - 10);
+    e = errorOf([&] { openNiftiSource(path("t.nii")); });
+    EXPECT_NE(
+        e.find(
+            "t.nii: expected 772 bytes (vox_offset 352 + 7x6x5 voxels of 2 bytes), file has 762"),
+        std::string::npos)
+        << e;
     std::ofstream(path("junk.nii")) << "junk";
     EXPECT_NE(errorOf([&] { openNiftiSource(path("junk.nii")); }).find("junk.nii: not a readable NIfTI file"), std::string::npos);
 }
