@@ -9,8 +9,10 @@
 
 #include <nifti/nifti2_io.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 
 namespace brickcast {
 
@@ -114,15 +116,23 @@ private:
                      std::size_t(dim[0] >= 3 ? dim[3] : 1)};
         const std::size_t bytes =
             checkedVoxelCount(d, std::size_t(bits / 8), mPath) * std::size_t(bits / 8);
+        // The data start at vox_offset, a whole number of bytes (NIfTI-1 keeps it as a float).
+        if (!(voxOffset >= 0) || voxOffset > 1e18 || voxOffset != std::floor(voxOffset))
+            throw FormatError(mPath + ": vox_offset " + std::to_string(voxOffset) +
+                              " is not a byte offset in the file");
         // A single uncompressed file must hold its data; a compressed one is checked as it is read.
         const bool gz = mPath.size() > 3 && mPath.compare(mPath.size() - 3, 3, ".gz") == 0;
         if (single && !gz && dim[0] <= 3) {
+            const std::uint64_t offset = std::uint64_t(voxOffset);
             const int64_t have = nifti_get_filesize(mPath.c_str());
-            const double need = voxOffset + double(bytes);
-            if (have >= 0 && double(have) < need)
-                throw FormatError(mPath + ": expected " + std::to_string((unsigned long long)need) +
-                                  " bytes (vox_offset " + std::to_string((long long)voxOffset) +
-                                  " + " + std::to_string(d.x) + "x" + std::to_string(d.y) + "x" +
+            if (have >= 0 &&
+                std::uint64_t(have) - std::min<std::uint64_t>(std::uint64_t(have), offset) < bytes)
+                throw FormatError(mPath + ": expected " +
+                                  (bytes <= std::numeric_limits<std::uint64_t>::max() - offset
+                                       ? std::to_string(offset + bytes)
+                                       : std::string("more than 2^64")) +
+                                  " bytes (vox_offset " + std::to_string(offset) + " + " +
+                                  std::to_string(d.x) + "x" + std::to_string(d.y) + "x" +
                                   std::to_string(d.z) + " voxels of " + std::to_string(bits / 8) +
                                   (bits == 8 ? " byte" : " bytes") + "), file has " +
                                   std::to_string(have));

@@ -231,6 +231,20 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
 
 namespace brickcast {
 
+Dims nextLevelDims(const Dims& d)
+{
+    return {(d.x + 1) / 2, (d.y + 1) / 2, (d.z + 1) / 2};
+}
+
+std::vector<Dims> pyramidDims(const Dims& d, int brickSize)
+{
+    std::vector<Dims> out{d};
+    const std::size_t b = std::size_t(brickSize);
+    while (out.back().x > b || out.back().y > b || out.back().z > b)
+        out.push_back(nextLevelDims(out.back()));
+    return out;
+}
+
 Codec parseCodec(const std::string& name)
 {
     if (name == "blosc") return Codec::Blosc;

@@ -46,19 +46,6 @@ void ConvertOptions::validate(ValueType type) const
         throw ValueError("--quantize: expected an absolute error bound > 0");
 }
 
-Dims nextLevelDims(const Dims& d)
-{
-    return {(d.x + 1) / 2, (d.y + 1) / 2, (d.z + 1) / 2};
-}
-
-std::vector<Dims> pyramidDims(const Dims& d, int brickSize)
-{
-    std::vector<Dims> out{d};
-    const std::size_t b = std::size_t(brickSize);
-    while (out.back().x > b || out.back().y > b || out.back().z > b) out.push_back(nextLevelDims(out.back()));
-    return out;
-}
-
 namespace {
 
 std::uint32_t bricksAlong(std::size_t n, int b)

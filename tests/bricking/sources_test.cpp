@@ -231,6 +231,17 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
             "t.nii: expected 772 bytes (vox_offset 352 + 7x6x5 voxels of 2 bytes), file has 762"),
         std::string::npos)
         << e;
+    // A vox_offset no file can have (found by the fuzzer: it overflowed the size check).
+    writeNifti(path("o.nii"), d, DT_INT16);
+    {
+        std::fstream f(path("o.nii"), std::ios::in | std::ios::out | std::ios::binary);
+        const float huge = 4.7e27f;
+        f.seekp(108);
+        f.write(reinterpret_cast<const char*>(&huge), sizeof huge);
+    }
+    e = errorOf([&] { openNiftiSource(path("o.nii")); });
+    EXPECT_NE(e.find("o.nii: vox_offset"), std::string::npos) << e;
+    EXPECT_NE(e.find("is not a byte offset in the file"), std::string::npos) << e;
     std::ofstream(path("junk.nii")) << "junk";
     EXPECT_NE(errorOf([&] { openNiftiSource(path("junk.nii")); }).find("junk.nii: not a readable NIfTI file"), std::string::npos);
 }

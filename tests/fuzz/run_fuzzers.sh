@@ -54,6 +54,54 @@ done
 printf 'BCBRIDX1\2\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0' > "$OUT/seeds/index/empty"
 printf '{"format": "brickcast-store", "format_version": 2, "dims": [4,4,4]}' > "$OUT/seeds/manifest/partial"
 printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n\0\1\2\3\4\5\6\7' > "$OUT/seeds/nrrd/raw"
+# Valid small NIfTI-1 files (single .nii: 348-byte header, 4 bytes of extension flag, data) of
+# each datatype read, one with an sform and scaling, and minimal TIFFs (one and two pages, 8 and
+# 16 bits, uncompressed strips), so that the fuzzers start inside the readers' parsing rather than
+# at their first check.
+/usr/bin/python3 - "$OUT/seeds" <<'PY'
+import struct, sys
+out = sys.argv[1]
+def nifti(name, datatype, bitpix, dims, sform=False, slope=0.0):
+    h = bytearray(348)
+    struct.pack_into("<i", h, 0, 348)
+    struct.pack_into("<8h", h, 40, 3, *dims, 1, 1, 1, 1)
+    struct.pack_into("<hh", h, 70, datatype, bitpix)
+    struct.pack_into("<8f", h, 76, 1, 0.8, 0.9, 1.5, 0, 0, 0, 0)
+    struct.pack_into("<fff", h, 108, 352, slope, 0.5)
+    if sform:
+        struct.pack_into("<h", h, 254, 1)
+        struct.pack_into("<12f", h, 280, 0, -3, 0, 5, 2, 0, 0, 6, 0, 0, 4, 7)
+    h[344:348] = b"n+1\0"
+    n = dims[0] * dims[1] * dims[2]
+    data = bytes((i * 37) % 251 for i in range(n * bitpix // 8))
+    open(f"{out}/nifti/{name}", "wb").write(bytes(h) + b"\0\0\0\0" + data)
+for name, dt, bits in [("u8", 2, 8), ("i16", 4, 16), ("i32", 8, 32), ("f32", 16, 32), ("f64", 64, 64),
+                       ("i8", 256, 8), ("u16", 512, 16), ("u32", 768, 32)]:
+    nifti(name, dt, bits, (4, 3, 2))
+nifti("sform-scaled", 2, 8, (3, 3, 3), sform=True, slope=2.0)
+def tiff(name, pages, bits):
+    w, h = 5, 3
+    body = bytearray(b"II*\0") + struct.pack("<I", 0)
+    ifd_at = []
+    for p in range(pages):
+        strip = len(body)
+        body += bytes((p * 31 + i) % 256 for i in range(w * h * bits // 8))
+        if len(body) % 2:
+            body += b"\0"
+        entries = [(256, 3, 1, w), (257, 3, 1, h), (258, 3, 1, bits), (259, 3, 1, 1), (262, 3, 1, 1),
+                   (273, 4, 1, strip), (277, 3, 1, 1), (278, 3, 1, h), (279, 4, 1, w * h * bits // 8)]
+        ifd_at.append(len(body))
+        body += struct.pack("<H", len(entries))
+        for tag, typ, count, value in entries:
+            body += struct.pack("<HHII", tag, typ, count, value)
+        body += struct.pack("<I", 0)
+    struct.pack_into("<I", body, 4, ifd_at[0])
+    for a, b in zip(ifd_at, ifd_at[1:]):
+        struct.pack_into("<I", body, a + 2 + 12 * 9, b)  # next-IFD offset of page a
+    open(f"{out}/tiff/{name}", "wb").write(bytes(body))
+tiff("one-u8", 1, 8)
+tiff("two-u16", 2, 16)
+PY
 printf 'II*\0' > "$OUT/seeds/tiff/magic"
 head -c 352 /dev/zero > "$OUT/seeds/nifti/zero"
 status=0
