@@ -98,6 +98,7 @@ struct ConvertReport {
     StoreInfo info;
     std::uint64_t storeBytes = 0, sourceBytes = 0;
     double seconds = 0;
+    ConversionLoss loss;  ///< source voxels the store's type does not hold exactly
 };
 
 /// Streams @p source into a brick store at @p path: the store is built under a temporary name

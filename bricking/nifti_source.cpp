@@ -42,6 +42,7 @@ public:
     std::array<double, 3> spacing() const override { return mSpacing; }
     Orientation orientation() const override { return mOrientation; }
     std::string description() const override { return "nifti " + mPath; }
+    ConversionLoss loss() const override { return mLoss; }
 
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
@@ -58,7 +59,7 @@ public:
                               std::to_string(n * detail::sampleSize(mType)) + " bytes)");
         }
         // nifti_read_subregion_image already swaps to the machine's byte order.
-        detail::toFloat(mType, false, static_cast<std::uint8_t*>(data), n, out);
+        detail::toFloat(mType, false, static_cast<std::uint8_t*>(data), n, out, mLoss);
         std::free(data);
         if (mScaled)
             for (std::size_t i = 0; i < n; ++i) out[i] = float(mSlope * out[i] + mIntercept);
@@ -211,6 +212,7 @@ private:
     std::array<double, 3> mSpacing{1, 1, 1};
     Orientation mOrientation;
     double mSlope = 1, mIntercept = 0;
+    ConversionLoss mLoss;
     bool mScaled = false;
 };
 

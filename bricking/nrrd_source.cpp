@@ -58,13 +58,14 @@ public:
     std::array<double, 3> spacing() const override { return mSpacing; }
     Orientation orientation() const override { return mOrientation; }
     std::string description() const override { return "nrrd " + mPath; }
+    ConversionLoss loss() const override { return mLoss; }
 
     void readSlab(std::size_t, std::size_t count, float* out) override
     {
         const std::size_t n = mDims.x * mDims.y * count;
         mBuf.resize(n * mSize);
         mStream->read(mBuf.data(), mBuf.size());
-        detail::toFloat(mType, mSwap, mBuf.data(), n, out);
+        detail::toFloat(mType, mSwap, mBuf.data(), n, out, mLoss);
     }
 
 private:
@@ -147,6 +148,7 @@ private:
     SampleType mType = SampleType::U8;
     std::size_t mSize = 1;
     bool mSwap = false;
+    ConversionLoss mLoss;
     std::array<double, 3> mSpacing{1, 1, 1};
     Orientation mOrientation;
     std::unique_ptr<detail::VoxelStream> mStream;

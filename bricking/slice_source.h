@@ -8,10 +8,20 @@
 #include "bricking/volume.h"
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 
 namespace brickcast {
+
+/// Voxels whose value the store cannot hold exactly: f32 stores round 32-bit integers beyond 2^24
+/// and doubles to the nearest float. Sources count them as their slabs are read.
+struct ConversionLoss {
+    std::uint64_t inexactVoxels = 0;
+    double maxError =
+        0;  ///< the largest |stored - source| (infinite where a double overflows float)
+    void add(double source, float stored);
+};
 
 /// Where a volume sits in its source's physical space: world = origin + axes * (index * spacing).
 struct Orientation {
@@ -28,6 +38,8 @@ public:
     virtual std::array<double, 3> spacing() const { return {1, 1, 1}; }
     virtual Orientation orientation() const { return {}; }
     virtual std::string description() const = 0;
+    /// What the slabs read so far lost in the conversion to the store's type.
+    virtual ConversionLoss loss() const { return {}; }
     /// Writes slices [z0, z0 + count) to @p out (nx*ny*count values, x fastest). Slabs are asked
     /// for in increasing z. @throw IoError / FormatError naming the file.
     virtual void readSlab(std::size_t z0, std::size_t count, float* out) = 0;

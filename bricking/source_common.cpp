@@ -7,7 +7,19 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+
+namespace brickcast {
+
+void ConversionLoss::add(double source, float stored)
+{
+    if (double(stored) == source || (std::isnan(source) && std::isnan(stored))) return;
+    ++inexactVoxels;
+    maxError = std::max(maxError, std::fabs(double(stored) - source));
+}
+
+}  // namespace brickcast
 
 namespace brickcast::detail {
 
@@ -31,7 +43,8 @@ ValueType storeType(SampleType t)
     return t == SampleType::U8 ? ValueType::U8 : t == SampleType::U16 ? ValueType::U16 : ValueType::F32;
 }
 
-void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out)
+void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out,
+             ConversionLoss& loss)
 {
     const std::size_t size = sampleSize(t);
     for (std::size_t i = 0; i < n; ++i) {
@@ -42,10 +55,28 @@ void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* ou
         case SampleType::I8: out[i] = float(std::int8_t(p[0])); break;
         case SampleType::U16: { std::uint16_t v; std::memcpy(&v, p, 2); out[i] = v; break; }
         case SampleType::I16: { std::int16_t v; std::memcpy(&v, p, 2); out[i] = v; break; }
-        case SampleType::U32: { std::uint32_t v; std::memcpy(&v, p, 4); out[i] = float(v); break; }
-        case SampleType::I32: { std::int32_t v; std::memcpy(&v, p, 4); out[i] = float(v); break; }
+        case SampleType::U32: {
+            std::uint32_t v;
+            std::memcpy(&v, p, 4);
+            out[i] = float(v);
+            loss.add(v, out[i]);
+            break;
+        }
+        case SampleType::I32: {
+            std::int32_t v;
+            std::memcpy(&v, p, 4);
+            out[i] = float(v);
+            loss.add(v, out[i]);
+            break;
+        }
         case SampleType::F32: std::memcpy(&out[i], p, 4); break;
-        case SampleType::F64: { double v; std::memcpy(&v, p, 8); out[i] = float(v); break; }
+        case SampleType::F64: {
+            double v;
+            std::memcpy(&v, p, 8);
+            out[i] = float(v);
+            loss.add(v, out[i]);
+            break;
+        }
         }
     }
 }

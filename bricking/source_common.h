@@ -17,8 +17,10 @@ enum class SampleType { U8, I8, U16, I16, U32, I32, F32, F64 };
 std::size_t sampleSize(SampleType t);
 /// u8 and u16 are kept; every other type is stored as f32.
 ValueType storeType(SampleType t);
-/// Converts @p n samples at @p in (byte-swapped first when @p swap) to float.
-void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out);
+/// Converts @p n samples at @p in (byte-swapped first when @p swap) to float, counting in
+/// @p loss the 32-bit integers and doubles that do not convert exactly.
+void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out,
+             ConversionLoss& loss);
 
 /// A sequential voxel stream: plain (FILE*) or gzip (zlib), read in slab-sized chunks.
 class VoxelStream {

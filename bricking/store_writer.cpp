@@ -662,6 +662,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& path, const
     rep.storeBytes += fs::file_size(fs::path(path) / store::kIndex) + fs::file_size(fs::path(path) / store::kManifest);
     rep.sourceBytes = d.x * d.y * d.z * valueTypeSize(info.type);
     rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rep.loss = source.loss();
     return rep;
 }
 

@@ -95,6 +95,7 @@ public:
     Dims dims() const override { return mDims; }
     ValueType type() const override { return detail::storeType(mFormat.type); }
     std::string description() const override { return "tiff " + mPath; }
+    ConversionLoss loss() const override { return mLoss; }
 
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
@@ -109,7 +110,8 @@ public:
                     if (!mMulti) TIFFClose(tif);
                     throw FormatError(where + ": cannot read row " + std::to_string(y));
                 }
-                detail::toFloat(mFormat.type, false, mRow.data(), mDims.x, out + ((z - z0) * mDims.y + y) * mDims.x);
+                detail::toFloat(mFormat.type, false, mRow.data(), mDims.x,
+                                out + ((z - z0) * mDims.y + y) * mDims.x, mLoss);
             }
             if (!mMulti) TIFFClose(tif);
         }
@@ -146,6 +148,7 @@ private:
     std::vector<std::string> mFiles;
     TIFF* mMulti = nullptr;
     PageFormat mFormat;
+    ConversionLoss mLoss;
     Dims mDims;
     std::vector<std::uint8_t> mRow;
 };

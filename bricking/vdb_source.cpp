@@ -37,7 +37,11 @@ public:
             auto f = openvdb::FloatGrid::create(float(d->background()));
             f->setTransform(d->transform().copy());
             auto acc = f->getAccessor();
-            for (auto it = d->cbeginValueOn(); it; ++it) acc.setValue(it.getCoord(), float(*it));
+            // Counted here, where the doubles become floats: every active voxel, once.
+            for (auto it = d->cbeginValueOn(); it; ++it) {
+                acc.setValue(it.getCoord(), float(*it));
+                mLoss.add(*it, float(*it));
+            }
             mGrid = f;
         } else {
             mGrid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
@@ -75,6 +79,7 @@ public:
     std::array<double, 3> spacing() const override { return mSpacing; }
     Orientation orientation() const override { return mOrientation; }
     std::string description() const override { return mDescription; }
+    ConversionLoss loss() const override { return mLoss; }
 
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
@@ -94,6 +99,7 @@ private:
     Dims mDims;
     std::array<double, 3> mSpacing{1, 1, 1};
     Orientation mOrientation;
+    ConversionLoss mLoss;
 };
 
 }  // namespace

@@ -81,6 +81,7 @@ int runConvert(const std::vector<std::string>& args)
         std::array<double, 3> spacing() const override { return s; }
         Orientation orientation() const override { return inner->orientation(); }
         std::string description() const override { return inner->description(); }
+        ConversionLoss loss() const override { return inner->loss(); }
         void readSlab(std::size_t z0, std::size_t n, float* out) override { inner->readSlab(z0, n, out); }
     };
     if (spacing.size() == 3) {
@@ -94,6 +95,13 @@ int runConvert(const std::vector<std::string>& args)
 
     ConvertReport rep = convertToStore(*source, output, opt);
     const StoreInfo& s = rep.info;
+    if (rep.loss.inexactVoxels > 0)
+        std::fprintf(
+            stderr,
+            "brickcast convert: warning: %llu voxels of %s are not exactly representable as f32 "
+            "(32-bit "
+            "integers beyond 2^24, or doubles) and were rounded; the largest error is %g\n",
+            (unsigned long long)rep.loss.inexactVoxels, s.source.c_str(), rep.loss.maxError);
     double ratio = rep.storeBytes ? double(rep.sourceBytes) / double(rep.storeBytes) : 0;
     if (json) {
         nlohmann::json levels = nlohmann::json::array();
@@ -112,7 +120,10 @@ int runConvert(const std::vector<std::string>& args)
                             {"store_bytes", rep.storeBytes},
                             {"ratio", ratio},
                             {"seconds", rep.seconds},
-                            {"voxels_per_second", double(s.dims.x) * double(s.dims.y) * double(s.dims.z) / rep.seconds}};
+                            {"inexact_voxels", rep.loss.inexactVoxels},
+                            {"max_conversion_error", rep.loss.maxError},
+                            {"voxels_per_second",
+                             double(s.dims.x) * double(s.dims.y) * double(s.dims.z) / rep.seconds}};
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         std::printf("%s -> %s\n%zu levels, %llu bricks (%llu constant) in %zu files\n%.1f MB -> %.1f MB (ratio %.2f) in %.2f s\n",

@@ -139,6 +139,21 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
     EXPECT_EQ(lps->orientation().origin, (std::array<double, 3>{-10, -20, 30}));
     auto ras = openNrrdSource(path("a.nrrd"));
     EXPECT_EQ(ras->orientation().axes, (std::array<double, 9>{1, 0, 0, 0, 1, 0, 0, 0, 1}));
+    // 32-bit integers beyond 2^24 round to the nearest float: the source counts them and the
+    // largest error (16777217 -> 16777216, 16777219 -> 16777220, 2147483647 -> 2^31: 1 each).
+    {
+        const std::int32_t values[4] = {5, 16777217, 16777219, 2147483647};
+        std::ofstream h(path("i32.nrrd"), std::ios::binary);
+        h << "NRRD0004\ntype: int32\ndimension: 3\nsizes: 4 1 1\nencoding: raw\nendian: little\n\n";
+        h.write(reinterpret_cast<const char*>(values), sizeof values);
+    }
+    auto i32 = openNrrdSource(path("i32.nrrd"));
+    EXPECT_EQ(i32->loss().inexactVoxels, 0u) << "nothing read yet";
+    std::vector<float> row(4);
+    i32->readSlab(0, 1, row.data());
+    EXPECT_EQ(i32->loss().inexactVoxels, 3u);
+    EXPECT_EQ(i32->loss().maxError, 1.0);
+    EXPECT_EQ(row[1], 16777216.0f);
     std::ofstream(path("parts.nhdr"))
         << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
            "data file: part%d.raw 0 3 1 2\n\n";
