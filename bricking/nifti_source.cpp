@@ -59,37 +59,39 @@ public:
                               std::to_string(n * detail::sampleSize(mType)) + " bytes)");
         }
         // nifti_read_subregion_image already swaps to the machine's byte order.
-        detail::toFloat(mType, false, static_cast<std::uint8_t*>(data), n, out, mLoss);
+        const detail::Scaling scaling{mSlope, mIntercept};
+        detail::toFloat(mType, false, static_cast<std::uint8_t*>(data), n, out, mLoss,
+                        mScaled ? &scaling : nullptr);
         std::free(data);
-        if (mScaled)
-            for (std::size_t i = 0; i < n; ++i) out[i] = float(mSlope * out[i] + mIntercept);
     }
 
 private:
     /// Checks what nifti_image_read would reject with a message of its own on stderr (or accept
     /// and fail on later): the header is read raw by the library (nifti_read_header, which
-    /// neither checks nor prints), and its datatype, bit depth and sizes, and a single .nii
-    /// file's length, are checked here with messages that name the field and the value.
+    /// neither checks, swaps nor prints; a header of the other byte order is swapped here by the
+    /// library's own nifti_swap_as_nifti1/2), and its datatype, sizes and vox_offset, and a single
+    /// .nii file's length, are checked here with messages that name the field and the value. As
+    /// in the library, a size of 0 counts as 1 and bitpix is not trusted (datatype decides).
     void checkHeader() const
     {
         int version = 0;
         void* raw = nifti_read_header(mPath.c_str(), &version, 0);
         if (!raw)
             throw FormatError(mPath + ": not a readable NIfTI file (no NIfTI-1 or NIfTI-2 header)");
-        int datatype = 0, bitpix = 0, sizeofHdr = 0;
+        int datatype = 0, sizeofHdr = 0;
         int64_t dim[8] = {};
         double voxOffset = 0;
         bool single = false;
         if (version == 2) {
-            const auto* h = static_cast<const nifti_2_header*>(raw);
-            datatype = h->datatype, bitpix = h->bitpix, voxOffset = double(h->vox_offset),
-            sizeofHdr = h->sizeof_hdr;
+            auto* h = static_cast<nifti_2_header*>(raw);
+            if (h->sizeof_hdr == int(__builtin_bswap32(540))) nifti_swap_as_nifti2(h);
+            datatype = h->datatype, voxOffset = double(h->vox_offset), sizeofHdr = h->sizeof_hdr;
             for (int i = 0; i < 8; ++i) dim[i] = h->dim[i];
             single = std::string(h->magic, 3) == "n+2";
         } else {
-            const auto* h = static_cast<const nifti_1_header*>(raw);
-            datatype = h->datatype, bitpix = h->bitpix, voxOffset = h->vox_offset,
-            sizeofHdr = h->sizeof_hdr;
+            auto* h = static_cast<nifti_1_header*>(raw);  // NIfTI-1 or ANALYZE 7.5: the same fields
+            if (h->sizeof_hdr == int(__builtin_bswap32(348))) nifti_swap_as_nifti1(h);
+            datatype = h->datatype, voxOffset = h->vox_offset, sizeofHdr = h->sizeof_hdr;
             for (int i = 0; i < 8; ++i) dim[i] = h->dim[i];
             single = std::string(h->magic, 3) == "n+1";
         }
@@ -102,29 +104,27 @@ private:
             throw FormatError(mPath + ": unsupported NIfTI datatype " + std::to_string(datatype) +
                               " (" + nifti_datatype_string(datatype) +
                               "; expected an 8/16/32-bit integer, FLOAT32 or FLOAT64 scalar)");
-        if (bitpix != bits)
-            throw FormatError(mPath + ": bitpix is " + std::to_string(bitpix) + " but datatype " +
-                              nifti_datatype_string(datatype) + " has " + std::to_string(bits) +
-                              " bits");
         if (dim[0] < 1 || dim[0] > 7)
             throw FormatError(mPath + ": dim[0] is " + std::to_string(dim[0]) +
                               " (expected 1 to 7 dimensions)");
-        for (int i = 1; i <= dim[0]; ++i)
+        for (int i = 1; i <= dim[0]; ++i) {
+            if (dim[i] == 0) dim[i] = 1;
             if (dim[i] < 1)
                 throw FormatError(mPath + ": dim[" + std::to_string(i) + "] is " +
                                   std::to_string(dim[i]) + " (expected a size of at least 1)");
+        }
         const Dims d{std::size_t(dim[1]), std::size_t(dim[0] >= 2 ? dim[2] : 1),
                      std::size_t(dim[0] >= 3 ? dim[3] : 1)};
         const std::size_t bytes =
             checkedVoxelCount(d, std::size_t(bits / 8), mPath) * std::size_t(bits / 8);
-        // The data start at vox_offset, a whole number of bytes (NIfTI-1 keeps it as a float).
-        if (!(voxOffset >= 0) || voxOffset > 1e18 || voxOffset != std::floor(voxOffset))
+        // The data start at vox_offset bytes (NIfTI-1 keeps it as a float; the library truncates).
+        if (!(voxOffset >= 0) || voxOffset > 1e18)
             throw FormatError(mPath + ": vox_offset " + std::to_string(voxOffset) +
                               " is not a byte offset in the file");
         // A single uncompressed file must hold its data; a compressed one is checked as it is read.
         const bool gz = mPath.size() > 3 && mPath.compare(mPath.size() - 3, 3, ".gz") == 0;
         if (single && !gz && dim[0] <= 3) {
-            const std::uint64_t offset = std::uint64_t(voxOffset);
+            const std::uint64_t offset = std::uint64_t(std::floor(voxOffset));
             const int64_t have = nifti_get_filesize(mPath.c_str());
             if (have >= 0 &&
                 std::uint64_t(have) - std::min<std::uint64_t>(std::uint64_t(have), offset) < bytes)

@@ -122,7 +122,8 @@ private:
         // that differ. Other spaces (scanner-xyz, 3D-right-handed, ...) name no anatomical frame
         // and are kept as they are.
         bool flip[3] = {false, false, false};
-        switch (nrrd->space) {
+        switch (nrrd->spaceDim == 3 ? nrrd->space
+                                    : nrrdSpaceUnknown) {  // only directions read above
             case nrrdSpaceLeftPosteriorSuperior:
             case nrrdSpaceLeftPosteriorSuperiorTime:
                 flip[0] = flip[1] = true;

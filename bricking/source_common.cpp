@@ -44,40 +44,59 @@ ValueType storeType(SampleType t)
 }
 
 void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out,
-             ConversionLoss& loss)
+             ConversionLoss& loss, const Scaling* scaling)
 {
     const std::size_t size = sampleSize(t);
     for (std::size_t i = 0; i < n; ++i) {
         std::uint8_t* p = in + i * size;
         if (swap && size > 1) std::reverse(p, p + size);
+        // Each sample as a double first (exact for every type here), scaled there when asked, and
+        // rounded to float once.
+        double v = 0;
         switch (t) {
-        case SampleType::U8: out[i] = p[0]; break;
-        case SampleType::I8: out[i] = float(std::int8_t(p[0])); break;
-        case SampleType::U16: { std::uint16_t v; std::memcpy(&v, p, 2); out[i] = v; break; }
-        case SampleType::I16: { std::int16_t v; std::memcpy(&v, p, 2); out[i] = v; break; }
-        case SampleType::U32: {
-            std::uint32_t v;
-            std::memcpy(&v, p, 4);
-            out[i] = float(v);
-            loss.add(v, out[i]);
-            break;
+            case SampleType::U8:
+                v = p[0];
+                break;
+            case SampleType::I8:
+                v = std::int8_t(p[0]);
+                break;
+            case SampleType::U16: {
+                std::uint16_t x;
+                std::memcpy(&x, p, 2);
+                v = x;
+                break;
+            }
+            case SampleType::I16: {
+                std::int16_t x;
+                std::memcpy(&x, p, 2);
+                v = x;
+                break;
+            }
+            case SampleType::U32: {
+                std::uint32_t x;
+                std::memcpy(&x, p, 4);
+                v = x;
+                break;
+            }
+            case SampleType::I32: {
+                std::int32_t x;
+                std::memcpy(&x, p, 4);
+                v = x;
+                break;
+            }
+            case SampleType::F32: {
+                float x;
+                std::memcpy(&x, p, 4);
+                v = x;
+                break;
+            }
+            case SampleType::F64:
+                std::memcpy(&v, p, 8);
+                break;
         }
-        case SampleType::I32: {
-            std::int32_t v;
-            std::memcpy(&v, p, 4);
-            out[i] = float(v);
-            loss.add(v, out[i]);
-            break;
-        }
-        case SampleType::F32: std::memcpy(&out[i], p, 4); break;
-        case SampleType::F64: {
-            double v;
-            std::memcpy(&v, p, 8);
-            out[i] = float(v);
-            loss.add(v, out[i]);
-            break;
-        }
-        }
+        if (scaling) v = scaling->slope * v + scaling->intercept;
+        out[i] = float(v);
+        loss.add(v, out[i]);
     }
 }
 

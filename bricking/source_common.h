@@ -17,10 +17,14 @@ enum class SampleType { U8, I8, U16, I16, U32, I32, F32, F64 };
 std::size_t sampleSize(SampleType t);
 /// u8 and u16 are kept; every other type is stored as f32.
 ValueType storeType(SampleType t);
-/// Converts @p n samples at @p in (byte-swapped first when @p swap) to float, counting in
-/// @p loss the 32-bit integers and doubles that do not convert exactly.
+/// A linear map applied to samples before they become floats (NIfTI's scl_slope, scl_inter).
+struct Scaling {
+    double slope = 1, intercept = 0;
+};
+/// Converts @p n samples at @p in (byte-swapped first when @p swap), mapped by @p scaling when
+/// given, to float, rounding once, and counts in @p loss the values that do not convert exactly.
 void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out,
-             ConversionLoss& loss);
+             ConversionLoss& loss, const Scaling* scaling = nullptr);
 
 /// A sequential voxel stream: plain (FILE*) or gzip (zlib), read in slab-sized chunks.
 class VoxelStream {

@@ -91,7 +91,11 @@ void checkWorkingSet(const std::vector<Dims>& dims, std::size_t bricks, ValueTyp
         bytes += slices(d) * double(d.x) * double(d.y) * double(valueTypeSize(type));
     bytes += 2.0 * opt.bricksPerFile * e * e * e * sizeof(float);
     bytes += double(bricks) * sizeof(BrickRecord);
-    const double physical = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+    double physical = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+    // A container's memory limit (cgroup v2), where one is set, is what the process may use.
+    std::ifstream limit("/sys/fs/cgroup/memory.max");
+    double cgroup = 0;
+    if (limit >> cgroup && cgroup > 0) physical = std::min(physical, cgroup);
     if (physical > 0 && bytes > physical) {
         auto gib = [](double b) {
             char text[32];
@@ -143,6 +147,7 @@ void moveIntoPlace(const std::string& tmp, const std::string& path, bool replace
         fs::remove_all(tmp, ec);  // now the old store; a failure here leaves only a hidden folder
         return;
     }
+    if (errno == ENOENT) return moveIntoPlace(tmp, path, false);  // the old store went meanwhile
     if (errno != EINVAL && errno != ENOSYS)
         throw IoError(path + ": cannot exchange the finished store with the old one (" +
                       std::strerror(errno) + ")");
@@ -557,8 +562,12 @@ void streamLevels(SliceSource& src, Shared& s, const std::vector<Dims>& dims, St
 
 }  // namespace
 
-ConvertReport convertToStore(SliceSource& source, const std::string& path, const ConvertOptions& opt)
+ConvertReport convertToStore(SliceSource& source, const std::string& output,
+                             const ConvertOptions& opt)
 {
+    // "store/" names the folder "store": the temporary and the exchange need its own name.
+    std::string path = output;
+    while (path.size() > 1 && path.back() == '/') path.pop_back();
     auto t0 = std::chrono::steady_clock::now();
     openvdb::initialize();
     const Dims d = source.dims();

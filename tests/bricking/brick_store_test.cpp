@@ -468,7 +468,9 @@ TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)
              {"\"brick_size\": 8", "\"brick_size\": 12", "brick_size: expected a power of two"},
              {"\"dims\": [\n    24,", "\"dims\": [\n    25,", "dims: expected [25, 24, 24]"},
              {"\"dims\": [\n    24,", "\"dims\": [\n    48,",
-              "/levels/0/dims: expected [48, 24, 24]"}}) {
+              "/levels/0/dims: expected [48, 24, 24]"},
+             {"\"bricks\": [\n        3,", "\"bricks\": [\n        4,",
+              "bricks: expected 3 bricks along axis 0 for 24 voxels"}}) {
         fs::remove_all(path("m"));
         fs::copy(path("c0"), path("m"), fs::copy_options::recursive);
         editManifest(from, to);

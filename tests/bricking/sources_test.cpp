@@ -246,6 +246,55 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
             "t.nii: expected 772 bytes (vox_offset 352 + 7x6x5 voxels of 2 bytes), file has 762"),
         std::string::npos)
         << e;
+    // Files nifti_image_read reads must still open: a big-endian header and data (swapped here with
+    // the library's own nifti_swap_as_nifti1), a size of 0 (the library's 1) and a bitpix that
+    // disagrees with the datatype (the library goes by the datatype).
+    auto patched = [&](const std::string& name, auto edit) {
+        writeNifti(path(name), d, DT_INT16);
+        std::fstream f(path(name), std::ios::in | std::ios::out | std::ios::binary);
+        std::vector<char> bytes((std::istreambuf_iterator<char>(f)),
+                                std::istreambuf_iterator<char>());
+        nifti_1_header h;
+        std::memcpy(&h, bytes.data(), sizeof h);
+        edit(h, bytes);
+        std::memcpy(bytes.data(), &h, sizeof h);
+        f.seekp(0);
+        f.write(bytes.data(), std::streamsize(bytes.size()));
+    };
+    patched("be.nii", [](nifti_1_header& h, std::vector<char>& bytes) {
+        for (std::size_t i = std::size_t(h.vox_offset); i + 1 < bytes.size(); i += 2)
+            std::swap(bytes[i], bytes[i + 1]);
+        nifti_swap_as_nifti1(&h);
+    });
+    patched("dim4.nii", [](nifti_1_header& h, std::vector<char>&) {
+        h.dim[0] = 4;
+        h.dim[4] = 0;
+    });
+    patched("bitpix.nii", [](nifti_1_header& h, std::vector<char>&) { h.bitpix = 0; });
+    for (const char* f : {"be.nii", "dim4.nii", "bitpix.nii"}) {
+        SCOPED_TRACE(f);
+        auto s = openNiftiSource(path(f));
+        EXPECT_NEAR(s->spacing()[2], 1.5, 1e-6);
+        expectPattern(*s, d);
+    }
+    // Scaling is applied in double and rounded once, and the rounding it causes is counted:
+    // int16 values times 0.1 are mostly not floats.
+    patched("scaled.nii", [](nifti_1_header& h, std::vector<char>&) {
+        h.scl_slope = 0.1f;
+        h.scl_inter = 0;
+    });
+    auto scaled = openNiftiSource(path("scaled.nii"));
+    Volume sv = readWholeSource(*scaled);
+    std::size_t inexact = 0;
+    for (std::size_t k = 0; k < d.z; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i) {
+                const double exact = double(0.1f) * double(std::int16_t(pattern(i, j, k)));
+                EXPECT_EQ(float(sv.value(i, j, k)), float(exact)) << i << " " << j << " " << k;
+                inexact += double(float(exact)) != exact;
+            }
+    EXPECT_GT(inexact, 0u);
+    EXPECT_EQ(scaled->loss().inexactVoxels, inexact);
     // A vox_offset no file can have (found by the fuzzer: it overflowed the size check).
     writeNifti(path("o.nii"), d, DT_INT16);
     {

@@ -120,7 +120,7 @@ if [ $rc -eq 130 ] && grep -q "interrupted" "$T/int.err" && [ ! -e "$T/long.exr"
     ok ctrl-c; else bad "ctrl-c: rc $rc, $(cat "$T/int.err")"; fi
 
 # Ctrl-C during a conversion: exit status 130, and neither the store nor its temporary is left.
-timeout --preserve-status -s INT 1 "$BIN" convert --generate marschner-lobb:128 --brick-size 4 -o "$T/out.bcs" --no-progress 2> "$T/cint.err" > /dev/null; rc=$?
+timeout --preserve-status -s INT 1 "$BIN" convert --generate marschner-lobb:256 --brick-size 4 -o "$T/out.bcs" --no-progress 2> "$T/cint.err" > /dev/null; rc=$?
 if [ $rc -eq 130 ] && grep -q "interrupted" "$T/cint.err" && ! ls -a "$T" | grep -qE '^out\.bcs$|\.tmp-'; then
     ok convert-ctrl-c; else bad "convert-ctrl-c: rc $rc, $(cat "$T/cint.err"), $(ls -a "$T")"; fi
 
@@ -130,6 +130,26 @@ f="$T/corrupt.bcs/bricks-0000.vdb"
 size=$(stat -c %s "$f")
 printf '\x5a%.0s' $(seq 1 200) | dd of="$f" bs=1 seek=$((size / 2)) conv=notrunc status=none
 expect_error corrupt-brick "bricks are bad; the first: brick L" info "$T/corrupt.bcs" --verify
+# Two bricks corrupted, found through the index: verify counts both and names them.
+cp -r "$T/good.bcs" "$T/two.bcs"
+/usr/bin/python3 - "$T/two.bcs" <<'PY'
+import json, struct, sys
+store = sys.argv[1]
+files = json.load(open(store + "/manifest.json"))["files"]
+index = open(store + "/bricks.index", "rb").read()
+hit = 0
+for i in range(struct.unpack_from("<Q", index, 16)[0]):
+    rec = index[24 + 72 * i: 24 + 72 * (i + 1)]
+    if struct.unpack_from("<I", rec, 4)[0] & 1 or hit == 2:
+        continue  # constant bricks have no bytes
+    offset, length = struct.unpack_from("<QQ", rec, 48)
+    with open(store + "/" + files[struct.unpack_from("<I", rec, 20)[0]], "r+b") as f:
+        f.seek(offset + length // 2)
+        f.write(b"\x5a" * 8)
+    hit += 1
+PY
+expect_error verify-counts "verify failed: 2 of 9 bricks are bad; the first: brick L0 (0, 0, 0)" info "$T/two.bcs" --verify
+if "$BIN" info "$T/two.bcs" --verify 2>&1 | grep -q "; also L0 (1, 0, 0)$"; then ok verify-names-the-rest; else bad "verify-names-the-rest: $("$BIN" info "$T/two.bcs" --verify 2>&1)"; fi
 truncate -s -7 "$T/corrupt.bcs/bricks.index"
 expect_error truncated-index "bricks.index: truncated or oversized index" info "$T/corrupt.bcs"
 rm "$T/corrupt.bcs/manifest.json"
