@@ -56,6 +56,11 @@ expect_error force-folder "notes: exists and is not a brick store" convert --gen
 if [ "$(md5sum < "$T/v.raw")" = "$sum_before" ] && [ -f "$T/notes/thesis.txt" ]; then
     ok force-kept-inputs; else bad force-kept-inputs; fi
 expect_error too-large "needs about" convert --generate ramp:1000000x1000000x1 -o "$T/out.bcs"
+# A trailing slash names the same store, written and replaced like any other.
+if "$BIN" convert --generate ramp:8 -o "$T/slash.bcs/" --no-progress > /dev/null &&
+   "$BIN" convert --generate ramp:9 -o "$T/slash.bcs/" --force --no-progress > /dev/null &&
+   "$BIN" info "$T/slash.bcs" | grep -q '^9x9x9 ' && ! ls -a "$T" | grep -q '\.tmp-'; then
+    ok trailing-slash; else bad "trailing-slash: $(ls -a "$T")"; fi
 expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
 expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
 expect_error overflow "overflow" convert --generate ramp:4294967296x4294967296x4096 -o "$T/out.bcs"
