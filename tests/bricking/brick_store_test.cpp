@@ -10,6 +10,7 @@
 #include "core/error.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "testing/scratch_dir.h"
 
@@ -479,6 +480,27 @@ TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)
             ADD_FAILURE() << to;
         } catch (const FormatError& e) {
             EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+        }
+    }
+    // A level too few or too many (the levels end where one brick holds the level).
+    for (bool drop : {true, false}) {
+        fs::remove_all(path("m"));
+        fs::copy(path("c0"), path("m"), fs::copy_options::recursive);
+        nlohmann::json doc;
+        std::ifstream(path("m") + "/manifest.json") >> doc;
+        if (drop)
+            doc["levels"].erase(doc["levels"].size() - 1);
+        else
+            doc["levels"].push_back(doc["levels"].back());
+        std::ofstream(path("m") + "/manifest.json") << doc.dump(2);
+        try {
+            BrickStore::open(path("m"));
+            ADD_FAILURE() << (drop ? "a level short" : "a level more");
+        } catch (const FormatError& e) {
+            const std::string want =
+                drop ? "levels: expected 3 levels for a [24, 24, 24] volume at brick size 8, got 2"
+                     : "levels: holds more than the 3 levels";
+            EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
         }
     }
     // A brick file gone before or after the store was opened: the read names the brick and the
