@@ -23,6 +23,19 @@ void ConversionLoss::add(double source, float stored)
 
 namespace brickcast::detail {
 
+namespace {
+
+/// One sample of type T from unaligned bytes, as a double (exact for every sample type).
+template <typename T>
+double load(const std::uint8_t* p)
+{
+    T x;
+    std::memcpy(&x, p, sizeof x);
+    return double(x);
+}
+
+}  // namespace
+
 std::size_t sampleSize(SampleType t)
 {
     switch (t) {
@@ -55,43 +68,28 @@ void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* ou
         double v = 0;
         switch (t) {
             case SampleType::U8:
-                v = p[0];
+                v = load<std::uint8_t>(p);
                 break;
             case SampleType::I8:
-                v = std::int8_t(p[0]);
+                v = load<std::int8_t>(p);
                 break;
-            case SampleType::U16: {
-                std::uint16_t x;
-                std::memcpy(&x, p, 2);
-                v = x;
+            case SampleType::U16:
+                v = load<std::uint16_t>(p);
                 break;
-            }
-            case SampleType::I16: {
-                std::int16_t x;
-                std::memcpy(&x, p, 2);
-                v = x;
+            case SampleType::I16:
+                v = load<std::int16_t>(p);
                 break;
-            }
-            case SampleType::U32: {
-                std::uint32_t x;
-                std::memcpy(&x, p, 4);
-                v = x;
+            case SampleType::U32:
+                v = load<std::uint32_t>(p);
                 break;
-            }
-            case SampleType::I32: {
-                std::int32_t x;
-                std::memcpy(&x, p, 4);
-                v = x;
+            case SampleType::I32:
+                v = load<std::int32_t>(p);
                 break;
-            }
-            case SampleType::F32: {
-                float x;
-                std::memcpy(&x, p, 4);
-                v = x;
+            case SampleType::F32:
+                v = load<float>(p);
                 break;
-            }
             case SampleType::F64:
-                std::memcpy(&v, p, 8);
+                v = load<double>(p);
                 break;
         }
         if (scaling) v = scaling->slope * v + scaling->intercept;
