@@ -93,6 +93,8 @@ struct BrickData {
 Dims nextLevelDims(const Dims& d);
 /// Levels of a volume of @p dims: down to the first level that fits in one brick.
 std::vector<Dims> pyramidDims(const Dims& d, int brickSize);
+/// Bricks of @p brickSize along an axis of @p n voxels (the last one partial).
+std::uint32_t bricksAlong(std::size_t n, int brickSize);
 
 struct ConvertReport {
     StoreInfo info;

@@ -185,9 +185,7 @@ Volume generateVolume(const std::string& name, Dims dims, ValueType type,
         });
     }
     for (auto& th : pool) th.join();
-    vol.setDescription("generator " + name + " " + std::to_string(dims.x) + "x" +
-                       std::to_string(dims.y) + "x" + std::to_string(dims.z) + " " +
-                       valueTypeName(type));
+    vol.setDescription("generator " + name + " " + dimsText(dims) + " " + valueTypeName(type));
     return vol;
 }
 

@@ -28,8 +28,8 @@ public:
     ValueType type() const override { return mType; }
     std::string description() const override
     {
-        return std::string("generator ") + mGen->name() + " " + std::to_string(mDims.x) + "x" +
-               std::to_string(mDims.y) + "x" + std::to_string(mDims.z) + " " + valueTypeName(mType);
+        return std::string("generator ") + mGen->name() + " " + dimsText(mDims) + " " +
+               valueTypeName(mType);
     }
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
@@ -65,11 +65,10 @@ public:
                              " bytes of voxels overflows a file size");
         unsigned long long expected = static_cast<unsigned long long>(spec.offset) + n * mSize;
         if (actual != expected)
-            throw FormatError(spec.path + ": expected " + std::to_string(expected) + " bytes (header " +
-                              std::to_string(spec.offset) + " + " + std::to_string(spec.dims.x) + "x" +
-                              std::to_string(spec.dims.y) + "x" + std::to_string(spec.dims.z) +
-                              " voxels x " + std::to_string(mSize) + " bytes), file has " +
-                              std::to_string(actual));
+            throw FormatError(spec.path + ": expected " + std::to_string(expected) +
+                              " bytes (header " + std::to_string(spec.offset) + " + " +
+                              dimsText(spec.dims) + " voxels x " + std::to_string(mSize) +
+                              " bytes), file has " + std::to_string(actual));
     }
     Dims dims() const override { return mSpec.dims; }
     ValueType type() const override

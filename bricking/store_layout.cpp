@@ -198,13 +198,12 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
         auto b = l.vector<3>("bricks");
         const std::size_t along[3] = {pyramid[k].x, pyramid[k].y, pyramid[k].z};
         for (int a = 0; a < 3; ++a) {
-            const std::size_t want =
-                (along[a] + std::size_t(s.brickSize) - 1) / std::size_t(s.brickSize);
+            const std::uint32_t want = bricksAlong(along[a], s.brickSize);
             if (b[std::size_t(a)] != double(want))
                 l.fail("bricks", "expected " + std::to_string(want) + " bricks along axis " +
                                      std::to_string(a) + " for " + std::to_string(along[a]) +
                                      " voxels");
-            li.bricks[std::size_t(a)] = std::uint32_t(want);
+            li.bricks[std::size_t(a)] = want;
         }
         li.firstRecord = std::size_t(l.integer("first_record", 0, std::numeric_limits<long long>::max()));
         if (li.firstRecord != expectedRecord) l.fail("first_record", "expected " + std::to_string(expectedRecord));
@@ -243,6 +242,11 @@ std::vector<Dims> pyramidDims(const Dims& d, int brickSize)
     while (out.back().x > b || out.back().y > b || out.back().z > b)
         out.push_back(nextLevelDims(out.back()));
     return out;
+}
+
+std::uint32_t bricksAlong(std::size_t n, int brickSize)
+{
+    return std::uint32_t((n + std::size_t(brickSize) - 1) / std::size_t(brickSize));
 }
 
 Codec parseCodec(const std::string& name)

@@ -48,11 +48,6 @@ void ConvertOptions::validate(ValueType type) const
 
 namespace {
 
-std::uint32_t bricksAlong(std::size_t n, int b)
-{
-    return std::uint32_t((n + std::size_t(b) - 1) / std::size_t(b));
-}
-
 /// Flushes a written file, or a folder's entries, to the disk, so that a store renamed into place
 /// after a power loss holds the bytes its index describes.
 void syncToDisk(const std::string& path)
@@ -103,8 +98,7 @@ void checkWorkingSet(const std::vector<Dims>& dims, std::size_t bricks, ValueTyp
             return std::string(text);
         };
         const Dims& d = dims[0];
-        throw ValueError(what + ": converting " + std::to_string(d.x) + "x" + std::to_string(d.y) +
-                         "x" + std::to_string(d.z) + " at brick size " +
+        throw ValueError(what + ": converting " + dimsText(d) + " at brick size " +
                          std::to_string(opt.brickSize) + " needs about " + gib(bytes) +
                          " of memory (the converter holds " + std::to_string(int(slices(dims[0]))) +
                          (slices(dims[0]) == 1 ? " slice" : " slices") + " of " +

@@ -53,21 +53,25 @@ double roundToType(ValueType t, double v)
     return v;
 }
 
+std::string dimsText(const Dims& d)
+{
+    return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
+}
+
 std::size_t checkedVoxelCount(const Dims& d, std::size_t bytesPerVoxel, const std::string& what)
 {
-    auto text = [&] {
-        return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
-    };
     if (d.x == 0 || d.y == 0 || d.z == 0)
-        throw ValueError(what + ": dims " + text() + " must all be at least 1");
+        throw ValueError(what + ": dims " + dimsText(d) + " must all be at least 1");
     const std::size_t maxv = std::numeric_limits<std::size_t>::max();
     std::size_t n = d.x;
-    if (d.y > maxv / n) throw ValueError(what + ": dims " + text() + " overflow the voxel count");
+    if (d.y > maxv / n)
+        throw ValueError(what + ": dims " + dimsText(d) + " overflow the voxel count");
     n *= d.y;
-    if (d.z > maxv / n) throw ValueError(what + ": dims " + text() + " overflow the voxel count");
+    if (d.z > maxv / n)
+        throw ValueError(what + ": dims " + dimsText(d) + " overflow the voxel count");
     n *= d.z;
     if (bytesPerVoxel && n > maxv / bytesPerVoxel)
-        throw ValueError(what + ": dims " + text() + " overflow the byte count");
+        throw ValueError(what + ": dims " + dimsText(d) + " overflow the byte count");
     return n;
 }
 

@@ -26,6 +26,9 @@ struct Dims {
     bool operator==(const Dims& o) const { return x == o.x && y == o.y && z == o.z; }
 };
 
+/// "XxYxZ", as messages and descriptions name a volume's size.
+std::string dimsText(const Dims& d);
+
 /// Voxel count of @p d. @throw ValueError naming @p what when a dimension is 0 or the product
 /// (times @p bytesPerVoxel) overflows 64 bits.
 std::size_t checkedVoxelCount(const Dims& d, std::size_t bytesPerVoxel, const std::string& what);
