@@ -99,11 +99,7 @@ private:
         if (sizeofHdr != (version == 2 ? 540 : 348))
             throw FormatError(mPath + ": not a readable NIfTI file (sizeof_hdr is " +
                               std::to_string(sizeofHdr) + ", expected 348 or 540)");
-        const int bits = sampleBits(datatype);
-        if (bits == 0)
-            throw FormatError(mPath + ": unsupported NIfTI datatype " + std::to_string(datatype) +
-                              " (" + nifti_datatype_string(datatype) +
-                              "; expected an 8/16/32-bit integer, FLOAT32 or FLOAT64 scalar)");
+        const int bits = int(detail::sampleSize(sampleTypeOf(datatype))) * 8;
         if (dim[0] < 1 || dim[0] > 7)
             throw FormatError(mPath + ": dim[0] is " + std::to_string(dim[0]) +
                               " (expected 1 to 7 dimensions)");
@@ -133,49 +129,44 @@ private:
                                        ? std::to_string(offset + bytes)
                                        : std::string("more than 2^64")) +
                                   " bytes (vox_offset " + std::to_string(offset) + " + " +
-                                  std::to_string(d.x) + "x" + std::to_string(d.y) + "x" +
-                                  std::to_string(d.z) + " voxels of " + std::to_string(bits / 8) +
+                                  dimsText(d) + " voxels of " + std::to_string(bits / 8) +
                                   (bits == 8 ? " byte" : " bytes") + "), file has " +
                                   std::to_string(have));
         }
     }
 
-    /// Bits per sample of the datatypes read; 0 for the others.
-    static int sampleBits(int datatype)
+    /// The sample type of a NIfTI datatype code. @throw FormatError naming the code and its name
+    /// for the types not read.
+    SampleType sampleTypeOf(int datatype) const
     {
         switch (datatype) {
             case DT_UINT8:
+                return SampleType::U8;
             case DT_INT8:
-                return 8;
+                return SampleType::I8;
             case DT_UINT16:
+                return SampleType::U16;
             case DT_INT16:
-                return 16;
+                return SampleType::I16;
             case DT_UINT32:
+                return SampleType::U32;
             case DT_INT32:
+                return SampleType::I32;
             case DT_FLOAT32:
-                return 32;
+                return SampleType::F32;
             case DT_FLOAT64:
-                return 64;
+                return SampleType::F64;
             default:
-                return 0;
+                throw FormatError(mPath + ": unsupported NIfTI datatype " +
+                                  std::to_string(datatype) + " (" +
+                                  nifti_datatype_string(datatype) +
+                                  "; expected an 8/16/32-bit integer, FLOAT32 or FLOAT64 scalar)");
         }
     }
 
     void parse()
     {
-        switch (mImage->datatype) {
-        case DT_UINT8: mType = SampleType::U8; break;
-        case DT_INT8: mType = SampleType::I8; break;
-        case DT_UINT16: mType = SampleType::U16; break;
-        case DT_INT16: mType = SampleType::I16; break;
-        case DT_UINT32: mType = SampleType::U32; break;
-        case DT_INT32: mType = SampleType::I32; break;
-        case DT_FLOAT32: mType = SampleType::F32; break;
-        case DT_FLOAT64: mType = SampleType::F64; break;
-        default:
-            throw FormatError(mPath + ": unsupported NIfTI datatype " + nifti_datatype_string(mImage->datatype) +
-                              " (expected an 8/16/32-bit integer, FLOAT32 or FLOAT64 scalar)");
-        }
+        mType = sampleTypeOf(mImage->datatype);
         if (mImage->nt > 1 || mImage->nu > 1 || mImage->nv > 1 || mImage->nw > 1)
             throw FormatError(mPath + ": expected a single 3D volume, got " + std::to_string(mImage->ndim) + " dimensions");
         mDims = {std::size_t(std::max<int64_t>(1, mImage->nx)), std::size_t(std::max<int64_t>(1, mImage->ny)),

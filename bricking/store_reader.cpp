@@ -217,6 +217,20 @@ void intsToValues(const std::int32_t* q, std::size_t n, double quantize, std::op
     }
 }
 
+/// Runs @p step, which reports errors by file only (opening a brick file, checking it against
+/// the store), and names brick @p r in what it throws.
+template <typename Step>
+void namingBrick(const BrickRecord& r, Step&& step)
+{
+    try {
+        step();
+    } catch (const IoError& ex) {
+        throw IoError("brick " + brickName(r) + ": " + ex.what());
+    } catch (const FormatError& ex) {
+        throw FormatError("brick " + brickName(r) + ": " + ex.what());
+    }
+}
+
 }  // namespace
 
 std::string BrickStore::where(const BrickRecord& r) const
@@ -277,13 +291,7 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
             throw FormatError(where(r) + ": the index places it at bytes " + std::to_string(r.offset) + " to " +
                               std::to_string(r.offset + r.length) + ", beyond the file's " +
                               std::to_string(pool.size) + " bytes or longer than a brick can be");
-        try {
-            pool.open();
-        } catch (const IoError& ex) {
-            throw IoError("brick " + brickName(r) + ": " + ex.what());
-        } catch (const FormatError& ex) {
-            throw FormatError("brick " + brickName(r) + ": " + ex.what());
-        }
+        namingBrick(r, [&] { pool.open(); });
         bytes.resize(r.length);
         pool.readAt(pool.fd, bytes.data(), bytes.size(), r.offset, &r);
         stage(&ReadTiming::read, t0);
@@ -317,11 +325,8 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
             throw FormatError(where(r) + ": decodes to values other than those written (checksum mismatch)");
         stage(&ReadTiming::decode, t0);
     } catch (const Error&) {
-        try {
-            pool.check();  // a file rewritten under the reader is named as such
-        } catch (const FormatError& ex) {
-            throw FormatError("brick " + brickName(r) + ": " + ex.what());
-        }
+        namingBrick(r,
+                    [&] { pool.check(); });  // a file rewritten under the reader is named as such
         throw;
     }
 }
