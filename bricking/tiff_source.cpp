@@ -71,27 +71,23 @@ public:
                 return strverscmp(a.c_str(), b.c_str()) < 0;
             });
             if (mFiles.empty()) throw FormatError(path + ": folder holds no .tif or .tiff slices");
-            for (std::size_t i = 0; i < mFiles.size(); ++i) check(open(mFiles[i]), mFiles[i], i);
+            for (std::size_t i = 0; i < mFiles.size(); ++i)
+                check(open(mFiles[i]).get(), mFiles[i], i);
             mDims.z = mFiles.size();
         } else {
             mMulti = open(path);
             std::size_t pages = 0;
             do {
-                check(mMulti, path + " page " + std::to_string(pages), pages);
+                check(mMulti.get(), path + " page " + std::to_string(pages), pages);
                 ++pages;
-            } while (TIFFReadDirectory(mMulti));
+            } while (TIFFReadDirectory(mMulti.get()));
             mDims.z = pages;
-            TIFFSetDirectory(mMulti, 0);
+            TIFFSetDirectory(mMulti.get(), 0);
         }
         mDims.x = mFormat.width;
         mDims.y = mFormat.height;
         checkedVoxelCount(mDims, detail::sampleSize(mFormat.type), path);
     }
-    ~TiffSource() override
-    {
-        if (mMulti) TIFFClose(mMulti);
-    }
-
     Dims dims() const override { return mDims; }
     ValueType type() const override { return detail::storeType(mFormat.type); }
     std::string description() const override { return "tiff " + mPath; }
@@ -100,41 +96,40 @@ public:
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
         for (std::size_t z = z0; z < z0 + count; ++z) {
-            TIFF* tif = mMulti;
+            TiffPtr slice;  // a folder's slice, closed when read
             std::string where = mMulti ? mPath + " page " + std::to_string(z) : mFiles[z];
-            if (mMulti) TIFFSetDirectory(mMulti, tdir_t(z));
-            else tif = open(mFiles[z]);
+            if (mMulti)
+                TIFFSetDirectory(mMulti.get(), tdir_t(z));
+            else
+                slice = open(mFiles[z]);
+            TIFF* tif = mMulti ? mMulti.get() : slice.get();
             mRow.resize(std::size_t(TIFFScanlineSize(tif)));
             for (std::uint32_t y = 0; y < mFormat.height; ++y) {
-                if (TIFFReadScanline(tif, mRow.data(), y, 0) < 0) {
-                    if (!mMulti) TIFFClose(tif);
+                if (TIFFReadScanline(tif, mRow.data(), y, 0) < 0)
                     throw FormatError(where + ": cannot read row " + std::to_string(y));
-                }
                 detail::toFloat(mFormat.type, false, mRow.data(), mDims.x,
                                 out + ((z - z0) * mDims.y + y) * mDims.x, mLoss);
             }
-            if (!mMulti) TIFFClose(tif);
         }
     }
 
 private:
-    TIFF* open(const std::string& file)
+    /// Closes a TIFF handle however its owner is left (a throw from a constructor included).
+    struct TiffCloser {
+        void operator()(TIFF* tif) const { TIFFClose(tif); }
+    };
+    using TiffPtr = std::unique_ptr<TIFF, TiffCloser>;
+
+    static TiffPtr open(const std::string& file)
     {
-        TIFF* tif = TIFFOpen(file.c_str(), "r");
+        TiffPtr tif(TIFFOpen(file.c_str(), "r"));
         if (!tif) throw IoError(file + ": cannot open TIFF");
         return tif;
     }
 
     void check(TIFF* tif, const std::string& where, std::size_t index)
     {
-        PageFormat f;
-        try {
-            f = pageFormat(tif, where);
-        } catch (...) {
-            if (!mMulti) TIFFClose(tif);
-            throw;
-        }
-        if (!mMulti) TIFFClose(tif);
+        const PageFormat f = pageFormat(tif, where);
         if (index == 0) {
             mFormat = f;
         } else if (f.width != mFormat.width || f.height != mFormat.height || f.type != mFormat.type) {
@@ -146,7 +141,7 @@ private:
 
     std::string mPath;
     std::vector<std::string> mFiles;
-    TIFF* mMulti = nullptr;
+    TiffPtr mMulti;  ///< a multi-page file, open for the source's life
     PageFormat mFormat;
     ConversionLoss mLoss;
     Dims mDims;
