@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
-// NIfTI-1 and NIfTI-2 (.nii, .nii.gz, .hdr/.img) via nifti2_io: the header is read alone and
-// slabs are read with nifti_read_subregion_image, so the volume is never held whole. A scaling
-// slope/intercept, when present, is applied (the store is then f32).
+// NIfTI-1 and NIfTI-2 (.nii, .nii.gz, .hdr/.img) via nifti2_io: the library reads the header
+// (the image file, its data offset and byte order), and the voxels are streamed from the image
+// file slab by slab (zlib for .gz), so the volume is never held whole and a short file gets one
+// error naming the slice. A scaling slope/intercept, when present, is applied (the store is then
+// f32).
 #include "bricking/source_common.h"
 #include "bricking/slice_source.h"
 
@@ -10,8 +12,10 @@
 #include <nifti/nifti2_io.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 
 namespace brickcast {
@@ -30,6 +34,7 @@ public:
         if (!mImage) throw FormatError(path + ": not a readable NIfTI file");
         try {
             parse();
+            openData();
         } catch (...) {
             nifti_image_free(mImage);
             throw;
@@ -44,25 +49,13 @@ public:
     std::string description() const override { return "nifti " + mPath; }
     ConversionLoss loss() const override { return mLoss; }
 
-    void readSlab(std::size_t z0, std::size_t count, float* out) override
+    void readSlab(std::size_t, std::size_t count, float* out) override
     {
-        int64_t start[7] = {0, 0, int64_t(z0), 0, 0, 0, 0};
-        int64_t size[7] = {int64_t(mDims.x), int64_t(mDims.y), int64_t(count), 1, 1, 1, 1};
-        void* data = nullptr;
-        int64_t got = nifti_read_subregion_image(mImage, start, size, &data);
         const std::size_t n = mDims.x * mDims.y * count;
-        if (got != int64_t(n * detail::sampleSize(mType))) {
-            std::free(data);
-            throw FormatError(mPath + ": the data end before slice " + std::to_string(z0 + count) +
-                              " (slices " + std::to_string(z0) + " to " +
-                              std::to_string(z0 + count - 1) + " need " +
-                              std::to_string(n * detail::sampleSize(mType)) + " bytes)");
-        }
-        // nifti_read_subregion_image already swaps to the machine's byte order.
+        mBuf.resize(n * detail::sampleSize(mType));
+        mStream->read(mBuf.data(), mBuf.size());
         const detail::Scaling scaling{mSlope, mIntercept};
-        detail::toFloat(mType, false, static_cast<std::uint8_t*>(data), n, out, mLoss,
-                        mScaled ? &scaling : nullptr);
-        std::free(data);
+        detail::toFloat(mType, mSwap, mBuf.data(), n, out, mLoss, mScaled ? &scaling : nullptr);
     }
 
 private:
@@ -196,8 +189,31 @@ private:
         }
     }
 
+    /// Opens the image file the header names (the .nii itself, or the .img of a pair) at its
+    /// first voxel: vox_offset bytes in, within the decompressed data for .gz.
+    void openData()
+    {
+        const std::string file = mImage->iname ? mImage->iname : mPath;
+        const bool gz = nifti_is_gzfile(file.c_str()) != 0;
+        std::FILE* f = std::fopen(file.c_str(), "rb");
+        if (!f) throw IoError(file + ": cannot open the NIfTI image data: " + std::strerror(errno));
+        const auto offset = std::uint64_t(std::max<int64_t>(0, mImage->iname_offset));
+        if (!gz && fseeko(f, off_t(offset), SEEK_SET) != 0) {
+            std::fclose(f);
+            throw IoError(file + ": cannot seek to vox_offset " + std::to_string(offset));
+        }
+        const std::uint64_t slice = std::uint64_t(mDims.x) * mDims.y * detail::sampleSize(mType);
+        mStream = std::make_unique<detail::VoxelStream>(
+            f, gz, file, detail::VoxelStream::Layout{slice * mDims.z, slice, 0});
+        if (gz) mStream->skip(offset);
+        mSwap = detail::sampleSize(mType) > 1 && mImage->byteorder != nifti_short_order();
+    }
+
     std::string mPath;
     nifti_image* mImage = nullptr;
+    std::unique_ptr<detail::VoxelStream> mStream;
+    std::vector<std::uint8_t> mBuf;
+    bool mSwap = false;
     Dims mDims;
     SampleType mType = SampleType::U8;
     std::array<double, 3> mSpacing{1, 1, 1};

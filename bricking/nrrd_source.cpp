@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
-// NRRD via Teem: the header is parsed by nrrdLoad with skipData, which leaves the data file open
-// at the first voxel; raw and gzip encodings are then streamed slab by slab.
+// NRRD via Teem: the header is parsed by nrrdLoad with skipData, which leaves a single data file
+// open at the first voxel; raw and gzip encodings are then streamed slab by slab. Data split over
+// several detached files ("data file: FORMAT MIN MAX STEP" or "LIST") are streamed one file after
+// the other, each with the header's line and byte skips.
 #include "bricking/source_common.h"
 #include "bricking/slice_source.h"
 
@@ -8,7 +10,11 @@
 
 #include <teem/nrrd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <fstream>
+#include <regex>
 
 namespace brickcast {
 
@@ -16,10 +22,14 @@ namespace {
 
 using detail::SampleType;
 
+constexpr const char* kGzipSkipFromEnd =
+    ": a byte skip of -1 (data at the end of the file) needs the raw encoding, not gzip";
+
 class NrrdSource final : public SliceSource {
 public:
     explicit NrrdSource(const std::string& path) : mPath(path)
     {
+        checkHeaderText();
         Nrrd* nrrd = nrrdNew();
         NrrdIoState* nio = nrrdIoStateNew();
         nio->skipData = 1;
@@ -45,12 +55,20 @@ public:
         }
         std::FILE* data = nio->dataFile;
         nio->dataFile = nullptr;
-        bool gzip = nio->encoding == nrrdEncodingGzip;
         mSwap = mSize > 1 && nio->endian != airEndianUnknown && nio->endian != airMyEndian();
         nrrdIoStateNix(nio);
         nrrdNix(nrrd);
+        const std::uint64_t sliceBytes = std::uint64_t(mDims.x) * mDims.y * mSize;
+        if (!mParts.empty()) {
+            if (data) std::fclose(data);
+            return;  // each part is opened as the slabs reach it
+        }
         if (!data) throw IoError(path + ": the NRRD data file could not be opened");
-        mStream = std::make_unique<detail::VoxelStream>(data, gzip, path);
+        mStream = std::make_unique<detail::VoxelStream>(
+            data, mGzip, path, detail::VoxelStream::Layout{sliceBytes * mDims.z, sliceBytes, 0});
+        // Teem skips the bytes of raw data; those of compressed data lie in the decompressed
+        // stream.
+        if (mGzip && mByteSkip > 0) mStream->skip(std::uint64_t(mByteSkip));
     }
 
     Dims dims() const override { return mDims; }
@@ -64,25 +82,27 @@ public:
     {
         const std::size_t n = mDims.x * mDims.y * count;
         mBuf.resize(n * mSize);
-        mStream->read(mBuf.data(), mBuf.size());
+        for (std::size_t done = 0; done < mBuf.size();) {
+            if (!mParts.empty() && (!mStream || mStream->consumed() == mPartBytes))
+                openPart(mNextPart++);
+            const std::size_t take = std::size_t(std::min<std::uint64_t>(
+                mBuf.size() - done,
+                mParts.empty() ? mBuf.size() : mPartBytes - mStream->consumed()));
+            mStream->read(mBuf.data() + done, take);
+            done += take;
+        }
         detail::toFloat(mType, mSwap, mBuf.data(), n, out, mLoss);
     }
 
 private:
     void parse(Nrrd* nrrd, NrrdIoState* nio)
     {
-        const long files =
-            nio->dataFNFormat ? (nio->dataFNStep != 0
-                                     ? (long(nio->dataFNMax) - nio->dataFNMin) / nio->dataFNStep + 1
-                                     : 1)
-                              : long(nio->dataFNArr ? nio->dataFNArr->len : 0);
-        if (files > 1)
-            throw FormatError(
-                mPath + ": the data are split over " + std::to_string(files) +
-                " detached files; expected one data file (join them first, e.g. with unu join)");
         if (nio->encoding != nrrdEncodingRaw && nio->encoding != nrrdEncodingGzip)
             throw FormatError(mPath + ": unsupported NRRD encoding '" + std::string(nio->encoding->name) +
                               "' (expected raw or gzip)");
+        mGzip = nio->encoding == nrrdEncodingGzip;
+        mByteSkip = nio->byteSkip;
+        if (mGzip && mByteSkip < 0 && !nio->dataFSkip) throw FormatError(mPath + kGzipSkipFromEnd);
         switch (nrrd->type) {
         case nrrdTypeUChar: mType = SampleType::U8; break;
         case nrrdTypeChar: mType = SampleType::I8; break;
@@ -100,7 +120,8 @@ private:
         if (nrrd->dim != 3)
             throw FormatError(mPath + ": expected a 3D NRRD, got dimension " + std::to_string(nrrd->dim));
         mDims = {nrrd->axis[0].size, nrrd->axis[1].size, nrrd->axis[2].size};
-        checkedVoxelCount(mDims, mSize, mPath);
+        const std::uint64_t bytes = checkedVoxelCount(mDims, mSize, mPath) * mSize;
+        listParts(nio, bytes);
         for (int a = 0; a < 3; ++a) {
             const NrrdAxisInfo& ax = nrrd->axis[a];
             if (nrrd->spaceDim == 3) {
@@ -144,11 +165,121 @@ private:
         }
     }
 
+    /// Screens the header text for what Teem (1.12) mishandles rather than refuses, found by the
+    /// NRRD fuzzer: a NUL byte in a header line makes its error message read past the line, and
+    /// a "data file: FORMAT MIN MAX STEP" name is filled by handing FORMAT to sprintf with one
+    /// int into a buffer 10 bytes longer than FORMAT, so any other conversion (%s, %n, a second
+    /// %d) reads or writes memory it was never given, and a width beyond 9 (%63d) writes past
+    /// the buffer. The header ends at its first empty line (attached data follow).
+    void checkHeaderText() const
+    {
+        std::ifstream in(mPath, std::ios::binary);
+        std::string line;
+        for (int n = 1; n <= 1 << 16 && std::getline(in, line) && !line.empty(); ++n) {
+            if (line.find('\0') != std::string::npos)
+                throw FormatError(mPath + ": not a readable NRRD (header line " +
+                                  std::to_string(n) + " holds a NUL byte)");
+            static const std::regex field("data ?file: +(\\S+)( +\\S+){3,}.*");
+            std::smatch m;
+            if (!std::regex_match(line, m, field) || m[1].str().find('%') == std::string::npos)
+                continue;
+            if (!std::regex_match(m[1].str(), std::regex("[^%]*%0?[1-9]?d[^%]*")))
+                throw FormatError(mPath + ": data file format '" + m[1].str() +
+                                  "' must hold exactly one %d conversion, of width at most 9 "
+                                  "(e.g. slice%03d.raw)");
+        }
+    }
+
+    /// The detached data files of a header that splits its data over several (none for one
+    /// file, which Teem opens): their paths (relative ones from the header's folder) and byte
+    /// skips. Teem has checked that they exist and that their number divides the volume.
+    void listParts(const NrrdIoState* nio, std::uint64_t bytes)
+    {
+        std::vector<std::string> names;
+        if (nio->dataFNFormat) {
+            const std::string format = nio->dataFNFormat;  // checked by checkHeaderText
+            const long step = nio->dataFNStep;
+            const long count = step != 0 ? (long(nio->dataFNMax) - nio->dataFNMin) / step + 1 : 0;
+            if (count < 1)
+                throw FormatError(mPath + ": data file numbers " + std::to_string(nio->dataFNMin) +
+                                  " to " + std::to_string(nio->dataFNMax) + " by " +
+                                  std::to_string(step) + " name no file");
+            if (count == 1) return;
+            for (long i = 0; i < count; ++i) {
+                std::vector<char> name(format.size() + 32);
+                std::snprintf(name.data(), name.size(), format.c_str(),
+                              int(nio->dataFNMin + i * step));
+                names.emplace_back(name.data());
+            }
+        } else {
+            if (!nio->dataFNArr || nio->dataFNArr->len <= 1) return;
+            for (unsigned i = 0; i < nio->dataFNArr->len; ++i) names.emplace_back(nio->dataFN[i]);
+        }
+        if (bytes % names.size() != 0)
+            throw FormatError(mPath + ": " + std::to_string(names.size()) +
+                              " data files do not divide the " + std::to_string(bytes) +
+                              " bytes of the volume evenly");
+        mPartBytes = bytes / names.size();
+        const std::string folder = nio->path ? nio->path : "";
+        for (std::size_t i = 0; i < names.size(); ++i) {
+            Part part;
+            part.path =
+                names[i].front() == '/' || folder.empty() ? names[i] : folder + "/" + names[i];
+            part.byteSkip = nio->dataFSkip ? nio->dataFSkip[i] : nio->byteSkip;
+            part.lineSkip = nio->lineSkip;
+            if (mGzip && part.byteSkip < 0) throw FormatError(mPath + kGzipSkipFromEnd);
+            mParts.push_back(std::move(part));
+        }
+    }
+
+    /// Opens detached part @p i at its first voxel: its line skip, then its byte skip (in the
+    /// decompressed stream for gzip; -1 puts the data at the end of the file).
+    void openPart(std::size_t i)
+    {
+        const Part& part = mParts.at(i);
+        const std::string name = part.path + " (data file " + std::to_string(i + 1) + " of " +
+                                 std::to_string(mParts.size()) + " of " + mPath + ")";
+        std::FILE* f = std::fopen(part.path.c_str(), "rb");
+        if (!f) throw IoError(name + ": cannot open: " + std::strerror(errno));
+        for (unsigned line = 0; line < part.lineSkip;) {
+            const int c = std::fgetc(f);
+            if (c == EOF) {
+                std::fclose(f);
+                throw FormatError(name + ": the file ends within the " +
+                                  std::to_string(part.lineSkip) + " lines to skip");
+            }
+            if (c == '\n') ++line;
+        }
+        const std::uint64_t sliceBytes = std::uint64_t(mDims.x) * mDims.y * mSize;
+        if (!mGzip && part.byteSkip != 0 &&
+            (part.byteSkip < 0 ? fseeko(f, -off_t(mPartBytes), SEEK_END)
+                               : fseeko(f, off_t(part.byteSkip), SEEK_CUR)) != 0) {
+            std::fclose(f);
+            throw FormatError(name + ": cannot skip to its data (the file holds fewer than the " +
+                              std::to_string(mPartBytes) + " bytes expected)");
+        }
+        mStream.reset();
+        mStream = std::make_unique<detail::VoxelStream>(
+            f, mGzip, name, detail::VoxelStream::Layout{mPartBytes, sliceBytes, i * mPartBytes});
+        if (mGzip && part.byteSkip > 0) mStream->skip(std::uint64_t(part.byteSkip));
+    }
+
+    struct Part {
+        std::string path;
+        long byteSkip = 0;
+        unsigned lineSkip = 0;
+    };
+
     std::string mPath;
     Dims mDims;
     SampleType mType = SampleType::U8;
     std::size_t mSize = 1;
     bool mSwap = false;
+    bool mGzip = false;
+    long mByteSkip = 0;
+    std::vector<Part> mParts;  ///< detached data files, when there are several
+    std::uint64_t mPartBytes = 0;
+    std::size_t mNextPart = 0;
     ConversionLoss mLoss;
     std::array<double, 3> mSpacing{1, 1, 1};
     Orientation mOrientation;

@@ -98,14 +98,19 @@ void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* ou
     }
 }
 
-VoxelStream::VoxelStream(std::FILE* file, bool gzip, std::string name) : mFile(file), mName(std::move(name))
+VoxelStream::VoxelStream(std::FILE* file, bool gzip, std::string name, Layout layout)
+    : mFile(file), mName(std::move(name)), mLayout(layout)
 {
     if (gzip) {
-        long pos = std::ftell(file);
-        int fd = dup(fileno(file));
-        if (fd < 0 || lseek(fd, pos, SEEK_SET) < 0) throw IoError(mName + ": cannot reopen the data for gzip decoding");
-        mGz = gzdopen(fd, "rb");
-        if (!mGz) throw IoError(mName + ": cannot start gzip decoding");
+        // zlib reads from its own descriptor, starting where the FILE stands.
+        const off_t pos = ftello(file);
+        const int fd = pos < 0 ? -1 : dup(fileno(file));
+        if (fd >= 0 && lseek(fd, pos, SEEK_SET) >= 0) mGz = gzdopen(fd, "rb");
+        if (!mGz) {
+            if (fd >= 0) close(fd);
+            std::fclose(file);
+            throw IoError(mName + ": cannot start gzip decoding of the data");
+        }
     }
 }
 
@@ -115,19 +120,44 @@ VoxelStream::~VoxelStream()
     if (mFile) std::fclose(mFile);
 }
 
-void VoxelStream::read(void* out, std::size_t bytes)
+std::size_t VoxelStream::readSome(std::uint8_t* out, std::size_t bytes)
 {
     std::size_t got = 0;
-    auto* dst = static_cast<std::uint8_t*>(out);
     while (got < bytes) {
-        std::size_t want = std::min<std::size_t>(bytes - got, 1u << 30);
-        long n;
-        if (mGz) n = gzread(static_cast<gzFile>(mGz), dst + got, unsigned(want));
-        else n = long(std::fread(dst + got, 1, want, mFile));
-        if (n <= 0)
-            throw FormatError(mName + ": data ends early (" + std::to_string(got) + " of " + std::to_string(bytes) +
-                              " bytes of this slab read)");
+        const std::size_t want = std::min<std::size_t>(bytes - got, 1u << 30);
+        const long n = mGz ? gzread(static_cast<gzFile>(mGz), out + got, unsigned(want))
+                           : long(std::fread(out + got, 1, want, mFile));
+        if (n <= 0) break;
         got += std::size_t(n);
+    }
+    return got;
+}
+
+void VoxelStream::skip(std::uint64_t bytes)
+{
+    std::vector<std::uint8_t> scratch(std::size_t(std::min<std::uint64_t>(bytes, 1u << 16)));
+    for (std::uint64_t left = bytes; left > 0;) {
+        const std::size_t want = std::size_t(std::min<std::uint64_t>(left, scratch.size()));
+        const std::size_t got = readSome(scratch.data(), want);
+        left -= got;
+        if (got < want)
+            throw FormatError(mName + ": the data end within the " + std::to_string(bytes) +
+                              " bytes to skip before the voxels (" + std::to_string(bytes - left) +
+                              " found)");
+    }
+}
+
+void VoxelStream::read(void* out, std::size_t bytes)
+{
+    const std::size_t got = readSome(static_cast<std::uint8_t*>(out), bytes);
+    mConsumed += got;
+    if (got < bytes) {
+        const std::uint64_t slice =
+            (mLayout.firstByte + mConsumed) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
+        throw FormatError(mName + ": the data end in slice " + std::to_string(slice) + " (" +
+                          std::to_string(mConsumed) + " of the " + std::to_string(mLayout.bytes) +
+                          " bytes of voxels expected" + (mGz ? " after decompression" : "") +
+                          " found)");
     }
 }
 

@@ -26,21 +26,40 @@ struct Scaling {
 void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* out,
              ConversionLoss& loss, const Scaling* scaling = nullptr);
 
-/// A sequential voxel stream: plain (FILE*) or gzip (zlib), read in slab-sized chunks.
+/// A sequential voxel stream: plain (FILE*) or gzip (zlib), read in slab-sized chunks. It knows
+/// how many bytes it must hold and where they sit in the volume, so a short stream is reported
+/// by the slice where its data end.
 class VoxelStream {
 public:
-    /// Takes ownership of @p file, already positioned at the first voxel.
-    VoxelStream(std::FILE* file, bool gzip, std::string name);
+    struct Layout {
+        std::uint64_t bytes = 0;       ///< the voxel bytes this stream must hold
+        std::uint64_t sliceBytes = 1;  ///< bytes of one z-slice of the volume
+        std::uint64_t firstByte = 0;   ///< the volume byte its first byte is (detached parts)
+    };
+    /// Takes ownership of @p file, positioned at the first byte of the (compressed) stream; on a
+    /// throw it is closed. @throw IoError when gzip decoding cannot start.
+    VoxelStream(std::FILE* file, bool gzip, std::string name, Layout layout);
     ~VoxelStream();
     VoxelStream(const VoxelStream&) = delete;
     VoxelStream& operator=(const VoxelStream&) = delete;
-    /// @throw FormatError naming the file when fewer than @p bytes remain.
+    /// Steps over @p bytes before the voxels (a header inside the decompressed data).
+    /// @throw FormatError naming the file when the stream ends first.
+    void skip(std::uint64_t bytes);
+    /// @throw FormatError naming the file and the slice where the data end when fewer than
+    /// @p bytes remain.
     void read(void* out, std::size_t bytes);
+    /// The voxel bytes read so far.
+    std::uint64_t consumed() const { return mConsumed; }
 
 private:
+    /// Up to @p bytes into @p out; fewer only at the end of the data.
+    std::size_t readSome(std::uint8_t* out, std::size_t bytes);
+
     std::FILE* mFile;
     void* mGz = nullptr;
     std::string mName;
+    Layout mLayout;
+    std::uint64_t mConsumed = 0;
 };
 
 }  // namespace brickcast::detail

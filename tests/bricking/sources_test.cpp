@@ -86,6 +86,23 @@ TEST_F(SourceTest, RawStreamsWithOffsetAndEndianness)
     EXPECT_NE(e.find("file has 124"), std::string::npos) << e;
 }
 
+/// The bytes of slices [z0, z1) of the test pattern, as uint8.
+std::string patternSlices(Dims d, std::size_t z0, std::size_t z1)
+{
+    std::string bytes;
+    for (std::size_t k = z0; k < z1; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i) bytes.push_back(char(pattern(i, j, k)));
+    return bytes;
+}
+
+void writeGzip(const std::string& file, const std::string& bytes)
+{
+    gzFile gz = gzopen(file.c_str(), "wb");
+    gzwrite(gz, bytes.data(), unsigned(bytes.size()));
+    gzclose(gz);
+}
+
 void writeNrrd(const std::string& file, Dims d, const std::string& encoding, bool detached,
                const std::string& space = "right-anterior-superior",
                const std::string& directions = "(0.5,0,0) (0,0.5,0) (0,0,2)")
@@ -154,19 +171,100 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
     EXPECT_EQ(i32->loss().inexactVoxels, 3u);
     EXPECT_EQ(i32->loss().maxError, 1.0);
     EXPECT_EQ(row[1], 16777216.0f);
-    std::ofstream(path("parts.nhdr"))
-        << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
-           "data file: part%d.raw 0 3 1 2\n\n";
-    for (int i = 0; i < 4; ++i)
-        std::ofstream(path("part" + std::to_string(i) + ".raw")) << std::string(30, 'x');
-    std::string parts = errorOf([&] { openNrrdSource(path("parts.nhdr")); });
-    EXPECT_NE(parts.find("parts.nhdr: the data are split over 4 detached files"), std::string::npos)
-        << parts;
+    // Compressed data skip their byte skip in the decompressed stream (Teem's rule).
+    {
+        std::ofstream(path("gskip.nrrd"), std::ios::binary)
+            << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: gzip\n"
+               "byte skip: 3\n\n";
+        const std::string data = "HDR" + patternSlices(d, 0, d.z);
+        gzFile gz = gzopen(path("gskip.nrrd").c_str(), "ab");
+        gzwrite(gz, data.data(), unsigned(data.size()));
+        gzclose(gz);
+        SCOPED_TRACE("gskip.nrrd");
+        expectPattern(*openNrrdSource(path("gskip.nrrd")), d);
+    }
     writeNrrd(path("t.nrrd"), d, "ascii", false);
     std::string e = errorOf([&] { openNrrdSource(path("t.nrrd")); });
     EXPECT_NE(e.find("unsupported NRRD encoding 'ASCII' (expected raw or gzip)"), std::string::npos) << e;
     std::ofstream(path("bad.nrrd")) << "not a nrrd\n";
     EXPECT_NE(errorOf([&] { openNrrdSource(path("bad.nrrd")); }).find("bad.nrrd: not a readable NRRD"), std::string::npos);
+    // A NUL byte in the header (Teem's own message would read past the line; found by the fuzzer).
+    std::ofstream(path("nul.nrrd"), std::ios::binary) << std::string(
+        "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1 1 1\nencoding: raw\nd\0x\n\n\1", 67);
+    e = errorOf([&] { openNrrdSource(path("nul.nrrd")); });
+    EXPECT_NE(e.find("nul.nrrd: not a readable NRRD (header line 6 holds a NUL byte)"),
+              std::string::npos)
+        << e;
+}
+
+TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
+{
+    const Dims d{6, 5, 4};
+    const std::size_t slice = d.x * d.y;
+    // One slice a file, named by a format (numbers 1, 3, 5, 7), each behind a line of text and
+    // one byte: the header's line and byte skips apply to every file.
+    std::ofstream(path("fmt.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                       "encoding: raw\nline skip: 1\nbyte skip: 1\n"
+                                       "data file: part%02d.raw 1 7 2 2\n";
+    for (std::size_t z = 0; z < d.z; ++z)
+        std::ofstream(path("part0" + std::to_string(2 * z + 1) + ".raw"), std::ios::binary)
+            << "a header line\n#" << patternSlices(d, z, z + 1);
+    {
+        SCOPED_TRACE("fmt.nhdr");
+        auto s = openNrrdSource(path("fmt.nhdr"));
+        EXPECT_EQ(s->type(), ValueType::U8);
+        expectPattern(*s, d);
+    }
+    // A LIST of two files of two slices each (3-D pieces), one relative to the header's folder
+    // and one absolute, with data at the end of each file (byte skip -1).
+    fs::create_directories(path("data"));
+    std::ofstream(path("data/first.raw"), std::ios::binary) << "junk" << patternSlices(d, 0, 2);
+    std::ofstream(path("second.raw"), std::ios::binary) << "more junk" << patternSlices(d, 2, 4);
+    std::ofstream(path("list.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                        "encoding: raw\nbyte skip: -1\ndata file: LIST 3\n"
+                                        "data/first.raw\n"
+                                     << path("second.raw") << "\n";
+    {
+        SCOPED_TRACE("list.nhdr");
+        expectPattern(*openNrrdSource(path("list.nhdr")), d);
+    }
+    // Gzip parts, each its own stream, skipping 2 bytes of the decompressed data.
+    for (std::size_t z = 0; z < d.z; ++z)
+        writeGzip(path("z" + std::to_string(z) + ".gz"), "##" + patternSlices(d, z, z + 1));
+    std::ofstream(path("gz.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                      "encoding: gzip\nbyte skip: 2\ndata file: z%d.gz 0 3 1 2\n";
+    {
+        SCOPED_TRACE("gz.nhdr");
+        expectPattern(*openNrrdSource(path("gz.nhdr")), d);
+    }
+    // A short part names itself, its place in the list, the header and the slice where the data
+    // end: the last part holds 10 of its 30 bytes, so slice 3 of the volume ends early.
+    writeGzip(path("z3.gz"), "##" + patternSlices(d, 3, 4).substr(0, 10));
+    auto shortPart = openNrrdSource(path("gz.nhdr"));
+    std::vector<float> slab(slice * d.z);
+    std::string e = errorOf([&] { shortPart->readSlab(0, d.z, slab.data()); });
+    EXPECT_NE(e.find("z3.gz (data file 4 of 4 of " + path("gz.nhdr") +
+                     "): the data end in slice 3 (10 of the 30 bytes"),
+              std::string::npos)
+        << e;
+    // A missing part is named (Teem opens every part as it reads the header).
+    fs::remove(path("part05.raw"));
+    e = errorOf([&] { openNrrdSource(path("fmt.nhdr")); });
+    EXPECT_NE(e.find("part05.raw"), std::string::npos) << e;
+    // A file-name format with anything but one %d of width at most 9 is refused before Teem
+    // hands it to sprintf (which would read a string from wherever the missing argument lies, or
+    // write a 63-character number into a buffer 10 bytes longer than the format).
+    for (const char* format :
+         {"p%d%s.raw", "p%s.raw", "p%d%d.raw", "p%n.raw", "p%63d.raw", "p%010d.raw"}) {
+        std::ofstream(path("pct.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                           "encoding: raw\ndata file: "
+                                        << format << " 1 4 1 2\n";
+        e = errorOf([&] { openNrrdSource(path("pct.nhdr")); });
+        EXPECT_NE(e.find("pct.nhdr: data file format '" + std::string(format) +
+                         "' must hold exactly one %d conversion, of width at most 9"),
+                  std::string::npos)
+            << e;
+    }
 }
 
 void writeNifti(const std::string& file, Dims d, int datatype)
@@ -246,6 +344,36 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
             "t.nii: expected 772 bytes (vox_offset 352 + 7x6x5 voxels of 2 bytes), file has 762"),
         std::string::npos)
         << e;
+    // Compressed, the length is known only as the data are read: the slab that meets the end
+    // names the slice (7x6 int16 voxels are 84 bytes a slice; 410 of 420 bytes end in slice 4),
+    // and the library prints nothing of its own.
+    {
+        std::ifstream in(path("t.nii"), std::ios::binary);
+        const std::string bytes((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
+        writeGzip(path("tz.nii.gz"), bytes);
+    }
+    ::testing::internal::CaptureStderr();
+    e = errorOf([&] {
+        auto s = openNiftiSource(path("tz.nii.gz"));
+        std::vector<float> all(d.x * d.y * d.z);
+        s->readSlab(0, d.z, all.data());
+    });
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
+    EXPECT_NE(e.find("tz.nii.gz: the data end in slice 4 (410 of the 420 bytes of voxels expected "
+                     "after decompression found)"),
+              std::string::npos)
+        << e;
+    // A header and image pair (.hdr and .img, and both gzipped) reads its voxels from the .img.
+    for (const char* f : {"pair.hdr", "gzpair.hdr.gz"}) {
+        SCOPED_TRACE(f);
+        writeNifti(path(f), d, DT_INT16);
+        const std::string img =
+            std::string(f).find(".gz") != std::string::npos ? "gzpair.img.gz" : "pair.img";
+        ASSERT_TRUE(fs::exists(path(img)));
+        auto s = openNiftiSource(path(f));
+        expectPattern(*s, d);
+    }
     // Files nifti_image_read reads must still open: a big-endian header and data (swapped here with
     // the library's own nifti_swap_as_nifti1), a size of 0 (the library's 1) and a bitpix that
     // disagrees with the datatype (the library goes by the datatype).

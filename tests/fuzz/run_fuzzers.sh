@@ -54,6 +54,12 @@ done
 printf 'BCBRIDX1\2\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0' > "$OUT/seeds/index/empty"
 printf '{"format": "brickcast-store", "format_version": 2, "dims": [4,4,4]}' > "$OUT/seeds/manifest/partial"
 printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n\0\1\2\3\4\5\6\7' > "$OUT/seeds/nrrd/raw"
+# gzip data behind a byte skip, data split over detached parts (a LIST of /dev/null, which
+# always opens and is empty), and a file-name format (whose files do not exist).
+{ printf 'NRRD0004\ntype: uint16\ndimension: 3\nsizes: 2 2 2\nencoding: gzip\nendian: big\nbyte skip: 2\n\n'
+  printf 'XX\0\1\2\3\4\5\6\7\0\1\2\3\4\5\6\7' | gzip -c; } > "$OUT/seeds/nrrd/gzip-skip"
+printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\nbyte skip: 1\ndata file: LIST 2\n/dev/null\n/dev/null\n' > "$OUT/seeds/nrrd/parts"
+printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: p%%03d.raw 1 2 1 2\n' > "$OUT/seeds/nrrd/format"
 # Valid small NIfTI-1 files (single .nii: 348-byte header, 4 bytes of extension flag, data) of
 # each datatype read, one with an sform and scaling, and minimal TIFFs (one and two pages, 8 and
 # 16 bits, uncompressed strips), so that the fuzzers start inside the readers' parsing rather than
