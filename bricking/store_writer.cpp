@@ -7,6 +7,7 @@
 #include "bricking/store_layout.h"
 #include "bricking/vdb_grid_decoder.h"
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "core/progress.h"
@@ -47,19 +48,6 @@ void ConvertOptions::validate(ValueType type) const
 }
 
 namespace {
-
-/// Flushes a written file, or a folder's entries, to the disk, so that a store renamed into place
-/// after a power loss holds the bytes its index describes.
-void syncToDisk(const std::string& path)
-{
-    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0)
-        throw IoError(path + ": cannot open to flush it to disk (" + std::strerror(errno) + ")");
-    const int rc = ::fsync(fd);
-    const int err = errno;
-    ::close(fd);
-    if (rc != 0) throw IoError(path + ": cannot flush to disk (" + std::strerror(err) + ")");
-}
 
 void writeWholeFile(const std::string& path, const std::string& bytes)
 {

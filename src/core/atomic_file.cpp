@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -13,25 +14,68 @@
 
 namespace brickcast {
 
+void syncToDisk(const std::string& path)
+{
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        throw IoError(path + ": cannot open to flush it to disk (" + std::strerror(errno) + ")");
+    const int rc = ::fsync(fd);
+    const int err = errno;
+    ::close(fd);
+    // EINVAL: a file system (or file) that has nothing to flush.
+    if (rc != 0 && err != EINVAL)
+        throw IoError(path + ": cannot flush to disk (" + std::strerror(err) + ")");
+}
+
+namespace {
+
+/// The file a chain of symbolic links ends at (the path itself when it is not a link; the last
+/// link's target when that does not exist yet). @throw IoError for a loop.
+std::filesystem::path followLinks(std::filesystem::path path)
+{
+    namespace fs = std::filesystem;
+    for (int hops = 0;; ++hops) {
+        std::error_code ec;
+        if (!fs::is_symlink(fs::symlink_status(path, ec))) return path;
+        if (hops == 40) throw IoError(path.string() + ": too many levels of symbolic links");
+        const fs::path to = fs::read_symlink(path, ec);
+        if (ec)
+            throw IoError(path.string() + ": cannot read the symbolic link (" + ec.message() + ")");
+        path = to.is_absolute() ? to : path.parent_path() / to;
+    }
+}
+
+}  // namespace
+
 void writeAtomically(const std::string& path,
                      const std::function<void(const std::string& tmpPath)>& write)
 {
-    std::filesystem::path target(path);
-    std::string tmp = (target.parent_path() /
-                       ("." + target.filename().string() + ".tmp-" + std::to_string(getpid())))
-                          .string();
+    namespace fs = std::filesystem;
+    const fs::path target = followLinks(path);
+    std::error_code ec;
+    const fs::file_status status = fs::status(target, ec);
+    if (fs::is_directory(status)) throw IoError(path + ": is a folder (expected a file name)");
+    if (fs::exists(status) && !fs::is_regular_file(status)) {
+        write(target.string());
+        return;
+    }
+    const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    const std::string tmp =
+        (folder / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
     try {
         write(tmp);
+        syncToDisk(tmp);
     } catch (...) {
         std::remove(tmp.c_str());
         throw;
     }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    if (std::rename(tmp.c_str(), target.c_str()) != 0) {
         int err = errno;
         std::remove(tmp.c_str());
         throw IoError(path + ": cannot rename the finished output into place (" +
                       std::strerror(err) + ")");
     }
+    syncToDisk(folder.string());
 }
 
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what)

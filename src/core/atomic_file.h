@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Outputs are written under a temporary name beside the target and renamed over it only when
-// complete, so an interrupted or failed write never leaves a partial file under the real name.
+// Outputs are written under a temporary name beside the target, flushed to the disk, and renamed
+// over it only when complete, so an interrupted or failed write (or a power loss) never leaves a
+// partial file under the real name.
 #pragma once
 
 #include <functional>
@@ -8,11 +9,18 @@
 
 namespace brickcast {
 
-/// Calls @p write with a temporary path in the target's folder, then renames it to @p path.
-/// On any exception the temporary file is removed and the exception propagates.
-/// @throw IoError if the rename fails.
+/// Calls @p write with a temporary path in the target's folder, flushes it to the disk, renames
+/// it to @p path and flushes the folder. On any exception the temporary file is removed and the
+/// exception propagates. A symbolic link is written through (the file it names is replaced; the
+/// link stays), and a device, FIFO or socket (/dev/null, a pipe) is written in place, since there
+/// is no file to replace. @throw IoError naming @p path when it is a folder, or the flush or the
+/// rename fails.
 void writeAtomically(const std::string& path,
                      const std::function<void(const std::string& tmpPath)>& write);
+
+/// Flushes a written file, or a folder's entries, to the disk (fsync), so that what is renamed
+/// into place holds the bytes written. @throw IoError naming @p path when it cannot.
+void syncToDisk(const std::string& path);
 
 /// Writes @p text to @p path atomically. @throw IoError "PATH: cannot write[ WHAT]" when it cannot
 /// be written (@p what names the kind of file, e.g. "the scene file").

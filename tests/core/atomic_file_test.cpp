@@ -5,6 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -45,6 +50,58 @@ TEST(WriteAtomically, RenamesOnlyWhenComplete)
     std::ifstream in2(target);
     in2 >> content;
     EXPECT_EQ(content, "new");
+    fs::remove_all(d);
+}
+
+std::string readAll(const fs::path& file)
+{
+    std::ifstream in(file, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(WriteAtomically, WritesThroughLinksAndIntoDevices)
+{
+    fs::path d = freshDir("atomic_links");
+    auto writeText = [](const std::string& text) {
+        return [text](const std::string& tmp) { std::ofstream(tmp, std::ios::binary) << text; };
+    };
+    // A link to a file: the file is replaced and the link kept; a chain of links, and a link
+    // whose file does not exist yet, the same way.
+    std::ofstream(d / "real.png") << "old";
+    fs::create_symlink(d / "real.png", d / "link.png");
+    fs::create_symlink("link.png", d / "chain.png");  // relative, to a link
+    writeAtomically((d / "chain.png").string(), writeText("new"));
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(d / "link.png")));
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(d / "chain.png")));
+    EXPECT_EQ(readAll(d / "real.png"), "new");
+    fs::create_symlink(d / "later.png", d / "dangling.png");
+    writeAtomically((d / "dangling.png").string(), writeText("made"));
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(d / "dangling.png")));
+    EXPECT_EQ(readAll(d / "later.png"), "made");
+    // A FIFO is written in place (the reader on the other end, opened first so that the writer
+    // does not wait for one, gets the bytes); it is not replaced by a regular file.
+    ASSERT_EQ(::mkfifo((d / "pipe.png").c_str(), 0600), 0);
+    const int readEnd = ::open((d / "pipe.png").c_str(), O_RDONLY | O_NONBLOCK);
+    ASSERT_GE(readEnd, 0);
+    writeAtomically((d / "pipe.png").string(), writeText("streamed"));
+    char received[16] = {};
+    const ssize_t got = ::read(readEnd, received, sizeof received);
+    ::close(readEnd);
+    EXPECT_EQ(std::string(received, std::size_t(std::max<ssize_t>(got, 0))), "streamed");
+    EXPECT_EQ(fs::symlink_status(d / "pipe.png").type(), fs::file_type::fifo);
+    // A folder is named as such, and left alone.
+    fs::create_directories(d / "folder.png");
+    try {
+        writeAtomically((d / "folder.png").string(), writeText("x"));
+        ADD_FAILURE() << "a folder was accepted as an output file";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("folder.png: is a folder"), std::string::npos)
+            << e.what();
+    }
+    EXPECT_TRUE(fs::is_empty(d / "folder.png"));
+    // No temporary is left anywhere.
+    for (const auto& e : fs::directory_iterator(d))
+        EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
     fs::remove_all(d);
 }
 
