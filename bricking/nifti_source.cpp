@@ -193,7 +193,10 @@ private:
     /// first voxel: vox_offset bytes in, within the decompressed data for .gz.
     void openData()
     {
-        const std::string file = mImage->iname ? mImage->iname : mPath;
+        // The library's own search: a .hdr's data may be .img or .img.gz (iname keeps the first).
+        char* found = nifti_findimgname(mPath.c_str(), mImage->nifti_type);
+        const std::string file = found ? found : mImage->iname ? mImage->iname : mPath;
+        std::free(found);
         const bool gz = nifti_is_gzfile(file.c_str()) != 0;
         std::FILE* f = std::fopen(file.c_str(), "rb");
         if (!f) throw IoError(file + ": cannot open the NIfTI image data: " + std::strerror(errno));

@@ -13,8 +13,10 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
 #include <fstream>
-#include <regex>
 
 namespace brickcast {
 
@@ -23,7 +25,8 @@ namespace {
 using detail::SampleType;
 
 constexpr const char* kGzipSkipFromEnd =
-    ": a byte skip of -1 (data at the end of the file) needs the raw encoding, not gzip";
+    ": a negative byte skip (data placed from the end of the file) is read here for raw data "
+    "only, not gzip, whose decompressed length is known only at its end";
 
 class NrrdSource final : public SliceSource {
 public:
@@ -101,8 +104,8 @@ private:
             throw FormatError(mPath + ": unsupported NRRD encoding '" + std::string(nio->encoding->name) +
                               "' (expected raw or gzip)");
         mGzip = nio->encoding == nrrdEncodingGzip;
-        mByteSkip = nio->byteSkip;
-        if (mGzip && mByteSkip < 0 && !nio->dataFSkip) throw FormatError(mPath + kGzipSkipFromEnd);
+        mByteSkip = nio->dataFSkip ? nio->dataFSkip[0] : nio->byteSkip;  // per file (SKIPLIST)
+        if (mGzip && mByteSkip < 0) throw FormatError(mPath + kGzipSkipFromEnd);
         switch (nrrd->type) {
         case nrrdTypeUChar: mType = SampleType::U8; break;
         case nrrdTypeChar: mType = SampleType::I8; break;
@@ -165,29 +168,113 @@ private:
         }
     }
 
-    /// Screens the header text for what Teem (1.12) mishandles rather than refuses, found by the
-    /// NRRD fuzzer: a NUL byte in a header line makes its error message read past the line, and
-    /// a "data file: FORMAT MIN MAX STEP" name is filled by handing FORMAT to sprintf with one
-    /// int into a buffer 10 bytes longer than FORMAT, so any other conversion (%s, %n, a second
-    /// %d) reads or writes memory it was never given, and a width beyond 9 (%63d) writes past
-    /// the buffer. The header ends at its first empty line (attached data follow).
+    /// Screens the header text for what Teem (1.12) mishandles rather than refuses (found by the
+    /// NRRD fuzzer and by review):
+    /// - a NUL byte in a header line makes its error message read past the line, and so (in a
+    ///   list of data files) does a last line the file ends without a line end; such a line is
+    ///   dropped by Teem elsewhere, so it is refused wherever it is;
+    /// - error messages are built in a 1025-byte buffer, and a field's message quotes its line,
+    ///   so a malformed line of some 1000 characters (or a data file name that long with its
+    ///   folder) overflows it: lines other than comments, key/value pairs and content are read to
+    ///   512 characters, data file names with their folder to 900;
+    /// - a "data file: FORMAT MIN MAX STEP" name is filled by handing FORMAT to sprintf with one
+    ///   int into a buffer 10 bytes longer than FORMAT, so any other conversion (%s, %n, a second
+    ///   %d) reads or writes memory it was never given, and a width beyond 9 (%63d) writes past
+    ///   the buffer.
+    /// Lines end as Teem ends them (LF, CR LF or CR); the header ends at its first empty line
+    /// (attached data follow). A hand-written scan: std::regex's recursion overflows the stack on
+    /// a line of some 20 KB.
     void checkHeaderText() const
     {
+        const std::size_t folder = std::filesystem::path(mPath).parent_path().string().size();
         std::ifstream in(mPath, std::ios::binary);
         std::string line;
-        for (int n = 1; n <= 1 << 16 && std::getline(in, line) && !line.empty(); ++n) {
-            if (line.find('\0') != std::string::npos)
-                throw FormatError(mPath + ": not a readable NRRD (header line " +
-                                  std::to_string(n) + " holds a NUL byte)");
-            static const std::regex field("data ?file: +(\\S+)( +\\S+){3,}.*");
-            std::smatch m;
-            if (!std::regex_match(line, m, field) || m[1].str().find('%') == std::string::npos)
-                continue;
-            if (!std::regex_match(m[1].str(), std::regex("[^%]*%0?[1-9]?d[^%]*")))
-                throw FormatError(mPath + ": data file format '" + m[1].str() +
-                                  "' must hold exactly one %d conversion, of width at most 9 "
-                                  "(e.g. slice%03d.raw)");
+        bool listed = false;  // the lines after "data file: LIST" are file names
+        bool ended = true;
+        for (int n = 1; n <= 1 << 16 && nextLine(in, line, ended) && !line.empty(); ++n) {
+            const std::string at =
+                mPath + ": not a readable NRRD (header line " + std::to_string(n);
+            if (line.find('\0') != std::string::npos) throw FormatError(at + " holds a NUL byte)");
+            if (!ended)
+                throw FormatError(at +
+                                  " ends the file without a line end, and Teem would drop it;"
+                                  " end the line with a newline)");
+            std::string field = line.substr(0, std::min(line.find(':'), line.size()));
+            std::transform(field.begin(), field.end(), field.begin(),
+                           [](unsigned char c) { return char(std::tolower(c)); });
+            const bool dataFile = listed || field == "data file" || field == "datafile";
+            const bool free =
+                line[0] == '#' || line.find(":=") != std::string::npos || field == "content";
+            if (!dataFile && !free && line.size() > 512)
+                throw FormatError(at + " is " + std::to_string(line.size()) +
+                                  " characters long; at most 512 are read)");
+            if (dataFile && folder + line.size() > 900)
+                throw FormatError(at + " names a data file of " +
+                                  std::to_string(folder + line.size()) +
+                                  " characters with its folder; at most 900 are read)");
+            if (!listed && dataFile) {
+                const std::vector<std::string> words = dataFileWords(line);
+                listed = !words.empty() && (words[0] == "LIST" || words[0] == "SKIPLIST");
+                if (words.size() >= 4 && words[0].find('%') != std::string::npos &&
+                    !singleIntConversion(words[0]))
+                    throw FormatError(mPath + ": data file format '" + words[0] +
+                                      "' must hold exactly one %d conversion, of width at most 9 "
+                                      "(e.g. slice%03d.raw)");
+            }
         }
+    }
+
+    /// One line as Teem's airOneLine reads it (LF, CR LF or a lone CR ends it), without its end;
+    /// false at the end of the file with nothing read. @p ended tells whether a line end closed it.
+    static bool nextLine(std::istream& in, std::string& line, bool& ended)
+    {
+        line.clear();
+        ended = true;
+        for (int c; (c = in.get()) != EOF;) {
+            if (c == '\n') return true;
+            if (c == '\r') {
+                if (in.peek() == '\n') in.get();
+                return true;
+            }
+            line.push_back(char(c));
+        }
+        ended = false;
+        return !line.empty();
+    }
+
+    /// The words after the colon of a "data file:" line (spaces or tabs between them).
+    static std::vector<std::string> dataFileWords(const std::string& line)
+    {
+        std::vector<std::string> words;
+        for (std::size_t i = line.find(':') + 1; i < line.size();) {
+            const std::size_t start = line.find_first_not_of(" \t", i);
+            if (start == std::string::npos) break;
+            const std::size_t end = std::min(line.find_first_of(" \t", start), line.size());
+            words.push_back(line.substr(start, end - start));
+            i = end;
+        }
+        return words;
+    }
+
+    /// True when @p format holds exactly one conversion, %d with an optional 0 flag and a width
+    /// of at most one digit; %% stands for a '%'.
+    static bool singleIntConversion(const std::string& format)
+    {
+        int conversions = 0;
+        for (std::size_t i = 0; i < format.size(); ++i) {
+            if (format[i] != '%') continue;
+            if (i + 1 < format.size() && format[i + 1] == '%') {
+                ++i;
+                continue;
+            }
+            std::size_t j = i + 1;
+            if (j < format.size() && format[j] == '0') ++j;
+            if (j < format.size() && format[j] >= '1' && format[j] <= '9') ++j;
+            if (j >= format.size() || format[j] != 'd') return false;
+            ++conversions;
+            i = j;
+        }
+        return conversions == 1;
     }
 
     /// The detached data files of a header that splits its data over several (none for one
@@ -233,7 +320,7 @@ private:
     }
 
     /// Opens detached part @p i at its first voxel: its line skip, then its byte skip (in the
-    /// decompressed stream for gzip; -1 puts the data at the end of the file).
+    /// decompressed stream for gzip; -1-N puts the data N bytes before the end of the file).
     void openPart(std::size_t i)
     {
         const Part& part = mParts.at(i);
@@ -241,18 +328,24 @@ private:
                                  std::to_string(mParts.size()) + " of " + mPath + ")";
         std::FILE* f = std::fopen(part.path.c_str(), "rb");
         if (!f) throw IoError(name + ": cannot open: " + std::strerror(errno));
-        for (unsigned line = 0; line < part.lineSkip;) {
+        for (unsigned line = 0; line < part.lineSkip;) {  // lines end as in Teem: LF, CR LF, CR
             const int c = std::fgetc(f);
             if (c == EOF) {
                 std::fclose(f);
                 throw FormatError(name + ": the file ends within the " +
                                   std::to_string(part.lineSkip) + " lines to skip");
             }
-            if (c == '\n') ++line;
+            if (c == '\r') {
+                const int next = std::fgetc(f);
+                if (next != '\n' && next != EOF) std::ungetc(next, f);
+            }
+            if (c == '\n' || c == '\r') ++line;
         }
         const std::uint64_t sliceBytes = std::uint64_t(mDims.x) * mDims.y * mSize;
+        // As in Teem, a skip of -1-N puts the data N bytes before the end of the file.
+        const off_t trailing = part.byteSkip < 0 ? off_t(-(part.byteSkip + 1)) : 0;
         if (!mGzip && part.byteSkip != 0 &&
-            (part.byteSkip < 0 ? fseeko(f, -off_t(mPartBytes), SEEK_END)
+            (part.byteSkip < 0 ? fseeko(f, -(off_t(mPartBytes) + trailing), SEEK_END)
                                : fseeko(f, off_t(part.byteSkip), SEEK_CUR)) != 0) {
             std::fclose(f);
             throw FormatError(name + ": cannot skip to its data (the file holds fewer than the " +

@@ -7,6 +7,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 
@@ -127,7 +128,16 @@ std::size_t VoxelStream::readSome(std::uint8_t* out, std::size_t bytes)
         const std::size_t want = std::min<std::size_t>(bytes - got, 1u << 30);
         const long n = mGz ? gzread(static_cast<gzFile>(mGz), out + got, unsigned(want))
                            : long(std::fread(out + got, 1, want, mFile));
-        if (n <= 0) break;
+        if (n < 0 || (n == 0 && !mGz && std::ferror(mFile))) {
+            int code = 0;
+            const std::string why = mGz ? std::string("the gzip data are corrupt (zlib: ") +
+                                              gzerror(static_cast<gzFile>(mGz), &code) + ")"
+                                        : std::string("cannot read (") + std::strerror(errno) + ")";
+            throw FormatError(mName + ": " + why + " after " +
+                              std::to_string(mSkipped + mConsumed + got) + " bytes" +
+                              (mGz ? " of decompressed data" : ""));
+        }
+        if (n == 0) break;
         got += std::size_t(n);
     }
     return got;
@@ -140,6 +150,7 @@ void VoxelStream::skip(std::uint64_t bytes)
         const std::size_t want = std::size_t(std::min<std::uint64_t>(left, scratch.size()));
         const std::size_t got = readSome(scratch.data(), want);
         left -= got;
+        mSkipped += got;
         if (got < want)
             throw FormatError(mName + ": the data end within the " + std::to_string(bytes) +
                               " bytes to skip before the voxels (" + std::to_string(bytes - left) +

@@ -46,7 +46,7 @@ public:
     /// @throw FormatError naming the file when the stream ends first.
     void skip(std::uint64_t bytes);
     /// @throw FormatError naming the file and the slice where the data end when fewer than
-    /// @p bytes remain.
+    /// @p bytes remain, or what zlib or the system said when the data cannot be read.
     void read(void* out, std::size_t bytes);
     /// The voxel bytes read so far.
     std::uint64_t consumed() const { return mConsumed; }
@@ -60,6 +60,7 @@ private:
     std::string mName;
     Layout mLayout;
     std::uint64_t mConsumed = 0;
+    std::uint64_t mSkipped = 0;  ///< bytes stepped over before the voxels
 };
 
 }  // namespace brickcast::detail

@@ -188,6 +188,33 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
     EXPECT_NE(e.find("unsupported NRRD encoding 'ASCII' (expected raw or gzip)"), std::string::npos) << e;
     std::ofstream(path("bad.nrrd")) << "not a nrrd\n";
     EXPECT_NE(errorOf([&] { openNrrdSource(path("bad.nrrd")); }).find("bad.nrrd: not a readable NRRD"), std::string::npos);
+    // Lines may end in CR LF (Teem reads them so): the header's empty line is "\r", and the
+    // data that follow hold NUL bytes.
+    std::ofstream(path("crlf.nrrd"), std::ios::binary)
+        << "NRRD0004\r\ntype: uint8\r\ndimension: 3\r\nsizes: 6 5 4\r\nencoding: raw\r\n\r\n"
+        << patternSlices(d, 0, d.z);
+    {
+        SCOPED_TRACE("crlf.nrrd");
+        expectPattern(*openNrrdSource(path("crlf.nrrd")), d);
+    }
+    // A malformed line long enough to overflow Teem's 1025-byte message buffer when quoted
+    // ("sizes: 6 5 " is 11 characters) is refused before Teem reads it.
+    std::ofstream(path("long.nrrd")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 "
+                                     << std::string(3000, 'x') << "\nencoding: raw\n\n";
+    e = errorOf([&] { openNrrdSource(path("long.nrrd")); });
+    EXPECT_NE(e.find("long.nrrd: not a readable NRRD (header line 4 is 3011 characters long; at "
+                     "most 512 are read)"),
+              std::string::npos)
+        << e;
+    // A header whose last line has no line end: Teem 1.12 drops that line (here the origin would
+    // be lost without a word; in a list of data files its message reads past the line).
+    std::ofstream(path("noend.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                         "encoding: raw\ndata file: h.raw\nspace origin: (1,2,3)";
+    e = errorOf([&] { openNrrdSource(path("noend.nhdr")); });
+    EXPECT_NE(e.find("noend.nhdr: not a readable NRRD (header line 7 ends the file without a line "
+                     "end"),
+              std::string::npos)
+        << e;
     // A NUL byte in the header (Teem's own message would read past the line; found by the fuzzer).
     std::ofstream(path("nul.nrrd"), std::ios::binary) << std::string(
         "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1 1 1\nencoding: raw\nd\0x\n\n\1", 67);
@@ -228,6 +255,38 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
         SCOPED_TRACE("list.nhdr");
         expectPattern(*openNrrdSource(path("list.nhdr")), d);
     }
+    // A byte skip of -1-N puts the data N bytes before each file's end (Teem's rule); a line
+    // skip counts lines ended by a lone CR too.
+    for (std::size_t z = 0; z < d.z; ++z)
+        std::ofstream(path("t" + std::to_string(z) + ".raw"), std::ios::binary)
+            << "HEAD" << patternSlices(d, z, z + 1) << "TT";
+    std::ofstream(path("trail.nhdr"))
+        << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+           "encoding: raw\nbyte skip: -3\ndata file: t%d.raw 0 3 1 2\n";
+    {
+        SCOPED_TRACE("trail.nhdr");
+        expectPattern(*openNrrdSource(path("trail.nhdr")), d);
+    }
+    for (std::size_t z = 0; z < d.z; ++z)
+        std::ofstream(path("c" + std::to_string(z) + ".raw"), std::ios::binary)
+            << "old mac\r" << patternSlices(d, z, z + 1);
+    std::ofstream(path("cr.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                      "encoding: raw\nline skip: 1\ndata file: c%d.raw 0 3 1 2\n";
+    {
+        SCOPED_TRACE("cr.nhdr");
+        expectPattern(*openNrrdSource(path("cr.nhdr")), d);
+    }
+    // A literal percent sign is written %% in a format; the field name may be in capitals and
+    // tabs may separate the words.
+    for (std::size_t z = 0; z < d.z; ++z)
+        std::ofstream(path("p%_" + std::to_string(z) + ".raw"), std::ios::binary)
+            << patternSlices(d, z, z + 1);
+    std::ofstream(path("pct_ok.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                          "encoding: raw\nDATA FILE: p%%_%d.raw\t0 3 1 2\n";
+    {
+        SCOPED_TRACE("pct_ok.nhdr");
+        expectPattern(*openNrrdSource(path("pct_ok.nhdr")), d);
+    }
     // Gzip parts, each its own stream, skipping 2 bytes of the decompressed data.
     for (std::size_t z = 0; z < d.z; ++z)
         writeGzip(path("z" + std::to_string(z) + ".gz"), "##" + patternSlices(d, z, z + 1));
@@ -254,11 +313,19 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
     // A file-name format with anything but one %d of width at most 9 is refused before Teem
     // hands it to sprintf (which would read a string from wherever the missing argument lies, or
     // write a 63-character number into a buffer 10 bytes longer than the format).
+    // However the line is written: field name in capitals, tabs between the words, CR LF or CR
+    // line ends (each as Teem reads them).
+    const char* lines[] = {"data file: %s 1 4 1 2\n", "DATA FILE: %s 1 4 1 2\n",
+                           "data file:\t%s\t1\t4\t1\t2\n", "data file: %s 1 4 1 2\r\n",
+                           "data file: %s 1 4 1 2\r"};
+    int variant = 0;
     for (const char* format :
          {"p%d%s.raw", "p%s.raw", "p%d%d.raw", "p%n.raw", "p%63d.raw", "p%010d.raw"}) {
-        std::ofstream(path("pct.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
-                                           "encoding: raw\ndata file: "
-                                        << format << " 1 4 1 2\n";
+        char line[64];
+        std::snprintf(line, sizeof line, lines[variant++ % 5], format);
+        std::ofstream(path("pct.nhdr"), std::ios::binary)
+            << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
+            << line;
         e = errorOf([&] { openNrrdSource(path("pct.nhdr")); });
         EXPECT_NE(e.find("pct.nhdr: data file format '" + std::string(format) +
                          "' must hold exactly one %d conversion, of width at most 9"),
@@ -364,6 +431,39 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
                      "after decompression found)"),
               std::string::npos)
         << e;
+    // A corrupt gzip stream is named as such, not as data that end early: the first 65535 bytes
+    // of a 64x64x16 int16 file in a stored deflate block (type 0: LEN, ~LEN, the bytes; zlib
+    // decodes ahead in 16 KiB, so the header is read before the damage), then a final block of
+    // the reserved type 3 where the other voxels should be.
+    {
+        writeNifti(path("big.nii"), {64, 64, 16}, DT_INT16);
+        std::ifstream in(path("big.nii"), std::ios::binary);
+        std::string head(65535, '\0');
+        in.read(head.data(), std::streamsize(head.size()));
+        std::string gz("\x1f\x8b\x08\0\0\0\0\0\0\x03", 10);  // gzip magic, deflate, no flags
+        gz += std::string("\0\xff\xff\0\0", 5);              // stored block of 65535 bytes
+        gz += head;
+        gz += '\x07';  // BFINAL = 1, BTYPE = 3
+        std::ofstream(path("bad.nii.gz"), std::ios::binary) << gz;
+    }
+    e = errorOf([&] {
+        auto s = openNiftiSource(path("bad.nii.gz"));
+        std::vector<float> all(64 * 64 * 16);
+        s->readSlab(0, 16, all.data());
+    });
+    EXPECT_NE(e.find("bad.nii.gz: the gzip data are corrupt (zlib: "), std::string::npos) << e;
+    // A .hdr whose image is gzipped (.img.gz; the library finds it as it does when it loads).
+    writeNifti(path("mixed.hdr"), d, DT_INT16);
+    {
+        std::ifstream in(path("mixed.img"), std::ios::binary);
+        writeGzip(path("mixed.img.gz"), std::string((std::istreambuf_iterator<char>(in)),
+                                                    std::istreambuf_iterator<char>()));
+    }
+    fs::remove(path("mixed.img"));
+    {
+        SCOPED_TRACE("mixed.hdr");
+        expectPattern(*openNiftiSource(path("mixed.hdr")), d);
+    }
     // A header and image pair (.hdr and .img, and both gzipped) reads its voxels from the .img.
     for (const char* f : {"pair.hdr", "gzpair.hdr.gz"}) {
         SCOPED_TRACE(f);
