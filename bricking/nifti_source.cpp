@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 
 namespace brickcast {
@@ -193,10 +194,15 @@ private:
     /// first voxel: vox_offset bytes in, within the decompressed data for .gz.
     void openData()
     {
-        // The library's own search: a .hdr's data may be .img or .img.gz (iname keeps the first).
-        char* found = nifti_findimgname(mPath.c_str(), mImage->nifti_type);
-        const std::string file = found ? found : mImage->iname ? mImage->iname : mPath;
-        std::free(found);
+        // The file the library names; where it does not exist (a .hdr whose image is .img.gz,
+        // while iname keeps .img), the library's own search, as when it loads. Not the search
+        // first: for a .nii.gz it prefers a .nii beside it, another file.
+        std::string file = mImage->iname ? mImage->iname : mPath;
+        if (!std::filesystem::exists(file)) {
+            char* found = nifti_findimgname(mPath.c_str(), mImage->nifti_type);
+            if (found) file = found;
+            std::free(found);
+        }
         const bool gz = nifti_is_gzfile(file.c_str()) != 0;
         std::FILE* f = std::fopen(file.c_str(), "rb");
         if (!f) throw IoError(file + ": cannot open the NIfTI image data: " + std::strerror(errno));

@@ -24,6 +24,9 @@ namespace {
 
 using detail::SampleType;
 
+/// The most header lines read (a list of data files may name one file a slice).
+constexpr std::size_t kMaxHeaderLines = std::size_t(1) << 20;
+
 constexpr const char* kGzipSkipFromEnd =
     ": a negative byte skip (data placed from the end of the file) is read here for raw data "
     "only, not gzip, whose decompressed length is known only at its end";
@@ -176,11 +179,17 @@ private:
     /// - error messages are built in a 1025-byte buffer, and a field's message quotes its line,
     ///   so a malformed line of some 1000 characters (or a data file name that long with its
     ///   folder) overflows it: lines other than comments, key/value pairs and content are read to
-    ///   512 characters, data file names with their folder to 900;
+    ///   512 characters, data file names with their folder to 900 (the field is what comes before
+    ///   the first ": ", and a key/value pair has its ":=" before any ": ", as Teem splits them);
+    /// - after "data file: LIST", Teem reads every line to the end as a file name, an empty one
+    ///   too (whose name it reads past): those lines are checked to the end, and an empty one
+    ///   refused;
+    /// - a header of more than 2^20 lines is refused rather than read in part;
     /// - a "data file: FORMAT MIN MAX STEP" name is filled by handing FORMAT to sprintf with one
     ///   int into a buffer 10 bytes longer than FORMAT, so any other conversion (%s, %n, a second
     ///   %d) reads or writes memory it was never given, and a width beyond 9 (%63d) writes past
-    ///   the buffer.
+    ///   the buffer; Teem takes any line whose text holds % and d with digits between for such a
+    ///   format, and sscanf reads "1+2+1" as its three numbers.
     /// Lines end as Teem ends them (LF, CR LF or CR); the header ends at its first empty line
     /// (attached data follow). A hand-written scan: std::regex's recursion overflows the stack on
     /// a line of some 20 KB.
@@ -189,39 +198,71 @@ private:
         const std::size_t folder = std::filesystem::path(mPath).parent_path().string().size();
         std::ifstream in(mPath, std::ios::binary);
         std::string line;
-        bool listed = false;  // the lines after "data file: LIST" are file names
+        bool listed = false;  // after "data file: LIST", every line to the end is a file name
         bool ended = true;
-        for (int n = 1; n <= 1 << 16 && nextLine(in, line, ended) && !line.empty(); ++n) {
+        for (std::size_t n = 1; nextLine(in, line, ended) && (listed || !line.empty()); ++n) {
             const std::string at =
                 mPath + ": not a readable NRRD (header line " + std::to_string(n);
+            if (n > kMaxHeaderLines)
+                throw FormatError(at + ": the header runs past " + std::to_string(kMaxHeaderLines) +
+                                  " lines)");
             if (line.find('\0') != std::string::npos) throw FormatError(at + " holds a NUL byte)");
             if (!ended)
                 throw FormatError(at +
                                   " ends the file without a line end, and Teem would drop it;"
                                   " end the line with a newline)");
-            std::string field = line.substr(0, std::min(line.find(':'), line.size()));
+            if (listed) {
+                if (line.empty())
+                    throw FormatError(at +
+                                      " is empty, in the list of data files, which runs to the "
+                                      "end of the header)");
+                if (folder + line.size() > 900)
+                    throw FormatError(at + " names a data file of " +
+                                      std::to_string(folder + line.size()) +
+                                      " characters with its folder; at most 900 are read)");
+                continue;
+            }
+            // Teem takes the field name from before the first ": " (in any case); a line is a
+            // key/value pair only when ":=" comes before any ": ".
+            const std::size_t colon = line.find(": ");
+            std::string field = line.substr(0, std::min(colon, line.size()));
             std::transform(field.begin(), field.end(), field.begin(),
                            [](unsigned char c) { return char(std::tolower(c)); });
-            const bool dataFile = listed || field == "data file" || field == "datafile";
+            const std::size_t assign = line.find(":=");
+            const bool keyValue = assign != std::string::npos && assign < colon;
+            const bool dataFile =
+                colon != std::string::npos && (field == "data file" || field == "datafile");
             const bool free =
-                line[0] == '#' || line.find(":=") != std::string::npos || field == "content";
+                line[0] == '#' || keyValue || (colon != std::string::npos && field == "content");
             if (!dataFile && !free && line.size() > 512)
                 throw FormatError(at + " is " + std::to_string(line.size()) +
                                   " characters long; at most 512 are read)");
-            if (dataFile && folder + line.size() > 900)
+            if (!dataFile) continue;
+            if (folder + line.size() > 900)
                 throw FormatError(at + " names a data file of " +
                                   std::to_string(folder + line.size()) +
                                   " characters with its folder; at most 900 are read)");
-            if (!listed && dataFile) {
-                const std::vector<std::string> words = dataFileWords(line);
-                listed = !words.empty() && (words[0] == "LIST" || words[0] == "SKIPLIST");
-                if (words.size() >= 4 && words[0].find('%') != std::string::npos &&
-                    !singleIntConversion(words[0]))
-                    throw FormatError(mPath + ": data file format '" + words[0] +
-                                      "' must hold exactly one %d conversion, of width at most 9 "
-                                      "(e.g. slice%03d.raw)");
-            }
+            const std::string info = line.substr(colon + 2);
+            const std::vector<std::string> words = dataFileWords(info);
+            listed = !words.empty() && (words[0] == "LIST" || words[0] == "SKIPLIST");
+            // Teem reads the line as "FORMAT MIN MAX STEP" whenever it holds a % conversion with
+            // an int (%d, %03d), and sscanf takes "1+2+1" for the three numbers.
+            if (!words.empty() && holdsIntConversion(info) && !singleIntConversion(words[0]))
+                throw FormatError(mPath + ": data file format '" + words[0] +
+                                  "' must hold exactly one %d conversion, of width at most 9 "
+                                  "(e.g. slice%03d.raw)");
         }
+    }
+
+    /// True when @p text holds a '%', digits and a 'd' (Teem's test for a file-name format).
+    static bool holdsIntConversion(const std::string& text)
+    {
+        for (std::size_t i = text.find('%'); i != std::string::npos; i = text.find('%', i + 1)) {
+            std::size_t j = i + 1;
+            while (j < text.size() && std::isdigit(static_cast<unsigned char>(text[j]))) ++j;
+            if (j < text.size() && text[j] == 'd') return true;
+        }
+        return false;
     }
 
     /// One line as Teem's airOneLine reads it (LF, CR LF or a lone CR ends it), without its end;
@@ -242,16 +283,19 @@ private:
         return !line.empty();
     }
 
-    /// The words after the colon of a "data file:" line (spaces or tabs between them).
-    static std::vector<std::string> dataFileWords(const std::string& line)
+    /// The words of a "data file:" line's text (separated by spaces, tabs or other blanks that
+    /// sscanf skips).
+    static std::vector<std::string> dataFileWords(const std::string& info)
     {
         std::vector<std::string> words;
-        for (std::size_t i = line.find(':') + 1; i < line.size();) {
-            const std::size_t start = line.find_first_not_of(" \t", i);
-            if (start == std::string::npos) break;
-            const std::size_t end = std::min(line.find_first_of(" \t", start), line.size());
-            words.push_back(line.substr(start, end - start));
-            i = end;
+        std::string word;
+        for (const char c : info + " ") {
+            if (std::isspace(static_cast<unsigned char>(c))) {
+                if (!word.empty()) words.push_back(word);
+                word.clear();
+            } else {
+                word.push_back(c);
+            }
         }
         return words;
     }
@@ -310,8 +354,9 @@ private:
         const std::string folder = nio->path ? nio->path : "";
         for (std::size_t i = 0; i < names.size(); ++i) {
             Part part;
-            part.path =
-                names[i].front() == '/' || folder.empty() ? names[i] : folder + "/" + names[i];
+            part.path = (!names[i].empty() && names[i].front() == '/') || folder.empty()
+                            ? names[i]
+                            : folder + "/" + names[i];
             part.byteSkip = nio->dataFSkip ? nio->dataFSkip[i] : nio->byteSkip;
             part.lineSkip = nio->lineSkip;
             if (mGzip && part.byteSkip < 0) throw FormatError(mPath + kGzipSkipFromEnd);

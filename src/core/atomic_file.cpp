@@ -45,20 +45,30 @@ std::filesystem::path followLinks(std::filesystem::path path)
     }
 }
 
+/// Flushes a folder's entries after a rename. A folder this process may write but not read
+/// (mode 0333) cannot be opened to flush: the output is in place, and its bytes were flushed.
+void syncFolder(const std::string& folder)
+{
+    if (::access(folder.c_str(), R_OK) != 0 && errno == EACCES) return;
+    syncToDisk(folder);
+}
+
 }  // namespace
 
 void writeAtomically(const std::string& path,
                      const std::function<void(const std::string& tmpPath)>& write)
 {
     namespace fs = std::filesystem;
-    const fs::path target = followLinks(path);
+    // What the path is, through its links as the system follows them (/dev/stdout ends at a
+    // pipe whose link text, "pipe:[N]", names no file).
     std::error_code ec;
-    const fs::file_status status = fs::status(target, ec);
+    const fs::file_status status = fs::status(path, ec);
     if (fs::is_directory(status)) throw IoError(path + ": is a folder (expected a file name)");
     if (fs::exists(status) && !fs::is_regular_file(status)) {
-        write(target.string());
+        write(path);
         return;
     }
+    const fs::path target = followLinks(path);
     const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
     const std::string tmp =
         (folder / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
@@ -75,7 +85,7 @@ void writeAtomically(const std::string& path,
         throw IoError(path + ": cannot rename the finished output into place (" +
                       std::strerror(err) + ")");
     }
-    syncToDisk(folder.string());
+    syncFolder(folder.string());
 }
 
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what)

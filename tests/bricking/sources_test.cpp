@@ -215,6 +215,29 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
                      "end"),
               std::string::npos)
         << e;
+    // Teem splits a line at its first ": ": a field line that merely holds ":=" later, or a
+    // "content:" with no space after the colon, is no key/value pair or content line to it, and
+    // is limited like the others (review found both overflowing Teem's message buffer).
+    for (const std::string& line : {"spacings: " + std::string(3000, 'A') + " :=",
+                                    "content:" + std::string(3000, 'A') + ": x"}) {
+        std::ofstream(path("kv.nrrd")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1 1 1\n"
+                                       << line << "\nencoding: raw\n\n";
+        e = errorOf([&] { openNrrdSource(path("kv.nrrd")); });
+        EXPECT_NE(e.find("kv.nrrd: not a readable NRRD (header line 5 is " +
+                         std::to_string(line.size()) + " characters long"),
+                  std::string::npos)
+            << e;
+    }
+    // Real key/value pairs, comments and content may be long.
+    std::ofstream(path("kvok.nrrd"), std::ios::binary)
+        << "NRRD0004\n# " << std::string(3000, 'c') << "\ncontent: " << std::string(3000, 't')
+        << "\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nDICOM:=" << std::string(3000, 'v')
+        << ": x\nencoding: raw\n\n"
+        << patternSlices(d, 0, d.z);
+    {
+        SCOPED_TRACE("kvok.nrrd");
+        expectPattern(*openNrrdSource(path("kvok.nrrd")), d);
+    }
     // A NUL byte in the header (Teem's own message would read past the line; found by the fuzzer).
     std::ofstream(path("nul.nrrd"), std::ios::binary) << std::string(
         "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1 1 1\nencoding: raw\nd\0x\n\n\1", 67);
@@ -314,15 +337,16 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
     // hands it to sprintf (which would read a string from wherever the missing argument lies, or
     // write a 63-character number into a buffer 10 bytes longer than the format).
     // However the line is written: field name in capitals, tabs between the words, CR LF or CR
-    // line ends (each as Teem reads them).
-    const char* lines[] = {"data file: %s 1 4 1 2\n", "DATA FILE: %s 1 4 1 2\n",
-                           "data file:\t%s\t1\t4\t1\t2\n", "data file: %s 1 4 1 2\r\n",
-                           "data file: %s 1 4 1 2\r"};
+    // line ends, and the numbers as sscanf also reads them ("1+4+1"). A % without a d (p%s.raw)
+    // is no format to Teem, only a file name, and is left to it.
+    const char* lines[] = {"data file: %s 1 4 1 2\n",     "DATA FILE: %s 1 4 1 2\n",
+                           "data file: %s\t1\t4\t1\t2\n", "data file: %s 1 4 1 2\r\n",
+                           "data file: %s 1 4 1 2\r",     "data file: %s 1+4+1\n"};
     int variant = 0;
     for (const char* format :
-         {"p%d%s.raw", "p%s.raw", "p%d%d.raw", "p%n.raw", "p%63d.raw", "p%010d.raw"}) {
+         {"p%d%s.raw", "p%d%d.raw", "p%d%n.raw", "p%63d.raw", "p%010d.raw", "p%n%d.raw"}) {
         char line[64];
-        std::snprintf(line, sizeof line, lines[variant++ % 5], format);
+        std::snprintf(line, sizeof line, lines[variant++ % 6], format);
         std::ofstream(path("pct.nhdr"), std::ios::binary)
             << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
             << line;
@@ -332,6 +356,20 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
                   std::string::npos)
             << e;
     }
+    std::ofstream(path("pcts.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                        "encoding: raw\ndata file: p%s.raw\n";
+    e = errorOf([&] { openNrrdSource(path("pcts.nhdr")); });
+    EXPECT_NE(e.find("couldn't open"), std::string::npos) << e;
+    // After "data file: LIST" every line to the end names a file: an empty one is refused (Teem
+    // reads past it), and so is a long one after it (Teem's message would overflow).
+    std::ofstream(path("gap.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                       "encoding: raw\ndata file: LIST 3\nt0.raw\n\n"
+                                    << std::string(3000, 'n') << "\n";
+    e = errorOf([&] { openNrrdSource(path("gap.nhdr")); });
+    EXPECT_NE(e.find("gap.nhdr: not a readable NRRD (header line 8 is empty, in the list of data "
+                     "files"),
+              std::string::npos)
+        << e;
 }
 
 void writeNifti(const std::string& file, Dims d, int datatype)
@@ -463,6 +501,14 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
     {
         SCOPED_TRACE("mixed.hdr");
         expectPattern(*openNiftiSource(path("mixed.hdr")), d);
+    }
+    // A .nii.gz reads its own voxels even beside a .nii of the same name (as `gunzip -k`
+    // leaves; the library's image-file search would take the .nii).
+    writeNifti(path("sib.nii.gz"), d, DT_INT16);
+    writeNifti(path("sib.nii"), d, DT_UINT8);  // all zeros
+    {
+        SCOPED_TRACE("sib.nii.gz");
+        expectPattern(*openNiftiSource(path("sib.nii.gz")), d);
     }
     // A header and image pair (.hdr and .img, and both gzipped) reads its voxels from the .img.
     for (const char* f : {"pair.hdr", "gzpair.hdr.gz"}) {

@@ -89,6 +89,16 @@ TEST(WriteAtomically, WritesThroughLinksAndIntoDevices)
     ::close(readEnd);
     EXPECT_EQ(std::string(received, std::size_t(std::max<ssize_t>(got, 0))), "streamed");
     EXPECT_EQ(fs::symlink_status(d / "pipe.png").type(), fs::file_type::fifo);
+    // A path that reaches a pipe only as the system follows it: /proc/self/fd/N of a pipe (so
+    // /dev/stdout under `| cat`) is a link whose text, "pipe:[N]", names no file.
+    int fds[2];
+    ASSERT_EQ(::pipe2(fds, O_NONBLOCK), 0);
+    writeAtomically("/proc/self/fd/" + std::to_string(fds[1]), writeText("piped"));
+    char piped[16] = {};
+    const ssize_t gotPiped = ::read(fds[0], piped, sizeof piped);
+    ::close(fds[0]);
+    ::close(fds[1]);
+    EXPECT_EQ(std::string(piped, std::size_t(std::max<ssize_t>(gotPiped, 0))), "piped");
     // A folder is named as such, and left alone.
     fs::create_directories(d / "folder.png");
     try {
