@@ -193,21 +193,39 @@ private:
     /// Lines end as Teem ends them (LF, CR LF or CR); the header ends at its first empty line
     /// (attached data follow). A hand-written scan: std::regex's recursion overflows the stack on
     /// a line of some 20 KB.
+    /// How a header line ended (None: at the end of the file).
+    enum class LineEnd { None, Lf, CrLf, Cr };
+
     void checkHeaderText() const
     {
         const std::size_t folder = std::filesystem::path(mPath).parent_path().string().size();
         std::ifstream in(mPath, std::ios::binary);
         std::string line;
+        if (mPath.size() > 900)  // Teem quotes it in its messages
+            throw FormatError(mPath.substr(0, 60) + "...: a path of " +
+                              std::to_string(mPath.size()) +
+                              " characters; at most 900 are read (a shorter or relative path, or a "
+                              "link, will do)");
         bool listed = false;  // after "data file: LIST", every line to the end is a file name
-        bool ended = true;
-        for (std::size_t n = 1; nextLine(in, line, ended) && (listed || !line.empty()); ++n) {
+        LineEnd end = LineEnd::Lf, previous = LineEnd::Lf;
+        for (std::size_t n = 1; nextLine(in, line, end); ++n, previous = end) {
             const std::string at =
                 mPath + ": not a readable NRRD (header line " + std::to_string(n);
+            if (line.empty() && !listed) {
+                // The empty line that ends the header: after lines ended by a lone CR, its CR LF
+                // may be a CR and the first data byte (Teem takes both as one line end).
+                if (end == LineEnd::CrLf && previous == LineEnd::Cr)
+                    throw FormatError(at +
+                                      " ends the header with CR LF after lines ended by CR "
+                                      "alone: whether the LF is the first data byte is not "
+                                      "known; end every line the same way)");
+                break;
+            }
             if (n > kMaxHeaderLines)
                 throw FormatError(at + ": the header runs past " + std::to_string(kMaxHeaderLines) +
                                   " lines)");
             if (line.find('\0') != std::string::npos) throw FormatError(at + " holds a NUL byte)");
-            if (!ended)
+            if (end == LineEnd::None)
                 throw FormatError(at +
                                   " ends the file without a line end, and Teem would drop it;"
                                   " end the line with a newline)");
@@ -244,7 +262,9 @@ private:
                                   " characters with its folder; at most 900 are read)");
             const std::string info = line.substr(colon + 2);
             const std::vector<std::string> words = dataFileWords(info);
-            listed = !words.empty() && (words[0] == "LIST" || words[0] == "SKIPLIST");
+            // Teem takes "LIST" and "SKIPLIST" as prefixes ("LIST3": sub-dimension 3).
+            listed = !words.empty() && (words[0].compare(0, 4, "LIST") == 0 ||
+                                        words[0].compare(0, 8, "SKIPLIST") == 0);
             // Teem reads the line as "FORMAT MIN MAX STEP" whenever it holds a % conversion with
             // an int (%d, %03d), and sscanf takes "1+2+1" for the three numbers.
             if (!words.empty() && holdsIntConversion(info) && !singleIntConversion(words[0]))
@@ -266,31 +286,32 @@ private:
     }
 
     /// One line as Teem's airOneLine reads it (LF, CR LF or a lone CR ends it), without its end;
-    /// false at the end of the file with nothing read. @p ended tells whether a line end closed it.
-    static bool nextLine(std::istream& in, std::string& line, bool& ended)
+    /// false at the end of the file with nothing read. @p end tells which line end closed it.
+    static bool nextLine(std::istream& in, std::string& line, LineEnd& end)
     {
         line.clear();
-        ended = true;
         for (int c; (c = in.get()) != EOF;) {
+            end = LineEnd::Lf;
             if (c == '\n') return true;
             if (c == '\r') {
-                if (in.peek() == '\n') in.get();
+                end = in.peek() == '\n' ? LineEnd::CrLf : LineEnd::Cr;
+                if (end == LineEnd::CrLf) in.get();
                 return true;
             }
             line.push_back(char(c));
         }
-        ended = false;
+        end = LineEnd::None;
         return !line.empty();
     }
 
-    /// The words of a "data file:" line's text (separated by spaces, tabs or other blanks that
-    /// sscanf skips).
+    /// The words of a "data file:" line's text, split at spaces and tabs only, where Teem ends
+    /// the format (a \v or \f stays inside a word, as it does inside Teem's format).
     static std::vector<std::string> dataFileWords(const std::string& info)
     {
         std::vector<std::string> words;
         std::string word;
         for (const char c : info + " ") {
-            if (std::isspace(static_cast<unsigned char>(c))) {
+            if (c == ' ' || c == '\t') {
                 if (!word.empty()) words.push_back(word);
                 word.clear();
             } else {

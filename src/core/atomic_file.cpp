@@ -4,6 +4,7 @@
 #include "core/error.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -70,10 +71,23 @@ void writeAtomically(const std::string& path,
     }
     const fs::path target = followLinks(path);
     const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    const std::string tmp =
-        (folder / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
+    // The name's first 200 bytes, so that the temporary's name stays within the 255 a file
+    // system allows however long the output's is.
+    const std::string tmp = (folder / ("." + target.filename().string().substr(0, 200) + ".tmp-" +
+                                       std::to_string(getpid())))
+                                .string();
+    struct stat old {};
+    const bool replacing = ::stat(target.c_str(), &old) == 0;
     try {
         write(tmp);
+        if (replacing) {
+            // The file replaced keeps its mode (a private 0600 file stays private) and, where
+            // this process may set them, its owner and group.
+            if (::chmod(tmp.c_str(), old.st_mode & 07777) != 0)
+                throw IoError(path + ": cannot give the new file the old one's mode (" +
+                              std::strerror(errno) + ")");
+            [[maybe_unused]] const int owned = ::chown(tmp.c_str(), old.st_uid, old.st_gid);
+        }
         syncToDisk(tmp);
     } catch (...) {
         std::remove(tmp.c_str());

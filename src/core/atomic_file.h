@@ -11,10 +11,11 @@ namespace brickcast {
 
 /// Calls @p write with a temporary path in the target's folder, flushes it to the disk, renames
 /// it to @p path and flushes the folder. On any exception the temporary file is removed and the
-/// exception propagates. A symbolic link is written through (the file it names is replaced; the
-/// link stays), and a device, FIFO or socket (/dev/null, a pipe) is written in place, since there
-/// is no file to replace. @throw IoError naming @p path when it is a folder, or the flush or the
-/// rename fails.
+/// exception propagates. The new file keeps the mode (and, where it may, the owner) of the one it
+/// replaces; as with any rename, other hard links keep the old contents. A symbolic link is
+/// written through (the file it names is replaced; the link stays), and a device, FIFO or socket
+/// (/dev/null, a pipe) is written in place, since there is no file to replace. @throw IoError
+/// naming @p path when it is a folder, or the flush or the rename fails.
 void writeAtomically(const std::string& path,
                      const std::function<void(const std::string& tmpPath)>& write);
 

@@ -197,6 +197,25 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
         SCOPED_TRACE("crlf.nrrd");
         expectPattern(*openNrrdSource(path("crlf.nrrd")), d);
     }
+    // Lines ended by CR alone, and then an empty line ended by CR LF: Teem takes CR LF as one
+    // line end, so whether the LF is the first data byte is not known, and the header is refused.
+    std::ofstream(path("crmix.nrrd"), std::ios::binary)
+        << "NRRD0004\rtype: uint8\rdimension: 3\rsizes: 6 5 4\rencoding: raw\r\r\n"
+        << patternSlices(d, 0, d.z);
+    e = errorOf([&] { openNrrdSource(path("crmix.nrrd")); });
+    EXPECT_NE(e.find("crmix.nrrd: not a readable NRRD (header line 6 ends the header with CR LF "
+                     "after lines ended by CR alone"),
+              std::string::npos)
+        << e;
+    // A header path Teem would quote past its message buffer is refused by its length.
+    {
+        fs::path deep = path("");
+        while (deep.string().size() < 950) deep /= std::string(100, 'f');
+        fs::create_directories(deep);
+        std::ofstream(deep / "h.nrrd") << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 x\n\n";
+        e = errorOf([&] { openNrrdSource((deep / "h.nrrd").string()); });
+        EXPECT_NE(e.find("characters; at most 900 are read"), std::string::npos) << e;
+    }
     // A malformed line long enough to overflow Teem's 1025-byte message buffer when quoted
     // ("sizes: 6 5 " is 11 characters) is refused before Teem reads it.
     std::ofstream(path("long.nrrd")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 "
@@ -356,6 +375,12 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
                   std::string::npos)
             << e;
     }
+    // Teem ends a format at a space or tab only: a \v keeps what follows in the format.
+    std::ofstream(path("vt.nhdr"), std::ios::binary)
+        << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
+           "data file: s%d\v%s%s 1 4 1 2\n";
+    e = errorOf([&] { openNrrdSource(path("vt.nhdr")); });
+    EXPECT_NE(e.find("vt.nhdr: data file format 's%d\v%s%s' must hold"), std::string::npos) << e;
     std::ofstream(path("pcts.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
                                         "encoding: raw\ndata file: p%s.raw\n";
     e = errorOf([&] { openNrrdSource(path("pcts.nhdr")); });
@@ -368,6 +393,14 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
     e = errorOf([&] { openNrrdSource(path("gap.nhdr")); });
     EXPECT_NE(e.find("gap.nhdr: not a readable NRRD (header line 8 is empty, in the list of data "
                      "files"),
+              std::string::npos)
+        << e;
+    // "LIST3" is a list too (Teem reads the sub-dimension from right after "LIST").
+    std::ofstream(path("list3.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                         "encoding: raw\ndata file: LIST3\nt0.raw\n#"
+                                      << std::string(1100, 'n') << "\n";
+    e = errorOf([&] { openNrrdSource(path("list3.nhdr")); });
+    EXPECT_NE(e.find("list3.nhdr: not a readable NRRD (header line 8 names a data file of"),
               std::string::npos)
         << e;
 }

@@ -99,6 +99,17 @@ TEST(WriteAtomically, WritesThroughLinksAndIntoDevices)
     ::close(fds[0]);
     ::close(fds[1]);
     EXPECT_EQ(std::string(piped, std::size_t(std::max<ssize_t>(gotPiped, 0))), "piped");
+    // The file replaced keeps its mode; a name as long as a file system allows (255 bytes) is
+    // written too (its temporary's name is cut).
+    std::ofstream(d / "private.json") << "secret";
+    fs::permissions(d / "private.json", fs::perms::owner_read | fs::perms::owner_write);
+    writeAtomically((d / "private.json").string(), writeText("still secret"));
+    EXPECT_EQ(fs::status(d / "private.json").permissions() & fs::perms::all,
+              fs::perms::owner_read | fs::perms::owner_write);
+    EXPECT_EQ(readAll(d / "private.json"), "still secret");
+    const std::string longName(250, 'n');
+    writeAtomically((d / (longName + ".json")).string(), writeText("long"));
+    EXPECT_EQ(readAll(d / (longName + ".json")), "long");
     // A folder is named as such, and left alone.
     fs::create_directories(d / "folder.png");
     try {
