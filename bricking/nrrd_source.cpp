@@ -64,14 +64,14 @@ public:
         mSwap = mSize > 1 && nio->endian != airEndianUnknown && nio->endian != airMyEndian();
         nrrdIoStateNix(nio);
         nrrdNix(nrrd);
-        const std::uint64_t sliceBytes = std::uint64_t(mDims.x) * mDims.y * mSize;
         if (!mParts.empty()) {
             if (data) std::fclose(data);
             return;  // each part is opened as the slabs reach it
         }
         if (!data) throw IoError(path + ": the NRRD data file could not be opened");
         mStream = std::make_unique<detail::VoxelStream>(
-            data, mGzip, path, detail::VoxelStream::Layout{sliceBytes * mDims.z, sliceBytes, 0});
+            data, mGzip, path,
+            detail::VoxelStream::Layout{sliceBytes() * mDims.z, sliceBytes(), 0});
         // Teem skips the bytes of raw data; those of compressed data lie in the decompressed
         // stream.
         if (mGzip && mByteSkip > 0) mStream->skip(std::uint64_t(mByteSkip));
@@ -171,6 +171,9 @@ private:
         }
     }
 
+    /// How a header line ended (None: at the end of the file).
+    enum class LineEnd { None, Lf, CrLf, Cr };
+
     /// Screens the header text for what Teem (1.12) mishandles rather than refuses (found by the
     /// NRRD fuzzer and by review):
     /// - a NUL byte in a header line makes its error message read past the line, and so (in a
@@ -193,24 +196,28 @@ private:
     /// Lines end as Teem ends them (LF, CR LF or CR); the header ends at its first empty line
     /// (attached data follow). A hand-written scan: std::regex's recursion overflows the stack on
     /// a line of some 20 KB.
-    /// How a header line ended (None: at the end of the file).
-    enum class LineEnd { None, Lf, CrLf, Cr };
-
     void checkHeaderText() const
     {
-        const std::size_t folder = std::filesystem::path(mPath).parent_path().string().size();
-        std::ifstream in(mPath, std::ios::binary);
-        std::string line;
         if (mPath.size() > 900)  // Teem quotes it in its messages
             throw FormatError(mPath.substr(0, 60) + "...: a path of " +
                               std::to_string(mPath.size()) +
                               " characters; at most 900 are read (a shorter or relative path, or a "
                               "link, will do)");
+        const std::size_t folder = std::filesystem::path(mPath).parent_path().string().size();
+        std::ifstream in(mPath, std::ios::binary);
+        std::string line;
         bool listed = false;  // after "data file: LIST", every line to the end is a file name
         LineEnd end = LineEnd::Lf, previous = LineEnd::Lf;
         for (std::size_t n = 1; nextLine(in, line, end); ++n, previous = end) {
             const std::string at =
                 mPath + ": not a readable NRRD (header line " + std::to_string(n);
+            // A data file's name, as Teem quotes it with the header's folder.
+            const auto checkNameLength = [&] {
+                if (folder + line.size() > 900)
+                    throw FormatError(at + " names a data file of " +
+                                      std::to_string(folder + line.size()) +
+                                      " characters with its folder; at most 900 are read)");
+            };
             if (line.empty() && !listed) {
                 // The empty line that ends the header: after lines ended by a lone CR, its CR LF
                 // may be a CR and the first data byte (Teem takes both as one line end).
@@ -234,10 +241,7 @@ private:
                     throw FormatError(at +
                                       " is empty, in the list of data files, which runs to the "
                                       "end of the header)");
-                if (folder + line.size() > 900)
-                    throw FormatError(at + " names a data file of " +
-                                      std::to_string(folder + line.size()) +
-                                      " characters with its folder; at most 900 are read)");
+                checkNameLength();
                 continue;
             }
             // Teem takes the field name from before the first ": " (in any case); a line is a
@@ -256,10 +260,7 @@ private:
                 throw FormatError(at + " is " + std::to_string(line.size()) +
                                   " characters long; at most 512 are read)");
             if (!dataFile) continue;
-            if (folder + line.size() > 900)
-                throw FormatError(at + " names a data file of " +
-                                  std::to_string(folder + line.size()) +
-                                  " characters with its folder; at most 900 are read)");
+            checkNameLength();
             const std::string info = line.substr(colon + 2);
             const std::vector<std::string> words = dataFileWords(info);
             // Teem takes "LIST" and "SKIPLIST" as prefixes ("LIST3": sub-dimension 3).
@@ -372,6 +373,7 @@ private:
                               " data files do not divide the " + std::to_string(bytes) +
                               " bytes of the volume evenly");
         mPartBytes = bytes / names.size();
+        mLineSkip = nio->lineSkip;
         const std::string folder = nio->path ? nio->path : "";
         for (std::size_t i = 0; i < names.size(); ++i) {
             Part part;
@@ -379,7 +381,6 @@ private:
                             ? names[i]
                             : folder + "/" + names[i];
             part.byteSkip = nio->dataFSkip ? nio->dataFSkip[i] : nio->byteSkip;
-            part.lineSkip = nio->lineSkip;
             if (mGzip && part.byteSkip < 0) throw FormatError(mPath + kGzipSkipFromEnd);
             mParts.push_back(std::move(part));
         }
@@ -394,12 +395,12 @@ private:
                                  std::to_string(mParts.size()) + " of " + mPath + ")";
         std::FILE* f = std::fopen(part.path.c_str(), "rb");
         if (!f) throw IoError(name + ": cannot open: " + std::strerror(errno));
-        for (unsigned line = 0; line < part.lineSkip;) {  // lines end as in Teem: LF, CR LF, CR
+        for (unsigned line = 0; line < mLineSkip;) {  // lines end as in Teem: LF, CR LF, CR
             const int c = std::fgetc(f);
             if (c == EOF) {
                 std::fclose(f);
-                throw FormatError(name + ": the file ends within the " +
-                                  std::to_string(part.lineSkip) + " lines to skip");
+                throw FormatError(name + ": the file ends within the " + std::to_string(mLineSkip) +
+                                  " lines to skip");
             }
             if (c == '\r') {
                 const int next = std::fgetc(f);
@@ -407,7 +408,6 @@ private:
             }
             if (c == '\n' || c == '\r') ++line;
         }
-        const std::uint64_t sliceBytes = std::uint64_t(mDims.x) * mDims.y * mSize;
         // As in Teem, a skip of -1-N puts the data N bytes before the end of the file.
         const off_t trailing = part.byteSkip < 0 ? off_t(-(part.byteSkip + 1)) : 0;
         if (!mGzip && part.byteSkip != 0 &&
@@ -419,14 +419,15 @@ private:
         }
         mStream.reset();
         mStream = std::make_unique<detail::VoxelStream>(
-            f, mGzip, name, detail::VoxelStream::Layout{mPartBytes, sliceBytes, i * mPartBytes});
+            f, mGzip, name, detail::VoxelStream::Layout{mPartBytes, sliceBytes(), i * mPartBytes});
         if (mGzip && part.byteSkip > 0) mStream->skip(std::uint64_t(part.byteSkip));
     }
+
+    std::uint64_t sliceBytes() const { return std::uint64_t(mDims.x) * mDims.y * mSize; }
 
     struct Part {
         std::string path;
         long byteSkip = 0;
-        unsigned lineSkip = 0;
     };
 
     std::string mPath;
@@ -438,6 +439,7 @@ private:
     long mByteSkip = 0;
     std::vector<Part> mParts;  ///< detached data files, when there are several
     std::uint64_t mPartBytes = 0;
+    unsigned mLineSkip = 0;  ///< lines each part starts with
     std::size_t mNextPart = 0;
     ConversionLoss mLoss;
     std::array<double, 3> mSpacing{1, 1, 1};

@@ -96,6 +96,12 @@ std::string patternSlices(Dims d, std::size_t z0, std::size_t z1)
     return bytes;
 }
 
+std::string fileBytes(const std::string& file)
+{
+    std::ifstream in(file, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
 void writeGzip(const std::string& file, const std::string& bytes)
 {
     gzFile gz = gzopen(file.c_str(), "wb");
@@ -485,12 +491,7 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
     // Compressed, the length is known only as the data are read: the slab that meets the end
     // names the slice (7x6 int16 voxels are 84 bytes a slice; 410 of 420 bytes end in slice 4),
     // and the library prints nothing of its own.
-    {
-        std::ifstream in(path("t.nii"), std::ios::binary);
-        const std::string bytes((std::istreambuf_iterator<char>(in)),
-                                std::istreambuf_iterator<char>());
-        writeGzip(path("tz.nii.gz"), bytes);
-    }
+    writeGzip(path("tz.nii.gz"), fileBytes(path("t.nii")));
     ::testing::internal::CaptureStderr();
     e = errorOf([&] {
         auto s = openNiftiSource(path("tz.nii.gz"));
@@ -525,11 +526,7 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
     EXPECT_NE(e.find("bad.nii.gz: the gzip data are corrupt (zlib: "), std::string::npos) << e;
     // A .hdr whose image is gzipped (.img.gz; the library finds it as it does when it loads).
     writeNifti(path("mixed.hdr"), d, DT_INT16);
-    {
-        std::ifstream in(path("mixed.img"), std::ios::binary);
-        writeGzip(path("mixed.img.gz"), std::string((std::istreambuf_iterator<char>(in)),
-                                                    std::istreambuf_iterator<char>()));
-    }
+    writeGzip(path("mixed.img.gz"), fileBytes(path("mixed.img")));
     fs::remove(path("mixed.img"));
     {
         SCOPED_TRACE("mixed.hdr");
