@@ -37,6 +37,10 @@ struct ConvertOptions {
     int bricksPerFile = 256;     ///< bricks per OpenVDB file (bounds the memory of one write)
     bool force = false;          ///< replace an existing store
     bool progress = true;
+    /// Bytes for the slices being cut into bricks (0: a quarter of this machine's memory, at
+    /// most 2 GiB). A level that needs more is cut in bands of brick rows (docs/brick-store.md,
+    /// Memory).
+    std::size_t memoryBudget = 0;
 
     /// @throw ValueError naming the option and what is allowed.
     void validate(ValueType type) const;
@@ -101,11 +105,14 @@ struct ConvertReport {
     std::uint64_t storeBytes = 0, sourceBytes = 0;
     double seconds = 0;
     ConversionLoss loss;  ///< source voxels the store's type does not hold exactly
+    std::vector<std::uint32_t> bands;  ///< per level: the bands of brick rows it was cut in
+    bool sourceCopied = false;  ///< the source was copied to a temporary file to be read in bands
 };
 
 /// Streams @p source into a brick store at @p path: the store is built under a temporary name
-/// and renamed into place when complete. Memory: about (B + 2A + 2) slices of level 0 plus one
-/// file's worth of bricks, never the whole volume.
+/// and renamed into place when complete. Memory: one level at a time, about B + 2A + 2 slices of
+/// it, or of a band of its brick rows where whole slices exceed the budget, plus two files' worth
+/// of bricks; never the whole volume.
 /// @throw ValueError for bad options or an existing store without force; IoError / FormatError.
 ConvertReport convertToStore(SliceSource& source, const std::string& path, const ConvertOptions& options);
 

@@ -50,6 +50,23 @@ public:
     std::string description() const override { return "nifti " + mPath; }
     ConversionLoss loss() const override { return mLoss; }
 
+    /// Rows are read where they lie in an uncompressed image file whose samples are exact floats
+    /// and not scaled (a band's apron rows are read twice, so no loss may be counted twice).
+    bool readsRows() const override
+    {
+        return mStream->seekable() && !mScaled && detail::exactInFloat(mType);
+    }
+    void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
+                  float* out) override
+    {
+        const std::size_t n = mDims.x * (y1 - y0), size = detail::sampleSize(mType);
+        mBuf.resize(n * size);
+        for (std::size_t k = 0; k < count; ++k) {
+            mStream->readAt(((z0 + k) * mDims.y + y0) * mDims.x * size, mBuf.data(), mBuf.size());
+            detail::toFloat(mType, mSwap, mBuf.data(), n, out + k * n, mLoss);
+        }
+    }
+
     void readSlab(std::size_t, std::size_t count, float* out) override
     {
         const std::size_t n = mDims.x * mDims.y * count;

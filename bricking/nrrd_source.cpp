@@ -84,6 +84,23 @@ public:
     std::string description() const override { return "nrrd " + mPath; }
     ConversionLoss loss() const override { return mLoss; }
 
+    /// Rows are read where they lie in one plain data file whose samples are exact floats (a
+    /// band's apron rows are read twice, so no loss may be counted twice).
+    bool readsRows() const override
+    {
+        return mParts.empty() && mStream && mStream->seekable() && detail::exactInFloat(mType);
+    }
+    void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
+                  float* out) override
+    {
+        const std::size_t n = mDims.x * (y1 - y0);
+        mBuf.resize(n * mSize);
+        for (std::size_t k = 0; k < count; ++k) {
+            mStream->readAt(((z0 + k) * mDims.y + y0) * mDims.x * mSize, mBuf.data(), mBuf.size());
+            detail::toFloat(mType, mSwap, mBuf.data(), n, out + k * n, mLoss);
+        }
+    }
+
     void readSlab(std::size_t, std::size_t count, float* out) override
     {
         const std::size_t n = mDims.x * mDims.y * count;

@@ -33,11 +33,17 @@ public:
     }
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
+        readRows(z0, count, 0, mDims.y, out);
+    }
+    bool readsRows() const override { return true; }
+    void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
+                  float* out) override
+    {
         const double scale = mType == ValueType::U8 ? 255.0 : mType == ValueType::U16 ? 65535.0 : 1.0;
-        const std::size_t nx = mDims.x, ny = mDims.y;
+        const std::size_t nx = mDims.x, ny = y1 - y0;
         // Values go through the volume type, so a u8 store holds exactly what generateVolume makes.
         tbb::parallel_for(std::size_t(0), count * ny, [&](std::size_t row) {
-            std::size_t k = z0 + row / ny, j = row % ny;
+            std::size_t k = z0 + row / ny, j = y0 + row % ny;
             for (std::size_t i = 0; i < nx; ++i)
                 out[row * nx + i] = float(roundToType(mType, scale * mGen->value(mDims, i, j, k)));
         });
@@ -79,11 +85,24 @@ public:
     std::string description() const override { return "raw " + mSpec.path; }
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
-        const std::size_t n = mSpec.dims.x * mSpec.dims.y * count;
+        readRows(z0, count, 0, mSpec.dims.y, out);
+    }
+    bool readsRows() const override { return true; }
+    /// One read for each slice's rows (all of them together where the rows are whole slices).
+    void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
+                  float* out) override
+    {
+        const std::size_t nx = mSpec.dims.x, ny = mSpec.dims.y, rows = y1 - y0;
+        const std::size_t n = nx * rows * count;
         mBuf.resize(n * mSize);
-        mIn.seekg(std::streamoff(mSpec.offset + z0 * mSpec.dims.x * mSpec.dims.y * mSize));
-        mIn.read(reinterpret_cast<char*>(mBuf.data()), std::streamsize(mBuf.size()));
-        if (!mIn) throw IoError(mSpec.path + ": read failed at slice " + std::to_string(z0));
+        const bool whole = rows == ny;
+        for (std::size_t k = 0; k < (whole ? 1 : count); ++k) {
+            mIn.seekg(std::streamoff(mSpec.offset + ((z0 + k) * ny + y0) * nx * mSize));
+            mIn.read(reinterpret_cast<char*>(mBuf.data() + k * nx * rows * mSize),
+                     std::streamsize((whole ? n : nx * rows) * mSize));
+            if (!mIn)
+                throw IoError(mSpec.path + ": read failed at slice " + std::to_string(z0 + k));
+        }
         const bool swap = mSpec.endian == Endian::Big && mSize > 1;
         for (std::size_t i = 0; i < n; ++i) {
             std::uint8_t* p = &mBuf[i * mSize];
@@ -116,8 +135,16 @@ public:
     }
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
-        const std::size_t plane = mVol.dims().x * mVol.dims().y;
-        for (std::size_t i = 0; i < plane * count; ++i) out[i] = float(mVol.value(z0 * plane + i));
+        readRows(z0, count, 0, mVol.dims().y, out);
+    }
+    bool readsRows() const override { return true; }
+    void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
+                  float* out) override
+    {
+        const std::size_t nx = mVol.dims().x, ny = mVol.dims().y, row = nx * (y1 - y0);
+        for (std::size_t k = 0; k < count; ++k)
+            for (std::size_t i = 0; i < row; ++i)
+                out[k * row + i] = float(mVol.value(((z0 + k) * ny + y0) * nx + i));
     }
 
 private:

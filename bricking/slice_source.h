@@ -6,6 +6,7 @@
 
 #include "bricking/raw_reader.h"
 #include "bricking/volume.h"
+#include "core/error.h"
 
 #include <array>
 #include <cstdint>
@@ -43,6 +44,17 @@ public:
     /// Writes slices [z0, z0 + count) to @p out (nx*ny*count values, x fastest). Slabs are asked
     /// for in increasing z. @throw IoError / FormatError naming the file.
     virtual void readSlab(std::size_t z0, std::size_t count, float* out) = 0;
+    /// Whether readRows reads only the rows it is asked for, in any order: a conversion that
+    /// cannot hold whole slices then reads such a source band by band, where it copies any other
+    /// source to a temporary file first (docs/brick-store.md, Memory).
+    virtual bool readsRows() const { return false; }
+    /// Writes rows [y0, y1) of slices [z0, z0 + count) to @p out (nx*(y1-y0)*count values, x
+    /// fastest); only where readsRows(). @throw IoError / FormatError naming the file.
+    virtual void readRows(std::size_t /*z0*/, std::size_t /*count*/, std::size_t /*y0*/,
+                          std::size_t /*y1*/, float* /*out*/)
+    {
+        throw InvariantError(description() + ": reads whole slices only, in order");
+    }
 };
 
 /// "marschner-lobb:1024", "ct-solid:256x256x128", "sdf" (default size); optional ":u8"/":u16"/":f32" last.

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -36,6 +37,12 @@ double load(const std::uint8_t* p)
 }
 
 }  // namespace
+
+bool exactInFloat(SampleType t)
+{
+    return t == SampleType::U8 || t == SampleType::I8 || t == SampleType::U16 ||
+           t == SampleType::I16 || t == SampleType::F32;
+}
 
 std::size_t sampleSize(SampleType t)
 {
@@ -102,6 +109,7 @@ void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* ou
 VoxelStream::VoxelStream(std::FILE* file, bool gzip, std::string name, Layout layout)
     : mFile(file), mName(std::move(name)), mLayout(layout)
 {
+    if (!gzip) mStart = std::max<off_t>(0, ftello(file));
     if (gzip) {
         // zlib reads from its own descriptor, starting where the FILE stands.
         const off_t pos = ftello(file);
@@ -155,6 +163,33 @@ void VoxelStream::skip(std::uint64_t bytes)
             throw FormatError(mName + ": the data end within the " + std::to_string(bytes) +
                               " bytes to skip before the voxels (" + std::to_string(bytes - left) +
                               " found)");
+    }
+}
+
+void VoxelStream::readAt(std::uint64_t at, void* out, std::size_t bytes)
+{
+    auto* p = static_cast<std::uint8_t*>(out);
+    std::size_t got = 0;
+    while (got < bytes) {
+        const ssize_t n = ::pread(fileno(mFile), p + got, bytes - got, mStart + off_t(at + got));
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0)
+            throw FormatError(mName + ": cannot read (" + std::strerror(errno) + ") at byte " +
+                              std::to_string(at + got) + " of the voxels");
+        if (n == 0) {
+            // The file is shorter than the voxels: name the slice where they end, as read does.
+            struct stat st {};
+            const std::uint64_t found =
+                ::fstat(fileno(mFile), &st) == 0 && st.st_size > mStart
+                    ? std::min<std::uint64_t>(std::uint64_t(st.st_size - mStart), at + got)
+                    : 0;
+            const std::uint64_t slice =
+                (mLayout.firstByte + found) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
+            throw FormatError(mName + ": the data end in slice " + std::to_string(slice) + " (" +
+                              std::to_string(found) + " of the " + std::to_string(mLayout.bytes) +
+                              " bytes of voxels expected found)");
+        }
+        got += std::size_t(n);
     }
 }
 

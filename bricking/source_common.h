@@ -10,11 +10,16 @@
 #include <string>
 #include <vector>
 
+#include <sys/types.h>
+
 namespace brickcast::detail {
 
 /// The sample types the readers understand.
 enum class SampleType { U8, I8, U16, I16, U32, I32, F32, F64 };
 std::size_t sampleSize(SampleType t);
+/// Whether every sample of @p t is exactly a float (8/16-bit integers, f32): such samples can be
+/// read twice without counting a loss twice.
+bool exactInFloat(SampleType t);
 /// u8 and u16 are kept; every other type is stored as f32.
 ValueType storeType(SampleType t);
 /// A linear map applied to samples before they become floats (NIfTI's scl_slope, scl_inter).
@@ -50,6 +55,12 @@ public:
     void read(void* out, std::size_t bytes);
     /// The voxel bytes read so far.
     std::uint64_t consumed() const { return mConsumed; }
+    /// Whether readAt works: a plain file (gzip data can only be read in order).
+    bool seekable() const { return !mGz; }
+    /// Reads @p bytes from voxel byte @p at (counted from where the stream started), without
+    /// moving the stream; only where seekable(). @throw FormatError naming the file and the slice
+    /// where the data end when fewer remain.
+    void readAt(std::uint64_t at, void* out, std::size_t bytes);
 
 private:
     /// Up to @p bytes into @p out; fewer only at the end of the data.
@@ -61,6 +72,7 @@ private:
     Layout mLayout;
     std::uint64_t mConsumed = 0;
     std::uint64_t mSkipped = 0;  ///< bytes stepped over before the voxels
+    off_t mStart = 0;            ///< plain files: where in the file the voxels start
 };
 
 }  // namespace brickcast::detail

@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
-// Conversion: the source is read slice by slice into level 0's ring of slices; each full row of
-// bricks (B slices plus the apron) is cut into bricks, and every pair of slices is averaged into
-// one slice of the next level, which cuts its own bricks the same way. Bricks go to OpenVDB files
-// of bricksPerFile grids, each written on a second thread while the next fills.
+// Conversion, one level at a time: the level is read slice by slice into a ring of slices; each
+// full row of bricks along z (B slices plus the apron) is cut into bricks, and every pair of
+// slices is averaged into one slice of the next level, which waits in a temporary file for its
+// own turn. Where whole slices exceed the memory budget, a level is cut in bands of brick rows
+// along y, each read over all z in turn (with its apron rows). Bricks go to OpenVDB files of
+// bricksPerFile grids, each written on a second thread while the next fills.
 #include "bricking/brick_store.h"
 #include "bricking/store_layout.h"
 #include "bricking/vdb_grid_decoder.h"
@@ -59,41 +61,120 @@ void writeWholeFile(const std::string& path, const std::string& bytes)
     syncToDisk(path);
 }
 
-/// Refuses, before anything is written, a conversion whose working set this machine cannot hold.
-/// The converter streams along z: each level keeps a ring of slices for its next row of bricks
-/// (B + 2A of them, plus the pair being averaged for the level below), level 0 reads one slab of
-/// at least a slice as floats, two files' worth of bricks are in flight, and every brick's index
-/// record stays in memory until the index is written.
-void checkWorkingSet(const std::vector<Dims>& dims, std::size_t bricks, ValueType type,
-                     const ConvertOptions& opt, const std::string& what)
+/// How one level is cut: in bands of bandRows rows of bricks (all its rows in one band where the
+/// memory allows), each read over every z-slice in turn.
+struct Plan {
+    Dims dims;
+    std::uint32_t bandRows = 1, bands = 1;
+    bool copied = false;  ///< level 0: the source reads whole slices only and is copied first
+};
+
+/// Bytes a band of @p rows brick rows keeps at a level of @p d voxels: its ring of up to
+/// B + 2A + 2 window slices (the rows and A more on either side) in the store's type, and one
+/// slab of about 8 MiB (at least one window) as floats and as store values.
+double bandBytes(const Dims& d, std::size_t rows, ValueType type, const ConvertOptions& opt)
 {
     const double e = opt.brickSize + 2 * opt.apron;
-    double bytes = double(dims[0].x) * double(dims[0].y) * sizeof(float);
-    auto slices = [&](const Dims& d) { return std::min(e + 2, double(d.z)); };
-    for (const Dims& d : dims)
-        bytes += slices(d) * double(d.x) * double(d.y) * double(valueTypeSize(type));
-    bytes += 2.0 * opt.bricksPerFile * e * e * e * sizeof(float);
-    bytes += double(bricks) * sizeof(BrickRecord);
+    const double window =
+        double(d.x) * std::min(double(d.y), double(rows) * opt.brickSize + 2 * opt.apron);
+    const double slab =
+        std::max(std::min(double(8 << 20), double(d.z) * window * sizeof(float)), window * 4.0);
+    return std::min(e + 2, double(d.z)) * window * double(valueTypeSize(type)) +
+           slab * (1 + double(valueTypeSize(type)) / sizeof(float));
+}
+
+double physicalMemory()
+{
     double physical = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
     // A container's memory limit (cgroup v2), where one is set, is what the process may use.
     std::ifstream limit("/sys/fs/cgroup/memory.max");
     double cgroup = 0;
     if (limit >> cgroup && cgroup > 0) physical = std::min(physical, cgroup);
-    if (physical > 0 && bytes > physical) {
-        auto gib = [](double b) {
-            char text[32];
-            std::snprintf(text, sizeof text, "%.1f GiB", b / double(1u << 30));
-            return std::string(text);
-        };
-        const Dims& d = dims[0];
-        throw ValueError(what + ": converting " + dimsText(d) + " at brick size " +
-                         std::to_string(opt.brickSize) + " needs about " + gib(bytes) +
-                         " of memory (the converter holds " + std::to_string(int(slices(dims[0]))) +
-                         (slices(dims[0]) == 1 ? " slice" : " slices") + " of " +
-                         std::to_string(d.x) + "x" + std::to_string(d.y) +
-                         " voxels and one record for each of " + std::to_string(bricks) +
-                         " bricks), more than this machine's " + gib(physical));
+    return physical;
+}
+
+std::string gib(double bytes)
+{
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f GiB", bytes / double(1u << 30));
+    return text;
+}
+
+/// Each level in as few bands as the memory budget allows (the bands of a level as even as can
+/// be); level 0 of a source that reads whole slices only is copied to a temporary file when it
+/// takes more than one band.
+std::vector<Plan> planLevels(const std::vector<Dims>& dims, ValueType type,
+                             const ConvertOptions& opt, bool readsRows)
+{
+    const double budget = opt.memoryBudget > 0
+                              ? double(opt.memoryBudget)
+                              : std::min(double(std::size_t(2) << 30), physicalMemory() / 4);
+    std::vector<Plan> plans;
+    for (const Dims& d : dims) {
+        Plan p;
+        p.dims = d;
+        const std::uint32_t rows = bricksAlong(d.y, opt.brickSize);
+        std::uint32_t lo = 1, hi = rows;  // the most rows within the budget, at least one
+        while (lo < hi) {
+            const std::uint32_t mid = lo + (hi - lo + 1) / 2;
+            if (bandBytes(d, mid, type, opt) <= budget)
+                lo = mid;
+            else
+                hi = mid - 1;
+        }
+        p.bands = (rows + lo - 1) / lo;
+        p.bandRows = (rows + p.bands - 1) / p.bands;
+        p.copied = plans.empty() && p.bands > 1 && !readsRows;
+        plans.push_back(p);
     }
+    return plans;
+}
+
+/// Refuses, before anything is written, a conversion whose working set this machine cannot hold
+/// or whose temporary level files its disk cannot. The converter cuts one level at a time, band
+/// by band: it keeps one band's ring of slices, two files' worth of bricks in flight, and every
+/// brick's index record until the index is written; the next level, averaged from this one, and
+/// a copy of level 0 for a source that reads whole slices only, wait in temporary files.
+void checkWorkingSet(const std::vector<Plan>& plans, std::size_t bricks, ValueType type,
+                     const ConvertOptions& opt, const std::string& what, const std::string& folder)
+{
+    const double e = opt.brickSize + 2 * opt.apron;
+    double band = 0;
+    for (const Plan& p : plans) band = std::max(band, bandBytes(p.dims, p.bandRows, type, opt));
+    const double bytes = band + 2.0 * opt.bricksPerFile * e * e * e * sizeof(float) +
+                         double(bricks) * sizeof(BrickRecord);
+    const double physical = physicalMemory();
+    const Dims& d = plans[0].dims;
+    const std::string size = dimsText(d) + " at brick size " + std::to_string(opt.brickSize);
+    if (physical > 0 && bytes > physical) {
+        const double rows =
+            std::min(double(d.y), double(plans[0].bandRows) * opt.brickSize + 2 * opt.apron);
+        const int slices = int(std::min(e + 2, double(d.z)));
+        throw ValueError(what + ": converting " + size + " needs about " + gib(bytes) +
+                         " of memory (the converter holds " + std::to_string(slices) +
+                         (slices == 1 ? " slice" : " slices") + " of " + std::to_string(d.x) + "x" +
+                         std::to_string(std::size_t(rows)) + " voxels and one record for each of " +
+                         std::to_string(bricks) + " bricks), more than this machine's " +
+                         gib(physical));
+    }
+    auto levelBytes = [&](const Dims& l) {
+        return double(l.x) * double(l.y) * double(l.z) * double(valueTypeSize(type));
+    };
+    double temporary = 0;
+    for (std::size_t k = 0; k < plans.size(); ++k) {
+        const double held = (k > 0 || plans[0].copied ? levelBytes(plans[k].dims) : 0) +
+                            (k + 1 < plans.size() ? levelBytes(plans[k + 1].dims) : 0);
+        temporary = std::max(temporary, held);
+    }
+    std::error_code ec;
+    const fs::space_info space = fs::space(folder, ec);
+    if (!ec && double(space.available) < temporary)
+        throw ValueError(what + ": converting " + size + " needs about " + gib(temporary) +
+                         " of temporary files in " + folder + " (the next pyramid level" +
+                         (plans[0].copied ? ", and a copy of the source, which reads whole "
+                                            "slices in order only"
+                                          : "") +
+                         "), more than the " + gib(double(space.available)) + " free there");
 }
 
 /// A folder that a finished conversion wrote: the only kind of path --force replaces.
@@ -397,27 +478,99 @@ struct Shared {
     std::uint64_t bricksDone = 0;
 };
 
-/// One pyramid level, fed its z-slices in order. T is the store's value type in memory.
+/// One level's voxels (store type T) in a temporary file of the store being written: the next
+/// level, as the bands of this one average it, or level 0 copied from a source that can only be
+/// read front to back. Rows of a slice are contiguous, so a band's rows are one read per slice.
 template <typename T>
-class LevelStream {
+class TempLevel {
 public:
-    LevelStream(std::uint32_t level, Dims dims, Shared& s, LevelStream* next) : mLevel(level), mDims(dims), mS(s), mNext(next)
+    TempLevel(std::string path, Dims dims) : mPath(std::move(path)), mDims(dims)
     {
-        mBricks = {bricksAlong(dims.x, s.opt.brickSize), bricksAlong(dims.y, s.opt.brickSize), bricksAlong(dims.z, s.opt.brickSize)};
+        mFd = ::open(mPath.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+        if (mFd < 0)
+            throw IoError(mPath + ": cannot create a temporary level file (" +
+                          std::strerror(errno) + ")");
     }
+    ~TempLevel()
+    {
+        ::close(mFd);
+        ::unlink(mPath.c_str());
+    }
+    TempLevel(const TempLevel&) = delete;
+    TempLevel& operator=(const TempLevel&) = delete;
+
+    const Dims& dims() const { return mDims; }
+
+    /// Rows [y0, y1) of slice @p z.
+    void write(std::size_t z, std::size_t y0, std::size_t y1, const T* rows)
+    {
+        transfer(z, y0, y1, const_cast<T*>(rows), true);
+    }
+    /// Rows [y0, y1) of slices [z0, z0 + count), x fastest.
+    void read(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1, T* out)
+    {
+        for (std::size_t k = 0; k < count; ++k)
+            transfer(z0 + k, y0, y1, out + k * mDims.x * (y1 - y0), false);
+    }
+
+private:
+    void transfer(std::size_t z, std::size_t y0, std::size_t y1, T* rows, bool writing)
+    {
+        auto* p = reinterpret_cast<char*>(rows);
+        std::size_t left = mDims.x * (y1 - y0) * sizeof(T);
+        auto at = off_t((z * mDims.y + y0) * mDims.x * sizeof(T));
+        while (left > 0) {
+            const ssize_t n = writing ? ::pwrite(mFd, p, left, at) : ::pread(mFd, p, left, at);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0)
+                throw IoError(mPath + ": cannot " + (writing ? "write" : "read") + " slice " +
+                              std::to_string(z) + " of a temporary level file (" +
+                              (n < 0 ? std::strerror(errno) : "it ends early") + ")");
+            p += n;
+            left -= std::size_t(n);
+            at += n;
+        }
+    }
+
+    std::string mPath;
+    Dims mDims;
+    int mFd = -1;
+};
+
+/// Bricks of one band of brick rows (all of a level's bricks along x, rows [by0, by1) along y)
+/// of one level, fed the band's window of each z-slice in order: the band's rows and A more on
+/// either side (the aprons), clamped to the level. Each full row of bricks along z is cut as soon
+/// as its last slice arrives; each pair of slices is averaged into the next level's rows of this
+/// band.
+template <typename T>
+class BandStream {
+public:
+    BandStream(std::uint32_t level, Dims dims, std::uint32_t by0, std::uint32_t by1, Shared& s,
+               TempLevel<T>* next)
+        : mLevel(level), mDims(dims), mBy0(by0), mBy1(by1), mS(s), mNext(next)
+    {
+        const std::size_t b = std::size_t(s.opt.brickSize), a = std::size_t(s.opt.apron);
+        mBricks = {bricksAlong(dims.x, s.opt.brickSize), bricksAlong(dims.z, s.opt.brickSize)};
+        mY0 = by0 * b >= a ? by0 * b - a : 0;
+        mY1 = std::min(dims.y, by1 * b + a);
+    }
+
+    /// The window's rows: [rowsFrom(), rowsTo()).
+    std::size_t rowsFrom() const { return mY0; }
+    std::size_t rowsTo() const { return mY1; }
 
     void push(std::vector<T>&& slice)
     {
         checkInterrupt();
         std::size_t z = mFirst + mRing.size();
         mRing.push_back(std::move(slice));
-        if (mNext && z % 2 == 1) mNext->push(downsample(mRing[mRing.size() - 2], mRing.back()));
+        if (mNext && z % 2 == 1) averageInto(mRing[mRing.size() - 2], mRing.back(), z / 2);
         const std::size_t b = std::size_t(mS.opt.brickSize), a = std::size_t(mS.opt.apron);
-        while (mRow < mBricks[2] && z >= std::min(mDims.z - 1, (mRow + 1) * b + a - 1)) {
+        while (mRow < mBricks[1] && z >= std::min(mDims.z - 1, (mRow + 1) * b + a - 1)) {
             emitRow(mRow);
             ++mRow;
         }
-        // Keep what the next brick row and the pending downsample pair still need.
+        // Keep what the next brick row and the pending pair still need.
         std::size_t keepFrom = mRow * b >= a ? mRow * b - a : 0;
         keepFrom = std::min(keepFrom, z % 2 == 0 ? z : z + 1);
         while (mFirst < keepFrom && !mRing.empty()) {
@@ -428,39 +581,40 @@ public:
 
     void finish()
     {
-        if (mNext) {
-            if (mDims.z % 2 == 1) mNext->push(downsample(mRing.back(), mRing.back()));
-            mNext->finish();
-        }
+        if (mNext && mDims.z % 2 == 1) averageInto(mRing.back(), mRing.back(), mDims.z / 2);
     }
 
 private:
     const std::vector<T>& at(std::size_t z) const { return mRing[z - mFirst]; }
 
-    /// One slice of the next level: the mean of each 2x2x2 block, the last voxel of an odd axis
-    /// standing in for its missing partner.
-    std::vector<T> downsample(const std::vector<T>& s0, const std::vector<T>& s1) const
+    /// Slice @p nz of the next level, over this band's rows: the mean of each 2x2x2 block, the
+    /// last voxel of an odd axis standing in for its missing partner. Bands start at even rows
+    /// (B is even), so every block lies in one band.
+    void averageInto(const std::vector<T>& s0, const std::vector<T>& s1, std::size_t nz) const
     {
-        Dims nd = nextLevelDims(mDims);
-        std::vector<T> out(nd.x * nd.y);
+        const Dims nd = mNext->dims();
+        const std::size_t b = std::size_t(mS.opt.brickSize);
+        const std::size_t j0 = mBy0 * b / 2, j1 = std::min(nd.y, (mBy1 * b + 1) / 2);
+        std::vector<T> out(nd.x * (j1 - j0));
         const std::size_t nx = mDims.x;
-        tbb::parallel_for(std::size_t(0), nd.y, [&](std::size_t j) {
-            std::size_t j0 = 2 * j, j1 = std::min(2 * j + 1, mDims.y - 1);
+        tbb::parallel_for(j0, j1, [&](std::size_t j) {
+            std::size_t y0 = 2 * j - mY0, y1 = std::min(2 * j + 1, mDims.y - 1) - mY0;
             for (std::size_t i = 0; i < nd.x; ++i) {
                 std::size_t i0 = 2 * i, i1 = std::min(2 * i + 1, mDims.x - 1);
-                double sum = double(s0[j0 * nx + i0]) + double(s0[j0 * nx + i1]) + double(s0[j1 * nx + i0]) +
-                             double(s0[j1 * nx + i1]) + double(s1[j0 * nx + i0]) + double(s1[j0 * nx + i1]) +
-                             double(s1[j1 * nx + i0]) + double(s1[j1 * nx + i1]);
-                out[j * nd.x + i] = T(roundToType(mS.type, sum / 8));
+                double sum = double(s0[y0 * nx + i0]) + double(s0[y0 * nx + i1]) +
+                             double(s0[y1 * nx + i0]) + double(s0[y1 * nx + i1]) +
+                             double(s1[y0 * nx + i0]) + double(s1[y0 * nx + i1]) +
+                             double(s1[y1 * nx + i0]) + double(s1[y1 * nx + i1]);
+                out[(j - j0) * nd.x + i] = T(roundToType(mS.type, sum / 8));
             }
         });
-        return out;
+        mNext->write(nz, j0, j1, out.data());
     }
 
     void emitRow(std::size_t bz)
     {
         const int b = mS.opt.brickSize, a = mS.opt.apron, e = b + 2 * a;
-        const std::size_t count = std::size_t(mBricks[0]) * mBricks[1];
+        const std::size_t count = std::size_t(mBricks[0]) * (mBy1 - mBy0);
         const std::size_t chunk = 64;
         std::vector<BrickRecord> recs(chunk);
         std::vector<openvdb::GridBase::Ptr> grids(chunk);
@@ -471,7 +625,8 @@ private:
                 std::size_t idx = first + c;
                 BrickRecord r;
                 r.level = mLevel;
-                r.coord = {std::uint32_t(idx % mBricks[0]), std::uint32_t(idx / mBricks[0]), std::uint32_t(bz)};
+                r.coord = {std::uint32_t(idx % mBricks[0]), mBy0 + std::uint32_t(idx / mBricks[0]),
+                           std::uint32_t(bz)};
                 std::vector<float> v(std::size_t(e) * e * e);
                 auto clampTo = [](long long x, std::size_t size) {
                     return std::size_t(std::clamp<long long>(x, 0, (long long)size - 1));
@@ -479,7 +634,7 @@ private:
                 for (int k = 0; k < e; ++k) {
                     const std::vector<T>& slice = at(clampTo((long long)bz * b - a + k, mDims.z));
                     for (int j = 0; j < e; ++j) {
-                        std::size_t y = clampTo((long long)r.coord[1] * b - a + j, mDims.y);
+                        std::size_t y = clampTo((long long)r.coord[1] * b - a + j, mDims.y) - mY0;
                         for (int i = 0; i < e; ++i) {
                             std::size_t x = clampTo((long long)r.coord[0] * b - a + i, mDims.x);
                             v[(std::size_t(k) * e + j) * e + i] = float(slice[y * mDims.x + x]);
@@ -500,33 +655,26 @@ private:
 
     std::uint32_t mLevel;
     Dims mDims;
+    std::uint32_t mBy0, mBy1;
     Shared& mS;
-    LevelStream* mNext;
-    std::array<std::uint32_t, 3> mBricks{};
+    TempLevel<T>* mNext;
+    std::array<std::uint32_t, 2> mBricks{};  ///< along x and z
+    std::size_t mY0 = 0, mY1 = 0;            ///< the window's rows
     std::deque<std::vector<T>> mRing;
     std::size_t mFirst = 0, mRow = 0;
 };
 
+/// Source floats -> store values, noting the value range and non-finite voxels of rows
+/// [own0, own1) (the band's own rows: the apron rows are some other band's).
 template <typename T>
-void streamLevels(SliceSource& src, Shared& s, const std::vector<Dims>& dims, StoreInfo& info)
+void takeValues(const float* in, std::size_t nx, std::size_t rows, std::size_t own0,
+                std::size_t own1, StoreInfo& info, bool& any, T* out)
 {
-    std::vector<std::unique_ptr<LevelStream<T>>> levels(dims.size());
-    for (std::size_t k = dims.size(); k-- > 0;)
-        levels[k] = std::make_unique<LevelStream<T>>(std::uint32_t(k), dims[k], s, k + 1 < dims.size() ? levels[k + 1].get() : nullptr);
-    const Dims d = dims[0];
-    const std::size_t plane = d.x * d.y;
-    const std::size_t slab = std::max<std::size_t>(1, std::min<std::size_t>(d.z, (std::size_t(8) << 20) / std::max<std::size_t>(1, plane)));
-    std::vector<float> buf;
-    bool any = false;
-    for (std::size_t z0 = 0; z0 < d.z; z0 += slab) {
-        checkInterrupt();  // Ctrl-C: the temporary store is removed below, nothing is left behind
-        std::size_t n = std::min(slab, d.z - z0);
-        buf.resize(plane * n);
-        src.readSlab(z0, n, buf.data());
-        for (std::size_t s2 = 0; s2 < n; ++s2) {
-            std::vector<T> slice(plane);
-            for (std::size_t i = 0; i < plane; ++i) {
-                float v = buf[s2 * plane + i];
+    for (std::size_t r = 0; r < rows; ++r) {
+        const bool own = r >= own0 && r < own1;
+        for (std::size_t i = r * nx; i < (r + 1) * nx; ++i) {
+            const float v = in[i];
+            if (own) {
                 if (std::isfinite(v)) {
                     if (!any) info.valueMin = info.valueMax = v, any = true;
                     info.valueMin = std::min(info.valueMin, double(v));
@@ -534,12 +682,96 @@ void streamLevels(SliceSource& src, Shared& s, const std::vector<Dims>& dims, St
                 } else {
                     ++info.nonFinite;
                 }
-                slice[i] = T(v);
             }
-            levels[0]->push(std::move(slice));
+            out[i] = T(v);
         }
     }
-    levels[0]->finish();
+}
+
+/// Slices read at once: about 8 MiB of floats, at least one.
+std::size_t slabSlices(std::size_t sliceValues, std::size_t depth)
+{
+    return std::max<std::size_t>(
+        1, std::min<std::size_t>(depth,
+                                 (std::size_t(8) << 20) / std::max<std::size_t>(1, sliceValues)));
+}
+
+/// Level 0 of a source that reads whole slices only, copied to a temporary level file so that its
+/// bands can be read in any order.
+template <typename T>
+std::unique_ptr<TempLevel<T>> copySource(SliceSource& src, const std::string& path, StoreInfo& info,
+                                         bool& any, bool progress)
+{
+    const Dims d = src.dims();
+    auto level = std::make_unique<TempLevel<T>>(path, d);
+    Progress shown("convert: reading the source", "slices", d.z, progress);
+    const std::size_t plane = d.x * d.y, slab = slabSlices(plane, d.z);
+    std::vector<float> buf;
+    std::vector<T> values;
+    for (std::size_t z0 = 0; z0 < d.z; z0 += slab) {
+        checkInterrupt();
+        const std::size_t n = std::min(slab, d.z - z0);
+        buf.resize(plane * n);
+        values.resize(plane * n);
+        src.readSlab(z0, n, buf.data());
+        takeValues(buf.data(), d.x, d.y * n, 0, d.y * n, info, any, values.data());
+        for (std::size_t k = 0; k < n; ++k) level->write(z0 + k, 0, d.y, values.data() + k * plane);
+        shown.update(z0 + n);
+    }
+    shown.finish();
+    return level;
+}
+
+template <typename T>
+void streamLevels(SliceSource& src, Shared& s, const std::vector<Plan>& plans,
+                  const std::string& dir, StoreInfo& info)
+{
+    bool any = false;
+    std::unique_ptr<TempLevel<T>> input;  // level k's voxels, where they are not read from src
+    if (plans[0].copied) input = copySource<T>(src, dir + "/.level-0", info, any, s.opt.progress);
+    for (std::size_t k = 0; k < plans.size(); ++k) {
+        const Dims d = plans[k].dims;
+        std::unique_ptr<TempLevel<T>> next;
+        if (k + 1 < plans.size())
+            next = std::make_unique<TempLevel<T>>(dir + "/.level-" + std::to_string(k + 1),
+                                                  plans[k + 1].dims);
+        const std::uint32_t rows = bricksAlong(d.y, s.opt.brickSize);
+        for (std::uint32_t by0 = 0; by0 < rows; by0 += plans[k].bandRows) {
+            BandStream<T> band(std::uint32_t(k), d, by0, std::min(rows, by0 + plans[k].bandRows), s,
+                               next.get());
+            const std::size_t y0 = band.rowsFrom(), y1 = band.rowsTo(), window = d.x * (y1 - y0);
+            const std::size_t own0 = by0 * std::size_t(s.opt.brickSize) - y0,
+                              own1 = std::min(d.y, std::size_t(by0 + plans[k].bandRows) *
+                                                       std::size_t(s.opt.brickSize)) -
+                                     y0;
+            const std::size_t slab = slabSlices(window, d.z);
+            std::vector<float> buf;
+            std::vector<T> values;
+            for (std::size_t z0 = 0; z0 < d.z; z0 += slab) {
+                // Ctrl-C: the temporary store is removed by the caller, nothing is left behind.
+                checkInterrupt();
+                const std::size_t n = std::min(slab, d.z - z0);
+                values.resize(window * n);
+                if (input) {
+                    input->read(z0, n, y0, y1, values.data());
+                } else {
+                    buf.resize(window * n);
+                    if (y0 == 0 && y1 == d.y)
+                        src.readSlab(z0, n, buf.data());
+                    else
+                        src.readRows(z0, n, y0, y1, buf.data());
+                    for (std::size_t z = 0; z < n; ++z)
+                        takeValues(buf.data() + z * window, d.x, y1 - y0, own0, own1, info, any,
+                                   values.data() + z * window);
+                }
+                for (std::size_t z = 0; z < n; ++z)
+                    band.push(std::vector<T>(values.begin() + std::ptrdiff_t(z * window),
+                                             values.begin() + std::ptrdiff_t((z + 1) * window)));
+            }
+            band.finish();
+        }
+        input = std::move(next);
+    }
 }
 
 }  // namespace
@@ -588,7 +820,8 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
         total += li.brickCount();
         info.levels.push_back(li);
     }
-    checkWorkingSet(dims, total, info.type, opt, source.description());
+    const std::vector<Plan> plans = planLevels(dims, info.type, opt, source.readsRows());
+    checkWorkingSet(plans, total, info.type, opt, source.description(), parent.string());
     std::string tmp =
         (parent / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
     std::error_code ec;
@@ -616,9 +849,15 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
         Progress progress("convert", "bricks", total, opt.progress);
         Shared s{opt, info.type, BrickMaker(opt, info.type, info.spacing), writer, records, progress};
         switch (info.type) {
-        case ValueType::U8: streamLevels<std::uint8_t>(source, s, dims, info); break;
-        case ValueType::U16: streamLevels<std::uint16_t>(source, s, dims, info); break;
-        case ValueType::F32: streamLevels<float>(source, s, dims, info); break;
+            case ValueType::U8:
+                streamLevels<std::uint8_t>(source, s, plans, tmp, info);
+                break;
+            case ValueType::U16:
+                streamLevels<std::uint16_t>(source, s, plans, tmp, info);
+                break;
+            case ValueType::F32:
+                streamLevels<float>(source, s, plans, tmp, info);
+                break;
         }
         writer.finish();
         writer.placeRecords(records);
@@ -649,6 +888,8 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
 
     ConvertReport rep;
     rep.info = info;
+    for (const Plan& p : plans) rep.bands.push_back(p.bands);
+    rep.sourceCopied = plans[0].copied;
     for (const auto& f : info.files) rep.storeBytes += fs::file_size(fs::path(path) / f);
     rep.storeBytes += fs::file_size(fs::path(path) / store::kIndex) + fs::file_size(fs::path(path) / store::kManifest);
     rep.sourceBytes = d.x * d.y * d.z * valueTypeSize(info.type);

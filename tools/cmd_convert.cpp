@@ -43,6 +43,11 @@ int runConvert(const std::vector<std::string>& args)
         app.add_option("--quantize", opt.quantize,
                        "lossy: quantise with this absolute error bound (data units, > 0)");
     app.add_option("--bricks-per-file", opt.bricksPerFile, "bricks per OpenVDB file")->capture_default_str();
+    double memoryMiB = 0;
+    auto* memory = app.add_option(
+        "--memory", memoryMiB,
+        "MiB for the slices being cut into bricks (default: a quarter of this machine's memory, at "
+        "most 2048); a level whose slices need more is cut in bands of brick rows");
     app.add_flag("--force", opt.force, "replace an existing store");
     app.add_flag("--json", json, "print a JSON summary");
     app.add_flag("--no-progress", noProgress, "never show a progress display");
@@ -52,6 +57,12 @@ int runConvert(const std::vector<std::string>& args)
         throw ValueError("--quantize: expected an absolute error bound > 0, got " +
                          std::to_string(opt.quantize) + " (leave it out to store losslessly)");
     opt.progress = !noProgress && !json;
+    if (memory->count() > 0) {
+        if (!(memoryMiB > 0) || !(memoryMiB < 1e12))
+            throw ValueError("--memory: expected a positive number of MiB, got " +
+                             std::to_string(memoryMiB));
+        opt.memoryBudget = std::max<std::size_t>(1, std::size_t(memoryMiB * double(1 << 20)));
+    }
 
     std::unique_ptr<SliceSource> source;
     if (!generate.empty() == !input.empty()) throw ValueError("give exactly one of a source file or --generate");
@@ -83,6 +94,12 @@ int runConvert(const std::vector<std::string>& args)
         std::string description() const override { return inner->description(); }
         ConversionLoss loss() const override { return inner->loss(); }
         void readSlab(std::size_t z0, std::size_t n, float* out) override { inner->readSlab(z0, n, out); }
+        bool readsRows() const override { return inner->readsRows(); }
+        void readRows(std::size_t z0, std::size_t n, std::size_t y0, std::size_t y1,
+                      float* out) override
+        {
+            inner->readRows(z0, n, y0, y1, out);
+        }
     };
     if (spacing.size() == 3) {
         for (double s : spacing)
@@ -104,8 +121,12 @@ int runConvert(const std::vector<std::string>& args)
     double ratio = rep.storeBytes ? double(rep.sourceBytes) / double(rep.storeBytes) : 0;
     if (json) {
         nlohmann::json levels = nlohmann::json::array();
-        for (const LevelInfo& l : s.levels)
-            levels.push_back({{"dims", {l.dims.x, l.dims.y, l.dims.z}}, {"bricks", l.brickCount()}});
+        for (std::size_t k = 0; k < s.levels.size(); ++k) {
+            const LevelInfo& l = s.levels[k];
+            levels.push_back({{"dims", {l.dims.x, l.dims.y, l.dims.z}},
+                              {"bricks", l.brickCount()},
+                              {"bands", rep.bands.at(k)}});
+        }
         nlohmann::json j = {{"store", output},
                             {"source", s.source},
                             {"dims", {s.dims.x, s.dims.y, s.dims.z}},
@@ -119,6 +140,7 @@ int runConvert(const std::vector<std::string>& args)
                             {"store_bytes", rep.storeBytes},
                             {"ratio", ratio},
                             {"seconds", rep.seconds},
+                            {"source_copied", rep.sourceCopied},
                             {"inexact_voxels", rep.loss.inexactVoxels},
                             {"max_conversion_error", rep.loss.maxError},
                             {"voxels_per_second",
@@ -129,6 +151,10 @@ int runConvert(const std::vector<std::string>& args)
                     s.source.c_str(), output.c_str(), s.levels.size(), (unsigned long long)s.bricks,
                     (unsigned long long)s.constantBricks, s.files.size(), rep.sourceBytes / 1e6, rep.storeBytes / 1e6, ratio,
                     rep.seconds);
+        if (rep.bands.at(0) > 1)
+            std::printf(
+                "level 0 cut in %u bands of brick rows%s\n", unsigned(rep.bands[0]),
+                rep.sourceCopied ? " (the source was copied to a temporary file first)" : "");
     }
     return 0;
 }

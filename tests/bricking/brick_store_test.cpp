@@ -103,6 +103,135 @@ TEST_F(StoreTest, NonFiniteVoxelsRoundTripBitExactly)
     EXPECT_GT(flagged, 0u);
 }
 
+/// Two stores of one volume hold the same bricks: the same records (but for where each brick
+/// lies) and, brick by brick, the same values bit for bit, apron included.
+void expectSameBricks(const BrickStore& a, const BrickStore& b)
+{
+    ASSERT_EQ(a.records().size(), b.records().size());
+    ASSERT_EQ(a.info().levels.size(), b.info().levels.size());
+    for (std::size_t i = 0; i < a.records().size(); ++i) {
+        const BrickRecord &ra = a.records()[i], &rb = b.records()[i];
+        ASSERT_EQ(std::tie(ra.level, ra.coord, ra.flags, ra.crc),
+                  std::tie(rb.level, rb.coord, rb.flags, rb.crc))
+            << brickName(ra);
+        EXPECT_EQ(std::memcmp(&ra.min, &rb.min, sizeof ra.min), 0) << brickName(ra);
+        EXPECT_EQ(std::memcmp(&ra.max, &rb.max, sizeof ra.max), 0) << brickName(ra);
+        const std::vector<float> va = a.read(ra).values, vb = b.read(rb).values;
+        ASSERT_EQ(va.size(), vb.size());
+        ASSERT_EQ(std::memcmp(va.data(), vb.data(), va.size() * sizeof(float)), 0) << brickName(ra);
+    }
+}
+
+/// A source that reads whole slices in order only (as the compressed file formats do).
+class SlicesOnly final : public SliceSource {
+public:
+    explicit SlicesOnly(const Volume& v) : mInner(volumeSource(v)) {}
+    Dims dims() const override { return mInner->dims(); }
+    ValueType type() const override { return mInner->type(); }
+    std::string description() const override { return "slices only"; }
+    void readSlab(std::size_t z0, std::size_t count, float* out) override
+    {
+        EXPECT_EQ(z0, mNext) << "slabs out of order";
+        mNext = z0 + count;
+        mInner->readSlab(z0, count, out);
+    }
+
+private:
+    std::unique_ptr<SliceSource> mInner;
+    std::size_t mNext = 0;
+};
+
+TEST_F(StoreTest, BandsOfBrickRowsGiveTheStoreWholeSlicesGive)
+{
+    // A memory budget smaller than one brick row cuts every level into bands of one brick row
+    // (read with their apron rows, each over all z); the pyramid's 2x2x2 blocks and the aprons
+    // across band edges must come out as they do from whole slices. Odd and prime sizes, both
+    // aprons, u16 and f32 with non-finite voxels, a source that reads rows and one that reads
+    // whole slices only (copied to a temporary file first).
+    for (int apron : {1, 2})
+        for (ValueType t : {ValueType::U16, ValueType::F32}) {
+            Volume v = generateVolume("marschner-lobb", {45, 77, 23}, t);
+            if (t == ValueType::F32) {
+                v.set(3, 8, 5, std::nan(""));  // in band 1's own rows, and band 0's apron
+                v.set(44, 76, 22, INFINITY);   // the last voxel
+                v.set(0, 7, 0, -INFINITY);     // band 0's last own row
+            }
+            ConvertOptions opt;
+            opt.brickSize = 8;
+            opt.apron = apron;
+            opt.progress = false;
+            const std::string name = "w" + std::to_string(apron) + valueTypeName(t);
+            auto whole = volumeSource(v);
+            const ConvertReport wr = convertToStore(*whole, path(name), opt);
+            for (std::size_t k = 0; k < wr.bands.size(); ++k) EXPECT_EQ(wr.bands[k], 1u);
+            opt.memoryBudget = 1;
+            for (bool rows : {true, false}) {
+                SCOPED_TRACE(name + (rows ? " rows" : " slices only"));
+                std::unique_ptr<SliceSource> src =
+                    rows ? volumeSource(v) : std::make_unique<SlicesOnly>(v);
+                const std::string banded = name + (rows ? "-rows" : "-slices");
+                const ConvertReport br = convertToStore(*src, path(banded), opt);
+                ASSERT_EQ(br.bands.size(), wr.info.levels.size());
+                for (std::size_t k = 0; k < br.bands.size(); ++k)
+                    EXPECT_EQ(br.bands[k], wr.info.levels[k].bricks[1]) << "level " << k;
+                EXPECT_EQ(br.sourceCopied, !rows);
+                EXPECT_EQ(br.info.valueMin, wr.info.valueMin);
+                EXPECT_EQ(br.info.valueMax, wr.info.valueMax);
+                EXPECT_EQ(br.info.nonFinite, wr.info.nonFinite);
+                EXPECT_EQ(br.info.nonFinite, t == ValueType::F32 ? 3u : 0u);
+                expectSameBricks(*BrickStore::open(path(name)), *BrickStore::open(path(banded)));
+                // The temporary level files are gone: the store holds its bricks, index and
+                // manifest only.
+                for (const auto& e : fs::directory_iterator(path(banded))) {
+                    const std::string f = e.path().filename().string();
+                    EXPECT_TRUE(f == store::kManifest || f == store::kIndex ||
+                                f.rfind("bricks-", 0) == 0)
+                        << f;
+                }
+            }
+        }
+}
+
+TEST_F(StoreTest, RawSourcesReadBandsOfRows)
+{
+    // A raw file is read band by band where it does not fit (its rows are where the band's
+    // rows are), big-endian i16 here, and gives the store whole slices give.
+    const Dims d{19, 40, 9};
+    std::vector<std::int16_t> values(d.x * d.y * d.z);
+    for (std::size_t i = 0; i < values.size(); ++i)
+        values[i] = std::int16_t(int(i * 7919 % 65536) - 32768);
+    std::string bytes(values.size() * 2, '\0');
+    for (std::size_t i = 0; i < values.size(); ++i) {
+        const auto u = std::uint16_t(values[i]);
+        bytes[2 * i] = char(u >> 8);
+        bytes[2 * i + 1] = char(u & 0xff);
+    }
+    const std::string file = path("v.raw");
+    std::ofstream(file, std::ios::binary) << "HDR" << bytes;
+    RawSpec spec;
+    spec.path = file;
+    spec.dims = d;
+    spec.type = RawType::I16;
+    spec.endian = Endian::Big;
+    spec.offset = 3;
+    ConvertOptions opt;
+    opt.brickSize = 4;
+    opt.progress = false;
+    auto whole = openRawSource(spec);
+    EXPECT_TRUE(whole->readsRows());
+    convertToStore(*whole, path("whole"), opt);
+    opt.memoryBudget = 1;
+    auto banded = openRawSource(spec);
+    const ConvertReport r = convertToStore(*banded, path("banded"), opt);
+    EXPECT_EQ(r.bands[0], 10u);
+    EXPECT_FALSE(r.sourceCopied);
+    auto a = BrickStore::open(path("whole")), b = BrickStore::open(path("banded"));
+    expectSameBricks(*a, *b);
+    const Volume level0 = denseLevel(*b, 0);
+    for (std::size_t i = 0; i < values.size(); ++i)
+        ASSERT_EQ(float(level0.value(i)), float(values[i])) << "voxel " << i;
+}
+
 TEST_F(StoreTest, ZipIsReallyUsedForTheBrickGrids)
 {
     // OpenVDB drops zip for fog volumes and level sets; bricks are GRID_UNKNOWN so it is kept.

@@ -614,6 +614,60 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
     EXPECT_NE(errorOf([&] { openNiftiSource(path("junk.nii")); }).find("junk.nii: not a readable NIfTI file"), std::string::npos);
 }
 
+/// Rows [y0, y1) of slices [z0, z0 + n) read by readRows hold the pattern.
+void expectPatternRows(SliceSource& s, std::size_t z0, std::size_t n, std::size_t y0,
+                       std::size_t y1)
+{
+    ASSERT_TRUE(s.readsRows()) << s.description();
+    const Dims d = s.dims();
+    std::vector<float> rows(d.x * (y1 - y0) * n);
+    s.readRows(z0, n, y0, y1, rows.data());
+    for (std::size_t k = 0; k < n; ++k)
+        for (std::size_t j = y0; j < y1; ++j)
+            for (std::size_t i = 0; i < d.x; ++i)
+                ASSERT_EQ(rows[(k * (y1 - y0) + (j - y0)) * d.x + i], pattern(i, j, z0 + k))
+                    << s.description() << " " << i << "," << j << "," << z0 + k;
+}
+
+TEST_F(SourceTest, UncompressedFilesReadRowsWhereTheyLie)
+{
+    // What a conversion in bands reads: some rows of some slices, in any order, from where they
+    // lie in the file (after an attached header, in a detached data file, after vox_offset).
+    // Compressed data, and samples that do not convert to float exactly (a band's apron rows
+    // are read twice, and their loss must be counted once), are read whole slices in order.
+    const Dims d{6, 5, 4};
+    writeNrrd(path("a.nrrd"), d, "raw", false);
+    writeNrrd(path("h.nhdr"), d, "raw", true);
+    writeNrrd(path("g.nrrd"), d, "gzip", false);
+    nifti_set_debug_level(0);
+    writeNifti(path("v.nii"), d, DT_INT16);
+    writeNifti(path("v.nii.gz"), d, DT_INT16);
+    for (const char* f : {"a.nrrd", "h.nhdr", "v.nii"}) {
+        auto s =
+            fs::path(f).extension() == ".nii" ? openNiftiSource(path(f)) : openNrrdSource(path(f));
+        expectPatternRows(*s, 2, 2, 1, 4);
+        expectPatternRows(*s, 0, 1, 4, 5);
+        expectPatternRows(*s, 0, 4, 0, 5);
+    }
+    EXPECT_FALSE(openNrrdSource(path("g.nrrd"))->readsRows());
+    EXPECT_FALSE(openNiftiSource(path("v.nii.gz"))->readsRows());
+    {
+        std::ofstream h(path("i.nhdr"));
+        h << "NRRD0004\ntype: int32\ndimension: 3\nsizes: 6 5 4\nencoding: raw\nendian: little\n"
+             "data file: i.raw\n";
+        std::ofstream(path("i.raw"), std::ios::binary) << std::string(6 * 5 * 4 * 4, '\0');
+    }
+    EXPECT_FALSE(openNrrdSource(path("i.nhdr"))->readsRows());
+    // A data file that is short is reported with the slice where its data end (here 67 bytes:
+    // 2 slices of 30 and 7 bytes of the third), as a reading of whole slices reports it.
+    fs::resize_file(path("h.raw"), 6 * 5 * 2 + 7);
+    auto cut = openNrrdSource(path("h.nhdr"));
+    std::vector<float> rows(6 * 3);
+    const std::string e = errorOf([&] { cut->readRows(3, 1, 1, 4, rows.data()); });
+    EXPECT_NE(e.find("h.nhdr: the data end in slice 2 (67 of the 120 bytes"), std::string::npos)
+        << e;
+}
+
 void writeTiffPages(const std::string& file, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& sizes, std::size_t firstZ = 0)
 {
     TIFF* t = TIFFOpen(file.c_str(), "w");

@@ -30,6 +30,32 @@ if "$BIN" convert "$T/v.raw" --dims 16 12 10 --type u16 --brick-size 8 -o "$T/go
 if vdb_print "$T/good.bcs/bricks-0000.vdb" > /dev/null 2>&1 || ! command -v vdb_print > /dev/null; then
     ok vdb-print-lists-bricks; else bad vdb-print-lists-bricks; fi
 
+# Slices wider than the memory budget: cut in bands of brick rows, reported, and verified.
+if "$BIN" convert "$T/v.raw" --dims 16 12 10 --type u16 --brick-size 4 --memory 0.0001 -o "$T/band.bcs" --no-progress --json > "$T/band.json" &&
+   "$BIN" info "$T/band.bcs" --verify --json | grep -q '"ok": true' &&
+   /usr/bin/python3 -c "
+import json,sys; d=json.load(open(sys.argv[1]))
+sys.exit(0 if d['levels'][0]['bands'] == 3 and not d['source_copied'] else 1)" "$T/band.json"; then
+    ok banded-raw; else bad banded-raw; fi
+# A NRRD of raw data is read row by row like the raw file; one of gzip data (read front to back
+# only) is copied to a temporary file first, which does not stay in the store.
+gzip -c "$T/v.raw" > "$T/v.raw.gz"
+printf 'NRRD0004\ntype: ushort\ndimension: 3\nsizes: 16 12 10\nendian: little\nencoding: raw\ndata file: v.raw\n' > "$T/v.nhdr"
+printf 'NRRD0004\ntype: ushort\ndimension: 3\nsizes: 16 12 10\nendian: little\nencoding: gzip\ndata file: v.raw.gz\n' > "$T/vz.nhdr"
+banded_nrrd=1
+for n in v vz; do
+    if ! "$BIN" convert "$T/$n.nhdr" --brick-size 4 --memory 0.0001 -o "$T/band-$n.bcs" --no-progress --json > "$T/band-$n.json" ||
+       ! "$BIN" info "$T/band-$n.bcs" --verify --json | grep -q '"ok": true' ||
+       ! /usr/bin/python3 -c "
+import json,sys; d=json.load(open(sys.argv[1]))
+sys.exit(0 if d['levels'][0]['bands'] == 3 and d['source_copied'] == (sys.argv[2] == 'vz') else 1)" "$T/band-$n.json" "$n" ||
+       [ -n "$(ls -A "$T/band-$n.bcs" | grep -v -e '^bricks-' -e '^bricks.index$' -e '^manifest.json$')" ]; then
+        banded_nrrd=0; echo "banded conversion of $n.nhdr failed"
+    fi
+done
+if [ $banded_nrrd -eq 1 ]; then ok banded-nrrd-rows-and-copied; else bad banded-nrrd-rows-and-copied; fi
+expect_error memory-option "--memory: expected a positive number of MiB" convert "$T/v.raw" --dims 16 12 10 --type u16 --memory 0 -o "$T/out.bcs"
+
 # The read benchmark for every codec (uncompressed buffers have no size field to read), with
 # values of both signs.
 bench_ok=1
@@ -110,7 +136,7 @@ sys.exit(0 if not p['complete'] and p['rays_with_stand_in'] > 0 and d['complete'
 cp -r "$T/ml.bcs" "$T/broken.bcs"
 truncate -s $(( $(stat -c %s "$T/broken.bcs/bricks-0000.vdb") / 2 )) "$T/broken.bcs/bricks-0000.vdb"
 printf '{"volume": {"store": "broken.bcs"}, %s}\n' "$TFJ" > "$T/broken.json"
-expect_error unreadable-brick "brick L" render "$T/broken.json" -o "$T/out.exr"
+expect_error unreadable-brick "brick L" render "$T/broken.json" -o "$T/out.exr" --no-progress
 if "$BIN" render "$T/broken.json" -o "$T/tolerated.exr" --tolerate-missing --json > "$T/tol.json" &&
    /usr/bin/python3 -c "
 import json,sys; d=json.load(open(sys.argv[1])); m=d['out_of_core']['missing_bricks']
