@@ -9,8 +9,13 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfStdIO.h>
 #include <ImfStringAttribute.h>
 #include <ImathBox.h>
+
+#include <sys/stat.h>
+
+#include <fstream>
 
 namespace brickcast {
 
@@ -28,9 +33,27 @@ void writeExr(const Image& image, const std::string& path)
                 fb.insert(name, Imf::Slice(Imf::FLOAT, (char*)data.data(), sizeof(float),
                                            sizeof(float) * std::size_t(image.width())));
             }
+            // OpenEXR seeks back to write the table of line offsets, which a pipe, FIFO or device
+            // cannot: there, the file is made in memory and then written out in order.
+            struct stat st {};
+            if (::stat(tmp.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+                Imf::StdOSStream memory;
+                {
+                    Imf::OutputFile file(memory, header);
+                    file.setFrameBuffer(fb);
+                    file.writePixels(image.height());
+                }
+                const std::string bytes = memory.str();
+                std::ofstream out(tmp, std::ios::binary);
+                if (!out.write(bytes.data(), std::streamsize(bytes.size())) || !out.flush())
+                    throw IoError(path + ": cannot write EXR (the output takes no more bytes)");
+                return;
+            }
             Imf::OutputFile file(tmp.c_str(), header);
             file.setFrameBuffer(fb);
             file.writePixels(image.height());
+        } catch (const Error&) {
+            throw;
         } catch (const std::exception& e) {
             throw IoError(path + ": cannot write EXR (" + e.what() + ")");
         }

@@ -5,7 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
 
 namespace brickcast {
 namespace {
@@ -64,6 +68,36 @@ TEST(Png, SrgbEncodesClampedLinearColour)
     for (std::size_t i = 0; i < a.pixelCount(); ++i)
         EXPECT_EQ(b.rgb[3 * i], srgbEncode(a.channel("R")[i]));
     fs::remove(path);
+}
+
+TEST(Exr, PipesAndFifosGetTheWholeFile)
+{
+    // A pipe cannot seek, where OpenEXR seeks back to write its table of line offsets: the bytes
+    // that come out of the pipe are a complete EXR with the same channels and attributes. The
+    // image is small enough for the pipe's buffer, so no reader needs to run beside the writer.
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    const Image img = testImage();
+    writeExr(img, "/proc/self/fd/" + std::to_string(fds[1]));
+    ::close(fds[1]);
+    std::string bytes;
+    char buf[4096];
+    for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) bytes.append(buf, std::size_t(n));
+    ::close(fds[0]);
+    const std::string file = tempPath("from_pipe.exr");
+    std::ofstream(file, std::ios::binary) << bytes;
+    const Image back = readExr(file);
+    fs::remove(file);
+    ASSERT_EQ(back.width(), img.width());
+    ASSERT_EQ(back.height(), img.height());
+    auto sorted = [](std::vector<std::string> v) {
+        std::sort(v.begin(), v.end());
+        return v;
+    };
+    EXPECT_EQ(sorted(back.channelNames()), sorted(img.channelNames()));
+    for (const auto& name : img.channelNames())
+        EXPECT_EQ(back.channel(name), img.channel(name)) << name;
+    EXPECT_EQ(back.attributes().at("brickcast:rays"), "6");
 }
 
 TEST(Exr, UnwritableTargetIsAnIoErrorAndLeavesNothing)
