@@ -83,10 +83,17 @@ public:
 
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
-        const std::size_t nx = mDims.x, ny = mDims.y;
+        readRows(z0, count, 0, mDims.y, out);
+    }
+    /// The grid is in memory (a double grid already as floats, its loss counted once).
+    bool readsRows() const override { return true; }
+    void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
+                  float* out) override
+    {
+        const std::size_t nx = mDims.x, ny = y1 - y0;
         tbb::parallel_for(std::size_t(0), count * ny, [&](std::size_t row) {
             auto acc = mGrid->getConstAccessor();
-            int k = int(z0 + row / ny) + mBox.min().z(), j = int(row % ny) + mBox.min().y();
+            int k = int(z0 + row / ny) + mBox.min().z(), j = int(y0 + row % ny) + mBox.min().y();
             for (std::size_t i = 0; i < nx; ++i)
                 out[row * nx + i] = acc.getValue(openvdb::Coord(int(i) + mBox.min().x(), j, k));
         });

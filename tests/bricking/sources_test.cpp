@@ -728,6 +728,14 @@ TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
     ASSERT_EQ(s->dims(), (Dims{5, 4, 3}));
     Volume v = readWholeSource(*s);
     EXPECT_EQ(v.value(4, 3, 2), pattern(4, 3, 2) + 1);
+    // Rows of slices, as a conversion in bands reads them, from the grid's bounding box.
+    ASSERT_TRUE(s->readsRows());
+    std::vector<float> rows(5 * 2 * 2);
+    s->readRows(1, 2, 1, 3, rows.data());
+    for (std::size_t k = 0; k < 2; ++k)
+        for (std::size_t j = 0; j < 2; ++j)
+            for (std::size_t i = 0; i < 5; ++i)
+                EXPECT_EQ(rows[(k * 2 + j) * 5 + i], pattern(i, j + 1, k + 1) + 1) << i << j << k;
     auto sphere = openVdbSource(path("g.vdb"), "sphere");
     Volume sv = readWholeSource(*sphere);
     Dims sd = sphere->dims();
