@@ -109,7 +109,11 @@ void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* ou
 VoxelStream::VoxelStream(std::FILE* file, bool gzip, std::string name, Layout layout)
     : mFile(file), mName(std::move(name)), mLayout(layout)
 {
-    if (!gzip) mStart = std::max<off_t>(0, ftello(file));
+    if (!gzip) {
+        struct stat st {};
+        mStart = ftello(file);
+        mSeekable = mStart >= 0 && ::fstat(fileno(file), &st) == 0 && S_ISREG(st.st_mode);
+    }
     if (gzip) {
         // zlib reads from its own descriptor, starting where the FILE stands.
         const off_t pos = ftello(file);

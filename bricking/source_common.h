@@ -55,8 +55,8 @@ public:
     void read(void* out, std::size_t bytes);
     /// The voxel bytes read so far.
     std::uint64_t consumed() const { return mConsumed; }
-    /// Whether readAt works: a plain file (gzip data can only be read in order).
-    bool seekable() const { return !mGz; }
+    /// Whether readAt works: a regular file (gzip data, pipes and devices are read in order).
+    bool seekable() const { return mSeekable; }
     /// Reads @p bytes from voxel byte @p at (counted from where the stream started), without
     /// moving the stream; only where seekable(). @throw FormatError naming the file and the slice
     /// where the data end when fewer remain.
@@ -72,7 +72,8 @@ private:
     Layout mLayout;
     std::uint64_t mConsumed = 0;
     std::uint64_t mSkipped = 0;  ///< bytes stepped over before the voxels
-    off_t mStart = 0;            ///< plain files: where in the file the voxels start
+    off_t mStart = 0;            ///< seekable files: where in the file the voxels start
+    bool mSeekable = false;
 };
 
 }  // namespace brickcast::detail

@@ -106,8 +106,10 @@ std::string gib(double bytes)
 std::vector<Plan> planLevels(const std::vector<Dims>& dims, ValueType type,
                              const ConvertOptions& opt, bool readsRows)
 {
+    // A budget beyond half the machine's memory would only make the working-set check refuse
+    // what smaller bands convert.
     const double budget = opt.memoryBudget > 0
-                              ? double(opt.memoryBudget)
+                              ? std::min(double(opt.memoryBudget), physicalMemory() / 2)
                               : std::min(double(std::size_t(2) << 30), physicalMemory() / 4);
     std::vector<Plan> plans;
     for (const Dims& d : dims) {
@@ -141,6 +143,12 @@ void checkWorkingSet(const std::vector<Plan>& plans, std::size_t bricks, ValueTy
     const double e = opt.brickSize + 2 * opt.apron;
     double band = 0;
     for (const Plan& p : plans) band = std::max(band, bandBytes(p.dims, p.bandRows, type, opt));
+    // Copying a source that reads whole slices takes one slab of them (about 8 MiB, at least a
+    // slice) as floats and as store values.
+    const Dims& d0 = plans[0].dims;
+    if (plans[0].copied)
+        band = std::max(band, std::max(double(8 << 20), double(d0.x) * double(d0.y) * 4.0) *
+                                  (1 + double(valueTypeSize(type)) / sizeof(float)));
     const double bytes = band + 2.0 * opt.bricksPerFile * e * e * e * sizeof(float) +
                          double(bricks) * sizeof(BrickRecord);
     const double physical = physicalMemory();
@@ -474,7 +482,8 @@ struct Shared {
     BrickMaker maker;
     FileWriter& writer;
     std::vector<BrickRecord>& records;
-    Progress& progress;
+    std::uint64_t bricksTotal = 0;
+    std::unique_ptr<Progress> progress;  ///< made once the source is read (or copied)
     std::uint64_t bricksDone = 0;
 };
 
@@ -490,12 +499,11 @@ public:
         if (mFd < 0)
             throw IoError(mPath + ": cannot create a temporary level file (" +
                           std::strerror(errno) + ")");
-    }
-    ~TempLevel()
-    {
-        ::close(mFd);
+        // Only the descriptor is used: unlinked now, the file goes with the process however it
+        // ends (a second Ctrl-C, a kill, the out-of-memory killer), and is never left behind.
         ::unlink(mPath.c_str());
     }
+    ~TempLevel() { ::close(mFd); }
     TempLevel(const TempLevel&) = delete;
     TempLevel& operator=(const TempLevel&) = delete;
 
@@ -649,7 +657,7 @@ private:
                 mS.records.push_back(recs[c]);
             }
             mS.bricksDone += n;
-            mS.progress.update(mS.bricksDone);
+            mS.progress->update(mS.bricksDone);
         }
     }
 
@@ -688,12 +696,12 @@ void takeValues(const float* in, std::size_t nx, std::size_t rows, std::size_t o
     }
 }
 
-/// Slices read at once: about 8 MiB of floats, at least one.
+/// Slices (or windows of them) read at once: about 8 MiB of floats, at least one.
 std::size_t slabSlices(std::size_t sliceValues, std::size_t depth)
 {
     return std::max<std::size_t>(
-        1, std::min<std::size_t>(depth,
-                                 (std::size_t(8) << 20) / std::max<std::size_t>(1, sliceValues)));
+        1, std::min<std::size_t>(depth, (std::size_t(8) << 20) / sizeof(float) /
+                                            std::max<std::size_t>(1, sliceValues)));
 }
 
 /// Level 0 of a source that reads whole slices only, copied to a temporary level file so that its
@@ -729,6 +737,8 @@ void streamLevels(SliceSource& src, Shared& s, const std::vector<Plan>& plans,
     bool any = false;
     std::unique_ptr<TempLevel<T>> input;  // level k's voxels, where they are not read from src
     if (plans[0].copied) input = copySource<T>(src, dir + "/.level-0", info, any, s.opt.progress);
+    // The bricks' progress starts now, so that its rate and time left do not include the copy.
+    s.progress = std::make_unique<Progress>("convert", "bricks", s.bricksTotal, s.opt.progress);
     for (std::size_t k = 0; k < plans.size(); ++k) {
         const Dims d = plans[k].dims;
         std::unique_ptr<TempLevel<T>> next;
@@ -846,8 +856,8 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
     try {
         records.reserve(total);
         FileWriter writer(tmp, opt, meta);
-        Progress progress("convert", "bricks", total, opt.progress);
-        Shared s{opt, info.type, BrickMaker(opt, info.type, info.spacing), writer, records, progress};
+        Shared s{opt,   info.type, BrickMaker(opt, info.type, info.spacing), writer, records,
+                 total, nullptr};
         switch (info.type) {
             case ValueType::U8:
                 streamLevels<std::uint8_t>(source, s, plans, tmp, info);
@@ -861,7 +871,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
         }
         writer.finish();
         writer.placeRecords(records);
-        progress.finish();
+        s.progress->finish();
         info.files = writer.files();
         BC_CHECK_EQ(records.size(), total);
         std::sort(records.begin(), records.end(), [&](const BrickRecord& a, const BrickRecord& b) {

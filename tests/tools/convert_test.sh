@@ -54,6 +54,13 @@ sys.exit(0 if d['levels'][0]['bands'] == 3 and d['source_copied'] == (sys.argv[2
     fi
 done
 if [ $banded_nrrd -eq 1 ]; then ok banded-nrrd-rows-and-copied; else bad banded-nrrd-rows-and-copied; fi
+# Raw data that arrive through a pipe cannot be read at an offset: copied too.
+printf 'NRRD0004\ntype: ushort\ndimension: 3\nsizes: 16 12 10\nendian: little\nencoding: raw\ndata file: /dev/stdin\n' > "$T/pipe.nhdr"
+if cat "$T/v.raw" | "$BIN" convert "$T/pipe.nhdr" --brick-size 4 --memory 0.0001 -o "$T/band-pipe.bcs" --no-progress --json > "$T/band-pipe.json" &&
+   "$BIN" info "$T/band-pipe.bcs" --verify --json | grep -q '"ok": true' &&
+   /usr/bin/python3 -c "
+import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d['source_copied'] else 1)" "$T/band-pipe.json"; then
+    ok banded-piped-data; else bad banded-piped-data; fi
 expect_error memory-option "--memory: expected a positive number of MiB" convert "$T/v.raw" --dims 16 12 10 --type u16 --memory 0 -o "$T/out.bcs"
 
 # The read benchmark for every codec (uncompressed buffers have no size field to read), with
