@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // TIFF stacks via libtiff: a multi-page file (one directory per slice) or a folder whose
 // .tif/.tiff files, sorted by name, are the slices. Every page must have the size and sample
-// format of the first; one sample per pixel, strips (not tiles). Slices are read one at a time.
+// format of the first; one sample per pixel, strips (not tiles). Slices are read one at a time,
+// whole or (for a conversion in bands) some of their rows.
 #include "bricking/source_common.h"
 #include "bricking/slice_source.h"
 
@@ -22,6 +23,8 @@ using detail::SampleType;
 struct PageFormat {
     std::uint32_t width = 0, height = 0;
     SampleType type = SampleType::U8;
+    std::uint16_t compression = COMPRESSION_NONE;
+    std::uint32_t rowsPerStrip = 0;
 };
 
 void quietTiff(const char*, const char*, va_list) {}
@@ -35,6 +38,8 @@ PageFormat pageFormat(TIFF* tif, const std::string& where)
     TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bits);
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &format);
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &f.compression);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &f.rowsPerStrip);
     if (spp != 1) throw FormatError(where + ": expected one sample per pixel, got " + std::to_string(spp));
     if (TIFFIsTiled(tif)) throw FormatError(where + ": tiled TIFF pages are not supported (expected strips)");
     if (format == SAMPLEFORMAT_UINT && bits == 8) f.type = SampleType::U8;
@@ -95,6 +100,22 @@ public:
 
     void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
+        readRows(z0, count, 0, mDims.y, out);
+    }
+
+    /// Rows of a page are read on their own where the page is uncompressed (libtiff seeks to a
+    /// row), or compressed in strips of at most 16 rows (each strip a band touches is decoded);
+    /// only for samples that are exact floats (a band's apron rows are read twice, so no loss
+    /// may be counted twice). Judged by the first page; any page reads its rows either way.
+    bool readsRows() const override
+    {
+        return detail::exactInFloat(mFormat.type) &&
+               (mFormat.compression == COMPRESSION_NONE || mFormat.rowsPerStrip <= 16);
+    }
+
+    void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
+                  float* out) override
+    {
         for (std::size_t z = z0; z < z0 + count; ++z) {
             TiffPtr slice;  // a folder's slice, closed when read
             std::string where = mMulti ? mPath + " page " + std::to_string(z) : mFiles[z];
@@ -103,12 +124,34 @@ public:
             else
                 slice = open(mFiles[z]);
             TIFF* tif = mMulti ? mMulti.get() : slice.get();
-            mRow.resize(std::size_t(TIFFScanlineSize(tif)));
-            for (std::uint32_t y = 0; y < mFormat.height; ++y) {
-                if (TIFFReadScanline(tif, mRow.data(), y, 0) < 0)
-                    throw FormatError(where + ": cannot read row " + std::to_string(y));
-                detail::toFloat(mFormat.type, false, mRow.data(), mDims.x,
-                                out + ((z - z0) * mDims.y + y) * mDims.x, mLoss);
+            float* page = out + (z - z0) * (y1 - y0) * mDims.x;
+            std::uint16_t compression = COMPRESSION_NONE;
+            TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+            if (compression == COMPRESSION_NONE || (y0 == 0 && y1 == mDims.y)) {
+                mRow.resize(std::size_t(TIFFScanlineSize(tif)));
+                for (std::size_t y = y0; y < y1; ++y) {
+                    if (TIFFReadScanline(tif, mRow.data(), std::uint32_t(y), 0) < 0)
+                        throw FormatError(where + ": cannot read row " + std::to_string(y));
+                    detail::toFloat(mFormat.type, false, mRow.data(), mDims.x,
+                                    page + (y - y0) * mDims.x, mLoss);
+                }
+                continue;
+            }
+            // Compressed: libtiff cannot start a strip's decoding mid-strip, so whole strips.
+            std::uint32_t rps = 0;
+            TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &rps);
+            rps = std::max<std::uint32_t>(1, std::min<std::uint32_t>(rps, mFormat.height));
+            const std::size_t row = std::size_t(TIFFScanlineSize(tif));
+            mRow.resize(std::size_t(rps) * row);
+            for (std::size_t first = y0 / rps * rps; first < y1; first += rps) {
+                const std::size_t rows = std::min<std::size_t>(rps, mDims.y - first);
+                const tstrip_t strip = TIFFComputeStrip(tif, std::uint32_t(first), 0);
+                if (TIFFReadEncodedStrip(tif, strip, mRow.data(), tmsize_t(rows * row)) < 0)
+                    throw FormatError(where + ": cannot read rows " + std::to_string(first) +
+                                      " to " + std::to_string(first + rows - 1));
+                for (std::size_t y = std::max(first, y0); y < std::min(first + rows, y1); ++y)
+                    detail::toFloat(mFormat.type, false, mRow.data() + (y - first) * row, mDims.x,
+                                    page + (y - y0) * mDims.x, mLoss);
             }
         }
     }

@@ -668,7 +668,10 @@ TEST_F(SourceTest, UncompressedFilesReadRowsWhereTheyLie)
         << e;
 }
 
-void writeTiffPages(const std::string& file, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& sizes, std::size_t firstZ = 0)
+void writeTiffPages(const std::string& file,
+                    const std::vector<std::pair<std::uint32_t, std::uint32_t>>& sizes,
+                    std::size_t firstZ = 0, std::uint16_t compression = COMPRESSION_NONE,
+                    std::uint32_t rowsPerStrip = 1)
 {
     TIFF* t = TIFFOpen(file.c_str(), "w");
     ASSERT_NE(t, nullptr);
@@ -681,7 +684,8 @@ void writeTiffPages(const std::string& file, const std::vector<std::pair<std::ui
         TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
         TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
         TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
-        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 1);
+        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, rowsPerStrip);
+        TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
         std::vector<std::uint16_t> row(w);
         for (std::uint32_t y = 0; y < h; ++y) {
             for (std::uint32_t x = 0; x < w; ++x) row[x] = std::uint16_t(pattern(x, y, firstZ + p));
@@ -708,6 +712,34 @@ TEST_F(SourceTest, TiffMultiPageAndFolderOfSlices)
     writeTiffPages(path("mixed.tif"), {{9, 4}, {8, 4}});
     std::string e = errorOf([&] { openTiffSource(path("mixed.tif")); });
     EXPECT_NE(e.find("mixed.tif page 1: page is 8x4 but the first is 9x4"), std::string::npos) << e;
+}
+
+TEST_F(SourceTest, TiffPagesReadRowsOfUncompressedPagesAndShortStrips)
+{
+    // Rows as a conversion in bands reads them: uncompressed pages row by row; compressed ones
+    // by whole strips (libtiff cannot begin decoding within a strip), here 3 rows a strip of 7, so
+    // bands start and end inside strips. A compressed page in one long strip would be decoded
+    // once per band: such a stack is read whole slices in order (and copied when banded).
+    const Dims d{9, 7, 4};
+    const std::vector<std::pair<std::uint32_t, std::uint32_t>> pages(4, {9, 7});
+    writeTiffPages(path("plain.tif"), pages);
+    writeTiffPages(path("lzw.tif"), pages, 0, COMPRESSION_LZW, 3);
+    fs::create_directories(path("zip"));
+    for (std::size_t z = 0; z < d.z; ++z)
+        writeTiffPages(path("zip/s" + std::to_string(z) + ".tif"), {{9, 7}}, z,
+                       COMPRESSION_ADOBE_DEFLATE, 2);
+    for (const char* f : {"plain.tif", "lzw.tif", "zip"}) {
+        auto s = openTiffSource(path(f));
+        expectPattern(*s, d);
+        expectPatternRows(*s, 1, 2, 2, 7);
+        expectPatternRows(*s, 3, 1, 4, 5);
+        expectPatternRows(*s, 0, 4, 0, 7);
+        expectPatternRows(*s, 2, 1, 0, 1);
+    }
+    writeTiffPages(path("long.tif"), pages, 0, COMPRESSION_ADOBE_DEFLATE, 7 * 3);
+    auto longStrips = openTiffSource(path("long.tif"));
+    EXPECT_FALSE(longStrips->readsRows());
+    expectPattern(*longStrips, d);
 }
 
 TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
