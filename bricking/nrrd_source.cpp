@@ -93,12 +93,7 @@ public:
     void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
                   float* out) override
     {
-        const std::size_t n = mDims.x * (y1 - y0);
-        mBuf.resize(n * mSize);
-        for (std::size_t k = 0; k < count; ++k) {
-            mStream->readAt(((z0 + k) * mDims.y + y0) * mDims.x * mSize, mBuf.data(), mBuf.size());
-            detail::toFloat(mType, mSwap, mBuf.data(), n, out + k * n, mLoss);
-        }
+        detail::readRowsAt(*mStream, mType, mSwap, mDims, z0, count, y0, y1, mBuf, out, mLoss);
     }
 
     void readSlab(std::size_t, std::size_t count, float* out) override
