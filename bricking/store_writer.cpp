@@ -71,7 +71,8 @@ struct Plan {
 
 /// Bytes a band of @p rows brick rows keeps at a level of @p d voxels: its ring of up to
 /// B + 2A + 2 window slices (the rows and A more on either side) in the store's type, and one
-/// slab of about 8 MiB (at least one window) as floats and as store values.
+/// slab of about 8 MiB (at least one window) as floats, counted once more in the store's type for
+/// the slices it becomes.
 double bandBytes(const Dims& d, std::size_t rows, ValueType type, const ConvertOptions& opt)
 {
     const double e = opt.brickSize + 2 * opt.apron;
@@ -704,6 +705,18 @@ std::size_t slabSlices(std::size_t sliceValues, std::size_t depth)
                                             std::max<std::size_t>(1, sliceValues)));
 }
 
+/// Rows [y0, y1) of source slices [z0, z0 + n) as floats into @p buf: whole slices by readSlab,
+/// others by readRows.
+void readSource(SliceSource& src, const Dims& d, std::size_t z0, std::size_t n, std::size_t y0,
+                std::size_t y1, std::vector<float>& buf)
+{
+    buf.resize(d.x * (y1 - y0) * n);
+    if (y0 == 0 && y1 == d.y)
+        src.readSlab(z0, n, buf.data());
+    else
+        src.readRows(z0, n, y0, y1, buf.data());
+}
+
 /// Level 0 of a source that reads whole slices only, copied to a temporary level file so that its
 /// bands can be read in any order.
 template <typename T>
@@ -715,15 +728,15 @@ std::unique_ptr<TempLevel<T>> copySource(SliceSource& src, const std::string& pa
     Progress shown("convert: reading the source", "slices", d.z, progress);
     const std::size_t plane = d.x * d.y, slab = slabSlices(plane, d.z);
     std::vector<float> buf;
-    std::vector<T> values;
+    std::vector<T> slice(plane);
     for (std::size_t z0 = 0; z0 < d.z; z0 += slab) {
         checkInterrupt();
         const std::size_t n = std::min(slab, d.z - z0);
-        buf.resize(plane * n);
-        values.resize(plane * n);
-        src.readSlab(z0, n, buf.data());
-        takeValues(buf.data(), d.x, d.y * n, 0, d.y * n, info, any, values.data());
-        for (std::size_t k = 0; k < n; ++k) level->write(z0 + k, 0, d.y, values.data() + k * plane);
+        readSource(src, d, z0, n, 0, d.y, buf);
+        for (std::size_t k = 0; k < n; ++k) {
+            takeValues(buf.data() + k * plane, d.x, d.y, 0, d.y, info, any, slice.data());
+            level->write(z0 + k, 0, d.y, slice.data());
+        }
         shown.update(z0 + n);
     }
     shown.finish();
@@ -756,27 +769,21 @@ void streamLevels(SliceSource& src, Shared& s, const std::vector<Plan>& plans,
                                      y0;
             const std::size_t slab = slabSlices(window, d.z);
             std::vector<float> buf;
-            std::vector<T> values;
             for (std::size_t z0 = 0; z0 < d.z; z0 += slab) {
                 // Ctrl-C: the temporary store is removed by the caller, nothing is left behind.
                 checkInterrupt();
                 const std::size_t n = std::min(slab, d.z - z0);
-                values.resize(window * n);
-                if (input) {
-                    input->read(z0, n, y0, y1, values.data());
-                } else {
-                    buf.resize(window * n);
-                    if (y0 == 0 && y1 == d.y)
-                        src.readSlab(z0, n, buf.data());
+                if (!input) readSource(src, d, z0, n, y0, y1, buf);
+                // Each slice's window straight into the vector the band keeps.
+                for (std::size_t z = 0; z < n; ++z) {
+                    std::vector<T> slice(window);
+                    if (input)
+                        input->read(z0 + z, 1, y0, y1, slice.data());
                     else
-                        src.readRows(z0, n, y0, y1, buf.data());
-                    for (std::size_t z = 0; z < n; ++z)
                         takeValues(buf.data() + z * window, d.x, y1 - y0, own0, own1, info, any,
-                                   values.data() + z * window);
+                                   slice.data());
+                    band.push(std::move(slice));
                 }
-                for (std::size_t z = 0; z < n; ++z)
-                    band.push(std::vector<T>(values.begin() + std::ptrdiff_t(z * window),
-                                             values.begin() + std::ptrdiff_t((z + 1) * window)));
             }
             band.finish();
         }
