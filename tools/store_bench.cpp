@@ -48,21 +48,17 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     const std::size_t n =
         std::size_t(store.info().edge()) * store.info().edge() * store.info().edge();
     const double bricks = double(picked.size());
-    // Cold pass: the first read from each file opens it and reads its header. Warm pass: the same
-    // bricks again with the files open, as a renderer's loader threads read them, into one reused
-    // buffer (as the raw decompression below writes into one).
+    // Cold pass: the first read from each file opens (and maps) it and reads its header. Warm
+    // passes: the same bricks again with the files open, as a renderer's loader threads read
+    // them, into one reused buffer (as the raw decompression below writes into one).
     std::vector<std::vector<float>> values;
     auto t0 = Clock::now();
     for (const BrickRecord& r : picked) values.push_back(store.read(r).values);
     const double coldSeconds = since(t0);
     std::vector<float> into(n);
-    t0 = Clock::now();
-    for (const BrickRecord& r : picked) store.readInto(r, into.data());
-    const double readSeconds = since(t0);
-    // Once more with the stages timed (the clock reads cost a little, so the totals above stay
-    // apart).
-    BrickStore::ReadTiming stages;
-    for (const BrickRecord& r : picked) store.readInto(r, into.data(), &stages);
+    // The same store read by pread, for what the mapping saves.
+    auto copied = BrickStore::open(store.path(), ReadPath::Pread);
+    for (const BrickRecord& r : picked) copied->readInto(r, into.data());
 
     // The same bytes: every leaf value buffer of these bricks, decompressed by the codec itself,
     // each to its own 2 KiB of one brick-sized output (a read has to put the values somewhere).
@@ -75,31 +71,59 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
         mostBlocks = std::max(mostBlocks, stored.back().blocks.size());
     }
     std::vector<char> output(mostBlocks * leafBytes);
-    t0 = Clock::now();
-    for (const BrickStore::StoredGrid& b : stored)
-        for (std::size_t i = 0; i < b.blocks.size(); ++i)
-            decompressBlock(b.bytes.data(), b.blocks[i], output.data() + i * leafBytes);
-    const double rawSeconds = since(t0);
+
+    // The reads, by mapping and by pread, and the raw decompression, in turn and five times
+    // over: each is its fastest pass, so that a neighbour slowing the machine for a moment
+    // (these are shared VMs) does not decide the ratio.
+    constexpr int kPasses = 5;
+    auto fastest = [&](auto&& pass) {
+        double best = 1e300;
+        for (int i = 0; i < kPasses; ++i) {
+            const auto start = Clock::now();
+            pass();
+            best = std::min(best, since(start));
+        }
+        return best;
+    };
+    double readSeconds = 1e300, preadSeconds = 1e300, rawSeconds = 1e300;
+    for (int pass = 0; pass < kPasses; ++pass) {
+        t0 = Clock::now();
+        for (const BrickRecord& r : picked) store.readInto(r, into.data());
+        readSeconds = std::min(readSeconds, since(t0));
+        t0 = Clock::now();
+        for (const BrickRecord& r : picked) copied->readInto(r, into.data());
+        preadSeconds = std::min(preadSeconds, since(t0));
+        t0 = Clock::now();
+        for (const BrickStore::StoredGrid& b : stored)
+            for (std::size_t i = 0; i < b.blocks.size(); ++i)
+                decompressBlock(b.bytes.data(), b.blocks[i], output.data() + i * leafBytes);
+        rawSeconds = std::min(rawSeconds, since(t0));
+    }
+    // Once more with the stages timed (the clock reads cost a little, so the totals above stay
+    // apart).
+    BrickStore::ReadTiming stages;
+    for (const BrickRecord& r : picked) store.readInto(r, into.data(), &stages);
     std::vector<char> scratch(leafBytes);
 
-    // The least a reader of these bricks does, in this run's timings: take the bytes out of the
+    // The least a reader of these bricks does, in this run's timings: take the bytes from the
     // page cache and check their hash (the read's own stages, which include two clock reads
-    // each), decompress every stored buffer into one 2 KiB scratch that stays in L1 (as a reader
+    // each; where the files are mapped, the first is nothing and the page faults fall in the
+    // second), decompress every stored buffer into one 2 KiB scratch that stays in L1 (as a reader
     // can; the raw baseline above writes each to its own place), and write each voxel of the
     // dense brick once (here, a fill of the reused buffer). A reader also has to put the leaves'
     // values in the brick's order, fill tiles and inactive voxels, and walk the tree; this leaves
     // all of that out.
-    t0 = Clock::now();
-    for (const BrickStore::StoredGrid& b : stored)
-        for (const vdbfile::ValueBlock& block : b.blocks)
-            decompressBlock(b.bytes.data(), block, scratch.data());
-    const double scratchSeconds = since(t0);
-    t0 = Clock::now();
-    for (std::size_t b = 0; b < picked.size(); ++b) {
-        std::fill(into.begin(), into.end(), float(b));
-        asm volatile("" : : "r"(into.data()) : "memory");  // keep every fill
-    }
-    const double writeSeconds = since(t0);
+    const double scratchSeconds = fastest([&] {
+        for (const BrickStore::StoredGrid& b : stored)
+            for (const vdbfile::ValueBlock& block : b.blocks)
+                decompressBlock(b.bytes.data(), block, scratch.data());
+    });
+    const double writeSeconds = fastest([&] {
+        for (std::size_t b = 0; b < picked.size(); ++b) {
+            std::fill(into.begin(), into.end(), float(b));
+            asm volatile("" : : "r"(into.data()) : "memory");  // keep every fill
+        }
+    });
     const double floorSeconds = stages.read + stages.hash + scratchSeconds + writeSeconds;
 
     // The brick's dense values as raw Blosc would keep them (consecutive 2 KiB chunks, OpenVDB's
@@ -117,17 +141,21 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
             packed[b].push_back(std::move(out));
         }
     }
-    t0 = Clock::now();
-    for (const auto& brick : packed)
-        for (const auto& c : brick)
-            blosc_decompress_ctx(c.data(), scratch.data(), scratch.size(), 1);
-    const double denseSeconds = since(t0);
+    const double denseSeconds = fastest([&] {
+        for (const auto& brick : packed)
+            for (const auto& c : brick)
+                blosc_decompress_ctx(c.data(), scratch.data(), scratch.size(), 1);
+    });
 
     const double bytes =
         bricks * double(n * sizeof(float)) / 1e6;  // decompressed MB, for every rate
     return {{"bricks", picked.size()},
             {"ms_per_brick", 1e3 * readSeconds / bricks},
             {"ms_per_brick_cold", 1e3 * coldSeconds / bricks},
+            {"files_mapped", store.mappedFiles()},
+            {"files_read_by_pread", store.preadFiles()},
+            {"ms_per_brick_pread", 1e3 * preadSeconds / bricks},
+            {"fraction_of_raw_pread", rawSeconds / preadSeconds},
             {"ms_per_brick_stages",
              {{"read", 1e3 * stages.read / bricks},
               {"hash", 1e3 * stages.hash / bricks},

@@ -451,6 +451,85 @@ TEST_F(StoreTest, ConcurrentReadersGetTheSameBricks)
     }
 }
 
+TEST_F(StoreTest, MappedAndPreadReadsGiveTheSameBricks)
+{
+    for (Codec codec : {Codec::Blosc, Codec::Zip, Codec::None}) {
+        Volume v = generateVolume("ct-solid", {40, 40, 24}, ValueType::U16);
+        ConvertOptions opt;
+        opt.brickSize = 8;
+        opt.bricksPerFile = 30;  // several files
+        opt.codec = codec;
+        const std::string name = std::string("rp_") + codecName(codec);
+        convert(v, name, opt);
+        auto mapped = BrickStore::open(path(name));
+        auto copied = BrickStore::open(path(name), ReadPath::Pread);
+        const std::size_t files = mapped->info().files.size();
+        ASSERT_GT(files, 2u);
+        EXPECT_EQ(mapped->mappedFiles() + mapped->preadFiles(), 0u) << "files open on first read";
+        for (const BrickRecord& r : mapped->records())
+            ASSERT_EQ(mapped->read(r).values, copied->read(r).values) << brickName(r);
+        EXPECT_EQ(mapped->mappedFiles(), files);
+        EXPECT_EQ(mapped->preadFiles(), 0u);
+        EXPECT_EQ(copied->mappedFiles(), 0u);
+        EXPECT_EQ(copied->preadFiles(), files);
+        // Verified reads go through both readers, and the bytes kept for benchmarks are those
+        // of the file.
+        const BrickRecord& last = mapped->records().back();
+        EXPECT_EQ(mapped->readVerified(last).values, copied->read(last).values);
+        const std::string file = path(name) + "/" + mapped->info().files[last.file];
+        std::ifstream in(file, std::ios::binary);
+        std::vector<std::uint8_t> expected(last.length);
+        in.seekg(std::streamoff(last.offset));
+        in.read(reinterpret_cast<char*>(expected.data()), std::streamsize(expected.size()));
+        if (!last.constant()) {
+            EXPECT_EQ(mapped->readStored(last).bytes, expected);
+        }
+    }
+}
+
+TEST_F(StoreTest, ABrickFileCutShortUnderAnOpenStoreFailsItsReadsNotTheProcess)
+{
+    // Reads use a mapping of the file: what lies beyond a cut raises SIGBUS where a pread would
+    // return an error. Bricks beyond the cut must fail by name; the rest still read.
+    Volume v = generateVolume("marschner-lobb", {48, 48, 48}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.bricksPerFile = 1000;  // one file
+    auto s = convert(v, "cut", opt);
+    ASSERT_EQ(s->info().files.size(), 1u);
+    std::vector<std::vector<float>> before;
+    for (const BrickRecord& r : s->records()) before.push_back(s->read(r).values);
+    ASSERT_EQ(s->mappedFiles(), 1u);
+    const std::string file = path("cut") + "/" + s->info().files[0];
+    const std::uint64_t cut = fs::file_size(file) / 2;
+    fs::resize_file(file, cut);  // in place, under the open store
+    // The bricks beyond the cut first (each loses pages of the mapping, or meets pages lost
+    // already), then those before it, which still read.
+    std::size_t failed = 0, intact = 0;
+    for (bool beyond : {true, false})
+        for (std::size_t i = 0; i < s->records().size(); ++i) {
+            const BrickRecord& r = s->records()[i];
+            if (r.constant() || (r.offset + r.length > cut) != beyond) continue;
+            if (!beyond) {
+                EXPECT_EQ(s->read(r).values, before[i]) << brickName(r) << " lies before the cut";
+                ++intact;
+                continue;
+            }
+            try {
+                s->read(r);
+                ADD_FAILURE() << brickName(r) << " was read past the end of its file";
+            } catch (const FormatError& e) {
+                EXPECT_NE(std::string(e.what()).find("brick " + brickName(r)), std::string::npos)
+                    << e.what();
+                EXPECT_NE(std::string(e.what()).find("changed size"), std::string::npos)
+                    << e.what();
+                ++failed;
+            }
+        }
+    EXPECT_GT(intact, 10u);
+    EXPECT_GT(failed, 10u);
+}
+
 TEST_F(StoreTest, AReadTouchesOnlyItsOwnBrickAndTheFileHeader)
 {
     Volume v = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
