@@ -195,6 +195,8 @@ private:
         std::int64_t mtimeNs = 0;
     };
     static Stamp stampOf(const std::string& path);
+    /// Raises this process's soft limit of open files where a store of @p files needs more.
+    static void raiseOpenFileLimit(std::size_t files);
     std::string where(const BrickRecord& r) const;  ///< "brick L0 (1, 2, 3) in PATH"
     /// read()'s work; with @p stored, the grid's bytes and value buffers are kept there.
     void readGrid(const BrickRecord& r, float* values, ReadTiming* timing, StoredGrid* stored) const;

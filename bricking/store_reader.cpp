@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -58,7 +59,7 @@ struct BrickStore::FilePool {
         std::call_once(opened, [this] {
             if (check) check();
             int f = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-            if (f < 0) throw IoError(path + ": cannot open brick file (" + std::strerror(errno) + ")");
+            if (f < 0) throw cannotOpen();
             std::uint8_t head[vdbfile::kHeaderBytes];
             try {
                 readAt(f, head, sizeof head, 0, nullptr);
@@ -75,6 +76,18 @@ struct BrickStore::FilePool {
         });
     }
 
+    /// The error of an open() that failed, from errno.
+    IoError cannotOpen() const
+    {
+        const int error = errno;
+        std::string why = std::strerror(error);
+        struct rlimit limit {};
+        if (error == EMFILE && ::getrlimit(RLIMIT_NOFILE, &limit) == 0)
+            why += "; this process may open " + std::to_string(limit.rlim_cur) +
+                   " files: raise the limit (ulimit -n)";
+        return IoError(path + ": cannot open brick file (" + why + ")");
+    }
+
     /// Copies brick @p r's bytes into @p out by pread: from the file's descriptor, or from the
     /// file opened again where it is mapped (reads that cannot use the mapping).
     void copyBrick(const BrickRecord& r, std::uint8_t* out) const
@@ -82,7 +95,7 @@ struct BrickStore::FilePool {
         if (fd >= 0) return readAt(fd, out, r.length, r.offset, &r);
         if (check) check();  // the path still names the file that was mapped
         int f = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-        if (f < 0) throw IoError(path + ": cannot open brick file (" + std::strerror(errno) + ")");
+        if (f < 0) throw cannotOpen();
         try {
             readAt(f, out, r.length, r.offset, &r);
         } catch (...) {
@@ -179,7 +192,22 @@ std::unique_ptr<BrickStore> BrickStore::open(const std::string& path, ReadPath h
         pool->check = [self, stamp] { self->checkStamp(self->mStamps[stamp]); };
         s->mPools.push_back(std::move(pool));
     }
+    raiseOpenFileLimit(s->mInfo.files.size());
     return s;
+}
+
+void BrickStore::raiseOpenFileLimit(std::size_t files)
+{
+    // Each file read by pread, and each file the reference reader (info --verify) has open on
+    // each thread, holds a descriptor, and a store of a few thousand bricks has more files than
+    // the usual soft limit of 1024. The soft limit is raised toward the hard one (what `ulimit -n`
+    // in the shell would do), never lowered.
+    struct rlimit limit {};
+    if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+    const rlim_t want = rlim_t(4 * files + 1024);
+    if (limit.rlim_cur == RLIM_INFINITY || limit.rlim_cur >= want) return;
+    limit.rlim_cur = limit.rlim_max == RLIM_INFINITY ? want : std::min(want, limit.rlim_max);
+    ::setrlimit(RLIMIT_NOFILE, &limit);
 }
 
 BrickStore::Stamp BrickStore::stampOf(const std::string& path)

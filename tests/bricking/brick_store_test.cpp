@@ -16,6 +16,8 @@
 
 #include <openvdb/openvdb.h>
 
+#include <sys/resource.h>
+
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -528,6 +530,40 @@ TEST_F(StoreTest, ABrickFileCutShortUnderAnOpenStoreFailsItsReadsNotTheProcess)
         }
     EXPECT_GT(intact, 10u);
     EXPECT_GT(failed, 10u);
+}
+
+TEST_F(StoreTest, StoresOfMoreFilesThanTheOpenFileLimitReadAndVerify)
+{
+    // Readers by pread and the reference reader keep a descriptor per file, and stores of a few
+    // thousand bricks have more files than the usual soft limit (1024): opening a store raises
+    // the soft limit toward the hard one. Here the soft limit is cut to 64 for a store of 129
+    // files.
+    struct rlimit saved {};
+    ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved), 0);
+    if (saved.rlim_max != RLIM_INFINITY && saved.rlim_max < 1024)
+        GTEST_SKIP() << "hard limit " << saved.rlim_max;
+    Volume v = generateVolume("marschner-lobb", {32, 32, 16}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 4;
+    opt.bricksPerFile = 1;
+    convert(v, "many", opt);
+    struct rlimit low = saved;
+    low.rlim_cur = 64;
+    ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &low), 0);
+    std::string error;
+    std::size_t files = 0;
+    try {
+        for (ReadPath how : {ReadPath::Mapped, ReadPath::Pread}) {
+            auto s = BrickStore::open(path("many"), how);
+            files = s->info().files.size();
+            for (const BrickRecord& r : s->records()) s->readVerified(r);
+        }
+    } catch (const std::exception& e) {
+        error = e.what();
+    }
+    ::setrlimit(RLIMIT_NOFILE, &saved);
+    EXPECT_GT(files, 64u);
+    EXPECT_EQ(error, "");
 }
 
 TEST_F(StoreTest, AReadTouchesOnlyItsOwnBrickAndTheFileHeader)
