@@ -83,7 +83,6 @@ add_library(brickcast_bricking STATIC
     bricking/store_layout.cpp
     bricking/store_writer.cpp
     bricking/store_reader.cpp
-    bricking/mapped_file.cpp
     bricking/vdb_grid_decoder.cpp)
 target_include_directories(brickcast_bricking SYSTEM PRIVATE ${BRICKCAST_TEEM_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE}/nifti)
 target_link_libraries(brickcast_bricking

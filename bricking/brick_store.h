@@ -116,21 +116,12 @@ struct ConvertReport {
 /// @throw ValueError for bad options or an existing store without force; IoError / FormatError.
 ConvertReport convertToStore(SliceSource& source, const std::string& path, const ConvertOptions& options);
 
-/// How a brick store's reads take a brick's bytes from its file.
-enum class ReadPath {
-    Mapped,  ///< where they lie, in a read-only mapping of the whole file (bricking/mapped_file.h);
-             ///< files that cannot be mapped are read as with Pread
-    Pread,   ///< copied out by one pread per brick
-};
-
 /// An open brick store. Reads are thread-safe, and a read touches only its brick's bytes.
 class BrickStore {
 public:
-    /// Reads manifest.json and the brick index (not the brick files, which are opened, and
-    /// mapped for ReadPath::Mapped, on their first read).
+    /// Reads manifest.json and the brick index (not the brick files).
     /// @throw IoError / FormatError naming the file and what is wrong.
-    static std::unique_ptr<BrickStore> open(const std::string& path,
-                                            ReadPath how = ReadPath::Mapped);
+    static std::unique_ptr<BrickStore> open(const std::string& path);
     ~BrickStore();
 
     const StoreInfo& info() const { return mInfo; }
@@ -142,14 +133,11 @@ public:
 
     /// Seconds a read spent in each stage, summed over reads (benchmarks).
     struct ReadTiming {
-        double read = 0;  ///< the grid's bytes from the file (one pread; nothing where mapped)
-        /// their XXH3 against the index (where the file is mapped, this is where its pages are
-        /// first touched)
-        double hash = 0;
+        double read = 0;    ///< the grid's bytes from the file (one pread)
+        double hash = 0;    ///< their XXH3 against the index
         double decode = 0;  ///< descriptor, metadata, tree walk, decompression into the dense (B+2A)^3 array
     };
-    /// Reads one brick: its grid's bytes where they lie in the file's mapping (or in one
-    /// positioned read), checked against the index's
+    /// Reads one brick: its grid's bytes in one positioned read, checked against the index's
     /// hash, decoded straight into the dense brick (vdbfile::decodeGrid). The decoded values'
     /// CRC is checked for the first brick read from each file (readVerified checks it always).
     /// Adds the time of each stage to @p timing when given.
@@ -172,11 +160,6 @@ public:
     /// read(), then the values' CRC against the index, then readWithOpenVdb() compared bit for
     /// bit (info --verify).
     BrickData readVerified(const BrickRecord& record) const;
-
-    /// Brick files opened so far that reads use where they lie (mapped), and that reads copy
-    /// out by pread.
-    std::size_t mappedFiles() const;
-    std::size_t preadFiles() const;
 
     /// Bytes of all the store's files.
     std::uint64_t bytesOnDisk() const;

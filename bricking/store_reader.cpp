@@ -1,6 +1,5 @@
 // SPDX-License-Identifier: MIT
 #include "bricking/brick_store.h"
-#include "bricking/mapped_file.h"
 #include "bricking/store_layout.h"
 #include "bricking/vdb_grid_decoder.h"
 
@@ -29,18 +28,15 @@ namespace brickcast {
 
 namespace fs = std::filesystem;
 
-/// One OpenVDB file of the store, opened with its header on first use: mapped whole (reads use
-/// the bytes where they lie, and the file holds no descriptor), or where it is not to be or cannot
-/// be mapped, a descriptor for positioned reads (shared by all readers: pread is thread-safe).
-/// Also a pool of OpenVDB handles for the reference reader, one per concurrent reader.
+/// One OpenVDB file of the store: a descriptor for positioned reads (shared by all readers:
+/// pread is thread-safe), opened with its header on first use, and a pool of OpenVDB handles
+/// for the reference reader, one per concurrent reader.
 struct BrickStore::FilePool {
     std::string path;
     std::function<void()> check;  ///< throws when the file changed since the store was opened
-    bool mapFile = true;
 
     std::once_flag opened;
-    int fd = -1;                      ///< -1 once mapped
-    std::unique_ptr<MappedFile> map;  ///< null where reads pread
+    int fd = -1;
     vdbfile::Header header;
     std::uint64_t size = 0;  ///< bytes when the store was opened
     std::atomic<bool> valuesChecked{false};  ///< a brick of this file had its values' CRC checked
@@ -68,11 +64,7 @@ struct BrickStore::FilePool {
                 ::close(f);
                 throw;
             }
-            if (mapFile) map = MappedFile::map(f, size);
-            if (map)
-                ::close(f);
-            else
-                fd = f;
+            fd = f;
         });
     }
 
@@ -86,23 +78,6 @@ struct BrickStore::FilePool {
             why += "; this process may open " + std::to_string(limit.rlim_cur) +
                    " files: raise the limit (ulimit -n)";
         return IoError(path + ": cannot open brick file (" + why + ")");
-    }
-
-    /// Copies brick @p r's bytes into @p out by pread: from the file's descriptor, or from the
-    /// file opened again where it is mapped (reads that cannot use the mapping).
-    void copyBrick(const BrickRecord& r, std::uint8_t* out) const
-    {
-        if (fd >= 0) return readAt(fd, out, r.length, r.offset, &r);
-        if (check) check();  // the path still names the file that was mapped
-        int f = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-        if (f < 0) throw cannotOpen();
-        try {
-            readAt(f, out, r.length, r.offset, &r);
-        } catch (...) {
-            ::close(f);
-            throw;
-        }
-        ::close(f);
     }
 
     /// Reads @p n bytes at @p offset: the header, or the bytes of brick @p r.
@@ -147,7 +122,7 @@ struct BrickStore::FilePool {
 
 BrickStore::~BrickStore() = default;
 
-std::unique_ptr<BrickStore> BrickStore::open(const std::string& path, ReadPath how)
+std::unique_ptr<BrickStore> BrickStore::open(const std::string& path)
 {
     openvdb::initialize();
     if (!fs::is_directory(path)) {
@@ -186,7 +161,6 @@ std::unique_ptr<BrickStore> BrickStore::open(const std::string& path, ReadPath h
         pool->path = (fs::path(path) / f).string();
         s->mStamps.push_back(stampOf(pool->path));
         pool->size = s->mStamps.back().size;
-        pool->mapFile = how == ReadPath::Mapped;
         const BrickStore* self = s.get();
         const std::size_t stamp = s->mStamps.size() - 1;
         pool->check = [self, stamp] { self->checkStamp(self->mStamps[stamp]); };
@@ -198,10 +172,10 @@ std::unique_ptr<BrickStore> BrickStore::open(const std::string& path, ReadPath h
 
 void BrickStore::raiseOpenFileLimit(std::size_t files)
 {
-    // Each file read by pread, and each file the reference reader (info --verify) has open on
-    // each thread, holds a descriptor, and a store of a few thousand bricks has more files than
-    // the usual soft limit of 1024. The soft limit is raised toward the hard one (what `ulimit -n`
-    // in the shell would do), never lowered.
+    // Each brick file read, and each file the reference reader (info --verify) has open on each
+    // thread, holds a descriptor, and a store keeps 256 bricks a file: the 2048^3 store has more
+    // files than the usual soft limit of 1024. The soft limit is raised toward the hard one (what
+    // `ulimit -n` in the shell would do), never lowered.
     struct rlimit limit {};
     if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
     const rlim_t want = rlim_t(4 * files + 1024);
@@ -332,35 +306,9 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
         return;
     }
     FilePool& pool = *mPools.at(r.file);
+    thread_local std::vector<std::uint8_t> buffer;
+    std::vector<std::uint8_t>& bytes = stored ? stored->bytes : buffer;
     thread_local std::vector<std::int32_t> ints;
-    // The grid's bytes, wherever they are: checked against the index's hash, then decoded.
-    auto decode = [&](const std::uint8_t* bytes, Clock::time_point& t0) {
-        const bool intact = store::hashOf(bytes, r.length) == r.hash;
-        stage(&ReadTiming::hash, t0);
-        if (!intact)
-            throw FormatError(where(r) + ": checksum mismatch (its stored bytes are corrupt)");
-        // u8/u16 and quantised stores hold Int32 grids, f32 stores FloatGrids. A u8/u16 brick's
-        // values are its floats (the decoder converts them as it places the leaves); quantised
-        // ones are decoded from their codes here.
-        const bool quantised = mInfo.quantize > 0;
-        if (quantised) ints.resize(n);
-        vdbfile::Decoded d;
-        try {
-            d = vdbfile::decodeGrid(bytes, r.length, r.offset, pool.header, store::gridName(r), e,
-                                    values, quantised ? ints.data() : nullptr,
-                                    stored ? &stored->blocks : nullptr,
-                                    /*intsAsFloats=*/mInfo.type != ValueType::F32 && !quantised);
-        } catch (const FormatError& ex) {
-            throw FormatError(where(r) + ": " + ex.what());
-        }
-        const bool integer = mInfo.type != ValueType::F32 || quantised;
-        if (d.integer != integer)
-            throw FormatError(where(r) + ": holds " + (d.integer ? "an Int32Grid" : "a FloatGrid") + " where the store keeps " +
-                              (integer ? "Int32Grids" : "FloatGrids"));
-        if (quantised)
-            intsToValues(ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep, [&] { return where(r); }, values);
-        stage(&ReadTiming::decode, t0);
-    };
     auto t0 = Clock::now();
     try {
         // The index is trusted only as far as the file reaches, and no further than a grid can
@@ -373,29 +321,35 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
                               std::to_string(r.offset + r.length) + ", beyond the file's " +
                               std::to_string(pool.size) + " bytes or longer than a brick can be");
         namingBrick(r, [&] { pool.open(); });
-        bool done = false;
-        // A mapped file's bytes are used where they lie. Were any of its pages lost meanwhile
-        // (the file cut short, or unreadable), the bytes read may be zeros and whatever the
-        // decode made of them is void: the brick is read again by pread, which says what is wrong.
-        if (const MappedFile* map = stored ? nullptr : pool.map.get()) {
-            const std::uint64_t lost = map->lostPages();
-            stage(&ReadTiming::read, t0);
-            try {
-                decode(map->data() + r.offset, t0);
-                done = map->lostPages() == lost;
-            } catch (const Error&) {
-                if (map->lostPages() == lost) throw;
-            }
+        bytes.resize(r.length);
+        pool.readAt(pool.fd, bytes.data(), bytes.size(), r.offset, &r);
+        stage(&ReadTiming::read, t0);
+        const bool intact = store::hashOf(bytes.data(), bytes.size()) == r.hash;
+        stage(&ReadTiming::hash, t0);
+        if (!intact)
+            throw FormatError(where(r) + ": checksum mismatch (its stored bytes are corrupt)");
+        // u8/u16 and quantised stores hold Int32 grids, f32 stores FloatGrids. A u8/u16 brick's
+        // values are its floats (the decoder converts them as it places the leaves); quantised
+        // ones are decoded from their codes here.
+        const bool quantised = mInfo.quantize > 0;
+        if (quantised) ints.resize(n);
+        vdbfile::Decoded d;
+        try {
+            d = vdbfile::decodeGrid(
+                bytes.data(), bytes.size(), r.offset, pool.header, store::gridName(r), e, values,
+                quantised ? ints.data() : nullptr, stored ? &stored->blocks : nullptr,
+                /*intsAsFloats=*/mInfo.type != ValueType::F32 && !quantised);
+        } catch (const FormatError& ex) {
+            throw FormatError(where(r) + ": " + ex.what());
         }
-        if (!done) {
-            thread_local std::vector<std::uint8_t> buffer;
-            std::vector<std::uint8_t>& bytes = stored ? stored->bytes : buffer;
-            if (stored) stored->blocks.clear();
-            bytes.resize(r.length);
-            pool.copyBrick(r, bytes.data());
-            stage(&ReadTiming::read, t0);
-            decode(bytes.data(), t0);
-        }
+        const bool integer = mInfo.type != ValueType::F32 || quantised;
+        if (d.integer != integer)
+            throw FormatError(where(r) + ": holds " + (d.integer ? "an Int32Grid" : "a FloatGrid") + " where the store keeps " +
+                              (integer ? "Int32Grids" : "FloatGrids"));
+        if (quantised)
+            intsToValues(
+                ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep,
+                [&] { return where(r); }, values);
         // Reads trust the decoder once the bytes' hash matches; the first brick of each file
         // also has its values checked against the CRC written at conversion, so a file the
         // decoder reads differently from OpenVDB is caught at once rather than rendered.
@@ -403,6 +357,7 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
             store::crcOf(values, n) != r.crc)
             throw FormatError(where(r) +
                               ": decodes to values other than those written (checksum mismatch)");
+        stage(&ReadTiming::decode, t0);
     } catch (const Error&) {
         namingBrick(r,
                     [&] { pool.check(); });  // a file rewritten under the reader is named as such
@@ -505,20 +460,6 @@ Volume readStoreLevel(const BrickStore& store, int level, std::size_t maxVoxels)
     }
     v.setDescription("store " + store.path() + " level " + std::to_string(level));
     return v;
-}
-
-std::size_t BrickStore::mappedFiles() const
-{
-    std::size_t k = 0;
-    for (const auto& p : mPools) k += p->map != nullptr;
-    return k;
-}
-
-std::size_t BrickStore::preadFiles() const
-{
-    std::size_t k = 0;
-    for (const auto& p : mPools) k += p->fd >= 0;
-    return k;
 }
 
 std::uint64_t BrickStore::bytesOnDisk() const

@@ -15,8 +15,7 @@ endfunction()
 
 brickcast_test(core_tests core/json_reader_test.cpp core/atomic_file_test.cpp)
 brickcast_test(bricking_tests bricking/volume_test.cpp bricking/generators_test.cpp bricking/raw_reader_test.cpp
-    bricking/brick_store_test.cpp bricking/sources_test.cpp bricking/vdb_grid_decoder_test.cpp
-    bricking/mapped_file_test.cpp)
+    bricking/brick_store_test.cpp bricking/sources_test.cpp bricking/vdb_grid_decoder_test.cpp)
 target_include_directories(bricking_tests SYSTEM PRIVATE ${BRICKCAST_NIFTI_INCLUDE}/nifti)
 target_link_libraries(bricking_tests PRIVATE OpenVDB::openvdb TBB::tbb PkgConfig::TIFF ZLIB::ZLIB ${BRICKCAST_NIFTI2})
 brickcast_test(gl_tests gl/context_test.cpp gl/shader_test.cpp)

@@ -137,14 +137,12 @@ int runInfo(const std::vector<std::string>& args)
                 (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
     if (!benchResult.is_null())
         std::printf(
-            "bench: %llu bricks, %.3f ms per brick read (%.3f ms by pread, %.3f ms on first touch "
-            "of their "
-            "files), %.0f MB/s decompressed; raw %s on the same stored bytes %.0f MB/s: store "
-            "reads at %.0f %% "
-            "of it (%.0f %% of plain Blosc on the dense values)\n",
+            "bench: %llu bricks, %.3f ms per brick read (%.3f ms on first touch of their files), "
+            "%.0f MB/s "
+            "decompressed; raw %s on the same stored bytes %.0f MB/s: store reads at %.0f %% of it "
+            "(%.0f %% of plain Blosc on the dense values)\n",
             benchResult["bricks"].get<unsigned long long>(),
             benchResult["ms_per_brick"].get<double>(),
-            benchResult["ms_per_brick_pread"].get<double>(),
             benchResult["ms_per_brick_cold"].get<double>(),
             benchResult["store_mb_per_second"].get<double>(),
             benchResult["raw_codec"].get<std::string>().c_str(),

@@ -48,17 +48,14 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     const std::size_t n =
         std::size_t(store.info().edge()) * store.info().edge() * store.info().edge();
     const double bricks = double(picked.size());
-    // Cold pass: the first read from each file opens (and maps) it and reads its header. Warm
-    // passes: the same bricks again with the files open, as a renderer's loader threads read
-    // them, into one reused buffer (as the raw decompression below writes into one).
+    // Cold pass: the first read from each file opens it and reads its header. Warm passes: the
+    // same bricks again with the files open, as a renderer's loader threads read them, into one
+    // reused buffer (as the raw decompression below writes into one).
     std::vector<std::vector<float>> values;
     auto t0 = Clock::now();
     for (const BrickRecord& r : picked) values.push_back(store.read(r).values);
     const double coldSeconds = since(t0);
     std::vector<float> into(n);
-    // The same store read by pread, for what the mapping saves.
-    auto copied = BrickStore::open(store.path(), ReadPath::Pread);
-    for (const BrickRecord& r : picked) copied->readInto(r, into.data());
 
     // The same bytes: every leaf value buffer of these bricks, decompressed by the codec itself,
     // each to its own 2 KiB of one brick-sized output (a read has to put the values somewhere).
@@ -72,9 +69,9 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     }
     std::vector<char> output(mostBlocks * leafBytes);
 
-    // The reads, by mapping and by pread, and the raw decompression, in turn and five times
-    // over: each is its fastest pass, so that a neighbour slowing the machine for a moment
-    // (these are shared VMs) does not decide the ratio.
+    // The reads and the raw decompression, in turn and five times over: each is its fastest pass,
+    // so that a neighbour slowing the machine for a moment (these are shared VMs) does not decide
+    // the ratio.
     constexpr int kPasses = 5;
     auto fastest = [&](auto&& pass) {
         double best = 1e300;
@@ -85,14 +82,11 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
         }
         return best;
     };
-    double readSeconds = 1e300, preadSeconds = 1e300, rawSeconds = 1e300;
+    double readSeconds = 1e300, rawSeconds = 1e300;
     for (int pass = 0; pass < kPasses; ++pass) {
         t0 = Clock::now();
         for (const BrickRecord& r : picked) store.readInto(r, into.data());
         readSeconds = std::min(readSeconds, since(t0));
-        t0 = Clock::now();
-        for (const BrickRecord& r : picked) copied->readInto(r, into.data());
-        preadSeconds = std::min(preadSeconds, since(t0));
         t0 = Clock::now();
         for (const BrickStore::StoredGrid& b : stored)
             for (std::size_t i = 0; i < b.blocks.size(); ++i)
@@ -105,10 +99,9 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     for (const BrickRecord& r : picked) store.readInto(r, into.data(), &stages);
     std::vector<char> scratch(leafBytes);
 
-    // The least a reader of these bricks does, in this run's timings: take the bytes from the
+    // The least a reader of these bricks does, in this run's timings: take the bytes out of the
     // page cache and check their hash (the read's own stages, which include two clock reads
-    // each; where the files are mapped, the first is nothing and the page faults fall in the
-    // second), decompress every stored buffer into one 2 KiB scratch that stays in L1 (as a reader
+    // each), decompress every stored buffer into one 2 KiB scratch that stays in L1 (as a reader
     // can; the raw baseline above writes each to its own place), and write each voxel of the
     // dense brick once (here, a fill of the reused buffer). A reader also has to put the leaves'
     // values in the brick's order, fill tiles and inactive voxels, and walk the tree; this leaves
@@ -152,10 +145,6 @@ nlohmann::json benchmarkReads(const BrickStore& store, const std::vector<BrickRe
     return {{"bricks", picked.size()},
             {"ms_per_brick", 1e3 * readSeconds / bricks},
             {"ms_per_brick_cold", 1e3 * coldSeconds / bricks},
-            {"files_mapped", store.mappedFiles()},
-            {"files_read_by_pread", store.preadFiles()},
-            {"ms_per_brick_pread", 1e3 * preadSeconds / bricks},
-            {"fraction_of_raw_pread", rawSeconds / preadSeconds},
             {"ms_per_brick_stages",
              {{"read", 1e3 * stages.read / bricks},
               {"hash", 1e3 * stages.hash / bricks},

@@ -453,46 +453,10 @@ TEST_F(StoreTest, ConcurrentReadersGetTheSameBricks)
     }
 }
 
-TEST_F(StoreTest, MappedAndPreadReadsGiveTheSameBricks)
+TEST_F(StoreTest, ABrickFileCutShortUnderAnOpenStoreFailsThoseBricksByName)
 {
-    for (Codec codec : {Codec::Blosc, Codec::Zip, Codec::None}) {
-        Volume v = generateVolume("ct-solid", {40, 40, 24}, ValueType::U16);
-        ConvertOptions opt;
-        opt.brickSize = 8;
-        opt.bricksPerFile = 30;  // several files
-        opt.codec = codec;
-        const std::string name = std::string("rp_") + codecName(codec);
-        convert(v, name, opt);
-        auto mapped = BrickStore::open(path(name));
-        auto copied = BrickStore::open(path(name), ReadPath::Pread);
-        const std::size_t files = mapped->info().files.size();
-        ASSERT_GT(files, 2u);
-        EXPECT_EQ(mapped->mappedFiles() + mapped->preadFiles(), 0u) << "files open on first read";
-        for (const BrickRecord& r : mapped->records())
-            ASSERT_EQ(mapped->read(r).values, copied->read(r).values) << brickName(r);
-        EXPECT_EQ(mapped->mappedFiles(), files);
-        EXPECT_EQ(mapped->preadFiles(), 0u);
-        EXPECT_EQ(copied->mappedFiles(), 0u);
-        EXPECT_EQ(copied->preadFiles(), files);
-        // Verified reads go through both readers, and the bytes kept for benchmarks are those
-        // of the file.
-        const BrickRecord& last = mapped->records().back();
-        EXPECT_EQ(mapped->readVerified(last).values, copied->read(last).values);
-        const std::string file = path(name) + "/" + mapped->info().files[last.file];
-        std::ifstream in(file, std::ios::binary);
-        std::vector<std::uint8_t> expected(last.length);
-        in.seekg(std::streamoff(last.offset));
-        in.read(reinterpret_cast<char*>(expected.data()), std::streamsize(expected.size()));
-        if (!last.constant()) {
-            EXPECT_EQ(mapped->readStored(last).bytes, expected);
-        }
-    }
-}
-
-TEST_F(StoreTest, ABrickFileCutShortUnderAnOpenStoreFailsItsReadsNotTheProcess)
-{
-    // Reads use a mapping of the file: what lies beyond a cut raises SIGBUS where a pread would
-    // return an error. Bricks beyond the cut must fail by name; the rest still read.
+    // Another process truncates a brick file in place while a renderer has the store open: the
+    // bricks beyond the cut fail by name, saying the store changed; the rest still read.
     Volume v = generateVolume("marschner-lobb", {48, 48, 48}, ValueType::F32);
     ConvertOptions opt;
     opt.brickSize = 8;
@@ -501,12 +465,10 @@ TEST_F(StoreTest, ABrickFileCutShortUnderAnOpenStoreFailsItsReadsNotTheProcess)
     ASSERT_EQ(s->info().files.size(), 1u);
     std::vector<std::vector<float>> before;
     for (const BrickRecord& r : s->records()) before.push_back(s->read(r).values);
-    ASSERT_EQ(s->mappedFiles(), 1u);
     const std::string file = path("cut") + "/" + s->info().files[0];
     const std::uint64_t cut = fs::file_size(file) / 2;
     fs::resize_file(file, cut);  // in place, under the open store
-    // The bricks beyond the cut first (each loses pages of the mapping, or meets pages lost
-    // already), then those before it, which still read.
+    // The bricks beyond the cut first, then those before it.
     std::size_t failed = 0, intact = 0;
     for (bool beyond : {true, false})
         for (std::size_t i = 0; i < s->records().size(); ++i) {
@@ -534,7 +496,7 @@ TEST_F(StoreTest, ABrickFileCutShortUnderAnOpenStoreFailsItsReadsNotTheProcess)
 
 TEST_F(StoreTest, StoresOfMoreFilesThanTheOpenFileLimitReadAndVerify)
 {
-    // Readers by pread and the reference reader keep a descriptor per file, and stores of a few
+    // Reads and the reference reader keep a descriptor per file, and stores of a few hundred
     // thousand bricks have more files than the usual soft limit (1024): opening a store raises
     // the soft limit toward the hard one. Here the soft limit is cut to 64 for a store of 129
     // files.
@@ -553,11 +515,9 @@ TEST_F(StoreTest, StoresOfMoreFilesThanTheOpenFileLimitReadAndVerify)
     std::string error;
     std::size_t files = 0;
     try {
-        for (ReadPath how : {ReadPath::Mapped, ReadPath::Pread}) {
-            auto s = BrickStore::open(path("many"), how);
-            files = s->info().files.size();
-            for (const BrickRecord& r : s->records()) s->readVerified(r);
-        }
+        auto s = BrickStore::open(path("many"));
+        files = s->info().files.size();
+        for (const BrickRecord& r : s->records()) s->readVerified(r);
     } catch (const std::exception& e) {
         error = e.what();
     }
