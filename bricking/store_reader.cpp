@@ -316,8 +316,7 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
         // entries), so a bad length neither allocates nor reads beyond that.
         const std::uint64_t longest = std::uint64_t(n) * sizeof(float) * 4 + (1u << 20);
         if (r.length > longest || r.length > pool.size || r.offset > pool.size - r.length)
-            throw FormatError(where(r) + ": the index places it at bytes " +
-                              std::to_string(r.offset) + " to " +
+            throw FormatError(where(r) + ": the index places it at bytes " + std::to_string(r.offset) + " to " +
                               std::to_string(r.offset + r.length) + ", beyond the file's " +
                               std::to_string(pool.size) + " bytes or longer than a brick can be");
         namingBrick(r, [&] { pool.open(); });
@@ -326,8 +325,7 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
         stage(&ReadTiming::read, t0);
         const bool intact = store::hashOf(bytes.data(), bytes.size()) == r.hash;
         stage(&ReadTiming::hash, t0);
-        if (!intact)
-            throw FormatError(where(r) + ": checksum mismatch (its stored bytes are corrupt)");
+        if (!intact) throw FormatError(where(r) + ": checksum mismatch (its stored bytes are corrupt)");
         // u8/u16 and quantised stores hold Int32 grids, f32 stores FloatGrids. A u8/u16 brick's
         // values are its floats (the decoder converts them as it places the leaves); quantised
         // ones are decoded from their codes here.
@@ -335,10 +333,9 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
         if (quantised) ints.resize(n);
         vdbfile::Decoded d;
         try {
-            d = vdbfile::decodeGrid(
-                bytes.data(), bytes.size(), r.offset, pool.header, store::gridName(r), e, values,
-                quantised ? ints.data() : nullptr, stored ? &stored->blocks : nullptr,
-                /*intsAsFloats=*/mInfo.type != ValueType::F32 && !quantised);
+            d = vdbfile::decodeGrid(bytes.data(), bytes.size(), r.offset, pool.header, store::gridName(r), e,
+                                    values, quantised ? ints.data() : nullptr, stored ? &stored->blocks : nullptr,
+                                    /*intsAsFloats=*/mInfo.type != ValueType::F32 && !quantised);
         } catch (const FormatError& ex) {
             throw FormatError(where(r) + ": " + ex.what());
         }
@@ -347,16 +344,13 @@ void BrickStore::readGrid(const BrickRecord& r, float* values, ReadTiming* timin
             throw FormatError(where(r) + ": holds " + (d.integer ? "an Int32Grid" : "a FloatGrid") + " where the store keeps " +
                               (integer ? "Int32Grids" : "FloatGrids"));
         if (quantised)
-            intsToValues(
-                ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep,
-                [&] { return where(r); }, values);
+            intsToValues(ints.data(), n, mInfo.quantize, d.quantOffset, d.quantStep, [&] { return where(r); }, values);
         // Reads trust the decoder once the bytes' hash matches; the first brick of each file
         // also has its values checked against the CRC written at conversion, so a file the
         // decoder reads differently from OpenVDB is caught at once rather than rendered.
         if (!pool.valuesChecked.load(std::memory_order_relaxed) && !pool.valuesChecked.exchange(true) &&
             store::crcOf(values, n) != r.crc)
-            throw FormatError(where(r) +
-                              ": decodes to values other than those written (checksum mismatch)");
+            throw FormatError(where(r) + ": decodes to values other than those written (checksum mismatch)");
         stage(&ReadTiming::decode, t0);
     } catch (const Error&) {
         namingBrick(r,

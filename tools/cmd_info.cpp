@@ -136,19 +136,13 @@ int runInfo(const std::vector<std::string>& args)
     std::printf("%llu bricks (%llu constant) in %zu files, %.2f MB on disk, ratio %.2f vs the dense source\n",
                 (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
     if (!benchResult.is_null())
-        std::printf(
-            "bench: %llu bricks, %.3f ms per brick read (%.3f ms on first touch of their files), "
-            "%.0f MB/s "
-            "decompressed; raw %s on the same stored bytes %.0f MB/s: store reads at %.0f %% of it "
-            "(%.0f %% of plain Blosc on the dense values)\n",
-            benchResult["bricks"].get<unsigned long long>(),
-            benchResult["ms_per_brick"].get<double>(),
-            benchResult["ms_per_brick_cold"].get<double>(),
-            benchResult["store_mb_per_second"].get<double>(),
-            benchResult["raw_codec"].get<std::string>().c_str(),
-            benchResult["raw_mb_per_second"].get<double>(),
-            100 * benchResult["fraction_of_raw"].get<double>(),
-            100 * benchResult["fraction_of_blosc_dense"].get<double>());
+        std::printf("bench: %llu bricks, %.3f ms per brick read (%.3f ms on first touch of their files), %.0f MB/s "
+                    "decompressed; raw %s on the same stored bytes %.0f MB/s: store reads at %.0f %% of it "
+                    "(%.0f %% of plain Blosc on the dense values)\n",
+                    benchResult["bricks"].get<unsigned long long>(), benchResult["ms_per_brick"].get<double>(),
+                    benchResult["ms_per_brick_cold"].get<double>(), benchResult["store_mb_per_second"].get<double>(),
+                    benchResult["raw_codec"].get<std::string>().c_str(), benchResult["raw_mb_per_second"].get<double>(),
+                    100 * benchResult["fraction_of_raw"].get<double>(), 100 * benchResult["fraction_of_blosc_dense"].get<double>());
     if (verify) std::printf("verified: all %llu bricks read back with matching checksums and the same values through OpenVDB\n", (unsigned long long)s.bricks);
     return 0;
 }
