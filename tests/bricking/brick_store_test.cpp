@@ -39,7 +39,13 @@ protected:
         convertToStore(*src, path(name), opt);
         return BrickStore::open(path(name));
     }
-
+    /// Every brick of @p s, in the order of its records.
+    static std::vector<std::vector<float>> readAll(const BrickStore& s)
+    {
+        std::vector<std::vector<float>> all;
+        for (const BrickRecord& r : s.records()) all.push_back(s.read(r).values);
+        return all;
+    }
 };
 
 /// The dense level rebuilt from a store's bricks (each voxel from the brick that owns it).
@@ -426,8 +432,7 @@ TEST_F(StoreTest, ConcurrentReadersGetTheSameBricks)
     auto s = convert(v, "mt", opt);
     EXPECT_GT(s->info().files.size(), 3u);
     const auto& records = s->records();
-    std::vector<std::vector<float>> alone;
-    for (const BrickRecord& r : records) alone.push_back(s->read(r).values);
+    const std::vector<std::vector<float>> alone = readAll(*s);
     // Four threads over overlapping halves of the records, each reading into its own buffers
     // (the loader threads' way), on a store opened again so that they also race to open the files.
     auto shared = BrickStore::open(path("mt"));
@@ -463,8 +468,7 @@ TEST_F(StoreTest, ABrickFileCutShortUnderAnOpenStoreFailsThoseBricksByName)
     opt.bricksPerFile = 1000;  // one file
     auto s = convert(v, "cut", opt);
     ASSERT_EQ(s->info().files.size(), 1u);
-    std::vector<std::vector<float>> before;
-    for (const BrickRecord& r : s->records()) before.push_back(s->read(r).values);
+    const std::vector<std::vector<float>> before = readAll(*s);
     const std::string file = path("cut") + "/" + s->info().files[0];
     const std::uint64_t cut = fs::file_size(file) / 2;
     fs::resize_file(file, cut);  // in place, under the open store
