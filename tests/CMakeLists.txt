@@ -25,7 +25,8 @@ brickcast_test(render_tests
     render/cpu_raycaster_test.cpp
     render/gpu_raycaster_test.cpp
     render/effects_test.cpp
-    render/bricked_raycaster_test.cpp)
+    render/bricked_raycaster_test.cpp
+    cache/host_brick_cache_test.cpp)
 # The out-of-core tests include the progressive (sampler) API on stores.
 target_link_libraries(render_tests PRIVATE brickcast::sampler)
 brickcast_test(sampler_tests sampler/adaptive_sampler_test.cpp)

@@ -14,6 +14,37 @@ HostBrickCache::HostBrickCache(const BrickStore& store, std::size_t budgetBytes)
     if (budgetBytes < mBrickBytes)
         throw ValueError("--host-budget: " + std::to_string(budgetBytes >> 20) + " MiB holds no brick (one decompressed " +
                          std::to_string(e) + "^3 brick takes " + std::to_string(mBrickBytes) + " bytes)");
+    // Spares for the bricks a renderer uploads and lets go between two groups of loads, at most
+    // an eighth of the budget (and 128 bricks) beyond it.
+    mSpares->most =
+        std::min<std::size_t>(128, std::max<std::size_t>(1, budgetBytes / mBrickBytes / 8));
+}
+
+std::shared_ptr<const BrickData> HostBrickCache::readBrick(const BrickRecord& rec,
+                                                           BrickStore::ReadTiming& timing)
+{
+    std::unique_ptr<BrickData> d;
+    {
+        std::lock_guard<std::mutex> lock(mSpares->mutex);
+        if (!mSpares->free.empty()) {
+            d = std::move(mSpares->free.back());
+            mSpares->free.pop_back();
+        }
+    }
+    if (!d) {
+        d = std::make_unique<BrickData>();
+        d->edge = mStore.info().edge();
+        d->values.resize(mBrickBytes / sizeof(float));
+    }
+    mStore.readInto(rec, d->values.data(), &timing);  // every value; on a throw, d is freed
+    std::weak_ptr<Spares> spares = mSpares;
+    return std::shared_ptr<const BrickData>(d.release(), [spares](const BrickData* done) {
+        std::unique_ptr<BrickData> owned(const_cast<BrickData*>(done));
+        if (auto s = spares.lock()) {
+            std::lock_guard<std::mutex> lock(s->mutex);
+            if (s->free.size() < s->most) s->free.push_back(std::move(owned));
+        }
+    });
 }
 
 std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
@@ -44,7 +75,7 @@ std::shared_ptr<const BrickData> HostBrickCache::get(std::size_t record)
     std::shared_ptr<const BrickData> data;
     BrickStore::ReadTiming timing;
     try {
-        data = std::make_shared<const BrickData>(mStore.read(rec, &timing));
+        data = readBrick(rec, timing);
     } catch (...) {
         lock.lock();
         mLru.erase(mEntries[record].pos);
