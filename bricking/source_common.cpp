@@ -181,17 +181,13 @@ void VoxelStream::readAt(std::uint64_t at, void* out, std::size_t bytes)
             throw FormatError(mName + ": cannot read (" + std::strerror(errno) + ") at byte " +
                               std::to_string(at + got) + " of the voxels");
         if (n == 0) {
-            // The file is shorter than the voxels: name the slice where they end, as read does.
+            // The file is shorter than the voxels.
             struct stat st {};
             const std::uint64_t found =
                 ::fstat(fileno(mFile), &st) == 0 && st.st_size > mStart
                     ? std::min<std::uint64_t>(std::uint64_t(st.st_size - mStart), at + got)
                     : 0;
-            const std::uint64_t slice =
-                (mLayout.firstByte + found) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
-            throw FormatError(mName + ": the data end in slice " + std::to_string(slice) + " (" +
-                              std::to_string(found) + " of the " + std::to_string(mLayout.bytes) +
-                              " bytes of voxels expected found)");
+            throw endOfData(found);
         }
         got += std::size_t(n);
     }
@@ -213,14 +209,17 @@ void VoxelStream::read(void* out, std::size_t bytes)
 {
     const std::size_t got = readSome(static_cast<std::uint8_t*>(out), bytes);
     mConsumed += got;
-    if (got < bytes) {
-        const std::uint64_t slice =
-            (mLayout.firstByte + mConsumed) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
-        throw FormatError(mName + ": the data end in slice " + std::to_string(slice) + " (" +
-                          std::to_string(mConsumed) + " of the " + std::to_string(mLayout.bytes) +
-                          " bytes of voxels expected" + (mGz ? " after decompression" : "") +
-                          " found)");
-    }
+    if (got < bytes) throw endOfData(mConsumed);
+}
+
+FormatError VoxelStream::endOfData(std::uint64_t found) const
+{
+    const std::uint64_t slice =
+        (mLayout.firstByte + found) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
+    return FormatError(mName + ": the data end in slice " + std::to_string(slice) + " (" +
+                       std::to_string(found) + " of the " + std::to_string(mLayout.bytes) +
+                       " bytes of voxels expected" + (mGz ? " after decompression" : "") +
+                       " found)");
 }
 
 }  // namespace brickcast::detail

@@ -63,6 +63,8 @@ public:
     void readAt(std::uint64_t at, void* out, std::size_t bytes);
 
 private:
+    /// The error for data that end after @p found voxel bytes: the slice where they end.
+    FormatError endOfData(std::uint64_t found) const;
     /// Up to @p bytes into @p out; fewer only at the end of the data.
     std::size_t readSome(std::uint8_t* out, std::size_t bytes);
 

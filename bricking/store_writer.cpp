@@ -69,6 +69,13 @@ struct Plan {
     bool copied = false;  ///< level 0: the source reads whole slices only and is copied first
 };
 
+/// Rows of a level of @p d voxels that a band of @p rows brick rows reads: its own and A more on
+/// either side, at most the level's.
+double windowRows(const Dims& d, std::size_t rows, const ConvertOptions& opt)
+{
+    return std::min(double(d.y), double(rows) * opt.brickSize + 2 * opt.apron);
+}
+
 /// Bytes a band of @p rows brick rows keeps at a level of @p d voxels: its ring of up to
 /// B + 2A + 2 window slices (the rows and A more on either side) in the store's type, and one
 /// slab of about 8 MiB (at least one window) as floats, counted once more in the store's type for
@@ -76,8 +83,7 @@ struct Plan {
 double bandBytes(const Dims& d, std::size_t rows, ValueType type, const ConvertOptions& opt)
 {
     const double e = opt.brickSize + 2 * opt.apron;
-    const double window =
-        double(d.x) * std::min(double(d.y), double(rows) * opt.brickSize + 2 * opt.apron);
+    const double window = double(d.x) * windowRows(d, rows, opt);
     const double slab =
         std::max(std::min(double(8 << 20), double(d.z) * window * sizeof(float)), window * 4.0);
     return std::min(e + 2, double(d.z)) * window * double(valueTypeSize(type)) +
@@ -146,18 +152,16 @@ void checkWorkingSet(const std::vector<Plan>& plans, std::size_t bricks, ValueTy
     for (const Plan& p : plans) band = std::max(band, bandBytes(p.dims, p.bandRows, type, opt));
     // Copying a source that reads whole slices takes one slab of them (about 8 MiB, at least a
     // slice) as floats and as store values.
-    const Dims& d0 = plans[0].dims;
+    const Dims& d = plans[0].dims;
     if (plans[0].copied)
-        band = std::max(band, std::max(double(8 << 20), double(d0.x) * double(d0.y) * 4.0) *
+        band = std::max(band, std::max(double(8 << 20), double(d.x) * double(d.y) * 4.0) *
                                   (1 + double(valueTypeSize(type)) / sizeof(float)));
     const double bytes = band + 2.0 * opt.bricksPerFile * e * e * e * sizeof(float) +
                          double(bricks) * sizeof(BrickRecord);
     const double physical = physicalMemory();
-    const Dims& d = plans[0].dims;
     const std::string size = dimsText(d) + " at brick size " + std::to_string(opt.brickSize);
     if (physical > 0 && bytes > physical) {
-        const double rows =
-            std::min(double(d.y), double(plans[0].bandRows) * opt.brickSize + 2 * opt.apron);
+        const double rows = windowRows(d, plans[0].bandRows, opt);
         const int slices = int(std::min(e + 2, double(d.z)));
         throw ValueError(what + ": converting " + size + " needs about " + gib(bytes) +
                          " of memory (the converter holds " + std::to_string(slices) +
@@ -567,6 +571,12 @@ public:
     /// The window's rows: [rowsFrom(), rowsTo()).
     std::size_t rowsFrom() const { return mY0; }
     std::size_t rowsTo() const { return mY1; }
+    /// The band's own rows, counted from the window's first: [ownFrom(), ownTo()).
+    std::size_t ownFrom() const { return mBy0 * std::size_t(mS.opt.brickSize) - mY0; }
+    std::size_t ownTo() const
+    {
+        return std::min(mDims.y, mBy1 * std::size_t(mS.opt.brickSize)) - mY0;
+    }
 
     void push(std::vector<T>&& slice)
     {
@@ -763,10 +773,6 @@ void streamLevels(SliceSource& src, Shared& s, const std::vector<Plan>& plans,
             BandStream<T> band(std::uint32_t(k), d, by0, std::min(rows, by0 + plans[k].bandRows), s,
                                next.get());
             const std::size_t y0 = band.rowsFrom(), y1 = band.rowsTo(), window = d.x * (y1 - y0);
-            const std::size_t own0 = by0 * std::size_t(s.opt.brickSize) - y0,
-                              own1 = std::min(d.y, std::size_t(by0 + plans[k].bandRows) *
-                                                       std::size_t(s.opt.brickSize)) -
-                                     y0;
             const std::size_t slab = slabSlices(window, d.z);
             std::vector<float> buf;
             for (std::size_t z0 = 0; z0 < d.z; z0 += slab) {
@@ -780,8 +786,8 @@ void streamLevels(SliceSource& src, Shared& s, const std::vector<Plan>& plans,
                     if (input)
                         input->read(z0 + z, 1, y0, y1, slice.data());
                     else
-                        takeValues(buf.data() + z * window, d.x, y1 - y0, own0, own1, info, any,
-                                   slice.data());
+                        takeValues(buf.data() + z * window, d.x, y1 - y0, band.ownFrom(),
+                                   band.ownTo(), info, any, slice.data());
                     band.push(std::move(slice));
                 }
             }
