@@ -4,7 +4,13 @@
 #include "core/error.h"
 #include "core/json_reader.h"
 
+#if defined(__x86_64__)
+// Debian's libxxhash builds XXH3_64bits for SSE2 and exports the AVX2/AVX-512 dispatcher beside
+// it; the header makes XXH3_64bits call the dispatcher (3-4 times faster, same values).
+#include <xxh_x86dispatch.h>
+#else
 #include <xxhash.h>
+#endif
 #include <zlib.h>
 
 #include <cstring>
