@@ -321,9 +321,11 @@ private:
     {
         if (maskCompressed() && valueMask.isOff() &&
             mIs.peek() == openvdb::io::NO_MASK_OR_INACTIVE_VALS) {
-            checkBuffer(1, 0);
-            openvdb::io::readCompressedValues<T, MaskT>(mIs, nullptr, MaskT::SIZE, valueMask,
-                                                        mHalf);
+            // The metadata byte, then a buffer of no values: nothing for half floats, else the
+            // codec's size field (if any) and what it counts (Blosc's header). Skipped here, as
+            // readCompressedValues would, without its lookups of the stream's metadata by name.
+            const ValueBlock empty = checkBuffer(1, 0);
+            mS.buf.skip(mHalf ? 1 : empty.offset + empty.stored - mBase - mS.buf.position());
             return false;
         }
         tiles.resize(MaskT::SIZE);
