@@ -20,6 +20,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -53,13 +54,30 @@ namespace {
 
 void writeWholeFile(const std::string& path, const std::string& bytes)
 {
-    {
-        std::ofstream out(path, std::ios::binary);
-        out.write(bytes.data(), std::streamsize(bytes.size()));
-        if (!out.flush()) throw IoError(path + ": cannot write");
-    }
+    errno = 0;
+    std::ofstream out(path, std::ios::binary);
+    out.write(bytes.data(), std::streamsize(bytes.size()));
+    out.close();
+    if (!out) throw IoError(path + ": cannot write" + writeFailureReason(errno));
     syncToDisk(path);
 }
+
+/// Writes grids as a seekable OpenVDB file, as io::File::write does, but checks the stream:
+/// File::write does not, so a full disk (or a file size limit) would leave a short file and no
+/// error.
+class CheckedVdbFile : public openvdb::io::Archive {
+public:
+    void write(const std::string& path, const openvdb::GridPtrVec& grids,
+               const openvdb::MetaMap& meta) const
+    {
+        errno = 0;
+        std::ofstream out(path, std::ios::binary | std::ios::trunc);
+        if (!out) throw IoError(path + ": cannot create brick file" + writeFailureReason(errno));
+        Archive::write(out, grids, /*seekable=*/true, meta);
+        out.close();
+        if (!out) throw IoError(path + ": cannot write brick file" + writeFailureReason(errno));
+    }
+};
 
 /// How one level is cut: in bands of bandRows rows of bricks (all its rows in one band where the
 /// memory allows), each read over every z-slice in turn.
@@ -279,10 +297,11 @@ public:
         mLocated.push_back(located);
         mPending = std::async(std::launch::async, [grids, meta, path, flags, located] {
             try {
-                openvdb::io::File file(path);
+                CheckedVdbFile file;
                 file.setCompression(flags);
-                file.write(*grids, meta);
-                file.close();
+                file.write(path, *grids, meta);
+            } catch (const Error&) {
+                throw;
             } catch (const std::exception& e) {
                 throw IoError(path + ": cannot write brick file (" + e.what() + ")");
             }
@@ -904,6 +923,12 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
         checkInterrupt();  // a stop asked for now still leaves the path as it was
         moveIntoPlace(tmp, path, replace);
         syncToDisk(parent.string());
+    } catch (const IoError& e) {
+        fs::remove_all(tmp, ec);
+        // Name the store the user asked for, not its temporary folder, which is gone now.
+        const std::string what = e.what(), prefix = tmp + "/";
+        if (what.compare(0, prefix.size(), prefix) != 0) throw;
+        throw IoError(path + ": " + what.substr(prefix.size()));
     } catch (...) {
         fs::remove_all(tmp, ec);
         throw;

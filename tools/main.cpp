@@ -3,9 +3,11 @@
 // one line and exits non-zero.
 #include "tools/commands.h"
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/interrupt.h"
 
+#include <cerrno>
 #include <cstdio>
 #include <exception>
 #include <functional>
@@ -43,6 +45,17 @@ void usage(std::FILE* out)
         std::fprintf(out, "  %-8s %s\n", name.c_str(), cmd.summary);
 }
 
+/// @p rc, or 1 when what went to standard output did not all arrive (a full disk, /dev/full): a
+/// JSON summary that is silently lost would pass for a run that printed nothing.
+int checkedStdout(int rc, const char* name)
+{
+    errno = 0;
+    if (std::fflush(stdout) == 0 && !std::ferror(stdout)) return rc;
+    std::fprintf(stderr, "brickcast%s%s: error: cannot write to standard output%s\n",
+                 *name ? " " : "", name, brickcast::writeFailureReason(errno).c_str());
+    return rc ? rc : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv)
@@ -54,7 +67,7 @@ int main(int argc, char** argv)
     std::string name = argv[1];
     if (name == "--help" || name == "-h" || name == "help") {
         usage(stdout);
-        return 0;
+        return checkedStdout(0, "");
     }
     auto it = commands().find(name);
     if (it == commands().end()) {
@@ -65,7 +78,7 @@ int main(int argc, char** argv)
     std::vector<std::string> args(argv + 2, argv + argc);
     brickcast::installInterruptHandler();
     try {
-        return it->second.run(args);
+        return checkedStdout(it->second.run(args), name.c_str());
     } catch (const brickcast::Interrupted&) {
         std::fprintf(stderr, "brickcast %s: interrupted; unfinished outputs were not written\n", name.c_str());
         return 130;

@@ -102,12 +102,21 @@ void writeAtomically(const std::string& path,
     syncFolder(folder.string());
 }
 
+std::string writeFailureReason(int err)
+{
+    return err ? std::string(" (") + std::strerror(err) + ")" : std::string();
+}
+
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what)
 {
     writeAtomically(path, [&](const std::string& tmp) {
+        errno = 0;
         std::ofstream out(tmp, std::ios::binary);
         out << text;
-        if (!out.flush()) throw IoError(path + ": cannot write" + (what.empty() ? "" : " " + what));
+        out.close();
+        if (!out)
+            throw IoError(path + ": cannot write" + (what.empty() ? "" : " " + what) +
+                          writeFailureReason(errno));
     });
 }
 

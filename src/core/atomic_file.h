@@ -23,6 +23,11 @@ void writeAtomically(const std::string& path,
 /// into place holds the bytes written. @throw IoError naming @p path when it cannot.
 void syncToDisk(const std::string& path);
 
+/// " (REASON)" for the errno @p err that a failed write left, or "" when it is 0. Streams keep no
+/// error code of their own: set errno to 0 before writing through one, and pass what it holds
+/// after the failure.
+std::string writeFailureReason(int err);
+
 /// Writes @p text to @p path atomically. @throw IoError "PATH: cannot write[ WHAT]" when it cannot
 /// be written (@p what names the kind of file, e.g. "the scene file").
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what = {});

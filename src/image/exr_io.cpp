@@ -15,6 +15,7 @@
 
 #include <sys/stat.h>
 
+#include <cerrno>
 #include <fstream>
 
 namespace brickcast {
@@ -44,9 +45,15 @@ void writeExr(const Image& image, const std::string& path)
                     file.writePixels(image.height());
                 }
                 const std::string bytes = memory.str();
+                errno = 0;
                 std::ofstream out(tmp, std::ios::binary);
-                if (!out.write(bytes.data(), std::streamsize(bytes.size())) || !out.flush())
-                    throw IoError(path + ": cannot write EXR (the output takes no more bytes)");
+                out.write(bytes.data(), std::streamsize(bytes.size()));
+                out.close();
+                if (!out) {
+                    const std::string why = writeFailureReason(errno);
+                    throw IoError(path + ": cannot write EXR" +
+                                  (why.empty() ? " (the output takes no more bytes)" : why));
+                }
                 return;
             }
             Imf::OutputFile file(tmp.c_str(), header);

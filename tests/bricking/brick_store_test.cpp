@@ -18,7 +18,9 @@
 
 #include <sys/resource.h>
 
+#include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -624,6 +626,42 @@ TEST_F(StoreTest, ExistingStoresAreKeptUnlessForcedAndFailuresLeaveNothing)
     opt.brickSize = 12;
     EXPECT_THROW(convertToStore(*src, path("b"), opt), ValueError);
     EXPECT_THROW(convertToStore(*src, "/nonexistent-dir/store", ConvertOptions{}), IoError);
+}
+
+TEST_F(StoreTest, AFullDiskFailsTheConversionWithItsCauseAndKeepsTheOldStore)
+{
+    // OpenVDB's File::write does not check its stream, so a brick file cut short by a full disk
+    // once passed unnoticed until the written file was read back ("grid descriptor truncated").
+    // A file size limit makes the writes fail as a full disk does (EFBIG rather than ENOSPC).
+    convert(generateVolume("ramp", {8, 8, 8}, ValueType::F32), "full");
+    ConvertOptions opt;
+    opt.progress = false;
+    opt.force = true;
+    opt.codec = Codec::None;  // one brick of 34^3 floats: a 157 KB brick file
+    const Volume v = generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32);
+    auto src = volumeSource(v);
+    struct rlimit saved {};
+    ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+    if (saved.rlim_max != RLIM_INFINITY && saved.rlim_max < (1u << 16))
+        GTEST_SKIP() << "hard file size limit " << saved.rlim_max;
+    struct rlimit low = saved;
+    low.rlim_cur = 1u << 15;
+    const auto oldHandler = std::signal(SIGXFSZ, SIG_IGN);  // else the first long write kills us
+    ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &low), 0);
+    std::string error;
+    try {
+        convertToStore(*src, path("full"), opt);
+    } catch (const IoError& e) {
+        error = e.what();
+    }
+    ::setrlimit(RLIMIT_FSIZE, &saved);
+    std::signal(SIGXFSZ, oldHandler);
+    EXPECT_EQ(error, path("full") + ": bricks-0000.vdb: cannot write brick file (" +
+                         std::strerror(EFBIG) + ")");
+    EXPECT_EQ(BrickStore::open(path("full"))->info().dims, (Dims{8, 8, 8}))
+        << "the store it was to replace is kept";
+    for (const auto& e : fs::directory_iterator(mDir))
+        EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos);
 }
 
 TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)

@@ -61,6 +61,18 @@ expect_error bad-extension "expected a name ending in .exr or .png" render "$T/g
 expect_error bad-width "--width: expected an image size in [1, 16384]" render "$T/good.json" --width 0 -o "$T/out.exr"
 expect_error bad-gl "unknown context kind 'metal'" render "$T/good.json" --gl metal -o "$T/out.exr"
 expect_error unwritable "/nonexistent-dir/out.exr: cannot write EXR" render "$T/good.json" -o /nonexistent-dir/out.exr
+# A full disk (/dev/full behind names of the right kind) is reported with its cause, and a JSON
+# summary that cannot reach standard output fails the run rather than vanishing.
+if [ -w /dev/full ]; then
+    ln -s /dev/full "$T/full.exr"; ln -s /dev/full "$T/full.png"
+    expect_error full-exr "full.exr: cannot write EXR (No space left on device)" render "$T/good.json" -o "$T/full.exr"
+    expect_error full-png "full.png: cannot write PNG (No space left on device)" render "$T/good.json" -o "$T/full.png"
+    rm -f "$T/full.exr" "$T/full.png"
+    err=$("$BIN" render "$T/good.json" --json -o "$T/out.exr" 2>&1 >/dev/full); rc=$?
+    if [ $rc -ne 0 ] && [ "$err" = "brickcast render: error: cannot write to standard output (No space left on device)" ]; then
+        echo "ok   full-stdout"; passes=$((passes+1))
+    else echo "FAIL full-stdout: exit $rc, '$err'"; fails=$((fails+1)); fi
+fi
 
 # No OpenGL 4.5 (Mesa reports 3.3 when told to): one line naming every context kind tried.
 export MESA_GL_VERSION_OVERRIDE=3.3
