@@ -119,8 +119,14 @@ int parseArgs(CLI::App& app, const std::vector<std::string>& args)
     std::vector<std::string> reversed(args.rbegin(), args.rend());
     try {
         app.parse(reversed);
-    } catch (const CLI::ParseError& e) {
+    } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        // One line with the command's prefix and exit code 1, as for any other bad input
+        // (CLI11's own exit prints two lines and returns its error number, 100 and up).
+        throw ValueError(std::string(e.what()) + " (--help lists the options)");
     }
     return -1;
 }

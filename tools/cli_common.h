@@ -42,8 +42,8 @@ void addCommonFlags(CLI::App& app, CommonFlags& f);
 /// Applies the flags to @p scene and returns the render options. @throw ValueError.
 RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene);
 
-/// Parses @p args into @p app. Returns an exit code to return now (help or a usage error), or -1 to
-/// go on.
+/// Parses @p args into @p app. Returns 0 after printing help, or -1 to go on. @throw ValueError
+/// with CLI11's message for a usage error (main prints it on one line and exits 1).
 int parseArgs(CLI::App& app, const std::vector<std::string>& args);
 
 /// Runs the job and prints either the JSON summary or the human one.

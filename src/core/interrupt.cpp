@@ -22,6 +22,16 @@ long long nowNs()
     return (long long)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
+/// How long a job may take to stop after the first signal before the process ends anyway: a
+/// library call that never returns to a safe point (a hostile header) must not outlive a
+/// timeout(1) that sends a single SIGTERM.
+constexpr unsigned kStopGraceSeconds = 30;
+
+extern "C" void onStopOverdue(int)
+{
+    _exit(130);
+}
+
 extern "C" void onInterrupt(int)
 {
     // The first signal asks the job to stop. Another one a second or more later ends the process
@@ -30,6 +40,7 @@ extern "C" void onInterrupt(int)
     if (!gInterrupt.load()) {
         gFirstNs.store(nowNs());
         gInterrupt.store(true);
+        alarm(kStopGraceSeconds);  // async-signal-safe
     } else if (nowNs() - gFirstNs.load() > 1000000000LL) {
         _exit(130);
     }
@@ -38,7 +49,11 @@ extern "C" void onInterrupt(int)
 
 std::atomic<bool>& interruptRequested() { return gInterrupt; }
 
-void clearInterrupt() { gInterrupt.store(false); }
+void clearInterrupt()
+{
+    alarm(0);
+    gInterrupt.store(false);
+}
 
 void checkInterrupt()
 {
@@ -49,6 +64,11 @@ void installInterruptHandler()
 {
     std::signal(SIGINT, onInterrupt);
     std::signal(SIGTERM, onInterrupt);
+    std::signal(SIGHUP, onInterrupt);  // the terminal closed: stop as for Ctrl-C, and clean up
+    std::signal(SIGALRM, onStopOverdue);
+    // Beyond a file size limit, writes fail with EFBIG and are reported, naming the file, rather
+    // than the process being killed with its temporary outputs left behind.
+    std::signal(SIGXFSZ, SIG_IGN);
 }
 
 }  // namespace brickcast

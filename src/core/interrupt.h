@@ -20,8 +20,9 @@ std::atomic<bool>& interruptRequested();
 void clearInterrupt();
 /// Throws Interrupted when an interrupt was requested.
 void checkInterrupt();
-/// Installs the handler: the first signal requests the interrupt; another one more than a second
-/// later ends the process at once (exit 130).
+/// Installs the handler for SIGINT, SIGTERM and SIGHUP: the first signal requests the interrupt;
+/// another one more than a second later, or 30 s without the job stopping, ends the process at
+/// once (exit 130). SIGXFSZ is ignored, so that writes beyond a file size limit fail as errors.
 void installInterruptHandler();
 
 }  // namespace brickcast

@@ -60,6 +60,8 @@ scene good "{\"volume\": {\"generator\": \"ramp\", \"dims\": [8,8,8]}, $TF, $IMG
 expect_error bad-extension "expected a name ending in .exr or .png" render "$T/good.json" -o "$T/out.tiff"
 expect_error bad-width "--width: expected an image size in [1, 16384]" render "$T/good.json" --width 0 -o "$T/out.exr"
 expect_error bad-gl "unknown context kind 'metal'" render "$T/good.json" --gl metal -o "$T/out.exr"
+expect_error unknown-flag "brickcast render: error: The following argument was not expected: --bogus" render "$T/good.json" --bogus -o "$T/out.exr"
+if "$BIN" render --bogus > /dev/null 2>&1; [ $? -eq 1 ]; then echo "ok   unknown-flag-exit-1"; passes=$((passes+1)); else echo "FAIL unknown-flag: exit other than 1"; fails=$((fails+1)); fi
 expect_error unwritable "/nonexistent-dir/out.exr: cannot write EXR" render "$T/good.json" -o /nonexistent-dir/out.exr
 # A full disk (/dev/full behind names of the right kind) is reported with its cause, and a JSON
 # summary that cannot reach standard output fails the run rather than vanishing.
