@@ -13,6 +13,7 @@
 #endif
 #include <zlib.h>
 
+#include <cmath>
 #include <cstring>
 
 namespace brickcast::store {
@@ -167,6 +168,8 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
     };
     s.dims = dims(o, "dims");
     s.spacing = o.vector<3>("spacing");
+    for (double v : s.spacing)
+        if (!(v > 0 && std::isfinite(v))) o.fail("spacing", "expected 3 finite numbers > 0");
     JsonObject orient = o.object("orientation");
     s.orientation.axes = orient.vector<9>("axes");
     s.orientation.origin = orient.vector<3>("origin");
@@ -181,6 +184,8 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
     s.codec = parseCodec(o.choice("codec", {"blosc", "zip", "none"}));
     s.half = o.boolean("half", false);
     s.quantize = o.number("quantize");
+    if (!(s.quantize >= 0 && std::isfinite(s.quantize)))
+        o.fail("quantize", "expected a finite error bound >= 0 (0: lossless)");
     if ((s.brickSize & (s.brickSize - 1)) != 0)
         o.fail("brick_size", "expected a power of two, got " + std::to_string(s.brickSize));
     // The levels follow from the dimensions and the brick size (docs/brick-store.md, Pyramid).
@@ -222,6 +227,12 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
                              text(s.dims) + " volume at brick size " + std::to_string(s.brickSize) +
                              ", got " + std::to_string(s.levels.size()));
     s.files = o.stringArray("files");
+    // The writer names file k bricks-000k.vdb, inside the store: any other name (a path out of
+    // the folder, /etc/passwd) is not this store's.
+    for (std::size_t k = 0; k < s.files.size(); ++k)
+        if (s.files[k] != fileName(k))
+            o.fail("files", "entry " + std::to_string(k) + " is \"" + s.files[k] +
+                                "\", expected \"" + fileName(k) + "\"");
     s.bricks = std::uint64_t(o.integer("bricks", 0, std::numeric_limits<long long>::max()));
     s.constantBricks = std::uint64_t(o.integer("constant_bricks", 0, std::numeric_limits<long long>::max()));
     if (s.bricks != expectedRecord) o.fail("bricks", "expected " + std::to_string(expectedRecord) + " from the levels");

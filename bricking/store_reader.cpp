@@ -413,15 +413,40 @@ BrickData BrickStore::readWithOpenVdb(const BrickRecord& r) const
 BrickData BrickStore::readVerified(const BrickRecord& r) const
 {
     BrickData d = read(r);
-    if (d.constant) return d;
     const std::size_t n = d.values.size();
+    // A constant brick's values are its record's: the checksum written with them checks the
+    // record's value (and its constant flag).
     if (store::crcOf(d.values.data(), n) != r.crc) {
+        if (d.constant)
+            throw FormatError(where(r) + ": its record's constant value " +
+                              std::to_string(d.values[0]) + " does not match its checksum");
         pool(r).check();
         throw FormatError(where(r) + ": checksum mismatch (its values differ from those written)");
     }
-    BrickData reference = readWithOpenVdb(r);
-    if (std::memcmp(reference.values.data(), d.values.data(), n * sizeof(float)) != 0)
-        throw FormatError(where(r) + ": OpenVDB's own reader gives different values");
+    if (!d.constant) {
+        BrickData reference = readWithOpenVdb(r);
+        if (std::memcmp(reference.values.data(), d.values.data(), n * sizeof(float)) != 0)
+            throw FormatError(where(r) + ": OpenVDB's own reader gives different values");
+    }
+    // The record's range and flags, which readers trust without reading the brick (empty-space
+    // skipping), against the values.
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    bool nonFinite = false;
+    for (float v : d.values) {
+        if (std::isfinite(v))
+            lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+        else
+            nonFinite = true;
+    }
+    if (!(lo <= hi)) lo = hi = 0;
+    if (!d.constant && (lo != r.min || hi != r.max))
+        throw FormatError(where(r) + ": its record's range [" + std::to_string(r.min) + ", " +
+                          std::to_string(r.max) + "] is not its values' [" + std::to_string(lo) +
+                          ", " + std::to_string(hi) + "]");
+    if (nonFinite != bool(r.flags & BrickRecord::kNonFinite))
+        throw FormatError(
+            where(r) + (nonFinite ? ": holds NaN or infinite values its record does not flag"
+                                  : ": its record flags NaN or infinite values it does not hold"));
     return d;
 }
 

@@ -174,8 +174,10 @@ void checkWorkingSet(const std::vector<Plan>& plans, std::size_t bricks, ValueTy
     if (plans[0].copied)
         band = std::max(band, std::max(double(8 << 20), double(d.x) * double(d.y) * 4.0) *
                                   (1 + double(valueTypeSize(type)) / sizeof(float)));
-    const double bytes = band + 2.0 * opt.bricksPerFile * e * e * e * sizeof(float) +
-                         double(bricks) * sizeof(BrickRecord);
+    // The bricks of the file being filled and of the one being written (no more than there are).
+    const std::size_t waiting = 2 * std::min<std::size_t>(std::size_t(opt.bricksPerFile), bricks);
+    const double bytes =
+        band + double(waiting) * e * e * e * sizeof(float) + double(bricks) * sizeof(BrickRecord);
     const double physical = physicalMemory();
     const std::string size = dimsText(d) + " at brick size " + std::to_string(opt.brickSize);
     if (physical > 0 && bytes > physical) {
@@ -184,7 +186,10 @@ void checkWorkingSet(const std::vector<Plan>& plans, std::size_t bricks, ValueTy
         throw ValueError(what + ": converting " + size + " needs about " + gib(bytes) +
                          " of memory (the converter holds " + std::to_string(slices) +
                          (slices == 1 ? " slice" : " slices") + " of " + std::to_string(d.x) + "x" +
-                         std::to_string(std::size_t(rows)) + " voxels and one record for each of " +
+                         std::to_string(std::size_t(rows)) + " voxels, up to " +
+                         std::to_string(waiting) + " bricks of " + std::to_string(int(e)) +
+                         "^3 values waiting to be written (fewer with a smaller --bricks-per-file) "
+                         "and one record for each of " +
                          std::to_string(bricks) + " bricks), more than this machine's " +
                          gib(physical));
     }
@@ -377,6 +382,52 @@ void setVoxelsWhere(GridT& grid, const std::vector<T>& values, int e, Pick pick)
         if (pick(values[i])) acc.setValueOn(openvdb::Coord(int(i % n), int((i / n) % n), int(i / (n * n))), values[i]);
 }
 
+/// A brick's transform: its index space -> the volume's physical space at its level.
+openvdb::math::Transform::Ptr brickTransform(const std::array<double, 3>& spacing,
+                                             std::uint32_t level,
+                                             const std::array<std::uint32_t, 3>& coord,
+                                             const ConvertOptions& opt)
+{
+    const double scale = double(1u << level);
+    openvdb::Vec3d vs(spacing[0] * scale, spacing[1] * scale, spacing[2] * scale);
+    openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+    m.setToScale(vs);
+    openvdb::Vec3d t;
+    for (int a = 0; a < 3; ++a)
+        t[a] =
+            spacing[std::size_t(a)] *
+            ((double(coord[std::size_t(a)]) * opt.brickSize - opt.apron) * scale + (scale - 1) / 2);
+    m.setTranslation(t);
+    return openvdb::math::Transform::createLinearTransform(m);
+}
+
+/// Refuses, before anything is written, a spacing that is not finite and positive, or that
+/// OpenVDB cannot make a transform of at some level (it refuses nearly singular matrices: a
+/// voxel volume below about 1e-15, as for spacing given in metres at 1e-5).
+void checkSpacing(const std::array<double, 3>& spacing, std::size_t levels,
+                  const ConvertOptions& opt, const std::string& what)
+{
+    const std::string text =
+        numberText(spacing[0]) + " " + numberText(spacing[1]) + " " + numberText(spacing[2]);
+    for (double v : spacing)
+        if (!(v > 0 && std::isfinite(v)))
+            throw ValueError(what + ": voxel spacing " + text + ": expected 3 finite numbers > 0");
+    for (std::uint32_t level : {std::uint32_t(0), std::uint32_t(levels - 1)}) {
+        try {
+            auto t = brickTransform(spacing, level, {0, 0, 0}, opt);
+            const openvdb::Vec3d size = t->voxelSize();
+            for (int a = 0; a < 3; ++a)
+                if (!std::isfinite(size[a])) throw openvdb::ArithmeticError("infinite voxel");
+        } catch (const openvdb::Exception& e) {
+            throw ValueError(what + ": voxel spacing " + text +
+                             " cannot be stored in OpenVDB transforms at level " +
+                             std::to_string(level) + " (" + e.what() +
+                             "); give the spacing in other units with --spacing (e.g. mm "
+                             "rather than m)");
+        }
+    }
+}
+
 /// Turns gathered brick values into what the store keeps: the stored values (after half or
 /// quantisation), the record and the grid.
 class BrickMaker {
@@ -406,14 +457,15 @@ public:
                 // become an infinity the source does not hold.
                 if (std::isfinite(x) && !std::isfinite(h))
                     throw ValueError(
-                        "--half: brick " + brickName(rec) + " holds " + std::to_string(x) +
+                        "--half: brick " + brickName(rec) + " holds " + numberText(x) +
                         ", beyond the 65504 a half float can hold (store f32, or use --quantize)");
-                x = h;
+                x = h + 0.0f;  // a tiny negative value rounds to -0, which the grid keeps as +0
             }
         } else if (mOpt.quantize > 0) {
             if ((hi - lo) / step > 2147483000.0)
-                throw ValueError("--quantize " + std::to_string(mOpt.quantize) + ": too fine for brick " +
-                                 brickName(rec) + " whose values span " + std::to_string(hi - lo));
+                throw ValueError("--quantize " + numberText(mOpt.quantize) +
+                                 ": too fine for brick " + brickName(rec) + " whose values span " +
+                                 numberText(hi - lo));
             q.resize(v.size());
             for (std::size_t i = 0; i < v.size(); ++i) {
                 float x = v[i];
@@ -422,6 +474,13 @@ public:
                 else q[i] = std::int32_t(std::llround((double(x) - lo) / step));
                 v[i] = dequantize(q[i], lo, step);
             }
+        }
+        // The range of the values as read back (half floats and quantisation move them).
+        if (mOpt.half || mOpt.quantize > 0) {
+            lo = std::numeric_limits<double>::infinity(), hi = -lo;
+            for (float x : v)
+                if (std::isfinite(x)) lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
+            if (!(lo <= hi)) lo = hi = 0;
         }
         rec.min = lo;
         rec.max = hi;
@@ -465,17 +524,7 @@ public:
         }
         grid->setName(store::gridName(rec));
         grid->setGridClass(openvdb::GRID_UNKNOWN);  // not fog/level set: OpenVDB keeps zip for these
-        // Index space of the brick -> the volume's physical space at this level.
-        const double scale = double(1u << rec.level);
-        openvdb::Vec3d vs(mSpacing[0] * scale, mSpacing[1] * scale, mSpacing[2] * scale);
-        openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
-        m.setToScale(vs);
-        openvdb::Vec3d t;
-        for (int a = 0; a < 3; ++a)
-            t[a] = mSpacing[std::size_t(a)] *
-                   ((double(rec.coord[std::size_t(a)]) * mOpt.brickSize - mOpt.apron) * scale + (scale - 1) / 2);
-        m.setTranslation(t);
-        grid->setTransform(openvdb::math::Transform::createLinearTransform(m));
+        grid->setTransform(brickTransform(mSpacing, rec.level, rec.coord, mOpt));
         grid->insertMeta("bc:level", openvdb::Int32Metadata(int(rec.level)));
         grid->insertMeta("bc:brick", openvdb::Vec3IMetadata(openvdb::Vec3i(int(rec.coord[0]), int(rec.coord[1]), int(rec.coord[2]))));
         grid->insertMeta("bc:min", openvdb::DoubleMetadata(rec.min));
@@ -862,6 +911,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
         total += li.brickCount();
         info.levels.push_back(li);
     }
+    checkSpacing(info.spacing, dims.size(), opt, source.description());
     const std::vector<Plan> plans = planLevels(dims, info.type, opt, source.readsRows());
     checkWorkingSet(plans, total, info.type, opt, source.description(), parent.string());
     std::string tmp =

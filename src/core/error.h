@@ -3,6 +3,7 @@
 // was expected; tools catch brickcast::Error in main, print one line and exit non-zero.
 #pragma once
 
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -44,6 +45,15 @@ class InvariantError : public std::logic_error {
 public:
     using std::logic_error::logic_error;
 };
+
+/// A number as messages quote it: up to 6 significant digits, exponent where it helps (1e-05,
+/// 65504, 1.7e+308, inf, nan), unlike std::to_string's fixed 6 decimals.
+inline std::string numberText(double v)
+{
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
 
 namespace detail {
 [[noreturn]] void checkFailed(const char* file, int line, const std::string& what);

@@ -18,12 +18,14 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <thread>
 #include <tuple>
 
@@ -662,6 +664,146 @@ TEST_F(StoreTest, AFullDiskFailsTheConversionWithItsCauseAndKeepsTheOldStore)
         << "the store it was to replace is kept";
     for (const auto& e : fs::directory_iterator(mDir))
         EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos);
+}
+
+TEST_F(StoreTest, LossyStoresRecordTheRangeOfTheValuesAsReadBack)
+{
+    // readVerified checks each record's range and flags against the values read. Half floats
+    // and quantisation move the values, and a tiny negative value rounds to a half -0, which the
+    // grid keeps as +0: both once failed their own verify.
+    Volume tiny(Dims{2, 1, 1}, ValueType::F32);
+    tiny.set(0, -1e-9);
+    tiny.set(1, 1.0);
+    ConvertOptions half;
+    half.half = true;
+    auto t = convert(tiny, "tiny", half);
+    for (const BrickRecord& r : t->records()) EXPECT_NO_THROW(t->readVerified(r));
+    Volume v = generateVolume("marschner-lobb", {20, 20, 20}, ValueType::F32);
+    ConvertOptions quant;
+    quant.brickSize = 8;
+    quant.quantize = 0.01;
+    half.brickSize = 8;
+    for (auto& [name, opt] : {std::pair{"h", half}, std::pair{"q", quant}}) {
+        auto s = convert(v, name, opt);
+        for (const BrickRecord& r : s->records()) {
+            EXPECT_NO_THROW(s->readVerified(r)) << name << " " << brickName(r);
+            const std::vector<float> values = s->read(r).values;
+            EXPECT_EQ(r.min, *std::min_element(values.begin(), values.end()));
+            EXPECT_EQ(r.max, *std::max_element(values.begin(), values.end()));
+        }
+    }
+}
+
+TEST_F(StoreTest, VerifyChecksTheRecordFieldsReadersTrust)
+{
+    // Zero where x < 12, so that brick (0, 0, 0) (x from -1 to 8 with its apron) is constant.
+    Volume v(Dims{24, 8, 8}, ValueType::F32);
+    for (std::size_t k = 0; k < 8; ++k)
+        for (std::size_t j = 0; j < 8; ++j)
+            for (std::size_t i = 12; i < 24; ++i) v.set(i, j, k, 1.0 + double(i) + 0.5 * double(j));
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    auto s = convert(v, "good", opt);
+    std::vector<BrickRecord> records = s->records();
+    ASSERT_TRUE(records[0].constant());
+    ASSERT_FALSE(records[2].constant());
+    for (const BrickRecord& r : records) EXPECT_NO_THROW(s->readVerified(r));
+    s.reset();
+    // Each edit keeps the index well formed (encodeIndex sets its checksum); only the record's
+    // meaning changes, which a reader that skips empty bricks by their range would trust.
+    const auto edited = [&](const std::string& name, std::size_t i, auto edit) {
+        fs::remove_all(path(name));
+        fs::copy(path("good"), path(name), fs::copy_options::recursive);
+        std::vector<BrickRecord> e = records;
+        edit(e[i]);
+        const std::vector<std::uint8_t> bytes = store::encodeIndex(e);
+        std::ofstream(path(name) + "/" + store::kIndex, std::ios::binary)
+            .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+        auto m = BrickStore::open(path(name));
+        try {
+            m->readVerified(m->records()[i]);
+            return std::string("verified");
+        } catch (const FormatError& err) {
+            return std::string(err.what());
+        }
+    };
+    std::string e = edited("range", 2, [](BrickRecord& r) { r.min -= 1; });
+    EXPECT_NE(e.find("brick L0 (2, 0, 0)"), std::string::npos) << e;
+    EXPECT_NE(e.find("its record's range"), std::string::npos) << e;
+    e = edited("value", 0, [](BrickRecord& r) { r.min = r.max = 77; });
+    EXPECT_NE(e.find("its record's constant value 77"), std::string::npos) << e;
+    e = edited("flag", 2, [](BrickRecord& r) {
+        r.flags |= BrickRecord::kConstant;
+        r.max = r.min;
+    });
+    EXPECT_NE(e.find("does not match its checksum"), std::string::npos) << e;
+    e = edited("nonfinite", 2, [](BrickRecord& r) { r.flags |= BrickRecord::kNonFinite; });
+    EXPECT_NE(e.find("flags NaN or infinite values it does not hold"), std::string::npos) << e;
+}
+
+TEST_F(StoreTest, ManifestsNameOnlyTheStoresOwnFilesAndSaneFields)
+{
+    convert(generateVolume("ramp", {8, 8, 8}, ValueType::F32), "good");
+    const std::string manifest = path("good") + "/" + store::kManifest;
+    const nlohmann::json original = nlohmann::json::parse(std::ifstream(manifest));
+    for (const auto& [key, value, want] :
+         {std::tuple{"files", nlohmann::json::array({"../outside.vdb"}),
+                     "files: entry 0 is \"../outside.vdb\", expected \"bricks-0000.vdb\""},
+          std::tuple{"files", nlohmann::json::array({"/etc/passwd"}), "files: entry 0"},
+          std::tuple{"spacing", nlohmann::json::array({0, 1, 1}),
+                     "spacing: expected 3 finite numbers > 0"},
+          std::tuple{"quantize", nlohmann::json(-1), "quantize: expected a finite error bound"}}) {
+        SCOPED_TRACE(key);
+        nlohmann::json j = original;
+        j[key] = value;
+        std::ofstream(manifest) << j.dump(2);
+        try {
+            BrickStore::open(path("good"));
+            ADD_FAILURE() << "opened";
+        } catch (const FormatError& e) {
+            EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+        }
+    }
+    std::ofstream(manifest) << original.dump(2);
+    // A store given to convert as its source.
+    try {
+        openSourceFile(path("good"));
+        ADD_FAILURE() << "a store was taken for a source";
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("is a brick store, not a volume"), std::string::npos);
+    }
+}
+
+TEST_F(StoreTest, SpacingOpenVdbCannotPlaceIsRefusedBeforeAnythingIsWritten)
+{
+    // Spacing in metres (1e-5) makes a brick's voxel volume 1e-15, which OpenVDB's transforms
+    // refuse as nearly singular; 1e308 doubles beyond a double at level 1.
+    for (const std::array<double, 3>& spacing :
+         {std::array<double, 3>{1e-5, 1e-5, 1e-5}, std::array<double, 3>{1e308, 1, 1}}) {
+        Volume v(Dims{40, 4, 4}, ValueType::F32, spacing);
+        try {
+            convert(v, "sp");
+            ADD_FAILURE() << "converted";
+        } catch (const ValueError& e) {
+            EXPECT_NE(std::string(e.what()).find("voxel spacing"), std::string::npos) << e.what();
+        }
+        EXPECT_FALSE(fs::exists(path("sp")));
+    }
+    // Millimetres for the same volume are fine.
+    Volume mm(Dims{4, 4, 4}, ValueType::F32, {0.01, 0.01, 0.01});
+    EXPECT_EQ(convert(mm, "mm")->info().spacing[0], 0.01);
+}
+
+TEST_F(StoreTest, TheLargestBrickSizeConvertsASmallVolume)
+{
+    // The memory estimate counts the bricks that can wait to be written, no more than there are
+    // (it once counted two files of 256 bricks of 258^3 floats, 65 GiB, for one brick).
+    Volume v = generateVolume("ramp", {9, 9, 9}, ValueType::U8);
+    ConvertOptions opt;
+    opt.brickSize = 256;
+    auto s = convert(v, "b256", opt);
+    ASSERT_EQ(s->records().size(), 1u);
+    EXPECT_NO_THROW(s->readVerified(s->records()[0]));
 }
 
 TEST_F(StoreTest, CorruptOrTruncatedStoresNameTheFileOrBrick)
