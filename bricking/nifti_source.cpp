@@ -123,6 +123,14 @@ private:
         if (!(voxOffset >= 0) || voxOffset > 1e18)
             throw FormatError(mPath + ": vox_offset " + std::to_string(voxOffset) +
                               " is not a byte offset in the file");
+        // In a single file the header and its 4-byte extension flag come first: an offset inside
+        // them (0, which the library would take as the header's end) reads header bytes as voxels.
+        const double firstData = version == 2 ? 544 : 352;
+        if (single && voxOffset < firstData)
+            throw FormatError(mPath + ": vox_offset " + std::to_string(std::int64_t(voxOffset)) +
+                              " lies inside the header (the voxels of a single-file NIfTI-" +
+                              (version == 2 ? "2" : "1") + " start at " +
+                              std::to_string(std::int64_t(firstData)) + " or later)");
         // A single uncompressed file must hold its data; a compressed one is checked as it is read.
         const bool gz = mPath.size() > 3 && mPath.compare(mPath.size() - 3, 3, ".gz") == 0;
         if (single && !gz && dim[0] <= 3) {

@@ -11,6 +11,8 @@
 #include <teem/nrrd.h>
 
 #include <cerrno>
+#include <climits>
+#include <cstdlib>
 #include <cmath>
 #include <cstring>
 #include <algorithm>
@@ -215,6 +217,14 @@ private:
                               std::to_string(mPath.size()) +
                               " characters; at most 900 are read (a shorter or relative path, or a "
                               "link, will do)");
+        // This screen reads the header, and Teem then opens it again: a FIFO would block the
+        // second open for ever.
+        std::error_code ec;
+        const auto status = std::filesystem::status(mPath, ec);
+        if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+            throw FormatError(mPath +
+                              ": a NRRD header must be a regular file (it is read twice); "
+                              "save it to a file first");
         const std::size_t folder = std::filesystem::path(mPath).parent_path().string().size();
         std::ifstream in(mPath, std::ios::binary);
         std::string line;
@@ -284,7 +294,34 @@ private:
                 throw FormatError(mPath + ": data file format '" + words[0] +
                                   "' must hold exactly one %d conversion, of width at most 9 "
                                   "(e.g. slice%03d.raw)");
+            if (!words.empty() && holdsIntConversion(info)) checkFormatRange(words);
         }
+    }
+
+    /// "FORMAT MIN MAX STEP": Teem counts from MIN to MAX in an int, so a MAX near 2^31 never
+    /// ends its loop (and a zero step never moves). At most as many files as a list may name.
+    void checkFormatRange(const std::vector<std::string>& words) const
+    {
+        if (words.size() < 4) return;  // Teem's own message names what is missing
+        long long v[3];
+        for (int i = 0; i < 3; ++i) {
+            char* end = nullptr;
+            errno = 0;
+            v[i] = std::strtoll(words[std::size_t(i) + 1].c_str(), &end, 10);
+            if (errno || *end) return;  // not numbers: Teem refuses the line itself
+            if (v[i] < INT_MIN || v[i] > INT_MAX)
+                throw FormatError(mPath + ": data file format '" + words[0] + "': " +
+                                  words[std::size_t(i) + 1] + " is beyond the range of an int");
+        }
+        const long long min = v[0], max = v[1], step = v[2];
+        const long long files = step == 0 || (max - min) / step < 0 ? -1 : (max - min) / step + 1;
+        if (files < 1 || files > (long long)kMaxHeaderLines)
+            throw FormatError(mPath + ": data file format '" + words[0] + " " + words[1] + " " +
+                              words[2] + " " + words[3] + "' names " +
+                              (files < 1
+                                   ? std::string("no files (the step must lead from min to max)")
+                                   : std::to_string(files) + " files; at most " +
+                                         std::to_string(kMaxHeaderLines) + " are read"));
     }
 
     /// True when @p text holds a '%', digits and a 'd' (Teem's test for a file-name format).

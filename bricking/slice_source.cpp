@@ -2,6 +2,7 @@
 #include "bricking/slice_source.h"
 
 #include "bricking/generators.h"
+#include "bricking/store_layout.h"
 #include "core/error.h"
 
 #include <tbb/parallel_for.h>
@@ -163,6 +164,11 @@ bool endsWithLower(std::string s, const std::string& suffix)
 
 std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid)
 {
+    if (std::filesystem::is_directory(path) &&
+        std::filesystem::exists(std::filesystem::path(path) / store::kManifest))
+        throw ValueError(path +
+                         ": is a brick store, not a volume (convert reads raw, NRRD, NIfTI, "
+                         "TIFF and OpenVDB files; info describes a store)");
     if (endsWithLower(path, ".nrrd") || endsWithLower(path, ".nhdr")) return openNrrdSource(path);
     if (endsWithLower(path, ".nii") || endsWithLower(path, ".nii.gz") || endsWithLower(path, ".hdr")) return openNiftiSource(path);
     if (endsWithLower(path, ".tif") || endsWithLower(path, ".tiff") || std::filesystem::is_directory(path))

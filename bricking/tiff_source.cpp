@@ -76,8 +76,16 @@ public:
                 return strverscmp(a.c_str(), b.c_str()) < 0;
             });
             if (mFiles.empty()) throw FormatError(path + ": folder holds no .tif or .tiff slices");
-            for (std::size_t i = 0; i < mFiles.size(); ++i)
-                check(open(mFiles[i]).get(), mFiles[i], i);
+            for (std::size_t i = 0; i < mFiles.size(); ++i) {
+                TiffPtr slice = open(mFiles[i]);
+                check(slice.get(), mFiles[i], i);
+                // A folder holds one slice a file: the later pages of a stack would be lost.
+                if (TIFFReadDirectory(slice.get()))
+                    throw FormatError(mFiles[i] +
+                                      ": holds more than one page, but a folder of "
+                                      "TIFF slices takes one page a file (convert each stack "
+                                      "file on its own)");
+            }
             mDims.z = mFiles.size();
         } else {
             mMulti = open(path);

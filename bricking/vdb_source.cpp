@@ -24,7 +24,7 @@ public:
         file.setCopyMaxBytes(0);
         try {
             file.open(false);
-        } catch (const openvdb::Exception& e) {
+        } catch (const std::exception& e) {
             throw FormatError(path + ": not a readable OpenVDB file (" + std::string(e.what()) + ")");
         }
         if (!file.hasGrid(gridName)) {
@@ -32,7 +32,15 @@ public:
             for (auto it = file.beginName(); it != file.endName(); ++it) names += (names.empty() ? "" : ", ") + *it;
             throw FormatError(path + ": no grid named '" + gridName + "' (the file has: " + (names.empty() ? "none" : names) + ")");
         }
-        openvdb::GridBase::Ptr base = file.readGrid(gridName);
+        // OpenVDB trusts the file: a damaged one throws whatever its parts throw (bad_alloc for a
+        // size read from garbage, a map type it does not know, Blosc's own complaints).
+        openvdb::GridBase::Ptr base;
+        try {
+            base = file.readGrid(gridName);
+        } catch (const std::exception& e) {
+            throw FormatError(path + ": grid '" + gridName + "' cannot be read (" + e.what() +
+                              "); the file may be damaged");
+        }
         if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
             auto f = openvdb::FloatGrid::create(float(d->background()));
             f->setTransform(d->transform().copy());

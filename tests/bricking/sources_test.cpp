@@ -16,6 +16,8 @@
 #include <tiffio.h>
 #include <zlib.h>
 
+#include <sys/stat.h>
+
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -401,6 +403,20 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
                      "files"),
               std::string::npos)
         << e;
+    // Teem counts a format's numbers in an int: up to 2^31 - 1 it never ends (and a zero step
+    // never moves); the numbers must name at most as many files as a list may.
+    for (const char* range : {"0 2147483647 1", "1 7 0", "7 1 2", "0 4294967296 1"}) {
+        SCOPED_TRACE(range);
+        std::ofstream(path("range.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
+                                             "encoding: raw\ndata file: sl%03d.raw "
+                                          << range << " 2\n";
+        e = errorOf([&] { openNrrdSource(path("range.nhdr")); });
+        EXPECT_NE(e.find("range.nhdr: data file format 'sl%03d.raw"), std::string::npos) << e;
+    }
+    // A header that cannot be read twice (this screen, then Teem): a FIFO would block Teem.
+    ASSERT_EQ(::mkfifo(path("fifo.nrrd").c_str(), 0600), 0);
+    e = errorOf([&] { openNrrdSource(path("fifo.nrrd")); });
+    EXPECT_NE(e.find("fifo.nrrd: a NRRD header must be a regular file"), std::string::npos) << e;
     // "LIST3" is a list too (Teem reads the sub-dimension from right after "LIST").
     std::ofstream(path("list3.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
                                          "encoding: raw\ndata file: LIST3\nt0.raw\n#"
@@ -428,6 +444,21 @@ void writeNifti(const std::string& file, Dims d, int datatype)
     ASSERT_EQ(nifti_set_filenames(nim, file.c_str(), 0, 1), 0);
     nifti_image_write(nim);
     nifti_image_free(nim);
+}
+
+TEST_F(SourceTest, NiftiVoxOffsetInsideTheHeaderIsRefused)
+{
+    // vox_offset 0 in a .nii would read the header's end and its extension flag as voxels.
+    nifti_set_debug_level(0);
+    writeNifti(path("off.nii"), {7, 6, 5}, DT_INT16);
+    {
+        std::fstream f(path("off.nii"), std::ios::in | std::ios::out | std::ios::binary);
+        const float zero = 0;
+        f.seekp(108);  // vox_offset, a float in NIfTI-1
+        f.write(reinterpret_cast<const char*>(&zero), sizeof zero);
+    }
+    const std::string e = errorOf([&] { openNiftiSource(path("off.nii")); });
+    EXPECT_NE(e.find("off.nii: vox_offset 0 lies inside the header"), std::string::npos) << e;
 }
 
 TEST_F(SourceTest, NiftiPlainAndGzipped)
@@ -712,6 +743,15 @@ TEST_F(SourceTest, TiffMultiPageAndFolderOfSlices)
     writeTiffPages(path("mixed.tif"), {{9, 4}, {8, 4}});
     std::string e = errorOf([&] { openTiffSource(path("mixed.tif")); });
     EXPECT_NE(e.find("mixed.tif page 1: page is 8x4 but the first is 9x4"), std::string::npos) << e;
+    // A folder takes one page a file: a stack among the slices would lose its later pages.
+    fs::create_directories(path("stacks"));
+    writeTiffPages(path("stacks/a1.tif"), {{9, 4}, {9, 4}});
+    writeTiffPages(path("stacks/a2.tif"), {{9, 4}});
+    e = errorOf([&] { openTiffSource(path("stacks")); });
+    EXPECT_NE(
+        e.find("a1.tif: holds more than one page, but a folder of TIFF slices takes one page"),
+        std::string::npos)
+        << e;
 }
 
 TEST_F(SourceTest, TiffPagesReadRowsOfUncompressedPagesAndShortStrips)
