@@ -13,8 +13,10 @@
 #endif
 #include <zlib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace brickcast::store {
 
@@ -65,6 +67,21 @@ std::uint32_t crcOf(const float* values, std::size_t n)
 std::uint64_t hashOf(const void* bytes, std::size_t n)
 {
     return XXH3_64bits(bytes, n);
+}
+
+ValueRange rangeOf(const float* values, std::size_t n)
+{
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    ValueRange r;
+    for (std::size_t i = 0; i < n; ++i) {
+        const float x = values[i];
+        if (std::isfinite(x))
+            lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
+        else
+            r.nonFinite = true;
+    }
+    if (lo <= hi) r.min = lo, r.max = hi;
+    return r;
 }
 
 std::vector<std::uint8_t> encodeIndex(const std::vector<BrickRecord>& records)

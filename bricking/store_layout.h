@@ -35,4 +35,12 @@ std::uint32_t crcOf(const float* values, std::size_t n);
 /// XXH3-64 of stored bytes.
 std::uint64_t hashOf(const void* bytes, std::size_t n);
 
+/// What a brick record says of its values: the range of the finite ones ([0, 0] when there are
+/// none) and whether any is NaN or infinite.
+struct ValueRange {
+    double min = 0, max = 0;
+    bool nonFinite = false;
+};
+ValueRange rangeOf(const float* values, std::size_t n);
+
 }  // namespace brickcast::store

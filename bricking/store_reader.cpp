@@ -430,23 +430,16 @@ BrickData BrickStore::readVerified(const BrickRecord& r) const
     }
     // The record's range and flags, which readers trust without reading the brick (empty-space
     // skipping), against the values.
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    bool nonFinite = false;
-    for (float v : d.values) {
-        if (std::isfinite(v))
-            lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
-        else
-            nonFinite = true;
-    }
-    if (!(lo <= hi)) lo = hi = 0;
-    if (!d.constant && (lo != r.min || hi != r.max))
+    const store::ValueRange range = store::rangeOf(d.values.data(), n);
+    if (!d.constant && (range.min != r.min || range.max != r.max))
         throw FormatError(where(r) + ": its record's range [" + std::to_string(r.min) + ", " +
-                          std::to_string(r.max) + "] is not its values' [" + std::to_string(lo) +
-                          ", " + std::to_string(hi) + "]");
-    if (nonFinite != bool(r.flags & BrickRecord::kNonFinite))
-        throw FormatError(
-            where(r) + (nonFinite ? ": holds NaN or infinite values its record does not flag"
-                                  : ": its record flags NaN or infinite values it does not hold"));
+                          std::to_string(r.max) + "] is not its values' [" +
+                          std::to_string(range.min) + ", " + std::to_string(range.max) + "]");
+    if (range.nonFinite != bool(r.flags & BrickRecord::kNonFinite))
+        throw FormatError(where(r) +
+                          (range.nonFinite
+                               ? ": holds NaN or infinite values its record does not flag"
+                               : ": its record flags NaN or infinite values it does not hold"));
     return d;
 }
 

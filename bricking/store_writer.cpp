@@ -54,11 +54,7 @@ namespace {
 
 void writeWholeFile(const std::string& path, const std::string& bytes)
 {
-    errno = 0;
-    std::ofstream out(path, std::ios::binary);
-    out.write(bytes.data(), std::streamsize(bytes.size()));
-    out.close();
-    if (!out) throw IoError(path + ": cannot write" + writeFailureReason(errno));
+    writeBytes(path, bytes, path + ": cannot write");
     syncToDisk(path);
 }
 
@@ -441,13 +437,11 @@ public:
     {
         const int e = mOpt.brickSize + 2 * mOpt.apron;
         // Stored values first: everything below describes what a reader gets back.
-        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-        for (float& x : v) {
+        for (float& x : v)
             x += 0.0f;  // -0 -> +0: a sparse grid cannot keep the sign of a zero background
-            if (std::isfinite(x)) lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
-            else rec.flags |= BrickRecord::kNonFinite;
-        }
-        if (!(lo <= hi)) lo = hi = 0;
+        const store::ValueRange source = store::rangeOf(v.data(), v.size());
+        if (source.nonFinite) rec.flags |= BrickRecord::kNonFinite;
+        const double lo = source.min, hi = source.max;
         std::vector<std::int32_t> q;
         const double step = 2 * mOpt.quantize;
         if (mOpt.half) {
@@ -476,14 +470,10 @@ public:
             }
         }
         // The range of the values as read back (half floats and quantisation move them).
-        if (mOpt.half || mOpt.quantize > 0) {
-            lo = std::numeric_limits<double>::infinity(), hi = -lo;
-            for (float x : v)
-                if (std::isfinite(x)) lo = std::min(lo, double(x)), hi = std::max(hi, double(x));
-            if (!(lo <= hi)) lo = hi = 0;
-        }
-        rec.min = lo;
-        rec.max = hi;
+        const store::ValueRange stored =
+            mOpt.half || mOpt.quantize > 0 ? store::rangeOf(v.data(), v.size()) : source;
+        rec.min = stored.min;
+        rec.max = stored.max;
         bool constant = true;
         for (std::size_t i = 1; i < v.size() && constant; ++i) constant = std::memcmp(&v[i], &v[0], sizeof(float)) == 0;
         rec.crc = store::crcOf(v.data(), v.size());

@@ -119,9 +119,7 @@ int parseArgs(CLI::App& app, const std::vector<std::string>& args)
     std::vector<std::string> reversed(args.rbegin(), args.rend());
     try {
         app.parse(reversed);
-    } catch (const CLI::CallForHelp& e) {
-        return app.exit(e);
-    } catch (const CLI::CallForAllHelp& e) {
+    } catch (const CLI::Success& e) {  // --help: CLI11 prints it
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
         // One line with the command's prefix and exit code 1, as for any other bad input

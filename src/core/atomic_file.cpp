@@ -107,16 +107,22 @@ std::string writeFailureReason(int err)
     return err ? std::string(" (") + std::strerror(err) + ")" : std::string();
 }
 
+void writeBytes(const std::string& file, const std::string& bytes, const std::string& failure,
+                const std::string& noReason)
+{
+    errno = 0;
+    std::ofstream out(file, std::ios::binary);
+    out.write(bytes.data(), std::streamsize(bytes.size()));
+    out.close();
+    if (out) return;
+    const int err = errno;
+    throw IoError(failure + (err ? writeFailureReason(err) : noReason));
+}
+
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what)
 {
     writeAtomically(path, [&](const std::string& tmp) {
-        errno = 0;
-        std::ofstream out(tmp, std::ios::binary);
-        out << text;
-        out.close();
-        if (!out)
-            throw IoError(path + ": cannot write" + (what.empty() ? "" : " " + what) +
-                          writeFailureReason(errno));
+        writeBytes(tmp, text, path + ": cannot write" + (what.empty() ? "" : " " + what));
     });
 }
 

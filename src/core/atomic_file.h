@@ -28,6 +28,11 @@ void syncToDisk(const std::string& path);
 /// after the failure.
 std::string writeFailureReason(int err);
 
+/// Writes @p bytes to @p file (created or emptied). @throw IoError "@p failure (REASON)", with the
+/// errno the failed write left, or "@p failure@p noReason" when it left none.
+void writeBytes(const std::string& file, const std::string& bytes, const std::string& failure,
+                const std::string& noReason = {});
+
 /// Writes @p text to @p path atomically. @throw IoError "PATH: cannot write[ WHAT]" when it cannot
 /// be written (@p what names the kind of file, e.g. "the scene file").
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what = {});

@@ -15,9 +15,6 @@
 
 #include <sys/stat.h>
 
-#include <cerrno>
-#include <fstream>
-
 namespace brickcast {
 
 void writeExr(const Image& image, const std::string& path)
@@ -44,16 +41,8 @@ void writeExr(const Image& image, const std::string& path)
                     file.setFrameBuffer(fb);
                     file.writePixels(image.height());
                 }
-                const std::string bytes = memory.str();
-                errno = 0;
-                std::ofstream out(tmp, std::ios::binary);
-                out.write(bytes.data(), std::streamsize(bytes.size()));
-                out.close();
-                if (!out) {
-                    const std::string why = writeFailureReason(errno);
-                    throw IoError(path + ": cannot write EXR" +
-                                  (why.empty() ? " (the output takes no more bytes)" : why));
-                }
+                writeBytes(tmp, memory.str(), path + ": cannot write EXR",
+                           " (the output takes no more bytes)");
                 return;
             }
             Imf::OutputFile file(tmp.c_str(), header);
