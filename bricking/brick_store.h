@@ -107,6 +107,8 @@ struct ConvertReport {
     ConversionLoss loss;  ///< source voxels the store's type does not hold exactly
     std::vector<std::uint32_t> bands;  ///< per level: the bands of brick rows it was cut in
     bool sourceCopied = false;  ///< the source was copied to a temporary file to be read in bands
+    /// Empty, or: the store replaced (--force) could not be removed, where its rest lies and why.
+    std::string leftover;
 };
 
 /// Streams @p source into a brick store at @p path: the store is built under a temporary name

@@ -221,12 +221,13 @@ bool isBrickStore(const fs::path& p)
 /// step, so that @p path names a complete store at every moment, and is removed only then. Where
 /// the filesystem cannot exchange, the old store is moved aside and moved back if the new one
 /// cannot take its place. On failure @p tmp is left for the caller to remove.
-void moveIntoPlace(const std::string& tmp, const std::string& path, bool replace)
+/// @return empty, or where the replaced store still lies and why it could not be removed.
+std::string moveIntoPlace(const std::string& tmp, const std::string& path, bool replace)
 {
     std::error_code ec;
     if (!replace) {
         if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_NOREPLACE) == 0)
-            return;
+            return {};
         if (errno == EEXIST)
             throw ValueError(path + ": appeared while the store was written; it was left as it is");
         if (errno != EINVAL && errno != ENOSYS)
@@ -236,12 +237,17 @@ void moveIntoPlace(const std::string& tmp, const std::string& path, bool replace
         if (ec)
             throw IoError(path + ": cannot rename the finished store into place (" + ec.message() +
                           ")");
-        return;
+        return {};
     }
-    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_EXCHANGE) == 0) {
-        fs::remove_all(tmp, ec);  // now the old store; a failure here leaves only a hidden folder
-        return;
-    }
+    // The old store, once the new one is in place: what of it cannot be removed is reported.
+    auto removeOld = [&](const std::string& old) -> std::string {
+        fs::remove_all(old, ec);
+        if (!ec) return {};
+        return path + ": the replaced store could not be removed entirely (" + ec.message() +
+               "); what is left of it is at " + old;
+    };
+    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_EXCHANGE) == 0)
+        return removeOld(tmp);
     if (errno == ENOENT) return moveIntoPlace(tmp, path, false);  // the old store went meanwhile
     if (errno != EINVAL && errno != ENOSYS)
         throw IoError(path + ": cannot exchange the finished store with the old one (" +
@@ -257,7 +263,7 @@ void moveIntoPlace(const std::string& tmp, const std::string& path, bool replace
             path + ": cannot rename the finished store into place (" + ec.message() + "); " +
             (back ? "the old store is at " + old : std::string("the old store was kept")));
     }
-    fs::remove_all(old, ec);
+    return removeOld(old);
 }
 
 /// Collects bricks into OpenVDB files; a full file is written on a second thread (one at a time).
@@ -925,6 +931,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
     meta.insertMeta("bc:quantize", openvdb::DoubleMetadata(opt.quantize));
 
     std::vector<BrickRecord> records;
+    std::string leftover;
     try {
         records.reserve(total);
         FileWriter writer(tmp, opt, meta);
@@ -961,7 +968,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
         writeWholeFile(tmp + "/" + store::kManifest, store::manifestJson(info).dump(2) + "\n");
         syncToDisk(tmp);
         checkInterrupt();  // a stop asked for now still leaves the path as it was
-        moveIntoPlace(tmp, path, replace);
+        leftover = moveIntoPlace(tmp, path, replace);
         syncToDisk(parent.string());
     } catch (const IoError& e) {
         fs::remove_all(tmp, ec);
@@ -978,6 +985,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
     rep.info = info;
     for (const Plan& p : plans) rep.bands.push_back(p.bands);
     rep.sourceCopied = plans[0].copied;
+    rep.leftover = leftover;
     for (const auto& f : info.files) rep.storeBytes += fs::file_size(fs::path(path) / f);
     rep.storeBytes += fs::file_size(fs::path(path) / store::kIndex) + fs::file_size(fs::path(path) / store::kManifest);
     rep.sourceBytes = d.x * d.y * d.z * valueTypeSize(info.type);

@@ -118,6 +118,8 @@ int runConvert(const std::vector<std::string>& args)
             "brickcast convert: warning: %llu voxels of %s are not exactly representable as f32 "
             "(32-bit integers beyond 2^24, or doubles) and were rounded; the largest error is %g\n",
             (unsigned long long)rep.loss.inexactVoxels, s.source.c_str(), rep.loss.maxError);
+    if (!rep.leftover.empty())
+        std::fprintf(stderr, "brickcast convert: warning: %s\n", rep.leftover.c_str());
     double ratio = rep.storeBytes ? double(rep.sourceBytes) / double(rep.storeBytes) : 0;
     if (json) {
         nlohmann::json levels = nlohmann::json::array();

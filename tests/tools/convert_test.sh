@@ -94,6 +94,25 @@ if "$BIN" convert --generate ramp:8 -o "$T/slash.bcs/" --no-progress > /dev/null
    "$BIN" convert --generate ramp:9 -o "$T/slash.bcs/" --force --no-progress > /dev/null &&
    "$BIN" info "$T/slash.bcs" | grep -q '^9x9x9 ' && ! ls -a "$T" | grep -q '\.tmp-'; then
     ok trailing-slash; else bad "trailing-slash: $(ls -a "$T")"; fi
+# A replaced store that cannot be removed entirely (a file in it the user may not delete: made
+# immutable where the test runs as root, in a read-only folder otherwise) still gives way to the
+# new store, and the warning says where the rest of the old one lies.
+"$BIN" convert --generate ramp:9 -o "$T/stuck.bcs" --no-progress > /dev/null
+mkdir -p "$T/stuck.bcs/keep" && touch "$T/stuck.bcs/keep/f"
+if [ "$(id -u)" -eq 0 ]; then lock() { chattr "$1i" "$T/stuck.bcs/keep/f" 2> /dev/null; }
+else lock() { if [ "$1" = + ]; then chmod 555 "$T/stuck.bcs/keep"; else chmod 755 "$T"/.stuck.bcs.tmp-*/keep; fi; }; fi
+if lock +; then
+    err=$("$BIN" convert --generate ramp:8 -o "$T/stuck.bcs" --force --no-progress 2>&1 > /dev/null); rc=$?
+    left=$(ls -d "$T"/.stuck.bcs.tmp-* 2> /dev/null)
+    if [ $rc -eq 0 ] && "$BIN" info "$T/stuck.bcs" | grep -q '^8x8x8 ' && [ -n "$left" ] &&
+       printf '%s' "$err" | grep -qF "warning: $T/stuck.bcs: the replaced store could not be removed entirely" &&
+       printf '%s' "$err" | grep -qF "what is left of it is at $left"; then
+        ok replaced-store-left-reported; else bad "replaced-store-left-reported: rc $rc, '$err', left '$left'"; fi
+    if [ "$(id -u)" -eq 0 ]; then chattr -i "$left/keep/f"; else lock -; fi
+    rm -rf "$left"
+else
+    ok "replaced-store-left-reported (skipped: cannot lock a file here)"
+fi
 expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
 expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
 expect_error overflow "overflow" convert --generate ramp:4294967296x4294967296x4096 -o "$T/out.bcs"
