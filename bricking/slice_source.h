@@ -19,8 +19,10 @@ namespace brickcast {
 /// and doubles to the nearest float. Sources count them as their slabs are read.
 struct ConversionLoss {
     std::uint64_t inexactVoxels = 0;
-    double maxError =
-        0;  ///< the largest |stored - source| (infinite where a double overflows float)
+    double maxError = 0;  ///< the largest |stored - source| among the voxels that stay finite
+    /// Finite source values beyond the range of f32 (doubles, or integers times a scaling
+    /// slope), stored as +-Inf; counted in inexactVoxels too.
+    std::uint64_t overflowVoxels = 0;
     void add(double source, float stored);
 };
 

@@ -18,7 +18,10 @@ void ConversionLoss::add(double source, float stored)
 {
     if (double(stored) == source || (std::isnan(source) && std::isnan(stored))) return;
     ++inexactVoxels;
-    maxError = std::max(maxError, std::fabs(double(stored) - source));
+    if (std::isinf(stored) && std::isfinite(source))
+        ++overflowVoxels;
+    else
+        maxError = std::max(maxError, std::fabs(double(stored) - source));
 }
 
 }  // namespace brickcast

@@ -112,12 +112,18 @@ int runConvert(const std::vector<std::string>& args)
 
     ConvertReport rep = convertToStore(*source, output, opt);
     const StoreInfo& s = rep.info;
-    if (rep.loss.inexactVoxels > 0)
+    const std::uint64_t rounded = rep.loss.inexactVoxels - rep.loss.overflowVoxels;
+    if (rounded > 0)
         std::fprintf(
             stderr,
             "brickcast convert: warning: %llu voxels of %s are not exactly representable as f32 "
             "(32-bit integers beyond 2^24, or doubles) and were rounded; the largest error is %g\n",
-            (unsigned long long)rep.loss.inexactVoxels, s.source.c_str(), rep.loss.maxError);
+            (unsigned long long)rounded, s.source.c_str(), rep.loss.maxError);
+    if (rep.loss.overflowVoxels > 0)
+        std::fprintf(stderr,
+                     "brickcast convert: warning: %llu voxels of %s lie beyond the range of f32 "
+                     "(|value| > 3.4e38, after the source's scaling) and were stored as +-Inf\n",
+                     (unsigned long long)rep.loss.overflowVoxels, s.source.c_str());
     if (!rep.leftover.empty())
         std::fprintf(stderr, "brickcast convert: warning: %s\n", rep.leftover.c_str());
     double ratio = rep.storeBytes ? double(rep.sourceBytes) / double(rep.storeBytes) : 0;
@@ -145,6 +151,7 @@ int runConvert(const std::vector<std::string>& args)
                             {"source_copied", rep.sourceCopied},
                             {"inexact_voxels", rep.loss.inexactVoxels},
                             {"max_conversion_error", rep.loss.maxError},
+                            {"overflow_voxels", rep.loss.overflowVoxels},
                             {"voxels_per_second",
                              double(s.dims.x) * double(s.dims.y) * double(s.dims.z) / rep.seconds}};
         std::printf("%s\n", j.dump(2).c_str());

@@ -18,9 +18,11 @@
 
 #include <sys/stat.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 namespace brickcast {
 namespace {
@@ -630,6 +632,28 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
             }
     EXPECT_GT(inexact, 0u);
     EXPECT_EQ(scaled->loss().inexactVoxels, inexact);
+    EXPECT_EQ(scaled->loss().overflowVoxels, 0u);
+    // A slope that takes values beyond f32 stores them as +-Inf, and says how many: every voxel
+    // but the zeros (|v| >= 1 times 1e38 exceeds FLT_MAX = 3.4e38 from |v| = 4 on; below, the
+    // product rounds, which counts as inexact but not as overflow).
+    patched("overflow.nii", [](nifti_1_header& h, std::vector<char>&) {
+        h.scl_slope = 1e38f;
+        h.scl_inter = 0;
+    });
+    auto over = openNiftiSource(path("overflow.nii"));
+    Volume ov = readWholeSource(*over);
+    std::uint64_t beyond = 0;
+    for (std::size_t k = 0; k < d.z; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i) {
+                const double exact = double(1e38f) * double(std::int16_t(pattern(i, j, k)));
+                const bool inf = std::fabs(exact) > double(std::numeric_limits<float>::max());
+                EXPECT_EQ(std::isinf(ov.value(i, j, k)), inf) << i << " " << j << " " << k;
+                beyond += inf;
+            }
+    EXPECT_GT(beyond, 0u);
+    EXPECT_EQ(over->loss().overflowVoxels, beyond);
+    EXPECT_TRUE(std::isfinite(over->loss().maxError)) << "the rounding of the finite ones";
     // A vox_offset no file can have (found by the fuzzer: it overflowed the size check).
     writeNifti(path("o.nii"), d, DT_INT16);
     {
