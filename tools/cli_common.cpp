@@ -4,9 +4,31 @@
 #include "core/error.h"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <cstdio>
 
 namespace brickcast::tools {
+
+CLI::Validator wholeNumber(std::uint64_t min)
+{
+    return CLI::Validator(
+        [min](std::string& text) -> std::string {
+            std::uint64_t v = 0;
+            bool digits = !text.empty() && text.size() <= 20;
+            for (char c : text) digits = digits && c >= '0' && c <= '9';
+            if (digits) {
+                errno = 0;
+                v = std::strtoull(text.c_str(), nullptr, 10);
+                digits = errno == 0;
+            }
+            if (digits && v >= min) return {};
+            return "expected a whole number" +
+                   (min > 0 ? " of at least " + std::to_string(min) : std::string(" (0 or more)")) +
+                   ", got '" + text + "'";
+        },
+        min > 0 ? "INT>=" + std::to_string(min) : std::string("UINT"));
+}
 
 void addCommonFlags(CLI::App& app, CommonFlags& f)
 {
@@ -28,14 +50,24 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                    "adaptive screen-space sampling: fem (the paper's estimator), levoy or uniform; default: every pixel");
     app.add_option("--tol", f.tol, "sampler: stop when the estimated relative error is below this; 0: pixel accuracy")
         ->capture_default_str();
-    app.add_option("--m", f.m, "sampler: leaves refined per iteration")->capture_default_str();
+    app.add_option("--m", f.m, "sampler: leaves refined per iteration")
+        ->capture_default_str()
+        ->check(wholeNumber(1));
     app.add_option("--initial-cell", f.initialCell, "sampler: initial cell size in pixels (power of two); 0: from the image size")
         ->capture_default_str();
-    app.add_option("--max-rays", f.maxRays, "sampler: ray budget; 0: none")->capture_default_str();
+    app.add_option("--max-rays", f.maxRays, "sampler: ray budget; 0: none")
+        ->capture_default_str()
+        ->check(wholeNumber());
     app.add_option("--every-iteration", f.everyIteration, "sampler: write each iteration's EXR and PNG into this folder");
     app.add_option("--quadtree", f.quadtree, "sampler: write a PNG of the final quadtree over the image");
-    app.add_option("--gpu-budget", f.gpuBudget, "brick stores: MiB of GPU memory for the brick pool")->capture_default_str();
-    app.add_option("--host-budget", f.hostBudget, "brick stores: MiB of RAM for decompressed bricks")->capture_default_str();
+    app.add_option("--gpu-budget", f.gpuBudget,
+                   "brick stores: MiB of GPU memory for the brick pool")
+        ->capture_default_str()
+        ->check(wholeNumber());
+    app.add_option("--host-budget", f.hostBudget,
+                   "brick stores: MiB of RAM for decompressed bricks")
+        ->capture_default_str()
+        ->check(wholeNumber());
     app.add_flag("--tolerate-missing", f.tolerateMissing,
                  "brick stores: a brick that fails to read is reported and rendered as its minimum value, "
                  "marked in the EXR channel 'missing', instead of stopping the render");
@@ -46,8 +78,10 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                    "brick stores: render N times with the same caches and report each (1st cold, later warm)")
         ->capture_default_str();
     app.add_option("--bench-loader", f.benchLoader,
-                   "brick stores: after rendering, read up to N of the loaded bricks again on one thread and "
-                   "time raw decompression of the same stored bytes (out_of_core.loader_bench)");
+                   "brick stores: after rendering, read up to N of the loaded bricks again on one "
+                   "thread and "
+                   "time raw decompression of the same stored bytes (out_of_core.loader_bench)")
+        ->check(wholeNumber());
     app.add_option("--integrator", f.integrator, "override the scene's integrator: fixed or step-doubling");
     app.add_option("--integrator-tol", f.integratorTolerance,
                    "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");

@@ -42,6 +42,10 @@ void addCommonFlags(CLI::App& app, CommonFlags& f);
 /// Applies the flags to @p scene and returns the render options. @throw ValueError.
 RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene);
 
+/// For options that count (voxels, bytes, bricks, rays, MiB): the text must be a whole number of
+/// at least @p min. CLI11 itself reads "-7" into an unsigned option as 2^64 - 7.
+CLI::Validator wholeNumber(std::uint64_t min = 0);
+
 /// Parses @p args into @p app. Returns 0 after printing help, or -1 to go on. @throw ValueError
 /// with CLI11's message for a usage error (main prints it on one line and exits 1).
 int parseArgs(CLI::App& app, const std::vector<std::string>& args);

@@ -26,10 +26,12 @@ int runConvert(const std::vector<std::string>& args)
                    "volume file: .raw (with --dims), .nrrd/.nhdr, .nii/.nii.gz, .tif/.tiff or a folder of TIFF slices, .vdb (with --grid)");
     app.add_option("--generate", generate, "a generator instead of a file: NAME[:N or :NxMxK][:u8|u16|f32], e.g. marschner-lobb:1024");
     app.add_option("-o,--output", output, "the store to write (a folder)")->required();
-    app.add_option("--dims", dims, "raw: voxels along x y z")->expected(3);
+    app.add_option("--dims", dims, "raw: voxels along x y z")->expected(3)->check(wholeNumber(1));
     app.add_option("--type", type, "raw: u8, u16, i16 or f32")->capture_default_str();
     app.add_option("--endian", endian, "raw: little or big")->capture_default_str();
-    app.add_option("--offset", offset, "raw: header bytes to skip")->capture_default_str();
+    app.add_option("--offset", offset, "raw: header bytes to skip")
+        ->capture_default_str()
+        ->check(wholeNumber());
     app.add_option("--spacing", spacing, "voxel spacing x y z (default: the source's, else 1 1 1)")->expected(3);
     app.add_option("--grid", grid, "vdb: name of the float or double grid to convert");
     app.add_option("--brick-size", opt.brickSize, "voxels per brick edge, a power of two in [4, 256]")->capture_default_str();

@@ -30,7 +30,10 @@ int runInfo(const std::vector<std::string>& args)
     app.add_flag("--no-progress", noProgress, "never show a progress display");
     app.add_flag("--bench", bench,
                  "time single-threaded brick reads (read + decompress) against raw decompression of the same stored bytes");
-    app.add_option("--bench-bricks", benchBricks, "bricks the benchmark samples (evenly over the store)")->capture_default_str();
+    app.add_option("--bench-bricks", benchBricks,
+                   "bricks the benchmark samples (evenly over the store)")
+        ->capture_default_str()
+        ->check(wholeNumber(1));
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
 
     auto t0 = std::chrono::steady_clock::now();
@@ -124,9 +127,15 @@ int runInfo(const std::vector<std::string>& args)
         return 0;
     }
     std::printf("%s: %s\n", path.c_str(), s.source.c_str());
-    std::printf("%zux%zux%zu %s, spacing %g %g %g, values [%g, %g]%s\n", s.dims.x, s.dims.y, s.dims.z,
-                valueTypeName(s.type), s.spacing[0], s.spacing[1], s.spacing[2], s.valueMin, s.valueMax,
-                s.nonFinite ? (", " + std::to_string(s.nonFinite) + " non-finite voxels").c_str() : "");
+    const bool noneFinite =
+        double(s.nonFinite) >= double(s.dims.x) * double(s.dims.y) * double(s.dims.z);
+    char range[64];
+    std::snprintf(range, sizeof range, "values [%g, %g]", s.valueMin, s.valueMax);
+    std::printf(
+        "%zux%zux%zu %s, spacing %g %g %g, %s%s\n", s.dims.x, s.dims.y, s.dims.z,
+        valueTypeName(s.type), s.spacing[0], s.spacing[1], s.spacing[2],
+        noneFinite ? "no finite values" : range,
+        s.nonFinite ? (", " + std::to_string(s.nonFinite) + " non-finite voxels").c_str() : "");
     std::printf("bricks %d^3 + apron %d, codec %s%s%s\n", s.brickSize, s.apron, codecName(s.codec), s.half ? ", half" : "",
                 s.quantize > 0 ? (", quantised to +-" + std::to_string(s.quantize)).c_str() : "");
     for (std::size_t l = 0; l < s.levels.size(); ++l)
@@ -135,7 +144,11 @@ int runInfo(const std::vector<std::string>& args)
                     (unsigned long long)constantPerLevel[l]);
     std::printf("%llu bricks (%llu constant) in %zu files, %.2f MB on disk, ratio %.2f vs the dense source\n",
                 (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
-    if (!benchResult.is_null())
+    if (!benchResult.is_null() && benchResult["bricks"].get<std::size_t>() == 0)
+        std::printf(
+            "bench: no brick holds voxel data (all %llu are constant): there is no read to time\n",
+            (unsigned long long)s.bricks);
+    else if (!benchResult.is_null())
         std::printf("bench: %llu bricks, %.3f ms per brick read (%.3f ms on first touch of their files), %.0f MB/s "
                     "decompressed; raw %s on the same stored bytes %.0f MB/s: store reads at %.0f %% of it "
                     "(%.0f %% of plain Blosc on the dense values)\n",

@@ -461,15 +461,21 @@ int runView(const std::vector<std::string>& args)
     app.add_option("--width", width, "window and image width (default: the scene's)");
     app.add_option("--height", height, "window and image height (default: the scene's)");
     app.add_option("--sampler", method, "fem, levoy or uniform")->capture_default_str();
-    app.add_option("--m", m, "leaves refined per iteration")->capture_default_str();
+    app.add_option("--m", m, "leaves refined per iteration")
+        ->capture_default_str()
+        ->check(wholeNumber(1));
     app.add_option("--tol", tol, "refine until the estimated eta_rel is below this (0: pixel accuracy)")->capture_default_str();
     app.add_option("--frame-ms", frameMs, "milliseconds per frame the refinement's slices aim at")
         ->check(CLI::Range(1.0, 1000.0))
         ->capture_default_str();
     app.add_option("--lod", lod, "brick stores: level of detail, full or footprint (default: the scene's; footprint for a store opened directly)")
         ->check(CLI::IsMember({"full", "footprint"}));
-    app.add_option("--gpu-budget", gpuBudget, "brick stores: MiB for the GPU brick pool")->capture_default_str();
-    app.add_option("--host-budget", hostBudget, "brick stores: MiB for decompressed bricks in RAM")->capture_default_str();
+    app.add_option("--gpu-budget", gpuBudget, "brick stores: MiB for the GPU brick pool")
+        ->capture_default_str()
+        ->check(wholeNumber());
+    app.add_option("--host-budget", hostBudget, "brick stores: MiB for decompressed bricks in RAM")
+        ->capture_default_str()
+        ->check(wholeNumber());
     app.add_option("--script", script, "play commands from FILE instead of waiting for input, then exit");
     app.add_flag("--debug-gl", debugGl, "KHR_debug context");
     if (int rc = parseArgs(app, args); rc >= 0) return rc;

@@ -115,6 +115,18 @@ else
 fi
 expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
 expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
+# Counts are whole numbers: CLI11 alone would read -7 as 2^64 - 7 and blame the voxel count.
+expect_error negative-dims "--dims: expected a whole number of at least 1, got '-7'" convert "$T/v.raw" --dims -7 12 10 -o "$T/out.bcs"
+expect_error negative-offset "--offset: expected a whole number (0 or more), got '-1'" convert "$T/v.raw" --dims 16 12 10 --offset -1 -o "$T/out.bcs"
+expect_error fraction-dims "--dims: expected a whole number of at least 1, got '1.5'" convert "$T/v.raw" --dims 16 12 1.5 -o "$T/out.bcs"
+expect_error zero-bench-bricks "--bench-bricks: expected a whole number of at least 1, got '0'" info "$T/good.bcs" --bench --bench-bricks 0
+# A store of NaN only: no finite range to show and no brick to time, both said in words.
+/usr/bin/python3 -c "import struct,sys; open(sys.argv[1],'wb').write(struct.pack('<f', float('nan')) * 512)" "$T/nan.raw"
+if "$BIN" convert "$T/nan.raw" --dims 8 8 8 --type f32 -o "$T/nan.bcs" --no-progress > /dev/null &&
+   out=$("$BIN" info "$T/nan.bcs" --bench) && printf '%s' "$out" | grep -q "no finite values, 512 non-finite voxels" &&
+   printf '%s' "$out" | grep -q "bench: no brick holds voxel data (all 1 are constant)" &&
+   "$BIN" info "$T/nan.bcs" --bench --json | /usr/bin/python3 -c "import json,sys; sys.exit(0 if json.load(sys.stdin)['bench']['bricks'] == 0 else 1)"; then
+    ok all-nan-store-info; else bad "all-nan-store-info: $out"; fi
 expect_error overflow "overflow" convert --generate ramp:4294967296x4294967296x4096 -o "$T/out.bcs"
 expect_error brick-size "--brick-size: expected a power of two in [4, 256], got 24" convert --generate ramp:8 --brick-size 24 -o "$T/out.bcs"
 expect_error apron "--apron: expected 1 or 2, got 3" convert --generate ramp:8 --apron 3 -o "$T/out.bcs"
