@@ -5,6 +5,7 @@
 #include "bricking/brick_store.h"
 #include "core/error.h"
 
+#include <cctype>
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -26,14 +27,19 @@ int runConvert(const std::vector<std::string>& args)
                    "volume file: .raw (with --dims), .nrrd/.nhdr, .nii/.nii.gz, .tif/.tiff or a folder of TIFF slices, .vdb (with --grid)");
     app.add_option("--generate", generate, "a generator instead of a file: NAME[:N or :NxMxK][:u8|u16|f32], e.g. marschner-lobb:1024");
     app.add_option("-o,--output", output, "the store to write (a folder)")->required();
-    app.add_option("--dims", dims, "raw: voxels along x y z")->expected(3)->check(wholeNumber(1));
-    app.add_option("--type", type, "raw: u8, u16, i16 or f32")->capture_default_str();
-    app.add_option("--endian", endian, "raw: little or big")->capture_default_str();
-    app.add_option("--offset", offset, "raw: header bytes to skip")
-        ->capture_default_str()
-        ->check(wholeNumber());
+    auto* dimsOpt = app.add_option("--dims", dims, "raw: voxels along x y z")
+                        ->expected(3)
+                        ->check(wholeNumber(1));
+    auto* typeOpt =
+        app.add_option("--type", type, "raw: u8, u16, i16 or f32")->capture_default_str();
+    auto* endianOpt =
+        app.add_option("--endian", endian, "raw: little or big")->capture_default_str();
+    auto* offsetOpt = app.add_option("--offset", offset, "raw: header bytes to skip")
+                          ->capture_default_str()
+                          ->check(wholeNumber());
     app.add_option("--spacing", spacing, "voxel spacing x y z (default: the source's, else 1 1 1)")->expected(3);
-    app.add_option("--grid", grid, "vdb: name of the float or double grid to convert");
+    auto* gridOpt =
+        app.add_option("--grid", grid, "vdb: name of the float or double grid to convert");
     app.add_option("--brick-size", opt.brickSize, "voxels per brick edge, a power of two in [4, 256]")->capture_default_str();
     app.add_option("--apron", opt.apron, "apron voxels per side: 1 (trilinear) or 2 (gradients)")->capture_default_str();
     app.add_option("--codec", codec, "blosc, zip or none")->capture_default_str();
@@ -68,12 +74,33 @@ int runConvert(const std::vector<std::string>& args)
 
     std::unique_ptr<SliceSource> source;
     if (!generate.empty() == !input.empty()) throw ValueError("give exactly one of a source file or --generate");
+    // Options that describe a raw file (or name a VDB grid) are refused where they would be
+    // ignored: a user who gives --type f32 for a NRRD of shorts expects them to matter.
+    auto refuseUnused = [&](std::initializer_list<CLI::Option*> options, const std::string& what) {
+        std::string given;
+        int n = 0;
+        for (CLI::Option* o : options)
+            if (o->count() > 0) given += (n++ ? ", " : "") + o->get_name();
+        if (n > 0) throw ValueError(given + ": " + (n > 1 ? "apply" : "applies") + " to " + what);
+    };
+    const auto rawOptions = {dimsOpt, typeOpt, endianOpt, offsetOpt};
     if (!generate.empty()) {
+        refuseUnused(rawOptions,
+                     "raw files only, not to --generate (its text gives size and type)");
+        refuseUnused({gridOpt}, ".vdb sources only");
         source = openGeneratorSource(generate);
     } else {
         if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
         source = openSourceFile(input, grid);
-        if (!source) {
+        if (source) {
+            const std::string desc = source->description();
+            std::string kind = desc.substr(0, desc.find(' '));
+            for (char& c : kind) c = char(std::toupper(static_cast<unsigned char>(c)));
+            refuseUnused(rawOptions, "raw files only; " + input + " is a " + kind +
+                                         " file, which gives its own size, type and layout");
+            if (kind != "VDB") refuseUnused({gridOpt}, ".vdb sources only");
+        } else {
+            refuseUnused({gridOpt}, ".vdb sources only");
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
             RawSpec spec;
             spec.path = input;

@@ -115,6 +115,13 @@ else
 fi
 expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
 expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
+# Options that would be ignored are refused: the file's header, or the generator, decides.
+printf 'NRRD0004\ntype: ushort\ndimension: 3\nsizes: 16 12 10\nencoding: raw\nendian: little\ndata file: v.raw\n' > "$T/v.nhdr"
+expect_error raw-flags-for-nrrd "--type, --offset: apply to raw files only; $T/v.nhdr is a NRRD file" convert "$T/v.nhdr" --type f32 --offset 4 -o "$T/out.bcs"
+expect_error raw-flags-for-generator "--dims: applies to raw files only, not to --generate" convert --generate ramp:8 --dims 8 8 8 -o "$T/out.bcs"
+expect_error grid-for-raw "--grid: applies to .vdb sources only" convert "$T/v.raw" --dims 16 12 10 --type u16 --grid density -o "$T/out.bcs"
+if "$BIN" convert "$T/v.nhdr" -o "$T/nhdr.bcs" --no-progress > /dev/null && "$BIN" info "$T/nhdr.bcs" | grep -q '^16x12x10 u16'; then
+    ok nrrd-without-raw-flags; else bad nrrd-without-raw-flags; fi
 # Counts are whole numbers: CLI11 alone would read -7 as 2^64 - 7 and blame the voxel count.
 expect_error negative-dims "--dims: expected a whole number of at least 1, got '-7'" convert "$T/v.raw" --dims -7 12 10 -o "$T/out.bcs"
 expect_error negative-offset "--offset: expected a whole number (0 or more), got '-1'" convert "$T/v.raw" --dims 16 12 10 --offset -1 -o "$T/out.bcs"
