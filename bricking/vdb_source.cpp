@@ -4,43 +4,135 @@
 #include "bricking/slice_source.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 
 #include <openvdb/openvdb.h>
 
 #include <tbb/parallel_for.h>
 
+#include <fcntl.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
 #include <cmath>
+#include <csignal>
+#include <cstring>
+#include <thread>
 
 namespace brickcast {
 
 namespace {
 
+/// Opens @p path and reads its grid @p gridName, every failure as a FormatError naming both.
+openvdb::GridBase::Ptr loadGrid(const std::string& path, const std::string& gridName)
+{
+    openvdb::initialize();
+    openvdb::io::File file(path);
+    file.setCopyMaxBytes(0);
+    try {
+        file.open(false);
+    } catch (const std::exception& e) {
+        throw FormatError(path + ": not a readable OpenVDB file (" + std::string(e.what()) + ")");
+    }
+    if (!file.hasGrid(gridName)) {
+        std::string names;
+        for (auto it = file.beginName(); it != file.endName(); ++it)
+            names += (names.empty() ? "" : ", ") + *it;
+        throw FormatError(path + ": no grid named '" + gridName +
+                          "' (the file has: " + (names.empty() ? "none" : names) + ")");
+    }
+    // OpenVDB trusts the file: a damaged one throws whatever its parts throw (bad_alloc for a
+    // size read from garbage, a map type it does not know, Blosc's own complaints).
+    try {
+        openvdb::GridBase::Ptr grid = file.readGrid(gridName);
+        grid->evalActiveVoxelBoundingBox();  // walks the whole tree it read
+        return grid;
+    } catch (const std::exception& e) {
+        throw FormatError(path + ": grid '" + gridName + "' cannot be read (" + e.what() +
+                          "); the file may be damaged");
+    }
+}
+
+/// OpenVDB's reader does not only throw on a damaged file: a buffer whose stored size lies
+/// (found by mutating half-float grids) makes it write past its heap blocks, and the process
+/// aborts or faults, sometimes only later. So the grid is read once in a child process first;
+/// only when that read ends normally is it read here. A failure there is reported as it would be
+/// here, a crash as a damaged file, and an interrupt ends the child at once.
+void trialLoad(const std::string& path, const std::string& gridName)
+{
+    int fds[2];
+    if (::pipe(fds) != 0)
+        throw IoError(path + ": cannot start the trial read (pipe: " + std::strerror(errno) + ")");
+    const pid_t child = ::fork();
+    if (child < 0) {
+        ::close(fds[0]);
+        ::close(fds[1]);
+        throw IoError(path + ": cannot start the trial read (fork: " + std::strerror(errno) + ")");
+    }
+    if (child == 0) {
+        ::close(fds[0]);
+        ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // never outlives the conversion
+        for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGALRM}) std::signal(sig, SIG_DFL);
+        // glibc's own report of the heap damage ("free(): invalid pointer") would be a second
+        // error line; what the child found comes back through the pipe.
+        if (const int null = ::open("/dev/null", O_WRONLY); null >= 0) ::dup2(null, 2);
+        std::string error;
+        try {
+            loadGrid(path, gridName);
+        } catch (const std::exception& e) {
+            error = e.what();
+        }
+        for (std::size_t done = 0; done < error.size();) {
+            const ssize_t n = ::write(fds[1], error.data() + done, error.size() - done);
+            if (n <= 0) break;
+            done += std::size_t(n);
+        }
+        ::_exit(error.empty() ? 0 : 1);  // no destructors or atexit handlers of the parent's
+    }
+    ::close(fds[1]);
+    int status = 0;
+    for (;;) {
+        if (interruptRequested().load()) {
+            ::kill(child, SIGKILL);
+            while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+            }
+            ::close(fds[0]);
+            throw Interrupted();
+        }
+        const pid_t r = ::waitpid(child, &status, WNOHANG);
+        if (r == child) break;
+        if (r < 0 && errno != EINTR) {
+            ::close(fds[0]);
+            throw IoError(path + ": lost the trial read (waitpid: " + std::strerror(errno) + ")");
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    std::string error;
+    char buf[4096];
+    for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) != 0;) {
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) break;
+        error.append(buf, std::size_t(n));
+    }
+    ::close(fds[0]);
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
+    if (WIFEXITED(status) && !error.empty()) throw FormatError(error);
+    if (WIFSIGNALED(status))
+        throw FormatError(path + ": grid '" + gridName + "' crashes OpenVDB's reader (" +
+                          strsignal(WTERMSIG(status)) + "); the file is damaged");
+    throw FormatError(path + ": the trial read of grid '" + gridName + "' ended with status " +
+                      std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1));
+}
+
 class VdbSource final : public SliceSource {
 public:
     VdbSource(const std::string& path, const std::string& gridName) : mPath(path)
     {
-        openvdb::initialize();
-        openvdb::io::File file(path);
-        file.setCopyMaxBytes(0);
-        try {
-            file.open(false);
-        } catch (const std::exception& e) {
-            throw FormatError(path + ": not a readable OpenVDB file (" + std::string(e.what()) + ")");
-        }
-        if (!file.hasGrid(gridName)) {
-            std::string names;
-            for (auto it = file.beginName(); it != file.endName(); ++it) names += (names.empty() ? "" : ", ") + *it;
-            throw FormatError(path + ": no grid named '" + gridName + "' (the file has: " + (names.empty() ? "none" : names) + ")");
-        }
-        // OpenVDB trusts the file: a damaged one throws whatever its parts throw (bad_alloc for a
-        // size read from garbage, a map type it does not know, Blosc's own complaints).
-        openvdb::GridBase::Ptr base;
-        try {
-            base = file.readGrid(gridName);
-        } catch (const std::exception& e) {
-            throw FormatError(path + ": grid '" + gridName + "' cannot be read (" + e.what() +
-                              "); the file may be damaged");
-        }
+        trialLoad(path, gridName);
+        openvdb::GridBase::Ptr base = loadGrid(path, gridName);
         if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
             auto f = openvdb::FloatGrid::create(float(d->background()));
             f->setTransform(d->transform().copy());

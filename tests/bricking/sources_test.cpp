@@ -5,6 +5,7 @@
 #include "bricking/brick_store.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 
 #include <gtest/gtest.h>
 
@@ -22,6 +23,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 
 namespace brickcast {
@@ -856,6 +858,37 @@ TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
     EXPECT_NEAR(t->orientation().origin[2], 3, 1e-9);
     std::string e = errorOf([&] { openVdbSource(path("g.vdb"), "temperature"); });
     EXPECT_NE(e.find("no grid named 'temperature' (the file has: density, sphere)"), std::string::npos) << e;
+}
+
+TEST_F(SourceTest, AVdbFileThatCrashesOpenVdbsReaderIsAnError)
+{
+    // A half-float level set with one byte amid its leaf masks off by 11: OpenVDB 10's reader
+    // then writes past a heap block while it reads the grid, and glibc aborts the process
+    // ("malloc(): corrupted top size"). Read in this process it would end the test run; the
+    // source reads it in a child process first and reports the file as damaged.
+    openvdb::initialize();
+    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0),
+                                                                      0.0588235f, 3.0f);
+    g->setName("sphere");
+    g->setSaveFloatAsHalf(true);
+    openvdb::io::File(path("good.vdb")).write({g});
+    std::vector<char> bytes;
+    {
+        std::ifstream in(path("good.vdb"), std::ios::binary);
+        bytes.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    ASSERT_GT(bytes.size(), 78500u);
+    bytes[78500] = char(bytes[78500] + 11);
+    std::ofstream(path("bad.vdb"), std::ios::binary)
+        .write(bytes.data(), std::streamsize(bytes.size()));
+    EXPECT_GT(openVdbSource(path("good.vdb"), "sphere")->dims().x, 30u);
+    const std::string e = errorOf([&] { openVdbSource(path("bad.vdb"), "sphere"); });
+    EXPECT_NE(e.find(path("bad.vdb") + ": grid 'sphere'"), std::string::npos) << e;
+    EXPECT_NE(e.find("damaged"), std::string::npos) << e;
+    // An interrupt ends the trial read at once, whatever it is doing.
+    interruptRequested().store(true);
+    EXPECT_THROW(openVdbSource(path("good.vdb"), "sphere"), Interrupted);
+    clearInterrupt();
 }
 
 TEST_F(SourceTest, DebianPackagedVolumesWhereInstalled)
