@@ -166,9 +166,10 @@ void storeLeaf(const T* leaf, Out* out, std::size_t e, const openvdb::Coord& o)
     static_assert(
         std::is_same_v<T, Out> || (std::is_same_v<T, std::int32_t> && std::is_same_v<Out, float>),
         "a float brick of Int32 values is the one conversion");
-    auto row = [&](int z, int y) {
-        return out + (std::size_t(o[2] + z) * e + std::size_t(o[1] + y)) * e + std::size_t(o[0]);
-    };
+    // The leaf's first row and the stride, as locals: the stores below may alias anything
+    // (__m128 types do), which would make the compiler reload o from memory after each one.
+    Out* const base = out + (std::size_t(o[2]) * e + std::size_t(o[1])) * e + std::size_t(o[0]);
+    auto row = [base, e](int z, int y) { return base + (std::size_t(z) * e + std::size_t(y)) * e; };
 #if defined(__SSE2__)
     auto put = [](Out* dst, __m128i v) {
         if constexpr (std::is_same_v<T, Out>)
@@ -199,13 +200,6 @@ void storeLeaf(const T* leaf, Out* out, std::size_t e, const openvdb::Coord& o)
 #endif
 }
 
-/// A node's tile (or the background where no node is) over a box of the brick.
-template <typename T>
-struct Fill {
-    std::array<int, 3> lo, hi;
-    T value;
-};
-
 /// Per-thread buffers, reused from read to read.
 template <typename T>
 struct Scratch {
@@ -213,8 +207,11 @@ struct Scratch {
     std::istream is{&buf};
     openvdb::io::StreamMetadata::Ptr meta = std::make_shared<openvdb::io::StreamMetadata>();
     std::vector<T> tiles5, tiles4, active;
-    std::vector<Fill<T>> fills;
     std::vector<openvdb::Coord> leaves;
+    /// The brick in cells of 8^3 voxels, x fastest: the value of each cell no leaf covers (a
+    /// node's tile, or the background where no node is), and whether a leaf does.
+    std::vector<T> cellValue;
+    std::vector<std::uint8_t> cellLeaf;
 };
 
 template <typename T>
@@ -240,7 +237,6 @@ public:
           mBase(base),
           mValueBlocks(valueBlocks)
     {
-        mS.fills.clear();
         mS.leaves.clear();
     }
 
@@ -249,6 +245,11 @@ public:
         if (take<std::int32_t>(mIs) != 1) fail("the tree does not hold exactly one buffer");
         mBackground = take<T>(mIs);
         openvdb::io::setGridBackgroundValuePtr(mIs, &mBackground);
+        // Voxels in no node at all take the background, as in copyToDense.
+        mCells = (mEdge + 7) / 8;
+        const std::size_t cells = std::size_t(mCells) * std::size_t(mCells) * std::size_t(mCells);
+        mS.cellValue.assign(cells, mBackground);
+        mS.cellLeaf.assign(cells, 0);
         const auto numTiles = take<std::uint32_t>(mIs), numChildren = take<std::uint32_t>(mIs);
         check("root node");
         for (std::uint32_t i = 0; i < numTiles; ++i) {
@@ -263,10 +264,7 @@ public:
             check("root child");
             readInternal5(o);
         }
-        // Where no internal node of the second level holds the whole brick, some voxels may lie
-        // in no node at all: they take the background, as in copyToDense.
-        if (!mCovered) fillBox({0, 0, 0}, {mEdge, mEdge, mEdge}, mBackground);
-        for (const Fill<T>& f : mS.fills) fillBox(f.lo, f.hi, f.value);
+        fillCells();
         readLeafBuffers();
     }
 
@@ -298,20 +296,63 @@ private:
         return true;
     }
 
-    void addFill(const openvdb::Coord& o, std::int64_t size, T value)
+    std::size_t cellIndex(int cx, int cy, int cz) const
     {
-        Fill<T> f{{}, {}, value};
-        if (clip(o, size, f.lo, f.hi)) mS.fills.push_back(f);
+        return (std::size_t(cz) * std::size_t(mCells) + std::size_t(cy)) * std::size_t(mCells) +
+               std::size_t(cx);
     }
 
-    void fillBox(const std::array<int, 3>& lo, const std::array<int, 3>& hi, T value)
+    /// A tile of @p size voxels per axis at @p o: its value for the cells it covers. Nodes lie on
+    /// multiples of 8 and the brick starts at 0, so a tile covers whole cells (the last cell of
+    /// an axis is cut by the brick's edge, for tile and leaf alike).
+    void addFill(const openvdb::Coord& o, std::int64_t size, T value)
+    {
+        std::array<int, 3> lo{}, hi{};
+        if (!clip(o, size, lo, hi)) return;
+        for (int cz = lo[2] >> 3; cz < (hi[2] + 7) >> 3; ++cz)
+            for (int cy = lo[1] >> 3; cy < (hi[1] + 7) >> 3; ++cy)
+                for (int cx = lo[0] >> 3; cx < (hi[0] + 7) >> 3; ++cx)
+                    mS.cellValue[cellIndex(cx, cy, cz)] = value;
+    }
+
+    /// Writes every cell no leaf covers. Neighbouring cells along x of the same value make one
+    /// run, and a run across the whole brick fills its rows of a slice as one block: a CT brick's
+    /// tiles were thousands of 8-value fills, a quarter of its decoding under perf.
+    void fillCells()
     {
         const std::size_t e = std::size_t(mEdge);
-        for (int z = lo[2]; z < hi[2]; ++z)
-            for (int y = lo[1]; y < hi[1]; ++y) {
-                Out* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
-                std::fill(row + lo[0], row + hi[0], Out(value));
+        auto same = [](const T& a, const T& b) { return std::memcmp(&a, &b, sizeof(T)) == 0; };
+        for (int cz = 0; cz < mCells; ++cz) {
+            const int z0 = cz * 8, z1 = std::min(mEdge, z0 + 8);
+            for (int cy = 0; cy < mCells; ++cy) {
+                const int y0 = cy * 8, y1 = std::min(mEdge, y0 + 8);
+                for (int cx = 0; cx < mCells;) {
+                    const std::size_t first = cellIndex(cx, cy, cz);
+                    if (mS.cellLeaf[first]) {
+                        ++cx;
+                        continue;
+                    }
+                    const T v = mS.cellValue[first];
+                    int end = cx + 1;
+                    while (end < mCells && !mS.cellLeaf[first + std::size_t(end - cx)] &&
+                           same(mS.cellValue[first + std::size_t(end - cx)], v))
+                        ++end;
+                    const std::size_t x0 = std::size_t(cx) * 8,
+                                      x1 = std::min(e, std::size_t(end) * 8);
+                    for (int z = z0; z < z1; ++z) {
+                        Out* slice = mOut + std::size_t(z) * e * e;
+                        if (x0 == 0 && x1 == e)  // whole rows: one block
+                            std::fill(slice + std::size_t(y0) * e, slice + std::size_t(y1) * e,
+                                      Out(v));
+                        else
+                            for (int y = y0; y < y1; ++y)
+                                std::fill(slice + std::size_t(y) * e + x0,
+                                          slice + std::size_t(y) * e + x1, Out(v));
+                    }
+                    cx = end;
+                }
             }
+        }
     }
 
     /// A node's tile values. When no tile is active and every inactive value is the background
@@ -396,9 +437,10 @@ private:
 
     void readInternal4(const openvdb::Coord& origin)
     {
-        if (origin == openvdb::Coord(0) && mEdge <= (1 << 7)) mCovered = true;
         readInternal<4, 3>(origin, mS.tiles4, "internal node", [&](const openvdb::Coord& o) {
             mS.leaves.push_back(o);
+            std::array<int, 3> lo{}, hi{};
+            if (clip(o, 8, lo, hi)) mS.cellLeaf[cellIndex(lo[0] >> 3, lo[1] >> 3, lo[2] >> 3)] = 1;
             // The leaf's mask; it comes again with the leaf's buffer.
             mIs.seekg(openvdb::util::NodeMask<3>::memUsage(), std::ios_base::cur);
         });
@@ -531,13 +573,16 @@ private:
                 storeLeaf(values, mOut, e, o);
                 continue;
             }
-            // A leaf the brick's edge cuts. Leaf values are z fastest; the brick is x fastest.
+            // A leaf the brick's edge cuts: transposed whole (z fastest to x fastest) into a leaf
+            // of its own, then the part of each row inside the brick copied.
+            Out rows[512];
+            storeLeaf(values, rows, 8, openvdb::Coord(0));
+            const int nx = hi[0] - lo[0];
             for (int z = lo[2]; z < hi[2]; ++z)
-                for (int y = lo[1]; y < hi[1]; ++y) {
-                    Out* row = mOut + (std::size_t(z) * e + std::size_t(y)) * e;
-                    const T* src = values + ((y - o[1]) << 3) + (z - o[2]);
-                    for (int x = lo[0]; x < hi[0]; ++x) row[x] = Out(src[(x - o[0]) << 6]);
-                }
+                for (int y = lo[1]; y < hi[1]; ++y)
+                    std::memcpy(mOut + (std::size_t(z) * e + std::size_t(y)) * e + lo[0],
+                                rows + (((z - o[2]) << 6) + ((y - o[1]) << 3) + (lo[0] - o[0])),
+                                std::size_t(nx) * sizeof(Out));
         }
     }
 
@@ -550,7 +595,7 @@ private:
     const std::size_t mBase;  ///< where the stream starts in the grid's bytes
     std::vector<ValueBlock>* mValueBlocks;
     T mBackground{};
-    bool mCovered = false;
+    int mCells = 0;  ///< cells of 8^3 voxels per axis of the brick
 };
 
 const std::string kFloatType = "Tree_float_5_4_3", kIntType = "Tree_int32_5_4_3",

@@ -183,6 +183,38 @@ TEST(SpreadOverMask, PutsEachStoredValueAtItsBitAndTheBackgroundElsewhere)
     }
 }
 
+TEST_F(DecoderTest, RowsOfTilesOfEqualAndDifferentValues)
+{
+    // Blocks of 8^3 equal values on the bricks' own 8^3 cells (brick voxel 0 is volume voxel
+    // b B - A), so that they are stored as tiles: along x, rows of one value (written as one run),
+    // rows where each tile differs, NaN tiles next to each other, and random leaves between.
+    // Each brick decodes to what OpenVDB's reader gives, bit for bit.
+    for (int apron : {1, 2}) {
+        const Dims d{61, 45, 27};
+        Volume v(d, ValueType::F32);
+        std::mt19937 rng(3);
+        std::uniform_real_distribution<float> noise(-1, 1);
+        for (std::size_t k = 0; k < d.z; ++k)
+            for (std::size_t j = 0; j < d.y; ++j)
+                for (std::size_t i = 0; i < d.x; ++i) {
+                    const std::size_t bx = (i + std::size_t(apron)) / 8,
+                                      by = (j + std::size_t(apron)) / 8,
+                                      bz = (k + std::size_t(apron)) / 8;
+                    double x = by % 3 == 0   ? 5.0                  // one value along the row
+                               : by % 3 == 1 ? double(bx) - 2.5     // a new value each tile
+                                             : double(noise(rng));  // leaves
+                    if (by == 4 && bx >= 2 && bx <= 4) x = std::numeric_limits<double>::quiet_NaN();
+                    if (bz == 1 && bx == 3) x = double(noise(rng));
+                    v.set(i, j, k, x);
+                }
+        ConvertOptions opt;
+        opt.brickSize = 16;
+        opt.apron = apron;
+        auto s = convert(v, "rows" + std::to_string(apron), opt);
+        EXPECT_GT(expectSameAsOpenVdb(*s, "apron " + std::to_string(apron)), 0);
+    }
+}
+
 TEST_F(DecoderTest, BricksLargerThanOneInternalNode)
 {
     // B = 128 with its apron spans 130 voxels: more than the 128^3 of an internal node, so the
