@@ -47,9 +47,10 @@ openvdb::GridBase::Ptr loadGrid(const std::string& path, const std::string& grid
     // OpenVDB trusts the file: a damaged one throws whatever its parts throw (bad_alloc for a
     // size read from garbage, a map type it does not know, Blosc's own complaints).
     try {
-        openvdb::GridBase::Ptr grid = file.readGrid(gridName);
-        grid->evalActiveVoxelBoundingBox();  // walks the whole tree it read
-        return grid;
+        // Serial, also in the trial's child: a forked process has none of its parent's TBB
+        // workers, so nothing here may wait for them (the bounding box, a threaded reduction, is
+        // taken by the caller).
+        return file.readGrid(gridName);
     } catch (const std::exception& e) {
         throw FormatError(path + ": grid '" + gridName + "' cannot be read (" + e.what() +
                           "); the file may be damaged");
