@@ -162,6 +162,18 @@ bool endsWithLower(std::string s, const std::string& suffix)
 }
 }  // namespace
 
+std::string sourceKind(const std::string& path)
+{
+    if (endsWithLower(path, ".nrrd") || endsWithLower(path, ".nhdr")) return "a NRRD file";
+    if (endsWithLower(path, ".nii") || endsWithLower(path, ".nii.gz") ||
+        endsWithLower(path, ".hdr"))
+        return "a NIfTI file";
+    if (endsWithLower(path, ".tif") || endsWithLower(path, ".tiff")) return "a TIFF file";
+    if (std::filesystem::is_directory(path)) return "a folder of TIFF slices";
+    if (endsWithLower(path, ".vdb")) return "an OpenVDB file";
+    return {};
+}
+
 std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid)
 {
     if (std::filesystem::is_directory(path) &&
@@ -169,11 +181,11 @@ std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::
         throw ValueError(path +
                          ": is a brick store, not a volume (convert reads raw, NRRD, NIfTI, "
                          "TIFF and OpenVDB files; info describes a store)");
-    if (endsWithLower(path, ".nrrd") || endsWithLower(path, ".nhdr")) return openNrrdSource(path);
-    if (endsWithLower(path, ".nii") || endsWithLower(path, ".nii.gz") || endsWithLower(path, ".hdr")) return openNiftiSource(path);
-    if (endsWithLower(path, ".tif") || endsWithLower(path, ".tiff") || std::filesystem::is_directory(path))
-        return openTiffSource(path);
-    if (endsWithLower(path, ".vdb")) {
+    const std::string kind = sourceKind(path);
+    if (kind == "a NRRD file") return openNrrdSource(path);
+    if (kind == "a NIfTI file") return openNiftiSource(path);
+    if (kind == "a TIFF file" || kind == "a folder of TIFF slices") return openTiffSource(path);
+    if (kind == "an OpenVDB file") {
         if (grid.empty()) throw ValueError(path + ": an OpenVDB source needs --grid NAME");
         return openVdbSource(path, grid);
     }

@@ -23,7 +23,8 @@ struct ConversionLoss {
     /// Finite source values beyond the range of f32 (doubles, or integers times a scaling
     /// slope), stored as +-Inf; counted in inexactVoxels too.
     std::uint64_t overflowVoxels = 0;
-    void add(double source, float stored);
+    /// @p count voxels of value @p source, stored as @p stored.
+    void add(double source, float stored, std::uint64_t count = 1);
 };
 
 /// Where a volume sits in its source's physical space: world = origin + axes * (index * spacing).
@@ -76,6 +77,9 @@ std::unique_ptr<SliceSource> openTiffSource(const std::string& path);
 std::unique_ptr<SliceSource> openVdbSource(const std::string& path, const std::string& grid);
 /// An in-core volume (tests, and the render path's dense volumes).
 std::unique_ptr<SliceSource> volumeSource(const Volume& volume);
+/// The kind of source openSourceFile opens for @p path, for messages: "a NRRD file", "a NIfTI
+/// file", "a TIFF file", "a folder of TIFF slices", "an OpenVDB file"; empty for a raw file.
+std::string sourceKind(const std::string& path);
 /// A source chosen by the file name: .nrrd/.nhdr, .nii/.nii.gz/.hdr, .tif/.tiff or a folder of
 /// TIFF slices, .vdb (with @p grid); nullptr for any other name (raw files need their layout).
 /// @throw ValueError for a .vdb without a grid name, and whatever the reader throws.

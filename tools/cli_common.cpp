@@ -6,14 +6,15 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdlib>
+#include <limits>
 #include <cstdio>
 
 namespace brickcast::tools {
 
-CLI::Validator wholeNumber(std::uint64_t min)
+CLI::Validator wholeNumber(std::uint64_t min, std::uint64_t max)
 {
     return CLI::Validator(
-        [min](std::string& text) -> std::string {
+        [min, max](std::string& text) -> std::string {
             std::uint64_t v = 0;
             bool digits = !text.empty() && text.size() <= 20;
             for (char c : text) digits = digits && c >= '0' && c <= '9';
@@ -22,10 +23,15 @@ CLI::Validator wholeNumber(std::uint64_t min)
                 v = std::strtoull(text.c_str(), nullptr, 10);
                 digits = errno == 0;
             }
-            if (digits && v >= min) return {};
-            return "expected a whole number" +
-                   (min > 0 ? " of at least " + std::to_string(min) : std::string(" (0 or more)")) +
-                   ", got '" + text + "'";
+            if (digits && v >= min && v <= max) {
+                text = std::to_string(v);  // CLI11 reads a leading 0 as octal: 010 would be 8
+                return {};
+            }
+            std::string range = max < std::numeric_limits<std::uint64_t>::max()
+                                    ? " from " + std::to_string(min) + " to " + std::to_string(max)
+                                : min > 0 ? " of at least " + std::to_string(min)
+                                          : std::string(" (0 or more)");
+            return "expected a whole number" + range + ", got '" + text + "'";
         },
         min > 0 ? "INT>=" + std::to_string(min) : std::string("UINT"));
 }
@@ -52,22 +58,22 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
         ->capture_default_str();
     app.add_option("--m", f.m, "sampler: leaves refined per iteration")
         ->capture_default_str()
-        ->check(wholeNumber(1));
+        ->transform(wholeNumber(1));
     app.add_option("--initial-cell", f.initialCell, "sampler: initial cell size in pixels (power of two); 0: from the image size")
         ->capture_default_str();
     app.add_option("--max-rays", f.maxRays, "sampler: ray budget; 0: none")
         ->capture_default_str()
-        ->check(wholeNumber());
+        ->transform(wholeNumber());
     app.add_option("--every-iteration", f.everyIteration, "sampler: write each iteration's EXR and PNG into this folder");
     app.add_option("--quadtree", f.quadtree, "sampler: write a PNG of the final quadtree over the image");
     app.add_option("--gpu-budget", f.gpuBudget,
                    "brick stores: MiB of GPU memory for the brick pool")
         ->capture_default_str()
-        ->check(wholeNumber());
+        ->transform(wholeNumber(0, kMaxMiB));
     app.add_option("--host-budget", f.hostBudget,
                    "brick stores: MiB of RAM for decompressed bricks")
         ->capture_default_str()
-        ->check(wholeNumber());
+        ->transform(wholeNumber(0, kMaxMiB));
     app.add_flag("--tolerate-missing", f.tolerateMissing,
                  "brick stores: a brick that fails to read is reported and rendered as its minimum value, "
                  "marked in the EXR channel 'missing', instead of stopping the render");
@@ -81,7 +87,7 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                    "brick stores: after rendering, read up to N of the loaded bricks again on one "
                    "thread and "
                    "time raw decompression of the same stored bytes (out_of_core.loader_bench)")
-        ->check(wholeNumber());
+        ->transform(wholeNumber());
     app.add_option("--integrator", f.integrator, "override the scene's integrator: fixed or step-doubling");
     app.add_option("--integrator-tol", f.integratorTolerance,
                    "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");

@@ -6,6 +6,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -44,7 +46,10 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene);
 
 /// For options that count (voxels, bytes, bricks, rays, MiB): the text must be a whole number of
 /// at least @p min. CLI11 itself reads "-7" into an unsigned option as 2^64 - 7.
-CLI::Validator wholeNumber(std::uint64_t min = 0);
+CLI::Validator wholeNumber(std::uint64_t min = 0,
+                           std::uint64_t max = std::numeric_limits<std::uint64_t>::max());
+/// The most MiB a budget option takes: its bytes must fit a size_t.
+inline constexpr std::uint64_t kMaxMiB = std::numeric_limits<std::size_t>::max() >> 20;
 
 /// Parses @p args into @p app. Returns 0 after printing help, or -1 to go on. @throw ValueError
 /// with CLI11's message for a usage error (main prints it on one line and exits 1).

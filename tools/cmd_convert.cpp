@@ -5,7 +5,6 @@
 #include "bricking/brick_store.h"
 #include "core/error.h"
 
-#include <cctype>
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -29,14 +28,14 @@ int runConvert(const std::vector<std::string>& args)
     app.add_option("-o,--output", output, "the store to write (a folder)")->required();
     auto* dimsOpt = app.add_option("--dims", dims, "raw: voxels along x y z")
                         ->expected(3)
-                        ->check(wholeNumber(1));
+                        ->transform(wholeNumber(1));
     auto* typeOpt =
         app.add_option("--type", type, "raw: u8, u16, i16 or f32")->capture_default_str();
     auto* endianOpt =
         app.add_option("--endian", endian, "raw: little or big")->capture_default_str();
     auto* offsetOpt = app.add_option("--offset", offset, "raw: header bytes to skip")
                           ->capture_default_str()
-                          ->check(wholeNumber());
+                          ->transform(wholeNumber());
     app.add_option("--spacing", spacing, "voxel spacing x y z (default: the source's, else 1 1 1)")->expected(3);
     auto* gridOpt =
         app.add_option("--grid", grid, "vdb: name of the float or double grid to convert");
@@ -91,16 +90,14 @@ int runConvert(const std::vector<std::string>& args)
         source = openGeneratorSource(generate);
     } else {
         if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
+        // Before the source is opened (an OpenVDB grid is read whole at once).
+        const std::string kind = sourceKind(input);
+        if (!kind.empty())
+            refuseUnused(rawOptions, "raw files only; " + input + " is " + kind +
+                                         ", which gives its own size, type and layout");
+        if (kind != "an OpenVDB file") refuseUnused({gridOpt}, ".vdb sources only");
         source = openSourceFile(input, grid);
-        if (source) {
-            const std::string desc = source->description();
-            std::string kind = desc.substr(0, desc.find(' '));
-            for (char& c : kind) c = char(std::toupper(static_cast<unsigned char>(c)));
-            refuseUnused(rawOptions, "raw files only; " + input + " is a " + kind +
-                                         " file, which gives its own size, type and layout");
-            if (kind != "VDB") refuseUnused({gridOpt}, ".vdb sources only");
-        } else {
-            refuseUnused({gridOpt}, ".vdb sources only");
+        if (!source) {
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
             RawSpec spec;
             spec.path = input;
@@ -143,16 +140,18 @@ int runConvert(const std::vector<std::string>& args)
     const StoreInfo& s = rep.info;
     const std::uint64_t rounded = rep.loss.inexactVoxels - rep.loss.overflowVoxels;
     if (rounded > 0)
-        std::fprintf(
-            stderr,
-            "brickcast convert: warning: %llu voxels of %s are not exactly representable as f32 "
-            "(32-bit integers beyond 2^24, or doubles) and were rounded; the largest error is %g\n",
-            (unsigned long long)rounded, s.source.c_str(), rep.loss.maxError);
+        std::fprintf(stderr,
+                     "brickcast convert: warning: %llu %s of %s not exactly representable as f32 "
+                     "(32-bit integers beyond 2^24, or doubles) and rounded; the largest error is "
+                     "%g\n",
+                     (unsigned long long)rounded, rounded == 1 ? "voxel is" : "voxels are",
+                     s.source.c_str(), rep.loss.maxError);
     if (rep.loss.overflowVoxels > 0)
         std::fprintf(stderr,
-                     "brickcast convert: warning: %llu voxels of %s lie beyond the range of f32 "
-                     "(|value| > 3.4e38, after the source's scaling) and were stored as +-Inf\n",
-                     (unsigned long long)rep.loss.overflowVoxels, s.source.c_str());
+                     "brickcast convert: warning: %llu %s of %s beyond the range of f32 (|value| > "
+                     "3.4e38, after the source's scaling) and stored as +-Inf\n",
+                     (unsigned long long)rep.loss.overflowVoxels,
+                     rep.loss.overflowVoxels == 1 ? "voxel lies" : "voxels lie", s.source.c_str());
     if (!rep.leftover.empty())
         std::fprintf(stderr, "brickcast convert: warning: %s\n", rep.leftover.c_str());
     double ratio = rep.storeBytes ? double(rep.sourceBytes) / double(rep.storeBytes) : 0;

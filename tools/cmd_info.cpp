@@ -33,7 +33,7 @@ int runInfo(const std::vector<std::string>& args)
     app.add_option("--bench-bricks", benchBricks,
                    "bricks the benchmark samples (evenly over the store)")
         ->capture_default_str()
-        ->check(wholeNumber(1));
+        ->transform(wholeNumber(1));
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
 
     auto t0 = std::chrono::steady_clock::now();
@@ -145,9 +145,9 @@ int runInfo(const std::vector<std::string>& args)
     std::printf("%llu bricks (%llu constant) in %zu files, %.2f MB on disk, ratio %.2f vs the dense source\n",
                 (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(), bytes / 1e6, ratio);
     if (!benchResult.is_null() && benchResult["bricks"].get<std::size_t>() == 0)
-        std::printf(
-            "bench: no brick holds voxel data (all %llu are constant): there is no read to time\n",
-            (unsigned long long)s.bricks);
+        std::printf("bench: no brick holds voxel data (%s constant): there is no read to time\n",
+                    s.bricks == 1 ? "its one brick is"
+                                  : ("all " + std::to_string(s.bricks) + " are").c_str());
     else if (!benchResult.is_null())
         std::printf("bench: %llu bricks, %.3f ms per brick read (%.3f ms on first touch of their files), %.0f MB/s "
                     "decompressed; raw %s on the same stored bytes %.0f MB/s: store reads at %.0f %% of it "

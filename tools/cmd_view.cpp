@@ -463,7 +463,7 @@ int runView(const std::vector<std::string>& args)
     app.add_option("--sampler", method, "fem, levoy or uniform")->capture_default_str();
     app.add_option("--m", m, "leaves refined per iteration")
         ->capture_default_str()
-        ->check(wholeNumber(1));
+        ->transform(wholeNumber(1));
     app.add_option("--tol", tol, "refine until the estimated eta_rel is below this (0: pixel accuracy)")->capture_default_str();
     app.add_option("--frame-ms", frameMs, "milliseconds per frame the refinement's slices aim at")
         ->check(CLI::Range(1.0, 1000.0))
@@ -472,10 +472,10 @@ int runView(const std::vector<std::string>& args)
         ->check(CLI::IsMember({"full", "footprint"}));
     app.add_option("--gpu-budget", gpuBudget, "brick stores: MiB for the GPU brick pool")
         ->capture_default_str()
-        ->check(wholeNumber());
+        ->transform(wholeNumber(0, kMaxMiB));
     app.add_option("--host-budget", hostBudget, "brick stores: MiB for decompressed bricks in RAM")
         ->capture_default_str()
-        ->check(wholeNumber());
+        ->transform(wholeNumber(0, kMaxMiB));
     app.add_option("--script", script, "play commands from FILE instead of waiting for input, then exit");
     app.add_flag("--debug-gl", debugGl, "KHR_debug context");
     if (int rc = parseArgs(app, args); rc >= 0) return rc;

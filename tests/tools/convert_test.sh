@@ -111,13 +111,13 @@ if lock +; then
     if [ "$(id -u)" -eq 0 ]; then chattr -i "$left/keep/f"; else lock -; fi
     rm -rf "$left"
 else
-    ok "replaced-store-left-reported (skipped: cannot lock a file here)"
+    echo "skip replaced-store-left-reported (no file can be locked against removal here)"
 fi
 expect_error truncated-raw "expected 7680 bytes (header 0 + 16x12x10 voxels x 4 bytes), file has 3840" convert "$T/v.raw" --dims 16 12 10 --type f32 -o "$T/out.bcs"
 expect_error raw-needs-dims "needs --dims X Y Z" convert "$T/v.raw" -o "$T/out.bcs"
 # Options that would be ignored are refused: the file's header, or the generator, decides.
 printf 'NRRD0004\ntype: ushort\ndimension: 3\nsizes: 16 12 10\nencoding: raw\nendian: little\ndata file: v.raw\n' > "$T/v.nhdr"
-expect_error raw-flags-for-nrrd "--type, --offset: apply to raw files only; $T/v.nhdr is a NRRD file" convert "$T/v.nhdr" --type f32 --offset 4 -o "$T/out.bcs"
+expect_error raw-flags-for-nrrd "--type, --offset: apply to raw files only; $T/v.nhdr is a NRRD file, which gives" convert "$T/v.nhdr" --type f32 --offset 4 -o "$T/out.bcs"
 expect_error raw-flags-for-generator "--dims: applies to raw files only, not to --generate" convert --generate ramp:8 --dims 8 8 8 -o "$T/out.bcs"
 expect_error grid-for-raw "--grid: applies to .vdb sources only" convert "$T/v.raw" --dims 16 12 10 --type u16 --grid density -o "$T/out.bcs"
 if "$BIN" convert "$T/v.nhdr" -o "$T/nhdr.bcs" --no-progress > /dev/null && "$BIN" info "$T/nhdr.bcs" | grep -q '^16x12x10 u16'; then
@@ -125,13 +125,16 @@ if "$BIN" convert "$T/v.nhdr" -o "$T/nhdr.bcs" --no-progress > /dev/null && "$BI
 # Counts are whole numbers: CLI11 alone would read -7 as 2^64 - 7 and blame the voxel count.
 expect_error negative-dims "--dims: expected a whole number of at least 1, got '-7'" convert "$T/v.raw" --dims -7 12 10 -o "$T/out.bcs"
 expect_error negative-offset "--offset: expected a whole number (0 or more), got '-1'" convert "$T/v.raw" --dims 16 12 10 --offset -1 -o "$T/out.bcs"
+# A leading zero is decimal (CLI11 alone reads 016 as octal 14, and the size check fails).
+if "$BIN" convert "$T/v.raw" --dims 016 012 010 --type u16 -o "$T/zeros.bcs" --no-progress > /dev/null &&
+   "$BIN" info "$T/zeros.bcs" | grep -q '^16x12x10 u16'; then ok leading-zeros-decimal; else bad leading-zeros-decimal; fi
 expect_error fraction-dims "--dims: expected a whole number of at least 1, got '1.5'" convert "$T/v.raw" --dims 16 12 1.5 -o "$T/out.bcs"
 expect_error zero-bench-bricks "--bench-bricks: expected a whole number of at least 1, got '0'" info "$T/good.bcs" --bench --bench-bricks 0
 # A store of NaN only: no finite range to show and no brick to time, both said in words.
 /usr/bin/python3 -c "import struct,sys; open(sys.argv[1],'wb').write(struct.pack('<f', float('nan')) * 512)" "$T/nan.raw"
 if "$BIN" convert "$T/nan.raw" --dims 8 8 8 --type f32 -o "$T/nan.bcs" --no-progress > /dev/null &&
    out=$("$BIN" info "$T/nan.bcs" --bench) && printf '%s' "$out" | grep -q "no finite values, 512 non-finite voxels" &&
-   printf '%s' "$out" | grep -q "bench: no brick holds voxel data (all 1 are constant)" &&
+   printf '%s' "$out" | grep -q "bench: no brick holds voxel data (its one brick is constant)" &&
    "$BIN" info "$T/nan.bcs" --bench --json | /usr/bin/python3 -c "import json,sys; sys.exit(0 if json.load(sys.stdin)['bench']['bricks'] == 0 else 1)"; then
     ok all-nan-store-info; else bad "all-nan-store-info: $out"; fi
 expect_error overflow "overflow" convert --generate ramp:4294967296x4294967296x4096 -o "$T/out.bcs"
