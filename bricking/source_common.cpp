@@ -14,12 +14,13 @@
 
 namespace brickcast {
 
-void ConversionLoss::add(double source, float stored)
+void ConversionLoss::add(double source, float stored, std::uint64_t count)
 {
-    if (double(stored) == source || (std::isnan(source) && std::isnan(stored))) return;
-    ++inexactVoxels;
+    if (count == 0 || double(stored) == source || (std::isnan(source) && std::isnan(stored)))
+        return;
+    inexactVoxels += count;
     if (std::isinf(stored) && std::isfinite(source))
-        ++overflowVoxels;
+        overflowVoxels += count;
     else
         maxError = std::max(maxError, std::fabs(double(stored) - source));
 }

@@ -257,11 +257,13 @@ public:
             T value = take<T>(mIs);
             take<char>(mIs);  // active
             check("root tile");
+            checkRootOrigin(o);
             addFill(o, 1 << 12, value);
         }
         for (std::uint32_t i = 0; i < numChildren; ++i) {
             openvdb::Coord o = takeCoord();
             check("root child");
+            checkRootOrigin(o);
             readInternal5(o);
         }
         fillCells();
@@ -273,6 +275,16 @@ private:
     void check(const char* where, const char* part = "")
     {
         if (!mIs) fail(std::string("truncated or malformed grid (in its ") + where + part + ")");
+    }
+
+    /// The root's entries lie on multiples of 4096 (OpenVDB rounds them so), and so every node
+    /// below on multiples of its size, which the cells of 8^3 voxels rely on.
+    static void checkRootOrigin(const openvdb::Coord& o)
+    {
+        for (int a = 0; a < 3; ++a)
+            if (o[a] & ((1 << 12) - 1))
+                fail("a root node entry at (" + std::to_string(o[0]) + ", " + std::to_string(o[1]) +
+                     ", " + std::to_string(o[2]) + ") is not on the tree's 4096-voxel grid");
     }
 
     openvdb::Coord takeCoord()

@@ -11,16 +11,17 @@
 #include <tbb/parallel_for.h>
 
 #include <fcntl.h>
+#include <poll.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstring>
-#include <thread>
+#include <type_traits>
+#include <vector>
 
 namespace brickcast {
 
@@ -48,8 +49,7 @@ openvdb::GridBase::Ptr loadGrid(const std::string& path, const std::string& grid
     // size read from garbage, a map type it does not know, Blosc's own complaints).
     try {
         // Serial, also in the trial's child: a forked process has none of its parent's TBB
-        // workers, so nothing here may wait for them (the bounding box, a threaded reduction, is
-        // taken by the caller).
+        // workers (the bounding box, a threaded reduction, is taken by the caller).
         return file.readGrid(gridName);
     } catch (const std::exception& e) {
         throw FormatError(path + ": grid '" + gridName + "' cannot be read (" + e.what() +
@@ -57,16 +57,39 @@ openvdb::GridBase::Ptr loadGrid(const std::string& path, const std::string& grid
     }
 }
 
+/// Frees a float or double grid's nodes on this thread, as Tree::clear does with parallel loops:
+/// a forked child has none of its parent's TBB workers. Other grids are left to the exit.
+void releaseSerially(openvdb::GridBase::Ptr grid)
+{
+    auto release = [](auto& tree) {
+        using TreeT = std::decay_t<decltype(tree)>;
+        std::vector<typename TreeT::LeafNodeType*> leaves;
+        tree.stealNodes(leaves);
+        for (auto* leaf : leaves) delete leaf;
+        std::vector<typename TreeT::RootNodeType::ChildNodeType*> tops;
+        tree.stealNodes(tops);
+        for (auto* node : tops) delete node;  // its children, now without leaves, with it
+    };
+    if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(grid))
+        release(f->tree());
+    else if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(grid))
+        release(d->tree());
+    else
+        new openvdb::GridBase::Ptr(std::move(grid));  // never destroyed: the child exits
+}
+
 /// OpenVDB's reader does not only throw on a damaged file: a buffer whose stored size lies
 /// (found by mutating half-float grids) makes it write past its heap blocks, and the process
 /// aborts or faults, sometimes only later. So the grid is read once in a child process first;
-/// only when that read ends normally is it read here. A failure there is reported as it would be
-/// here, a crash as a damaged file, and an interrupt ends the child at once.
+/// only when that read (and the freeing of what it read) ends normally is it read here. A
+/// failure there is reported as it would be here, a crash as a damaged file, and an interrupt
+/// ends the child at once.
 void trialLoad(const std::string& path, const std::string& gridName)
 {
     int fds[2];
-    if (::pipe(fds) != 0)
+    if (::pipe2(fds, O_CLOEXEC) != 0)
         throw IoError(path + ": cannot start the trial read (pipe: " + std::strerror(errno) + ")");
+    const pid_t parent = ::getpid();
     const pid_t child = ::fork();
     if (child < 0) {
         ::close(fds[0]);
@@ -76,51 +99,71 @@ void trialLoad(const std::string& path, const std::string& gridName)
     if (child == 0) {
         ::close(fds[0]);
         ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // never outlives the conversion
-        for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGALRM}) std::signal(sig, SIG_DFL);
+        if (::getppid() != parent) ::_exit(1);  // the parent went before prctl
+        // Ctrl-C reaches the whole process group: the parent ends the child (SIGKILL) and
+        // reports the interrupt, so the child must not die of it first.
+        for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, SIG_IGN);
         // glibc's own report of the heap damage ("free(): invalid pointer") would be a second
         // error line; what the child found comes back through the pipe.
         if (const int null = ::open("/dev/null", O_WRONLY); null >= 0) ::dup2(null, 2);
         std::string error;
         try {
-            loadGrid(path, gridName);
+            releaseSerially(loadGrid(path, gridName));
         } catch (const std::exception& e) {
             error = e.what();
         }
         for (std::size_t done = 0; done < error.size();) {
             const ssize_t n = ::write(fds[1], error.data() + done, error.size() - done);
+            if (n < 0 && errno == EINTR) continue;
             if (n <= 0) break;
             done += std::size_t(n);
         }
         ::_exit(error.empty() ? 0 : 1);  // no destructors or atexit handlers of the parent's
     }
     ::close(fds[1]);
-    int status = 0;
-    for (;;) {
-        if (interruptRequested().load()) {
-            ::kill(child, SIGKILL);
-            while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
-            }
-            ::close(fds[0]);
-            throw Interrupted();
-        }
-        const pid_t r = ::waitpid(child, &status, WNOHANG);
-        if (r == child) break;
-        if (r < 0 && errno != EINTR) {
-            ::close(fds[0]);
-            throw IoError(path + ": lost the trial read (waitpid: " + std::strerror(errno) + ")");
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
+    // The child's message is read as it comes (a long one fills the pipe and would block the
+    // child), up to its end of file, then the child is reaped.
     std::string error;
-    char buf[4096];
-    for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) != 0;) {
+    constexpr std::size_t kMaxMessage = 1 << 20;
+    int status = 0;
+    auto stop = [&] {
+        ::kill(child, SIGKILL);
+        while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+        }
+        ::close(fds[0]);
+        throw Interrupted();
+    };
+    for (bool open = true; open;) {
+        if (interruptRequested().load()) stop();
+        pollfd p{fds[0], POLLIN, 0};
+        const int ready = ::poll(&p, 1, 10);
+        if (ready < 0 && errno != EINTR) {
+            ::kill(child, SIGKILL);
+            ::waitpid(child, &status, 0);
+            ::close(fds[0]);
+            throw IoError(path + ": lost the trial read (poll: " + std::strerror(errno) + ")");
+        }
+        if (ready <= 0) continue;
+        char buf[4096];
+        const ssize_t n = ::read(fds[0], buf, sizeof buf);
         if (n < 0 && errno == EINTR) continue;
-        if (n < 0) break;
-        error.append(buf, std::size_t(n));
+        if (n <= 0) {
+            open = false;
+        } else if (error.size() < kMaxMessage) {
+            error.append(buf, std::size_t(n));
+        }
     }
     ::close(fds[0]);
+    while (::waitpid(child, &status, 0) < 0) {
+        if (errno != EINTR)
+            throw IoError(path + ": lost the trial read (waitpid: " + std::strerror(errno) + ")");
+    }
+    checkInterrupt();  // one that came while the child ended
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
     if (WIFEXITED(status) && !error.empty()) throw FormatError(error);
+    if (WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL)
+        throw IoError(path + ": the trial read of grid '" + gridName +
+                      "' was killed (perhaps for lack of memory)");
     if (WIFSIGNALED(status))
         throw FormatError(path + ": grid '" + gridName + "' crashes OpenVDB's reader (" +
                           strsignal(WTERMSIG(status)) + "); the file is damaged");
@@ -135,14 +178,13 @@ public:
         trialLoad(path, gridName);
         openvdb::GridBase::Ptr base = loadGrid(path, gridName);
         if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
-            auto f = openvdb::FloatGrid::create(float(d->background()));
+            // The same tree with each value rounded to float: tiles stay tiles, and inactive
+            // values (a level set's inside) stay as they are. Copying only the active voxels
+            // wrote one voxel of each active tile and lost the inside of double level sets.
+            auto f = openvdb::FloatGrid::create(std::make_shared<openvdb::FloatTree>(d->tree()));
             f->setTransform(d->transform().copy());
-            auto acc = f->getAccessor();
-            // Counted here, where the doubles become floats: every active voxel, once.
-            for (auto it = d->cbeginValueOn(); it; ++it) {
-                acc.setValue(it.getCoord(), float(*it));
-                mLoss.add(*it, float(*it));
-            }
+            f->setGridClass(d->getGridClass());
+            countLoss(*d, d->evalActiveVoxelBoundingBox());
             mGrid = f;
         } else {
             mGrid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
@@ -201,6 +243,22 @@ public:
     }
 
 private:
+    /// The voxels of @p box whose double value float rounds, each tile and the background
+    /// counted for the voxels of the box they cover. Counted once, here.
+    void countLoss(const openvdb::DoubleGrid& d, const openvdb::CoordBBox& box)
+    {
+        if (box.empty()) return;
+        std::uint64_t covered = 0;
+        for (auto it = d.tree().cbeginValueAll(); it; ++it) {
+            openvdb::CoordBBox part = it.getBoundingBox();
+            part.intersect(box);
+            if (part.empty()) continue;
+            covered += part.volume();
+            mLoss.add(*it, float(*it), part.volume());
+        }
+        mLoss.add(d.background(), float(d.background()), box.volume() - covered);
+    }
+
     std::string mPath, mDescription;
     openvdb::FloatGrid::Ptr mGrid;
     openvdb::CoordBBox mBox;

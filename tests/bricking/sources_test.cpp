@@ -860,6 +860,38 @@ TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
     EXPECT_NE(e.find("no grid named 'temperature' (the file has: density, sphere)"), std::string::npos) << e;
 }
 
+TEST_F(SourceTest, DoubleGridsKeepTheirTilesAndInactiveValues)
+{
+    // A double fog volume whose 16^3 block is stored as active tiles (0.1, which float rounds),
+    // and a double level set, whose inside is inactive values of minus the background.
+    openvdb::initialize();
+    auto fog = openvdb::DoubleGrid::create(0.0);
+    fog->setName("fog");
+    fog->tree().fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(15)), 0.1, true);
+    fog->tree().setValue(openvdb::Coord(20, 3, 3), 2.5);
+    ASSERT_GT(fog->tree().activeTileCount(), 0u) << "the block is tiles, not leaves";
+    auto ls =
+        openvdb::tools::createLevelSetSphere<openvdb::DoubleGrid>(1.0, openvdb::Vec3d(0), 0.25);
+    ls->setName("ls");
+    openvdb::io::File(path("d.vdb")).write({fog, ls});
+    auto s = openVdbSource(path("d.vdb"), "fog");
+    ASSERT_EQ(s->dims(), (Dims{21, 16, 16}));
+    Volume v = readWholeSource(*s);
+    for (std::size_t k = 0; k < 16; ++k)
+        for (std::size_t j = 0; j < 16; ++j)
+            for (std::size_t i = 0; i < 16; ++i)
+                ASSERT_EQ(float(v.value(i, j, k)), 0.1f) << i << j << k;
+    EXPECT_EQ(v.value(20, 3, 3), 2.5);
+    EXPECT_EQ(v.value(18, 3, 3), 0.0);
+    EXPECT_EQ(s->loss().inexactVoxels, 16u * 16u * 16u) << "each voxel of the tiles, once";
+    EXPECT_NEAR(s->loss().maxError, std::fabs(double(0.1f) - 0.1), 1e-18);
+    auto sphere = openVdbSource(path("d.vdb"), "ls");
+    Volume sv = readWholeSource(*sphere);
+    const Dims sd = sphere->dims();
+    EXPECT_NEAR(sv.value(sd.x / 2, sd.y / 2, sd.z / 2), -3 * 0.25, 1e-6)
+        << "the inside keeps minus the background";
+}
+
 TEST_F(SourceTest, AVdbFileThatCrashesOpenVdbsReaderIsAnError)
 {
     // A half-float level set with one byte amid its leaf masks off by 11: OpenVDB 10's reader
@@ -883,8 +915,21 @@ TEST_F(SourceTest, AVdbFileThatCrashesOpenVdbsReaderIsAnError)
         .write(bytes.data(), std::streamsize(bytes.size()));
     EXPECT_GT(openVdbSource(path("good.vdb"), "sphere")->dims().x, 30u);
     const std::string e = errorOf([&] { openVdbSource(path("bad.vdb"), "sphere"); });
-    EXPECT_NE(e.find(path("bad.vdb") + ": grid 'sphere'"), std::string::npos) << e;
-    EXPECT_NE(e.find("damaged"), std::string::npos) << e;
+    EXPECT_NE(e.find(path("bad.vdb") + ": grid 'sphere' crashes OpenVDB's reader"),
+              std::string::npos)
+        << e;
+    // An error longer than a pipe holds (64 KiB) comes back whole: the file's 1500 grid names.
+    openvdb::GridPtrVec many;
+    for (int i = 0; i < 1500; ++i) {
+        many.push_back(openvdb::FloatGrid::create());
+        many.back()->setName("a_grid_whose_name_is_long_enough_to_fill_pipes_" + std::to_string(i));
+    }
+    openvdb::io::File(path("many.vdb")).write(many);
+    const std::string names = errorOf([&] { openVdbSource(path("many.vdb"), "nope"); });
+    EXPECT_GT(names.size(), 65536u);
+    EXPECT_NE(names.find("no grid named 'nope'"), std::string::npos) << names.substr(0, 200);
+    EXPECT_NE(names.find("pipes_1499"), std::string::npos);
+    EXPECT_EQ(names.back(), ')') << names.substr(names.size() - 200);
     // An interrupt ends the trial read at once, whatever it is doing.
     interruptRequested().store(true);
     EXPECT_THROW(openVdbSource(path("good.vdb"), "sphere"), Interrupted);
