@@ -616,43 +616,42 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
         EXPECT_NEAR(s->spacing()[2], 1.5, 1e-6);
         expectPattern(*s, d);
     }
+    // The file scaled by @p slope, read whole: @p each(exact scaled value, value read) per voxel.
+    auto readScaled = [&](const char* file, float slope, auto each) {
+        patched(file, [slope](nifti_1_header& h, std::vector<char>&) {
+            h.scl_slope = slope;
+            h.scl_inter = 0;
+        });
+        auto src = openNiftiSource(path(file));
+        Volume v = readWholeSource(*src);
+        for (std::size_t k = 0; k < d.z; ++k)
+            for (std::size_t j = 0; j < d.y; ++j)
+                for (std::size_t i = 0; i < d.x; ++i) {
+                    SCOPED_TRACE(std::to_string(i) + " " + std::to_string(j) + " " +
+                                 std::to_string(k));
+                    each(double(slope) * double(std::int16_t(pattern(i, j, k))), v.value(i, j, k));
+                }
+        return src;
+    };
     // Scaling is applied in double and rounded once, and the rounding it causes is counted:
     // int16 values times 0.1 are mostly not floats.
-    patched("scaled.nii", [](nifti_1_header& h, std::vector<char>&) {
-        h.scl_slope = 0.1f;
-        h.scl_inter = 0;
-    });
-    auto scaled = openNiftiSource(path("scaled.nii"));
-    Volume sv = readWholeSource(*scaled);
     std::size_t inexact = 0;
-    for (std::size_t k = 0; k < d.z; ++k)
-        for (std::size_t j = 0; j < d.y; ++j)
-            for (std::size_t i = 0; i < d.x; ++i) {
-                const double exact = double(0.1f) * double(std::int16_t(pattern(i, j, k)));
-                EXPECT_EQ(float(sv.value(i, j, k)), float(exact)) << i << " " << j << " " << k;
-                inexact += double(float(exact)) != exact;
-            }
+    auto scaled = readScaled("scaled.nii", 0.1f, [&](double exact, double got) {
+        EXPECT_EQ(float(got), float(exact));
+        inexact += double(float(exact)) != exact;
+    });
     EXPECT_GT(inexact, 0u);
     EXPECT_EQ(scaled->loss().inexactVoxels, inexact);
     EXPECT_EQ(scaled->loss().overflowVoxels, 0u);
     // A slope that takes values beyond f32 stores them as +-Inf, and says how many: every voxel
     // but the zeros (|v| >= 1 times 1e38 exceeds FLT_MAX = 3.4e38 from |v| = 4 on; below, the
     // product rounds, which counts as inexact but not as overflow).
-    patched("overflow.nii", [](nifti_1_header& h, std::vector<char>&) {
-        h.scl_slope = 1e38f;
-        h.scl_inter = 0;
-    });
-    auto over = openNiftiSource(path("overflow.nii"));
-    Volume ov = readWholeSource(*over);
     std::uint64_t beyond = 0;
-    for (std::size_t k = 0; k < d.z; ++k)
-        for (std::size_t j = 0; j < d.y; ++j)
-            for (std::size_t i = 0; i < d.x; ++i) {
-                const double exact = double(1e38f) * double(std::int16_t(pattern(i, j, k)));
-                const bool inf = std::fabs(exact) > double(std::numeric_limits<float>::max());
-                EXPECT_EQ(std::isinf(ov.value(i, j, k)), inf) << i << " " << j << " " << k;
-                beyond += inf;
-            }
+    auto over = readScaled("overflow.nii", 1e38f, [&](double exact, double got) {
+        const bool inf = std::fabs(exact) > double(std::numeric_limits<float>::max());
+        EXPECT_EQ(std::isinf(got), inf);
+        beyond += inf;
+    });
     EXPECT_GT(beyond, 0u);
     EXPECT_EQ(over->loss().overflowVoxels, beyond);
     EXPECT_TRUE(std::isfinite(over->loss().maxError)) << "the rounding of the finite ones";
