@@ -141,17 +141,19 @@ int runConvert(const std::vector<std::string>& args)
     const std::uint64_t rounded = rep.loss.inexactVoxels - rep.loss.overflowVoxels;
     if (rounded > 0)
         std::fprintf(stderr,
-                     "brickcast convert: warning: %llu %s of %s not exactly representable as f32 "
-                     "(32-bit integers beyond 2^24, or doubles) and rounded; the largest error is "
-                     "%g\n",
-                     (unsigned long long)rounded, rounded == 1 ? "voxel is" : "voxels are",
-                     s.source.c_str(), rep.loss.maxError);
+                     "brickcast convert: warning: %llu %s of %s %s not exactly representable as "
+                     "f32 (32-bit integers beyond 2^24, or doubles) and rounded; the largest error "
+                     "is %g\n",
+                     (unsigned long long)rounded, rounded == 1 ? "voxel" : "voxels",
+                     s.source.c_str(), rounded == 1 ? "is" : "are", rep.loss.maxError);
     if (rep.loss.overflowVoxels > 0)
-        std::fprintf(stderr,
-                     "brickcast convert: warning: %llu %s of %s beyond the range of f32 (|value| > "
-                     "3.4e38, after the source's scaling) and stored as +-Inf\n",
-                     (unsigned long long)rep.loss.overflowVoxels,
-                     rep.loss.overflowVoxels == 1 ? "voxel lies" : "voxels lie", s.source.c_str());
+        std::fprintf(
+            stderr,
+            "brickcast convert: warning: %llu %s of %s %s beyond the range of f32 (|value| "
+            "> 3.4e38, after the source's scaling) and stored as +-Inf\n",
+            (unsigned long long)rep.loss.overflowVoxels,
+            rep.loss.overflowVoxels == 1 ? "voxel" : "voxels", s.source.c_str(),
+            rep.loss.overflowVoxels == 1 ? "lies" : "lie");
     if (!rep.leftover.empty())
         std::fprintf(stderr, "brickcast convert: warning: %s\n", rep.leftover.c_str());
     double ratio = rep.storeBytes ? double(rep.sourceBytes) / double(rep.storeBytes) : 0;

@@ -897,6 +897,8 @@ TEST_F(SourceTest, AVdbFileThatCrashesOpenVdbsReaderIsAnError)
     // then writes past a heap block while it reads the grid, and glibc aborts the process
     // ("malloc(): corrupted top size"). Read in this process it would end the test run; the
     // source reads it in a child process first and reports the file as damaged.
+    if (openvdb::OPENVDB_LIBRARY_MAJOR_VERSION != 10)
+        GTEST_SKIP() << "the damaged byte is found for OpenVDB 10's file layout (Debian 12)";
     openvdb::initialize();
     auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0),
                                                                       0.0588235f, 3.0f);

@@ -130,6 +130,22 @@ if "$BIN" convert "$T/v.raw" --dims 016 012 010 --type u16 -o "$T/zeros.bcs" --n
    "$BIN" info "$T/zeros.bcs" | grep -q '^16x12x10 u16'; then ok leading-zeros-decimal; else bad leading-zeros-decimal; fi
 expect_error fraction-dims "--dims: expected a whole number of at least 1, got '1.5'" convert "$T/v.raw" --dims 16 12 1.5 -o "$T/out.bcs"
 expect_error zero-bench-bricks "--bench-bricks: expected a whole number of at least 1, got '0'" info "$T/good.bcs" --bench --bench-bricks 0
+# A NIfTI scl_slope of 1e38 takes the voxel 5 beyond f32 (and 1 to 1e38, a float): the warning
+# counts it apart from rounding, in the singular.
+/usr/bin/python3 - "$T/ov.nii" <<'PY'
+import struct, sys
+h = bytearray(348)
+struct.pack_into('<i', h, 0, 348)
+struct.pack_into('<8h', h, 40, 3, 3, 1, 1, 1, 1, 1, 1)
+struct.pack_into('<hh', h, 70, 4, 16)  # INT16, 16 bits
+struct.pack_into('<8f', h, 76, 1, 1, 1, 1, 1, 1, 1, 1)
+struct.pack_into('<ff', h, 108, 352.0, 1e38)  # vox_offset, scl_slope
+h[344:348] = b'n+1\0'
+open(sys.argv[1], 'wb').write(bytes(h) + b'\0' * 4 + struct.pack('<3h', 0, 1, 5))
+PY
+err=$("$BIN" convert "$T/ov.nii" -o "$T/ov.bcs" --no-progress 2>&1 > /dev/null)
+if printf '%s' "$err" | grep -qF "warning: 1 voxel of nifti $T/ov.nii lies beyond the range of f32" &&
+   ! printf '%s' "$err" | grep -q "rounded"; then ok overflow-warning; else bad "overflow-warning: $err"; fi
 # A store of NaN only: no finite range to show and no brick to time, both said in words.
 /usr/bin/python3 -c "import struct,sys; open(sys.argv[1],'wb').write(struct.pack('<f', float('nan')) * 512)" "$T/nan.raw"
 if "$BIN" convert "$T/nan.raw" --dims 8 8 8 --type f32 -o "$T/nan.bcs" --no-progress > /dev/null &&
