@@ -309,6 +309,27 @@ TEST_F(DecoderTest, TruncatedMisnamedOrMisplacedBytesAreFormatErrors)
         });
         EXPECT_NE(m.find("Blosc header"), std::string::npos) << m;
     }
+    // The root's one child moved off OpenVDB's 4096-voxel grid (OpenVDB itself would round it
+    // down): refused, since the decoder's 8^3 cells would no longer be whole. The child is
+    // found by the tree's buffer count (1), then past the background the root's counts (no
+    // tiles, one child) and its origin (0, 0, 0).
+    {
+        const std::uint32_t one = 1, root[5] = {0, 1, 0, 0, 0};
+        std::vector<std::size_t> at;
+        for (std::size_t i = 8; i + sizeof root <= bytes.size(); ++i)
+            if (std::memcmp(bytes.data() + i, root, sizeof root) == 0 &&
+                std::memcmp(bytes.data() + i - 8, &one, 4) == 0)
+                at.push_back(i);
+        ASSERT_EQ(at.size(), 1u) << "the root's counts and child origin, once";
+        std::vector<std::uint8_t> moved = bytes;
+        const std::int32_t x = 8;
+        std::memcpy(moved.data() + at[0] + 8, &x, 4);
+        m = formatErrorOf([&] {
+            vdbfile::decodeGrid(moved.data(), moved.size(), rec->offset, h, name, e, out.data(),
+                                nullptr);
+        });
+        EXPECT_NE(m.find("(8, 0, 0) is not on the tree's 4096-voxel grid"), std::string::npos) << m;
+    }
     std::vector<std::int32_t> ints(out.size());
     EXPECT_THROW(vdbfile::decodeGrid(bytes.data(), bytes.size(), rec->offset, h, name, e, nullptr,
                                      ints.data()),
