@@ -162,16 +162,35 @@ bool endsWithLower(std::string s, const std::string& suffix)
 }
 }  // namespace
 
-std::string sourceKind(const std::string& path)
+SourceKind sourceKind(const std::string& path)
 {
-    if (endsWithLower(path, ".nrrd") || endsWithLower(path, ".nhdr")) return "a NRRD file";
+    if (endsWithLower(path, ".nrrd") || endsWithLower(path, ".nhdr")) return SourceKind::Nrrd;
     if (endsWithLower(path, ".nii") || endsWithLower(path, ".nii.gz") ||
         endsWithLower(path, ".hdr"))
-        return "a NIfTI file";
-    if (endsWithLower(path, ".tif") || endsWithLower(path, ".tiff")) return "a TIFF file";
-    if (std::filesystem::is_directory(path)) return "a folder of TIFF slices";
-    if (endsWithLower(path, ".vdb")) return "an OpenVDB file";
-    return {};
+        return SourceKind::Nifti;
+    if (endsWithLower(path, ".tif") || endsWithLower(path, ".tiff")) return SourceKind::Tiff;
+    if (std::filesystem::is_directory(path)) return SourceKind::TiffFolder;
+    if (endsWithLower(path, ".vdb")) return SourceKind::Vdb;
+    return SourceKind::Raw;
+}
+
+const char* sourceKindText(SourceKind kind)
+{
+    switch (kind) {
+        case SourceKind::Nrrd:
+            return "a NRRD file";
+        case SourceKind::Nifti:
+            return "a NIfTI file";
+        case SourceKind::Tiff:
+            return "a TIFF file";
+        case SourceKind::TiffFolder:
+            return "a folder of TIFF slices";
+        case SourceKind::Vdb:
+            return "an OpenVDB file";
+        case SourceKind::Raw:
+            break;
+    }
+    return "a raw file";
 }
 
 std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid)
@@ -181,13 +200,19 @@ std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::
         throw ValueError(path +
                          ": is a brick store, not a volume (convert reads raw, NRRD, NIfTI, "
                          "TIFF and OpenVDB files; info describes a store)");
-    const std::string kind = sourceKind(path);
-    if (kind == "a NRRD file") return openNrrdSource(path);
-    if (kind == "a NIfTI file") return openNiftiSource(path);
-    if (kind == "a TIFF file" || kind == "a folder of TIFF slices") return openTiffSource(path);
-    if (kind == "an OpenVDB file") {
-        if (grid.empty()) throw ValueError(path + ": an OpenVDB source needs --grid NAME");
-        return openVdbSource(path, grid);
+    switch (sourceKind(path)) {
+        case SourceKind::Nrrd:
+            return openNrrdSource(path);
+        case SourceKind::Nifti:
+            return openNiftiSource(path);
+        case SourceKind::Tiff:
+        case SourceKind::TiffFolder:
+            return openTiffSource(path);
+        case SourceKind::Vdb:
+            if (grid.empty()) throw ValueError(path + ": an OpenVDB source needs --grid NAME");
+            return openVdbSource(path, grid);
+        case SourceKind::Raw:
+            break;
     }
     return nullptr;
 }

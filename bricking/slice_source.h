@@ -77,9 +77,11 @@ std::unique_ptr<SliceSource> openTiffSource(const std::string& path);
 std::unique_ptr<SliceSource> openVdbSource(const std::string& path, const std::string& grid);
 /// An in-core volume (tests, and the render path's dense volumes).
 std::unique_ptr<SliceSource> volumeSource(const Volume& volume);
-/// The kind of source openSourceFile opens for @p path, for messages: "a NRRD file", "a NIfTI
-/// file", "a TIFF file", "a folder of TIFF slices", "an OpenVDB file"; empty for a raw file.
-std::string sourceKind(const std::string& path);
+/// The kind of source openSourceFile opens for a path (by its name; a folder holds TIFF slices).
+enum class SourceKind { Raw, Nrrd, Nifti, Tiff, TiffFolder, Vdb };
+SourceKind sourceKind(const std::string& path);
+/// For messages: "a NRRD file", "a folder of TIFF slices", ...; "a raw file".
+const char* sourceKindText(SourceKind kind);
 /// A source chosen by the file name: .nrrd/.nhdr, .nii/.nii.gz/.hdr, .tif/.tiff or a folder of
 /// TIFF slices, .vdb (with @p grid); nullptr for any other name (raw files need their layout).
 /// @throw ValueError for a .vdb without a grid name, and whatever the reader throws.

@@ -91,11 +91,11 @@ int runConvert(const std::vector<std::string>& args)
     } else {
         if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
         // Before the source is opened (an OpenVDB grid is read whole at once).
-        const std::string kind = sourceKind(input);
-        if (!kind.empty())
-            refuseUnused(rawOptions, "raw files only; " + input + " is " + kind +
+        const SourceKind kind = sourceKind(input);
+        if (kind != SourceKind::Raw)
+            refuseUnused(rawOptions, "raw files only; " + input + " is " + sourceKindText(kind) +
                                          ", which gives its own size, type and layout");
-        if (kind != "an OpenVDB file") refuseUnused({gridOpt}, ".vdb sources only");
+        if (kind != SourceKind::Vdb) refuseUnused({gridOpt}, ".vdb sources only");
         source = openSourceFile(input, grid);
         if (!source) {
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
