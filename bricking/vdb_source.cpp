@@ -126,22 +126,23 @@ void trialLoad(const std::string& path, const std::string& gridName)
     std::string error;
     constexpr std::size_t kMaxMessage = 1 << 20;
     int status = 0;
-    auto stop = [&] {
+    auto endChild = [&] {
         ::kill(child, SIGKILL);
         while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
         }
         ::close(fds[0]);
-        throw Interrupted();
     };
     for (bool open = true; open;) {
-        if (interruptRequested().load()) stop();
+        if (interruptRequested().load()) {
+            endChild();
+            throw Interrupted();
+        }
         pollfd p{fds[0], POLLIN, 0};
         const int ready = ::poll(&p, 1, 10);
         if (ready < 0 && errno != EINTR) {
-            ::kill(child, SIGKILL);
-            ::waitpid(child, &status, 0);
-            ::close(fds[0]);
-            throw IoError(path + ": lost the trial read (poll: " + std::strerror(errno) + ")");
+            const int err = errno;
+            endChild();
+            throw IoError(path + ": lost the trial read (poll: " + std::strerror(err) + ")");
         }
         if (ready <= 0) continue;
         char buf[4096];
@@ -177,14 +178,14 @@ public:
     {
         trialLoad(path, gridName);
         openvdb::GridBase::Ptr base = loadGrid(path, gridName);
-        if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
+        const auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base);
+        if (d) {
             // The same tree with each value rounded to float: tiles stay tiles, and inactive
             // values (a level set's inside) stay as they are. Copying only the active voxels
             // wrote one voxel of each active tile and lost the inside of double level sets.
             auto f = openvdb::FloatGrid::create(std::make_shared<openvdb::FloatTree>(d->tree()));
             f->setTransform(d->transform().copy());
             f->setGridClass(d->getGridClass());
-            countLoss(*d, d->evalActiveVoxelBoundingBox());
             mGrid = f;
         } else {
             mGrid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
@@ -192,6 +193,7 @@ public:
         if (!mGrid) throw FormatError(path + ": grid '" + gridName + "' is a " + base->valueType() + " grid (expected float or double)");
         mBox = mGrid->evalActiveVoxelBoundingBox();
         if (mBox.empty()) throw FormatError(path + ": grid '" + gridName + "' has no active voxels");
+        if (d) countLoss(*d, mBox);  // the float tree's box is the double one's
         openvdb::Coord dim = mBox.dim();
         mDims = {std::size_t(dim.x()), std::size_t(dim.y()), std::size_t(dim.z())};
         // A linear transform (scale, rotation, translation) is carried through: each index axis's
@@ -247,7 +249,6 @@ private:
     /// counted for the voxels of the box they cover. Counted once, here.
     void countLoss(const openvdb::DoubleGrid& d, const openvdb::CoordBBox& box)
     {
-        if (box.empty()) return;
         std::uint64_t covered = 0;
         for (auto it = d.tree().cbeginValueAll(); it; ++it) {
             openvdb::CoordBBox part = it.getBoundingBox();

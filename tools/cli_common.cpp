@@ -85,8 +85,8 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
         ->capture_default_str();
     app.add_option("--bench-loader", f.benchLoader,
                    "brick stores: after rendering, read up to N of the loaded bricks again on one "
-                   "thread and "
-                   "time raw decompression of the same stored bytes (out_of_core.loader_bench)")
+                   "thread and time raw decompression of the same stored bytes "
+                   "(out_of_core.loader_bench)")
         ->transform(wholeNumber());
     app.add_option("--integrator", f.integrator, "override the scene's integrator: fixed or step-doubling");
     app.add_option("--integrator-tol", f.integratorTolerance,
