@@ -193,21 +193,26 @@ const char* sourceKindText(SourceKind kind)
     return "a raw file";
 }
 
-std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid)
+std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid,
+                                            const TiffPlanes& planes)
 {
     if (std::filesystem::is_directory(path) &&
         std::filesystem::exists(std::filesystem::path(path) / store::kManifest))
         throw ValueError(path +
                          ": is a brick store, not a volume (convert reads raw, NRRD, NIfTI, "
                          "TIFF and OpenVDB files; info describes a store)");
-    switch (sourceKind(path)) {
+    const SourceKind kind = sourceKind(path);
+    if (planes.any() && kind != SourceKind::Tiff && kind != SourceKind::TiffFolder)
+        throw ValueError(path + ": is " + sourceKindText(kind) +
+                         "; series, channels and frames are chosen in TIFF files only");
+    switch (kind) {
         case SourceKind::Nrrd:
             return openNrrdSource(path);
         case SourceKind::Nifti:
             return openNiftiSource(path);
         case SourceKind::Tiff:
         case SourceKind::TiffFolder:
-            return openTiffSource(path);
+            return openTiffSource(path, planes);
         case SourceKind::Vdb:
             if (grid.empty()) throw ValueError(path + ": an OpenVDB source needs --grid NAME");
             return openVdbSource(path, grid);

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -79,10 +80,23 @@ std::unique_ptr<SliceSource> openRawSource(const RawSpec& spec);
 std::unique_ptr<SliceSource> openNrrdSource(const std::string& path);
 /// .nii / .nii.gz (NIfTI-1 or -2). @throw FormatError for unsupported datatypes.
 std::unique_ptr<SliceSource> openNiftiSource(const std::string& path);
+/// Which planes of a TIFF file of several series, channels or time points make the volume:
+/// numbers from 0, as Bio-Formats counts them. One left unset is the only one there is: a file
+/// of several is refused, naming the option that chooses (--series, --channel, --frame).
+struct TiffPlanes {
+    std::optional<std::uint64_t> series;   ///< an OME-TIFF's <Image>
+    std::optional<std::uint64_t> channel;  ///< OME's C, an ImageJ hyperstack's channel
+    std::optional<std::uint64_t> frame;    ///< OME's T, an ImageJ hyperstack's frame
+    bool any() const { return series || channel || frame; }
+};
+
 /// A multi-page TIFF, or a folder whose .tif/.tiff files are the slices, in the order of the
-/// numbers in their names (slice2 before slice10).
-/// @throw FormatError when pages differ in size or sample format.
-std::unique_ptr<SliceSource> openTiffSource(const std::string& path);
+/// numbers in their names (slice2 before slice10). A file's pages are its slices, or, for an
+/// ImageJ hyperstack or an OME-TIFF, the z planes of the series, channel and time point
+/// @p planes chooses.
+/// @throw FormatError when pages differ in size or sample format, or @p planes chooses planes
+/// the file does not have; ValueError when @p planes chooses any for a folder.
+std::unique_ptr<SliceSource> openTiffSource(const std::string& path, const TiffPlanes& planes = {});
 /// A float or double grid of an OpenVDB file (fog volume or level set), over its active bounding box.
 /// @throw FormatError listing the grids the file has when @p grid is absent.
 std::unique_ptr<SliceSource> openVdbSource(const std::string& path, const std::string& grid);
@@ -95,8 +109,11 @@ SourceKind sourceKind(const std::string& path);
 const char* sourceKindText(SourceKind kind);
 /// A source chosen by the file name: .nrrd/.nhdr, .nii/.nii.gz/.hdr, .tif/.tiff or a folder of
 /// TIFF slices, .vdb (with @p grid); nullptr for any other name (raw files need their layout).
-/// @throw ValueError for a .vdb without a grid name, and whatever the reader throws.
-std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid = {});
+/// @p planes: for a TIFF file (openTiffSource).
+/// @throw ValueError for a .vdb without a grid name, or @p planes for a source not a TIFF, and
+/// whatever the reader throws.
+std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid = {},
+                                            const TiffPlanes& planes = {});
 
 /// Reads a whole source into a Volume (small sources only: tests and in-core rendering).
 Volume readWholeSource(SliceSource& source);

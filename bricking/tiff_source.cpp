@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <map>
 
 namespace brickcast {
@@ -28,11 +29,23 @@ using detail::imageJFields;
 using detail::kOmeNamespace;
 using detail::lowered;
 using detail::metresPer;
+using detail::OmeImage;
 using detail::OmeInfo;
 using detail::orderSlices;
 using detail::parseOme;
 using detail::SampleType;
 using detail::wholeTextNumber;
+
+/// The page of each slice of a multi-page file (of a stack ImageJ wrote in one directory, the
+/// image): first + stride * z, or listed (an OME-TIFF's TiffData place planes on any page).
+struct SliceMap {
+    std::uint64_t slices = 0, first = 0, stride = 1;
+    std::vector<std::uint64_t> listed;  ///< where not empty, the page of each slice
+    std::uint64_t operator[](std::uint64_t z) const
+    {
+        return listed.empty() ? first + stride * z : listed[z];
+    }
+};
 
 struct PageFormat {
     std::uint32_t width = 0, height = 0;
@@ -100,7 +113,7 @@ PageFormat pageFormat(TIFF* tif, const std::string& where)
 
 class TiffSource final : public SliceSource {
 public:
-    explicit TiffSource(const std::string& path) : mPath(path)
+    TiffSource(const std::string& path, const TiffPlanes& planes) : mPath(path), mPlanes(planes)
     {
         TIFFSetWarningHandler(quietTiff);
         TIFFSetErrorHandler(quietTiff);
@@ -114,6 +127,10 @@ public:
                 if ((ext == ".tif" || ext == ".tiff") && name[0] != '.') names.push_back(name);
             }
             if (names.empty()) throw FormatError(path + ": folder holds no .tif or .tiff slices");
+            if (planes.any())
+                throw ValueError(path +
+                                 ": is a folder of TIFF slices, one a file; a series, channel or "
+                                 "frame is chosen in one TIFF file (--series, --channel, --frame)");
             mFiles = orderSlices(path, names, mWarnings);
             for (std::size_t i = 0; i < mFiles.size(); ++i) {
                 TiffPtr slice = open(mFiles[i]);
@@ -134,15 +151,21 @@ public:
             }
             mDims.z = mFiles.size();
             applyDescription(open(mFiles[0]).get(), mFiles[0], mFiles.size(), true);
+            // (a folder's slices are its files)
         } else {
             mMulti = open(path);
             std::size_t pages = 0;
-            do {
-                check(mMulti.get(), path + " page " + std::to_string(pages), pages);
-                ++pages;
-            } while (TIFFReadDirectory(mMulti.get()));
+            do ++pages;
+            while (TIFFReadDirectory(mMulti.get()));
             TIFFSetDirectory(mMulti.get(), 0);
-            mDims.z = applyDescription(mMulti.get(), path, pages, false);
+            mPages = applyDescription(mMulti.get(), path, pages, false);
+            // The pages of the slices must match the first (those of other series, channels
+            // or frames may differ).
+            if (!mContiguous)
+                for (std::uint64_t z = 0; z < mPages.slices; ++z)
+                    check(page(mPages[z]), path + " page " + std::to_string(mPages[z]), z);
+            mDims.z = std::size_t(mPages.slices);
+            if (!mChosen.empty()) mChosen += ")";
         }
         mDims.x = mFormat.width;
         mDims.y = mFormat.height;
@@ -154,7 +177,7 @@ public:
         return mScaled ? ValueType::F32 : detail::storeType(mFormat.type);
     }
     std::array<double, 3> spacing() const override { return mSpacing; }
-    std::string description() const override { return "tiff " + mPath; }
+    std::string description() const override { return "tiff " + mPath + mChosen; }
     ConversionLoss loss() const override { return mLoss; }
     std::vector<SourceWarning> warnings() const override { return mWarnings; }
 
@@ -181,18 +204,16 @@ public:
     {
         const detail::Scaling* scaling = mScaled ? &mScaling : nullptr;
         if (mContiguous) {
-            detail::readRowsAt(*mContiguous, mFormat.type, mSwap, mDims, z0, count, y0, y1, mRow,
-                               out, mLoss, scaling);
+            for (std::size_t k = 0; k < count; ++k)
+                detail::readRowsAt(*mContiguous, mFormat.type, mSwap, mDims, mPages[z0 + k], 1, y0,
+                                   y1, mRow, out + k * (y1 - y0) * mDims.x, mLoss, scaling);
             return;
         }
         for (std::size_t z = z0; z < z0 + count; ++z) {
             TiffPtr slice;  // a folder's slice, closed when read
-            std::string where = mMulti ? mPath + " page " + std::to_string(z) : mFiles[z];
-            if (mMulti)
-                TIFFSetDirectory(mMulti.get(), tdir_t(z));
-            else
-                slice = open(mFiles[z]);
-            TIFF* tif = mMulti ? mMulti.get() : slice.get();
+            std::string where = mMulti ? mPath + " page " + std::to_string(mPages[z]) : mFiles[z];
+            if (!mMulti) slice = open(mFiles[z]);
+            TIFF* tif = mMulti ? page(mPages[z]) : slice.get();
             float* page = out + (z - z0) * (y1 - y0) * mDims.x;
             if (TIFFIsTiled(tif)) {
                 readTiledRows(tif, where, y0, y1, page, scaling);
@@ -278,6 +299,50 @@ private:
     };
     using TiffPtr = std::unique_ptr<TIFF, TiffCloser>;
 
+    /// The multi-page file at page @p p. @throw FormatError where that directory cannot be read.
+    TIFF* page(std::uint64_t p)
+    {
+        if (p > std::numeric_limits<tdir_t>::max() || !TIFFSetDirectory(mMulti.get(), tdir_t(p)))
+            throw FormatError(mPath + " page " + std::to_string(p) + ": cannot be read");
+        return mMulti.get();
+    }
+
+    /// Which of @p n (the channels, frames or series of @p subject) the volume is: the one
+    /// mPlanes gives, or the only one; noted for description().
+    /// @throw FormatError naming the option that chooses where there are several and none is
+    /// given, or the count where the one given is not there.
+    std::uint64_t choose(const std::optional<std::uint64_t>& given, std::uint64_t n,
+                         const std::string& subject, const std::string& noun, const char* option)
+    {
+        const std::string held = subject + " holds " + std::to_string(n) + " " + noun +
+                                 (n == 1             ? ""
+                                  : noun == "series" ? ""
+                                                     : "s");
+        if (!given && n > 1)
+            throw FormatError(held + "; choose one with " + option + " (0 to " +
+                              std::to_string(n - 1) + ")");
+        const std::uint64_t k = given.value_or(0);
+        if (k >= n)
+            throw FormatError(held + ", so no " + noun + " " + std::to_string(k) + " (" + option +
+                              " counts from 0)");
+        if (n > 1)
+            mChosen += (mChosen.empty() ? " (" : ", ") + noun + " " + std::to_string(k) + " of " +
+                       std::to_string(n);
+        return k;
+    }
+
+    /// A file whose description says nothing of series, channels or frames holds one of each.
+    SliceMap onlyOne(const std::string& where, std::uint64_t pages)
+    {
+        const std::string subject = where + ": the file";
+        choose(mPlanes.series, 1, subject, "series", "--series");
+        choose(mPlanes.channel, 1, subject, "channel", "--channel");
+        choose(mPlanes.frame, 1, subject, "frame", "--frame");
+        SliceMap all;
+        all.slices = pages;
+        return all;
+    }
+
     static TiffPtr open(const std::string& file)
     {
         TiffPtr tif(TIFFOpen(file.c_str(), "r"));
@@ -299,17 +364,16 @@ private:
 
     /// Takes what the first page's description says of the stack, where it is ImageJ's or
     /// OME-XML: any other description (and any other TIFF's resolution, a print size) says
-    /// nothing of the voxel size. @p pages: those of the file, or the files of folder @p folder.
-    /// @return the slices: @p pages, or the images of a stack ImageJ wrote in one directory.
-    std::size_t applyDescription(TIFF* tif, const std::string& where, std::size_t pages,
-                                 bool folder)
+    /// nothing of the voxel size, nor of channels. @p pages: those of the file, or the files of
+    /// folder @p folder. @return the page (of a stack ImageJ wrote in one directory, the image)
+    /// of each slice: the pages in order, or the z planes mPlanes chooses.
+    SliceMap applyDescription(TIFF* tif, const std::string& where, std::size_t pages, bool folder)
     {
         const char* text = descriptionOf(tif);
-        if (!text) return pages;
-        if (std::strncmp(text, "ImageJ=", 7) == 0)
+        if (text && std::strncmp(text, "ImageJ=", 7) == 0)
             return applyImageJ(tif, text, where, pages, folder);
-        if (std::strstr(text, kOmeNamespace)) applyOme(text, where, pages, folder);
-        return pages;
+        if (text && std::strstr(text, kOmeNamespace)) return applyOme(text, where, pages, folder);
+        return onlyOne(where, pages);
     }
 
     /// Takes what an ImageJ description states (ImageJ and Fiji write it, and tifffile for
@@ -318,9 +382,10 @@ private:
     /// ImageJ keeps signed 16-bit data), and the image count, which refuses hyperstacks (their
     /// pages interleave channels and frames with the slices) and finds the images of a stack
     /// ImageJ wrote with one directory only (over 4 GiB: the images follow the first one).
-    std::size_t applyImageJ(TIFF* tif, const char* text, const std::string& where,
-                            std::size_t pages, bool folder)
+    SliceMap applyImageJ(TIFF* tif, const char* text, const std::string& where, std::size_t pages,
+                         bool folder)
     {
+        if (!folder) check(tif, where + " page 0", 0);  // the pages of a hyperstack are alike
         std::map<std::string, std::string> field = imageJFields(text);
         auto number = [&](const std::string& key, double& v) {
             const auto it = field.find(key);
@@ -338,20 +403,47 @@ private:
             return fallback;
         };
         const std::uint64_t channels = count("channels", 1), frames = count("frames", 1);
-        if (channels > 1 || frames > 1)
+        if (folder && (channels > 1 || frames > 1))
             throw FormatError(where + ": an ImageJ hyperstack of " + std::to_string(channels) +
                               (channels == 1 ? " channel" : " channels") + " and " +
                               std::to_string(frames) + (frames == 1 ? " frame" : " frames") +
-                              ", whose pages interleave them with the slices; expected one "
-                              "channel and one frame (save each as a stack of its own first)");
-        std::size_t slices = pages;
-        if (const std::uint64_t images = folder ? 1 : count("images", pages); images > pages) {
+                              ", but a folder of TIFF slices takes one image a file");
+        const std::uint64_t images = folder ? 1 : count("images", pages);
+        if (images > pages) {
             if (pages != 1)
                 throw FormatError(where + ": its ImageJ description says " +
                                   std::to_string(images) + " images, but it has " +
                                   std::to_string(pages) + " pages");
             openContiguous(tif, where, images);
-            slices = std::size_t(images);
+        }
+        // A stack's images are its slices. A hyperstack's interleave its channels and frames
+        // with them, channels fastest, then slices, then frames (ImageJ's only order, "xyczt").
+        SliceMap slices;
+        if (folder || (channels == 1 && frames == 1)) {
+            slices = onlyOne(where, std::max<std::uint64_t>(images, pages));
+        } else {
+            const std::string subject = where + ": an ImageJ hyperstack";
+            choose(mPlanes.series, 1, subject, "series", "--series");
+            std::uint64_t z = 0, each = 0, planes = 0;  // each: the images of one slice
+            const bool sized = field.count("slices") != 0;
+            const bool overflow = __builtin_mul_overflow(channels, frames, &each);
+            if (sized)
+                z = count("slices", 1);
+            else if (!overflow && images % each == 0)
+                z = images / each;
+            if (z == 0 || overflow || __builtin_mul_overflow(each, z, &planes) || planes != images)
+                throw FormatError(subject + " of " + std::to_string(channels) + " channels, " +
+                                  (sized ? std::to_string(z) : std::string("some")) +
+                                  " slices and " + std::to_string(frames) + " frames in " +
+                                  std::to_string(images) +
+                                  " images (expected channels x slices "
+                                  "x frames images)");
+            const std::uint64_t c =
+                choose(mPlanes.channel, channels, subject, "channel", "--channel");
+            const std::uint64_t t = choose(mPlanes.frame, frames, subject, "frame", "--frame");
+            slices.slices = z;
+            slices.first = c + channels * z * t;
+            slices.stride = channels;
         }
         // Pixels per unit. A resolution in pixels per centimetre of a stack whose unit is "um"
         // ImageJ converts to microns (FileOpener.decodeDescriptionString: 1e4 um a cm); so does
@@ -415,55 +507,60 @@ private:
         return slices;
     }
 
-    /// Takes what an OME-TIFF's OME-XML says: the voxel size (PhysicalSizeX/Y/Z, in one unit:
-    /// the x unit where they differ), and, for a file, that it holds one image of one channel
-    /// and one time point whose planes are its pages in order (anything else is refused, as its
-    /// pages are not the slices of one volume). A folder's files each describe the whole set:
-    /// there channels or time points are a warning. XML that does not parse is a warning too.
-    void applyOme(const char* text, const std::string& where, std::size_t pages, bool folder)
+    /// Takes what an OME-TIFF's OME-XML says: for a file, the z planes of the series, channel
+    /// and time point mPlanes chooses (a file of several is refused without a choice), on the
+    /// pages its TiffData give, and the voxel size (PhysicalSizeX/Y/Z, in one unit: the x unit
+    /// where they differ). A folder's files each describe the whole set: there channels or
+    /// time points are a warning. XML that does not parse is a warning too.
+    SliceMap applyOme(const char* text, const std::string& where, std::size_t pages, bool folder)
     {
-        const OmeInfo o = parseOme(text, std::filesystem::path(where).filename().string());
+        const OmeInfo info = parseOme(text, std::filesystem::path(where).filename().string());
         const std::string plain = "; its pages are taken as the slices, at spacing 1";
-        if (!o.error.empty()) {
-            mWarnings.push_back({where + ": its OME-XML cannot be read (" + o.error + ")" + plain});
-            return;
+        if (!info.error.empty()) {
+            mWarnings.push_back(
+                {where + ": its OME-XML cannot be read (" + info.error + ")" + plain});
+            return onlyOne(where, pages);
         }
-        if (!o.ome) return;  // XML in OME's namespace, but not an OME document
-        if (o.images == 0) {
-            mWarnings.push_back({where + ": its OME-XML " +
-                                 (o.binaryOnly.empty() ? std::string("describes no image")
-                                                       : "keeps its metadata in " + o.binaryOnly +
-                                                             " (BinaryOnly), which is not read") +
-                                 plain});
-            return;
+        if (!info.ome) return onlyOne(where, pages);  // XML in OME's namespace, not OME's document
+        if (info.images.empty()) {
+            mWarnings.push_back(
+                {where + ": its OME-XML " +
+                 (info.binaryOnly.empty() ? std::string("describes no image")
+                                          : "keeps its metadata in " + info.binaryOnly +
+                                                " (BinaryOnly), which is not read") +
+                 plain});
+            return onlyOne(where, pages);
         }
-        const std::string planes =
-            std::to_string(o.sizeC) + (o.sizeC == 1 ? " channel and " : " channels and ") +
-            std::to_string(o.sizeT) + (o.sizeT == 1 ? " time point" : " time points");
+        SliceMap slices;
+        std::size_t series = 0;
         if (folder) {
-            if (o.sizeC > 1 || o.sizeT > 1)
-                mWarnings.push_back({where + ": its OME-XML describes " + planes +
-                                     "; the folder's files are stacked in the order of their "
-                                     "names, as slices of one volume"});
+            const OmeImage& im = info.images[0];
+            if (im.sizeC > 1 || im.sizeT > 1)
+                mWarnings.push_back(
+                    {where + ": its OME-XML describes " + std::to_string(im.sizeC) +
+                     (im.sizeC == 1 ? " channel and " : " channels and ") +
+                     std::to_string(im.sizeT) + (im.sizeT == 1 ? " time point" : " time points") +
+                     "; the folder's files are stacked in the order of their names, as slices "
+                     "of one volume"});
+            slices.slices = pages;
         } else {
-            auto refuse = [&](const std::string& what) {
-                throw FormatError(where + ": an OME-TIFF " + what);
-            };
-            if (o.images > 1)
-                refuse("of " + std::to_string(o.images) +
-                       " images (series); expected one (save the one to convert on its own)");
-            if (o.sizeC > 1 || o.sizeT > 1)
-                refuse("of " + planes +
-                       ", whose pages interleave them with the slices; expected "
-                       "one channel and one time point (save each as a stack of its own first)");
-            if (!o.otherFile.empty())
-                refuse("whose planes lie in other files too (" + o.otherFile +
-                       "); expected one file that holds them all");
-            if (o.sizeZ != pages)
-                refuse("of SizeZ " + std::to_string(o.sizeZ) + " in " + std::to_string(pages) +
-                       (pages == 1 ? " page" : " pages") + "; expected a page a plane");
-            if (!o.planesInOrder) refuse("whose TiffData put planes on pages out of their order");
+            const std::string subject = where + ": an OME-TIFF";
+            series = std::size_t(
+                choose(mPlanes.series, info.images.size(), subject, "series", "--series"));
+            const OmeImage& im = info.images[series];
+            const std::string of =
+                subject +
+                (info.images.size() > 1 ? "'s series " + std::to_string(series) : std::string());
+            const std::uint64_t c = choose(mPlanes.channel, im.sizeC, of, "channel", "--channel");
+            const std::uint64_t t = choose(mPlanes.frame, im.sizeT, of, "time point", "--frame");
+            try {
+                slices.listed = detail::omePlanePages(info, series, c, t, pages);
+            } catch (const FormatError& e) {
+                throw FormatError(where + ": " + e.what());
+            }
+            slices.slices = slices.listed.size();
         }
+        const OmeImage& o = info.images[series];
         // The sizes given, in the unit of the first of them where their units differ; an axis
         // of no size among axes of one (z of a stack, for a folder every z) is said.
         const char* axes[3] = {"X", "Y", "Z"};
@@ -504,6 +601,7 @@ private:
             if (base.empty()) base = o.unit[a];
             mSpacing[a] = spacing;
         }
+        return slices;
     }
 
     /// The images of a stack ImageJ wrote with one directory: uncompressed, each right after
@@ -537,6 +635,15 @@ private:
                               " bytes (expected " + std::to_string(imageBytes) + ")");
         checkedVoxelCount({mFormat.width, mFormat.height, std::size_t(images)},
                           detail::sampleSize(mFormat.type), where);
+        // Said now rather than when a conversion reaches the slice where the data end.
+        std::error_code ec;
+        const std::uint64_t fileBytes = std::filesystem::file_size(mPath, ec);
+        if (!ec && (fileBytes < offsets[0] || (fileBytes - offsets[0]) / imageBytes < images))
+            throw FormatError(
+                where + ": its ImageJ description says " + std::to_string(images) + " images of " +
+                std::to_string(imageBytes) + " bytes from byte " + std::to_string(offsets[0]) +
+                " on, but the file ends early: its " + std::to_string(fileBytes) + " bytes hold " +
+                std::to_string(fileBytes < offsets[0] ? 0 : (fileBytes - offsets[0]) / imageBytes));
         std::FILE* file = std::fopen(mPath.c_str(), "rb");
         if (!file) throw IoError(mPath + ": cannot open: " + std::strerror(errno));
         if (fseeko(file, off_t(offsets[0]), SEEK_SET) != 0) {
@@ -549,6 +656,9 @@ private:
     }
 
     std::string mPath;
+    TiffPlanes mPlanes;
+    std::string mChosen;  ///< for description(): " (channel 1 of 3, ...)", as chosen
+    SliceMap mPages;      ///< a multi-page file's
     std::vector<std::string> mFiles;
     std::vector<SourceWarning> mWarnings;
     TiffPtr mMulti;  ///< a multi-page file, open for the source's life
@@ -567,9 +677,9 @@ private:
 
 }  // namespace
 
-std::unique_ptr<SliceSource> openTiffSource(const std::string& path)
+std::unique_ptr<SliceSource> openTiffSource(const std::string& path, const TiffPlanes& planes)
 {
-    return std::make_unique<TiffSource>(path);
+    return std::make_unique<TiffSource>(path, planes);
 }
 
 }  // namespace brickcast

@@ -138,6 +138,8 @@ OmeInfo parseOme(const char* xml, const std::string& fileName)
 {
     struct Uuid {
         std::string file, text;
+        OmeTiffData* of = nullptr;  ///< its TiffData (the images' vectors are complete by then)
+        std::size_t image = 0, index = 0;
     };
     struct State {
         XML_Parser parser = nullptr;
@@ -186,10 +188,11 @@ OmeInfo parseOme(const char* xml, const std::string& fileName)
                     }
                     if (const char* u = attribute("UUID")) st.rootUuid = u;
                 }
-                if (at({"OME", "Image"})) ++o.images;
+                if (at({"OME", "Image"})) o.images.emplace_back();
                 if (at({"OME", "BinaryOnly"}))
                     if (const char* f = attribute("MetadataFile")) o.binaryOnly = f;
-                if (o.images != 1 || !o.error.empty()) return;  // the first image only
+                if (o.images.empty() || !o.error.empty()) return;
+                OmeImage& image = o.images.back();
                 auto whole = [&](const char* key, std::uint64_t fallback) -> std::uint64_t {
                     const char* v = attribute(key);
                     if (!v) return fallback;
@@ -203,21 +206,30 @@ OmeInfo parseOme(const char* xml, const std::string& fileName)
                     return n;
                 };
                 if (at({"OME", "Image", "Pixels"})) {
-                    o.sizeZ = whole("SizeZ", 1);
-                    o.sizeC = whole("SizeC", 1);
-                    o.sizeT = whole("SizeT", 1);
+                    image.sizeZ = whole("SizeZ", 1);
+                    image.sizeC = whole("SizeC", 1);
+                    image.sizeT = whole("SizeT", 1);
+                    if (const char* v = attribute("DimensionOrder")) image.order = v;
                     const char* axes[3] = {"X", "Y", "Z"};
                     for (std::size_t a = 0; a < 3; ++a) {
                         const std::string key = std::string("PhysicalSize") + axes[a];
-                        if (const char* v = attribute(key.c_str())) o.physical[a] = v;
-                        if (const char* u = attribute((key + "Unit").c_str())) o.unit[a] = u;
+                        if (const char* v = attribute(key.c_str())) image.physical[a] = v;
+                        if (const char* u = attribute((key + "Unit").c_str())) image.unit[a] = u;
                     }
                 } else if (at({"OME", "Image", "Pixels", "TiffData"})) {
-                    // Page IFD holds plane FirstZ (one channel, one time point: C, T are 0).
-                    if (whole("IFD", 0) != whole("FirstZ", 0)) o.planesInOrder = false;
+                    OmeTiffData d;
+                    d.ifdGiven = attribute("IFD") != nullptr;
+                    d.countGiven = attribute("PlaneCount") != nullptr;
+                    d.ifd = whole("IFD", 0);
+                    d.planeCount = whole("PlaneCount", 0);
+                    d.firstZ = whole("FirstZ", 0);
+                    d.firstC = whole("FirstC", 0);
+                    d.firstT = whole("FirstT", 0);
+                    image.tiffData.push_back(d);
                 } else if (at({"OME", "Image", "Pixels", "TiffData", "UUID"})) {
                     const char* file = attribute("FileName");
-                    st.uuids.push_back({file ? file : "", ""});
+                    st.uuids.push_back({file ? file : "", "", nullptr, o.images.size() - 1,
+                                        image.tiffData.size() - 1});
                     st.inUuid = true;
                 }
             } catch (...) {  // nothing may cross expat's C frames
@@ -254,25 +266,121 @@ OmeInfo parseOme(const char* xml, const std::string& fileName)
                    : v.substr(first, v.find_last_not_of(" \t\r\n") - first + 1);
     };
     const std::string root = trim(state.rootUuid);
-    std::set<std::string> named;  ///< other names than this file's
+    std::set<std::string> named;  ///< other names than this file's, of UUIDs judged by name
     bool self = false;            ///< a UUID names this file by its name
-    for (const Uuid& u : state.uuids) {
+    for (Uuid& u : state.uuids) {
         const std::string text = trim(u.text);
+        u.of = &result.images[u.image].tiffData[u.index];
         if (u.file == fileName) {
             self = true;
-            continue;
-        }
-        if (!root.empty() && !text.empty()) {
-            if (text != root && result.otherFile.empty())
-                result.otherFile = u.file.empty() ? text : u.file;
+        } else if (!root.empty() && !text.empty()) {
+            if (text != root) u.of->otherFile = u.file.empty() ? text : u.file;
         } else if (!u.file.empty()) {
             named.insert(u.file);
         }
     }
-    // One other name and not this one: this file, renamed.
-    if (result.otherFile.empty() && !named.empty() && (self || named.size() > 1))
-        result.otherFile = *named.begin();
+    // One other name and not this one: this file, renamed. Otherwise each names another file.
+    if (!named.empty() && (self || named.size() > 1))
+        for (const Uuid& u : state.uuids)
+            if (u.of->otherFile.empty() && named.count(u.file)) u.of->otherFile = u.file;
     return result;
+}
+
+std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, std::size_t image, std::uint64_t c,
+                                         std::uint64_t t, std::uint64_t pages)
+{
+    const OmeImage& im = info.images.at(image);
+    // The planes' index: the letters after XY, first fastest.
+    const std::string& order = im.order;
+    std::array<std::uint64_t, 3> size{}, stride{};
+    bool valid = order.size() == 5 && order.compare(0, 2, "XY") == 0;
+    std::uint64_t planes = 1;
+    for (std::size_t i = 2; valid && i < 5; ++i) {
+        const std::size_t axis = std::string("ZCT").find(order[i]);
+        if (axis == std::string::npos || stride[axis] != 0) {
+            valid = false;
+            break;
+        }
+        size[axis] = axis == 0 ? im.sizeZ : axis == 1 ? im.sizeC : im.sizeT;
+        stride[axis] = planes;
+        if (size[axis] == 0 || __builtin_mul_overflow(planes, size[axis], &planes)) valid = false;
+    }
+    if (!valid)
+        throw FormatError("its OME-XML gives DimensionOrder \"" + order + "\" for SizeZ " +
+                          std::to_string(im.sizeZ) + ", SizeC " + std::to_string(im.sizeC) +
+                          " and SizeT " + std::to_string(im.sizeT) +
+                          " (expected XY and then Z, C and T in some order, each of at least "
+                          "one plane, and fewer than 2^64 planes)");
+    if (c >= im.sizeC || t >= im.sizeT)
+        throw FormatError("its OME-XML gives " + std::to_string(im.sizeC) + " channels and " +
+                          std::to_string(im.sizeT) + " time points, so no channel " +
+                          std::to_string(c) + " at time point " + std::to_string(t));
+    if (im.sizeZ > pages)
+        throw FormatError("its OME-XML gives SizeZ " + std::to_string(im.sizeZ) +
+                          ", but the file has " + std::to_string(pages) +
+                          (pages == 1 ? " page" : " pages") + " (expected a page a plane)");
+    auto index = [&](std::uint64_t z, std::uint64_t cc, std::uint64_t tt) {
+        return z * stride[0] + cc * stride[1] + tt * stride[2];
+    };
+    auto plane = [&](std::uint64_t z) {
+        return "plane z " + std::to_string(z) + " of channel " + std::to_string(c) +
+               " and time point " + std::to_string(t);
+    };
+    const std::uint64_t base = index(0, c, t), count = im.sizeZ;
+    constexpr std::uint64_t kNone = ~std::uint64_t(0), kBeyond = kNone - 1;
+    std::vector<std::uint64_t> page(count, kNone);
+    // The next plane at or after z that no TiffData has placed yet (the first to cover a plane
+    // decides), so that TiffData over the same planes cost no more than their count.
+    std::vector<std::uint64_t> next(count + 1);
+    for (std::uint64_t z = 0; z <= count; ++z) next[z] = z;
+    auto unplaced = [&](std::uint64_t z) {
+        while (next[z] != z) z = next[z] = next[next[z]];
+        return z;
+    };
+    if (im.tiffData.empty()) {
+        // Without TiffData the images' planes follow one another, a page each.
+        std::uint64_t first = 0;
+        for (std::size_t i = 0; i < image; ++i) {
+            const OmeImage& o = info.images[i];
+            std::uint64_t n = 0;
+            if (__builtin_mul_overflow(o.sizeZ, o.sizeC, &n) ||
+                __builtin_mul_overflow(n, o.sizeT, &n) || __builtin_add_overflow(first, n, &first))
+                first = kNone;
+        }
+        for (std::uint64_t z = 0; z < count; ++z)
+            if (first == kNone || __builtin_add_overflow(first, base + z * stride[0], &page[z]))
+                page[z] = kBeyond;
+    } else {
+        // Each TiffData places a run of planes; the planes of this channel and time point are
+        // base + z * stride[0], so the run's part of them is a range of z.
+        for (const OmeTiffData& d : im.tiffData) {
+            if (d.firstZ >= im.sizeZ || d.firstC >= im.sizeC || d.firstT >= im.sizeT) continue;
+            const std::uint64_t q0 = index(d.firstZ, d.firstC, d.firstT);
+            std::uint64_t n = d.countGiven ? d.planeCount : d.ifdGiven ? 1 : pages;
+            n = std::min(n, planes - q0);
+            if (n == 0 || base + (count - 1) * stride[0] < q0 || base >= q0 + n) continue;
+            const std::uint64_t s = stride[0];
+            const std::uint64_t zFirst = base >= q0 ? 0 : (q0 - base - 1) / s + 1;
+            const std::uint64_t zLast = std::min(count - 1, (q0 + n - 1 - base) / s);
+            for (std::uint64_t z = unplaced(zFirst); z <= zLast; z = unplaced(z + 1)) {
+                next[z] = z + 1;
+                const std::uint64_t q = base + z * s;
+                if (!d.otherFile.empty())
+                    throw FormatError("its OME-XML puts " + plane(z) + " in another file (" +
+                                      d.otherFile + "); expected its planes in this file");
+                if (__builtin_add_overflow(d.ifd, q - q0, &page[z])) page[z] = kBeyond;
+            }
+        }
+    }
+    for (std::uint64_t z = 0; z < count; ++z) {
+        if (page[z] == kNone) throw FormatError("its OME-XML places " + plane(z) + " on no page");
+        if (page[z] >= pages)
+            throw FormatError(
+                "its OME-XML places " + plane(z) + " on page " +
+                (page[z] == kBeyond ? std::string("2^64 or beyond") : std::to_string(page[z])) +
+                ", but the file has " + std::to_string(pages) + (pages == 1 ? " page" : " pages"));
+    }
+    return page;
 }
 
 double metresPer(const std::string& unit)

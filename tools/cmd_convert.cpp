@@ -39,6 +39,18 @@ int runConvert(const std::vector<std::string>& args)
     app.add_option("--spacing", spacing, "voxel spacing x y z (default: the source's, else 1 1 1)")->expected(3);
     auto* gridOpt =
         app.add_option("--grid", grid, "vdb: name of the float or double grid to convert");
+    std::uint64_t series = 0, channel = 0, frame = 0;
+    auto* seriesOpt =
+        app.add_option("--series", series, "tiff: the OME-TIFF image (series) to convert, from 0")
+            ->transform(wholeNumber());
+    auto* channelOpt =
+        app.add_option("--channel", channel,
+                       "tiff: the channel of an OME-TIFF or ImageJ hyperstack to convert, from 0")
+            ->transform(wholeNumber());
+    auto* frameOpt = app.add_option("--frame", frame,
+                                    "tiff: the time point (frame) of an OME-TIFF or ImageJ "
+                                    "hyperstack to convert, from 0")
+                         ->transform(wholeNumber());
     app.add_option("--brick-size", opt.brickSize, "voxels per brick edge, a power of two in [4, 256]")->capture_default_str();
     app.add_option("--apron", opt.apron, "apron voxels per side: 1 (trilinear) or 2 (gradients)")->capture_default_str();
     app.add_option("--codec", codec, "blosc, zip or none")->capture_default_str();
@@ -83,10 +95,16 @@ int runConvert(const std::vector<std::string>& args)
         if (n > 0) throw ValueError(given + ": " + (n > 1 ? "apply" : "applies") + " to " + what);
     };
     const auto rawOptions = {dimsOpt, typeOpt, endianOpt, offsetOpt};
+    const auto planeOptions = {seriesOpt, channelOpt, frameOpt};
+    TiffPlanes planes;
+    if (seriesOpt->count() > 0) planes.series = series;
+    if (channelOpt->count() > 0) planes.channel = channel;
+    if (frameOpt->count() > 0) planes.frame = frame;
     if (!generate.empty()) {
         refuseUnused(rawOptions,
                      "raw files only, not to --generate (its text gives size and type)");
         refuseUnused({gridOpt}, ".vdb sources only");
+        refuseUnused(planeOptions, "TIFF files only");
         source = openGeneratorSource(generate);
     } else {
         if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
@@ -96,7 +114,12 @@ int runConvert(const std::vector<std::string>& args)
             refuseUnused(rawOptions, "raw files only; " + input + " is " + sourceKindText(kind) +
                                          ", which gives its own size, type and layout");
         if (kind != SourceKind::Vdb) refuseUnused({gridOpt}, ".vdb sources only");
-        source = openSourceFile(input, grid);
+        if (kind != SourceKind::Tiff)
+            refuseUnused(
+                planeOptions,
+                std::string("TIFF files only; ") + input + " is " + sourceKindText(kind) +
+                    (kind == SourceKind::TiffFolder ? ", whose files are its slices" : ""));
+        source = openSourceFile(input, grid, planes);
         if (!source) {
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
             RawSpec spec;

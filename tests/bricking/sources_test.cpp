@@ -1105,12 +1105,11 @@ TEST_F(SourceTest, TiffImageJStacksGiveTheirVoxelSizeAndAllTheirImages)
     // Another writer's resolution is a print size (72 dpi), not the voxel's.
     writeTiffPages(path("print.tif"), pages, 0, COMPRESSION_NONE, 1, "scanned", 72, 72);
     EXPECT_EQ(openTiffSource(path("print.tif"))->spacing(), (std::array<double, 3>{1, 1, 1}));
-    // A hyperstack's pages interleave channels (or frames) with the slices: refused.
-    writeTiffPages(path("hyper.tif"), pages, 0, COMPRESSION_NONE, 1,
-                   "ImageJ=1.54f\nimages=6\nchannels=2\nslices=3\nhyperstack=true\n");
-    std::string e = errorOf([&] { openTiffSource(path("hyper.tif")); });
-    EXPECT_NE(e.find("hyper.tif: an ImageJ hyperstack of 2 channels and 1 frame, whose pages "
-                     "interleave them with the slices"),
+    // (Hyperstacks: TiffChannelsFramesAndSeriesAreChosen.) More images than pages, in pages
+    // of their own, is a file that lost some.
+    writeTiffPages(path("lost.tif"), pages, 0, COMPRESSION_NONE, 1, "ImageJ=1.54f\nimages=6\n");
+    std::string e = errorOf([&] { openTiffSource(path("lost.tif")); });
+    EXPECT_NE(e.find("lost.tif: its ImageJ description says 6 images, but it has 3 pages"),
               std::string::npos)
         << e;
     // Signed 16-bit data as ImageJ keeps them: unsigned, calibrated by c0 + c1 * value (exact
@@ -1191,7 +1190,7 @@ TEST_F(SourceTest, TiffImageJStacksGiveTheirVoxelSizeAndAllTheirImages)
                      "not applied");
     expectPattern(*poly, d);
     // Over 4 GiB ImageJ writes one directory, the other images right after the first: all of
-    // them are read, in either byte order, and a file cut short names the slice it ends in.
+    // them are read, in either byte order, and a file cut short is refused when opened.
     for (const bool big : {false, true}) {
         SCOPED_TRACE(big ? "big-endian" : "little-endian");
         writeOneDirectoryStack(path("one.tif"), 6, 4, 3, "ImageJ=1.54f\nimages=3\nslices=3\n", big);
@@ -1201,9 +1200,9 @@ TEST_F(SourceTest, TiffImageJStacksGiveTheirVoxelSizeAndAllTheirImages)
         expectPatternRows(*one, 1, 2, 1, 3);
     }
     fs::resize_file(path("one.tif"), fs::file_size(path("one.tif")) - 10);
-    e = errorOf([&] { readWholeSource(*openTiffSource(path("one.tif"))); });
-    EXPECT_NE(e.find("one.tif: the data end in slice 2 (134 of the 144 bytes of voxels expected "
-                     "found)"),
+    e = errorOf([&] { openTiffSource(path("one.tif")); });
+    EXPECT_NE(e.find("one.tif: its ImageJ description says 3 images of 48 bytes from byte 166 on, "
+                     "but the file ends early: its 300 bytes hold 2"),
               std::string::npos)
         << e;
     // A count with pages of its own that disagree with it is refused rather than guessed at.
@@ -1267,18 +1266,25 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
     // Pages that are not the planes of one volume, in order, are refused.
     const std::pair<std::string, std::string> refused[] = {
         {ome("SizeZ=\"3\" SizeC=\"2\""),
-         "an OME-TIFF of 2 channels and 1 time point, whose pages "
-         "interleave them with the slices"},
+         "an OME-TIFF holds 2 channels; choose one with --channel (0 to 1)"},
         {ome("SizeZ=\"3\"", "", "<Image ID=\"Image:1\"><Pixels SizeZ=\"3\"/></Image>"),
-         "an OME-TIFF of 2 images (series); expected one"},
+         "an OME-TIFF holds 2 series; choose one with --series (0 to 1)"},
         {ome("SizeZ=\"3\"",
              "<TiffData IFD=\"0\" PlaneCount=\"1\"><UUID FileName=\"bad.ome.tif\">urn:uuid:1"
              "</UUID></TiffData><TiffData IFD=\"1\" FirstZ=\"1\" PlaneCount=\"2\"><UUID "
              "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData>"),
-         "an OME-TIFF whose planes lie in other files too (b.ome.tif)"},
-        {ome("SizeZ=\"4\""), "an OME-TIFF of SizeZ 4 in 3 pages; expected a page a plane"},
+         "its OME-XML puts plane z 1 of channel 0 and time point 0 in another file "
+         "(b.ome.tif); expected its planes in this file"},
+        {ome("SizeZ=\"4\""), "its OME-XML gives SizeZ 4, but the file has 3 pages"},
         {ome("SizeZ=\"3\"", "<TiffData IFD=\"0\" FirstZ=\"2\" PlaneCount=\"1\"/>"),
-         "an OME-TIFF whose TiffData put planes on pages out of their order"},
+         "its OME-XML places plane z 0 of channel 0 and time point 0 on no page"},
+        {ome("SizeZ=\"3\"", "<TiffData IFD=\"1\" PlaneCount=\"3\"/>"),
+         "its OME-XML places plane z 2 of channel 0 and time point 0 on page 3, but the file has "
+         "3 pages"},
+        {"<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><Image><Pixels "
+         "SizeZ=\"3\" DimensionOrder=\"XYZZT\"/></Image></OME>",
+         "its OME-XML gives DimensionOrder \"XYZZT\" for SizeZ 3, SizeC 1 and SizeT 1 (expected "
+         "XY and then Z, C and T in some order"},
         {ome("SizeZ=\"x3\""), "(expected"},
     };
     for (const auto& [xml, message] : refused) {
@@ -1327,7 +1333,8 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
             "</UUID></TiffData><TiffData IFD=\"1\" FirstZ=\"1\" PlaneCount=\"2\"><UUID>urn:uuid:2"
             "</UUID></TiffData></Pixels></Image></OME>"));
     });
-    EXPECT_NE(e.find("uuid.ome.tif: an OME-TIFF whose planes lie in other files too (urn:uuid:2)"),
+    EXPECT_NE(e.find("uuid.ome.tif: its OME-XML puts plane z 1 of channel 0 and time point 0 in "
+                     "another file (urn:uuid:2)"),
               std::string::npos)
         << e;
     // Elements of other namespaces (a vendor's annotation) are passed over; a prefixed root
@@ -1380,6 +1387,211 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
                      "broken.ome.tif: its OME-XML cannot be read (no "
                      "element found at line 1)");
     expectPattern(*broken, d);
+}
+
+/// @p s holds, as its slice z, page @p pages[z] of a file written by writeTiffPages (or image
+/// pages[z] of writeOneDirectoryStack), read whole and in a band of rows where it reads rows.
+void expectPages(SliceSource& s, Dims d, const std::vector<std::size_t>& pages)
+{
+    ASSERT_EQ(s.dims(), d) << s.description();
+    ASSERT_EQ(pages.size(), d.z);
+    Volume v = readWholeSource(s);
+    for (std::size_t k = 0; k < d.z; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i)
+                ASSERT_EQ(v.value(i, j, k), pattern(i, j, pages[k]))
+                    << s.description() << " " << i << "," << j << "," << k;
+    if (!s.readsRows() || d.y < 3) return;
+    std::vector<float> rows(d.x * 2 * (d.z - 1));
+    s.readRows(1, d.z - 1, 1, 3, rows.data());
+    for (std::size_t k = 1; k < d.z; ++k)
+        for (std::size_t j = 1; j < 3; ++j)
+            for (std::size_t i = 0; i < d.x; ++i)
+                ASSERT_EQ(rows[((k - 1) * 2 + (j - 1)) * d.x + i], pattern(i, j, pages[k]))
+                    << s.description() << " rows " << i << "," << j << "," << k;
+}
+
+TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
+{
+    using Pages = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
+    TiffPlanes pick;
+    // An ImageJ hyperstack of 2 channels, 3 slices and 2 frames: its 12 pages go channel
+    // fastest, then slice, then frame (ImageJ's order, xyczt).
+    writeTiffPages(path("hyper.tif"), Pages(12, {6, 4}), 0, COMPRESSION_NONE, 1,
+                   "ImageJ=1.54f\nimages=12\nchannels=2\nslices=3\nframes=2\nhyperstack=true\n"
+                   "unit=micron\nspacing=2\n",
+                   2, 2);
+    std::string e = errorOf([&] { openTiffSource(path("hyper.tif")); });
+    EXPECT_NE(e.find("hyper.tif: an ImageJ hyperstack holds 2 channels; choose one with "
+                     "--channel (0 to 1)"),
+              std::string::npos)
+        << e;
+    pick.channel = 1;
+    e = errorOf([&] { openTiffSource(path("hyper.tif"), pick); });
+    EXPECT_NE(e.find("hyper.tif: an ImageJ hyperstack holds 2 frames; choose one with --frame (0 "
+                     "to 1)"),
+              std::string::npos)
+        << e;
+    pick.frame = 1;
+    auto hyper = openTiffSource(path("hyper.tif"), pick);
+    expectPages(*hyper, {6, 4, 3}, {7, 9, 11});  // c + 2 (z + 3 t)
+    EXPECT_EQ(hyper->spacing(), (std::array<double, 3>{0.5, 0.5, 2}));
+    EXPECT_NE(hyper->description().find("(channel 1 of 2, frame 1 of 2)"), std::string::npos)
+        << hyper->description();
+    pick = {};
+    pick.channel = 0;
+    pick.frame = 0;
+    expectPages(*openTiffSource(path("hyper.tif"), pick), {6, 4, 3}, {0, 2, 4});
+    pick.channel = 2;
+    e = errorOf([&] { openTiffSource(path("hyper.tif"), pick); });
+    EXPECT_NE(e.find("hyper.tif: an ImageJ hyperstack holds 2 channels, so no channel 2 "
+                     "(--channel counts from 0)"),
+              std::string::npos)
+        << e;
+    pick = {};
+    pick.series = 1;
+    e = errorOf([&] { openTiffSource(path("hyper.tif"), pick); });
+    EXPECT_NE(e.find("holds 1 series, so no series 1"), std::string::npos) << e;
+    // Counts that do not multiply to the images are refused, not guessed.
+    writeTiffPages(path("odd.tif"), Pages(12, {6, 4}), 0, COMPRESSION_NONE, 1,
+                   "ImageJ=1.54f\nimages=12\nchannels=2\nslices=4\nframes=2\n");
+    pick = {};
+    pick.channel = 0;
+    pick.frame = 0;
+    e = errorOf([&] { openTiffSource(path("odd.tif"), pick); });
+    EXPECT_NE(e.find("odd.tif: an ImageJ hyperstack of 2 channels, 4 slices and 2 frames in 12 "
+                     "images (expected channels x slices x frames images)"),
+              std::string::npos)
+        << e;
+    // Without slices=, the slices are the images over channels and frames.
+    writeTiffPages(path("noslices.tif"), Pages(6, {6, 4}), 0, COMPRESSION_NONE, 1,
+                   "ImageJ=1.54f\nimages=6\nchannels=3\n");
+    pick = {};
+    pick.channel = 2;
+    expectPages(*openTiffSource(path("noslices.tif"), pick), {6, 4, 2}, {2, 5});
+    // A hyperstack ImageJ wrote in one directory (over 4 GiB): its images, chosen the same way.
+    writeOneDirectoryStack(path("one.tif"), 5, 3, 6, "ImageJ=1.54f\nimages=6\nchannels=2\n", false);
+    pick = {};
+    pick.channel = 1;
+    expectPages(*openTiffSource(path("one.tif"), pick), {5, 3, 3}, {1, 3, 5});
+    // ... and one that ends early is said when it is opened, not when a conversion reaches the
+    // slice.
+    fs::resize_file(path("one.tif"), fs::file_size(path("one.tif")) - 5 * 3 * 2 - 1);
+    e = errorOf([&] { openTiffSource(path("one.tif"), pick); });
+    EXPECT_NE(e.find("one.tif: its ImageJ description says 6 images of 30 bytes from byte"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("but the file ends early: its"), std::string::npos) << e;
+    EXPECT_NE(e.find("bytes hold 4"), std::string::npos) << e;
+
+    // OME-TIFF: 2 channels of 3 planes, XYZCT (z fastest) without TiffData: a page a plane.
+    const std::string xmlns = "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">";
+    auto ome = [&](const std::string& name, const Pages& pages, const std::string& xml) {
+        writeTiffPages(path(name), pages, 0, COMPRESSION_NONE, 1, xmlns + xml + "</OME>");
+        return path(name);
+    };
+    const std::string zct = ome("zct.ome.tif", Pages(6, {6, 4}),
+                                "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" SizeC=\"2\" "
+                                "PhysicalSizeZ=\"4\"/></Image>");
+    pick = {};
+    pick.channel = 1;
+    auto c1 = openTiffSource(zct, pick);
+    expectPages(*c1, {6, 4, 3}, {3, 4, 5});
+    EXPECT_EQ(c1->spacing()[2], 4);
+    pick.frame = 0;  // the only one: may be named
+    expectPages(*openTiffSource(zct, pick), {6, 4, 3}, {3, 4, 5});
+    pick.frame = 1;
+    e = errorOf([&] { openTiffSource(zct, pick); });
+    EXPECT_NE(e.find("zct.ome.tif: an OME-TIFF holds 1 time point, so no time point 1 (--frame "
+                     "counts from 0)"),
+              std::string::npos)
+        << e;
+    // XYCZT: channels fastest.
+    pick = {};
+    pick.channel = 0;
+    expectPages(*openTiffSource(ome("czt.ome.tif", Pages(6, {6, 4}),
+                                    "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" "
+                                    "SizeC=\"2\"/></Image>"),
+                                pick),
+                {6, 4, 3}, {0, 2, 4});
+    // A TiffData a plane, as Bio-Formats writes them, here on pages in no order.
+    std::string planes;
+    const std::size_t pageOf[2][3] = {{5, 0, 3}, {1, 4, 2}};
+    for (std::size_t c = 0; c < 2; ++c)
+        for (std::size_t z = 0; z < 3; ++z)
+            planes += "<TiffData IFD=\"" + std::to_string(pageOf[c][z]) + "\" FirstZ=\"" +
+                      std::to_string(z) + "\" FirstC=\"" + std::to_string(c) +
+                      "\" PlaneCount=\"1\"/>";
+    const std::string each = ome("each.ome.tif", Pages(6, {6, 4}),
+                                 "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" "
+                                 "SizeC=\"2\">" +
+                                     planes + "</Pixels></Image>");
+    for (std::size_t c = 0; c < 2; ++c) {
+        pick.channel = c;
+        expectPages(*openTiffSource(each, pick), {6, 4, 3},
+                    {pageOf[c][0], pageOf[c][1], pageOf[c][2]});
+    }
+    // Two series, of other page sizes: each is read from its own pages, with its own voxel size.
+    const std::string two =
+        ome("two.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
+            "<Image ID=\"Image:0\"><Pixels SizeZ=\"3\" PhysicalSizeX=\"1\" PhysicalSizeY=\"1\" "
+            "PhysicalSizeZ=\"1\"><TiffData IFD=\"0\" PlaneCount=\"3\"/></Pixels></Image>"
+            "<Image ID=\"Image:1\"><Pixels SizeZ=\"2\" PhysicalSizeX=\"2\" PhysicalSizeY=\"2\" "
+            "PhysicalSizeZ=\"8\"><TiffData IFD=\"3\" PlaneCount=\"2\"/></Pixels></Image>");
+    e = errorOf([&] { openTiffSource(two); });
+    EXPECT_NE(e.find("two.ome.tif: an OME-TIFF holds 2 series; choose one with --series (0 to 1)"),
+              std::string::npos)
+        << e;
+    pick = {};
+    pick.series = 1;
+    auto s1 = openTiffSource(two, pick);
+    expectPages(*s1, {5, 3, 2}, {3, 4});
+    EXPECT_EQ(s1->spacing(), (std::array<double, 3>{2, 2, 8}));
+    EXPECT_NE(s1->description().find("(series 1 of 2)"), std::string::npos);
+    pick.series = 0;
+    expectPages(*openTiffSource(two, pick), {6, 4, 3}, {0, 1, 2});
+    // Without TiffData, a series' planes follow those of the series before it.
+    pick.series = 1;
+    expectPages(*openTiffSource(ome("follow.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
+                                    "<Image><Pixels SizeZ=\"3\"/></Image><Image><Pixels "
+                                    "SizeZ=\"2\"/></Image>"),
+                                pick),
+                {5, 3, 2}, {3, 4});
+    // A channel in another file (a multi-file set): the one in this file is read, the other
+    // refused by the file's name.
+    const std::string split =
+        ome("split.ome.tif", Pages(3, {6, 4}),
+            "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData FirstC=\"0\" PlaneCount=\"3\"><UUID "
+            "FileName=\"split.ome.tif\">urn:uuid:1</UUID></TiffData><TiffData FirstC=\"1\" "
+            "PlaneCount=\"3\"><UUID FileName=\"other.ome.tif\">urn:uuid:2</UUID></TiffData>"
+            "</Pixels></Image>");
+    pick = {};
+    pick.channel = 0;
+    expectPages(*openTiffSource(split, pick), {6, 4, 3}, {0, 1, 2});
+    pick.channel = 1;
+    e = errorOf([&] { openTiffSource(split, pick); });
+    EXPECT_NE(e.find("split.ome.tif: its OME-XML puts plane z 0 of channel 1 and time point 0 in "
+                     "another file (other.ome.tif)"),
+              std::string::npos)
+        << e;
+    // A TIFF that says nothing of channels holds one; a folder's files are its slices.
+    writeTiffPages(path("plain.tif"), Pages(2, {6, 4}));
+    pick = {};
+    pick.channel = 0;
+    expectPages(*openTiffSource(path("plain.tif"), pick), {6, 4, 2}, {0, 1});
+    pick.channel = 1;
+    e = errorOf([&] { openTiffSource(path("plain.tif"), pick); });
+    EXPECT_NE(e.find("plain.tif: the file holds 1 channel, so no channel 1"), std::string::npos)
+        << e;
+    fs::create_directories(path("folder"));
+    writeTiffPages(path("folder/s0.tif"), Pages(1, {6, 4}));
+    e = errorOf([&] { openTiffSource(path("folder"), pick); });
+    EXPECT_NE(e.find("is a folder of TIFF slices, one a file"), std::string::npos) << e;
+    e = errorOf([&] { openSourceFile(path("x.nrrd"), {}, pick); });
+    EXPECT_NE(e.find("x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF files "
+                     "only"),
+              std::string::npos)
+        << e;
 }
 
 /// A stack of 16-bit pages of w x h in tiles of @p tile x @p tile (the pattern, page after page);

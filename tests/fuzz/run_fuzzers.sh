@@ -85,25 +85,31 @@ for name, dt, bits in [("u8", 2, 8), ("i16", 4, 16), ("i32", 8, 32), ("f32", 16,
                        ("i8", 256, 8), ("u16", 512, 16), ("u32", 768, 32)]:
     nifti(name, dt, bits, (4, 3, 2))
 nifti("sform-scaled", 2, 8, (3, 3, 3), sform=True, slope=2.0)
-def tiff(name, pages, bits):
+def tiff(name, pages, bits, description=""):
     w, h = 5, 3
     body = bytearray(b"II*\0") + struct.pack("<I", 0)
+    text_at = len(body)
+    text = description.encode() + b"\0"
+    if description:
+        body += text + (b"\0" if len(text) % 2 else b"")
     ifd_at = []
     for p in range(pages):
         strip = len(body)
         body += bytes((p * 31 + i) % 256 for i in range(w * h * bits // 8))
         if len(body) % 2:
             body += b"\0"
-        entries = [(256, 3, 1, w), (257, 3, 1, h), (258, 3, 1, bits), (259, 3, 1, 1), (262, 3, 1, 1),
-                   (273, 4, 1, strip), (277, 3, 1, 1), (278, 3, 1, h), (279, 4, 1, w * h * bits // 8)]
-        ifd_at.append(len(body))
+        entries = [(256, 3, 1, w), (257, 3, 1, h), (258, 3, 1, bits), (259, 3, 1, 1), (262, 3, 1, 1)]
+        if description and p == 0:
+            entries.append((270, 2, len(text), text_at))
+        entries += [(273, 4, 1, strip), (277, 3, 1, 1), (278, 3, 1, h), (279, 4, 1, w * h * bits // 8)]
+        ifd_at.append((len(body), len(entries)))
         body += struct.pack("<H", len(entries))
         for tag, typ, count, value in entries:
             body += struct.pack("<HHII", tag, typ, count, value)
         body += struct.pack("<I", 0)
-    struct.pack_into("<I", body, 4, ifd_at[0])
-    for a, b in zip(ifd_at, ifd_at[1:]):
-        struct.pack_into("<I", body, a + 2 + 12 * 9, b)  # next-IFD offset of page a
+    struct.pack_into("<I", body, 4, ifd_at[0][0])
+    for (a, n), (b, _) in zip(ifd_at, ifd_at[1:]):
+        struct.pack_into("<I", body, a + 2 + 12 * n, b)  # next-IFD offset of page a
     open(f"{out}/tiff/{name}", "wb").write(bytes(body))
 tiff("one-u8", 1, 8)
 tiff("two-u16", 2, 16)
@@ -144,7 +150,15 @@ def tiled(name, w, h, tile):
 tiled("tiled", 20, 18, 16)
 imagej = "ImageJ=1.54f\nimages={0}\nslices={0}\nunit=micron\nspacing=2.5\n"
 one_directory("imagej-one-directory", 3, imagej.format(3) + "cf=0\nc0=-32768.0\nc1=1.0\n")
-one_directory("imagej-hyperstack", 2, imagej.format(2) + "channels=2\nhyperstack=true\n")
+one_directory("imagej-hyperstack", 4, imagej.format(4).replace("slices=4", "slices=2") +
+              "channels=2\nhyperstack=true\n")
+tiff("imagej-hyperstack-pages", 4, 8, "ImageJ=1.54f\nimages=4\nchannels=2\nframes=2\nhyperstack=true\n")
+tiff("ome-series-channels", 6, 16,
+     '<OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06"><Image><Pixels '
+     'DimensionOrder="XYCZT" SizeZ="1" SizeC="2"><TiffData IFD="0" PlaneCount="2"/></Pixels></Image>'
+     '<Image><Pixels DimensionOrder="XYZCT" SizeZ="2" SizeC="2"><TiffData IFD="2" FirstC="0" '
+     'PlaneCount="2"/><TiffData IFD="4" FirstC="1" PlaneCount="2"><UUID FileName="x.ome.tif">'
+     'urn:uuid:2</UUID></TiffData></Pixels></Image></OME>')
 one_directory("ome", 1, '<?xml version="1.0"?><OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06">'
               '<Image ID="Image:0"><Pixels SizeZ="1" SizeC="1" SizeT="1" PhysicalSizeX="0.5" '
               'PhysicalSizeXUnit="nm" PhysicalSizeZ="2"><TiffData IFD="0" PlaneCount="1">'
