@@ -104,7 +104,10 @@ void toFloat(SampleType t, bool swap, std::uint8_t* in, std::size_t n, float* ou
                 v = load<double>(p);
                 break;
         }
-        if (scaling) v = scaling->slope * v + scaling->intercept;
+        if (scaling) {
+            v = scaling->slope * v + scaling->intercept;
+            if (scaling->clipBelowZero && v < 0) v = 0;
+        }
         out[i] = float(v);
         loss.add(v, out[i]);
     }

@@ -23,9 +23,11 @@ std::size_t sampleSize(SampleType t);
 bool exactInFloat(SampleType t);
 /// u8 and u16 are kept; every other type is stored as f32.
 ValueType storeType(SampleType t);
-/// A linear map applied to samples before they become floats (NIfTI's scl_slope, scl_inter).
+/// A linear map applied to samples before they become floats (NIfTI's scl_slope, scl_inter),
+/// its results below 0 made 0 where clipped (ImageJ's zeroclip).
 struct Scaling {
     double slope = 1, intercept = 0;
+    bool clipBelowZero = false;
 };
 /// Converts @p n samples at @p in (byte-swapped first when @p swap), mapped by @p scaling when
 /// given, to float, rounding once, and counts in @p loss the values that do not convert exactly.

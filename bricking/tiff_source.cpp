@@ -494,11 +494,11 @@ private:
             // none, or one ImageJ itself does not apply
         } else if (cf == "0" && number("c0", c0) && number("c1", c1) && std::isfinite(c0) &&
                    std::isfinite(c1) && c1 != 0) {
-            mScaling = {c1, c0};
+            // zeroclip=true: calibrated values below 0 are 0, as ImageJ reports a pixel's value
+            // (Calibration.getCValue).
+            const bool clip = field.count("zeroclip") && field["zeroclip"] == "true";
+            mScaling = {c1, c0, clip};
             mScaled = c1 != 1 || c0 != 0;
-            if (field.count("zeroclip") && field["zeroclip"] == "true")
-                mWarnings.push_back({where + ": its ImageJ calibration clips values below 0 "
-                                             "(zeroclip=true); the store keeps them"});
         } else {
             mWarnings.push_back({where + ": its ImageJ value calibration (cf=" + cf +
                                  ") is not applied (only a straight line, cf=0 with c0 and c1, "

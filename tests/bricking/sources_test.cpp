@@ -1123,6 +1123,17 @@ TEST_F(SourceTest, TiffImageJStacksGiveTheirVoxelSizeAndAllTheirImages)
     EXPECT_TRUE(sgn->warnings().empty());
     Volume v = readWholeSource(*sgn);
     EXPECT_EQ(v.value(1, 2, 1), pattern(1, 2, 1) - 32768);
+    // zeroclip=true makes calibrated values below 0 zero, as ImageJ reports them.
+    writeTiffPages(path("clip.tif"), pages, 0, COMPRESSION_NONE, 1,
+                   "ImageJ=1.54f\nimages=3\ncf=0\nc0=-20\nc1=1\nvunit=Gray Value\nzeroclip=true\n");
+    auto clip = openTiffSource(path("clip.tif"));
+    EXPECT_TRUE(clip->warnings().empty());
+    Volume clipped = readWholeSource(*clip);
+    for (std::size_t k = 0; k < d.z; ++k)
+        for (std::size_t j = 0; j < d.y; ++j)
+            for (std::size_t i = 0; i < d.x; ++i)
+                ASSERT_EQ(clipped.value(i, j, k), std::max(0.0f, pattern(i, j, k) - 20))
+                    << i << "," << j << "," << k;
     // A slope that rounds some samples would count their loss twice in a band's rows.
     writeTiffPages(path("tenth.tif"), pages, 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=3\ncf=0\nc0=0\nc1=0.1\nvunit=mm\n");
