@@ -1422,6 +1422,13 @@ void expectPages(SliceSource& s, Dims d, const std::vector<std::size_t>& pages)
                     << s.description() << " rows " << i << "," << j << "," << k;
 }
 
+/// Opening TIFF @p file with @p planes fails, in words holding @p text.
+void expectTiffRefused(const std::string& file, const TiffPlanes& planes, const std::string& text)
+{
+    const std::string e = errorOf([&] { openTiffSource(file, planes); });
+    EXPECT_NE(e.find(text), std::string::npos) << e;
+}
+
 TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
 {
     using Pages = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
@@ -1432,17 +1439,13 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                    "ImageJ=1.54f\nimages=12\nchannels=2\nslices=3\nframes=2\nhyperstack=true\n"
                    "unit=micron\nspacing=2\n",
                    2, 2);
-    std::string e = errorOf([&] { openTiffSource(path("hyper.tif")); });
-    EXPECT_NE(e.find("hyper.tif: an ImageJ hyperstack holds 2 channels; choose one with "
-                     "--channel (0 to 1)"),
-              std::string::npos)
-        << e;
+    expectTiffRefused(path("hyper.tif"), {},
+                      "hyper.tif: an ImageJ hyperstack holds 2 channels; choose one with "
+                      "--channel (0 to 1)");
     pick.channel = 1;
-    e = errorOf([&] { openTiffSource(path("hyper.tif"), pick); });
-    EXPECT_NE(e.find("hyper.tif: an ImageJ hyperstack holds 2 frames; choose one with --frame (0 "
-                     "to 1)"),
-              std::string::npos)
-        << e;
+    expectTiffRefused(path("hyper.tif"), pick,
+                      "hyper.tif: an ImageJ hyperstack holds 2 frames; choose one with --frame (0 "
+                      "to 1)");
     pick.frame = 1;
     auto hyper = openTiffSource(path("hyper.tif"), pick);
     expectPages(*hyper, {6, 4, 3}, {7, 9, 11});  // c + 2 (z + 3 t)
@@ -1454,26 +1457,21 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     pick.frame = 0;
     expectPages(*openTiffSource(path("hyper.tif"), pick), {6, 4, 3}, {0, 2, 4});
     pick.channel = 2;
-    e = errorOf([&] { openTiffSource(path("hyper.tif"), pick); });
-    EXPECT_NE(e.find("hyper.tif: an ImageJ hyperstack holds 2 channels, so no channel 2 "
-                     "(--channel counts from 0)"),
-              std::string::npos)
-        << e;
+    expectTiffRefused(path("hyper.tif"), pick,
+                      "hyper.tif: an ImageJ hyperstack holds 2 channels, so no channel 2 "
+                      "(--channel counts from 0)");
     pick = {};
     pick.series = 1;
-    e = errorOf([&] { openTiffSource(path("hyper.tif"), pick); });
-    EXPECT_NE(e.find("holds 1 series, so no series 1"), std::string::npos) << e;
+    expectTiffRefused(path("hyper.tif"), pick, "holds 1 series, so no series 1");
     // Counts that do not multiply to the images are refused, not guessed.
     writeTiffPages(path("odd.tif"), Pages(12, {6, 4}), 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=12\nchannels=2\nslices=4\nframes=2\n");
     pick = {};
     pick.channel = 0;
     pick.frame = 0;
-    e = errorOf([&] { openTiffSource(path("odd.tif"), pick); });
-    EXPECT_NE(e.find("odd.tif: an ImageJ hyperstack of 2 channels, 4 slices and 2 frames in 12 "
-                     "images (expected channels x slices x frames images)"),
-              std::string::npos)
-        << e;
+    expectTiffRefused(path("odd.tif"), pick,
+                      "odd.tif: an ImageJ hyperstack of 2 channels, 4 slices and 2 frames in 12 "
+                      "images (expected channels x slices x frames images)");
     // Without slices=, the slices are the images over channels and frames.
     writeTiffPages(path("noslices.tif"), Pages(6, {6, 4}), 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=6\nchannels=3\n");
@@ -1487,13 +1485,14 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     expectPages(*openTiffSource(path("one.tif"), pick), {5, 3, 3}, {1, 3, 5});
     // ... and one that ends early is said when it is opened, not when a conversion reaches the
     // slice.
-    fs::resize_file(path("one.tif"), fs::file_size(path("one.tif")) - 5 * 3 * 2 - 1);
-    e = errorOf([&] { openTiffSource(path("one.tif"), pick); });
-    EXPECT_NE(e.find("one.tif: its ImageJ description says 6 images of 30 bytes from byte"),
-              std::string::npos)
-        << e;
-    EXPECT_NE(e.find("but the file ends early: its"), std::string::npos) << e;
-    EXPECT_NE(e.find("bytes hold 4"), std::string::npos) << e;
+    // Cut by an image and a byte: the images start 6 x 30 bytes before the old end, and 4 of
+    // them remain whole.
+    const std::uintmax_t whole = fs::file_size(path("one.tif")), cut = whole - 5 * 3 * 2 - 1;
+    fs::resize_file(path("one.tif"), cut);
+    expectTiffRefused(path("one.tif"), pick,
+                      "one.tif: its ImageJ description says 6 images of 30 bytes from byte " +
+                          std::to_string(whole - 6 * 30) + " on, but the file ends early: its " +
+                          std::to_string(cut) + " bytes hold 4");
 
     // OME-TIFF: 2 channels of 3 planes, XYZCT (z fastest) without TiffData: a page a plane.
     const std::string xmlns = "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">";
@@ -1512,11 +1511,9 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     pick.frame = 0;  // the only one: may be named
     expectPages(*openTiffSource(zct, pick), {6, 4, 3}, {3, 4, 5});
     pick.frame = 1;
-    e = errorOf([&] { openTiffSource(zct, pick); });
-    EXPECT_NE(e.find("zct.ome.tif: an OME-TIFF holds 1 time point, so no time point 1 (--frame "
-                     "counts from 0)"),
-              std::string::npos)
-        << e;
+    expectTiffRefused(zct, pick,
+                      "zct.ome.tif: an OME-TIFF holds 1 time point, so no time point 1 (--frame "
+                      "counts from 0)");
     // XYCZT: channels fastest.
     pick = {};
     pick.channel = 0;
@@ -1549,10 +1546,8 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "PhysicalSizeZ=\"1\"><TiffData IFD=\"0\" PlaneCount=\"3\"/></Pixels></Image>"
             "<Image ID=\"Image:1\"><Pixels SizeZ=\"2\" PhysicalSizeX=\"2\" PhysicalSizeY=\"2\" "
             "PhysicalSizeZ=\"8\"><TiffData IFD=\"3\" PlaneCount=\"2\"/></Pixels></Image>");
-    e = errorOf([&] { openTiffSource(two); });
-    EXPECT_NE(e.find("two.ome.tif: an OME-TIFF holds 2 series; choose one with --series (0 to 1)"),
-              std::string::npos)
-        << e;
+    expectTiffRefused(two, {},
+                      "two.ome.tif: an OME-TIFF holds 2 series; choose one with --series (0 to 1)");
     pick = {};
     pick.series = 1;
     auto s1 = openTiffSource(two, pick);
@@ -1580,25 +1575,21 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     pick.channel = 0;
     expectPages(*openTiffSource(split, pick), {6, 4, 3}, {0, 1, 2});
     pick.channel = 1;
-    e = errorOf([&] { openTiffSource(split, pick); });
-    EXPECT_NE(e.find("split.ome.tif: its OME-XML puts plane z 0 of channel 1 and time point 0 in "
-                     "another file (other.ome.tif)"),
-              std::string::npos)
-        << e;
+    expectTiffRefused(split, pick,
+                      "split.ome.tif: its OME-XML puts plane z 0 of channel 1 and time point 0 in "
+                      "another file (other.ome.tif)");
     // A TIFF that says nothing of channels holds one; a folder's files are its slices.
     writeTiffPages(path("plain.tif"), Pages(2, {6, 4}));
     pick = {};
     pick.channel = 0;
     expectPages(*openTiffSource(path("plain.tif"), pick), {6, 4, 2}, {0, 1});
     pick.channel = 1;
-    e = errorOf([&] { openTiffSource(path("plain.tif"), pick); });
-    EXPECT_NE(e.find("plain.tif: the file holds 1 channel, so no channel 1"), std::string::npos)
-        << e;
+    expectTiffRefused(path("plain.tif"), pick,
+                      "plain.tif: the file holds 1 channel, so no channel 1");
     fs::create_directories(path("folder"));
     writeTiffPages(path("folder/s0.tif"), Pages(1, {6, 4}));
-    e = errorOf([&] { openTiffSource(path("folder"), pick); });
-    EXPECT_NE(e.find("is a folder of TIFF slices, one a file"), std::string::npos) << e;
-    e = errorOf([&] { openSourceFile(path("x.nrrd"), {}, pick); });
+    expectTiffRefused(path("folder"), pick, "is a folder of TIFF slices, one a file");
+    const std::string e = errorOf([&] { openSourceFile(path("x.nrrd"), {}, pick); });
     EXPECT_NE(e.find("x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF files "
                      "only"),
               std::string::npos)
