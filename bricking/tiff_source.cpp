@@ -18,7 +18,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <limits>
 #include <map>
 
 namespace brickcast {
@@ -153,11 +152,13 @@ public:
             applyDescription(open(mFiles[0]).get(), mFiles[0], mFiles.size(), true);
             // (a folder's slices are its files)
         } else {
+            // Where each page's directory lies, so that a page is read from there: libtiff finds
+            // page k by walking the k directories before it.
             mMulti = open(path);
-            std::size_t pages = 0;
-            do ++pages;
+            do mDirectories.push_back(TIFFCurrentDirOffset(mMulti.get()));
             while (TIFFReadDirectory(mMulti.get()));
-            TIFFSetDirectory(mMulti.get(), 0);
+            const std::size_t pages = mDirectories.size();
+            page(0);
             mPages = applyDescription(mMulti.get(), path, pages, false);
             // The pages of the slices must match the first (those of other series, channels
             // or frames may differ).
@@ -302,42 +303,57 @@ private:
     /// The multi-page file at page @p p. @throw FormatError where that directory cannot be read.
     TIFF* page(std::uint64_t p)
     {
-        if (p > std::numeric_limits<tdir_t>::max() || !TIFFSetDirectory(mMulti.get(), tdir_t(p)))
+        if (p >= mDirectories.size() || !TIFFSetSubDirectory(mMulti.get(), mDirectories[p]))
             throw FormatError(mPath + " page " + std::to_string(p) + ": cannot be read");
         return mMulti.get();
     }
 
-    /// Which of @p n (the channels, frames or series of @p subject) the volume is: the one
-    /// mPlanes gives, or the only one; noted for description().
-    /// @throw FormatError naming the option that chooses where there are several and none is
+    /// One count a file's volume is chosen from: the channels, frames or series it holds.
+    struct Pick {
+        const std::optional<std::uint64_t>& given;  ///< from mPlanes
+        std::uint64_t n;
+        const char* noun;    ///< "channel"
+        const char* option;  ///< "--channel"
+    };
+
+    /// The one of each of @p picks that the volume is: the one mPlanes gives, or the only one;
+    /// noted for description(). @throw FormatError (of @p subject, "FILE: an OME-TIFF") naming
+    /// every option that must choose, with its range, where there are several and none is
     /// given, or the count where the one given is not there.
-    std::uint64_t choose(const std::optional<std::uint64_t>& given, std::uint64_t n,
-                         const std::string& subject, const std::string& noun, const char* option)
+    std::vector<std::uint64_t> choose(const std::string& subject, std::initializer_list<Pick> picks)
     {
-        const std::string held = subject + " holds " + std::to_string(n) + " " + noun +
-                                 (n == 1             ? ""
-                                  : noun == "series" ? ""
-                                                     : "s");
-        if (!given && n > 1)
-            throw FormatError(held + "; choose one with " + option + " (0 to " +
-                              std::to_string(n - 1) + ")");
-        const std::uint64_t k = given.value_or(0);
-        if (k >= n)
-            throw FormatError(held + ", so no " + noun + " " + std::to_string(k) + " (" + option +
-                              " counts from 0)");
-        if (n > 1)
-            mChosen += (mChosen.empty() ? " (" : ", ") + noun + " " + std::to_string(k) + " of " +
-                       std::to_string(n);
-        return k;
+        std::string held, with;
+        int missing = 0;
+        for (const Pick& p : picks)
+            if (!p.given && p.n > 1) {
+                held += (missing ? " and " : "") + detail::counted(p.n, p.noun);
+                with += std::string(missing++ ? " and " : "") + p.option + " (0 to " +
+                        std::to_string(p.n - 1) + ")";
+            }
+        if (missing)
+            throw FormatError(subject + " holds " + held + "; choose one" +
+                              (missing > 1 ? " of each" : "") + " with " + with);
+        std::vector<std::uint64_t> chosen;
+        for (const Pick& p : picks) {
+            const std::uint64_t k = p.given.value_or(0);
+            if (k >= p.n)
+                throw FormatError(subject + " holds " + detail::counted(p.n, p.noun) + ", so no " +
+                                  p.noun + " " + std::to_string(k) + " (" + p.option +
+                                  " counts from 0)");
+            if (p.n > 1)
+                mChosen += (mChosen.empty() ? " (" : ", ") + std::string(p.noun) + " " +
+                           std::to_string(k) + " of " + std::to_string(p.n);
+            chosen.push_back(k);
+        }
+        return chosen;
     }
 
     /// A file whose description says nothing of series, channels or frames holds one of each.
     SliceMap onlyOne(const std::string& where, std::uint64_t pages)
     {
-        const std::string subject = where + ": the file";
-        choose(mPlanes.series, 1, subject, "series", "--series");
-        choose(mPlanes.channel, 1, subject, "channel", "--channel");
-        choose(mPlanes.frame, 1, subject, "frame", "--frame");
+        choose(where + ": the file", {{mPlanes.series, 1, "series", "--series"},
+                                      {mPlanes.channel, 1, "channel", "--channel"},
+                                      {mPlanes.frame, 1, "frame", "--frame"}});
         SliceMap all;
         all.slices = pages;
         return all;
@@ -379,9 +395,10 @@ private:
     /// Takes what an ImageJ description states (ImageJ and Fiji write it, and tifffile for
     /// ImageJ): the voxel size (XResolution and YResolution are pixels per unit, spacing= the z
     /// step, in the same unit), a straight-line value calibration (cf=0: c0 + c1 * value, as
-    /// ImageJ keeps signed 16-bit data), and the image count, which refuses hyperstacks (their
-    /// pages interleave channels and frames with the slices) and finds the images of a stack
-    /// ImageJ wrote with one directory only (over 4 GiB: the images follow the first one).
+    /// ImageJ keeps signed 16-bit data), and the counts: of a hyperstack's channels and frames
+    /// (its pages interleave them with the slices; mPlanes chooses one of each), and of the
+    /// images, which finds those of a stack ImageJ wrote with one directory only (over 4 GiB:
+    /// the images follow the first one).
     SliceMap applyImageJ(TIFF* tif, const char* text, const std::string& where, std::size_t pages,
                          bool folder)
     {
@@ -423,7 +440,7 @@ private:
             slices = onlyOne(where, std::max<std::uint64_t>(images, pages));
         } else {
             const std::string subject = where + ": an ImageJ hyperstack";
-            choose(mPlanes.series, 1, subject, "series", "--series");
+            choose(subject, {{mPlanes.series, 1, "series", "--series"}});
             std::uint64_t z = 0, each = 0, planes = 0;  // each: the images of one slice
             const bool sized = field.count("slices") != 0;
             const bool overflow = __builtin_mul_overflow(channels, frames, &each);
@@ -432,15 +449,15 @@ private:
             else if (!overflow && images % each == 0)
                 z = images / each;
             if (z == 0 || overflow || __builtin_mul_overflow(each, z, &planes) || planes != images)
-                throw FormatError(subject + " of " + std::to_string(channels) + " channels, " +
-                                  (sized ? std::to_string(z) : std::string("some")) +
-                                  " slices and " + std::to_string(frames) + " frames in " +
-                                  std::to_string(images) +
-                                  " images (expected channels x slices "
-                                  "x frames images)");
-            const std::uint64_t c =
-                choose(mPlanes.channel, channels, subject, "channel", "--channel");
-            const std::uint64_t t = choose(mPlanes.frame, frames, subject, "frame", "--frame");
+                throw FormatError(
+                    subject + " of " + detail::counted(channels, "channel") + ", " +
+                    (sized ? detail::counted(z, "slice") : std::string("some slices")) + " and " +
+                    detail::counted(frames, "frame") + " in " + detail::counted(images, "image") +
+                    " (expected channels x slices x frames images)");
+            const std::vector<std::uint64_t> ct =
+                choose(subject, {{mPlanes.channel, channels, "channel", "--channel"},
+                                 {mPlanes.frame, frames, "frame", "--frame"}});
+            const std::uint64_t c = ct[0], t = ct[1];
             slices.slices = z;
             slices.first = c + channels * z * t;
             slices.stride = channels;
@@ -514,7 +531,14 @@ private:
     /// time points are a warning. XML that does not parse is a warning too.
     SliceMap applyOme(const char* text, const std::string& where, std::size_t pages, bool folder)
     {
-        const OmeInfo info = parseOme(text, std::filesystem::path(where).filename().string());
+        // The planes wanted (a choice not given is the first; choose refuses it where there are
+        // more), so that the parse keeps what places them only.
+        detail::OmeChoice want;
+        want.series = std::size_t(mPlanes.series.value_or(0));
+        want.channel = mPlanes.channel.value_or(0);
+        want.timePoint = mPlanes.frame.value_or(0);
+        want.pages = pages;
+        const OmeInfo info = parseOme(text, std::filesystem::path(where).filename().string(), want);
         const std::string plain = "; its pages are taken as the slices, at spacing 1";
         if (!info.error.empty()) {
             mWarnings.push_back(
@@ -522,7 +546,7 @@ private:
             return onlyOne(where, pages);
         }
         if (!info.ome) return onlyOne(where, pages);  // XML in OME's namespace, not OME's document
-        if (info.images.empty()) {
+        if (info.images == 0) {
             mWarnings.push_back(
                 {where + ": its OME-XML " +
                  (info.binaryOnly.empty() ? std::string("describes no image")
@@ -531,36 +555,29 @@ private:
                  plain});
             return onlyOne(where, pages);
         }
+        const OmeImage& o = info.image;
         SliceMap slices;
-        std::size_t series = 0;
         if (folder) {
-            const OmeImage& im = info.images[0];
-            if (im.sizeC > 1 || im.sizeT > 1)
-                mWarnings.push_back(
-                    {where + ": its OME-XML describes " + std::to_string(im.sizeC) +
-                     (im.sizeC == 1 ? " channel and " : " channels and ") +
-                     std::to_string(im.sizeT) + (im.sizeT == 1 ? " time point" : " time points") +
-                     "; the folder's files are stacked in the order of their names, as slices "
-                     "of one volume"});
+            if (o.sizeC > 1 || o.sizeT > 1)
+                mWarnings.push_back({where + ": its OME-XML describes " +
+                                     detail::counted(o.sizeC, "channel") + " and " +
+                                     detail::counted(o.sizeT, "time point") +
+                                     "; the folder's files are stacked in the order of their "
+                                     "names, as slices of one volume"});
             slices.slices = pages;
         } else {
             const std::string subject = where + ": an OME-TIFF";
-            series = std::size_t(
-                choose(mPlanes.series, info.images.size(), subject, "series", "--series"));
-            const OmeImage& im = info.images[series];
-            const std::string of =
-                subject +
-                (info.images.size() > 1 ? "'s series " + std::to_string(series) : std::string());
-            const std::uint64_t c = choose(mPlanes.channel, im.sizeC, of, "channel", "--channel");
-            const std::uint64_t t = choose(mPlanes.frame, im.sizeT, of, "time point", "--frame");
+            choose(subject, {{mPlanes.series, info.images, "series", "--series"}});
+            choose(info.images > 1 ? subject + "'s series " + std::to_string(want.series) : subject,
+                   {{mPlanes.channel, o.sizeC, "channel", "--channel"},
+                    {mPlanes.frame, o.sizeT, "time point", "--frame"}});
             try {
-                slices.listed = detail::omePlanePages(info, series, c, t, pages);
+                slices.listed = detail::omePlanePages(info, want);
             } catch (const FormatError& e) {
                 throw FormatError(where + ": " + e.what());
             }
             slices.slices = slices.listed.size();
         }
-        const OmeImage& o = info.images[series];
         // The sizes given, in the unit of the first of them where their units differ; an axis
         // of no size among axes of one (z of a stack, for a folder every z) is said.
         const char* axes[3] = {"X", "Y", "Z"};
@@ -662,6 +679,7 @@ private:
     std::vector<std::string> mFiles;
     std::vector<SourceWarning> mWarnings;
     TiffPtr mMulti;  ///< a multi-page file, open for the source's life
+    std::vector<std::uint64_t> mDirectories;  ///< where its pages' directories lie
     /// The images of an ImageJ stack written with one directory (openContiguous).
     std::unique_ptr<detail::VoxelStream> mContiguous;
     bool mSwap = false;  ///< mContiguous's samples are of the other byte order

@@ -134,65 +134,133 @@ std::map<std::string, std::string> imageJFields(const char* text)
 
 const char* const kOmeNamespace = "http://www.openmicroscopy.org/Schemas/OME/";
 
-OmeInfo parseOme(const char* xml, const std::string& fileName)
+std::string counted(std::uint64_t n, const std::string& noun)
 {
-    struct Uuid {
-        std::string file, text;
-        OmeTiffData* of = nullptr;  ///< its TiffData (the images' vectors are complete by then)
-        std::size_t image = 0, index = 0;
-    };
+    return std::to_string(n) + " " + noun + (n == 1 || noun == "series" ? "" : "s");
+}
+
+namespace {
+
+/// The OME elements the reader looks at, by their place under the root.
+enum class OmeNode { Other, Ome, Image, Pixels, Channel, TiffData, Uuid, BinaryOnly };
+
+constexpr std::size_t kOmeDepth = 256;  ///< elements nested deeper stop the parse
+
+/// @p v without the white space around it.
+std::string trimmed(const std::string& v)
+{
+    const auto first = v.find_first_not_of(" \t\r\n");
+    return first == std::string::npos ? std::string()
+                                      : v.substr(first, v.find_last_not_of(" \t\r\n") - first + 1);
+}
+
+/// The chosen planes' strides and base, once the image's sizes and its first Channel are known.
+void placeChosen(OmeImage& im, const OmeChoice& choice)
+{
+    if (im.samplesPerPixel > 1 && im.sizeC % im.samplesPerPixel == 0)
+        im.sizeC /= im.samplesPerPixel;
+    else
+        im.samplesPerPixel = 1;
+    const std::string& order = im.order;
+    std::array<std::uint64_t, 3> stride{};
+    bool letters = order.size() == 5 && order.compare(0, 2, "XY") == 0;
+    std::uint64_t planes = 1;
+    bool overflow = false;
+    for (std::size_t i = 2; letters && i < 5; ++i) {
+        const std::size_t axis = std::string("ZCT").find(order[i]);
+        if (axis == std::string::npos || stride[axis] != 0) {
+            letters = false;
+            break;
+        }
+        stride[axis] = planes;
+        const std::uint64_t size = axis == 0 ? im.sizeZ : axis == 1 ? im.sizeC : im.sizeT;
+        overflow = overflow || __builtin_mul_overflow(planes, size, &planes);
+    }
+    if (!letters)
+        im.invalid = "its OME-XML gives DimensionOrder \"" + order +
+                     "\" (expected XY and then Z, C and T in some order)";
+    else if (im.sizeZ == 0 || im.sizeC == 0 || im.sizeT == 0)
+        im.invalid = "its OME-XML gives SizeZ " + std::to_string(im.sizeZ) + ", SizeC " +
+                     std::to_string(im.sizeC) + " and SizeT " + std::to_string(im.sizeT) +
+                     " (expected at least 1 each)";
+    else if (overflow)
+        im.invalid = "its OME-XML gives SizeZ " + std::to_string(im.sizeZ) + ", SizeC " +
+                     std::to_string(im.sizeC) + " and SizeT " + std::to_string(im.sizeT) +
+                     ", 2^64 planes or more";
+    if (!im.invalid.empty() || choice.channel >= im.sizeC || choice.timePoint >= im.sizeT) return;
+    im.planeBase = choice.channel * stride[1] + choice.timePoint * stride[2];
+    im.zStride = stride[0];
+    im.planeStride = stride;
+    im.planes = planes;
+}
+
+}  // namespace
+
+OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& choice)
+{
     struct State {
         XML_Parser parser = nullptr;
+        const OmeChoice* choice = nullptr;
+        const std::string* fileName = nullptr;
         OmeInfo info;
-        std::vector<std::string> path;  ///< local names, "" for other namespaces
+        std::size_t depth = 0;
+        std::array<OmeNode, 6> path{};  ///< the elements down to depth 6
         std::string rootUuid;
-        std::vector<Uuid> uuids;
+        bool chosen = false;  ///< inside the chosen <Image>
+        bool placed = false;  ///< placeChosen ran for it
+        bool channelSeen = false;
+        long run = -1;              ///< the run of the <TiffData> open, if it placed chosen planes
+        bool tiffDataUuid = false;  ///< the open <TiffData> has a <UUID>
         bool inUuid = false;
-    } state;
-    OmeInfo& result = state.info;
+        std::string uuidFile, uuidText;
+        bool self = false;               ///< a TiffData is this file's by its name, or has no UUID
+        std::vector<std::string> names;  ///< other files' names judged by name (up to 2)
+    } st;
+    st.choice = &choice;
+    st.fileName = &fileName;
+    OmeInfo& result = st.info;
     if (std::strlen(xml) > (std::size_t(1) << 30)) {
         result.ome = true;
         result.error = "longer than 1 GiB";
         return result;
     }
-    state.parser = XML_ParserCreateNS(nullptr, '|');
-    if (!state.parser) throw std::bad_alloc();
-    XML_SetUserData(state.parser, &state);
+    st.parser = XML_ParserCreateNS(nullptr, '|');
+    if (!st.parser) throw std::bad_alloc();
+    XML_SetUserData(st.parser, &st);
+    static const char* const kNames[] = {"",        "OME",      "Image", "Pixels",
+                                         "Channel", "TiffData", "UUID",  "BinaryOnly"};
     XML_SetElementHandler(
-        state.parser,
+        st.parser,
         [](void* data, const XML_Char* qualified, const XML_Char** attributes) {
-            State& st = *static_cast<State*>(data);
-            OmeInfo& o = st.info;
+            State& s = *static_cast<State*>(data);
+            OmeInfo& o = s.info;
+            auto stop = [&](const std::string& why) {
+                if (o.error.empty()) o.error = why;
+                XML_StopParser(s.parser, XML_FALSE);
+            };
             try {
+                if (++s.depth > kOmeDepth) {
+                    stop("elements nested deeper than " + std::to_string(kOmeDepth));
+                    return;
+                }
                 const char* bar = std::strrchr(qualified, '|');
-                const bool inOme =
-                    bar && std::strncmp(qualified, kOmeNamespace, std::strlen(kOmeNamespace)) == 0;
-                st.path.push_back(inOme ? std::string(bar + 1) : std::string());
+                OmeNode node = OmeNode::Other;
+                if (bar && std::strncmp(qualified, kOmeNamespace, std::strlen(kOmeNamespace)) == 0)
+                    for (int k = 1; k < 8; ++k)
+                        if (std::strcmp(bar + 1, kNames[k]) == 0) node = OmeNode(k);
+                if (s.depth <= s.path.size()) s.path[s.depth - 1] = node;
+                auto at = [&](std::initializer_list<OmeNode> nodes) {
+                    if (s.depth != nodes.size()) return false;
+                    std::size_t i = 0;
+                    for (OmeNode n : nodes)
+                        if (s.path[i++] != n) return false;
+                    return true;
+                };
                 auto attribute = [&](const char* key) -> const char* {
                     for (const XML_Char** a = attributes; *a; a += 2)
                         if (std::strcmp(a[0], key) == 0) return a[1];
                     return nullptr;
                 };
-                auto at = [&](std::initializer_list<const char*> names) {
-                    if (st.path.size() != names.size()) return false;
-                    std::size_t i = 0;
-                    for (const char* n : names)
-                        if (st.path[i++] != n) return false;
-                    return true;
-                };
-                if (st.path.size() == 1) {
-                    o.ome = at({"OME"});
-                    if (!o.ome) {
-                        XML_StopParser(st.parser, XML_FALSE);
-                        return;
-                    }
-                    if (const char* u = attribute("UUID")) st.rootUuid = u;
-                }
-                if (at({"OME", "Image"})) o.images.emplace_back();
-                if (at({"OME", "BinaryOnly"}))
-                    if (const char* f = attribute("MetadataFile")) o.binaryOnly = f;
-                if (o.images.empty() || !o.error.empty()) return;
-                OmeImage& image = o.images.back();
                 auto whole = [&](const char* key, std::uint64_t fallback) -> std::uint64_t {
                     const char* v = attribute(key);
                     if (!v) return fallback;
@@ -200,185 +268,240 @@ OmeInfo parseOme(const char* xml, const std::string& fileName)
                     errno = 0;
                     const unsigned long long n = std::strtoull(v, &end, 10);
                     if (end == v || *end != '\0' || errno != 0 || *v == '-') {
-                        o.error = st.path.back() + " " + key + "=\"" + v + "\" is no whole number";
+                        stop(std::string(kNames[int(node)]) + " " + key + "=\"" + v +
+                             "\" is no whole number");
                         return fallback;
                     }
                     return n;
                 };
-                if (at({"OME", "Image", "Pixels"})) {
-                    image.sizeZ = whole("SizeZ", 1);
-                    image.sizeC = whole("SizeC", 1);
-                    image.sizeT = whole("SizeT", 1);
-                    if (const char* v = attribute("DimensionOrder")) image.order = v;
+                using N = OmeNode;
+                if (s.depth == 1) {
+                    o.ome = node == N::Ome;
+                    if (!o.ome) {
+                        XML_StopParser(s.parser, XML_FALSE);
+                        return;
+                    }
+                    if (const char* u = attribute("UUID")) s.rootUuid = u;
+                    s.rootUuid = trimmed(s.rootUuid);
+                } else if (at({N::Ome, N::Image})) {
+                    s.chosen = o.images++ == s.choice->series;
+                } else if (at({N::Ome, N::BinaryOnly})) {
+                    if (const char* f = attribute("MetadataFile")) o.binaryOnly = f;
+                } else if (at({N::Ome, N::Image, N::Pixels}) && s.chosen) {
+                    OmeImage& im = o.image;
+                    im.sizeZ = whole("SizeZ", 1);
+                    im.sizeC = whole("SizeC", 1);
+                    im.sizeT = whole("SizeT", 1);
+                    if (const char* v = attribute("DimensionOrder")) im.order = v;
                     const char* axes[3] = {"X", "Y", "Z"};
                     for (std::size_t a = 0; a < 3; ++a) {
                         const std::string key = std::string("PhysicalSize") + axes[a];
-                        if (const char* v = attribute(key.c_str())) image.physical[a] = v;
-                        if (const char* u = attribute((key + "Unit").c_str())) image.unit[a] = u;
+                        if (const char* v = attribute(key.c_str())) im.physical[a] = v;
+                        if (const char* u = attribute((key + "Unit").c_str())) im.unit[a] = u;
                     }
-                } else if (at({"OME", "Image", "Pixels", "TiffData"})) {
-                    OmeTiffData d;
-                    d.ifdGiven = attribute("IFD") != nullptr;
-                    d.countGiven = attribute("PlaneCount") != nullptr;
-                    d.ifd = whole("IFD", 0);
-                    d.planeCount = whole("PlaneCount", 0);
-                    d.firstZ = whole("FirstZ", 0);
-                    d.firstC = whole("FirstC", 0);
-                    d.firstT = whole("FirstT", 0);
-                    image.tiffData.push_back(d);
-                } else if (at({"OME", "Image", "Pixels", "TiffData", "UUID"})) {
+                } else if (at({N::Ome, N::Image, N::Pixels, N::Channel}) && s.chosen &&
+                           !s.channelSeen) {
+                    s.channelSeen = true;
+                    o.image.samplesPerPixel =
+                        std::max<std::uint64_t>(1, whole("SamplesPerPixel", 1));
+                } else if (at({N::Ome, N::Image, N::Pixels, N::TiffData})) {
+                    s.run = -1;
+                    s.tiffDataUuid = false;
+                    if (!s.chosen) return;
+                    OmeImage& im = o.image;
+                    im.hasTiffData = true;
+                    if (!s.placed) {
+                        placeChosen(im, *s.choice);
+                        s.placed = true;
+                    }
+                    const std::uint64_t first[3] = {whole("FirstZ", 0), whole("FirstC", 0),
+                                                    whole("FirstT", 0)};
+                    const std::uint64_t sizes[3] = {im.sizeZ, im.sizeC, im.sizeT};
+                    const bool ifdGiven = attribute("IFD") != nullptr;
+                    const bool countGiven = attribute("PlaneCount") != nullptr;
+                    const std::uint64_t ifd = whole("IFD", 0), count = whole("PlaneCount", 0);
+                    if (!im.invalid.empty() || !o.error.empty() || im.planes == 0) return;
+                    const char* names[3] = {"FirstZ", "FirstC", "FirstT"};
+                    for (int a = 0; a < 3; ++a)
+                        if (first[a] >= sizes[a]) {
+                            im.invalid = std::string("its OME-XML gives a TiffData ") + names[a] +
+                                         " " + std::to_string(first[a]) + " where Size" + "ZCT"[a] +
+                                         " is " + std::to_string(sizes[a]) +
+                                         " (expected planes counted from 0)";
+                            return;
+                        }
+                    const std::uint64_t q0 = first[0] * im.planeStride[0] +
+                                             first[1] * im.planeStride[1] +
+                                             first[2] * im.planeStride[2];
+                    const std::uint64_t n = std::min(countGiven ? count
+                                                     : ifdGiven ? 1
+                                                                : s.choice->pages,
+                                                     im.planes - q0);
+                    // The chosen planes are base + z * step: those in [q0, q0 + n) are a run of z.
+                    const std::uint64_t base = im.planeBase, step = im.zStride;
+                    const std::uint64_t last = base + (im.sizeZ - 1) * step;
+                    if (n == 0 || last < q0 || base >= q0 + n) return;
+                    OmeRun r;
+                    r.zFirst = base >= q0 ? 0 : (q0 - base - 1) / step + 1;
+                    r.zLast = std::min(im.sizeZ - 1, (q0 + n - 1 - base) / step);
+                    if (r.zFirst > r.zLast) return;
+                    r.beyond = __builtin_add_overflow(ifd, base + r.zFirst * step - q0, &r.page);
+                    r.step = step;
+                    if (im.runs.size() >= 2 * s.choice->pages + 1024) {
+                        im.tooManyRuns = true;
+                        return;
+                    }
+                    im.runs.push_back(r);
+                    s.run = long(im.runs.size() - 1);
+                } else if (at({N::Ome, N::Image, N::Pixels, N::TiffData, N::Uuid})) {
+                    s.tiffDataUuid = true;
+                    s.inUuid = true;
                     const char* file = attribute("FileName");
-                    st.uuids.push_back({file ? file : "", "", nullptr, o.images.size() - 1,
-                                        image.tiffData.size() - 1});
-                    st.inUuid = true;
+                    s.uuidFile = file ? file : "";
+                    s.uuidText.clear();
                 }
             } catch (...) {  // nothing may cross expat's C frames
-                o.error = "out of memory";
-                XML_StopParser(st.parser, XML_FALSE);
+                stop("out of memory");
             }
         },
         [](void* data, const XML_Char*) {
-            State& st = *static_cast<State*>(data);
-            st.inUuid = false;
-            if (!st.path.empty()) st.path.pop_back();
+            State& s = *static_cast<State*>(data);
+            const OmeNode node = s.depth <= s.path.size() ? s.path[s.depth - 1] : OmeNode::Other;
+            const std::size_t depth = s.depth--;
+            if (depth > s.path.size()) return;
+            try {
+                if (node == OmeNode::Uuid && depth == 5 && s.inUuid) {
+                    s.inUuid = false;
+                    // A UUID pretty-printed over lines is the same UUID; a FileName that is this
+                    // file's own is this file, whatever its UUID says.
+                    const std::string text = trimmed(s.uuidText);
+                    OmeRun* r = s.run >= 0 ? &s.info.image.runs[std::size_t(s.run)] : nullptr;
+                    if (s.uuidFile == *s.fileName) {
+                        s.self = true;
+                    } else if (!s.rootUuid.empty() && !text.empty()) {
+                        if (text != s.rootUuid && r)
+                            r->file = s.uuidFile.empty() ? text : s.uuidFile;
+                    } else if (!s.uuidFile.empty()) {
+                        if (s.names.size() < 2 &&
+                            std::find(s.names.begin(), s.names.end(), s.uuidFile) == s.names.end())
+                            s.names.push_back(s.uuidFile);
+                        if (r) {
+                            r->file = s.uuidFile;
+                            r->byName = true;
+                        }
+                    }
+                } else if (node == OmeNode::TiffData && depth == 4) {
+                    if (!s.tiffDataUuid) s.self = true;
+                    s.run = -1;
+                } else if (node == OmeNode::Pixels && depth == 3 && s.chosen && !s.placed) {
+                    placeChosen(s.info.image, *s.choice);
+                    s.placed = true;
+                }
+            } catch (...) {
+                if (s.info.error.empty()) s.info.error = "out of memory";
+                XML_StopParser(s.parser, XML_FALSE);
+            }
         });
-    XML_SetCharacterDataHandler(state.parser, [](void* data, const XML_Char* text, int length) {
-        State& st = *static_cast<State*>(data);
-        if (!st.inUuid) return;
+    XML_SetCharacterDataHandler(st.parser, [](void* data, const XML_Char* text, int length) {
+        State& s = *static_cast<State*>(data);
+        if (!s.inUuid || s.uuidText.size() > 4096) return;  // a UUID is 45 characters
         try {
-            st.uuids.back().text.append(text, std::size_t(length));
+            s.uuidText.append(text, std::size_t(length));
         } catch (...) {
-            st.info.error = "out of memory";
-            XML_StopParser(st.parser, XML_FALSE);
+            s.info.error = "out of memory";
+            XML_StopParser(s.parser, XML_FALSE);
         }
     });
-    const bool parsed = XML_Parse(state.parser, xml, int(std::strlen(xml)), 1) != XML_STATUS_ERROR;
-    if (!parsed && result.error.empty() && XML_GetErrorCode(state.parser) != XML_ERROR_ABORTED)
-        result.error = std::string(XML_ErrorString(XML_GetErrorCode(state.parser))) + " at line " +
-                       std::to_string(XML_GetCurrentLineNumber(state.parser));
-    XML_ParserFree(state.parser);
-    // A UUID pretty-printed over lines is the same UUID; a FileName that is this file's own is
-    // this file, whatever its UUID says.
-    auto trim = [](const std::string& v) {
-        const auto first = v.find_first_not_of(" \t\r\n");
-        return first == std::string::npos
-                   ? std::string()
-                   : v.substr(first, v.find_last_not_of(" \t\r\n") - first + 1);
-    };
-    const std::string root = trim(state.rootUuid);
-    std::set<std::string> named;  ///< other names than this file's, of UUIDs judged by name
-    bool self = false;            ///< a UUID names this file by its name
-    for (Uuid& u : state.uuids) {
-        const std::string text = trim(u.text);
-        u.of = &result.images[u.image].tiffData[u.index];
-        if (u.file == fileName) {
-            self = true;
-        } else if (!root.empty() && !text.empty()) {
-            if (text != root) u.of->otherFile = u.file.empty() ? text : u.file;
-        } else if (!u.file.empty()) {
-            named.insert(u.file);
-        }
-    }
-    // One other name and not this one: this file, renamed. Otherwise each names another file.
-    if (!named.empty() && (self || named.size() > 1))
-        for (const Uuid& u : state.uuids)
-            if (u.of->otherFile.empty() && named.count(u.file)) u.of->otherFile = u.file;
+    const bool parsed = XML_Parse(st.parser, xml, int(std::strlen(xml)), 1) != XML_STATUS_ERROR;
+    if (!parsed && result.error.empty() && XML_GetErrorCode(st.parser) != XML_ERROR_ABORTED)
+        result.error = std::string(XML_ErrorString(XML_GetErrorCode(st.parser))) + " at line " +
+                       std::to_string(XML_GetCurrentLineNumber(st.parser));
+    XML_ParserFree(st.parser);
+    if (result.images > choice.series && !st.placed) placeChosen(result.image, choice);
+    // Names of files judged by name: one other name and not this one is this file, renamed;
+    // otherwise each names another file.
+    if (!(st.names.size() > 1 || (st.names.size() == 1 && st.self)))
+        for (OmeRun& r : result.image.runs)
+            if (r.byName) r.file.clear();
     return result;
 }
 
-std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, std::size_t image, std::uint64_t c,
-                                         std::uint64_t t, std::uint64_t pages)
+std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& choice)
 {
-    const OmeImage& im = info.images.at(image);
-    // The planes' index: the letters after XY, first fastest.
-    const std::string& order = im.order;
-    std::array<std::uint64_t, 3> size{}, stride{};
-    bool valid = order.size() == 5 && order.compare(0, 2, "XY") == 0;
-    std::uint64_t planes = 1;
-    for (std::size_t i = 2; valid && i < 5; ++i) {
-        const std::size_t axis = std::string("ZCT").find(order[i]);
-        if (axis == std::string::npos || stride[axis] != 0) {
-            valid = false;
-            break;
-        }
-        size[axis] = axis == 0 ? im.sizeZ : axis == 1 ? im.sizeC : im.sizeT;
-        stride[axis] = planes;
-        if (size[axis] == 0 || __builtin_mul_overflow(planes, size[axis], &planes)) valid = false;
-    }
-    if (!valid)
-        throw FormatError("its OME-XML gives DimensionOrder \"" + order + "\" for SizeZ " +
-                          std::to_string(im.sizeZ) + ", SizeC " + std::to_string(im.sizeC) +
-                          " and SizeT " + std::to_string(im.sizeT) +
-                          " (expected XY and then Z, C and T in some order, each of at least "
-                          "one plane, and fewer than 2^64 planes)");
-    if (c >= im.sizeC || t >= im.sizeT)
-        throw FormatError("its OME-XML gives " + std::to_string(im.sizeC) + " channels and " +
-                          std::to_string(im.sizeT) + " time points, so no channel " +
-                          std::to_string(c) + " at time point " + std::to_string(t));
-    if (im.sizeZ > pages)
-        throw FormatError("its OME-XML gives SizeZ " + std::to_string(im.sizeZ) +
-                          ", but the file has " + std::to_string(pages) +
-                          (pages == 1 ? " page" : " pages") + " (expected a page a plane)");
-    auto index = [&](std::uint64_t z, std::uint64_t cc, std::uint64_t tt) {
-        return z * stride[0] + cc * stride[1] + tt * stride[2];
-    };
+    const OmeImage& im = info.image;
+    if (!im.invalid.empty()) throw FormatError(im.invalid);
+    if (choice.channel >= im.sizeC || choice.timePoint >= im.sizeT)
+        throw FormatError("its OME-XML gives " + counted(im.sizeC, "channel") + " and " +
+                          counted(im.sizeT, "time point") + ", so no channel " +
+                          std::to_string(choice.channel) + " at time point " +
+                          std::to_string(choice.timePoint));
     auto plane = [&](std::uint64_t z) {
-        return "plane z " + std::to_string(z) + " of channel " + std::to_string(c) +
-               " and time point " + std::to_string(t);
+        return "plane z " + std::to_string(z) + " of channel " + std::to_string(choice.channel) +
+               " and time point " + std::to_string(choice.timePoint);
     };
-    const std::uint64_t base = index(0, c, t), count = im.sizeZ;
-    constexpr std::uint64_t kNone = ~std::uint64_t(0), kBeyond = kNone - 1;
-    std::vector<std::uint64_t> page(count, kNone);
-    // The next plane at or after z that no TiffData has placed yet (the first to cover a plane
-    // decides), so that TiffData over the same planes cost no more than their count.
+    const std::uint64_t count = im.sizeZ, pages = choice.pages;
+    if (!im.hasTiffData && info.images > 1)
+        throw FormatError("its OME-XML gives series " + std::to_string(choice.series) + " of " +
+                          std::to_string(info.images) +
+                          " no TiffData, so which pages hold its planes is not known (expected "
+                          "TiffData in a file of several series)");
+    if (im.tooManyRuns)
+        throw FormatError("its OME-XML has more TiffData for the planes of channel " +
+                          std::to_string(choice.channel) + " and time point " +
+                          std::to_string(choice.timePoint) + " than a file of " +
+                          counted(pages, "page") + " can use");
+    if (count > pages) {
+        for (const OmeRun& r : im.runs)
+            if (!r.file.empty())
+                throw FormatError("its OME-XML puts " + plane(r.zFirst) + " in another file (" +
+                                  r.file + "); expected its planes in this file");
+        throw FormatError("its OME-XML gives SizeZ " + std::to_string(count) +
+                          ", but the file has " + counted(pages, "page") +
+                          " (expected a page a plane)");
+    }
+    constexpr std::size_t kNone = ~std::size_t(0);
+    std::vector<std::uint64_t> page(count);
+    if (!im.hasTiffData) {
+        // The only image, without TiffData: its planes a page each, as Bio-Formats reads it.
+        for (std::uint64_t z = 0; z < count; ++z) {
+            page[z] = im.planeBase + z * im.zStride;
+            if (page[z] >= pages)
+                throw FormatError("its OME-XML has no TiffData, and " + plane(z) + ", its plane " +
+                                  std::to_string(page[z]) + ", is beyond the file's " +
+                                  counted(pages, "page"));
+        }
+        return page;
+    }
+    // The last run that places a plane decides: runs taken from the last, each placing the
+    // planes no later one placed (next[z]: the first such plane at or after z).
+    std::vector<std::size_t> owner(count, kNone);
     std::vector<std::uint64_t> next(count + 1);
     for (std::uint64_t z = 0; z <= count; ++z) next[z] = z;
     auto unplaced = [&](std::uint64_t z) {
         while (next[z] != z) z = next[z] = next[next[z]];
         return z;
     };
-    if (im.tiffData.empty()) {
-        // Without TiffData the images' planes follow one another, a page each.
-        std::uint64_t first = 0;
-        for (std::size_t i = 0; i < image; ++i) {
-            const OmeImage& o = info.images[i];
-            std::uint64_t n = 0;
-            if (__builtin_mul_overflow(o.sizeZ, o.sizeC, &n) ||
-                __builtin_mul_overflow(n, o.sizeT, &n) || __builtin_add_overflow(first, n, &first))
-                first = kNone;
-        }
-        for (std::uint64_t z = 0; z < count; ++z)
-            if (first == kNone || __builtin_add_overflow(first, base + z * stride[0], &page[z]))
-                page[z] = kBeyond;
-    } else {
-        // Each TiffData places a run of planes; the planes of this channel and time point are
-        // base + z * stride[0], so the run's part of them is a range of z.
-        for (const OmeTiffData& d : im.tiffData) {
-            if (d.firstZ >= im.sizeZ || d.firstC >= im.sizeC || d.firstT >= im.sizeT) continue;
-            const std::uint64_t q0 = index(d.firstZ, d.firstC, d.firstT);
-            std::uint64_t n = d.countGiven ? d.planeCount : d.ifdGiven ? 1 : pages;
-            n = std::min(n, planes - q0);
-            if (n == 0 || base + (count - 1) * stride[0] < q0 || base >= q0 + n) continue;
-            const std::uint64_t s = stride[0];
-            const std::uint64_t zFirst = base >= q0 ? 0 : (q0 - base - 1) / s + 1;
-            const std::uint64_t zLast = std::min(count - 1, (q0 + n - 1 - base) / s);
-            for (std::uint64_t z = unplaced(zFirst); z <= zLast; z = unplaced(z + 1)) {
-                next[z] = z + 1;
-                const std::uint64_t q = base + z * s;
-                if (!d.otherFile.empty())
-                    throw FormatError("its OME-XML puts " + plane(z) + " in another file (" +
-                                      d.otherFile + "); expected its planes in this file");
-                if (__builtin_add_overflow(d.ifd, q - q0, &page[z])) page[z] = kBeyond;
-            }
+    for (std::size_t i = im.runs.size(); i-- > 0;) {
+        const OmeRun& r = im.runs[i];
+        for (std::uint64_t z = unplaced(r.zFirst); z <= r.zLast; z = unplaced(z + 1)) {
+            next[z] = z + 1;
+            owner[z] = i;
         }
     }
     for (std::uint64_t z = 0; z < count; ++z) {
-        if (page[z] == kNone) throw FormatError("its OME-XML places " + plane(z) + " on no page");
-        if (page[z] >= pages)
-            throw FormatError(
-                "its OME-XML places " + plane(z) + " on page " +
-                (page[z] == kBeyond ? std::string("2^64 or beyond") : std::to_string(page[z])) +
-                ", but the file has " + std::to_string(pages) + (pages == 1 ? " page" : " pages"));
+        if (owner[z] == kNone) throw FormatError("its OME-XML places " + plane(z) + " on no page");
+        const OmeRun& r = im.runs[owner[z]];
+        if (!r.file.empty())
+            throw FormatError("its OME-XML puts " + plane(z) + " in another file (" + r.file +
+                              "); expected its planes in this file");
+        std::uint64_t p = 0;
+        const bool beyond = r.beyond || __builtin_mul_overflow(z - r.zFirst, r.step, &p) ||
+                            __builtin_add_overflow(r.page, p, &p);
+        if (beyond || p >= pages)
+            throw FormatError("its OME-XML places " + plane(z) + " on page " +
+                              (beyond ? std::string("2^64 or beyond") : std::to_string(p)) +
+                              ", but the file has " + counted(pages, "page"));
+        page[z] = p;
     }
     return page;
 }

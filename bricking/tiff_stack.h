@@ -27,6 +27,9 @@ std::vector<std::string> orderSlices(const std::string& folder,
                                      const std::vector<std::string>& files,
                                      std::vector<SourceWarning>& warnings);
 
+/// "2 channels", "1 time point": @p n and @p noun, plural but for 1 ("series" is its own).
+std::string counted(std::uint64_t n, const std::string& noun);
+
 /// Whether @p text is a number and nothing else (strtod's syntax), then in @p value.
 bool wholeTextNumber(const std::string& text, double& value);
 
@@ -37,49 +40,68 @@ std::map<std::string, std::string> imageJFields(const char* text);
 /// OME's XML namespaces (one a schema version) all begin so.
 extern const char* const kOmeNamespace;
 
-/// One <TiffData> of an image: PlaneCount pages from page IFD hold the image's planes from
-/// (FirstZ, FirstC, FirstT) on, in its DimensionOrder.
-struct OmeTiffData {
-    std::uint64_t ifd = 0, firstZ = 0, firstC = 0, firstT = 0;
-    bool ifdGiven = false;
-    bool countGiven = false;
-    std::uint64_t planeCount = 0;  ///< where countGiven
-    std::string otherFile;         ///< the file (or UUID) its pages are in, where not this one
+/// The planes of an OME-TIFF a reader wants (numbers from 0): parseOme keeps what places them,
+/// and of the other series no more than their count.
+struct OmeChoice {
+    std::size_t series = 0;
+    std::uint64_t channel = 0, timePoint = 0;
+    std::uint64_t pages = 0;  ///< the file's (a TiffData without IFD or PlaneCount covers them)
 };
 
-/// One <Image> of an OME-XML document: a series.
+/// The chosen planes one <TiffData> places: z planes zFirst to zLast on pages page,
+/// page + step, ... of this file or of another.
+struct OmeRun {
+    std::uint64_t zFirst = 0, zLast = 0, page = 0, step = 1;
+    bool beyond = false;  ///< its pages would pass 2^64
+    std::string file;     ///< the other file (its name, or its UUID) they are in; "" for this one
+    bool byName = false;  ///< file is a FileName, to be judged by the names of every UUID
+};
+
+/// The chosen <Image> (series), as its <Pixels> describe it.
 struct OmeImage {
-    std::uint64_t sizeZ = 1, sizeC = 1, sizeT = 1;
-    std::string order = "XYZCT";                        ///< DimensionOrder, first fastest
+    std::uint64_t sizeZ = 1, sizeT = 1;
+    std::uint64_t sizeC = 1;  ///< channels: SizeC over the first Channel's SamplesPerPixel
+    std::uint64_t samplesPerPixel = 1;  ///< where that divides SizeC (an RGB plane is one channel)
+    std::string order = "XYZCT";        ///< DimensionOrder, first fastest
     std::array<std::string, 3> physical;                ///< PhysicalSizeX/Y/Z ("": absent)
     std::array<std::string, 3> unit{"µm", "µm", "µm"};  ///< their units (OME's default: µm)
-    std::vector<OmeTiffData> tiffData;
+    bool hasTiffData = false;
+    std::vector<OmeRun> runs;  ///< in the document's order; where several place a plane, the last
+    bool tooManyRuns = false;  ///< more TiffData placed chosen planes than runs can keep
+    std::uint64_t planeBase = 0, zStride = 1;    ///< the chosen planes: planeBase + z * zStride
+    std::array<std::uint64_t, 3> planeStride{};  ///< of z, c and t in the planes' order
+    std::uint64_t planes = 0;                    ///< SizeZ x SizeC x SizeT (0: not placed)
+    std::string invalid;  ///< why the planes cannot be placed ("" where they can)
 };
 
-/// What an OME-TIFF's OME-XML (the first page's ImageDescription) says of its planes.
+/// What an OME-TIFF's OME-XML (the first page's ImageDescription) says of the chosen planes.
 struct OmeInfo {
-    bool ome = false;              ///< the root element is OME's <OME>
-    std::vector<OmeImage> images;  ///< the series, in the document's order
-    std::string binaryOnly;        ///< the metadata file a <BinaryOnly> stub names
-    std::string error;             ///< what was malformed ("" where all was read)
+    bool ome = false;        ///< the root element is OME's <OME>
+    std::size_t images = 0;  ///< <Image> elements: series
+    OmeImage image;          ///< the chosen series (where images > its number)
+    std::string binaryOnly;  ///< the metadata file a <BinaryOnly> stub names
+    std::string error;       ///< what was malformed ("" where all was read)
 };
 
-/// Reads the root <OME>, its <Image>s' <Pixels> and their <TiffData>, and <BinaryOnly>, by
-/// their place in the tree and OME's namespace (elements of others, as in annotations, are
-/// passed over). A <TiffData>'s <UUID> names this file where it is the root's UUID, or, without
-/// one, where every <UUID> names one file (a file renamed keeps its old name inside, and
-/// Bio-Formats reads it as itself). @p fileName: this file's name.
-OmeInfo parseOme(const char* xml, const std::string& fileName);
+/// Reads the root <OME>, the chosen <Image>'s <Pixels>, <Channel> and <TiffData>, and
+/// <BinaryOnly>, by their place in the tree and OME's namespace (elements of others, as in
+/// annotations, are passed over), in memory that grows with the file's pages, not with the XML.
+/// A <TiffData> places PlaneCount planes from (FirstZ, FirstC, FirstT) on, in DimensionOrder,
+/// on the pages from IFD on; without PlaneCount, one where IFD is given, else all the pages (as
+/// OME's schema says). Its <UUID> names another file where it is not the root's UUID, or,
+/// without one, where the UUIDs name more than one file, or another and this one (a TiffData
+/// without UUID is this file's; a file renamed keeps its old name inside, and Bio-Formats reads
+/// it as itself). @p fileName: this file's name.
+OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& choice = {});
 
-/// The pages of planes z = 0 .. SizeZ-1 of channel @p c and time point @p t of image @p image
-/// of @p info, in a file of @p pages pages: by the image's TiffData (the first that covers a
-/// plane decides; without PlaneCount, one page where IFD is given, else all that follow, as
-/// OME's schema says), or, for an image without TiffData, its planes one a page, after those
-/// of the images before it. @throw FormatError (what is wrong, without the file) naming a plane
-/// that no TiffData places, one placed beyond the file's pages or in another file, and a
-/// DimensionOrder other than XY and Z, C and T in some order.
-std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, std::size_t image, std::uint64_t c,
-                                         std::uint64_t t, std::uint64_t pages);
+/// The pages of planes z = 0 .. SizeZ-1 of the chosen channel and time point of @p info's image:
+/// for each, the last TiffData that places it decides (as Bio-Formats and tifffile read them);
+/// an image without TiffData, the only one of its file, has its planes a page each.
+/// @throw FormatError (what is wrong, without the file) naming a plane that no TiffData places,
+/// one placed beyond the file's pages or in another file, a TiffData's First beyond its size, a
+/// DimensionOrder other than XY and Z, C and T in some order, and a series without TiffData
+/// among several.
+std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& choice);
 
 /// Metres per OME length unit (OME's UnitsLength); 0 for the others (pixel, reference frame).
 double metresPer(const std::string& unit);

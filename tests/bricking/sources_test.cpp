@@ -1294,8 +1294,8 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
          "3 pages"},
         {"<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><Image><Pixels "
          "SizeZ=\"3\" DimensionOrder=\"XYZZT\"/></Image></OME>",
-         "its OME-XML gives DimensionOrder \"XYZZT\" for SizeZ 3, SizeC 1 and SizeT 1 (expected "
-         "XY and then Z, C and T in some order"},
+         "its OME-XML gives DimensionOrder \"XYZZT\" (expected XY and then Z, C and T in some "
+         "order)"},
         {ome("SizeZ=\"x3\""), "(expected"},
     };
     for (const auto& [xml, message] : refused) {
@@ -1440,8 +1440,8 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                    "unit=micron\nspacing=2\n",
                    2, 2);
     expectTiffRefused(path("hyper.tif"), {},
-                      "hyper.tif: an ImageJ hyperstack holds 2 channels; choose one with "
-                      "--channel (0 to 1)");
+                      "hyper.tif: an ImageJ hyperstack holds 2 channels and 2 frames; choose one "
+                      "of each with --channel (0 to 1) and --frame (0 to 1)");
     pick.channel = 1;
     expectTiffRefused(path("hyper.tif"), pick,
                       "hyper.tif: an ImageJ hyperstack holds 2 frames; choose one with --frame (0 "
@@ -1556,13 +1556,15 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     EXPECT_NE(s1->description().find("(series 1 of 2)"), std::string::npos);
     pick.series = 0;
     expectPages(*openTiffSource(two, pick), {6, 4, 3}, {0, 1, 2});
-    // Without TiffData, a series' planes follow those of the series before it.
+    // A series without TiffData among several: Bio-Formats would read the file's first pages,
+    // tifffile would drop the series, so neither is guessed.
     pick.series = 1;
-    expectPages(*openTiffSource(ome("follow.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
-                                    "<Image><Pixels SizeZ=\"3\"/></Image><Image><Pixels "
-                                    "SizeZ=\"2\"/></Image>"),
-                                pick),
-                {5, 3, 2}, {3, 4});
+    expectTiffRefused(ome("follow.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
+                          "<Image><Pixels SizeZ=\"3\"/></Image><Image><Pixels "
+                          "SizeZ=\"2\"/></Image>"),
+                      pick,
+                      "follow.ome.tif: its OME-XML gives series 1 of 2 no TiffData, so which "
+                      "pages hold its planes is not known");
     // A channel in another file (a multi-file set): the one in this file is read, the other
     // refused by the file's name.
     const std::string split =
@@ -1578,6 +1580,90 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     expectTiffRefused(split, pick,
                       "split.ome.tif: its OME-XML puts plane z 0 of channel 1 and time point 0 in "
                       "another file (other.ome.tif)");
+    // A TiffData without UUID is this file's: with one naming another file, that one is
+    // another file, not this one renamed.
+    pick = {};
+    pick.channel = 1;
+    expectTiffRefused(
+        ome("nouuid.ome.tif", Pages(2, {6, 4}),
+            "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\" "
+            "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstC=\"1\" PlaneCount=\"2\"><UUID "
+            "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
+        pick,
+        "its OME-XML puts plane z 0 of channel 1 and time point 0 in another file (b.ome.tif)");
+    // Time points, FirstT, and a DimensionOrder (XYZTC) in which t is not the slowest.
+    const std::string times =
+        ome("times.ome.tif", Pages(4, {6, 4}),
+            "<Image><Pixels DimensionOrder=\"XYZTC\" SizeZ=\"2\" SizeT=\"2\"><TiffData IFD=\"2\" "
+            "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstT=\"1\" PlaneCount=\"2\"/></Pixels>"
+            "</Image>");
+    expectTiffRefused(times, {},
+                      "an OME-TIFF holds 2 time points; choose one with --frame (0 to 1)");
+    pick = {};
+    pick.frame = 1;
+    auto t1 = openTiffSource(times, pick);
+    expectPages(*t1, {6, 4, 2}, {0, 1});
+    EXPECT_NE(t1->description().find("(time point 1 of 2)"), std::string::npos);
+    pick.frame = 0;
+    expectPages(*openTiffSource(times, pick), {6, 4, 2}, {2, 3});
+    // Z not fastest (XYCZT): channel 1's planes are every other one, and a run that starts
+    // between two of them (FirstZ 1, FirstC 0: plane 2) places the next (plane 3, z 1).
+    pick = {};
+    pick.channel = 1;
+    expectPages(*openTiffSource(
+                    ome("runs.ome.tif", Pages(6, {6, 4}),
+                        "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" SizeC=\"2\">"
+                        "<TiffData IFD=\"2\" FirstZ=\"1\" PlaneCount=\"4\"/><TiffData IFD=\"0\" "
+                        "PlaneCount=\"2\"/></Pixels></Image>"),
+                    pick),
+                {6, 4, 3}, {1, 3, 5});
+    // Without IFD or PlaneCount a TiffData takes the file's pages from its plane on; where
+    // several place a plane, the last decides, as Bio-Formats and tifffile read them.
+    pick.channel = 1;
+    expectPages(*openTiffSource(ome("all.ome.tif", Pages(6, {6, 4}),
+                                    "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData/></Pixels>"
+                                    "</Image>"),
+                                pick),
+                {6, 4, 3}, {3, 4, 5});
+    expectPages(*openTiffSource(ome("later.ome.tif", Pages(5, {6, 4}),
+                                    "<Image><Pixels SizeZ=\"3\"><TiffData/><TiffData IFD=\"4\" "
+                                    "FirstZ=\"2\" PlaneCount=\"1\"/></Pixels></Image>")),
+                {6, 4, 3}, {0, 1, 4});
+    // A First counted from 1 (FirstC 2 of 2 channels) is refused, not taken as another plane.
+    expectTiffRefused(ome("onebased.ome.tif", Pages(2, {6, 4}),
+                          "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"1\" "
+                          "PlaneCount=\"1\"/><TiffData IFD=\"1\" FirstC=\"2\" PlaneCount=\"1\"/>"
+                          "</Pixels></Image>"),
+                      pick,
+                      "onebased.ome.tif: its OME-XML gives a TiffData FirstC 2 where SizeC is 2 "
+                      "(expected planes counted from 0)");
+    // An RGB plane is one channel of three samples (SizeC 3, SamplesPerPixel 3): nothing to
+    // choose, and the page itself is what is read.
+    expectPages(*openTiffSource(ome("rgb.ome.tif", Pages(2, {6, 4}),
+                                    "<Image><Pixels SizeZ=\"2\" SizeC=\"3\"><Channel "
+                                    "SamplesPerPixel=\"3\"/><TiffData/></Pixels></Image>")),
+                {6, 4, 2}, {0, 1});
+    // A z-stack split over files (as Micro-Manager splits at 4 GB) names the other file.
+    expectTiffRefused(
+        ome("part.ome.tif", Pages(2, {6, 4}),
+            "<Image><Pixels SizeZ=\"4\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData IFD=\"0\" "
+            "FirstZ=\"2\" PlaneCount=\"2\"><UUID FileName=\"part_1.ome.tif\">urn:uuid:2</UUID>"
+            "</TiffData></Pixels></Image>"),
+        {},
+        "its OME-XML puts plane z 2 of channel 0 and time point 0 in another file "
+        "(part_1.ome.tif)");
+    // Many series cost their count, not their XML: the last of 100,000 is chosen.
+    std::string many;
+    for (int i = 0; i < 99999; ++i) many += "<Image/>";
+    many += "<Image><Pixels><TiffData IFD=\"0\"/></Pixels></Image>";
+    pick = {};
+    pick.series = 99999;
+    expectPages(*openTiffSource(ome("many.ome.tif", Pages(1, {6, 4}), many), pick), {6, 4, 1}, {0});
+    // XML nested without end is refused as XML, and the pages taken as they are.
+    std::string deep;
+    for (int i = 0; i < 300; ++i) deep += "<a>";
+    auto nested = openTiffSource(ome("deep.ome.tif", Pages(1, {6, 4}), deep));
+    expectOneWarning(*nested, "its OME-XML cannot be read (elements nested deeper than 256)");
     // A TIFF that says nothing of channels holds one; a folder's files are its slices.
     writeTiffPages(path("plain.tif"), Pages(2, {6, 4}));
     pick = {};
