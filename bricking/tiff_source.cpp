@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 
 namespace brickcast {
@@ -55,6 +56,26 @@ struct PageFormat {
 };
 
 void quietTiff(const char*, const char*, va_list) {}
+
+/// Where the directory after the one at @p offset of @p tif (file @p path) lies, as the file
+/// says (0: there is none); libtiff stops at one it cannot read, or has read before, and says
+/// nothing of it.
+std::uint64_t nextDirectory(TIFF* tif, const std::string& path, std::uint64_t offset)
+{
+    std::ifstream in(path, std::ios::binary);
+    const bool big = TIFFIsBigTIFF(tif) != 0, bigEndian = TIFFIsBigEndian(tif) != 0;
+    auto read = [&](std::uint64_t at, int bytes) -> std::uint64_t {
+        unsigned char b[8] = {};
+        in.seekg(std::streamoff(at));
+        if (!in.read(reinterpret_cast<char*>(b), bytes)) return 0;
+        std::uint64_t v = 0;
+        for (int i = 0; i < bytes; ++i)
+            v |= std::uint64_t(b[bigEndian ? bytes - 1 - i : i]) << (8 * i);
+        return v;
+    };
+    const std::uint64_t entries = read(offset, big ? 8 : 2);
+    return read(offset + (big ? 8 : 2) + entries * (big ? 20 : 12), big ? 8 : 4);
+}
 
 /// The first page's ImageDescription, or nullptr.
 const char* descriptionOf(TIFF* tif)
@@ -158,6 +179,12 @@ public:
             do mDirectories.push_back(TIFFCurrentDirOffset(mMulti.get()));
             while (TIFFReadDirectory(mMulti.get()));
             const std::size_t pages = mDirectories.size();
+            // libtiff ends the pages where a directory cannot be read, or one repeats.
+            if (nextDirectory(mMulti.get(), path, mDirectories.back()) != 0)
+                mWarnings.push_back({path + ": the directory after page " +
+                                     std::to_string(pages - 1) +
+                                     " cannot be read (or is one read before); the file is taken "
+                                     "to end with that page"});
             page(0);
             mPages = applyDescription(mMulti.get(), path, pages, false);
             // The pages of the slices must match the first (those of other series, channels
@@ -540,21 +567,21 @@ private:
         want.pages = pages;
         const OmeInfo info = parseOme(text, std::filesystem::path(where).filename().string(), want);
         const std::string plain = "; its pages are taken as the slices, at spacing 1";
-        if (!info.error.empty()) {
-            mWarnings.push_back(
-                {where + ": its OME-XML cannot be read (" + info.error + ")" + plain});
+        // Where the XML cannot say which planes are which, a choice given cannot be honoured
+        // (its pages might be channels and frames): refused, where without one it is a warning.
+        auto unreadable = [&](const std::string& why) {
+            if (mPlanes.any())
+                throw FormatError(where + ": its OME-XML " + why +
+                                  ", so no series, channel or frame can be chosen in it");
+            mWarnings.push_back({where + ": its OME-XML " + why + plain});
             return onlyOne(where, pages);
-        }
+        };
+        if (!info.error.empty()) return unreadable("cannot be read (" + info.error + ")");
         if (!info.ome) return onlyOne(where, pages);  // XML in OME's namespace, not OME's document
-        if (info.images == 0) {
-            mWarnings.push_back(
-                {where + ": its OME-XML " +
-                 (info.binaryOnly.empty() ? std::string("describes no image")
-                                          : "keeps its metadata in " + info.binaryOnly +
-                                                " (BinaryOnly), which is not read") +
-                 plain});
-            return onlyOne(where, pages);
-        }
+        if (info.images == 0)
+            return unreadable(info.binaryOnly.empty() ? std::string("describes no image")
+                                                      : "keeps its metadata in " + info.binaryOnly +
+                                                            " (BinaryOnly), which is not read");
         const OmeImage& o = info.image;
         SliceMap slices;
         if (folder) {

@@ -144,7 +144,7 @@ namespace {
 /// The OME elements the reader looks at, by their place under the root.
 enum class OmeNode { Other, Ome, Image, Pixels, Channel, TiffData, Uuid, BinaryOnly };
 
-constexpr std::size_t kOmeDepth = 256;  ///< elements nested deeper stop the parse
+constexpr std::size_t kOmeDepth = 4096;  ///< elements nested deeper stop the parse
 
 /// @p v without the white space around it.
 std::string trimmed(const std::string& v)
@@ -215,6 +215,8 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
         std::string uuidFile, uuidText;
         bool self = false;               ///< a TiffData is this file's by its name, or has no UUID
         std::vector<std::string> names;  ///< other files' names judged by name (up to 2)
+        std::vector<std::string> unjudged;  ///< UUIDs of no name while the root has none (up to 2)
+        bool pixelsSeen = false;            ///< the chosen image's first <Pixels> was read
     } st;
     st.choice = &choice;
     st.fileName = &fileName;
@@ -261,15 +263,19 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                         if (std::strcmp(a[0], key) == 0) return a[1];
                     return nullptr;
                 };
+                // XML Schema's nonNegativeInteger: digits, white space around them allowed.
                 auto whole = [&](const char* key, std::uint64_t fallback) -> std::uint64_t {
                     const char* v = attribute(key);
                     if (!v) return fallback;
-                    char* end = nullptr;
-                    errno = 0;
-                    const unsigned long long n = std::strtoull(v, &end, 10);
-                    if (end == v || *end != '\0' || errno != 0 || *v == '-') {
+                    const std::string digits = trimmed(v);
+                    std::uint64_t n = 0;
+                    bool ok = !digits.empty();
+                    for (char c : digits)
+                        ok = ok && c >= '0' && c <= '9' && !__builtin_mul_overflow(n, 10, &n) &&
+                             !__builtin_add_overflow(n, std::uint64_t(c - '0'), &n);
+                    if (!ok) {
                         stop(std::string(kNames[int(node)]) + " " + key + "=\"" + v +
-                             "\" is no whole number");
+                             "\" is no whole number below 2^64");
                         return fallback;
                     }
                     return n;
@@ -287,7 +293,8 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     s.chosen = o.images++ == s.choice->series;
                 } else if (at({N::Ome, N::BinaryOnly})) {
                     if (const char* f = attribute("MetadataFile")) o.binaryOnly = f;
-                } else if (at({N::Ome, N::Image, N::Pixels}) && s.chosen) {
+                } else if (at({N::Ome, N::Image, N::Pixels}) && s.chosen && !s.pixelsSeen) {
+                    s.pixelsSeen = true;  // (an Image has one; another would not resize its runs)
                     OmeImage& im = o.image;
                     im.sizeZ = whole("SizeZ", 1);
                     im.sizeC = whole("SizeC", 1);
@@ -333,18 +340,25 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     const std::uint64_t q0 = first[0] * im.planeStride[0] +
                                              first[1] * im.planeStride[1] +
                                              first[2] * im.planeStride[2];
+                    // Without IFD and PlaneCount: every page of its file from IFD 0 on, so in
+                    // another file every plane on (decided at its UUID), in this one its pages.
+                    OmeRun r;
+                    r.openEnded = !countGiven && !ifdGiven;
                     const std::uint64_t n = std::min(countGiven ? count
                                                      : ifdGiven ? 1
-                                                                : s.choice->pages,
+                                                                : im.planes,
                                                      im.planes - q0);
                     // The chosen planes are base + z * step: those in [q0, q0 + n) are a run of z.
                     const std::uint64_t base = im.planeBase, step = im.zStride;
                     const std::uint64_t last = base + (im.sizeZ - 1) * step;
                     if (n == 0 || last < q0 || base >= q0 + n) return;
-                    OmeRun r;
                     r.zFirst = base >= q0 ? 0 : (q0 - base - 1) / step + 1;
                     r.zLast = std::min(im.sizeZ - 1, (q0 + n - 1 - base) / step);
                     if (r.zFirst > r.zLast) return;
+                    const std::uint64_t here = std::min(n, s.choice->pages);
+                    r.hereNone = here == 0 || base >= q0 + here;
+                    if (!r.hereNone) r.zLastHere = std::min(r.zLast, (q0 + here - 1 - base) / step);
+                    r.hereNone = r.hereNone || r.zLastHere < r.zFirst;
                     r.beyond = __builtin_add_overflow(ifd, base + r.zFirst * step - q0, &r.page);
                     r.step = step;
                     if (im.runs.size() >= 2 * s.choice->pages + 1024) {
@@ -378,9 +392,17 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     OmeRun* r = s.run >= 0 ? &s.info.image.runs[std::size_t(s.run)] : nullptr;
                     if (s.uuidFile == *s.fileName) {
                         s.self = true;
-                    } else if (!s.rootUuid.empty() && !text.empty()) {
+                    } else if (!s.rootUuid.empty() && (!text.empty() || !s.uuidFile.empty())) {
+                        // Under the root's UUID, another UUID (or a UUID of no text naming
+                        // another file) is another file.
                         if (text != s.rootUuid && r)
                             r->file = s.uuidFile.empty() ? text : s.uuidFile;
+                    } else if (!text.empty() && s.uuidFile.empty()) {
+                        // No root UUID and no name: this file's UUID where it is the only one.
+                        if (s.unjudged.size() < 2 && std::find(s.unjudged.begin(), s.unjudged.end(),
+                                                               text) == s.unjudged.end())
+                            s.unjudged.push_back(text);
+                        if (r) r->unsure = text;
                     } else if (!s.uuidFile.empty()) {
                         if (s.names.size() < 2 &&
                             std::find(s.names.begin(), s.names.end(), s.uuidFile) == s.names.end())
@@ -412,17 +434,32 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
             XML_StopParser(s.parser, XML_FALSE);
         }
     });
-    const bool parsed = XML_Parse(st.parser, xml, int(std::strlen(xml)), 1) != XML_STATUS_ERROR;
+    // In pieces, so that expat's buffer holds a piece (and a token cut by one), not the text.
+    const std::size_t length = std::strlen(xml), piece = std::size_t(1) << 20;
+    bool parsed = true;
+    for (std::size_t at = 0; parsed;) {
+        const std::size_t n = std::min(piece, length - at);
+        parsed = XML_Parse(st.parser, xml + at, int(n), at + n == length) != XML_STATUS_ERROR;
+        at += n;
+        if (at == length || XML_GetErrorCode(st.parser) != XML_ERROR_NONE) break;
+    }
     if (!parsed && result.error.empty() && XML_GetErrorCode(st.parser) != XML_ERROR_ABORTED)
         result.error = std::string(XML_ErrorString(XML_GetErrorCode(st.parser))) + " at line " +
                        std::to_string(XML_GetCurrentLineNumber(st.parser));
     XML_ParserFree(st.parser);
     if (result.images > choice.series && !st.placed) placeChosen(result.image, choice);
     // Names of files judged by name: one other name and not this one is this file, renamed;
-    // otherwise each names another file.
-    if (!(st.names.size() > 1 || (st.names.size() == 1 && st.self)))
-        for (OmeRun& r : result.image.runs)
-            if (r.byName) r.file.clear();
+    // otherwise each names another file. UUIDs without names, with no root UUID: the file's
+    // own where there is one, unknown where there are several.
+    const bool renamed = !(st.names.size() > 1 || (st.names.size() == 1 && st.self));
+    for (OmeRun& r : result.image.runs) {
+        if (r.byName && renamed) r.file.clear();
+        if (st.unjudged.size() < 2) r.unsure.clear();
+        if (r.openEnded && r.file.empty()) {
+            r.none = r.hereNone;
+            r.zLast = r.zLastHere;
+        }
+    }
     return result;
 }
 
@@ -451,13 +488,13 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
                           std::to_string(choice.timePoint) + " than a file of " +
                           counted(pages, "page") + " can use");
     if (count > pages) {
+        std::string elsewhere;  // a stack split over files: the other file named
         for (const OmeRun& r : im.runs)
-            if (!r.file.empty())
-                throw FormatError("its OME-XML puts " + plane(r.zFirst) + " in another file (" +
-                                  r.file + "); expected its planes in this file");
+            if (!r.none && !r.file.empty() && elsewhere.empty())
+                elsewhere = "; a TiffData puts " + plane(r.zFirst) + " in another file, " + r.file;
         throw FormatError("its OME-XML gives SizeZ " + std::to_string(count) +
                           ", but the file has " + counted(pages, "page") +
-                          " (expected a page a plane)");
+                          " (expected a page a plane" + elsewhere + ")");
     }
     constexpr std::size_t kNone = ~std::size_t(0);
     std::vector<std::uint64_t> page(count);
@@ -483,7 +520,9 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
     };
     for (std::size_t i = im.runs.size(); i-- > 0;) {
         const OmeRun& r = im.runs[i];
-        for (std::uint64_t z = unplaced(r.zFirst); z <= r.zLast; z = unplaced(z + 1)) {
+        if (r.none || r.zFirst >= count) continue;
+        const std::uint64_t zLast = std::min(r.zLast, count - 1);
+        for (std::uint64_t z = unplaced(r.zFirst); z <= zLast; z = unplaced(z + 1)) {
             next[z] = z + 1;
             owner[z] = i;
         }
@@ -494,6 +533,10 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
         if (!r.file.empty())
             throw FormatError("its OME-XML puts " + plane(z) + " in another file (" + r.file +
                               "); expected its planes in this file");
+        if (!r.unsure.empty())
+            throw FormatError("its OME-XML places " + plane(z) + " under UUID " + r.unsure +
+                              ", one of several UUIDs without file names while the root gives "
+                              "none, so which file holds it is not known");
         std::uint64_t p = 0;
         const bool beyond = r.beyond || __builtin_mul_overflow(z - r.zFirst, r.step, &p) ||
                             __builtin_add_overflow(r.page, p, &p);

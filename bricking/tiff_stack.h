@@ -52,9 +52,14 @@ struct OmeChoice {
 /// page + step, ... of this file or of another.
 struct OmeRun {
     std::uint64_t zFirst = 0, zLast = 0, page = 0, step = 1;
+    bool none = false;    ///< it places no chosen plane (zFirst, zLast mean nothing)
     bool beyond = false;  ///< its pages would pass 2^64
     std::string file;     ///< the other file (its name, or its UUID) they are in; "" for this one
-    bool byName = false;  ///< file is a FileName, to be judged by the names of every UUID
+    std::string unsure;   ///< a UUID of a set whose root gives none: which file is not known
+    // While parsing: a run without IFD and PlaneCount reaches to the last plane, but in this
+    // file no further than its pages (zLastHere; hereNone where that leaves no chosen plane).
+    bool openEnded = false, hereNone = false, byName = false;
+    std::uint64_t zLastHere = 0;
 };
 
 /// The chosen <Image> (series), as its <Pixels> describe it.

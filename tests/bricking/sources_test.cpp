@@ -950,6 +950,27 @@ TEST_F(SourceTest, TiffMultiPageAndFolderOfSlices)
     for (std::size_t z = 0; z < 3; ++z)
         writeTiffPages(path("slices/s" + std::to_string(number[z]) + ".tiff"), {{9, 4}}, z);
     expectPattern(*openTiffSource(path("slices")), d);
+    // A directory that cannot be read (here, page 1's next one lies beyond the file) ends the
+    // pages before it, and is said.
+    writeTiffPages(path("cut.tif"), {{9, 4}, {9, 4}, {9, 4}});
+    {
+        TIFF* t = TIFFOpen(path("cut.tif").c_str(), "r");
+        ASSERT_NE(t, nullptr);
+        TIFFSetDirectory(t, 1);
+        const std::uint64_t at = TIFFCurrentDirOffset(t);
+        ASSERT_FALSE(TIFFIsByteSwapped(t));  // written in this machine's (little-endian) order
+        TIFFClose(t);
+        std::fstream f(path("cut.tif"), std::ios::in | std::ios::out | std::ios::binary);
+        std::uint16_t entries = 0;
+        f.seekg(std::streamoff(at));
+        f.read(reinterpret_cast<char*>(&entries), 2);
+        const std::uint32_t beyond = std::uint32_t(fs::file_size(path("cut.tif")) + 1000);
+        f.seekp(std::streamoff(at + 2 + 12 * entries));
+        f.write(reinterpret_cast<const char*>(&beyond), 4);
+    }
+    auto cut = openTiffSource(path("cut.tif"));
+    expectPattern(*cut, {9, 4, 2});
+    expectOneWarning(*cut, "cut.tif: the directory after page 1 cannot be read");
     writeTiffPages(path("mixed.tif"), {{9, 4}, {8, 4}});
     std::string e = errorOf([&] { openTiffSource(path("mixed.tif")); });
     EXPECT_NE(e.find("mixed.tif page 1: page is 8x4 but the first is 9x4"), std::string::npos) << e;
@@ -1308,7 +1329,7 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
             EXPECT_EQ(s->warnings()[0].text,
                       file +
                           ": its OME-XML cannot be read (Pixels SizeZ=\"x3\" is no "
-                          "whole number); its pages are taken as the "
+                          "whole number below 2^64); its pages are taken as the "
                           "slices, at spacing 1");
             continue;
         }
@@ -1335,6 +1356,7 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
             "<Image><Pixels SizeZ=\"3\"><TiffData PlaneCount=\"3\">" +
                 uuid + "</TiffData></Pixels></Image></OME>"));
         EXPECT_TRUE(self->warnings().empty());
+        expectPattern(*self, d);
     }
     std::string e = errorOf([&] {
         openTiffSource(write(
@@ -1650,9 +1672,10 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "FirstZ=\"2\" PlaneCount=\"2\"><UUID FileName=\"part_1.ome.tif\">urn:uuid:2</UUID>"
             "</TiffData></Pixels></Image>"),
         {},
-        "its OME-XML puts plane z 2 of channel 0 and time point 0 in another file "
-        "(part_1.ome.tif)");
-    // Many series cost their count, not their XML: the last of 100,000 is chosen.
+        "part.ome.tif: its OME-XML gives SizeZ 4, but the file has 2 pages (expected a page a "
+        "plane; a TiffData puts plane z 2 of channel 0 and time point 0 in another file, "
+        "part_1.ome.tif)");
+    // The last of 100,000 series is chosen (of the others, only their count is kept).
     std::string many;
     for (int i = 0; i < 99999; ++i) many += "<Image/>";
     many += "<Image><Pixels><TiffData IFD=\"0\"/></Pixels></Image>";
@@ -1661,9 +1684,50 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     expectPages(*openTiffSource(ome("many.ome.tif", Pages(1, {6, 4}), many), pick), {6, 4, 1}, {0});
     // XML nested without end is refused as XML, and the pages taken as they are.
     std::string deep;
-    for (int i = 0; i < 300; ++i) deep += "<a>";
+    for (int i = 0; i < 5000; ++i) deep += "<a>";
     auto nested = openTiffSource(ome("deep.ome.tif", Pages(1, {6, 4}), deep));
-    expectOneWarning(*nested, "its OME-XML cannot be read (elements nested deeper than 256)");
+    expectOneWarning(*nested, "its OME-XML cannot be read (elements nested deeper than 4096)");
+    // ... but a choice given where the XML cannot say which pages are which is refused.
+    pick = {};
+    pick.channel = 0;
+    expectTiffRefused(path("deep.ome.tif"), pick,
+                      "its OME-XML cannot be read (elements nested deeper than 4096), so no "
+                      "series, channel or frame can be chosen in it");
+    // Numbers may have white space around them (XML Schema's integers), nothing else.
+    expectPages(*openTiffSource(ome("space.ome.tif", Pages(3, {6, 4}),
+                                    "<Image><Pixels SizeZ=\" 3\"><TiffData IFD=\"0\" "
+                                    "PlaneCount=\"3 \"/></Pixels></Image>")),
+                {6, 4, 3}, {0, 1, 2});
+    expectOneWarning(*openTiffSource(ome("minus.ome.tif", Pages(3, {6, 4}),
+                                         "<Image><Pixels SizeZ=\"3\"><TiffData IFD=\"0\" "
+                                         "PlaneCount=\" -1\"/></Pixels></Image>")),
+                     "TiffData PlaneCount=\" -1\" is no whole number below 2^64");
+    // A second Pixels (an Image has one) changes nothing.
+    expectPages(*openTiffSource(ome("twice.ome.tif", Pages(4, {6, 4}),
+                                    "<Image><Pixels SizeZ=\"4\"><TiffData/></Pixels><Pixels "
+                                    "SizeZ=\"1\"/></Image>")),
+                {6, 4, 4}, {0, 1, 2, 3});
+    // UUIDs without names while the root gives none: where there are several, which is this
+    // file's is not known.
+    pick = {};
+    pick.channel = 1;
+    expectTiffRefused(
+        ome("unnamed.ome.tif", Pages(1, {6, 4}),
+            "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\"><UUID>"
+            "urn:uuid:A</UUID></TiffData><TiffData IFD=\"0\" FirstC=\"1\"><UUID>urn:uuid:B</UUID>"
+            "</TiffData></Pixels></Image>"),
+        pick,
+        "its OME-XML places plane z 0 of channel 1 and time point 0 under UUID urn:uuid:B, one of "
+        "several UUIDs without file names while the root gives none");
+    // A TiffData in another file without IFD and PlaneCount covers every plane from its own on
+    // there (not as many as this file has pages), and as the later one decides.
+    expectTiffRefused(
+        ome("open.ome.tif", Pages(2, {6, 4}),
+            "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData FirstC=\"1\" IFD=\"0\" "
+            "PlaneCount=\"2\"/><TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:O</UUID>"
+            "</TiffData></Pixels></Image>"),
+        pick,
+        "its OME-XML puts plane z 0 of channel 1 and time point 0 in another file (other.ome.tif)");
     // A TIFF that says nothing of channels holds one; a folder's files are its slices.
     writeTiffPages(path("plain.tif"), Pages(2, {6, 4}));
     pick = {};

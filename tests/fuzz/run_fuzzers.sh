@@ -159,6 +159,13 @@ tiff("ome-series-channels", 6, 16,
      '<Image><Pixels DimensionOrder="XYZCT" SizeZ="2" SizeC="2"><TiffData IFD="2" FirstC="0" '
      'PlaneCount="2"/><TiffData IFD="4" FirstC="1" PlaneCount="2"><UUID FileName="x.ome.tif">'
      'urn:uuid:2</UUID></TiffData></Pixels></Image></OME>')
+tiff("ome-second-pixels", 4, 8,
+     '<OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06"><Image><Pixels SizeZ="4">'
+     '<TiffData/></Pixels><Pixels SizeZ="1"/></Image></OME>')
+tiff("ome-unnamed-uuids", 2, 8,
+     '<OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06"><Image><Pixels SizeZ="1" '
+     'SizeC="2"><TiffData IFD="0" FirstC="0"><UUID>urn:uuid:A</UUID></TiffData><TiffData '
+     'FirstC="1"><UUID FileName="b.ome.tif">urn:uuid:B</UUID></TiffData></Pixels></Image></OME>')
 one_directory("ome", 1, '<?xml version="1.0"?><OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06">'
               '<Image ID="Image:0"><Pixels SizeZ="1" SizeC="1" SizeT="1" PhysicalSizeX="0.5" '
               'PhysicalSizeXUnit="nm" PhysicalSizeZ="2"><TiffData IFD="0" PlaneCount="1">'
