@@ -1454,7 +1454,7 @@ void expectTiffRefused(const std::string& file, const TiffPlanes& planes, const 
 TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
 {
     using Pages = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
-    TiffPlanes pick;
+    // The planes chosen: TiffPlanes{series, channel, frame}, {} for one not given.
     // An ImageJ hyperstack of 2 channels, 3 slices and 2 frames: its 12 pages go channel
     // fastest, then slice, then frame (ImageJ's order, xyczt).
     writeTiffPages(path("hyper.tif"), Pages(12, {6, 4}), 0, COMPRESSION_NONE, 1,
@@ -1464,54 +1464,39 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     expectTiffRefused(path("hyper.tif"), {},
                       "hyper.tif: an ImageJ hyperstack holds 2 channels and 2 frames; choose one "
                       "of each with --channel (0 to 1) and --frame (0 to 1)");
-    pick.channel = 1;
-    expectTiffRefused(path("hyper.tif"), pick,
+    expectTiffRefused(path("hyper.tif"), TiffPlanes{{}, 1, {}},
                       "hyper.tif: an ImageJ hyperstack holds 2 frames; choose one with --frame (0 "
                       "to 1)");
-    pick.frame = 1;
-    auto hyper = openTiffSource(path("hyper.tif"), pick);
+    auto hyper = openTiffSource(path("hyper.tif"), TiffPlanes{{}, 1, 1});
     expectPages(*hyper, {6, 4, 3}, {7, 9, 11});  // c + 2 (z + 3 t)
     EXPECT_EQ(hyper->spacing(), (std::array<double, 3>{0.5, 0.5, 2}));
     EXPECT_NE(hyper->description().find("(channel 1 of 2, frame 1 of 2)"), std::string::npos)
         << hyper->description();
-    pick = {};
-    pick.channel = 0;
-    pick.frame = 0;
-    expectPages(*openTiffSource(path("hyper.tif"), pick), {6, 4, 3}, {0, 2, 4});
-    pick.channel = 2;
-    expectTiffRefused(path("hyper.tif"), pick,
+    expectPages(*openTiffSource(path("hyper.tif"), TiffPlanes{{}, 0, 0}), {6, 4, 3}, {0, 2, 4});
+    expectTiffRefused(path("hyper.tif"), TiffPlanes{{}, 2, 0},
                       "hyper.tif: an ImageJ hyperstack holds 2 channels, so no channel 2 "
                       "(--channel counts from 0)");
-    pick = {};
-    pick.series = 1;
-    expectTiffRefused(path("hyper.tif"), pick, "holds 1 series, so no series 1");
+    expectTiffRefused(path("hyper.tif"), TiffPlanes{1, {}, {}}, "holds 1 series, so no series 1");
     // Counts that do not multiply to the images are refused, not guessed.
     writeTiffPages(path("odd.tif"), Pages(12, {6, 4}), 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=12\nchannels=2\nslices=4\nframes=2\n");
-    pick = {};
-    pick.channel = 0;
-    pick.frame = 0;
-    expectTiffRefused(path("odd.tif"), pick,
+    expectTiffRefused(path("odd.tif"), TiffPlanes{{}, 0, 0},
                       "odd.tif: an ImageJ hyperstack of 2 channels, 4 slices and 2 frames in 12 "
                       "images (expected channels x slices x frames images)");
     // Without slices=, the slices are the images over channels and frames.
     writeTiffPages(path("noslices.tif"), Pages(6, {6, 4}), 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=6\nchannels=3\n");
-    pick = {};
-    pick.channel = 2;
-    expectPages(*openTiffSource(path("noslices.tif"), pick), {6, 4, 2}, {2, 5});
+    expectPages(*openTiffSource(path("noslices.tif"), TiffPlanes{{}, 2, {}}), {6, 4, 2}, {2, 5});
     // A hyperstack ImageJ wrote in one directory (over 4 GiB): its images, chosen the same way.
     writeOneDirectoryStack(path("one.tif"), 5, 3, 6, "ImageJ=1.54f\nimages=6\nchannels=2\n", false);
-    pick = {};
-    pick.channel = 1;
-    expectPages(*openTiffSource(path("one.tif"), pick), {5, 3, 3}, {1, 3, 5});
+    expectPages(*openTiffSource(path("one.tif"), TiffPlanes{{}, 1, {}}), {5, 3, 3}, {1, 3, 5});
     // ... and one that ends early is said when it is opened, not when a conversion reaches the
     // slice.
     // Cut by an image and a byte: the images start 6 x 30 bytes before the old end, and 4 of
     // them remain whole.
     const std::uintmax_t whole = fs::file_size(path("one.tif")), cut = whole - 5 * 3 * 2 - 1;
     fs::resize_file(path("one.tif"), cut);
-    expectTiffRefused(path("one.tif"), pick,
+    expectTiffRefused(path("one.tif"), TiffPlanes{{}, 1, {}},
                       "one.tif: its ImageJ description says 6 images of 30 bytes from byte " +
                           std::to_string(whole - 6 * 30) + " on, but the file ends early: its " +
                           std::to_string(cut) + " bytes hold 4");
@@ -1525,24 +1510,19 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     const std::string zct = ome("zct.ome.tif", Pages(6, {6, 4}),
                                 "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" SizeC=\"2\" "
                                 "PhysicalSizeZ=\"4\"/></Image>");
-    pick = {};
-    pick.channel = 1;
-    auto c1 = openTiffSource(zct, pick);
+    auto c1 = openTiffSource(zct, TiffPlanes{{}, 1, {}});
     expectPages(*c1, {6, 4, 3}, {3, 4, 5});
     EXPECT_EQ(c1->spacing()[2], 4);
-    pick.frame = 0;  // the only one: may be named
-    expectPages(*openTiffSource(zct, pick), {6, 4, 3}, {3, 4, 5});
-    pick.frame = 1;
-    expectTiffRefused(zct, pick,
+    // The only time point may be named.
+    expectPages(*openTiffSource(zct, TiffPlanes{{}, 1, 0}), {6, 4, 3}, {3, 4, 5});
+    expectTiffRefused(zct, TiffPlanes{{}, 1, 1},
                       "zct.ome.tif: an OME-TIFF holds 1 time point, so no time point 1 (--frame "
                       "counts from 0)");
     // XYCZT: channels fastest.
-    pick = {};
-    pick.channel = 0;
     expectPages(*openTiffSource(ome("czt.ome.tif", Pages(6, {6, 4}),
                                     "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" "
                                     "SizeC=\"2\"/></Image>"),
-                                pick),
+                                TiffPlanes{{}, 0, {}}),
                 {6, 4, 3}, {0, 2, 4});
     // A TiffData a plane, as Bio-Formats writes them, here on pages in no order.
     std::string planes;
@@ -1557,8 +1537,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                                  "SizeC=\"2\">" +
                                      planes + "</Pixels></Image>");
     for (std::size_t c = 0; c < 2; ++c) {
-        pick.channel = c;
-        expectPages(*openTiffSource(each, pick), {6, 4, 3},
+        expectPages(*openTiffSource(each, TiffPlanes{{}, c, {}}), {6, 4, 3},
                     {pageOf[c][0], pageOf[c][1], pageOf[c][2]});
     }
     // Two series, of other page sizes: each is read from its own pages, with its own voxel size.
@@ -1570,21 +1549,17 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "PhysicalSizeZ=\"8\"><TiffData IFD=\"3\" PlaneCount=\"2\"/></Pixels></Image>");
     expectTiffRefused(two, {},
                       "two.ome.tif: an OME-TIFF holds 2 series; choose one with --series (0 to 1)");
-    pick = {};
-    pick.series = 1;
-    auto s1 = openTiffSource(two, pick);
+    auto s1 = openTiffSource(two, TiffPlanes{1, {}, {}});
     expectPages(*s1, {5, 3, 2}, {3, 4});
     EXPECT_EQ(s1->spacing(), (std::array<double, 3>{2, 2, 8}));
     EXPECT_NE(s1->description().find("(series 1 of 2)"), std::string::npos);
-    pick.series = 0;
-    expectPages(*openTiffSource(two, pick), {6, 4, 3}, {0, 1, 2});
+    expectPages(*openTiffSource(two, TiffPlanes{0, {}, {}}), {6, 4, 3}, {0, 1, 2});
     // A series without TiffData among several: Bio-Formats would read the file's first pages,
     // tifffile would drop the series, so neither is guessed.
-    pick.series = 1;
     expectTiffRefused(ome("follow.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
                           "<Image><Pixels SizeZ=\"3\"/></Image><Image><Pixels "
                           "SizeZ=\"2\"/></Image>"),
-                      pick,
+                      TiffPlanes{1, {}, {}},
                       "follow.ome.tif: its OME-XML gives series 1 of 2 no TiffData, so which "
                       "pages hold its planes is not known");
     // A channel in another file (a multi-file set): the one in this file is read, the other
@@ -1595,23 +1570,18 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "FileName=\"split.ome.tif\">urn:uuid:1</UUID></TiffData><TiffData FirstC=\"1\" "
             "PlaneCount=\"3\"><UUID FileName=\"other.ome.tif\">urn:uuid:2</UUID></TiffData>"
             "</Pixels></Image>");
-    pick = {};
-    pick.channel = 0;
-    expectPages(*openTiffSource(split, pick), {6, 4, 3}, {0, 1, 2});
-    pick.channel = 1;
-    expectTiffRefused(split, pick,
+    expectPages(*openTiffSource(split, TiffPlanes{{}, 0, {}}), {6, 4, 3}, {0, 1, 2});
+    expectTiffRefused(split, TiffPlanes{{}, 1, {}},
                       "split.ome.tif: its OME-XML puts plane z 0 of channel 1 and time point 0 in "
                       "another file (other.ome.tif)");
     // A TiffData without UUID is this file's: with one naming another file, that one is
     // another file, not this one renamed.
-    pick = {};
-    pick.channel = 1;
     expectTiffRefused(
         ome("nouuid.ome.tif", Pages(2, {6, 4}),
             "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\" "
             "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstC=\"1\" PlaneCount=\"2\"><UUID "
             "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
-        pick,
+        TiffPlanes{{}, 1, {}},
         "its OME-XML puts plane z 0 of channel 1 and time point 0 in another file (b.ome.tif)");
     // Time points, FirstT, and a DimensionOrder (XYZTC) in which t is not the slowest.
     const std::string times =
@@ -1621,31 +1591,25 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "</Image>");
     expectTiffRefused(times, {},
                       "an OME-TIFF holds 2 time points; choose one with --frame (0 to 1)");
-    pick = {};
-    pick.frame = 1;
-    auto t1 = openTiffSource(times, pick);
+    auto t1 = openTiffSource(times, TiffPlanes{{}, {}, 1});
     expectPages(*t1, {6, 4, 2}, {0, 1});
     EXPECT_NE(t1->description().find("(time point 1 of 2)"), std::string::npos);
-    pick.frame = 0;
-    expectPages(*openTiffSource(times, pick), {6, 4, 2}, {2, 3});
+    expectPages(*openTiffSource(times, TiffPlanes{{}, {}, 0}), {6, 4, 2}, {2, 3});
     // Z not fastest (XYCZT): channel 1's planes are every other one, and a run that starts
     // between two of them (FirstZ 1, FirstC 0: plane 2) places the next (plane 3, z 1).
-    pick = {};
-    pick.channel = 1;
     expectPages(*openTiffSource(
                     ome("runs.ome.tif", Pages(6, {6, 4}),
                         "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" SizeC=\"2\">"
                         "<TiffData IFD=\"2\" FirstZ=\"1\" PlaneCount=\"4\"/><TiffData IFD=\"0\" "
                         "PlaneCount=\"2\"/></Pixels></Image>"),
-                    pick),
+                    TiffPlanes{{}, 1, {}}),
                 {6, 4, 3}, {1, 3, 5});
     // Without IFD or PlaneCount a TiffData takes the file's pages from its plane on; where
     // several place a plane, the last decides, as Bio-Formats and tifffile read them.
-    pick.channel = 1;
     expectPages(*openTiffSource(ome("all.ome.tif", Pages(6, {6, 4}),
                                     "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData/></Pixels>"
                                     "</Image>"),
-                                pick),
+                                TiffPlanes{{}, 1, {}}),
                 {6, 4, 3}, {3, 4, 5});
     expectPages(*openTiffSource(ome("later.ome.tif", Pages(5, {6, 4}),
                                     "<Image><Pixels SizeZ=\"3\"><TiffData/><TiffData IFD=\"4\" "
@@ -1656,7 +1620,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                           "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"1\" "
                           "PlaneCount=\"1\"/><TiffData IFD=\"1\" FirstC=\"2\" PlaneCount=\"1\"/>"
                           "</Pixels></Image>"),
-                      pick,
+                      TiffPlanes{{}, 1, {}},
                       "onebased.ome.tif: its OME-XML gives a TiffData FirstC 2 where SizeC is 2 "
                       "(expected planes counted from 0)");
     // An RGB plane is one channel of three samples (SizeC 3, SamplesPerPixel 3): nothing to
@@ -1679,18 +1643,16 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     std::string many;
     for (int i = 0; i < 99999; ++i) many += "<Image/>";
     many += "<Image><Pixels><TiffData IFD=\"0\"/></Pixels></Image>";
-    pick = {};
-    pick.series = 99999;
-    expectPages(*openTiffSource(ome("many.ome.tif", Pages(1, {6, 4}), many), pick), {6, 4, 1}, {0});
+    expectPages(
+        *openTiffSource(ome("many.ome.tif", Pages(1, {6, 4}), many), TiffPlanes{99999, {}, {}}),
+        {6, 4, 1}, {0});
     // XML nested without end is refused as XML, and the pages taken as they are.
     std::string deep;
     for (int i = 0; i < 5000; ++i) deep += "<a>";
     auto nested = openTiffSource(ome("deep.ome.tif", Pages(1, {6, 4}), deep));
     expectOneWarning(*nested, "its OME-XML cannot be read (elements nested deeper than 4096)");
     // ... but a choice given where the XML cannot say which pages are which is refused.
-    pick = {};
-    pick.channel = 0;
-    expectTiffRefused(path("deep.ome.tif"), pick,
+    expectTiffRefused(path("deep.ome.tif"), TiffPlanes{{}, 0, {}},
                       "its OME-XML cannot be read (elements nested deeper than 4096), so no "
                       "series, channel or frame can be chosen in it");
     // Numbers may have white space around them (XML Schema's integers), nothing else.
@@ -1709,14 +1671,12 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                 {6, 4, 4}, {0, 1, 2, 3});
     // UUIDs without names while the root gives none: where there are several, which is this
     // file's is not known.
-    pick = {};
-    pick.channel = 1;
     expectTiffRefused(
         ome("unnamed.ome.tif", Pages(1, {6, 4}),
             "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\"><UUID>"
             "urn:uuid:A</UUID></TiffData><TiffData IFD=\"0\" FirstC=\"1\"><UUID>urn:uuid:B</UUID>"
             "</TiffData></Pixels></Image>"),
-        pick,
+        TiffPlanes{{}, 1, {}},
         "its OME-XML places plane z 0 of channel 1 and time point 0 under UUID urn:uuid:B, one of "
         "several UUIDs without file names while the root gives none");
     // A TiffData in another file without IFD and PlaneCount covers every plane from its own on
@@ -1726,20 +1686,20 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData FirstC=\"1\" IFD=\"0\" "
             "PlaneCount=\"2\"/><TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:O</UUID>"
             "</TiffData></Pixels></Image>"),
-        pick,
+        TiffPlanes{{}, 1, {}},
         "its OME-XML puts plane z 0 of channel 1 and time point 0 in another file (other.ome.tif)");
     // A TIFF that says nothing of channels holds one; a folder's files are its slices.
     writeTiffPages(path("plain.tif"), Pages(2, {6, 4}));
-    pick = {};
-    pick.channel = 0;
-    expectPages(*openTiffSource(path("plain.tif"), pick), {6, 4, 2}, {0, 1});
-    pick.channel = 1;
-    expectTiffRefused(path("plain.tif"), pick,
+    expectPages(*openTiffSource(path("plain.tif"), TiffPlanes{{}, 0, {}}), {6, 4, 2}, {0, 1});
+    expectTiffRefused(path("plain.tif"), TiffPlanes{{}, 1, {}},
                       "plain.tif: the file holds 1 channel, so no channel 1");
     fs::create_directories(path("folder"));
     writeTiffPages(path("folder/s0.tif"), Pages(1, {6, 4}));
-    expectTiffRefused(path("folder"), pick, "is a folder of TIFF slices, one a file");
-    const std::string e = errorOf([&] { openSourceFile(path("x.nrrd"), {}, pick); });
+    expectTiffRefused(path("folder"), TiffPlanes{{}, 1, {}},
+                      "is a folder of TIFF slices, one a file");
+    const std::string e = errorOf([&] {
+        openSourceFile(path("x.nrrd"), {}, TiffPlanes{{}, 1, {}});
+    });
     EXPECT_NE(e.find("x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF files "
                      "only"),
               std::string::npos)
