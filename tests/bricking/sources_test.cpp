@@ -58,6 +58,13 @@ std::string errorOf(const std::function<void()>& f)
     return "(no error)";
 }
 
+/// @p f throws an Error, in words holding @p text.
+void expectError(const std::function<void()>& f, const std::string& text)
+{
+    const std::string e = errorOf(f);
+    EXPECT_NE(e.find(text), std::string::npos) << e;
+}
+
 /// @p source warns once, in words holding @p text.
 void expectOneWarning(const SliceSource& source, const std::string& text)
 {
@@ -271,38 +278,32 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
     std::ofstream(path("crmix.nrrd"), std::ios::binary)
         << "NRRD0004\rtype: uint8\rdimension: 3\rsizes: 6 5 4\rencoding: raw\r\r\n"
         << patternSlices(d, 0, d.z);
-    e = errorOf([&] { openNrrdSource(path("crmix.nrrd")); });
-    EXPECT_NE(e.find("crmix.nrrd: not a readable NRRD (header line 6 ends the header with CR LF "
-                     "after lines ended by CR alone"),
-              std::string::npos)
-        << e;
+    expectError([&] { openNrrdSource(path("crmix.nrrd")); },
+                "crmix.nrrd: not a readable NRRD (header line 6 ends the header with CR LF "
+                "after lines ended by CR alone");
     // A header path Teem would quote past its message buffer is refused by its length.
     {
         fs::path deep = path("");
         while (deep.string().size() < 950) deep /= std::string(100, 'f');
         fs::create_directories(deep);
         std::ofstream(deep / "h.nrrd") << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 x\n\n";
-        e = errorOf([&] { openNrrdSource((deep / "h.nrrd").string()); });
-        EXPECT_NE(e.find("characters; at most 900 are read"), std::string::npos) << e;
+        expectError([&] { openNrrdSource((deep / "h.nrrd").string()); },
+                    "characters; at most 900 are read");
     }
     // A malformed line long enough to overflow Teem's 1025-byte message buffer when quoted
     // ("sizes: 6 5 " is 11 characters) is refused before Teem reads it.
     std::ofstream(path("long.nrrd")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 "
                                      << std::string(3000, 'x') << "\nencoding: raw\n\n";
-    e = errorOf([&] { openNrrdSource(path("long.nrrd")); });
-    EXPECT_NE(e.find("long.nrrd: not a readable NRRD (header line 4 is 3011 characters long; at "
-                     "most 512 are read)"),
-              std::string::npos)
-        << e;
+    expectError([&] { openNrrdSource(path("long.nrrd")); },
+                "long.nrrd: not a readable NRRD (header line 4 is 3011 characters long; at "
+                "most 512 are read)");
     // A header whose last line has no line end: Teem 1.12 drops that line (here the origin would
     // be lost without a word; in a list of data files its message reads past the line).
     std::ofstream(path("noend.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
                                          "encoding: raw\ndata file: h.raw\nspace origin: (1,2,3)";
-    e = errorOf([&] { openNrrdSource(path("noend.nhdr")); });
-    EXPECT_NE(e.find("noend.nhdr: not a readable NRRD (header line 7 ends the file without a line "
-                     "end"),
-              std::string::npos)
-        << e;
+    expectError([&] { openNrrdSource(path("noend.nhdr")); },
+                "noend.nhdr: not a readable NRRD (header line 7 ends the file without a line "
+                "end");
     // Teem splits a line at its first ": ": a field line that merely holds ":=" later, or a
     // "content:" with no space after the colon, is no key/value pair or content line to it, and
     // is limited like the others (review found both overflowing Teem's message buffer).
@@ -310,11 +311,9 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
                                     "content:" + std::string(3000, 'A') + ": x"}) {
         std::ofstream(path("kv.nrrd")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1 1 1\n"
                                        << line << "\nencoding: raw\n\n";
-        e = errorOf([&] { openNrrdSource(path("kv.nrrd")); });
-        EXPECT_NE(e.find("kv.nrrd: not a readable NRRD (header line 5 is " +
-                         std::to_string(line.size()) + " characters long"),
-                  std::string::npos)
-            << e;
+        expectError([&] { openNrrdSource(path("kv.nrrd")); },
+                    "kv.nrrd: not a readable NRRD (header line 5 is " +
+                        std::to_string(line.size()) + " characters long");
     }
     // Real key/value pairs, comments and content may be long.
     std::ofstream(path("kvok.nrrd"), std::ios::binary)
@@ -329,10 +328,8 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
     // A NUL byte in the header (Teem's own message would read past the line; found by the fuzzer).
     std::ofstream(path("nul.nrrd"), std::ios::binary) << std::string(
         "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1 1 1\nencoding: raw\nd\0x\n\n\1", 67);
-    e = errorOf([&] { openNrrdSource(path("nul.nrrd")); });
-    EXPECT_NE(e.find("nul.nrrd: not a readable NRRD (header line 6 holds a NUL byte)"),
-              std::string::npos)
-        << e;
+    expectError([&] { openNrrdSource(path("nul.nrrd")); },
+                "nul.nrrd: not a readable NRRD (header line 6 holds a NUL byte)");
 }
 
 TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
@@ -419,8 +416,7 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
         << e;
     // A missing part is named (Teem opens every part as it reads the header).
     fs::remove(path("part05.raw"));
-    e = errorOf([&] { openNrrdSource(path("fmt.nhdr")); });
-    EXPECT_NE(e.find("part05.raw"), std::string::npos) << e;
+    expectError([&] { openNrrdSource(path("fmt.nhdr")); }, "part05.raw");
     // A file-name format with anything but one %d of width at most 9 is refused before Teem
     // hands it to sprintf (which would read a string from wherever the missing argument lies, or
     // write a 63-character number into a buffer 10 bytes longer than the format).
@@ -438,32 +434,27 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
         std::ofstream(path("pct.nhdr"), std::ios::binary)
             << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
             << line;
-        e = errorOf([&] { openNrrdSource(path("pct.nhdr")); });
-        EXPECT_NE(e.find("pct.nhdr: data file format '" + std::string(format) +
-                         "' must hold exactly one %d conversion, of width at most 9"),
-                  std::string::npos)
-            << e;
+        expectError([&] { openNrrdSource(path("pct.nhdr")); },
+                    "pct.nhdr: data file format '" + std::string(format) +
+                        "' must hold exactly one %d conversion, of width at most 9");
     }
     // Teem ends a format at a space or tab only: a \v keeps what follows in the format.
     std::ofstream(path("vt.nhdr"), std::ios::binary)
         << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\nencoding: raw\n"
            "data file: s%d\v%s%s 1 4 1 2\n";
-    e = errorOf([&] { openNrrdSource(path("vt.nhdr")); });
-    EXPECT_NE(e.find("vt.nhdr: data file format 's%d\v%s%s' must hold"), std::string::npos) << e;
+    expectError([&] { openNrrdSource(path("vt.nhdr")); },
+                "vt.nhdr: data file format 's%d\v%s%s' must hold");
     std::ofstream(path("pcts.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
                                         "encoding: raw\ndata file: p%s.raw\n";
-    e = errorOf([&] { openNrrdSource(path("pcts.nhdr")); });
-    EXPECT_NE(e.find("couldn't open"), std::string::npos) << e;
+    expectError([&] { openNrrdSource(path("pcts.nhdr")); }, "couldn't open");
     // After "data file: LIST" every line to the end names a file: an empty one is refused (Teem
     // reads past it), and so is a long one after it (Teem's message would overflow).
     std::ofstream(path("gap.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
                                        "encoding: raw\ndata file: LIST 3\nt0.raw\n\n"
                                     << std::string(3000, 'n') << "\n";
-    e = errorOf([&] { openNrrdSource(path("gap.nhdr")); });
-    EXPECT_NE(e.find("gap.nhdr: not a readable NRRD (header line 8 is empty, in the list of data "
-                     "files"),
-              std::string::npos)
-        << e;
+    expectError([&] { openNrrdSource(path("gap.nhdr")); },
+                "gap.nhdr: not a readable NRRD (header line 8 is empty, in the list of data "
+                "files");
     // Teem counts a format's numbers in an int: up to 2^31 - 1 it never ends (and a zero step
     // never moves); the numbers must name at most as many files as a list may.
     for (const char* range : {"0 2147483647 1", "1 7 0", "7 1 2", "0 4294967296 1"}) {
@@ -471,21 +462,19 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
         std::ofstream(path("range.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
                                              "encoding: raw\ndata file: sl%03d.raw "
                                           << range << " 2\n";
-        e = errorOf([&] { openNrrdSource(path("range.nhdr")); });
-        EXPECT_NE(e.find("range.nhdr: data file format 'sl%03d.raw"), std::string::npos) << e;
+        expectError([&] { openNrrdSource(path("range.nhdr")); },
+                    "range.nhdr: data file format 'sl%03d.raw");
     }
     // A header that cannot be read twice (this screen, then Teem): a FIFO would block Teem.
     ASSERT_EQ(::mkfifo(path("fifo.nrrd").c_str(), 0600), 0);
-    e = errorOf([&] { openNrrdSource(path("fifo.nrrd")); });
-    EXPECT_NE(e.find("fifo.nrrd: a NRRD header must be a regular file"), std::string::npos) << e;
+    expectError([&] { openNrrdSource(path("fifo.nrrd")); },
+                "fifo.nrrd: a NRRD header must be a regular file");
     // "LIST3" is a list too (Teem reads the sub-dimension from right after "LIST").
     std::ofstream(path("list3.nhdr")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 6 5 4\n"
                                          "encoding: raw\ndata file: LIST3\nt0.raw\n#"
                                       << std::string(1100, 'n') << "\n";
-    e = errorOf([&] { openNrrdSource(path("list3.nhdr")); });
-    EXPECT_NE(e.find("list3.nhdr: not a readable NRRD (header line 8 names a data file of"),
-              std::string::npos)
-        << e;
+    expectError([&] { openNrrdSource(path("list3.nhdr")); },
+                "list3.nhdr: not a readable NRRD (header line 8 names a data file of");
 }
 
 void writeNifti(const std::string& file, Dims d, int datatype)
@@ -518,8 +507,17 @@ TEST_F(SourceTest, NiftiVoxOffsetInsideTheHeaderIsRefused)
         f.seekp(108);  // vox_offset, a float in NIfTI-1
         f.write(reinterpret_cast<const char*>(&zero), sizeof zero);
     }
-    const std::string e = errorOf([&] { openNiftiSource(path("off.nii")); });
-    EXPECT_NE(e.find("off.nii: vox_offset 0 lies inside the header"), std::string::npos) << e;
+    expectError([&] { openNiftiSource(path("off.nii")); },
+                "off.nii: vox_offset 0 lies inside the header");
+}
+
+/// An sform of scanner coordinates: @p rows are srow_x, srow_y and srow_z.
+void setSform(nifti_1_header& h, const float (&rows)[3][4])
+{
+    h.sform_code = NIFTI_XFORM_SCANNER_ANAT;
+    std::memcpy(h.srow_x, rows[0], sizeof rows[0]);
+    std::memcpy(h.srow_y, rows[1], sizeof rows[1]);
+    std::memcpy(h.srow_z, rows[2], sizeof rows[2]);
 }
 
 TEST_F(SourceTest, NiftiPlainAndGzipped)
@@ -575,12 +573,9 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
     // 7x6x5 int16 voxels.
     writeNifti(path("t.nii"), d, DT_INT16);
     fs::resize_file(path("t.nii"), fs::file_size(path("t.nii")) - 10);
-    e = errorOf([&] { openNiftiSource(path("t.nii")); });
-    EXPECT_NE(
-        e.find(
-            "t.nii: expected 772 bytes (vox_offset 352 + 7x6x5 voxels of 2 bytes), file has 762"),
-        std::string::npos)
-        << e;
+    expectError(
+        [&] { openNiftiSource(path("t.nii")); },
+        "t.nii: expected 772 bytes (vox_offset 352 + 7x6x5 voxels of 2 bytes), file has 762");
     // Compressed, the length is known only as the data are read: the slab that meets the end
     // names the slice (7x6 int16 voxels are 84 bytes a slice; 410 of 420 bytes end in slice 4),
     // and the library prints nothing of its own.
@@ -611,12 +606,13 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
         gz += '\x07';  // BFINAL = 1, BTYPE = 3
         std::ofstream(path("bad.nii.gz"), std::ios::binary) << gz;
     }
-    e = errorOf([&] {
-        auto s = openNiftiSource(path("bad.nii.gz"));
-        std::vector<float> all(64 * 64 * 16);
-        s->readSlab(0, 16, all.data());
-    });
-    EXPECT_NE(e.find("bad.nii.gz: the gzip data are corrupt (zlib: "), std::string::npos) << e;
+    expectError(
+        [&] {
+            auto s = openNiftiSource(path("bad.nii.gz"));
+            std::vector<float> all(64 * 64 * 16);
+            s->readSlab(0, 16, all.data());
+        },
+        "bad.nii.gz: the gzip data are corrupt (zlib: ");
     // A .hdr whose image is gzipped (.img.gz; the library finds it as it does when it loads).
     writeNifti(path("mixed.hdr"), d, DT_INT16);
     writeGzip(path("mixed.img.gz"), fileBytes(path("mixed.img")));
@@ -713,11 +709,7 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
     patched("sform0.nii", [](nifti_1_header& h, std::vector<char>&) {
         h.pixdim[2] = std::numeric_limits<float>::quiet_NaN();
         h.qform_code = 0;
-        h.sform_code = NIFTI_XFORM_SCANNER_ANAT;
-        const float rows[3][4] = {{0, 0, 0, 5}, {0, 3, 0, 6}, {0, 0, 4, 7}};
-        std::memcpy(h.srow_x, rows[0], sizeof rows[0]);
-        std::memcpy(h.srow_y, rows[1], sizeof rows[1]);
-        std::memcpy(h.srow_z, rows[2], sizeof rows[2]);
+        setSform(h, {{0, 0, 0, 5}, {0, 3, 0, 6}, {0, 0, 4, 7}});
     });
     auto sform0 = openNiftiSource(path("sform0.nii"));
     EXPECT_NEAR(sform0->spacing()[0], 0.8, 1e-6);
@@ -738,11 +730,7 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
         h.quatern_b = h.quatern_c = 0;
         h.quatern_d = 1;
         h.pixdim[0] = 1;
-        h.sform_code = NIFTI_XFORM_SCANNER_ANAT;
-        const float rows[3][4] = {{0, 0, 0, 5}, {0, 3, 0, 6}, {0, 0, 4, 7}};
-        std::memcpy(h.srow_x, rows[0], sizeof rows[0]);
-        std::memcpy(h.srow_y, rows[1], sizeof rows[1]);
-        std::memcpy(h.srow_z, rows[2], sizeof rows[2]);
+        setSform(h, {{0, 0, 0, 5}, {0, 3, 0, 6}, {0, 0, 4, 7}});
     });
     auto sformq = openNiftiSource(path("sformq.nii"));
     EXPECT_NEAR(sformq->orientation().axes[0], -1, 1e-9);
@@ -776,11 +764,7 @@ TEST_F(SourceTest, NiftiPlainAndGzipped)
         h.dim[0] = 2;
         h.dim[3] = 1;
         h.qform_code = 0;
-        h.sform_code = NIFTI_XFORM_SCANNER_ANAT;
-        const float rows[3][4] = {{0.8f, 0, 0, 0}, {0, 0.9f, 0, 0}, {0, 0, 0, 0}};
-        std::memcpy(h.srow_x, rows[0], sizeof rows[0]);
-        std::memcpy(h.srow_y, rows[1], sizeof rows[1]);
-        std::memcpy(h.srow_z, rows[2], sizeof rows[2]);
+        setSform(h, {{0.8f, 0, 0, 0}, {0, 0.9f, 0, 0}, {0, 0, 0, 0}});
     });
     auto flat2 = openNiftiSource(path("flat2.nii"));
     EXPECT_TRUE(flat2->warnings().empty()) << flat2->warnings()[0].text;
@@ -896,9 +880,21 @@ TEST_F(SourceTest, UncompressedFilesReadRowsWhereTheyLie)
     fs::resize_file(path("h.raw"), 6 * 5 * 2 + 7);
     auto cut = openNrrdSource(path("h.nhdr"));
     std::vector<float> rows(6 * 3);
-    const std::string e = errorOf([&] { cut->readRows(3, 1, 1, 4, rows.data()); });
-    EXPECT_NE(e.find("h.nhdr: the data end in slice 2 (67 of the 120 bytes"), std::string::npos)
-        << e;
+    expectError([&] { cut->readRows(3, 1, 1, 4, rows.data()); },
+                "h.nhdr: the data end in slice 2 (67 of the 120 bytes");
+}
+
+/// The tags of a page of w x h unsigned 16-bit grey samples, one a pixel.
+void setGreyPage16(TIFF* t, std::uint32_t w, std::uint32_t h, std::uint16_t compression)
+{
+    TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+    TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
+    TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
+    TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
+    TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+    TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
 }
 
 void writeTiffPages(const std::string& file,
@@ -918,15 +914,8 @@ void writeTiffPages(const std::string& file,
             TIFFSetField(t, TIFFTAG_YRESOLUTION, yResolution);
             TIFFSetField(t, TIFFTAG_RESOLUTIONUNIT, RESUNIT_NONE);
         }
-        TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
-        TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
-        TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
-        TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
-        TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
-        TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-        TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+        setGreyPage16(t, w, h, compression);
         TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, rowsPerStrip);
-        TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
         std::vector<std::uint16_t> row(w);
         for (std::uint32_t y = 0; y < h; ++y) {
             for (std::uint32_t x = 0; x < w; ++x) row[x] = std::uint16_t(pattern(x, y, firstZ + p));
@@ -978,21 +967,16 @@ TEST_F(SourceTest, TiffMultiPageAndFolderOfSlices)
     fs::create_directories(path("stacks"));
     writeTiffPages(path("stacks/a1.tif"), {{9, 4}, {9, 4}});
     writeTiffPages(path("stacks/a2.tif"), {{9, 4}});
-    e = errorOf([&] { openTiffSource(path("stacks")); });
-    EXPECT_NE(
-        e.find("a1.tif: holds more than one page, but a folder of TIFF slices takes one page"),
-        std::string::npos)
-        << e;
+    expectError([&] { openTiffSource(path("stacks")); },
+                "a1.tif: holds more than one page, but a folder of TIFF slices takes one page");
     // So is a stack ImageJ wrote with one directory, whose other images follow the first.
     fs::create_directories(path("ijstacks"));
     writeTiffPages(path("ijstacks/b1.tif"), {{9, 4}}, 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=5\nslices=5\n");
     writeTiffPages(path("ijstacks/b2.tif"), {{9, 4}});
-    e = errorOf([&] { openTiffSource(path("ijstacks")); });
-    EXPECT_NE(e.find("b1.tif: an ImageJ stack of 5 images, but a folder of TIFF slices takes one "
-                     "page a file"),
-              std::string::npos)
-        << e;
+    expectError([&] { openTiffSource(path("ijstacks")); },
+                "b1.tif: an ImageJ stack of 5 images, but a folder of TIFF slices takes one "
+                "page a file");
 }
 
 TEST_F(SourceTest, TiffFolderSlicesGoByTheirNumbers)
@@ -1232,18 +1216,14 @@ TEST_F(SourceTest, TiffImageJStacksGiveTheirVoxelSizeAndAllTheirImages)
         expectPatternRows(*one, 1, 2, 1, 3);
     }
     fs::resize_file(path("one.tif"), fs::file_size(path("one.tif")) - 10);
-    e = errorOf([&] { openTiffSource(path("one.tif")); });
-    EXPECT_NE(e.find("one.tif: its ImageJ description says 3 images of 48 bytes from byte 166 on, "
-                     "but the file ends early: its 300 bytes hold 2"),
-              std::string::npos)
-        << e;
+    expectError([&] { openTiffSource(path("one.tif")); },
+                "one.tif: its ImageJ description says 3 images of 48 bytes from byte 166 on, "
+                "but the file ends early: its 300 bytes hold 2");
     // A count with pages of its own that disagree with it is refused rather than guessed at.
     writeTiffPages(path("short.tif"), {{6, 4}, {6, 4}}, 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=3\n");
-    e = errorOf([&] { openTiffSource(path("short.tif")); });
-    EXPECT_NE(e.find("short.tif: its ImageJ description says 3 images, but it has 2 pages"),
-              std::string::npos)
-        << e;
+    expectError([&] { openTiffSource(path("short.tif")); },
+                "short.tif: its ImageJ description says 3 images, but it has 2 pages");
 }
 
 TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
@@ -1333,8 +1313,7 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
                           "slices, at spacing 1");
             continue;
         }
-        const std::string e = errorOf([&] { openTiffSource(file); });
-        EXPECT_NE(e.find(file + ": " + message), std::string::npos) << e;
+        expectError([&] { openTiffSource(file); }, file + ": " + message);
     }
     // A renamed file names itself by its old name, under the root's UUID: read as itself, as
     // Bio-Formats reads it; a UUID of another file, without a name, is another file.
@@ -1447,8 +1426,7 @@ void expectPages(SliceSource& s, Dims d, const std::vector<std::size_t>& pages)
 /// Opening TIFF @p file with @p planes fails, in words holding @p text.
 void expectTiffRefused(const std::string& file, const TiffPlanes& planes, const std::string& text)
 {
-    const std::string e = errorOf([&] { openTiffSource(file, planes); });
-    EXPECT_NE(e.find(text), std::string::npos) << e;
+    expectError([&] { openTiffSource(file, planes); }, text);
 }
 
 TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
@@ -1697,13 +1675,12 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     writeTiffPages(path("folder/s0.tif"), Pages(1, {6, 4}));
     expectTiffRefused(path("folder"), TiffPlanes{{}, 1, {}},
                       "is a folder of TIFF slices, one a file");
-    const std::string e = errorOf([&] {
-        openSourceFile(path("x.nrrd"), {}, TiffPlanes{{}, 1, {}});
-    });
-    EXPECT_NE(e.find("x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF files "
-                     "only"),
-              std::string::npos)
-        << e;
+    expectError(
+        [&] {
+            openSourceFile(path("x.nrrd"), {}, TiffPlanes{{}, 1, {}});
+        },
+        "x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF files "
+        "only");
 }
 
 /// A stack of 16-bit pages of w x h in tiles of @p tile x @p tile (the pattern, page after page);
@@ -1716,13 +1693,7 @@ void writeTiledPages(const std::string& file, std::uint32_t w, std::uint32_t h, 
     const std::uint32_t tw = tile, th = tileHeight ? tileHeight : tile;
     std::vector<std::uint16_t> buf(tw * th);
     for (std::uint32_t p = 0; p < pages; ++p) {
-        TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
-        TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
-        TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
-        TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
-        TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-        TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
-        TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
+        setGreyPage16(t, w, h, compression);
         TIFFSetField(t, TIFFTAG_TILEWIDTH, tw);
         TIFFSetField(t, TIFFTAG_TILELENGTH, th);
         for (std::uint32_t ty = 0; ty < h; ty += th)
@@ -1769,12 +1740,10 @@ TEST_F(SourceTest, TiledTiffPagesReadWholeAndByRows)
     // Beyond 4096 and the page (libtiff takes any size; a few header bytes could ask for
     // gigabytes of buffer), a tile is refused.
     writeTiledPages(path("big.tif"), 20, 20, 1, 8192, COMPRESSION_NONE, 16);
-    const std::string e = errorOf([&] { openTiffSource(path("big.tif")); });
-    EXPECT_NE(e.find("big.tif page 0: tiles of 8192x16 on a page of 20x20 (expected tiles of at "
-                     "least 1x1, and no larger than 4096 or the page rounded up to a multiple "
-                     "of 16)"),
-              std::string::npos)
-        << e;
+    expectError([&] { openTiffSource(path("big.tif")); },
+                "big.tif page 0: tiles of 8192x16 on a page of 20x20 (expected tiles of at "
+                "least 1x1, and no larger than 4096 or the page rounded up to a multiple "
+                "of 16)");
 }
 
 TEST_F(SourceTest, TiffPagesReadRowsOfUncompressedPagesAndShortStrips)
@@ -1853,8 +1822,8 @@ TEST_F(SourceTest, VdbFogVolumesAndLevelSetsByName)
     EXPECT_NEAR(t->orientation().origin[0], -4, 1e-9);
     EXPECT_NEAR(t->orientation().origin[1], 1, 1e-9);
     EXPECT_NEAR(t->orientation().origin[2], 3, 1e-9);
-    std::string e = errorOf([&] { openVdbSource(path("g.vdb"), "temperature"); });
-    EXPECT_NE(e.find("no grid named 'temperature' (the file has: density, sphere)"), std::string::npos) << e;
+    expectError([&] { openVdbSource(path("g.vdb"), "temperature"); },
+                "no grid named 'temperature' (the file has: density, sphere)");
 }
 
 TEST_F(SourceTest, DoubleGridsKeepTheirTilesAndInactiveValues)
