@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT
 // TIFF stacks via libtiff: a multi-page file (one directory per slice) or a folder whose
 // .tif/.tiff files, in the order of the numbers in their names, are the slices. Every page must
-// have the size and sample format of the first; one sample per pixel, in strips or tiles. Slices
-// are read one at a time, whole or (for a conversion in bands) some of their rows.
+// have the size, sample format and samples a pixel of the first, in strips or tiles. Of pixels of
+// several samples (RGB), the one the chosen channel names is read. Slices are read one at a
+// time, whole or (for a conversion in bands) some of their rows.
 #include "bricking/source_common.h"
 #include "bricking/slice_source.h"
 #include "bricking/tiff_stack.h"
@@ -53,7 +54,28 @@ struct PageFormat {
     std::uint16_t compression = COMPRESSION_NONE;
     std::uint32_t rowsPerStrip = 0;
     std::uint32_t tileHeight = 0;  ///< rows of a tile; 0 for pages in strips
+    std::uint16_t samples = 1;     ///< a pixel's (RGB: 3)
+    bool separate = false;         ///< each sample in a plane of its own (PlanarConfiguration 2)
 };
+
+/// The samples a pixel of the page @p tif is at.
+std::uint16_t samplesOf(TIFF* tif)
+{
+    std::uint16_t spp = 1;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
+    return spp;
+}
+
+/// Has libtiff give the page @p tif is at as RGB where it is JPEG-compressed YCbCr (whose chroma
+/// JPEG subsamples): a setting of the page, so made each time a page is entered.
+void asRgb(TIFF* tif)
+{
+    std::uint16_t photometric = 0, compression = COMPRESSION_NONE;
+    TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photometric);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+    if (photometric == PHOTOMETRIC_YCBCR && compression == COMPRESSION_JPEG)
+        TIFFSetField(tif, TIFFTAG_JPEGCOLORMODE, JPEGCOLORMODE_RGB);
+}
 
 void quietTiff(const char*, const char*, va_list) {}
 
@@ -101,15 +123,26 @@ void checkTileSize(std::uint64_t tw, std::uint64_t th, std::uint64_t width, std:
 PageFormat pageFormat(TIFF* tif, const std::string& where)
 {
     PageFormat f;
-    std::uint16_t bits = 0, format = SAMPLEFORMAT_UINT, spp = 1;
+    std::uint16_t bits = 0, format = SAMPLEFORMAT_UINT, planar = PLANARCONFIG_CONTIG;
     TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &f.width);
     TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &f.height);
     TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bits);
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &format);
-    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
     TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &f.compression);
     TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &f.rowsPerStrip);
-    if (spp != 1) throw FormatError(where + ": expected one sample per pixel, got " + std::to_string(spp));
+    TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &planar);
+    f.samples = samplesOf(tif);
+    f.separate = planar == PLANARCONFIG_SEPARATE && f.samples > 1;
+    // YCbCr of subsampled chroma (other than JPEG's, which asRgb has libtiff give as RGB) packs
+    // the samples of several pixels together.
+    std::uint16_t photometric = 0, subX = 1, subY = 1;
+    TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photometric);
+    if (photometric == PHOTOMETRIC_YCBCR && f.compression != COMPRESSION_JPEG &&
+        TIFFGetFieldDefaulted(tif, TIFFTAG_YCBCRSUBSAMPLING, &subX, &subY) &&
+        (subX != 1 || subY != 1))
+        throw FormatError(where + ": YCbCr pixels with chroma subsampled " + std::to_string(subX) +
+                          "x" + std::to_string(subY) +
+                          " (expected full-resolution samples, or JPEG compression)");
     if (TIFFIsTiled(tif)) {
         std::uint32_t tileWidth = 0;
         TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tileWidth);
@@ -147,10 +180,6 @@ public:
                 if ((ext == ".tif" || ext == ".tiff") && name[0] != '.') names.push_back(name);
             }
             if (names.empty()) throw FormatError(path + ": folder holds no .tif or .tiff slices");
-            if (planes.any())
-                throw ValueError(path +
-                                 ": is a folder of TIFF slices, one a file; a series, channel or "
-                                 "frame is chosen in one TIFF file (--series, --channel, --frame)");
             mFiles = orderSlices(path, names, mWarnings);
             for (std::size_t i = 0; i < mFiles.size(); ++i) {
                 TiffPtr slice = open(mFiles[i]);
@@ -169,6 +198,14 @@ public:
                                       ", but a folder of TIFF slices takes one page a file "
                                       "(convert each stack file on its own)");
             }
+            // Of slices of several samples a pixel (RGB), a channel is one of them.
+            if (planes.series || planes.frame || (planes.channel && mFormat.samples == 1))
+                throw ValueError(path +
+                                 ": is a folder of TIFF slices, one a file; a series, channel or "
+                                 "frame is chosen in one TIFF file (--series, --channel, "
+                                 "--frame), and a channel also among the samples of a pixel of "
+                                 "slices of several (RGB)");
+            mSamples = mFormat.samples;
             mDims.z = mFiles.size();
             applyDescription(open(mFiles[0]).get(), mFiles[0], mFiles.size(), true);
             // (a folder's slices are its files)
@@ -185,16 +222,21 @@ public:
                                      std::to_string(pages - 1) +
                                      " cannot be read (or is one read before); the file is taken "
                                      "to end with that page"});
-            page(0);
+            mSamples = samplesOf(page(0));
             mPages = applyDescription(mMulti.get(), path, pages, false);
             // The pages of the slices must match the first (those of other series, channels
             // or frames may differ).
             if (!mContiguous)
                 for (std::uint64_t z = 0; z < mPages.slices; ++z)
                     check(page(mPages[z]), path + " page " + std::to_string(mPages[z]), z);
+            // The channel was chosen for pixels of mSamples samples.
+            if (mFormat.samples != mSamples)
+                throw FormatError(path + " page " + std::to_string(mPages[0]) + ": holds " +
+                                  detail::counted(mFormat.samples, "sample") + " a pixel, where " +
+                                  mSamplesFrom + " gives " + std::to_string(mSamples));
             mDims.z = std::size_t(mPages.slices);
-            if (!mChosen.empty()) mChosen += ")";
         }
+        if (!mChosen.empty()) mChosen += ")";
         mDims.x = mFormat.width;
         mDims.y = mFormat.height;
         checkedVoxelCount(mDims, detail::sampleSize(mFormat.type), path);
@@ -232,9 +274,14 @@ public:
     {
         const detail::Scaling* scaling = mScaled ? &mScaling : nullptr;
         if (mContiguous) {
-            for (std::size_t k = 0; k < count; ++k)
-                detail::readRowsAt(*mContiguous, mFormat.type, mSwap, mDims, mPages[z0 + k], 1, y0,
-                                   y1, mRow, out + k * (y1 - y0) * mDims.x, mLoss, scaling);
+            const std::size_t n = mDims.x * (y1 - y0), pixel = mFormat.samples * sampleBytes();
+            mRow.resize(n * pixel);
+            for (std::size_t k = 0; k < count; ++k) {
+                mContiguous->readAt((mPages[z0 + k] * mDims.y + y0) * mDims.x * pixel, mRow.data(),
+                                    mRow.size());
+                detail::toFloat(mFormat.type, mSwap, chosen(mRow.data(), n), n, out + k * n, mLoss,
+                                scaling);
+            }
             return;
         }
         for (std::size_t z = z0; z < z0 + count; ++z) {
@@ -249,12 +296,14 @@ public:
             }
             std::uint16_t compression = COMPRESSION_NONE;
             TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+            // A page of separate planes has the chosen sample's rows in a plane of their own.
+            const std::uint16_t plane = mFormat.separate ? std::uint16_t(mSample) : 0;
             if (compression == COMPRESSION_NONE || (y0 == 0 && y1 == mDims.y)) {
                 mRow.resize(std::size_t(TIFFScanlineSize(tif)));
                 for (std::size_t y = y0; y < y1; ++y) {
-                    if (TIFFReadScanline(tif, mRow.data(), std::uint32_t(y), 0) < 0)
+                    if (TIFFReadScanline(tif, mRow.data(), std::uint32_t(y), plane) < 0)
                         throw FormatError(where + ": cannot read row " + std::to_string(y));
-                    detail::toFloat(mFormat.type, false, mRow.data(), mDims.x,
+                    detail::toFloat(mFormat.type, false, chosen(mRow.data(), mDims.x), mDims.x,
                                     page + (y - y0) * mDims.x, mLoss, scaling);
                 }
                 continue;
@@ -267,12 +316,13 @@ public:
             mRow.resize(std::size_t(rps) * row);
             for (std::size_t first = y0 / rps * rps; first < y1; first += rps) {
                 const std::size_t rows = std::min<std::size_t>(rps, mDims.y - first);
-                const tstrip_t strip = TIFFComputeStrip(tif, std::uint32_t(first), 0);
+                const tstrip_t strip = TIFFComputeStrip(tif, std::uint32_t(first), plane);
                 if (TIFFReadEncodedStrip(tif, strip, mRow.data(), tmsize_t(rows * row)) < 0)
                     throw FormatError(where + ": cannot read rows " + std::to_string(first) +
                                       " to " + std::to_string(first + rows - 1));
                 for (std::size_t y = std::max(first, y0); y < std::min(first + rows, y1); ++y)
-                    detail::toFloat(mFormat.type, false, mRow.data() + (y - first) * row, mDims.x,
+                    detail::toFloat(mFormat.type, false,
+                                    chosen(mRow.data() + (y - first) * row, mDims.x), mDims.x,
                                     page + (y - y0) * mDims.x, mLoss, scaling);
             }
         }
@@ -297,8 +347,10 @@ private:
         std::uint32_t tileWidth = 0, tileHeight = 0;
         TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tileWidth);
         TIFFGetField(tif, TIFFTAG_TILELENGTH, &tileHeight);
-        const std::size_t size = detail::sampleSize(mFormat.type), width = mDims.x;
-        const std::size_t tw = tileWidth, th = tileHeight;
+        // A pixel's samples together, or (separate planes) only the chosen one's in its tiles.
+        const std::size_t size = (mFormat.separate ? 1 : mFormat.samples) * sampleBytes();
+        const std::size_t width = mDims.x, tw = tileWidth, th = tileHeight;
+        const std::uint16_t plane = mFormat.separate ? std::uint16_t(mSample) : 0;
         checkTileSize(tw, th, mFormat.width, mFormat.height, where);
         std::size_t cells = 0, tileBytes = 0;
         if (__builtin_mul_overflow(tw, th, &cells) ||
@@ -311,14 +363,30 @@ private:
         for (std::size_t top = y0 / th * th; top < y1; top += th)
             for (std::size_t left = 0; left < width; left += tw) {
                 if (TIFFReadTile(tif, mTiles.data(), std::uint32_t(left), std::uint32_t(top), 0,
-                                 0) < 0)
+                                 plane) < 0)
                     throw FormatError(where + ": cannot read the tile at x " +
                                       std::to_string(left) + ", y " + std::to_string(top));
                 const std::size_t n = std::min(tw, width - left);
                 for (std::size_t y = std::max(top, y0); y < std::min(top + th, y1); ++y)
-                    detail::toFloat(mFormat.type, false, mTiles.data() + (y - top) * tw * size, n,
+                    detail::toFloat(mFormat.type, false,
+                                    chosen(mTiles.data() + (y - top) * tw * size, n), n,
                                     page + (y - y0) * width + left, mLoss, scaling);
             }
+    }
+
+    std::size_t sampleBytes() const { return detail::sampleSize(mFormat.type); }
+
+    /// The chosen sample of each of @p n pixels from @p pixels: @p pixels itself where a pixel
+    /// is one sample (or a plane holds one sample of each), else copied out, one after another.
+    std::uint8_t* chosen(std::uint8_t* pixels, std::size_t n)
+    {
+        if (mFormat.samples == 1 || mFormat.separate) return pixels;
+        const std::size_t size = sampleBytes(), stride = size * mFormat.samples;
+        mPicked.resize(n * size);
+        const std::uint8_t* from = pixels + mSample * size;
+        for (std::size_t i = 0; i < n; ++i)
+            std::memcpy(mPicked.data() + i * size, from + i * stride, size);
+        return mPicked.data();
     }
 
     /// Closes a TIFF handle however its owner is left (a throw from a constructor included).
@@ -332,6 +400,7 @@ private:
     {
         if (p >= mDirectories.size() || !TIFFSetSubDirectory(mMulti.get(), mDirectories[p]))
             throw FormatError(mPath + " page " + std::to_string(p) + ": cannot be read");
+        asRgb(mMulti.get());
         return mMulti.get();
     }
 
@@ -375,12 +444,16 @@ private:
         return chosen;
     }
 
-    /// A file whose description says nothing of series, channels or frames holds one of each.
-    SliceMap onlyOne(const std::string& where, std::uint64_t pages)
+    /// A file whose description says nothing of series, channels or frames holds one of each,
+    /// or, of pixels of several samples, a channel a sample (as do the slices of a folder).
+    SliceMap onlyOne(const std::string& where, std::uint64_t pages, bool folder)
     {
-        choose(where + ": the file", {{mPlanes.series, 1, "series", "--series"},
-                                      {mPlanes.channel, 1, "channel", "--channel"},
-                                      {mPlanes.frame, 1, "frame", "--frame"}});
+        const std::string subject =
+            (folder ? mPath + ": a folder of slices" : where + ": the file") +
+            (mSamples > 1 ? " (of " + std::to_string(mSamples) + " samples a pixel)" : "");
+        mSample = choose(subject, {{mPlanes.series, 1, "series", "--series"},
+                                   {mPlanes.channel, mSamples, "channel", "--channel"},
+                                   {mPlanes.frame, 1, "frame", "--frame"}})[1];
         SliceMap all;
         all.slices = pages;
         return all;
@@ -390,6 +463,7 @@ private:
     {
         TiffPtr tif(TIFFOpen(file.c_str(), "r"));
         if (!tif) throw IoError(file + ": cannot open TIFF");
+        asRgb(tif.get());
         return tif;
     }
 
@@ -398,10 +472,17 @@ private:
         const PageFormat f = pageFormat(tif, where);
         if (index == 0) {
             mFormat = f;
-        } else if (f.width != mFormat.width || f.height != mFormat.height || f.type != mFormat.type) {
-            throw FormatError(where + ": page is " + std::to_string(f.width) + "x" + std::to_string(f.height) +
-                              " but the first is " + std::to_string(mFormat.width) + "x" +
-                              std::to_string(mFormat.height) + (f.type != mFormat.type ? " (and its sample type differs)" : ""));
+        } else if (f.width != mFormat.width || f.height != mFormat.height ||
+                   f.type != mFormat.type || f.samples != mFormat.samples ||
+                   f.separate != mFormat.separate) {
+            const std::string other = f.type != mFormat.type           ? "sample type"
+                                      : f.samples != mFormat.samples   ? "samples a pixel"
+                                      : f.separate != mFormat.separate ? "planar configuration"
+                                                                       : "";
+            throw FormatError(where + ": page is " + std::to_string(f.width) + "x" +
+                              std::to_string(f.height) + " but the first is " +
+                              std::to_string(mFormat.width) + "x" + std::to_string(mFormat.height) +
+                              (other.empty() ? "" : " (and its " + other + " differs)"));
         }
     }
 
@@ -416,7 +497,7 @@ private:
         if (text && std::strncmp(text, "ImageJ=", 7) == 0)
             return applyImageJ(tif, text, where, pages, folder);
         if (text && std::strstr(text, kOmeNamespace)) return applyOme(text, where, pages, folder);
-        return onlyOne(where, pages);
+        return onlyOne(where, pages, folder);
     }
 
     /// Takes what an ImageJ description states (ImageJ and Fiji write it, and tifffile for
@@ -464,7 +545,7 @@ private:
         // with them, channels fastest, then slices, then frames (ImageJ's only order, "xyczt").
         SliceMap slices;
         if (folder || (channels == 1 && frames == 1)) {
-            slices = onlyOne(where, std::max<std::uint64_t>(images, pages));
+            slices = onlyOne(where, std::max<std::uint64_t>(images, pages), folder);
         } else {
             const std::string subject = where + ": an ImageJ hyperstack";
             choose(subject, {{mPlanes.series, 1, "series", "--series"}});
@@ -481,10 +562,12 @@ private:
                     (sized ? detail::counted(z, "slice") : std::string("some slices")) + " and " +
                     detail::counted(frames, "frame") + " in " + detail::counted(images, "image") +
                     " (expected channels x slices x frames images)");
+            // Of pixels of several samples (RGB), a channel is a sample of a page's pixels.
             const std::vector<std::uint64_t> ct =
-                choose(subject, {{mPlanes.channel, channels, "channel", "--channel"},
+                choose(subject, {{mPlanes.channel, channels * mSamples, "channel", "--channel"},
                                  {mPlanes.frame, frames, "frame", "--frame"}});
-            const std::uint64_t c = ct[0], t = ct[1];
+            const std::uint64_t c = ct[0] / mSamples, t = ct[1];
+            mSample = ct[0] % mSamples;
             slices.slices = z;
             slices.first = c + channels * z * t;
             slices.stride = channels;
@@ -569,15 +652,18 @@ private:
         const std::string plain = "; its pages are taken as the slices, at spacing 1";
         // Where the XML cannot say which planes are which, a choice given cannot be honoured
         // (its pages might be channels and frames): refused, where without one it is a warning.
+        // (A channel of pages of several samples is one of those samples, as in any TIFF.)
         auto unreadable = [&](const std::string& why) {
-            if (mPlanes.any())
-                throw FormatError(where + ": its OME-XML " + why +
-                                  ", so no series, channel or frame can be chosen in it");
+            if (mPlanes.series || mPlanes.frame || (mPlanes.channel && mSamples == 1))
+                throw FormatError(
+                    where + ": its OME-XML " + why +
+                    ", so no series, channel or frame can be chosen in it" +
+                    (mSamples > 1 ? " (only a sample of its pixels, --channel)" : ""));
             mWarnings.push_back({where + ": its OME-XML " + why + plain});
-            return onlyOne(where, pages);
+            return onlyOne(where, pages, folder);
         };
         if (!info.error.empty()) return unreadable("cannot be read (" + info.error + ")");
-        if (!info.ome) return onlyOne(where, pages);  // XML in OME's namespace, not OME's document
+        if (!info.ome) return onlyOne(where, pages, folder);  // in OME's namespace, not OME's
         if (info.images == 0)
             return unreadable(info.binaryOnly.empty() ? std::string("describes no image")
                                                       : "keeps its metadata in " + info.binaryOnly +
@@ -591,13 +677,18 @@ private:
                                      detail::counted(o.sizeT, "time point") +
                                      "; the folder's files are stacked in the order of their "
                                      "names, as slices of one volume"});
-            slices.slices = pages;
+            slices = onlyOne(where, pages, folder);
         } else {
             const std::string subject = where + ": an OME-TIFF";
             choose(subject, {{mPlanes.series, info.images, "series", "--series"}});
+            // SizeC counts samples: of RGB planes, a channel is a sample of their pixels.
             choose(info.images > 1 ? subject + "'s series " + std::to_string(want.series) : subject,
-                   {{mPlanes.channel, o.sizeC, "channel", "--channel"},
+                   {{mPlanes.channel, o.sizeC * o.samplesPerPixel, "channel", "--channel"},
                     {mPlanes.frame, o.sizeT, "time point", "--frame"}});
+            mSamples = o.samplesPerPixel;
+            mSample = o.sample;
+            mSamplesFrom = "its OME-XML (SamplesPerPixel, where it divides SizeC " +
+                           std::to_string(o.sizeC * o.samplesPerPixel) + ")";
             try {
                 slices.listed = detail::omePlanePages(info, want);
             } catch (const FormatError& e) {
@@ -655,8 +746,8 @@ private:
     {
         const std::string says = where + ": its ImageJ description says " + std::to_string(images) +
                                  " images, but it has one page";
-        const std::uint64_t imageBytes =
-            std::uint64_t(mFormat.width) * mFormat.height * detail::sampleSize(mFormat.type);
+        const std::uint64_t imageBytes = std::uint64_t(mFormat.width) * mFormat.height *
+                                         mFormat.samples * detail::sampleSize(mFormat.type);
         std::uint64_t *offsets = nullptr, *counts = nullptr;
         const tstrip_t strips = TIFFNumberOfStrips(tif);
         if (mFormat.compression != COMPRESSION_NONE || mFormat.tileHeight > 0)
@@ -701,6 +792,9 @@ private:
 
     std::string mPath;
     TiffPlanes mPlanes;
+    std::uint64_t mSamples = 1;  ///< of a pixel of the slices, as the channel was chosen for
+    std::string mSamplesFrom = "page 0";  ///< what says mSamples
+    std::uint64_t mSample = 0;            ///< the chosen channel's sample of a pixel
     std::string mChosen;  ///< for description(): " (channel 1 of 3, ...)", as chosen
     SliceMap mPages;      ///< a multi-page file's
     std::vector<std::string> mFiles;
@@ -717,7 +811,8 @@ private:
     ConversionLoss mLoss;
     Dims mDims;
     std::vector<std::uint8_t> mRow;
-    std::vector<std::uint8_t> mTiles;  ///< one tile of a tiled page
+    std::vector<std::uint8_t> mTiles;   ///< one tile of a tiled page
+    std::vector<std::uint8_t> mPicked;  ///< the chosen samples of a row's pixels
 };
 
 }  // namespace

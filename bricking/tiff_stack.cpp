@@ -186,8 +186,11 @@ void placeChosen(OmeImage& im, const OmeChoice& choice)
         im.invalid = "its OME-XML gives SizeZ " + std::to_string(im.sizeZ) + ", SizeC " +
                      std::to_string(im.sizeC) + " and SizeT " + std::to_string(im.sizeT) +
                      ", 2^64 planes or more";
-    if (!im.invalid.empty() || choice.channel >= im.sizeC || choice.timePoint >= im.sizeT) return;
-    im.planeBase = choice.channel * stride[1] + choice.timePoint * stride[2];
+    // Of RGB planes, the channel is one sample of a plane's pixels.
+    const std::uint64_t c = choice.channel / im.samplesPerPixel;
+    im.sample = choice.channel % im.samplesPerPixel;
+    if (!im.invalid.empty() || c >= im.sizeC || choice.timePoint >= im.sizeT) return;
+    im.planeBase = c * stride[1] + choice.timePoint * stride[2];
     im.zStride = stride[0];
     im.planeStride = stride;
     im.planes = planes;
@@ -466,9 +469,9 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
 {
     const OmeImage& im = info.image;
     if (!im.invalid.empty()) throw FormatError(im.invalid);
-    if (choice.channel >= im.sizeC || choice.timePoint >= im.sizeT)
-        throw FormatError("its OME-XML gives " + counted(im.sizeC, "channel") + " and " +
-                          counted(im.sizeT, "time point") + ", so no channel " +
+    if (choice.channel >= im.sizeC * im.samplesPerPixel || choice.timePoint >= im.sizeT)
+        throw FormatError("its OME-XML gives " + counted(im.sizeC * im.samplesPerPixel, "channel") +
+                          " and " + counted(im.sizeT, "time point") + ", so no channel " +
                           std::to_string(choice.channel) + " at time point " +
                           std::to_string(choice.timePoint));
     auto plane = [&](std::uint64_t z) {

@@ -41,7 +41,8 @@ std::map<std::string, std::string> imageJFields(const char* text);
 extern const char* const kOmeNamespace;
 
 /// The planes of an OME-TIFF a reader wants (numbers from 0): parseOme keeps what places them,
-/// and of the other series no more than their count.
+/// and of the other series no more than their count. A channel counts samples, as SizeC does:
+/// channel c of planes of SamplesPerPixel s is sample c % s of the planes of channel c / s.
 struct OmeChoice {
     std::size_t series = 0;
     std::uint64_t channel = 0, timePoint = 0;
@@ -65,8 +66,10 @@ struct OmeRun {
 /// The chosen <Image> (series), as its <Pixels> describe it.
 struct OmeImage {
     std::uint64_t sizeZ = 1, sizeT = 1;
-    std::uint64_t sizeC = 1;  ///< channels: SizeC over the first Channel's SamplesPerPixel
-    std::uint64_t samplesPerPixel = 1;  ///< where that divides SizeC (an RGB plane is one channel)
+    std::uint64_t sizeC =
+        1;  ///< channels of planes: SizeC over the first Channel's SamplesPerPixel
+    std::uint64_t samplesPerPixel = 1;  ///< where that divides SizeC (an RGB plane holds three)
+    std::uint64_t sample = 0;           ///< the chosen channel's sample in a pixel of its planes
     std::string order = "XYZCT";        ///< DimensionOrder, first fastest
     std::array<std::string, 3> physical;                ///< PhysicalSizeX/Y/Z ("": absent)
     std::array<std::string, 3> unit{"µm", "µm", "µm"};  ///< their units (OME's default: µm)

@@ -45,7 +45,8 @@ int runConvert(const std::vector<std::string>& args)
             ->transform(wholeNumber());
     auto* channelOpt =
         app.add_option("--channel", channel,
-                       "tiff: the channel of an OME-TIFF or ImageJ hyperstack to convert, from 0")
+                       "tiff: the channel of an OME-TIFF or ImageJ hyperstack to convert, or "
+                       "the sample of pixels of several (RGB), from 0")
             ->transform(wholeNumber());
     auto* frameOpt = app.add_option("--frame", frame,
                                     "tiff: the time point (frame) of an OME-TIFF or ImageJ "
@@ -114,11 +115,15 @@ int runConvert(const std::vector<std::string>& args)
             refuseUnused(rawOptions, "raw files only; " + input + " is " + sourceKindText(kind) +
                                          ", which gives its own size, type and layout");
         if (kind != SourceKind::Vdb) refuseUnused({gridOpt}, ".vdb sources only");
-        if (kind != SourceKind::Tiff)
-            refuseUnused(
-                planeOptions,
-                std::string("TIFF files only; ") + input + " is " + sourceKindText(kind) +
-                    (kind == SourceKind::TiffFolder ? ", whose files are its slices" : ""));
+        // Of a folder's slices, --channel chooses a sample of pixels of several (RGB).
+        if (kind == SourceKind::TiffFolder)
+            refuseUnused({seriesOpt, frameOpt},
+                         "TIFF files only; " + input + " is " + sourceKindText(kind) +
+                             ", whose files are its slices (--channel chooses a sample of "
+                             "slices of several samples a pixel)");
+        else if (kind != SourceKind::Tiff)
+            refuseUnused(planeOptions,
+                         std::string("TIFF files only; ") + input + " is " + sourceKindText(kind));
         source = openSourceFile(input, grid, planes);
         if (!source) {
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");

@@ -1051,7 +1051,8 @@ TEST_F(SourceTest, TiffFolderSlicesGoByTheirNumbers)
 /// its first strip on (the pattern, slice after slice), as ImageJ writes stacks over 4 GiB: the
 /// header, the directory, the description, then the data. Big-endian where @p big.
 void writeOneDirectoryStack(const std::string& file, std::uint32_t w, std::uint32_t h,
-                            std::uint32_t images, const std::string& description, bool big)
+                            std::uint32_t images, const std::string& description, bool big,
+                            std::uint32_t samples = 1)
 {
     std::string out;
     auto put = [&](std::uint64_t v, int bytes) {
@@ -1062,7 +1063,9 @@ void writeOneDirectoryStack(const std::string& file, std::uint32_t w, std::uint3
     put(42, 2);
     put(8, 4);
     const std::uint32_t entries = 10, text = 8 + 2 + entries * 12 + 4;
-    const std::uint32_t data = text + std::uint32_t(description.size()) + 1;
+    // BitsPerSample, one a sample: of 3, after the description (more than a value holds).
+    const std::uint32_t bitsAt = text + std::uint32_t(description.size()) + 1;
+    const std::uint32_t data = bitsAt + (samples > 2 ? 2 * samples : 0);
     put(entries, 2);
     auto entry = [&](std::uint16_t tag, std::uint16_t type, std::uint32_t n, std::uint32_t v) {
         put(tag, 2);
@@ -1077,20 +1080,25 @@ void writeOneDirectoryStack(const std::string& file, std::uint32_t w, std::uint3
     };
     entry(256, 4, 1, w);                                         // ImageWidth
     entry(257, 4, 1, h);                                         // ImageLength
-    entry(258, 3, 1, 16);                                        // BitsPerSample
-    entry(259, 3, 1, 1);                                         // Compression: none
-    entry(262, 3, 1, 1);                                         // Photometric: min is black
+    entry(258, 3, samples, samples > 2 ? bitsAt : 16 | (16 << 16));  // BitsPerSample
+    entry(259, 3, 1, 1);                                             // Compression: none
+    entry(262, 3, 1, samples > 1 ? 2 : 1);  // Photometric: min is black, or RGB
     entry(270, 2, std::uint32_t(description.size()) + 1, text);  // ImageDescription
     entry(273, 4, 1, data);                                      // StripOffsets
-    entry(277, 3, 1, 1);                                         // SamplesPerPixel
+    entry(277, 3, 1, samples);                                   // SamplesPerPixel
     entry(278, 4, 1, h);                                         // RowsPerStrip
-    entry(279, 4, 1, w * h * 2);                                 // StripByteCounts
+    entry(279, 4, 1, w * h * 2 * samples);                       // StripByteCounts
     put(0, 4);                                                   // no next directory
     out += description;
     out += '\0';
+    if (samples > 2)
+        for (std::uint32_t s = 0; s < samples; ++s) put(16, 2);
+    // Sample s of image k: pattern k * samples + s.
     for (std::uint32_t k = 0; k < images; ++k)
         for (std::uint32_t j = 0; j < h; ++j)
-            for (std::uint32_t i = 0; i < w; ++i) put(std::uint16_t(pattern(i, j, k)), 2);
+            for (std::uint32_t i = 0; i < w; ++i)
+                for (std::uint32_t s = 0; s < samples; ++s)
+                    put(std::uint16_t(pattern(i, j, k * samples + s)), 2);
     std::ofstream(file, std::ios::binary) << out;
 }
 
@@ -1601,12 +1609,14 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                       TiffPlanes{{}, 1, {}},
                       "onebased.ome.tif: its OME-XML gives a TiffData FirstC 2 where SizeC is 2 "
                       "(expected planes counted from 0)");
-    // An RGB plane is one channel of three samples (SizeC 3, SamplesPerPixel 3): nothing to
-    // choose, and the page itself is what is read.
-    expectPages(*openTiffSource(ome("rgb.ome.tif", Pages(2, {6, 4}),
-                                    "<Image><Pixels SizeZ=\"2\" SizeC=\"3\"><Channel "
-                                    "SamplesPerPixel=\"3\"/><TiffData/></Pixels></Image>")),
-                {6, 4, 2}, {0, 1});
+    // An RGB plane holds three channels (SizeC 3, SamplesPerPixel 3), one a sample
+    // (TiffPixelsOfSeveralSamplesGiveAChannelEach reads them).
+    expectTiffRefused(ome("rgb.ome.tif", Pages(2, {6, 4}),
+                          "<Image><Pixels SizeZ=\"2\" SizeC=\"3\"><Channel "
+                          "SamplesPerPixel=\"3\"/><TiffData/></Pixels></Image>"),
+                      {},
+                      "rgb.ome.tif: an OME-TIFF holds 3 channels; choose one with --channel (0 "
+                      "to 2)");
     // A z-stack split over files (as Micro-Manager splits at 4 GB) names the other file.
     expectTiffRefused(
         ome("part.ome.tif", Pages(2, {6, 4}),
@@ -1681,6 +1691,285 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
         },
         "x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF files "
         "only");
+}
+
+/// How writeSamplePages lays its pages out.
+struct SampleLayout {
+    bool separate = false;  ///< each sample in a plane of its own
+    std::uint16_t compression = COMPRESSION_NONE;
+    std::uint32_t rowsPerStrip = 1;
+    std::uint32_t tile = 0;  ///< tiles of tile x tile, where not 0
+    std::uint16_t bits = 16;
+    std::string description;  ///< page 0's
+    std::uint32_t first = 0;  ///< the pattern's first page
+};
+
+/// @p pages pages of w x h pixels of @p samples unsigned samples: sample s of page p holds the
+/// pattern of slice (first + p) * samples + s, so that channel c's slices are c, samples + c, ...
+void writeSamplePages(const std::string& file, std::uint32_t w, std::uint32_t h,
+                      std::uint32_t pages, std::uint32_t samples, const SampleLayout& l)
+{
+    TIFF* t = TIFFOpen(file.c_str(), "w");
+    ASSERT_NE(t, nullptr);
+    const std::size_t size = l.bits / 8;
+    auto put = [&](std::uint8_t* at, std::uint32_t i, std::uint32_t j, std::uint32_t p,
+                   std::uint32_t s) {
+        const auto v = std::uint16_t(pattern(i, j, (l.first + p) * samples + s));
+        if (size == 1)
+            *at = std::uint8_t(v);
+        else
+            std::memcpy(at, &v, 2);
+    };
+    for (std::uint32_t p = 0; p < pages; ++p) {
+        if (p == 0 && !l.description.empty())
+            TIFFSetField(t, TIFFTAG_IMAGEDESCRIPTION, l.description.c_str());
+        TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+        TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+        TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, l.bits);
+        TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, samples);
+        TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
+        TIFFSetField(t, TIFFTAG_PHOTOMETRIC,
+                     samples >= 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK);
+        if (samples == 4) {
+            const std::uint16_t alpha[1] = {EXTRASAMPLE_UNASSALPHA};
+            TIFFSetField(t, TIFFTAG_EXTRASAMPLES, 1, alpha);
+        }
+        TIFFSetField(t, TIFFTAG_PLANARCONFIG,
+                     l.separate ? PLANARCONFIG_SEPARATE : PLANARCONFIG_CONTIG);
+        TIFFSetField(t, TIFFTAG_COMPRESSION, l.compression);
+        // Samples a unit (a row or a tile) holds: a pixel's all, or one plane's.
+        const std::uint32_t each = l.separate ? 1 : samples, planes = l.separate ? samples : 1;
+        if (l.tile > 0) {
+            TIFFSetField(t, TIFFTAG_TILEWIDTH, l.tile);
+            TIFFSetField(t, TIFFTAG_TILELENGTH, l.tile);
+            std::vector<std::uint8_t> buf(std::size_t(l.tile) * l.tile * each * size);
+            for (std::uint32_t plane = 0; plane < planes; ++plane)
+                for (std::uint32_t ty = 0; ty < h; ty += l.tile)
+                    for (std::uint32_t tx = 0; tx < w; tx += l.tile) {
+                        for (std::uint32_t j = 0; j < l.tile; ++j)
+                            for (std::uint32_t i = 0; i < l.tile; ++i)
+                                for (std::uint32_t s = 0; s < each; ++s)
+                                    put(&buf[((j * l.tile + i) * each + s) * size], tx + i, ty + j,
+                                        p, plane + s);
+                        ASSERT_GE(TIFFWriteTile(t, buf.data(), tx, ty, 0, std::uint16_t(plane)), 0);
+                    }
+        } else {
+            TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, l.rowsPerStrip);
+            std::vector<std::uint8_t> row(std::size_t(w) * each * size);
+            for (std::uint32_t plane = 0; plane < planes; ++plane)
+                for (std::uint32_t y = 0; y < h; ++y) {
+                    for (std::uint32_t x = 0; x < w; ++x)
+                        for (std::uint32_t s = 0; s < each; ++s)
+                            put(&row[(x * each + s) * size], x, y, p, plane + s);
+                    ASSERT_GE(TIFFWriteScanline(t, row.data(), y, std::uint16_t(plane)), 0);
+                }
+        }
+        TIFFWriteDirectory(t);
+    }
+    TIFFClose(t);
+}
+
+TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
+{
+    const Dims d{6, 4, 3};
+    // Interleaved 16-bit RGB in strips of a row: each channel is a sample of the pixels.
+    writeSamplePages(path("rgb.tif"), 6, 4, 3, 3, {});
+    for (std::size_t c = 0; c < 3; ++c) {
+        auto s = openTiffSource(path("rgb.tif"), TiffPlanes{{}, c, {}});
+        expectPages(*s, d, {c, 3 + c, 6 + c});
+        EXPECT_EQ(s->description(),
+                  "tiff " + path("rgb.tif") + " (channel " + std::to_string(c) + " of 3)");
+    }
+    expectTiffRefused(path("rgb.tif"), {},
+                      "rgb.tif: the file (of 3 samples a pixel) holds 3 channels; choose one "
+                      "with --channel (0 to 2)");
+    expectTiffRefused(path("rgb.tif"), TiffPlanes{{}, 3, {}},
+                      "rgb.tif: the file (of 3 samples a pixel) holds 3 channels, so no channel "
+                      "3 (--channel counts from 0)");
+    // Every layout: separate planes and interleaved samples, in strips (read by rows where they
+    // are short) and in tiles, compressed or not, 8-bit, and RGBA.
+    struct Case {
+        const char* name;
+        std::uint32_t samples;
+        SampleLayout layout;
+    };
+    SampleLayout separate, lzw, longStrips, tiles, separateTiles, bytes;
+    separate.separate = true;
+    separate.compression = COMPRESSION_ADOBE_DEFLATE;
+    separate.rowsPerStrip = 2;
+    lzw.compression = COMPRESSION_LZW;
+    lzw.rowsPerStrip = 3;
+    longStrips.compression = COMPRESSION_ADOBE_DEFLATE;
+    longStrips.rowsPerStrip = 20;
+    tiles.tile = 16;
+    tiles.compression = COMPRESSION_ADOBE_DEFLATE;
+    separateTiles = tiles;
+    separateTiles.separate = true;
+    separateTiles.compression = COMPRESSION_LZW;
+    bytes.bits = 8;
+    SampleLayout separateRows;
+    separateRows.separate = true;
+    for (const Case& k :
+         {Case{"separate.tif", 3, separate}, Case{"separate-rows.tif", 3, separateRows},
+          Case{"lzw.tif", 3, lzw}, Case{"long-strips.tif", 3, longStrips},
+          Case{"tiles.tif", 3, tiles}, Case{"separate-tiles.tif", 3, separateTiles},
+          Case{"bytes.tif", 3, bytes}, Case{"rgba.tif", 4, {}}}) {
+        SCOPED_TRACE(k.name);
+        writeSamplePages(path(k.name), 40, 20, 2, k.samples, k.layout);
+        for (const std::size_t c : {std::size_t(0), std::size_t(k.samples - 1)})
+            expectPages(*openTiffSource(path(k.name), TiffPlanes{{}, c, {}}), {40, 20, 2},
+                        {c, k.samples + c});
+    }
+    // A folder of RGB slices: the channel is chosen among the samples of each.
+    fs::create_directories(path("rgbslices"));
+    for (std::uint32_t z = 0; z < 3; ++z) {
+        SampleLayout slice;
+        slice.first = z;
+        writeSamplePages(path("rgbslices/s" + std::to_string(z) + ".tif"), 6, 4, 1, 3, slice);
+    }
+    expectPages(*openTiffSource(path("rgbslices"), TiffPlanes{{}, 1, {}}), d, {1, 4, 7});
+    expectTiffRefused(path("rgbslices"), {},
+                      "rgbslices: a folder of slices (of 3 samples a pixel) holds 3 channels; "
+                      "choose one with --channel (0 to 2)");
+    expectTiffRefused(path("rgbslices"), TiffPlanes{{}, 1, 0},
+                      "rgbslices: is a folder of TIFF slices, one a file; a series, channel or "
+                      "frame is chosen in one TIFF file");
+    // Pages of other samples than the first are refused, as pages of another size are.
+    writeSamplePages(path("mixed.tif"), 6, 4, 1, 3, {});
+    {
+        TIFF* t = TIFFOpen(path("mixed.tif").c_str(), "a");
+        ASSERT_NE(t, nullptr);
+        setGreyPage16(t, 6, 4, COMPRESSION_NONE);
+        std::vector<std::uint16_t> row(6);
+        for (std::uint32_t y = 0; y < 4; ++y) ASSERT_GE(TIFFWriteScanline(t, row.data(), y, 0), 0);
+        TIFFWriteDirectory(t);
+        TIFFClose(t);
+    }
+    expectTiffRefused(path("mixed.tif"), TiffPlanes{{}, 0, {}},
+                      "mixed.tif page 1: page is 6x4 but the first is 6x4 (and its samples a "
+                      "pixel differs)");
+
+    // ImageJ keeps RGB stacks as pages of three samples; of a hyperstack, its channels (1 for
+    // RGB) times the samples are the channels.
+    SampleLayout ij;
+    ij.description = "ImageJ=1.54f\nimages=3\nslices=3\n";
+    writeSamplePages(path("ijrgb.tif"), 6, 4, 3, 3, ij);
+    expectPages(*openTiffSource(path("ijrgb.tif"), TiffPlanes{{}, 2, {}}), d, {2, 5, 8});
+    ij.description = "ImageJ=1.54f\nimages=4\nslices=2\nframes=2\nhyperstack=true\n";
+    writeSamplePages(path("ijrgbt.tif"), 6, 4, 4, 3, ij);
+    expectPages(*openTiffSource(path("ijrgbt.tif"), TiffPlanes{{}, 1, 1}), {6, 4, 2}, {7, 10});
+    expectTiffRefused(path("ijrgbt.tif"), {},
+                      "ijrgbt.tif: an ImageJ hyperstack holds 3 channels and 2 frames; choose "
+                      "one of each with --channel (0 to 2) and --frame (0 to 1)");
+    // ... and RGB stacks over 4 GiB with one directory, the images after the first.
+    for (const bool big : {false, true}) {
+        SCOPED_TRACE(big);
+        writeOneDirectoryStack(path("ij1rgb.tif"), 5, 3, 4, "ImageJ=1.54f\nimages=4\nslices=4\n",
+                               big, 3);
+        expectPages(*openTiffSource(path("ij1rgb.tif"), TiffPlanes{{}, 2, {}}), {5, 3, 4},
+                    {2, 5, 8, 11});
+    }
+
+    // OME-TIFF: SizeC counts samples, and the first Channel's SamplesPerPixel says how many a
+    // plane holds (SizeC 6 of 3: two planes of RGB a z, XYZCT: z fastest).
+    const std::string xmlns = "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">";
+    auto ome = [&](const std::string& name, std::uint32_t pages, std::uint32_t samples,
+                   const std::string& pixels) {
+        SampleLayout l;
+        l.description =
+            xmlns + "<Image><Pixels DimensionOrder=\"XYZCT\" " + pixels + "</Pixels></Image></OME>";
+        writeSamplePages(path(name), 6, 4, pages, samples, l);
+        return path(name);
+    };
+    const std::string six = ome("six.ome.tif", 4, 3,
+                                "SizeZ=\"2\" SizeC=\"6\"><Channel SamplesPerPixel=\"3\"/>"
+                                "<Channel SamplesPerPixel=\"3\"/><TiffData/>");
+    auto c4 = openTiffSource(six, TiffPlanes{{}, 4, {}});
+    expectPages(*c4, {6, 4, 2}, {7, 10});  // planes of channel 1 (pages 2, 3), sample 1
+    EXPECT_EQ(c4->description(), "tiff " + six + " (channel 4 of 6)");
+    expectTiffRefused(six, {},
+                      "six.ome.tif: an OME-TIFF holds 6 channels; choose one with --channel (0 "
+                      "to 5)");
+    // Pages of RGB that the XML gives as channels of a sample each, or the other way round,
+    // are refused: which sample is which channel is not known.
+    expectTiffRefused(ome("grey-xml.ome.tif", 2, 3, "SizeZ=\"2\" SizeC=\"1\"><TiffData/>"),
+                      TiffPlanes{{}, 0, {}},
+                      "grey-xml.ome.tif page 0: holds 3 samples a pixel, where its OME-XML "
+                      "(SamplesPerPixel, where it divides SizeC 1) gives 1");
+    expectTiffRefused(ome("rgb-xml.ome.tif", 2, 1,
+                          "SizeZ=\"2\" SizeC=\"3\"><Channel SamplesPerPixel=\"3\"/><TiffData/>"),
+                      TiffPlanes{{}, 0, {}},
+                      "rgb-xml.ome.tif page 0: holds 1 sample a pixel, where its OME-XML "
+                      "(SamplesPerPixel, where it divides SizeC 3) gives 3");
+
+    // Where the XML cannot be read the pages are the slices, and a channel is still a sample
+    // of their pixels (a frame or series cannot be chosen).
+    const std::string broken = ome("broken-rgb.ome.tif", 2, 3, "SizeZ=\"x2\"><TiffData/>");
+    auto red = openTiffSource(broken, TiffPlanes{{}, 1, {}});
+    expectPages(*red, {6, 4, 2}, {1, 4});
+    expectOneWarning(*red, "broken-rgb.ome.tif: its OME-XML cannot be read");
+    expectTiffRefused(broken, TiffPlanes{{}, 1, 0},
+                      "so no series, channel or frame can be chosen in it (only a sample of its "
+                      "pixels, --channel)");
+
+    // JPEG-compressed YCbCr (chroma subsampled) is read as the RGB it encodes. A page of one
+    // colour: quality 100 quantises each block's DC, 8 times its mean, in steps of 1 (1/16 of
+    // a level in each of Y, Cb, Cr); Y, Cb and Cr are rounded to half a level; B = Y + 1.772 Cb
+    // takes the most of both, (0.5 + 1/16) * 2.772 = 1.56 levels, and its own rounding 0.5:
+    // each sample within 2.1 levels, here 2.5.
+    ASSERT_TRUE(TIFFIsCODECConfigured(COMPRESSION_JPEG)) << "Debian's libtiff reads JPEG";
+    const std::uint8_t colours[2][3] = {{200, 100, 50}, {10, 250, 128}};
+    {
+        TIFF* t = TIFFOpen(path("jpeg.tif").c_str(), "w");
+        ASSERT_NE(t, nullptr);
+        for (const auto& colour : colours) {
+            TIFFSetField(t, TIFFTAG_IMAGEWIDTH, 16);
+            TIFFSetField(t, TIFFTAG_IMAGELENGTH, 16);
+            TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 8);
+            TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 3);
+            TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+            TIFFSetField(t, TIFFTAG_COMPRESSION, COMPRESSION_JPEG);
+            TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_YCBCR);
+            TIFFSetField(t, TIFFTAG_JPEGCOLORMODE, JPEGCOLORMODE_RGB);
+            TIFFSetField(t, TIFFTAG_JPEGQUALITY, 100);
+            TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 16);
+            std::vector<std::uint8_t> row(16 * 3);
+            for (std::size_t x = 0; x < 16; ++x) std::memcpy(&row[3 * x], colour, 3);
+            for (std::uint32_t y = 0; y < 16; ++y)
+                ASSERT_GE(TIFFWriteScanline(t, row.data(), y, 0), 0);
+            TIFFWriteDirectory(t);
+        }
+        TIFFClose(t);
+    }
+    for (std::size_t c = 0; c < 3; ++c) {
+        auto s = openTiffSource(path("jpeg.tif"), TiffPlanes{{}, c, {}});
+        ASSERT_EQ(s->dims(), (Dims{16, 16, 2}));
+        const Volume v = readWholeSource(*s);
+        for (std::size_t k = 0; k < 2; ++k)
+            for (std::size_t j = 0; j < 16; ++j)
+                for (std::size_t i = 0; i < 16; ++i)
+                    ASSERT_NEAR(v.value(i, j, k), colours[k][c], 2.5)
+                        << c << " " << i << "," << j << "," << k;
+    }
+    // Other YCbCr of subsampled chroma packs several pixels' samples together: refused.
+    {
+        TIFF* t = TIFFOpen(path("ycc.tif").c_str(), "w");
+        ASSERT_NE(t, nullptr);
+        TIFFSetField(t, TIFFTAG_IMAGEWIDTH, 4);
+        TIFFSetField(t, TIFFTAG_IMAGELENGTH, 4);
+        TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 8);
+        TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 3);
+        TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_YCBCR);
+        TIFFSetField(t, TIFFTAG_YCBCRSUBSAMPLING, 2, 2);
+        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 4);
+        std::uint8_t blocks[4 * 6] = {};  // 2x2 blocks of four Y, one Cb and one Cr
+        ASSERT_GE(TIFFWriteRawStrip(t, 0, blocks, sizeof blocks), 0);
+        TIFFWriteDirectory(t);
+        TIFFClose(t);
+    }
+    expectTiffRefused(path("ycc.tif"), TiffPlanes{{}, 0, {}},
+                      "ycc.tif page 0: YCbCr pixels with chroma subsampled 2x2 (expected "
+                      "full-resolution samples, or JPEG compression)");
 }
 
 /// A stack of 16-bit pages of w x h in tiles of @p tile x @p tile (the pattern, page after page);

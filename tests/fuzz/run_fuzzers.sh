@@ -85,23 +85,38 @@ for name, dt, bits in [("u8", 2, 8), ("i16", 4, 16), ("i32", 8, 32), ("f32", 16,
                        ("i8", 256, 8), ("u16", 512, 16), ("u32", 768, 32)]:
     nifti(name, dt, bits, (4, 3, 2))
 nifti("sform-scaled", 2, 8, (3, 3, 3), sform=True, slope=2.0)
-def tiff(name, pages, bits, description=""):
+def tiff(name, pages, bits, description="", samples=1, planar=1):
+    # Pages of `samples` samples a pixel (RGB where 3), interleaved (planar 1) or a strip a
+    # sample (planar 2).
     w, h = 5, 3
     body = bytearray(b"II*\0") + struct.pack("<I", 0)
     text_at = len(body)
     text = description.encode() + b"\0"
     if description:
         body += text + (b"\0" if len(text) % 2 else b"")
+    bits_at = len(body)
+    if samples > 2:
+        body += struct.pack("<%dH" % samples, *([bits] * samples))
+    plane = w * h * bits // 8 * (1 if planar == 2 else samples)
+    strips = samples if planar == 2 else 1
     ifd_at = []
     for p in range(pages):
         strip = len(body)
-        body += bytes((p * 31 + i) % 256 for i in range(w * h * bits // 8))
+        body += bytes((p * 31 + i) % 256 for i in range(plane * strips))
         if len(body) % 2:
             body += b"\0"
-        entries = [(256, 3, 1, w), (257, 3, 1, h), (258, 3, 1, bits), (259, 3, 1, 1), (262, 3, 1, 1)]
+        offsets, counts = strip, plane
+        if strips > 1:
+            offsets, counts = len(body), len(body) + 4 * strips
+            body += struct.pack("<%dI" % strips, *[strip + plane * k for k in range(strips)])
+            body += struct.pack("<%dI" % strips, *([plane] * strips))
+        entries = [(256, 3, 1, w), (257, 3, 1, h),
+                   (258, 3, samples, bits_at if samples > 2 else bits | (bits << 16)),
+                   (259, 3, 1, 1), (262, 3, 1, 2 if samples == 3 else 1)]
         if description and p == 0:
             entries.append((270, 2, len(text), text_at))
-        entries += [(273, 4, 1, strip), (277, 3, 1, 1), (278, 3, 1, h), (279, 4, 1, w * h * bits // 8)]
+        entries += [(273, 4, strips, offsets), (277, 3, 1, samples), (278, 3, 1, h),
+                    (279, 4, strips, counts), (284, 3, 1, planar)]
         ifd_at.append((len(body), len(entries)))
         body += struct.pack("<H", len(entries))
         for tag, typ, count, value in entries:
@@ -166,6 +181,11 @@ tiff("ome-unnamed-uuids", 2, 8,
      '<OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06"><Image><Pixels SizeZ="1" '
      'SizeC="2"><TiffData IFD="0" FirstC="0"><UUID>urn:uuid:A</UUID></TiffData><TiffData '
      'FirstC="1"><UUID FileName="b.ome.tif">urn:uuid:B</UUID></TiffData></Pixels></Image></OME>')
+tiff("rgb", 2, 8, samples=3)
+tiff("rgb-planes", 2, 16, samples=3, planar=2)
+tiff("ome-rgb", 4, 8,
+     '<OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06"><Image><Pixels SizeZ="2" '
+     'SizeC="6"><Channel SamplesPerPixel="3"/><TiffData/></Pixels></Image></OME>', samples=3)
 one_directory("ome", 1, '<?xml version="1.0"?><OME xmlns="http://www.openmicroscopy.org/Schemas/OME/2016-06">'
               '<Image ID="Image:0"><Pixels SizeZ="1" SizeC="1" SizeT="1" PhysicalSizeX="0.5" '
               'PhysicalSizeXUnit="nm" PhysicalSizeZ="2"><TiffData IFD="0" PlaneCount="1">'

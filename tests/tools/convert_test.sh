@@ -123,7 +123,44 @@ expect_error grid-for-raw "--grid: applies to .vdb sources only" convert "$T/v.r
 expect_error channel-for-nrrd "--channel, --frame: apply to TIFF files only; $T/v.nhdr is a NRRD file" convert "$T/v.nhdr" --channel 1 --frame 0 -o "$T/out.bcs"
 expect_error series-for-generator "--series: applies to TIFF files only" convert --generate ramp:8 --series 1 -o "$T/out.bcs"
 mkdir -p "$T/slices"
-expect_error channel-for-folder "--channel: applies to TIFF files only; $T/slices is a folder of TIFF slices, whose files are its slices" convert "$T/slices" --channel 0 -o "$T/out.bcs"
+expect_error frame-for-folder "--frame: applies to TIFF files only; $T/slices is a folder of TIFF slices, whose files are its slices" convert "$T/slices" --frame 0 -o "$T/out.bcs"
+# RGB slices: --channel converts one sample of the pixels (red 10 + x, green 100 + y, blue
+# 200 + z), of a multi-page file and of a folder of slices.
+mkdir -p "$T/rgb"
+/usr/bin/python3 - "$T" <<'PY'
+import struct, sys
+def rgb(path, pages, first):
+    w, h = 12, 9
+    body = bytearray(b"II*\0") + struct.pack("<I", 0)
+    bits_at = len(body)
+    body += struct.pack("<3H", 8, 8, 8)
+    ifds = []
+    for p in range(pages):
+        strip = len(body)
+        body += bytes(v for y in range(h) for x in range(w) for v in (10 + x, 100 + y, 200 + first + p))
+        body += b"\0" * (len(body) % 2)
+        e = [(256, 3, 1, w), (257, 3, 1, h), (258, 3, 3, bits_at), (259, 3, 1, 1), (262, 3, 1, 2),
+             (273, 4, 1, strip), (277, 3, 1, 3), (278, 3, 1, h), (279, 4, 1, w * h * 3)]
+        ifds.append((len(body), len(e)))
+        body += struct.pack("<H", len(e)) + b"".join(struct.pack("<HHII", *t) for t in e) + b"\0" * 4
+    struct.pack_into("<I", body, 4, ifds[0][0])
+    for (a, n), (b, _) in zip(ifds, ifds[1:]):
+        struct.pack_into("<I", body, a + 2 + 12 * n, b)
+    open(path, "wb").write(body)
+rgb(sys.argv[1] + "/rgb.tif", 4, 0)
+for z in range(4):
+    rgb(sys.argv[1] + "/rgb/s%d.tif" % z, 1, z)
+PY
+expect_error rgb-needs-channel "rgb.tif: the file (of 3 samples a pixel) holds 3 channels; choose one with --channel (0 to 2)" convert "$T/rgb.tif" -o "$T/out.bcs"
+for src in rgb.tif rgb; do
+    if "$BIN" convert "$T/$src" --channel 1 -o "$T/green.bcs" --force --no-progress > /dev/null &&
+       "$BIN" info "$T/green.bcs" --json | /usr/bin/python3 -c "
+import json, sys
+d = json.load(sys.stdin)
+assert d['value_range'] == [100.0, 108.0], d['value_range']
+assert d['source'].endswith('(channel 1 of 3)'), d['source']"; then
+        ok "rgb-channel-$src"; else bad "rgb-channel-$src"; fi
+done
 expect_error negative-channel "--channel: expected a whole number (0 or more), got '-1'" convert "$T/v.nhdr" --channel -1 -o "$T/out.bcs"
 if "$BIN" convert "$T/v.nhdr" -o "$T/nhdr.bcs" --no-progress > /dev/null && "$BIN" info "$T/nhdr.bcs" | grep -q '^16x12x10 u16'; then
     ok nrrd-without-raw-flags; else bad nrrd-without-raw-flags; fi
