@@ -42,10 +42,13 @@ using detail::wholeTextNumber;
 struct SliceMap {
     std::uint64_t slices = 0, first = 0, stride = 1;
     std::vector<std::uint64_t> listed;  ///< where not empty, the page of each slice
+    /// Where not empty, the file of each slice: 0 this one, k the other file k of its OME set.
+    std::vector<std::uint32_t> file;
     std::uint64_t operator[](std::uint64_t z) const
     {
         return listed.empty() ? first + stride * z : listed[z];
     }
+    std::uint32_t fileOf(std::uint64_t z) const { return file.empty() ? 0 : file[z]; }
 };
 
 struct PageFormat {
@@ -213,25 +216,18 @@ public:
             // Where each page's directory lies, so that a page is read from there: libtiff finds
             // page k by walking the k directories before it.
             mMulti = open(path);
-            do mDirectories.push_back(TIFFCurrentDirOffset(mMulti.get()));
-            while (TIFFReadDirectory(mMulti.get()));
+            mDirectories = directoriesOf(mMulti.get(), path);
             const std::size_t pages = mDirectories.size();
-            // libtiff ends the pages where a directory cannot be read, or one repeats.
-            if (nextDirectory(mMulti.get(), path, mDirectories.back()) != 0)
-                mWarnings.push_back({path + ": the directory after page " +
-                                     std::to_string(pages - 1) +
-                                     " cannot be read (or is one read before); the file is taken "
-                                     "to end with that page"});
             mSamples = samplesOf(page(0));
             mPages = applyDescription(mMulti.get(), path, pages, false);
             // The pages of the slices must match the first (those of other series, channels
             // or frames may differ).
             if (!mContiguous)
                 for (std::uint64_t z = 0; z < mPages.slices; ++z)
-                    check(page(mPages[z]), path + " page " + std::to_string(mPages[z]), z);
+                    check(page(mPages[z], mPages.fileOf(z)), pageName(z), z);
             // The channel was chosen for pixels of mSamples samples.
             if (mFormat.samples != mSamples)
-                throw FormatError(path + " page " + std::to_string(mPages[0]) + ": holds " +
+                throw FormatError(pageName(0) + ": holds " +
                                   detail::counted(mFormat.samples, "sample") + " a pixel, where " +
                                   mSamplesFrom + " gives " + std::to_string(mSamples));
             mDims.z = std::size_t(mPages.slices);
@@ -247,7 +243,13 @@ public:
         return mScaled ? ValueType::F32 : detail::storeType(mFormat.type);
     }
     std::array<double, 3> spacing() const override { return mSpacing; }
-    std::string description() const override { return "tiff " + mPath + mChosen; }
+    std::string description() const override
+    {
+        return "tiff " + mPath + mChosen +
+               (mOthers.empty()
+                    ? ""
+                    : " and " + detail::counted(mOthers.size(), "other file") + " of its set");
+    }
     ConversionLoss loss() const override { return mLoss; }
     std::vector<SourceWarning> warnings() const override { return mWarnings; }
 
@@ -286,9 +288,9 @@ public:
         }
         for (std::size_t z = z0; z < z0 + count; ++z) {
             TiffPtr slice;  // a folder's slice, closed when read
-            std::string where = mMulti ? mPath + " page " + std::to_string(mPages[z]) : mFiles[z];
+            std::string where = mMulti ? pageName(z) : mFiles[z];
             if (!mMulti) slice = open(mFiles[z]);
-            TIFF* tif = mMulti ? page(mPages[z]) : slice.get();
+            TIFF* tif = mMulti ? page(mPages[z], mPages.fileOf(z)) : slice.get();
             float* page = out + (z - z0) * (y1 - y0) * mDims.x;
             if (TIFFIsTiled(tif)) {
                 readTiledRows(tif, where, y0, y1, page, scaling);
@@ -395,13 +397,84 @@ private:
     };
     using TiffPtr = std::unique_ptr<TIFF, TiffCloser>;
 
-    /// The multi-page file at page @p p. @throw FormatError where that directory cannot be read.
-    TIFF* page(std::uint64_t p)
+    /// Where each page's directory of @p tif (file @p path) lies, so that a page is read from
+    /// there (libtiff finds page k by walking the k directories before it). libtiff ends the
+    /// pages where a directory cannot be read, or one repeats: said.
+    std::vector<std::uint64_t> directoriesOf(TIFF* tif, const std::string& path)
     {
-        if (p >= mDirectories.size() || !TIFFSetSubDirectory(mMulti.get(), mDirectories[p]))
-            throw FormatError(mPath + " page " + std::to_string(p) + ": cannot be read");
-        asRgb(mMulti.get());
-        return mMulti.get();
+        std::vector<std::uint64_t> directories;
+        do directories.push_back(TIFFCurrentDirOffset(tif));
+        while (TIFFReadDirectory(tif));
+        if (nextDirectory(tif, path, directories.back()) != 0)
+            mWarnings.push_back({path + ": the directory after page " +
+                                 std::to_string(directories.size() - 1) +
+                                 " cannot be read (or is one read before); the file is taken to "
+                                 "end with that page"});
+        return directories;
+    }
+
+    /// The multi-page file (@p file 0), or the other file @p file of its OME set, at page @p p.
+    /// @throw FormatError where that directory cannot be read or is beyond the file's pages.
+    TIFF* page(std::uint64_t p, std::uint32_t file = 0)
+    {
+        TIFF* tif = mMulti.get();
+        const std::vector<std::uint64_t>* directories = &mDirectories;
+        const std::string* path = &mPath;
+        if (file > 0) {
+            OtherFile& o = other(file);
+            tif = o.tif.get();
+            directories = &o.directories;
+            path = &o.path;
+            if (p >= directories->size())
+                throw FormatError(o.path + " page " + std::to_string(p) + ": is beyond its " +
+                                  detail::counted(directories->size(), "page") +
+                                  " (the OME-XML of " + mPath + " places a plane there)");
+        }
+        if (p >= directories->size() || !TIFFSetSubDirectory(tif, (*directories)[p]))
+            throw FormatError(*path + " page " + std::to_string(p) + ": cannot be read");
+        asRgb(tif);
+        return tif;
+    }
+
+    /// "FILE page P" of slice @p z of a multi-page file (FILE: this one or the other of its set
+    /// that holds it).
+    std::string pageName(std::uint64_t z) const
+    {
+        const std::uint32_t file = mPages.fileOf(z);
+        return (file ? mOthers[file - 1].path : mPath) + " page " + std::to_string(mPages[z]);
+    }
+
+    /// A file of a multi-file OME-TIFF set that holds chosen planes.
+    struct OtherFile {
+        std::string path;  ///< beside mPath
+        std::string uuid;  ///< the UUID the TiffData give it ("" where none)
+        TiffPtr tif;       ///< open once a plane is read from it
+        std::vector<std::uint64_t> directories;
+    };
+
+    /// Other file @p file (from 1), opened the first time. @throw IoError where it cannot be
+    /// opened, FormatError where its own OME-XML gives it another UUID than the TiffData do.
+    OtherFile& other(std::uint32_t file)
+    {
+        OtherFile& o = mOthers.at(file - 1);
+        if (o.tif) return o;
+        TiffPtr tif(TIFFOpen(o.path.c_str(), "r"));
+        if (!tif)
+            throw IoError(mPath + ": its OME-XML puts planes in " + o.path +
+                          ", which cannot be opened as a TIFF (expected the files of the set "
+                          "side by side)");
+        if (!o.uuid.empty()) {
+            const char* text = descriptionOf(tif.get());
+            const std::string own =
+                text && std::strstr(text, kOmeNamespace) ? detail::omeRootUuid(text) : "";
+            if (!own.empty() && own != o.uuid)
+                throw FormatError(o.path + ": its OME-XML gives it UUID " + own + ", but " + mPath +
+                                  "'s puts planes in it as " + o.uuid +
+                                  " (expected the files of one set)");
+        }
+        o.directories = directoriesOf(tif.get(), o.path);
+        o.tif = std::move(tif);
+        return o;
     }
 
     /// One count a file's volume is chosen from: the channels, frames or series it holds.
@@ -689,12 +762,27 @@ private:
             mSample = o.sample;
             mSamplesFrom = "its OME-XML (SamplesPerPixel, where it divides SizeC " +
                            std::to_string(o.sizeC * o.samplesPerPixel) + ")";
+            detail::OmePlanes planes;
             try {
-                slices.listed = detail::omePlanePages(info, want);
+                planes = detail::omePlanePages(info, want);
             } catch (const FormatError& e) {
                 throw FormatError(where + ": " + e.what());
             }
+            slices.listed = std::move(planes.pages);
+            slices.file = std::move(planes.file);
             slices.slices = slices.listed.size();
+            // The other files of a set lie beside this one, named by their FileName.
+            for (const detail::OmePlanes::Other& file : planes.others) {
+                if (file.name.find_first_of("/\\") != std::string::npos || file.name == "." ||
+                    file.name == "..")
+                    throw FormatError(where + ": its OME-XML puts planes in \"" + file.name +
+                                      "\" (expected the name of a file beside it)");
+                mOthers.push_back(
+                    {(std::filesystem::path(mPath).parent_path() / file.name).string(),
+                     file.uuid,
+                     {},
+                     {}});
+            }
         }
         // The sizes given, in the unit of the first of them where their units differ; an axis
         // of no size among axes of one (z of a stack, for a folder every z) is said.
@@ -801,6 +889,7 @@ private:
     std::vector<SourceWarning> mWarnings;
     TiffPtr mMulti;  ///< a multi-page file, open for the source's life
     std::vector<std::uint64_t> mDirectories;  ///< where its pages' directories lie
+    std::vector<OtherFile> mOthers;           ///< of its OME set, that hold chosen planes
     /// The images of an ImageJ stack written with one directory (openContiguous).
     std::unique_ptr<detail::VoxelStream> mContiguous;
     bool mSwap = false;  ///< mContiguous's samples are of the other byte order

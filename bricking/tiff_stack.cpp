@@ -144,6 +144,9 @@ namespace {
 enum class OmeNode { Other, Ome, Image, Pixels, Channel, TiffData, Uuid, BinaryOnly };
 
 constexpr std::size_t kOmeDepth = 4096;  ///< elements nested deeper stop the parse
+/// TiffData kept beyond twice the file's pages, for planes in the other files of a set
+/// (Micro-Manager writes a TiffData a plane), and planes beyond the file's pages a set may hold.
+constexpr std::uint64_t kOtherRuns = std::uint64_t(1) << 18, kOtherPlanes = std::uint64_t(1) << 20;
 
 /// @p v without the white space around it.
 std::string trimmed(const std::string& v)
@@ -363,7 +366,7 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     r.hereNone = r.hereNone || r.zLastHere < r.zFirst;
                     r.beyond = __builtin_add_overflow(ifd, base + r.zFirst * step - q0, &r.page);
                     r.step = step;
-                    if (im.runs.size() >= 2 * s.choice->pages + 1024) {
+                    if (im.runs.size() >= 2 * s.choice->pages + kOtherRuns) {
                         im.tooManyRuns = true;
                         return;
                     }
@@ -397,8 +400,11 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     } else if (!s.rootUuid.empty() && (!text.empty() || !s.uuidFile.empty())) {
                         // Under the root's UUID, another UUID (or a UUID of no text naming
                         // another file) is another file.
-                        if (text != s.rootUuid && r)
+                        if (text != s.rootUuid && r) {
                             r->file = s.uuidFile.empty() ? text : s.uuidFile;
+                            r->fileName = s.uuidFile;
+                            r->uuid = text;
+                        }
                     } else if (!text.empty() && s.uuidFile.empty()) {
                         // No root UUID and no name: this file's UUID where it is the only one.
                         if (s.unjudged.size() < 2 && std::find(s.unjudged.begin(), s.unjudged.end(),
@@ -410,7 +416,8 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                             std::find(s.names.begin(), s.names.end(), s.uuidFile) == s.names.end())
                             s.names.push_back(s.uuidFile);
                         if (r) {
-                            r->file = s.uuidFile;
+                            r->file = r->fileName = s.uuidFile;
+                            r->uuid = text;
                             r->byName = true;
                         }
                     }
@@ -465,7 +472,7 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
     return result;
 }
 
-std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& choice)
+OmePlanes omePlanePages(const OmeInfo& info, const OmeChoice& choice)
 {
     const OmeImage& im = info.image;
     if (!im.invalid.empty()) throw FormatError(im.invalid);
@@ -488,18 +495,21 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
         throw FormatError("its OME-XML has more TiffData for the planes of channel " +
                           std::to_string(choice.channel) + " and time point " +
                           std::to_string(choice.timePoint) + " than a file of " +
-                          counted(pages, "page") + " can use");
-    if (count > pages) {
-        std::string elsewhere;  // a stack split over files: the other file named
-        for (const OmeRun& r : im.runs)
-            if (!r.none && !r.file.empty() && elsewhere.empty())
-                elsewhere = "; a TiffData puts " + plane(r.zFirst) + " in another file, " + r.file;
+                          counted(pages, "page") + " (and " + std::to_string(kOtherRuns) +
+                          " more for other files) can use");
+    // A stack beyond the file's pages must lie partly in other files, and is bounded there too.
+    const bool elsewhere = std::any_of(im.runs.begin(), im.runs.end(),
+                                       [](const OmeRun& r) { return !r.none && !r.file.empty(); });
+    if (count > pages && (!elsewhere || count - pages > kOtherPlanes))
         throw FormatError("its OME-XML gives SizeZ " + std::to_string(count) +
                           ", but the file has " + counted(pages, "page") +
-                          " (expected a page a plane" + elsewhere + ")");
-    }
+                          (elsewhere ? " and other files may hold " + std::to_string(kOtherPlanes) +
+                                           " planes more"
+                                     : " and puts none in other files (expected a page a plane)"));
     constexpr std::size_t kNone = ~std::size_t(0);
-    std::vector<std::uint64_t> page(count);
+    OmePlanes out;
+    std::vector<std::uint64_t>& page = out.pages;
+    page.resize(count);
     if (!im.hasTiffData) {
         // The only image, without TiffData: its planes a page each, as Bio-Formats reads it.
         for (std::uint64_t z = 0; z < count; ++z) {
@@ -509,7 +519,7 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
                                   std::to_string(page[z]) + ", is beyond the file's " +
                                   counted(pages, "page"));
         }
-        return page;
+        return out;
     }
     // The last run that places a plane decides: runs taken from the last, each placing the
     // planes no later one placed (next[z]: the first such plane at or after z).
@@ -532,9 +542,29 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
     for (std::uint64_t z = 0; z < count; ++z) {
         if (owner[z] == kNone) throw FormatError("its OME-XML places " + plane(z) + " on no page");
         const OmeRun& r = im.runs[owner[z]];
-        if (!r.file.empty())
-            throw FormatError("its OME-XML puts " + plane(z) + " in another file (" + r.file +
-                              "); expected its planes in this file");
+        std::uint32_t in = 0;  // the file: this one, or others[in - 1]
+        if (!r.file.empty()) {
+            if (r.fileName.empty())
+                throw FormatError("its OME-XML puts " + plane(z) + " in another file, UUID " +
+                                  r.uuid +
+                                  ", without its FileName (expected a FileName, as "
+                                  "the file is found by it)");
+            auto same = [&](const OmePlanes::Other& o) {
+                return o.name == r.fileName && o.uuid == r.uuid;
+            };
+            const std::size_t known = std::size_t(
+                std::find_if(out.others.begin(), out.others.end(), same) - out.others.begin());
+            if (known == out.others.size()) {
+                if (known >= 4096)
+                    throw FormatError("its OME-XML puts the planes of channel " +
+                                      std::to_string(choice.channel) + " and time point " +
+                                      std::to_string(choice.timePoint) +
+                                      " in more than 4096 other files");
+                out.others.push_back({r.fileName, r.uuid});
+            }
+            in = std::uint32_t(known + 1);
+            if (out.file.empty()) out.file.assign(count, 0);
+        }
         if (!r.unsure.empty())
             throw FormatError("its OME-XML places " + plane(z) + " under UUID " + r.unsure +
                               ", one of several UUIDs without file names while the root gives "
@@ -542,13 +572,53 @@ std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& c
         std::uint64_t p = 0;
         const bool beyond = r.beyond || __builtin_mul_overflow(z - r.zFirst, r.step, &p) ||
                             __builtin_add_overflow(r.page, p, &p);
-        if (beyond || p >= pages)
-            throw FormatError("its OME-XML places " + plane(z) + " on page " +
-                              (beyond ? std::string("2^64 or beyond") : std::to_string(p)) +
-                              ", but the file has " + counted(pages, "page"));
+        if (beyond || (in == 0 && p >= pages))
+            throw FormatError(
+                "its OME-XML places " + plane(z) + " on page " +
+                (beyond ? std::string("2^64 or beyond") : std::to_string(p)) +
+                (in == 0 ? ", but the file has " + counted(pages, "page") : " of " + r.fileName));
         page[z] = p;
+        if (!out.file.empty()) out.file[z] = in;
     }
-    return page;
+    return out;
+}
+
+std::string omeRootUuid(const char* xml)
+{
+    struct Root {
+        XML_Parser parser = nullptr;
+        std::string uuid;
+    } root;
+    root.parser = XML_ParserCreateNS(nullptr, '|');
+    if (!root.parser) throw std::bad_alloc();
+    XML_SetUserData(root.parser, &root);
+    XML_SetStartElementHandler(
+        root.parser, [](void* data, const XML_Char* qualified, const XML_Char** attributes) {
+            Root& r = *static_cast<Root*>(data);
+            const std::string ome = std::string(kOmeNamespace);
+            const char* bar = std::strrchr(qualified, '|');
+            if (bar && std::strncmp(qualified, ome.c_str(), ome.size()) == 0 &&
+                std::strcmp(bar + 1, "OME") == 0)
+                for (const XML_Char** a = attributes; *a; a += 2)
+                    if (std::strcmp(a[0], "UUID") == 0) {
+                        try {
+                            r.uuid = trimmed(a[1]);
+                        } catch (...) {  // nothing may cross expat's C frames
+                        }
+                    }
+            XML_StopParser(r.parser, XML_FALSE);  // the root is all it needs
+        });
+    // In pieces, as parseOme reads; the root element comes first.
+    const std::size_t length = std::strlen(xml), piece = std::size_t(1) << 16;
+    for (std::size_t at = 0; at < length || at == 0;) {
+        const std::size_t n = std::min(piece, length - at);
+        at += n;
+        if (XML_Parse(root.parser, xml + at - n, int(n), at == length) == XML_STATUS_ERROR ||
+            XML_GetErrorCode(root.parser) != XML_ERROR_NONE || n == 0)
+            break;
+    }
+    XML_ParserFree(root.parser);
+    return root.uuid;
 }
 
 double metresPer(const std::string& unit)

@@ -56,6 +56,7 @@ struct OmeRun {
     bool none = false;    ///< it places no chosen plane (zFirst, zLast mean nothing)
     bool beyond = false;  ///< its pages would pass 2^64
     std::string file;     ///< the other file (its name, or its UUID) they are in; "" for this one
+    std::string fileName, uuid;  ///< of that file, as its <UUID> gives them ("" where not given)
     std::string unsure;   ///< a UUID of a set whose root gives none: which file is not known
     // While parsing: a run without IFD and PlaneCount reaches to the last plane, but in this
     // file no further than its pages (zLastHere; hereNone where that leaves no chosen plane).
@@ -102,14 +103,30 @@ struct OmeInfo {
 /// it as itself). @p fileName: this file's name.
 OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& choice = {});
 
+/// Where the chosen planes lie: a page of this file, or of another file of a multi-file set.
+struct OmePlanes {
+    std::vector<std::uint64_t> pages;  ///< of planes z = 0 .. SizeZ-1, each in its file
+    std::vector<std::uint32_t> file;   ///< of each plane: 0 this file, k others[k - 1]
+    struct Other {
+        std::string name;  ///< its FileName, beside this file
+        std::string uuid;  ///< the UUID the TiffData give it ("" where none)
+    };
+    std::vector<Other> others;
+};
+
 /// The pages of planes z = 0 .. SizeZ-1 of the chosen channel and time point of @p info's image:
 /// for each, the last TiffData that places it decides (as Bio-Formats and tifffile read them);
-/// an image without TiffData, the only one of its file, has its planes a page each.
+/// an image without TiffData, the only one of its file, has its planes a page each. A plane in
+/// another file is on a page of that file, named by its FileName (pages checked where it is
+/// read).
 /// @throw FormatError (what is wrong, without the file) naming a plane that no TiffData places,
-/// one placed beyond the file's pages or in another file, a TiffData's First beyond its size, a
-/// DimensionOrder other than XY and Z, C and T in some order, and a series without TiffData
-/// among several.
-std::vector<std::uint64_t> omePlanePages(const OmeInfo& info, const OmeChoice& choice);
+/// one placed beyond the file's pages or in another file known by its UUID alone, a TiffData's
+/// First beyond its size, a DimensionOrder other than XY and Z, C and T in some order, and a
+/// series without TiffData among several.
+OmePlanes omePlanePages(const OmeInfo& info, const OmeChoice& choice);
+
+/// The root UUID of the OME-XML @p xml ("" where it gives none or is no OME-XML).
+std::string omeRootUuid(const char* xml);
 
 /// Metres per OME length unit (OME's UnitsLength); 0 for the others (pixel, reference frame).
 double metresPer(const std::string& unit);

@@ -1293,8 +1293,8 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
              "<TiffData IFD=\"0\" PlaneCount=\"1\"><UUID FileName=\"bad.ome.tif\">urn:uuid:1"
              "</UUID></TiffData><TiffData IFD=\"1\" FirstZ=\"1\" PlaneCount=\"2\"><UUID "
              "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData>"),
-         "its OME-XML puts plane z 1 of channel 0 and time point 0 in another file "
-         "(b.ome.tif); expected its planes in this file"},
+         "its OME-XML puts planes in " + path("b.ome.tif") +
+             ", which cannot be opened as a TIFF (expected the files of the set side by side)"},
         {ome("SizeZ=\"4\""), "its OME-XML gives SizeZ 4, but the file has 3 pages"},
         {ome("SizeZ=\"3\"", "<TiffData IFD=\"0\" FirstZ=\"2\" PlaneCount=\"1\"/>"),
          "its OME-XML places plane z 0 of channel 0 and time point 0 on no page"},
@@ -1354,7 +1354,8 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
             "</UUID></TiffData></Pixels></Image></OME>"));
     });
     EXPECT_NE(e.find("uuid.ome.tif: its OME-XML puts plane z 1 of channel 0 and time point 0 in "
-                     "another file (urn:uuid:2)"),
+                     "another file, UUID urn:uuid:2, without its FileName (expected a FileName, "
+                     "as the file is found by it)"),
               std::string::npos)
         << e;
     // Elements of other namespaces (a vendor's annotation) are passed over; a prefixed root
@@ -1548,8 +1549,8 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                       TiffPlanes{1, {}, {}},
                       "follow.ome.tif: its OME-XML gives series 1 of 2 no TiffData, so which "
                       "pages hold its planes is not known");
-    // A channel in another file (a multi-file set): the one in this file is read, the other
-    // refused by the file's name.
+    // A channel in another file of a multi-file set (writeTiffPages: pattern 10 on): read from
+    // there, by its FileName, beside this file.
     const std::string split =
         ome("split.ome.tif", Pages(3, {6, 4}),
             "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData FirstC=\"0\" PlaneCount=\"3\"><UUID "
@@ -1558,17 +1559,48 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "</Pixels></Image>");
     expectPages(*openTiffSource(split, TiffPlanes{{}, 0, {}}), {6, 4, 3}, {0, 1, 2});
     expectTiffRefused(split, TiffPlanes{{}, 1, {}},
-                      "split.ome.tif: its OME-XML puts plane z 0 of channel 1 and time point 0 in "
-                      "another file (other.ome.tif)");
+                      "split.ome.tif: its OME-XML puts planes in " + path("other.ome.tif") +
+                          ", which cannot be opened as a TIFF (expected the files of the set "
+                          "side by side)");
+    writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10);
+    auto c1other = openTiffSource(split, TiffPlanes{{}, 1, {}});
+    expectPages(*c1other, {6, 4, 3}, {10, 11, 12});
+    EXPECT_EQ(c1other->description(),
+              "tiff " + split + " (channel 1 of 2) and 1 other file of its set");
+    // The other file's own OME-XML must give it the UUID the TiffData do (a file of another
+    // set, or another acquisition, is not read in its place); without a UUID it is not judged.
+    writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10, COMPRESSION_NONE, 1,
+                   xmlns + "</OME>");
+    expectPages(*openTiffSource(split, TiffPlanes{{}, 1, {}}), {6, 4, 3}, {10, 11, 12});
+    writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10, COMPRESSION_NONE, 1,
+                   "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\" "
+                   "UUID=\" urn:uuid:9 \"></OME>");
+    expectTiffRefused(split, TiffPlanes{{}, 1, {}},
+                      "other.ome.tif: its OME-XML gives it UUID urn:uuid:9, but " + split +
+                          "'s puts planes in it as urn:uuid:2 (expected the files of one set)");
+    writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10, COMPRESSION_NONE, 1,
+                   "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\" "
+                   "UUID=\"urn:uuid:2\"></OME>");
+    expectPages(*openTiffSource(split, TiffPlanes{{}, 1, {}}), {6, 4, 3}, {10, 11, 12});
     // A TiffData without UUID is this file's: with one naming another file, that one is
     // another file, not this one renamed.
+    writeTiffPages(path("b.ome.tif"), Pages(2, {6, 4}), 20);
+    expectPages(*openTiffSource(
+                    ome("nouuid.ome.tif", Pages(2, {6, 4}),
+                        "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\" "
+                        "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstC=\"1\" PlaneCount=\"2\"><UUID "
+                        "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
+                    TiffPlanes{{}, 1, {}}),
+                {6, 4, 2}, {20, 21});
+    // A FileName is a name beside the file, not a path.
     expectTiffRefused(
-        ome("nouuid.ome.tif", Pages(2, {6, 4}),
-            "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\" "
-            "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstC=\"1\" PlaneCount=\"2\"><UUID "
-            "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
-        TiffPlanes{{}, 1, {}},
-        "its OME-XML puts plane z 0 of channel 1 and time point 0 in another file (b.ome.tif)");
+        ome("path.ome.tif", Pages(2, {6, 4}),
+            "<Image><Pixels SizeZ=\"3\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData "
+            "IFD=\"0\" FirstZ=\"2\"><UUID FileName=\"../b.ome.tif\">urn:uuid:2</UUID></TiffData>"
+            "</Pixels></Image>"),
+        {},
+        "path.ome.tif: its OME-XML puts planes in \"../b.ome.tif\" (expected the name of a file "
+        "beside it)");
     // Time points, FirstT, and a DimensionOrder (XYZTC) in which t is not the slowest.
     const std::string times =
         ome("times.ome.tif", Pages(4, {6, 4}),
@@ -1617,16 +1649,33 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                       {},
                       "rgb.ome.tif: an OME-TIFF holds 3 channels; choose one with --channel (0 "
                       "to 2)");
-    // A z-stack split over files (as Micro-Manager splits at 4 GB) names the other file.
-    expectTiffRefused(
+    // A z-stack split over files (as Micro-Manager splits at 4 GB): its planes from both.
+    writeTiffPages(path("part_1.ome.tif"), Pages(2, {6, 4}), 30);
+    const std::string part =
         ome("part.ome.tif", Pages(2, {6, 4}),
             "<Image><Pixels SizeZ=\"4\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData IFD=\"0\" "
             "FirstZ=\"2\" PlaneCount=\"2\"><UUID FileName=\"part_1.ome.tif\">urn:uuid:2</UUID>"
+            "</TiffData></Pixels></Image>");
+    expectPages(*openTiffSource(part), {6, 4, 4}, {0, 1, 30, 31});
+    // A plane placed beyond the other file's pages is refused there.
+    expectTiffRefused(
+        ome("part2.ome.tif", Pages(2, {6, 4}),
+            "<Image><Pixels SizeZ=\"4\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData IFD=\"1\" "
+            "FirstZ=\"2\" PlaneCount=\"2\"><UUID FileName=\"part_1.ome.tif\">urn:uuid:2</UUID>"
             "</TiffData></Pixels></Image>"),
         {},
-        "part.ome.tif: its OME-XML gives SizeZ 4, but the file has 2 pages (expected a page a "
-        "plane; a TiffData puts plane z 2 of channel 0 and time point 0 in another file, "
-        "part_1.ome.tif)");
+        "part_1.ome.tif page 2: is beyond its 2 pages (the OME-XML of " + path("part2.ome.tif") +
+            " places a plane there)");
+    // Beyond the file's pages, a stack must lie partly in other files, and within 2^20 planes
+    // more (an absurd SizeZ is not allocated).
+    expectTiffRefused(
+        ome("huge.ome.tif", Pages(2, {6, 4}),
+            "<Image><Pixels SizeZ=\"100000000000\"><TiffData IFD=\"0\" PlaneCount=\"2\"/>"
+            "<TiffData IFD=\"0\" FirstZ=\"2\"><UUID "
+            "FileName=\"part_1.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
+        {},
+        "huge.ome.tif: its OME-XML gives SizeZ 100000000000, but the file has 2 pages and other "
+        "files may hold 1048576 planes more");
     // The last of 100,000 series is chosen (of the others, only their count is kept).
     std::string many;
     for (int i = 0; i < 99999; ++i) many += "<Image/>";
@@ -1668,14 +1717,16 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
         "its OME-XML places plane z 0 of channel 1 and time point 0 under UUID urn:uuid:B, one of "
         "several UUIDs without file names while the root gives none");
     // A TiffData in another file without IFD and PlaneCount covers every plane from its own on
-    // there (not as many as this file has pages), and as the later one decides.
-    expectTiffRefused(
-        ome("open.ome.tif", Pages(2, {6, 4}),
-            "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData FirstC=\"1\" IFD=\"0\" "
-            "PlaneCount=\"2\"/><TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:O</UUID>"
-            "</TiffData></Pixels></Image>"),
-        TiffPlanes{{}, 1, {}},
-        "its OME-XML puts plane z 0 of channel 1 and time point 0 in another file (other.ome.tif)");
+    // there (not as many as this file has pages), and as the later one decides: channel 1 is
+    // pages 2 and 3 of the other file (planes 2 and 3 of XYZCT).
+    writeTiffPages(path("other.ome.tif"), Pages(4, {6, 4}), 40);
+    expectPages(*openTiffSource(
+                    ome("open.ome.tif", Pages(2, {6, 4}),
+                        "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData FirstC=\"1\" IFD=\"0\" "
+                        "PlaneCount=\"2\"/><TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:O"
+                        "</UUID></TiffData></Pixels></Image>"),
+                    TiffPlanes{{}, 1, {}}),
+                {6, 4, 2}, {42, 43});
     // A TIFF that says nothing of channels holds one; a folder's files are its slices.
     writeTiffPages(path("plain.tif"), Pages(2, {6, 4}));
     expectPages(*openTiffSource(path("plain.tif"), TiffPlanes{{}, 0, {}}), {6, 4, 2}, {0, 1});
