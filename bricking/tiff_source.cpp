@@ -458,7 +458,7 @@ private:
     {
         OtherFile& o = mOthers.at(file - 1);
         if (o.tif) return o;
-        TiffPtr tif(TIFFOpen(o.path.c_str(), "r"));
+        TiffPtr tif(TIFFOpen(o.path.c_str(), "rD"));  // as open() does
         if (!tif)
             throw IoError(mPath + ": its OME-XML puts planes in " + o.path +
                           ", which cannot be opened as a TIFF (expected the files of the set "
@@ -532,9 +532,11 @@ private:
         return all;
     }
 
+    /// @p file, its strip and tile offsets read only where a page is read ("D": otherwise each
+    /// directory entered reads them all, though most are entered only to check their format).
     static TiffPtr open(const std::string& file)
     {
-        TiffPtr tif(TIFFOpen(file.c_str(), "r"));
+        TiffPtr tif(TIFFOpen(file.c_str(), "rD"));
         if (!tif) throw IoError(file + ": cannot open TIFF");
         asRgb(tif.get());
         return tif;
