@@ -3,7 +3,8 @@
 // (the image file, its data offset and byte order), and the voxels are streamed from the image
 // file slab by slab (zlib for .gz), so the volume is never held whole and a short file gets one
 // error naming the slice. A scaling slope/intercept, when present, is applied (the store is then
-// f32).
+// f32). Of a 4D or 5D file, the volume of one time point (dim[4]) and vector component (dim[5]) is
+// read, the others passed over.
 #include "bricking/source_common.h"
 #include "bricking/slice_source.h"
 
@@ -27,7 +28,7 @@ using detail::SampleType;
 
 class NiftiSource final : public SliceSource {
 public:
-    explicit NiftiSource(const std::string& path) : mPath(path)
+    NiftiSource(const std::string& path, const VolumeChoice& choice) : mPath(path), mChoice(choice)
     {
         nifti_set_debug_level(0);
         checkHeader();
@@ -47,7 +48,10 @@ public:
     ValueType type() const override { return mScaled ? ValueType::F32 : detail::storeType(mType); }
     std::array<double, 3> spacing() const override { return mSpacing; }
     Orientation orientation() const override { return mOrientation; }
-    std::string description() const override { return "nifti " + mPath; }
+    std::string description() const override
+    {
+        return "nifti " + mPath + mChosen + (mChosen.empty() ? "" : ")");
+    }
     ConversionLoss loss() const override { return mLoss; }
     std::vector<SourceWarning> warnings() const override { return mWarnings; }
 
@@ -145,19 +149,29 @@ private:
                               std::to_string(std::int64_t(firstData)) + " or later)");
         // A single uncompressed file must hold its data; a compressed one is checked as it is read.
         const bool gz = mPath.size() > 3 && mPath.compare(mPath.size() - 3, 3, ".gz") == 0;
-        if (single && !gz && dim[0] <= 3) {
+        // Of a 4D or 5D file, all its volumes (dim[4] and on).
+        std::uint64_t volumes = 1, all = 0;
+        bool overflow = false;
+        for (int i = 4; i <= dim[0]; ++i)
+            overflow = overflow || __builtin_mul_overflow(volumes, std::uint64_t(dim[i]), &volumes);
+        overflow = overflow || __builtin_mul_overflow(std::uint64_t(bytes), volumes, &all);
+        if (overflow)
+            throw FormatError(mPath + ": its dim[1] to dim[" + std::to_string(dim[0]) +
+                              "] give 2^64 bytes of voxels or more");
+        if (single && !gz) {
             const std::uint64_t offset = std::uint64_t(std::floor(voxOffset));
             const int64_t have = nifti_get_filesize(mPath.c_str());
             if (have >= 0 &&
-                std::uint64_t(have) - std::min<std::uint64_t>(std::uint64_t(have), offset) < bytes)
-                throw FormatError(mPath + ": expected " +
-                                  (bytes <= std::numeric_limits<std::uint64_t>::max() - offset
-                                       ? std::to_string(offset + bytes)
-                                       : std::string("more than 2^64")) +
-                                  " bytes (vox_offset " + std::to_string(offset) + " + " +
-                                  dimsText(d) + " voxels of " + std::to_string(bits / 8) +
-                                  (bits == 8 ? " byte" : " bytes") + "), file has " +
-                                  std::to_string(have));
+                std::uint64_t(have) - std::min<std::uint64_t>(std::uint64_t(have), offset) < all)
+                throw FormatError(
+                    mPath + ": expected " +
+                    (all <= std::numeric_limits<std::uint64_t>::max() - offset
+                         ? std::to_string(offset + all)
+                         : std::string("more than 2^64")) +
+                    " bytes (vox_offset " + std::to_string(offset) + " + " +
+                    (volumes > 1 ? std::to_string(volumes) + " volumes of " : std::string()) +
+                    dimsText(d) + " voxels of " + std::to_string(bits / 8) +
+                    (bits == 8 ? " byte" : " bytes") + "), file has " + std::to_string(have));
         }
     }
 
@@ -193,8 +207,23 @@ private:
     void parse()
     {
         mType = sampleTypeOf(mImage->datatype);
-        if (mImage->nt > 1 || mImage->nu > 1 || mImage->nv > 1 || mImage->nw > 1)
-            throw FormatError(mPath + ": expected a single 3D volume, got " + std::to_string(mImage->ndim) + " dimensions");
+        if (mImage->nv > 1 || mImage->nw > 1)
+            throw FormatError(mPath + ": has " + std::to_string(mImage->ndim) +
+                              " dimensions, of sizes " +
+                              std::to_string(std::max<int64_t>(1, mImage->nv)) + " and " +
+                              std::to_string(std::max<int64_t>(1, mImage->nw)) +
+                              " beyond the fifth (expected a 3D volume, or time points (dim[4]) "
+                              "and vector components (dim[5]) of one)");
+        // A 4D file's volumes are its time points, a 5D file's its vector components of each.
+        const std::uint64_t frames = std::uint64_t(std::max<int64_t>(1, mImage->nt));
+        const std::uint64_t components = std::uint64_t(std::max<int64_t>(1, mImage->nu));
+        const std::vector<std::uint64_t> picked =
+            detail::chooseVolume(mPath + ": the file",
+                                 {{mChoice.series, 1, "series", "--series"},
+                                  {mChoice.channel, components, "vector component", "--channel"},
+                                  {mChoice.frame, frames, "time point", "--frame"}},
+                                 mChosen);
+        mVolume = picked[1] * frames + picked[2];
         mDims = {std::size_t(std::max<int64_t>(1, mImage->nx)), std::size_t(std::max<int64_t>(1, mImage->ny)),
                  std::size_t(std::max<int64_t>(1, mImage->nz))};
         checkedVoxelCount(mDims, detail::sampleSize(mType), mPath);
@@ -282,18 +311,25 @@ private:
         std::FILE* f = std::fopen(file.c_str(), "rb");
         if (!f) throw IoError(file + ": cannot open the NIfTI image data: " + std::strerror(errno));
         const auto offset = std::uint64_t(std::max<int64_t>(0, mImage->iname_offset));
-        if (!gz && fseeko(f, off_t(offset), SEEK_SET) != 0) {
-            std::fclose(f);
-            throw IoError(file + ": cannot seek to vox_offset " + std::to_string(offset));
-        }
+        // The chosen volume's voxels follow those of the volumes before it.
         const std::uint64_t slice = std::uint64_t(mDims.x) * mDims.y * detail::sampleSize(mType);
+        const std::uint64_t before = mVolume * slice * mDims.z, at = offset + before;
+        if (!gz && fseeko(f, off_t(at), SEEK_SET) != 0) {
+            std::fclose(f);
+            throw IoError(file + ": cannot seek to byte " + std::to_string(at) + " (vox_offset " +
+                          std::to_string(offset) + ", then " + std::to_string(mVolume) +
+                          " volumes)");
+        }
         mStream = std::make_unique<detail::VoxelStream>(
             f, gz, file, detail::VoxelStream::Layout{slice * mDims.z, slice, 0});
-        if (gz) mStream->skip(offset);
+        if (gz) mStream->skip(at);
         mSwap = detail::sampleSize(mType) > 1 && mImage->byteorder != nifti_short_order();
     }
 
     std::string mPath;
+    VolumeChoice mChoice;
+    std::string mChosen;        ///< for description(): " (time point 2 of 5", as chosen
+    std::uint64_t mVolume = 0;  ///< the chosen volume's place among the file's volumes
     nifti_image* mImage = nullptr;
     std::unique_ptr<detail::VoxelStream> mStream;
     std::vector<std::uint8_t> mBuf;
@@ -312,9 +348,9 @@ private:
 
 }  // namespace
 
-std::unique_ptr<SliceSource> openNiftiSource(const std::string& path)
+std::unique_ptr<SliceSource> openNiftiSource(const std::string& path, const VolumeChoice& choice)
 {
-    return std::make_unique<NiftiSource>(path);
+    return std::make_unique<NiftiSource>(path, choice);
 }
 
 }  // namespace brickcast

@@ -194,7 +194,7 @@ const char* sourceKindText(SourceKind kind)
 }
 
 std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid,
-                                            const TiffPlanes& planes)
+                                            const VolumeChoice& planes)
 {
     if (std::filesystem::is_directory(path) &&
         std::filesystem::exists(std::filesystem::path(path) / store::kManifest))
@@ -202,14 +202,15 @@ std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::
                          ": is a brick store, not a volume (convert reads raw, NRRD, NIfTI, "
                          "TIFF and OpenVDB files; info describes a store)");
     const SourceKind kind = sourceKind(path);
-    if (planes.any() && kind != SourceKind::Tiff && kind != SourceKind::TiffFolder)
+    if (planes.any() && kind != SourceKind::Tiff && kind != SourceKind::TiffFolder &&
+        kind != SourceKind::Nifti)
         throw ValueError(path + ": is " + sourceKindText(kind) +
-                         "; series, channels and frames are chosen in TIFF files only");
+                         "; series, channels and frames are chosen in TIFF and NIfTI files only");
     switch (kind) {
         case SourceKind::Nrrd:
             return openNrrdSource(path);
         case SourceKind::Nifti:
-            return openNiftiSource(path);
+            return openNiftiSource(path, planes);
         case SourceKind::Tiff:
         case SourceKind::TiffFolder:
             return openTiffSource(path, planes);

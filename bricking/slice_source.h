@@ -78,17 +78,24 @@ std::unique_ptr<SliceSource> openGeneratorSource(const std::string& spec);
 std::unique_ptr<SliceSource> openRawSource(const RawSpec& spec);
 /// .nrrd / .nhdr with raw or gzip encoding. @throw FormatError for other encodings or types.
 std::unique_ptr<SliceSource> openNrrdSource(const std::string& path);
-/// .nii / .nii.gz (NIfTI-1 or -2). @throw FormatError for unsupported datatypes.
-std::unique_ptr<SliceSource> openNiftiSource(const std::string& path);
-/// Which planes of a TIFF file of several series, channels or time points make the volume:
-/// numbers from 0, as Bio-Formats counts them. One left unset is the only one there is: a file
-/// of several is refused, naming the option that chooses (--series, --channel, --frame).
-struct TiffPlanes {
+/// Which volume of a file of several series, channels or time points to convert: numbers from
+/// 0, as Bio-Formats counts them. One left unset is the only one there is: a file of several is
+/// refused, naming the option that chooses (--series, --channel, --frame).
+struct VolumeChoice {
     std::optional<std::uint64_t> series;   ///< an OME-TIFF's <Image>
-    std::optional<std::uint64_t> channel;  ///< OME's C, an ImageJ hyperstack's channel
-    std::optional<std::uint64_t> frame;    ///< OME's T, an ImageJ hyperstack's frame
+    /// OME's C, an ImageJ hyperstack's channel, a sample of RGB pixels, a NIfTI vector's
+    /// component (dim[5])
+    std::optional<std::uint64_t> channel;
+    /// OME's T, an ImageJ hyperstack's frame, a NIfTI time point (dim[4])
+    std::optional<std::uint64_t> frame;
     bool any() const { return series || channel || frame; }
 };
+
+/// .nii / .nii.gz (NIfTI-1 or -2): of a 4D or 5D file, the 3D volume of the time point (dim[4])
+/// and vector component (dim[5]) @p choice gives. @throw FormatError for unsupported datatypes,
+/// for a file of several time points or components without a choice, or beyond dim[5].
+std::unique_ptr<SliceSource> openNiftiSource(const std::string& path,
+                                             const VolumeChoice& choice = {});
 
 /// A multi-page TIFF, or a folder whose .tif/.tiff files are the slices, in the order of the
 /// numbers in their names (slice2 before slice10). A file's pages are its slices, or, for an
@@ -96,7 +103,8 @@ struct TiffPlanes {
 /// @p planes chooses.
 /// @throw FormatError when pages differ in size or sample format, or @p planes chooses planes
 /// the file does not have; ValueError when @p planes chooses any for a folder.
-std::unique_ptr<SliceSource> openTiffSource(const std::string& path, const TiffPlanes& planes = {});
+std::unique_ptr<SliceSource> openTiffSource(const std::string& path,
+                                            const VolumeChoice& planes = {});
 /// A float or double grid of an OpenVDB file (fog volume or level set), over its active bounding box.
 /// @throw FormatError listing the grids the file has when @p grid is absent.
 std::unique_ptr<SliceSource> openVdbSource(const std::string& path, const std::string& grid);
@@ -113,7 +121,7 @@ const char* sourceKindText(SourceKind kind);
 /// @throw ValueError for a .vdb without a grid name, or @p planes for a source not a TIFF, and
 /// whatever the reader throws.
 std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid = {},
-                                            const TiffPlanes& planes = {});
+                                            const VolumeChoice& planes = {});
 
 /// Reads a whole source into a Volume (small sources only: tests and in-core rendering).
 Volume readWholeSource(SliceSource& source);

@@ -29,6 +29,40 @@ void ConversionLoss::add(double source, float stored, std::uint64_t count)
 
 namespace brickcast::detail {
 
+std::string counted(std::uint64_t n, const std::string& noun)
+{
+    return std::to_string(n) + " " + noun + (n == 1 || noun == "series" ? "" : "s");
+}
+
+std::vector<std::uint64_t> chooseVolume(const std::string& subject,
+                                        std::initializer_list<VolumePick> picks,
+                                        std::string& chosen)
+{
+    std::string held, with;
+    int missing = 0;
+    for (const VolumePick& p : picks)
+        if (!p.given && p.n > 1) {
+            held += (missing ? " and " : "") + counted(p.n, p.noun);
+            with += std::string(missing++ ? " and " : "") + p.option + " (0 to " +
+                    std::to_string(p.n - 1) + ")";
+        }
+    if (missing)
+        throw FormatError(subject + " holds " + held + "; choose one" +
+                          (missing > 1 ? " of each" : "") + " with " + with);
+    std::vector<std::uint64_t> picked;
+    for (const VolumePick& p : picks) {
+        const std::uint64_t k = p.given.value_or(0);
+        if (k >= p.n)
+            throw FormatError(subject + " holds " + counted(p.n, p.noun) + ", so no " + p.noun +
+                              " " + std::to_string(k) + " (" + p.option + " counts from 0)");
+        if (p.n > 1)
+            chosen += (chosen.empty() ? " (" : ", ") + std::string(p.noun) + " " +
+                      std::to_string(k) + " of " + std::to_string(p.n);
+        picked.push_back(k);
+    }
+    return picked;
+}
+
 namespace {
 
 /// One sample of type T from unaligned bytes, as a double (exact for every sample type).

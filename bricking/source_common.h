@@ -8,12 +8,34 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <initializer_list>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <sys/types.h>
 
 namespace brickcast::detail {
+
+/// "2 channels", "1 time point": @p n and @p noun, plural but for 1 ("series" is its own).
+std::string counted(std::uint64_t n, const std::string& noun);
+
+/// One count a file's volume is chosen from: the channels, frames or series it holds.
+struct VolumePick {
+    const std::optional<std::uint64_t>& given;  ///< from a VolumeChoice
+    std::uint64_t n;
+    const char* noun;    ///< "channel"
+    const char* option;  ///< "--channel"
+};
+
+/// The one of each of @p picks that the volume is: the one given, or the only one; appended to
+/// @p chosen (" (channel 1 of 3, frame 0 of 2", for a description; the caller closes it) where
+/// there are several. @throw FormatError (of @p subject, "FILE: an OME-TIFF") naming every
+/// option that must choose, with its range, where there are several and none is given, or the
+/// count where the one given is not there.
+std::vector<std::uint64_t> chooseVolume(const std::string& subject,
+                                        std::initializer_list<VolumePick> picks,
+                                        std::string& chosen);
 
 /// The sample types the readers understand.
 enum class SampleType { U8, I8, U16, I16, U32, I32, F32, F64 };

@@ -169,7 +169,7 @@ PageFormat pageFormat(TIFF* tif, const std::string& where)
 
 class TiffSource final : public SliceSource {
 public:
-    TiffSource(const std::string& path, const TiffPlanes& planes) : mPath(path), mPlanes(planes)
+    TiffSource(const std::string& path, const VolumeChoice& planes) : mPath(path), mPlanes(planes)
     {
         TIFFSetWarningHandler(quietTiff);
         TIFFSetErrorHandler(quietTiff);
@@ -477,44 +477,10 @@ private:
         return o;
     }
 
-    /// One count a file's volume is chosen from: the channels, frames or series it holds.
-    struct Pick {
-        const std::optional<std::uint64_t>& given;  ///< from mPlanes
-        std::uint64_t n;
-        const char* noun;    ///< "channel"
-        const char* option;  ///< "--channel"
-    };
-
-    /// The one of each of @p picks that the volume is: the one mPlanes gives, or the only one;
-    /// noted for description(). @throw FormatError (of @p subject, "FILE: an OME-TIFF") naming
-    /// every option that must choose, with its range, where there are several and none is
-    /// given, or the count where the one given is not there.
+    using Pick = detail::VolumePick;
     std::vector<std::uint64_t> choose(const std::string& subject, std::initializer_list<Pick> picks)
     {
-        std::string held, with;
-        int missing = 0;
-        for (const Pick& p : picks)
-            if (!p.given && p.n > 1) {
-                held += (missing ? " and " : "") + detail::counted(p.n, p.noun);
-                with += std::string(missing++ ? " and " : "") + p.option + " (0 to " +
-                        std::to_string(p.n - 1) + ")";
-            }
-        if (missing)
-            throw FormatError(subject + " holds " + held + "; choose one" +
-                              (missing > 1 ? " of each" : "") + " with " + with);
-        std::vector<std::uint64_t> chosen;
-        for (const Pick& p : picks) {
-            const std::uint64_t k = p.given.value_or(0);
-            if (k >= p.n)
-                throw FormatError(subject + " holds " + detail::counted(p.n, p.noun) + ", so no " +
-                                  p.noun + " " + std::to_string(k) + " (" + p.option +
-                                  " counts from 0)");
-            if (p.n > 1)
-                mChosen += (mChosen.empty() ? " (" : ", ") + std::string(p.noun) + " " +
-                           std::to_string(k) + " of " + std::to_string(p.n);
-            chosen.push_back(k);
-        }
-        return chosen;
+        return detail::chooseVolume(subject, picks, mChosen);
     }
 
     /// A file whose description says nothing of series, channels or frames holds one of each,
@@ -881,7 +847,7 @@ private:
     }
 
     std::string mPath;
-    TiffPlanes mPlanes;
+    VolumeChoice mPlanes;
     std::uint64_t mSamples = 1;  ///< of a pixel of the slices, as the channel was chosen for
     std::string mSamplesFrom = "page 0";  ///< what says mSamples
     std::uint64_t mSample = 0;            ///< the chosen channel's sample of a pixel
@@ -908,7 +874,7 @@ private:
 
 }  // namespace
 
-std::unique_ptr<SliceSource> openTiffSource(const std::string& path, const TiffPlanes& planes)
+std::unique_ptr<SliceSource> openTiffSource(const std::string& path, const VolumeChoice& planes)
 {
     return std::make_unique<TiffSource>(path, planes);
 }

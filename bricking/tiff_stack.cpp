@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "bricking/tiff_stack.h"
 
+#include "bricking/source_common.h"
+
 #include "core/error.h"
 
 #include <expat.h>
@@ -132,11 +134,6 @@ std::map<std::string, std::string> imageJFields(const char* text)
 }
 
 const char* const kOmeNamespace = "http://www.openmicroscopy.org/Schemas/OME/";
-
-std::string counted(std::uint64_t n, const std::string& noun)
-{
-    return std::to_string(n) + " " + noun + (n == 1 || noun == "series" ? "" : "s");
-}
 
 namespace {
 

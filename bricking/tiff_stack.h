@@ -27,9 +27,6 @@ std::vector<std::string> orderSlices(const std::string& folder,
                                      const std::vector<std::string>& files,
                                      std::vector<SourceWarning>& warnings);
 
-/// "2 channels", "1 time point": @p n and @p noun, plural but for 1 ("series" is its own).
-std::string counted(std::uint64_t n, const std::string& noun);
-
 /// Whether @p text is a number and nothing else (strtod's syntax), then in @p value.
 bool wholeTextNumber(const std::string& text, double& value);
 

@@ -46,11 +46,13 @@ int runConvert(const std::vector<std::string>& args)
     auto* channelOpt =
         app.add_option("--channel", channel,
                        "tiff: the channel of an OME-TIFF or ImageJ hyperstack to convert, or "
-                       "the sample of pixels of several (RGB), from 0")
+                       "the sample of pixels of several (RGB); nifti: the vector component "
+                       "(dim[5]); from 0")
             ->transform(wholeNumber());
     auto* frameOpt = app.add_option("--frame", frame,
                                     "tiff: the time point (frame) of an OME-TIFF or ImageJ "
-                                    "hyperstack to convert, from 0")
+                                    "hyperstack to convert; nifti: the time point (dim[4]); "
+                                    "from 0")
                          ->transform(wholeNumber());
     app.add_option("--brick-size", opt.brickSize, "voxels per brick edge, a power of two in [4, 256]")->capture_default_str();
     app.add_option("--apron", opt.apron, "apron voxels per side: 1 (trilinear) or 2 (gradients)")->capture_default_str();
@@ -97,7 +99,7 @@ int runConvert(const std::vector<std::string>& args)
     };
     const auto rawOptions = {dimsOpt, typeOpt, endianOpt, offsetOpt};
     const auto planeOptions = {seriesOpt, channelOpt, frameOpt};
-    TiffPlanes planes;
+    VolumeChoice planes;
     if (seriesOpt->count() > 0) planes.series = series;
     if (channelOpt->count() > 0) planes.channel = channel;
     if (frameOpt->count() > 0) planes.frame = frame;
@@ -105,7 +107,7 @@ int runConvert(const std::vector<std::string>& args)
         refuseUnused(rawOptions,
                      "raw files only, not to --generate (its text gives size and type)");
         refuseUnused({gridOpt}, ".vdb sources only");
-        refuseUnused(planeOptions, "TIFF files only");
+        refuseUnused(planeOptions, "TIFF and NIfTI files only");
         source = openGeneratorSource(generate);
     } else {
         if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
@@ -121,9 +123,12 @@ int runConvert(const std::vector<std::string>& args)
                          "TIFF files only; " + input + " is " + sourceKindText(kind) +
                              ", whose files are its slices (--channel chooses a sample of "
                              "slices of several samples a pixel)");
+        else if (kind == SourceKind::Nifti)
+            refuseUnused({seriesOpt}, "TIFF files only; " + input + " is " + sourceKindText(kind) +
+                                          " (--channel and --frame choose its volume)");
         else if (kind != SourceKind::Tiff)
-            refuseUnused(planeOptions,
-                         std::string("TIFF files only; ") + input + " is " + sourceKindText(kind));
+            refuseUnused(planeOptions, std::string("TIFF and NIfTI files only; ") + input + " is " +
+                                           sourceKindText(kind));
         source = openSourceFile(input, grid, planes);
         if (!source) {
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");

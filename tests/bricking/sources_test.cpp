@@ -477,9 +477,21 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
                 "list3.nhdr: not a readable NRRD (header line 8 names a data file of");
 }
 
-void writeNifti(const std::string& file, Dims d, int datatype)
+/// A NIfTI file of @p d voxels; of @p frames time points (dim[4]) and @p components vector
+/// components (dim[5]) where above 1, volume v = component * frames + frame holding the pattern
+/// from slice 10 v on (int16 data).
+void writeNifti(const std::string& file, Dims d, int datatype, int frames = 1, int components = 1)
 {
-    int64_t dims[8] = {3, int64_t(d.x), int64_t(d.y), int64_t(d.z), 1, 1, 1, 1};
+    int64_t dims[8] = {components > 1 ? 5
+                       : frames > 1   ? 4
+                                      : 3,
+                       int64_t(d.x),
+                       int64_t(d.y),
+                       int64_t(d.z),
+                       frames,
+                       components,
+                       1,
+                       1};
     nifti_image* nim = nifti_make_new_nim(dims, datatype, 1);
     ASSERT_NE(nim, nullptr);
     nim->dx = nim->pixdim[1] = 0.8;
@@ -487,9 +499,11 @@ void writeNifti(const std::string& file, Dims d, int datatype)
     nim->dz = nim->pixdim[3] = 1.5;
     if (datatype == DT_INT16) {
         auto* p = static_cast<std::int16_t*>(nim->data);
-        for (std::size_t k = 0; k < d.z; ++k)
-            for (std::size_t j = 0; j < d.y; ++j)
-                for (std::size_t i = 0; i < d.x; ++i) *p++ = std::int16_t(pattern(i, j, k));
+        for (std::size_t v = 0; v < std::size_t(frames * components); ++v)
+            for (std::size_t k = 0; k < d.z; ++k)
+                for (std::size_t j = 0; j < d.y; ++j)
+                    for (std::size_t i = 0; i < d.x; ++i)
+                        *p++ = std::int16_t(pattern(i, j, k + 10 * v));
     }
     ASSERT_EQ(nifti_set_filenames(nim, file.c_str(), 0, 1), 0);
     nifti_image_write(nim);
@@ -509,6 +523,86 @@ TEST_F(SourceTest, NiftiVoxOffsetInsideTheHeaderIsRefused)
     }
     expectError([&] { openNiftiSource(path("off.nii")); },
                 "off.nii: vox_offset 0 lies inside the header");
+}
+
+TEST_F(SourceTest, NiftiTimePointsAndVectorComponentsAreChosen)
+{
+    const Dims d{7, 6, 5};
+    nifti_set_debug_level(0);
+    // The volume (k + 10 v: volume v of writeNifti) of @p s, read whole and, where it reads rows,
+    // in a band.
+    auto expectVolume = [&](SliceSource& s, std::size_t v) {
+        ASSERT_EQ(s.dims(), d);
+        const Volume whole = readWholeSource(s);
+        for (std::size_t k = 0; k < d.z; ++k)
+            for (std::size_t j = 0; j < d.y; ++j)
+                for (std::size_t i = 0; i < d.x; ++i)
+                    ASSERT_EQ(whole.value(i, j, k), pattern(i, j, k + 10 * v))
+                        << s.description() << " " << i << "," << j << "," << k;
+        if (!s.readsRows()) return;
+        std::vector<float> rows(d.x * 2 * 2);
+        s.readRows(3, 2, 2, 4, rows.data());
+        for (std::size_t k = 0; k < 2; ++k)
+            for (std::size_t j = 0; j < 2; ++j)
+                for (std::size_t i = 0; i < d.x; ++i)
+                    ASSERT_EQ(rows[(k * 2 + j) * d.x + i], pattern(i, j + 2, k + 3 + 10 * v))
+                        << s.description() << " rows";
+    };
+    // 4D: time points, plain and gzipped (where the volumes before are decompressed and passed
+    // over).
+    for (const char* f : {"t.nii", "t.nii.gz"}) {
+        SCOPED_TRACE(f);
+        writeNifti(path(f), d, DT_INT16, 3);
+        for (std::size_t t = 0; t < 3; ++t) {
+            auto s = openNiftiSource(path(f), VolumeChoice{{}, {}, t});
+            expectVolume(*s, t);
+            EXPECT_EQ(s->description(),
+                      "nifti " + path(f) + " (time point " + std::to_string(t) + " of 3)");
+        }
+        expectError(
+            [&] { openNiftiSource(path(f)); },
+            std::string(f) + ": the file holds 3 time points; choose one with --frame (0 to 2)");
+        expectError(
+            [&] {
+                openNiftiSource(path(f), VolumeChoice{{}, {}, 3});
+            },
+            "holds 3 time points, so no time point 3 (--frame counts from 0)");
+        expectError(
+            [&] {
+                openNiftiSource(path(f), VolumeChoice{1, {}, 0});
+            },
+            "holds 1 series, so no series 1");
+    }
+    // 5D: vector components (dim[5]) of each time point.
+    writeNifti(path("v.nii"), d, DT_INT16, 2, 3);
+    expectVolume(*openNiftiSource(path("v.nii"), VolumeChoice{{}, 1, 1}), 3);
+    expectVolume(*openNiftiSource(path("v.nii"), VolumeChoice{{}, 2, 0}), 4);
+    expectError([&] { openNiftiSource(path("v.nii")); },
+                "v.nii: the file holds 3 vector components and 2 time points; choose one of each "
+                "with --channel (0 to 2) and --frame (0 to 1)");
+    // A 3D file holds one of each: 0 may be named.
+    writeNifti(path("3d.nii"), d, DT_INT16);
+    expectVolume(*openNiftiSource(path("3d.nii"), VolumeChoice{0, 0, 0}), 0);
+    // A single file too short for all its volumes is refused when it is opened.
+    fs::resize_file(path("t.nii"), fs::file_size(path("t.nii")) - 1);
+    expectError(
+        [&] {
+            openNiftiSource(path("t.nii"), VolumeChoice{{}, {}, 0});
+        },
+        "t.nii: expected 1612 bytes (vox_offset 352 + 3 volumes of 7x6x5 voxels of 2 "
+        "bytes), file has 1611");
+    // Sizes beyond the fifth dimension are refused.
+    {
+        int64_t dims[8] = {6, 2, 2, 2, 1, 1, 2, 1};
+        nifti_image* nim = nifti_make_new_nim(dims, DT_INT16, 1);
+        ASSERT_NE(nim, nullptr);
+        ASSERT_EQ(nifti_set_filenames(nim, path("6d.nii").c_str(), 0, 1), 0);
+        nifti_image_write(nim);
+        nifti_image_free(nim);
+    }
+    expectError([&] { openNiftiSource(path("6d.nii")); },
+                "6d.nii: has 6 dimensions, of sizes 2 and 1 beyond the fifth (expected a 3D "
+                "volume, or time points (dim[4]) and vector components (dim[5]) of one)");
 }
 
 /// An sform of scanner coordinates: @p rows are srow_x, srow_y and srow_z.
@@ -1433,7 +1527,7 @@ void expectPages(SliceSource& s, Dims d, const std::vector<std::size_t>& pages)
 }
 
 /// Opening TIFF @p file with @p planes fails, in words holding @p text.
-void expectTiffRefused(const std::string& file, const TiffPlanes& planes, const std::string& text)
+void expectTiffRefused(const std::string& file, const VolumeChoice& planes, const std::string& text)
 {
     expectError([&] { openTiffSource(file, planes); }, text);
 }
@@ -1441,7 +1535,7 @@ void expectTiffRefused(const std::string& file, const TiffPlanes& planes, const 
 TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
 {
     using Pages = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
-    // The planes chosen: TiffPlanes{series, channel, frame}, {} for one not given.
+    // The planes chosen: VolumeChoice{series, channel, frame}, {} for one not given.
     // An ImageJ hyperstack of 2 channels, 3 slices and 2 frames: its 12 pages go channel
     // fastest, then slice, then frame (ImageJ's order, xyczt).
     writeTiffPages(path("hyper.tif"), Pages(12, {6, 4}), 0, COMPRESSION_NONE, 1,
@@ -1451,39 +1545,39 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     expectTiffRefused(path("hyper.tif"), {},
                       "hyper.tif: an ImageJ hyperstack holds 2 channels and 2 frames; choose one "
                       "of each with --channel (0 to 1) and --frame (0 to 1)");
-    expectTiffRefused(path("hyper.tif"), TiffPlanes{{}, 1, {}},
+    expectTiffRefused(path("hyper.tif"), VolumeChoice{{}, 1, {}},
                       "hyper.tif: an ImageJ hyperstack holds 2 frames; choose one with --frame (0 "
                       "to 1)");
-    auto hyper = openTiffSource(path("hyper.tif"), TiffPlanes{{}, 1, 1});
+    auto hyper = openTiffSource(path("hyper.tif"), VolumeChoice{{}, 1, 1});
     expectPages(*hyper, {6, 4, 3}, {7, 9, 11});  // c + 2 (z + 3 t)
     EXPECT_EQ(hyper->spacing(), (std::array<double, 3>{0.5, 0.5, 2}));
     EXPECT_NE(hyper->description().find("(channel 1 of 2, frame 1 of 2)"), std::string::npos)
         << hyper->description();
-    expectPages(*openTiffSource(path("hyper.tif"), TiffPlanes{{}, 0, 0}), {6, 4, 3}, {0, 2, 4});
-    expectTiffRefused(path("hyper.tif"), TiffPlanes{{}, 2, 0},
+    expectPages(*openTiffSource(path("hyper.tif"), VolumeChoice{{}, 0, 0}), {6, 4, 3}, {0, 2, 4});
+    expectTiffRefused(path("hyper.tif"), VolumeChoice{{}, 2, 0},
                       "hyper.tif: an ImageJ hyperstack holds 2 channels, so no channel 2 "
                       "(--channel counts from 0)");
-    expectTiffRefused(path("hyper.tif"), TiffPlanes{1, {}, {}}, "holds 1 series, so no series 1");
+    expectTiffRefused(path("hyper.tif"), VolumeChoice{1, {}, {}}, "holds 1 series, so no series 1");
     // Counts that do not multiply to the images are refused, not guessed.
     writeTiffPages(path("odd.tif"), Pages(12, {6, 4}), 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=12\nchannels=2\nslices=4\nframes=2\n");
-    expectTiffRefused(path("odd.tif"), TiffPlanes{{}, 0, 0},
+    expectTiffRefused(path("odd.tif"), VolumeChoice{{}, 0, 0},
                       "odd.tif: an ImageJ hyperstack of 2 channels, 4 slices and 2 frames in 12 "
                       "images (expected channels x slices x frames images)");
     // Without slices=, the slices are the images over channels and frames.
     writeTiffPages(path("noslices.tif"), Pages(6, {6, 4}), 0, COMPRESSION_NONE, 1,
                    "ImageJ=1.54f\nimages=6\nchannels=3\n");
-    expectPages(*openTiffSource(path("noslices.tif"), TiffPlanes{{}, 2, {}}), {6, 4, 2}, {2, 5});
+    expectPages(*openTiffSource(path("noslices.tif"), VolumeChoice{{}, 2, {}}), {6, 4, 2}, {2, 5});
     // A hyperstack ImageJ wrote in one directory (over 4 GiB): its images, chosen the same way.
     writeOneDirectoryStack(path("one.tif"), 5, 3, 6, "ImageJ=1.54f\nimages=6\nchannels=2\n", false);
-    expectPages(*openTiffSource(path("one.tif"), TiffPlanes{{}, 1, {}}), {5, 3, 3}, {1, 3, 5});
+    expectPages(*openTiffSource(path("one.tif"), VolumeChoice{{}, 1, {}}), {5, 3, 3}, {1, 3, 5});
     // ... and one that ends early is said when it is opened, not when a conversion reaches the
     // slice.
     // Cut by an image and a byte: the images start 6 x 30 bytes before the old end, and 4 of
     // them remain whole.
     const std::uintmax_t whole = fs::file_size(path("one.tif")), cut = whole - 5 * 3 * 2 - 1;
     fs::resize_file(path("one.tif"), cut);
-    expectTiffRefused(path("one.tif"), TiffPlanes{{}, 1, {}},
+    expectTiffRefused(path("one.tif"), VolumeChoice{{}, 1, {}},
                       "one.tif: its ImageJ description says 6 images of 30 bytes from byte " +
                           std::to_string(whole - 6 * 30) + " on, but the file ends early: its " +
                           std::to_string(cut) + " bytes hold 4");
@@ -1497,19 +1591,19 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     const std::string zct = ome("zct.ome.tif", Pages(6, {6, 4}),
                                 "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" SizeC=\"2\" "
                                 "PhysicalSizeZ=\"4\"/></Image>");
-    auto c1 = openTiffSource(zct, TiffPlanes{{}, 1, {}});
+    auto c1 = openTiffSource(zct, VolumeChoice{{}, 1, {}});
     expectPages(*c1, {6, 4, 3}, {3, 4, 5});
     EXPECT_EQ(c1->spacing()[2], 4);
     // The only time point may be named.
-    expectPages(*openTiffSource(zct, TiffPlanes{{}, 1, 0}), {6, 4, 3}, {3, 4, 5});
-    expectTiffRefused(zct, TiffPlanes{{}, 1, 1},
+    expectPages(*openTiffSource(zct, VolumeChoice{{}, 1, 0}), {6, 4, 3}, {3, 4, 5});
+    expectTiffRefused(zct, VolumeChoice{{}, 1, 1},
                       "zct.ome.tif: an OME-TIFF holds 1 time point, so no time point 1 (--frame "
                       "counts from 0)");
     // XYCZT: channels fastest.
     expectPages(*openTiffSource(ome("czt.ome.tif", Pages(6, {6, 4}),
                                     "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" "
                                     "SizeC=\"2\"/></Image>"),
-                                TiffPlanes{{}, 0, {}}),
+                                VolumeChoice{{}, 0, {}}),
                 {6, 4, 3}, {0, 2, 4});
     // A TiffData a plane, as Bio-Formats writes them, here on pages in no order.
     std::string planes;
@@ -1524,7 +1618,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                                  "SizeC=\"2\">" +
                                      planes + "</Pixels></Image>");
     for (std::size_t c = 0; c < 2; ++c) {
-        expectPages(*openTiffSource(each, TiffPlanes{{}, c, {}}), {6, 4, 3},
+        expectPages(*openTiffSource(each, VolumeChoice{{}, c, {}}), {6, 4, 3},
                     {pageOf[c][0], pageOf[c][1], pageOf[c][2]});
     }
     // Two series, of other page sizes: each is read from its own pages, with its own voxel size.
@@ -1536,17 +1630,17 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "PhysicalSizeZ=\"8\"><TiffData IFD=\"3\" PlaneCount=\"2\"/></Pixels></Image>");
     expectTiffRefused(two, {},
                       "two.ome.tif: an OME-TIFF holds 2 series; choose one with --series (0 to 1)");
-    auto s1 = openTiffSource(two, TiffPlanes{1, {}, {}});
+    auto s1 = openTiffSource(two, VolumeChoice{1, {}, {}});
     expectPages(*s1, {5, 3, 2}, {3, 4});
     EXPECT_EQ(s1->spacing(), (std::array<double, 3>{2, 2, 8}));
     EXPECT_NE(s1->description().find("(series 1 of 2)"), std::string::npos);
-    expectPages(*openTiffSource(two, TiffPlanes{0, {}, {}}), {6, 4, 3}, {0, 1, 2});
+    expectPages(*openTiffSource(two, VolumeChoice{0, {}, {}}), {6, 4, 3}, {0, 1, 2});
     // A series without TiffData among several: Bio-Formats would read the file's first pages,
     // tifffile would drop the series, so neither is guessed.
     expectTiffRefused(ome("follow.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
                           "<Image><Pixels SizeZ=\"3\"/></Image><Image><Pixels "
                           "SizeZ=\"2\"/></Image>"),
-                      TiffPlanes{1, {}, {}},
+                      VolumeChoice{1, {}, {}},
                       "follow.ome.tif: its OME-XML gives series 1 of 2 no TiffData, so which "
                       "pages hold its planes is not known");
     // A channel in another file of a multi-file set (writeTiffPages: pattern 10 on): read from
@@ -1557,13 +1651,13 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "FileName=\"split.ome.tif\">urn:uuid:1</UUID></TiffData><TiffData FirstC=\"1\" "
             "PlaneCount=\"3\"><UUID FileName=\"other.ome.tif\">urn:uuid:2</UUID></TiffData>"
             "</Pixels></Image>");
-    expectPages(*openTiffSource(split, TiffPlanes{{}, 0, {}}), {6, 4, 3}, {0, 1, 2});
-    expectTiffRefused(split, TiffPlanes{{}, 1, {}},
+    expectPages(*openTiffSource(split, VolumeChoice{{}, 0, {}}), {6, 4, 3}, {0, 1, 2});
+    expectTiffRefused(split, VolumeChoice{{}, 1, {}},
                       "split.ome.tif: its OME-XML puts planes in " + path("other.ome.tif") +
                           ", which cannot be opened as a TIFF (expected the files of the set "
                           "side by side)");
     writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10);
-    auto c1other = openTiffSource(split, TiffPlanes{{}, 1, {}});
+    auto c1other = openTiffSource(split, VolumeChoice{{}, 1, {}});
     expectPages(*c1other, {6, 4, 3}, {10, 11, 12});
     EXPECT_EQ(c1other->description(),
               "tiff " + split + " (channel 1 of 2) and 1 other file of its set");
@@ -1571,17 +1665,17 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     // set, or another acquisition, is not read in its place); without a UUID it is not judged.
     writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10, COMPRESSION_NONE, 1,
                    xmlns + "</OME>");
-    expectPages(*openTiffSource(split, TiffPlanes{{}, 1, {}}), {6, 4, 3}, {10, 11, 12});
+    expectPages(*openTiffSource(split, VolumeChoice{{}, 1, {}}), {6, 4, 3}, {10, 11, 12});
     writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10, COMPRESSION_NONE, 1,
                    "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\" "
                    "UUID=\" urn:uuid:9 \"></OME>");
-    expectTiffRefused(split, TiffPlanes{{}, 1, {}},
+    expectTiffRefused(split, VolumeChoice{{}, 1, {}},
                       "other.ome.tif: its OME-XML gives it UUID urn:uuid:9, but " + split +
                           "'s puts planes in it as urn:uuid:2 (expected the files of one set)");
     writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10, COMPRESSION_NONE, 1,
                    "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\" "
                    "UUID=\"urn:uuid:2\"></OME>");
-    expectPages(*openTiffSource(split, TiffPlanes{{}, 1, {}}), {6, 4, 3}, {10, 11, 12});
+    expectPages(*openTiffSource(split, VolumeChoice{{}, 1, {}}), {6, 4, 3}, {10, 11, 12});
     // A TiffData without UUID is this file's: with one naming another file, that one is
     // another file, not this one renamed.
     writeTiffPages(path("b.ome.tif"), Pages(2, {6, 4}), 20);
@@ -1590,7 +1684,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                         "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\" "
                         "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstC=\"1\" PlaneCount=\"2\"><UUID "
                         "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
-                    TiffPlanes{{}, 1, {}}),
+                    VolumeChoice{{}, 1, {}}),
                 {6, 4, 2}, {20, 21});
     // A FileName is a name beside the file, not a path.
     expectTiffRefused(
@@ -1609,10 +1703,10 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "</Image>");
     expectTiffRefused(times, {},
                       "an OME-TIFF holds 2 time points; choose one with --frame (0 to 1)");
-    auto t1 = openTiffSource(times, TiffPlanes{{}, {}, 1});
+    auto t1 = openTiffSource(times, VolumeChoice{{}, {}, 1});
     expectPages(*t1, {6, 4, 2}, {0, 1});
     EXPECT_NE(t1->description().find("(time point 1 of 2)"), std::string::npos);
-    expectPages(*openTiffSource(times, TiffPlanes{{}, {}, 0}), {6, 4, 2}, {2, 3});
+    expectPages(*openTiffSource(times, VolumeChoice{{}, {}, 0}), {6, 4, 2}, {2, 3});
     // Z not fastest (XYCZT): channel 1's planes are every other one, and a run that starts
     // between two of them (FirstZ 1, FirstC 0: plane 2) places the next (plane 3, z 1).
     expectPages(*openTiffSource(
@@ -1620,14 +1714,14 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                         "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" SizeC=\"2\">"
                         "<TiffData IFD=\"2\" FirstZ=\"1\" PlaneCount=\"4\"/><TiffData IFD=\"0\" "
                         "PlaneCount=\"2\"/></Pixels></Image>"),
-                    TiffPlanes{{}, 1, {}}),
+                    VolumeChoice{{}, 1, {}}),
                 {6, 4, 3}, {1, 3, 5});
     // Without IFD or PlaneCount a TiffData takes the file's pages from its plane on; where
     // several place a plane, the last decides, as Bio-Formats and tifffile read them.
     expectPages(*openTiffSource(ome("all.ome.tif", Pages(6, {6, 4}),
                                     "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData/></Pixels>"
                                     "</Image>"),
-                                TiffPlanes{{}, 1, {}}),
+                                VolumeChoice{{}, 1, {}}),
                 {6, 4, 3}, {3, 4, 5});
     expectPages(*openTiffSource(ome("later.ome.tif", Pages(5, {6, 4}),
                                     "<Image><Pixels SizeZ=\"3\"><TiffData/><TiffData IFD=\"4\" "
@@ -1638,7 +1732,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                           "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"1\" "
                           "PlaneCount=\"1\"/><TiffData IFD=\"1\" FirstC=\"2\" PlaneCount=\"1\"/>"
                           "</Pixels></Image>"),
-                      TiffPlanes{{}, 1, {}},
+                      VolumeChoice{{}, 1, {}},
                       "onebased.ome.tif: its OME-XML gives a TiffData FirstC 2 where SizeC is 2 "
                       "(expected planes counted from 0)");
     // An RGB plane holds three channels (SizeC 3, SamplesPerPixel 3), one a sample
@@ -1681,7 +1775,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     for (int i = 0; i < 99999; ++i) many += "<Image/>";
     many += "<Image><Pixels><TiffData IFD=\"0\"/></Pixels></Image>";
     expectPages(
-        *openTiffSource(ome("many.ome.tif", Pages(1, {6, 4}), many), TiffPlanes{99999, {}, {}}),
+        *openTiffSource(ome("many.ome.tif", Pages(1, {6, 4}), many), VolumeChoice{99999, {}, {}}),
         {6, 4, 1}, {0});
     // XML nested without end is refused as XML, and the pages taken as they are.
     std::string deep;
@@ -1689,7 +1783,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     auto nested = openTiffSource(ome("deep.ome.tif", Pages(1, {6, 4}), deep));
     expectOneWarning(*nested, "its OME-XML cannot be read (elements nested deeper than 4096)");
     // ... but a choice given where the XML cannot say which pages are which is refused.
-    expectTiffRefused(path("deep.ome.tif"), TiffPlanes{{}, 0, {}},
+    expectTiffRefused(path("deep.ome.tif"), VolumeChoice{{}, 0, {}},
                       "its OME-XML cannot be read (elements nested deeper than 4096), so no "
                       "series, channel or frame can be chosen in it");
     // Numbers may have white space around them (XML Schema's integers), nothing else.
@@ -1713,7 +1807,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
             "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\"><UUID>"
             "urn:uuid:A</UUID></TiffData><TiffData IFD=\"0\" FirstC=\"1\"><UUID>urn:uuid:B</UUID>"
             "</TiffData></Pixels></Image>"),
-        TiffPlanes{{}, 1, {}},
+        VolumeChoice{{}, 1, {}},
         "its OME-XML places plane z 0 of channel 1 and time point 0 under UUID urn:uuid:B, one of "
         "several UUIDs without file names while the root gives none");
     // A TiffData in another file without IFD and PlaneCount covers every plane from its own on
@@ -1725,23 +1819,23 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                         "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData FirstC=\"1\" IFD=\"0\" "
                         "PlaneCount=\"2\"/><TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:O"
                         "</UUID></TiffData></Pixels></Image>"),
-                    TiffPlanes{{}, 1, {}}),
+                    VolumeChoice{{}, 1, {}}),
                 {6, 4, 2}, {42, 43});
     // A TIFF that says nothing of channels holds one; a folder's files are its slices.
     writeTiffPages(path("plain.tif"), Pages(2, {6, 4}));
-    expectPages(*openTiffSource(path("plain.tif"), TiffPlanes{{}, 0, {}}), {6, 4, 2}, {0, 1});
-    expectTiffRefused(path("plain.tif"), TiffPlanes{{}, 1, {}},
+    expectPages(*openTiffSource(path("plain.tif"), VolumeChoice{{}, 0, {}}), {6, 4, 2}, {0, 1});
+    expectTiffRefused(path("plain.tif"), VolumeChoice{{}, 1, {}},
                       "plain.tif: the file holds 1 channel, so no channel 1");
     fs::create_directories(path("folder"));
     writeTiffPages(path("folder/s0.tif"), Pages(1, {6, 4}));
-    expectTiffRefused(path("folder"), TiffPlanes{{}, 1, {}},
+    expectTiffRefused(path("folder"), VolumeChoice{{}, 1, {}},
                       "is a folder of TIFF slices, one a file");
     expectError(
         [&] {
-            openSourceFile(path("x.nrrd"), {}, TiffPlanes{{}, 1, {}});
+            openSourceFile(path("x.nrrd"), {}, VolumeChoice{{}, 1, {}});
         },
-        "x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF files "
-        "only");
+        "x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF and NIfTI "
+        "files only");
 }
 
 /// How writeSamplePages lays its pages out.
@@ -1826,7 +1920,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
     // Interleaved 16-bit RGB in strips of a row: each channel is a sample of the pixels.
     writeSamplePages(path("rgb.tif"), 6, 4, 3, 3, {});
     for (std::size_t c = 0; c < 3; ++c) {
-        auto s = openTiffSource(path("rgb.tif"), TiffPlanes{{}, c, {}});
+        auto s = openTiffSource(path("rgb.tif"), VolumeChoice{{}, c, {}});
         expectPages(*s, d, {c, 3 + c, 6 + c});
         EXPECT_EQ(s->description(),
                   "tiff " + path("rgb.tif") + " (channel " + std::to_string(c) + " of 3)");
@@ -1834,7 +1928,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
     expectTiffRefused(path("rgb.tif"), {},
                       "rgb.tif: the file (of 3 samples a pixel) holds 3 channels; choose one "
                       "with --channel (0 to 2)");
-    expectTiffRefused(path("rgb.tif"), TiffPlanes{{}, 3, {}},
+    expectTiffRefused(path("rgb.tif"), VolumeChoice{{}, 3, {}},
                       "rgb.tif: the file (of 3 samples a pixel) holds 3 channels, so no channel "
                       "3 (--channel counts from 0)");
     // Every layout: separate planes and interleaved samples, in strips (read by rows where they
@@ -1868,7 +1962,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
         SCOPED_TRACE(k.name);
         writeSamplePages(path(k.name), 40, 20, 2, k.samples, k.layout);
         for (const std::size_t c : {std::size_t(0), std::size_t(k.samples - 1)})
-            expectPages(*openTiffSource(path(k.name), TiffPlanes{{}, c, {}}), {40, 20, 2},
+            expectPages(*openTiffSource(path(k.name), VolumeChoice{{}, c, {}}), {40, 20, 2},
                         {c, k.samples + c});
     }
     // A folder of RGB slices: the channel is chosen among the samples of each.
@@ -1878,11 +1972,11 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
         slice.first = z;
         writeSamplePages(path("rgbslices/s" + std::to_string(z) + ".tif"), 6, 4, 1, 3, slice);
     }
-    expectPages(*openTiffSource(path("rgbslices"), TiffPlanes{{}, 1, {}}), d, {1, 4, 7});
+    expectPages(*openTiffSource(path("rgbslices"), VolumeChoice{{}, 1, {}}), d, {1, 4, 7});
     expectTiffRefused(path("rgbslices"), {},
                       "rgbslices: a folder of slices (of 3 samples a pixel) holds 3 channels; "
                       "choose one with --channel (0 to 2)");
-    expectTiffRefused(path("rgbslices"), TiffPlanes{{}, 1, 0},
+    expectTiffRefused(path("rgbslices"), VolumeChoice{{}, 1, 0},
                       "rgbslices: is a folder of TIFF slices, one a file; a series, channel or "
                       "frame is chosen in one TIFF file");
     // Pages of other samples than the first are refused, as pages of another size are.
@@ -1896,7 +1990,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
         TIFFWriteDirectory(t);
         TIFFClose(t);
     }
-    expectTiffRefused(path("mixed.tif"), TiffPlanes{{}, 0, {}},
+    expectTiffRefused(path("mixed.tif"), VolumeChoice{{}, 0, {}},
                       "mixed.tif page 1: page is 6x4 but the first is 6x4 (and its samples a "
                       "pixel differs)");
 
@@ -1905,10 +1999,10 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
     SampleLayout ij;
     ij.description = "ImageJ=1.54f\nimages=3\nslices=3\n";
     writeSamplePages(path("ijrgb.tif"), 6, 4, 3, 3, ij);
-    expectPages(*openTiffSource(path("ijrgb.tif"), TiffPlanes{{}, 2, {}}), d, {2, 5, 8});
+    expectPages(*openTiffSource(path("ijrgb.tif"), VolumeChoice{{}, 2, {}}), d, {2, 5, 8});
     ij.description = "ImageJ=1.54f\nimages=4\nslices=2\nframes=2\nhyperstack=true\n";
     writeSamplePages(path("ijrgbt.tif"), 6, 4, 4, 3, ij);
-    expectPages(*openTiffSource(path("ijrgbt.tif"), TiffPlanes{{}, 1, 1}), {6, 4, 2}, {7, 10});
+    expectPages(*openTiffSource(path("ijrgbt.tif"), VolumeChoice{{}, 1, 1}), {6, 4, 2}, {7, 10});
     expectTiffRefused(path("ijrgbt.tif"), {},
                       "ijrgbt.tif: an ImageJ hyperstack holds 3 channels and 2 frames; choose "
                       "one of each with --channel (0 to 2) and --frame (0 to 1)");
@@ -1917,7 +2011,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
         SCOPED_TRACE(big);
         writeOneDirectoryStack(path("ij1rgb.tif"), 5, 3, 4, "ImageJ=1.54f\nimages=4\nslices=4\n",
                                big, 3);
-        expectPages(*openTiffSource(path("ij1rgb.tif"), TiffPlanes{{}, 2, {}}), {5, 3, 4},
+        expectPages(*openTiffSource(path("ij1rgb.tif"), VolumeChoice{{}, 2, {}}), {5, 3, 4},
                     {2, 5, 8, 11});
     }
 
@@ -1935,7 +2029,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
     const std::string six = ome("six.ome.tif", 4, 3,
                                 "SizeZ=\"2\" SizeC=\"6\"><Channel SamplesPerPixel=\"3\"/>"
                                 "<Channel SamplesPerPixel=\"3\"/><TiffData/>");
-    auto c4 = openTiffSource(six, TiffPlanes{{}, 4, {}});
+    auto c4 = openTiffSource(six, VolumeChoice{{}, 4, {}});
     expectPages(*c4, {6, 4, 2}, {7, 10});  // planes of channel 1 (pages 2, 3), sample 1
     EXPECT_EQ(c4->description(), "tiff " + six + " (channel 4 of 6)");
     expectTiffRefused(six, {},
@@ -1944,22 +2038,22 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
     // Pages of RGB that the XML gives as channels of a sample each, or the other way round,
     // are refused: which sample is which channel is not known.
     expectTiffRefused(ome("grey-xml.ome.tif", 2, 3, "SizeZ=\"2\" SizeC=\"1\"><TiffData/>"),
-                      TiffPlanes{{}, 0, {}},
+                      VolumeChoice{{}, 0, {}},
                       "grey-xml.ome.tif page 0: holds 3 samples a pixel, where its OME-XML "
                       "(SamplesPerPixel, where it divides SizeC 1) gives 1");
     expectTiffRefused(ome("rgb-xml.ome.tif", 2, 1,
                           "SizeZ=\"2\" SizeC=\"3\"><Channel SamplesPerPixel=\"3\"/><TiffData/>"),
-                      TiffPlanes{{}, 0, {}},
+                      VolumeChoice{{}, 0, {}},
                       "rgb-xml.ome.tif page 0: holds 1 sample a pixel, where its OME-XML "
                       "(SamplesPerPixel, where it divides SizeC 3) gives 3");
 
     // Where the XML cannot be read the pages are the slices, and a channel is still a sample
     // of their pixels (a frame or series cannot be chosen).
     const std::string broken = ome("broken-rgb.ome.tif", 2, 3, "SizeZ=\"x2\"><TiffData/>");
-    auto red = openTiffSource(broken, TiffPlanes{{}, 1, {}});
+    auto red = openTiffSource(broken, VolumeChoice{{}, 1, {}});
     expectPages(*red, {6, 4, 2}, {1, 4});
     expectOneWarning(*red, "broken-rgb.ome.tif: its OME-XML cannot be read");
-    expectTiffRefused(broken, TiffPlanes{{}, 1, 0},
+    expectTiffRefused(broken, VolumeChoice{{}, 1, 0},
                       "so no series, channel or frame can be chosen in it (only a sample of its "
                       "pixels, --channel)");
 
@@ -1993,7 +2087,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
         TIFFClose(t);
     }
     for (std::size_t c = 0; c < 3; ++c) {
-        auto s = openTiffSource(path("jpeg.tif"), TiffPlanes{{}, c, {}});
+        auto s = openTiffSource(path("jpeg.tif"), VolumeChoice{{}, c, {}});
         ASSERT_EQ(s->dims(), (Dims{16, 16, 2}));
         const Volume v = readWholeSource(*s);
         for (std::size_t k = 0; k < 2; ++k)
@@ -2018,7 +2112,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
         TIFFWriteDirectory(t);
         TIFFClose(t);
     }
-    expectTiffRefused(path("ycc.tif"), TiffPlanes{{}, 0, {}},
+    expectTiffRefused(path("ycc.tif"), VolumeChoice{{}, 0, {}},
                       "ycc.tif page 0: YCbCr pixels with chroma subsampled 2x2 (expected "
                       "full-resolution samples, or JPEG compression)");
 }

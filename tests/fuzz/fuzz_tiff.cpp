@@ -15,9 +15,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         }
         try {
             return brickcast::openTiffSource(
-                p, brickcast::TiffPlanes{last & 3u, (last >> 2) & 3u, (last >> 4) & 3u});
+                p, brickcast::VolumeChoice{last & 3u, (last >> 2) & 3u, (last >> 4) & 3u});
         } catch (const brickcast::Error&) {
         }
-        return brickcast::openTiffSource(p, brickcast::TiffPlanes{0, 0, 0});
+        return brickcast::openTiffSource(p, brickcast::VolumeChoice{0, 0, 0});
     });
 }

@@ -67,10 +67,12 @@ printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata f
 /usr/bin/python3 - "$OUT/seeds" <<'PY'
 import struct, sys
 out = sys.argv[1]
-def nifti(name, datatype, bitpix, dims, sform=False, slope=0.0):
+def nifti(name, datatype, bitpix, dims, sform=False, slope=0.0, volumes=(1, 1)):
+    # volumes: dim[4] (time points) and dim[5] (vector components)
     h = bytearray(348)
     struct.pack_into("<i", h, 0, 348)
-    struct.pack_into("<8h", h, 40, 3, *dims, 1, 1, 1, 1)
+    ndim = 5 if volumes[1] > 1 else 4 if volumes[0] > 1 else 3
+    struct.pack_into("<8h", h, 40, ndim, *dims, *volumes, 1, 1)
     struct.pack_into("<hh", h, 70, datatype, bitpix)
     struct.pack_into("<8f", h, 76, 1, 0.8, 0.9, 1.5, 0, 0, 0, 0)
     struct.pack_into("<fff", h, 108, 352, slope, 0.5)
@@ -78,13 +80,15 @@ def nifti(name, datatype, bitpix, dims, sform=False, slope=0.0):
         struct.pack_into("<h", h, 254, 1)
         struct.pack_into("<12f", h, 280, 0, -3, 0, 5, 2, 0, 0, 6, 0, 0, 4, 7)
     h[344:348] = b"n+1\0"
-    n = dims[0] * dims[1] * dims[2]
+    n = dims[0] * dims[1] * dims[2] * volumes[0] * volumes[1]
     data = bytes((i * 37) % 251 for i in range(n * bitpix // 8))
     open(f"{out}/nifti/{name}", "wb").write(bytes(h) + b"\0\0\0\0" + data)
 for name, dt, bits in [("u8", 2, 8), ("i16", 4, 16), ("i32", 8, 32), ("f32", 16, 32), ("f64", 64, 64),
                        ("i8", 256, 8), ("u16", 512, 16), ("u32", 768, 32)]:
     nifti(name, dt, bits, (4, 3, 2))
 nifti("sform-scaled", 2, 8, (3, 3, 3), sform=True, slope=2.0)
+nifti("time-points", 4, 16, (4, 3, 2), volumes=(3, 1))
+nifti("vector", 16, 32, (3, 2, 2), volumes=(2, 3))
 def tiff(name, pages, bits, description="", samples=1, planar=1):
     # Pages of `samples` samples a pixel (RGB where 3), interleaved (planar 1) or a strip a
     # sample (planar 2).

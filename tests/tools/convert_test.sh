@@ -120,8 +120,8 @@ printf 'NRRD0004\ntype: ushort\ndimension: 3\nsizes: 16 12 10\nencoding: raw\nen
 expect_error raw-flags-for-nrrd "--type, --offset: apply to raw files only; $T/v.nhdr is a NRRD file, which gives" convert "$T/v.nhdr" --type f32 --offset 4 -o "$T/out.bcs"
 expect_error raw-flags-for-generator "--dims: applies to raw files only, not to --generate" convert --generate ramp:8 --dims 8 8 8 -o "$T/out.bcs"
 expect_error grid-for-raw "--grid: applies to .vdb sources only" convert "$T/v.raw" --dims 16 12 10 --type u16 --grid density -o "$T/out.bcs"
-expect_error channel-for-nrrd "--channel, --frame: apply to TIFF files only; $T/v.nhdr is a NRRD file" convert "$T/v.nhdr" --channel 1 --frame 0 -o "$T/out.bcs"
-expect_error series-for-generator "--series: applies to TIFF files only" convert --generate ramp:8 --series 1 -o "$T/out.bcs"
+expect_error channel-for-nrrd "--channel, --frame: apply to TIFF and NIfTI files only; $T/v.nhdr is a NRRD file" convert "$T/v.nhdr" --channel 1 --frame 0 -o "$T/out.bcs"
+expect_error series-for-generator "--series: applies to TIFF and NIfTI files only" convert --generate ramp:8 --series 1 -o "$T/out.bcs"
 mkdir -p "$T/slices"
 expect_error frame-for-folder "--frame: applies to TIFF files only; $T/slices is a folder of TIFF slices, whose files are its slices" convert "$T/slices" --frame 0 -o "$T/out.bcs"
 # RGB slices: --channel converts one sample of the pixels (red 10 + x, green 100 + y, blue
