@@ -82,6 +82,10 @@ void asRgb(TIFF* tif)
 
 void quietTiff(const char*, const char*, va_list) {}
 
+/// The most bytes a row or a tile of a page may hold (256 MiB: a row of 22 million RGB pixels
+/// of 32-bit samples).
+constexpr std::uint64_t kUnitBytes = std::uint64_t(1) << 28;
+
 /// Where the directory after the one at @p offset of @p tif (file @p path) lies, as the file
 /// says (0: there is none); libtiff stops at one it cannot read, or has read before, and says
 /// nothing of it.
@@ -146,12 +150,25 @@ PageFormat pageFormat(TIFF* tif, const std::string& where)
         throw FormatError(where + ": YCbCr pixels with chroma subsampled " + std::to_string(subX) +
                           "x" + std::to_string(subY) +
                           " (expected full-resolution samples, or JPEG compression)");
+    // libtiff gives YCbCr as RGB only where a pixel's samples are together.
+    if (photometric == PHOTOMETRIC_YCBCR && f.compression == COMPRESSION_JPEG && f.separate)
+        throw FormatError(where +
+                          ": JPEG YCbCr in planes of its own (expected its samples "
+                          "together, which libtiff converts to RGB)");
     if (TIFFIsTiled(tif)) {
         std::uint32_t tileWidth = 0;
         TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tileWidth);
         TIFFGetField(tif, TIFFTAG_TILELENGTH, &f.tileHeight);
         checkTileSize(tileWidth, f.tileHeight, f.width, f.height, where);
     }
+    // A row, or a tile, is read whole into memory: a few header bytes (many samples a pixel)
+    // could ask for gigabytes.
+    const std::uint64_t unit = TIFFIsTiled(tif) ? std::uint64_t(TIFFTileSize64(tif))
+                                                : std::uint64_t(TIFFScanlineSize64(tif));
+    if (unit > kUnitBytes)
+        throw FormatError(where + ": " + (TIFFIsTiled(tif) ? "a tile" : "a row") + " of " +
+                          std::to_string(unit) + " bytes (" + std::to_string(f.samples) +
+                          " samples a pixel; expected at most " + std::to_string(kUnitBytes) + ")");
     if (format == SAMPLEFORMAT_UINT && bits == 8) f.type = SampleType::U8;
     else if (format == SAMPLEFORMAT_INT && bits == 8) f.type = SampleType::I8;
     else if (format == SAMPLEFORMAT_UINT && bits == 16) f.type = SampleType::U16;
@@ -202,7 +219,8 @@ public:
                                       "(convert each stack file on its own)");
             }
             // Of slices of several samples a pixel (RGB), a channel is one of them.
-            if (planes.series || planes.frame || (planes.channel && mFormat.samples == 1))
+            if (planes.series || planes.frame ||
+                (planes.channel.value_or(0) > 0 && mFormat.samples == 1))
                 throw ValueError(path +
                                  ": is a folder of TIFF slices, one a file; a series, channel or "
                                  "frame is chosen in one TIFF file (--series, --channel, "
@@ -315,6 +333,12 @@ public:
             TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &rps);
             rps = std::max<std::uint32_t>(1, std::min<std::uint32_t>(rps, mFormat.height));
             const std::size_t row = std::size_t(TIFFScanlineSize(tif));
+            if (std::uint64_t(rps) * row > 4 * kUnitBytes)
+                throw FormatError(where + ": strips of " + std::to_string(rps) + " rows of " +
+                                  std::to_string(row) +
+                                  " bytes, decoded whole for a band of "
+                                  "its rows (expected at most " +
+                                  std::to_string(4 * kUnitBytes) + " bytes a strip)");
             mRow.resize(std::size_t(rps) * row);
             for (std::size_t first = y0 / rps * rps; first < y1; first += rps) {
                 const std::size_t rows = std::min<std::size_t>(rps, mDims.y - first);
@@ -448,26 +472,45 @@ private:
     struct OtherFile {
         std::string path;  ///< beside mPath
         std::string uuid;  ///< the UUID the TiffData give it ("" where none)
-        TiffPtr tif;       ///< open once a plane is read from it
-        std::vector<std::uint64_t> directories;
+        TiffPtr tif;       ///< open while planes are read from it (see other())
+        std::vector<std::uint64_t> directories;  ///< found the first time it is opened
+        std::uint64_t used = 0;                  ///< when it was last read (mUses)
     };
+    static constexpr std::size_t kOpenOthers = 64;  ///< other files open at once, at most
 
     /// Other file @p file (from 1), opened the first time. @throw IoError where it cannot be
     /// opened, FormatError where its own OME-XML gives it another UUID than the TiffData do.
     OtherFile& other(std::uint32_t file)
     {
         OtherFile& o = mOthers.at(file - 1);
+        o.used = ++mUses;
         if (o.tif) return o;
+        // A set may hold a file a plane: of the files open, the one least recently read is
+        // closed, so that no more than kOpenOthers are (it is opened again where read again).
+        std::size_t open = 0;
+        OtherFile* oldest = nullptr;
+        for (OtherFile& k : mOthers)
+            if (k.tif) {
+                ++open;
+                if (!oldest || k.used < oldest->used) oldest = &k;
+            }
+        if (open >= kOpenOthers) oldest->tif.reset();
+        errno = 0;
         TiffPtr tif(TIFFOpen(o.path.c_str(), "rD"));  // as open() does
         if (!tif)
             throw IoError(mPath + ": its OME-XML puts planes in " + o.path +
-                          ", which cannot be opened as a TIFF (expected the files of the set "
-                          "side by side)");
+                          ", which cannot be opened as a TIFF (" +
+                          (errno ? std::strerror(errno) : "not a TIFF file") +
+                          "; expected the files of the set side by side)");
+        if (!o.directories.empty()) {
+            o.tif = std::move(tif);
+            return o;  // opened before, and checked then
+        }
         if (!o.uuid.empty()) {
             const char* text = descriptionOf(tif.get());
             const std::string own =
                 text && std::strstr(text, kOmeNamespace) ? detail::omeRootUuid(text) : "";
-            if (!own.empty() && own != o.uuid)
+            if (!own.empty() && lowered(own) != lowered(o.uuid))
                 throw FormatError(o.path + ": its OME-XML gives it UUID " + own + ", but " + mPath +
                                   "'s puts planes in it as " + o.uuid +
                                   " (expected the files of one set)");
@@ -745,11 +788,16 @@ private:
                     file.name == "..")
                     throw FormatError(where + ": its OME-XML puts planes in \"" + file.name +
                                       "\" (expected the name of a file beside it)");
-                mOthers.push_back(
-                    {(std::filesystem::path(mPath).parent_path() / file.name).string(),
-                     file.uuid,
-                     {},
-                     {}});
+                // Beside the path as given, or, where it is a link and the file is not beside
+                // it, beside the file it links to.
+                namespace fs = std::filesystem;
+                fs::path beside = fs::path(mPath).parent_path() / file.name;
+                std::error_code ec;
+                if (!fs::exists(beside, ec) && fs::is_symlink(mPath, ec)) {
+                    const fs::path target = fs::canonical(mPath, ec);
+                    if (!ec) beside = target.parent_path() / file.name;
+                }
+                mOthers.push_back({beside.string(), file.uuid, {}, {}, 0});
             }
         }
         // The sizes given, in the unit of the first of them where their units differ; an axis
@@ -802,14 +850,22 @@ private:
     {
         const std::string says = where + ": its ImageJ description says " + std::to_string(images) +
                                  " images, but it has one page";
-        const std::uint64_t imageBytes = std::uint64_t(mFormat.width) * mFormat.height *
-                                         mFormat.samples * detail::sampleSize(mFormat.type);
+        std::uint64_t imageBytes = 0;
+        if (__builtin_mul_overflow(std::uint64_t(mFormat.width), mFormat.height, &imageBytes) ||
+            __builtin_mul_overflow(imageBytes, mFormat.samples * sampleBytes(), &imageBytes))
+            throw FormatError(says + " of " + std::to_string(mFormat.width) + "x" +
+                              std::to_string(mFormat.height) + " pixels of " +
+                              std::to_string(mFormat.samples * sampleBytes()) +
+                              " bytes, 2^64 bytes or more an image");
         std::uint64_t *offsets = nullptr, *counts = nullptr;
         const tstrip_t strips = TIFFNumberOfStrips(tif);
-        if (mFormat.compression != COMPRESSION_NONE || mFormat.tileHeight > 0)
-            throw FormatError(says + (mFormat.tileHeight > 0 ? ", in tiles" : ", compressed") +
+        if (mFormat.compression != COMPRESSION_NONE || mFormat.tileHeight > 0 || mFormat.separate)
+            throw FormatError(says +
+                              (mFormat.tileHeight > 0 ? ", in tiles"
+                               : mFormat.separate     ? ", its samples in planes of their own"
+                                                      : ", compressed") +
                               " (ImageJ writes the images after it only uncompressed, in "
-                              "strips)");
+                              "strips, a pixel's samples together)");
         if (!TIFFGetField(tif, TIFFTAG_STRIPOFFSETS, &offsets) ||
             !TIFFGetField(tif, TIFFTAG_STRIPBYTECOUNTS, &counts) || strips == 0)
             throw FormatError(says + " without strip offsets");
@@ -825,7 +881,7 @@ private:
             throw FormatError(says + " whose strips hold " + std::to_string(total) +
                               " bytes (expected " + std::to_string(imageBytes) + ")");
         checkedVoxelCount({mFormat.width, mFormat.height, std::size_t(images)},
-                          detail::sampleSize(mFormat.type), where);
+                          mFormat.samples * sampleBytes(), where);
         // Said now rather than when a conversion reaches the slice where the data end.
         std::error_code ec;
         const std::uint64_t fileBytes = std::filesystem::file_size(mPath, ec);
@@ -858,6 +914,7 @@ private:
     TiffPtr mMulti;  ///< a multi-page file, open for the source's life
     std::vector<std::uint64_t> mDirectories;  ///< where its pages' directories lie
     std::vector<OtherFile> mOthers;           ///< of its OME set, that hold chosen planes
+    std::uint64_t mUses = 0;                  ///< reads of other files, for OtherFile::used
     /// The images of an ImageJ stack written with one directory (openContiguous).
     std::unique_ptr<detail::VoxelStream> mContiguous;
     bool mSwap = false;  ///< mContiguous's samples are of the other byte order

@@ -180,12 +180,12 @@ void placeChosen(OmeImage& im, const OmeChoice& choice)
                      "\" (expected XY and then Z, C and T in some order)";
     else if (im.sizeZ == 0 || im.sizeC == 0 || im.sizeT == 0)
         im.invalid = "its OME-XML gives SizeZ " + std::to_string(im.sizeZ) + ", SizeC " +
-                     std::to_string(im.sizeC) + " and SizeT " + std::to_string(im.sizeT) +
-                     " (expected at least 1 each)";
+                     std::to_string(im.sizeC * im.samplesPerPixel) + " and SizeT " +
+                     std::to_string(im.sizeT) + " (expected at least 1 each)";
     else if (overflow)
         im.invalid = "its OME-XML gives SizeZ " + std::to_string(im.sizeZ) + ", SizeC " +
-                     std::to_string(im.sizeC) + " and SizeT " + std::to_string(im.sizeT) +
-                     ", 2^64 planes or more";
+                     std::to_string(im.sizeC * im.samplesPerPixel) + " and SizeT " +
+                     std::to_string(im.sizeT) + ", 2^64 planes or more";
     // Of RGB planes, the channel is one sample of a plane's pixels.
     const std::uint64_t c = choice.channel / im.samplesPerPixel;
     im.sample = choice.channel % im.samplesPerPixel;
@@ -333,9 +333,16 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     const char* names[3] = {"FirstZ", "FirstC", "FirstT"};
                     for (int a = 0; a < 3; ++a)
                         if (first[a] >= sizes[a]) {
+                            // (FirstC counts channels of planes: of RGB, SizeC over 3)
+                            const bool rgb = a == 1 && im.samplesPerPixel > 1;
                             im.invalid = std::string("its OME-XML gives a TiffData ") + names[a] +
                                          " " + std::to_string(first[a]) + " where Size" + "ZCT"[a] +
-                                         " is " + std::to_string(sizes[a]) +
+                                         " is " +
+                                         (rgb ? std::to_string(sizes[a] * im.samplesPerPixel) +
+                                                    " of planes of SamplesPerPixel " +
+                                                    std::to_string(im.samplesPerPixel) + ", " +
+                                                    counted(sizes[a], "channel") + " of planes"
+                                              : std::to_string(sizes[a])) +
                                          " (expected planes counted from 0)";
                             return;
                         }
@@ -374,6 +381,11 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     s.inUuid = true;
                     const char* file = attribute("FileName");
                     s.uuidFile = file ? file : "";
+                    if (s.uuidFile.size() > 4096) {
+                        stop("a UUID FileName of " + std::to_string(s.uuidFile.size()) +
+                             " characters (expected a file name)");
+                        return;
+                    }
                     s.uuidText.clear();
                 }
             } catch (...) {  // nothing may cross expat's C frames
@@ -397,7 +409,8 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     } else if (!s.rootUuid.empty() && (!text.empty() || !s.uuidFile.empty())) {
                         // Under the root's UUID, another UUID (or a UUID of no text naming
                         // another file) is another file.
-                        if (text != s.rootUuid && r) {
+                        // (UUIDs' hex digits in either case, as RFC 4122 reads them)
+                        if (lowered(text) != lowered(s.rootUuid) && r) {
                             r->file = s.uuidFile.empty() ? text : s.uuidFile;
                             r->fileName = s.uuidFile;
                             r->uuid = text;
@@ -505,6 +518,7 @@ OmePlanes omePlanePages(const OmeInfo& info, const OmeChoice& choice)
                                      : " and puts none in other files (expected a page a plane)"));
     constexpr std::size_t kNone = ~std::size_t(0);
     OmePlanes out;
+    std::map<std::pair<std::string, std::string>, std::size_t> otherIndex;  ///< into out.others
     std::vector<std::uint64_t>& page = out.pages;
     page.resize(count);
     if (!im.hasTiffData) {
@@ -546,20 +560,16 @@ OmePlanes omePlanePages(const OmeInfo& info, const OmeChoice& choice)
                                   r.uuid +
                                   ", without its FileName (expected a FileName, as "
                                   "the file is found by it)");
-            auto same = [&](const OmePlanes::Other& o) {
-                return o.name == r.fileName && o.uuid == r.uuid;
-            };
-            const std::size_t known = std::size_t(
-                std::find_if(out.others.begin(), out.others.end(), same) - out.others.begin());
-            if (known == out.others.size()) {
-                if (known >= 4096)
+            const auto known = otherIndex.try_emplace({r.fileName, r.uuid}, out.others.size());
+            if (known.second) {
+                if (out.others.size() >= 4096)
                     throw FormatError("its OME-XML puts the planes of channel " +
                                       std::to_string(choice.channel) + " and time point " +
                                       std::to_string(choice.timePoint) +
                                       " in more than 4096 other files");
                 out.others.push_back({r.fileName, r.uuid});
             }
-            in = std::uint32_t(known + 1);
+            in = std::uint32_t(known.first->second + 1);
             if (out.file.empty()) out.file.assign(count, 0);
         }
         if (!r.unsure.empty())

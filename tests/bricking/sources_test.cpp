@@ -1388,7 +1388,8 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
              "</UUID></TiffData><TiffData IFD=\"1\" FirstZ=\"1\" PlaneCount=\"2\"><UUID "
              "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData>"),
          "its OME-XML puts planes in " + path("b.ome.tif") +
-             ", which cannot be opened as a TIFF (expected the files of the set side by side)"},
+             ", which cannot be opened as a TIFF (No such file or directory; expected the files of "
+             "the set side by side)"},
         {ome("SizeZ=\"4\""), "its OME-XML gives SizeZ 4, but the file has 3 pages"},
         {ome("SizeZ=\"3\"", "<TiffData IFD=\"0\" FirstZ=\"2\" PlaneCount=\"1\"/>"),
          "its OME-XML places plane z 0 of channel 0 and time point 0 on no page"},
@@ -1654,8 +1655,8 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     expectPages(*openTiffSource(split, VolumeChoice{{}, 0, {}}), {6, 4, 3}, {0, 1, 2});
     expectTiffRefused(split, VolumeChoice{{}, 1, {}},
                       "split.ome.tif: its OME-XML puts planes in " + path("other.ome.tif") +
-                          ", which cannot be opened as a TIFF (expected the files of the set "
-                          "side by side)");
+                          ", which cannot be opened as a TIFF (No such file or directory; "
+                          "expected the files of the set side by side)");
     writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10);
     auto c1other = openTiffSource(split, VolumeChoice{{}, 1, {}});
     expectPages(*c1other, {6, 4, 3}, {10, 11, 12});
@@ -2115,6 +2116,91 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
     expectTiffRefused(path("ycc.tif"), VolumeChoice{{}, 0, {}},
                       "ycc.tif page 0: YCbCr pixels with chroma subsampled 2x2 (expected "
                       "full-resolution samples, or JPEG compression)");
+}
+
+TEST_F(SourceTest, TiffSetsOfManyFilesAndHostileSampleCounts)
+{
+    using Pages = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
+    const std::string ns = "http://www.openmicroscopy.org/Schemas/OME/2016-06";
+    // A set of a file a plane, more files than are kept open at once (64): each plane from its
+    // own file (pattern 100 + z), the least recently read closed and opened again.
+    fs::create_directories(path("set"));
+    std::string tiffData = "<TiffData IFD=\"0\" PlaneCount=\"1\"/>";
+    for (int z = 1; z < 70; ++z) {
+        const std::string name = "p" + std::to_string(z) + ".ome.tif";
+        writeTiffPages(path("set/" + name), Pages(1, {6, 4}), std::size_t(100 + z));
+        tiffData += "<TiffData IFD=\"0\" FirstZ=\"" + std::to_string(z) +
+                    "\" PlaneCount=\"1\"><UUID FileName=\"" + name +
+                    "\">urn:uuid:" + std::to_string(z) + "</UUID></TiffData>";
+    }
+    writeTiffPages(path("set/p0.ome.tif"), Pages(1, {6, 4}), 100, COMPRESSION_NONE, 1,
+                   "<OME xmlns=\"" + ns + "\"><Image><Pixels SizeZ=\"70\">" + tiffData +
+                       "</Pixels></Image></OME>");
+    std::vector<std::size_t> pages(70);
+    for (std::size_t z = 0; z < 70; ++z) pages[z] = 100 + z;
+    auto set = openTiffSource(path("set/p0.ome.tif"));
+    expectPages(*set, {6, 4, 70}, pages);
+    EXPECT_EQ(set->description(),
+              "tiff " + path("set/p0.ome.tif") + " and 69 other files of its set");
+    // Opened through a link in another folder, the set is found beside the file linked to.
+    fs::create_directories(path("links"));
+    fs::create_symlink(path("set/p0.ome.tif"), path("links/p0.ome.tif"));
+    expectPages(*openTiffSource(path("links/p0.ome.tif")), {6, 4, 70}, pages);
+    // UUIDs are the same in either case (RFC 4122).
+    writeTiffPages(path("set/u.ome.tif"), Pages(1, {6, 4}), 7, COMPRESSION_NONE, 1,
+                   "<OME xmlns=\"" + ns + "\" UUID=\"URN:UUID:AB\"></OME>");
+    writeTiffPages(path("set/uu.ome.tif"), Pages(1, {6, 4}), 0, COMPRESSION_NONE, 1,
+                   "<OME xmlns=\"" + ns +
+                       "\" UUID=\"urn:uuid:1\"><Image><Pixels SizeZ=\"2\"><TiffData IFD=\"0\"/>"
+                       "<TiffData FirstZ=\"1\" IFD=\"0\"><UUID FileName=\"u.ome.tif\">urn:uuid:ab"
+                       "</UUID></TiffData></Pixels></Image></OME>");
+    expectPages(*openTiffSource(path("set/uu.ome.tif")), {6, 4, 2}, {0, 7});
+
+    // A row or a tile of many samples is bounded before anything is allocated for it: 60000
+    // pixels of 60000 16-bit samples are a row of 7.2 GB (a header of a few bytes).
+    {
+        TIFF* t = TIFFOpen(path("wide.tif").c_str(), "w");
+        ASSERT_NE(t, nullptr);
+        TIFFSetField(t, TIFFTAG_IMAGEWIDTH, 60000);
+        TIFFSetField(t, TIFFTAG_IMAGELENGTH, 1);
+        TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
+        TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 60000);
+        TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+        TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 1);
+        std::uint8_t two[2] = {};
+        ASSERT_GE(TIFFWriteRawStrip(t, 0, two, 2), 0);
+        TIFFWriteDirectory(t);
+        TIFFClose(t);
+    }
+    expectTiffRefused(path("wide.tif"), VolumeChoice{{}, 0, {}},
+                      "wide.tif page 0: a row of 7200000000 bytes (60000 samples a pixel; "
+                      "expected at most 268435456)");
+    // ImageJ writes the images after the first of a one-directory stack with a pixel's samples
+    // together: planes of their own are refused, not read as if together.
+    SampleLayout planes;
+    planes.separate = true;
+    planes.rowsPerStrip = 4;
+    planes.description = "ImageJ=1.54f\nimages=2\nslices=2\n";
+    writeSamplePages(path("ij-planes.tif"), 6, 4, 1, 3, planes);
+    expectTiffRefused(path("ij-planes.tif"), VolumeChoice{{}, 0, {}},
+                      "ij-planes.tif: its ImageJ description says 2 images, but it has one page, "
+                      "its samples in planes of their own");
+    // Of RGB planes, FirstC counts channels of planes (SizeC 3 of SamplesPerPixel 3: one).
+    SampleLayout rgb;
+    rgb.description = "<OME xmlns=\"" + ns +
+                      "\"><Image><Pixels SizeZ=\"1\" SizeC=\"3\"><Channel SamplesPerPixel=\"3\"/>"
+                      "<TiffData IFD=\"0\" FirstC=\"1\"/></Pixels></Image></OME>";
+    writeSamplePages(path("firstc.ome.tif"), 6, 4, 1, 3, rgb);
+    expectTiffRefused(path("firstc.ome.tif"), VolumeChoice{{}, 0, {}},
+                      "firstc.ome.tif: its OME-XML gives a TiffData FirstC 1 where SizeC is 3 of "
+                      "planes of SamplesPerPixel 3, 1 channel of planes (expected planes counted "
+                      "from 0)");
+    // A folder of grey slices holds one channel: 0 may be named, as for a file.
+    fs::create_directories(path("grey"));
+    for (std::size_t z = 0; z < 2; ++z)
+        writeTiffPages(path("grey/g" + std::to_string(z) + ".tif"), Pages(1, {6, 4}), z);
+    expectPages(*openTiffSource(path("grey"), VolumeChoice{{}, 0, {}}), {6, 4, 2}, {0, 1});
 }
 
 /// A stack of 16-bit pages of w x h in tiles of @p tile x @p tile (the pattern, page after page);
