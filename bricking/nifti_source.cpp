@@ -131,6 +131,19 @@ private:
                 throw FormatError(mPath + ": dim[" + std::to_string(i) + "] is " +
                                   std::to_string(dim[i]) + " (expected a size of at least 1)");
         }
+        // Sizes beyond dim[0] are not the file's (the library takes them as 1): said where set.
+        for (int i = int(dim[0]) + 1; i <= 7; ++i)
+            if (dim[i] > 1)
+                mWarnings.push_back({mPath + ": dim[" + std::to_string(i) + "] is " +
+                                     std::to_string(dim[i]) + ", beyond dim[0] " +
+                                     std::to_string(dim[0]) +
+                                     "; not read, as the NIfTI library does not read it"});
+        if (dim[0] >= 6 && (dim[6] > 1 || (dim[0] == 7 && dim[7] > 1)))
+            throw FormatError(mPath + ": has " + std::to_string(dim[0]) + " dimensions, of sizes " +
+                              std::to_string(dim[6]) + " and " +
+                              std::to_string(dim[0] == 7 ? dim[7] : 1) +
+                              " beyond the fifth (expected a 3D volume, or time points (dim[4]) "
+                              "and vector components (dim[5]) of one)");
         const Dims d{std::size_t(dim[1]), std::size_t(dim[0] >= 2 ? dim[2] : 1),
                      std::size_t(dim[0] >= 3 ? dim[3] : 1)};
         const std::size_t bytes =
@@ -314,14 +327,31 @@ private:
         // The chosen volume's voxels follow those of the volumes before it.
         const std::uint64_t slice = std::uint64_t(mDims.x) * mDims.y * detail::sampleSize(mType);
         const std::uint64_t before = mVolume * slice * mDims.z, at = offset + before;
+        // An uncompressed image file (the .img of a pair too) must hold every volume, as a
+        // single file is checked to (checkHeader).
+        const std::uint64_t volumes = std::uint64_t(std::max<int64_t>(1, mImage->nt)) *
+                                      std::uint64_t(std::max<int64_t>(1, mImage->nu));
+        const int64_t have = gz ? -1 : nifti_get_filesize(file.c_str());
+        if (have >= 0 && std::uint64_t(have) < offset + volumes * slice * mDims.z) {
+            std::fclose(f);
+            throw FormatError(
+                file + ": expected " + std::to_string(offset + volumes * slice * mDims.z) +
+                " bytes (vox_offset " + std::to_string(offset) + " + " +
+                (volumes > 1 ? std::to_string(volumes) + " volumes of " : "") + dimsText(mDims) +
+                " voxels of " + std::to_string(detail::sampleSize(mType)) +
+                (detail::sampleSize(mType) == 1 ? " byte" : " bytes") + "), file has " +
+                std::to_string(have));
+        }
         if (!gz && fseeko(f, off_t(at), SEEK_SET) != 0) {
             std::fclose(f);
             throw IoError(file + ": cannot seek to byte " + std::to_string(at) + " (vox_offset " +
                           std::to_string(offset) + ", then " + std::to_string(mVolume) +
                           " volumes)");
         }
+        // Its messages name the volume chosen ("FILE (time point 4 of 5): the data end ...").
         mStream = std::make_unique<detail::VoxelStream>(
-            f, gz, file, detail::VoxelStream::Layout{slice * mDims.z, slice, 0});
+            f, gz, file + mChosen + (mChosen.empty() ? "" : ")"),
+            detail::VoxelStream::Layout{slice * mDims.z, slice, 0});
         if (gz) mStream->skip(at);
         mSwap = detail::sampleSize(mType) > 1 && mImage->byteorder != nifti_short_order();
     }

@@ -12,6 +12,8 @@
 
 #include <tiffio.h>
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -162,13 +164,15 @@ PageFormat pageFormat(TIFF* tif, const std::string& where)
         checkTileSize(tileWidth, f.tileHeight, f.width, f.height, where);
     }
     // A row, or a tile, is read whole into memory: a few header bytes (many samples a pixel)
-    // could ask for gigabytes.
-    const std::uint64_t unit = TIFFIsTiled(tif) ? std::uint64_t(TIFFTileSize64(tif))
-                                                : std::uint64_t(TIFFScanlineSize64(tif));
-    if (unit > kUnitBytes)
-        throw FormatError(where + ": " + (TIFFIsTiled(tif) ? "a tile" : "a row") + " of " +
-                          std::to_string(unit) + " bytes (" + std::to_string(f.samples) +
-                          " samples a pixel; expected at most " + std::to_string(kUnitBytes) + ")");
+    // could ask for gigabytes. (A page may be one tile: 16384^2 of 32-bit samples is 1 GiB.)
+    const bool tiled = TIFFIsTiled(tif) != 0;
+    const std::uint64_t unit =
+        tiled ? std::uint64_t(TIFFTileSize64(tif)) : std::uint64_t(TIFFScanlineSize64(tif));
+    const std::uint64_t most = tiled ? 4 * kUnitBytes : kUnitBytes;
+    if (unit > most)
+        throw FormatError(where + ": " + (tiled ? "a tile" : "a row") + " of " +
+                          std::to_string(unit) + " bytes (" + detail::counted(f.samples, "sample") +
+                          " a pixel; expected at most " + std::to_string(most) + ")");
     if (format == SAMPLEFORMAT_UINT && bits == 8) f.type = SampleType::U8;
     else if (format == SAMPLEFORMAT_INT && bits == 8) f.type = SampleType::I8;
     else if (format == SAMPLEFORMAT_UINT && bits == 16) f.type = SampleType::U16;
@@ -476,7 +480,13 @@ private:
         std::vector<std::uint64_t> directories;  ///< found the first time it is opened
         std::uint64_t used = 0;                  ///< when it was last read (mUses)
     };
-    static constexpr std::size_t kOpenOthers = 64;  ///< other files open at once, at most
+    /// Other files open at once, at most: half the descriptors the process may open, and 64 at
+    /// least.
+    const std::size_t mOpenOthers = [] {
+        rlimit limit{};
+        const bool known = getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY;
+        return std::max<std::size_t>(64, known ? std::size_t(limit.rlim_cur / 2) : 512);
+    }();
 
     /// Other file @p file (from 1), opened the first time. @throw IoError where it cannot be
     /// opened, FormatError where its own OME-XML gives it another UUID than the TiffData do.
@@ -486,7 +496,7 @@ private:
         o.used = ++mUses;
         if (o.tif) return o;
         // A set may hold a file a plane: of the files open, the one least recently read is
-        // closed, so that no more than kOpenOthers are (it is opened again where read again).
+        // closed, so that no more than mOpenOthers are (it is opened again where read again).
         std::size_t open = 0;
         OtherFile* oldest = nullptr;
         for (OtherFile& k : mOthers)
@@ -494,17 +504,27 @@ private:
                 ++open;
                 if (!oldest || k.used < oldest->used) oldest = &k;
             }
-        if (open >= kOpenOthers) oldest->tif.reset();
+        if (open >= mOpenOthers) oldest->tif.reset();
+        // Opened again: its header only ("h"; its pages' directories are known).
+        const bool again = !o.directories.empty();
         errno = 0;
-        TiffPtr tif(TIFFOpen(o.path.c_str(), "rD"));  // as open() does
-        if (!tif)
+        TiffPtr tif(TIFFOpen(o.path.c_str(), again ? "rDh" : "rD"));  // as open() does
+        if (!tif) {
+            // (libtiff sets errno of its own for a file that is no TIFF)
+            const int cause = errno;
+            std::error_code ec;
+            const bool system = cause == EMFILE || cause == ENFILE || cause == EACCES ||
+                                cause == EIO || cause == ENOMEM;
             throw IoError(mPath + ": its OME-XML puts planes in " + o.path +
                           ", which cannot be opened as a TIFF (" +
-                          (errno ? std::strerror(errno) : "not a TIFF file") +
+                          (!std::filesystem::exists(o.path, ec) ? "no such file"
+                           : system                             ? std::strerror(cause)
+                                                                : "not a TIFF libtiff reads") +
                           "; expected the files of the set side by side)");
-        if (!o.directories.empty()) {
+        }
+        if (again) {
             o.tif = std::move(tif);
-            return o;  // opened before, and checked then
+            return o;  // checked when first opened
         }
         if (!o.uuid.empty()) {
             const char* text = descriptionOf(tif.get());

@@ -560,7 +560,9 @@ OmePlanes omePlanePages(const OmeInfo& info, const OmeChoice& choice)
                                   r.uuid +
                                   ", without its FileName (expected a FileName, as "
                                   "the file is found by it)");
-            const auto known = otherIndex.try_emplace({r.fileName, r.uuid}, out.others.size());
+            // (one file, whatever the case of its UUID's hex digits)
+            const auto known =
+                otherIndex.try_emplace({r.fileName, lowered(r.uuid)}, out.others.size());
             if (known.second) {
                 if (out.others.size() >= 4096)
                     throw FormatError("its OME-XML puts the planes of channel " +

@@ -123,10 +123,7 @@ int runConvert(const std::vector<std::string>& args)
                          "TIFF files only; " + input + " is " + sourceKindText(kind) +
                              ", whose files are its slices (--channel chooses a sample of "
                              "slices of several samples a pixel)");
-        else if (kind == SourceKind::Nifti)
-            refuseUnused({seriesOpt}, "TIFF files only; " + input + " is " + sourceKindText(kind) +
-                                          " (--channel and --frame choose its volume)");
-        else if (kind != SourceKind::Tiff)
+        else if (kind != SourceKind::Tiff && kind != SourceKind::Nifti)
             refuseUnused(planeOptions, std::string("TIFF and NIfTI files only; ") + input + " is " +
                                            sourceKindText(kind));
         source = openSourceFile(input, grid, planes);

@@ -17,6 +17,7 @@
 #include <tiffio.h>
 #include <zlib.h>
 
+#include <sys/resource.h>
 #include <sys/stat.h>
 
 #include <cmath>
@@ -480,7 +481,8 @@ TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
 /// A NIfTI file of @p d voxels; of @p frames time points (dim[4]) and @p components vector
 /// components (dim[5]) where above 1, volume v = component * frames + frame holding the pattern
 /// from slice 10 v on (int16 data).
-void writeNifti(const std::string& file, Dims d, int datatype, int frames = 1, int components = 1)
+void writeNifti(const std::string& file, Dims d, int datatype, int frames = 1, int components = 1,
+                int type = NIFTI_FTYPE_NIFTI1_1)
 {
     int64_t dims[8] = {components > 1 ? 5
                        : frames > 1   ? 4
@@ -505,6 +507,7 @@ void writeNifti(const std::string& file, Dims d, int datatype, int frames = 1, i
                     for (std::size_t i = 0; i < d.x; ++i)
                         *p++ = std::int16_t(pattern(i, j, k + 10 * v));
     }
+    nim->nifti_type = type;
     ASSERT_EQ(nifti_set_filenames(nim, file.c_str(), 0, 1), 0);
     nifti_image_write(nim);
     nifti_image_free(nim);
@@ -573,6 +576,31 @@ TEST_F(SourceTest, NiftiTimePointsAndVectorComponentsAreChosen)
             },
             "holds 1 series, so no series 1");
     }
+    // A .hdr/.img pair, and NIfTI-2: the same volumes.
+    writeNifti(path("tp.hdr"), d, DT_INT16, 3, 1, NIFTI_FTYPE_NIFTI1_2);
+    expectVolume(*openNiftiSource(path("tp.hdr"), VolumeChoice{{}, {}, 2}), 2);
+    writeNifti(path("t2.nii"), d, DT_INT16, 3, 1, NIFTI_FTYPE_NIFTI2_1);
+    expectVolume(*openNiftiSource(path("t2.nii"), VolumeChoice{{}, {}, 1}), 1);
+    // An image file short of its volumes is refused at open; a gzipped one names the volume
+    // chosen where its data end.
+    fs::resize_file(path("tp.img"), fs::file_size(path("tp.img")) - 2 * 7 * 6 * 5);
+    expectError(
+        [&] {
+            openNiftiSource(path("tp.hdr"), VolumeChoice{{}, {}, 0});
+        },
+        "tp.img: expected 1260 bytes (vox_offset 0 + 3 volumes of 7x6x5 voxels of 2 "
+        "bytes), file has 840");
+    {
+        std::string bytes = fileBytes(path("t.nii.gz"));
+        bytes.resize(bytes.size() / 2);
+        std::ofstream(path("cut.nii.gz"), std::ios::binary) << bytes;
+    }
+    expectError(
+        [&] {
+            auto cut = openNiftiSource(path("cut.nii.gz"), VolumeChoice{{}, {}, 2});
+            readWholeSource(*cut);
+        },
+        "cut.nii.gz (time point 2 of 3): the data end");
     // 5D: vector components (dim[5]) of each time point.
     writeNifti(path("v.nii"), d, DT_INT16, 2, 3);
     expectVolume(*openNiftiSource(path("v.nii"), VolumeChoice{{}, 1, 1}), 3);
@@ -591,6 +619,17 @@ TEST_F(SourceTest, NiftiTimePointsAndVectorComponentsAreChosen)
         },
         "t.nii: expected 1612 bytes (vox_offset 352 + 3 volumes of 7x6x5 voxels of 2 "
         "bytes), file has 1611");
+    // A size beyond dim[0] is not read (the library takes it as 1), and said.
+    writeNifti(path("extra.nii"), d, DT_INT16);
+    {
+        std::fstream f(path("extra.nii"), std::ios::in | std::ios::out | std::ios::binary);
+        const std::int16_t five = 5;
+        f.seekp(40 + 2 * 4);  // dim[4] of a NIfTI-1 header
+        f.write(reinterpret_cast<const char*>(&five), sizeof five);
+    }
+    auto extra = openNiftiSource(path("extra.nii"));
+    expectVolume(*extra, 0);
+    expectOneWarning(*extra, "extra.nii: dim[4] is 5, beyond dim[0] 3; not read");
     // Sizes beyond the fifth dimension are refused.
     {
         int64_t dims[8] = {6, 2, 2, 2, 1, 1, 2, 1};
@@ -1388,7 +1427,7 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
              "</UUID></TiffData><TiffData IFD=\"1\" FirstZ=\"1\" PlaneCount=\"2\"><UUID "
              "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData>"),
          "its OME-XML puts planes in " + path("b.ome.tif") +
-             ", which cannot be opened as a TIFF (No such file or directory; expected the files of "
+             ", which cannot be opened as a TIFF (no such file; expected the files of "
              "the set side by side)"},
         {ome("SizeZ=\"4\""), "its OME-XML gives SizeZ 4, but the file has 3 pages"},
         {ome("SizeZ=\"3\"", "<TiffData IFD=\"0\" FirstZ=\"2\" PlaneCount=\"1\"/>"),
@@ -1655,7 +1694,7 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
     expectPages(*openTiffSource(split, VolumeChoice{{}, 0, {}}), {6, 4, 3}, {0, 1, 2});
     expectTiffRefused(split, VolumeChoice{{}, 1, {}},
                       "split.ome.tif: its OME-XML puts planes in " + path("other.ome.tif") +
-                          ", which cannot be opened as a TIFF (No such file or directory; "
+                          ", which cannot be opened as a TIFF (no such file; "
                           "expected the files of the set side by side)");
     writeTiffPages(path("other.ome.tif"), Pages(3, {6, 4}), 10);
     auto c1other = openTiffSource(split, VolumeChoice{{}, 1, {}});
@@ -2122,8 +2161,7 @@ TEST_F(SourceTest, TiffSetsOfManyFilesAndHostileSampleCounts)
 {
     using Pages = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
     const std::string ns = "http://www.openmicroscopy.org/Schemas/OME/2016-06";
-    // A set of a file a plane, more files than are kept open at once (64): each plane from its
-    // own file (pattern 100 + z), the least recently read closed and opened again.
+    // A set of a file a plane: each plane from its own file (pattern 100 + z).
     fs::create_directories(path("set"));
     std::string tiffData = "<TiffData IFD=\"0\" PlaneCount=\"1\"/>";
     for (int z = 1; z < 70; ++z) {
@@ -2140,8 +2178,26 @@ TEST_F(SourceTest, TiffSetsOfManyFilesAndHostileSampleCounts)
     for (std::size_t z = 0; z < 70; ++z) pages[z] = 100 + z;
     auto set = openTiffSource(path("set/p0.ome.tif"));
     expectPages(*set, {6, 4, 70}, pages);
+    // Where the process may open few files (here 100: 64 other files open at once), the least
+    // recently read is closed, and opened again when read again.
     EXPECT_EQ(set->description(),
               "tiff " + path("set/p0.ome.tif") + " and 69 other files of its set");
+    set.reset();
+    {
+        rlimit was{};
+        ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &was), 0);
+        rlimit few = was;
+        few.rlim_cur = 100;
+        ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &few), 0);
+        std::string e;
+        try {
+            expectPages(*openTiffSource(path("set/p0.ome.tif")), {6, 4, 70}, pages);
+        } catch (const std::exception& x) {
+            e = x.what();
+        }
+        ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &was), 0);
+        EXPECT_EQ(e, "");
+    }
     // Opened through a link in another folder, the set is found beside the file linked to.
     fs::create_directories(path("links"));
     fs::create_symlink(path("set/p0.ome.tif"), path("links/p0.ome.tif"));
