@@ -120,7 +120,7 @@ int runConvert(const std::vector<std::string>& args)
         // Of a folder's slices, --channel chooses a sample of pixels of several (RGB).
         if (kind == SourceKind::TiffFolder)
             refuseUnused({seriesOpt, frameOpt},
-                         "TIFF files only; " + input + " is " + sourceKindText(kind) +
+                         "TIFF and NIfTI files only; " + input + " is " + sourceKindText(kind) +
                              ", whose files are its slices (--channel chooses a sample of "
                              "slices of several samples a pixel)");
         else if (kind != SourceKind::Tiff && kind != SourceKind::Nifti)

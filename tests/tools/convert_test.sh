@@ -123,7 +123,7 @@ expect_error grid-for-raw "--grid: applies to .vdb sources only" convert "$T/v.r
 expect_error channel-for-nrrd "--channel, --frame: apply to TIFF and NIfTI files only; $T/v.nhdr is a NRRD file" convert "$T/v.nhdr" --channel 1 --frame 0 -o "$T/out.bcs"
 expect_error series-for-generator "--series: applies to TIFF and NIfTI files only" convert --generate ramp:8 --series 1 -o "$T/out.bcs"
 mkdir -p "$T/slices"
-expect_error frame-for-folder "--frame: applies to TIFF files only; $T/slices is a folder of TIFF slices, whose files are its slices" convert "$T/slices" --frame 0 -o "$T/out.bcs"
+expect_error frame-for-folder "--frame: applies to TIFF and NIfTI files only; $T/slices is a folder of TIFF slices, whose files are its slices" convert "$T/slices" --frame 0 -o "$T/out.bcs"
 # RGB slices: --channel converts one sample of the pixels (red 10 + x, green 100 + y, blue
 # 200 + z), of a multi-page file and of a folder of slices.
 mkdir -p "$T/rgb"
