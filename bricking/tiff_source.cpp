@@ -247,6 +247,15 @@ public:
             if (!mContiguous)
                 for (std::uint64_t z = 0; z < mPages.slices; ++z)
                     check(page(mPages[z], mPages.fileOf(z)), pageName(z), z);
+            // The XML's size of a plane is said where the pages (of another file of its set,
+            // it may be) differ from it; the pages' is taken, as they hold the data.
+            if (mOmeSize[0] && mOmeSize[1] &&
+                (mFormat.width != mOmeSize[0] || mFormat.height != mOmeSize[1]))
+                mWarnings.push_back({pageName(0) + ": is " + std::to_string(mFormat.width) + "x" +
+                                     std::to_string(mFormat.height) +
+                                     ", but its OME-XML gives SizeX " +
+                                     std::to_string(mOmeSize[0]) + " and SizeY " +
+                                     std::to_string(mOmeSize[1]) + "; the pages' size is taken"});
             // The channel was chosen for pixels of mSamples samples.
             if (mFormat.samples != mSamples)
                 throw FormatError(pageName(0) + ": holds " +
@@ -791,6 +800,7 @@ private:
                     {mPlanes.frame, o.sizeT, "time point", "--frame"}});
             mSamples = o.samplesPerPixel;
             mSample = o.sample;
+            mOmeSize = {o.sizeX, o.sizeY};
             mSamplesFrom = "its OME-XML (SamplesPerPixel, where it divides SizeC " +
                            std::to_string(o.sizeC * o.samplesPerPixel) + ")";
             detail::OmePlanes planes;
@@ -926,6 +936,7 @@ private:
     VolumeChoice mPlanes;
     std::uint64_t mSamples = 1;  ///< of a pixel of the slices, as the channel was chosen for
     std::string mSamplesFrom = "page 0";  ///< what says mSamples
+    std::array<std::uint64_t, 2> mOmeSize{};  ///< SizeX and SizeY of an OME-TIFF's (0: none)
     std::uint64_t mSample = 0;            ///< the chosen channel's sample of a pixel
     std::string mChosen;  ///< for description(): " (channel 1 of 3, ...)", as chosen
     SliceMap mPages;      ///< a multi-page file's

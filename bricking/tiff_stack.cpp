@@ -298,6 +298,8 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                 } else if (at({N::Ome, N::Image, N::Pixels}) && s.chosen && !s.pixelsSeen) {
                     s.pixelsSeen = true;  // (an Image has one; another would not resize its runs)
                     OmeImage& im = o.image;
+                    im.sizeX = whole("SizeX", 0);
+                    im.sizeY = whole("SizeY", 0);
                     im.sizeZ = whole("SizeZ", 1);
                     im.sizeC = whole("SizeC", 1);
                     im.sizeT = whole("SizeT", 1);

@@ -63,6 +63,7 @@ struct OmeRun {
 
 /// The chosen <Image> (series), as its <Pixels> describe it.
 struct OmeImage {
+    std::uint64_t sizeX = 0, sizeY = 0;  ///< as given (0 where not)
     std::uint64_t sizeZ = 1, sizeT = 1;
     std::uint64_t sizeC =
         1;  ///< channels of planes: SizeC over the first Channel's SamplesPerPixel

@@ -1457,6 +1457,15 @@ TEST_F(SourceTest, OmeTiffGivesItsVoxelSizeAndRefusesPagesThatAreNotOneVolume)
         }
         expectError([&] { openTiffSource(file); }, file + ": " + message);
     }
+    // Pages of another size than the XML's SizeX and SizeY hold the data: read at their size,
+    // and said.
+    writeTiffPages(path("sized.ome.tif"), {{7, 4}, {7, 4}, {7, 4}}, 0, COMPRESSION_NONE, 1,
+                   ome("SizeZ=\"3\""));
+    auto sized = openTiffSource(path("sized.ome.tif"));
+    expectPattern(*sized, {7, 4, 3});
+    expectOneWarning(*sized,
+                     "sized.ome.tif page 0: is 7x4, but its OME-XML gives SizeX 6 and "
+                     "SizeY 4; the pages' size is taken");
     // A renamed file names itself by its old name, under the root's UUID: read as itself, as
     // Bio-Formats reads it; a UUID of another file, without a name, is another file.
     auto renamed = openTiffSource(write(
