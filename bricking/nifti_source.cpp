@@ -26,6 +26,26 @@ namespace {
 
 using detail::SampleType;
 
+/// @throw FormatError where the uncompressed image file @p file cannot hold @p volumes volumes
+/// of @p d voxels of @p size bytes from byte @p offset on (whose product the header check has
+/// bounded below 2^64); a file whose size cannot be read is not judged.
+void checkHolds(const std::string& file, std::uint64_t offset, std::uint64_t volumes, const Dims& d,
+                std::size_t size)
+{
+    const std::uint64_t all = volumes * d.x * d.y * d.z * size;
+    const int64_t have = nifti_get_filesize(file.c_str());
+    if (have >= 0 &&
+        std::uint64_t(have) - std::min<std::uint64_t>(std::uint64_t(have), offset) < all)
+        throw FormatError(file + ": expected " +
+                          (all <= std::numeric_limits<std::uint64_t>::max() - offset
+                               ? std::to_string(offset + all)
+                               : std::string("more than 2^64")) +
+                          " bytes (vox_offset " + std::to_string(offset) + " + " +
+                          (volumes > 1 ? std::to_string(volumes) + " volumes of " : std::string()) +
+                          dimsText(d) + " voxels of " + std::to_string(size) +
+                          (size == 1 ? " byte" : " bytes") + "), file has " + std::to_string(have));
+}
+
 class NiftiSource final : public SliceSource {
 public:
     NiftiSource(const std::string& path, const VolumeChoice& choice) : mPath(path), mChoice(choice)
@@ -171,21 +191,11 @@ private:
         if (overflow)
             throw FormatError(mPath + ": its dim[1] to dim[" + std::to_string(dim[0]) +
                               "] give 2^64 bytes of voxels or more");
-        if (single && !gz) {
-            const std::uint64_t offset = std::uint64_t(std::floor(voxOffset));
-            const int64_t have = nifti_get_filesize(mPath.c_str());
-            if (have >= 0 &&
-                std::uint64_t(have) - std::min<std::uint64_t>(std::uint64_t(have), offset) < all)
-                throw FormatError(
-                    mPath + ": expected " +
-                    (all <= std::numeric_limits<std::uint64_t>::max() - offset
-                         ? std::to_string(offset + all)
-                         : std::string("more than 2^64")) +
-                    " bytes (vox_offset " + std::to_string(offset) + " + " +
-                    (volumes > 1 ? std::to_string(volumes) + " volumes of " : std::string()) +
-                    dimsText(d) + " voxels of " + std::to_string(bits / 8) +
-                    (bits == 8 ? " byte" : " bytes") + "), file has " + std::to_string(have));
-        }
+        // (the image file of a pair is checked when it is opened, openData)
+        mSingle = single;
+        if (single && !gz)
+            checkHolds(mPath, std::uint64_t(std::floor(voxOffset)), volumes, d,
+                       std::size_t(bits / 8));
     }
 
     /// The sample type of a NIfTI datatype code. @throw FormatError naming the code and its name
@@ -220,14 +230,8 @@ private:
     void parse()
     {
         mType = sampleTypeOf(mImage->datatype);
-        if (mImage->nv > 1 || mImage->nw > 1)
-            throw FormatError(mPath + ": has " + std::to_string(mImage->ndim) +
-                              " dimensions, of sizes " +
-                              std::to_string(std::max<int64_t>(1, mImage->nv)) + " and " +
-                              std::to_string(std::max<int64_t>(1, mImage->nw)) +
-                              " beyond the fifth (expected a 3D volume, or time points (dim[4]) "
-                              "and vector components (dim[5]) of one)");
-        // A 4D file's volumes are its time points, a 5D file's its vector components of each.
+        // (sizes beyond dim[5] checkHeader refused.) A 4D file's volumes are its time points, a 5D
+        // file's its vector components of each.
         const std::uint64_t frames = std::uint64_t(std::max<int64_t>(1, mImage->nt));
         const std::uint64_t components = std::uint64_t(std::max<int64_t>(1, mImage->nu));
         const std::vector<std::uint64_t> picked =
@@ -321,27 +325,19 @@ private:
             std::free(found);
         }
         const bool gz = nifti_is_gzfile(file.c_str()) != 0;
+        const auto offset = std::uint64_t(std::max<int64_t>(0, mImage->iname_offset));
+        // The .img of a pair must hold every volume, as a single file is checked to
+        // (checkHeader).
+        if (!gz && !mSingle)
+            checkHolds(file, offset,
+                       std::uint64_t(std::max<int64_t>(1, mImage->nt)) *
+                           std::uint64_t(std::max<int64_t>(1, mImage->nu)),
+                       mDims, detail::sampleSize(mType));
         std::FILE* f = std::fopen(file.c_str(), "rb");
         if (!f) throw IoError(file + ": cannot open the NIfTI image data: " + std::strerror(errno));
-        const auto offset = std::uint64_t(std::max<int64_t>(0, mImage->iname_offset));
         // The chosen volume's voxels follow those of the volumes before it.
         const std::uint64_t slice = std::uint64_t(mDims.x) * mDims.y * detail::sampleSize(mType);
         const std::uint64_t before = mVolume * slice * mDims.z, at = offset + before;
-        // An uncompressed image file (the .img of a pair too) must hold every volume, as a
-        // single file is checked to (checkHeader).
-        const std::uint64_t volumes = std::uint64_t(std::max<int64_t>(1, mImage->nt)) *
-                                      std::uint64_t(std::max<int64_t>(1, mImage->nu));
-        const int64_t have = gz ? -1 : nifti_get_filesize(file.c_str());
-        if (have >= 0 && std::uint64_t(have) < offset + volumes * slice * mDims.z) {
-            std::fclose(f);
-            throw FormatError(
-                file + ": expected " + std::to_string(offset + volumes * slice * mDims.z) +
-                " bytes (vox_offset " + std::to_string(offset) + " + " +
-                (volumes > 1 ? std::to_string(volumes) + " volumes of " : "") + dimsText(mDims) +
-                " voxels of " + std::to_string(detail::sampleSize(mType)) +
-                (detail::sampleSize(mType) == 1 ? " byte" : " bytes") + "), file has " +
-                std::to_string(have));
-        }
         if (!gz && fseeko(f, off_t(at), SEEK_SET) != 0) {
             std::fclose(f);
             throw IoError(file + ": cannot seek to byte " + std::to_string(at) + " (vox_offset " +
@@ -368,6 +364,7 @@ private:
     SampleType mType = SampleType::U8;
     std::array<double, 3> mPixdim{};  ///< pixdim[1..3] as the header holds them
     int mDimCount = 3;                ///< dim[0]
+    bool mSingle = false;             ///< a .nii (.nii.gz), not a .hdr/.img pair
     std::vector<SourceWarning> mWarnings;
     std::array<double, 3> mSpacing{1, 1, 1};
     Orientation mOrientation;

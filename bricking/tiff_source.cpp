@@ -329,8 +329,7 @@ public:
             }
             std::uint16_t compression = COMPRESSION_NONE;
             TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
-            // A page of separate planes has the chosen sample's rows in a plane of their own.
-            const std::uint16_t plane = mFormat.separate ? std::uint16_t(mSample) : 0;
+            const std::uint16_t plane = chosenPlane();
             if (compression == COMPRESSION_NONE || (y0 == 0 && y1 == mDims.y)) {
                 mRow.resize(std::size_t(TIFFScanlineSize(tif)));
                 for (std::size_t y = y0; y < y1; ++y) {
@@ -389,7 +388,7 @@ private:
         // A pixel's samples together, or (separate planes) only the chosen one's in its tiles.
         const std::size_t size = (mFormat.separate ? 1 : mFormat.samples) * sampleBytes();
         const std::size_t width = mDims.x, tw = tileWidth, th = tileHeight;
-        const std::uint16_t plane = mFormat.separate ? std::uint16_t(mSample) : 0;
+        const std::uint16_t plane = chosenPlane();
         checkTileSize(tw, th, mFormat.width, mFormat.height, where);
         std::size_t cells = 0, tileBytes = 0;
         if (__builtin_mul_overflow(tw, th, &cells) ||
@@ -414,6 +413,10 @@ private:
     }
 
     std::size_t sampleBytes() const { return detail::sampleSize(mFormat.type); }
+
+    /// The plane libtiff reads a page's rows, strips or tiles from: the chosen sample's where
+    /// each sample has a plane of its own, else the one plane.
+    std::uint16_t chosenPlane() const { return mFormat.separate ? std::uint16_t(mSample) : 0; }
 
     /// The chosen sample of each of @p n pixels from @p pixels: @p pixels itself where a pixel
     /// is one sample (or a plane holds one sample of each), else copied out, one after another.
