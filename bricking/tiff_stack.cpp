@@ -145,6 +145,15 @@ constexpr std::size_t kOmeDepth = 4096;  ///< elements nested deeper stop the pa
 /// (Micro-Manager writes a TiffData a plane), and planes beyond the file's pages a set may hold.
 constexpr std::uint64_t kOtherRuns = std::uint64_t(1) << 18, kOtherPlanes = std::uint64_t(1) << 20;
 
+/// The name of an element of OME's namespace, of expat's "namespace|name" @p qualified (the
+/// parsers are made with '|'); nullptr for other namespaces' elements and those of none.
+const char* omeName(const char* qualified)
+{
+    const char* bar = std::strrchr(qualified, '|');
+    return bar && std::strncmp(qualified, kOmeNamespace, std::strlen(kOmeNamespace)) == 0 ? bar + 1
+                                                                                          : nullptr;
+}
+
 /// @p v without the white space around it.
 std::string trimmed(const std::string& v)
 {
@@ -247,11 +256,11 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
                     stop("elements nested deeper than " + std::to_string(kOmeDepth));
                     return;
                 }
-                const char* bar = std::strrchr(qualified, '|');
+                const char* local = omeName(qualified);
                 OmeNode node = OmeNode::Other;
-                if (bar && std::strncmp(qualified, kOmeNamespace, std::strlen(kOmeNamespace)) == 0)
+                if (local)
                     for (int k = 1; k < 8; ++k)
-                        if (std::strcmp(bar + 1, kNames[k]) == 0) node = OmeNode(k);
+                        if (std::strcmp(local, kNames[k]) == 0) node = OmeNode(k);
                 if (s.depth <= s.path.size()) s.path[s.depth - 1] = node;
                 auto at = [&](std::initializer_list<OmeNode> nodes) {
                     if (s.depth != nodes.size()) return false;
@@ -606,10 +615,8 @@ std::string omeRootUuid(const char* xml)
     XML_SetStartElementHandler(
         root.parser, [](void* data, const XML_Char* qualified, const XML_Char** attributes) {
             Root& r = *static_cast<Root*>(data);
-            const std::string ome = std::string(kOmeNamespace);
-            const char* bar = std::strrchr(qualified, '|');
-            if (bar && std::strncmp(qualified, ome.c_str(), ome.size()) == 0 &&
-                std::strcmp(bar + 1, "OME") == 0)
+            const char* local = omeName(qualified);
+            if (local && std::strcmp(local, "OME") == 0)
                 for (const XML_Char** a = attributes; *a; a += 2)
                     if (std::strcmp(a[0], "UUID") == 0) {
                         try {
