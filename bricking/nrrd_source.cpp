@@ -2,7 +2,11 @@
 // NRRD via Teem: the header is parsed by nrrdLoad with skipData, which leaves a single data file
 // open at the first voxel; raw and gzip encodings are then streamed slab by slab. Data split over
 // several detached files ("data file: FORMAT MIN MAX STEP" or "LIST") are streamed one file after
-// the other, each with the header's line and byte skips.
+// the other, each with the header's line and byte skips. Of a NRRD of more than three axes
+// (vector, colour, list or time axes besides the three of space), the one volume chosen is read
+// in one pass: its samples lie in the data at increasing offsets, so each row is read where it
+// lies (every component's samples of a voxel with it, where they are interleaved) and the rest
+// stepped over.
 #include "bricking/source_common.h"
 #include "bricking/slice_source.h"
 
@@ -33,9 +37,13 @@ constexpr const char* kGzipSkipFromEnd =
     ": a negative byte skip (data placed from the end of the file) is read here for raw data "
     "only, not gzip, whose decompressed length is known only at its end";
 
+/// What an axis of a NRRD of more than three is: one of the volume's, a component (vector,
+/// colour, list, ...) or a time axis (time, or a domain outside space).
+enum class AxisRole { Space, Component, Time };
+
 class NrrdSource final : public SliceSource {
 public:
-    explicit NrrdSource(const std::string& path) : mPath(path)
+    NrrdSource(const std::string& path, const VolumeChoice& choice) : mPath(path), mChoice(choice)
     {
         checkHeaderText();
         Nrrd* nrrd = nrrdNew();
@@ -71,27 +79,30 @@ public:
             return;  // each part is opened as the slabs reach it
         }
         if (!data) throw IoError(path + ": the NRRD data file could not be opened");
-        mStream = std::make_unique<detail::VoxelStream>(
-            data, mGzip, path,
-            detail::VoxelStream::Layout{sliceBytes() * mDims.z, sliceBytes(), 0});
         // Teem skips the bytes of raw data; those of compressed data lie in the decompressed
         // stream.
-        if (mGzip && mByteSkip > 0) mStream->skip(std::uint64_t(mByteSkip));
+        startStream(data, path + mChosen + (mChosen.empty() ? "" : ")"), 0, mDataBytes,
+                    mGzip ? mByteSkip : 0, mVolumeStart);
     }
 
     Dims dims() const override { return mDims; }
     ValueType type() const override { return detail::storeType(mType); }
     std::array<double, 3> spacing() const override { return mSpacing; }
     Orientation orientation() const override { return mOrientation; }
-    std::string description() const override { return "nrrd " + mPath; }
+    std::string description() const override
+    {
+        return "nrrd " + mPath + mChosen + (mChosen.empty() ? "" : ")");
+    }
     ConversionLoss loss() const override { return mLoss; }
     std::vector<SourceWarning> warnings() const override { return mWarnings; }
 
     /// Rows are read where they lie in one plain data file whose samples are exact floats (a
-    /// band's apron rows are read twice, so no loss may be counted twice).
+    /// band's apron rows are read twice, so no loss may be counted twice) and where the volume's
+    /// voxels lie together (its stream starts at its first).
     bool readsRows() const override
     {
-        return mParts.empty() && mStream && mStream->seekable() && detail::exactInFloat(mType);
+        return mParts.empty() && mStream && mStream->seekable() && detail::exactInFloat(mType) &&
+               contiguous();
     }
     void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
                   float* out) override
@@ -99,18 +110,17 @@ public:
         detail::readRowsAt(*mStream, mType, mSwap, mDims, z0, count, y0, y1, mBuf, out, mLoss);
     }
 
-    void readSlab(std::size_t, std::size_t count, float* out) override
+    void readSlab(std::size_t z0, std::size_t count, float* out) override
     {
-        const std::size_t n = mDims.x * mDims.y * count;
+        const std::size_t nx = mDims.x, ny = mDims.y, n = nx * ny * count;
         mBuf.resize(n * mSize);
-        for (std::size_t done = 0; done < mBuf.size();) {
-            if (!mParts.empty() && (!mStream || mStream->consumed() == mPartBytes))
-                openPart(mNextPart++);
-            const std::size_t take = std::size_t(std::min<std::uint64_t>(
-                mBuf.size() - done,
-                mParts.empty() ? mBuf.size() : mPartBytes - mStream->consumed()));
-            mStream->read(mBuf.data() + done, take);
-            done += take;
+        if (contiguous()) {
+            moveTo(offsetOf(0, z0));
+            readBytes(mBuf.data(), mBuf.size());
+        } else {
+            for (std::size_t k = 0; k < count; ++k)
+                for (std::size_t y = 0; y < ny; ++y)
+                    readRow(offsetOf(y, z0 + k), mBuf.data() + (k * ny + y) * nx * mSize);
         }
         detail::toFloat(mType, mSwap, mBuf.data(), n, out, mLoss);
     }
@@ -138,14 +148,19 @@ private:
                               "' (expected an 8/16/32-bit integer, float or double)");
         }
         mSize = detail::sampleSize(mType);
-        if (nrrd->dim != 3)
-            throw FormatError(mPath + ": expected a 3D NRRD, got dimension " + std::to_string(nrrd->dim));
-        mDims = {nrrd->axis[0].size, nrrd->axis[1].size, nrrd->axis[2].size};
-        const std::uint64_t bytes = checkedVoxelCount(mDims, mSize, mPath) * mSize;
-        listParts(nio, bytes);
+        if (nrrd->dim < 3)
+            throw FormatError(mPath +
+                              ": expected a volume (3 axes of space, and perhaps vector "
+                              "or time axes), got dimension " +
+                              std::to_string(nrrd->dim));
+        pickVolume(nrrd);
+        mDims = {nrrd->axis[mAxes[0]].size, nrrd->axis[mAxes[1]].size, nrrd->axis[mAxes[2]].size};
+        checkedVoxelCount(mDims, mSize, mPath);
+        listParts(nio, mDataBytes);
         std::array<bool, 3> directed{true, true, true};
         for (int a = 0; a < 3; ++a) {
-            const NrrdAxisInfo& ax = nrrd->axis[a];
+            const unsigned axis = mAxes[std::size_t(a)];  // the NRRD's axis
+            const NrrdAxisInfo& ax = nrrd->axis[axis];
             if (nrrd->spaceDim == 3) {
                 double len = std::sqrt(ax.spaceDirection[0] * ax.spaceDirection[0] + ax.spaceDirection[1] * ax.spaceDirection[1] +
                                        ax.spaceDirection[2] * ax.spaceDirection[2]);
@@ -161,7 +176,7 @@ private:
                                                         numberText(ax.spaceDirection[1]) + "," +
                                                         numberText(ax.spaceDirection[2]) + ")";
                     mWarnings.push_back({mPath + ": the space direction of axis " +
-                                         std::to_string(a) + " is " + given +
+                                         std::to_string(axis) + " is " + given +
                                          " (expected a vector of positive length); the axis is "
                                          "made perpendicular to the others, with spacing 1"});
                     directed[std::size_t(a)] = false;
@@ -217,6 +232,117 @@ private:
         }
         // In RAS: a cross product taken in LAS, a left-handed frame, would point the other way.
         detail::completeAxes(mOrientation.axes, directed);
+    }
+
+    /// The role of NRRD axis @p i of a file of more than three: with space directions, the axes
+    /// that have one are the volume's; without, those of kind domain, space or none given. Of
+    /// the others, time and domain axes are time axes, every other kind (vector, list, colour,
+    /// tensor, ...) holds components.
+    static AxisRole roleOf(const Nrrd* nrrd, unsigned i, bool byDirection)
+    {
+        const NrrdAxisInfo& ax = nrrd->axis[i];
+        const bool space = byDirection ? !std::isnan(ax.spaceDirection[0])
+                                       : ax.kind == nrrdKindUnknown || ax.kind == nrrdKindDomain ||
+                                             ax.kind == nrrdKindSpace;
+        if (space) return AxisRole::Space;
+        return ax.kind == nrrdKindTime || ax.kind == nrrdKindDomain ? AxisRole::Time
+                                                                    : AxisRole::Component;
+    }
+
+    /// "axis 0 (size 3, kind vector)", for messages.
+    static std::string axisText(const Nrrd* nrrd, unsigned i)
+    {
+        const int kind = nrrd->axis[i].kind;
+        return "axis " + std::to_string(i) + " (size " + std::to_string(nrrd->axis[i].size) + ", " +
+               (kind == nrrdKindUnknown ? std::string("no kind")
+                                        : "kind " + std::string(airEnumStr(nrrdKind, kind))) +
+               ")";
+    }
+
+    /// Which of the NRRD's axes are the volume's x, y and z, and where in the data the volume
+    /// the choice names starts: a 3D NRRD is its volume; of more axes, three are of space (in
+    /// their order), and at most one other of more than one sample holds components (chosen
+    /// with --channel) and one is a time axis (--frame). Also the bytes of all the data.
+    /// @throw FormatError naming the axes where they cannot be told apart, or the choice is
+    /// missing or beyond them.
+    void pickVolume(const Nrrd* nrrd)
+    {
+        const unsigned dim = nrrd->dim;
+        std::vector<std::uint64_t> stride(dim);  // in samples
+        std::uint64_t samples = 1;
+        for (unsigned i = 0; i < dim; ++i) {
+            stride[i] = samples;
+            std::uint64_t bytes = 0;
+            if (__builtin_mul_overflow(samples, std::uint64_t(nrrd->axis[i].size), &samples) ||
+                __builtin_mul_overflow(samples, std::uint64_t(mSize), &bytes) ||
+                bytes > (std::uint64_t(1) << 62))
+                throw FormatError(mPath + ": sizes whose data overflow (more than 2^62 bytes)");
+        }
+        mDataBytes = samples * mSize;
+        std::vector<unsigned> space, component, time;
+        if (dim == 3) {
+            space = {0, 1, 2};
+        } else {
+            bool byDirection = false;
+            for (unsigned i = 0; i < dim && nrrd->spaceDim > 0; ++i)
+                byDirection = byDirection || !std::isnan(nrrd->axis[i].spaceDirection[0]);
+            for (unsigned i = 0; i < dim; ++i) {
+                const AxisRole role = roleOf(nrrd, i, byDirection);
+                (role == AxisRole::Space  ? space
+                 : role == AxisRole::Time ? time
+                                          : component)
+                    .push_back(i);
+            }
+            // Axes of one sample are no choice: beyond three of space, the last are let go.
+            for (std::size_t i = space.size(); i-- > 0 && space.size() > 3;)
+                if (nrrd->axis[space[i]].size == 1) space.erase(space.begin() + std::ptrdiff_t(i));
+            auto list = [&](const std::vector<unsigned>& axes) {
+                std::string t;
+                for (std::size_t i = 0; i < axes.size(); ++i)
+                    t += (i ? i + 1 == axes.size() ? " and " : ", " : "") + axisText(nrrd, axes[i]);
+                return t;
+            };
+            if (space.size() != 3) {
+                const bool one = space.size() == 1;
+                throw FormatError(
+                    mPath + ": " + (space.empty() ? std::string("none") : list(space)) +
+                    " of its " + std::to_string(dim) + " axes " +
+                    (byDirection ? one ? "has a space direction" : "have a space direction"
+                     : one       ? "is of kind domain or space, or of no kind"
+                                 : "are of kind domain or space, or of no kind") +
+                    "; a volume has three axes of space (" +
+                    (byDirection ? "give the others the space direction none"
+                                 : "give each axis its kind, e.g. kinds: vector domain domain "
+                                   "domain") +
+                    ")");
+            }
+            for (std::vector<unsigned>* axes : {&component, &time})
+                axes->erase(std::remove_if(axes->begin(), axes->end(),
+                                           [&](unsigned i) { return nrrd->axis[i].size == 1; }),
+                            axes->end());
+            if (component.size() > 1 || time.size() > 1)
+                throw FormatError(
+                    mPath + ": " + list(component.size() > 1 ? component : time) + " each hold " +
+                    (component.size() > 1 ? "components (--channel)" : "time points (--frame)") +
+                    "; a NRRD is read with at most one of each");
+        }
+        const std::uint64_t components = component.empty() ? 1 : nrrd->axis[component[0]].size;
+        const std::uint64_t frames = time.empty() ? 1 : nrrd->axis[time[0]].size;
+        const bool timeKind = time.empty() || nrrd->axis[time[0]].kind == nrrdKindTime;
+        const std::vector<std::uint64_t> picked = detail::chooseVolume(
+            mPath + ": the file",
+            {{mChoice.series, 1, "series", "--series"},
+             {mChoice.channel, components, "component", "--channel"},
+             {mChoice.frame, frames, timeKind ? "time point" : "volume", "--frame"}},
+            mChosen);
+        mVolumeStart = 0;
+        if (!component.empty()) mVolumeStart += picked[1] * stride[component[0]];
+        if (!time.empty()) mVolumeStart += picked[2] * stride[time[0]];
+        mVolumeStart *= mSize;
+        for (std::size_t a = 0; a < 3; ++a) {
+            mAxes[a] = space[a];
+            mStride[a] = stride[space[a]];
+        }
     }
 
     /// How a header line ended (None: at the end of the file).
@@ -469,9 +595,10 @@ private:
         }
     }
 
-    /// Opens detached part @p i at its first voxel: its line skip, then its byte skip (in the
-    /// decompressed stream for gzip; -1-N puts the data N bytes before the end of the file).
-    void openPart(std::size_t i)
+    /// Opens detached part @p i at data byte @p from (in it): its line skip, then its byte skip
+    /// (in the decompressed stream for gzip; -1-N puts the data N bytes before the end of the
+    /// file), then the bytes before @p from.
+    void openPart(std::size_t i, std::uint64_t from)
     {
         const Part& part = mParts.at(i);
         const std::string name = part.path + " (data file " + std::to_string(i + 1) + " of " +
@@ -501,12 +628,98 @@ private:
                               std::to_string(mPartBytes) + " bytes expected)");
         }
         mStream.reset();
-        mStream = std::make_unique<detail::VoxelStream>(
-            f, mGzip, name, detail::VoxelStream::Layout{mPartBytes, sliceBytes(), i * mPartBytes});
-        if (mGzip && part.byteSkip > 0) mStream->skip(std::uint64_t(part.byteSkip));
+        startStream(f, name, i * mPartBytes, mPartBytes, mGzip ? part.byteSkip : 0, from);
     }
 
-    std::uint64_t sliceBytes() const { return std::uint64_t(mDims.x) * mDims.y * mSize; }
+    /// Reads data from @p file, which holds @p bytes of them from data byte @p first on, starting
+    /// at data byte @p from: after @p gzipSkip bytes of its decompressed stream, and the data
+    /// before @p from (sought past in a plain file, decompressed and dropped in gzip).
+    void startStream(std::FILE* file, const std::string& name, std::uint64_t first,
+                     std::uint64_t bytes, long gzipSkip, std::uint64_t from)
+    {
+        const std::uint64_t lead = from - first;
+        if (!mGzip && lead > 0 && fseeko(file, off_t(lead), SEEK_CUR) != 0) {
+            std::fclose(file);
+            throw FormatError(name + ": cannot seek to byte " + std::to_string(lead) +
+                              " of its data (" + std::strerror(errno) + ")");
+        }
+        // Where the data end, the slice of the volume is told: the volume's slices lie
+        // mStride[2] samples apart from its first voxel on.
+        mStream = std::make_unique<detail::VoxelStream>(
+            file, mGzip, name,
+            detail::VoxelStream::Layout{bytes - lead, mStride[2] * mSize, from - mVolumeStart});
+        if (gzipSkip > 0) mStream->skip(std::uint64_t(gzipSkip));
+        if (mGzip && lead > 0) mStream->skip(lead);
+        mPos = from;
+        mStreamEnd = first + bytes;
+    }
+
+    /// Whether the volume's voxels lie together in the data (x, y and z its first three axes).
+    bool contiguous() const
+    {
+        return mStride[0] == 1 && mStride[1] == mDims.x && mStride[2] == mDims.x * mDims.y;
+    }
+
+    /// The data byte of voxel (0, y, z).
+    std::uint64_t offsetOf(std::size_t y, std::size_t z) const
+    {
+        return mVolumeStart +
+               (std::uint64_t(y) * mStride[1] + std::uint64_t(z) * mStride[2]) * mSize;
+    }
+
+    /// Moves on to data byte @p target (never back: the volume's voxels lie at increasing
+    /// offsets, and slabs come in increasing z), into the part that holds it.
+    void moveTo(std::uint64_t target)
+    {
+        if (target < mPos) throw InvariantError(mPath + ": a read before the data already read");
+        if (!mParts.empty() && (!mStream || target >= mStreamEnd)) {
+            openPart(std::size_t(target / mPartBytes), target);
+            return;
+        }
+        mStream->pass(target - mPos);
+        mPos = target;
+    }
+
+    /// The next @p n data bytes, from as many parts as hold them.
+    void readBytes(std::uint8_t* out, std::size_t n)
+    {
+        while (n > 0) {
+            if (!mParts.empty() && (!mStream || mPos == mStreamEnd))
+                openPart(std::size_t(mPos / mPartBytes), mPos);
+            const std::size_t take = std::size_t(std::min<std::uint64_t>(n, mStreamEnd - mPos));
+            if (take == 0) throw InvariantError(mPath + ": a read beyond the data");
+            mStream->read(out, take);
+            mPos += take;
+            out += take;
+            n -= take;
+        }
+    }
+
+    /// The row of x samples from data byte @p start to @p dst: read whole where the samples lie
+    /// side by side, else in spans of at most kGatherBytes (a voxel's other components lie
+    /// between its samples), each sample taken from its span.
+    void readRow(std::uint64_t start, std::uint8_t* dst)
+    {
+        const std::size_t nx = mDims.x;
+        if (mStride[0] == 1) {
+            moveTo(start);
+            readBytes(dst, nx * mSize);
+            return;
+        }
+        constexpr std::uint64_t kGatherBytes = 1u << 20;
+        const std::uint64_t step = mStride[0] * mSize;
+        const std::size_t perSpan = std::size_t(std::max<std::uint64_t>(1, kGatherBytes / step));
+        for (std::size_t x = 0; x < nx;) {
+            const std::size_t k = std::min(perSpan, nx - x);
+            const std::size_t span = std::size_t((k - 1) * step) + mSize;
+            mRow.resize(span);
+            moveTo(start + x * step);
+            readBytes(mRow.data(), span);
+            for (std::size_t i = 0; i < k; ++i)
+                std::memcpy(dst + (x + i) * mSize, mRow.data() + i * step, mSize);
+            x += k;
+        }
+    }
 
     struct Part {
         std::string path;
@@ -514,7 +727,15 @@ private:
     };
 
     std::string mPath;
+    VolumeChoice mChoice;
+    std::string mChosen;  ///< " (component 1 of 3", for the description (closed there)
     Dims mDims;
+    std::array<unsigned, 3> mAxes{0, 1, 2};         ///< the NRRD axes of x, y and z
+    std::array<std::uint64_t, 3> mStride{1, 1, 1};  ///< theirs, in samples
+    std::uint64_t mVolumeStart = 0;                 ///< the data byte of the volume's first voxel
+    std::uint64_t mDataBytes = 0;                   ///< all the data's (every volume's)
+    std::uint64_t mPos = 0;                         ///< the data byte the stream stands at
+    std::uint64_t mStreamEnd = 0;                   ///< where the data of the stream's file end
     SampleType mType = SampleType::U8;
     std::size_t mSize = 1;
     bool mSwap = false;
@@ -523,20 +744,19 @@ private:
     std::vector<Part> mParts;  ///< detached data files, when there are several
     std::uint64_t mPartBytes = 0;
     unsigned mLineSkip = 0;  ///< lines each part starts with
-    std::size_t mNextPart = 0;
     ConversionLoss mLoss;
     std::vector<SourceWarning> mWarnings;
     std::array<double, 3> mSpacing{1, 1, 1};
     Orientation mOrientation;
     std::unique_ptr<detail::VoxelStream> mStream;
-    std::vector<std::uint8_t> mBuf;
+    std::vector<std::uint8_t> mBuf, mRow;
 };
 
 }  // namespace
 
-std::unique_ptr<SliceSource> openNrrdSource(const std::string& path)
+std::unique_ptr<SliceSource> openNrrdSource(const std::string& path, const VolumeChoice& choice)
 {
-    return std::make_unique<NrrdSource>(path);
+    return std::make_unique<NrrdSource>(path, choice);
 }
 
 }  // namespace brickcast

@@ -203,12 +203,13 @@ std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::
                          "TIFF and OpenVDB files; info describes a store)");
     const SourceKind kind = sourceKind(path);
     if (planes.any() && kind != SourceKind::Tiff && kind != SourceKind::TiffFolder &&
-        kind != SourceKind::Nifti)
+        kind != SourceKind::Nifti && kind != SourceKind::Nrrd)
         throw ValueError(path + ": is " + sourceKindText(kind) +
-                         "; series, channels and frames are chosen in TIFF and NIfTI files only");
+                         "; series, channels and frames are chosen in TIFF, NIfTI and NRRD "
+                         "files only");
     switch (kind) {
         case SourceKind::Nrrd:
-            return openNrrdSource(path);
+            return openNrrdSource(path, planes);
         case SourceKind::Nifti:
             return openNiftiSource(path, planes);
         case SourceKind::Tiff:

@@ -76,21 +76,26 @@ public:
 /// @throw ValueError naming the spec and what was expected.
 std::unique_ptr<SliceSource> openGeneratorSource(const std::string& spec);
 std::unique_ptr<SliceSource> openRawSource(const RawSpec& spec);
-/// .nrrd / .nhdr with raw or gzip encoding. @throw FormatError for other encodings or types.
-std::unique_ptr<SliceSource> openNrrdSource(const std::string& path);
 /// Which volume of a file of several series, channels or time points to convert: numbers from
 /// 0, as Bio-Formats counts them. One left unset is the only one there is: a file of several is
 /// refused, naming the option that chooses (--series, --channel, --frame).
 struct VolumeChoice {
     std::optional<std::uint64_t> series;   ///< an OME-TIFF's <Image>
     /// OME's C, an ImageJ hyperstack's channel, a sample of RGB pixels, a NIfTI vector's
-    /// component (dim[5])
+    /// component (dim[5]), a NRRD's component (its vector, colour or list axis)
     std::optional<std::uint64_t> channel;
-    /// OME's T, an ImageJ hyperstack's frame, a NIfTI time point (dim[4])
+    /// OME's T, an ImageJ hyperstack's frame, a NIfTI time point (dim[4]), a NRRD's time point
     std::optional<std::uint64_t> frame;
     bool any() const { return series || channel || frame; }
 };
 
+/// .nrrd / .nhdr with raw or gzip encoding: a 3D NRRD, or of one with vector (or colour, list,
+/// tensor) and time axes besides its three of space, the volume of the component and time point
+/// @p choice gives (--channel and --frame).
+/// @throw FormatError for other encodings or types, for axes that cannot be told apart, and for a
+/// file of several components or time points without a choice.
+std::unique_ptr<SliceSource> openNrrdSource(const std::string& path,
+                                            const VolumeChoice& choice = {});
 /// .nii / .nii.gz (NIfTI-1 or -2): of a 4D or 5D file, the 3D volume of the time point (dim[4])
 /// and vector component (dim[5]) @p choice gives. @throw FormatError for unsupported datatypes,
 /// for a file of several time points or components without a choice, or beyond dim[5].

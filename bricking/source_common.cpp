@@ -289,6 +289,27 @@ void VoxelStream::read(void* out, std::size_t bytes)
     if (got < bytes) throw endOfData(mConsumed);
 }
 
+void VoxelStream::pass(std::uint64_t bytes)
+{
+    constexpr std::uint64_t kReadThrough = 1u << 16;  // below this a seek costs more than reading
+    if (mSeekable && bytes > kReadThrough) {
+        if (fseeko(mFile, off_t(bytes), SEEK_CUR) != 0)
+            throw FormatError(mName + ": cannot seek (" + std::strerror(errno) + ") past " +
+                              std::to_string(bytes) + " bytes at byte " +
+                              std::to_string(mConsumed) + " of the voxels");
+        mConsumed += bytes;
+        return;
+    }
+    std::uint8_t scratch[4096];
+    for (std::uint64_t left = bytes; left > 0;) {
+        const std::size_t want = std::size_t(std::min<std::uint64_t>(left, sizeof scratch));
+        const std::size_t got = readSome(scratch, want);
+        mConsumed += got;
+        left -= got;
+        if (got < want) throw endOfData(mConsumed);
+    }
+}
+
 FormatError VoxelStream::endOfData(std::uint64_t found) const
 {
     const std::uint64_t slice =

@@ -78,7 +78,12 @@ public:
     /// @throw FormatError naming the file and the slice where the data end when fewer than
     /// @p bytes remain, or what zlib or the system said when the data cannot be read.
     void read(void* out, std::size_t bytes);
-    /// The voxel bytes read so far.
+    /// Steps over @p bytes of voxels that are not wanted (they count as read): small gaps are
+    /// read through, larger ones in a plain file sought past. Where the data end within them,
+    /// the next read says so.
+    /// @throw FormatError as read does.
+    void pass(std::uint64_t bytes);
+    /// The voxel bytes read (or passed) so far.
     std::uint64_t consumed() const { return mConsumed; }
     /// Whether readAt works: a regular file (gzip data, pipes and devices are read in order).
     bool seekable() const { return mSeekable; }

@@ -47,12 +47,13 @@ int runConvert(const std::vector<std::string>& args)
         app.add_option("--channel", channel,
                        "tiff: the channel of an OME-TIFF or ImageJ hyperstack to convert, or "
                        "the sample of pixels of several (RGB); nifti: the vector component "
-                       "(dim[5]); from 0")
+                       "(dim[5]); nrrd: the component of its vector, colour or list axis; "
+                       "from 0")
             ->transform(wholeNumber());
     auto* frameOpt = app.add_option("--frame", frame,
                                     "tiff: the time point (frame) of an OME-TIFF or ImageJ "
                                     "hyperstack to convert; nifti: the time point (dim[4]); "
-                                    "from 0")
+                                    "nrrd: the sample of its time axis; from 0")
                          ->transform(wholeNumber());
     app.add_option("--brick-size", opt.brickSize, "voxels per brick edge, a power of two in [4, 256]")->capture_default_str();
     app.add_option("--apron", opt.apron, "apron voxels per side: 1 (trilinear) or 2 (gradients)")->capture_default_str();
@@ -107,7 +108,7 @@ int runConvert(const std::vector<std::string>& args)
         refuseUnused(rawOptions,
                      "raw files only, not to --generate (its text gives size and type)");
         refuseUnused({gridOpt}, ".vdb sources only");
-        refuseUnused(planeOptions, "TIFF and NIfTI files only");
+        refuseUnused(planeOptions, "TIFF, NIfTI and NRRD files only");
         source = openGeneratorSource(generate);
     } else {
         if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
@@ -120,12 +121,13 @@ int runConvert(const std::vector<std::string>& args)
         // Of a folder's slices, --channel chooses a sample of pixels of several (RGB).
         if (kind == SourceKind::TiffFolder)
             refuseUnused({seriesOpt, frameOpt},
-                         "TIFF and NIfTI files only; " + input + " is " + sourceKindText(kind) +
+                         "TIFF, NIfTI and NRRD files only; " + input + " is " +
+                             sourceKindText(kind) +
                              ", whose files are its slices (--channel chooses a sample of "
                              "slices of several samples a pixel)");
-        else if (kind != SourceKind::Tiff && kind != SourceKind::Nifti)
-            refuseUnused(planeOptions, std::string("TIFF and NIfTI files only; ") + input + " is " +
-                                           sourceKindText(kind));
+        else if (kind != SourceKind::Tiff && kind != SourceKind::Nifti && kind != SourceKind::Nrrd)
+            refuseUnused(planeOptions, std::string("TIFF, NIfTI and NRRD files only; ") + input +
+                                           " is " + sourceKindText(kind));
         source = openSourceFile(input, grid, planes);
         if (!source) {
             if (dims.size() != 3) throw ValueError(input + ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");

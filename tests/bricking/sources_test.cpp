@@ -333,6 +333,218 @@ TEST_F(SourceTest, NrrdRawGzipAndDetachedHeaders)
                 "nul.nrrd: not a readable NRRD (header line 6 holds a NUL byte)");
 }
 
+/// An axis of the NRRDs writeNrrdAxes writes: x, y or z (the volume's), c (components), t (time)
+/// or n (no meaning: its index does not change the values).
+struct NrrdAxis {
+    char name;
+    std::size_t size;
+};
+
+/// Voxel (i, j, k) of component c at time point t in writeNrrdAxes's files (exact in u16).
+float nrrdValue(std::size_t i, std::size_t j, std::size_t k, std::size_t c, std::size_t t)
+{
+    return pattern(i, j, k) + float(200 * (c % 16) + 4000 * t);
+}
+
+/// A NRRD of u16 samples along @p axes (the first fastest), with @p fields (kinds, space, ...) in
+/// its header, raw or gzip, its data attached or split over @p parts detached files (a LIST of
+/// pieces of @p subdim axes, when given).
+void writeNrrdAxes(const std::string& file, const std::vector<NrrdAxis>& axes,
+                   const std::string& fields, const std::string& encoding, std::size_t parts = 0,
+                   int subdim = 0)
+{
+    std::vector<std::uint16_t> data;
+    std::vector<std::size_t> at(axes.size(), 0);
+    for (bool more = true; more;) {
+        std::size_t v[5] = {};  // x, y, z, c, t
+        for (std::size_t a = 0; a < axes.size(); ++a)
+            if (const char* p = std::strchr("xyzct", axes[a].name)) v[p - "xyzct"] = at[a];
+        data.push_back(std::uint16_t(nrrdValue(v[0], v[1], v[2], v[3], v[4])));
+        more = false;
+        for (std::size_t a = 0; a < axes.size() && !more; ++a) {
+            more = ++at[a] < axes[a].size;
+            if (!more) at[a] = 0;
+        }
+    }
+    std::string bytes(reinterpret_cast<const char*>(data.data()), data.size() * 2);
+    auto encoded = [&](const std::string& raw) {
+        if (encoding == "raw") return raw;
+        std::vector<char> out(compressBound(uLong(raw.size())) + 64);
+        z_stream z{};
+        deflateInit2(&z, 6, Z_DEFLATED, 16 + 15, 8, Z_DEFAULT_STRATEGY);  // a gzip stream
+        z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
+        z.avail_in = uInt(raw.size());
+        z.next_out = reinterpret_cast<Bytef*>(out.data());
+        z.avail_out = uInt(out.size());
+        deflate(&z, Z_FINISH);
+        deflateEnd(&z);
+        return std::string(out.data(), z.total_out);
+    };
+    std::ofstream h(file, std::ios::binary);
+    h << "NRRD0004\ntype: ushort\ndimension: " << axes.size() << "\nsizes:";
+    for (const NrrdAxis& a : axes) h << " " << a.size;
+    h << "\n" << fields << "endian: little\nencoding: " << encoding << "\n";
+    if (parts == 0) {
+        h << "\n" << encoded(bytes);
+        return;
+    }
+    h << "data file: LIST" << (subdim ? " " + std::to_string(subdim) : "") << "\n";
+    const std::string stem = fs::path(file).stem().string();
+    for (std::size_t i = 0; i < parts; ++i) {
+        const std::string name = stem + "." + std::to_string(i) + ".raw";
+        h << name << "\n";
+        const std::size_t n = bytes.size() / parts;
+        std::ofstream(fs::path(file).parent_path() / name, std::ios::binary)
+            << encoded(bytes.substr(i * n, n));
+    }
+}
+
+TEST_F(SourceTest, NrrdVectorAndTimeAxesAreChosen)
+{
+    const Dims d{7, 6, 5};
+    // Component c at time point t of @p s, read slice by slice and, where it reads rows, in a
+    // band.
+    auto expectVolume = [&](SliceSource& s, Dims dims, std::size_t c, std::size_t t) {
+        ASSERT_EQ(s.dims(), dims);
+        const Volume whole = readWholeSource(s);
+        for (std::size_t k = 0; k < dims.z; ++k)
+            for (std::size_t j = 0; j < dims.y; ++j)
+                for (std::size_t i = 0; i < dims.x; ++i)
+                    ASSERT_EQ(whole.value(i, j, k), nrrdValue(i, j, k, c, t))
+                        << s.description() << " " << i << "," << j << "," << k;
+        if (!s.readsRows()) return;
+        std::vector<float> rows(dims.x * 2 * 2);
+        s.readRows(3, 2, 2, 4, rows.data());
+        for (std::size_t k = 0; k < 2; ++k)
+            for (std::size_t j = 0; j < 2; ++j)
+                for (std::size_t i = 0; i < dims.x; ++i)
+                    ASSERT_EQ(rows[(k * 2 + j) * dims.x + i], nrrdValue(i, j + 2, k + 3, c, t))
+                        << s.description() << " rows";
+    };
+    // Components interleaved (a voxel's samples side by side) and time points after the volume:
+    // every volume, of raw and gzip data.
+    const std::vector<NrrdAxis> ct{{'c', 3}, {'x', 7}, {'y', 6}, {'z', 5}, {'t', 2}};
+    for (const char* f : {"ct.nrrd", "ctg.nrrd"}) {
+        SCOPED_TRACE(f);
+        writeNrrdAxes(path(f), ct, "kinds: vector domain domain domain time\n",
+                      f == std::string("ct.nrrd") ? "raw" : "gzip");
+        for (std::size_t c = 0; c < 3; ++c)
+            for (std::size_t t = 0; t < 2; ++t) {
+                auto s = openNrrdSource(path(f), VolumeChoice{{}, c, t});
+                expectVolume(*s, d, c, t);
+                EXPECT_FALSE(s->readsRows());  // its voxels do not lie together
+                EXPECT_EQ(s->description(), "nrrd " + path(f) + " (component " + std::to_string(c) +
+                                                " of 3, time point " + std::to_string(t) +
+                                                " of 2)");
+            }
+        expectError([&] { openNrrdSource(path(f)); },
+                    std::string(f) +
+                        ": the file holds 3 components and 2 time points; choose one of each "
+                        "with --channel (0 to 2) and --frame (0 to 1)");
+        expectError(
+            [&] {
+                openNrrdSource(path(f), VolumeChoice{{}, 3, 0});
+            },
+            "holds 3 components, so no component 3 (--channel counts from 0)");
+        expectError(
+            [&] {
+                openNrrdSource(path(f), VolumeChoice{1, 0, 0});
+            },
+            "holds 1 series, so no series 1");
+    }
+    // Space directions tell the volume's axes (none for the others). Time points last in one raw
+    // file: the volume's voxels lie together, from the chosen one's first, and rows are read
+    // where they lie.
+    writeNrrdAxes(path("tl.nrrd"), {{'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
+                  "space: left-posterior-superior\nspace directions: (0.5,0,0) (0,0.5,0) (0,0,2) "
+                  "none\nkinds: space space space time\n",
+                  "raw");
+    for (std::size_t t = 0; t < 3; ++t) {
+        auto s = openNrrdSource(path("tl.nrrd"), VolumeChoice{{}, {}, t});
+        EXPECT_TRUE(s->readsRows());
+        expectVolume(*s, d, 0, t);
+        EXPECT_EQ(s->spacing(), (std::array<double, 3>{0.5, 0.5, 2}));
+        EXPECT_EQ(s->orientation().axes, (std::array<double, 9>{-1, 0, 0, 0, -1, 0, 0, 0, 1}));
+    }
+    // Split over detached files of a slice each, raw and gzip: a volume's are read in turn, and
+    // the files of the time points before it are not needed.
+    for (const char* enc : {"raw", "gzip"}) {
+        SCOPED_TRACE(enc);
+        const std::string f = path(std::string("parts_") + enc + ".nhdr");
+        writeNrrdAxes(f, {{'c', 2}, {'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
+                      "space: right-anterior-superior\nspace directions: none (0.5,0,0) "
+                      "(0,0.5,0) (0,0,2) none\nkinds: 2-vector space space space time\n",
+                      enc, 15, 3);
+        for (std::size_t t = 0; t < 3; ++t)
+            expectVolume(*openNrrdSource(f, VolumeChoice{{}, 1, t}), d, 1, t);
+        for (int i = 0; i < 10; ++i)
+            fs::resize_file(path(std::string("parts_") + enc + "." + std::to_string(i) + ".raw"),
+                            0);
+        expectVolume(*openNrrdSource(f, VolumeChoice{{}, 0, 2}), d, 0, 2);
+    }
+    // A list axis between y and z: each slice's rows where they lie, the other components'
+    // slices passed over (sought past in a raw file, decompressed in gzip).
+    for (const char* enc : {"raw", "gzip"}) {
+        const std::string f = path(std::string("mid_") + enc + ".nrrd");
+        writeNrrdAxes(f, {{'x', 7}, {'y', 6}, {'c', 4}, {'z', 5}},
+                      "kinds: domain domain list domain\n", enc);
+        for (std::size_t c : {0u, 3u})
+            expectVolume(*openNrrdSource(f, VolumeChoice{{}, c, {}}), d, c, 0);
+    }
+    // Axes of one sample are no choice: a 4D file of size 1 in its fourth, without kinds, is
+    // its volume.
+    writeNrrdAxes(path("one.nrrd"), {{'x', 7}, {'y', 6}, {'z', 5}, {'n', 1}}, "", "raw");
+    auto one = openNrrdSource(path("one.nrrd"));
+    expectVolume(*one, d, 0, 0);
+    EXPECT_EQ(one->description(), "nrrd " + path("one.nrrd"));
+    // So many components that a row is gathered in several spans of a MiB.
+    writeNrrdAxes(path("wide.nrrd"), {{'c', 100000}, {'x', 7}, {'y', 2}, {'z', 2}},
+                  "kinds: list domain domain domain\n", "raw");
+    expectVolume(*openNrrdSource(path("wide.nrrd"), VolumeChoice{{}, 99999, {}}), Dims{7, 2, 2},
+                 99999, 0);
+
+    // Where the data end, the volume and its slice are named.
+    fs::resize_file(path("ct.nrrd"), fs::file_size(path("ct.nrrd")) - (1260 - 3 * 252 - 10));
+    expectError(
+        [&] {
+            readWholeSource(*openNrrdSource(path("ct.nrrd"), VolumeChoice{{}, 0, 1}));
+        },
+        "ct.nrrd (component 0 of 3, time point 1 of 2): the data end in slice 3");
+    // Refused: axes that cannot be told apart, two axes of components, too few of space, and a
+    // NRRD of fewer than three axes.
+    writeNrrdAxes(path("amb.nrrd"), {{'x', 7}, {'y', 6}, {'c', 3}, {'z', 5}}, "", "raw");
+    expectError(
+        [&] {
+            openNrrdSource(path("amb.nrrd"), VolumeChoice{{}, 0, {}});
+        },
+        "amb.nrrd: axis 0 (size 7, no kind), axis 1 (size 6, no kind), axis 2 (size 3, "
+        "no kind) and axis 3 (size 5, no kind) of its 4 axes are of kind domain or space, "
+        "or of no kind; a volume has three axes of space (give each axis its kind, e.g. "
+        "kinds: vector domain domain domain)");
+    writeNrrdAxes(path("two.nrrd"), {{'c', 2}, {'x', 7}, {'y', 6}, {'z', 5}, {'n', 3}},
+                  "kinds: vector domain domain domain list\n", "raw");
+    expectError(
+        [&] {
+            openNrrdSource(path("two.nrrd"), VolumeChoice{{}, 0, {}});
+        },
+        "two.nrrd: axis 0 (size 2, kind vector) and axis 4 (size 3, kind list) each hold "
+        "components (--channel); a NRRD is read with at most one of each");
+    writeNrrdAxes(path("flat.nrrd"), {{'x', 7}, {'y', 6}, {'c', 3}, {'z', 5}},
+                  "space: right-anterior-superior\nspace directions: (1,0,0) (0,1,0) none none\n",
+                  "raw");
+    expectError(
+        [&] {
+            openNrrdSource(path("flat.nrrd"), VolumeChoice{{}, 0, 0});
+        },
+        "flat.nrrd: axis 0 (size 7, no kind) and axis 1 (size 6, no kind) of its 4 axes "
+        "have a space direction; a volume has three axes of space (give the others the "
+        "space direction none)");
+    writeNrrdAxes(path("image.nrrd"), {{'x', 7}, {'y', 6}}, "", "raw");
+    expectError([&] { openNrrdSource(path("image.nrrd")); },
+                "image.nrrd: expected a volume (3 axes of space, and perhaps vector or time "
+                "axes), got dimension 2");
+}
+
 TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)
 {
     const Dims d{6, 5, 4};
@@ -1881,10 +2093,10 @@ TEST_F(SourceTest, TiffChannelsFramesAndSeriesAreChosen)
                       "is a folder of TIFF slices, one a file");
     expectError(
         [&] {
-            openSourceFile(path("x.nrrd"), {}, VolumeChoice{{}, 1, {}});
+            openSourceFile(path("x.vdb"), "density", VolumeChoice{{}, 1, {}});
         },
-        "x.nrrd: is a NRRD file; series, channels and frames are chosen in TIFF and NIfTI "
-        "files only");
+        "x.vdb: is an OpenVDB file; series, channels and frames are chosen in TIFF, NIfTI and "
+        "NRRD files only");
 }
 
 /// How writeSamplePages lays its pages out.

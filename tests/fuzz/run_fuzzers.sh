@@ -60,6 +60,11 @@ printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n\0\1
   printf 'XX\0\1\2\3\4\5\6\7\0\1\2\3\4\5\6\7' | gzip -c; } > "$OUT/seeds/nrrd/gzip-skip"
 printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\nbyte skip: 1\ndata file: LIST 2\n/dev/null\n/dev/null\n' > "$OUT/seeds/nrrd/parts"
 printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: p%%03d.raw 1 2 1 2\n' > "$OUT/seeds/nrrd/format"
+# Vector components interleaved and time points last (5D, the last byte choosing component 1 at
+# time point 1), and a list axis between y and z, gzipped, told apart by space directions.
+printf 'NRRD0004\ntype: uint8\ndimension: 5\nsizes: 2 2 2 2 2\nkinds: vector domain domain domain time\nencoding: raw\n\n\0\1\2\3\4\5\6\7\10\11\12\13\14\15\16\17\20\21\22\23\24\25\26\27\30\31\32\33\34\35\36\21' > "$OUT/seeds/nrrd/vector-time"
+{ printf 'NRRD0004\ntype: int16\ndimension: 4\nsizes: 2 2 3 2\nspace: left-posterior-superior\nspace directions: (1,0,0) (0,1,0) none (0,0,2)\nkinds: space space list space\nencoding: gzip\nendian: little\n\n'
+  head -c 48 /dev/zero | gzip -c; } > "$OUT/seeds/nrrd/list-between"
 # Valid small NIfTI-1 files (single .nii: 348-byte header, 4 bytes of extension flag, data) of
 # each datatype read, one with an sform and scaling, and minimal TIFFs (one and two pages, 8 and
 # 16 bits, uncompressed strips), so that the fuzzers start inside the readers' parsing rather than

@@ -120,10 +120,11 @@ printf 'NRRD0004\ntype: ushort\ndimension: 3\nsizes: 16 12 10\nencoding: raw\nen
 expect_error raw-flags-for-nrrd "--type, --offset: apply to raw files only; $T/v.nhdr is a NRRD file, which gives" convert "$T/v.nhdr" --type f32 --offset 4 -o "$T/out.bcs"
 expect_error raw-flags-for-generator "--dims: applies to raw files only, not to --generate" convert --generate ramp:8 --dims 8 8 8 -o "$T/out.bcs"
 expect_error grid-for-raw "--grid: applies to .vdb sources only" convert "$T/v.raw" --dims 16 12 10 --type u16 --grid density -o "$T/out.bcs"
-expect_error channel-for-nrrd "--channel, --frame: apply to TIFF and NIfTI files only; $T/v.nhdr is a NRRD file" convert "$T/v.nhdr" --channel 1 --frame 0 -o "$T/out.bcs"
-expect_error series-for-generator "--series: applies to TIFF and NIfTI files only" convert --generate ramp:8 --series 1 -o "$T/out.bcs"
+expect_error channel-for-3d-nrrd "$T/v.nhdr: the file holds 1 component, so no component 1 (--channel counts from 0)" convert "$T/v.nhdr" --channel 1 --frame 0 -o "$T/out.bcs"
+expect_error channel-for-raw "--channel: applies to TIFF, NIfTI and NRRD files only; $T/v.raw is a raw file" convert "$T/v.raw" --dims 16 12 10 --type u16 --channel 0 -o "$T/out.bcs"
+expect_error series-for-generator "--series: applies to TIFF, NIfTI and NRRD files only" convert --generate ramp:8 --series 1 -o "$T/out.bcs"
 mkdir -p "$T/slices"
-expect_error frame-for-folder "--frame: applies to TIFF and NIfTI files only; $T/slices is a folder of TIFF slices, whose files are its slices" convert "$T/slices" --frame 0 -o "$T/out.bcs"
+expect_error frame-for-folder "--frame: applies to TIFF, NIfTI and NRRD files only; $T/slices is a folder of TIFF slices, whose files are its slices" convert "$T/slices" --frame 0 -o "$T/out.bcs"
 # RGB slices: --channel converts one sample of the pixels (red 10 + x, green 100 + y, blue
 # 200 + z), of a multi-page file and of a folder of slices.
 mkdir -p "$T/rgb"
@@ -161,6 +162,26 @@ assert d['value_range'] == [100.0, 108.0], d['value_range']
 assert d['source'].endswith('(channel 1 of 3)'), d['source']"; then
         ok "rgb-channel-$src"; else bad "rgb-channel-$src"; fi
 done
+# A NRRD vector field over time: components interleaved, time points last (value 10 c + 100 t
+# + x); --channel and --frame convert one volume.
+/usr/bin/python3 - "$T" <<'PY'
+import sys
+c_n, x_n, y_n, z_n, t_n = 3, 6, 5, 4, 2
+data = bytes(10 * c + 100 * t + x for t in range(t_n) for z in range(z_n) for y in range(y_n)
+             for x in range(x_n) for c in range(c_n))
+head = ("NRRD0004\ntype: uint8\ndimension: 5\nsizes: %d %d %d %d %d\n"
+        "kinds: 3-vector domain domain domain time\nencoding: raw\n\n" % (c_n, x_n, y_n, z_n, t_n))
+open(sys.argv[1] + "/flow.nrrd", "wb").write(head.encode() + data)
+PY
+expect_error nrrd-needs-choice "flow.nrrd: the file holds 3 components and 2 time points; choose one of each with --channel (0 to 2) and --frame (0 to 1)" convert "$T/flow.nrrd" -o "$T/out.bcs"
+if "$BIN" convert "$T/flow.nrrd" --channel 2 --frame 1 -o "$T/flow.bcs" --force --no-progress > /dev/null &&
+   "$BIN" info "$T/flow.bcs" --json | /usr/bin/python3 -c "
+import json, sys
+d = json.load(sys.stdin)
+assert d['value_range'] == [120.0, 125.0], d['value_range']
+assert d['dims'] == [6, 5, 4], d['dims']
+assert d['source'].endswith('(component 2 of 3, time point 1 of 2)'), d['source']"; then
+    ok nrrd-vector-time-point; else bad nrrd-vector-time-point; fi
 expect_error negative-channel "--channel: expected a whole number (0 or more), got '-1'" convert "$T/v.nhdr" --channel -1 -o "$T/out.bcs"
 if "$BIN" convert "$T/v.nhdr" -o "$T/nhdr.bcs" --no-progress > /dev/null && "$BIN" info "$T/nhdr.bcs" | grep -q '^16x12x10 u16'; then
     ok nrrd-without-raw-flags; else bad nrrd-without-raw-flags; fi
