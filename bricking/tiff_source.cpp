@@ -13,6 +13,7 @@
 #include <tiffio.h>
 
 #include <sys/resource.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <array>
@@ -87,6 +88,56 @@ void quietTiff(const char*, const char*, va_list) {}
 /// The most bytes a row or a tile of a page may hold (256 MiB: a row of 22 million RGB pixels
 /// of 32-bit samples).
 constexpr std::uint64_t kUnitBytes = std::uint64_t(1) << 28;
+
+/// The most bytes @p stored bytes of a strip or tile compressed with @p compression decode to:
+/// as many for uncompressed data, and the formats' own bounds for PackBits (a run of 128 bytes
+/// from 2), Deflate (1032:1, zlib's figure) and LZW (a code of at least 9 bits stands for at most
+/// 4096 bytes); 0, no bound, for the others.
+std::uint64_t mostDecoded(std::uint16_t compression, std::uint64_t stored)
+{
+    switch (compression) {
+        case COMPRESSION_NONE:
+            return stored;
+        case COMPRESSION_PACKBITS:
+            return stored * 64 + 128;
+        case COMPRESSION_ADOBE_DEFLATE:
+        case COMPRESSION_DEFLATE:
+            return stored * 1032;
+        case COMPRESSION_LZW:
+            return stored * (4096 * 8 / 9) + 4096;
+        default:
+            return 0;
+    }
+}
+
+/// Refuses strip or tile @p index (@p what) of @p tif before a buffer is made for the @p decoded
+/// bytes it must hold, where its stored bytes cannot decode to them: a few header bytes that
+/// claim a tile of hundreds of megabytes.
+void checkStored(TIFF* tif, const std::string& where, const char* what, std::uint32_t index,
+                 std::uint64_t decoded)
+{
+    std::uint16_t compression = COMPRESSION_NONE;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+    int error = 0, offsetError = 0;
+    const std::uint64_t stored = TIFFGetStrileByteCountWithErr(tif, index, &error);
+    const std::uint64_t offset = TIFFGetStrileOffsetWithErr(tif, index, &offsetError);
+    struct stat st {};
+    if (error == 0 && offsetError == 0 && ::fstat(TIFFFileno(tif), &st) == 0 &&
+        (offset > std::uint64_t(st.st_size) || stored > std::uint64_t(st.st_size) - offset))
+        throw FormatError(where + ": " + what + " " + std::to_string(index) + " lies at bytes " +
+                          std::to_string(offset) + " to " + std::to_string(offset + stored) +
+                          ", beyond the file's " + std::to_string(st.st_size));
+    const std::uint64_t most = mostDecoded(compression, stored);
+    if (error == 0 && (most == 0 || most >= decoded)) return;
+    throw FormatError(
+        where + ": " + what + " " + std::to_string(index) + " is stored in " +
+        std::to_string(stored) + " bytes, too few for the " + std::to_string(decoded) +
+        " bytes it holds" +
+        (compression == COMPRESSION_NONE
+             ? std::string(" uncompressed")
+             : " (its compression, " + std::to_string(compression) + ", expands them " +
+                   std::to_string(most / std::max<std::uint64_t>(1, stored)) + " times at most)"));
+}
 
 /// Where the directory after the one at @p offset of @p tif (file @p path) lies, as the file
 /// says (0: there is none); libtiff stops at one it cannot read, or has read before, and says
@@ -351,6 +402,10 @@ public:
                                   " bytes, decoded whole for a band of "
                                   "its rows (expected at most " +
                                   std::to_string(4 * kUnitBytes) + " bytes a strip)");
+            const std::size_t firstRows = std::min<std::size_t>(rps, mDims.y - y0 / rps * rps);
+            checkStored(tif, where, "strip",
+                        TIFFComputeStrip(tif, std::uint32_t(y0 / rps * rps), plane),
+                        std::uint64_t(firstRows) * row);
             mRow.resize(std::size_t(rps) * row);
             for (std::size_t first = y0 / rps * rps; first < y1; first += rps) {
                 const std::size_t rows = std::min<std::size_t>(rps, mDims.y - first);
@@ -397,6 +452,8 @@ private:
             throw FormatError(where + ": tiles of " + std::to_string(tw) + "x" +
                               std::to_string(th) + " of " + std::to_string(TIFFTileSize(tif)) +
                               " bytes (expected " + std::to_string(tileBytes) + ")");
+        checkStored(tif, where, "tile",
+                    TIFFComputeTile(tif, 0, std::uint32_t(y0 / th * th), 0, plane), tileBytes);
         mTiles.resize(tileBytes);
         for (std::size_t top = y0 / th * th; top < y1; top += th)
             for (std::size_t left = 0; left < width; left += tw) {

@@ -2378,6 +2378,96 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
                       "full-resolution samples, or JPEG compression)");
 }
 
+/// An 8-bit page of @p w x @p h, compressed with @p compression, of raw strips (rows a strip, or
+/// tiles of @p tile a side where not 0) of the bytes @p raw gives each: what a damaged file holds.
+void writeRawUnits(const std::string& file, std::uint32_t w, std::uint32_t h, std::uint32_t rows,
+                   std::uint32_t tile, std::uint16_t compression,
+                   const std::function<std::vector<std::uint8_t>(std::uint32_t)>& raw)
+{
+    TIFF* t = TIFFOpen(file.c_str(), "w");
+    ASSERT_NE(t, nullptr);
+    TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+    TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 8);
+    TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
+    TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
+    if (tile) {
+        TIFFSetField(t, TIFFTAG_TILEWIDTH, tile);
+        TIFFSetField(t, TIFFTAG_TILELENGTH, tile);
+    } else {
+        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, rows);
+    }
+    const std::uint32_t units = tile ? TIFFNumberOfTiles(t) : TIFFNumberOfStrips(t);
+    for (std::uint32_t u = 0; u < units; ++u) {
+        std::vector<std::uint8_t> bytes = raw(u);
+        if (tile)
+            TIFFWriteRawTile(t, u, bytes.data(), tmsize_t(bytes.size()));
+        else
+            TIFFWriteRawStrip(t, u, bytes.data(), tmsize_t(bytes.size()));
+    }
+    TIFFWriteDirectory(t);
+    TIFFClose(t);
+}
+
+TEST_F(SourceTest, TiffUnitsLargerThanTheirStoredBytesAreRefused)
+{
+    // Before a buffer is made for a tile or a strip, its stored bytes must lie in the file and
+    // be able to decode to it: a damaged file of 180 bytes claimed tiles of 845 MB (found by the
+    // TIFF fuzzer).
+    auto filled = [](std::size_t n) {
+        return [n](std::uint32_t) { return std::vector<std::uint8_t>(n, 7); };
+    };
+    auto readAll = [&](const std::string& f) { return readWholeSource(*openTiffSource(path(f))); };
+    writeRawUnits(path("tiles.tif"), 32, 32, 0, 16, COMPRESSION_NONE, filled(256));
+    EXPECT_EQ(readAll("tiles.tif").value(31, 31, 0), 7.0f);
+    writeRawUnits(path("short.tif"), 32, 32, 0, 16, COMPRESSION_NONE,
+                  [](std::uint32_t u) { return std::vector<std::uint8_t>(u == 0 ? 10 : 256, 7); });
+    expectError(
+        [&] { readAll("short.tif"); },
+        "short.tif page 0: tile 0 is stored in 10 bytes, too few for the 256 bytes it holds "
+        "uncompressed");
+    // The offset of tile 0, moved past the end of the file.
+    {
+        std::fstream f(path("tiles.tif"), std::ios::in | std::ios::out | std::ios::binary);
+        std::uint32_t ifd = 0, array = 0;
+        std::uint16_t entries = 0;
+        f.seekg(4).read(reinterpret_cast<char*>(&ifd), 4);
+        f.seekg(ifd).read(reinterpret_cast<char*>(&entries), 2);
+        for (std::uint16_t e = 0; e < entries; ++e) {
+            std::uint16_t tag = 0;
+            f.seekg(ifd + 2 + 12 * e).read(reinterpret_cast<char*>(&tag), 2);
+            if (tag == TIFFTAG_TILEOFFSETS)
+                f.seekg(ifd + 2 + 12 * e + 8).read(reinterpret_cast<char*>(&array), 4);
+        }
+        ASSERT_NE(array, 0u);
+        const std::uint32_t far = 1u << 30;
+        f.seekp(array).write(reinterpret_cast<const char*>(&far), 4);
+    }
+    expectError([&] { readAll("tiles.tif"); },
+                "tiles.tif page 0: tile 0 lies at bytes 1073741824 to 1073742080, beyond the "
+                "file's " +
+                    std::to_string(fs::file_size(path("tiles.tif"))));
+    // Deflate: a strip of 16 rows of 4096 bytes decoded whole for a band, from 4 bytes (at most
+    // 4128), is refused; from zlib's own 64 KiB of zeros (some 80 bytes), read.
+    writeRawUnits(path("deflate.tif"), 4096, 32, 16, 0, COMPRESSION_ADOBE_DEFLATE, filled(4));
+    std::vector<float> rows(4096 * 8);
+    expectError([&] { openTiffSource(path("deflate.tif"))->readRows(0, 1, 16, 24, rows.data()); },
+                "deflate.tif page 0: strip 1 is stored in 4 bytes, too few for the 65536 bytes it "
+                "holds (its compression, 8, expands them 1032 times at most)");
+    writeRawUnits(path("zeros.tif"), 4096, 32, 16, 0, COMPRESSION_ADOBE_DEFLATE, [](std::uint32_t) {
+        std::vector<std::uint8_t> zeros(65536, 0), out(compressBound(65536));
+        uLongf n = uLongf(out.size());
+        compress2(out.data(), &n, zeros.data(), uLong(zeros.size()), 9);
+        out.resize(n);
+        return out;
+    });
+    auto zeros = openTiffSource(path("zeros.tif"));
+    ASSERT_TRUE(zeros->readsRows());
+    zeros->readRows(0, 1, 16, 24, rows.data());
+    EXPECT_EQ(*std::max_element(rows.begin(), rows.end()), 0.0f);
+}
+
 TEST_F(SourceTest, TiffSetsOfManyFilesAndHostileSampleCounts)
 {
     using Pages = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
