@@ -14,6 +14,8 @@
 
 #include <teem/nrrd.h>
 
+#include <sys/stat.h>
+
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
@@ -97,17 +99,31 @@ public:
     std::vector<SourceWarning> warnings() const override { return mWarnings; }
 
     /// Rows are read where they lie in one plain data file whose samples are exact floats (a
-    /// band's apron rows are read twice, so no loss may be counted twice) and where the volume's
-    /// voxels lie together (its stream starts at its first).
+    /// band's apron rows are read twice, so no loss may be counted twice): where the volume's
+    /// voxels lie together, a slice's rows at once, else each row gathered as readSlab does.
     bool readsRows() const override
     {
-        return mParts.empty() && mStream && mStream->seekable() && detail::exactInFloat(mType) &&
-               contiguous();
+        return mParts.empty() && mStream && mStream->seekable() && detail::exactInFloat(mType);
     }
     void readRows(std::size_t z0, std::size_t count, std::size_t y0, std::size_t y1,
                   float* out) override
     {
-        detail::readRowsAt(*mStream, mType, mSwap, mDims, z0, count, y0, y1, mBuf, out, mLoss);
+        if (contiguous()) {
+            detail::readRowsAt(*mStream, mType, mSwap, mDims, z0, count, y0, y1, mBuf, out, mLoss);
+            return;
+        }
+        const std::size_t nx = mDims.x;
+        mBuf.resize(nx * mSize);
+        for (std::size_t k = 0; k < count; ++k)
+            for (std::size_t y = y0; y < y1; ++y) {
+                // The stream starts at the volume's first voxel.
+                gatherRow(offsetOf(y, z0 + k), mBuf.data(),
+                          [this](std::uint64_t at, std::uint8_t* to, std::size_t n) {
+                              mStream->readAt(at - mVolumeStart, to, n);
+                          });
+                detail::toFloat(mType, mSwap, mBuf.data(), nx,
+                                out + (k * (y1 - y0) + (y - y0)) * nx, mLoss);
+            }
     }
 
     void readSlab(std::size_t z0, std::size_t count, float* out) override
@@ -161,7 +177,7 @@ private:
         for (int a = 0; a < 3; ++a) {
             const unsigned axis = mAxes[std::size_t(a)];  // the NRRD's axis
             const NrrdAxisInfo& ax = nrrd->axis[axis];
-            if (nrrd->spaceDim == 3) {
+            if (directions(nrrd)) {
                 double len = std::sqrt(ax.spaceDirection[0] * ax.spaceDirection[0] + ax.spaceDirection[1] * ax.spaceDirection[1] +
                                        ax.spaceDirection[2] * ax.spaceDirection[2]);
                 if (len > 0 && std::isfinite(len)) {
@@ -210,8 +226,7 @@ private:
         // that differ. Other spaces (scanner-xyz, 3D-right-handed, ...) name no anatomical frame
         // and are kept as they are.
         bool flip[3] = {false, false, false};
-        switch (nrrd->spaceDim == 3 ? nrrd->space
-                                    : nrrdSpaceUnknown) {  // only directions read above
+        switch (directions(nrrd) ? nrrd->space : nrrdSpaceUnknown) {  // only directions read above
             case nrrdSpaceLeftPosteriorSuperior:
             case nrrdSpaceLeftPosteriorSuperiorTime:
                 flip[0] = flip[1] = true;
@@ -234,19 +249,46 @@ private:
         detail::completeAxes(mOrientation.axes, directed);
     }
 
+    /// Whether the space directions place the axes in 3D: a space of 3 dimensions, or of 4 (an
+    /// anatomical or scanner space with time, or a space dimension of 4 as ITK writes for 4D
+    /// images), whose fourth component is time's.
+    static bool directions(const Nrrd* nrrd) { return nrrd->spaceDim == 3 || nrrd->spaceDim == 4; }
+
     /// The role of NRRD axis @p i of a file of more than three: with space directions, the axes
-    /// that have one are the volume's; without, those of kind domain, space or none given. Of
-    /// the others, time and domain axes are time axes, every other kind (vector, list, colour,
-    /// tensor, ...) holds components.
-    static AxisRole roleOf(const Nrrd* nrrd, unsigned i, bool byDirection)
+    /// that have one in space are the volume's (one in time only, of a space of 4 dimensions, is
+    /// a time axis); without, those of kind domain or space, or of no kind. Of the others, time
+    /// and domain axes are time axes, every other kind (vector, list, colour, tensor, ...), or
+    /// none, holds components. @throw FormatError where a direction and a kind disagree (a vector
+    /// axis with a direction in space, a space axis without one).
+    AxisRole roleOf(const Nrrd* nrrd, unsigned i, bool byDirection) const
     {
         const NrrdAxisInfo& ax = nrrd->axis[i];
-        const bool space = byDirection ? !std::isnan(ax.spaceDirection[0])
-                                       : ax.kind == nrrdKindUnknown || ax.kind == nrrdKindDomain ||
-                                             ax.kind == nrrdKindSpace;
-        if (space) return AxisRole::Space;
-        return ax.kind == nrrdKindTime || ax.kind == nrrdKindDomain ? AxisRole::Time
-                                                                    : AxisRole::Component;
+        const int kind = ax.kind;
+        const AxisRole byKind =
+            kind == nrrdKindUnknown || kind == nrrdKindDomain || kind == nrrdKindSpace
+                ? AxisRole::Space
+            : kind == nrrdKindTime ? AxisRole::Time
+                                   : AxisRole::Component;
+        if (!byDirection) return byKind;
+        const double* d = ax.spaceDirection;
+        if (std::isnan(d[0])) {
+            if (kind == nrrdKindSpace)
+                throw FormatError(mPath + ": " + axisText(nrrd, i) +
+                                  " has no space direction (none), yet its kind is space");
+            return kind == nrrdKindDomain || kind == nrrdKindTime ? AxisRole::Time
+                                                                  : AxisRole::Component;
+        }
+        const bool inTime = nrrd->spaceDim == 4 && d[0] == 0 && d[1] == 0 && d[2] == 0;
+        const AxisRole role = inTime ? AxisRole::Time : AxisRole::Space;
+        const bool agree = kind == nrrdKindUnknown || kind == nrrdKindDomain || byKind == role;
+        if (!agree)
+            throw FormatError(mPath + ": " + axisText(nrrd, i) + " has a space direction " +
+                              (inTime ? "in time" : "in space") + ", yet its kind says " +
+                              (byKind == AxisRole::Component ? "it holds components"
+                               : byKind == AxisRole::Time    ? "it is of time"
+                                                             : "it is of space") +
+                              " (the header contradicts itself)");
+        return role;
     }
 
     /// "axis 0 (size 3, kind vector)", for messages.
@@ -284,7 +326,7 @@ private:
             space = {0, 1, 2};
         } else {
             bool byDirection = false;
-            for (unsigned i = 0; i < dim && nrrd->spaceDim > 0; ++i)
+            for (unsigned i = 0; i < dim && directions(nrrd); ++i)
                 byDirection = byDirection || !std::isnan(nrrd->axis[i].spaceDirection[0]);
             for (unsigned i = 0; i < dim; ++i) {
                 const AxisRole role = roleOf(nrrd, i, byDirection);
@@ -602,7 +644,8 @@ private:
     {
         const Part& part = mParts.at(i);
         const std::string name = part.path + " (data file " + std::to_string(i + 1) + " of " +
-                                 std::to_string(mParts.size()) + " of " + mPath + ")";
+                                 std::to_string(mParts.size()) + " of " + mPath +
+                                 (mChosen.empty() ? "" : ", " + mChosen.substr(2)) + ")";
         std::FILE* f = std::fopen(part.path.c_str(), "rb");
         if (!f) throw IoError(name + ": cannot open: " + std::strerror(errno));
         for (unsigned line = 0; line < mLineSkip;) {  // lines end as in Teem: LF, CR LF, CR
@@ -638,20 +681,41 @@ private:
                      std::uint64_t bytes, long gzipSkip, std::uint64_t from)
     {
         const std::uint64_t lead = from - first;
-        if (!mGzip && lead > 0 && fseeko(file, off_t(lead), SEEK_CUR) != 0) {
-            std::fclose(file);
-            throw FormatError(name + ": cannot seek to byte " + std::to_string(lead) +
-                              " of its data (" + std::strerror(errno) + ")");
+        if (!mGzip && lead > 0) {
+            // As gzip data say where they end within the bytes skipped, so does a plain file.
+            struct stat st {};
+            const off_t at = ftello(file);
+            const bool shorter = at >= 0 && ::fstat(fileno(file), &st) == 0 &&
+                                 S_ISREG(st.st_mode) && st.st_size >= at &&
+                                 std::uint64_t(st.st_size - at) < lead;
+            const int code = shorter || fseeko(file, off_t(lead), SEEK_CUR) == 0 ? 0 : errno;
+            if (shorter || code) {
+                std::fclose(file);
+                throw FormatError(name + ": " +
+                                  (shorter ? "the data end within the " + std::to_string(lead) +
+                                                 " bytes to skip before the voxels (" +
+                                                 std::to_string(st.st_size - at) + " found)"
+                                           : "cannot seek to byte " + std::to_string(lead) +
+                                                 " of its data (" + std::strerror(code) + ")"));
+            }
         }
         // Where the data end, the slice of the volume is told: the volume's slices lie
-        // mStride[2] samples apart from its first voxel on.
+        // mStride[2] samples apart from its first voxel on. The bytes expected of the file are
+        // those up to the volume's last voxel.
+        const std::uint64_t needed = std::min(first + bytes, volumeEnd()) - from;
         mStream = std::make_unique<detail::VoxelStream>(
             file, mGzip, name,
-            detail::VoxelStream::Layout{bytes - lead, mStride[2] * mSize, from - mVolumeStart});
+            detail::VoxelStream::Layout{needed, mStride[2] * mSize, from - mVolumeStart});
         if (gzipSkip > 0) mStream->skip(std::uint64_t(gzipSkip));
         if (mGzip && lead > 0) mStream->skip(lead);
         mPos = from;
         mStreamEnd = first + bytes;
+    }
+
+    /// The data byte after the volume's last voxel.
+    std::uint64_t volumeEnd() const
+    {
+        return offsetOf(mDims.y - 1, mDims.z - 1) + ((mDims.x - 1) * mStride[0] + 1) * mSize;
     }
 
     /// Whether the volume's voxels lie together in the data (x, y and z its first three axes).
@@ -695,15 +759,16 @@ private:
         }
     }
 
-    /// The row of x samples from data byte @p start to @p dst: read whole where the samples lie
-    /// side by side, else in spans of at most kGatherBytes (a voxel's other components lie
-    /// between its samples), each sample taken from its span.
-    void readRow(std::uint64_t start, std::uint8_t* dst)
+    /// The row of x samples from data byte @p start to @p dst, read by @p read(at, out, n) (n
+    /// bytes from data byte at): whole where the samples lie side by side, else in spans of at
+    /// most kGatherBytes (a voxel's other components lie between its samples), each sample taken
+    /// from its span.
+    template <typename Read>
+    void gatherRow(std::uint64_t start, std::uint8_t* dst, Read&& read)
     {
         const std::size_t nx = mDims.x;
         if (mStride[0] == 1) {
-            moveTo(start);
-            readBytes(dst, nx * mSize);
+            read(start, dst, nx * mSize);
             return;
         }
         constexpr std::uint64_t kGatherBytes = 1u << 20;
@@ -713,12 +778,20 @@ private:
             const std::size_t k = std::min(perSpan, nx - x);
             const std::size_t span = std::size_t((k - 1) * step) + mSize;
             mRow.resize(span);
-            moveTo(start + x * step);
-            readBytes(mRow.data(), span);
+            read(start + x * step, mRow.data(), span);
             for (std::size_t i = 0; i < k; ++i)
                 std::memcpy(dst + (x + i) * mSize, mRow.data() + i * step, mSize);
             x += k;
         }
+    }
+
+    /// The row from data byte @p start, read on from where the data stand.
+    void readRow(std::uint64_t start, std::uint8_t* dst)
+    {
+        gatherRow(start, dst, [this](std::uint64_t at, std::uint8_t* out, std::size_t n) {
+            moveTo(at);
+            readBytes(out, n);
+        });
     }
 
     struct Part {

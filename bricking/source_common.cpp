@@ -2,6 +2,7 @@
 #include "bricking/source_common.h"
 
 #include "core/error.h"
+#include "core/interrupt.h"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -199,7 +200,8 @@ std::size_t VoxelStream::readSome(std::uint8_t* out, std::size_t bytes)
 void VoxelStream::skip(std::uint64_t bytes)
 {
     std::vector<std::uint8_t> scratch(std::size_t(std::min<std::uint64_t>(bytes, 1u << 16)));
-    for (std::uint64_t left = bytes; left > 0;) {
+    for (std::uint64_t left = bytes, round = 0; left > 0; ++round) {
+        if (round % 256 == 255) checkInterrupt();  // every 16 MiB
         const std::size_t want = std::size_t(std::min<std::uint64_t>(left, scratch.size()));
         const std::size_t got = readSome(scratch.data(), want);
         left -= got;
@@ -228,7 +230,7 @@ void VoxelStream::readAt(std::uint64_t at, void* out, std::size_t bytes)
                 ::fstat(fileno(mFile), &st) == 0 && st.st_size > mStart
                     ? std::min<std::uint64_t>(std::uint64_t(st.st_size - mStart), at + got)
                     : 0;
-            throw endOfData(found);
+            throw endOfData(found, found);
         }
         got += std::size_t(n);
     }
@@ -286,13 +288,22 @@ void VoxelStream::read(void* out, std::size_t bytes)
 {
     const std::size_t got = readSome(static_cast<std::uint8_t*>(out), bytes);
     mConsumed += got;
-    if (got < bytes) throw endOfData(mConsumed);
+    if (got < bytes) throw endOfData(mConsumed, mConsumed);
 }
 
 void VoxelStream::pass(std::uint64_t bytes)
 {
     constexpr std::uint64_t kReadThrough = 1u << 16;  // below this a seek costs more than reading
+    const std::uint64_t wanted = mConsumed + bytes;
     if (mSeekable && bytes > kReadThrough) {
+        // A seek beyond the end succeeds: the file's length tells where the data end.
+        struct stat st {};
+        const off_t at = ftello(mFile);
+        if (at >= 0 && ::fstat(fileno(mFile), &st) == 0 && st.st_size >= at &&
+            std::uint64_t(st.st_size - at) < bytes) {
+            mConsumed += std::uint64_t(st.st_size - at);
+            throw endOfData(mConsumed, wanted);
+        }
         if (fseeko(mFile, off_t(bytes), SEEK_CUR) != 0)
             throw FormatError(mName + ": cannot seek (" + std::strerror(errno) + ") past " +
                               std::to_string(bytes) + " bytes at byte " +
@@ -301,19 +312,20 @@ void VoxelStream::pass(std::uint64_t bytes)
         return;
     }
     std::uint8_t scratch[4096];
-    for (std::uint64_t left = bytes; left > 0;) {
+    for (std::uint64_t left = bytes, round = 0; left > 0; ++round) {
+        if (round % 4096 == 4095) checkInterrupt();  // every 16 MiB
         const std::size_t want = std::size_t(std::min<std::uint64_t>(left, sizeof scratch));
         const std::size_t got = readSome(scratch, want);
         mConsumed += got;
         left -= got;
-        if (got < want) throw endOfData(mConsumed);
+        if (got < want) throw endOfData(mConsumed, wanted);
     }
 }
 
-FormatError VoxelStream::endOfData(std::uint64_t found) const
+FormatError VoxelStream::endOfData(std::uint64_t found, std::uint64_t wanted) const
 {
     const std::uint64_t slice =
-        (mLayout.firstByte + found) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
+        (mLayout.firstByte + wanted) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
     return FormatError(mName + ": the data end in slice " + std::to_string(slice) + " (" +
                        std::to_string(found) + " of the " + std::to_string(mLayout.bytes) +
                        " bytes of voxels expected" + (mGz ? " after decompression" : "") +

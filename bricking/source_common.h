@@ -79,9 +79,9 @@ public:
     /// @p bytes remain, or what zlib or the system said when the data cannot be read.
     void read(void* out, std::size_t bytes);
     /// Steps over @p bytes of voxels that are not wanted (they count as read): small gaps are
-    /// read through, larger ones in a plain file sought past. Where the data end within them,
-    /// the next read says so.
-    /// @throw FormatError as read does.
+    /// read through, larger ones in a plain file sought past.
+    /// @throw FormatError as read does, naming the slice of the voxel after the gap where the
+    /// data end within it; Interrupted where an interrupt is asked for while a long gap is read.
     void pass(std::uint64_t bytes);
     /// The voxel bytes read (or passed) so far.
     std::uint64_t consumed() const { return mConsumed; }
@@ -93,8 +93,9 @@ public:
     void readAt(std::uint64_t at, void* out, std::size_t bytes);
 
 private:
-    /// The error for data that end after @p found voxel bytes: the slice where they end.
-    FormatError endOfData(std::uint64_t found) const;
+    /// The error for data that end after @p found voxel bytes, where byte @p wanted (no less) was
+    /// to be read: the slice it lies in.
+    FormatError endOfData(std::uint64_t found, std::uint64_t wanted) const;
     /// Up to @p bytes into @p out; fewer only at the end of the data.
     std::size_t readSome(std::uint8_t* out, std::size_t bytes);
 

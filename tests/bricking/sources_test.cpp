@@ -413,12 +413,17 @@ TEST_F(SourceTest, NrrdVectorAndTimeAxesAreChosen)
                     ASSERT_EQ(whole.value(i, j, k), nrrdValue(i, j, k, c, t))
                         << s.description() << " " << i << "," << j << "," << k;
         if (!s.readsRows()) return;
-        std::vector<float> rows(dims.x * 2 * 2);
-        s.readRows(3, 2, 2, 4, rows.data());
-        for (std::size_t k = 0; k < 2; ++k)
-            for (std::size_t j = 0; j < 2; ++j)
+        // Two rows (from y 2) of two slices (from z 3), or what the volume has.
+        const std::size_t z0 = std::min<std::size_t>(3, dims.z - 1),
+                          y0 = std::min<std::size_t>(2, dims.y - 1);
+        const std::size_t nz = std::min<std::size_t>(2, dims.z - z0),
+                          ny = std::min<std::size_t>(2, dims.y - y0);
+        std::vector<float> rows(dims.x * ny * nz);
+        s.readRows(z0, nz, y0, y0 + ny, rows.data());
+        for (std::size_t k = 0; k < nz; ++k)
+            for (std::size_t j = 0; j < ny; ++j)
                 for (std::size_t i = 0; i < dims.x; ++i)
-                    ASSERT_EQ(rows[(k * 2 + j) * dims.x + i], nrrdValue(i, j + 2, k + 3, c, t))
+                    ASSERT_EQ(rows[(k * ny + j) * dims.x + i], nrrdValue(i, j + y0, k + z0, c, t))
                         << s.description() << " rows";
     };
     // Components interleaved (a voxel's samples side by side) and time points after the volume:
@@ -432,7 +437,9 @@ TEST_F(SourceTest, NrrdVectorAndTimeAxesAreChosen)
             for (std::size_t t = 0; t < 2; ++t) {
                 auto s = openNrrdSource(path(f), VolumeChoice{{}, c, t});
                 expectVolume(*s, d, c, t);
-                EXPECT_FALSE(s->readsRows());  // its voxels do not lie together
+                // Rows are gathered where they lie in a plain file (the bands' path, tested by
+                // expectVolume), read in order from gzip.
+                EXPECT_EQ(s->readsRows(), f == std::string("ct.nrrd"));
                 EXPECT_EQ(s->description(), "nrrd " + path(f) + " (component " + std::to_string(c) +
                                                 " of 3, time point " + std::to_string(t) +
                                                 " of 2)");
@@ -543,6 +550,95 @@ TEST_F(SourceTest, NrrdVectorAndTimeAxesAreChosen)
     expectError([&] { openNrrdSource(path("image.nrrd")); },
                 "image.nrrd: expected a volume (3 axes of space, and perhaps vector or time "
                 "axes), got dimension 2");
+}
+
+TEST_F(SourceTest, NrrdAxesOfTimeSpacesAndDamagedFiles)
+{
+    // A space with time (LPS and time): the first three components of the directions place the
+    // volume, an axis whose direction is in time alone is its time axis; and a space dimension
+    // of 4 with axes of kind domain, as ITK writes 4D images.
+    for (const char* space : {"space: left-posterior-superior-time\n", "space dimension: 4\n"}) {
+        SCOPED_TRACE(space);
+        writeNrrdAxes(path("lpst.nrrd"), {{'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
+                      std::string(space) +
+                          "space directions: (2,0,0,0) (0,3,0,0) (0,0,4,0) (0,0,0,1)\nkinds: "
+                          "domain domain domain domain\n",
+                      "raw");
+        auto s = openNrrdSource(path("lpst.nrrd"), VolumeChoice{{}, {}, 1});
+        EXPECT_EQ(s->spacing(), (std::array<double, 3>{2, 3, 4}));
+        const double flip = space[7] == 'l' ? -1 : 1;  // LPS: x and y turned into RAS
+        EXPECT_EQ(s->orientation().axes, (std::array<double, 9>{flip, 0, 0, 0, flip, 0, 0, 0, 1}));
+        const Volume v = readWholeSource(*s);
+        EXPECT_EQ(v.value(6, 5, 4), nrrdValue(6, 5, 4, 0, 1));
+    }
+    // A header that contradicts itself: a vector axis with a direction in space.
+    writeNrrdAxes(path("odd.nrrd"), {{'c', 3}, {'x', 7}, {'y', 6}, {'z', 5}},
+                  "space: right-anterior-superior\nspace directions: (2,0,0) (0,3,0) (0,0,4) "
+                  "none\nkinds: vector domain domain domain\n",
+                  "raw");
+    expectError(
+        [&] {
+            openNrrdSource(path("odd.nrrd"), VolumeChoice{{}, 0, 0});
+        },
+        "odd.nrrd: axis 0 (size 3, kind vector) has a space direction in space, yet its "
+        "kind says it holds components (the header contradicts itself)");
+
+    // Where the data end, the slice of the voxel wanted next is named, with the bytes found:
+    // within a gap read through (a list axis between y and z: component 0 of slice 0 is whole,
+    // the other components of slice 0 are cut), ...
+    writeNrrdAxes(path("mid.nrrd"), {{'x', 7}, {'y', 6}, {'c', 4}, {'z', 5}},
+                  "kinds: domain domain list domain\n", "raw");
+    const std::uint64_t midData = 7 * 6 * 4 * 5 * 2;
+    fs::resize_file(path("mid.nrrd"), fs::file_size(path("mid.nrrd")) - midData + 100);
+    expectError(
+        [&] {
+            readWholeSource(*openNrrdSource(path("mid.nrrd"), VolumeChoice{{}, 0, {}}));
+        },
+        "mid.nrrd (component 0 of 4): the data end in slice 1 (100 of the 1428 bytes of "
+        "voxels expected found)");
+    // ... within a gap sought past (a component axis of 100000 before x: the data end 1000 bytes
+    // after the first span of slice 1's first row, 200000 bytes short of the next), ...
+    writeNrrdAxes(path("wide.nrrd"), {{'c', 100000}, {'x', 7}, {'y', 2}, {'z', 2}},
+                  "kinds: list domain domain domain\n", "raw");
+    const std::uint64_t wideData = 100000ull * 7 * 2 * 2 * 2;
+    fs::resize_file(path("wide.nrrd"), fs::file_size(path("wide.nrrd")) - wideData + 3801000);
+    expectError(
+        [&] {
+            readWholeSource(*openNrrdSource(path("wide.nrrd"), VolumeChoice{{}, 99999, {}}));
+        },
+        "wide.nrrd (component 99999 of 100000): the data end in slice 1 (3601002 of the 5400002 "
+        "bytes of voxels expected found)");
+    // ... before the volume chosen (in words as gzip data give them) ...
+    writeNrrdAxes(path("cut_raw.nrrd"), {{'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
+                  "kinds: domain domain domain time\n", "raw");
+    fs::resize_file(path("cut_raw.nrrd"), fs::file_size(path("cut_raw.nrrd")) - 3 * 420 + 500);
+    expectError(
+        [&] {
+            openNrrdSource(path("cut_raw.nrrd"), VolumeChoice{{}, {}, 2});
+        },
+        "cut_raw.nrrd (time point 2 of 3): the data end within the 840 bytes to skip "
+        "before the voxels (500 found)");
+    // ... and in a detached file, named with the volume.
+    writeNrrdAxes(path("parts.nhdr"), {{'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
+                  "kinds: domain domain domain time\n", "raw", 15, 2);
+    fs::resize_file(path("parts.12.raw"), 10);
+    expectError(
+        [&] {
+            readWholeSource(*openNrrdSource(path("parts.nhdr"), VolumeChoice{{}, {}, 2}));
+        },
+        "parts.12.raw (data file 13 of 15 of " + path("parts.nhdr") +
+            ", time point 2 of 3): the data end in slice 2");
+
+    // A gap of a TiB in data that cannot be sought (a character device) is read through, and an
+    // interrupt stops it.
+    std::ofstream(path("zero.nhdr"))
+        << "NRRD0004\ntype: uchar\ndimension: 4\nsizes: 1 1 1099511627776 2\nkinds: domain "
+           "domain list domain\nencoding: raw\ndata file: /dev/zero\n";
+    auto zero = openNrrdSource(path("zero.nhdr"), VolumeChoice{{}, 0, {}});
+    interruptRequested().store(true);
+    std::vector<float> slab(2);
+    EXPECT_THROW(zero->readSlab(0, 2, slab.data()), Interrupted);
+    clearInterrupt();
 }
 
 TEST_F(SourceTest, NrrdDataSplitOverDetachedFiles)

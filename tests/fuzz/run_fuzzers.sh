@@ -7,7 +7,7 @@ SRC="$1"; OUT="$2/fuzz"; SECS="${3:-8}"
 CXX=$(command -v clang++ || command -v clang++-14 || true)
 if [ -z "$CXX" ]; then echo "clang++ not found (tools/setup.sh installs it)"; exit 1; fi
 mkdir -p "$OUT"
-common=(core/error.cpp core/json_reader.cpp)
+common=(core/error.cpp core/interrupt.cpp core/json_reader.cpp)
 bricking=(volume.cpp generators.cpp raw_reader.cpp slice_source.cpp source_common.cpp nrrd_source.cpp nifti_source.cpp tiff_source.cpp tiff_stack.cpp store_layout.cpp vdb_grid_decoder.cpp)
 srcs=()
 for f in "${common[@]}"; do srcs+=("$SRC/src/$f"); done
