@@ -583,41 +583,34 @@ TEST_F(SourceTest, NrrdAxesOfTimeSpacesAndDamagedFiles)
         "odd.nrrd: axis 0 (size 3, kind vector) has a space direction in space, yet its "
         "kind says it holds components (the header contradicts itself)");
 
-    // Where the data end, the slice of the voxel wanted next is named, with the bytes found:
-    // within a gap read through (a list axis between y and z: component 0 of slice 0 is whole,
+    // Where the data end, the slice of the voxel wanted next is named, with the bytes found.
+    // @p keep bytes of the data of a raw file along @p axes are left, and @p choice read.
+    auto expectCut = [&](const std::string& f, const std::vector<NrrdAxis>& axes,
+                         const std::string& kinds, std::uint64_t keep, VolumeChoice choice,
+                         const std::string& text) {
+        writeNrrdAxes(path(f), axes, kinds, "raw");
+        std::uint64_t data = 2;  // bytes a sample
+        for (const NrrdAxis& a : axes) data *= a.size;
+        fs::resize_file(path(f), fs::file_size(path(f)) - data + keep);
+        expectError([&] { readWholeSource(*openNrrdSource(path(f), choice)); }, text);
+    };
+    // Within a gap read through (a list axis between y and z: component 0 of slice 0 is whole,
     // the other components of slice 0 are cut), ...
-    writeNrrdAxes(path("mid.nrrd"), {{'x', 7}, {'y', 6}, {'c', 4}, {'z', 5}},
-                  "kinds: domain domain list domain\n", "raw");
-    const std::uint64_t midData = 7 * 6 * 4 * 5 * 2;
-    fs::resize_file(path("mid.nrrd"), fs::file_size(path("mid.nrrd")) - midData + 100);
-    expectError(
-        [&] {
-            readWholeSource(*openNrrdSource(path("mid.nrrd"), VolumeChoice{{}, 0, {}}));
-        },
-        "mid.nrrd (component 0 of 4): the data end in slice 1 (100 of the 1428 bytes of "
-        "voxels expected found)");
+    expectCut("mid.nrrd", {{'x', 7}, {'y', 6}, {'c', 4}, {'z', 5}},
+              "kinds: domain domain list domain\n", 100, VolumeChoice{{}, 0, {}},
+              "mid.nrrd (component 0 of 4): the data end in slice 1 (100 of the 1428 bytes of "
+              "voxels expected found)");
     // ... within a gap sought past (a component axis of 100000 before x: the data end 1000 bytes
     // after the first span of slice 1's first row, 200000 bytes short of the next), ...
-    writeNrrdAxes(path("wide.nrrd"), {{'c', 100000}, {'x', 7}, {'y', 2}, {'z', 2}},
-                  "kinds: list domain domain domain\n", "raw");
-    const std::uint64_t wideData = 100000ull * 7 * 2 * 2 * 2;
-    fs::resize_file(path("wide.nrrd"), fs::file_size(path("wide.nrrd")) - wideData + 3801000);
-    expectError(
-        [&] {
-            readWholeSource(*openNrrdSource(path("wide.nrrd"), VolumeChoice{{}, 99999, {}}));
-        },
-        "wide.nrrd (component 99999 of 100000): the data end in slice 1 (3601002 of the 5400002 "
-        "bytes of voxels expected found)");
-    // ... before the volume chosen (in words as gzip data give them) ...
-    writeNrrdAxes(path("cut_raw.nrrd"), {{'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
-                  "kinds: domain domain domain time\n", "raw");
-    fs::resize_file(path("cut_raw.nrrd"), fs::file_size(path("cut_raw.nrrd")) - 3 * 420 + 500);
-    expectError(
-        [&] {
-            openNrrdSource(path("cut_raw.nrrd"), VolumeChoice{{}, {}, 2});
-        },
-        "cut_raw.nrrd (time point 2 of 3): the data end within the 840 bytes to skip "
-        "before the voxels (500 found)");
+    expectCut("wide.nrrd", {{'c', 100000}, {'x', 7}, {'y', 2}, {'z', 2}},
+              "kinds: list domain domain domain\n", 3801000, VolumeChoice{{}, 99999, {}},
+              "wide.nrrd (component 99999 of 100000): the data end in slice 1 (3601002 of the "
+              "5400002 bytes of voxels expected found)");
+    // ... before the volume chosen (in words as gzip data give them), at open, ...
+    expectCut("cut_raw.nrrd", {{'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
+              "kinds: domain domain domain time\n", 500, VolumeChoice{{}, {}, 2},
+              "cut_raw.nrrd (time point 2 of 3): the data end within the 840 bytes to skip "
+              "before the voxels (500 found)");
     // ... and in a detached file, named with the volume.
     writeNrrdAxes(path("parts.nhdr"), {{'x', 7}, {'y', 6}, {'z', 5}, {'t', 3}},
                   "kinds: domain domain domain time\n", "raw", 15, 2);

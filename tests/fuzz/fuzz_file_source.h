@@ -33,3 +33,16 @@ int fuzzFileSource(const std::uint8_t* data, std::size_t size, const char* exten
     std::remove(path.c_str());
     return 0;
 }
+
+/// For files of several volumes: @p open(path, choice) with no choice (a file of several is
+/// refused without one), then with the component (--channel) and time point (--frame) the
+/// input's last byte @p last picks, 0 to 15 each.
+template <typename Open>
+auto openPicking(const std::string& path, std::uint8_t last, Open open)
+{
+    try {
+        return open(path, brickcast::VolumeChoice{});
+    } catch (const brickcast::Error&) {
+    }
+    return open(path, brickcast::VolumeChoice{{}, last & 15u, (last >> 4) & 15u});
+}
