@@ -699,13 +699,17 @@ private:
                                                  " of its data (" + std::strerror(code) + ")"));
             }
         }
-        // Where the data end, the slice of the volume is told: the volume's slices lie
-        // mStride[2] samples apart from its first voxel on. The bytes expected of the file are
-        // those up to the volume's last voxel.
+        // Where the data end, the first slice of the volume they do not hold is told: its
+        // slices lie mStride[2] samples apart from its first voxel on, each spanning from its
+        // first voxel to its last. The bytes expected of the file are those up to the volume's
+        // last voxel.
         const std::uint64_t needed = std::min(first + bytes, volumeEnd()) - from;
+        const std::uint64_t span = (std::uint64_t(mDims.y - 1) * mStride[1] +
+                                    std::uint64_t(mDims.x - 1) * mStride[0] + 1) *
+                                   mSize;
         mStream = std::make_unique<detail::VoxelStream>(
             file, mGzip, name,
-            detail::VoxelStream::Layout{needed, mStride[2] * mSize, from - mVolumeStart});
+            detail::VoxelStream::Layout{needed, mStride[2] * mSize, from - mVolumeStart, span});
         if (gzipSkip > 0) mStream->skip(std::uint64_t(gzipSkip));
         if (mGzip && lead > 0) mStream->skip(lead);
         mPos = from;

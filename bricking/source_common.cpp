@@ -230,7 +230,7 @@ void VoxelStream::readAt(std::uint64_t at, void* out, std::size_t bytes)
                 ::fstat(fileno(mFile), &st) == 0 && st.st_size > mStart
                     ? std::min<std::uint64_t>(std::uint64_t(st.st_size - mStart), at + got)
                     : 0;
-            throw endOfData(found, found);
+            throw endOfData(found);
         }
         got += std::size_t(n);
     }
@@ -288,13 +288,12 @@ void VoxelStream::read(void* out, std::size_t bytes)
 {
     const std::size_t got = readSome(static_cast<std::uint8_t*>(out), bytes);
     mConsumed += got;
-    if (got < bytes) throw endOfData(mConsumed, mConsumed);
+    if (got < bytes) throw endOfData(mConsumed);
 }
 
 void VoxelStream::pass(std::uint64_t bytes)
 {
     constexpr std::uint64_t kReadThrough = 1u << 16;  // below this a seek costs more than reading
-    const std::uint64_t wanted = mConsumed + bytes;
     if (mSeekable && bytes > kReadThrough) {
         // A seek beyond the end succeeds: the file's length tells where the data end.
         struct stat st {};
@@ -302,7 +301,7 @@ void VoxelStream::pass(std::uint64_t bytes)
         if (at >= 0 && ::fstat(fileno(mFile), &st) == 0 && st.st_size >= at &&
             std::uint64_t(st.st_size - at) < bytes) {
             mConsumed += std::uint64_t(st.st_size - at);
-            throw endOfData(mConsumed, wanted);
+            throw endOfData(mConsumed);
         }
         if (fseeko(mFile, off_t(bytes), SEEK_CUR) != 0)
             throw FormatError(mName + ": cannot seek (" + std::strerror(errno) + ") past " +
@@ -318,14 +317,17 @@ void VoxelStream::pass(std::uint64_t bytes)
         const std::size_t got = readSome(scratch, want);
         mConsumed += got;
         left -= got;
-        if (got < want) throw endOfData(mConsumed, wanted);
+        if (got < want) throw endOfData(mConsumed);
     }
 }
 
-FormatError VoxelStream::endOfData(std::uint64_t found, std::uint64_t wanted) const
+FormatError VoxelStream::endOfData(std::uint64_t found) const
 {
-    const std::uint64_t slice =
-        (mLayout.firstByte + wanted) / std::max<std::uint64_t>(1, mLayout.sliceBytes);
+    // The slice the data end in, or the next where they end after its last voxel.
+    const std::uint64_t at = mLayout.firstByte + found,
+                        step = std::max<std::uint64_t>(1, mLayout.sliceBytes);
+    const std::uint64_t span = mLayout.sliceSpan ? mLayout.sliceSpan : step;
+    const std::uint64_t slice = at / step + (at % step >= span ? 1 : 0);
     return FormatError(mName + ": the data end in slice " + std::to_string(slice) + " (" +
                        std::to_string(found) + " of the " + std::to_string(mLayout.bytes) +
                        " bytes of voxels expected" + (mGz ? " after decompression" : "") +

@@ -65,6 +65,9 @@ public:
         std::uint64_t bytes = 0;       ///< the voxel bytes this stream must hold
         std::uint64_t sliceBytes = 1;  ///< bytes of one z-slice of the volume
         std::uint64_t firstByte = 0;   ///< the volume byte its first byte is (detached parts)
+        /// Bytes from a slice's first voxel to the end of its last, where other samples lie
+        /// between slices (0: slices lie side by side, sliceBytes each).
+        std::uint64_t sliceSpan = 0;
     };
     /// Takes ownership of @p file, positioned at the first byte of the (compressed) stream; on a
     /// throw it is closed. @throw IoError when gzip decoding cannot start.
@@ -80,8 +83,8 @@ public:
     void read(void* out, std::size_t bytes);
     /// Steps over @p bytes of voxels that are not wanted (they count as read): small gaps are
     /// read through, larger ones in a plain file sought past.
-    /// @throw FormatError as read does, naming the slice of the voxel after the gap where the
-    /// data end within it; Interrupted where an interrupt is asked for while a long gap is read.
+    /// @throw FormatError as read does where the data end within them; Interrupted where an
+    /// interrupt is asked for while a long gap is read.
     void pass(std::uint64_t bytes);
     /// The voxel bytes read (or passed) so far.
     std::uint64_t consumed() const { return mConsumed; }
@@ -93,9 +96,9 @@ public:
     void readAt(std::uint64_t at, void* out, std::size_t bytes);
 
 private:
-    /// The error for data that end after @p found voxel bytes, where byte @p wanted (no less) was
-    /// to be read: the slice it lies in.
-    FormatError endOfData(std::uint64_t found, std::uint64_t wanted) const;
+    /// The error for data that end after @p found voxel bytes: the first slice they do not hold
+    /// whole.
+    FormatError endOfData(std::uint64_t found) const;
     /// Up to @p bytes into @p out; fewer only at the end of the data.
     std::size_t readSome(std::uint8_t* out, std::size_t bytes);
 

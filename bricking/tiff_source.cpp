@@ -89,54 +89,66 @@ void quietTiff(const char*, const char*, va_list) {}
 /// of 32-bit samples).
 constexpr std::uint64_t kUnitBytes = std::uint64_t(1) << 28;
 
-/// The most bytes @p stored bytes of a strip or tile compressed with @p compression decode to:
-/// as many for uncompressed data, and the formats' own bounds for PackBits (a run of 128 bytes
-/// from 2), Deflate (1032:1, zlib's figure) and LZW (a code of at least 9 bits stands for at most
-/// 4096 bytes); 0, no bound, for the others.
-std::uint64_t mostDecoded(std::uint16_t compression, std::uint64_t stored)
+/// How many times its stored bytes a strip or tile compressed with @p compression decodes to at
+/// most: once for uncompressed data, and the formats' own bounds for PackBits (a run of 128
+/// bytes from 2), Deflate (1032:1, zlib's figure) and LZW (a code of at least 9 bits stands for
+/// at most 4096 bytes); 0, no bound, for the others.
+std::uint64_t mostExpansion(std::uint16_t compression)
 {
     switch (compression) {
         case COMPRESSION_NONE:
-            return stored;
+            return 1;
         case COMPRESSION_PACKBITS:
-            return stored * 64 + 128;
+            return 64;
         case COMPRESSION_ADOBE_DEFLATE:
         case COMPRESSION_DEFLATE:
-            return stored * 1032;
+            return 1032;
         case COMPRESSION_LZW:
-            return stored * (4096 * 8 / 9) + 4096;
+            return 4096 * 8 / 9;
         default:
             return 0;
     }
 }
 
 /// Refuses strip or tile @p index (@p what) of @p tif before a buffer is made for the @p decoded
-/// bytes it must hold, where its stored bytes cannot decode to them: a few header bytes that
-/// claim a tile of hundreds of megabytes.
+/// bytes it must hold, where it cannot be read: a few header bytes that claim a tile of hundreds
+/// of megabytes. Its offset and byte count must be readable and its bytes in the file (as far
+/// as the file reaches: libtiff cuts a count that runs past it), and, where its compression has
+/// a known bound, able to decode to it; a compression this libtiff cannot decode is refused.
 void checkStored(TIFF* tif, const std::string& where, const char* what, std::uint32_t index,
                  std::uint64_t decoded)
 {
     std::uint16_t compression = COMPRESSION_NONE;
     TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+    const std::string unit = where + ": " + what + " " + std::to_string(index);
+    if (!TIFFIsCODECConfigured(compression))
+        throw FormatError(where + ": compression " + std::to_string(compression) +
+                          ", which this libtiff cannot decode");
     int error = 0, offsetError = 0;
     const std::uint64_t stored = TIFFGetStrileByteCountWithErr(tif, index, &error);
     const std::uint64_t offset = TIFFGetStrileOffsetWithErr(tif, index, &offsetError);
+    if (error || offsetError)
+        throw FormatError(unit + ": its " + (offsetError ? "offset" : "byte count") +
+                          " cannot be read (the file's table of them is damaged)");
+    if (stored == 0) throw FormatError(unit + " has no stored bytes");
+    std::uint64_t inFile = stored;
     struct stat st {};
-    if (error == 0 && offsetError == 0 && ::fstat(TIFFFileno(tif), &st) == 0 &&
-        (offset > std::uint64_t(st.st_size) || stored > std::uint64_t(st.st_size) - offset))
-        throw FormatError(where + ": " + what + " " + std::to_string(index) + " lies at bytes " +
-                          std::to_string(offset) + " to " + std::to_string(offset + stored) +
-                          ", beyond the file's " + std::to_string(st.st_size));
-    const std::uint64_t most = mostDecoded(compression, stored);
-    if (error == 0 && (most == 0 || most >= decoded)) return;
+    if (::fstat(TIFFFileno(tif), &st) == 0) {
+        const std::uint64_t size = std::uint64_t(st.st_size);
+        if (offset >= size)
+            throw FormatError(unit + " starts at byte " + std::to_string(offset) +
+                              ", beyond the file's " + std::to_string(size));
+        inFile = std::min(stored, size - offset);
+    }
+    const std::uint64_t ratio = mostExpansion(compression);
+    const std::uint64_t slack = compression == COMPRESSION_NONE ? 0 : 4096;  // a last run or code
+    if (ratio == 0 || inFile * ratio + slack >= decoded) return;
     throw FormatError(
-        where + ": " + what + " " + std::to_string(index) + " is stored in " +
-        std::to_string(stored) + " bytes, too few for the " + std::to_string(decoded) +
-        " bytes it holds" +
-        (compression == COMPRESSION_NONE
-             ? std::string(" uncompressed")
-             : " (its compression, " + std::to_string(compression) + ", expands them " +
-                   std::to_string(most / std::max<std::uint64_t>(1, stored)) + " times at most)"));
+        unit + " has " + std::to_string(inFile) + " stored bytes in the file, too few for the " +
+        std::to_string(decoded) + " bytes it holds" +
+        (ratio == 1 ? std::string(" uncompressed")
+                    : " (its compression, " + std::to_string(compression) +
+                          ", expands them at most " + std::to_string(ratio) + " times)"));
 }
 
 /// Where the directory after the one at @p offset of @p tif (file @p path) lies, as the file

@@ -593,6 +593,16 @@ TEST_F(SourceTest, NrrdAxesOfTimeSpacesAndDamagedFiles)
         for (const NrrdAxis& a : axes) data *= a.size;
         fs::resize_file(path(f), fs::file_size(path(f)) - data + keep);
         expectError([&] { readWholeSource(*openNrrdSource(path(f), choice)); }, text);
+        // Band reads (of one plain file, all of them here) name the same slice.
+        expectError(
+            [&] {
+                auto s = openNrrdSource(path(f), choice);
+                ASSERT_TRUE(s->readsRows());
+                const Dims d = s->dims();
+                std::vector<float> all(d.x * d.y * d.z);
+                s->readRows(0, d.z, 0, d.y, all.data());
+            },
+            text.substr(0, text.find(" (", text.find("slice"))));
     };
     // Within a gap read through (a list axis between y and z: component 0 of slice 0 is whole,
     // the other components of slice 0 are cut), ...
@@ -2499,6 +2509,31 @@ void writeRawUnits(const std::string& file, std::uint32_t w, std::uint32_t h, st
     TIFFClose(t);
 }
 
+/// Sets entry @p index of tag @p tag (SHORT or LONG values) of the first directory of the
+/// classic little-endian TIFF @p file to @p value: what a damaged file holds.
+void patchTiffTag(const std::string& file, std::uint16_t tag, std::uint32_t index,
+                  std::uint32_t value)
+{
+    std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+    std::uint32_t ifd = 0;
+    std::uint16_t entries = 0;
+    f.seekg(4).read(reinterpret_cast<char*>(&ifd), 4);
+    f.seekg(ifd).read(reinterpret_cast<char*>(&entries), 2);
+    for (std::uint16_t e = 0; e < entries; ++e) {
+        const std::uint32_t at = ifd + 2 + 12 * e;
+        std::uint16_t t = 0, type = 0;
+        std::uint32_t count = 0, where = at + 8;
+        f.seekg(at).read(reinterpret_cast<char*>(&t), 2).read(reinterpret_cast<char*>(&type), 2);
+        f.read(reinterpret_cast<char*>(&count), 4);
+        if (t != tag) continue;
+        const std::uint32_t size = type == TIFF_SHORT ? 2 : 4;
+        if (count * size > 4) f.seekg(at + 8).read(reinterpret_cast<char*>(&where), 4);
+        f.seekp(where + index * size).write(reinterpret_cast<const char*>(&value), size);
+        return;
+    }
+    FAIL() << file << " has no tag " << tag;
+}
+
 TEST_F(SourceTest, TiffUnitsLargerThanTheirStoredBytesAreRefused)
 {
     // Before a buffer is made for a tile or a strip, its stored bytes must lie in the file and
@@ -2508,42 +2543,43 @@ TEST_F(SourceTest, TiffUnitsLargerThanTheirStoredBytesAreRefused)
         return [n](std::uint32_t) { return std::vector<std::uint8_t>(n, 7); };
     };
     auto readAll = [&](const std::string& f) { return readWholeSource(*openTiffSource(path(f))); };
-    writeRawUnits(path("tiles.tif"), 32, 32, 0, 16, COMPRESSION_NONE, filled(256));
+    auto tiles = [&](const std::string& f) {
+        writeRawUnits(path(f), 32, 32, 0, 16, COMPRESSION_NONE, filled(256));
+    };
+    tiles("tiles.tif");
     EXPECT_EQ(readAll("tiles.tif").value(31, 31, 0), 7.0f);
     writeRawUnits(path("short.tif"), 32, 32, 0, 16, COMPRESSION_NONE,
                   [](std::uint32_t u) { return std::vector<std::uint8_t>(u == 0 ? 10 : 256, 7); });
-    expectError(
-        [&] { readAll("short.tif"); },
-        "short.tif page 0: tile 0 is stored in 10 bytes, too few for the 256 bytes it holds "
-        "uncompressed");
-    // The offset of tile 0, moved past the end of the file.
-    {
-        std::fstream f(path("tiles.tif"), std::ios::in | std::ios::out | std::ios::binary);
-        std::uint32_t ifd = 0, array = 0;
-        std::uint16_t entries = 0;
-        f.seekg(4).read(reinterpret_cast<char*>(&ifd), 4);
-        f.seekg(ifd).read(reinterpret_cast<char*>(&entries), 2);
-        for (std::uint16_t e = 0; e < entries; ++e) {
-            std::uint16_t tag = 0;
-            f.seekg(ifd + 2 + 12 * e).read(reinterpret_cast<char*>(&tag), 2);
-            if (tag == TIFFTAG_TILEOFFSETS)
-                f.seekg(ifd + 2 + 12 * e + 8).read(reinterpret_cast<char*>(&array), 4);
-        }
-        ASSERT_NE(array, 0u);
-        const std::uint32_t far = 1u << 30;
-        f.seekp(array).write(reinterpret_cast<const char*>(&far), 4);
-    }
-    expectError([&] { readAll("tiles.tif"); },
-                "tiles.tif page 0: tile 0 lies at bytes 1073741824 to 1073742080, beyond the "
-                "file's " +
-                    std::to_string(fs::file_size(path("tiles.tif"))));
+    expectError([&] { readAll("short.tif"); },
+                "short.tif page 0: tile 0 has 10 stored bytes in the file, too few for the 256 "
+                "bytes it holds uncompressed");
+    // A count beyond the end of the file is cut at it (libtiff cuts a count over 1 MiB to ten
+    // tiles and 4096 bytes, and reads the tile);
+    // an offset beyond it, a count of 0, and a compression libtiff lacks are refused.
+    // (Tiles of 64 KiB, so that the counts are LONGs and the file holds ten tiles.)
+    writeRawUnits(path("long.tif"), 1024, 1024, 0, 256, COMPRESSION_NONE, filled(65536));
+    patchTiffTag(path("long.tif"), TIFFTAG_TILEBYTECOUNTS, 0, 2000000);
+    EXPECT_EQ(readAll("long.tif").value(0, 0, 0), 7.0f);
+    tiles("far.tif");
+    patchTiffTag(path("far.tif"), TIFFTAG_TILEOFFSETS, 0, 1u << 30);
+    expectError([&] { readAll("far.tif"); },
+                "far.tif page 0: tile 0 starts at byte 1073741824, beyond the file's " +
+                    std::to_string(fs::file_size(path("far.tif"))));
+    tiles("none.tif");
+    patchTiffTag(path("none.tif"), TIFFTAG_TILEBYTECOUNTS, 0, 0);
+    expectError([&] { readAll("none.tif"); }, "none.tif page 0: tile 0 has no stored bytes");
+    tiles("codec.tif");
+    patchTiffTag(path("codec.tif"), TIFFTAG_COMPRESSION, 0, 12345);
+    expectError([&] { readAll("codec.tif"); },
+                "codec.tif page 0: compression 12345, which this libtiff cannot decode");
     // Deflate: a strip of 16 rows of 4096 bytes decoded whole for a band, from 4 bytes (at most
-    // 4128), is refused; from zlib's own 64 KiB of zeros (some 80 bytes), read.
+    // 4128, and a last code's 4096), is refused; from zlib's own 64 KiB of zeros (some 80 bytes),
+    // read.
     writeRawUnits(path("deflate.tif"), 4096, 32, 16, 0, COMPRESSION_ADOBE_DEFLATE, filled(4));
     std::vector<float> rows(4096 * 8);
     expectError([&] { openTiffSource(path("deflate.tif"))->readRows(0, 1, 16, 24, rows.data()); },
-                "deflate.tif page 0: strip 1 is stored in 4 bytes, too few for the 65536 bytes it "
-                "holds (its compression, 8, expands them 1032 times at most)");
+                "deflate.tif page 0: strip 1 has 4 stored bytes in the file, too few for the "
+                "65536 bytes it holds (its compression, 8, expands them at most 1032 times)");
     writeRawUnits(path("zeros.tif"), 4096, 32, 16, 0, COMPRESSION_ADOBE_DEFLATE, [](std::uint32_t) {
         std::vector<std::uint8_t> zeros(65536, 0), out(compressBound(65536));
         uLongf n = uLongf(out.size());
