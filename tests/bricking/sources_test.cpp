@@ -1328,12 +1328,13 @@ TEST_F(SourceTest, UncompressedFilesReadRowsWhereTheyLie)
                 "h.nhdr: the data end in slice 2 (67 of the 120 bytes");
 }
 
-/// The tags of a page of w x h unsigned 16-bit grey samples, one a pixel.
-void setGreyPage16(TIFF* t, std::uint32_t w, std::uint32_t h, std::uint16_t compression)
+/// The tags of a page of w x h unsigned grey samples (16-bit, or @p bits), one a pixel.
+void setGreyPage(TIFF* t, std::uint32_t w, std::uint32_t h, std::uint16_t compression,
+                 std::uint16_t bits = 16)
 {
     TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
     TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
-    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
+    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, bits);
     TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
     TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_UINT);
     TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
@@ -1358,7 +1359,7 @@ void writeTiffPages(const std::string& file,
             TIFFSetField(t, TIFFTAG_YRESOLUTION, yResolution);
             TIFFSetField(t, TIFFTAG_RESOLUTIONUNIT, RESUNIT_NONE);
         }
-        setGreyPage16(t, w, h, compression);
+        setGreyPage(t, w, h, compression);
         TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, rowsPerStrip);
         std::vector<std::uint16_t> row(w);
         for (std::uint32_t y = 0; y < h; ++y) {
@@ -2344,7 +2345,7 @@ TEST_F(SourceTest, TiffPixelsOfSeveralSamplesGiveAChannelEach)
     {
         TIFF* t = TIFFOpen(path("mixed.tif").c_str(), "a");
         ASSERT_NE(t, nullptr);
-        setGreyPage16(t, 6, 4, COMPRESSION_NONE);
+        setGreyPage(t, 6, 4, COMPRESSION_NONE);
         std::vector<std::uint16_t> row(6);
         for (std::uint32_t y = 0; y < 4; ++y) ASSERT_GE(TIFFWriteScanline(t, row.data(), y, 0), 0);
         TIFFWriteDirectory(t);
@@ -2485,12 +2486,7 @@ void writeRawUnits(const std::string& file, std::uint32_t w, std::uint32_t h, st
 {
     TIFF* t = TIFFOpen(file.c_str(), "w");
     ASSERT_NE(t, nullptr);
-    TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
-    TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
-    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 8);
-    TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
-    TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-    TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
+    setGreyPage(t, w, h, compression, 8);
     if (tile) {
         TIFFSetField(t, TIFFTAG_TILEWIDTH, tile);
         TIFFSetField(t, TIFFTAG_TILELENGTH, tile);
@@ -2705,7 +2701,7 @@ void writeTiledPages(const std::string& file, std::uint32_t w, std::uint32_t h, 
     const std::uint32_t tw = tile, th = tileHeight ? tileHeight : tile;
     std::vector<std::uint16_t> buf(tw * th);
     for (std::uint32_t p = 0; p < pages; ++p) {
-        setGreyPage16(t, w, h, compression);
+        setGreyPage(t, w, h, compression);
         TIFFSetField(t, TIFFTAG_TILEWIDTH, tw);
         TIFFSetField(t, TIFFTAG_TILELENGTH, th);
         for (std::uint32_t ty = 0; ty < h; ty += th)
