@@ -68,10 +68,7 @@ public:
     ValueType type() const override { return mScaled ? ValueType::F32 : detail::storeType(mType); }
     std::array<double, 3> spacing() const override { return mSpacing; }
     Orientation orientation() const override { return mOrientation; }
-    std::string description() const override
-    {
-        return "nifti " + mPath + mChosen + (mChosen.empty() ? "" : ")");
-    }
+    std::string description() const override { return "nifti " + mPath + mChosen; }
     ConversionLoss loss() const override { return mLoss; }
     std::vector<SourceWarning> warnings() const override { return mWarnings; }
 
@@ -240,6 +237,7 @@ private:
                                   {mChoice.channel, components, "vector component", "--channel"},
                                   {mChoice.frame, frames, "time point", "--frame"}},
                                  mChosen);
+        if (!mChosen.empty()) mChosen += ")";
         mVolume = picked[1] * frames + picked[2];
         mDims = {std::size_t(std::max<int64_t>(1, mImage->nx)), std::size_t(std::max<int64_t>(1, mImage->ny)),
                  std::size_t(std::max<int64_t>(1, mImage->nz))};
@@ -346,15 +344,14 @@ private:
         }
         // Its messages name the volume chosen ("FILE (time point 4 of 5): the data end ...").
         mStream = std::make_unique<detail::VoxelStream>(
-            f, gz, file + mChosen + (mChosen.empty() ? "" : ")"),
-            detail::VoxelStream::Layout{slice * mDims.z, slice, 0});
+            f, gz, file + mChosen, detail::VoxelStream::Layout{slice * mDims.z, slice, 0});
         if (gz) mStream->skip(at);
         mSwap = detail::sampleSize(mType) > 1 && mImage->byteorder != nifti_short_order();
     }
 
     std::string mPath;
     VolumeChoice mChoice;
-    std::string mChosen;        ///< for description(): " (time point 2 of 5", as chosen
+    std::string mChosen;        ///< for description(): " (time point 2 of 5)", as chosen
     std::uint64_t mVolume = 0;  ///< the chosen volume's place among the file's volumes
     nifti_image* mImage = nullptr;
     std::unique_ptr<detail::VoxelStream> mStream;

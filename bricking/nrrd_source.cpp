@@ -14,8 +14,6 @@
 
 #include <teem/nrrd.h>
 
-#include <sys/stat.h>
-
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
@@ -83,18 +81,14 @@ public:
         if (!data) throw IoError(path + ": the NRRD data file could not be opened");
         // Teem skips the bytes of raw data; those of compressed data lie in the decompressed
         // stream.
-        startStream(data, path + mChosen + (mChosen.empty() ? "" : ")"), 0, mDataBytes,
-                    mGzip ? mByteSkip : 0, mVolumeStart);
+        startStream(data, path + mChosen, 0, mDataBytes, mGzip ? mByteSkip : 0, mVolumeStart);
     }
 
     Dims dims() const override { return mDims; }
     ValueType type() const override { return detail::storeType(mType); }
     std::array<double, 3> spacing() const override { return mSpacing; }
     Orientation orientation() const override { return mOrientation; }
-    std::string description() const override
-    {
-        return "nrrd " + mPath + mChosen + (mChosen.empty() ? "" : ")");
-    }
+    std::string description() const override { return "nrrd " + mPath + mChosen; }
     ConversionLoss loss() const override { return mLoss; }
     std::vector<SourceWarning> warnings() const override { return mWarnings; }
 
@@ -377,6 +371,7 @@ private:
              {mChoice.channel, components, "component", "--channel"},
              {mChoice.frame, frames, timeKind ? "time point" : "volume", "--frame"}},
             mChosen);
+        if (!mChosen.empty()) mChosen += ")";
         mVolumeStart = 0;
         if (!component.empty()) mVolumeStart += picked[1] * stride[component[0]];
         if (!time.empty()) mVolumeStart += picked[2] * stride[time[0]];
@@ -643,9 +638,10 @@ private:
     void openPart(std::size_t i, std::uint64_t from)
     {
         const Part& part = mParts.at(i);
-        const std::string name = part.path + " (data file " + std::to_string(i + 1) + " of " +
-                                 std::to_string(mParts.size()) + " of " + mPath +
-                                 (mChosen.empty() ? "" : ", " + mChosen.substr(2)) + ")";
+        const std::string name =
+            part.path + " (data file " + std::to_string(i + 1) + " of " +
+            std::to_string(mParts.size()) + " of " + mPath +
+            (mChosen.empty() ? "" : ", " + mChosen.substr(2, mChosen.size() - 3)) + ")";
         std::FILE* f = std::fopen(part.path.c_str(), "rb");
         if (!f) throw IoError(name + ": cannot open: " + std::strerror(errno));
         for (unsigned line = 0; line < mLineSkip;) {  // lines end as in Teem: LF, CR LF, CR
@@ -681,46 +677,31 @@ private:
                      std::uint64_t bytes, long gzipSkip, std::uint64_t from)
     {
         const std::uint64_t lead = from - first;
-        if (!mGzip && lead > 0) {
-            // As gzip data say where they end within the bytes skipped, so does a plain file.
-            struct stat st {};
-            const off_t at = ftello(file);
-            const bool shorter = at >= 0 && ::fstat(fileno(file), &st) == 0 &&
-                                 S_ISREG(st.st_mode) && st.st_size >= at &&
-                                 std::uint64_t(st.st_size - at) < lead;
-            const int code = shorter || fseeko(file, off_t(lead), SEEK_CUR) == 0 ? 0 : errno;
-            if (shorter || code) {
-                std::fclose(file);
-                throw FormatError(name + ": " +
-                                  (shorter ? "the data end within the " + std::to_string(lead) +
-                                                 " bytes to skip before the voxels (" +
-                                                 std::to_string(st.st_size - at) + " found)"
-                                           : "cannot seek to byte " + std::to_string(lead) +
-                                                 " of its data (" + std::strerror(code) + ")"));
-            }
-        }
         // Where the data end, the first slice of the volume they do not hold is told: its
         // slices lie mStride[2] samples apart from its first voxel on, each spanning from its
         // first voxel to its last. The bytes expected of the file are those up to the volume's
         // last voxel.
         const std::uint64_t needed = std::min(first + bytes, volumeEnd()) - from;
-        const std::uint64_t span = (std::uint64_t(mDims.y - 1) * mStride[1] +
-                                    std::uint64_t(mDims.x - 1) * mStride[0] + 1) *
-                                   mSize;
         mStream = std::make_unique<detail::VoxelStream>(
             file, mGzip, name,
-            detail::VoxelStream::Layout{needed, mStride[2] * mSize, from - mVolumeStart, span});
+            detail::VoxelStream::Layout{needed, mStride[2] * mSize, from - mVolumeStart,
+                                        sliceSpan()});
         if (gzipSkip > 0) mStream->skip(std::uint64_t(gzipSkip));
-        if (mGzip && lead > 0) mStream->skip(lead);
+        if (lead > 0) mStream->skip(lead);  // the data before @p from
         mPos = from;
         mStreamEnd = first + bytes;
     }
 
-    /// The data byte after the volume's last voxel.
-    std::uint64_t volumeEnd() const
+    /// The bytes from a slice's first voxel to the end of its last.
+    std::uint64_t sliceSpan() const
     {
-        return offsetOf(mDims.y - 1, mDims.z - 1) + ((mDims.x - 1) * mStride[0] + 1) * mSize;
+        return (std::uint64_t(mDims.y - 1) * mStride[1] + std::uint64_t(mDims.x - 1) * mStride[0] +
+                1) *
+               mSize;
     }
+
+    /// The data byte after the volume's last voxel.
+    std::uint64_t volumeEnd() const { return offsetOf(0, mDims.z - 1) + sliceSpan(); }
 
     /// Whether the volume's voxels lie together in the data (x, y and z its first three axes).
     bool contiguous() const
@@ -805,7 +786,7 @@ private:
 
     std::string mPath;
     VolumeChoice mChoice;
-    std::string mChosen;  ///< " (component 1 of 3", for the description (closed there)
+    std::string mChosen;  ///< " (component 1 of 3)", for the description and messages
     Dims mDims;
     std::array<unsigned, 3> mAxes{0, 1, 2};         ///< the NRRD axes of x, y and z
     std::array<std::uint64_t, 3> mStride{1, 1, 1};  ///< theirs, in samples

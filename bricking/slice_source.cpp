@@ -193,6 +193,12 @@ const char* sourceKindText(SourceKind kind)
     return "a raw file";
 }
 
+bool choosesVolumes(SourceKind kind)
+{
+    return kind == SourceKind::Tiff || kind == SourceKind::TiffFolder ||
+           kind == SourceKind::Nifti || kind == SourceKind::Nrrd;
+}
+
 std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::string& grid,
                                             const VolumeChoice& planes)
 {
@@ -202,8 +208,7 @@ std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::
                          ": is a brick store, not a volume (convert reads raw, NRRD, NIfTI, "
                          "TIFF and OpenVDB files; info describes a store)");
     const SourceKind kind = sourceKind(path);
-    if (planes.any() && kind != SourceKind::Tiff && kind != SourceKind::TiffFolder &&
-        kind != SourceKind::Nifti && kind != SourceKind::Nrrd)
+    if (planes.any() && !choosesVolumes(kind))
         throw ValueError(path + ": is " + sourceKindText(kind) +
                          "; series, channels and frames are chosen in TIFF, NIfTI and NRRD "
                          "files only");

@@ -120,6 +120,9 @@ enum class SourceKind { Raw, Nrrd, Nifti, Tiff, TiffFolder, Vdb };
 SourceKind sourceKind(const std::string& path);
 /// For messages: "a NRRD file", "a folder of TIFF slices", ...; "a raw file".
 const char* sourceKindText(SourceKind kind);
+/// Whether a source of @p kind may hold several volumes, which a VolumeChoice (--series,
+/// --channel, --frame) chooses among: TIFF files and folders, NIfTI and NRRD.
+bool choosesVolumes(SourceKind kind);
 /// A source chosen by the file name: .nrrd/.nhdr, .nii/.nii.gz/.hdr, .tif/.tiff or a folder of
 /// TIFF slices, .vdb (with @p grid); nullptr for any other name (raw files need their layout).
 /// @p planes: for a TIFF file (openTiffSource).

@@ -197,8 +197,31 @@ std::size_t VoxelStream::readSome(std::uint8_t* out, std::size_t bytes)
     return got;
 }
 
+std::optional<std::uint64_t> VoxelStream::bytesLeft() const
+{
+    struct stat st {};
+    const off_t at = ftello(mFile);
+    if (at < 0 || ::fstat(fileno(mFile), &st) != 0 || st.st_size < at) return std::nullopt;
+    return std::uint64_t(st.st_size - at);
+}
+
 void VoxelStream::skip(std::uint64_t bytes)
 {
+    if (mSeekable) {
+        // A plain file is sought past them; a seek beyond the end succeeds, so its length is
+        // asked first.
+        const std::optional<std::uint64_t> left = bytesLeft();
+        if (left && *left < bytes)
+            throw FormatError(mName + ": the data end within the " + std::to_string(bytes) +
+                              " bytes to skip before the voxels (" + std::to_string(*left) +
+                              " found)");
+        if (fseeko(mFile, off_t(bytes), SEEK_CUR) != 0)
+            throw FormatError(mName + ": cannot seek past the " + std::to_string(bytes) +
+                              " bytes to skip before the voxels (" + std::strerror(errno) + ")");
+        mSkipped += bytes;
+        mStart += off_t(bytes);
+        return;
+    }
     std::vector<std::uint8_t> scratch(std::size_t(std::min<std::uint64_t>(bytes, 1u << 16)));
     for (std::uint64_t left = bytes, round = 0; left > 0; ++round) {
         if (round % 256 == 255) checkInterrupt();  // every 16 MiB
@@ -296,11 +319,8 @@ void VoxelStream::pass(std::uint64_t bytes)
     constexpr std::uint64_t kReadThrough = 1u << 16;  // below this a seek costs more than reading
     if (mSeekable && bytes > kReadThrough) {
         // A seek beyond the end succeeds: the file's length tells where the data end.
-        struct stat st {};
-        const off_t at = ftello(mFile);
-        if (at >= 0 && ::fstat(fileno(mFile), &st) == 0 && st.st_size >= at &&
-            std::uint64_t(st.st_size - at) < bytes) {
-            mConsumed += std::uint64_t(st.st_size - at);
+        if (const std::optional<std::uint64_t> left = bytesLeft(); left && *left < bytes) {
+            mConsumed += *left;
             throw endOfData(mConsumed);
         }
         if (fseeko(mFile, off_t(bytes), SEEK_CUR) != 0)

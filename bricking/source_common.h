@@ -75,7 +75,8 @@ public:
     ~VoxelStream();
     VoxelStream(const VoxelStream&) = delete;
     VoxelStream& operator=(const VoxelStream&) = delete;
-    /// Steps over @p bytes before the voxels (a header inside the decompressed data).
+    /// Steps over @p bytes before the voxels (a header inside the decompressed data, the volumes
+    /// before the one read): sought past in a plain file, read through in others.
     /// @throw FormatError naming the file when the stream ends first.
     void skip(std::uint64_t bytes);
     /// @throw FormatError naming the file and the slice where the data end when fewer than
@@ -99,6 +100,8 @@ private:
     /// The error for data that end after @p found voxel bytes: the first slice they do not hold
     /// whole.
     FormatError endOfData(std::uint64_t found) const;
+    /// The bytes of a plain file after the position it stands at; none where they are not known.
+    std::optional<std::uint64_t> bytesLeft() const;
     /// Up to @p bytes into @p out; fewer only at the end of the data.
     std::size_t readSome(std::uint8_t* out, std::size_t bytes);
 

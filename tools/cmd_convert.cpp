@@ -125,7 +125,7 @@ int runConvert(const std::vector<std::string>& args)
                              sourceKindText(kind) +
                              ", whose files are its slices (--channel chooses a sample of "
                              "slices of several samples a pixel)");
-        else if (kind != SourceKind::Tiff && kind != SourceKind::Nifti && kind != SourceKind::Nrrd)
+        else if (!choosesVolumes(kind))
             refuseUnused(planeOptions, std::string("TIFF, NIfTI and NRRD files only; ") + input +
                                            " is " + sourceKindText(kind));
         source = openSourceFile(input, grid, planes);
