@@ -59,111 +59,75 @@ target_include_directories(brickcast_glad SYSTEM PUBLIC ${GLAD_DIR}/include)
 set_target_properties(brickcast_glad PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- modules -----------------------------------------------------------------------------------
+# Layers, each linking only those below it: sources -> store -> cache, pool -> render -> scene,
+# sampler -> app -> tools (docs/architecture.md). A module's headers are included as
+# "NAME/file.h" from a root that holds that module alone, so a target can include only the
+# modules it links.
+function(brickcast_module target name dir)
+    set(root ${CMAKE_BINARY_DIR}/include/${name})
+    file(MAKE_DIRECTORY ${root})
+    file(REMOVE ${root}/${name})
+    file(CREATE_LINK ${dir} ${root}/${name} SYMBOLIC)
+    get_target_property(kind ${target} TYPE)
+    if(kind STREQUAL "INTERFACE_LIBRARY")
+        target_include_directories(${target} INTERFACE ${root})
+    else()
+        target_include_directories(${target} PUBLIC ${root})
+    endif()
+    add_library(brickcast::${name} ALIAS ${target})
+endfunction()
+
 set(BRICKCAST_SHADER_DIR ${CMAKE_SOURCE_DIR}/shaders)
+# The kernel's layouts, shared by GLSL and C++ (shaders/raycast_layout.h).
+add_library(brickcast_shaders INTERFACE)
+brickcast_module(brickcast_shaders shaders ${BRICKCAST_SHADER_DIR})
 
-add_library(brickcast_core STATIC
-    src/core/atomic_file.cpp
-    src/core/error.cpp
-    src/core/interrupt.cpp
-    src/core/json_reader.cpp
-    src/core/progress.cpp)
-target_include_directories(brickcast_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_SOURCE_DIR})
-target_link_libraries(brickcast_core PUBLIC nlohmann_json::nlohmann_json PRIVATE brickcast_warnings)
-add_library(brickcast::core ALIAS brickcast_core)
+add_subdirectory(bricking)
+add_subdirectory(src)
+add_subdirectory(tools)
 
-add_library(brickcast_bricking STATIC
-    bricking/volume.cpp
-    bricking/generators.cpp
-    bricking/raw_reader.cpp
-    bricking/slice_source.cpp
-    bricking/source_common.cpp
-    bricking/nrrd_source.cpp
-    bricking/nifti_source.cpp
-    bricking/tiff_source.cpp
-    bricking/tiff_stack.cpp
-    bricking/vdb_source.cpp
-    bricking/store_layout.cpp
-    bricking/store_writer.cpp
-    bricking/store_reader.cpp
-    bricking/vdb_grid_decoder.cpp)
-target_include_directories(brickcast_bricking SYSTEM PRIVATE ${BRICKCAST_TEEM_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE}/nifti)
-target_link_libraries(brickcast_bricking
-    PUBLIC brickcast::core Threads::Threads
-    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::TIFF PkgConfig::EXPAT PkgConfig::XXHASH PkgConfig::BLOSC ${BRICKCAST_NIFTI2}
-            $<$<BOOL:${BRICKCAST_ZNZ}>:${BRICKCAST_ZNZ}> ${BRICKCAST_TEEM} brickcast_warnings)
-add_library(brickcast::bricking ALIAS brickcast_bricking)
-
-add_library(brickcast_gl STATIC
-    src/gl/context.cpp
-    src/gl/egl_context.cpp
-    src/gl/osmesa_context.cpp
-    src/gl/glfw_context.cpp
-    src/gl/shader.cpp
-    src/gl/objects.cpp)
-target_compile_definitions(brickcast_gl PRIVATE BRICKCAST_SHADER_DIR="${BRICKCAST_SHADER_DIR}")
-target_link_libraries(brickcast_gl
-    PUBLIC brickcast::core brickcast_glad
-    PRIVATE OpenGL::EGL PkgConfig::OSMESA glfw ${CMAKE_DL_LIBS} brickcast_warnings)
-add_library(brickcast::gl ALIAS brickcast_gl)
-
-add_library(brickcast_cache STATIC
-    src/cache/host_brick_cache.cpp
-    src/cache/brick_pool.cpp)
-target_link_libraries(brickcast_cache PUBLIC brickcast::bricking brickcast::gl PRIVATE brickcast_warnings)
-add_library(brickcast::cache ALIAS brickcast_cache)
-
-add_library(brickcast_render STATIC
-    src/render/camera.cpp
-    src/render/transfer_function.cpp
-    src/render/render_settings.cpp
-    src/render/render_volume.cpp
-    src/render/cpu_raycaster.cpp
-    src/render/gpu_raycaster.cpp
-    src/render/bricked_raycaster.cpp)
-target_link_libraries(brickcast_render
-    PUBLIC brickcast::gl brickcast::bricking brickcast::cache glm::glm Threads::Threads PRIVATE TBB::tbb brickcast_warnings)
-add_library(brickcast::render ALIAS brickcast_render)
-
-add_library(brickcast_sampler STATIC
-    src/sampler/adaptive_sampler.cpp
-    src/sampler/point_evaluator.cpp
-    src/sampler/progressive_render.cpp)
-target_link_libraries(brickcast_sampler PUBLIC brickcast::render brickcast::scene PRIVATE brickcast_warnings)
-add_library(brickcast::sampler ALIAS brickcast_sampler)
-
-add_library(brickcast_image STATIC
-    src/image/image.cpp
-    src/image/exr_io.cpp
-    src/image/png_io.cpp)
-target_link_libraries(brickcast_image
-    PUBLIC brickcast::core PRIVATE OpenEXR::OpenEXR PNG::PNG brickcast_warnings)
-add_library(brickcast::image ALIAS brickcast_image)
-
-add_library(brickcast_scene STATIC
-    src/scene/scene.cpp)
-target_link_libraries(brickcast_scene
-    PUBLIC brickcast::render brickcast::bricking PRIVATE brickcast_warnings)
-add_library(brickcast::scene ALIAS brickcast_scene)
-
-# ---- the one executable ------------------------------------------------------------------------
-add_executable(brickcast
-    tools/main.cpp
-    tools/render_job.cpp
-    tools/adaptive_job.cpp
-    tools/cli_common.cpp
-    tools/cmd_render.cpp
-    tools/cmd_demo.cpp
-    tools/cmd_convert.cpp
-    tools/cmd_info.cpp
-    tools/cmd_compare.cpp
-    tools/cmd_bench.cpp
-    tools/bench_job.cpp
-    tools/store_bench.cpp
-    tools/cmd_view.cpp)
-target_link_libraries(brickcast PRIVATE
-    brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::bricking CLI11::CLI11 TBB::tbb PkgConfig::BLOSC PkgConfig::IMGUI glfw ${CMAKE_DL_LIBS} brickcast_warnings)
-# Debug builds report GL errors through KHR_debug by default.
-target_compile_definitions(brickcast PRIVATE $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)
+# The layers hold: fail the configure step when a module reaches a library above it.
+function(brickcast_links_of target out)
+    set(seen ${${out}})
+    foreach(prop LINK_LIBRARIES INTERFACE_LINK_LIBRARIES)
+        get_target_property(libs ${target} ${prop})
+        if(NOT libs)
+            continue()
+        endif()
+        foreach(lib IN LISTS libs)
+            string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" lib "${lib}")
+            if(lib IN_LIST seen)
+                continue()
+            endif()
+            list(APPEND seen ${lib})
+            if(TARGET ${lib})
+                get_target_property(aliased ${lib} ALIASED_TARGET)
+                if(aliased)
+                    list(APPEND seen ${aliased})
+                    set(lib ${aliased})
+                endif()
+                brickcast_links_of(${lib} seen)
+            endif()
+        endforeach()
+    endforeach()
+    set(${out} ${seen} PARENT_SCOPE)
+endfunction()
+function(brickcast_forbid target)
+    set(links "")
+    brickcast_links_of(${target} links)
+    foreach(dep IN LISTS ARGN)
+        if(dep IN_LIST links)
+            message(FATAL_ERROR "${target} links ${dep}, a layer it must not reach (docs/architecture.md)")
+        endif()
+    endforeach()
+endfunction()
+set(BRICKCAST_GL_LIBRARIES brickcast_gl brickcast_glad OpenGL::EGL OpenGL::OpenGL OpenGL::GL PkgConfig::OSMESA glfw)
+brickcast_forbid(brickcast_sampler ${BRICKCAST_GL_LIBRARIES} brickcast_render brickcast_store brickcast_sources)
+brickcast_forbid(brickcast_cache ${BRICKCAST_GL_LIBRARIES} brickcast_render)
+brickcast_forbid(brickcast_sources brickcast_store brickcast_render ${BRICKCAST_GL_LIBRARIES})
+brickcast_forbid(brickcast_store brickcast_cache brickcast_render ${BRICKCAST_GL_LIBRARIES})
+brickcast_forbid(brickcast_render brickcast_scene brickcast_sampler brickcast_app)
+brickcast_forbid(brickcast_app brickcast_cli brickcast_view)
 
 if(BRICKCAST_BUILD_TESTS)
     enable_testing()

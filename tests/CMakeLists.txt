@@ -4,7 +4,7 @@ include(GoogleTest)
 
 add_library(brickcast_testing STATIC testing/gl_fixture.cpp testing/scenes.cpp)
 target_include_directories(brickcast_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(brickcast_testing PUBLIC brickcast::render brickcast::scene brickcast::image GTest::gtest brickcast_warnings)
+target_link_libraries(brickcast_testing PUBLIC brickcast::render brickcast::scene brickcast::image GTest::gtest PRIVATE brickcast_warnings)
 
 # One executable per module; tests register individually with ctest.
 function(brickcast_test name)
@@ -14,10 +14,7 @@ function(brickcast_test name)
 endfunction()
 
 brickcast_test(core_tests core/json_reader_test.cpp core/atomic_file_test.cpp)
-brickcast_test(bricking_tests bricking/volume_test.cpp bricking/generators_test.cpp bricking/raw_reader_test.cpp
-    bricking/brick_store_test.cpp bricking/sources_test.cpp bricking/vdb_grid_decoder_test.cpp)
-target_include_directories(bricking_tests SYSTEM PRIVATE ${BRICKCAST_NIFTI_INCLUDE}/nifti)
-target_link_libraries(bricking_tests PRIVATE OpenVDB::openvdb TBB::tbb PkgConfig::TIFF ZLIB::ZLIB ${BRICKCAST_NIFTI2})
+add_subdirectory(bricking)
 brickcast_test(gl_tests gl/context_test.cpp gl/shader_test.cpp)
 brickcast_test(render_tests
     render/camera_test.cpp
@@ -27,10 +24,15 @@ brickcast_test(render_tests
     render/effects_test.cpp
     render/bricked_raycaster_test.cpp
     cache/host_brick_cache_test.cpp)
-# The out-of-core tests include the progressive (sampler) API on stores.
-target_link_libraries(render_tests PRIVATE brickcast::sampler)
-brickcast_test(sampler_tests sampler/adaptive_sampler_test.cpp)
-target_link_libraries(sampler_tests PRIVATE brickcast::sampler)
+# The out-of-core tests include the progressive API on stores.
+target_link_libraries(render_tests PRIVATE brickcast::app)
+# The sampler alone, on analytic images: no GL, no renderer (checked at configure time).
+add_executable(sampler_tests sampler/adaptive_sampler_test.cpp)
+target_link_libraries(sampler_tests PRIVATE brickcast::sampler GTest::gtest_main brickcast_warnings)
+gtest_discover_tests(sampler_tests DISCOVERY_TIMEOUT 60)
+brickcast_forbid(sampler_tests ${BRICKCAST_GL_LIBRARIES} brickcast_render brickcast_testing)
+brickcast_test(app_tests app/progressive_render_test.cpp)
+target_link_libraries(app_tests PRIVATE brickcast::app)
 brickcast_test(scene_tests scene/scene_test.cpp)
 target_compile_definitions(scene_tests PRIVATE BRICKCAST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 brickcast_test(image_tests image/image_io_test.cpp)

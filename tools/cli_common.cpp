@@ -96,7 +96,7 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                  "create a KHR_debug context and report GL errors as they happen");
 }
 
-RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
+app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
 {
     auto checkSize = [](int v, const char* name) {
         if (v < 1 || v > Scene::kMaxImageSize)
@@ -116,7 +116,7 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
         in.tolerance = *f.integratorTolerance;
     }
     in.validate();
-    RenderOptions o;
+    app::RenderOptions o;
     if (!f.sampler.empty()) {
         SamplerOptions so;
         so.estimator = parseEstimator(f.sampler);
@@ -128,7 +128,7 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
         o.sampler = so;
         o.everyIteration = f.everyIteration;
         o.quadtree = f.quadtree;
-        if (!o.quadtree.empty()) checkOutputNames({o.quadtree});
+        if (!o.quadtree.empty()) app::checkOutputNames({o.quadtree});
     } else if (!f.everyIteration.empty() || !f.quadtree.empty()) {
         throw ValueError("--every-iteration and --quadtree need --sampler fem, levoy or uniform");
     }
@@ -137,7 +137,7 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     o.hostBudgetMiB = f.hostBudget;
     o.tolerateMissing = f.tolerateMissing;
     o.preview = f.preview;
-    checkOutputNames(o.preview);
+    app::checkOutputNames(o.preview);
     if (f.repeat < 1 || f.repeat > 1000) throw ValueError("--repeat: expected 1..1000, got " + std::to_string(f.repeat));
     o.repeat = f.repeat;
     o.benchLoader = f.benchLoader;
@@ -150,7 +150,7 @@ RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     o.verbose = f.verbose;
     o.progress = !f.noProgress && !f.json;
     o.debugGl = f.debugGl;
-    checkOutputNames(o.outputs);
+    app::checkOutputNames(o.outputs);
     return o;
 }
 
@@ -169,13 +169,13 @@ int parseArgs(CLI::App& app, const std::vector<std::string>& args)
     return -1;
 }
 
-int renderAndReport(const Scene& scene, const RenderOptions& options, bool json)
+int renderAndReport(const Scene& scene, const app::RenderOptions& options, bool json)
 {
-    RenderReport report = renderScene(scene, options);
+    app::RenderReport report = app::renderScene(scene, options);
     if (json)
         std::printf("%s\n", report.summary.dump(2).c_str());
     else
-        printSummary(report.summary);
+        app::printSummary(report.summary);
     return 0;
 }
 

@@ -2,7 +2,7 @@
 // Flags shared by the rendering subcommands, and CLI11 glue.
 #pragma once
 
-#include "tools/render_job.h"
+#include "app/render_job.h"
 
 #include <CLI/CLI.hpp>
 
@@ -42,7 +42,7 @@ struct CommonFlags {
 void addCommonFlags(CLI::App& app, CommonFlags& f);
 
 /// Applies the flags to @p scene and returns the render options. @throw ValueError.
-RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene);
+app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene);
 
 /// For options that count (voxels, bytes, bricks, rays, MiB): the text must be a whole number of
 /// at least @p min. CLI11 itself reads "-7" into an unsigned option as 2^64 - 7.
@@ -56,6 +56,6 @@ inline constexpr std::uint64_t kMaxMiB = std::numeric_limits<std::size_t>::max()
 int parseArgs(CLI::App& app, const std::vector<std::string>& args);
 
 /// Runs the job and prints either the JSON summary or the human one.
-int renderAndReport(const Scene& scene, const RenderOptions& options, bool json);
+int renderAndReport(const Scene& scene, const app::RenderOptions& options, bool json);
 
 }  // namespace brickcast::tools

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "tools/bench_job.h"
+#include "app/bench_job.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 
@@ -17,7 +17,7 @@ int runBench(const std::vector<std::string>& args)
                  "iteration with rays, samples, bricks, bytes, seconds and estimated and true error against a cached "
                  "reference; writes rows.csv/json, summary.md/csv (what accuracy costs), sweep.csv and plots.",
                  "brickcast bench"};
-    BenchOptions o;
+    app::BenchOptions o;
     bool json = false, noPlots = false, noProgress = false;
     app.add_option("suite", o.suite, "suite file (JSON), e.g. bench/suites/default.json")->required();
     app.add_option("-o,--out", o.out, "folder for the results (default: bench/results/<suite name> beside the suite)");
@@ -38,7 +38,7 @@ int runBench(const std::vector<std::string>& args)
     }
     o.plots = !noPlots;
     o.progress = !noProgress;
-    nlohmann::json s = runBenchSuite(o);
+    nlohmann::json s = app::runBenchSuite(o);
     if (json) {
         std::printf("%s\n", s.dump(2).c_str());
     } else {

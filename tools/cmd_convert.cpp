@@ -2,7 +2,7 @@
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 
-#include "bricking/brick_store.h"
+#include "store/brick_store.h"
 #include "core/error.h"
 
 #include <algorithm>

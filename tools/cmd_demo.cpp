@@ -22,7 +22,7 @@ int runDemo(const std::vector<std::string>& args)
                    "also write the default scene as a scene file to edit and render");
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
     Scene scene = defaultScene();
-    RenderOptions options = applyCommonFlags(flags, scene);
+    app::RenderOptions options = applyCommonFlags(flags, scene);
     if (!sceneOut.empty()) {
         writeTextAtomically(sceneOut, scene.toJson().dump(2) + "\n", "the scene file");
     }

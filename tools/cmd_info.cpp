@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include "tools/cli_common.h"
 #include "tools/commands.h"
-#include "tools/store_bench.h"
+#include "app/store_bench.h"
 
-#include "bricking/brick_store.h"
-#include "bricking/store_layout.h"
+#include "store/brick_store.h"
+#include "store/store_layout.h"
 #include "core/error.h"
 #include "core/progress.h"
 
@@ -99,7 +99,7 @@ int runInfo(const std::vector<std::string>& args)
             for (std::size_t i = 0; i < benchBricks; ++i) sub.push_back(picked[i * picked.size() / benchBricks]);
             picked.swap(sub);
         }
-        benchResult = benchmarkReads(*store, picked);
+        benchResult = app::benchmarkReads(*store, picked);
     }
 
     if (json) {

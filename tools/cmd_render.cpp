@@ -14,7 +14,7 @@ int runRender(const std::vector<std::string>& args)
     addCommonFlags(app, flags);
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
     Scene scene = Scene::load(scenePath);
-    RenderOptions options = applyCommonFlags(flags, scene);
+    app::RenderOptions options = applyCommonFlags(flags, scene);
     return renderAndReport(scene, options, flags.json);
 }
 

@@ -9,7 +9,7 @@
 // 4-5 % less time loading.
 #pragma once
 
-#include "bricking/brick_store.h"
+#include "store/brick_store.h"
 
 #include <condition_variable>
 #include <cstdint>

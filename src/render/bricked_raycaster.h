@@ -8,8 +8,8 @@
 // the first suspended ray take a step, so the render always completes.
 #pragma once
 
-#include "bricking/brick_store.h"
-#include "cache/brick_pool.h"
+#include "store/brick_store.h"
+#include "pool/brick_pool.h"
 #include "cache/host_brick_cache.h"
 #include "gl/objects.h"
 #include "gl/shader.h"

@@ -9,7 +9,7 @@
 // highest finite value and -Inf by the lowest. So no sample, colour or pixel is ever NaN or Inf.
 #pragma once
 
-#include "bricking/volume.h"
+#include "sources/volume.h"
 
 #include <glm/glm.hpp>
 

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "scene/scene.h"
 
-#include "bricking/brick_store.h"
-#include "bricking/generators.h"
+#include "store/brick_store.h"
+#include "sources/generators.h"
 #include "core/error.h"
 #include "core/json_reader.h"
 

@@ -4,8 +4,8 @@
 // and wrong types are errors naming the JSON path and what was expected.
 #pragma once
 
-#include "bricking/raw_reader.h"
-#include "bricking/volume.h"
+#include "sources/raw_reader.h"
+#include "sources/volume.h"
 #include "render/camera.h"
 #include "render/render_settings.h"
 #include "render/transfer_function.h"

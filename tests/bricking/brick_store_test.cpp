@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: MIT
 // Brick stores: round trips, aprons, the pyramid filter, constant bricks, odd sizes, codecs,
 // atomic output and corrupt stores.
-#include "bricking/brick_store.h"
+#include "store/brick_store.h"
 
-#include "bricking/generators.h"
-#include "bricking/slice_source.h"
-#include "bricking/store_layout.h"
-#include "bricking/vdb_grid_decoder.h"
+#include "sources/generators.h"
+#include "sources/slice_source.h"
+#include "store/store_layout.h"
+#include "store/vdb_grid_decoder.h"
 #include "core/error.h"
 
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "bricking/generators.h"
+#include "sources/generators.h"
 
 #include "core/error.h"
 

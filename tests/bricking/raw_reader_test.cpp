@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "bricking/raw_reader.h"
+#include "sources/raw_reader.h"
 
 #include "core/error.h"
 

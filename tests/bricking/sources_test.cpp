@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Each source reader on small files of its format written here, plus their bad inputs.
-#include "bricking/slice_source.h"
+#include "sources/slice_source.h"
 
-#include "bricking/brick_store.h"
+#include "store/brick_store.h"
 
 #include "core/error.h"
 #include "core/interrupt.h"

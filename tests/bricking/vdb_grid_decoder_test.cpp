@@ -2,10 +2,10 @@
 // The brick grid decoder against OpenVDB's own reader: every brick of stores in every codec and
 // value type, with inactive voxels, tiles, non-finite values and bricks larger than one internal
 // node; the descriptor walk; and truncated or misplaced bytes.
-#include "bricking/vdb_grid_decoder.h"
+#include "store/vdb_grid_decoder.h"
 
-#include "bricking/brick_store.h"
-#include "bricking/store_layout.h"
+#include "store/brick_store.h"
+#include "store/store_layout.h"
 #include "core/error.h"
 
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "bricking/volume.h"
+#include "sources/volume.h"
 
 #include "core/error.h"
 

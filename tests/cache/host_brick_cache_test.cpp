@@ -3,8 +3,8 @@
 // and bricks still held never overwritten.
 #include "cache/host_brick_cache.h"
 
-#include "bricking/generators.h"
-#include "bricking/slice_source.h"
+#include "sources/generators.h"
+#include "sources/slice_source.h"
 
 #include <gtest/gtest.h>
 

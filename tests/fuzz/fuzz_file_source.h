@@ -3,7 +3,7 @@
 // it with the reader, and read the first slab when the volume is small.
 #pragma once
 
-#include "bricking/slice_source.h"
+#include "sources/slice_source.h"
 #include "core/error.h"
 
 #include <unistd.h>

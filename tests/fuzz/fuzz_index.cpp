@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // libFuzzer: the brick index decoder must reject any byte string with a FormatError, never crash.
-#include "bricking/store_layout.h"
+#include "store/store_layout.h"
 #include "core/error.h"
 
 #include <cstddef>

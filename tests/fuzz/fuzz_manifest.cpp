@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // libFuzzer: manifest.json parsing (JSON syntax, then every field's type and range).
-#include "bricking/store_layout.h"
+#include "store/store_layout.h"
 #include "core/error.h"
 #include "core/json_reader.h"
 

@@ -3,7 +3,7 @@
 // never a crash, an overrun of its output or an allocation the bytes do not justify. The
 // descriptor's own name and end position are passed back in as the index would give them, so
 // mutated inputs reach the tree walk and the value buffers.
-#include "bricking/vdb_grid_decoder.h"
+#include "store/vdb_grid_decoder.h"
 #include "core/error.h"
 
 #include <cstdint>

@@ -8,12 +8,12 @@ CXX=$(command -v clang++ || command -v clang++-14 || true)
 if [ -z "$CXX" ]; then echo "clang++ not found (tools/setup.sh installs it)"; exit 1; fi
 mkdir -p "$OUT"
 common=(core/error.cpp core/interrupt.cpp core/json_reader.cpp)
-bricking=(volume.cpp generators.cpp raw_reader.cpp slice_source.cpp source_common.cpp nrrd_source.cpp nifti_source.cpp tiff_source.cpp tiff_stack.cpp store_layout.cpp vdb_grid_decoder.cpp)
+bricking=(sources/volume.cpp sources/generators.cpp sources/raw_reader.cpp sources/slice_source.cpp sources/source_common.cpp sources/nrrd_source.cpp sources/nifti_source.cpp sources/tiff_source.cpp sources/tiff_stack.cpp store/store_layout.cpp store/vdb_grid_decoder.cpp)
 srcs=()
 for f in "${common[@]}"; do srcs+=("$SRC/src/$f"); done
 for f in "${bricking[@]}"; do srcs+=("$SRC/bricking/$f"); done
 flags=(-std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-       -I"$SRC/src" -I"$SRC" -isystem /usr/include/nifti)
+       -I"$SRC/src" -I"$SRC/bricking" -isystem /usr/include/nifti)
 libs=(-lopenvdb -lImath-3_1 -lblosc -ltbb -lteem -lnifti2 -ltiff -lexpat -lz -lxxhash -lpthread)
 # The library part once, as an object archive, then each target.
 if [ ! -f "$OUT/libfuzzcommon.a" ] || [ -n "$(find "$SRC/bricking" "$SRC/src/core" -newer "$OUT/libfuzzcommon.a" -name '*.cpp' -o -newer "$OUT/libfuzzcommon.a" -name '*.h' | head -1)" ]; then

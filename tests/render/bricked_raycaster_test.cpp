@@ -2,11 +2,11 @@
 // Out-of-core rendering equals in-core rendering of the same volume, whatever the pool size.
 #include "render/bricked_raycaster.h"
 
-#include "bricking/generators.h"
+#include "sources/generators.h"
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "render/gpu_raycaster.h"
-#include "sampler/progressive_render.h"
+#include "app/progressive_render.h"
 #include "scene/scene.h"
 #include "shaders/raycast_layout.h"
 #include "testing/gl_fixture.h"

@@ -2,7 +2,7 @@
 // Analytic and hard cases, on the CPU reference and (where a context exists) the GLSL kernel.
 #include "render/cpu_raycaster.h"
 
-#include "bricking/generators.h"
+#include "sources/generators.h"
 #include "render/gpu_raycaster.h"
 #include "scene/scene.h"
 #include "shaders/raycast_layout.h"

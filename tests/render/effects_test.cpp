@@ -2,7 +2,7 @@
 // Effect selection: the shader variant holds only what the scene names, and the counters prove it.
 #include "render/gpu_raycaster.h"
 
-#include "bricking/generators.h"
+#include "sources/generators.h"
 #include "core/error.h"
 #include "shaders/raycast_layout.h"
 #include "testing/gl_fixture.h"

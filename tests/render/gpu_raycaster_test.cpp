@@ -5,7 +5,7 @@
 // llvmpipe computes weights in float; the images' values are O(1).
 #include "render/gpu_raycaster.h"
 
-#include "bricking/generators.h"
+#include "sources/generators.h"
 #include "scene/scene.h"
 #include "testing/gl_fixture.h"
 #include "testing/scenes.h"

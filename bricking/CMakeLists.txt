@@ -1,0 +1,30 @@
+# SPDX-License-Identifier: MIT
+# The bottom layer: volume sources (readers and generators) and the brick store on top of them.
+
+add_library(brickcast_sources STATIC
+    sources/volume.cpp
+    sources/generators.cpp
+    sources/raw_reader.cpp
+    sources/slice_source.cpp
+    sources/source_common.cpp
+    sources/nrrd_source.cpp
+    sources/nifti_source.cpp
+    sources/tiff_source.cpp
+    sources/tiff_stack.cpp
+    sources/vdb_source.cpp)
+brickcast_module(brickcast_sources sources ${CMAKE_CURRENT_SOURCE_DIR}/sources)
+target_include_directories(brickcast_sources SYSTEM PRIVATE ${BRICKCAST_TEEM_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE} ${BRICKCAST_NIFTI_INCLUDE}/nifti)
+target_link_libraries(brickcast_sources
+    PUBLIC brickcast::core Threads::Threads
+    PRIVATE OpenVDB::openvdb TBB::tbb ZLIB::ZLIB PkgConfig::TIFF PkgConfig::EXPAT ${BRICKCAST_NIFTI2}
+            $<$<BOOL:${BRICKCAST_ZNZ}>:${BRICKCAST_ZNZ}> ${BRICKCAST_TEEM} brickcast_warnings)
+
+add_library(brickcast_store STATIC
+    store/store_layout.cpp
+    store/store_writer.cpp
+    store/store_reader.cpp
+    store/vdb_grid_decoder.cpp)
+brickcast_module(brickcast_store store ${CMAKE_CURRENT_SOURCE_DIR}/store)
+target_link_libraries(brickcast_store
+    PUBLIC brickcast::sources brickcast::core Threads::Threads
+    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::XXHASH PkgConfig::BLOSC brickcast_warnings)

@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: MIT
+#include "app/progressive_render.h"
+
+#include "core/error.h"
+#include "scene/scene.h"
+
+namespace brickcast {
+
+ProgressiveRender::ProgressiveRender(const SamplerOptions& options, bool cpu, const OutOfCoreOptions& outOfCore)
+    : mOptions(options), mCpu(cpu), mOutOfCore(outOfCore)
+{
+    mOptions.validate();
+}
+
+ProgressiveRender::~ProgressiveRender() = default;
+
+std::string ProgressiveRender::volumeDescription() const
+{
+    if (mStore) return "store " + mStore->path() + " (" + mStore->info().source + ")";
+    return mVolume ? mVolume->volume().description() : std::string();
+}
+
+void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
+{
+    try {
+        beginOn(scene, camera);
+    } catch (...) {
+        // A driver that failed to build may have replaced the one the evaluator and the sampler
+        // pointed at: drop both (started() is false until a begin() succeeds).
+        mSampler.reset();
+        mEval.reset();
+        throw;
+    }
+}
+
+void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
+{
+    const nlohmann::json sceneJson = scene.toJson();
+    std::string key = sceneJson["volume"].dump();
+    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !mCpu;
+    if ((!mVolume && !mStore) || key != mVolumeKey) {
+        mEval.reset();
+        mGpu.reset();
+        mBricked.reset();
+        mCpuCaster.reset();
+        mVolume.reset();
+        mStore.reset();
+        if (outOfCore) mStore = BrickStore::open(scene.volume.store);
+        else mVolume = std::make_unique<RenderVolume>(scene.volume.load());
+        mVolumeKey = key;
+        mSettingsKey.clear();
+    }
+    CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
+    // The kernel variant follows the scene's settings; the GPU drivers are kept while only the
+    // camera or the transfer function changes (the out-of-core one keeps its brick caches warm).
+    nlohmann::json settings = sceneJson;
+    settings.erase("camera");
+    settings.erase("transfer_function");
+    settings.erase("image");
+    std::string settingsKey = settings.dump();
+    if (mCpu) {
+        mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
+        mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
+    } else if (outOfCore) {
+        if (!mBricked || settingsKey != mSettingsKey) {
+            mBricked.reset();
+            mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
+                                                          parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
+                                                          mOutOfCore.hostBudgetBytes);
+            mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
+            mSettingsKey = settingsKey;
+        } else {
+            mBricked->setTransferFunction(scene.transferFunction);
+        }
+        if (mOutOfCore.streaming) mEval = std::make_unique<StreamingPointEvaluator>(*mBricked, frame);
+        else mEval = std::make_unique<BrickedPointEvaluator>(*mBricked, frame);
+    } else {
+        // The volume texture and the kernel stay while only the camera or the transfer function
+        // change (every frame of a camera drag restarts the sampler).
+        if (!mGpu || settingsKey != mSettingsKey) {
+            mGpu.reset();
+            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
+            mSettingsKey = settingsKey;
+        } else {
+            mGpu->setTransferFunction(scene.transferFunction);
+        }
+        mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
+    }
+    // The same size keeps the sampler's buffers (a camera drag restarts it every frame).
+    if (mSampler && mSampler->width() == scene.width && mSampler->height() == scene.height) mSampler->restart(mEval.get());
+    else mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);
+}
+
+void ProgressiveRender::setOptions(const SamplerOptions& options)
+{
+    options.validate();
+    mOptions = options;
+    mSampler.reset();
+}
+
+IterationStats ProgressiveRender::step()
+{
+    BC_CHECK(mSampler);  // begin() first (or again, after setOptions() or a failed begin())
+    return mSampler->step();
+}
+
+bool ProgressiveRender::advance(Clock::time_point deadline)
+{
+    BC_CHECK(mSampler);
+    return mSampler->advance(deadline);
+}
+
+}  // namespace brickcast

@@ -1,0 +1,85 @@
+// SPDX-License-Identifier: MIT
+// The progressive API the viewer and the harness drive: begin(scene, camera) sets up the kernel for
+// a scene (or, for the same volume, only what changed), step() runs one sampler iteration, image()
+// is the current reconstruction at any time. A new camera or transfer function restarts the
+// sampler from the initial grid; stopping is not calling step() again. A scene whose volume is a
+// brick store renders out of core (BrickedRaycaster) with the given budgets; its brick caches
+// survive camera and transfer-function changes.
+#pragma once
+
+#include "store/brick_store.h"
+#include "render/bricked_raycaster.h"
+#include "render/gpu_raycaster.h"
+#include "render/render_volume.h"
+#include "sampler/adaptive_sampler.h"
+#include "app/point_evaluators.h"
+
+#include <memory>
+#include <string>
+
+namespace brickcast {
+
+struct Scene;
+
+struct OutOfCoreOptions {
+    std::size_t gpuBudgetBytes = std::size_t(512) << 20;
+    std::size_t hostBudgetBytes = std::size_t(1024) << 20;
+    bool tolerateMissing = false;
+    /// Interactive use: time-sliced iterations (advance()) never wait for a batch's bricks; coarser
+    /// resident levels stand in for the first image while they stream (StreamingPointEvaluator).
+    bool streaming = false;
+};
+
+class ProgressiveRender {
+public:
+    /// @param options sampler options; @param cpu use the CPU reference instead of the GLSL kernel
+    /// (which needs a current GL context for the object's lifetime); @param outOfCore budgets for
+    /// brick stores (the CPU reference reads a store's level 0 in core).
+    ProgressiveRender(const SamplerOptions& options, bool cpu = false, const OutOfCoreOptions& outOfCore = {});
+    ~ProgressiveRender();
+
+    /// Starts (or restarts) on @p scene seen through @p camera at the scene's image size. The volume
+    /// is loaded once per volume source; a changed camera or transfer function keeps it.
+    /// @throw brickcast::Error for bad scenes or GL failures.
+    void begin(const Scene& scene, const Camera& camera);
+    IterationStats step();
+    /// AdaptiveSampler::advance on the current view.
+    bool advance(Clock::time_point deadline);
+    /// The streaming evaluator (stores with OutOfCoreOptions::streaming), null otherwise.
+    const StreamingPointEvaluator* streaming() const { return dynamic_cast<const StreamingPointEvaluator*>(mEval.get()); }
+    /// New sampler options (method, m, tolerance, ...); the next begin() starts a fresh sampler and
+    /// keeps the volume, the kernel and the brick caches. @throw ValueError for bad options.
+    void setOptions(const SamplerOptions& options);
+    const SamplerOptions& options() const { return mOptions; }
+    bool done() const { return mSampler && mSampler->done(); }
+    /// True once begin() made a sampler (sampler() may be called).
+    bool started() const { return mSampler != nullptr; }
+    const AdaptiveSampler& sampler() const { return *mSampler; }
+    /// What is rendered, for reports ("generator ...", "store PATH (...)").
+    std::string volumeDescription() const;
+    /// The in-core volume (null for stores rendered out of core, and before begin()).
+    const RenderVolume* inCoreVolume() const { return mVolume.get(); }
+    /// The GLSL driver for in-core volumes (null otherwise), for its compile and upload timings.
+    const GpuRaycaster* gpu() const { return mGpu.get(); }
+    /// The out-of-core driver for brick stores (null otherwise), for its counters.
+    const BrickedRaycaster* outOfCore() const { return mBricked.get(); }
+    BrickedRaycaster* outOfCore() { return mBricked.get(); }
+    const BrickStore* store() const { return mStore.get(); }
+
+private:
+    void beginOn(const Scene& scene, const Camera& camera);
+
+    SamplerOptions mOptions;
+    bool mCpu;
+    OutOfCoreOptions mOutOfCore;
+    std::string mVolumeKey, mSettingsKey;
+    std::unique_ptr<RenderVolume> mVolume;
+    std::unique_ptr<BrickStore> mStore;
+    std::unique_ptr<GpuRaycaster> mGpu;
+    std::unique_ptr<BrickedRaycaster> mBricked;
+    std::unique_ptr<CpuRaycaster> mCpuCaster;
+    std::unique_ptr<PointEvaluator> mEval;
+    std::unique_ptr<AdaptiveSampler> mSampler;
+};
+
+}  // namespace brickcast

@@ -1,0 +1,335 @@
+// SPDX-License-Identifier: MIT
+#include "app/render_job.h"
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/stopwatch.h"
+#include "image/image_io.h"
+#include "render/cpu_raycaster.h"
+#include "render/gpu_raycaster.h"
+#include "render/bricked_raycaster.h"
+#include "render/render_volume.h"
+
+#include "shaders/raycast_layout.h"
+#include "app/store_bench.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+namespace brickcast::app {
+
+namespace {
+std::string extensionOf(const std::string& path)
+{
+    std::string e = std::filesystem::path(path).extension().string();
+    for (auto& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return e;
+}
+}  // namespace
+
+void checkOutputNames(const std::vector<std::string>& outputs)
+{
+    for (const auto& o : outputs) {
+        std::string e = extensionOf(o);
+        if (e != ".exr" && e != ".png")
+            throw ValueError("output '" + o + "': expected a name ending in .exr or .png");
+    }
+}
+
+std::unique_ptr<gl::Context> makeContext(const RenderOptions& opt, nlohmann::json& seconds, nlohmann::json& glInfo)
+{
+    auto t0 = Clock::now();
+    auto ctx = gl::createHeadlessContext(opt.gl, opt.debugGl);
+    seconds["context"] = secondsSince(t0);
+    glInfo = {{"api", ctx->api()}, {"version", ctx->version()}, {"renderer", ctx->renderer()}};
+    if (opt.verbose)
+        std::fprintf(stderr, "GL_VERSION: %s\nGL_RENDERER: %s\n", ctx->version().c_str(), ctx->renderer().c_str());
+    return ctx;
+}
+
+void writeOutputs(const Image& img, const std::vector<std::string>& outputs)
+{
+    for (const auto& out : outputs) {
+        if (extensionOf(out) == ".exr") writeExr(img, out);
+        else writePng(img, out);
+    }
+}
+
+nlohmann::json denseVolumeJson(const RenderVolume& v)
+{
+    const ValueStats& st = v.sourceStats();
+    return {{"source", v.volume().description()},
+            {"dims", {v.volume().dims().x, v.volume().dims().y, v.volume().dims().z}},
+            {"type", valueTypeName(v.volume().type())},
+            {"range", {st.min, st.max}},
+            {"non_finite_voxels", st.nan + st.posInf + st.negInf}};
+}
+
+nlohmann::json storeVolumeJson(const BrickStore& s)
+{
+    const StoreInfo& i = s.info();
+    return {{"source", "store " + s.path() + " (" + i.source + ")"},
+            {"dims", {i.dims.x, i.dims.y, i.dims.z}},
+            {"type", valueTypeName(i.type)},
+            {"range", {i.valueMin, i.valueMax}},
+            {"non_finite_voxels", i.nonFinite},
+            {"bricks", i.bricks},
+            {"levels", i.levels.size()}};
+}
+
+nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
+{
+    const double slotted = double(s.slotBricksUsed());
+    return {{"bricks_requested", s.bricksRequested},
+            {"bricks_loaded", s.bricksLoaded},
+            {"bricks_evicted", s.bricksEvicted},
+            {"bricks_empty", s.bricksEmpty},
+            {"bricks_skipped_empty", s.bricksSkipped},
+            {"bricks_used", s.bricksUsed},
+            // Per brick: the share of the bricks the rays read (those with a slot) that did not have
+            // to be loaded.
+            {"gpu_hit_rate", slotted > 0 ? std::max(0.0, 1.0 - double(s.bricksLoaded) / slotted) : 1.0},
+            {"passes", s.passes},
+            {"resume_passes", s.passes ? s.passes - 1 : 0},
+            {"gpu_slots", s.gpuSlots},
+            {"host_hits", s.hostHits},
+            {"host_misses", s.hostMisses},
+            {"constant_bricks_used", s.constantBricks},
+            {"host_peak_bytes", s.hostPeakBytes},
+            {"host_hit_rate", s.hostHits + s.hostMisses ? double(s.hostHits) / double(s.hostHits + s.hostMisses) : 0.0},
+            {"gpu_loads_per_brick_used", slotted > 0 ? double(s.bricksLoaded) / slotted : 0.0},
+            {"bytes_read", s.bytesRead},
+            {"bytes_decompressed", s.bytesDecompressed},
+            {"seconds_read", s.readSeconds},
+            {"seconds_decompress", s.decompressSeconds},
+            {"seconds_loading", s.loadSeconds},
+            {"seconds_upload", s.uploadSeconds},
+            {"seconds_kernel", s.raycastSeconds},
+            {"loader_mb_per_second", s.loadSeconds > 0 ? s.bytesDecompressed / 1e6 / s.loadSeconds : 0.0}};
+}
+
+Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, bool store)
+{
+    Image img(width, height);
+    auto& r = img.channel("R");
+    auto& g = img.channel("G");
+    auto& b = img.channel("B");
+    auto& a = img.channel("A");
+    auto& samples = img.channel("samples");
+    auto& lookups = img.channel("lookups");
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        const RayOutput& o = rays[i];
+        r[i] = float(o.color.r);
+        g[i] = float(o.color.g);
+        b[i] = float(o.color.b);
+        a[i] = float(o.color.a);
+        samples[i] = float(o.samples);
+        lookups[i] = float(o.lookups);
+    }
+    if (!store) return img;
+    // Which pyramid level each pixel's ray read (-1: no sample), and where data was missing.
+    auto& level = img.channel("level");
+    auto& levelMax = img.channel("level_max");
+    auto& missing = img.channel("missing");
+    std::uint64_t standIn = 0, missed = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        auto [finest, coarsest] = rayLevels(rays[i].flags);
+        level[i] = float(finest);
+        levelMax[i] = float(coarsest);
+        missing[i] = (rays[i].flags & BC_FLAG_MISSING) ? 1.0f : 0.0f;
+        standIn += (rays[i].flags & BC_FLAG_STAND_IN) ? 1 : 0;
+        missed += (rays[i].flags & BC_FLAG_MISSING) ? 1 : 0;
+    }
+    img.attributes()["brickcast:complete"] = standIn == 0 && missed == 0 ? "true" : "false";
+    img.attributes()["brickcast:rays_stand_in"] = std::to_string(standIn);
+    img.attributes()["brickcast:rays_missing"] = std::to_string(missed);
+    return img;
+}
+
+nlohmann::json outOfCoreReport(const BrickedRaycaster& br, const BrickStore& store)
+{
+    nlohmann::json r = outOfCoreSummary(br.stats());
+    nlohmann::json failed = nlohmann::json::array();
+    for (const FailedBrick& f : br.failedBricks())
+        failed.push_back({{"brick", brickName(store.records()[f.record])}, {"error", f.message}});
+    r["missing_bricks"] = failed;
+    return r;
+}
+
+void addReportAttributes(Image& img, const nlohmann::json& report)
+{
+    for (auto it = report.begin(); it != report.end(); ++it) img.attributes()["brickcast:" + it.key()] = it.value().dump();
+}
+
+RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
+{
+    checkOutputNames(opt.outputs);
+    if (opt.sampler) return renderAdaptive(scene, opt);
+    auto tStart = Clock::now();
+    nlohmann::json seconds;
+
+    auto t0 = Clock::now();
+    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !opt.cpu && !opt.storesInCore;
+    std::unique_ptr<BrickStore> store;
+    std::unique_ptr<RenderVolume> dense;
+    if (outOfCore) store = BrickStore::open(scene.volume.store);
+    else dense = std::make_unique<RenderVolume>(scene.volume.load());
+    seconds["load_volume"] = secondsSince(t0);
+    nlohmann::json outOfCoreJson = nullptr, previewJson = nullptr;
+
+    CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
+    std::vector<RayOutput> rays;
+    nlohmann::json glInfo = nullptr;
+    std::size_t rayCount = std::size_t(scene.width) * std::size_t(scene.height);
+    {
+        Progress progress("render", "rays", rayCount, opt.progress);
+        if (opt.cpu) {
+            std::vector<glm::dvec2> pts;
+            pts.reserve(rayCount);
+            for (int y = 0; y < scene.height; ++y)
+                for (int x = 0; x < scene.width; ++x) pts.emplace_back(x + 0.5, y + 0.5);
+            t0 = Clock::now();
+            CpuRaycaster cpu(*dense, scene.transferFunction, scene.settings);
+            rays = cpu.castPoints(frame, pts);
+            seconds["raycast"] = secondsSince(t0);
+        } else if (outOfCore) {
+            auto ctx = makeContext(opt, seconds, glInfo);
+            BrickedRaycaster br(*store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
+                                opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20);
+            br.setTolerateMissing(opt.tolerateMissing);
+            std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
+            if (!opt.preview.empty()) {
+                t0 = Clock::now();
+                std::vector<std::size_t> requested;
+                std::vector<RayOutput> pr = br.castPointsPreview(frame, pts, requested);
+                Image pimg = raysToImage(pr, scene.width, scene.height, true);
+                const double s = secondsSince(t0);
+                writeOutputs(pimg, opt.preview);
+                previewJson = {{"seconds", s},
+                               {"complete", pimg.attributes()["brickcast:complete"] == "true"},
+                               {"rays_with_stand_in", std::stoull(pimg.attributes()["brickcast:rays_stand_in"])},
+                               {"bricks_missing", requested.size()},
+                               {"outputs", opt.preview}};
+            }
+            nlohmann::json repeats = nlohmann::json::array();
+            for (int k = 0; k < opt.repeat; ++k) {
+                const OutOfCoreStats before = br.stats();
+                t0 = Clock::now();
+                rays = br.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+                seconds["raycast"] = secondsSince(t0);
+                if (opt.repeat > 1) {
+                    nlohmann::json r = outOfCoreSummary(br.stats().since(before));
+                    r["seconds_total"] = seconds["raycast"];
+                    repeats.push_back(r);
+                }
+            }
+            outOfCoreJson = outOfCoreReport(br, *store);
+            if (opt.repeat > 1) outOfCoreJson["repeats"] = repeats;
+            if (opt.benchLoader > 0) {
+                // The bricks this render loaded, read again on one thread next to raw Blosc
+                // decompression of the same values, in the same run.
+                std::vector<BrickRecord> picked;
+                const auto& loaded = br.loadedRecords();
+                const std::size_t count = std::min(opt.benchLoader, loaded.size());
+                for (std::size_t i = 0; i < count; ++i) picked.push_back(store->records()[loaded[i * loaded.size() / count]]);
+                outOfCoreJson["loader_bench"] = benchmarkReads(*store, picked);
+            }
+        } else {
+            auto ctx = makeContext(opt, seconds, glInfo);
+            GpuRaycaster gpu(*dense, scene.transferFunction, scene.settings);
+            seconds["compile"] = gpu.timings().compileSeconds;
+            seconds["upload"] = gpu.timings().uploadSeconds;
+            std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
+            t0 = Clock::now();
+            rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+            seconds["raycast"] = secondsSince(t0);
+        }
+        progress.update(rayCount);
+    }
+
+    t0 = Clock::now();
+    Image img = raysToImage(rays, scene.width, scene.height, outOfCore);
+    unsigned long long totalSamples = 0, totalLookups = 0, terminated = 0, capped = 0;
+    for (const RayOutput& o : rays) {
+        totalSamples += o.samples;
+        totalLookups += o.lookups;
+        terminated += (o.flags & BC_FLAG_TERMINATED) ? 1 : 0;
+        capped += (o.flags & BC_FLAG_STEP_CAP) ? 1 : 0;
+    }
+    img.attributes()["brickcast:rays"] = std::to_string(rays.size());
+    img.attributes()["brickcast:samples"] = std::to_string(totalSamples);
+    img.attributes()["brickcast:lookups"] = std::to_string(totalLookups);
+    nlohmann::json volumeJson = store ? storeVolumeJson(*store) : denseVolumeJson(*dense);
+    img.attributes()["brickcast:volume"] = volumeJson["source"].get<std::string>();
+    img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl";
+    if (!outOfCoreJson.is_null()) addReportAttributes(img, outOfCoreJson);
+    writeOutputs(img, opt.outputs);
+    seconds["write"] = secondsSince(t0);
+    seconds["total"] = secondsSince(tStart);
+
+    double raycast = seconds["raycast"].get<double>();
+    nlohmann::json summary = {
+        {"image", {{"width", scene.width}, {"height", scene.height}}},
+        {"volume", volumeJson},
+        {"renderer", opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl"},
+        {"out_of_core", outOfCoreJson},
+        {"preview", previewJson},
+        {"complete", img.attributes().count("brickcast:complete") ? img.attributes()["brickcast:complete"] == "true" : true},
+        {"integrator",
+         scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
+        {"effects", effectNames(scene.settings.effects)},
+        {"rays", rays.size()},
+        {"samples", totalSamples},
+        {"lookups", totalLookups},
+        {"rays_terminated_early", terminated},
+        {"rays_at_step_cap", capped},
+        {"samples_per_second", raycast > 0 ? double(totalSamples) / raycast : 0.0},
+        {"lookups_per_second", raycast > 0 ? double(totalLookups) / raycast : 0.0},
+        {"seconds", seconds},
+        {"gl", glInfo},
+        {"outputs", opt.outputs},
+    };
+    return {std::move(img), summary};
+}
+
+void printSummary(const nlohmann::json& s)
+{
+    if (s.contains("sampler")) {
+        const auto& sm = s["sampler"];
+        std::printf("%dx%d %s, sampler %s (initial cell %d, m %llu, tol %g): %llu rays for %llu pixels, eta_rel %.3g (%s)\n",
+                    s["image"]["width"].get<int>(), s["image"]["height"].get<int>(), s["renderer"].get<std::string>().c_str(),
+                    sm["method"].get<std::string>().c_str(), sm["initial_cell"].get<int>(),
+                    sm["m"].get<unsigned long long>(), sm["tolerance"].get<double>(), s["rays"].get<unsigned long long>(),
+                    s["pixels"].get<unsigned long long>(), s["eta_rel"].get<double>(), sm["stop_reason"].get<std::string>().c_str());
+        std::printf("%zu iterations, samples %llu, ray casting %.3f s, sampler overhead %.3f s (%.1f %%)\n",
+                    sm["iterations"].size(), s["samples"].get<unsigned long long>(), s["seconds"]["raycast"].get<double>(),
+                    s["seconds"]["sampler_overhead"].get<double>(), 100 * s["overhead_fraction"].get<double>());
+        for (const auto& o : s["outputs"]) std::printf("wrote %s\n", o.get<std::string>().c_str());
+        return;
+    }
+    const auto& sec = s["seconds"];
+    std::printf("%dx%d %s, %s, %s\n", s["image"]["width"].get<int>(),
+                s["image"]["height"].get<int>(), s["renderer"].get<std::string>().c_str(),
+                s["volume"]["source"].get<std::string>().c_str(),
+                s["integrator"].get<std::string>().c_str());
+    if (!s["gl"].is_null()) std::printf("GL: %s\n", s["gl"]["renderer"].get<std::string>().c_str());
+    std::printf(
+        "rays %llu, samples %llu (%.1f per ray), lookups %llu\n",
+        s["rays"].get<unsigned long long>(), s["samples"].get<unsigned long long>(),
+        s["rays"].get<double>() > 0 ? s["samples"].get<double>() / s["rays"].get<double>() : 0.0,
+        s["lookups"].get<unsigned long long>());
+    if (s.contains("out_of_core") && !s["out_of_core"].is_null()) {
+        const auto& o = s["out_of_core"];
+        std::printf("out of core: %llu bricks loaded (%.1f MB decompressed), %llu evicted, %llu passes, %s\n",
+                    o["bricks_loaded"].get<unsigned long long>(), o["bytes_decompressed"].get<double>() / 1e6,
+                    o["bricks_evicted"].get<unsigned long long>(), o["passes"].get<unsigned long long>(),
+                    s["complete"].get<bool>() ? "complete" : "INCOMPLETE (see the EXR channel 'missing')");
+    }
+    std::printf("ray casting %.3f s (%.1f M samples/s), total %.3f s\n",
+                sec["raycast"].get<double>(), s["samples_per_second"].get<double>() / 1e6,
+                sec["total"].get<double>());
+    for (const auto& o : s["outputs"]) std::printf("wrote %s\n", o.get<std::string>().c_str());
+}
+
+}  // namespace brickcast::app

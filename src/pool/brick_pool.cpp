@@ -1,0 +1,151 @@
+// SPDX-License-Identifier: MIT
+#include "pool/brick_pool.h"
+
+#include "core/error.h"
+
+#include "shaders/raycast_layout.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace brickcast {
+
+static_assert(BrickPool::kEmpty == BC_PAGE_EMPTY && BrickPool::kFailed == BC_PAGE_FAILED &&
+                  BrickPool::kSlotMask == BC_PAGE_SLOT_MASK && BrickPool::kConstant == BC_PAGE_CONSTANT,
+              "page bits must match the kernel's");
+
+BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
+{
+    mEdge = info.edge();
+    GLenum internal = GL_R32F;
+    std::size_t texel = 4;
+    if (info.quantize <= 0 && !info.half && info.type == ValueType::U8) internal = GL_R8, texel = 1, mValueScale = 255;
+    else if (info.quantize <= 0 && !info.half && info.type == ValueType::U16) internal = GL_R16, texel = 2, mValueScale = 65535;
+    else if (info.half) internal = GL_R16F, texel = 2;
+    const std::size_t e = std::size_t(mEdge);
+    mSlotBytes = e * e * e * texel;
+    GLint maxSize = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
+    // At most 511 slots per axis: page entries pack the slot's grid position into 10 + 10 + 9 bits.
+    const int perAxisMax = std::max(1, std::min(511, int(maxSize) / mEdge));
+    std::size_t want = budgetBytes / mSlotBytes;
+    want = std::min<std::size_t>(want, std::size_t(perAxisMax) * perAxisMax * perAxisMax);
+    if (want < std::size_t(kMinSlots)) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.2f", double(kMinSlots * mSlotBytes) / (1 << 20));
+        throw ValueError("--gpu-budget: " + std::to_string(budgetBytes >> 20) + " MiB holds " + std::to_string(want) +
+                         " brick slots; a render needs at least " + std::to_string(kMinSlots) + " slots of " +
+                         std::to_string(mEdge) + "^3 (" + buf + " MiB)");
+    }
+    // A near-cubic grid of slots that fits the texture limit and holds at least the budget's count.
+    int sx = std::min(perAxisMax, int(std::ceil(std::cbrt(double(want)))));
+    int sy = std::min(perAxisMax, int(std::ceil(std::sqrt(double(want) / sx))));
+    int sz = std::max(1, int(want / (std::size_t(sx) * sy)));
+    while (std::size_t(sx) * sy * sz < std::size_t(kMinSlots)) ++sz;  // a budget just above the minimum
+    mAxis = {sx, sy, sz};
+    mSlots = sx * sy * sz;
+    mAtlas = gl::Texture3D::create(internal, sx * mEdge, sy * mEdge, sz * mEdge, GL_RED, GL_FLOAT, nullptr);
+    glTextureParameteri(mAtlas.name(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(mAtlas.name(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    mPages.assign(info.bricks, 0);
+    mPageBuffer = gl::Buffer::create(std::max<std::size_t>(4, mPages.size() * 4));
+    mSlotRecord.assign(std::size_t(mSlots), -1);
+    mSlotUsed.assign(std::size_t(mSlots), 0);
+}
+
+void BrickPool::setEmpty(const std::vector<bool>& empty)
+{
+    for (std::size_t r = 0; r < mPages.size(); ++r) mPages[r] = (mPages[r] & ~kEmpty) | (empty[r] ? kEmpty : 0u);
+    mPagesDirty = true;
+}
+
+int BrickPool::assign(std::size_t record, const std::unordered_set<std::size_t>& keep, std::uint64_t pass, bool& evicted)
+{
+    evicted = false;
+    int best = -1;
+    for (int s = 0; s < mSlots; ++s) {
+        std::int64_t owner = mSlotRecord[std::size_t(s)];
+        if (owner < 0) {
+            best = s;
+            break;
+        }
+        if (keep.count(std::size_t(owner))) continue;
+        if (best < 0 || mSlotUsed[std::size_t(s)] < mSlotUsed[std::size_t(best)]) best = s;
+    }
+    if (best < 0) throw InvariantError("brick pool: no slot left outside the bricks this pass needs");
+    std::int64_t old = mSlotRecord[std::size_t(best)];
+    if (old >= 0) {
+        mPages[std::size_t(old)] &= ~kSlotMask;
+        evicted = true;
+    }
+    mSlotRecord[std::size_t(best)] = std::int64_t(record);
+    mSlotUsed[std::size_t(best)] = pass;
+    mPages[record] = (mPages[record] & ~kSlotMask) | pageOf(best);
+    mPagesDirty = true;
+    return best;
+}
+
+std::uint32_t BrickPool::pageOf(int slot) const
+{
+    const std::uint32_t x = std::uint32_t(slot % mAxis[0]), y = std::uint32_t((slot / mAxis[0]) % mAxis[1]),
+                        z = std::uint32_t(slot / (mAxis[0] * mAxis[1]));
+    return 1u + (x | y << 10 | z << 20);
+}
+
+int BrickPool::slotOf(std::uint32_t page) const
+{
+    const std::uint32_t p = (page & kSlotMask) - 1u;
+    return int(p & 1023u) + mAxis[0] * (int((p >> 10) & 1023u) + mAxis[1] * int(p >> 20));
+}
+
+void BrickPool::markFailed(std::size_t record)
+{
+    mPages[record] |= kFailed;
+    mPagesDirty = true;
+}
+
+void BrickPool::markConstant(std::size_t record)
+{
+    BC_CHECK((mPages[record] & kSlotMask) == 0);
+    mPages[record] |= kConstant;
+    mPagesDirty = true;
+}
+
+std::vector<std::size_t> BrickPool::residentRecords() const
+{
+    std::vector<std::size_t> out;
+    for (std::int64_t r : mSlotRecord)
+        if (r >= 0) out.push_back(std::size_t(r));
+    return out;
+}
+
+void BrickPool::upload(int slot, const std::vector<float>& values)
+{
+    const int x = slot % mAxis[0], y = (slot / mAxis[0]) % mAxis[1], z = slot / (mAxis[0] * mAxis[1]);
+    const float* data = values.data();
+    if (mValueScale != 1.0) {
+        mScratch.resize(values.size());
+        const float inv = float(1.0 / mValueScale);
+        for (std::size_t i = 0; i < values.size(); ++i) mScratch[i] = values[i] * inv;
+        data = mScratch.data();
+    }
+    glTextureSubImage3D(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, data);
+}
+
+void BrickPool::touch(std::size_t record, std::uint64_t pass)
+{
+    std::uint32_t p = mPages[record] & kSlotMask;
+    if (p && p != kConstant) mSlotUsed[std::size_t(slotOf(p))] = pass;
+}
+
+const gl::Buffer& BrickPool::pageTable()
+{
+    if (mPagesDirty) {
+        mPageBuffer.upload(0, mPages.size() * 4, mPages.data());
+        mPagesDirty = false;
+    }
+    return mPageBuffer;
+}
+
+}  // namespace brickcast
