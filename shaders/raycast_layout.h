@@ -48,7 +48,7 @@ struct RayResult {
                    // bits 20..23 the coarsest level (both 0 when it took no sample)
 };
 
-// Brick-store volumes (uniform block BrickBlock, binding 2; common_bricks.glsl).
+// Brick-store volumes (uniform block BrickBlock, binding 2; volume_bricked.glsl).
 #define BC_MAX_LEVELS 16
 #define BC_MAX_NEEDS 24  // per suspended ray: 1 count of required needs + 23 bricks
 #define BC_PAGE_EMPTY 0x80000000u      // the transfer function makes the brick fully transparent

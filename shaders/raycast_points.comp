@@ -2,15 +2,26 @@
 // SPDX-License-Identifier: MIT
 // Casts one ray per image-plane point: points[] in, results[] out. Full images pass every pixel
 // centre; the adaptive sampler passes its new quadtree nodes. Emission-absorption always; the
-// variant defines add code only where a scene asks for it:
+// variant's defines (src/render/shader_variant.cpp makes them) add code only where a scene asks:
 //   BC_INTEGRATOR_FIXED / BC_INTEGRATOR_STEP_DOUBLING   the integrator (exactly one)
 //   BC_EFFECT_SHADING       gradient Blinn-Phong with a headlight on every sample with A > 0
 //   BC_EFFECT_ISO_SURFACE   first crossing of the iso value, bisected, shaded, opaque
-//   BC_TRILINEAR_FETCH      in-core integer textures: trilinear from texel fetches (float weights)
-//   BC_VOLUME_BRICKED       the volume is a brick store in a GPU pool (common_bricks.glsl): a ray
-//                           whose next step needs a brick that is not resident saves its state
-//                           and suspends before taking any sample of that step; a later pass
-//                           resumes it exactly where it stopped
+//   BC_VOLUME_TEXTURE / BC_VOLUME_BRICKED   the volume access (exactly one), a file of its own
+//   BC_TEXEL_NORMALIZED     in-core integer textures: trilinear from texel fetches (float weights)
+//
+// A volume access provides these hooks (volume_texture.glsl, volume_bricked.glsl):
+//   float volumeValue(vec3 p)    the value at world position p
+//   vec3 gradientStep()          central-difference spacing (with shading or iso-surface)
+//   void beginSample(float t)    before each sample at ray parameter t (the level to read)
+//   bool stepReady(float ta, float tb, float tc, bool withMid, float h)
+//                                true when every sample of the next step (ta, tb and, withMid, tc;
+//                                spacing h) can be read; false: the ray suspends before taking any
+//   bool isoReady(float ta, float tb)   (iso-surface) the data around a crossing can be read
+//   uint rayIndex(uint i)        the point invocation i casts
+//   bool resuming()              this pass resumes suspended rays
+//   void loadState(uint i)       restores ray i's saved state (resuming passes)
+//   void suspend(uint i)         saves ray i's state for a later pass
+// A ray that suspends resumes exactly where it stopped, so no sample is taken twice.
 // The CPU reference (src/render/cpu_raycaster.cpp) follows the same steps in double precision.
 
 layout(local_size_x = 64) in;
@@ -47,23 +58,12 @@ bool gHavePrev = false, gCacheValid = false;
 vec3 at(float t) { return gOrigin + t * gDir; }
 
 #include "common_trilinear.glsl"
-#ifdef BC_VOLUME_BRICKED
-#include "common_bricks.glsl"
+#if defined(BC_VOLUME_BRICKED)
+#include "volume_bricked.glsl"
+#elif defined(BC_VOLUME_TEXTURE)
+#include "volume_texture.glsl"
 #else
-layout(binding = 0) uniform sampler3D uVolume;
-float volumeValue(vec3 p)
-{
-    vec3 tc = (p - P.boxMin.xyz) / gBoxSize;
-#ifdef BC_TRILINEAR_FETCH
-    // Integer textures: float weights (the same arithmetic as the brick pool), clamp to edge.
-    ivec3 n = textureSize(uVolume, 0);
-    vec3 u = clamp(tc * vec3(n) - 0.5, vec3(0.0), vec3(n - 1));
-    vec3 f = floor(u);
-    return trilinearFetch(uVolume, ivec3(f), u - f, n - 1) * P.voxelWorld.w;
-#else
-    return texture(uVolume, tc).r * P.voxelWorld.w;
-#endif
-}
+#error "a variant names its volume access: BC_VOLUME_TEXTURE or BC_VOLUME_BRICKED"
 #endif
 
 float lookup(vec3 p)
@@ -73,9 +73,6 @@ float lookup(vec3 p)
 }
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
-#ifndef BC_VOLUME_BRICKED
-vec3 gradientStep() { return P.voxelWorld.xyz; }
-#endif
 /// Central-difference gradient at @p p: xyz the unit direction, w the magnitude (0 where flat,
 /// possibly +inf). Half differences and a max-component scale keep huge values from overflowing.
 vec4 gradient(vec3 p)
@@ -94,9 +91,7 @@ vec4 gradient(vec3 p)
 Sample take(float t)
 {
     ++gSamples;
-#ifdef BC_VOLUME_BRICKED
-    selectLevel(t);
-#endif
+    beginSample(t);
     Sample s;
     s.t = t;
     s.value = lookup(at(t));
@@ -155,18 +150,14 @@ void hitIso(Sample lo, Sample hi)
 }
 #endif
 
-// Each integrator returns true when the ray is finished and false when it suspended (bricked
-// volumes only: stepReady() found a brick of the next step missing; nothing of that step was taken;
-// or an iso-surface crossing was found and the bricks around it are missing: the ray keeps the
-// bracketing samples in gPrev and gCached and resumes with the bisection).
-#ifndef BC_VOLUME_BRICKED
-bool stepReady(float ta, float tb, float tc, bool withMid, float h) { return true; }
-#endif
+// Each integrator returns true when the ray is finished and false when it suspended (stepReady()
+// found data of the next step missing; nothing of that step was taken; or an iso-surface crossing
+// was found and the data around it is missing: the ray keeps the bracketing samples in gPrev and
+// gCached and resumes with the bisection).
 #ifdef BC_EFFECT_ISO_SURFACE
-/// Bisects and shades the crossing between lo and hi; false when a bricked ray must first wait.
+/// Bisects and shades the crossing between lo and hi; false when the ray must first wait.
 bool finishIso(Sample lo, Sample hi)
 {
-#ifdef BC_VOLUME_BRICKED
     if (!isoReady(lo.t, hi.t)) {
         gPrev = lo;
         gCached = hi;
@@ -174,7 +165,6 @@ bool finishIso(Sample lo, Sample hi)
         return false;
     }
     gFlags &= ~BC_FLAG_ISO_PENDING;
-#endif
     hitIso(lo, hi);
     return true;
 }
@@ -265,38 +255,35 @@ bool integrate()
 }
 #endif
 
+/// Continues a resumed ray: a pending iso-surface bisection, or its integration.
+bool resumeRay()
+{
+#ifdef BC_EFFECT_ISO_SURFACE
+    if ((gFlags & BC_FLAG_ISO_PENDING) != 0u) return finishIso(gPrev, gCached);
+#endif
+    if ((gFlags & BC_FLAG_HIT_BOX) != 0u) return integrate();
+    return true;
+}
+
 void main()
 {
     if (gl_GlobalInvocationID.x >= uPointCount) return;
-#ifdef BC_VOLUME_BRICKED
-    uint index = uResume != 0u ? rayList[uFirstPoint + gl_GlobalInvocationID.x] : uFirstPoint + gl_GlobalInvocationID.x;
-#else
-    uint index = uFirstPoint + gl_GlobalInvocationID.x;
-#endif
+    uint index = rayIndex(gl_GlobalInvocationID.x);
     gBoxSize = P.boxMax.xyz - P.boxMin.xyz;
     cameraRay(points[index], gOrigin, gDir);
     bool finished = true;
-#ifdef BC_VOLUME_BRICKED
-    if (uResume != 0u) {
+    if (resuming()) {
         loadState(index);
-#ifdef BC_EFFECT_ISO_SURFACE
-        if ((gFlags & BC_FLAG_ISO_PENDING) != 0u) finished = finishIso(gPrev, gCached);
-        else
-#endif
-        if ((gFlags & BC_FLAG_HIT_BOX) != 0u) finished = integrate();
-    } else
-#endif
-    if (clipRayToBox(gOrigin, gDir, gTNear, gTFar)) {
+        finished = resumeRay();
+    } else if (clipRayToBox(gOrigin, gDir, gTNear, gTFar)) {
         gFlags |= BC_FLAG_HIT_BOX;
         startIntegrator();
         finished = integrate();
     }
-#ifdef BC_VOLUME_BRICKED
     if (!finished) {
         suspend(index);
         return;
     }
-#endif
     RayResult r;
     r.color = vec4(gColor + gT * P.background.rgb, 1.0 - gT);
     r.samples = gSamples;

@@ -47,6 +47,8 @@ add_library(brickcast_render STATIC
     render/camera.cpp
     render/transfer_function.cpp
     render/render_settings.cpp
+    render/shader_variant.cpp
+    render/kernel_cache.cpp
     render/render_volume.cpp
     render/cpu_raycaster.cpp
     render/gpu_raycaster.cpp
@@ -73,6 +75,7 @@ target_link_libraries(brickcast_sampler PUBLIC brickcast::core glm::glm PRIVATE 
 # The jobs the programs run: render a scene, the progressive session, the bench harness, the
 # store benchmark. Options struct in, result struct out.
 add_library(brickcast_app STATIC
+    app/backend.cpp
     app/point_evaluators.cpp
     app/progressive_render.cpp
     app/render_job.cpp

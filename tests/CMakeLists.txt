@@ -22,6 +22,7 @@ brickcast_test(render_tests
     render/cpu_raycaster_test.cpp
     render/gpu_raycaster_test.cpp
     render/effects_test.cpp
+    render/shader_variant_test.cpp
     render/bricked_raycaster_test.cpp
     cache/host_brick_cache_test.cpp)
 # The out-of-core tests include the progressive API on stores.

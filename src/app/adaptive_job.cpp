@@ -10,7 +10,6 @@
 #include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
-#include "sampler/point_evaluator.h"
 #include "app/progressive_render.h"
 
 #include <chrono>
@@ -159,7 +158,7 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     nlohmann::json summary = {
         {"image", {{"width", scene.width}, {"height", scene.height}}},
         {"volume", {{"source", volume}}},
-        {"renderer", opt.cpu ? "cpu-reference" : render.outOfCore() ? "glsl-out-of-core" : "glsl"},
+        {"renderer", backendName(render.backend())},
         {"out_of_core", outOfCoreJson},
         {"complete", outOfCoreJson.is_null() || outOfCoreJson["missing_bricks"].empty()},
         {"integrator", scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},

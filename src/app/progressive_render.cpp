@@ -35,9 +35,10 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
 
 void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
 {
-    const nlohmann::json sceneJson = scene.toJson();
-    std::string key = sceneJson["volume"].dump();
-    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !mCpu;
+    // The volume is loaded again only for another volume source (its JSON names it whole).
+    const std::string key = scene.toJson()["volume"].dump();
+    mBackend = app::chooseBackend(scene.volume, mCpu);
+    const bool outOfCore = mBackend == app::Backend::GlslOutOfCore;
     if ((!mVolume && !mStore) || key != mVolumeKey) {
         mEval.reset();
         mGpu.reset();
@@ -48,27 +49,24 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         if (outOfCore) mStore = BrickStore::open(scene.volume.store);
         else mVolume = std::make_unique<RenderVolume>(scene.volume.load());
         mVolumeKey = key;
-        mSettingsKey.clear();
+        mHaveDriver = false;
     }
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
-    // The kernel variant follows the scene's settings; the GPU drivers are kept while only the
-    // camera or the transfer function changes (the out-of-core one keeps its brick caches warm).
-    nlohmann::json settings = sceneJson;
-    settings.erase("camera");
-    settings.erase("transfer_function");
-    settings.erase("image");
-    std::string settingsKey = settings.dump();
+    // The GPU drivers are kept while only the camera or the transfer function changes (the
+    // out-of-core one keeps its brick caches warm); new settings build a new driver, whose kernel
+    // comes from mKernels when its variant was compiled before.
+    const bool sameDriver = mHaveDriver && scene.settings == mSettings;
     if (mCpu) {
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
     } else if (outOfCore) {
-        if (!mBricked || settingsKey != mSettingsKey) {
+        if (!mBricked || !sameDriver) {
             mBricked.reset();
+            mHaveDriver = false;
             mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
                                                           parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
-                                                          mOutOfCore.hostBudgetBytes);
+                                                          mOutOfCore.hostBudgetBytes, &mKernels);
             mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
-            mSettingsKey = settingsKey;
         } else {
             mBricked->setTransferFunction(scene.transferFunction);
         }
@@ -77,14 +75,18 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     } else {
         // The volume texture and the kernel stay while only the camera or the transfer function
         // change (every frame of a camera drag restarts the sampler).
-        if (!mGpu || settingsKey != mSettingsKey) {
+        if (!mGpu || !sameDriver) {
             mGpu.reset();
-            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
-            mSettingsKey = settingsKey;
+            mHaveDriver = false;
+            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings, &mKernels);
         } else {
             mGpu->setTransferFunction(scene.transferFunction);
         }
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
+    }
+    if (!mCpu) {
+        mSettings = scene.settings;
+        mHaveDriver = true;
     }
     // The same size keeps the sampler's buffers (a camera drag restarts it every frame).
     if (mSampler && mSampler->width() == scene.width && mSampler->height() == scene.height) mSampler->restart(mEval.get());

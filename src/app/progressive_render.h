@@ -10,8 +10,10 @@
 #include "store/brick_store.h"
 #include "render/bricked_raycaster.h"
 #include "render/gpu_raycaster.h"
+#include "render/kernel_cache.h"
 #include "render/render_volume.h"
 #include "sampler/adaptive_sampler.h"
+#include "app/backend.h"
 #include "app/point_evaluators.h"
 
 #include <memory>
@@ -55,6 +57,8 @@ public:
     /// True once begin() made a sampler (sampler() may be called).
     bool started() const { return mSampler != nullptr; }
     const AdaptiveSampler& sampler() const { return *mSampler; }
+    /// The renderer of the current volume (valid after begin()).
+    app::Backend backend() const { return mBackend; }
     /// What is rendered, for reports ("generator ...", "store PATH (...)").
     std::string volumeDescription() const;
     /// The in-core volume (null for stores rendered out of core, and before begin()).
@@ -72,7 +76,11 @@ private:
     SamplerOptions mOptions;
     bool mCpu;
     OutOfCoreOptions mOutOfCore;
-    std::string mVolumeKey, mSettingsKey;
+    app::Backend mBackend = app::Backend::Glsl;
+    std::string mVolumeKey;
+    RenderSettings mSettings;   ///< those the current driver was built for
+    bool mHaveDriver = false;   ///< a driver (mGpu or mBricked) holds mSettings
+    KernelCache mKernels;       ///< outlives the drivers below: they use its programs
     std::unique_ptr<RenderVolume> mVolume;
     std::unique_ptr<BrickStore> mStore;
     std::unique_ptr<GpuRaycaster> mGpu;

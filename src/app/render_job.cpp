@@ -11,6 +11,7 @@
 #include "render/render_volume.h"
 
 #include "shaders/raycast_layout.h"
+#include "app/backend.h"
 #include "app/store_bench.h"
 
 #include <chrono>
@@ -162,6 +163,122 @@ void addReportAttributes(Image& img, const nlohmann::json& report)
     for (auto it = report.begin(); it != report.end(); ++it) img.attributes()["brickcast:" + it.key()] = it.value().dump();
 }
 
+namespace {
+
+/// What one full render's rays gave, and what the ray casting reported on the way.
+struct FullRender {
+    std::vector<RayOutput> rays;
+    nlohmann::json outOfCore = nullptr, preview = nullptr, glInfo = nullptr;
+};
+
+std::vector<glm::dvec2> pixelCentresD(int width, int height)
+{
+    std::vector<glm::dvec2> pts;
+    pts.reserve(std::size_t(width) * std::size_t(height));
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) pts.emplace_back(x + 0.5, y + 0.5);
+    return pts;
+}
+
+/// The preview pass of --preview: coarser resident levels stand in for missing bricks.
+nlohmann::json castPreview(BrickedRaycaster& br, const CameraFrame& frame, const std::vector<glm::vec2>& pts,
+                           const Scene& scene, const RenderOptions& opt)
+{
+    auto t0 = Clock::now();
+    std::vector<std::size_t> requested;
+    std::vector<RayOutput> pr = br.castPointsPreview(frame, pts, requested);
+    Image pimg = raysToImage(pr, scene.width, scene.height, true);
+    const double s = secondsSince(t0);
+    writeOutputs(pimg, opt.preview);
+    return {{"seconds", s},
+            {"complete", pimg.attributes()["brickcast:complete"] == "true"},
+            {"rays_with_stand_in", std::stoull(pimg.attributes()["brickcast:rays_stand_in"])},
+            {"bricks_missing", requested.size()},
+            {"outputs", opt.preview}};
+}
+
+/// The bricks this render loaded, read again on one thread next to raw Blosc decompression of
+/// the same values, in the same run (--bench-loader).
+nlohmann::json benchLoadedBricks(const BrickedRaycaster& br, const BrickStore& store, std::size_t want)
+{
+    std::vector<BrickRecord> picked;
+    const auto& loaded = br.loadedRecords();
+    const std::size_t count = std::min(want, loaded.size());
+    for (std::size_t i = 0; i < count; ++i) picked.push_back(store.records()[loaded[i * loaded.size() / count]]);
+    return benchmarkReads(store, picked);
+}
+
+FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const RenderOptions& opt, Progress& progress,
+                         nlohmann::json& seconds)
+{
+    FullRender out;
+    auto ctx = makeContext(opt, seconds, out.glInfo);
+    CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
+    BrickedRaycaster br(store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
+                        opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20);
+    br.setTolerateMissing(opt.tolerateMissing);
+    std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
+    if (!opt.preview.empty()) out.preview = castPreview(br, frame, pts, scene, opt);
+    nlohmann::json repeats = nlohmann::json::array();
+    for (int k = 0; k < opt.repeat; ++k) {
+        const OutOfCoreStats before = br.stats();
+        auto t0 = Clock::now();
+        out.rays = br.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+        seconds["raycast"] = secondsSince(t0);
+        if (opt.repeat > 1) {
+            nlohmann::json r = outOfCoreSummary(br.stats().since(before));
+            r["seconds_total"] = seconds["raycast"];
+            repeats.push_back(r);
+        }
+    }
+    out.outOfCore = outOfCoreReport(br, store);
+    if (opt.repeat > 1) out.outOfCore["repeats"] = repeats;
+    if (opt.benchLoader > 0) out.outOfCore["loader_bench"] = benchLoadedBricks(br, store, opt.benchLoader);
+    return out;
+}
+
+FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& scene, const RenderOptions& opt,
+                      Progress& progress, nlohmann::json& seconds)
+{
+    FullRender out;
+    CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
+    if (backend == Backend::CpuReference) {
+        std::vector<glm::dvec2> pts = pixelCentresD(scene.width, scene.height);
+        auto t0 = Clock::now();
+        CpuRaycaster cpu(dense, scene.transferFunction, scene.settings);
+        out.rays = cpu.castPoints(frame, pts);
+        seconds["raycast"] = secondsSince(t0);
+        return out;
+    }
+    auto ctx = makeContext(opt, seconds, out.glInfo);
+    GpuRaycaster gpu(dense, scene.transferFunction, scene.settings);
+    seconds["compile"] = gpu.timings().compileSeconds;
+    seconds["upload"] = gpu.timings().uploadSeconds;
+    std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
+    auto t0 = Clock::now();
+    out.rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+    seconds["raycast"] = secondsSince(t0);
+    return out;
+}
+
+struct RayTotals {
+    unsigned long long samples = 0, lookups = 0, terminated = 0, capped = 0;
+};
+
+RayTotals totalsOf(const std::vector<RayOutput>& rays)
+{
+    RayTotals t;
+    for (const RayOutput& o : rays) {
+        t.samples += o.samples;
+        t.lookups += o.lookups;
+        t.terminated += (o.flags & BC_FLAG_TERMINATED) ? 1 : 0;
+        t.capped += (o.flags & BC_FLAG_STEP_CAP) ? 1 : 0;
+    }
+    return t;
+}
+
+}  // namespace
+
 RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
 {
     checkOutputNames(opt.outputs);
@@ -170,100 +287,34 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     nlohmann::json seconds;
 
     auto t0 = Clock::now();
-    const bool outOfCore = scene.volume.kind == VolumeSource::Kind::Store && !opt.cpu && !opt.storesInCore;
+    const Backend backend = chooseBackend(scene.volume, opt.cpu, opt.storesInCore);
+    const bool outOfCore = backend == Backend::GlslOutOfCore;
     std::unique_ptr<BrickStore> store;
     std::unique_ptr<RenderVolume> dense;
     if (outOfCore) store = BrickStore::open(scene.volume.store);
     else dense = std::make_unique<RenderVolume>(scene.volume.load());
     seconds["load_volume"] = secondsSince(t0);
-    nlohmann::json outOfCoreJson = nullptr, previewJson = nullptr;
 
-    CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
-    std::vector<RayOutput> rays;
-    nlohmann::json glInfo = nullptr;
+    FullRender full;
     std::size_t rayCount = std::size_t(scene.width) * std::size_t(scene.height);
     {
         Progress progress("render", "rays", rayCount, opt.progress);
-        if (opt.cpu) {
-            std::vector<glm::dvec2> pts;
-            pts.reserve(rayCount);
-            for (int y = 0; y < scene.height; ++y)
-                for (int x = 0; x < scene.width; ++x) pts.emplace_back(x + 0.5, y + 0.5);
-            t0 = Clock::now();
-            CpuRaycaster cpu(*dense, scene.transferFunction, scene.settings);
-            rays = cpu.castPoints(frame, pts);
-            seconds["raycast"] = secondsSince(t0);
-        } else if (outOfCore) {
-            auto ctx = makeContext(opt, seconds, glInfo);
-            BrickedRaycaster br(*store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
-                                opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20);
-            br.setTolerateMissing(opt.tolerateMissing);
-            std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
-            if (!opt.preview.empty()) {
-                t0 = Clock::now();
-                std::vector<std::size_t> requested;
-                std::vector<RayOutput> pr = br.castPointsPreview(frame, pts, requested);
-                Image pimg = raysToImage(pr, scene.width, scene.height, true);
-                const double s = secondsSince(t0);
-                writeOutputs(pimg, opt.preview);
-                previewJson = {{"seconds", s},
-                               {"complete", pimg.attributes()["brickcast:complete"] == "true"},
-                               {"rays_with_stand_in", std::stoull(pimg.attributes()["brickcast:rays_stand_in"])},
-                               {"bricks_missing", requested.size()},
-                               {"outputs", opt.preview}};
-            }
-            nlohmann::json repeats = nlohmann::json::array();
-            for (int k = 0; k < opt.repeat; ++k) {
-                const OutOfCoreStats before = br.stats();
-                t0 = Clock::now();
-                rays = br.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
-                seconds["raycast"] = secondsSince(t0);
-                if (opt.repeat > 1) {
-                    nlohmann::json r = outOfCoreSummary(br.stats().since(before));
-                    r["seconds_total"] = seconds["raycast"];
-                    repeats.push_back(r);
-                }
-            }
-            outOfCoreJson = outOfCoreReport(br, *store);
-            if (opt.repeat > 1) outOfCoreJson["repeats"] = repeats;
-            if (opt.benchLoader > 0) {
-                // The bricks this render loaded, read again on one thread next to raw Blosc
-                // decompression of the same values, in the same run.
-                std::vector<BrickRecord> picked;
-                const auto& loaded = br.loadedRecords();
-                const std::size_t count = std::min(opt.benchLoader, loaded.size());
-                for (std::size_t i = 0; i < count; ++i) picked.push_back(store->records()[loaded[i * loaded.size() / count]]);
-                outOfCoreJson["loader_bench"] = benchmarkReads(*store, picked);
-            }
-        } else {
-            auto ctx = makeContext(opt, seconds, glInfo);
-            GpuRaycaster gpu(*dense, scene.transferFunction, scene.settings);
-            seconds["compile"] = gpu.timings().compileSeconds;
-            seconds["upload"] = gpu.timings().uploadSeconds;
-            std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
-            t0 = Clock::now();
-            rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
-            seconds["raycast"] = secondsSince(t0);
-        }
+        full = outOfCore ? castOutOfCore(*store, scene, opt, progress, seconds)
+                         : castInCore(*dense, backend, scene, opt, progress, seconds);
         progress.update(rayCount);
     }
+    const std::vector<RayOutput>& rays = full.rays;
 
     t0 = Clock::now();
     Image img = raysToImage(rays, scene.width, scene.height, outOfCore);
-    unsigned long long totalSamples = 0, totalLookups = 0, terminated = 0, capped = 0;
-    for (const RayOutput& o : rays) {
-        totalSamples += o.samples;
-        totalLookups += o.lookups;
-        terminated += (o.flags & BC_FLAG_TERMINATED) ? 1 : 0;
-        capped += (o.flags & BC_FLAG_STEP_CAP) ? 1 : 0;
-    }
+    const RayTotals totals = totalsOf(rays);
     img.attributes()["brickcast:rays"] = std::to_string(rays.size());
-    img.attributes()["brickcast:samples"] = std::to_string(totalSamples);
-    img.attributes()["brickcast:lookups"] = std::to_string(totalLookups);
+    img.attributes()["brickcast:samples"] = std::to_string(totals.samples);
+    img.attributes()["brickcast:lookups"] = std::to_string(totals.lookups);
     nlohmann::json volumeJson = store ? storeVolumeJson(*store) : denseVolumeJson(*dense);
     img.attributes()["brickcast:volume"] = volumeJson["source"].get<std::string>();
-    img.attributes()["brickcast:renderer"] = opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl";
-    if (!outOfCoreJson.is_null()) addReportAttributes(img, outOfCoreJson);
+    img.attributes()["brickcast:renderer"] = backendName(backend);
+    if (!full.outOfCore.is_null()) addReportAttributes(img, full.outOfCore);
     writeOutputs(img, opt.outputs);
     seconds["write"] = secondsSince(t0);
     seconds["total"] = secondsSince(tStart);
@@ -272,22 +323,22 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     nlohmann::json summary = {
         {"image", {{"width", scene.width}, {"height", scene.height}}},
         {"volume", volumeJson},
-        {"renderer", opt.cpu ? "cpu-reference" : outOfCore ? "glsl-out-of-core" : "glsl"},
-        {"out_of_core", outOfCoreJson},
-        {"preview", previewJson},
+        {"renderer", backendName(backend)},
+        {"out_of_core", full.outOfCore},
+        {"preview", full.preview},
         {"complete", img.attributes().count("brickcast:complete") ? img.attributes()["brickcast:complete"] == "true" : true},
         {"integrator",
          scene.settings.integrator.kind == IntegratorKind::Fixed ? "fixed" : "step-doubling"},
         {"effects", effectNames(scene.settings.effects)},
         {"rays", rays.size()},
-        {"samples", totalSamples},
-        {"lookups", totalLookups},
-        {"rays_terminated_early", terminated},
-        {"rays_at_step_cap", capped},
-        {"samples_per_second", raycast > 0 ? double(totalSamples) / raycast : 0.0},
-        {"lookups_per_second", raycast > 0 ? double(totalLookups) / raycast : 0.0},
+        {"samples", totals.samples},
+        {"lookups", totals.lookups},
+        {"rays_terminated_early", totals.terminated},
+        {"rays_at_step_cap", totals.capped},
+        {"samples_per_second", raycast > 0 ? double(totals.samples) / raycast : 0.0},
+        {"lookups_per_second", raycast > 0 ? double(totals.lookups) / raycast : 0.0},
         {"seconds", seconds},
-        {"gl", glInfo},
+        {"gl", full.glInfo},
         {"outputs", opt.outputs},
     };
     return {std::move(img), summary};

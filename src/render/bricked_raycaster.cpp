@@ -79,7 +79,8 @@ std::pair<int, int> rayLevels(std::uint32_t flags)
 }
 
 BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings,
-                                   Lod lod, std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes)
+                                   Lod lod, std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes,
+                                   KernelCache* kernels)
     : mStore(store), mSettings(settings), mLod(lod)
 {
     mSettings.validate();
@@ -109,9 +110,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         const BrickRecord& rec = store.records()[r];
         if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
     }
-    mDefines = mSettings.shaderDefines();
-    mDefines.emplace_back("BC_VOLUME_BRICKED", "1");
-    mProgram = gl::Program::compute("raycast_points.comp", mDefines);
+    mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
@@ -207,7 +206,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
 
-    mProgram.use();
+    mProgram->use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     mBrickParams.bindBase(GL_UNIFORM_BUFFER, 2);

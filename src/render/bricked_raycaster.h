@@ -15,6 +15,7 @@
 #include "gl/shader.h"
 #include "render/camera.h"
 #include "render/cpu_raycaster.h"
+#include "render/kernel_cache.h"
 #include "render/render_settings.h"
 #include "render/transfer_function.h"
 
@@ -73,10 +74,13 @@ std::pair<int, int> rayLevels(std::uint32_t flags);
 
 class BrickedRaycaster {
 public:
-    /// Needs a current GL context. @throw ValueError for budgets below the minimum (naming it) or
-    /// an effect the out-of-core path does not support; GlError.
+    /// Needs a current GL context. The kernel comes from @p kernels when given (it must outlive
+    /// this driver), else from a cache of its own. @throw ValueError for budgets below the minimum
+    /// (naming it) or an effect the out-of-core path does not support; GlError.
     BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings, Lod lod,
-                     std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes);
+                     std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes, KernelCache* kernels = nullptr);
+    BrickedRaycaster(const BrickedRaycaster&) = delete;
+    BrickedRaycaster& operator=(const BrickedRaycaster&) = delete;
 
     /// Casts one ray per point, exactly as the in-core kernel would on the store's level 0 (lod
     /// full). @throw FormatError naming a brick that cannot be read or a store changed on disk;
@@ -131,8 +135,8 @@ private:
     const BrickStore& mStore;
     RenderSettings mSettings;
     Lod mLod;
-    std::vector<gl::Define> mDefines;
-    gl::Program mProgram;
+    KernelCache mOwnKernels;
+    const gl::Program* mProgram = nullptr;
     std::unique_ptr<BrickPool> mPool;
     std::unique_ptr<HostBrickCache> mCache;
     gl::Buffer mParams, mBrickParams, mTf, mBrickMin;

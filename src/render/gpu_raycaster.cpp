@@ -31,14 +31,14 @@ std::vector<glm::vec2> pixelCentres(int width, int height)
 }
 
 GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
-                           const RenderSettings& settings)
-    : mVolume(volume), mSettings(settings)
+                           const RenderSettings& settings, KernelCache* kernels)
+    : mVolume(volume), mSettings(settings),
+      mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
+                                 volume.volume().type() == ValueType::F32 ? TexelCodec::Raw : TexelCodec::Normalized))
 {
     mSettings.validate();
     auto t0 = Clock::now();
-    mDefines = mSettings.shaderDefines();
-    if (volume.volume().type() != ValueType::F32) mDefines.emplace_back("BC_TRILINEAR_FETCH", "1");
-    mProgram = gl::Program::compute("raycast_points.comp", mDefines);
+    mProgram = &(kernels ? *kernels : mOwnKernels).program(mVariant);
     mTimings.compileSeconds = secondsSince(t0);
 
     t0 = Clock::now();
@@ -129,7 +129,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     gl::Buffer pointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2), points.data());
     gl::Buffer resultBuf = gl::Buffer::create(points.size() * sizeof(gpu::RayResult));
 
-    mProgram.use();
+    mProgram->use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
     resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);

@@ -9,6 +9,7 @@
 #include "gl/shader.h"
 #include "render/camera.h"
 #include "render/cpu_raycaster.h"
+#include "render/kernel_cache.h"
 #include "render/render_settings.h"
 #include "render/render_volume.h"
 #include "render/transfer_function.h"
@@ -21,16 +22,19 @@
 namespace brickcast {
 
 struct GpuTimings {
-    double compileSeconds = 0;  ///< shader variant compile + link
+    double compileSeconds = 0;  ///< shader variant compile + link (0 when the kernel cache had it)
     double uploadSeconds = 0;   ///< volume texture and transfer function
 };
 
 class GpuRaycaster {
 public:
-    /// Needs a current OpenGL 4.5 context. @throw GlError (compile errors name file and line),
-    /// ValueError for invalid settings.
+    /// Needs a current OpenGL 4.5 context. The kernel comes from @p kernels when given (it must
+    /// outlive this driver), else from a cache of its own. @throw GlError (compile errors name
+    /// file and line), ValueError for invalid settings.
     GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
-                 const RenderSettings& settings);
+                 const RenderSettings& settings, KernelCache* kernels = nullptr);
+    GpuRaycaster(const GpuRaycaster&) = delete;
+    GpuRaycaster& operator=(const GpuRaycaster&) = delete;
 
     /// Called after each dispatched chunk with the number of rays done so far.
     using ProgressFn = std::function<void(std::size_t done)>;
@@ -44,13 +48,14 @@ public:
     void setTransferFunction(const TransferFunction& tf);
 
     const GpuTimings& timings() const { return mTimings; }
-    const std::vector<gl::Define>& defines() const { return mDefines; }
+    const ShaderVariant& variant() const { return mVariant; }
 
 private:
     const RenderVolume& mVolume;
     RenderSettings mSettings;
-    std::vector<gl::Define> mDefines;
-    gl::Program mProgram;
+    ShaderVariant mVariant;
+    KernelCache mOwnKernels;
+    const gl::Program* mProgram = nullptr;
     gl::Texture3D mTexture;
     gl::Buffer mTf;
     gl::Buffer mParams;

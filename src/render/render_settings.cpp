@@ -4,6 +4,7 @@
 #include "core/error.h"
 
 #include <cmath>
+#include <tuple>
 
 namespace brickcast {
 
@@ -99,15 +100,18 @@ void RenderSettings::validate() const
     for (double c : background) requireRange(c, 0, 1e6, "background");
 }
 
-std::vector<gl::Define> RenderSettings::shaderDefines() const
+bool RenderSettings::operator==(const RenderSettings& o) const
 {
-    std::vector<gl::Define> d;
-    d.emplace_back(integrator.kind == IntegratorKind::Fixed ? "BC_INTEGRATOR_FIXED"
-                                                            : "BC_INTEGRATOR_STEP_DOUBLING",
-                   "1");
-    for (const auto& info : effectTable())
-        if (effects.*info.flag) d.emplace_back(info.define, "1");
-    return d;
+    const IntegratorSettings& a = integrator;
+    const IntegratorSettings& b = o.integrator;
+    return std::tie(a.kind, a.step, a.tolerance, a.hMin, a.hMax, a.termination, a.maxSteps) ==
+               std::tie(b.kind, b.step, b.tolerance, b.hMin, b.hMax, b.termination, b.maxSteps) &&
+           effects == o.effects &&
+           std::tie(shading.ambient, shading.diffuse, shading.specular, shading.shininess,
+                    shading.gradientReference) == std::tie(o.shading.ambient, o.shading.diffuse, o.shading.specular,
+                                                           o.shading.shininess, o.shading.gradientReference) &&
+           std::tie(iso.value, iso.color, iso.refineSteps) == std::tie(o.iso.value, o.iso.color, o.iso.refineSteps) &&
+           background == o.background;
 }
 
 }  // namespace brickcast

@@ -3,7 +3,6 @@
 // reference: integrator, optical effects, shading and iso-surface parameters, background.
 #pragma once
 
-#include "gl/shader.h"
 #include "render/transfer_function.h"
 
 #include <array>
@@ -38,7 +37,7 @@ struct Effects {
     }
 };
 
-/// The table from effect names to the shader defines they inject.
+/// The table of effects: the name scenes use, the define ShaderVariant injects for it, its flag.
 struct EffectInfo {
     const char* name;
     const char* define;
@@ -75,8 +74,9 @@ struct RenderSettings {
     std::array<double, 3> background{0, 0, 0};
 
     void validate() const;
-    /// The #defines of the shader variant this configuration needs, and nothing else.
-    std::vector<gl::Define> shaderDefines() const;
+    /// Every field equal (ShaderVariant::of gives the kernel these settings need).
+    bool operator==(const RenderSettings& o) const;
+    bool operator!=(const RenderSettings& o) const { return !(*this == o); }
 };
 
 }  // namespace brickcast

@@ -2,7 +2,6 @@
 #include "gl/shader.h"
 
 #include "core/error.h"
-#include "render/render_settings.h"
 #include "testing/gl_fixture.h"
 
 #include <gtest/gtest.h>
@@ -72,20 +71,6 @@ TEST_F(ShaderDir, CompileErrorNamesFileAndLine)
         EXPECT_NE(msg.find("shaders/bad.glsl:2"), std::string::npos) << msg;
         EXPECT_NE(msg.find("driver log"), std::string::npos) << msg;
     }
-}
-
-TEST(Shaders, TheRayCastKernelCompilesInEveryVariant)
-{
-    BC_REQUIRE_GL();
-    for (IntegratorKind integrator : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
-        for (int effects = 0; effects < 4; ++effects) {
-            RenderSettings s;
-            s.integrator.kind = integrator;
-            s.effects.shading = effects & 1;
-            s.effects.isoSurface = effects & 2;
-            EXPECT_NO_THROW(gl::Program::compute("raycast_points.comp", s.shaderDefines()))
-                << "effects " << effects;
-        }
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 // Effect selection: the shader variant holds only what the scene names, and the counters prove it.
 #include "render/gpu_raycaster.h"
 
+#include "render/shader_variant.h"
+
 #include "sources/generators.h"
 #include "core/error.h"
 #include "shaders/raycast_layout.h"
@@ -21,15 +23,20 @@ bool hasDefine(const std::vector<gl::Define>& d, const std::string& name)
     return std::any_of(d.begin(), d.end(), [&](const gl::Define& x) { return x.first == name; });
 }
 
+std::vector<gl::Define> definesOf(const RenderSettings& s)
+{
+    return ShaderVariant::of(s, VolumeAccess::Texture).defines();
+}
+
 TEST(Effects, VariantDefinesFollowTheSceneAlone)
 {
     RenderSettings s;
-    EXPECT_FALSE(hasDefine(s.shaderDefines(), "BC_EFFECT_SHADING"));
-    EXPECT_FALSE(hasDefine(s.shaderDefines(), "BC_EFFECT_ISO_SURFACE"));
-    EXPECT_TRUE(hasDefine(s.shaderDefines(), "BC_INTEGRATOR_FIXED"));
+    EXPECT_FALSE(hasDefine(definesOf(s), "BC_EFFECT_SHADING"));
+    EXPECT_FALSE(hasDefine(definesOf(s), "BC_EFFECT_ISO_SURFACE"));
+    EXPECT_TRUE(hasDefine(definesOf(s), "BC_INTEGRATOR_FIXED"));
     s.effects = parseEffects({"shading"});
-    EXPECT_TRUE(hasDefine(s.shaderDefines(), "BC_EFFECT_SHADING"));
-    EXPECT_FALSE(hasDefine(s.shaderDefines(), "BC_EFFECT_ISO_SURFACE"));
+    EXPECT_TRUE(hasDefine(definesOf(s), "BC_EFFECT_SHADING"));
+    EXPECT_FALSE(hasDefine(definesOf(s), "BC_EFFECT_ISO_SURFACE"));
     EXPECT_THROW(parseEffects({"shadows"}), ValueError);
 }
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// Brick-store volumes for raycast_points.comp (BC_VOLUME_BRICKED). Bricks of B^3 voxels plus an
+// The bricked volume access of raycast_points.comp (BC_VOLUME_BRICKED): the hooks listed at the
+// top of the kernel, for a brick store in a GPU pool. Bricks of B^3 voxels plus an
 // apron of A voxels live in slots of an atlas texture; the page table has one entry per brick per
 // level (record order of the store's index): 0 not resident, BC_PAGE_CONSTANT for a constant
 // brick (resident without a slot: every value is its minimum), else 1 + the slot's atlas grid
@@ -40,7 +41,14 @@ int levelAt(float t)
     return clamp(L, 0, BP.geometry.w - 1);
 }
 
-void selectLevel(float t) { gLevel = levelAt(t); }
+/// Hook: each sample reads the level its distance calls for.
+void beginSample(float t) { gLevel = levelAt(t); }
+
+/// Hook: a resume pass lists the suspended rays in rayList[]; a first pass casts points in order.
+uint rayIndex(uint i) { return uResume != 0u ? rayList[uFirstPoint + i] : uFirstPoint + i; }
+
+/// Hook: true in a pass that resumes suspended rays (their state is in states[]).
+bool resuming() { return uResume != 0u; }
 
 /// Records in the ray's flags that it read level L (finest and coarsest, see RayResult).
 void noteLevel(int L)
@@ -149,7 +157,7 @@ bool need(vec3 p, int L, bool allowEmpty)
 /// constructor limits steps to B - 2 voxels). Bricks that are empty under the transfer function and
 /// do not contain the iso value may stay out: their values lie on one side of it, so bisection
 /// decides the same with their minimum.
-bool isoReady(float ta, float tb)
+bool isoReady(float ta, float tb)  // hook
 {
     gNeedCount = 0u;
     gMissing = 0u;
@@ -192,7 +200,7 @@ void needSample(float t)
 /// True when every brick the next step's samples (at ta, tb and, with withMid, tc) read is there.
 /// Otherwise the needs are noted and, so one pass can serve many steps, the bricks the ray's next
 /// samples cross over about two bricks' length (spacing h) are added as optional needs.
-bool stepReady(float ta, float tb, float tc, bool withMid, float h)
+bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
 {
     gNeedCount = 0u;
     gMissing = 0u;
@@ -211,6 +219,7 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)
     return false;
 }
 
+/// Hook: the state a suspended ray saved.
 void loadState(uint i)
 {
     RayState s = states[i];
@@ -232,6 +241,7 @@ void loadState(uint i)
     gLevel = int(s.progress.w);
 }
 
+/// Hook: saves the ray's state and lists it, with the bricks it waits for, for the host.
 void suspend(uint i)
 {
     RayState s;

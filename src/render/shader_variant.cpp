@@ -1,0 +1,114 @@
+// SPDX-License-Identifier: MIT
+#include "render/shader_variant.h"
+
+#include "core/error.h"
+
+namespace brickcast {
+
+namespace {
+struct AccessInfo {
+    VolumeAccess access;
+    const char* name;
+    const char* define;
+};
+const AccessInfo kAccesses[] = {
+    {VolumeAccess::Texture, "texture", "BC_VOLUME_TEXTURE"},
+    {VolumeAccess::Bricked, "bricked", "BC_VOLUME_BRICKED"},
+};
+
+struct CodecInfo {
+    TexelCodec codec;
+    const char* name;
+    const char* define;  ///< nullptr: none
+};
+const CodecInfo kCodecs[] = {
+    {TexelCodec::Raw, "raw", nullptr},
+    {TexelCodec::Normalized, "normalized", "BC_TEXEL_NORMALIZED"},
+};
+
+/// The combinations the kernel has: every codec is read through the accesses listed here.
+struct Combination {
+    VolumeAccess access;
+    TexelCodec codec;
+};
+const Combination kCombinations[] = {
+    {VolumeAccess::Texture, TexelCodec::Raw},
+    {VolumeAccess::Texture, TexelCodec::Normalized},
+    {VolumeAccess::Bricked, TexelCodec::Raw},
+};
+
+const char* integratorName(IntegratorKind k)
+{
+    return k == IntegratorKind::Fixed ? "fixed" : "step-doubling";
+}
+}  // namespace
+
+const char* volumeAccessName(VolumeAccess a)
+{
+    for (const auto& i : kAccesses)
+        if (i.access == a) return i.name;
+    BC_CHECK(false);
+    return "";
+}
+
+const char* texelCodecName(TexelCodec c)
+{
+    for (const auto& i : kCodecs)
+        if (i.codec == c) return i.name;
+    BC_CHECK(false);
+    return "";
+}
+
+ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec)
+    : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec)
+{
+    for (const auto& c : kCombinations)
+        if (c.access == access && c.codec == codec) return;
+    std::string valid;
+    for (const auto& c : kCombinations)
+        if (c.access == access) valid += std::string(valid.empty() ? "" : ", ") + texelCodecName(c.codec);
+    throw ValueError(std::string("texel codec ") + texelCodecName(codec) + " cannot be read through " +
+                     volumeAccessName(access) + " volumes (expected " + valid + ")");
+}
+
+ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access, TexelCodec codec)
+{
+    return ShaderVariant(settings.integrator.kind, settings.effects, access, codec);
+}
+
+std::vector<ShaderVariant> ShaderVariant::all()
+{
+    std::vector<ShaderVariant> out;
+    const std::size_t effectSets = std::size_t(1) << effectTable().size();
+    for (IntegratorKind integrator : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
+        for (std::size_t bits = 0; bits < effectSets; ++bits) {
+            Effects e;
+            for (std::size_t k = 0; k < effectTable().size(); ++k)
+                if (bits & (std::size_t(1) << k)) e.*effectTable()[k].flag = true;
+            for (const auto& c : kCombinations) out.emplace_back(integrator, e, c.access, c.codec);
+        }
+    return out;
+}
+
+std::vector<gl::Define> ShaderVariant::defines() const
+{
+    std::vector<gl::Define> d;
+    d.emplace_back(mIntegrator == IntegratorKind::Fixed ? "BC_INTEGRATOR_FIXED" : "BC_INTEGRATOR_STEP_DOUBLING", "1");
+    for (const auto& info : effectTable())
+        if (mEffects.*info.flag) d.emplace_back(info.define, "1");
+    for (const auto& a : kAccesses)
+        if (a.access == mAccess) d.emplace_back(a.define, "1");
+    for (const auto& c : kCodecs)
+        if (c.codec == mCodec && c.define) d.emplace_back(c.define, "1");
+    return d;
+}
+
+std::string ShaderVariant::key() const
+{
+    std::string k = integratorName(mIntegrator);
+    for (const auto& info : effectTable())
+        if (mEffects.*info.flag) k += std::string("+") + info.name;
+    return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec);
+}
+
+}  // namespace brickcast

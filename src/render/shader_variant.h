@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: MIT
+// The ray-cast kernel's variants. A variant names what is compiled into raycast_points.comp: the
+// integrator, the optical effects a scene asks for, how the kernel reaches the volume and how it
+// decodes texels. It is the one place shader defines are made, it checks the combination once,
+// and its key names a compiled program in a KernelCache. docs/architecture.md shows how an effect
+// is added.
+#pragma once
+
+#include "gl/shader.h"
+#include "render/render_settings.h"
+
+#include <string>
+#include <vector>
+
+namespace brickcast {
+
+/// How the kernel reaches the volume: each is a GLSL file providing the hooks listed at the top of
+/// shaders/raycast_points.comp.
+enum class VolumeAccess {
+    Texture,  ///< the whole volume in one 3D texture (shaders/volume_texture.glsl)
+    Bricked,  ///< a brick store through a page table and a GPU brick pool (shaders/volume_bricked.glsl)
+};
+
+/// How the kernel turns texels into values.
+enum class TexelCodec {
+    Raw,         ///< values as stored; the texture unit (in core) or the slot's weights (bricked) interpolate
+    Normalized,  ///< in-core u8/u16 textures: trilinear from texel fetches with float weights
+};
+
+const char* volumeAccessName(VolumeAccess a);
+const char* texelCodecName(TexelCodec c);
+
+class ShaderVariant {
+public:
+    /// @throw ValueError for a combination the kernel does not have (see combinations()).
+    ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec);
+    /// The variant @p settings need on a volume reached through @p access.
+    static ShaderVariant of(const RenderSettings& settings, VolumeAccess access, TexelCodec codec = TexelCodec::Raw);
+    /// Every valid variant: each integrator, each set of effects, each valid access and codec.
+    static std::vector<ShaderVariant> all();
+
+    /// The #defines of this variant, and nothing else.
+    std::vector<gl::Define> defines() const;
+    /// Names the variant, e.g. "step-doubling+shading/bricked/raw"; equal keys, equal programs.
+    std::string key() const;
+    /// The kernel's file in shaders/.
+    static const char* kernelFile() { return "raycast_points.comp"; }
+
+    IntegratorKind integrator() const { return mIntegrator; }
+    const Effects& effects() const { return mEffects; }
+    VolumeAccess access() const { return mAccess; }
+    TexelCodec codec() const { return mCodec; }
+    bool operator==(const ShaderVariant& o) const { return key() == o.key(); }
+    bool operator!=(const ShaderVariant& o) const { return !(*this == o); }
+
+private:
+    IntegratorKind mIntegrator;
+    Effects mEffects;
+    VolumeAccess mAccess;
+    TexelCodec mCodec;
+};
+
+}  // namespace brickcast

@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: MIT
+// Shader variants: one value names what is compiled into the kernel, refuses combinations the
+// kernel does not have, and keys the compiled programs.
+#include "render/shader_variant.h"
+
+#include "core/error.h"
+#include "render/kernel_cache.h"
+#include "testing/gl_fixture.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+namespace brickcast {
+namespace {
+
+bool hasDefine(const std::vector<gl::Define>& d, const std::string& name)
+{
+    return std::any_of(d.begin(), d.end(), [&](const gl::Define& x) { return x.first == name; });
+}
+
+TEST(ShaderVariant, KeysNameEveryChoiceAndInvalidCombinationsAreRefused)
+{
+    RenderSettings s;
+    s.integrator.kind = IntegratorKind::StepDoubling;
+    s.effects = parseEffects({"shading", "iso-surface"});
+    const ShaderVariant v = ShaderVariant::of(s, VolumeAccess::Bricked);
+    EXPECT_EQ(v.key(), "step-doubling+shading+iso-surface/bricked/raw");
+    EXPECT_TRUE(hasDefine(v.defines(), "BC_VOLUME_BRICKED"));
+    EXPECT_FALSE(hasDefine(v.defines(), "BC_VOLUME_TEXTURE"));
+    // Settings that only feed uniforms (the step, the background) leave the variant as it is.
+    RenderSettings t = s;
+    t.integrator.step *= 2;
+    t.background = {0.5, 0.5, 0.5};
+    EXPECT_EQ(ShaderVariant::of(t, VolumeAccess::Bricked), v);
+    EXPECT_NE(t, s);
+    EXPECT_NE(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Normalized), ShaderVariant::of(s, VolumeAccess::Texture));
+    try {
+        ShaderVariant(IntegratorKind::Fixed, Effects{}, VolumeAccess::Bricked, TexelCodec::Normalized);
+        FAIL() << "bricked volumes read their atlas raw";
+    } catch (const ValueError& e) {
+        EXPECT_STREQ(e.what(), "texel codec normalized cannot be read through bricked volumes (expected raw)");
+    }
+    // Two integrators x four sets of effects x three access/codec pairs, every key distinct.
+    std::vector<std::string> keys;
+    for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
+    EXPECT_EQ(keys.size(), 2u * 4u * 3u);
+    std::sort(keys.begin(), keys.end());
+    EXPECT_EQ(std::unique(keys.begin(), keys.end()), keys.end());
+}
+
+TEST(ShaderVariant, TheRayCastKernelCompilesInEveryVariantOnceACache)
+{
+    BC_REQUIRE_GL();
+    KernelCache cache;
+    for (const ShaderVariant& v : ShaderVariant::all())
+        EXPECT_NO_THROW(cache.program(v)) << v.key();
+    EXPECT_EQ(cache.compiled(), ShaderVariant::all().size());
+    // The same variant again is the same program, not another compile.
+    const gl::Program& first = cache.program(ShaderVariant::all().front());
+    EXPECT_EQ(&cache.program(ShaderVariant::all().front()), &first);
+    EXPECT_EQ(cache.compiled(), ShaderVariant::all().size());
+}
+
+}  // namespace
+}  // namespace brickcast
