@@ -3,7 +3,8 @@
 
 # Flags shared by the subcommands, and CLI11 glue (the viewer uses them too).
 add_library(brickcast_cli STATIC
-    cli_common.cpp)
+    cli_common.cpp
+    option_flags.cpp)
 brickcast_module(brickcast_cli tools ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(brickcast_cli PUBLIC brickcast::app CLI11::CLI11 PRIVATE brickcast_warnings)
 target_compile_definitions(brickcast_cli PUBLIC $<$<CONFIG:Debug>:BRICKCAST_DEBUG_GL_DEFAULT=1>)

@@ -2,6 +2,7 @@
 // brickcast: one executable, one subcommand per job. main catches every brickcast::Error, prints
 // one line and exits non-zero.
 #include "tools/commands.h"
+#include "tools/option_flags.h"
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -82,6 +83,9 @@ int main(int argc, char** argv)
     } catch (const brickcast::Interrupted&) {
         std::fprintf(stderr, "brickcast %s: interrupted; unfinished outputs were not written\n", name.c_str());
         return 130;
+    } catch (const brickcast::OptionError& e) {
+        std::fprintf(stderr, "brickcast %s: error: %s\n", name.c_str(), brickcast::tools::optionMessage(name, e).c_str());
+        return 1;
     } catch (const brickcast::Error& e) {
         std::fprintf(stderr, "brickcast %s: error: %s\n", name.c_str(), e.what());
         return 1;

@@ -271,7 +271,7 @@ std::unique_ptr<SliceSource> openGeneratorSource(const std::string& spec)
         if (n == 1) dims = {d[0], d[0], d[0]};
         else if (n == 3) dims = {d[0], d[1], d[2]};
         else
-            throw ValueError("--generate " + spec + ": expected NAME[:N or :NxMxK][:u8|u16|f32], got '" + s + "'");
+            throw OptionError("generate", spec + ": expected NAME[:N or :NxMxK][:u8|u16|f32], got '" + s + "'");
     }
     return std::make_unique<GeneratorSource>(std::move(gen), dims, type);
 }

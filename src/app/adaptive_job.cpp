@@ -87,7 +87,7 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
         std::error_code ec;
         std::filesystem::create_directories(opt.everyIteration, ec);
         if (!std::filesystem::is_directory(opt.everyIteration))
-            throw IoError(opt.everyIteration + ": cannot create the folder for --every-iteration");
+            throw IoError(opt.everyIteration + ": cannot create the folder for each iteration's images");
     }
     std::unique_ptr<gl::Context> ctx;
     if (!opt.cpu) ctx = makeContext(opt, seconds, glInfo);

@@ -12,7 +12,7 @@ HostBrickCache::HostBrickCache(const BrickStore& store, std::size_t budgetBytes)
     const std::size_t e = std::size_t(store.info().edge());
     mBrickBytes = e * e * e * sizeof(float);
     if (budgetBytes < mBrickBytes)
-        throw ValueError("--host-budget: " + std::to_string(budgetBytes >> 20) + " MiB holds no brick (one decompressed " +
+        throw OptionError("host_budget", std::to_string(budgetBytes >> 20) + " MiB holds no brick (one decompressed " +
                          std::to_string(e) + "^3 brick takes " + std::to_string(mBrickBytes) + " bytes)");
     // Spares for the bricks a renderer uploads and lets go between two groups of loads, at most
     // an eighth of the budget (and 128 bricks) beyond it.

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace brickcast {
 
@@ -32,6 +33,22 @@ public:
 class ValueError : public Error {
 public:
     using Error::Error;
+};
+
+/// A bad value of one option field (a member of an options struct, by its documented name such as
+/// "brick_size" or "tolerance"): what() is "FIELD: DETAIL". A command that set the field from a flag
+/// reports the flag instead of the field (tools/option_flags.h).
+class OptionError : public ValueError {
+public:
+    OptionError(std::string field, const std::string& detail)
+        : ValueError(field + ": " + detail), mField(std::move(field)), mDetail(detail)
+    {
+    }
+    const std::string& field() const { return mField; }
+    const std::string& detail() const { return mDetail; }
+
+private:
+    std::string mField, mDetail;
 };
 
 /// OpenGL context creation, shader compilation or a GL call failed.

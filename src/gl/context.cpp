@@ -33,7 +33,7 @@ ContextKind parseContextKind(const std::string& name)
     if (name == "auto") return ContextKind::Auto;
     if (name == "egl") return ContextKind::Egl;
     if (name == "osmesa") return ContextKind::OsMesa;
-    throw ValueError("--gl: unknown context kind '" + name + "' (expected auto, egl or osmesa)");
+    throw OptionError("gl", "unknown context kind '" + name + "' (expected auto, egl or osmesa)");
 }
 
 const char* contextKindName(ContextKind kind)

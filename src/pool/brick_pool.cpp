@@ -34,7 +34,7 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
     if (want < std::size_t(kMinSlots)) {
         char buf[64];
         std::snprintf(buf, sizeof buf, "%.2f", double(kMinSlots * mSlotBytes) / (1 << 20));
-        throw ValueError("--gpu-budget: " + std::to_string(budgetBytes >> 20) + " MiB holds " + std::to_string(want) +
+        throw OptionError("gpu_budget", std::to_string(budgetBytes >> 20) + " MiB holds " + std::to_string(want) +
                          " brick slots; a render needs at least " + std::to_string(kMinSlots) + " slots of " +
                          std::to_string(mEdge) + "^3 (" + buf + " MiB)");
     }

@@ -43,7 +43,7 @@ Estimator parseEstimator(const std::string& name)
     if (name == "fem") return Estimator::Fem;
     if (name == "levoy") return Estimator::Levoy;
     if (name == "uniform") return Estimator::Uniform;
-    throw ValueError("--sampler: unknown method '" + name + "' (expected fem, levoy or uniform)");
+    throw OptionError("estimator", "unknown method '" + name + "' (expected fem, levoy or uniform)");
 }
 
 const char* estimatorName(Estimator e)
@@ -59,9 +59,9 @@ const char* estimatorName(Estimator e)
 void SamplerOptions::validate() const
 {
     if (initialCell != 0 && (initialCell < 2 || initialCell > 4096 || (initialCell & (initialCell - 1)) != 0))
-        throw ValueError("--initial-cell: expected a power of two in [2, 4096], got " + std::to_string(initialCell));
-    if (m < 1) throw ValueError("--m: expected at least 1 leaf per iteration");
-    if (!(tolerance >= 0) || !std::isfinite(tolerance)) throw ValueError("--tol: expected a relative error bound >= 0");
+        throw OptionError("initial_cell", "expected a power of two in [2, 4096], got " + std::to_string(initialCell));
+    if (m < 1) throw OptionError("m", "expected at least 1 leaf per iteration");
+    if (!(tolerance >= 0) || !std::isfinite(tolerance)) throw OptionError("tolerance", "expected a relative error bound >= 0");
     if (!(noiseFloor >= 0) || !std::isfinite(noiseFloor)) throw ValueError("noise floor must be >= 0");
 }
 
