@@ -22,6 +22,11 @@ target_link_libraries(brickcast_sources
 add_library(brickcast_store STATIC
     store/store_layout.cpp
     store/store_writer.cpp
+    store/convert_plan.cpp
+    store/brick_maker.cpp
+    store/brick_file_writer.cpp
+    store/band_stream.cpp
+    store/store_commit.cpp
     store/store_reader.cpp
     store/vdb_grid_decoder.cpp)
 brickcast_module(brickcast_store store ${CMAKE_CURRENT_SOURCE_DIR}/store)
