@@ -9,7 +9,10 @@ add_library(brickcast_sources STATIC
     sources/source_common.cpp
     sources/nrrd_source.cpp
     sources/nifti_source.cpp
+    sources/tiff_page.cpp
     sources/tiff_source.cpp
+    sources/tiff_description.cpp
+    sources/tiff_pixels.cpp
     sources/tiff_stack.cpp
     sources/vdb_source.cpp)
 brickcast_module(brickcast_sources sources ${CMAKE_CURRENT_SOURCE_DIR}/sources)

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // What a TIFF stack's file names and descriptions say of it, apart from libtiff: the order of a
 // folder's slices by the numbers in their names, ImageJ's description, and OME-TIFF's OME-XML
-// (read with expat). The TIFF source (tiff_source.cpp) decides what to take from them.
+// (read with expat). The TIFF source (tiff_source.h) decides what to take from them.
 #pragma once
 
 #include "sources/slice_source.h"
