@@ -1,4 +1,6 @@
 // SPDX-License-Identifier: MIT
+// What a TIFF stack's file names and descriptions say of it (tiff_stack.h): the order of a
+// folder's slices, ImageJ's description fields, and OME-XML read with expat.
 #include "sources/tiff_stack.h"
 
 #include "sources/source_common.h"
@@ -14,6 +16,7 @@
 #include <filesystem>
 #include <initializer_list>
 #include <new>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string.h>  // strverscmp
@@ -205,30 +208,363 @@ void placeChosen(OmeImage& im, const OmeChoice& choice)
     im.planes = planes;
 }
 
+/// What the parse keeps while expat walks the OME-XML: the user data of its handlers.
+struct OmeParse {
+    XML_Parser parser = nullptr;
+    const OmeChoice* choice = nullptr;
+    const std::string* fileName = nullptr;
+    OmeInfo info;
+    std::size_t depth = 0;
+    std::array<OmeNode, 6> path{};  ///< the elements down to depth 6
+    std::string rootUuid;
+    bool chosen = false;  ///< inside the chosen <Image>
+    bool placed = false;  ///< placeChosen ran for it
+    bool channelSeen = false;
+    long run = -1;              ///< the run of the <TiffData> open, if it placed chosen planes
+    bool tiffDataUuid = false;  ///< the open <TiffData> has a <UUID>
+    bool inUuid = false;
+    std::string uuidFile, uuidText;
+    bool self = false;                  ///< a TiffData is this file's by its name, or has no UUID
+    std::vector<std::string> names;     ///< other files' names judged by name (up to 2)
+    std::vector<std::string> unjudged;  ///< UUIDs of no name while the root has none (up to 2)
+    bool pixelsSeen = false;            ///< the chosen image's first <Pixels> was read
+
+    /// Whether the element open is at @p nodes from the root down.
+    bool at(std::initializer_list<OmeNode> nodes) const
+    {
+        if (depth != nodes.size()) return false;
+        std::size_t i = 0;
+        for (OmeNode n : nodes)
+            if (path[i++] != n) return false;
+        return true;
+    }
+
+    /// Ends the parse, keeping @p why as what was malformed where nothing was before.
+    void stop(const std::string& why)
+    {
+        if (info.error.empty()) info.error = why;
+        XML_StopParser(parser, XML_FALSE);
+    }
+};
+
+/// The local names of the OmeNode values, in their order.
+const char* const kOmeNodeNames[] = {"",        "OME",      "Image", "Pixels",
+                                     "Channel", "TiffData", "UUID",  "BinaryOnly"};
+
+/// The node of the element of expat's name @p qualified.
+OmeNode omeNode(const char* qualified)
+{
+    const char* local = omeName(qualified);
+    OmeNode node = OmeNode::Other;
+    if (local)
+        for (int k = 1; k < 8; ++k)
+            if (std::strcmp(local, kOmeNodeNames[k]) == 0) node = OmeNode(k);
+    return node;
+}
+
+/// The attributes of the element @p node that starts, as expat gives them (name, value, ...).
+struct OmeAttributes {
+    OmeParse& s;
+    OmeNode node;
+    const XML_Char** list;
+
+    /// The value of @p key, or nullptr.
+    const char* operator()(const char* key) const
+    {
+        for (const XML_Char** a = list; *a; a += 2)
+            if (std::strcmp(a[0], key) == 0) return a[1];
+        return nullptr;
+    }
+
+    /// XML Schema's nonNegativeInteger: digits, white space around them allowed. @p fallback
+    /// where @p key is not given, or where it is no such number, which stops the parse.
+    std::uint64_t whole(const char* key, std::uint64_t fallback) const
+    {
+        const char* v = (*this)(key);
+        if (!v) return fallback;
+        const std::string digits = trimmed(v);
+        std::uint64_t n = 0;
+        bool ok = !digits.empty();
+        for (char c : digits)
+            ok = ok && c >= '0' && c <= '9' && !__builtin_mul_overflow(n, 10, &n) &&
+                 !__builtin_add_overflow(n, std::uint64_t(c - '0'), &n);
+        if (!ok) {
+            s.stop(std::string(kOmeNodeNames[int(node)]) + " " + key + "=\"" + v +
+                   "\" is no whole number below 2^64");
+            return fallback;
+        }
+        return n;
+    }
+};
+
+/// The root element: OME's <OME> (else the parse stops), and its UUID.
+void startRoot(OmeParse& s, const OmeAttributes& attribute)
+{
+    s.info.ome = attribute.node == OmeNode::Ome;
+    if (!s.info.ome) {
+        XML_StopParser(s.parser, XML_FALSE);
+        return;
+    }
+    if (const char* u = attribute("UUID")) s.rootUuid = u;
+    s.rootUuid = trimmed(s.rootUuid);
+}
+
+/// The chosen image's first <Pixels>: its sizes, order and physical sizes.
+void readPixels(OmeParse& s, const OmeAttributes& attribute)
+{
+    s.pixelsSeen = true;  // (an Image has one; another would not resize its runs)
+    OmeImage& im = s.info.image;
+    im.sizeX = attribute.whole("SizeX", 0);
+    im.sizeY = attribute.whole("SizeY", 0);
+    im.sizeZ = attribute.whole("SizeZ", 1);
+    im.sizeC = attribute.whole("SizeC", 1);
+    im.sizeT = attribute.whole("SizeT", 1);
+    if (const char* v = attribute("DimensionOrder")) im.order = v;
+    const char* axes[3] = {"X", "Y", "Z"};
+    for (std::size_t a = 0; a < 3; ++a) {
+        const std::string key = std::string("PhysicalSize") + axes[a];
+        if (const char* v = attribute(key.c_str())) im.physical[a] = v;
+        if (const char* u = attribute((key + "Unit").c_str())) im.unit[a] = u;
+    }
+}
+
+/// The chosen planes among planes [q0, q0 + n) of @p im, which a TiffData places on the pages
+/// from @p ifd on (@p openEnded: without IFD and PlaneCount), in a file of @p pages pages;
+/// nullopt where it places none of them.
+std::optional<OmeRun> chosenRun(const OmeImage& im, std::uint64_t q0, std::uint64_t n,
+                                std::uint64_t ifd, bool openEnded, std::uint64_t pages)
+{
+    OmeRun r;
+    r.openEnded = openEnded;
+    // The chosen planes are base + z * step: those in [q0, q0 + n) are a run of z.
+    const std::uint64_t base = im.planeBase, step = im.zStride;
+    const std::uint64_t last = base + (im.sizeZ - 1) * step;
+    if (n == 0 || last < q0 || base >= q0 + n) return std::nullopt;
+    r.zFirst = base >= q0 ? 0 : (q0 - base - 1) / step + 1;
+    r.zLast = std::min(im.sizeZ - 1, (q0 + n - 1 - base) / step);
+    if (r.zFirst > r.zLast) return std::nullopt;
+    const std::uint64_t here = std::min(n, pages);
+    r.hereNone = here == 0 || base >= q0 + here;
+    if (!r.hereNone) r.zLastHere = std::min(r.zLast, (q0 + here - 1 - base) / step);
+    r.hereNone = r.hereNone || r.zLastHere < r.zFirst;
+    r.beyond = __builtin_add_overflow(ifd, base + r.zFirst * step - q0, &r.page);
+    r.step = step;
+    return r;
+}
+
+/// A <TiffData> of the chosen image: the run of chosen planes it places, if any.
+void startTiffData(OmeParse& s, const OmeAttributes& attribute)
+{
+    s.run = -1;
+    s.tiffDataUuid = false;
+    if (!s.chosen) return;
+    OmeImage& im = s.info.image;
+    im.hasTiffData = true;
+    if (!s.placed) {
+        placeChosen(im, *s.choice);
+        s.placed = true;
+    }
+    const std::uint64_t first[3] = {attribute.whole("FirstZ", 0), attribute.whole("FirstC", 0),
+                                    attribute.whole("FirstT", 0)};
+    const std::uint64_t sizes[3] = {im.sizeZ, im.sizeC, im.sizeT};
+    const bool ifdGiven = attribute("IFD") != nullptr;
+    const bool countGiven = attribute("PlaneCount") != nullptr;
+    const std::uint64_t ifd = attribute.whole("IFD", 0), count = attribute.whole("PlaneCount", 0);
+    if (!im.invalid.empty() || !s.info.error.empty() || im.planes == 0) return;
+    const char* names[3] = {"FirstZ", "FirstC", "FirstT"};
+    for (int a = 0; a < 3; ++a)
+        if (first[a] >= sizes[a]) {
+            // (FirstC counts channels of planes: of RGB, SizeC over 3)
+            const bool rgb = a == 1 && im.samplesPerPixel > 1;
+            im.invalid =
+                std::string("its OME-XML gives a TiffData ") + names[a] + " " +
+                std::to_string(first[a]) + " where Size" + "ZCT"[a] + " is " +
+                (rgb ? std::to_string(sizes[a] * im.samplesPerPixel) +
+                           " of planes of SamplesPerPixel " + std::to_string(im.samplesPerPixel) +
+                           ", " + counted(sizes[a], "channel") + " of planes"
+                     : std::to_string(sizes[a])) +
+                " (expected planes counted from 0)";
+            return;
+        }
+    const std::uint64_t q0 =
+        first[0] * im.planeStride[0] + first[1] * im.planeStride[1] + first[2] * im.planeStride[2];
+    // Without IFD and PlaneCount: every page of its file from IFD 0 on, so in another file
+    // every plane on (decided at its UUID), in this one its pages.
+    const std::uint64_t n = std::min(countGiven ? count : ifdGiven ? 1 : im.planes, im.planes - q0);
+    const std::optional<OmeRun> r =
+        chosenRun(im, q0, n, ifd, !countGiven && !ifdGiven, s.choice->pages);
+    if (!r) return;
+    if (im.runs.size() >= 2 * s.choice->pages + kOtherRuns) {
+        im.tooManyRuns = true;
+        return;
+    }
+    im.runs.push_back(*r);
+    s.run = long(im.runs.size() - 1);
+}
+
+/// A <UUID> of a <TiffData>: its FileName, and its text from here on.
+void startUuid(OmeParse& s, const OmeAttributes& attribute)
+{
+    s.tiffDataUuid = true;
+    s.inUuid = true;
+    const char* file = attribute("FileName");
+    s.uuidFile = file ? file : "";
+    if (s.uuidFile.size() > 4096) {
+        s.stop("a UUID FileName of " + std::to_string(s.uuidFile.size()) +
+               " characters (expected a file name)");
+        return;
+    }
+    s.uuidText.clear();
+}
+
+/// expat's start-element handler: the elements the reader looks at, by their place.
+void startElement(void* data, const XML_Char* qualified, const XML_Char** attributes)
+{
+    OmeParse& s = *static_cast<OmeParse*>(data);
+    try {
+        if (++s.depth > kOmeDepth) {
+            s.stop("elements nested deeper than " + std::to_string(kOmeDepth));
+            return;
+        }
+        const OmeNode node = omeNode(qualified);
+        if (s.depth <= s.path.size()) s.path[s.depth - 1] = node;
+        const OmeAttributes attribute{s, node, attributes};
+        using N = OmeNode;
+        if (s.depth == 1) {
+            startRoot(s, attribute);
+        } else if (s.at({N::Ome, N::Image})) {
+            s.chosen = s.info.images++ == s.choice->series;
+        } else if (s.at({N::Ome, N::BinaryOnly})) {
+            if (const char* f = attribute("MetadataFile")) s.info.binaryOnly = f;
+        } else if (s.at({N::Ome, N::Image, N::Pixels}) && s.chosen && !s.pixelsSeen) {
+            readPixels(s, attribute);
+        } else if (s.at({N::Ome, N::Image, N::Pixels, N::Channel}) && s.chosen && !s.channelSeen) {
+            s.channelSeen = true;
+            s.info.image.samplesPerPixel =
+                std::max<std::uint64_t>(1, attribute.whole("SamplesPerPixel", 1));
+        } else if (s.at({N::Ome, N::Image, N::Pixels, N::TiffData})) {
+            startTiffData(s, attribute);
+        } else if (s.at({N::Ome, N::Image, N::Pixels, N::TiffData, N::Uuid})) {
+            startUuid(s, attribute);
+        }
+    } catch (...) {  // nothing may cross expat's C frames
+        s.stop("out of memory");
+    }
+}
+
+/// The end of a <TiffData>'s <UUID>: which file the TiffData's planes are in.
+void endUuid(OmeParse& s)
+{
+    s.inUuid = false;
+    // A UUID pretty-printed over lines is the same UUID; a FileName that is this file's own is
+    // this file, whatever its UUID says.
+    const std::string text = trimmed(s.uuidText);
+    OmeRun* r = s.run >= 0 ? &s.info.image.runs[std::size_t(s.run)] : nullptr;
+    if (s.uuidFile == *s.fileName) {
+        s.self = true;
+    } else if (!s.rootUuid.empty() && (!text.empty() || !s.uuidFile.empty())) {
+        // Under the root's UUID, another UUID (or a UUID of no text naming another file) is
+        // another file.
+        // (UUIDs' hex digits in either case, as RFC 4122 reads them)
+        if (lowered(text) != lowered(s.rootUuid) && r) {
+            r->file = s.uuidFile.empty() ? text : s.uuidFile;
+            r->fileName = s.uuidFile;
+            r->uuid = text;
+        }
+    } else if (!text.empty() && s.uuidFile.empty()) {
+        // No root UUID and no name: this file's UUID where it is the only one.
+        if (s.unjudged.size() < 2 &&
+            std::find(s.unjudged.begin(), s.unjudged.end(), text) == s.unjudged.end())
+            s.unjudged.push_back(text);
+        if (r) r->unsure = text;
+    } else if (!s.uuidFile.empty()) {
+        if (s.names.size() < 2 &&
+            std::find(s.names.begin(), s.names.end(), s.uuidFile) == s.names.end())
+            s.names.push_back(s.uuidFile);
+        if (r) {
+            r->file = r->fileName = s.uuidFile;
+            r->uuid = text;
+            r->byName = true;
+        }
+    }
+}
+
+/// expat's end-element handler.
+void endElement(void* data, const XML_Char*)
+{
+    OmeParse& s = *static_cast<OmeParse*>(data);
+    const OmeNode node = s.depth <= s.path.size() ? s.path[s.depth - 1] : OmeNode::Other;
+    const std::size_t depth = s.depth--;
+    if (depth > s.path.size()) return;
+    try {
+        if (node == OmeNode::Uuid && depth == 5 && s.inUuid) {
+            endUuid(s);
+        } else if (node == OmeNode::TiffData && depth == 4) {
+            if (!s.tiffDataUuid) s.self = true;
+            s.run = -1;
+        } else if (node == OmeNode::Pixels && depth == 3 && s.chosen && !s.placed) {
+            placeChosen(s.info.image, *s.choice);
+            s.placed = true;
+        }
+    } catch (...) {
+        if (s.info.error.empty()) s.info.error = "out of memory";
+        XML_StopParser(s.parser, XML_FALSE);
+    }
+}
+
+/// expat's character-data handler: the text of a <UUID> open.
+void uuidText(void* data, const XML_Char* text, int length)
+{
+    OmeParse& s = *static_cast<OmeParse*>(data);
+    if (!s.inUuid || s.uuidText.size() > 4096) return;  // a UUID is 45 characters
+    try {
+        s.uuidText.append(text, std::size_t(length));
+    } catch (...) {
+        s.info.error = "out of memory";
+        XML_StopParser(s.parser, XML_FALSE);
+    }
+}
+
+/// Parses @p xml with @p s.parser, in pieces, so that expat's buffer holds a piece (and a token
+/// cut by one), not the text; what does not parse is kept as the error.
+void parseInPieces(OmeParse& s, const char* xml)
+{
+    const std::size_t length = std::strlen(xml), piece = std::size_t(1) << 20;
+    bool parsed = true;
+    for (std::size_t at = 0; parsed;) {
+        const std::size_t n = std::min(piece, length - at);
+        parsed = XML_Parse(s.parser, xml + at, int(n), at + n == length) != XML_STATUS_ERROR;
+        at += n;
+        if (at == length || XML_GetErrorCode(s.parser) != XML_ERROR_NONE) break;
+    }
+    if (!parsed && s.info.error.empty() && XML_GetErrorCode(s.parser) != XML_ERROR_ABORTED)
+        s.info.error = std::string(XML_ErrorString(XML_GetErrorCode(s.parser))) + " at line " +
+                       std::to_string(XML_GetCurrentLineNumber(s.parser));
+}
+
+/// Decides, once the whole XML is read, the files of the runs judged by name or by a UUID
+/// without a name, and how far the open-ended runs of this file reach.
+void judgeRunFiles(OmeParse& s)
+{
+    // Names of files judged by name: one other name and not this one is this file, renamed;
+    // otherwise each names another file. UUIDs without names, with no root UUID: the file's
+    // own where there is one, unknown where there are several.
+    const bool renamed = !(s.names.size() > 1 || (s.names.size() == 1 && s.self));
+    for (OmeRun& r : s.info.image.runs) {
+        if (r.byName && renamed) r.file.clear();
+        if (s.unjudged.size() < 2) r.unsure.clear();
+        if (r.openEnded && r.file.empty()) {
+            r.none = r.hereNone;
+            r.zLast = r.zLastHere;
+        }
+    }
+}
+
 }  // namespace
 
 OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& choice)
 {
-    struct State {
-        XML_Parser parser = nullptr;
-        const OmeChoice* choice = nullptr;
-        const std::string* fileName = nullptr;
-        OmeInfo info;
-        std::size_t depth = 0;
-        std::array<OmeNode, 6> path{};  ///< the elements down to depth 6
-        std::string rootUuid;
-        bool chosen = false;  ///< inside the chosen <Image>
-        bool placed = false;  ///< placeChosen ran for it
-        bool channelSeen = false;
-        long run = -1;              ///< the run of the <TiffData> open, if it placed chosen planes
-        bool tiffDataUuid = false;  ///< the open <TiffData> has a <UUID>
-        bool inUuid = false;
-        std::string uuidFile, uuidText;
-        bool self = false;               ///< a TiffData is this file's by its name, or has no UUID
-        std::vector<std::string> names;  ///< other files' names judged by name (up to 2)
-        std::vector<std::string> unjudged;  ///< UUIDs of no name while the root has none (up to 2)
-        bool pixelsSeen = false;            ///< the chosen image's first <Pixels> was read
-    } st;
+    OmeParse st;
     st.choice = &choice;
     st.fileName = &fileName;
     OmeInfo& result = st.info;
@@ -240,256 +576,12 @@ OmeInfo parseOme(const char* xml, const std::string& fileName, const OmeChoice& 
     st.parser = XML_ParserCreateNS(nullptr, '|');
     if (!st.parser) throw std::bad_alloc();
     XML_SetUserData(st.parser, &st);
-    static const char* const kNames[] = {"",        "OME",      "Image", "Pixels",
-                                         "Channel", "TiffData", "UUID",  "BinaryOnly"};
-    XML_SetElementHandler(
-        st.parser,
-        [](void* data, const XML_Char* qualified, const XML_Char** attributes) {
-            State& s = *static_cast<State*>(data);
-            OmeInfo& o = s.info;
-            auto stop = [&](const std::string& why) {
-                if (o.error.empty()) o.error = why;
-                XML_StopParser(s.parser, XML_FALSE);
-            };
-            try {
-                if (++s.depth > kOmeDepth) {
-                    stop("elements nested deeper than " + std::to_string(kOmeDepth));
-                    return;
-                }
-                const char* local = omeName(qualified);
-                OmeNode node = OmeNode::Other;
-                if (local)
-                    for (int k = 1; k < 8; ++k)
-                        if (std::strcmp(local, kNames[k]) == 0) node = OmeNode(k);
-                if (s.depth <= s.path.size()) s.path[s.depth - 1] = node;
-                auto at = [&](std::initializer_list<OmeNode> nodes) {
-                    if (s.depth != nodes.size()) return false;
-                    std::size_t i = 0;
-                    for (OmeNode n : nodes)
-                        if (s.path[i++] != n) return false;
-                    return true;
-                };
-                auto attribute = [&](const char* key) -> const char* {
-                    for (const XML_Char** a = attributes; *a; a += 2)
-                        if (std::strcmp(a[0], key) == 0) return a[1];
-                    return nullptr;
-                };
-                // XML Schema's nonNegativeInteger: digits, white space around them allowed.
-                auto whole = [&](const char* key, std::uint64_t fallback) -> std::uint64_t {
-                    const char* v = attribute(key);
-                    if (!v) return fallback;
-                    const std::string digits = trimmed(v);
-                    std::uint64_t n = 0;
-                    bool ok = !digits.empty();
-                    for (char c : digits)
-                        ok = ok && c >= '0' && c <= '9' && !__builtin_mul_overflow(n, 10, &n) &&
-                             !__builtin_add_overflow(n, std::uint64_t(c - '0'), &n);
-                    if (!ok) {
-                        stop(std::string(kNames[int(node)]) + " " + key + "=\"" + v +
-                             "\" is no whole number below 2^64");
-                        return fallback;
-                    }
-                    return n;
-                };
-                using N = OmeNode;
-                if (s.depth == 1) {
-                    o.ome = node == N::Ome;
-                    if (!o.ome) {
-                        XML_StopParser(s.parser, XML_FALSE);
-                        return;
-                    }
-                    if (const char* u = attribute("UUID")) s.rootUuid = u;
-                    s.rootUuid = trimmed(s.rootUuid);
-                } else if (at({N::Ome, N::Image})) {
-                    s.chosen = o.images++ == s.choice->series;
-                } else if (at({N::Ome, N::BinaryOnly})) {
-                    if (const char* f = attribute("MetadataFile")) o.binaryOnly = f;
-                } else if (at({N::Ome, N::Image, N::Pixels}) && s.chosen && !s.pixelsSeen) {
-                    s.pixelsSeen = true;  // (an Image has one; another would not resize its runs)
-                    OmeImage& im = o.image;
-                    im.sizeX = whole("SizeX", 0);
-                    im.sizeY = whole("SizeY", 0);
-                    im.sizeZ = whole("SizeZ", 1);
-                    im.sizeC = whole("SizeC", 1);
-                    im.sizeT = whole("SizeT", 1);
-                    if (const char* v = attribute("DimensionOrder")) im.order = v;
-                    const char* axes[3] = {"X", "Y", "Z"};
-                    for (std::size_t a = 0; a < 3; ++a) {
-                        const std::string key = std::string("PhysicalSize") + axes[a];
-                        if (const char* v = attribute(key.c_str())) im.physical[a] = v;
-                        if (const char* u = attribute((key + "Unit").c_str())) im.unit[a] = u;
-                    }
-                } else if (at({N::Ome, N::Image, N::Pixels, N::Channel}) && s.chosen &&
-                           !s.channelSeen) {
-                    s.channelSeen = true;
-                    o.image.samplesPerPixel =
-                        std::max<std::uint64_t>(1, whole("SamplesPerPixel", 1));
-                } else if (at({N::Ome, N::Image, N::Pixels, N::TiffData})) {
-                    s.run = -1;
-                    s.tiffDataUuid = false;
-                    if (!s.chosen) return;
-                    OmeImage& im = o.image;
-                    im.hasTiffData = true;
-                    if (!s.placed) {
-                        placeChosen(im, *s.choice);
-                        s.placed = true;
-                    }
-                    const std::uint64_t first[3] = {whole("FirstZ", 0), whole("FirstC", 0),
-                                                    whole("FirstT", 0)};
-                    const std::uint64_t sizes[3] = {im.sizeZ, im.sizeC, im.sizeT};
-                    const bool ifdGiven = attribute("IFD") != nullptr;
-                    const bool countGiven = attribute("PlaneCount") != nullptr;
-                    const std::uint64_t ifd = whole("IFD", 0), count = whole("PlaneCount", 0);
-                    if (!im.invalid.empty() || !o.error.empty() || im.planes == 0) return;
-                    const char* names[3] = {"FirstZ", "FirstC", "FirstT"};
-                    for (int a = 0; a < 3; ++a)
-                        if (first[a] >= sizes[a]) {
-                            // (FirstC counts channels of planes: of RGB, SizeC over 3)
-                            const bool rgb = a == 1 && im.samplesPerPixel > 1;
-                            im.invalid = std::string("its OME-XML gives a TiffData ") + names[a] +
-                                         " " + std::to_string(first[a]) + " where Size" + "ZCT"[a] +
-                                         " is " +
-                                         (rgb ? std::to_string(sizes[a] * im.samplesPerPixel) +
-                                                    " of planes of SamplesPerPixel " +
-                                                    std::to_string(im.samplesPerPixel) + ", " +
-                                                    counted(sizes[a], "channel") + " of planes"
-                                              : std::to_string(sizes[a])) +
-                                         " (expected planes counted from 0)";
-                            return;
-                        }
-                    const std::uint64_t q0 = first[0] * im.planeStride[0] +
-                                             first[1] * im.planeStride[1] +
-                                             first[2] * im.planeStride[2];
-                    // Without IFD and PlaneCount: every page of its file from IFD 0 on, so in
-                    // another file every plane on (decided at its UUID), in this one its pages.
-                    OmeRun r;
-                    r.openEnded = !countGiven && !ifdGiven;
-                    const std::uint64_t n = std::min(countGiven ? count
-                                                     : ifdGiven ? 1
-                                                                : im.planes,
-                                                     im.planes - q0);
-                    // The chosen planes are base + z * step: those in [q0, q0 + n) are a run of z.
-                    const std::uint64_t base = im.planeBase, step = im.zStride;
-                    const std::uint64_t last = base + (im.sizeZ - 1) * step;
-                    if (n == 0 || last < q0 || base >= q0 + n) return;
-                    r.zFirst = base >= q0 ? 0 : (q0 - base - 1) / step + 1;
-                    r.zLast = std::min(im.sizeZ - 1, (q0 + n - 1 - base) / step);
-                    if (r.zFirst > r.zLast) return;
-                    const std::uint64_t here = std::min(n, s.choice->pages);
-                    r.hereNone = here == 0 || base >= q0 + here;
-                    if (!r.hereNone) r.zLastHere = std::min(r.zLast, (q0 + here - 1 - base) / step);
-                    r.hereNone = r.hereNone || r.zLastHere < r.zFirst;
-                    r.beyond = __builtin_add_overflow(ifd, base + r.zFirst * step - q0, &r.page);
-                    r.step = step;
-                    if (im.runs.size() >= 2 * s.choice->pages + kOtherRuns) {
-                        im.tooManyRuns = true;
-                        return;
-                    }
-                    im.runs.push_back(r);
-                    s.run = long(im.runs.size() - 1);
-                } else if (at({N::Ome, N::Image, N::Pixels, N::TiffData, N::Uuid})) {
-                    s.tiffDataUuid = true;
-                    s.inUuid = true;
-                    const char* file = attribute("FileName");
-                    s.uuidFile = file ? file : "";
-                    if (s.uuidFile.size() > 4096) {
-                        stop("a UUID FileName of " + std::to_string(s.uuidFile.size()) +
-                             " characters (expected a file name)");
-                        return;
-                    }
-                    s.uuidText.clear();
-                }
-            } catch (...) {  // nothing may cross expat's C frames
-                stop("out of memory");
-            }
-        },
-        [](void* data, const XML_Char*) {
-            State& s = *static_cast<State*>(data);
-            const OmeNode node = s.depth <= s.path.size() ? s.path[s.depth - 1] : OmeNode::Other;
-            const std::size_t depth = s.depth--;
-            if (depth > s.path.size()) return;
-            try {
-                if (node == OmeNode::Uuid && depth == 5 && s.inUuid) {
-                    s.inUuid = false;
-                    // A UUID pretty-printed over lines is the same UUID; a FileName that is this
-                    // file's own is this file, whatever its UUID says.
-                    const std::string text = trimmed(s.uuidText);
-                    OmeRun* r = s.run >= 0 ? &s.info.image.runs[std::size_t(s.run)] : nullptr;
-                    if (s.uuidFile == *s.fileName) {
-                        s.self = true;
-                    } else if (!s.rootUuid.empty() && (!text.empty() || !s.uuidFile.empty())) {
-                        // Under the root's UUID, another UUID (or a UUID of no text naming
-                        // another file) is another file.
-                        // (UUIDs' hex digits in either case, as RFC 4122 reads them)
-                        if (lowered(text) != lowered(s.rootUuid) && r) {
-                            r->file = s.uuidFile.empty() ? text : s.uuidFile;
-                            r->fileName = s.uuidFile;
-                            r->uuid = text;
-                        }
-                    } else if (!text.empty() && s.uuidFile.empty()) {
-                        // No root UUID and no name: this file's UUID where it is the only one.
-                        if (s.unjudged.size() < 2 && std::find(s.unjudged.begin(), s.unjudged.end(),
-                                                               text) == s.unjudged.end())
-                            s.unjudged.push_back(text);
-                        if (r) r->unsure = text;
-                    } else if (!s.uuidFile.empty()) {
-                        if (s.names.size() < 2 &&
-                            std::find(s.names.begin(), s.names.end(), s.uuidFile) == s.names.end())
-                            s.names.push_back(s.uuidFile);
-                        if (r) {
-                            r->file = r->fileName = s.uuidFile;
-                            r->uuid = text;
-                            r->byName = true;
-                        }
-                    }
-                } else if (node == OmeNode::TiffData && depth == 4) {
-                    if (!s.tiffDataUuid) s.self = true;
-                    s.run = -1;
-                } else if (node == OmeNode::Pixels && depth == 3 && s.chosen && !s.placed) {
-                    placeChosen(s.info.image, *s.choice);
-                    s.placed = true;
-                }
-            } catch (...) {
-                if (s.info.error.empty()) s.info.error = "out of memory";
-                XML_StopParser(s.parser, XML_FALSE);
-            }
-        });
-    XML_SetCharacterDataHandler(st.parser, [](void* data, const XML_Char* text, int length) {
-        State& s = *static_cast<State*>(data);
-        if (!s.inUuid || s.uuidText.size() > 4096) return;  // a UUID is 45 characters
-        try {
-            s.uuidText.append(text, std::size_t(length));
-        } catch (...) {
-            s.info.error = "out of memory";
-            XML_StopParser(s.parser, XML_FALSE);
-        }
-    });
-    // In pieces, so that expat's buffer holds a piece (and a token cut by one), not the text.
-    const std::size_t length = std::strlen(xml), piece = std::size_t(1) << 20;
-    bool parsed = true;
-    for (std::size_t at = 0; parsed;) {
-        const std::size_t n = std::min(piece, length - at);
-        parsed = XML_Parse(st.parser, xml + at, int(n), at + n == length) != XML_STATUS_ERROR;
-        at += n;
-        if (at == length || XML_GetErrorCode(st.parser) != XML_ERROR_NONE) break;
-    }
-    if (!parsed && result.error.empty() && XML_GetErrorCode(st.parser) != XML_ERROR_ABORTED)
-        result.error = std::string(XML_ErrorString(XML_GetErrorCode(st.parser))) + " at line " +
-                       std::to_string(XML_GetCurrentLineNumber(st.parser));
+    XML_SetElementHandler(st.parser, startElement, endElement);
+    XML_SetCharacterDataHandler(st.parser, uuidText);
+    parseInPieces(st, xml);
     XML_ParserFree(st.parser);
     if (result.images > choice.series && !st.placed) placeChosen(result.image, choice);
-    // Names of files judged by name: one other name and not this one is this file, renamed;
-    // otherwise each names another file. UUIDs without names, with no root UUID: the file's
-    // own where there is one, unknown where there are several.
-    const bool renamed = !(st.names.size() > 1 || (st.names.size() == 1 && st.self));
-    for (OmeRun& r : result.image.runs) {
-        if (r.byName && renamed) r.file.clear();
-        if (st.unjudged.size() < 2) r.unsure.clear();
-        if (r.openEnded && r.file.empty()) {
-            r.none = r.hereNone;
-            r.zLast = r.zLastHere;
-        }
-    }
+    judgeRunFiles(st);
     return result;
 }
 
