@@ -9,7 +9,10 @@ add_library(brickcast_sources STATIC
     sources/source_common.cpp
     sources/nrrd_source.cpp
     sources/nifti_source.cpp
+    sources/tiff_page.cpp
     sources/tiff_source.cpp
+    sources/tiff_description.cpp
+    sources/tiff_pixels.cpp
     sources/tiff_stack.cpp
     sources/vdb_source.cpp)
 brickcast_module(brickcast_sources sources ${CMAKE_CURRENT_SOURCE_DIR}/sources)
@@ -22,6 +25,11 @@ target_link_libraries(brickcast_sources
 add_library(brickcast_store STATIC
     store/store_layout.cpp
     store/store_writer.cpp
+    store/convert_plan.cpp
+    store/brick_maker.cpp
+    store/brick_file_writer.cpp
+    store/band_stream.cpp
+    store/store_commit.cpp
     store/store_reader.cpp
     store/vdb_grid_decoder.cpp)
 brickcast_module(brickcast_store store ${CMAKE_CURRENT_SOURCE_DIR}/store)
