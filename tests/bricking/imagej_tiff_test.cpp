@@ -23,6 +23,7 @@ namespace brickcast {
 namespace {
 
 namespace fs = std::filesystem;
+
 using testing::errorOf;
 using testing::expectError;
 using testing::expectOneWarning;

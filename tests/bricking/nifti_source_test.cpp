@@ -26,6 +26,7 @@ namespace brickcast {
 namespace {
 
 namespace fs = std::filesystem;
+
 using testing::errorOf;
 using testing::expectError;
 using testing::expectOneWarning;
@@ -520,7 +521,10 @@ TEST_F(NiftiSource, RefusesWhatTheLibraryRefuses)
     EXPECT_NE(e.find("o.nii: vox_offset"), std::string::npos) << e;
     EXPECT_NE(e.find("is not a byte offset in the file"), std::string::npos) << e;
     std::ofstream(path("junk.nii")) << "junk";
-    EXPECT_NE(errorOf([&] { openNiftiSource(path("junk.nii")); }).find("junk.nii: not a readable NIfTI file"), std::string::npos);
+    EXPECT_NE(errorOf([&] {
+                  openNiftiSource(path("junk.nii"));
+              }).find("junk.nii: not a readable NIfTI file"),
+              std::string::npos);
 }
 
 TEST_F(NiftiSource, ScalesInDoubleAndCountsWhatItRounds)

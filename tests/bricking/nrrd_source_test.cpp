@@ -24,6 +24,7 @@ namespace brickcast {
 namespace {
 
 namespace fs = std::filesystem;
+
 using testing::errorOf;
 using testing::expectError;
 using testing::expectPattern;
@@ -159,9 +160,12 @@ TEST_F(NrrdSource, RefusesOtherEncodingsAndFilesThatAreNoNrrd)
     Dims d{6, 5, 4};
     writeNrrd(path("t.nrrd"), d, "ascii", false);
     std::string e = errorOf([&] { openNrrdSource(path("t.nrrd")); });
-    EXPECT_NE(e.find("unsupported NRRD encoding 'ASCII' (expected raw or gzip)"), std::string::npos) << e;
+    EXPECT_NE(e.find("unsupported NRRD encoding 'ASCII' (expected raw or gzip)"), std::string::npos)
+        << e;
     std::ofstream(path("bad.nrrd")) << "not a nrrd\n";
-    EXPECT_NE(errorOf([&] { openNrrdSource(path("bad.nrrd")); }).find("bad.nrrd: not a readable NRRD"), std::string::npos);
+    EXPECT_NE(
+        errorOf([&] { openNrrdSource(path("bad.nrrd")); }).find("bad.nrrd: not a readable NRRD"),
+        std::string::npos);
 }
 
 TEST_F(NrrdSource, ReadsLinesEndedByCrLfButNotByCrThenCrLf)

@@ -25,6 +25,7 @@ namespace brickcast {
 namespace {
 
 namespace fs = std::filesystem;
+
 using testing::errorOf;
 using testing::expectError;
 using testing::expectOneWarning;
@@ -73,8 +74,8 @@ protected:
                                 const std::string& pixels)
     {
         SampleLayout l;
-        l.description =
-            kOmeRoot + "<Image><Pixels DimensionOrder=\"XYZCT\" " + pixels + "</Pixels></Image></OME>";
+        l.description = kOmeRoot + "<Image><Pixels DimensionOrder=\"XYZCT\" " + pixels +
+                        "</Pixels></Image></OME>";
         writeSamplePages(path(name), 6, 4, pages, samples, l);
         return path(name);
     }
@@ -86,27 +87,28 @@ TEST_F(OmeTiff, GivesItsVoxelSize)
     const std::string own =
         "<TiffData IFD=\"0\" PlaneCount=\"3\"><UUID FileName=\"a.ome.tif\">urn:uuid:1</UUID>"
         "</TiffData>";
-    auto a = openTiffSource(writeOmeXml("a.ome.tif", omeXml("SizeZ=\"3\" SizeC=\"1\" SizeT=\"1\" "
-                                                   "PhysicalSizeX=\"0.5\" PhysicalSizeY=\"0.5\" "
-                                                   "PhysicalSizeZ=\"2\"",
-                                                   own)));
+    auto a = openTiffSource(
+        writeOmeXml("a.ome.tif", omeXml("SizeZ=\"3\" SizeC=\"1\" SizeT=\"1\" "
+                                        "PhysicalSizeX=\"0.5\" PhysicalSizeY=\"0.5\" "
+                                        "PhysicalSizeZ=\"2\"",
+                                        own)));
     EXPECT_EQ(a->spacing(), (std::array<double, 3>{0.5, 0.5, 2})) << "µm, OME's default unit";
     EXPECT_TRUE(a->warnings().empty());
     expectPattern(*a, d);
     // Units that differ are brought to the first one's; a prefixed namespace reads the same.
-    auto units = openTiffSource(
-        writeOmeXml("units.ome.tif",
-              "<ome:OME xmlns:ome=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><ome:Image>"
-              "<ome:Pixels SizeZ=\"3\" PhysicalSizeX=\"500\" PhysicalSizeXUnit=\"nm\" "
-              "PhysicalSizeY=\"0.5\" PhysicalSizeYUnit=\"\u00b5m\" PhysicalSizeZ=\"0.002\" "
-              "PhysicalSizeZUnit=\"mm\"/></ome:Image></ome:OME>"));
+    auto units = openTiffSource(writeOmeXml(
+        "units.ome.tif",
+        "<ome:OME xmlns:ome=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><ome:Image>"
+        "<ome:Pixels SizeZ=\"3\" PhysicalSizeX=\"500\" PhysicalSizeXUnit=\"nm\" "
+        "PhysicalSizeY=\"0.5\" PhysicalSizeYUnit=\"\u00b5m\" PhysicalSizeZ=\"0.002\" "
+        "PhysicalSizeZUnit=\"mm\"/></ome:Image></ome:OME>"));
     EXPECT_NEAR(units->spacing()[0], 500, 1e-9);
     EXPECT_NEAR(units->spacing()[1], 500, 1e-9);
     EXPECT_NEAR(units->spacing()[2], 2000, 1e-9);
     // A size in no length unit is said, and that axis keeps spacing 1.
-    auto pixel = openTiffSource(
-        writeOmeXml("pixel.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"0.5\" PhysicalSizeY=\"0.5\" "
-                                   "PhysicalSizeZ=\"3\" PhysicalSizeZUnit=\"pixel\"")));
+    auto pixel = openTiffSource(writeOmeXml(
+        "pixel.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"0.5\" PhysicalSizeY=\"0.5\" "
+                                "PhysicalSizeZ=\"3\" PhysicalSizeZUnit=\"pixel\"")));
     EXPECT_EQ(pixel->spacing(), (std::array<double, 3>{0.5, 0.5, 1}));
     ASSERT_EQ(pixel->warnings().size(), 1u);
     EXPECT_EQ(pixel->warnings()[0].text,
@@ -124,22 +126,24 @@ TEST_F(OmeTiff, GivesItsVoxelSize)
         "SizeZ=\"7\"/></ome:Value></ome:XMLAnnotation></ome:StructuredAnnotations></ome:OME>"));
     EXPECT_EQ(annotated->spacing()[2], 4);
     // A size missing beside others, and a first unit that is no length, are said.
-    auto noz = openTiffSource(
-        writeOmeXml("noz.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"0.1\" PhysicalSizeY=\"0.1\"")));
+    auto noz = openTiffSource(writeOmeXml(
+        "noz.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"0.1\" PhysicalSizeY=\"0.1\"")));
     EXPECT_EQ(noz->spacing(), (std::array<double, 3>{0.1, 0.1, 1}));
     ASSERT_EQ(noz->warnings().size(), 1u);
     EXPECT_NE(noz->warnings()[0].text.find("gives no PhysicalSizeZ; spacing 1 taken along axis 2"),
               std::string::npos);
-    auto px = openTiffSource(writeOmeXml("px.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"0.5\" "
-                                                     "PhysicalSizeXUnit=\"pixel\" "
-                                                     "PhysicalSizeY=\"2\" PhysicalSizeZ=\"3\" "
-                                                     "PhysicalSizeZUnit=\"ft\"")));
+    auto px =
+        openTiffSource(writeOmeXml("px.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"0.5\" "
+                                                        "PhysicalSizeXUnit=\"pixel\" "
+                                                        "PhysicalSizeY=\"2\" PhysicalSizeZ=\"3\" "
+                                                        "PhysicalSizeZUnit=\"ft\"")));
     EXPECT_EQ(px->spacing()[0], 1);
     EXPECT_EQ(px->spacing()[1], 2);
     EXPECT_NEAR(px->spacing()[2], 3 * 0.3048e6, 1e-3) << "feet in µm, the first unit of length";
     ASSERT_EQ(px->warnings().size(), 1u);
     // Units so far apart that the spacing leaves the doubles are said, not stored.
-    auto apart = openTiffSource(writeOmeXml("apart.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"1\" "
+    auto apart =
+        openTiffSource(writeOmeXml("apart.ome.tif", omeXml("SizeZ=\"3\" PhysicalSizeX=\"1\" "
                                                            "PhysicalSizeXUnit=\"ym\" "
                                                            "PhysicalSizeY=\"1e300\" "
                                                            "PhysicalSizeYUnit=\"Ym\" "
@@ -158,9 +162,9 @@ TEST_F(OmeTiff, RefusesPagesThatAreNotOneVolume)
         {omeXml("SizeZ=\"3\"", "", "<Image ID=\"Image:1\"><Pixels SizeZ=\"3\"/></Image>"),
          "an OME-TIFF holds 2 series; choose one with --series (0 to 1)"},
         {omeXml("SizeZ=\"3\"",
-             "<TiffData IFD=\"0\" PlaneCount=\"1\"><UUID FileName=\"bad.ome.tif\">urn:uuid:1"
-             "</UUID></TiffData><TiffData IFD=\"1\" FirstZ=\"1\" PlaneCount=\"2\"><UUID "
-             "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData>"),
+                "<TiffData IFD=\"0\" PlaneCount=\"1\"><UUID FileName=\"bad.ome.tif\">urn:uuid:1"
+                "</UUID></TiffData><TiffData IFD=\"1\" FirstZ=\"1\" PlaneCount=\"2\"><UUID "
+                "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData>"),
          "its OME-XML puts planes in " + path("b.ome.tif") +
              ", which cannot be opened as a TIFF (no such file; expected the files of "
              "the set side by side)"},
@@ -253,16 +257,16 @@ TEST_F(OmeTiff, TakesThePagesAsSlicesWhereItsXmlIsElsewhereOrBroken)
     // A BinaryOnly stub keeps its metadata in another file, which is not read.
     auto stub = openTiffSource(
         writeOmeXml("stub.ome.tif",
-              "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">"
-              "<BinaryOnly MetadataFile=\"set.companion.ome\" UUID=\"urn:uuid:9\"/></OME>"));
+                    "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">"
+                    "<BinaryOnly MetadataFile=\"set.companion.ome\" UUID=\"urn:uuid:9\"/></OME>"));
     expectOneWarning(*stub,
                      "keeps its metadata in set.companion.ome (BinaryOnly), "
                      "which is not read; its pages are taken as the slices");
     // XML that does not parse is said, and the pages are taken as the slices.
     auto broken = openTiffSource(
         writeOmeXml("broken.ome.tif",
-              "<?xml version=\"1.0\"?><OME "
-              "xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><Image>"));
+                    "<?xml version=\"1.0\"?><OME "
+                    "xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><Image>"));
     expectOneWarning(*broken,
                      "broken.ome.tif: its OME-XML cannot be read (no "
                      "element found at line 1)");
@@ -272,9 +276,10 @@ TEST_F(OmeTiff, TakesThePagesAsSlicesWhereItsXmlIsElsewhereOrBroken)
 TEST_F(OmeTiff, ChannelsAreReadInTheirDimensionOrder)
 {
     // OME-TIFF: 2 channels of 3 planes, XYZCT (z fastest) without TiffData: a page a plane.
-    const std::string zct = writeOme("zct.ome.tif", Pages(6, {6, 4}),
-                                "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" SizeC=\"2\" "
-                                "PhysicalSizeZ=\"4\"/></Image>");
+    const std::string zct =
+        writeOme("zct.ome.tif", Pages(6, {6, 4}),
+                 "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" SizeC=\"2\" "
+                 "PhysicalSizeZ=\"4\"/></Image>");
     auto c1 = openTiffSource(zct, VolumeChoice{{}, 1, {}});
     expectPages(*c1, {6, 4, 3}, {3, 4, 5});
     EXPECT_EQ(c1->spacing()[2], 4);
@@ -285,8 +290,8 @@ TEST_F(OmeTiff, ChannelsAreReadInTheirDimensionOrder)
                       "counts from 0)");
     // XYCZT: channels fastest.
     expectPages(*openTiffSource(writeOme("czt.ome.tif", Pages(6, {6, 4}),
-                                    "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" "
-                                    "SizeC=\"2\"/></Image>"),
+                                         "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" "
+                                         "SizeC=\"2\"/></Image>"),
                                 VolumeChoice{{}, 0, {}}),
                 {6, 4, 3}, {0, 2, 4});
     // A TiffData a plane, as Bio-Formats writes them, here on pages in no order.
@@ -298,9 +303,9 @@ TEST_F(OmeTiff, ChannelsAreReadInTheirDimensionOrder)
                       std::to_string(z) + "\" FirstC=\"" + std::to_string(c) +
                       "\" PlaneCount=\"1\"/>";
     const std::string each = writeOme("each.ome.tif", Pages(6, {6, 4}),
-                                 "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" "
-                                 "SizeC=\"2\">" +
-                                     planes + "</Pixels></Image>");
+                                      "<Image><Pixels DimensionOrder=\"XYZCT\" SizeZ=\"3\" "
+                                      "SizeC=\"2\">" +
+                                          planes + "</Pixels></Image>");
     for (std::size_t c = 0; c < 2; ++c) {
         expectPages(*openTiffSource(each, VolumeChoice{{}, c, {}}), {6, 4, 3},
                     {pageOf[c][0], pageOf[c][1], pageOf[c][2]});
@@ -310,12 +315,12 @@ TEST_F(OmeTiff, ChannelsAreReadInTheirDimensionOrder)
 TEST_F(OmeTiff, SeriesAreReadFromTheirOwnPages)
 {
     // Two series, of other page sizes: each is read from its own pages, with its own voxel size.
-    const std::string two =
-        writeOme("two.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
-            "<Image ID=\"Image:0\"><Pixels SizeZ=\"3\" PhysicalSizeX=\"1\" PhysicalSizeY=\"1\" "
-            "PhysicalSizeZ=\"1\"><TiffData IFD=\"0\" PlaneCount=\"3\"/></Pixels></Image>"
-            "<Image ID=\"Image:1\"><Pixels SizeZ=\"2\" PhysicalSizeX=\"2\" PhysicalSizeY=\"2\" "
-            "PhysicalSizeZ=\"8\"><TiffData IFD=\"3\" PlaneCount=\"2\"/></Pixels></Image>");
+    const std::string two = writeOme(
+        "two.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
+        "<Image ID=\"Image:0\"><Pixels SizeZ=\"3\" PhysicalSizeX=\"1\" PhysicalSizeY=\"1\" "
+        "PhysicalSizeZ=\"1\"><TiffData IFD=\"0\" PlaneCount=\"3\"/></Pixels></Image>"
+        "<Image ID=\"Image:1\"><Pixels SizeZ=\"2\" PhysicalSizeX=\"2\" PhysicalSizeY=\"2\" "
+        "PhysicalSizeZ=\"8\"><TiffData IFD=\"3\" PlaneCount=\"2\"/></Pixels></Image>");
     expectTiffRefused(two, {},
                       "two.ome.tif: an OME-TIFF holds 2 series; choose one with --series (0 to 1)");
     auto s1 = openTiffSource(two, VolumeChoice{1, {}, {}});
@@ -326,8 +331,8 @@ TEST_F(OmeTiff, SeriesAreReadFromTheirOwnPages)
     // A series without TiffData among several: Bio-Formats would read the file's first pages,
     // tifffile would drop the series, so neither is guessed.
     expectTiffRefused(writeOme("follow.ome.tif", {{6, 4}, {6, 4}, {6, 4}, {5, 3}, {5, 3}},
-                          "<Image><Pixels SizeZ=\"3\"/></Image><Image><Pixels "
-                          "SizeZ=\"2\"/></Image>"),
+                               "<Image><Pixels SizeZ=\"3\"/></Image><Image><Pixels "
+                               "SizeZ=\"2\"/></Image>"),
                       VolumeChoice{1, {}, {}},
                       "follow.ome.tif: its OME-XML gives series 1 of 2 no TiffData, so which "
                       "pages hold its planes is not known");
@@ -337,12 +342,12 @@ TEST_F(OmeTiff, ChannelsAreReadFromOtherFilesOfItsSet)
 {
     // A channel in another file of a multi-file set (writeTiffPages: pattern 10 on): read from
     // there, by its FileName, beside this file.
-    const std::string split =
-        writeOme("split.ome.tif", Pages(3, {6, 4}),
-            "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData FirstC=\"0\" PlaneCount=\"3\"><UUID "
-            "FileName=\"split.ome.tif\">urn:uuid:1</UUID></TiffData><TiffData FirstC=\"1\" "
-            "PlaneCount=\"3\"><UUID FileName=\"other.ome.tif\">urn:uuid:2</UUID></TiffData>"
-            "</Pixels></Image>");
+    const std::string split = writeOme(
+        "split.ome.tif", Pages(3, {6, 4}),
+        "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData FirstC=\"0\" PlaneCount=\"3\"><UUID "
+        "FileName=\"split.ome.tif\">urn:uuid:1</UUID></TiffData><TiffData FirstC=\"1\" "
+        "PlaneCount=\"3\"><UUID FileName=\"other.ome.tif\">urn:uuid:2</UUID></TiffData>"
+        "</Pixels></Image>");
     expectPages(*openTiffSource(split, VolumeChoice{{}, 0, {}}), {6, 4, 3}, {0, 1, 2});
     expectTiffRefused(split, VolumeChoice{{}, 1, {}},
                       "split.ome.tif: its OME-XML puts planes in " + path("other.ome.tif") +
@@ -371,16 +376,18 @@ TEST_F(OmeTiff, ChannelsAreReadFromOtherFilesOfItsSet)
     // A TiffData without UUID is this file's: with one naming another file, that one is
     // another file, not this one renamed.
     writeTiffPages(path("b.ome.tif"), Pages(2, {6, 4}), 20);
-    expectPages(*openTiffSource(
-                    writeOme("nouuid.ome.tif", Pages(2, {6, 4}),
-                        "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\" "
-                        "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstC=\"1\" PlaneCount=\"2\"><UUID "
-                        "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
-                    VolumeChoice{{}, 1, {}}),
-                {6, 4, 2}, {20, 21});
+    expectPages(
+        *openTiffSource(
+            writeOme("nouuid.ome.tif", Pages(2, {6, 4}),
+                     "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\" "
+                     "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstC=\"1\" PlaneCount=\"2\"><UUID "
+                     "FileName=\"b.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
+            VolumeChoice{{}, 1, {}}),
+        {6, 4, 2}, {20, 21});
     // A FileName is a name beside the file, not a path.
     expectTiffRefused(
-        writeOme("path.ome.tif", Pages(2, {6, 4}),
+        writeOme(
+            "path.ome.tif", Pages(2, {6, 4}),
             "<Image><Pixels SizeZ=\"3\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData "
             "IFD=\"0\" FirstZ=\"2\"><UUID FileName=\"../b.ome.tif\">urn:uuid:2</UUID></TiffData>"
             "</Pixels></Image>"),
@@ -391,23 +398,24 @@ TEST_F(OmeTiff, ChannelsAreReadFromOtherFilesOfItsSet)
     // there (not as many as this file has pages), and as the later one decides: channel 1 is
     // pages 2 and 3 of the other file (planes 2 and 3 of XYZCT).
     writeTiffPages(path("other.ome.tif"), Pages(4, {6, 4}), 40);
-    expectPages(*openTiffSource(
-                    writeOme("open.ome.tif", Pages(2, {6, 4}),
-                        "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData FirstC=\"1\" IFD=\"0\" "
-                        "PlaneCount=\"2\"/><TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:O"
-                        "</UUID></TiffData></Pixels></Image>"),
-                    VolumeChoice{{}, 1, {}}),
-                {6, 4, 2}, {42, 43});
+    expectPages(
+        *openTiffSource(
+            writeOme("open.ome.tif", Pages(2, {6, 4}),
+                     "<Image><Pixels SizeZ=\"2\" SizeC=\"2\"><TiffData FirstC=\"1\" IFD=\"0\" "
+                     "PlaneCount=\"2\"/><TiffData><UUID FileName=\"other.ome.tif\">urn:uuid:O"
+                     "</UUID></TiffData></Pixels></Image>"),
+            VolumeChoice{{}, 1, {}}),
+        {6, 4, 2}, {42, 43});
 }
 
 TEST_F(OmeTiff, TimePointsAndRunsOfPlanesAreChosen)
 {
     // Time points, FirstT, and a DimensionOrder (XYZTC) in which t is not the slowest.
-    const std::string times =
-        writeOme("times.ome.tif", Pages(4, {6, 4}),
-            "<Image><Pixels DimensionOrder=\"XYZTC\" SizeZ=\"2\" SizeT=\"2\"><TiffData IFD=\"2\" "
-            "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstT=\"1\" PlaneCount=\"2\"/></Pixels>"
-            "</Image>");
+    const std::string times = writeOme(
+        "times.ome.tif", Pages(4, {6, 4}),
+        "<Image><Pixels DimensionOrder=\"XYZTC\" SizeZ=\"2\" SizeT=\"2\"><TiffData IFD=\"2\" "
+        "PlaneCount=\"2\"/><TiffData IFD=\"0\" FirstT=\"1\" PlaneCount=\"2\"/></Pixels>"
+        "</Image>");
     expectTiffRefused(times, {},
                       "an OME-TIFF holds 2 time points; choose one with --frame (0 to 1)");
     auto t1 = openTiffSource(times, VolumeChoice{{}, {}, 1});
@@ -416,37 +424,41 @@ TEST_F(OmeTiff, TimePointsAndRunsOfPlanesAreChosen)
     expectPages(*openTiffSource(times, VolumeChoice{{}, {}, 0}), {6, 4, 2}, {2, 3});
     // Z not fastest (XYCZT): channel 1's planes are every other one, and a run that starts
     // between two of them (FirstZ 1, FirstC 0: plane 2) places the next (plane 3, z 1).
-    expectPages(*openTiffSource(
-                    writeOme("runs.ome.tif", Pages(6, {6, 4}),
-                        "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" SizeC=\"2\">"
-                        "<TiffData IFD=\"2\" FirstZ=\"1\" PlaneCount=\"4\"/><TiffData IFD=\"0\" "
-                        "PlaneCount=\"2\"/></Pixels></Image>"),
-                    VolumeChoice{{}, 1, {}}),
-                {6, 4, 3}, {1, 3, 5});
+    expectPages(
+        *openTiffSource(
+            writeOme("runs.ome.tif", Pages(6, {6, 4}),
+                     "<Image><Pixels DimensionOrder=\"XYCZT\" SizeZ=\"3\" SizeC=\"2\">"
+                     "<TiffData IFD=\"2\" FirstZ=\"1\" PlaneCount=\"4\"/><TiffData IFD=\"0\" "
+                     "PlaneCount=\"2\"/></Pixels></Image>"),
+            VolumeChoice{{}, 1, {}}),
+        {6, 4, 3}, {1, 3, 5});
     // Without IFD or PlaneCount a TiffData takes the file's pages from its plane on; where
     // several place a plane, the last decides, as Bio-Formats and tifffile read them.
-    expectPages(*openTiffSource(writeOme("all.ome.tif", Pages(6, {6, 4}),
-                                    "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData/></Pixels>"
-                                    "</Image>"),
-                                VolumeChoice{{}, 1, {}}),
-                {6, 4, 3}, {3, 4, 5});
-    expectPages(*openTiffSource(writeOme("later.ome.tif", Pages(5, {6, 4}),
-                                    "<Image><Pixels SizeZ=\"3\"><TiffData/><TiffData IFD=\"4\" "
-                                    "FirstZ=\"2\" PlaneCount=\"1\"/></Pixels></Image>")),
-                {6, 4, 3}, {0, 1, 4});
+    expectPages(
+        *openTiffSource(writeOme("all.ome.tif", Pages(6, {6, 4}),
+                                 "<Image><Pixels SizeZ=\"3\" SizeC=\"2\"><TiffData/></Pixels>"
+                                 "</Image>"),
+                        VolumeChoice{{}, 1, {}}),
+        {6, 4, 3}, {3, 4, 5});
+    expectPages(
+        *openTiffSource(writeOme("later.ome.tif", Pages(5, {6, 4}),
+                                 "<Image><Pixels SizeZ=\"3\"><TiffData/><TiffData IFD=\"4\" "
+                                 "FirstZ=\"2\" PlaneCount=\"1\"/></Pixels></Image>")),
+        {6, 4, 3}, {0, 1, 4});
     // A First counted from 1 (FirstC 2 of 2 channels) is refused, not taken as another plane.
-    expectTiffRefused(writeOme("onebased.ome.tif", Pages(2, {6, 4}),
-                          "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"1\" "
-                          "PlaneCount=\"1\"/><TiffData IFD=\"1\" FirstC=\"2\" PlaneCount=\"1\"/>"
-                          "</Pixels></Image>"),
-                      VolumeChoice{{}, 1, {}},
-                      "onebased.ome.tif: its OME-XML gives a TiffData FirstC 2 where SizeC is 2 "
-                      "(expected planes counted from 0)");
+    expectTiffRefused(
+        writeOme("onebased.ome.tif", Pages(2, {6, 4}),
+                 "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"1\" "
+                 "PlaneCount=\"1\"/><TiffData IFD=\"1\" FirstC=\"2\" PlaneCount=\"1\"/>"
+                 "</Pixels></Image>"),
+        VolumeChoice{{}, 1, {}},
+        "onebased.ome.tif: its OME-XML gives a TiffData FirstC 2 where SizeC is 2 "
+        "(expected planes counted from 0)");
     // An RGB plane holds three channels (SizeC 3, SamplesPerPixel 3), one a sample
     // (SamplesOfItsPlanesAreChannels reads them).
     expectTiffRefused(writeOme("rgb.ome.tif", Pages(2, {6, 4}),
-                          "<Image><Pixels SizeZ=\"2\" SizeC=\"3\"><Channel "
-                          "SamplesPerPixel=\"3\"/><TiffData/></Pixels></Image>"),
+                               "<Image><Pixels SizeZ=\"2\" SizeC=\"3\"><Channel "
+                               "SamplesPerPixel=\"3\"/><TiffData/></Pixels></Image>"),
                       {},
                       "rgb.ome.tif: an OME-TIFF holds 3 channels; choose one with --channel (0 "
                       "to 2)");
@@ -456,15 +468,16 @@ TEST_F(OmeTiff, ZStacksSplitOverFilesAreReadFromBoth)
 {
     // A z-stack split over files (as Micro-Manager splits at 4 GB): its planes from both.
     writeTiffPages(path("part_1.ome.tif"), Pages(2, {6, 4}), 30);
-    const std::string part =
-        writeOme("part.ome.tif", Pages(2, {6, 4}),
-            "<Image><Pixels SizeZ=\"4\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData IFD=\"0\" "
-            "FirstZ=\"2\" PlaneCount=\"2\"><UUID FileName=\"part_1.ome.tif\">urn:uuid:2</UUID>"
-            "</TiffData></Pixels></Image>");
+    const std::string part = writeOme(
+        "part.ome.tif", Pages(2, {6, 4}),
+        "<Image><Pixels SizeZ=\"4\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData IFD=\"0\" "
+        "FirstZ=\"2\" PlaneCount=\"2\"><UUID FileName=\"part_1.ome.tif\">urn:uuid:2</UUID>"
+        "</TiffData></Pixels></Image>");
     expectPages(*openTiffSource(part), {6, 4, 4}, {0, 1, 30, 31});
     // A plane placed beyond the other file's pages is refused there.
     expectTiffRefused(
-        writeOme("part2.ome.tif", Pages(2, {6, 4}),
+        writeOme(
+            "part2.ome.tif", Pages(2, {6, 4}),
             "<Image><Pixels SizeZ=\"4\"><TiffData IFD=\"0\" PlaneCount=\"2\"/><TiffData IFD=\"1\" "
             "FirstZ=\"2\" PlaneCount=\"2\"><UUID FileName=\"part_1.ome.tif\">urn:uuid:2</UUID>"
             "</TiffData></Pixels></Image>"),
@@ -475,9 +488,9 @@ TEST_F(OmeTiff, ZStacksSplitOverFilesAreReadFromBoth)
     // more (an absurd SizeZ is not allocated).
     expectTiffRefused(
         writeOme("huge.ome.tif", Pages(2, {6, 4}),
-            "<Image><Pixels SizeZ=\"100000000000\"><TiffData IFD=\"0\" PlaneCount=\"2\"/>"
-            "<TiffData IFD=\"0\" FirstZ=\"2\"><UUID "
-            "FileName=\"part_1.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
+                 "<Image><Pixels SizeZ=\"100000000000\"><TiffData IFD=\"0\" PlaneCount=\"2\"/>"
+                 "<TiffData IFD=\"0\" FirstZ=\"2\"><UUID "
+                 "FileName=\"part_1.ome.tif\">urn:uuid:2</UUID></TiffData></Pixels></Image>"),
         {},
         "huge.ome.tif: its OME-XML gives SizeZ 100000000000, but the file has 2 pages and other "
         "files may hold 1048576 planes more");
@@ -489,9 +502,9 @@ TEST_F(OmeTiff, BoundsAndChecksWhatItsXmlGives)
     std::string many;
     for (int i = 0; i < 99999; ++i) many += "<Image/>";
     many += "<Image><Pixels><TiffData IFD=\"0\"/></Pixels></Image>";
-    expectPages(
-        *openTiffSource(writeOme("many.ome.tif", Pages(1, {6, 4}), many), VolumeChoice{99999, {}, {}}),
-        {6, 4, 1}, {0});
+    expectPages(*openTiffSource(writeOme("many.ome.tif", Pages(1, {6, 4}), many),
+                                VolumeChoice{99999, {}, {}}),
+                {6, 4, 1}, {0});
     // XML nested without end is refused as XML, and the pages taken as they are.
     std::string deep;
     for (int i = 0; i < 5000; ++i) deep += "<a>";
@@ -503,22 +516,23 @@ TEST_F(OmeTiff, BoundsAndChecksWhatItsXmlGives)
                       "series, channel or frame can be chosen in it");
     // Numbers may have white space around them (XML Schema's integers), nothing else.
     expectPages(*openTiffSource(writeOme("space.ome.tif", Pages(3, {6, 4}),
-                                    "<Image><Pixels SizeZ=\" 3\"><TiffData IFD=\"0\" "
-                                    "PlaneCount=\"3 \"/></Pixels></Image>")),
+                                         "<Image><Pixels SizeZ=\" 3\"><TiffData IFD=\"0\" "
+                                         "PlaneCount=\"3 \"/></Pixels></Image>")),
                 {6, 4, 3}, {0, 1, 2});
     expectOneWarning(*openTiffSource(writeOme("minus.ome.tif", Pages(3, {6, 4}),
-                                         "<Image><Pixels SizeZ=\"3\"><TiffData IFD=\"0\" "
-                                         "PlaneCount=\" -1\"/></Pixels></Image>")),
+                                              "<Image><Pixels SizeZ=\"3\"><TiffData IFD=\"0\" "
+                                              "PlaneCount=\" -1\"/></Pixels></Image>")),
                      "TiffData PlaneCount=\" -1\" is no whole number below 2^64");
     // A second Pixels (an Image has one) changes nothing.
     expectPages(*openTiffSource(writeOme("twice.ome.tif", Pages(4, {6, 4}),
-                                    "<Image><Pixels SizeZ=\"4\"><TiffData/></Pixels><Pixels "
-                                    "SizeZ=\"1\"/></Image>")),
+                                         "<Image><Pixels SizeZ=\"4\"><TiffData/></Pixels><Pixels "
+                                         "SizeZ=\"1\"/></Image>")),
                 {6, 4, 4}, {0, 1, 2, 3});
     // UUIDs without names while the root gives none: where there are several, which is this
     // file's is not known.
     expectTiffRefused(
-        writeOme("unnamed.ome.tif", Pages(1, {6, 4}),
+        writeOme(
+            "unnamed.ome.tif", Pages(1, {6, 4}),
             "<Image><Pixels SizeZ=\"1\" SizeC=\"2\"><TiffData IFD=\"0\" FirstC=\"0\"><UUID>"
             "urn:uuid:A</UUID></TiffData><TiffData IFD=\"0\" FirstC=\"1\"><UUID>urn:uuid:B</UUID>"
             "</TiffData></Pixels></Image>"),
@@ -531,9 +545,10 @@ TEST_F(OmeTiff, SamplesOfItsPlanesAreChannels)
 {
     // OME-TIFF: SizeC counts samples, and the first Channel's SamplesPerPixel says how many a
     // plane holds (SizeC 6 of 3: two planes of RGB a z, XYZCT: z fastest).
-    const std::string six = writeOmeSamples("six.ome.tif", 4, 3,
-                                "SizeZ=\"2\" SizeC=\"6\"><Channel SamplesPerPixel=\"3\"/>"
-                                "<Channel SamplesPerPixel=\"3\"/><TiffData/>");
+    const std::string six =
+        writeOmeSamples("six.ome.tif", 4, 3,
+                        "SizeZ=\"2\" SizeC=\"6\"><Channel SamplesPerPixel=\"3\"/>"
+                        "<Channel SamplesPerPixel=\"3\"/><TiffData/>");
     auto c4 = openTiffSource(six, VolumeChoice{{}, 4, {}});
     expectPages(*c4, {6, 4, 2}, {7, 10});  // planes of channel 1 (pages 2, 3), sample 1
     EXPECT_EQ(c4->description(), "tiff " + six + " (channel 4 of 6)");
@@ -542,19 +557,22 @@ TEST_F(OmeTiff, SamplesOfItsPlanesAreChannels)
                       "to 5)");
     // Pages of RGB that the XML gives as channels of a sample each, or the other way round,
     // are refused: which sample is which channel is not known.
-    expectTiffRefused(writeOmeSamples("grey-xml.ome.tif", 2, 3, "SizeZ=\"2\" SizeC=\"1\"><TiffData/>"),
-                      VolumeChoice{{}, 0, {}},
-                      "grey-xml.ome.tif page 0: holds 3 samples a pixel, where its OME-XML "
-                      "(SamplesPerPixel, where it divides SizeC 1) gives 1");
-    expectTiffRefused(writeOmeSamples("rgb-xml.ome.tif", 2, 1,
-                          "SizeZ=\"2\" SizeC=\"3\"><Channel SamplesPerPixel=\"3\"/><TiffData/>"),
-                      VolumeChoice{{}, 0, {}},
-                      "rgb-xml.ome.tif page 0: holds 1 sample a pixel, where its OME-XML "
-                      "(SamplesPerPixel, where it divides SizeC 3) gives 3");
+    expectTiffRefused(
+        writeOmeSamples("grey-xml.ome.tif", 2, 3, "SizeZ=\"2\" SizeC=\"1\"><TiffData/>"),
+        VolumeChoice{{}, 0, {}},
+        "grey-xml.ome.tif page 0: holds 3 samples a pixel, where its OME-XML "
+        "(SamplesPerPixel, where it divides SizeC 1) gives 1");
+    expectTiffRefused(
+        writeOmeSamples("rgb-xml.ome.tif", 2, 1,
+                        "SizeZ=\"2\" SizeC=\"3\"><Channel SamplesPerPixel=\"3\"/><TiffData/>"),
+        VolumeChoice{{}, 0, {}},
+        "rgb-xml.ome.tif page 0: holds 1 sample a pixel, where its OME-XML "
+        "(SamplesPerPixel, where it divides SizeC 3) gives 3");
 
     // Where the XML cannot be read the pages are the slices, and a channel is still a sample
     // of their pixels (a frame or series cannot be chosen).
-    const std::string broken = writeOmeSamples("broken-rgb.ome.tif", 2, 3, "SizeZ=\"x2\"><TiffData/>");
+    const std::string broken =
+        writeOmeSamples("broken-rgb.ome.tif", 2, 3, "SizeZ=\"x2\"><TiffData/>");
     auto red = openTiffSource(broken, VolumeChoice{{}, 1, {}});
     expectPages(*red, {6, 4, 2}, {1, 4});
     expectOneWarning(*red, "broken-rgb.ome.tif: its OME-XML cannot be read");

@@ -36,7 +36,9 @@ TEST_F(RawSource, StreamsWithOffsetAndEndianness)
     EXPECT_EQ(s->type(), ValueType::U16);
     EXPECT_EQ(s->spacing()[2], 2.0);
     expectPattern(*s, d);
-    std::string e = errorOf([&] { openRawSource({path("v.raw"), {5, 4, 4}, RawType::U16, Endian::Big, 4, {1, 1, 1}}); });
+    std::string e = errorOf([&] {
+        openRawSource({path("v.raw"), {5, 4, 4}, RawType::U16, Endian::Big, 4, {1, 1, 1}});
+    });
     EXPECT_NE(e.find("expected 164 bytes"), std::string::npos) << e;
     EXPECT_NE(e.find("file has 124"), std::string::npos) << e;
 }

@@ -22,6 +22,7 @@ namespace brickcast {
 namespace {
 
 namespace fs = std::filesystem;
+
 using testing::errorOf;
 using testing::expectError;
 using testing::expectPatternRows;
@@ -37,9 +38,12 @@ TEST_F(Sources, GeneratorSpecs)
     EXPECT_EQ(g->type(), ValueType::U8);
     EXPECT_EQ(openGeneratorSource("marschner-lobb:16")->dims(), (Dims{16, 16, 16}));
     EXPECT_EQ(openGeneratorSource("mixing-layer")->dims(), (Dims{682, 61, 132}));
-    EXPECT_NE(errorOf([] { openGeneratorSource("ramp:12q"); }).find("expected NAME[:N or :NxMxK]"), std::string::npos);
-    EXPECT_NE(errorOf([] { openGeneratorSource("dragon:8"); }).find("unknown generator 'dragon'"), std::string::npos);
-    EXPECT_NE(errorOf([] { openGeneratorSource("ramp:4294967296x4294967296x8"); }).find("overflow"), std::string::npos);
+    EXPECT_NE(errorOf([] { openGeneratorSource("ramp:12q"); }).find("expected NAME[:N or :NxMxK]"),
+              std::string::npos);
+    EXPECT_NE(errorOf([] { openGeneratorSource("dragon:8"); }).find("unknown generator 'dragon'"),
+              std::string::npos);
+    EXPECT_NE(errorOf([] { openGeneratorSource("ramp:4294967296x4294967296x8"); }).find("overflow"),
+              std::string::npos);
 }
 
 TEST_F(Sources, UncompressedFilesReadRowsWhereTheyLie)
@@ -98,13 +102,15 @@ TEST_F(Sources, DebianPackagedVolumesWhereInstalled)
     const std::string colin = "/usr/share/mricron/templates/ch2.nii.gz";
     const std::string macaque = "/usr/share/mricron/templates/inia19-t1-brain.nii.gz";
     const std::string head = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den";
-    if (!fs::exists(colin) || !fs::exists(head)) GTEST_SKIP() << "mricron-data or libvolpack1-dev is not installed";
+    if (!fs::exists(colin) || !fs::exists(head))
+        GTEST_SKIP() << "mricron-data or libvolpack1-dev is not installed";
     struct Case {
         std::string file;
         Dims dims;
         ValueType type;
     };
-    for (const Case& c : {Case{colin, {181, 217, 181}, ValueType::U8}, Case{macaque, {168, 206, 128}, ValueType::F32}}) {
+    for (const Case& c : {Case{colin, {181, 217, 181}, ValueType::U8},
+                          Case{macaque, {168, 206, 128}, ValueType::F32}}) {
         if (!fs::exists(c.file)) continue;
         auto src = openNiftiSource(c.file);
         EXPECT_EQ(src->dims(), c.dims) << c.file;
@@ -124,9 +130,11 @@ TEST_F(Sources, DebianPackagedVolumesWhereInstalled)
             for (int k = 0; k < b; ++k)
                 for (int j = 0; j < b; ++j)
                     for (int i = 0; i < b; ++i) {
-                        std::size_t x = r.coord[0] * b + i, y = r.coord[1] * b + j, z = r.coord[2] * b + k;
+                        std::size_t x = r.coord[0] * b + i, y = r.coord[1] * b + j,
+                                    z = r.coord[2] * b + k;
                         if (x >= c.dims.x || y >= c.dims.y || z >= c.dims.z) continue;
-                        float want = float(whole.value(x, y, z)), got = d.values[(std::size_t(k + a) * e + (j + a)) * e + (i + a)];
+                        float want = float(whole.value(x, y, z)),
+                              got = d.values[(std::size_t(k + a) * e + (j + a)) * e + (i + a)];
                         mismatches += std::memcmp(&want, &got, 4) != 0;
                     }
         }

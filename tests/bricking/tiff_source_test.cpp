@@ -25,6 +25,7 @@ namespace brickcast {
 namespace {
 
 namespace fs = std::filesystem;
+
 using testing::errorOf;
 using testing::expectError;
 using testing::expectOneWarning;
@@ -32,8 +33,8 @@ using testing::expectPages;
 using testing::expectPattern;
 using testing::expectPatternRows;
 using testing::expectTiffRefused;
-using testing::pattern;
 using testing::patchTiffTag;
+using testing::pattern;
 using testing::SampleLayout;
 using testing::setGreyPage;
 using testing::writeRawUnits;

@@ -37,8 +37,11 @@ TEST_F(VdbSource, FogVolumesAndLevelSetsByName)
     auto acc = fog->getAccessor();
     for (int k = 0; k < 3; ++k)
         for (int j = 0; j < 4; ++j)
-            for (int i = 0; i < 5; ++i) acc.setValue(openvdb::Coord(i - 2, j + 10, k), pattern(std::size_t(i), std::size_t(j), std::size_t(k)) + 1);
-    auto ls = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0), 0.25f);
+            for (int i = 0; i < 5; ++i)
+                acc.setValue(openvdb::Coord(i - 2, j + 10, k),
+                             pattern(std::size_t(i), std::size_t(j), std::size_t(k)) + 1);
+    auto ls =
+        openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(1.0f, openvdb::Vec3f(0), 0.25f);
     ls->setName("sphere");
     openvdb::io::File(path("g.vdb")).write({fog, ls});
 

@@ -15,7 +15,8 @@ void expectPattern(SliceSource& s, Dims d)
     Volume v = readWholeSource(s);
     for (std::size_t k = 0; k < d.z; ++k)
         for (std::size_t j = 0; j < d.y; ++j)
-            for (std::size_t i = 0; i < d.x; ++i) ASSERT_EQ(v.value(i, j, k), pattern(i, j, k)) << i << "," << j << "," << k;
+            for (std::size_t i = 0; i < d.x; ++i)
+                ASSERT_EQ(v.value(i, j, k), pattern(i, j, k)) << i << "," << j << "," << k;
 }
 
 std::string errorOf(const std::function<void()>& f)

@@ -33,6 +33,7 @@ void expectError(const std::function<void()>& f, const std::string& text);
 void expectOneWarning(const SliceSource& source, const std::string& text);
 
 /// Opening TIFF @p file with @p planes fails, in words holding @p text.
-void expectTiffRefused(const std::string& file, const VolumeChoice& planes, const std::string& text);
+void expectTiffRefused(const std::string& file, const VolumeChoice& planes,
+                       const std::string& text);
 
 }  // namespace brickcast::testing

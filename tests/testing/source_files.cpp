@@ -56,10 +56,16 @@ void writeNrrd(const std::string& file, Dims d, const std::string& encoding, boo
       << "encoding: " << encoding << "\n";
     if (detached) h << "data file: " << fs::path(file).stem().string() << ".raw\n";
     h << "\n";
-    std::string dataFile = detached ? (fs::path(file).parent_path() / (fs::path(file).stem().string() + ".raw")).string() : "";
+    std::string dataFile =
+        detached
+            ? (fs::path(file).parent_path() / (fs::path(file).stem().string() + ".raw")).string()
+            : "";
     if (encoding == "raw") {
-        if (detached) std::ofstream(dataFile, std::ios::binary).write(reinterpret_cast<char*>(data.data()), std::streamsize(data.size()));
-        else h.write(reinterpret_cast<char*>(data.data()), std::streamsize(data.size()));
+        if (detached)
+            std::ofstream(dataFile, std::ios::binary)
+                .write(reinterpret_cast<char*>(data.data()), std::streamsize(data.size()));
+        else
+            h.write(reinterpret_cast<char*>(data.data()), std::streamsize(data.size()));
     } else if (encoding == "gzip") {
         h.close();
         gzFile gz = gzopen(file.c_str(), "ab");
@@ -125,8 +131,7 @@ void writeNrrdAxes(const std::string& file, const std::vector<NrrdAxis>& axes,
     }
 }
 
-void writeNifti(const std::string& file, Dims d, int datatype, int frames, int components,
-                int type)
+void writeNifti(const std::string& file, Dims d, int datatype, int frames, int components, int type)
 {
     int64_t dims[8] = {components > 1 ? 5
                        : frames > 1   ? 4

@@ -79,8 +79,8 @@ void writeOneDirectoryStack(const std::string& file, std::uint32_t w, std::uint3
             put(v, 4);
         }
     };
-    entry(256, 4, 1, w);                                         // ImageWidth
-    entry(257, 4, 1, h);                                         // ImageLength
+    entry(256, 4, 1, w);                                             // ImageWidth
+    entry(257, 4, 1, h);                                             // ImageLength
     entry(258, 3, samples, samples > 2 ? bitsAt : 16 | (16 << 16));  // BitsPerSample
     entry(259, 3, 1, 1);                                             // Compression: none
     entry(262, 3, 1, samples > 1 ? 2 : 1);  // Photometric: min is black, or RGB
