@@ -70,14 +70,15 @@ add_library(brickcast_sampler STATIC
 brickcast_module(brickcast_sampler sampler ${CMAKE_CURRENT_SOURCE_DIR}/sampler)
 target_link_libraries(brickcast_sampler PUBLIC brickcast::core glm::glm PRIVATE brickcast_warnings)
 
-# The jobs the programs run: render a scene, the progressive session, the bench harness, the
-# store benchmark. Options struct in, result struct out.
+# The jobs the programs run: render a scene, the progressive session, the bench harness, convert
+# a volume, describe a store, the store benchmark. Options struct in, result struct out.
 add_library(brickcast_app STATIC
     app/point_evaluators.cpp
     app/progressive_render.cpp
     app/render_job.cpp
     app/adaptive_job.cpp
     app/bench_job.cpp
+    app/convert_job.cpp
     app/store_bench.cpp)
 brickcast_module(brickcast_app app ${CMAKE_CURRENT_SOURCE_DIR}/app)
 target_link_libraries(brickcast_app
