@@ -79,6 +79,7 @@ add_library(brickcast_app STATIC
     app/adaptive_job.cpp
     app/bench_job.cpp
     app/convert_job.cpp
+    app/store_report.cpp
     app/store_bench.cpp)
 brickcast_module(brickcast_app app ${CMAKE_CURRENT_SOURCE_DIR}/app)
 target_link_libraries(brickcast_app

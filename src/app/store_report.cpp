@@ -1,0 +1,127 @@
+// SPDX-License-Identifier: MIT
+#include "app/store_report.h"
+
+#include "app/store_bench.h"
+#include "store/store_layout.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/stopwatch.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <mutex>
+#include <utility>
+
+namespace brickcast::app {
+
+namespace {
+
+/// One line for every bad brick: how many, the first in index order, and the next few by name.
+std::string verifyFailure(const BrickStore& store,
+                          std::vector<std::pair<std::size_t, std::string>> bad)
+{
+    const auto& recs = store.records();
+    std::sort(bad.begin(), bad.end());
+    std::string text = "verify failed: " + std::to_string(bad.size()) + " of " +
+                       std::to_string(recs.size()) + " bricks are bad; the first: " + bad[0].second;
+    const std::size_t named = std::min<std::size_t>(bad.size(), 10);
+    for (std::size_t k = 1; k < named; ++k)
+        text += (k == 1 ? "; also " : ", ") + brickName(recs[bad[k].first]);
+    if (named < bad.size()) text += " and " + std::to_string(bad.size() - named) + " more";
+    return text;
+}
+
+}  // namespace
+
+nlohmann::json verifyStore(const BrickStore& store, bool progressShown)
+{
+    const auto tv = Clock::now();
+    const auto& recs = store.records();
+    std::atomic<std::size_t> done{0};
+    std::atomic<std::uint64_t> decompressed{0};
+    std::mutex m;
+    std::vector<std::pair<std::size_t, std::string>> bad;  // (record, error), every bad brick
+    Progress progress("verify", "bricks", recs.size(), progressShown);
+    tbb::parallel_for(std::size_t(0), recs.size(), [&](std::size_t i) {
+        try {
+            BrickData b = store.readVerified(recs[i]);
+            if (!b.constant) decompressed += b.values.size() * sizeof(float);
+        } catch (const Error& e) {
+            std::lock_guard<std::mutex> lock(m);
+            bad.emplace_back(i, e.what());
+        }
+        std::size_t d = ++done;
+        if (d % 256 == 0) {
+            std::lock_guard<std::mutex> lock(m);
+            progress.update(d);
+        }
+    });
+    progress.finish();
+    if (!bad.empty()) throw FormatError(verifyFailure(store, std::move(bad)));
+    const double secs = secondsSince(tv);
+    return {{"bricks", recs.size()},
+            {"ok", true},
+            {"seconds", secs},
+            {"decompressed_mb_per_second", secs > 0 ? decompressed / 1e6 / secs : 0.0}};
+}
+
+std::vector<BrickRecord> benchBricks(const BrickStore& store, std::size_t count)
+{
+    std::vector<BrickRecord> picked;
+    for (const BrickRecord& r : store.records())
+        if (!r.constant()) picked.push_back(r);
+    if (picked.size() > count) {
+        std::vector<BrickRecord> sub;  // evenly over the store
+        for (std::size_t i = 0; i < count; ++i) sub.push_back(picked[i * picked.size() / count]);
+        picked.swap(sub);
+    }
+    return picked;
+}
+
+StoreReport describeStore(const StoreReportOptions& options)
+{
+    StoreReport r;
+    r.path = options.store;
+    const auto t0 = Clock::now();
+    auto store = BrickStore::open(options.store);
+    r.openSeconds = secondsSince(t0);
+    r.info = store->info();
+    const StoreInfo& s = r.info;
+    r.bytes = store->bytesOnDisk();
+    r.sourceBytes = s.dims.x * s.dims.y * s.dims.z * valueTypeSize(s.type);
+    r.ratio = r.bytes ? double(r.sourceBytes) / double(r.bytes) : 0;
+    r.constantPerLevel.assign(s.levels.size(), 0);
+    for (const BrickRecord& b : store->records())
+        r.constantPerLevel[b.level] += b.constant() ? 1 : 0;
+    if (options.verify) r.verify = verifyStore(*store, options.progress);
+    if (options.bench) r.bench = benchmarkReads(*store, benchBricks(*store, options.benchBricks));
+    return r;
+}
+
+nlohmann::json storeSummary(const StoreReport& r)
+{
+    const StoreInfo& s = r.info;
+    nlohmann::json levels = nlohmann::json::array();
+    for (std::size_t l = 0; l < s.levels.size(); ++l)
+        levels.push_back({{"dims", {s.levels[l].dims.x, s.levels[l].dims.y, s.levels[l].dims.z}},
+                          {"bricks", s.levels[l].bricks},
+                          {"brick_count", s.levels[l].brickCount()},
+                          {"constant_bricks", r.constantPerLevel[l]}});
+    nlohmann::json j = store::manifestJson(s);
+    j["store"] = r.path;
+    j["levels"] = levels;
+    j["files"] = s.files.size();
+    j.erase("index");
+    j.erase("format");
+    j["bytes"] = r.bytes;
+    j["source_bytes"] = r.sourceBytes;
+    j["ratio"] = r.ratio;
+    j["open_seconds"] = r.openSeconds;
+    j["verify"] = r.verify;
+    j["bench"] = r.bench;
+    return j;
+}
+
+}  // namespace brickcast::app
