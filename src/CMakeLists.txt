@@ -78,6 +78,9 @@ add_library(brickcast_app STATIC
     app/render_job.cpp
     app/adaptive_job.cpp
     app/bench_job.cpp
+    app/bench_suite.cpp
+    app/bench_references.cpp
+    app/bench_tables.cpp
     app/convert_job.cpp
     app/store_report.cpp
     app/store_bench.cpp)

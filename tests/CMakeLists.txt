@@ -36,7 +36,8 @@ target_link_libraries(app_tests PRIVATE brickcast::app)
 brickcast_test(app_job_tests
     app/convert_job_test.cpp
     app/store_report_test.cpp
-    app/store_bench_test.cpp)
+    app/store_bench_test.cpp
+    app/bench_job_test.cpp)
 target_link_libraries(app_job_tests PRIVATE brickcast::app)
 brickcast_test(scene_tests scene/scene_test.cpp)
 target_compile_definitions(scene_tests PRIVATE BRICKCAST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

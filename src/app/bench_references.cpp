@@ -1,0 +1,141 @@
+// SPDX-License-Identifier: MIT
+#include "app/bench_references.h"
+
+#include "app/render_job.h"
+#include "store/brick_store.h"
+#include "sources/slice_source.h"
+#include "core/error.h"
+#include "core/stopwatch.h"
+#include "gl/shader.h"
+#include "image/image_io.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace brickcast::app::bench {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+/// FNV-1a, 64 bits: cache keys of stores and references (not a security hash).
+std::string hashHex(const std::string& text)
+{
+    std::uint64_t h = 1469598103934665603ull;
+    for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+}
+
+std::string readText(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+/// Hash of every shader file: a kernel change invalidates the references.
+std::string shaderHash()
+{
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(gl::shaderDirectory()))
+        if (e.is_regular_file()) files.push_back(e.path().string());
+    std::sort(files.begin(), files.end());
+    std::string all;
+    for (const auto& f : files) all += fs::path(f).filename().string() + "\n" + readText(f);
+    return hashHex(all);
+}
+
+}  // namespace
+
+std::string slug(std::string s)
+{
+    for (char& c : s)
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '.') c = '_';
+    return s;
+}
+
+std::string ensureStore(const StoreSpec& st, const std::string& cache, bool refresh, bool progress)
+{
+    nlohmann::json key = {{"generate", st.generate},
+                          {"brick_size", st.brickSize},
+                          {"apron", st.apron},
+                          {"codec", st.codec},
+                          {"format", kStoreFormatVersion}};
+    if (!st.source.empty()) {
+        if (!fs::exists(st.source)) throw IoError(st.source + ": no such file");
+        key["source"] = st.source;
+        key["source_size"] = fs::is_directory(st.source) ? 0 : fs::file_size(st.source);
+        key["source_mtime"] = fs::last_write_time(st.source).time_since_epoch().count();
+    }
+    const std::string stem =
+        slug(!st.generate.empty() ? st.generate : fs::path(st.source).filename().string());
+    const std::string path =
+        (fs::path(cache) / "stores" / (stem + "-" + hashHex(key.dump()) + ".bcs")).string();
+    if (fs::exists(fs::path(path) / "manifest.json") && !refresh) return path;
+    fs::create_directories(fs::path(path).parent_path());
+    std::unique_ptr<SliceSource> src =
+        !st.generate.empty() ? openGeneratorSource(st.generate) : openSourceFile(st.source);
+    if (!src)
+        throw ValueError(st.source +
+                         ": the bench reads .nrrd, .nii(.gz), .tif or folders of .tif sources");
+    ConvertOptions opt;
+    opt.brickSize = st.brickSize;
+    opt.apron = st.apron;
+    opt.codec = parseCodec(st.codec);
+    opt.force = true;
+    opt.progress = progress;
+    if (progress)
+        std::fprintf(stderr, "bench: converting %s into %s\n", stem.c_str(), path.c_str());
+    convertToStore(*src, path, opt);
+    return path;
+}
+
+Image ensureReference(const Scene& scene, const std::string& name, double step,
+                      const std::string& cache, bool refresh, bool progress, nlohmann::json& info)
+{
+    Scene ref = scene;
+    ref.settings.integrator.kind = IntegratorKind::Fixed;
+    ref.settings.integrator.step = step;
+    ref.settings.integrator.maxSteps =
+        std::max<int>(ref.settings.integrator.maxSteps, int(std::ceil(2.0 / step)) + 16);
+    if (ref.volume.kind == VolumeSource::Kind::Store) ref.volume.lod = "full";
+    nlohmann::json key = ref.toJson();
+    if (ref.volume.kind == VolumeSource::Kind::Store)
+        key["store_manifest"] = readText((fs::path(ref.volume.store) / "manifest.json").string());
+    key["shaders"] = shaderHash();
+    const std::string path =
+        (fs::path(cache) / "references" / (name + "-" + hashHex(key.dump()) + ".exr")).string();
+    info = {{"path", path}, {"step", step}, {"cached", true}};
+    if (fs::exists(path) && !refresh) return readExr(path);
+    fs::create_directories(fs::path(path).parent_path());
+    RenderOptions opt;
+    opt.outputs = {path};
+    opt.progress = progress;
+    if (ref.volume.kind == VolumeSource::Kind::Store) {
+        auto store = BrickStore::open(ref.volume.store);
+        const Dims d = store->info().dims;
+        // Small stores render in core (the same image, exactly); large ones out of core.
+        opt.storesInCore = double(d.x) * double(d.y) * double(d.z) <= double(1u << 27);
+        opt.gpuBudgetMiB = 1024;
+        opt.hostBudgetMiB = 2048;
+    }
+    if (progress)
+        std::fprintf(stderr, "bench: reference for %s (%dx%d, step %g)\n", name.c_str(), ref.width,
+                     ref.height, step);
+    auto t0 = Clock::now();
+    RenderReport r = renderScene(ref, opt);
+    info["cached"] = false;
+    info["seconds"] = secondsSince(t0);
+    info["samples"] = r.summary["samples"];
+    return r.image;
+}
+
+}  // namespace brickcast::app::bench

@@ -1,0 +1,262 @@
+// SPDX-License-Identifier: MIT
+#include "app/bench_tables.h"
+
+#include "core/atomic_file.h"
+#include "gl/shader.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace brickcast::app::bench {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::vector<std::string> kColumns = {"suite",
+                                           "scene",
+                                           "config",
+                                           "method",
+                                           "m",
+                                           "initial_cell",
+                                           "integrator",
+                                           "codec",
+                                           "gpu_budget_mib",
+                                           "host_budget_mib",
+                                           "width",
+                                           "height",
+                                           "iteration",
+                                           "rays",
+                                           "samples",
+                                           "bricks_loaded",
+                                           "bricks_decompressed",
+                                           "bytes_decompressed",
+                                           "seconds_raycast",
+                                           "seconds_estimate",
+                                           "seconds_mark",
+                                           "seconds",
+                                           "eta_est",
+                                           "eta_true",
+                                           "effectivity"};
+
+std::string csvCell(const nlohmann::json& v)
+{
+    if (v.is_string()) {
+        std::string s = v.get<std::string>();
+        if (s.find_first_of(",\"") == std::string::npos) return s;
+        std::string q = "\"";
+        for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+        return q + "\"";
+    }
+    if (v.is_null()) return "";
+    return v.dump();
+}
+
+std::string toCsv(const std::vector<nlohmann::json>& rows, const std::vector<std::string>& columns)
+{
+    std::string out;
+    for (std::size_t c = 0; c < columns.size(); ++c) out += (c ? "," : "") + columns[c];
+    out += "\n";
+    for (const auto& r : rows) {
+        for (std::size_t c = 0; c < columns.size(); ++c)
+            out +=
+                (c ? "," : "") + (r.contains(columns[c]) ? csvCell(r[columns[c]]) : std::string());
+        out += "\n";
+    }
+    return out;
+}
+
+/// The cost table as Markdown: one line per run and target, dashes where it was never reached.
+void costSection(std::ostringstream& md, const Suite& suite, const nlohmann::json& meta,
+                 const nlohmann::json& table, double seconds)
+{
+    md << "# What accuracy costs: " << suite.name << "\n\n"
+       << "Machine: " << meta["machine"].get<std::string>()
+       << ". Date: " << meta["date"].get<std::string>() << ". Suite: `" << suite.file << "`, "
+       << fmt(seconds, "%.0f") << " s.\n\n"
+       << "Each method runs until its true η_rel (against the reference: every pixel, fixed step "
+       << fmt(suite.referenceStep)
+       << ", full level of detail) reaches each target; — where it never did"
+       << " (within " << fmt(suite.maxRaysPerPixel)
+       << " ray(s) per pixel, or below the integrator's own error).\n\n"
+       << "| scene | method | target η_rel | rays | samples | bricks decompressed | seconds | rays "
+          "/ uniform | seconds / uniform |\n"
+       << "|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& e : table) {
+        md << "| " << e["scene"].get<std::string>() << " | " << e["config"].get<std::string>()
+           << " | " << fmt(e["target"].get<double>()) << " | ";
+        if (!e["reached"].get<bool>()) {
+            md << "— | — | — | — | — | — |\n";
+            continue;
+        }
+        md << e["rays"].get<std::uint64_t>() << " | " << e["samples"].get<std::uint64_t>() << " | "
+           << e["bricks_decompressed"].get<std::uint64_t>() << " | "
+           << fmt(e["seconds"].get<double>(), "%.2f") << " | "
+           << (e.contains("rays_vs_uniform") ? fmt(e["rays_vs_uniform"].get<double>(), "%.2f")
+                                             : "—")
+           << " | "
+           << (e.contains("seconds_vs_uniform") ? fmt(e["seconds_vs_uniform"].get<double>(), "%.2f")
+                                                : "—")
+           << " |\n";
+    }
+}
+
+void sweepSection(std::ostringstream& md, const std::vector<nlohmann::json>& sweepRows)
+{
+    if (sweepRows.empty()) return;
+    md << "\n## Step doubling: integration tolerance against error and samples (every pixel)\n\n"
+       << "| scene | tolerance | samples | samples per ray | true η_rel | seconds "
+          "|\n|---|---|---|---|---|---|\n";
+    for (const auto& r : sweepRows)
+        md << "| " << r["scene"].get<std::string>() << " | " << fmt(r["tolerance"].get<double>())
+           << " | " << r["samples"].get<std::uint64_t>() << " | "
+           << fmt(r["samples"].get<double>() / std::max(1.0, r["rays"].get<double>()), "%.1f")
+           << " | " << fmt(r["eta_true"].get<double>()) << " | "
+           << fmt(r["seconds"].get<double>(), "%.2f") << " |\n";
+}
+
+/// Effectivity: estimated over true error, over every iteration of each run.
+void effectivitySection(std::ostringstream& md, const std::vector<nlohmann::json>& rows)
+{
+    md << "\n## Effectivity index (estimated / true η_rel)\n\n| scene | method | min | median | "
+          "max |\n|---|---|---|---|---|\n";
+    std::map<std::string, std::vector<double>> eff;
+    std::vector<std::string> effOrder;
+    for (const auto& r : rows) {
+        if (r["effectivity"].is_null()) continue;
+        std::string k = r["scene"].get<std::string>() + " | " + r["config"].get<std::string>();
+        if (!eff.count(k)) effOrder.push_back(k);
+        eff[k].push_back(r["effectivity"].get<double>());
+    }
+    for (const std::string& k : effOrder) {
+        auto v = eff[k];
+        std::sort(v.begin(), v.end());
+        md << "| " << k << " | " << fmt(v.front()) << " | " << fmt(v[v.size() / 2]) << " | "
+           << fmt(v.back()) << " |\n";
+    }
+}
+
+}  // namespace
+
+std::string fmt(double v, const char* f)
+{
+    char b[64];
+    std::snprintf(b, sizeof b, f, v);
+    return b;
+}
+
+nlohmann::json costTable(const std::vector<nlohmann::json>& rows,
+                         const std::vector<double>& targets)
+{
+    nlohmann::json table = nlohmann::json::array();
+    std::map<std::string, std::vector<const nlohmann::json*>> byRun;
+    std::vector<std::string> order;
+    for (const auto& r : rows) {
+        std::string k = r["scene"].get<std::string>() + "\n" + r["config"].get<std::string>();
+        if (!byRun.count(k)) order.push_back(k);
+        byRun[k].push_back(&r);
+    }
+    for (const std::string& k : order) {
+        const auto& run = byRun[k];
+        for (double t : targets) {
+            nlohmann::json e = {{"scene", (*run[0])["scene"]},
+                                {"config", (*run[0])["config"]},
+                                {"method", (*run[0])["method"]},
+                                {"integrator", (*run[0])["integrator"]},
+                                {"target", t},
+                                {"reached", false}};
+            for (const nlohmann::json* r : run)
+                if ((*r)["eta_true"].get<double>() <= t) {
+                    for (const char* f : {"rays", "samples", "bricks_decompressed", "seconds",
+                                          "eta_true", "iteration"})
+                        e[f] = (*r)[f];
+                    e["reached"] = true;
+                    break;
+                }
+            table.push_back(e);
+        }
+    }
+    // Ratios to uniform (same scene, integrator and target).
+    for (auto& e : table) {
+        if (!e["reached"].get<bool>()) continue;
+        for (const auto& u : table)
+            if (u["method"] == "uniform" && u["scene"] == e["scene"] &&
+                u["integrator"] == e["integrator"] && u["target"] == e["target"] &&
+                u["reached"].get<bool>()) {
+                e["rays_vs_uniform"] =
+                    e["rays"].get<double>() / std::max(1.0, u["rays"].get<double>());
+                e["seconds_vs_uniform"] =
+                    e["seconds"].get<double>() / std::max(1e-9, u["seconds"].get<double>());
+                break;
+            }
+    }
+    return table;
+}
+
+std::string machineLine(const std::string& glRenderer)
+{
+    std::string cpu = "unknown CPU";
+    int cores = 0;
+    std::ifstream in("/proc/cpuinfo");
+    for (std::string line; std::getline(in, line);) {
+        if (line.rfind("processor", 0) == 0) ++cores;
+        if (cores == 1 && line.rfind("model name", 0) == 0) cpu = line.substr(line.find(':') + 2);
+    }
+    return cpu + ", " + std::to_string(cores) + " cores, " + glRenderer;
+}
+
+std::string today()
+{
+    std::time_t t = std::time(nullptr);
+    char b[32];
+    std::strftime(b, sizeof b, "%Y-%m-%d %H:%M UTC", std::gmtime(&t));
+    return b;
+}
+
+void writeTables(const std::string& out, const SuiteRows& rows, const nlohmann::json& table,
+                 const nlohmann::json& meta)
+{
+    writeTextAtomically((fs::path(out) / "rows.json").string(),
+                        nlohmann::json(rows.rows).dump(1) + "\n");
+    writeTextAtomically((fs::path(out) / "rows.csv").string(), toCsv(rows.rows, kColumns));
+    writeTextAtomically((fs::path(out) / "sweep.csv").string(),
+                        toCsv(rows.sweepRows, {"suite", "scene", "tolerance", "rays", "samples",
+                                               "seconds", "eta_true"}));
+    writeTextAtomically((fs::path(out) / "summary.csv").string(),
+                        toCsv(std::vector<nlohmann::json>(table.begin(), table.end()),
+                              {"scene", "config", "method", "integrator", "target", "reached",
+                               "iteration", "rays", "samples", "bricks_decompressed", "seconds",
+                               "eta_true", "rays_vs_uniform", "seconds_vs_uniform"}));
+    writeTextAtomically((fs::path(out) / "meta.json").string(), meta.dump(2) + "\n");
+}
+
+std::string summaryMarkdown(const Suite& suite, const SuiteRows& rows, const nlohmann::json& table,
+                            const nlohmann::json& meta, double seconds)
+{
+    std::ostringstream md;
+    costSection(md, suite, meta, table, seconds);
+    sweepSection(md, rows.sweepRows);
+    effectivitySection(md, rows.rows);
+    return md.str();
+}
+
+bool writePlots(const std::string& out)
+{
+    const std::string script =
+        (fs::path(gl::shaderDirectory()).parent_path() / "tools" / "bench_plots.py").string();
+    const std::string cmd = "/usr/bin/python3 '" + script + "' '" + out + "'";
+    const int rc = std::system(cmd.c_str());
+    if (rc != 0)
+        std::fprintf(stderr,
+                     "bench: the plots failed (%s exited with %d); the tables are written\n",
+                     script.c_str(), rc);
+    return rc == 0;
+}
+
+}  // namespace brickcast::app::bench
