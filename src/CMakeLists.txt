@@ -72,8 +72,8 @@ add_library(brickcast_sampler STATIC
 brickcast_module(brickcast_sampler sampler ${CMAKE_CURRENT_SOURCE_DIR}/sampler)
 target_link_libraries(brickcast_sampler PUBLIC brickcast::core glm::glm PRIVATE brickcast_warnings)
 
-# The jobs the programs run: render a scene, the progressive session, the bench harness, the
-# store benchmark. Options struct in, result struct out.
+# The jobs the programs run: render a scene, the progressive session, the bench harness, convert
+# a volume, describe a store, the store benchmark. Options struct in, result struct out.
 add_library(brickcast_app STATIC
     app/backend.cpp
     app/point_evaluators.cpp
@@ -81,6 +81,11 @@ add_library(brickcast_app STATIC
     app/render_job.cpp
     app/adaptive_job.cpp
     app/bench_job.cpp
+    app/bench_suite.cpp
+    app/bench_references.cpp
+    app/bench_tables.cpp
+    app/convert_job.cpp
+    app/store_report.cpp
     app/store_bench.cpp)
 brickcast_module(brickcast_app app ${CMAKE_CURRENT_SOURCE_DIR}/app)
 target_link_libraries(brickcast_app
