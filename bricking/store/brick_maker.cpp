@@ -67,9 +67,9 @@ openvdb::GridBase::Ptr BrickMaker::make(BrickRecord& rec, std::vector<float>& v)
             // Half's largest finite value is 65504: anything that rounds beyond it would
             // become an infinity the source does not hold.
             if (std::isfinite(x) && !std::isfinite(h))
-                throw ValueError(
-                    "--half: brick " + brickName(rec) + " holds " + numberText(x) +
-                    ", beyond the 65504 a half float can hold (store f32, or use --quantize)");
+                throw OptionError(
+                    "half", "brick " + brickName(rec) + " holds " + numberText(x) +
+                                ", beyond the 65504 a half float can hold (store f32, or quantize)");
             x = h + 0.0f;  // a tiny negative value rounds to -0, which the grid keeps as +0
         }
     } else if (mOpt.quantize > 0) {

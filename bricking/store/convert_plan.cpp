@@ -114,7 +114,7 @@ void checkWorkingSet(const std::vector<Plan>& plans, std::size_t bricks, ValueTy
                          (slices == 1 ? " slice" : " slices") + " of " + std::to_string(d.x) + "x" +
                          std::to_string(std::size_t(rows)) + " voxels, up to " +
                          std::to_string(waiting) + " bricks of " + std::to_string(int(e)) +
-                         "^3 values waiting to be written (fewer with a smaller --bricks-per-file) "
+                         "^3 values waiting to be written (fewer with fewer bricks per file) "
                          "and one record for each of " +
                          std::to_string(bricks) + " bricks), more than this machine's " +
                          gib(physical));
@@ -157,8 +157,7 @@ void checkSpacing(const std::array<double, 3>& spacing, std::size_t levels,
             throw ValueError(what + ": voxel spacing " + text +
                              " cannot be stored in OpenVDB transforms at level " +
                              std::to_string(level) + " (" + e.what() +
-                             "); give the spacing in other units with --spacing (e.g. mm "
-                             "rather than m)");
+                             "); give the spacing in other units (e.g. mm rather than m)");
         }
     }
 }

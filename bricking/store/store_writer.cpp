@@ -28,13 +28,13 @@ namespace fs = std::filesystem;
 void ConvertOptions::validate(ValueType type) const
 {
     if (brickSize < 4 || brickSize > 256 || (brickSize & (brickSize - 1)) != 0)
-        throw ValueError("--brick-size: expected a power of two in [4, 256], got " + std::to_string(brickSize));
-    if (apron != 1 && apron != 2) throw ValueError("--apron: expected 1 or 2, got " + std::to_string(apron));
-    if (bricksPerFile < 1) throw ValueError("--bricks-per-file: expected at least 1");
-    if (half && type != ValueType::F32) throw ValueError("--half: only f32 volumes can be stored as half floats");
-    if (half && quantize > 0) throw ValueError("--half and --quantize exclude each other");
+        throw OptionError("brick_size", "expected a power of two in [4, 256], got " + std::to_string(brickSize));
+    if (apron != 1 && apron != 2) throw OptionError("apron", "expected 1 or 2, got " + std::to_string(apron));
+    if (bricksPerFile < 1) throw OptionError("bricks_per_file", "expected at least 1");
+    if (half && type != ValueType::F32) throw OptionError("half", "only f32 volumes can be stored as half floats");
+    if (half && quantize > 0) throw OptionError("half", "half floats and quantize exclude each other");
     if (!(quantize >= 0) || !std::isfinite(quantize))
-        throw ValueError("--quantize: expected an absolute error bound > 0");
+        throw OptionError("quantize", "expected an absolute error bound > 0");
 }
 
 namespace {
