@@ -2,7 +2,11 @@
 # `brickcast view`: the large-data viewer (GLFW window, ImGui HUD), linked into the executable.
 
 add_library(brickcast_view STATIC
-    cmd_view.cpp)
+    cmd_view.cpp
+    camera_control.cpp
+    lod_map.cpp
+    scene_input.cpp
+    view_state.cpp)
 target_link_libraries(brickcast_view
     PUBLIC brickcast::tools
     PRIVATE brickcast::shaders PkgConfig::IMGUI glfw ${CMAKE_DL_LIBS} brickcast_warnings)

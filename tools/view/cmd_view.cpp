@@ -9,9 +9,12 @@
 // sampler. `--script FILE` plays the same actions from a file (tests, measurements).
 #include "tools/cli_common.h"
 #include "tools/commands.h"
+#include "tools/view/histogram.h"
+#include "tools/view/lod_map.h"
+#include "tools/view/scene_input.h"
+#include "tools/view/view_state.h"
 #include "app/render_job.h"
 
-#include "store/brick_store.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -53,281 +56,11 @@ const char* kHelp =
     "      D next display (image, error density, quadtree, level of detail),\n"
     "      S screenshot (view_NNNN.exr/.png/.json), H help overlay, Q or Esc quit\n";
 
-const char* kDisplayNames[] = {"image", "error", "quadtree", "lod"};
 
-/// The finite values of a store's coarsest level, sorted (empty, with a warning, when that level
-/// cannot be read: the render then reports the bricks).
-std::vector<double> coarsestValues(const BrickStore& store)
-{
-    std::vector<double> v;
-    try {
-        Volume coarse = readStoreLevel(store, int(store.info().levels.size()) - 1);
-        for (std::size_t i = 0; i < coarse.voxelCount(); ++i)
-            if (std::isfinite(coarse.value(i))) v.push_back(coarse.value(i));
-    } catch (const FormatError& e) {
-        std::printf("warning: %s; no histogram, and a default transfer function from the value range only\n", e.what());
-    }
-    std::sort(v.begin(), v.end());
-    return v;
-}
-
-/// A scene for a store opened directly: the default camera, footprint level of detail and a
-/// transfer function from the store's range and @p values (its coarsest level): transparent below
-/// the median, then a ramp to opaque white at the maximum.
-Scene sceneForStore(const std::string& path, const StoreInfo& info, const std::vector<double>& values)
-{
-    const double lo = info.valueMin, hi = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
-    double start = values.empty() ? lo + 0.5 * (hi - lo) : values[values.size() / 2];
-    start = std::clamp(start, lo, lo + 0.9 * (hi - lo));
-    Scene s;
-    s.volume.kind = VolumeSource::Kind::Store;
-    s.volume.store = path;
-    // Interactive use: voxels about a pixel wide (fewer bricks, coarser levels far away).
-    s.volume.lod = "footprint";
-    // Absorption per world unit: opaque within a tenth of the box at the top of the range.
-    s.transferFunction = TransferFunction({{start, {0, 0, 0}, 0},
-                                           {start + 0.5 * (hi - start), {6, 5, 4}, 8},
-                                           {hi, {30, 30, 30}, 30}});
-    s.camera = defaultCamera();
-    s.width = 512;
-    s.height = 512;
-    return s;
-}
-
-/// Log counts (log1p) of @p count values, @p value(i) each, in 64 bins over [lo, hi];
-/// non-finite values are left out.
-template <class Value>
-std::vector<float> logHistogram(std::size_t count, Value value, double lo, double hi)
-{
-    std::vector<float> h(64, 0.0f);
-    for (std::size_t i = 0; i < count; ++i) {
-        const double x = value(i);
-        if (std::isfinite(x)) h[std::size_t(std::clamp(int((x - lo) / (hi - lo) * 64), 0, 63))] += 1;
-    }
-    for (float& c : h) c = std::log1p(c);
-    return h;
-}
-
-struct View {
-    Scene scene;
-    Camera home;
-    SamplerOptions sampler;
-    OutOfCoreOptions budgets;
-    std::unique_ptr<ProgressiveRender> render;
-    bool dirty = true;  ///< the camera changed: restart before the next iteration
-    int screenshots = 0;
-    std::string screenshotPending;  ///< prefix of the shot the next frame takes after it drew
-    bool quit = false;
-    bool verbose = false;
-    bool showHelp = false;
-    int display = 0;  ///< index into kDisplayNames
-    double frameTarget = 0.033;  ///< seconds per frame the sampler's slices aim at
-    std::size_t failedReported = 0;
-    std::string scenePath = "view_scene.json";  ///< where the editor saves and loads the scene
-    std::vector<float> histogram;               ///< log counts of the values (a store's coarsest level); empty until known
-    double valueMin = 0, valueMax = 1;
-    int levels = 1;  ///< pyramid levels (1 in core)
-
-    void setTransferFunction(const TransferFunction& tf)
-    {
-        scene.transferFunction = tf;
-        dirty = true;
-    }
-
-    /// Inserts a control point halfway between point @p i and the next (or the range's end),
-    /// with their mean colour and absorption. @throw ValueError when there is no room.
-    void addTfPoint(std::size_t i)
-    {
-        std::vector<TfPoint> pts = scene.transferFunction.points();
-        if (i >= pts.size()) throw ValueError("no point " + std::to_string(i));
-        TfPoint next = i + 1 < pts.size() ? pts[i + 1] : TfPoint{std::max(valueMax, pts[i].value + 1), pts[i].emission, pts[i].absorption};
-        TfPoint mid{0.5 * (pts[i].value + next.value), {}, 0.5 * (pts[i].absorption + next.absorption)};
-        for (std::size_t k = 0; k < 3; ++k) mid.emission[k] = 0.5 * (pts[i].emission[k] + next.emission[k]);
-        pts.insert(pts.begin() + std::ptrdiff_t(i + 1), mid);
-        setTransferFunction(TransferFunction(pts));
-    }
-
-    /// Removes control point @p i. @throw ValueError when it would leave fewer than two.
-    void removeTfPoint(std::size_t i)
-    {
-        std::vector<TfPoint> pts = scene.transferFunction.points();
-        if (i >= pts.size()) throw ValueError("no point " + std::to_string(i));
-        if (pts.size() <= 2) throw ValueError("a transfer function keeps at least two points");
-        pts.erase(pts.begin() + std::ptrdiff_t(i));
-        setTransferFunction(TransferFunction(pts));
-    }
-
-    void setSampler(const SamplerOptions& o)
-    {
-        render->setOptions(o);
-        sampler = o;
-        dirty = true;
-    }
-
-    void restart()
-    {
-        const bool had = render->started();
-        const std::pair<std::size_t, std::size_t> pending = had ? render->sampler().progress() : std::pair<std::size_t, std::size_t>{0, 0};
-        const int iteration = had ? render->sampler().iteration() : 0;
-        render->begin(scene, scene.camera);
-        dirty = false;
-        if (verbose) {
-            if (pending.second > pending.first)
-                std::printf("restart: iteration counter reset (iteration %d abandoned at %zu of %zu nodes)\n", iteration,
-                            pending.first, pending.second);
-            else std::printf("restart: iteration counter reset\n");
-        }
-    }
-
-    /// The sampler's slice of a frame, until @p deadline (restarting first after a change).
-    /// Returns true when an iteration completed.
-    bool work(Clock::time_point deadline)
-    {
-        if (dirty) restart();
-        if (render->done()) return false;
-        const bool completed = render->advance(deadline);
-        if (const BrickedRaycaster* br = render->outOfCore(); br && br->failedBricks().size() != failedReported) {
-            failedReported = br->failedBricks().size();
-            std::printf("bricks failed to load: %zu (shown in the HUD; they read their minimum): %s\n", failedReported,
-                        br->failedBricks().back().message.c_str());
-        }
-        if (completed && verbose) {
-            const IterationStats& st = render->sampler().last();
-            std::printf("iteration %d: %llu rays, eta_rel %.4g, %.1f ms casting%s\n", st.iteration, (unsigned long long)st.rays,
-                        st.etaRel, 1e3 * st.raycastSeconds, st.done ? (" (" + st.stopReason + ")").c_str() : "");
-        }
-        return completed;
-    }
-
-    /// Level-of-detail map: one preview ray per 8 x 8 pixel block (the pyramid level each reads
-    /// now, whether a coarser level stood in, whether data was missing), as RGB. In core every
-    /// ray reads level 0.
-    std::vector<glm::vec3> lodMap()
-    {
-        const int w = scene.width, h = scene.height, step = 8;
-        std::vector<glm::vec3> out(std::size_t(w) * h, glm::vec3(0.1f, 0.2f, 0.9f));
-        BrickedRaycaster* br = render->outOfCore();
-        if (!br) return out;
-        std::vector<glm::vec2> points;
-        for (int y = step / 2; y < h + step / 2; y += step)
-            for (int x = step / 2; x < w + step / 2; x += step) points.emplace_back(std::min(x, w - 1) + 0.5f, std::min(y, h - 1) + 0.5f);
-        std::vector<std::size_t> requested;
-        std::vector<RayOutput> rays = br->castPointsPreview(CameraFrame::make(scene.camera, w, h), points, requested, true);
-        if (verbose) {
-            // What the map shows, as shares of its rays (scripts and tests read it).
-            std::vector<std::size_t> perLevel(std::size_t(levels), 0);
-            std::size_t standIn = 0, missing = 0, empty = 0;
-            for (const RayOutput& r : rays) {
-                const int level = rayLevels(r.flags).first;
-                if (level < 0) ++empty;
-                else ++perLevel[std::size_t(std::min(level, levels - 1))];
-                standIn += (r.flags & BC_FLAG_STAND_IN) ? 1 : 0;
-                missing += (r.flags & BC_FLAG_MISSING) ? 1 : 0;
-            }
-            const double n = double(rays.size());
-            std::printf("lod map:");
-            for (std::size_t l = 0; l < perLevel.size(); ++l) std::printf(" level %zu %.0f%%,", l, 100 * double(perLevel[l]) / n);
-            std::printf(" no sample %.0f%%; stand-in %.0f%%, missing %.0f%%\n", 100 * double(empty) / n, 100 * double(standIn) / n,
-                        100 * double(missing) / n);
-        }
-        const int bw = (w + step - 1) / step;
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                const RayOutput& r = rays[std::size_t(y / step) * bw + std::size_t(x / step)];
-                glm::vec3& c = out[std::size_t(y) * w + x];
-                const int level = rayLevels(r.flags).first;
-                if (r.flags & BC_FLAG_MISSING) c = {1.0f, 0.0f, 1.0f};
-                else if (level < 0) c = {0.0f, 0.0f, 0.0f};
-                else {
-                    const float t = levels > 1 ? float(level) / float(levels - 1) : 0.0f;
-                    c = glm::mix(glm::vec3(0.1f, 0.2f, 0.9f), glm::vec3(1.0f, 0.9f, 0.1f), t);
-                    if (r.flags & BC_FLAG_STAND_IN) c *= (x + y) % 8 < 4 ? 1.0f : 0.5f;  // hatched: a coarser level stood in
-                }
-            }
-        return out;
-    }
-
-    void orbit(double yawDeg, double pitchDeg)
-    {
-        Camera& c = scene.camera;
-        glm::dvec3 off = c.position - c.lookAt;
-        const glm::dvec3 up = glm::normalize(c.up);
-        const double r = glm::length(off);
-        glm::dvec3 d = off / r;
-        const double yaw = glm::radians(yawDeg);
-        // Rotate about the up axis (Rodrigues), then tilt towards it, never past it.
-        d = d * std::cos(yaw) + glm::cross(up, d) * std::sin(yaw) + up * glm::dot(up, d) * (1 - std::cos(yaw));
-        const double elevation = std::asin(std::clamp(glm::dot(d, up), -1.0, 1.0));
-        const double target = std::clamp(elevation + glm::radians(pitchDeg), glm::radians(-85.0), glm::radians(85.0));
-        glm::dvec3 flat = d - up * glm::dot(d, up);
-        if (glm::length(flat) < 1e-9) flat = glm::dvec3(1, 0, 0);
-        flat = glm::normalize(flat);
-        d = flat * std::cos(target) + up * std::sin(target);
-        c.position = c.lookAt + r * d;
-        dirty = true;
-    }
-
-    void pan(double fx, double fy)
-    {
-        Camera& c = scene.camera;
-        CameraFrame f = CameraFrame::make(c, scene.width, scene.height);
-        const double dist = glm::length(c.position - c.lookAt);
-        const double h = c.projection == Projection::Orthographic ? c.orthoHeight : 2 * dist * f.halfHeight;
-        const glm::dvec3 shift = (-fx * h * double(scene.width) / scene.height) * f.right + (fy * h) * f.up;
-        c.position += shift;
-        c.lookAt += shift;
-        dirty = true;
-    }
-
-    void zoom(double factor)
-    {
-        Camera& c = scene.camera;
-        if (c.projection == Projection::Orthographic) c.orthoHeight = std::clamp(c.orthoHeight * factor, 1e-3, 100.0);
-        else c.position = c.lookAt + (c.position - c.lookAt) * std::clamp(factor, 1e-3, 1e3);
-        dirty = true;
-    }
-
-    void reset()
-    {
-        scene.camera = home;
-        dirty = true;
-    }
-
-    /// The default camera's direction, at the distance that frames the whole volume box.
-    void fit()
-    {
-        Camera c = scene.camera;
-        c.lookAt = {0, 0, 0};
-        glm::dvec3 dir = glm::normalize(scene.camera.position - scene.camera.lookAt);
-        const double radius = 0.5 * std::sqrt(3.0);  // the box's longest side is 1
-        const double half = glm::radians(std::min(c.fovY, 170.0) / 2);
-        c.position = dir * (radius / std::sin(half));
-        if (c.projection == Projection::Orthographic) c.orthoHeight = 2 * radius;
-        scene.camera = c;
-        dirty = true;
-    }
-
-    /// The image on screen as EXR and PNG plus the scene file that reproduces it with
-    /// `brickcast render FILE --sampler ... --tol ...` (the same image once the refinement has
-    /// stopped). Called by the frame loop after it drew (the S key and scripts ask for it through
-    /// screenshotPending), so the shot is what the window shows, after any change.
-    void screenshot(const std::string& prefix)
-    {
-        const AdaptiveSampler& s = render->sampler();
-        Image img = app::samplerImage(s);
-        writeExr(img, prefix + ".exr");
-        writePng(img, prefix + ".png");
-        writeTextAtomically(prefix + ".json", scene.toJson().dump(2) + "\n");
-        std::printf("screenshot %s.exr %s.png %s.json (brickcast render %s.json --sampler %s --m %zu --tol %g%s)\n",
-                    prefix.c_str(), prefix.c_str(), prefix.c_str(), prefix.c_str(), estimatorName(sampler.estimator),
-                    sampler.m, sampler.tolerance,
-                    s.done() ? "" : (", which refines further: this shot is iteration " + std::to_string(s.last().iteration)).c_str());
-    }
-};
 
 /// Plays a script: one command per line (# comments), see docs/viewer.md. Each frame is the same
 /// as in interactive use (the sampler's slice, then the display); errors name the file and line.
-void runScript(View& v, const std::string& path, gl::WindowContext& window, const std::function<bool()>& frame)
+void runScript(ViewState& v, const std::string& path, gl::WindowContext& window, const std::function<bool()>& frame)
 {
     std::ifstream in(path);
     if (!in) throw IoError(path + ": cannot open the script");
@@ -480,21 +213,8 @@ int runView(const std::vector<std::string>& args)
     app.add_flag("--debug-gl", debugGl, "KHR_debug context");
     if (int rc = parseArgs(app, args); rc >= 0) return rc;
 
-    View v;
-    // A store's coarsest level is read once: for the default transfer function and the histogram.
-    std::unique_ptr<BrickStore> store;
-    std::vector<double> coarse;
-    if (fs::is_directory(input)) {
-        store = BrickStore::open(input);
-        coarse = coarsestValues(*store);
-        v.scene = sceneForStore(input, store->info(), coarse);
-    } else {
-        v.scene = Scene::load(input);
-        if (v.scene.volume.kind == VolumeSource::Kind::Store) {
-            store = BrickStore::open(v.scene.volume.store);
-            coarse = coarsestValues(*store);
-        }
-    }
+    ViewState v;
+    openViewInput(v, input);
     if (!lod.empty()) {
         if (v.scene.volume.kind != VolumeSource::Kind::Store)
             throw ValueError("--lod applies to brick stores; " + input + " renders an in-core volume");
@@ -516,22 +236,12 @@ int runView(const std::vector<std::string>& args)
     v.budgets.streaming = true;
     v.verbose = !script.empty();
 
-    if (!fs::is_directory(input)) v.scenePath = input;
-    if (store) {
-        const StoreInfo& info = store->info();
-        v.valueMin = info.valueMin;
-        v.valueMax = info.valueMax > info.valueMin ? info.valueMax : info.valueMin + 1;
-        v.levels = int(info.levels.size());
-        v.histogram = logHistogram(coarse.size(), [&](std::size_t i) { return coarse[i]; }, v.valueMin, v.valueMax);
-        store.reset();  // the renderer opens its own
-    }
-
     gl::WindowContext window(v.scene.width, v.scene.height, "brickcast view — " + input, debugGl);
     std::printf("brickcast view: %s, GL %s\n%s", window.renderer().c_str(), window.version().c_str(), kHelp);
     v.render = std::make_unique<ProgressiveRender>(v.sampler, false, v.budgets);
     // The renderer's GL objects go while the window's context is still there.
     struct DropRender {
-        View& v;
+        ViewState& v;
         ~DropRender() { v.render.reset(); }
     } dropRender{v};
 
@@ -559,7 +269,7 @@ int runView(const std::vector<std::string>& args)
     target.make(v.scene.width, v.scene.height);
     // Dear ImGui after our own callbacks, which its GLFW backend chains to.
     struct Input {
-        View* v;
+        ViewState* v;
         double x = 0, y = 0;
         bool left = false, right = false;
         int width = 0, height = 0;  ///< the window's size (screen coordinates), as the last resize reported it
@@ -577,7 +287,7 @@ int runView(const std::vector<std::string>& args)
     });
     glfwSetKeyCallback(window.window(), [](GLFWwindow* w, int key, int, int action, int) {
         if (action != GLFW_PRESS || (ImGui::GetCurrentContext() && ImGui::GetIO().WantCaptureKeyboard)) return;
-        View& vv = *static_cast<Input*>(glfwGetWindowUserPointer(w))->v;
+        ViewState& vv = *static_cast<Input*>(glfwGetWindowUserPointer(w))->v;
         if (key == GLFW_KEY_Q || key == GLFW_KEY_ESCAPE) vv.quit = true;
         else if (key == GLFW_KEY_R) vv.reset();
         else if (key == GLFW_KEY_F) vv.fit();
@@ -745,7 +455,7 @@ int runView(const std::vector<std::string>& args)
                     put(x, y, c.r, c.g, c.b);
                 }
         } else if (v.display == 3) {
-            const std::vector<glm::vec3> map = v.lodMap();
+            const std::vector<glm::vec3> map = lodMap(v.render->outOfCore(), v.scene, v.levels, v.verbose);
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
                     const glm::vec3& c = map[std::size_t(y) * w + x];
