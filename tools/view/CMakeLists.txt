@@ -6,6 +6,7 @@ add_library(brickcast_view STATIC
     camera_control.cpp
     lod_map.cpp
     scene_input.cpp
+    script.cpp
     view_state.cpp)
 target_link_libraries(brickcast_view
     PUBLIC brickcast::tools

@@ -12,6 +12,7 @@
 #include "tools/view/histogram.h"
 #include "tools/view/lod_map.h"
 #include "tools/view/scene_input.h"
+#include "tools/view/script.h"
 #include "tools/view/view_state.h"
 #include "app/render_job.h"
 
@@ -40,10 +41,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <optional>
-#include <sstream>
 
 namespace brickcast::tools {
 
@@ -57,126 +56,6 @@ const char* kHelp =
     "      S screenshot (view_NNNN.exr/.png/.json), H help overlay, Q or Esc quit\n";
 
 
-
-/// Plays a script: one command per line (# comments), see docs/viewer.md. Each frame is the same
-/// as in interactive use (the sampler's slice, then the display); errors name the file and line.
-void runScript(ViewState& v, const std::string& path, gl::WindowContext& window, const std::function<bool()>& frame)
-{
-    std::ifstream in(path);
-    if (!in) throw IoError(path + ": cannot open the script");
-    std::string line;
-    int n = 0;
-    while (std::getline(in, line) && !v.quit) {
-        ++n;
-        checkInterrupt();
-        std::istringstream ls(line);
-        std::string cmd;
-        if (!(ls >> cmd) || cmd[0] == '#') continue;
-        auto fail = [&](const std::string& what) { throw FormatError(path + ":" + std::to_string(n) + ": " + what); };
-        auto num = [&]() {
-            double x;
-            if (!(ls >> x)) fail("'" + cmd + "' expects a number");
-            return x;
-        };
-        auto index = [&]() {
-            const double i = num();
-            if (i < 0 || i != std::floor(i)) fail("'" + cmd + "' expects a point index");
-            return std::size_t(i);
-        };
-        if (cmd == "orbit") {
-            double a = num(), b = num();
-            v.orbit(a, b);
-        } else if (cmd == "pan") {
-            double a = num(), b = num();
-            v.pan(a, b);
-        } else if (cmd == "zoom") {
-            v.zoom(num());
-        } else if (cmd == "reset") {
-            v.reset();
-        } else if (cmd == "fit") {
-            v.fit();
-        } else if (cmd == "steps") {
-            // N completed iterations, each over as many frames as it takes
-            for (int k = int(num()); k > 0 && (v.dirty || !v.render->done()); --k)
-                while (!frame() && (v.dirty || !v.render->done())) {
-                }
-        } else if (cmd == "frames") {
-            for (int k = int(num()); k > 0; --k) frame();
-        } else if (cmd == "refine") {
-            while (v.dirty || !v.render->done()) frame();
-        } else if (cmd == "resize") {
-            const double w = num(), h = num();
-            if (!(w >= 1 && h >= 1 && w <= 16384 && h <= 16384)) fail("resize: expected a width and height of 1 to 16384 pixels");
-            glfwSetWindowSize(window.window(), int(w), int(h));
-            // The display answers asynchronously: wait (up to 2 s) for the window to follow.
-            const auto t0 = Clock::now();
-            int fw = 0, fh = 0;
-            do {
-                glfwPollEvents();
-                glfwGetWindowSize(window.window(), &fw, &fh);
-            } while ((fw != int(w) || fh != int(h)) && secondsSince(t0) < 2);
-            if (fw != int(w) || fh != int(h))
-                fail("resize: the window stayed at " + std::to_string(fw) + "x" + std::to_string(fh));
-            frame();
-        } else if (cmd == "budget") {
-            const double ms = num();
-            if (!(ms > 0)) fail("'budget' expects milliseconds per frame > 0");
-            v.frameTarget = ms / 1000;
-        } else if (cmd == "screenshot") {
-            std::string prefix;
-            if (!(ls >> prefix)) fail("'screenshot' expects a file prefix");
-            v.screenshotPending = prefix;
-            frame();
-        } else if (cmd == "tf") {
-            // tf INDEX VALUE R G B ABSORPTION: edit one control point
-            const double i = num(), value = num(), r = num(), g = num(), b = num(), a = num();
-            std::vector<TfPoint> pts = v.scene.transferFunction.points();
-            if (i < 0 || std::size_t(i) >= pts.size())
-                fail("tf: no point " + std::to_string(int(i)) + " (the transfer function has " + std::to_string(pts.size()) + ")");
-            pts[std::size_t(i)] = {value, {r, g, b}, a};
-            try {
-                v.setTransferFunction(TransferFunction(pts));
-            } catch (const ValueError& e) {
-                fail(e.what());
-            }
-        } else if (cmd == "tf-add" || cmd == "tf-remove") {
-            const std::size_t i = index();
-            try {
-                if (cmd == "tf-add") v.addTfPoint(i);
-                else v.removeTfPoint(i);
-            } catch (const ValueError& e) {
-                fail(cmd + ": " + e.what());
-            }
-        } else if (cmd == "method" || cmd == "m" || cmd == "tol") {
-            SamplerOptions o = v.sampler;
-            std::string arg;
-            if (!(ls >> arg)) fail("'" + cmd + "' expects a value");
-            try {
-                if (cmd == "method") o.estimator = parseEstimator(arg);
-                else if (cmd == "m") o.m = std::size_t(std::stoull(arg));
-                else o.tolerance = std::stod(arg);
-                v.setSampler(o);
-            } catch (const std::exception& e) {
-                fail(e.what());
-            }
-        } else if (cmd == "display") {
-            std::string mode;
-            ls >> mode;
-            const auto it = std::find(std::begin(kDisplayNames), std::end(kDisplayNames), mode);
-            if (it == std::end(kDisplayNames)) fail("display: expected image, error, quadtree or lod");
-            v.display = int(it - std::begin(kDisplayNames));
-            frame();
-        } else if (cmd == "quit") {
-            v.quit = true;
-        } else {
-            fail("unknown command '" + cmd +
-                 "' (orbit, pan, zoom, reset, fit, steps, frames, refine, resize, budget, screenshot, tf, tf-add, tf-remove, "
-                 "method, m, tol, display, quit)");
-        }
-        glfwPollEvents();
-        if (glfwWindowShouldClose(window.window())) v.quit = true;
-    }
-}
 
 }  // namespace
 
@@ -529,7 +408,7 @@ int runView(const std::vector<std::string>& args)
     };
 
     if (!script.empty()) {
-        runScript(v, script, window, frame);
+        playScript(v, script, window, frame);
         return 0;
     }
 
