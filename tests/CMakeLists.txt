@@ -30,6 +30,7 @@ target_link_libraries(render_tests PRIVATE brickcast::app)
 # The sampler alone, on analytic images: no GL, no renderer (checked at configure time).
 add_executable(sampler_tests sampler/adaptive_sampler_test.cpp)
 target_link_libraries(sampler_tests PRIVATE brickcast::sampler GTest::gtest_main brickcast_warnings)
+target_include_directories(sampler_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # testing/sampler_runs.h
 gtest_discover_tests(sampler_tests DISCOVERY_TIMEOUT 60)
 brickcast_forbid(sampler_tests ${BRICKCAST_GL_LIBRARIES} brickcast_render brickcast_testing)
 brickcast_test(app_tests app/progressive_render_test.cpp)

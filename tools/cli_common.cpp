@@ -169,13 +169,55 @@ int parseArgs(CLI::App& app, const std::vector<std::string>& args)
     return -1;
 }
 
+namespace {
+/// The one-paragraph human summary of a render job's @p summary, to stdout.
+void printSummary(const nlohmann::json& s)
+{
+    if (s.contains("sampler")) {
+        const auto& sm = s["sampler"];
+        std::printf("%dx%d %s, sampler %s (initial cell %d, m %llu, tol %g): %llu rays for %llu pixels, eta_rel %.3g (%s)\n",
+                    s["image"]["width"].get<int>(), s["image"]["height"].get<int>(), s["renderer"].get<std::string>().c_str(),
+                    sm["method"].get<std::string>().c_str(), sm["initial_cell"].get<int>(),
+                    sm["m"].get<unsigned long long>(), sm["tolerance"].get<double>(), s["rays"].get<unsigned long long>(),
+                    s["pixels"].get<unsigned long long>(), s["eta_rel"].get<double>(), sm["stop_reason"].get<std::string>().c_str());
+        std::printf("%zu iterations, samples %llu, ray casting %.3f s, sampler overhead %.3f s (%.1f %%)\n",
+                    sm["iterations"].size(), s["samples"].get<unsigned long long>(), s["seconds"]["raycast"].get<double>(),
+                    s["seconds"]["sampler_overhead"].get<double>(), 100 * s["overhead_fraction"].get<double>());
+        for (const auto& o : s["outputs"]) std::printf("wrote %s\n", o.get<std::string>().c_str());
+        return;
+    }
+    const auto& sec = s["seconds"];
+    std::printf("%dx%d %s, %s, %s\n", s["image"]["width"].get<int>(),
+                s["image"]["height"].get<int>(), s["renderer"].get<std::string>().c_str(),
+                s["volume"]["source"].get<std::string>().c_str(),
+                s["integrator"].get<std::string>().c_str());
+    if (!s["gl"].is_null()) std::printf("GL: %s\n", s["gl"]["renderer"].get<std::string>().c_str());
+    std::printf(
+        "rays %llu, samples %llu (%.1f per ray), lookups %llu\n",
+        s["rays"].get<unsigned long long>(), s["samples"].get<unsigned long long>(),
+        s["rays"].get<double>() > 0 ? s["samples"].get<double>() / s["rays"].get<double>() : 0.0,
+        s["lookups"].get<unsigned long long>());
+    if (s.contains("out_of_core") && !s["out_of_core"].is_null()) {
+        const auto& o = s["out_of_core"];
+        std::printf("out of core: %llu bricks loaded (%.1f MB decompressed), %llu evicted, %llu passes, %s\n",
+                    o["bricks_loaded"].get<unsigned long long>(), o["bytes_decompressed"].get<double>() / 1e6,
+                    o["bricks_evicted"].get<unsigned long long>(), o["passes"].get<unsigned long long>(),
+                    s["complete"].get<bool>() ? "complete" : "INCOMPLETE (see the EXR channel 'missing')");
+    }
+    std::printf("ray casting %.3f s (%.1f M samples/s), total %.3f s\n",
+                sec["raycast"].get<double>(), s["samples_per_second"].get<double>() / 1e6,
+                sec["total"].get<double>());
+    for (const auto& o : s["outputs"]) std::printf("wrote %s\n", o.get<std::string>().c_str());
+}
+}  // namespace
+
 int renderAndReport(const Scene& scene, const app::RenderOptions& options, bool json)
 {
     app::RenderReport report = app::renderScene(scene, options);
     if (json)
         std::printf("%s\n", report.summary.dump(2).c_str());
     else
-        app::printSummary(report.summary);
+        printSummary(report.summary);
     return 0;
 }
 

@@ -77,7 +77,4 @@ void writeOutputs(const Image& img, const std::vector<std::string>& outputs);
 /// Checks output names before any work: each must end in .exr or .png. @throw ValueError.
 void checkOutputNames(const std::vector<std::string>& outputs);
 
-/// Prints the one-paragraph human summary of @p summary to stdout.
-void printSummary(const nlohmann::json& summary);
-
 }  // namespace brickcast::app

@@ -8,6 +8,7 @@
 #include "scene/scene.h"
 #include "sources/generators.h"
 #include "testing/gl_fixture.h"
+#include "testing/sampler_runs.h"
 #include "testing/scenes.h"
 
 #include <gtest/gtest.h>
@@ -17,22 +18,8 @@
 namespace brickcast {
 namespace {
 
-SamplerOptions options(Estimator e, double tol = 1e-2, std::size_t m = 1000, int cell = 0)
-{
-    SamplerOptions o;
-    o.estimator = e;
-    o.tolerance = tol;
-    o.m = m;
-    o.initialCell = cell;
-    return o;
-}
-
-IterationStats runToEnd(AdaptiveSampler& s, int maxIterations = 10000)
-{
-    IterationStats st;
-    for (int i = 0; i < maxIterations && !s.done(); ++i) st = s.step();
-    return st;
-}
+using testing::runToEnd;
+using testing::samplerOptions;
 
 TEST(Sampler, GlslRampSceneIsLinearAndStiffVolumesAreFinite)
 {
@@ -48,7 +35,7 @@ TEST(Sampler, GlslRampSceneIsLinearAndStiffVolumesAreFinite)
     CameraFrame frame = CameraFrame::make(cam, 64, 64);
     GpuRaycaster gpu(vol, tf, rs);
     GpuPointEvaluator eval(gpu, frame);
-    AdaptiveSampler s(64, 64, options(Estimator::Fem), eval);
+    AdaptiveSampler s(64, 64, samplerOptions(Estimator::Fem), eval);
     IterationStats st = s.step();
     EXPECT_LE(st.etaRel, 1e-5) << "float noise only";
     EXPECT_TRUE(st.done);
@@ -57,7 +44,7 @@ TEST(Sampler, GlslRampSceneIsLinearAndStiffVolumesAreFinite)
     TransferFunction stiff({{0.0, {0, 0, 0}, 0}, {0.5, {1e4, 5e3, 1e3}, 1e4}});
     GpuRaycaster g2(ct, stiff, rs);
     GpuPointEvaluator e2(g2, CameraFrame::make(defaultCamera(), 48, 40));
-    AdaptiveSampler s2(48, 40, options(Estimator::Fem, 1e-3, 200, 8), e2);
+    AdaptiveSampler s2(48, 40, samplerOptions(Estimator::Fem, 1e-3, 200, 8), e2);
     st = runToEnd(s2);
     EXPECT_TRUE(std::isfinite(st.eta));
     for (const auto& v : s2.image())
@@ -74,7 +61,7 @@ TEST(Sampler, GlslPixelAccuracyEqualsTheFullImageFromTheSameKernel)
     GpuRaycaster gpu(vol, tf, rs);
     auto full = gpu.castPoints(frame, pixelCentres(40, 28));
     GpuPointEvaluator eval(gpu, frame);
-    AdaptiveSampler s(40, 28, options(Estimator::Fem, 0.0, 30, 8), eval);
+    AdaptiveSampler s(40, 28, samplerOptions(Estimator::Fem, 0.0, 30, 8), eval);
     runToEnd(s);
     for (std::size_t i = 0; i < full.size(); ++i) ASSERT_EQ(s.image()[i], full[i].color) << "pixel " << i;
 }
@@ -90,7 +77,7 @@ TEST(ProgressiveRender, CameraChangeMidRefinementRestartsFromTheInitialGrid)
         scene.volume.dims = {24, 24, 24};
         scene.width = 48;
         scene.height = 32;
-        ProgressiveRender pr(options(Estimator::Fem, 1e-4, 20, 8), cpu);
+        ProgressiveRender pr(samplerOptions(Estimator::Fem, 1e-4, 20, 8), cpu);
         pr.begin(scene, scene.camera);
         pr.step();
         pr.step();
@@ -107,7 +94,7 @@ TEST(ProgressiveRender, CameraChangeMidRefinementRestartsFromTheInitialGrid)
         for (const auto& c : pr.sampler().cells()) alive += c.alive ? 1 : 0;
         EXPECT_EQ(alive, std::size_t(6 * 4)) << "no stale cells: 48x32 at 8 px is 6x4 initial cells";
         // The image is the new view's: equal to a fresh sampler on the moved camera.
-        ProgressiveRender fresh(options(Estimator::Fem, 1e-4, 20, 8), cpu);
+        ProgressiveRender fresh(samplerOptions(Estimator::Fem, 1e-4, 20, 8), cpu);
         fresh.begin(scene, moved);
         fresh.step();
         EXPECT_EQ(pr.sampler().image(), fresh.sampler().image());
@@ -122,7 +109,7 @@ TEST(ProgressiveRender, ABeginThatFailsLeavesNothingThatPointsAtTheOldDriver)
     scene.volume.dims = {16, 16, 16};
     scene.width = 24;
     scene.height = 16;
-    ProgressiveRender pr(options(Estimator::Fem, 1e-4, 20, 8));
+    ProgressiveRender pr(samplerOptions(Estimator::Fem, 1e-4, 20, 8));
     pr.begin(scene, scene.camera);
     pr.step();
     Scene bad = scene;

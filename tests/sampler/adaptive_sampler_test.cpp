@@ -2,6 +2,7 @@
 #include "sampler/adaptive_sampler.h"
 
 #include "core/error.h"
+#include "testing/sampler_runs.h"
 
 #include <gtest/gtest.h>
 
@@ -14,22 +15,8 @@
 namespace brickcast {
 namespace {
 
-SamplerOptions options(Estimator e, double tol = 1e-2, std::size_t m = 1000, int cell = 0)
-{
-    SamplerOptions o;
-    o.estimator = e;
-    o.tolerance = tol;
-    o.m = m;
-    o.initialCell = cell;
-    return o;
-}
-
-IterationStats runToEnd(AdaptiveSampler& s, int maxIterations = 10000)
-{
-    IterationStats st;
-    for (int i = 0; i < maxIterations && !s.done(); ++i) st = s.step();
-    return st;
-}
+using testing::runToEnd;
+using testing::samplerOptions;
 
 /// Wraps an evaluator, recording every point asked for.
 class Recorder final : public PointEvaluator {
@@ -56,14 +43,14 @@ glm::dvec4 linear(glm::dvec2 p)
 TEST(Sampler, LinearImageHasZeroFemErrorAndNoRefinement)
 {
     FunctionEvaluator f(linear);
-    AdaptiveSampler fem(96, 64, options(Estimator::Fem), f);
+    AdaptiveSampler fem(96, 64, samplerOptions(Estimator::Fem), f);
     IterationStats st = fem.step();
     for (const auto& c : fem.cells()) EXPECT_LE(std::sqrt(c.eta2), 1e-6) << c.i0 << "," << c.j0;
     EXPECT_TRUE(st.done);
     EXPECT_EQ(st.stopReason, "tolerance");
     fem.step();
     EXPECT_EQ(fem.last().iteration, 0) << "no refinement of a linear image";
-    AdaptiveSampler levoy(96, 64, options(Estimator::Levoy), f);
+    AdaptiveSampler levoy(96, 64, samplerOptions(Estimator::Levoy), f);
     levoy.step();
     double maxEta = 0;
     for (const auto& c : levoy.cells()) maxEta = std::max(maxEta, c.eta2);
@@ -78,7 +65,7 @@ TEST(Sampler, BiquadraticImageHasZeroFemErrorAfterOneRefinement)
         double x = p.x / 64, y = p.y / 64;
         return glm::dvec4(0.3 + x * x - 0.5 * x * y * y + 0.2 * y, 0.4 * x * y, 0.1 + 0.3 * x * x * y * y, 1);
     });
-    AdaptiveSampler s(64, 64, options(Estimator::Fem, 1e-9), f);
+    AdaptiveSampler s(64, 64, samplerOptions(Estimator::Fem, 1e-9), f);
     s.step();
     IterationStats st = s.step();
     EXPECT_GT(st.refined, 0u);
@@ -94,7 +81,7 @@ TEST(Sampler, NormIsTheL2NormOverTheImage)
     // ||u_n||^2 = integral over the image (each pixel a unit square) of |u|^2 (rgb), exact by
     // Gauss quadrature per leaf, overhanging cells clipped: W * H * |c|^2 for a constant image.
     FunctionEvaluator f([](glm::dvec2) { return glm::dvec4(0.5, 0.25, 1.0, 1.0); });
-    AdaptiveSampler s(37, 21, options(Estimator::Fem, 1e-2, 10, 8), f);
+    AdaptiveSampler s(37, 21, samplerOptions(Estimator::Fem, 1e-2, 10, 8), f);
     IterationStats st = s.step();
     EXPECT_NEAR(st.norm * st.norm, 37.0 * 21.0 * (0.25 + 0.0625 + 1.0), 1e-9);
 }
@@ -121,7 +108,7 @@ TEST(Sampler, NoNodeIsCastTwiceAndEveryBatchIsOneIteration)
         return glm::dvec4(r < 17 ? 1.0 : 0.1, std::sin(p.x * 0.2), 0.3, 1);
     });
     Recorder rec(f);
-    AdaptiveSampler s(77, 53, options(Estimator::Fem, 1e-4, 50, 8), rec);
+    AdaptiveSampler s(77, 53, samplerOptions(Estimator::Fem, 1e-4, 50, 8), rec);
     std::uint64_t newNodes = 0;
     int iterations = 0;
     while (!s.done()) {
@@ -149,9 +136,9 @@ glm::dvec4 disc(glm::dvec2 p)
 TEST(Sampler, TimeSlicedIterationsGiveTheSameResultAndShowOnlyCompletedOnes)
 {
     FunctionEvaluator f(disc);
-    AdaptiveSampler whole(77, 53, options(Estimator::Fem, 1e-4, 50, 8), f);
+    AdaptiveSampler whole(77, 53, samplerOptions(Estimator::Fem, 1e-4, 50, 8), f);
     Recorder rec(f);
-    AdaptiveSampler sliced(77, 53, options(Estimator::Fem, 1e-4, 50, 8), rec);
+    AdaptiveSampler sliced(77, 53, samplerOptions(Estimator::Fem, 1e-4, 50, 8), rec);
     std::vector<IterationStats> wholeStats;
     std::vector<std::vector<glm::dvec4>> wholeImages;
     while (!whole.done()) {
@@ -193,9 +180,9 @@ TEST(Sampler, TimeSlicedIterationsGiveTheSameResultAndShowOnlyCompletedOnes)
 TEST(Sampler, ARestartMidIterationDropsItsPartlyCastNodes)
 {
     FunctionEvaluator f(disc);
-    AdaptiveSampler whole(77, 53, options(Estimator::Fem, 1e-3, 50, 8), f);
+    AdaptiveSampler whole(77, 53, samplerOptions(Estimator::Fem, 1e-3, 50, 8), f);
     runToEnd(whole);
-    AdaptiveSampler s(77, 53, options(Estimator::Fem, 1e-3, 50, 8), f);
+    AdaptiveSampler s(77, 53, samplerOptions(Estimator::Fem, 1e-3, 50, 8), f);
     s.step();
     EXPECT_FALSE(s.advance(Clock::now()));
     ASSERT_GT(s.progress().first, 0u);
@@ -237,10 +224,10 @@ private:
 TEST(Sampler, StandInValuesShowTheFirstImageUntilTheExactOnesArrive)
 {
     FunctionEvaluator f(disc);
-    AdaptiveSampler exact(77, 53, options(Estimator::Fem, 1e-3, 50, 8), f);
+    AdaptiveSampler exact(77, 53, samplerOptions(Estimator::Fem, 1e-3, 50, 8), f);
     exact.step();
     Streaming streaming(f, 2);
-    AdaptiveSampler s(77, 53, options(Estimator::Fem, 1e-3, 50, 8), streaming);
+    AdaptiveSampler s(77, 53, samplerOptions(Estimator::Fem, 1e-3, 50, 8), streaming);
     for (int k = 0; k < 2; ++k) {
         EXPECT_FALSE(s.advance(Clock::now()));  // a slice already over: one call of the evaluator
         ASSERT_TRUE(s.provisional());
@@ -258,7 +245,7 @@ TEST(Sampler, PixelAccuracyReproducesThePerPixelImageExactly)
 {
     for (auto [w, h] : {std::pair{1, 1}, std::pair{1, 9}, std::pair{13, 1}, std::pair{37, 22}, std::pair{64, 64}}) {
         FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(std::sin(p.x) * std::cos(0.7 * p.y), p.x * 0.01, 0.5, 1); });
-        AdaptiveSampler s(w, h, options(Estimator::Fem, 0.0, 7, 4), f);
+        AdaptiveSampler s(w, h, samplerOptions(Estimator::Fem, 0.0, 7, 4), f);
         IterationStats st = runToEnd(s);
         EXPECT_EQ(st.stopReason, "pixel-accuracy") << w << "x" << h;
         for (int y = 0; y < h; ++y)
@@ -273,30 +260,30 @@ TEST(Sampler, HardCasesStayFinite)
 {
     // All black: ||u|| = 0, eta_rel defined, immediate stop.
     FunctionEvaluator black([](glm::dvec2) { return glm::dvec4(0); });
-    AdaptiveSampler b(50, 30, options(Estimator::Fem), black);
+    AdaptiveSampler b(50, 30, samplerOptions(Estimator::Fem), black);
     IterationStats st = b.step();
     EXPECT_EQ(st.etaRel, 0.0);
     EXPECT_TRUE(st.done);
     // m larger than the refinable leaves; non-power-of-two sizes with overhanging cells.
     FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(p.x > 20 ? 1 : 0, 0, 0, 1); });
-    AdaptiveSampler big(45, 31, options(Estimator::Fem, 1e-6, 1000000, 16), f);
+    AdaptiveSampler big(45, 31, samplerOptions(Estimator::Fem, 1e-6, 1000000, 16), f);
     st = runToEnd(big);
     EXPECT_TRUE(std::isfinite(st.etaRel));
     EXPECT_TRUE(st.done);
     for (Estimator e : {Estimator::Levoy, Estimator::Uniform}) {
-        AdaptiveSampler o(45, 31, options(e, 1e-3, 5, 8), f);
+        AdaptiveSampler o(45, 31, samplerOptions(e, 1e-3, 5, 8), f);
         st = runToEnd(o);
         EXPECT_TRUE(std::isfinite(st.eta));
         EXPECT_TRUE(st.done);
     }
-    EXPECT_THROW(AdaptiveSampler(0, 5, options(Estimator::Fem), f), ValueError);
-    EXPECT_THROW(AdaptiveSampler(5, 5, options(Estimator::Fem, 1e-2, 10, 6), f), ValueError);
+    EXPECT_THROW(AdaptiveSampler(0, 5, samplerOptions(Estimator::Fem), f), ValueError);
+    EXPECT_THROW(AdaptiveSampler(5, 5, samplerOptions(Estimator::Fem, 1e-2, 10, 6), f), ValueError);
 }
 
 TEST(Sampler, RayBudgetIsRespected)
 {
     FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(std::sin(p.x * 0.3) * std::sin(p.y * 0.3), 0, 0, 1); });
-    SamplerOptions o = options(Estimator::Fem, 0.0, 100, 16);
+    SamplerOptions o = samplerOptions(Estimator::Fem, 0.0, 100, 16);
     o.maxRays = 2000;
     AdaptiveSampler s(128, 128, o, f);
     IterationStats st = runToEnd(s);
@@ -307,7 +294,7 @@ TEST(Sampler, RayBudgetIsRespected)
 TEST(Sampler, UniformRefinesEveryLeafEachIteration)
 {
     FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(std::sin(p.x * 0.3), 0, 0, 1); });
-    AdaptiveSampler s(64, 64, options(Estimator::Uniform, 0.0, 1, 16), f);
+    AdaptiveSampler s(64, 64, samplerOptions(Estimator::Uniform, 0.0, 1, 16), f);
     s.step();
     IterationStats st = s.step();
     EXPECT_EQ(st.refined, 16u);  // 4x4 cells of 16 px -> all refined
