@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "tools/cli_common.h"
 #include "tools/commands.h"
+#include "tools/option_flags.h"
 #include "app/convert_job.h"
 
 #include "store/brick_store.h"
@@ -107,6 +108,7 @@ app::ConvertJobOptions jobOptions(const ConvertFlags& f)
     if (given(f.channelOpt)) o.planes.channel = f.channel;
     if (given(f.frameOpt)) o.planes.frame = f.frame;
     if (f.spacing.size() == 3) o.spacing = {f.spacing[0], f.spacing[1], f.spacing[2]};
+    o.optionName = [](const std::string& field) { return flagFor("convert", field); };
     o.onSourceWarning = [](const SourceWarning& w) {
         std::fprintf(stderr, "brickcast convert: warning: %s\n", w.text.c_str());
     };

@@ -28,7 +28,16 @@ const FlagTable& convertFlags()
 {
     static const FlagTable t = {
         {"generate", "--generate"},
+        {"dims", "--dims"},
+        {"type", "--type"},
+        {"endian", "--endian"},
+        {"offset", "--offset"},
         {"grid", "--grid"},
+        {"series", "--series"},
+        {"channel", "--channel"},
+        {"frame", "--frame"},
+        {"spacing", "--spacing"},
+        {"memory", "--memory"},
         {"brick_size", "--brick-size"},
         {"apron", "--apron"},
         {"bricks_per_file", "--bricks-per-file"},

@@ -61,32 +61,39 @@ struct Respaced final : SliceSource {
     }
 };
 
-/// The flags of the options that describe a raw file, and of those that choose a volume.
-struct GivenFlags {
-    std::vector<const char*> raw, grid, planes, seriesOrFrame;
+/// The name messages give option @p field.
+std::string nameOf(const ConvertJobOptions& o, const std::string& field)
+{
+    return o.optionName ? o.optionName(field) : field;
+}
+
+/// The names of the given options that describe a raw file, and of those that choose a volume.
+struct GivenOptions {
+    std::vector<std::string> raw, grid, planes, seriesOrFrame;
 };
 
-GivenFlags givenFlags(const ConvertJobOptions& o)
+GivenOptions givenOptions(const ConvertJobOptions& o)
 {
-    GivenFlags g;
-    if (o.dims) g.raw.push_back("--dims");
-    if (o.type) g.raw.push_back("--type");
-    if (o.endian) g.raw.push_back("--endian");
-    if (o.offset) g.raw.push_back("--offset");
-    if (o.grid) g.grid.push_back("--grid");
-    if (o.planes.series) g.planes.push_back("--series"), g.seriesOrFrame.push_back("--series");
-    if (o.planes.channel) g.planes.push_back("--channel");
-    if (o.planes.frame) g.planes.push_back("--frame"), g.seriesOrFrame.push_back("--frame");
+    GivenOptions g;
+    auto name = [&](const char* field) { return nameOf(o, field); };
+    if (o.dims) g.raw.push_back(name("dims"));
+    if (o.type) g.raw.push_back(name("type"));
+    if (o.endian) g.raw.push_back(name("endian"));
+    if (o.offset) g.raw.push_back(name("offset"));
+    if (o.grid) g.grid.push_back(name("grid"));
+    if (o.planes.series) g.planes.push_back(name("series")), g.seriesOrFrame.push_back(name("series"));
+    if (o.planes.channel) g.planes.push_back(name("channel"));
+    if (o.planes.frame) g.planes.push_back(name("frame")), g.seriesOrFrame.push_back(name("frame"));
     return g;
 }
 
-/// Refuses the options @p flags gave, which apply to @p what only. @throw ValueError.
-void refuseUnused(const std::vector<const char*>& flags, const std::string& what)
+/// Refuses the options @p names names, which apply to @p what only. @throw ValueError.
+void refuseUnused(const std::vector<std::string>& names, const std::string& what)
 {
-    if (flags.empty()) return;
+    if (names.empty()) return;
     std::string given;
-    for (std::size_t k = 0; k < flags.size(); ++k) given += (k ? ", " : "") + std::string(flags[k]);
-    throw ValueError(given + ": " + (flags.size() > 1 ? "apply" : "applies") + " to " + what);
+    for (std::size_t k = 0; k < names.size(); ++k) given += (k ? ", " : "") + names[k];
+    throw ValueError(given + ": " + (names.size() > 1 ? "apply" : "applies") + " to " + what);
 }
 
 /// The store options with the lossy bound and the memory budget checked and set.
@@ -96,13 +103,13 @@ ConvertOptions storeOptions(const ConvertJobOptions& o)
     if (o.quantize) {
         opt.quantize = *o.quantize;
         if (!(opt.quantize > 0))
-            throw ValueError("--quantize: expected an absolute error bound > 0, got " +
+            throw ValueError(nameOf(o, "quantize") + ": expected an absolute error bound > 0, got " +
                              std::to_string(opt.quantize) + " (leave it out to store losslessly)");
     }
     if (o.memoryMiB) {
         const double mib = *o.memoryMiB;
         if (!(mib > 0) || !(mib < 1e12))
-            throw ValueError("--memory: expected a positive number of MiB, got " +
+            throw ValueError(nameOf(o, "memory") + ": expected a positive number of MiB, got " +
                              std::to_string(mib));
         opt.memoryBudget = std::max<std::size_t>(1, std::size_t(mib * double(1 << 20)));
     }
@@ -114,14 +121,15 @@ std::unique_ptr<SliceSource> openRaw(const ConvertJobOptions& o)
 {
     if (!o.dims)
         throw ValueError(o.source +
-                         ": a raw source needs --dims X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
+                         ": a raw source needs " + nameOf(o, "dims") +
+                         " X Y Z (or use a .nrrd/.nii/.tif/.vdb file)");
     RawSpec spec;
     spec.path = o.source;
     spec.dims = {(*o.dims)[0], (*o.dims)[1], (*o.dims)[2]};
     spec.type = parseRawType(o.type.value_or("u8"));
     const std::string endian = o.endian.value_or("little");
     if (endian != "little" && endian != "big")
-        throw ValueError("--endian: expected little or big, got '" + endian + "'");
+        throw ValueError(nameOf(o, "endian") + ": expected little or big, got '" + endian + "'");
     spec.endian = endian == "big" ? Endian::Big : Endian::Little;
     spec.offset = o.offset.value_or(0);
     if (o.spacing) spec.spacing = *o.spacing;
@@ -129,7 +137,7 @@ std::unique_ptr<SliceSource> openRaw(const ConvertJobOptions& o)
 }
 
 /// A file or folder: its kind decides which options apply; a name no reader knows is raw.
-std::unique_ptr<SliceSource> openFile(const ConvertJobOptions& o, const GivenFlags& given)
+std::unique_ptr<SliceSource> openFile(const ConvertJobOptions& o, const GivenOptions& given)
 {
     const std::string& input = o.source;
     if (!std::filesystem::exists(input)) throw IoError(input + ": no such file or folder");
@@ -139,11 +147,14 @@ std::unique_ptr<SliceSource> openFile(const ConvertJobOptions& o, const GivenFla
         refuseUnused(given.raw, "raw files only; " + input + " is " + sourceKindText(kind) +
                                     ", which gives its own size, type and layout");
     if (kind != SourceKind::Vdb) refuseUnused(given.grid, ".vdb sources only");
+    if (kind == SourceKind::Vdb && (!o.grid || o.grid->empty()))
+        throw ValueError(input + ": an OpenVDB source needs " + nameOf(o, "grid") + " NAME");
     // Of a folder's slices, --channel chooses a sample of pixels of several (RGB).
     if (kind == SourceKind::TiffFolder)
         refuseUnused(given.seriesOrFrame,
                      "TIFF, NIfTI and NRRD files only; " + input + " is " + sourceKindText(kind) +
-                         ", whose files are its slices (--channel chooses a sample of slices of "
+                         ", whose files are its slices (" + nameOf(o, "channel") +
+                         " chooses a sample of slices of "
                          "several samples a pixel)");
     else if (!choosesVolumes(kind))
         refuseUnused(given.planes, std::string("TIFF, NIfTI and NRRD files only; ") + input +
@@ -156,11 +167,12 @@ std::unique_ptr<SliceSource> openFile(const ConvertJobOptions& o, const GivenFla
 std::unique_ptr<SliceSource> openSource(const ConvertJobOptions& o)
 {
     if (!o.generate.empty() == !o.source.empty())
-        throw ValueError("give exactly one of a source file or --generate");
-    const GivenFlags given = givenFlags(o);
+        throw ValueError("give exactly one of a source file or " + nameOf(o, "generate"));
+    const GivenOptions given = givenOptions(o);
     std::unique_ptr<SliceSource> source;
     if (!o.generate.empty()) {
-        refuseUnused(given.raw, "raw files only, not to --generate (its text gives size and type)");
+        refuseUnused(given.raw, "raw files only, not to " + nameOf(o, "generate") +
+                                    " (its text gives size and type)");
         refuseUnused(given.grid, ".vdb sources only");
         refuseUnused(given.planes, "TIFF, NIfTI and NRRD files only");
         source = openGeneratorSource(o.generate);
@@ -169,7 +181,7 @@ std::unique_ptr<SliceSource> openSource(const ConvertJobOptions& o)
     }
     if (o.spacing) {
         for (double s : *o.spacing)
-            if (!(s > 0)) throw ValueError("--spacing: expected 3 positive numbers");
+            if (!(s > 0)) throw ValueError(nameOf(o, "spacing") + ": expected 3 positive numbers");
         auto r = std::make_unique<Respaced>();
         r->inner = std::move(source);
         r->s = *o.spacing;

@@ -19,8 +19,9 @@
 
 namespace brickcast::app {
 
-/// What to convert and how. The optional fields are the command's flags that were given: an
-/// option a source does not use is refused, naming its flag (--dims, --grid, --channel, ...).
+/// What to convert and how. The optional fields are the options that were given: an option a
+/// source does not use is refused, naming it. Messages name an option by its field ("dims",
+/// "grid", "channel", ...) or by what optionName makes of that (the command's flag).
 struct ConvertJobOptions {
     std::string source;    ///< a volume file or folder; empty with generate
     std::string generate;  ///< a generator (openGeneratorSource) instead of a file
@@ -43,6 +44,10 @@ struct ConvertJobOptions {
     std::optional<double> quantize;   ///< lossy: the absolute error bound (> 0)
     std::optional<double> memoryMiB;  ///< MiB for the slices being cut into bricks (> 0)
 
+    /// How messages name option @p field (dims, type, endian, offset, grid, series, channel,
+    /// frame, spacing, quantize, memory, generate); unset: the field's own name.
+    std::function<std::string(const std::string& field)> optionName;
+
     /// Called with each of the source's warnings once it is open, before the conversion (which
     /// may take hours) starts.
     std::function<void(const SourceWarning&)> onSourceWarning;
@@ -61,7 +66,7 @@ struct ConvertJobResult {
 };
 
 /// Opens the source @p options name and converts it into a store.
-/// @throw ValueError for options that are bad or do not apply to the source (naming the flag);
+/// @throw ValueError for options that are bad or do not apply to the source (naming the option);
 /// IoError for a missing source; whatever opening the source and convertToStore throw.
 ConvertJobResult runConvertJob(const ConvertJobOptions& options);
 

@@ -166,9 +166,29 @@ TEST_F(ConvertJob, SaysWhatTheSourceCouldNotGiveAndWhatWasRounded)
     EXPECT_EQ(app::convertSummary(r)["max_conversion_error"], 1.0);
 }
 
-TEST_F(ConvertJob, RefusesOptionsTheSourceWouldIgnoreNamingThem)
+/// Options named as `brickcast convert` names them: its flags.
+app::ConvertJobOptions withFlagNames(app::ConvertJobOptions o)
+{
+    o.optionName = [](const std::string& field) { return "--" + field; };
+    return o;
+}
+
+TEST_F(ConvertJob, MessagesNameOptionsByTheirFieldsUnlessTheCallerNamesThem)
 {
     app::ConvertJobOptions o = generated();
+    o.dims = {4, 4, 4};
+    o.planes.frame = 1;
+    EXPECT_EQ(messageOf<ValueError>(o),
+              "dims: applies to raw files only, not to generate (its text gives size and type)");
+    o.optionName = [](const std::string& field) { return "<" + field + ">"; };
+    EXPECT_EQ(messageOf<ValueError>(o),
+              "<dims>: applies to raw files only, not to <generate> (its text gives size and "
+              "type)");
+}
+
+TEST_F(ConvertJob, RefusesOptionsTheSourceWouldIgnoreNamingThem)
+{
+    app::ConvertJobOptions o = withFlagNames(generated());
     o.dims = {4, 4, 4};
     EXPECT_EQ(messageOf<ValueError>(o),
               "--dims: applies to raw files only, not to --generate (its text gives size and "
@@ -178,15 +198,15 @@ TEST_F(ConvertJob, RefusesOptionsTheSourceWouldIgnoreNamingThem)
     EXPECT_EQ(messageOf<ValueError>(o),
               "--dims, --type, --endian: apply to raw files only, not to --generate (its text "
               "gives size and type)");
-    o = generated();
+    o = withFlagNames(generated());
     o.grid = "density";
     EXPECT_EQ(messageOf<ValueError>(o), "--grid: applies to .vdb sources only");
-    o = generated();
+    o = withFlagNames(generated());
     o.planes.frame = 1;
     EXPECT_EQ(messageOf<ValueError>(o), "--frame: applies to TIFF, NIfTI and NRRD files only");
 
     std::ofstream(path("v.raw"), std::ios::binary) << std::string(64, '\0');
-    o = generated();
+    o = withFlagNames(generated());
     o.generate.clear();
     o.source = path("v.raw");
     o.planes.series = 0;
@@ -205,18 +225,18 @@ TEST_F(ConvertJob, RefusesOptionsTheSourceWouldIgnoreNamingThem)
 
 TEST_F(ConvertJob, RefusesBadBoundsSourcesAndBudgets)
 {
-    app::ConvertJobOptions o = generated();
+    app::ConvertJobOptions o = withFlagNames(generated());
     o.source = path("v.raw");
     EXPECT_EQ(messageOf<ValueError>(o), "give exactly one of a source file or --generate");
-    o = generated();
+    o = withFlagNames(generated());
     o.quantize = 0;
     EXPECT_NE(messageOf<ValueError>(o).find("--quantize: expected an absolute error bound > 0"),
               std::string::npos);
-    o = generated();
+    o = withFlagNames(generated());
     o.memoryMiB = -1;
     EXPECT_NE(messageOf<ValueError>(o).find("--memory: expected a positive number of MiB"),
               std::string::npos);
-    o = generated();
+    o = withFlagNames(generated());
     o.generate.clear();
     o.source = path("absent.nrrd");
     EXPECT_EQ(messageOf<IoError>(o), path("absent.nrrd") + ": no such file or folder");
