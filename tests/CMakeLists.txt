@@ -36,6 +36,7 @@ brickcast_forbid(sampler_tests ${BRICKCAST_GL_LIBRARIES} brickcast_render brickc
 brickcast_test(app_tests app/progressive_render_test.cpp)
 target_link_libraries(app_tests PRIVATE brickcast::app)
 brickcast_test(app_job_tests
+    app/render_job_test.cpp
     app/convert_job_test.cpp
     app/store_report_test.cpp
     app/store_bench_test.cpp
