@@ -19,8 +19,12 @@ namespace brickcast {
 /// The GLSL kernel (needs a current GL context for its lifetime).
 class GpuPointEvaluator final : public PointEvaluator {
 public:
-    GpuPointEvaluator(GpuRaycaster& raycaster, const CameraFrame& frame) : mRaycaster(raycaster), mFrame(frame) {}
-    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost) override;
+    GpuPointEvaluator(GpuRaycaster& raycaster, const CameraFrame& frame)
+        : mRaycaster(raycaster), mFrame(frame)
+    {
+    }
+    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                  EvaluationCost& cost) override;
 
 private:
     GpuRaycaster& mRaycaster;
@@ -30,8 +34,12 @@ private:
 /// The GLSL kernel on a brick store, out of core (exact: rays wait for the bricks they need).
 class BrickedPointEvaluator final : public PointEvaluator {
 public:
-    BrickedPointEvaluator(BrickedRaycaster& raycaster, const CameraFrame& frame) : mRaycaster(raycaster), mFrame(frame) {}
-    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost) override;
+    BrickedPointEvaluator(BrickedRaycaster& raycaster, const CameraFrame& frame)
+        : mRaycaster(raycaster), mFrame(frame)
+    {
+    }
+    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                  EvaluationCost& cost) override;
 
 private:
     BrickedRaycaster& mRaycaster;
@@ -49,10 +57,14 @@ private:
 /// sequence makes progress.
 class StreamingPointEvaluator final : public PointEvaluator {
 public:
-    StreamingPointEvaluator(BrickedRaycaster& raycaster, const CameraFrame& frame) : mRaycaster(raycaster), mFrame(frame) {}
-    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost) override;
-    std::size_t evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost,
-                             Clock::time_point deadline) override;
+    StreamingPointEvaluator(BrickedRaycaster& raycaster, const CameraFrame& frame)
+        : mRaycaster(raycaster), mFrame(frame)
+    {
+    }
+    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                  EvaluationCost& cost) override;
+    std::size_t evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                             EvaluationCost& cost, Clock::time_point deadline) override;
     /// Bricks the last preview asked for that are not loaded yet.
     std::size_t queuedBricks() const { return mQueue.size() - mQueued; }
     /// Preview passes cast so far (each a chunk's rays, with stand-ins).
@@ -61,21 +73,25 @@ public:
 private:
     BrickedRaycaster& mRaycaster;
     CameraFrame mFrame;
-    std::size_t mChunk = 1 << 14;        ///< the most points one preview pass casts
-    std::vector<std::size_t> mQueue;     ///< bricks to load before the next preview
-    std::size_t mQueued = 0;             ///< of mQueue, how many were handed to the loader
-    std::size_t mLoaded = 0;             ///< of those, how many it loaded
-    bool mStalled = false;               ///< the last queue loaded nothing: cast the next chunk exactly
-    std::vector<glm::dvec4> mStandIns;   ///< the last preview's values (when it covered all points)
-    glm::dvec2 mStandInFirst{-1};        ///< the first of those points
+    std::size_t mChunk = 1 << 14;     ///< the most points one preview pass casts
+    std::vector<std::size_t> mQueue;  ///< bricks to load before the next preview
+    std::size_t mQueued = 0;          ///< of mQueue, how many were handed to the loader
+    std::size_t mLoaded = 0;          ///< of those, how many it loaded
+    bool mStalled = false;  ///< the last queue loaded nothing: cast the next chunk exactly
+    std::vector<glm::dvec4> mStandIns;  ///< the last preview's values (when it covered all points)
+    glm::dvec2 mStandInFirst{-1};       ///< the first of those points
     std::uint64_t mPreviews = 0;
 };
 
 /// The double-precision CPU reference.
 class CpuPointEvaluator final : public PointEvaluator {
 public:
-    CpuPointEvaluator(const CpuRaycaster& raycaster, const CameraFrame& frame) : mRaycaster(raycaster), mFrame(frame) {}
-    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost) override;
+    CpuPointEvaluator(const CpuRaycaster& raycaster, const CameraFrame& frame)
+        : mRaycaster(raycaster), mFrame(frame)
+    {
+    }
+    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                  EvaluationCost& cost) override;
 
 private:
     const CpuRaycaster& mRaycaster;

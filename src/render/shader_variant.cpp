@@ -59,19 +59,23 @@ const char* texelCodecName(TexelCodec c)
     return "";
 }
 
-ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec)
+ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
+                             TexelCodec codec)
     : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec)
 {
     for (const auto& c : kCombinations)
         if (c.access == access && c.codec == codec) return;
     std::string valid;
     for (const auto& c : kCombinations)
-        if (c.access == access) valid += std::string(valid.empty() ? "" : ", ") + texelCodecName(c.codec);
-    throw ValueError(std::string("texel codec ") + texelCodecName(codec) + " cannot be read through " +
-                     volumeAccessName(access) + " volumes (expected " + valid + ")");
+        if (c.access == access)
+            valid += std::string(valid.empty() ? "" : ", ") + texelCodecName(c.codec);
+    throw ValueError(std::string("texel codec ") + texelCodecName(codec) +
+                     " cannot be read through " + volumeAccessName(access) + " volumes (expected " +
+                     valid + ")");
 }
 
-ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access, TexelCodec codec)
+ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
+                                TexelCodec codec)
 {
     return ShaderVariant(settings.integrator.kind, settings.effects, access, codec);
 }
@@ -93,7 +97,9 @@ std::vector<ShaderVariant> ShaderVariant::all()
 std::vector<gl::Define> ShaderVariant::defines() const
 {
     std::vector<gl::Define> d;
-    d.emplace_back(mIntegrator == IntegratorKind::Fixed ? "BC_INTEGRATOR_FIXED" : "BC_INTEGRATOR_STEP_DOUBLING", "1");
+    d.emplace_back(mIntegrator == IntegratorKind::Fixed ? "BC_INTEGRATOR_FIXED"
+                                                        : "BC_INTEGRATOR_STEP_DOUBLING",
+                   "1");
     for (const auto& info : effectTable())
         if (mEffects.*info.flag) d.emplace_back(info.define, "1");
     for (const auto& a : kAccesses)

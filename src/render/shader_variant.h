@@ -18,12 +18,14 @@ namespace brickcast {
 /// shaders/raycast_points.comp.
 enum class VolumeAccess {
     Texture,  ///< the whole volume in one 3D texture (shaders/volume_texture.glsl)
-    Bricked,  ///< a brick store through a page table and a GPU brick pool (shaders/volume_bricked.glsl)
+    Bricked,  ///< a brick store through a page table and a GPU brick pool
+              ///< (shaders/volume_bricked.glsl)
 };
 
 /// How the kernel turns texels into values.
 enum class TexelCodec {
-    Raw,         ///< values as stored; the texture unit (in core) or the slot's weights (bricked) interpolate
+    Raw,         ///< values as stored; the texture unit (in core) or the slot's weights (bricked)
+                 ///< interpolate
     Normalized,  ///< in-core u8/u16 textures: trilinear from texel fetches with float weights
 };
 
@@ -33,9 +35,11 @@ const char* texelCodecName(TexelCodec c);
 class ShaderVariant {
 public:
     /// @throw ValueError for a combination the kernel does not have (see combinations()).
-    ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec);
+    ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
+                  TexelCodec codec);
     /// The variant @p settings need on a volume reached through @p access.
-    static ShaderVariant of(const RenderSettings& settings, VolumeAccess access, TexelCodec codec = TexelCodec::Raw);
+    static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
+                            TexelCodec codec = TexelCodec::Raw);
     /// Every valid variant: each integrator, each set of effects, each valid access and codec.
     static std::vector<ShaderVariant> all();
 

@@ -3,7 +3,8 @@
 
 namespace brickcast {
 
-void FunctionEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+void FunctionEvaluator::evaluate(const std::vector<glm::dvec2>& points,
+                                 std::vector<glm::dvec4>& out, EvaluationCost& cost)
 {
     out.resize(points.size());
     for (std::size_t i = 0; i < points.size(); ++i) out[i] = mF(points[i]);

@@ -29,8 +29,9 @@ public:
     /// then its size is points.size()). An evaluator that streams data may spend the time until
     /// @p deadline fetching what the points need instead, returning 0; called again with the same
     /// points it makes progress. The default evaluates all of them at once.
-    virtual std::size_t evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                                     EvaluationCost& cost, Clock::time_point deadline)
+    virtual std::size_t evaluateSome(const std::vector<glm::dvec2>& points,
+                                     std::vector<glm::dvec4>& out, EvaluationCost& cost,
+                                     Clock::time_point deadline)
     {
         (void)deadline;
         evaluate(points, out, cost);
@@ -42,7 +43,8 @@ public:
 class FunctionEvaluator final : public PointEvaluator {
 public:
     explicit FunctionEvaluator(std::function<glm::dvec4(glm::dvec2)> f) : mF(std::move(f)) {}
-    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost) override;
+    void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                  EvaluationCost& cost) override;
 
 private:
     std::function<glm::dvec4(glm::dvec2)> mF;

@@ -78,7 +78,8 @@ TEST_F(RenderJob, OutputNamesAreCheckedBeforeAnyWork)
         app::renderScene(tinyScene(), opt);
         FAIL() << "a .jpg output was taken";
     } catch (const ValueError& e) {
-        EXPECT_EQ(std::string(e.what()), "output '" + path("bad.jpg") + "': expected a name ending in .exr or .png");
+        EXPECT_EQ(std::string(e.what()),
+                  "output '" + path("bad.jpg") + "': expected a name ending in .exr or .png");
     }
     EXPECT_FALSE(std::filesystem::exists(path("good.exr"))) << "nothing rendered or written";
 }

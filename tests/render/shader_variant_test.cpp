@@ -36,12 +36,16 @@ TEST(ShaderVariant, KeysNameEveryChoiceAndInvalidCombinationsAreRefused)
     t.background = {0.5, 0.5, 0.5};
     EXPECT_EQ(ShaderVariant::of(t, VolumeAccess::Bricked), v);
     EXPECT_NE(t, s);
-    EXPECT_NE(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Normalized), ShaderVariant::of(s, VolumeAccess::Texture));
+    EXPECT_NE(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Normalized),
+              ShaderVariant::of(s, VolumeAccess::Texture));
     try {
-        ShaderVariant(IntegratorKind::Fixed, Effects{}, VolumeAccess::Bricked, TexelCodec::Normalized);
+        ShaderVariant(IntegratorKind::Fixed, Effects{}, VolumeAccess::Bricked,
+                      TexelCodec::Normalized);
         FAIL() << "bricked volumes read their atlas raw";
     } catch (const ValueError& e) {
-        EXPECT_STREQ(e.what(), "texel codec normalized cannot be read through bricked volumes (expected raw)");
+        EXPECT_STREQ(
+            e.what(),
+            "texel codec normalized cannot be read through bricked volumes (expected raw)");
     }
     // Two integrators x four sets of effects x three access/codec pairs, every key distinct.
     std::vector<std::string> keys;

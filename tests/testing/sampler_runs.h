@@ -9,7 +9,8 @@
 
 namespace brickcast::testing {
 
-inline SamplerOptions samplerOptions(Estimator e, double tol = 1e-2, std::size_t m = 1000, int cell = 0)
+inline SamplerOptions samplerOptions(Estimator e, double tol = 1e-2, std::size_t m = 1000,
+                                     int cell = 0)
 {
     SamplerOptions o;
     o.estimator = e;
