@@ -5,7 +5,7 @@
 
 #include <algorithm>
 
-namespace brickcast {
+namespace brickcast::app {
 
 namespace {
 void collect(const std::vector<RayOutput>& rays, std::vector<glm::dvec4>& out, EvaluationCost& cost)
@@ -119,4 +119,4 @@ void CpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vec
     collect(mRaycaster.castPoints(mFrame, points), out, cost);
 }
 
-}  // namespace brickcast
+}  // namespace brickcast::app

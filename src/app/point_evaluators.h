@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace brickcast {
+namespace brickcast::app {
 
 /// The GLSL kernel (needs a current GL context for its lifetime).
 class GpuPointEvaluator final : public PointEvaluator {
@@ -98,4 +98,4 @@ private:
     CameraFrame mFrame;
 };
 
-}  // namespace brickcast
+}  // namespace brickcast::app

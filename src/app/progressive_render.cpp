@@ -4,7 +4,7 @@
 #include "core/error.h"
 #include "scene/scene.h"
 
-namespace brickcast {
+namespace brickcast::app {
 
 ProgressiveRender::ProgressiveRender(const SamplerOptions& options, bool cpu, const OutOfCoreOptions& outOfCore)
     : mOptions(options), mCpu(cpu), mOutOfCore(outOfCore)
@@ -37,8 +37,8 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
 {
     // The volume is loaded again only for another volume source (its JSON names it whole).
     const std::string key = scene.toJson()["volume"].dump();
-    mBackend = app::chooseBackend(scene.volume, mCpu);
-    const bool outOfCore = mBackend == app::Backend::GlslOutOfCore;
+    mBackend = chooseBackend(scene.volume, mCpu);
+    const bool outOfCore = mBackend == Backend::GlslOutOfCore;
     if ((!mVolume && !mStore) || key != mVolumeKey) {
         mEval.reset();
         mGpu.reset();
@@ -112,4 +112,4 @@ bool ProgressiveRender::advance(Clock::time_point deadline)
     return mSampler->advance(deadline);
 }
 
-}  // namespace brickcast
+}  // namespace brickcast::app

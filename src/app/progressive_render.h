@@ -19,9 +19,9 @@
 #include <memory>
 #include <string>
 
-namespace brickcast {
+namespace brickcast::app {
 
-struct Scene;
+
 
 struct OutOfCoreOptions {
     std::size_t gpuBudgetBytes = std::size_t(512) << 20;
@@ -58,7 +58,7 @@ public:
     bool started() const { return mSampler != nullptr; }
     const AdaptiveSampler& sampler() const { return *mSampler; }
     /// The renderer of the current volume (valid after begin()).
-    app::Backend backend() const { return mBackend; }
+    Backend backend() const { return mBackend; }
     /// What is rendered, for reports ("generator ...", "store PATH (...)").
     std::string volumeDescription() const;
     /// The in-core volume (null for stores rendered out of core, and before begin()).
@@ -76,7 +76,7 @@ private:
     SamplerOptions mOptions;
     bool mCpu;
     OutOfCoreOptions mOutOfCore;
-    app::Backend mBackend = app::Backend::Glsl;
+    Backend mBackend = Backend::Glsl;
     std::string mVolumeKey;
     RenderSettings mSettings;   ///< those the current driver was built for
     bool mHaveDriver = false;   ///< a driver (mGpu or mBricked) holds mSettings
@@ -90,4 +90,4 @@ private:
     std::unique_ptr<AdaptiveSampler> mSampler;
 };
 
-}  // namespace brickcast
+}  // namespace brickcast::app

@@ -34,7 +34,7 @@ TEST(Sampler, GlslRampSceneIsLinearAndStiffVolumesAreFinite)
     Camera cam = testing::orthoDownZ(0.8);
     CameraFrame frame = CameraFrame::make(cam, 64, 64);
     GpuRaycaster gpu(vol, tf, rs);
-    GpuPointEvaluator eval(gpu, frame);
+    app::GpuPointEvaluator eval(gpu, frame);
     AdaptiveSampler s(64, 64, samplerOptions(Estimator::Fem), eval);
     IterationStats st = s.step();
     EXPECT_LE(st.etaRel, 1e-5) << "float noise only";
@@ -43,7 +43,7 @@ TEST(Sampler, GlslRampSceneIsLinearAndStiffVolumesAreFinite)
     RenderVolume ct(generateVolume("ct-solid", {32, 32, 32}, ValueType::F32));
     TransferFunction stiff({{0.0, {0, 0, 0}, 0}, {0.5, {1e4, 5e3, 1e3}, 1e4}});
     GpuRaycaster g2(ct, stiff, rs);
-    GpuPointEvaluator e2(g2, CameraFrame::make(defaultCamera(), 48, 40));
+    app::GpuPointEvaluator e2(g2, CameraFrame::make(defaultCamera(), 48, 40));
     AdaptiveSampler s2(48, 40, samplerOptions(Estimator::Fem, 1e-3, 200, 8), e2);
     st = runToEnd(s2);
     EXPECT_TRUE(std::isfinite(st.eta));
@@ -60,7 +60,7 @@ TEST(Sampler, GlslPixelAccuracyEqualsTheFullImageFromTheSameKernel)
     CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 28);
     GpuRaycaster gpu(vol, tf, rs);
     auto full = gpu.castPoints(frame, pixelCentres(40, 28));
-    GpuPointEvaluator eval(gpu, frame);
+    app::GpuPointEvaluator eval(gpu, frame);
     AdaptiveSampler s(40, 28, samplerOptions(Estimator::Fem, 0.0, 30, 8), eval);
     runToEnd(s);
     for (std::size_t i = 0; i < full.size(); ++i) ASSERT_EQ(s.image()[i], full[i].color) << "pixel " << i;
@@ -77,7 +77,7 @@ TEST(ProgressiveRender, CameraChangeMidRefinementRestartsFromTheInitialGrid)
         scene.volume.dims = {24, 24, 24};
         scene.width = 48;
         scene.height = 32;
-        ProgressiveRender pr(samplerOptions(Estimator::Fem, 1e-4, 20, 8), cpu);
+        app::ProgressiveRender pr(samplerOptions(Estimator::Fem, 1e-4, 20, 8), cpu);
         pr.begin(scene, scene.camera);
         pr.step();
         pr.step();
@@ -94,7 +94,7 @@ TEST(ProgressiveRender, CameraChangeMidRefinementRestartsFromTheInitialGrid)
         for (const auto& c : pr.sampler().cells()) alive += c.alive ? 1 : 0;
         EXPECT_EQ(alive, std::size_t(6 * 4)) << "no stale cells: 48x32 at 8 px is 6x4 initial cells";
         // The image is the new view's: equal to a fresh sampler on the moved camera.
-        ProgressiveRender fresh(samplerOptions(Estimator::Fem, 1e-4, 20, 8), cpu);
+        app::ProgressiveRender fresh(samplerOptions(Estimator::Fem, 1e-4, 20, 8), cpu);
         fresh.begin(scene, moved);
         fresh.step();
         EXPECT_EQ(pr.sampler().image(), fresh.sampler().image());
@@ -109,7 +109,7 @@ TEST(ProgressiveRender, ABeginThatFailsLeavesNothingThatPointsAtTheOldDriver)
     scene.volume.dims = {16, 16, 16};
     scene.width = 24;
     scene.height = 16;
-    ProgressiveRender pr(samplerOptions(Estimator::Fem, 1e-4, 20, 8));
+    app::ProgressiveRender pr(samplerOptions(Estimator::Fem, 1e-4, 20, 8));
     pr.begin(scene, scene.camera);
     pr.step();
     Scene bad = scene;

@@ -437,7 +437,7 @@ TEST_F(OutOfCore, AnInterruptStopsTheRenderBetweenPassesAndLeavesItUsable)
 struct SamplerCase {
     Scene dense, bricked;
     SamplerOptions so;
-    OutOfCoreOptions budgets;
+    app::OutOfCoreOptions budgets;
     SamplerCase(const BrickStore& store, const TransferFunction& tf)
     {
         dense.volume.generator = "marschner-lobb";
@@ -463,7 +463,7 @@ TEST_F(OutOfCore, TheAdaptiveSamplerRunsOnStoresAndKeepsItsCachesAcrossRestarts)
     SamplerCase c(*store, TransferFunction({{0.0, {0, 0, 0}, 0}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}}));
     const Scene &dense = c.dense, &bricked = c.bricked;
     const SamplerOptions so = c.so;
-    ProgressiveRender a(so), b(so, false, c.budgets);
+    app::ProgressiveRender a(so), b(so, false, c.budgets);
     a.begin(dense, dense.camera);
     b.begin(bricked, bricked.camera);
     ASSERT_NE(b.outOfCore(), nullptr);
@@ -499,7 +499,7 @@ TEST_F(OutOfCore, TheStreamingSamplerShowsCoarserLevelsFirstAndEndsOnTheExactIma
     const Scene &dense = c.dense, &bricked = c.bricked;
     const SamplerOptions so = c.so;
     c.budgets.streaming = true;
-    ProgressiveRender a(so), b(so, false, c.budgets);
+    app::ProgressiveRender a(so), b(so, false, c.budgets);
     a.begin(dense, dense.camera);
     b.begin(bricked, bricked.camera);
     ASSERT_NE(b.streaming(), nullptr);
@@ -509,7 +509,7 @@ TEST_F(OutOfCore, TheStreamingSamplerShowsCoarserLevelsFirstAndEndsOnTheExactIma
     ASSERT_TRUE(b.sampler().provisional());
     RenderVolume coarsest(readStoreLevel(*store, top));
     GpuRaycaster gpu(coarsest, dense.transferFunction, dense.settings);
-    GpuPointEvaluator coarseEval(gpu, CameraFrame::make(dense.camera, 32, 32));
+    app::GpuPointEvaluator coarseEval(gpu, CameraFrame::make(dense.camera, 32, 32));
     AdaptiveSampler coarse(32, 32, so, coarseEval);
     coarse.step();
     double d = 0;

@@ -78,7 +78,7 @@ void Hud::counters(const ViewState& v, double frameSeconds, double drawSeconds) 
         ImGui::Text("requested %llu  loaded %llu  evicted %llu",
                     (unsigned long long)o.bricksRequested, (unsigned long long)o.bricksLoaded,
                     (unsigned long long)o.bricksEvicted);
-        if (const StreamingPointEvaluator* se = v.render->streaming(); se && se->queuedBricks())
+        if (const app::StreamingPointEvaluator* se = v.render->streaming(); se && se->queuedBricks())
             ImGui::Text("streaming: %zu bricks queued%s", se->queuedBricks(),
                         smp.provisional() ? ", coarser levels shown" : "");
         ImGui::Text("budgets: GPU %zu MiB, host %zu MiB", v.budgets.gpuBudgetBytes >> 20,

@@ -29,8 +29,8 @@ struct ViewState {
     Scene scene;
     Camera home;  ///< the camera R returns to
     SamplerOptions sampler;
-    OutOfCoreOptions budgets;
-    std::unique_ptr<ProgressiveRender> render;  ///< made in the window's context (Viewer)
+    app::OutOfCoreOptions budgets;
+    std::unique_ptr<app::ProgressiveRender> render;  ///< made in the window's context (Viewer)
     bool dirty = true;    ///< changed since the last restart: restart before the next iteration
     int screenshots = 0;  ///< shots the S key took (view_NNNN)
     std::string screenshotPending;  ///< prefix of the shot the next frame takes after it drew

@@ -29,7 +29,7 @@ Viewer::Viewer(ViewState state, const std::string& title, bool debugGl)
 
 Viewer::RendererInContext::RendererInContext(ViewState& state) : mState(state)
 {
-    mState.render = std::make_unique<ProgressiveRender>(mState.sampler, false, mState.budgets);
+    mState.render = std::make_unique<app::ProgressiveRender>(mState.sampler, false, mState.budgets);
 }
 
 std::unique_ptr<gl::WindowContext> Viewer::openWindow(const ViewState& state,
