@@ -74,8 +74,8 @@ openvdb::GridBase::Ptr BrickMaker::make(BrickRecord& rec, std::vector<float>& v)
         }
     } else if (mOpt.quantize > 0) {
         if ((hi - lo) / step > 2147483000.0)
-            throw ValueError("--quantize " + numberText(mOpt.quantize) + ": too fine for brick " +
-                             brickName(rec) + " whose values span " + numberText(hi - lo));
+            throw OptionError("quantize", numberText(mOpt.quantize) + " is too fine for brick " +
+                                              brickName(rec) + " whose values span " + numberText(hi - lo));
         q.resize(v.size());
         for (std::size_t i = 0; i < v.size(); ++i) {
             float x = v[i];
