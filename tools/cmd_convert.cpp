@@ -108,7 +108,10 @@ app::ConvertJobOptions jobOptions(const ConvertFlags& f)
     if (given(f.channelOpt)) o.planes.channel = f.channel;
     if (given(f.frameOpt)) o.planes.frame = f.frame;
     if (f.spacing.size() == 3) o.spacing = {f.spacing[0], f.spacing[1], f.spacing[2]};
-    o.optionName = [](const std::string& field) { return flagFor("convert", field); };
+    o.optionName = [](const std::string& field) {
+        const std::string flag = flagFor("convert", field);
+        return flag.empty() ? field : flag;
+    };
     o.onSourceWarning = [](const SourceWarning& w) {
         std::fprintf(stderr, "brickcast convert: warning: %s\n", w.text.c_str());
     };

@@ -47,10 +47,21 @@ const FlagTable& convertFlags()
     return t;
 }
 
+/// The harness's values come from its suite file: the keys that set them.
+const FlagTable& benchKeys()
+{
+    static const FlagTable t = {
+        {"gpu_budget", "gpu_budget_mib"},
+        {"host_budget", "host_budget_mib"},
+    };
+    return t;
+}
+
 const FlagTable* tableOf(const std::string& command)
 {
     if (command == "render" || command == "demo" || command == "view") return &renderFlags();
     if (command == "convert") return &convertFlags();
+    if (command == "bench") return &benchKeys();
     return nullptr;
 }
 }  // namespace

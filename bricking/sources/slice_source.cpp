@@ -226,7 +226,7 @@ std::unique_ptr<SliceSource> openSourceFile(const std::string& path, const std::
         case SourceKind::TiffFolder:
             return openTiffSource(path, planes);
         case SourceKind::Vdb:
-            if (grid.empty()) throw OptionError("grid", path + ": an OpenVDB source needs the name of the grid to read");
+            if (grid.empty()) throw ValueError(path + ": an OpenVDB source needs the name of the grid to read");
             return openVdbSource(path, grid);
         case SourceKind::Raw:
             break;

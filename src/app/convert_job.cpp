@@ -100,6 +100,8 @@ void refuseUnused(const std::vector<std::string>& names, const std::string& what
 ConvertOptions storeOptions(const ConvertJobOptions& o)
 {
     ConvertOptions opt = o.store;
+    if (opt.half && o.quantize)
+        throw ValueError(nameOf(o, "half") + " and " + nameOf(o, "quantize") + " exclude each other");
     if (o.quantize) {
         opt.quantize = *o.quantize;
         if (!(opt.quantize > 0))
@@ -147,8 +149,6 @@ std::unique_ptr<SliceSource> openFile(const ConvertJobOptions& o, const GivenOpt
         refuseUnused(given.raw, "raw files only; " + input + " is " + sourceKindText(kind) +
                                     ", which gives its own size, type and layout");
     if (kind != SourceKind::Vdb) refuseUnused(given.grid, ".vdb sources only");
-    if (kind == SourceKind::Vdb && (!o.grid || o.grid->empty()))
-        throw ValueError(input + ": an OpenVDB source needs " + nameOf(o, "grid") + " NAME");
     // Of a folder's slices, --channel chooses a sample of pixels of several (RGB).
     if (kind == SourceKind::TiffFolder)
         refuseUnused(given.seriesOrFrame,
@@ -159,6 +159,8 @@ std::unique_ptr<SliceSource> openFile(const ConvertJobOptions& o, const GivenOpt
     else if (!choosesVolumes(kind))
         refuseUnused(given.planes, std::string("TIFF, NIfTI and NRRD files only; ") + input +
                                        " is " + sourceKindText(kind));
+    if (kind == SourceKind::Vdb && (!o.grid || o.grid->empty()))
+        throw ValueError(input + ": an OpenVDB source needs " + nameOf(o, "grid") + " NAME");
     std::unique_ptr<SliceSource> source = openSourceFile(input, o.grid.value_or(""), o.planes);
     return source ? std::move(source) : openRaw(o);
 }
@@ -175,7 +177,12 @@ std::unique_ptr<SliceSource> openSource(const ConvertJobOptions& o)
                                     " (its text gives size and type)");
         refuseUnused(given.grid, ".vdb sources only");
         refuseUnused(given.planes, "TIFF, NIfTI and NRRD files only");
-        source = openGeneratorSource(o.generate);
+        try {
+            source = openGeneratorSource(o.generate);
+        } catch (const OptionError& e) {
+            // "generate: SPEC: expected ..." as the caller names the option.
+            throw ValueError(nameOf(o, e.field()) + " " + e.detail());
+        }
     } else {
         source = openFile(o, given);
     }

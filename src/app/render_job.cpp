@@ -212,8 +212,8 @@ FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const Rend
                          nlohmann::json& seconds)
 {
     FullRender out;
-    auto ctx = makeContext(opt, seconds, out.glInfo);
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
+    auto ctx = makeContext(opt, seconds, out.glInfo);
     BrickedRaycaster br(store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
                         opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20);
     br.setTolerateMissing(opt.tolerateMissing);

@@ -79,6 +79,7 @@ public:
     /// (naming it) or an effect the out-of-core path does not support; GlError.
     BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings, Lod lod,
                      std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes, KernelCache* kernels = nullptr);
+    /// Neither copied nor moved: mProgram may point into mOwnKernels.
     BrickedRaycaster(const BrickedRaycaster&) = delete;
     BrickedRaycaster& operator=(const BrickedRaycaster&) = delete;
 

@@ -22,7 +22,7 @@
 namespace brickcast {
 
 struct GpuTimings {
-    double compileSeconds = 0;  ///< shader variant compile + link (0 when the kernel cache had it)
+    double compileSeconds = 0;  ///< shader variant compile + link (a look-up when the kernel cache had it)
     double uploadSeconds = 0;   ///< volume texture and transfer function
 };
 
@@ -33,6 +33,7 @@ public:
     /// file and line), ValueError for invalid settings.
     GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
                  const RenderSettings& settings, KernelCache* kernels = nullptr);
+    /// Neither copied nor moved: mProgram may point into mOwnKernels.
     GpuRaycaster(const GpuRaycaster&) = delete;
     GpuRaycaster& operator=(const GpuRaycaster&) = delete;
 

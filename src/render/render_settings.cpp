@@ -104,8 +104,9 @@ bool RenderSettings::operator==(const RenderSettings& o) const
 {
     const IntegratorSettings& a = integrator;
     const IntegratorSettings& b = o.integrator;
-    return std::tie(a.kind, a.step, a.tolerance, a.hMin, a.hMax, a.termination, a.maxSteps) ==
-               std::tie(b.kind, b.step, b.tolerance, b.hMin, b.hMax, b.termination, b.maxSteps) &&
+    const bool doubling = a.kind == IntegratorKind::StepDoubling;
+    return std::tie(a.kind, a.step, a.termination, a.maxSteps) == std::tie(b.kind, b.step, b.termination, b.maxSteps) &&
+           (!doubling || std::tie(a.tolerance, a.hMin, a.hMax) == std::tie(b.tolerance, b.hMin, b.hMax)) &&
            effects == o.effects &&
            std::tie(shading.ambient, shading.diffuse, shading.specular, shading.shininess,
                     shading.gradientReference) == std::tie(o.shading.ambient, o.shading.diffuse, o.shading.specular,

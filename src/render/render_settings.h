@@ -74,7 +74,9 @@ struct RenderSettings {
     std::array<double, 3> background{0, 0, 0};
 
     void validate() const;
-    /// Every field equal (ShaderVariant::of gives the kernel these settings need).
+    /// Equal where rays could tell them apart: every field, but the step-doubling ones (tolerance,
+    /// h_min, h_max) only under step doubling, as scene files write them. (ShaderVariant::of
+    /// gives the kernel these settings need.)
     bool operator==(const RenderSettings& o) const;
     bool operator!=(const RenderSettings& o) const { return !(*this == o); }
 };

@@ -4,6 +4,8 @@
 #include "render/shader_variant.h"
 
 #include "core/error.h"
+#include "render/bricked_raycaster.h"
+#include "render/gpu_raycaster.h"
 #include "render/kernel_cache.h"
 #include "testing/gl_fixture.h"
 
@@ -11,6 +13,7 @@
 
 #include <algorithm>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace brickcast {
@@ -36,6 +39,14 @@ TEST(ShaderVariant, KeysNameEveryChoiceAndInvalidCombinationsAreRefused)
     t.background = {0.5, 0.5, 0.5};
     EXPECT_EQ(ShaderVariant::of(t, VolumeAccess::Bricked), v);
     EXPECT_NE(t, s);
+    // Step-doubling fields a fixed-step integrator never reads do not tell settings apart.
+    RenderSettings f1, f2;
+    f2.integrator.tolerance = 0.5;
+    EXPECT_EQ(f1, f2);
+    f1.integrator.kind = f2.integrator.kind = IntegratorKind::StepDoubling;
+    EXPECT_NE(f1, f2);
+    static_assert(!std::is_move_constructible_v<GpuRaycaster> && !std::is_move_constructible_v<BrickedRaycaster>,
+                  "drivers may point into their own kernel cache");
     EXPECT_NE(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Normalized),
               ShaderVariant::of(s, VolumeAccess::Texture));
     try {

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/interrupt.h"
+#include "tools/option_flags.h"
 #include "gl/glfw_context.h"
 
 #define GLFW_INCLUDE_NONE
@@ -217,6 +218,8 @@ bool ScriptPlayer::setOption(ScriptLine& line)
             else
                 o.tolerance = std::stod(arg);
             mState.setSampler(o);
+        } catch (const OptionError& e) {
+            line.fail(optionMessage("view", e));
         } catch (const std::exception& e) {
             line.fail(e.what());
         }
