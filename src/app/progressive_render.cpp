@@ -49,20 +49,18 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         if (outOfCore) mStore = BrickStore::open(scene.volume.store);
         else mVolume = std::make_unique<RenderVolume>(scene.volume.load());
         mVolumeKey = key;
-        mHaveDriver = false;
     }
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
     // The GPU drivers are kept while only the camera or the transfer function changes (the
     // out-of-core one keeps its brick caches warm); new settings build a new driver, whose kernel
     // comes from mKernels when its variant was compiled before.
-    const bool sameDriver = mHaveDriver && scene.settings == mSettings;
+    const bool sameSettings = scene.settings == mSettings;
     if (mCpu) {
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
     } else if (outOfCore) {
-        if (!mBricked || !sameDriver) {
+        if (!mBricked || !sameSettings) {
             mBricked.reset();
-            mHaveDriver = false;
             mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
                                                           parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
                                                           mOutOfCore.hostBudgetBytes, &mKernels);
@@ -75,19 +73,15 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     } else {
         // The volume texture and the kernel stay while only the camera or the transfer function
         // change (every frame of a camera drag restarts the sampler).
-        if (!mGpu || !sameDriver) {
+        if (!mGpu || !sameSettings) {
             mGpu.reset();
-            mHaveDriver = false;
             mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings, &mKernels);
         } else {
             mGpu->setTransferFunction(scene.transferFunction);
         }
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
     }
-    if (!mCpu) {
-        mSettings = scene.settings;
-        mHaveDriver = true;
-    }
+    mSettings = scene.settings;
     // The same size keeps the sampler's buffers (a camera drag restarts it every frame).
     if (mSampler && mSampler->width() == scene.width && mSampler->height() == scene.height) mSampler->restart(mEval.get());
     else mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);

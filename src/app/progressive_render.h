@@ -78,8 +78,7 @@ private:
     OutOfCoreOptions mOutOfCore;
     Backend mBackend = Backend::Glsl;
     std::string mVolumeKey;
-    RenderSettings mSettings;   ///< those the current driver was built for
-    bool mHaveDriver = false;   ///< a driver (mGpu or mBricked) holds mSettings
+    RenderSettings mSettings;   ///< those the current GPU driver (mGpu or mBricked) was built for
     KernelCache mKernels;       ///< outlives the drivers below: they use its programs
     std::unique_ptr<RenderVolume> mVolume;
     std::unique_ptr<BrickStore> mStore;

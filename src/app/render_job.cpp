@@ -171,15 +171,6 @@ struct FullRender {
     nlohmann::json outOfCore = nullptr, preview = nullptr, glInfo = nullptr;
 };
 
-std::vector<glm::dvec2> pixelCentresD(int width, int height)
-{
-    std::vector<glm::dvec2> pts;
-    pts.reserve(std::size_t(width) * std::size_t(height));
-    for (int y = 0; y < height; ++y)
-        for (int x = 0; x < width; ++x) pts.emplace_back(x + 0.5, y + 0.5);
-    return pts;
-}
-
 /// The preview pass of --preview: coarser resident levels stand in for missing bricks.
 nlohmann::json castPreview(BrickedRaycaster& br, const CameraFrame& frame, const std::vector<glm::vec2>& pts,
                            const Scene& scene, const RenderOptions& opt)
@@ -243,7 +234,9 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
     FullRender out;
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
     if (backend == Backend::CpuReference) {
-        std::vector<glm::dvec2> pts = pixelCentresD(scene.width, scene.height);
+        // Pixel centres are exact in float at every image size a scene allows.
+        const std::vector<glm::vec2> centres = pixelCentres(scene.width, scene.height);
+        const std::vector<glm::dvec2> pts(centres.begin(), centres.end());
         auto t0 = Clock::now();
         CpuRaycaster cpu(dense, scene.transferFunction, scene.settings);
         out.rays = cpu.castPoints(frame, pts);
