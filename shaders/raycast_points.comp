@@ -10,8 +10,17 @@
 //   BC_TEXEL_NORMALIZED     in-core integer textures: trilinear from texel fetches (float weights)
 //
 // A volume access provides these hooks (volume_texture.glsl, volume_bricked.glsl):
-//   float volumeValue(vec3 p)    the value at world position p
+//   float volumeValue(vec3 p)    the value at world position p (general: any p, any time)
+//   bool fastReady(float t)      the integration sample at t, and its gradient, can be read with
+//                                volumeValueFast (inside the current brick, after a general step)
+//   float volumeValueFast(vec3 p)   the value at p, read from the current brick
+//   float volumeValueFastNear(vec3 p, int face)   (shading) a gradient lookup of a fast sample
+//                                towards face (-x, +x, -y, +y, -z, +z): the brick beyond it or this
 //   vec3 gradientStep()          central-difference spacing (with shading or iso-surface)
+//   float emptyUntil(float t, out float value)
+//                                where the empty space (transparent under the transfer function)
+//                                holding the integration sample at t ends along the ray, t when
+//                                it is not in empty space; value: what samples there read
 //   void beginSample(float t)    before each sample at ray parameter t (the level to read)
 //   bool stepReady(float ta, float tb, float tc, bool withMid, float h)
 //                                true when every sample of the next step (ta, tb and, withMid, tc;
@@ -21,7 +30,11 @@
 //   bool resuming()              this pass resumes suspended rays
 //   void loadState(uint i)       restores ray i's saved state (resuming passes)
 //   void suspend(uint i)         saves ray i's state for a later pass
-// A ray that suspends resumes exactly where it stopped, so no sample is taken twice.
+// A ray that suspends resumes exactly where it stopped, so no sample is taken twice. Integration
+// samples in empty space are skipped without reading them, all but the last before the data (so
+// the sample an iso-surface crossing is tested against holds a value read from the volume); the
+// image is the same bit for bit, since a transparent segment changes neither colour nor
+// transmittance. Skipped samples count as steps, not as samples or lookups.
 // The CPU reference (src/render/cpu_raycaster.cpp) follows the same steps in double precision.
 
 layout(local_size_x = 64) in;
@@ -58,6 +71,7 @@ bool gHavePrev = false, gCacheValid = false;
 vec3 at(float t) { return gOrigin + t * gDir; }
 
 #include "common_trilinear.glsl"
+#include "common_blocks.glsl"
 #if defined(BC_VOLUME_BRICKED)
 #include "volume_bricked.glsl"
 #elif defined(BC_VOLUME_TEXTURE)
@@ -72,45 +86,19 @@ float lookup(vec3 p)
     return volumeValue(p);
 }
 
-#if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
-/// Central-difference gradient at @p p: xyz the unit direction, w the magnitude (0 where flat,
-/// possibly +inf). Half differences and a max-component scale keep huge values from overflowing.
-vec4 gradient(vec3 p)
+float lookupFast(vec3 p)
 {
-    vec3 h = gradientStep();
-    vec3 d = 0.5 * vec3(lookup(p + vec3(h.x, 0, 0)), lookup(p + vec3(0, h.y, 0)), lookup(p + vec3(0, 0, h.z)))
-           - 0.5 * vec3(lookup(p - vec3(h.x, 0, 0)), lookup(p - vec3(0, h.y, 0)), lookup(p - vec3(0, 0, h.z)));
-    float m = max(abs(d.x), max(abs(d.y), abs(d.z)));
-    if (!(m > 0.0)) return vec4(0.0);
-    vec3 g = (d / m) / h;
-    float len = length(g);
-    return vec4(g / len, m * len);
+    ++gLookups;
+    return volumeValueFast(p);
 }
-#endif
 
-Sample take(float t)
+#if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
+float lookupFastNear(vec3 p, int face)
 {
-    ++gSamples;
-    beginSample(t);
-    Sample s;
-    s.t = t;
-    s.value = lookup(at(t));
-    s.ea = evaluateTf(s.value);
-#ifdef BC_EFFECT_SHADING
-    if (s.ea.a > 0.0) {
-        vec4 g = gradient(at(t));
-        if (g.w > 0.0) {
-            // Shading strength grows with |g| (see docs/rendering.md): where the field is flat the
-            // normal is noise, so the sample stays unshaded.
-            float c = abs(dot(g.xyz, gDir));
-            float k = 1.0 / (1.0 + P.termination.z / g.w);
-            vec3 lit = s.ea.rgb * (P.shading.x + P.shading.y * c) + P.shading.z * pow(c, P.shading.w) * s.ea.a;
-            s.ea.rgb = mix(s.ea.rgb, lit, k);
-        }
-    }
-#endif
-    return s;
+    ++gLookups;
+    return volumeValueFastNear(p, face);
 }
+#endif
 
 void composite(vec4 seg)
 {
@@ -129,7 +117,39 @@ bool terminated()
 
 #ifdef BC_EFFECT_ISO_SURFACE
 bool crossesIso(float a, float b) { return (a < P.termination.y) != (b < P.termination.y); }
+#endif
 
+// What one integrator step found: go on, the ray is finished, or an iso-surface crossing lies
+// between gIsoLo and gIsoHi (bisected outside the step, where every lookup may be general).
+const uint BC_GO_ON = 0u, BC_DONE = 1u, BC_CROSSING = 2u;
+Sample gIsoLo, gIsoHi;
+
+// Each step exists twice: with general lookups, and with fast lookups that read only the current
+// brick (valid while fastReady() holds). A step taken inside the brick costs what an in-core step
+// costs; the bookkeeping stays outside the inner loops.
+#define BC_LOOKUP lookup
+#define BC_LOOKUP_NEAR(p, face) lookup(p)
+#define BC_GRADIENT gradient
+#define BC_TAKE take
+#define BC_FIXED_STEP fixedStep
+#define BC_DOUBLING_STEP doublingStep
+#include "integrate_step.glsl"
+#undef BC_LOOKUP
+#undef BC_LOOKUP_NEAR
+#undef BC_GRADIENT
+#undef BC_TAKE
+#undef BC_FIXED_STEP
+#undef BC_DOUBLING_STEP
+#define BC_LOOKUP lookupFast
+#define BC_LOOKUP_NEAR(p, face) lookupFastNear(p, face)
+#define BC_GRADIENT gradientFast
+#define BC_TAKE takeFast
+#define BC_FIXED_STEP fixedStepFast
+#define BC_DOUBLING_STEP doublingStepFast
+#define BC_FAST_LOOKUPS
+#include "integrate_step.glsl"
+
+#ifdef BC_EFFECT_ISO_SURFACE
 void hitIso(Sample lo, Sample hi)
 {
     float iso = P.termination.y;
@@ -148,14 +168,10 @@ void hitIso(Sample lo, Sample hi)
     gT = 0.0;
     gFlags |= BC_FLAG_HIT_ISO;
 }
-#endif
 
-// Each integrator returns true when the ray is finished and false when it suspended (stepReady()
-// found data of the next step missing; nothing of that step was taken; or an iso-surface crossing
-// was found and the data around it is missing: the ray keeps the bracketing samples in gPrev and
-// gCached and resumes with the bisection).
-#ifdef BC_EFFECT_ISO_SURFACE
-/// Bisects and shades the crossing between lo and hi; false when the ray must first wait.
+/// Bisects and shades the crossing between lo and hi; false when the ray must first wait (the data
+/// around the crossing is missing: the ray keeps the bracketing samples in gPrev and gCached and
+/// resumes with the bisection).
 bool finishIso(Sample lo, Sample hi)
 {
     if (!isoReady(lo.t, hi.t)) {
@@ -170,8 +186,51 @@ bool finishIso(Sample lo, Sample hi)
 }
 #endif
 
+/// Where a step's result leaves the ray: true when finished, false when suspended.
+bool settle(uint r)
+{
+#ifdef BC_EFFECT_ISO_SURFACE
+    if (r == BC_CROSSING) return finishIso(gIsoLo, gIsoHi);
+#endif
+    return true;
+}
+
+// Each integrator returns true when the ray is finished and false when it suspended (stepReady()
+// found data of the next step missing, and nothing of that step was taken; or finishIso() waits).
+// A step begins with emptyUntil() and the general checks; the steps after it that stay inside the
+// current brick (fastReady()) follow in an inner loop.
 #ifdef BC_INTEGRATOR_FIXED
 void startIntegrator() { gSegment = 0u; }
+
+/// The midpoint of segment k of n (spacing h; the last ends at gTFar).
+float midpoint(uint k, uint n, float h)
+{
+    float t0 = gTNear + float(k) * h;
+    float t1 = k + 1u == n ? gTFar : min(t0 + h, gTFar);
+    return 0.5 * (t0 + t1);
+}
+
+/// Skips the segments from gSegment on whose midpoints lie in the empty space that the sample
+/// at tm begins, all but the last of them; true when it skipped any.
+bool skipEmpty(uint n, float h, float tm)
+{
+    float value;
+    float te = emptyUntil(tm, value);
+    if (!(te > tm)) return false;
+#ifdef BC_EFFECT_ISO_SURFACE
+    if (gHavePrev && crossesIso(gPrev.value, value)) return false;  // a crossing before this space
+#endif
+    // The last midpoint before te: an estimate, corrected both ways.
+    uint last = uint(clamp(floor((te - gTNear) / h - 0.5), float(gSegment), float(n - 1u)));
+    while (last > gSegment && !(midpoint(last, n, h) < te)) --last;
+    while (last + 1u < n && midpoint(last + 1u, n, h) < te) ++last;
+    if (last == gSegment) return false;
+    gSteps += last - gSegment;
+    gPrev = Sample(midpoint(last - 1u, n, h), value, vec4(0.0));
+    gHavePrev = true;
+    gSegment = last;
+    return true;
+}
 
 bool integrate()
 {
@@ -180,20 +239,12 @@ bool integrate()
     uint n = uint(min(count, float(P.counts.z)));
     if (count > float(n)) gFlags |= BC_FLAG_STEP_CAP;
     while (gSegment < n) {
-        float t0 = gTNear + float(gSegment) * h;
-        float t1 = gSegment + 1u == n ? gTFar : min(t0 + h, gTFar);
-        float tm = 0.5 * (t0 + t1);
+        float tm = midpoint(gSegment, n, h);
+        if (skipEmpty(n, h, tm)) continue;
         if (!stepReady(tm, tm, tm, false, h)) return false;
-        ++gSteps;
-        ++gSegment;
-        Sample s = take(tm);
-#ifdef BC_EFFECT_ISO_SURFACE
-        if (gHavePrev && crossesIso(gPrev.value, s.value)) return finishIso(gPrev, s);
-#endif
-        composite(segment(s.ea, t1 - t0));
-        gPrev = s;
-        gHavePrev = true;
-        if (terminated()) return true;
+        uint r = fixedStep(n, h);
+        while (r == BC_GO_ON && gSegment < n && fastReady(midpoint(gSegment, n, h))) r = fixedStepFast(n, h);
+        if (r != BC_GO_ON) return settle(r);
     }
     return true;
 }
@@ -206,50 +257,61 @@ void startIntegrator()
     gStep = clamp(P.integrator.x, P.integrator.z, P.integrator.w);
 }
 
+/// The next step's length: gStep, cut at the ray's end.
+float stepLength() { return min(gStep, gTFar - gPos); }
+
+/// Accepts, without sampling, the steps from gPos on whose samples, and the next step's first,
+/// lie in the empty space that the step's first sample begins (as every transparent step is
+/// accepted, doubling the step up to h_max); true when it skipped any.
+bool skipEmpty(float hMax)
+{
+    float t = gPos, h = gStep;
+    float value;
+    float te = emptyUntil(t + 0.25 * stepLength(), value);
+    if (gCacheValid || !(te > t + 0.25 * stepLength())) return false;
+#ifdef BC_EFFECT_ISO_SURFACE
+    if (gHavePrev && crossesIso(gPrev.value, value)) return false;  // a crossing before this space
+#endif
+    float lastSample = t;
+    while (gSteps < uint(P.counts.z)) {
+        float next = min(2.0 * h, hMax);
+        if (h >= gTFar - t || !(t + 0.75 * h < te) || !(t + h + 0.25 * next < te)) break;
+        ++gSteps;
+        lastSample = t + 0.75 * h;
+        t = t + h;
+        h = next;
+    }
+    if (t == gPos) return false;
+    gPos = t;
+    gStep = h;
+    gPrev = Sample(lastSample, value, vec4(0.0));
+    gHavePrev = true;
+    return true;
+}
+
+/// True when the next step's samples can all be read with fast lookups (the midpoint lies
+/// between the other two, in the same brick).
+bool stepFastReady()
+{
+    float h = stepLength();
+    return fastReady(gPos + 0.25 * h) && fastReady(gPos + 0.75 * h);
+}
+
 bool integrate()
 {
     float tol = P.integrator.y, hMin = P.integrator.z, hMax = P.integrator.w;
+    uint cap = uint(P.counts.z);
     while (gPos < gTFar) {
-        if (gSteps >= uint(P.counts.z)) {
+        if (gSteps >= cap) {
             gFlags |= BC_FLAG_STEP_CAP;
             return true;
         }
-        float t = gPos;
-        float h = gStep;
-        bool last = h >= gTFar - t;
-        if (last) h = gTFar - t;
-        if (!stepReady(t + 0.25 * h, t + 0.75 * h, t + 0.5 * h, !gCacheValid, 0.5 * h)) return false;
-        ++gSteps;
-        Sample m = gCacheValid ? gCached : take(t + 0.5 * h);
-        Sample a = take(t + 0.25 * h);
-        Sample b = take(t + 0.75 * h);
-        vec4 one = segment(m.ea, h);
-        vec4 sa = segment(a.ea, 0.5 * h), sb = segment(b.ea, 0.5 * h);
-        vec4 two = vec4(sa.rgb + sa.a * sb.rgb, sa.a * sb.a);
-        vec4 d = one - two;
-        float err = gT * sqrt(dot(d, d));
-        if (err <= tol || h <= hMin) {
-#ifdef BC_EFFECT_ISO_SURFACE
-            if (gHavePrev && crossesIso(gPrev.value, a.value)) return finishIso(gPrev, a);
-            if (crossesIso(a.value, b.value)) {
-                composite(sa);
-                return finishIso(a, b);
-            }
-#endif
-            composite(sa);
-            composite(sb);
-            gPrev = b;
-            gHavePrev = true;
-            gPos = last ? gTFar : t + h;
-            gStep = min(2.0 * h, hMax);
-            gCacheValid = false;
-            if (terminated()) return true;
-        } else {
-            float halved = max(0.5 * h, hMin);
-            gCacheValid = halved == 0.5 * h;
-            gCached = a;
-            gStep = halved;
-        }
+        if (skipEmpty(hMax)) continue;
+        float h = stepLength();
+        if (!stepReady(gPos + 0.25 * h, gPos + 0.75 * h, gPos + 0.5 * h, !gCacheValid, 0.5 * h)) return false;
+        uint r = doublingStep(tol, hMin, hMax);
+        while (r == BC_GO_ON && gPos < gTFar && gSteps < cap && stepFastReady()) r = doublingStepFast(tol, hMin, hMax);
+        if (r != BC_GO_ON) return settle(r);
     }
     return true;
 }

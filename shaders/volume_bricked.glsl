@@ -8,8 +8,16 @@
 // BC_PAGE_EMPTY set when the transfer function makes the brick fully transparent, so integration
 // samples there need no data, and BC_PAGE_FAILED when it could not be read (--tolerate-missing).
 // In a preview pass (BP.lod.z = 1) rays never suspend: a missing brick is replaced by the finest
-// coarser level that is resident, and the brick is noted in requested[] for the host. Trilinear reconstruction inside a slot uses the same weights as the
-// in-core path (the fraction of tc * N - 1/2), so the image equals the in-core one.
+// coarser level that is resident, and the brick is noted in requested[] for the host. Trilinear
+// reconstruction inside a slot uses the same weights as the in-core path (the fraction of
+// tc * N - 1/2), so the image equals the in-core one.
+//
+// The bookkeeping is paid per brick a ray enters, not per sample: the brick of the ray's last
+// general step is kept (its page entry, slot and the box of coordinates it owns). Once a step has
+// found every brick it reads resident, the steps after it whose lookups (with shading, the
+// gradient's too) fall in that brick's slot run in the kernel's inner loop with fastReady() and
+// volumeValueFast(): no page table, no needs, the in-core sample loop on the slot's coordinates.
+// Empty bricks are skipped to where the ray leaves them (emptyUntil()).
 
 layout(std140, binding = 2) uniform BrickBlock { BrickParams BP; };
 layout(std430, binding = 4) readonly buffer PageBlock { uint pages[]; };
@@ -25,6 +33,24 @@ layout(binding = 2) uniform sampler3D uAtlas;
 layout(location = 2) uniform uint uResume;
 
 int gLevel = 0;
+// The brick of the ray's last integration sample (gBrickLevel -1: none yet).
+int gBrickLevel = -1;
+vec3 gBrickLo = vec3(BC_FAR), gBrickHi = vec3(-BC_FAR);  // the level coordinates it owns
+vec3 gFastLo = vec3(BC_FAR), gFastHi = vec3(-BC_FAR);    // where fast steps may sample in it
+uint gBrickRec = 0u, gBrickPage = 0u;
+ivec3 gBrickOrigin = ivec3(0);   // the atlas texel of its slot's first voxel
+vec3 gBrickOffset = vec3(0.0);   // level coordinate - slot-local coordinate
+bool gBrickReady = false;        // a general step found it, and every brick it read, resident
+vec3 gUScale = vec3(0.0), gUBias = vec3(0.0), gULast = vec3(0.0);  // world position -> its level coordinate
+vec3 gAtlasScale = vec3(0.0), gAtlasBias = vec3(0.0);  // level coordinate -> atlas texture coordinate
+float gBrickConstant = 0.0;      // a constant brick's one value, NaN for one with a slot
+#ifdef BC_EFFECT_SHADING
+// Its six face neighbours (-x, +x, -y, +y, -z, +z), read by gradient lookups beyond its faces.
+bool gFaceUsable[6];             // in the grid and resident with data
+ivec3 gFaceOrigin[6];
+vec3 gFaceOffset[6], gFaceBias[6];
+float gFaceValue[6];             // a constant neighbour's value, NaN for one with a slot
+#endif
 uint gNeeds[BC_MAX_NEEDS];
 uint gNeedCount = 0u;  // bricks noted; the first gRequired are the ones the next step reads
 uint gRequired = 0u;
@@ -62,25 +88,177 @@ void noteLevel(int L)
 vec3 gradientStep() { return P.voxelWorld.xyz * float(1 << gLevel); }
 #endif
 
-/// Level-L voxel coordinates of world position p (voxel centres at integers) and its brick record.
-uint brickOf(vec3 p, int L, out vec3 u, out ivec3 b)
+/// Level-L voxel coordinates of world position p, clamped to the outermost voxel centres:
+/// trilinear there equals clamp-to-edge texturing (gradient lookups reach a voxel beyond the box).
+vec3 levelCoord(vec3 p, int L) { return voxelCoord(p, BP.levelScale[L].xyz, vec3(BP.levelDims[L].xyz - 1)); }
+
+/// The record of the level-L brick that owns coordinate u, and its brick position b.
+uint recordOf(vec3 u, int L, out ivec3 b)
 {
-    vec3 tc = (p - P.boxMin.xyz) / gBoxSize;
-    ivec3 n = BP.levelDims[L].xyz;
-    // Clamped to the outermost voxel centres: trilinear there equals clamp-to-edge texturing
-    // (gradient lookups reach a voxel beyond the box).
-    u = clamp(tc * BP.levelScale[L].xyz - 0.5, vec3(0.0), vec3(n - 1));
-    ivec3 vox = clamp(ivec3(floor(u + 0.5)), ivec3(0), n - 1);
-    b = vox >> BP.levelBricks[0].w;  // B is a power of two (integer division is slow on SIMD CPUs)
+    b = ownerBlock(u, BP.levelDims[L].xyz, BP.levelBricks[0].w);  // B is a power of two
     ivec3 nb = BP.levelBricks[L].xyz;
     return uint(BP.levelDims[L].w) + uint(b.x + nb.x * (b.y + nb.y * b.z));
 }
 
+/// Level-L voxel coordinates of world position p and its brick record.
+uint brickOf(vec3 p, int L, out vec3 u, out ivec3 b)
+{
+    u = levelCoord(p, L);
+    return recordOf(u, L, b);
+}
+
+bool hasSlot(uint page)
+{
+    uint slot = page & BC_PAGE_SLOT_MASK;
+    return slot != 0u && slot != BC_PAGE_CONSTANT;
+}
+
+/// The value at slot-local coordinate local of the slot whose first voxel is atlas texel origin.
+float slotValue(ivec3 origin, vec3 local)
+{
+    vec3 f = floor(local);
+    ivec3 i = origin + ivec3(f);
+    // The apron holds every upper neighbour, so the upper corner never needs clamping.
+    return trilinearFetch(uAtlas, i, local - f, i + 1) * P.voxelWorld.w;
+}
+
+/// The atlas texel of the first voxel of the slot a page entry with a slot names (the slot's grid
+/// position is packed into the entry: no integer division).
+ivec3 slotOrigin(uint page)
+{
+    uint slot = (page & BC_PAGE_SLOT_MASK) - 1u;
+    return ivec3(slot & 1023u, (slot >> 10) & 1023u, slot >> 20) * BP.geometry.z;
+}
+
+/// Makes the level-L brick owning coordinate u the ray's current brick.
+void enterBrick(vec3 u, int L)
+{
+    ivec3 b;
+    gBrickRec = recordOf(u, L, b);
+    gBrickPage = pages[gBrickRec];
+    gBrickLevel = L;
+    blockBox(b, BP.levelBricks[L].xyz, BP.levelBricks[0].w, gBrickLo, gBrickHi);
+    gBrickOrigin = hasSlot(gBrickPage) ? slotOrigin(gBrickPage) : ivec3(0);
+    gBrickOffset = vec3(b * BP.geometry.x - BP.geometry.y);
+    gBrickConstant = hasSlot(gBrickPage) ? uintBitsToFloat(0x7FC00000u) : brickMin[gBrickRec];
+    gBrickReady = false;
+    gUScale = BP.levelScale[L].xyz / gBoxSize;
+    gUBias = -P.boxMin.xyz * gUScale - 0.5;
+    gULast = vec3(BP.levelDims[L].xyz - 1);
+    gAtlasScale = 1.0 / vec3(BP.atlas.xyz * BP.geometry.z);
+    gAtlasBias = (vec3(gBrickOrigin) - gBrickOffset + 0.5) * gAtlasScale;
+    // Fast steps sample inside the box the brick owns (so they skip what the in-core path skips).
+    gFastLo = gBrickLo;
+    gFastHi = gBrickHi;
+#ifdef BC_EFFECT_SHADING
+    // A gradient lookup beyond a face reads the face neighbour's slot where it holds data. Where
+    // it does not, fast samples keep the lookups in this slot: its apron A covers trilinear reads
+    // from b B - A to (b + 1) B + A - 1, and a sixteenth of a voxel more covers the rounding of
+    // their coordinates for grids up to 2^16 voxels a side.
+    int B = BP.geometry.x, A = BP.geometry.y;
+    ivec3 nb = BP.levelBricks[L].xyz;
+    for (int f = 0; f < 6; ++f) {
+        int a = f >> 1;
+        bool up = (f & 1) != 0;
+        ivec3 c = b;
+        c[a] += up ? 1 : -1;
+        bool inGrid = c[a] >= 0 && c[a] < nb[a];
+        uint rec = uint(BP.levelDims[L].w) + uint(clamp(c, ivec3(0), nb - 1).x + nb.x * (clamp(c, ivec3(0), nb - 1).y + nb.y * clamp(c, ivec3(0), nb - 1).z));
+        uint page = pages[rec];
+        gFaceUsable[f] = inGrid && (page & BC_PAGE_SLOT_MASK) != 0u && (page & BC_PAGE_FAILED) == 0u;
+        gFaceOrigin[f] = hasSlot(page) ? slotOrigin(page) : ivec3(0);
+        gFaceOffset[f] = vec3(c * B - A);
+        gFaceBias[f] = (vec3(gFaceOrigin[f]) - gFaceOffset[f] + 0.5) * gAtlasScale;
+        gFaceValue[f] = hasSlot(page) ? uintBitsToFloat(0x7FC00000u) : brickMin[rec];  // NaN: read the slot
+        if (gFaceUsable[f] || !inGrid) continue;
+        if (up) gFastHi[a] = min(gBrickHi[a], float((b[a] + 1) * B + A - 2) - 0.0625);
+        else gFastLo[a] = max(gBrickLo[a], float(b[a] * B - A + 1) + 0.0625);
+    }
+#endif
+}
+
+/// Hook: true when the integration sample at t (with shading, its gradient too) can be read with
+/// volumeValueFast(): a general step found the current brick ready and the sample is in its box.
+bool fastReady(float t)
+{
+    int L = gBrickLevel;
+    return gBrickReady && levelAt(t) == L && inBox(levelCoord(at(t), L), gFastLo, gFastHi);
+}
+
+/// The value at level coordinate u of a slot (atlas texel origin, level coordinate offset and
+/// atlas coordinate bias). Float atlases are filtered by the texture unit, as the in-core texture
+/// is; integer ones from texel fetches with float weights, as in core.
+float readSlot(vec3 u, ivec3 origin, vec3 offset, vec3 bias)
+{
+#ifdef BC_TEXEL_NORMALIZED
+    return slotValue(origin, u - offset);
+#else
+    return texture(uAtlas, u * gAtlasScale + bias).r * P.voxelWorld.w;
+#endif
+}
+
+/// Level coordinate of p on the current brick's level: exact filtering computes it as the general
+/// lookups and the in-core path do, so the weights agree to the bit.
+vec3 fastCoord(vec3 p)
+{
+#ifdef BC_TEXEL_NORMALIZED
+    return levelCoord(p, gBrickLevel);
+#else
+    return clamp(p * gUScale + gUBias, vec3(0.0), gULast);
+#endif
+}
+
+/// Hook: the value at p, read from the current brick (valid where fastReady() holds).
+float volumeValueFast(vec3 p)
+{
+    float v = readSlot(fastCoord(p), gBrickOrigin, gBrickOffset, gAtlasBias);
+    return isnan(gBrickConstant) ? v : gBrickConstant;
+}
+
+#ifdef BC_EFFECT_SHADING
+/// Hook: the value at p, a gradient step from a fast sample towards face f of the current brick
+/// (-x, +x, -y, +y, -z, +z): beyond that face, read from the neighbour (fastReady() made sure it is
+/// there), else from the current brick.
+float volumeValueFastNear(vec3 p, int f)
+{
+    vec3 u = fastCoord(p);
+    int a = f >> 1;
+    bool across = gFaceUsable[f] && ((f & 1) != 0 ? u[a] >= gBrickHi[a] : u[a] < gBrickLo[a]);
+    // Choose the slot first, so one read serves both cases.
+    float v = across ? readSlot(u, gFaceOrigin[f], gFaceOffset[f], gFaceBias[f])
+                     : readSlot(u, gBrickOrigin, gBrickOffset, gAtlasBias);
+    float c = across ? gFaceValue[f] : gBrickConstant;
+    return isnan(c) ? v : c;
+}
+#elif defined(BC_EFFECT_ISO_SURFACE)
+// Iso-surface crossings are shaded by general steps: fast steps take no gradient.
+float volumeValueFastNear(vec3 p, int f) { return volumeValueFast(p); }
+#endif
+
+bool inBrick(vec3 u, int L) { return L == gBrickLevel && inBox(u, gBrickLo, gBrickHi); }
+
+/// Hook: where the empty brick holding the integration sample at t ends along the ray (t when
+/// it is not empty), and its minimum, which samples there read. A footprint level of detail also
+/// ends the space where the level changes (a little before, so rounding never crosses it).
+float emptyUntil(float t, out float value)
+{
+    int L = levelAt(t);
+    vec3 u = levelCoord(at(t), L);
+    if (!inBrick(u, L)) enterBrick(u, L);
+    value = 0.0;
+    if ((gBrickPage & BC_PAGE_EMPTY) == 0u) return t;
+    value = brickMin[gBrickRec];
+    float te = boxExit(t, u, gBrickLo, gBrickHi, BP.levelScale[L].xyz);
+    if (BP.atlas.w != 0 && P.counts.x == 0 && L + 1 < BP.geometry.w)
+        te = min(te, exp2(float(L + 1)) / BP.lod.x * (1.0 - 1e-5));
+    return te;
+}
+
 float volumeValue(vec3 p)
 {
+    int L = gLevel;
     vec3 u;
     ivec3 b;
-    int L = gLevel;
     uint rec = brickOf(p, L, u, b);
     uint page = pages[rec];
     if (BP.lod.z != 0.0 && page == 0u) {
@@ -93,22 +271,14 @@ float volumeValue(vec3 p)
         }
     }
     noteLevel(L);
-    uint slot = page & BC_PAGE_SLOT_MASK;
-    if (slot == 0u || slot == BC_PAGE_CONSTANT) {
+    if (!hasSlot(page)) {
         if ((page & BC_PAGE_FAILED) != 0u) gFlags |= BC_FLAG_MISSING;
         // Constant: every value is the minimum. Empty under the transfer function: any value in
         // range is transparent.
         return brickMin[rec];
     }
-    slot -= 1u;
-    // The slot's position in the atlas grid is packed into the page entry (no integer division).
-    ivec3 origin = ivec3(slot & 1023u, (slot >> 10) & 1023u, slot >> 20) * BP.geometry.z;
     // Weights from the brick-local coordinate (small numbers, as exact as the in-core path's).
-    vec3 local = u - vec3(b * BP.geometry.x - BP.geometry.y);
-    vec3 f = floor(local);
-    ivec3 i = origin + ivec3(f);
-    // The apron holds every upper neighbour, so the upper corner never needs clamping.
-    return trilinearFetch(uAtlas, i, local - f, i + 1) * P.voxelWorld.w;
+    return slotValue(slotOrigin(page), u - vec3(b * BP.geometry.x - BP.geometry.y));
 }
 
 /// Notes the brick holding p at level L as read by the step (resident or not, so the host keeps
@@ -207,7 +377,13 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
     needSample(ta);
     if (tb != ta) needSample(tb);
     if (withMid) needSample(tc);
-    if (gMissing == 0u) return true;  // always in a preview pass: need() noted the missing bricks
+    if (gMissing == 0u) {
+        // Always in a preview pass: need() noted the missing bricks. The current brick (the first
+        // sample's, from emptyUntil()) serves the fast steps after this one where it holds data
+        // (a slot, or a constant brick: resident without one).
+        gBrickReady = (gBrickPage & BC_PAGE_SLOT_MASK) != 0u && (gBrickPage & BC_PAGE_FAILED) == 0u;
+        return true;
+    }
     gRequired = gNeedCount;
     float reach = 2.0 * float(BP.geometry.x) * min(P.voxelWorld.x, min(P.voxelWorld.y, P.voxelWorld.z));
     int count = min(256, int(ceil(reach / max(h, 1e-6))));

@@ -4,6 +4,17 @@
 // ray never waits and never suspends.
 
 layout(binding = 0) uniform sampler3D uVolume;
+// The min/max grid (src/render/empty_space.h): per block, whether the transfer function makes it
+// transparent (bit k of word k/32) and its lowest value; uBlocks.xyz blocks per axis, .w log2 of
+// the block size, or -1 when nothing is skipped.
+layout(std430, binding = 3) readonly buffer BlockEmptyBlock { uint blockEmpty[]; };
+layout(std430, binding = 4) readonly buffer BlockMinBlock { float blockMin[]; };
+layout(location = 3) uniform ivec4 uBlocks;
+
+// The block the ray's last integration sample fell in, looked up once per block it enters.
+vec3 gBlockLo = vec3(BC_FAR), gBlockHi = vec3(-BC_FAR);
+bool gBlockEmpty = false;
+float gBlockValue = 0.0;
 
 /// Hook: the value at world position p (texture coordinates over the box, clamp to edge).
 float volumeValue(vec3 p)
@@ -24,6 +35,43 @@ float volumeValue(vec3 p)
 /// Hook: the central-difference spacing, one voxel.
 vec3 gradientStep() { return P.voxelWorld.xyz; }
 #endif
+
+/// Hook: where the empty space that the integration sample at t lies in ends along the ray (t
+/// when the sample is not in empty space), and the value samples there read (the block's lowest).
+float emptyUntil(float t, out float value)
+{
+    value = 0.0;
+    if (uBlocks.w < 0) {
+        gBlockLo = vec3(-BC_FAR);  // one block: every step may be fast
+        gBlockHi = vec3(BC_FAR);
+        return t;
+    }
+    ivec3 n = textureSize(uVolume, 0);
+    vec3 scale = vec3(n);
+    vec3 u = voxelCoord(at(t), scale, scale - 1.0);
+    if (!inBox(u, gBlockLo, gBlockHi)) {
+        ivec3 b = ownerBlock(u, n, uBlocks.w);
+        blockBox(b, uBlocks.xyz, uBlocks.w, gBlockLo, gBlockHi);
+        uint k = uint(b.x + uBlocks.x * (b.y + uBlocks.y * b.z));
+        gBlockEmpty = (blockEmpty[k >> 5] & (1u << (k & 31u))) != 0u;
+        gBlockValue = blockMin[k];
+    }
+    if (!gBlockEmpty) return t;
+    value = gBlockValue;
+    return boxExit(t, u, gBlockLo, gBlockHi, scale);
+}
+
+/// Hook: true when the sample at t lies in the block of the last general step and it is not
+/// empty (fast steps then stop where a general step looks up the next block).
+bool fastReady(float t)
+{
+    vec3 scale = vec3(textureSize(uVolume, 0));
+    return !gBlockEmpty && inBox(voxelCoord(at(t), scale, scale - 1.0), gBlockLo, gBlockHi);
+}
+
+/// Hooks: every lookup is as fast as it gets.
+float volumeValueFast(vec3 p) { return volumeValue(p); }
+float volumeValueFastNear(vec3 p, int face) { return volumeValue(p); }
 
 /// Hook: one level, nothing to choose.
 void beginSample(float t) {}

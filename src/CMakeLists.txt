@@ -51,6 +51,7 @@ add_library(brickcast_render STATIC
     render/kernel_cache.cpp
     render/render_volume.cpp
     render/cpu_raycaster.cpp
+    render/empty_space.cpp
     render/gpu_raycaster.cpp
     render/bricked_raycaster.cpp)
 brickcast_module(brickcast_render render ${CMAKE_CURRENT_SOURCE_DIR}/render)

@@ -24,6 +24,7 @@ brickcast_test(render_tests
     render/effects_test.cpp
     render/shader_variant_test.cpp
     render/bricked_raycaster_test.cpp
+    render/empty_space_test.cpp
     cache/host_brick_cache_test.cpp)
 # The out-of-core tests include the progressive API on stores.
 target_link_libraries(render_tests PRIVATE brickcast::app)

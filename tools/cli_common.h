@@ -31,6 +31,7 @@ struct CommonFlags {
     int initialCell = 0;
     std::uint64_t maxRays = 0;
     std::optional<double> integratorTolerance;
+    std::string filter;
     std::size_t gpuBudget = 512, hostBudget = 1024;
     bool tolerateMissing = false;
     std::vector<std::string> preview;

@@ -46,8 +46,6 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
     mAxis = {sx, sy, sz};
     mSlots = sx * sy * sz;
     mAtlas = gl::Texture3D::create(internal, sx * mEdge, sy * mEdge, sz * mEdge, GL_RED, GL_FLOAT, nullptr);
-    glTextureParameteri(mAtlas.name(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    glTextureParameteri(mAtlas.name(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     mPages.assign(info.bricks, 0);
     mPageBuffer = gl::Buffer::create(std::max<std::size_t>(4, mPages.size() * 4));
     mSlotRecord.assign(std::size_t(mSlots), -1);

@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "core/stopwatch.h"
+#include "render/empty_space.h"
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
 
@@ -110,7 +111,10 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         const BrickRecord& rec = store.records()[r];
         if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
     }
-    mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked));
+    // Integer atlases (u8, u16) are read with float weights, as in-core integer textures are.
+    const TexelCodec codec =
+        mPool->valueScale() != 1 || mSettings.filter == Filter::Exact ? TexelCodec::Normalized : TexelCodec::Raw;
+    mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, codec));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
@@ -144,11 +148,7 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
         const BrickRecord& rec = mStore.records()[r];
         double lo = rec.min, hi = rec.max;
         if (rec.flags & BrickRecord::kNonFinite) lo = std::min(lo, info.valueMin), hi = std::max(hi, info.valueMax);
-        TfSample m = tf.maxOver(lo, hi);
-        mEmpty[r] = mSkipEmpty && m.absorption == 0 && m.emission[0] == 0 && m.emission[1] == 0 && m.emission[2] == 0;
-        // With an iso-surface, a brick whose range holds the iso value is never empty.
-        const double iso = mSettings.iso.value;
-        if (mSettings.effects.isoSurface && lo <= iso && iso <= hi) mEmpty[r] = false;
+        mEmpty[r] = mSkipEmpty && transparentOver(tf, mSettings, lo, hi);
         mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
     }
     mPool->setEmpty(mEmpty);

@@ -34,7 +34,9 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
                            const RenderSettings& settings, KernelCache* kernels)
     : mVolume(volume), mSettings(settings),
       mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
-                                 volume.volume().type() == ValueType::F32 ? TexelCodec::Raw : TexelCodec::Normalized))
+                                 volume.volume().type() == ValueType::F32 && settings.filter == Filter::Texture
+                                     ? TexelCodec::Raw
+                                     : TexelCodec::Normalized))
 {
     mSettings.validate();
     auto t0 = Clock::now();
@@ -66,7 +68,8 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
         gl::Texture3D::create(internal, int(d.x), int(d.y), int(d.z), GL_RED, type, v.bytes());
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
-    setTransferFunction(tf);
+    mTfCopy = tf;
+    setEmptySkipping(true);
     glFinish();
     gl::checkErrors("volume upload");
     mTimings.uploadSeconds = secondsSince(t0);
@@ -108,10 +111,33 @@ gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3&
 
 void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
 {
+    mTfCopy = tf;
     std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
+    mEmptyBlocks = 0;
+    if (!mSkipEmpty) return;
+    std::vector<std::uint32_t> mask = mBlocks.emptyMask(tf, mSettings, &mEmptyBlocks);
+    mBlockEmpty.upload(0, mask.size() * sizeof(std::uint32_t), mask.data());
+}
+
+void GpuRaycaster::setEmptySkipping(bool on, int blockSize)
+{
+    if (blockSize < 1 || blockSize > 1024 || (blockSize & (blockSize - 1)) != 0)
+        throw ValueError("empty-space block size: " + std::to_string(blockSize) +
+                         " is not a power of two in [1, 1024]");
+    mSkipEmpty = on;
+    if (on) {
+        int log2Size = 0;
+        while ((1 << log2Size) < blockSize) ++log2Size;
+        if (mBlocks.min.empty() || mBlocks.log2Size != log2Size) {
+            mBlocks = blockRanges(mVolume.volume(), log2Size);
+            mBlockMin = gl::Buffer::create(mBlocks.min.size() * sizeof(float), mBlocks.min.data());
+            mBlockEmpty = gl::Buffer::create((mBlocks.min.size() + 31) / 32 * sizeof(std::uint32_t));
+        }
+    }
+    setTransferFunction(mTfCopy);
 }
 
 std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
@@ -135,6 +161,13 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     glBindTextureUnit(0, mTexture.name());
+    if (mSkipEmpty) {
+        mBlockEmpty.bindBase(GL_SHADER_STORAGE_BUFFER, 3);
+        mBlockMin.bindBase(GL_SHADER_STORAGE_BUFFER, 4);
+        glUniform4i(3, mBlocks.blocks.x, mBlocks.blocks.y, mBlocks.blocks.z, mBlocks.log2Size);
+    } else {
+        glUniform4i(3, 0, 0, 0, -1);
+    }
     for (std::size_t first = 0; first < points.size(); first += chunk) {
         checkInterrupt();
         std::size_t count = std::min(chunk, points.size() - first);

@@ -9,6 +9,7 @@
 #include "gl/shader.h"
 #include "render/camera.h"
 #include "render/cpu_raycaster.h"
+#include "render/empty_space.h"
 #include "render/kernel_cache.h"
 #include "render/render_settings.h"
 #include "render/render_volume.h"
@@ -45,8 +46,17 @@ public:
                                       const std::vector<glm::vec2>& points,
                                       const ProgressFn& progress = {}, std::size_t chunk = 1 << 16);
 
-    /// Replaces the transfer function (no recompilation).
+    /// Replaces the transfer function (no recompilation) and re-evaluates which blocks are empty.
     void setTransferFunction(const TransferFunction& tf);
+
+    /// Blocks of this many voxels a side are skipped where the transfer function makes them
+    /// transparent (the default brick size of a store, so both paths skip the same space).
+    static constexpr int kDefaultEmptyBlock = 32;
+    /// Turns empty-space skipping on or off, with blocks of @p blockSize voxels (a power of two
+    /// in [1, 1024]). Never changes the image; skipped samples are not counted.
+    void setEmptySkipping(bool on, int blockSize = kDefaultEmptyBlock);
+    /// Blocks empty under the current transfer function (0 with skipping off).
+    std::size_t emptyBlocks() const { return mEmptyBlocks; }
 
     const GpuTimings& timings() const { return mTimings; }
     const ShaderVariant& variant() const { return mVariant; }
@@ -60,6 +70,11 @@ private:
     gl::Texture3D mTexture;
     gl::Buffer mTf;
     gl::Buffer mParams;
+    bool mSkipEmpty = true;
+    BlockRanges mBlocks;
+    gl::Buffer mBlockMin, mBlockEmpty;
+    std::size_t mEmptyBlocks = 0;
+    TransferFunction mTfCopy;
     int mTfCount = 0;
     double mValueScale = 1;
     double mGradientReference = 0;

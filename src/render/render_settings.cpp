@@ -100,6 +100,15 @@ void RenderSettings::validate() const
     for (double c : background) requireRange(c, 0, 1e6, "background");
 }
 
+Filter parseFilter(const std::string& name)
+{
+    if (name == "texture") return Filter::Texture;
+    if (name == "exact") return Filter::Exact;
+    throw ValueError("filter: expected texture or exact, got '" + name + "'");
+}
+
+const char* filterName(Filter f) { return f == Filter::Texture ? "texture" : "exact"; }
+
 bool RenderSettings::operator==(const RenderSettings& o) const
 {
     const IntegratorSettings& a = integrator;
@@ -112,7 +121,7 @@ bool RenderSettings::operator==(const RenderSettings& o) const
                     shading.gradientReference) == std::tie(o.shading.ambient, o.shading.diffuse, o.shading.specular,
                                                            o.shading.shininess, o.shading.gradientReference) &&
            std::tie(iso.value, iso.color, iso.refineSteps) == std::tie(o.iso.value, o.iso.color, o.iso.refineSteps) &&
-           background == o.background;
+           background == o.background && filter == o.filter;
 }
 
 }  // namespace brickcast

@@ -66,8 +66,21 @@ struct IsoSettings {
     void validate() const;
 };
 
+/// How the volume is reconstructed between voxels (trilinear either way).
+enum class Filter {
+    Texture,  ///< float volumes and atlases filtered by the texture unit: fastest; its weights are
+              ///< as exact as the texture coordinate (float precision here, 8 bits on many GPUs)
+    Exact,    ///< float weights from texel fetches everywhere, so in core and out of core, and any
+              ///< two GPUs, agree to float rounding
+};
+
+/// "texture" or "exact"; @throw ValueError listing them.
+Filter parseFilter(const std::string& name);
+const char* filterName(Filter f);
+
 struct RenderSettings {
     IntegratorSettings integrator;
+    Filter filter = Filter::Texture;
     Effects effects;
     ShadingSettings shading;
     IsoSettings iso;

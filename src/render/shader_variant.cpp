@@ -26,17 +26,6 @@ const CodecInfo kCodecs[] = {
     {TexelCodec::Normalized, "normalized", "BC_TEXEL_NORMALIZED"},
 };
 
-/// The combinations the kernel has: every codec is read through the accesses listed here.
-struct Combination {
-    VolumeAccess access;
-    TexelCodec codec;
-};
-const Combination kCombinations[] = {
-    {VolumeAccess::Texture, TexelCodec::Raw},
-    {VolumeAccess::Texture, TexelCodec::Normalized},
-    {VolumeAccess::Bricked, TexelCodec::Raw},
-};
-
 const char* integratorName(IntegratorKind k)
 {
     return k == IntegratorKind::Fixed ? "fixed" : "step-doubling";
@@ -63,15 +52,6 @@ ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeA
                              TexelCodec codec)
     : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec)
 {
-    for (const auto& c : kCombinations)
-        if (c.access == access && c.codec == codec) return;
-    std::string valid;
-    for (const auto& c : kCombinations)
-        if (c.access == access)
-            valid += std::string(valid.empty() ? "" : ", ") + texelCodecName(c.codec);
-    throw ValueError(std::string("texel codec ") + texelCodecName(codec) +
-                     " cannot be read through " + volumeAccessName(access) + " volumes (expected " +
-                     valid + ")");
 }
 
 ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
@@ -89,7 +69,8 @@ std::vector<ShaderVariant> ShaderVariant::all()
             Effects e;
             for (std::size_t k = 0; k < effectTable().size(); ++k)
                 if (bits & (std::size_t(1) << k)) e.*effectTable()[k].flag = true;
-            for (const auto& c : kCombinations) out.emplace_back(integrator, e, c.access, c.codec);
+            for (const auto& a : kAccesses)
+                for (const auto& c : kCodecs) out.emplace_back(integrator, e, a.access, c.codec);
         }
     return out;
 }

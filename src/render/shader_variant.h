@@ -24,9 +24,10 @@ enum class VolumeAccess {
 
 /// How the kernel turns texels into values.
 enum class TexelCodec {
-    Raw,         ///< values as stored; the texture unit (in core) or the slot's weights (bricked)
-                 ///< interpolate
-    Normalized,  ///< in-core u8/u16 textures: trilinear from texel fetches with float weights
+    Raw,         ///< float values filtered by the texture unit (bricked: in fast steps; general
+                 ///< lookups always use float weights)
+    Normalized,  ///< trilinear from texel fetches with float weights: u8/u16 volumes and atlases,
+                 ///< and float ones under Filter::Exact
 };
 
 const char* volumeAccessName(VolumeAccess a);
@@ -34,13 +35,12 @@ const char* texelCodecName(TexelCodec c);
 
 class ShaderVariant {
 public:
-    /// @throw ValueError for a combination the kernel does not have (see combinations()).
     ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
                   TexelCodec codec);
     /// The variant @p settings need on a volume reached through @p access.
     static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
                             TexelCodec codec = TexelCodec::Raw);
-    /// Every valid variant: each integrator, each set of effects, each valid access and codec.
+    /// Every variant: each integrator, each set of effects, each access and codec.
     static std::vector<ShaderVariant> all();
 
     /// The #defines of this variant, and nothing else.

@@ -197,6 +197,10 @@ Scene Scene::parse(const nlohmann::json& doc, const std::string& file, const std
             if (!(c >= 0)) root.fail("background", "expected 3 non-negative numbers");
         s.settings.background = bg;
     }
+    if (root.has("filter")) {
+        std::string name = root.string("filter");
+        atPath(root, "filter", [&] { s.settings.filter = parseFilter(name); });
+    }
     if (root.has("effects")) {
         std::vector<std::string> names = root.stringArray("effects");
         atPath(root, "effects", [&] { s.settings.effects = parseEffects(names); });
@@ -222,7 +226,7 @@ Scene Scene::parse(const nlohmann::json& doc, const std::string& file, const std
         atPath(root, "iso_surface", [&] { iso.validate(); });
     }
     root.finish({"volume", "transfer_function", "camera", "image", "integrator", "background",
-                 "effects", "shading", "iso_surface"});
+                 "filter", "effects", "shading", "iso_surface"});
     return s;
 }
 
@@ -276,6 +280,7 @@ nlohmann::json Scene::toJson() const
     }
     j["integrator"] = integ;
     j["background"] = settings.background;
+    j["filter"] = filterName(settings.filter);
     j["effects"] = effectNames(settings.effects);
     const ShadingSettings& sh = settings.shading;
     j["shading"] = {{"ambient", sh.ambient},

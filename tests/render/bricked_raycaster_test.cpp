@@ -72,10 +72,13 @@ double maxDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b)
     return m;
 }
 
-/// Settings for the integrator and shading loops of the exactness tests.
+/// Settings for the integrator and shading loops of the exactness tests: exact filtering, so in
+/// core and out of core agree to float rounding (the texture unit's weights are only as exact as
+/// its texture coordinate, which differs between a volume and an atlas).
 RenderSettings loopSettings(IntegratorKind kind, bool shading, double step, double hMax)
 {
     RenderSettings s;
+    s.filter = Filter::Exact;
     s.integrator.kind = kind;
     s.integrator.step = step;
     s.integrator.hMin = 1.0 / 1024;
@@ -552,7 +555,10 @@ TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)
             RenderSettings s = loopSettings(kind, shading, 1.0 / 90, 1.0 / 20);
             s.effects.isoSurface = true;
             s.iso.value = 0.0;
-            auto reference = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
+            // In core skips blocks of the store's brick size, so both skip the same space.
+            GpuRaycaster inCore(dense, tf, s);
+            inCore.setEmptySkipping(true, store->info().brickSize);
+            auto reference = inCore.castPoints(frame, pts);
             std::size_t hits = 0;
             for (const RayOutput& r : reference) hits += (r.flags & BC_FLAG_HIT_ISO) ? 1 : 0;
             ASSERT_GT(hits, 100u);
@@ -567,6 +573,113 @@ TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)
                 }
             }
         }
+}
+
+}  // namespace
+}  // namespace brickcast
+
+namespace brickcast {
+namespace {
+
+/// The point of frame's image plane (pixel units) whose orthographic ray passes through world x, y.
+glm::vec2 orthoPoint(const CameraFrame& f, double x, double y)
+{
+    return {float((x / f.halfWidth + 1) * f.width / 2), float((1 - y / f.halfHeight) * f.height / 2)};
+}
+
+TEST_F(OutOfCore, RaysAlongBrickFacesThroughCornersAndFromInsideABrickEqualInCore)
+{
+    BC_REQUIRE_GL();
+    // Each axis ends with a brick of one voxel (4 B + 1), so edge bricks are the odd ones out.
+    Volume v = generateVolume("marschner-lobb", {33, 25, 17}, ValueType::F32);
+    auto store = makeStore(v, 8, "odd.bcs");
+    RenderVolume dense(readStoreLevel(*store, 0));
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.35, {0, 0, 0}, 0}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    const glm::dvec3 lo = dense.boxMin(), size = dense.extent();
+    const Dims d = v.dims();
+    // World coordinate of the face between bricks b - 1 and b along an axis of n voxels.
+    auto face = [](double boxLo, double extent, std::size_t n, int b) { return boxLo + extent * (8.0 * b) / double(n); };
+
+    // Orthographic rays down z along brick faces in x, in y, and along the lines where they meet.
+    CameraFrame ortho = CameraFrame::make(testing::orthoDownZ(1.0), 64, 64);
+    std::vector<glm::vec2> along;
+    for (int bx = 1; bx <= 4; ++bx)
+        for (int by = 1; by <= 3; ++by) {
+            const double fx = face(lo.x, size.x, d.x, bx), fy = face(lo.y, size.y, d.y, by);
+            along.push_back(orthoPoint(ortho, fx, fy));
+            along.push_back(orthoPoint(ortho, fx, fy + 0.013));
+            along.push_back(orthoPoint(ortho, fx + 0.011, fy));
+        }
+    // A perspective ray through a brick corner exactly (the centre pixel of an odd image), and a
+    // camera inside a brick looking across several.
+    const glm::dvec3 corner(face(lo.x, size.x, d.x, 2), face(lo.y, size.y, d.y, 1), face(lo.z, size.z, d.z, 1));
+    Camera atCorner;
+    atCorner.position = {1.1, 0.9, 1.3};
+    atCorner.lookAt = corner;
+    Camera inside;
+    inside.position = {0.04, -0.03, 0.05};
+    inside.lookAt = {0.4, 0.3, -0.3};
+    inside.fovY = 70;
+    struct View {
+        CameraFrame frame;
+        std::vector<glm::vec2> points;
+    };
+    const std::vector<View> views = {{ortho, along},
+                                      {CameraFrame::make(atCorner, 5, 5), pixelCentres(5, 5)},
+                                      {CameraFrame::make(inside, 24, 20), pixelCentres(24, 20)}};
+    for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
+        for (bool shading : {false, true}) {
+            RenderSettings s = loopSettings(kind, shading, 1.0 / 70, 1.0 / 30);
+            GpuRaycaster inCore(dense, tf, s);
+            inCore.setEmptySkipping(true, store->info().brickSize);
+            for (std::size_t slots : {std::size_t(4096), std::size_t(BrickPool::kMinSlots)}) {
+                BrickedRaycaster br(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 26);
+                for (std::size_t k = 0; k < views.size(); ++k) {
+                    auto reference = inCore.castPoints(views[k].frame, views[k].points);
+                    auto out = br.castPoints(views[k].frame, views[k].points);
+                    EXPECT_LE(maxDiff(out, reference), 1e-5) << "view " << k << " slots " << slots << " shading " << shading;
+                    std::uint64_t samples = 0;
+                    for (std::size_t i = 0; i < out.size(); ++i) {
+                        ASSERT_EQ(out[i].samples, reference[i].samples) << "view " << k << " ray " << i;
+                        ASSERT_EQ(out[i].lookups, reference[i].lookups) << "view " << k << " ray " << i;
+                        samples += out[i].samples;
+                    }
+                    EXPECT_GT(samples, 0u) << "view " << k;
+                }
+            }
+        }
+}
+
+TEST_F(OutOfCore, TextureFilteringIsAsCloseToTheCpuReferenceAsInCore)
+{
+    BC_REQUIRE_GL();
+    // The texture unit's weights are as exact as its texture coordinate, which differs between the
+    // volume and the atlas: both stay within what the GLSL kernel guarantees against the CPU
+    // reference (gpu_raycaster_test, 2e-3).
+    Volume v = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
+    auto store = makeStore(v, 8, "ml.bcs");
+    RenderVolume dense(readStoreLevel(*store, 0));
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
+    auto pts = pixelCentres(40, 32);
+    for (bool shading : {false, true}) {
+        RenderSettings s = loopSettings(IntegratorKind::Fixed, shading, 1.0 / 100, 1.0 / 32);
+        s.filter = Filter::Texture;
+        BrickedRaycaster br(*store, tf, s, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
+        auto out = br.castPoints(frame, pts);
+        auto inCore = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
+        CpuRaycaster cpu(dense, tf, s);
+        double worstOut = 0, worstIn = 0;
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+            RayOutput c = cpu.cast(frame.ray(pts[i].x, pts[i].y));
+            for (int k = 0; k < 4; ++k) {
+                worstOut = std::max(worstOut, std::fabs(out[i].color[k] - c.color[k]));
+                worstIn = std::max(worstIn, std::fabs(inCore[i].color[k] - c.color[k]));
+            }
+        }
+        EXPECT_LE(worstOut, 2e-3) << "shading " << shading;
+        EXPECT_LE(worstIn, 2e-3) << "shading " << shading;
+    }
 }
 
 }  // namespace

@@ -24,7 +24,7 @@ bool hasDefine(const std::vector<gl::Define>& d, const std::string& name)
     return std::any_of(d.begin(), d.end(), [&](const gl::Define& x) { return x.first == name; });
 }
 
-TEST(ShaderVariant, KeysNameEveryChoiceAndInvalidCombinationsAreRefused)
+TEST(ShaderVariant, KeysNameEveryChoice)
 {
     RenderSettings s;
     s.integrator.kind = IntegratorKind::StepDoubling;
@@ -49,19 +49,14 @@ TEST(ShaderVariant, KeysNameEveryChoiceAndInvalidCombinationsAreRefused)
                   "drivers may point into their own kernel cache");
     EXPECT_NE(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Normalized),
               ShaderVariant::of(s, VolumeAccess::Texture));
-    try {
-        ShaderVariant(IntegratorKind::Fixed, Effects{}, VolumeAccess::Bricked,
-                      TexelCodec::Normalized);
-        FAIL() << "bricked volumes read their atlas raw";
-    } catch (const ValueError& e) {
-        EXPECT_STREQ(
-            e.what(),
-            "texel codec normalized cannot be read through bricked volumes (expected raw)");
-    }
-    // Two integrators x four sets of effects x three access/codec pairs, every key distinct.
+    // Exact filtering reads float volumes through the normalized codec's texel fetches.
+    RenderSettings exact = s;
+    exact.filter = Filter::Exact;
+    EXPECT_NE(exact, s);
+    // Two integrators x four sets of effects x two accesses x two codecs, every key distinct.
     std::vector<std::string> keys;
     for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
-    EXPECT_EQ(keys.size(), 2u * 4u * 3u);
+    EXPECT_EQ(keys.size(), 2u * 4u * 2u * 2u);
     std::sort(keys.begin(), keys.end());
     EXPECT_EQ(std::unique(keys.begin(), keys.end()), keys.end());
 }

@@ -1,0 +1,120 @@
+// SPDX-License-Identifier: MIT
+// One sample and one step of each integrator, included twice by raycast_points.comp: with general
+// lookups (BC_LOOKUP lookup) and with fast ones that read only the current brick and, for the
+// gradient, its face neighbours (lookupFast, BC_LOOKUP_NEAR(p, face) lookupFastNear). The includer
+// names the functions: BC_GRADIENT, BC_TAKE, BC_FIXED_STEP, BC_DOUBLING_STEP.
+
+#if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
+/// Central-difference gradient at @p p: xyz the unit direction, w the magnitude (0 where flat,
+/// possibly +inf). Half differences and a max-component scale keep huge values from overflowing.
+vec4 BC_GRADIENT(vec3 p)
+{
+    vec3 h = gradientStep();
+    vec3 d = 0.5 * vec3(BC_LOOKUP_NEAR(p + vec3(h.x, 0, 0), 1), BC_LOOKUP_NEAR(p + vec3(0, h.y, 0), 3),
+                        BC_LOOKUP_NEAR(p + vec3(0, 0, h.z), 5))
+           - 0.5 * vec3(BC_LOOKUP_NEAR(p - vec3(h.x, 0, 0), 0), BC_LOOKUP_NEAR(p - vec3(0, h.y, 0), 2),
+                        BC_LOOKUP_NEAR(p - vec3(0, 0, h.z), 4));
+    float m = max(abs(d.x), max(abs(d.y), abs(d.z)));
+    if (!(m > 0.0)) return vec4(0.0);
+    vec3 g = (d / m) / h;
+    float len = length(g);
+    return vec4(g / len, m * len);
+}
+#endif
+
+Sample BC_TAKE(float t)
+{
+    ++gSamples;
+#ifndef BC_FAST_LOOKUPS
+    beginSample(t);  // fast steps stay on the level of the step that found the brick
+#endif
+    Sample s;
+    s.t = t;
+    s.value = BC_LOOKUP(at(t));
+    s.ea = evaluateTf(s.value);
+#ifdef BC_EFFECT_SHADING
+    if (s.ea.a > 0.0) {
+        vec4 g = BC_GRADIENT(at(t));
+        if (g.w > 0.0) {
+            // Shading strength grows with |g| (see docs/rendering.md): where the field is flat the
+            // normal is noise, so the sample stays unshaded.
+            float c = abs(dot(g.xyz, gDir));
+            float k = 1.0 / (1.0 + P.termination.z / g.w);
+            vec3 lit = s.ea.rgb * (P.shading.x + P.shading.y * c) + P.shading.z * pow(c, P.shading.w) * s.ea.a;
+            s.ea.rgb = mix(s.ea.rgb, lit, k);
+        }
+    }
+#endif
+    return s;
+}
+
+#ifdef BC_INTEGRATOR_FIXED
+/// Takes segment gSegment of n (spacing h), whose data is there.
+uint BC_FIXED_STEP(uint n, float h)
+{
+    float t0 = gTNear + float(gSegment) * h;
+    float t1 = gSegment + 1u == n ? gTFar : min(t0 + h, gTFar);
+    ++gSteps;
+    ++gSegment;
+    Sample s = BC_TAKE(0.5 * (t0 + t1));
+#ifdef BC_EFFECT_ISO_SURFACE
+    if (gHavePrev && crossesIso(gPrev.value, s.value)) {
+        gIsoLo = gPrev;
+        gIsoHi = s;
+        return BC_CROSSING;
+    }
+#endif
+    composite(segment(s.ea, t1 - t0));
+    gPrev = s;
+    gHavePrev = true;
+    return terminated() ? BC_DONE : BC_GO_ON;
+}
+#endif
+
+#ifdef BC_INTEGRATOR_STEP_DOUBLING
+/// Tries the step at gPos (its data is there): accepts it and doubles the next, or halves it.
+uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
+{
+    float t = gPos;
+    float h = gStep;
+    bool last = h >= gTFar - t;
+    if (last) h = gTFar - t;
+    ++gSteps;
+    Sample m = gCacheValid ? gCached : BC_TAKE(t + 0.5 * h);
+    Sample a = BC_TAKE(t + 0.25 * h);
+    Sample b = BC_TAKE(t + 0.75 * h);
+    vec4 one = segment(m.ea, h);
+    vec4 sa = segment(a.ea, 0.5 * h), sb = segment(b.ea, 0.5 * h);
+    vec4 two = vec4(sa.rgb + sa.a * sb.rgb, sa.a * sb.a);
+    vec4 d = one - two;
+    float err = gT * sqrt(dot(d, d));
+    if (err <= tol || h <= hMin) {
+#ifdef BC_EFFECT_ISO_SURFACE
+        if (gHavePrev && crossesIso(gPrev.value, a.value)) {
+            gIsoLo = gPrev;
+            gIsoHi = a;
+            return BC_CROSSING;
+        }
+        if (crossesIso(a.value, b.value)) {
+            composite(sa);
+            gIsoLo = a;
+            gIsoHi = b;
+            return BC_CROSSING;
+        }
+#endif
+        composite(sa);
+        composite(sb);
+        gPrev = b;
+        gHavePrev = true;
+        gPos = last ? gTFar : t + h;
+        gStep = min(2.0 * h, hMax);
+        gCacheValid = false;
+        return terminated() ? BC_DONE : BC_GO_ON;
+    }
+    float halved = max(0.5 * h, hMin);
+    gCacheValid = halved == 0.5 * h;
+    gCached = a;
+    gStep = halved;
+    return BC_GO_ON;
+}
+#endif

@@ -1,0 +1,100 @@
+// SPDX-License-Identifier: MIT
+#include "render/empty_space.h"
+
+#include "core/error.h"
+
+#include <algorithm>
+#include <limits>
+
+namespace brickcast {
+
+bool transparentOver(const TransferFunction& tf, const RenderSettings& s, double lo, double hi)
+{
+    if (s.effects.isoSurface && lo <= s.iso.value && s.iso.value <= hi) return false;
+    const TfSample m = tf.maxOver(lo, hi);
+    return m.absorption == 0 && m.emission[0] == 0 && m.emission[1] == 0 && m.emission[2] == 0;
+}
+
+std::vector<std::uint32_t> BlockRanges::emptyMask(const TransferFunction& tf, const RenderSettings& s,
+                                                  std::size_t* emptyCount) const
+{
+    std::vector<std::uint32_t> mask((min.size() + 31) / 32, 0u);
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < min.size(); ++k)
+        if (transparentOver(tf, s, min[k], max[k])) {
+            mask[k / 32] |= 1u << (k % 32);
+            ++count;
+        }
+    if (emptyCount) *emptyCount = count;
+    return mask;
+}
+
+namespace {
+
+/// The blocks whose range voxel @p i of an axis belongs to: its own, and the neighbour whose face
+/// it lies beyond (the first and last voxel of a block are one beyond its neighbours' faces; a
+/// voxel of a 1-voxel block is both).
+int blocksOf(std::size_t i, int log2Size, int nBlocks, int out[3])
+{
+    const int b = int(i >> log2Size);
+    const std::size_t size = std::size_t(1) << log2Size;
+    int n = 0;
+    out[n++] = b;
+    if (i % size == 0 && b > 0) out[n++] = b - 1;
+    if (i % size == size - 1 && b + 1 < nBlocks) out[n++] = b + 1;
+    return n;
+}
+
+template <typename T>
+void accumulate(const T* data, const Dims& d, BlockRanges& r)
+{
+    const std::size_t size = std::size_t(1) << r.log2Size;
+    const glm::ivec3 nb = r.blocks;
+    for (std::size_t k = 0; k < d.z; ++k) {
+        int bz[3];
+        const int nz = blocksOf(k, r.log2Size, nb.z, bz);
+        for (std::size_t j = 0; j < d.y; ++j) {
+            int by[3];
+            const int ny = blocksOf(j, r.log2Size, nb.y, by);
+            const T* row = data + d.x * (j + d.y * k);
+            for (int bx = 0; bx < nb.x; ++bx) {
+                // This block's voxels along x and one beyond each face.
+                const std::size_t x0 = std::size_t(bx) * size, x1 = std::min(d.x, x0 + size + 1);
+                float lo = float(row[x0 > 0 ? x0 - 1 : 0]), hi = lo;
+                for (std::size_t x = x0; x < x1; ++x) {
+                    lo = std::min(lo, float(row[x]));
+                    hi = std::max(hi, float(row[x]));
+                }
+                for (int a = 0; a < ny; ++a)
+                    for (int c = 0; c < nz; ++c) {
+                        const std::size_t b = std::size_t(bx) + std::size_t(nb.x) * (std::size_t(by[a]) + std::size_t(nb.y) * std::size_t(bz[c]));
+                        r.min[b] = std::min(r.min[b], lo);
+                        r.max[b] = std::max(r.max[b], hi);
+                    }
+            }
+        }
+    }
+}
+
+}  // namespace
+
+BlockRanges blockRanges(const Volume& volume, int log2Size)
+{
+    BC_CHECK(log2Size >= 0 && log2Size <= 10);
+    BlockRanges r;
+    r.log2Size = log2Size;
+    const Dims& d = volume.dims();
+    const std::size_t size = std::size_t(1) << log2Size;
+    r.blocks = glm::ivec3(int((d.x + size - 1) / size), int((d.y + size - 1) / size), int((d.z + size - 1) / size));
+    const std::size_t n = std::size_t(r.blocks.x) * std::size_t(r.blocks.y) * std::size_t(r.blocks.z);
+    r.min.assign(n, std::numeric_limits<float>::infinity());
+    r.max.assign(n, -std::numeric_limits<float>::infinity());
+    switch (volume.type()) {
+        case ValueType::U8: accumulate(volume.bytes(), d, r); break;
+        case ValueType::U16: accumulate(reinterpret_cast<const std::uint16_t*>(volume.bytes()), d, r); break;
+        case ValueType::F32: accumulate(reinterpret_cast<const float*>(volume.bytes()), d, r); break;
+    }
+    return r;
+}
+
+}  // namespace brickcast

@@ -1,0 +1,122 @@
+// SPDX-License-Identifier: MIT
+// Empty-space skipping in core: block ranges cover what a sample in the block reads, and skipping
+// changes no image while it takes fewer samples.
+#include "render/empty_space.h"
+
+#include "core/error.h"
+#include "render/gpu_raycaster.h"
+#include "scene/scene.h"
+#include "shaders/raycast_layout.h"
+#include "sources/generators.h"
+#include "testing/gl_fixture.h"
+#include "testing/scenes.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+namespace brickcast {
+namespace {
+
+TEST(BlockRanges, CoverEachBlockAndOneVoxelBeyondItsFaces)
+{
+    // Every voxel a distinct value, so each range names exactly the voxels it covers.
+    Volume v(Dims{10, 7, 5}, ValueType::U16);
+    for (std::size_t i = 0; i < v.voxelCount(); ++i) v.set(i, double((i * 7919) % 4001));
+    for (int log2Size : {0, 2}) {
+        const int S = 1 << log2Size;
+        const BlockRanges r = blockRanges(v, log2Size);
+        const glm::ivec3 nb((10 + S - 1) / S, (7 + S - 1) / S, (5 + S - 1) / S);
+        ASSERT_EQ(r.blocks, nb);
+        auto span = [S](int b, std::size_t n, std::size_t& a, std::size_t& e) {
+            a = std::size_t(std::max(0, S * b - 1));
+            e = std::min(n - 1, std::size_t(S * b + S));
+        };
+        for (int bz = 0; bz < nb.z; ++bz)
+            for (int by = 0; by < nb.y; ++by)
+                for (int bx = 0; bx < nb.x; ++bx) {
+                    double lo = 1e9, hi = -1e9;
+                    std::size_t x0, x1, y0, y1, z0, z1;
+                    span(bx, 10, x0, x1), span(by, 7, y0, y1), span(bz, 5, z0, z1);
+                    for (std::size_t z = z0; z <= z1; ++z)
+                        for (std::size_t y = y0; y <= y1; ++y)
+                            for (std::size_t x = x0; x <= x1; ++x)
+                                lo = std::min(lo, v.value(x, y, z)), hi = std::max(hi, v.value(x, y, z));
+                    const std::size_t k = std::size_t(bx + nb.x * (by + nb.y * bz));
+                    EXPECT_EQ(r.min[k], lo) << S << ": " << bx << " " << by << " " << bz;
+                    EXPECT_EQ(r.max[k], hi) << S << ": " << bx << " " << by << " " << bz;
+                }
+    }
+}
+
+TEST(TransparentOver, NeedsZeroEmissionAndAbsorptionAndNoIsoValueInRange)
+{
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.5, {0, 0, 0}, 0}, {1.0, {1, 0, 0}, 0}});
+    RenderSettings s;
+    EXPECT_TRUE(transparentOver(tf, s, 0.1, 0.5));
+    EXPECT_FALSE(transparentOver(tf, s, 0.1, 0.6)) << "emission alone is not empty";
+    s.effects.isoSurface = true;
+    s.iso.value = 0.3;
+    EXPECT_FALSE(transparentOver(tf, s, 0.1, 0.5)) << "a crossing of the iso value must be found";
+    EXPECT_TRUE(transparentOver(tf, s, 0.35, 0.5));
+}
+
+struct SkipCase {
+    IntegratorKind kind;
+    bool shading, iso;
+};
+
+TEST(InCoreSkipping, ChangesNoImageAndTakesFewerSamples)
+{
+    BC_REQUIRE_GL();
+    // The CT-like solid: air and the block are transparent under this transfer function, only the
+    // steel liners show, and the iso value sits in the block's range.
+    RenderVolume vol(generateVolume("ct-solid", {40, 36, 44}, ValueType::F32));
+    const double hi = vol.sourceStats().max;
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.6 * hi, {0, 0, 0}, 0}, {hi, {2, 1.5, 1}, 12}});
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
+    auto pts = pixelCentres(40, 32);
+    for (const SkipCase& c : {SkipCase{IntegratorKind::Fixed, false, false}, SkipCase{IntegratorKind::Fixed, true, true},
+                              SkipCase{IntegratorKind::StepDoubling, false, true},
+                              SkipCase{IntegratorKind::StepDoubling, true, false}})
+        for (int block : {1, 4, 32, 1024}) {
+            RenderSettings s;
+            s.integrator.kind = c.kind;
+            s.integrator.step = 1.0 / 150;
+            s.integrator.hMax = 1.0 / 40;
+            s.effects.shading = c.shading;
+            s.effects.isoSurface = c.iso;
+            s.iso.value = 0.3 * hi;
+            GpuRaycaster skip(vol, tf, s), plain(vol, tf, s);
+            skip.setEmptySkipping(true, block);
+            plain.setEmptySkipping(false);
+            EXPECT_EQ(plain.emptyBlocks(), 0u);
+            auto a = skip.castPoints(frame, pts);
+            auto b = plain.castPoints(frame, pts);
+            std::uint64_t sa = 0, sb = 0;
+            for (std::size_t i = 0; i < a.size(); ++i) {
+                // A skipped segment is transparent: it changes neither colour nor transmittance.
+                for (int k = 0; k < 4; ++k) ASSERT_EQ(a[i].color[k], b[i].color[k]) << "ray " << i << " block " << block;
+                ASSERT_LE(a[i].samples, b[i].samples);
+                ASSERT_EQ(a[i].steps, b[i].steps) << "skipped steps still count as steps";
+                ASSERT_EQ(a[i].flags, b[i].flags);
+                sa += a[i].samples, sb += b[i].samples;
+            }
+            if (block < 1024) {
+                EXPECT_GT(skip.emptyBlocks(), 0u) << block;
+                EXPECT_LT(sa, sb) << "block " << block;
+            }
+        }
+}
+
+TEST(InCoreSkipping, RefusesABlockSizeThatIsNotAPowerOfTwo)
+{
+    BC_REQUIRE_GL();
+    RenderVolume vol(generateVolume("ct-solid", {8, 8, 8}, ValueType::U8));
+    GpuRaycaster g(vol, TransferFunction({{0.0, {1, 1, 1}, 1}}), RenderSettings{});
+    EXPECT_THROW(g.setEmptySkipping(true, 24), ValueError);
+    EXPECT_THROW(g.setEmptySkipping(true, 0), ValueError);
+}
+
+}  // namespace
+}  // namespace brickcast
