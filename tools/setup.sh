@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: MIT
 # Installs every Debian 12 package brickcast needs to build, test and run headless.
 # Idempotent: when everything is already installed it returns after one dpkg query.
+# Usage: tools/setup.sh [--peers]
+#   --peers  also the optional peer renderers of tools/bench_peer.sh (VTK's Python bindings)
 set -euo pipefail
 
 PACKAGES=(
@@ -17,6 +19,16 @@ PACKAGES=(
     mricron-data libvolpack1-dev
     python3-matplotlib xvfb xauth libimgui-dev
 )
+# Optional: not needed to build or test brickcast, only to compare it with other renderers.
+PEER_PACKAGES=(python3-vtk9)
+
+for arg in "$@"; do
+    case "$arg" in
+        --peers) PACKAGES+=("${PEER_PACKAGES[@]}") ;;
+        -h|--help) sed -n '3,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) echo "setup: unknown option '$arg' (known: --peers)" >&2; exit 1 ;;
+    esac
+done
 
 missing=()
 for p in "${PACKAGES[@]}"; do
