@@ -5,6 +5,7 @@ add_library(brickcast_sources STATIC
     sources/volume.cpp
     sources/generators.cpp
     sources/raw_reader.cpp
+    sources/raw_writer.cpp
     sources/slice_source.cpp
     sources/source_common.cpp
     sources/nrrd_source.cpp

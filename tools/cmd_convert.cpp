@@ -36,7 +36,10 @@ void addConvertFlags(CLI::App& app, ConvertFlags& f)
     app.add_option(
         "--generate", f.job.generate,
         "a generator instead of a file: NAME[:N or :NxMxK][:u8|u16|f32], e.g. marschner-lobb:1024");
-    app.add_option("-o,--output", f.job.output, "the store to write (a folder)")->required();
+    app.add_option("-o,--output", f.job.output,
+                   "the store to write (a folder); a name ending in .raw writes the voxels (level "
+                   "0) as one raw file instead: x fastest, little endian, the source's type")
+        ->required();
     f.dimsOpt = app.add_option("--dims", f.dims, "raw: voxels along x y z")
                     ->expected(3)
                     ->transform(wholeNumber(1));
@@ -120,6 +123,13 @@ app::ConvertJobOptions jobOptions(const ConvertFlags& f)
 
 void printConversion(const app::ConvertJobResult& r)
 {
+    if (r.raw) {
+        const RawWriteReport& w = *r.raw;
+        std::printf("%s -> %s\n%s %s, spacing %g %g %g, %.1f MB in %.2f s\n", w.source.c_str(),
+                    r.store.c_str(), dimsText(w.dims).c_str(), valueTypeName(w.type), w.spacing[0],
+                    w.spacing[1], w.spacing[2], w.bytes / 1e6, w.seconds);
+        return;
+    }
     const ConvertReport& rep = r.report;
     const StoreInfo& s = rep.info;
     std::printf(
@@ -139,7 +149,7 @@ int runConvert(const std::vector<std::string>& args)
 {
     CLI::App app{
         "Convert a volume into a bricked, compressed, multiresolution OpenVDB brick store "
-        "(docs/brick-store.md), streaming it in bounded memory.",
+        "(docs/brick-store.md), or into a raw file, streaming it in bounded memory.",
         "brickcast convert"};
     ConvertFlags flags;
     addConvertFlags(app, flags);

@@ -40,6 +40,7 @@ const FlagTable& convertFlags()
         {"memory", "--memory"},
         {"brick_size", "--brick-size"},
         {"apron", "--apron"},
+        {"codec", "--codec"},
         {"bricks_per_file", "--bricks-per-file"},
         {"half", "--half"},
         {"quantize", "--quantize"},

@@ -197,27 +197,70 @@ std::unique_ptr<SliceSource> openSource(const ConvertJobOptions& o)
     return source;
 }
 
+/// Refuses the store options a raw output would ignore: those given (half, quantize, memory) and
+/// those set to other than their defaults. @throw ValueError.
+void refuseStoreOptions(const ConvertJobOptions& o)
+{
+    const ConvertOptions defaults;
+    std::vector<std::string> given;
+    auto name = [&](const char* field) { given.push_back(nameOf(o, field)); };
+    if (o.store.brickSize != defaults.brickSize) name("brick_size");
+    if (o.store.apron != defaults.apron) name("apron");
+    if (o.store.codec != defaults.codec) name("codec");
+    if (o.store.half) name("half");
+    if (o.quantize) name("quantize");
+    if (o.store.bricksPerFile != defaults.bricksPerFile) name("bricks_per_file");
+    if (o.memoryMiB) name("memory");
+    refuseUnused(given, "brick stores only; " + o.output + " is a raw file");
+}
+
 /// What the conversion lost or left behind, one sentence each.
-std::vector<std::string> conversionWarnings(const ConvertReport& rep)
+std::vector<std::string> conversionWarnings(const std::string& source, const ConversionLoss& loss,
+                                            const std::string& leftover)
 {
     std::vector<std::string> out;
-    const std::string& source = rep.info.source;
-    const std::uint64_t rounded = rep.loss.inexactVoxels - rep.loss.overflowVoxels;
+    const std::uint64_t rounded = loss.inexactVoxels - loss.overflowVoxels;
     if (rounded > 0)
         out.push_back(format(
             "%llu %s of %s %s not exactly representable as f32 (32-bit integers beyond 2^24, or "
             "doubles) and rounded; the largest error is %g",
             (unsigned long long)rounded, rounded == 1 ? "voxel" : "voxels", source.c_str(),
-            rounded == 1 ? "is" : "are", rep.loss.maxError));
-    const std::uint64_t overflow = rep.loss.overflowVoxels;
+            rounded == 1 ? "is" : "are", loss.maxError));
+    const std::uint64_t overflow = loss.overflowVoxels;
     if (overflow > 0)
         out.push_back(
             format("%llu %s of %s %s beyond the range of f32 (|value| > 3.4e38, after the source's "
                    "scaling) and stored as +-Inf",
                    (unsigned long long)overflow, overflow == 1 ? "voxel" : "voxels", source.c_str(),
                    overflow == 1 ? "lies" : "lie"));
-    if (!rep.leftover.empty()) out.push_back(rep.leftover);
+    if (!leftover.empty()) out.push_back(leftover);
     return out;
+}
+
+/// convertSummary of a raw output.
+nlohmann::json rawSummary(const ConvertJobResult& result)
+{
+    const RawWriteReport& r = *result.raw;
+    const nlohmann::json dims = {r.dims.x, r.dims.y, r.dims.z};
+    const nlohmann::json spacing = {r.spacing[0], r.spacing[1], r.spacing[2]};
+    return {{"raw", result.store},
+            {"source", r.source},
+            {"dims", dims},
+            {"value_type", valueTypeName(r.type)},
+            {"spacing", spacing},
+            {"value_range", {r.valueMin, r.valueMax}},
+            {"non_finite_voxels", r.nonFinite},
+            {"bytes", r.bytes},
+            {"seconds", r.seconds},
+            {"inexact_voxels", r.loss.inexactVoxels},
+            {"max_conversion_error", r.loss.maxError},
+            {"overflow_voxels", r.loss.overflowVoxels},
+            {"source_warnings", result.sourceWarnings},
+            {"volume",
+             {{"raw", result.store},
+              {"dims", dims},
+              {"type", valueTypeName(r.type)},
+              {"spacing", spacing}}}};
 }
 
 }  // namespace
@@ -227,8 +270,15 @@ double ConvertJobResult::ratio() const
     return report.storeBytes ? double(report.sourceBytes) / double(report.storeBytes) : 0;
 }
 
+bool isRawOutput(const std::string& output)
+{
+    return std::filesystem::path(output).extension() == ".raw";
+}
+
 ConvertJobResult runConvertJob(const ConvertJobOptions& options)
 {
+    const bool raw = isRawOutput(options.output);
+    if (raw) refuseStoreOptions(options);
     const ConvertOptions opt = storeOptions(options);
     std::unique_ptr<SliceSource> source = openSource(options);
     ConvertJobResult result;
@@ -237,13 +287,25 @@ ConvertJobResult runConvertJob(const ConvertJobOptions& options)
         if (options.onSourceWarning) options.onSourceWarning(w);
         result.sourceWarnings.push_back(w.text);
     }
+    if (raw) {
+        std::error_code ec;
+        if (!options.source.empty() &&
+            std::filesystem::equivalent(options.source, options.output, ec))
+            throw ValueError(options.output +
+                             ": is the source itself (write the raw file elsewhere)");
+        result.raw = writeRaw(*source, options.output, {opt.force, opt.progress});
+        result.warnings = conversionWarnings(result.raw->source, result.raw->loss, {});
+        return result;
+    }
     result.report = convertToStore(*source, options.output, opt);
-    result.warnings = conversionWarnings(result.report);
+    result.warnings =
+        conversionWarnings(result.report.info.source, result.report.loss, result.report.leftover);
     return result;
 }
 
 nlohmann::json convertSummary(const ConvertJobResult& result)
 {
+    if (result.raw) return rawSummary(result);
     const ConvertReport& rep = result.report;
     const StoreInfo& s = rep.info;
     nlohmann::json levels = nlohmann::json::array();

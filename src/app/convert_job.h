@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: MIT
-// `brickcast convert`: a volume (a file, a folder of slices or a generator) into a brick store.
-// The job opens the source its options name, refusing options that would be ignored for it (a
+// `brickcast convert`: a volume (a file, a folder of slices or a generator) into a brick store,
+// or into a raw file (an output ending in .raw: level 0 only, for programs that read raw). The
+// job opens the source its options name, refusing options that would be ignored for it (a
 // user who gives a raw file's --type for a NRRD expects it to matter), replaces the source's
 // spacing where asked, streams it into the store and reports what the conversion cost and lost.
 #pragma once
 
+#include "sources/raw_writer.h"
 #include "sources/slice_source.h"
 #include "store/brick_store.h"
 
@@ -25,7 +27,7 @@ namespace brickcast::app {
 struct ConvertJobOptions {
     std::string source;    ///< a volume file or folder; empty with generate
     std::string generate;  ///< a generator (openGeneratorSource) instead of a file
-    std::string output;    ///< the store to write (a folder)
+    std::string output;    ///< the store to write (a folder), or a raw file (isRawOutput)
 
     // Raw files only: their layout.
     std::optional<std::array<std::size_t, 3>> dims;  ///< voxels along x y z (required for raw)
@@ -39,7 +41,8 @@ struct ConvertJobOptions {
     std::optional<std::array<double, 3>> spacing;
 
     /// Brick size, apron, codec, half, bricks per file, force and progress. Its quantize and
-    /// memoryBudget are set from the two fields below.
+    /// memoryBudget are set from the two fields below. A raw output takes force and progress
+    /// only, and refuses the others unless they keep their defaults.
     ConvertOptions store;
     std::optional<double> quantize;   ///< lossy: the absolute error bound (> 0)
     std::optional<double> memoryMiB;  ///< MiB for the slices being cut into bricks (> 0)
@@ -54,8 +57,9 @@ struct ConvertJobOptions {
 };
 
 struct ConvertJobResult {
-    std::string store;  ///< the store written
-    ConvertReport report;
+    std::string store;                        ///< the store (or raw file) written
+    ConvertReport report;                     ///< a store's report (empty for a raw output)
+    std::optional<RawWriteReport> raw;        ///< set where the output is a raw file
     std::vector<std::string> sourceWarnings;  ///< what the source's header could not give
     /// What the conversion lost (voxels rounded or beyond f32) or left behind (a replaced store
     /// that could not be removed), one sentence each.
@@ -65,14 +69,19 @@ struct ConvertJobResult {
     double ratio() const;
 };
 
-/// Opens the source @p options name and converts it into a store.
+/// Whether @p output names a raw file (it ends in .raw) rather than a store.
+bool isRawOutput(const std::string& output);
+
+/// Opens the source @p options name and converts it into a store, or a raw file.
 /// @throw ValueError for options that are bad or do not apply to the source (naming the option);
 /// IoError for a missing source; whatever opening the source and convertToStore throw.
 ConvertJobResult runConvertJob(const ConvertJobOptions& options);
 
 /// The summary `convert --json` prints: store, source, dims, value_type, value_range, levels
 /// (dims, bricks, bands), bricks, constant_bricks, files, bytes, ratio, seconds, what was lost
-/// and the source's warnings.
+/// and the source's warnings. For a raw file: raw, source, dims, value_type, spacing,
+/// value_range, non_finite_voxels, bytes, seconds, what was lost, the source's warnings, and
+/// volume: the scene volume that reads the file (docs/scenes.md).
 nlohmann::json convertSummary(const ConvertJobResult& result);
 
 }  // namespace brickcast::app

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The conversion job behind `brickcast convert`: a generated volume and raw and NRRD files into
-// stores, the report and summary of each, the warnings of what was lost, and the options refused
-// where a source would ignore them.
+// stores and raw files, the report and summary of each, the warnings of what was lost, and the
+// options refused where a source would ignore them.
 #include "app/convert_job.h"
 
 #include "core/error.h"
@@ -247,6 +247,49 @@ TEST_F(ConvertJob, RefusesBadBoundsSourcesAndBudgets)
     o.memoryMiB = 1;
     const app::ConvertJobResult r = app::runConvertJob(o);
     EXPECT_EQ(r.report.info.quantize, 0.01);
+}
+
+TEST_F(ConvertJob, RawOutputHoldsTheVoxelsOfLevelZero)
+{
+    app::ConvertJobOptions o = generated("ct-solid:12x10x8:u16");
+    app::runConvertJob(o);
+    o.output = path("out.raw");
+    o.store.brickSize = ConvertOptions().brickSize;
+    o.spacing = {1, 1, 2};
+    const app::ConvertJobResult r = app::runConvertJob(o);
+    ASSERT_TRUE(r.raw);
+    EXPECT_EQ(r.store, path("out.raw"));
+    EXPECT_EQ(r.raw->bytes, 12u * 10 * 8 * 2);
+    RawSpec spec;
+    spec.path = path("out.raw");
+    spec.dims = {12, 10, 8};
+    spec.type = RawType::U16;
+    const Volume raw = readRaw(spec);
+    const Volume level0 = readStoreLevel(*BrickStore::open(path("out.bcs")), 0);
+    for (std::size_t i = 0; i < raw.voxelCount(); ++i)
+        ASSERT_EQ(raw.value(i), level0.value(i)) << "voxel " << i;
+    // The summary gives the scene volume that reads the file.
+    const nlohmann::json j = app::convertSummary(r);
+    EXPECT_EQ(j["raw"], path("out.raw"));
+    EXPECT_EQ(j["value_type"], "u16");
+    EXPECT_EQ(j["volume"], nlohmann::json({{"raw", path("out.raw")},
+                                           {"dims", {12, 10, 8}},
+                                           {"type", "u16"},
+                                           {"spacing", {1.0, 1.0, 2.0}}}));
+}
+
+TEST_F(ConvertJob, RawOutputRefusesTheStoreOptions)
+{
+    app::ConvertJobOptions o = withFlagNames(generated());
+    o.output = path("out.raw");
+    o.store.codec = Codec::Zip;
+    o.store.half = true;
+    o.memoryMiB = 8;
+    EXPECT_EQ(messageOf<ValueError>(o),
+              "--brick_size, --codec, --half, --memory: apply to brick "
+              "stores only; " +
+                  path("out.raw") + " is a raw file");
+    EXPECT_FALSE(fs::exists(o.output));
 }
 
 }  // namespace

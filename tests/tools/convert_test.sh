@@ -81,10 +81,11 @@ done
 if [ $bench_ok -eq 1 ]; then ok bench-every-codec; else bad bench-every-codec; fi
 
 expect_error exists "already exists (pass --force" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/good.bcs"
-# --force replaces brick stores only: naming the source itself, or any other file or folder, as
-# the output is refused and leaves it as it was.
-expect_error force-not-a-store "v.raw: exists and is not a brick store" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/v.raw" --force
+# --force replaces brick stores (and raw outputs) only: naming the source itself, or any other
+# file or folder, as the output is refused and leaves it as it was.
+expect_error force-source-itself "v.raw: is the source itself" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/v.raw" --force
 mkdir -p "$T/notes" && echo "keep" > "$T/notes/thesis.txt"
+expect_error force-not-a-store "thesis.txt: exists and is not a brick store" convert "$T/v.raw" --dims 16 12 10 --type u16 -o "$T/notes/thesis.txt" --force
 expect_error force-folder "notes: exists and is not a brick store" convert --generate ramp:8 -o "$T/notes" --force
 if [ "$(md5sum < "$T/v.raw")" = "$sum_before" ] && [ -f "$T/notes/thesis.txt" ]; then
     ok force-kept-inputs; else bad force-kept-inputs; fi
@@ -343,5 +344,26 @@ expect_error truncated-index "bricks.index: truncated or oversized index" info "
 rm "$T/corrupt.bcs/manifest.json"
 expect_error no-manifest "incomplete brick store (no manifest.json)" info "$T/corrupt.bcs"
 expect_error no-store "no such brick store" info "$T/nothing.bcs"
+
+# A raw output: the voxels of level 0 as one file, and the scene volume that reads it; a scene
+# rendering that file gives the generator's image (CPU reference: no GL needed).
+if "$BIN" convert --generate marschner-lobb:12x10x8:u16 -o "$T/ml.raw" --no-progress --json > "$T/ml.json" &&
+   [ "$(stat -c %s "$T/ml.raw")" -eq $((12 * 10 * 8 * 2)) ] &&
+   /usr/bin/python3 - "$T" <<'PY' &&
+import json, sys
+t = sys.argv[1]
+tf = {"points": [{"value": 0}, {"value": 65535, "emission": [1, 0.5, 0.2], "absorption": 4}]}
+gen = {"generator": "marschner-lobb", "dims": [12, 10, 8], "type": "u16"}
+for name, vol in (("from-raw", json.load(open(t + "/ml.json"))["volume"]), ("from-gen", gen)):
+    json.dump({"volume": vol, "transfer_function": tf, "image": {"width": 16, "height": 12}},
+              open(f"{t}/{name}.json", "w"))
+PY
+   "$BIN" render "$T/from-raw.json" --cpu -o "$T/from-raw.exr" > /dev/null &&
+   "$BIN" render "$T/from-gen.json" --cpu -o "$T/from-gen.exr" > /dev/null &&
+   "$BIN" compare "$T/from-raw.exr" "$T/from-gen.exr" --json | grep -q '"eta_rel": 0.0'; then
+    ok raw-output-renders-as-the-generator; else bad raw-output-renders-as-the-generator; fi
+expect_error raw-exists "ml.raw: already exists (pass --force to replace it)" convert --generate ramp:4 -o "$T/ml.raw"
+expect_error raw-store-options "--brick-size, --codec: apply to brick stores only" convert --generate ramp:4 -o "$T/r.raw" --brick-size 8 --codec zip
+if [ ! -e "$T/r.raw" ]; then ok raw-refused-leaves-nothing; else bad raw-refused-leaves-nothing; fi
 
 finish
