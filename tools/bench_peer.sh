@@ -19,6 +19,7 @@
 # Usage: tools/bench_peer.sh [--build DIR] [--runs N] [--out DIR] [--keep-images DIR] [SCENE.json...]
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")/.." && pwd)"
+COMMAND="tools/bench_peer.sh${*:+ $*}"
 BUILD="$HERE/build"
 RUNS=3
 OUT="$HERE/bench/results/peer"
@@ -133,7 +134,7 @@ for name in $("$PY" -c 'import json,sys; print(" ".join(r["name"] for r in json.
 done
 
 # 3. The table and the JSON.
-"$PY" - "$T" "$RUNS" "$OUT" "$HERE" "$START" "$LOAD_BEFORE" "$*" <<'PY'
+"$PY" - "$T" "$RUNS" "$OUT" "$HERE" "$START" "$LOAD_BEFORE" "$COMMAND" <<'PY'
 import json, os, platform, subprocess, sys, time
 t, runs, out, here, start, load_before, argv = sys.argv[1:8]
 runs, start = int(runs), int(start)
@@ -173,7 +174,7 @@ commit = subprocess.run(["git", "-C", here, "rev-parse", "--short", "HEAD"], cap
 cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
 meta = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "commit": commit or "unknown",
         "machine": {"cpu": cpu, "cores": os.cpu_count(), "gl": gl}, "runs": runs,
-        "command": "tools/bench_peer.sh " + argv, "wall_seconds": int(time.time()) - start,
+        "command": argv, "wall_seconds": int(time.time()) - start,
         "load_average_before": load_before, "load_average_after": " ".join(open("/proc/loadavg").read().split()[:3]),
         "reference": "one ray per pixel, brickcast GLSL in core, fixed step = the scene's step / 8, termination 0",
         "skipped": plan["skipped"]}
