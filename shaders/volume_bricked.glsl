@@ -224,9 +224,10 @@ float volumeValueFastNear(vec3 p, int f)
     vec3 u = fastCoord(p);
     int a = f >> 1;
     bool across = gFaceUsable[f] && ((f & 1) != 0 ? u[a] >= gBrickHi[a] : u[a] < gBrickLo[a]);
-    // Choose the slot first, so one read serves both cases.
-    float v = across ? readSlot(u, gFaceOrigin[f], gFaceOffset[f], gFaceBias[f])
-                     : readSlot(u, gBrickOrigin, gBrickOffset, gAtlasBias);
+    // Choose the slot first, so one read serves both cases (a branch would run both reads on a
+    // SIMD CPU, and in a warp whose lanes differ).
+    float v = readSlot(u, across ? gFaceOrigin[f] : gBrickOrigin, across ? gFaceOffset[f] : gBrickOffset,
+                       across ? gFaceBias[f] : gAtlasBias);
     float c = across ? gFaceValue[f] : gBrickConstant;
     return isnan(c) ? v : c;
 }
