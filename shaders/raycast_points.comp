@@ -16,6 +16,7 @@
 //   float volumeValueFast(vec3 p)   the value at p, read from the current brick
 //   float volumeValueFastNear(vec3 p, int face)   (shading) a gradient lookup of a fast sample
 //                                towards face (-x, +x, -y, +y, -z, +z): the brick beyond it or this
+//   void endFastSteps()          after each run of fast steps (bookkeeping they left for later)
 //   vec3 gradientStep()          central-difference spacing (with shading or iso-surface)
 //   float emptyUntil(float t, out float value)
 //                                where the empty space (transparent under the transfer function)
@@ -244,6 +245,7 @@ bool integrate()
         if (!stepReady(tm, tm, tm, false, h)) return false;
         uint r = fixedStep(n, h);
         while (r == BC_GO_ON && gSegment < n && fastReady(midpoint(gSegment, n, h))) r = fixedStepFast(n, h);
+        endFastSteps();
         if (r != BC_GO_ON) return settle(r);
     }
     return true;
@@ -311,6 +313,7 @@ bool integrate()
         if (!stepReady(gPos + 0.25 * h, gPos + 0.75 * h, gPos + 0.5 * h, !gCacheValid, 0.5 * h)) return false;
         uint r = doublingStep(tol, hMin, hMax);
         while (r == BC_GO_ON && gPos < gTFar && gSteps < cap && stepFastReady()) r = doublingStepFast(tol, hMin, hMax);
+        endFastSteps();
         if (r != BC_GO_ON) return settle(r);
     }
     return true;

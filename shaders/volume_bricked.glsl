@@ -50,6 +50,8 @@ bool gFaceUsable[6];             // in the grid and resident with data
 ivec3 gFaceOrigin[6];
 vec3 gFaceOffset[6], gFaceBias[6];
 float gFaceValue[6];             // a constant neighbour's value, NaN for one with a slot
+uint gFaceRec[6];
+uint gFacesRead = 0u;            // bit f: fast lookups read the neighbour beyond face f
 #endif
 uint gNeeds[BC_MAX_NEEDS];
 uint gNeedCount = 0u;  // bricks noted; the first gRequired are the ones the next step reads
@@ -163,8 +165,10 @@ void enterBrick(vec3 u, int L)
         ivec3 c = b;
         c[a] += up ? 1 : -1;
         bool inGrid = c[a] >= 0 && c[a] < nb[a];
-        uint rec = uint(BP.levelDims[L].w) + uint(clamp(c, ivec3(0), nb - 1).x + nb.x * (clamp(c, ivec3(0), nb - 1).y + nb.y * clamp(c, ivec3(0), nb - 1).z));
+        ivec3 k = clamp(c, ivec3(0), nb - 1);  // a record to read even where the neighbour is outside
+        uint rec = uint(BP.levelDims[L].w) + uint(k.x + nb.x * (k.y + nb.y * k.z));
         uint page = pages[rec];
+        gFaceRec[f] = rec;
         gFaceUsable[f] = inGrid && (page & BC_PAGE_SLOT_MASK) != 0u && (page & BC_PAGE_FAILED) == 0u;
         gFaceOrigin[f] = hasSlot(page) ? slotOrigin(page) : ivec3(0);
         gFaceOffset[f] = vec3(c * B - A);
@@ -174,6 +178,17 @@ void enterBrick(vec3 u, int L)
         if (up) gFastHi[a] = min(gBrickHi[a], float((b[a] + 1) * B + A - 2) - 0.0625);
         else gFastLo[a] = max(gBrickLo[a], float(b[a] * B - A + 1) + 0.0625);
     }
+#endif
+}
+
+/// Hook: after a run of fast steps, notes the face neighbours they read as used (as general
+/// lookups note every brick they read), once per run rather than per lookup.
+void endFastSteps()
+{
+#ifdef BC_EFFECT_SHADING
+    for (int f = 0; f < 6; ++f)
+        if ((gFacesRead & (1u << uint(f))) != 0u) atomicOr(used[gFaceRec[f] >> 5], 1u << (gFaceRec[f] & 31u));
+    gFacesRead = 0u;
 #endif
 }
 
@@ -229,6 +244,7 @@ float volumeValueFastNear(vec3 p, int f)
     float v = readSlot(u, across ? gFaceOrigin[f] : gBrickOrigin, across ? gFaceOffset[f] : gBrickOffset,
                        across ? gFaceBias[f] : gAtlasBias);
     float c = across ? gFaceValue[f] : gBrickConstant;
+    gFacesRead |= across ? 1u << uint(f) : 0u;
     return isnan(c) ? v : c;
 }
 #elif defined(BC_EFFECT_ISO_SURFACE)

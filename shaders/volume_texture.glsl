@@ -69,6 +69,9 @@ bool fastReady(float t)
     return !gBlockEmpty && inBox(voxelCoord(at(t), scale, scale - 1.0), gBlockLo, gBlockHi);
 }
 
+/// Hook: nothing to note after fast steps.
+void endFastSteps() {}
+
 /// Hooks: every lookup is as fast as it gets.
 float volumeValueFast(vec3 p) { return volumeValue(p); }
 float volumeValueFastNear(vec3 p, int face) { return volumeValue(p); }
