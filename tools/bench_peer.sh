@@ -3,7 +3,9 @@
 # brickcast's GLSL ray caster beside VTK's two (tools/vtk_peer.py), same scenes, machine and run.
 # For each scene: brickcast in core (seconds.raycast, best of RUNS), a fine-step reference, then
 # VTK's fixed-point and GPU mappers (best of RUNS frames after a warm-up); every image's true
-# eta_rel against the reference where the models agree (unshaded scenes). The reference is the
+# eta_rel against the reference where the models agree (unshaded scenes), and for those scenes
+# brickcast's adaptive sampler (fem, --tol 1e-2: seconds of rays, reconstruction and bookkeeping,
+# and its true eta_rel). The reference is the
 # harness's protocol (docs/bench.md): one ray per pixel, brickcast's GLSL kernel in core, a fixed
 # step of the scene's step / 8 (1/4096 for steps of 1/512) and no early termination.
 # Every method reads the same voxels: a generated volume is written once as raw
@@ -126,6 +128,11 @@ for name in $("$PY" -c 'import json,sys; print(" ".join(r["name"] for r in json.
         "$BIN" render "$T/$name.ref.json" -o "$T/$name.ref.exr" --json --no-progress > "$T/$name.ref.out.json"
         "$BIN" compare "$T/$name.exr" "$T/$name.ref.exr" --json > "$T/$name.cmp.json"
         ref=(--reference "$T/$name.ref.exr")
+        # The adaptive sampler to --tol 1e-2: its time (rays, reconstruction, bookkeeping) and true error.
+        for i in $(seq "$RUNS"); do
+            "$BIN" render "$T/$name.json" -o "$T/$name.fem.exr" --sampler fem --tol 1e-2 --json --no-progress > "$T/$name.fem$i.json"
+        done
+        "$BIN" compare "$T/$name.fem.exr" "$T/$name.ref.exr" --json > "$T/$name.femcmp.json"
     fi
     images="${KEEP:+$KEEP/$name}"
     "$PY" "$HERE/tools/vtk_peer.py" "$T/$name.json" --runs "$RUNS" --json --brickcast "$BIN" \
@@ -164,6 +171,13 @@ for r in plan["runs"]:
     rows.append(dict(base, method="brickcast-glsl", seconds=rng([x["seconds"]["raycast"] for x in bc]),
                      samples=d["samples"], rays=d["rays"], eta_rel=cmp["eta_rel"] if cmp else None,
                      models_agree=not r["shaded"], notes=notes, reference=ref))
+    if cmp:
+        fem = [json.load(open(os.path.join(t, "%s.fem%d.json" % (n, i)))) for i in range(1, runs + 1)]
+        fs = [x["seconds"]["raycast"] + x["seconds"]["reconstruct"] + x["seconds"]["sampler_overhead"] for x in fem]
+        rows.append(dict(base, method="brickcast-fem", seconds=rng(fs), samples=fem[0]["samples"], rays=fem[0]["rays"],
+                         eta_rel=json.load(open(os.path.join(t, n + ".femcmp.json")))["eta_rel"], models_agree=True,
+                         notes=["adaptive sampler, --tol 1e-2 (stops on its estimate)",
+                                "%d rays (%.2f per pixel)" % (fem[0]["rays"], fem[0]["rays"] / d["rays"])]))
     for v in vtk["results"]:
         vn = v["notes"] + (["the reference rounded to 8 bits: eta_rel %.2g" % vtk["eta_rel_8bit_floor"]]
                            if vtk.get("eta_rel_8bit_floor") is not None else [])
@@ -188,7 +202,7 @@ def eta(x):
     e = "%.2g" % x["eta_rel"] if x["eta_rel"] is not None else "—"
     return e if x["models_agree"] else e + " (models differ)"
 def note(x):
-    if x["method"] == "brickcast-glsl":
+    if x["method"] in ("brickcast-glsl", "brickcast-fem"):
         return ", ".join(x["notes"])
     short = {"vtk-fixed": "15-bit fixed point, stops at opacity 0.992", "vtk-gpu": "stops at opacity 1 − 1/255"}
     floor = x.get("eta_rel_8bit_floor")
@@ -199,7 +213,7 @@ for x in rows:
     lines.append("| %s | %s | %d×%d | 1/%g | %s | %s | %s |" % (x["scene"], x["method"], x["width"], x["height"],
                  1 / x["sample_distance"], secs(x["seconds"]), eta(x), note(x)))
     ref = x.get("reference")
-    if ref:
+    if ref and x["method"] == "brickcast-glsl":
         lines.append("| %s | reference | %d×%d | 1/%g | %s | 0 | no termination, %.1f samples/ray |" % (
             x["scene"], x["width"], x["height"], 1 / ref["step"], secs({"best": ref["seconds_raycast"], "runs": [0]}),
             ref["samples"] / x["rays"]))

@@ -92,8 +92,9 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
     app.add_option("--integrator-tol", f.integratorTolerance,
                    "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");
     app.add_option("--filter", f.filter,
-                   "override the scene's reconstruction: texture (the texture unit filters float volumes; "
-                   "fastest) or exact (float weights everywhere: in core and out of core agree to rounding)");
+                   "override the scene's reconstruction: auto (float volumes as texture, integer ones as exact), "
+                   "texture (the texture unit filters; fastest; 8-bit weights for u8/u16 on llvmpipe) or exact "
+                   "(float weights everywhere: in core and out of core agree to rounding)");
     app.add_flag("--no-progress", f.noProgress, "never show a progress display");
     app.add_flag("--debug-gl", f.debugGl,
                  "create a KHR_debug context and report GL errors as they happen");
@@ -123,7 +124,7 @@ app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
         try {
             scene.settings.filter = parseFilter(f.filter);
         } catch (const ValueError&) {
-            throw ValueError("--filter: expected texture or exact, got '" + f.filter + "'");
+            throw ValueError("--filter: expected auto, texture or exact, got '" + f.filter + "'");
         }
     }
     app::RenderOptions o;

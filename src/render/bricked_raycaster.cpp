@@ -111,9 +111,8 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         const BrickRecord& rec = store.records()[r];
         if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
     }
-    // Integer atlases (u8, u16) are read with float weights, as in-core integer textures are.
     const TexelCodec codec =
-        mPool->valueScale() != 1 || mSettings.filter == Filter::Exact ? TexelCodec::Normalized : TexelCodec::Raw;
+        mSettings.textureFilters(mPool->valueScale() == 1) ? TexelCodec::Raw : TexelCodec::Normalized;
     mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, codec));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));

@@ -34,7 +34,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
                            const RenderSettings& settings, KernelCache* kernels)
     : mVolume(volume), mSettings(settings),
       mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
-                                 volume.volume().type() == ValueType::F32 && settings.filter == Filter::Texture
+                                 settings.textureFilters(volume.volume().type() == ValueType::F32)
                                      ? TexelCodec::Raw
                                      : TexelCodec::Normalized))
 {

@@ -102,12 +102,15 @@ void RenderSettings::validate() const
 
 Filter parseFilter(const std::string& name)
 {
-    if (name == "texture") return Filter::Texture;
-    if (name == "exact") return Filter::Exact;
-    throw ValueError("filter: expected texture or exact, got '" + name + "'");
+    for (Filter f : {Filter::Auto, Filter::Texture, Filter::Exact})
+        if (name == filterName(f)) return f;
+    throw ValueError("expected auto, texture or exact, got '" + name + "'");
 }
 
-const char* filterName(Filter f) { return f == Filter::Texture ? "texture" : "exact"; }
+const char* filterName(Filter f)
+{
+    return f == Filter::Auto ? "auto" : f == Filter::Texture ? "texture" : "exact";
+}
 
 bool RenderSettings::operator==(const RenderSettings& o) const
 {

@@ -68,19 +68,28 @@ struct IsoSettings {
 
 /// How the volume is reconstructed between voxels (trilinear either way).
 enum class Filter {
-    Texture,  ///< float volumes and atlases filtered by the texture unit: fastest; its weights are
-              ///< as exact as the texture coordinate (float precision here, 8 bits on many GPUs)
+    Auto,     ///< float volumes and atlases as Texture, integer ones as Exact (llvmpipe filters
+              ///< R8/R16 with 8-bit weights, which shading's gradients turn into visible error)
+    Texture,  ///< filtered by the texture unit: fastest; its weights are as exact as the texture
+              ///< coordinate (float precision for float formats here; 8 bits for R8/R16 here and
+              ///< for every format on many GPUs)
     Exact,    ///< float weights from texel fetches everywhere, so in core and out of core, and any
               ///< two GPUs, agree to float rounding
 };
 
-/// "texture" or "exact"; @throw ValueError listing them.
+/// "auto", "texture" or "exact"; @throw ValueError listing them.
 Filter parseFilter(const std::string& name);
 const char* filterName(Filter f);
 
 struct RenderSettings {
     IntegratorSettings integrator;
-    Filter filter = Filter::Texture;
+    Filter filter = Filter::Auto;
+
+    /// Whether a volume of float (true) or integer texels is filtered by the texture unit.
+    bool textureFilters(bool floatTexels) const
+    {
+        return filter == Filter::Texture || (filter == Filter::Auto && floatTexels);
+    }
     Effects effects;
     ShadingSettings shading;
     IsoSettings iso;

@@ -60,6 +60,7 @@ protected:
                   RenderSettings{}, CameraFrame::make(defaultCamera(), 36, 36), pixelCentres(36, 36)};
         c.dense = std::make_unique<RenderVolume>(readStoreLevel(*c.store, 0));
         c.settings.integrator.step = 1.0 / 120;
+        c.settings.filter = Filter::Exact;  // a u8 store: the texture unit filters it with 8-bit weights
         return c;
     }
 };
@@ -251,6 +252,7 @@ TEST_F(OutOfCore, U8StoresAndNonFiniteVoxelsMatchInCore)
         const double top = t == ValueType::U8 ? 255.0 : 1.0;
         TransferFunction tf({{0.0, {0, 0, 0}, 0}, {top, {1, 0.5, 0.2}, 8}});
         RenderSettings s;
+        s.filter = Filter::Exact;  // the texture unit filters R8 with 8-bit weights
         s.effects.shading = true;
         CameraFrame frame = CameraFrame::make(defaultCamera(), 32, 32);
         auto pts = pixelCentres(32, 32);

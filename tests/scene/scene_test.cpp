@@ -48,6 +48,21 @@ TEST(Scene, RoundTripsThroughJson)
     EXPECT_EQ(b.transferFunction.points().size(), a.transferFunction.points().size());
 }
 
+TEST(Scene, FilterIsAutoUnlessNamed)
+{
+    EXPECT_EQ(Scene::parse(minimal(), "scene.json", "").settings.filter, Filter::Auto);
+    for (Filter f : {Filter::Auto, Filter::Texture, Filter::Exact}) {
+        auto d = minimal();
+        d["filter"] = filterName(f);
+        Scene s = Scene::parse(d, "scene.json", "");
+        EXPECT_EQ(s.settings.filter, f);
+        EXPECT_EQ(Scene::parse(s.toJson(), "scene.json", "").settings.filter, f) << "round trip";
+    }
+    auto d = minimal();
+    d["filter"] = "cubic";
+    EXPECT_EQ(errorOf(d), "scene.json: /filter: expected auto, texture or exact, got 'cubic'");
+}
+
 TEST(Scene, ErrorsNameTheJsonPath)
 {
     auto d = minimal();
