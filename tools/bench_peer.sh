@@ -5,7 +5,8 @@
 # VTK's fixed-point and GPU mappers (best of RUNS frames after a warm-up); every image's true
 # eta_rel against the reference where the models agree (unshaded scenes), and for those scenes
 # brickcast's adaptive sampler (fem, --tol 1e-2: seconds of rays, reconstruction and bookkeeping,
-# and its true eta_rel). The reference is the
+# and its true eta_rel), and brickcast as VTK's GPU mapper works (rays ending at opacity
+# 1 - 1/255, the texture unit filtering every format). The reference is the
 # harness's protocol (docs/bench.md): one ray per pixel, brickcast's GLSL kernel in core, a fixed
 # step of the scene's step / 8 (1/4096 for steps of 1/512) and no early termination.
 # Every method reads the same voxels: a generated volume is written once as raw
@@ -123,6 +124,14 @@ for name in $("$PY" -c 'import json,sys; print(" ".join(r["name"] for r in json.
     for i in $(seq "$RUNS"); do
         "$BIN" render "$T/$name.json" -o "$T/$name.exr" --json --no-progress > "$T/$name.bc$i.json"
     done
+    # brickcast as VTK's GPU mapper works: rays end at opacity 1 - 1/255, the texture unit filters.
+    "$PY" -c '
+import json, sys
+s = json.load(open(sys.argv[1])); s["integrator"]["termination"] = 1 / 255; s["filter"] = "texture"
+json.dump(s, open(sys.argv[2], "w"))' "$T/$name.json" "$T/$name.like.json"
+    for i in $(seq "$RUNS"); do
+        "$BIN" render "$T/$name.like.json" -o "$T/$name.like.exr" --json --no-progress > "$T/$name.like$i.json"
+    done
     ref=()
     if "$PY" -c 'import json,sys; sys.exit("shading" in json.load(open(sys.argv[1])).get("effects", []))' "$T/$name.json"; then
         "$BIN" render "$T/$name.ref.json" -o "$T/$name.ref.exr" --json --no-progress > "$T/$name.ref.out.json"
@@ -133,6 +142,7 @@ for name in $("$PY" -c 'import json,sys; print(" ".join(r["name"] for r in json.
             "$BIN" render "$T/$name.json" -o "$T/$name.fem.exr" --sampler fem --tol 1e-2 --json --no-progress > "$T/$name.fem$i.json"
         done
         "$BIN" compare "$T/$name.fem.exr" "$T/$name.ref.exr" --json > "$T/$name.femcmp.json"
+        "$BIN" compare "$T/$name.like.exr" "$T/$name.ref.exr" --json > "$T/$name.likecmp.json"
     fi
     images="${KEEP:+$KEEP/$name}"
     "$PY" "$HERE/tools/vtk_peer.py" "$T/$name.json" --runs "$RUNS" --json --brickcast "$BIN" \
@@ -171,6 +181,13 @@ for r in plan["runs"]:
     rows.append(dict(base, method="brickcast-glsl", seconds=rng([x["seconds"]["raycast"] for x in bc]),
                      samples=d["samples"], rays=d["rays"], eta_rel=cmp["eta_rel"] if cmp else None,
                      models_agree=not r["shaded"], notes=notes, reference=ref))
+    like = [json.load(open(os.path.join(t, "%s.like%d.json" % (n, i)))) for i in range(1, runs + 1)]
+    likecmp = json.load(open(os.path.join(t, n + ".likecmp.json"))) if cmp else None
+    rows.append(dict(base, method="brickcast-like-vtk", seconds=rng([x["seconds"]["raycast"] for x in like]),
+                     samples=like[0]["samples"], rays=like[0]["rays"], eta_rel=likecmp["eta_rel"] if likecmp else None,
+                     models_agree=not r["shaded"],
+                     notes=["rays end at opacity 1 − 1/255 and the texture unit filters, as VTK's GPU mapper",
+                            "%.1f samples/ray" % (like[0]["samples"] / like[0]["rays"])]))
     if cmp:
         fem = [json.load(open(os.path.join(t, "%s.fem%d.json" % (n, i)))) for i in range(1, runs + 1)]
         fs = [x["seconds"]["raycast"] + x["seconds"]["reconstruct"] + x["seconds"]["sampler_overhead"] for x in fem]
@@ -202,7 +219,7 @@ def eta(x):
     e = "%.2g" % x["eta_rel"] if x["eta_rel"] is not None else "—"
     return e if x["models_agree"] else e + " (models differ)"
 def note(x):
-    if x["method"] in ("brickcast-glsl", "brickcast-fem"):
+    if x["method"] in ("brickcast-glsl", "brickcast-fem", "brickcast-like-vtk"):
         return ", ".join(x["notes"])
     short = {"vtk-fixed": "15-bit fixed point, stops at opacity 0.992", "vtk-gpu": "stops at opacity 1 − 1/255"}
     floor = x.get("eta_rel_8bit_floor")

@@ -54,6 +54,26 @@ protected:
             return GpuRaycaster(*dense, tf, settings).castPoints(frame, points);
         }
     };
+    /// The 40^3 Marschner-Lobb as an 8^3-brick store and as a dense volume, with the transfer
+    /// function, view and points of the exactness tests.
+    struct MlScene {
+        std::unique_ptr<BrickStore> store;
+        std::unique_ptr<RenderVolume> dense;
+        TransferFunction tf;
+        CameraFrame frame;
+        std::vector<glm::vec2> points;
+    };
+    MlScene mlScene()
+    {
+        MlScene m;
+        m.store = makeStore(generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32), 8, "ml.bcs");
+        m.dense = std::make_unique<RenderVolume>(readStoreLevel(*m.store, 0));
+        m.tf = TransferFunction({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+        m.frame = CameraFrame::make(defaultCamera(), 40, 32);
+        m.points = pixelCentres(40, 32);
+        return m;
+    }
+
     CtScene ctScene()
     {
         CtScene c{makeStore(generateVolume("ct-solid", {48, 48, 48}, ValueType::U8), 8, "ct.bcs"), nullptr,
@@ -97,12 +117,12 @@ std::size_t slotBytes(const BrickStore& s)
 TEST_F(OutOfCore, EqualsInCoreForAnyPoolSizeBothIntegratorsWithAndWithoutShading)
 {
     BC_REQUIRE_GL();
-    Volume v = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
-    auto store = makeStore(v, 8, "ml.bcs");
-    RenderVolume dense(readStoreLevel(*store, 0));
-    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
-    CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
-    auto pts = pixelCentres(40, 32);
+    const MlScene m = mlScene();
+    const BrickStore* store = m.store.get();
+    const RenderVolume& dense = *m.dense;
+    const TransferFunction& tf = m.tf;
+    const CameraFrame& frame = m.frame;
+    const std::vector<glm::vec2>& pts = m.points;
     for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
         for (bool shading : {false, true}) {
             RenderSettings s = loopSettings(kind, shading, 1.0 / 100, 1.0 / 32);
@@ -658,12 +678,12 @@ TEST_F(OutOfCore, TextureFilteringIsAsCloseToTheCpuReferenceAsInCore)
     // The texture unit's weights are as exact as its texture coordinate, which differs between the
     // volume and the atlas: both stay within what the GLSL kernel guarantees against the CPU
     // reference (gpu_raycaster_test, 2e-3).
-    Volume v = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
-    auto store = makeStore(v, 8, "ml.bcs");
-    RenderVolume dense(readStoreLevel(*store, 0));
-    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
-    CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
-    auto pts = pixelCentres(40, 32);
+    const MlScene m = mlScene();
+    const BrickStore* store = m.store.get();
+    const RenderVolume& dense = *m.dense;
+    const TransferFunction& tf = m.tf;
+    const CameraFrame& frame = m.frame;
+    const std::vector<glm::vec2>& pts = m.points;
     for (bool shading : {false, true}) {
         RenderSettings s = loopSettings(IntegratorKind::Fixed, shading, 1.0 / 100, 1.0 / 32);
         s.filter = Filter::Texture;
