@@ -30,6 +30,14 @@ void blockBox(ivec3 b, ivec3 nb, int log2Size, out vec3 lo, out vec3 hi)
     }
 }
 
+/// The coordinates the blocks first..last (inclusive) of nb own together.
+void blockSpanBox(ivec3 first, ivec3 last, ivec3 nb, int log2Size, out vec3 lo, out vec3 hi)
+{
+    vec3 l, h;
+    blockBox(first, nb, log2Size, lo, h);
+    blockBox(last, nb, log2Size, l, hi);
+}
+
 bool inBox(vec3 u, vec3 lo, vec3 hi) { return all(greaterThanEqual(u, lo)) && all(lessThan(u, hi)); }
 
 /// The ray parameter where the ray, at parameter t and coordinate u inside the box [lo, hi), leaves

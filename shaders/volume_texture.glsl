@@ -4,15 +4,17 @@
 // ray never waits and never suspends.
 
 layout(binding = 0) uniform sampler3D uVolume;
-// The min/max grid (src/render/empty_space.h): per block, whether the transfer function makes it
-// transparent (bit k of word k/32) and its lowest value; uBlocks.xyz blocks per axis, .w log2 of
-// the block size, or -1 when nothing is skipped.
-layout(std430, binding = 3) readonly buffer BlockEmptyBlock { uint blockEmpty[]; };
+// The min/max grid (src/render/empty_space.h): per block its reach (0: the transfer function makes
+// it transparent; r > 0: no block within r - 1 blocks is) and its lowest value; uBlocks.xyz blocks
+// per axis, .w log2 of the block size, or -1 when nothing is skipped.
+layout(std430, binding = 3) readonly buffer BlockReachBlock { uint blockReach[]; };
 layout(std430, binding = 4) readonly buffer BlockMinBlock { float blockMin[]; };
 layout(location = 3) uniform ivec4 uBlocks;
 
-// The block the ray's last integration sample fell in, looked up once per block it enters.
+// The block the ray's last integration sample fell in, looked up once per block it enters, and
+// the box of blocks around it that fast steps may sample through (none transparent).
 vec3 gBlockLo = vec3(BC_FAR), gBlockHi = vec3(-BC_FAR);
+vec3 gFastLo = vec3(BC_FAR), gFastHi = vec3(-BC_FAR);
 bool gBlockEmpty = false;
 float gBlockValue = 0.0;
 
@@ -42,8 +44,8 @@ float emptyUntil(float t, out float value)
 {
     value = 0.0;
     if (uBlocks.w < 0) {
-        gBlockLo = vec3(-BC_FAR);  // one block: every step may be fast
-        gBlockHi = vec3(BC_FAR);
+        gBlockLo = gFastLo = vec3(-BC_FAR);  // one block: every step may be fast
+        gBlockHi = gFastHi = vec3(BC_FAR);
         return t;
     }
     ivec3 n = textureSize(uVolume, 0);
@@ -53,20 +55,24 @@ float emptyUntil(float t, out float value)
         ivec3 b = ownerBlock(u, n, uBlocks.w);
         blockBox(b, uBlocks.xyz, uBlocks.w, gBlockLo, gBlockHi);
         uint k = uint(b.x + uBlocks.x * (b.y + uBlocks.y * b.z));
-        gBlockEmpty = (blockEmpty[k >> 5] & (1u << (k & 31u))) != 0u;
+        uint reach = blockReach[k];
+        gBlockEmpty = reach == 0u;
         gBlockValue = blockMin[k];
+        ivec3 r = ivec3(max(reach, 1u) - 1u);
+        blockSpanBox(max(b - r, ivec3(0)), min(b + r, uBlocks.xyz - 1), uBlocks.xyz, uBlocks.w, gFastLo, gFastHi);
+        if (gBlockEmpty) gFastLo = vec3(BC_FAR), gFastHi = vec3(-BC_FAR);
     }
     if (!gBlockEmpty) return t;
     value = gBlockValue;
     return boxExit(t, u, gBlockLo, gBlockHi, scale);
 }
 
-/// Hook: true when the sample at t lies in the block of the last general step and it is not
-/// empty (fast steps then stop where a general step looks up the next block).
+/// Hook: true when the sample at t lies in the blocks around the last general step's that hold no
+/// empty space (fast steps then stop where a general step looks up the next block).
 bool fastReady(float t)
 {
     vec3 scale = vec3(textureSize(uVolume, 0));
-    return !gBlockEmpty && inBox(voxelCoord(at(t), scale, scale - 1.0), gBlockLo, gBlockHi);
+    return inBox(voxelCoord(at(t), scale, scale - 1.0), gFastLo, gFastHi);
 }
 
 /// Hook: nothing to note after fast steps.

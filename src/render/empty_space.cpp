@@ -15,18 +15,41 @@ bool transparentOver(const TransferFunction& tf, const RenderSettings& s, double
     return m.absorption == 0 && m.emission[0] == 0 && m.emission[1] == 0 && m.emission[2] == 0;
 }
 
-std::vector<std::uint32_t> BlockRanges::emptyMask(const TransferFunction& tf, const RenderSettings& s,
-                                                  std::size_t* emptyCount) const
+std::vector<std::uint32_t> BlockRanges::reach(const TransferFunction& tf, const RenderSettings& s,
+                                              std::size_t* emptyCount) const
 {
-    std::vector<std::uint32_t> mask((min.size() + 31) / 32, 0u);
+    // The chessboard distance to the nearest transparent block: a forward and a backward raster
+    // pass over the 26 neighbours are exact for it (unit steps along every neighbour direction).
+    const int nx = blocks.x, ny = blocks.y, nz = blocks.z;
+    std::vector<std::uint32_t> d(min.size());
     std::size_t count = 0;
-    for (std::size_t k = 0; k < min.size(); ++k)
-        if (transparentOver(tf, s, min[k], max[k])) {
-            mask[k / 32] |= 1u << (k % 32);
-            ++count;
-        }
+    for (std::size_t k = 0; k < min.size(); ++k) {
+        const bool empty = transparentOver(tf, s, min[k], max[k]);
+        d[k] = empty ? 0u : kUnbounded;
+        count += empty ? 1 : 0;
+    }
     if (emptyCount) *emptyCount = count;
-    return mask;
+    if (count == 0) return d;
+    auto at = [&](int x, int y, int z) -> std::uint32_t& { return d[std::size_t(x) + std::size_t(nx) * (std::size_t(y) + std::size_t(ny) * std::size_t(z))]; };
+    auto pass = [&](int sign) {
+        for (int i = 0; i < nx * ny * nz; ++i) {
+            const int j = sign > 0 ? i : nx * ny * nz - 1 - i;
+            const int x = j % nx, y = (j / nx) % ny, z = j / (nx * ny);
+            std::uint32_t& v = at(x, y, z);
+            // The neighbours this pass has already visited: before (x, y, z) in raster order.
+            for (int dz = -1; dz <= 0; ++dz)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        if (dz == 0 && (dy > 0 || (dy == 0 && dx >= 0))) continue;
+                        const int cx = x + sign * dx, cy = y + sign * dy, cz = z + sign * dz;
+                        if (cx < 0 || cy < 0 || cz < 0 || cx >= nx || cy >= ny || cz >= nz) continue;
+                        v = std::min(v, at(cx, cy, cz) + 1);
+                    }
+        }
+    };
+    pass(1);
+    pass(-1);
+    return d;
 }
 
 namespace {

@@ -28,9 +28,12 @@ struct BlockRanges {
     glm::ivec3 blocks{0};
     std::vector<float> min, max;  ///< data units, block (x,y,z) at x + bx*(y + by*z)
 
-    /// The blocks that are transparent under @p tf as a bit mask (bit k of word k/32), and how many.
-    std::vector<std::uint32_t> emptyMask(const TransferFunction& tf, const RenderSettings& s,
-                                         std::size_t* emptyCount = nullptr) const;
+    /// Per block, 0 where @p tf makes it transparent, else its reach r >= 1: no block within
+    /// Chebyshev distance r - 1 (in blocks) is transparent, so a ray may sample through all of them
+    /// without looking again (the largest value when none is). Also counts the transparent ones.
+    std::vector<std::uint32_t> reach(const TransferFunction& tf, const RenderSettings& s,
+                                     std::size_t* emptyCount = nullptr) const;
+    static constexpr std::uint32_t kUnbounded = 1u << 20;
 };
 
 /// @p volume's block ranges for blocks of 2^@p log2Size voxels; values in data units.

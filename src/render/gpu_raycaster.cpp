@@ -118,8 +118,8 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
     mEmptyBlocks = 0;
     if (!mSkipEmpty) return;
-    std::vector<std::uint32_t> mask = mBlocks.emptyMask(tf, mSettings, &mEmptyBlocks);
-    mBlockEmpty.upload(0, mask.size() * sizeof(std::uint32_t), mask.data());
+    std::vector<std::uint32_t> reach = mBlocks.reach(tf, mSettings, &mEmptyBlocks);
+    mBlockReach.upload(0, reach.size() * sizeof(std::uint32_t), reach.data());
 }
 
 void GpuRaycaster::setEmptySkipping(bool on, int blockSize)
@@ -134,7 +134,7 @@ void GpuRaycaster::setEmptySkipping(bool on, int blockSize)
         if (mBlocks.min.empty() || mBlocks.log2Size != log2Size) {
             mBlocks = blockRanges(mVolume.volume(), log2Size);
             mBlockMin = gl::Buffer::create(mBlocks.min.size() * sizeof(float), mBlocks.min.data());
-            mBlockEmpty = gl::Buffer::create((mBlocks.min.size() + 31) / 32 * sizeof(std::uint32_t));
+            mBlockReach = gl::Buffer::create(mBlocks.min.size() * sizeof(std::uint32_t));
         }
     }
     setTransferFunction(mTfCopy);
@@ -162,7 +162,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     glBindTextureUnit(0, mTexture.name());
     if (mSkipEmpty) {
-        mBlockEmpty.bindBase(GL_SHADER_STORAGE_BUFFER, 3);
+        mBlockReach.bindBase(GL_SHADER_STORAGE_BUFFER, 3);
         mBlockMin.bindBase(GL_SHADER_STORAGE_BUFFER, 4);
         glUniform4i(3, mBlocks.blocks.x, mBlocks.blocks.y, mBlocks.blocks.z, mBlocks.log2Size);
     } else {

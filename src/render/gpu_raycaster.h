@@ -72,7 +72,7 @@ private:
     gl::Buffer mParams;
     bool mSkipEmpty = true;
     BlockRanges mBlocks;
-    gl::Buffer mBlockMin, mBlockEmpty;
+    gl::Buffer mBlockMin, mBlockReach;
     std::size_t mEmptyBlocks = 0;
     TransferFunction mTfCopy;
     int mTfCount = 0;

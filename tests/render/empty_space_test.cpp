@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 
 namespace brickcast {
 namespace {
@@ -47,6 +48,29 @@ TEST(BlockRanges, CoverEachBlockAndOneVoxelBeyondItsFaces)
                     EXPECT_EQ(r.max[k], hi) << S << ": " << bx << " " << by << " " << bz;
                 }
     }
+}
+
+TEST(BlockRanges, ReachIsTheChessboardDistanceToTheNearestEmptyBlock)
+{
+    BlockRanges r;
+    r.blocks = glm::ivec3(5, 4, 3);
+    r.min.assign(60, 0.5f);
+    r.max.assign(60, 1.0f);
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.2, {0, 0, 0}, 0}, {0.5, {1, 1, 1}, 1}});
+    std::size_t empty = 0;
+    for (std::uint32_t d : r.reach(tf, RenderSettings{}, &empty)) EXPECT_EQ(d, BlockRanges::kUnbounded);
+    EXPECT_EQ(empty, 0u);
+    // Two transparent blocks: every other block's reach is its distance to the nearer one.
+    const glm::ivec3 e1(1, 2, 0), e2(4, 0, 2);
+    for (const glm::ivec3& e : {e1, e2}) r.min[std::size_t(e.x + 5 * (e.y + 4 * e.z))] = r.max[std::size_t(e.x + 5 * (e.y + 4 * e.z))] = 0.1f;
+    auto reach = r.reach(tf, RenderSettings{}, &empty);
+    EXPECT_EQ(empty, 2u);
+    for (int z = 0; z < 3; ++z)
+        for (int y = 0; y < 4; ++y)
+            for (int x = 0; x < 5; ++x) {
+                auto cheb = [&](const glm::ivec3& e) { return std::max({std::abs(x - e.x), std::abs(y - e.y), std::abs(z - e.z)}); };
+                EXPECT_EQ(reach[std::size_t(x + 5 * (y + 4 * z))], std::uint32_t(std::min(cheb(e1), cheb(e2)))) << x << " " << y << " " << z;
+            }
 }
 
 TEST(TransparentOver, NeedsZeroEmissionAndAbsorptionAndNoIsoValueInRange)
