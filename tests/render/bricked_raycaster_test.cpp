@@ -679,21 +679,16 @@ TEST_F(OutOfCore, TextureFilteringIsAsCloseToTheCpuReferenceAsInCore)
     // volume and the atlas: both stay within what the GLSL kernel guarantees against the CPU
     // reference (gpu_raycaster_test, 2e-3).
     const MlScene m = mlScene();
-    const BrickStore* store = m.store.get();
-    const RenderVolume& dense = *m.dense;
-    const TransferFunction& tf = m.tf;
-    const CameraFrame& frame = m.frame;
-    const std::vector<glm::vec2>& pts = m.points;
     for (bool shading : {false, true}) {
         RenderSettings s = loopSettings(IntegratorKind::Fixed, shading, 1.0 / 100, 1.0 / 32);
         s.filter = Filter::Texture;
-        BrickedRaycaster br(*store, tf, s, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
-        auto out = br.castPoints(frame, pts);
-        auto inCore = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
-        CpuRaycaster cpu(dense, tf, s);
+        BrickedRaycaster br(*m.store, m.tf, s, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
+        auto out = br.castPoints(m.frame, m.points);
+        auto inCore = GpuRaycaster(*m.dense, m.tf, s).castPoints(m.frame, m.points);
+        CpuRaycaster cpu(*m.dense, m.tf, s);
         double worstOut = 0, worstIn = 0;
-        for (std::size_t i = 0; i < pts.size(); ++i) {
-            RayOutput c = cpu.cast(frame.ray(pts[i].x, pts[i].y));
+        for (std::size_t i = 0; i < m.points.size(); ++i) {
+            RayOutput c = cpu.cast(m.frame.ray(m.points[i].x, m.points[i].y));
             for (int k = 0; k < 4; ++k) {
                 worstOut = std::max(worstOut, std::fabs(out[i].color[k] - c.color[k]));
                 worstIn = std::max(worstIn, std::fabs(inCore[i].color[k] - c.color[k]));
