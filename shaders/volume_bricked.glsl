@@ -43,13 +43,15 @@ vec3 gBrickOffset = vec3(0.0);   // level coordinate - slot-local coordinate
 bool gBrickReady = false;        // a general step found it, and every brick it read, resident
 vec3 gUScale = vec3(0.0), gUBias = vec3(0.0), gULast = vec3(0.0);  // world position -> its level coordinate
 vec3 gAtlasScale = vec3(0.0), gAtlasBias = vec3(0.0);  // level coordinate -> atlas texture coordinate
-float gBrickConstant = 0.0;      // a constant brick's one value, NaN for one with a slot
+bool gBrickSlotted = false;      // it has a slot (else it is constant: gBrickConstant)
+float gBrickConstant = 0.0;      // a constant brick's one value
 #ifdef BC_EFFECT_SHADING
 // Its six face neighbours (-x, +x, -y, +y, -z, +z), read by gradient lookups beyond its faces.
 bool gFaceUsable[6];             // in the grid and resident with data
 ivec3 gFaceOrigin[6];
 vec3 gFaceOffset[6], gFaceBias[6];
-float gFaceValue[6];             // a constant neighbour's value, NaN for one with a slot
+bool gFaceSlotted[6];            // the neighbour has a slot (else it is constant: gFaceValue)
+float gFaceValue[6];             // a constant neighbour's value
 uint gFaceRec[6];
 uint gFacesRead = 0u;            // bit f: fast lookups read the neighbour beyond face f
 #endif
@@ -142,7 +144,8 @@ void enterBrick(vec3 u, int L)
     blockBox(b, BP.levelBricks[L].xyz, BP.levelBricks[0].w, gBrickLo, gBrickHi);
     gBrickOrigin = hasSlot(gBrickPage) ? slotOrigin(gBrickPage) : ivec3(0);
     gBrickOffset = vec3(b * BP.geometry.x - BP.geometry.y);
-    gBrickConstant = hasSlot(gBrickPage) ? uintBitsToFloat(0x7FC00000u) : brickMin[gBrickRec];
+    gBrickSlotted = hasSlot(gBrickPage);  // a flag, not a NaN: GPU compilers may fold isnan away
+    gBrickConstant = brickMin[gBrickRec];
     gBrickReady = false;
     gUScale = BP.levelScale[L].xyz / gBoxSize;
     gUBias = -P.boxMin.xyz * gUScale - 0.5;
@@ -173,7 +176,8 @@ void enterBrick(vec3 u, int L)
         gFaceOrigin[f] = hasSlot(page) ? slotOrigin(page) : ivec3(0);
         gFaceOffset[f] = vec3(c * B - A);
         gFaceBias[f] = (vec3(gFaceOrigin[f]) - gFaceOffset[f] + 0.5) * gAtlasScale;
-        gFaceValue[f] = hasSlot(page) ? uintBitsToFloat(0x7FC00000u) : brickMin[rec];  // NaN: read the slot
+        gFaceSlotted[f] = hasSlot(page);
+        gFaceValue[f] = brickMin[rec];
         if (gFaceUsable[f] || !inGrid) continue;
         if (up) gFastHi[a] = min(gBrickHi[a], float((b[a] + 1) * B + A - 2) - 0.0625);
         else gFastLo[a] = max(gBrickLo[a], float(b[a] * B - A + 1) + 0.0625);
@@ -227,7 +231,7 @@ vec3 fastCoord(vec3 p)
 float volumeValueFast(vec3 p)
 {
     float v = readSlot(fastCoord(p), gBrickOrigin, gBrickOffset, gAtlasBias);
-    return isnan(gBrickConstant) ? v : gBrickConstant;
+    return gBrickSlotted ? v : gBrickConstant;
 }
 
 #ifdef BC_EFFECT_SHADING
@@ -243,9 +247,10 @@ float volumeValueFastNear(vec3 p, int f)
     // SIMD CPU, and in a warp whose lanes differ).
     float v = readSlot(u, across ? gFaceOrigin[f] : gBrickOrigin, across ? gFaceOffset[f] : gBrickOffset,
                        across ? gFaceBias[f] : gAtlasBias);
+    bool slotted = across ? gFaceSlotted[f] : gBrickSlotted;
     float c = across ? gFaceValue[f] : gBrickConstant;
     gFacesRead |= across ? 1u << uint(f) : 0u;
-    return isnan(c) ? v : c;
+    return slotted ? v : c;
 }
 #elif defined(BC_EFFECT_ISO_SURFACE)
 // Iso-surface crossings are shaded by general steps: fast steps take no gradient.
