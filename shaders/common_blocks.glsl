@@ -20,23 +20,18 @@ ivec3 ownerBlock(vec3 u, ivec3 n, int log2Size)
     return clamp(ivec3(floor(u + 0.5)), ivec3(0), n - 1) >> log2Size;
 }
 
-/// The coordinates block b of nb owns: lo <= u < hi (unbounded beyond the grid's outer faces,
-/// where coordinates are clamped into the outermost blocks).
-void blockBox(ivec3 b, ivec3 nb, int log2Size, out vec3 lo, out vec3 hi)
+/// The coordinates the blocks first..last (inclusive) of nb own together: lo <= u < hi (unbounded
+/// beyond the grid's outer faces, where coordinates are clamped into the outermost blocks).
+void blockSpanBox(ivec3 first, ivec3 last, ivec3 nb, int log2Size, out vec3 lo, out vec3 hi)
 {
     for (int a = 0; a < 3; ++a) {
-        lo[a] = b[a] == 0 ? -BC_FAR : float(b[a] << log2Size) - 0.5;
-        hi[a] = b[a] + 1 == nb[a] ? BC_FAR : float((b[a] + 1) << log2Size) - 0.5;
+        lo[a] = first[a] == 0 ? -BC_FAR : float(first[a] << log2Size) - 0.5;
+        hi[a] = last[a] + 1 == nb[a] ? BC_FAR : float((last[a] + 1) << log2Size) - 0.5;
     }
 }
 
-/// The coordinates the blocks first..last (inclusive) of nb own together.
-void blockSpanBox(ivec3 first, ivec3 last, ivec3 nb, int log2Size, out vec3 lo, out vec3 hi)
-{
-    vec3 l, h;
-    blockBox(first, nb, log2Size, lo, h);
-    blockBox(last, nb, log2Size, l, hi);
-}
+/// The coordinates block b of nb owns.
+void blockBox(ivec3 b, ivec3 nb, int log2Size, out vec3 lo, out vec3 hi) { blockSpanBox(b, b, nb, log2Size, lo, hi); }
 
 bool inBox(vec3 u, vec3 lo, vec3 hi) { return all(greaterThanEqual(u, lo)) && all(lessThan(u, hi)); }
 

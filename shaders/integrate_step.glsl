@@ -52,11 +52,10 @@ Sample BC_TAKE(float t)
 /// Takes segment gSegment of n (spacing h), whose data is there.
 uint BC_FIXED_STEP(uint n, float h)
 {
-    float t0 = gTNear + float(gSegment) * h;
-    float t1 = gSegment + 1u == n ? gTFar : min(t0 + h, gTFar);
+    vec2 e = segmentEnds(gSegment, n, h);
     ++gSteps;
     ++gSegment;
-    Sample s = BC_TAKE(0.5 * (t0 + t1));
+    Sample s = BC_TAKE(0.5 * (e.x + e.y));
 #ifdef BC_EFFECT_ISO_SURFACE
     if (gHavePrev && crossesIso(gPrev.value, s.value)) {
         gIsoLo = gPrev;
@@ -64,7 +63,7 @@ uint BC_FIXED_STEP(uint n, float h)
         return BC_CROSSING;
     }
 #endif
-    composite(segment(s.ea, t1 - t0));
+    composite(segment(s.ea, e.y - e.x));
     gPrev = s;
     gHavePrev = true;
     return terminated() ? BC_DONE : BC_GO_ON;

@@ -7,7 +7,8 @@
 //   BC_EFFECT_SHADING       gradient Blinn-Phong with a headlight on every sample with A > 0
 //   BC_EFFECT_ISO_SURFACE   first crossing of the iso value, bisected, shaded, opaque
 //   BC_VOLUME_TEXTURE / BC_VOLUME_BRICKED   the volume access (exactly one), a file of its own
-//   BC_TEXEL_NORMALIZED     in-core integer textures: trilinear from texel fetches (float weights)
+//   BC_TEXEL_NORMALIZED     trilinear from texel fetches with float weights (u8/u16 volumes and
+//                           atlases under "filter": "auto", every volume under "exact")
 //
 // A volume access provides these hooks (volume_texture.glsl, volume_bricked.glsl):
 //   float volumeValue(vec3 p)    the value at world position p (general: any p, any time)
@@ -120,6 +121,15 @@ bool terminated()
 bool crossesIso(float a, float b) { return (a < P.termination.y) != (b < P.termination.y); }
 #endif
 
+#ifdef BC_INTEGRATOR_FIXED
+/// Where segment k of n (spacing h) begins and ends: the last one ends at gTFar.
+vec2 segmentEnds(uint k, uint n, float h)
+{
+    float t0 = gTNear + float(k) * h;
+    return vec2(t0, k + 1u == n ? gTFar : min(t0 + h, gTFar));
+}
+#endif
+
 // What one integrator step found: go on, the ray is finished, or an iso-surface crossing lies
 // between gIsoLo and gIsoHi (bisected outside the step, where every lookup may be general).
 const uint BC_GO_ON = 0u, BC_DONE = 1u, BC_CROSSING = 2u;
@@ -203,12 +213,11 @@ bool settle(uint r)
 #ifdef BC_INTEGRATOR_FIXED
 void startIntegrator() { gSegment = 0u; }
 
-/// The midpoint of segment k of n (spacing h; the last ends at gTFar).
+/// The midpoint of segment k of n (spacing h).
 float midpoint(uint k, uint n, float h)
 {
-    float t0 = gTNear + float(k) * h;
-    float t1 = k + 1u == n ? gTFar : min(t0 + h, gTFar);
-    return 0.5 * (t0 + t1);
+    vec2 e = segmentEnds(k, n, h);
+    return 0.5 * (e.x + e.y);
 }
 
 /// Skips the segments from gSegment on whose midpoints lie in the empty space that the sample

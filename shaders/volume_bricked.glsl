@@ -96,12 +96,18 @@ vec3 gradientStep() { return P.voxelWorld.xyz * float(1 << gLevel); }
 /// trilinear there equals clamp-to-edge texturing (gradient lookups reach a voxel beyond the box).
 vec3 levelCoord(vec3 p, int L) { return voxelCoord(p, BP.levelScale[L].xyz, vec3(BP.levelDims[L].xyz - 1)); }
 
+/// The record of brick b of level L (the store's record order).
+uint recordAt(ivec3 b, int L)
+{
+    ivec3 nb = BP.levelBricks[L].xyz;
+    return uint(BP.levelDims[L].w) + uint(b.x + nb.x * (b.y + nb.y * b.z));
+}
+
 /// The record of the level-L brick that owns coordinate u, and its brick position b.
 uint recordOf(vec3 u, int L, out ivec3 b)
 {
     b = ownerBlock(u, BP.levelDims[L].xyz, BP.levelBricks[0].w);  // B is a power of two
-    ivec3 nb = BP.levelBricks[L].xyz;
-    return uint(BP.levelDims[L].w) + uint(b.x + nb.x * (b.y + nb.y * b.z));
+    return recordAt(b, L);
 }
 
 /// Level-L voxel coordinates of world position p and its brick record.
@@ -168,8 +174,7 @@ void enterBrick(vec3 u, int L)
         ivec3 c = b;
         c[a] += up ? 1 : -1;
         bool inGrid = c[a] >= 0 && c[a] < nb[a];
-        ivec3 k = clamp(c, ivec3(0), nb - 1);  // a record to read even where the neighbour is outside
-        uint rec = uint(BP.levelDims[L].w) + uint(k.x + nb.x * (k.y + nb.y * k.z));
+        uint rec = recordAt(clamp(c, ivec3(0), nb - 1), L);  // a record to read even where the neighbour is outside
         uint page = pages[rec];
         gFaceRec[f] = rec;
         gFaceUsable[f] = inGrid && (page & BC_PAGE_SLOT_MASK) != 0u && (page & BC_PAGE_FAILED) == 0u;
@@ -359,11 +364,9 @@ bool isoReady(float ta, float tb)  // hook
     ivec3 b0, b1;
     brickOf(min(pa, pb) - h, gLevel, u, b0);
     brickOf(max(pa, pb) + h, gLevel, u, b1);
-    ivec3 nb = BP.levelBricks[gLevel].xyz;
-    uint first = uint(BP.levelDims[gLevel].w);
     for (int z = b0.z; z <= b1.z; ++z)
         for (int y = b0.y; y <= b1.y; ++y)
-            for (int x = b0.x; x <= b1.x; ++x) noteRecord(first + uint(x + nb.x * (y + nb.y * z)), true);
+            for (int x = b0.x; x <= b1.x; ++x) noteRecord(recordAt(ivec3(x, y, z), gLevel), true);
     gRequired = gNeedCount;
     return gMissing == 0u;
 }
