@@ -123,8 +123,8 @@ app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     if (!f.filter.empty()) {
         try {
             scene.settings.filter = parseFilter(f.filter);
-        } catch (const ValueError&) {
-            throw ValueError("--filter: expected auto, texture or exact, got '" + f.filter + "'");
+        } catch (const ValueError& e) {
+            throw ValueError(std::string("--filter: ") + e.what());
         }
     }
     app::RenderOptions o;

@@ -111,8 +111,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         const BrickRecord& rec = store.records()[r];
         if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
     }
-    const TexelCodec codec =
-        mSettings.textureFilters(mPool->valueScale() == 1) ? TexelCodec::Raw : TexelCodec::Normalized;
+    const TexelCodec codec = texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
     mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, codec));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));

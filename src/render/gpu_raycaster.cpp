@@ -34,9 +34,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
                            const RenderSettings& settings, KernelCache* kernels)
     : mVolume(volume), mSettings(settings),
       mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
-                                 settings.textureFilters(volume.volume().type() == ValueType::F32)
-                                     ? TexelCodec::Raw
-                                     : TexelCodec::Normalized))
+                                 texelCodecFor(settings, volume.volume().type() == ValueType::F32)))
 {
     mSettings.validate();
     auto t0 = Clock::now();

@@ -32,6 +32,11 @@ const char* integratorName(IntegratorKind k)
 }
 }  // namespace
 
+TexelCodec texelCodecFor(const RenderSettings& settings, bool floatTexels)
+{
+    return settings.textureFilters(floatTexels) ? TexelCodec::Raw : TexelCodec::Normalized;
+}
+
 const char* volumeAccessName(VolumeAccess a)
 {
     for (const auto& i : kAccesses)

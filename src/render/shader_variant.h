@@ -30,6 +30,9 @@ enum class TexelCodec {
                  ///< and float ones under Filter::Exact
 };
 
+/// The codec @p settings' filter reads a volume (or atlas) of float or integer texels with.
+TexelCodec texelCodecFor(const RenderSettings& settings, bool floatTexels);
+
 const char* volumeAccessName(VolumeAccess a);
 const char* texelCodecName(TexelCodec c);
 
