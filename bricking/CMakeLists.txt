@@ -36,4 +36,4 @@ add_library(brickcast_store STATIC
 brickcast_module(brickcast_store store ${CMAKE_CURRENT_SOURCE_DIR}/store)
 target_link_libraries(brickcast_store
     PUBLIC brickcast::sources brickcast::core Threads::Threads
-    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::XXHASH PkgConfig::BLOSC brickcast_warnings)
+    PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::XXHASH PkgConfig::BLOSC zfp::zfp brickcast_warnings)
