@@ -32,6 +32,8 @@ add_library(brickcast_store STATIC
     store/band_stream.cpp
     store/store_commit.cpp
     store/store_reader.cpp
+    store/store_payloads.cpp
+    store/gpu_codec.cpp
     store/vdb_grid_decoder.cpp)
 brickcast_module(brickcast_store store ${CMAKE_CURRENT_SOURCE_DIR}/store)
 target_link_libraries(brickcast_store

@@ -6,6 +6,7 @@
 
 #include "store/brick_store.h"
 
+#include <algorithm>
 #include <cstdio>
 
 namespace brickcast::tools {
@@ -18,13 +19,14 @@ struct ConvertFlags {
     std::string input, grid, type = "u8", endian = "little", codec = "blosc";
     std::vector<std::size_t> dims;
     std::vector<double> spacing;
+    std::vector<std::string> gpuCodecs;
     std::size_t offset = 0;
     std::uint64_t series = 0, channel = 0, frame = 0;
     double quantize = 0, memoryMiB = 0;
     bool json = false, noProgress = false;
     CLI::Option *dimsOpt = nullptr, *typeOpt = nullptr, *endianOpt = nullptr, *offsetOpt = nullptr,
                 *gridOpt = nullptr, *seriesOpt = nullptr, *channelOpt = nullptr,
-                *frameOpt = nullptr, *quantizeOpt = nullptr, *memoryOpt = nullptr;
+                *frameOpt = nullptr, *quantizeOpt = nullptr, *memoryOpt = nullptr, *apronOpt = nullptr;
 };
 
 void addConvertFlags(CLI::App& app, ConvertFlags& f)
@@ -71,8 +73,10 @@ void addConvertFlags(CLI::App& app, ConvertFlags& f)
     app.add_option("--brick-size", opt.brickSize,
                    "voxels per brick edge, a power of two in [4, 256]")
         ->capture_default_str();
-    app.add_option("--apron", opt.apron, "apron voxels per side: 1 (trilinear) or 2 (gradients)")
-        ->capture_default_str();
+    f.apronOpt = app.add_option("--apron", opt.apron,
+                                "apron voxels per side: 1 (trilinear) or 2 (gradients); 2 by default "
+                                "with a zfp GPU codec, so a brick is whole 4^3 blocks")
+                     ->capture_default_str();
     app.add_option("--codec", f.codec, "blosc, zip or none")->capture_default_str();
     app.add_flag(
         "--half", opt.half,
@@ -83,6 +87,10 @@ void addConvertFlags(CLI::App& app, ConvertFlags& f)
                        "lossy: quantise with this absolute error bound (data units, > 0)");
     app.add_option("--bricks-per-file", opt.bricksPerFile, "bricks per OpenVDB file")
         ->capture_default_str();
+    app.add_option("--gpu-codec", f.gpuCodecs,
+                   "also store each brick's GPU payload in this codec: zfp:RATE (RATE bits a value, "
+                   "1..32), q8 or q16; repeat for several")
+        ->take_all();
     f.memoryOpt = app.add_option(
         "--memory", f.memoryMiB,
         "MiB for the slices being cut into bricks (default: a quarter of this machine's memory, at "
@@ -101,6 +109,11 @@ app::ConvertJobOptions jobOptions(const ConvertFlags& f)
     o.store.progress = !f.noProgress && !f.json;
     auto given = [](const CLI::Option* opt) { return opt->count() > 0; };
     if (given(f.quantizeOpt)) o.quantize = f.quantize;
+    for (const std::string& c : f.gpuCodecs) o.store.gpuCodecs.push_back(GpuCodec::parse(c));
+    // zfp codes 4^3 blocks: B + 2 * 2 fills them where B + 2 * 1 leaves a partial block a side.
+    const bool zfp = std::any_of(o.store.gpuCodecs.begin(), o.store.gpuCodecs.end(),
+                                 [](const GpuCodec& c) { return c.kind == GpuCodec::Kind::Zfp; });
+    if (zfp && !given(f.apronOpt)) o.store.apron = 2;
     if (given(f.memoryOpt)) o.memoryMiB = f.memoryMiB;
     if (given(f.dimsOpt)) o.dims = {f.dims.at(0), f.dims.at(1), f.dims.at(2)};
     if (given(f.typeOpt)) o.type = f.type;

@@ -36,6 +36,13 @@ void printStoreReport(const app::StoreReport& r)
         "source\n",
         (unsigned long long)s.bricks, (unsigned long long)s.constantBricks, s.files.size(),
         r.bytes / 1e6, r.ratio);
+    for (const nlohmann::json& g : r.gpuCodecs)
+        std::printf("GPU codec %s: %.2f MB, %.2f bits a value, ratio %.2f vs f32 bricks, max error %g; "
+                    "%llu coded, %llu constant, %llu keep their grid (NaN/Inf)\n",
+                    g["codec"].get<std::string>().c_str(), g["pack_bytes"].get<double>() / 1e6,
+                    g["bits_per_value"].get<double>(), g["ratio"].get<double>(), g["max_error"].get<double>(),
+                    g["coded_bricks"].get<unsigned long long>(), g["constant_bricks"].get<unsigned long long>(),
+                    g["grid_bricks"].get<unsigned long long>());
     const nlohmann::json& b = r.bench;
     if (!b.is_null() && b["bricks"].get<std::size_t>() == 0)
         std::printf("bench: no brick holds voxel data (%s constant): there is no read to time\n",
@@ -55,8 +62,12 @@ void printStoreReport(const app::StoreReport& r)
     if (!r.verify.is_null())
         std::printf(
             "verified: all %llu bricks read back with matching checksums and the same values "
-            "through OpenVDB\n",
-            (unsigned long long)s.bricks);
+            "through OpenVDB%s\n",
+            (unsigned long long)s.bricks,
+            s.gpuCodecs.empty() ? ""
+                                : (", and " + std::to_string(r.verify["payloads"].get<unsigned long long>()) +
+                                   " GPU payloads decode with the errors their indexes record")
+                                      .c_str());
 }
 
 }  // namespace

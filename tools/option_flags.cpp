@@ -44,6 +44,7 @@ const FlagTable& convertFlags()
         {"bricks_per_file", "--bricks-per-file"},
         {"half", "--half"},
         {"quantize", "--quantize"},
+        {"gpu_codec", "--gpu-codec"},
     };
     return t;
 }

@@ -7,6 +7,7 @@
 #pragma once
 
 #include "sources/slice_source.h"
+#include "store/gpu_codec.h"
 #include "store/vdb_grid_decoder.h"
 #include "sources/volume.h"
 
@@ -41,6 +42,9 @@ struct ConvertOptions {
     /// most 2 GiB). A level that needs more is cut in bands of brick rows (docs/brick-store.md,
     /// Memory).
     std::size_t memoryBudget = 0;
+    /// GPU codecs whose payloads the store carries beside its grids (store/gpu_codec.h); raw is
+    /// always there and not listed.
+    std::vector<GpuCodec> gpuCodecs;
 
     /// @throw ValueError naming the option and what is allowed.
     void validate(ValueType type) const;
@@ -83,6 +87,7 @@ struct StoreInfo {
     std::vector<LevelInfo> levels;
     std::vector<std::string> files;
     std::uint64_t bricks = 0, constantBricks = 0;
+    std::vector<PayloadSetInfo> gpuCodecs;  ///< the GPU payloads the store carries (manifest gpu_codecs)
     int edge() const { return brickSize + 2 * apron; }
 };
 
@@ -163,6 +168,25 @@ public:
     /// bit (info --verify).
     BrickData readVerified(const BrickRecord& record) const;
 
+    /// A GPU codec's payloads: what the manifest says of them and one record per brick (in the
+    /// index's order).
+    struct Payloads {
+        PayloadSetInfo info;
+        std::vector<PayloadRecord> records;
+    };
+    /// Whether the store carries payloads of @p codec (raw: always).
+    bool hasPayloads(const GpuCodec& codec) const;
+    /// @throw ValueError naming the codec and listing those the store has (raw has no payloads).
+    const Payloads& payloads(const GpuCodec& codec) const;
+    /// Brick @p record's payload of @p codec as stored, checked against its hash, into @p out
+    /// (empty for a constant brick or one that keeps its grid).
+    /// @throw FormatError naming the brick and the pack file when it is short or corrupt.
+    void readPayload(const GpuCodec& codec, std::size_t record, std::vector<std::uint8_t>& out) const;
+    /// Brick @p record's values as a renderer using @p codec sees them ((B+2A)^3 floats): the
+    /// payload decoded on the CPU (libzfp, the q formula), a constant brick's value, or the grid
+    /// where the brick keeps it (raw: always). The CPU reference of the GPU decoders.
+    void readDecoded(const GpuCodec& codec, std::size_t record, float* values) const;
+
     /// Bytes of all the store's files.
     std::uint64_t bytesOnDisk() const;
 
@@ -192,12 +216,43 @@ private:
     StoreInfo mInfo;
     std::vector<BrickRecord> mRecords;
     std::vector<std::unique_ptr<FilePool>> mPools;
+    /// One codec's payloads: the index read at open, the pack file opened on first read.
+    struct PayloadFiles {
+        Payloads payloads;
+        std::string packPath;
+        std::size_t packStamp = 0;  ///< its entry in mStamps
+        std::once_flag opened;
+        int fd = -1;
+        ~PayloadFiles();
+    };
+    std::vector<std::unique_ptr<PayloadFiles>> mPayloads;  ///< one per manifest gpu_codecs entry
+    void openPayloads();
 };
 
 /// Level @p level of @p store as a dense volume (the store's value type; f32 for half or quantised
 /// stores). For small stores: tests, the CPU reference and in-core comparisons.
 /// @throw ValueError when the level has more than @p maxVoxels voxels.
 Volume readStoreLevel(const BrickStore& store, int level, std::size_t maxVoxels = std::size_t(1) << 30);
+
+/// Level @p level of @p store as the renderer sees it through @p codec, brick by brick: each
+/// brick's values decoded (BrickStore::readDecoded). Where a codec is lossy, a brick's apron holds
+/// its own decoded values, not its neighbour's, so the level is not one dense volume: sample(p)
+/// reads the brick that owns p (the one holding p's nearest voxel), as the bricked GLSL kernel
+/// does. For small stores: the CPU reference of lossy GPU codecs.
+class DecodedLevel {
+public:
+    DecodedLevel(const BrickStore& store, int level, const GpuCodec& codec);
+    const Dims& dims() const { return mDims; }
+    /// Trilinear reconstruction at level voxel coordinate @p u (voxel centres at integers, clamped
+    /// to [0, dims - 1]) in the brick that owns u.
+    double sample(const double u[3]) const;
+
+private:
+    Dims mDims;
+    int mBrick = 32, mApron = 1, mEdge = 34;
+    std::array<std::uint32_t, 3> mBricks{};
+    std::vector<std::vector<float>> mValues;  ///< per brick of the level
+};
 
 /// "L0 (3, 5, 2)".
 std::string brickName(const BrickRecord& r);

@@ -161,6 +161,13 @@ bool isBrickStore(const std::filesystem::path& p);
 void writeIndexAndManifest(const std::string& tmp, std::vector<BrickRecord>& records,
                            StoreInfo& info);
 
+/// Rewrites the manifest of the finished store @p tmp from @p info (after its GPU payloads).
+void writeManifest(const std::string& tmp, const StoreInfo& info);
+
+/// Writes the payloads of @p codec for every brick of @p store (a finished store in @p folder):
+/// its pack and index files, as store/gpu_codec.h describes. Returns what the manifest lists.
+PayloadSetInfo writePayloads(const BrickStore& store, const std::string& folder, const GpuCodec& codec, bool progress);
+
 /// Puts the finished store @p tmp at @p path. A store already there is exchanged with it in one
 /// step, so that @p path names a complete store at every moment, and is removed only then. Where
 /// the filesystem cannot exchange, the old store is moved aside and moved back if the new one

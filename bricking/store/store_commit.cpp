@@ -50,6 +50,11 @@ void writeIndexAndManifest(const std::string& tmp, std::vector<BrickRecord>& rec
     std::vector<std::uint8_t> index = store::encodeIndex(records);
     writeWholeFile(tmp + "/" + store::kIndex, std::string(index.begin(), index.end()));
     // Last: the manifest marks the store complete.
+    writeManifest(tmp, info);
+}
+
+void writeManifest(const std::string& tmp, const StoreInfo& info)
+{
     writeWholeFile(tmp + "/" + store::kManifest, store::manifestJson(info).dump(2) + "\n");
     syncToDisk(tmp);
 }

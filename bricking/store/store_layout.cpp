@@ -20,23 +20,6 @@
 
 namespace brickcast::store {
 
-namespace {
-template <typename T>
-void put(std::vector<std::uint8_t>& out, T v)
-{
-    std::uint8_t b[sizeof(T)];
-    std::memcpy(b, &v, sizeof(T));  // little-endian hosts only (x86-64, arm64)
-    out.insert(out.end(), b, b + sizeof(T));
-}
-template <typename T>
-T get(const std::uint8_t* p)
-{
-    T v;
-    std::memcpy(&v, p, sizeof(T));
-    return v;
-}
-}  // namespace
-
 std::string fileName(std::size_t index)
 {
     char buf[32];
@@ -62,6 +45,11 @@ std::uint32_t crcOf(const float* values, std::size_t n)
         len -= chunk;
     }
     return std::uint32_t(crc);
+}
+
+std::uint32_t crcOfBytes(const std::uint8_t* bytes, std::size_t n)
+{
+    return std::uint32_t(crc32(crc32(0L, Z_NULL, 0), bytes, uInt(n)));
 }
 
 std::uint64_t hashOf(const void* bytes, std::size_t n)
@@ -103,8 +91,7 @@ std::vector<std::uint8_t> encodeIndex(const std::vector<BrickRecord>& records)
         put(out, r.length);
         put(out, r.hash);
     }
-    std::uint32_t crc = std::uint32_t(crc32(crc32(0L, Z_NULL, 0), out.data(), uInt(out.size())));
-    put(out, crc);
+    put(out, crcOfBytes(out.data(), out.size()));
     return out;
 }
 
@@ -121,7 +108,7 @@ std::vector<BrickRecord> decodeIndex(const std::vector<std::uint8_t>& b, const s
         throw FormatError(file + ": truncated or oversized index (" + std::to_string(b.size()) + " bytes for " +
                           std::to_string(count) + " records)");
     std::uint32_t stored = get<std::uint32_t>(&b[b.size() - 4]);
-    std::uint32_t actual = std::uint32_t(crc32(crc32(0L, Z_NULL, 0), b.data(), uInt(b.size() - 4)));
+    std::uint32_t actual = crcOfBytes(b.data(), b.size() - 4);
     if (stored != actual) throw FormatError(file + ": index checksum mismatch (the file is corrupt)");
     std::vector<BrickRecord> out(count);
     for (std::size_t i = 0; i < count; ++i) {
@@ -143,6 +130,16 @@ std::vector<BrickRecord> decodeIndex(const std::vector<std::uint8_t>& b, const s
 
 nlohmann::json manifestJson(const StoreInfo& s)
 {
+    nlohmann::json gpu = nlohmann::json::array();
+    for (const PayloadSetInfo& p : s.gpuCodecs)
+        gpu.push_back({{"codec", p.codec.name()},
+                       {"pack", p.pack},
+                       {"index", p.index},
+                       {"pack_bytes", p.packBytes},
+                       {"coded_bricks", p.coded},
+                       {"constant_bricks", p.constant},
+                       {"grid_bricks", p.grid},
+                       {"max_error", p.maxError}});
     nlohmann::json levels = nlohmann::json::array();
     for (const LevelInfo& l : s.levels)
         levels.push_back({{"dims", {l.dims.x, l.dims.y, l.dims.z}}, {"bricks", l.bricks}, {"first_record", l.firstRecord}});
@@ -164,7 +161,8 @@ nlohmann::json manifestJson(const StoreInfo& s)
             {"files", s.files},
             {"bricks", s.bricks},
             {"constant_bricks", s.constantBricks},
-            {"index", kIndex}};
+            {"index", kIndex},
+            {"gpu_codecs", gpu}};
 }
 
 StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
@@ -254,9 +252,34 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
     s.constantBricks = std::uint64_t(o.integer("constant_bricks", 0, std::numeric_limits<long long>::max()));
     if (s.bricks != expectedRecord) o.fail("bricks", "expected " + std::to_string(expectedRecord) + " from the levels");
     if (o.string("index") != kIndex) o.fail("index", std::string("expected \"") + kIndex + "\"");
+    if (o.has("gpu_codecs"))
+        for (const JsonObject& g : o.objectArray("gpu_codecs")) {
+            PayloadSetInfo p;
+            try {
+                p.codec = GpuCodec::parse(g.string("codec"));
+            } catch (const ValueError& e) {
+                g.fail("codec", e.what());
+            }
+            if (p.codec.raw()) g.fail("codec", "raw has no payloads");
+            // The writer's names only: nothing out of the store's folder.
+            p.pack = g.string("pack");
+            p.index = g.string("index");
+            if (p.pack != "gpu-" + p.codec.stem() + ".pack") g.fail("pack", "expected \"gpu-" + p.codec.stem() + ".pack\"");
+            if (p.index != "gpu-" + p.codec.stem() + ".index") g.fail("index", "expected \"gpu-" + p.codec.stem() + ".index\"");
+            const long long big = std::numeric_limits<long long>::max();
+            p.packBytes = std::uint64_t(g.integer("pack_bytes", 0, big));
+            p.coded = std::uint64_t(g.integer("coded_bricks", 0, big));
+            p.constant = std::uint64_t(g.integer("constant_bricks", 0, big));
+            p.grid = std::uint64_t(g.integer("grid_bricks", 0, big));
+            p.maxError = g.number("max_error");
+            g.finish({"codec", "pack", "index", "pack_bytes", "coded_bricks", "constant_bricks", "grid_bricks", "max_error"});
+            for (const PayloadSetInfo& q : s.gpuCodecs)
+                if (q.codec == p.codec) g.fail("codec", p.codec.name() + " is listed twice");
+            s.gpuCodecs.push_back(p);
+        }
     o.finish({"format", "format_version", "source", "dims", "spacing", "orientation", "value_type", "value_range",
               "non_finite_voxels", "brick_size", "apron", "codec", "half", "quantize", "levels", "files", "bricks",
-              "constant_bricks", "index"});
+              "constant_bricks", "index", "gpu_codecs"});
     return s;
 }
 

@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstring>
+
 #include <string>
 #include <vector>
 
@@ -30,6 +32,24 @@ nlohmann::json manifestJson(const StoreInfo& info);
 /// @throw FormatError naming @p file and the field.
 StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file);
 
+/// Little-endian fields of the binary indexes (x86-64 and arm64 hosts only).
+template <typename T>
+void put(std::vector<std::uint8_t>& out, T v)
+{
+    std::uint8_t b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));
+    out.insert(out.end(), b, b + sizeof(T));
+}
+template <typename T>
+T get(const std::uint8_t* p)
+{
+    T v;
+    std::memcpy(&v, p, sizeof(T));
+    return v;
+}
+
+/// CRC-32 (zlib) of bytes (an index's trailing checksum).
+std::uint32_t crcOfBytes(const std::uint8_t* bytes, std::size_t n);
 /// CRC-32 (zlib) of float values.
 std::uint32_t crcOf(const float* values, std::size_t n);
 /// XXH3-64 of stored bytes.

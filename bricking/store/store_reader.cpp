@@ -166,6 +166,7 @@ std::unique_ptr<BrickStore> BrickStore::open(const std::string& path)
         pool->check = [self, stamp] { self->checkStamp(self->mStamps[stamp]); };
         s->mPools.push_back(std::move(pool));
     }
+    s->openPayloads();
     raiseOpenFileLimit(s->mInfo.files.size());
     return s;
 }

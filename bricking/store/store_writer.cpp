@@ -35,6 +35,12 @@ void ConvertOptions::validate(ValueType type) const
     if (half && quantize > 0) throw OptionError("half", "half floats and quantize exclude each other");
     if (!(quantize >= 0) || !std::isfinite(quantize))
         throw OptionError("quantize", "expected an absolute error bound > 0");
+    for (std::size_t i = 0; i < gpuCodecs.size(); ++i) {
+        if (gpuCodecs[i].raw())
+            throw OptionError("gpu_codec", "raw needs no payloads (every store renders raw); name zfp:RATE, q8 or q16");
+        for (std::size_t j = 0; j < i; ++j)
+            if (gpuCodecs[j] == gpuCodecs[i]) throw OptionError("gpu_codec", gpuCodecs[i].name() + " is named twice");
+    }
 }
 
 namespace {
@@ -183,6 +189,14 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
     try {
         std::vector<BrickRecord> records = writeBricks(source, opt, meta, plans, tmp, info, total);
         convert::writeIndexAndManifest(tmp, records, info);
+        if (!opt.gpuCodecs.empty()) {
+            // The payloads are made from the finished store's bricks, as a renderer reads them.
+            auto finished = BrickStore::open(tmp);
+            for (const GpuCodec& c : opt.gpuCodecs)
+                info.gpuCodecs.push_back(convert::writePayloads(*finished, tmp, c, opt.progress));
+            finished.reset();
+            convert::writeManifest(tmp, info);
+        }
         checkInterrupt();  // a stop asked for now still leaves the path as it was
         leftover = convert::moveIntoPlace(tmp, path, target.replace);
         syncToDisk(target.parent.string());

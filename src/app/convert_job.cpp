@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "app/convert_job.h"
 
+#include "app/store_report.h"
 #include "core/error.h"
 
 #include <algorithm>
@@ -211,6 +212,7 @@ void refuseStoreOptions(const ConvertJobOptions& o)
     if (o.quantize) name("quantize");
     if (o.store.bricksPerFile != defaults.bricksPerFile) name("bricks_per_file");
     if (o.memoryMiB) name("memory");
+    if (!o.store.gpuCodecs.empty()) name("gpu_codec");
     refuseUnused(given, "brick stores only; " + o.output + " is a raw file");
 }
 
@@ -315,6 +317,8 @@ nlohmann::json convertSummary(const ConvertJobResult& result)
                           {"bricks", l.brickCount()},
                           {"bands", rep.bands.at(k)}});
     }
+    nlohmann::json gpu = nlohmann::json::array();
+    for (const PayloadSetInfo& p : s.gpuCodecs) gpu.push_back(payloadSummary(p, s.edge()));
     return {{"store", result.store},
             {"source", s.source},
             {"dims", {s.dims.x, s.dims.y, s.dims.z}},
@@ -333,6 +337,7 @@ nlohmann::json convertSummary(const ConvertJobResult& result)
             {"max_conversion_error", rep.loss.maxError},
             {"overflow_voxels", rep.loss.overflowVoxels},
             {"source_warnings", result.sourceWarnings},
+            {"gpu_codecs", gpu},
             {"voxels_per_second",
              double(s.dims.x) * double(s.dims.y) * double(s.dims.z) / rep.seconds}};
 }

@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <mutex>
 #include <utility>
@@ -40,7 +41,8 @@ nlohmann::json verifyStore(const BrickStore& store, bool progressShown)
     const auto tv = Clock::now();
     const auto& recs = store.records();
     std::atomic<std::size_t> done{0};
-    std::atomic<std::uint64_t> decompressed{0};
+    std::atomic<std::uint64_t> decompressed{0}, payloads{0};
+    const std::size_t n = std::size_t(store.info().edge()) * store.info().edge() * store.info().edge();
     std::mutex m;
     std::vector<std::pair<std::size_t, std::string>> bad;  // (record, error), every bad brick
     Progress progress("verify", "bricks", recs.size(), progressShown);
@@ -48,6 +50,18 @@ nlohmann::json verifyStore(const BrickStore& store, bool progressShown)
         try {
             BrickData b = store.readVerified(recs[i]);
             if (!b.constant) decompressed += b.values.size() * sizeof(float);
+            std::vector<float> decoded(n);
+            for (const PayloadSetInfo& set : store.info().gpuCodecs) {
+                const PayloadRecord& p = store.payloads(set.codec).records[i];
+                if (p.kind != PayloadKind::Coded) continue;
+                store.readDecoded(set.codec, i, decoded.data());
+                double worst = 0;
+                for (std::size_t k = 0; k < n; ++k) worst = std::max(worst, std::abs(double(decoded[k]) - b.values[k]));
+                if (worst != p.maxError)
+                    throw FormatError("brick " + brickName(recs[i]) + "'s " + set.codec.name() + " payload decodes with error " +
+                                      std::to_string(worst) + ", its index records " + std::to_string(p.maxError));
+                ++payloads;
+            }
         } catch (const Error& e) {
             std::lock_guard<std::mutex> lock(m);
             bad.emplace_back(i, e.what());
@@ -64,7 +78,33 @@ nlohmann::json verifyStore(const BrickStore& store, bool progressShown)
     return {{"bricks", recs.size()},
             {"ok", true},
             {"seconds", secs},
-            {"decompressed_mb_per_second", secs > 0 ? decompressed / 1e6 / secs : 0.0}};
+            {"decompressed_mb_per_second", secs > 0 ? decompressed / 1e6 / secs : 0.0},
+            {"payloads", payloads.load()}};
+}
+
+nlohmann::json payloadSummary(const PayloadSetInfo& set, int edge, const BrickStore* store)
+{
+    nlohmann::json j = {{"codec", set.codec.name()},
+                        {"pack_bytes", set.packBytes},
+                        {"coded_bricks", set.coded},
+                        {"constant_bricks", set.constant},
+                        {"grid_bricks", set.grid},
+                        {"max_error", set.maxError}};
+    const double values = double(set.coded) * edge * edge * edge;
+    j["ratio"] = set.packBytes ? values * 4 / double(set.packBytes) : 0.0;
+    j["bits_per_value"] = values > 0 ? double(set.packBytes) * 8 / values : 0.0;
+    if (store) {
+        const StoreInfo& s = store->info();
+        const auto& recs = store->payloads(set.codec).records;
+        nlohmann::json levels = nlohmann::json::array();
+        for (const LevelInfo& l : s.levels) {
+            double worst = 0;
+            for (std::size_t i = 0; i < l.brickCount(); ++i) worst = std::max(worst, recs[l.firstRecord + i].maxError);
+            levels.push_back(worst);
+        }
+        j["max_error_per_level"] = levels;
+    }
+    return j;
 }
 
 std::vector<BrickRecord> benchBricks(const BrickStore& store, std::size_t count)
@@ -95,6 +135,7 @@ StoreReport describeStore(const StoreReportOptions& options)
     r.constantPerLevel.assign(s.levels.size(), 0);
     for (const BrickRecord& b : store->records())
         r.constantPerLevel[b.level] += b.constant() ? 1 : 0;
+    for (const PayloadSetInfo& set : s.gpuCodecs) r.gpuCodecs.push_back(payloadSummary(set, s.edge(), store.get()));
     if (options.verify) r.verify = verifyStore(*store, options.progress);
     if (options.bench) r.bench = benchmarkReads(*store, benchBricks(*store, options.benchBricks));
     return r;
@@ -119,6 +160,7 @@ nlohmann::json storeSummary(const StoreReport& r)
     j["source_bytes"] = r.sourceBytes;
     j["ratio"] = r.ratio;
     j["open_seconds"] = r.openSeconds;
+    j["gpu_codecs"] = r.gpuCodecs;
     j["verify"] = r.verify;
     j["bench"] = r.bench;
     return j;

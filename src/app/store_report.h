@@ -29,7 +29,10 @@ struct StoreReport {
     double ratio = 0;               ///< sourceBytes / bytes (0 for no bytes)
     double openSeconds = 0;         ///< to read the manifest and the index
     std::vector<std::uint64_t> constantPerLevel;
-    nlohmann::json verify;  ///< null, or bricks, ok, seconds, decompressed_mb_per_second
+    /// Per GPU codec: the manifest's entry with its ratio against f32 bricks, bits per value and
+    /// the largest error of each level (from the payload index).
+    nlohmann::json gpuCodecs = nlohmann::json::array();
+    nlohmann::json verify;  ///< null, or bricks, ok, seconds, decompressed_mb_per_second, payloads
     nlohmann::json bench;   ///< null, or what benchmarkReads returns
 };
 
@@ -37,10 +40,15 @@ struct StoreReport {
 /// @throw IoError / FormatError from BrickStore::open; FormatError when a brick fails to verify.
 StoreReport describeStore(const StoreReportOptions& options);
 
-/// Reads every brick with readVerified (in parallel) and returns bricks, ok, seconds and
-/// decompressed_mb_per_second.
+/// Reads every brick with readVerified (in parallel), and each GPU payload of it, decoded on the
+/// CPU and compared with the grid (its largest error must be the one its index records); returns
+/// bricks, ok, seconds, decompressed_mb_per_second and payloads (checked).
 /// @throw FormatError counting every bad brick, describing the first and naming the next few.
 nlohmann::json verifyStore(const BrickStore& store, bool progress);
+
+/// A GPU codec's payloads as info and convert report them: the manifest's entry, ratio (f32 bricks'
+/// bytes over the pack's), bits_per_value, and with @p store the largest error per level.
+nlohmann::json payloadSummary(const PayloadSetInfo& set, int edge, const BrickStore* store = nullptr);
 
 /// Up to @p count of the store's non-constant bricks, evenly over the store (in index order).
 std::vector<BrickRecord> benchBricks(const BrickStore& store, std::size_t count);
