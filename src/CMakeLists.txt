@@ -39,7 +39,8 @@ target_link_libraries(brickcast_cache PUBLIC brickcast::store PRIVATE brickcast_
 
 # The GPU brick pool and page table.
 add_library(brickcast_pool STATIC
-    pool/brick_pool.cpp)
+    pool/brick_pool.cpp
+    pool/compressed_tier.cpp)
 brickcast_module(brickcast_pool pool ${CMAKE_CURRENT_SOURCE_DIR}/pool)
 target_link_libraries(brickcast_pool PUBLIC brickcast::store brickcast::gl PRIVATE brickcast::shaders brickcast_warnings)
 
@@ -53,7 +54,8 @@ add_library(brickcast_render STATIC
     render/cpu_raycaster.cpp
     render/empty_space.cpp
     render/gpu_raycaster.cpp
-    render/bricked_raycaster.cpp)
+    render/bricked_raycaster.cpp
+    render/brick_decoder.cpp)
 brickcast_module(brickcast_render render ${CMAKE_CURRENT_SOURCE_DIR}/render)
 target_link_libraries(brickcast_render
     PUBLIC brickcast::gl brickcast::sources brickcast::store brickcast::cache brickcast::pool brickcast::shaders

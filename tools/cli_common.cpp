@@ -95,6 +95,9 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                    "override the scene's reconstruction: auto (float volumes as texture, integer ones as exact), "
                    "texture (the texture unit filters; fastest; 8-bit weights for u8/u16 on llvmpipe) or exact "
                    "(float weights everywhere: in core and out of core agree to rounding)");
+    app.add_option("--gpu-codec", f.gpuCodec,
+                   "brick stores: override the scene's GPU codec: raw, zfp:RATE, q8 or q16 (the store's payloads "
+                   "of it, decoded on the GPU; convert --gpu-codec writes them)");
     app.add_flag("--no-progress", f.noProgress, "never show a progress display");
     app.add_flag("--debug-gl", f.debugGl,
                  "create a KHR_debug context and report GL errors as they happen");
@@ -125,6 +128,13 @@ app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
             scene.settings.filter = parseFilter(f.filter);
         } catch (const ValueError& e) {
             throw ValueError(std::string("--filter: ") + e.what());
+        }
+    }
+    if (!f.gpuCodec.empty()) {
+        try {
+            scene.volume.gpuCodec = GpuCodec::parse(f.gpuCodec);
+        } catch (const ValueError& e) {
+            throw ValueError(std::string("--gpu-codec: ") + e.what());
         }
     }
     app::RenderOptions o;

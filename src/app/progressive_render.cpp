@@ -59,11 +59,12 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
     } else if (outOfCore) {
-        if (!mBricked || !sameSettings) {
+        if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec) {
             mBricked.reset();
             mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
                                                           parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
-                                                          mOutOfCore.hostBudgetBytes, &mKernels);
+                                                          mOutOfCore.hostBudgetBytes, &mKernels, scene.volume.gpuCodec);
+            mGpuCodec = scene.volume.gpuCodec;
             mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
         } else {
             mBricked->setTransferFunction(scene.transferFunction);

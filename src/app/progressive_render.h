@@ -79,6 +79,7 @@ private:
     Backend mBackend = Backend::Glsl;
     std::string mVolumeKey;
     RenderSettings mSettings;   ///< those the current GPU driver (mGpu or mBricked) was built for
+    GpuCodec mGpuCodec;         ///< the one mBricked was built for
     KernelCache mKernels;       ///< outlives the drivers below: they use its programs
     std::unique_ptr<RenderVolume> mVolume;
     std::unique_ptr<BrickStore> mStore;

@@ -94,6 +94,11 @@ nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
             {"passes", s.passes},
             {"resume_passes", s.passes ? s.passes - 1 : 0},
             {"gpu_slots", s.gpuSlots},
+            {"compressed_slots", s.compressedSlots},
+            {"bricks_decoded", s.bricksDecoded},
+            {"compressed_hits", s.compressedHits},
+            {"compressed_bytes_uploaded", s.compressedBytesUploaded},
+            {"seconds_decode", s.decodeSeconds},
             {"host_hits", s.hostHits},
             {"host_misses", s.hostMisses},
             {"constant_bricks_used", s.constantBricks},
@@ -206,7 +211,7 @@ FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const Rend
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
     auto ctx = makeContext(opt, seconds, out.glInfo);
     BrickedRaycaster br(store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
-                        opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20);
+                        opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20, nullptr, scene.volume.gpuCodec);
     br.setTolerateMissing(opt.tolerateMissing);
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
     if (!opt.preview.empty()) out.preview = castPreview(br, frame, pts, scene, opt);
@@ -305,6 +310,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:samples"] = std::to_string(totals.samples);
     img.attributes()["brickcast:lookups"] = std::to_string(totals.lookups);
     nlohmann::json volumeJson = store ? storeVolumeJson(*store) : denseVolumeJson(*dense);
+    if (store) volumeJson["gpu_codec"] = scene.volume.gpuCodec.name();
     img.attributes()["brickcast:volume"] = volumeJson["source"].get<std::string>();
     img.attributes()["brickcast:renderer"] = backendName(backend);
     if (!full.outOfCore.is_null()) addReportAttributes(img, full.outOfCore);
@@ -313,11 +319,15 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     seconds["total"] = secondsSince(tStart);
 
     double raycast = seconds["raycast"].get<double>();
+    nlohmann::json oocSummary = full.outOfCore;
+    if (oocSummary.is_object() && oocSummary.value("bricks_decoded", 0ull) > 0)
+        // The amortisation figure of a GPU codec: integration samples per brick decode.
+        oocSummary["samples_per_decoded_brick"] = double(totals.samples) / oocSummary["bricks_decoded"].get<double>();
     nlohmann::json summary = {
         {"image", {{"width", scene.width}, {"height", scene.height}}},
         {"volume", volumeJson},
         {"renderer", backendName(backend)},
-        {"out_of_core", full.outOfCore},
+        {"out_of_core", oocSummary},
         {"preview", full.preview},
         {"complete", img.attributes().count("brickcast:complete") ? img.attributes()["brickcast:complete"] == "true" : true},
         {"integrator",

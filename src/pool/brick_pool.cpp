@@ -15,14 +15,15 @@ static_assert(BrickPool::kEmpty == BC_PAGE_EMPTY && BrickPool::kFailed == BC_PAG
                   BrickPool::kSlotMask == BC_PAGE_SLOT_MASK && BrickPool::kConstant == BC_PAGE_CONSTANT,
               "page bits must match the kernel's");
 
-BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes)
+BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatAtlas)
 {
     mEdge = info.edge();
     GLenum internal = GL_R32F;
     std::size_t texel = 4;
-    if (info.quantize <= 0 && !info.half && info.type == ValueType::U8) internal = GL_R8, texel = 1, mValueScale = 255;
-    else if (info.quantize <= 0 && !info.half && info.type == ValueType::U16) internal = GL_R16, texel = 2, mValueScale = 65535;
-    else if (info.half) internal = GL_R16F, texel = 2;
+    const bool plain = !floatAtlas && info.quantize <= 0 && !info.half;
+    if (plain && info.type == ValueType::U8) internal = GL_R8, texel = 1, mValueScale = 255;
+    else if (plain && info.type == ValueType::U16) internal = GL_R16, texel = 2, mValueScale = 65535;
+    else if (!floatAtlas && info.half) internal = GL_R16F, texel = 2;
     const std::size_t e = std::size_t(mEdge);
     mSlotBytes = e * e * e * texel;
     GLint maxSize = 0;
@@ -116,6 +117,11 @@ std::vector<std::size_t> BrickPool::residentRecords() const
     for (std::int64_t r : mSlotRecord)
         if (r >= 0) out.push_back(std::size_t(r));
     return out;
+}
+
+std::array<int, 3> BrickPool::slotOrigin(int slot) const
+{
+    return {slot % mAxis[0] * mEdge, (slot / mAxis[0]) % mAxis[1] * mEdge, slot / (mAxis[0] * mAxis[1]) * mEdge};
 }
 
 void BrickPool::upload(int slot, const std::vector<float>& values)

@@ -18,9 +18,10 @@ public:
     /// The fewest slots a render can work with: every brick one integration step can read.
     static constexpr int kMinSlots = 24;
 
+    /// With @p floatAtlas, slots are R32F whatever the store's type (GPU codecs decode into floats).
     /// @throw ValueError naming the minimum budget when @p budgetBytes holds fewer than kMinSlots
     /// slots; GlError if the atlas cannot be allocated.
-    BrickPool(const StoreInfo& info, std::size_t budgetBytes);
+    BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatAtlas = false);
 
     int slots() const { return mSlots; }
     std::size_t slotBytes() const { return mSlotBytes; }
@@ -50,6 +51,8 @@ public:
     /// A slot for @p record, evicting the least recently used slot whose brick is not in
     /// @p keep. Returns the slot; @p evicted is set when a resident brick was dropped.
     int assign(std::size_t record, const std::unordered_set<std::size_t>& keep, std::uint64_t pass, bool& evicted);
+    /// The atlas texel where slot @p slot's brick voxel (0, 0, 0) lies.
+    std::array<int, 3> slotOrigin(int slot) const;
     /// Uploads @p values ((B+2A)^3 floats, data units) into @p slot.
     void upload(int slot, const std::vector<float>& values);
     /// Marks @p record as used in @p pass (LRU).

@@ -69,6 +69,10 @@ OutOfCoreStats OutOfCoreStats::since(const OutOfCoreStats& e) const
     d.loadSeconds -= e.loadSeconds;
     d.uploadSeconds -= e.uploadSeconds;
     d.raycastSeconds -= e.raycastSeconds;
+    d.bricksDecoded -= e.bricksDecoded;
+    d.compressedHits -= e.compressedHits;
+    d.compressedBytesUploaded -= e.compressedBytesUploaded;
+    d.decodeSeconds -= e.decodeSeconds;
     return d;
 }
 
@@ -81,8 +85,8 @@ std::pair<int, int> rayLevels(std::uint32_t flags)
 
 BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings,
                                    Lod lod, std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes,
-                                   KernelCache* kernels)
-    : mStore(store), mSettings(settings), mLod(lod)
+                                   KernelCache* kernels, const GpuCodec& codec)
+    : mStore(store), mSettings(settings), mLod(lod), mCodec(codec)
 {
     mSettings.validate();
     const StoreInfo& info = store.info();
@@ -103,7 +107,22 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         throw ValueError(store.path() + ": " + std::to_string(info.levels.size()) + " levels, at most " +
                          std::to_string(BC_MAX_LEVELS) + " are supported");
     mCache = std::make_unique<HostBrickCache>(store, hostBudgetBytes);
-    mPool = std::make_unique<BrickPool>(info, gpuBudgetBytes);
+    std::size_t decodedBudget = gpuBudgetBytes;
+    if (!codec.raw()) {
+        mPayloads = &store.payloads(codec);
+        const std::size_t e = std::size_t(info.edge()), slotBytes = e * e * e * 4, payload = codec.payloadBytes(info.edge());
+        const std::size_t least = BrickPool::kMinSlots * (slotBytes + payload);
+        if (gpuBudgetBytes < least)
+            throw OptionError("gpu_budget", std::to_string(gpuBudgetBytes >> 20) + " MiB is below what " + codec.name() +
+                                                " needs: " + std::to_string(BrickPool::kMinSlots) +
+                                                " decoded and compressed bricks (" +
+                                                std::to_string((least + (1 << 20) - 1) >> 20) + " MiB)");
+        decodedBudget = std::max(BrickPool::kMinSlots * slotBytes, std::size_t(double(gpuBudgetBytes) * kDecodedShare));
+        mTier = std::make_unique<CompressedTier>(payload, gpuBudgetBytes - decodedBudget, BrickPool::kMinSlots);
+        mDecoder = std::make_unique<BrickDecoder>(codec, info.edge());
+        mStats.compressedSlots = mTier->slots();
+    }
+    mPool = std::make_unique<BrickPool>(info, decodedBudget, !codec.raw());
     mStats.gpuSlots = mPool->slots();
     // Constant bricks need no slot: every value is the index's minimum, which the kernel reads
     // (all-NaN or infinite bricks, whose minimum cannot say so, are loaded like the others).
@@ -111,8 +130,8 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         const BrickRecord& rec = store.records()[r];
         if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
     }
-    const TexelCodec codec = texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
-    mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, codec));
+    const TexelCodec texels = texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
+    mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
@@ -204,6 +223,10 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
 
+}
+
+void BrickedRaycaster::bindPass(const Pass& pass)
+{
     mProgram->use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
@@ -226,6 +249,7 @@ std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool r
     checkInterrupt();
     ++mPass;
     ++mStats.passes;
+    bindPass(pass);
     mPool->pageTable().bindBase(GL_SHADER_STORAGE_BUFFER, 4);
     const std::uint32_t zero = 0;
     pass.suspended.upload(0, 4, &zero);
@@ -281,6 +305,80 @@ int BrickedRaycaster::slotFor(std::size_t record, const std::unordered_set<std::
 
 void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
 {
+    if (!mTier) {
+        loadGrids(toLoad, keep);
+        return;
+    }
+    std::vector<std::size_t> coded, grids;
+    for (std::size_t r : toLoad) (mPayloads->records[r].kind == PayloadKind::Coded ? coded : grids).push_back(r);
+    loadCoded(coded, keep);
+    loadGrids(grids, keep);
+}
+
+void BrickedRaycaster::readFailed(std::size_t record, const std::string& message)
+{
+    mStore.checkUnchanged();  // a store rewritten under the renderer is named as such
+    if (!mTolerateMissing) throw FormatError(message);
+    mPool->markFailed(record);
+    mFailed.push_back({record, message});
+}
+
+void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
+{
+    // In groups that the compressed tier holds at once: loader threads read the payloads the tier
+    // lacks (checked against their hashes), this thread uploads them as they are and decodes the
+    // group on the GPU into its slots.
+    const std::size_t group = std::min<std::size_t>(64, std::size_t(mTier->slots()));
+    std::vector<std::vector<std::uint8_t>> bytes(group);
+    std::vector<std::string> errors;
+    std::vector<int> held;
+    std::vector<BrickDecoder::Job> jobs;
+    for (std::size_t first = 0; first < toLoad.size(); first += group) {
+        const std::size_t count = std::min(group, toLoad.size() - first);
+        ++mDecodeBatch;
+        held.assign(count, -1);
+        for (std::size_t i = 0; i < count; ++i) held[i] = mTier->find(toLoad[first + i], mDecodeBatch);
+        auto t0 = Clock::now();
+        const std::uint64_t read0 = processReadBytes();
+        errors.assign(count, std::string());
+        tbb::parallel_for(std::size_t(0), count, [&](std::size_t i) {
+            if (held[i] >= 0 || interruptRequested().load()) return;
+            try {
+                mStore.readPayload(mCodec, toLoad[first + i], bytes[i]);
+            } catch (const std::exception& ex) {
+                errors[i] = ex.what();
+            }
+        });
+        mStats.bytesRead += processReadBytes() - read0;
+        mStats.loadSeconds += secondsSince(t0);
+        checkInterrupt();
+        t0 = Clock::now();
+        jobs.clear();
+        for (std::size_t i = 0; i < count; ++i) {
+            const std::size_t r = toLoad[first + i];
+            if (!errors[i].empty()) {
+                readFailed(r, errors[i]);
+                continue;
+            }
+            if (held[i] >= 0) {
+                ++mStats.compressedHits;
+            } else {
+                held[i] = mTier->store(r, bytes[i], mDecodeBatch);
+                mStats.compressedBytesUploaded += bytes[i].size();
+            }
+            const PayloadRecord& p = mPayloads->records[r];
+            jobs.push_back({mTier->wordOffset(held[i]), mPool->slotOrigin(slotFor(r, keep)), p.qMin, p.qStep});
+            ++mStats.bricksLoaded;
+            ++mStats.bricksDecoded;
+            if (!mEverLoaded[r]) mEverLoaded[r] = true, mLoadedRecords.push_back(r);
+        }
+        mStats.uploadSeconds += secondsSince(t0);
+        mStats.decodeSeconds += mDecoder->decode(mTier->buffer().name(), mPool->atlas(), jobs);
+    }
+}
+
+void BrickedRaycaster::loadGrids(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
+{
     const StoreInfo& info = mStore.info();
     // In groups (constant bricks never come here: they are resident without a slot): loader
     // threads read one group through the host cache while this thread waits, then it uploads the
@@ -308,13 +406,8 @@ void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::u
         mStats.bytesRead += processReadBytes() - read0;
         mStats.loadSeconds += secondsSince(t0);
         checkInterrupt();
-        for (std::size_t i = 0; i < count; ++i) {
-            if (errors[i].empty()) continue;
-            mStore.checkUnchanged();  // a store rewritten under the renderer is named as such
-            if (!mTolerateMissing) throw FormatError(errors[i]);
-            mPool->markFailed(toLoad[first + i]);
-            mFailed.push_back({toLoad[first + i], errors[i]});
-        }
+        for (std::size_t i = 0; i < count; ++i)
+            if (!errors[i].empty()) readFailed(toLoad[first + i], errors[i]);
         t0 = Clock::now();
         for (std::size_t i = 0; i < count; ++i) {
             if (!data[i]) continue;

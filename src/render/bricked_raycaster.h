@@ -10,9 +10,11 @@
 
 #include "store/brick_store.h"
 #include "pool/brick_pool.h"
+#include "pool/compressed_tier.h"
 #include "cache/host_brick_cache.h"
 #include "gl/objects.h"
 #include "gl/shader.h"
+#include "render/brick_decoder.h"
 #include "render/camera.h"
 #include "render/cpu_raycaster.h"
 #include "render/kernel_cache.h"
@@ -52,7 +54,13 @@ struct OutOfCoreStats {
     double loadSeconds = 0;             ///< wall time of loading (threads in parallel)
     double uploadSeconds = 0;
     double raycastSeconds = 0;          ///< kernel passes
-    int gpuSlots = 0;
+    int gpuSlots = 0;                   ///< slots of the decoded tier (the atlas)
+    // GPU codecs (all 0 for raw):
+    std::uint64_t bricksDecoded = 0;    ///< bricks decoded on the GPU from the compressed tier into slots
+    std::uint64_t compressedHits = 0;   ///< of those, bricks the compressed tier already held (no store read, no upload)
+    std::uint64_t compressedBytesUploaded = 0;  ///< payload bytes uploaded as stored
+    double decodeSeconds = 0;           ///< GPU time of the decode passes (GL timer queries)
+    int compressedSlots = 0;            ///< bricks the compressed tier holds
 
     /// Of the bricks used, those that need a slot (constant bricks take none).
     std::uint64_t slotBricksUsed() const { return bricksUsed - std::min(bricksUsed, constantBricks); }
@@ -74,11 +82,19 @@ std::pair<int, int> rayLevels(std::uint32_t flags);
 
 class BrickedRaycaster {
 public:
+    /// Share of the GPU budget a GPU codec gives its decoded tier (at least BrickPool::kMinSlots
+    /// slots); the rest holds compressed bricks.
+    static constexpr double kDecodedShare = 0.125;
+
     /// Needs a current GL context. The kernel comes from @p kernels when given (it must outlive
-    /// this driver), else from a cache of its own. @throw ValueError for budgets below the minimum
-    /// (naming it) or an effect the out-of-core path does not support; GlError.
+    /// this driver), else from a cache of its own. With a GPU codec other than raw, the budget
+    /// holds a compressed tier of the store's payloads of @p codec and a decoded tier of float
+    /// slots that the GPU decodes them into (docs/out-of-core.md, GPU codecs).
+    /// @throw ValueError for budgets below the minimum (naming it), a codec the store has no
+    /// payloads of (listing those it has) or an effect the out-of-core path does not support; GlError.
     BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings, Lod lod,
-                     std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes, KernelCache* kernels = nullptr);
+                     std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes, KernelCache* kernels = nullptr,
+                     const GpuCodec& codec = {});
     /// Neither copied nor moved: mProgram may point into mOwnKernels.
     BrickedRaycaster(const BrickedRaycaster&) = delete;
     BrickedRaycaster& operator=(const BrickedRaycaster&) = delete;
@@ -124,9 +140,18 @@ private:
     /// Runs the kernel on @p active rays (all rays when @p resume is false); returns how many suspended.
     std::uint32_t runPass(Pass& pass, std::uint32_t active, bool resume);
     std::vector<RayOutput> finishPass(Pass& pass);
+    /// Binds the kernel and @p pass's buffers (a decode pass in between binds its own).
+    void bindPass(const Pass& pass);
     /// Loads @p toLoad through the host cache on loader threads and uploads them, evicting LRU slots
     /// outside @p keep. A brick that fails to read throws, or with tolerate-missing is marked failed.
     void load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep);
+    /// load() of bricks read from their grids (raw, or bricks whose payload is the grid).
+    void loadGrids(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep);
+    /// load() of coded bricks: payloads from the compressed tier, or read from the store and
+    /// uploaded as stored, then decoded on the GPU into their slots.
+    void loadCoded(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep);
+    /// A failed read: stops the render, or with tolerate-missing marks the brick failed.
+    void readFailed(std::size_t record, const std::string& message);
     void makeCoarsestResident();
     /// The records of the coarsest level that take a slot (not constant, not failed).
     std::vector<std::size_t> coarsestSlotRecords() const;
@@ -140,6 +165,11 @@ private:
     const gl::Program* mProgram = nullptr;
     std::unique_ptr<BrickPool> mPool;
     std::unique_ptr<HostBrickCache> mCache;
+    GpuCodec mCodec;
+    const BrickStore::Payloads* mPayloads = nullptr;  ///< the codec's, or null for raw
+    std::unique_ptr<CompressedTier> mTier;
+    std::unique_ptr<BrickDecoder> mDecoder;
+    std::uint64_t mDecodeBatch = 0;
     gl::Buffer mParams, mBrickParams, mTf, mBrickMin;
     int mTfCount = 0;
     double mGradientReference = 0;

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "render/render_volume.h"
 
+#include "store/brick_store.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -42,6 +44,10 @@ double RenderVolume::sample(const glm::dvec3& p) const
     const Dims& d = mVolume.dims();
     glm::dvec3 tc = (p - boxMin()) / mExtent;
     const double n[3] = {double(d.x), double(d.y), double(d.z)};
+    if (mDecoded) {
+        const double u[3] = {tc.x * n[0] - 0.5, tc.y * n[1] - 0.5, tc.z * n[2] - 0.5};
+        return mDecoded->sample(u);
+    }
     const long long last[3] = {(long long)d.x - 1, (long long)d.y - 1, (long long)d.z - 1};
     long long i0[3], i1[3];
     double w[3];

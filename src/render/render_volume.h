@@ -15,8 +15,11 @@
 
 #include <array>
 #include <cmath>
+#include <memory>
 
 namespace brickcast {
+
+class DecodedLevel;
 
 /// The world-space size of a volume of @p dims and @p spacing: longest side 1.
 glm::dvec3 volumeExtent(const Dims& dims, const std::array<double, 3>& spacing);
@@ -45,10 +48,17 @@ public:
     /// One voxel's size in world units per axis.
     glm::dvec3 voxelSize() const;
 
-    /// Trilinear reconstruction at world position @p p (double precision).
+    /// Trilinear reconstruction at world position @p p (double precision): in the volume, or with
+    /// decoded bricks set, in the brick that owns p (a lossy GPU codec's values as the bricked
+    /// kernel reads them).
     double sample(const glm::dvec3& p) const;
 
+    /// Samples @p level (the volume's own level 0 through a GPU codec, same dims) instead of the
+    /// volume. Its non-finite values are already replaced.
+    void setDecodedBricks(std::shared_ptr<const DecodedLevel> level) { mDecoded = std::move(level); }
+
 private:
+    std::shared_ptr<const DecodedLevel> mDecoded;
     Volume mVolume;
     ValueStats mSourceStats;
     glm::dvec3 mExtent{1, 1, 1};

@@ -62,7 +62,12 @@ VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
         src.kind = VolumeSource::Kind::Store;
         src.store = resolve(o.string("store"));
         src.lod = o.choice("lod", {"full", "footprint"}, "full");
-        o.finish({"store", "lod"});
+        try {
+            src.gpuCodec = GpuCodec::parse(o.string("gpu_codec", "raw"));
+        } catch (const ValueError& e) {
+            o.fail("gpu_codec", e.what());
+        }
+        o.finish({"store", "lod", "gpu_codec"});
         return src;
     }
     if (o.has("spacing")) {
@@ -235,7 +240,7 @@ nlohmann::json Scene::toJson() const
     nlohmann::json j;
     nlohmann::json v;
     if (volume.kind == VolumeSource::Kind::Store) {
-        j["volume"] = {{"store", volume.store}, {"lod", volume.lod}};
+        j["volume"] = {{"store", volume.store}, {"lod", volume.lod}, {"gpu_codec", volume.gpuCodec.name()}};
     } else if (volume.kind == VolumeSource::Kind::Generator) {
         v["generator"] = volume.generator;
         v["type"] = valueTypeName(volume.type);

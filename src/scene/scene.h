@@ -6,6 +6,7 @@
 
 #include "sources/raw_reader.h"
 #include "sources/volume.h"
+#include "store/gpu_codec.h"
 #include "render/camera.h"
 #include "render/render_settings.h"
 #include "render/transfer_function.h"
@@ -25,6 +26,9 @@ struct VolumeSource {
     RawSpec raw;  ///< for Kind::Raw (path resolved against the scene file's folder)
     std::string store;         ///< for Kind::Store: the brick store (resolved like raw paths)
     std::string lod = "full";  ///< for Kind::Store: "full" or "footprint"
+    /// For Kind::Store: the form bricks take on the GPU (store/gpu_codec.h), decoded there; the
+    /// store must carry its payloads (convert --gpu-codec).
+    GpuCodec gpuCodec;
 
     /// The whole volume in core (a store: its level 0, for the CPU reference and small stores).
     /// @throw IoError / FormatError / ValueError from the reader or generator.

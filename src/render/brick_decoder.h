@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: MIT
+// Decodes bricks of a GPU codec (store/gpu_codec.h) from the compressed tier into slots of the
+// decoded tier on the GPU: zfp through ZfpGpuDecoder (equal to libzfp bit for bit), q8/q16
+// through shaders/quant_decode_bricks.comp. Times each batch with a GL timer query.
+#pragma once
+
+#include "store/gpu_codec.h"
+#include "gl/objects.h"
+#include "gl/shader.h"
+#include "render/zfp_gpu.h"
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace brickcast {
+
+class BrickDecoder {
+public:
+    /// Needs a current GL context. @throw ValueError for the raw codec (nothing to decode).
+    BrickDecoder(const GpuCodec& codec, int edge);
+    ~BrickDecoder();
+
+    struct Job {
+        std::uint32_t wordOffset = 0;      ///< the payload's first word in the tier's buffer
+        std::array<int, 3> origin{};       ///< the slot's first texel in the atlas
+        float qMin = 0, qStep = 0;         ///< q8/q16 only
+    };
+    /// Decodes @p jobs from @p words into the R32F @p atlas; returns the GPU seconds it took.
+    double decode(GLuint words, GLuint atlas, const std::vector<Job>& jobs);
+
+private:
+    GpuCodec mCodec;
+    int mEdge = 0;
+    std::unique_ptr<ZfpGpuDecoder> mZfp;
+    gl::Program mQuant;
+    gl::Buffer mJobs;
+    GLuint mQuery = 0;
+};
+
+}  // namespace brickcast
