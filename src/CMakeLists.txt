@@ -53,7 +53,8 @@ add_library(brickcast_render STATIC
     render/cpu_raycaster.cpp
     render/empty_space.cpp
     render/gpu_raycaster.cpp
-    render/bricked_raycaster.cpp)
+    render/bricked_raycaster.cpp
+    render/zfp_gpu.cpp)
 brickcast_module(brickcast_render render ${CMAKE_CURRENT_SOURCE_DIR}/render)
 target_link_libraries(brickcast_render
     PUBLIC brickcast::gl brickcast::sources brickcast::store brickcast::cache brickcast::pool brickcast::shaders
