@@ -25,9 +25,12 @@ brickcast_test(render_tests
     render/shader_variant_test.cpp
     render/bricked_raycaster_test.cpp
     render/empty_space_test.cpp
+    render/zfp_decode_test.cpp
     cache/host_brick_cache_test.cpp)
 # The out-of-core tests include the progressive API on stores.
 target_link_libraries(render_tests PRIVATE brickcast::app)
+# The GPU zfp decoder is checked against libzfp's own compressor and decompressor.
+target_link_libraries(render_tests PRIVATE zfp::zfp)
 # The sampler alone, on analytic images: no GL, no renderer (checked at configure time).
 add_executable(sampler_tests sampler/adaptive_sampler_test.cpp)
 target_link_libraries(sampler_tests PRIVATE brickcast::sampler GTest::gtest_main brickcast_warnings)
