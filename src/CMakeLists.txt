@@ -55,7 +55,8 @@ add_library(brickcast_render STATIC
     render/empty_space.cpp
     render/gpu_raycaster.cpp
     render/bricked_raycaster.cpp
-    render/brick_decoder.cpp)
+    render/brick_decoder.cpp
+    render/zfp_gpu.cpp)
 brickcast_module(brickcast_render render ${CMAKE_CURRENT_SOURCE_DIR}/render)
 target_link_libraries(brickcast_render
     PUBLIC brickcast::gl brickcast::sources brickcast::store brickcast::cache brickcast::pool brickcast::shaders
