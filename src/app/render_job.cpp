@@ -99,6 +99,7 @@ nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
             {"compressed_hits", s.compressedHits},
             {"compressed_bytes_uploaded", s.compressedBytesUploaded},
             {"seconds_decode", s.decodeSeconds},
+            {"seconds_decode_gpu", s.decodeGpuSeconds},
             {"host_hits", s.hostHits},
             {"host_misses", s.hostMisses},
             {"constant_bricks_used", s.constantBricks},

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 
+#include <chrono>
 #include <cstring>
 
 namespace brickcast {
@@ -22,9 +23,10 @@ BrickDecoder::~BrickDecoder()
     if (mQuery) glDeleteQueries(1, &mQuery);
 }
 
-double BrickDecoder::decode(GLuint words, GLuint atlas, const std::vector<Job>& jobs)
+BrickDecoder::Seconds BrickDecoder::decode(GLuint words, GLuint atlas, const std::vector<Job>& jobs)
 {
-    if (jobs.empty()) return 0;
+    if (jobs.empty()) return {};
+    const auto t0 = std::chrono::steady_clock::now();
     glBeginQuery(GL_TIME_ELAPSED, mQuery);
     if (mZfp) {
         std::vector<ZfpGpuDecoder::Job> z(jobs.size());
@@ -56,10 +58,14 @@ double BrickDecoder::decode(GLuint words, GLuint atlas, const std::vector<Job>& 
         glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
     }
     glEndQuery(GL_TIME_ELAPSED);
+    glFinish();
+    Seconds s;
+    s.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     GLuint64 ns = 0;
     glGetQueryObjectui64v(mQuery, GL_QUERY_RESULT, &ns);
+    s.gpu = double(ns) * 1e-9;
     gl::checkErrors("decoding GPU codec bricks");
-    return double(ns) * 1e-9;
+    return s;
 }
 
 }  // namespace brickcast

@@ -27,8 +27,12 @@ public:
         std::array<int, 3> origin{};       ///< the slot's first texel in the atlas
         float qMin = 0, qStep = 0;         ///< q8/q16 only
     };
-    /// Decodes @p jobs from @p words into the R32F @p atlas; returns the GPU seconds it took.
-    double decode(GLuint words, GLuint atlas, const std::vector<Job>& jobs);
+    struct Seconds {
+        double wall = 0;  ///< from the dispatch to its completion (glFinish): what a render waits
+        double gpu = 0;   ///< the GL timer query's (llvmpipe reports about 0)
+    };
+    /// Decodes @p jobs from @p words into the R32F @p atlas and waits for it.
+    Seconds decode(GLuint words, GLuint atlas, const std::vector<Job>& jobs);
 
 private:
     GpuCodec mCodec;

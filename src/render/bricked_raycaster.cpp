@@ -73,6 +73,7 @@ OutOfCoreStats OutOfCoreStats::since(const OutOfCoreStats& e) const
     d.compressedHits -= e.compressedHits;
     d.compressedBytesUploaded -= e.compressedBytesUploaded;
     d.decodeSeconds -= e.decodeSeconds;
+    d.decodeGpuSeconds -= e.decodeGpuSeconds;
     return d;
 }
 
@@ -373,7 +374,9 @@ void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const s
             if (!mEverLoaded[r]) mEverLoaded[r] = true, mLoadedRecords.push_back(r);
         }
         mStats.uploadSeconds += secondsSince(t0);
-        mStats.decodeSeconds += mDecoder->decode(mTier->buffer().name(), mPool->atlas(), jobs);
+        const BrickDecoder::Seconds took = mDecoder->decode(mTier->buffer().name(), mPool->atlas(), jobs);
+        mStats.decodeSeconds += took.wall;
+        mStats.decodeGpuSeconds += took.gpu;
     }
 }
 

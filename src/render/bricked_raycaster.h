@@ -59,7 +59,8 @@ struct OutOfCoreStats {
     std::uint64_t bricksDecoded = 0;    ///< bricks decoded on the GPU from the compressed tier into slots
     std::uint64_t compressedHits = 0;   ///< of those, bricks the compressed tier already held (no store read, no upload)
     std::uint64_t compressedBytesUploaded = 0;  ///< payload bytes uploaded as stored
-    double decodeSeconds = 0;           ///< GPU time of the decode passes (GL timer queries)
+    double decodeSeconds = 0;           ///< decode passes, from dispatch to completion
+    double decodeGpuSeconds = 0;        ///< the same by GL timer queries (llvmpipe reports about 0)
     int compressedSlots = 0;            ///< bricks the compressed tier holds
 
     /// Of the bricks used, those that need a slot (constant bricks take none).
