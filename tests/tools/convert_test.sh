@@ -277,6 +277,28 @@ if "$BIN" render "$T/store.json" -o "$T/ooc.exr" --gpu-budget 1 --json > "$T/ooc
 expect_error tiny-budget "needs at least 24 slots" render "$T/store.json" --gpu-budget 0 -o "$T/out.exr"
 expect_error store-only-flags "apply to brick stores" render "$T/dense.json" --preview "$T/p.exr" -o "$T/out.exr"
 
+# GPU codecs: payloads written beside the grids (apron 2 by default with zfp), verified, rendered
+# through the GPU decoder; a store without the codec, or a rate zfp lacks, is one clear error.
+if "$BIN" convert --generate marschner-lobb:24 --brick-size 8 --gpu-codec zfp:8 q8 -o "$T/gpu.bcs" --no-progress --json > "$T/gpu.json" &&
+   "$BIN" info "$T/gpu.bcs" --verify --json > "$T/gpuinfo.json" &&
+   printf '{"volume": {"store": "gpu.bcs", "gpu_codec": "zfp:8"}, %s}\n' "$TFJ" > "$T/gpustore.json" &&
+   "$BIN" render "$T/gpustore.json" -o "$T/gpu.exr" --json > "$T/gpurender.json" &&
+   "$BIN" render "$T/gpustore.json" --gpu-codec raw -o "$T/gpuraw.exr" > /dev/null &&
+   /usr/bin/python3 -c "
+import json,subprocess,sys
+c=json.load(open(sys.argv[1])); i=json.load(open(sys.argv[2])); r=json.load(open(sys.argv[3]))
+codecs=[g['codec'] for g in c['gpu_codecs']]
+cmp=json.loads(subprocess.run([sys.argv[4],'compare',sys.argv[5],sys.argv[6],'--json'],capture_output=True,text=True).stdout)
+o=r['out_of_core']
+sys.exit(0 if codecs == ['zfp:8', 'q8'] and i['apron'] == 2 and i['verify']['payloads'] > 0
+         and abs(i['gpu_codecs'][0]['ratio'] - 4) < 1e-9 and o['bricks_decoded'] > 0 and o['compressed_bytes_uploaded'] > 0
+         and r['volume']['gpu_codec'] == 'zfp:8' and 0 < cmp['max_abs'] < 0.1 else 1)" "$T/gpu.json" "$T/gpuinfo.json" "$T/gpurender.json" "$BIN" "$T/gpu.exr" "$T/gpuraw.exr"; then
+    ok gpu-codec-convert-verify-render; else bad gpu-codec-convert-verify-render; fi
+expect_error gpu-codec-missing "holds no zfp:4 GPU payloads (it has: raw, zfp:8, q8)" render "$T/gpustore.json" --gpu-codec zfp:4 -o "$T/out.exr"
+expect_error gpu-codec-none "holds no q16 GPU payloads (it has: raw)" render "$T/store.json" --gpu-codec q16 -o "$T/out.exr"
+expect_error gpu-codec-rate "GPU codec 'zfp:64': the zfp rate is bits per value, an integer in [1, 32]" convert --generate ramp:8 --gpu-codec zfp:64 -o "$T/out.bcs"
+expect_error gpu-codec-raw-output "--gpu-codec: applies to brick stores only" convert --generate ramp:8 --gpu-codec q8 -o "$T/out.raw"
+
 # A preview first (coarser levels stand in, so it is incomplete), then the complete image; warm
 # repeats load nothing when the pool holds the working set.
 if "$BIN" render "$T/store.json" -o "$T/final.exr" --preview "$T/preview.exr" --repeat 2 --bench-loader 5 --json > "$T/pv.json" &&
