@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: MIT
-// libFuzzer: the brick index decoder must reject any byte string with a FormatError, never crash.
+// libFuzzer: the brick index and GPU payload index decoders must reject any byte string with a
+// FormatError, never crash.
+#include "store/gpu_codec.h"
 #include "store/store_layout.h"
 #include "core/error.h"
 
@@ -8,8 +10,13 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
 {
+    const std::vector<std::uint8_t> bytes(data, data + size);
     try {
-        brickcast::store::decodeIndex(std::vector<std::uint8_t>(data, data + size), "fuzz.index");
+        brickcast::store::decodeIndex(bytes, "fuzz.index");
+    } catch (const brickcast::Error&) {
+    }
+    try {
+        brickcast::gpucodec::decodeIndex(bytes, brickcast::GpuCodec::parse("zfp:8"), "fuzz.index");
     } catch (const brickcast::Error&) {
     }
     return 0;

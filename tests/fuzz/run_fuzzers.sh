@@ -8,15 +8,16 @@ CXX=$(command -v clang++ || command -v clang++-14 || true)
 if [ -z "$CXX" ]; then echo "clang++ not found (tools/setup.sh installs it)"; exit 1; fi
 mkdir -p "$OUT"
 common=(core/error.cpp core/interrupt.cpp core/json_reader.cpp)
-bricking=(sources/volume.cpp sources/generators.cpp sources/raw_reader.cpp sources/slice_source.cpp sources/source_common.cpp sources/nrrd_source.cpp sources/nifti_source.cpp sources/tiff_page.cpp sources/tiff_source.cpp sources/tiff_description.cpp sources/tiff_pixels.cpp sources/tiff_stack.cpp store/store_layout.cpp store/vdb_grid_decoder.cpp)
+bricking=(sources/volume.cpp sources/generators.cpp sources/raw_reader.cpp sources/slice_source.cpp sources/source_common.cpp sources/nrrd_source.cpp sources/nifti_source.cpp sources/tiff_page.cpp sources/tiff_source.cpp sources/tiff_description.cpp sources/tiff_pixels.cpp sources/tiff_stack.cpp store/store_layout.cpp store/gpu_codec.cpp store/vdb_grid_decoder.cpp)
 srcs=()
 for f in "${common[@]}"; do srcs+=("$SRC/src/$f"); done
 for f in "${bricking[@]}"; do srcs+=("$SRC/bricking/$f"); done
 flags=(-std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
        -I"$SRC/src" -I"$SRC/bricking" -isystem /usr/include/nifti)
-libs=(-lopenvdb -lImath-3_1 -lblosc -ltbb -lteem -lnifti2 -ltiff -lexpat -lz -lxxhash -lpthread)
+libs=(-lopenvdb -lImath-3_1 -lblosc -ltbb -lteem -lnifti2 -ltiff -lexpat -lz -lxxhash -lzfp -lpthread)
 # The library part once, as an object archive, then each target.
-if [ ! -f "$OUT/libfuzzcommon.a" ] || [ -n "$(find "$SRC/bricking" "$SRC/src/core" -newer "$OUT/libfuzzcommon.a" -name '*.cpp' -o -newer "$OUT/libfuzzcommon.a" -name '*.h' | head -1)" ]; then
+# Rebuilt when a source, a header or this script (its list of sources) changed since.
+if [ ! -f "$OUT/libfuzzcommon.a" ] || [ "$0" -nt "$OUT/libfuzzcommon.a" ] || [ -n "$(find "$SRC/bricking" "$SRC/src/core" -newer "$OUT/libfuzzcommon.a" -name '*.cpp' -o -newer "$OUT/libfuzzcommon.a" -name '*.h' | head -1)" ]; then
     rm -f "$OUT"/*.o
     for s in "${srcs[@]}"; do
         "$CXX" "${flags[@]/-fsanitize=fuzzer,/-fsanitize=fuzzer-no-link,}" -c "$s" -o "$OUT/$(basename "$s" .cpp).o" &
@@ -52,6 +53,9 @@ for i in range(count):
 PY
 done
 printf 'BCBRIDX1\2\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0' > "$OUT/seeds/index/empty"
+rm -rf "$OUT/seedstore-gpu"
+"$2/bin/brickcast" convert --generate marschner-lobb:12 --brick-size 8 --gpu-codec zfp:8 -o "$OUT/seedstore-gpu" --no-progress > /dev/null
+cp "$OUT/seedstore-gpu/gpu-zfp8.index" "$OUT/seeds/index/gpu-zfp8"
 printf '{"format": "brickcast-store", "format_version": 2, "dims": [4,4,4]}' > "$OUT/seeds/manifest/partial"
 printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n\0\1\2\3\4\5\6\7' > "$OUT/seeds/nrrd/raw"
 # gzip data behind a byte skip, data split over detached parts (a LIST of /dev/null, which
