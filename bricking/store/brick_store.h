@@ -227,6 +227,8 @@ private:
     };
     std::vector<std::unique_ptr<PayloadFiles>> mPayloads;  ///< one per manifest gpu_codecs entry
     void openPayloads();
+    /// @throw ValueError as payloads() does.
+    PayloadFiles& payloadFiles(const GpuCodec& codec) const;
 };
 
 /// Level @p level of @p store as a dense volume (the store's value type; f32 for half or quantised

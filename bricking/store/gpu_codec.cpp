@@ -200,13 +200,8 @@ std::vector<PayloadRecord> decodeIndex(const std::vector<std::uint8_t>& b, const
                           std::to_string(kPayloadVersion));
     if (get<std::uint32_t>(&b[12]) != std::uint32_t(codec.kind) || get<std::uint32_t>(&b[16]) != std::uint32_t(codec.rate))
         throw FormatError(file + ": holds another codec's payloads than the manifest's " + codec.name());
-    const std::uint64_t count = get<std::uint64_t>(&b[24]);
-    if (count > (b.size() - kPayloadHeaderBytes) / kPayloadRecordBytes ||
-        b.size() != kPayloadHeaderBytes + count * kPayloadRecordBytes + 4)
-        throw FormatError(file + ": truncated or oversized payload index (" + std::to_string(b.size()) + " bytes for " +
-                          std::to_string(count) + " records)");
-    if (get<std::uint32_t>(&b[b.size() - 4]) != store::crcOfBytes(b.data(), b.size() - 4))
-        throw FormatError(file + ": payload index checksum mismatch (the file is corrupt)");
+    const std::uint64_t count =
+        store::checkedRecordCount(b, kPayloadHeaderBytes, 24, kPayloadRecordBytes, file, "payload index");
     std::vector<PayloadRecord> out(count);
     for (std::size_t i = 0; i < count; ++i) {
         const std::uint8_t* p = &b[kPayloadHeaderBytes + i * kPayloadRecordBytes];

@@ -52,6 +52,20 @@ std::uint32_t crcOfBytes(const std::uint8_t* bytes, std::size_t n)
     return std::uint32_t(crc32(crc32(0L, Z_NULL, 0), bytes, uInt(n)));
 }
 
+std::uint64_t checkedRecordCount(const std::vector<std::uint8_t>& b, std::size_t headerBytes,
+                                 std::size_t countOffset, std::size_t recordBytes,
+                                 const std::string& file, const std::string& what)
+{
+    BC_CHECK(b.size() >= headerBytes + 4);  // the callers check the magic on a whole header first
+    const std::uint64_t count = get<std::uint64_t>(&b[countOffset]);
+    if (count > (b.size() - headerBytes) / recordBytes || b.size() != headerBytes + count * recordBytes + 4)
+        throw FormatError(file + ": truncated or oversized " + what + " (" + std::to_string(b.size()) +
+                          " bytes for " + std::to_string(count) + " records)");
+    if (get<std::uint32_t>(&b[b.size() - 4]) != crcOfBytes(b.data(), b.size() - 4))
+        throw FormatError(file + ": " + what + " checksum mismatch (the file is corrupt)");
+    return count;
+}
+
 std::uint64_t hashOf(const void* bytes, std::size_t n)
 {
     return XXH3_64bits(bytes, n);
@@ -103,13 +117,7 @@ std::vector<BrickRecord> decodeIndex(const std::vector<std::uint8_t>& b, const s
     if (version != std::uint32_t(kStoreFormatVersion))
         throw FormatError(file + ": index format version " + std::to_string(version) + ", expected " +
                           std::to_string(kStoreFormatVersion));
-    std::uint64_t count = get<std::uint64_t>(&b[16]);
-    if (count > (b.size() - kIndexHeaderBytes) / kRecordBytes || b.size() != kIndexHeaderBytes + count * kRecordBytes + 4)
-        throw FormatError(file + ": truncated or oversized index (" + std::to_string(b.size()) + " bytes for " +
-                          std::to_string(count) + " records)");
-    std::uint32_t stored = get<std::uint32_t>(&b[b.size() - 4]);
-    std::uint32_t actual = crcOfBytes(b.data(), b.size() - 4);
-    if (stored != actual) throw FormatError(file + ": index checksum mismatch (the file is corrupt)");
+    const std::uint64_t count = checkedRecordCount(b, kIndexHeaderBytes, 16, kRecordBytes, file, "index");
     std::vector<BrickRecord> out(count);
     for (std::size_t i = 0; i < count; ++i) {
         const std::uint8_t* p = &b[kIndexHeaderBytes + i * kRecordBytes];

@@ -50,6 +50,14 @@ T get(const std::uint8_t* p)
 
 /// CRC-32 (zlib) of bytes (an index's trailing checksum).
 std::uint32_t crcOfBytes(const std::uint8_t* bytes, std::size_t n);
+
+/// The record count of a binary index (a header of @p headerBytes holding the u64 count at
+/// @p countOffset, records of @p recordBytes, a trailing CRC-32 of all before it), once its size
+/// fits the count and its checksum matches. @p what names the index in errors ("index").
+/// @throw FormatError naming @p file.
+std::uint64_t checkedRecordCount(const std::vector<std::uint8_t>& b, std::size_t headerBytes,
+                                 std::size_t countOffset, std::size_t recordBytes,
+                                 const std::string& file, const std::string& what);
 /// CRC-32 (zlib) of float values.
 std::uint32_t crcOf(const float* values, std::size_t n);
 /// XXH3-64 of stored bytes.

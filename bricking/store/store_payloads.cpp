@@ -73,8 +73,13 @@ bool BrickStore::hasPayloads(const GpuCodec& codec) const
 
 const BrickStore::Payloads& BrickStore::payloads(const GpuCodec& codec) const
 {
+    return payloadFiles(codec).payloads;
+}
+
+BrickStore::PayloadFiles& BrickStore::payloadFiles(const GpuCodec& codec) const
+{
     for (const auto& p : mPayloads)
-        if (p->payloads.info.codec == codec) return p->payloads;
+        if (p->payloads.info.codec == codec) return *p;
     std::string have = "raw";
     for (const auto& p : mPayloads) have += ", " + p->payloads.info.codec.name();
     throw ValueError(mPath + ": holds no " + codec.name() + " GPU payloads (it has: " + have +
@@ -83,11 +88,8 @@ const BrickStore::Payloads& BrickStore::payloads(const GpuCodec& codec) const
 
 void BrickStore::readPayload(const GpuCodec& codec, std::size_t record, std::vector<std::uint8_t>& out) const
 {
-    const Payloads& set = payloads(codec);
-    PayloadFiles* files = nullptr;
-    for (const auto& p : mPayloads)
-        if (&p->payloads == &set) files = p.get();
-    const PayloadRecord& p = set.records.at(record);
+    PayloadFiles* files = &payloadFiles(codec);
+    const PayloadRecord& p = files->payloads.records.at(record);
     out.resize(p.length);
     if (p.kind != PayloadKind::Coded) return;
     std::call_once(files->opened, [&] {
