@@ -223,7 +223,6 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     pass.touched = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
-
 }
 
 void BrickedRaycaster::bindPass(const Pass& pass)

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "sources/generators.h"
 #include "testing/scratch_dir.h"
+#include "testing/source_checks.h"
 
 #include <gtest/gtest.h>
 
@@ -34,15 +35,7 @@ protected:
     }
 };
 
-std::string messageOf(const std::function<void()>& f)
-{
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
+using testing::errorOf;
 
 TEST(GpuCodec, ParsesNamesAndRefusesRatesOutsideZfpsRange)
 {
@@ -51,11 +44,11 @@ TEST(GpuCodec, ParsesNamesAndRefusesRatesOutsideZfpsRange)
     EXPECT_EQ(GpuCodec::parse("q16").stem(), "q16");
     EXPECT_TRUE(GpuCodec::parse("raw").raw());
     for (const char* bad : {"zfp:0", "zfp:33", "zfp:", "zfp:8.5", "zfp:x"}) {
-        const std::string m = messageOf([&] { GpuCodec::parse(bad); });
+        const std::string m = errorOf([&] { GpuCodec::parse(bad); });
         EXPECT_NE(m.find(bad), std::string::npos) << m;
         EXPECT_NE(m.find("[1, 32]"), std::string::npos) << m;
     }
-    EXPECT_NE(messageOf([] { GpuCodec::parse("lz4"); }).find("expected raw, zfp:RATE"), std::string::npos);
+    EXPECT_NE(errorOf([] { GpuCodec::parse("lz4"); }).find("expected raw, zfp:RATE"), std::string::npos);
     // zfp codes ceil(edge / 4)^3 blocks of 8 * rate bytes: edge 12 = 27 blocks.
     EXPECT_EQ(GpuCodec::parse("zfp:4").payloadBytes(12), 27u * 32u);
     EXPECT_EQ(GpuCodec::parse("q8").payloadBytes(10), 1000u);
@@ -143,16 +136,16 @@ TEST_F(GpuPayloads, ACorruptPayloadNamesItsBrickAndARewrittenPackIsSeen)
     }
     auto store = BrickStore::open(path("s.bcs"));
     std::vector<std::uint8_t> bytes;
-    const std::string m = messageOf([&] { store->readPayload(GpuCodec::parse("q8"), 0, bytes); });
+    const std::string m = errorOf([&] { store->readPayload(GpuCodec::parse("q8"), 0, bytes); });
     EXPECT_NE(m.find("brick L0 (0, 0, 0)"), std::string::npos) << m;
     EXPECT_NE(m.find("checksum mismatch"), std::string::npos) << m;
     EXPECT_NE(m.find("gpu-q8.pack"), std::string::npos) << m;
     std::filesystem::resize_file(pack, 16);
-    const std::string changed = messageOf([&] { store->checkUnchanged(); });
+    const std::string changed = errorOf([&] { store->checkUnchanged(); });
     EXPECT_NE(changed.find("changed on disk"), std::string::npos) << changed;
     EXPECT_NE(changed.find("gpu-q8.pack"), std::string::npos) << changed;
     // Opened again, the truncated pack no longer holds the index's payloads.
-    const std::string reopened = messageOf([&] { BrickStore::open(path("s.bcs")); });
+    const std::string reopened = errorOf([&] { BrickStore::open(path("s.bcs")); });
     EXPECT_NE(reopened.find("gpu-q8.index"), std::string::npos) << reopened;
 }
 
@@ -161,7 +154,7 @@ TEST_F(GpuPayloads, AStoreWithoutTheCodecListsThoseItHas)
     auto store = convert(generateVolume("ramp", {16, 16, 16}, ValueType::F32), {"zfp:4", "q16"});
     EXPECT_TRUE(store->hasPayloads(GpuCodec::parse("raw")));
     EXPECT_FALSE(store->hasPayloads(GpuCodec::parse("zfp:8")));
-    const std::string m = messageOf([&] { store->payloads(GpuCodec::parse("zfp:8")); });
+    const std::string m = errorOf([&] { store->payloads(GpuCodec::parse("zfp:8")); });
     EXPECT_NE(m.find("holds no zfp:8 GPU payloads (it has: raw, zfp:4, q16)"), std::string::npos) << m;
     EXPECT_NE(m.find("--gpu-codec zfp:8"), std::string::npos) << m;
 }
@@ -169,8 +162,8 @@ TEST_F(GpuPayloads, AStoreWithoutTheCodecListsThoseItHas)
 TEST_F(GpuPayloads, ConversionRefusesRawAndRepeatedCodecs)
 {
     const Volume v = generateVolume("ramp", {8, 8, 8}, ValueType::F32);
-    EXPECT_NE(messageOf([&] { convert(v, {"raw"}); }).find("raw needs no payloads"), std::string::npos);
-    EXPECT_NE(messageOf([&] { convert(v, {"q8", "q8"}); }).find("q8 is named twice"), std::string::npos);
+    EXPECT_NE(errorOf([&] { convert(v, {"raw"}); }).find("raw needs no payloads"), std::string::npos);
+    EXPECT_NE(errorOf([&] { convert(v, {"q8", "q8"}); }).find("q8 is named twice"), std::string::npos);
     EXPECT_FALSE(std::filesystem::exists(path("s.bcs")));
 }
 

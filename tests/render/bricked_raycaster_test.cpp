@@ -85,13 +85,7 @@ protected:
     }
 };
 
-double maxDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b)
-{
-    double m = 0;
-    for (std::size_t i = 0; i < a.size(); ++i)
-        for (int k = 0; k < 4; ++k) m = std::max(m, std::fabs(a[i].color[k] - b[i].color[k]));
-    return m;
-}
+using testing::maxColorDiff;
 
 /// Settings for the integrator and shading loops of the exactness tests: exact filtering, so in
 /// core and out of core agree to float rounding (the texture unit's weights are only as exact as
@@ -135,13 +129,13 @@ TEST_F(OutOfCore, EqualsInCoreForAnyPoolSizeBothIntegratorsWithAndWithoutShading
             const std::uint64_t workingSet = all.stats().bricksRequested;
             ASSERT_GT(workingSet, 50u);
             EXPECT_EQ(all.stats().bricksEvicted, 0u);
-            EXPECT_LE(maxDiff(full, reference), 1e-5) << "all resident, shading " << shading;
+            EXPECT_LE(maxColorDiff(full, reference), 1e-5) << "all resident, shading " << shading;
             for (std::size_t slots : {std::size_t(workingSet / 10), std::size_t(BrickPool::kMinSlots)}) {
                 slots = std::max<std::size_t>(slots, BrickPool::kMinSlots);
                 BrickedRaycaster small(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 28);
                 EXPECT_LE(std::size_t(small.stats().gpuSlots), slots + slots / 2) << "the pool stays near its budget";
                 auto out = small.castPoints(frame, pts);
-                EXPECT_LE(maxDiff(out, reference), 1e-5) << slots << " slots, shading " << shading;
+                EXPECT_LE(maxColorDiff(out, reference), 1e-5) << slots << " slots, shading " << shading;
                 EXPECT_GT(small.stats().bricksEvicted, 0u) << "a pool below the working set evicts";
                 EXPECT_GT(small.stats().passes, all.stats().passes) << "and needs more passes";
                 for (std::size_t i = 0; i < out.size(); ++i) {
@@ -164,8 +158,8 @@ TEST_F(OutOfCore, EmptySpaceSkippingChangesCountersNotTheImage)
     BrickedRaycaster noSkip(*c.store, tf, c.settings, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
     noSkip.setEmptySkipping(false);
     auto b = noSkip.castPoints(c.frame, c.points);
-    EXPECT_LE(maxDiff(a, reference), 1e-5);
-    EXPECT_LE(maxDiff(b, reference), 1e-5);
+    EXPECT_LE(maxColorDiff(a, reference), 1e-5);
+    EXPECT_LE(maxColorDiff(b, reference), 1e-5);
     EXPECT_GT(skip.stats().bricksSkipped, 0u);
     EXPECT_EQ(noSkip.stats().bricksSkipped, 0u);
     EXPECT_LT(skip.stats().bricksLoaded, noSkip.stats().bricksLoaded);
@@ -182,7 +176,7 @@ TEST_F(OutOfCore, ConstantBricksTakeNoSlotAndAreNeverLoaded)
     TransferFunction tf({{0.0, {0.2, 0.3, 0.4}, 0.5}, {140.0, {0.8, 0.5, 0.2}, 2}, {255.0, {2, 1.5, 1}, 12}});
     auto reference = c.reference(tf);
     BrickedRaycaster all(*c.store, tf, c.settings, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
-    EXPECT_LE(maxDiff(all.castPoints(c.frame, c.points), reference), 1e-5);
+    EXPECT_LE(maxColorDiff(all.castPoints(c.frame, c.points), reference), 1e-5);
     const OutOfCoreStats& st = all.stats();
     EXPECT_GT(st.constantBricks, 0u);
     EXPECT_EQ(st.bricksEmpty, 0u);
@@ -191,7 +185,7 @@ TEST_F(OutOfCore, ConstantBricksTakeNoSlotAndAreNeverLoaded)
     EXPECT_EQ(all.pool().residentRecords().size(), st.bricksLoaded);
     // The smallest pool still gives the same image.
     BrickedRaycaster small(*c.store, tf, c.settings, Lod::Full, BrickPool::kMinSlots * slotBytes(*c.store), std::size_t(1) << 26);
-    EXPECT_LE(maxDiff(small.castPoints(c.frame, c.points), reference), 1e-5);
+    EXPECT_LE(maxColorDiff(small.castPoints(c.frame, c.points), reference), 1e-5);
     EXPECT_GT(small.stats().bricksEvicted, 0u);
 }
 
@@ -278,7 +272,7 @@ TEST_F(OutOfCore, U8StoresAndNonFiniteVoxelsMatchInCore)
         auto pts = pixelCentres(32, 32);
         auto reference = GpuRaycaster(dense, tf, s).castPoints(frame, pts);
         auto out = BrickedRaycaster(*store, tf, s, Lod::Full, 1 << 24, 1 << 24).castPoints(frame, pts);
-        EXPECT_LE(maxDiff(out, reference), 1e-5) << valueTypeName(t);
+        EXPECT_LE(maxColorDiff(out, reference), 1e-5) << valueTypeName(t);
         for (const auto& r : out)
             for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(r.color[k]));
     }
@@ -310,7 +304,7 @@ TEST_F(OutOfCore, PreviewStandsInWithCoarserLevelsThenConvergesToTheExactImage)
     std::vector<std::size_t> requested;
     auto cold = br.castPointsPreview(frame, pts, requested);
     // Cold, only the coarsest level is resident: the preview is the in-core image of that level.
-    EXPECT_LE(maxDiff(cold, renderInCore(readStoreLevel(*store, top), tf, s, frame, pts)), 1e-5);
+    EXPECT_LE(maxColorDiff(cold, renderInCore(readStoreLevel(*store, top), tf, s, frame, pts)), 1e-5);
     std::size_t standIn = 0;
     for (const RayOutput& r : cold) {
         if (r.samples == 0) continue;
@@ -330,7 +324,7 @@ TEST_F(OutOfCore, PreviewStandsInWithCoarserLevelsThenConvergesToTheExactImage)
         ++rounds;
     }
     EXPECT_TRUE(requested.empty());
-    EXPECT_LE(maxDiff(now, exact), 1e-5) << "after " << rounds << " rounds";
+    EXPECT_LE(maxColorDiff(now, exact), 1e-5) << "after " << rounds << " rounds";
     for (const RayOutput& r : now) {
         EXPECT_FALSE(r.flags & BC_FLAG_STAND_IN);
         if (r.samples) EXPECT_EQ(rayLevels(r.flags), std::make_pair(0, 0));
@@ -355,7 +349,7 @@ TEST_F(OutOfCore, FootprintLodReadsTheLevelWhoseVoxelSpansAPixel)
         auto pts = pixelCentres(pixels, pixels);
         BrickedRaycaster br(*store, tf, s, Lod::Footprint, std::size_t(1) << 26, std::size_t(1) << 26);
         auto out = br.castPoints(frame, pts);
-        EXPECT_LE(maxDiff(out, renderInCore(readStoreLevel(*store, level), tf, s, frame, pts)), 1e-5) << pixels;
+        EXPECT_LE(maxColorDiff(out, renderInCore(readStoreLevel(*store, level), tf, s, frame, pts)), 1e-5) << pixels;
         for (const RayOutput& r : out)
             if (r.samples) {
                 ASSERT_EQ(rayLevels(r.flags), std::make_pair(level, level)) << pixels;
@@ -454,7 +448,7 @@ TEST_F(OutOfCore, AnInterruptStopsTheRenderBetweenPassesAndLeavesItUsable)
     interruptRequested().store(true);
     EXPECT_THROW(br.castPoints(frame, pts), Interrupted);
     clearInterrupt();
-    EXPECT_LE(maxDiff(br.castPoints(frame, pts), renderInCore(v, tf, s, frame, pts)), 1e-5);
+    EXPECT_LE(maxColorDiff(br.castPoints(frame, pts), renderInCore(v, tf, s, frame, pts)), 1e-5);
 }
 
 /// The sampler on the 32^3 Marschner-Lobb volume in core and as @p store, to pixel accuracy (so
@@ -587,7 +581,7 @@ TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)
             for (std::size_t slots : {std::size_t(4096), std::size_t(BrickPool::kMinSlots)}) {
                 BrickedRaycaster br(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 26);
                 auto out = br.castPoints(frame, pts);
-                EXPECT_LE(maxDiff(out, reference), 1e-5) << slots << " slots, shading " << shading;
+                EXPECT_LE(maxColorDiff(out, reference), 1e-5) << slots << " slots, shading " << shading;
                 EXPECT_GT(br.stats().bricksSkipped, 0u) << "empty space is still skipped";
                 for (std::size_t i = 0; i < out.size(); ++i) {
                     ASSERT_EQ(out[i].flags & 0xFFu, reference[i].flags & 0xFFu) << "ray " << i;
@@ -659,7 +653,7 @@ TEST_F(OutOfCore, RaysAlongBrickFacesThroughCornersAndFromInsideABrickEqualInCor
                 for (std::size_t k = 0; k < views.size(); ++k) {
                     auto reference = inCore.castPoints(views[k].frame, views[k].points);
                     auto out = br.castPoints(views[k].frame, views[k].points);
-                    EXPECT_LE(maxDiff(out, reference), 1e-5) << "view " << k << " slots " << slots << " shading " << shading;
+                    EXPECT_LE(maxColorDiff(out, reference), 1e-5) << "view " << k << " slots " << slots << " shading " << shading;
                     std::uint64_t samples = 0;
                     for (std::size_t i = 0; i < out.size(); ++i) {
                         ASSERT_EQ(out[i].samples, reference[i].samples) << "view " << k << " ray " << i;

@@ -36,6 +36,11 @@ protected:
         return BrickStore::open(path(name));
     }
 
+    /// The 40^3 Marschner-Lobb store most tests render, and the view they render it from.
+    std::unique_ptr<BrickStore> mlStore() { return makeStore(generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32)); }
+    const CameraFrame mFrame = CameraFrame::make(defaultCamera(), 40, 32);
+    const std::vector<glm::vec2> mPoints = pixelCentres(40, 32);
+
     TransferFunction tf() const
     {
         return TransferFunction({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
@@ -61,33 +66,27 @@ protected:
     }
 };
 
-double maxDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b)
-{
-    double m = 0;
-    for (std::size_t i = 0; i < a.size(); ++i)
-        for (int k = 0; k < 4; ++k) m = std::max(m, std::fabs(a[i].color[k] - b[i].color[k]));
-    return m;
-}
+using testing::maxColorDiff;
 
 constexpr std::size_t kBig = std::size_t(1) << 28;
 
 TEST_F(GpuCodecs, DecodedOnTheGpuEqualsTheCpuReferenceWithTheSameCodec)
 {
     BC_REQUIRE_GL();
-    auto store = makeStore(generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32));
-    const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
-    const std::vector<glm::vec2> pts = pixelCentres(40, 32);
+    auto store = mlStore();
+    const CameraFrame& frame = mFrame;
+    const std::vector<glm::vec2>& pts = mPoints;
     for (bool shading : {false, true}) {
         const RenderSettings s = settings(shading);
         // Lossless first: how close the kernel (float) and the reference (double) come at all.
         BrickedRaycaster raw(*store, tf(), s, Lod::Full, kBig, kBig);
         const auto rawImage = raw.castPoints(frame, pts);
-        const double floor = maxDiff(rawImage, reference(*store, GpuCodec{}, s, frame, pts));
+        const double floor = maxColorDiff(rawImage, reference(*store, GpuCodec{}, s, frame, pts));
         for (const char* name : {"zfp:8", "zfp:3", "q8", "q16"}) {
             const GpuCodec codec = GpuCodec::parse(name);
             BrickedRaycaster br(*store, tf(), s, Lod::Full, kBig, kBig, nullptr, codec);
             const auto image = br.castPoints(frame, pts);
-            const double d = maxDiff(image, reference(*store, codec, s, frame, pts));
+            const double d = maxColorDiff(image, reference(*store, codec, s, frame, pts));
             // The decoded values are libzfp's (the q formula's) exactly, so the only difference
             // left is float against double, as for the lossless store (1e-5). Shaded, the
             // gradients of quantised data are differences of nearly equal values, whose float
@@ -97,7 +96,7 @@ TEST_F(GpuCodecs, DecodedOnTheGpuEqualsTheCpuReferenceWithTheSameCodec)
             EXPECT_GT(br.stats().bricksDecoded, 0u);
             EXPECT_EQ(br.stats().bricksDecoded, br.stats().bricksLoaded);
             if (std::string(name) == "zfp:3" || std::string(name) == "q8") {
-                EXPECT_GT(maxDiff(image, rawImage), 10 * std::max(d, 1e-6)) << name;
+                EXPECT_GT(maxColorDiff(image, rawImage), 10 * std::max(d, 1e-6)) << name;
             }
         }
     }
@@ -106,9 +105,9 @@ TEST_F(GpuCodecs, DecodedOnTheGpuEqualsTheCpuReferenceWithTheSameCodec)
 TEST_F(GpuCodecs, TheSmallestPoolGivesTheImageOfTheLargestAndReDecodesFromTheCompressedTier)
 {
     BC_REQUIRE_GL();
-    auto store = makeStore(generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32));
-    const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
-    const std::vector<glm::vec2> pts = pixelCentres(40, 32);
+    auto store = mlStore();
+    const CameraFrame& frame = mFrame;
+    const std::vector<glm::vec2>& pts = mPoints;
     const RenderSettings s = settings(true);
     const int e = store->info().edge();
     const std::size_t slot = std::size_t(e) * e * e * 4;
@@ -120,7 +119,7 @@ TEST_F(GpuCodecs, TheSmallestPoolGivesTheImageOfTheLargestAndReDecodesFromTheCom
         const GpuCodec c = GpuCodec::parse(name);
         BrickedRaycaster all(*store, tf(), s, Lod::Full, kBig, kBig, nullptr, c);
         BrickedRaycaster least(*store, tf(), s, Lod::Full, BrickPool::kMinSlots * (slot + c.payloadBytes(e)), kBig, nullptr, c);
-        EXPECT_LE(maxDiff(all.castPoints(frame, pts), least.castPoints(frame, pts)), c.kind == GpuCodec::Kind::Q8 ? 2e-3 : 1e-5)
+        EXPECT_LE(maxColorDiff(all.castPoints(frame, pts), least.castPoints(frame, pts)), c.kind == GpuCodec::Kind::Q8 ? 2e-3 : 1e-5)
             << name;
         EXPECT_GT(least.stats().passes, all.stats().passes) << name;
     }
@@ -135,7 +134,7 @@ TEST_F(GpuCodecs, TheSmallestPoolGivesTheImageOfTheLargestAndReDecodesFromTheCom
     EXPECT_GE(small.stats().gpuSlots, BrickPool::kMinSlots);
     EXPECT_GE(small.stats().compressedSlots, BrickPool::kMinSlots);
     const auto image = small.castPoints(frame, pts);
-    EXPECT_LE(maxDiff(image, reference), 1e-6);
+    EXPECT_LE(maxColorDiff(image, reference), 1e-6);
     const OutOfCoreStats& st = small.stats();
     EXPECT_GT(st.passes, big.stats().passes);
     // Bricks were decoded again as the decoded tier evicted them; what the compressed tier still
@@ -147,7 +146,7 @@ TEST_F(GpuCodecs, TheSmallestPoolGivesTheImageOfTheLargestAndReDecodesFromTheCom
     // is uploaded exactly once, however often the brick is decoded again.
     const std::size_t roomy = BrickPool::kMinSlots * slot + store->records().size() * payload * 9;
     BrickedRaycaster tiered(*store, tf(), s, Lod::Full, roomy, kBig, nullptr, codec);
-    EXPECT_LE(maxDiff(tiered.castPoints(frame, pts), reference), 1e-6);
+    EXPECT_LE(maxColorDiff(tiered.castPoints(frame, pts), reference), 1e-6);
     const OutOfCoreStats& t = tiered.stats();
     EXPECT_GT(t.compressedHits, 0u);
     EXPECT_EQ(t.compressedBytesUploaded, (t.bricksDecoded - t.compressedHits) * payload);
@@ -205,9 +204,9 @@ double lipschitz(const TransferFunction& tf, const std::function<double(const Tf
 TEST_F(GpuCodecs, LossyImagesStayWithinWhatTheRecordedErrorAllows)
 {
     BC_REQUIRE_GL();
-    auto store = makeStore(generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32));
-    const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
-    const std::vector<glm::vec2> pts = pixelCentres(40, 32);
+    auto store = mlStore();
+    const CameraFrame& frame = mFrame;
+    const std::vector<glm::vec2>& pts = mPoints;
     const RenderSettings s = settings(false);
     const TransferFunction t = tf();
     BrickedRaycaster raw(*store, t, s, Lod::Full, kBig, kBig);
@@ -226,7 +225,7 @@ TEST_F(GpuCodecs, LossyImagesStayWithinWhatTheRecordedErrorAllows)
         const double e = store->payloads(codec).info.maxError;
         const double bound = std::max(l * lE * e + eMax * lA * e * l * l / 2, l * lA * e) + 1e-5;
         BrickedRaycaster br(*store, t, s, Lod::Full, kBig, kBig, nullptr, codec);
-        const double d = maxDiff(br.castPoints(frame, pts), lossless);
+        const double d = maxColorDiff(br.castPoints(frame, pts), lossless);
         EXPECT_LE(d, bound) << name << " error " << e;
         EXPECT_GT(d, 0.0) << name;
     }
@@ -245,12 +244,12 @@ TEST_F(GpuCodecs, BricksWithNanKeepTheirGridAndRenderAsTheReferenceSays)
     const std::vector<glm::vec2> pts = pixelCentres(24, 24);
     const RenderSettings s = settings(false);
     BrickedRaycaster raw(*store, tf(), s, Lod::Full, kBig, kBig);
-    const double floor = maxDiff(raw.castPoints(frame, pts), reference(*store, GpuCodec{}, s, frame, pts));
+    const double floor = maxColorDiff(raw.castPoints(frame, pts), reference(*store, GpuCodec{}, s, frame, pts));
     BrickedRaycaster br(*store, tf(), s, Lod::Full, kBig, kBig, nullptr, codec);
     const auto image = br.castPoints(frame, pts);
     for (const RayOutput& o : image)
         for (int k = 0; k < 4; ++k) ASSERT_TRUE(std::isfinite(o.color[k]));
-    EXPECT_LE(maxDiff(image, reference(*store, codec, s, frame, pts)), std::max(2 * floor, 1e-5));
+    EXPECT_LE(maxColorDiff(image, reference(*store, codec, s, frame, pts)), std::max(2 * floor, 1e-5));
     // The grid bricks went through the host cache; the others were decoded.
     EXPECT_LT(br.stats().bricksDecoded, br.stats().bricksLoaded);
 }

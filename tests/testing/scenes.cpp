@@ -3,6 +3,7 @@
 
 #include "render/gpu_raycaster.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace brickcast::testing {
@@ -61,6 +62,14 @@ Comparison compareGpuCpu(const RenderVolume& vol, const TransferFunction& tf,
     if (gpuOut) *gpuOut = std::move(g);
     if (cpuOut) *cpuOut = std::move(c);
     return cmp;
+}
+
+double maxColorDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b)
+{
+    double m = 0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+        for (int k = 0; k < 4; ++k) m = std::max(m, std::fabs(a[i].color[k] - b[i].color[k]));
+    return m;
 }
 
 }  // namespace brickcast::testing

@@ -30,6 +30,9 @@ struct Comparison {
     bool anyNonFinite = false;
 };
 
+/// The largest |a - b| over the rgba of two images' rays.
+double maxColorDiff(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b);
+
 /// Renders @p points with both the GLSL kernel and the CPU reference. Needs a current GL context.
 Comparison compareGpuCpu(const RenderVolume& vol, const TransferFunction& tf,
                          const RenderSettings& s, const CameraFrame& frame,
