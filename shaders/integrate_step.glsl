@@ -5,20 +5,44 @@
 // names the functions: BC_GRADIENT, BC_TAKE, BC_FIXED_STEP, BC_DOUBLING_STEP.
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
-/// Central-difference gradient at @p p: xyz the unit direction, w the magnitude (0 where flat,
-/// possibly +inf). Half differences and a max-component scale keep huge values from overflowing.
-vec4 BC_GRADIENT(vec3 p)
+#ifndef BC_FAST_LOOKUPS
+/// The gradient from half central differences d (spacing h): xyz the unit direction, w the
+/// magnitude (0 where flat, possibly +inf). A max-component scale keeps huge values from
+/// overflowing.
+vec4 gradientOf(vec3 d, vec3 h)
 {
-    vec3 h = gradientStep();
-    vec3 d = 0.5 * vec3(BC_LOOKUP_NEAR(p + vec3(h.x, 0, 0), 1), BC_LOOKUP_NEAR(p + vec3(0, h.y, 0), 3),
-                        BC_LOOKUP_NEAR(p + vec3(0, 0, h.z), 5))
-           - 0.5 * vec3(BC_LOOKUP_NEAR(p - vec3(h.x, 0, 0), 0), BC_LOOKUP_NEAR(p - vec3(0, h.y, 0), 2),
-                        BC_LOOKUP_NEAR(p - vec3(0, 0, h.z), 4));
     float m = max(abs(d.x), max(abs(d.y), abs(d.z)));
     if (!(m > 0.0)) return vec4(0.0);
     vec3 g = (d / m) / h;
     float len = length(g);
     return vec4(g / len, m * len);
+}
+
+/// Where gradient lookup f (-x, +x, -y, +y, -z, +z) of a sample at p lies.
+vec3 gradientPoint(vec3 p, vec3 h, int f)
+{
+    vec3 o = vec3(0.0);
+    o[f >> 1] = (f & 1) != 0 ? h[f >> 1] : -h[f >> 1];
+    return p + o;
+}
+#endif
+
+/// Central-difference gradient at @p p (gradientOf).
+vec4 BC_GRADIENT(vec3 p)
+{
+    vec3 h = gradientStep();
+#ifdef BC_LOOKUP_IN_LOOPS
+    // One lookup in a loop: an access whose lookups are large code (zfp decoding) compiles one copy.
+    float v[6];
+    for (int f = 0; f < 6; ++f) v[f] = BC_LOOKUP_NEAR(gradientPoint(p, h, f), f);
+    vec3 d = 0.5 * vec3(v[1], v[3], v[5]) - 0.5 * vec3(v[0], v[2], v[4]);
+#else
+    vec3 d = 0.5 * vec3(BC_LOOKUP_NEAR(p + vec3(h.x, 0, 0), 1), BC_LOOKUP_NEAR(p + vec3(0, h.y, 0), 3),
+                        BC_LOOKUP_NEAR(p + vec3(0, 0, h.z), 5))
+           - 0.5 * vec3(BC_LOOKUP_NEAR(p - vec3(h.x, 0, 0), 0), BC_LOOKUP_NEAR(p - vec3(0, h.y, 0), 2),
+                        BC_LOOKUP_NEAR(p - vec3(0, 0, h.z), 4));
+#endif
+    return gradientOf(d, h);
 }
 #endif
 
@@ -30,11 +54,32 @@ Sample BC_TAKE(float t)
 #endif
     Sample s;
     s.t = t;
+#if defined(BC_LOOKUP_IN_LOOPS) && defined(BC_EFFECT_SHADING)
+    // The value and, where it is not transparent, its six gradient lookups from one call site.
+    vec3 p = at(t), h = gradientStep();
+    float v[6];
+    int n = 1;
+    for (int k = 0; k < n; ++k) {
+        float x = BC_LOOKUP(k == 0 ? p : gradientPoint(p, h, k - 1));
+        if (k == 0) {
+            s.value = x;
+            s.ea = evaluateTf(x);
+            n = s.ea.a > 0.0 ? 7 : 1;
+        } else {
+            v[k - 1] = x;
+        }
+    }
+#else
     s.value = BC_LOOKUP(at(t));
     s.ea = evaluateTf(s.value);
+#endif
 #ifdef BC_EFFECT_SHADING
     if (s.ea.a > 0.0) {
+#ifdef BC_LOOKUP_IN_LOOPS
+        vec4 g = gradientOf(0.5 * vec3(v[1], v[3], v[5]) - 0.5 * vec3(v[0], v[2], v[4]), h);
+#else
         vec4 g = BC_GRADIENT(at(t));
+#endif
         if (g.w > 0.0) {
             // Shading strength grows with |g| (see docs/rendering.md): where the field is flat the
             // normal is noise, so the sample stays unshaded.
@@ -79,9 +124,17 @@ uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
     bool last = h >= gTFar - t;
     if (last) h = gTFar - t;
     ++gSteps;
+#ifdef BC_LOOKUP_IN_LOOPS
+    // The three samples from one call site (see BC_GRADIENT).
+    Sample three[3];
+    three[0] = gCached;
+    for (int k = gCacheValid ? 1 : 0; k < 3; ++k) three[k] = BC_TAKE(t + (k == 0 ? 0.5 : k == 1 ? 0.25 : 0.75) * h);
+    Sample m = three[0], a = three[1], b = three[2];
+#else
     Sample m = gCacheValid ? gCached : BC_TAKE(t + 0.5 * h);
     Sample a = BC_TAKE(t + 0.25 * h);
     Sample b = BC_TAKE(t + 0.75 * h);
+#endif
     vec4 one = segment(m.ea, h);
     vec4 sa = segment(a.ea, 0.5 * h), sb = segment(b.ea, 0.5 * h);
     vec4 two = vec4(sa.rgb + sa.a * sb.rgb, sa.a * sb.a);

@@ -58,6 +58,7 @@ struct RayResult {
 struct BrickParams {
     ivec4 geometry;                     // x: brick size B, y: apron A, z: edge E = B + 2A, w: levels
     ivec4 atlas;                        // xyz: slots per axis of the atlas texture, w: lod (0 full, 1 footprint)
+    ivec4 codec;                        // BC_TEXEL_ZFP: x: payload words per slot, y: bits per 4^3 block, z: blocks per axis, w: 4 (a block's side)
     vec4 lod;                           // x: footprint per unit distance / voxel (perspective), y: constant footprint / voxel (orthographic),
                                         // z: 1 for a preview pass (missing bricks: a coarser resident level stands in, rays never suspend)
     vec4 levelScale[BC_MAX_LEVELS];     // xyz: level-0 voxels / 2^L (texture coordinate -> level voxels)
@@ -79,7 +80,7 @@ struct RayState {
 };
 
 #ifdef __cplusplus
-static_assert(sizeof(BrickParams) == 3 * 16 + 3 * BC_MAX_LEVELS * 16, "BrickParams must match std140");
+static_assert(sizeof(BrickParams) == 4 * 16 + 3 * BC_MAX_LEVELS * 16, "BrickParams must match std140");
 static_assert(sizeof(RayState) == 8 * 16, "RayState must match std430");
 static_assert(sizeof(RaycastParams) == 14 * 16, "RaycastParams must match std140");
 static_assert(sizeof(TfPoint) == 32, "TfPoint must match std430");

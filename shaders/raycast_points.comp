@@ -9,6 +9,7 @@
 //   BC_VOLUME_TEXTURE / BC_VOLUME_BRICKED   the volume access (exactly one), a file of its own
 //   BC_TEXEL_NORMALIZED     trilinear from texel fetches with float weights (u8/u16 volumes and
 //                           atlases under "filter": "auto", every volume under "exact")
+//   BC_TEXEL_ZFP            (bricked) slots hold zfp payloads, decoded per lookup (--gpu-decode direct)
 //
 // A volume access provides these hooks (volume_texture.glsl, volume_bricked.glsl):
 //   float volumeValue(vec3 p)    the value at world position p (general: any p, any time)
@@ -32,6 +33,7 @@
 //   bool resuming()              this pass resumes suspended rays
 //   void loadState(uint i)       restores ray i's saved state (resuming passes)
 //   void suspend(uint i)         saves ray i's state for a later pass
+//   void noteDecodes()           when a ray ends: adds what it decoded to the pass's counters
 // A ray that suspends resumes exactly where it stopped, so no sample is taken twice. Integration
 // samples in empty space are skipped without reading them, all but the last before the data (so
 // the sample an iso-surface crossing is tested against holds a value read from the volume); the
@@ -151,6 +153,13 @@ Sample gIsoLo, gIsoHi;
 #undef BC_TAKE
 #undef BC_FIXED_STEP
 #undef BC_DOUBLING_STEP
+#ifdef BC_NO_FAST_STEPS
+// The access never takes fast steps (fastReady() is false): one copy of the steps serves.
+#define gradientFast gradient
+#define takeFast take
+#define fixedStepFast fixedStep
+#define doublingStepFast doublingStep
+#else
 #define BC_LOOKUP lookupFast
 #define BC_LOOKUP_NEAR(p, face) lookupFastNear(p, face)
 #define BC_GRADIENT gradientFast
@@ -159,6 +168,7 @@ Sample gIsoLo, gIsoHi;
 #define BC_DOUBLING_STEP doublingStepFast
 #define BC_FAST_LOOKUPS
 #include "integrate_step.glsl"
+#endif
 
 #ifdef BC_EFFECT_ISO_SURFACE
 void hitIso(Sample lo, Sample hi)
@@ -358,6 +368,7 @@ void main()
         suspend(index);
         return;
     }
+    noteDecodes();
     RayResult r;
     r.color = vec4(gColor + gT * P.background.rgb, 1.0 - gT);
     r.samples = gSamples;

@@ -18,6 +18,12 @@
 // gradient's too) fall in that brick's slot run in the kernel's inner loop with fastReady() and
 // volumeValueFast(): no page table, no needs, the in-core sample loop on the slot's coordinates.
 // Empty bricks are skipped to where the ray leaves them (emptyUntil()).
+//
+// BC_TEXEL_ZFP (--gpu-decode direct): slots hold bricks as their zfp payloads (a storage buffer,
+// BP.codec: words per slot, bits per block, blocks per axis) and every lookup decodes the 4^3
+// blocks its trilinear corners lie in that the ray has not kept: each ray keeps its last eight
+// decoded blocks (consecutive lookups and a sample's gradient mostly read the same ones). A slot's
+// "origin" is then the word where its payload starts.
 
 layout(std140, binding = 2) uniform BrickBlock { BrickParams BP; };
 layout(std430, binding = 4) readonly buffer PageBlock { uint pages[]; };
@@ -31,6 +37,69 @@ layout(std430, binding = 11) buffer RequestBlock { uint requested[]; };
 layout(std430, binding = 12) buffer UsedBlock { uint used[]; };
 layout(binding = 2) uniform sampler3D uAtlas;
 layout(location = 2) uniform uint uResume;
+#ifdef BC_TEXEL_ZFP
+// Decoding is the cost of a lookup here, not the page table: no fast steps, and lookups in loops
+// so the decoder is compiled into few places (raycast_points.comp, integrate_step.glsl).
+#define BC_NO_FAST_STEPS
+#define BC_LOOKUP_IN_LOOPS
+layout(std430, binding = 13) readonly buffer PayloadBlock { uint payloadWords[]; };
+layout(std430, binding = 14) buffer DecodeCountBlock { uint decodedBlocks; };
+uint gZfpBase = 0u;  // the payload zfpDecodeBlock reads
+#define BC_NO_BLOCK 0xFFFFFFFFu
+#define BC_ZFP_WORD(i) payloadWords[gZfpBase + (i)]
+#include "zfp_decode.glsl"
+// The ray's last eight decoded blocks (a lookup's corners lie in at most eight; a shaded
+// sample's seven lookups, one voxel apart, too), replaced oldest first.
+// The blocks live in a scratch buffer, eight per invocation of a dispatch: a private array that
+// large is indexed by branch ladders on llvmpipe.
+layout(std430, binding = 15) buffer ZfpCacheBlock { float zfpCache[]; };
+#define BC_ZFP_CACHE(e, i) zfpCache[(gl_GlobalInvocationID.x * 8u + (e)) * 64u + (i)]
+uint gZfpCacheBase[8] = uint[8](BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK);
+uint gZfpCacheIndex[8];
+uint gZfpNext = 0u;
+uint gZfpDecodes = 0u;  // blocks this ray decoded in this pass
+// llvmpipe ends every loop of an invocation once they have run 65535 iterations together
+// (gallivm's loop limiter, one per shader invocation and SIMD vector), and a block's decoding
+// runs hundreds. So a ray counts the loop iterations it may have spent (bounds, below) and, past
+// uWorkBudget (the host's share of the limit for one SIMD lane, directWorkBudget()), suspends
+// before its next step as if it waited for a brick; the next pass resumes it. Elsewhere the
+// budget is unlimited.
+layout(location = 3) uniform uint uWorkBudget;
+uint gWork = 0u;
+// A step's loops besides its lookups: the needs of up to three samples with shading (21 bricks
+// noted, each against those before), the lookup loops, empty-space skips.
+#define BC_STEP_ITERATIONS 320u
+// The cache search (9) and the copy of a decoded block (65), besides the decoder.
+#define BC_BLOCK_ITERATIONS (ZFP_DECODE_ITERATIONS + 74u)
+
+/// The cache entry holding block index of the brick whose payload starts at word base, decoded
+/// into the oldest entry if none holds it.
+uint zfpEntry(uint base, uint index)
+{
+    for (uint e = 0u; e < 8u; ++e)
+        if (gZfpCacheBase[e] == base && gZfpCacheIndex[e] == index) return e;
+    uint e = gZfpNext;
+    gZfpNext = (gZfpNext + 1u) & 7u;
+    gZfpBase = base;
+    float decoded[64];
+    zfpDecodeBlock(index * uint(BP.codec.y), uint(BP.codec.y), decoded);
+    for (uint i = 0u; i < 64u; ++i) BC_ZFP_CACHE(e, i) = decoded[i];
+    gZfpCacheBase[e] = base;
+    gZfpCacheIndex[e] = index;
+    gWork += BC_BLOCK_ITERATIONS;
+    ++gZfpDecodes;
+    return e;
+}
+
+/// Hook (kernel end of a ray or a pass): adds the blocks the ray decoded to the pass's count.
+void noteDecodes()
+{
+    if (gZfpDecodes != 0u) atomicAdd(decodedBlocks, gZfpDecodes);
+    gZfpDecodes = 0u;
+}
+#else
+void noteDecodes() {}
+#endif
 
 int gLevel = 0;
 // The brick of the ray's last integration sample (gBrickLevel -1: none yet).
@@ -123,6 +192,37 @@ bool hasSlot(uint page)
     return slot != 0u && slot != BC_PAGE_CONSTANT;
 }
 
+#ifdef BC_TEXEL_ZFP
+/// The value at slot-local coordinate local of the slot whose payload starts at word origin.x:
+/// the eight corners from the blocks they lie in, in the order and with the weights of
+/// trilinearFetch, so a decoded brick gives what a cached one does.
+float slotValue(ivec3 origin, vec3 local)
+{
+    vec3 f = floor(local);
+    vec3 w = local - f;
+    ivec3 i = ivec3(f);
+    uint base = uint(origin.x);
+    int nb = BP.codec.z;
+    float c[8];
+    for (int k = 0; k < 8; ++k) {
+        ivec3 v = i + ivec3(k & 1, (k >> 1) & 1, k >> 2);
+        ivec3 b = v >> 2;
+        uint e = zfpEntry(base, uint(b.x + nb * (b.y + nb * b.z)));
+        c[k] = BC_ZFP_CACHE(e, uint((v.x & 3) + 4 * (v.y & 3) + 16 * (v.z & 3)));
+    }
+    gWork += 9u + 8u * 9u;  // the corner loop and its cache searches
+    float c00 = mix(c[0], c[1], w.x), c10 = mix(c[2], c[3], w.x), c01 = mix(c[4], c[5], w.x), c11 = mix(c[6], c[7], w.x);
+    return mix(mix(c00, c10, w.y), mix(c01, c11, w.y), w.z);
+}
+
+/// The first payload word of the slot a page entry with a slot names.
+ivec3 slotOrigin(uint page)
+{
+    uint slot = (page & BC_PAGE_SLOT_MASK) - 1u;
+    uint index = (slot & 1023u) + uint(BP.atlas.x) * (((slot >> 10) & 1023u) + uint(BP.atlas.y) * (slot >> 20));
+    return ivec3(int(index * uint(BP.codec.x)), 0, 0);
+}
+#else
 /// The value at slot-local coordinate local of the slot whose first voxel is atlas texel origin.
 float slotValue(ivec3 origin, vec3 local)
 {
@@ -139,6 +239,7 @@ ivec3 slotOrigin(uint page)
     uint slot = (page & BC_PAGE_SLOT_MASK) - 1u;
     return ivec3(slot & 1023u, (slot >> 10) & 1023u, slot >> 20) * BP.geometry.z;
 }
+#endif
 
 /// Makes the level-L brick owning coordinate u the ray's current brick.
 void enterBrick(vec3 u, int L)
@@ -205,6 +306,9 @@ void endFastSteps()
 /// volumeValueFast(): a general step found the current brick ready and the sample is in its box.
 bool fastReady(float t)
 {
+#ifdef BC_NO_FAST_STEPS
+    return false;
+#endif
     int L = gBrickLevel;
     return gBrickReady && levelAt(t) == L && inBox(levelCoord(at(t), L), gFastLo, gFastHi);
 }
@@ -214,7 +318,7 @@ bool fastReady(float t)
 /// is; integer ones from texel fetches with float weights, as in core.
 float readSlot(vec3 u, ivec3 origin, vec3 offset, vec3 bias)
 {
-#ifdef BC_TEXEL_NORMALIZED
+#if defined(BC_TEXEL_NORMALIZED) || defined(BC_TEXEL_ZFP)
     return slotValue(origin, u - offset);
 #else
     return texture(uAtlas, u * gAtlasScale + bias).r * P.voxelWorld.w;
@@ -225,7 +329,7 @@ float readSlot(vec3 u, ivec3 origin, vec3 offset, vec3 bias)
 /// lookups and the in-core path do, so the weights agree to the bit.
 vec3 fastCoord(vec3 p)
 {
-#ifdef BC_TEXEL_NORMALIZED
+#if defined(BC_TEXEL_NORMALIZED) || defined(BC_TEXEL_ZFP)
     return levelCoord(p, gBrickLevel);
 #else
     return clamp(p * gUScale + gUBias, vec3(0.0), gULast);
@@ -358,6 +462,14 @@ bool isoReady(float ta, float tb)  // hook
 {
     gNeedCount = 0u;
     gMissing = 0u;
+#ifdef BC_TEXEL_ZFP
+    // The bisection and its gradient: lookups in at most eight blocks around the crossing. Begun
+    // in a pass with that much budget left, else in the next (waiting for nothing).
+    if (gWork != 0u && gWork + 8u * BC_BLOCK_ITERATIONS + uint(P.counts.w + 7) * 81u >= uWorkBudget) {
+        gRequired = 0u;
+        return false;
+    }
+#endif
     vec3 h = gradientStep();
     vec3 pa = at(ta), pb = at(tb);
     vec3 u;
@@ -399,6 +511,15 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
 {
     gNeedCount = 0u;
     gMissing = 0u;
+#ifdef BC_TEXEL_ZFP
+    // This pass's share of loop iterations is spent: suspend, waiting for nothing (a preview
+    // pass, whose rays never wait for bricks, resumes them at once).
+    if (gWork >= uWorkBudget) {
+        gRequired = 0u;
+        return false;
+    }
+    gWork += BC_STEP_ITERATIONS;
+#endif
     needSample(ta);
     if (tb != ta) needSample(tb);
     if (withMid) needSample(tc);
@@ -412,6 +533,9 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
     gRequired = gNeedCount;
     float reach = 2.0 * float(BP.geometry.x) * min(P.voxelWorld.x, min(P.voxelWorld.y, P.voxelWorld.z));
     int count = min(256, int(ceil(reach / max(h, 1e-6))));
+#ifdef BC_TEXEL_ZFP
+    count = min(count, 16);  // its loop iterations count towards the pass's limit (uWorkBudget)
+#endif
     for (int k = 1; k <= count && gNeedCount < uint(BC_MAX_NEEDS) - 1u; ++k) {
         float t = tb + float(k) * h;
         if (t >= gTFar) break;
@@ -445,6 +569,7 @@ void loadState(uint i)
 /// Hook: saves the ray's state and lists it, with the bricks it waits for, for the host.
 void suspend(uint i)
 {
+    noteDecodes();
     RayState s;
     s.color = vec4(gColor, gT);
     s.interval = vec4(gTNear, gTFar, gPos, gStep);

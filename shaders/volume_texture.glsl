@@ -98,3 +98,6 @@ uint rayIndex(uint i) { return uFirstPoint + i; }
 bool resuming() { return false; }
 void loadState(uint i) {}
 void suspend(uint i) {}
+
+/// Hook: nothing is decoded in core.
+void noteDecodes() {}

@@ -12,6 +12,13 @@
 // block, through the inverse lifting along z, y, x, and are scaled by 2^(emax - 30) as libzfp
 // does in float, its subnormal and zero scale factors for emax < -96 included (zfpScale).
 
+// The loop counts: constants by default (the compiler may unroll them); an includer that inlines
+// the decoder at many call sites defines them from a uniform, so each copy stays a loop.
+#ifndef BC_ZFP_N64
+#define BC_ZFP_N64 64u
+#define BC_ZFP_N4 4u
+#endif
+
 /// Where coefficient i of the sequency order goes in the block (x + 4y + 16z): ordered by
 /// x + y + z, then x^2 + y^2 + z^2, in zfp's order for 3D.
 const uint ZFP_PERM3[64] = uint[64](
@@ -71,6 +78,53 @@ uint zfpReadBits(inout ZfpReader r, uint n)
     return n == 32u ? v : v & ((1u << n) - 1u);
 }
 
+
+/// Reads the zeros that follow, at most limit (<= 63) of them, and the one that ends them if it
+/// comes first; returns how many zeros, and in one whether the one was read. A word at a time:
+/// a run of at most 63 bits spans at most three words.
+uint zfpReadRun(inout ZfpReader r, uint limit, out bool one)
+{
+    uint zeros = 0u;
+    one = false;
+    for (uint t = 0u; t < 3u && !one && zeros < limit; ++t) {
+        if (r.count == 0u) {
+            r.buf = BC_ZFP_WORD(r.word);
+            r.word++;
+            r.count = 32u;
+        }
+        uint avail = min(r.count, limit - zeros);
+        uint first = r.buf == 0u ? 32u : uint(findLSB(r.buf));
+        uint used = first < avail ? first + 1u : avail;
+        one = first < avail;
+        zeros += first < avail ? first : avail;
+        r.buf = used == 32u ? 0u : r.buf >> used;
+        r.count -= used;
+    }
+    return zeros;
+}
+
+/// One stage of the transpose of a 32x32 bit matrix (row k is a[k], column c its bit c): swaps
+/// the j x j blocks above and below the diagonal within each 2j x 2j block (mask: their columns).
+void zfpTransposeStage(inout uint a[32], uint j, uint mask)
+{
+    for (uint q = 0u; q < 16u; ++q) {
+        uint k = (q / j) * 2u * j + q % j;
+        uint t = ((a[k] >> j) ^ a[k + j]) & mask;
+        a[k] ^= t << j;
+        a[k + j] ^= t;
+    }
+}
+
+/// a[k] bit c becomes a[c] bit k.
+void zfpTranspose(inout uint a[32])
+{
+    zfpTransposeStage(a, 16u, 0x0000ffffu);
+    zfpTransposeStage(a, 8u, 0x00ff00ffu);
+    zfpTransposeStage(a, 4u, 0x0f0f0f0fu);
+    zfpTransposeStage(a, 2u, 0x33333333u);
+    zfpTransposeStage(a, 1u, 0x55555555u);
+}
+
 /// zfp's inverse decorrelating lift of the four values at p[o], p[o + s], p[o + 2s], p[o + 3s]
 /// (int32 arithmetic: wrapping adds, arithmetic right shifts).
 void zfpInvLift(inout int p[64], uint o, uint s)
@@ -118,52 +172,65 @@ float zfpScale(int i, int k)
 void zfpDecodeBlock(uint firstBit, uint maxBits, out float v[64])
 {
     ZfpReader r = zfpReaderAt(firstBit);
-    if (zfpReadBit(r) == 0u) {
-        for (uint i = 0u; i < 64u; ++i) v[i] = 0.0;
-        return;
-    }
-    int emax = int(zfpReadBits(r, 8u)) - 127;
+    // A zero block (its first bit 0) reads nothing more: no planes, all coefficients 0, so every
+    // value comes out +0.0. No early return: inlined into loops, straight-line code is safer.
+    bool nonzero = zfpReadBit(r) != 0u;
+    int emax = nonzero ? int(zfpReadBits(r, 8u)) - 127 : 0;
 
-    // Bit planes, most significant first. n coefficients are significant so far: their bits
-    // come verbatim, then group tests (1: another one is significant, 0: none left in this plane)
-    // each followed by a unary run to it. zfp sets the bit a run ends at even when the budget
-    // runs out inside the run.
-    uint u[64];
-    for (uint i = 0u; i < 64u; ++i) u[i] = 0u;
-    uint bits = maxBits - 9u;
+    // Bit planes, most significant first, into lo[k] and hi[k] (bit i: coefficient i, and
+    // 32 + i, in plane k). n coefficients are significant so far: their bits come verbatim,
+    // then group tests (1: another one is significant, 0: none left in this plane) each followed
+    // by a unary run to it. zfp sets the bit a run ends at even when the budget runs out inside
+    // the run. Every plane is visited (those past the budget stay zero), so no loop over bits.
+    uint lo[32], hi[32];
+    uint bits = nonzero ? maxBits - 9u : 0u;
     uint n = 0u;
-    for (int k = 31; k >= 0 && bits > 0u; --k) {
-        uint plane = 1u << uint(k);
+    for (int k = 31; k >= 0; --k) {
         uint m = min(n, bits);
         bits -= m;
-        for (uint i = 0u; i < m; i += 32u) {
-            uint chunk = zfpReadBits(r, min(32u, m - i));
-            for (uint j = 0u; chunk != 0u; ++j, chunk >>= 1u)
-                if ((chunk & 1u) != 0u) u[i + j] |= plane;
-        }
-        while (n < 64u && bits > 0u) {
+        uint xl = zfpReadBits(r, min(m, 32u));
+        uint xh = m > 32u ? zfpReadBits(r, m - 32u) : 0u;
+        bool more = true;
+        while (more && n < 64u && bits > 0u) {
             bits--;
-            if (zfpReadBit(r) == 0u) break;
-            while (n < 63u && bits > 0u) {
-                bits--;
-                if (zfpReadBit(r) != 0u) break;
+            if (zfpReadBit(r) == 0u) {
+                more = false;
+            } else {
+                bool one;
+                uint zeros = zfpReadRun(r, min(bits, 63u - n), one);
+                bits -= zeros + (one ? 1u : 0u);
+                n += zeros;
+                if (n < 32u) xl |= 1u << n;
+                else xh |= 1u << (n - 32u);
                 n++;
             }
-            u[n] |= plane;
-            n++;
         }
+        lo[k] = xl;
+        hi[k] = xh;
     }
+    zfpTranspose(lo);
+    zfpTranspose(hi);
 
     // negabinary to two's complement, sequency order to block order
     int p[64];
-    for (uint i = 0u; i < 64u; ++i) p[ZFP_PERM3[i]] = int((u[i] ^ 0xaaaaaaaau) - 0xaaaaaaaau);
+    for (uint i = 0u; i < BC_ZFP_N64; ++i) {
+        uint u = i < 32u ? lo[i] : hi[i - 32u];
+        p[ZFP_PERM3[i]] = int((u ^ 0xaaaaaaaau) - 0xaaaaaaaau);
+    }
 
-    for (uint y = 0u; y < 4u; ++y)
-        for (uint x = 0u; x < 4u; ++x) zfpInvLift(p, x + 4u * y, 16u);
-    for (uint x = 0u; x < 4u; ++x)
-        for (uint z = 0u; z < 4u; ++z) zfpInvLift(p, 16u * z + x, 4u);
-    for (uint z = 0u; z < 4u; ++z)
-        for (uint y = 0u; y < 4u; ++y) zfpInvLift(p, 4u * y + 16u * z, 1u);
+    for (uint y = 0u; y < BC_ZFP_N4; ++y)
+        for (uint x = 0u; x < BC_ZFP_N4; ++x) zfpInvLift(p, x + 4u * y, 16u);
+    for (uint x = 0u; x < BC_ZFP_N4; ++x)
+        for (uint z = 0u; z < BC_ZFP_N4; ++z) zfpInvLift(p, 16u * z + x, 4u);
+    for (uint z = 0u; z < BC_ZFP_N4; ++z)
+        for (uint y = 0u; y < BC_ZFP_N4; ++y) zfpInvLift(p, 4u * y + 16u * z, 1u);
 
-    for (uint i = 0u; i < 64u; ++i) v[i] = zfpScale(p[i], emax - 30);
+    for (uint i = 0u; i < BC_ZFP_N64; ++i) v[i] = zfpScale(p[i], emax - 30);
 }
+
+
+/// A bound on the loop iterations zfpDecodeBlock runs for one block, loop exits counted: 32
+/// planes (33), a group-test loop each (32 exits, at most 32 failed and 64 passed tests), a run
+/// loop per passed test (at most 3 iterations and its exit), the transposes (2 x 5 x 17), the
+/// fixed loops (65, 3 x 21, 65). The same for every rate: bits are read by the word.
+const uint ZFP_DECODE_ITERATIONS = 33u + 32u + 96u + 64u * 4u + 170u + 65u + 63u + 65u;

@@ -98,6 +98,9 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
     app.add_option("--gpu-codec", f.gpuCodec,
                    "brick stores: override the scene's GPU codec: raw, zfp:RATE, q8 or q16 (the store's payloads "
                    "of it, decoded on the GPU; convert --gpu-codec writes them)");
+    app.add_option("--gpu-decode", f.gpuDecode,
+                   "brick stores with a GPU codec: cached (a decode pass fills float slots when rays need a "
+                   "brick) or direct (zfp: every lookup decodes the blocks it reads; no decoded tier)");
     app.add_flag("--no-progress", f.noProgress, "never show a progress display");
     app.add_flag("--debug-gl", f.debugGl,
                  "create a KHR_debug context and report GL errors as they happen");
@@ -135,6 +138,13 @@ app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
             scene.volume.gpuCodec = GpuCodec::parse(f.gpuCodec);
         } catch (const ValueError& e) {
             throw ValueError(std::string("--gpu-codec: ") + e.what());
+        }
+    }
+    if (!f.gpuDecode.empty()) {
+        try {
+            scene.volume.gpuDecode = parseGpuDecode(f.gpuDecode);
+        } catch (const ValueError& e) {
+            throw ValueError(std::string("--gpu-decode: ") + e.what());
         }
     }
     app::RenderOptions o;

@@ -32,7 +32,7 @@ struct CommonFlags {
     std::uint64_t maxRays = 0;
     std::optional<double> integratorTolerance;
     std::string filter;
-    std::string gpuCodec;
+    std::string gpuCodec, gpuDecode;
     std::size_t gpuBudget = 512, hostBudget = 1024;
     bool tolerateMissing = false;
     std::vector<std::string> preview;

@@ -71,6 +71,15 @@ GpuCodec GpuCodec::parse(const std::string& name)
     throw ValueError("unknown GPU codec '" + name + "' (expected raw, zfp:RATE with RATE in [1, 32], q8 or q16)");
 }
 
+GpuDecode parseGpuDecode(const std::string& name)
+{
+    if (name == "cached") return GpuDecode::Cached;
+    if (name == "direct") return GpuDecode::Direct;
+    throw ValueError("unknown GPU decode mode '" + name + "' (expected cached or direct)");
+}
+
+const char* gpuDecodeName(GpuDecode d) { return d == GpuDecode::Direct ? "direct" : "cached"; }
+
 std::string GpuCodec::name() const
 {
     switch (kind) {

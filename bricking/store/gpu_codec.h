@@ -42,6 +42,15 @@ struct GpuCodec {
     std::size_t payloadBytes(int edge) const;
 };
 
+/// How the GPU decodes a codec's bricks (docs/out-of-core.md, GPU codecs).
+enum class GpuDecode {
+    Cached,  ///< a decode pass writes a brick into a float slot of the decoded tier when rays need it
+    Direct,  ///< no decoded tier: each lookup decodes the zfp blocks it reads from the payload
+};
+/// "cached" or "direct". @throw ValueError listing the choices.
+GpuDecode parseGpuDecode(const std::string& name);
+const char* gpuDecodeName(GpuDecode d);
+
 /// What a brick's payload is.
 enum class PayloadKind : std::uint32_t {
     Coded = 0,     ///< a payload of the codec

@@ -59,12 +59,14 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
     } else if (outOfCore) {
-        if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec) {
+        if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec || scene.volume.gpuDecode != mGpuDecode) {
             mBricked.reset();
             mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
                                                           parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
-                                                          mOutOfCore.hostBudgetBytes, &mKernels, scene.volume.gpuCodec);
+                                                          mOutOfCore.hostBudgetBytes, &mKernels, scene.volume.gpuCodec,
+                                                          scene.volume.gpuDecode);
             mGpuCodec = scene.volume.gpuCodec;
+            mGpuDecode = scene.volume.gpuDecode;
             mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
         } else {
             mBricked->setTransferFunction(scene.transferFunction);

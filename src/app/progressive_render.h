@@ -79,7 +79,8 @@ private:
     Backend mBackend = Backend::Glsl;
     std::string mVolumeKey;
     RenderSettings mSettings;   ///< those the current GPU driver (mGpu or mBricked) was built for
-    GpuCodec mGpuCodec;         ///< the one mBricked was built for
+    GpuCodec mGpuCodec;         ///< the one mBricked was built for, and how it decodes
+    GpuDecode mGpuDecode = GpuDecode::Cached;
     KernelCache mKernels;       ///< outlives the drivers below: they use its programs
     std::unique_ptr<RenderVolume> mVolume;
     std::unique_ptr<BrickStore> mStore;

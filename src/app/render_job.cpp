@@ -100,6 +100,7 @@ nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
             {"compressed_bytes_uploaded", s.compressedBytesUploaded},
             {"seconds_decode", s.decodeSeconds},
             {"seconds_decode_gpu", s.decodeGpuSeconds},
+            {"blocks_decoded", s.blocksDecoded},
             {"host_hits", s.hostHits},
             {"host_misses", s.hostMisses},
             {"constant_bricks_used", s.constantBricks},
@@ -212,7 +213,8 @@ FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const Rend
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
     auto ctx = makeContext(opt, seconds, out.glInfo);
     BrickedRaycaster br(store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
-                        opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20, nullptr, scene.volume.gpuCodec);
+                        opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20, nullptr, scene.volume.gpuCodec,
+                        scene.volume.gpuDecode);
     br.setTolerateMissing(opt.tolerateMissing);
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
     if (!opt.preview.empty()) out.preview = castPreview(br, frame, pts, scene, opt);
@@ -311,7 +313,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:samples"] = std::to_string(totals.samples);
     img.attributes()["brickcast:lookups"] = std::to_string(totals.lookups);
     nlohmann::json volumeJson = store ? storeVolumeJson(*store) : denseVolumeJson(*dense);
-    if (store) volumeJson["gpu_codec"] = scene.volume.gpuCodec.name();
+    if (store) volumeJson["gpu_codec"] = scene.volume.gpuCodec.name(), volumeJson["gpu_decode"] = gpuDecodeName(scene.volume.gpuDecode);
     img.attributes()["brickcast:volume"] = volumeJson["source"].get<std::string>();
     img.attributes()["brickcast:renderer"] = backendName(backend);
     if (!full.outOfCore.is_null()) addReportAttributes(img, full.outOfCore);
@@ -321,9 +323,13 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
 
     double raycast = seconds["raycast"].get<double>();
     nlohmann::json oocSummary = full.outOfCore;
+    // The amortisation figures of a GPU codec: integration samples per brick (cached) or 4^3 block
+    // (direct) decoded. The counters cover every render of --repeat, each of the same samples.
+    const double allSamples = double(totals.samples) * double(std::max(1, opt.repeat));
     if (oocSummary.is_object() && oocSummary.value("bricks_decoded", 0ull) > 0)
-        // The amortisation figure of a GPU codec: integration samples per brick decode.
-        oocSummary["samples_per_decoded_brick"] = double(totals.samples) / oocSummary["bricks_decoded"].get<double>();
+        oocSummary["samples_per_decoded_brick"] = allSamples / oocSummary["bricks_decoded"].get<double>();
+    if (oocSummary.is_object() && oocSummary.value("blocks_decoded", 0ull) > 0)
+        oocSummary["samples_per_decoded_block"] = allSamples / oocSummary["blocks_decoded"].get<double>();
     nlohmann::json summary = {
         {"image", {{"width", scene.width}, {"height", scene.height}}},
         {"volume", volumeJson},

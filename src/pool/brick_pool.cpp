@@ -28,8 +28,27 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatA
     mSlotBytes = e * e * e * texel;
     GLint maxSize = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
+    layOut(budgetBytes, std::max(1, int(maxSize) / mEdge));
+    mAtlas = gl::Texture3D::create(internal, mAxis[0] * mEdge, mAxis[1] * mEdge, mAxis[2] * mEdge, GL_RED, GL_FLOAT, nullptr);
+    initPages(info);
+}
+
+BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, std::size_t payloadBytes)
+{
+    BC_CHECK(payloadBytes > 0 && payloadBytes % 4 == 0);
+    mEdge = info.edge();
+    mSlotBytes = payloadBytes;
+    // Word offsets are 32-bit: at most 16 GiB of payloads.
+    layOut(std::min(budgetBytes, (std::size_t(1) << 34) - payloadBytes), 511);
+    mAtlas = gl::Texture3D::create(GL_R32F, 1, 1, 1, GL_RED, GL_FLOAT, nullptr);  // bound, never read
+    mPayloads = gl::Buffer::create(std::size_t(mSlots) * payloadBytes);
+    initPages(info);
+}
+
+void BrickPool::layOut(std::size_t budgetBytes, int perAxisLimit)
+{
     // At most 511 slots per axis: page entries pack the slot's grid position into 10 + 10 + 9 bits.
-    const int perAxisMax = std::max(1, std::min(511, int(maxSize) / mEdge));
+    const int perAxisMax = std::max(1, std::min(511, perAxisLimit));
     std::size_t want = budgetBytes / mSlotBytes;
     want = std::min<std::size_t>(want, std::size_t(perAxisMax) * perAxisMax * perAxisMax);
     if (want < std::size_t(kMinSlots)) {
@@ -39,14 +58,17 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatA
                          " brick slots; a render needs at least " + std::to_string(kMinSlots) + " slots of " +
                          std::to_string(mEdge) + "^3 (" + buf + " MiB)");
     }
-    // A near-cubic grid of slots that fits the texture limit and holds at least the budget's count.
+    // A near-cubic grid of slots that fits the limit and holds at least the budget's count.
     int sx = std::min(perAxisMax, int(std::ceil(std::cbrt(double(want)))));
     int sy = std::min(perAxisMax, int(std::ceil(std::sqrt(double(want) / sx))));
     int sz = std::max(1, int(want / (std::size_t(sx) * sy)));
     while (std::size_t(sx) * sy * sz < std::size_t(kMinSlots)) ++sz;  // a budget just above the minimum
     mAxis = {sx, sy, sz};
     mSlots = sx * sy * sz;
-    mAtlas = gl::Texture3D::create(internal, sx * mEdge, sy * mEdge, sz * mEdge, GL_RED, GL_FLOAT, nullptr);
+}
+
+void BrickPool::initPages(const StoreInfo& info)
+{
     mPages.assign(info.bricks, 0);
     mPageBuffer = gl::Buffer::create(std::max<std::size_t>(4, mPages.size() * 4));
     mSlotRecord.assign(std::size_t(mSlots), -1);
@@ -135,6 +157,12 @@ void BrickPool::upload(int slot, const std::vector<float>& values)
         data = mScratch.data();
     }
     glTextureSubImage3D(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, data);
+}
+
+void BrickPool::upload(int slot, const std::vector<std::uint8_t>& payload)
+{
+    BC_CHECK_EQ(payload.size(), mSlotBytes);
+    mPayloads.upload(std::size_t(slot) * mSlotBytes, mSlotBytes, payload.data());
 }
 
 void BrickPool::touch(std::size_t record, std::uint64_t pass)

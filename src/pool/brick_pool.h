@@ -22,6 +22,10 @@ public:
     /// @throw ValueError naming the minimum budget when @p budgetBytes holds fewer than kMinSlots
     /// slots; GlError if the atlas cannot be allocated.
     BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatAtlas = false);
+    /// A pool whose slots hold payloads of @p payloadBytes (a multiple of 4) in a storage buffer,
+    /// not texels (GpuDecode::Direct): the page table and LRU work as for an atlas.
+    /// @throw ValueError as above; GlError if the buffer cannot be allocated.
+    BrickPool(const StoreInfo& info, std::size_t budgetBytes, std::size_t payloadBytes);
 
     int slots() const { return mSlots; }
     std::size_t slotBytes() const { return mSlotBytes; }
@@ -53,6 +57,10 @@ public:
     int assign(std::size_t record, const std::unordered_set<std::size_t>& keep, std::uint64_t pass, bool& evicted);
     /// The atlas texel where slot @p slot's brick voxel (0, 0, 0) lies.
     std::array<int, 3> slotOrigin(int slot) const;
+    /// A payload pool's buffer (null for an atlas pool).
+    const gl::Buffer& payloads() const { return mPayloads; }
+    /// Uploads a payload (payloadBytes) into @p slot of a payload pool.
+    void upload(int slot, const std::vector<std::uint8_t>& payload);
     /// Uploads @p values ((B+2A)^3 floats, data units) into @p slot.
     void upload(int slot, const std::vector<float>& values);
     /// Marks @p record as used in @p pass (LRU).
@@ -76,7 +84,12 @@ private:
     std::array<int, 3> mAxis{};
     std::size_t mSlotBytes = 0;
     double mValueScale = 1;
+    /// The grid of slots @p budgetBytes holds (at least kMinSlots, at most @p perAxisLimit and 511
+    /// per axis). @throw ValueError naming the minimum budget.
+    void layOut(std::size_t budgetBytes, int perAxisLimit);
+    void initPages(const StoreInfo& info);
     gl::Texture3D mAtlas;
+    gl::Buffer mPayloads;
     gl::Buffer mPageBuffer;
     std::vector<std::uint32_t> mPages;
     bool mPagesDirty = true;

@@ -15,6 +15,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <unordered_set>
 
@@ -74,6 +76,7 @@ OutOfCoreStats OutOfCoreStats::since(const OutOfCoreStats& e) const
     d.compressedBytesUploaded -= e.compressedBytesUploaded;
     d.decodeSeconds -= e.decodeSeconds;
     d.decodeGpuSeconds -= e.decodeGpuSeconds;
+    d.blocksDecoded -= e.blocksDecoded;
     return d;
 }
 
@@ -86,8 +89,8 @@ std::pair<int, int> rayLevels(std::uint32_t flags)
 
 BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings,
                                    Lod lod, std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes,
-                                   KernelCache* kernels, const GpuCodec& codec)
-    : mStore(store), mSettings(settings), mLod(lod), mCodec(codec)
+                                   KernelCache* kernels, const GpuCodec& codec, GpuDecode decode)
+    : mStore(store), mSettings(settings), mLod(lod), mCodec(codec), mDirect(decode == GpuDecode::Direct)
 {
     mSettings.validate();
     const StoreInfo& info = store.info();
@@ -109,7 +112,20 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
                          std::to_string(BC_MAX_LEVELS) + " are supported");
     mCache = std::make_unique<HostBrickCache>(store, hostBudgetBytes);
     std::size_t decodedBudget = gpuBudgetBytes;
-    if (!codec.raw()) {
+    if (mDirect) {
+        if (codec.kind != GpuCodec::Kind::Zfp)
+            throw ValueError("gpu_decode direct: decodes zfp payloads in the ray caster; " + codec.name() +
+                             " bricks are decoded cached (--gpu-decode cached)");
+        mPayloads = &store.payloads(codec);
+        if (mPayloads->info.grid > 0)
+            throw ValueError(store.path() + ": " + std::to_string(mPayloads->info.grid) +
+                             " bricks hold NaN or Inf, which zfp cannot code: they keep their grid, which direct "
+                             "decoding cannot read; render this store with --gpu-decode cached");
+        mPool = std::make_unique<BrickPool>(info, gpuBudgetBytes, codec.payloadBytes(info.edge()));
+        mDecodeCount = gl::Buffer::create(4);
+        mWorkBudget = directWorkBudget();
+        mBlockCache = gl::Buffer::create(std::size_t(kDispatchRays) * kCachedBlocks * 64 * 4);
+    } else if (!codec.raw()) {
         mPayloads = &store.payloads(codec);
         const std::size_t e = std::size_t(info.edge()), slotBytes = e * e * e * 4, payload = codec.payloadBytes(info.edge());
         const std::size_t least = BrickPool::kMinSlots * (slotBytes + payload);
@@ -123,7 +139,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         mDecoder = std::make_unique<BrickDecoder>(codec, info.edge());
         mStats.compressedSlots = mTier->slots();
     }
-    mPool = std::make_unique<BrickPool>(info, decodedBudget, !codec.raw());
+    if (!mPool) mPool = std::make_unique<BrickPool>(info, decodedBudget, !codec.raw());
     mStats.gpuSlots = mPool->slots();
     // Constant bricks need no slot: every value is the index's minimum, which the kernel reads
     // (all-NaN or infinite bricks, whose minimum cannot say so, are loaded like the others).
@@ -131,7 +147,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         const BrickRecord& rec = store.records()[r];
         if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
     }
-    const TexelCodec texels = texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
+    const TexelCodec texels = mDirect ? TexelCodec::Zfp : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
     mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
@@ -207,22 +223,30 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
         bp.levelBricks[l] = glm::ivec4(int(li.bricks[0]), int(li.bricks[1]), int(li.bricks[2]), 0);
     }
     bp.levelBricks[0].w = int(std::lround(std::log2(double(info.brickSize))));
+    if (mDirect)
+        bp.codec = glm::ivec4(int(mCodec.payloadBytes(info.edge()) / 4), 64 * mCodec.rate, (info.edge() + 3) / 4, 4);
     mBrickParams.upload(0, sizeof bp, &bp);
 
     const std::size_t n = points.size();
     pass.n = n;
     pass.points = gl::Buffer::create(n * sizeof(glm::vec2), points.data());
     pass.results = gl::Buffer::create(n * sizeof(gpu::RayResult));
-    // A preview pass never suspends, so it needs no ray states.
-    pass.states = gl::Buffer::create(preview ? 16 : n * sizeof(gpu::RayState));
-    pass.suspended = gl::Buffer::create((preview ? 1 : n + 1) * 4);
-    pass.needs = gl::Buffer::create(preview ? 16 : n * BC_MAX_NEEDS * 4);
-    pass.list = gl::Buffer::create(preview ? 16 : n * 4);
+    // A preview pass never waits for bricks, so it needs no ray states, unless its rays decode
+    // (they suspend when their share of loop iterations is spent: directWorkBudget()).
+    const bool suspends = !preview || mDirect;
+    pass.states = gl::Buffer::create(suspends ? n * sizeof(gpu::RayState) : 16);
+    pass.suspended = gl::Buffer::create((suspends ? n + 1 : 1) * 4);
+    pass.needs = gl::Buffer::create(suspends ? n * BC_MAX_NEEDS * 4 : 16);
+    pass.list = gl::Buffer::create(suspends ? n * 4 : 16);
     pass.touchWords = (mStore.records().size() + 31) / 32;
     std::vector<std::uint32_t> zeros(pass.touchWords, 0);
     pass.touched = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
+    if (mDirect) {
+        const std::uint32_t zero = 0;
+        mDecodeCount.upload(0, 4, &zero);
+    }
 }
 
 void BrickedRaycaster::bindPass(const Pass& pass)
@@ -242,6 +266,24 @@ void BrickedRaycaster::bindPass(const Pass& pass)
     pass.requested.bindBase(GL_SHADER_STORAGE_BUFFER, 11);
     pass.used.bindBase(GL_SHADER_STORAGE_BUFFER, 12);
     glBindTextureUnit(2, mPool->atlas());
+    if (mDirect) {
+        mPool->payloads().bindBase(GL_SHADER_STORAGE_BUFFER, 13);
+        mDecodeCount.bindBase(GL_SHADER_STORAGE_BUFFER, 14);
+        mBlockCache.bindBase(GL_SHADER_STORAGE_BUFFER, 15);
+    }
+}
+
+std::uint32_t BrickedRaycaster::directWorkBudget()
+{
+    // gallivm (llvmpipe) stops every loop of an invocation after LP_MAX_TGSI_LOOP_ITERATIONS
+    // (65535) iterations of all its loops together, counted once per SIMD vector: the lanes of a
+    // vector (LP_NATIVE_VECTOR_WIDTH bits of 32-bit lanes, 256 unless set) may each spend their
+    // share. The rest (4096) is left to what the kernel does not count. Other drivers: no limit.
+    const char* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    if (!renderer || !std::strstr(renderer, "llvmpipe")) return 0xFFFFFFFFu;
+    unsigned bits = 256;
+    if (const char* w = std::getenv("LP_NATIVE_VECTOR_WIDTH")) bits = std::max(32u, unsigned(std::strtoul(w, nullptr, 10)));
+    return (65535u - 4096u) / (bits / 32u);
 }
 
 std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool resume)
@@ -255,8 +297,9 @@ std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool r
     pass.suspended.upload(0, 4, &zero);
     auto t0 = Clock::now();
     glUniform1ui(2, resume ? 1u : 0u);
+    if (mDirect) glUniform1ui(3, mWorkBudget);
     // Chunks of rays, each finished before the next, so Ctrl-C is answered within one chunk.
-    const std::uint32_t chunk = 1u << 14;
+    const std::uint32_t chunk = kDispatchRays;
     for (std::uint32_t first = 0; first < active; first += chunk) {
         checkInterrupt();
         std::uint32_t count = std::min(chunk, active - first);
@@ -279,6 +322,11 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     std::vector<gpu::RayResult> raw(n);
     pass.results.download(0, n * sizeof(gpu::RayResult), raw.data());
     mStats.bricksSkipped = setBits(pass.touched, pass.touchWords).size();
+    if (mDirect) {
+        std::uint32_t blocks = 0;
+        mDecodeCount.download(0, 4, &blocks);
+        mStats.blocksDecoded += blocks;
+    }
     const std::vector<std::size_t> used = setBits(pass.used, pass.touchWords);
     mStats.bricksUsed = used.size();
     mStats.constantBricks =
@@ -305,6 +353,10 @@ int BrickedRaycaster::slotFor(std::size_t record, const std::unordered_set<std::
 
 void BrickedRaycaster::load(const std::vector<std::size_t>& toLoad, const std::unordered_set<std::size_t>& keep)
 {
+    if (mDirect) {
+        loadCoded(toLoad, keep);  // the constructor refused stores with bricks that keep their grid
+        return;
+    }
     if (!mTier) {
         loadGrids(toLoad, keep);
         return;
@@ -328,7 +380,7 @@ void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const s
     // In groups that the compressed tier holds at once: loader threads read the payloads the tier
     // lacks (checked against their hashes), this thread uploads them as they are and decodes the
     // group on the GPU into its slots.
-    const std::size_t group = std::min<std::size_t>(64, std::size_t(mTier->slots()));
+    const std::size_t group = mTier ? std::min<std::size_t>(64, std::size_t(mTier->slots())) : 64;
     std::vector<std::vector<std::uint8_t>> bytes(group);
     std::vector<std::string> errors;
     std::vector<int> held;
@@ -337,7 +389,8 @@ void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const s
         const std::size_t count = std::min(group, toLoad.size() - first);
         ++mDecodeBatch;
         held.assign(count, -1);
-        for (std::size_t i = 0; i < count; ++i) held[i] = mTier->find(toLoad[first + i], mDecodeBatch);
+        if (mTier)
+            for (std::size_t i = 0; i < count; ++i) held[i] = mTier->find(toLoad[first + i], mDecodeBatch);
         auto t0 = Clock::now();
         const std::uint64_t read0 = processReadBytes();
         errors.assign(count, std::string());
@@ -360,6 +413,14 @@ void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const s
                 readFailed(r, errors[i]);
                 continue;
             }
+            if (mDirect) {
+                // The pool's slots are payloads: the upload is the load.
+                mPool->upload(slotFor(r, keep), bytes[i]);
+                mStats.compressedBytesUploaded += bytes[i].size();
+                ++mStats.bricksLoaded;
+                if (!mEverLoaded[r]) mEverLoaded[r] = true, mLoadedRecords.push_back(r);
+                continue;
+            }
             if (held[i] >= 0) {
                 ++mStats.compressedHits;
             } else {
@@ -373,6 +434,7 @@ void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const s
             if (!mEverLoaded[r]) mEverLoaded[r] = true, mLoadedRecords.push_back(r);
         }
         mStats.uploadSeconds += secondsSince(t0);
+        if (mDirect) continue;
         const BrickDecoder::Seconds took = mDecoder->decode(mTier->buffer().name(), mPool->atlas(), jobs);
         mStats.decodeSeconds += took.wall;
         mStats.decodeGpuSeconds += took.gpu;
@@ -568,7 +630,14 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     makeCoarsestResident();
     Pass pass;
     beginPass(pass, frame, points, true);
-    runPass(pass, std::uint32_t(points.size()), false);
+    std::uint32_t count = runPass(pass, std::uint32_t(points.size()), false);
+    std::vector<std::uint32_t> again;
+    while (count) {  // decoding rays that spent their pass's loop iterations go on
+        again.resize(count);
+        pass.suspended.download(4, count * 4, again.data());
+        pass.list.upload(0, count * 4, again.data());
+        count = runPass(pass, count, true);
+    }
     requested = setBits(pass.requested, pass.touchWords);
     if (observe) {
         const OutOfCoreStats kept = mStats;

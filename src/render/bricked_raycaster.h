@@ -61,6 +61,7 @@ struct OutOfCoreStats {
     std::uint64_t compressedBytesUploaded = 0;  ///< payload bytes uploaded as stored
     double decodeSeconds = 0;           ///< decode passes, from dispatch to completion
     double decodeGpuSeconds = 0;        ///< the same by GL timer queries (llvmpipe reports about 0)
+    std::uint64_t blocksDecoded = 0;    ///< direct: zfp blocks the kernel decoded (each ray keeps its last eight)
     int compressedSlots = 0;            ///< bricks the compressed tier holds
 
     /// Of the bricks used, those that need a slot (constant bricks take none).
@@ -90,12 +91,14 @@ public:
     /// Needs a current GL context. The kernel comes from @p kernels when given (it must outlive
     /// this driver), else from a cache of its own. With a GPU codec other than raw, the budget
     /// holds a compressed tier of the store's payloads of @p codec and a decoded tier of float
-    /// slots that the GPU decodes them into (docs/out-of-core.md, GPU codecs).
+    /// slots that the GPU decodes them into (cached), or only payloads that every lookup decodes
+    /// from (direct: zfp; docs/out-of-core.md, GPU codecs).
     /// @throw ValueError for budgets below the minimum (naming it), a codec the store has no
-    /// payloads of (listing those it has) or an effect the out-of-core path does not support; GlError.
+    /// payloads of (listing those it has), direct decoding of other than zfp or of a store with
+    /// NaN/Inf bricks, or an effect the out-of-core path does not support; GlError.
     BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings, Lod lod,
                      std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes, KernelCache* kernels = nullptr,
-                     const GpuCodec& codec = {});
+                     const GpuCodec& codec = {}, GpuDecode decode = GpuDecode::Cached);
     /// Neither copied nor moved: mProgram may point into mOwnKernels.
     BrickedRaycaster(const BrickedRaycaster&) = delete;
     BrickedRaycaster& operator=(const BrickedRaycaster&) = delete;
@@ -139,6 +142,8 @@ private:
     struct Pass;
     void beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview);
     /// Runs the kernel on @p active rays (all rays when @p resume is false); returns how many suspended.
+    /// The loop iterations one ray may spend in a direct-decoding pass on this GL driver.
+    static std::uint32_t directWorkBudget();
     std::uint32_t runPass(Pass& pass, std::uint32_t active, bool resume);
     std::vector<RayOutput> finishPass(Pass& pass);
     /// Binds the kernel and @p pass's buffers (a decode pass in between binds its own).
@@ -171,6 +176,12 @@ private:
     std::unique_ptr<CompressedTier> mTier;
     std::unique_ptr<BrickDecoder> mDecoder;
     std::uint64_t mDecodeBatch = 0;
+    bool mDirect = false;          ///< the pool's slots hold payloads the kernel decodes
+    gl::Buffer mDecodeCount;       ///< direct: blocks the kernel decoded in a pass
+    static constexpr std::uint32_t kDispatchRays = 1u << 14;  ///< rays per dispatch of a pass
+    static constexpr std::uint32_t kCachedBlocks = 8;         ///< direct: decoded blocks a ray keeps
+    gl::Buffer mBlockCache;        ///< direct: kCachedBlocks decoded 4^3 blocks per ray of a dispatch
+    std::uint32_t mWorkBudget = 0; ///< direct: loop iterations a ray may spend in a pass (directWorkBudget())
     gl::Buffer mParams, mBrickParams, mTf, mBrickMin;
     int mTfCount = 0;
     double mGradientReference = 0;

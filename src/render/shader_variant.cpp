@@ -24,7 +24,10 @@ struct CodecInfo {
 const CodecInfo kCodecs[] = {
     {TexelCodec::Raw, "raw", nullptr},
     {TexelCodec::Normalized, "normalized", "BC_TEXEL_NORMALIZED"},
+    {TexelCodec::Zfp, "zfp", "BC_TEXEL_ZFP"},
 };
+
+bool reads(VolumeAccess a, TexelCodec c) { return c != TexelCodec::Zfp || a == VolumeAccess::Bricked; }
 
 const char* integratorName(IntegratorKind k)
 {
@@ -57,6 +60,8 @@ ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeA
                              TexelCodec codec)
     : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec)
 {
+    if (!reads(access, codec))
+        throw ValueError(std::string("the ") + volumeAccessName(access) + " access cannot read " + texelCodecName(codec) + " texels");
 }
 
 ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
@@ -75,7 +80,8 @@ std::vector<ShaderVariant> ShaderVariant::all()
             for (std::size_t k = 0; k < effectTable().size(); ++k)
                 if (bits & (std::size_t(1) << k)) e.*effectTable()[k].flag = true;
             for (const auto& a : kAccesses)
-                for (const auto& c : kCodecs) out.emplace_back(integrator, e, a.access, c.codec);
+                for (const auto& c : kCodecs)
+                    if (reads(a.access, c.codec)) out.emplace_back(integrator, e, a.access, c.codec);
         }
     return out;
 }

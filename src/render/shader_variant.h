@@ -28,6 +28,8 @@ enum class TexelCodec {
                  ///< lookups always use float weights)
     Normalized,  ///< trilinear from texel fetches with float weights: u8/u16 volumes and atlases,
                  ///< and float ones under Filter::Exact
+    Zfp,         ///< bricked only: slots hold zfp payloads, each lookup decodes the blocks it reads
+                 ///< (float weights; GpuDecode::Direct)
 };
 
 /// The codec @p settings' filter reads a volume (or atlas) of float or integer texels with.
@@ -38,12 +40,13 @@ const char* texelCodecName(TexelCodec c);
 
 class ShaderVariant {
 public:
+    /// @throw ValueError for a codec the access cannot read (zfp in core).
     ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
                   TexelCodec codec);
     /// The variant @p settings need on a volume reached through @p access.
     static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
                             TexelCodec codec = TexelCodec::Raw);
-    /// Every variant: each integrator, each set of effects, each access and codec.
+    /// Every variant: each integrator, each set of effects, each access and the codecs it reads.
     static std::vector<ShaderVariant> all();
 
     /// The #defines of this variant, and nothing else.

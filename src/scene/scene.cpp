@@ -67,7 +67,8 @@ VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
         } catch (const ValueError& e) {
             o.fail("gpu_codec", e.what());
         }
-        o.finish({"store", "lod", "gpu_codec"});
+        src.gpuDecode = parseGpuDecode(o.choice("gpu_decode", {"cached", "direct"}, "cached"));
+        o.finish({"store", "lod", "gpu_codec", "gpu_decode"});
         return src;
     }
     if (o.has("spacing")) {
@@ -240,7 +241,8 @@ nlohmann::json Scene::toJson() const
     nlohmann::json j;
     nlohmann::json v;
     if (volume.kind == VolumeSource::Kind::Store) {
-        j["volume"] = {{"store", volume.store}, {"lod", volume.lod}, {"gpu_codec", volume.gpuCodec.name()}};
+        j["volume"] = {{"store", volume.store}, {"lod", volume.lod}, {"gpu_codec", volume.gpuCodec.name()},
+                       {"gpu_decode", gpuDecodeName(volume.gpuDecode)}};
     } else if (volume.kind == VolumeSource::Kind::Generator) {
         v["generator"] = volume.generator;
         v["type"] = valueTypeName(volume.type);

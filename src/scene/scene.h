@@ -29,6 +29,7 @@ struct VolumeSource {
     /// For Kind::Store: the form bricks take on the GPU (store/gpu_codec.h), decoded there; the
     /// store must carry its payloads (convert --gpu-codec).
     GpuCodec gpuCodec;
+    GpuDecode gpuDecode = GpuDecode::Cached;  ///< for a codec other than raw: how the GPU decodes it
 
     /// The whole volume in core (a store: its level 0, for the CPU reference and small stores).
     /// @throw IoError / FormatError / ValueError from the reader or generator.

@@ -153,6 +153,53 @@ TEST_F(GpuCodecs, TheSmallestPoolGivesTheImageOfTheLargestAndReDecodesFromTheCom
     EXPECT_LE(t.bricksDecoded - t.compressedHits, store->payloads(codec).info.coded);
 }
 
+TEST_F(GpuCodecs, DecodingInTheRayCasterGivesTheImageOfCachedDecoding)
+{
+    BC_REQUIRE_GL();
+    auto store = mlStore();
+    const CameraFrame& frame = mFrame;
+    const std::vector<glm::vec2>& pts = mPoints;
+    const int e = store->info().edge();
+    RenderSettings stepDoubling = settings(true);
+    stepDoubling.integrator.kind = IntegratorKind::StepDoubling;
+    RenderSettings iso = settings();
+    iso.effects.isoSurface = true;
+    iso.iso.value = 0.5;
+    struct Case {
+        const char* name;
+        RenderSettings s;
+    };
+    for (const Case& c : {Case{"unshaded", settings()}, Case{"shaded", settings(true)}, Case{"step doubling", stepDoubling},
+                          Case{"iso-surface", iso}}) {
+        const GpuCodec codec = GpuCodec::parse("zfp:3");
+        // Both decode with the same GLSL (libzfp's values bit for bit, checked above) and
+        // interpolate alike, so the images differ by float rounding of the coordinates (as the
+        // pool-independence tests: 1e-5). Under step doubling such rounding may flip a step's
+        // acceptance, which changes the ray by about that step's error estimate, at most the
+        // tolerance.
+        const double bound = c.s.integrator.kind == IntegratorKind::StepDoubling ? c.s.integrator.tolerance : 1e-5;
+        BrickedRaycaster cached(*store, tf(), c.s, Lod::Full, kBig, kBig, nullptr, codec);
+        const auto expected = cached.castPoints(frame, pts);
+        BrickedRaycaster direct(*store, tf(), c.s, Lod::Full, kBig, kBig, nullptr, codec, GpuDecode::Direct);
+        EXPECT_LE(maxColorDiff(direct.castPoints(frame, pts), expected), bound) << c.name;
+        const OutOfCoreStats& st = direct.stats();
+        EXPECT_EQ(st.bricksDecoded, 0u) << c.name;  // no decoded tier: the pool's slots hold payloads
+        EXPECT_EQ(st.compressedSlots, 0) << c.name;
+        EXPECT_GT(st.blocksDecoded, 0u) << c.name;
+        EXPECT_EQ(st.compressedBytesUploaded, st.bricksLoaded * codec.payloadBytes(e)) << c.name;
+        // A pool of the fewest payload slots: rays wait for bricks and come back to them, and
+        // the image stays the same.
+        BrickedRaycaster least(*store, tf(), c.s, Lod::Full, BrickPool::kMinSlots * codec.payloadBytes(e), kBig, nullptr,
+                               codec, GpuDecode::Direct);
+        EXPECT_LE(maxColorDiff(least.castPoints(frame, pts), expected), bound) << c.name;
+        EXPECT_GT(least.stats().bricksLoaded, st.bricksLoaded) << c.name;
+    }
+    // Only zfp is decoded in the ray caster.
+    EXPECT_THROW(BrickedRaycaster(*store, tf(), settings(), Lod::Full, kBig, kBig, nullptr, GpuCodec::parse("q8"),
+                                  GpuDecode::Direct),
+                 ValueError);
+}
+
 TEST_F(GpuCodecs, QuantisedBricksDecodeOnTheGpuAsOnTheCpuBitForBit)
 {
     BC_REQUIRE_GL();
