@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # GPU codecs on this machine: compression ratio and largest error per codec, GLSL decode time per
-# brick, and raw against zfp:8 and q8 cached at a GPU budget below the working set (passes, bricks
-# the budget holds, time to the complete image). Usage: bench/gpu_codecs.sh [BIN] [N] [MIB] [OUT]
+# brick, raw against zfp:8 and q8 cached at a GPU budget below the working set (passes, bricks
+# the budget holds, time to the complete image), and zfp:8 decoded in the ray caster (direct)
+# against raw and cached at a smaller image (cost per sample, samples per decoded block).
+# Usage: bench/gpu_codecs.sh [BIN] [N] [MIB] [OUT] [DIRECT_SIZE]
 # (N: the CT-like solid's size, default 256; MIB: the GPU budget, default 16; OUT: a scratch
-# folder, default /tmp/bc_gpu_codecs).
+# folder, default /tmp/bc_gpu_codecs; DIRECT_SIZE: the image side of the direct comparison,
+# default 128: on llvmpipe a 512^2 direct image takes tens of minutes).
 set -euo pipefail
-BIN="${1:-build/bin/brickcast}"; N="${2:-256}"; MIB="${3:-16}"; OUT="${4:-/tmp/bc_gpu_codecs}"
+BIN="${1:-build/bin/brickcast}"; N="${2:-256}"; MIB="${3:-16}"; OUT="${4:-/tmp/bc_gpu_codecs}"; DS="${5:-128}"
 mkdir -p "$OUT"
 CODECS=(zfp:2 zfp:4 zfp:8 zfp:16 q8 q16)
 MRI=/usr/share/mricron/templates/ch2.nii.gz
@@ -18,9 +21,15 @@ printf '{"volume": {"store": "ct.bcs"}, %s, %s, "integrator": {"method": "fixed"
 for codec in raw zfp:8 q8; do
     "$BIN" render "$OUT/ct.json" --gpu-codec "$codec" --gpu-budget "$MIB" -o "$OUT/ct-${codec/:/}.exr" --no-progress --json > "$OUT/ct-render-${codec/:/}.json"
 done
-/usr/bin/python3 - "$OUT" "$BIN" "$MIB" <<'PY'
+for mode in raw cached direct; do
+    codec=zfp:8; [ "$mode" = raw ] && codec=raw
+    # --repeat 2: the second render's kernel time, the shader compiled and the pool warm
+    "$BIN" render "$OUT/ct.json" --gpu-codec "$codec" $([ "$mode" = raw ] || echo --gpu-decode "$mode") --gpu-budget "$MIB" \
+        --width "$DS" --height "$DS" --repeat 2 -o "$OUT/ct-small-$mode.exr" --no-progress --json > "$OUT/ct-small-$mode.json"
+done
+/usr/bin/python3 - "$OUT" "$BIN" "$MIB" "$DS" <<'PY'
 import json, os, subprocess, sys
-out, binary, mib = sys.argv[1], sys.argv[2], sys.argv[3]
+out, binary, mib, ds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
 for name in ("ct", "mri"):
     path = f"{out}/{name}-convert.json"
     if not os.path.exists(path): continue
@@ -40,4 +49,13 @@ for codec in ("raw", "zfp8", "q8"):
     ms = 1000 * o["seconds_decode"] / dec if dec else 0
     up = (o["compressed_bytes_uploaded"] if dec else o["bricks_loaded"] * 0) / 1e6
     print(f"| {codec} | {o['gpu_slots']} | {o['compressed_slots']} | {o['passes']} | {o['bricks_loaded']} | {dec} | {o['compressed_hits']} | {up:.1f} | {ms:.2f} | {r['seconds']['raycast']:.2f} | {r['seconds']['total']:.2f} | {cmp['eta_rel']:.3g} |")
+print(f"\nct at --gpu-budget {mib}, {ds}^2, fixed step 1/512, shaded, zfp:8 against raw; second of two renders (warm)")
+print("| decoding | slots | passes | bricks loaded | decoded bricks | decoded 4^3 blocks | samples per decoded block | samples | kernel s | ns per sample | eta_rel vs raw |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
+for mode in ("raw", "cached", "direct"):
+    r = json.load(open(f"{out}/ct-small-{mode}.json")); o = r["out_of_core"]; w = o["repeats"][-1]  # the warm render
+    cmp = json.loads(subprocess.run([binary, "compare", f"{out}/ct-small-raw.exr", f"{out}/ct-small-{mode}.exr", "--json"], capture_output=True, text=True).stdout)
+    blocks = w.get("blocks_decoded", 0)
+    spb = f"{r['samples'] / blocks:.1f}" if blocks else "-"
+    print(f"| {mode} | {o['gpu_slots']} | {w['passes']} | {w['bricks_loaded']} | {w['bricks_decoded']} | {blocks} | {spb} | {r['samples']} | {r['seconds']['raycast']:.2f} | {1e9 * r['seconds']['raycast'] / r['samples']:.0f} | {cmp['eta_rel']:.3g} |")
 PY

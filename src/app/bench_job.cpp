@@ -147,6 +147,9 @@ nlohmann::json iterationRow(const Suite& suite, const SceneRun& run, const RunCo
                         {"initial_cell", pr.sampler().initialCell()},
                         {"integrator", integrator},
                         {"codec", run.codec},
+                        {"gpu_codec", cfg.gpu->codec.name()},
+                        {"gpu_decode", cfg.gpu->codec.raw() ? none
+                                       : nlohmann::json(cfg.gpu->decode == GpuDecode::Direct ? "direct" : "cached")},
                         {"gpu_budget_mib", entry.store ? nlohmann::json(entry.gpuMiB) : none},
                         {"host_budget_mib", entry.store ? nlohmann::json(entry.hostMiB) : none},
                         {"width", run.scene.width},
@@ -165,8 +168,14 @@ nlohmann::json iterationRow(const Suite& suite, const SceneRun& run, const RunCo
         r["bricks_loaded"] = br->stats().bricksLoaded;
         r["bricks_decompressed"] = br->stats().hostMisses;
         r["bytes_decompressed"] = br->stats().bytesDecompressed;
+        // Decoding on the GPU: bricks decoded into the decoded tier (cached), 4^3 blocks decoded
+        // by the ray caster (direct), and the compressed bytes uploaded for them.
+        r["bricks_decoded_gpu"] = br->stats().bricksDecoded;
+        r["blocks_decoded"] = br->stats().blocksDecoded;
+        r["compressed_bytes_uploaded"] = br->stats().compressedBytesUploaded;
     } else {
         r["bricks_loaded"] = r["bricks_decompressed"] = r["bytes_decompressed"] = 0;
+        r["bricks_decoded_gpu"] = r["blocks_decoded"] = r["compressed_bytes_uploaded"] = 0;
     }
     return r;
 }
@@ -192,7 +201,9 @@ void runConfig(const Suite& suite, SceneRun& run, const RunConfig& cfg, const Be
                std::vector<nlohmann::json>& rows)
 {
     std::string integrator;
-    const Scene sc = withIntegrator(run.scene, *cfg.integrator, integrator);
+    Scene sc = withIntegrator(run.scene, *cfg.integrator, integrator);
+    sc.volume.gpuCodec = cfg.gpu->codec;
+    sc.volume.gpuDecode = cfg.gpu->decode;
     OutOfCoreOptions budgets;
     budgets.gpuBudgetBytes = std::size_t(run.entry.gpuMiB * double(1 << 20));
     budgets.hostBudgetBytes = std::size_t(run.entry.hostMiB * double(1 << 20));

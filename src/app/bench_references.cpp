@@ -69,6 +69,10 @@ std::string ensureStore(const StoreSpec& st, const std::string& cache, bool refr
                           {"apron", st.apron},
                           {"codec", st.codec},
                           {"format", kStoreFormatVersion}};
+    if (!st.gpuCodecs.empty()) {
+        key["gpu_codecs"] = nlohmann::json::array();
+        for (const GpuCodec& c : st.gpuCodecs) key["gpu_codecs"].push_back(c.name());
+    }
     if (!st.source.empty()) {
         if (!fs::exists(st.source)) throw IoError(st.source + ": no such file");
         key["source"] = st.source;
@@ -90,6 +94,7 @@ std::string ensureStore(const StoreSpec& st, const std::string& cache, bool refr
     opt.brickSize = st.brickSize;
     opt.apron = st.apron;
     opt.codec = parseCodec(st.codec);
+    opt.gpuCodecs = st.gpuCodecs;
     opt.force = true;
     opt.progress = progress;
     if (progress)

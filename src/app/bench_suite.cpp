@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "app/bench_suite.h"
 
+#include "core/error.h"
 #include "core/json_reader.h"
 #include "scene/scene.h"
 
@@ -76,7 +77,14 @@ SceneEntry parseScene(const JsonObject& o, const Suite& s)
         if (st.generate.empty() == st.source.empty())
             so.fail("generate", "give exactly one of generate or source");
         st.brickSize = int(so.integer("brick_size", 4, 256, 32));
-        st.apron = int(so.integer("apron", 1, 2, 1));
+        // zfp's 4^3 blocks fit bricks of B + 2 * 2 voxels without padding (docs/brick-store.md).
+        const bool zfp = std::any_of(s.gpuCodecs.begin(), s.gpuCodecs.end(),
+                                     [](const GpuCodecEntry& g) { return g.codec.kind == GpuCodec::Kind::Zfp; });
+        st.apron = int(so.integer("apron", 1, 2, zfp ? 2 : 1));
+        for (const GpuCodecEntry& g : s.gpuCodecs)
+            if (!g.codec.raw() && std::none_of(st.gpuCodecs.begin(), st.gpuCodecs.end(),
+                                               [&](const GpuCodec& c) { return c.name() == g.codec.name(); }))
+                st.gpuCodecs.push_back(g.codec);
         st.codec = so.choice("codec", {"blosc", "zip", "none"}, "blosc");
         so.finish({"generate", "source", "brick_size", "apron", "codec"});
         e.store = st;
@@ -117,6 +125,24 @@ IntegratorEntry parseIntegrator(const JsonObject& o)
     return ie;
 }
 
+GpuCodecEntry parseGpuCodec(const JsonObject& o)
+{
+    GpuCodecEntry g;
+    const std::string name = o.string("codec");
+    try {
+        g.codec = GpuCodec::parse(name);
+        if (o.has("decode")) g.decode = parseGpuDecode(o.string("decode"));
+    } catch (const ValueError& e) {
+        o.fail(o.has("decode") ? "decode" : "codec", e.what());
+    }
+    o.finish({"codec", "decode"});
+    if (g.codec.raw() && o.has("decode")) o.fail("decode", "raw bricks are not decoded");
+    if (g.decode == GpuDecode::Direct && g.codec.kind != GpuCodec::Kind::Zfp)
+        o.fail("decode", "only zfp is decoded in the ray caster (direct)");
+    g.label = g.codec.raw() ? "raw" : g.codec.name() + (g.decode == GpuDecode::Direct ? " direct" : " cached");
+    return g;
+}
+
 void parseSweep(const JsonObject& o, Suite& s)
 {
     s.sweepScenes = o.stringArray("scenes");
@@ -149,6 +175,17 @@ Suite loadSuite(const std::string& path)
     s.maxRaysPerPixel = root.number("max_rays_per_pixel", 1.0);
     if (!(s.maxRaysPerPixel > 0) || s.maxRaysPerPixel > 4)
         root.fail("max_rays_per_pixel", "expected a number in (0, 4]");
+    if (root.has("gpu_codecs")) {
+        for (const JsonObject& o : root.objectArray("gpu_codecs")) {
+            s.gpuCodecs.push_back(parseGpuCodec(o));
+            for (std::size_t i = 0; i + 1 < s.gpuCodecs.size(); ++i)
+                if (s.gpuCodecs[i].label == s.gpuCodecs.back().label)
+                    o.fail("codec", "'" + s.gpuCodecs.back().label + "' is listed twice");
+        }
+        if (s.gpuCodecs.empty()) root.fail("gpu_codecs", "expected at least one codec (raw: as stored)");
+    } else {
+        s.gpuCodecs.push_back(GpuCodecEntry{});
+    }
     for (const JsonObject& o : root.objectArray("scenes")) s.scenes.push_back(parseScene(o, s));
     if (s.scenes.empty()) root.fail("scenes", "expected at least one scene");
     for (const JsonObject& o : root.objectArray("methods")) s.methods.push_back(parseMethod(o));
@@ -161,27 +198,36 @@ Suite loadSuite(const std::string& path)
     }
     if (root.has("step_doubling_sweep")) parseSweep(root.object("step_doubling_sweep"), s);
     root.finish({"name", "width", "height", "reference_step", "targets", "max_rays_per_pixel",
-                 "scenes", "methods", "integrators", "step_doubling_sweep"});
+                 "scenes", "methods", "integrators", "gpu_codecs", "step_doubling_sweep"});
     return s;
 }
+
+namespace {
+const GpuCodecEntry kRaw;
+}  // namespace
 
 std::vector<RunConfig> configsOf(const Suite& s, const SceneEntry& scene)
 {
     std::vector<RunConfig> out;
+    // Scenes in core have no GPU codecs: they run once, as raw.
+    const std::size_t codecs = scene.store ? s.gpuCodecs.size() : 1;
+    for (std::size_t g = 0; g < codecs; ++g)
     for (const IntegratorEntry& ie : s.integrators)
         for (const MethodEntry& me : s.methods)
             for (long long m : me.estimator == Estimator::Uniform ? std::vector<long long>{0}
                                : scene.m.empty()                  ? me.m
                                                                   : scene.m)
                 for (long long ic : me.initialCell) {
+                    const GpuCodecEntry* gpu = scene.store ? &s.gpuCodecs[g] : &kRaw;
                     RunConfig c{estimatorName(me.estimator), me.estimator,
-                                m > 0 ? std::size_t(m) : 1000, int(ic), &ie};
+                                m > 0 ? std::size_t(m) : 1000, int(ic), &ie, gpu};
                     if (me.estimator != Estimator::Uniform &&
                         (me.m.size() > 1 || s.methods.size() > 3))
                         c.label += " m=" + std::to_string(m);
                     if (me.initialCell.size() > 1)
                         c.label += " cell=" + (ic ? std::to_string(ic) : std::string("auto"));
                     if (s.integrators.size() > 1) c.label += " [" + ie.label + "]";
+                    if (s.gpuCodecs.size() > 1) c.label += " (" + gpu->label + ")";
                     out.push_back(c);
                 }
     // fem first: its ray count at 1e-2 sets the equal-ray-count comparison.

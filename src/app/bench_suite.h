@@ -5,6 +5,7 @@
 #pragma once
 
 #include "render/render_settings.h"
+#include "store/gpu_codec.h"
 #include "sampler/adaptive_sampler.h"
 
 #include <cstddef>
@@ -18,6 +19,7 @@ struct StoreSpec {
     std::string generate, source;  ///< exactly one
     int brickSize = 32, apron = 1;
     std::string codec = "blosc";
+    std::vector<GpuCodec> gpuCodecs;  ///< GPU payloads to write: the suite's codecs but raw
 };
 
 struct SceneEntry {
@@ -41,6 +43,14 @@ struct IntegratorEntry {
     std::optional<double> step, tolerance, hMin, hMax;
 };
 
+/// A form of the bricks on the GPU and how it is decoded (a store scene's runs are repeated for
+/// each; in-core scenes run raw only).
+struct GpuCodecEntry {
+    GpuCodec codec;
+    GpuDecode decode = GpuDecode::Cached;
+    std::string label = "raw";  ///< "raw", or the codec and the decoding, e.g. "zfp:8 direct"
+};
+
 struct Suite {
     std::string name, file, dir;
     int width = 512, height = 512;
@@ -50,6 +60,7 @@ struct Suite {
     std::vector<SceneEntry> scenes;
     std::vector<MethodEntry> methods;
     std::vector<IntegratorEntry> integrators;  ///< at least the scene's own
+    std::vector<GpuCodecEntry> gpuCodecs;      ///< at least raw
     std::vector<std::string> sweepScenes;
     std::vector<double> sweepTolerances;
     std::optional<double> sweepHMax;
@@ -59,13 +70,15 @@ struct Suite {
 /// @throw IoError / FormatError naming the file and the JSON path of a bad or unknown field.
 Suite loadSuite(const std::string& path);
 
-/// One run of a scene: a method with one m and initial cell, under one integrator.
+/// One run of a scene: a method with one m and initial cell, under one integrator, with one GPU
+/// codec.
 struct RunConfig {
     std::string label;  ///< the method, with what tells it from the suite's other runs
     Estimator estimator;
     std::size_t m;
     int initialCell;
     const IntegratorEntry* integrator;
+    const GpuCodecEntry* gpu;
 };
 
 /// The runs of @p scene, fem first: its ray count at 1e-2 sets the equal-ray-count comparison.

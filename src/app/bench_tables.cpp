@@ -27,6 +27,8 @@ const std::vector<std::string> kColumns = {"suite",
                                            "initial_cell",
                                            "integrator",
                                            "codec",
+                                           "gpu_codec",
+                                           "gpu_decode",
                                            "gpu_budget_mib",
                                            "host_budget_mib",
                                            "width",
@@ -37,6 +39,9 @@ const std::vector<std::string> kColumns = {"suite",
                                            "bricks_loaded",
                                            "bricks_decompressed",
                                            "bytes_decompressed",
+                                           "bricks_decoded_gpu",
+                                           "blocks_decoded",
+                                           "compressed_bytes_uploaded",
                                            "seconds_raycast",
                                            "seconds_estimate",
                                            "seconds_mark",
@@ -85,18 +90,21 @@ void costSection(std::ostringstream& md, const Suite& suite, const nlohmann::jso
        << ", full level of detail) reaches each target; — where it never did"
        << " (within " << fmt(suite.maxRaysPerPixel)
        << " ray(s) per pixel, or below the integrator's own error).\n\n"
-       << "| scene | method | target η_rel | rays | samples | bricks decompressed | seconds | rays "
+       << "Bricks decompressed: by the CPU; blocks decoded: zfp 4³ blocks decoded by the ray caster "
+          "(GPU codec decoded direct).\n\n"
+       << "| scene | method | target η_rel | rays | samples | bricks decompressed | blocks decoded | seconds | rays "
           "/ uniform | seconds / uniform |\n"
-       << "|---|---|---|---|---|---|---|---|---|\n";
+       << "|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& e : table) {
         md << "| " << e["scene"].get<std::string>() << " | " << e["config"].get<std::string>()
            << " | " << fmt(e["target"].get<double>()) << " | ";
         if (!e["reached"].get<bool>()) {
-            md << "— | — | — | — | — | — |\n";
+            md << "— | — | — | — | — | — | — |\n";
             continue;
         }
         md << e["rays"].get<std::uint64_t>() << " | " << e["samples"].get<std::uint64_t>() << " | "
            << e["bricks_decompressed"].get<std::uint64_t>() << " | "
+           << e.value("blocks_decoded", std::uint64_t(0)) << " | "
            << fmt(e["seconds"].get<double>(), "%.2f") << " | "
            << (e.contains("rays_vs_uniform") ? fmt(e["rays_vs_uniform"].get<double>(), "%.2f")
                                              : "—")
@@ -169,6 +177,8 @@ nlohmann::json costTable(const std::vector<nlohmann::json>& rows,
                                 {"config", (*run[0])["config"]},
                                 {"method", (*run[0])["method"]},
                                 {"integrator", (*run[0])["integrator"]},
+                                {"gpu_codec", (*run[0]).value("gpu_codec", "raw")},
+                                {"gpu_decode", (*run[0]).value("gpu_decode", nlohmann::json())},
                                 {"target", t},
                                 {"reached", false}};
             for (const nlohmann::json* r : run)
@@ -176,18 +186,20 @@ nlohmann::json costTable(const std::vector<nlohmann::json>& rows,
                     for (const char* f : {"rays", "samples", "bricks_decompressed", "seconds",
                                           "eta_true", "iteration"})
                         e[f] = (*r)[f];
+                    if (r->contains("blocks_decoded")) e["blocks_decoded"] = (*r)["blocks_decoded"];
                     e["reached"] = true;
                     break;
                 }
             table.push_back(e);
         }
     }
-    // Ratios to uniform (same scene, integrator and target).
+    // Ratios to uniform (same scene, integrator, GPU codec and decoding, and target).
     for (auto& e : table) {
         if (!e["reached"].get<bool>()) continue;
         for (const auto& u : table)
             if (u["method"] == "uniform" && u["scene"] == e["scene"] &&
-                u["integrator"] == e["integrator"] && u["target"] == e["target"] &&
+                u["integrator"] == e["integrator"] && u["gpu_codec"] == e["gpu_codec"] &&
+                u["gpu_decode"] == e["gpu_decode"] && u["target"] == e["target"] &&
                 u["reached"].get<bool>()) {
                 e["rays_vs_uniform"] =
                     e["rays"].get<double>() / std::max(1.0, u["rays"].get<double>());

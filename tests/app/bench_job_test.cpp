@@ -103,6 +103,64 @@ TEST_F(BenchJob, SuiteDefaultsAndRunsFemFirst)
     }
 }
 
+TEST_F(BenchJob, GpuCodecsRepeatEveryRunOfAStoreSceneAndComeInTheRows)
+{
+    const nlohmann::json codecs = {{{"codec", "raw"}}, {{"codec", "zfp:8"}, {"decode", "direct"}}};
+    writeSuite({{{"method", "fem"}, {"m", {24}}, {"initial_cell", {8}}}, {{"method", "uniform"}, {"initial_cell", {8}}}},
+               {{"gpu_codecs", codecs}});
+    const app::bench::Suite s = app::bench::loadSuite(path("suite.json"));
+    ASSERT_EQ(s.gpuCodecs.size(), 2u);
+    ASSERT_TRUE(s.scenes[0].store);
+    EXPECT_EQ(s.scenes[0].store->apron, 2) << "zfp's blocks fit bricks with an apron of 2";
+    ASSERT_EQ(s.scenes[0].store->gpuCodecs.size(), 1u);
+    EXPECT_EQ(s.scenes[0].store->gpuCodecs[0].name(), "zfp:8");
+    std::vector<std::string> labels;
+    for (const app::bench::RunConfig& c : app::bench::configsOf(s, s.scenes[0])) labels.push_back(c.label);
+    EXPECT_EQ(labels, (std::vector<std::string>{"fem (raw)", "fem (zfp:8 direct)", "uniform (raw)", "uniform (zfp:8 direct)"}));
+
+    // What cannot be run is refused with the entry's path.
+    for (const nlohmann::json& bad : {nlohmann::json{{"codec", "q8"}, {"decode", "direct"}},
+                                      nlohmann::json{{"codec", "raw"}, {"decode", "cached"}},
+                                      nlohmann::json{{"codec", "zfp:99"}}}) {
+        writeSuite({{{"method", "fem"}}}, {{"gpu_codecs", {bad}}});
+        try {
+            app::bench::loadSuite(path("suite.json"));
+            ADD_FAILURE() << "taken: " << bad.dump();
+        } catch (const FormatError& e) {
+            EXPECT_NE(std::string(e.what()).find("/gpu_codecs/0/"), std::string::npos) << e.what();
+        }
+    }
+
+    BC_REQUIRE_GL();
+    writeSuite({{{"method", "fem"}, {"m", {24}}, {"initial_cell", {8}}}, {{"method", "uniform"}, {"initial_cell", {8}}}},
+               {{"gpu_codecs", codecs}});
+    const nlohmann::json a = app::runBenchSuite(options("a"));
+    const nlohmann::json rows = readJson(path("a/rows.json"));
+    std::map<std::string, std::size_t> count;
+    for (const nlohmann::json& r : rows) {
+        const std::string config = r["config"].get<std::string>();
+        ++count[config];
+        SCOPED_TRACE(config);
+        if (r["gpu_codec"] == "raw") {
+            EXPECT_TRUE(r["gpu_decode"].is_null());
+            EXPECT_EQ(r["blocks_decoded"], 0u);
+        } else {
+            // The ray caster decoded what it read; the CPU decompressed nothing.
+            EXPECT_EQ(r["gpu_codec"], "zfp:8");
+            EXPECT_EQ(r["gpu_decode"], "direct");
+            EXPECT_GT(r["blocks_decoded"].get<std::uint64_t>(), 0u);
+            EXPECT_EQ(r["bricks_decompressed"], 0u);
+            EXPECT_GT(r["compressed_bytes_uploaded"].get<std::uint64_t>(), 0u);
+        }
+    }
+    EXPECT_EQ(count.size(), 4u);
+    // Each method against uniform under the same codec: uniform is 1 against itself.
+    for (const nlohmann::json& e : a["cost"])
+        if (e["method"] == "uniform" && e["reached"].get<bool>()) {
+            EXPECT_EQ(e["rays_vs_uniform"], 1.0) << e.dump();
+        }
+}
+
 TEST_F(BenchJob, TinySuiteRowsTablesAndACachedReference)
 {
     BC_REQUIRE_GL();
