@@ -11,6 +11,7 @@
 #include <EGL/eglext.h>
 
 #include <cstring>
+#include <mutex>
 
 namespace brickcast::gl {
 
@@ -28,6 +29,18 @@ std::string eglErrorText(const char* what)
     return std::string(what) + buf;
 }
 
+/// The surfaceless display is one per process: eglGetPlatformDisplayEXT hands every context the
+/// same handle, and eglTerminate ends it for all of them. So contexts count their display's
+/// users, and the last one terminates it.
+std::mutex gDisplayMutex;
+int gDisplayUsers = 0;
+
+void releaseDisplay(EGLDisplay display)
+{
+    std::lock_guard<std::mutex> lock(gDisplayMutex);
+    if (--gDisplayUsers == 0) eglTerminate(display);
+}
+
 class EglContext final : public Context {
 public:
     explicit EglContext(bool debug)
@@ -41,11 +54,16 @@ public:
         mDisplay = getPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
         if (mDisplay == EGL_NO_DISPLAY) throw GlError(eglErrorText("no surfaceless display"));
         EGLint major = 0, minor = 0;
-        if (!eglInitialize(mDisplay, &major, &minor))
-            throw GlError(eglErrorText("eglInitialize failed"));
+        {
+            std::lock_guard<std::mutex> lock(gDisplayMutex);
+            if (!eglInitialize(mDisplay, &major, &minor))
+                throw GlError(eglErrorText("eglInitialize failed"));
+            ++gDisplayUsers;
+        }
         if (!eglBindAPI(EGL_OPENGL_API)) {
-            eglTerminate(mDisplay);
-            throw GlError(eglErrorText("desktop OpenGL is not supported"));
+            std::string msg = eglErrorText("desktop OpenGL is not supported");
+            releaseDisplay(mDisplay);
+            throw GlError(msg);
         }
         const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
                                   4,
@@ -59,7 +77,7 @@ public:
         mContext = eglCreateContext(mDisplay, EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, attribs);
         if (mContext == EGL_NO_CONTEXT) {
             std::string msg = eglErrorText("no OpenGL 4.5 core context");
-            eglTerminate(mDisplay);
+            releaseDisplay(mDisplay);
             throw GlError(msg);
         }
         makeCurrent();
@@ -69,7 +87,7 @@ public:
     {
         eglMakeCurrent(mDisplay, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
         eglDestroyContext(mDisplay, mContext);
-        eglTerminate(mDisplay);
+        releaseDisplay(mDisplay);
     }
 
     void makeCurrent() override

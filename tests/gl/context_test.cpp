@@ -42,6 +42,23 @@ TEST(Context, OsMesaGivesOpenGl45CoreWithItsOwnLoader)
     requireOrSkip([] { return gl::createHeadlessContext(gl::ContextKind::OsMesa); }, "OSMesa");
 }
 
+TEST(Context, AnEglContextOutlivesAnotherOneEndingOnTheSameDisplay)
+{
+    // The harness and the viewer make and end contexts of their own while one is in use.
+    std::unique_ptr<gl::Context> first;
+    try {
+        first = gl::createHeadlessContext(gl::ContextKind::Egl);
+    } catch (const GlError& e) {
+        GTEST_SKIP() << e.what();
+    }
+    gl::createHeadlessContext(gl::ContextKind::Egl).reset();
+    ASSERT_NO_THROW(first->makeCurrent());
+    GLint major = 0;
+    glGetIntegerv(GL_MAJOR_VERSION, &major);
+    EXPECT_GE(major, 4);
+    EXPECT_EQ(glGetError(), GLenum(GL_NO_ERROR));
+}
+
 TEST(Context, KindNamesAreParsed)
 {
     EXPECT_EQ(gl::parseContextKind("osmesa"), gl::ContextKind::OsMesa);
