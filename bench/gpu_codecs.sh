@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: MIT
 # GPU codecs on this machine: compression ratio and largest error per codec, GLSL decode time per
 # brick, raw against zfp:8 and q8 cached at a GPU budget below the working set (passes, bricks
-# the budget holds, time to the complete image), and zfp:8 decoded in the ray caster (direct)
-# against raw and cached at a smaller image (cost per sample, samples per decoded block).
+# the budget holds, time to the complete image), and raw, zfp:8 and q8 cached and decoded in the
+# ray caster (direct) at a smaller image (cost per sample, samples per decoded block).
 # Usage: bench/gpu_codecs.sh [BIN] [N] [MIB] [OUT] [DIRECT_SIZE]
 # (N: the CT-like solid's size, default 256; MIB: the GPU budget, default 16; OUT: a scratch
 # folder, default /tmp/bc_gpu_codecs; DIRECT_SIZE: the image side of the direct comparison,
@@ -21,11 +21,11 @@ printf '{"volume": {"store": "ct.bcs"}, %s, %s, "integrator": {"method": "fixed"
 for codec in raw zfp:8 q8; do
     "$BIN" render "$OUT/ct.json" --gpu-codec "$codec" --gpu-budget "$MIB" -o "$OUT/ct-${codec/:/}.exr" --no-progress --json > "$OUT/ct-render-${codec/:/}.json"
 done
-for mode in raw cached direct; do
-    codec=zfp:8; [ "$mode" = raw ] && codec=raw
+for run in raw zfp:8/cached zfp:8/direct q8/cached q8/direct; do
+    codec=${run%/*}; mode=${run#*/}; tag=${run//[:\/]/}
     # --repeat 2: the second render's kernel time, the shader compiled and the pool warm
-    "$BIN" render "$OUT/ct.json" --gpu-codec "$codec" $([ "$mode" = raw ] || echo --gpu-decode "$mode") --gpu-budget "$MIB" \
-        --width "$DS" --height "$DS" --repeat 2 -o "$OUT/ct-small-$mode.exr" --no-progress --json > "$OUT/ct-small-$mode.json"
+    "$BIN" render "$OUT/ct.json" --gpu-codec "$codec" $([ "$run" = raw ] || echo --gpu-decode "$mode") --gpu-budget "$MIB" \
+        --width "$DS" --height "$DS" --repeat 2 -o "$OUT/ct-small-$tag.exr" --no-progress --json > "$OUT/ct-small-$tag.json"
 done
 /usr/bin/python3 - "$OUT" "$BIN" "$MIB" "$DS" <<'PY'
 import json, os, subprocess, sys
@@ -49,10 +49,10 @@ for codec in ("raw", "zfp8", "q8"):
     ms = 1000 * o["seconds_decode"] / dec if dec else 0
     up = (o["compressed_bytes_uploaded"] if dec else o["bricks_loaded"] * 0) / 1e6
     print(f"| {codec} | {o['gpu_slots']} | {o['compressed_slots']} | {o['passes']} | {o['bricks_loaded']} | {dec} | {o['compressed_hits']} | {up:.1f} | {ms:.2f} | {r['seconds']['raycast']:.2f} | {r['seconds']['total']:.2f} | {cmp['eta_rel']:.3g} |")
-print(f"\nct at --gpu-budget {mib}, {ds}^2, fixed step 1/512, shaded, zfp:8 against raw; second of two renders (warm)")
-print("| decoding | slots | passes | bricks loaded | decoded bricks | decoded 4^3 blocks | samples per decoded block | samples | kernel s | ns per sample | eta_rel vs raw |")
+print(f"\nct at --gpu-budget {mib}, {ds}^2, fixed step 1/512, shaded, against raw; second of two renders (warm)")
+print("| codec, decoding | slots | passes | bricks loaded | decoded bricks | decoded 4^3 blocks | samples per decoded block | samples | kernel s | ns per sample | eta_rel vs raw |")
 print("|---|---|---|---|---|---|---|---|---|---|---|")
-for mode in ("raw", "cached", "direct"):
+for mode in ("raw", "zfp8cached", "zfp8direct", "q8cached", "q8direct"):
     r = json.load(open(f"{out}/ct-small-{mode}.json")); o = r["out_of_core"]; w = o["repeats"][-1]  # the warm render
     cmp = json.loads(subprocess.run([binary, "compare", f"{out}/ct-small-raw.exr", f"{out}/ct-small-{mode}.exr", "--json"], capture_output=True, text=True).stdout)
     blocks = w.get("blocks_decoded", 0)

@@ -10,6 +10,8 @@
 //   BC_TEXEL_NORMALIZED     trilinear from texel fetches with float weights (u8/u16 volumes and
 //                           atlases under "filter": "auto", every volume under "exact")
 //   BC_TEXEL_ZFP            (bricked) slots hold zfp payloads, decoded per lookup (--gpu-decode direct)
+//   BC_TEXEL_QUANTISED      (bricked) slots hold q8/q16 codes as integer texels, each corner decoded
+//                           with its brick's min and step (--gpu-decode direct)
 //
 // A volume access provides these hooks (volume_texture.glsl, volume_bricked.glsl):
 //   float volumeValue(vec3 p)    the value at world position p (general: any p, any time)

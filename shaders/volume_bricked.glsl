@@ -35,7 +35,14 @@ layout(std430, binding = 9) buffer TouchBlock { uint touched[]; };
 layout(std430, binding = 10) readonly buffer BrickMinBlock { float brickMin[]; };
 layout(std430, binding = 11) buffer RequestBlock { uint requested[]; };
 layout(std430, binding = 12) buffer UsedBlock { uint used[]; };
+#ifdef BC_TEXEL_QUANTISED
+// (--gpu-decode direct with q8/q16) slots hold the codes as unsigned integer texels; each slot's
+// brick min and step (value = min + code * step) are in slotScales[], by slot grid position.
+layout(binding = 2) uniform usampler3D uAtlas;
+layout(std430, binding = 13) readonly buffer SlotScaleBlock { vec2 slotScales[]; };
+#else
 layout(binding = 2) uniform sampler3D uAtlas;
+#endif
 layout(location = 2) uniform uint uResume;
 #ifdef BC_TEXEL_ZFP
 // Decoding is the cost of a lookup here, not the page table: no fast steps, and lookups in loops
@@ -223,6 +230,33 @@ ivec3 slotOrigin(uint page)
     return ivec3(int(index * uint(BP.codec.x)), 0, 0);
 }
 #else
+#ifdef BC_TEXEL_QUANTISED
+/// A code of a quantised slot as the value it stands for, computed as the cached decode pass
+/// does (shaders/quant_decode_bricks.comp: precise, so no fused multiply-add).
+float quantisedValue(ivec3 texel, vec2 scale)
+{
+    precise float v = scale.x + float(texelFetch(uAtlas, texel, 0).r) * scale.y;
+    return v;
+}
+
+/// The value at slot-local coordinate local of the quantised slot whose first voxel is atlas
+/// texel origin: the eight corners decoded, then trilinearFetch's weights and order.
+float slotValue(ivec3 origin, vec3 local)
+{
+    vec3 f = floor(local);
+    vec3 w = local - f;
+    ivec3 i = origin + ivec3(f);
+    ivec3 g = origin / BP.geometry.z;
+    vec2 s = slotScales[g.x + BP.atlas.x * (g.y + BP.atlas.y * g.z)];
+    ivec3 j = i + 1;  // the apron holds every upper neighbour
+    float c000 = quantisedValue(i, s), c100 = quantisedValue(ivec3(j.x, i.y, i.z), s);
+    float c010 = quantisedValue(ivec3(i.x, j.y, i.z), s), c110 = quantisedValue(ivec3(j.x, j.y, i.z), s);
+    float c001 = quantisedValue(ivec3(i.x, i.y, j.z), s), c101 = quantisedValue(ivec3(j.x, i.y, j.z), s);
+    float c011 = quantisedValue(ivec3(i.x, j.y, j.z), s), c111 = quantisedValue(j, s);
+    float c00 = mix(c000, c100, w.x), c10 = mix(c010, c110, w.x), c01 = mix(c001, c101, w.x), c11 = mix(c011, c111, w.x);
+    return mix(mix(c00, c10, w.y), mix(c01, c11, w.y), w.z);
+}
+#else
 /// The value at slot-local coordinate local of the slot whose first voxel is atlas texel origin.
 float slotValue(ivec3 origin, vec3 local)
 {
@@ -231,6 +265,7 @@ float slotValue(ivec3 origin, vec3 local)
     // The apron holds every upper neighbour, so the upper corner never needs clamping.
     return trilinearFetch(uAtlas, i, local - f, i + 1) * P.voxelWorld.w;
 }
+#endif
 
 /// The atlas texel of the first voxel of the slot a page entry with a slot names (the slot's grid
 /// position is packed into the entry: no integer division).
@@ -318,7 +353,7 @@ bool fastReady(float t)
 /// is; integer ones from texel fetches with float weights, as in core.
 float readSlot(vec3 u, ivec3 origin, vec3 offset, vec3 bias)
 {
-#if defined(BC_TEXEL_NORMALIZED) || defined(BC_TEXEL_ZFP)
+#if defined(BC_TEXEL_NORMALIZED) || defined(BC_TEXEL_ZFP) || defined(BC_TEXEL_QUANTISED)
     return slotValue(origin, u - offset);
 #else
     return texture(uAtlas, u * gAtlasScale + bias).r * P.voxelWorld.w;
@@ -329,7 +364,7 @@ float readSlot(vec3 u, ivec3 origin, vec3 offset, vec3 bias)
 /// lookups and the in-core path do, so the weights agree to the bit.
 vec3 fastCoord(vec3 p)
 {
-#if defined(BC_TEXEL_NORMALIZED) || defined(BC_TEXEL_ZFP)
+#if defined(BC_TEXEL_NORMALIZED) || defined(BC_TEXEL_ZFP) || defined(BC_TEXEL_QUANTISED)
     return levelCoord(p, gBrickLevel);
 #else
     return clamp(p * gUScale + gUBias, vec3(0.0), gULast);

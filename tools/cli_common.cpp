@@ -100,7 +100,8 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                    "of it, decoded on the GPU; convert --gpu-codec writes them)");
     app.add_option("--gpu-decode", f.gpuDecode,
                    "brick stores with a GPU codec: cached (a decode pass fills float slots when rays need a "
-                   "brick) or direct (zfp: every lookup decodes the blocks it reads; no decoded tier)");
+                   "brick) or direct (no decoded tier: zfp, every lookup decodes the 4^3 blocks it reads; q8/q16, codes "
+                   "as integer texels, each read decoded with its brick's min and step)");
     app.add_flag("--no-progress", f.noProgress, "never show a progress display");
     app.add_flag("--debug-gl", f.debugGl,
                  "create a KHR_debug context and report GL errors as they happen");

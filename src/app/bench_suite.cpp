@@ -137,8 +137,6 @@ GpuCodecEntry parseGpuCodec(const JsonObject& o)
     }
     o.finish({"codec", "decode"});
     if (g.codec.raw() && o.has("decode")) o.fail("decode", "raw bricks are not decoded");
-    if (g.decode == GpuDecode::Direct && g.codec.kind != GpuCodec::Kind::Zfp)
-        o.fail("decode", "only zfp is decoded in the ray caster (direct)");
     g.label = g.codec.raw() ? "raw" : g.codec.name() + (g.decode == GpuDecode::Direct ? " direct" : " cached");
     return g;
 }

@@ -45,6 +45,25 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, std::size_t
     initPages(info);
 }
 
+BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, QuantisedSlots q)
+{
+    BC_CHECK(q.bits == 8 || q.bits == 16);
+    mEdge = info.edge();
+    mQuantBits = q.bits;
+    const std::size_t e = std::size_t(mEdge);
+    mSlotBytes = e * e * e * std::size_t(q.bits / 8);
+    GLint maxSize = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
+    layOut(budgetBytes, std::max(1, int(maxSize) / mEdge));
+    mAtlas = gl::Texture3D::create(q.bits == 8 ? GL_R8UI : GL_R16UI, mAxis[0] * mEdge, mAxis[1] * mEdge, mAxis[2] * mEdge,
+                                   GL_RED_INTEGER, q.bits == 8 ? GL_UNSIGNED_BYTE : GL_UNSIGNED_SHORT, nullptr);
+    // Integer textures are read with texelFetch only, and are complete only unfiltered.
+    glTextureParameteri(mAtlas.name(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(mAtlas.name(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    mSlotScales = gl::Buffer::create(std::size_t(mSlots) * 8);
+    initPages(info);
+}
+
 void BrickPool::layOut(std::size_t budgetBytes, int perAxisLimit)
 {
     // At most 511 slots per axis: page entries pack the slot's grid position into 10 + 10 + 9 bits.
@@ -163,6 +182,18 @@ void BrickPool::upload(int slot, const std::vector<std::uint8_t>& payload)
 {
     BC_CHECK_EQ(payload.size(), mSlotBytes);
     mPayloads.upload(std::size_t(slot) * mSlotBytes, mSlotBytes, payload.data());
+}
+
+void BrickPool::upload(int slot, const std::vector<std::uint8_t>& codes, float qMin, float qStep)
+{
+    BC_CHECK(mQuantBits != 0 && codes.size() >= mSlotBytes);  // payloads pad to whole words
+    const int x = slot % mAxis[0], y = (slot / mAxis[0]) % mAxis[1], z = slot / (mAxis[0] * mAxis[1]);
+    // Codes are little endian, x fastest: the layout GL unpacks (alignment 1) on this host.
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTextureSubImage3D(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED_INTEGER,
+                        mQuantBits == 8 ? GL_UNSIGNED_BYTE : GL_UNSIGNED_SHORT, codes.data());
+    const float scale[2] = {qMin, qStep};
+    mSlotScales.upload(std::size_t(slot) * 8, 8, scale);
 }
 
 void BrickPool::touch(std::size_t record, std::uint64_t pass)

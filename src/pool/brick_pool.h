@@ -57,6 +57,16 @@ public:
     int assign(std::size_t record, const std::unordered_set<std::size_t>& keep, std::uint64_t pass, bool& evicted);
     /// The atlas texel where slot @p slot's brick voxel (0, 0, 0) lies.
     std::array<int, 3> slotOrigin(int slot) const;
+    /// A pool of quantised slots (q8/q16 codes, decoded by the kernel with each brick's min and
+    /// step) of @p bits 8 or 16 (use BrickPool(info, budget, QuantisedSlots{bits})).
+    struct QuantisedSlots {
+        int bits;
+    };
+    BrickPool(const StoreInfo& info, std::size_t budgetBytes, QuantisedSlots q);
+    /// A quantised pool's (min, step) per slot, vec2 each (null otherwise).
+    const gl::Buffer& slotScales() const { return mSlotScales; }
+    /// Uploads a q8/q16 payload into @p slot of a quantised pool, with its brick's min and step.
+    void upload(int slot, const std::vector<std::uint8_t>& codes, float qMin, float qStep);
     /// A payload pool's buffer (null for an atlas pool).
     const gl::Buffer& payloads() const { return mPayloads; }
     /// Uploads a payload (payloadBytes) into @p slot of a payload pool.
@@ -90,6 +100,8 @@ private:
     void initPages(const StoreInfo& info);
     gl::Texture3D mAtlas;
     gl::Buffer mPayloads;
+    gl::Buffer mSlotScales;
+    int mQuantBits = 0;  ///< 8 or 16 in a quantised pool
     gl::Buffer mPageBuffer;
     std::vector<std::uint32_t> mPages;
     bool mPagesDirty = true;

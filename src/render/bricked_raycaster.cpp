@@ -113,18 +113,23 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     mCache = std::make_unique<HostBrickCache>(store, hostBudgetBytes);
     std::size_t decodedBudget = gpuBudgetBytes;
     if (mDirect) {
-        if (codec.kind != GpuCodec::Kind::Zfp)
-            throw ValueError("gpu_decode direct: decodes zfp payloads in the ray caster; " + codec.name() +
-                             " bricks are decoded cached (--gpu-decode cached)");
+        if (codec.raw())
+            throw ValueError("gpu_decode direct: decodes a GPU codec's payloads in the ray caster (zfp:RATE, q8 or "
+                             "q16); raw bricks are not coded");
         mPayloads = &store.payloads(codec);
         if (mPayloads->info.grid > 0)
-            throw ValueError(store.path() + ": " + std::to_string(mPayloads->info.grid) +
-                             " bricks hold NaN or Inf, which zfp cannot code: they keep their grid, which direct "
-                             "decoding cannot read; render this store with --gpu-decode cached");
-        mPool = std::make_unique<BrickPool>(info, gpuBudgetBytes, codec.payloadBytes(info.edge()));
-        mDecodeCount = gl::Buffer::create(4);
-        mWorkBudget = directWorkBudget();
-        mBlockCache = gl::Buffer::create(std::size_t(kDispatchRays) * kCachedBlocks * 64 * 4);
+            throw ValueError(store.path() + ": " + std::to_string(mPayloads->info.grid) + " bricks hold NaN or Inf, which " +
+                             codec.name() + " cannot code: they keep their grid, which direct decoding cannot read; render "
+                             "this store with --gpu-decode cached");
+        if (zfpDirect()) {
+            mPool = std::make_unique<BrickPool>(info, gpuBudgetBytes, codec.payloadBytes(info.edge()));
+            mDecodeCount = gl::Buffer::create(4);
+            mWorkBudget = directWorkBudget();
+            mBlockCache = gl::Buffer::create(std::size_t(kDispatchRays) * kCachedBlocks * 64 * 4);
+        } else {
+            mPool = std::make_unique<BrickPool>(info, gpuBudgetBytes,
+                                                BrickPool::QuantisedSlots{codec.kind == GpuCodec::Kind::Q8 ? 8 : 16});
+        }
     } else if (!codec.raw()) {
         mPayloads = &store.payloads(codec);
         const std::size_t e = std::size_t(info.edge()), slotBytes = e * e * e * 4, payload = codec.payloadBytes(info.edge());
@@ -147,7 +152,9 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         const BrickRecord& rec = store.records()[r];
         if (rec.constant() && !(rec.flags & BrickRecord::kNonFinite)) mPool->markConstant(r);
     }
-    const TexelCodec texels = mDirect ? TexelCodec::Zfp : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
+    const TexelCodec texels = zfpDirect() ? TexelCodec::Zfp
+                              : mDirect   ? TexelCodec::Quantised
+                                          : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
     mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
@@ -223,7 +230,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
         bp.levelBricks[l] = glm::ivec4(int(li.bricks[0]), int(li.bricks[1]), int(li.bricks[2]), 0);
     }
     bp.levelBricks[0].w = int(std::lround(std::log2(double(info.brickSize))));
-    if (mDirect)
+    if (zfpDirect())
         bp.codec = glm::ivec4(int(mCodec.payloadBytes(info.edge()) / 4), 64 * mCodec.rate, (info.edge() + 3) / 4, 4);
     mBrickParams.upload(0, sizeof bp, &bp);
 
@@ -233,7 +240,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     pass.results = gl::Buffer::create(n * sizeof(gpu::RayResult));
     // A preview pass never waits for bricks, so it needs no ray states, unless its rays decode
     // (they suspend when their share of loop iterations is spent: directWorkBudget()).
-    const bool suspends = !preview || mDirect;
+    const bool suspends = !preview || zfpDirect();
     pass.states = gl::Buffer::create(suspends ? n * sizeof(gpu::RayState) : 16);
     pass.suspended = gl::Buffer::create((suspends ? n + 1 : 1) * 4);
     pass.needs = gl::Buffer::create(suspends ? n * BC_MAX_NEEDS * 4 : 16);
@@ -243,7 +250,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     pass.touched = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
     pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
-    if (mDirect) {
+    if (zfpDirect()) {
         const std::uint32_t zero = 0;
         mDecodeCount.upload(0, 4, &zero);
     }
@@ -266,10 +273,12 @@ void BrickedRaycaster::bindPass(const Pass& pass)
     pass.requested.bindBase(GL_SHADER_STORAGE_BUFFER, 11);
     pass.used.bindBase(GL_SHADER_STORAGE_BUFFER, 12);
     glBindTextureUnit(2, mPool->atlas());
-    if (mDirect) {
+    if (zfpDirect()) {
         mPool->payloads().bindBase(GL_SHADER_STORAGE_BUFFER, 13);
         mDecodeCount.bindBase(GL_SHADER_STORAGE_BUFFER, 14);
         mBlockCache.bindBase(GL_SHADER_STORAGE_BUFFER, 15);
+    } else if (mDirect) {
+        mPool->slotScales().bindBase(GL_SHADER_STORAGE_BUFFER, 13);
     }
 }
 
@@ -297,7 +306,7 @@ std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool r
     pass.suspended.upload(0, 4, &zero);
     auto t0 = Clock::now();
     glUniform1ui(2, resume ? 1u : 0u);
-    if (mDirect) glUniform1ui(3, mWorkBudget);
+    if (zfpDirect()) glUniform1ui(3, mWorkBudget);
     // Chunks of rays, each finished before the next, so Ctrl-C is answered within one chunk.
     const std::uint32_t chunk = kDispatchRays;
     for (std::uint32_t first = 0; first < active; first += chunk) {
@@ -322,7 +331,7 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     std::vector<gpu::RayResult> raw(n);
     pass.results.download(0, n * sizeof(gpu::RayResult), raw.data());
     mStats.bricksSkipped = setBits(pass.touched, pass.touchWords).size();
-    if (mDirect) {
+    if (zfpDirect()) {
         std::uint32_t blocks = 0;
         mDecodeCount.download(0, 4, &blocks);
         mStats.blocksDecoded += blocks;
@@ -414,8 +423,11 @@ void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const s
                 continue;
             }
             if (mDirect) {
-                // The pool's slots are payloads: the upload is the load.
-                mPool->upload(slotFor(r, keep), bytes[i]);
+                // The pool's slots are payloads (zfp) or their codes as integer texels (q8/q16):
+                // the upload is the load.
+                const PayloadRecord& p = mPayloads->records[r];
+                if (zfpDirect()) mPool->upload(slotFor(r, keep), bytes[i]);
+                else mPool->upload(slotFor(r, keep), bytes[i], p.qMin, p.qStep);
                 mStats.compressedBytesUploaded += bytes[i].size();
                 ++mStats.bricksLoaded;
                 if (!mEverLoaded[r]) mEverLoaded[r] = true, mLoadedRecords.push_back(r);

@@ -176,7 +176,8 @@ private:
     std::unique_ptr<CompressedTier> mTier;
     std::unique_ptr<BrickDecoder> mDecoder;
     std::uint64_t mDecodeBatch = 0;
-    bool mDirect = false;          ///< the pool's slots hold payloads the kernel decodes
+    bool mDirect = false;          ///< the pool's slots hold payloads (or q codes) the kernel decodes
+    bool zfpDirect() const { return mDirect && mCodec.kind == GpuCodec::Kind::Zfp; }
     gl::Buffer mDecodeCount;       ///< direct: blocks the kernel decoded in a pass
     static constexpr std::uint32_t kDispatchRays = 1u << 14;  ///< rays per dispatch of a pass
     static constexpr std::uint32_t kCachedBlocks = 8;         ///< direct: decoded blocks a ray keeps

@@ -25,9 +25,13 @@ const CodecInfo kCodecs[] = {
     {TexelCodec::Raw, "raw", nullptr},
     {TexelCodec::Normalized, "normalized", "BC_TEXEL_NORMALIZED"},
     {TexelCodec::Zfp, "zfp", "BC_TEXEL_ZFP"},
+    {TexelCodec::Quantised, "quantised", "BC_TEXEL_QUANTISED"},
 };
 
-bool reads(VolumeAccess a, TexelCodec c) { return c != TexelCodec::Zfp || a == VolumeAccess::Bricked; }
+bool reads(VolumeAccess a, TexelCodec c)
+{
+    return (c != TexelCodec::Zfp && c != TexelCodec::Quantised) || a == VolumeAccess::Bricked;
+}
 
 const char* integratorName(IntegratorKind k)
 {

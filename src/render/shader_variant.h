@@ -30,6 +30,8 @@ enum class TexelCodec {
                  ///< and float ones under Filter::Exact
     Zfp,         ///< bricked only: slots hold zfp payloads, each lookup decodes the blocks it reads
                  ///< (float weights; GpuDecode::Direct)
+    Quantised,   ///< bricked only: slots hold q8/q16 codes (unsigned integer texels), each corner
+                 ///< decoded with its brick's min and step (float weights; GpuDecode::Direct)
 };
 
 /// The codec @p settings' filter reads a volume (or atlas) of float or integer texels with.

@@ -119,7 +119,7 @@ TEST_F(BenchJob, GpuCodecsRepeatEveryRunOfAStoreSceneAndComeInTheRows)
     EXPECT_EQ(labels, (std::vector<std::string>{"fem (raw)", "fem (zfp:8 direct)", "uniform (raw)", "uniform (zfp:8 direct)"}));
 
     // What cannot be run is refused with the entry's path.
-    for (const nlohmann::json& bad : {nlohmann::json{{"codec", "q8"}, {"decode", "direct"}},
+    for (const nlohmann::json& bad : {nlohmann::json{{"codec", "q8"}, {"decode", "sometimes"}},
                                       nlohmann::json{{"codec", "raw"}, {"decode", "cached"}},
                                       nlohmann::json{{"codec", "zfp:99"}}}) {
         writeSuite({{{"method", "fem"}}}, {{"gpu_codecs", {bad}}});

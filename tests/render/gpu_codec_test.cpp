@@ -170,9 +170,12 @@ TEST_F(GpuCodecs, DecodingInTheRayCasterGivesTheImageOfCachedDecoding)
         RenderSettings s;
     };
     for (const Case& c : {Case{"unshaded", settings()}, Case{"shaded", settings(true)}, Case{"step doubling", stepDoubling},
-                          Case{"iso-surface", iso}}) {
-        const GpuCodec codec = GpuCodec::parse("zfp:3");
-        // Both decode with the same GLSL (libzfp's values bit for bit, checked above) and
+                          Case{"iso-surface", iso}})
+    for (const char* name : {"zfp:3", "q8", "q16"}) {
+        const GpuCodec codec = GpuCodec::parse(name);
+        SCOPED_TRACE(name);
+        // Both decode alike (zfp: the same GLSL, libzfp's values bit for bit, checked above; q:
+        // min + code * step without fused multiply-add, in the decode pass or per corner) and
         // interpolate alike, so the images differ by float rounding of the coordinates (as the
         // pool-independence tests: 1e-5). Under step doubling such rounding may flip a step's
         // acceptance, which changes the ray by about that step's error estimate, at most the
@@ -183,20 +186,28 @@ TEST_F(GpuCodecs, DecodingInTheRayCasterGivesTheImageOfCachedDecoding)
         BrickedRaycaster direct(*store, tf(), c.s, Lod::Full, kBig, kBig, nullptr, codec, GpuDecode::Direct);
         EXPECT_LE(maxColorDiff(direct.castPoints(frame, pts), expected), bound) << c.name;
         const OutOfCoreStats& st = direct.stats();
-        EXPECT_EQ(st.bricksDecoded, 0u) << c.name;  // no decoded tier: the pool's slots hold payloads
+        EXPECT_EQ(st.bricksDecoded, 0u) << c.name;  // no decoded tier: the pool's slots hold payloads or codes
         EXPECT_EQ(st.compressedSlots, 0) << c.name;
-        EXPECT_GT(st.blocksDecoded, 0u) << c.name;
+        EXPECT_EQ(st.blocksDecoded > 0, codec.kind == GpuCodec::Kind::Zfp) << c.name;
         EXPECT_EQ(st.compressedBytesUploaded, st.bricksLoaded * codec.payloadBytes(e)) << c.name;
+        if (codec.kind != GpuCodec::Kind::Zfp) {
+            // Codes as 8- or 16-bit texels: the budget holds 4x or 2x the slots of float bricks
+            // (less what a grid of slots in whole rows leaves over).
+            const double floats = double(kBig) / (double(e) * e * e * 4);
+            EXPECT_GE(double(st.gpuSlots), 0.99 * floats * (codec.kind == GpuCodec::Kind::Q8 ? 4 : 2)) << c.name;
+        }
         // A pool of the fewest payload slots: rays wait for bricks and come back to them, and
-        // the image stays the same.
+        // the image stays the same (q8 shaded: within the 2e-3 the cached pool test explains,
+        // its plateaus amplifying the rounding of general against fast steps, which a small pool
+        // mixes differently).
         BrickedRaycaster least(*store, tf(), c.s, Lod::Full, BrickPool::kMinSlots * codec.payloadBytes(e), kBig, nullptr,
                                codec, GpuDecode::Direct);
-        EXPECT_LE(maxColorDiff(least.castPoints(frame, pts), expected), bound) << c.name;
+        const bool plateaus = codec.kind == GpuCodec::Kind::Q8 && c.s.effects.shading;
+        EXPECT_LE(maxColorDiff(least.castPoints(frame, pts), expected), plateaus ? std::max(bound, 2e-3) : bound) << c.name;
         EXPECT_GT(least.stats().bricksLoaded, st.bricksLoaded) << c.name;
     }
-    // Only zfp is decoded in the ray caster.
-    EXPECT_THROW(BrickedRaycaster(*store, tf(), settings(), Lod::Full, kBig, kBig, nullptr, GpuCodec::parse("q8"),
-                                  GpuDecode::Direct),
+    // Raw bricks have nothing to decode.
+    EXPECT_THROW(BrickedRaycaster(*store, tf(), settings(), Lod::Full, kBig, kBig, nullptr, GpuCodec{}, GpuDecode::Direct),
                  ValueError);
 }
 
