@@ -37,8 +37,12 @@ def main(out):
     for r in rows:
         if r["scene"] not in scenes:
             scenes.append(r["scene"])
-    axes_spec = [("rays", "rays"), ("samples", "samples"), ("bricks_decompressed", "bricks decompressed"),
+    axes_spec = [("rays", "rays"), ("samples", "samples"), ("decodes", "decodes: bricks decompressed on the CPU (raw), "
+                 "bricks decoded on the GPU (cached),\n4³ blocks decoded by the ray caster (zfp direct)"),
                  ("seconds", "seconds (ray casting + estimation + marking)")]
+    for r in rows:  # each run's own decoding work (suites without GPU codecs: the CPU's)
+        r["decodes"] = (number(r.get("blocks_decoded")) or number(r.get("bricks_decoded_gpu"))
+                        or number(r["bricks_decompressed"]))
     for scene in scenes:
         fig, axes = plt.subplots(2, 2, figsize=(11, 8))
         configs = []
