@@ -57,8 +57,8 @@ uint gZfpBase = 0u;  // the payload zfpDecodeBlock reads
 #include "zfp_decode.glsl"
 // The ray's last eight decoded blocks (a lookup's corners lie in at most eight; a shaded
 // sample's seven lookups, one voxel apart, too), replaced oldest first.
-// The blocks live in a scratch buffer, eight per invocation of a dispatch: a private array that
-// large is indexed by branch ladders on llvmpipe.
+// The blocks live in a scratch buffer, eight per invocation of a dispatch (512 floats a ray, too
+// many to keep in registers).
 layout(std430, binding = 15) buffer ZfpCacheBlock { float zfpCache[]; };
 #define BC_ZFP_CACHE(e, i) zfpCache[(gl_GlobalInvocationID.x * 8u + (e)) * 64u + (i)]
 uint gZfpCacheBase[8] = uint[8](BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK, BC_NO_BLOCK);
@@ -74,7 +74,8 @@ uint gZfpDecodes = 0u;  // blocks this ray decoded in this pass
 layout(location = 3) uniform uint uWorkBudget;
 uint gWork = 0u;
 // A step's loops besides its lookups: the needs of up to three samples with shading (21 bricks
-// noted, each against those before), the lookup loops, empty-space skips.
+// noted, each compared with the few distinct ones noted before), the lookup loops, empty-space
+// skips. An estimate with room, not a proof: the host leaves 4096 iterations of the limit uncounted.
 #define BC_STEP_ITERATIONS 320u
 // The cache search (9) and the copy of a decoded block (65), besides the decoder.
 #define BC_BLOCK_ITERATIONS (ZFP_DECODE_ITERATIONS + 74u)
@@ -570,6 +571,7 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
     int count = min(256, int(ceil(reach / max(h, 1e-6))));
 #ifdef BC_TEXEL_ZFP
     count = min(count, 16);  // its loop iterations count towards the pass's limit (uWorkBudget)
+    gWork += uint(count) * uint(BC_MAX_NEEDS + 1);
 #endif
     for (int k = 1; k <= count && gNeedCount < uint(BC_MAX_NEEDS) - 1u; ++k) {
         float t = tb + float(k) * h;

@@ -12,12 +12,6 @@
 // block, through the inverse lifting along z, y, x, and are scaled by 2^(emax - 30) as libzfp
 // does in float, its subnormal and zero scale factors for emax < -96 included (zfpScale).
 
-// The loop counts: constants by default (the compiler may unroll them); an includer that inlines
-// the decoder at many call sites defines them from a uniform, so each copy stays a loop.
-#ifndef BC_ZFP_N64
-#define BC_ZFP_N64 64u
-#define BC_ZFP_N4 4u
-#endif
 
 /// Where coefficient i of the sequency order goes in the block (x + 4y + 16z): ordered by
 /// x + y + z, then x^2 + y^2 + z^2, in zfp's order for 3D.
@@ -213,24 +207,25 @@ void zfpDecodeBlock(uint firstBit, uint maxBits, out float v[64])
 
     // negabinary to two's complement, sequency order to block order
     int p[64];
-    for (uint i = 0u; i < BC_ZFP_N64; ++i) {
+    for (uint i = 0u; i < 64u; ++i) {
         uint u = i < 32u ? lo[i] : hi[i - 32u];
         p[ZFP_PERM3[i]] = int((u ^ 0xaaaaaaaau) - 0xaaaaaaaau);
     }
 
-    for (uint y = 0u; y < BC_ZFP_N4; ++y)
-        for (uint x = 0u; x < BC_ZFP_N4; ++x) zfpInvLift(p, x + 4u * y, 16u);
-    for (uint x = 0u; x < BC_ZFP_N4; ++x)
-        for (uint z = 0u; z < BC_ZFP_N4; ++z) zfpInvLift(p, 16u * z + x, 4u);
-    for (uint z = 0u; z < BC_ZFP_N4; ++z)
-        for (uint y = 0u; y < BC_ZFP_N4; ++y) zfpInvLift(p, 4u * y + 16u * z, 1u);
+    for (uint y = 0u; y < 4u; ++y)
+        for (uint x = 0u; x < 4u; ++x) zfpInvLift(p, x + 4u * y, 16u);
+    for (uint x = 0u; x < 4u; ++x)
+        for (uint z = 0u; z < 4u; ++z) zfpInvLift(p, 16u * z + x, 4u);
+    for (uint z = 0u; z < 4u; ++z)
+        for (uint y = 0u; y < 4u; ++y) zfpInvLift(p, 4u * y + 16u * z, 1u);
 
-    for (uint i = 0u; i < BC_ZFP_N64; ++i) v[i] = zfpScale(p[i], emax - 30);
+    for (uint i = 0u; i < 64u; ++i) v[i] = zfpScale(p[i], emax - 30);
 }
 
 
 /// A bound on the loop iterations zfpDecodeBlock runs for one block, loop exits counted: 32
 /// planes (33), a group-test loop each (32 exits, at most 32 failed and 64 passed tests), a run
 /// loop per passed test (at most 3 iterations and its exit), the transposes (2 x 5 x 17), the
-/// fixed loops (65, 3 x 21, 65). The same for every rate: bits are read by the word.
-const uint ZFP_DECODE_ITERATIONS = 33u + 32u + 96u + 64u * 4u + 170u + 65u + 63u + 65u;
+/// fixed loops (65, 3 x 25, 65; counted though the compiler may unroll them). The same for every
+/// rate: bits are read by the word.
+const uint ZFP_DECODE_ITERATIONS = 33u + 32u + 96u + 64u * 4u + 170u + 65u + 75u + 65u;
