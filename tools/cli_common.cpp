@@ -42,7 +42,7 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
         "-o,--output", f.outputs,
         "output image(s), .exr (float RGBA + samples, lookups) or .png (sRGB); repeatable");
     app.add_option("--gl", f.gl,
-                   "OpenGL context: auto (EGL surfaceless, then OSMesa), egl or osmesa")
+                   "OpenGL context: auto (EGL: a GPU's own device, else Mesa's surfaceless platform; then OSMesa), egl or osmesa")
         ->capture_default_str();
     app.add_option("--width", f.width, "override the scene's image width (1..16384)");
     app.add_option("--height", f.height, "override the scene's image height (1..16384)");

@@ -23,7 +23,7 @@ public:
 
     /// Makes this context current on the calling thread and loads the GL functions for it.
     virtual void makeCurrent() = 0;
-    /// "egl-surfaceless", "osmesa" or "glfw".
+    /// "egl-device" (a GPU's own EGL device), "egl-surfaceless", "osmesa" or "glfw".
     virtual const char* api() const = 0;
 
     std::string version() const;

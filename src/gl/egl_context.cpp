@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
-// EGL surfaceless (EGL_MESA_platform_surfaceless + EGL_KHR_no_config_context): no display, no
-// window, no pbuffer; compute work only.
+// Headless EGL: no window, no pbuffer, compute work only (EGL_KHR_no_config_context). A GPU's own
+// EGL device (EGL_EXT_platform_device, e.g. NVIDIA's driver) when one is not Mesa's software
+// device; else Mesa's surfaceless platform (EGL_MESA_platform_surfaceless: llvmpipe, or Mesa's
+// GPU drivers).
 #include "gl/gl.h"
 
 #include "gl/context.h"
@@ -11,6 +13,7 @@
 #include <EGL/eglext.h>
 
 #include <cstring>
+#include <map>
 #include <mutex>
 
 namespace brickcast::gl {
@@ -29,16 +32,40 @@ std::string eglErrorText(const char* what)
     return std::string(what) + buf;
 }
 
-/// The surfaceless display is one per process: eglGetPlatformDisplayEXT hands every context the
-/// same handle, and eglTerminate ends it for all of them. So contexts count their display's
-/// users, and the last one terminates it.
+/// A platform display is one per process: eglGetPlatformDisplayEXT hands every context the same
+/// handle, and eglTerminate ends it for all of them. So contexts count their display's users,
+/// and the last one terminates it.
 std::mutex gDisplayMutex;
-int gDisplayUsers = 0;
+std::map<EGLDisplay, int> gDisplayUsers;
 
 void releaseDisplay(EGLDisplay display)
 {
     std::lock_guard<std::mutex> lock(gDisplayMutex);
-    if (--gDisplayUsers == 0) eglTerminate(display);
+    if (--gDisplayUsers[display] == 0) {
+        gDisplayUsers.erase(display);
+        eglTerminate(display);
+    }
+}
+
+/// The display of the first EGL device that is not Mesa's software renderer, or EGL_NO_DISPLAY.
+EGLDisplay gpuDeviceDisplay(const char* clientExt, PFNEGLGETPLATFORMDISPLAYEXTPROC getPlatformDisplay)
+{
+    if (!std::strstr(clientExt, "EGL_EXT_platform_device") || !std::strstr(clientExt, "EGL_EXT_device_query"))
+        return EGL_NO_DISPLAY;
+    auto queryDevices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
+    auto queryDeviceString =
+        reinterpret_cast<PFNEGLQUERYDEVICESTRINGEXTPROC>(eglGetProcAddress("eglQueryDeviceStringEXT"));
+    if (!queryDevices || !queryDeviceString) return EGL_NO_DISPLAY;
+    EGLDeviceEXT devices[16];
+    EGLint count = 0;
+    if (!queryDevices(16, devices, &count)) return EGL_NO_DISPLAY;
+    for (EGLint i = 0; i < count; ++i) {
+        const char* ext = queryDeviceString(devices[i], EGL_EXTENSIONS);
+        if (ext && std::strstr(ext, "EGL_MESA_device_software")) continue;
+        EGLDisplay d = getPlatformDisplay(EGL_PLATFORM_DEVICE_EXT, devices[i], nullptr);
+        if (d != EGL_NO_DISPLAY) return d;
+    }
+    return EGL_NO_DISPLAY;
 }
 
 class EglContext final : public Context {
@@ -46,20 +73,25 @@ public:
     explicit EglContext(bool debug)
     {
         const char* clientExt = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
-        if (!clientExt || !std::strstr(clientExt, "EGL_MESA_platform_surfaceless"))
-            throw GlError("EGL_MESA_platform_surfaceless is not available");
+        if (!clientExt) throw GlError("EGL has no client extensions (EGL 1.5 or EGL_EXT_client_extensions needed)");
         auto getPlatformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
             eglGetProcAddress("eglGetPlatformDisplayEXT"));
         if (!getPlatformDisplay) throw GlError("eglGetPlatformDisplayEXT is not available");
-        mDisplay = getPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
-        if (mDisplay == EGL_NO_DISPLAY) throw GlError(eglErrorText("no surfaceless display"));
         EGLint major = 0, minor = 0;
-        {
-            std::lock_guard<std::mutex> lock(gDisplayMutex);
-            if (!eglInitialize(mDisplay, &major, &minor))
-                throw GlError(eglErrorText("eglInitialize failed"));
-            ++gDisplayUsers;
+        std::unique_lock<std::mutex> lock(gDisplayMutex);
+        mDisplay = gpuDeviceDisplay(clientExt, getPlatformDisplay);
+        if (mDisplay != EGL_NO_DISPLAY && !eglInitialize(mDisplay, &major, &minor)) mDisplay = EGL_NO_DISPLAY;
+        mApi = "egl-device";
+        if (mDisplay == EGL_NO_DISPLAY) {
+            mApi = "egl-surfaceless";
+            if (!std::strstr(clientExt, "EGL_MESA_platform_surfaceless"))
+                throw GlError("neither a GPU's EGL device nor EGL_MESA_platform_surfaceless is available");
+            mDisplay = getPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
+            if (mDisplay == EGL_NO_DISPLAY) throw GlError(eglErrorText("no surfaceless display"));
+            if (!eglInitialize(mDisplay, &major, &minor)) throw GlError(eglErrorText("eglInitialize failed"));
         }
+        ++gDisplayUsers[mDisplay];
+        lock.unlock();
         if (!eglBindAPI(EGL_OPENGL_API)) {
             std::string msg = eglErrorText("desktop OpenGL is not supported");
             releaseDisplay(mDisplay);
@@ -97,9 +129,10 @@ public:
         loadFunctions(eglLoader);
     }
 
-    const char* api() const override { return "egl-surfaceless"; }
+    const char* api() const override { return mApi; }
 
 private:
+    const char* mApi = "egl-surfaceless";  ///< or "egl-device": a GPU's own EGL device
     EGLDisplay mDisplay = EGL_NO_DISPLAY;
     EGLContext mContext = EGL_NO_CONTEXT;
 };
