@@ -168,9 +168,10 @@ TEST_F(GpuCodecs, DecodingInTheRayCasterGivesTheImageOfCachedDecoding)
     struct Case {
         const char* name;
         RenderSettings s;
+        Lod lod = Lod::Full;
     };
     for (const Case& c : {Case{"unshaded", settings()}, Case{"shaded", settings(true)}, Case{"step doubling", stepDoubling},
-                          Case{"iso-surface", iso}})
+                          Case{"iso-surface", iso}, Case{"shaded, footprint level of detail", settings(true), Lod::Footprint}})
     for (const char* name : {"zfp:3", "q8", "q16"}) {
         const GpuCodec codec = GpuCodec::parse(name);
         SCOPED_TRACE(name);
@@ -181,9 +182,9 @@ TEST_F(GpuCodecs, DecodingInTheRayCasterGivesTheImageOfCachedDecoding)
         // acceptance, which changes the ray by about that step's error estimate, at most the
         // tolerance.
         const double bound = c.s.integrator.kind == IntegratorKind::StepDoubling ? c.s.integrator.tolerance : 1e-5;
-        BrickedRaycaster cached(*store, tf(), c.s, Lod::Full, kBig, kBig, nullptr, codec);
+        BrickedRaycaster cached(*store, tf(), c.s, c.lod, kBig, kBig, nullptr, codec);
         const auto expected = cached.castPoints(frame, pts);
-        BrickedRaycaster direct(*store, tf(), c.s, Lod::Full, kBig, kBig, nullptr, codec, GpuDecode::Direct);
+        BrickedRaycaster direct(*store, tf(), c.s, c.lod, kBig, kBig, nullptr, codec, GpuDecode::Direct);
         EXPECT_LE(maxColorDiff(direct.castPoints(frame, pts), expected), bound) << c.name;
         const OutOfCoreStats& st = direct.stats();
         EXPECT_EQ(st.bricksDecoded, 0u) << c.name;  // no decoded tier: the pool's slots hold payloads or codes
@@ -200,7 +201,7 @@ TEST_F(GpuCodecs, DecodingInTheRayCasterGivesTheImageOfCachedDecoding)
         // the image stays the same (q8 shaded: within the 2e-3 the cached pool test explains,
         // its plateaus amplifying the rounding of general against fast steps, which a small pool
         // mixes differently).
-        BrickedRaycaster least(*store, tf(), c.s, Lod::Full, BrickPool::kMinSlots * codec.payloadBytes(e), kBig, nullptr,
+        BrickedRaycaster least(*store, tf(), c.s, c.lod, BrickPool::kMinSlots * codec.payloadBytes(e), kBig, nullptr,
                                codec, GpuDecode::Direct);
         const bool plateaus = codec.kind == GpuCodec::Kind::Q8 && c.s.effects.shading;
         EXPECT_LE(maxColorDiff(least.castPoints(frame, pts), expected), plateaus ? std::max(bound, 2e-3) : bound) << c.name;
