@@ -102,6 +102,9 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                    "brick stores with a GPU codec: cached (a decode pass fills float slots when rays need a "
                    "brick) or direct (no decoded tier: zfp, every lookup decodes the 4^3 blocks it reads; q8/q16, codes "
                    "as integer texels, each read decoded with its brick's min and step)");
+    app.add_option("--gpu-decoded-share", f.gpuDecodedShare,
+                   "brick stores decoded cached: the share of --gpu-budget for decoded (float) slots, in (0, 1); the "
+                   "rest holds payloads (default 0.125; larger: fewer passes, fewer bricks on the GPU)");
     app.add_flag("--no-progress", f.noProgress, "never show a progress display");
     app.add_flag("--debug-gl", f.debugGl,
                  "create a KHR_debug context and report GL errors as they happen");
@@ -147,6 +150,12 @@ app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
         } catch (const ValueError& e) {
             throw ValueError(std::string("--gpu-decode: ") + e.what());
         }
+    }
+    if (f.gpuDecodedShare) {
+        if (!(*f.gpuDecodedShare > 0 && *f.gpuDecodedShare < 1))
+            throw ValueError("--gpu-decoded-share: " + std::to_string(*f.gpuDecodedShare) +
+                             " is not a share of the GPU budget in (0, 1), e.g. 0.5");
+        scene.volume.gpuDecodedShare = *f.gpuDecodedShare;
     }
     app::RenderOptions o;
     if (!f.sampler.empty()) {

@@ -33,6 +33,7 @@ struct CommonFlags {
     std::optional<double> integratorTolerance;
     std::string filter;
     std::string gpuCodec, gpuDecode;
+    std::optional<double> gpuDecodedShare;
     std::size_t gpuBudget = 512, hostBudget = 1024;
     bool tolerateMissing = false;
     std::vector<std::string> preview;

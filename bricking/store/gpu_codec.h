@@ -47,6 +47,9 @@ enum class GpuDecode {
     Cached,  ///< a decode pass writes a brick into a float slot of the decoded tier when rays need it
     Direct,  ///< no decoded tier: each lookup decodes the zfp blocks it reads from the payload
 };
+/// The share of the GPU budget cached decoding gives decoded (float) slots unless a scene says.
+constexpr double kDefaultDecodedShare = 0.125;
+
 /// "cached" or "direct". @throw ValueError listing the choices.
 GpuDecode parseGpuDecode(const std::string& name);
 const char* gpuDecodeName(GpuDecode d);

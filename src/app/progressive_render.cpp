@@ -59,14 +59,16 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
     } else if (outOfCore) {
-        if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec || scene.volume.gpuDecode != mGpuDecode) {
+        if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec || scene.volume.gpuDecode != mGpuDecode ||
+            scene.volume.gpuDecodedShare != mGpuDecodedShare) {
             mBricked.reset();
             mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
                                                           parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
                                                           mOutOfCore.hostBudgetBytes, &mKernels, scene.volume.gpuCodec,
-                                                          scene.volume.gpuDecode);
+                                                          scene.volume.gpuDecode, scene.volume.gpuDecodedShare);
             mGpuCodec = scene.volume.gpuCodec;
             mGpuDecode = scene.volume.gpuDecode;
+            mGpuDecodedShare = scene.volume.gpuDecodedShare;
             mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
         } else {
             mBricked->setTransferFunction(scene.transferFunction);

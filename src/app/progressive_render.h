@@ -81,6 +81,7 @@ private:
     RenderSettings mSettings;   ///< those the current GPU driver (mGpu or mBricked) was built for
     GpuCodec mGpuCodec;         ///< the one mBricked was built for, and how it decodes
     GpuDecode mGpuDecode = GpuDecode::Cached;
+    double mGpuDecodedShare = kDefaultDecodedShare;
     KernelCache mKernels;       ///< outlives the drivers below: they use its programs
     std::unique_ptr<RenderVolume> mVolume;
     std::unique_ptr<BrickStore> mStore;

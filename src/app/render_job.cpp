@@ -214,7 +214,7 @@ FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const Rend
     auto ctx = makeContext(opt, seconds, out.glInfo);
     BrickedRaycaster br(store, scene.transferFunction, scene.settings, parseLod(scene.volume.lod),
                         opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20, nullptr, scene.volume.gpuCodec,
-                        scene.volume.gpuDecode);
+                        scene.volume.gpuDecode, scene.volume.gpuDecodedShare);
     br.setTolerateMissing(opt.tolerateMissing);
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
     if (!opt.preview.empty()) out.preview = castPreview(br, frame, pts, scene, opt);
@@ -313,7 +313,11 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     img.attributes()["brickcast:samples"] = std::to_string(totals.samples);
     img.attributes()["brickcast:lookups"] = std::to_string(totals.lookups);
     nlohmann::json volumeJson = store ? storeVolumeJson(*store) : denseVolumeJson(*dense);
-    if (store) volumeJson["gpu_codec"] = scene.volume.gpuCodec.name(), volumeJson["gpu_decode"] = gpuDecodeName(scene.volume.gpuDecode);
+    if (store) {
+        volumeJson["gpu_codec"] = scene.volume.gpuCodec.name();
+        volumeJson["gpu_decode"] = gpuDecodeName(scene.volume.gpuDecode);
+        volumeJson["gpu_decoded_share"] = scene.volume.gpuDecodedShare;
+    }
     img.attributes()["brickcast:volume"] = volumeJson["source"].get<std::string>();
     img.attributes()["brickcast:renderer"] = backendName(backend);
     if (!full.outOfCore.is_null()) addReportAttributes(img, full.outOfCore);

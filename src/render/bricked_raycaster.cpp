@@ -89,7 +89,7 @@ std::pair<int, int> rayLevels(std::uint32_t flags)
 
 BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings,
                                    Lod lod, std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes,
-                                   KernelCache* kernels, const GpuCodec& codec, GpuDecode decode)
+                                   KernelCache* kernels, const GpuCodec& codec, GpuDecode decode, double decodedShare)
     : mStore(store), mSettings(settings), mLod(lod), mCodec(codec), mDirect(decode == GpuDecode::Direct)
 {
     mSettings.validate();
@@ -139,7 +139,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
                                                 " needs: " + std::to_string(BrickPool::kMinSlots) +
                                                 " decoded and compressed bricks (" +
                                                 std::to_string((least + (1 << 20) - 1) >> 20) + " MiB)");
-        decodedBudget = std::max(BrickPool::kMinSlots * slotBytes, std::size_t(double(gpuBudgetBytes) * kDecodedShare));
+        decodedBudget = std::max(BrickPool::kMinSlots * slotBytes, std::size_t(double(gpuBudgetBytes) * decodedShare));
         mTier = std::make_unique<CompressedTier>(payload, gpuBudgetBytes - decodedBudget, BrickPool::kMinSlots);
         mDecoder = std::make_unique<BrickDecoder>(codec, info.edge());
         mStats.compressedSlots = mTier->slots();

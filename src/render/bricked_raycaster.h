@@ -84,21 +84,23 @@ std::pair<int, int> rayLevels(std::uint32_t flags);
 
 class BrickedRaycaster {
 public:
-    /// Share of the GPU budget a GPU codec gives its decoded tier (at least BrickPool::kMinSlots
-    /// slots); the rest holds compressed bricks.
-    static constexpr double kDecodedShare = 0.125;
+    /// The default share of the GPU budget a GPU codec decoded cached gives its decoded tier (at
+    /// least BrickPool::kMinSlots slots); the rest holds compressed bricks.
+    static constexpr double kDecodedShare = kDefaultDecodedShare;
 
     /// Needs a current GL context. The kernel comes from @p kernels when given (it must outlive
     /// this driver), else from a cache of its own. With a GPU codec other than raw, the budget
     /// holds a compressed tier of the store's payloads of @p codec and a decoded tier of float
-    /// slots that the GPU decodes them into (cached), or only payloads that every lookup decodes
-    /// from (direct: zfp; docs/out-of-core.md, GPU codecs).
+    /// slots that the GPU decodes them into (cached; @p decodedShare of the budget), or only
+    /// payloads (zfp) or codes (q8/q16) that every lookup decodes (direct; docs/out-of-core.md,
+    /// GPU codecs).
     /// @throw ValueError for budgets below the minimum (naming it), a codec the store has no
-    /// payloads of (listing those it has), direct decoding of other than zfp or of a store with
+    /// payloads of (listing those it has), direct decoding of raw bricks or of a store with
     /// NaN/Inf bricks, or an effect the out-of-core path does not support; GlError.
     BrickedRaycaster(const BrickStore& store, const TransferFunction& tf, const RenderSettings& settings, Lod lod,
                      std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes, KernelCache* kernels = nullptr,
-                     const GpuCodec& codec = {}, GpuDecode decode = GpuDecode::Cached);
+                     const GpuCodec& codec = {}, GpuDecode decode = GpuDecode::Cached,
+                     double decodedShare = kDecodedShare);
     /// Neither copied nor moved: mProgram may point into mOwnKernels.
     BrickedRaycaster(const BrickedRaycaster&) = delete;
     BrickedRaycaster& operator=(const BrickedRaycaster&) = delete;

@@ -68,7 +68,10 @@ VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
             o.fail("gpu_codec", e.what());
         }
         src.gpuDecode = parseGpuDecode(o.choice("gpu_decode", {"cached", "direct"}, "cached"));
-        o.finish({"store", "lod", "gpu_codec", "gpu_decode"});
+        src.gpuDecodedShare = o.number("gpu_decoded_share", kDefaultDecodedShare);
+        if (!(src.gpuDecodedShare > 0 && src.gpuDecodedShare < 1))
+            o.fail("gpu_decoded_share", "expected a share of the GPU budget in (0, 1), e.g. 0.125");
+        o.finish({"store", "lod", "gpu_codec", "gpu_decode", "gpu_decoded_share"});
         return src;
     }
     if (o.has("spacing")) {
@@ -242,7 +245,7 @@ nlohmann::json Scene::toJson() const
     nlohmann::json v;
     if (volume.kind == VolumeSource::Kind::Store) {
         j["volume"] = {{"store", volume.store}, {"lod", volume.lod}, {"gpu_codec", volume.gpuCodec.name()},
-                       {"gpu_decode", gpuDecodeName(volume.gpuDecode)}};
+                       {"gpu_decode", gpuDecodeName(volume.gpuDecode)}, {"gpu_decoded_share", volume.gpuDecodedShare}};
     } else if (volume.kind == VolumeSource::Kind::Generator) {
         v["generator"] = volume.generator;
         v["type"] = valueTypeName(volume.type);

@@ -30,6 +30,9 @@ struct VolumeSource {
     /// store must carry its payloads (convert --gpu-codec).
     GpuCodec gpuCodec;
     GpuDecode gpuDecode = GpuDecode::Cached;  ///< for a codec other than raw: how the GPU decodes it
+    /// Cached decoding: the share of the GPU budget for decoded (float) slots; the rest holds
+    /// payloads. Larger: fewer passes, fewer bricks on the GPU.
+    double gpuDecodedShare = kDefaultDecodedShare;
 
     /// The whole volume in core (a store: its level 0, for the CPU reference and small stores).
     /// @throw IoError / FormatError / ValueError from the reader or generator.

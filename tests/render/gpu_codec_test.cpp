@@ -153,6 +153,25 @@ TEST_F(GpuCodecs, TheSmallestPoolGivesTheImageOfTheLargestAndReDecodesFromTheCom
     EXPECT_LE(t.bricksDecoded - t.compressedHits, store->payloads(codec).info.coded);
 }
 
+TEST_F(GpuCodecs, ALargerDecodedShareTradesCompressedSlotsForFewerPassesNotTheImage)
+{
+    BC_REQUIRE_GL();
+    auto store = mlStore();
+    const RenderSettings s = settings(true);
+    const int e = store->info().edge();
+    const GpuCodec codec = GpuCodec::parse("zfp:8");
+    const std::size_t budget = 4 * BrickPool::kMinSlots * (std::size_t(e) * e * e * 4 + codec.payloadBytes(e));
+    BrickedRaycaster eighth(*store, tf(), s, Lod::Full, budget, kBig, nullptr, codec);
+    BrickedRaycaster half(*store, tf(), s, Lod::Full, budget, kBig, nullptr, codec, GpuDecode::Cached, 0.5);
+    const auto a = eighth.castPoints(mFrame, mPoints);
+    const auto b = half.castPoints(mFrame, mPoints);
+    EXPECT_GT(half.stats().gpuSlots, eighth.stats().gpuSlots);
+    EXPECT_LT(half.stats().compressedSlots, eighth.stats().compressedSlots);
+    EXPECT_LT(half.stats().passes, eighth.stats().passes);
+    // Which bricks are decoded when changes nothing a lookup reads (the pool-independence bound).
+    EXPECT_LE(maxColorDiff(a, b), 1e-5);
+}
+
 TEST_F(GpuCodecs, DecodingInTheRayCasterGivesTheImageOfCachedDecoding)
 {
     BC_REQUIRE_GL();

@@ -125,6 +125,28 @@ TEST(Scene, ErrorsNameTheJsonPath)
         << errorOf(d);
 }
 
+TEST(Scene, StoreVolumesNameTheirGpuCodecDecodingAndDecodedShare)
+{
+    auto d = minimal();
+    d["volume"] = {{"store", "ct.bcs"}, {"gpu_codec", "zfp:8"}, {"gpu_decode", "cached"}, {"gpu_decoded_share", 0.5}};
+    const Scene s = Scene::parse(d, "scene.json", "");
+    EXPECT_EQ(s.volume.gpuCodec.name(), "zfp:8");
+    EXPECT_EQ(s.volume.gpuDecode, GpuDecode::Cached);
+    EXPECT_EQ(s.volume.gpuDecodedShare, 0.5);
+    EXPECT_EQ(Scene::parse(s.toJson(), "scene.json", "").volume.gpuDecodedShare, 0.5) << "round trip";
+    d["volume"].erase("gpu_decoded_share");
+    EXPECT_EQ(Scene::parse(d, "scene.json", "").volume.gpuDecodedShare, kDefaultDecodedShare);
+    for (double bad : {0.0, 1.0, -0.5}) {
+        d["volume"]["gpu_decoded_share"] = bad;
+        EXPECT_NE(errorOf(d).find("/volume/gpu_decoded_share: expected a share of the GPU budget in (0, 1)"),
+                  std::string::npos)
+            << errorOf(d);
+    }
+    d["volume"]["gpu_decoded_share"] = 0.5;
+    d["volume"]["gpu_decode"] = "sometimes";
+    EXPECT_NE(errorOf(d).find("/volume/gpu_decode"), std::string::npos) << errorOf(d);
+}
+
 TEST(Scene, RawPathsResolveAgainstTheSceneFolder)
 {
     auto d = nlohmann::json::parse(

@@ -298,6 +298,20 @@ expect_error gpu-codec-missing "holds no zfp:4 GPU payloads (it has: raw, zfp:8,
 expect_error gpu-codec-none "holds no q16 GPU payloads (it has: raw)" render "$T/store.json" --gpu-codec q16 -o "$T/out.exr"
 expect_error gpu-codec-rate "GPU codec 'zfp:64': the zfp rate is bits per value, an integer in [1, 32]" convert --generate ramp:8 --gpu-codec zfp:64 -o "$T/out.bcs"
 expect_error gpu-codec-raw-output "--gpu-codec: applies to brick stores only" convert --generate ramp:8 --gpu-codec q8 -o "$T/out.raw"
+# Decoded by the ray caster (zfp blocks, q8 codes as texels): the cached image, no decoded tier.
+for c in zfp:8 q8; do
+    if "$BIN" render "$T/gpustore.json" --gpu-codec "$c" -o "$T/gpuc.exr" --filter exact --no-progress > /dev/null &&
+       "$BIN" render "$T/gpustore.json" --gpu-codec "$c" --gpu-decode direct -o "$T/gpud.exr" --filter exact --json --no-progress > "$T/gpud.json" &&
+       /usr/bin/python3 -c "
+import json,subprocess,sys
+r=json.load(open(sys.argv[1])); o=r['out_of_core']
+cmp=json.loads(subprocess.run([sys.argv[2],'compare',sys.argv[3],sys.argv[4],'--json'],capture_output=True,text=True).stdout)
+sys.exit(0 if r['volume']['gpu_decode'] == 'direct' and o['bricks_decoded'] == 0 and cmp['max_abs'] <= 1e-5
+         and (o['blocks_decoded'] > 0) == sys.argv[5].startswith('zfp') else 1)" "$T/gpud.json" "$BIN" "$T/gpuc.exr" "$T/gpud.exr" "$c"; then
+        ok "gpu-decode-direct-$c"; else bad "gpu-decode-direct-$c"; fi
+done
+expect_error gpu-decoded-share "--gpu-decoded-share: 1.500000 is not a share of the GPU budget in (0, 1)" render "$T/gpustore.json" --gpu-decoded-share 1.5 -o "$T/out.exr"
+expect_error gpu-decode-raw "gpu_decode direct: decodes a GPU codec's payloads in the ray caster" render "$T/gpustore.json" --gpu-codec raw --gpu-decode direct -o "$T/out.exr"
 
 # A preview first (coarser levels stand in, so it is incomplete), then the complete image; warm
 # repeats load nothing when the pool holds the working set.
