@@ -73,10 +73,21 @@ uint gZfpDecodes = 0u;  // blocks this ray decoded in this pass
 // budget is unlimited.
 layout(location = 3) uniform uint uWorkBudget;
 uint gWork = 0u;
-// A step's loops besides its lookups: the needs of up to three samples with shading (21 bricks
-// noted, each compared with the few distinct ones noted before), the lookup loops, empty-space
-// skips. An estimate with room, not a proof: the host leaves 4096 iterations of the limit uncounted.
-#define BC_STEP_ITERATIONS 320u
+// A step's loops besides its lookups: each sample's needs (seven with shading), each compared
+// with the up to BC_MAX_NEEDS noted before; then 128 for the lookup loops (3 x 8), empty-space
+// skips and entering bricks, which take a few dozen. The host leaves 4096 iterations of the limit
+// to what is not counted at all.
+#ifdef BC_INTEGRATOR_STEP_DOUBLING
+#define BC_STEP_SAMPLES 3u
+#else
+#define BC_STEP_SAMPLES 1u
+#endif
+#ifdef BC_EFFECT_SHADING
+#define BC_SAMPLE_NEEDS 7u
+#else
+#define BC_SAMPLE_NEEDS 1u
+#endif
+#define BC_STEP_ITERATIONS (BC_STEP_SAMPLES * BC_SAMPLE_NEEDS * uint(BC_MAX_NEEDS + 1) + 128u)
 // The cache search (9) and the copy of a decoded block (65), besides the decoder.
 #define BC_BLOCK_ITERATIONS (ZFP_DECODE_ITERATIONS + 74u)
 
