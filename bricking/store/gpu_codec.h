@@ -45,7 +45,8 @@ struct GpuCodec {
 /// How the GPU decodes a codec's bricks (docs/out-of-core.md, GPU codecs).
 enum class GpuDecode {
     Cached,  ///< a decode pass writes a brick into a float slot of the decoded tier when rays need it
-    Direct,  ///< no decoded tier: each lookup decodes the zfp blocks it reads from the payload
+    Direct,  ///< no decoded tier: each lookup decodes what it reads (zfp blocks from the payload,
+             ///< q8/q16 codes held as integer texels)
 };
 /// The share of the GPU budget cached decoding gives decoded (float) slots unless a scene says.
 constexpr double kDefaultDecodedShare = 0.125;

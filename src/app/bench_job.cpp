@@ -148,8 +148,7 @@ nlohmann::json iterationRow(const Suite& suite, const SceneRun& run, const RunCo
                         {"integrator", integrator},
                         {"codec", run.codec},
                         {"gpu_codec", cfg.gpu->codec.name()},
-                        {"gpu_decode", cfg.gpu->codec.raw() ? none
-                                       : nlohmann::json(cfg.gpu->decode == GpuDecode::Direct ? "direct" : "cached")},
+                        {"gpu_decode", cfg.gpu->codec.raw() ? none : nlohmann::json(gpuDecodeName(cfg.gpu->decode))},
                         {"gpu_budget_mib", entry.store ? nlohmann::json(entry.gpuMiB) : none},
                         {"host_budget_mib", entry.store ? nlohmann::json(entry.hostMiB) : none},
                         {"width", run.scene.width},

@@ -137,7 +137,7 @@ GpuCodecEntry parseGpuCodec(const JsonObject& o)
     }
     o.finish({"codec", "decode"});
     if (g.codec.raw() && o.has("decode")) o.fail("decode", "raw bricks are not decoded");
-    g.label = g.codec.raw() ? "raw" : g.codec.name() + (g.decode == GpuDecode::Direct ? " direct" : " cached");
+    g.label = g.codec.raw() ? "raw" : g.codec.name() + " " + gpuDecodeName(g.decode);
     return g;
 }
 

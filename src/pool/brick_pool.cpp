@@ -26,9 +26,7 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatA
     else if (!floatAtlas && info.half) internal = GL_R16F, texel = 2;
     const std::size_t e = std::size_t(mEdge);
     mSlotBytes = e * e * e * texel;
-    GLint maxSize = 0;
-    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
-    layOut(budgetBytes, std::max(1, int(maxSize) / mEdge));
+    layOut(budgetBytes, atlasSlotsPerAxis());
     mAtlas = gl::Texture3D::create(internal, mAxis[0] * mEdge, mAxis[1] * mEdge, mAxis[2] * mEdge, GL_RED, GL_FLOAT, nullptr);
     initPages(info);
 }
@@ -52,9 +50,7 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, QuantisedSl
     mQuantBits = q.bits;
     const std::size_t e = std::size_t(mEdge);
     mSlotBytes = e * e * e * std::size_t(q.bits / 8);
-    GLint maxSize = 0;
-    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
-    layOut(budgetBytes, std::max(1, int(maxSize) / mEdge));
+    layOut(budgetBytes, atlasSlotsPerAxis());
     mAtlas = gl::Texture3D::create(q.bits == 8 ? GL_R8UI : GL_R16UI, mAxis[0] * mEdge, mAxis[1] * mEdge, mAxis[2] * mEdge,
                                    GL_RED_INTEGER, q.bits == 8 ? GL_UNSIGNED_BYTE : GL_UNSIGNED_SHORT, nullptr);
     // Integer textures are read with texelFetch only, and are complete only unfiltered.
@@ -62,6 +58,13 @@ BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, QuantisedSl
     glTextureParameteri(mAtlas.name(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     mSlotScales = gl::Buffer::create(std::size_t(mSlots) * 8);
     initPages(info);
+}
+
+int BrickPool::atlasSlotsPerAxis() const
+{
+    GLint maxSize = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
+    return std::max(1, int(maxSize) / mEdge);
 }
 
 void BrickPool::layOut(std::size_t budgetBytes, int perAxisLimit)
@@ -167,7 +170,7 @@ std::array<int, 3> BrickPool::slotOrigin(int slot) const
 
 void BrickPool::upload(int slot, const std::vector<float>& values)
 {
-    const int x = slot % mAxis[0], y = (slot / mAxis[0]) % mAxis[1], z = slot / (mAxis[0] * mAxis[1]);
+    const std::array<int, 3> o = slotOrigin(slot);
     const float* data = values.data();
     if (mValueScale != 1.0) {
         mScratch.resize(values.size());
@@ -175,7 +178,7 @@ void BrickPool::upload(int slot, const std::vector<float>& values)
         for (std::size_t i = 0; i < values.size(); ++i) mScratch[i] = values[i] * inv;
         data = mScratch.data();
     }
-    glTextureSubImage3D(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, data);
+    glTextureSubImage3D(mAtlas.name(), 0, o[0], o[1], o[2], mEdge, mEdge, mEdge, GL_RED, GL_FLOAT, data);
 }
 
 void BrickPool::upload(int slot, const std::vector<std::uint8_t>& payload)
@@ -187,10 +190,10 @@ void BrickPool::upload(int slot, const std::vector<std::uint8_t>& payload)
 void BrickPool::upload(int slot, const std::vector<std::uint8_t>& codes, float qMin, float qStep)
 {
     BC_CHECK(mQuantBits != 0 && codes.size() >= mSlotBytes);  // payloads pad to whole words
-    const int x = slot % mAxis[0], y = (slot / mAxis[0]) % mAxis[1], z = slot / (mAxis[0] * mAxis[1]);
+    const std::array<int, 3> o = slotOrigin(slot);
     // Codes are little endian, x fastest: the layout GL unpacks (alignment 1) on this host.
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTextureSubImage3D(mAtlas.name(), 0, x * mEdge, y * mEdge, z * mEdge, mEdge, mEdge, mEdge, GL_RED_INTEGER,
+    glTextureSubImage3D(mAtlas.name(), 0, o[0], o[1], o[2], mEdge, mEdge, mEdge, GL_RED_INTEGER,
                         mQuantBits == 8 ? GL_UNSIGNED_BYTE : GL_UNSIGNED_SHORT, codes.data());
     const float scale[2] = {qMin, qStep};
     mSlotScales.upload(std::size_t(slot) * 8, 8, scale);

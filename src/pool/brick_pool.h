@@ -97,6 +97,8 @@ private:
     /// The grid of slots @p budgetBytes holds (at least kMinSlots, at most @p perAxisLimit and 511
     /// per axis). @throw ValueError naming the minimum budget.
     void layOut(std::size_t budgetBytes, int perAxisLimit);
+    /// Slots of mEdge^3 texels that fit along one axis of a 3D texture.
+    int atlasSlotsPerAxis() const;
     void initPages(const StoreInfo& info);
     gl::Texture3D mAtlas;
     gl::Buffer mPayloads;
