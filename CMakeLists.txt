@@ -127,6 +127,7 @@ brickcast_forbid(brickcast_sampler ${BRICKCAST_GL_LIBRARIES} brickcast_render br
 brickcast_forbid(brickcast_cache ${BRICKCAST_GL_LIBRARIES} brickcast_render)
 brickcast_forbid(brickcast_sources brickcast_store brickcast_render ${BRICKCAST_GL_LIBRARIES})
 brickcast_forbid(brickcast_store brickcast_cache brickcast_render ${BRICKCAST_GL_LIBRARIES})
+brickcast_forbid(brickcast_mesh brickcast_cache brickcast_render ${BRICKCAST_GL_LIBRARIES})
 brickcast_forbid(brickcast_render brickcast_scene brickcast_sampler brickcast_app)
 brickcast_forbid(brickcast_app brickcast_cli brickcast_view)
 

@@ -39,3 +39,17 @@ brickcast_module(brickcast_store store ${CMAKE_CURRENT_SOURCE_DIR}/store)
 target_link_libraries(brickcast_store
     PUBLIC brickcast::sources brickcast::core Threads::Threads
     PRIVATE OpenVDB::openvdb TBB::tbb Imath::Imath ZLIB::ZLIB PkgConfig::XXHASH PkgConfig::BLOSC zfp::zfp brickcast_warnings)
+
+# Iso-surface meshes of a store: extraction brick by brick, Draco coding, neuroglancer's
+# multi-resolution mesh folders and glTF binaries (docs/meshes.md).
+find_package(draco CONFIG REQUIRED)
+add_library(brickcast_mesh STATIC
+    mesh/iso_mesher.cpp
+    mesh/draco_mesh.cpp
+    mesh/mesh_folder.cpp
+    mesh/mesh_writer.cpp
+    mesh/glb_writer.cpp)
+brickcast_module(brickcast_mesh mesh ${CMAKE_CURRENT_SOURCE_DIR}/mesh)
+target_link_libraries(brickcast_mesh
+    PUBLIC brickcast::store brickcast::core
+    PRIVATE draco::draco TBB::tbb brickcast_warnings)

@@ -89,9 +89,10 @@ add_library(brickcast_app STATIC
     app/bench_references.cpp
     app/bench_tables.cpp
     app/convert_job.cpp
+    app/mesh_job.cpp
     app/store_report.cpp
     app/store_bench.cpp)
 brickcast_module(brickcast_app app ${CMAKE_CURRENT_SOURCE_DIR}/app)
 target_link_libraries(brickcast_app
-    PUBLIC brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::store
+    PUBLIC brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::store brickcast::mesh
     PRIVATE TBB::tbb PkgConfig::BLOSC ZLIB::ZLIB brickcast_warnings)

@@ -17,6 +17,7 @@ add_executable(brickcast
     cmd_demo.cpp
     cmd_convert.cpp
     cmd_info.cpp
+    cmd_mesh.cpp
     cmd_compare.cpp
     cmd_bench.cpp)
 target_link_libraries(brickcast PRIVATE brickcast_view brickcast::tools brickcast_warnings)

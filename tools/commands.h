@@ -12,6 +12,7 @@ int runRender(const std::vector<std::string>& args);
 int runDemo(const std::vector<std::string>& args);
 int runConvert(const std::vector<std::string>& args);
 int runInfo(const std::vector<std::string>& args);
+int runMesh(const std::vector<std::string>& args);
 int runCompare(const std::vector<std::string>& args);
 int runBench(const std::vector<std::string>& args);
 int runView(const std::vector<std::string>& args);

@@ -29,6 +29,7 @@ const std::map<std::string, Command>& commands()
          {brickcast::tools::runDemo, "render the built-in default scene and report what it cost"}},
         {"convert",
          {brickcast::tools::runConvert, "convert a volume into a bricked multiresolution OpenVDB store"}},
+        {"mesh", {brickcast::tools::runMesh, "extract an iso-surface of a store as Draco meshes per brick and level"}},
         {"info", {brickcast::tools::runInfo, "describe (and with --verify, check) a brick store"}},
         {"compare", {brickcast::tools::runCompare, "relative error of an image against a reference (EXR)"}},
         {"view", {brickcast::tools::runView, "interactive viewer: refines while you look (needs a display)"}},

@@ -49,6 +49,17 @@ const FlagTable& convertFlags()
     return t;
 }
 
+const FlagTable& meshFlags()
+{
+    static const FlagTable t = {
+        {"iso", "--iso"},
+        {"quantization_bits", "--quantization-bits"},
+        {"compression_level", "--compression-level"},
+        {"glb_level", "--level"},
+    };
+    return t;
+}
+
 /// The harness's values come from its suite file: the keys that set them.
 const FlagTable& benchKeys()
 {
@@ -64,6 +75,7 @@ const FlagTable* tableOf(const std::string& command)
     if (command == "render" || command == "demo" || command == "view") return &renderFlags();
     if (command == "convert") return &convertFlags();
     if (command == "bench") return &benchKeys();
+    if (command == "mesh") return &meshFlags();
     return nullptr;
 }
 }  // namespace

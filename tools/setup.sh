@@ -14,7 +14,7 @@ PACKAGES=(
     libopenexr-dev libimath-dev libpng-dev
     libgtest-dev python3-glad
     libopenvdb-dev libopenvdb-tools libboost-dev libboost-iostreams-dev libtbb-dev libblosc-dev
-    libteem-dev libnifti2-dev libtiff-dev libexpat1-dev zlib1g-dev libxxhash-dev libzfp-dev
+    libteem-dev libnifti2-dev libtiff-dev libexpat1-dev zlib1g-dev libxxhash-dev libzfp-dev libdraco-dev
     clang libclang-rt-14-dev
     mricron-data libvolpack1-dev
     python3-matplotlib xvfb xauth libimgui-dev

@@ -168,11 +168,4 @@ void writeManifest(const std::string& tmp, const StoreInfo& info);
 /// its pack and index files, as store/gpu_codec.h describes. Returns what the manifest lists.
 PayloadSetInfo writePayloads(const BrickStore& store, const std::string& folder, const GpuCodec& codec, bool progress);
 
-/// Puts the finished store @p tmp at @p path. A store already there is exchanged with it in one
-/// step, so that @p path names a complete store at every moment, and is removed only then. Where
-/// the filesystem cannot exchange, the old store is moved aside and moved back if the new one
-/// cannot take its place. On failure @p tmp is left for the caller to remove.
-/// @return empty, or where the replaced store still lies and why it could not be removed.
-std::string moveIntoPlace(const std::string& tmp, const std::string& path, bool replace);
-
 }  // namespace brickcast::convert

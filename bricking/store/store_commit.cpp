@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Finishing a store: its brick index and then its manifest, which marks it complete, written
-// into the temporary folder, and the folder renamed into place in one step where it can be.
+// into the temporary folder (core/atomic_file.h moves the folder into place).
 #include "store/convert_steps.h"
 #include "store/store_layout.h"
 
@@ -8,10 +8,6 @@
 #include "core/error.h"
 
 #include <algorithm>
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <fcntl.h>
 
 namespace brickcast::convert {
 
@@ -57,50 +53,6 @@ void writeManifest(const std::string& tmp, const StoreInfo& info)
 {
     writeWholeFile(tmp + "/" + store::kManifest, store::manifestJson(info).dump(2) + "\n");
     syncToDisk(tmp);
-}
-
-std::string moveIntoPlace(const std::string& tmp, const std::string& path, bool replace)
-{
-    std::error_code ec;
-    if (!replace) {
-        if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_NOREPLACE) == 0)
-            return {};
-        if (errno == EEXIST)
-            throw ValueError(path + ": appeared while the store was written; it was left as it is");
-        if (errno != EINVAL && errno != ENOSYS)
-            throw IoError(path + ": cannot rename the finished store into place (" +
-                          std::strerror(errno) + ")");
-        fs::rename(tmp, path, ec);
-        if (ec)
-            throw IoError(path + ": cannot rename the finished store into place (" + ec.message() +
-                          ")");
-        return {};
-    }
-    // The old store, once the new one is in place: what of it cannot be removed is reported.
-    auto removeOld = [&](const std::string& old) -> std::string {
-        fs::remove_all(old, ec);
-        if (!ec) return {};
-        return path + ": the replaced store could not be removed entirely (" + ec.message() +
-               "); what is left of it is at " + old;
-    };
-    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_EXCHANGE) == 0)
-        return removeOld(tmp);
-    if (errno == ENOENT) return moveIntoPlace(tmp, path, false);  // the old store went meanwhile
-    if (errno != EINVAL && errno != ENOSYS)
-        throw IoError(path + ": cannot exchange the finished store with the old one (" +
-                      std::strerror(errno) + ")");
-    const std::string old = tmp + ".old";
-    fs::rename(path, old, ec);
-    if (ec) throw IoError(path + ": cannot move the existing store aside (" + ec.message() + ")");
-    fs::rename(tmp, path, ec);
-    if (ec) {
-        std::error_code back;
-        fs::rename(old, path, back);
-        throw IoError(
-            path + ": cannot rename the finished store into place (" + ec.message() + "); " +
-            (back ? "the old store is at " + old : std::string("the old store was kept")));
-    }
-    return removeOld(old);
 }
 
 }  // namespace brickcast::convert

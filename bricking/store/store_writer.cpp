@@ -198,7 +198,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
             convert::writeManifest(tmp, info);
         }
         checkInterrupt();  // a stop asked for now still leaves the path as it was
-        leftover = convert::moveIntoPlace(tmp, path, target.replace);
+        leftover = moveFolderIntoPlace(tmp, path, target.replace, "store");
         syncToDisk(target.parent.string());
     } catch (const IoError& e) {
         fs::remove_all(tmp, ec);

@@ -126,4 +126,50 @@ void writeTextAtomically(const std::string& path, const std::string& text, const
     });
 }
 
+std::string moveFolderIntoPlace(const std::string& tmp, const std::string& path, bool replace,
+                                const std::string& what)
+{
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    if (!replace) {
+        if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_NOREPLACE) == 0)
+            return {};
+        if (errno == EEXIST)
+            throw ValueError(path + ": appeared while the " + what + " was written; it was left as it is");
+        if (errno != EINVAL && errno != ENOSYS)
+            throw IoError(path + ": cannot rename the finished " + what + " into place (" +
+                          std::strerror(errno) + ")");
+        fs::rename(tmp, path, ec);
+        if (ec)
+            throw IoError(path + ": cannot rename the finished " + what + " into place (" + ec.message() +
+                          ")");
+        return {};
+    }
+    // The old folder, once the new one is in place: what of it cannot be removed is reported.
+    auto removeOld = [&](const std::string& old) -> std::string {
+        fs::remove_all(old, ec);
+        if (!ec) return {};
+        return path + ": the replaced " + what + " could not be removed entirely (" + ec.message() +
+               "); what is left of it is at " + old;
+    };
+    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_EXCHANGE) == 0)
+        return removeOld(tmp);
+    if (errno == ENOENT) return moveFolderIntoPlace(tmp, path, false, what);  // the old folder went meanwhile
+    if (errno != EINVAL && errno != ENOSYS)
+        throw IoError(path + ": cannot exchange the finished " + what + " with the old one (" +
+                      std::strerror(errno) + ")");
+    const std::string old = tmp + ".old";
+    fs::rename(path, old, ec);
+    if (ec) throw IoError(path + ": cannot move the existing " + what + " aside (" + ec.message() + ")");
+    fs::rename(tmp, path, ec);
+    if (ec) {
+        std::error_code back;
+        fs::rename(old, path, back);
+        throw IoError(
+            path + ": cannot rename the finished " + what + " into place (" + ec.message() + "); " +
+            (back ? "the old " + what + " is at " + old : "the old " + what + " was kept"));
+    }
+    return removeOld(old);
+}
+
 }  // namespace brickcast

@@ -37,4 +37,14 @@ void writeBytes(const std::string& file, const std::string& bytes, const std::st
 /// be written (@p what names the kind of file, e.g. "the scene file").
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what = {});
 
+/// Puts the finished folder @p tmp (a store, a mesh folder) at @p path. One already there is
+/// exchanged with it in one step, so that @p path names a complete folder at every moment, and is
+/// removed only then. Where the filesystem cannot exchange, the old one is moved aside and moved
+/// back if the new one cannot take its place. On failure @p tmp is left for the caller to remove.
+/// Messages name the folder as @p what ("store").
+/// @return empty, or where the replaced folder still lies and why it could not be removed.
+/// @throw ValueError when @p path appeared meanwhile and @p replace is false; IoError.
+std::string moveFolderIntoPlace(const std::string& tmp, const std::string& path, bool replace,
+                                const std::string& what);
+
 }  // namespace brickcast
