@@ -96,4 +96,6 @@ static_assert(sizeof(RayResult) == 32, "RayResult must match std430");
 #define BC_FLAG_STAND_IN 16u  // brick stores, preview pass: a coarser level stood in for a missing brick
 #define BC_FLAG_MISSING 32u   // brick stores: the ray read a brick that could not be loaded
 #define BC_FLAG_ISO_PENDING 64u  // brick stores: suspended at an iso-surface crossing, waiting for its bricks
+#define BC_FLAG_HIT_MESH 128u      // the ray met a mesh surface (BC_EFFECT_MESHES)
+#define BC_FLAG_MESH_PENDING 256u  // the ray's first segment ends at a mesh surface not yet composited
 #define BC_FLAG_LEVEL_SHIFT 16

@@ -6,6 +6,9 @@
 //   BC_INTEGRATOR_FIXED / BC_INTEGRATOR_STEP_DOUBLING   the integrator (exactly one)
 //   BC_EFFECT_SHADING       gradient Blinn-Phong with a headlight on every sample with A > 0
 //   BC_EFFECT_ISO_SURFACE   first crossing of the iso value, bisected, shaded, opaque
+//   BC_EFFECT_MESHES        the nearest mesh surface at the ray's pixel (rasterised beforehand,
+//                           src/render/mesh_layer.h) ends the volume's segment, is shaded and
+//                           composited with its opacity; below 1, the ray goes on behind it
 //   BC_VOLUME_TEXTURE / BC_VOLUME_BRICKED   the volume access (exactly one), a file of its own
 //   BC_TEXEL_NORMALIZED     trilinear from texel fetches with float weights (u8/u16 volumes and
 //                           atlases under "filter": "auto", every volume under "exact")
@@ -341,6 +344,51 @@ bool integrate()
 }
 #endif
 
+#ifdef BC_EFFECT_MESHES
+layout(binding = 5) uniform sampler2D uMeshPosition;
+layout(binding = 6) uniform sampler2D uMeshNormal;
+layout(binding = 7) uniform sampler2D uMeshColor;
+float gTMesh = 0.0;
+ivec2 gMeshPixel = ivec2(0);
+
+/// The nearest mesh surface in the pixel of image-plane point @p xy (image row j is texture row
+/// H - 1 - j); sets gTMesh, its distance along the ray. False where the pixel has none.
+bool meshAt(vec2 xy)
+{
+    ivec2 size = textureSize(uMeshPosition, 0);
+    gMeshPixel = clamp(ivec2(int(floor(xy.x)), size.y - 1 - int(floor(xy.y))), ivec2(0), size - 1);
+    vec4 p = texelFetch(uMeshPosition, gMeshPixel, 0);
+    if (p.w == 0.0) return false;
+    gTMesh = dot(p.xyz - gOrigin, gDir);
+    return true;
+}
+
+/// Composites the surface meshAt() found: shaded as an iso-surface is (headlight, both sides),
+/// with its mesh's opacity. True when the ray is finished; else it goes on through the volume
+/// behind the surface (false: it suspended there).
+bool passMesh()
+{
+    gFlags &= ~BC_FLAG_MESH_PENDING;
+    gFlags |= BC_FLAG_HIT_MESH;
+    vec3 n = texelFetch(uMeshNormal, gMeshPixel, 0).xyz;
+    vec4 col = texelFetch(uMeshColor, gMeshPixel, 0);
+    float c = abs(dot(n, gDir));
+    vec3 surf = col.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
+    gColor += gT * col.a * surf;
+    gT *= 1.0 - col.a;
+    if (gT < P.termination.x) return true;
+    float tNear, tFar;
+    if (!clipRayToBox(gOrigin, gDir, tNear, tFar) || !(gTMesh < tFar)) return true;
+    gTNear = max(tNear, gTMesh);
+    gTFar = tFar;
+    gFlags |= BC_FLAG_HIT_BOX;
+    gHavePrev = false;
+    gCacheValid = false;
+    startIntegrator();
+    return integrate();
+}
+#endif
+
 /// Continues a resumed ray: a pending iso-surface bisection, or its integration.
 bool resumeRay()
 {
@@ -362,10 +410,27 @@ void main()
         loadState(index);
         finished = resumeRay();
     } else if (clipRayToBox(gOrigin, gDir, gTNear, gTFar)) {
+#ifdef BC_EFFECT_MESHES
+        // A surface before the volume's far side ends the ray's first segment there.
+        if (meshAt(points[index])) {
+            gFlags |= BC_FLAG_MESH_PENDING;
+            gTFar = min(gTFar, gTMesh);
+        }
+        if (gTNear < gTFar) {
+#endif
         gFlags |= BC_FLAG_HIT_BOX;
         startIntegrator();
         finished = integrate();
+#ifdef BC_EFFECT_MESHES
+        }
+#endif
     }
+#ifdef BC_EFFECT_MESHES
+    else if (meshAt(points[index])) {
+        gFlags |= BC_FLAG_MESH_PENDING;
+    }
+    if (finished && (gFlags & BC_FLAG_MESH_PENDING) != 0u && meshAt(points[index])) finished = passMesh();
+#endif
     if (!finished) {
         suspend(index);
         return;

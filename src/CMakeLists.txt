@@ -52,6 +52,8 @@ add_library(brickcast_render STATIC
     render/kernel_cache.cpp
     render/render_volume.cpp
     render/cpu_raycaster.cpp
+    render/mesh_set.cpp
+    render/mesh_layer.cpp
     render/empty_space.cpp
     render/gpu_raycaster.cpp
     render/bricked_raycaster.cpp
@@ -59,7 +61,7 @@ add_library(brickcast_render STATIC
     render/zfp_gpu.cpp)
 brickcast_module(brickcast_render render ${CMAKE_CURRENT_SOURCE_DIR}/render)
 target_link_libraries(brickcast_render
-    PUBLIC brickcast::gl brickcast::sources brickcast::store brickcast::cache brickcast::pool brickcast::shaders
+    PUBLIC brickcast::gl brickcast::sources brickcast::store brickcast::mesh brickcast::cache brickcast::pool brickcast::shaders
            glm::glm Threads::Threads
     PRIVATE TBB::tbb brickcast_warnings)
 

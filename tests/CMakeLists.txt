@@ -25,6 +25,7 @@ brickcast_test(render_tests
     render/shader_variant_test.cpp
     render/bricked_raycaster_test.cpp
     render/empty_space_test.cpp
+    render/mesh_render_test.cpp
     render/gpu_codec_test.cpp
     render/zfp_decode_test.cpp
     cache/host_brick_cache_test.cpp)

@@ -5,6 +5,7 @@
 
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
+#include <draco/io/mesh_io.h>
 #include <draco/mesh/mesh.h>
 
 namespace brickcast::mesh {
@@ -57,6 +58,9 @@ std::string encode(const std::vector<T>& positions, draco::DataType dataType,
     return std::string(buf.data(), buf.size());
 }
 
+/// @p mesh as a DracoMesh; @throw FormatError "@p what: ..." without 3-component positions.
+DracoMesh fromDraco(const draco::Mesh& mesh, const std::string& what);
+
 }  // namespace
 
 std::string encodeIntegerMesh(const std::vector<std::int32_t>& positions,
@@ -82,7 +86,22 @@ DracoMesh decodeMesh(const std::uint8_t* data, std::size_t size, const std::stri
     auto decoded = dec.DecodeMeshFromBuffer(&buf);
     if (!decoded.ok())
         throw FormatError(what + ": not a Draco mesh (" + decoded.status().error_msg_string() + ")");
-    const draco::Mesh& mesh = *decoded.value();
+    return fromDraco(*decoded.value(), what);
+}
+
+DracoMesh readMeshFile(const std::string& path)
+{
+    auto read = draco::ReadMeshFromFile(path);
+    if (!read.ok())
+        throw FormatError(path + ": cannot read it as a mesh (" + read.status().error_msg_string() +
+                          "; .drc, .ply, .obj and .stl are read)");
+    return fromDraco(*read.value(), path);
+}
+
+namespace {
+
+DracoMesh fromDraco(const draco::Mesh& mesh, const std::string& what)
+{
     const draco::PointAttribute* pos = mesh.GetNamedAttribute(draco::GeometryAttribute::POSITION);
     if (!pos || pos->num_components() != 3)
         throw FormatError(what + ": the Draco mesh has no 3-component position attribute");
@@ -110,5 +129,7 @@ DracoMesh decodeMesh(const std::uint8_t* data, std::size_t size, const std::stri
     }
     return out;
 }
+
+}  // namespace
 
 }  // namespace brickcast::mesh

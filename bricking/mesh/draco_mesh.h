@@ -47,4 +47,8 @@ std::string encodeFloatMesh(const std::vector<float>& positions, const std::vect
 /// 3-component positions.
 DracoMesh decodeMesh(const std::uint8_t* data, std::size_t size, const std::string& what);
 
+/// A mesh file read with Draco's readers (.drc, .ply, .obj, .stl). @throw FormatError naming
+/// @p path when it cannot be read.
+DracoMesh readMeshFile(const std::string& path);
+
 }  // namespace brickcast::mesh

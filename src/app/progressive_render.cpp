@@ -33,6 +33,24 @@ void ProgressiveRender::begin(const Scene& scene, const Camera& camera)
     }
 }
 
+MeshPlacement meshPlacementOf(const BrickStore& store)
+{
+    const StoreInfo& info = store.info();
+    MeshPlacement where;
+    where.dims = info.dims;
+    where.spacing = info.spacing;
+    where.orientation = info.orientation;
+    return where;
+}
+
+MeshPlacement meshPlacementOf(const RenderVolume& volume)
+{
+    MeshPlacement where;
+    where.dims = volume.volume().dims();
+    where.spacing = volume.volume().spacing();
+    return where;
+}
+
 void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
 {
     // The volume is loaded again only for another volume source (its JSON names it whole).
@@ -50,6 +68,15 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         else mVolume = std::make_unique<RenderVolume>(scene.volume.load());
         mVolumeKey = key;
     }
+    // The meshes are loaded again only when they or the volume change.
+    const std::string meshKey = scene.toJson().value("meshes", nlohmann::json()).dump() + key;
+    const bool newMeshes = meshKey != mMeshKey;
+    if (newMeshes) {
+        mMeshes = MeshSet();
+        mMeshKey.clear();
+        if (!scene.meshes.empty()) mMeshes = MeshSet::load(scene.meshes, meshPlacement());
+        mMeshKey = meshKey;
+    }
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
     // The GPU drivers are kept while only the camera or the transfer function changes (the
     // out-of-core one keeps its brick caches warm); new settings build a new driver, whose kernel
@@ -57,6 +84,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     const bool sameSettings = scene.settings == mSettings;
     if (mCpu) {
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
+        mCpuCaster->setMeshes(&mMeshes);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
     } else if (outOfCore) {
         if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec || scene.volume.gpuDecode != mGpuDecode ||
@@ -70,8 +98,10 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
             mGpuDecode = scene.volume.gpuDecode;
             mGpuDecodedShare = scene.volume.gpuDecodedShare;
             mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
+            if (scene.settings.effects.meshes) mBricked->setMeshes(mMeshes);
         } else {
             mBricked->setTransferFunction(scene.transferFunction);
+            if (newMeshes && scene.settings.effects.meshes) mBricked->setMeshes(mMeshes);
         }
         if (mOutOfCore.streaming) mEval = std::make_unique<StreamingPointEvaluator>(*mBricked, frame);
         else mEval = std::make_unique<BrickedPointEvaluator>(*mBricked, frame);
@@ -81,8 +111,10 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         if (!mGpu || !sameSettings) {
             mGpu.reset();
             mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings, &mKernels);
+            if (scene.settings.effects.meshes) mGpu->setMeshes(mMeshes);
         } else {
             mGpu->setTransferFunction(scene.transferFunction);
+            if (newMeshes && scene.settings.effects.meshes) mGpu->setMeshes(mMeshes);
         }
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
     }
@@ -90,6 +122,11 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     // The same size keeps the sampler's buffers (a camera drag restarts it every frame).
     if (mSampler && mSampler->width() == scene.width && mSampler->height() == scene.height) mSampler->restart(mEval.get());
     else mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);
+}
+
+MeshPlacement ProgressiveRender::meshPlacement() const
+{
+    return mStore ? meshPlacementOf(*mStore) : meshPlacementOf(*mVolume);
 }
 
 void ProgressiveRender::setOptions(const SamplerOptions& options)

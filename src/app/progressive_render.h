@@ -32,6 +32,11 @@ struct OutOfCoreOptions {
     bool streaming = false;
 };
 
+/// Where a store's or an in-core volume's meshes are placed (the store's orientation: in-core
+/// volumes have none).
+MeshPlacement meshPlacementOf(const BrickStore& store);
+MeshPlacement meshPlacementOf(const RenderVolume& volume);
+
 class ProgressiveRender {
 public:
     /// @param options sampler options; @param cpu use the CPU reference instead of the GLSL kernel
@@ -77,7 +82,11 @@ private:
     bool mCpu;
     OutOfCoreOptions mOutOfCore;
     Backend mBackend = Backend::Glsl;
+    /// Where the current volume lies, for its meshes.
+    MeshPlacement meshPlacement() const;
     std::string mVolumeKey;
+    std::string mMeshKey;  ///< the scene's meshes (JSON) and volume key that mMeshes was loaded for
+    MeshSet mMeshes;
     RenderSettings mSettings;   ///< those the current GPU driver (mGpu or mBricked) was built for
     GpuCodec mGpuCodec;         ///< the one mBricked was built for, and how it decodes
     GpuDecode mGpuDecode = GpuDecode::Cached;

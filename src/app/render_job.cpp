@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "app/render_job.h"
+#include "app/progressive_render.h"
 
 #include "core/error.h"
 #include "core/progress.h"
@@ -216,6 +217,7 @@ FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const Rend
                         opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20, nullptr, scene.volume.gpuCodec,
                         scene.volume.gpuDecode, scene.volume.gpuDecodedShare);
     br.setTolerateMissing(opt.tolerateMissing);
+    if (scene.settings.effects.meshes) br.setMeshes(MeshSet::load(scene.meshes, meshPlacementOf(store)));
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
     if (!opt.preview.empty()) out.preview = castPreview(br, frame, pts, scene, opt);
     nlohmann::json repeats = nlohmann::json::array();
@@ -241,18 +243,22 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
 {
     FullRender out;
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
+    MeshSet meshes;
+    if (scene.settings.effects.meshes) meshes = MeshSet::load(scene.meshes, meshPlacementOf(dense));
     if (backend == Backend::CpuReference) {
         // Pixel centres are exact in float at every image size a scene allows.
         const std::vector<glm::vec2> centres = pixelCentres(scene.width, scene.height);
         const std::vector<glm::dvec2> pts(centres.begin(), centres.end());
         auto t0 = Clock::now();
         CpuRaycaster cpu(dense, scene.transferFunction, scene.settings);
+        cpu.setMeshes(&meshes);
         out.rays = cpu.castPoints(frame, pts);
         seconds["raycast"] = secondsSince(t0);
         return out;
     }
     auto ctx = makeContext(opt, seconds, out.glInfo);
     GpuRaycaster gpu(dense, scene.transferFunction, scene.settings);
+    if (scene.settings.effects.meshes) gpu.setMeshes(meshes);
     seconds["compile"] = gpu.timings().compileSeconds;
     seconds["upload"] = gpu.timings().uploadSeconds;
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);

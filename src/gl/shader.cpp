@@ -126,10 +126,14 @@ Program& Program::operator=(Program&& o) noexcept
     return *this;
 }
 
-Program Program::compute(const std::string& file, const std::vector<Define>& defines)
+namespace {
+
+/// Compiles one stage of @p file. @throw GlError naming the file and line of the first error.
+GLuint compileStage(GLenum stage, const std::string& file, const std::vector<Define>& defines,
+                    ShaderSource& src)
 {
-    ShaderSource src = ShaderSource::load(file, defines);
-    GLuint shader = glCreateShader(GL_COMPUTE_SHADER);
+    src = ShaderSource::load(file, defines);
+    GLuint shader = glCreateShader(stage);
     const char* text = src.text.c_str();
     glShaderSource(shader, 1, &text, nullptr);
     glCompileShader(shader);
@@ -145,10 +149,17 @@ Program Program::compute(const std::string& file, const std::vector<Define>& def
         std::string first = mapped.substr(0, mapped.find('\n'));
         throw GlError("shader compile failed: " + first + "\ndriver log:\n" + mapped);
     }
+    return shader;
+}
+
+/// Links @p shaders (deleting them). @throw GlError naming @p files with the driver's log.
+GLuint link(const std::vector<GLuint>& shaders, const std::string& files, const ShaderSource& src)
+{
     GLuint program = glCreateProgram();
-    glAttachShader(program, shader);
+    for (GLuint s : shaders) glAttachShader(program, s);
     glLinkProgram(program);
-    glDeleteShader(shader);
+    for (GLuint s : shaders) glDeleteShader(s);
+    GLint ok = 0;
     glGetProgramiv(program, GL_LINK_STATUS, &ok);
     if (!ok) {
         GLint len = 0;
@@ -156,10 +167,33 @@ Program Program::compute(const std::string& file, const std::vector<Define>& def
         std::string log(std::size_t(len > 0 ? len : 1), '\0');
         glGetProgramInfoLog(program, len, nullptr, log.data());
         glDeleteProgram(program);
-        throw GlError("shader link failed: shaders/" + file + "\ndriver log:\n" +
-                      src.mapLog(log.c_str()));
+        throw GlError("shader link failed: " + files + "\ndriver log:\n" + src.mapLog(log.c_str()));
     }
-    return Program(program);
+    return program;
+}
+
+}  // namespace
+
+Program Program::compute(const std::string& file, const std::vector<Define>& defines)
+{
+    ShaderSource src;
+    const GLuint shader = compileStage(GL_COMPUTE_SHADER, file, defines, src);
+    return Program(link({shader}, "shaders/" + file, src));
+}
+
+Program Program::graphics(const std::string& vertexFile, const std::string& fragmentFile,
+                          const std::vector<Define>& defines)
+{
+    ShaderSource vsrc, fsrc;
+    const GLuint vs = compileStage(GL_VERTEX_SHADER, vertexFile, defines, vsrc);
+    GLuint fs = 0;
+    try {
+        fs = compileStage(GL_FRAGMENT_SHADER, fragmentFile, defines, fsrc);
+    } catch (...) {
+        glDeleteShader(vs);
+        throw;
+    }
+    return Program(link({vs, fs}, "shaders/" + vertexFile + " and shaders/" + fragmentFile, fsrc));
 }
 
 }  // namespace brickcast::gl

@@ -44,6 +44,9 @@ public:
 
     /// Compiles and links one compute shader. @throw GlError with the file, line and driver log.
     static Program compute(const std::string& file, const std::vector<Define>& defines);
+    /// Compiles and links a vertex and a fragment shader. @throw GlError as compute().
+    static Program graphics(const std::string& vertexFile, const std::string& fragmentFile,
+                            const std::vector<Define>& defines);
 
     GLuint name() const { return mName; }
     void use() const { glUseProgram(mName); }

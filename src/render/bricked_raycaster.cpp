@@ -202,6 +202,11 @@ struct BrickedRaycaster::Pass {
     std::size_t touchWords = 0;
 };
 
+void BrickedRaycaster::setMeshes(const MeshSet& meshes)
+{
+    mMeshLayer = std::make_unique<MeshLayer>(meshes);
+}
+
 void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview)
 {
     BC_CHECK_LE(points.size(), std::size_t(0x7FFFFFFFu));
@@ -213,6 +218,10 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
                                              mTfCount, mGradientReference);
     mParams.upload(0, sizeof p, &p);
+    if (mSettings.effects.meshes) {
+        if (!mMeshLayer) setMeshes(MeshSet{});
+        mMeshLayer->render(mParams, frame);
+    }
 
     gpu::BrickParams bp{};
     bp.geometry = glm::ivec4(info.brickSize, info.apron, info.edge(), int(info.levels.size()));
@@ -273,6 +282,7 @@ void BrickedRaycaster::bindPass(const Pass& pass)
     pass.requested.bindBase(GL_SHADER_STORAGE_BUFFER, 11);
     pass.used.bindBase(GL_SHADER_STORAGE_BUFFER, 12);
     glBindTextureUnit(2, mPool->atlas());
+    if (mMeshLayer) mMeshLayer->bind();
     if (zfpDirect()) {
         mPool->payloads().bindBase(GL_SHADER_STORAGE_BUFFER, 13);
         mDecodeCount.bindBase(GL_SHADER_STORAGE_BUFFER, 14);

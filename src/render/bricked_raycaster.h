@@ -18,6 +18,7 @@
 #include "render/camera.h"
 #include "render/cpu_raycaster.h"
 #include "render/kernel_cache.h"
+#include "render/mesh_layer.h"
 #include "render/render_settings.h"
 #include "render/transfer_function.h"
 
@@ -133,6 +134,11 @@ public:
 
     /// Replaces the transfer function and re-evaluates which bricks are empty.
     void setTransferFunction(const TransferFunction& tf);
+    /// Meshes with the volume (the meshes effect): rasterised for each new camera frame, their
+    /// surfaces end rays (render/mesh_layer.h). Copied; needs this driver's context current.
+    void setMeshes(const MeshSet& meshes);
+    /// The uploaded meshes (nullptr before setMeshes): the viewer toggles them here.
+    MeshLayer* meshLayer() { return mMeshLayer.get(); }
     /// Turns empty-space skipping off (every brick a ray crosses is loaded) or back on.
     void setEmptySkipping(bool on);
 
@@ -190,6 +196,7 @@ private:
     double mGradientReference = 0;
     std::vector<bool> mEmpty;
     bool mSkipEmpty = true;
+    std::unique_ptr<MeshLayer> mMeshLayer;
     TransferFunction mTfCopy;
     std::uint64_t mPass = 0;
     OutOfCoreStats mStats;

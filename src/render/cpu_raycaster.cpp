@@ -6,6 +6,7 @@
 #include "shaders/raycast_layout.h"
 
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <thread>
 
@@ -42,11 +43,13 @@ struct Sample {
 class Tracer {
 public:
     Tracer(const RenderVolume& vol, const TransferFunction& tf, const RenderSettings& s,
-           const Ray& ray)
+           const Ray& ray, const MeshSet* meshes, double meshNear)
         : mVol(vol),
           mTf(tf),
           mS(s),
           mRay(ray),
+          mMeshes(meshes),
+          mMeshNear(meshNear),
           mGradientReference(s.shading.resolvedGradientReference(tf))
     {
     }
@@ -54,13 +57,12 @@ public:
     RayOutput run()
     {
         RayInterval iv = clipRayToBox(mRay.origin, mRay.dir, mVol.boxMin(), mVol.boxMax());
-        if (iv.hit()) {
-            mOut.flags |= BC_FLAG_HIT_BOX;
-            if (mS.integrator.kind == IntegratorKind::Fixed)
-                fixedStep(iv);
-            else
-                stepDoubling(iv);
-        }
+        std::optional<MeshHit> mesh;
+        if (mS.effects.meshes && mMeshes) mesh = mMeshes->intersect(mRay, mMeshNear);
+        // A surface before the volume's far side ends the first segment there.
+        if (mesh && iv.hit()) iv.tFar = std::min(iv.tFar, mesh->t);
+        if (iv.hit()) integrate(iv);
+        if (mesh) passMesh(*mesh);
         glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         mOut.color = glm::dvec4(mC + mT * bg, 1 - mT);
         return mOut;
@@ -68,6 +70,35 @@ public:
 
 private:
     glm::dvec3 at(double t) const { return mRay.origin + t * mRay.dir; }
+
+    void integrate(const RayInterval& iv)
+    {
+        mOut.flags |= BC_FLAG_HIT_BOX;
+        if (mS.integrator.kind == IntegratorKind::Fixed)
+            fixedStep(iv);
+        else
+            stepDoubling(iv);
+    }
+
+    /// Composites a mesh surface as raycast_points.comp's passMesh() does, then integrates the
+    /// volume behind it where the surface lets light through.
+    void passMesh(const MeshHit& hit)
+    {
+        mOut.flags |= BC_FLAG_HIT_MESH;
+        const MeshSurface& m = mMeshes->surfaces[hit.surface];
+        const double c = std::fabs(glm::dot(hit.normal, mRay.dir));
+        const ShadingSettings& sh = mS.shading;
+        const glm::dvec3 surf = glm::dvec3(m.color) * (sh.ambient + sh.diffuse * c) +
+                                glm::dvec3(sh.specular * std::pow(c, sh.shininess));
+        const double opacity = m.opacity;
+        mC += mT * opacity * surf;
+        mT *= 1 - opacity;
+        if (mT < mS.integrator.termination) return;
+        RayInterval iv = clipRayToBox(mRay.origin, mRay.dir, mVol.boxMin(), mVol.boxMax());
+        if (!iv.hit() || !(hit.t < iv.tFar)) return;
+        iv.tNear = std::max(iv.tNear, hit.t);
+        integrate(iv);
+    }
 
     double lookup(const glm::dvec3& p)
     {
@@ -241,6 +272,8 @@ private:
     const TransferFunction& mTf;
     const RenderSettings& mS;
     Ray mRay;
+    const MeshSet* mMeshes;
+    double mMeshNear;
     double mGradientReference;
     glm::dvec3 mC{0};
     double mT = 1;
@@ -256,9 +289,23 @@ CpuRaycaster::CpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     mSettings.validate();
 }
 
-RayOutput CpuRaycaster::cast(const Ray& ray) const
+RayOutput CpuRaycaster::cast(const Ray& ray, double meshNear) const
 {
-    return Tracer(mVolume, mTf, mSettings, ray).run();
+    return Tracer(mVolume, mTf, mSettings, ray, mMeshes, meshNear).run();
+}
+
+void CpuRaycaster::setMeshes(const MeshSet* meshes)
+{
+    mMeshes = meshes;
+    if (mMeshes) mMeshes->prepare();
+}
+
+double CpuRaycaster::meshNear(const CameraFrame& frame, const Ray& ray)
+{
+    // The rasteriser's near plane, along the ray: z = t * cos(angle to the view direction) for
+    // a perspective camera; orthographic rays start on the image plane, which is the near plane.
+    if (frame.projection == Projection::Orthographic) return 0;
+    return kMeshNearPlane / glm::dot(ray.dir, frame.forward);
 }
 
 std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame,
@@ -272,7 +319,10 @@ std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame,
     for (unsigned w = 0; w < threads; ++w)
         pool.emplace_back([&, w] {
             for (std::size_t i = w; i < points.size(); i += threads)
-                out[i] = cast(frame.ray(points[i].x, points[i].y));
+            {
+                const Ray ray = frame.ray(points[i].x, points[i].y);
+                out[i] = cast(ray, meshNear(frame, ray));
+            }
         });
     for (auto& t : pool) t.join();
     return out;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "render/camera.h"
+#include "render/mesh_set.h"
 #include "render/render_settings.h"
 #include "render/render_volume.h"
 #include "render/transfer_function.h"
@@ -29,7 +30,13 @@ public:
     CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
                  const RenderSettings& settings);
 
-    RayOutput cast(const Ray& ray) const;
+    /// @param meshNear mesh surfaces count from this t on (meshNear() of the ray's frame).
+    RayOutput cast(const Ray& ray, double meshNear = 0) const;
+    /// Meshes with the volume, used under the meshes effect (@p meshes must outlive the ray
+    /// caster; nullptr: none).
+    void setMeshes(const MeshSet* meshes);
+    /// Where the GLSL path's rasteriser starts to see surfaces along @p ray of @p frame.
+    static double meshNear(const CameraFrame& frame, const Ray& ray);
 
     /// Casts the rays of @p points (pixel coordinates) through @p frame on @p threads threads (0:
     /// all cores).
@@ -41,6 +48,7 @@ private:
     const RenderVolume& mVolume;  ///< must outlive the ray caster
     TransferFunction mTf;
     RenderSettings mSettings;
+    const MeshSet* mMeshes = nullptr;
 };
 
 }  // namespace brickcast

@@ -138,6 +138,11 @@ void GpuRaycaster::setEmptySkipping(bool on, int blockSize)
     setTransferFunction(mTfCopy);
 }
 
+void GpuRaycaster::setMeshes(const MeshSet& meshes)
+{
+    mMeshLayer = std::make_unique<MeshLayer>(meshes);
+}
+
 std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
                                                 const std::vector<glm::vec2>& points,
                                                 const ProgressFn& progress, std::size_t chunk)
@@ -149,6 +154,10 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
                                              mValueScale, mSettings, mTfCount, mGradientReference);
     mParams.upload(0, sizeof p, &p);
+    if (mSettings.effects.meshes) {
+        if (!mMeshLayer) setMeshes(MeshSet{});
+        mMeshLayer->render(mParams, frame);
+    }
 
     gl::Buffer pointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2), points.data());
     gl::Buffer resultBuf = gl::Buffer::create(points.size() * sizeof(gpu::RayResult));
@@ -159,6 +168,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     glBindTextureUnit(0, mTexture.name());
+    if (mMeshLayer) mMeshLayer->bind();
     if (mSkipEmpty) {
         mBlockReach.bindBase(GL_SHADER_STORAGE_BUFFER, 3);
         mBlockMin.bindBase(GL_SHADER_STORAGE_BUFFER, 4);

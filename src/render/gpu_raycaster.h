@@ -11,6 +11,7 @@
 #include "render/cpu_raycaster.h"
 #include "render/empty_space.h"
 #include "render/kernel_cache.h"
+#include "render/mesh_layer.h"
 #include "render/render_settings.h"
 #include "render/render_volume.h"
 #include "render/transfer_function.h"
@@ -18,6 +19,7 @@
 #include "shaders/raycast_layout.h"
 
 #include <functional>
+#include <memory>
 #include <vector>
 
 namespace brickcast {
@@ -48,6 +50,11 @@ public:
 
     /// Replaces the transfer function (no recompilation) and re-evaluates which blocks are empty.
     void setTransferFunction(const TransferFunction& tf);
+    /// Meshes with the volume (the meshes effect): rasterised for each new camera frame, their
+    /// surfaces end rays (render/mesh_layer.h). Copied; needs this driver's context current.
+    void setMeshes(const MeshSet& meshes);
+    /// The uploaded meshes (nullptr before setMeshes): the viewer toggles them here.
+    MeshLayer* meshLayer() { return mMeshLayer.get(); }
 
     /// Blocks of this many voxels a side are skipped where the transfer function makes them
     /// transparent (the default brick size of a store, so both paths skip the same space).
@@ -71,6 +78,7 @@ private:
     gl::Buffer mTf;
     gl::Buffer mParams;
     bool mSkipEmpty = true;
+    std::unique_ptr<MeshLayer> mMeshLayer;
     BlockRanges mBlocks;
     gl::Buffer mBlockMin, mBlockReach;
     std::size_t mEmptyBlocks = 0;

@@ -36,6 +36,7 @@ const std::vector<EffectInfo>& effectTable()
     static const std::vector<EffectInfo> table = {
         {"shading", "BC_EFFECT_SHADING", &Effects::shading},
         {"iso-surface", "BC_EFFECT_ISO_SURFACE", &Effects::isoSurface},
+        {"meshes", "BC_EFFECT_MESHES", &Effects::meshes},
     };
     return table;
 }

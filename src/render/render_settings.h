@@ -31,9 +31,11 @@ struct IntegratorSettings {
 struct Effects {
     bool shading = false;     ///< gradient Blinn-Phong with a headlight
     bool isoSurface = false;  ///< first hit of an iso-value, refined and shaded
+    /// Meshes with the volume (render/mesh_set.h): set where a scene lists meshes.
+    bool meshes = false;
     bool operator==(const Effects& o) const
     {
-        return shading == o.shading && isoSurface == o.isoSurface;
+        return shading == o.shading && isoSurface == o.isoSurface && meshes == o.meshes;
     }
 };
 

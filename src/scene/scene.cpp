@@ -49,15 +49,18 @@ Dims parseDims(const JsonObject& o, const std::string& key)
     return dims;
 }
 
+std::string resolvePath(const std::string& path, const std::string& baseDir)
+{
+    std::filesystem::path p(path);
+    return p.is_absolute() || baseDir.empty() ? path : (std::filesystem::path(baseDir) / p).string();
+}
+
 VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
 {
     VolumeSource src;
     if (int(o.has("generator")) + int(o.has("raw")) + int(o.has("store")) != 1)
         o.fail("", "expected exactly one of 'generator', 'raw' or 'store'");
-    auto resolve = [&](const std::string& path) {
-        std::filesystem::path p(path);
-        return p.is_absolute() || baseDir.empty() ? path : (std::filesystem::path(baseDir) / p).string();
-    };
+    auto resolve = [&](const std::string& path) { return resolvePath(path, baseDir); };
     if (o.has("store")) {
         src.kind = VolumeSource::Kind::Store;
         src.store = resolve(o.string("store"));
@@ -101,6 +104,32 @@ VolumeSource parseVolume(const JsonObject& o, const std::string& baseDir)
     src.raw.spacing = src.spacing;
     o.finish({"raw", "dims", "type", "endian", "offset", "spacing"});
     return src;
+}
+
+MeshSpec parseMesh(const JsonObject& m, const std::string& baseDir)
+{
+    MeshSpec spec;
+    spec.source = resolvePath(m.string("source"), baseDir);
+    spec.color = m.vector<3>("color", spec.color);
+    for (double c : spec.color)
+        if (!(c >= 0)) m.fail("color", "expected 3 non-negative numbers");
+    spec.opacity = m.number("opacity", spec.opacity);
+    if (!(spec.opacity > 0 && spec.opacity <= 1)) m.fail("opacity", "expected a number in (0, 1]");
+    if (m.has("level")) {
+        const nlohmann::json& level = m.raw("level");
+        if (level.is_string()) {
+            const std::string name = m.choice("level", {"full", "footprint"});
+            if (name == "footprint")
+                m.fail("level", "footprint level of detail is not available for meshes; give \"full\" or "
+                                "a level number of the mesh folder");
+            spec.level = 0;
+        } else {
+            spec.level = int(m.integer("level", 0, 31));
+        }
+    }
+    spec.visible = m.boolean("visible", spec.visible);
+    m.finish({"source", "color", "opacity", "level", "visible"});
+    return spec;
 }
 
 TransferFunction parseTf(const JsonObject& o)
@@ -234,8 +263,14 @@ Scene Scene::parse(const nlohmann::json& doc, const std::string& file, const std
         o.finish({"value", "color", "refine_steps"});
         atPath(root, "iso_surface", [&] { iso.validate(); });
     }
+    if (root.has("meshes"))
+        for (const JsonObject& m : root.objectArray("meshes")) s.meshes.push_back(parseMesh(m, baseDir));
+    // A scene's meshes are its meshes effect.
+    if (s.settings.effects.meshes && s.meshes.empty())
+        root.fail("effects", "names 'meshes', but the scene lists no \"meshes\"");
+    s.settings.effects.meshes = !s.meshes.empty();
     root.finish({"volume", "transfer_function", "camera", "image", "integrator", "background",
-                 "filter", "effects", "shading", "iso_surface"});
+                 "filter", "effects", "shading", "iso_surface", "meshes"});
     return s;
 }
 
@@ -301,6 +336,16 @@ nlohmann::json Scene::toJson() const
     j["iso_surface"] = {{"value", settings.iso.value},
                         {"color", settings.iso.color},
                         {"refine_steps", settings.iso.refineSteps}};
+    if (!meshes.empty()) {
+        nlohmann::json list = nlohmann::json::array();
+        for (const MeshSpec& m : meshes)
+            list.push_back({{"source", m.source},
+                            {"color", m.color},
+                            {"opacity", m.opacity},
+                            {"level", m.level},
+                            {"visible", m.visible}});
+        j["meshes"] = list;
+    }
     return j;
 }
 

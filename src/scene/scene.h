@@ -8,12 +8,14 @@
 #include "sources/volume.h"
 #include "store/gpu_codec.h"
 #include "render/camera.h"
+#include "render/mesh_set.h"
 #include "render/render_settings.h"
 #include "render/transfer_function.h"
 
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <vector>
 
 namespace brickcast {
 
@@ -45,6 +47,8 @@ struct Scene {
     Camera camera;
     int width = 256, height = 256;
     RenderSettings settings;
+    /// Meshes shown with the volume (settings.effects.meshes is set where there are any).
+    std::vector<MeshSpec> meshes;
 
     static constexpr int kMaxImageSize = 16384;
 

@@ -10,6 +10,8 @@
 #include "testing/gl_fixture.h"
 #include "testing/scenes.h"
 
+#include "scene/scene.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -38,6 +40,14 @@ TEST(Effects, VariantDefinesFollowTheSceneAlone)
     EXPECT_TRUE(hasDefine(definesOf(s), "BC_EFFECT_SHADING"));
     EXPECT_FALSE(hasDefine(definesOf(s), "BC_EFFECT_ISO_SURFACE"));
     EXPECT_THROW(parseEffects({"shadows"}), ValueError);
+    // Meshes are compiled in only for a scene that lists some.
+    EXPECT_FALSE(hasDefine(definesOf(s), "BC_EFFECT_MESHES"));
+    Scene withMeshes = defaultScene();
+    EXPECT_FALSE(hasDefine(definesOf(withMeshes.settings), "BC_EFFECT_MESHES"));
+    nlohmann::json doc = withMeshes.toJson();
+    doc["meshes"] = {{{"source", "bone.ply"}}};
+    withMeshes = Scene::parse(doc, "scene.json", "");
+    EXPECT_TRUE(hasDefine(definesOf(withMeshes.settings), "BC_EFFECT_MESHES"));
 }
 
 class EffectCounters : public ::testing::TestWithParam<bool> {};

@@ -53,11 +53,11 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     RenderSettings exact = s;
     exact.filter = Filter::Exact;
     EXPECT_NE(exact, s);
-    // Two integrators x four sets of effects x (in core: two codecs, bricked: four), every key
+    // Two integrators x eight sets of effects x (in core: two codecs, bricked: four), every key
     // distinct; zfp and quantised slots exist only out of core.
     std::vector<std::string> keys;
     for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
-    EXPECT_EQ(keys.size(), 2u * 4u * (2u + 4u));
+    EXPECT_EQ(keys.size(), 2u * 8u * (2u + 4u));
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Zfp), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Quantised), ValueError);
     std::sort(keys.begin(), keys.end());

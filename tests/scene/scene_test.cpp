@@ -89,7 +89,7 @@ TEST(Scene, ErrorsNameTheJsonPath)
     d = minimal();
     d["effects"] = {"shading", "caustics"};
     EXPECT_NE(errorOf(d).find("/effects: unknown effect 'caustics' (expected one of: "
-                              "emission-absorption, shading, iso-surface)"),
+                              "emission-absorption, shading, iso-surface, meshes)"),
               std::string::npos)
         << errorOf(d);
 
@@ -156,6 +156,41 @@ TEST(Scene, RawPathsResolveAgainstTheSceneFolder)
     EXPECT_EQ(s.volume.raw.path, "/data/ct.raw");
     EXPECT_EQ(s.volume.raw.type, RawType::I16);
     EXPECT_EQ(s.volume.raw.endian, Endian::Big);
+}
+
+TEST(Scene, MeshesAreTheMeshesEffectAndRoundTrip)
+{
+    auto d = minimal();
+    d["meshes"] = nlohmann::json::parse(
+        R"([{"source": "bone.mesh", "color": [1, 0.9, 0.8], "opacity": 0.5, "level": 2},
+            {"source": "/abs/implant.ply", "visible": false, "level": "full"}])");
+    Scene s = Scene::parse(d, "/data/scene.json", "/data");
+    ASSERT_EQ(s.meshes.size(), 2u);
+    EXPECT_TRUE(s.settings.effects.meshes);
+    EXPECT_EQ(s.meshes[0].source, "/data/bone.mesh");
+    EXPECT_EQ(s.meshes[0].level, 2);
+    EXPECT_DOUBLE_EQ(s.meshes[0].opacity, 0.5);
+    EXPECT_EQ(s.meshes[1].source, "/abs/implant.ply");
+    EXPECT_EQ(s.meshes[1].level, 0);
+    EXPECT_FALSE(s.meshes[1].visible);
+    const Scene back = Scene::parse(s.toJson(), "scene.json", "");
+    EXPECT_EQ(back.meshes, s.meshes);
+    EXPECT_EQ(back.toJson(), s.toJson());
+    // Without meshes the effect is off, and naming it alone is an error.
+    EXPECT_FALSE(Scene::parse(minimal(), "scene.json", "").settings.effects.meshes);
+    auto e = minimal();
+    e["effects"] = {"meshes"};
+    EXPECT_NE(errorOf(e).find("/effects: names 'meshes', but the scene lists no \"meshes\""), std::string::npos)
+        << errorOf(e);
+    auto bad = d;
+    bad["meshes"][0]["opacity"] = 0;
+    EXPECT_NE(errorOf(bad).find("/meshes/0/opacity: expected a number in (0, 1]"), std::string::npos) << errorOf(bad);
+    bad = d;
+    bad["meshes"][0]["level"] = "footprint";
+    EXPECT_NE(errorOf(bad).find("/meshes/0/level: footprint"), std::string::npos) << errorOf(bad);
+    bad = d;
+    bad["meshes"][0]["colour"] = {1, 1, 1};
+    EXPECT_NE(errorOf(bad).find("/meshes/0/colour: unknown key"), std::string::npos) << errorOf(bad);
 }
 
 TEST(Scene, ShippedScenesParse)

@@ -402,4 +402,34 @@ expect_error raw-exists "ml.raw: already exists (pass --force to replace it)" co
 expect_error raw-store-options "--brick-size, --codec: apply to brick stores only" convert --generate ramp:4 -o "$T/r.raw" --brick-size 8 --codec zip
 if [ ! -e "$T/r.raw" ]; then ok raw-refused-leaves-nothing; else bad raw-refused-leaves-nothing; fi
 
+# brickcast mesh: a mesh folder and a glTF file from a store, the JSON summary, a scene that
+# shows the mesh with the volume (CPU reference: no GL needed), and refusals.
+"$BIN" convert --generate sdf:24 -o "$T/sdf.bcs" --brick-size 8 --no-progress > /dev/null
+if "$BIN" mesh "$T/sdf.bcs" --iso 0 -o "$T/sdf.mesh" --glb "$T/sdf.glb" --level 1 --json > "$T/mesh.json" &&
+   /usr/bin/python3 - "$T" <<'PY' &&
+import json, os, sys
+t = sys.argv[1]
+d = json.load(open(t + "/mesh.json"))
+assert d["triangles"] > 0 and d["bytes"] == os.path.getsize(t + "/sdf.mesh/1"), d
+assert len(d["levels"]) == 3 and d["ratio"] > 1 and d["peak_rss_bytes"] > 0, d
+assert d["glb"]["triangles"] == d["levels"][1]["triangles"] and d["glb"]["bytes"] == os.path.getsize(t + "/sdf.glb"), d
+info = json.load(open(t + "/sdf.mesh/info"))
+assert info["@type"] == "neuroglancer_multilod_draco" and info["vertex_quantization_bits"] == 16, info
+assert open(t + "/sdf.glb", "rb").read(4) == b"glTF"
+json.dump({"volume": {"store": "sdf.bcs"},
+           "transfer_function": {"points": [{"value": -0.1, "emission": [1, 2, 4], "absorption": 4}, {"value": 0}]},
+           "image": {"width": 24, "height": 20},
+           "meshes": [{"source": "sdf.mesh", "color": [0.9, 0.6, 0.3], "opacity": 0.6}]},
+          open(t + "/withmesh.json", "w"))
+PY
+   "$BIN" render "$T/withmesh.json" --cpu -o "$T/withmesh.exr" --json | grep -q '"meshes"' &&
+   ls "$T" | grep -qv '\.tmp-'; then
+    ok mesh-folder-glb-and-scene; else bad "mesh-folder-glb-and-scene: $(cat "$T/mesh.json" 2>&1 | head -5)"; fi
+expect_error mesh-exists "sdf.mesh: already exists (pass --force to replace it)" mesh "$T/sdf.bcs" --iso 0 -o "$T/sdf.mesh"
+expect_error mesh-bits "--quantization-bits: must be 10 or 16" mesh "$T/sdf.bcs" --iso 0 -o "$T/m2" --quantization-bits 12
+expect_error mesh-level "--level: must be a level of the store, 0 to 2, not 5" mesh "$T/sdf.bcs" --iso 0 -o "$T/m2" --glb "$T/x.glb" --level 5
+expect_error mesh-no-store "no such brick store" mesh "$T/nothing.bcs" --iso 0 -o "$T/m2"
+expect_error mesh-not-a-folder "notes: exists and is not a mesh folder" mesh "$T/sdf.bcs" --iso 0 -o "$T/notes" --force
+if [ ! -e "$T/m2" ] && [ ! -e "$T/x.glb" ]; then ok mesh-refused-leaves-nothing; else bad mesh-refused-leaves-nothing; fi
+
 finish

@@ -1,0 +1,221 @@
+// SPDX-License-Identifier: MIT
+#include "render/mesh_set.h"
+
+#include "render/render_volume.h"
+
+#include "mesh/mesh_folder.h"
+#include "core/error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+namespace brickcast {
+
+namespace {
+
+/// World position of level-0 voxel coordinate @p x (voxel centres at integers): voxel centres sit
+/// at texture coordinates (i + 0.5) / n of the box (render/render_volume.h).
+glm::vec3 worldOf(const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& box)
+{
+    return glm::vec3(-0.5 * box + (x + 0.5) / n * box);
+}
+
+/// Adds decoded triangles whose positions map to world space by @p toWorld.
+template <typename ToWorld>
+void addTriangles(MeshSurface& s, const mesh::DracoMesh& m, const ToWorld& toWorld)
+{
+    const auto base = std::uint32_t(s.positions.size());
+    for (std::size_t p = 0; p < m.pointCount(); ++p)
+        s.positions.push_back(toWorld(glm::dvec3(m.positions[3 * p], m.positions[3 * p + 1], m.positions[3 * p + 2])));
+    for (std::uint32_t t : m.triangles) s.triangles.push_back(base + t);
+}
+
+void addFaceNormals(MeshSurface& s)
+{
+    s.faceNormals.resize(s.triangleCount());
+    for (std::size_t t = 0; t < s.triangleCount(); ++t) {
+        const glm::vec3 a = s.positions[s.triangles[3 * t]], b = s.positions[s.triangles[3 * t + 1]],
+                        c = s.positions[s.triangles[3 * t + 2]];
+        const glm::vec3 n = glm::cross(b - a, c - a);
+        const float len = glm::length(n);
+        s.faceNormals[t] = len > 0 ? n / len : glm::vec3(0);
+    }
+}
+
+MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
+{
+    MeshSurface s;
+    s.name = spec.source;
+    s.color = glm::vec3(spec.color[0], spec.color[1], spec.color[2]);
+    s.opacity = float(spec.opacity);
+    s.visible = spec.visible;
+    const glm::dvec3 n(double(where.dims.x), double(where.dims.y), double(where.dims.z));
+    const glm::dvec3 box = volumeExtent(where.dims, where.spacing);
+    std::error_code ec;
+    if (std::filesystem::is_directory(spec.source, ec)) {
+        const mesh::MeshFolder f = mesh::MeshFolder::open(spec.source);
+        const auto& dims = f.details().at("dims");
+        if (dims.at(0) != where.dims.x || dims.at(1) != where.dims.y || dims.at(2) != where.dims.z)
+            throw ValueError(spec.source + ": its meshes were made from a volume of " + dims.dump() +
+                             " voxels, the scene's volume has " + dimsText(where.dims));
+        const auto& lods = f.manifest().lods;
+        if (spec.level < 0 || std::size_t(spec.level) >= lods.size())
+            throw ValueError(spec.source + ": has levels 0 to " + std::to_string(lods.size() - 1) +
+                             ", not " + std::to_string(spec.level));
+        const std::size_t lod = std::size_t(spec.level);
+        for (std::size_t i = 0; i < lods[lod].positions.size(); ++i)
+            addTriangles(s, f.fragment(lod, i), [&](const glm::dvec3& x) { return worldOf(x, n, box); });
+    } else {
+        if (spec.level != 0)
+            throw ValueError(spec.source + ": a mesh file has one level (0), not " + std::to_string(spec.level));
+        const mesh::DracoMesh m = mesh::readMeshFile(spec.source);
+        const Orientation& o = where.orientation;
+        addTriangles(s, m, [&](const glm::dvec3& p) {
+            // voxel = diag(1 / spacing) * axes^T * (p - origin); the axes are orthonormal.
+            glm::dvec3 x;
+            for (int c = 0; c < 3; ++c) {
+                double v = 0;
+                for (int r = 0; r < 3; ++r) v += o.axes[std::size_t(r * 3 + c)] * (p[r] - o.origin[std::size_t(r)]);
+                x[c] = v / where.spacing[std::size_t(c)];
+            }
+            return worldOf(x, n, box);
+        });
+    }
+    addFaceNormals(s);
+    return s;
+}
+
+}  // namespace
+
+MeshSet MeshSet::load(const std::vector<MeshSpec>& specs, const MeshPlacement& where)
+{
+    MeshSet set;
+    for (const MeshSpec& spec : specs) set.surfaces.push_back(loadOne(spec, where));
+    return set;
+}
+
+bool MeshSet::empty() const
+{
+    return std::none_of(surfaces.begin(), surfaces.end(),
+                        [](const MeshSurface& s) { return s.visible && !s.triangles.empty(); });
+}
+
+std::size_t MeshSet::triangleCount() const
+{
+    std::size_t n = 0;
+    for (const MeshSurface& s : surfaces) n += s.triangleCount();
+    return n;
+}
+
+void MeshSet::prepare() const
+{
+    if (mPrepared) return;
+    mTris.clear();
+    mNodes.clear();
+    for (std::size_t si = 0; si < surfaces.size(); ++si) {
+        const MeshSurface& s = surfaces[si];
+        if (!s.visible) continue;
+        for (std::size_t t = 0; t < s.triangleCount(); ++t)
+            mTris.push_back({glm::dvec3(s.positions[s.triangles[3 * t]]), glm::dvec3(s.positions[s.triangles[3 * t + 1]]),
+                             glm::dvec3(s.positions[s.triangles[3 * t + 2]]), std::uint32_t(si), std::uint32_t(t)});
+    }
+    if (!mTris.empty()) build(0, std::uint32_t(mTris.size()));
+    mPrepared = true;
+}
+
+/// A bounding-volume hierarchy, split at the median of the longest axis of the centroids.
+std::uint32_t MeshSet::build(std::uint32_t first, std::uint32_t count) const
+{
+    const auto index = std::uint32_t(mNodes.size());
+    mNodes.emplace_back();
+    glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
+    glm::dvec3 clo = lo, chi = hi;
+    for (std::uint32_t i = first; i < first + count; ++i) {
+        const Tri& t = mTris[i];
+        lo = glm::min(lo, glm::min(t.a, glm::min(t.b, t.c)));
+        hi = glm::max(hi, glm::max(t.a, glm::max(t.b, t.c)));
+        const glm::dvec3 c = (t.a + t.b + t.c) / 3.0;
+        clo = glm::min(clo, c);
+        chi = glm::max(chi, c);
+    }
+    mNodes[index].lo = lo;
+    mNodes[index].hi = hi;
+    if (count <= 4) {
+        mNodes[index].first = first;
+        mNodes[index].count = count;
+        return index;
+    }
+    const glm::dvec3 ext = chi - clo;
+    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
+    const std::uint32_t half = count / 2;
+    std::nth_element(mTris.begin() + first, mTris.begin() + first + half, mTris.begin() + first + count,
+                     [axis](const Tri& a, const Tri& b) {
+                         return a.a[axis] + a.b[axis] + a.c[axis] < b.a[axis] + b.b[axis] + b.c[axis];
+                     });
+    const std::uint32_t left = build(first, half);
+    const std::uint32_t right = build(first + half, count - half);
+    mNodes[index].left = left;
+    mNodes[index].right = right;
+    return index;
+}
+
+std::optional<MeshHit> MeshSet::intersect(const Ray& ray, double tMin) const
+{
+    prepare();
+    if (mNodes.empty()) return std::nullopt;
+    const glm::dvec3 inv = 1.0 / ray.dir;
+    double best = std::numeric_limits<double>::infinity();
+    const Tri* hit = nullptr;
+    std::uint32_t stack[64];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const Node& node = mNodes[stack[--top]];
+        // Slab test; a zero direction component gives +-inf and still works unless the origin
+        // lies on the slab's plane (0 * inf), where the box is taken as met.
+        double t0 = tMin, t1 = best;
+        for (int a = 0; a < 3; ++a) {
+            double ta = (node.lo[a] - ray.origin[a]) * inv[a], tb = (node.hi[a] - ray.origin[a]) * inv[a];
+            if (std::isnan(ta) || std::isnan(tb)) continue;
+            if (ta > tb) std::swap(ta, tb);
+            t0 = std::max(t0, ta);
+            t1 = std::min(t1, tb);
+        }
+        if (t0 > t1) continue;
+        if (node.count == 0) {
+            stack[top++] = node.left;
+            stack[top++] = node.right;
+            continue;
+        }
+        for (std::uint32_t i = node.first; i < node.first + node.count; ++i) {
+            // Moller-Trumbore.
+            const Tri& tri = mTris[i];
+            const glm::dvec3 e1 = tri.b - tri.a, e2 = tri.c - tri.a;
+            const glm::dvec3 p = glm::cross(ray.dir, e2);
+            const double det = glm::dot(e1, p);
+            if (det == 0) continue;
+            const double invDet = 1 / det;
+            const glm::dvec3 s = ray.origin - tri.a;
+            const double u = glm::dot(s, p) * invDet;
+            if (u < 0 || u > 1) continue;
+            const glm::dvec3 q = glm::cross(s, e1);
+            const double v = glm::dot(ray.dir, q) * invDet;
+            if (v < 0 || u + v > 1) continue;
+            const double t = glm::dot(e2, q) * invDet;
+            if (t > tMin && t < best) {
+                best = t;
+                hit = &tri;
+            }
+        }
+    }
+    if (!hit) return std::nullopt;
+    MeshHit h;
+    h.t = best;
+    h.surface = hit->surface;
+    h.normal = glm::dvec3(surfaces[hit->surface].faceNormals[hit->index]);
+    return h;
+}
+
+}  // namespace brickcast
