@@ -294,7 +294,7 @@ RayOutput CpuRaycaster::cast(const Ray& ray, double meshNear) const
     return Tracer(mVolume, mTf, mSettings, ray, mMeshes, meshNear).run();
 }
 
-void CpuRaycaster::setMeshes(const MeshSet* meshes)
+void CpuRaycaster::setMeshes(MeshSet* meshes)
 {
     mMeshes = meshes;
     if (mMeshes) mMeshes->prepare();
@@ -313,6 +313,10 @@ std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame,
                                                 unsigned threads) const
 {
     std::vector<RayOutput> out(points.size());
+    if (mMeshes) {
+        mMeshes->select(frame);
+        mMeshes->prepare();  // before the threads share it
+    }
     if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
     threads = std::min<unsigned>(threads, unsigned(std::max<std::size_t>(1, points.size())));
     std::vector<std::thread> pool;

@@ -33,8 +33,8 @@ public:
     /// @param meshNear mesh surfaces count from this t on (meshNear() of the ray's frame).
     RayOutput cast(const Ray& ray, double meshNear = 0) const;
     /// Meshes with the volume, used under the meshes effect (@p meshes must outlive the ray
-    /// caster; nullptr: none).
-    void setMeshes(const MeshSet* meshes);
+    /// caster; nullptr: none). castPoints() chooses footprint fragments for its frame in it.
+    void setMeshes(MeshSet* meshes);
     /// Where the GLSL path's rasteriser starts to see surfaces along @p ray of @p frame.
     static double meshNear(const CameraFrame& frame, const Ray& ray);
 
@@ -48,7 +48,7 @@ private:
     const RenderVolume& mVolume;  ///< must outlive the ray caster
     TransferFunction mTf;
     RenderSettings mSettings;
-    const MeshSet* mMeshes = nullptr;
+    MeshSet* mMeshes = nullptr;
 };
 
 }  // namespace brickcast

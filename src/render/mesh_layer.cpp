@@ -31,33 +31,42 @@ bool sameFrame(const CameraFrame& a, const CameraFrame& b)
 MeshLayer::MeshLayer(const MeshSet& meshes) : mMeshes(meshes)
 {
     mProgram = gl::Program::graphics("mesh_raster.vert", "mesh_raster.frag", rasterDefines());
+    glCreateVertexArrays(1, &mVao);
+    glCreateFramebuffers(1, &mFbo);
+    upload();
+}
+
+void MeshLayer::upload()
+{
     std::vector<glm::vec3> positions;
     std::vector<std::uint32_t> indices;
     std::vector<glm::vec4> normals;
-    for (const MeshSurface& s : mMeshes.surfaces) {
+    std::vector<Surface> surfaces;
+    for (std::size_t k = 0; k < mMeshes.surfaces.size(); ++k) {
+        const MeshSurface& s = mMeshes.surfaces[k];
         Surface g;
         g.firstIndex = indices.size();
         g.indexCount = s.triangles.size();
         g.firstFace = normals.size();
         g.color = glm::vec4(s.color, s.opacity);
-        g.visible = s.visible;
+        g.visible = k < mSurfaces.size() ? mSurfaces[k].visible : s.visible;
         const auto base = std::uint32_t(positions.size());
         positions.insert(positions.end(), s.positions.begin(), s.positions.end());
         for (std::uint32_t t : s.triangles) indices.push_back(base + t);
         for (const glm::vec3& n : s.faceNormals) normals.emplace_back(n, 0.0f);
-        mSurfaces.push_back(g);
+        surfaces.push_back(g);
     }
+    mSurfaces = std::move(surfaces);
     mVertices = gl::Buffer::create(positions.size() * sizeof(glm::vec3), positions.data());
     mIndices = gl::Buffer::create(indices.size() * sizeof(std::uint32_t), indices.data());
     mFaceNormals = gl::Buffer::create(normals.size() * sizeof(glm::vec4), normals.data());
-    glCreateVertexArrays(1, &mVao);
     glVertexArrayVertexBuffer(mVao, 0, mVertices.name(), 0, sizeof(glm::vec3));
     glVertexArrayElementBuffer(mVao, mIndices.name());
     glEnableVertexArrayAttrib(mVao, 0);
     glVertexArrayAttribFormat(mVao, 0, 3, GL_FLOAT, GL_FALSE, 0);
     glVertexArrayAttribBinding(mVao, 0, 0);
-    glCreateFramebuffers(1, &mFbo);
-    gl::checkErrors("mesh layer setup");
+    gl::checkErrors("mesh upload");
+    mDirty = true;
 }
 
 MeshLayer::~MeshLayer()
@@ -101,6 +110,8 @@ void MeshLayer::setVisible(std::size_t surface, bool visible)
 void MeshLayer::render(const gl::Buffer& params, const CameraFrame& frame)
 {
     if (!mDirty && sameFrame(frame, mLastFrame)) return;
+    // Footprint level of detail: another camera may want other fragments.
+    if (mMeshes.select(frame)) upload();
     if (frame.width != mWidth || frame.height != mHeight) resize(frame.width, frame.height);
     GLint previousFbo = 0, viewport[4];
     glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &previousFbo);

@@ -45,6 +45,7 @@ private:
         bool visible = true;
     };
     void resize(int width, int height);
+    void upload();  ///< mMeshes' triangles into the buffers (keeps each surface's visibility)
 
     MeshSet mMeshes;
     std::vector<Surface> mSurfaces;

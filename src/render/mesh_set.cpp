@@ -10,8 +10,25 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <map>
+#include <unordered_map>
 
 namespace brickcast {
+
+/// A mesh folder's fragments for footprint level of detail: what select() descends through and
+/// the fragments it has decoded so far (world space).
+struct FootprintFragments {
+    struct Fragment {
+        std::vector<glm::vec3> positions;
+        std::vector<std::uint32_t> triangles;
+    };
+    explicit FootprintFragments(mesh::MeshFolder f) : folder(std::move(f)) {}
+    mesh::MeshFolder folder;
+    glm::dvec3 n{1}, box{1};
+    double minVoxel = 1;  ///< world size of a level-0 voxel, its smallest side
+    std::vector<std::unordered_map<std::uint64_t, std::size_t>> index;  ///< per level: Z key -> fragment
+    std::map<std::pair<std::size_t, std::size_t>, Fragment> decoded;
+};
 
 namespace {
 
@@ -61,6 +78,19 @@ MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
             throw ValueError(spec.source + ": its meshes were made from a volume of " + dims.dump() +
                              " voxels, the scene's volume has " + dimsText(where.dims));
         const auto& lods = f.manifest().lods;
+        if (spec.footprint) {
+            auto fp = std::make_shared<FootprintFragments>(f);
+            fp->n = n;
+            fp->box = box;
+            const glm::dvec3 voxel = voxelExtent(where.dims, where.spacing);
+            fp->minVoxel = std::min({voxel.x, voxel.y, voxel.z});
+            for (const auto& l : lods) {
+                fp->index.emplace_back();
+                for (std::size_t i = 0; i < l.positions.size(); ++i) fp->index.back()[mesh::mortonKey(l.positions[i])] = i;
+            }
+            s.footprint = std::move(fp);
+            return s;  // select() fills it for a camera
+        }
         if (spec.level < 0 || std::size_t(spec.level) >= lods.size())
             throw ValueError(spec.source + ": has levels 0 to " + std::to_string(lods.size() - 1) +
                              ", not " + std::to_string(spec.level));
@@ -94,6 +124,85 @@ MeshSet MeshSet::load(const std::vector<MeshSpec>& specs, const MeshPlacement& w
     MeshSet set;
     for (const MeshSpec& spec : specs) set.surfaces.push_back(loadOne(spec, where));
     return set;
+}
+
+namespace {
+
+/// The fragments of @p fp a camera @p frame sees at their footprint level: from the coarsest
+/// level down, a fragment is taken where its level is no coarser than the footprint at its
+/// nearest point asks for, else its children (those that exist) are looked at.
+std::vector<std::pair<std::size_t, std::size_t>> chooseFragments(const FootprintFragments& fp,
+                                                                 const CameraFrame& frame)
+{
+    const mesh::Manifest& m = fp.folder.manifest();
+    const double pixel = 2 * frame.halfHeight / frame.height / fp.minVoxel;  // level-0 voxels
+    std::vector<std::pair<std::size_t, std::size_t>> out;
+    std::vector<std::pair<std::size_t, std::size_t>> todo;
+    const std::size_t top = m.lods.size() - 1;
+    for (std::size_t i = 0; i < m.lods[top].positions.size(); ++i) todo.emplace_back(top, i);
+    while (!todo.empty()) {
+        const auto [k, i] = todo.back();
+        todo.pop_back();
+        const auto& pos = m.lods[k].positions[i];
+        const double scale = std::ldexp(1.0, int(k)), side = double(m.chunkShape[0]) * scale;
+        glm::dvec3 lo, hi;
+        for (int a = 0; a < 3; ++a) {
+            const double x0 = double(pos[std::size_t(a)]) * side + double(m.vertexOffsets[k][std::size_t(a)]);
+            lo[a] = -0.5 * fp.box[a] + (x0 + 0.5) / fp.n[a] * fp.box[a];
+            hi[a] = -0.5 * fp.box[a] + (x0 + side + 0.5) / fp.n[a] * fp.box[a];
+        }
+        const double dist = glm::length(glm::clamp(frame.position, lo, hi) - frame.position);
+        const double footprint = frame.projection == Projection::Perspective ? dist * pixel : pixel;
+        const auto level = std::size_t(std::floor(std::log2(std::max(footprint, 1.0))));
+        if (k == 0 || k <= level) {
+            out.emplace_back(k, i);
+            continue;
+        }
+        for (std::uint32_t c = 0; c < 8; ++c) {
+            const std::array<std::uint32_t, 3> child = {2 * pos[0] + (c & 1u), 2 * pos[1] + ((c >> 1) & 1u),
+                                                        2 * pos[2] + ((c >> 2) & 1u)};
+            auto it = fp.index[k - 1].find(mesh::mortonKey(child));
+            if (it != fp.index[k - 1].end()) todo.emplace_back(k - 1, it->second);
+        }
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+}  // namespace
+
+bool MeshSet::select(const CameraFrame& frame)
+{
+    bool changed = false;
+    for (MeshSurface& s : surfaces) {
+        if (!s.footprint) continue;
+        FootprintFragments& fp = *s.footprint;
+        auto chosen = chooseFragments(fp, frame);
+        if (s.selected && chosen == s.fragments) continue;
+        s.positions.clear();
+        s.triangles.clear();
+        for (const auto& key : chosen) {
+            auto it = fp.decoded.find(key);
+            if (it == fp.decoded.end()) {
+                FootprintFragments::Fragment frag;
+                const mesh::DracoMesh d = fp.folder.fragment(key.first, key.second);
+                for (std::size_t p = 0; p < d.pointCount(); ++p)
+                    frag.positions.push_back(worldOf(glm::dvec3(d.positions[3 * p], d.positions[3 * p + 1],
+                                                                d.positions[3 * p + 2]), fp.n, fp.box));
+                frag.triangles = d.triangles;
+                it = fp.decoded.emplace(key, std::move(frag)).first;
+            }
+            const auto base = std::uint32_t(s.positions.size());
+            s.positions.insert(s.positions.end(), it->second.positions.begin(), it->second.positions.end());
+            for (std::uint32_t t : it->second.triangles) s.triangles.push_back(base + t);
+        }
+        addFaceNormals(s);
+        s.fragments = std::move(chosen);
+        s.selected = true;
+        changed = true;
+    }
+    if (changed) mPrepared = false;
+    return changed;
 }
 
 bool MeshSet::empty() const

@@ -15,8 +15,10 @@
 #include <glm/glm.hpp>
 
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace brickcast {
@@ -28,11 +30,14 @@ struct MeshSpec {
     double opacity = 1;  ///< in (0, 1]
     /// Mesh folders: the level read (0: full resolution). Other files have one level.
     int level = 0;
+    /// Mesh folders: each fragment's level chosen per camera as bricks choose theirs (the finest
+    /// whose voxel is not larger than a pixel's footprint at the fragment's nearest point).
+    bool footprint = false;
     bool visible = true;
     bool operator==(const MeshSpec& o) const
     {
         return source == o.source && color == o.color && opacity == o.opacity && level == o.level &&
-               visible == o.visible;
+               footprint == o.footprint && visible == o.visible;
     }
 };
 
@@ -43,6 +48,8 @@ struct MeshPlacement {
     Orientation orientation;             ///< the physical frame of .drc/.ply/.obj positions
 };
 
+struct FootprintFragments;  // mesh_set.cpp
+
 struct MeshSurface {
     std::string name;
     std::vector<glm::vec3> positions;       ///< world space
@@ -51,6 +58,11 @@ struct MeshSurface {
     glm::vec3 color{1};
     float opacity = 1;
     bool visible = true;
+    /// A mesh folder under footprint level of detail: positions, triangles and normals are those
+    /// of the fragments MeshSet::select() chose for the last camera.
+    std::shared_ptr<FootprintFragments> footprint;  ///< shared by copies: the folder and what was decoded
+    std::vector<std::pair<std::size_t, std::size_t>> fragments;  ///< footprint: the (level, fragment)s held
+    bool selected = false;  ///< footprint: select() has run
     std::size_t triangleCount() const { return triangles.size() / 3; }
 };
 
@@ -80,6 +92,9 @@ public:
     std::optional<MeshHit> intersect(const Ray& ray, double tMin) const;
     /// Builds the search structure now (call before intersecting from several threads).
     void prepare() const;
+    /// Chooses the fragments of footprint surfaces for @p frame (loading those not read before)
+    /// and rebuilds their triangles. True when any surface changed.
+    bool select(const CameraFrame& frame);
 
 private:
     struct Node {

@@ -118,10 +118,7 @@ MeshSpec parseMesh(const JsonObject& m, const std::string& baseDir)
     if (m.has("level")) {
         const nlohmann::json& level = m.raw("level");
         if (level.is_string()) {
-            const std::string name = m.choice("level", {"full", "footprint"});
-            if (name == "footprint")
-                m.fail("level", "footprint level of detail is not available for meshes; give \"full\" or "
-                                "a level number of the mesh folder");
+            spec.footprint = m.choice("level", {"full", "footprint"}) == "footprint";
             spec.level = 0;
         } else {
             spec.level = int(m.integer("level", 0, 31));
@@ -342,7 +339,7 @@ nlohmann::json Scene::toJson() const
             list.push_back({{"source", m.source},
                             {"color", m.color},
                             {"opacity", m.opacity},
-                            {"level", m.level},
+                            {"level", m.footprint ? nlohmann::json("footprint") : nlohmann::json(m.level)},
                             {"visible", m.visible}});
         j["meshes"] = list;
     }

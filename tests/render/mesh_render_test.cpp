@@ -23,6 +23,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 
 namespace brickcast {
 namespace {
@@ -186,7 +187,7 @@ TEST(MeshRender, GlslEqualsTheCpuReferenceWithSurfacesInAndBeforeTheVolume)
     std::vector<glm::vec2> fpts(pts.begin(), pts.end());
     for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
         for (float opacity : {1.0f, 0.45f}) {
-            const MeshSet meshes = scene(opacity, opacity);
+            MeshSet meshes = scene(opacity, opacity);
             RenderSettings s = settings(kind);
             s.effects.shading = opacity < 1;
             CpuRaycaster cpu(vol, hazeTf(), s);
@@ -342,6 +343,57 @@ TEST_F(MeshStoreTest, ALevelZeroMeshLiesWithinAVoxelOfTheVolumesIsoSurface)
         EXPECT_LT(a * b, 0) << "pixel (" << p.x << ", " << p.y << "): " << a << " and " << b;
     }
     EXPECT_GT(hits, 300u);
+}
+
+TEST_F(MeshStoreTest, FootprintLevelOfDetailPicksCoarserFragmentsFartherAwayAndGlslAgrees)
+{
+    const Volume v = ball(64, 27.3);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.progress = false;
+    convertToStore(*volumeSource(v), path("s"), opt);
+    mesh::MeshOptions mo;
+    mo.progress = false;
+    mesh::writeMeshes(*BrickStore::open(path("s")), path("m"), mo);
+    MeshSpec spec;
+    spec.source = path("m");
+    spec.footprint = true;
+    MeshPlacement where;
+    where.dims = v.dims();
+    MeshSet meshes = MeshSet::load({spec}, where);
+    auto levels = [&](const Camera& cam, int size) {
+        meshes.select(CameraFrame::make(cam, size, size));
+        std::set<std::size_t> l;
+        for (const auto& f : meshes.surfaces[0].fragments) l.insert(f.first);
+        return l;
+    };
+    // Up close at 256 pixels a level-0 voxel is about a pixel: level 0 near the camera. From far
+    // away at 16 pixels only coarse levels, the coarsest (one fragment) at the end.
+    Camera nearCam = frontCamera();
+    nearCam.position = {0.1, 0.1, 0.9};
+    const auto nearLevels = levels(nearCam, 256);
+    EXPECT_EQ(*nearLevels.begin(), 0u);
+    Camera farCam = frontCamera();
+    farCam.position = {30, 20, 60};
+    const auto farLevels = levels(farCam, 16);
+    EXPECT_EQ(farLevels, std::set<std::size_t>{3u});
+    EXPECT_GT(meshes.surfaces[0].triangleCount(), 0u);
+    // The GLSL path draws the same fragments as the CPU reference intersects.
+    BC_REQUIRE_GL();
+    RenderVolume vol(v);
+    const CameraFrame frame = CameraFrame::make(frontCamera(), 48, 48);
+    const auto pts = pixelCentresD(48, 48);
+    std::vector<glm::vec2> fpts(pts.begin(), pts.end());
+    RenderSettings s = settings(IntegratorKind::Fixed);
+    CpuRaycaster cpu(vol, hazeTf(), s);
+    cpu.setMeshes(&meshes);
+    const auto c = cpu.castPoints(frame, pts);
+    GpuRaycaster gpu(vol, hazeTf(), s);
+    gpu.setMeshes(meshes);
+    const auto g = gpu.castPoints(frame, fpts);
+    const Split d = split(g, c, 2e-3);
+    EXPECT_LE(d.off, edgeAllowance(meshes, frame));
+    EXPECT_LE(d.worstElsewhere, 2e-3);
 }
 
 TEST_F(MeshStoreTest, MeshFilesAreReadInTheVolumesPhysicalFrame)

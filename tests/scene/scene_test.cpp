@@ -185,9 +185,14 @@ TEST(Scene, MeshesAreTheMeshesEffectAndRoundTrip)
     auto bad = d;
     bad["meshes"][0]["opacity"] = 0;
     EXPECT_NE(errorOf(bad).find("/meshes/0/opacity: expected a number in (0, 1]"), std::string::npos) << errorOf(bad);
+    auto fp = d;
+    fp["meshes"][0]["level"] = "footprint";
+    const Scene f = Scene::parse(fp, "scene.json", "");
+    EXPECT_TRUE(f.meshes[0].footprint);
+    EXPECT_EQ(Scene::parse(f.toJson(), "scene.json", "").meshes, f.meshes);
     bad = d;
-    bad["meshes"][0]["level"] = "footprint";
-    EXPECT_NE(errorOf(bad).find("/meshes/0/level: footprint"), std::string::npos) << errorOf(bad);
+    bad["meshes"][0]["level"] = "coarse";
+    EXPECT_NE(errorOf(bad).find("/meshes/0/level:"), std::string::npos) << errorOf(bad);
     bad = d;
     bad["meshes"][0]["colour"] = {1, 1, 1};
     EXPECT_NE(errorOf(bad).find("/meshes/0/colour: unknown key"), std::string::npos) << errorOf(bad);
