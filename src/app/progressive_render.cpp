@@ -68,14 +68,22 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         else mVolume = std::make_unique<RenderVolume>(scene.volume.load());
         mVolumeKey = key;
     }
-    // The meshes are loaded again only when they or the volume change.
-    const std::string meshKey = scene.toJson().value("meshes", nlohmann::json()).dump() + key;
+    // The meshes are loaded again only when they or the volume change; showing or hiding one
+    // (the viewer's toggles) keeps them.
+    nlohmann::json meshJson = scene.toJson().value("meshes", nlohmann::json::array());
+    for (auto& m : meshJson) m.erase("visible");
+    const std::string meshKey = meshJson.dump() + key;
     const bool newMeshes = meshKey != mMeshKey;
     if (newMeshes) {
         mMeshes = MeshSet();
         mMeshKey.clear();
         if (!scene.meshes.empty()) mMeshes = MeshSet::load(scene.meshes, meshPlacement());
         mMeshKey = meshKey;
+    }
+    for (std::size_t i = 0; i < scene.meshes.size(); ++i) {
+        mMeshes.setVisible(i, scene.meshes[i].visible);
+        MeshLayer* layer = mGpu ? mGpu->meshLayer() : mBricked ? mBricked->meshLayer() : nullptr;
+        if (layer && !newMeshes) layer->setVisible(i, scene.meshes[i].visible);
     }
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
     // The GPU drivers are kept while only the camera or the transfer function changes (the

@@ -205,6 +205,13 @@ bool MeshSet::select(const CameraFrame& frame)
     return changed;
 }
 
+void MeshSet::setVisible(std::size_t index, bool visible)
+{
+    MeshSurface& s = surfaces.at(index);
+    if (s.visible != visible) mPrepared = false;
+    s.visible = visible;
+}
+
 bool MeshSet::empty() const
 {
     return std::none_of(surfaces.begin(), surfaces.end(),

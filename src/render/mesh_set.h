@@ -86,6 +86,8 @@ public:
     std::vector<MeshSurface> surfaces;
 
     bool empty() const;  ///< no visible triangle
+    /// Shows or hides surface @p index (rays ignore hidden ones).
+    void setVisible(std::size_t index, bool visible);
     std::size_t triangleCount() const;
     /// The nearest visible triangle @p ray meets with t > @p tMin (the camera's near plane),
     /// in double precision. Builds its search structure on first use (not thread-safe before).

@@ -159,4 +159,25 @@ if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "no OpenGL 4.5 core window con
 err=$(env -u DISPLAY "$BIN" view "$T/s.json" 2>&1); rc=$?
 if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "use 'brickcast render' for headless work"; then ok no-display; else bad "no-display: rc $rc, $err"; fi
 
+# Meshes: a scene with a mesh folder; hiding the mesh in the viewer gives what `render` gives for
+# the scene with it hidden, and a different image than with it shown.
+"$BIN" convert --generate sdf:24 -o "$T/sdf.bcs" --brick-size 8 --no-progress > /dev/null
+"$BIN" mesh "$T/sdf.bcs" --iso 0 -o "$T/sdf.mesh" --no-progress > /dev/null
+/usr/bin/python3 - "$T" <<'PY'
+import json, sys
+t = sys.argv[1]
+json.dump({"volume": {"store": "sdf.bcs"},
+           "transfer_function": {"points": [{"value": -0.1, "emission": [1, 2, 4], "absorption": 4}, {"value": 0}]},
+           "image": {"width": 48, "height": 40},
+           "meshes": [{"source": "sdf.mesh", "color": [0.9, 0.6, 0.3], "opacity": 0.7}]},
+          open(t + "/meshes.json", "w"))
+PY
+printf 'refine\nscreenshot %s/ms\nmesh 0 off\nrefine\nscreenshot %s/mh\nmesh 3 on\nquit\n' "$T" "$T" > "$T/mesh.txt"
+X view "$T/meshes.json" --script "$T/mesh.txt" --tol 0.001 --m 200 > "$T/mesh.out" 2>&1
+if grep -q "mesh: no mesh 3 (the scene has 1)" "$T/mesh.out"; then ok view-mesh-bad-index; else bad "view-mesh-bad-index: $(tail -2 "$T/mesh.out")"; fi
+for shot in ms mh; do like_render "view-mesh-$shot-equals-render" "$T/$shot" --sampler fem --m 200 --tol 0.001; done
+if /usr/bin/python3 -c "
+import json; assert json.load(open('$T/mh.json'))['meshes'][0]['visible'] is False" &&
+   ! "$BIN" compare "$T/ms.exr" "$T/mh.exr" --json | grep -q '"eta_rel": 0.0,'; then ok view-mesh-toggle; else bad view-mesh-toggle; fi
+
 finish

@@ -13,6 +13,8 @@
 #include <backends/imgui_impl_opengl3.h>
 #include <imgui.h>
 
+#include <filesystem>
+#include <string>
 #include <utility>
 
 namespace brickcast::tools {
@@ -104,6 +106,14 @@ void Hud::controls(ViewState& v)
         o.m = std::size_t(uiM);
         o.tolerance = uiTol;
         v.setSampler(o);
+    }
+    for (std::size_t i = 0; i < v.scene.meshes.size(); ++i) {
+        // One toggle per mesh, named by its file.
+        MeshSpec& m = v.scene.meshes[i];
+        bool shown = m.visible;
+        const std::string label = "mesh " + std::to_string(i) + ": " +
+                                  std::filesystem::path(m.source).filename().string();
+        if (ImGui::Checkbox(label.c_str(), &shown)) v.setMeshVisible(i, shown);
     }
     ImGui::RadioButton("image", &v.display, kDisplayImage);
     ImGui::SameLine();

@@ -83,7 +83,7 @@ public:
             line.fail("unknown command '" + line.cmd() +
                       "' (orbit, pan, zoom, reset, fit, steps, frames, refine, resize, budget, "
                       "screenshot, tf, tf-add, tf-remove, "
-                      "method, m, tol, display, quit)");
+                      "mesh, method, m, tol, display, quit)");
     }
 
 private:
@@ -222,6 +222,16 @@ bool ScriptPlayer::setOption(ScriptLine& line)
             line.fail(optionMessage("view", e));
         } catch (const std::exception& e) {
             line.fail(e.what());
+        }
+    } else if (line.is("mesh")) {
+        // mesh INDEX on|off: show or hide one of the scene's meshes
+        const std::size_t i = line.index();
+        std::string state;
+        if (!line.word(state) || (state != "on" && state != "off")) line.fail("mesh: expected INDEX on|off");
+        try {
+            mState.setMeshVisible(i, state == "on");
+        } catch (const ValueError& e) {
+            line.fail(std::string("mesh: ") + e.what());
         }
     } else if (line.is("display")) {
         std::string mode;

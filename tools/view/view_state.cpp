@@ -51,6 +51,15 @@ void ViewState::setSampler(const SamplerOptions& o)
     dirty = true;
 }
 
+void ViewState::setMeshVisible(std::size_t index, bool visible)
+{
+    if (index >= scene.meshes.size())
+        throw ValueError("no mesh " + std::to_string(index) + " (the scene has " +
+                         std::to_string(scene.meshes.size()) + ")");
+    scene.meshes[index].visible = visible;
+    dirty = true;
+}
+
 void ViewState::restart()
 {
     const bool had = render->started();

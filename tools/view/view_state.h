@@ -55,6 +55,8 @@ struct ViewState {
     void removeTfPoint(std::size_t i);
     /// Replaces the sampler's options (restarts).
     void setSampler(const SamplerOptions& o);
+    /// Shows or hides mesh @p index of the scene (restarts). @throw ValueError for no such mesh.
+    void setMeshVisible(std::size_t index, bool visible);
 
     /// Begins the render again from the initial grid; verbose, says what it abandoned.
     void restart();
