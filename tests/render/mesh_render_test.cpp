@@ -210,6 +210,45 @@ TEST(MeshRender, GlslEqualsTheCpuReferenceWithSurfacesInAndBeforeTheVolume)
 
 class MeshStoreTest : public testing::ScratchDirTest {};
 
+TEST(MeshRender, TheSamplerRefinesAlongASurfacesSilhouette)
+{
+    // An opaque sphere before an empty volume on a flat background (CPU reference): the only
+    // edge in the image is the sphere's outline, and the FEM sampler spends its rays there.
+    RenderVolume vol(ball(16, 5.3));
+    MeshSet meshes;
+    meshes.surfaces.push_back(sphereMesh({0, 0, 0}, 0.3f, 4, {0.9f, 0.5f, 0.2f}, 1.0f));
+    finish(meshes.surfaces[0]);
+    RenderSettings s = settings(IntegratorKind::Fixed);
+    CpuRaycaster cpu(vol, TransferFunction({{-100.0, {0, 0, 0}, 0}, {100.0, {0, 0, 0}, 0}}), s);
+    cpu.setMeshes(&meshes);
+    const int w = 96, h = 96;
+    const CameraFrame frame = CameraFrame::make(frontCamera(), w, h);
+    app::CpuPointEvaluator eval(cpu, frame);
+    AdaptiveSampler sampler(w, h, testing::samplerOptions(Estimator::Fem, 2e-3, 200, 16), eval);
+    testing::runToEnd(sampler);
+    // Silhouette pixels: their ray meets the sphere and a neighbour's does not, or the reverse.
+    std::vector<char> hit(std::size_t(w * h));
+    for (int j = 0; j < h; ++j)
+        for (int i = 0; i < w; ++i)
+            hit[std::size_t(j * w + i)] = meshes.intersect(frame.ray(i + 0.5, j + 0.5), 0).has_value();
+    std::vector<int> edge, flat;
+    for (int j = 1; j + 1 < h; ++j)
+        for (int i = 1; i + 1 < w; ++i) {
+            bool differs = false;
+            for (int dj = -1; dj <= 1; ++dj)
+                for (int di = -1; di <= 1; ++di)
+                    differs |= hit[std::size_t((j + dj) * w + i + di)] != hit[std::size_t(j * w + i)];
+            (differs ? edge : flat).push_back(sampler.leafSize()[std::size_t(j * w + i)]);
+        }
+    auto median = [](std::vector<int> v) {
+        std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+        return v[v.size() / 2];
+    };
+    ASSERT_GT(edge.size(), 50u);
+    EXPECT_LE(4 * median(edge), median(flat)) << "edge " << median(edge) << " elsewhere " << median(flat);
+    EXPECT_LT(sampler.last().rays, std::uint64_t(w * h) / 2);
+}
+
 TEST_F(MeshStoreTest, OutOfCoreWithTheFewestSlotsEqualsInCore)
 {
     BC_REQUIRE_GL();
