@@ -8,7 +8,9 @@
 
 layout(std140, binding = 0) uniform ParamsBlock { RaycastParams P; };
 layout(location = 0) in vec3 aPosition;
+layout(location = 1) in vec3 aNormal;
 out vec3 vWorld;
+out vec3 vNormal;
 
 void main()
 {
@@ -17,6 +19,7 @@ void main()
     float x = dot(rel, P.camRight.xyz) / P.camExtent.x;
     float y = dot(rel, P.camUp.xyz) / P.camExtent.y;
     vWorld = aPosition;
+    vNormal = aNormal;
     float n = BC_MESH_NEAR, f = BC_MESH_FAR;
     if (P.counts.x == 0) {
         // Perspective: x and y over z; depth from z in [n, f].

@@ -177,6 +177,7 @@ namespace {
 struct FullRender {
     std::vector<RayOutput> rays;
     nlohmann::json outOfCore = nullptr, preview = nullptr, glInfo = nullptr;
+    std::size_t meshTriangles = 0;  ///< GLSL: triangles the mesh pass drew
 };
 
 /// The preview pass of --preview: coarser resident levels stand in for missing bricks.
@@ -217,7 +218,11 @@ FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const Rend
                         opt.gpuBudgetMiB << 20, opt.hostBudgetMiB << 20, nullptr, scene.volume.gpuCodec,
                         scene.volume.gpuDecode, scene.volume.gpuDecodedShare);
     br.setTolerateMissing(opt.tolerateMissing);
-    if (scene.settings.effects.meshes) br.setMeshes(MeshSet::load(scene.meshes, meshPlacementOf(store)));
+    if (scene.settings.effects.meshes) {
+        const auto t0 = Clock::now();
+        br.setMeshes(MeshSet::load(scene.meshes, meshPlacementOf(store)));
+        seconds["load_meshes"] = secondsSince(t0);
+    }
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
     if (!opt.preview.empty()) out.preview = castPreview(br, frame, pts, scene, opt);
     nlohmann::json repeats = nlohmann::json::array();
@@ -233,6 +238,10 @@ FullRender castOutOfCore(const BrickStore& store, const Scene& scene, const Rend
         }
     }
     out.outOfCore = outOfCoreReport(br, store);
+    if (const MeshLayer* m = br.meshLayer()) {
+        seconds["mesh_pass"] = m->seconds();
+        out.meshTriangles = m->trianglesDrawn();
+    }
     if (opt.repeat > 1) out.outOfCore["repeats"] = repeats;
     if (opt.benchLoader > 0) out.outOfCore["loader_bench"] = benchLoadedBricks(br, store, opt.benchLoader);
     return out;
@@ -244,7 +253,11 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
     FullRender out;
     CameraFrame frame = CameraFrame::make(scene.camera, scene.width, scene.height);
     MeshSet meshes;
-    if (scene.settings.effects.meshes) meshes = MeshSet::load(scene.meshes, meshPlacementOf(dense));
+    if (scene.settings.effects.meshes) {
+        const auto t0 = Clock::now();
+        meshes = MeshSet::load(scene.meshes, meshPlacementOf(dense));
+        seconds["load_meshes"] = secondsSince(t0);
+    }
     if (backend == Backend::CpuReference) {
         // Pixel centres are exact in float at every image size a scene allows.
         const std::vector<glm::vec2> centres = pixelCentres(scene.width, scene.height);
@@ -265,6 +278,10 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
     auto t0 = Clock::now();
     out.rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
     seconds["raycast"] = secondsSince(t0);
+    if (const MeshLayer* m = gpu.meshLayer()) {
+        seconds["mesh_pass"] = m->seconds();
+        out.meshTriangles = m->trianglesDrawn();
+    }
     return out;
 }
 
@@ -361,6 +378,12 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
         {"gl", full.glInfo},
         {"outputs", opt.outputs},
     };
+    if (scene.settings.effects.meshes) {
+        std::size_t hits = 0;
+        for (const RayOutput& r : rays) hits += (r.flags & BC_FLAG_HIT_MESH) ? 1 : 0;
+        summary["meshes"] = {{"surfaces", scene.meshes.size()}, {"rays_meeting_a_surface", hits},
+                             {"triangles_drawn", full.meshTriangles}};
+    }
     return {std::move(img), summary};
 }
 

@@ -2,6 +2,7 @@
 #include "render/mesh_layer.h"
 
 #include "core/error.h"
+#include "core/stopwatch.h"
 #include "gl/gl.h"
 
 #include <string>
@@ -38,7 +39,7 @@ MeshLayer::MeshLayer(const MeshSet& meshes) : mMeshes(meshes)
 
 void MeshLayer::upload()
 {
-    std::vector<glm::vec3> positions;
+    std::vector<glm::vec3> positions, vertexNormals;
     std::vector<std::uint32_t> indices;
     std::vector<glm::vec4> normals;
     std::vector<Surface> surfaces;
@@ -52,12 +53,15 @@ void MeshLayer::upload()
         g.visible = k < mSurfaces.size() ? mSurfaces[k].visible : s.visible;
         const auto base = std::uint32_t(positions.size());
         positions.insert(positions.end(), s.positions.begin(), s.positions.end());
+        vertexNormals.insert(vertexNormals.end(), s.vertexNormals.begin(), s.vertexNormals.end());
+        vertexNormals.resize(positions.size());  // none computed: zero, the face normal is used
         for (std::uint32_t t : s.triangles) indices.push_back(base + t);
         for (const glm::vec3& n : s.faceNormals) normals.emplace_back(n, 0.0f);
         surfaces.push_back(g);
     }
     mSurfaces = std::move(surfaces);
     mVertices = gl::Buffer::create(positions.size() * sizeof(glm::vec3), positions.data());
+    mVertexNormals = gl::Buffer::create(vertexNormals.size() * sizeof(glm::vec3), vertexNormals.data());
     mIndices = gl::Buffer::create(indices.size() * sizeof(std::uint32_t), indices.data());
     mFaceNormals = gl::Buffer::create(normals.size() * sizeof(glm::vec4), normals.data());
     glVertexArrayVertexBuffer(mVao, 0, mVertices.name(), 0, sizeof(glm::vec3));
@@ -65,6 +69,10 @@ void MeshLayer::upload()
     glEnableVertexArrayAttrib(mVao, 0);
     glVertexArrayAttribFormat(mVao, 0, 3, GL_FLOAT, GL_FALSE, 0);
     glVertexArrayAttribBinding(mVao, 0, 0);
+    glVertexArrayVertexBuffer(mVao, 1, mVertexNormals.name(), 0, sizeof(glm::vec3));
+    glEnableVertexArrayAttrib(mVao, 1);
+    glVertexArrayAttribFormat(mVao, 1, 3, GL_FLOAT, GL_FALSE, 0);
+    glVertexArrayAttribBinding(mVao, 1, 1);
     gl::checkErrors("mesh upload");
     mDirty = true;
 }
@@ -110,6 +118,7 @@ void MeshLayer::setVisible(std::size_t surface, bool visible)
 void MeshLayer::render(const gl::Buffer& params, const CameraFrame& frame)
 {
     if (!mDirty && sameFrame(frame, mLastFrame)) return;
+    const auto t0 = Clock::now();
     // Footprint level of detail: another camera may want other fragments.
     if (mMeshes.select(frame)) upload();
     if (frame.width != mWidth || frame.height != mHeight) resize(frame.width, frame.height);
@@ -130,8 +139,10 @@ void MeshLayer::render(const gl::Buffer& params, const CameraFrame& frame)
     params.bindBase(GL_UNIFORM_BUFFER, 0);
     mFaceNormals.bindBase(GL_SHADER_STORAGE_BUFFER, 0);
     glBindVertexArray(mVao);
+    mTrianglesDrawn = 0;
     for (const Surface& s : mSurfaces) {
         if (!s.visible || s.indexCount == 0) continue;
+        mTrianglesDrawn += s.indexCount / 3;
         glUniform1ui(0, GLuint(s.firstFace));
         glUniform4f(1, s.color.r, s.color.g, s.color.b, s.color.a);
         glDrawElements(GL_TRIANGLES, GLsizei(s.indexCount), GL_UNSIGNED_INT,
@@ -142,6 +153,8 @@ void MeshLayer::render(const gl::Buffer& params, const CameraFrame& frame)
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, GLuint(previousFbo));
     glViewport(viewport[0], viewport[1], viewport[2], viewport[3]);
     gl::checkErrors("mesh pass");
+    glFinish();  // the pass's time is its own, not the ray caster's
+    mSeconds += secondsSince(t0);
     mLastFrame = frame;
     mDirty = false;
     ++mPasses;

@@ -37,6 +37,10 @@ public:
     const MeshSet& meshes() const { return mMeshes; }
     /// Passes run so far (tests: a frame that did not change draws nothing).
     std::size_t passes() const { return mPasses; }
+    /// Seconds the passes took, choosing footprint fragments and uploading them included.
+    double seconds() const { return mSeconds; }
+    /// Triangles the last pass drew.
+    std::size_t trianglesDrawn() const { return mTrianglesDrawn; }
 
 private:
     struct Surface {
@@ -50,13 +54,14 @@ private:
     MeshSet mMeshes;
     std::vector<Surface> mSurfaces;
     gl::Program mProgram;
-    gl::Buffer mVertices, mIndices, mFaceNormals;
+    gl::Buffer mVertices, mVertexNormals, mIndices, mFaceNormals;
     GLuint mVao = 0, mFbo = 0, mDepth = 0;
     GLuint mTextures[3] = {0, 0, 0};
     int mWidth = 0, mHeight = 0;
     bool mDirty = true;
     CameraFrame mLastFrame;
-    std::size_t mPasses = 0;
+    std::size_t mPasses = 0, mTrianglesDrawn = 0;
+    double mSeconds = 0;
 };
 
 }  // namespace brickcast

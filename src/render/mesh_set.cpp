@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -19,7 +20,7 @@ namespace brickcast {
 /// the fragments it has decoded so far (world space).
 struct FootprintFragments {
     struct Fragment {
-        std::vector<glm::vec3> positions;
+        std::vector<glm::vec3> positions, normals;  ///< normals: the folder's, or none
         std::vector<std::uint32_t> triangles;
     };
     explicit FootprintFragments(mesh::MeshFolder f) : folder(std::move(f)) {}
@@ -40,25 +41,21 @@ glm::vec3 worldOf(const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& bo
 }
 
 /// Adds decoded triangles whose positions map to world space by @p toWorld.
-template <typename ToWorld>
-void addTriangles(MeshSurface& s, const mesh::DracoMesh& m, const ToWorld& toWorld)
+/// Adds decoded triangles whose positions map to world space by @p toWorld, and whose normals
+/// (where the mesh has them) map by @p normalToWorld (the inverse transpose of its Jacobian).
+template <typename ToWorld, typename NormalToWorld>
+void addTriangles(MeshSurface& s, const mesh::DracoMesh& m, const ToWorld& toWorld, const NormalToWorld& normalToWorld)
 {
     const auto base = std::uint32_t(s.positions.size());
     for (std::size_t p = 0; p < m.pointCount(); ++p)
         s.positions.push_back(toWorld(glm::dvec3(m.positions[3 * p], m.positions[3 * p + 1], m.positions[3 * p + 2])));
+    if (!m.normals.empty() && s.vertexNormals.size() == base)
+        for (std::size_t p = 0; p < m.pointCount(); ++p) {
+            const glm::dvec3 n = normalToWorld(glm::dvec3(m.normals[3 * p], m.normals[3 * p + 1], m.normals[3 * p + 2]));
+            const double len = glm::length(n);
+            s.vertexNormals.push_back(len > 0 ? glm::vec3(n / len) : glm::vec3(0));
+        }
     for (std::uint32_t t : m.triangles) s.triangles.push_back(base + t);
-}
-
-void addFaceNormals(MeshSurface& s)
-{
-    s.faceNormals.resize(s.triangleCount());
-    for (std::size_t t = 0; t < s.triangleCount(); ++t) {
-        const glm::vec3 a = s.positions[s.triangles[3 * t]], b = s.positions[s.triangles[3 * t + 1]],
-                        c = s.positions[s.triangles[3 * t + 2]];
-        const glm::vec3 n = glm::cross(b - a, c - a);
-        const float len = glm::length(n);
-        s.faceNormals[t] = len > 0 ? n / len : glm::vec3(0);
-    }
 }
 
 MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
@@ -96,7 +93,8 @@ MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
                              ", not " + std::to_string(spec.level));
         const std::size_t lod = std::size_t(spec.level);
         for (std::size_t i = 0; i < lods[lod].positions.size(); ++i)
-            addTriangles(s, f.fragment(lod, i), [&](const glm::dvec3& x) { return worldOf(x, n, box); });
+            addTriangles(s, f.fragment(lod, i), [&](const glm::dvec3& x) { return worldOf(x, n, box); },
+                         [&](const glm::dvec3& v) { return v * n / box; });
     } else {
         if (spec.level != 0)
             throw ValueError(spec.source + ": a mesh file has one level (0), not " + std::to_string(spec.level));
@@ -111,9 +109,17 @@ MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
                 x[c] = v / where.spacing[std::size_t(c)];
             }
             return worldOf(x, n, box);
+        }, [&](const glm::dvec3& v) {
+            glm::dvec3 x;
+            for (int c = 0; c < 3; ++c) {
+                double w = 0;
+                for (int r = 0; r < 3; ++r) w += o.axes[std::size_t(r * 3 + c)] * v[r];
+                x[c] = w * where.spacing[std::size_t(c)];
+            }
+            return x * n / box;
         });
     }
-    addFaceNormals(s);
+    s.computeNormals();
     return s;
 }
 
@@ -171,6 +177,37 @@ std::vector<std::pair<std::size_t, std::size_t>> chooseFragments(const Footprint
 
 }  // namespace
 
+void MeshSurface::computeNormals()
+{
+    const bool given = vertexNormals.size() == positions.size() && !positions.empty();
+    faceNormals.assign(triangleCount(), glm::vec3(0));
+    std::unordered_map<std::uint64_t, glm::dvec3> sums;  // by position, so copies of a vertex agree
+    auto key = [&](std::uint32_t v) {
+        const glm::vec3 p = positions[v];
+        std::uint32_t bits[3];
+        std::memcpy(bits, &p, sizeof bits);
+        return (std::uint64_t(bits[0]) * 0x9E3779B97F4A7C15ull) ^ (std::uint64_t(bits[1]) * 0xC2B2AE3D27D4EB4Full) ^
+               (std::uint64_t(bits[2]) * 0x165667B19E3779F9ull);
+    };
+    std::vector<std::uint64_t> keys(positions.size());
+    for (std::uint32_t v = 0; v < positions.size(); ++v) keys[v] = key(v);
+    for (std::size_t t = 0; t < triangleCount(); ++t) {
+        const glm::dvec3 a(positions[triangles[3 * t]]), b(positions[triangles[3 * t + 1]]),
+            c(positions[triangles[3 * t + 2]]);
+        const glm::dvec3 n = glm::cross(b - a, c - a);  // twice the area, along the normal
+        const double len = glm::length(n);
+        if (len > 0) faceNormals[t] = glm::vec3(n / len);
+        for (int k = 0; k < 3; ++k) sums[keys[triangles[3 * t + std::size_t(k)]]] += n;
+    }
+    if (given) return;  // the file's own (a mesh folder's: the volume's gradient)
+    vertexNormals.resize(positions.size());
+    for (std::size_t v = 0; v < positions.size(); ++v) {
+        const glm::dvec3 n = sums[keys[v]];
+        const double len = glm::length(n);
+        vertexNormals[v] = len > 0 ? glm::vec3(n / len) : glm::vec3(0);
+    }
+}
+
 bool MeshSet::select(const CameraFrame& frame)
 {
     bool changed = false;
@@ -181,6 +218,8 @@ bool MeshSet::select(const CameraFrame& frame)
         if (s.selected && chosen == s.fragments) continue;
         s.positions.clear();
         s.triangles.clear();
+        s.vertexNormals.clear();
+        bool normals = true;
         for (const auto& key : chosen) {
             auto it = fp.decoded.find(key);
             if (it == fp.decoded.end()) {
@@ -190,13 +229,21 @@ bool MeshSet::select(const CameraFrame& frame)
                     frag.positions.push_back(worldOf(glm::dvec3(d.positions[3 * p], d.positions[3 * p + 1],
                                                                 d.positions[3 * p + 2]), fp.n, fp.box));
                 frag.triangles = d.triangles;
+                for (std::size_t p = 0; p < d.normals.size() / 3; ++p) {
+                    const glm::dvec3 nv = glm::dvec3(d.normals[3 * p], d.normals[3 * p + 1], d.normals[3 * p + 2]) * fp.n / fp.box;
+                    const double len = glm::length(nv);
+                    frag.normals.push_back(len > 0 ? glm::vec3(nv / len) : glm::vec3(0));
+                }
                 it = fp.decoded.emplace(key, std::move(frag)).first;
             }
             const auto base = std::uint32_t(s.positions.size());
             s.positions.insert(s.positions.end(), it->second.positions.begin(), it->second.positions.end());
             for (std::uint32_t t : it->second.triangles) s.triangles.push_back(base + t);
+            normals &= it->second.normals.size() == it->second.positions.size();
+            if (normals) s.vertexNormals.insert(s.vertexNormals.end(), it->second.normals.begin(), it->second.normals.end());
         }
-        addFaceNormals(s);
+        if (!normals) s.vertexNormals.clear();
+        s.computeNormals();
         s.fragments = std::move(chosen);
         s.selected = true;
         changed = true;
@@ -234,8 +281,11 @@ void MeshSet::prepare() const
         const MeshSurface& s = surfaces[si];
         if (!s.visible) continue;
         for (std::size_t t = 0; t < s.triangleCount(); ++t)
-            mTris.push_back({glm::dvec3(s.positions[s.triangles[3 * t]]), glm::dvec3(s.positions[s.triangles[3 * t + 1]]),
-                             glm::dvec3(s.positions[s.triangles[3 * t + 2]]), std::uint32_t(si), std::uint32_t(t)});
+        {
+            const std::uint32_t ia = s.triangles[3 * t], ib = s.triangles[3 * t + 1], ic = s.triangles[3 * t + 2];
+            mTris.push_back({glm::dvec3(s.positions[ia]), glm::dvec3(s.positions[ib]), glm::dvec3(s.positions[ic]),
+                             ia, ib, ic, std::uint32_t(si), std::uint32_t(t)});
+        }
     }
     if (!mTris.empty()) build(0, std::uint32_t(mTris.size()));
     mPrepared = true;
@@ -282,7 +332,7 @@ std::optional<MeshHit> MeshSet::intersect(const Ray& ray, double tMin) const
     prepare();
     if (mNodes.empty()) return std::nullopt;
     const glm::dvec3 inv = 1.0 / ray.dir;
-    double best = std::numeric_limits<double>::infinity();
+    double best = std::numeric_limits<double>::infinity(), bu = 0, bv = 0;
     const Tri* hit = nullptr;
     std::uint32_t stack[64];
     int top = 0;
@@ -322,6 +372,8 @@ std::optional<MeshHit> MeshSet::intersect(const Ray& ray, double tMin) const
             const double t = glm::dot(e2, q) * invDet;
             if (t > tMin && t < best) {
                 best = t;
+                bu = u;
+                bv = v;
                 hit = &tri;
             }
         }
@@ -330,7 +382,11 @@ std::optional<MeshHit> MeshSet::intersect(const Ray& ray, double tMin) const
     MeshHit h;
     h.t = best;
     h.surface = hit->surface;
-    h.normal = glm::dvec3(surfaces[hit->surface].faceNormals[hit->index]);
+    const MeshSurface& s = surfaces[hit->surface];
+    const glm::dvec3 n = (1 - bu - bv) * glm::dvec3(s.vertexNormals[hit->ia]) + bu * glm::dvec3(s.vertexNormals[hit->ib]) +
+                         bv * glm::dvec3(s.vertexNormals[hit->ic]);
+    const double len = glm::length(n);
+    h.normal = len > 0 ? n / len : glm::dvec3(s.faceNormals[hit->index]);
     return h;
 }
 

@@ -3,7 +3,8 @@
 // space, each with a colour and an opacity. The GLSL path rasterises them (render/mesh_layer.h);
 // the CPU reference intersects rays with them here. A ray's volume integration stops at the
 // nearest surface it meets; the surface is shaded (Blinn-Phong with the headlight, the scene's
-// shading coefficients, its face normal on both sides) and composited with its opacity, and
+// shading coefficients, its interpolated vertex normal on both sides) and composited with its
+// opacity, and
 // where that is below 1 the ray goes on through the volume behind it. Only the nearest surface
 // of all meshes counts along a ray.
 #pragma once
@@ -55,6 +56,12 @@ struct MeshSurface {
     std::vector<glm::vec3> positions;       ///< world space
     std::vector<std::uint32_t> triangles;   ///< 3 per triangle
     std::vector<glm::vec3> faceNormals;     ///< unit, one per triangle (zero for a degenerate one)
+    /// Unit, one per vertex: the file's own where it has them (`brickcast mesh --normals`: the
+    /// volume's gradient), else the area-weighted mean of the faces around its position
+    /// (vertices at one position share it, so pieces of a mesh folder meet without a crease).
+    /// Shading interpolates them across a triangle; zero where they cancel (the face normal is
+    /// used).
+    std::vector<glm::vec3> vertexNormals;
     glm::vec3 color{1};
     float opacity = 1;
     bool visible = true;
@@ -64,12 +71,14 @@ struct MeshSurface {
     std::vector<std::pair<std::size_t, std::size_t>> fragments;  ///< footprint: the (level, fragment)s held
     bool selected = false;  ///< footprint: select() has run
     std::size_t triangleCount() const { return triangles.size() / 3; }
+    /// Makes faceNormals, and vertexNormals unless there is one per vertex already.
+    void computeNormals();
 };
 
 /// What a ray meets first.
 struct MeshHit {
     double t = 0;             ///< along the ray
-    glm::dvec3 normal{0};     ///< the face's unit normal
+    glm::dvec3 normal{0};     ///< unit: the vertex normals interpolated at the hit (else the face's)
     std::size_t surface = 0;  ///< index in MeshSet::surfaces
 };
 
@@ -105,7 +114,8 @@ private:
         std::uint32_t left = 0, right = 0;   ///< inner nodes (count == 0)
     };
     struct Tri {
-        glm::dvec3 a, b, c;
+        glm::dvec3 a, b, c;  ///< positions; their vertex indices follow
+        std::uint32_t ia, ib, ic;
         std::uint32_t surface, index;
     };
     mutable std::vector<Node> mNodes;

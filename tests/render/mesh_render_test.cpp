@@ -88,15 +88,7 @@ MeshSurface square(float cx, float cy, float z, float side, glm::vec3 color, flo
     return s;
 }
 
-void finish(MeshSurface& s)
-{
-    s.faceNormals.clear();
-    for (std::size_t t = 0; t < s.triangleCount(); ++t) {
-        const glm::vec3 a = s.positions[s.triangles[3 * t]], b = s.positions[s.triangles[3 * t + 1]],
-                        c = s.positions[s.triangles[3 * t + 2]];
-        s.faceNormals.push_back(glm::normalize(glm::cross(b - a, c - a)));
-    }
-}
+void finish(MeshSurface& s) { s.computeNormals(); }
 
 MeshSet scene(float sphereOpacity, float squareOpacity)
 {
@@ -382,6 +374,16 @@ TEST_F(MeshStoreTest, ALevelZeroMeshLiesWithinAVoxelOfTheVolumesIsoSurface)
         EXPECT_LT(a * b, 0) << "pixel (" << p.x << ", " << p.y << "): " << a << " and " << b;
     }
     EXPECT_GT(hits, 300u);
+    // With the volume's gradient stored (--normals), those are the vertex normals: outwards.
+    mo.normals = true;
+    mo.force = true;
+    mesh::writeMeshes(*store, path("m"), mo);
+    const MeshSet withNormals = MeshSet::load({spec}, where);
+    const MeshSurface& m = withNormals.surfaces.at(0);
+    ASSERT_EQ(m.vertexNormals.size(), m.positions.size());
+    const glm::dvec3 centre = -0.5 * vol.extent() + (glm::dvec3(0.5 * 39 + 0.137, 0.5 * 39 + 0.137 - 0.21, 0.5 * 39 + 0.137) + 0.5) / 40.0 * vol.extent();
+    for (std::size_t v = 0; v < m.positions.size(); ++v)
+        ASSERT_GT(glm::dot(glm::normalize(glm::dvec3(m.positions[v]) - centre), glm::dvec3(m.vertexNormals[v])), 0.95) << v;
 }
 
 TEST_F(MeshStoreTest, FootprintLevelOfDetailPicksCoarserFragmentsFartherAwayAndGlslAgrees)
