@@ -111,11 +111,7 @@ GlbReport writeGlb(const std::string& path, const BrickMesh& mesh, const DracoOp
 
 GlbContents readGlb(const std::string& path)
 {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path + ": cannot open");
-    std::ostringstream s;
-    s << in.rdbuf();
-    const std::string bytes = s.str();
+    const std::string bytes = readBytes(path);
     if (bytes.size() < 28 || getU32(bytes, 0) != kMagic || getU32(bytes, 4) != 2)
         throw FormatError(path + ": not a glTF 2.0 binary (magic \"glTF\", version 2)");
     if (getU32(bytes, 8) != bytes.size())

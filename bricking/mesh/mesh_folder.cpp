@@ -2,6 +2,7 @@
 // Mesh folders: the manifest's binary layout and the reader.
 #include "mesh/mesh_folder.h"
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_reader.h"
 
@@ -44,16 +45,6 @@ private:
     const std::string& mWhat;
     std::size_t mPos = 0;
 };
-
-std::string readWhole(const std::string& path)
-{
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path + ": cannot open");
-    std::ostringstream s;
-    s << in.rdbuf();
-    if (in.bad()) throw IoError(path + ": cannot read");
-    return s.str();
-}
 
 }  // namespace
 
@@ -139,7 +130,7 @@ MeshFolder MeshFolder::open(const std::string& path)
     details.number("iso");
     details.integer("brick_size", 4, 256);
     const std::string manifestPath = path + "/1.index";
-    f.mManifest = Manifest::decode(readWhole(manifestPath), manifestPath);
+    f.mManifest = Manifest::decode(readBytes(manifestPath), manifestPath);
     std::uint64_t offset = 0;
     for (const Manifest::Lod& l : f.mManifest.lods) {
         f.mOffsets.emplace_back();

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 namespace brickcast {
 
@@ -124,6 +125,16 @@ void writeTextAtomically(const std::string& path, const std::string& text, const
     writeAtomically(path, [&](const std::string& tmp) {
         writeBytes(tmp, text, path + ": cannot write" + (what.empty() ? "" : " " + what));
     });
+}
+
+std::string readBytes(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IoError(path + ": cannot open file for reading");
+    std::ostringstream s;
+    s << in.rdbuf();
+    if (in.bad()) throw IoError(path + ": read failed");
+    return s.str();
 }
 
 std::string moveFolderIntoPlace(const std::string& tmp, const std::string& path, bool replace,

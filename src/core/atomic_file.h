@@ -33,6 +33,10 @@ std::string writeFailureReason(int err);
 void writeBytes(const std::string& file, const std::string& bytes, const std::string& failure,
                 const std::string& noReason = {});
 
+/// The whole of file @p path. @throw IoError "PATH: cannot open file for reading" or "PATH: read
+/// failed".
+std::string readBytes(const std::string& path);
+
 /// Writes @p text to @p path atomically. @throw IoError "PATH: cannot write[ WHAT]" when it cannot
 /// be written (@p what names the kind of file, e.g. "the scene file").
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what = {});

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "core/json_reader.h"
 
+#include "core/atomic_file.h"
+
 #include "core/error.h"
 
 #include <cmath>
@@ -199,12 +201,7 @@ nlohmann::json parseJson(const std::string& text, const std::string& file)
 
 nlohmann::json readJsonFile(const std::string& path)
 {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path + ": cannot open file for reading");
-    std::ostringstream s;
-    s << in.rdbuf();
-    if (in.bad()) throw IoError(path + ": read failed");
-    return parseJson(s.str(), path);
+    return parseJson(readBytes(path), path);
 }
 
 }  // namespace brickcast

@@ -67,6 +67,14 @@ struct EdgeCheck {
     }
 };
 
+/// Fragment @p i of level @p lod as stored: integer positions (empty where it has no bytes).
+DracoMesh storedFragment(const MeshFolder& f, std::size_t lod, std::size_t i)
+{
+    const std::string bytes = f.fragmentBytes(lod, i);
+    if (bytes.empty()) return {};
+    return mesh::decodeMesh(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), "fragment");
+}
+
 class MeshTest : public testing::ScratchDirTest {
 protected:
     std::unique_ptr<BrickStore> store(const Volume& v, int brickSize = 8)
@@ -83,6 +91,17 @@ protected:
         opt.progress = false;
         return mesh::writeMeshes(s, path(name), opt);
     }
+    /// The surface 0 of a ball of 45^3 in bricks of 8 (6^3 bricks at level 0, the last ones
+    /// partial, down to one brick) as the folder "m"; its store in @p s.
+    MeshFolder ballFolder(std::unique_ptr<BrickStore>& s, mesh::MeshReport* report = nullptr)
+    {
+        s = store(ball(45, 15.3, {22.37, 21.61, 22.13}));
+        mesh::MeshOptions opt;
+        opt.iso = 0;
+        const mesh::MeshReport rep = meshes(*s, opt);
+        if (report) *report = rep;
+        return MeshFolder::open(path("m"));
+    }
 };
 
 TEST_F(MeshTest, DracoRoundTripKeepsEveryTriangleAndPutsPositionsWithinHalfAStep)
@@ -92,6 +111,7 @@ TEST_F(MeshTest, DracoRoundTripKeepsEveryTriangleAndPutsPositionsWithinHalfAStep
     opt.iso = 0;
     for (int bits : {10, 16}) {
         opt.quantizationBits = bits;
+        opt.normals = bits == 16;  // normals as a second attribute must not split positions
         const std::string name = "m" + std::to_string(bits);
         meshes(*s, opt, name);
         const MeshFolder f = MeshFolder::open(path(name));
@@ -126,9 +146,7 @@ TEST_F(MeshTest, DracoRoundTripKeepsEveryTriangleAndPutsPositionsWithinHalfAStep
                 }
                 // The same triangles, turned the same way, at the integer positions neuroglancer's
                 // rule gives the exact vertices: the box's origin + x / (2^bits - 1) * its extent.
-                const std::string bytes = f.fragmentBytes(lod, i);
-                const DracoMesh q = mesh::decodeMesh(reinterpret_cast<const std::uint8_t*>(bytes.data()),
-                                                     bytes.size(), "fragment");
+                const DracoMesh q = storedFragment(f, lod, i);
                 const double qmax = std::ldexp(1.0, bits) - 1;
                 using Point = std::array<long long, 3>;
                 // The smallest of the three rotations: Draco may start a triangle at any corner,
@@ -176,10 +194,7 @@ EdgeCheck levelMesh(const MeshFolder& f, std::size_t lod)
     const double qmax = std::ldexp(1.0, f.quantizationBits()) - 1;
     const auto& l = f.manifest().lods[lod];
     for (std::size_t i = 0; i < l.positions.size(); ++i) {
-        const std::string bytes = f.fragmentBytes(lod, i);
-        if (bytes.empty()) continue;
-        const DracoMesh q = mesh::decodeMesh(reinterpret_cast<const std::uint8_t*>(bytes.data()),
-                                             bytes.size(), "fragment");
+        const DracoMesh q = storedFragment(f, lod, i);
         std::vector<std::size_t> id(q.pointCount());
         for (std::size_t p = 0; p < q.pointCount(); ++p) {
             const double* x = &q.positions[3 * p];
@@ -200,12 +215,8 @@ EdgeCheck levelMesh(const MeshFolder& f, std::size_t lod)
 
 TEST_F(MeshTest, AClosedSurfaceStaysClosedAcrossBricksAtEveryLevel)
 {
-    // 45^3 in bricks of 8: 6^3 bricks at level 0 (the last ones partial), down to one brick.
-    const auto s = store(ball(45, 15.3, {22.37, 21.61, 22.13}));
-    mesh::MeshOptions opt;
-    opt.iso = 0;
-    meshes(*s, opt);
-    const MeshFolder f = MeshFolder::open(path("m"));
+    std::unique_ptr<BrickStore> s;
+    const MeshFolder f = ballFolder(s);
     ASSERT_EQ(f.manifest().lods.size(), s->info().levels.size());
     ASSERT_GE(f.manifest().lods.size(), 3u);
     for (std::size_t lod = 0; lod < f.manifest().lods.size(); ++lod) {
@@ -220,21 +231,15 @@ TEST_F(MeshTest, AClosedSurfaceStaysClosedAcrossBricksAtEveryLevel)
 
 TEST_F(MeshTest, CoarseFragmentsSplitOnTheirOctantsAsNeuroglancerNeeds)
 {
-    const auto s = store(ball(45, 15.3, {22.37, 21.61, 22.13}));
-    mesh::MeshOptions opt;
-    opt.iso = 0;
-    meshes(*s, opt);
-    const MeshFolder f = MeshFolder::open(path("m"));
+    std::unique_ptr<BrickStore> s;
+    const MeshFolder f = ballFolder(s);
     // neuroglancer's rule: a coordinate below the partition point is in the low half, above it
     // in the high half, on it in both; every triangle must fit one octant.
     const std::uint32_t split = ((1u << f.quantizationBits()) - 1) / 2 + 1;
     std::size_t triangles = 0;
     for (std::size_t lod = 1; lod < f.manifest().lods.size(); ++lod)
         for (std::size_t i = 0; i < f.manifest().lods[lod].positions.size(); ++i) {
-            const std::string bytes = f.fragmentBytes(lod, i);
-            if (bytes.empty()) continue;
-            const DracoMesh q = mesh::decodeMesh(reinterpret_cast<const std::uint8_t*>(bytes.data()),
-                                                 bytes.size(), "fragment");
+            const DracoMesh q = storedFragment(f, lod, i);
             for (std::size_t t = 0; t < q.triangleCount(); ++t) {
                 unsigned mask = 0xFF;
                 for (int k = 0; k < 3; ++k) {
@@ -255,11 +260,9 @@ TEST_F(MeshTest, CoarseFragmentsSplitOnTheirOctantsAsNeuroglancerNeeds)
 
 TEST_F(MeshTest, TheManifestListsFragmentsInZOrderWithEveryParent)
 {
-    const auto s = store(ball(45, 15.3, {22.37, 21.61, 22.13}));
-    mesh::MeshOptions opt;
-    opt.iso = 0;
-    const mesh::MeshReport rep = meshes(*s, opt);
-    const MeshFolder f = MeshFolder::open(path("m"));  // checks Z order and the data file's size
+    std::unique_ptr<BrickStore> s;
+    mesh::MeshReport rep;
+    const MeshFolder f = ballFolder(s, &rep);  // open() checks Z order and the data file's size
     const auto& lods = f.manifest().lods;
     EXPECT_EQ(lods.back().positions.size(), 1u);  // one root
     for (std::size_t lod = 0; lod + 1 < lods.size(); ++lod)

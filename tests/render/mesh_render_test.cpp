@@ -200,7 +200,27 @@ TEST(MeshRender, GlslEqualsTheCpuReferenceWithSurfacesInAndBeforeTheVolume)
         }
 }
 
-class MeshStoreTest : public testing::ScratchDirTest {};
+class MeshStoreTest : public testing::ScratchDirTest {
+protected:
+    /// @p v as the store "s", in bricks of @p brickSize.
+    std::unique_ptr<BrickStore> storeOf(const Volume& v, int brickSize)
+    {
+        ConvertOptions opt;
+        opt.brickSize = brickSize;
+        opt.progress = false;
+        convertToStore(*volumeSource(v), path("s"), opt);
+        return BrickStore::open(path("s"));
+    }
+    /// @p store's iso-surface 0 as the mesh folder "m" (replaced).
+    void meshFolder(const BrickStore& store, bool normals = false)
+    {
+        mesh::MeshOptions mo;
+        mo.progress = false;
+        mo.normals = normals;
+        mo.force = true;
+        mesh::writeMeshes(store, path("m"), mo);
+    }
+};
 
 TEST(MeshRender, TheSamplerRefinesAlongASurfacesSilhouette)
 {
@@ -245,11 +265,7 @@ TEST_F(MeshStoreTest, OutOfCoreWithTheFewestSlotsEqualsInCore)
 {
     BC_REQUIRE_GL();
     const Volume v = ball(40, 14.3);
-    ConvertOptions opt;
-    opt.brickSize = 8;
-    opt.progress = false;
-    convertToStore(*volumeSource(v), path("s"), opt);
-    const auto store = BrickStore::open(path("s"));
+    const auto store = storeOf(v, 8);
     RenderVolume vol(v);
     const CameraFrame frame = CameraFrame::make(frontCamera(), 48, 48);
     const auto pts = pixelCentresD(48, 48);
@@ -268,61 +284,60 @@ TEST_F(MeshStoreTest, OutOfCoreWithTheFewestSlotsEqualsInCore)
     EXPECT_LE(testing::maxColorDiff(in, out), 1e-5);
 }
 
+/// A square covering the image in front of the ball's volume, of opacity @p alpha, rendered by
+/// the GLSL path at 32^2; what its pixels should be: the square's shading along each ray.
+struct FrontSquare {
+    explicit FrontSquare(float alpha) : vol(ball(32, 11.3)), frame(CameraFrame::make(frontCamera(), 32, 32))
+    {
+        m.surfaces.push_back(square(0, 0, 0.8f, 3.0f, {0.3f, 0.6f, 0.9f}, alpha));
+        finish(m.surfaces[0]);
+        pts = pixelCentresD(32, 32);
+        fpts.assign(pts.begin(), pts.end());
+        GpuRaycaster gpu(vol, hazeTf(), s);
+        gpu.setMeshes(m);
+        rays = gpu.castPoints(frame, fpts);
+    }
+    double surface(std::size_t i, int channel) const
+    {
+        const double c = std::abs(frame.ray(pts[i].x, pts[i].y).dir.z);
+        const ShadingSettings& sh = s.shading;
+        return glm::dvec3(0.3, 0.6, 0.9)[channel] * (sh.ambient + sh.diffuse * c) + sh.specular * std::pow(c, sh.shininess);
+    }
+    RenderVolume vol;
+    MeshSet m;
+    CameraFrame frame;
+    std::vector<glm::dvec2> pts;
+    std::vector<glm::vec2> fpts;
+    RenderSettings s = settings(IntegratorKind::Fixed);
+    std::vector<RayOutput> rays;
+};
+
 TEST(MeshRender, AnOpaqueSurfaceBeforeTheVolumeHidesIt)
 {
     BC_REQUIRE_GL();
-    RenderVolume vol(ball(32, 11.3));
-    MeshSet m;
-    m.surfaces.push_back(square(0, 0, 0.8f, 3.0f, {0.3f, 0.6f, 0.9f}, 1.0f));  // covers the image
-    finish(m.surfaces[0]);
-    const CameraFrame frame = CameraFrame::make(frontCamera(), 32, 32);
-    const auto pts = pixelCentresD(32, 32);
-    std::vector<glm::vec2> fpts(pts.begin(), pts.end());
-    RenderSettings s = settings(IntegratorKind::Fixed);
-    GpuRaycaster gpu(vol, hazeTf(), s);
-    gpu.setMeshes(m);
-    const auto g = gpu.castPoints(frame, fpts);
-    const ShadingSettings& sh = s.shading;
-    for (std::size_t i = 0; i < g.size(); ++i) {
-        const Ray ray = frame.ray(pts[i].x, pts[i].y);
-        const double c = std::abs(ray.dir.z);
-        const glm::dvec3 want = glm::dvec3(0.3, 0.6, 0.9) * (sh.ambient + sh.diffuse * c) +
-                                glm::dvec3(sh.specular * std::pow(c, sh.shininess));
-        for (int k = 0; k < 3; ++k) ASSERT_NEAR(g[i].color[k], want[k], 1e-5) << "pixel " << i;
-        EXPECT_EQ(g[i].color.a, 1.0);
-        EXPECT_EQ(g[i].samples, 0u);  // the volume lies behind the surface: never sampled
-        EXPECT_TRUE(g[i].flags & BC_FLAG_HIT_MESH);
+    const FrontSquare f(1.0f);
+    for (std::size_t i = 0; i < f.rays.size(); ++i) {
+        for (int k = 0; k < 3; ++k) ASSERT_NEAR(f.rays[i].color[k], f.surface(i, k), 1e-5) << "pixel " << i;
+        EXPECT_EQ(f.rays[i].color.a, 1.0);
+        EXPECT_EQ(f.rays[i].samples, 0u);  // the volume lies behind the surface: never sampled
+        EXPECT_TRUE(f.rays[i].flags & BC_FLAG_HIT_MESH);
     }
 }
 
 TEST(MeshRender, ATranslucentSurfaceBeforeTheVolumeLetsItsShareOfTheVolumeThrough)
 {
     BC_REQUIRE_GL();
-    RenderVolume vol(ball(32, 11.3));
     const float alpha = 0.35f;
-    MeshSet m;
-    m.surfaces.push_back(square(0, 0, 0.8f, 3.0f, {0.3f, 0.6f, 0.9f}, alpha));
-    finish(m.surfaces[0]);
-    const CameraFrame frame = CameraFrame::make(frontCamera(), 32, 32);
-    const auto pts = pixelCentresD(32, 32);
-    std::vector<glm::vec2> fpts(pts.begin(), pts.end());
-    RenderSettings s = settings(IntegratorKind::Fixed);
-    GpuRaycaster gpu(vol, hazeTf(), s);
-    gpu.setMeshes(m);
-    const auto g = gpu.castPoints(frame, fpts);
-    RenderSettings bare = s;
+    const FrontSquare f(alpha);
+    RenderSettings bare = f.s;
     bare.effects.meshes = false;
-    const auto volumeOnly = GpuRaycaster(vol, hazeTf(), bare).castPoints(frame, fpts);
-    const ShadingSettings& sh = s.shading;
-    for (std::size_t i = 0; i < g.size(); ++i) {
+    const auto volumeOnly = GpuRaycaster(f.vol, hazeTf(), bare).castPoints(f.frame, f.fpts);
+    for (std::size_t i = 0; i < f.rays.size(); ++i) {
         // C = alpha * surface + (1 - alpha) * (the volume's image, background included).
-        const double c = std::abs(frame.ray(pts[i].x, pts[i].y).dir.z);
-        for (int k = 0; k < 3; ++k) {
-            const double surf = glm::dvec3(0.3, 0.6, 0.9)[k] * (sh.ambient + sh.diffuse * c) +
-                                sh.specular * std::pow(c, sh.shininess);
-            ASSERT_NEAR(g[i].color[k], alpha * surf + (1 - alpha) * volumeOnly[i].color[k], 2e-5) << "pixel " << i;
-        }
-        EXPECT_NEAR(g[i].color.a, alpha + (1 - alpha) * volumeOnly[i].color.a, 2e-5);
+        for (int k = 0; k < 3; ++k)
+            ASSERT_NEAR(f.rays[i].color[k], alpha * f.surface(i, k) + (1 - alpha) * volumeOnly[i].color[k], 2e-5)
+                << "pixel " << i;
+        EXPECT_NEAR(f.rays[i].color.a, alpha + (1 - alpha) * volumeOnly[i].color.a, 2e-5);
     }
 }
 
@@ -345,15 +360,8 @@ TEST(MeshRender, TheSamplerAtPixelAccuracyEqualsThePerPixelImage)
 TEST_F(MeshStoreTest, ALevelZeroMeshLiesWithinAVoxelOfTheVolumesIsoSurface)
 {
     const Volume v = ball(40, 13.3);
-    ConvertOptions opt;
-    opt.brickSize = 16;
-    opt.progress = false;
-    convertToStore(*volumeSource(v), path("s"), opt);
-    const auto store = BrickStore::open(path("s"));
-    mesh::MeshOptions mo;
-    mo.iso = 0;
-    mo.progress = false;
-    mesh::writeMeshes(*store, path("m"), mo);
+    const auto store = storeOf(v, 16);
+    meshFolder(*store);
     MeshSpec spec;
     spec.source = path("m");
     MeshPlacement where;
@@ -375,27 +383,19 @@ TEST_F(MeshStoreTest, ALevelZeroMeshLiesWithinAVoxelOfTheVolumesIsoSurface)
     }
     EXPECT_GT(hits, 300u);
     // With the volume's gradient stored (--normals), those are the vertex normals: outwards.
-    mo.normals = true;
-    mo.force = true;
-    mesh::writeMeshes(*store, path("m"), mo);
+    meshFolder(*store, true);
     const MeshSet withNormals = MeshSet::load({spec}, where);
     const MeshSurface& m = withNormals.surfaces.at(0);
     ASSERT_EQ(m.vertexNormals.size(), m.positions.size());
     const glm::dvec3 centre = -0.5 * vol.extent() + (glm::dvec3(0.5 * 39 + 0.137, 0.5 * 39 + 0.137 - 0.21, 0.5 * 39 + 0.137) + 0.5) / 40.0 * vol.extent();
-    for (std::size_t v = 0; v < m.positions.size(); ++v)
-        ASSERT_GT(glm::dot(glm::normalize(glm::dvec3(m.positions[v]) - centre), glm::dvec3(m.vertexNormals[v])), 0.95) << v;
+    for (std::size_t k = 0; k < m.positions.size(); ++k)
+        ASSERT_GT(glm::dot(glm::normalize(glm::dvec3(m.positions[k]) - centre), glm::dvec3(m.vertexNormals[k])), 0.95) << k;
 }
 
 TEST_F(MeshStoreTest, FootprintLevelOfDetailPicksCoarserFragmentsFartherAwayAndGlslAgrees)
 {
     const Volume v = ball(64, 27.3);
-    ConvertOptions opt;
-    opt.brickSize = 8;
-    opt.progress = false;
-    convertToStore(*volumeSource(v), path("s"), opt);
-    mesh::MeshOptions mo;
-    mo.progress = false;
-    mesh::writeMeshes(*BrickStore::open(path("s")), path("m"), mo);
+    meshFolder(*storeOf(v, 8));
     MeshSpec spec;
     spec.source = path("m");
     spec.footprint = true;
@@ -465,12 +465,7 @@ TEST_F(MeshStoreTest, MeshFilesAreReadInTheVolumesPhysicalFrame)
         for (int a = 0; a < 3; ++a) EXPECT_NEAR(m.surfaces[0].positions[std::size_t(k)][a], want[k][a], 1e-6);
     // A mesh folder made from another volume is refused, naming both sizes.
     const Volume v = ball(20, 6.3);
-    ConvertOptions opt;
-    opt.progress = false;
-    convertToStore(*volumeSource(v), path("s"), opt);
-    mesh::MeshOptions mo;
-    mo.progress = false;
-    mesh::writeMeshes(*BrickStore::open(path("s")), path("m"), mo);
+    meshFolder(*storeOf(v, 32));
     spec.source = path("m");
     try {
         MeshSet::load({spec}, where);
