@@ -119,22 +119,31 @@ double edgePixels(const MeshSet& m, const CameraFrame& f)
     return len / 2;  // each interior edge is counted twice; silhouettes too few to matter
 }
 
-/// Pixels whose colours differ by more than @p tol; the worst difference elsewhere.
+/// Pixels whose colours differ by more than @p tol (those where the two paths met different
+/// surfaces); elsewhere the worst difference and eta_rel of @p a against @p b (RGB, the paper's
+/// norm).
 struct Split {
     std::size_t off = 0;
-    double worstElsewhere = 0;
+    double worstElsewhere = 0, etaElsewhere = 0;
 };
 Split split(const std::vector<RayOutput>& a, const std::vector<RayOutput>& b, double tol)
 {
     Split s;
+    double num = 0, den = 0;
     for (std::size_t i = 0; i < a.size(); ++i) {
         double d = 0;
         for (int k = 0; k < 4; ++k) d = std::max(d, std::abs(a[i].color[k] - b[i].color[k]));
-        if (d > tol)
+        if (d > tol) {
             ++s.off;
-        else
-            s.worstElsewhere = std::max(s.worstElsewhere, d);
+            continue;
+        }
+        s.worstElsewhere = std::max(s.worstElsewhere, d);
+        for (int k = 0; k < 3; ++k) {
+            num += (a[i].color[k] - b[i].color[k]) * (a[i].color[k] - b[i].color[k]);
+            den += b[i].color[k] * b[i].color[k];
+        }
     }
+    s.etaElsewhere = den > 0 ? std::sqrt(num / den) : 0;
     return s;
 }
 
@@ -193,7 +202,7 @@ TEST(MeshRender, GlslEqualsTheCpuReferenceWithSurfacesInAndBeforeTheVolume)
             EXPECT_GT(hits, 400u);
             const Split d = split(g, c, 2e-3);
             EXPECT_LE(d.off, edgeAllowance(meshes, frame)) << "opacity " << opacity;
-            EXPECT_LE(d.worstElsewhere, 2e-3);
+            EXPECT_LE(d.etaElsewhere, 1e-4);
             // The same frame again draws nothing new.
             gpu.castPoints(frame, fpts);
             EXPECT_EQ(gpu.meshLayer()->passes(), 1u);
@@ -382,6 +391,28 @@ TEST_F(MeshStoreTest, ALevelZeroMeshLiesWithinAVoxelOfTheVolumesIsoSurface)
         EXPECT_LT(a * b, 0) << "pixel (" << p.x << ", " << p.y << "): " << a << " and " << b;
     }
     EXPECT_GT(hits, 300u);
+    // The iso-surface effect of the CPU reference meets the surface at the same pixels, but at
+    // its silhouette (a pixel whose neighbour differs).
+    RenderSettings iso;
+    iso.effects.isoSurface = true;
+    iso.iso.value = 0;
+    iso.integrator.step = 1.0 / 400;
+    const auto isoRays = CpuRaycaster(vol, hazeTf(), iso).castPoints(frame, pixelCentresD(48, 48));
+    std::vector<char> meshHit(48 * 48), isoHit(48 * 48);
+    for (int j = 0; j < 48; ++j)
+        for (int i = 0; i < 48; ++i) {
+            meshHit[std::size_t(j * 48 + i)] = meshes.intersect(frame.ray(i + 0.5, j + 0.5), 0).has_value();
+            isoHit[std::size_t(j * 48 + i)] = (isoRays[std::size_t(j * 48 + i)].flags & BC_FLAG_HIT_ISO) != 0;
+        }
+    for (int j = 1; j < 47; ++j)
+        for (int i = 1; i < 47; ++i) {
+            const std::size_t p = std::size_t(j * 48 + i);
+            if (meshHit[p] == isoHit[p]) continue;
+            bool silhouette = false;
+            for (int dj = -1; dj <= 1; ++dj)
+                for (int di = -1; di <= 1; ++di) silhouette |= meshHit[std::size_t((j + dj) * 48 + i + di)] != meshHit[p];
+            EXPECT_TRUE(silhouette) << "pixel (" << i << ", " << j << "): mesh " << int(meshHit[p]) << ", iso " << int(isoHit[p]);
+        }
     // With the volume's gradient stored (--normals), those are the vertex normals: outwards.
     meshFolder(*store, true);
     const MeshSet withNormals = MeshSet::load({spec}, where);
@@ -434,7 +465,7 @@ TEST_F(MeshStoreTest, FootprintLevelOfDetailPicksCoarserFragmentsFartherAwayAndG
     const auto g = gpu.castPoints(frame, fpts);
     const Split d = split(g, c, 2e-3);
     EXPECT_LE(d.off, edgeAllowance(meshes, frame));
-    EXPECT_LE(d.worstElsewhere, 2e-3);
+    EXPECT_LE(d.etaElsewhere, 1e-4);
 }
 
 TEST_F(MeshStoreTest, MeshFilesAreReadInTheVolumesPhysicalFrame)
