@@ -3,6 +3,9 @@
 
 #include "core/error.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/io/mesh_io.h>
@@ -35,8 +38,16 @@ std::string encode(const std::vector<T>& positions, draco::DataType dataType,
     mesh.set_num_points(std::uint32_t(positions.size() / 3));
     const int pos = addAttribute(mesh, draco::GeometryAttribute::POSITION, dataType, positions);
     int nrm = -1;
-    if (!normals.empty())
+    if (!normals.empty() && quantisePositions) {
         nrm = addAttribute(mesh, draco::GeometryAttribute::NORMAL, draco::DT_FLOAT32, normals);
+    } else if (!normals.empty()) {
+        // Integer meshes (neuroglancer's fragments): normals as integers too, coded losslessly
+        // like the positions; neuroglancer's decoder cannot read Draco's quantised normals.
+        std::vector<std::int16_t> q(normals.size());
+        for (std::size_t i = 0; i < q.size(); ++i)
+            q[i] = std::int16_t(std::lround(std::clamp(normals[i], -1.0f, 1.0f) * kNormalScale));
+        addAttribute(mesh, draco::GeometryAttribute::GENERIC, draco::DT_INT16, q);
+    }
     mesh.SetNumFaces(triangles.size() / 3);
     for (std::size_t f = 0; f < triangles.size() / 3; ++f) {
         draco::Mesh::Face face;
@@ -116,6 +127,14 @@ DracoMesh fromDraco(const draco::Mesh& mesh, const std::string& what)
         out.normals.resize(std::size_t(points) * 3);
         for (std::uint32_t p = 0; p < points; ++p)
             nrm->ConvertValue<float, 3>(nrm->mapped_index(draco::PointIndex(p)), &out.normals[3 * std::size_t(p)]);
+    } else if (const draco::PointAttribute* g = mesh.GetNamedAttribute(draco::GeometryAttribute::GENERIC);
+               g && g->num_components() == 3 && g->data_type() == draco::DT_INT16) {
+        out.normals.resize(std::size_t(points) * 3);
+        for (std::uint32_t p = 0; p < points; ++p) {
+            std::int16_t v[3];
+            g->GetValue(g->mapped_index(draco::PointIndex(p)), v);
+            for (int k = 0; k < 3; ++k) out.normals[3 * std::size_t(p) + std::size_t(k)] = float(v[k]) / kNormalScale;
+        }
     }
     out.triangles.reserve(std::size_t(mesh.num_faces()) * 3);
     for (std::uint32_t f = 0; f < mesh.num_faces(); ++f) {

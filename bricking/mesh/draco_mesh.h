@@ -3,7 +3,10 @@
 // - integer positions (neuroglancer's fragments): 3 int32 components, coded losslessly, no Draco
 //   quantisation (neuroglancer's own decoder refuses it);
 // - float positions (glTF's KHR_draco_mesh_compression): quantised by Draco to a number of bits.
-// Normals, where given, are float vectors Draco quantises (octahedral, kNormalBits).
+// Normals, where given: float vectors Draco quantises (octahedral, kNormalBits) beside float
+// positions; beside integer positions a generic attribute of three int16, each component times
+// kNormalScale, coded losslessly like the positions (neuroglancer's Draco decoder fails on
+// Draco's quantised normals, and reads only positions).
 #pragma once
 
 #include <cstdint>
@@ -13,6 +16,7 @@
 namespace brickcast::mesh {
 
 constexpr int kNormalBits = 10;
+constexpr float kNormalScale = 511;  ///< integer normals: 10 bits a component, signed
 
 /// A decoded Draco mesh.
 struct DracoMesh {
