@@ -10,15 +10,23 @@ add_library(brickcast_core STATIC
 brickcast_module(brickcast_core core ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(brickcast_core PUBLIC nlohmann_json::nlohmann_json PRIVATE brickcast_warnings)
 
+# The shaders, embedded in the library at build time (regenerated when any of them changes).
+file(GLOB BRICKCAST_SHADER_FILES CONFIGURE_DEPENDS ${BRICKCAST_SHADER_DIR}/*)
+set(BRICKCAST_EMBEDDED_SHADERS ${CMAKE_BINARY_DIR}/generated/embedded_shaders.cpp)
+add_custom_command(OUTPUT ${BRICKCAST_EMBEDDED_SHADERS}
+    COMMAND ${CMAKE_COMMAND} -DDIR=${BRICKCAST_SHADER_DIR} -DOUT=${BRICKCAST_EMBEDDED_SHADERS}
+            -P ${CMAKE_SOURCE_DIR}/tools/embed_shaders.cmake
+    DEPENDS ${BRICKCAST_SHADER_FILES} ${CMAKE_SOURCE_DIR}/tools/embed_shaders.cmake
+    COMMENT "Embedding shaders/")
 add_library(brickcast_gl STATIC
     gl/context.cpp
     gl/egl_context.cpp
     gl/osmesa_context.cpp
     gl/glfw_context.cpp
     gl/shader.cpp
-    gl/objects.cpp)
+    gl/objects.cpp
+    ${BRICKCAST_EMBEDDED_SHADERS})
 brickcast_module(brickcast_gl gl ${CMAKE_CURRENT_SOURCE_DIR}/gl)
-target_compile_definitions(brickcast_gl PRIVATE BRICKCAST_SHADER_DIR="${BRICKCAST_SHADER_DIR}")
 target_link_libraries(brickcast_gl
     PUBLIC brickcast::core brickcast_glad
     PRIVATE OpenGL::EGL PkgConfig::OSMESA glfw ${CMAKE_DL_LIBS} brickcast_warnings)
@@ -95,6 +103,8 @@ add_library(brickcast_app STATIC
     app/store_report.cpp
     app/store_bench.cpp)
 brickcast_module(brickcast_app app ${CMAKE_CURRENT_SOURCE_DIR}/app)
+# The harness's plots are drawn by tools/bench_plots.py of this checkout.
+target_compile_definitions(brickcast_app PRIVATE BRICKCAST_TOOLS_DIR="${CMAKE_SOURCE_DIR}/tools")
 target_link_libraries(brickcast_app
     PUBLIC brickcast::scene brickcast::render brickcast::sampler brickcast::image brickcast::store brickcast::mesh
     PRIVATE TBB::tbb PkgConfig::BLOSC ZLIB::ZLIB brickcast_warnings)

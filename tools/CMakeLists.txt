@@ -11,8 +11,17 @@ target_compile_definitions(brickcast_cli PUBLIC $<$<CONFIG:Debug>:BRICKCAST_DEBU
 
 add_subdirectory(view)
 
+# The version and the commit built, rewritten at every build when the commit changed.
+set(BRICKCAST_VERSION_CPP ${CMAKE_BINARY_DIR}/generated/version.cpp)
+add_custom_target(brickcast_version_info
+    COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DVERSION=${PROJECT_VERSION} -DOUT=${BRICKCAST_VERSION_CPP}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/version_info.cmake
+    BYPRODUCTS ${BRICKCAST_VERSION_CPP}
+    COMMENT "Version and commit")
+
 add_executable(brickcast
     main.cpp
+    ${BRICKCAST_VERSION_CPP}
     cmd_render.cpp
     cmd_demo.cpp
     cmd_convert.cpp
@@ -21,3 +30,4 @@ add_executable(brickcast
     cmd_compare.cpp
     cmd_bench.cpp)
 target_link_libraries(brickcast PRIVATE brickcast_view brickcast::tools brickcast_warnings)
+add_dependencies(brickcast brickcast_version_info)

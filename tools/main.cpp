@@ -3,6 +3,9 @@
 // one line and exits non-zero.
 #include "tools/commands.h"
 #include "tools/option_flags.h"
+#include "tools/version.h"
+
+#include "gl/context.h"
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -42,7 +45,7 @@ void usage(std::FILE* out)
 {
     std::fprintf(out,
                  "usage: brickcast <command> [options]   (brickcast <command> --help for its "
-                 "flags)\n\ncommands:\n");
+                 "flags; brickcast --version)\n\ncommands:\n");
     for (const auto& [name, cmd] : commands())
         std::fprintf(out, "  %-8s %s\n", name.c_str(), cmd.summary);
 }
@@ -58,6 +61,20 @@ int checkedStdout(int rc, const char* name)
     return rc ? rc : 1;
 }
 
+/// The version, the commit built, and the OpenGL renderer a headless render would use (or why
+/// none can be made): what a bug report needs.
+int printVersion()
+{
+    std::printf("brickcast %s (commit %s)\n", brickcast::tools::brickcastVersion(), brickcast::tools::brickcastCommit());
+    try {
+        auto ctx = brickcast::gl::createHeadlessContext(brickcast::gl::ContextKind::Auto);
+        std::printf("OpenGL: %s, %s (%s)\n", ctx->renderer().c_str(), ctx->version().c_str(), ctx->api());
+    } catch (const brickcast::Error& e) {
+        std::printf("OpenGL: none (%s)\n", e.what());
+    }
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv)
@@ -71,6 +88,7 @@ int main(int argc, char** argv)
         usage(stdout);
         return checkedStdout(0, "");
     }
+    if (name == "--version") return checkedStdout(printVersion(), "");
     auto it = commands().find(name);
     if (it == commands().end()) {
         std::fprintf(stderr, "brickcast: unknown command '%s'\n", name.c_str());

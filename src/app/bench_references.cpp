@@ -44,12 +44,8 @@ std::string readText(const std::string& path)
 /// Hash of every shader file: a kernel change invalidates the references.
 std::string shaderHash()
 {
-    std::vector<std::string> files;
-    for (const auto& e : fs::directory_iterator(gl::shaderDirectory()))
-        if (e.is_regular_file()) files.push_back(e.path().string());
-    std::sort(files.begin(), files.end());
     std::string all;
-    for (const auto& f : files) all += fs::path(f).filename().string() + "\n" + readText(f);
+    for (const auto& [name, text] : gl::shaderFiles()) all += name + "\n" + text;
     return hashHex(all);
 }
 

@@ -260,8 +260,7 @@ std::string summaryMarkdown(const Suite& suite, const SuiteRows& rows, const nlo
 
 bool writePlots(const std::string& out)
 {
-    const std::string script =
-        (fs::path(gl::shaderDirectory()).parent_path() / "tools" / "bench_plots.py").string();
+    const std::string script = std::string(BRICKCAST_TOOLS_DIR) + "/bench_plots.py";
     const std::string cmd = "/usr/bin/python3 '" + script + "' '" + out + "'";
     const int rc = std::system(cmd.c_str());
     if (rc != 0)

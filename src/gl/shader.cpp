@@ -2,6 +2,10 @@
 #include "gl/shader.h"
 
 #include "core/error.h"
+#include "gl/embedded_shaders.h"
+
+#include <algorithm>
+#include <filesystem>
 
 #include <cstdlib>
 #include <fstream>
@@ -12,12 +16,18 @@ namespace brickcast::gl {
 
 namespace {
 
-std::string readFile(const std::string& path, const std::string& includedFrom)
+/// Shader @p name: from the folder @p dir, or embedded where @p dir is empty.
+std::string readShader(const std::string& dir, const std::string& name, const std::string& includedFrom)
 {
+    const std::string from = includedFrom.empty() ? "" : " (included from " + includedFrom + ")";
+    if (dir.empty()) {
+        for (const EmbeddedShader& e : embeddedShaders())
+            if (name == e.name) return e.text;
+        throw IoError("shaders/" + name + ": no such shader in this binary" + from);
+    }
+    const std::string path = dir + "/" + name;
     std::ifstream in(path, std::ios::binary);
-    if (!in)
-        throw IoError(path + ": cannot open shader file" +
-                      (includedFrom.empty() ? "" : " (included from " + includedFrom + ")"));
+    if (!in) throw IoError(path + ": cannot open shader file" + from);
     std::ostringstream s;
     s << in.rdbuf();
     return s.str();
@@ -28,6 +38,7 @@ struct Assembler {
     std::vector<std::string> files;
     std::vector<std::string> stack;
 
+    std::string where(const std::string& name) const { return (dir.empty() ? "shaders" : dir) + "/" + name; }
     int fileId(const std::string& name)
     {
         for (std::size_t i = 0; i < files.size(); ++i)
@@ -43,11 +54,10 @@ struct Assembler {
     {
         for (const auto& s : stack)
             if (s == name)
-                throw FormatError(dir + "/" + name + ": recursive #include (from " + includedFrom +
-                                  ")");
+                throw FormatError(where(name) + ": recursive #include (from " + includedFrom + ")");
         stack.push_back(name);
         int id = fileId(name);
-        std::istringstream in(readFile(dir + "/" + name, includedFrom));
+        std::istringstream in(readShader(dir, name, includedFrom));
         static const std::regex includeRe(R"(^\s*#\s*include\s+\"([^\"]+)\"\s*$)");
         std::string line;
         int lineNo = 0;
@@ -68,7 +78,7 @@ struct Assembler {
                 out += line + "\n";
             }
         }
-        if (!sawVersion) throw FormatError(dir + "/" + name + ": no #version line");
+        if (!sawVersion) throw FormatError(where(name) + ": no #version line");
         stack.pop_back();
     }
 };
@@ -78,8 +88,24 @@ struct Assembler {
 std::string shaderDirectory()
 {
     const char* env = std::getenv("BRICKCAST_SHADER_DIR");
-    if (env && *env) return env;
-    return BRICKCAST_SHADER_DIR;
+    return env && *env ? env : "";
+}
+
+std::vector<std::pair<std::string, std::string>> shaderFiles()
+{
+    std::vector<std::pair<std::string, std::string>> out;
+    const std::string dir = shaderDirectory();
+    if (dir.empty()) {
+        for (const EmbeddedShader& e : embeddedShaders()) out.emplace_back(e.name, e.text);
+    } else {
+        std::error_code ec;
+        for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+            if (e.is_regular_file())
+                out.emplace_back(e.path().filename().string(), readShader(dir, e.path().filename().string(), ""));
+        if (ec) throw IoError(dir + ": cannot list the shader folder (" + ec.message() + ")");
+    }
+    std::sort(out.begin(), out.end());
+    return out;
 }
 
 ShaderSource ShaderSource::load(const std::string& file, const std::vector<Define>& defines)

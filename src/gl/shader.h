@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
-// Shaders are files in shaders/. A source is assembled from its file with #include "name" resolved
-// recursively and #defines injected right after #version; #line directives keep driver messages
-// pointing at the real files, and compile errors are reported as "file:line: message".
+// Shaders are files in shaders/, embedded in the binary when it is built (gl/embedded_shaders.h);
+// $BRICKCAST_SHADER_DIR names a folder to read them from instead (a developer's edits without a
+// rebuild, tests of broken shaders). A source is assembled from its file with #include "name"
+// resolved recursively and #defines injected right after #version; #line directives keep driver
+// messages pointing at the real files, and compile errors are reported as "file:line: message".
 #pragma once
 
 #include "gl/gl.h"
@@ -15,8 +17,13 @@ namespace brickcast::gl {
 /// A (name, value) pair injected as "#define name value".
 using Define = std::pair<std::string, std::string>;
 
-/// The folder shaders are read from: $BRICKCAST_SHADER_DIR if set, else the source tree's shaders/.
+/// $BRICKCAST_SHADER_DIR when set (shaders are read from that folder), else empty (the embedded
+/// shaders).
 std::string shaderDirectory();
+
+/// The shaders in use, (name, text) sorted by name: the embedded ones, or the files of
+/// shaderDirectory(). @throw IoError when that folder cannot be read.
+std::vector<std::pair<std::string, std::string>> shaderFiles();
 
 /// A shader source assembled from files; kept so compile errors can name file and line.
 struct ShaderSource {

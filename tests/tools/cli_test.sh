@@ -120,5 +120,21 @@ if "$BIN" render "$T/good.json" -o "$T/good.exr" -o "$T/good.png" --json > "$T/s
    [ -s "$T/good.exr" ] && [ -s "$T/good.png" ] && grep -q '"samples"' "$T/summary.json" && grep -q '"renderer"' "$T/summary.json"; then
     echo "ok   good-render"; passes=$((passes+1)); else echo "FAIL good-render"; fails=$((fails+1)); fi
 
+# The binary carries its shaders: a copy elsewhere renders from another folder; a shader folder
+# given in BRICKCAST_SHADER_DIR that lacks the kernel is an error naming the file.
+mkdir -p "$T/copy/bin" "$T/elsewhere"
+cp "$BIN" "$T/copy/bin/brickcast"
+if (cd "$T/elsewhere" && env -u BRICKCAST_SHADER_DIR "$T/copy/bin/brickcast" demo --width 16 --height 16 -o d.png --no-progress > /dev/null) &&
+   [ -s "$T/elsewhere/d.png" ]; then
+    echo "ok   copied-binary-renders"; passes=$((passes+1)); else echo "FAIL copied-binary-renders"; fails=$((fails+1)); fi
+mkdir -p "$T/noshaders"
+err=$(BRICKCAST_SHADER_DIR="$T/noshaders" "$BIN" demo --width 8 --height 8 -o "$T/x.png" 2>&1 >/dev/null); rc=$?
+if [ $rc -ne 0 ] && printf '%s' "$err" | grep -qF "$T/noshaders/raycast_points.comp: cannot open shader file"; then
+    echo "ok   shader-dir-override"; passes=$((passes+1)); else echo "FAIL shader-dir-override: rc $rc, $err"; fails=$((fails+1)); fi
+# --version: the version, the commit built and the renderer.
+if "$BIN" --version | head -1 | grep -qE '^brickcast [0-9]+\.[0-9]+\.[0-9]+ \(commit ([0-9a-f]+(-dirty)?|unknown)\)$' &&
+   "$BIN" --version | grep -q '^OpenGL: '; then
+    echo "ok   version"; passes=$((passes+1)); else echo "FAIL version: $("$BIN" --version 2>&1)"; fails=$((fails+1)); fi
+
 echo "$passes passed, $fails failed"
 [ $fails -eq 0 ]
