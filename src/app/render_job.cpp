@@ -271,7 +271,7 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
     }
     auto ctx = makeContext(opt, seconds, out.glInfo);
     GpuRaycaster gpu(dense, scene.transferFunction, scene.settings);
-    if (scene.settings.effects.meshes) gpu.setMeshes(meshes);
+    if (scene.settings.effects.meshes) gpu.setMeshes(std::move(meshes));
     seconds["compile"] = gpu.timings().compileSeconds;
     seconds["upload"] = gpu.timings().uploadSeconds;
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);

@@ -202,9 +202,9 @@ struct BrickedRaycaster::Pass {
     std::size_t touchWords = 0;
 };
 
-void BrickedRaycaster::setMeshes(const MeshSet& meshes)
+void BrickedRaycaster::setMeshes(MeshSet meshes)
 {
-    mMeshLayer = std::make_unique<MeshLayer>(meshes);
+    mMeshLayer = std::make_unique<MeshLayer>(std::move(meshes));
 }
 
 void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview)

@@ -138,9 +138,9 @@ void GpuRaycaster::setEmptySkipping(bool on, int blockSize)
     setTransferFunction(mTfCopy);
 }
 
-void GpuRaycaster::setMeshes(const MeshSet& meshes)
+void GpuRaycaster::setMeshes(MeshSet meshes)
 {
-    mMeshLayer = std::make_unique<MeshLayer>(meshes);
+    mMeshLayer = std::make_unique<MeshLayer>(std::move(meshes));
 }
 
 std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,

@@ -51,8 +51,9 @@ public:
     /// Replaces the transfer function (no recompilation) and re-evaluates which blocks are empty.
     void setTransferFunction(const TransferFunction& tf);
     /// Meshes with the volume (the meshes effect): rasterised for each new camera frame, their
-    /// surfaces end rays (render/mesh_layer.h). Copied; needs this driver's context current.
-    void setMeshes(const MeshSet& meshes);
+    /// surfaces end rays (render/mesh_layer.h). Kept (move it in where the caller needs no copy);
+    /// needs this driver's context current.
+    void setMeshes(MeshSet meshes);
     /// The uploaded meshes (nullptr before setMeshes): the viewer toggles them here.
     MeshLayer* meshLayer() { return mMeshLayer.get(); }
 

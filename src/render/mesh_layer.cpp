@@ -29,7 +29,7 @@ bool sameFrame(const CameraFrame& a, const CameraFrame& b)
 
 }  // namespace
 
-MeshLayer::MeshLayer(const MeshSet& meshes) : mMeshes(meshes)
+MeshLayer::MeshLayer(MeshSet meshes) : mMeshes(std::move(meshes))
 {
     mProgram = gl::Program::graphics("mesh_raster.vert", "mesh_raster.frag", rasterDefines());
     glCreateVertexArrays(1, &mVao);

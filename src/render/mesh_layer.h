@@ -19,8 +19,8 @@ namespace brickcast {
 
 class MeshLayer {
 public:
-    /// Uploads @p meshes (copied; needs a current GL 4.5 context). @throw GlError.
-    explicit MeshLayer(const MeshSet& meshes);
+    /// Uploads @p meshes, which it keeps (needs a current GL 4.5 context). @throw GlError.
+    explicit MeshLayer(MeshSet meshes);
     ~MeshLayer();
     MeshLayer(const MeshLayer&) = delete;
     MeshLayer& operator=(const MeshLayer&) = delete;

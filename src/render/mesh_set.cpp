@@ -6,6 +6,8 @@
 #include "mesh/mesh_folder.h"
 #include "core/error.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -91,10 +93,16 @@ MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
         if (spec.level < 0 || std::size_t(spec.level) >= lods.size())
             throw ValueError(spec.source + ": has levels 0 to " + std::to_string(lods.size() - 1) +
                              ", not " + std::to_string(spec.level));
-        const std::size_t lod = std::size_t(spec.level);
-        for (std::size_t i = 0; i < lods[lod].positions.size(); ++i)
-            addTriangles(s, f.fragment(lod, i), [&](const glm::dvec3& x) { return worldOf(x, n, box); },
-                         [&](const glm::dvec3& v) { return v * n / box; });
+        const std::size_t lod = std::size_t(spec.level), count = lods[lod].positions.size();
+        // Decoded on every core, a batch at a time (bounds what is held besides the surface).
+        constexpr std::size_t kBatch = 64;
+        for (std::size_t first = 0; first < count; first += kBatch) {
+            std::vector<mesh::DracoMesh> batch(std::min(kBatch, count - first));
+            tbb::parallel_for(std::size_t(0), batch.size(), [&](std::size_t i) { batch[i] = f.fragment(lod, first + i); });
+            for (const mesh::DracoMesh& m : batch)
+                addTriangles(s, m, [&](const glm::dvec3& x) { return worldOf(x, n, box); },
+                             [&](const glm::dvec3& v) { return v * n / box; });
+        }
     } else {
         if (spec.level != 0)
             throw ValueError(spec.source + ": a mesh file has one level (0), not " + std::to_string(spec.level));
@@ -181,30 +189,34 @@ void MeshSurface::computeNormals()
 {
     const bool given = vertexNormals.size() == positions.size() && !positions.empty();
     faceNormals.assign(triangleCount(), glm::vec3(0));
-    std::unordered_map<std::uint64_t, glm::dvec3> sums;  // by position, so copies of a vertex agree
-    auto key = [&](std::uint32_t v) {
-        const glm::vec3 p = positions[v];
-        std::uint32_t bits[3];
-        std::memcpy(bits, &p, sizeof bits);
-        return (std::uint64_t(bits[0]) * 0x9E3779B97F4A7C15ull) ^ (std::uint64_t(bits[1]) * 0xC2B2AE3D27D4EB4Full) ^
-               (std::uint64_t(bits[2]) * 0x165667B19E3779F9ull);
-    };
-    std::vector<std::uint64_t> keys(positions.size());
-    for (std::uint32_t v = 0; v < positions.size(); ++v) keys[v] = key(v);
+    std::vector<glm::dvec3> sums(given ? 0 : positions.size(), glm::dvec3(0));
     for (std::size_t t = 0; t < triangleCount(); ++t) {
         const glm::dvec3 a(positions[triangles[3 * t]]), b(positions[triangles[3 * t + 1]]),
             c(positions[triangles[3 * t + 2]]);
         const glm::dvec3 n = glm::cross(b - a, c - a);  // twice the area, along the normal
         const double len = glm::length(n);
         if (len > 0) faceNormals[t] = glm::vec3(n / len);
-        for (int k = 0; k < 3; ++k) sums[keys[triangles[3 * t + std::size_t(k)]]] += n;
+        if (!given)
+            for (int k = 0; k < 3; ++k) sums[triangles[3 * t + std::size_t(k)]] += n;
     }
     if (given) return;  // the file's own (a mesh folder's: the volume's gradient)
+    // Vertices at one position (copies on the faces between a folder's fragments) share their
+    // sums: sorted by position, each run added up.
+    std::vector<std::uint32_t> order(positions.size());
+    for (std::uint32_t v = 0; v < order.size(); ++v) order[v] = v;
+    auto less = [&](std::uint32_t a, std::uint32_t b) {
+        const glm::vec3 &p = positions[a], &q = positions[b];
+        return p.x != q.x ? p.x < q.x : p.y != q.y ? p.y < q.y : p.z < q.z;
+    };
+    std::sort(order.begin(), order.end(), less);
     vertexNormals.resize(positions.size());
-    for (std::size_t v = 0; v < positions.size(); ++v) {
-        const glm::dvec3 n = sums[keys[v]];
+    for (std::size_t first = 0; first < order.size();) {
+        std::size_t end = first + 1;
+        glm::dvec3 n = sums[order[first]];
+        while (end < order.size() && positions[order[end]] == positions[order[first]]) n += sums[order[end++]];
         const double len = glm::length(n);
-        vertexNormals[v] = len > 0 ? glm::vec3(n / len) : glm::vec3(0);
+        for (std::size_t k = first; k < end; ++k) vertexNormals[order[k]] = len > 0 ? glm::vec3(n / len) : glm::vec3(0);
+        first = end;
     }
 }
 
@@ -220,22 +232,27 @@ bool MeshSet::select(const CameraFrame& frame)
         s.triangles.clear();
         s.vertexNormals.clear();
         bool normals = true;
-        for (const auto& key : chosen) {
-            auto it = fp.decoded.find(key);
-            if (it == fp.decoded.end()) {
-                FootprintFragments::Fragment frag;
-                const mesh::DracoMesh d = fp.folder.fragment(key.first, key.second);
-                for (std::size_t p = 0; p < d.pointCount(); ++p)
-                    frag.positions.push_back(worldOf(glm::dvec3(d.positions[3 * p], d.positions[3 * p + 1],
-                                                                d.positions[3 * p + 2]), fp.n, fp.box));
-                frag.triangles = d.triangles;
-                for (std::size_t p = 0; p < d.normals.size() / 3; ++p) {
-                    const glm::dvec3 nv = glm::dvec3(d.normals[3 * p], d.normals[3 * p + 1], d.normals[3 * p + 2]) * fp.n / fp.box;
-                    const double len = glm::length(nv);
-                    frag.normals.push_back(len > 0 ? glm::vec3(nv / len) : glm::vec3(0));
-                }
-                it = fp.decoded.emplace(key, std::move(frag)).first;
+        // Fragments not decoded before, on every core.
+        std::vector<std::pair<std::size_t, std::size_t>> missing;
+        for (const auto& key : chosen)
+            if (!fp.decoded.count(key)) missing.push_back(key);
+        std::vector<FootprintFragments::Fragment> fresh(missing.size());
+        tbb::parallel_for(std::size_t(0), missing.size(), [&](std::size_t m) {
+            FootprintFragments::Fragment& frag = fresh[m];
+            const mesh::DracoMesh d = fp.folder.fragment(missing[m].first, missing[m].second);
+            for (std::size_t p = 0; p < d.pointCount(); ++p)
+                frag.positions.push_back(worldOf(glm::dvec3(d.positions[3 * p], d.positions[3 * p + 1],
+                                                            d.positions[3 * p + 2]), fp.n, fp.box));
+            frag.triangles = d.triangles;
+            for (std::size_t p = 0; p < d.normals.size() / 3; ++p) {
+                const glm::dvec3 nv = glm::dvec3(d.normals[3 * p], d.normals[3 * p + 1], d.normals[3 * p + 2]) * fp.n / fp.box;
+                const double len = glm::length(nv);
+                frag.normals.push_back(len > 0 ? glm::vec3(nv / len) : glm::vec3(0));
             }
+        });
+        for (std::size_t m = 0; m < missing.size(); ++m) fp.decoded.emplace(missing[m], std::move(fresh[m]));
+        for (const auto& key : chosen) {
+            const auto it = fp.decoded.find(key);
             const auto base = std::uint32_t(s.positions.size());
             s.positions.insert(s.positions.end(), it->second.positions.begin(), it->second.positions.end());
             for (std::uint32_t t : it->second.triangles) s.triangles.push_back(base + t);
