@@ -131,6 +131,39 @@ brickcast_forbid(brickcast_mesh brickcast_cache brickcast_render ${BRICKCAST_GL_
 brickcast_forbid(brickcast_render brickcast_scene brickcast_sampler brickcast_app)
 brickcast_forbid(brickcast_app brickcast_cli brickcast_view)
 
+# ---- install and package (cmake --install build --prefix P; cpack -G DEB in build/) -------------
+include(GNUInstallDirs)
+install(TARGETS brickcast RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The man page and the bash completion, written from the built binary's --help texts.
+set(BRICKCAST_MAN ${CMAKE_BINARY_DIR}/generated/brickcast.1)
+set(BRICKCAST_COMPLETION ${CMAKE_BINARY_DIR}/generated/brickcast.bash)
+add_custom_command(OUTPUT ${BRICKCAST_MAN} ${BRICKCAST_COMPLETION}
+    COMMAND bash ${CMAKE_SOURCE_DIR}/tools/make_docs.sh $<TARGET_FILE:brickcast> ${BRICKCAST_MAN}
+            ${BRICKCAST_COMPLETION} ${PROJECT_VERSION}
+    DEPENDS brickcast ${CMAKE_SOURCE_DIR}/tools/make_docs.sh
+    COMMENT "Man page and bash completion from --help")
+add_custom_target(brickcast_docs ALL DEPENDS ${BRICKCAST_MAN} ${BRICKCAST_COMPLETION})
+install(FILES ${BRICKCAST_MAN} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(FILES ${BRICKCAST_COMPLETION} DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
+        RENAME brickcast)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
+
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME brickcast)
+set(CPACK_PACKAGE_VENDOR "brickcast")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Out-of-core volume renderer: brick stores, GLSL ray casting, adaptive sampling")
+set(CPACK_PACKAGE_INSTALL_DIRECTORY brickcast)
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_PACKAGE_MAINTAINER "brickcast developers")
+set(CPACK_DEBIAN_PACKAGE_SECTION graphics)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+# Depends: the Debian packages of the libraries the binary links (dpkg-shlibdeps), and Mesa's
+# drivers, which it loads at run time.
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libgl1-mesa-dri")
+include(CPack)
+
 if(BRICKCAST_BUILD_TESTS)
     enable_testing()
     add_subdirectory(tests)

@@ -57,6 +57,7 @@ add_test(NAME cli.bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_t
          ${CMAKE_CURRENT_SOURCE_DIR}/tools)
 add_test(NAME cli.convert_and_info COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/convert_test.sh $<TARGET_FILE:brickcast>)
 add_test(NAME cli.view_under_xvfb COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/view_test.sh $<TARGET_FILE:brickcast>)
+add_test(NAME cli.install_and_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/install_test.sh ${CMAKE_BINARY_DIR})
 add_test(NAME cli.bench_quick_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_test.sh $<TARGET_FILE:brickcast> ${CMAKE_SOURCE_DIR})
 # libFuzzer targets (clang) for the header parsers, run briefly: index, manifest, NRRD, NIfTI, TIFF.
 add_test(NAME fuzz.header_parsers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} 8)

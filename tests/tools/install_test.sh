@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# cmake --install into a scratch prefix: the installed binary renders from another folder (its
+# shaders are built in), the man page covers every command, the bash completion completes flags;
+# cpack -G DEB: the package lists the Debian libraries it links and, unpacked, renders too.
+set -u
+BUILD="$1"
+# shellcheck source=test_lib.sh
+. "$(dirname "$0")/test_lib.sh"
+if cmake --install "$BUILD" --prefix "$T/p" > "$T/install.log" 2>&1 && [ -x "$T/p/bin/brickcast" ]; then
+    ok install; else bad "install: $(tail -3 "$T/install.log")"; fi
+mkdir -p "$T/elsewhere"
+if (cd "$T/elsewhere" && env -u BRICKCAST_SHADER_DIR "$T/p/bin/brickcast" demo --width 16 --height 16 -o d.png --no-progress > /dev/null) &&
+   [ -s "$T/elsewhere/d.png" ]; then ok installed-binary-renders; else bad installed-binary-renders; fi
+man="$T/p/share/man/man1/brickcast.1"
+missing=""
+for c in $("$T/p/bin/brickcast" --help | sed -n 's/^  \([a-z]\+\)  .*/\1/p'); do
+    grep -q "^\.SS brickcast $c$" "$man" || missing="$missing $c"
+done
+if [ -s "$man" ] && [ -z "$missing" ] && grep -q -- '--iso' "$man"; then ok man-page; else bad "man-page: missing$missing"; fi
+got=$(bash -c ". '$T/p/share/bash-completion/completions/brickcast'; COMP_WORDS=(brickcast mesh --quant); COMP_CWORD=2; _brickcast; echo \"\${COMPREPLY[*]}\"
+COMP_WORDS=(brickcast me); COMP_CWORD=1; _brickcast; echo \"\${COMPREPLY[*]}\"")
+if [ "$got" = "$(printf -- '--quantization-bits\nmesh')" ]; then ok bash-completion; else bad "bash-completion: $got"; fi
+if [ -f "$T/p/share/doc/brickcast/README.md" ] && [ -f "$T/p/share/doc/brickcast/docs/meshes.md" ]; then ok docs-installed; else bad docs-installed; fi
+mkdir -p "$T/pkg"
+if (cd "$T/pkg" && cpack -G DEB --config "$BUILD/CPackConfig.cmake" > "$T/cpack.log" 2>&1); then
+    deb=$(ls "$T"/pkg/*.deb 2> /dev/null | head -1)
+    deps=$(dpkg-deb -f "$deb" Depends)
+    mkdir -p "$T/x"
+    dpkg-deb -x "$deb" "$T/x"
+    if printf '%s' "$deps" | grep -q libopenvdb && printf '%s' "$deps" | grep -q libdraco && printf '%s' "$deps" | grep -q libgl1-mesa-dri &&
+       (cd "$T/elsewhere" && "$T/x/usr/bin/brickcast" demo --width 16 --height 16 -o e.png --no-progress > /dev/null) && [ -s "$T/elsewhere/e.png" ]; then
+        ok "deb ($(basename "$deb"))"; else bad "deb: depends '$deps'"; fi
+else
+    bad "cpack: $(tail -5 "$T/cpack.log")"
+fi
+finish
