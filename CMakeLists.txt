@@ -9,6 +9,7 @@ if(NOT CMAKE_BUILD_TYPE)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+include(GNUInstallDirs)
 
 option(BRICKCAST_BUILD_TESTS "Build the GoogleTest suite" ON)
 
@@ -70,11 +71,15 @@ function(brickcast_module target name dir)
     file(REMOVE ${root}/${name})
     file(CREATE_LINK ${dir} ${root}/${name} SYMBOLIC)
     get_target_property(kind ${target} TYPE)
+    # Installed, every module's headers lie in include/brickcast/NAME/ (brickcast_install_modules).
+    set(include $<BUILD_INTERFACE:${root}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/brickcast>)
     if(kind STREQUAL "INTERFACE_LIBRARY")
-        target_include_directories(${target} INTERFACE ${root})
+        target_include_directories(${target} INTERFACE ${include})
     else()
-        target_include_directories(${target} PUBLIC ${root})
+        target_include_directories(${target} PUBLIC ${include})
     endif()
+    set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
+    set_property(GLOBAL APPEND PROPERTY BRICKCAST_MODULE_DIRS "${name}=${dir}")
     add_library(brickcast::${name} ALIAS ${target})
 endfunction()
 
@@ -132,8 +137,34 @@ brickcast_forbid(brickcast_render brickcast_scene brickcast_sampler brickcast_ap
 brickcast_forbid(brickcast_app brickcast_cli brickcast_view)
 
 # ---- install and package (cmake --install build --prefix P; cpack -G DEB in build/) -------------
-include(GNUInstallDirs)
 install(TARGETS brickcast RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The library modules other programs link (find_package(brickcast CONFIG): brickcast::core,
+# ::sources, ::store, ::mesh, ::sampler), their headers, a CMake package and a pkg-config file.
+set(BRICKCAST_LIBRARY_MODULES core sources store mesh sampler)
+set(BRICKCAST_LIBRARY_TARGETS)
+get_property(module_dirs GLOBAL PROPERTY BRICKCAST_MODULE_DIRS)
+foreach(entry ${module_dirs})
+    string(REPLACE "=" ";" pair ${entry})
+    list(GET pair 0 name)
+    list(GET pair 1 dir)
+    if(name IN_LIST BRICKCAST_LIBRARY_MODULES)
+        list(APPEND BRICKCAST_LIBRARY_TARGETS brickcast_${name})
+        install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/brickcast/${name}
+                FILES_MATCHING PATTERN "*.h")
+    endif()
+endforeach()
+install(TARGETS ${BRICKCAST_LIBRARY_TARGETS} brickcast_warnings EXPORT brickcastTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(EXPORT brickcastTargets NAMESPACE brickcast:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/brickcast)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(tools/brickcastConfig.cmake.in ${CMAKE_BINARY_DIR}/generated/brickcastConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/brickcast)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/generated/brickcastConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/generated/brickcastConfig.cmake ${CMAKE_BINARY_DIR}/generated/brickcastConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/brickcast)
+configure_file(tools/brickcast.pc.in ${CMAKE_BINARY_DIR}/generated/brickcast.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/generated/brickcast.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 # The man page and the bash completion, written from the built binary's --help texts.
 set(BRICKCAST_MAN ${CMAKE_BINARY_DIR}/generated/brickcast.1)
 set(BRICKCAST_COMPLETION ${CMAKE_BINARY_DIR}/generated/brickcast.bash)

@@ -2,9 +2,12 @@
 # SPDX-License-Identifier: MIT
 # cmake --install into a scratch prefix: the installed binary renders from another folder (its
 # shaders are built in), the man page covers every command, the bash completion completes flags;
+# a program outside the project links the store reader through find_package(brickcast) and
+# through pkg-config and reads a brick of a store the installed binary wrote;
 # cpack -G DEB: the package lists the Debian libraries it links and, unpacked, renders too.
 set -u
 BUILD="$1"
+CONSUMER="$(cd "$(dirname "$0")" && pwd)/consumer"
 # shellcheck source=test_lib.sh
 . "$(dirname "$0")/test_lib.sh"
 if cmake --install "$BUILD" --prefix "$T/p" > "$T/install.log" 2>&1 && [ -x "$T/p/bin/brickcast" ]; then
@@ -22,6 +25,15 @@ got=$(bash -c ". '$T/p/share/bash-completion/completions/brickcast'; COMP_WORDS=
 COMP_WORDS=(brickcast me); COMP_CWORD=1; _brickcast; echo \"\${COMPREPLY[*]}\"")
 if [ "$got" = "$(printf -- '--quantization-bits\nmesh')" ]; then ok bash-completion; else bad "bash-completion: $got"; fi
 if [ -f "$T/p/share/doc/brickcast/README.md" ] && [ -f "$T/p/share/doc/brickcast/docs/meshes.md" ]; then ok docs-installed; else bad docs-installed; fi
+"$T/p/bin/brickcast" convert --generate ramp:20 -o "$T/r.bcs" --brick-size 8 --no-progress > /dev/null
+want="levels 3 bricks 36 values 1000"  # 20^3 in bricks of 8: 27 + 8 + 1, each (8 + 2 * 1)^3 values
+if cmake -S "$CONSUMER" -B "$T/consumer" -DCMAKE_PREFIX_PATH="$T/p" > "$T/consumer.log" 2>&1 &&
+   cmake --build "$T/consumer" >> "$T/consumer.log" 2>&1 &&
+   "$T/consumer/read_brick" "$T/r.bcs" | grep -q "^$want "; then
+    ok find-package-consumer; else bad "find-package-consumer: $(grep -iE 'error' "$T/consumer.log" | head -3)"; fi
+if g++ -std=c++17 "$CONSUMER/read_brick.cpp" $(PKG_CONFIG_PATH="$T/p/lib/pkgconfig" pkg-config --cflags --libs brickcast) \
+       -o "$T/read_brick_pc" > "$T/pc.log" 2>&1 && "$T/read_brick_pc" "$T/r.bcs" | grep -q "^$want "; then
+    ok pkg-config-consumer; else bad "pkg-config-consumer: $(head -3 "$T/pc.log")"; fi
 mkdir -p "$T/pkg"
 if (cd "$T/pkg" && cpack -G DEB --config "$BUILD/CPackConfig.cmake" > "$T/cpack.log" 2>&1); then
     deb=$(ls "$T"/pkg/*.deb 2> /dev/null | head -1)
