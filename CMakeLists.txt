@@ -12,6 +12,17 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 include(GNUInstallDirs)
 
 option(BRICKCAST_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Sanitized builds (a build folder of their own): address = ASan + UBSan, thread = TSan.
+set(BRICKCAST_SANITIZE "" CACHE STRING "Sanitizers: empty, address (ASan + UBSan) or thread (TSan)")
+if(BRICKCAST_SANITIZE STREQUAL "address")
+    add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=address,undefined)
+elseif(BRICKCAST_SANITIZE STREQUAL "thread")
+    add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=thread)
+elseif(NOT BRICKCAST_SANITIZE STREQUAL "")
+    message(FATAL_ERROR "BRICKCAST_SANITIZE is '${BRICKCAST_SANITIZE}': expected address or thread")
+endif()
 
 # ---- dependencies, found once ------------------------------------------------------------------
 find_package(Threads REQUIRED)

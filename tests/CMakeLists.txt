@@ -57,6 +57,8 @@ add_test(NAME cli.bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/cli_t
          ${CMAKE_CURRENT_SOURCE_DIR}/tools)
 add_test(NAME cli.convert_and_info COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/convert_test.sh $<TARGET_FILE:brickcast>)
 add_test(NAME cli.view_under_xvfb COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/view_test.sh $<TARGET_FILE:brickcast>)
+add_test(NAME cli.soak_stores_under_load COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/soak_test.sh $<TARGET_FILE:brickcast> 20)
+set_tests_properties(cli.soak_stores_under_load PROPERTIES TIMEOUT 300)
 add_test(NAME cli.install_and_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/install_test.sh ${CMAKE_BINARY_DIR})
 add_test(NAME cli.bench_quick_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_test.sh $<TARGET_FILE:brickcast> ${CMAKE_SOURCE_DIR})
 # libFuzzer targets (clang) for the header parsers, run briefly: index, manifest, NRRD, NIfTI, TIFF.
