@@ -46,7 +46,7 @@ pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 # Debian ships only FindOpenVDB.cmake, next to old FindOpenEXR/FindTBB modules: add its folder
 # after the CONFIG packages above are found.
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+list(APPEND CMAKE_MODULE_PATH /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
 find_library(BRICKCAST_NIFTI2 NAMES nifti2 REQUIRED)
 find_library(BRICKCAST_ZNZ NAMES znz)
@@ -174,6 +174,8 @@ write_basic_package_version_file(${CMAKE_BINARY_DIR}/generated/brickcastConfigVe
     COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/generated/brickcastConfig.cmake ${CMAKE_BINARY_DIR}/generated/brickcastConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/brickcast)
+# The .pc file finds the prefix from its own folder, wherever the prefix is at install time.
+file(RELATIVE_PATH BRICKCAST_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
 configure_file(tools/brickcast.pc.in ${CMAKE_BINARY_DIR}/generated/brickcast.pc @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/generated/brickcast.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 # The man page and the bash completion, written from the built binary's --help texts.

@@ -7,7 +7,7 @@
 set -euo pipefail
 
 PACKAGES=(
-    build-essential cmake pkg-config file dpkg-dev
+    build-essential cmake pkg-config file dpkg-dev time
     libglm-dev libepoxy-dev libegl-dev libegl1-mesa-dev libgl1-mesa-dri libgl-dev
     libosmesa6-dev libglfw3-dev
     nlohmann-json3-dev libcli11-dev

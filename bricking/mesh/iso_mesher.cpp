@@ -27,7 +27,8 @@ public:
     {
         for (int a = 0; a < 3; ++a) mOrigin[a] = std::size_t(coord[a]) * std::size_t(brickSize);
         const std::size_t side = std::size_t(brickSize) + 1;
-        mSlots.assign(side * side * side * 7, -1);
+        mSlab = side * side * 7;
+        mSlots.assign(2 * mSlab, -1);
     }
 
     BrickMesh run()
@@ -38,9 +39,17 @@ public:
             if (mDims[a] < 2 || mOrigin[a] > mDims[a] - 2) return std::move(mOut);
             last[a] = std::min(mOrigin[a] + std::size_t(mB) - 1, mDims[a] - 2);
         }
-        for (std::size_t z = mOrigin[2]; z <= last[2]; ++z)
+        for (std::size_t z = mOrigin[2]; z <= last[2]; ++z) {
+            // Vertices of the cells at z lie on voxels of planes z and z + 1: two slabs of
+            // slots, the upper one becoming the lower for the next layer of cells.
+            if (z > mOrigin[2]) {
+                std::copy(mSlots.begin() + std::ptrdiff_t(mSlab), mSlots.end(), mSlots.begin());
+                std::fill(mSlots.begin() + std::ptrdiff_t(mSlab), mSlots.end(), -1);
+            }
+            mZ = z;
             for (std::size_t y = mOrigin[1]; y <= last[1]; ++y)
                 for (std::size_t x = mOrigin[0]; x <= last[0]; ++x) cell({x, y, z});
+        }
         return std::move(mOut);
     }
 
@@ -110,15 +119,13 @@ private:
     {
         const unsigned lo = (a & b) == a ? a : b, hi = lo == a ? b : a, dir = lo ^ hi;
         std::array<std::size_t, 3> p;
-        std::size_t slot = 0, stride = 1;
-        for (int ax = 0; ax < 3; ++ax) {
-            p[ax] = mCell[ax] + ((lo >> ax) & 1u);
-            slot += (p[ax] - mOrigin[ax]) * stride;
-            stride *= std::size_t(mB) + 1;
-        }
-        std::int64_t& s = mSlots[slot * 7 + dir - 1];
+        for (int ax = 0; ax < 3; ++ax) p[ax] = mCell[ax] + ((lo >> ax) & 1u);
+        const std::size_t side = std::size_t(mB) + 1;
+        const std::size_t slot = (p[2] - mZ) * mSlab +
+                                 ((p[1] - mOrigin[1]) * side + (p[0] - mOrigin[0])) * 7 + dir - 1;
+        std::int32_t& s = mSlots[slot];
         if (s >= 0) return std::uint32_t(s);
-        s = std::int64_t(mOut.vertexCount());
+        s = std::int32_t(mOut.vertexCount());
         const double fa = mF[lo], fb = mF[hi];
         const double t = std::clamp((mOpt.iso - fa) / (fb - fa), 0.0, 1.0);
         double pos[3];
@@ -170,7 +177,9 @@ private:
     std::size_t mDims[3], mOrigin[3];
     Dims mLevelDims;
     IsoOptions mOpt;
-    std::vector<std::int64_t> mSlots;  ///< per (voxel - origin, direction): vertex index or -1
+    /// Per (voxel - origin, direction) of planes mZ and mZ + 1: vertex index or -1.
+    std::vector<std::int32_t> mSlots;
+    std::size_t mSlab = 0, mZ = 0;
     std::array<std::size_t, 3> mCell{};
     double mF[8] = {};
     BrickMesh mOut;

@@ -47,7 +47,7 @@ std::uint64_t edgeKey(const Dims& dims, const std::array<std::size_t, 3>& p, uns
 
 /// The surface in the cells brick @p coord owns. @p values are the brick's (B + 2A)^3 voxels, x
 /// fastest, voxel (0,0,0) at level voxel coord * B - A; @p levelDims are the level's voxels.
-/// Needs A >= 1. Memory: the piece and (B + 1)^3 * 7 vertex slots.
+/// Needs A >= 1. Memory: the piece and 2 (B + 1)^2 * 7 vertex slots.
 BrickMesh meshBrick(const float* values, int brickSize, int apron, const Dims& levelDims,
                     const std::array<std::uint32_t, 3>& coord, const IsoOptions& options);
 

@@ -328,6 +328,20 @@ void MeshOptions::validate(const StoreInfo& store) const
         throw OptionError("glb_level", "must be a level of the store, 0 to " +
                                            std::to_string(store.levels.size() - 1) + ", not " +
                                            std::to_string(glbLevel));
+    if (!glbPath.empty()) {
+        // Checked before any work, as the folder is: the glTF file is written after it.
+        const fs::path glb(glbPath);
+        const fs::path folder = glb.has_parent_path() ? glb.parent_path() : fs::path(".");
+        if (!fs::is_directory(folder))
+            throw IoError(glbPath + ": the folder " + folder.string() + " does not exist");
+        if (fs::exists(glb) && !force) throw ValueError(glbPath + ": already exists (pass --force to replace it)");
+    }
+    // A quantised store rounds each brick against its own minimum, so a brick's apron need not
+    // hold its neighbour's values and the two pieces of a surface would not meet.
+    if (store.quantize > 0)
+        throw ValueError("the store is quantised (convert --quantize " + std::to_string(store.quantize) +
+                         "): its bricks' aprons hold their own rounding of their neighbours' voxels, so "
+                         "pieces of the surface would not meet; mesh a store converted without --quantize");
 }
 
 MeshReport writeMeshes(const BrickStore& store, const std::string& output, const MeshOptions& opt)

@@ -43,8 +43,10 @@ MeshPlacement meshPlacementOf(const BrickStore& store)
     return where;
 }
 
-MeshPlacement meshPlacementOf(const RenderVolume& volume)
+MeshPlacement meshPlacementOf(const Scene& scene, const RenderVolume& volume)
 {
+    // A store rendered in core (the CPU reference) keeps the store's physical frame.
+    if (scene.volume.kind == VolumeSource::Kind::Store) return meshPlacementOf(*BrickStore::open(scene.volume.store));
     MeshPlacement where;
     where.dims = volume.volume().dims();
     where.spacing = volume.volume().spacing();
@@ -77,7 +79,8 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     if (newMeshes) {
         mMeshes = MeshSet();
         mMeshKey.clear();
-        if (!scene.meshes.empty()) mMeshes = MeshSet::load(scene.meshes, meshPlacement());
+        if (!scene.meshes.empty())
+            mMeshes = MeshSet::load(scene.meshes, mStore ? meshPlacementOf(*mStore) : meshPlacementOf(scene, *mVolume));
         mMeshKey = meshKey;
     }
     for (std::size_t i = 0; i < scene.meshes.size(); ++i) {
@@ -130,11 +133,6 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     // The same size keeps the sampler's buffers (a camera drag restarts it every frame).
     if (mSampler && mSampler->width() == scene.width && mSampler->height() == scene.height) mSampler->restart(mEval.get());
     else mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);
-}
-
-MeshPlacement ProgressiveRender::meshPlacement() const
-{
-    return mStore ? meshPlacementOf(*mStore) : meshPlacementOf(*mVolume);
 }
 
 void ProgressiveRender::setOptions(const SamplerOptions& options)

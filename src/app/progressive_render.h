@@ -32,10 +32,10 @@ struct OutOfCoreOptions {
     bool streaming = false;
 };
 
-/// Where a store's or an in-core volume's meshes are placed (the store's orientation: in-core
-/// volumes have none).
+/// Where a store's or a scene's in-core volume's meshes are placed (a store's orientation, also
+/// when the scene's store is rendered in core; other in-core volumes have none).
 MeshPlacement meshPlacementOf(const BrickStore& store);
-MeshPlacement meshPlacementOf(const RenderVolume& volume);
+MeshPlacement meshPlacementOf(const Scene& scene, const RenderVolume& volume);
 
 class ProgressiveRender {
 public:
@@ -82,8 +82,6 @@ private:
     bool mCpu;
     OutOfCoreOptions mOutOfCore;
     Backend mBackend = Backend::Glsl;
-    /// Where the current volume lies, for its meshes.
-    MeshPlacement meshPlacement() const;
     std::string mVolumeKey;
     std::string mMeshKey;  ///< the scene's meshes (JSON) and volume key that mMeshes was loaded for
     MeshSet mMeshes;

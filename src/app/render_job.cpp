@@ -255,7 +255,7 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
     MeshSet meshes;
     if (scene.settings.effects.meshes) {
         const auto t0 = Clock::now();
-        meshes = MeshSet::load(scene.meshes, meshPlacementOf(dense));
+        meshes = MeshSet::load(scene.meshes, meshPlacementOf(scene, dense));
         seconds["load_meshes"] = secondsSince(t0);
     }
     if (backend == Backend::CpuReference) {

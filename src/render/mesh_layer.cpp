@@ -34,7 +34,13 @@ MeshLayer::MeshLayer(MeshSet meshes) : mMeshes(std::move(meshes))
     mProgram = gl::Program::graphics("mesh_raster.vert", "mesh_raster.frag", rasterDefines());
     glCreateVertexArrays(1, &mVao);
     glCreateFramebuffers(1, &mFbo);
-    upload();
+    try {
+        upload();
+    } catch (...) {
+        glDeleteVertexArrays(1, &mVao);
+        glDeleteFramebuffers(1, &mFbo);
+        throw;
+    }
 }
 
 void MeshLayer::upload()

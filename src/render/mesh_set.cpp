@@ -107,6 +107,8 @@ MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
         if (spec.level != 0)
             throw ValueError(spec.source + ": a mesh file has one level (0), not " + std::to_string(spec.level));
         const mesh::DracoMesh m = mesh::readMeshFile(spec.source);
+        for (double c : m.positions)
+            if (!std::isfinite(c)) throw FormatError(spec.source + ": a vertex position is not finite");
         const Orientation& o = where.orientation;
         addTriangles(s, m, [&](const glm::dvec3& p) {
             // voxel = diag(1 / spacing) * axes^T * (p - origin); the axes are orthonormal.

@@ -378,6 +378,24 @@ TEST_F(MeshTest, BadOptionsAndOutputsAreRefusedNamingThem)
     EXPECT_THROW(meshes(*s, opt, "empty2"), ValueError);
     EXPECT_FALSE(fs::exists(path("empty2")));
     EXPECT_FALSE(fs::exists(path("none.glb")));
+    // An existing glTF file is kept without force; a quantised store is refused, naming why.
+    opt.iso = 0;
+    opt.force = false;
+    std::ofstream(path("old.glb")) << "x";
+    opt.glbPath = path("old.glb");
+    EXPECT_THROW(meshes(*s, opt, "g"), ValueError);
+    EXPECT_FALSE(fs::exists(path("g")));
+    opt.glbPath.clear();
+    ConvertOptions q;
+    q.progress = false;
+    q.quantize = 0.01;
+    convertToStore(*volumeSource(ball(20, 6.3, {9.4, 9.6, 9.2})), path("q"), q);
+    try {
+        meshes(*BrickStore::open(path("q")), opt, "qm");
+        ADD_FAILURE() << "a quantised store was meshed";
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("quantised"), std::string::npos) << e.what();
+    }
     // No temporary folder is left behind.
     for (const auto& entry : fs::directory_iterator(mDir))
         EXPECT_EQ(entry.path().filename().string().find(".tmp-"), std::string::npos) << entry.path();

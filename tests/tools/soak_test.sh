@@ -50,12 +50,13 @@ echo "soak: $renders renders (4 processes), $((verifies * bricks)) bricks read a
 if [ "$errors" -eq 0 ] && [ "$renders" -ge 8 ] && [ "$verifies" -ge 1 ]; then ok soak; else bad "soak: $(cat "$T"/fail* "$T"/err* 2> /dev/null | head -5)"; fi
 
 # A rewrite under a running render: --repeat renders the store again and again; the new store
-# (another volume) replaces it after the first image.
-"$BIN" render "$T/s.json" --gpu-budget 1 --repeat 40 -o "$T/long.exr" --no-progress > /dev/null 2> "$T/long.err" &
+# (another volume) replaces it once the render's preview (its first pass) is written, so the
+# render has the old store open.
+"$BIN" render "$T/s.json" --gpu-budget 1 --repeat 40 --preview "$T/first.png" -o "$T/long.exr" --no-progress > /dev/null 2> "$T/long.err" &
 pid=$!
-sleep 1
-"$BIN" convert --generate marschner-lobb:96 -o "$T/s.bcs" --brick-size 16 --force --no-progress > /dev/null
+for _ in $(seq 600); do [ -s "$T/first.png" ] && break; sleep 0.05; done
+"$BIN" convert --generate marschner-lobb:96 -o "$T/s.bcs" --brick-size 16 --force --no-progress > /dev/null || bad rewrite-convert
 wait $pid; rc=$?
-if [ $rc -eq 1 ] && grep -q "the store changed on disk since it was opened" "$T/long.err" && [ ! -e "$T/long.exr" ]; then
+if [ -s "$T/first.png" ] && [ $rc -eq 1 ] && grep -q "the store changed on disk since it was opened" "$T/long.err" && [ ! -e "$T/long.exr" ]; then
     ok rewrite-under-render; else bad "rewrite-under-render: rc $rc, $(cat "$T/long.err")"; fi
 finish
