@@ -43,13 +43,14 @@ struct Sample {
 class Tracer {
 public:
     Tracer(const RenderVolume& vol, const TransferFunction& tf, const RenderSettings& s,
-           const Ray& ray, const MeshSet* meshes, double meshNear)
+           const Ray& ray, const MeshSet* meshes, double meshNear, double meshFar)
         : mVol(vol),
           mTf(tf),
           mS(s),
           mRay(ray),
           mMeshes(meshes),
           mMeshNear(meshNear),
+          mMeshFar(meshFar),
           mGradientReference(s.shading.resolvedGradientReference(tf))
     {
     }
@@ -58,7 +59,7 @@ public:
     {
         RayInterval iv = clipRayToBox(mRay.origin, mRay.dir, mVol.boxMin(), mVol.boxMax());
         std::optional<MeshHit> mesh;
-        if (mS.effects.meshes && mMeshes) mesh = mMeshes->intersect(mRay, mMeshNear);
+        if (mS.effects.meshes && mMeshes) mesh = mMeshes->intersect(mRay, mMeshNear, mMeshFar);
         // A surface before the volume's far side ends the first segment there.
         if (mesh && iv.hit()) iv.tFar = std::min(iv.tFar, mesh->t);
         if (iv.hit()) integrate(iv);
@@ -273,7 +274,7 @@ private:
     const RenderSettings& mS;
     Ray mRay;
     const MeshSet* mMeshes;
-    double mMeshNear;
+    double mMeshNear, mMeshFar;
     double mGradientReference;
     glm::dvec3 mC{0};
     double mT = 1;
@@ -289,9 +290,9 @@ CpuRaycaster::CpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     mSettings.validate();
 }
 
-RayOutput CpuRaycaster::cast(const Ray& ray, double meshNear) const
+RayOutput CpuRaycaster::cast(const Ray& ray, double meshNear, double meshFar) const
 {
-    return Tracer(mVolume, mTf, mSettings, ray, mMeshes, meshNear).run();
+    return Tracer(mVolume, mTf, mSettings, ray, mMeshes, meshNear, meshFar).run();
 }
 
 void CpuRaycaster::setMeshes(MeshSet* meshes)
@@ -306,6 +307,12 @@ double CpuRaycaster::meshNear(const CameraFrame& frame, const Ray& ray)
     // a perspective camera; orthographic rays start on the image plane, which is the near plane.
     if (frame.projection == Projection::Orthographic) return 0;
     return kMeshNearPlane / glm::dot(ray.dir, frame.forward);
+}
+
+double CpuRaycaster::meshFar(const CameraFrame& frame, const Ray& ray)
+{
+    return frame.projection == Projection::Orthographic ? kMeshFarPlane
+                                                        : kMeshFarPlane / glm::dot(ray.dir, frame.forward);
 }
 
 std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame,
@@ -325,7 +332,7 @@ std::vector<RayOutput> CpuRaycaster::castPoints(const CameraFrame& frame,
             for (std::size_t i = w; i < points.size(); i += threads)
             {
                 const Ray ray = frame.ray(points[i].x, points[i].y);
-                out[i] = cast(ray, meshNear(frame, ray));
+                out[i] = cast(ray, meshNear(frame, ray), meshFar(frame, ray));
             }
         });
     for (auto& t : pool) t.join();

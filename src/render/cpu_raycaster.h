@@ -11,6 +11,7 @@
 #include "render/transfer_function.h"
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace brickcast {
@@ -30,13 +31,16 @@ public:
     CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
                  const RenderSettings& settings);
 
-    /// @param meshNear mesh surfaces count from this t on (meshNear() of the ray's frame).
-    RayOutput cast(const Ray& ray, double meshNear = 0) const;
+    /// @param meshNear, meshFar mesh surfaces count between these t (meshNear() and meshFar() of
+    /// the ray's frame: the GLSL path's rasteriser clips there).
+    RayOutput cast(const Ray& ray, double meshNear = 0,
+                   double meshFar = std::numeric_limits<double>::infinity()) const;
     /// Meshes with the volume, used under the meshes effect (@p meshes must outlive the ray
     /// caster; nullptr: none). castPoints() chooses footprint fragments for its frame in it.
     void setMeshes(MeshSet* meshes);
     /// Where the GLSL path's rasteriser starts to see surfaces along @p ray of @p frame.
     static double meshNear(const CameraFrame& frame, const Ray& ray);
+    static double meshFar(const CameraFrame& frame, const Ray& ray);
 
     /// Casts the rays of @p points (pixel coordinates) through @p frame on @p threads threads (0:
     /// all cores).

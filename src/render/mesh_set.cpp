@@ -346,12 +346,12 @@ std::uint32_t MeshSet::build(std::uint32_t first, std::uint32_t count) const
     return index;
 }
 
-std::optional<MeshHit> MeshSet::intersect(const Ray& ray, double tMin) const
+std::optional<MeshHit> MeshSet::intersect(const Ray& ray, double tMin, double tMax) const
 {
     prepare();
     if (mNodes.empty()) return std::nullopt;
     const glm::dvec3 inv = 1.0 / ray.dir;
-    double best = std::numeric_limits<double>::infinity(), bu = 0, bv = 0;
+    double best = tMax, bu = 0, bv = 0;
     const Tri* hit = nullptr;
     std::uint32_t stack[64];
     int top = 0;

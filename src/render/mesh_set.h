@@ -16,6 +16,7 @@
 #include <glm/glm.hpp>
 
 #include <array>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -98,9 +99,11 @@ public:
     /// Shows or hides surface @p index (rays ignore hidden ones).
     void setVisible(std::size_t index, bool visible);
     std::size_t triangleCount() const;
-    /// The nearest visible triangle @p ray meets with t > @p tMin (the camera's near plane),
-    /// in double precision. Builds its search structure on first use (not thread-safe before).
-    std::optional<MeshHit> intersect(const Ray& ray, double tMin) const;
+    /// The nearest visible triangle @p ray meets with @p tMin < t < @p tMax (the camera's near
+    /// and far planes), in double precision. Builds its search structure on first use (not
+    /// thread-safe before).
+    std::optional<MeshHit> intersect(const Ray& ray, double tMin,
+                                     double tMax = std::numeric_limits<double>::infinity()) const;
     /// Builds the search structure now (call before intersecting from several threads).
     void prepare() const;
     /// Chooses the fragments of footprint surfaces for @p frame (loading those not read before)
