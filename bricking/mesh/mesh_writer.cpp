@@ -20,7 +20,6 @@
 #include <unordered_map>
 #include <unordered_set>
 
-#include <unistd.h>
 
 namespace brickcast::mesh {
 
@@ -348,23 +347,12 @@ MeshReport writeMeshes(const BrickStore& store, const std::string& output, const
 {
     const auto t0 = Clock::now();
     opt.validate(store.info());
-    std::string path = output;
-    while (path.size() > 1 && path.back() == '/') path.pop_back();
-    const bool replace = fs::exists(path);
-    if (replace && !opt.force) throw ValueError(path + ": already exists (pass --force to replace it)");
-    if (replace && !isMeshFolder(path))
-        throw ValueError(path + ": exists and is not a mesh folder (a folder with info, 1.index and "
-                                "brickcast.json); --force replaces only mesh folders");
-    const fs::path target(path);
-    const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    if (!fs::is_directory(parent))
-        throw IoError(path + ": the folder " + parent.string() + " does not exist");
-    const std::string tmp =
-        (parent / ("." + target.filename().string() + ".tmp-" + std::to_string(getpid()))).string();
+    const FolderTarget target =
+        checkFolderTarget(output, opt.force, [](const std::string& p) { return isMeshFolder(p); }, "mesh folder",
+                          "a folder with info, 1.index and brickcast.json");
+    const std::string& path = target.path;
+    const std::string tmp = makeTempFolder(target);
     std::error_code ec;
-    fs::remove_all(tmp, ec);
-    if (!fs::create_directory(tmp, ec))
-        throw IoError(path + ": cannot create " + tmp + " (" + ec.message() + ")");
     MeshReport rep;
     try {
         store.checkUnchanged();
@@ -377,8 +365,8 @@ MeshReport writeMeshes(const BrickStore& store, const std::string& output, const
         writeFile(tmp + "/info", infoJson(store.info(), opt.quantizationBits).dump(2) + "\n");
         syncToDisk(tmp);
         checkInterrupt();
-        rep.leftover = moveFolderIntoPlace(tmp, path, replace, "mesh folder");
-        syncToDisk(parent.string());
+        rep.leftover = moveFolderIntoPlace(tmp, path, target.replace, "mesh folder");
+        syncToDisk(target.parent);
         w.writeGlbLevel(rep);
     } catch (...) {
         fs::remove_all(tmp, ec);

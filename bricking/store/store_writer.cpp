@@ -19,7 +19,6 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <unistd.h>
 
 namespace brickcast {
 
@@ -44,37 +43,6 @@ void ConvertOptions::validate(ValueType type) const
 }
 
 namespace {
-
-/// Where a conversion writes: the store's path (without trailing slashes), its folder, and
-/// whether a store already there is replaced.
-struct Target {
-    std::string path;
-    fs::path parent;
-    bool replace = false;
-};
-
-/// @throw ValueError where @p output exists and may not be replaced; IoError where its folder
-/// does not exist.
-Target checkTarget(const std::string& output, const ConvertOptions& opt)
-{
-    Target t;
-    // "store/" names the folder "store": the temporary and the exchange need its own name.
-    t.path = output;
-    while (t.path.size() > 1 && t.path.back() == '/') t.path.pop_back();
-    const std::string& path = t.path;
-    t.replace = fs::exists(path);
-    if (t.replace && !opt.force)
-        throw ValueError(path + ": already exists (pass --force to replace it)");
-    if (t.replace && !convert::isBrickStore(path))
-        throw ValueError(path + ": exists and is not a brick store (a folder with " +
-                         store::kManifest + " and " + store::kIndex +
-                         "); --force replaces only brick stores");
-    fs::path target(path);
-    t.parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    if (!fs::is_directory(t.parent))
-        throw IoError(path + ": the folder " + t.parent.string() + " does not exist");
-    return t;
-}
 
 /// What the store will say of itself, but for its files, bricks and values: the source's and
 /// the options' fields, and the bricks of each level of @p dims.
@@ -103,19 +71,6 @@ StoreInfo describeStore(SliceSource& source, const ConvertOptions& opt,
         info.levels.push_back(li);
     }
     return info;
-}
-
-/// The empty temporary folder the store is written in, beside @p t's path.
-std::string makeTempFolder(const Target& t)
-{
-    std::string tmp = (t.parent / ("." + fs::path(t.path).filename().string() + ".tmp-" +
-                                   std::to_string(getpid())))
-                          .string();
-    std::error_code ec;
-    fs::remove_all(tmp, ec);
-    if (!fs::create_directory(tmp, ec))
-        throw IoError(t.path + ": cannot create " + tmp + " (" + ec.message() + ")");
-    return tmp;
 }
 
 /// Converts every level of @p plans into brick files in @p tmp (their names in @p info.files).
@@ -169,7 +124,9 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
     const Dims d = source.dims();
     opt.validate(source.type());
     checkedVoxelCount(d, valueTypeSize(source.type()), source.description());
-    const Target target = checkTarget(output, opt);
+    const FolderTarget target = checkFolderTarget(
+        output, opt.force, [](const std::string& p) { return convert::isBrickStore(p); }, "brick store",
+        std::string("a folder with ") + store::kManifest + " and " + store::kIndex);
     const std::string& path = target.path;
 
     const std::vector<Dims> dims = pyramidDims(d, opt.brickSize);
@@ -180,7 +137,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
     const std::vector<convert::Plan> plans =
         convert::planLevels(dims, info.type, opt, source.readsRows());
     convert::checkWorkingSet(plans, total, info.type, opt, source.description(),
-                             target.parent.string());
+                             target.parent);
     const std::string tmp = makeTempFolder(target);
     const openvdb::MetaMap meta = convert::brickFileMeta(info, opt);
 
@@ -199,7 +156,7 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
         }
         checkInterrupt();  // a stop asked for now still leaves the path as it was
         leftover = moveFolderIntoPlace(tmp, path, target.replace, "store");
-        syncToDisk(target.parent.string());
+        syncToDisk(target.parent);
     } catch (const IoError& e) {
         fs::remove_all(tmp, ec);
         // Name the store the user asked for, not its temporary folder, which is gone now.

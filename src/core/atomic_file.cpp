@@ -137,6 +137,37 @@ std::string readBytes(const std::string& path)
     return s.str();
 }
 
+FolderTarget checkFolderTarget(const std::string& output, bool force,
+                               const std::function<bool(const std::string&)>& isKind,
+                               const std::string& kind, const std::string& contents)
+{
+    namespace fs = std::filesystem;
+    FolderTarget t;
+    t.path = output;
+    while (t.path.size() > 1 && t.path.back() == '/') t.path.pop_back();
+    t.replace = fs::exists(t.path);
+    if (t.replace && !force) throw ValueError(t.path + ": already exists (pass --force to replace it)");
+    if (t.replace && !isKind(t.path))
+        throw ValueError(t.path + ": exists and is not a " + kind + " (" + contents + "); --force replaces only " +
+                         kind + "s");
+    const fs::path target(t.path);
+    t.parent = target.has_parent_path() ? target.parent_path().string() : std::string(".");
+    if (!fs::is_directory(t.parent)) throw IoError(t.path + ": the folder " + t.parent + " does not exist");
+    return t;
+}
+
+std::string makeTempFolder(const FolderTarget& target)
+{
+    namespace fs = std::filesystem;
+    const std::string tmp =
+        (fs::path(target.parent) / ("." + fs::path(target.path).filename().string() + ".tmp-" + std::to_string(getpid())))
+            .string();
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    if (!fs::create_directory(tmp, ec)) throw IoError(target.path + ": cannot create " + tmp + " (" + ec.message() + ")");
+    return tmp;
+}
+
 std::string moveFolderIntoPlace(const std::string& tmp, const std::string& path, bool replace,
                                 const std::string& what)
 {

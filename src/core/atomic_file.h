@@ -41,6 +41,22 @@ std::string readBytes(const std::string& path);
 /// be written (@p what names the kind of file, e.g. "the scene file").
 void writeTextAtomically(const std::string& path, const std::string& text, const std::string& what = {});
 
+/// Where a folder output (a store, a mesh folder) goes: its path without trailing slashes (the
+/// temporary and the exchange need its own name), its parent folder, and whether one is there.
+struct FolderTarget {
+    std::string path, parent;
+    bool replace = false;
+};
+/// Checks @p output before any work: an existing one is replaced only with @p force and only
+/// when @p isKind says it is a @p kind; @p contents says what makes one ("a folder with ...").
+/// @throw ValueError "PATH: already exists (pass --force to replace it)" or "PATH: exists and is
+/// not a KIND (CONTENTS); --force replaces only KINDs"; IoError when the parent folder is missing.
+FolderTarget checkFolderTarget(const std::string& output, bool force,
+                               const std::function<bool(const std::string&)>& isKind,
+                               const std::string& kind, const std::string& contents);
+/// The empty temporary folder beside @p target (".NAME.tmp-PID"). @throw IoError naming it.
+std::string makeTempFolder(const FolderTarget& target);
+
 /// Puts the finished folder @p tmp (a store, a mesh folder) at @p path. One already there is
 /// exchanged with it in one step, so that @p path names a complete folder at every moment, and is
 /// removed only then. Where the filesystem cannot exchange, the old one is moved aside and moved

@@ -21,10 +21,8 @@ namespace brickcast {
 /// A mesh folder's fragments for footprint level of detail: what select() descends through and
 /// the fragments it has decoded so far (world space).
 struct FootprintFragments {
-    struct Fragment {
-        std::vector<glm::vec3> positions, normals;  ///< normals: the folder's, or none
-        std::vector<std::uint32_t> triangles;
-    };
+    /// A decoded fragment: positions, triangles, and the folder's normals where it has them.
+    using Fragment = MeshSurface;
     explicit FootprintFragments(mesh::MeshFolder f) : folder(std::move(f)) {}
     mesh::MeshFolder folder;
     glm::dvec3 n{1}, box{1};
@@ -58,6 +56,13 @@ void addTriangles(MeshSurface& s, const mesh::DracoMesh& m, const ToWorld& toWor
             s.vertexNormals.push_back(len > 0 ? glm::vec3(n / len) : glm::vec3(0));
         }
     for (std::uint32_t t : m.triangles) s.triangles.push_back(base + t);
+}
+
+/// Adds a mesh folder's fragment (level-0 voxel coordinates) to @p s, in world space.
+void addFolderTriangles(MeshSurface& s, const mesh::DracoMesh& m, const glm::dvec3& n, const glm::dvec3& box)
+{
+    addTriangles(s, m, [&](const glm::dvec3& x) { return worldOf(x, n, box); },
+                 [&](const glm::dvec3& v) { return v * n / box; });
 }
 
 MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
@@ -99,9 +104,7 @@ MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
         for (std::size_t first = 0; first < count; first += kBatch) {
             std::vector<mesh::DracoMesh> batch(std::min(kBatch, count - first));
             tbb::parallel_for(std::size_t(0), batch.size(), [&](std::size_t i) { batch[i] = f.fragment(lod, first + i); });
-            for (const mesh::DracoMesh& m : batch)
-                addTriangles(s, m, [&](const glm::dvec3& x) { return worldOf(x, n, box); },
-                             [&](const glm::dvec3& v) { return v * n / box; });
+            for (const mesh::DracoMesh& m : batch) addFolderTriangles(s, m, n, box);
         }
     } else {
         if (spec.level != 0)
@@ -240,17 +243,7 @@ bool MeshSet::select(const CameraFrame& frame)
             if (!fp.decoded.count(key)) missing.push_back(key);
         std::vector<FootprintFragments::Fragment> fresh(missing.size());
         tbb::parallel_for(std::size_t(0), missing.size(), [&](std::size_t m) {
-            FootprintFragments::Fragment& frag = fresh[m];
-            const mesh::DracoMesh d = fp.folder.fragment(missing[m].first, missing[m].second);
-            for (std::size_t p = 0; p < d.pointCount(); ++p)
-                frag.positions.push_back(worldOf(glm::dvec3(d.positions[3 * p], d.positions[3 * p + 1],
-                                                            d.positions[3 * p + 2]), fp.n, fp.box));
-            frag.triangles = d.triangles;
-            for (std::size_t p = 0; p < d.normals.size() / 3; ++p) {
-                const glm::dvec3 nv = glm::dvec3(d.normals[3 * p], d.normals[3 * p + 1], d.normals[3 * p + 2]) * fp.n / fp.box;
-                const double len = glm::length(nv);
-                frag.normals.push_back(len > 0 ? glm::vec3(nv / len) : glm::vec3(0));
-            }
+            addFolderTriangles(fresh[m], fp.folder.fragment(missing[m].first, missing[m].second), fp.n, fp.box);
         });
         for (std::size_t m = 0; m < missing.size(); ++m) fp.decoded.emplace(missing[m], std::move(fresh[m]));
         for (const auto& key : chosen) {
@@ -258,8 +251,9 @@ bool MeshSet::select(const CameraFrame& frame)
             const auto base = std::uint32_t(s.positions.size());
             s.positions.insert(s.positions.end(), it->second.positions.begin(), it->second.positions.end());
             for (std::uint32_t t : it->second.triangles) s.triangles.push_back(base + t);
-            normals &= it->second.normals.size() == it->second.positions.size();
-            if (normals) s.vertexNormals.insert(s.vertexNormals.end(), it->second.normals.begin(), it->second.normals.end());
+            normals &= it->second.vertexNormals.size() == it->second.positions.size();
+            if (normals)
+                s.vertexNormals.insert(s.vertexNormals.end(), it->second.vertexNormals.begin(), it->second.vertexNormals.end());
         }
         if (!normals) s.vertexNormals.clear();
         s.computeNormals();
