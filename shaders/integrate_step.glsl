@@ -108,7 +108,10 @@ uint BC_FIXED_STEP(uint n, float h)
         return BC_CROSSING;
     }
 #endif
-    composite(segment(s.ea, e.y - e.x));
+    BC_NOTE_DATA(s.value, e.y - e.x);
+    vec4 seg = segment(s.ea, e.y - e.x);
+    composite(seg);
+    companionStep(gSegment - 1u, n, seg);
     gPrev = s;
     gHavePrev = true;
     return terminated() ? BC_DONE : BC_GO_ON;
@@ -141,6 +144,9 @@ uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
     vec4 d = one - two;
     float err = gT * sqrt(dot(d, d));
     if (err <= tol || h <= hMin) {
+        // The two half steps are kept: their local error is about a third of the difference
+        // (second order: one step errs by c h^3, two halves by c h^3 / 4).
+        gRayError += err * (1.0 / 3.0);
 #ifdef BC_EFFECT_ISO_SURFACE
         if (gHavePrev && crossesIso(gPrev.value, a.value)) {
             gIsoLo = gPrev;
@@ -148,13 +154,16 @@ uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
             return BC_CROSSING;
         }
         if (crossesIso(a.value, b.value)) {
+            BC_NOTE_DATA(a.value, 0.5 * h);
             composite(sa);
             gIsoLo = a;
             gIsoHi = b;
             return BC_CROSSING;
         }
 #endif
+        BC_NOTE_DATA(a.value, 0.5 * h);
         composite(sa);
+        BC_NOTE_DATA(b.value, 0.5 * h);
         composite(sb);
         gPrev = b;
         gHavePrev = true;

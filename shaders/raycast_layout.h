@@ -29,6 +29,7 @@ struct RaycastParams {
     vec4 shading;       // ambient, diffuse, specular, shininess
     vec4 isoColor;      // rgb
     ivec4 counts;       // x: projection (0 perspective, 1 orthographic), y: TF points, z: max steps, w: iso refinement steps
+    vec4 dataError;     // BC_DATA_ERROR: x: value of slack bin 0's start, y: bins per data unit, z: bins (DataSlackBlock)
 };
 
 // One transfer-function control point (uniform block TfBlock, binding 1: uniform reads are much
@@ -38,9 +39,16 @@ struct TfPoint {
     vec4 position;            // x: scalar value in data units
 };
 
+// Data error (BC_DATA_ERROR, uniform block DataSlackBlock, binding 3): for values v in bin k,
+// xy bound how much emission (largest over rgb) and absorption can change when v is off by up to
+// the volume's value error (src/render/error_bounds.h).
+#define BC_DATA_SLACK_BINS 1024  // two a vec4: DataSlackBlock holds BC_DATA_SLACK_BINS / 2
+
 // One ray's result (storage buffer, binding 2).
 struct RayResult {
     vec4 color;    // rgb: radiance composited over the background, a: opacity 1 - T
+    vec4 error;    // x: the integrator's error estimate (rayErrorEstimate() of raycast_points.comp),
+                   // y: first-order bound of the colour error from the data (BC_DATA_ERROR), both rgb norms
     uint samples;  // integration samples (volume lookups that define segments)
     uint lookups;  // all volume lookups: samples + gradient + iso refinement
     uint steps;    // integrator iterations (accepted and rejected steps)
@@ -77,14 +85,20 @@ struct RayState {
     vec4 prevEa;
     vec4 cached;     // x: t, y: value of the cached midpoint sample
     vec4 cachedEa;
+    vec4 errors;     // x: summed local error estimates (step doubling), y, z: data error sums (gDataSums),
+                     // w: the companion's pending group (gCompGroup, its bits)
+    vec4 companion;  // fixed step: the companion rule's colour and transmittance (gComp)
+    vec4 compSeg0;   // fixed step: the companion's pending segments (gCompSeg0, gCompSeg1)
+    vec4 compSeg1;
+    vec4 dataColor;  // rgb: data error sum weighted by the colour so far (gDataColor)
 };
 
 #ifdef __cplusplus
 static_assert(sizeof(BrickParams) == 4 * 16 + 3 * BC_MAX_LEVELS * 16, "BrickParams must match std140");
-static_assert(sizeof(RayState) == 8 * 16, "RayState must match std430");
-static_assert(sizeof(RaycastParams) == 14 * 16, "RaycastParams must match std140");
+static_assert(sizeof(RayState) == 13 * 16, "RayState must match std430");
+static_assert(sizeof(RaycastParams) == 15 * 16, "RaycastParams must match std140");
 static_assert(sizeof(TfPoint) == 32, "TfPoint must match std430");
-static_assert(sizeof(RayResult) == 32, "RayResult must match std430");
+static_assert(sizeof(RayResult) == 48, "RayResult must match std430");
 }  // namespace brickcast::gpu
 #endif
 
@@ -98,4 +112,5 @@ static_assert(sizeof(RayResult) == 32, "RayResult must match std430");
 #define BC_FLAG_ISO_PENDING 64u  // brick stores: suspended at an iso-surface crossing, waiting for its bricks
 #define BC_FLAG_HIT_MESH 128u      // the ray met a mesh surface (BC_EFFECT_MESHES)
 #define BC_FLAG_MESH_PENDING 256u  // the ray's first segment ends at a mesh surface not yet composited
+#define BC_FLAG_COMPANION_MISS 512u  // fixed step: the iso-surface the ray hit lies between the companion rule's samples
 #define BC_FLAG_LEVEL_SHIFT 16

@@ -15,6 +15,14 @@
 //   BC_TEXEL_ZFP            (bricked) slots hold zfp payloads, decoded per lookup (--gpu-decode direct)
 //   BC_TEXEL_QUANTISED      (bricked) slots hold q8/q16 codes as integer texels, each corner decoded
 //                           with its brick's min and step (--gpu-decode direct)
+//   BC_DATA_ERROR           the volume's values are lossy (quantised, half, a lossy GPU codec): each
+//                           ray also returns a first-order bound of its colour error from them
+//
+// Error estimates (docs/error.md): step doubling returns the sum of its accepted steps' local
+// error estimates. A fixed-step ray also composites a companion rule from its own samples, the
+// midpoint rule with step 3h on every third one (k = 3j + 1, the centre of segments 3j..3j+2;
+// a group cut short by the ray's end, a surface or termination keeps the ray's own segments),
+// and returns the difference scaled by what the two rules' orders make of it.
 //
 // A volume access provides these hooks (volume_texture.glsl, volume_bricked.glsl):
 //   float volumeValue(vec3 p)    the value at world position p (general: any p, any time)
@@ -54,6 +62,9 @@ layout(std140, binding = 0) uniform ParamsBlock { RaycastParams P; };
 layout(std430, binding = 1) readonly buffer PointsBlock { vec2 points[]; };
 layout(std430, binding = 2) writeonly buffer ResultsBlock { RayResult results[]; };
 layout(std140, binding = 1) uniform TfBlock { TfPoint tfPoints[BC_MAX_TF_POINTS]; };
+#ifdef BC_DATA_ERROR
+layout(std140, binding = 3) uniform DataSlackBlock { vec4 dataSlack[BC_DATA_SLACK_BINS / 2]; };
+#endif
 layout(location = 0) uniform uint uFirstPoint;
 layout(location = 1) uniform uint uPointCount;
 
@@ -76,6 +87,13 @@ uint gSegment = 0u;             // fixed step: the next segment
 float gPos = 0.0, gStep = 0.0;  // step doubling: position and step
 Sample gPrev = Sample(0.0, 0.0, vec4(0.0)), gCached = Sample(0.0, 0.0, vec4(0.0));
 bool gHavePrev = false, gCacheValid = false;
+float gRayError = 0.0;        // step doubling: summed local error estimates of the accepted steps
+vec4 gComp = vec4(0.0, 0.0, 0.0, 1.0);  // fixed: the companion rule's colour (rgb) and transmittance
+vec4 gCompSeg0 = vec4(0, 0, 0, 1), gCompSeg1 = vec4(0, 0, 0, 1);  // fixed: the ray's segments 3g, 3g + 1 (segment())
+uint gCompGroup = 0u;                             // fixed: the pending group g (segments 3g..3g+2)
+uint gCompK = 0u, gCompR = 0u;  // fixed: the sample the companion expects next, and its place in its group
+vec2 gDataSums = vec2(0.0);   // BC_DATA_ERROR: x: sum h T dE, y: sum h dA
+vec3 gDataColor = vec3(0.0);  // BC_DATA_ERROR: sum h dA C (C: the colour before the segment)
 
 vec3 at(float t) { return gOrigin + t * gDir; }
 
@@ -109,10 +127,61 @@ float lookupFastNear(vec3 p, int face)
 }
 #endif
 
+#ifdef BC_DATA_ERROR
+/// Adds a segment of length @p h at sample value @p v to the data error sums: a value off by up to
+/// the volume's error changes E by at most dE and A by at most dA there (the slack table); the
+/// ray's colour then changes by at most e^S (sum h T dE + sum h dA (C_final - C)) per channel,
+/// S = sum h dA (docs/error.md derives it).
+void noteData(float v, float h)
+{
+    float k = floor((v - P.dataError.x) * P.dataError.y);
+    if (!(k >= 0.0 && k < P.dataError.z)) return;  // beyond the table: the transfer function is flat there
+    vec4 pair = dataSlack[int(k) >> 1];
+    vec2 d = (int(k) & 1) == 0 ? pair.xy : pair.zw;
+    gDataSums += vec2(h * gT * d.x, h * d.y);
+    gDataColor += (h * d.y) * gColor;
+}
+#define BC_NOTE_DATA(v, h) noteData(v, h)
+#else
+#define BC_NOTE_DATA(v, h)
+#endif
+
+/// The data error bound of the finished ray (rgb norm), its colour @p c over the background.
+float dataErrorBound(vec3 c)
+{
+#ifdef BC_DATA_ERROR
+    return exp(gDataSums.y) * length(vec3(gDataSums.x) + gDataSums.y * c - gDataColor);
+#else
+    return 0.0;
+#endif
+}
+
 void composite(vec4 seg)
 {
     gColor += gT * seg.rgb;
     gT *= seg.a;
+}
+
+void compositeCompanion(vec4 seg)
+{
+    gComp.rgb += gComp.a * seg.rgb;
+    gComp.a *= seg.a;
+}
+
+/// The integrator's error estimate of the finished ray (rgb norm), its colour @p c over the background.
+float rayErrorEstimate(vec3 c)
+{
+#ifdef BC_INTEGRATOR_FIXED
+    // Midpoint rules err by c h^2: the 3h rule by 9 times the ray's, so |C - C3| is 8 times the
+    // ray's error where the integrand is smooth, about 9 times where its error comes from corners
+    // (voxel edges, transfer-function points) at random places between samples. An iso-surface
+    // the companion steps over (a crossing shorter than 3h) is a first-order miss: there the
+    // difference is about sqrt(2) times the ray's error, in the mean square over such rays.
+    float k = (gFlags & BC_FLAG_COMPANION_MISS) != 0u ? 0.7071 : 0.125;
+    return k * length(c - (gComp.rgb + gComp.a * P.background.rgb));
+#else
+    return gRayError;
+#endif
 }
 
 bool terminated()
@@ -134,6 +203,96 @@ vec2 segmentEnds(uint k, uint n, float h)
 {
     float t0 = gTNear + float(k) * h;
     return vec2(t0, k + 1u == n ? gTFar : min(t0 + h, gTFar));
+}
+
+/// The pending group whole: its centre sample over 3h. Its segment of length h has colour
+/// E (1 - t) / A and transmittance t; over 3h they are E (1 - t^3) / A = E (1 - t) / A (1 + t + t^2)
+/// and t^3, with no exp and no division (as stable as segment() as A -> 0).
+void companionFull()
+{
+    float t = gCompSeg1.a;
+    compositeCompanion(vec4(gCompSeg1.rgb * (1.0 + t + t * t), t * t * t));
+    gCompSeg0 = gCompSeg1 = vec4(0, 0, 0, 1);
+}
+
+/// The pending group's taken samples over their own segments, as the ray composited them.
+void companionPartial()
+{
+    compositeCompanion(gCompSeg0);
+    compositeCompanion(gCompSeg1);
+    gCompSeg0 = gCompSeg1 = vec4(0, 0, 0, 1);
+}
+
+/// companionStep() after skipped samples, a resumed ray and at the last segment.
+void companionStepAny(uint k, uint n, vec4 seg)
+{
+    uint g = k / 3u, r = k - 3u * g;
+    if (g != gCompGroup) {
+        companionFull();  // it ended in skipped space, before the last segment
+        gCompGroup = g;
+    }
+    if (r == 0u) gCompSeg0 = seg;
+    else if (r == 1u) gCompSeg1 = seg;
+    if (k + 1u == n) {
+        // The group of the last segment (perhaps cut short): as the ray took it.
+        companionPartial();
+        if (r == 2u) compositeCompanion(seg);
+        gCompGroup = g + 1u;
+    } else if (r == 2u) {
+        companionFull();
+        gCompGroup = g + 1u;
+    }
+    gCompK = k + 1u;
+    gCompR = r == 2u ? 0u : r + 1u;
+}
+
+/// The companion rule's part of sample k of n, after the ray composited it as segment @p seg.
+/// Samples in skipped space are transparent: a group whose samples were skipped is composited
+/// when the next taken sample lies beyond it. The usual case, the sample after the last, without
+/// branches (the lanes of a SIMD vector stay together).
+void companionStep(uint k, uint n, vec4 seg)
+{
+    if (k != gCompK || k + 1u == n) {
+        companionStepAny(k, n, seg);
+        return;
+    }
+    const vec4 none = vec4(0, 0, 0, 1);
+    uint r = gCompR;
+    vec4 s0 = r == 0u ? seg : gCompSeg0;
+    vec4 s1 = r == 0u ? none : r == 1u ? seg : gCompSeg1;
+    float t = s1.a;
+    compositeCompanion(r == 2u ? vec4(s1.rgb * (1.0 + t + t * t), t * t * t) : none);
+    gCompSeg0 = r == 2u ? none : s0;
+    gCompSeg1 = r == 2u ? none : s1;
+    gCompGroup += r == 2u ? 1u : 0u;
+    gCompR = r == 2u ? 0u : r + 1u;
+    gCompK = k + 1u;
+}
+
+/// Where the ray's integration stopped at sample @p kEnd (its last, a crossing or termination):
+/// the pending group is whole if it ends before, else it keeps the ray's own segments.
+void companionEnd(uint kEnd)
+{
+    if (3u * gCompGroup + 2u < kEnd) companionFull();
+    else companionPartial();
+}
+
+/// The segment count of the ray's interval (as integrate() finds it).
+uint segmentCount(float h) { return uint(min(ceil((gTFar - gTNear) / h), float(P.counts.z))); }
+
+/// Where the companion takes its first sample at or after sample k: the ray parameter of
+/// sample 3j + 1 >= k, or of the last sample.
+float companionNext(uint k, uint n, float h)
+{
+    // In the group of the last segment the companion takes the ray's own samples.
+    if (3u * (k / 3u) + 2u >= n - 1u) {
+        vec2 e = segmentEnds(k, n, h);
+        return 0.5 * (e.x + e.y);
+    }
+    uint r = k % 3u;
+    uint c = r == 1u ? k : r == 0u ? k + 1u : k + 2u;
+    vec2 e = segmentEnds(min(c, n - 1u), n, h);
+    return 0.5 * (e.x + e.y);
 }
 #endif
 
@@ -179,6 +338,14 @@ Sample gIsoLo, gIsoHi;
 void hitIso(Sample lo, Sample hi)
 {
     float iso = P.termination.y;
+#ifdef BC_INTEGRATOR_FIXED
+    // The companion sees this crossing only if its own samples straddle it: the one before lies
+    // on lo's side (no crossing came earlier), so it depends on its next one.
+    float h0 = P.integrator.x;
+    uint n0 = segmentCount(h0);
+    float tc = companionNext(gSegment - 1u, n0, h0);
+    bool companionHits = tc == hi.t ? true : crossesIso(lo.value, lookup(at(tc)));
+#endif
     for (int k = 0; k < P.counts.w; ++k) {
         float tm = 0.5 * (lo.t + hi.t);
         float vm = lookup(at(tm));
@@ -193,6 +360,14 @@ void hitIso(Sample lo, Sample hi)
     gColor += gT * surf;
     gT = 0.0;
     gFlags |= BC_FLAG_HIT_ISO;
+#ifdef BC_INTEGRATOR_FIXED
+    if (companionHits) {
+        gComp.rgb += gComp.a * surf;
+        gComp.a = 0.0;
+    } else {
+        gFlags |= BC_FLAG_COMPANION_MISS;  // the companion goes on past it: to the background
+    }
+#endif
 }
 
 /// Bisects and shades the crossing between lo and hi; false when the ray must first wait (the data
@@ -200,7 +375,13 @@ void hitIso(Sample lo, Sample hi)
 /// resumes with the bisection).
 bool finishIso(Sample lo, Sample hi)
 {
-    if (!isoReady(lo.t, hi.t)) {
+#ifdef BC_INTEGRATOR_FIXED
+    // hitIso() also reads the companion's next sample.
+    float tEnd = max(hi.t, companionNext(gSegment - 1u, segmentCount(P.integrator.x), P.integrator.x));
+#else
+    float tEnd = hi.t;
+#endif
+    if (!isoReady(lo.t, tEnd)) {
         gPrev = lo;
         gCached = hi;
         gFlags |= BC_FLAG_ISO_PENDING;
@@ -226,7 +407,14 @@ bool settle(uint r)
 // A step begins with emptyUntil() and the general checks; the steps after it that stay inside the
 // current brick (fastReady()) follow in an inner loop.
 #ifdef BC_INTEGRATOR_FIXED
-void startIntegrator() { gSegment = 0u; }
+void startIntegrator()
+{
+    gSegment = 0u;
+    gCompGroup = 0u;
+    gCompSeg0 = gCompSeg1 = vec4(0, 0, 0, 1);
+    gCompK = 0u;
+    gCompR = 0u;
+}
 
 /// The midpoint of segment k of n (spacing h).
 float midpoint(uint k, uint n, float h)
@@ -270,8 +458,12 @@ bool integrate()
         uint r = fixedStep(n, h);
         while (r == BC_GO_ON && gSegment < n && fastReady(midpoint(gSegment, n, h))) r = fixedStepFast(n, h);
         endFastSteps();
-        if (r != BC_GO_ON) return settle(r);
+        if (r != BC_GO_ON) {
+            companionEnd(gSegment - 1u);
+            return settle(r);
+        }
     }
+    if (n > 0u) companionEnd(n - 1u);
     return true;
 }
 #endif
@@ -376,6 +568,8 @@ bool passMesh()
     vec3 surf = col.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
     gColor += gT * col.a * surf;
     gT *= 1.0 - col.a;
+    gComp.rgb += gComp.a * col.a * surf;
+    gComp.a *= 1.0 - col.a;
     if (gT < P.termination.x) return true;
     float tNear, tFar;
     if (!clipRayToBox(gOrigin, gDir, tNear, tFar) || !(gTMesh < tFar)) return true;
@@ -438,6 +632,7 @@ void main()
     noteDecodes();
     RayResult r;
     r.color = vec4(gColor + gT * P.background.rgb, 1.0 - gT);
+    r.error = vec4(rayErrorEstimate(r.color.rgb), dataErrorBound(r.color.rgb), 0.0, 0.0);
     r.samples = gSamples;
     r.lookups = gLookups;
     r.steps = gSteps;

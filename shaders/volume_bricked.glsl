@@ -512,7 +512,8 @@ bool isoReady(float ta, float tb)  // hook
 #ifdef BC_TEXEL_ZFP
     // The bisection and its gradient: lookups in at most eight blocks around the crossing. Begun
     // in a pass with that much budget left, else in the next (waiting for nothing).
-    if (gWork != 0u && gWork + 8u * BC_BLOCK_ITERATIONS + uint(P.counts.w + 7) * 81u >= uWorkBudget) {
+    // (Fixed steps: one lookup more, the companion rule's next sample, perhaps in a ninth block.)
+    if (gWork != 0u && gWork + 9u * BC_BLOCK_ITERATIONS + uint(P.counts.w + 8) * 81u >= uWorkBudget) {
         gRequired = 0u;
         return false;
     }
@@ -612,6 +613,14 @@ void loadState(uint i)
     gPrev = Sample(s.prev.x, s.prev.y, s.prevEa);
     gCached = Sample(s.cached.x, s.cached.y, s.cachedEa);
     gLevel = int(s.progress.w);
+    gRayError = s.errors.x;
+    gDataSums = s.errors.yz;
+    gDataColor = s.dataColor.rgb;
+    gComp = s.companion;
+    gCompSeg0 = s.compSeg0;
+    gCompSeg1 = s.compSeg1;
+    gCompGroup = floatBitsToUint(s.errors.w);
+    gCompK = 0xFFFFFFFFu;  // its next sample finds its place in its group
 }
 
 /// Hook: saves the ray's state and lists it, with the bricks it waits for, for the host.
@@ -627,6 +636,11 @@ void suspend(uint i)
     s.prevEa = gPrev.ea;
     s.cached = vec4(gCached.t, gCached.value, 0.0, 0.0);
     s.cachedEa = gCached.ea;
+    s.errors = vec4(gRayError, gDataSums, uintBitsToFloat(gCompGroup));
+    s.companion = gComp;
+    s.compSeg0 = gCompSeg0;
+    s.compSeg1 = gCompSeg1;
+    s.dataColor = vec4(gDataColor, 0.0);
     states[i] = s;
     // The suspended list and its needs are compact: entry k is the k-th ray to suspend this pass.
     uint slot = atomicAdd(suspendedCount, 1u);

@@ -55,6 +55,7 @@ target_link_libraries(brickcast_pool PUBLIC brickcast::store brickcast::gl PRIVA
 add_library(brickcast_render STATIC
     render/camera.cpp
     render/transfer_function.cpp
+    render/error_bounds.cpp
     render/render_settings.cpp
     render/shader_variant.cpp
     render/kernel_cache.cpp

@@ -27,6 +27,7 @@ brickcast_test(render_tests
     render/empty_space_test.cpp
     render/mesh_render_test.cpp
     render/gpu_codec_test.cpp
+    render/error_estimate_test.cpp
     render/zfp_decode_test.cpp
     cache/host_brick_cache_test.cpp)
 # The out-of-core tests include the progressive API on stores.

@@ -11,6 +11,7 @@
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
 #include "app/progressive_render.h"
+#include "shaders/raycast_layout.h"
 
 #include <chrono>
 #include <cstdio>
@@ -30,11 +31,33 @@ nlohmann::json iterationJson(const IterationStats& st)
             {"refined", st.refined},
             {"eta", st.eta},
             {"eta_rel", st.etaRel},
+            {"eta_screen_rel", st.relative(st.etaScreen)},
+            {"eta_ray_rel", st.relative(st.etaRay)},
+            {"eta_data_rel", st.relative(st.etaData)},
             {"seconds", {{"raycast", st.raycastSeconds},
                          {"estimate", st.estimateSeconds},
                          {"mark", st.markSeconds}}},
             {"done", st.done},
             {"stop_reason", st.stopReason}};
+}
+
+/// The per-pixel channels of the sampler's error estimate and provenance (docs/error.md).
+void addErrorChannels(Image& img, const AdaptiveSampler& s)
+{
+    AdaptiveSampler::PixelErrors e = s.pixelErrors();
+    auto& total = img.channel("error_total");
+    for (std::size_t i = 0; i < total.size(); ++i) total[i] = e.screen[i] + e.ray[i] + e.data[i];
+    img.channel("error_screen") = std::move(e.screen);
+    img.channel("error_ray") = std::move(e.ray);
+    img.channel("error_data") = std::move(e.data);
+    auto& level = img.channel("level");
+    auto& standIn = img.channel("stand_in");
+    auto& missing = img.channel("missing");
+    for (std::size_t i = 0; i < level.size(); ++i) {
+        level[i] = float(e.level[i]);
+        standIn[i] = (e.flags[i] & BC_FLAG_STAND_IN) ? 1.0f : 0.0f;
+        missing[i] = (e.flags[i] & BC_FLAG_MISSING) ? 1.0f : 0.0f;
+    }
 }
 
 }  // namespace
@@ -50,6 +73,7 @@ Image samplerImage(const AdaptiveSampler& s)
     img.channel("error_density") = s.errorDensity();
     auto& size = img.channel("leaf_size");
     for (std::size_t i = 0; i < size.size(); ++i) size[i] = float(s.leafSize()[i]);
+    addErrorChannels(img, s);
     return img;
 }
 
@@ -114,8 +138,12 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
         overhead += st.estimateSeconds + st.markSeconds;
         iterations.push_back(iterationJson(st));
         if (opt.progress)
-            std::fprintf(stderr, "iteration %d: %llu rays, eta_rel %.3g%s\n", st.iteration,
-                         (unsigned long long)st.rays, st.etaRel, st.done ? (" (" + st.stopReason + ")").c_str() : "");
+            std::fprintf(stderr, "iteration %d: %llu rays, eta_rel %.3g (screen %.3g, integrator %.3g, data %.3g)%s\n",
+                         st.iteration, (unsigned long long)st.rays, st.etaRel, st.relative(st.etaScreen),
+                         st.relative(st.etaRay), st.relative(st.etaData),
+                         st.done ? (" (" + st.stopReason + ")").c_str() : "");
+        // Said whatever --progress says: the run stopped short of what was asked.
+        if (!st.message.empty()) std::fprintf(stderr, "render: %s\n", st.message.c_str());
         if (!opt.everyIteration.empty()) {
             auto tr = Clock::now();
             sampler.image();
@@ -170,11 +198,17 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
           {"tolerance", opt.sampler->tolerance},
           {"max_rays", opt.sampler->maxRays},
           {"stop_reason", last.stopReason},
+          {"message", last.message},
           {"iterations", iterations}}},
         {"rays", last.rays},
         {"pixels", std::uint64_t(scene.width) * std::uint64_t(scene.height)},
         {"samples", last.samples},
         {"eta_rel", last.etaRel},
+        {"eta", {{"screen_rel", last.relative(last.etaScreen)},
+                 {"ray_rel", last.relative(last.etaRay)},
+                 {"data_rel", last.relative(last.etaData)},
+                 {"total_rel", last.etaRel},
+                 {"value_error", render.valueError()}}},
         {"samples_per_second", raycast > 0 ? double(last.samples) / raycast : 0.0},
         {"overhead_fraction", raycast > 0 ? overhead / raycast : 0.0},
         {"seconds", seconds},

@@ -161,6 +161,10 @@ nlohmann::json iterationRow(const Suite& suite, const SceneRun& run, const RunCo
                         {"seconds_mark", t.mark},
                         {"seconds", t.raycast + t.estimate + t.mark},
                         {"eta_est", st.etaRel},
+                        {"eta_screen", st.relative(st.etaScreen)},
+                        {"eta_ray", st.relative(st.etaRay)},
+                        {"eta_data", st.relative(st.etaData)},
+                        {"stop_reason", st.stopReason},
                         {"eta_true", trueEta},
                         {"effectivity", trueEta > 0 ? nlohmann::json(st.etaRel / trueEta) : none}};
     if (const BrickedRaycaster* br = pr.outOfCore()) {
@@ -230,8 +234,13 @@ void runConfig(const Suite& suite, SceneRun& run, const RunConfig& cfg, const Be
         // sampler's estimate is far below every target: the reconstruction then equals the
         // kernel's own per-pixel image wherever it refines, and the true error left is the
         // integrator's, which more rays cannot reduce.
-        const bool converged = st.etaRel <= 0.01 * suite.targets.back();
-        const bool ending = trueEta <= suite.targets.back() || pr.done() || converged;
+        const bool converged = st.relative(st.etaScreen) <= 0.01 * suite.targets.back();
+        // The estimate too must have said stop at the smallest target (or that the integrator's
+        // or the data's error exceeds it), so the calibration table sees where each run stops.
+        const double tau = suite.targets.back();
+        const bool estimateStops =
+            st.etaRel <= tau || (st.relative(st.etaRay + st.etaData) >= tau && st.relative(st.etaScreen) <= tau);
+        const bool ending = (trueEta <= tau && estimateStops) || pr.done() || converged;
         if (!savedEqual &&
             ((firstFem && (trueEta <= kEqualTarget || ending)) ||
              (!firstFem && run.equalRays > 0 && (st.rays >= run.equalRays || ending)))) {

@@ -5,6 +5,7 @@
 #include "gl/shader.h"
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -47,6 +48,10 @@ const std::vector<std::string> kColumns = {"suite",
                                            "seconds_mark",
                                            "seconds",
                                            "eta_est",
+                                           "eta_screen",
+                                           "eta_ray",
+                                           "eta_data",
+                                           "stop_reason",
                                            "eta_true",
                                            "effectivity"};
 
@@ -150,7 +155,100 @@ void effectivitySection(std::ostringstream& md, const std::vector<nlohmann::json
     }
 }
 
+/// The calibration of the error estimate (docs/error.md) as Markdown: per target, the share of
+/// runs whose true error is within twice the target where they stop on it, then the effectivity
+/// of eta_total, then every stop.
+void calibrationSection(std::ostringstream& md, const nlohmann::json& cal, const std::vector<nlohmann::json>& rows)
+{
+    if (cal.empty()) return;
+    md << "\n## Calibration: stopping on the estimate (η_total = screen + integrator + data)\n\n"
+       << "A run stops at target τ at its first iteration with η_total ≤ τ (tolerance), or where the "
+          "integrator's and the data's estimated error alone exceed τ while the screen error is within "
+          "it (error-floor: the run says so). Met: true η_rel ≤ 2τ at a tolerance stop. fem and uniform "
+          "(both the FEM estimator); Levoy's variance is not an error estimate.\n\n"
+       << "| target τ | tolerance stops | met (true ≤ 2τ) | share met | error-floor stops | never stopped |\n"
+       << "|---|---|---|---|---|---|\n";
+    std::map<double, std::array<int, 4>> by;  // tolerance, met, floor, none
+    for (const auto& e : cal) {
+        auto& c = by[e["target"].get<double>()];
+        const std::string o = e["outcome"].get<std::string>();
+        if (o == "met" || o == "missed") ++c[0];
+        if (o == "met") ++c[1];
+        if (o == "error-floor") ++c[2];
+        if (o == "not-stopped") ++c[3];
+    }
+    for (auto it = by.rbegin(); it != by.rend(); ++it) {
+        const auto& c = it->second;
+        md << "| " << fmt(it->first) << " | " << c[0] << " | " << c[1] << " | "
+           << (c[0] ? fmt(100.0 * c[1] / c[0], "%.0f %%") : std::string("—")) << " | " << c[2] << " | " << c[3]
+           << " |\n";
+    }
+    // Effectivity of eta_total past the initial grid.
+    std::size_t n = 0, inside = 0;
+    for (const auto& r : rows) {
+        if (r["method"] == "levoy" || r["effectivity"].is_null() || r["iteration"].get<int>() < 1) continue;
+        ++n;
+        const double e = r["effectivity"].get<double>();
+        inside += (e >= 0.5 && e <= 2.0) ? 1 : 0;
+    }
+    if (n)
+        md << "\nEffectivity of η_total in [0.5, 2] in " << inside << " of " << n << " iterations past the initial grid ("
+           << fmt(100.0 * double(inside) / double(n), "%.0f %%") << ").\n";
+    md << "\n| scene | run | integrator | GPU codec | τ | stop | iteration | η_total | screen | integrator | data | true η_rel "
+          "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& e : cal) {
+        md << "| " << e["scene"].get<std::string>() << " | " << e["config"].get<std::string>() << " | "
+           << e["integrator"].get<std::string>() << " | " << e["gpu_codec"].get<std::string>() << " | "
+           << fmt(e["target"].get<double>()) << " | " << e["outcome"].get<std::string>() << " | ";
+        if (e["outcome"] == "not-stopped") {
+            md << "— | — | — | — | — | — |\n";
+            continue;
+        }
+        md << e["iteration"].get<int>() << " | " << fmt(e["eta_est"].get<double>()) << " | "
+           << fmt(e["eta_screen"].get<double>()) << " | " << fmt(e["eta_ray"].get<double>()) << " | "
+           << fmt(e["eta_data"].get<double>()) << " | " << fmt(e["eta_true"].get<double>()) << " |\n";
+    }
+}
+
 }  // namespace
+
+nlohmann::json calibrationTable(const std::vector<nlohmann::json>& rows, const std::vector<double>& targets)
+{
+    nlohmann::json table = nlohmann::json::array();
+    std::map<std::string, std::vector<const nlohmann::json*>> byRun;
+    std::vector<std::string> order;
+    for (const auto& r : rows) {
+        if (r["method"] == "levoy" || !r.contains("eta_screen")) continue;
+        std::string k = r["scene"].get<std::string>() + "\n" + r["config"].get<std::string>();
+        if (!byRun.count(k)) order.push_back(k);
+        byRun[k].push_back(&r);
+    }
+    for (const std::string& k : order) {
+        const auto& run = byRun[k];
+        for (double t : targets) {
+            nlohmann::json e = {{"scene", (*run[0])["scene"]},
+                                {"config", (*run[0])["config"]},
+                                {"integrator", (*run[0])["integrator"]},
+                                {"gpu_codec", (*run[0]).value("gpu_codec", "raw")},
+                                {"target", t},
+                                {"outcome", "not-stopped"}};
+            for (const nlohmann::json* r : run) {
+                const double est = (*r)["eta_est"].get<double>(), screen = (*r)["eta_screen"].get<double>();
+                const double floor = (*r)["eta_ray"].get<double>() + (*r)["eta_data"].get<double>();
+                std::string outcome;
+                if (est <= t) outcome = (*r)["eta_true"].get<double>() <= 2 * t ? "met" : "missed";
+                else if (floor >= t && screen <= t) outcome = "error-floor";
+                if (outcome.empty()) continue;
+                e["outcome"] = outcome;
+                for (const char* f : {"iteration", "rays", "eta_est", "eta_screen", "eta_ray", "eta_data", "eta_true"})
+                    e[f] = (*r)[f];
+                break;
+            }
+            table.push_back(e);
+        }
+    }
+    return table;
+}
 
 std::string fmt(double v, const char* f)
 {
@@ -246,6 +344,11 @@ void writeTables(const std::string& out, const SuiteRows& rows, const nlohmann::
                                "iteration", "rays", "samples", "bricks_decompressed", "seconds",
                                "eta_true", "rays_vs_uniform", "seconds_vs_uniform"}));
     writeTextAtomically((fs::path(out) / "meta.json").string(), meta.dump(2) + "\n");
+    const nlohmann::json cal = calibrationTable(rows.rows, meta["targets"].get<std::vector<double>>());
+    writeTextAtomically((fs::path(out) / "calibration.csv").string(),
+                        toCsv(std::vector<nlohmann::json>(cal.begin(), cal.end()),
+                              {"scene", "config", "integrator", "gpu_codec", "target", "outcome", "iteration", "rays",
+                               "eta_est", "eta_screen", "eta_ray", "eta_data", "eta_true"}));
 }
 
 std::string summaryMarkdown(const Suite& suite, const SuiteRows& rows, const nlohmann::json& table,
@@ -255,6 +358,7 @@ std::string summaryMarkdown(const Suite& suite, const SuiteRows& rows, const nlo
     costSection(md, suite, meta, table, seconds);
     sweepSection(md, rows.sweepRows);
     effectivitySection(md, rows.rows);
+    calibrationSection(md, calibrationTable(rows.rows, suite.targets), rows.rows);
     return md.str();
 }
 

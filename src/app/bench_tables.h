@@ -30,6 +30,11 @@ std::string fmt(double v, const char* f = "%.3g");
 nlohmann::json costTable(const std::vector<nlohmann::json>& rows,
                          const std::vector<double>& targets);
 
+/// The calibration of the error estimate: for every fem and uniform run and target tau, where a
+/// run stopping on eta_total stops (outcome "met": true eta_rel <= 2 tau there, "missed",
+/// "error-floor": the integrator's and data's error alone exceed tau, "not-stopped").
+nlohmann::json calibrationTable(const std::vector<nlohmann::json>& rows, const std::vector<double>& targets);
+
 /// "CPU model, N cores, GL renderer".
 std::string machineLine(const std::string& glRenderer);
 /// The date and time now, "YYYY-MM-DD HH:MM UTC".

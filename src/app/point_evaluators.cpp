@@ -8,11 +8,14 @@
 namespace brickcast::app {
 
 namespace {
-void collect(const std::vector<RayOutput>& rays, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+void collect(const std::vector<RayOutput>& rays, std::vector<glm::dvec4>& out, std::vector<PointInfo>& info,
+             EvaluationCost& cost)
 {
     out.resize(rays.size());
+    info.resize(rays.size());
     for (std::size_t i = 0; i < rays.size(); ++i) {
         out[i] = rays[i].color;
+        info[i] = {rays[i].rayError, rays[i].dataError, rays[i].flags};
         cost.samples += rays[i].samples;
         cost.lookups += rays[i].lookups;
     }
@@ -22,32 +25,41 @@ void collect(const std::vector<RayOutput>& rays, std::vector<glm::dvec4>& out, E
 /// The GLSL drivers (in core and bricked) take single-precision points.
 template <class Raycaster>
 void castFloat(Raycaster& raycaster, const CameraFrame& frame, const std::vector<glm::dvec2>& points,
-               std::vector<glm::dvec4>& out, EvaluationCost& cost)
+               std::vector<glm::dvec4>& out, std::vector<PointInfo>& info, EvaluationCost& cost)
 {
     std::vector<glm::vec2> p(points.begin(), points.end());
-    collect(raycaster.castPoints(frame, p), out, cost);
+    collect(raycaster.castPoints(frame, p), out, info, cost);
 }
+
 }  // namespace
 
-void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                                 std::vector<PointInfo>& info, EvaluationCost& cost)
 {
-    castFloat(mRaycaster, mFrame, points, out, cost);
+    castFloat(mRaycaster, mFrame, points, out, info, cost);
 }
 
-void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+
+void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                                     std::vector<PointInfo>& info, EvaluationCost& cost)
 {
-    castFloat(mRaycaster, mFrame, points, out, cost);
+    castFloat(mRaycaster, mFrame, points, out, info, cost);
 }
 
-void StreamingPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+
+void StreamingPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                                       std::vector<PointInfo>& info, EvaluationCost& cost)
 {
-    castFloat(mRaycaster, mFrame, points, out, cost);
+    castFloat(mRaycaster, mFrame, points, out, info, cost);
 }
+
 
 std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                                                  EvaluationCost& cost, Clock::time_point deadline)
+                                                  std::vector<PointInfo>& info, EvaluationCost& cost,
+                                                  Clock::time_point deadline)
 {
     out.clear();
+    info.clear();
     if (points.empty()) return 0;
     // The last preview's values stand in for the same points (the sampler retries from the
     // same first point, perhaps with fewer).
@@ -76,7 +88,7 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
     const bool standIn = std::any_of(rays.begin(), rays.end(), [](const RayOutput& r) { return (r.flags & BC_FLAG_STAND_IN) != 0; });
     if (!standIn) {
         // Every brick was resident: the preview is the exact pass.
-        collect(rays, out, cost);
+        collect(rays, out, info, cost);
         mChunk = std::min<std::size_t>(mChunk + mChunk / 4 + 1, 1 << 14);  // slowly: it was halved for a reason
         mStandIns.clear();
         mStalled = false;
@@ -87,13 +99,14 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
         // nothing): the exact path, whose rays wait for their bricks, always finishes.
         mStalled = false;
         mStandIns.clear();
-        evaluate({points.begin(), points.begin() + std::ptrdiff_t(n)}, out, cost);
+        evaluate({points.begin(), points.begin() + std::ptrdiff_t(n)}, out, info, cost);
         return n;
     }
     mStandIns.clear();
     if (n == points.size()) {
         EvaluationCost ignored;
-        collect(rays, mStandIns, ignored);
+        std::vector<PointInfo> standInInfo;
+        collect(rays, mStandIns, standInInfo, ignored);
         mStandInFirst = points.front();
     }
     // The chunk's bricks must fit the pool together: those it read (kept recent by the preview),
@@ -102,7 +115,7 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
     const std::size_t used = mRaycaster.stats().slotBricksUsed();
     if (requested.size() + used + mRaycaster.coarsestBricks() > std::size_t(mRaycaster.pool().slots())) {
         if (n == 1) {
-            evaluate({points.front()}, out, cost);
+            evaluate({points.front()}, out, info, cost);
             return 1;
         }
         mChunk = std::max<std::size_t>(1, n / 2);
@@ -114,9 +127,11 @@ std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>&
     return standIns();
 }
 
-void CpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out, EvaluationCost& cost)
+void CpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
+                                 std::vector<PointInfo>& info, EvaluationCost& cost)
 {
-    collect(mRaycaster.castPoints(mFrame, points), out, cost);
+    collect(mRaycaster.castPoints(mFrame, points), out, info, cost);
 }
+
 
 }  // namespace brickcast::app

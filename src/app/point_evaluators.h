@@ -24,7 +24,7 @@ public:
     {
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                  EvaluationCost& cost) override;
+                  std::vector<PointInfo>& info, EvaluationCost& cost) override;
 
 private:
     GpuRaycaster& mRaycaster;
@@ -39,7 +39,7 @@ public:
     {
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                  EvaluationCost& cost) override;
+                  std::vector<PointInfo>& info, EvaluationCost& cost) override;
 
 private:
     BrickedRaycaster& mRaycaster;
@@ -62,9 +62,10 @@ public:
     {
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                  EvaluationCost& cost) override;
+                  std::vector<PointInfo>& info, EvaluationCost& cost) override;
     std::size_t evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                             EvaluationCost& cost, Clock::time_point deadline) override;
+                             std::vector<PointInfo>& info, EvaluationCost& cost,
+                             Clock::time_point deadline) override;
     /// Bricks the last preview asked for that are not loaded yet.
     std::size_t queuedBricks() const { return mQueue.size() - mQueued; }
     /// Preview passes cast so far (each a chunk's rays, with stand-ins).
@@ -91,7 +92,7 @@ public:
     {
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                  EvaluationCost& cost) override;
+                  std::vector<PointInfo>& info, EvaluationCost& cost) override;
 
 private:
     const CpuRaycaster& mRaycaster;

@@ -3,6 +3,7 @@
 
 #include "core/error.h"
 #include "scene/scene.h"
+#include "render/error_bounds.h"
 
 namespace brickcast::app {
 
@@ -53,6 +54,12 @@ MeshPlacement meshPlacementOf(const Scene& scene, const RenderVolume& volume)
     return where;
 }
 
+double inCoreValueError(const Scene& scene)
+{
+    if (scene.volume.kind != VolumeSource::Kind::Store) return 0;
+    return valueErrorBound(*BrickStore::open(scene.volume.store), GpuCodec{});
+}
+
 void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
 {
     // The volume is loaded again only for another volume source (its JSON names it whole).
@@ -68,6 +75,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         mStore.reset();
         if (outOfCore) mStore = BrickStore::open(scene.volume.store);
         else mVolume = std::make_unique<RenderVolume>(scene.volume.load());
+        mValueError = outOfCore ? 0.0 : inCoreValueError(scene);
         mVolumeKey = key;
     }
     // The meshes are loaded again only when they or the volume change; showing or hiding one
@@ -96,6 +104,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     if (mCpu) {
         mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
         mCpuCaster->setMeshes(&mMeshes);
+        mCpuCaster->setValueError(mValueError);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
     } else if (outOfCore) {
         if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec || scene.volume.gpuDecode != mGpuDecode ||
@@ -109,6 +118,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
             mGpuDecode = scene.volume.gpuDecode;
             mGpuDecodedShare = scene.volume.gpuDecodedShare;
             mBricked->setTolerateMissing(mOutOfCore.tolerateMissing);
+            mValueError = mBricked->valueError();
             if (scene.settings.effects.meshes) mBricked->setMeshes(mMeshes);
         } else {
             mBricked->setTransferFunction(scene.transferFunction);
@@ -121,7 +131,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         // change (every frame of a camera drag restarts the sampler).
         if (!mGpu || !sameSettings) {
             mGpu.reset();
-            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings, &mKernels);
+            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings, &mKernels, mValueError);
             if (scene.settings.effects.meshes) mGpu->setMeshes(mMeshes);
         } else {
             mGpu->setTransferFunction(scene.transferFunction);

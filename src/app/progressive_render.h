@@ -36,6 +36,9 @@ struct OutOfCoreOptions {
 /// when the scene's store is rendered in core; other in-core volumes have none).
 MeshPlacement meshPlacementOf(const BrickStore& store);
 MeshPlacement meshPlacementOf(const Scene& scene, const RenderVolume& volume);
+/// The largest value error of @p scene's volume read in core: a store's level 0 as stored
+/// (valueErrorBound with the raw codec), 0 for other sources.
+double inCoreValueError(const Scene& scene);
 
 class ProgressiveRender {
 public:
@@ -74,6 +77,8 @@ public:
     const BrickedRaycaster* outOfCore() const { return mBricked.get(); }
     BrickedRaycaster* outOfCore() { return mBricked.get(); }
     const BrickStore* store() const { return mStore.get(); }
+    /// The largest error of the values the current volume's rays read (docs/error.md).
+    double valueError() const { return mValueError; }
 
 private:
     void beginOn(const Scene& scene, const Camera& camera);
@@ -97,6 +102,7 @@ private:
     std::unique_ptr<CpuRaycaster> mCpuCaster;
     std::unique_ptr<PointEvaluator> mEval;
     std::unique_ptr<AdaptiveSampler> mSampler;
+    double mValueError = 0;
 };
 
 }  // namespace brickcast::app

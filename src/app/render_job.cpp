@@ -15,6 +15,7 @@
 #include "app/backend.h"
 #include "app/store_bench.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -135,6 +136,17 @@ Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, boo
         a[i] = float(o.color.a);
         samples[i] = float(o.samples);
         lookups[i] = float(o.lookups);
+    }
+    // The rays' own error estimates where they carry any (step doubling; lossy values).
+    const bool rayErrors = std::any_of(rays.begin(), rays.end(), [](const RayOutput& o) { return o.rayError > 0; });
+    const bool dataErrors = std::any_of(rays.begin(), rays.end(), [](const RayOutput& o) { return o.dataError > 0; });
+    if (rayErrors || dataErrors) {
+        auto& ray = img.channel("error_ray");
+        auto& data = img.channel("error_data");
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            ray[i] = float(rays[i].rayError);
+            data[i] = float(rays[i].dataError);
+        }
     }
     if (!store) return img;
     // Which pyramid level each pixel's ray read (-1: no sample), and where data was missing.
@@ -265,12 +277,13 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
         auto t0 = Clock::now();
         CpuRaycaster cpu(dense, scene.transferFunction, scene.settings);
         cpu.setMeshes(&meshes);
+        cpu.setValueError(inCoreValueError(scene));
         out.rays = cpu.castPoints(frame, pts);
         seconds["raycast"] = secondsSince(t0);
         return out;
     }
     auto ctx = makeContext(opt, seconds, out.glInfo);
-    GpuRaycaster gpu(dense, scene.transferFunction, scene.settings);
+    GpuRaycaster gpu(dense, scene.transferFunction, scene.settings, nullptr, inCoreValueError(scene));
     if (scene.settings.effects.meshes) gpu.setMeshes(std::move(meshes));
     seconds["compile"] = gpu.timings().compileSeconds;
     seconds["upload"] = gpu.timings().uploadSeconds;

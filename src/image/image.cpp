@@ -61,6 +61,35 @@ ImageError imageError(const Image& a, const Image& b)
     return e;
 }
 
+EstimateCheck checkEstimate(const Image& a, const Image& b)
+{
+    const ImageError e = imageError(a, b);  // checks sizes and RGB
+    if (!a.hasChannel("error_total"))
+        throw FormatError("the image has no error_total channel (adaptive renders write it: render --sampler)");
+    const auto& est = a.channel("error_total");
+    double ref2 = 0, est2 = 0, hidden2 = 0;
+    EstimateCheck c;
+    for (std::size_t i = 0; i < a.pixelCount(); ++i) {
+        double d2 = 0;
+        for (const char* ch : {"R", "G", "B"}) {
+            const double d = double(a.channel(ch)[i]) - double(b.channel(ch)[i]);
+            d2 += d * d;
+            ref2 += double(b.channel(ch)[i]) * double(b.channel(ch)[i]);
+        }
+        est2 += double(est[i]) * double(est[i]);
+        if (std::sqrt(d2) > double(est[i])) {
+            ++c.exceeded;
+            hidden2 += d2;
+        }
+    }
+    const double norm = std::sqrt(ref2);
+    c.etaTrue = e.etaRel;
+    c.etaEstimated = norm > 0 ? std::sqrt(est2) / norm : 0.0;
+    c.exceededTrue = norm > 0 ? std::sqrt(hidden2) / norm : 0.0;
+    c.effectivity = c.etaTrue > 0 ? c.etaEstimated / c.etaTrue : 0.0;
+    return c;
+}
+
 double maxAbsDifference(const Image& a, const Image& b, const std::vector<std::string>& channels)
 {
     if (a.width() != b.width() || a.height() != b.height())

@@ -46,6 +46,18 @@ struct ImageError {
 /// @throw FormatError when the sizes differ or either image lacks R, G or B.
 ImageError imageError(const Image& image, const Image& reference);
 
+/// How an image's own error estimate (its error_total channel, per pixel: docs/error.md) compares
+/// with its true error against @p reference (the RGB norm of the difference per pixel).
+struct EstimateCheck {
+    double etaEstimated = 0;  ///< ||error_total|| / ||u_ref||
+    double etaTrue = 0;       ///< ||u - u_ref|| / ||u_ref||
+    double effectivity = 0;   ///< etaEstimated / etaTrue (0 when the image is exact)
+    std::size_t exceeded = 0; ///< pixels whose true error is above their estimate
+    double exceededTrue = 0;  ///< ||u - u_ref|| over those pixels / ||u_ref||: how much error hides there
+};
+/// @throw FormatError when the sizes differ, RGB is missing, or @p image has no error_total channel.
+EstimateCheck checkEstimate(const Image& image, const Image& reference);
+
 /// Largest |a - b| over the channels both images have in common, or +inf if sizes differ.
 double maxAbsDifference(const Image& a, const Image& b, const std::vector<std::string>& channels);
 

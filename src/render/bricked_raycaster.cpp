@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "render/bricked_raycaster.h"
 
+#include "render/error_bounds.h"
+
 #include "core/error.h"
 #include "core/interrupt.h"
 #include "core/stopwatch.h"
@@ -155,8 +157,11 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     const TexelCodec texels = zfpDirect() ? TexelCodec::Zfp
                               : mDirect   ? TexelCodec::Quantised
                                           : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
-    mProgram = &(kernels ? *kernels : mOwnKernels).program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels));
+    mValueError = valueErrorBound(store, codec);
+    mProgram = &(kernels ? *kernels : mOwnKernels)
+                    .program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
+    mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2));
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
     std::vector<float> mins(store.records().size());
@@ -180,6 +185,7 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
+    if (mValueError > 0) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
     // A brick is empty when the transfer function is zero over every value it can produce: its
     // range, widened to the volume's for bricks with non-finite voxels (replaced on upload).
     const StoreInfo& info = mStore.info();
@@ -189,7 +195,8 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
         const BrickRecord& rec = mStore.records()[r];
         double lo = rec.min, hi = rec.max;
         if (rec.flags & BrickRecord::kNonFinite) lo = std::min(lo, info.valueMin), hi = std::max(hi, info.valueMax);
-        mEmpty[r] = mSkipEmpty && transparentOver(tf, mSettings, lo, hi);
+        // Lossy values may be off by up to the value error: what they stand for is empty too.
+        mEmpty[r] = mSkipEmpty && transparentOver(tf, mSettings, lo - mValueError, hi + mValueError);
         mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
     }
     mPool->setEmpty(mEmpty);
@@ -217,6 +224,10 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     const glm::dvec3 voxel = voxelExtent(info.dims, info.spacing);
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
                                              mTfCount, mGradientReference);
+    if (mValueError > 0) {
+        std::vector<glm::vec4> bins = packDataSlack(mSlack, p);
+        mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
+    }
     mParams.upload(0, sizeof p, &p);
     if (mSettings.effects.meshes) {
         if (!mMeshLayer) setMeshes(MeshSet{});
@@ -271,6 +282,7 @@ void BrickedRaycaster::bindPass(const Pass& pass)
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     mBrickParams.bindBase(GL_UNIFORM_BUFFER, 2);
+    if (mValueError > 0) mSlackBuf.bindBase(GL_UNIFORM_BUFFER, 3);
     pass.points.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
     pass.results.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     pass.states.bindBase(GL_SHADER_STORAGE_BUFFER, 5);
@@ -358,7 +370,9 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     mStats.readSeconds = hs.readSeconds;
     mStats.decompressSeconds = hs.decompressSeconds;
     std::vector<RayOutput> out(n);
-    for (std::size_t i = 0; i < n; ++i) out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps, raw[i].flags};
+    for (std::size_t i = 0; i < n; ++i)
+        out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps,
+                  raw[i].flags,  double(raw[i].error.x), double(raw[i].error.y)};
     return out;
 }
 

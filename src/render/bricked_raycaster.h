@@ -134,6 +134,9 @@ public:
 
     /// Replaces the transfer function and re-evaluates which bricks are empty.
     void setTransferFunction(const TransferFunction& tf);
+    /// The largest error of the values the rays read (the store's and the codec's loss,
+    /// valueErrorBound()); above 0, rays bound the colour error it causes.
+    double valueError() const { return mValueError; }
     /// Meshes with the volume (the meshes effect): rasterised for each new camera frame, their
     /// surfaces end rays (render/mesh_layer.h). Kept (move it in where the caller needs no copy);
     /// needs this driver's context current.
@@ -192,7 +195,9 @@ private:
     static constexpr std::uint32_t kCachedBlocks = 8;         ///< direct: decoded blocks a ray keeps
     gl::Buffer mBlockCache;        ///< direct: kCachedBlocks decoded 4^3 blocks per ray of a dispatch
     std::uint32_t mWorkBudget = 0; ///< direct: loop iterations a ray may spend in a pass (directWorkBudget())
-    gl::Buffer mParams, mBrickParams, mTf, mBrickMin;
+    gl::Buffer mParams, mBrickParams, mTf, mBrickMin, mSlackBuf;
+    double mValueError = 0;
+    DataSlack mSlack;
     int mTfCount = 0;
     double mGradientReference = 0;
     std::vector<bool> mEmpty;

@@ -43,7 +43,7 @@ struct Sample {
 class Tracer {
 public:
     Tracer(const RenderVolume& vol, const TransferFunction& tf, const RenderSettings& s,
-           const Ray& ray, const MeshSet* meshes, double meshNear, double meshFar)
+           const Ray& ray, const MeshSet* meshes, double meshNear, double meshFar, const DataSlack& slack)
         : mVol(vol),
           mTf(tf),
           mS(s),
@@ -51,6 +51,7 @@ public:
           mMeshes(meshes),
           mMeshNear(meshNear),
           mMeshFar(meshFar),
+          mSlack(slack),
           mGradientReference(s.shading.resolvedGradientReference(tf))
     {
     }
@@ -66,6 +67,17 @@ public:
         if (mesh) passMesh(*mesh);
         glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         mOut.color = glm::dvec4(mC + mT * bg, 1 - mT);
+        if (mS.integrator.kind == IntegratorKind::Fixed) {
+            // As rayErrorEstimate() in the kernel: |C - C3| is 8 (smooth) to 9 (corners) times
+            // the ray's error, about sqrt(2) times where the companion stepped over an iso-surface.
+            const double k = (mOut.flags & BC_FLAG_COMPANION_MISS) ? 0.7071 : 0.125;
+            mOut.rayError = k * glm::length(glm::dvec3(mOut.color) - (mComp + mCompT * bg));
+        }
+        // A value off in a segment of length h changes the colour by at most h T dE through
+        // emission, and by h dA times all the light from behind it through absorption; e^S
+        // (S = sum h dA) covers the transmittance's change beyond first order (docs/error.md).
+        mOut.dataError = std::exp(mDataSums.y) *
+                         glm::length(glm::dvec3(mDataSums.x) + mDataSums.y * glm::dvec3(mOut.color) - mDataColor);
         return mOut;
     }
 
@@ -94,6 +106,8 @@ private:
         const double opacity = m.opacity;
         mC += mT * opacity * surf;
         mT *= 1 - opacity;
+        mComp += mCompT * opacity * surf;
+        mCompT *= 1 - opacity;
         if (mT < mS.integrator.termination) return;
         RayInterval iv = clipRayToBox(mRay.origin, mRay.dir, mVol.boxMin(), mVol.boxMax());
         if (!iv.hit() || !(hit.t < iv.tFar)) return;
@@ -151,6 +165,17 @@ private:
         return s;
     }
 
+    /// The data error sums of a segment of length @p h at value @p v (as noteData() in the kernel).
+    void noteData(double v, double h)
+    {
+        if (mSlack.bins.empty()) return;
+        const int k = mSlack.binOf(v);
+        if (k < 0) return;
+        const glm::dvec2 d = mSlack.bins[std::size_t(k)];
+        mDataSums += glm::dvec2(h * mT * d.x, h * d.y);
+        mDataColor += (h * d.y) * mC;
+    }
+
     void composite(const Segment& seg)
     {
         mC += mT * seg.color;
@@ -164,6 +189,13 @@ private:
     void hitIso(Sample lo, Sample hi)
     {
         double iso = mS.iso.value;
+        // Fixed steps: the companion sees this crossing only if its own samples straddle it (as
+        // hitIso() in the kernel).
+        bool companionHits = true;
+        if (mS.integrator.kind == IntegratorKind::Fixed) {
+            const double tc = companionNext(mSeg.k, mSeg.n);
+            companionHits = tc == hi.t || crossesIso(lo.value, lookup(at(tc)));
+        }
         for (int k = 0; k < mS.iso.refineSteps; ++k) {
             double tm = 0.5 * (lo.t + hi.t);
             double vm = lookup(at(tm));
@@ -183,6 +215,74 @@ private:
         mC += mT * surf;
         mT = 0;
         mOut.flags |= BC_FLAG_HIT_ISO;
+        if (companionHits) {
+            mComp += mCompT * surf;
+            mCompT = 0;
+        } else {
+            mOut.flags |= BC_FLAG_COMPANION_MISS;
+        }
+    }
+
+    /// Fixed steps: the ray's segments (as segmentEnds() in the kernel) and the one being taken.
+    struct Segments {
+        double tNear = 0, tFar = 0, h = 0;
+        std::uint32_t n = 0, k = 0;
+        double begin(std::uint32_t i) const { return tNear + i * h; }
+        double end(std::uint32_t i) const { return i + 1 == n ? tFar : std::min(begin(i) + h, tFar); }
+        double mid(std::uint32_t i) const { return 0.5 * (begin(i) + end(i)); }
+    } mSeg;
+
+    /// The companion rule (midpoints of 3h segments, sample 3j + 1 for segments 3j..3j+2; a
+    /// group cut short keeps the ray's own segments), as companionStep() and its helpers in the
+    /// kernel.
+    void compositeCompanion(const Segment& seg)
+    {
+        mComp += mCompT * seg.color;
+        mCompT *= seg.transmittance;
+    }
+    void companionFull()
+    {
+        // The centre sample's segment of length h, over 3h: (1 - t^3) = (1 - t)(1 + t + t^2).
+        const double t = mCompSeg[1].transmittance;
+        compositeCompanion({mCompSeg[1].color * (1 + t + t * t), t * t * t});
+        mCompSeg[0] = mCompSeg[1] = Segment{};
+    }
+    void companionPartial()
+    {
+        compositeCompanion(mCompSeg[0]);
+        compositeCompanion(mCompSeg[1]);
+        mCompSeg[0] = mCompSeg[1] = Segment{};
+    }
+    void companionStep(std::uint32_t k, const Segment& seg)
+    {
+        const std::uint32_t g = k / 3, r = k % 3;
+        if (g != mCompGroup) {
+            companionFull();
+            mCompGroup = g;
+        }
+        if (r < 2) mCompSeg[r] = seg;
+        if (k + 1 == mSeg.n) {
+            companionPartial();
+            if (r == 2) compositeCompanion(seg);
+            mCompGroup = g + 1;
+        } else if (r == 2) {
+            companionFull();
+            mCompGroup = g + 1;
+        }
+    }
+    void companionEnd(std::uint32_t kEnd)
+    {
+        if (3 * mCompGroup + 2 < kEnd) companionFull();
+        else companionPartial();
+    }
+
+    /// The ray parameter of the companion's first sample at or after sample k of n.
+    double companionNext(std::uint32_t k, std::uint32_t n) const
+    {
+        if (3 * (k / 3) + 2 >= n - 1) return mSeg.mid(k);  // the last group: the ray's own samples
+        const std::uint32_t r = k % 3;
+        const std::uint32_t c = r == 1 ? k : r == 0 ? k + 1 : k + 2;
+        return mSeg.mid(std::min(c, n - 1));
     }
 
     bool terminated()
@@ -201,22 +301,33 @@ private:
         double count = std::ceil(len / h);
         std::uint32_t n = std::uint32_t(std::min(count, double(mS.integrator.maxSteps)));
         if (count > n) mOut.flags |= BC_FLAG_STEP_CAP;
+        mSeg = {iv.tNear, iv.tFar, h, n, 0};
+        mCompGroup = 0;
+        mCompSeg[0] = mCompSeg[1] = Segment{};
         Sample prev;
         bool havePrev = false;
         for (std::uint32_t i = 0; i < n; ++i) {
             ++mOut.steps;
-            double t0 = iv.tNear + i * h;
-            double t1 = i + 1 == n ? iv.tFar : std::min(t0 + h, iv.tFar);
-            Sample s = take(0.5 * (t0 + t1));
+            mSeg.k = i;
+            const double t0 = mSeg.begin(i), t1 = mSeg.end(i);
+            Sample s = take(mSeg.mid(i));
             if (mS.effects.isoSurface && havePrev && crossesIso(prev.value, s.value)) {
+                companionEnd(i);
                 hitIso(prev, s);
                 return;
             }
-            composite(segment(s.ea, t1 - t0));
+            noteData(s.value, t1 - t0);
+            const Segment seg = segment(s.ea, t1 - t0);
+            composite(seg);
+            companionStep(i, seg);
             prev = s;
             havePrev = true;
-            if (terminated()) return;
+            if (terminated()) {
+                companionEnd(i);
+                return;
+            }
         }
+        if (n > 0) companionEnd(n - 1);
     }
 
     void stepDoubling(const RayInterval& iv)
@@ -245,14 +356,20 @@ private:
             double dt = one.transmittance - twoTr;
             double err = mT * std::sqrt(glm::dot(dc, dc) + dt * dt);
             if (err <= in.tolerance || h <= in.hMin) {
+                // The two half steps are kept: their local error is about a third of the
+                // difference (second order: c h^3 against 2 c (h/2)^3).
+                mOut.rayError += err / 3;
                 if (mS.effects.isoSurface) {
                     if (havePrev && crossesIso(prev.value, a.value)) return hitIso(prev, a);
                     if (crossesIso(a.value, b.value)) {
+                        noteData(a.value, 0.5 * h);
                         composite(sa);
                         return hitIso(a, b);
                     }
                 }
+                noteData(a.value, 0.5 * h);
                 composite(sa);
+                noteData(b.value, 0.5 * h);
                 composite(sb);
                 prev = b;
                 havePrev = true;
@@ -275,9 +392,16 @@ private:
     Ray mRay;
     const MeshSet* mMeshes;
     double mMeshNear, mMeshFar;
+    const DataSlack& mSlack;
     double mGradientReference;
+    glm::dvec2 mDataSums{0};   ///< x: sum h T dE, y: sum h dA
+    glm::dvec3 mDataColor{0};  ///< sum h dA C (the colour before the segment)
     glm::dvec3 mC{0};
     double mT = 1;
+    glm::dvec3 mComp{0};  ///< fixed steps: the companion rule's colour and transmittance
+    double mCompT = 1;
+    Segment mCompSeg[2]{};         ///< its pending group's segments 3g, 3g + 1 (empty: not taken)
+    std::uint32_t mCompGroup = 0;  ///< the pending group g
     RayOutput mOut;
 };
 
@@ -292,7 +416,12 @@ CpuRaycaster::CpuRaycaster(const RenderVolume& volume, const TransferFunction& t
 
 RayOutput CpuRaycaster::cast(const Ray& ray, double meshNear, double meshFar) const
 {
-    return Tracer(mVolume, mTf, mSettings, ray, mMeshes, meshNear, meshFar).run();
+    return Tracer(mVolume, mTf, mSettings, ray, mMeshes, meshNear, meshFar, mSlack).run();
+}
+
+void CpuRaycaster::setValueError(double delta)
+{
+    mSlack = delta > 0 ? dataSlack(mTf, delta, BC_DATA_SLACK_BINS) : DataSlack{};
 }
 
 void CpuRaycaster::setMeshes(MeshSet* meshes)

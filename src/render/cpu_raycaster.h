@@ -5,6 +5,7 @@
 #pragma once
 
 #include "render/camera.h"
+#include "render/error_bounds.h"
 #include "render/mesh_set.h"
 #include "render/render_settings.h"
 #include "render/render_volume.h"
@@ -23,6 +24,8 @@ struct RayOutput {
     std::uint32_t lookups = 0;     ///< all volume lookups (samples + gradients + iso refinement)
     std::uint32_t steps = 0;       ///< integrator iterations
     std::uint32_t flags = 0;       ///< BC_FLAG_* of shaders/raycast_layout.h
+    double rayError = 0;           ///< step doubling: the summed local error estimates (rgb norm); fixed: 0
+    double dataError = 0;          ///< first-order bound of the colour error from lossy values (rgb norm)
 };
 
 class CpuRaycaster {
@@ -38,6 +41,10 @@ public:
     /// Meshes with the volume, used under the meshes effect (@p meshes must outlive the ray
     /// caster; nullptr: none). castPoints() chooses footprint fragments for its frame in it.
     void setMeshes(MeshSet* meshes);
+    /// The volume's values are off by up to @p delta (a lossy store or codec): rays bound the
+    /// colour error that causes (RayOutput::dataError). 0: lossless.
+    void setValueError(double delta);
+
     /// Where the GLSL path's rasteriser starts to see surfaces along @p ray of @p frame.
     static double meshNear(const CameraFrame& frame, const Ray& ray);
     static double meshFar(const CameraFrame& frame, const Ray& ray);
@@ -53,6 +60,7 @@ private:
     TransferFunction mTf;
     RenderSettings mSettings;
     MeshSet* mMeshes = nullptr;
+    DataSlack mSlack;  ///< empty when lossless
 };
 
 }  // namespace brickcast

@@ -16,7 +16,7 @@ bool transparentOver(const TransferFunction& tf, const RenderSettings& s, double
 }
 
 std::vector<std::uint32_t> BlockRanges::reach(const TransferFunction& tf, const RenderSettings& s,
-                                              std::size_t* emptyCount) const
+                                              std::size_t* emptyCount, double widen) const
 {
     // The chessboard distance to the nearest transparent block: a forward and a backward raster
     // pass over the 26 neighbours are exact for it (unit steps along every neighbour direction).
@@ -24,7 +24,7 @@ std::vector<std::uint32_t> BlockRanges::reach(const TransferFunction& tf, const 
     std::vector<std::uint32_t> d(min.size());
     std::size_t count = 0;
     for (std::size_t k = 0; k < min.size(); ++k) {
-        const bool empty = transparentOver(tf, s, min[k], max[k]);
+        const bool empty = transparentOver(tf, s, min[k] - widen, max[k] + widen);
         d[k] = empty ? 0u : kUnbounded;
         count += empty ? 1 : 0;
     }

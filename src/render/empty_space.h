@@ -31,8 +31,9 @@ struct BlockRanges {
     /// Per block, 0 where @p tf makes it transparent, else its reach r >= 1: no block within
     /// Chebyshev distance r - 1 (in blocks) is transparent, so a ray may sample through all of them
     /// without looking again (the largest value when none is). Also counts the transparent ones.
+    /// @p widen: the values may be off by this much (lossy data), so each range is widened by it.
     std::vector<std::uint32_t> reach(const TransferFunction& tf, const RenderSettings& s,
-                                     std::size_t* emptyCount = nullptr) const;
+                                     std::size_t* emptyCount = nullptr, double widen = 0) const;
     static constexpr std::uint32_t kUnbounded = 1u << 20;
 };
 

@@ -31,10 +31,11 @@ std::vector<glm::vec2> pixelCentres(int width, int height)
 }
 
 GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
-                           const RenderSettings& settings, KernelCache* kernels)
+                           const RenderSettings& settings, KernelCache* kernels, double valueError)
     : mVolume(volume), mSettings(settings),
       mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
-                                 texelCodecFor(settings, volume.volume().type() == ValueType::F32)))
+                                 texelCodecFor(settings, volume.volume().type() == ValueType::F32), valueError > 0)),
+      mValueError(valueError)
 {
     mSettings.validate();
     auto t0 = Clock::now();
@@ -66,6 +67,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
         gl::Texture3D::create(internal, int(d.x), int(d.y), int(d.z), GL_RED, type, v.bytes());
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
+    mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2));
     mTfCopy = tf;
     setEmptySkipping(true);
     glFinish();
@@ -114,10 +116,23 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
+    if (mValueError > 0) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
     mEmptyBlocks = 0;
     if (!mSkipEmpty) return;
-    std::vector<std::uint32_t> reach = mBlocks.reach(tf, mSettings, &mEmptyBlocks);
+    std::vector<std::uint32_t> reach = mBlocks.reach(tf, mSettings, &mEmptyBlocks, mValueError);
     mBlockReach.upload(0, reach.size() * sizeof(std::uint32_t), reach.data());
+}
+
+std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p)
+{
+    p.dataError = glm::vec4(float(slack.v0), float(slack.binsPerUnit), float(slack.bins.size()), 0);
+    std::vector<glm::vec4> bins(BC_DATA_SLACK_BINS / 2, glm::vec4(0));
+    for (std::size_t k = 0; k < slack.bins.size() && k < 2 * bins.size(); ++k) {
+        glm::vec4& pair = bins[k / 2];
+        pair[int(2 * (k % 2))] = float(slack.bins[k].x);
+        pair[int(2 * (k % 2) + 1)] = float(slack.bins[k].y);
+    }
+    return bins;
 }
 
 void GpuRaycaster::setEmptySkipping(bool on, int blockSize)
@@ -153,6 +168,10 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
     gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
                                              mValueScale, mSettings, mTfCount, mGradientReference);
+    if (mVariant.dataError()) {
+        std::vector<glm::vec4> bins = packDataSlack(mSlack, p);
+        mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
+    }
     mParams.upload(0, sizeof p, &p);
     if (mSettings.effects.meshes) {
         if (!mMeshLayer) setMeshes(MeshSet{});
@@ -167,6 +186,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
     resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
+    if (mVariant.dataError()) mSlackBuf.bindBase(GL_UNIFORM_BUFFER, 3);
     glBindTextureUnit(0, mTexture.name());
     if (mMeshLayer) mMeshLayer->bind();
     if (mSkipEmpty) {
@@ -193,7 +213,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     gl::checkErrors("ray casting");
     for (std::size_t i = 0; i < raw.size(); ++i) {
         const gpu::RayResult& r = raw[i];
-        out[i] = {glm::dvec4(r.color), r.samples, r.lookups, r.steps, r.flags};
+        out[i] = {glm::dvec4(r.color), r.samples, r.lookups, r.steps, r.flags, r.error.x, r.error.y};
     }
     return out;
 }

@@ -32,10 +32,12 @@ struct GpuTimings {
 class GpuRaycaster {
 public:
     /// Needs a current OpenGL 4.5 context. The kernel comes from @p kernels when given (it must
-    /// outlive this driver), else from a cache of its own. @throw GlError (compile errors name
-    /// file and line), ValueError for invalid settings.
+    /// outlive this driver), else from a cache of its own. @p valueError > 0: the volume's values
+    /// are off by up to this much (a lossy store), and rays bound the colour error it causes
+    /// (RayOutput::dataError). @throw GlError (compile errors name file and line), ValueError for
+    /// invalid settings.
     GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
-                 const RenderSettings& settings, KernelCache* kernels = nullptr);
+                 const RenderSettings& settings, KernelCache* kernels = nullptr, double valueError = 0);
     /// Neither copied nor moved: mProgram may point into mOwnKernels.
     GpuRaycaster(const GpuRaycaster&) = delete;
     GpuRaycaster& operator=(const GpuRaycaster&) = delete;
@@ -87,6 +89,9 @@ private:
     int mTfCount = 0;
     double mValueScale = 1;
     double mGradientReference = 0;
+    double mValueError = 0;
+    DataSlack mSlack;
+    gl::Buffer mSlackBuf;
     GpuTimings mTimings;
 };
 
@@ -94,6 +99,8 @@ private:
 gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3& boxMin, const glm::dvec3& boxMax,
                                      const glm::dvec3& voxelWorld, double valueScale, const RenderSettings& s,
                                      int tfCount, double gradientReference);
+/// The data error's fields of @p p and its slack table as the kernel reads them (DataSlackBlock).
+std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p);
 /// Transfer-function control points as the kernel reads them.
 std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf);
 

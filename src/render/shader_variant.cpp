@@ -61,17 +61,17 @@ const char* texelCodecName(TexelCodec c)
 }
 
 ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                             TexelCodec codec)
-    : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec)
+                             TexelCodec codec, bool dataError)
+    : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec), mDataError(dataError)
 {
     if (!reads(access, codec))
         throw ValueError(std::string("the ") + volumeAccessName(access) + " access cannot read " + texelCodecName(codec) + " texels");
 }
 
 ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
-                                TexelCodec codec)
+                                TexelCodec codec, bool dataError)
 {
-    return ShaderVariant(settings.integrator.kind, settings.effects, access, codec);
+    return ShaderVariant(settings.integrator.kind, settings.effects, access, codec, dataError);
 }
 
 std::vector<ShaderVariant> ShaderVariant::all()
@@ -85,7 +85,8 @@ std::vector<ShaderVariant> ShaderVariant::all()
                 if (bits & (std::size_t(1) << k)) e.*effectTable()[k].flag = true;
             for (const auto& a : kAccesses)
                 for (const auto& c : kCodecs)
-                    if (reads(a.access, c.codec)) out.emplace_back(integrator, e, a.access, c.codec);
+                    if (reads(a.access, c.codec))
+                        for (bool dataError : {false, true}) out.emplace_back(integrator, e, a.access, c.codec, dataError);
         }
     return out;
 }
@@ -102,6 +103,7 @@ std::vector<gl::Define> ShaderVariant::defines() const
         if (a.access == mAccess) d.emplace_back(a.define, "1");
     for (const auto& c : kCodecs)
         if (c.codec == mCodec && c.define) d.emplace_back(c.define, "1");
+    if (mDataError) d.emplace_back("BC_DATA_ERROR", "1");
     return d;
 }
 
@@ -110,7 +112,7 @@ std::string ShaderVariant::key() const
     std::string k = integratorName(mIntegrator);
     for (const auto& info : effectTable())
         if (mEffects.*info.flag) k += std::string("+") + info.name;
-    return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec);
+    return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec) + (mDataError ? "/data-error" : "");
 }
 
 }  // namespace brickcast

@@ -43,12 +43,15 @@ const char* texelCodecName(TexelCodec c);
 class ShaderVariant {
 public:
     /// @throw ValueError for a codec the access cannot read (zfp in core).
+    /// @param dataError the values are lossy: rays also bound their colour error from them
+    /// (BC_DATA_ERROR, docs/error.md).
     ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                  TexelCodec codec);
+                  TexelCodec codec, bool dataError = false);
     /// The variant @p settings need on a volume reached through @p access.
     static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
-                            TexelCodec codec = TexelCodec::Raw);
-    /// Every variant: each integrator, each set of effects, each access and the codecs it reads.
+                            TexelCodec codec = TexelCodec::Raw, bool dataError = false);
+    /// Every variant: each integrator, each set of effects, each access and the codecs it reads,
+    /// with and without the data error bound.
     static std::vector<ShaderVariant> all();
 
     /// The #defines of this variant, and nothing else.
@@ -62,6 +65,7 @@ public:
     const Effects& effects() const { return mEffects; }
     VolumeAccess access() const { return mAccess; }
     TexelCodec codec() const { return mCodec; }
+    bool dataError() const { return mDataError; }
     bool operator==(const ShaderVariant& o) const { return key() == o.key(); }
     bool operator!=(const ShaderVariant& o) const { return !(*this == o); }
 
@@ -70,6 +74,7 @@ private:
     Effects mEffects;
     VolumeAccess mAccess;
     TexelCodec mCodec;
+    bool mDataError;
 };
 
 }  // namespace brickcast

@@ -89,10 +89,12 @@ void AdaptiveSampler::restart(PointEvaluator* evaluator)
     mCost = {};
     mNodeIndex.clear();
     mNodeValues.clear();
+    mNodeInfo.clear();
     mPendingKeys.clear();
     mCells.clear();
     mHeap = {};
     mEta2 = 0;
+    mRay2 = mData2 = 0;
     mImage.assign(std::size_t(mW) * std::size_t(mH), glm::dvec4(0));
     mOwner.assign(mImage.size(), INT_MAX);
     mNorm2 = 0;
@@ -183,11 +185,34 @@ double AdaptiveSampler::leafNorm2(const Leaf& c, const q2::Nodes& n) const
     return double(c.s) * c.s * clip.area() * sum;
 }
 
+void AdaptiveSampler::leafErrors(Leaf& c) const
+{
+    const Clip clip = clipToImage(c, mW, mH);
+    if (clip.empty()) {
+        c.ray2 = c.data2 = 0;
+        return;
+    }
+    const double area = double(c.s) * c.s * clip.area();
+    // Simpson's rule over the 9 nodes: the mean of e^2 over the cell.
+    static constexpr double w[3] = {1.0 / 6, 4.0 / 6, 1.0 / 6};
+    double ray = 0, data = 0;
+    for (std::size_t b = 0; b < 3; ++b)
+        for (std::size_t a = 0; a < 3; ++a) {
+            const PointInfo& in = mNodeInfo[c.node[3 * b + a]];
+            ray += w[a] * w[b] * in.rayError * in.rayError;
+            data += w[a] * w[b] * in.dataError * in.dataError;
+        }
+    c.data2 = area * data;
+    c.ray2 = area * ray;
+}
+
 void AdaptiveSampler::addLeaf(const Leaf& c)
 {
     mCells.push_back(c);
     ++mLeafCount;
     mNorm2 += c.norm2;
+    mRay2 += c.ray2;
+    mData2 += c.data2;
     if (c.s > 2 && c.eta2 > 0 && !clipToImage(c, mW, mH).empty()) {
         mHeap.push({c.eta2, mCells.size() - 1});
         mEta2 += c.eta2;
@@ -250,12 +275,33 @@ void AdaptiveSampler::finishStats(IterationStats& st)
     st.leaves = mLeafCount;
     mEta2 = std::max(0.0, mEta2);
     mNorm2 = std::max(0.0, mNorm2);
-    st.eta = std::sqrt(mEta2);
+    mRay2 = std::max(0.0, mRay2);
+    mData2 = std::max(0.0, mData2);
+    st.etaScreen = std::sqrt(mEta2);
+    st.etaRay = std::sqrt(mRay2);
+    st.etaData = std::sqrt(mData2);
+    // ||u - u_n|| <= ||u_h - u_n|| + ||u - u_h||: the triangle inequality adds the parts.
+    st.eta = st.etaScreen + st.etaRay + st.etaData;
     st.norm = std::sqrt(mNorm2);
-    st.etaRel = st.norm > 0 ? st.eta / st.norm : (st.eta > 0 ? 1.0 : 0.0);
+    st.etaRel = st.relative(st.eta);
+    const double floorRel = st.relative(st.etaRay + st.etaData);
     const double floor2 = mOpt.noiseFloor * mOpt.noiseFloor * mNorm2;
-    if (mOpt.tolerance > 0 && st.etaRel <= mOpt.tolerance) st.stopReason = "tolerance";
-    else if (mHeap.empty()) st.stopReason = "pixel-accuracy";
+    if (mOpt.tolerance > 0 && st.etaRel <= mOpt.tolerance) {
+        st.stopReason = "tolerance";
+    } else if (mOpt.tolerance > 0 && floorRel >= mOpt.tolerance && st.relative(st.etaScreen) <= mOpt.tolerance) {
+        // More rays only reduce the screen part, which is within the tolerance already.
+        st.stopReason = "error-floor";
+        char buf[400];
+        const bool ray = st.etaRay >= st.etaData;
+        std::snprintf(buf, sizeof buf,
+                      "the tolerance %.3g is below what the %s allows (estimated %.3g, of %.3g in all: screen %.3g, "
+                      "integrator %.3g, data %.3g); %s",
+                      mOpt.tolerance, ray ? "integrator" : "data", floorRel, st.etaRel,
+                      st.relative(st.etaScreen), st.relative(st.etaRay), st.relative(st.etaData),
+                      ray ? "a smaller step (or step-doubling tolerance) lowers it"
+                          : "a lossless store or GPU codec (or a finer quantisation) lowers it");
+        st.message = buf;
+    } else if (mHeap.empty()) st.stopReason = "pixel-accuracy";
     else if (mOpt.maxRays && mCost.rays + 16 > mOpt.maxRays) st.stopReason = "max-rays";
     else if (mOpt.tolerance > 0 && mOpt.estimator != Estimator::Uniform && mHeap.top().eta2 <= floor2) st.stopReason = "noise-floor";
     st.done = mDone = !st.stopReason.empty();
@@ -322,6 +368,8 @@ void AdaptiveSampler::finishIteration()
         p.alive = false;
         mEta2 -= p.eta2;
         mNorm2 -= p.norm2;
+        mRay2 -= p.ray2;
+        mData2 -= p.data2;
         --mLeafCount;
     }
     auto t0 = Clock::now();
@@ -334,6 +382,7 @@ void AdaptiveSampler::finishIteration()
             c.eta2 = estimate(c, &mCells[pi], n, &pn);
         }
         c.norm2 = leafNorm2(c, n);
+        leafErrors(c);
     }
     for (const auto& pc : pd.children) addLeaf(pc.second);
     st.estimateSeconds = secondsSince(t0);
@@ -369,8 +418,9 @@ bool AdaptiveSampler::advance(Clock::time_point deadline)
         std::vector<glm::dvec2> points(pd.points.begin() + std::ptrdiff_t(pd.cast),
                                        pd.points.begin() + std::ptrdiff_t(pd.cast + chunk));
         std::vector<glm::dvec4> values;
+        std::vector<PointInfo> info;
         auto t0 = Clock::now();
-        const std::size_t exact = mEval->evaluateSome(points, values, mCost, deadline);
+        const std::size_t exact = mEval->evaluateSome(points, values, info, mCost, deadline);
         const double seconds = secondsSince(t0);
         BC_CHECK(exact <= points.size() && (values.size() == exact || values.size() == points.size()));
         pd.st.raycastSeconds += seconds;
@@ -379,6 +429,8 @@ bool AdaptiveSampler::advance(Clock::time_point deadline)
             mSecondsPerRay = mSecondsPerRay > 0 ? 0.5 * (mSecondsPerRay + perRay) : perRay;
         }
         mNodeValues.insert(mNodeValues.end(), values.begin(), values.begin() + std::ptrdiff_t(exact));
+        if (info.size() >= exact) mNodeInfo.insert(mNodeInfo.end(), info.begin(), info.begin() + std::ptrdiff_t(exact));
+        else mNodeInfo.resize(mNodeValues.size());  // an evaluator without estimates: exact values
         if (pd.initial) {
             // Stand-in values (a streaming evaluator's coarser levels) let the first image show
             // before its exact values are in.
@@ -409,22 +461,69 @@ bool AdaptiveSampler::provisional() const
     return mPending.active && mPending.initial && !mPending.points.empty() && mProvisionalCount == mPending.points.size();
 }
 
-std::vector<float> AdaptiveSampler::errorDensity() const
+std::vector<std::int32_t> AdaptiveSampler::owners() const
 {
     // Each pixel's owning leaf: the finest alive leaf containing it.
-    std::vector<float> out(mImage.size(), 0.0f);
+    std::vector<std::int32_t> owner(mImage.size(), -1);
     std::vector<int> size(mImage.size(), INT_MAX);
-    for (const Leaf& c : mCells) {
+    for (std::size_t k = 0; k < mCells.size(); ++k) {
+        const Leaf& c = mCells[k];
         if (!c.alive) continue;
-        double density = c.s > 2 ? c.eta2 / (double(c.s) * c.s) : 0.0;
         for (int y = std::max(0, c.j0); y <= std::min(mH - 1, c.j0 + c.s); ++y)
             for (int x = std::max(0, c.i0); x <= std::min(mW - 1, c.i0 + c.s); ++x) {
                 std::size_t p = std::size_t(y) * std::size_t(mW) + std::size_t(x);
                 if (c.s <= size[p]) {
                     size[p] = c.s;
-                    out[p] = float(density);
+                    owner[p] = std::int32_t(k);
                 }
             }
+    }
+    return owner;
+}
+
+std::vector<float> AdaptiveSampler::errorDensity() const
+{
+    std::vector<float> out(mImage.size(), 0.0f);
+    const std::vector<std::int32_t> owner = owners();
+    for (std::size_t p = 0; p < out.size(); ++p) {
+        if (owner[p] < 0) continue;
+        const Leaf& c = mCells[std::size_t(owner[p])];
+        out[p] = c.s > 2 ? float(c.eta2 / (double(c.s) * c.s)) : 0.0f;
+    }
+    return out;
+}
+
+AdaptiveSampler::PixelErrors AdaptiveSampler::pixelErrors() const
+{
+    const std::size_t n = mImage.size();
+    PixelErrors out;
+    out.screen.assign(n, 0.0f);
+    out.ray.assign(n, 0.0f);
+    out.data.assign(n, 0.0f);
+    out.flags.assign(n, 0u);
+    out.level.assign(n, -1);
+    const std::vector<std::int32_t> owner = owners();
+    for (std::size_t p = 0; p < n; ++p) {
+        if (owner[p] < 0) continue;
+        const Leaf& c = mCells[std::size_t(owner[p])];
+        const Clip clip = clipToImage(c, mW, mH);
+        const double area = clip.empty() ? 0.0 : double(c.s) * c.s * clip.area();
+        if (area > 0) {
+            out.screen[p] = c.s > 2 ? float(std::sqrt(c.eta2 / (double(c.s) * c.s))) : 0.0f;
+            out.ray[p] = float(std::sqrt(c.ray2 / area));
+            out.data[p] = float(std::sqrt(c.data2 / area));
+        }
+        std::uint32_t flags = 0;
+        int level = -1;
+        for (std::uint32_t k : c.node) {
+            const std::uint32_t f = mNodeInfo[k].flags;
+            flags |= f;
+            // Bits 16..19: 15 - the finest level the ray read, 20..23 the coarsest (both 0: no sample).
+            const std::uint32_t code = (f >> 16) & 15u;
+            if (code != 0 || ((f >> 20) & 15u) != 0) level = std::max(level, int(15 - code));
+        }
+        out.flags[p] = flags;
+        out.level[p] = level;
     }
     return out;
 }

@@ -5,6 +5,9 @@
 // their new nodes in one batch (never a node twice), estimates the new leaves and updates the
 // reconstruction, until the relative error estimate is below the tolerance, every leaf is at pixel
 // accuracy, or the ray budget is spent. Levoy's estimator and uniform refinement share the loop.
+// The error it stops on (docs/error.md) is eta_total = eta_screen + eta_ray + eta_data: the
+// interpolation error the estimator sees, the integrator's error along the rays and the bound of
+// what lossy values cost them; only the first is reduced by more rays.
 #pragma once
 
 #include "sampler/point_evaluator.h"
@@ -47,10 +50,16 @@ struct IterationStats {
     std::uint64_t rays = 0, samples = 0;  ///< totals so far
     std::uint64_t newNodes = 0;           ///< cast in this iteration
     std::uint64_t leaves = 0, refined = 0;
-    double eta = 0, etaRel = 0, norm = 0; ///< estimate, estimate / ||u_n||, ||u_n||
+    double eta = 0, etaRel = 0, norm = 0; ///< eta_total, eta_total / ||u_n||, ||u_n||
+    double etaScreen = 0, etaRay = 0, etaData = 0;  ///< its parts (absolute; / norm for relative)
     double raycastSeconds = 0, estimateSeconds = 0, markSeconds = 0;
     bool done = false;
-    std::string stopReason;  ///< "tolerance", "pixel-accuracy", "max-rays", "noise-floor"
+    /// "tolerance", "error-floor" (the ray and data errors alone exceed the tolerance, and the
+    /// screen error is within it: more rays cannot help; see message), "pixel-accuracy",
+    /// "max-rays", "noise-floor"
+    std::string stopReason;
+    std::string message;  ///< error-floor: what limits the error, for the user
+    double relative(double e) const { return norm > 0 ? e / norm : (e > 0 ? 1.0 : 0.0); }
 };
 
 class AdaptiveSampler {
@@ -93,6 +102,18 @@ public:
     const std::vector<glm::dvec4>& image() const;
     /// eta_T^2 / area of the leaf each pixel takes its value from (0 for leaves at pixel accuracy).
     std::vector<float> errorDensity() const;
+    /// Per pixel, from the leaf it takes its value from: the estimated error (rgb norm) of the
+    /// screen interpolation (sqrt of errorDensity()), of the integrator and of the data, each the
+    /// leaf's root mean square; the flags of its nodes ORed (stand-in, missing); and the coarsest
+    /// of the finest levels its nodes read (-1 where none took a sample).
+    struct PixelErrors {
+        std::vector<float> screen, ray, data;
+        std::vector<std::uint32_t> flags;
+        std::vector<int> level;
+    };
+    PixelErrors pixelErrors() const;
+    /// What each node's ray reported beside its colour.
+    const std::vector<PointInfo>& nodeInfo() const { return mNodeInfo; }
     /// Size in pixels of the leaf each pixel takes its value from.
     const std::vector<int>& leafSize() const
     {
@@ -106,6 +127,7 @@ public:
         bool alive = true;
         std::array<std::uint32_t, 9> node{};  ///< indices of its 9 nodes, [3 * b + a]
         double norm2 = 0;                     ///< int_T |u_T|^2 over the part of T on the image
+        double ray2 = 0, data2 = 0;           ///< int_T e^2 of the integrator's and the data's error
     };
     const std::vector<Leaf>& cells() const { return mCells; }
     std::uint64_t nodeCount() const { return mNodeValues.size(); }
@@ -125,6 +147,10 @@ private:
     void addLeaf(const Leaf& c);
     void reconstruct(const Leaf& c, const q2::Nodes& n, std::vector<glm::dvec4>& image, std::vector<int>& owner) const;
     double leafNorm2(const Leaf& c, const q2::Nodes& n) const;
+    /// ray2 and data2 of @p c from its nodes' estimates (Simpson's rule over the 9 nodes).
+    void leafErrors(Leaf& c) const;
+    /// Index of the leaf each pixel takes its value from (-1 for none).
+    std::vector<std::int32_t> owners() const;
     void finishStats(IterationStats& st);
 
     int mW, mH, mS0;
@@ -133,6 +159,7 @@ private:
     EvaluationCost mCost;
     std::unordered_map<std::uint64_t, std::uint32_t> mNodeIndex;
     std::vector<glm::dvec4> mNodeValues;
+    std::vector<PointInfo> mNodeInfo;
     std::vector<std::uint64_t> mPendingKeys;
     std::vector<Leaf> mCells;
     struct HeapEntry {
@@ -142,6 +169,7 @@ private:
     };
     std::priority_queue<HeapEntry> mHeap;  ///< refinable leaves (s > 2), largest eta first
     double mEta2 = 0;                      ///< sum of eta_T^2 over refinable leaves
+    double mRay2 = 0, mData2 = 0;          ///< sums of ray2 and data2 over alive leaves
     mutable std::vector<glm::dvec4> mImage;
     mutable std::vector<int> mOwner;
     mutable std::size_t mReconstructed = 0;  ///< cells [0, mReconstructed) are in mImage

@@ -18,23 +18,33 @@ struct EvaluationCost {
     std::uint64_t rays = 0, samples = 0, lookups = 0;
 };
 
+/// What a ray reports beside its colour (docs/error.md): its error estimates and where its
+/// values came from.
+struct PointInfo {
+    double rayError = 0;      ///< the integrator's error estimate (rgb norm; shaders/raycast_points.comp)
+    double dataError = 0;     ///< first-order bound of the colour error from lossy values
+    std::uint32_t flags = 0;  ///< BC_FLAG_* of shaders/raycast_layout.h (levels read, stand-in, missing)
+};
+
 class PointEvaluator {
 public:
     virtual ~PointEvaluator() = default;
-    /// Fills @p out with one RGBA per point (pixel coordinates) and adds what it cost to @p cost.
+    /// Fills @p out with one RGBA per point (pixel coordinates) and @p info with what each ray
+    /// reports beside it (or leaves @p info empty: no estimates, exact values), and adds what it
+    /// cost to @p cost.
     virtual void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                          EvaluationCost& cost) = 0;
+                          std::vector<PointInfo>& info, EvaluationCost& cost) = 0;
     /// Time-sliced form for interactive use: evaluates a leading part of @p points and returns
     /// how many (@p out holds their values; it may also hold stand-in values for all the others,
     /// then its size is points.size()). An evaluator that streams data may spend the time until
     /// @p deadline fetching what the points need instead, returning 0; called again with the same
     /// points it makes progress. The default evaluates all of them at once.
     virtual std::size_t evaluateSome(const std::vector<glm::dvec2>& points,
-                                     std::vector<glm::dvec4>& out, EvaluationCost& cost,
-                                     Clock::time_point deadline)
+                                     std::vector<glm::dvec4>& out, std::vector<PointInfo>& info,
+                                     EvaluationCost& cost, Clock::time_point deadline)
     {
         (void)deadline;
-        evaluate(points, out, cost);
+        evaluate(points, out, info, cost);
         return points.size();
     }
 };
@@ -44,7 +54,7 @@ class FunctionEvaluator final : public PointEvaluator {
 public:
     explicit FunctionEvaluator(std::function<glm::dvec4(glm::dvec2)> f) : mF(std::move(f)) {}
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
-                  EvaluationCost& cost) override;
+                  std::vector<PointInfo>& info, EvaluationCost& cost) override;
 
 private:
     std::function<glm::dvec4(glm::dvec2)> mF;

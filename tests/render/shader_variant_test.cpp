@@ -53,11 +53,14 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     RenderSettings exact = s;
     exact.filter = Filter::Exact;
     EXPECT_NE(exact, s);
-    // Two integrators x eight sets of effects x (in core: two codecs, bricked: four), every key
-    // distinct; zfp and quantised slots exist only out of core.
+    // Two integrators x eight sets of effects x (in core: two codecs, bricked: four) x with and
+    // without the data error bound, every key distinct; zfp and quantised slots exist only out
+    // of core.
     std::vector<std::string> keys;
     for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
-    EXPECT_EQ(keys.size(), 2u * 8u * (2u + 4u));
+    EXPECT_EQ(keys.size(), 2u * 8u * (2u + 4u) * 2u);
+    EXPECT_NE(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, true).key(),
+              ShaderVariant::of(s, VolumeAccess::Bricked).key());
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Zfp), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Quantised), ValueError);
     std::sort(keys.begin(), keys.end());
@@ -67,14 +70,22 @@ TEST(ShaderVariant, KeysNameEveryChoice)
 TEST(ShaderVariant, TheRayCastKernelCompilesInEveryVariantOnceACache)
 {
     BC_REQUIRE_GL();
+    // Every variant without the data error bound, and with it every integrator, access and codec
+    // under all effects at once: its code sits only in the integrators' steps and the ray's end,
+    // which all effects together reach (compiling all 192 takes two minutes on llvmpipe).
     KernelCache cache;
-    for (const ShaderVariant& v : ShaderVariant::all())
+    std::size_t compiled = 0;
+    for (const ShaderVariant& v : ShaderVariant::all()) {
+        const Effects& e = v.effects();
+        if (v.dataError() && !(e.shading && e.isoSurface && e.meshes)) continue;
         EXPECT_NO_THROW(cache.program(v)) << v.key();
-    EXPECT_EQ(cache.compiled(), ShaderVariant::all().size());
+        ++compiled;
+    }
+    EXPECT_EQ(cache.compiled(), compiled);
     // The same variant again is the same program, not another compile.
     const gl::Program& first = cache.program(ShaderVariant::all().front());
     EXPECT_EQ(&cache.program(ShaderVariant::all().front()), &first);
-    EXPECT_EQ(cache.compiled(), ShaderVariant::all().size());
+    EXPECT_EQ(cache.compiled(), compiled);
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -22,11 +24,12 @@ using testing::samplerOptions;
 class Recorder final : public PointEvaluator {
 public:
     explicit Recorder(PointEvaluator& inner) : mInner(inner) {}
-    void evaluate(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, EvaluationCost& c) override
+    void evaluate(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, std::vector<PointInfo>& info,
+                  EvaluationCost& c) override
     {
         batches.push_back(p.size());
         points.insert(points.end(), p.begin(), p.end());
-        mInner.evaluate(p, out, c);
+        mInner.evaluate(p, out, info, c);
     }
     std::vector<glm::dvec2> points;
     std::vector<std::size_t> batches;
@@ -55,6 +58,75 @@ TEST(Sampler, LinearImageHasZeroFemErrorAndNoRefinement)
     double maxEta = 0;
     for (const auto& c : levoy.cells()) maxEta = std::max(maxEta, c.eta2);
     EXPECT_GT(maxEta, 1e-4) << "Levoy's variance sees the gradient of a linear image";
+}
+
+/// An image with per-ray error estimates: the integrator's @p ray and the data's @p data at every
+/// point, uniform over the image.
+class WithErrors final : public PointEvaluator {
+public:
+    WithErrors(std::function<glm::dvec4(glm::dvec2)> f, double ray, double data) : mF(std::move(f)), mRay(ray), mData(data) {}
+    void evaluate(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, std::vector<PointInfo>& info,
+                  EvaluationCost& c) override
+    {
+        out.resize(p.size());
+        info.assign(p.size(), PointInfo{mRay, mData, 0});
+        for (std::size_t i = 0; i < p.size(); ++i) out[i] = mF(p[i]);
+        c.rays += p.size();
+    }
+
+private:
+    std::function<glm::dvec4(glm::dvec2)> mF;
+    double mRay, mData;
+};
+
+TEST(SamplerError, RayAndDataErrorsAddUpOverTheImage)
+{
+    // A constant per-ray error e over a W x H image has L2 norm e sqrt(W H): Simpson's rule over
+    // each leaf's nodes integrates a constant exactly. eta_total adds the three parts.
+    const int w = 96, h = 64;
+    WithErrors f(linear, 2e-3, 5e-4);
+    AdaptiveSampler s(w, h, samplerOptions(Estimator::Fem, 0), f);
+    const IterationStats st = s.step();
+    EXPECT_NEAR(st.etaRay, 2e-3 * std::sqrt(double(w * h)), 1e-9);
+    EXPECT_NEAR(st.etaData, 5e-4 * std::sqrt(double(w * h)), 1e-9);
+    EXPECT_NEAR(st.eta, st.etaScreen + st.etaRay + st.etaData, 1e-12);
+    EXPECT_NEAR(st.etaRel, st.eta / st.norm, 1e-12);
+    const AdaptiveSampler::PixelErrors px = s.pixelErrors();
+    for (std::size_t i = 0; i < px.ray.size(); ++i) {
+        ASSERT_NEAR(px.ray[i], 2e-3, 1e-7);
+        ASSERT_NEAR(px.data[i], 5e-4, 1e-7);
+    }
+}
+
+TEST(SamplerError, AToleranceBelowTheIntegratorsErrorStopsWithTheReasonNotALoop)
+{
+    // A linear image (no screen error) whose rays each err by 1 % of its mean: more rays cannot
+    // reach 3e-3, so the first iteration stops and says why, naming the integrator.
+    WithErrors f(linear, 0.01 * 0.35, 0);
+    AdaptiveSampler s(96, 64, samplerOptions(Estimator::Fem, 3e-3), f);
+    const IterationStats st = runToEnd(s);
+    EXPECT_TRUE(st.done);
+    EXPECT_EQ(st.stopReason, "error-floor");
+    EXPECT_EQ(st.iteration, 0);
+    EXPECT_GT(st.etaRel, 3e-3);
+    EXPECT_NE(st.message.find("integrator"), std::string::npos) << st.message;
+    // Within reach, the same image stops on the tolerance.
+    AdaptiveSampler loose(96, 64, samplerOptions(Estimator::Fem, 3e-2), f);
+    EXPECT_EQ(runToEnd(loose).stopReason, "tolerance");
+}
+
+TEST(SamplerError, TheFloorWaitsForTheScreenErrorToBeWithinTheTolerance)
+{
+    // A sharp edge (screen error) with a data error above the tolerance: the loop refines the
+    // edge until the screen part is within the tolerance, then stops on the data's floor.
+    auto edge = [](glm::dvec2 p) { return p.x < 40.3 ? glm::dvec4(0.2, 0.2, 0.2, 1) : glm::dvec4(0.8, 0.6, 0.4, 1); };
+    WithErrors f(edge, 0, 0.02);
+    AdaptiveSampler s(128, 128, samplerOptions(Estimator::Fem, 1e-2, 50), f);
+    const IterationStats st = runToEnd(s);
+    EXPECT_EQ(st.stopReason, "error-floor");
+    EXPECT_GT(st.iteration, 0);
+    EXPECT_LE(st.relative(st.etaScreen), 1e-2);
+    EXPECT_NE(st.message.find("data"), std::string::npos) << st.message;
 }
 
 TEST(Sampler, BiquadraticImageHasZeroFemErrorAfterOneRefinement)
@@ -201,18 +273,19 @@ TEST(Sampler, ARestartMidIterationDropsItsPartlyCastNodes)
 class Streaming final : public PointEvaluator {
 public:
     Streaming(PointEvaluator& exact, int waits) : mExact(exact), mWaits(waits) {}
-    void evaluate(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, EvaluationCost& c) override
+    void evaluate(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, std::vector<PointInfo>& info,
+                  EvaluationCost& c) override
     {
-        mExact.evaluate(p, out, c);
+        mExact.evaluate(p, out, info, c);
     }
-    std::size_t evaluateSome(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out, EvaluationCost& c,
-                             Clock::time_point) override
+    std::size_t evaluateSome(const std::vector<glm::dvec2>& p, std::vector<glm::dvec4>& out,
+                             std::vector<PointInfo>& info, EvaluationCost& c, Clock::time_point) override
     {
         if (mWaits-- > 0) {
             out.assign(p.size(), glm::dvec4(0.25, 0.5, 0.75, 1));
             return 0;
         }
-        evaluate(p, out, c);
+        evaluate(p, out, info, c);
         return p.size();
     }
 

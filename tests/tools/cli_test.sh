@@ -113,6 +113,28 @@ else
     echo "FAIL sampler-outputs"; fails=$((fails+1))
 fi
 
+# A tolerance below what the integrator allows: the run stops, says so and why, and its EXR
+# carries the estimate per pixel, which compare checks against a finer reference.
+scene iso "{\"volume\": {\"generator\": \"sdf\", \"dims\": [48,48,48]}, \"transfer_function\": {\"points\": [{\"value\": 0}]}, \"image\": {\"width\": 48, \"height\": 48}, \"integrator\": {\"method\": \"fixed\", \"step\": 0.01}, \"effects\": [\"iso-surface\"], \"iso_surface\": {\"value\": 0}}"
+scene isofine "{\"volume\": {\"generator\": \"sdf\", \"dims\": [48,48,48]}, \"transfer_function\": {\"points\": [{\"value\": 0}]}, \"image\": {\"width\": 48, \"height\": 48}, \"integrator\": {\"method\": \"fixed\", \"step\": 0.000625}, \"effects\": [\"iso-surface\"], \"iso_surface\": {\"value\": 0}}"
+if "$BIN" render "$T/iso.json" --sampler fem --tol 1e-4 -o "$T/iso.exr" --json > "$T/iso.out" 2> "$T/iso.err" &&
+   grep -q "render: the tolerance 0.0001 is below what the integrator allows" "$T/iso.err" &&
+   "$BIN" render "$T/isofine.json" -o "$T/isofine.exr" > /dev/null 2>&1 &&
+   "$BIN" compare "$T/iso.exr" "$T/isofine.exr" --json > "$T/iso.cmp" &&
+   /usr/bin/python3 - "$T/iso.out" "$T/iso.cmp" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+c = json.load(open(sys.argv[2]))
+assert d["sampler"]["stop_reason"] == "error-floor", d["sampler"]["stop_reason"]
+assert "integrator" in d["sampler"]["message"], d["sampler"]["message"]
+e = d["eta"]
+assert e["ray_rel"] > 1e-4 and abs(e["total_rel"] - (e["screen_rel"] + e["ray_rel"] + e["data_rel"])) < 1e-12, e
+est = c["estimate"]
+assert est is not None and est["eta_rel"] > 0 and est["pixels_exceeded"] >= 0, c
+PY
+then echo "ok   error-floor-and-estimate-channels"; passes=$((passes+1))
+else echo "FAIL error-floor-and-estimate-channels"; cat "$T/iso.err"; fails=$((fails+1)); fi
+
 # Help lists every flag with defaults; a good render writes both files.
 if "$BIN" render --help | grep -q -- "--gl" && "$BIN" demo --help | grep -q -- "--write-scene"; then
     echo "ok   help"; passes=$((passes+1)); else echo "FAIL help"; fails=$((fails+1)); fi

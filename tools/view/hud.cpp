@@ -70,7 +70,9 @@ void Hud::counters(const ViewState& v, double frameSeconds, double drawSeconds) 
         ImGui::Text("iteration %d: %zu of %zu rays cast", smp.iteration(), cast, total);
     ImGui::Text("rays %llu  samples %llu", (unsigned long long)st.rays,
                 (unsigned long long)st.samples);
-    ImGui::Text("estimated eta_rel %.4g", st.etaRel);
+    ImGui::Text("estimated eta_rel %.4g (screen %.2g, integrator %.2g, data %.2g)", st.etaRel,
+                st.relative(st.etaScreen), st.relative(st.etaRay), st.relative(st.etaData));
+    if (!st.message.empty()) ImGui::TextWrapped("%s", st.message.c_str());
     ImGui::Text("frame %.1f ms (%.0f/s), display %.1f ms", 1e3 * frameSeconds,
                 frameSeconds > 0 ? 1 / frameSeconds : 0.0, 1e3 * drawSeconds);
     if (const BrickedRaycaster* br = v.render->outOfCore()) {

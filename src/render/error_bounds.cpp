@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: MIT
+#include "render/error_bounds.h"
+
+#include "store/brick_store.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace brickcast {
+
+double valueErrorBound(const BrickStore& store, const GpuCodec& codec)
+{
+    const StoreInfo& info = store.info();
+    double delta = 0;
+    if (info.quantize > 0) delta += info.quantize;
+    if (info.half) {
+        // Rounding to half: relative error 2^-11 for normal values, absolute 2^-25 below 2^-14.
+        const double peak = std::max(std::fabs(info.valueMin), std::fabs(info.valueMax));
+        delta += peak * std::ldexp(1.0, -11) + std::ldexp(1.0, -25);
+    }
+    if (!codec.raw() && store.hasPayloads(codec)) delta += store.payloads(codec).info.maxError;
+    return delta;
+}
+
+int DataSlack::binOf(double v) const
+{
+    const float k = std::floor((float(v) - float(v0)) * float(binsPerUnit));
+    if (!(k >= 0.0f && k < float(bins.size()))) return -1;
+    return int(k);
+}
+
+namespace {
+/// Component-wise range (max - min) of emission and absorption over [lo, hi]: a piecewise-linear
+/// function takes its extremes at the interval's ends or at control points inside it.
+glm::dvec2 rangeOver(const TransferFunction& tf, double lo, double hi)
+{
+    std::vector<double> at{lo, hi};
+    for (const TfPoint& p : tf.points())
+        if (p.value > lo && p.value < hi) at.push_back(p.value);
+    glm::dvec4 mn(INFINITY), mx(-INFINITY);
+    for (double v : at) {
+        TfSample s = tf.evaluate(v);
+        glm::dvec4 x(s.emission[0], s.emission[1], s.emission[2], s.absorption);
+        mn = glm::min(mn, x);
+        mx = glm::max(mx, x);
+    }
+    glm::dvec4 r = mx - mn;
+    return {std::max({r.x, r.y, r.z}), r.w};
+}
+}  // namespace
+
+DataSlack dataSlack(const TransferFunction& tf, double delta, int bins)
+{
+    DataSlack d;
+    const auto& pts = tf.points();
+    if (pts.empty() || bins < 1 || !(delta > 0)) return d;
+    const double lo = pts.front().value - delta, hi = pts.back().value + delta;
+    if (!(hi > lo)) return d;
+    const double width = (hi - lo) / bins;
+    d.v0 = lo;
+    d.binsPerUnit = 1.0 / width;
+    d.bins.resize(std::size_t(bins));
+    for (int k = 0; k < bins; ++k) {
+        const double b0 = lo + k * width, b1 = b0 + width;
+        d.bins[std::size_t(k)] = rangeOver(tf, b0 - width - delta, b1 + width + delta);
+    }
+    return d;
+}
+
+}  // namespace brickcast

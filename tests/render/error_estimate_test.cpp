@@ -1,0 +1,291 @@
+// SPDX-License-Identifier: MIT
+// The rays' own error estimates (docs/error.md): the integrator's (fixed steps: the 3h companion
+// rule; step doubling: its summed local estimates) against the true error of analytic rays and of
+// an iso-surface image, the same on the GLSL kernel as on the CPU reference; and the data error
+// bound of lossy values, never below the true error.
+#include "render/cpu_raycaster.h"
+
+#include "render/bricked_raycaster.h"
+#include "render/error_bounds.h"
+#include "render/gpu_raycaster.h"
+#include "scene/scene.h"
+#include "sources/generators.h"
+#include "store/brick_store.h"
+#include "testing/gl_fixture.h"
+#include "testing/scenes.h"
+#include "testing/scratch_dir.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace brickcast {
+namespace {
+
+using testing::orthoDownZ;
+using testing::pixelCentresD;
+
+/// A volume whose values rise linearly along z, from 0 to 1 across the box.
+Volume rampAlongZ(int n)
+{
+    Volume v({std::size_t(n), std::size_t(n), std::size_t(n)}, ValueType::F32);
+    std::size_t i = 0;
+    for (int z = 0; z < n; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) v.set(i++, (z + 0.5) / n);
+    return v;
+}
+
+/// Emission and absorption rising with the value: the integrand varies smoothly along a ray.
+TransferFunction risingTf() { return TransferFunction({{0.0, {0.1, 0.2, 0.3}, 0.5}, {1.0, {2.0, 1.5, 1.0}, 6.0}}); }
+
+RenderSettings fixedStep(double h)
+{
+    RenderSettings s;
+    s.integrator.kind = IntegratorKind::Fixed;
+    s.integrator.step = h;
+    s.integrator.termination = 0;
+    return s;
+}
+
+double rgbDistance(const glm::dvec4& a, const glm::dvec4& b) { return glm::length(glm::dvec3(a) - glm::dvec3(b)); }
+
+/// ||estimate|| / ||true error|| over an image's rays (rgb), against rays of @p reference.
+double effectivity(const std::vector<RayOutput>& rays, const std::vector<RayOutput>& reference)
+{
+    double est2 = 0, true2 = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        est2 += rays[i].rayError * rays[i].rayError;
+        const double d = rgbDistance(rays[i].color, reference[i].color);
+        true2 += d * d;
+    }
+    return true2 > 0 ? std::sqrt(est2 / true2) : 0.0;
+}
+
+TEST(RayError, TheFixedStepEstimateFollowsTheTrueErrorOfAnImage)
+{
+    // Trilinear values are piecewise smooth along a ray, with corners at every voxel plane, and
+    // the transfer function adds its own: the midpoint rule's error gathers from corners at
+    // random places between samples, which the 3h companion rule sees nine times larger. Per ray
+    // that is an estimate with noise; over an image's rays (the norm the sampler uses) it
+    // follows the true error, at every step.
+    RenderVolume vol(generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32));
+    const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 32, 32);
+    const auto pts = pixelCentresD(32, 32);
+    const auto exact = CpuRaycaster(vol, tf, fixedStep(1.0 / 3200)).castPoints(frame, pts);
+    for (double h : {1.0 / 25, 1.0 / 50, 1.0 / 100}) {
+        const auto rays = CpuRaycaster(vol, tf, fixedStep(h)).castPoints(frame, pts);
+        const double e = effectivity(rays, exact);
+        EXPECT_GT(e, 0.5) << "h " << h;
+        EXPECT_LT(e, 2.0) << "h " << h;
+    }
+}
+
+TEST(RayError, AConstantSlabIntegratesExactlyAndEstimatesNoError)
+{
+    // Constant E and A: every segment is exact (e^{-Ah} in closed form), so are both rules.
+    RenderVolume vol(testing::constantVolume({8, 8, 8}, 0.5));
+    for (double a : {0.0, 1.0, 100.0}) {
+        const RayOutput r = CpuRaycaster(vol, testing::constantTf(0.7, a), fixedStep(1.0 / 37)).cast({{0.1, 0.1, 2}, {0, 0, -1}});
+        EXPECT_LE(r.rayError, 1e-12) << a;
+    }
+}
+
+TEST(RayError, StepDoublingSumsItsLocalEstimates)
+{
+    // Each accepted step's local error is a third of |one step - two half steps| (second order);
+    // on a smooth ray the local errors share their sign, so their sum is the global error.
+    RenderVolume vol(rampAlongZ(32));
+    const Ray ray{{0.05, -0.02, 2}, glm::normalize(glm::dvec3(0.11, 0.07, -1))};
+    const RayOutput exact = CpuRaycaster(vol, risingTf(), fixedStep(1.0 / 6400)).cast(ray);
+    RenderSettings s;
+    s.integrator.kind = IntegratorKind::StepDoubling;
+    s.integrator.termination = 0;
+    s.integrator.hMin = 1.0 / 8192;
+    s.integrator.hMax = 1.0 / 8;
+    for (double tol : {1e-3, 1e-4}) {
+        s.integrator.tolerance = tol;
+        const RayOutput r = CpuRaycaster(vol, risingTf(), s).cast(ray);
+        const double truth = rgbDistance(r.color, exact.color);
+        EXPECT_GT(r.rayError, 0.5 * truth) << "tol " << tol << ": true " << truth << ", estimate " << r.rayError;
+        EXPECT_LT(r.rayError, 2.0 * truth) << "tol " << tol << ": true " << truth << ", estimate " << r.rayError;
+    }
+}
+
+
+Scene isoScene()
+{
+    Scene sc = Scene::parse(nlohmann::json::parse(R"({
+      "volume": {"generator": "sdf", "dims": [64, 64, 64]},
+      "transfer_function": {"points": [{"value": -1.0, "emission": [0.2, 0.3, 0.4], "absorption": 0.5},
+                                       {"value": 1.0, "emission": [0.0, 0.0, 0.0], "absorption": 0.0}]},
+      "camera": {"position": [1.0, 0.9, 1.3], "look_at": [0, 0, 0], "fov_y": 35},
+      "image": {"width": 96, "height": 96},
+      "integrator": {"method": "fixed", "step": 0.004},
+      "background": [0.05, 0.05, 0.08],
+      "effects": ["iso-surface"],
+      "iso_surface": {"value": 0.0, "color": [0.9, 0.7, 0.4]}})"),
+                             "iso.json", ".");
+    return sc;
+}
+
+TEST(RayError, AnIsoSurfaceImageEstimatesItsMissedSilhouettes)
+{
+    // Rays that graze the surface cross it for less than a step: some steps see the crossing,
+    // others miss it, and the image's error sits in those few pixels. The companion rule misses
+    // more of them (3h); its misses are first-order events, scaled to the ray's error in the
+    // mean square over such rays, so the image's estimate follows its true error.
+    const Scene sc = isoScene();
+    RenderVolume vol(sc.volume.load());
+    const CameraFrame frame = CameraFrame::make(sc.camera, sc.width, sc.height);
+    const auto pts = pixelCentresD(sc.width, sc.height);
+    RenderSettings fine = sc.settings;
+    fine.integrator.step /= 16;
+    const auto reference = CpuRaycaster(vol, sc.transferFunction, fine).castPoints(frame, pts);
+    const auto cpu = CpuRaycaster(vol, sc.transferFunction, sc.settings).castPoints(frame, pts);
+    const double e = effectivity(cpu, reference);
+    EXPECT_GT(e, 0.5);
+    EXPECT_LT(e, 2.0);
+    std::size_t misses = 0;
+    for (const RayOutput& r : cpu) misses += (r.flags & BC_FLAG_COMPANION_MISS) ? 1 : 0;
+    EXPECT_GT(misses, 0u) << "the view has grazing rays";
+}
+
+TEST(RayError, TheKernelEstimatesWhatTheCpuReferenceEstimates)
+{
+    BC_REQUIRE_GL();
+    const Scene iso = isoScene();
+    RenderVolume vol(iso.volume.load());
+    const CameraFrame frame = CameraFrame::make(iso.camera, iso.width, iso.height);
+    const auto pts = pixelCentresD(iso.width, iso.height);
+    const std::vector<glm::vec2> ptsF(pts.begin(), pts.end());
+    // A narrow band of the distance field: errors far above float rounding, which the kernel's
+    // estimate also holds (about 1e-6 of the colour, summed over a ray's samples).
+    const TransferFunction band({{-0.2, {0, 0, 0}, 0}, {0.0, {2, 1.5, 1}, 20}, {0.2, {0, 0, 0}, 0}});
+    for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
+        for (bool isoSurface : {false, true}) {
+            RenderSettings s = iso.settings;
+            s.integrator.kind = kind;
+            s.integrator.tolerance = 1e-3;
+            s.effects.isoSurface = isoSurface;
+            const TransferFunction& tf = isoSurface ? iso.transferFunction : band;
+            const auto cpu = CpuRaycaster(vol, tf, s).castPoints(frame, pts);
+            GpuRaycaster gpu(vol, tf, s);
+            const auto glsl = gpu.castPoints(frame, ptsF);
+            // The image's estimate, sum of squares: rays whose float and double integrations part
+            // ways (a crossing found one sample apart) are few and change it little.
+            double a2 = 0, b2 = 0;
+            std::size_t same = 0;
+            for (std::size_t i = 0; i < pts.size(); ++i) {
+                a2 += glsl[i].rayError * glsl[i].rayError;
+                b2 += cpu[i].rayError * cpu[i].rayError;
+                same += std::fabs(glsl[i].rayError - cpu[i].rayError) <= 1e-5 + 1e-3 * cpu[i].rayError ? 1 : 0;
+            }
+            const std::string what = std::string(kind == IntegratorKind::Fixed ? "fixed" : "step doubling") +
+                                     (isoSurface ? " + iso" : "");
+            ASSERT_GT(b2, 0) << what;
+            EXPECT_NEAR(std::sqrt(a2 / b2), 1.0, 0.05) << what;
+            EXPECT_GE(double(same), 0.97 * double(pts.size())) << what;
+        }
+}
+
+class DataError : public testing::ScratchDirTest {
+protected:
+    TransferFunction tf() const
+    {
+        return TransferFunction({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    }
+    RenderSettings settings() const
+    {
+        RenderSettings s = fixedStep(1.0 / 100);
+        s.filter = Filter::Exact;
+        return s;
+    }
+};
+
+TEST_F(DataError, TheBoundOfAQuantisedStoreIsNeverBelowTheTrueError)
+{
+    // Values off by up to q change E and A by at most the transfer function's range over
+    // [v - q, v + q]; the bound carries that along the ray. Checked ray by ray, for a coarse and
+    // a fine quantisation, against the same rays through the original values.
+    const Volume original = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
+    RenderVolume exact{Volume(original)};
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
+    const auto pts = pixelCentresD(40, 32);
+    const auto truth = CpuRaycaster(exact, tf(), settings()).castPoints(frame, pts);
+    for (double q : {0.05, 0.005}) {
+        ConvertOptions opt;
+        opt.brickSize = 8;
+        opt.quantize = q;
+        opt.progress = false;
+        const std::string where = path("q" + std::to_string(q) + ".bcs");
+        convertToStore(*volumeSource(original), where, opt);
+        auto store = BrickStore::open(where);
+        const double delta = valueErrorBound(*store, GpuCodec{});
+        EXPECT_DOUBLE_EQ(delta, q);
+        RenderVolume lossy(readStoreLevel(*store, 0));
+        CpuRaycaster cpu(lossy, tf(), settings());
+        cpu.setValueError(delta);
+        const auto rays = cpu.castPoints(frame, pts);
+        double worst = 0, est2 = 0, true2 = 0;
+        for (std::size_t i = 0; i < rays.size(); ++i) {
+            const double d = rgbDistance(rays[i].color, truth[i].color);
+            ASSERT_LE(d, rays[i].dataError + 1e-12) << "q " << q << " ray " << i;
+            worst = std::max(worst, d);
+            est2 += rays[i].dataError * rays[i].dataError;
+            true2 += d * d;
+        }
+        EXPECT_GT(worst, 0) << "the quantisation changes the image";
+        // A bound, not an estimate: errors of random sign along a ray partly cancel, so it lies
+        // well above the truth (docs/error.md gives the measured ratio).
+        EXPECT_GT(std::sqrt(est2 / true2), 1.0) << q;
+    }
+}
+
+TEST_F(DataError, TheKernelBoundsALossyGpuCodecAsTheCpuReferenceDoes)
+{
+    BC_REQUIRE_GL();
+    const Volume original = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.apron = 2;
+    opt.progress = false;
+    opt.gpuCodecs = {GpuCodec::parse("q8")};
+    convertToStore(*volumeSource(original), path("ml.bcs"), opt);
+    auto store = BrickStore::open(path("ml.bcs"));
+    const GpuCodec q8 = GpuCodec::parse("q8");
+    const double delta = valueErrorBound(*store, q8);
+    EXPECT_GT(delta, 0);
+    EXPECT_EQ(valueErrorBound(*store, GpuCodec{}), 0.0);
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
+    const auto ptsF = pixelCentres(40, 32);
+    constexpr std::size_t kBig = std::size_t(1) << 28;
+    BrickedRaycaster raw(*store, tf(), settings(), Lod::Full, kBig, kBig);
+    BrickedRaycaster lossy(*store, tf(), settings(), Lod::Full, kBig, kBig, nullptr, q8, GpuDecode::Direct);
+    EXPECT_EQ(lossy.valueError(), delta);
+    const auto truth = raw.castPoints(frame, ptsF);
+    const auto rays = lossy.castPoints(frame, ptsF);
+    // The CPU reference with the codec's values and the same bound.
+    RenderVolume vol(readStoreLevel(*store, 0));
+    vol.setDecodedBricks(std::make_shared<DecodedLevel>(*store, 0, q8));
+    CpuRaycaster cpu(vol, tf(), settings());
+    cpu.setValueError(delta);
+    const std::vector<glm::dvec2> pts(ptsF.begin(), ptsF.end());
+    const auto ref = cpu.castPoints(frame, pts);
+    EXPECT_EQ(raw.valueError(), 0.0);
+    double a2 = 0, b2 = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        EXPECT_EQ(truth[i].dataError, 0.0);
+        // Float against the lossless image's float rounding (the kernel's 1e-5).
+        EXPECT_LE(rgbDistance(rays[i].color, truth[i].color), rays[i].dataError + 1e-5) << i;
+        a2 += rays[i].dataError * rays[i].dataError;
+        b2 += ref[i].dataError * ref[i].dataError;
+    }
+    // Per ray the two may read a value in neighbouring slack bins (float against double), each
+    // a valid bound; over the image they agree closely.
+    EXPECT_NEAR(std::sqrt(a2 / b2), 1.0, 0.02);
+}
+
+}  // namespace
+}  // namespace brickcast
