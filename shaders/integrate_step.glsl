@@ -111,7 +111,9 @@ uint BC_FIXED_STEP(uint n, float h)
     BC_NOTE_DATA(s.value, e.y - e.x);
     vec4 seg = segment(s.ea, e.y - e.x);
     composite(seg);
+#ifdef BC_RAY_ERROR
     companionStep(gSegment - 1u, n, seg);
+#endif
     gPrev = s;
     gHavePrev = true;
     return terminated() ? BC_DONE : BC_GO_ON;
@@ -144,9 +146,11 @@ uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
     vec4 d = one - two;
     float err = gT * sqrt(dot(d, d));
     if (err <= tol || h <= hMin) {
+#ifdef BC_RAY_ERROR
         // The two half steps are kept: their local error is about a third of the difference
         // (second order: one step errs by c h^3, two halves by c h^3 / 4).
         gRayError += err * (1.0 / 3.0);
+#endif
 #ifdef BC_EFFECT_ISO_SURFACE
         if (gHavePrev && crossesIso(gPrev.value, a.value)) {
             gIsoLo = gPrev;

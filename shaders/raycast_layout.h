@@ -113,4 +113,5 @@ static_assert(sizeof(RayResult) == 48, "RayResult must match std430");
 #define BC_FLAG_HIT_MESH 128u      // the ray met a mesh surface (BC_EFFECT_MESHES)
 #define BC_FLAG_MESH_PENDING 256u  // the ray's first segment ends at a mesh surface not yet composited
 #define BC_FLAG_COMPANION_MISS 512u  // fixed step: the iso-surface the ray hit lies between the companion rule's samples
+#define BC_FLAG_TRUNCATED 1024u      // the driver ended the ray's loop before the ray did (llvmpipe's loop budget)
 #define BC_FLAG_LEVEL_SHIFT 16

@@ -15,8 +15,10 @@
 //   BC_TEXEL_ZFP            (bricked) slots hold zfp payloads, decoded per lookup (--gpu-decode direct)
 //   BC_TEXEL_QUANTISED      (bricked) slots hold q8/q16 codes as integer texels, each corner decoded
 //                           with its brick's min and step (--gpu-decode direct)
-//   BC_DATA_ERROR           the volume's values are lossy (quantised, half, a lossy GPU codec): each
-//                           ray also returns a first-order bound of its colour error from them
+//   BC_RAY_ERROR            each ray also returns an estimate of its integration error (the
+//                           sampler's renders: docs/error.md)
+//   BC_DATA_ERROR           (with BC_RAY_ERROR) the volume's values are lossy (quantised, half, a
+//                           lossy GPU codec): each ray also returns a bound of its colour error from them
 //
 // Error estimates (docs/error.md): step doubling returns the sum of its accepted steps' local
 // error estimates. A fixed-step ray also composites a companion rule from its own samples, the
@@ -171,7 +173,9 @@ void compositeCompanion(vec4 seg)
 /// The integrator's error estimate of the finished ray (rgb norm), its colour @p c over the background.
 float rayErrorEstimate(vec3 c)
 {
-#ifdef BC_INTEGRATOR_FIXED
+#ifndef BC_RAY_ERROR
+    return 0.0;
+#elif defined(BC_INTEGRATOR_FIXED)
     // Midpoint rules err by c h^2: the 3h rule by 9 times the ray's, so |C - C3| is 8 times the
     // ray's error where the integrand is smooth, about 9 times where its error comes from corners
     // (voxel edges, transfer-function points) at random places between samples. An iso-surface
@@ -338,7 +342,7 @@ Sample gIsoLo, gIsoHi;
 void hitIso(Sample lo, Sample hi)
 {
     float iso = P.termination.y;
-#ifdef BC_INTEGRATOR_FIXED
+#if defined(BC_INTEGRATOR_FIXED) && defined(BC_RAY_ERROR)
     // The companion sees this crossing only if its own samples straddle it: the one before lies
     // on lo's side (no crossing came earlier), so it depends on its next one.
     float h0 = P.integrator.x;
@@ -360,7 +364,7 @@ void hitIso(Sample lo, Sample hi)
     gColor += gT * surf;
     gT = 0.0;
     gFlags |= BC_FLAG_HIT_ISO;
-#ifdef BC_INTEGRATOR_FIXED
+#if defined(BC_INTEGRATOR_FIXED) && defined(BC_RAY_ERROR)
     if (companionHits) {
         gComp.rgb += gComp.a * surf;
         gComp.a = 0.0;
@@ -375,7 +379,7 @@ void hitIso(Sample lo, Sample hi)
 /// resumes with the bisection).
 bool finishIso(Sample lo, Sample hi)
 {
-#ifdef BC_INTEGRATOR_FIXED
+#if defined(BC_INTEGRATOR_FIXED) && defined(BC_RAY_ERROR)
     // hitIso() also reads the companion's next sample.
     float tEnd = max(hi.t, companionNext(gSegment - 1u, segmentCount(P.integrator.x), P.integrator.x));
 #else
@@ -459,11 +463,17 @@ bool integrate()
         while (r == BC_GO_ON && gSegment < n && fastReady(midpoint(gSegment, n, h))) r = fixedStepFast(n, h);
         endFastSteps();
         if (r != BC_GO_ON) {
+#ifdef BC_RAY_ERROR
             companionEnd(gSegment - 1u);
+#endif
             return settle(r);
         }
     }
+    // Only a driver that ends loops on its own (llvmpipe's iteration budget) leaves segments.
+    if (gSegment < n) gFlags |= BC_FLAG_TRUNCATED;
+#ifdef BC_RAY_ERROR
     if (n > 0u) companionEnd(n - 1u);
+#endif
     return true;
 }
 #endif
@@ -532,6 +542,7 @@ bool integrate()
         endFastSteps();
         if (r != BC_GO_ON) return settle(r);
     }
+    if (gPos < gTFar) gFlags |= BC_FLAG_TRUNCATED;  // as for fixed steps
     return true;
 }
 #endif
@@ -568,8 +579,10 @@ bool passMesh()
     vec3 surf = col.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
     gColor += gT * col.a * surf;
     gT *= 1.0 - col.a;
+#ifdef BC_RAY_ERROR
     gComp.rgb += gComp.a * col.a * surf;
     gComp.a *= 1.0 - col.a;
+#endif
     if (gT < P.termination.x) return true;
     float tNear, tFar;
     if (!clipRayToBox(gOrigin, gDir, tNear, tFar) || !(gTMesh < tFar)) return true;

@@ -6,6 +6,8 @@
 #   equal_rays_<scene>.png  the reconstructions and their error maps side by side at about the ray
 #                           count fem needed for eta_rel = 1e-2
 #   step_doubling.png       integration tolerance against true error and samples per ray
+#   calibration.png         the estimate eta_total against the true error, every iteration past the
+#                           initial grid (fem, uniform), and the true error where runs stop on it
 # Usage: tools/bench_plots.py RESULTS_FOLDER
 import csv
 import json
@@ -110,6 +112,48 @@ def main(out):
         fig.tight_layout()
         fig.savefig(os.path.join(out, "step_doubling.png"), dpi=90)
         plt.close(fig)
+
+    calibration(out, rows)
+
+
+def calibration(out, rows):
+    # eta_total against the true error over iterations, and the true error at each stop over its target.
+    cal_path = os.path.join(out, "calibration.csv")
+    pts = [r for r in rows if r["method"] != "levoy" and r.get("eta_screen") not in (None, "")
+           and int(r["iteration"]) >= 1 and number(r["eta_true"]) and number(r["eta_est"])]
+    if not pts or not os.path.exists(cal_path):
+        return
+    with open(cal_path, newline="") as f:
+        stops = [r for r in csv.DictReader(f) if r["outcome"] in ("met", "missed", "error-floor")]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5))
+    groups = sorted({(r["integrator"], r["gpu_codec"]) for r in pts})
+    for g in groups:
+        sel = [r for r in pts if (r["integrator"], r["gpu_codec"]) == g]
+        a.loglog([number(r["eta_true"]) for r in sel], [number(r["eta_est"]) for r in sel], ".", markersize=3,
+                 label=f"{g[0]}, {g[1]}")
+    lo = min(number(r["eta_true"]) for r in pts)
+    hi = max(number(r["eta_true"]) for r in pts)
+    for k, style in ((1, "-"), (0.5, ":"), (2, ":")):
+        a.loglog([lo, hi], [k * lo, k * hi], "k" + style, linewidth=0.8)
+    a.set_xlabel("true η_rel")
+    a.set_ylabel("estimated η_total / ‖u_n‖")
+    a.set_title("every iteration past the initial grid (lines: 1/2, 1, 2)", fontsize=8)
+    a.legend(fontsize=7)
+    for outcome, marker in (("met", "o"), ("missed", "x"), ("error-floor", "s")):
+        sel = [r for r in stops if r["outcome"] == outcome]
+        if sel:
+            b.semilogx([float(r["target"]) for r in sel], [float(r["eta_true"]) / float(r["target"]) for r in sel],
+                       marker, linestyle="none", label=outcome)
+    b.axhline(2, color="k", linewidth=0.8)
+    b.set_xlabel("target τ")
+    b.set_ylabel("true η_rel / τ where the run stops")
+    b.set_title("stops on η_total (line: 2τ)", fontsize=8)
+    b.legend(fontsize=7)
+    for ax in (a, b):
+        ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "calibration.png"), dpi=90)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

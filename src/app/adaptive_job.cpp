@@ -157,6 +157,9 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     }
     seconds["raycast"] = raycast;
     seconds["sampler_overhead"] = overhead;
+    std::uint64_t truncated = 0;
+    for (const PointInfo& in : sampler.nodeInfo()) truncated += (in.flags & BC_FLAG_TRUNCATED) ? 1 : 0;
+    warnTruncated(truncated);
 
     t0 = Clock::now();
     sampler.image();
@@ -203,6 +206,7 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
         {"rays", last.rays},
         {"pixels", std::uint64_t(scene.width) * std::uint64_t(scene.height)},
         {"samples", last.samples},
+        {"rays_truncated", truncated},
         {"eta_rel", last.etaRel},
         {"eta", {{"screen_rel", last.relative(last.etaScreen)},
                  {"ray_rel", last.relative(last.etaRay)},

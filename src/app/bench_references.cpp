@@ -117,14 +117,11 @@ Image ensureReference(const Scene& scene, const std::string& name, double step,
     info = {{"path", path}, {"step", step}, {"cached", true}};
     if (fs::exists(path) && !refresh) return readExr(path);
     fs::create_directories(fs::path(path).parent_path());
-    RenderOptions opt;
-    opt.outputs = {path};
+    RenderOptions opt;  // written below, once it is known to be whole
     opt.progress = progress;
     if (ref.volume.kind == VolumeSource::Kind::Store) {
-        auto store = BrickStore::open(ref.volume.store);
-        const Dims d = store->info().dims;
-        // Small stores render in core (the same image, exactly); large ones out of core.
-        opt.storesInCore = double(d.x) * double(d.y) * double(d.z) <= double(1u << 27);
+        // Out of core: its rays walk brick by brick, which llvmpipe's loop budget does not cut
+        // short at the reference's fine step (in core it did: BC_FLAG_TRUNCATED).
         opt.gpuBudgetMiB = 1024;
         opt.hostBudgetMiB = 2048;
     }
@@ -133,6 +130,13 @@ Image ensureReference(const Scene& scene, const std::string& name, double step,
                      ref.height, step);
     auto t0 = Clock::now();
     RenderReport r = renderScene(ref, opt);
+    const auto truncated = r.summary["rays_truncated"].get<unsigned long long>();
+    if (truncated > 0)
+        throw ValueError("bench: the reference for " + name + " lost " + std::to_string(truncated) +
+                         " rays to the OpenGL driver's loop limit at step " + std::to_string(step) +
+                         "; give the suite a larger reference_step, or the scene a store (references of stores "
+                         "render out of core)");
+    writeOutputs(r.image, {path});
     info["cached"] = false;
     info["seconds"] = secondsSince(t0);
     info["samples"] = r.summary["samples"];

@@ -100,9 +100,12 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     // The GPU drivers are kept while only the camera or the transfer function changes (the
     // out-of-core one keeps its brick caches warm); new settings build a new driver, whose kernel
     // comes from mKernels when its variant was compiled before.
-    const bool sameSettings = scene.settings == mSettings;
+    // The sampler stops on the rays' own error estimates too (docs/error.md).
+    RenderSettings settings = scene.settings;
+    settings.estimates = true;
+    const bool sameSettings = settings == mSettings;
     if (mCpu) {
-        mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, scene.settings);
+        mCpuCaster = std::make_unique<CpuRaycaster>(*mVolume, scene.transferFunction, settings);
         mCpuCaster->setMeshes(&mMeshes);
         mCpuCaster->setValueError(mValueError);
         mEval = std::make_unique<CpuPointEvaluator>(*mCpuCaster, frame);
@@ -110,7 +113,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         if (!mBricked || !sameSettings || scene.volume.gpuCodec != mGpuCodec || scene.volume.gpuDecode != mGpuDecode ||
             scene.volume.gpuDecodedShare != mGpuDecodedShare) {
             mBricked.reset();
-            mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, scene.settings,
+            mBricked = std::make_unique<BrickedRaycaster>(*mStore, scene.transferFunction, settings,
                                                           parseLod(scene.volume.lod), mOutOfCore.gpuBudgetBytes,
                                                           mOutOfCore.hostBudgetBytes, &mKernels, scene.volume.gpuCodec,
                                                           scene.volume.gpuDecode, scene.volume.gpuDecodedShare);
@@ -131,7 +134,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         // change (every frame of a camera drag restarts the sampler).
         if (!mGpu || !sameSettings) {
             mGpu.reset();
-            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, scene.settings, &mKernels, mValueError);
+            mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, settings, &mKernels, mValueError);
             if (scene.settings.effects.meshes) mGpu->setMeshes(mMeshes);
         } else {
             mGpu->setTransferFunction(scene.transferFunction);
@@ -139,7 +142,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         }
         mEval = std::make_unique<GpuPointEvaluator>(*mGpu, frame);
     }
-    mSettings = scene.settings;
+    mSettings = settings;
     // The same size keeps the sampler's buffers (a camera drag restarts it every frame).
     if (mSampler && mSampler->width() == scene.width && mSampler->height() == scene.height) mSampler->restart(mEval.get());
     else mSampler = std::make_unique<AdaptiveSampler>(scene.width, scene.height, mOptions, *mEval);

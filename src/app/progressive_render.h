@@ -90,7 +90,7 @@ private:
     std::string mVolumeKey;
     std::string mMeshKey;  ///< the scene's meshes (JSON) and volume key that mMeshes was loaded for
     MeshSet mMeshes;
-    RenderSettings mSettings;   ///< those the current GPU driver (mGpu or mBricked) was built for
+    RenderSettings mSettings;   ///< those the current GPU driver (mGpu or mBricked) was built for (estimates on)
     GpuCodec mGpuCodec;         ///< the one mBricked was built for, and how it decodes
     GpuDecode mGpuDecode = GpuDecode::Cached;
     double mGpuDecodedShare = kDefaultDecodedShare;

@@ -119,6 +119,16 @@ nlohmann::json outOfCoreSummary(const OutOfCoreStats& s)
             {"loader_mb_per_second", s.loadSeconds > 0 ? s.bytesDecompressed / 1e6 / s.loadSeconds : 0.0}};
 }
 
+void warnTruncated(std::uint64_t rays)
+{
+    if (rays == 0) return;
+    std::fprintf(stderr,
+                 "render: %llu rays were ended early by the OpenGL driver's loop limit (llvmpipe: some thousands "
+                 "of iterations a ray), their values are wrong; a larger step, or rendering the store out of core, "
+                 "avoids it\n",
+                 (unsigned long long)rays);
+}
+
 Image raysToImage(const std::vector<RayOutput>& rays, int width, int height, bool store)
 {
     Image img(width, height);
@@ -299,7 +309,7 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
 }
 
 struct RayTotals {
-    unsigned long long samples = 0, lookups = 0, terminated = 0, capped = 0;
+    unsigned long long samples = 0, lookups = 0, terminated = 0, capped = 0, truncated = 0;
 };
 
 RayTotals totalsOf(const std::vector<RayOutput>& rays)
@@ -310,6 +320,7 @@ RayTotals totalsOf(const std::vector<RayOutput>& rays)
         t.lookups += o.lookups;
         t.terminated += (o.flags & BC_FLAG_TERMINATED) ? 1 : 0;
         t.capped += (o.flags & BC_FLAG_STEP_CAP) ? 1 : 0;
+        t.truncated += (o.flags & BC_FLAG_TRUNCATED) ? 1 : 0;
     }
     return t;
 }
@@ -345,6 +356,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
     t0 = Clock::now();
     Image img = raysToImage(rays, scene.width, scene.height, outOfCore);
     const RayTotals totals = totalsOf(rays);
+    warnTruncated(totals.truncated);
     img.attributes()["brickcast:rays"] = std::to_string(rays.size());
     img.attributes()["brickcast:samples"] = std::to_string(totals.samples);
     img.attributes()["brickcast:lookups"] = std::to_string(totals.lookups);
@@ -385,6 +397,7 @@ RenderReport renderScene(const Scene& scene, const RenderOptions& opt)
         {"lookups", totals.lookups},
         {"rays_terminated_early", totals.terminated},
         {"rays_at_step_cap", totals.capped},
+        {"rays_truncated", totals.truncated},
         {"samples_per_second", raycast > 0 ? double(totals.samples) / raycast : 0.0},
         {"lookups_per_second", raycast > 0 ? double(totals.lookups) / raycast : 0.0},
         {"seconds", seconds},

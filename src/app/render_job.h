@@ -71,6 +71,9 @@ nlohmann::json outOfCoreReport(const BrickedRaycaster& br, const BrickStore& sto
 /// Every entry of @p report as an EXR attribute brickcast:KEY (its JSON text).
 void addReportAttributes(Image& img, const nlohmann::json& report);
 
+/// One line on stderr when @p rays (> 0) carry BC_FLAG_TRUNCATED: the driver ended their loops.
+void warnTruncated(std::uint64_t rays);
+
 /// Writes @p img to each of @p outputs by extension.
 void writeOutputs(const Image& img, const std::vector<std::string>& outputs);
 

@@ -158,6 +158,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
                               : mDirect   ? TexelCodec::Quantised
                                           : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
     mValueError = valueErrorBound(store, codec);
+    mDataBound = mSettings.estimates && mValueError > 0;
     mProgram = &(kernels ? *kernels : mOwnKernels)
                     .program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
@@ -185,7 +186,7 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
-    if (mValueError > 0) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
+    if (mDataBound) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
     // A brick is empty when the transfer function is zero over every value it can produce: its
     // range, widened to the volume's for bricks with non-finite voxels (replaced on upload).
     const StoreInfo& info = mStore.info();
@@ -195,8 +196,10 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
         const BrickRecord& rec = mStore.records()[r];
         double lo = rec.min, hi = rec.max;
         if (rec.flags & BrickRecord::kNonFinite) lo = std::min(lo, info.valueMin), hi = std::max(hi, info.valueMax);
-        // Lossy values may be off by up to the value error: what they stand for is empty too.
-        mEmpty[r] = mSkipEmpty && transparentOver(tf, mSettings, lo - mValueError, hi + mValueError);
+        // Under the data error bound, lossy values may be off by up to the value error: a brick
+        // is skipped only if what they stand for is empty too.
+        const double widen = mDataBound ? mValueError : 0.0;
+        mEmpty[r] = mSkipEmpty && transparentOver(tf, mSettings, lo - widen, hi + widen);
         mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
     }
     mPool->setEmpty(mEmpty);
@@ -224,7 +227,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     const glm::dvec3 voxel = voxelExtent(info.dims, info.spacing);
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
                                              mTfCount, mGradientReference);
-    if (mValueError > 0) {
+    if (mDataBound) {
         std::vector<glm::vec4> bins = packDataSlack(mSlack, p);
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
     }
@@ -282,7 +285,7 @@ void BrickedRaycaster::bindPass(const Pass& pass)
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     mBrickParams.bindBase(GL_UNIFORM_BUFFER, 2);
-    if (mValueError > 0) mSlackBuf.bindBase(GL_UNIFORM_BUFFER, 3);
+    if (mDataBound) mSlackBuf.bindBase(GL_UNIFORM_BUFFER, 3);
     pass.points.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
     pass.results.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     pass.states.bindBase(GL_SHADER_STORAGE_BUFFER, 5);

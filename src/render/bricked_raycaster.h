@@ -135,7 +135,8 @@ public:
     /// Replaces the transfer function and re-evaluates which bricks are empty.
     void setTransferFunction(const TransferFunction& tf);
     /// The largest error of the values the rays read (the store's and the codec's loss,
-    /// valueErrorBound()); above 0, rays bound the colour error it causes.
+    /// valueErrorBound()); above 0 and with settings.estimates, rays bound the colour error it
+    /// causes.
     double valueError() const { return mValueError; }
     /// Meshes with the volume (the meshes effect): rasterised for each new camera frame, their
     /// surfaces end rays (render/mesh_layer.h). Kept (move it in where the caller needs no copy);
@@ -197,6 +198,7 @@ private:
     std::uint32_t mWorkBudget = 0; ///< direct: loop iterations a ray may spend in a pass (directWorkBudget())
     gl::Buffer mParams, mBrickParams, mTf, mBrickMin, mSlackBuf;
     double mValueError = 0;
+    bool mDataBound = false;  ///< rays bound their data error (settings.estimates on lossy values)
     DataSlack mSlack;
     int mTfCount = 0;
     double mGradientReference = 0;

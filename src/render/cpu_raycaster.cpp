@@ -67,7 +67,7 @@ public:
         if (mesh) passMesh(*mesh);
         glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         mOut.color = glm::dvec4(mC + mT * bg, 1 - mT);
-        if (mS.integrator.kind == IntegratorKind::Fixed) {
+        if (mS.estimates && mS.integrator.kind == IntegratorKind::Fixed) {
             // As rayErrorEstimate() in the kernel: |C - C3| is 8 (smooth) to 9 (corners) times
             // the ray's error, about sqrt(2) times where the companion stepped over an iso-surface.
             const double k = (mOut.flags & BC_FLAG_COMPANION_MISS) ? 0.7071 : 0.125;
@@ -192,7 +192,7 @@ private:
         // Fixed steps: the companion sees this crossing only if its own samples straddle it (as
         // hitIso() in the kernel).
         bool companionHits = true;
-        if (mS.integrator.kind == IntegratorKind::Fixed) {
+        if (mS.estimates && mS.integrator.kind == IntegratorKind::Fixed) {
             const double tc = companionNext(mSeg.k, mSeg.n);
             companionHits = tc == hi.t || crossesIso(lo.value, lookup(at(tc)));
         }
@@ -358,7 +358,7 @@ private:
             if (err <= in.tolerance || h <= in.hMin) {
                 // The two half steps are kept: their local error is about a third of the
                 // difference (second order: c h^3 against 2 c (h/2)^3).
-                mOut.rayError += err / 3;
+                if (mS.estimates) mOut.rayError += err / 3;
                 if (mS.effects.isoSurface) {
                     if (havePrev && crossesIso(prev.value, a.value)) return hitIso(prev, a);
                     if (crossesIso(a.value, b.value)) {
@@ -421,7 +421,7 @@ RayOutput CpuRaycaster::cast(const Ray& ray, double meshNear, double meshFar) co
 
 void CpuRaycaster::setValueError(double delta)
 {
-    mSlack = delta > 0 ? dataSlack(mTf, delta, BC_DATA_SLACK_BINS) : DataSlack{};
+    mSlack = delta > 0 && mSettings.estimates ? dataSlack(mTf, delta, BC_DATA_SLACK_BINS) : DataSlack{};
 }
 
 void CpuRaycaster::setMeshes(MeshSet* meshes)

@@ -41,8 +41,8 @@ public:
     /// Meshes with the volume, used under the meshes effect (@p meshes must outlive the ray
     /// caster; nullptr: none). castPoints() chooses footprint fragments for its frame in it.
     void setMeshes(MeshSet* meshes);
-    /// The volume's values are off by up to @p delta (a lossy store or codec): rays bound the
-    /// colour error that causes (RayOutput::dataError). 0: lossless.
+    /// The volume's values are off by up to @p delta (a lossy store or codec): with
+    /// settings.estimates, rays bound the colour error that causes (RayOutput::dataError). 0: lossless.
     void setValueError(double delta);
 
     /// Where the GLSL path's rasteriser starts to see surfaces along @p ray of @p frame.

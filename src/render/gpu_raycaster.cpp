@@ -116,10 +116,10 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
-    if (mValueError > 0) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
+    if (mVariant.dataError()) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
     mEmptyBlocks = 0;
     if (!mSkipEmpty) return;
-    std::vector<std::uint32_t> reach = mBlocks.reach(tf, mSettings, &mEmptyBlocks, mValueError);
+    std::vector<std::uint32_t> reach = mBlocks.reach(tf, mSettings, &mEmptyBlocks, mVariant.dataError() ? mValueError : 0.0);
     mBlockReach.upload(0, reach.size() * sizeof(std::uint32_t), reach.data());
 }
 

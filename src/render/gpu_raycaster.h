@@ -33,8 +33,8 @@ class GpuRaycaster {
 public:
     /// Needs a current OpenGL 4.5 context. The kernel comes from @p kernels when given (it must
     /// outlive this driver), else from a cache of its own. @p valueError > 0: the volume's values
-    /// are off by up to this much (a lossy store), and rays bound the colour error it causes
-    /// (RayOutput::dataError). @throw GlError (compile errors name file and line), ValueError for
+    /// are off by up to this much (a lossy store), and with settings.estimates rays bound the
+    /// colour error it causes (RayOutput::dataError). @throw GlError (compile errors name file and line), ValueError for
     /// invalid settings.
     GpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
                  const RenderSettings& settings, KernelCache* kernels = nullptr, double valueError = 0);

@@ -96,6 +96,10 @@ struct RenderSettings {
     ShadingSettings shading;
     IsoSettings iso;
     std::array<double, 3> background{0, 0, 0};
+    /// Rays also return their error estimates (docs/error.md): the integrator's and, on lossy
+    /// values, the data's. Not a scene field: the sampler turns it on (it stops on them); without
+    /// it the kernel carries no code for them.
+    bool estimates = false;
 
     void validate() const;
     /// Equal where rays could tell them apart: every field, but the step-doubling ones (tolerance,

@@ -61,17 +61,20 @@ const char* texelCodecName(TexelCodec c)
 }
 
 ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                             TexelCodec codec, bool dataError)
-    : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec), mDataError(dataError)
+                             TexelCodec codec, bool rayError, bool dataError)
+    : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec), mRayError(rayError),
+      mDataError(dataError)
 {
+    if (dataError && !rayError) throw ValueError("the data error bound comes with the rays' error estimates");
     if (!reads(access, codec))
         throw ValueError(std::string("the ") + volumeAccessName(access) + " access cannot read " + texelCodecName(codec) + " texels");
 }
 
 ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
-                                TexelCodec codec, bool dataError)
+                                TexelCodec codec, bool lossy)
 {
-    return ShaderVariant(settings.integrator.kind, settings.effects, access, codec, dataError);
+    return ShaderVariant(settings.integrator.kind, settings.effects, access, codec, settings.estimates,
+                         settings.estimates && lossy);
 }
 
 std::vector<ShaderVariant> ShaderVariant::all()
@@ -86,7 +89,8 @@ std::vector<ShaderVariant> ShaderVariant::all()
             for (const auto& a : kAccesses)
                 for (const auto& c : kCodecs)
                     if (reads(a.access, c.codec))
-                        for (bool dataError : {false, true}) out.emplace_back(integrator, e, a.access, c.codec, dataError);
+                        for (int estimates = 0; estimates < 3; ++estimates)
+                            out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates == 2);
         }
     return out;
 }
@@ -103,6 +107,7 @@ std::vector<gl::Define> ShaderVariant::defines() const
         if (a.access == mAccess) d.emplace_back(a.define, "1");
     for (const auto& c : kCodecs)
         if (c.codec == mCodec && c.define) d.emplace_back(c.define, "1");
+    if (mRayError) d.emplace_back("BC_RAY_ERROR", "1");
     if (mDataError) d.emplace_back("BC_DATA_ERROR", "1");
     return d;
 }
@@ -112,7 +117,8 @@ std::string ShaderVariant::key() const
     std::string k = integratorName(mIntegrator);
     for (const auto& info : effectTable())
         if (mEffects.*info.flag) k += std::string("+") + info.name;
-    return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec) + (mDataError ? "/data-error" : "");
+    return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec) +
+           (mDataError ? "/ray+data-error" : mRayError ? "/ray-error" : "");
 }
 
 }  // namespace brickcast

@@ -43,15 +43,17 @@ const char* texelCodecName(TexelCodec c);
 class ShaderVariant {
 public:
     /// @throw ValueError for a codec the access cannot read (zfp in core).
-    /// @param dataError the values are lossy: rays also bound their colour error from them
-    /// (BC_DATA_ERROR, docs/error.md).
+    /// @param rayError rays return their integrator's error estimate (BC_RAY_ERROR); @param
+    /// dataError also the bound of their colour error from lossy values (BC_DATA_ERROR, only with
+    /// rayError; docs/error.md). @throw ValueError for a data error bound without the estimate.
     ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                  TexelCodec codec, bool dataError = false);
-    /// The variant @p settings need on a volume reached through @p access.
+                  TexelCodec codec, bool rayError = false, bool dataError = false);
+    /// The variant @p settings need on a volume reached through @p access; @p lossy: its values
+    /// are (the data error bound, where settings.estimates asks for estimates).
     static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
-                            TexelCodec codec = TexelCodec::Raw, bool dataError = false);
+                            TexelCodec codec = TexelCodec::Raw, bool lossy = false);
     /// Every variant: each integrator, each set of effects, each access and the codecs it reads,
-    /// with and without the data error bound.
+    /// without estimates, with the integrator's and with both.
     static std::vector<ShaderVariant> all();
 
     /// The #defines of this variant, and nothing else.
@@ -65,6 +67,7 @@ public:
     const Effects& effects() const { return mEffects; }
     VolumeAccess access() const { return mAccess; }
     TexelCodec codec() const { return mCodec; }
+    bool rayError() const { return mRayError; }
     bool dataError() const { return mDataError; }
     bool operator==(const ShaderVariant& o) const { return key() == o.key(); }
     bool operator!=(const ShaderVariant& o) const { return !(*this == o); }
@@ -74,6 +77,7 @@ private:
     Effects mEffects;
     VolumeAccess mAccess;
     TexelCodec mCodec;
+    bool mRayError;
     bool mDataError;
 };
 

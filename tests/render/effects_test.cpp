@@ -116,10 +116,7 @@ TEST(Effects, IsoSurfaceStopsAtTheShellOfASphere)
     // Head-on, the normal faces the eye: diffuse 1 * |N.L| ~ 1 (the trilinear SDF's gradient is
     // within a few degrees of radial).
     EXPECT_NEAR(r.color.r, 1.0, 0.01);
-    // Lookups: the samples, the bisection, the six of the gradient and, unless the crossing's
-    // sample is the companion rule's own, that rule's next sample (docs/error.md).
-    const std::uint32_t lookups = r.samples + std::uint32_t(s.iso.refineSteps) + 6u;
-    EXPECT_TRUE(r.lookups == lookups || r.lookups == lookups + 1) << r.lookups << " against " << lookups;
+    EXPECT_EQ(r.lookups, r.samples + std::uint32_t(s.iso.refineSteps) + 6u);
 }
 
 }  // namespace

@@ -42,6 +42,7 @@ TransferFunction risingTf() { return TransferFunction({{0.0, {0.1, 0.2, 0.3}, 0.
 RenderSettings fixedStep(double h)
 {
     RenderSettings s;
+    s.estimates = true;
     s.integrator.kind = IntegratorKind::Fixed;
     s.integrator.step = h;
     s.integrator.termination = 0;
@@ -100,6 +101,7 @@ TEST(RayError, StepDoublingSumsItsLocalEstimates)
     const Ray ray{{0.05, -0.02, 2}, glm::normalize(glm::dvec3(0.11, 0.07, -1))};
     const RayOutput exact = CpuRaycaster(vol, risingTf(), fixedStep(1.0 / 6400)).cast(ray);
     RenderSettings s;
+    s.estimates = true;
     s.integrator.kind = IntegratorKind::StepDoubling;
     s.integrator.termination = 0;
     s.integrator.hMin = 1.0 / 8192;
@@ -127,6 +129,7 @@ Scene isoScene()
       "effects": ["iso-surface"],
       "iso_surface": {"value": 0.0, "color": [0.9, 0.7, 0.4]}})"),
                              "iso.json", ".");
+    sc.settings.estimates = true;
     return sc;
 }
 

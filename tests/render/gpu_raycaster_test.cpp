@@ -9,6 +9,7 @@
 #include "scene/scene.h"
 #include "testing/gl_fixture.h"
 #include "testing/scenes.h"
+#include "shaders/raycast_layout.h"
 
 #include <gtest/gtest.h>
 
@@ -92,6 +93,34 @@ INSTANTIATE_TEST_SUITE_P(Generators, GpuVsCpu,
                                                               IntegratorKind::StepDoubling),
                                             ::testing::Values(0, 1, 2, 3)),
                          caseName);
+
+TEST(GpuRaycaster, LongRaysThroughManyTransferFunctionPointsAreNotCutShort)
+{
+    // llvmpipe ends loops once a work group spent its iteration budget; a count of the transfer
+    // function's points one loop iteration each cut rays short after about 900 samples. Rays of
+    // 4,000 samples through an 11-point function: every one takes all its samples, as the CPU
+    // reference does, and none carries BC_FLAG_TRUNCATED. (Perspective rays: their lanes part
+    // ways, and each spends the budget on its own.)
+    BC_REQUIRE_GL();
+    RenderVolume vol(generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32));
+    std::vector<TfPoint> pts;
+    for (int k = 0; k <= 10; ++k) pts.push_back({0.1 * k, {0.2 * (k % 3), 0.1 * k, 0.3}, 0.02 * k});
+    const TransferFunction tf(pts);
+    RenderSettings s;
+    s.integrator.step = 1.0 / 4096;
+    s.integrator.termination = 0;
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 16, 16);
+    std::vector<RayOutput> gpu, cpu;
+    const testing::Comparison c = compareGpuCpu(vol, tf, s, frame, pixelCentresD(16, 16), &gpu, &cpu);
+    EXPECT_LE(c.maxDiff, 2e-3);
+    std::uint32_t longest = 0;
+    for (std::size_t i = 0; i < gpu.size(); ++i) {
+        ASSERT_EQ(gpu[i].steps, cpu[i].steps) << i;  // every segment, taken or skipped as empty
+        EXPECT_EQ(gpu[i].flags & BC_FLAG_TRUNCATED, 0u) << i;
+        longest = std::max(longest, gpu[i].steps);
+    }
+    EXPECT_GE(longest, 4096u);
+}
 
 }  // namespace
 }  // namespace brickcast

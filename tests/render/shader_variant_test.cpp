@@ -53,14 +53,21 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     RenderSettings exact = s;
     exact.filter = Filter::Exact;
     EXPECT_NE(exact, s);
-    // Two integrators x eight sets of effects x (in core: two codecs, bricked: four) x with and
-    // without the data error bound, every key distinct; zfp and quantised slots exist only out
-    // of core.
+    // Two integrators x eight sets of effects x (in core: two codecs, bricked: four) x no
+    // estimates, the integrator's, and the integrator's and the data's; every key distinct; zfp
+    // and quantised slots exist only out of core.
     std::vector<std::string> keys;
     for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
-    EXPECT_EQ(keys.size(), 2u * 8u * (2u + 4u) * 2u);
-    EXPECT_NE(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, true).key(),
-              ShaderVariant::of(s, VolumeAccess::Bricked).key());
+    EXPECT_EQ(keys.size(), 2u * 8u * (2u + 4u) * 3u);
+    // Lossy values add the data error bound only where estimates are asked for.
+    EXPECT_EQ(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, true), ShaderVariant::of(s, VolumeAccess::Bricked));
+    RenderSettings e = s;
+    e.estimates = true;
+    EXPECT_NE(e, s);
+    EXPECT_TRUE(ShaderVariant::of(e, VolumeAccess::Bricked).rayError());
+    EXPECT_FALSE(ShaderVariant::of(e, VolumeAccess::Bricked).dataError());
+    EXPECT_TRUE(ShaderVariant::of(e, VolumeAccess::Bricked, TexelCodec::Raw, true).dataError());
+    EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Texture, TexelCodec::Raw, false, true), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Zfp), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Quantised), ValueError);
     std::sort(keys.begin(), keys.end());
@@ -70,14 +77,14 @@ TEST(ShaderVariant, KeysNameEveryChoice)
 TEST(ShaderVariant, TheRayCastKernelCompilesInEveryVariantOnceACache)
 {
     BC_REQUIRE_GL();
-    // Every variant without the data error bound, and with it every integrator, access and codec
-    // under all effects at once: its code sits only in the integrators' steps and the ray's end,
-    // which all effects together reach (compiling all 192 takes two minutes on llvmpipe).
+    // Every variant without estimates, and with them every integrator, access and codec under all
+    // effects at once: their code sits only in the integrators' steps, the surfaces and the ray's
+    // end, which all effects together reach (compiling all 288 takes three minutes on llvmpipe).
     KernelCache cache;
     std::size_t compiled = 0;
     for (const ShaderVariant& v : ShaderVariant::all()) {
         const Effects& e = v.effects();
-        if (v.dataError() && !(e.shading && e.isoSurface && e.meshes)) continue;
+        if (v.rayError() && !(e.shading && e.isoSurface && e.meshes)) continue;
         EXPECT_NO_THROW(cache.program(v)) << v.key();
         ++compiled;
     }
