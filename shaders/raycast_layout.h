@@ -86,7 +86,7 @@ struct RayState {
     vec4 cached;     // x: t, y: value of the cached midpoint sample
     vec4 cachedEa;
     vec4 errors;     // x: summed local error estimates (step doubling), y, z: data error sums (gDataSums),
-                     // w: the companion's pending group (gCompGroup, its bits)
+                     // w: the companion's pending group (gCompGroup, exact in a float below 2^24)
     vec4 companion;  // fixed step: the companion rule's colour and transmittance (gComp)
     vec4 compSeg0;   // fixed step: the companion's pending segments (gCompSeg0, gCompSeg1)
     vec4 compSeg1;

@@ -349,6 +349,10 @@ void hitIso(Sample lo, Sample hi)
     uint n0 = segmentCount(h0);
     float tc = companionNext(gSegment - 1u, n0, h0);
     bool companionHits = tc == hi.t ? true : crossesIso(lo.value, lookup(at(tc)));
+#elif defined(BC_RAY_ERROR)
+    // Step doubling: would samples twice as far apart have seen this crossing? The sample one
+    // spacing beyond hi decides (the one before lo lies on lo's side).
+    bool coarserHits = crossesIso(lo.value, lookup(at(min(hi.t + (hi.t - lo.t), gTFar))));
 #endif
     for (int k = 0; k < P.counts.w; ++k) {
         float tm = 0.5 * (lo.t + hi.t);
@@ -361,6 +365,12 @@ void hitIso(Sample lo, Sample hi)
     vec4 g = gradient(at(lo.t + w * (hi.t - lo.t)));
     float c = g.w > 0.0 ? abs(dot(g.xyz, gDir)) : 1.0;
     vec3 surf = P.isoColor.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
+#if defined(BC_INTEGRATOR_STEP_DOUBLING) && defined(BC_RAY_ERROR)
+    // A crossing the coarser samples step over is a first-order miss: over rays whose chord
+    // through the surface is shorter than 2h, the mean square of what the coarser samples miss
+    // equals the ray's own (docs/error.md), about the surface against what lies behind it.
+    if (!coarserHits) gRayError += gT * length(surf - P.background.rgb);
+#endif
     gColor += gT * surf;
     gT = 0.0;
     gFlags |= BC_FLAG_HIT_ISO;
@@ -379,13 +389,18 @@ void hitIso(Sample lo, Sample hi)
 /// resumes with the bisection).
 bool finishIso(Sample lo, Sample hi)
 {
+    bool ready = isoReady(lo.t, hi.t);
+    // hitIso() also reads one sample beyond: the companion's next (fixed steps) or, stepping
+    // twice as far, the next (step doubling). Its data is checked apart, as a point: a span up
+    // to it could cover more bricks than a suspended ray can wait for.
 #if defined(BC_INTEGRATOR_FIXED) && defined(BC_RAY_ERROR)
-    // hitIso() also reads the companion's next sample.
-    float tEnd = max(hi.t, companionNext(gSegment - 1u, segmentCount(P.integrator.x), P.integrator.x));
-#else
-    float tEnd = hi.t;
+    float tNext = companionNext(gSegment - 1u, segmentCount(P.integrator.x), P.integrator.x);
+    if (ready && tNext != hi.t) ready = isoReady(tNext, tNext);
+#elif defined(BC_RAY_ERROR)
+    float tNext = min(hi.t + (hi.t - lo.t), gTFar);
+    if (ready) ready = isoReady(tNext, tNext);
 #endif
-    if (!isoReady(lo.t, tEnd)) {
+    if (!ready) {
         gPrev = lo;
         gCached = hi;
         gFlags |= BC_FLAG_ISO_PENDING;

@@ -619,7 +619,7 @@ void loadState(uint i)
     gComp = s.companion;
     gCompSeg0 = s.compSeg0;
     gCompSeg1 = s.compSeg1;
-    gCompGroup = floatBitsToUint(s.errors.w);
+    gCompGroup = uint(s.errors.w);
     gCompK = 0xFFFFFFFFu;  // its next sample finds its place in its group
 }
 
@@ -636,7 +636,7 @@ void suspend(uint i)
     s.prevEa = gPrev.ea;
     s.cached = vec4(gCached.t, gCached.value, 0.0, 0.0);
     s.cachedEa = gCached.ea;
-    s.errors = vec4(gRayError, gDataSums, uintBitsToFloat(gCompGroup));
+    s.errors = vec4(gRayError, gDataSums, float(gCompGroup));  // exact: groups < 2^24
     s.companion = gComp;
     s.compSeg0 = gCompSeg0;
     s.compSeg1 = gCompSeg1;

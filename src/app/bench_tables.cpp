@@ -155,6 +155,22 @@ void effectivitySection(std::ostringstream& md, const std::vector<nlohmann::json
     }
 }
 
+/// The rows @p keep accepts, grouped by run (scene and config) in the order runs first appear.
+template <class Keep>
+std::vector<std::vector<const nlohmann::json*>> runsOf(const std::vector<nlohmann::json>& rows, Keep keep)
+{
+    std::map<std::string, std::size_t> index;
+    std::vector<std::vector<const nlohmann::json*>> runs;
+    for (const auto& r : rows) {
+        if (!keep(r)) continue;
+        const std::string k = r["scene"].get<std::string>() + "\n" + r["config"].get<std::string>();
+        auto [it, inserted] = index.emplace(k, runs.size());
+        if (inserted) runs.emplace_back();
+        runs[it->second].push_back(&r);
+    }
+    return runs;
+}
+
 /// The calibration of the error estimate (docs/error.md) as Markdown: per target, the share of
 /// runs whose true error is within twice the target where they stop on it, then the effectivity
 /// of eta_total, then every stop.
@@ -215,16 +231,8 @@ void calibrationSection(std::ostringstream& md, const nlohmann::json& cal, const
 nlohmann::json calibrationTable(const std::vector<nlohmann::json>& rows, const std::vector<double>& targets)
 {
     nlohmann::json table = nlohmann::json::array();
-    std::map<std::string, std::vector<const nlohmann::json*>> byRun;
-    std::vector<std::string> order;
-    for (const auto& r : rows) {
-        if (r["method"] == "levoy" || !r.contains("eta_screen")) continue;
-        std::string k = r["scene"].get<std::string>() + "\n" + r["config"].get<std::string>();
-        if (!byRun.count(k)) order.push_back(k);
-        byRun[k].push_back(&r);
-    }
-    for (const std::string& k : order) {
-        const auto& run = byRun[k];
+    const auto calibrated = [](const nlohmann::json& r) { return r["method"] != "levoy" && r.contains("eta_screen"); };
+    for (const auto& run : runsOf(rows, calibrated)) {
         for (double t : targets) {
             nlohmann::json e = {{"scene", (*run[0])["scene"]},
                                 {"config", (*run[0])["config"]},
@@ -261,15 +269,7 @@ nlohmann::json costTable(const std::vector<nlohmann::json>& rows,
                          const std::vector<double>& targets)
 {
     nlohmann::json table = nlohmann::json::array();
-    std::map<std::string, std::vector<const nlohmann::json*>> byRun;
-    std::vector<std::string> order;
-    for (const auto& r : rows) {
-        std::string k = r["scene"].get<std::string>() + "\n" + r["config"].get<std::string>();
-        if (!byRun.count(k)) order.push_back(k);
-        byRun[k].push_back(&r);
-    }
-    for (const std::string& k : order) {
-        const auto& run = byRun[k];
+    for (const auto& run : runsOf(rows, [](const nlohmann::json&) { return true; })) {
         for (double t : targets) {
             nlohmann::json e = {{"scene", (*run[0])["scene"]},
                                 {"config", (*run[0])["config"]},

@@ -87,6 +87,7 @@ private:
     void integrate(const RayInterval& iv)
     {
         mOut.flags |= BC_FLAG_HIT_BOX;
+        mTFar = iv.tFar;
         if (mS.integrator.kind == IntegratorKind::Fixed)
             fixedStep(iv);
         else
@@ -191,10 +192,13 @@ private:
         double iso = mS.iso.value;
         // Fixed steps: the companion sees this crossing only if its own samples straddle it (as
         // hitIso() in the kernel).
-        bool companionHits = true;
+        bool companionHits = true, coarserHits = true;
         if (mS.estimates && mS.integrator.kind == IntegratorKind::Fixed) {
             const double tc = companionNext(mSeg.k, mSeg.n);
             companionHits = tc == hi.t || crossesIso(lo.value, lookup(at(tc)));
+        } else if (mS.estimates) {
+            // Step doubling: would samples twice as far apart have seen it (as in the kernel)?
+            coarserHits = crossesIso(lo.value, lookup(at(std::min(hi.t + (hi.t - lo.t), mTFar))));
         }
         for (int k = 0; k < mS.iso.refineSteps; ++k) {
             double tm = 0.5 * (lo.t + hi.t);
@@ -212,6 +216,8 @@ private:
         glm::dvec3 base(mS.iso.color[0], mS.iso.color[1], mS.iso.color[2]);
         glm::dvec3 surf = base * (sh.ambient + sh.diffuse * c) +
                           glm::dvec3(sh.specular * std::pow(c, sh.shininess));
+        const glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
+        if (!coarserHits) mOut.rayError += mT * glm::length(surf - bg);
         mC += mT * surf;
         mT = 0;
         mOut.flags |= BC_FLAG_HIT_ISO;
@@ -400,6 +406,7 @@ private:
     double mT = 1;
     glm::dvec3 mComp{0};  ///< fixed steps: the companion rule's colour and transmittance
     double mCompT = 1;
+    double mTFar = 0;  ///< the end of the interval being integrated
     Segment mCompSeg[2]{};         ///< its pending group's segments 3g, 3g + 1 (empty: not taken)
     std::uint32_t mCompGroup = 0;  ///< the pending group g
     RayOutput mOut;

@@ -24,7 +24,7 @@ struct RayOutput {
     std::uint32_t lookups = 0;     ///< all volume lookups (samples + gradients + iso refinement)
     std::uint32_t steps = 0;       ///< integrator iterations
     std::uint32_t flags = 0;       ///< BC_FLAG_* of shaders/raycast_layout.h
-    double rayError = 0;           ///< step doubling: the summed local error estimates (rgb norm); fixed: 0
+    double rayError = 0;           ///< the integrator's error estimate (rgb norm; docs/error.md), under settings.estimates
     double dataError = 0;          ///< first-order bound of the colour error from lossy values (rgb norm)
 };
 

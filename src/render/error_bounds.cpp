@@ -47,6 +47,22 @@ glm::dvec2 rangeOver(const TransferFunction& tf, double lo, double hi)
     glm::dvec4 r = mx - mn;
     return {std::max({r.x, r.y, r.z}), r.w};
 }
+
+/// The steepest slope of emission (over rgb) and of absorption over [lo, hi]: the largest of
+/// the linear pieces that meet it (flat beyond the end points).
+glm::dvec2 slopeOver(const TransferFunction& tf, double lo, double hi)
+{
+    const auto& pts = tf.points();
+    glm::dvec2 m(0);
+    for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+        const TfPoint &a = pts[i], &b = pts[i + 1];
+        if (b.value <= lo || a.value >= hi) continue;
+        const double w = b.value - a.value;
+        for (int c = 0; c < 3; ++c) m.x = std::max(m.x, std::fabs(b.emission[std::size_t(c)] - a.emission[std::size_t(c)]) / w);
+        m.y = std::max(m.y, std::fabs(b.absorption - a.absorption) / w);
+    }
+    return m;
+}
 }  // namespace
 
 DataSlack dataSlack(const TransferFunction& tf, double delta, int bins)
@@ -62,7 +78,11 @@ DataSlack dataSlack(const TransferFunction& tf, double delta, int bins)
     d.bins.resize(std::size_t(bins));
     for (int k = 0; k < bins; ++k) {
         const double b0 = lo + k * width, b1 = b0 + width;
-        d.bins[std::size_t(k)] = rangeOver(tf, b0 - width - delta, b1 + width + delta);
+        // Two bounds of |f(w) - f(v)| for |w - v| <= delta, v in the bin: the range of f over
+        // the widened bin, and delta times its steepest slope there (tight where delta is much
+        // smaller than a bin); the smaller holds.
+        const double a = b0 - width - delta, b = b1 + width + delta;
+        d.bins[std::size_t(k)] = glm::min(rangeOver(tf, a, b), delta * slopeOver(tf, a, b));
     }
     return d;
 }

@@ -21,9 +21,10 @@ struct GpuCodec;
 double valueErrorBound(const BrickStore& store, const GpuCodec& codec);
 
 /// For values known to within +-delta: per bin of values, how much the transfer function's
-/// emission (the largest change over rgb) and absorption can change (their ranges over the bin
-/// widened by delta and by one bin each way, so a value rounded into a neighbouring bin is still
-/// covered). Beyond the table the function is flat within delta: no change.
+/// emission (the largest change over rgb) and absorption can change: the smaller of their range
+/// and delta times their steepest slope, over the bin widened by delta and by one bin each way (so
+/// a value rounded into a neighbouring bin is still covered). Beyond the table the function is
+/// flat within delta: no change.
 struct DataSlack {
     double v0 = 0;           ///< value where bin 0 begins
     double binsPerUnit = 0;  ///< bins per data unit

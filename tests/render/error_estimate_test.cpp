@@ -153,6 +153,16 @@ TEST(RayError, AnIsoSurfaceImageEstimatesItsMissedSilhouettes)
     std::size_t misses = 0;
     for (const RayOutput& r : cpu) misses += (r.flags & BC_FLAG_COMPANION_MISS) ? 1 : 0;
     EXPECT_GT(misses, 0u) << "the view has grazing rays";
+    // Step doubling grows its steps where the medium is smooth and misses thin crossings the
+    // same way; samples twice as far apart miss them as the ray's own do (in the mean square).
+    RenderSettings doubling = sc.settings;
+    doubling.integrator.kind = IntegratorKind::StepDoubling;
+    doubling.integrator.tolerance = 1e-3;
+    doubling.integrator.hMax = 1.0 / 64;
+    const auto sd = CpuRaycaster(vol, sc.transferFunction, doubling).castPoints(frame, pts);
+    const double ed = effectivity(sd, reference);
+    EXPECT_GT(ed, 0.5) << "step doubling";
+    EXPECT_LT(ed, 2.0) << "step doubling";
 }
 
 TEST(RayError, TheKernelEstimatesWhatTheCpuReferenceEstimates)
