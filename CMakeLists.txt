@@ -15,7 +15,9 @@ option(BRICKCAST_BUILD_TESTS "Build the GoogleTest suite" ON)
 # Sanitized builds (a build folder of their own): address = ASan + UBSan, thread = TSan.
 set(BRICKCAST_SANITIZE "" CACHE STRING "Sanitizers: empty, address (ASan + UBSan) or thread (TSan)")
 if(BRICKCAST_SANITIZE STREQUAL "address")
-    add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+    # UBSan recoverable, so third-party reports can be suppressed (tools/ubsan.supp); runs stop
+    # at the first other report with UBSAN_OPTIONS=halt_on_error=1 (tools/sanitize.sh).
+    add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
     add_link_options(-fsanitize=address,undefined)
 elseif(BRICKCAST_SANITIZE STREQUAL "thread")
     add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)

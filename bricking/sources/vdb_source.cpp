@@ -168,6 +168,11 @@ void trialLoad(const std::string& path, const std::string& gridName)
     if (WIFSIGNALED(status))
         throw FormatError(path + ": grid '" + gridName + "' crashes OpenVDB's reader (" +
                           strsignal(WTERMSIG(status)) + "); the file is damaged");
+    // A failure without a message: the child did not get to write one (a crash that a handler,
+    // such as AddressSanitizer's, turned into an exit status).
+    if (WIFEXITED(status) && error.empty())
+        throw FormatError(path + ": grid '" + gridName + "' crashes OpenVDB's reader (it ended with status " +
+                          std::to_string(WEXITSTATUS(status)) + " and no message); the file is damaged");
     throw FormatError(path + ": the trial read of grid '" + gridName + "' ended with status " +
                       std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1));
 }
