@@ -42,9 +42,8 @@ nlohmann::json iterationJson(const IterationStats& st)
 }
 
 /// The per-pixel channels of the sampler's error estimate and provenance (docs/error.md).
-void addErrorChannels(Image& img, const AdaptiveSampler& s)
+void addErrorChannels(Image& img, AdaptiveSampler::PixelErrors e)
 {
-    AdaptiveSampler::PixelErrors e = s.pixelErrors();
     auto& total = img.channel("error_total");
     for (std::size_t i = 0; i < total.size(); ++i) total[i] = e.screen[i] + e.ray[i] + e.data[i];
     img.channel("error_screen") = std::move(e.screen);
@@ -70,10 +69,11 @@ Image samplerImage(const AdaptiveSampler& s)
         auto& ch = img.channel(names[c]);
         for (std::size_t i = 0; i < ch.size(); ++i) ch[i] = float(s.image()[i][c]);
     }
-    img.channel("error_density") = s.errorDensity();
+    AdaptiveSampler::PixelErrors e = s.pixelErrors();
+    img.channel("error_density") = std::move(e.density);
     auto& size = img.channel("leaf_size");
     for (std::size_t i = 0; i < size.size(); ++i) size[i] = float(s.leafSize()[i]);
-    addErrorChannels(img, s);
+    addErrorChannels(img, std::move(e));
     return img;
 }
 

@@ -483,20 +483,14 @@ std::vector<std::int32_t> AdaptiveSampler::owners() const
 
 std::vector<float> AdaptiveSampler::errorDensity() const
 {
-    std::vector<float> out(mImage.size(), 0.0f);
-    const std::vector<std::int32_t> owner = owners();
-    for (std::size_t p = 0; p < out.size(); ++p) {
-        if (owner[p] < 0) continue;
-        const Leaf& c = mCells[std::size_t(owner[p])];
-        out[p] = c.s > 2 ? float(c.eta2 / (double(c.s) * c.s)) : 0.0f;
-    }
-    return out;
+    return pixelErrors().density;
 }
 
 AdaptiveSampler::PixelErrors AdaptiveSampler::pixelErrors() const
 {
     const std::size_t n = mImage.size();
     PixelErrors out;
+    out.density.assign(n, 0.0f);
     out.screen.assign(n, 0.0f);
     out.ray.assign(n, 0.0f);
     out.data.assign(n, 0.0f);
@@ -508,6 +502,7 @@ AdaptiveSampler::PixelErrors AdaptiveSampler::pixelErrors() const
         const Leaf& c = mCells[std::size_t(owner[p])];
         const Clip clip = clipToImage(c, mW, mH);
         const double area = clip.empty() ? 0.0 : double(c.s) * c.s * clip.area();
+        out.density[p] = c.s > 2 ? float(c.eta2 / (double(c.s) * c.s)) : 0.0f;
         if (area > 0) {
             out.screen[p] = c.s > 2 ? float(std::sqrt(c.eta2 / (double(c.s) * c.s))) : 0.0f;
             out.ray[p] = float(std::sqrt(c.ray2 / area));

@@ -102,12 +102,12 @@ public:
     const std::vector<glm::dvec4>& image() const;
     /// eta_T^2 / area of the leaf each pixel takes its value from (0 for leaves at pixel accuracy).
     std::vector<float> errorDensity() const;
-    /// Per pixel, from the leaf it takes its value from: the estimated error (rgb norm) of the
-    /// screen interpolation (sqrt of errorDensity()), of the integrator and of the data, each the
+    /// Per pixel, from the leaf it takes its value from: errorDensity(), the estimated error (rgb
+    /// norm) of the screen interpolation (its square root), of the integrator and of the data, each the
     /// leaf's root mean square; the flags of its nodes ORed (stand-in, missing); and the coarsest
     /// of the finest levels its nodes read (-1 where none took a sample).
     struct PixelErrors {
-        std::vector<float> screen, ray, data;
+        std::vector<float> density, screen, ray, data;
         std::vector<std::uint32_t> flags;
         std::vector<int> level;
     };
