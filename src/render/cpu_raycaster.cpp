@@ -318,22 +318,22 @@ private:
             const double t0 = mSeg.begin(i), t1 = mSeg.end(i);
             Sample s = take(mSeg.mid(i));
             if (mS.effects.isoSurface && havePrev && crossesIso(prev.value, s.value)) {
-                companionEnd(i);
+                if (mS.estimates) companionEnd(i);
                 hitIso(prev, s);
                 return;
             }
             noteData(s.value, t1 - t0);
             const Segment seg = segment(s.ea, t1 - t0);
             composite(seg);
-            companionStep(i, seg);
+            if (mS.estimates) companionStep(i, seg);
             prev = s;
             havePrev = true;
             if (terminated()) {
-                companionEnd(i);
+                if (mS.estimates) companionEnd(i);
                 return;
             }
         }
-        if (n > 0) companionEnd(n - 1);
+        if (mS.estimates && n > 0) companionEnd(n - 1);
     }
 
     void stepDoubling(const RayInterval& iv)
