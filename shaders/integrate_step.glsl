@@ -111,8 +111,10 @@ uint BC_FIXED_STEP(uint n, float h)
     BC_NOTE_DATA(s.value, e.y - e.x);
     vec4 seg = segment(s.ea, e.y - e.x);
     composite(seg);
-#ifdef BC_RAY_ERROR
+#if defined(BC_RAY_ERROR) && defined(BC_FAST_LOOKUPS)
     companionStep(gSegment - 1u, n, seg);
+#elif defined(BC_RAY_ERROR)
+    companionStepAny(gSegment - 1u, n, seg);
 #endif
     gPrev = s;
     gHavePrev = true;

@@ -227,7 +227,10 @@ void companionPartial()
     gCompSeg0 = gCompSeg1 = vec4(0, 0, 0, 1);
 }
 
-/// companionStep() after skipped samples, a resumed ray and at the last segment.
+/// The companion rule's part of sample k of n, after the ray composited it as segment @p seg.
+/// Samples in skipped space are transparent: a group whose samples were skipped is composited
+/// when the next taken sample lies beyond it; the last segment's group is composited as the ray
+/// took it.
 void companionStepAny(uint k, uint n, vec4 seg)
 {
     uint g = k / 3u, r = k - 3u * g;
@@ -250,16 +253,13 @@ void companionStepAny(uint k, uint n, vec4 seg)
     gCompR = r == 2u ? 0u : r + 1u;
 }
 
-/// The companion rule's part of sample k of n, after the ray composited it as segment @p seg.
-/// Samples in skipped space are transparent: a group whose samples were skipped is composited
-/// when the next taken sample lies beyond it. The usual case, the sample after the last, without
-/// branches (the lanes of a SIMD vector stay together).
+/// The companion rule's part of sample k of n, after the ray composited it as segment @p seg, in
+/// the usual case: the sample after the last (k == gCompK), not the last segment. Without branches
+/// (the lanes of a SIMD vector stay together). Fast steps take only this case (integrate() leaves
+/// the last segment to a general step, and skips and resumes happen in general steps); general
+/// steps call companionStepAny(), which also handles it.
 void companionStep(uint k, uint n, vec4 seg)
 {
-    if (k != gCompK || k + 1u == n) {
-        companionStepAny(k, n, seg);
-        return;
-    }
     const vec4 none = vec4(0, 0, 0, 1);
     uint r = gCompR;
     vec4 s0 = r == 0u ? seg : gCompSeg0;
@@ -475,7 +475,12 @@ bool integrate()
         if (skipEmpty(n, h, tm)) continue;
         if (!stepReady(tm, tm, tm, false, h)) return false;
         uint r = fixedStep(n, h);
-        while (r == BC_GO_ON && gSegment < n && fastReady(midpoint(gSegment, n, h))) r = fixedStepFast(n, h);
+#ifdef BC_RAY_ERROR
+        uint nFast = n - 1u;  // the last segment in a general step (its companion group ends there)
+#else
+        uint nFast = n;
+#endif
+        while (r == BC_GO_ON && gSegment < nFast && fastReady(midpoint(gSegment, n, h))) r = fixedStepFast(n, h);
         endFastSteps();
         if (r != BC_GO_ON) {
 #ifdef BC_RAY_ERROR

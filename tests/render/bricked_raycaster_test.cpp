@@ -566,26 +566,37 @@ TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)
     TransferFunction tf({{lo, {0, 0, 0}, 0}, {lo + 0.8 * (hi - lo), {0, 0, 0}, 0}, {hi, {0.4, 0.6, 1.0}, 3}});
     CameraFrame frame = CameraFrame::make(defaultCamera(), 36, 30);
     auto pts = pixelCentres(36, 30);
+    // Also with the rays' error estimates (unshaded): the companion rule and the step-doubling
+    // sums carry across suspended rays and skipped space as in core.
     for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
-        for (bool shading : {false, true}) {
+        for (int variant = 0; variant < 3; ++variant) {
+            const bool shading = variant == 1, estimates = variant == 2;
             RenderSettings s = loopSettings(kind, shading, 1.0 / 90, 1.0 / 20);
             s.effects.isoSurface = true;
             s.iso.value = 0.0;
+            s.estimates = estimates;
             // In core skips blocks of the store's brick size, so both skip the same space.
             GpuRaycaster inCore(dense, tf, s);
             inCore.setEmptySkipping(true, store->info().brickSize);
             auto reference = inCore.castPoints(frame, pts);
-            std::size_t hits = 0;
-            for (const RayOutput& r : reference) hits += (r.flags & BC_FLAG_HIT_ISO) ? 1 : 0;
+            std::size_t hits = 0, estimated = 0;
+            for (const RayOutput& r : reference) {
+                hits += (r.flags & BC_FLAG_HIT_ISO) ? 1 : 0;
+                estimated += r.rayError > 0 ? 1 : 0;
+            }
             ASSERT_GT(hits, 100u);
+            if (estimates) {
+                ASSERT_GT(estimated, 100u);
+            }
             for (std::size_t slots : {std::size_t(4096), std::size_t(BrickPool::kMinSlots)}) {
                 BrickedRaycaster br(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 26);
                 auto out = br.castPoints(frame, pts);
-                EXPECT_LE(maxColorDiff(out, reference), 1e-5) << slots << " slots, shading " << shading;
+                EXPECT_LE(maxColorDiff(out, reference), 1e-5) << slots << " slots, variant " << variant;
                 EXPECT_GT(br.stats().bricksSkipped, 0u) << "empty space is still skipped";
                 for (std::size_t i = 0; i < out.size(); ++i) {
                     ASSERT_EQ(out[i].flags & 0xFFu, reference[i].flags & 0xFFu) << "ray " << i;
                     ASSERT_EQ(out[i].lookups, reference[i].lookups) << "no lookup twice (ray " << i << ")";
+                    ASSERT_NEAR(out[i].rayError, reference[i].rayError, 1e-5) << slots << " slots, ray " << i;
                 }
             }
         }
