@@ -6,9 +6,10 @@ add_library(brickcast_core STATIC
     core/error.cpp
     core/interrupt.cpp
     core/json_reader.cpp
+    core/parallel.cpp
     core/progress.cpp)
 brickcast_module(brickcast_core core ${CMAKE_CURRENT_SOURCE_DIR}/core)
-target_link_libraries(brickcast_core PUBLIC nlohmann_json::nlohmann_json PRIVATE brickcast_warnings)
+target_link_libraries(brickcast_core PUBLIC nlohmann_json::nlohmann_json PRIVATE TBB::tbb brickcast_warnings)
 
 # The shaders, embedded in the library at build time (regenerated when any of them changes).
 file(GLOB BRICKCAST_SHADER_FILES CONFIGURE_DEPENDS ${BRICKCAST_SHADER_DIR}/*)

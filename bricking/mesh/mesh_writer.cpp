@@ -2,6 +2,7 @@
 // writeMeshes: every level of a store meshed brick by brick (both cores), each piece quantised to
 // its fragment's box and Draco-coded, written in Z order; and one level as a glTF binary.
 #include "mesh/glb_writer.h"
+#include "core/parallel.h"
 #include "mesh/mesh_folder.h"
 
 #include "core/atomic_file.h"
@@ -10,7 +11,6 @@
 #include "core/progress.h"
 #include "core/stopwatch.h"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -161,7 +161,7 @@ public:
                 checkInterrupt();
                 const std::size_t n = std::min(kBatch, coords.size() - first);
                 std::vector<Piece> pieces(n);
-                tbb::parallel_for(std::size_t(0), n, [&](std::size_t i) {
+                parallelFor(0, n, [&](std::size_t i) {
                     pieces[i] = piece(int(k), coords[first + i], keep);
                 });
                 for (Piece& p : pieces) {

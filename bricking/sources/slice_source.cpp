@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include "sources/slice_source.h"
+#include "core/parallel.h"
 
 #include "sources/generators.h"
 #include "core/error.h"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cctype>
@@ -42,7 +42,7 @@ public:
         const double scale = mType == ValueType::U8 ? 255.0 : mType == ValueType::U16 ? 65535.0 : 1.0;
         const std::size_t nx = mDims.x, ny = y1 - y0;
         // Values go through the volume type, so a u8 store holds exactly what generateVolume makes.
-        tbb::parallel_for(std::size_t(0), count * ny, [&](std::size_t row) {
+        parallelFor(0, count * ny, [&](std::size_t row) {
             std::size_t k = z0 + row / ny, j = y0 + row % ny;
             for (std::size_t i = 0; i < nx; ++i)
                 out[row * nx + i] = float(roundToType(mType, scale * mGen->value(mDims, i, j, k)));

@@ -2,13 +2,13 @@
 // A float or double grid of an OpenVDB file (fog volume, level set or any scalar grid), sampled
 // over its active voxels' bounding box; outside the active set a voxel has the grid's background.
 #include "sources/slice_source.h"
+#include "core/parallel.h"
 
 #include "core/error.h"
 #include "core/interrupt.h"
 
 #include <openvdb/openvdb.h>
 
-#include <tbb/parallel_for.h>
 
 #include <fcntl.h>
 #include <poll.h>
@@ -241,7 +241,7 @@ public:
                   float* out) override
     {
         const std::size_t nx = mDims.x, ny = y1 - y0;
-        tbb::parallel_for(std::size_t(0), count * ny, [&](std::size_t row) {
+        parallelFor(0, count * ny, [&](std::size_t row) {
             auto acc = mGrid->getConstAccessor();
             int k = int(z0 + row / ny) + mBox.min().z(), j = int(y0 + row % ny) + mBox.min().y();
             for (std::size_t i = 0; i < nx; ++i)

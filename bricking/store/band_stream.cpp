@@ -4,11 +4,11 @@
 // bricks, and every pair of slices is averaged into one slice of the next level, which waits in
 // a temporary file for its own turn.
 #include "store/convert_steps.h"
+#include "core/parallel.h"
 
 #include "core/error.h"
 #include "core/interrupt.h"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -146,7 +146,7 @@ private:
         const std::size_t j0 = mBy0 * b / 2, j1 = std::min(nd.y, (mBy1 * b + 1) / 2);
         std::vector<T> out(nd.x * (j1 - j0));
         const std::size_t nx = mDims.x;
-        tbb::parallel_for(j0, j1, [&](std::size_t j) {
+        parallelFor(j0, j1, [&](std::size_t j) {
             std::size_t y0 = 2 * j - mY0, y1 = std::min(2 * j + 1, mDims.y - 1) - mY0;
             for (std::size_t i = 0; i < nd.x; ++i) {
                 std::size_t i0 = 2 * i, i1 = std::min(2 * i + 1, mDims.x - 1);
@@ -170,7 +170,7 @@ private:
         for (std::size_t first = 0; first < count; first += chunk) {
             checkInterrupt();
             std::size_t n = std::min(chunk, count - first);
-            tbb::parallel_for(std::size_t(0), n, [&](std::size_t c) {
+            parallelFor(0, n, [&](std::size_t c) {
                 std::size_t idx = first + c;
                 BrickRecord r;
                 r.level = mLevel;

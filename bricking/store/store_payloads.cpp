@@ -3,6 +3,7 @@
 // of a brick through a codec, the brick-wise decoded level of the CPU reference, and writing the
 // payloads of a finished store's bricks (convert --gpu-codec).
 #include "store/brick_store.h"
+#include "core/parallel.h"
 #include "store/convert_steps.h"
 #include "store/store_layout.h"
 
@@ -11,7 +12,6 @@
 #include "core/interrupt.h"
 #include "core/progress.h"
 
-#include <tbb/parallel_for.h>
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -207,7 +207,7 @@ PayloadSetInfo writePayloads(const BrickStore& store, const std::string& folder,
     for (std::size_t first = 0; first < records.size(); first += kChunk) {
         checkInterrupt();
         const std::size_t count = std::min(kChunk, records.size() - first);
-        tbb::parallel_for(std::size_t(0), count, [&](std::size_t k) {
+        parallelFor(0, count, [&](std::size_t k) {
             const std::size_t i = first + k;
             const BrickRecord& r = records[i];
             bytes[k].clear();

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "app/store_report.h"
+#include "core/parallel.h"
 
 #include "app/store_bench.h"
 #include "store/store_layout.h"
@@ -7,7 +8,6 @@
 #include "core/progress.h"
 #include "core/stopwatch.h"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -46,7 +46,7 @@ nlohmann::json verifyStore(const BrickStore& store, bool progressShown)
     std::mutex m;
     std::vector<std::pair<std::size_t, std::string>> bad;  // (record, error), every bad brick
     Progress progress("verify", "bricks", recs.size(), progressShown);
-    tbb::parallel_for(std::size_t(0), recs.size(), [&](std::size_t i) {
+    parallelFor(0, recs.size(), [&](std::size_t i) {
         try {
             BrickData b = store.readVerified(recs[i]);
             if (!b.constant) decompressed += b.values.size() * sizeof(float);

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "render/bricked_raycaster.h"
+#include "core/parallel.h"
 
 #include "render/error_bounds.h"
 
@@ -12,7 +13,6 @@
 
 #include "shaders/raycast_layout.h"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <chrono>
@@ -430,7 +430,7 @@ void BrickedRaycaster::loadCoded(const std::vector<std::size_t>& toLoad, const s
         auto t0 = Clock::now();
         const std::uint64_t read0 = processReadBytes();
         errors.assign(count, std::string());
-        tbb::parallel_for(std::size_t(0), count, [&](std::size_t i) {
+        parallelFor(0, count, [&](std::size_t i) {
             if (held[i] >= 0 || interruptRequested().load()) return;
             try {
                 mStore.readPayload(mCodec, toLoad[first + i], bytes[i]);
@@ -498,7 +498,7 @@ void BrickedRaycaster::loadGrids(const std::vector<std::size_t>& toLoad, const s
         errors.assign(count, std::string());
         // Loader threads never let an exception escape: each brick's error is kept, so every
         // thread finishes its bricks and the decision (stop or mark) is taken here, in order.
-        tbb::parallel_for(std::size_t(0), count, [&](std::size_t i) {
+        parallelFor(0, count, [&](std::size_t i) {
             if (interruptRequested().load()) return;
             try {
                 data[i] = mCache->get(toLoad[first + i]);

@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: MIT
 #include "render/mesh_set.h"
+#include "core/parallel.h"
 
 #include "render/render_volume.h"
 
 #include "mesh/mesh_folder.h"
 #include "core/error.h"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -103,7 +103,7 @@ MeshSurface loadOne(const MeshSpec& spec, const MeshPlacement& where)
         constexpr std::size_t kBatch = 64;
         for (std::size_t first = 0; first < count; first += kBatch) {
             std::vector<mesh::DracoMesh> batch(std::min(kBatch, count - first));
-            tbb::parallel_for(std::size_t(0), batch.size(), [&](std::size_t i) { batch[i] = f.fragment(lod, first + i); });
+            parallelFor(0, batch.size(), [&](std::size_t i) { batch[i] = f.fragment(lod, first + i); });
             for (const mesh::DracoMesh& m : batch) addFolderTriangles(s, m, n, box);
         }
     } else {
@@ -242,7 +242,7 @@ bool MeshSet::select(const CameraFrame& frame)
         for (const auto& key : chosen)
             if (!fp.decoded.count(key)) missing.push_back(key);
         std::vector<FootprintFragments::Fragment> fresh(missing.size());
-        tbb::parallel_for(std::size_t(0), missing.size(), [&](std::size_t m) {
+        parallelFor(0, missing.size(), [&](std::size_t m) {
             addFolderTriangles(fresh[m], fp.folder.fragment(missing[m].first, missing[m].second), fp.n, fp.box);
         });
         for (std::size_t m = 0; m < missing.size(); ++m) fp.decoded.emplace(missing[m], std::move(fresh[m]));

@@ -7,7 +7,7 @@ SRC="$1"; OUT="$2/fuzz"; SECS="${3:-8}"
 CXX=$(command -v clang++ || command -v clang++-14 || true)
 if [ -z "$CXX" ]; then echo "clang++ not found (tools/setup.sh installs it)"; exit 1; fi
 mkdir -p "$OUT"
-common=(core/error.cpp core/interrupt.cpp core/json_reader.cpp core/atomic_file.cpp)
+common=(core/error.cpp core/interrupt.cpp core/json_reader.cpp core/atomic_file.cpp core/parallel.cpp)
 bricking=(sources/volume.cpp sources/generators.cpp sources/raw_reader.cpp sources/slice_source.cpp sources/source_common.cpp sources/nrrd_source.cpp sources/nifti_source.cpp sources/tiff_page.cpp sources/tiff_source.cpp sources/tiff_description.cpp sources/tiff_pixels.cpp sources/tiff_stack.cpp store/store_layout.cpp store/gpu_codec.cpp store/vdb_grid_decoder.cpp)
 srcs=()
 for f in "${common[@]}"; do srcs+=("$SRC/src/$f"); done
