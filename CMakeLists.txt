@@ -70,7 +70,8 @@ add_custom_command(
     COMMENT "Generating the OpenGL 4.5 core loader with glad"
     VERBATIM)
 add_library(brickcast_glad STATIC ${GLAD_DIR}/src/gl.c)
-target_include_directories(brickcast_glad SYSTEM PUBLIC ${GLAD_DIR}/include)
+target_include_directories(brickcast_glad SYSTEM PUBLIC $<BUILD_INTERFACE:${GLAD_DIR}/include>
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/brickcast>)
 set_target_properties(brickcast_glad PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- modules -----------------------------------------------------------------------------------
@@ -152,8 +153,10 @@ brickcast_forbid(brickcast_app brickcast_cli brickcast_view)
 # ---- install and package (cmake --install build --prefix P; cpack -G DEB in build/) -------------
 install(TARGETS brickcast RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The library modules other programs link (find_package(brickcast CONFIG): brickcast::core,
-# ::sources, ::store, ::mesh, ::sampler), their headers, a CMake package and a pkg-config file.
-set(BRICKCAST_LIBRARY_MODULES core sources store mesh sampler)
+# ::sources, ::store, ::mesh, ::sampler, and the renderer brickcast::render with the modules it
+# builds on: ::gl, ::cache, ::pool, ::shaders), their headers, a CMake package and two pkg-config
+# files (brickcast without GL, brickcast-render with it).
+set(BRICKCAST_LIBRARY_MODULES core sources store mesh sampler shaders gl cache pool render)
 set(BRICKCAST_LIBRARY_TARGETS)
 get_property(module_dirs GLOBAL PROPERTY BRICKCAST_MODULE_DIRS)
 foreach(entry ${module_dirs})
@@ -166,8 +169,10 @@ foreach(entry ${module_dirs})
                 FILES_MATCHING PATTERN "*.h")
     endif()
 endforeach()
-install(TARGETS ${BRICKCAST_LIBRARY_TARGETS} brickcast_warnings EXPORT brickcastTargets
+install(TARGETS ${BRICKCAST_LIBRARY_TARGETS} brickcast_glad brickcast_warnings EXPORT brickcastTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The generated GL loader's headers (glad/gl.h, KHR/khrplatform.h), which the gl module includes.
+install(DIRECTORY ${GLAD_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/brickcast)
 install(EXPORT brickcastTargets NAMESPACE brickcast:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/brickcast)
 include(CMakePackageConfigHelpers)
 configure_package_config_file(tools/brickcastConfig.cmake.in ${CMAKE_BINARY_DIR}/generated/brickcastConfig.cmake
@@ -178,8 +183,10 @@ install(FILES ${CMAKE_BINARY_DIR}/generated/brickcastConfig.cmake ${CMAKE_BINARY
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/brickcast)
 # The .pc file finds the prefix from its own folder, wherever the prefix is at install time.
 file(RELATIVE_PATH BRICKCAST_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
-configure_file(tools/brickcast.pc.in ${CMAKE_BINARY_DIR}/generated/brickcast.pc @ONLY)
-install(FILES ${CMAKE_BINARY_DIR}/generated/brickcast.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+foreach(pc brickcast brickcast-render)
+    configure_file(tools/${pc}.pc.in ${CMAKE_BINARY_DIR}/generated/${pc}.pc @ONLY)
+    install(FILES ${CMAKE_BINARY_DIR}/generated/${pc}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endforeach()
 # The man page and the bash completion, written from the built binary's --help texts.
 set(BRICKCAST_MAN ${CMAKE_BINARY_DIR}/generated/brickcast.1)
 set(BRICKCAST_COMPLETION ${CMAKE_BINARY_DIR}/generated/brickcast.bash)

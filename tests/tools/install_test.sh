@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: MIT
 # cmake --install into a scratch prefix: the installed binary renders from another folder (its
 # shaders are built in), the man page covers every command, the bash completion completes flags;
-# a program outside the project links the store reader through find_package(brickcast) and
-# through pkg-config and reads a brick of a store the installed binary wrote;
+# programs outside the project link the store reader and the renderer through find_package(brickcast)
+# and through pkg-config, read a brick of a store the installed binary wrote and render a volume;
 # cpack -G DEB: the package lists the Debian libraries it links and, unpacked, renders too.
 set -u
 BUILD="$1"
@@ -31,9 +31,21 @@ if cmake -S "$CONSUMER" -B "$T/consumer" -DCMAKE_PREFIX_PATH="$T/p" > "$T/consum
    cmake --build "$T/consumer" >> "$T/consumer.log" 2>&1 &&
    "$T/consumer/read_brick" "$T/r.bcs" | grep -q "^$want "; then
     ok find-package-consumer; else bad "find-package-consumer: $(grep -iE 'error' "$T/consumer.log" | head -3)"; fi
+# The renderer library: GLSL against the CPU reference on a headless context, within the kernel
+# tests' 2e-3 (float arithmetic and float trilinear weights on O(1) values), and something drawn.
+check_render() {  # NAME BINARY
+    local out
+    out=$("$2" 2>&1)
+    if printf '%s' "$out" | awk '/^rays / { found = 1; ok = ($2 == 256 && $4 > 0.05 && $6 <= 2e-3) } END { exit !(found && ok) }'; then
+        ok "$1"; else bad "$1: $out"; fi
+}
+check_render find-package-renderer "$T/consumer/render_rays"
 if g++ -std=c++17 "$CONSUMER/read_brick.cpp" $(PKG_CONFIG_PATH="$T/p/lib/pkgconfig" pkg-config --cflags --libs brickcast) \
        -o "$T/read_brick_pc" > "$T/pc.log" 2>&1 && "$T/read_brick_pc" "$T/r.bcs" | grep -q "^$want "; then
     ok pkg-config-consumer; else bad "pkg-config-consumer: $(head -3 "$T/pc.log")"; fi
+if g++ -std=c++17 "$CONSUMER/render_rays.cpp" $(PKG_CONFIG_PATH="$T/p/lib/pkgconfig" pkg-config --cflags --libs brickcast-render) \
+       -o "$T/render_rays_pc" > "$T/pc-render.log" 2>&1; then
+    check_render pkg-config-renderer "$T/render_rays_pc"; else bad "pkg-config-renderer: $(head -3 "$T/pc-render.log")"; fi
 mkdir -p "$T/pkg"
 if (cd "$T/pkg" && cpack -G DEB --config "$BUILD/CPackConfig.cmake" > "$T/cpack.log" 2>&1); then
     deb=$(ls "$T"/pkg/*.deb 2> /dev/null | head -1)
