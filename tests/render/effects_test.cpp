@@ -7,6 +7,7 @@
 #include "sources/generators.h"
 #include "core/error.h"
 #include "shaders/raycast_layout.h"
+#include "testing/defines.h"
 #include "testing/gl_fixture.h"
 #include "testing/scenes.h"
 
@@ -20,10 +21,7 @@
 namespace brickcast {
 namespace {
 
-bool hasDefine(const std::vector<gl::Define>& d, const std::string& name)
-{
-    return std::any_of(d.begin(), d.end(), [&](const gl::Define& x) { return x.first == name; });
-}
+using testing::hasDefine;
 
 std::vector<gl::Define> definesOf(const RenderSettings& s)
 {

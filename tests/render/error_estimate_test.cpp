@@ -273,9 +273,9 @@ TEST_F(DataError, TheKernelBoundsALossyGpuCodecAsTheCpuReferenceDoes)
     EXPECT_EQ(valueErrorBound(*store, GpuCodec{}), 0.0);
     const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
     const auto ptsF = pixelCentres(40, 32);
-    constexpr std::size_t kBig = std::size_t(1) << 28;
-    BrickedRaycaster raw(*store, tf(), settings(), Lod::Full, kBig, kBig);
-    BrickedRaycaster lossy(*store, tf(), settings(), Lod::Full, kBig, kBig, nullptr, q8, GpuDecode::Direct);
+    constexpr std::size_t kRoomy = std::size_t(1) << 28;
+    BrickedRaycaster raw(*store, tf(), settings(), Lod::Full, kRoomy, kRoomy);
+    BrickedRaycaster lossy(*store, tf(), settings(), Lod::Full, kRoomy, kRoomy, nullptr, q8, GpuDecode::Direct);
     EXPECT_EQ(lossy.valueError(), delta);
     const auto truth = raw.castPoints(frame, ptsF);
     const auto rays = lossy.castPoints(frame, ptsF);

@@ -7,6 +7,7 @@
 #include "render/bricked_raycaster.h"
 #include "render/gpu_raycaster.h"
 #include "render/kernel_cache.h"
+#include "testing/defines.h"
 #include "testing/gl_fixture.h"
 
 #include <gtest/gtest.h>
@@ -19,10 +20,7 @@
 namespace brickcast {
 namespace {
 
-bool hasDefine(const std::vector<gl::Define>& d, const std::string& name)
-{
-    return std::any_of(d.begin(), d.end(), [&](const gl::Define& x) { return x.first == name; });
-}
+using testing::hasDefine;
 
 TEST(ShaderVariant, KeysNameEveryChoice)
 {
