@@ -61,7 +61,12 @@ add_test(NAME cli.view_under_xvfb COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools
 add_test(NAME cli.soak_stores_under_load COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/soak_test.sh $<TARGET_FILE:brickcast> 20)
 set_tests_properties(cli.soak_stores_under_load PROPERTIES TIMEOUT 300)
 add_test(NAME cli.install_and_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/install_test.sh ${CMAKE_BINARY_DIR})
+# The package on a clean Debian 12 (debootstrap, dpkg -i, apt-get -f install, brickcast demo);
+# needs root and network, skipped without root or debootstrap.
+add_test(NAME cli.deb_on_clean_debian COMMAND bash ${CMAKE_SOURCE_DIR}/tools/deb_clean_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(cli.deb_on_clean_debian PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 add_test(NAME cli.bench_quick_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_test.sh $<TARGET_FILE:brickcast> ${CMAKE_SOURCE_DIR})
 # libFuzzer targets (clang) for the header parsers, run briefly: index, manifest, NRRD, NIfTI, TIFF.
 add_test(NAME fuzz.header_parsers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} 8)
 set_tests_properties(fuzz.header_parsers PROPERTIES TIMEOUT 900)
+

@@ -18,6 +18,7 @@ PACKAGES=(
     clang libclang-rt-14-dev
     mricron-data libvolpack1-dev
     python3-matplotlib xvfb xauth libimgui-dev
+    debootstrap
 )
 # Optional: not needed to build or test brickcast, only to compare it with other renderers.
 PEER_PACKAGES=(python3-vtk9)
