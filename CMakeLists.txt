@@ -12,6 +12,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 include(GNUInstallDirs)
 
 option(BRICKCAST_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(BRICKCAST_SANITIZER_TESTS "ctest also builds and runs the suite under ASan + UBSan and TSan (tools/sanitize.sh)" ON)
 # Sanitized builds (a build folder of their own): address = ASan + UBSan, thread = TSan.
 set(BRICKCAST_SANITIZE "" CACHE STRING "Sanitizers: empty, address (ASan + UBSan) or thread (TSan)")
 if(BRICKCAST_SANITIZE STREQUAL "address")

@@ -70,3 +70,15 @@ add_test(NAME cli.bench_quick_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/too
 add_test(NAME fuzz.header_parsers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} 8)
 set_tests_properties(fuzz.header_parsers PROPERTIES TIMEOUT 900)
 
+# The sanitizer runs (tools/sanitize.sh): every unit and command-line test under ASan + UBSan, the
+# threaded ones under TSan, each in a build tree of its own below this one. They take most of the
+# suite's time (docs/performance.md); -DBRICKCAST_SANITIZER_TESTS=OFF or ctest -E '^sanitize'
+# leaves them out. Never registered inside a sanitized tree (no recursion).
+if(BRICKCAST_SANITIZER_TESTS AND BRICKCAST_SANITIZE STREQUAL "")
+    foreach(mode address thread)
+        add_test(NAME sanitize.${mode}
+                 COMMAND bash ${CMAKE_SOURCE_DIR}/tools/sanitize.sh ${mode} ${CMAKE_BINARY_DIR}/sanitize-${mode})
+        # Both cores for its own build and tests: nothing else runs beside it.
+        set_tests_properties(sanitize.${mode} PROPERTIES TIMEOUT 3600 RUN_SERIAL ON PROCESSORS 2)
+    endforeach()
+endif()
