@@ -93,7 +93,7 @@ float gRayError = 0.0;        // step doubling: summed local error estimates of 
 vec4 gComp = vec4(0.0, 0.0, 0.0, 1.0);  // fixed: the companion rule's colour (rgb) and transmittance
 vec4 gCompSeg0 = vec4(0, 0, 0, 1), gCompSeg1 = vec4(0, 0, 0, 1);  // fixed: the ray's segments 3g, 3g + 1 (segment())
 uint gCompGroup = 0u;                             // fixed: the pending group g (segments 3g..3g+2)
-uint gCompK = 0u, gCompR = 0u;  // fixed: the sample the companion expects next, and its place in its group
+uint gCompR = 0u;  // fixed: the place in its group of the sample the companion expects next
 vec2 gDataSums = vec2(0.0);   // BC_DATA_ERROR: x: sum h T dE, y: sum h dA
 vec3 gDataColor = vec3(0.0);  // BC_DATA_ERROR: sum h dA C (C: the colour before the segment)
 
@@ -249,12 +249,11 @@ void companionStepAny(uint k, uint n, vec4 seg)
         companionFull();
         gCompGroup = g + 1u;
     }
-    gCompK = k + 1u;
     gCompR = r == 2u ? 0u : r + 1u;
 }
 
 /// The companion rule's part of sample k of n, after the ray composited it as segment @p seg, in
-/// the usual case: the sample after the last (k == gCompK), not the last segment. Without branches
+/// the usual case: the sample after the last one it saw, not the last segment. Without branches
 /// (the lanes of a SIMD vector stay together). Fast steps take only this case (integrate() leaves
 /// the last segment to a general step, and skips and resumes happen in general steps); general
 /// steps call companionStepAny(), which also handles it.
@@ -270,7 +269,6 @@ void companionStep(uint k, uint n, vec4 seg)
     gCompSeg1 = r == 2u ? none : s1;
     gCompGroup += r == 2u ? 1u : 0u;
     gCompR = r == 2u ? 0u : r + 1u;
-    gCompK = k + 1u;
 }
 
 /// Where the ray's integration stopped at sample @p kEnd (its last, a crossing or termination):
@@ -431,7 +429,6 @@ void startIntegrator()
     gSegment = 0u;
     gCompGroup = 0u;
     gCompSeg0 = gCompSeg1 = vec4(0, 0, 0, 1);
-    gCompK = 0u;
     gCompR = 0u;
 }
 

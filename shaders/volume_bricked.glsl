@@ -619,8 +619,7 @@ void loadState(uint i)
     gComp = s.companion;
     gCompSeg0 = s.compSeg0;
     gCompSeg1 = s.compSeg1;
-    gCompGroup = uint(s.errors.w);
-    gCompK = 0xFFFFFFFFu;  // its next sample finds its place in its group
+    gCompGroup = uint(s.errors.w);  // (gCompR: the first step after a resume is general)
 }
 
 /// Hook: saves the ray's state and lists it, with the bricks it waits for, for the host.
