@@ -22,7 +22,9 @@ if(BRICKCAST_SANITIZE STREQUAL "address")
     add_link_options(-fsanitize=address,undefined)
 elseif(BRICKCAST_SANITIZE STREQUAL "thread")
     add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
-    add_link_options(-fsanitize=thread)
+    # Every executable links src/core/parallel.cpp, whose static control keeps TBB off worker
+    # threads under TSan (it says why), called or not.
+    add_link_options(-fsanitize=thread -Wl,--undefined=brickcast_tsan_tbb_serial)
 elseif(NOT BRICKCAST_SANITIZE STREQUAL "")
     message(FATAL_ERROR "BRICKCAST_SANITIZE is '${BRICKCAST_SANITIZE}': expected address or thread")
 endif()

@@ -65,6 +65,8 @@ add_test(NAME cli.install_and_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/t
 # needs root and network, skipped without root or debootstrap.
 add_test(NAME cli.deb_on_clean_debian COMMAND bash ${CMAKE_SOURCE_DIR}/tools/deb_clean_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(cli.deb_on_clean_debian PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
+# Both run cpack on this tree, which builds its preinstall target: one at a time.
+set_tests_properties(cli.install_and_package cli.deb_on_clean_debian PROPERTIES RESOURCE_LOCK brickcast_build_tree)
 add_test(NAME cli.bench_quick_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/bench_test.sh $<TARGET_FILE:brickcast> ${CMAKE_SOURCE_DIR})
 # libFuzzer targets (clang) for the header parsers, run briefly: index, manifest, NRRD, NIfTI, TIFF.
 add_test(NAME fuzz.header_parsers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} 8)

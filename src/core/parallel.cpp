@@ -4,6 +4,14 @@
 #include <tbb/parallel_for.h>
 
 #if defined(__SANITIZE_THREAD__)
+#define BRICKCAST_TSAN 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define BRICKCAST_TSAN 1
+#endif
+#endif
+
+#if defined(BRICKCAST_TSAN)
 #include <tbb/global_control.h>
 
 #include <algorithm>
@@ -16,7 +24,7 @@
 
 namespace brickcast {
 
-#if defined(__SANITIZE_THREAD__)
+#if defined(BRICKCAST_TSAN)
 namespace {
 // Debian's TBB is not built with ThreadSanitizer: its library hands tasks to its workers through
 // synchronisation TSan cannot see, while its templates, compiled into our code and OpenVDB's
@@ -26,6 +34,10 @@ namespace {
 const tbb::global_control kTbbOnTheCallingThread(tbb::global_control::max_allowed_parallelism, 1);
 }  // namespace
 
+// TSan builds link every executable with -Wl,--undefined= this symbol (CMakeLists.txt), so this
+// file, and the control above, are in each of them whether or not it calls parallelFor.
+extern "C" const int brickcast_tsan_tbb_serial = 1;
+
 void parallelFor(std::size_t begin, std::size_t end, const std::function<void(std::size_t)>& body)
 {
     if (begin >= end) return;
@@ -34,19 +46,26 @@ void parallelFor(std::size_t begin, std::size_t end, const std::function<void(st
     std::atomic<std::size_t> next{begin};
     std::mutex failed;
     std::exception_ptr error;
+    auto fail = [&](std::exception_ptr e) {
+        std::lock_guard<std::mutex> lock(failed);
+        if (!error) error = e;
+        next = end;
+    };
     auto work = [&] {
         for (std::size_t i = next++; i < end; i = next++) {
             try {
                 body(i);
             } catch (...) {
-                std::lock_guard<std::mutex> lock(failed);
-                if (!error) error = std::current_exception();
-                next = end;
+                fail(std::current_exception());
             }
         }
     };
     std::vector<std::thread> pool;
-    for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+    try {
+        for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+    } catch (...) {
+        fail(std::current_exception());  // a thread that cannot start: the others finish, then throw
+    }
     work();
     for (std::thread& t : pool) t.join();
     if (error) std::rethrow_exception(error);

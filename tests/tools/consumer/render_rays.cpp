@@ -33,7 +33,11 @@ int main()
         const auto b = cpu.castPoints(frame, pointsCpu);
         double diff = 0, alpha = 0;
         for (std::size_t i = 0; i < a.size(); ++i) {
-            for (int c = 0; c < 4; ++c) diff = std::max(diff, std::abs(a[i].color[c] - b[i].color[c]));
+            for (int c = 0; c < 4; ++c) {
+                const double d = std::abs(a[i].color[c] - b[i].color[c]);
+                // A NaN stays (std::max would drop it), so the check fails on it.
+                diff = std::isnan(d) || std::isnan(diff) ? std::nan("") : std::max(diff, d);
+            }
             alpha = std::max(alpha, a[i].color.a);
         }
         std::printf("rays %zu max_alpha %.4f max_diff %.3g renderer %s\n", a.size(), alpha, diff,
