@@ -62,7 +62,7 @@ add_test(NAME cli.soak_stores_under_load COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR
 set_tests_properties(cli.soak_stores_under_load PROPERTIES TIMEOUT 300)
 add_test(NAME cli.install_and_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/install_test.sh ${CMAKE_BINARY_DIR})
 # The package on a clean Debian 12 (debootstrap, dpkg -i, apt-get -f install, brickcast demo);
-# needs root and network, skipped without root or debootstrap.
+# needs root and network: skipped without root, debootstrap, a proc mount or the mirror.
 add_test(NAME cli.deb_on_clean_debian COMMAND bash ${CMAKE_SOURCE_DIR}/tools/deb_clean_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(cli.deb_on_clean_debian PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 # Both run cpack on this tree, which builds its preinstall target: one at a time.
