@@ -33,6 +33,7 @@ add_library(brickcast_store STATIC
     store/store_commit.cpp
     store/store_reader.cpp
     store/store_payloads.cpp
+    store/lod_error.cpp
     store/gpu_codec.cpp
     store/vdb_grid_decoder.cpp)
 brickcast_module(brickcast_store store ${CMAKE_CURRENT_SOURCE_DIR}/store)

@@ -27,10 +27,13 @@ void printStoreReport(const app::StoreReport& r)
     std::printf("bricks %d^3 + apron %d, codec %s%s%s\n", s.brickSize, s.apron, codecName(s.codec),
                 s.half ? ", half" : "",
                 s.quantize > 0 ? (", quantised to +-" + std::to_string(s.quantize)).c_str() : "");
-    for (std::size_t l = 0; l < s.levels.size(); ++l)
-        std::printf("  level %zu: %zux%zux%zu voxels, %zu bricks (%llu constant)\n", l,
+    for (std::size_t l = 0; l < s.levels.size(); ++l) {
+        char lod[64] = "";
+        if (s.lodError && l > 0) std::snprintf(lod, sizeof lod, ", within %g of level 0", s.lodError->levelMax[l]);
+        std::printf("  level %zu: %zux%zux%zu voxels, %zu bricks (%llu constant)%s\n", l,
                     s.levels[l].dims.x, s.levels[l].dims.y, s.levels[l].dims.z,
-                    s.levels[l].brickCount(), (unsigned long long)r.constantPerLevel[l]);
+                    s.levels[l].brickCount(), (unsigned long long)r.constantPerLevel[l], lod);
+    }
     std::printf(
         "%llu bricks (%llu constant) in %zu files, %.2f MB on disk, ratio %.2f vs the dense "
         "source\n",

@@ -71,6 +71,15 @@ struct BrickRecord {
     bool constant() const { return flags & kConstant; }
 };
 
+/// The levels' differences from level 0 (manifest lod_error, docs/brick-store.md): for every brick
+/// a bound of |value read at its level - value of level 0| at any point a renderer samples in it,
+/// one float per record (0 at level 0) in a file beside the index, measured at conversion.
+struct LodErrorInfo {
+    std::string file;                ///< "lod-error.f32"
+    std::uint64_t hash = 0;          ///< XXH3-64 of its bytes
+    std::vector<double> levelMax;    ///< the largest bound of each level
+};
+
 struct StoreInfo {
     int formatVersion = kStoreFormatVersion;
     std::string source;
@@ -88,6 +97,7 @@ struct StoreInfo {
     std::vector<std::string> files;
     std::uint64_t bricks = 0, constantBricks = 0;
     std::vector<PayloadSetInfo> gpuCodecs;  ///< the GPU payloads the store carries (manifest gpu_codecs)
+    std::optional<LodErrorInfo> lodError;   ///< absent in stores written before it was measured
     int edge() const { return brickSize + 2 * apron; }
 };
 
@@ -187,6 +197,10 @@ public:
     /// where the brick keeps it (raw: always). The CPU reference of the GPU decoders.
     void readDecoded(const GpuCodec& codec, std::size_t record, float* values) const;
 
+    /// Per record, a bound of how far a value read at the brick's level lies from level 0's at the
+    /// same point (LodErrorInfo; 0 at level 0). Empty when the store does not record it.
+    const std::vector<float>& lodErrors() const { return mLodErrors; }
+
     /// Bytes of all the store's files.
     std::uint64_t bytesOnDisk() const;
 
@@ -227,6 +241,8 @@ private:
     };
     std::vector<std::unique_ptr<PayloadFiles>> mPayloads;  ///< one per manifest gpu_codecs entry
     void openPayloads();
+    std::vector<float> mLodErrors;
+    void openLodErrors();
     /// @throw ValueError as payloads() does.
     PayloadFiles& payloadFiles(const GpuCodec& codec) const;
 };

@@ -168,4 +168,10 @@ void writeManifest(const std::string& tmp, const StoreInfo& info);
 /// its pack and index files, as store/gpu_codec.h describes. Returns what the manifest lists.
 PayloadSetInfo writePayloads(const BrickStore& store, const std::string& folder, const GpuCodec& codec, bool progress);
 
+// The levels' differences from level 0 (lod_error.cpp) -----------------------------------------
+
+/// Measures, for every brick of a finished store, how far its level's values lie from level 0's
+/// where a renderer samples it (LodErrorInfo), and writes them to @p folder.
+LodErrorInfo writeLodErrors(const BrickStore& store, const std::string& folder, bool progress);
+
 }  // namespace brickcast::convert

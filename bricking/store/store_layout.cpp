@@ -15,6 +15,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 
@@ -151,7 +153,7 @@ nlohmann::json manifestJson(const StoreInfo& s)
     nlohmann::json levels = nlohmann::json::array();
     for (const LevelInfo& l : s.levels)
         levels.push_back({{"dims", {l.dims.x, l.dims.y, l.dims.z}}, {"bricks", l.bricks}, {"first_record", l.firstRecord}});
-    return {{"format", "brickcast-store"},
+    nlohmann::json out = {{"format", "brickcast-store"},
             {"format_version", s.formatVersion},
             {"source", s.source},
             {"dims", {s.dims.x, s.dims.y, s.dims.z}},
@@ -171,6 +173,12 @@ nlohmann::json manifestJson(const StoreInfo& s)
             {"constant_bricks", s.constantBricks},
             {"index", kIndex},
             {"gpu_codecs", gpu}};
+    if (s.lodError) {
+        char hex[17];
+        std::snprintf(hex, sizeof hex, "%016llx", (unsigned long long)s.lodError->hash);
+        out["lod_error"] = {{"file", s.lodError->file}, {"xxh3", hex}, {"level_max", s.lodError->levelMax}};
+    }
+    return out;
 }
 
 StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
@@ -285,9 +293,29 @@ StoreInfo parseManifest(const nlohmann::json& doc, const std::string& file)
                 if (q.codec == p.codec) g.fail("codec", p.codec.name() + " is listed twice");
             s.gpuCodecs.push_back(p);
         }
+    if (o.has("lod_error")) {
+        JsonObject l = o.object("lod_error");
+        LodErrorInfo e;
+        e.file = l.string("file");
+        if (e.file != kLodErrors) l.fail("file", std::string("expected \"") + kLodErrors + "\"");
+        const std::string hex = l.string("xxh3");
+        char* end = nullptr;
+        e.hash = std::strtoull(hex.c_str(), &end, 16);
+        if (hex.size() != 16 || *end != '\0') l.fail("xxh3", "expected 16 hexadecimal digits, got \"" + hex + "\"");
+        const nlohmann::json& m = l.raw("level_max");
+        if (!m.is_array() || m.size() != s.levels.size())
+            l.fail("level_max", "expected an array of " + std::to_string(s.levels.size()) + " numbers (one a level)");
+        for (const nlohmann::json& v : m) {
+            if (!v.is_number() || !(v.get<double>() >= 0) || !std::isfinite(v.get<double>()))
+                l.fail("level_max", "expected finite numbers >= 0, got " + m.dump());
+            e.levelMax.push_back(v.get<double>());
+        }
+        l.finish({"file", "xxh3", "level_max"});
+        s.lodError = e;
+    }
     o.finish({"format", "format_version", "source", "dims", "spacing", "orientation", "value_type", "value_range",
               "non_finite_voxels", "brick_size", "apron", "codec", "half", "quantize", "levels", "files", "bricks",
-              "constant_bricks", "index", "gpu_codecs"});
+              "constant_bricks", "index", "gpu_codecs", "lod_error"});
     return s;
 }
 

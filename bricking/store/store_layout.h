@@ -16,6 +16,7 @@ namespace brickcast::store {
 
 inline const char* kManifest = "manifest.json";
 inline const char* kIndex = "bricks.index";
+inline const char* kLodErrors = "lod-error.f32";  ///< LodErrorInfo: one little-endian float a record
 inline const char kIndexMagic[8] = {'B', 'C', 'B', 'R', 'I', 'D', 'X', '1'};
 constexpr std::size_t kRecordBytes = 72;
 constexpr std::size_t kIndexHeaderBytes = 24;

@@ -17,6 +17,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <limits>
 
@@ -167,8 +168,31 @@ std::unique_ptr<BrickStore> BrickStore::open(const std::string& path)
         s->mPools.push_back(std::move(pool));
     }
     s->openPayloads();
+    s->openLodErrors();
     raiseOpenFileLimit(s->mInfo.files.size());
     return s;
+}
+
+void BrickStore::openLodErrors()
+{
+    if (!mInfo.lodError) return;
+    const std::string path = (fs::path(mPath) / mInfo.lodError->file).string();
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IoError(path + ": cannot open the levels' differences from level 0 (manifest lod_error)");
+    std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (bytes.size() != mRecords.size() * sizeof(float))
+        throw FormatError(path + ": holds " + std::to_string(bytes.size()) + " bytes, expected " +
+                          std::to_string(mRecords.size() * sizeof(float)) + " (a float for each of the " +
+                          std::to_string(mRecords.size()) + " bricks)");
+    if (store::hashOf(bytes.data(), bytes.size()) != mInfo.lodError->hash)
+        throw FormatError(path + ": its checksum does not match the manifest's lod_error.xxh3 (the file is corrupt)");
+    mLodErrors.resize(mRecords.size());
+    std::memcpy(mLodErrors.data(), bytes.data(), bytes.size());
+    for (std::size_t r = 0; r < mLodErrors.size(); ++r)
+        if (!(mLodErrors[r] >= 0 && std::isfinite(mLodErrors[r])) || (mRecords[r].level == 0 && mLodErrors[r] != 0))
+            throw FormatError(path + ": brick " + brickName(mRecords[r]) + " has " + std::to_string(mLodErrors[r]) +
+                              ", expected a finite number >= 0 (0 at level 0)");
+    mStamps.push_back(stampOf(path));
 }
 
 void BrickStore::raiseOpenFileLimit(std::size_t files)

@@ -108,6 +108,9 @@ ConvertReport reportOf(const StoreInfo& info, const std::vector<convert::Plan>& 
     for (const auto& f : info.files) rep.storeBytes += fs::file_size(fs::path(path) / f);
     rep.storeBytes += fs::file_size(fs::path(path) / store::kIndex) +
                       fs::file_size(fs::path(path) / store::kManifest);
+    if (info.lodError) rep.storeBytes += fs::file_size(fs::path(path) / info.lodError->file);
+    for (const PayloadSetInfo& p : info.gpuCodecs)
+        rep.storeBytes += fs::file_size(fs::path(path) / p.pack) + fs::file_size(fs::path(path) / p.index);
     rep.sourceBytes = d.x * d.y * d.z * valueTypeSize(info.type);
     rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     rep.loss = source.loss();
@@ -146,9 +149,11 @@ ConvertReport convertToStore(SliceSource& source, const std::string& output,
     try {
         std::vector<BrickRecord> records = writeBricks(source, opt, meta, plans, tmp, info, total);
         convert::writeIndexAndManifest(tmp, records, info);
-        if (!opt.gpuCodecs.empty()) {
-            // The payloads are made from the finished store's bricks, as a renderer reads them.
+        if (info.levels.size() > 1 || !opt.gpuCodecs.empty()) {
+            // The levels' differences and the payloads are made from the finished store's
+            // bricks, as a renderer reads them; the manifest is then written again.
             auto finished = BrickStore::open(tmp);
+            if (info.levels.size() > 1) info.lodError = convert::writeLodErrors(*finished, tmp, opt.progress);
             for (const GpuCodec& c : opt.gpuCodecs)
                 info.gpuCodecs.push_back(convert::writePayloads(*finished, tmp, c, opt.progress));
             finished.reset();

@@ -149,7 +149,9 @@ nlohmann::json storeSummary(const StoreReport& r)
         levels.push_back({{"dims", {s.levels[l].dims.x, s.levels[l].dims.y, s.levels[l].dims.z}},
                           {"bricks", s.levels[l].bricks},
                           {"brick_count", s.levels[l].brickCount()},
-                          {"constant_bricks", r.constantPerLevel[l]}});
+                          {"constant_bricks", r.constantPerLevel[l]},
+                          // The largest bound of its bricks' difference from level 0 (null: not recorded).
+                          {"lod_error", s.lodError ? nlohmann::json(s.lodError->levelMax[l]) : nlohmann::json()}});
     nlohmann::json j = store::manifestJson(s);
     j["store"] = r.path;
     j["levels"] = levels;

@@ -192,11 +192,11 @@ TEST_F(StoreTest, BandsOfBrickRowsGiveTheStoreWholeSlicesGive)
                 EXPECT_EQ(br.info.nonFinite, wr.info.nonFinite);
                 EXPECT_EQ(br.info.nonFinite, t == ValueType::F32 ? 3u : 0u);
                 expectSameBricks(*BrickStore::open(path(name)), *BrickStore::open(path(banded)));
-                // The temporary level files are gone: the store holds its bricks, index and
-                // manifest only.
+                // The temporary level files are gone: the store holds its bricks, index,
+                // manifest and the levels' differences only.
                 for (const auto& e : fs::directory_iterator(path(banded))) {
                     const std::string f = e.path().filename().string();
-                    EXPECT_TRUE(f == store::kManifest || f == store::kIndex ||
+                    EXPECT_TRUE(f == store::kManifest || f == store::kIndex || f == store::kLodErrors ||
                                 f.rfind("bricks-", 0) == 0)
                         << f;
                 }
@@ -387,6 +387,149 @@ TEST_F(StoreTest, PyramidFollowsTheBoxFilterWithOddSizes)
     EXPECT_EQ(ul1.value(0), 0.0);
     EXPECT_EQ(ul1.value(1), 2.0);
     EXPECT_EQ(ul1.value(2), 4.0);
+}
+
+/// Level @p v's trilinear reconstruction at level voxel coordinate @p u, clamped to its outermost
+/// voxel centres (as the renderers read it).
+double trilinearAt(const Volume& v, const double u[3])
+{
+    const Dims& d = v.dims();
+    const std::size_t n[3] = {d.x, d.y, d.z};
+    std::size_t i0[3], i1[3];
+    double w[3];
+    for (int a = 0; a < 3; ++a) {
+        const double c = std::clamp(u[a], 0.0, double(n[a] - 1));
+        i0[a] = std::size_t(std::floor(c));
+        i1[a] = std::min(i0[a] + 1, n[a] - 1);
+        w[a] = c - double(i0[a]);
+    }
+    double sum = 0;
+    for (int c = 0; c < 8; ++c) {
+        double wc = 1;
+        std::size_t at[3];
+        for (int a = 0; a < 3; ++a) {
+            const bool hi = (c >> a) & 1;
+            at[a] = hi ? i1[a] : i0[a];
+            wc *= hi ? w[a] : 1 - w[a];
+        }
+        sum += wc * v.value(at[0], at[1], at[2]);
+    }
+    return sum;
+}
+
+TEST_F(StoreTest, TheLevelsDifferencesFromLevelZeroAreRecordedExactlyForARamp)
+{
+    // A ramp f(i) = (i + 1/2) / n along x is reproduced exactly by averaging and by trilinear
+    // reconstruction, but for the clamping at the faces: level L's outermost voxel centre lies
+    // (2^L - 1) / 2 level-0 voxels inside the volume, so within a face's bricks the levels differ
+    // from level 0 by (2^L - 1) / (2n), and elsewhere not at all.
+    const std::size_t n = 64;
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    auto s = convert(generateVolume("ramp", {n, 16, 16}, ValueType::F32), "ramp", opt);
+    ASSERT_TRUE(s->info().lodError.has_value());
+    const std::vector<float>& eps = s->lodErrors();
+    ASSERT_EQ(eps.size(), s->records().size());
+    ASSERT_EQ(s->info().levels.size(), 4u);  // 64 -> 32 -> 16 -> 8 along x
+    for (std::size_t r = 0; r < eps.size(); ++r) {
+        const BrickRecord& rec = s->records()[r];
+        const LevelInfo& l = s->info().levels[rec.level];
+        const bool face = rec.coord[0] == 0 || rec.coord[0] + 1 == l.bricks[0];
+        const double want = rec.level > 0 && face ? (std::ldexp(1.0, int(rec.level)) - 1) / (2.0 * n) : 0.0;
+        // Float values: each level's mean is rounded to float once (2^-24 of values below 1).
+        EXPECT_NEAR(eps[r], want, 1e-6) << brickName(rec);
+        EXPECT_GE(double(eps[r]), want - 1e-7) << brickName(rec);
+    }
+    for (std::size_t l = 1; l < 4; ++l)
+        EXPECT_NEAR(s->info().lodError->levelMax[l], (std::ldexp(1.0, int(l)) - 1) / (2.0 * n), 1e-6);
+}
+
+TEST_F(StoreTest, NoPointOfACoarserLevelLiesFurtherFromLevelZeroThanItsBrickRecords)
+{
+    // Random values, odd sizes (partial bricks, a missing partner in the averages), apron 1:
+    // |level L - level 0| at every point of the half-voxel grid of the volume's box (it holds
+    // every level's voxel centres, where the differences take their extremes) and at random
+    // points, against the bound of the level-L brick owning the point. Level 1's bound is the
+    // largest difference itself, so each level-1 brick's is reached on the grid.
+    Volume v = generateVolume("ramp", {21, 13, 11}, ValueType::F32);
+    std::uint64_t x = 88172645463325252ull;
+    auto next = [&x] {
+        x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+        return x;
+    };
+    for (std::size_t i = 0; i < v.voxelCount(); ++i) v.set(i, double(next() % 1000) / 1000.0);
+    ConvertOptions opt;
+    opt.brickSize = 4;
+    auto s = convert(v, "rand", opt);
+    const StoreInfo& info = s->info();
+    ASSERT_GE(info.levels.size(), 3u);
+    std::vector<Volume> levels;
+    for (std::size_t l = 0; l < info.levels.size(); ++l) levels.push_back(denseLevel(*s, int(l)));
+    const double dims[3] = {double(info.dims.x), double(info.dims.y), double(info.dims.z)};
+    std::vector<double> reached(s->records().size(), 0.0);
+    auto check = [&](const double p0[3]) {
+        const double v0 = trilinearAt(levels[0], p0);
+        for (std::size_t l = 1; l < levels.size(); ++l) {
+            const LevelInfo& li = info.levels[l];
+            const std::size_t n[3] = {li.dims.x, li.dims.y, li.dims.z};
+            double u[3];
+            std::array<std::uint32_t, 3> b{};
+            for (int a = 0; a < 3; ++a) {
+                u[a] = (p0[a] + 0.5) / std::ldexp(1.0, int(l)) - 0.5;
+                const long owner = std::clamp(long(std::floor(u[a] + 0.5)), 0L, long(n[a]) - 1);
+                b[std::size_t(a)] = std::uint32_t(owner / info.brickSize);
+            }
+            const std::size_t r = li.firstRecord + b[0] + li.bricks[0] * (b[1] + std::size_t(li.bricks[1]) * b[2]);
+            const double d = std::abs(trilinearAt(levels[l], u) - v0);
+            ASSERT_LE(d, s->lodErrors()[r] + 1e-6)
+                << "level " << l << " brick " << brickName(s->records()[r]) << " at " << p0[0] << ", " << p0[1] << ", " << p0[2];
+            reached[r] = std::max(reached[r], d);
+        }
+    };
+    for (double z = -0.5; z <= dims[2] - 0.5; z += 0.5)
+        for (double y = -0.5; y <= dims[1] - 0.5; y += 0.5)
+            for (double xx = -0.5; xx <= dims[0] - 0.5; xx += 0.5) {
+                const double p0[3] = {xx, y, z};
+                check(p0);
+            }
+    for (int k = 0; k < 5000; ++k) {
+        double p0[3];
+        for (int a = 0; a < 3; ++a) p0[a] = -0.5 + dims[a] * double(next() % 1000003) / 1000002.0;
+        check(p0);
+    }
+    const LevelInfo& l1 = info.levels[1];
+    for (std::size_t r = l1.firstRecord; r < l1.firstRecord + l1.brickCount(); ++r)
+        EXPECT_NEAR(reached[r], s->lodErrors()[r], 1e-6) << brickName(s->records()[r]);
+}
+
+TEST_F(StoreTest, ACorruptRecordOfTheLevelsDifferencesIsAnErrorNamingItsFile)
+{
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    convert(generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32), "ml", opt);
+    const std::string file = path("ml") + "/" + store::kLodErrors;
+    {
+        std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(std::streamoff(std::filesystem::file_size(file) - 2));
+        f.put('\x7f');
+    }
+    try {
+        BrickStore::open(path("ml"));
+        FAIL() << "opened a store whose lod-error.f32 was changed";
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
+    }
+    // A store written before the differences were recorded opens without them.
+    convert(generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32), "old", opt);
+    const std::string manifest = path("old") + "/" + store::kManifest;
+    nlohmann::json doc = nlohmann::json::parse(std::ifstream(manifest));
+    doc.erase("lod_error");
+    std::ofstream(manifest) << doc.dump(2);
+    std::filesystem::remove(path("old") + "/" + store::kLodErrors);
+    auto old = BrickStore::open(path("old"));
+    EXPECT_FALSE(old->info().lodError.has_value());
+    EXPECT_TRUE(old->lodErrors().empty());
 }
 
 TEST_F(StoreTest, ConstantBricksCarryNoVoxelData)

@@ -49,7 +49,7 @@ for n in v vz; do
        ! /usr/bin/python3 -c "
 import json,sys; d=json.load(open(sys.argv[1]))
 sys.exit(0 if d['levels'][0]['bands'] == 3 and d['source_copied'] == (sys.argv[2] == 'vz') else 1)" "$T/band-$n.json" "$n" ||
-       [ -n "$(ls -A "$T/band-$n.bcs" | grep -v -e '^bricks-' -e '^bricks.index$' -e '^manifest.json$')" ]; then
+       [ -n "$(ls -A "$T/band-$n.bcs" | grep -v -e '^bricks-' -e '^bricks.index$' -e '^manifest.json$' -e '^lod-error.f32$')" ]; then
         banded_nrrd=0; echo "banded conversion of $n.nhdr failed"
     fi
 done
