@@ -63,6 +63,7 @@ Sample BC_TAKE(float t)
         float x = BC_LOOKUP(k == 0 ? p : gradientPoint(p, h, k - 1));
         if (k == 0) {
             s.value = x;
+            BC_KEEP_ROW(s);
             s.ea = evaluateTf(x);
             n = s.ea.a > 0.0 ? 7 : 1;
         } else {
@@ -71,6 +72,7 @@ Sample BC_TAKE(float t)
     }
 #else
     s.value = BC_LOOKUP(at(t));
+    BC_KEEP_ROW(s);
     s.ea = evaluateTf(s.value);
 #endif
 #ifdef BC_EFFECT_SHADING
@@ -108,8 +110,8 @@ uint BC_FIXED_STEP(uint n, float h)
         return BC_CROSSING;
     }
 #endif
-    BC_NOTE_DATA(s.value, e.y - e.x);
     vec4 seg = segment(s.ea, e.y - e.x);
+    BC_NOTE_DATA(s, e.y - e.x, seg);
     composite(seg);
 #if defined(BC_RAY_ERROR) && defined(BC_FAST_LOOKUPS)
     companionStep(gSegment - 1u, n, seg);
@@ -160,16 +162,16 @@ uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
             return BC_CROSSING;
         }
         if (crossesIso(a.value, b.value)) {
-            BC_NOTE_DATA(a.value, 0.5 * h);
+            BC_NOTE_DATA(a, 0.5 * h, sa);
             composite(sa);
             gIsoLo = a;
             gIsoHi = b;
             return BC_CROSSING;
         }
 #endif
-        BC_NOTE_DATA(a.value, 0.5 * h);
+        BC_NOTE_DATA(a, 0.5 * h, sa);
         composite(sa);
-        BC_NOTE_DATA(b.value, 0.5 * h);
+        BC_NOTE_DATA(b, 0.5 * h, sb);
         composite(sb);
         gPrev = b;
         gHavePrev = true;

@@ -29,7 +29,8 @@ struct RaycastParams {
     vec4 shading;       // ambient, diffuse, specular, shininess
     vec4 isoColor;      // rgb
     ivec4 counts;       // x: projection (0 perspective, 1 orthographic), y: TF points, z: max steps, w: iso refinement steps
-    vec4 dataError;     // BC_DATA_ERROR: x: value of slack bin 0's start, y: bins per data unit, z: bins (DataSlackBlock)
+    vec4 dataError;     // BC_DATA_ERROR: x: value of slack bin 0's start, y: bins per data unit, z: bins a row
+                        // (DataSlackBlock), w: the transfer function's largest emission (over rgb)
 };
 
 // One transfer-function control point (uniform block TfBlock, binding 1: uniform reads are much
@@ -39,10 +40,13 @@ struct TfPoint {
     vec4 position;            // x: scalar value in data units
 };
 
-// Data error (BC_DATA_ERROR, uniform block DataSlackBlock, binding 3): for values v in bin k,
-// xy bound how much emission (largest over rgb) and absorption can change when v is off by up to
-// the volume's value error (src/render/error_bounds.h).
-#define BC_DATA_SLACK_BINS 1024  // two a vec4: DataSlackBlock holds BC_DATA_SLACK_BINS / 2
+// Data error (BC_DATA_ERROR, storage block DataSlackBlock, binding 0): for values v in bin k of
+// row r, xy bound how much emission (largest over rgb) and absorption can change when v is off by
+// up to row r's value error (src/render/error_bounds.h). One row, the volume's value error, but
+// under BC_DATA_LOD: BC_DATA_LOD_ROWS, row r > 0 adding the r-th step of a ladder of the levels'
+// differences from level 0, each brick reading its own (DataRowBlock, binding 3).
+#define BC_DATA_SLACK_BINS 1024  // two a vec4
+#define BC_DATA_LOD_ROWS 16
 
 // One ray's result (storage buffer, binding 2).
 struct RayResult {
@@ -91,11 +95,13 @@ struct RayState {
     vec4 compSeg0;   // fixed step: the companion's pending segments (gCompSeg0, gCompSeg1)
     vec4 compSeg1;
     vec4 dataColor;  // rgb: data error sum weighted by the colour so far (gDataColor)
+    vec4 dataHi;     // the data error bound's cap: brighter colour change and largest transmittance (gDataHi)
+    vec4 dataLo;     // darker colour change and smallest transmittance (gDataLo)
 };
 
 #ifdef __cplusplus
 static_assert(sizeof(BrickParams) == 4 * 16 + 3 * BC_MAX_LEVELS * 16, "BrickParams must match std140");
-static_assert(sizeof(RayState) == 13 * 16, "RayState must match std430");
+static_assert(sizeof(RayState) == 15 * 16, "RayState must match std430");
 static_assert(sizeof(RaycastParams) == 15 * 16, "RaycastParams must match std140");
 static_assert(sizeof(TfPoint) == 32, "TfPoint must match std430");
 static_assert(sizeof(RayResult) == 48, "RayResult must match std430");

@@ -19,6 +19,9 @@
 //                           sampler's renders: docs/error.md)
 //   BC_DATA_ERROR           (with BC_RAY_ERROR) the volume's values are lossy (quantised, half, a
 //                           lossy GPU codec): each ray also returns a bound of its colour error from them
+//   BC_DATA_LOD             (bricked, with BC_DATA_ERROR) footprint level of detail: each brick's
+//                           values also differ from level 0's by up to its own bound, so each
+//                           sample reads the slack table's row of the brick it read (dataRows[])
 //
 // Error estimates (docs/error.md): step doubling returns the sum of its accepted steps' local
 // error estimates. A fixed-step ray also composites a companion rule from its own samples, the
@@ -65,7 +68,7 @@ layout(std430, binding = 1) readonly buffer PointsBlock { vec2 points[]; };
 layout(std430, binding = 2) writeonly buffer ResultsBlock { RayResult results[]; };
 layout(std140, binding = 1) uniform TfBlock { TfPoint tfPoints[BC_MAX_TF_POINTS]; };
 #ifdef BC_DATA_ERROR
-layout(std140, binding = 3) uniform DataSlackBlock { vec4 dataSlack[BC_DATA_SLACK_BINS / 2]; };
+layout(std430, binding = 0) readonly buffer DataSlackBlock { vec4 dataSlack[]; };
 #endif
 layout(location = 0) uniform uint uFirstPoint;
 layout(location = 1) uniform uint uPointCount;
@@ -77,7 +80,18 @@ layout(location = 1) uniform uint uPointCount;
 struct Sample {
     float t, value;
     vec4 ea;
+#ifdef BC_DATA_LOD
+    uint row;  // the slack table's row of the brick its value was read from
+#endif
 };
+#ifdef BC_DATA_LOD
+#define BC_SAMPLE(t, v, ea) Sample(t, v, ea, 0u)
+uint gValueRow = 0u;  // the row of the brick of the last volume lookup (volumeValue, volumeValueFast)
+#define BC_KEEP_ROW(s) s.row = gValueRow
+#else
+#define BC_SAMPLE(t, v, ea) Sample(t, v, ea)
+#define BC_KEEP_ROW(s)
+#endif
 
 // Per-ray state. The integrator's position lives here too, so a bricked ray can suspend and resume.
 vec3 gOrigin = vec3(0.0), gDir = vec3(0.0, 0.0, 1.0), gBoxSize = vec3(1.0);
@@ -87,7 +101,7 @@ uint gSamples = 0u, gLookups = 0u, gSteps = 0u, gFlags = 0u;
 float gTNear = 0.0, gTFar = 0.0;
 uint gSegment = 0u;             // fixed step: the next segment
 float gPos = 0.0, gStep = 0.0;  // step doubling: position and step
-Sample gPrev = Sample(0.0, 0.0, vec4(0.0)), gCached = Sample(0.0, 0.0, vec4(0.0));
+Sample gPrev = BC_SAMPLE(0.0, 0.0, vec4(0.0)), gCached = BC_SAMPLE(0.0, 0.0, vec4(0.0));
 bool gHavePrev = false, gCacheValid = false;
 float gRayError = 0.0;        // step doubling: summed local error estimates of the accepted steps
 vec4 gComp = vec4(0.0, 0.0, 0.0, 1.0);  // fixed: the companion rule's colour (rgb) and transmittance
@@ -96,6 +110,10 @@ uint gCompGroup = 0u;                             // fixed: the pending group g 
 uint gCompR = 0u;  // fixed: the place in its group of the sample the companion expects next
 vec2 gDataSums = vec2(0.0);   // BC_DATA_ERROR: x: sum h T dE, y: sum h dA
 vec3 gDataColor = vec3(0.0);  // BC_DATA_ERROR: sum h dA C (C: the colour before the segment)
+// BC_DATA_ERROR, the bound's cap: how much brighter (gDataHi) and darker (gDataLo) the ray can be
+// (rgb), with the transmittance it can have at most and at least (a): the ray again with every
+// sample's emission raised (lowered) and absorption lowered (raised) by its slack.
+vec4 gDataHi = vec4(0.0, 0.0, 0.0, 1.0), gDataLo = vec4(0.0, 0.0, 0.0, 1.0);
 
 vec3 at(float t) { return gOrigin + t * gDir; }
 
@@ -133,26 +151,58 @@ float lookupFastNear(vec3 p, int face)
 /// Adds a segment of length @p h at sample value @p v to the data error sums: a value off by up to
 /// the volume's error changes E by at most dE and A by at most dA there (the slack table); the
 /// ray's colour then changes by at most e^S (sum h T dE + sum h dA (C_final - C)) per channel,
-/// S = sum h dA (docs/error.md derives it).
-void noteData(float v, float h)
+/// S = sum h dA (docs/error.md derives it). Also carries the cap: the ray's colour with the
+/// segment's emission and absorption moved by the slack towards brighter and towards darker.
+/// @p ea: the sample's emission and absorption, @p seg: its segment (what composite() adds),
+/// @p row: the table's row for the sample's value error.
+void noteData(float v, vec4 ea, float h, vec4 seg, uint row)
 {
     float k = floor((v - P.dataError.x) * P.dataError.y);
-    if (!(k >= 0.0 && k < P.dataError.z)) return;  // beyond the table: the transfer function is flat there
-    vec4 pair = dataSlack[int(k) >> 1];
-    vec2 d = (int(k) & 1) == 0 ? pair.xy : pair.zw;
+    vec2 d = vec2(0.0);  // beyond the table the transfer function is flat: no change
+    if (k >= 0.0 && k < P.dataError.z) {
+        int i = int(row) * BC_DATA_SLACK_BINS + int(k);
+        vec4 pair = dataSlack[i >> 1];
+        d = (i & 1) == 0 ? pair.xy : pair.zw;
+    }
     gDataSums += vec2(h * gT * d.x, h * d.y);
     gDataColor += (h * d.y) * gColor;
+    // No value's emission exceeds the transfer function's largest (shaded emission may already).
+    vec4 hi = segment(vec4(max(ea.rgb, min(ea.rgb + d.x, vec3(P.dataError.w))), max(ea.a - d.y, 0.0)), h);
+    vec4 lo = segment(vec4(max(ea.rgb - d.x, vec3(0.0)), ea.a + d.y), h);
+    gDataHi.rgb += gDataHi.a * hi.rgb - gT * seg.rgb;
+    gDataHi.a *= hi.a;
+    gDataLo.rgb += gT * seg.rgb - gDataLo.a * lo.rgb;
+    gDataLo.a *= lo.a;
 }
-#define BC_NOTE_DATA(v, h) noteData(v, h)
+#ifdef BC_DATA_LOD
+#define BC_NOTE_DATA(s, h, seg) noteData(s.value, s.ea, h, seg, s.row)
 #else
-#define BC_NOTE_DATA(v, h)
+#define BC_NOTE_DATA(s, h, seg) noteData(s.value, s.ea, h, seg, 0u)
 #endif
+#else
+#define BC_NOTE_DATA(s, h, seg)
+#endif
+
+/// The cap's share of a surface of colour @p surf and opacity @p alpha composited now (an
+/// iso-surface, a mesh, the background): it changes with the transmittance in front of it.
+void noteDataSurface(vec3 surf, float alpha)
+{
+#ifdef BC_DATA_ERROR
+    gDataHi.rgb += (gDataHi.a - gT) * alpha * surf;
+    gDataHi.a *= 1.0 - alpha;
+    gDataLo.rgb += (gT - gDataLo.a) * alpha * surf;
+    gDataLo.a *= 1.0 - alpha;
+#endif
+}
 
 /// The data error bound of the finished ray (rgb norm), its colour @p c over the background.
 float dataErrorBound(vec3 c)
 {
 #ifdef BC_DATA_ERROR
-    return exp(gDataSums.y) * length(vec3(gDataSums.x) + gDataSums.y * c - gDataColor);
+    float linear = exp(gDataSums.y) * length(vec3(gDataSums.x) + gDataSums.y * c - gDataColor);
+    noteDataSurface(P.background.rgb, 1.0);
+    float cap = length(max(max(gDataHi.rgb, gDataLo.rgb), vec3(0.0)));
+    return min(linear, cap);
 #else
     return 0.0;
 #endif
@@ -369,6 +419,7 @@ void hitIso(Sample lo, Sample hi)
     // equals the ray's own (docs/error.md), about the surface against what lies behind it.
     if (!coarserHits) gRayError += gT * length(surf - P.background.rgb);
 #endif
+    noteDataSurface(surf, 1.0);
     gColor += gT * surf;
     gT = 0.0;
     gFlags |= BC_FLAG_HIT_ISO;
@@ -455,7 +506,7 @@ bool skipEmpty(uint n, float h, float tm)
     while (last + 1u < n && midpoint(last + 1u, n, h) < te) ++last;
     if (last == gSegment) return false;
     gSteps += last - gSegment;
-    gPrev = Sample(midpoint(last - 1u, n, h), value, vec4(0.0));
+    gPrev = BC_SAMPLE(midpoint(last - 1u, n, h), value, vec4(0.0));
     gHavePrev = true;
     gSegment = last;
     return true;
@@ -529,7 +580,7 @@ bool skipEmpty(float hMax)
     if (t == gPos) return false;
     gPos = t;
     gStep = h;
-    gPrev = Sample(lastSample, value, vec4(0.0));
+    gPrev = BC_SAMPLE(lastSample, value, vec4(0.0));
     gHavePrev = true;
     return true;
 }
@@ -594,6 +645,7 @@ bool passMesh()
     vec4 col = texelFetch(uMeshColor, gMeshPixel, 0);
     float c = abs(dot(n, gDir));
     vec3 surf = col.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
+    noteDataSurface(surf, col.a);
     gColor += gT * col.a * surf;
     gT *= 1.0 - col.a;
 #ifdef BC_RAY_ERROR

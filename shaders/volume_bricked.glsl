@@ -35,6 +35,11 @@ layout(std430, binding = 9) buffer TouchBlock { uint touched[]; };
 layout(std430, binding = 10) readonly buffer BrickMinBlock { float brickMin[]; };
 layout(std430, binding = 11) buffer RequestBlock { uint requested[]; };
 layout(std430, binding = 12) buffer UsedBlock { uint used[]; };
+#ifdef BC_DATA_LOD
+// Each record's row of the slack table (DataSlackBlock): its level's difference from level 0.
+layout(std430, binding = 3) readonly buffer DataRowBlock { uint dataRows[]; };
+uint gBrickRow = 0u;  // the current brick's
+#endif
 #ifdef BC_TEXEL_QUANTISED
 // (--gpu-decode direct with q8/q16) slots hold the codes as unsigned integer texels; each slot's
 // brick min and step (value = min + code * step) are in slotScales[], by slot grid position.
@@ -295,6 +300,9 @@ void enterBrick(vec3 u, int L)
     gBrickRec = recordOf(u, L, b);
     gBrickPage = pages[gBrickRec];
     gBrickLevel = L;
+#ifdef BC_DATA_LOD
+    gBrickRow = dataRows[gBrickRec];
+#endif
     blockBox(b, BP.levelBricks[L].xyz, BP.levelBricks[0].w, gBrickLo, gBrickHi);
     gBrickOrigin = hasSlot(gBrickPage) ? slotOrigin(gBrickPage) : ivec3(0);
     gBrickOffset = vec3(b * BP.geometry.x - BP.geometry.y);
@@ -387,6 +395,9 @@ vec3 fastCoord(vec3 p)
 float volumeValueFast(vec3 p)
 {
     float v = readSlot(fastCoord(p), gBrickOrigin, gBrickOffset, gAtlasBias);
+#ifdef BC_DATA_LOD
+    gValueRow = gBrickRow;
+#endif
     return gBrickSlotted ? v : gBrickConstant;
 }
 
@@ -449,6 +460,9 @@ float volumeValue(vec3 p)
         }
     }
     noteLevel(L);
+#ifdef BC_DATA_LOD
+    gValueRow = dataRows[rec];
+#endif
     if (!hasSlot(page)) {
         if ((page & BC_PAGE_FAILED) != 0u) gFlags |= BC_FLAG_MISSING;
         // Constant: every value is the minimum. Empty under the transfer function: any value in
@@ -610,12 +624,14 @@ void loadState(uint i)
     gSegment = s.progress.x;
     gHavePrev = s.progress.y != 0u;
     gCacheValid = s.progress.z != 0u;
-    gPrev = Sample(s.prev.x, s.prev.y, s.prevEa);
-    gCached = Sample(s.cached.x, s.cached.y, s.cachedEa);
+    gPrev = BC_SAMPLE(s.prev.x, s.prev.y, s.prevEa);
+    gCached = BC_SAMPLE(s.cached.x, s.cached.y, s.cachedEa);
     gLevel = int(s.progress.w);
     gRayError = s.errors.x;
     gDataSums = s.errors.yz;
     gDataColor = s.dataColor.rgb;
+    gDataHi = s.dataHi;
+    gDataLo = s.dataLo;
     gComp = s.companion;
     gCompSeg0 = s.compSeg0;
     gCompSeg1 = s.compSeg1;
@@ -640,6 +656,8 @@ void suspend(uint i)
     s.compSeg0 = gCompSeg0;
     s.compSeg1 = gCompSeg1;
     s.dataColor = vec4(gDataColor, 0.0);
+    s.dataHi = gDataHi;
+    s.dataLo = gDataLo;
     states[i] = s;
     // The suspended list and its needs are compact: entry k is the k-th ray to suspend this pass.
     uint slot = atomicAdd(suspendedCount, 1u);

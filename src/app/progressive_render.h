@@ -79,6 +79,8 @@ public:
     const BrickStore* store() const { return mStore.get(); }
     /// The largest error of the values the current volume's rays read (docs/error.md).
     double valueError() const { return mValueError; }
+    /// Whether the data error bound covers footprint level of detail (BrickedRaycaster::boundsLevelOfDetail()).
+    bool boundsLevelOfDetail() const { return mBricked && mBricked->boundsLevelOfDetail(); }
 
 private:
     void beginOn(const Scene& scene, const Camera& camera);

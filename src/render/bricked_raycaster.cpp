@@ -158,11 +158,24 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
                               : mDirect   ? TexelCodec::Quantised
                                           : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
     mValueError = valueErrorBound(store, codec);
-    mDataBound = mSettings.estimates && mValueError > 0;
+    // Footprint level of detail reads coarser levels: where the store records how far they lie
+    // from level 0, each brick's own bound joins the value error (a row of the slack table).
+    double epsMax = 0;
+    if (mSettings.estimates && mLod == Lod::Footprint)
+        for (float e : store.lodErrors()) epsMax = std::max(epsMax, double(e));
+    mLodBound = epsMax > 0;
+    mDataBound = mSettings.estimates && (mValueError > 0 || mLodBound);
     mProgram = &(kernels ? *kernels : mOwnKernels)
-                    .program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0));
+                    .program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
-    mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2));
+    mSlackRows = mLodBound ? BC_DATA_LOD_ROWS : 1;
+    mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2) * mSlackRows);
+    if (mLodBound) {
+        mLadder = LodLadder{mValueError, epsMax, BC_DATA_LOD_ROWS};
+        std::vector<std::uint32_t> rows(store.records().size());
+        for (std::size_t r = 0; r < rows.size(); ++r) rows[r] = mLadder.rowOf(store.lodErrors()[r]);
+        mDataRows = gl::Buffer::create(rows.size() * sizeof(std::uint32_t), rows.data());
+    }
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
     std::vector<float> mins(store.records().size());
@@ -186,7 +199,9 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
-    if (mDataBound) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
+    if (mDataBound)
+        mSlack = mLodBound ? dataSlackRows(tf, mLadder.deltas(), BC_DATA_SLACK_BINS)
+                           : dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
     // A brick is empty when the transfer function is zero over every value it can produce: its
     // range, widened to the volume's for bricks with non-finite voxels (replaced on upload).
     const StoreInfo& info = mStore.info();
@@ -198,7 +213,7 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
         if (rec.flags & BrickRecord::kNonFinite) lo = std::min(lo, info.valueMin), hi = std::max(hi, info.valueMax);
         // Under the data error bound, lossy values may be off by up to the value error: a brick
         // is skipped only if what they stand for is empty too.
-        const double widen = mDataBound ? mValueError : 0.0;
+        const double widen = !mDataBound ? 0.0 : mValueError + (mLodBound ? double(mStore.lodErrors()[r]) : 0.0);
         mEmpty[r] = mSkipEmpty && transparentOver(tf, mSettings, lo - widen, hi + widen);
         mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
     }
@@ -228,7 +243,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
                                              mTfCount, mGradientReference);
     if (mDataBound) {
-        std::vector<glm::vec4> bins = packDataSlack(mSlack, p);
+        std::vector<glm::vec4> bins = packDataSlack(mSlack, p, mSlackRows);
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
     }
     mParams.upload(0, sizeof p, &p);
@@ -285,7 +300,8 @@ void BrickedRaycaster::bindPass(const Pass& pass)
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     mBrickParams.bindBase(GL_UNIFORM_BUFFER, 2);
-    if (mDataBound) mSlackBuf.bindBase(GL_UNIFORM_BUFFER, 3);
+    if (mDataBound) mSlackBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 0);
+    if (mLodBound) mDataRows.bindBase(GL_SHADER_STORAGE_BUFFER, 3);
     pass.points.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
     pass.results.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     pass.states.bindBase(GL_SHADER_STORAGE_BUFFER, 5);

@@ -17,6 +17,7 @@
 #include "render/brick_decoder.h"
 #include "render/camera.h"
 #include "render/cpu_raycaster.h"
+#include "render/error_bounds.h"
 #include "render/kernel_cache.h"
 #include "render/mesh_layer.h"
 #include "render/render_settings.h"
@@ -138,6 +139,9 @@ public:
     /// valueErrorBound()); above 0 and with settings.estimates, rays bound the colour error it
     /// causes.
     double valueError() const { return mValueError; }
+    /// Whether rays also bound how far the coarser levels footprint level of detail reads lie from
+    /// level 0 (with settings.estimates, on a store that records it: BrickStore::lodErrors()).
+    bool boundsLevelOfDetail() const { return mLodBound; }
     /// Meshes with the volume (the meshes effect): rasterised for each new camera frame, their
     /// surfaces end rays (render/mesh_layer.h). Kept (move it in where the caller needs no copy);
     /// needs this driver's context current.
@@ -199,6 +203,10 @@ private:
     gl::Buffer mParams, mBrickParams, mTf, mBrickMin, mSlackBuf;
     double mValueError = 0;
     bool mDataBound = false;  ///< rays bound their data error (settings.estimates on lossy values)
+    bool mLodBound = false;   ///< and footprint level of detail's, brick by brick (BC_DATA_LOD)
+    LodLadder mLadder;        ///< the slack table's rows under mLodBound
+    std::size_t mSlackRows = 1;
+    gl::Buffer mDataRows;     ///< each record's row (DataRowBlock)
     DataSlack mSlack;
     int mTfCount = 0;
     double mGradientReference = 0;

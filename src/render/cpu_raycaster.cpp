@@ -76,8 +76,12 @@ public:
         // A value off in a segment of length h changes the colour by at most h T dE through
         // emission, and by h dA times all the light from behind it through absorption; e^S
         // (S = sum h dA) covers the transmittance's change beyond first order (docs/error.md).
-        mOut.dataError = std::exp(mDataSums.y) *
-                         glm::length(glm::dvec3(mDataSums.x) + mDataSums.y * glm::dvec3(mOut.color) - mDataColor);
+        const double linear = std::exp(mDataSums.y) *
+                              glm::length(glm::dvec3(mDataSums.x) + mDataSums.y * glm::dvec3(mOut.color) - mDataColor);
+        // The cap: the ray's colour can be no brighter than with every sample's emission raised
+        // and absorption lowered by its slack, no darker than the other way round.
+        noteDataSurface(bg, 1);
+        mOut.dataError = std::min(linear, glm::length(glm::max(glm::max(mHi, mLo), glm::dvec3(0))));
         return mOut;
     }
 
@@ -105,6 +109,7 @@ private:
         const glm::dvec3 surf = glm::dvec3(m.color) * (sh.ambient + sh.diffuse * c) +
                                 glm::dvec3(sh.specular * std::pow(c, sh.shininess));
         const double opacity = m.opacity;
+        noteDataSurface(surf, opacity);
         mC += mT * opacity * surf;
         mT *= 1 - opacity;
         mComp += mCompT * opacity * surf;
@@ -166,15 +171,33 @@ private:
         return s;
     }
 
-    /// The data error sums of a segment of length @p h at value @p v (as noteData() in the kernel).
-    void noteData(double v, double h)
+    /// The data error sums of a segment of length @p h at sample @p s, composited as @p seg, and
+    /// the cap's brighter and darker rays (as noteData() in the kernel).
+    void noteData(const Sample& s, double h, const Segment& seg)
     {
         if (mSlack.bins.empty()) return;
-        const int k = mSlack.binOf(v);
-        if (k < 0) return;
-        const glm::dvec2 d = mSlack.bins[std::size_t(k)];
+        const int k = mSlack.binOf(s.value);
+        const glm::dvec2 d = k < 0 ? glm::dvec2(0) : mSlack.bins[std::size_t(k)];
         mDataSums += glm::dvec2(h * mT * d.x, h * d.y);
         mDataColor += (h * d.y) * mC;
+        const glm::dvec3 e(s.ea);
+        // No value's emission exceeds the transfer function's largest (shaded emission may already).
+        const glm::dvec3 up = glm::max(e, glm::min(e + d.x, glm::dvec3(mSlack.emissionMax)));
+        const Segment hi = segment(glm::dvec4(up, std::max(s.ea.w - d.y, 0.0)), h);
+        const Segment lo = segment(glm::dvec4(glm::max(e - d.x, glm::dvec3(0)), s.ea.w + d.y), h);
+        mHi += mHiT * hi.color - mT * seg.color;
+        mHiT *= hi.transmittance;
+        mLo += mT * seg.color - mLoT * lo.color;
+        mLoT *= lo.transmittance;
+    }
+
+    /// The cap's share of a surface composited now (noteDataSurface() in the kernel).
+    void noteDataSurface(const glm::dvec3& surf, double alpha)
+    {
+        mHi += (mHiT - mT) * alpha * surf;
+        mHiT *= 1 - alpha;
+        mLo += (mT - mLoT) * alpha * surf;
+        mLoT *= 1 - alpha;
     }
 
     void composite(const Segment& seg)
@@ -218,6 +241,7 @@ private:
                           glm::dvec3(sh.specular * std::pow(c, sh.shininess));
         const glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         if (!coarserHits) mOut.rayError += mT * glm::length(surf - bg);
+        noteDataSurface(surf, 1);
         mC += mT * surf;
         mT = 0;
         mOut.flags |= BC_FLAG_HIT_ISO;
@@ -322,8 +346,8 @@ private:
                 hitIso(prev, s);
                 return;
             }
-            noteData(s.value, t1 - t0);
             const Segment seg = segment(s.ea, t1 - t0);
+            noteData(s, t1 - t0, seg);
             composite(seg);
             if (mS.estimates) companionStep(i, seg);
             prev = s;
@@ -368,14 +392,14 @@ private:
                 if (mS.effects.isoSurface) {
                     if (havePrev && crossesIso(prev.value, a.value)) return hitIso(prev, a);
                     if (crossesIso(a.value, b.value)) {
-                        noteData(a.value, 0.5 * h);
+                        noteData(a, 0.5 * h, sa);
                         composite(sa);
                         return hitIso(a, b);
                     }
                 }
-                noteData(a.value, 0.5 * h);
+                noteData(a, 0.5 * h, sa);
                 composite(sa);
-                noteData(b.value, 0.5 * h);
+                noteData(b, 0.5 * h, sb);
                 composite(sb);
                 prev = b;
                 havePrev = true;
@@ -402,6 +426,8 @@ private:
     double mGradientReference;
     glm::dvec2 mDataSums{0};   ///< x: sum h T dE, y: sum h dA
     glm::dvec3 mDataColor{0};  ///< sum h dA C (the colour before the segment)
+    glm::dvec3 mHi{0}, mLo{0};  ///< the cap: how much brighter, darker the ray can be
+    double mHiT = 1, mLoT = 1;  ///< and its largest, smallest transmittance
     glm::dvec3 mC{0};
     double mT = 1;
     glm::dvec3 mComp{0};  ///< fixed steps: the companion rule's colour and transmittance

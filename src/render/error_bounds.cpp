@@ -25,7 +25,7 @@ double valueErrorBound(const BrickStore& store, const GpuCodec& codec)
 int DataSlack::binOf(double v) const
 {
     const float k = std::floor((float(v) - float(v0)) * float(binsPerUnit));
-    if (!(k >= 0.0f && k < float(bins.size()))) return -1;
+    if (!(k >= 0.0f && k < float(binsPerRow))) return -1;
     return int(k);
 }
 
@@ -67,24 +67,56 @@ glm::dvec2 slopeOver(const TransferFunction& tf, double lo, double hi)
 
 DataSlack dataSlack(const TransferFunction& tf, double delta, int bins)
 {
+    if (!(delta > 0)) return DataSlack{};
+    return dataSlackRows(tf, {delta}, bins);
+}
+
+DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& deltas, int bins)
+{
     DataSlack d;
     const auto& pts = tf.points();
-    if (pts.empty() || bins < 1 || !(delta > 0)) return d;
-    const double lo = pts.front().value - delta, hi = pts.back().value + delta;
+    const double widest = deltas.empty() ? 0.0 : *std::max_element(deltas.begin(), deltas.end());
+    if (pts.empty() || bins < 1 || !(widest > 0)) return d;
+    const double lo = pts.front().value - widest, hi = pts.back().value + widest;
     if (!(hi > lo)) return d;
     const double width = (hi - lo) / bins;
     d.v0 = lo;
     d.binsPerUnit = 1.0 / width;
-    d.bins.resize(std::size_t(bins));
-    for (int k = 0; k < bins; ++k) {
-        const double b0 = lo + k * width, b1 = b0 + width;
-        // Two bounds of |f(w) - f(v)| for |w - v| <= delta, v in the bin: the range of f over
-        // the widened bin, and delta times its steepest slope there (tight where delta is much
-        // smaller than a bin); the smaller holds.
-        const double a = b0 - width - delta, b = b1 + width + delta;
-        d.bins[std::size_t(k)] = glm::min(rangeOver(tf, a, b), delta * slopeOver(tf, a, b));
+    d.binsPerRow = bins;
+    for (const TfPoint& p : pts)
+        for (double e : p.emission) d.emissionMax = std::max(d.emissionMax, e);
+    d.bins.assign(deltas.size() * std::size_t(bins), glm::dvec2(0));
+    for (std::size_t r = 0; r < deltas.size(); ++r) {
+        const double delta = deltas[r];
+        if (!(delta > 0)) continue;
+        for (int k = 0; k < bins; ++k) {
+            const double b0 = lo + k * width, b1 = b0 + width;
+            // Two bounds of |f(w) - f(v)| for |w - v| <= delta, v in the bin: the range of f over
+            // the widened bin, and delta times its steepest slope there (tight where delta is much
+            // smaller than a bin); the smaller holds.
+            const double a = b0 - width - delta, b = b1 + width + delta;
+            d.bins[r * std::size_t(bins) + std::size_t(k)] = glm::min(rangeOver(tf, a, b), delta * slopeOver(tf, a, b));
+        }
     }
     return d;
+}
+
+std::vector<double> LodLadder::deltas() const
+{
+    std::vector<double> out(std::size_t(rows), base);
+    for (int r = 1; r < rows; ++r) out[std::size_t(r)] = base + std::ldexp(epsMax, r - rows + 1);
+    return out;
+}
+
+std::uint32_t LodLadder::rowOf(double eps) const
+{
+    if (!(eps > 0)) return 0;
+    if (!(epsMax > 0) || rows < 2) return std::uint32_t(std::max(0, rows - 1));
+    int r = rows - 1 - int(std::floor(std::log2(epsMax / eps)));
+    r = std::clamp(r, 1, rows - 1);
+    while (r > 1 && std::ldexp(epsMax, r - 1 - rows + 1) >= eps) --r;  // the first that covers it
+    while (r < rows - 1 && std::ldexp(epsMax, r - rows + 1) < eps) ++r;
+    return std::uint32_t(r);
 }
 
 }  // namespace brickcast

@@ -8,6 +8,7 @@
 
 #include <glm/glm.hpp>
 
+#include <cstdint>
 #include <vector>
 
 namespace brickcast {
@@ -28,12 +29,33 @@ double valueErrorBound(const BrickStore& store, const GpuCodec& codec);
 struct DataSlack {
     double v0 = 0;           ///< value where bin 0 begins
     double binsPerUnit = 0;  ///< bins per data unit
-    std::vector<glm::dvec2> bins;  ///< x: emission change, y: absorption change
+    int binsPerRow = 0;      ///< bins of one row
+    double emissionMax = 0;  ///< the transfer function's largest emission (over rgb): what no value exceeds
+    std::vector<glm::dvec2> bins;  ///< x: emission change, y: absorption change; row after row
     /// The bin of @p v, as the kernel finds it (in float), or -1 beyond the table.
     int binOf(double v) const;
+    std::size_t rows() const { return binsPerRow > 0 ? bins.size() / std::size_t(binsPerRow) : 0; }
+    /// Bin @p k of row @p row.
+    const glm::dvec2& at(std::size_t row, int k) const { return bins[row * std::size_t(binsPerRow) + std::size_t(k)]; }
 };
 
 /// The slack table of @p tf for values off by up to @p delta (> 0), @p bins bins.
 DataSlack dataSlack(const TransferFunction& tf, double delta, int bins);
+
+/// Slack tables for values off by up to each of @p deltas (>= 0, the largest > 0), one row each,
+/// on one bin layout: the transfer function's points widened by the largest.
+DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& deltas, int bins);
+
+/// Footprint level of detail (docs/error.md): a brick at level L reads values within
+/// base + eps of level 0's, eps its bound from the store (BrickStore::lodErrors()). The slack
+/// table's rows cover a ladder of eps: row 0 none, row r > 0 epsMax 2^(r - rows + 1).
+struct LodLadder {
+    double base = 0, epsMax = 0;
+    int rows = 1;
+    /// The value error of each row: base + its eps.
+    std::vector<double> deltas() const;
+    /// The first row whose eps is at least @p eps (<= epsMax).
+    std::uint32_t rowOf(double eps) const;
+};
 
 }  // namespace brickcast

@@ -123,11 +123,13 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
     mBlockReach.upload(0, reach.size() * sizeof(std::uint32_t), reach.data());
 }
 
-std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p)
+std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p, std::size_t rows)
 {
-    p.dataError = glm::vec4(float(slack.v0), float(slack.binsPerUnit), float(slack.bins.size()), 0);
-    std::vector<glm::vec4> bins(BC_DATA_SLACK_BINS / 2, glm::vec4(0));
-    for (std::size_t k = 0; k < slack.bins.size() && k < 2 * bins.size(); ++k) {
+    BC_CHECK(slack.bins.empty() || slack.binsPerRow == BC_DATA_SLACK_BINS);
+    BC_CHECK_LE(slack.rows(), rows);
+    p.dataError = glm::vec4(float(slack.v0), float(slack.binsPerUnit), float(slack.binsPerRow), float(slack.emissionMax));
+    std::vector<glm::vec4> bins(rows * (BC_DATA_SLACK_BINS / 2), glm::vec4(0));
+    for (std::size_t k = 0; k < slack.bins.size(); ++k) {
         glm::vec4& pair = bins[k / 2];
         pair[int(2 * (k % 2))] = float(slack.bins[k].x);
         pair[int(2 * (k % 2) + 1)] = float(slack.bins[k].y);
@@ -169,7 +171,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
                                              mValueScale, mSettings, mTfCount, mGradientReference);
     if (mVariant.dataError()) {
-        std::vector<glm::vec4> bins = packDataSlack(mSlack, p);
+        std::vector<glm::vec4> bins = packDataSlack(mSlack, p, 1);
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
     }
     mParams.upload(0, sizeof p, &p);
@@ -186,7 +188,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
     resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
-    if (mVariant.dataError()) mSlackBuf.bindBase(GL_UNIFORM_BUFFER, 3);
+    if (mVariant.dataError()) mSlackBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 0);
     glBindTextureUnit(0, mTexture.name());
     if (mMeshLayer) mMeshLayer->bind();
     if (mSkipEmpty) {

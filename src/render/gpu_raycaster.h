@@ -100,7 +100,8 @@ gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3&
                                      const glm::dvec3& voxelWorld, double valueScale, const RenderSettings& s,
                                      int tfCount, double gradientReference);
 /// The data error's fields of @p p and its slack table as the kernel reads them (DataSlackBlock).
-std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p);
+/// @p rows: the rows the kernel may read (the table's, zero-padded).
+std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p, std::size_t rows);
 /// Transfer-function control points as the kernel reads them.
 std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf);
 

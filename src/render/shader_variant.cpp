@@ -61,20 +61,22 @@ const char* texelCodecName(TexelCodec c)
 }
 
 ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                             TexelCodec codec, bool rayError, bool dataError)
+                             TexelCodec codec, bool rayError, bool dataError, bool dataLod)
     : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec), mRayError(rayError),
-      mDataError(dataError)
+      mDataLod(dataLod), mDataError(dataError)
 {
     if (dataError && !rayError) throw ValueError("the data error bound comes with the rays' error estimates");
+    if (dataLod && !(dataError && access == VolumeAccess::Bricked))
+        throw ValueError("the level of detail's data error is bounded by bricked rays with the data error bound only");
     if (!reads(access, codec))
         throw ValueError(std::string("the ") + volumeAccessName(access) + " access cannot read " + texelCodecName(codec) + " texels");
 }
 
 ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
-                                TexelCodec codec, bool lossy)
+                                TexelCodec codec, bool lossy, bool lod)
 {
     return ShaderVariant(settings.integrator.kind, settings.effects, access, codec, settings.estimates,
-                         settings.estimates && lossy);
+                         settings.estimates && (lossy || lod), settings.estimates && lod);
 }
 
 std::vector<ShaderVariant> ShaderVariant::all()
@@ -89,8 +91,9 @@ std::vector<ShaderVariant> ShaderVariant::all()
             for (const auto& a : kAccesses)
                 for (const auto& c : kCodecs)
                     if (reads(a.access, c.codec))
-                        for (int estimates = 0; estimates < 3; ++estimates)
-                            out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates == 2);
+                        for (int estimates = 0; estimates < (a.access == VolumeAccess::Bricked ? 4 : 3); ++estimates)
+                            out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates >= 2,
+                                             estimates == 3);
         }
     return out;
 }
@@ -109,6 +112,7 @@ std::vector<gl::Define> ShaderVariant::defines() const
         if (c.codec == mCodec && c.define) d.emplace_back(c.define, "1");
     if (mRayError) d.emplace_back("BC_RAY_ERROR", "1");
     if (mDataError) d.emplace_back("BC_DATA_ERROR", "1");
+    if (mDataLod) d.emplace_back("BC_DATA_LOD", "1");
     return d;
 }
 
@@ -118,7 +122,7 @@ std::string ShaderVariant::key() const
     for (const auto& info : effectTable())
         if (mEffects.*info.flag) k += std::string("+") + info.name;
     return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec) +
-           (mDataError ? "/ray+data-error" : mRayError ? "/ray-error" : "");
+           (mDataLod ? "/ray+data+lod-error" : mDataError ? "/ray+data-error" : mRayError ? "/ray-error" : "");
 }
 
 }  // namespace brickcast

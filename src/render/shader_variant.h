@@ -46,14 +46,17 @@ public:
     /// @param rayError rays return their integrator's error estimate (BC_RAY_ERROR); @param
     /// dataError also the bound of their colour error from lossy values (BC_DATA_ERROR, only with
     /// rayError; docs/error.md). @throw ValueError for a data error bound without the estimate.
+    /// @param dataLod the data error bound also covers footprint level of detail, brick by brick
+    /// (BC_DATA_LOD: bricked access with dataError only). @throw ValueError otherwise.
     ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                  TexelCodec codec, bool rayError = false, bool dataError = false);
+                  TexelCodec codec, bool rayError = false, bool dataError = false, bool dataLod = false);
     /// The variant @p settings need on a volume reached through @p access; @p lossy: its values
-    /// are (the data error bound, where settings.estimates asks for estimates).
+    /// are (the data error bound, where settings.estimates asks for estimates); @p lod: bricks
+    /// read at coarser levels bound their difference from level 0 too (with estimates).
     static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
-                            TexelCodec codec = TexelCodec::Raw, bool lossy = false);
+                            TexelCodec codec = TexelCodec::Raw, bool lossy = false, bool lod = false);
     /// Every variant: each integrator, each set of effects, each access and the codecs it reads,
-    /// without estimates, with the integrator's and with both.
+    /// without estimates, with the integrator's and with both (bricked: also with level of detail's).
     static std::vector<ShaderVariant> all();
 
     /// The #defines of this variant, and nothing else.
@@ -69,6 +72,7 @@ public:
     TexelCodec codec() const { return mCodec; }
     bool rayError() const { return mRayError; }
     bool dataError() const { return mDataError; }
+    bool dataLod() const { return mDataLod; }
     bool operator==(const ShaderVariant& o) const { return key() == o.key(); }
     bool operator!=(const ShaderVariant& o) const { return !(*this == o); }
 
@@ -78,6 +82,7 @@ private:
     VolumeAccess mAccess;
     TexelCodec mCodec;
     bool mRayError;
+    bool mDataLod = false;
     bool mDataError;
 };
 

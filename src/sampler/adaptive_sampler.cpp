@@ -299,7 +299,8 @@ void AdaptiveSampler::finishStats(IterationStats& st)
                       mOpt.tolerance, ray ? "integrator" : "data", floorRel, st.etaRel,
                       st.relative(st.etaScreen), st.relative(st.etaRay), st.relative(st.etaData),
                       ray ? "a smaller step (or step-doubling tolerance) lowers it"
-                          : "a lossless store or GPU codec (or a finer quantisation) lowers it");
+                          : "values nearer the source lower it (a lossless store or GPU codec, a finer "
+                            "quantisation, lod full)");
         st.message = buf;
     } else if (mHeap.empty()) st.stopReason = "pixel-accuracy";
     else if (mOpt.maxRays && mCost.rays + 16 > mOpt.maxRays) st.stopReason = "max-rays";

@@ -11,6 +11,7 @@
 #include "scene/scene.h"
 #include "sources/generators.h"
 #include "store/brick_store.h"
+#include "store/store_layout.h"
 #include "testing/gl_fixture.h"
 #include "testing/scenes.h"
 #include "testing/scratch_dir.h"
@@ -18,6 +19,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
 
 namespace brickcast {
 namespace {
@@ -256,6 +260,42 @@ TEST_F(DataError, TheBoundOfAQuantisedStoreIsNeverBelowTheTrueError)
     }
 }
 
+TEST_F(DataError, AValueErrorAsLargeAsTheDataKeepsTheBoundWithinWhatARayCanShow)
+{
+    // Quantised to +-0.5 on values in [0, 1]: every sample's slack is the transfer function's
+    // whole range, and the first-order bound's e^S grows with the path's absorption slack (about
+    // e^(20 * 1.5)). The cap keeps each ray's bound within what a ray can show at all: no channel
+    // brighter than the largest emission (3) integrated over the longest path in the unit box
+    // (sqrt 3) with no absorption, over a black background, so the rgb norm is at most 9; and it
+    // stays a bound.
+    const Volume original = generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32);
+    RenderVolume exact{Volume(original)};
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 24, 20);
+    const auto pts = pixelCentresD(24, 20);
+    RenderSettings s = settings();
+    s.background = {0, 0, 0};
+    const auto truth = CpuRaycaster(exact, tf(), s).castPoints(frame, pts);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.quantize = 0.5;
+    opt.progress = false;
+    convertToStore(*volumeSource(original), path("coarse.bcs"), opt);
+    auto store = BrickStore::open(path("coarse.bcs"));
+    RenderVolume lossy(readStoreLevel(*store, 0));
+    CpuRaycaster cpu(lossy, tf(), s);
+    cpu.setValueError(valueErrorBound(*store, GpuCodec{}));
+    const auto rays = cpu.castPoints(frame, pts);
+    std::size_t hit = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        const double d = rgbDistance(rays[i].color, truth[i].color);
+        ASSERT_TRUE(std::isfinite(rays[i].dataError)) << i;
+        ASSERT_LE(d, rays[i].dataError + 1e-12) << i;
+        EXPECT_LE(rays[i].dataError, 3.0 * std::sqrt(3.0) * std::sqrt(3.0)) << i;
+        hit += (rays[i].flags & BC_FLAG_HIT_BOX) ? 1 : 0;
+    }
+    EXPECT_GT(hit, rays.size() / 2);
+}
+
 TEST_F(DataError, TheKernelBoundsALossyGpuCodecAsTheCpuReferenceDoes)
 {
     BC_REQUIRE_GL();
@@ -298,6 +338,84 @@ TEST_F(DataError, TheKernelBoundsALossyGpuCodecAsTheCpuReferenceDoes)
     // Per ray the two may read a value in neighbouring slack bins (float against double), each
     // a valid bound; over the image they agree closely.
     EXPECT_NEAR(std::sqrt(a2 / b2), 1.0, 0.02);
+}
+
+TEST_F(DataError, FootprintLevelOfDetailIsBoundedByEachBricksDifferenceFromLevelZero)
+{
+    BC_REQUIRE_GL();
+    // Rays that read coarser levels bound how far their colour lies from the same rays reading
+    // level 0 (the lossless reference), from the bounds the store records per brick
+    // (BrickStore::lodErrors()); with the footprint of a small image most rays read level 1 or 2.
+    const Volume original = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.progress = false;
+    convertToStore(*volumeSource(original), path("ml.bcs"), opt);
+    auto store = BrickStore::open(path("ml.bcs"));
+    ASSERT_FALSE(store->lodErrors().empty());
+    const int w = 12, h = 10;
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), w, h);
+    const auto pts = pixelCentres(w, h);
+    constexpr std::size_t kRoomy = std::size_t(1) << 28;
+    BrickedRaycaster full(*store, tf(), settings(), Lod::Full, kRoomy, kRoomy);
+    BrickedRaycaster coarse(*store, tf(), settings(), Lod::Footprint, kRoomy, kRoomy);
+    EXPECT_FALSE(full.boundsLevelOfDetail());
+    EXPECT_TRUE(coarse.boundsLevelOfDetail());
+    const auto truth = full.castPoints(frame, pts);
+    const auto rays = coarse.castPoints(frame, pts);
+    std::size_t coarser = 0, differ = 0;
+    double est2 = 0, true2 = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        EXPECT_EQ(truth[i].dataError, 0.0);
+        const std::uint32_t level = (rays[i].flags >> (BC_FLAG_LEVEL_SHIFT + 4)) & 15u;
+        coarser += level > 0 ? 1 : 0;
+        const double d = rgbDistance(rays[i].color, truth[i].color);
+        differ += d > 1e-4 ? 1 : 0;
+        // Float against the lossless image's float rounding (the kernel's 1e-5).
+        EXPECT_LE(d, rays[i].dataError + 1e-5) << "ray " << i << " level " << level;
+        est2 += rays[i].dataError * rays[i].dataError;
+        true2 += d * d;
+    }
+    EXPECT_GT(coarser, rays.size() / 2);
+    EXPECT_GT(differ, rays.size() / 4) << "the coarser levels change the image";
+    EXPECT_GT(std::sqrt(est2 / true2), 1.0);
+    // A ramp along the rays, emission only and linear in the value: the colour error is the sum
+    // of the value errors along the ray, all of it in the bricks at the volume's faces (within
+    // (2^L - 1) / 2 voxels of them), so every sample there must read its own brick's row (fast
+    // steps too). A brick's bound is its largest difference, so the bound exceeds the truth by
+    // about the brick's width over that of the band that differs.
+    convertToStore(*volumeSource(generateVolume("ramp", {64, 16, 16}, ValueType::F32)), path("ramp.bcs"), opt);
+    auto ramp = BrickStore::open(path("ramp.bcs"));
+    const TransferFunction glow({{0.0, {0, 0, 0}, 0}, {1.0, {2, 2, 2}, 0}});
+    Camera along;
+    along.position = {3, 0.011, 0.017};
+    along.fovY = 6;
+    const CameraFrame alongFrame = CameraFrame::make(along, 6, 6);
+    const auto alongPts = pixelCentres(6, 6);
+    BrickedRaycaster rampFull(*ramp, glow, settings(), Lod::Full, kRoomy, kRoomy);
+    BrickedRaycaster rampCoarse(*ramp, glow, settings(), Lod::Footprint, kRoomy, kRoomy);
+    const auto rampTruth = rampFull.castPoints(alongFrame, alongPts);
+    const auto rampRays = rampCoarse.castPoints(alongFrame, alongPts);
+    std::size_t through = 0;
+    for (std::size_t i = 0; i < rampRays.size(); ++i) {
+        const double d = rgbDistance(rampRays[i].color, rampTruth[i].color);
+        through += d > 1e-4 ? 1 : 0;
+        EXPECT_LE(d, rampRays[i].dataError + 1e-5) << "ramp ray " << i;
+    }
+    EXPECT_GE(through, 4u) << "rays through both faces of the ramp";
+    // Without the store's record (written before it was measured) no bound is claimed.
+    const std::string manifest = path("ml.bcs") + "/" + store::kManifest;
+    nlohmann::json doc = nlohmann::json::parse(std::ifstream(manifest));
+    doc.erase("lod_error");
+    std::ofstream(manifest) << doc.dump(2);
+    auto old = BrickStore::open(path("ml.bcs"));
+    BrickedRaycaster unbounded(*old, tf(), settings(), Lod::Footprint, kRoomy, kRoomy);
+    EXPECT_FALSE(unbounded.boundsLevelOfDetail());
+    const auto plain = unbounded.castPoints(frame, pts);
+    for (std::size_t i = 0; i < plain.size(); ++i) {
+        EXPECT_EQ(plain[i].dataError, 0.0);
+        EXPECT_EQ(plain[i].color, rays[i].color) << "the bound changes no image, ray " << i;
+    }
 }
 
 }  // namespace

@@ -51,12 +51,13 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     RenderSettings exact = s;
     exact.filter = Filter::Exact;
     EXPECT_NE(exact, s);
-    // Two integrators x eight sets of effects x (in core: two codecs, bricked: four) x no
-    // estimates, the integrator's, and the integrator's and the data's; every key distinct; zfp
-    // and quantised slots exist only out of core.
+    // Two integrators x eight sets of effects x (in core: two codecs x no estimates, the
+    // integrator's, and the integrator's and the data's; bricked: four codecs x those and the
+    // data's with level of detail's); every key distinct; zfp and quantised slots exist only out
+    // of core.
     std::vector<std::string> keys;
     for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
-    EXPECT_EQ(keys.size(), 2u * 8u * (2u + 4u) * 3u);
+    EXPECT_EQ(keys.size(), 2u * 8u * (2u * 3u + 4u * 4u));
     // Lossy values add the data error bound only where estimates are asked for.
     EXPECT_EQ(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, true), ShaderVariant::of(s, VolumeAccess::Bricked));
     RenderSettings e = s;
@@ -66,6 +67,12 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     EXPECT_FALSE(ShaderVariant::of(e, VolumeAccess::Bricked).dataError());
     EXPECT_TRUE(ShaderVariant::of(e, VolumeAccess::Bricked, TexelCodec::Raw, true).dataError());
     EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Texture, TexelCodec::Raw, false, true), ValueError);
+    // Level of detail's bound: bricked rays with the data error bound only.
+    const ShaderVariant lod = ShaderVariant::of(e, VolumeAccess::Bricked, TexelCodec::Raw, false, true);
+    EXPECT_TRUE(lod.dataError() && lod.dataLod());
+    EXPECT_FALSE(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, false, true).dataLod());
+    EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Texture, TexelCodec::Raw, true, true, true), ValueError);
+    EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Bricked, TexelCodec::Raw, true, false, true), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Zfp), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Quantised), ValueError);
     std::sort(keys.begin(), keys.end());
