@@ -25,7 +25,9 @@ struct RaycastParams {
     vec4 voxelWorld;    // xyz: one voxel in world units (for gradients), w: value scale (texel -> data units)
     vec4 background;    // rgb
     vec4 integrator;    // x: fixed step or initial step, y: tolerance, z: h_min, w: h_max
-    vec4 termination;   // x: transmittance below which a ray stops, y: iso value, z: shading gradient reference
+    vec4 termination;   // x: transmittance below which a ray stops, y: iso value, z: shading gradient reference,
+                        // w: BC_DATA_ERROR: the most light a ray still gathers beyond where it stops, over its
+                        // transmittance there (DataSlack::lightBeyond)
     vec4 shading;       // ambient, diffuse, specular, shininess
     vec4 isoColor;      // rgb
     ivec4 counts;       // x: projection (0 perspective, 1 orthographic), y: TF points, z: max steps, w: iso refinement steps

@@ -173,6 +173,9 @@ void noteData(float v, vec4 ea, float h, vec4 seg, uint row)
     gDataHi.a *= hi.a;
     gDataLo.rgb += gT * seg.rgb - gDataLo.a * lo.rgb;
     gDataLo.a *= lo.a;
+    // The ray through the exact values may stop here (its transmittance is at least the darker
+    // variant's): it keeps at least what the darker one has so far, and nothing more is sure.
+    if (gDataLo.a < P.termination.x) gDataLo.a = 0.0;
 }
 #ifdef BC_DATA_LOD
 #define BC_NOTE_DATA(s, h, seg) noteData(s.value, s.ea, h, seg, s.row)
@@ -200,9 +203,17 @@ float dataErrorBound(vec3 c)
 {
 #ifdef BC_DATA_ERROR
     float linear = exp(gDataSums.y) * length(vec3(gDataSums.x) + gDataSums.y * c - gDataColor);
+    float hiT = gDataHi.a;  // in front of the background
+    bool stopped = gDataLo.a == 0.0;  // the exact ray may have stopped early (or met an opaque surface)
     noteDataSurface(P.background.rgb, 1.0);
-    float cap = length(max(max(gDataHi.rgb, gDataLo.rgb), vec3(0.0)));
-    return min(linear, cap);
+    // A ray that stops early (transmittance below the threshold, a step cap): the same ray through
+    // the exact values may go on where the brighter variant's transmittance is still above the
+    // threshold, gathering at most that times the most light any medium gives (P.termination.w).
+    bool cut = (gFlags & (BC_FLAG_TERMINATED | BC_FLAG_STEP_CAP | BC_FLAG_TRUNCATED)) != 0u;
+    vec3 hi = gDataHi.rgb + (cut && hiT >= P.termination.x ? hiT * P.termination.w : 0.0);
+    float cap = length(max(max(hi, gDataLo.rgb), vec3(0.0)));
+    // The first-order bound sees neither stop; NaN (inf * 0) gives the cap.
+    return !cut && !stopped && linear < cap ? linear : cap;
 #else
     return 0.0;
 #endif

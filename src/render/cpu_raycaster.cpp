@@ -73,6 +73,16 @@ public:
             const double k = (mOut.flags & BC_FLAG_COMPANION_MISS) ? 0.7071 : 0.125;
             mOut.rayError = k * glm::length(glm::dvec3(mOut.color) - (mComp + mCompT * bg));
         }
+        if (!mSlack.bins.empty()) mOut.dataError = dataErrorBound(bg);
+        return mOut;
+    }
+
+private:
+    glm::dvec3 at(double t) const { return mRay.origin + t * mRay.dir; }
+
+    /// The data error bound of the finished ray over background @p bg (dataErrorBound() in the kernel).
+    double dataErrorBound(const glm::dvec3& bg)
+    {
         // A value off in a segment of length h changes the colour by at most h T dE through
         // emission, and by h dA times all the light from behind it through absorption; e^S
         // (S = sum h dA) covers the transmittance's change beyond first order (docs/error.md).
@@ -80,13 +90,20 @@ public:
                               glm::length(glm::dvec3(mDataSums.x) + mDataSums.y * glm::dvec3(mOut.color) - mDataColor);
         // The cap: the ray's colour can be no brighter than with every sample's emission raised
         // and absorption lowered by its slack, no darker than the other way round.
+        const double hiT = mHiT;        // in front of the background
+        const bool stopped = mLoT == 0;  // the exact ray may have stopped early (or met an opaque surface)
         noteDataSurface(bg, 1);
-        mOut.dataError = std::min(linear, glm::length(glm::max(glm::max(mHi, mLo), glm::dvec3(0))));
-        return mOut;
+        // A ray that stops early: the same ray through the exact values may go on where the
+        // brighter variant's transmittance is still above the threshold, gathering at most that
+        // times the most light any medium gives.
+        const double thr = mS.integrator.termination;
+        const bool cut = (mOut.flags & (BC_FLAG_TERMINATED | BC_FLAG_STEP_CAP | BC_FLAG_TRUNCATED)) || mT < thr;
+        const double rest = mSlack.lightBeyond(glm::length(mVol.boxMax() - mVol.boxMin()), std::max({bg.x, bg.y, bg.z}));
+        const glm::dvec3 hi = mHi + (cut && hiT >= thr ? hiT * rest : 0.0);
+        const double cap = glm::length(glm::max(glm::max(hi, mLo), glm::dvec3(0)));
+        // The first-order bound sees neither stop; NaN (inf * 0) gives the cap.
+        return !cut && !stopped && linear < cap ? linear : cap;
     }
-
-private:
-    glm::dvec3 at(double t) const { return mRay.origin + t * mRay.dir; }
 
     void integrate(const RayInterval& iv)
     {
@@ -189,6 +206,9 @@ private:
         mHiT *= hi.transmittance;
         mLo += mT * seg.color - mLoT * lo.color;
         mLoT *= lo.transmittance;
+        // The ray through the exact values may stop here (its transmittance is at least the
+        // darker variant's): it keeps at least what the darker one has so far.
+        if (mLoT < mS.integrator.termination) mLoT = 0;
     }
 
     /// The cap's share of a surface composited now (noteDataSurface() in the kernel).

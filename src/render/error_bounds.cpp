@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace brickcast {
 
@@ -85,6 +86,23 @@ DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& d
     d.binsPerRow = bins;
     for (const TfPoint& p : pts)
         for (double e : p.emission) d.emissionMax = std::max(d.emissionMax, e);
+    // E / A of a linear piece is monotonic: its largest is at an end, or unbounded where an end
+    // absorbs nothing and emits; an end with neither takes the piece's limit, the other end's.
+    auto ratio = [](const TfPoint& p, const TfPoint& other) {
+        double r = 0;
+        for (int c = 0; c < 3; ++c) {
+            const double e = p.emission[std::size_t(c)];
+            if (p.absorption > 0) r = std::max(r, e / p.absorption);
+            else if (e > 0) return std::numeric_limits<double>::infinity();
+            else if (other.absorption > 0) r = std::max(r, other.emission[std::size_t(c)] / other.absorption);
+            else if (other.emission[std::size_t(c)] > 0) return std::numeric_limits<double>::infinity();
+        }
+        return r;
+    };
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        const TfPoint& other = pts[i + 1 < pts.size() ? i + 1 : (i > 0 ? i - 1 : i)];
+        d.radianceMax = std::max({d.radianceMax, ratio(pts[i], other), i > 0 ? ratio(pts[i], pts[i - 1]) : 0.0});
+    }
     d.bins.assign(deltas.size() * std::size_t(bins), glm::dvec2(0));
     for (std::size_t r = 0; r < deltas.size(); ++r) {
         const double delta = deltas[r];
@@ -99,6 +117,12 @@ DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& d
         }
     }
     return d;
+}
+
+double DataSlack::lightBeyond(double pathLength, double background) const
+{
+    const double medium = std::isfinite(radianceMax) ? std::min(radianceMax, emissionMax * pathLength) : emissionMax * pathLength;
+    return medium + background;
 }
 
 std::vector<double> LodLadder::deltas() const

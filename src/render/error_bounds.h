@@ -31,6 +31,13 @@ struct DataSlack {
     double binsPerUnit = 0;  ///< bins per data unit
     int binsPerRow = 0;      ///< bins of one row
     double emissionMax = 0;  ///< the transfer function's largest emission (over rgb): what no value exceeds
+    /// The most light a ray can gather from any medium and remaining transmittance T, over T: the
+    /// largest emission over absorption (over rgb) of any value; infinite where some value emits
+    /// without absorbing. (A segment adds T (1 - t) E / A while T falls by T (1 - t).)
+    double radianceMax = 0;
+    /// With @p pathLength the longest path and @p background the largest background channel: the
+    /// most light a ray still gathers beyond where it stops, over its transmittance there.
+    double lightBeyond(double pathLength, double background) const;
     std::vector<glm::dvec2> bins;  ///< x: emission change, y: absorption change; row after row
     /// The bin of @p v, as the kernel finds it (in float), or -1 beyond the table.
     int binOf(double v) const;

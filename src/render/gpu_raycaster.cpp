@@ -128,6 +128,9 @@ std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams&
     BC_CHECK(slack.bins.empty() || slack.binsPerRow == BC_DATA_SLACK_BINS);
     BC_CHECK_LE(slack.rows(), rows);
     p.dataError = glm::vec4(float(slack.v0), float(slack.binsPerUnit), float(slack.binsPerRow), float(slack.emissionMax));
+    const glm::vec3 bg(p.background);
+    const double beyond = slack.lightBeyond(glm::length(glm::dvec3(p.boxMax - p.boxMin)), std::max({bg.x, bg.y, bg.z}));
+    p.termination.w = std::isfinite(beyond) ? std::nextafter(float(beyond), INFINITY) : INFINITY;
     std::vector<glm::vec4> bins(rows * (BC_DATA_SLACK_BINS / 2), glm::vec4(0));
     for (std::size_t k = 0; k < slack.bins.size(); ++k) {
         glm::vec4& pair = bins[k / 2];

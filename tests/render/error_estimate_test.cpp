@@ -296,6 +296,69 @@ TEST_F(DataError, AValueErrorAsLargeAsTheDataKeepsTheBoundWithinWhatARayCanShow)
     EXPECT_GT(hit, rays.size() / 2);
 }
 
+/// Layers along z (rays of testing::orthoDownZ cross them front to back): @p front, @p mid, @p back.
+Volume layers(double front, double mid, double back)
+{
+    const std::size_t n = 24;
+    Volume v(Dims{n, n, n}, ValueType::F32);
+    for (std::size_t z = 0; z < n; ++z)
+        for (std::size_t y = 0; y < n; ++y)
+            for (std::size_t x = 0; x < n; ++x) v.set(x, y, z, z < n / 3 ? back : z < 2 * n / 3 ? mid : front);
+    return v;
+}
+
+TEST_F(DataError, ARayThatStopsEarlyStillBoundsWhatTheExactRayGoesOnToSee)
+{
+    // A black absorber in front of a bright layer: the lossy ray reads 0.5 (absorption 50) and
+    // stops at transmittance 1e-4 before the bright layer; the exact values, 0.4, absorb nothing,
+    // so the exact ray sees the bright layer in full. Within the value error 0.1, so the bound
+    // must cover it, on the CPU and in the kernel. Then an absorber whose slack makes e^S overflow
+    // a float: still a number, still a bound.
+    BC_REQUIRE_GL();
+    const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.4, {0, 0, 0}, 0}, {0.5, {0, 0, 0}, 50}, {1.5, {0, 0, 0}, 50}, {2.0, {3, 3, 3}, 5}});
+    RenderSettings s = settings();
+    s.integrator.termination = 1e-4;
+    s.background = {0, 0, 0};
+    const CameraFrame frame = CameraFrame::make(testing::orthoDownZ(), 4, 4);
+    const auto ptsD = pixelCentresD(4, 4);
+    const std::vector<glm::vec2> pts(ptsD.begin(), ptsD.end());
+    RenderVolume lossy(layers(0, 0.5, 2.0)), exact(layers(0, 0.4, 2.0));
+    CpuRaycaster cpu(lossy, tf, s);
+    cpu.setValueError(0.1);
+    const auto a = cpu.castPoints(frame, ptsD);
+    const auto truth = CpuRaycaster(exact, tf, s).castPoints(frame, ptsD);
+    std::vector<RayOutput> g = GpuRaycaster(lossy, tf, s, nullptr, 0.1).castPoints(frame, pts);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        ASSERT_TRUE(a[i].flags & BC_FLAG_TERMINATED) << i;
+        const double d = rgbDistance(a[i].color, truth[i].color);
+        EXPECT_GT(d, 0.1) << i;
+        EXPECT_LE(d, a[i].dataError) << i;
+        EXPECT_LE(d, g[i].dataError + 1e-5) << i;
+    }
+    // What a medium can still give per unit of transmittance: the largest E / A, 3 / 5 at 2.0
+    // (the pieces from 0.4 up absorb before they emit); unbounded where a value emits without
+    // absorbing, so then the box's length of the largest emission.
+    EXPECT_DOUBLE_EQ(dataSlack(tf, 0.1, 1024).radianceMax, 0.6);
+    const TransferFunction glow({{0.0, {0, 0, 0}, 0}, {1.0, {2, 1, 1}, 0}});
+    EXPECT_TRUE(std::isinf(dataSlack(glow, 0.1, 1024).radianceMax));
+    EXPECT_DOUBLE_EQ(dataSlack(glow, 0.1, 1024).lightBeyond(1.5, 0.25), 2 * 1.5 + 0.25);
+    const TransferFunction black({{0.0, {0, 0, 0}, 0}, {0.4, {0, 0, 0}, 0}, {0.5, {0, 0, 0}, 300}});
+    s.integrator.termination = 0;
+    RenderVolume dark(layers(0.5, 0.5, 0.5)), lighter(layers(0.45, 0.45, 0.45));
+    CpuRaycaster cpuDark(dark, black, s);
+    cpuDark.setValueError(0.1);
+    const auto b = cpuDark.castPoints(frame, ptsD);
+    const auto bTruth = CpuRaycaster(lighter, black, s).castPoints(frame, ptsD);
+    g = GpuRaycaster(dark, black, s, nullptr, 0.1).castPoints(frame, pts);
+    for (std::size_t i = 0; i < b.size(); ++i) {
+        const double d = rgbDistance(b[i].color, bTruth[i].color);
+        ASSERT_TRUE(std::isfinite(b[i].dataError)) << i;
+        EXPECT_LE(d, b[i].dataError) << i;
+        ASSERT_TRUE(std::isfinite(g[i].dataError)) << i;
+        EXPECT_LE(d, g[i].dataError + 1e-5) << i;
+    }
+}
+
 TEST_F(DataError, TheKernelBoundsALossyGpuCodecAsTheCpuReferenceDoes)
 {
     BC_REQUIRE_GL();
