@@ -345,7 +345,13 @@ if [ $rc -eq 130 ] && grep -q "interrupted" "$T/int.err" && [ ! -e "$T/long.exr"
     ok ctrl-c; else bad "ctrl-c: rc $rc, $(cat "$T/int.err")"; fi
 
 # Ctrl-C during a conversion: exit status 130, and neither the store nor its temporary is left.
-timeout --preserve-status -s INT 1 "$BIN" convert --generate marschner-lobb:256 --brick-size 4 -o "$T/out.bcs" --no-progress 2> "$T/cint.err" > /dev/null; rc=$?
+# The signal goes once the temporary store exists (the conversion has begun: a signal before the
+# handler is installed, as a slow sanitizer build's start-up can take a second, kills at once).
+"$BIN" convert --generate marschner-lobb:256 --brick-size 4 -o "$T/out.bcs" --no-progress 2> "$T/cint.err" > /dev/null &
+pid=$!
+for _ in $(seq 600); do ls -a "$T" | grep -q '\.tmp-' && break; sleep 0.05; done
+kill -INT $pid
+wait $pid; rc=$?
 if [ $rc -eq 130 ] && grep -q "interrupted" "$T/cint.err" && ! ls -a "$T" | grep -qE '^out\.bcs$|\.tmp-'; then
     ok convert-ctrl-c; else bad "convert-ctrl-c: rc $rc, $(cat "$T/cint.err"), $(ls -a "$T")"; fi
 

@@ -51,8 +51,9 @@ if [ "$errors" -eq 0 ] && [ "$renders" -ge 8 ] && [ "$verifies" -ge 1 ]; then ok
 
 # A rewrite under a running render: --repeat renders the store again and again; the new store
 # (another volume) replaces it once the render's preview (its first pass) is written, so the
-# render has the old store open.
-"$BIN" render "$T/s.json" --gpu-budget 1 --repeat 40 --preview "$T/first.png" -o "$T/long.exr" --no-progress > /dev/null 2> "$T/long.err" &
+# render has the old store open. The repeats outlast the conversion however slow (a sanitizer
+# build): the render stops at the first one after the rewrite.
+"$BIN" render "$T/s.json" --gpu-budget 1 --repeat 1000 --preview "$T/first.png" -o "$T/long.exr" --no-progress > /dev/null 2> "$T/long.err" &
 pid=$!
 for _ in $(seq 600); do [ -s "$T/first.png" ] && break; sleep 0.05; done
 "$BIN" convert --generate marschner-lobb:96 -o "$T/s.bcs" --brick-size 16 --force --no-progress > /dev/null || bad rewrite-convert
