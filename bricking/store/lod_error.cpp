@@ -132,10 +132,11 @@ struct LevelPair {
     {
         const StoreInfo& info = s.info();
         const double dims0[3] = {double(info.dims.x), double(info.dims.y), double(info.dims.z)};
-        const Dims* d[2] = {&fine.dims, &coarse.dims};
+        const std::size_t f[3] = {fine.dims.x, fine.dims.y, fine.dims.z};
+        const std::size_t c[3] = {coarse.dims.x, coarse.dims.y, coarse.dims.z};
         for (int a = 0; a < 3; ++a) {
-            nf[a] = long(a == 0 ? d[0]->x : a == 1 ? d[0]->y : d[0]->z);
-            nc[a] = long(a == 0 ? d[1]->x : a == 1 ? d[1]->y : d[1]->z);
+            nf[a] = long(f[a]);
+            nc[a] = long(c[a]);
             fb[a] = long(fine.bricks[std::size_t(a)]);
             face[a] = std::ldexp(dims0[a], -int(k - 1)) - 0.5;  // level-0 box edge in level k-1
         }

@@ -168,10 +168,9 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     mProgram = &(kernels ? *kernels : mOwnKernels)
                     .program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound));
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
-    mSlackRows = mLodBound ? BC_DATA_LOD_ROWS : 1;
-    mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2) * mSlackRows);
+    if (mLodBound) mLadder = LodLadder{mValueError, epsMax, BC_DATA_LOD_ROWS};
+    mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2) * std::size_t(mLadder.rows));
     if (mLodBound) {
-        mLadder = LodLadder{mValueError, epsMax, BC_DATA_LOD_ROWS};
         std::vector<std::uint32_t> rows(store.records().size());
         for (std::size_t r = 0; r < rows.size(); ++r) rows[r] = mLadder.rowOf(store.lodErrors()[r]);
         mDataRows = gl::Buffer::create(rows.size() * sizeof(std::uint32_t), rows.data());
@@ -243,7 +242,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
                                              mTfCount, mGradientReference);
     if (mDataBound) {
-        std::vector<glm::vec4> bins = packDataSlack(mSlack, p, mSlackRows);
+        std::vector<glm::vec4> bins = packDataSlack(mSlack, p, std::size_t(mLadder.rows));
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
     }
     mParams.upload(0, sizeof p, &p);

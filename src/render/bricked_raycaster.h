@@ -204,8 +204,7 @@ private:
     double mValueError = 0;
     bool mDataBound = false;  ///< rays bound their data error (settings.estimates on lossy values)
     bool mLodBound = false;   ///< and footprint level of detail's, brick by brick (BC_DATA_LOD)
-    LodLadder mLadder;        ///< the slack table's rows under mLodBound
-    std::size_t mSlackRows = 1;
+    LodLadder mLadder;        ///< the slack table's rows (one without mLodBound)
     gl::Buffer mDataRows;     ///< each record's row (DataRowBlock)
     DataSlack mSlack;
     int mTfCount = 0;

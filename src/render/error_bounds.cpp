@@ -99,10 +99,9 @@ DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& d
         }
         return r;
     };
-    for (std::size_t i = 0; i < pts.size(); ++i) {
-        const TfPoint& other = pts[i + 1 < pts.size() ? i + 1 : (i > 0 ? i - 1 : i)];
-        d.radianceMax = std::max({d.radianceMax, ratio(pts[i], other), i > 0 ? ratio(pts[i], pts[i - 1]) : 0.0});
-    }
+    if (pts.size() == 1) d.radianceMax = ratio(pts.front(), pts.front());  // flat: its one value
+    for (std::size_t i = 0; i + 1 < pts.size(); ++i)
+        d.radianceMax = std::max({d.radianceMax, ratio(pts[i], pts[i + 1]), ratio(pts[i + 1], pts[i])});
     d.bins.assign(deltas.size() * std::size_t(bins), glm::dvec2(0));
     for (std::size_t r = 0; r < deltas.size(); ++r) {
         const double delta = deltas[r];

@@ -42,8 +42,6 @@ struct DataSlack {
     /// The bin of @p v, as the kernel finds it (in float), or -1 beyond the table.
     int binOf(double v) const;
     std::size_t rows() const { return binsPerRow > 0 ? bins.size() / std::size_t(binsPerRow) : 0; }
-    /// Bin @p k of row @p row.
-    const glm::dvec2& at(std::size_t row, int k) const { return bins[row * std::size_t(binsPerRow) + std::size_t(k)]; }
 };
 
 /// The slack table of @p tf for values off by up to @p delta (> 0), @p bins bins.
