@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Trilinear reconstruction from 8 texel fetches with float weights. The in-core path uses it for
-// integer textures (llvmpipe filters R8/R16 with 8-bit weights) and the brick pool always, so
-// both give the same value to float precision.
+// Trilinear reconstruction from 8 texel fetches with float weights. The in-core path uses it under
+// Filter::Exact (llvmpipe filters R8 with 8-bit weights, many GPUs every format) and the brick
+// pool's general lookups always, so both give the same value to float precision.
 
 /// Interpolates @p tex at texel @p i (lower corner) with weights @p w; @p hi clamps the upper corner.
 float trilinearFetch(sampler3D tex, ivec3 i, vec3 w, ivec3 hi)

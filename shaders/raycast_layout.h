@@ -68,7 +68,12 @@ struct RayResult {
 #define BC_PAGE_EMPTY 0x80000000u      // the transfer function makes the brick fully transparent
 #define BC_PAGE_FAILED 0x40000000u     // the brick could not be read (--tolerate-missing): rays read its minimum
 #define BC_PAGE_SLOT_MASK 0x3FFFFFFFu  // 1 + (x | y << 10 | z << 20) of the slot in the atlas grid, or 0 when not resident
-#define BC_PAGE_CONSTANT 0x3FFFFFFFu   // slot bits of a constant brick: resident without a slot, its value is brickMin
+#define BC_PAGE_CONSTANT 0x3FFFFFFFu   // slot bits of a constant brick: resident without a slot, its value is its minimum
+// Leap words (src/render/empty_space.h leapWords): per block of the in-core min/max grid, per brick
+// of a level. A block the transfer function makes transparent holds BC_BLOCK_EMPTY | e, e >= 1: no
+// block within chessboard distance e - 1 holds anything visible, so a ray leaps over all of them at
+// once. Any other block holds its reach r >= 1: none within r - 1 is transparent.
+#define BC_BLOCK_EMPTY 0x80000000u
 struct BrickParams {
     ivec4 geometry;                     // x: brick size B, y: apron A, z: edge E = B + 2A, w: levels
     ivec4 atlas;                        // xyz: slots per axis of the atlas texture, w: lod (0 full, 1 footprint)

@@ -32,7 +32,13 @@ layout(std430, binding = 6) buffer SuspendBlock { uint suspendedCount; uint susp
 layout(std430, binding = 7) writeonly buffer NeedBlock { uint needs[]; };
 layout(std430, binding = 8) readonly buffer RayListBlock { uint rayList[]; };
 layout(std430, binding = 9) buffer TouchBlock { uint touched[]; };
-layout(std430, binding = 10) readonly buffer BrickMinBlock { float brickMin[]; };
+// Per record its minimum (a constant brick's value) and its leap word (BC_BLOCK_EMPTY in
+// raycast_layout.h; set with the page flags for each transfer function).
+struct BrickCell {
+    float min;
+    uint leap;
+};
+layout(std430, binding = 10) readonly buffer BrickCellBlock { BrickCell brickCells[]; };
 layout(std430, binding = 11) buffer RequestBlock { uint requested[]; };
 layout(std430, binding = 12) buffer UsedBlock { uint used[]; };
 #ifdef BC_DATA_LOD
@@ -131,6 +137,7 @@ int gBrickLevel = -1;
 vec3 gBrickLo = vec3(BC_FAR), gBrickHi = vec3(-BC_FAR);  // the level coordinates it owns
 vec3 gFastLo = vec3(BC_FAR), gFastHi = vec3(-BC_FAR);    // where fast steps may sample in it
 uint gBrickRec = 0u, gBrickPage = 0u;
+ivec3 gBrickCoord = ivec3(0);  // its position in its level's brick grid
 ivec3 gBrickOrigin = ivec3(0);   // the atlas texel of its slot's first voxel
 vec3 gBrickOffset = vec3(0.0);   // level coordinate - slot-local coordinate
 bool gBrickReady = false;        // a general step found it, and every brick it read, resident
@@ -298,6 +305,7 @@ void enterBrick(vec3 u, int L)
 {
     ivec3 b;
     gBrickRec = recordOf(u, L, b);
+    gBrickCoord = b;
     gBrickPage = pages[gBrickRec];
     gBrickLevel = L;
 #ifdef BC_DATA_LOD
@@ -307,7 +315,7 @@ void enterBrick(vec3 u, int L)
     gBrickOrigin = hasSlot(gBrickPage) ? slotOrigin(gBrickPage) : ivec3(0);
     gBrickOffset = vec3(b * BP.geometry.x - BP.geometry.y);
     gBrickSlotted = hasSlot(gBrickPage);  // a flag, not a NaN: GPU compilers may fold isnan away
-    gBrickConstant = brickMin[gBrickRec];
+    gBrickConstant = brickCells[gBrickRec].min;
     gBrickReady = false;
     gUScale = BP.levelScale[L].xyz / gBoxSize;
     gUBias = -P.boxMin.xyz * gUScale - 0.5;
@@ -338,7 +346,7 @@ void enterBrick(vec3 u, int L)
         gFaceOffset[f] = vec3(c * B - A);
         gFaceBias[f] = (vec3(gFaceOrigin[f]) - gFaceOffset[f] + 0.5) * gAtlasScale;
         gFaceSlotted[f] = hasSlot(page);
-        gFaceValue[f] = brickMin[rec];
+        gFaceValue[f] = brickCells[rec].min;
         if (gFaceUsable[f] || !inGrid) continue;
         if (up) gFastHi[a] = min(gBrickHi[a], float((b[a] + 1) * B + A - 2) - 0.0625);
         else gFastLo[a] = max(gBrickLo[a], float(b[a] * B - A + 1) + 0.0625);
@@ -426,8 +434,8 @@ float volumeValueFastNear(vec3 p, int f) { return volumeValueFast(p); }
 
 bool inBrick(vec3 u, int L) { return L == gBrickLevel && inBox(u, gBrickLo, gBrickHi); }
 
-/// Hook: where the empty brick holding the integration sample at t ends along the ray (t when
-/// it is not empty), and its minimum, which samples there read. A footprint level of detail also
+/// Hook: where the empty space around the empty brick holding the integration sample at t ends
+/// along the ray (t when it is not empty), and its minimum, which samples there read. A footprint level of detail also
 /// ends the space where the level changes (a little before, so rounding never crosses it).
 float emptyUntil(float t, out float value)
 {
@@ -436,8 +444,14 @@ float emptyUntil(float t, out float value)
     if (!inBrick(u, L)) enterBrick(u, L);
     value = 0.0;
     if ((gBrickPage & BC_PAGE_EMPTY) == 0u) return t;
-    value = brickMin[gBrickRec];
-    float te = boxExit(t, u, gBrickLo, gBrickHi, BP.levelScale[L].xyz);
+    value = brickCells[gBrickRec].min;
+    // Leap over every brick within e - 1 of this one (all empty; their ranges overlap, so their
+    // values lie on the side of an iso value that this minimum does), as the in-core path does.
+    ivec3 r = ivec3((brickCells[gBrickRec].leap & ~BC_BLOCK_EMPTY) - 1u);
+    ivec3 nb = BP.levelBricks[L].xyz;
+    vec3 lo, hi;
+    blockSpanBox(max(gBrickCoord - r, ivec3(0)), min(gBrickCoord + r, nb - 1), nb, BP.levelBricks[0].w, lo, hi);
+    float te = boxExit(t, u, lo, hi, BP.levelScale[L].xyz);
     if (BP.atlas.w != 0 && P.counts.x == 0 && L + 1 < BP.geometry.w)
         te = min(te, exp2(float(L + 1)) / BP.lod.x * (1.0 - 1e-5));
     return te;
@@ -467,7 +481,7 @@ float volumeValue(vec3 p)
         if ((page & BC_PAGE_FAILED) != 0u) gFlags |= BC_FLAG_MISSING;
         // Constant: every value is the minimum. Empty under the transfer function: any value in
         // range is transparent.
-        return brickMin[rec];
+        return brickCells[rec].min;
     }
     // Weights from the brick-local coordinate (small numbers, as exact as the in-core path's).
     return slotValue(slotOrigin(page), u - vec3(b * BP.geometry.x - BP.geometry.y));

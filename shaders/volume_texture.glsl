@@ -4,15 +4,17 @@
 // ray never waits and never suspends.
 
 layout(binding = 0) uniform sampler3D uVolume;
-// The min/max grid (src/render/empty_space.h): per block its reach (0: the transfer function makes
-// it transparent; r > 0: no block within r - 1 blocks is) and its lowest value; uBlocks.xyz blocks
-// per axis, .w log2 of the block size, or -1 when nothing is skipped.
+// The min/max grid (src/render/empty_space.h): per block its leap word (BC_BLOCK_EMPTY | e: the
+// transfer function makes it and every block within e - 1 transparent; else its reach r: no block
+// within r - 1 is) and its lowest value; uBlocks.xyz blocks per axis, .w log2 of the block size,
+// or -1 when nothing is skipped.
 layout(std430, binding = 3) readonly buffer BlockReachBlock { uint blockReach[]; };
 layout(std430, binding = 4) readonly buffer BlockMinBlock { float blockMin[]; };
 layout(location = 3) uniform ivec4 uBlocks;
 
-// The block the ray's last integration sample fell in, looked up once per block it enters, and
-// the box of blocks around it that fast steps may sample through (none transparent).
+// The block the ray's last integration sample fell in (transparent: the box of transparent
+// blocks around it), looked up once per block it enters, and the box of blocks around it that fast
+// steps may sample through (none transparent).
 vec3 gBlockLo = vec3(BC_FAR), gBlockHi = vec3(-BC_FAR);
 vec3 gFastLo = vec3(BC_FAR), gFastHi = vec3(-BC_FAR);
 bool gBlockEmpty = false;
@@ -55,12 +57,18 @@ float emptyUntil(float t, out float value)
         ivec3 b = ownerBlock(u, n, uBlocks.w);
         blockBox(b, uBlocks.xyz, uBlocks.w, gBlockLo, gBlockHi);
         uint k = uint(b.x + uBlocks.x * (b.y + uBlocks.y * b.z));
-        uint reach = blockReach[k];
-        gBlockEmpty = reach == 0u;
+        uint word = blockReach[k];
+        gBlockEmpty = (word & BC_BLOCK_EMPTY) != 0u;
         gBlockValue = blockMin[k];
-        ivec3 r = ivec3(max(reach, 1u) - 1u);
-        blockSpanBox(max(b - r, ivec3(0)), min(b + r, uBlocks.xyz - 1), uBlocks.xyz, uBlocks.w, gFastLo, gFastHi);
-        if (gBlockEmpty) gFastLo = vec3(BC_FAR), gFastHi = vec3(-BC_FAR);
+        ivec3 r = ivec3((word & ~BC_BLOCK_EMPTY) - 1u);
+        vec3 lo, hi;
+        blockSpanBox(max(b - r, ivec3(0)), min(b + r, uBlocks.xyz - 1), uBlocks.xyz, uBlocks.w, lo, hi);
+        // Transparent: the box of transparent blocks around it (their ranges overlap their
+        // neighbours', so all its values lie on the side of an iso value that this minimum does).
+        gBlockLo = gBlockEmpty ? lo : gBlockLo;
+        gBlockHi = gBlockEmpty ? hi : gBlockHi;
+        gFastLo = gBlockEmpty ? vec3(BC_FAR) : lo;
+        gFastHi = gBlockEmpty ? vec3(-BC_FAR) : hi;
     }
     if (!gBlockEmpty) return t;
     value = gBlockValue;

@@ -15,13 +15,15 @@ static_assert(BrickPool::kEmpty == BC_PAGE_EMPTY && BrickPool::kFailed == BC_PAG
                   BrickPool::kSlotMask == BC_PAGE_SLOT_MASK && BrickPool::kConstant == BC_PAGE_CONSTANT,
               "page bits must match the kernel's");
 
-BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatAtlas)
+BrickPool::BrickPool(const StoreInfo& info, std::size_t budgetBytes, Texels texels)
 {
     mEdge = info.edge();
     GLenum internal = GL_R32F;
     std::size_t texel = 4;
+    const bool floatAtlas = texels == Texels::Float;
     const bool plain = !floatAtlas && info.quantize <= 0 && !info.half;
-    if (plain && info.type == ValueType::U8) internal = GL_R8, texel = 1, mValueScale = 255;
+    if (plain && info.type == ValueType::U8 && texels == Texels::Wide) internal = GL_R16, texel = 2, mValueScale = 255;
+    else if (plain && info.type == ValueType::U8) internal = GL_R8, texel = 1, mValueScale = 255;
     else if (plain && info.type == ValueType::U16) internal = GL_R16, texel = 2, mValueScale = 65535;
     else if (!floatAtlas && info.half) internal = GL_R16F, texel = 2;
     const std::size_t e = std::size_t(mEdge);

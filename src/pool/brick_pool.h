@@ -18,10 +18,15 @@ public:
     /// The fewest slots a render can work with: every brick one integration step can read.
     static constexpr int kMinSlots = 24;
 
-    /// With @p floatAtlas, slots are R32F whatever the store's type (GPU codecs decode into floats).
+    /// How slots hold a store's values.
+    enum class Texels {
+        Stored,  ///< as the store's type: R8, R16, R16F (half) or R32F
+        Wide,    ///< as Stored, but u8 in R16 (k * 257: the same normalized values, two bytes each)
+        Float,   ///< R32F whatever the type (GPU codecs decode into floats)
+    };
     /// @throw ValueError naming the minimum budget when @p budgetBytes holds fewer than kMinSlots
     /// slots; GlError if the atlas cannot be allocated.
-    BrickPool(const StoreInfo& info, std::size_t budgetBytes, bool floatAtlas = false);
+    BrickPool(const StoreInfo& info, std::size_t budgetBytes, Texels texels = Texels::Stored);
     /// A pool whose slots hold payloads of @p payloadBytes (a multiple of 4) in a storage buffer,
     /// not texels (GpuDecode::Direct): the page table and LRU work as for an atlas.
     /// @throw ValueError as above; GlError if the buffer cannot be allocated.

@@ -146,7 +146,11 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         mDecoder = std::make_unique<BrickDecoder>(codec, info.edge());
         mStats.compressedSlots = mTier->slots();
     }
-    if (!mPool) mPool = std::make_unique<BrickPool>(info, decodedBudget, !codec.raw());
+    if (!mPool)
+        mPool = std::make_unique<BrickPool>(info, decodedBudget,
+                                            !codec.raw()            ? BrickPool::Texels::Float
+                                            : mSettings.widenBytes() ? BrickPool::Texels::Wide
+                                                                     : BrickPool::Texels::Stored);
     mStats.gpuSlots = mPool->slots();
     // Constant bricks need no slot: every value is the index's minimum, which the kernel reads
     // (all-NaN or infinite bricks, whose minimum cannot say so, are loaded like the others).
@@ -156,7 +160,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     }
     const TexelCodec texels = zfpDirect() ? TexelCodec::Zfp
                               : mDirect   ? TexelCodec::Quantised
-                                          : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
+                                          : texelCodecFor(mSettings);
     mValueError = valueErrorBound(store, codec);
     // Footprint level of detail reads coarser levels: where the store records how far they lie
     // from level 0, each brick's own bound joins the value error (a row of the slack table).
@@ -177,9 +181,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     }
     mBrickParams = gl::Buffer::create(sizeof(gpu::BrickParams));
     mTf = gl::Buffer::create(sizeof(gpu::TfPoint) * TransferFunction::kMaxPoints);
-    std::vector<float> mins(store.records().size());
-    for (std::size_t r = 0; r < mins.size(); ++r) mins[r] = float(store.records()[r].min);
-    mBrickMin = gl::Buffer::create(std::max<std::size_t>(4, mins.size() * 4), mins.data());
+    mBrickCells = gl::Buffer::create(std::max<std::size_t>(8, store.records().size() * 8));
     mRequested.assign(store.records().size(), false);
     mEverLoaded.assign(store.records().size(), false);
     setTransferFunction(tf);
@@ -217,6 +219,21 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
         mStats.bricksEmpty += mEmpty[r] ? 1 : 0;
     }
     mPool->setEmpty(mEmpty);
+    // Per record its minimum and its leap word over its level's grid (the kernel leaps over
+    // every empty brick within reach at once).
+    std::vector<std::uint32_t> cells(2 * mEmpty.size());
+    for (const LevelInfo& level : info.levels) {
+        const glm::ivec3 nb(int(level.bricks[0]), int(level.bricks[1]), int(level.bricks[2]));
+        const auto first = std::ptrdiff_t(level.firstRecord);
+        const std::vector<bool> empty(mEmpty.begin() + first, mEmpty.begin() + first + std::ptrdiff_t(level.brickCount()));
+        const std::vector<std::uint32_t> words = leapWords(empty, nb);
+        for (std::size_t k = 0; k < words.size(); ++k) {
+            const float m = float(mStore.records()[level.firstRecord + k].min);
+            std::memcpy(&cells[2 * (level.firstRecord + k)], &m, 4);
+            cells[2 * (level.firstRecord + k) + 1] = words[k];
+        }
+    }
+    mBrickCells.upload(0, cells.size() * 4, cells.data());
 }
 
 /// The buffers of one castPoints call.
@@ -308,7 +325,7 @@ void BrickedRaycaster::bindPass(const Pass& pass)
     pass.needs.bindBase(GL_SHADER_STORAGE_BUFFER, 7);
     pass.list.bindBase(GL_SHADER_STORAGE_BUFFER, 8);
     pass.touched.bindBase(GL_SHADER_STORAGE_BUFFER, 9);
-    mBrickMin.bindBase(GL_SHADER_STORAGE_BUFFER, 10);
+    mBrickCells.bindBase(GL_SHADER_STORAGE_BUFFER, 10);
     pass.requested.bindBase(GL_SHADER_STORAGE_BUFFER, 11);
     pass.used.bindBase(GL_SHADER_STORAGE_BUFFER, 12);
     glBindTextureUnit(2, mPool->atlas());

@@ -43,7 +43,8 @@ struct OutOfCoreStats {
     std::uint64_t bricksLoaded = 0;     ///< uploads into the GPU pool
     std::uint64_t bricksEvicted = 0;    ///< GPU slots reused
     std::uint64_t bricksEmpty = 0;      ///< bricks the transfer function makes transparent
-    std::uint64_t bricksSkipped = 0;    ///< of those, bricks rays crossed without loading them (last render)
+    std::uint64_t bricksSkipped = 0;    ///< of those, bricks rays sampled without loading them (a leap over
+                                        ///< empty bricks samples once, before its end; last render)
     std::uint64_t bricksUsed = 0;       ///< distinct bricks the last render's rays read (its working set)
     std::uint64_t passes = 0;           ///< kernel passes (1 + resume passes)
     std::uint64_t bytesRead = 0;        ///< bytes the process read from files while loading
@@ -200,7 +201,7 @@ private:
     static constexpr std::uint32_t kCachedBlocks = 8;         ///< direct: decoded blocks a ray keeps
     gl::Buffer mBlockCache;        ///< direct: kCachedBlocks decoded 4^3 blocks per ray of a dispatch
     std::uint32_t mWorkBudget = 0; ///< direct: loop iterations a ray may spend in a pass (directWorkBudget())
-    gl::Buffer mParams, mBrickParams, mTf, mBrickMin, mSlackBuf;
+    gl::Buffer mParams, mBrickParams, mTf, mBrickCells, mSlackBuf;
     double mValueError = 0;
     bool mDataBound = false;  ///< rays bound their data error (settings.estimates on lossy values)
     bool mLodBound = false;   ///< and footprint level of detail's, brick by brick (BC_DATA_LOD)

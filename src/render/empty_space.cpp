@@ -3,6 +3,8 @@
 
 #include "core/error.h"
 
+#include "shaders/raycast_layout.h"
+
 #include <algorithm>
 #include <limits>
 
@@ -18,18 +20,40 @@ bool transparentOver(const TransferFunction& tf, const RenderSettings& s, double
 std::vector<std::uint32_t> BlockRanges::reach(const TransferFunction& tf, const RenderSettings& s,
                                               std::size_t* emptyCount, double widen) const
 {
-    // The chessboard distance to the nearest transparent block: a forward and a backward raster
-    // pass over the 26 neighbours are exact for it (unit steps along every neighbour direction).
-    const int nx = blocks.x, ny = blocks.y, nz = blocks.z;
-    std::vector<std::uint32_t> d(min.size());
+    std::vector<bool> empty(min.size());
     std::size_t count = 0;
     for (std::size_t k = 0; k < min.size(); ++k) {
-        const bool empty = transparentOver(tf, s, min[k] - widen, max[k] + widen);
-        d[k] = empty ? 0u : kUnbounded;
-        count += empty ? 1 : 0;
+        empty[k] = transparentOver(tf, s, min[k] - widen, max[k] + widen);
+        count += empty[k] ? 1 : 0;
     }
     if (emptyCount) *emptyCount = count;
-    if (count == 0) return d;
+    return leapWords(empty, blocks);
+}
+
+std::vector<std::uint32_t> leapWords(const std::vector<bool>& empty, glm::ivec3 dims)
+{
+    std::vector<bool> visible(empty.size());
+    for (std::size_t k = 0; k < empty.size(); ++k) visible[k] = !empty[k];
+    std::vector<std::uint32_t> words = chessboardDistance(empty, dims);
+    const std::vector<std::uint32_t> leap = chessboardDistance(visible, dims);
+    for (std::size_t k = 0; k < empty.size(); ++k)
+        if (empty[k]) words[k] = BC_BLOCK_EMPTY | leap[k];
+    return words;
+}
+
+std::vector<std::uint32_t> chessboardDistance(const std::vector<bool>& seed, glm::ivec3 dims)
+{
+    // A forward and a backward raster pass over the 26 neighbours are exact for the chessboard
+    // distance (unit steps along every neighbour direction).
+    const int nx = dims.x, ny = dims.y, nz = dims.z;
+    BC_CHECK_EQ(seed.size(), std::size_t(nx) * std::size_t(ny) * std::size_t(nz));
+    std::vector<std::uint32_t> d(seed.size());
+    bool any = false;
+    for (std::size_t k = 0; k < seed.size(); ++k) {
+        d[k] = seed[k] ? 0u : BlockRanges::kUnbounded;
+        any = any || seed[k];
+    }
+    if (!any) return d;
     auto at = [&](int x, int y, int z) -> std::uint32_t& { return d[std::size_t(x) + std::size_t(nx) * (std::size_t(y) + std::size_t(ny) * std::size_t(z))]; };
     auto pass = [&](int sign) {
         for (int i = 0; i < nx * ny * nz; ++i) {

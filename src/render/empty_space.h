@@ -21,6 +21,15 @@ namespace brickcast {
 /// iso-surface effect, the iso value lies outside it (a crossing must never be skipped).
 bool transparentOver(const TransferFunction& tf, const RenderSettings& s, double lo, double hi);
 
+/// Per cell of a grid of @p dims (x fastest), the chessboard distance in cells to the nearest cell
+/// where @p seed holds (0 there), or BlockRanges::kUnbounded where none does.
+std::vector<std::uint32_t> chessboardDistance(const std::vector<bool>& seed, glm::ivec3 dims);
+
+/// The kernel's leap words (BC_BLOCK_EMPTY in shaders/raycast_layout.h) of a grid of @p dims
+/// whose cells @p empty are transparent: BC_BLOCK_EMPTY | the distance to the nearest visible
+/// cell for those, the distance to the nearest transparent one for the others.
+std::vector<std::uint32_t> leapWords(const std::vector<bool>& empty, glm::ivec3 dims);
+
 /// Value ranges of the blocks of an in-core volume, blocks of S^3 voxels from voxel (0,0,0); the
 /// range of each covers its voxels and one beyond each face (clamped at the volume's edge).
 struct BlockRanges {
@@ -28,9 +37,10 @@ struct BlockRanges {
     glm::ivec3 blocks{0};
     std::vector<float> min, max;  ///< data units, block (x,y,z) at x + bx*(y + by*z)
 
-    /// Per block, 0 where @p tf makes it transparent, else its reach r >= 1: no block within
-    /// Chebyshev distance r - 1 (in blocks) is transparent, so a ray may sample through all of them
-    /// without looking again (the largest value when none is). Also counts the transparent ones.
+    /// Per block, its leap word (leapWords()): where @p tf makes it transparent, BC_BLOCK_EMPTY |
+    /// e, e >= 1, so a ray may leap over every block within chessboard distance e - 1; else its
+    /// reach r >= 1: no block within r - 1 is transparent, so a ray may sample through all of them
+    /// without looking again (kUnbounded when none is). Also counts the transparent ones.
     /// @p widen: the values may be off by this much (lossy data), so each range is widened by it.
     std::vector<std::uint32_t> reach(const TransferFunction& tf, const RenderSettings& s,
                                      std::size_t* emptyCount = nullptr, double widen = 0) const;

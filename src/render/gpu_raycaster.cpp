@@ -34,7 +34,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
                            const RenderSettings& settings, KernelCache* kernels, double valueError)
     : mVolume(volume), mSettings(settings),
       mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
-                                 texelCodecFor(settings, volume.volume().type() == ValueType::F32), valueError > 0)),
+                                 texelCodecFor(settings), valueError > 0)),
       mValueError(valueError)
 {
     mSettings.validate();
@@ -48,7 +48,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     GLenum internal = GL_R32F, type = GL_FLOAT;
     switch (v.type()) {
         case ValueType::U8:
-            internal = GL_R8;
+            internal = mSettings.widenBytes() ? GL_R16 : GL_R8;  // GL widens k to k * 257
             type = GL_UNSIGNED_BYTE;
             mValueScale = 255.0;
             break;

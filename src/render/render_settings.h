@@ -70,13 +70,14 @@ struct IsoSettings {
 
 /// How the volume is reconstructed between voxels (trilinear either way).
 enum class Filter {
-    Auto,     ///< float volumes and atlases as Texture, integer ones as Exact (llvmpipe filters
-              ///< R8/R16 with 8-bit weights, which shading's gradients turn into visible error)
-    Texture,  ///< filtered by the texture unit: fastest; its weights are as exact as the texture
-              ///< coordinate (float precision for float formats here; 8 bits for R8/R16 here and
-              ///< for every format on many GPUs)
+    Auto,     ///< as Texture, with u8 values held as 16-bit texels (twice the GPU memory), which
+              ///< llvmpipe filters with float weights where it filters R8 with 8-bit ones (up to
+              ///< 1.3e-2 on the shaded MRI: shading's gradients magnify them)
+    Texture,  ///< filtered by the texture unit, texels as stored: fastest; its weights are as
+              ///< exact as the texture coordinate (float precision for R16, R16F and R32F on
+              ///< llvmpipe; 8 bits for R8 there and for every format on many GPUs)
     Exact,    ///< float weights from texel fetches everywhere, so in core and out of core, and any
-              ///< two GPUs, agree to float rounding
+              ///< two GPUs, agree to float rounding; u8 stays 8-bit
 };
 
 /// "auto", "texture" or "exact"; @throw ValueError listing them.
@@ -87,11 +88,11 @@ struct RenderSettings {
     IntegratorSettings integrator;
     Filter filter = Filter::Auto;
 
-    /// Whether a volume of float (true) or integer texels is filtered by the texture unit.
-    bool textureFilters(bool floatTexels) const
-    {
-        return filter == Filter::Texture || (filter == Filter::Auto && floatTexels);
-    }
+    /// Whether the texture unit filters the volume (else the kernel weighs texel fetches).
+    bool textureFilters() const { return filter != Filter::Exact; }
+    /// Whether u8 values are held as 16-bit normalized texels (the same values: k * 257 / 65535
+    /// = k / 255), so that the texture unit's weights are float ones on llvmpipe.
+    bool widenBytes() const { return filter == Filter::Auto; }
     Effects effects;
     ShadingSettings shading;
     IsoSettings iso;

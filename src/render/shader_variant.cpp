@@ -39,9 +39,9 @@ const char* integratorName(IntegratorKind k)
 }
 }  // namespace
 
-TexelCodec texelCodecFor(const RenderSettings& settings, bool floatTexels)
+TexelCodec texelCodecFor(const RenderSettings& settings)
 {
-    return settings.textureFilters(floatTexels) ? TexelCodec::Raw : TexelCodec::Normalized;
+    return settings.textureFilters() ? TexelCodec::Raw : TexelCodec::Normalized;
 }
 
 const char* volumeAccessName(VolumeAccess a)

@@ -35,7 +35,7 @@ enum class TexelCodec {
 };
 
 /// The codec @p settings' filter reads a volume (or atlas) of float or integer texels with.
-TexelCodec texelCodecFor(const RenderSettings& settings, bool floatTexels);
+TexelCodec texelCodecFor(const RenderSettings& settings);
 
 const char* volumeAccessName(VolumeAccess a);
 const char* texelCodecName(TexelCodec c);

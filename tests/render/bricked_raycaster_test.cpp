@@ -80,7 +80,7 @@ protected:
                   RenderSettings{}, CameraFrame::make(defaultCamera(), 36, 36), pixelCentres(36, 36)};
         c.dense = std::make_unique<RenderVolume>(readStoreLevel(*c.store, 0));
         c.settings.integrator.step = 1.0 / 120;
-        c.settings.filter = Filter::Exact;  // a u8 store: the texture unit filters it with 8-bit weights
+        c.settings.filter = Filter::Exact;  // a u8 store: float weights in core and out of core alike
         return c;
     }
 };

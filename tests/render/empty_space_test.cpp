@@ -50,7 +50,7 @@ TEST(BlockRanges, CoverEachBlockAndOneVoxelBeyondItsFaces)
     }
 }
 
-TEST(BlockRanges, ReachIsTheChessboardDistanceToTheNearestEmptyBlock)
+TEST(BlockRanges, ReachAndLeapAreChessboardDistancesToTheNearestBlockOfTheOtherKind)
 {
     BlockRanges r;
     r.blocks = glm::ivec3(5, 4, 3);
@@ -63,14 +63,39 @@ TEST(BlockRanges, ReachIsTheChessboardDistanceToTheNearestEmptyBlock)
     // Two transparent blocks: every other block's reach is its distance to the nearer one.
     const glm::ivec3 e1(1, 2, 0), e2(4, 0, 2);
     for (const glm::ivec3& e : {e1, e2}) r.min[std::size_t(e.x + 5 * (e.y + 4 * e.z))] = r.max[std::size_t(e.x + 5 * (e.y + 4 * e.z))] = 0.1f;
+    auto cheb = [](const glm::ivec3& a, const glm::ivec3& b) {
+        return std::max({std::abs(a.x - b.x), std::abs(a.y - b.y), std::abs(a.z - b.z)});
+    };
     auto reach = r.reach(tf, RenderSettings{}, &empty);
     EXPECT_EQ(empty, 2u);
     for (int z = 0; z < 3; ++z)
         for (int y = 0; y < 4; ++y)
             for (int x = 0; x < 5; ++x) {
-                auto cheb = [&](const glm::ivec3& e) { return std::max({std::abs(x - e.x), std::abs(y - e.y), std::abs(z - e.z)}); };
-                EXPECT_EQ(reach[std::size_t(x + 5 * (y + 4 * z))], std::uint32_t(std::min(cheb(e1), cheb(e2)))) << x << " " << y << " " << z;
+                const glm::ivec3 c(x, y, z);
+                const std::uint32_t w = reach[std::size_t(x + 5 * (y + 4 * z))];
+                if (c == e1 || c == e2) EXPECT_EQ(w, BC_BLOCK_EMPTY | 1u) << "a visible block beside it";
+                else EXPECT_EQ(w, std::uint32_t(std::min(cheb(c, e1), cheb(c, e2)))) << x << " " << y << " " << z;
             }
+    // All transparent but two blocks: each transparent block may leap to within one block of the
+    // nearer visible one; visible blocks reach 1 (transparent neighbours).
+    r.min.assign(60, 0.1f);
+    r.max.assign(60, 0.1f);
+    const glm::ivec3 v1(0, 0, 0), v2(3, 3, 2);
+    for (const glm::ivec3& v : {v1, v2}) r.min[std::size_t(v.x + 5 * (v.y + 4 * v.z))] = 0.5f, r.max[std::size_t(v.x + 5 * (v.y + 4 * v.z))] = 1.0f;
+    reach = r.reach(tf, RenderSettings{}, &empty);
+    EXPECT_EQ(empty, 58u);
+    for (int z = 0; z < 3; ++z)
+        for (int y = 0; y < 4; ++y)
+            for (int x = 0; x < 5; ++x) {
+                const glm::ivec3 c(x, y, z);
+                const std::uint32_t w = reach[std::size_t(x + 5 * (y + 4 * z))];
+                if (c == v1 || c == v2) EXPECT_EQ(w, 1u);
+                else EXPECT_EQ(w, BC_BLOCK_EMPTY | std::uint32_t(std::min(cheb(c, v1), cheb(c, v2)))) << x << " " << y << " " << z;
+            }
+    // Nothing visible: every block leaps over the whole grid.
+    r.min.assign(60, 0.1f);
+    r.max.assign(60, 0.1f);
+    for (std::uint32_t w : r.reach(tf, RenderSettings{}, &empty)) EXPECT_EQ(w, BC_BLOCK_EMPTY | BlockRanges::kUnbounded);
 }
 
 TEST(TransparentOver, NeedsZeroEmissionAndAbsorptionAndNoIsoValueInRange)
@@ -130,6 +155,39 @@ TEST(InCoreSkipping, ChangesNoImageAndTakesFewerSamples)
                 EXPECT_GT(skip.emptyBlocks(), 0u) << block;
                 EXPECT_LT(sa, sb) << "block " << block;
             }
+        }
+}
+
+TEST(InCoreSkipping, ARayThroughTransparentSpaceTakesOneSampleHoweverManyBlocksItCrosses)
+{
+    BC_REQUIRE_GL();
+    // Nothing in the volume is visible: a ray leaps from its first sample's block over the whole
+    // grid and samples only its last step (fixed: one sample, which an iso crossing test would
+    // need; step doubling: that step's two quarter points and midpoint), for every block size;
+    // block by block it would sample once a block it crosses (up to 135 blocks of 1 voxel).
+    RenderVolume vol(generateVolume("ct-solid", {40, 36, 44}, ValueType::F32));
+    const double hi = vol.sourceStats().max;
+    TransferFunction tf({{2 * hi, {0, 0, 0}, 0}, {3 * hi, {1, 1, 1}, 1}});
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 24, 20);
+    auto pts = pixelCentres(24, 20);
+    for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling})
+        for (int block : {1, 4, 32}) {
+            RenderSettings s;
+            s.integrator.kind = kind;
+            s.integrator.step = 1.0 / 150;
+            s.integrator.hMax = 1.0 / 150;  // doubling never outgrows a block of 1 voxel's leaps
+            GpuRaycaster g(vol, tf, s);
+            g.setEmptySkipping(true, block);
+            const std::uint32_t most = kind == IntegratorKind::Fixed ? 1u : 3u;
+            std::size_t hit = 0;
+            for (const RayOutput& r : g.castPoints(frame, pts)) {
+                ASSERT_LE(r.samples, most) << "block " << block;
+                if (r.steps > 1) {
+                    ++hit;
+                    ASSERT_GE(r.samples, 1u) << "block " << block;
+                }
+            }
+            EXPECT_GT(hit, pts.size() / 4) << "rays that cross the volume";
         }
 }
 

@@ -94,6 +94,38 @@ INSTANTIATE_TEST_SUITE_P(Generators, GpuVsCpu,
                                             ::testing::Values(0, 1, 2, 3)),
                          caseName);
 
+TEST(GpuRaycaster, AutoFiltersByteVolumesWithTheWeightsOfFloatOnes)
+{
+    // Under auto, u8 values are held as 16-bit texels (k * 257: the normalized value k / 255) and
+    // filtered by the texture unit. Its weights depend on the coordinate alone for every format but
+    // R8 (llvmpipe: 8 bits there, float ones otherwise), so the u8 volume renders as the same
+    // values held as floats do, to float rounding, shaded (gradients magnify weight errors by
+    // about 1 / voxel). R8 under "texture" is 1e-3 away here on llvmpipe.
+    BC_REQUIRE_GL();
+    const Volume bytes = generateVolume("ct-solid", {40, 36, 44}, ValueType::U8);
+    Volume floats(bytes.dims(), ValueType::F32);
+    for (std::size_t i = 0; i < bytes.voxelCount(); ++i) floats.set(i, bytes.value(i));
+    RenderVolume u8(bytes), f32(floats);
+    ASSERT_EQ(u8.sourceStats().max, f32.sourceStats().max);
+    const double hi = f32.sourceStats().max;
+    TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.3 * hi, {0.2, 0.3, 0.6}, 3}, {hi, {3, 2, 1}, 30}});
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 32, 28);
+    const auto pts = pixelCentres(32, 28);
+    for (IntegratorKind kind : {IntegratorKind::Fixed, IntegratorKind::StepDoubling}) {
+        RenderSettings s;
+        s.integrator.kind = kind;
+        s.integrator.step = 1.0 / 200;
+        s.effects.shading = true;
+        ASSERT_EQ(s.filter, Filter::Auto);
+        auto a = GpuRaycaster(u8, tf, s).castPoints(frame, pts);
+        auto b = GpuRaycaster(f32, tf, s).castPoints(frame, pts);
+        double worst = 0;
+        for (std::size_t i = 0; i < a.size(); ++i)
+            for (int k = 0; k < 4; ++k) worst = std::max(worst, double(std::fabs(a[i].color[k] - b[i].color[k])));
+        EXPECT_LE(worst, 1e-5) << (kind == IntegratorKind::Fixed ? "fixed" : "step doubling");
+    }
+}
+
 TEST(GpuRaycaster, LongRaysThroughManyTransferFunctionPointsAreNotCutShort)
 {
     // llvmpipe ends loops once a work group spent its iteration budget; a count of the transfer
@@ -103,23 +135,26 @@ TEST(GpuRaycaster, LongRaysThroughManyTransferFunctionPointsAreNotCutShort)
     // ways, and each spends the budget on its own.)
     BC_REQUIRE_GL();
     RenderVolume vol(generateVolume("marschner-lobb", {32, 32, 32}, ValueType::F32));
-    std::vector<TfPoint> pts;
-    for (int k = 0; k <= 10; ++k) pts.push_back({0.1 * k, {0.2 * (k % 3), 0.1 * k, 0.3}, 0.02 * k});
-    const TransferFunction tf(pts);
-    RenderSettings s;
-    s.integrator.step = 1.0 / 4096;
-    s.integrator.termination = 0;
-    const CameraFrame frame = CameraFrame::make(defaultCamera(), 16, 16);
-    std::vector<RayOutput> gpu, cpu;
-    const testing::Comparison c = compareGpuCpu(vol, tf, s, frame, pixelCentresD(16, 16), &gpu, &cpu);
-    EXPECT_LE(c.maxDiff, 2e-3);
-    std::uint32_t longest = 0;
-    for (std::size_t i = 0; i < gpu.size(); ++i) {
-        ASSERT_EQ(gpu[i].steps, cpu[i].steps) << i;  // every segment, taken or skipped as empty
-        EXPECT_EQ(gpu[i].flags & BC_FLAG_TRUNCATED, 0u) << i;
-        longest = std::max(longest, gpu[i].steps);
+    // Also 6 points: those are counted without a loop.
+    for (int count : {6, 11}) {
+        std::vector<TfPoint> pts;
+        for (int k = 0; k < count; ++k) pts.push_back({0.1 * k, {0.2 * (k % 3), 0.1 * k, 0.3}, 0.02 * k});
+        const TransferFunction tf(pts);
+        RenderSettings s;
+        s.integrator.step = 1.0 / 4096;
+        s.integrator.termination = 0;
+        const CameraFrame frame = CameraFrame::make(defaultCamera(), 16, 16);
+        std::vector<RayOutput> gpu, cpu;
+        const testing::Comparison c = compareGpuCpu(vol, tf, s, frame, pixelCentresD(16, 16), &gpu, &cpu);
+        EXPECT_LE(c.maxDiff, 2e-3);
+        std::uint32_t longest = 0;
+        for (std::size_t i = 0; i < gpu.size(); ++i) {
+            ASSERT_EQ(gpu[i].steps, cpu[i].steps) << i;  // every segment, taken or skipped as empty
+            EXPECT_EQ(gpu[i].flags & BC_FLAG_TRUNCATED, 0u) << i;
+            longest = std::max(longest, gpu[i].steps);
+        }
+        EXPECT_GE(longest, 4096u) << count << " points";
     }
-    EXPECT_GE(longest, 4096u);
 }
 
 }  // namespace
