@@ -55,7 +55,8 @@ import json, subprocess, sys
 r = json.load(open(sys.argv[1]))["out_of_core"]["repeats"][1]
 info = json.loads(subprocess.run([sys.argv[3], "info", sys.argv[2], "--json"], capture_output=True, text=True).stdout)
 edge = info["brick_size"] + 2 * info["apron"]
-texel = 2 if info["half"] else {"u8": 1, "u16": 2}.get(info["value_type"], 4)
+# Under the default filter (auto) u8 slots hold 16-bit texels.
+texel = 2 if info["half"] else {"u8": 2, "u16": 2}.get(info["value_type"], 4)
 slots = max(24, (r["bricks_used"] - r["constant_bricks_used"]) // 4)
 print(max(1, -(-slots * edge ** 3 * texel // (1 << 20))))
 PY

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # brickcast's GLSL ray caster beside VTK's two (tools/vtk_peer.py), same scenes, machine and run.
-# For each scene: brickcast in core (seconds.raycast, best of RUNS), a fine-step reference, then
+# For each scene: brickcast in core (seconds.raycast of the second of two renders, as VTK's frames
+# follow a warm-up one; best of RUNS), a fine-step reference, then
 # VTK's fixed-point and GPU mappers (best of RUNS frames after a warm-up); every image's true
 # eta_rel against the reference where the models agree (unshaded scenes), and for those scenes
 # brickcast's adaptive sampler (fem, --tol 1e-2: seconds of rays, reconstruction and bookkeeping,
@@ -122,7 +123,7 @@ PY
 for name in $("$PY" -c 'import json,sys; print(" ".join(r["name"] for r in json.load(open(sys.argv[1]))["runs"]))' "$T/plan.json"); do
     echo "bench_peer.sh: $name" >&2
     for i in $(seq "$RUNS"); do
-        "$BIN" render "$T/$name.json" -o "$T/$name.exr" --json --no-progress > "$T/$name.bc$i.json"
+        "$BIN" render "$T/$name.json" -o "$T/$name.exr" --repeat 2 --json --no-progress > "$T/$name.bc$i.json"
     done
     # brickcast as VTK's GPU mapper works: rays end at opacity 1 - 1/255, the texture unit filters.
     "$PY" -c '
@@ -130,7 +131,7 @@ import json, sys
 s = json.load(open(sys.argv[1])); s["integrator"]["termination"] = 1 / 255; s["filter"] = "texture"
 json.dump(s, open(sys.argv[2], "w"))' "$T/$name.json" "$T/$name.like.json"
     for i in $(seq "$RUNS"); do
-        "$BIN" render "$T/$name.like.json" -o "$T/$name.like.exr" --json --no-progress > "$T/$name.like$i.json"
+        "$BIN" render "$T/$name.like.json" -o "$T/$name.like.exr" --repeat 2 --json --no-progress > "$T/$name.like$i.json"
     done
     ref=()
     if "$PY" -c 'import json,sys; sys.exit("shading" in json.load(open(sys.argv[1])).get("effects", []))' "$T/$name.json"; then

@@ -81,7 +81,8 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
                    "brick stores: first write a preview (.exr/.png) from one pass where coarser resident levels "
                    "stand in for missing bricks; repeatable");
     app.add_option("--repeat", f.repeat,
-                   "brick stores: render N times with the same caches and report each (1st cold, later warm)")
+                   "render N times and report each: brick stores with the same caches (1st cold, later warm); in core "
+                   "(GLSL) with the same buffers (seconds.raycast_each)")
         ->capture_default_str();
     app.add_option("--bench-loader", f.benchLoader,
                    "brick stores: after rendering, read up to N of the loaded bricks again on one "
@@ -182,8 +183,9 @@ app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
     if (f.repeat < 1 || f.repeat > 1000) throw ValueError("--repeat: expected 1..1000, got " + std::to_string(f.repeat));
     o.repeat = f.repeat;
     o.benchLoader = f.benchLoader;
-    if (scene.volume.kind != VolumeSource::Kind::Store && (f.tolerateMissing || !f.preview.empty() || f.repeat != 1 || f.benchLoader))
-        throw ValueError("--tolerate-missing, --preview, --repeat and --bench-loader apply to brick stores; the scene's volume is not one");
+    if (scene.volume.kind != VolumeSource::Kind::Store && (f.tolerateMissing || !f.preview.empty() || f.benchLoader))
+        throw ValueError("--tolerate-missing, --preview and --bench-loader apply to brick stores; the scene's volume is not one");
+    if (f.cpu && f.repeat != 1) throw ValueError("--repeat: renders with the GLSL kernel; not with --cpu");
     if (o.sampler && (!f.preview.empty() || f.repeat != 1))
         throw ValueError("--preview and --repeat render every pixel; they do not combine with --sampler");
     o.gl = gl::parseContextKind(f.gl);

@@ -298,9 +298,15 @@ FullRender castInCore(const RenderVolume& dense, Backend backend, const Scene& s
     seconds["compile"] = gpu.timings().compileSeconds;
     seconds["upload"] = gpu.timings().uploadSeconds;
     std::vector<glm::vec2> pts = pixelCentres(scene.width, scene.height);
-    auto t0 = Clock::now();
-    out.rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
-    seconds["raycast"] = secondsSince(t0);
+    // --repeat: the same image again with the same buffers; "raycast" is the last render's.
+    nlohmann::json each = nlohmann::json::array();
+    for (int k = 0; k < opt.repeat; ++k) {
+        auto t0 = Clock::now();
+        out.rays = gpu.castPoints(frame, pts, [&](std::size_t done) { progress.update(done); });
+        seconds["raycast"] = secondsSince(t0);
+        each.push_back(seconds["raycast"]);
+    }
+    if (opt.repeat > 1) seconds["raycast_each"] = each;
     if (const MeshLayer* m = gpu.meshLayer()) {
         seconds["mesh_pass"] = m->seconds();
         out.meshTriangles = m->trianglesDrawn();

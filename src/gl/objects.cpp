@@ -17,12 +17,12 @@ void deleteTexture(GLuint n)
     glDeleteTextures(1, &n);
 }
 
-Buffer Buffer::create(std::size_t bytes, const void* data)
+Buffer Buffer::create(std::size_t bytes, const void* data, GLbitfield flags)
 {
     GLuint n = 0;
     glCreateBuffers(1, &n);
     Buffer b(n, bytes);
-    glNamedBufferStorage(n, GLsizeiptr(bytes ? bytes : 4), data, GL_DYNAMIC_STORAGE_BIT);
+    glNamedBufferStorage(n, GLsizeiptr(bytes ? bytes : 4), data, GL_DYNAMIC_STORAGE_BIT | flags);
     if (glGetError() != GL_NO_ERROR)
         throw GlError("cannot allocate a GPU buffer of " + std::to_string(bytes) + " bytes");
     return b;
@@ -31,6 +31,13 @@ Buffer Buffer::create(std::size_t bytes, const void* data)
 void Buffer::upload(std::size_t offset, std::size_t bytes, const void* data)
 {
     if (bytes) glNamedBufferSubData(name(), GLintptr(offset), GLsizeiptr(bytes), data);
+}
+
+const void* Buffer::mapForReading(std::size_t bytes) const
+{
+    const void* p = glMapNamedBufferRange(name(), 0, GLsizeiptr(bytes), GL_MAP_READ_BIT);
+    if (!p) throw GlError("cannot map a GPU buffer of " + std::to_string(bytes) + " bytes for reading");
+    return p;
 }
 
 void Buffer::download(std::size_t offset, std::size_t bytes, void* data) const

@@ -48,11 +48,17 @@ void deleteTexture(GLuint n);
 class Buffer : public Name<deleteBuffer> {
 public:
     Buffer() = default;
+    /// @p flags: storage flags beside GL_DYNAMIC_STORAGE_BIT (GL_MAP_READ_BIT for readMapped()).
     /// @throw GlError if the storage cannot be allocated.
-    static Buffer create(std::size_t bytes, const void* data = nullptr);
+    static Buffer create(std::size_t bytes, const void* data = nullptr, GLbitfield flags = 0);
     std::size_t size() const { return mSize; }
     void upload(std::size_t offset, std::size_t bytes, const void* data);
     void download(std::size_t offset, std::size_t bytes, void* data) const;
+    /// The first @p bytes (> 0) mapped for reading, until unmap(), of a buffer made with
+    /// GL_MAP_READ_BIT: no copy into fresh host memory, whose first touch costs more than the copy
+    /// on some virtual machines. @throw GlError if it cannot be mapped.
+    const void* mapForReading(std::size_t bytes) const;
+    void unmap() const { glUnmapNamedBuffer(name()); }
     void bindBase(GLenum target, GLuint index) const { glBindBufferBase(target, index, name()); }
 
 private:

@@ -183,8 +183,13 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
         mMeshLayer->render(mParams, frame);
     }
 
-    gl::Buffer pointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2), points.data());
-    gl::Buffer resultBuf = gl::Buffer::create(points.size() * sizeof(gpu::RayResult));
+    if (mPointBuf.size() < points.size() * sizeof(glm::vec2)) {
+        mPointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2));
+        mResultBuf = gl::Buffer::create(points.size() * sizeof(gpu::RayResult), nullptr, GL_MAP_READ_BIT);
+    }
+    mPointBuf.upload(0, points.size() * sizeof(glm::vec2), points.data());
+    const gl::Buffer& pointBuf = mPointBuf;
+    const gl::Buffer& resultBuf = mResultBuf;
 
     mProgram->use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
@@ -213,13 +218,13 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
         }
     }
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
-    std::vector<gpu::RayResult> raw(points.size());
-    resultBuf.download(0, raw.size() * sizeof(gpu::RayResult), raw.data());
-    gl::checkErrors("ray casting");
-    for (std::size_t i = 0; i < raw.size(); ++i) {
+    const auto* raw = static_cast<const gpu::RayResult*>(resultBuf.mapForReading(points.size() * sizeof(gpu::RayResult)));
+    for (std::size_t i = 0; i < out.size(); ++i) {
         const gpu::RayResult& r = raw[i];
         out[i] = {glm::dvec4(r.color), r.samples, r.lookups, r.steps, r.flags, r.error.x, r.error.y};
     }
+    resultBuf.unmap();
+    gl::checkErrors("ray casting");
     return out;
 }
 

@@ -92,6 +92,8 @@ private:
     double mValueError = 0;
     DataSlack mSlack;
     gl::Buffer mSlackBuf;
+    // Points and results of castPoints, kept for the next call (grown when a call needs more).
+    gl::Buffer mPointBuf, mResultBuf;
     GpuTimings mTimings;
 };
 
