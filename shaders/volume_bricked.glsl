@@ -435,8 +435,9 @@ float volumeValueFastNear(vec3 p, int f) { return volumeValueFast(p); }
 bool inBrick(vec3 u, int L) { return L == gBrickLevel && inBox(u, gBrickLo, gBrickHi); }
 
 /// Hook: where the empty space around the empty brick holding the integration sample at t ends
-/// along the ray (t when it is not empty), and its minimum, which samples there read. A footprint level of detail also
-/// ends the space where the level changes (a little before, so rounding never crosses it).
+/// along the ray (t when it is not empty), and its minimum, which samples there read. A footprint
+/// level of detail also ends the space where the level changes (a little before, so rounding never
+/// crosses it).
 float emptyUntil(float t, out float value)
 {
     int L = levelAt(t);

@@ -241,7 +241,19 @@ struct BrickedRaycaster::Pass {
     std::size_t n = 0;
     gl::Buffer points, results, states, suspended, needs, list, touched, requested, used;
     std::size_t touchWords = 0;
+    std::size_t capacity = 0;  ///< rays the buffers hold
+    bool suspends = false;     ///< whether they hold ray states and needs
+
+    /// Gives the buffers back to @p owner for its next call, however this one ends (first
+    /// touches of fresh buffers cost more than the work on some machines).
+    struct Keeper {
+        Pass& pass;
+        std::unique_ptr<Pass>& owner;
+        ~Keeper() { owner = std::make_unique<Pass>(std::move(pass)); }
+    };
 };
+
+BrickedRaycaster::~BrickedRaycaster() = default;
 
 void BrickedRaycaster::setMeshes(MeshSet meshes)
 {
@@ -289,21 +301,31 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     mBrickParams.upload(0, sizeof bp, &bp);
 
     const std::size_t n = points.size();
+    if (mSparePass) pass = std::move(*mSparePass);
+    mSparePass.reset();
     pass.n = n;
-    pass.points = gl::Buffer::create(n * sizeof(glm::vec2), points.data());
-    pass.results = gl::Buffer::create(n * sizeof(gpu::RayResult));
     // A preview pass never waits for bricks, so it needs no ray states, unless its rays decode
     // (they suspend when their share of loop iterations is spent: directWorkBudget()).
     const bool suspends = !preview || zfpDirect();
-    pass.states = gl::Buffer::create(suspends ? n * sizeof(gpu::RayState) : 16);
-    pass.suspended = gl::Buffer::create((suspends ? n + 1 : 1) * 4);
-    pass.needs = gl::Buffer::create(suspends ? n * BC_MAX_NEEDS * 4 : 16);
-    pass.list = gl::Buffer::create(suspends ? n * 4 : 16);
     pass.touchWords = (mStore.records().size() + 31) / 32;
     std::vector<std::uint32_t> zeros(pass.touchWords, 0);
-    pass.touched = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
-    pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
-    pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4), zeros.data());
+    if (pass.capacity < n || (suspends && !pass.suspends)) {
+        pass.capacity = n;
+        pass.suspends = suspends;
+        pass.points = gl::Buffer::create(n * sizeof(glm::vec2));
+        pass.results = gl::Buffer::create(n * sizeof(gpu::RayResult), nullptr, GL_MAP_READ_BIT);
+        pass.states = gl::Buffer::create(suspends ? n * sizeof(gpu::RayState) : 16);
+        pass.suspended = gl::Buffer::create((suspends ? n + 1 : 1) * 4);
+        pass.needs = gl::Buffer::create(suspends ? n * BC_MAX_NEEDS * 4 : 16);
+        pass.list = gl::Buffer::create(suspends ? n * 4 : 16);
+        pass.touched = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4));
+        pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4));
+        pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4));
+    }
+    pass.points.upload(0, n * sizeof(glm::vec2), points.data());
+    pass.touched.upload(0, pass.touchWords * 4, zeros.data());
+    pass.requested.upload(0, pass.touchWords * 4, zeros.data());
+    pass.used.upload(0, pass.touchWords * 4, zeros.data());
     if (zfpDirect()) {
         const std::uint32_t zero = 0;
         mDecodeCount.upload(0, 4, &zero);
@@ -385,8 +407,6 @@ std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool r
 std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
 {
     const std::size_t n = pass.n;
-    std::vector<gpu::RayResult> raw(n);
-    pass.results.download(0, n * sizeof(gpu::RayResult), raw.data());
     mStats.bricksSkipped = setBits(pass.touched, pass.touchWords).size();
     if (zfpDirect()) {
         std::uint32_t blocks = 0;
@@ -405,9 +425,11 @@ std::vector<RayOutput> BrickedRaycaster::finishPass(Pass& pass)
     mStats.readSeconds = hs.readSeconds;
     mStats.decompressSeconds = hs.decompressSeconds;
     std::vector<RayOutput> out(n);
+    const auto* raw = static_cast<const gpu::RayResult*>(pass.results.mapForReading(n * sizeof(gpu::RayResult)));
     for (std::size_t i = 0; i < n; ++i)
         out[i] = {glm::dvec4(raw[i].color), raw[i].samples, raw[i].lookups, raw[i].steps,
                   raw[i].flags,  double(raw[i].error.x), double(raw[i].error.y)};
+    pass.results.unmap();
     return out;
 }
 
@@ -568,6 +590,7 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
 {
     if (points.empty()) return {};
     Pass pass;
+    Pass::Keeper keeper{pass, mSparePass};
     beginPass(pass, frame, points, false);
     const std::size_t n = points.size();
 
@@ -700,6 +723,7 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     if (points.empty()) return {};
     makeCoarsestResident();
     Pass pass;
+    Pass::Keeper keeper{pass, mSparePass};
     beginPass(pass, frame, points, true);
     std::uint32_t count = runPass(pass, std::uint32_t(points.size()), false);
     std::vector<std::uint32_t> again;

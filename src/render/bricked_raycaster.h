@@ -107,6 +107,7 @@ public:
     /// Neither copied nor moved: mProgram may point into mOwnKernels.
     BrickedRaycaster(const BrickedRaycaster&) = delete;
     BrickedRaycaster& operator=(const BrickedRaycaster&) = delete;
+    ~BrickedRaycaster();
 
     /// Casts one ray per point, exactly as the in-core kernel would on the store's level 0 (lod
     /// full). @throw FormatError naming a brick that cannot be read or a store changed on disk;
@@ -158,6 +159,9 @@ public:
 
 private:
     struct Pass;
+    /// The buffers of the last call's pass, which the next one uses where they are large enough.
+    std::unique_ptr<Pass> mSparePass;
+    /// A pass for @p points, with the spare pass's buffers where they serve (back in keepPass()).
     void beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview);
     /// Runs the kernel on @p active rays (all rays when @p resume is false); returns how many suspended.
     /// The loop iterations one ray may spend in a direct-decoding pass on this GL driver.
