@@ -93,7 +93,8 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
     app.add_option("--integrator-tol", f.integratorTolerance,
                    "step-doubling tolerance (independent of --tol); implies --integrator step-doubling");
     app.add_option("--filter", f.filter,
-                   "override the scene's reconstruction: auto (the texture unit, u8 held as 16-bit texels: float weights on llvmpipe), "
+                   "override the scene's reconstruction: auto (float volumes as texture; integer ones as texture with u8 held as 16-bit "
+                   "texels where the driver weighs those in float, llvmpipe, else as exact), "
                    "texture (the texture unit filters texels as stored; 8-bit weights for u8 on llvmpipe) or exact "
                    "(float weights everywhere: in core and out of core agree to rounding)");
     app.add_option("--gpu-codec", f.gpuCodec,

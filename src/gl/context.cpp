@@ -6,6 +6,7 @@
 #include "core/error.h"
 
 #include <cstdio>
+#include <cstring>
 
 namespace brickcast::gl {
 
@@ -52,6 +53,12 @@ const char* contextKindName(ContextKind kind)
 Context::~Context()
 {
     if (gLoadedFor == this) gLoadedFor = nullptr;
+}
+
+bool filtersWithFloatWeights()
+{
+    const auto* r = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    return r && std::strstr(r, "llvmpipe") != nullptr;
 }
 
 std::string Context::version() const

@@ -15,6 +15,10 @@ enum class ContextKind { Auto, Egl, OsMesa };
 ContextKind parseContextKind(const std::string& name);
 const char* contextKindName(ContextKind kind);
 
+/// Whether the current context's texture unit filters 16- and 32-bit texels with float weights:
+/// llvmpipe does (and R8 with 8-bit ones); GPUs commonly filter every format with 8-bit weights.
+bool filtersWithFloatWeights();
+
 class Context {
 public:
     virtual ~Context();

@@ -5,6 +5,7 @@
 #include "render/error_bounds.h"
 
 #include "core/error.h"
+#include "gl/context.h"
 #include "core/interrupt.h"
 #include "core/stopwatch.h"
 #include "render/empty_space.h"
@@ -149,7 +150,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     if (!mPool)
         mPool = std::make_unique<BrickPool>(info, decodedBudget,
                                             !codec.raw()            ? BrickPool::Texels::Float
-                                            : mSettings.widenBytes() ? BrickPool::Texels::Wide
+                                            : mSettings.widenBytes(gl::filtersWithFloatWeights()) ? BrickPool::Texels::Wide
                                                                      : BrickPool::Texels::Stored);
     mStats.gpuSlots = mPool->slots();
     // Constant bricks need no slot: every value is the index's minimum, which the kernel reads
@@ -160,7 +161,7 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     }
     const TexelCodec texels = zfpDirect() ? TexelCodec::Zfp
                               : mDirect   ? TexelCodec::Quantised
-                                          : texelCodecFor(mSettings);
+                                          : texelCodecFor(mSettings, mPool->valueScale() == 1);  // float atlas: scale 1
     mValueError = valueErrorBound(store, codec);
     // Footprint level of detail reads coarser levels: where the store records how far they lie
     // from level 0, each brick's own bound joins the value error (a row of the slack table).
@@ -255,6 +256,14 @@ struct BrickedRaycaster::Pass {
 
 BrickedRaycaster::~BrickedRaycaster() = default;
 
+BrickedRaycaster::Pass BrickedRaycaster::takeSparePass()
+{
+    Pass pass;
+    if (mSparePass) pass = std::move(*mSparePass);
+    mSparePass.reset();
+    return pass;
+}
+
 void BrickedRaycaster::setMeshes(MeshSet meshes)
 {
     mMeshLayer = std::make_unique<MeshLayer>(std::move(meshes));
@@ -301,8 +310,6 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     mBrickParams.upload(0, sizeof bp, &bp);
 
     const std::size_t n = points.size();
-    if (mSparePass) pass = std::move(*mSparePass);
-    mSparePass.reset();
     pass.n = n;
     // A preview pass never waits for bricks, so it needs no ray states, unless its rays decode
     // (they suspend when their share of loop iterations is spent: directWorkBudget()).
@@ -310,8 +317,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     pass.touchWords = (mStore.records().size() + 31) / 32;
     std::vector<std::uint32_t> zeros(pass.touchWords, 0);
     if (pass.capacity < n || (suspends && !pass.suspends)) {
-        pass.capacity = n;
-        pass.suspends = suspends;
+        pass.capacity = 0;  // until every buffer below is made (an allocation may throw)
         pass.points = gl::Buffer::create(n * sizeof(glm::vec2));
         pass.results = gl::Buffer::create(n * sizeof(gpu::RayResult), nullptr, GL_MAP_READ_BIT);
         pass.states = gl::Buffer::create(suspends ? n * sizeof(gpu::RayState) : 16);
@@ -321,6 +327,8 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
         pass.touched = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4));
         pass.requested = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4));
         pass.used = gl::Buffer::create(std::max<std::size_t>(4, pass.touchWords * 4));
+        pass.capacity = n;
+        pass.suspends = suspends;
     }
     pass.points.upload(0, n * sizeof(glm::vec2), points.data());
     pass.touched.upload(0, pass.touchWords * 4, zeros.data());
@@ -589,7 +597,7 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
                                                     const std::function<void(std::size_t)>& progress)
 {
     if (points.empty()) return {};
-    Pass pass;
+    Pass pass = takeSparePass();
     Pass::Keeper keeper{pass, mSparePass};
     beginPass(pass, frame, points, false);
     const std::size_t n = points.size();
@@ -722,7 +730,7 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     requested.clear();
     if (points.empty()) return {};
     makeCoarsestResident();
-    Pass pass;
+    Pass pass = takeSparePass();
     Pass::Keeper keeper{pass, mSparePass};
     beginPass(pass, frame, points, true);
     std::uint32_t count = runPass(pass, std::uint32_t(points.size()), false);

@@ -2,6 +2,7 @@
 #include "render/gpu_raycaster.h"
 
 #include "core/error.h"
+#include "gl/context.h"
 #include "core/interrupt.h"
 #include "core/stopwatch.h"
 
@@ -34,7 +35,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
                            const RenderSettings& settings, KernelCache* kernels, double valueError)
     : mVolume(volume), mSettings(settings),
       mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
-                                 texelCodecFor(settings), valueError > 0)),
+                                 texelCodecFor(settings, volume.volume().type() == ValueType::F32), valueError > 0)),
       mValueError(valueError)
 {
     mSettings.validate();
@@ -48,7 +49,7 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
     GLenum internal = GL_R32F, type = GL_FLOAT;
     switch (v.type()) {
         case ValueType::U8:
-            internal = mSettings.widenBytes() ? GL_R16 : GL_R8;  // GL widens k to k * 257
+            internal = mSettings.widenBytes(gl::filtersWithFloatWeights()) ? GL_R16 : GL_R8;  // GL widens k to k * 257
             type = GL_UNSIGNED_BYTE;
             mValueScale = 255.0;
             break;
@@ -183,9 +184,12 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
         mMeshLayer->render(mParams, frame);
     }
 
-    if (mPointBuf.size() < points.size() * sizeof(glm::vec2)) {
-        mPointBuf = gl::Buffer::create(points.size() * sizeof(glm::vec2));
-        mResultBuf = gl::Buffer::create(points.size() * sizeof(gpu::RayResult), nullptr, GL_MAP_READ_BIT);
+    if (mPointBuf.size() < points.size() * sizeof(glm::vec2) || mResultBuf.size() < points.size() * sizeof(gpu::RayResult)) {
+        // Both made before either is kept, so a failed allocation keeps a matching pair.
+        gl::Buffer pointsUp = gl::Buffer::create(points.size() * sizeof(glm::vec2));
+        gl::Buffer resultsBack = gl::Buffer::create(points.size() * sizeof(gpu::RayResult), nullptr, GL_MAP_READ_BIT);
+        mPointBuf = std::move(pointsUp);
+        mResultBuf = std::move(resultsBack);
     }
     mPointBuf.upload(0, points.size() * sizeof(glm::vec2), points.data());
     const gl::Buffer& pointBuf = mPointBuf;

@@ -70,9 +70,10 @@ struct IsoSettings {
 
 /// How the volume is reconstructed between voxels (trilinear either way).
 enum class Filter {
-    Auto,     ///< as Texture, with u8 values held as 16-bit texels (twice the GPU memory), which
-              ///< llvmpipe filters with float weights where it filters R8 with 8-bit ones (up to
-              ///< 1.3e-2 on the shaded MRI: shading's gradients magnify them)
+    Auto,     ///< float volumes as Texture; integer ones as Texture where the driver filters 16-bit
+              ///< texels with float weights (llvmpipe: u8 then held as 16-bit texels, twice the
+              ///< GPU memory, since its R8 weights have 8 bits: up to 1.3e-2 on the shaded MRI),
+              ///< else as Exact
     Texture,  ///< filtered by the texture unit, texels as stored: fastest; its weights are as
               ///< exact as the texture coordinate (float precision for R16, R16F and R32F on
               ///< llvmpipe; 8 bits for R8 there and for every format on many GPUs)
@@ -88,11 +89,15 @@ struct RenderSettings {
     IntegratorSettings integrator;
     Filter filter = Filter::Auto;
 
-    /// Whether the texture unit filters the volume (else the kernel weighs texel fetches).
-    bool textureFilters() const { return filter != Filter::Exact; }
+    /// Whether the texture unit filters a volume of float (or integer) texels, else the kernel
+    /// weighs texel fetches; @p floatWeights: the driver's (gl::filtersWithFloatWeights()).
+    bool textureFilters(bool floatTexels, bool floatWeights) const
+    {
+        return filter == Filter::Texture || (filter == Filter::Auto && (floatTexels || floatWeights));
+    }
     /// Whether u8 values are held as 16-bit normalized texels (the same values: k * 257 / 65535
-    /// = k / 255), so that the texture unit's weights are float ones on llvmpipe.
-    bool widenBytes() const { return filter == Filter::Auto; }
+    /// = k / 255), so that a texture unit with float weights filters them with those.
+    bool widenBytes(bool floatWeights) const { return filter == Filter::Auto && floatWeights; }
     Effects effects;
     ShadingSettings shading;
     IsoSettings iso;

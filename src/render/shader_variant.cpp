@@ -2,6 +2,7 @@
 #include "render/shader_variant.h"
 
 #include "core/error.h"
+#include "gl/context.h"
 
 namespace brickcast {
 
@@ -39,9 +40,9 @@ const char* integratorName(IntegratorKind k)
 }
 }  // namespace
 
-TexelCodec texelCodecFor(const RenderSettings& settings)
+TexelCodec texelCodecFor(const RenderSettings& settings, bool floatTexels)
 {
-    return settings.textureFilters() ? TexelCodec::Raw : TexelCodec::Normalized;
+    return settings.textureFilters(floatTexels, gl::filtersWithFloatWeights()) ? TexelCodec::Raw : TexelCodec::Normalized;
 }
 
 const char* volumeAccessName(VolumeAccess a)

@@ -34,8 +34,9 @@ enum class TexelCodec {
                  ///< decoded with its brick's min and step (float weights; GpuDecode::Direct)
 };
 
-/// The codec @p settings' filter reads a volume (or atlas) of float or integer texels with.
-TexelCodec texelCodecFor(const RenderSettings& settings);
+/// The codec @p settings' filter reads a volume (or atlas) of float or integer texels with, on the
+/// current GL context's driver.
+TexelCodec texelCodecFor(const RenderSettings& settings, bool floatTexels);
 
 const char* volumeAccessName(VolumeAccess a);
 const char* texelCodecName(TexelCodec c);

@@ -5,6 +5,8 @@
 // llvmpipe computes weights in float; the images' values are O(1).
 #include "render/gpu_raycaster.h"
 
+#include "gl/context.h"
+
 #include "sources/generators.h"
 #include "scene/scene.h"
 #include "testing/gl_fixture.h"
@@ -96,12 +98,13 @@ INSTANTIATE_TEST_SUITE_P(Generators, GpuVsCpu,
 
 TEST(GpuRaycaster, AutoFiltersByteVolumesWithTheWeightsOfFloatOnes)
 {
-    // Under auto, u8 values are held as 16-bit texels (k * 257: the normalized value k / 255) and
-    // filtered by the texture unit. Its weights depend on the coordinate alone for every format but
-    // R8 (llvmpipe: 8 bits there, float ones otherwise), so the u8 volume renders as the same
-    // values held as floats do, to float rounding, shaded (gradients magnify weight errors by
-    // about 1 / voxel). R8 under "texture" is 1e-3 away here on llvmpipe.
+    // Where the texture unit filters 16-bit texels with float weights (llvmpipe), auto holds u8
+    // values as 16-bit texels (k * 257: the normalized value k / 255) and lets it filter them, so
+    // the u8 volume renders as the same values held as floats do, to float rounding, shaded
+    // (gradients magnify weight errors by about 1 / voxel). R8 under "texture" is 1e-3 away here
+    // on llvmpipe (8-bit weights).
     BC_REQUIRE_GL();
+    if (!gl::filtersWithFloatWeights()) GTEST_SKIP() << "this driver's texture unit weights are not float ones";
     const Volume bytes = generateVolume("ct-solid", {40, 36, 44}, ValueType::U8);
     Volume floats(bytes.dims(), ValueType::F32);
     for (std::size_t i = 0; i < bytes.voxelCount(); ++i) floats.set(i, bytes.value(i));
