@@ -5,9 +5,9 @@
 #include "render/error_bounds.h"
 
 #include "core/error.h"
-#include "gl/context.h"
 #include "core/interrupt.h"
 #include "core/stopwatch.h"
+#include "gl/context.h"
 #include "render/empty_space.h"
 #include "render/gpu_raycaster.h"
 #include "render/render_volume.h"
@@ -147,11 +147,13 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         mDecoder = std::make_unique<BrickDecoder>(codec, info.edge());
         mStats.compressedSlots = mTier->slots();
     }
-    if (!mPool)
-        mPool = std::make_unique<BrickPool>(info, decodedBudget,
-                                            !codec.raw()            ? BrickPool::Texels::Float
-                                            : mSettings.widenBytes(gl::filtersWithFloatWeights()) ? BrickPool::Texels::Wide
-                                                                     : BrickPool::Texels::Stored);
+    if (!mPool) {
+        using Texels = BrickPool::Texels;
+        const Texels texels = !codec.raw() ? Texels::Float
+                              : mSettings.widenBytes(gl::filtersWithFloatWeights()) ? Texels::Wide
+                                                                                    : Texels::Stored;
+        mPool = std::make_unique<BrickPool>(info, decodedBudget, texels);
+    }
     mStats.gpuSlots = mPool->slots();
     // Constant bricks need no slot: every value is the index's minimum, which the kernel reads
     // (all-NaN or infinite bricks, whose minimum cannot say so, are loaded like the others).
@@ -245,24 +247,20 @@ struct BrickedRaycaster::Pass {
     std::size_t capacity = 0;  ///< rays the buffers hold
     bool suspends = false;     ///< whether they hold ray states and needs
 
-    /// Gives the buffers back to @p owner for its next call, however this one ends (first
-    /// touches of fresh buffers cost more than the work on some machines).
-    struct Keeper {
-        Pass& pass;
+    /// Lends @p owner's pass (a new one if it has none) to one call and gives it back however the
+    /// call ends, so the next call reuses its buffers (first touches of fresh buffers cost more
+    /// than the work on some machines).
+    struct Lease {
         std::unique_ptr<Pass>& owner;
-        ~Keeper() { owner = std::make_unique<Pass>(std::move(pass)); }
+        std::unique_ptr<Pass> pass;
+        explicit Lease(std::unique_ptr<Pass>& o) : owner(o), pass(o ? std::move(o) : std::make_unique<Pass>()) {}
+        ~Lease() { owner = std::move(pass); }
+        Lease(const Lease&) = delete;
+        Lease& operator=(const Lease&) = delete;
     };
 };
 
 BrickedRaycaster::~BrickedRaycaster() = default;
-
-BrickedRaycaster::Pass BrickedRaycaster::takeSparePass()
-{
-    Pass pass;
-    if (mSparePass) pass = std::move(*mSparePass);
-    mSparePass.reset();
-    return pass;
-}
 
 void BrickedRaycaster::setMeshes(MeshSet meshes)
 {
@@ -597,8 +595,8 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
                                                     const std::function<void(std::size_t)>& progress)
 {
     if (points.empty()) return {};
-    Pass pass = takeSparePass();
-    Pass::Keeper keeper{pass, mSparePass};
+    Pass::Lease lease(mSparePass);
+    Pass& pass = *lease.pass;
     beginPass(pass, frame, points, false);
     const std::size_t n = points.size();
 
@@ -730,8 +728,8 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     requested.clear();
     if (points.empty()) return {};
     makeCoarsestResident();
-    Pass pass = takeSparePass();
-    Pass::Keeper keeper{pass, mSparePass};
+    Pass::Lease lease(mSparePass);
+    Pass& pass = *lease.pass;
     beginPass(pass, frame, points, true);
     std::uint32_t count = runPass(pass, std::uint32_t(points.size()), false);
     std::vector<std::uint32_t> again;

@@ -161,8 +161,7 @@ private:
     struct Pass;
     /// The buffers of the last call's pass, which the next one uses where they are large enough.
     std::unique_ptr<Pass> mSparePass;
-    Pass takeSparePass();
-    /// Readies @p pass for @p points, keeping its buffers where they serve (Pass::Keeper gives them back).
+    /// Readies @p pass for @p points, keeping its buffers where they serve (Pass::Lease lends them).
     void beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview);
     /// Runs the kernel on @p active rays (all rays when @p resume is false); returns how many suspended.
     /// The loop iterations one ray may spend in a direct-decoding pass on this GL driver.

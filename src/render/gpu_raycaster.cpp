@@ -192,13 +192,11 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
         mResultBuf = std::move(resultsBack);
     }
     mPointBuf.upload(0, points.size() * sizeof(glm::vec2), points.data());
-    const gl::Buffer& pointBuf = mPointBuf;
-    const gl::Buffer& resultBuf = mResultBuf;
 
     mProgram->use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
-    pointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
-    resultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
+    mPointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
+    mResultBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     if (mVariant.dataError()) mSlackBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 0);
     glBindTextureUnit(0, mTexture.name());
@@ -222,12 +220,12 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
         }
     }
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
-    const auto* raw = static_cast<const gpu::RayResult*>(resultBuf.mapForReading(points.size() * sizeof(gpu::RayResult)));
+    const auto* raw = static_cast<const gpu::RayResult*>(mResultBuf.mapForReading(points.size() * sizeof(gpu::RayResult)));
     for (std::size_t i = 0; i < out.size(); ++i) {
         const gpu::RayResult& r = raw[i];
         out[i] = {glm::dvec4(r.color), r.samples, r.lookups, r.steps, r.flags, r.error.x, r.error.y};
     }
-    resultBuf.unmap();
+    mResultBuf.unmap();
     gl::checkErrors("ray casting");
     return out;
 }
