@@ -31,6 +31,20 @@ void castFloat(Raycaster& raycaster, const CameraFrame& frame, const std::vector
     collect(raycaster.castPoints(frame, p), out, info, cost);
 }
 
+/// Runs @p cast with @p raycaster's step times @p scale, back to its own step afterwards.
+template <class Raycaster, class Cast>
+bool atStepScale(Raycaster& raycaster, double scale, const Cast& cast)
+{
+    if (!raycaster.settings().stepOrderMeasurable()) return false;
+    struct Restore {
+        Raycaster& r;
+        ~Restore() { r.setStepScale(1.0); }
+    } restore{raycaster};
+    raycaster.setStepScale(scale);
+    cast();
+    return true;
+}
+
 }  // namespace
 
 void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
@@ -40,6 +54,13 @@ void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vec
 }
 
 
+bool GpuPointEvaluator::evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
+                                            std::vector<PointInfo>& info, EvaluationCost& cost)
+{
+    std::vector<glm::dvec4> out;
+    return atStepScale(mRaycaster, stepScale, [&] { castFloat(mRaycaster, mFrame, points, out, info, cost); });
+}
+
 void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                                      std::vector<PointInfo>& info, EvaluationCost& cost)
 {
@@ -47,12 +68,26 @@ void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std:
 }
 
 
+bool BrickedPointEvaluator::evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
+                                                std::vector<PointInfo>& info, EvaluationCost& cost)
+{
+    std::vector<glm::dvec4> out;
+    return atStepScale(mRaycaster, stepScale, [&] { castFloat(mRaycaster, mFrame, points, out, info, cost); });
+}
+
 void StreamingPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                                        std::vector<PointInfo>& info, EvaluationCost& cost)
 {
     castFloat(mRaycaster, mFrame, points, out, info, cost);
 }
 
+
+bool StreamingPointEvaluator::evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
+                                                  std::vector<PointInfo>& info, EvaluationCost& cost)
+{
+    std::vector<glm::dvec4> out;
+    return atStepScale(mRaycaster, stepScale, [&] { castFloat(mRaycaster, mFrame, points, out, info, cost); });
+}
 
 std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                                                   std::vector<PointInfo>& info, EvaluationCost& cost,
@@ -131,6 +166,13 @@ void CpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vec
                                  std::vector<PointInfo>& info, EvaluationCost& cost)
 {
     collect(mRaycaster.castPoints(mFrame, points), out, info, cost);
+}
+
+bool CpuPointEvaluator::evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
+                                            std::vector<PointInfo>& info, EvaluationCost& cost)
+{
+    std::vector<glm::dvec4> out;
+    return atStepScale(mRaycaster, stepScale, [&] { collect(mRaycaster.castPoints(mFrame, points), out, info, cost); });
 }
 
 

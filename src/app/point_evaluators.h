@@ -25,6 +25,8 @@ public:
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                   std::vector<PointInfo>& info, EvaluationCost& cost) override;
+    bool evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale, std::vector<PointInfo>& info,
+                             EvaluationCost& cost) override;
 
 private:
     GpuRaycaster& mRaycaster;
@@ -40,6 +42,8 @@ public:
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                   std::vector<PointInfo>& info, EvaluationCost& cost) override;
+    bool evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale, std::vector<PointInfo>& info,
+                             EvaluationCost& cost) override;
 
 private:
     BrickedRaycaster& mRaycaster;
@@ -63,6 +67,10 @@ public:
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                   std::vector<PointInfo>& info, EvaluationCost& cost) override;
+    /// Exact, as evaluate(): after the initial grid its bricks are resident, so the cast at 3 h
+    /// rarely waits.
+    bool evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale, std::vector<PointInfo>& info,
+                             EvaluationCost& cost) override;
     std::size_t evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                              std::vector<PointInfo>& info, EvaluationCost& cost,
                              Clock::time_point deadline) override;
@@ -87,15 +95,17 @@ private:
 /// The double-precision CPU reference.
 class CpuPointEvaluator final : public PointEvaluator {
 public:
-    CpuPointEvaluator(const CpuRaycaster& raycaster, const CameraFrame& frame)
+    CpuPointEvaluator(CpuRaycaster& raycaster, const CameraFrame& frame)
         : mRaycaster(raycaster), mFrame(frame)
     {
     }
     void evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
                   std::vector<PointInfo>& info, EvaluationCost& cost) override;
+    bool evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale, std::vector<PointInfo>& info,
+                             EvaluationCost& cost) override;
 
 private:
-    const CpuRaycaster& mRaycaster;
+    CpuRaycaster& mRaycaster;
     CameraFrame mFrame;
 };
 

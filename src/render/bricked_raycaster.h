@@ -152,6 +152,9 @@ public:
     MeshLayer* meshLayer() { return mMeshLayer.get(); }
     /// Turns empty-space skipping off (every brick a ray crosses is loaded) or back on.
     void setEmptySkipping(bool on);
+    const RenderSettings& settings() const { return mSettings; }
+    /// Casts take the fixed step times @p scale (> 0; 1: the settings' own), as GpuRaycaster's.
+    void setStepScale(double scale);
 
     /// Counters since construction.
     const OutOfCoreStats& stats() const { return mStats; }
@@ -188,6 +191,7 @@ private:
 
     const BrickStore& mStore;
     RenderSettings mSettings;
+    double mStepScale = 1;
     Lod mLod;
     KernelCache mOwnKernels;
     const gl::Program* mProgram = nullptr;

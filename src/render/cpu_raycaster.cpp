@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "render/cpu_raycaster.h"
 
+#include "core/error.h"
 #include "render/ray_geometry.h"
 
 #include "shaders/raycast_layout.h"
@@ -462,14 +463,21 @@ private:
 
 CpuRaycaster::CpuRaycaster(const RenderVolume& volume, const TransferFunction& tf,
                            const RenderSettings& settings)
-    : mVolume(volume), mTf(tf), mSettings(settings)
+    : mVolume(volume), mTf(tf), mSettings(settings), mCast(settings)
 {
     mSettings.validate();
 }
 
 RayOutput CpuRaycaster::cast(const Ray& ray, double meshNear, double meshFar) const
 {
-    return Tracer(mVolume, mTf, mSettings, ray, mMeshes, meshNear, meshFar, mSlack).run();
+    return Tracer(mVolume, mTf, mCast, ray, mMeshes, meshNear, meshFar, mSlack).run();
+}
+
+void CpuRaycaster::setStepScale(double scale)
+{
+    BC_CHECK(scale > 0);
+    mCast = mSettings;
+    mCast.integrator.step = mSettings.integrator.step * scale;
 }
 
 void CpuRaycaster::setValueError(double delta)

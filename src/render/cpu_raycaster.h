@@ -44,6 +44,9 @@ public:
     /// The volume's values are off by up to @p delta (a lossy store or codec): with
     /// settings.estimates, rays bound the colour error that causes (RayOutput::dataError). 0: lossless.
     void setValueError(double delta);
+    const RenderSettings& settings() const { return mSettings; }
+    /// Casts take the fixed step times @p scale (> 0; 1: the settings' own), as GpuRaycaster's.
+    void setStepScale(double scale);
 
     /// Where the GLSL path's rasteriser starts to see surfaces along @p ray of @p frame.
     static double meshNear(const CameraFrame& frame, const Ray& ray);
@@ -59,6 +62,7 @@ private:
     const RenderVolume& mVolume;  ///< must outlive the ray caster
     TransferFunction mTf;
     RenderSettings mSettings;
+    RenderSettings mCast;  ///< what rays take: mSettings with the step scaled
     MeshSet* mMeshes = nullptr;
     DataSlack mSlack;  ///< empty when lossless
 };

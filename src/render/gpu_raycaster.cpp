@@ -86,6 +86,12 @@ std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf)
     return pts;
 }
 
+void GpuRaycaster::setStepScale(double scale)
+{
+    BC_CHECK(scale > 0);
+    mStepScale = scale;
+}
+
 gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3& boxMin, const glm::dvec3& boxMax,
                                      const glm::dvec3& voxelWorld, double valueScale, const RenderSettings& s,
                                      int tfCount, double gradientReference)
@@ -174,6 +180,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
     gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
                                              mValueScale, mSettings, mTfCount, mGradientReference);
+    p.integrator.x = float(mSettings.integrator.step * mStepScale);
     if (mVariant.dataError()) {
         std::vector<glm::vec4> bins = packDataSlack(mSlack, p, 1);
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());

@@ -70,10 +70,15 @@ public:
 
     const GpuTimings& timings() const { return mTimings; }
     const ShaderVariant& variant() const { return mVariant; }
+    const RenderSettings& settings() const { return mSettings; }
+    /// Casts take the fixed step times @p scale (> 0; 1: the settings' own). The sampler's
+    /// order measure (docs/error.md) casts a few rays at 3 h.
+    void setStepScale(double scale);
 
 private:
     const RenderVolume& mVolume;
     RenderSettings mSettings;
+    double mStepScale = 1;
     ShaderVariant mVariant;
     KernelCache mOwnKernels;
     const gl::Program* mProgram = nullptr;

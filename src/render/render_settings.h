@@ -106,6 +106,13 @@ struct RenderSettings {
     /// values, the data's. Not a scene field: the sampler turns it on (it stops on them); without
     /// it the kernel carries no code for them.
     bool estimates = false;
+    /// Rays' error estimates whose order the sampler can measure by casting again at a coarser
+    /// step (docs/error.md "The integrator's order"): fixed steps with estimates and no
+    /// iso-surface (whose first-order hits and misses the estimate models itself).
+    bool stepOrderMeasurable() const
+    {
+        return estimates && integrator.kind == IntegratorKind::Fixed && !effects.isoSurface;
+    }
 
     void validate() const;
     /// Equal where rays could tell them apart: every field, but the step-doubling ones (tolerance,

@@ -93,8 +93,12 @@ void AdaptiveSampler::restart(PointEvaluator* evaluator)
     mPendingKeys.clear();
     mCells.clear();
     mHeap = {};
-    mEta2 = 0;
+    mLevelEta2.fill(0);
+    mLevelParent2.fill(0);
+    mLevelChildren2.fill(0);
     mRay2 = mData2 = 0;
+    mRayOrderRatio = 0;
+    mRayScale = 1;
     mImage.assign(std::size_t(mW) * std::size_t(mH), glm::dvec4(0));
     mOwner.assign(mImage.size(), INT_MAX);
     mNorm2 = 0;
@@ -169,6 +173,72 @@ double AdaptiveSampler::estimate(const Leaf& c, const Leaf* parent, const q2::No
     return s * s * sum;
 }
 
+void AdaptiveSampler::measureRayOrder(const std::vector<glm::dvec2>& points)
+{
+    // A fixed-step ray estimates its error as |C - C3| / 8, the midpoint rule's second order
+    // with one sign along the ray. Where the error gathers from corners or jumps at random
+    // places between samples, e_h and e_3h = 3^p e_h have unrelated signs and |C - C3| is
+    // (9^p + 1)^(1/2) e_h in the mean square: 9.06 e_h at p = 2, but 3.16 e_h at first order
+    // (a sharp edge, a steep transfer function at this step). The same rays at 3 h estimate
+    // from their 9h rule; the ratio of the two casts' rms estimates over the initial grid is
+    // 3^p (with either sign), so e_h = |C - C3| / (ratio^2 + 1)^(1/2). The divisor is capped at
+    // the rays' own 8 (second order) and kept above 2 (order 1/2: rounding noise, or a step
+    // too coarse for the data).
+    if (points.empty() || mNodeInfo.size() < points.size()) return;
+    if (mOpt.maxRays && mCost.rays + points.size() > mOpt.maxRays) return;
+    std::vector<PointInfo> coarse;
+    if (!mEval->evaluateAtStepScale(points, 3.0, coarse, mCost) || coarse.size() != points.size()) return;
+    double fine2 = 0, coarse2 = 0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        fine2 += mNodeInfo[i].rayError * mNodeInfo[i].rayError;  // the initial grid's nodes come first
+        coarse2 += coarse[i].rayError * coarse[i].rayError;
+    }
+    if (!(fine2 > 0) || !(coarse2 > 0) || !std::isfinite(fine2) || !std::isfinite(coarse2)) return;
+    mRayOrderRatio = std::sqrt(coarse2 / fine2);
+    mRayScale = 8.0 / std::clamp(std::sqrt(mRayOrderRatio * mRayOrderRatio + 1.0), 2.0, 8.0);
+}
+
+int AdaptiveSampler::levelOf(int s) const
+{
+    int k = 0;
+    while (k + 1 < kLevels && (mS0 >> k) > s) ++k;
+    return k;
+}
+
+double AdaptiveSampler::levelContraction(int k) const
+{
+    // eta_T = |u_P - u_T| on T: u_T interpolates the rays at T's nodes, where the parent's error
+    // is known exactly, so eta_T measures the parent's error there, not T's own. Refining
+    // contracts the error by beta = |u - u_T| / |u - u_P|, and the children's eta over a refined
+    // leaf's own eta is that ratio one level up (both measure errors of the level above them),
+    // summed over the leaves refined, as the image's norm weighs them. A leaf of level k needs
+    // e_k / e_(k-1): what the refined leaves of level k show (children at k + 1); the finest
+    // level has no children yet and takes the contraction into it. Capped at 1: a hierarchy that
+    // has not contracted yet (a feature just found) keeps the paper's eta_T.
+    if (mOpt.estimator == Estimator::Levoy) return 1.0;
+    auto ratio = [&](int j) {
+        const std::size_t i = std::size_t(j);
+        return j < kLevels && mLevelParent2[i] > 0 ? std::min(1.0, std::sqrt(mLevelChildren2[i] / mLevelParent2[i])) : -1.0;
+    };
+    double beta = ratio(k + 1);
+    if (beta < 0) beta = ratio(k);
+    if (beta >= 0) return beta;
+    double parent2 = 0, children2 = 0;
+    for (int j = 0; j < kLevels; ++j) {
+        parent2 += mLevelParent2[std::size_t(j)];
+        children2 += mLevelChildren2[std::size_t(j)];
+    }
+    return parent2 > 0 ? std::min(1.0, std::sqrt(children2 / parent2)) : 1.0;
+}
+
+double AdaptiveSampler::screenError2(const Leaf& c) const
+{
+    const int k = levelOf(c.s);
+    if (k == 0) return c.eta2;
+    const double beta = levelContraction(k);
+    return beta * beta * c.eta2;
+}
+
 double AdaptiveSampler::leafNorm2(const Leaf& c, const q2::Nodes& n) const
 {
     // |u_T|^2 has degree 4 per axis: 3x3 Gauss-Legendre integrates it exactly.
@@ -215,7 +285,7 @@ void AdaptiveSampler::addLeaf(const Leaf& c)
     mData2 += c.data2;
     if (c.s > 2 && c.eta2 > 0 && !clipToImage(c, mW, mH).empty()) {
         mHeap.push({c.eta2, mCells.size() - 1});
-        mEta2 += c.eta2;
+        mLevelEta2[std::size_t(levelOf(c.s))] += c.eta2;
     } else if (c.s > 2 && !clipToImage(c, mW, mH).empty()) {
         // eta_T = 0: still refinable (pixel accuracy needs it under tolerance 0), but adds nothing.
         mHeap.push({0.0, mCells.size() - 1});
@@ -273,12 +343,23 @@ void AdaptiveSampler::finishStats(IterationStats& st)
     st.rays = mCost.rays;
     st.samples = mCost.samples;
     st.leaves = mLeafCount;
-    mEta2 = std::max(0.0, mEta2);
     mNorm2 = std::max(0.0, mNorm2);
     mRay2 = std::max(0.0, mRay2);
     mData2 = std::max(0.0, mData2);
-    st.etaScreen = std::sqrt(mEta2);
-    st.etaRay = std::sqrt(mRay2);
+    double screen2 = 0, parent2 = 0, children2 = 0;
+    for (int k = 0; k < kLevels; ++k) {
+        const std::size_t i = std::size_t(k);
+        mLevelEta2[i] = std::max(0.0, mLevelEta2[i]);
+        const double beta = k == 0 ? 1.0 : levelContraction(k);
+        screen2 += beta * beta * mLevelEta2[i];
+        parent2 += mLevelParent2[i];
+        children2 += mLevelChildren2[i];
+    }
+    st.contraction = mOpt.estimator == Estimator::Levoy || parent2 <= 0 ? 1.0 : std::min(1.0, std::sqrt(children2 / parent2));
+    st.etaScreen = std::sqrt(screen2);
+    st.etaRay = mRayScale * std::sqrt(mRay2);
+    st.rayOrderRatio = mRayOrderRatio;
+    st.rayScale = mRayScale;
     st.etaData = std::sqrt(mData2);
     // ||u - u_n|| <= ||u_h - u_n|| + ||u - u_h||: the triangle inequality adds the parts.
     st.eta = st.etaScreen + st.etaRay + st.etaData;
@@ -367,11 +448,18 @@ void AdaptiveSampler::finishIteration()
     for (std::size_t ci : pd.marked) {
         Leaf& p = mCells[ci];
         p.alive = false;
-        mEta2 -= p.eta2;
+        const int k = levelOf(p.s);
+        mLevelEta2[std::size_t(k)] -= p.eta2;  // marked leaves are refinable: addLeaf added them
+        if (k > 0) mLevelParent2[std::size_t(k + 1)] += p.eta2;
         mNorm2 -= p.norm2;
         mRay2 -= p.ray2;
         mData2 -= p.data2;
         --mLeafCount;
+    }
+    if (pd.initial) {
+        const auto tc = Clock::now();
+        measureRayOrder(pd.points);
+        st.raycastSeconds += secondsSince(tc);
     }
     auto t0 = Clock::now();
     for (auto& [pi, c] : pd.children) {
@@ -384,6 +472,7 @@ void AdaptiveSampler::finishIteration()
         }
         c.norm2 = leafNorm2(c, n);
         leafErrors(c);
+        if (!pd.initial && mCells[pi].s != mS0) mLevelChildren2[std::size_t(levelOf(c.s))] += c.eta2;
     }
     for (const auto& pc : pd.children) addLeaf(pc.second);
     st.estimateSeconds = secondsSince(t0);
@@ -505,8 +594,8 @@ AdaptiveSampler::PixelErrors AdaptiveSampler::pixelErrors() const
         const double area = clip.empty() ? 0.0 : double(c.s) * c.s * clip.area();
         out.density[p] = c.s > 2 ? float(c.eta2 / (double(c.s) * c.s)) : 0.0f;
         if (area > 0) {
-            out.screen[p] = c.s > 2 ? float(std::sqrt(c.eta2 / (double(c.s) * c.s))) : 0.0f;
-            out.ray[p] = float(std::sqrt(c.ray2 / area));
+            out.screen[p] = c.s > 2 ? float(std::sqrt(screenError2(c) / (double(c.s) * c.s))) : 0.0f;
+            out.ray[p] = float(mRayScale * std::sqrt(c.ray2 / area));
             out.data[p] = float(std::sqrt(c.data2 / area));
         }
         std::uint32_t flags = 0;

@@ -16,6 +16,7 @@
 
 #include <glm/glm.hpp>
 
+#include <array>
 #include <cstdint>
 #include <queue>
 #include <string>
@@ -52,6 +53,13 @@ struct IterationStats {
     std::uint64_t leaves = 0, refined = 0;
     double eta = 0, etaRel = 0, norm = 0; ///< eta_total, eta_total / ||u_n||, ||u_n||
     double etaScreen = 0, etaRay = 0, etaData = 0;  ///< its parts (absolute; / norm for relative)
+    /// The hierarchy's contraction beta per refinement, pooled over every level (1 before any is
+    /// measured, and for Levoy's estimator); eta_screen applies each level's own (docs/error.md).
+    double contraction = 1;
+    /// The integrator's order, measured on the initial grid (docs/error.md): the rms of the
+    /// rays' error estimates at 3 h over theirs at h (0: not measured), and the factor eta_ray
+    /// applies to the rays' estimates for it (1 where not measured).
+    double rayOrderRatio = 0, rayScale = 1;
     double raycastSeconds = 0, estimateSeconds = 0, markSeconds = 0;
     bool done = false;
     /// "tolerance", "error-floor" (the ray and data errors alone exceed the tolerance, and the
@@ -168,8 +176,24 @@ private:
         bool operator<(const HeapEntry& o) const { return eta2 < o.eta2 || (eta2 == o.eta2 && cell > o.cell); }
     };
     std::priority_queue<HeapEntry> mHeap;  ///< refinable leaves (s > 2), largest eta first
-    double mEta2 = 0;                      ///< sum of eta_T^2 over refinable leaves
+    /// Per level k (leaves of size mS0 >> k; initialCell <= 4096 = 2^12): the sum of eta_T^2 over
+    /// its refinable leaves, and over the leaves of level k - 1 >= 1 refined so far, the sum of
+    /// their eta_T^2 (parent2) and of their children's (children2, at level k). Level 0 (the
+    /// initial leaves) is never a parent here: its eta_T compares Q2 with bilinear, not two levels.
+    static constexpr int kLevels = 13;
+    std::array<double, kLevels> mLevelEta2{}, mLevelParent2{}, mLevelChildren2{};
+    int levelOf(int s) const;
+    /// beta_k, the contraction the leaves of level k >= 1 take: |u - u_T| is about beta_k eta_T
+    /// (eta_T measures the parent's error at T's nodes, not T's own). Measured where level k's
+    /// own leaves were refined (children at k + 1), else one level up, else pooled; capped at 1.
+    double levelContraction(int k) const;
+    /// The estimated square of @p c's own interpolation error: beta^2 eta_T^2 (eta_T^2 for initial leaves).
+    double screenError2(const Leaf& c) const;
     double mRay2 = 0, mData2 = 0;          ///< sums of ray2 and data2 over alive leaves
+    double mRayOrderRatio = 0, mRayScale = 1;  ///< IterationStats::rayOrderRatio, rayScale
+    /// Casts the initial grid's @p points again at 3 h, where the evaluator can, and sets the
+    /// two above from what both casts' rays estimate.
+    void measureRayOrder(const std::vector<glm::dvec2>& points);
     mutable std::vector<glm::dvec4> mImage;
     mutable std::vector<int> mOwner;
     mutable std::size_t mReconstructed = 0;  ///< cells [0, mReconstructed) are in mImage

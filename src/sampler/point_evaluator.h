@@ -47,6 +47,18 @@ public:
         evaluate(points, out, info, cost);
         return points.size();
     }
+    /// Casts @p points again with the integrator's step times @p stepScale and fills @p info with
+    /// what those rays report beside their colour, adding what it cost to @p cost: the sampler
+    /// measures the order of the rays' error estimates so (docs/error.md "The integrator's
+    /// order"). Returns false, casting nothing, where the rays carry no estimate whose order can
+    /// be measured that way (RenderSettings::stepOrderMeasurable) or the evaluator cannot cast at
+    /// once (the default).
+    virtual bool evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
+                                     std::vector<PointInfo>& info, EvaluationCost& cost)
+    {
+        (void)points, (void)stepScale, (void)info, (void)cost;
+        return false;
+    }
 };
 
 /// An image given as a function of the point (tests: linear and biquadratic images).

@@ -5,6 +5,8 @@
 // bound of lossy values, never below the true error.
 #include "render/cpu_raycaster.h"
 
+#include "app/point_evaluators.h"
+
 #include "render/bricked_raycaster.h"
 #include "render/error_bounds.h"
 #include "render/gpu_raycaster.h"
@@ -18,8 +20,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <random>
 
 #include <nlohmann/json.hpp>
 
@@ -85,6 +89,122 @@ TEST(RayError, TheFixedStepEstimateFollowsTheTrueErrorOfAnImage)
         EXPECT_GT(e, 0.5) << "h " << h;
         EXPECT_LT(e, 2.0) << "h " << h;
     }
+}
+
+/// A ball of value 1 in a volume of 0 (trilinear: a ramp one voxel wide at its surface).
+Volume ball(int n, double radius)
+{
+    Volume v({std::size_t(n), std::size_t(n), std::size_t(n)}, ValueType::F32);
+    std::size_t i = 0;
+    for (int z = 0; z < n; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                const glm::dvec3 p = (glm::dvec3(x, y, z) + 0.5) / double(n) - 0.5;
+                v.set(i++, glm::length(p) < radius ? 1.0 : 0.0);
+            }
+    return v;
+}
+
+/// @p n rays from above the box, downwards within 6 degrees, their origins uniform over a disc
+/// of radius 0.4: crossings at independent places between samples (a camera's neighbouring
+/// rays cross a surface at nearly the same place).
+std::vector<Ray> scatteredRays(int n)
+{
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::vector<Ray> rays;
+    while (int(rays.size()) < n) {
+        const double x = 0.4 * u(rng), y = 0.4 * u(rng);
+        if (x * x + y * y > 0.16) continue;
+        rays.push_back({{x, y, 2}, glm::normalize(glm::dvec3(0.1 * u(rng), 0.1 * u(rng), -1))});
+    }
+    return rays;
+}
+
+/// The rms over @p rays of what they estimate and of their true error against @p reference.
+std::pair<double, double> rmsErrors(const CpuRaycaster& caster, const CpuRaycaster& reference, const std::vector<Ray>& rays)
+{
+    double est2 = 0, true2 = 0;
+    for (const Ray& r : rays) {
+        const RayOutput o = caster.cast(r);
+        est2 += o.rayError * o.rayError;
+        const double d = rgbDistance(o.color, reference.cast(r).color);
+        true2 += d * d;
+    }
+    return {std::sqrt(est2 / double(rays.size())), std::sqrt(true2 / double(rays.size()))};
+}
+
+TEST(RayError, AJumpErrsAtFirstOrderWhichTheRatioAtThreeStepsMeasures)
+{
+    // A transfer function that steps within 1 % of the value range makes the ball's surface a
+    // jump at these steps: the midpoint rule errs at first order there (by up to h/2 times the
+    // jump, at a place uniform between samples), its 3h companion by 3 times that with an
+    // unrelated sign, so |C - C3| is about sqrt(8) e_h in the mean square, not the 8 e_h the
+    // rays assume: their estimate is about 2.8 times low. At 3 h the rms estimate grows by 3^p
+    // = 3, and |C - C3| / (ratio^2 + 1)^(1/2), the sampler's scaling (docs/error.md), follows
+    // the truth.
+    // 9 h stays about a voxel, so the rays resolve the ball at every step here.
+    RenderVolume vol(ball(48, 0.3));
+    const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.495, {0, 0, 0}, 0}, {0.505, {1.2, 0.9, 0.5}, 8}, {1.0, {1.2, 0.9, 0.5}, 8}});
+    const auto rays = scatteredRays(3000);
+    const double h = 1.0 / 400;
+    const CpuRaycaster reference(vol, tf, fixedStep(h / 16));
+    const auto [est, truth] = rmsErrors(CpuRaycaster(vol, tf, fixedStep(h)), reference, rays);
+    const double coarse = rmsErrors(CpuRaycaster(vol, tf, fixedStep(3 * h)), reference, rays).first;
+    const double ratio = coarse / est;
+    EXPECT_GT(ratio, 3.0 / 1.3) << "first order: 3";
+    EXPECT_LT(ratio, 3.0 * 1.3);
+    EXPECT_LT(est / truth, 0.5) << "the rays' own estimate assumes second order";
+    const double scaled = est * 8 / std::clamp(std::sqrt(ratio * ratio + 1), 2.0, 8.0);
+    EXPECT_GT(scaled / truth, 0.5);
+    EXPECT_LT(scaled / truth, 2.0);
+}
+
+TEST(RayError, SmoothDataErrsAtSecondOrderWhichTheRatioAtThreeStepsMeasures)
+{
+    // Marschner-Lobb under a mild transfer function: corners at voxel planes, smooth between.
+    RenderVolume vol(generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32));
+    const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.3, {0.1, 0.1, 0.2}, 0.5}, {0.6, {1.5, 0.8, 0.2}, 6}, {1.0, {3, 3, 3}, 20}});
+    const auto rays = scatteredRays(1000);
+    const double h = 1.0 / 400;
+    const CpuRaycaster reference(vol, tf, fixedStep(h / 8));
+    const double est = rmsErrors(CpuRaycaster(vol, tf, fixedStep(h)), reference, rays).first;
+    const double coarse = rmsErrors(CpuRaycaster(vol, tf, fixedStep(3 * h)), reference, rays).first;
+    EXPECT_GT(coarse / est, 9.0 / 1.3) << "second order: 9";
+    EXPECT_LT(coarse / est, 9.0 * 1.3);
+}
+
+TEST(RayError, TheCpuEvaluatorCastsAtAScaledStepAndBackAtItsOwn)
+{
+    // What the sampler's order measure asks (AdaptiveSampler: its arithmetic is tested with
+    // evaluators of known order in tests/sampler).
+    RenderVolume vol(ball(24, 0.3));
+    const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.495, {0, 0, 0}, 0}, {0.505, {1.2, 0.9, 0.5}, 8}, {1.0, {1.2, 0.9, 0.5}, 8}});
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 12, 10);
+    const auto pts = pixelCentresD(12, 10);
+    CpuRaycaster cpu(vol, tf, fixedStep(1.0 / 100));
+    app::CpuPointEvaluator eval(cpu, frame);
+    std::vector<glm::dvec4> before, after;
+    std::vector<PointInfo> info, coarse;
+    EvaluationCost cost;
+    eval.evaluate(pts, before, info, cost);
+    ASSERT_TRUE(eval.evaluateAtStepScale(pts, 3.0, coarse, cost));
+    const auto expected = CpuRaycaster(vol, tf, fixedStep(3.0 / 100)).castPoints(frame, pts);
+    ASSERT_EQ(coarse.size(), pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) EXPECT_EQ(coarse[i].rayError, expected[i].rayError) << i;
+    eval.evaluate(pts, after, info, cost);
+    EXPECT_EQ(before, after) << "back at its own step";
+    EXPECT_EQ(cost.rays, 3 * pts.size());
+    // Where the order cannot be measured so: step doubling, an iso-surface.
+    RenderSettings doubling = fixedStep(1.0 / 100);
+    doubling.integrator.kind = IntegratorKind::StepDoubling;
+    CpuRaycaster sd(vol, tf, doubling);
+    EXPECT_FALSE(app::CpuPointEvaluator(sd, frame).evaluateAtStepScale(pts, 3.0, coarse, cost));
+    RenderSettings iso = fixedStep(1.0 / 100);
+    iso.effects.isoSurface = true;
+    CpuRaycaster isoCaster(vol, tf, iso);
+    EXPECT_FALSE(app::CpuPointEvaluator(isoCaster, frame).evaluateAtStepScale(pts, 3.0, coarse, cost));
+    EXPECT_EQ(cost.rays, 3 * pts.size()) << "nothing cast";
 }
 
 TEST(RayError, AConstantSlabIntegratesExactlyAndEstimatesNoError)

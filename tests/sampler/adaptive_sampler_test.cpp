@@ -148,6 +148,107 @@ TEST(Sampler, BiquadraticImageHasZeroFemErrorAfterOneRefinement)
     EXPECT_LE(st.etaRel, 1e-9);
 }
 
+TEST(SamplerError, TheScreenEstimateScalesTheParentsErrorByTheMeasuredContraction)
+{
+    // Q2 interpolates a cubic with the error omega_h(x) = x (x - h/2) (x - h) times its leading
+    // coefficient: every refinement scales the error's L2 norm by exactly beta = 1/8, and so the
+    // hierarchical eta_T = |u_P - u_T| (its parent's error, seen at T's nodes) too. The measured
+    // contraction is then 1/8, and beta * eta = (|e_P - e_T| / |e_P|) |e_T| with
+    // | |e_P| - |e_T| | <= |e_P - e_T| <= |e_P| + |e_T| and |e_T| = |e_P| / 8: the estimate lies
+    // within [7/8, 9/8] of the true error (the paper's eta_T alone: 7 to 9 times it). The true
+    // error is summed over pixel centres, the estimate integrated: for cells of 16 pixels and more
+    // the midpoint rule adds under 1 % (its error ~ s^-2 |e''| / 24 relative).
+    const int n = 257;
+    auto cubic = [](glm::dvec2 p) {
+        double x = p.x / 256, y = p.y / 256;
+        return glm::dvec4(x * x * x, 0.5 * y * y * y, 0.2, 1);
+    };
+    FunctionEvaluator f(cubic);
+    AdaptiveSampler s(n, n, samplerOptions(Estimator::Uniform, 0.0, 1, 64), f);
+    s.step();                            // cells of 64: Q2 against bilinear
+    IterationStats st = s.step();        // 32: no contraction measured yet (the parents are initial)
+    EXPECT_EQ(st.contraction, 1.0);
+    for (int size : {16, 8}) {
+        st = s.step();
+        EXPECT_NEAR(st.contraction, 0.125, 1e-6) << size;
+        const auto& img = s.image();
+        double true2 = 0;
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                glm::dvec4 d = img[std::size_t(j) * n + std::size_t(i)] - cubic({i + 0.5, j + 0.5});
+                true2 += glm::dot(glm::dvec3(d), glm::dvec3(d));
+            }
+        const double effectivity = st.etaScreen / std::sqrt(true2);
+        EXPECT_GE(effectivity, 7.0 / 8 * 0.99) << size;
+        EXPECT_LE(effectivity, 9.0 / 8 * 1.01) << size;
+    }
+}
+
+/// A linear image whose rays estimate e0 (h / h0)^p: an integrator of order p, as its rays'
+/// 3h companions see it at any step.
+class OrderedErrors final : public PointEvaluator {
+public:
+    OrderedErrors(double e0, double p) : mE0(e0), mP(p) {}
+    void evaluate(const std::vector<glm::dvec2>& pts, std::vector<glm::dvec4>& out, std::vector<PointInfo>& info,
+                  EvaluationCost& c) override
+    {
+        out.resize(pts.size());
+        for (std::size_t i = 0; i < pts.size(); ++i) out[i] = linear(pts[i]);
+        info.assign(pts.size(), PointInfo{mE0, 0, 0});
+        c.rays += pts.size();
+    }
+    bool evaluateAtStepScale(const std::vector<glm::dvec2>& pts, double scale, std::vector<PointInfo>& info,
+                             EvaluationCost& c) override
+    {
+        info.assign(pts.size(), PointInfo{mE0 * std::pow(scale, mP), 0, 0});
+        c.rays += pts.size();
+        return true;
+    }
+
+private:
+    double mE0, mP;
+};
+
+TEST(SamplerError, TheRaysEstimatesAreScaledByTheOrderMeasuredAtThreeSteps)
+{
+    // The rays assume second order (|C - C3| = 8 e_h). Measured 3^p at 3 h: with unrelated
+    // signs |C - C3| = (9^p + 1)^(1/2) e_h, so eta_ray takes 8 / (9^p + 1)^(1/2), capped at the
+    // rays' own 8 (scale 1 from p = 1.89 on) and kept above 2 (scale 4 below p = 0.5): 1 at
+    // p = 2, 8 / 10^(1/2) at p = 1, 8 / 17^(1/2) at 3^p = 4.
+    const int w = 64, h = 48;
+    for (auto [p, scale] : {std::pair{2.0, 1.0}, {1.0, 8 / std::sqrt(10.0)}, {std::log(4.0) / std::log(3.0), 8 / std::sqrt(17.0)},
+                            {3.0, 1.0}, {0.2, 4.0}}) {
+        OrderedErrors f(1e-3, p);
+        AdaptiveSampler s(w, h, samplerOptions(Estimator::Fem, 0.0, 10, 16), f);
+        const IterationStats st = s.step();
+        EXPECT_NEAR(st.rayOrderRatio, std::pow(3.0, p), 1e-9) << p;
+        EXPECT_NEAR(st.rayScale, scale, 1e-9) << p;
+        EXPECT_NEAR(st.etaRay, scale * 1e-3 * std::sqrt(double(w * h)), 1e-9) << p;
+        EXPECT_EQ(st.rays, 2 * st.newNodes) << "the casts at 3 h count";
+        for (float e : s.pixelErrors().ray) ASSERT_NEAR(e, scale * 1e-3, 1e-7) << p;
+    }
+    // An evaluator that cannot cast at 3 h (the default): nothing measured, nothing scaled.
+    WithErrors plain(linear, 1e-3, 0);
+    AdaptiveSampler s(w, h, samplerOptions(Estimator::Fem, 0.0, 10, 16), plain);
+    const IterationStats st = s.step();
+    EXPECT_EQ(st.rayOrderRatio, 0.0);
+    EXPECT_EQ(st.rayScale, 1.0);
+    EXPECT_EQ(st.rays, st.newNodes);
+}
+
+TEST(SamplerError, LevoysEstimateIsNotScaled)
+{
+    FunctionEvaluator f([](glm::dvec2 p) { return glm::dvec4(std::sin(p.x * 0.3), 0, 0, 1); });
+    AdaptiveSampler s(64, 64, samplerOptions(Estimator::Levoy, 0.0, 8, 16), f);
+    IterationStats st;
+    for (int k = 0; k < 4; ++k) st = s.step();
+    EXPECT_EQ(st.contraction, 1.0);
+    double eta2 = 0;
+    for (const auto& c : s.cells())
+        if (c.alive && c.s > 2) eta2 += c.eta2;
+    EXPECT_NEAR(st.etaScreen, std::sqrt(eta2), 1e-9 * std::sqrt(eta2));
+}
+
 TEST(Sampler, NormIsTheL2NormOverTheImage)
 {
     // ||u_n||^2 = integral over the image (each pixel a unit square) of |u|^2 (rgb), exact by
