@@ -49,6 +49,8 @@ brickcast_test(app_job_tests
     app/store_bench_test.cpp
     app/bench_job_test.cpp)
 target_link_libraries(app_job_tests PRIVATE brickcast::app)
+brickcast_test(cli_tests tools/cli_common_test.cpp)
+target_link_libraries(cli_tests PRIVATE brickcast::tools)
 brickcast_test(scene_tests scene/scene_test.cpp)
 target_compile_definitions(scene_tests PRIVATE BRICKCAST_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 brickcast_test(image_tests image/image_io_test.cpp)
