@@ -96,6 +96,7 @@ void AdaptiveSampler::restart(PointEvaluator* evaluator)
     mLevelEta2.fill(0);
     mLevelParent2.fill(0);
     mLevelChildren2.fill(0);
+    mLevelRefined.fill(0);
     mRay2 = mData2 = 0;
     mRayOrderRatio = 0;
     mRayScale = 1;
@@ -182,10 +183,12 @@ void AdaptiveSampler::measureRayOrder(const std::vector<glm::dvec2>& points)
     // (a sharp edge, a steep transfer function at this step). The same rays at 3 h estimate
     // from their 9h rule; the ratio of the two casts' rms estimates over the initial grid is
     // 3^p (with either sign), so e_h = |C - C3| / (ratio^2 + 1)^(1/2). The divisor is capped at
-    // the rays' own 8 (second order) and kept above 2 (order 1/2: rounding noise, or a step
-    // too coarse for the data).
+    // the rays' own 8 (second order) and kept at or above first order's 10^(1/2): the midpoint
+    // rule errs at order 1 or 2 on a bounded integrand, and a lower ratio is rounding noise or
+    // a step too coarse for the data at 9 h.
     if (points.empty() || mNodeInfo.size() < points.size()) return;
-    if (mOpt.maxRays && mCost.rays + points.size() > mOpt.maxRays) return;
+    // Within a ray budget, only where as many rays again remain to refine with.
+    if (mOpt.maxRays && mCost.rays + 2 * points.size() > mOpt.maxRays) return;
     std::vector<PointInfo> coarse;
     if (!mEval->evaluateAtStepScale(points, 3.0, coarse, mCost) || coarse.size() != points.size()) return;
     double fine2 = 0, coarse2 = 0;
@@ -195,7 +198,7 @@ void AdaptiveSampler::measureRayOrder(const std::vector<glm::dvec2>& points)
     }
     if (!(fine2 > 0) || !(coarse2 > 0) || !std::isfinite(fine2) || !std::isfinite(coarse2)) return;
     mRayOrderRatio = std::sqrt(coarse2 / fine2);
-    mRayScale = 8.0 / std::clamp(std::sqrt(mRayOrderRatio * mRayOrderRatio + 1.0), 2.0, 8.0);
+    mRayScale = 8.0 / std::clamp(std::sqrt(mRayOrderRatio * mRayOrderRatio + 1.0), std::sqrt(10.0), 8.0);
 }
 
 int AdaptiveSampler::levelOf(int s) const
@@ -218,17 +221,26 @@ double AdaptiveSampler::levelContraction(int k) const
     if (mOpt.estimator == Estimator::Levoy) return 1.0;
     auto ratio = [&](int j) {
         const std::size_t i = std::size_t(j);
-        return j < kLevels && mLevelParent2[i] > 0 ? std::min(1.0, std::sqrt(mLevelChildren2[i] / mLevelParent2[i])) : -1.0;
+        return j < kLevels && mLevelRefined[i] >= kMinRefinedForContraction && mLevelParent2[i] > 0
+                   ? std::min(1.0, std::sqrt(mLevelChildren2[i] / mLevelParent2[i]))
+                   : -1.0;
     };
     double beta = ratio(k + 1);
     if (beta < 0) beta = ratio(k);
-    if (beta >= 0) return beta;
+    return beta >= 0 ? beta : pooledContraction();
+}
+
+double AdaptiveSampler::pooledContraction() const
+{
     double parent2 = 0, children2 = 0;
+    std::uint32_t refined = 0;
     for (int j = 0; j < kLevels; ++j) {
         parent2 += mLevelParent2[std::size_t(j)];
         children2 += mLevelChildren2[std::size_t(j)];
+        refined += mLevelRefined[std::size_t(j)];
     }
-    return parent2 > 0 ? std::min(1.0, std::sqrt(children2 / parent2)) : 1.0;
+    if (mOpt.estimator == Estimator::Levoy || refined < kMinRefinedForContraction || !(parent2 > 0)) return 1.0;
+    return std::min(1.0, std::sqrt(children2 / parent2));
 }
 
 double AdaptiveSampler::screenError2(const Leaf& c) const
@@ -346,16 +358,14 @@ void AdaptiveSampler::finishStats(IterationStats& st)
     mNorm2 = std::max(0.0, mNorm2);
     mRay2 = std::max(0.0, mRay2);
     mData2 = std::max(0.0, mData2);
-    double screen2 = 0, parent2 = 0, children2 = 0;
+    double screen2 = 0;
     for (int k = 0; k < kLevels; ++k) {
         const std::size_t i = std::size_t(k);
         mLevelEta2[i] = std::max(0.0, mLevelEta2[i]);
         const double beta = k == 0 ? 1.0 : levelContraction(k);
         screen2 += beta * beta * mLevelEta2[i];
-        parent2 += mLevelParent2[i];
-        children2 += mLevelChildren2[i];
     }
-    st.contraction = mOpt.estimator == Estimator::Levoy || parent2 <= 0 ? 1.0 : std::min(1.0, std::sqrt(children2 / parent2));
+    st.contraction = pooledContraction();
     st.etaScreen = std::sqrt(screen2);
     st.etaRay = mRayScale * std::sqrt(mRay2);
     st.rayOrderRatio = mRayOrderRatio;
@@ -450,7 +460,10 @@ void AdaptiveSampler::finishIteration()
         p.alive = false;
         const int k = levelOf(p.s);
         mLevelEta2[std::size_t(k)] -= p.eta2;  // marked leaves are refinable: addLeaf added them
-        if (k > 0) mLevelParent2[std::size_t(k + 1)] += p.eta2;
+        if (k > 0) {
+            mLevelParent2[std::size_t(k + 1)] += p.eta2;
+            ++mLevelRefined[std::size_t(k + 1)];
+        }
         mNorm2 -= p.norm2;
         mRay2 -= p.ray2;
         mData2 -= p.data2;

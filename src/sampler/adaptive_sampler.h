@@ -182,11 +182,17 @@ private:
     /// initial leaves) is never a parent here: its eta_T compares Q2 with bilinear, not two levels.
     static constexpr int kLevels = 13;
     std::array<double, kLevels> mLevelEta2{}, mLevelParent2{}, mLevelChildren2{};
+    std::array<std::uint32_t, kLevels> mLevelRefined{};  ///< leaves counted in mLevelParent2
+    /// A contraction is taken from at least this many refined leaves (one leaf whose children
+    /// happen to be exact would zero a whole level's estimate).
+    static constexpr std::uint32_t kMinRefinedForContraction = 16;
     int levelOf(int s) const;
     /// beta_k, the contraction the leaves of level k >= 1 take: |u - u_T| is about beta_k eta_T
     /// (eta_T measures the parent's error at T's nodes, not T's own). Measured where level k's
     /// own leaves were refined (children at k + 1), else one level up, else pooled; capped at 1.
     double levelContraction(int k) const;
+    /// The contraction over every level's refined leaves (1 before kMinRefinedForContraction).
+    double pooledContraction() const;
     /// The estimated square of @p c's own interpolation error: beta^2 eta_T^2 (eta_T^2 for initial leaves).
     double screenError2(const Leaf& c) const;
     double mRay2 = 0, mData2 = 0;          ///< sums of ray2 and data2 over alive leaves

@@ -141,8 +141,8 @@ TEST(RayError, AJumpErrsAtFirstOrderWhichTheRatioAtThreeStepsMeasures)
     // jump, at a place uniform between samples), its 3h companion by 3 times that with an
     // unrelated sign, so |C - C3| is about sqrt(8) e_h in the mean square, not the 8 e_h the
     // rays assume: their estimate is about 2.8 times low. At 3 h the rms estimate grows by 3^p
-    // = 3, and |C - C3| / (ratio^2 + 1)^(1/2), the sampler's scaling (docs/error.md), follows
-    // the truth.
+    // = 3, and |C - C3| / (ratio^2 + 1)^(1/2), the sampler's scaling (docs/error.md; 10^(1/2)
+    // at ratio 3, where this model's sawtooths give sqrt(8): 11 % apart), follows the truth.
     // 9 h stays about a voxel, so the rays resolve the ball at every step here.
     RenderVolume vol(ball(48, 0.3));
     const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.495, {0, 0, 0}, 0}, {0.505, {1.2, 0.9, 0.5}, 8}, {1.0, {1.2, 0.9, 0.5}, 8}});
@@ -155,7 +155,7 @@ TEST(RayError, AJumpErrsAtFirstOrderWhichTheRatioAtThreeStepsMeasures)
     EXPECT_GT(ratio, 3.0 / 1.3) << "first order: 3";
     EXPECT_LT(ratio, 3.0 * 1.3);
     EXPECT_LT(est / truth, 0.5) << "the rays' own estimate assumes second order";
-    const double scaled = est * 8 / std::clamp(std::sqrt(ratio * ratio + 1), 2.0, 8.0);
+    const double scaled = est * 8 / std::clamp(std::sqrt(ratio * ratio + 1), std::sqrt(10.0), 8.0);
     EXPECT_GT(scaled / truth, 0.5);
     EXPECT_LT(scaled / truth, 2.0);
 }
@@ -191,7 +191,13 @@ TEST(RayError, TheCpuEvaluatorCastsAtAScaledStepAndBackAtItsOwn)
     ASSERT_TRUE(eval.evaluateAtStepScale(pts, 3.0, coarse, cost));
     const auto expected = CpuRaycaster(vol, tf, fixedStep(3.0 / 100)).castPoints(frame, pts);
     ASSERT_EQ(coarse.size(), pts.size());
-    for (std::size_t i = 0; i < pts.size(); ++i) EXPECT_EQ(coarse[i].rayError, expected[i].rayError) << i;
+    double fine2 = 0, coarse2 = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        EXPECT_EQ(coarse[i].rayError, expected[i].rayError) << i;
+        fine2 += info[i].rayError * info[i].rayError;
+        coarse2 += coarse[i].rayError * coarse[i].rayError;
+    }
+    EXPECT_GT(coarse2, 2 * fine2) << "the estimates grow with the step: it was cast at 3 h";
     eval.evaluate(pts, after, info, cost);
     EXPECT_EQ(before, after) << "back at its own step";
     EXPECT_EQ(cost.rays, 3 * pts.size());
@@ -476,6 +482,49 @@ TEST_F(DataError, ARayThatStopsEarlyStillBoundsWhatTheExactRayGoesOnToSee)
         EXPECT_LE(d, b[i].dataError) << i;
         ASSERT_TRUE(std::isfinite(g[i].dataError)) << i;
         EXPECT_LE(d, g[i].dataError + 1e-5) << i;
+    }
+}
+
+TEST_F(DataError, TheKernelsCastAtAScaledStepAndBackAtTheirOwn)
+{
+    // The sampler's order measure through the GLSL drivers, in core and out of core: the rays at
+    // 3 h estimate what a driver built with step 3 h estimates, and the next cast is at h again.
+    BC_REQUIRE_GL();
+    const Volume v = ball(24, 0.3);
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.progress = false;
+    convertToStore(*volumeSource(v), path("ball.bcs"), opt);
+    auto store = BrickStore::open(path("ball.bcs"));
+    RenderVolume vol(v);
+    const TransferFunction step({{0.0, {0, 0, 0}, 0}, {0.495, {0, 0, 0}, 0}, {0.505, {1.2, 0.9, 0.5}, 8}, {1.0, {1.2, 0.9, 0.5}, 8}});
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 24, 20);
+    const auto pts = pixelCentresD(24, 20);
+    const std::vector<glm::vec2> ptsF(pts.begin(), pts.end());
+    constexpr std::size_t kRoomy = std::size_t(1) << 28;
+    GpuRaycaster gpu(vol, step, fixedStep(1.0 / 100)), gpu3(vol, step, fixedStep(3.0 / 100));
+    BrickedRaycaster bricked(*store, step, fixedStep(1.0 / 100), Lod::Full, kRoomy, kRoomy),
+        bricked3(*store, step, fixedStep(3.0 / 100), Lod::Full, kRoomy, kRoomy);
+    app::GpuPointEvaluator inCore(gpu, frame);
+    app::BrickedPointEvaluator outOfCore(bricked, frame);
+    const std::vector<RayOutput> expect[2] = {gpu3.castPoints(frame, ptsF), bricked3.castPoints(frame, ptsF)};
+    PointEvaluator* evals[2] = {&inCore, &outOfCore};
+    for (int k = 0; k < 2; ++k) {
+        std::vector<glm::dvec4> before, after;
+        std::vector<PointInfo> info, coarse;
+        EvaluationCost cost;
+        evals[k]->evaluate(pts, before, info, cost);
+        ASSERT_TRUE(evals[k]->evaluateAtStepScale(pts, 3.0, coarse, cost)) << k;
+        ASSERT_EQ(coarse.size(), pts.size());
+        double fine2 = 0, coarse2 = 0;
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+            EXPECT_NEAR(coarse[i].rayError, expect[k][i].rayError, 1e-6 + 1e-5 * expect[k][i].rayError) << k << " " << i;
+            fine2 += info[i].rayError * info[i].rayError;
+            coarse2 += coarse[i].rayError * coarse[i].rayError;
+        }
+        EXPECT_GT(coarse2, 2 * fine2) << k << ": cast at 3 h, not h";
+        evals[k]->evaluate(pts, after, info, cost);
+        EXPECT_EQ(before, after) << k << ": back at its own step";
     }
 }
 

@@ -170,7 +170,9 @@ TEST(SamplerError, TheScreenEstimateScalesTheParentsErrorByTheMeasuredContractio
     EXPECT_EQ(st.contraction, 1.0);
     for (int size : {16, 8}) {
         st = s.step();
-        EXPECT_NEAR(st.contraction, 0.125, 1e-6) << size;
+        // Exact but for the image's border half-pixels, where the interpolants are extended
+        // beyond the first nodes and the cells are not similar (measured: up to 3e-5 relative).
+        EXPECT_NEAR(st.contraction, 0.125, 1e-4) << size;
         const auto& img = s.image();
         double true2 = 0;
         for (int j = 0; j < n; ++j)
@@ -213,11 +215,12 @@ TEST(SamplerError, TheRaysEstimatesAreScaledByTheOrderMeasuredAtThreeSteps)
 {
     // The rays assume second order (|C - C3| = 8 e_h). Measured 3^p at 3 h: with unrelated
     // signs |C - C3| = (9^p + 1)^(1/2) e_h, so eta_ray takes 8 / (9^p + 1)^(1/2), capped at the
-    // rays' own 8 (scale 1 from p = 1.89 on) and kept above 2 (scale 4 below p = 0.5): 1 at
-    // p = 2, 8 / 10^(1/2) at p = 1, 8 / 17^(1/2) at 3^p = 4.
+    // rays' own 8 (scale 1 from p = 1.89 on) and at first order's 10^(1/2) (below p = 1, a
+    // bounded integrand's midpoint rule does not err): 1 at p = 2, 8 / 10^(1/2) at p = 1 and
+    // below, 8 / 17^(1/2) at 3^p = 4.
     const int w = 64, h = 48;
     for (auto [p, scale] : {std::pair{2.0, 1.0}, {1.0, 8 / std::sqrt(10.0)}, {std::log(4.0) / std::log(3.0), 8 / std::sqrt(17.0)},
-                            {3.0, 1.0}, {0.2, 4.0}}) {
+                            {3.0, 1.0}, {0.2, 8 / std::sqrt(10.0)}}) {
         OrderedErrors f(1e-3, p);
         AdaptiveSampler s(w, h, samplerOptions(Estimator::Fem, 0.0, 10, 16), f);
         const IterationStats st = s.step();
@@ -234,6 +237,37 @@ TEST(SamplerError, TheRaysEstimatesAreScaledByTheOrderMeasuredAtThreeSteps)
     EXPECT_EQ(st.rayOrderRatio, 0.0);
     EXPECT_EQ(st.rayScale, 1.0);
     EXPECT_EQ(st.rays, st.newNodes);
+}
+
+TEST(SamplerError, AContractionNeedsSixteenRefinedLeaves)
+{
+    // One refined leaf whose children happen to be exact would zero its level's estimate: until
+    // 16 leaves past the initial grid are refined (here 4 leaves an iteration) nothing is scaled;
+    // then the cubic's contraction, 1/8, is.
+    auto cubic = [](glm::dvec2 p) {
+        double x = p.x / 256;
+        return glm::dvec4(x * x * x, 0.3, 0.2, 1);
+    };
+    FunctionEvaluator f(cubic);
+    AdaptiveSampler s(257, 257, samplerOptions(Estimator::Fem, 0.0, 4, 64), f);
+    bool measured = false;
+    for (int it = 0; it < 40 && !measured; ++it) {
+        const IterationStats st = s.step();
+        std::size_t refined = 0;
+        double eta2 = 0;
+        for (const auto& c : s.cells()) {
+            refined += !c.alive && c.s < 64 ? 1 : 0;
+            if (c.alive && c.s > 2) eta2 += c.eta2;
+        }
+        if (refined < 16) {
+            ASSERT_EQ(st.contraction, 1.0) << refined;
+            ASSERT_NEAR(st.etaScreen, std::sqrt(eta2), 1e-12 * std::sqrt(eta2)) << refined;
+        } else {
+            EXPECT_NEAR(st.contraction, 0.125, 1e-4) << refined;  // (border half-pixels: see above)
+            measured = true;
+        }
+    }
+    EXPECT_TRUE(measured);
 }
 
 TEST(SamplerError, LevoysEstimateIsNotScaled)
