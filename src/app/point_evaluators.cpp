@@ -45,6 +45,15 @@ bool atStepScale(Raycaster& raycaster, double scale, const Cast& cast)
     return true;
 }
 
+/// castFloat() at @p scale times the step, for what the rays report beside their colour.
+template <class Raycaster>
+bool castFloatAtStepScale(Raycaster& raycaster, const CameraFrame& frame, const std::vector<glm::dvec2>& points,
+                          double scale, std::vector<PointInfo>& info, EvaluationCost& cost)
+{
+    std::vector<glm::dvec4> out;
+    return atStepScale(raycaster, scale, [&] { castFloat(raycaster, frame, points, out, info, cost); });
+}
+
 }  // namespace
 
 void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
@@ -57,8 +66,7 @@ void GpuPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vec
 bool GpuPointEvaluator::evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
                                             std::vector<PointInfo>& info, EvaluationCost& cost)
 {
-    std::vector<glm::dvec4> out;
-    return atStepScale(mRaycaster, stepScale, [&] { castFloat(mRaycaster, mFrame, points, out, info, cost); });
+    return castFloatAtStepScale(mRaycaster, mFrame, points, stepScale, info, cost);
 }
 
 void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
@@ -71,8 +79,7 @@ void BrickedPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std:
 bool BrickedPointEvaluator::evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
                                                 std::vector<PointInfo>& info, EvaluationCost& cost)
 {
-    std::vector<glm::dvec4> out;
-    return atStepScale(mRaycaster, stepScale, [&] { castFloat(mRaycaster, mFrame, points, out, info, cost); });
+    return castFloatAtStepScale(mRaycaster, mFrame, points, stepScale, info, cost);
 }
 
 void StreamingPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,
@@ -85,8 +92,7 @@ void StreamingPointEvaluator::evaluate(const std::vector<glm::dvec2>& points, st
 bool StreamingPointEvaluator::evaluateAtStepScale(const std::vector<glm::dvec2>& points, double stepScale,
                                                   std::vector<PointInfo>& info, EvaluationCost& cost)
 {
-    std::vector<glm::dvec4> out;
-    return atStepScale(mRaycaster, stepScale, [&] { castFloat(mRaycaster, mFrame, points, out, info, cost); });
+    return castFloatAtStepScale(mRaycaster, mFrame, points, stepScale, info, cost);
 }
 
 std::size_t StreamingPointEvaluator::evaluateSome(const std::vector<glm::dvec2>& points, std::vector<glm::dvec4>& out,

@@ -282,8 +282,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     const glm::dvec3 extent = volumeExtent(info.dims, info.spacing);
     const glm::dvec3 voxel = voxelExtent(info.dims, info.spacing);
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
-                                             mTfCount, mGradientReference);
-    p.integrator.x = float(mSettings.integrator.step * mStepScale);
+                                             mTfCount, mGradientReference, mStepScale);
     if (mDataBound) {
         std::vector<glm::vec4> bins = packDataSlack(mSlack, p, std::size_t(mLadder.rows));
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());

@@ -94,7 +94,7 @@ void GpuRaycaster::setStepScale(double scale)
 
 gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3& boxMin, const glm::dvec3& boxMax,
                                      const glm::dvec3& voxelWorld, double valueScale, const RenderSettings& s,
-                                     int tfCount, double gradientReference)
+                                     int tfCount, double gradientReference, double stepScale)
 {
     const IntegratorSettings& in = s.integrator;
     gpu::RaycastParams p{};
@@ -107,7 +107,7 @@ gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3&
     p.boxMax = v4(boxMax);
     p.voxelWorld = v4(voxelWorld, valueScale);
     p.background = glm::vec4(float(s.background[0]), float(s.background[1]), float(s.background[2]), 0);
-    p.integrator = glm::vec4(float(in.step), float(in.tolerance), float(in.hMin), float(in.hMax));
+    p.integrator = glm::vec4(float(in.step * stepScale), float(in.tolerance), float(in.hMin), float(in.hMax));
     p.termination = glm::vec4(float(in.termination), float(s.iso.value), float(gradientReference), 0);
     const ShadingSettings& sh = s.shading;
     p.shading = glm::vec4(float(sh.ambient), float(sh.diffuse), float(sh.specular), float(sh.shininess));
@@ -179,8 +179,7 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     // Point indices travel as GLuint uniforms.
     BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
     gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
-                                             mValueScale, mSettings, mTfCount, mGradientReference);
-    p.integrator.x = float(mSettings.integrator.step * mStepScale);
+                                             mValueScale, mSettings, mTfCount, mGradientReference, mStepScale);
     if (mVariant.dataError()) {
         std::vector<glm::vec4> bins = packDataSlack(mSlack, p, 1);
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());

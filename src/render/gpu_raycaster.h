@@ -102,10 +102,11 @@ private:
     GpuTimings mTimings;
 };
 
-/// The kernel's uniform block for one frame (shared by the in-core and brick-store drivers).
+/// The kernel's uniform block for one frame (shared by the in-core and brick-store drivers), with
+/// the fixed step times @p stepScale (setStepScale()).
 gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3& boxMin, const glm::dvec3& boxMax,
                                      const glm::dvec3& voxelWorld, double valueScale, const RenderSettings& s,
-                                     int tfCount, double gradientReference);
+                                     int tfCount, double gradientReference, double stepScale);
 /// The data error's fields of @p p and its slack table as the kernel reads them (DataSlackBlock).
 /// @p rows: the rows the kernel may read (the table's, zero-padded).
 std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p, std::size_t rows);

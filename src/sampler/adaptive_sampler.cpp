@@ -243,12 +243,12 @@ double AdaptiveSampler::pooledContraction() const
     return std::min(1.0, std::sqrt(children2 / parent2));
 }
 
-double AdaptiveSampler::screenError2(const Leaf& c) const
+std::array<double, AdaptiveSampler::kLevels> AdaptiveSampler::levelContractions() const
 {
-    const int k = levelOf(c.s);
-    if (k == 0) return c.eta2;
-    const double beta = levelContraction(k);
-    return beta * beta * c.eta2;
+    std::array<double, kLevels> beta;
+    beta[0] = 1.0;
+    for (int k = 1; k < kLevels; ++k) beta[std::size_t(k)] = levelContraction(k);
+    return beta;
 }
 
 double AdaptiveSampler::leafNorm2(const Leaf& c, const q2::Nodes& n) const
@@ -358,12 +358,11 @@ void AdaptiveSampler::finishStats(IterationStats& st)
     mNorm2 = std::max(0.0, mNorm2);
     mRay2 = std::max(0.0, mRay2);
     mData2 = std::max(0.0, mData2);
+    const std::array<double, kLevels> beta = levelContractions();
     double screen2 = 0;
-    for (int k = 0; k < kLevels; ++k) {
-        const std::size_t i = std::size_t(k);
-        mLevelEta2[i] = std::max(0.0, mLevelEta2[i]);
-        const double beta = k == 0 ? 1.0 : levelContraction(k);
-        screen2 += beta * beta * mLevelEta2[i];
+    for (std::size_t k = 0; k < beta.size(); ++k) {
+        mLevelEta2[k] = std::max(0.0, mLevelEta2[k]);
+        screen2 += beta[k] * beta[k] * mLevelEta2[k];
     }
     st.contraction = pooledContraction();
     st.etaScreen = std::sqrt(screen2);
@@ -600,6 +599,7 @@ AdaptiveSampler::PixelErrors AdaptiveSampler::pixelErrors() const
     out.flags.assign(n, 0u);
     out.level.assign(n, -1);
     const std::vector<std::int32_t> owner = owners();
+    const std::array<double, kLevels> beta = levelContractions();
     for (std::size_t p = 0; p < n; ++p) {
         if (owner[p] < 0) continue;
         const Leaf& c = mCells[std::size_t(owner[p])];
@@ -607,7 +607,8 @@ AdaptiveSampler::PixelErrors AdaptiveSampler::pixelErrors() const
         const double area = clip.empty() ? 0.0 : double(c.s) * c.s * clip.area();
         out.density[p] = c.s > 2 ? float(c.eta2 / (double(c.s) * c.s)) : 0.0f;
         if (area > 0) {
-            out.screen[p] = c.s > 2 ? float(std::sqrt(screenError2(c) / (double(c.s) * c.s))) : 0.0f;
+            const double b = beta[std::size_t(levelOf(c.s))];
+            out.screen[p] = c.s > 2 ? float(b * std::sqrt(c.eta2 / (double(c.s) * c.s))) : 0.0f;
             out.ray[p] = float(mRayScale * std::sqrt(c.ray2 / area));
             out.data[p] = float(std::sqrt(c.data2 / area));
         }

@@ -193,8 +193,9 @@ private:
     double levelContraction(int k) const;
     /// The contraction over every level's refined leaves (1 before kMinRefinedForContraction).
     double pooledContraction() const;
-    /// The estimated square of @p c's own interpolation error: beta^2 eta_T^2 (eta_T^2 for initial leaves).
-    double screenError2(const Leaf& c) const;
+    /// beta_k of every level (1 for level 0, the initial leaves: their eta_T compares Q2 with
+    /// bilinear): a leaf's own interpolation error is about beta_k^2 eta_T^2.
+    std::array<double, kLevels> levelContractions() const;
     double mRay2 = 0, mData2 = 0;          ///< sums of ray2 and data2 over alive leaves
     double mRayOrderRatio = 0, mRayScale = 1;  ///< IterationStats::rayOrderRatio, rayScale
     /// Casts the initial grid's @p points again at 3 h, where the evaluator can, and sets the
