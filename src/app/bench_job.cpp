@@ -130,6 +130,7 @@ SamplerOptions samplerOptions(const Suite& suite, const RunConfig& cfg, const Sc
 /// Seconds a run spent in each stage so far.
 struct StageSeconds {
     double raycast = 0, estimate = 0, mark = 0;
+    double compile = 0;  ///< the kernel's compilation before the run, not in the others
 };
 
 /// The row of one iteration (the columns of rows.csv).
@@ -160,6 +161,7 @@ nlohmann::json iterationRow(const Suite& suite, const SceneRun& run, const RunCo
                         {"seconds_estimate", t.estimate},
                         {"seconds_mark", t.mark},
                         {"seconds", t.raycast + t.estimate + t.mark},
+                        {"seconds_compile", t.compile},
                         {"eta_est", st.etaRel},
                         {"eta_screen", st.relative(st.etaScreen)},
                         {"eta_ray", st.relative(st.etaRay)},
@@ -213,6 +215,9 @@ void runConfig(const Suite& suite, SceneRun& run, const RunConfig& cfg, const Be
     ProgressiveRender pr(samplerOptions(suite, cfg, sc), false, budgets);
     pr.begin(sc, sc.camera);
     StageSeconds t;
+    // llvmpipe compiles a kernel at its first dispatch (about 20 s for the direct zfp variant,
+    // then served from Mesa's shader cache): done here, so no method's seconds hold it.
+    t.compile = pr.compileKernels();
     bool savedEqual = false;
     while (!pr.done()) {
         checkInterrupt();

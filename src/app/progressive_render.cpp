@@ -2,6 +2,7 @@
 #include "app/progressive_render.h"
 
 #include "core/error.h"
+#include "core/stopwatch.h"
 #include "scene/scene.h"
 #include "render/error_bounds.h"
 
@@ -97,6 +98,7 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         if (layer && !newMeshes) layer->setVisible(i, scene.meshes[i].visible);
     }
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
+    mFrame = frame;
     // The GPU drivers are kept while only the camera or the transfer function changes (the
     // out-of-core one keeps its brick caches warm); new settings build a new driver, whose kernel
     // comes from mKernels when its variant was compiled before.
@@ -159,6 +161,16 @@ IterationStats ProgressiveRender::step()
 {
     BC_CHECK(mSampler);  // begin() first (or again, after setOptions() or a failed begin())
     return mSampler->step();
+}
+
+double ProgressiveRender::compileKernels()
+{
+    BC_CHECK(mSampler);  // begin() first
+    const auto t0 = Clock::now();
+    if (mBricked) mBricked->compileKernel(mFrame);
+    else if (mGpu) mGpu->compileKernel(mFrame);
+    else return 0;
+    return secondsSince(t0);
 }
 
 bool ProgressiveRender::advance(Clock::time_point deadline)

@@ -53,6 +53,10 @@ public:
     /// @throw brickcast::Error for bad scenes or GL failures.
     void begin(const Scene& scene, const Camera& camera);
     IterationStats step();
+    /// Compiles the current driver's ray-casting kernel by dispatching it over no rays (see
+    /// GpuRaycaster::compileKernel), so the iterations that follow time ray casting only: the
+    /// harness calls it before each timed run. Returns its seconds; 0 for the CPU reference.
+    double compileKernels();
     /// AdaptiveSampler::advance on the current view.
     bool advance(Clock::time_point deadline);
     /// The streaming evaluator (stores with OutOfCoreOptions::streaming), null otherwise.
@@ -105,6 +109,7 @@ private:
     std::unique_ptr<PointEvaluator> mEval;
     std::unique_ptr<AdaptiveSampler> mSampler;
     double mValueError = 0;
+    CameraFrame mFrame;  ///< the current view's, for compileKernels()
 };
 
 }  // namespace brickcast::app

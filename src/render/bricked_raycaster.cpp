@@ -386,18 +386,36 @@ std::uint32_t BrickedRaycaster::directWorkBudget()
     return (65535u - 4096u) / (bits / 32u);
 }
 
+void BrickedRaycaster::bindRun(Pass& pass, bool resume)
+{
+    bindPass(pass);
+    mPool->pageTable().bindBase(GL_SHADER_STORAGE_BUFFER, 4);
+    const std::uint32_t zero = 0;
+    pass.suspended.upload(0, 4, &zero);
+    glUniform1ui(2, resume ? 1u : 0u);
+    if (zfpDirect()) glUniform1ui(3, mWorkBudget);
+}
+
+void BrickedRaycaster::compileKernel(const CameraFrame& frame)
+{
+    Pass::Lease lease(mSparePass);
+    Pass& pass = *lease.pass;
+    beginPass(pass, frame, {glm::vec2(0)}, false);
+    bindRun(pass, false);
+    glUniform1ui(0, 0);
+    glUniform1ui(1, 0);  // no rays: every invocation returns at once
+    glDispatchCompute(1, 1, 1);
+    glFinish();
+    gl::checkErrors("compiling the out-of-core ray-casting kernel");
+}
+
 std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool resume)
 {
     checkInterrupt();
     ++mPass;
     ++mStats.passes;
-    bindPass(pass);
-    mPool->pageTable().bindBase(GL_SHADER_STORAGE_BUFFER, 4);
-    const std::uint32_t zero = 0;
-    pass.suspended.upload(0, 4, &zero);
+    bindRun(pass, resume);
     auto t0 = Clock::now();
-    glUniform1ui(2, resume ? 1u : 0u);
-    if (zfpDirect()) glUniform1ui(3, mWorkBudget);
     // Chunks of rays, each finished before the next, so Ctrl-C is answered within one chunk.
     const std::uint32_t chunk = kDispatchRays;
     for (std::uint32_t first = 0; first < active; first += chunk) {

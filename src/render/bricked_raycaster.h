@@ -114,6 +114,10 @@ public:
     /// Interrupted (core/interrupt.h) between passes.
     std::vector<RayOutput> castPoints(const CameraFrame& frame, const std::vector<glm::vec2>& points,
                                       const std::function<void(std::size_t done)>& progress = {});
+    /// Dispatches the kernel once over no rays, bound as a pass binds it, so a driver that
+    /// compiles a program at its first dispatch (llvmpipe: about 20 s for the direct zfp
+    /// variant) does it now, outside any timed cast. Casts nothing, loads no brick, counts nothing.
+    void compileKernel(const CameraFrame& frame);
 
     /// One pass that never waits for loads: where a brick is missing, the finest coarser level that
     /// is resident stands in (the ray gets BC_FLAG_STAND_IN). The coarsest level is made resident
@@ -166,6 +170,8 @@ private:
     std::unique_ptr<Pass> mSparePass;
     /// Readies @p pass for @p points, keeping its buffers where they serve (Pass::Lease lends them).
     void beginPass(Pass& pass, const CameraFrame& frame, const std::vector<glm::vec2>& points, bool preview);
+    /// Binds @p pass, the page table and the pass's uniforms for a run of the kernel.
+    void bindRun(Pass& pass, bool resume);
     /// Runs the kernel on @p active rays (all rays when @p resume is false); returns how many suspended.
     /// The loop iterations one ray may spend in a direct-decoding pass on this GL driver.
     static std::uint32_t directWorkBudget();

@@ -170,14 +170,18 @@ void GpuRaycaster::setMeshes(MeshSet meshes)
     mMeshLayer = std::make_unique<MeshLayer>(std::move(meshes));
 }
 
-std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
-                                                const std::vector<glm::vec2>& points,
-                                                const ProgressFn& progress, std::size_t chunk)
+void GpuRaycaster::reserveRays(std::size_t n)
 {
-    std::vector<RayOutput> out(points.size());
-    if (points.empty()) return out;
-    // Point indices travel as GLuint uniforms.
-    BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
+    if (mPointBuf.size() >= n * sizeof(glm::vec2) && mResultBuf.size() >= n * sizeof(gpu::RayResult)) return;
+    // Both made before either is kept, so a failed allocation keeps a matching pair.
+    gl::Buffer pointsUp = gl::Buffer::create(n * sizeof(glm::vec2));
+    gl::Buffer resultsBack = gl::Buffer::create(n * sizeof(gpu::RayResult), nullptr, GL_MAP_READ_BIT);
+    mPointBuf = std::move(pointsUp);
+    mResultBuf = std::move(resultsBack);
+}
+
+void GpuRaycaster::bindKernel(const CameraFrame& frame)
+{
     gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
                                              mValueScale, mSettings, mTfCount, mGradientReference, mStepScale);
     if (mVariant.dataError()) {
@@ -189,16 +193,6 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
         if (!mMeshLayer) setMeshes(MeshSet{});
         mMeshLayer->render(mParams, frame);
     }
-
-    if (mPointBuf.size() < points.size() * sizeof(glm::vec2) || mResultBuf.size() < points.size() * sizeof(gpu::RayResult)) {
-        // Both made before either is kept, so a failed allocation keeps a matching pair.
-        gl::Buffer pointsUp = gl::Buffer::create(points.size() * sizeof(glm::vec2));
-        gl::Buffer resultsBack = gl::Buffer::create(points.size() * sizeof(gpu::RayResult), nullptr, GL_MAP_READ_BIT);
-        mPointBuf = std::move(pointsUp);
-        mResultBuf = std::move(resultsBack);
-    }
-    mPointBuf.upload(0, points.size() * sizeof(glm::vec2), points.data());
-
     mProgram->use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mPointBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
@@ -214,6 +208,30 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     } else {
         glUniform4i(3, 0, 0, 0, -1);
     }
+}
+
+void GpuRaycaster::compileKernel(const CameraFrame& frame)
+{
+    reserveRays(1);  // every binding a buffer; the kernel returns before reading them
+    bindKernel(frame);
+    glUniform1ui(0, 0);
+    glUniform1ui(1, 0);
+    glDispatchCompute(1, 1, 1);
+    glFinish();
+    gl::checkErrors("compiling the ray-casting kernel");
+}
+
+std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
+                                                const std::vector<glm::vec2>& points,
+                                                const ProgressFn& progress, std::size_t chunk)
+{
+    std::vector<RayOutput> out(points.size());
+    if (points.empty()) return out;
+    // Point indices travel as GLuint uniforms.
+    BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
+    reserveRays(points.size());
+    mPointBuf.upload(0, points.size() * sizeof(glm::vec2), points.data());
+    bindKernel(frame);
     for (std::size_t first = 0; first < points.size(); first += chunk) {
         checkInterrupt();
         std::size_t count = std::min(chunk, points.size() - first);

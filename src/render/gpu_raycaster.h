@@ -49,6 +49,10 @@ public:
     std::vector<RayOutput> castPoints(const CameraFrame& frame,
                                       const std::vector<glm::vec2>& points,
                                       const ProgressFn& progress = {}, std::size_t chunk = 1 << 16);
+    /// Dispatches the kernel once over no rays, with everything bound as castPoints binds it, so
+    /// a driver that compiles a program at its first dispatch (llvmpipe: seconds for the large
+    /// variants) does it now; timed casts after it measure ray casting only. Casts nothing.
+    void compileKernel(const CameraFrame& frame);
 
     /// Replaces the transfer function (no recompilation) and re-evaluates which blocks are empty.
     void setTransferFunction(const TransferFunction& tf);
@@ -76,6 +80,11 @@ public:
     void setStepScale(double scale);
 
 private:
+    /// Grows the point and result buffers to hold @p n rays (kept for later calls).
+    void reserveRays(std::size_t n);
+    /// Uploads the frame's parameters and binds the kernel's buffers and textures.
+    void bindKernel(const CameraFrame& frame);
+
     const RenderVolume& mVolume;
     RenderSettings mSettings;
     double mStepScale = 1;

@@ -486,6 +486,13 @@ TEST_F(OutOfCore, TheAdaptiveSamplerRunsOnStoresAndKeepsItsCachesAcrossRestarts)
     a.begin(dense, dense.camera);
     b.begin(bricked, bricked.camera);
     ASSERT_NE(b.outOfCore(), nullptr);
+    // The harness compiles the kernels before it times a run: that casts nothing and loads no
+    // brick, and the images below still equal each other.
+    a.compileKernels();
+    b.compileKernels();
+    EXPECT_EQ(b.outOfCore()->stats().passes, 0u);
+    EXPECT_EQ(b.outOfCore()->stats().bricksLoaded, 0u);
+    EXPECT_EQ(b.outOfCore()->stats().raycastSeconds, 0.0);
     while (!a.done()) a.step();
     while (!b.done()) b.step();
     const auto& ia = a.sampler().image();
