@@ -124,6 +124,36 @@ uint BC_FIXED_STEP(uint n, float h)
 }
 #endif
 
+#if defined(BC_INTEGRATOR_STEP_DOUBLING) && defined(BC_RAY_ERROR) && !defined(BC_CROSS_STEP_ERROR_DEFINED)
+#define BC_CROSS_STEP_ERROR_DEFINED
+/// The local estimate compares two rules on one step, so it cannot see a jump between the last
+/// sample of one step and the first of the next (each step's three samples on one side): its
+/// rules agree, yet the jump is placed at the step boundary @p t, up to a quarter step from where
+/// it lies. The difference of those two samples beyond what the two steps' own spreads explain
+/// (@p spread: this step's, gPrevSpread: the last's; a smooth integrand's difference is about
+/// their mean) is taken as such a jump, at a place uniform between the samples, misplaced by its
+/// rms distance d from t: a piece d long of the last step's medium where @p a's should be. Its
+/// effect on the finished ray, to first order, is T (c_p - c_a) in front plus (t_p - t_a) times
+/// all that is composited behind it (C - C_t, the ray's colour over the background less the
+/// colour before t), which is only known at the ray's end: gJumpU and gJumpW carry the sums
+/// that make it there (rayErrorEstimate). Behind a jump into a deep uniform medium the two parts
+/// cancel; at its far side they do not.
+void noteCrossStepJump(Sample a, float spread, float t, float h)
+{
+    if (!gHavePrev) return;
+    float cross = length(a.ea - gPrev.ea);
+    float jump = cross - gPrevSpread - spread;
+    if (!(jump > 0.0)) return;
+    float lo = max(t - gPrev.t, 0.0), hi = 0.25 * h;
+    float d = sqrt((lo * lo * lo + hi * hi * hi) / (3.0 * (lo + hi)));
+    vec4 dp = segment(gPrev.ea, d) - segment(a.ea, d);
+    float share = jump / cross;
+    float w = share * dp.a;
+    gJumpU += w * gColor - share * gT * dp.rgb;
+    gJumpW += w;
+}
+#endif
+
 #ifdef BC_INTEGRATOR_STEP_DOUBLING
 /// Tries the step at gPos (its data is there): accepts it and doubles the next, or halves it.
 uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
@@ -152,8 +182,12 @@ uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
     if (err <= tol || h <= hMin) {
 #ifdef BC_RAY_ERROR
         // The two half steps are kept: their local error is about a third of the difference
-        // (second order: one step errs by c h^3, two halves by c h^3 / 4).
+        // (second order: one step errs by c h^3, two halves by c h^3 / 4); and a jump at the
+        // boundary with the last step, which the difference cannot see.
+        float spread = length(b.ea - a.ea);
         gRayError += err * (1.0 / 3.0);
+        noteCrossStepJump(a, spread, t, h);
+        gPrevSpread = spread;
 #endif
 #ifdef BC_EFFECT_ISO_SURFACE
         if (gHavePrev && crossesIso(gPrev.value, a.value)) {

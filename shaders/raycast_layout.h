@@ -92,7 +92,7 @@ struct RayState {
     uvec4 counters;  // samples, lookups, steps, flags
     uvec4 progress;  // x: next segment (fixed), y: have previous sample, z: cached midpoint valid, w: level of the last sample
                      // (a pending iso-surface hit, BC_FLAG_ISO_PENDING, is bisected between prev and cached)
-    vec4 prev;       // x: t, y: value of the previous accepted sample
+    vec4 prev;       // x: t, y: value of the previous accepted sample, z: the last step's spread (gPrevSpread)
     vec4 prevEa;
     vec4 cached;     // x: t, y: value of the cached midpoint sample
     vec4 cachedEa;
@@ -104,11 +104,12 @@ struct RayState {
     vec4 dataColor;  // rgb: data error sum weighted by the colour so far (gDataColor)
     vec4 dataHi;     // the data error bound's cap: brighter colour change and largest transmittance (gDataHi)
     vec4 dataLo;     // darker colour change and smallest transmittance (gDataLo)
+    vec4 jumps;      // step doubling: jumps between steps, rgb: gJumpU, w: gJumpW
 };
 
 #ifdef __cplusplus
 static_assert(sizeof(BrickParams) == 4 * 16 + 3 * BC_MAX_LEVELS * 16, "BrickParams must match std140");
-static_assert(sizeof(RayState) == 15 * 16, "RayState must match std430");
+static_assert(sizeof(RayState) == 16 * 16, "RayState must match std430");
 static_assert(sizeof(RaycastParams) == 15 * 16, "RaycastParams must match std140");
 static_assert(sizeof(TfPoint) == 32, "TfPoint must match std430");
 static_assert(sizeof(RayResult) == 48, "RayResult must match std430");

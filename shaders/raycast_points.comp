@@ -104,6 +104,9 @@ float gPos = 0.0, gStep = 0.0;  // step doubling: position and step
 Sample gPrev = BC_SAMPLE(0.0, 0.0, vec4(0.0)), gCached = BC_SAMPLE(0.0, 0.0, vec4(0.0));
 bool gHavePrev = false, gCacheValid = false;
 float gRayError = 0.0;        // step doubling: summed local error estimates of the accepted steps
+float gPrevSpread = 0.0;      // step doubling: |ea(b) - ea(a)| of the last accepted step (noteCrossStepJump)
+vec3 gJumpU = vec3(0.0);      // step doubling: jumps between steps, sum of w C_t - s T dc (noteCrossStepJump)
+float gJumpW = 0.0;           // and the sum of w
 vec4 gComp = vec4(0.0, 0.0, 0.0, 1.0);  // fixed: the companion rule's colour (rgb) and transmittance
 vec4 gCompSeg0 = vec4(0, 0, 0, 1), gCompSeg1 = vec4(0, 0, 0, 1);  // fixed: the ray's segments 3g, 3g + 1 (segment())
 uint gCompGroup = 0u;                             // fixed: the pending group g (segments 3g..3g+2)
@@ -245,7 +248,8 @@ float rayErrorEstimate(vec3 c)
     float k = (gFlags & BC_FLAG_COMPANION_MISS) != 0u ? 0.7071 : 0.125;
     return k * length(c - (gComp.rgb + gComp.a * P.background.rgb));
 #else
-    return gRayError;
+    // The jumps between steps, propagated to the ray's end (noteCrossStepJump).
+    return gRayError + length(c * gJumpW - gJumpU);
 #endif
 }
 
@@ -593,6 +597,7 @@ bool skipEmpty(float hMax)
     gStep = h;
     gPrev = BC_SAMPLE(lastSample, value, vec4(0.0));
     gHavePrev = true;
+    gPrevSpread = 0.0;  // transparent: both samples of the last step leapt over
     return true;
 }
 

@@ -640,6 +640,9 @@ void loadState(uint i)
     gHavePrev = s.progress.y != 0u;
     gCacheValid = s.progress.z != 0u;
     gPrev = BC_SAMPLE(s.prev.x, s.prev.y, s.prevEa);
+    gPrevSpread = s.prev.z;
+    gJumpU = s.jumps.xyz;
+    gJumpW = s.jumps.w;
     gCached = BC_SAMPLE(s.cached.x, s.cached.y, s.cachedEa);
     gLevel = int(s.progress.w);
     gRayError = s.errors.x;
@@ -662,7 +665,7 @@ void suspend(uint i)
     s.interval = vec4(gTNear, gTFar, gPos, gStep);
     s.counters = uvec4(gSamples, gLookups, gSteps, gFlags);
     s.progress = uvec4(gSegment, gHavePrev ? 1u : 0u, gCacheValid ? 1u : 0u, uint(gLevel));
-    s.prev = vec4(gPrev.t, gPrev.value, 0.0, 0.0);
+    s.prev = vec4(gPrev.t, gPrev.value, gPrevSpread, 0.0);
     s.prevEa = gPrev.ea;
     s.cached = vec4(gCached.t, gCached.value, 0.0, 0.0);
     s.cachedEa = gCached.ea;
@@ -673,6 +676,7 @@ void suspend(uint i)
     s.dataColor = vec4(gDataColor, 0.0);
     s.dataHi = gDataHi;
     s.dataLo = gDataLo;
+    s.jumps = vec4(gJumpU, gJumpW);
     states[i] = s;
     // The suspended list and its needs are compact: entry k is the k-th ray to suspend this pass.
     uint slot = atomicAdd(suspendedCount, 1u);

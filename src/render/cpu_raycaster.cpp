@@ -74,6 +74,9 @@ public:
             const double k = (mOut.flags & BC_FLAG_COMPANION_MISS) ? 0.7071 : 0.125;
             mOut.rayError = k * glm::length(glm::dvec3(mOut.color) - (mComp + mCompT * bg));
         }
+        // The jumps between steps, propagated to the ray's end (noteCrossStepJump).
+        if (mS.estimates && mS.integrator.kind == IntegratorKind::StepDoubling)
+            mOut.rayError += glm::length(glm::dvec3(mOut.color) * mJumpW - mJumpU);
         if (!mSlack.bins.empty()) mOut.dataError = dataErrorBound(bg);
         return mOut;
     }
@@ -381,6 +384,24 @@ private:
         if (mS.estimates && n > 0) companionEnd(n - 1);
     }
 
+    /// As the kernel's noteCrossStepJump: the difference of the last step's last sample @p prev
+    /// and this step's first @p a beyond the two steps' spreads, taken as a jump placed at the
+    /// step boundary @p t, misplaced by its rms distance from t; the sums that propagate it to
+    /// the ray's end (run()).
+    void noteCrossStepJump(const Sample& prev, double prevSpread, const Sample& a, double spread, double t, double h)
+    {
+        const double cross = glm::length(a.ea - prev.ea);
+        const double jump = cross - prevSpread - spread;
+        if (!(jump > 0)) return;
+        const double lo = std::max(t - prev.t, 0.0), hi = 0.25 * h;
+        const double d = std::sqrt((lo * lo * lo + hi * hi * hi) / (3 * (lo + hi)));
+        const Segment sp = segment(prev.ea, d), sa = segment(a.ea, d);
+        const double share = jump / cross;
+        const double w = share * (sp.transmittance - sa.transmittance);
+        mJumpU += w * mC - share * mT * (sp.color - sa.color);
+        mJumpW += w;
+    }
+
     void stepDoubling(const RayInterval& iv)
     {
         const IntegratorSettings& in = mS.integrator;
@@ -388,6 +409,7 @@ private:
         double h = std::clamp(in.step, in.hMin, in.hMax);
         Sample cached, prev;
         bool cacheValid = false, havePrev = false;
+        double prevSpread = 0;  // |ea(b) - ea(a)| of the last accepted step
         while (t < iv.tFar) {
             if (mOut.steps >= std::uint32_t(in.maxSteps)) {
                 mOut.flags |= BC_FLAG_STEP_CAP;
@@ -409,7 +431,14 @@ private:
             if (err <= in.tolerance || h <= in.hMin) {
                 // The two half steps are kept: their local error is about a third of the
                 // difference (second order: c h^3 against 2 c (h/2)^3).
-                if (mS.estimates) mOut.rayError += err / 3;
+                // And a jump at the boundary with the last step, which the difference cannot see
+                // (crossStepError in the kernel).
+                const double spread = glm::length(b.ea - a.ea);
+                if (mS.estimates) {
+                    mOut.rayError += err / 3;
+                    if (havePrev) noteCrossStepJump(prev, prevSpread, a, spread, t, h);
+                }
+                prevSpread = spread;
                 if (mS.effects.isoSurface) {
                     if (havePrev && crossesIso(prev.value, a.value)) return hitIso(prev, a);
                     if (crossesIso(a.value, b.value)) {
@@ -445,6 +474,8 @@ private:
     double mMeshNear, mMeshFar;
     const DataSlack& mSlack;
     double mGradientReference;
+    glm::dvec3 mJumpU{0};      ///< step doubling: jumps between steps, sum of w C_t - s T dc
+    double mJumpW = 0;         ///< and the sum of w
     glm::dvec2 mDataSums{0};   ///< x: sum h T dE, y: sum h dA
     glm::dvec3 mDataColor{0};  ///< sum h dA C (the colour before the segment)
     glm::dvec3 mHi{0}, mLo{0};  ///< the cap: how much brighter, darker the ray can be

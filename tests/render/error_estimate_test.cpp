@@ -245,6 +245,33 @@ TEST(RayError, StepDoublingSumsItsLocalEstimates)
     }
 }
 
+TEST(RayError, StepDoublingSeesAJumpBetweenItsSteps)
+{
+    // Under a transfer function that steps within 1 % of the value range the ball's surface is a
+    // jump. Step doubling halves a step whose middle half holds the jump until its tolerance
+    // holds, and accepts one whose three samples lie on one side of it: its two rules agree, and
+    // the jump is placed at the step's boundary, up to a quarter step from where it lies. Its
+    // local estimates miss that error (0.1 of the truth at tolerance 1e-3, 0.8 at 1e-2, in a run
+    // without the jump term); with the jump between the steps, propagated to the ray's end
+    // (docs/error.md), the rms over many rays follows the truth. An emissive medium as the
+    // CT-like solid's (E / A near 1): its far side shows through.
+    RenderVolume vol(ball(48, 0.3));
+    const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.495, {0, 0, 0}, 0}, {0.505, {12, 12, 12}, 15}, {1.0, {12, 12, 12}, 15}});
+    const auto rays = scatteredRays(600);
+    const CpuRaycaster reference(vol, tf, fixedStep(1.0 / 20000));
+    RenderSettings s;
+    s.estimates = true;
+    s.integrator.kind = IntegratorKind::StepDoubling;
+    s.integrator.termination = 0;
+    s.integrator.hMin = 1.0 / 8192;
+    s.integrator.hMax = 1.0 / 200;
+    for (double tol : {1e-2, 1e-3}) {
+        s.integrator.tolerance = tol;
+        const auto [est, truth] = rmsErrors(CpuRaycaster(vol, tf, s), reference, rays);
+        EXPECT_GT(est / truth, 0.5) << "tol " << tol << ": true " << truth << ", estimate " << est;
+        EXPECT_LT(est / truth, 2.0) << "tol " << tol << ": true " << truth << ", estimate " << est;
+    }
+}
 
 Scene isoScene()
 {
