@@ -126,8 +126,12 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     ProgressiveRender render(*opt.sampler, opt.cpu, ooc);
     render.begin(scene, scene.camera);
     seconds["load_volume"] = secondsSince(t0);
+    // The kernel is compiled (llvmpipe: at its first dispatch) before the iterations, so
+    // seconds.raycast is ray casting alone, as for the harness's runs and a peer's warm frames.
+    const double firstDispatch = render.compileKernels();
+    seconds["compile"] = firstDispatch;
     if (const GpuRaycaster* gpu = render.gpu()) {
-        seconds["compile"] = gpu->timings().compileSeconds;
+        seconds["compile"] = gpu->timings().compileSeconds + firstDispatch;
         seconds["upload"] = gpu->timings().uploadSeconds;
     }
     const AdaptiveSampler& sampler = render.sampler();
