@@ -57,6 +57,18 @@ RenderSettings fixedStep(double h)
     return s;
 }
 
+/// Step doubling with estimates, no early termination, h_min 1/8192 and @p hMax (set the tolerance).
+RenderSettings stepDoubling(double hMax)
+{
+    RenderSettings s;
+    s.estimates = true;
+    s.integrator.kind = IntegratorKind::StepDoubling;
+    s.integrator.termination = 0;
+    s.integrator.hMin = 1.0 / 8192;
+    s.integrator.hMax = hMax;
+    return s;
+}
+
 double rgbDistance(const glm::dvec4& a, const glm::dvec4& b) { return glm::length(glm::dvec3(a) - glm::dvec3(b)); }
 
 /// ||estimate|| / ||true error|| over an image's rays (rgb), against rays of @p reference.
@@ -230,12 +242,7 @@ TEST(RayError, StepDoublingSumsItsLocalEstimates)
     RenderVolume vol(rampAlongZ(32));
     const Ray ray{{0.05, -0.02, 2}, glm::normalize(glm::dvec3(0.11, 0.07, -1))};
     const RayOutput exact = CpuRaycaster(vol, risingTf(), fixedStep(1.0 / 6400)).cast(ray);
-    RenderSettings s;
-    s.estimates = true;
-    s.integrator.kind = IntegratorKind::StepDoubling;
-    s.integrator.termination = 0;
-    s.integrator.hMin = 1.0 / 8192;
-    s.integrator.hMax = 1.0 / 8;
+    RenderSettings s = stepDoubling(1.0 / 8);
     for (double tol : {1e-3, 1e-4}) {
         s.integrator.tolerance = tol;
         const RayOutput r = CpuRaycaster(vol, risingTf(), s).cast(ray);
@@ -259,12 +266,7 @@ TEST(RayError, StepDoublingSeesAJumpBetweenItsSteps)
     const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.495, {0, 0, 0}, 0}, {0.505, {12, 12, 12}, 15}, {1.0, {12, 12, 12}, 15}});
     const auto rays = scatteredRays(600);
     const CpuRaycaster reference(vol, tf, fixedStep(1.0 / 20000));
-    RenderSettings s;
-    s.estimates = true;
-    s.integrator.kind = IntegratorKind::StepDoubling;
-    s.integrator.termination = 0;
-    s.integrator.hMin = 1.0 / 8192;
-    s.integrator.hMax = 1.0 / 200;
+    RenderSettings s = stepDoubling(1.0 / 200);
     for (double tol : {1e-2, 1e-3}) {
         s.integrator.tolerance = tol;
         const auto [est, truth] = rmsErrors(CpuRaycaster(vol, tf, s), reference, rays);
