@@ -23,6 +23,25 @@ BrickDecoder::~BrickDecoder()
     if (mQuery) glDeleteQueries(1, &mQuery);
 }
 
+void BrickDecoder::compile(GLuint words, GLuint atlas)
+{
+    if (mZfp) {
+        mZfp->compile(words, atlas);
+        return;
+    }
+    if (mJobs.size() == 0) mJobs = gl::Buffer::create(8 * 4);
+    mQuant.use();
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, words);
+    mJobs.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
+    glBindImageTexture(0, atlas, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
+    glUniform1i(1, mEdge);
+    glUniform1ui(2, 0);  // no bricks: every invocation returns at once
+    glUniform1ui(3, mCodec.kind == GpuCodec::Kind::Q8 ? 8u : 16u);
+    glDispatchCompute(1, 1, 1);
+    glFinish();
+    gl::checkErrors("compiling the brick decoder");
+}
+
 BrickDecoder::Seconds BrickDecoder::decode(GLuint words, GLuint atlas, const std::vector<Job>& jobs)
 {
     if (jobs.empty()) return {};

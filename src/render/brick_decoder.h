@@ -33,6 +33,9 @@ public:
     };
     /// Decodes @p jobs from @p words into the R32F @p atlas and waits for it.
     Seconds decode(GLuint words, GLuint atlas, const std::vector<Job>& jobs);
+    /// Dispatches the decoding program once over no bricks, bound to @p words and @p atlas as
+    /// decode() binds it, so a driver that compiles at the first dispatch does it now.
+    void compile(GLuint words, GLuint atlas);
 
 private:
     GpuCodec mCodec;

@@ -407,6 +407,8 @@ void BrickedRaycaster::compileKernel(const CameraFrame& frame)
     glDispatchCompute(1, 1, 1);
     glFinish();
     gl::checkErrors("compiling the out-of-core ray-casting kernel");
+    // Cached decoding: the pass that fills decoded slots from the compressed tier.
+    if (mDecoder) mDecoder->compile(mTier->buffer().name(), mPool->atlas());
 }
 
 std::uint32_t BrickedRaycaster::runPass(Pass& pass, std::uint32_t active, bool resume)

@@ -116,7 +116,8 @@ public:
                                       const std::function<void(std::size_t done)>& progress = {});
     /// Dispatches the kernel once over no rays, bound as a pass binds it, so a driver that
     /// compiles a program at its first dispatch (llvmpipe: about 20 s for the direct zfp
-    /// variant) does it now, outside any timed cast. Casts nothing, loads no brick, counts nothing.
+    /// variant) does it now, outside any timed cast, and the decoding pass's program (cached
+    /// decoding) too. Casts nothing, loads no brick, decodes nothing, counts nothing.
     void compileKernel(const CameraFrame& frame);
 
     /// One pass that never waits for loads: where a brick is missing, the finest coarser level that

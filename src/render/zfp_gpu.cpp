@@ -18,6 +18,21 @@ constexpr std::uint64_t kLocalSize = 64;
 
 ZfpGpuDecoder::ZfpGpuDecoder() : mProgram(gl::Program::compute("zfp_decode_bricks.comp", {})) {}
 
+void ZfpGpuDecoder::compile(GLuint wordsBuffer, GLuint image)
+{
+    if (mJobs.size() == 0) mJobs = gl::Buffer::create(sizeof(Job));
+    mProgram.use();
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kWordsBinding, wordsBuffer);
+    mJobs.bindBase(GL_SHADER_STORAGE_BUFFER, kJobsBinding);
+    glBindImageTexture(kImageUnit, image, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
+    glUniform1ui(kMaxBitsLocation, 64);
+    glUniform1i(kEdgeLocation, 4);
+    glUniform1ui(kJobCountLocation, 0);  // no bricks: every invocation returns at once
+    glDispatchCompute(1, 1, 1);
+    glFinish();
+    gl::checkErrors("compiling the zfp brick decoder");
+}
+
 void ZfpGpuDecoder::decode(GLuint wordsBuffer, GLuint image, const std::vector<Job>& jobs,
                            unsigned rate, int edge)
 {

@@ -31,6 +31,9 @@ public:
     /// holds or a brick whose bit offsets exceed 32 bits; GlError on a GL error.
     void decode(GLuint wordsBuffer, GLuint image, const std::vector<Job>& jobs, unsigned rate,
                 int edge);
+    /// Dispatches the decoder once over no bricks, bound as decode() binds it to @p wordsBuffer
+    /// and @p image, so a driver that compiles at the first dispatch (llvmpipe) does it now.
+    void compile(GLuint wordsBuffer, GLuint image);
 
 private:
     gl::Program mProgram;

@@ -4,6 +4,7 @@
 #include "render/empty_space.h"
 
 #include "core/error.h"
+#include "render/cpu_raycaster.h"
 #include "render/gpu_raycaster.h"
 #include "scene/scene.h"
 #include "shaders/raycast_layout.h"
@@ -128,8 +129,10 @@ TEST(InCoreSkipping, ChangesNoImageAndTakesFewerSamples)
     for (const SkipCase& c : {SkipCase{IntegratorKind::Fixed, false, false}, SkipCase{IntegratorKind::Fixed, true, true},
                               SkipCase{IntegratorKind::StepDoubling, false, true},
                               SkipCase{IntegratorKind::StepDoubling, true, false}})
-        for (int block : {1, 4, 32, 1024}) {
+        for (int block : {1, 4, 32, 1024})
+          for (bool estimates : {false, true}) {
             RenderSettings s;
+            s.estimates = estimates;  // and the rays' error estimates (the sampler's kernel)
             s.integrator.kind = c.kind;
             s.integrator.step = 1.0 / 150;
             s.integrator.hMax = 1.0 / 40;
@@ -149,6 +152,9 @@ TEST(InCoreSkipping, ChangesNoImageAndTakesFewerSamples)
                 ASSERT_LE(a[i].samples, b[i].samples);
                 ASSERT_EQ(a[i].steps, b[i].steps) << "skipped steps still count as steps";
                 ASSERT_EQ(a[i].flags, b[i].flags);
+                // Skipped space leaves the estimate too: a medium's edge at an empty block's
+                // start is still a jump between two steps.
+                ASSERT_NEAR(a[i].rayError, b[i].rayError, 1e-6 + 1e-5 * b[i].rayError) << "ray " << i << " block " << block;
                 sa += a[i].samples, sb += b[i].samples;
             }
             if (block < 1024) {
@@ -156,6 +162,48 @@ TEST(InCoreSkipping, ChangesNoImageAndTakesFewerSamples)
                 EXPECT_LT(sa, sb) << "block " << block;
             }
         }
+}
+
+TEST(InCoreSkipping, KeepsTheJumpIntoTransparentSpaceInStepDoublingsEstimate)
+{
+    BC_REQUIRE_GL();
+    // Values rise along z; a transfer function that steps from a medium to nothing makes the
+    // medium's far side a jump into transparent blocks. Step doubling estimates such a jump
+    // between two steps (docs/error.md); where the next step lies in an empty block the kernel
+    // leaps over it, and the jump must still count, as it does without skipping and on the CPU.
+    Volume v({32, 32, 32}, ValueType::F32);
+    std::size_t i = 0;
+    for (int z = 0; z < 32; ++z)
+        for (int y = 0; y < 32; ++y)
+            for (int x = 0; x < 32; ++x) v.set(i++, (z + 0.5) / 32);
+    RenderVolume vol(std::move(v));
+    CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 40);
+    auto pts = pixelCentres(40, 40);
+    const std::array<double, 3> e{1.2, 0.9, 0.5}, none{0, 0, 0};
+    for (double edge : {0.41, 0.53})
+      for (bool below : {false, true}) {  // the medium below or above the edge: both sides of it
+        const std::array<double, 3> lo = below ? e : none, hi = below ? none : e;
+        const double aLo = below ? 8 : 0, aHi = below ? 0 : 8;
+        TransferFunction tf({{0.0, lo, aLo}, {edge - 0.005, lo, aLo}, {edge + 0.005, hi, aHi}, {1.0, hi, aHi}});
+        RenderSettings s;
+        s.estimates = true;
+        s.integrator.kind = IntegratorKind::StepDoubling;
+        s.integrator.tolerance = 1e-2;
+        s.integrator.hMax = 1.0 / 8;
+        GpuRaycaster skip(vol, tf, s), plain(vol, tf, s);
+        skip.setEmptySkipping(true, 4);
+        plain.setEmptySkipping(false);
+        const auto a = skip.castPoints(frame, pts);
+        const auto b = plain.castPoints(frame, pts);
+        const auto c = CpuRaycaster(vol, tf, s).castPoints(frame, testing::pixelCentresD(40, 40));
+        std::size_t jumps = 0;
+        for (std::size_t k = 0; k < a.size(); ++k) {
+            ASSERT_NEAR(a[k].rayError, b[k].rayError, 1e-6 + 1e-4 * b[k].rayError) << "edge " << edge << " ray " << k;
+            ASSERT_NEAR(b[k].rayError, c[k].rayError, 1e-5 + 1e-3 * c[k].rayError) << "edge " << edge << " ray " << k;
+            jumps += b[k].rayError > 1e-3 ? 1 : 0;
+        }
+        EXPECT_GT(jumps, 10u) << "rays that see the edge";
+    }
 }
 
 TEST(InCoreSkipping, ARayThroughTransparentSpaceTakesOneSampleHoweverManyBlocksItCrosses)

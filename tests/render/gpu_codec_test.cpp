@@ -85,6 +85,11 @@ TEST_F(GpuCodecs, DecodedOnTheGpuEqualsTheCpuReferenceWithTheSameCodec)
         for (const char* name : {"zfp:8", "zfp:3", "q8", "q16"}) {
             const GpuCodec codec = GpuCodec::parse(name);
             BrickedRaycaster br(*store, tf(), s, Lod::Full, kBig, kBig, nullptr, codec);
+            // Compiling the kernel and the decoding pass first (as the harness does) decodes
+            // nothing and changes no image.
+            br.compileKernel(frame);
+            EXPECT_EQ(br.stats().bricksDecoded, 0u);
+            EXPECT_EQ(br.stats().bricksLoaded, 0u);
             const auto image = br.castPoints(frame, pts);
             const double d = maxColorDiff(image, reference(*store, codec, s, frame, pts));
             // The decoded values are libzfp's (the q formula's) exactly, so the only difference
