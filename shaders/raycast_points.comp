@@ -584,17 +584,13 @@ bool skipEmpty(float hMax)
     if (gHavePrev && crossesIso(gPrev.value, value)) return false;  // a crossing before this space
 #endif
     float lastSample = t;
-#ifdef BC_RAY_ERROR
-    // The first step leapt over is transparent throughout: a jump from the last step into it
-    // counts as if the step were taken (noteCrossStepJump).
-    bool noted = false;
-#endif
     while (gSteps < uint(P.counts.z)) {
         float next = min(2.0 * h, hMax);
         if (h >= gTFar - t || !(t + 0.75 * h < te) || !(t + h + 0.25 * next < te)) break;
 #ifdef BC_RAY_ERROR
-        if (!noted) noteCrossStepJump(BC_SAMPLE(t + 0.25 * h, value, vec4(0.0)), 0.0, t, h);
-        noted = true;
+        // The first step leapt over is transparent throughout: a jump from the last step into
+        // it counts as if the step were taken (noteCrossStepJump).
+        if (t == gPos) noteCrossStepJump(BC_SAMPLE(t + 0.25 * h, value, vec4(0.0)), 0.0, t, h);
 #endif
         ++gSteps;
         lastSample = t + 0.75 * h;

@@ -129,11 +129,9 @@ RenderReport renderAdaptive(const Scene& scene, const RenderOptions& opt)
     // The kernel is compiled (llvmpipe: at its first dispatch) before the iterations, so
     // seconds.raycast is ray casting alone, as for the harness's runs and a peer's warm frames.
     const double firstDispatch = render.compileKernels();
-    seconds["compile"] = firstDispatch;
-    if (const GpuRaycaster* gpu = render.gpu()) {
-        seconds["compile"] = gpu->timings().compileSeconds + firstDispatch;
-        seconds["upload"] = gpu->timings().uploadSeconds;
-    }
+    const GpuRaycaster* gpu = render.gpu();
+    seconds["compile"] = firstDispatch + (gpu ? gpu->timings().compileSeconds : 0.0);
+    if (gpu) seconds["upload"] = gpu->timings().uploadSeconds;
     const AdaptiveSampler& sampler = render.sampler();
     const std::string volume = render.volumeDescription();
     nlohmann::json iterations = nlohmann::json::array();

@@ -53,9 +53,10 @@ public:
     /// @throw brickcast::Error for bad scenes or GL failures.
     void begin(const Scene& scene, const Camera& camera);
     IterationStats step();
-    /// Compiles the current driver's ray-casting kernel by dispatching it over no rays (see
-    /// GpuRaycaster::compileKernel), so the iterations that follow time ray casting only: the
-    /// harness calls it before each timed run. Returns its seconds; 0 for the CPU reference.
+    /// Compiles the current driver's ray-casting kernel (and a store's decoding pass) by
+    /// dispatching it over no rays (GpuRaycaster/BrickedRaycaster::compileKernel), so the
+    /// iterations that follow time ray casting only: the harness and `render --sampler` call it
+    /// before their iterations. Returns its seconds; 0 for the CPU reference.
     double compileKernels();
     /// AdaptiveSampler::advance on the current view.
     bool advance(Clock::time_point deadline);

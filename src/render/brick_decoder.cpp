@@ -23,6 +23,17 @@ BrickDecoder::~BrickDecoder()
     if (mQuery) glDeleteQueries(1, &mQuery);
 }
 
+void BrickDecoder::bindQuant(GLuint words, GLuint atlas, std::size_t jobs)
+{
+    mQuant.use();
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, words);
+    mJobs.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
+    glBindImageTexture(0, atlas, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
+    glUniform1i(1, mEdge);
+    glUniform1ui(2, std::uint32_t(jobs));
+    glUniform1ui(3, mCodec.kind == GpuCodec::Kind::Q8 ? 8u : 16u);
+}
+
 void BrickDecoder::compile(GLuint words, GLuint atlas)
 {
     if (mZfp) {
@@ -30,13 +41,7 @@ void BrickDecoder::compile(GLuint words, GLuint atlas)
         return;
     }
     if (mJobs.size() == 0) mJobs = gl::Buffer::create(8 * 4);
-    mQuant.use();
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, words);
-    mJobs.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
-    glBindImageTexture(0, atlas, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
-    glUniform1i(1, mEdge);
-    glUniform1ui(2, 0);  // no bricks: every invocation returns at once
-    glUniform1ui(3, mCodec.kind == GpuCodec::Kind::Q8 ? 8u : 16u);
+    bindQuant(words, atlas, 0);  // no bricks: every invocation returns at once
     glDispatchCompute(1, 1, 1);
     glFinish();
     gl::checkErrors("compiling the brick decoder");
@@ -65,13 +70,7 @@ BrickDecoder::Seconds BrickDecoder::decode(GLuint words, GLuint atlas, const std
         const std::size_t bytes = packed.size() * 4;
         if (mJobs.size() < bytes) mJobs = gl::Buffer::create(bytes);
         mJobs.upload(0, bytes, packed.data());
-        mQuant.use();
-        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, words);
-        mJobs.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
-        glBindImageTexture(0, atlas, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
-        glUniform1i(1, mEdge);
-        glUniform1ui(2, std::uint32_t(jobs.size()));
-        glUniform1ui(3, mCodec.kind == GpuCodec::Kind::Q8 ? 8u : 16u);
+        bindQuant(words, atlas, jobs.size());
         const std::uint32_t values = std::uint32_t(mEdge) * std::uint32_t(mEdge) * std::uint32_t(mEdge);
         glDispatchCompute((values + 63) / 64, GLuint(jobs.size()), 1);
         glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);

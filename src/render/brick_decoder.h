@@ -38,6 +38,9 @@ public:
     void compile(GLuint words, GLuint atlas);
 
 private:
+    /// Uses the q8/q16 program with the words, jobs and atlas bound, for @p jobs bricks.
+    void bindQuant(GLuint words, GLuint atlas, std::size_t jobs);
+
     GpuCodec mCodec;
     int mEdge = 0;
     std::unique_ptr<ZfpGpuDecoder> mZfp;

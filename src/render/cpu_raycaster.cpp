@@ -432,7 +432,7 @@ private:
                 // The two half steps are kept: their local error is about a third of the
                 // difference (second order: c h^3 against 2 c (h/2)^3).
                 // And a jump at the boundary with the last step, which the difference cannot see
-                // (crossStepError in the kernel).
+                // (noteCrossStepJump in the kernel).
                 const double spread = glm::length(b.ea - a.ea);
                 if (mS.estimates) {
                     mOut.rayError += err / 3;

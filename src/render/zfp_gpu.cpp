@@ -18,16 +18,21 @@ constexpr std::uint64_t kLocalSize = 64;
 
 ZfpGpuDecoder::ZfpGpuDecoder() : mProgram(gl::Program::compute("zfp_decode_bricks.comp", {})) {}
 
-void ZfpGpuDecoder::compile(GLuint wordsBuffer, GLuint image)
+void ZfpGpuDecoder::bind(GLuint wordsBuffer, GLuint image, std::uint32_t maxBits, int edge, std::size_t jobs)
 {
-    if (mJobs.size() == 0) mJobs = gl::Buffer::create(sizeof(Job));
     mProgram.use();
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kWordsBinding, wordsBuffer);
     mJobs.bindBase(GL_SHADER_STORAGE_BUFFER, kJobsBinding);
     glBindImageTexture(kImageUnit, image, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
-    glUniform1ui(kMaxBitsLocation, 64);
-    glUniform1i(kEdgeLocation, 4);
-    glUniform1ui(kJobCountLocation, 0);  // no bricks: every invocation returns at once
+    glUniform1ui(kMaxBitsLocation, maxBits);
+    glUniform1i(kEdgeLocation, edge);
+    glUniform1ui(kJobCountLocation, GLuint(jobs));
+}
+
+void ZfpGpuDecoder::compile(GLuint wordsBuffer, GLuint image)
+{
+    if (mJobs.size() == 0) mJobs = gl::Buffer::create(sizeof(Job));
+    bind(wordsBuffer, image, 64, 4, 0);  // no bricks: every invocation returns at once
     glDispatchCompute(1, 1, 1);
     glFinish();
     gl::checkErrors("compiling the zfp brick decoder");
@@ -57,13 +62,7 @@ void ZfpGpuDecoder::decode(GLuint wordsBuffer, GLuint image, const std::vector<J
     if (mJobs.size() < bytes) mJobs = gl::Buffer::create(bytes);
     mJobs.upload(0, bytes, jobs.data());
 
-    mProgram.use();
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kWordsBinding, wordsBuffer);
-    mJobs.bindBase(GL_SHADER_STORAGE_BUFFER, kJobsBinding);
-    glBindImageTexture(kImageUnit, image, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
-    glUniform1ui(kMaxBitsLocation, maxBits);
-    glUniform1i(kEdgeLocation, edge);
-    glUniform1ui(kJobCountLocation, GLuint(jobs.size()));
+    bind(wordsBuffer, image, maxBits, edge, jobs.size());
     glDispatchCompute(GLuint((blocks + kLocalSize - 1) / kLocalSize), GLuint(jobs.size()), 1);
     glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT |
                     GL_TEXTURE_UPDATE_BARRIER_BIT);

@@ -36,6 +36,9 @@ public:
     void compile(GLuint wordsBuffer, GLuint image);
 
 private:
+    /// Uses the program with the words, jobs and image bound and the uniforms of one call.
+    void bind(GLuint wordsBuffer, GLuint image, std::uint32_t maxBits, int edge, std::size_t jobs);
+
     gl::Program mProgram;
     gl::Buffer mJobs;  ///< grown to the largest job list seen
 };
