@@ -75,12 +75,21 @@ Sample BC_TAKE(float t)
     BC_KEEP_ROW(s);
     s.ea = evaluateTf(s.value);
 #endif
+#if defined(BC_DATA_ERROR) && defined(BC_EFFECT_SHADING)
+    vec3 unlit = s.ea.rgb;
+    bool taken = false;  // its gradient was read: magnitude gm, cosine gc
+    float gm = 0.0, gc = 0.0;
+#endif
 #ifdef BC_EFFECT_SHADING
     if (s.ea.a > 0.0) {
 #ifdef BC_LOOKUP_IN_LOOPS
         vec4 g = gradientOf(0.5 * vec3(v[1], v[3], v[5]) - 0.5 * vec3(v[0], v[2], v[4]), h);
 #else
         vec4 g = BC_GRADIENT(at(t));
+#endif
+#if defined(BC_DATA_ERROR) && defined(BC_EFFECT_SHADING)
+        taken = true;
+        gm = g.w;
 #endif
         if (g.w > 0.0) {
             // Shading strength grows with |g| (see docs/rendering.md): where the field is flat the
@@ -89,8 +98,23 @@ Sample BC_TAKE(float t)
             float k = 1.0 / (1.0 + P.termination.z / g.w);
             vec3 lit = s.ea.rgb * (P.shading.x + P.shading.y * c) + P.shading.z * pow(c, P.shading.w) * s.ea.a;
             s.ea.rgb = mix(s.ea.rgb, lit, k);
+#if defined(BC_DATA_ERROR) && defined(BC_EFFECT_SHADING)
+            gc = c;
+#endif
         }
     }
+#endif
+#ifdef BC_DATA_ERROR
+    s.slack = valueSlack(s.value, BC_ROW(s));
+#ifdef BC_EFFECT_SHADING
+    // Its gradient's lookups may lie in bricks of another row (footprint level of detail).
+#ifdef BC_DATA_LOD
+    float dg = gradientError(rowDelta(gRowMax));
+#else
+    float dg = gradientError(rowDelta(0u));
+#endif
+    s.slack.x = litSlack(unlit, s.ea.a, s.slack, taken, gm, gc, dg, s.ea.rgb);
+#endif
 #endif
     return s;
 }
@@ -105,10 +129,13 @@ uint BC_FIXED_STEP(uint n, float h)
     Sample s = BC_TAKE(0.5 * (e.x + e.y));
 #ifdef BC_EFFECT_ISO_SURFACE
     if (gHavePrev && crossesIso(gPrev.value, s.value)) {
+        noteIsoNear(gPrev);
+        noteIsoNear(s);
         gIsoLo = gPrev;
         gIsoHi = s;
         return BC_CROSSING;
     }
+    noteIsoNear(s);
 #endif
     vec4 seg = segment(s.ea, e.y - e.x);
     BC_NOTE_DATA(s, e.y - e.x, seg);
@@ -191,17 +218,22 @@ uint BC_DOUBLING_STEP(float tol, float hMin, float hMax)
 #endif
 #ifdef BC_EFFECT_ISO_SURFACE
         if (gHavePrev && crossesIso(gPrev.value, a.value)) {
+            noteIsoNear(gPrev);
+            noteIsoNear(a);
             gIsoLo = gPrev;
             gIsoHi = a;
             return BC_CROSSING;
         }
+        noteIsoNear(a);
         if (crossesIso(a.value, b.value)) {
             BC_NOTE_DATA(a, 0.5 * h, sa);
             composite(sa);
+            noteIsoNear(b);
             gIsoLo = a;
             gIsoHi = b;
             return BC_CROSSING;
         }
+        noteIsoNear(b);
 #endif
         BC_NOTE_DATA(a, 0.5 * h, sa);
         composite(sa);

@@ -33,6 +33,7 @@ struct RaycastParams {
     ivec4 counts;       // x: projection (0 perspective, 1 orthographic), y: TF points, z: max steps, w: iso refinement steps
     vec4 dataError;     // BC_DATA_ERROR: x: value of slack bin 0's start, y: bins per data unit, z: bins a row
                         // (DataSlackBlock), w: the transfer function's largest emission (over rgb)
+    vec4 dataDeltas[4]; // BC_DATA_ERROR: the value error of slack row r in [r / 4][r % 4] (gradients, iso crossings)
 };
 
 // One transfer-function control point (uniform block TfBlock, binding 1: uniform reads are much
@@ -110,7 +111,7 @@ struct RayState {
 #ifdef __cplusplus
 static_assert(sizeof(BrickParams) == 4 * 16 + 3 * BC_MAX_LEVELS * 16, "BrickParams must match std140");
 static_assert(sizeof(RayState) == 16 * 16, "RayState must match std430");
-static_assert(sizeof(RaycastParams) == 15 * 16, "RaycastParams must match std140");
+static_assert(sizeof(RaycastParams) == 19 * 16, "RaycastParams must match std140");
 static_assert(sizeof(TfPoint) == 32, "TfPoint must match std430");
 static_assert(sizeof(RayResult) == 48, "RayResult must match std430");
 }  // namespace brickcast::gpu

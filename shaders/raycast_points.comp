@@ -80,17 +80,29 @@ layout(location = 1) uniform uint uPointCount;
 struct Sample {
     float t, value;
     vec4 ea;
+#ifdef BC_DATA_ERROR
+    vec2 slack;  // how much its (lit) emission and its absorption can change (take(): sampleSlack())
+#endif
 #ifdef BC_DATA_LOD
     uint row;  // the slack table's row of the brick its value was read from
 #endif
 };
-#ifdef BC_DATA_LOD
-#define BC_SAMPLE(t, v, ea) Sample(t, v, ea, 0u)
-uint gValueRow = 0u;  // the row of the brick of the last volume lookup (volumeValue, volumeValueFast)
-#define BC_KEEP_ROW(s) s.row = gValueRow
+#if defined(BC_DATA_LOD)
+#define BC_SAMPLE(t, v, ea) Sample(t, v, ea, vec2(0.0), 0u)
+uint gValueRow = 0u;  // the row of the brick of the last volume lookup (volumeValue, volumeValueFast[Near])
+uint gRowMax = 0u;    // the largest row of the lookups since take() began (its gradient's)
+#define BC_KEEP_ROW(s) s.row = gRowMax = gValueRow
+#define BC_NOTE_ROW() gRowMax = max(gRowMax, gValueRow)
+#define BC_ROW(s) s.row
+#elif defined(BC_DATA_ERROR)
+#define BC_SAMPLE(t, v, ea) Sample(t, v, ea, vec2(0.0))
+#define BC_KEEP_ROW(s)
+#define BC_NOTE_ROW()
+#define BC_ROW(s) 0u
 #else
 #define BC_SAMPLE(t, v, ea) Sample(t, v, ea)
 #define BC_KEEP_ROW(s)
+#define BC_NOTE_ROW()
 #endif
 
 // Per-ray state. The integrator's position lives here too, so a bricked ray can suspend and resume.
@@ -117,6 +129,7 @@ vec3 gDataColor = vec3(0.0);  // BC_DATA_ERROR: sum h dA C (C: the colour before
 // (rgb), with the transmittance it can have at most and at least (a): the ray again with every
 // sample's emission raised (lowered) and absorption lowered (raised) by its slack.
 vec4 gDataHi = vec4(0.0, 0.0, 0.0, 1.0), gDataLo = vec4(0.0, 0.0, 0.0, 1.0);
+float gDataIsoT = 0.0;  // BC_DATA_ERROR: gDataHi.a where the exact ray's iso-surface may first differ (noteIsoNear)
 
 vec3 at(float t) { return gOrigin + t * gDir; }
 
@@ -133,44 +146,113 @@ vec3 at(float t) { return gOrigin + t * gDir; }
 float lookup(vec3 p)
 {
     ++gLookups;
-    return volumeValue(p);
+    float v = volumeValue(p);
+    BC_NOTE_ROW();
+    return v;
 }
 
 float lookupFast(vec3 p)
 {
     ++gLookups;
-    return volumeValueFast(p);
+    float v = volumeValueFast(p);
+    BC_NOTE_ROW();
+    return v;
 }
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
 float lookupFastNear(vec3 p, int face)
 {
     ++gLookups;
-    return volumeValueFastNear(p, face);
+    float v = volumeValueFastNear(p, face);
+    BC_NOTE_ROW();
+    return v;
 }
 #endif
 
 #ifdef BC_DATA_ERROR
-/// Adds a segment of length @p h at sample value @p v to the data error sums: a value off by up to
-/// the volume's error changes E by at most dE and A by at most dA there (the slack table); the
+/// The value error of slack row @p row (rounded up).
+float rowDelta(uint row) { return P.dataDeltas[row >> 2u][row & 3u]; }
+
+/// How much emission (largest over rgb) and absorption can change at value @p v when it is off by
+/// up to row @p row's value error (the slack table).
+vec2 valueSlack(float v, uint row)
+{
+    float k = floor((v - P.dataError.x) * P.dataError.y);
+    if (!(k >= 0.0 && k < P.dataError.z)) return vec2(0.0);  // beyond the table the function is flat
+    int i = int(row) * BC_DATA_SLACK_BINS + int(k);
+    vec4 pair = dataSlack[i >> 1];
+    return (i & 1) == 0 ? pair.xy : pair.zw;
+}
+
+#if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
+/// The gradient's error where each of its lookups is off by up to @p delta: delta / h per
+/// component (central differences of spacing h).
+float gradientError(float delta) { return delta * length(1.0 / gradientStep()); }
+
+/// The range of c = |n . d| for a gradient of magnitude @p g (0: flat) off by up to @p dg:
+/// |a/|a| - b/|b|| <= 2 |a - b| / |a|, and c moves by at most as much as the unit normal.
+vec2 cosineRange(float c, float g, float dg)
+{
+    if (!(dg > 0.0)) return vec2(c);
+    if (!(g > dg)) return vec2(0.0, 1.0);  // the exact gradient may point anywhere (or be flat)
+    float dn = min(2.0, 2.0 * dg / g);
+    return vec2(max(c - dn, 0.0), min(c + dn, 1.0));
+}
+#endif
+
+#ifdef BC_EFFECT_SHADING
+/// The shading weight k(|g|) = |g| / (|g| + r): 0 where flat, 1 for an infinite gradient.
+float shadingWeight(float g)
+{
+    if (!(g > 0.0)) return 0.0;
+    return isinf(g) || !(P.termination.z > 0.0) ? 1.0 : g / (g + P.termination.z);
+}
+
+/// The lit colour E (1 - k + k (a0 + a1 c)) + k a2 c^w A: rising in E, A and c, linear in k.
+vec3 shadeLit(vec3 e, float a, float c, float k)
+{
+    return e * (1.0 - k + k * (P.shading.x + P.shading.y * c)) + k * P.shading.z * pow(c, P.shading.w) * a;
+}
+
+/// How far (largest over rgb) lit colour @p lit can lie from the exact values', the sample's
+/// emission @p e and absorption @p a before shading off by @p d (valueSlack()), its gradient's
+/// magnitude @p g and cosine @p c (@p taken: read at all, only where a > 0) by @p dg. As the CPU
+/// reference's litSlack() (src/render/error_bounds.h).
+float litSlack(vec3 e, float a, vec2 d, bool taken, float g, float c, float dg, vec3 lit)
+{
+    vec3 eLo = max(e - d.x, vec3(0.0)), eHi = max(e, min(e + d.x, vec3(P.dataError.w)));
+    float aLo = max(a - d.y, 0.0), aHi = a + d.y;
+    vec3 lo = eLo, hi = eHi;  // the exact sample absorbs nothing: unlit
+    if (aHi > 0.0) {
+        vec2 cr = taken ? cosineRange(c, g, dg) : vec2(0.0, 1.0);
+        float kLo = aLo > 0.0 && taken ? shadingWeight(max(g - dg, 0.0)) : 0.0;
+        float kHi = taken ? shadingWeight(g + dg) : 1.0;
+        hi = max(shadeLit(eHi, aHi, cr.y, kLo), shadeLit(eHi, aHi, cr.y, kHi));
+        lo = min(shadeLit(eLo, aLo, cr.x, kLo), shadeLit(eLo, aLo, cr.x, kHi));
+    }
+    vec3 m = max(hi - lit, lit - lo);
+    return max(max(m.x, m.y), max(m.z, 0.0));
+}
+#endif
+
+/// Adds a segment of length @p h at sample @p s to the data error sums: a value off by up to
+/// the volume's error changes E by at most dE and A by at most dA there (s.slack); the
 /// ray's colour then changes by at most e^S (sum h T dE + sum h dA (C_final - C)) per channel,
 /// S = sum h dA (docs/error.md derives it). Also carries the cap: the ray's colour with the
 /// segment's emission and absorption moved by the slack towards brighter and towards darker.
-/// @p ea: the sample's emission and absorption, @p seg: its segment (what composite() adds),
-/// @p row: the table's row for the sample's value error.
-void noteData(float v, vec4 ea, float h, vec4 seg, uint row)
+/// @p seg: the sample's segment (what composite() adds).
+void noteData(Sample s, float h, vec4 seg)
 {
-    float k = floor((v - P.dataError.x) * P.dataError.y);
-    vec2 d = vec2(0.0);  // beyond the table the transfer function is flat: no change
-    if (k >= 0.0 && k < P.dataError.z) {
-        int i = int(row) * BC_DATA_SLACK_BINS + int(k);
-        vec4 pair = dataSlack[i >> 1];
-        d = (i & 1) == 0 ? pair.xy : pair.zw;
-    }
+    vec2 d = s.slack;
+    vec4 ea = s.ea;
     gDataSums += vec2(h * gT * d.x, h * d.y);
     gDataColor += (h * d.y) * gColor;
-    // No value's emission exceeds the transfer function's largest (shaded emission may already).
-    vec4 hi = segment(vec4(max(ea.rgb, min(ea.rgb + d.x, vec3(P.dataError.w))), max(ea.a - d.y, 0.0)), h);
+#ifdef BC_EFFECT_SHADING
+    vec3 up = ea.rgb + d.x;  // lit emission may exceed the transfer function's largest
+#else
+    vec3 up = max(ea.rgb, min(ea.rgb + d.x, vec3(P.dataError.w)));  // no value's emission exceeds it
+#endif
+    vec4 hi = segment(vec4(up, max(ea.a - d.y, 0.0)), h);
     vec4 lo = segment(vec4(max(ea.rgb - d.x, vec3(0.0)), ea.a + d.y), h);
     gDataHi.rgb += gDataHi.a * hi.rgb - gT * seg.rgb;
     gDataHi.a *= hi.a;
@@ -180,26 +262,37 @@ void noteData(float v, vec4 ea, float h, vec4 seg, uint row)
     // variant's): it keeps at least what the darker one has so far, and nothing more is sure.
     if (gDataLo.a < P.termination.x) gDataLo.a = 0.0;
 }
-#ifdef BC_DATA_LOD
-#define BC_NOTE_DATA(s, h, seg) noteData(s.value, s.ea, h, seg, s.row)
-#else
-#define BC_NOTE_DATA(s, h, seg) noteData(s.value, s.ea, h, seg, 0u)
-#endif
+#define BC_NOTE_DATA(s, h, seg) noteData(s, h, seg)
 #else
 #define BC_NOTE_DATA(s, h, seg)
 #endif
 
 /// The cap's share of a surface of colour @p surf and opacity @p alpha composited now (an
-/// iso-surface, a mesh, the background): it changes with the transmittance in front of it.
-void noteDataSurface(vec3 surf, float alpha)
+/// iso-surface, a mesh, the background): it changes with the transmittance in front of it; in
+/// the exact data the surface may be as dark as @p surfLo and as bright as @p surfHi.
+void noteDataSurface(vec3 surf, float alpha, vec3 surfLo, vec3 surfHi)
 {
 #ifdef BC_DATA_ERROR
-    gDataHi.rgb += (gDataHi.a - gT) * alpha * surf;
+    gDataHi.rgb += (gDataHi.a * surfHi - gT * surf) * alpha;
     gDataHi.a *= 1.0 - alpha;
-    gDataLo.rgb += (gT - gDataLo.a) * alpha * surf;
+    gDataLo.rgb += (gT * surf - gDataLo.a * surfLo) * alpha;
     gDataLo.a *= 1.0 - alpha;
 #endif
 }
+void noteDataSurface(vec3 surf, float alpha) { noteDataSurface(surf, alpha, surf, surf); }
+
+#ifdef BC_EFFECT_ISO_SURFACE
+/// Iso-surfaces in lossy data: the exact value of sample @p s may lie on the iso value's other
+/// side. Then the exact ray may cross (or not cross) where this one does not (does): from there
+/// on its course is unknown, and the cap takes the most light it could gather beyond
+/// (P.termination.w) times the brighter variant's transmittance there, the first such sample's.
+void noteIsoNear(Sample s)
+{
+#ifdef BC_DATA_ERROR
+    if (abs(s.value - P.termination.y) <= rowDelta(BC_ROW(s))) gDataIsoT = max(gDataIsoT, gDataHi.a);
+#endif
+}
+#endif
 
 /// The data error bound of the finished ray (rgb norm), its colour @p c over the background.
 float dataErrorBound(vec3 c)
@@ -207,13 +300,15 @@ float dataErrorBound(vec3 c)
 #ifdef BC_DATA_ERROR
     float linear = exp(gDataSums.y) * length(vec3(gDataSums.x) + gDataSums.y * c - gDataColor);
     float hiT = gDataHi.a;  // in front of the background
-    bool stopped = gDataLo.a == 0.0;  // the exact ray may have stopped early (or met an opaque surface)
+    // The exact ray may have stopped early (or met an opaque surface), or met an iso-surface this
+    // one passed, or passed the one this one met (noteIsoNear).
+    bool stopped = gDataLo.a == 0.0 || gDataIsoT > 0.0;
     noteDataSurface(P.background.rgb, 1.0);
     // A ray that stops early (transmittance below the threshold, a step cap): the same ray through
     // the exact values may go on where the brighter variant's transmittance is still above the
     // threshold, gathering at most that times the most light any medium gives (P.termination.w).
     bool cut = (gFlags & (BC_FLAG_TERMINATED | BC_FLAG_STEP_CAP | BC_FLAG_TRUNCATED)) != 0u;
-    vec3 hi = gDataHi.rgb + (cut && hiT >= P.termination.x ? hiT * P.termination.w : 0.0);
+    vec3 hi = gDataHi.rgb + (cut && hiT >= P.termination.x ? hiT * P.termination.w : 0.0) + gDataIsoT * P.termination.w;
     float cap = length(max(max(hi, gDataLo.rgb), vec3(0.0)));
     // The first-order bound sees neither stop; NaN (inf * 0) gives the cap.
     return !cut && !stopped && linear < cap ? linear : cap;
@@ -402,6 +497,9 @@ Sample gIsoLo, gIsoHi;
 #endif
 
 #ifdef BC_EFFECT_ISO_SURFACE
+/// The iso-surface's colour at cosine @p c to the ray.
+vec3 isoShade(float c) { return P.isoColor.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w)); }
+
 void hitIso(Sample lo, Sample hi)
 {
     float iso = P.termination.y;
@@ -425,16 +523,27 @@ void hitIso(Sample lo, Sample hi)
     }
     float dv = hi.value - lo.value;
     float w = dv != 0.0 ? clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
+#if defined(BC_DATA_ERROR) && defined(BC_DATA_LOD)
+    gRowMax = 0u;
+#endif
     vec4 g = gradient(at(lo.t + w * (hi.t - lo.t)));
     float c = g.w > 0.0 ? abs(dot(g.xyz, gDir)) : 1.0;
-    vec3 surf = P.isoColor.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
+    vec3 surf = isoShade(c);
 #if defined(BC_INTEGRATOR_STEP_DOUBLING) && defined(BC_RAY_ERROR)
     // A crossing the coarser samples step over is a first-order miss: over rays whose chord
     // through the surface is shorter than 2h, the mean square of what the coarser samples miss
     // equals the ray's own (docs/error.md), about the surface against what lies behind it.
     if (!coarserHits) gRayError += gT * length(surf - P.background.rgb);
 #endif
-    noteDataSurface(surf, 1.0);
+#ifdef BC_DATA_ERROR
+    // Its normal from lossy values: off as a lit sample's is (litSlack()).
+#ifdef BC_DATA_LOD
+    vec2 cr = cosineRange(c, g.w, gradientError(rowDelta(gRowMax)));
+#else
+    vec2 cr = cosineRange(c, g.w, gradientError(rowDelta(0u)));
+#endif
+    noteDataSurface(surf, 1.0, isoShade(cr.x), isoShade(cr.y));
+#endif
     gColor += gT * surf;
     gT = 0.0;
     gFlags |= BC_FLAG_HIT_ISO;

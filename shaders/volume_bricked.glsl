@@ -425,6 +425,9 @@ float volumeValueFastNear(vec3 p, int f)
     bool slotted = across ? gFaceSlotted[f] : gBrickSlotted;
     float c = across ? gFaceValue[f] : gBrickConstant;
     gFacesRead |= across ? 1u << uint(f) : 0u;
+#ifdef BC_DATA_LOD
+    gValueRow = across ? dataRows[gFaceRec[f]] : gBrickRow;
+#endif
     return slotted ? v : c;
 }
 #elif defined(BC_EFFECT_ISO_SURFACE)
@@ -641,13 +644,20 @@ void loadState(uint i)
     gCacheValid = s.progress.z != 0u;
     gPrev = BC_SAMPLE(s.prev.x, s.prev.y, s.prevEa);
     gPrevSpread = s.prev.z;
+#ifdef BC_DATA_LOD
+    gPrev.row = uint(s.prev.w);  // (iso crossings ask its value's error again: noteIsoNear)
+#endif
     gJumpU = s.jumps.xyz;
     gJumpW = s.jumps.w;
     gCached = BC_SAMPLE(s.cached.x, s.cached.y, s.cachedEa);
+#ifdef BC_DATA_LOD
+    gCached.row = uint(s.cached.z);
+#endif
     gLevel = int(s.progress.w);
     gRayError = s.errors.x;
     gDataSums = s.errors.yz;
     gDataColor = s.dataColor.rgb;
+    gDataIsoT = s.dataColor.w;
     gDataHi = s.dataHi;
     gDataLo = s.dataLo;
     gComp = s.companion;
@@ -665,15 +675,20 @@ void suspend(uint i)
     s.interval = vec4(gTNear, gTFar, gPos, gStep);
     s.counters = uvec4(gSamples, gLookups, gSteps, gFlags);
     s.progress = uvec4(gSegment, gHavePrev ? 1u : 0u, gCacheValid ? 1u : 0u, uint(gLevel));
+#ifdef BC_DATA_LOD
+    s.prev = vec4(gPrev.t, gPrev.value, gPrevSpread, float(gPrev.row));
+    s.cached = vec4(gCached.t, gCached.value, float(gCached.row), 0.0);
+#else
     s.prev = vec4(gPrev.t, gPrev.value, gPrevSpread, 0.0);
-    s.prevEa = gPrev.ea;
     s.cached = vec4(gCached.t, gCached.value, 0.0, 0.0);
+#endif
+    s.prevEa = gPrev.ea;
     s.cachedEa = gCached.ea;
     s.errors = vec4(gRayError, gDataSums, float(gCompGroup));  // exact: groups < 2^24
     s.companion = gComp;
     s.compSeg0 = gCompSeg0;
     s.compSeg1 = gCompSeg1;
-    s.dataColor = vec4(gDataColor, 0.0);
+    s.dataColor = vec4(gDataColor, gDataIsoT);
     s.dataHi = gDataHi;
     s.dataLo = gDataLo;
     s.jumps = vec4(gJumpU, gJumpW);

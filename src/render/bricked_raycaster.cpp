@@ -284,7 +284,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     gpu::RaycastParams p = makeRaycastParams(frame, -0.5 * extent, 0.5 * extent, voxel, mPool->valueScale(), mSettings,
                                              mTfCount, mGradientReference, mStepScale);
     if (mDataBound) {
-        std::vector<glm::vec4> bins = packDataSlack(mSlack, p, std::size_t(mLadder.rows));
+        std::vector<glm::vec4> bins = packDataSlack(mSlack, mSettings, p, std::size_t(mLadder.rows));
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
     }
     mParams.upload(0, sizeof p, &p);

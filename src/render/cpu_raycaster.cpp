@@ -35,10 +35,12 @@ Segment segment(const glm::dvec4& ea, double h)
     return {glm::dvec3(ea) * segmentFactor(ea.w, h), std::exp(-ea.w * h)};
 }
 
-/// A sample on the accepted path: its ray parameter, scalar value and (shaded) emission/absorption.
+/// A sample on the accepted path: its ray parameter, scalar value and (shaded) emission/absorption;
+/// with a value error, how much its (lit) emission and its absorption can change.
 struct Sample {
     double t = 0, value = 0;
     glm::dvec4 ea{0};
+    glm::dvec2 slack{0};
 };
 
 class Tracer {
@@ -53,7 +55,8 @@ public:
           mMeshNear(meshNear),
           mMeshFar(meshFar),
           mSlack(slack),
-          mGradientReference(s.shading.resolvedGradientReference(tf))
+          mGradientReference(s.shading.resolvedGradientReference(tf)),
+          mGradientError(slack.deltas.empty() ? 0.0 : gradientError(slack.deltas.front(), vol.voxelSize()))
     {
     }
 
@@ -95,15 +98,21 @@ private:
         // The cap: the ray's colour can be no brighter than with every sample's emission raised
         // and absorption lowered by its slack, no darker than the other way round.
         const double hiT = mHiT;        // in front of the background
-        const bool stopped = mLoT == 0;  // the exact ray may have stopped early (or met an opaque surface)
+        // The exact ray may have stopped early (or met an opaque surface), or met an iso-surface
+        // this one passed, or passed the one this one met.
+        const bool stopped = mLoT == 0 || mIsoT > 0;
         noteDataSurface(bg, 1);
         // A ray that stops early: the same ray through the exact values may go on where the
         // brighter variant's transmittance is still above the threshold, gathering at most that
         // times the most light any medium gives.
         const double thr = mS.integrator.termination;
         const bool cut = (mOut.flags & (BC_FLAG_TERMINATED | BC_FLAG_STEP_CAP | BC_FLAG_TRUNCATED)) || mT < thr;
-        const double rest = mSlack.lightBeyond(glm::length(mVol.boxMax() - mVol.boxMin()), std::max({bg.x, bg.y, bg.z}));
-        const glm::dvec3 hi = mHi + (cut && hiT >= thr ? hiT * rest : 0.0);
+        // An iso-surface beyond takes the background's place.
+        const double behind = std::max({bg.x, bg.y, bg.z, mS.effects.isoSurface ? surfaceMax(mS.shading, mS.iso.color) : 0.0});
+        const double rest = mSlack.lightBeyond(glm::length(mVol.boxMax() - mVol.boxMin()), behind,
+                                               mS.effects.shading ? &mS.shading : nullptr);
+        // From where the exact ray's iso-surface may differ, it gathers at most mIsoT times that.
+        const glm::dvec3 hi = mHi + (cut && hiT >= thr ? hiT * rest : 0.0) + mIsoT * rest;
         const double cap = glm::length(glm::max(glm::max(hi, mLo), glm::dvec3(0)));
         // The first-order bound sees neither stop; NaN (inf * 0) gives the cap.
         return !cut && !stopped && linear < cap ? linear : cap;
@@ -177,17 +186,28 @@ private:
         s.value = lookup(at(t));
         TfSample tf = mTf.evaluate(s.value);
         s.ea = glm::dvec4(tf.emission[0], tf.emission[1], tf.emission[2], tf.absorption);
+        LitSample unlit{glm::dvec3(s.ea), s.ea.w};
         if (mS.effects.shading && s.ea.w > 0) {
             Gradient g = gradient(at(t));
+            unlit.gradientTaken = true;
+            unlit.magnitude = g.magnitude;
             if (g.magnitude > 0) {
                 const ShadingSettings& sh = mS.shading;
                 double c = std::fabs(glm::dot(g.dir, mRay.dir));
+                unlit.cosine = c;
                 double k = 1 / (1 + mGradientReference / g.magnitude);
                 glm::dvec3 e(s.ea);
                 glm::dvec3 lit = e * (sh.ambient + sh.diffuse * c) +
                                  sh.specular * std::pow(c, sh.shininess) * s.ea.w;
                 s.ea = glm::dvec4(e + k * (lit - e), s.ea.w);
             }
+        }
+        if (!mSlack.bins.empty()) {
+            const int k = mSlack.binOf(s.value);
+            s.slack = k < 0 ? glm::dvec2(0) : mSlack.bins[std::size_t(k)];
+            if (mS.effects.shading)
+                s.slack.x = litSlack(unlit, s.slack, mGradientError, mS.shading, mGradientReference, mSlack.emissionMax,
+                                     glm::dvec3(s.ea));
         }
         return s;
     }
@@ -197,13 +217,12 @@ private:
     void noteData(const Sample& s, double h, const Segment& seg)
     {
         if (mSlack.bins.empty()) return;
-        const int k = mSlack.binOf(s.value);
-        const glm::dvec2 d = k < 0 ? glm::dvec2(0) : mSlack.bins[std::size_t(k)];
+        const glm::dvec2 d = s.slack;
         mDataSums += glm::dvec2(h * mT * d.x, h * d.y);
         mDataColor += (h * d.y) * mC;
         const glm::dvec3 e(s.ea);
-        // No value's emission exceeds the transfer function's largest (shaded emission may already).
-        const glm::dvec3 up = glm::max(e, glm::min(e + d.x, glm::dvec3(mSlack.emissionMax)));
+        // No value's emission exceeds the transfer function's largest (lit emission may).
+        const glm::dvec3 up = mS.effects.shading ? e + d.x : glm::max(e, glm::min(e + d.x, glm::dvec3(mSlack.emissionMax)));
         const Segment hi = segment(glm::dvec4(up, std::max(s.ea.w - d.y, 0.0)), h);
         const Segment lo = segment(glm::dvec4(glm::max(e - d.x, glm::dvec3(0)), s.ea.w + d.y), h);
         mHi += mHiT * hi.color - mT * seg.color;
@@ -215,13 +234,26 @@ private:
         if (mLoT < mS.integrator.termination) mLoT = 0;
     }
 
-    /// The cap's share of a surface composited now (noteDataSurface() in the kernel).
-    void noteDataSurface(const glm::dvec3& surf, double alpha)
+    /// The cap's share of a surface composited now (noteDataSurface() in the kernel), whose
+    /// colour @p surf may be as dark as @p surfLo and as bright as @p surfHi in the exact data.
+    void noteDataSurface(const glm::dvec3& surf, double alpha, const glm::dvec3& surfLo, const glm::dvec3& surfHi)
     {
-        mHi += (mHiT - mT) * alpha * surf;
+        mHi += (mHiT * surfHi - mT * surf) * alpha;
         mHiT *= 1 - alpha;
-        mLo += (mT - mLoT) * alpha * surf;
+        mLo += (mT * surf - mLoT * surfLo) * alpha;
         mLoT *= 1 - alpha;
+    }
+    void noteDataSurface(const glm::dvec3& surf, double alpha) { noteDataSurface(surf, alpha, surf, surf); }
+
+    /// Iso-surfaces in lossy data: the exact value of sample @p s may lie on the iso value's other
+    /// side. Then the exact ray may cross (or not cross) where this one does not (does): from
+    /// there on its course is unknown, and the cap takes the most light it could gather beyond,
+    /// times the brighter variant's transmittance there (dataErrorBound()). The first such sample
+    /// has the largest.
+    void noteIsoNear(const Sample& s)
+    {
+        if (mSlack.bins.empty() || !(std::fabs(s.value - mS.iso.value) <= mSlack.deltas.front())) return;
+        mIsoT = std::max(mIsoT, mHiT);
     }
 
     void composite(const Segment& seg)
@@ -261,11 +293,13 @@ private:
         double c = g.magnitude > 0 ? std::fabs(glm::dot(g.dir, mRay.dir)) : 1.0;
         const ShadingSettings& sh = mS.shading;
         glm::dvec3 base(mS.iso.color[0], mS.iso.color[1], mS.iso.color[2]);
-        glm::dvec3 surf = base * (sh.ambient + sh.diffuse * c) +
-                          glm::dvec3(sh.specular * std::pow(c, sh.shininess));
+        auto shade = [&](double cos) { return base * (sh.ambient + sh.diffuse * cos) + glm::dvec3(sh.specular * std::pow(cos, sh.shininess)); };
+        glm::dvec3 surf = shade(c);
         const glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         if (!coarserHits) mOut.rayError += mT * glm::length(surf - bg);
-        noteDataSurface(surf, 1);
+        // Its normal from lossy values: off as a lit sample's is (litSlack()).
+        const glm::dvec2 cr = cosineRange(c, g.magnitude, mGradientError);
+        noteDataSurface(surf, 1, shade(cr.x), shade(cr.y));
         mC += mT * surf;
         mT = 0;
         mOut.flags |= BC_FLAG_HIT_ISO;
@@ -367,9 +401,12 @@ private:
             Sample s = take(mSeg.mid(i));
             if (mS.effects.isoSurface && havePrev && crossesIso(prev.value, s.value)) {
                 if (mS.estimates) companionEnd(i);
+                noteIsoNear(prev);
+                noteIsoNear(s);
                 hitIso(prev, s);
                 return;
             }
+            if (mS.effects.isoSurface) noteIsoNear(s);
             const Segment seg = segment(s.ea, t1 - t0);
             noteData(s, t1 - t0, seg);
             composite(seg);
@@ -440,12 +477,19 @@ private:
                 }
                 prevSpread = spread;
                 if (mS.effects.isoSurface) {
-                    if (havePrev && crossesIso(prev.value, a.value)) return hitIso(prev, a);
+                    if (havePrev && crossesIso(prev.value, a.value)) {
+                        noteIsoNear(prev);
+                        noteIsoNear(a);
+                        return hitIso(prev, a);
+                    }
+                    noteIsoNear(a);
                     if (crossesIso(a.value, b.value)) {
                         noteData(a, 0.5 * h, sa);
                         composite(sa);
+                        noteIsoNear(b);
                         return hitIso(a, b);
                     }
+                    noteIsoNear(b);
                 }
                 noteData(a, 0.5 * h, sa);
                 composite(sa);
@@ -474,6 +518,8 @@ private:
     double mMeshNear, mMeshFar;
     const DataSlack& mSlack;
     double mGradientReference;
+    double mGradientError;     ///< with a value error: how far a gradient can be off (gradientError())
+    double mIsoT = 0;          ///< the cap's transmittance where the exact ray's iso-surface may differ (noteIsoNear())
     glm::dvec3 mJumpU{0};      ///< step doubling: jumps between steps, sum of w C_t - s T dc
     double mJumpW = 0;         ///< and the sum of w
     glm::dvec2 mDataSums{0};   ///< x: sum h T dE, y: sum h dA

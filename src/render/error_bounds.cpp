@@ -102,6 +102,7 @@ DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& d
     if (pts.size() == 1) d.radianceMax = ratio(pts.front(), pts.front());  // flat: its one value
     for (std::size_t i = 0; i + 1 < pts.size(); ++i)
         d.radianceMax = std::max({d.radianceMax, ratio(pts[i], pts[i + 1]), ratio(pts[i + 1], pts[i])});
+    d.deltas = deltas;
     d.bins.assign(deltas.size() * std::size_t(bins), glm::dvec2(0));
     for (std::size_t r = 0; r < deltas.size(); ++r) {
         const double delta = deltas[r];
@@ -118,10 +119,62 @@ DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& d
     return d;
 }
 
-double DataSlack::lightBeyond(double pathLength, double background) const
+double DataSlack::lightBeyond(double pathLength, double background, const ShadingSettings* lit) const
 {
-    const double medium = std::isfinite(radianceMax) ? std::min(radianceMax, emissionMax * pathLength) : emissionMax * pathLength;
+    double medium = std::isfinite(radianceMax) ? std::min(radianceMax, emissionMax * pathLength) : emissionMax * pathLength;
+    // Lit, a sample emits at most E max(1, a0 + a1) + a2 A; the specular part gathers at most
+    // a2 T over the rest of the ray (the integral of T A is the transmittance lost, at most T).
+    if (lit) medium = medium * std::max(1.0, lit->ambient + lit->diffuse) + lit->specular;
     return medium + background;
+}
+
+double gradientError(double delta, const glm::dvec3& h)
+{
+    return delta * glm::length(1.0 / h);
+}
+
+glm::dvec2 cosineRange(double cosine, double magnitude, double dg)
+{
+    if (!(dg > 0)) return {cosine, cosine};
+    if (!(magnitude > dg)) return {0, 1};  // the exact gradient may point anywhere (or be flat)
+    // |a/|a| - b/|b|| <= 2 |a - b| / |a|, and c moves by at most as much as the unit normal.
+    const double dn = std::min(2.0, 2 * dg / magnitude);
+    return {std::max(cosine - dn, 0.0), std::min(cosine + dn, 1.0)};
+}
+
+double litSlack(const LitSample& s, glm::dvec2 d, double dg, const ShadingSettings& sh, double reference,
+                double emissionMax, const glm::dvec3& lit)
+{
+    const glm::dvec3 eLo = glm::max(s.emission - d.x, 0.0), eHi = glm::max(s.emission, glm::min(s.emission + d.x, emissionMax));
+    const double aLo = std::max(s.absorption - d.y, 0.0), aHi = s.absorption + d.y;
+    glm::dvec3 lo = eLo, hi = eHi;  // the exact sample absorbs nothing: unlit
+    if (aHi > 0) {
+        // The exact gradient's magnitude and cosine: within dg of this one's, or unknown where
+        // none was read. k(|g|) = |g| / (|g| + r) rises with |g|; 0 where the exact sample may
+        // be transparent (unlit is k = 0).
+        const glm::dvec2 c = s.gradientTaken ? cosineRange(s.cosine, s.magnitude, dg) : glm::dvec2(0, 1);
+        const double gLo = s.gradientTaken ? std::max(s.magnitude - dg, 0.0) : 0.0;
+        const double gHi = s.gradientTaken ? s.magnitude + dg : INFINITY;
+        auto weight = [&](double g) {
+            if (!(g > 0)) return 0.0;
+            return std::isinf(g) || !(reference > 0) ? 1.0 : g / (g + reference);
+        };
+        const double kLo = aLo > 0 ? weight(gLo) : 0.0, kHi = weight(gHi);
+        // Rising in E, A and c; linear in k: the extremes at the box's corners, k at either end.
+        auto shade = [&](const glm::dvec3& e, double a, double cos, double k) {
+            return e * (1 - k + k * (sh.ambient + sh.diffuse * cos)) + k * sh.specular * std::pow(cos, sh.shininess) * a;
+        };
+        hi = glm::max(shade(eHi, aHi, c.y, kLo), shade(eHi, aHi, c.y, kHi));
+        lo = glm::min(shade(eLo, aLo, c.x, kLo), shade(eLo, aLo, c.x, kHi));
+    }
+    const glm::dvec3 m = glm::max(hi - lit, lit - lo);
+    return std::max({m.x, m.y, m.z, 0.0});
+}
+
+double surfaceMax(const ShadingSettings& sh, const std::array<double, 3>& color)
+{
+    const double c = std::max({color[0], color[1], color[2]});
+    return c * (sh.ambient + sh.diffuse) + sh.specular;
 }
 
 std::vector<double> LodLadder::deltas() const

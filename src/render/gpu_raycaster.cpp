@@ -130,13 +130,21 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
     mBlockReach.upload(0, reach.size() * sizeof(std::uint32_t), reach.data());
 }
 
-std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p, std::size_t rows)
+std::vector<glm::vec4> packDataSlack(const DataSlack& slack, const RenderSettings& s, gpu::RaycastParams& p, std::size_t rows)
 {
     BC_CHECK(slack.bins.empty() || slack.binsPerRow == BC_DATA_SLACK_BINS);
     BC_CHECK_LE(slack.rows(), rows);
+    BC_CHECK_LE(slack.deltas.size(), std::size_t(4 * 4));
     p.dataError = glm::vec4(float(slack.v0), float(slack.binsPerUnit), float(slack.binsPerRow), float(slack.emissionMax));
+    // Rounded up: the kernel's gradient and iso bounds grow with them.
+    for (std::size_t r = 0; r < slack.deltas.size(); ++r)
+        p.dataDeltas[r / 4][int(r % 4)] = std::nextafter(float(slack.deltas[r]), INFINITY);
     const glm::vec3 bg(p.background);
-    const double beyond = slack.lightBeyond(glm::length(glm::dvec3(p.boxMax - p.boxMin)), std::max({bg.x, bg.y, bg.z}));
+    // An iso-surface beyond takes the background's place (as the CPU reference's dataErrorBound()).
+    const double behind = std::max({double(bg.x), double(bg.y), double(bg.z),
+                                    s.effects.isoSurface ? surfaceMax(s.shading, s.iso.color) : 0.0});
+    const double beyond = slack.lightBeyond(glm::length(glm::dvec3(p.boxMax - p.boxMin)), behind,
+                                            s.effects.shading ? &s.shading : nullptr);
     p.termination.w = std::isfinite(beyond) ? std::nextafter(float(beyond), INFINITY) : INFINITY;
     std::vector<glm::vec4> bins(rows * (BC_DATA_SLACK_BINS / 2), glm::vec4(0));
     for (std::size_t k = 0; k < slack.bins.size(); ++k) {
@@ -185,7 +193,7 @@ void GpuRaycaster::bindKernel(const CameraFrame& frame)
     gpu::RaycastParams p = makeRaycastParams(frame, mVolume.boxMin(), mVolume.boxMax(), mVolume.voxelSize(),
                                              mValueScale, mSettings, mTfCount, mGradientReference, mStepScale);
     if (mVariant.dataError()) {
-        std::vector<glm::vec4> bins = packDataSlack(mSlack, p, 1);
+        std::vector<glm::vec4> bins = packDataSlack(mSlack, mSettings, p, 1);
         mSlackBuf.upload(0, bins.size() * sizeof(glm::vec4), bins.data());
     }
     mParams.upload(0, sizeof p, &p);

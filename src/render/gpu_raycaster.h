@@ -118,7 +118,7 @@ gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3&
                                      int tfCount, double gradientReference, double stepScale);
 /// The data error's fields of @p p and its slack table as the kernel reads them (DataSlackBlock).
 /// @p rows: the rows the kernel may read (the table's, zero-padded).
-std::vector<glm::vec4> packDataSlack(const DataSlack& slack, gpu::RaycastParams& p, std::size_t rows);
+std::vector<glm::vec4> packDataSlack(const DataSlack& slack, const RenderSettings& s, gpu::RaycastParams& p, std::size_t rows);
 /// Transfer-function control points as the kernel reads them.
 std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf);
 

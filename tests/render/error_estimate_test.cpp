@@ -415,6 +415,49 @@ TEST_F(DataError, TheBoundOfAQuantisedStoreIsNeverBelowTheTrueError)
     }
 }
 
+TEST_F(DataError, ShadingAndIsoSurfacesInQuantisedDataStayWithinTheBound)
+{
+    // Lossy values also move gradients (each central difference by up to q / h per component, so
+    // normals and the shading weight) and iso crossings (a value within q of the iso value may lie
+    // on its other side). Ray by ray against the same rays through the original values, with
+    // shading, with an iso-surface, and both, for a coarse to a fine quantisation.
+    const Volume original = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
+    RenderVolume exact{Volume(original)};
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
+    const auto pts = pixelCentresD(40, 32);
+    for (double q : {0.05, 0.005, 0.0005}) {
+        ConvertOptions opt;
+        opt.brickSize = 8;
+        opt.quantize = q;
+        opt.progress = false;
+        const std::string where = path("q" + std::to_string(q) + ".bcs");
+        convertToStore(*volumeSource(original), where, opt);
+        auto store = BrickStore::open(where);
+        RenderVolume lossy(readStoreLevel(*store, 0));
+        for (int effects : {1, 2, 3}) {
+            RenderSettings s = settings();
+            s.effects.shading = (effects & 1) != 0;
+            s.effects.isoSurface = (effects & 2) != 0;
+            s.iso.value = 0.55;
+            const auto truth = CpuRaycaster(exact, tf(), s).castPoints(frame, pts);
+            CpuRaycaster cpu(lossy, tf(), s);
+            cpu.setValueError(q);
+            const auto rays = cpu.castPoints(frame, pts);
+            double worst = 0, est2 = 0, true2 = 0;
+            for (std::size_t i = 0; i < rays.size(); ++i) {
+                const double d = rgbDistance(rays[i].color, truth[i].color);
+                ASSERT_LE(d, rays[i].dataError + 1e-12) << "q " << q << " effects " << effects << " ray " << i;
+                worst = std::max(worst, d);
+                est2 += rays[i].dataError * rays[i].dataError;
+                true2 += d * d;
+            }
+            EXPECT_GT(worst, 0) << "the quantisation changes the image";
+            std::printf("q %g effects %d: bound / truth (rms) %.3g, rms bound %.3g\n", q, effects,
+                        std::sqrt(est2 / true2), std::sqrt(est2 / double(rays.size())));
+        }
+    }
+}
+
 TEST_F(DataError, AValueErrorAsLargeAsTheDataKeepsTheBoundWithinWhatARayCanShow)
 {
     // Quantised to +-0.5 on values in [0, 1]: every sample's slack is the transfer function's
@@ -599,6 +642,70 @@ TEST_F(DataError, TheKernelBoundsALossyGpuCodecAsTheCpuReferenceDoes)
     // Per ray the two may read a value in neighbouring slack bins (float against double), each
     // a valid bound; over the image they agree closely.
     EXPECT_NEAR(std::sqrt(a2 / b2), 1.0, 0.02);
+}
+
+TEST_F(DataError, TheKernelBoundsShadingAndIsoSurfacesAsTheCpuReferenceDoes)
+{
+    BC_REQUIRE_GL();
+    // In core: a quantised store's values, shaded, with an iso-surface in front of the medium,
+    // against the kernel's own image of the original values (float against float).
+    const Volume original = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
+    const double q = 0.005;
+    ConvertOptions opt;
+    opt.brickSize = 8;
+    opt.quantize = q;
+    opt.progress = false;
+    convertToStore(*volumeSource(original), path("q.bcs"), opt);
+    auto store = BrickStore::open(path("q.bcs"));
+    RenderVolume exact{Volume(original)}, lossy(readStoreLevel(*store, 0));
+    RenderSettings s = settings();
+    s.effects.shading = true;
+    s.effects.isoSurface = true;
+    s.iso.value = 0.55;
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
+    const auto ptsF = pixelCentres(40, 32);
+    const std::vector<glm::dvec2> pts(ptsF.begin(), ptsF.end());
+    const auto truth = GpuRaycaster(exact, tf(), s).castPoints(frame, ptsF);
+    const auto rays = GpuRaycaster(lossy, tf(), s, nullptr, q).castPoints(frame, ptsF);
+    CpuRaycaster cpu(lossy, tf(), s);
+    cpu.setValueError(q);
+    const auto ref = cpu.castPoints(frame, pts);
+    double a2 = 0, b2 = 0;
+    std::size_t near = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+        // Float against the lossless image's float rounding (the kernel's 1e-5).
+        ASSERT_LE(rgbDistance(rays[i].color, truth[i].color), rays[i].dataError + 1e-5) << "ray " << i;
+        a2 += rays[i].dataError * rays[i].dataError;
+        b2 += ref[i].dataError * ref[i].dataError;
+        near += std::fabs(rays[i].dataError - ref[i].dataError) <= 1e-4 + 1e-2 * ref[i].dataError ? 1 : 0;
+    }
+    // Float and double may read a value in neighbouring slack bins, or a value within q of the
+    // iso value on one side and not the other: each a valid bound, and nearly all rays agree.
+    EXPECT_GE(double(near), 0.97 * double(rays.size()));
+    EXPECT_NEAR(std::sqrt(a2 / b2), 1.0, 0.1);
+    // Out of core, footprint level of detail, shaded: gradients read across brick faces, in
+    // bricks of other levels' rows, against the same rays reading level 0.
+    convertToStore(*volumeSource(original), path("ml.bcs"), [] {
+        ConvertOptions o;
+        o.brickSize = 8;
+        o.progress = false;
+        return o;
+    }());
+    auto ml = BrickStore::open(path("ml.bcs"));
+    RenderSettings shaded = settings();
+    shaded.effects.shading = true;
+    const CameraFrame small = CameraFrame::make(defaultCamera(), 12, 10);
+    const auto smallPts = pixelCentres(12, 10);
+    constexpr std::size_t kRoomy = std::size_t(1) << 28;
+    const auto full = BrickedRaycaster(*ml, tf(), shaded, Lod::Full, kRoomy, kRoomy).castPoints(small, smallPts);
+    const auto coarse = BrickedRaycaster(*ml, tf(), shaded, Lod::Footprint, kRoomy, kRoomy).castPoints(small, smallPts);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < coarse.size(); ++i) {
+        const double d = rgbDistance(coarse[i].color, full[i].color);
+        differ += d > 1e-4 ? 1 : 0;
+        EXPECT_LE(d, coarse[i].dataError + 1e-5) << "ray " << i;
+    }
+    EXPECT_GT(differ, coarse.size() / 4) << "the coarser levels change the image";
 }
 
 TEST_F(DataError, FootprintLevelOfDetailIsBoundedByEachBricksDifferenceFromLevelZero)
