@@ -75,7 +75,7 @@ Sample BC_TAKE(float t)
     BC_KEEP_ROW(s);
     s.ea = evaluateTf(s.value);
 #endif
-#if defined(BC_DATA_ERROR) && defined(BC_EFFECT_SHADING)
+#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
     vec3 unlit = s.ea.rgb;
     bool taken = false;  // its gradient was read: magnitude gm, cosine gc
     float gm = 0.0, gc = 0.0;
@@ -87,7 +87,7 @@ Sample BC_TAKE(float t)
 #else
         vec4 g = BC_GRADIENT(at(t));
 #endif
-#if defined(BC_DATA_ERROR) && defined(BC_EFFECT_SHADING)
+#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
         taken = true;
         gm = g.w;
 #endif
@@ -98,7 +98,7 @@ Sample BC_TAKE(float t)
             float k = 1.0 / (1.0 + P.termination.z / g.w);
             vec3 lit = s.ea.rgb * (P.shading.x + P.shading.y * c) + P.shading.z * pow(c, P.shading.w) * s.ea.a;
             s.ea.rgb = mix(s.ea.rgb, lit, k);
-#if defined(BC_DATA_ERROR) && defined(BC_EFFECT_SHADING)
+#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
             gc = c;
 #endif
         }
@@ -106,7 +106,7 @@ Sample BC_TAKE(float t)
 #endif
 #ifdef BC_DATA_ERROR
     s.slack = valueSlack(s.value, BC_ROW(s));
-#ifdef BC_EFFECT_SHADING
+#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
     // Its gradient's lookups may lie in bricks of another row (footprint level of detail).
 #ifdef BC_DATA_LOD
     float dg = gradientError(rowDelta(gRowMax));

@@ -22,6 +22,8 @@
 //   BC_DATA_LOD             (bricked, with BC_DATA_ERROR) footprint level of detail: each brick's
 //                           values also differ from level 0's by up to its own bound, so each
 //                           sample reads the slack table's row of the brick it read (dataRows[])
+//   BC_DATA_STRICT          (with BC_DATA_ERROR, shading or iso-surface) the bound also covers what
+//                           the value error does to gradients and iso crossings (docs/error.md)
 //
 // Error estimates (docs/error.md): step doubling returns the sum of its accepted steps' local
 // error estimates. A fixed-step ray also composites a companion rule from its own samples, the
@@ -184,7 +186,7 @@ vec2 valueSlack(float v, uint row)
     return (i & 1) == 0 ? pair.xy : pair.zw;
 }
 
-#if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
+#ifdef BC_DATA_STRICT
 /// The gradient's error where each of its lookups is off by up to @p delta: delta / h per
 /// component (central differences of spacing h).
 float gradientError(float delta) { return delta * length(1.0 / gradientStep()); }
@@ -200,7 +202,7 @@ vec2 cosineRange(float c, float g, float dg)
 }
 #endif
 
-#ifdef BC_EFFECT_SHADING
+#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
 /// The shading weight k(|g|) = |g| / (|g| + r): 0 where flat, 1 for an infinite gradient.
 float shadingWeight(float g)
 {
@@ -247,10 +249,11 @@ void noteData(Sample s, float h, vec4 seg)
     vec4 ea = s.ea;
     gDataSums += vec2(h * gT * d.x, h * d.y);
     gDataColor += (h * d.y) * gColor;
-#ifdef BC_EFFECT_SHADING
-    vec3 up = ea.rgb + d.x;  // lit emission may exceed the transfer function's largest
+#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
+    vec3 up = ea.rgb + d.x;  // d.x is the lit colour's slack: it may exceed the largest emission
 #else
-    vec3 up = max(ea.rgb, min(ea.rgb + d.x, vec3(P.dataError.w)));  // no value's emission exceeds it
+    // No value's emission exceeds the transfer function's largest (shaded emission may already).
+    vec3 up = max(ea.rgb, min(ea.rgb + d.x, vec3(P.dataError.w)));
 #endif
     vec4 hi = segment(vec4(up, max(ea.a - d.y, 0.0)), h);
     vec4 lo = segment(vec4(max(ea.rgb - d.x, vec3(0.0)), ea.a + d.y), h);
@@ -284,12 +287,16 @@ void noteDataSurface(vec3 surf, float alpha) { noteDataSurface(surf, alpha, surf
 #ifdef BC_EFFECT_ISO_SURFACE
 /// Iso-surfaces in lossy data: the exact value of sample @p s may lie on the iso value's other
 /// side. Then the exact ray may cross (or not cross) where this one does not (does): from there
-/// on its course is unknown, and the cap takes the most light it could gather beyond
-/// (P.termination.w) times the brighter variant's transmittance there, the first such sample's.
+/// on its course is unknown. The cap takes the most light it could gather beyond
+/// (P.termination.w) times the brighter variant's transmittance there, the first such sample's,
+/// and the darker variant keeps what it has (the exact ray may end at a surface here).
 void noteIsoNear(Sample s)
 {
-#ifdef BC_DATA_ERROR
-    if (abs(s.value - P.termination.y) <= rowDelta(BC_ROW(s))) gDataIsoT = max(gDataIsoT, gDataHi.a);
+#ifdef BC_DATA_STRICT
+    if (abs(s.value - P.termination.y) <= rowDelta(BC_ROW(s))) {
+        gDataIsoT = max(gDataIsoT, gDataHi.a);
+        gDataLo.a = 0.0;
+    }
 #endif
 }
 #endif
@@ -515,6 +522,9 @@ void hitIso(Sample lo, Sample hi)
     // spacing beyond hi decides (the one before lo lies on lo's side).
     bool coarserHits = crossesIso(lo.value, lookup(at(min(hi.t + (hi.t - lo.t), gTFar))));
 #endif
+#ifdef BC_DATA_STRICT
+    vec2 bracket = vec2(lo.t, hi.t);  // the two samples the exact ray crosses between too
+#endif
     for (int k = 0; k < P.counts.w; ++k) {
         float tm = 0.5 * (lo.t + hi.t);
         float vm = lookup(at(tm));
@@ -523,7 +533,7 @@ void hitIso(Sample lo, Sample hi)
     }
     float dv = hi.value - lo.value;
     float w = dv != 0.0 ? clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
-#if defined(BC_DATA_ERROR) && defined(BC_DATA_LOD)
+#if defined(BC_DATA_STRICT) && defined(BC_DATA_LOD)
     gRowMax = 0u;
 #endif
     vec4 g = gradient(at(lo.t + w * (hi.t - lo.t)));
@@ -535,13 +545,28 @@ void hitIso(Sample lo, Sample hi)
     // equals the ray's own (docs/error.md), about the surface against what lies behind it.
     if (!coarserHits) gRayError += gT * length(surf - P.background.rgb);
 #endif
-#ifdef BC_DATA_ERROR
-    // Its normal from lossy values: off as a lit sample's is (litSlack()).
-#ifdef BC_DATA_LOD
-    vec2 cr = cosineRange(c, g.w, gradientError(rowDelta(gRowMax)));
+#ifndef BC_DATA_STRICT
+    noteDataSurface(surf, 1.0);
 #else
-    vec2 cr = cosineRange(c, g.w, gradientError(rowDelta(0u)));
+    // Its normal from lossy values: off as a lit sample's is (litSlack()). And the exact values
+    // cross where these are within delta of the iso value: about delta / |dv/dt| either side (the
+    // bisection's last slope), within the bracket; the normals there, off as this one, estimate
+    // how far the shift turns it (docs/error.md).
+#ifdef BC_DATA_LOD
+    float delta = rowDelta(gRowMax);
+#else
+    float delta = rowDelta(0u);
 #endif
+    float dg = gradientError(delta);
+    vec2 cr = cosineRange(c, g.w, dg);
+    float tl = lo.t + w * (hi.t - lo.t);
+    float slope = hi.t > lo.t ? abs(dv) / (hi.t - lo.t) : 0.0;
+    float shift = slope > 0.0 ? delta / slope : bracket.y - bracket.x;
+    for (int side = 0; side < 2; ++side) {
+        vec4 gs = gradient(at(clamp(side == 0 ? tl - shift : tl + shift, bracket.x, bracket.y)));
+        vec2 rs = cosineRange(gs.w > 0.0 ? abs(dot(gs.xyz, gDir)) : 1.0, gs.w, dg);
+        cr = vec2(min(cr.x, rs.x), max(cr.y, rs.y));
+    }
     noteDataSurface(surf, 1.0, isoShade(cr.x), isoShade(cr.y));
 #endif
     gColor += gT * surf;

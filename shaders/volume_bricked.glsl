@@ -544,8 +544,14 @@ bool isoReady(float ta, float tb)  // hook
 #ifdef BC_TEXEL_ZFP
     // The bisection and its gradient: lookups in at most eight blocks around the crossing. Begun
     // in a pass with that much budget left, else in the next (waiting for nothing).
-    // (Fixed steps: one lookup more, the companion rule's next sample, perhaps in a ninth block.)
-    if (gWork != 0u && gWork + 9u * BC_BLOCK_ITERATIONS + uint(P.counts.w + 8) * 81u >= uWorkBudget) {
+    // (Fixed steps: one lookup more, the companion rule's next sample, perhaps in a ninth block;
+    // lossy data: two more gradients, beside the crossing.)
+#ifdef BC_DATA_ERROR
+    const int isoLookups = 8 + 12;
+#else
+    const int isoLookups = 8;
+#endif
+    if (gWork != 0u && gWork + 9u * BC_BLOCK_ITERATIONS + uint(P.counts.w + isoLookups) * 81u >= uWorkBudget) {
         gRequired = 0u;
         return false;
     }

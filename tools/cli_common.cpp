@@ -64,6 +64,10 @@ void addCommonFlags(CLI::App& app, CommonFlags& f)
     app.add_option("--max-rays", f.maxRays, "sampler: ray budget; 0: none")
         ->capture_default_str()
         ->transform(wholeNumber());
+    app.add_flag("--strict-data-bound", f.strictDataBound,
+                 "sampler, lossy values, shading or an iso-surface: the data error bound also covers what the "
+                 "value error does to gradients and iso crossings (a bound far above the typical error, "
+                 "docs/error.md); default: the lit colour counts as emission");
     app.add_option("--every-iteration", f.everyIteration, "sampler: write each iteration's EXR and PNG into this folder");
     app.add_option("--quadtree", f.quadtree, "sampler: write a PNG of the final quadtree over the image");
     app.add_option("--gpu-budget", f.gpuBudget,
@@ -172,8 +176,9 @@ app::RenderOptions applyCommonFlags(const CommonFlags& f, Scene& scene)
         o.everyIteration = f.everyIteration;
         o.quadtree = f.quadtree;
         if (!o.quadtree.empty()) app::checkOutputNames({o.quadtree});
-    } else if (!f.everyIteration.empty() || !f.quadtree.empty()) {
-        throw ValueError("--every-iteration and --quadtree need --sampler fem, levoy or uniform");
+        scene.settings.strictDataBound = f.strictDataBound;
+    } else if (!f.everyIteration.empty() || !f.quadtree.empty() || f.strictDataBound) {
+        throw ValueError("--every-iteration, --quadtree and --strict-data-bound need --sampler fem, levoy or uniform");
     }
     o.outputs = f.outputs;
     o.gpuBudgetMiB = f.gpuBudget;

@@ -36,6 +36,7 @@ struct CommonFlags {
     std::optional<double> gpuDecodedShare;
     std::size_t gpuBudget = 512, hostBudget = 1024;
     bool tolerateMissing = false;
+    bool strictDataBound = false;
     std::vector<std::string> preview;
     int repeat = 1;
     std::size_t benchLoader = 0;

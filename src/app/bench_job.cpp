@@ -207,6 +207,7 @@ void runConfig(const Suite& suite, SceneRun& run, const RunConfig& cfg, const Be
 {
     std::string integrator;
     Scene sc = withIntegrator(run.scene, *cfg.integrator, integrator);
+    sc.settings.strictDataBound = suite.strictDataBound;
     sc.volume.gpuCodec = cfg.gpu->codec;
     sc.volume.gpuDecode = cfg.gpu->decode;
     OutOfCoreOptions budgets;

@@ -173,6 +173,7 @@ Suite loadSuite(const std::string& path)
     s.maxRaysPerPixel = root.number("max_rays_per_pixel", 1.0);
     if (!(s.maxRaysPerPixel > 0) || s.maxRaysPerPixel > 4)
         root.fail("max_rays_per_pixel", "expected a number in (0, 4]");
+    s.strictDataBound = root.boolean("strict_data_bound", false);
     if (root.has("gpu_codecs")) {
         for (const JsonObject& o : root.objectArray("gpu_codecs")) {
             s.gpuCodecs.push_back(parseGpuCodec(o));
@@ -195,7 +196,7 @@ Suite loadSuite(const std::string& path)
         s.integrators.push_back(IntegratorEntry{});
     }
     if (root.has("step_doubling_sweep")) parseSweep(root.object("step_doubling_sweep"), s);
-    root.finish({"name", "width", "height", "reference_step", "targets", "max_rays_per_pixel",
+    root.finish({"name", "width", "height", "reference_step", "targets", "max_rays_per_pixel", "strict_data_bound",
                  "scenes", "methods", "integrators", "gpu_codecs", "step_doubling_sweep"});
     return s;
 }

@@ -57,6 +57,7 @@ struct Suite {
     double referenceStep = 1.0 / 4096;
     std::vector<double> targets{1e-1, 3e-2, 1e-2, 3e-3};  ///< sorted, largest first
     double maxRaysPerPixel = 1.0;
+    bool strictDataBound = false;  ///< runs on lossy values bound shading and iso-surfaces too (RenderSettings)
     std::vector<SceneEntry> scenes;
     std::vector<MethodEntry> methods;
     std::vector<IntegratorEntry> integrators;  ///< at least the scene's own

@@ -107,10 +107,11 @@ private:
         // times the most light any medium gives.
         const double thr = mS.integrator.termination;
         const bool cut = (mOut.flags & (BC_FLAG_TERMINATED | BC_FLAG_STEP_CAP | BC_FLAG_TRUNCATED)) || mT < thr;
-        // An iso-surface beyond takes the background's place.
-        const double behind = std::max({bg.x, bg.y, bg.z, mS.effects.isoSurface ? surfaceMax(mS.shading, mS.iso.color) : 0.0});
+        // The strict bound: an iso-surface beyond takes the background's place, and media are lit.
+        const bool strict = mS.strictDataBound;
+        const double behind = std::max({bg.x, bg.y, bg.z, strict && mS.effects.isoSurface ? surfaceMax(mS.shading, mS.iso.color) : 0.0});
         const double rest = mSlack.lightBeyond(glm::length(mVol.boxMax() - mVol.boxMin()), behind,
-                                               mS.effects.shading ? &mS.shading : nullptr);
+                                               strict && mS.effects.shading ? &mS.shading : nullptr);
         // From where the exact ray's iso-surface may differ, it gathers at most mIsoT times that.
         const glm::dvec3 hi = mHi + (cut && hiT >= thr ? hiT * rest : 0.0) + mIsoT * rest;
         const double cap = glm::length(glm::max(glm::max(hi, mLo), glm::dvec3(0)));
@@ -205,7 +206,7 @@ private:
         if (!mSlack.bins.empty()) {
             const int k = mSlack.binOf(s.value);
             s.slack = k < 0 ? glm::dvec2(0) : mSlack.bins[std::size_t(k)];
-            if (mS.effects.shading)
+            if (mS.strictDataBound && mS.effects.shading)
                 s.slack.x = litSlack(unlit, s.slack, mGradientError, mS.shading, mGradientReference, mSlack.emissionMax,
                                      glm::dvec3(s.ea));
         }
@@ -222,7 +223,8 @@ private:
         mDataColor += (h * d.y) * mC;
         const glm::dvec3 e(s.ea);
         // No value's emission exceeds the transfer function's largest (lit emission may).
-        const glm::dvec3 up = mS.effects.shading ? e + d.x : glm::max(e, glm::min(e + d.x, glm::dvec3(mSlack.emissionMax)));
+        const glm::dvec3 up = mS.strictDataBound && mS.effects.shading ? e + d.x  // the lit colour's slack
+                                                                        : glm::max(e, glm::min(e + d.x, glm::dvec3(mSlack.emissionMax)));
         const Segment hi = segment(glm::dvec4(up, std::max(s.ea.w - d.y, 0.0)), h);
         const Segment lo = segment(glm::dvec4(glm::max(e - d.x, glm::dvec3(0)), s.ea.w + d.y), h);
         mHi += mHiT * hi.color - mT * seg.color;
@@ -247,13 +249,15 @@ private:
 
     /// Iso-surfaces in lossy data: the exact value of sample @p s may lie on the iso value's other
     /// side. Then the exact ray may cross (or not cross) where this one does not (does): from
-    /// there on its course is unknown, and the cap takes the most light it could gather beyond,
-    /// times the brighter variant's transmittance there (dataErrorBound()). The first such sample
-    /// has the largest.
+    /// there on its course is unknown. The cap takes the most light it could gather beyond,
+    /// times the brighter variant's transmittance there (dataErrorBound()), the first such
+    /// sample's (the largest), and the darker variant keeps what it has (the exact ray may end at
+    /// a surface here).
     void noteIsoNear(const Sample& s)
     {
-        if (mSlack.bins.empty() || !(std::fabs(s.value - mS.iso.value) <= mSlack.deltas.front())) return;
+        if (!mS.strictDataBound || mSlack.bins.empty() || !(std::fabs(s.value - mS.iso.value) <= mSlack.deltas.front())) return;
         mIsoT = std::max(mIsoT, mHiT);
+        mLoT = 0;
     }
 
     void composite(const Segment& seg)
@@ -279,6 +283,7 @@ private:
             // Step doubling: would samples twice as far apart have seen it (as in the kernel)?
             coarserHits = crossesIso(lo.value, lookup(at(std::min(hi.t + (hi.t - lo.t), mTFar))));
         }
+        const double bracket[2] = {lo.t, hi.t};  // the two samples the exact ray crosses between too
         for (int k = 0; k < mS.iso.refineSteps; ++k) {
             double tm = 0.5 * (lo.t + hi.t);
             double vm = lookup(at(tm));
@@ -297,9 +302,25 @@ private:
         glm::dvec3 surf = shade(c);
         const glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         if (!coarserHits) mOut.rayError += mT * glm::length(surf - bg);
-        // Its normal from lossy values: off as a lit sample's is (litSlack()).
-        const glm::dvec2 cr = cosineRange(c, g.magnitude, mGradientError);
-        noteDataSurface(surf, 1, shade(cr.x), shade(cr.y));
+        if (mS.strictDataBound && !mSlack.bins.empty()) {
+            // Its normal from lossy values: off as a lit sample's is (litSlack()). And the exact
+            // values cross where these are within delta of the iso value: about delta / |dv/dt|
+            // either side (the bisection's last slope), within the bracket; the normals there,
+            // off as this one, estimate how far the shift turns it (as hitIso() in the kernel).
+            glm::dvec2 cr = cosineRange(c, g.magnitude, mGradientError);
+            const double tl = lo.t + w * (hi.t - lo.t);
+            const double slope = hi.t > lo.t ? std::fabs(dv) / (hi.t - lo.t) : 0.0;
+            const double shift = slope > 0 ? mSlack.deltas.front() / slope : bracket[1] - bracket[0];
+            for (double side : {-shift, shift}) {
+                const Gradient gs = gradient(at(std::clamp(tl + side, bracket[0], bracket[1])));
+                const glm::dvec2 rs = cosineRange(gs.magnitude > 0 ? std::fabs(glm::dot(gs.dir, mRay.dir)) : 1.0,
+                                                  gs.magnitude, mGradientError);
+                cr = glm::dvec2(std::min(cr.x, rs.x), std::max(cr.y, rs.y));
+            }
+            noteDataSurface(surf, 1, shade(cr.x), shade(cr.y));
+        } else {
+            noteDataSurface(surf, 1);
+        }
         mC += mT * surf;
         mT = 0;
         mOut.flags |= BC_FLAG_HIT_ISO;

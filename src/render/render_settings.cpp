@@ -125,7 +125,8 @@ bool RenderSettings::operator==(const RenderSettings& o) const
                     shading.gradientReference) == std::tie(o.shading.ambient, o.shading.diffuse, o.shading.specular,
                                                            o.shading.shininess, o.shading.gradientReference) &&
            std::tie(iso.value, iso.color, iso.refineSteps) == std::tie(o.iso.value, o.iso.color, o.iso.refineSteps) &&
-           background == o.background && filter == o.filter && estimates == o.estimates;
+           background == o.background && filter == o.filter && estimates == o.estimates &&
+           strictDataBound == o.strictDataBound;
 }
 
 }  // namespace brickcast

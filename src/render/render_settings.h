@@ -106,6 +106,11 @@ struct RenderSettings {
     /// values, the data's. Not a scene field: the sampler turns it on (it stops on them); without
     /// it the kernel carries no code for them.
     bool estimates = false;
+    /// With estimates on lossy values, under shading or an iso-surface: the data's bound also
+    /// covers what the value error does to gradients (normals, shading weights) and iso crossings,
+    /// a bound far above the typical error (docs/error.md "Shading and iso-surfaces"); without it
+    /// the lit colour counts as emission and a crossing stays where the values put it.
+    bool strictDataBound = false;
     /// Rays' error estimates whose order the sampler can measure by casting again at a coarser
     /// step (docs/error.md "The integrator's order"): fixed steps with estimates and no
     /// iso-surface (whose first-order hits and misses the estimate models itself).

@@ -61,11 +61,13 @@ const char* texelCodecName(TexelCodec c)
     return "";
 }
 
-ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                             TexelCodec codec, bool rayError, bool dataError, bool dataLod)
+ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec,
+                             bool rayError, bool dataError, bool dataLod, bool dataStrict)
     : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec), mRayError(rayError),
-      mDataLod(dataLod), mDataError(dataError)
+      mDataLod(dataLod), mDataError(dataError), mDataStrict(dataStrict)
 {
+    if (dataStrict && !(dataError && (effects.shading || effects.isoSurface)))
+        throw ValueError("the strict data error bound is the data error bound's, under shading or an iso-surface");
     if (dataError && !rayError) throw ValueError("the data error bound comes with the rays' error estimates");
     if (dataLod && !(dataError && access == VolumeAccess::Bricked))
         throw ValueError("the level of detail's data error is bounded by bricked rays with the data error bound only");
@@ -76,8 +78,10 @@ ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeA
 ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
                                 TexelCodec codec, bool lossy, bool lod)
 {
-    return ShaderVariant(settings.integrator.kind, settings.effects, access, codec, settings.estimates,
-                         settings.estimates && (lossy || lod), settings.estimates && lod);
+    const bool data = settings.estimates && (lossy || lod);
+    return ShaderVariant(settings.integrator.kind, settings.effects, access, codec, settings.estimates, data,
+                         settings.estimates && lod,
+                         data && settings.strictDataBound && (settings.effects.shading || settings.effects.isoSurface));
 }
 
 std::vector<ShaderVariant> ShaderVariant::all()
@@ -93,8 +97,11 @@ std::vector<ShaderVariant> ShaderVariant::all()
                 for (const auto& c : kCodecs)
                     if (reads(a.access, c.codec))
                         for (int estimates = 0; estimates < (a.access == VolumeAccess::Bricked ? 4 : 3); ++estimates)
-                            out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates >= 2,
-                                             estimates == 3);
+                            for (bool strict : {false, true}) {
+                                if (strict && !(estimates >= 2 && (e.shading || e.isoSurface))) continue;
+                                out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates >= 2,
+                                                 estimates == 3, strict);
+                            }
         }
     return out;
 }
@@ -114,6 +121,7 @@ std::vector<gl::Define> ShaderVariant::defines() const
     if (mRayError) d.emplace_back("BC_RAY_ERROR", "1");
     if (mDataError) d.emplace_back("BC_DATA_ERROR", "1");
     if (mDataLod) d.emplace_back("BC_DATA_LOD", "1");
+    if (mDataStrict) d.emplace_back("BC_DATA_STRICT", "1");
     return d;
 }
 
@@ -123,7 +131,8 @@ std::string ShaderVariant::key() const
     for (const auto& info : effectTable())
         if (mEffects.*info.flag) k += std::string("+") + info.name;
     return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec) +
-           (mDataLod ? "/ray+data+lod-error" : mDataError ? "/ray+data-error" : mRayError ? "/ray-error" : "");
+           (mDataLod ? "/ray+data+lod-error" : mDataError ? "/ray+data-error" : mRayError ? "/ray-error" : "") +
+           (mDataStrict ? "+strict" : "");
 }
 
 }  // namespace brickcast

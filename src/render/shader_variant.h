@@ -49,15 +49,18 @@ public:
     /// rayError; docs/error.md). @throw ValueError for a data error bound without the estimate.
     /// @param dataLod the data error bound also covers footprint level of detail, brick by brick
     /// (BC_DATA_LOD: bricked access with dataError only). @throw ValueError otherwise.
-    ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access,
-                  TexelCodec codec, bool rayError = false, bool dataError = false, bool dataLod = false);
+    /// @param dataStrict the bound also covers what lossy values do to gradients and iso crossings
+    /// (BC_DATA_STRICT: with dataError, under shading or an iso-surface). @throw ValueError otherwise.
+    ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec,
+                  bool rayError = false, bool dataError = false, bool dataLod = false, bool dataStrict = false);
     /// The variant @p settings need on a volume reached through @p access; @p lossy: its values
     /// are (the data error bound, where settings.estimates asks for estimates); @p lod: bricks
     /// read at coarser levels bound their difference from level 0 too (with estimates).
     static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
                             TexelCodec codec = TexelCodec::Raw, bool lossy = false, bool lod = false);
     /// Every variant: each integrator, each set of effects, each access and the codecs it reads,
-    /// without estimates, with the integrator's and with both (bricked: also with level of detail's).
+    /// without estimates, with the integrator's and with both (bricked: also with level of detail's;
+    /// under shading or an iso-surface, the data's strict bound too).
     static std::vector<ShaderVariant> all();
 
     /// The #defines of this variant, and nothing else.
@@ -74,6 +77,7 @@ public:
     bool rayError() const { return mRayError; }
     bool dataError() const { return mDataError; }
     bool dataLod() const { return mDataLod; }
+    bool dataStrict() const { return mDataStrict; }
     bool operator==(const ShaderVariant& o) const { return key() == o.key(); }
     bool operator!=(const ShaderVariant& o) const { return !(*this == o); }
 
@@ -85,6 +89,7 @@ private:
     bool mRayError;
     bool mDataLod = false;
     bool mDataError;
+    bool mDataStrict = false;
 };
 
 }  // namespace brickcast

@@ -439,6 +439,7 @@ TEST_F(DataError, ShadingAndIsoSurfacesInQuantisedDataStayWithinTheBound)
             s.effects.shading = (effects & 1) != 0;
             s.effects.isoSurface = (effects & 2) != 0;
             s.iso.value = 0.55;
+            s.strictDataBound = true;
             const auto truth = CpuRaycaster(exact, tf(), s).castPoints(frame, pts);
             CpuRaycaster cpu(lossy, tf(), s);
             cpu.setValueError(q);
@@ -557,6 +558,42 @@ TEST_F(DataError, ARayThatStopsEarlyStillBoundsWhatTheExactRayGoesOnToSee)
     }
 }
 
+TEST_F(DataError, AnIsoSurfaceWithinTheValueErrorMayBeMetOrPassed)
+{
+    // A bright layer whose values, 0.45 or 0.55, lie within the value error 0.1 of the iso value
+    // 0.5, under a transfer function flat over both: read as 0.45 the ray passes through the
+    // layer's light; read as 0.55 it meets a black surface at the layer's start. Either way round
+    // the other's colour must lie within the bound, on the CPU and in the kernel.
+    BC_REQUIRE_GL();
+    const TransferFunction tf({{0.0, {0, 0, 0}, 0}, {0.3, {0, 0, 0}, 0}, {0.35, {2, 2, 2}, 2}, {0.6, {2, 2, 2}, 2}, {0.65, {0, 0, 0}, 0}});
+    RenderSettings s = settings();
+    s.background = {0, 0, 0};
+    s.effects.isoSurface = true;
+    s.iso.value = 0.5;
+    s.iso.color = {0, 0, 0};
+    s.shading.specular = 0;
+    s.strictDataBound = true;
+    const CameraFrame frame = CameraFrame::make(testing::orthoDownZ(), 4, 4);
+    const auto ptsD = pixelCentresD(4, 4);
+    const std::vector<glm::vec2> pts(ptsD.begin(), ptsD.end());
+    RenderVolume passes(layers(0, 0.45, 0)), meets(layers(0, 0.55, 0));
+    for (int k = 0; k < 2; ++k) {
+        const RenderVolume& lossy = k == 0 ? passes : meets;
+        const RenderVolume& exact = k == 0 ? meets : passes;
+        CpuRaycaster cpu(lossy, tf, s);
+        cpu.setValueError(0.1);
+        const auto a = cpu.castPoints(frame, ptsD);
+        const auto truth = CpuRaycaster(exact, tf, s).castPoints(frame, ptsD);
+        const auto g = GpuRaycaster(lossy, tf, s, nullptr, 0.1).castPoints(frame, pts);
+        for (std::size_t i = 0; i < a.size(); ++i) {
+            const double d = rgbDistance(a[i].color, truth[i].color);
+            EXPECT_GT(d, 0.1) << k << " " << i;
+            EXPECT_LE(d, a[i].dataError) << k << " " << i;
+            EXPECT_LE(d, g[i].dataError + 1e-5) << k << " " << i;
+        }
+    }
+}
+
 TEST_F(DataError, TheKernelsCastAtAScaledStepAndBackAtTheirOwn)
 {
     // The sampler's order measure through the GLSL drivers, in core and out of core: the rays at
@@ -662,6 +699,7 @@ TEST_F(DataError, TheKernelBoundsShadingAndIsoSurfacesAsTheCpuReferenceDoes)
     s.effects.shading = true;
     s.effects.isoSurface = true;
     s.iso.value = 0.55;
+    s.strictDataBound = true;
     const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
     const auto ptsF = pixelCentres(40, 32);
     const std::vector<glm::dvec2> pts(ptsF.begin(), ptsF.end());
@@ -694,6 +732,7 @@ TEST_F(DataError, TheKernelBoundsShadingAndIsoSurfacesAsTheCpuReferenceDoes)
     auto ml = BrickStore::open(path("ml.bcs"));
     RenderSettings shaded = settings();
     shaded.effects.shading = true;
+    shaded.strictDataBound = true;
     const CameraFrame small = CameraFrame::make(defaultCamera(), 12, 10);
     const auto smallPts = pixelCentres(12, 10);
     constexpr std::size_t kRoomy = std::size_t(1) << 28;

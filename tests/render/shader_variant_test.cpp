@@ -57,7 +57,9 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     // of core.
     std::vector<std::string> keys;
     for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
-    EXPECT_EQ(keys.size(), 2u * 8u * (2u * 3u + 4u * 4u));
+    // Under shading or an iso-surface (6 of the 8 sets) the data's strict bound too: texture 2
+    // codecs x 1, bricked 4 codecs x 2.
+    EXPECT_EQ(keys.size(), 2u * 8u * (2u * 3u + 4u * 4u) + 2u * 6u * (2u + 4u * 2u));
     // Lossy values add the data error bound only where estimates are asked for.
     EXPECT_EQ(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, true), ShaderVariant::of(s, VolumeAccess::Bricked));
     RenderSettings e = s;
@@ -73,6 +75,16 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     EXPECT_FALSE(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, false, true).dataLod());
     EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Texture, TexelCodec::Raw, true, true, true), ValueError);
     EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Bricked, TexelCodec::Raw, true, false, true), ValueError);
+    // The strict bound: where there is a data bound, under shading or an iso-surface.
+    RenderSettings strict = e;
+    strict.strictDataBound = true;
+    EXPECT_NE(strict, e);
+    EXPECT_TRUE(ShaderVariant::of(strict, VolumeAccess::Bricked, TexelCodec::Raw, true).dataStrict());
+    strict.effects = {};
+    EXPECT_FALSE(ShaderVariant::of(strict, VolumeAccess::Bricked, TexelCodec::Raw, true).dataStrict()) << "no effect it covers";
+    strict.effects.shading = true;
+    EXPECT_FALSE(ShaderVariant::of(strict, VolumeAccess::Bricked).dataStrict()) << "lossless";
+    EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Texture, TexelCodec::Raw, true, true, false, true), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Zfp), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Quantised), ValueError);
     std::sort(keys.begin(), keys.end());

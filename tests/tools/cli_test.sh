@@ -88,7 +88,8 @@ unset MESA_GL_VERSION_OVERRIDE
 # Adaptive sampling: bad options, then a run that writes every output.
 expect_error bad-sampler "--sampler: unknown method 'random' (expected fem, levoy or uniform)" render "$T/good.json" --sampler random -o "$T/out.exr"
 expect_error bad-cell "--initial-cell: expected a power of two in [2, 4096], got 6" render "$T/good.json" --sampler fem --initial-cell 6 -o "$T/out.exr"
-expect_error quadtree-alone "--every-iteration and --quadtree need --sampler" render "$T/good.json" --quadtree "$T/q.png" -o "$T/out.exr"
+expect_error quadtree-alone "--quadtree and --strict-data-bound need --sampler" render "$T/good.json" --quadtree "$T/q.png" -o "$T/out.exr"
+expect_error strict-alone "--strict-data-bound need --sampler" render "$T/good.json" --strict-data-bound -o "$T/out.exr"
 expect_error bad-integrator "--integrator: expected fixed or step-doubling" render "$T/good.json" --integrator rk4 -o "$T/out.exr"
 scene wave "{\"volume\": {\"generator\": \"marschner-lobb\", \"dims\": [24,24,24]}, \"transfer_function\": {\"points\": [{\"value\": 0}, {\"value\": 1, \"emission\": [2,1,0.5], \"absorption\": 10}]}, \"image\": {\"width\": 40, \"height\": 24}}"
 if "$BIN" render "$T/wave.json" --sampler fem --tol 0 --m 20 --initial-cell 8 -o "$T/ad.exr" --quadtree "$T/q.png" \
