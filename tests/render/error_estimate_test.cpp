@@ -374,6 +374,17 @@ protected:
         s.filter = Filter::Exact;
         return s;
     }
+    /// @p v converted to a store (bricks of 8) quantised to @p q.
+    std::unique_ptr<BrickStore> quantised(const Volume& v, double q) const
+    {
+        ConvertOptions opt;
+        opt.brickSize = 8;
+        opt.quantize = q;
+        opt.progress = false;
+        const std::string where = path("q" + std::to_string(q) + ".bcs");
+        convertToStore(*volumeSource(v), where, opt);
+        return BrickStore::open(where);
+    }
 };
 
 TEST_F(DataError, TheBoundOfAQuantisedStoreIsNeverBelowTheTrueError)
@@ -387,13 +398,7 @@ TEST_F(DataError, TheBoundOfAQuantisedStoreIsNeverBelowTheTrueError)
     const auto pts = pixelCentresD(40, 32);
     const auto truth = CpuRaycaster(exact, tf(), settings()).castPoints(frame, pts);
     for (double q : {0.05, 0.005}) {
-        ConvertOptions opt;
-        opt.brickSize = 8;
-        opt.quantize = q;
-        opt.progress = false;
-        const std::string where = path("q" + std::to_string(q) + ".bcs");
-        convertToStore(*volumeSource(original), where, opt);
-        auto store = BrickStore::open(where);
+        auto store = quantised(original, q);
         const double delta = valueErrorBound(*store, GpuCodec{});
         EXPECT_DOUBLE_EQ(delta, q);
         RenderVolume lossy(readStoreLevel(*store, 0));
@@ -426,13 +431,7 @@ TEST_F(DataError, ShadingAndIsoSurfacesInQuantisedDataStayWithinTheBound)
     const CameraFrame frame = CameraFrame::make(defaultCamera(), 40, 32);
     const auto pts = pixelCentresD(40, 32);
     for (double q : {0.05, 0.005, 0.0005}) {
-        ConvertOptions opt;
-        opt.brickSize = 8;
-        opt.quantize = q;
-        opt.progress = false;
-        const std::string where = path("q" + std::to_string(q) + ".bcs");
-        convertToStore(*volumeSource(original), where, opt);
-        auto store = BrickStore::open(where);
+        auto store = quantised(original, q);
         RenderVolume lossy(readStoreLevel(*store, 0));
         for (int effects : {1, 2, 3}) {
             RenderSettings s = settings();
@@ -453,8 +452,10 @@ TEST_F(DataError, ShadingAndIsoSurfacesInQuantisedDataStayWithinTheBound)
                 true2 += d * d;
             }
             EXPECT_GT(worst, 0) << "the quantisation changes the image";
-            std::printf("q %g effects %d: bound / truth (rms) %.3g, rms bound %.3g\n", q, effects,
-                        std::sqrt(est2 / true2), std::sqrt(est2 / double(rays.size())));
+            // A bound: above the truth over the image too (docs/error.md lists by how much).
+            EXPECT_GT(std::sqrt(est2 / true2), 1.0) << "q " << q << " effects " << effects;
+            RecordProperty("bound_over_truth_q" + std::to_string(q) + "_effects" + std::to_string(effects),
+                           std::to_string(std::sqrt(est2 / true2)));
         }
     }
 }
@@ -688,12 +689,7 @@ TEST_F(DataError, TheKernelBoundsShadingAndIsoSurfacesAsTheCpuReferenceDoes)
     // against the kernel's own image of the original values (float against float).
     const Volume original = generateVolume("marschner-lobb", {40, 40, 40}, ValueType::F32);
     const double q = 0.005;
-    ConvertOptions opt;
-    opt.brickSize = 8;
-    opt.quantize = q;
-    opt.progress = false;
-    convertToStore(*volumeSource(original), path("q.bcs"), opt);
-    auto store = BrickStore::open(path("q.bcs"));
+    auto store = quantised(original, q);
     RenderVolume exact{Volume(original)}, lossy(readStoreLevel(*store, 0));
     RenderSettings s = settings();
     s.effects.shading = true;
