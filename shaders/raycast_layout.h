@@ -93,16 +93,17 @@ struct RayState {
     uvec4 counters;  // samples, lookups, steps, flags
     uvec4 progress;  // x: next segment (fixed), y: have previous sample, z: cached midpoint valid, w: level of the last sample
                      // (a pending iso-surface hit, BC_FLAG_ISO_PENDING, is bisected between prev and cached)
-    vec4 prev;       // x: t, y: value of the previous accepted sample, z: the last step's spread (gPrevSpread)
+    vec4 prev;       // x: t, y: value of the previous accepted sample, z: the last step's spread (gPrevSpread),
+                     // w: (BC_DATA_LOD) its slack row
     vec4 prevEa;
-    vec4 cached;     // x: t, y: value of the cached midpoint sample
+    vec4 cached;     // x: t, y: value of the cached midpoint sample, z: (BC_DATA_LOD) its slack row
     vec4 cachedEa;
     vec4 errors;     // x: summed local error estimates (step doubling), y, z: data error sums (gDataSums),
                      // w: the companion's pending group (gCompGroup, exact in a float below 2^24)
     vec4 companion;  // fixed step: the companion rule's colour and transmittance (gComp)
     vec4 compSeg0;   // fixed step: the companion's pending segments (gCompSeg0, gCompSeg1)
     vec4 compSeg1;
-    vec4 dataColor;  // rgb: data error sum weighted by the colour so far (gDataColor)
+    vec4 dataColor;  // rgb: data error sum weighted by the colour so far (gDataColor), a: gDataIsoT
     vec4 dataHi;     // the data error bound's cap: brighter colour change and largest transmittance (gDataHi)
     vec4 dataLo;     // darker colour change and smallest transmittance (gDataLo)
     vec4 jumps;      // step doubling: jumps between steps, rgb: gJumpU, w: gJumpW

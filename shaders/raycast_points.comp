@@ -132,6 +132,9 @@ vec3 gDataColor = vec3(0.0);  // BC_DATA_ERROR: sum h dA C (C: the colour before
 // sample's emission raised (lowered) and absorption lowered (raised) by its slack.
 vec4 gDataHi = vec4(0.0, 0.0, 0.0, 1.0), gDataLo = vec4(0.0, 0.0, 0.0, 1.0);
 float gDataIsoT = 0.0;  // BC_DATA_ERROR: gDataHi.a where the exact ray's iso-surface may first differ (noteIsoNear)
+#ifdef BC_DATA_STRICT
+bool gValueStandIn = false;  // a lookup read a brick's minimum for values that need not be constant (hitIso)
+#endif
 
 vec3 at(float t) { return gOrigin + t * gDir; }
 
@@ -273,16 +276,24 @@ void noteData(Sample s, float h, vec4 seg)
 /// The cap's share of a surface of colour @p surf and opacity @p alpha composited now (an
 /// iso-surface, a mesh, the background): it changes with the transmittance in front of it; in
 /// the exact data the surface may be as dark as @p surfLo and as bright as @p surfHi.
-void noteDataSurface(vec3 surf, float alpha, vec3 surfLo, vec3 surfHi)
+void noteDataSurface(vec3 surf, float alpha)
 {
 #ifdef BC_DATA_ERROR
+    gDataHi.rgb += (gDataHi.a - gT) * alpha * surf;
+    gDataHi.a *= 1.0 - alpha;
+    gDataLo.rgb += (gT - gDataLo.a) * alpha * surf;
+    gDataLo.a *= 1.0 - alpha;
+#endif
+}
+#ifdef BC_DATA_STRICT
+void noteDataSurface(vec3 surf, float alpha, vec3 surfLo, vec3 surfHi)
+{
     gDataHi.rgb += (gDataHi.a * surfHi - gT * surf) * alpha;
     gDataHi.a *= 1.0 - alpha;
     gDataLo.rgb += (gT * surf - gDataLo.a * surfLo) * alpha;
     gDataLo.a *= 1.0 - alpha;
-#endif
 }
-void noteDataSurface(vec3 surf, float alpha) { noteDataSurface(surf, alpha, surf, surf); }
+#endif
 
 #ifdef BC_EFFECT_ISO_SURFACE
 /// Iso-surfaces in lossy data: the exact value of sample @p s may lie on the iso value's other
@@ -315,7 +326,8 @@ float dataErrorBound(vec3 c)
     // the exact values may go on where the brighter variant's transmittance is still above the
     // threshold, gathering at most that times the most light any medium gives (P.termination.w).
     bool cut = (gFlags & (BC_FLAG_TERMINATED | BC_FLAG_STEP_CAP | BC_FLAG_TRUNCATED)) != 0u;
-    vec3 hi = gDataHi.rgb + (cut && hiT >= P.termination.x ? hiT * P.termination.w : 0.0) + gDataIsoT * P.termination.w;
+    vec3 hi = gDataHi.rgb + (cut && hiT >= P.termination.x ? hiT * P.termination.w : 0.0) +
+              (gDataIsoT > 0.0 ? gDataIsoT * P.termination.w : 0.0);
     float cap = length(max(max(hi, gDataLo.rgb), vec3(0.0)));
     // The first-order bound sees neither stop; NaN (inf * 0) gives the cap.
     return !cut && !stopped && linear < cap ? linear : cap;
@@ -524,6 +536,10 @@ void hitIso(Sample lo, Sample hi)
 #endif
 #ifdef BC_DATA_STRICT
     vec2 bracket = vec2(lo.t, hi.t);  // the two samples the exact ray crosses between too
+    gValueStandIn = false;
+#ifdef BC_DATA_LOD
+    gRowMax = max(lo.row, hi.row);  // and the rows of every lookup from here on
+#endif
 #endif
     for (int k = 0; k < P.counts.w; ++k) {
         float tm = 0.5 * (lo.t + hi.t);
@@ -533,9 +549,6 @@ void hitIso(Sample lo, Sample hi)
     }
     float dv = hi.value - lo.value;
     float w = dv != 0.0 ? clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
-#if defined(BC_DATA_STRICT) && defined(BC_DATA_LOD)
-    gRowMax = 0u;
-#endif
     vec4 g = gradient(at(lo.t + w * (hi.t - lo.t)));
     float c = g.w > 0.0 ? abs(dot(g.xyz, gDir)) : 1.0;
     vec3 surf = isoShade(c);
@@ -553,20 +566,30 @@ void hitIso(Sample lo, Sample hi)
     // bisection's last slope), within the bracket; the normals there, off as this one, estimate
     // how far the shift turns it (docs/error.md).
 #ifdef BC_DATA_LOD
-    float delta = rowDelta(gRowMax);
+    float delta = rowDelta(gRowMax);  // the bracket's, the bisection's and the gradient's rows
 #else
     float delta = rowDelta(0u);
 #endif
-    float dg = gradientError(delta);
-    vec2 cr = cosineRange(c, g.w, dg);
     float tl = lo.t + w * (hi.t - lo.t);
     float slope = hi.t > lo.t ? abs(dv) / (hi.t - lo.t) : 0.0;
     float shift = slope > 0.0 ? delta / slope : bracket.y - bracket.x;
+    vec2 sides[2];  // each side's cosine and gradient magnitude
     for (int side = 0; side < 2; ++side) {
         vec4 gs = gradient(at(clamp(side == 0 ? tl - shift : tl + shift, bracket.x, bracket.y)));
-        vec2 rs = cosineRange(gs.w > 0.0 ? abs(dot(gs.xyz, gDir)) : 1.0, gs.w, dg);
+        sides[side] = vec2(gs.w > 0.0 ? abs(dot(gs.xyz, gDir)) : 1.0, gs.w);
+    }
+#ifdef BC_DATA_LOD
+    float dg = gradientError(rowDelta(gRowMax));  // every lookup's row
+#else
+    float dg = gradientError(delta);
+#endif
+    vec2 cr = cosineRange(c, g.w, dg);
+    for (int side = 0; side < 2; ++side) {
+        vec2 rs = cosineRange(sides[side].x, sides[side].y, dg);
         cr = vec2(min(cr.x, rs.x), max(cr.y, rs.y));
     }
+    // A gradient read from a brick's stand-in minimum may point anywhere.
+    if (gValueStandIn) cr = vec2(0.0, 1.0);
     noteDataSurface(surf, 1.0, isoShade(cr.x), isoShade(cr.y));
 #endif
     gColor += gT * surf;

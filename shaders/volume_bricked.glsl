@@ -483,6 +483,10 @@ float volumeValue(vec3 p)
 #endif
     if (!hasSlot(page)) {
         if ((page & BC_PAGE_FAILED) != 0u) gFlags |= BC_FLAG_MISSING;
+#ifdef BC_DATA_STRICT
+        // A brick read as its minimum that need not be constant (left out as empty, or failed).
+        if ((page & (BC_PAGE_EMPTY | BC_PAGE_FAILED)) != 0u) gValueStandIn = true;
+#endif
         // Constant: every value is the minimum. Empty under the transfer function: any value in
         // range is transparent.
         return brickCells[rec].min;
@@ -545,8 +549,8 @@ bool isoReady(float ta, float tb)  // hook
     // The bisection and its gradient: lookups in at most eight blocks around the crossing. Begun
     // in a pass with that much budget left, else in the next (waiting for nothing).
     // (Fixed steps: one lookup more, the companion rule's next sample, perhaps in a ninth block;
-    // lossy data: two more gradients, beside the crossing.)
-#ifdef BC_DATA_ERROR
+    // the strict data bound: two more gradients, beside the crossing.)
+#ifdef BC_DATA_STRICT
     const int isoLookups = 8 + 12;
 #else
     const int isoLookups = 8;

@@ -245,7 +245,13 @@ private:
         mLo += (mT * surf - mLoT * surfLo) * alpha;
         mLoT *= 1 - alpha;
     }
-    void noteDataSurface(const glm::dvec3& surf, double alpha) { noteDataSurface(surf, alpha, surf, surf); }
+    void noteDataSurface(const glm::dvec3& surf, double alpha)
+    {
+        mHi += (mHiT - mT) * alpha * surf;
+        mHiT *= 1 - alpha;
+        mLo += (mT - mLoT) * alpha * surf;
+        mLoT *= 1 - alpha;
+    }
 
     /// Iso-surfaces in lossy data: the exact value of sample @p s may lie on the iso value's other
     /// side. Then the exact ray may cross (or not cross) where this one does not (does): from

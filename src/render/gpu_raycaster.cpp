@@ -138,7 +138,7 @@ std::vector<glm::vec4> packDataSlack(const DataSlack& slack, const RenderSetting
     p.dataError = glm::vec4(float(slack.v0), float(slack.binsPerUnit), float(slack.binsPerRow), float(slack.emissionMax));
     // Rounded up: the kernel's gradient and iso bounds grow with them.
     for (std::size_t r = 0; r < slack.deltas.size(); ++r)
-        p.dataDeltas[r / 4][int(r % 4)] = std::nextafter(float(slack.deltas[r]), INFINITY);
+        if (slack.deltas[r] > 0) p.dataDeltas[r / 4][int(r % 4)] = std::nextafter(float(slack.deltas[r]), INFINITY);
     const glm::vec3 bg(p.background);
     // The strict bound: an iso-surface beyond takes the background's place, and media are lit (as
     // the CPU reference's dataErrorBound()).

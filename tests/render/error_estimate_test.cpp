@@ -717,8 +717,8 @@ TEST_F(DataError, TheKernelBoundsShadingAndIsoSurfacesAsTheCpuReferenceDoes)
     // iso value on one side and not the other: each a valid bound, and nearly all rays agree.
     EXPECT_GE(double(near), 0.97 * double(rays.size()));
     EXPECT_NEAR(std::sqrt(a2 / b2), 1.0, 0.1);
-    // Out of core, footprint level of detail, shaded: gradients read across brick faces, in
-    // bricks of other levels' rows, against the same rays reading level 0.
+    // Out of core, the same stores and effects: gradients beside a crossing may read bricks left
+    // out as empty (their minimum stands in for them).
     convertToStore(*volumeSource(original), path("ml.bcs"), [] {
         ConvertOptions o;
         o.brickSize = 8;
@@ -726,12 +726,20 @@ TEST_F(DataError, TheKernelBoundsShadingAndIsoSurfacesAsTheCpuReferenceDoes)
         return o;
     }());
     auto ml = BrickStore::open(path("ml.bcs"));
+    constexpr std::size_t kRoomy = std::size_t(1) << 28;
+    const auto exactOoc = BrickedRaycaster(*ml, tf(), s, Lod::Full, kRoomy, kRoomy).castPoints(frame, ptsF);
+    BrickedRaycaster lossyOoc(*store, tf(), s, Lod::Full, kRoomy, kRoomy);
+    ASSERT_EQ(lossyOoc.valueError(), q);
+    const auto ooc = lossyOoc.castPoints(frame, ptsF);
+    for (std::size_t i = 0; i < ooc.size(); ++i)
+        ASSERT_LE(rgbDistance(ooc[i].color, exactOoc[i].color), ooc[i].dataError + 1e-5) << "out of core, ray " << i;
+    // Footprint level of detail, shaded: gradients read across brick faces, in bricks of other
+    // levels' rows, against the same rays reading level 0.
     RenderSettings shaded = settings();
     shaded.effects.shading = true;
     shaded.strictDataBound = true;
     const CameraFrame small = CameraFrame::make(defaultCamera(), 12, 10);
     const auto smallPts = pixelCentres(12, 10);
-    constexpr std::size_t kRoomy = std::size_t(1) << 28;
     const auto full = BrickedRaycaster(*ml, tf(), shaded, Lod::Full, kRoomy, kRoomy).castPoints(small, smallPts);
     const auto coarse = BrickedRaycaster(*ml, tf(), shaded, Lod::Footprint, kRoomy, kRoomy).castPoints(small, smallPts);
     std::size_t differ = 0;
