@@ -87,7 +87,7 @@ Sample BC_TAKE(float t)
 #else
         vec4 g = BC_GRADIENT(at(t));
 #endif
-#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
+#ifdef BC_DATA_STRICT
         taken = true;
         gm = g.w;
 #endif
@@ -98,7 +98,7 @@ Sample BC_TAKE(float t)
             float k = 1.0 / (1.0 + P.termination.z / g.w);
             vec3 lit = s.ea.rgb * (P.shading.x + P.shading.y * c) + P.shading.z * pow(c, P.shading.w) * s.ea.a;
             s.ea.rgb = mix(s.ea.rgb, lit, k);
-#if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
+#ifdef BC_DATA_STRICT
             gc = c;
 #endif
         }
@@ -108,11 +108,7 @@ Sample BC_TAKE(float t)
     s.slack = valueSlack(s.value, BC_ROW(s));
 #if defined(BC_DATA_STRICT) && defined(BC_EFFECT_SHADING)
     // Its gradient's lookups may lie in bricks of another row (footprint level of detail).
-#ifdef BC_DATA_LOD
-    float dg = gradientError(rowDelta(gRowMax));
-#else
-    float dg = gradientError(rowDelta(0u));
-#endif
+    float dg = gradientError(rowDelta(BC_ROW_MAX()));
     s.slack.x = litSlack(unlit, s.ea.a, s.slack, taken, gm, gc, dg, s.ea.rgb);
 #endif
 #endif

@@ -83,7 +83,7 @@ struct Sample {
     float t, value;
     vec4 ea;
 #ifdef BC_DATA_ERROR
-    vec2 slack;  // how much its (lit) emission and its absorption can change (take(): sampleSlack())
+    vec2 slack;  // how much its (lit) emission and its absorption can change (take(): valueSlack(), litSlack())
 #endif
 #ifdef BC_DATA_LOD
     uint row;  // the slack table's row of the brick its value was read from
@@ -96,11 +96,13 @@ uint gRowMax = 0u;    // the largest row of the lookups since take() began (its 
 #define BC_KEEP_ROW(s) s.row = gRowMax = gValueRow
 #define BC_NOTE_ROW() gRowMax = max(gRowMax, gValueRow)
 #define BC_ROW(s) s.row
+#define BC_ROW_MAX() gRowMax
 #elif defined(BC_DATA_ERROR)
 #define BC_SAMPLE(t, v, ea) Sample(t, v, ea, vec2(0.0))
 #define BC_KEEP_ROW(s)
 #define BC_NOTE_ROW()
 #define BC_ROW(s) 0u
+#define BC_ROW_MAX() 0u
 #else
 #define BC_SAMPLE(t, v, ea) Sample(t, v, ea)
 #define BC_KEEP_ROW(s)
@@ -515,9 +517,12 @@ Sample gIsoLo, gIsoHi;
 #include "integrate_step.glsl"
 #endif
 
+/// A surface of colour @p base shaded at cosine @p c to the ray (headlight, both sides).
+vec3 surfaceShade(vec3 base, float c) { return base * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w)); }
+
 #ifdef BC_EFFECT_ISO_SURFACE
 /// The iso-surface's colour at cosine @p c to the ray.
-vec3 isoShade(float c) { return P.isoColor.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w)); }
+vec3 isoShade(float c) { return surfaceShade(P.isoColor.rgb, c); }
 
 void hitIso(Sample lo, Sample hi)
 {
@@ -565,11 +570,7 @@ void hitIso(Sample lo, Sample hi)
     // cross where these are within delta of the iso value: about delta / |dv/dt| either side (the
     // bisection's last slope), within the bracket; the normals there, off as this one, estimate
     // how far the shift turns it (docs/error.md).
-#ifdef BC_DATA_LOD
-    float delta = rowDelta(gRowMax);  // the bracket's, the bisection's and the gradient's rows
-#else
-    float delta = rowDelta(0u);
-#endif
+    float delta = rowDelta(BC_ROW_MAX());  // the bracket's, the bisection's and the gradient's rows
     float tl = lo.t + w * (hi.t - lo.t);
     float slope = hi.t > lo.t ? abs(dv) / (hi.t - lo.t) : 0.0;
     float shift = slope > 0.0 ? delta / slope : bracket.y - bracket.x;
@@ -578,11 +579,7 @@ void hitIso(Sample lo, Sample hi)
         vec4 gs = gradient(at(clamp(side == 0 ? tl - shift : tl + shift, bracket.x, bracket.y)));
         sides[side] = vec2(gs.w > 0.0 ? abs(dot(gs.xyz, gDir)) : 1.0, gs.w);
     }
-#ifdef BC_DATA_LOD
-    float dg = gradientError(rowDelta(gRowMax));  // every lookup's row
-#else
-    float dg = gradientError(delta);
-#endif
+    float dg = gradientError(rowDelta(BC_ROW_MAX()));  // every lookup's row
     vec2 cr = cosineRange(c, g.w, dg);
     for (int side = 0; side < 2; ++side) {
         vec2 rs = cosineRange(sides[side].x, sides[side].y, dg);
@@ -822,7 +819,7 @@ bool passMesh()
     vec3 n = texelFetch(uMeshNormal, gMeshPixel, 0).xyz;
     vec4 col = texelFetch(uMeshColor, gMeshPixel, 0);
     float c = abs(dot(n, gDir));
-    vec3 surf = col.rgb * (P.shading.x + P.shading.y * c) + vec3(P.shading.z * pow(c, P.shading.w));
+    vec3 surf = surfaceShade(col.rgb, c);
     noteDataSurface(surf, col.a);
     gColor += gT * col.a * surf;
     gT *= 1.0 - col.a;

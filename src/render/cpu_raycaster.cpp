@@ -107,11 +107,7 @@ private:
         // times the most light any medium gives.
         const double thr = mS.integrator.termination;
         const bool cut = (mOut.flags & (BC_FLAG_TERMINATED | BC_FLAG_STEP_CAP | BC_FLAG_TRUNCATED)) || mT < thr;
-        // The strict bound: an iso-surface beyond takes the background's place, and media are lit.
-        const bool strict = mS.strictDataBound;
-        const double behind = std::max({bg.x, bg.y, bg.z, strict && mS.effects.isoSurface ? surfaceMax(mS.shading, mS.iso.color) : 0.0});
-        const double rest = mSlack.lightBeyond(glm::length(mVol.boxMax() - mVol.boxMin()), behind,
-                                               strict && mS.effects.shading ? &mS.shading : nullptr);
+        const double rest = mSlack.lightBeyond(glm::length(mVol.boxMax() - mVol.boxMin()), std::max({bg.x, bg.y, bg.z}), &mS);
         // From where the exact ray's iso-surface may differ, it gathers at most mIsoT times that.
         const glm::dvec3 hi = mHi + (cut && hiT >= thr ? hiT * rest : 0.0) + mIsoT * rest;
         const double cap = glm::length(glm::max(glm::max(hi, mLo), glm::dvec3(0)));
@@ -135,10 +131,7 @@ private:
     {
         mOut.flags |= BC_FLAG_HIT_MESH;
         const MeshSurface& m = mMeshes->surfaces[hit.surface];
-        const double c = std::fabs(glm::dot(hit.normal, mRay.dir));
-        const ShadingSettings& sh = mS.shading;
-        const glm::dvec3 surf = glm::dvec3(m.color) * (sh.ambient + sh.diffuse * c) +
-                                glm::dvec3(sh.specular * std::pow(c, sh.shininess));
+        const glm::dvec3 surf = surfaceShade(glm::dvec3(m.color), std::fabs(glm::dot(hit.normal, mRay.dir)));
         const double opacity = m.opacity;
         noteDataSurface(surf, opacity);
         mC += mT * opacity * surf;
@@ -150,6 +143,13 @@ private:
         if (!iv.hit() || !(hit.t < iv.tFar)) return;
         iv.tNear = std::max(iv.tNear, hit.t);
         integrate(iv);
+    }
+
+    /// A surface of colour @p base shaded at cosine @p c to the ray (headlight, both sides).
+    glm::dvec3 surfaceShade(const glm::dvec3& base, double c) const
+    {
+        const ShadingSettings& sh = mS.shading;
+        return base * (sh.ambient + sh.diffuse * c) + glm::dvec3(sh.specular * std::pow(c, sh.shininess));
     }
 
     double lookup(const glm::dvec3& p)
@@ -302,9 +302,8 @@ private:
         double w = dv != 0 ? std::clamp((iso - lo.value) / dv, 0.0, 1.0) : 0.5;
         Gradient g = gradient(at(lo.t + w * (hi.t - lo.t)));
         double c = g.magnitude > 0 ? std::fabs(glm::dot(g.dir, mRay.dir)) : 1.0;
-        const ShadingSettings& sh = mS.shading;
-        glm::dvec3 base(mS.iso.color[0], mS.iso.color[1], mS.iso.color[2]);
-        auto shade = [&](double cos) { return base * (sh.ambient + sh.diffuse * cos) + glm::dvec3(sh.specular * std::pow(cos, sh.shininess)); };
+        const glm::dvec3 base(mS.iso.color[0], mS.iso.color[1], mS.iso.color[2]);
+        auto shade = [&](double cos) { return surfaceShade(base, cos); };
         glm::dvec3 surf = shade(c);
         const glm::dvec3 bg(mS.background[0], mS.background[1], mS.background[2]);
         if (!coarserHits) mOut.rayError += mT * glm::length(surf - bg);

@@ -119,12 +119,16 @@ DataSlack dataSlackRows(const TransferFunction& tf, const std::vector<double>& d
     return d;
 }
 
-double DataSlack::lightBeyond(double pathLength, double background, const ShadingSettings* lit) const
+double DataSlack::lightBeyond(double pathLength, double background, const RenderSettings* s) const
 {
     double medium = std::isfinite(radianceMax) ? std::min(radianceMax, emissionMax * pathLength) : emissionMax * pathLength;
+    if (!s || !s->strictDataBound) return medium + background;
     // Lit, a sample emits at most E max(1, a0 + a1) + a2 A; the specular part gathers at most
     // a2 T over the rest of the ray (the integral of T A is the transmittance lost, at most T).
-    if (lit) medium = medium * std::max(1.0, lit->ambient + lit->diffuse) + lit->specular;
+    const ShadingSettings& sh = s->shading;
+    if (s->effects.shading) medium = medium * std::max(1.0, sh.ambient + sh.diffuse) + sh.specular;
+    // An opaque surface beyond takes the background's place.
+    if (s->effects.isoSurface) background = std::max(background, surfaceMax(sh, s->iso.color));
     return medium + background;
 }
 

@@ -36,10 +36,11 @@ struct DataSlack {
     /// largest emission over absorption (over rgb) of any value; infinite where some value emits
     /// without absorbing. (A segment adds T (1 - t) E / A while T falls by T (1 - t).)
     double radianceMax = 0;
-    /// With @p pathLength the longest path and @p background the largest background channel (or
-    /// surface: an opaque one takes its place): the most light a ray still gathers beyond where it
-    /// stops, over its transmittance there; with @p lit, of the medium as shaded (litLightBound()).
-    double lightBeyond(double pathLength, double background, const ShadingSettings* lit = nullptr) const;
+    /// With @p pathLength the longest path and @p background the largest background channel: the
+    /// most light a ray still gathers beyond where it stops, over its transmittance there. Under
+    /// @p s's strict data bound (RenderSettings::strictDataBound) the medium is lit where @p s
+    /// shades, and an iso-surface beyond may take the background's place.
+    double lightBeyond(double pathLength, double background, const RenderSettings* s = nullptr) const;
     std::vector<glm::dvec2> bins;  ///< x: emission change, y: absorption change; row after row
     std::vector<double> deltas;    ///< each row's value error
     /// The bin of @p v, as the kernel finds it (in float), or -1 beyond the table.

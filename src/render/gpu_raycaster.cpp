@@ -140,13 +140,7 @@ std::vector<glm::vec4> packDataSlack(const DataSlack& slack, const RenderSetting
     for (std::size_t r = 0; r < slack.deltas.size(); ++r)
         if (slack.deltas[r] > 0) p.dataDeltas[r / 4][int(r % 4)] = std::nextafter(float(slack.deltas[r]), INFINITY);
     const glm::vec3 bg(p.background);
-    // The strict bound: an iso-surface beyond takes the background's place, and media are lit (as
-    // the CPU reference's dataErrorBound()).
-    const bool strict = s.strictDataBound;
-    const double behind = std::max({double(bg.x), double(bg.y), double(bg.z),
-                                    strict && s.effects.isoSurface ? surfaceMax(s.shading, s.iso.color) : 0.0});
-    const double beyond = slack.lightBeyond(glm::length(glm::dvec3(p.boxMax - p.boxMin)), behind,
-                                            strict && s.effects.shading ? &s.shading : nullptr);
+    const double beyond = slack.lightBeyond(glm::length(glm::dvec3(p.boxMax - p.boxMin)), std::max({bg.x, bg.y, bg.z}), &s);
     p.termination.w = std::isfinite(beyond) ? std::nextafter(float(beyond), INFINITY) : INFINITY;
     std::vector<glm::vec4> bins(rows * (BC_DATA_SLACK_BINS / 2), glm::vec4(0));
     for (std::size_t k = 0; k < slack.bins.size(); ++k) {
