@@ -35,6 +35,9 @@
 //   float volumeValue(vec3 p)    the value at world position p (general: any p, any time)
 //   bool fastReady(float t)      the integration sample at t, and its gradient, can be read with
 //                                volumeValueFast (inside the current brick, after a general step)
+//   BC_FAST_ANYWHERE             (defined by an access whose fast lookups read every point, in
+//                                core) fastReady() only says where the next general step may
+//                                find empty space to leap over; fast steps are valid anywhere
 //   float volumeValueFast(vec3 p)   the value at p, read from the current brick
 //   float volumeValueFastNear(vec3 p, int face)   (shading) a gradient lookup of a fast sample
 //                                towards face (-x, +x, -y, +y, -z, +z): the brick beyond it or this
@@ -58,8 +61,14 @@
 // samples in empty space are skipped without reading them, all but the last before the data (so
 // the sample an iso-surface crossing is tested against holds a value read from the volume); the
 // image is the same bit for bit, since a transparent segment changes neither colour nor
-// transmittance. Skipped samples count as steps, not as samples or lookups.
+// transmittance. Skipped samples count as steps, not as samples or lookups. In core, fixed steps
+// leave a run of fast steps for a general one (and its leap) only when no ray of their SIMD group
+// still runs in its own (BC_FAST_GROUP): samples of empty space that a ray then takes are
+// transparent, so the image is the same; only its sample count depends on its neighbours.
 // The CPU reference (src/render/cpu_raycaster.cpp) follows the same steps in double precision.
+
+// Votes across a SIMD group (anyInvocationARB), where the driver has them: BC_FAST_GROUP.
+#extension GL_ARB_shader_group_vote : enable
 
 layout(local_size_x = 64) in;
 
@@ -681,6 +690,20 @@ bool skipEmpty(uint n, float h, float tm)
     return true;
 }
 
+// A SIMD group runs each loop until its last ray leaves it: a ray whose run of fast steps ends
+// (at empty space to leap over) waits for the others' runs to end, and the rays of a group then
+// take their general steps together. Where fast steps are valid anywhere (in core) and a
+// transparent sample changes nothing, a ray goes on with fast steps while any ray of its group
+// still runs in its own: its samples of empty space cost no more than its waiting would, and the
+// group leaves the loop once (docs/performance.md: the in-core kernel's instructions fell by a
+// quarter to a third on the MRI and the CT-like solid). Not with data error bounds, whose slack
+// may be positive in a sample of space the leap passes over without reading.
+#if defined(BC_FAST_ANYWHERE) && defined(GL_ARB_shader_group_vote) && !defined(BC_DATA_ERROR)
+#define BC_FAST_GROUP(ready) anyInvocationARB(ready)
+#else
+#define BC_FAST_GROUP(ready) (ready)
+#endif
+
 bool integrate()
 {
     float h = P.integrator.x;
@@ -697,7 +720,7 @@ bool integrate()
 #else
         uint nFast = n;
 #endif
-        while (r == BC_GO_ON && gSegment < nFast && fastReady(midpoint(gSegment, n, h))) r = fixedStepFast(n, h);
+        while (r == BC_GO_ON && gSegment < nFast && BC_FAST_GROUP(fastReady(midpoint(gSegment, n, h)))) r = fixedStepFast(n, h);
         endFastSteps();
         if (r != BC_GO_ON) {
 #ifdef BC_RAY_ERROR

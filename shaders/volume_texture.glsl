@@ -3,6 +3,9 @@
 // top of the kernel, for a volume held whole in one 3D texture. Every brick is always there, so a
 // ray never waits and never suspends.
 
+// Fast lookups are the general ones: a fast step is valid at every point (raycast_points.comp).
+#define BC_FAST_ANYWHERE
+
 layout(binding = 0) uniform sampler3D uVolume;
 // The min/max grid (src/render/empty_space.h): per block its leap word (BC_BLOCK_EMPTY | e: the
 // transfer function makes it and every block within e - 1 transparent; else its reach r: no block

@@ -102,6 +102,17 @@ RenderSettings loopSettings(IntegratorKind kind, bool shading, double step, doub
     return s;
 }
 
+/// Every @p stride-th point of @p pts cast in a dispatch of its own: each ray alone in its SIMD
+/// group, so none takes fast steps through empty space for its neighbours (raycast_points.comp,
+/// BC_FAST_GROUP) and in core skips exactly the space the bricked kernel does.
+std::vector<RayOutput> castAlone(GpuRaycaster& g, const CameraFrame& frame, const std::vector<glm::vec2>& pts,
+                                 std::size_t stride)
+{
+    std::vector<RayOutput> out;
+    for (std::size_t i = 0; i < pts.size(); i += stride) out.push_back(g.castPoints(frame, {pts[i]}).front());
+    return out;
+}
+
 std::size_t slotBytes(const BrickStore& s)
 {
     std::size_t e = std::size_t(s.info().edge());
@@ -595,15 +606,26 @@ TEST_F(OutOfCore, IsoSurfacesEqualInCoreForAnyPoolSizeWithEmptySpaceSkipping)
             if (estimates) {
                 ASSERT_GT(estimated, 100u);
             }
+            // A ray cast alone leaps wherever it may; in a SIMD group an in-core ray also samples
+            // empty space while others of its group still run (fixed steps), never less.
+            const std::vector<RayOutput> alone = castAlone(inCore, frame, pts, 3);
+            std::vector<RayOutput> first;
             for (std::size_t slots : {std::size_t(4096), std::size_t(BrickPool::kMinSlots)}) {
                 BrickedRaycaster br(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 26);
                 auto out = br.castPoints(frame, pts);
                 EXPECT_LE(maxColorDiff(out, reference), 1e-5) << slots << " slots, variant " << variant;
                 EXPECT_GT(br.stats().bricksSkipped, 0u) << "empty space is still skipped";
+                if (first.empty()) first = out;
                 for (std::size_t i = 0; i < out.size(); ++i) {
                     ASSERT_EQ(out[i].flags & 0xFFu, reference[i].flags & 0xFFu) << "ray " << i;
-                    ASSERT_EQ(out[i].lookups, reference[i].lookups) << "no lookup twice (ray " << i << ")";
+                    ASSERT_EQ(out[i].lookups, first[i].lookups) << "no lookup twice (ray " << i << ")";
+                    ASSERT_LE(out[i].lookups, reference[i].lookups) << "ray " << i;
                     ASSERT_NEAR(out[i].rayError, reference[i].rayError, 1e-5) << slots << " slots, ray " << i;
+                }
+                for (std::size_t k = 0; k < alone.size(); ++k) {
+                    const std::size_t i = 3 * k;
+                    ASSERT_EQ(out[i].lookups, alone[k].lookups) << "the same space skipped (ray " << i << ")";
+                    for (int c = 0; c < 4; ++c) ASSERT_EQ(alone[k].color[c], reference[i].color[c]) << "ray " << i;
                 }
             }
         }
@@ -670,12 +692,16 @@ TEST_F(OutOfCore, RaysAlongBrickFacesThroughCornersAndFromInsideABrickEqualInCor
                 BrickedRaycaster br(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 26);
                 for (std::size_t k = 0; k < views.size(); ++k) {
                     auto reference = inCore.castPoints(views[k].frame, views[k].points);
+                    // Cast alone, an in-core ray skips the space the bricked one does (in a SIMD
+                    // group it may also sample empty space, see the iso-surface test above).
+                    auto alone = castAlone(inCore, views[k].frame, views[k].points, 1);
                     auto out = br.castPoints(views[k].frame, views[k].points);
                     EXPECT_LE(maxColorDiff(out, reference), 1e-5) << "view " << k << " slots " << slots << " shading " << shading;
                     std::uint64_t samples = 0;
                     for (std::size_t i = 0; i < out.size(); ++i) {
-                        ASSERT_EQ(out[i].samples, reference[i].samples) << "view " << k << " ray " << i;
-                        ASSERT_EQ(out[i].lookups, reference[i].lookups) << "view " << k << " ray " << i;
+                        ASSERT_EQ(out[i].samples, alone[i].samples) << "view " << k << " ray " << i;
+                        ASSERT_EQ(out[i].lookups, alone[i].lookups) << "view " << k << " ray " << i;
+                        for (int c = 0; c < 4; ++c) ASSERT_EQ(alone[i].color[c], reference[i].color[c]) << "view " << k << " ray " << i;
                         samples += out[i].samples;
                     }
                     EXPECT_GT(samples, 0u) << "view " << k;
