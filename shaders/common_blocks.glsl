@@ -2,7 +2,8 @@
 // Blocks of a voxel grid seen along a ray: the block that owns a sample (the one holding its
 // nearest voxel), the box of voxel coordinates it owns, and where the ray leaves that box. The
 // in-core access (blocks of its min/max grid) and the bricked access (bricks of a level) both use
-// these rules, so for equal block sizes they skip the same space and take the same samples.
+// these rules, so for equal block sizes they skip the same space and take the same samples (a ray
+// alone in its SIMD group: raycast_points.comp, BC_FAST_GROUP).
 // Needs gDir, gBoxSize and P.
 
 const float BC_FAR = 1e30;  // a bound no coordinate or distance reaches
