@@ -149,9 +149,12 @@ TEST_F(OutOfCore, EqualsInCoreForAnyPoolSizeBothIntegratorsWithAndWithoutShading
                 EXPECT_LE(maxColorDiff(out, reference), 1e-5) << slots << " slots, shading " << shading;
                 EXPECT_GT(small.stats().bricksEvicted, 0u) << "a pool below the working set evicts";
                 EXPECT_GT(small.stats().passes, all.stats().passes) << "and needs more passes";
+                // Against the pool that holds the working set (an in-core batch may also sample
+                // empty space while its SIMD group runs; this transfer function leaves none).
                 for (std::size_t i = 0; i < out.size(); ++i) {
-                    ASSERT_EQ(out[i].samples, reference[i].samples) << "no sample is taken twice (ray " << i << ")";
-                    ASSERT_EQ(out[i].lookups, reference[i].lookups);
+                    ASSERT_EQ(out[i].samples, full[i].samples) << "no sample is taken twice (ray " << i << ")";
+                    ASSERT_EQ(out[i].lookups, full[i].lookups);
+                    ASSERT_LE(out[i].samples, reference[i].samples) << "ray " << i;
                 }
             }
         }
