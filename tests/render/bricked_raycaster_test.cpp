@@ -691,13 +691,19 @@ TEST_F(OutOfCore, RaysAlongBrickFacesThroughCornersAndFromInsideABrickEqualInCor
             RenderSettings s = loopSettings(kind, shading, 1.0 / 70, 1.0 / 30);
             GpuRaycaster inCore(dense, tf, s);
             inCore.setEmptySkipping(true, store->info().brickSize);
+            // Each view in core, as a batch and ray by ray: cast alone, an in-core ray skips the
+            // space the bricked one does (in a SIMD group it may also sample empty space, see the
+            // iso-surface test above).
+            std::vector<std::vector<RayOutput>> references, alones;
+            for (const View& view : views) {
+                references.push_back(inCore.castPoints(view.frame, view.points));
+                alones.push_back(castAlone(inCore, view.frame, view.points, 1));
+            }
             for (std::size_t slots : {std::size_t(4096), std::size_t(BrickPool::kMinSlots)}) {
                 BrickedRaycaster br(*store, tf, s, Lod::Full, slots * slotBytes(*store), std::size_t(1) << 26);
                 for (std::size_t k = 0; k < views.size(); ++k) {
-                    auto reference = inCore.castPoints(views[k].frame, views[k].points);
-                    // Cast alone, an in-core ray skips the space the bricked one does (in a SIMD
-                    // group it may also sample empty space, see the iso-surface test above).
-                    auto alone = castAlone(inCore, views[k].frame, views[k].points, 1);
+                    const std::vector<RayOutput>& reference = references[k];
+                    const std::vector<RayOutput>& alone = alones[k];
                     auto out = br.castPoints(views[k].frame, views[k].points);
                     EXPECT_LE(maxColorDiff(out, reference), 1e-5) << "view " << k << " slots " << slots << " shading " << shading;
                     std::uint64_t samples = 0;
