@@ -698,6 +698,14 @@ bool skipEmpty(uint n, float h, float tm)
 // group leaves the loop once (docs/performance.md: the in-core kernel's instructions fell by a
 // quarter to a third on the MRI and the CT-like solid). Not with data error bounds, whose slack
 // may be positive in a sample of space the leap passes over without reading.
+//
+// Leap, then step: a leap over empty space is followed by the general step after it in the same
+// iteration of the integrator's loop, not the next one. Each iteration runs the whole loop body for
+// the SIMD group (llvmpipe executes both sides of every branch; a warp waits for its slowest lane),
+// so a leap that ended the iteration cost the group a general step's code for nothing: a third of
+// the out-of-core kernel's iterations, two fifths of the in-core one's (docs/performance.md). Leaps
+// follow each other in an inner loop (the space one leap reaches may begin more), so every ray
+// takes exactly the samples it took before.
 #if defined(BC_FAST_ANYWHERE) && defined(GL_ARB_shader_group_vote) && !defined(BC_DATA_ERROR)
 #define BC_FAST_GROUP(ready) anyInvocationARB(ready)
 #else
@@ -712,7 +720,8 @@ bool integrate()
     if (count > float(n)) gFlags |= BC_FLAG_STEP_CAP;
     while (gSegment < n) {
         float tm = midpoint(gSegment, n, h);
-        if (skipEmpty(n, h, tm)) continue;
+        // Leap, then step (above): the leaps over empty space and the step after them.
+        while (skipEmpty(n, h, tm)) tm = midpoint(gSegment, n, h);
         if (!stepReady(tm, tm, tm, false, h)) return false;
         uint r = fixedStep(n, h);
 #ifdef BC_RAY_ERROR
@@ -800,7 +809,10 @@ bool integrate()
             gFlags |= BC_FLAG_STEP_CAP;
             return true;
         }
-        if (skipEmpty(hMax)) continue;
+        // Leap, then step (above), unless a leap reached the ray's end or its step cap.
+        bool leapt = false;
+        while (skipEmpty(hMax)) leapt = true;
+        if (leapt && !(gSteps < cap && gPos < gTFar)) continue;
         float h = stepLength();
         if (!stepReady(gPos + 0.25 * h, gPos + 0.75 * h, gPos + 0.5 * h, !gCacheValid, 0.5 * h)) return false;
         uint r = doublingStep(tol, hMin, hMax);
