@@ -704,8 +704,9 @@ bool skipEmpty(uint n, float h, float tm)
 // the SIMD group (llvmpipe executes both sides of every branch; a warp waits for its slowest lane),
 // so a leap that ended the iteration cost the group a general step's code for nothing: a third of
 // the out-of-core kernel's iterations, two fifths of the in-core one's (docs/performance.md). Leaps
-// follow each other in an inner loop (the space one leap reaches may begin more), so every ray
-// takes exactly the samples it took before.
+// follow each other in an inner loop (the space one leap reaches may begin more), so a ray takes
+// the samples it took before; in core a batch's ray that leapt now joins its group's fast runs
+// (BC_FAST_GROUP), where it may sample empty space it leapt over before (transparent samples).
 #if defined(BC_FAST_ANYWHERE) && defined(GL_ARB_shader_group_vote) && !defined(BC_DATA_ERROR)
 #define BC_FAST_GROUP(ready) anyInvocationARB(ready)
 #else
