@@ -810,10 +810,10 @@ bool integrate()
             gFlags |= BC_FLAG_STEP_CAP;
             return true;
         }
-        // Leap, then step (above), unless a leap reached the ray's end or its step cap.
-        bool leapt = false;
-        while (skipEmpty(hMax)) leapt = true;
-        if (leapt && !(gSteps < cap && gPos < gTFar)) continue;
+        // Leap, then step (above), unless a leap reached the ray's end or its step cap (both held
+        // before it, at the top of the loop).
+        while (skipEmpty(hMax)) {}
+        if (!(gSteps < cap && gPos < gTFar)) continue;
         float h = stepLength();
         if (!stepReady(gPos + 0.25 * h, gPos + 0.75 * h, gPos + 0.5 * h, !gCacheValid, 0.5 * h)) return false;
         uint r = doublingStep(tol, hMin, hMax);
