@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
-// One sample and one step of each integrator, included twice by raycast_points.comp: with general
+// One sample and one step of each integrator, included by raycast_points.comp with general
 // lookups (BC_LOOKUP lookup) and with fast ones that read only the current brick and, for the
-// gradient, its face neighbours (lookupFast, BC_LOOKUP_NEAR(p, face) lookupFastNear). The includer
-// names the functions: BC_GRADIENT, BC_TAKE, BC_FIXED_STEP, BC_DOUBLING_STEP.
+// gradient, its face neighbours (lookupFast, BC_LOOKUP_NEAR(p, face) lookupFastNear); and where the
+// access defines BC_FAST_FIRST, a third time for the first step after the general checks
+// (BC_FIRST_STEP: fast lookups, the bookkeeping of a general step). The includer names the
+// functions: BC_GRADIENT, BC_TAKE, BC_FIXED_STEP, BC_DOUBLING_STEP.
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
 #ifndef BC_FAST_LOOKUPS
@@ -27,6 +29,7 @@ vec3 gradientPoint(vec3 p, vec3 h, int f)
 }
 #endif
 
+#ifndef BC_FIRST_STEP  // (the fast steps' gradient serves)
 /// Central-difference gradient at @p p (gradientOf).
 vec4 BC_GRADIENT(vec3 p)
 {
@@ -45,11 +48,12 @@ vec4 BC_GRADIENT(vec3 p)
     return gradientOf(d, h);
 }
 #endif
+#endif
 
 Sample BC_TAKE(float t)
 {
     ++gSamples;
-#ifndef BC_FAST_LOOKUPS
+#if !defined(BC_FAST_LOOKUPS) || defined(BC_FIRST_STEP)
     beginSample(t);  // fast steps stay on the level of the step that found the brick
 #endif
     Sample s;
@@ -136,7 +140,7 @@ uint BC_FIXED_STEP(uint n, float h)
     vec4 seg = segment(s.ea, e.y - e.x);
     BC_NOTE_DATA(s, e.y - e.x, seg);
     composite(seg);
-#if defined(BC_RAY_ERROR) && defined(BC_FAST_LOOKUPS)
+#if defined(BC_RAY_ERROR) && defined(BC_FAST_LOOKUPS) && !defined(BC_FIRST_STEP)
     companionStep(gSegment - 1u, n, seg);
 #elif defined(BC_RAY_ERROR)
     companionStepAny(gSegment - 1u, n, seg);

@@ -24,6 +24,9 @@
 //                           sample reads the slack table's row of the brick it read (dataRows[])
 //   BC_DATA_STRICT          (with BC_DATA_ERROR, shading or iso-surface) the bound also covers what
 //                           the value error does to gradients and iso crossings (docs/error.md)
+//   BC_STAND_INS            (bricked) a lookup may read another brick than the one it addresses (a
+//                           preview pass's coarser level, a failed brick's minimum): each fixed
+//                           step's first sample takes general lookups (BC_FAST_FIRST is not defined)
 //
 // Error estimates (docs/error.md): step doubling returns the sum of its accepted steps' local
 // error estimates. A fixed-step ray also composites a companion rule from its own samples, the
@@ -38,6 +41,10 @@
 //   BC_FAST_ANYWHERE             (defined by an access whose fast lookups read every point, in
 //                                core) fastReady() only says where the next general step may
 //                                find empty space to leap over; fast steps are valid anywhere
+//   BC_FAST_FIRST                (defined by an access whose fast lookups also read the first
+//                                sample of a step once stepReady() found its bricks there, out of
+//                                core) the fixed step after the checks reads its sample with fast
+//                                lookups: a general step is then only the bookkeeping
 //   float volumeValueFast(vec3 p)   the value at p, read from the current brick
 //   float volumeValueFastNear(vec3 p, int face)   (shading) a gradient lookup of a fast sample
 //                                towards face (-x, +x, -y, +y, -z, +z): the brick beyond it or this
@@ -495,7 +502,11 @@ Sample gIsoLo, gIsoHi;
 
 // Each step exists twice: with general lookups, and with fast lookups that read only the current
 // brick (valid while fastReady() holds). A step taken inside the brick costs what an in-core step
-// costs; the bookkeeping stays outside the inner loops.
+// costs; the bookkeeping stays outside the inner loops. Where the access defines BC_FAST_FIRST,
+// the fixed step after the bookkeeping reads its sample with fast lookups too: a SIMD group runs
+// every step in its loop body (llvmpipe both sides of a branch, a warp its slowest lane's), so a
+// general step's lookups cost the whole group on every iteration, a fifth of the out-of-core
+// kernel's instructions (docs/performance.md, "The first sample fast").
 #define BC_LOOKUP lookup
 #define BC_LOOKUP_NEAR(p, face) lookup(p)
 #define BC_GRADIENT gradient
@@ -524,6 +535,20 @@ Sample gIsoLo, gIsoHi;
 #define BC_DOUBLING_STEP doublingStepFast
 #define BC_FAST_LOOKUPS
 #include "integrate_step.glsl"
+#endif
+#if defined(BC_FAST_FIRST) && defined(BC_INTEGRATOR_FIXED)
+// The fixed step after the general checks, which found every brick it reads there: fast lookups,
+// with the level choice and the companion rule's bookkeeping of a general step. (Step doubling
+// keeps general first steps: a step's samples may lie in two bricks, and a SIMD group whose
+// lanes took both kinds of first step would run both; docs/performance.md measured +5 %.)
+#undef BC_TAKE
+#undef BC_FIXED_STEP
+#define BC_TAKE takeFirst
+#define BC_FIXED_STEP fixedStepFirst
+#define BC_FIRST_STEP
+#include "integrate_step.glsl"
+#else
+#define fixedStepFirst fixedStep
 #endif
 
 /// A surface of colour @p base shaded at cosine @p c to the ray (headlight, both sides).
@@ -724,7 +749,7 @@ bool integrate()
         // Leap, then step (above): the leaps over empty space and the step after them.
         while (skipEmpty(n, h, tm)) tm = midpoint(gSegment, n, h);
         if (!stepReady(tm, tm, tm, false, h)) return false;
-        uint r = fixedStep(n, h);
+        uint r = fixedStepFirst(n, h);  // (its sample lies in the brick emptyUntil() entered)
 #ifdef BC_RAY_ERROR
         uint nFast = n - 1u;  // the last segment in a general step (its companion group ends there)
 #else

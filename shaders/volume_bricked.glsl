@@ -14,9 +14,10 @@
 //
 // The bookkeeping is paid per brick a ray enters, not per sample: the brick of the ray's last
 // general step is kept (its page entry, slot and the box of coordinates it owns). Once a step has
-// found every brick it reads resident, the steps after it whose lookups (with shading, the
-// gradient's too) fall in that brick's slot run in the kernel's inner loop with fastReady() and
-// volumeValueFast(): no page table, no needs, the in-core sample loop on the slot's coordinates.
+// found every brick it reads resident, its own sample (BC_FAST_FIRST, below) and the steps after
+// it whose lookups (with shading, the gradient's too) fall in that brick's slot run with
+// fastReady() and volumeValueFast(): no page table, no needs, the in-core sample loop on the
+// slot's coordinates.
 // Empty bricks are skipped to where the ray leaves them (emptyUntil()).
 //
 // BC_TEXEL_ZFP (--gpu-decode direct): slots hold bricks as their zfp payloads (a storage buffer,
@@ -129,6 +130,18 @@ void noteDecodes()
 }
 #else
 void noteDecodes() {}
+#ifndef BC_STAND_INS
+// A step's first samples, once stepReady() found every brick they read resident, are read with
+// fast lookups too, where they lie in the current brick (firstFastReady()): a general step only
+// does the bookkeeping (leaps, level, needs). A fast lookup reads the current brick's slot (or its
+// constant: a brick left out as empty reads its minimum, as a general lookup does) and, for the
+// gradient, a face neighbour that holds data; stepReady() found the neighbour a gradient lookup
+// reaches resident (a transparent sample takes no gradient), so it reads what a general lookup
+// reads. Not where a lookup may read another brick than the one it addresses (BC_STAND_INS: a
+// preview pass's coarser stand-in, a failed brick's minimum): those passes take every step's
+// first samples with general lookups.
+#define BC_FAST_FIRST
+#endif
 #endif
 
 int gLevel = 0;
@@ -171,9 +184,6 @@ int levelAt(float t)
     return clamp(L, 0, BP.geometry.w - 1);
 }
 
-/// Hook: each sample reads the level its distance calls for.
-void beginSample(float t) { gLevel = levelAt(t); }
-
 /// Hook: a resume pass lists the suspended rays in rayList[]; a first pass casts points in order.
 uint rayIndex(uint i) { return uResume != 0u ? rayList[uFirstPoint + i] : uFirstPoint + i; }
 
@@ -186,6 +196,16 @@ void noteLevel(int L)
     uint finest = max((gFlags >> BC_FLAG_LEVEL_SHIFT) & 15u, uint(15 - L));
     uint coarsest = max((gFlags >> (BC_FLAG_LEVEL_SHIFT + 4)) & 15u, uint(L));
     gFlags = (gFlags & 0xFFFFu) | (finest << BC_FLAG_LEVEL_SHIFT) | (coarsest << (BC_FLAG_LEVEL_SHIFT + 4));
+}
+
+/// Hook: each sample reads the level its distance calls for (first steps read it with fast
+/// lookups, so it is noted here; general lookups note the level they read).
+void beginSample(float t)
+{
+    gLevel = levelAt(t);
+#ifdef BC_FAST_FIRST
+    noteLevel(gLevel);
+#endif
 }
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)

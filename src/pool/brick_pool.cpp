@@ -146,6 +146,7 @@ int BrickPool::slotOf(std::uint32_t page) const
 
 void BrickPool::markFailed(std::size_t record)
 {
+    if (!failed(record)) ++mFailedCount;
     mPages[record] |= kFailed;
     mPagesDirty = true;
 }

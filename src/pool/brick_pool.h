@@ -46,6 +46,8 @@ public:
     /// Whether @p record takes a slot when a pass needs it (not failed, not constant).
     bool needsSlot(std::size_t record) const { return !failed(record) && !constant(record); }
     bool failed(std::size_t record) const { return (mPages[record] & kFailed) != 0; }
+    /// Whether any brick is marked failed (its lookups then read a stand-in: its minimum).
+    bool anyFailed() const { return mFailedCount != 0; }
     std::uint32_t page(std::size_t record) const { return mPages[record]; }
     /// Marks which bricks are empty under the transfer function (kept across loads).
     void setEmpty(const std::vector<bool>& empty);
@@ -111,6 +113,7 @@ private:
     int mQuantBits = 0;  ///< 8 or 16 in a quantised pool
     gl::Buffer mPageBuffer;
     std::vector<std::uint32_t> mPages;
+    std::size_t mFailedCount = 0;
     bool mPagesDirty = true;
     std::vector<std::int64_t> mSlotRecord;   ///< -1: free
     std::vector<std::uint64_t> mSlotUsed;    ///< last pass that used the slot

@@ -172,8 +172,9 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
         for (float e : store.lodErrors()) epsMax = std::max(epsMax, double(e));
     mLodBound = epsMax > 0;
     mDataBound = mSettings.estimates && (mValueError > 0 || mLodBound);
-    mProgram = &(kernels ? *kernels : mOwnKernels)
-                    .program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound));
+    mKernels = kernels ? kernels : &mOwnKernels;
+    mProgram = &mKernels->program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound));
+    mStandInVariant = ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound, true);
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     if (mLodBound) mLadder = LodLadder{mValueError, epsMax, BC_DATA_LOD_ROWS};
     mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2) * std::size_t(mLadder.rows));
@@ -252,6 +253,7 @@ struct BrickedRaycaster::Pass {
     std::size_t touchWords = 0;
     std::size_t capacity = 0;  ///< rays the buffers hold
     bool suspends = false;     ///< whether they hold ray states and needs
+    bool preview = false;      ///< rays never wait: missing bricks are read at a coarser level
 
     /// Lends @p owner's pass (a new one if it has none) to one call and gives it back however the
     /// call ends, so the next call reuses its buffers (first touches of fresh buffers cost more
@@ -315,6 +317,7 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
 
     const std::size_t n = points.size();
     pass.n = n;
+    pass.preview = preview;
     // A preview pass never waits for bricks, so it needs no ray states, unless its rays decode
     // (they suspend when their share of loop iterations is spent: directWorkBudget()).
     const bool suspends = !preview || zfpDirect();
@@ -344,9 +347,14 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     }
 }
 
+const gl::Program& BrickedRaycaster::programFor(const Pass& pass)
+{
+    return pass.preview || mPool->anyFailed() ? mKernels->program(*mStandInVariant) : *mProgram;
+}
+
 void BrickedRaycaster::bindPass(const Pass& pass)
 {
-    mProgram->use();
+    programFor(pass).use();
     mParams.bindBase(GL_UNIFORM_BUFFER, 0);
     mTf.bindBase(GL_UNIFORM_BUFFER, 1);
     mBrickParams.bindBase(GL_UNIFORM_BUFFER, 2);

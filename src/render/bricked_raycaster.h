@@ -27,6 +27,7 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_set>
 #include <utility>
@@ -104,7 +105,7 @@ public:
                      std::size_t gpuBudgetBytes, std::size_t hostBudgetBytes, KernelCache* kernels = nullptr,
                      const GpuCodec& codec = {}, GpuDecode decode = GpuDecode::Cached,
                      double decodedShare = kDecodedShare);
-    /// Neither copied nor moved: mProgram may point into mOwnKernels.
+    /// Neither copied nor moved: mKernels may point to mOwnKernels.
     BrickedRaycaster(const BrickedRaycaster&) = delete;
     BrickedRaycaster& operator=(const BrickedRaycaster&) = delete;
     ~BrickedRaycaster();
@@ -201,7 +202,12 @@ private:
     double mStepScale = 1;
     Lod mLod;
     KernelCache mOwnKernels;
-    const gl::Program* mProgram = nullptr;
+    KernelCache* mKernels = nullptr;         ///< the given cache, or mOwnKernels
+    const gl::Program* mProgram = nullptr;   ///< the kernel: every step's first samples with fast lookups
+    std::optional<ShaderVariant> mStandInVariant;  ///< the kernel's, with general ones (BC_STAND_INS)
+    /// The kernel of @p pass: where its lookups may read stand-ins (a preview pass, a pool with
+    /// failed bricks), the variant with general first samples, compiled on first use.
+    const gl::Program& programFor(const Pass& pass);
     std::unique_ptr<BrickPool> mPool;
     std::unique_ptr<HostBrickCache> mCache;
     GpuCodec mCodec;

@@ -34,6 +34,14 @@ bool reads(VolumeAccess a, TexelCodec c)
     return (c != TexelCodec::Zfp && c != TexelCodec::Quantised) || a == VolumeAccess::Bricked;
 }
 
+/// Whether the kernel reads a step's first samples with fast lookups (shaders/volume_bricked.glsl,
+/// BC_FAST_FIRST): bricked fixed steps whose codec takes fast steps (not zfp). Only there does a
+/// pass whose lookups may read stand-ins need a variant of its own.
+bool takesFastFirstSteps(IntegratorKind integrator, VolumeAccess a, TexelCodec c)
+{
+    return integrator == IntegratorKind::Fixed && a == VolumeAccess::Bricked && c != TexelCodec::Zfp;
+}
+
 const char* integratorName(IntegratorKind k)
 {
     return k == IntegratorKind::Fixed ? "fixed" : "step-doubling";
@@ -62,10 +70,12 @@ const char* texelCodecName(TexelCodec c)
 }
 
 ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec,
-                             bool rayError, bool dataError, bool dataLod, bool dataStrict)
+                             bool rayError, bool dataError, bool dataLod, bool dataStrict, bool standIns)
     : mIntegrator(integrator), mEffects(effects), mAccess(access), mCodec(codec), mRayError(rayError),
-      mDataLod(dataLod), mDataError(dataError), mDataStrict(dataStrict)
+      mDataLod(dataLod), mDataError(dataError), mDataStrict(dataStrict), mStandIns(standIns)
 {
+    if (standIns && !takesFastFirstSteps(integrator, access, codec))
+        throw ValueError("only bricked fixed steps read their first samples fast, so only they have a stand-in variant");
     if (dataStrict && !(dataError && (effects.shading || effects.isoSurface)))
         throw ValueError("the strict data error bound is the data error bound's, under shading or an iso-surface");
     if (dataError && !rayError) throw ValueError("the data error bound comes with the rays' error estimates");
@@ -76,12 +86,13 @@ ShaderVariant::ShaderVariant(IntegratorKind integrator, Effects effects, VolumeA
 }
 
 ShaderVariant ShaderVariant::of(const RenderSettings& settings, VolumeAccess access,
-                                TexelCodec codec, bool lossy, bool lod)
+                                TexelCodec codec, bool lossy, bool lod, bool standIns)
 {
     const bool data = settings.estimates && (lossy || lod);
     return ShaderVariant(settings.integrator.kind, settings.effects, access, codec, settings.estimates, data,
                          settings.estimates && lod,
-                         data && settings.strictDataBound && (settings.effects.shading || settings.effects.isoSurface));
+                         data && settings.strictDataBound && (settings.effects.shading || settings.effects.isoSurface),
+                         standIns && takesFastFirstSteps(settings.integrator.kind, access, codec));
 }
 
 std::vector<ShaderVariant> ShaderVariant::all()
@@ -97,11 +108,13 @@ std::vector<ShaderVariant> ShaderVariant::all()
                 for (const auto& c : kCodecs)
                     if (reads(a.access, c.codec))
                         for (int estimates = 0; estimates < (a.access == VolumeAccess::Bricked ? 4 : 3); ++estimates)
-                            for (bool strict : {false, true}) {
-                                if (strict && !(estimates >= 2 && (e.shading || e.isoSurface))) continue;
-                                out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates >= 2,
-                                                 estimates == 3, strict);
-                            }
+                            for (bool strict : {false, true})
+                                for (bool standIns : {false, true}) {
+                                    if (strict && !(estimates >= 2 && (e.shading || e.isoSurface))) continue;
+                                    if (standIns && !takesFastFirstSteps(integrator, a.access, c.codec)) continue;
+                                    out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates >= 2,
+                                                     estimates == 3, strict, standIns);
+                                }
         }
     return out;
 }
@@ -122,6 +135,7 @@ std::vector<gl::Define> ShaderVariant::defines() const
     if (mDataError) d.emplace_back("BC_DATA_ERROR", "1");
     if (mDataLod) d.emplace_back("BC_DATA_LOD", "1");
     if (mDataStrict) d.emplace_back("BC_DATA_STRICT", "1");
+    if (mStandIns) d.emplace_back("BC_STAND_INS", "1");
     return d;
 }
 
@@ -132,7 +146,7 @@ std::string ShaderVariant::key() const
         if (mEffects.*info.flag) k += std::string("+") + info.name;
     return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec) +
            (mDataLod ? "/ray+data+lod-error" : mDataError ? "/ray+data-error" : mRayError ? "/ray-error" : "") +
-           (mDataStrict ? "+strict" : "");
+           (mDataStrict ? "+strict" : "") + (mStandIns ? "/stand-ins" : "");
 }
 
 }  // namespace brickcast

@@ -51,16 +51,25 @@ public:
     /// (BC_DATA_LOD: bricked access with dataError only). @throw ValueError otherwise.
     /// @param dataStrict the bound also covers what lossy values do to gradients and iso crossings
     /// (BC_DATA_STRICT: with dataError, under shading or an iso-surface). @throw ValueError otherwise.
+    /// @param standIns (bricked fixed steps, not zfp) a lookup may read another brick than the one
+    /// it addresses: a preview pass's coarser stand-in for a missing brick, a failed brick's
+    /// minimum (BC_STAND_INS: each step's first sample takes general lookups, not fast ones).
+    /// @throw ValueError otherwise.
     ShaderVariant(IntegratorKind integrator, Effects effects, VolumeAccess access, TexelCodec codec,
-                  bool rayError = false, bool dataError = false, bool dataLod = false, bool dataStrict = false);
+                  bool rayError = false, bool dataError = false, bool dataLod = false, bool dataStrict = false,
+                  bool standIns = false);
     /// The variant @p settings need on a volume reached through @p access; @p lossy: its values
     /// are (the data error bound, where settings.estimates asks for estimates); @p lod: bricks
-    /// read at coarser levels bound their difference from level 0 too (with estimates).
+    /// read at coarser levels bound their difference from level 0 too (with estimates); @p
+    /// standIns: lookups may read stand-ins (ignored where first samples are general anyway:
+    /// step doubling, zfp).
     static ShaderVariant of(const RenderSettings& settings, VolumeAccess access,
-                            TexelCodec codec = TexelCodec::Raw, bool lossy = false, bool lod = false);
+                            TexelCodec codec = TexelCodec::Raw, bool lossy = false, bool lod = false,
+                            bool standIns = false);
     /// Every variant: each integrator, each set of effects, each access and the codecs it reads,
     /// without estimates, with the integrator's and with both (bricked: also with level of detail's;
-    /// under shading or an iso-surface, the data's strict bound too).
+    /// under shading or an iso-surface, the data's strict bound too); bricked fixed steps with fast
+    /// ones (not zfp), each of those also with stand-ins.
     static std::vector<ShaderVariant> all();
 
     /// The #defines of this variant, and nothing else.
@@ -78,6 +87,7 @@ public:
     bool dataError() const { return mDataError; }
     bool dataLod() const { return mDataLod; }
     bool dataStrict() const { return mDataStrict; }
+    bool standIns() const { return mStandIns; }
     bool operator==(const ShaderVariant& o) const { return key() == o.key(); }
     bool operator!=(const ShaderVariant& o) const { return !(*this == o); }
 
@@ -90,6 +100,7 @@ private:
     bool mDataLod = false;
     bool mDataError;
     bool mDataStrict = false;
+    bool mStandIns = false;
 };
 
 }  // namespace brickcast

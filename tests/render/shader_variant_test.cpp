@@ -58,8 +58,9 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     std::vector<std::string> keys;
     for (const ShaderVariant& a : ShaderVariant::all()) keys.push_back(a.key());
     // Under shading or an iso-surface (6 of the 8 sets) the data's strict bound too: texture 2
-    // codecs x 1, bricked 4 codecs x 2.
-    EXPECT_EQ(keys.size(), 2u * 8u * (2u * 3u + 4u * 4u) + 2u * 6u * (2u + 4u * 2u));
+    // codecs x 1, bricked 4 codecs x 2. And the bricked fixed-step variants whose codec takes
+    // fast steps (all but zfp: 3 codecs) again with stand-ins.
+    EXPECT_EQ(keys.size(), 2u * 8u * (2u * 3u + 4u * 4u) + 2u * 6u * (2u + 4u * 2u) + 8u * (3u * 4u) + 6u * (3u * 2u));
     // Lossy values add the data error bound only where estimates are asked for.
     EXPECT_EQ(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, true), ShaderVariant::of(s, VolumeAccess::Bricked));
     RenderSettings e = s;
@@ -85,6 +86,21 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     strict.effects.shading = true;
     EXPECT_FALSE(ShaderVariant::of(strict, VolumeAccess::Bricked).dataStrict()) << "lossless";
     EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Texture, TexelCodec::Raw, true, true, false, true), ValueError);
+    // Stand-ins: a variant of its own only where first samples are fast (bricked fixed steps
+    // that take fast steps); zfp slots take none, step doubling's first samples are general.
+    RenderSettings fixed = s;
+    fixed.integrator.kind = IntegratorKind::Fixed;
+    EXPECT_TRUE(ShaderVariant::of(fixed, VolumeAccess::Bricked, TexelCodec::Raw, false, false, true).standIns());
+    EXPECT_NE(ShaderVariant::of(fixed, VolumeAccess::Bricked, TexelCodec::Raw, false, false, true),
+              ShaderVariant::of(fixed, VolumeAccess::Bricked));
+    EXPECT_EQ(ShaderVariant::of(fixed, VolumeAccess::Bricked, TexelCodec::Zfp, false, false, true),
+              ShaderVariant::of(fixed, VolumeAccess::Bricked, TexelCodec::Zfp));
+    EXPECT_FALSE(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, false, false, true).standIns());
+    EXPECT_TRUE(hasDefine(ShaderVariant::of(fixed, VolumeAccess::Bricked, TexelCodec::Raw, false, false, true).defines(),
+                          "BC_STAND_INS"));
+    EXPECT_FALSE(hasDefine(ShaderVariant::of(fixed, VolumeAccess::Bricked).defines(), "BC_STAND_INS"));
+    EXPECT_THROW(ShaderVariant(IntegratorKind::Fixed, {}, VolumeAccess::Texture, TexelCodec::Raw, false, false, false, false, true),
+                 ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Zfp), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Quantised), ValueError);
     std::sort(keys.begin(), keys.end());
@@ -94,14 +110,15 @@ TEST(ShaderVariant, KeysNameEveryChoice)
 TEST(ShaderVariant, TheRayCastKernelCompilesInEveryVariantOnceACache)
 {
     BC_REQUIRE_GL();
-    // Every variant without estimates, and with them every integrator, access and codec under all
-    // effects at once: their code sits only in the integrators' steps, the surfaces and the ray's
-    // end, which all effects together reach (compiling all 288 takes three minutes on llvmpipe).
+    // Every variant without estimates or stand-ins, and with them every integrator, access and
+    // codec under all effects at once: their code sits only in the integrators' steps, the
+    // surfaces and the ray's end, which all effects together reach (compiling all 456 takes
+    // five minutes on llvmpipe).
     KernelCache cache;
     std::size_t compiled = 0;
     for (const ShaderVariant& v : ShaderVariant::all()) {
         const Effects& e = v.effects();
-        if (v.rayError() && !(e.shading && e.isoSurface && e.meshes)) continue;
+        if ((v.rayError() || v.standIns()) && !(e.shading && e.isoSurface && e.meshes)) continue;
         EXPECT_NO_THROW(cache.program(v)) << v.key();
         ++compiled;
     }
