@@ -614,6 +614,104 @@ void needSample(float t)
 #endif
 }
 
+/// Notes, as optional needs so one pass can serve many steps, the bricks the ray's next samples
+/// cross over about two bricks' length (spacing h) after the one at tb.
+void noteAhead(float tb, float h)
+{
+    float reach = 2.0 * float(BP.geometry.x) * min(P.voxelWorld.x, min(P.voxelWorld.y, P.voxelWorld.z));
+    int count = min(256, int(ceil(reach / max(h, 1e-6))));
+#ifdef BC_TEXEL_ZFP
+    count = min(count, 16);  // its loop iterations count towards the pass's limit (uWorkBudget)
+    gWork += uint(count) * uint(BC_MAX_NEEDS + 1);
+#endif
+    for (int k = 1; k <= count && gNeedCount < uint(BC_MAX_NEEDS) - 1u; ++k) {
+        float t = tb + float(k) * h;
+        if (t >= gTFar) break;
+        need(at(t), levelAt(t), true);
+    }
+}
+
+#if defined(BC_FAST_FIRST) && defined(BC_INTEGRATOR_FIXED)
+// A fixed step's sample lies in the current brick (emptyUntil() entered it), so the bricks it reads
+// are that brick and, with shading, the face neighbours its gradient's lookups reach, one voxel of
+// its level away: enterBrick() read their pages. stepReady() checks those without a page-table
+// lookup; where one is missing, suspend() lists them (a SIMD group runs the listing's code only
+// once a ray, not on every step).
+float gPendingT = 0.0, gPendingH = 0.0;  // the step a ray suspended at, whose needs suspend() lists
+bool gPending = false;
+
+/// Bit f (-x, +x, -y, +y, -z, +z): the gradient of a sample at level coordinate u of the current
+/// brick reaches the face neighbour f (one voxel beyond: its box ends at lo and hi, unbounded at
+/// the grid's faces, where lookups are clamped into this brick). The fast lookups then read that
+/// neighbour where they cross the face; where they do not (a coordinate rounded to this side),
+/// this brick's apron holds their corners: it covers half a voxel beyond the box.
+uint gradientFaces(vec3 u)
+{
+    uint m = 0u;
+    for (int a = 0; a < 3; ++a) {
+        m |= u[a] - 1.0 < gBrickLo[a] ? 1u << uint(2 * a) : 0u;
+        m |= u[a] + 1.0 >= gBrickHi[a] ? 2u << uint(2 * a) : 0u;
+    }
+    return m;
+}
+
+/// The bricks the step's sample at t reads, noted: the current brick, and unless the transfer
+/// function makes it transparent (a transparent sample takes no gradient), the faces its
+/// gradient reaches.
+void noteStepBricks(float t)
+{
+    bool empty = noteRecord(gBrickRec, true);
+#ifdef BC_EFFECT_SHADING
+    if (empty) return;
+    uint faces = gradientFaces(levelCoord(at(t), gBrickLevel));
+    for (int f = 0; f < 6; ++f)
+        if ((faces & (1u << uint(f))) != 0u) noteRecord(gFaceRec[f], false);
+#endif
+}
+
+/// Hook (fixed steps): true when the bricks the sample at ta reads are there (see above). The
+/// sample's own brick is marked as read or skipped, once per brick, and the face neighbours its
+/// gradient reaches as read after its run of fast steps (endFastSteps()).
+bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
+{
+    uint page = gBrickPage;
+    bool resident = (page & BC_PAGE_SLOT_MASK) != 0u;
+    bool slotless = !resident || (page & BC_PAGE_SLOT_MASK) == BC_PAGE_CONSTANT;
+    bool empty = (page & BC_PAGE_EMPTY) != 0u;
+    bool skip = slotless && empty;
+    bool ready = resident || skip;
+#ifdef BC_EFFECT_SHADING
+    uint faces = empty ? 0u : gradientFaces(levelCoord(at(ta), gBrickLevel));
+    uint usable = 0u;
+    for (int f = 0; f < 6; ++f) usable |= gFaceUsable[f] ? 1u << uint(f) : 0u;
+    ready = ready && (faces & ~usable) == 0u;
+    gFacesRead |= ready ? faces : 0u;  // read or not, the faces it needs count as used (endFastSteps())
+#endif
+    if (ready && gBrickRec != gLastNoted) {
+        gLastNoted = gBrickRec;
+        if (skip) atomicOr(touched[gBrickRec >> 5], 1u << (gBrickRec & 31u));
+        else atomicOr(used[gBrickRec >> 5], 1u << (gBrickRec & 31u));
+    }
+    gBrickReady = ready && resident;
+    gPending = !ready;
+    gPendingT = ta;
+    gPendingH = h;
+    return ready;
+}
+
+/// The needs of the step a ray suspended at (stepReady()): the bricks it checked, then the ones ahead.
+void listPendingNeeds()
+{
+    if (!gPending) return;
+    gNeedCount = 0u;
+    gMissing = 0u;
+    noteStepBricks(gPendingT);
+    gRequired = gNeedCount;
+    noteAhead(gPendingT, gPendingH);
+}
+#else
+void listPendingNeeds() {}
+
 /// True when every brick the next step's samples (at ta, tb and, with withMid, tc) read is there.
 /// Otherwise the needs are noted and, so one pass can serve many steps, the bricks the ray's next
 /// samples cross over about two bricks' length (spacing h) are added as optional needs.
@@ -641,19 +739,10 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
         return true;
     }
     gRequired = gNeedCount;
-    float reach = 2.0 * float(BP.geometry.x) * min(P.voxelWorld.x, min(P.voxelWorld.y, P.voxelWorld.z));
-    int count = min(256, int(ceil(reach / max(h, 1e-6))));
-#ifdef BC_TEXEL_ZFP
-    count = min(count, 16);  // its loop iterations count towards the pass's limit (uWorkBudget)
-    gWork += uint(count) * uint(BC_MAX_NEEDS + 1);
-#endif
-    for (int k = 1; k <= count && gNeedCount < uint(BC_MAX_NEEDS) - 1u; ++k) {
-        float t = tb + float(k) * h;
-        if (t >= gTFar) break;
-        need(at(t), levelAt(t), true);
-    }
+    noteAhead(tb, h);
     return false;
 }
+#endif
 
 /// Hook: the state a suspended ray saved.
 void loadState(uint i)
@@ -700,6 +789,7 @@ void loadState(uint i)
 void suspend(uint i)
 {
     noteDecodes();
+    listPendingNeeds();
     RayState s;
     s.color = vec4(gColor, gT);
     s.interval = vec4(gTNear, gTFar, gPos, gStep);
