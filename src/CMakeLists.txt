@@ -65,6 +65,7 @@ add_library(brickcast_render STATIC
     render/mesh_set.cpp
     render/mesh_layer.cpp
     render/empty_space.cpp
+    render/ray_order.cpp
     render/gpu_raycaster.cpp
     render/bricked_raycaster.cpp
     render/brick_decoder.cpp

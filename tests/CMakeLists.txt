@@ -29,6 +29,7 @@ brickcast_test(render_tests
     render/gpu_codec_test.cpp
     render/error_estimate_test.cpp
     render/zfp_decode_test.cpp
+    render/ray_order_test.cpp
     cache/host_brick_cache_test.cpp)
 # The out-of-core tests include the progressive API on stores.
 target_link_libraries(render_tests PRIVATE brickcast::app)

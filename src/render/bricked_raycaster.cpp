@@ -3,6 +3,7 @@
 #include "core/parallel.h"
 
 #include "render/error_bounds.h"
+#include "render/ray_order.h"
 
 #include "core/error.h"
 #include "core/interrupt.h"
@@ -631,7 +632,9 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
     if (points.empty()) return {};
     Pass::Lease lease(mSparePass);
     Pass& pass = *lease.pass;
-    beginPass(pass, frame, points, false);
+    // Cast in tiles of neighbouring pixels (render/ray_order.h); results in the caller's order.
+    const std::vector<std::uint32_t> order = coherentOrder(points);
+    beginPass(pass, frame, gatherInOrder(points, order), false);
     const std::size_t n = points.size();
 
     // Suspended rays wait here with the bricks they need until all of those are resident.
@@ -732,7 +735,7 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         waiting.swap(still);
         resume = true;
     }
-    return finishPass(pass);
+    return scatterFromOrder(finishPass(pass), order);
 }
 
 std::vector<std::size_t> BrickedRaycaster::coarsestSlotRecords() const
@@ -764,7 +767,8 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     makeCoarsestResident();
     Pass::Lease lease(mSparePass);
     Pass& pass = *lease.pass;
-    beginPass(pass, frame, points, true);
+    const std::vector<std::uint32_t> order = coherentOrder(points);
+    beginPass(pass, frame, gatherInOrder(points, order), true);
     std::uint32_t count = runPass(pass, std::uint32_t(points.size()), false);
     std::vector<std::uint32_t> again;
     while (count) {  // decoding rays that spent their pass's loop iterations go on
@@ -776,7 +780,7 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     requested = setBits(pass.requested, pass.touchWords);
     if (observe) {
         const OutOfCoreStats kept = mStats;
-        std::vector<RayOutput> out = finishPass(pass);
+        std::vector<RayOutput> out = scatterFromOrder(finishPass(pass), order);
         mStats.bricksUsed = kept.bricksUsed;  // the gauges describe the last loading pass
         mStats.constantBricks = kept.constantBricks;
         mStats.bricksSkipped = kept.bricksSkipped;
@@ -787,7 +791,7 @@ std::vector<RayOutput> BrickedRaycaster::castPointsPreview(const CameraFrame& fr
     // The bricks these rays read are the most recently used: loading what they missed evicts others first.
     for (std::size_t r : setBits(pass.used, pass.touchWords))
         if (mPool->resident(r)) mPool->touch(r, mPass);
-    return finishPass(pass);
+    return scatterFromOrder(finishPass(pass), order);
 }
 
 std::size_t BrickedRaycaster::loadBricks(const std::vector<std::size_t>& records)

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "render/gpu_raycaster.h"
 
+#include "render/ray_order.h"
+
 #include "core/error.h"
 #include "gl/context.h"
 #include "core/interrupt.h"
@@ -234,7 +236,10 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     // Point indices travel as GLuint uniforms.
     BC_CHECK_LE(points.size(), std::size_t(0xFFFFFFFFu));
     reserveRays(points.size());
-    mPointBuf.upload(0, points.size() * sizeof(glm::vec2), points.data());
+    // Cast in tiles of neighbouring pixels (render/ray_order.h); results in the caller's order.
+    const std::vector<std::uint32_t> order = coherentOrder(points);
+    const std::vector<glm::vec2> ordered = gatherInOrder(points, order);
+    mPointBuf.upload(0, ordered.size() * sizeof(glm::vec2), ordered.data());
     bindKernel(frame);
     for (std::size_t first = 0; first < points.size(); first += chunk) {
         checkInterrupt();
@@ -249,9 +254,9 @@ std::vector<RayOutput> GpuRaycaster::castPoints(const CameraFrame& frame,
     }
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
     const auto* raw = static_cast<const gpu::RayResult*>(mResultBuf.mapForReading(points.size() * sizeof(gpu::RayResult)));
-    for (std::size_t i = 0; i < out.size(); ++i) {
-        const gpu::RayResult& r = raw[i];
-        out[i] = {glm::dvec4(r.color), r.samples, r.lookups, r.steps, r.flags, r.error.x, r.error.y};
+    for (std::size_t k = 0; k < out.size(); ++k) {
+        const gpu::RayResult& r = raw[k];
+        out[order[k]] = {glm::dvec4(r.color), r.samples, r.lookups, r.steps, r.flags, r.error.x, r.error.y};
     }
     mResultBuf.unmap();
     gl::checkErrors("ray casting");

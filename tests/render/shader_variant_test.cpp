@@ -112,8 +112,8 @@ TEST(ShaderVariant, TheRayCastKernelCompilesInEveryVariantOnceACache)
     BC_REQUIRE_GL();
     // Every variant without estimates or stand-ins, and with them every integrator, access and
     // codec under all effects at once: their code sits only in the integrators' steps, the
-    // surfaces and the ray's end, which all effects together reach (compiling all 456 takes
-    // five minutes on llvmpipe).
+    // surfaces and the ray's end, which all effects together reach (166 programs of the 604:
+    // five to six minutes on llvmpipe).
     KernelCache cache;
     std::size_t compiled = 0;
     for (const ShaderVariant& v : ShaderVariant::all()) {
