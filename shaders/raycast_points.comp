@@ -41,10 +41,10 @@
 //   BC_FAST_ANYWHERE             (defined by an access whose fast lookups read every point, in
 //                                core) fastReady() only says where the next general step may
 //                                find empty space to leap over; fast steps are valid anywhere
-//   BC_FAST_FIRST                (defined by an access whose fast lookups also read the first
-//                                sample of a step once stepReady() found its bricks there, out of
-//                                core) the fixed step after the checks reads its sample with fast
-//                                lookups: a general step is then only the bookkeeping
+//   BC_FAST_FIRST                (defined, for fixed steps, by an access whose fast lookups also
+//                                read a step's sample once stepReady() found its bricks there: out
+//                                of core) the fixed step after the checks reads its sample with
+//                                fast lookups: a general step is then only the bookkeeping
 //   float volumeValueFast(vec3 p)   the value at p, read from the current brick
 //   float volumeValueFastNear(vec3 p, int face)   (shading) a gradient lookup of a fast sample
 //                                towards face (-x, +x, -y, +y, -z, +z): the brick beyond it or this
@@ -536,7 +536,7 @@ Sample gIsoLo, gIsoHi;
 #define BC_FAST_LOOKUPS
 #include "integrate_step.glsl"
 #endif
-#if defined(BC_FAST_FIRST) && defined(BC_INTEGRATOR_FIXED)
+#ifdef BC_FAST_FIRST
 // The fixed step after the general checks, which found every brick it reads there: fast lookups,
 // with the level choice and the companion rule's bookkeeping of a general step. (Step doubling
 // keeps general first steps: a step's samples may lie in two bricks, and a SIMD group whose

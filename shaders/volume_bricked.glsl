@@ -130,16 +130,20 @@ void noteDecodes()
 }
 #else
 void noteDecodes() {}
-#ifndef BC_STAND_INS
-// A step's first samples, once stepReady() found every brick they read resident, are read with
-// fast lookups too, where they lie in the current brick (firstFastReady()): a general step only
+#if defined(BC_INTEGRATOR_FIXED) && !defined(BC_STAND_INS)
+// A fixed step's sample, once stepReady() found every brick it reads resident, is read with fast
+// lookups too: it lies in the current brick (emptyUntil() entered it), so a general step only
 // does the bookkeeping (leaps, level, needs). A fast lookup reads the current brick's slot (or its
 // constant: a brick left out as empty reads its minimum, as a general lookup does) and, for the
 // gradient, a face neighbour that holds data; stepReady() found the neighbour a gradient lookup
-// reaches resident (a transparent sample takes no gradient), so it reads what a general lookup
-// reads. Not where a lookup may read another brick than the one it addresses (BC_STAND_INS: a
-// preview pass's coarser stand-in, a failed brick's minimum): those passes take every step's
-// first samples with general lookups.
+// reaches resident, so it reads the bricks a general lookup reads, filtered as fast steps filter
+// (float atlases: the texture unit). A sample in a brick the transfer function makes empty takes
+// no gradient needs; should lossy slot values put it just outside the brick's range, its gradient
+// near a face without a resident neighbour reads up to half a voxel beyond the apron (still in
+// the atlas), weighted by that sample's near-zero opacity. Not where a lookup may read another
+// brick than the one it addresses (BC_STAND_INS: a preview pass's coarser stand-in, a failed
+// brick's minimum): those passes take general first samples. Step doubling keeps general first
+// steps (raycast_points.comp).
 #define BC_FAST_FIRST
 #endif
 #endif
@@ -631,7 +635,7 @@ void noteAhead(float tb, float h)
     }
 }
 
-#if defined(BC_FAST_FIRST) && defined(BC_INTEGRATOR_FIXED)
+#ifdef BC_FAST_FIRST
 // A fixed step's sample lies in the current brick (emptyUntil() entered it), so the bricks it reads
 // are that brick and, with shading, the face neighbours its gradient's lookups reach, one voxel of
 // its level away: enterBrick() read their pages. stepReady() checks those without a page-table

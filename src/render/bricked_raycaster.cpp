@@ -348,9 +348,11 @@ void BrickedRaycaster::beginPass(Pass& pass, const CameraFrame& frame, const std
     }
 }
 
+bool BrickedRaycaster::readsStandIns(const Pass& pass) const { return pass.preview || mPool->anyFailed(); }
+
 const gl::Program& BrickedRaycaster::programFor(const Pass& pass)
 {
-    return pass.preview || mPool->anyFailed() ? mKernels->program(*mStandInVariant) : *mProgram;
+    return readsStandIns(pass) ? mKernels->program(*mStandInVariant) : *mProgram;
 }
 
 void BrickedRaycaster::bindPass(const Pass& pass)
@@ -403,6 +405,17 @@ void BrickedRaycaster::bindRun(Pass& pass, bool resume)
     pass.suspended.upload(0, 4, &zero);
     glUniform1ui(2, resume ? 1u : 0u);
     if (zfpDirect()) glUniform1ui(3, mWorkBudget);
+    if (readsStandIns(pass) && !mStandInsCompiled) {
+        // Drivers compile a program at its first dispatch (llvmpipe does): the stand-in kernel's
+        // first pass compiles it here, with no rays, outside the pass's timed dispatches, as
+        // compileKernel() does for the other.
+        glUniform1ui(0, 0);
+        glUniform1ui(1, 0);
+        glDispatchCompute(1, 1, 1);
+        glFinish();
+        gl::checkErrors("compiling the out-of-core ray-casting kernel with stand-ins");
+        mStandInsCompiled = true;
+    }
 }
 
 void BrickedRaycaster::compileKernel(const CameraFrame& frame)

@@ -205,9 +205,13 @@ private:
     KernelCache* mKernels = nullptr;         ///< the given cache, or mOwnKernels
     const gl::Program* mProgram = nullptr;   ///< the kernel: every step's first samples with fast lookups
     std::optional<ShaderVariant> mStandInVariant;  ///< the kernel's, with general ones (BC_STAND_INS)
-    /// The kernel of @p pass: where its lookups may read stand-ins (a preview pass, a pool with
-    /// failed bricks), the variant with general first samples, compiled on first use.
+    /// Whether @p pass's lookups may read stand-ins: a preview pass, or a pool with failed bricks
+    /// (from the first failure on, every pass).
+    bool readsStandIns(const Pass& pass) const;
+    /// The kernel of @p pass: where it reads stand-ins, the variant with general first samples,
+    /// compiled on first use (and run once with no rays by bindRun()).
     const gl::Program& programFor(const Pass& pass);
+    bool mStandInsCompiled = false;
     std::unique_ptr<BrickPool> mPool;
     std::unique_ptr<HostBrickCache> mCache;
     GpuCodec mCodec;

@@ -3,8 +3,9 @@
 // loop of the kernel until its last ray leaves it, so the rays of a group should enter bricks,
 // leave empty space and end at close parameters: a tile of neighbouring pixels rather than a row.
 // The drivers cast image-plane points in the Z-order (Morton order) of the pixels they fall in,
-// which makes every aligned run of 4^k (2 x 4^k) consecutive points a square (2:1) tile, and
-// return the results in the caller's order.
+// which makes every aligned run of 4^k (2 x 4^k) consecutive points of a full image a square
+// (2:1) tile where the image holds the whole tile (at its right and bottom edges runs are the
+// parts of tiles inside it), and return the results in the caller's order.
 #pragma once
 
 #include <glm/glm.hpp>
