@@ -3,8 +3,8 @@
 // lookups (BC_LOOKUP lookup) and with fast ones that read only the current brick and, for the
 // gradient, its face neighbours (lookupFast, BC_LOOKUP_NEAR(p, face) lookupFastNear); and where the
 // access defines BC_FAST_FIRST (fixed steps out of core), a third time for the step after the
-// general checks (BC_FIRST_STEP: fast lookups, the bookkeeping of a general step). The includer names the
-// functions: BC_GRADIENT, BC_TAKE, BC_FIXED_STEP, BC_DOUBLING_STEP.
+// general checks (BC_FIRST_STEP: fast lookups, the bookkeeping of a general step). The includer
+// names the functions: BC_GRADIENT, BC_TAKE, BC_FIXED_STEP, BC_DOUBLING_STEP.
 
 #if defined(BC_EFFECT_SHADING) || defined(BC_EFFECT_ISO_SURFACE)
 #ifndef BC_FAST_LOOKUPS

@@ -522,19 +522,31 @@ float volumeValue(vec3 p)
 /// Notes the brick holding p at level L as read by the step (resident or not, so the host keeps
 /// the resident ones while it loads the others), unless an integration sample may skip it as
 /// empty under the transfer function. Counts the ones that are missing.
+/// Whether an integration sample in the brick of page entry @p page is skipped as empty: the
+/// transfer function makes the brick empty and it has no slot. A constant brick is resident
+/// without a slot; where it is empty it counts as skipped, as a brick without data there would.
+bool skipsAsEmpty(uint page)
+{
+    uint slot = page & BC_PAGE_SLOT_MASK;
+    return (slot == 0u || slot == BC_PAGE_CONSTANT) && (page & BC_PAGE_EMPTY) != 0u;
+}
+
+/// Marks brick @p rec as skipped (@p skip) or read this pass, once per change of brick.
+void noteRead(uint rec, bool skip)
+{
+    if (rec == gLastNoted) return;
+    gLastNoted = rec;
+    if (skip) atomicOr(touched[rec >> 5], 1u << (rec & 31u));
+    else atomicOr(used[rec >> 5], 1u << (rec & 31u));
+}
+
 bool noteRecord(uint rec, bool allowEmpty)
 {
     uint page = pages[rec];
     bool resident = (page & BC_PAGE_SLOT_MASK) != 0u;
-    // A constant brick is resident without a slot; where the transfer function makes it empty it
-    // counts as skipped, as a brick without data there would.
     bool slotless = !resident || (page & BC_PAGE_SLOT_MASK) == BC_PAGE_CONSTANT;
-    bool skip = slotless && allowEmpty && (page & BC_PAGE_EMPTY) != 0u;
-    if (rec != gLastNoted && (skip || resident)) {
-        gLastNoted = rec;
-        if (skip) atomicOr(touched[rec >> 5], 1u << (rec & 31u));
-        else atomicOr(used[rec >> 5], 1u << (rec & 31u));
-    }
+    bool skip = allowEmpty && skipsAsEmpty(page);
+    if (skip || resident) noteRead(rec, skip);
     const bool empty = (page & BC_PAGE_EMPTY) != 0u;
     if (skip) return true;
     if ((page & BC_PAGE_FAILED) != 0u) return empty;  // never loads; rays read its minimum
@@ -680,9 +692,8 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
 {
     uint page = gBrickPage;
     bool resident = (page & BC_PAGE_SLOT_MASK) != 0u;
-    bool slotless = !resident || (page & BC_PAGE_SLOT_MASK) == BC_PAGE_CONSTANT;
     bool empty = (page & BC_PAGE_EMPTY) != 0u;
-    bool skip = slotless && empty;
+    bool skip = skipsAsEmpty(page);
     bool ready = resident || skip;
 #ifdef BC_EFFECT_SHADING
     uint faces = empty ? 0u : gradientFaces(levelCoord(at(ta), gBrickLevel));
@@ -691,11 +702,7 @@ bool stepReady(float ta, float tb, float tc, bool withMid, float h)  // hook
     ready = ready && (faces & ~usable) == 0u;
     gFacesRead |= ready ? faces : 0u;  // read or not, the faces it needs count as used (endFastSteps())
 #endif
-    if (ready && gBrickRec != gLastNoted) {
-        gLastNoted = gBrickRec;
-        if (skip) atomicOr(touched[gBrickRec >> 5], 1u << (gBrickRec & 31u));
-        else atomicOr(used[gBrickRec >> 5], 1u << (gBrickRec & 31u));
-    }
+    if (ready) noteRead(gBrickRec, skip);
     gBrickReady = ready && resident;
     gPending = !ready;
     gPendingT = ta;
