@@ -174,8 +174,11 @@ BrickedRaycaster::BrickedRaycaster(const BrickStore& store, const TransferFuncti
     mLodBound = epsMax > 0;
     mDataBound = mSettings.estimates && (mValueError > 0 || mLodBound);
     mKernels = kernels ? kernels : &mOwnKernels;
-    mProgram = &mKernels->program(ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound));
-    mStandInVariant = ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound, true);
+    const std::size_t tfPoints = packTransferFunction(tf).size();
+    mVariant = ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound).forTransferPoints(tfPoints);
+    mStandInVariant = ShaderVariant::of(mSettings, VolumeAccess::Bricked, texels, mValueError > 0, mLodBound, true)
+                          .forTransferPoints(tfPoints);
+    mProgram = &mKernels->program(*mVariant);
     mParams = gl::Buffer::create(sizeof(gpu::RaycastParams));
     if (mLodBound) mLadder = LodLadder{mValueError, epsMax, BC_DATA_LOD_ROWS};
     mSlackBuf = gl::Buffer::create(sizeof(glm::vec4) * (BC_DATA_SLACK_BINS / 2) * std::size_t(mLadder.rows));
@@ -210,6 +213,13 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
     std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
+    const ShaderVariant v = mVariant->forTransferPoints(pts.size());
+    if (v != *mVariant) {  // another count of compares: those kernels (compiled on first use)
+        mVariant = v;
+        mStandInVariant = mStandInVariant->forTransferPoints(pts.size());
+        mProgram = &mKernels->program(*mVariant);
+        mStandInsCompiled = false;
+    }
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
     if (mDataBound)
         mSlack = mLodBound ? dataSlackRows(tf, mLadder.deltas(), BC_DATA_SLACK_BINS)

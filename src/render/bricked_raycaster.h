@@ -204,6 +204,7 @@ private:
     KernelCache mOwnKernels;
     KernelCache* mKernels = nullptr;         ///< the given cache, or mOwnKernels
     const gl::Program* mProgram = nullptr;   ///< the kernel: every step's first samples with fast lookups
+    std::optional<ShaderVariant> mVariant;         ///< mProgram's
     std::optional<ShaderVariant> mStandInVariant;  ///< the kernel's, with general ones (BC_STAND_INS)
     /// Whether @p pass's lookups may read stand-ins: a preview pass, or a pool with failed bricks
     /// (from the first failure on, every pass).

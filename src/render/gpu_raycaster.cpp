@@ -37,12 +37,14 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
                            const RenderSettings& settings, KernelCache* kernels, double valueError)
     : mVolume(volume), mSettings(settings),
       mVariant(ShaderVariant::of(settings, VolumeAccess::Texture,
-                                 texelCodecFor(settings, volume.volume().type() == ValueType::F32), valueError > 0)),
+                                 texelCodecFor(settings, volume.volume().type() == ValueType::F32), valueError > 0)
+                   .forTransferPoints(packTransferFunction(tf).size())),
       mValueError(valueError)
 {
     mSettings.validate();
     auto t0 = Clock::now();
-    mProgram = &(kernels ? *kernels : mOwnKernels).program(mVariant);
+    mKernels = kernels ? kernels : &mOwnKernels;
+    mProgram = &mKernels->program(mVariant);
     mTimings.compileSeconds = secondsSince(t0);
 
     t0 = Clock::now();
@@ -80,11 +82,18 @@ GpuRaycaster::GpuRaycaster(const RenderVolume& volume, const TransferFunction& t
 
 std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf)
 {
-    std::vector<gpu::TfPoint> pts;
+    std::vector<gpu::TfPoint> all;
     for (const TfPoint& p : tf.points())
-        pts.push_back({glm::vec4(float(p.emission[0]), float(p.emission[1]), float(p.emission[2]),
+        all.push_back({glm::vec4(float(p.emission[0]), float(p.emission[1]), float(p.emission[2]),
                                  float(p.absorption)),
                        glm::vec4(float(p.value), 0, 0, 0)});
+    std::vector<gpu::TfPoint> pts;
+    for (std::size_t i = 0; i < all.size(); ++i) {
+        const bool sameBefore = i == 0 || all[i - 1].emissionAbsorption == all[i].emissionAbsorption;
+        const bool sameAfter = i + 1 == all.size() || all[i + 1].emissionAbsorption == all[i].emissionAbsorption;
+        if (!(sameBefore && sameAfter)) pts.push_back(all[i]);
+    }
+    if (pts.empty() && !all.empty()) pts.push_back(all.front());  // one value everywhere
     return pts;
 }
 
@@ -124,6 +133,11 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
     std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
+    const ShaderVariant v = mVariant.forTransferPoints(pts.size());
+    if (v != mVariant) {  // another count of compares: that kernel (compiled on first use)
+        mVariant = v;
+        mProgram = &mKernels->program(mVariant);
+    }
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
     if (mVariant.dataError()) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
     mEmptyBlocks = 0;

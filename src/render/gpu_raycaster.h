@@ -90,6 +90,7 @@ private:
     double mStepScale = 1;
     ShaderVariant mVariant;
     KernelCache mOwnKernels;
+    KernelCache* mKernels = nullptr;  ///< the given cache, or mOwnKernels
     const gl::Program* mProgram = nullptr;
     gl::Texture3D mTexture;
     gl::Buffer mTf;
@@ -119,7 +120,11 @@ gpu::RaycastParams makeRaycastParams(const CameraFrame& frame, const glm::dvec3&
 /// The data error's fields of @p p and its slack table as the kernel reads them (DataSlackBlock).
 /// @p rows: the rows the kernel may read (the table's, zero-padded).
 std::vector<glm::vec4> packDataSlack(const DataSlack& slack, const RenderSettings& s, gpu::RaycastParams& p, std::size_t rows);
-/// Transfer-function control points as the kernel reads them.
+/// Transfer-function control points as the kernel reads them, less those that change no value:
+/// a point whose emission and absorption (in float) equal both its neighbours', or its one
+/// neighbour's at an end (between equal points the kernel's interpolation returns that value
+/// exactly; beyond the ends the end value holds). At least one point. Fewer points, fewer
+/// compares a sample (ShaderVariant::forTransferPoints).
 std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf);
 
 /// Pixel centres of a width x height image, row by row from the top.

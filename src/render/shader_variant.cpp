@@ -112,11 +112,22 @@ std::vector<ShaderVariant> ShaderVariant::all()
                                 for (bool standIns : {false, true}) {
                                     if (strict && !(estimates >= 2 && (e.shading || e.isoSurface))) continue;
                                     if (standIns && !takesFastFirstSteps(integrator, a.access, c.codec)) continue;
-                                    out.emplace_back(integrator, e, a.access, c.codec, estimates >= 1, estimates >= 2,
-                                                     estimates == 3, strict, standIns);
+                                    const ShaderVariant v(integrator, e, a.access, c.codec, estimates >= 1,
+                                                          estimates >= 2, estimates == 3, strict, standIns);
+                                    for (int compares : transferCompareCounts()) {
+                                        out.push_back(v);
+                                        out.back().mTfCompares = compares;
+                                    }
                                 }
         }
     return out;
+}
+
+ShaderVariant ShaderVariant::forTransferPoints(std::size_t points) const
+{
+    ShaderVariant v = *this;
+    v.mTfCompares = points <= 4 ? 4 : points <= 8 ? 8 : 0;
+    return v;
 }
 
 std::vector<gl::Define> ShaderVariant::defines() const
@@ -136,6 +147,7 @@ std::vector<gl::Define> ShaderVariant::defines() const
     if (mDataLod) d.emplace_back("BC_DATA_LOD", "1");
     if (mDataStrict) d.emplace_back("BC_DATA_STRICT", "1");
     if (mStandIns) d.emplace_back("BC_STAND_INS", "1");
+    if (mTfCompares > 0) d.emplace_back("BC_TF_COMPARES", std::to_string(mTfCompares));
     return d;
 }
 
@@ -146,7 +158,8 @@ std::string ShaderVariant::key() const
         if (mEffects.*info.flag) k += std::string("+") + info.name;
     return k + "/" + volumeAccessName(mAccess) + "/" + texelCodecName(mCodec) +
            (mDataLod ? "/ray+data+lod-error" : mDataError ? "/ray+data-error" : mRayError ? "/ray-error" : "") +
-           (mDataStrict ? "+strict" : "") + (mStandIns ? "/stand-ins" : "");
+           (mDataStrict ? "+strict" : "") + (mStandIns ? "/stand-ins" : "") +
+           (mTfCompares > 0 ? "/tf" + std::to_string(mTfCompares) : "");
 }
 
 }  // namespace brickcast

@@ -9,6 +9,7 @@
 #include "gl/shader.h"
 #include "render/render_settings.h"
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -69,8 +70,18 @@ public:
     /// Every variant: each integrator, each set of effects, each access and the codecs it reads,
     /// without estimates, with the integrator's and with both (bricked: also with level of detail's;
     /// under shading or an iso-surface, the data's strict bound too); bricked fixed steps with fast
-    /// ones (not zfp), each of those also with stand-ins.
+    /// ones (not zfp), each of those also with stand-ins; and each of them with each of
+    /// transferCompareCounts().
     static std::vector<ShaderVariant> all();
+
+    /// This variant for a transfer function of @p points control points: the kernel compares a
+    /// value with that many points or more written out, no loop (BC_TF_COMPARES: 4 or 8), or,
+    /// above 8, counts them in a loop (0, the constructor's). llvmpipe runs both sides of every
+    /// branch, so a kernel that can take either pays for both: a fixed count saves a third of
+    /// the instructions a sample takes on an unshaded scene (docs/performance.md).
+    ShaderVariant forTransferPoints(std::size_t points) const;
+    /// The compare counts variants are compiled with: 4, 8 and 0 (the loop).
+    static std::vector<int> transferCompareCounts() { return {4, 8, 0}; }
 
     /// The #defines of this variant, and nothing else.
     std::vector<gl::Define> defines() const;
@@ -88,6 +99,8 @@ public:
     bool dataLod() const { return mDataLod; }
     bool dataStrict() const { return mDataStrict; }
     bool standIns() const { return mStandIns; }
+    /// Transfer-function points compared without a loop (0: counted in a loop, any number).
+    int transferCompares() const { return mTfCompares; }
     bool operator==(const ShaderVariant& o) const { return key() == o.key(); }
     bool operator!=(const ShaderVariant& o) const { return !(*this == o); }
 
@@ -101,6 +114,7 @@ private:
     bool mDataError;
     bool mDataStrict = false;
     bool mStandIns = false;
+    int mTfCompares = 0;
 };
 
 }  // namespace brickcast

@@ -182,6 +182,34 @@ TEST_F(OutOfCore, EmptySpaceSkippingChangesCountersNotTheImage)
     EXPECT_EQ(skip.stats().bricksEmpty, 0u);
 }
 
+TEST_F(OutOfCore, ATransferFunctionOfAnotherSizeTakesItsKernelAndStillEqualsInCore)
+{
+    // The kernel compiles the number of points a sample is compared with (4, 8, a loop beyond);
+    // a new function of another size switches the kernels (and the stand-ins' one), and the image
+    // still equals in core's under it, through a pool of a quarter of the bricks.
+    BC_REQUIRE_GL();
+    const CtScene c = ctScene();
+    auto ramp = [](int count) {
+        std::vector<TfPoint> pts;
+        for (int k = 0; k < count; ++k) pts.push_back({255.0 * k / (count - 1), {0.1 * (k % 3), 0.05 * k, 0.2}, 0.4 * k});
+        return TransferFunction(pts);
+    };
+    BrickedRaycaster small(*c.store, ramp(3), c.settings, Lod::Full, 64 * slotBytes(*c.store), std::size_t(1) << 26);
+    BrickedRaycaster full(*c.store, ramp(3), c.settings, Lod::Full, std::size_t(1) << 26, std::size_t(1) << 26);
+    for (int count : {10, 7, 3}) {
+        const TransferFunction tf = ramp(count);
+        const auto reference = c.reference(tf);
+        small.setTransferFunction(tf);
+        EXPECT_LE(maxColorDiff(small.castPoints(c.frame, c.points), reference), 1e-5) << count << " points";
+        // A preview, every brick resident: the stand-in kernel, which stands in for nothing.
+        full.setTransferFunction(tf);
+        full.castPoints(c.frame, c.points);
+        std::vector<std::size_t> requested;
+        EXPECT_LE(maxColorDiff(full.castPointsPreview(c.frame, c.points, requested), reference), 1e-5) << count << " points";
+        EXPECT_TRUE(requested.empty());
+    }
+}
+
 TEST_F(OutOfCore, ConstantBricksTakeNoSlotAndAreNeverLoaded)
 {
     BC_REQUIRE_GL();

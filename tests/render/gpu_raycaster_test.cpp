@@ -160,5 +160,62 @@ TEST(GpuRaycaster, LongRaysThroughManyTransferFunctionPointsAreNotCutShort)
     }
 }
 
+TEST(GpuRaycaster, TransferPointsThatChangeNoValueAreLeftToTheHost)
+{
+    // The kernel compares each sample with every point it is given: points whose emission and
+    // absorption equal their neighbours' (both, or the one at an end) change no value and are
+    // not given; the others all are, in order.
+    const TfPoint zero{0, {0, 0, 0}, 0}, a{0, {1.2f, 0.8f, 0.6f}, 3}, b{0, {2, 1.6f, 1.4f}, 10};
+    auto at = [](TfPoint p, double v) {
+        p.value = v;
+        return p;
+    };
+    auto positions = [](const TransferFunction& tf) {
+        std::vector<float> out;
+        for (const gpu::TfPoint& p : packTransferFunction(tf)) out.push_back(p.position.x);
+        return out;
+    };
+    // The MRI's: two zero points before the first visible one; the first changes nothing.
+    EXPECT_EQ(positions(TransferFunction({at(zero, 0), at(zero, 35), at(a, 60), at(b, 110), at(a, 254)})),
+              (std::vector<float>{35, 60, 110, 254}));
+    // A plateau keeps its ends, loses its middle; the same value at the far end too.
+    EXPECT_EQ(positions(TransferFunction({at(zero, 0), at(a, 1), at(a, 2), at(a, 3), at(b, 4), at(b, 5)})),
+              (std::vector<float>{0, 1, 3, 4}));
+    // A point equal to one neighbour only bends the function: kept.
+    EXPECT_EQ(positions(TransferFunction({at(zero, 0), at(a, 1), at(a, 2), at(b, 3)})), (std::vector<float>{0, 1, 2, 3}));
+    // One value everywhere: one point.
+    EXPECT_EQ(positions(TransferFunction({at(b, -1), at(b, 0), at(b, 7)})), (std::vector<float>{-1}));
+}
+
+TEST(GpuRaycaster, ATransferFunctionOfAnotherSizeSwitchesTheKernelItCompiles)
+{
+    // Each sample compares its value with a number of points compiled into the kernel (4, 8, or
+    // a loop for more): a driver given a function of another size takes the kernel of that size,
+    // and renders what a driver made for that function does. With too few compares compiled, the
+    // later points of the function would never be reached.
+    BC_REQUIRE_GL();
+    RenderVolume vol(generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32));
+    auto ramp = [](int count) {
+        std::vector<TfPoint> pts;
+        for (int k = 0; k < count; ++k) pts.push_back({k / (count - 1.0), {0.2 * (k % 3), 0.3 * k, 0.4}, 0.5 * k});
+        return TransferFunction(pts);
+    };
+    RenderSettings s;
+    s.integrator.step = 1.0 / 100;
+    const CameraFrame frame = CameraFrame::make(defaultCamera(), 12, 12);
+    const auto pts = pixelCentres(12, 12);
+    GpuRaycaster g(vol, ramp(3), s);
+    EXPECT_EQ(g.variant().transferCompares(), 4);
+    for (auto [count, compares] : {std::pair{11, 0}, std::pair{6, 8}, std::pair{4, 4}, std::pair{9, 0}}) {
+        const TransferFunction tf = ramp(count);
+        g.setTransferFunction(tf);
+        EXPECT_EQ(g.variant().transferCompares(), compares) << count << " points";
+        const auto fresh = GpuRaycaster(vol, tf, s).castPoints(frame, pts);
+        const auto switched = g.castPoints(frame, pts);
+        for (std::size_t i = 0; i < pts.size(); ++i)
+            for (int k = 0; k < 4; ++k) ASSERT_EQ(switched[i].color[k], fresh[i].color[k]) << count << " points, ray " << i;
+    }
+}
+
 }  // namespace
 }  // namespace brickcast

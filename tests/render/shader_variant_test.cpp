@@ -60,7 +60,8 @@ TEST(ShaderVariant, KeysNameEveryChoice)
     // Under shading or an iso-surface (6 of the 8 sets) the data's strict bound too: texture 2
     // codecs x 1, bricked 4 codecs x 2. And the bricked fixed-step variants whose codec takes
     // fast steps (all but zfp: 3 codecs) again with stand-ins.
-    EXPECT_EQ(keys.size(), 2u * 8u * (2u * 3u + 4u * 4u) + 2u * 6u * (2u + 4u * 2u) + 8u * (3u * 4u) + 6u * (3u * 2u));
+    // Each of them with 4, 8 and a loop of transfer-function compares.
+    EXPECT_EQ(keys.size(), 3u * (2u * 8u * (2u * 3u + 4u * 4u) + 2u * 6u * (2u + 4u * 2u) + 8u * (3u * 4u) + 6u * (3u * 2u)));
     // Lossy values add the data error bound only where estimates are asked for.
     EXPECT_EQ(ShaderVariant::of(s, VolumeAccess::Bricked, TexelCodec::Raw, true), ShaderVariant::of(s, VolumeAccess::Bricked));
     RenderSettings e = s;
@@ -103,6 +104,19 @@ TEST(ShaderVariant, KeysNameEveryChoice)
                  ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Zfp), ValueError);
     EXPECT_THROW(ShaderVariant::of(s, VolumeAccess::Texture, TexelCodec::Quantised), ValueError);
+    // The transfer function's compares: 4 up to 4 points, 8 up to 8, a loop beyond; only the
+    // count's define and key change.
+    const ShaderVariant general = ShaderVariant::of(fixed, VolumeAccess::Texture);
+    EXPECT_EQ(general.transferCompares(), 0);
+    EXPECT_FALSE(hasDefine(general.defines(), "BC_TF_COMPARES"));
+    for (auto [points, compares] : {std::pair{1, 4}, std::pair{4, 4}, std::pair{5, 8}, std::pair{8, 8}, std::pair{9, 0}, std::pair{256, 0}}) {
+        const ShaderVariant v = general.forTransferPoints(std::size_t(points));
+        EXPECT_EQ(v.transferCompares(), compares) << points;
+        EXPECT_EQ(v.key(), compares ? general.key() + "/tf" + std::to_string(compares) : general.key()) << points;
+        EXPECT_EQ(hasDefine(v.defines(), "BC_TF_COMPARES"), compares != 0) << points;
+        EXPECT_EQ(v.defines().size(), general.defines().size() + (compares ? 1u : 0u)) << points;
+        EXPECT_EQ(v.forTransferPoints(3).key(), general.key() + "/tf4");
+    }
     std::sort(keys.begin(), keys.end());
     EXPECT_EQ(std::unique(keys.begin(), keys.end()), keys.end());
 }
@@ -112,17 +126,22 @@ TEST(ShaderVariant, TheRayCastKernelCompilesInEveryVariantOnceACache)
     BC_REQUIRE_GL();
     // Every variant without estimates or stand-ins, and with them every integrator, access and
     // codec under all effects at once: their code sits only in the integrators' steps, the
-    // surfaces and the ray's end, which all effects together reach (166 programs of the 604:
-    // five to six minutes on llvmpipe).
+    // surfaces and the ray's end, which all effects together reach; all with 4 transfer-function
+    // compares (most functions'), and those of all effects without estimates with 8 and the loop
+    // (the compares sit in one function of their own) (190 programs of the 1,812: about six
+    // minutes on llvmpipe).
     KernelCache cache;
     std::size_t compiled = 0;
     for (const ShaderVariant& v : ShaderVariant::all()) {
         const Effects& e = v.effects();
-        if ((v.rayError() || v.standIns()) && !(e.shading && e.isoSurface && e.meshes)) continue;
+        const bool allEffects = e.shading && e.isoSurface && e.meshes;
+        if ((v.rayError() || v.standIns()) && !allEffects) continue;
+        if (v.transferCompares() != 4 && !(allEffects && !v.rayError() && !v.standIns())) continue;
         EXPECT_NO_THROW(cache.program(v)) << v.key();
         ++compiled;
     }
     EXPECT_EQ(cache.compiled(), compiled);
+    EXPECT_EQ(compiled, 190u);
     // The same variant again is the same program, not another compile.
     const gl::Program& first = cache.program(ShaderVariant::all().front());
     EXPECT_EQ(&cache.program(ShaderVariant::all().front()), &first);
