@@ -699,9 +699,11 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
         }
         if (waiting.empty()) break;
 
-        // Serve rays that need the same bricks together: order by their first need (then by ray,
-        // so the plan does not depend on the order the GPU suspended them in), and take rays
-        // while the union of their needs fits the pool. The first ray always fits
+        // Serve rays that need the same bricks together: order by their first need, then by the
+        // caller's order of their points (rows of pixels, not the tiles they are cast in: at a
+        // 4 MiB pool the shaded 128^2 CT-like store took 537 loads in 42 passes by tiles, 431 in
+        // 35 by rows), so the plan does not depend on the order the GPU suspended them in; and
+        // take rays while the union of their needs fits the pool. The first ray always fits
         // (BC_MAX_NEEDS <= kMinSlots), so every pass lets at least one ray take a step.
         // Rays that miss the fewest bricks go first (those missing none run for free). A brick
         // marked failed (tolerate-missing) is no longer needed: the kernel reads its minimum.
@@ -712,9 +714,9 @@ std::vector<RayOutput> BrickedRaycaster::castPoints(const CameraFrame& frame, co
                 w.missing += mPool->resident(r) || mPool->failed(r) ? 0 : 1;
             }
         }
-        std::sort(waiting.begin(), waiting.end(), [](const Waiting& a, const Waiting& b) {
+        std::sort(waiting.begin(), waiting.end(), [&order](const Waiting& a, const Waiting& b) {
             if (a.missing != b.missing) return a.missing < b.missing;
-            return a.needs[0] != b.needs[0] ? a.needs[0] < b.needs[0] : a.ray < b.ray;
+            return a.needs[0] != b.needs[0] ? a.needs[0] < b.needs[0] : order[a.ray] < order[b.ray];
         });
         std::unordered_set<std::size_t> keep;
         std::vector<std::size_t> toLoad;
