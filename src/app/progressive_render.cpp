@@ -100,8 +100,9 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
     CameraFrame frame = CameraFrame::make(camera, scene.width, scene.height);
     mFrame = frame;
     // The GPU drivers are kept while only the camera or the transfer function changes (the
-    // out-of-core one keeps its brick caches warm); new settings build a new driver, whose kernel
-    // comes from mKernels when its variant was compiled before.
+    // out-of-core one keeps its brick caches warm; a function of another size class switches
+    // their kernel, from mKernels); new settings build a new driver, whose kernel comes from
+    // mKernels when its variant was compiled before.
     // The sampler stops on the rays' own error estimates too (docs/error.md).
     RenderSettings settings = scene.settings;
     settings.estimates = true;
@@ -132,8 +133,9 @@ void ProgressiveRender::beginOn(const Scene& scene, const Camera& camera)
         if (mOutOfCore.streaming) mEval = std::make_unique<StreamingPointEvaluator>(*mBricked, frame);
         else mEval = std::make_unique<BrickedPointEvaluator>(*mBricked, frame);
     } else {
-        // The volume texture and the kernel stay while only the camera or the transfer function
-        // change (every frame of a camera drag restarts the sampler).
+        // The volume texture stays while only the camera or the transfer function change (every
+        // frame of a camera drag restarts the sampler), and the kernel unless the function's
+        // size class does.
         if (!mGpu || !sameSettings) {
             mGpu.reset();
             mGpu = std::make_unique<GpuRaycaster>(*mVolume, scene.transferFunction, settings, &mKernels, mValueError);

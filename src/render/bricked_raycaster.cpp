@@ -211,15 +211,15 @@ void BrickedRaycaster::setTransferFunction(const TransferFunction& tf)
 {
     mTfCopy = tf;
     std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
-    mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
-    mTfCount = int(pts.size());
     const ShaderVariant v = mVariant->forTransferPoints(pts.size());
-    if (v != *mVariant) {  // another count of compares: those kernels (compiled on first use)
+    if (v != *mVariant) {  // another count of compares: that kernel (compiled on first use) first
+        mProgram = &mKernels->program(v);
         mVariant = v;
-        mStandInVariant = mStandInVariant->forTransferPoints(pts.size());
-        mProgram = &mKernels->program(*mVariant);
+        mStandInVariant = mStandInVariant->forTransferPoints(pts.size());  // (compiled when a pass needs it)
         mStandInsCompiled = false;
     }
+    mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
+    mTfCount = int(pts.size());
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
     if (mDataBound)
         mSlack = mLodBound ? dataSlackRows(tf, mLadder.deltas(), BC_DATA_SLACK_BINS)

@@ -141,7 +141,8 @@ public:
     /// Every non-constant brick loaded since construction, once each, in load order.
     const std::vector<std::size_t>& loadedRecords() const { return mLoadedRecords; }
 
-    /// Replaces the transfer function and re-evaluates which bricks are empty.
+    /// Replaces the transfer function and re-evaluates which bricks are empty; a function of
+    /// another size class takes its kernels as GpuRaycaster::setTransferFunction does.
     void setTransferFunction(const TransferFunction& tf);
     /// The largest error of the values the rays read (the store's and the codec's loss,
     /// valueErrorBound()); above 0 and with settings.estimates, rays bound the colour error it

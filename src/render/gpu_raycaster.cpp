@@ -14,6 +14,7 @@ static_assert(BC_MAX_TF_POINTS == brickcast::TransferFunction::kMaxPoints,
               "one limit for both sides");
 
 #include <chrono>
+#include <cmath>
 
 namespace brickcast {
 
@@ -91,7 +92,11 @@ std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf)
     for (std::size_t i = 0; i < all.size(); ++i) {
         const bool sameBefore = i == 0 || all[i - 1].emissionAbsorption == all[i].emissionAbsorption;
         const bool sameAfter = i + 1 == all.size() || all[i + 1].emissionAbsorption == all[i].emissionAbsorption;
-        if (!(sameBefore && sameAfter)) pts.push_back(all[i]);
+        // An interior point joins two segments: only where the joined one's width is finite in
+        // float (positions spanning more than FLT_MAX would make its weight inf / inf).
+        const bool joinsFinite = i == 0 || i + 1 == all.size() || pts.empty() ||
+                                 std::isfinite(all[i + 1].position.x - pts.back().position.x);
+        if (!(sameBefore && sameAfter && joinsFinite)) pts.push_back(all[i]);
     }
     if (pts.empty() && !all.empty()) pts.push_back(all.front());  // one value everywhere
     return pts;
@@ -131,13 +136,13 @@ void GpuRaycaster::setTransferFunction(const TransferFunction& tf)
 {
     mTfCopy = tf;
     std::vector<gpu::TfPoint> pts = packTransferFunction(tf);
+    const ShaderVariant v = mVariant.forTransferPoints(pts.size());
+    if (v != mVariant) {  // another count of compares: that kernel (compiled on first use) first
+        mProgram = &mKernels->program(v);
+        mVariant = v;
+    }
     mTf.upload(0, pts.size() * sizeof(gpu::TfPoint), pts.data());
     mTfCount = int(pts.size());
-    const ShaderVariant v = mVariant.forTransferPoints(pts.size());
-    if (v != mVariant) {  // another count of compares: that kernel (compiled on first use)
-        mVariant = v;
-        mProgram = &mKernels->program(mVariant);
-    }
     mGradientReference = mSettings.shading.resolvedGradientReference(tf);
     if (mVariant.dataError()) mSlack = dataSlack(tf, mValueError, BC_DATA_SLACK_BINS);
     mEmptyBlocks = 0;

@@ -54,7 +54,9 @@ public:
     /// variants) does it now; timed casts after it measure ray casting only. Casts nothing.
     void compileKernel(const CameraFrame& frame);
 
-    /// Replaces the transfer function (no recompilation) and re-evaluates which blocks are empty.
+    /// Replaces the transfer function and re-evaluates which blocks are empty. The kernel stays
+    /// unless the function has another size class (ShaderVariant::forTransferPoints): then that
+    /// kernel is taken from the cache, compiled on first use (@throw GlError, the driver as it was).
     void setTransferFunction(const TransferFunction& tf);
     /// Meshes with the volume (the meshes effect): rasterised for each new camera frame, their
     /// surfaces end rays (render/mesh_layer.h). Kept (move it in where the caller needs no copy);
@@ -123,8 +125,9 @@ std::vector<glm::vec4> packDataSlack(const DataSlack& slack, const RenderSetting
 /// Transfer-function control points as the kernel reads them, less those that change no value:
 /// a point whose emission and absorption (in float) equal both its neighbours', or its one
 /// neighbour's at an end (between equal points the kernel's interpolation returns that value
-/// exactly; beyond the ends the end value holds). At least one point. Fewer points, fewer
-/// compares a sample (ShaderVariant::forTransferPoints).
+/// exactly; beyond the ends the end value holds), unless the segment it would join is wider than
+/// float can hold. At least one point. Fewer points, fewer compares a sample
+/// (ShaderVariant::forTransferPoints).
 std::vector<gpu::TfPoint> packTransferFunction(const TransferFunction& tf);
 
 /// Pixel centres of a width x height image, row by row from the top.

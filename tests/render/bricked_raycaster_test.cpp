@@ -191,7 +191,8 @@ TEST_F(OutOfCore, ATransferFunctionOfAnotherSizeTakesItsKernelAndStillEqualsInCo
     const CtScene c = ctScene();
     auto ramp = [](int count) {
         std::vector<TfPoint> pts;
-        for (int k = 0; k < count; ++k) pts.push_back({255.0 * k / (count - 1), {0.1 * (k % 3), 0.05 * k, 0.2}, 0.4 * k});
+        for (int k = 0; k < count; ++k)
+            pts.push_back({255.0 * k / (count - 1), {0.1 * (k % 3), 0.02 * k * k, 0.2 * (k % 2)}, 0.1 * k * k});
         return TransferFunction(pts);
     };
     BrickedRaycaster small(*c.store, ramp(3), c.settings, Lod::Full, 64 * slotBytes(*c.store), std::size_t(1) << 26);

@@ -185,6 +185,10 @@ TEST(GpuRaycaster, TransferPointsThatChangeNoValueAreLeftToTheHost)
     EXPECT_EQ(positions(TransferFunction({at(zero, 0), at(a, 1), at(a, 2), at(b, 3)})), (std::vector<float>{0, 1, 2, 3}));
     // One value everywhere: one point.
     EXPECT_EQ(positions(TransferFunction({at(b, -1), at(b, 0), at(b, 7)})), (std::vector<float>{-1}));
+    // A plateau wider than float can hold keeps its middle: the joined segment's weight would be
+    // inf / inf.
+    EXPECT_EQ(positions(TransferFunction({at(zero, -3e38), at(a, -2e38), at(a, 0), at(a, 2e38), at(b, 3e38)})),
+              (std::vector<float>{-3e38f, -2e38f, 0, 2e38f, 3e38f}));
 }
 
 TEST(GpuRaycaster, ATransferFunctionOfAnotherSizeSwitchesTheKernelItCompiles)
@@ -197,7 +201,9 @@ TEST(GpuRaycaster, ATransferFunctionOfAnotherSizeSwitchesTheKernelItCompiles)
     RenderVolume vol(generateVolume("marschner-lobb", {24, 24, 24}, ValueType::F32));
     auto ramp = [](int count) {
         std::vector<TfPoint> pts;
-        for (int k = 0; k < count; ++k) pts.push_back({k / (count - 1.0), {0.2 * (k % 3), 0.3 * k, 0.4}, 0.5 * k});
+        // Nothing linear in k, so a search cut short (extrapolating the last segment it reached)
+        // shows in every channel.
+        for (int k = 0; k < count; ++k) pts.push_back({k / (count - 1.0), {0.2 * (k % 3), 0.1 * k * k, 0.4 * (k % 2)}, 0.3 * k * k});
         return TransferFunction(pts);
     };
     RenderSettings s;
