@@ -519,9 +519,6 @@ float volumeValue(vec3 p)
     return slotValue(slotOrigin(page), u - vec3(b * BP.geometry.x - BP.geometry.y));
 }
 
-/// Notes the brick holding p at level L as read by the step (resident or not, so the host keeps
-/// the resident ones while it loads the others), unless an integration sample may skip it as
-/// empty under the transfer function. Counts the ones that are missing.
 /// Whether an integration sample in the brick of page entry @p page is skipped as empty: the
 /// transfer function makes the brick empty and it has no slot. A constant brick is resident
 /// without a slot; where it is empty it counts as skipped, as a brick without data there would.
@@ -540,6 +537,9 @@ void noteRead(uint rec, bool skip)
     else atomicOr(used[rec >> 5], 1u << (rec & 31u));
 }
 
+/// Notes the brick holding p at level L as read by the step (resident or not, so the host keeps
+/// the resident ones while it loads the others), unless an integration sample may skip it as
+/// empty under the transfer function. Counts the ones that are missing.
 bool noteRecord(uint rec, bool allowEmpty)
 {
     uint page = pages[rec];
